@@ -1,0 +1,3 @@
+"""topomap_ros: topological map induction using neighbourhood information of places."""
+
+__version__ = '0.1.0'

@@ -1,0 +1,1 @@
+"""The topomap core: a pure library (numpy + networkx), no ROS imports."""

@@ -1,0 +1,20 @@
+"""Exceptions of the topomap core.
+
+``InputError`` marks bad user input (a CLI turns it into one line on stderr and
+exit code 2); ``InductionFailure`` means no consistent map was found within the
+allowed trials (exit code 1).
+"""
+
+__all__ = ['TopomapError', 'InputError', 'InductionFailure']
+
+
+class TopomapError(Exception):
+    """Base class of all errors raised by topomap_ros."""
+
+
+class InputError(TopomapError, ValueError):
+    """Malformed or inconsistent input: bad file, bad n, mixed gram lengths, ..."""
+
+
+class InductionFailure(TopomapError):
+    """No n-consistent map was found within the allowed trials."""

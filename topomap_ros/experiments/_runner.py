@@ -1,0 +1,91 @@
+"""Shared plumbing of the experiment runners: parallel map with progress, CSV output.
+
+Parallelism goes through joblib so the same command runs on the local cores
+(``loky``, ``threading``, ``sequential``) or on a cluster through joblib's
+``dask`` or ``ray`` backends (optional extras; not installed by default).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import joblib
+from tqdm import tqdm
+
+__all__ = ['BACKENDS', 'add_common_arguments', 'run_parallel', 'write_csv', 'output_dir']
+
+BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags every experiment takes: output folder, parallelism, seed, progress."""
+    parser.add_argument('--out-dir', default='out', help='folder for the CSV and PNG (created)')
+    parser.add_argument('--jobs', type=int, default=-1, help='parallel workers (-1: all cores)')
+    parser.add_argument('--backend', choices=BACKENDS, default='loky',
+                        help='joblib backend; dask and ray need their extras and a cluster')
+    parser.add_argument('--seed', type=int, default=0, help='master seed of the experiment')
+    parser.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+
+
+@contextlib.contextmanager
+def _backend(name: str, n_jobs: int) -> Iterator[None]:
+    if name == 'dask':
+        # Needs dask.distributed; DASK_SCHEDULER_ADDRESS points at a running scheduler.
+        from dask.distributed import Client  # noqa: PLC0415  (optional extra)
+        address = os.environ.get('DASK_SCHEDULER_ADDRESS')
+        with Client(address) if address else Client(), joblib.parallel_config(backend='dask'):
+            yield
+    elif name == 'ray':
+        from ray.util.joblib import register_ray  # noqa: PLC0415  (optional extra)
+        register_ray()
+        with joblib.parallel_config(backend='ray'):
+            yield
+    else:
+        with joblib.parallel_config(backend=name, n_jobs=n_jobs):
+            yield
+
+
+def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any], *,
+                 n_jobs: int = -1, backend: str = 'loky', desc: str | None = None,
+                 progress: bool = True, total: int | None = None) -> list[Any]:
+    """Apply ``func`` to every task (a tuple of arguments or one argument), in order.
+
+    Results come back in task order whatever the backend; a tqdm bar counts
+    finished tasks.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f'unknown backend {backend!r}; choose one of {", ".join(BACKENDS)}')
+    tasks = list(tasks)
+    calls = (joblib.delayed(func)(*t) if isinstance(t, tuple) else joblib.delayed(func)(t)
+             for t in tasks)
+    with _backend(backend, n_jobs):
+        out = joblib.Parallel(return_as='generator', n_jobs=n_jobs if backend not in (
+            'dask', 'ray') else -1)(calls)
+        return list(tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
+                         leave=False))
+
+
+def output_dir(path: str | os.PathLike[str]) -> Path:
+    """Create (if needed) and return the output folder."""
+    p = Path(path)
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> Path:
+    """Write dict rows as CSV with the union of their keys as header, in first-seen order."""
+    fields: list[str] = []
+    for row in rows:
+        fields.extend(k for k in row if k not in fields)
+    p = Path(path)
+    with p.open('w', newline='') as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    return p
