@@ -1,0 +1,160 @@
+"""Message <-> numpy conversions and QoS profiles of topomap_ros.nodes.conversions."""
+
+import array
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import Image, LaserScan  # noqa: E402
+from std_msgs.msg import Float32MultiArray, MultiArrayDimension  # noqa: E402
+
+from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+
+
+@pytest.mark.parametrize('kind,d', [('sonar_radius', 1), ('rgb_hist_5x5x5', 125),
+                                    ('sonar_radius+rgb_hist_5x5x5', 126)])
+def test_fingerprint_roundtrip(kind, d):
+    rng = np.random.default_rng(3)
+    x = rng.random(d)
+    msg = conv.fingerprint_to_msg(kind, x)
+    assert isinstance(msg.data, array.array)
+    dim = msg.layout.dim[0]
+    assert (dim.label, dim.size, dim.stride) == (kind, d, d)
+    k, y = conv.fingerprint_from_msg(msg)
+    assert k == kind
+    assert y.dtype == np.float64 and y.shape == (d,)
+    assert np.allclose(y, x, atol=1e-6)
+
+
+def test_fingerprint_scalar_and_list_data():
+    msg = conv.fingerprint_to_msg('sonar_radius', 1.25)
+    assert list(msg.data) == [1.25]
+    m2 = Float32MultiArray()
+    m2.layout.dim = [MultiArrayDimension(label='sonar_radius', size=2, stride=2)]
+    m2.data = [1.0, 2.5]
+    assert conv.fingerprint_from_msg(m2)[1].tolist() == [1.0, 2.5]
+
+
+@pytest.mark.parametrize('values', [[], [1.0, float('nan')], [float('inf')], [[1.0, 2.0]]])
+def test_fingerprint_to_msg_rejects_bad_values(values):
+    with pytest.raises(InputError):
+        conv.fingerprint_to_msg('sonar_radius', values)
+
+
+def test_fingerprint_to_msg_rejects_empty_kind():
+    with pytest.raises(InputError, match='kind'):
+        conv.fingerprint_to_msg('', [1.0])
+
+
+def test_fingerprint_from_msg_errors():
+    m = Float32MultiArray()
+    m.data = [1.0]
+    with pytest.raises(InputError, match='layout.dim'):
+        conv.fingerprint_from_msg(m)
+    m.layout.dim = [MultiArrayDimension(label='', size=1, stride=1)]
+    with pytest.raises(InputError, match='empty'):
+        conv.fingerprint_from_msg(m)
+    m.layout.dim = [MultiArrayDimension(label='sonar_radius', size=2, stride=2)]
+    with pytest.raises(InputError, match='size'):
+        conv.fingerprint_from_msg(m)
+    m.layout.dim = [MultiArrayDimension(label='sonar_radius', size=1, stride=1)]
+    m.data = [float('nan')]
+    with pytest.raises(InputError, match='NaN'):
+        conv.fingerprint_from_msg(m)
+    m.data = []
+    with pytest.raises(InputError, match='no data'):
+        conv.fingerprint_from_msg(m)
+
+
+@pytest.mark.parametrize('encoding', ['rgb8', 'bgr8'])
+def test_image_roundtrip(encoding):
+    img = np.random.default_rng(0).integers(0, 256, (7, 11, 3), dtype=np.uint8)
+    msg = conv.image_to_msg(img, encoding=encoding, frame_id='cam')
+    assert (msg.height, msg.width, msg.step, msg.encoding) == (7, 11, 33, encoding)
+    if encoding == 'bgr8':
+        raw = np.frombuffer(bytes(msg.data), np.uint8).reshape(7, 11, 3)
+        assert np.array_equal(raw, img[:, :, ::-1])
+    out = conv.image_from_msg(msg)
+    assert out.dtype == np.uint8 and np.array_equal(out, img)
+
+
+def test_image_from_msg_with_row_padding():
+    img = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
+    msg = Image(height=2, width=3, encoding='rgb8', step=12)
+    padded = np.zeros((2, 12), np.uint8)
+    padded[:, :9] = img.reshape(2, 9)
+    msg.data = padded.tobytes()
+    assert np.array_equal(conv.image_from_msg(msg), img)
+
+
+def test_image_from_msg_errors():
+    img = np.zeros((4, 5, 3), np.uint8)
+    msg = conv.image_to_msg(img)
+    msg.encoding = 'mono8'
+    with pytest.raises(InputError, match='mono8'):
+        conv.image_from_msg(msg)
+    msg = conv.image_to_msg(img)
+    with pytest.raises(InputError, match='expected'):
+        conv.image_from_msg(msg, expected_shape=(8, 5))
+    msg.height = 5  # data now too short
+    with pytest.raises(InputError, match='bytes'):
+        conv.image_from_msg(msg)
+    msg = conv.image_to_msg(img)
+    msg.step = 3
+    with pytest.raises(InputError, match='step'):
+        conv.image_from_msg(msg)
+    with pytest.raises(InputError, match='empty'):
+        conv.image_from_msg(Image(encoding='rgb8'))
+
+
+def test_image_to_msg_errors():
+    with pytest.raises(InputError):
+        conv.image_to_msg(np.zeros((4, 5), np.uint8))
+    with pytest.raises(InputError):
+        conv.image_to_msg(np.zeros((4, 5, 3), np.float32))
+    with pytest.raises(InputError, match='encoding'):
+        conv.image_to_msg(np.zeros((4, 5, 3), np.uint8), encoding='mono8')
+
+
+def test_scan_roundtrip_and_masking():
+    r = [1.0, 2.0, float('nan'), float('inf'), 20.0, 0.01]
+    msg = conv.scan_to_msg(r, -math.pi, 0.5, range_min=0.05, range_max=10.0)
+    assert isinstance(msg.ranges, array.array)
+    assert msg.angle_max == pytest.approx(-math.pi + 2.5)
+    ranges, angles = conv.scan_from_msg(msg)
+    assert ranges[:2].tolist() == [1.0, 2.0]
+    assert math.isnan(ranges[2]) and ranges[3] == math.inf
+    assert math.isnan(ranges[4]) and math.isnan(ranges[5])  # out of [range_min, range_max]
+    assert np.allclose(angles, -math.pi + 0.5 * np.arange(6))
+    raw, _ = conv.scan_from_msg(msg, mask_out_of_range=False)
+    assert raw[4] == 20.0
+
+
+def test_scan_from_msg_errors():
+    with pytest.raises(InputError, match='empty'):
+        conv.scan_from_msg(LaserScan())
+    msg = conv.scan_to_msg([1.0], float('nan'), 0.1)
+    with pytest.raises(InputError, match='angle'):
+        conv.scan_from_msg(msg)
+
+
+def test_stamp_conversion():
+    st = conv.seconds_to_stamp(12.75)
+    assert (st.sec, st.nanosec) == (12, 750_000_000)
+    assert conv.stamp_to_seconds(st) == pytest.approx(12.75)
+
+
+def test_qos_profiles():
+    assert conv.sensor_qos().reliability == ReliabilityPolicy.BEST_EFFORT
+    assert conv.sensor_qos(reliable=True).reliability == ReliabilityPolicy.RELIABLE
+    fp = conv.fingerprint_qos()
+    assert fp.reliability == ReliabilityPolicy.RELIABLE and fp.depth >= 100
+    m = conv.map_qos()
+    assert (m.reliability, m.durability, m.depth) == (ReliabilityPolicy.RELIABLE,
+                                                     DurabilityPolicy.TRANSIENT_LOCAL, 1)
+    assert conv.event_qos().reliability == ReliabilityPolicy.RELIABLE

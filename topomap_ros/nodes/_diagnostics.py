@@ -1,0 +1,154 @@
+"""Diagnostics shared by the topomap_ros nodes: bad-input counters on ``/diagnostics``.
+
+Every node makes one :class:`DiagnosticsReporter`. A bad message (an empty scan, an image
+of the wrong encoding, an image that never came, ...) is reported with
+:meth:`DiagnosticsReporter.problem` under a short *cause* key: the first occurrence of each
+cause is logged once as a warning through the node's logger, every occurrence is counted,
+and the counts are published periodically (and on demand with
+:meth:`DiagnosticsReporter.publish`) as a ``diagnostic_msgs/DiagnosticArray`` on the
+absolute topic ``/diagnostics`` — one ``DiagnosticStatus`` named ``'<node name>: <task>'``,
+``hardware_id`` = the node's fully qualified name, and one ``KeyValue`` per counter.
+The level is WARN while new problems arrived since the previous publication, else OK.
+
+Other numbers (messages published, places detected) can be shown next to the problem
+counters with :meth:`DiagnosticsReporter.count` (not a problem) and
+:meth:`DiagnosticsReporter.set_value`.
+
+Example
+-------
+::
+
+    self.diag = DiagnosticsReporter(self, task='place detection')
+    ...
+    except InputError as err:
+        self.diag.problem('bad_scan', f'dropped a bad sonar scan: {err}')
+        return
+    self.diag.count('fingerprints_published')
+"""
+
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import InvalidHandle
+from rclpy.node import Node
+
+from topomap_ros.nodes.conversions import diagnostics_qos
+
+__all__ = ['DiagnosticsReporter', 'DIAGNOSTICS_TOPIC']
+
+#: The absolute topic every node reports on.
+DIAGNOSTICS_TOPIC = '/diagnostics'
+
+
+class DiagnosticsReporter:
+    """Per-cause problem counters of one node, published on ``/diagnostics``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The owning node (its logger, clock and timers are used).
+    task : str
+        What the node does, used in the status name ``'<node name>: <task>'``.
+    period : float
+        Seconds between periodic publications; ``0`` disables the timer (publish by hand).
+    """
+
+    def __init__(self, node: Node, task: str = 'status', *, period: float = 1.0) -> None:
+        self._node = node
+        self._task = task
+        self._problems: dict[str, int] = {}
+        self._counts: dict[str, int] = {}
+        self._values: dict[str, str] = {}
+        self._last_message: str = ''
+        self._problems_at_last_publish = 0
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, diagnostics_qos())
+        self._timer = node.create_timer(period, self.publish) if period > 0 else None
+
+    # ------------------------------------------------------------------ recording
+    def problem(self, cause: str, message: str) -> int:
+        """Count one problem of ``cause``; warn through the node's logger the first time.
+
+        Parameters
+        ----------
+        cause : str
+            Short key, e.g. ``'empty_scan'``, ``'bad_image_encoding'``, ``'missing_image'``.
+        message : str
+            Human readable detail (logged on the first occurrence and kept as the status
+            message).
+
+        Returns
+        -------
+        int
+            The count of this cause after the increment.
+        """
+        n = self._problems.get(cause, 0) + 1
+        self._problems[cause] = n
+        self._last_message = f'{cause}: {message}'
+        if n == 1:
+            self._node.get_logger().warning(
+                f'{message} (cause {cause!r}; further occurrences are only counted on '
+                f'{DIAGNOSTICS_TOPIC})')
+        return n
+
+    def count(self, key: str, increment: int = 1) -> int:
+        """Increment a non-problem counter (e.g. messages published); returns its value."""
+        n = self._counts.get(key, 0) + increment
+        self._counts[key] = n
+        return n
+
+    def set_value(self, key: str, value) -> None:
+        """Show ``key = str(value)`` in the status (e.g. the current mode)."""
+        self._values[key] = str(value)
+
+    # ------------------------------------------------------------------ reading
+    def problems(self, cause: str | None = None) -> int | dict[str, int]:
+        """The count of one cause, or a copy of all problem counters."""
+        if cause is None:
+            return dict(self._problems)
+        return self._problems.get(cause, 0)
+
+    def counts(self, key: str | None = None) -> int | dict[str, int]:
+        """The value of one non-problem counter, or a copy of all of them."""
+        if key is None:
+            return dict(self._counts)
+        return self._counts.get(key, 0)
+
+    @property
+    def total_problems(self) -> int:
+        """Sum of all problem counters."""
+        return sum(self._problems.values())
+
+    # ------------------------------------------------------------------ publishing
+    def status(self) -> DiagnosticStatus:
+        """The current ``DiagnosticStatus`` (does not publish)."""
+        total = self.total_problems
+        new = total - self._problems_at_last_publish
+        st = DiagnosticStatus()
+        st.name = f'{self._node.get_name()}: {self._task}'
+        st.hardware_id = self._node.get_fully_qualified_name()
+        if new > 0:
+            st.level = DiagnosticStatus.WARN
+            st.message = f'{new} bad input(s) since the last report; last {self._last_message}'
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = 'OK' if total == 0 else f'OK ({total} bad input(s) in total)'
+        values = [KeyValue(key=f'problem/{k}', value=str(v)) for k, v in sorted(self._problems.items())]
+        values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
+        values += [KeyValue(key=k, value=v) for k, v in sorted(self._values.items())]
+        values.append(KeyValue(key='problems_total', value=str(total)))
+        st.values = values
+        return st
+
+    def publish(self) -> None:
+        """Publish the status now as a one-element ``DiagnosticArray``."""
+        arr = DiagnosticArray()
+        arr.header.stamp = self._node.get_clock().now().to_msg()
+        arr.status = [self.status()]
+        self._problems_at_last_publish = self.total_problems
+        try:
+            self._pub.publish(arr)
+        except (RCLError, InvalidHandle):
+            # The context is shutting down (a timer fired during shutdown); diagnostics
+            # must never take a node down.
+            pass

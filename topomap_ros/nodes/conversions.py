@@ -1,0 +1,400 @@
+"""Conversions between ROS messages and the numpy types of the core, and the QoS profiles.
+
+The nodes only convert and call: everything here turns a message into plain numpy
+data (or back) and raises :class:`topomap_ros.core.errors.InputError` with a clear
+message on malformed input, so a node can count the cause on ``/diagnostics`` and keep
+running.
+
+Messages
+--------
+``place_fingerprint`` (std_msgs/Float32MultiArray)
+    One fingerprint of one place visit. ``layout.dim[0]`` names the kind in ``label``
+    (``'sonar_radius'``, ``'rgb_hist_5x5x5'`` or ``'sonar_radius+rgb_hist_5x5x5'``), with
+    ``size = stride = D`` (the length of ``data``). See :func:`fingerprint_to_msg` and
+    :func:`fingerprint_from_msg`.
+``camera/panorama`` (sensor_msgs/Image)
+    ``rgb8`` or ``bgr8``; :func:`image_from_msg` always returns RGB ``uint8`` (H, W, 3).
+``sonar/scan`` (sensor_msgs/LaserScan)
+    A sonar ring; :func:`scan_from_msg` returns ``(ranges, angles)`` as float64 arrays.
+
+QoS (the ROS interface table of the design)
+-------------------------------------------
+=========================  =====================================================
+:func:`sensor_qos`          ``sonar/scan``, ``camera/panorama``: sensor data (best
+                            effort, volatile, depth 5), or reliable depth 50 with
+                            ``reliable=True``.
+:func:`fingerprint_qos`     ``place_fingerprint``: reliable, volatile, keep last 1000
+                            (a burst of a replayed bag is not lost).
+:func:`event_qos`           ``traversal/true_place``, ``current_place``: reliable,
+                            volatile, keep last 1000.
+:func:`map_qos`             ``topological_map`` and its markers: reliable,
+                            transient local, depth 1 (REP-2003 latched map).
+:func:`diagnostics_qos`     ``/diagnostics``: the default (reliable, volatile, depth 10).
+=========================  =====================================================
+
+Publishers and subscribers of one topic must use the same function, or at least
+compatible settings (a reliable subscriber never matches a best-effort publisher).
+"""
+
+from __future__ import annotations
+
+import array
+import math
+from typing import Sequence
+
+import numpy as np
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from sensor_msgs.msg import Image, LaserScan
+from std_msgs.msg import Float32MultiArray, MultiArrayDimension
+
+from topomap_ros.core.errors import InputError
+
+__all__ = [
+    'SUPPORTED_ENCODINGS',
+    'fingerprint_to_msg',
+    'fingerprint_from_msg',
+    'image_to_msg',
+    'image_from_msg',
+    'scan_to_msg',
+    'scan_from_msg',
+    'stamp_to_seconds',
+    'seconds_to_stamp',
+    'sensor_qos',
+    'fingerprint_qos',
+    'event_qos',
+    'map_qos',
+    'diagnostics_qos',
+]
+
+#: Image encodings :func:`image_from_msg` accepts.
+SUPPORTED_ENCODINGS = ('rgb8', 'bgr8')
+
+
+# --------------------------------------------------------------------------- fingerprints
+
+def fingerprint_to_msg(kind: str, values: Sequence[float] | np.ndarray) -> Float32MultiArray:
+    """Pack one fingerprint into a ``place_fingerprint`` message.
+
+    Parameters
+    ----------
+    kind : str
+        The fingerprint kind, e.g. ``'sonar_radius'``; stored in ``layout.dim[0].label``.
+    values : array_like, shape (D,)
+        The fingerprint, finite numbers.
+
+    Returns
+    -------
+    std_msgs.msg.Float32MultiArray
+        ``layout.dim = [MultiArrayDimension(label=kind, size=D, stride=D)]``.
+
+    Raises
+    ------
+    InputError
+        If ``kind`` is empty or ``values`` is empty, not 1-D or not finite.
+
+    Examples
+    --------
+    >>> msg = fingerprint_to_msg('sonar_radius', [1.25])
+    >>> msg.layout.dim[0].label, msg.layout.dim[0].size, list(msg.data)
+    ('sonar_radius', 1, [1.25])
+    """
+    if not isinstance(kind, str) or not kind:
+        raise InputError('fingerprint kind must be a non-empty string')
+    arr = np.asarray(values, dtype=np.float32)
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != 1 or arr.size == 0:
+        raise InputError(f'fingerprint must be a non-empty 1-D array, got shape {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise InputError('fingerprint contains NaN or inf')
+    msg = Float32MultiArray()
+    d = int(arr.size)
+    msg.layout.dim = [MultiArrayDimension(label=kind, size=d, stride=d)]
+    msg.layout.data_offset = 0
+    msg.data = array.array('f', arr.tobytes())
+    return msg
+
+
+def fingerprint_from_msg(msg: Float32MultiArray) -> tuple[str, np.ndarray]:
+    """Unpack a ``place_fingerprint`` message.
+
+    Parameters
+    ----------
+    msg : std_msgs.msg.Float32MultiArray
+
+    Returns
+    -------
+    kind : str
+        ``layout.dim[0].label``.
+    values : numpy.ndarray, shape (D,), float64
+
+    Raises
+    ------
+    InputError
+        If the layout has no dimension, the label is empty, the size does not match the
+        data, the data is empty, or it contains NaN/inf.
+    """
+    dims = list(msg.layout.dim)
+    if not dims:
+        raise InputError('place_fingerprint has no layout.dim (the kind label is missing)')
+    kind = dims[0].label
+    if not kind:
+        raise InputError('place_fingerprint layout.dim[0].label (the kind) is empty')
+    values = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.float32) \
+        if isinstance(msg.data, array.array) else np.asarray(msg.data, dtype=np.float32)
+    values = values[int(msg.layout.data_offset):].astype(np.float64)
+    if values.size == 0:
+        raise InputError(f'place_fingerprint of kind {kind!r} has no data')
+    if int(dims[0].size) != values.size:
+        raise InputError(f'place_fingerprint of kind {kind!r}: layout.dim[0].size = '
+                         f'{dims[0].size} but {values.size} values')
+    if not np.all(np.isfinite(values)):
+        raise InputError(f'place_fingerprint of kind {kind!r} contains NaN or inf')
+    return kind, values
+
+
+# --------------------------------------------------------------------------- images
+
+def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
+                 frame_id: str = '') -> Image:
+    """Pack an RGB ``uint8`` image into a sensor_msgs/Image.
+
+    Parameters
+    ----------
+    image_rgb : numpy.ndarray, shape (H, W, 3), uint8
+        Channels in RGB order.
+    encoding : {'rgb8', 'bgr8'}
+        Encoding of the message; with ``'bgr8'`` the channels are swapped.
+    stamp : builtin_interfaces.msg.Time, optional
+    frame_id : str
+
+    Returns
+    -------
+    sensor_msgs.msg.Image
+
+    Raises
+    ------
+    InputError
+        On a wrong shape/dtype or an unsupported encoding.
+    """
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
+        raise InputError(f'image must have shape (H, W, 3), got {img.shape}')
+    if img.dtype != np.uint8:
+        raise InputError(f'image must be uint8, got {img.dtype}')
+    if encoding == 'bgr8':
+        img = img[:, :, ::-1]
+    elif encoding != 'rgb8':
+        raise InputError(f'unsupported encoding {encoding!r}; use one of {SUPPORTED_ENCODINGS}')
+    img = np.ascontiguousarray(img)
+    msg = Image()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = int(img.shape[0]), int(img.shape[1])
+    msg.encoding = encoding
+    msg.is_bigendian = 0
+    msg.step = 3 * msg.width
+    msg.data = array.array('B', img.tobytes())
+    return msg
+
+
+def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None) -> np.ndarray:
+    """Unpack a sensor_msgs/Image of encoding ``rgb8`` or ``bgr8`` into RGB ``uint8``.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.Image
+    expected_shape : (int, int), optional
+        Required (height, width); ``None`` accepts any non-empty size.
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3), uint8, RGB order (a copy).
+
+    Raises
+    ------
+    InputError
+        On another encoding (e.g. ``mono8``), an empty image, a ``step`` shorter than
+        ``3 * width``, a data length different from ``step * height``, or a size other
+        than ``expected_shape``.
+    """
+    enc = msg.encoding
+    if enc not in SUPPORTED_ENCODINGS:
+        raise InputError(f'unsupported image encoding {enc!r}; expected one of '
+                         f'{", ".join(SUPPORTED_ENCODINGS)}')
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    if h == 0 or w == 0:
+        raise InputError(f'empty image ({h}x{w})')
+    if step < 3 * w:
+        raise InputError(f'image step {step} is shorter than 3 * width = {3 * w}')
+    raw = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8) \
+        if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
+    if raw.size != step * h:
+        raise InputError(f'image data has {raw.size} bytes, expected step * height = '
+                         f'{step} * {h} = {step * h}')
+    if expected_shape is not None and (h, w) != tuple(expected_shape):
+        raise InputError(f'image size {h}x{w} differs from the expected '
+                         f'{expected_shape[0]}x{expected_shape[1]}')
+    img = raw.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
+    if enc == 'bgr8':
+        img = img[:, :, ::-1]
+    return np.ascontiguousarray(img)
+
+
+# --------------------------------------------------------------------------- scans
+
+def scan_to_msg(ranges: Sequence[float] | np.ndarray, angle_min: float, angle_increment: float,
+                *, range_min: float = 0.0, range_max: float = 10.0, stamp=None,
+                frame_id: str = 'sonar_ring', scan_time: float = 0.0) -> LaserScan:
+    """Pack a range scan into a sensor_msgs/LaserScan.
+
+    Parameters
+    ----------
+    ranges : array_like, shape (B,)
+        Ranges in metres (NaN/inf allowed, per REP-117).
+    angle_min, angle_increment : float
+        Angle of the first beam and between beams (rad).
+    range_min, range_max : float
+        Valid range interval of the sensor.
+    stamp : builtin_interfaces.msg.Time, optional
+    frame_id : str
+    scan_time : float
+        Time between scans (s).
+
+    Returns
+    -------
+    sensor_msgs.msg.LaserScan
+    """
+    r = np.asarray(ranges, dtype=np.float32).reshape(-1)
+    msg = LaserScan()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.angle_min = float(angle_min)
+    msg.angle_increment = float(angle_increment)
+    msg.angle_max = float(angle_min + angle_increment * max(r.size - 1, 0))
+    msg.time_increment = 0.0
+    msg.scan_time = float(scan_time)
+    msg.range_min = float(range_min)
+    msg.range_max = float(range_max)
+    msg.ranges = array.array('f', r.tobytes())
+    return msg
+
+
+def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Unpack a sensor_msgs/LaserScan into ranges and beam angles.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.LaserScan
+    mask_out_of_range : bool
+        Replace finite ranges outside ``[range_min, range_max]`` by NaN (when
+        ``range_max > 0``). ``+inf`` / ``-inf`` (REP-117: no return / too close) are kept.
+
+    Returns
+    -------
+    ranges : numpy.ndarray, shape (B,), float64
+    angles : numpy.ndarray, shape (B,), float64
+        ``angle_min + i * angle_increment``.
+
+    Raises
+    ------
+    InputError
+        If the scan has no ranges or a non-finite angle.
+    """
+    if isinstance(msg.ranges, array.array):
+        r = np.frombuffer(memoryview(msg.ranges).cast('B'), dtype=np.float32).astype(np.float64)
+    else:
+        r = np.asarray(msg.ranges, dtype=np.float64)
+    if r.size == 0:
+        raise InputError('empty scan (no ranges)')
+    if not (math.isfinite(msg.angle_min) and math.isfinite(msg.angle_increment)):
+        raise InputError('scan angle_min or angle_increment is not finite')
+    if mask_out_of_range and msg.range_max > 0:
+        with np.errstate(invalid='ignore'):
+            bad = np.isfinite(r) & ((r < msg.range_min) | (r > msg.range_max))
+        r[bad] = np.nan
+    angles = msg.angle_min + msg.angle_increment * np.arange(r.size, dtype=np.float64)
+    return r, angles
+
+
+# --------------------------------------------------------------------------- time
+
+def stamp_to_seconds(stamp) -> float:
+    """Seconds of a builtin_interfaces/Time (``sec + nanosec * 1e-9``)."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def seconds_to_stamp(seconds: float):
+    """A builtin_interfaces/Time from seconds."""
+    from builtin_interfaces.msg import Time
+    sec = math.floor(seconds)
+    nsec = int(round((seconds - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec, nsec = sec + 1, nsec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=nsec)
+
+
+# --------------------------------------------------------------------------- QoS
+
+def sensor_qos(reliable: bool = False) -> QoSProfile:
+    """QoS of ``sonar/scan`` and ``camera/panorama``.
+
+    Parameters
+    ----------
+    reliable : bool
+        ``False`` (default): the ROS sensor-data profile (best effort, volatile, keep last
+        5). ``True``: reliable, volatile, keep last 50 — for simulated sensors where no
+        sample may be lost. Publisher and subscriber must agree: a reliable subscription
+        does not match a best-effort publisher.
+    """
+    if not reliable:
+        return QoSProfile(
+            history=qos_profile_sensor_data.history,
+            depth=qos_profile_sensor_data.depth,
+            reliability=qos_profile_sensor_data.reliability,
+            durability=qos_profile_sensor_data.durability,
+        )
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def fingerprint_qos() -> QoSProfile:
+    """QoS of ``place_fingerprint``: reliable, volatile, keep last 1000."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def event_qos() -> QoSProfile:
+    """QoS of ``traversal/true_place`` and ``current_place``: reliable, keep last 1000."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def map_qos() -> QoSProfile:
+    """QoS of ``topological_map`` and ``topological_map/markers``.
+
+    Reliable, transient local, keep last 1 (REP-2003): a late subscriber gets the
+    latest map. Subscribers must also ask for transient local to receive it.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def diagnostics_qos() -> QoSProfile:
+    """QoS of ``/diagnostics``: the default profile (reliable, volatile, keep last 10)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
