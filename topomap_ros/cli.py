@@ -1,1 +1,443 @@
-def main(): print("hi")
+"""The ``topomap`` command: induce maps, compare them, list n-grams, run experiments.
+
+Commands (the contract is fixed in ``DESIGN.md``)::
+
+    topomap induce --grams FILE --n N [--method sls|exact] [...] --out MAP
+    topomap induce --history FILE --n N [--method sls|exact] [...] --out MAP
+    topomap induce --fingerprints FILE --method pf --n N [--particles P] [...] --out MAP
+    topomap isomorphic A.json B.json
+    topomap grams --graph G.json --n N [--count] [--out FILE]
+    topomap experiment NAME [options] | topomap experiment --list
+
+Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
+exact: proven that none exists, or the time limit hit before any was found;
+``isomorphic``: the maps differ); 2 bad input, reported as one line
+``topomap: error: ...`` on stderr without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import logging
+import sys
+from collections.abc import Hashable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from topomap_ros import __version__
+from topomap_ros.core import mapio
+from topomap_ros.core.errors import InductionFailure, InputError
+
+__all__ = ['main', 'build_parser', 'track_history']
+
+_log = logging.getLogger('topomap')
+
+SCHEMA = 'topomap_ros/map/1'
+
+EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
+
+_INDUCE_EPILOG = """\
+methods:
+  sls    Algorithm 1 (merge n-grams) with --restarts restarts; keeps the smallest
+         consistent map. Exit 1 if no restart produced a consistent map.
+  exact  smallest n-consistent map by SAT, with a certificate. Optimal -> exit 0.
+         Time limit hit with a consistent (not proven smallest) map -> the map is
+         written with "optimal": false, a warning goes to stderr, exit 0.
+         Time limit hit before any consistent map, or proven that none exists
+         (e.g. grams no graph can produce) -> exit 1, nothing written.
+  pf     particle filter over (map, place) from a fingerprint history (only with
+         --fingerprints); always writes the best particle's map.
+
+With --history the map carries "assignment": the map vertex of every history
+step, found by tracking the history as a walk in the map (labels must match,
+consecutive steps adjacent). If several walks fit, the one chosen ends at the
+smallest vertex id and, walking back, always steps to the smallest-id vertex;
+"assignment_unique" says whether the walk was the only one. If no walk fits
+(possible: n-consistency constrains n-grams, not the whole history) the
+assignment is omitted with a warning.
+
+--seed defaults to a fresh random seed; the seed used is stored in the map.
+An --out ending in .graphml writes GraphML instead of map JSON.
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_INPUT, f'topomap: error: {message} (see: {self.prog} --help)\n')
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _check_n(n: int) -> int:
+    if n < 1 or n % 2 == 0:
+        raise InputError(f'--n must be odd and >= 1, got {n}')
+    return n
+
+
+def _check_out(path: str) -> Path:
+    """Fail before any work if ``path`` cannot be written."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f'--out {path}: is a directory, expected a file name')
+    parent = p.parent if str(p.parent) else Path('.')
+    if not parent.is_dir():
+        raise InputError(f'--out {path}: folder {parent} does not exist')
+    return p
+
+
+def _positive(name: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{name} must be an integer, got {text!r}') from None
+        if value < 1:
+            raise argparse.ArgumentTypeError(f'{name} must be >= 1, got {value}')
+        return value
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+    if not value > 0 or value == float('inf'):
+        raise argparse.ArgumentTypeError(f'expected a positive number, got {text!r}')
+    return value
+
+
+def _warn(message: str) -> None:
+    print(f'topomap: warning: {message}', file=sys.stderr)
+
+
+def _node_order(G: Any) -> dict[Hashable, int]:
+    nodes = list(G.nodes)
+    try:
+        ordered = sorted(nodes)
+    except TypeError:
+        ordered = sorted(nodes, key=repr)
+    return {v: i for i, v in enumerate(ordered)}
+
+
+def track_history(G: Any, history: Sequence[Hashable]) -> tuple[list[Hashable] | None, bool]:
+    """Find a walk in ``G`` whose labels are ``history``.
+
+    Forward pass: the set of vertices that can be occupied at step ``t`` (label
+    matches and a neighbour was possible at ``t - 1``), with walk counts capped
+    at 2; backward pass: end at the smallest vertex id, step back to the
+    smallest-id possible neighbour. O(T * |E|).
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Map with node attribute ``label`` (hashable labels).
+    history : sequence
+        Labels in order.
+
+    Returns
+    -------
+    walk : list or None
+        Map vertex per history step, or None if no walk has these labels.
+    unique : bool
+        Whether exactly one walk fits.
+    """
+    order = _node_order(G)
+    by_label: dict[Hashable, list[Hashable]] = {}
+    for v, lab in G.nodes(data='label'):
+        by_label.setdefault(lab, []).append(v)
+    counts: list[dict[Hashable, int]] = []
+    prev: dict[Hashable, int] | None = None
+    for lab in history:
+        cur: dict[Hashable, int] = {}
+        for v in by_label.get(lab, ()):
+            if prev is None:
+                cur[v] = 1
+            else:
+                c = sum(prev[u] for u in G.adj[v] if u in prev)
+                if c:
+                    cur[v] = min(c, 2)
+        if not cur:
+            return None, False
+        counts.append(cur)
+        prev = cur
+    walk = [min(counts[-1], key=order.__getitem__)]
+    for t in range(len(history) - 2, -1, -1):
+        walk.append(min((u for u in G.adj[walk[-1]] if u in counts[t]), key=order.__getitem__))
+    walk.reverse()
+    return walk, sum(counts[-1].values()) == 1
+
+
+def _write_map(path: Path, G: Any, n: int, assignment: Sequence[Any] | None,
+               extra: dict[str, Any]) -> None:
+    extra = {'schema': SCHEMA, **extra}
+    if path.suffix.lower() == '.graphml':
+        H = G.copy()
+        H.graph.update(mapio._jsonable({'n': n, **extra}))
+        if assignment is not None:
+            H.graph['assignment'] = list(map(mapio._jsonable, assignment))
+        mapio.write_graphml(path, H)
+    else:
+        mapio.write_map_json(path, G, n=n, assignment=assignment, extra=extra)
+
+
+# --------------------------------------------------------------------------- commands
+
+def _cmd_induce(args: argparse.Namespace) -> int:
+    n = _check_n(args.n)
+    out = _check_out(args.out)
+    source = 'grams' if args.grams else 'history' if args.history else 'fingerprints'
+    method = args.method or ('pf' if source == 'fingerprints' else 'sls')
+    if method == 'pf' and source != 'fingerprints':
+        raise InputError(f'--method pf needs --fingerprints (a fingerprint history), '
+                         f'not --{source}')
+    if method != 'pf' and source == 'fingerprints':
+        raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
+                         f'use --method pf with --fingerprints')
+    ignored = {'sls': ('time_limit', 'particles', 'mode', 'no_unique_check'),
+               'exact': ('restarts', 'max_trials', 'particles', 'mode'),
+               'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
+    for name in ignored:
+        if getattr(args, name) not in (None, False):
+            _warn(f'--{name.replace("_", "-")} is ignored by --method {method}')
+    seed = args.seed if args.seed is not None else int(
+        np.random.SeedSequence().generate_state(1)[0])
+
+    history: list[str] | None = None
+    if source == 'grams':
+        gamma, n_file = mapio.read_grams_file(args.grams)
+        if n_file != n:
+            raise InputError(f'{args.grams}: the n-grams have length {n_file}, but --n is {n}')
+    elif source == 'history':
+        history = mapio.read_history_file(args.history)
+        if len(history) < n:
+            raise InputError(f'{args.history}: history has {len(history)} labels, '
+                             f'shorter than n = {n}')
+        from topomap_ros.core.grams import grams_of_history  # noqa: PLC0415
+        gamma = grams_of_history(history, n)
+    else:
+        fingerprints = mapio.read_fingerprints_file(args.fingerprints)
+        if len(fingerprints) < n:
+            raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
+                             f'fingerprints, shorter than n = {n}')
+
+    extra: dict[str, Any] = {'method': method, 'seed': seed}
+    assignment = None
+    if method == 'sls':
+        from topomap_ros.core.sls import induce_sls  # noqa: PLC0415
+        res = induce_sls(gamma, n, restarts=args.restarts or 10, max_trials=args.max_trials,
+                         seed=seed)
+        if not res.success or res.graph is None:
+            print(f'topomap: no {n}-consistent map found in {args.restarts or 10} restart(s) '
+                  f'(try more --restarts or --max-trials)', file=sys.stderr)
+            return EXIT_FAILURE
+        G = res.graph
+        extra.update(restarts=args.restarts or 10, trials=res.trials,
+                     first_success=res.first_success)
+    elif method == 'exact':
+        from topomap_ros.core.exact import solve_exact  # noqa: PLC0415
+        res = solve_exact(gamma, n, time_limit=args.time_limit,
+                          check_unique=not args.no_unique_check)
+        if res.status == 'infeasible':
+            print(f'topomap: no {n}-consistent map exists for these n-grams (proven)',
+                  file=sys.stderr)
+            return EXIT_FAILURE
+        if res.graph is None:
+            print(f'topomap: time limit reached before any {n}-consistent map was found '
+                  f'(status {res.status}; try a larger --time-limit)', file=sys.stderr)
+            return EXIT_FAILURE
+        G = res.graph
+        optimal = res.status == 'optimal'
+        if not optimal:
+            _warn(f'time limit reached: the map ({res.size} vertices) is {n}-consistent but '
+                  f'not proven smallest (lower bound {res.lower_bound})')
+        extra.pop('seed')
+        extra.update(status=res.status, optimal=optimal, lower_bound=res.lower_bound,
+                     unique=res.unique, seconds=round(float(res.seconds), 3))
+    else:
+        from topomap_ros.core.particle_filter import induce_pf  # noqa: PLC0415
+        res = induce_pf(fingerprints, n, mode=args.mode or 'replay',
+                        particles=args.particles or 10, seed=seed)
+        G, assignment = res.graph, list(res.assignment)
+        extra.update(mode=args.mode or 'replay', particles=args.particles or 10,
+                     current_place=res.current_place, weight=float(res.weight),
+                     consistency=float(res.consistency))
+
+    if history is not None:
+        assignment, unique = track_history(G, history)
+        if assignment is None:
+            _warn('the history is not a walk in the induced map; "assignment" omitted')
+        else:
+            extra['assignment_unique'] = unique
+            extra['current_place'] = assignment[-1]
+    _write_map(out, G, n, assignment, extra)
+    print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
+          f'({method}, n={n})')
+    return EXIT_OK
+
+
+def _cmd_isomorphic(args: argparse.Namespace) -> int:
+    from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
+    G1, _ = mapio.read_map_json(args.a)
+    G2, _ = mapio.read_map_json(args.b)
+    same = is_label_isomorphic(G1, G2, atol=args.atol)
+    print('isomorphic' if same else 'not isomorphic')
+    return EXIT_OK if same else EXIT_FAILURE
+
+
+def _cmd_grams(args: argparse.Namespace) -> int:
+    n = _check_n(args.n)
+    out = _check_out(args.out) if args.out else None
+    G, _ = mapio.read_map_json(args.graph)
+    for v, lab in G.nodes(data='label'):
+        if isinstance(lab, np.ndarray):
+            raise InputError(f'{args.graph}: node {v!r} has a fingerprint label; '
+                             f'n-grams are listed for discrete labels only')
+        if any(ch.isspace() for ch in str(lab)):
+            raise InputError(f'{args.graph}: label {lab!r} of node {v!r} contains white space '
+                             f'and cannot be written in an n-gram file')
+    if args.count:
+        from topomap_ros.core.grams import count_grams  # noqa: PLC0415
+        lines = [str(count_grams(G, n))]
+    else:
+        from topomap_ros.core.grams import grams_of_graph  # noqa: PLC0415
+        lines = sorted(' '.join(map(str, g)) for g in grams_of_graph(G, n))
+    text = '\n'.join(lines) + ('\n' if lines else '')
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        try:
+            out.write_text(text, encoding='utf-8')
+        except OSError as exc:
+            raise InputError(f'--out {out}: cannot write ({exc.strerror or exc})') from None
+    return EXIT_OK
+
+
+def _experiment_names() -> dict[str, str]:
+    from topomap_ros.experiments import EXPERIMENTS  # noqa: PLC0415
+    return EXPERIMENTS
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    experiments = _experiment_names()
+    if args.list or not args.name:
+        if not args.list:
+            raise InputError('name an experiment (topomap experiment --list shows them)')
+        for name, module in experiments.items():
+            try:
+                desc = importlib.import_module(module).DESCRIPTION
+            except ImportError as exc:
+                desc = f'(unavailable: {exc})'
+            print(f'{name:14s} {desc}')
+        return EXIT_OK
+    if args.name not in experiments:
+        raise InputError(f'unknown experiment {args.name!r}; choose one of '
+                         f'{", ".join(experiments)}')
+    try:
+        module = importlib.import_module(experiments[args.name])
+    except ImportError as exc:
+        raise InputError(f'experiment {args.name!r} is not available ({exc})') from None
+    parser = _Parser(prog=f'topomap experiment {args.name}', description=module.DESCRIPTION)
+    module.add_arguments(parser)
+    sub_args = parser.parse_args(args.rest)
+    return int(module.run(sub_args) or 0)
+
+
+# --------------------------------------------------------------------------- parser
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, experiment)."""
+    parser = _Parser(prog='topomap', description='Topological map induction from n-grams '
+                     'of place labels (Werner et al.).')
+    parser.add_argument('--version', action='version', version=f'topomap {__version__}')
+    parser.add_argument('-v', '--verbose', action='count', default=0,
+                        help='log progress to stderr (-vv: debug)')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+
+    p = sub.add_parser('induce', help='induce a map from n-grams, labels or fingerprints',
+                       description='Induce a topological map and write it as map JSON.',
+                       epilog=_INDUCE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument('--grams', metavar='FILE', help='n-gram file (one n-gram per line)')
+    src.add_argument('--history', metavar='FILE',
+                     help='label history (one label per line, or a JSON list)')
+    src.add_argument('--fingerprints', metavar='FILE',
+                     help='fingerprint history (JSON {"fingerprints": [...]} or .npy (T, D))')
+    p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
+    p.add_argument('--method', choices=('sls', 'exact', 'pf'),
+                   help='sls (default for grams/history), exact, or pf (default and only '
+                        'choice for fingerprints)')
+    p.add_argument('--restarts', type=_positive('--restarts'), help='SLS restarts (10)')
+    p.add_argument('--max-trials', type=_positive('--max-trials'),
+                   help='SLS: merge trials per restart before giving up (default: automatic)')
+    p.add_argument('--time-limit', type=_positive_float, metavar='SECONDS',
+                   help='exact: time limit (default: none)')
+    p.add_argument('--no-unique-check', action='store_true',
+                   help='exact: skip the proof that the smallest map is unique')
+    p.add_argument('--particles', type=_positive('--particles'), help='pf: particles (10)')
+    p.add_argument('--mode', choices=('replay', 'online'),
+                   help='pf: replay (Γ from the whole history) or online (default replay)')
+    p.add_argument('--seed', type=int, help='random seed (default: fresh, stored in the map)')
+    p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')
+    p.set_defaults(func=_cmd_induce)
+
+    p = sub.add_parser('isomorphic', help='exit 0 if two maps are label-isomorphic, else 1',
+                       description='Compare two map JSON files up to a label-preserving '
+                                   'isomorphism. Exit 0 if isomorphic, 1 if not.')
+    p.add_argument('a', metavar='A.json')
+    p.add_argument('b', metavar='B.json')
+    p.add_argument('--atol', type=float, default=None,
+                   help='tolerance for fingerprint labels (default: exact equality)')
+    p.set_defaults(func=_cmd_isomorphic)
+
+    p = sub.add_parser('grams', help="print a graph's n-grams (sorted) or their number",
+                       description="Print Grams(G, n), one n-gram per line, sorted.")
+    p.add_argument('--graph', required=True, metavar='G.json', help='map / graph JSON')
+    p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
+    p.add_argument('--count', action='store_true',
+                   help='print only |Grams(G, n)| (counted without listing every walk)')
+    p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout')
+    p.set_defaults(func=_cmd_grams)
+
+    p = sub.add_parser('experiment', help='run a paper experiment (CSV + PNG)',
+                       description='Run one experiment: topomap experiment NAME [options]; '
+                                   'topomap experiment NAME --help shows its options.',
+                       add_help=True)
+    p.add_argument('--list', action='store_true', help='list the experiments and exit')
+    p.add_argument('name', nargs='?', metavar='NAME', help='experiment name (see --list)')
+    p.add_argument('rest', nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p.set_defaults(func=_cmd_experiment)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``topomap``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
+                        format='%(levelname)s %(name)s: %(message)s', stream=sys.stderr)
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f'topomap: error: {exc}', file=sys.stderr)
+        return EXIT_INPUT
+    except InductionFailure as exc:
+        print(f'topomap: {exc}', file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print('topomap: interrupted', file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # Output piped into e.g. `head`: not an error of ours.
+        sys.stderr.close()
+        return EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,606 @@
+"""Reading and writing maps, n-gram files, label and fingerprint histories.
+
+The file formats are fixed (see ``DESIGN.md``):
+
+* **Map JSON** -- networkx node-link data with ``"edges"`` as the edge key
+  (``networkx.node_link_data(G, edges="edges")``), undirected; every node has a
+  ``"label"`` (a string for discrete labels, a list of floats for a fingerprint).
+  A map written by an induction also carries ``"n"`` and, when it came from a
+  history, ``"assignment"`` (the map vertex id of every history step, in
+  order), plus any extra top-level keys (the mapper adds ``"schema"``,
+  ``"current_place"``, ``"weight"``, ``"consistency"``).
+* **GraphML** -- the same graph for other tools; attributes that GraphML cannot
+  hold (lists, arrays, tuples) are stored as JSON strings and their names are
+  recorded in the graph attribute ``"json_attributes"`` so they are decoded on
+  reading.
+* **n-gram file** -- one n-gram per line, labels separated by white space;
+  blank lines are ignored.
+* **Label history** -- one label per line (text; surrounding white space is
+  stripped and blank lines are ignored), or a JSON list of labels (chosen when
+  the file name ends in ``.json`` or the content starts with ``[``).
+* **Fingerprint history** -- JSON ``{"fingerprints": [[...], ...]}`` with
+  rows of equal length, or a ``.npy`` array of shape (T, D).
+
+Every reader raises :class:`~topomap_ros.core.errors.InputError` with the file
+name and what is wrong; nothing here prints.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+
+__all__ = [
+    'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
+    'write_graphml', 'read_graphml',
+    'read_grams_file', 'read_history_file', 'read_fingerprints_file',
+]
+
+_log = logging.getLogger(__name__)
+
+PathLike = str | os.PathLike[str]
+
+# Top-level keys of node-link data that describe the graph itself.
+_STRUCTURE_KEYS = ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'links')
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _jsonable(value: Any) -> Any:
+    """Turn numpy scalars/arrays, tuples and sets into plain JSON types (recursively)."""
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        # JSON has no NaN/inf: they become null.
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {str(k) if not isinstance(k, str) else k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return [_jsonable(v) for v in sorted(value, key=repr)]
+    return value
+
+
+def _node_key(value: Any) -> Any:
+    """Node ids read from JSON: lists (tuples written by JSON) become tuples again."""
+    if isinstance(value, list):
+        return tuple(_node_key(v) for v in value)
+    return value
+
+
+def _label_from_json(label: Any, where: str) -> Any:
+    """A JSON label: list of numbers -> float64 array; str/number kept."""
+    if isinstance(label, list):
+        try:
+            arr = np.asarray(label, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f'{where}: a list label must be a list of numbers ({exc})') from None
+        if arr.ndim != 1 or arr.size == 0:
+            raise InputError(f'{where}: a fingerprint label must be a non-empty flat list of numbers')
+        return arr
+    if isinstance(label, (dict, bool)) or label is None:
+        raise InputError(f'{where}: label must be a string or a list of floats, got {label!r}')
+    return label
+
+
+def _read_text(path: PathLike) -> str:
+    p = Path(path)
+    try:
+        return p.read_text(encoding='utf-8')
+    except FileNotFoundError:
+        raise InputError(f'{p}: no such file') from None
+    except IsADirectoryError:
+        raise InputError(f'{p}: is a directory, expected a file') from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f'{p}: not UTF-8 text ({exc.reason} at byte {exc.start})') from None
+    except OSError as exc:
+        raise InputError(f'{p}: cannot read ({exc.strerror or exc})') from None
+
+
+def _read_json(path: PathLike) -> Any:
+    text = _read_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f'{path}: malformed JSON at line {exc.lineno} column {exc.colno}: '
+                         f'{exc.msg}') from None
+
+
+def _check_odd(n: int, where: str) -> int:
+    if n < 1 or n % 2 == 0:
+        raise InputError(f'{where}: n-grams must have odd length n >= 1, got length {n}')
+    return n
+
+
+# --------------------------------------------------------------------------- map JSON
+
+def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] | None = None,
+                extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Node-link data of a labelled map, ready for :func:`json.dumps`.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Undirected labelled graph (node attribute ``label``: ``str`` or 1-D array).
+    n : int, optional
+        Gram length the map is consistent with; stored as ``"n"``.
+    assignment : sequence of int, optional
+        Map vertex id of every history step; stored as ``"assignment"``.
+    extra : mapping, optional
+        Further top-level keys (``"schema"``, ``"current_place"``, ...). They may
+        not replace the node-link structure keys.
+
+    Returns
+    -------
+    dict
+        Plain JSON types only: numpy arrays become lists, numpy scalars Python
+        numbers, tuples lists.
+
+    Raises
+    ------
+    InputError
+        If ``G`` is directed or a multigraph, or ``extra`` shadows a structure key.
+
+    Examples
+    --------
+    >>> G = nx.Graph([(0, 1)]); nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    >>> d = map_to_json(G, n=3)
+    >>> d['n'], [v['label'] for v in d['nodes']], len(d['edges'])
+    (3, ['A', 'B'], 1)
+    """
+    if G.is_directed() or G.is_multigraph():
+        raise InputError('a map must be a simple undirected graph')
+    data = nx.node_link_data(G, edges='edges')
+    data = _jsonable(data)
+    if n is not None:
+        data['n'] = int(n)
+    if assignment is not None:
+        data['assignment'] = [_jsonable(v) for v in assignment]
+    for key, value in (extra or {}).items():
+        if key in _STRUCTURE_KEYS:
+            raise InputError(f'extra key {key!r} would overwrite the node-link structure')
+        data[key] = _jsonable(value)
+    return data
+
+
+def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
+    """Build the graph of map JSON (node-link data with ``"edges"``).
+
+    Parameters
+    ----------
+    data : mapping
+        Parsed JSON. ``"links"`` is accepted in place of ``"edges"`` (older
+        networkx default). ``"directed"``/``"multigraph"`` must be false or absent.
+    source : str
+        Name used in error messages (e.g. the file name).
+
+    Returns
+    -------
+    networkx.Graph
+        Labels that are lists of numbers become ``float64`` arrays; node ids
+        that are JSON lists become tuples. Graph attributes come from ``"graph"``.
+
+    Raises
+    ------
+    InputError
+        Not node-link data, a node without ``"label"``, an edge to an unknown
+        node, a directed or multi graph.
+    """
+    if not isinstance(data, Mapping):
+        raise InputError(f'{source}: expected a JSON object with "nodes" and "edges", '
+                         f'got {type(data).__name__}')
+    if 'nodes' not in data:
+        raise InputError(f'{source}: not node-link data (no "nodes" key)')
+    edges_key = 'edges' if 'edges' in data else 'links' if 'links' in data else None
+    if edges_key is None:
+        raise InputError(f'{source}: not node-link data (no "edges" key)')
+    if data.get('directed') or data.get('multigraph'):
+        raise InputError(f'{source}: a map must be undirected and simple '
+                         f'(directed/multigraph must be false)')
+    nodes, edges = data['nodes'], data[edges_key]
+    if not isinstance(nodes, list) or not isinstance(edges, list):
+        raise InputError(f'{source}: "nodes" and "{edges_key}" must be lists')
+    G = nx.Graph()
+    graph_attrs = data.get('graph') or {}
+    if not isinstance(graph_attrs, Mapping):
+        raise InputError(f'{source}: "graph" must be an object')
+    G.graph.update(graph_attrs)
+    for i, node in enumerate(nodes):
+        if not isinstance(node, Mapping) or 'id' not in node:
+            raise InputError(f'{source}: node #{i} is not an object with an "id"')
+        nid = _node_key(node['id'])
+        if nid in G:
+            raise InputError(f'{source}: duplicate node id {node["id"]!r}')
+        if 'label' not in node:
+            raise InputError(f'{source}: node {node["id"]!r} has no "label"')
+        attrs = {k: v for k, v in node.items() if k != 'id'}
+        attrs['label'] = _label_from_json(node['label'], f'{source}: node {node["id"]!r}')
+        G.add_node(nid, **attrs)
+    for i, edge in enumerate(edges):
+        if not isinstance(edge, Mapping) or 'source' not in edge or 'target' not in edge:
+            raise InputError(f'{source}: edge #{i} is not an object with "source" and "target"')
+        u, v = _node_key(edge['source']), _node_key(edge['target'])
+        for end in (u, v):
+            if end not in G:
+                raise InputError(f'{source}: edge #{i} refers to unknown node {end!r}')
+        G.add_edge(u, v, **{k: w for k, w in edge.items() if k not in ('source', 'target')})
+    return G
+
+
+def write_map_json(path: PathLike, G: nx.Graph, **kw: Any) -> Path:
+    """Write :func:`map_to_json` ``(G, **kw)`` to ``path`` (UTF-8, indented).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file; its folder must exist.
+    G : networkx.Graph
+        The map.
+    **kw
+        ``n``, ``assignment``, ``extra`` as in :func:`map_to_json`.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        If the folder does not exist or the file cannot be written.
+    """
+    p = Path(path)
+    text = json.dumps(map_to_json(G, **kw), indent=1, allow_nan=False)
+    try:
+        p.write_text(text + '\n', encoding='utf-8')
+    except FileNotFoundError:
+        raise InputError(f'{p}: folder {p.parent} does not exist') from None
+    except OSError as exc:
+        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
+    return p
+
+
+def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
+    """Read a map JSON file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    G : networkx.Graph
+        As :func:`map_from_json`.
+    meta : dict
+        Every top-level key that is not node-link structure (``"n"``,
+        ``"assignment"``, ``"schema"``, ``"current_place"``, ...).
+
+    Raises
+    ------
+    InputError
+        Missing file, malformed JSON, not a map.
+    """
+    data = _read_json(path)
+    G = map_from_json(data, source=str(path))
+    meta = {k: v for k, v in data.items() if k not in _STRUCTURE_KEYS}
+    if 'n' in meta and (not isinstance(meta['n'], int) or isinstance(meta['n'], bool)):
+        raise InputError(f'{path}: "n" must be an integer, got {meta["n"]!r}')
+    return G, meta
+
+
+# --------------------------------------------------------------------------- GraphML
+
+def _graphml_value(value: Any) -> tuple[Any, bool]:
+    """(value GraphML can store, whether it was JSON-encoded)."""
+    if isinstance(value, (np.ndarray, list, tuple, dict, set, frozenset)):
+        return json.dumps(_jsonable(value)), True
+    if isinstance(value, np.generic):
+        return value.item(), False
+    return value, False
+
+
+def write_graphml(path: PathLike, G: nx.Graph) -> Path:
+    """Write a labelled map as GraphML.
+
+    List, tuple and array attributes (fingerprint labels, ``pos``) are stored
+    as JSON strings; their names are listed, comma separated, in the graph
+    attribute ``json_attributes`` so :func:`read_graphml` restores them.
+    ``None`` attributes are dropped.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    G : networkx.Graph
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        If the file cannot be written.
+    """
+    H = nx.Graph()
+    encoded: set[str] = set()
+    for key, value in G.graph.items():
+        if value is None or key == 'json_attributes':
+            continue
+        H.graph[key], enc = _graphml_value(value)
+        if enc:
+            encoded.add(f'graph:{key}')
+    for node, attrs in G.nodes(data=True):
+        clean = {}
+        for key, value in attrs.items():
+            if value is None:
+                continue
+            clean[key], enc = _graphml_value(value)
+            if enc:
+                encoded.add(f'node:{key}')
+        if not isinstance(node, (str, int)):
+            encoded.add('node:@id')
+            node = json.dumps(_jsonable(node))
+        H.add_node(node, **clean)
+    for u, v, attrs in G.edges(data=True):
+        clean = {}
+        for key, value in attrs.items():
+            if value is None:
+                continue
+            clean[key], enc = _graphml_value(value)
+            if enc:
+                encoded.add(f'edge:{key}')
+        conv = [x if isinstance(x, (str, int)) else json.dumps(_jsonable(x)) for x in (u, v)]
+        H.add_edge(*conv, **clean)
+    if encoded:
+        H.graph['json_attributes'] = ','.join(sorted(encoded))
+    p = Path(path)
+    try:
+        nx.write_graphml(H, p)
+    except FileNotFoundError:
+        raise InputError(f'{p}: folder {p.parent} does not exist') from None
+    except OSError as exc:
+        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
+    return p
+
+
+def read_graphml(path: PathLike) -> nx.Graph:
+    """Read a GraphML map written by :func:`write_graphml`.
+
+    Attributes named in ``json_attributes`` are decoded; list labels become
+    ``float64`` arrays. Node ids that are all decimal integers become ``int``;
+    tuple node ids (written as JSON strings) become tuples again.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    networkx.Graph
+
+    Raises
+    ------
+    InputError
+        Missing file, not GraphML, directed graph.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f'{p}: no such file')
+    try:
+        H = nx.read_graphml(p)
+    except (nx.NetworkXError, SyntaxError, ValueError, KeyError) as exc:
+        # ElementTree's ParseError is a SyntaxError subclass.
+        raise InputError(f'{p}: not valid GraphML ({exc})') from None
+    if H.is_directed() or H.is_multigraph():
+        raise InputError(f'{p}: a map must be undirected and simple')
+    encoded = set(filter(None, str(H.graph.pop('json_attributes', '')).split(',')))
+    for key in ('node_default', 'edge_default'):
+        if H.graph.get(key) == {}:
+            del H.graph[key]
+
+    def decode(kind: str, key: str, value: Any, where: str) -> Any:
+        if f'{kind}:{key}' not in encoded or not isinstance(value, str):
+            return value
+        try:
+            out = json.loads(value)
+        except json.JSONDecodeError:
+            raise InputError(f'{p}: {where} attribute {key!r} is not valid JSON') from None
+        if key == 'label' and kind == 'node':
+            return _label_from_json(out, f'{p}: {where}')
+        return tuple(out) if isinstance(out, list) and key == 'pos' else out
+
+    ids = list(H.nodes)
+    as_int = bool(ids) and all(isinstance(i, str) and i.lstrip('-').isdigit() for i in ids)
+
+    def node_id(i: str) -> Any:
+        if as_int:
+            return int(i)
+        if 'node:@id' in encoded and i[:1] == '[':
+            try:
+                return _node_key(json.loads(i))
+            except json.JSONDecodeError:
+                return i
+        return i
+
+    relabel = {i: node_id(i) for i in ids}
+    G = nx.Graph()
+    G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
+    for node, attrs in H.nodes(data=True):
+        G.add_node(relabel[node], **{k: decode('node', k, v, f'node {node!r}')
+                                     for k, v in attrs.items()})
+    for u, v, attrs in H.edges(data=True):
+        G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, f'edge {u!r}-{v!r}')
+                                              for k, w in attrs.items()})
+    return G
+
+
+# --------------------------------------------------------------------------- inputs
+
+def read_grams_file(path: PathLike) -> tuple[set[tuple[str, ...]], int]:
+    """Read an n-gram file: one n-gram per line, labels separated by white space.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    grams : set of tuple of str
+    n : int
+        The common gram length (odd).
+
+    Raises
+    ------
+    InputError
+        Missing/unreadable file, no grams, grams of different lengths (naming
+        the first offending line), even gram length.
+
+    Examples
+    --------
+    A file with the lines ``A B A`` and ``B A B`` gives
+    ``({('A', 'B', 'A'), ('B', 'A', 'B')}, 3)``.
+    """
+    text = _read_text(path)
+    grams: set[tuple[str, ...]] = set()
+    n: int | None = None
+    first_line = 0
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        labels = tuple(line.split())
+        if not labels:
+            continue
+        if n is None:
+            n, first_line = len(labels), lineno
+        elif len(labels) != n:
+            raise InputError(f'{path}: line {lineno} has {len(labels)} labels, but line '
+                             f'{first_line} has {n}; all n-grams must have the same length')
+        grams.add(labels)
+    if n is None:
+        raise InputError(f'{path}: no n-grams (file is empty or blank)')
+    _check_odd(n, f'{path}')
+    return grams, n
+
+
+def read_history_file(path: PathLike) -> list[str]:
+    """Read a label history: one label per line, or a JSON list of labels.
+
+    The JSON form is used when the name ends in ``.json`` or the first
+    non-blank character is ``[``. JSON numbers are turned into strings
+    (``[1, 2]`` -> ``['1', '2']``). In the text form every line is stripped and
+    blank lines are skipped.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    list of str
+        The labels in order.
+
+    Raises
+    ------
+    InputError
+        Missing file, malformed JSON, a JSON value that is not a list of
+        strings/numbers, an empty history.
+    """
+    text = _read_text(path)
+    if str(path).lower().endswith('.json') or text.lstrip().startswith('['):
+        data = _read_json(path)
+        if not isinstance(data, list):
+            raise InputError(f'{path}: a JSON history must be a list of labels, '
+                             f'got {type(data).__name__}')
+        history = []
+        for i, label in enumerate(data):
+            if isinstance(label, bool) or not isinstance(label, (str, int, float)):
+                raise InputError(f'{path}: history entry {i} must be a string or number, '
+                                 f'got {label!r}')
+            if isinstance(label, float) and not math.isfinite(label):
+                raise InputError(f'{path}: history entry {i} is not finite')
+            s = str(label)
+            if not s.strip():
+                raise InputError(f'{path}: history entry {i} is an empty label')
+            history.append(s)
+    else:
+        history = [s for s in (line.strip() for line in text.splitlines()) if s]
+    if not history:
+        raise InputError(f'{path}: the history is empty')
+    return history
+
+
+def read_fingerprints_file(path: PathLike) -> np.ndarray:
+    """Read a fingerprint history: JSON ``{"fingerprints": [[...], ...]}`` or ``.npy`` (T, D).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 array of shape (T, D), T >= 1, D >= 1, all finite.
+
+    Raises
+    ------
+    InputError
+        Missing file, malformed JSON or ``.npy``, missing ``"fingerprints"``,
+        ragged rows, non-numbers, NaN or infinity, an empty history, wrong shape.
+    """
+    p = Path(path)
+    if p.suffix.lower() == '.npy':
+        if not p.is_file():
+            raise InputError(f'{p}: no such file')
+        try:
+            raw = np.load(p, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise InputError(f'{p}: not a readable .npy array ({exc})') from None
+        if not isinstance(raw, np.ndarray) or raw.dtype.kind not in 'iuf':
+            raise InputError(f'{p}: expected a numeric array, got dtype {getattr(raw, "dtype", "?")}')
+        arr = raw.astype(np.float64)
+    else:
+        data = _read_json(p)
+        if not isinstance(data, Mapping) or 'fingerprints' not in data:
+            raise InputError(f'{p}: expected a JSON object {{"fingerprints": [[...], ...]}}')
+        rows = data['fingerprints']
+        if not isinstance(rows, list):
+            raise InputError(f'{p}: "fingerprints" must be a list of rows')
+        width = None
+        for t, row in enumerate(rows):
+            if not isinstance(row, list):
+                raise InputError(f'{p}: fingerprint {t} is not a list of numbers')
+            if width is None:
+                width = len(row)
+            elif len(row) != width:
+                raise InputError(f'{p}: fingerprint {t} has {len(row)} values, fingerprint 0 '
+                                 f'has {width}; all rows must have the same length')
+            for x in row:
+                if isinstance(x, bool) or not isinstance(x, (int, float)):
+                    raise InputError(f'{p}: fingerprint {t} contains a non-number {x!r}')
+        arr = np.asarray(rows, dtype=np.float64)
+        if arr.size == 0 and width is not None:
+            arr = arr.reshape(len(rows), width)
+    if arr.ndim != 2:
+        raise InputError(f'{p}: expected shape (T, D), got an array of shape {arr.shape}')
+    if arr.shape[0] == 0:
+        raise InputError(f'{p}: the fingerprint history is empty')
+    if arr.shape[1] == 0:
+        raise InputError(f'{p}: fingerprints have zero length')
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        t, d = np.argwhere(bad)[0]
+        raise InputError(f'{p}: fingerprint {t} has a non-finite value ({arr[t, d]}) '
+                         f'at position {d}')
+    return np.ascontiguousarray(arr)
