@@ -1,0 +1,447 @@
+"""Fingerprints of places: sonar free-disc radius, colour histograms, their distances.
+
+A *fingerprint* is a 1-D float64 vector that a robot records at a place. The kind of a
+fingerprint is named by a short string (the names are fixed; the ROS nodes put them in
+``layout.dim[0].label`` of the ``place_fingerprint`` message):
+
+``'sonar_radius'`` (D = 1)
+    Radius [m] of the largest obstacle-free disc around the locus point of a
+    Generalised-Voronoi-Graph meet point (section 5.2.2 of the paper).
+    Distance: ``|r_a - r_b|`` in metres.
+``'rgb_hist_{N}x{N}x{N}'`` (D = N**3; the paper uses ``'rgb_hist_5x5x5'``)
+    3-D RGB colour histogram of a panoramic image with N equal bins per channel
+    (section 5.2.3), normalised to sum 1. Distance: total variation
+    ``0.5 * sum|h_a - h_b|``, which lies in [0, 1] (1 for histograms with disjoint
+    support), so "the maximum distance of two histograms is 1" as in Fig. 9.
+``'rgb_channels_3x{N}'`` (D = 3 N; ``'rgb_channels_3x256'`` is the paper's comparison)
+    The usual concatenation of three per-channel histograms; each channel is
+    normalised to sum 1/3, so the whole vector sums to 1 and the total variation
+    distance (the mean of the per-channel total variations) again lies in [0, 1].
+Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126)
+    The concatenation of the parts, in the order named. The paper uses sonar and
+    colour separately; fusing them is our addition. The fused distance is a weighted
+    sum of the part distances, each divided by the part's :attr:`~FingerprintSpace.scale`
+    (a typical within-place spread)::
+
+        d(a, b) = sum_k w_k * d_k(a_k, b_k) / scale_k,   default w_k = 1 / K
+
+    so both parts matter equally by default and a fused distance of about 1 is a
+    typical difference between two recordings of the same place.
+
+Before a histogram is taken the image is enhanced by :func:`exposure_compensation`,
+a spatially modulated tone mapping after Vonikakis & Andreadis (2007) that lightens
+under-exposed regions and darkens over-exposed ones.
+
+This module imports numpy and OpenCV only (no ROS).
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+
+__all__ = [
+    'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND',
+    'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
+    'histogram_kind', 'channels_kind', 'FingerprintSpace',
+]
+
+_log = logging.getLogger(__name__)
+
+SONAR_KIND = 'sonar_radius'
+COLOUR_KIND = 'rgb_hist_5x5x5'
+CHANNELS_KIND = 'rgb_channels_3x256'
+FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
+
+# Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
+# Wean Hall database (topomap_ros.core.wean_hall): for sonar the pooled within-place
+# standard deviation of Table 2 (sqrt of the mean variance, 0.104 m); for the
+# histograms the mean within-place distance of the compensated panoramas. They set
+# the units of fused distances and are sensible defaults for sigma_l.
+_SONAR_SCALE = 0.10
+_HIST_SCALE = 0.10
+_CHANNELS_SCALE = 0.30
+
+_HIST_RE = re.compile(r'^rgb_hist_(\d+)x(\d+)x(\d+)$')
+_CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d+)$')
+
+
+def histogram_kind(bins: int = 5) -> str:
+    """Kind name of the 3-D RGB histogram with ``bins`` bins per channel."""
+    return f'rgb_hist_{bins}x{bins}x{bins}'
+
+
+def channels_kind(bins: int = 256) -> str:
+    """Kind name of the per-channel RGB histogram with ``bins`` bins per channel."""
+    return f'rgb_channels_3x{bins}'
+
+
+# --------------------------------------------------------------------------- images
+
+def _check_image(image_rgb: np.ndarray) -> np.ndarray:
+    if not isinstance(image_rgb, np.ndarray):
+        raise InputError(f'image must be a numpy array, got {type(image_rgb).__name__}')
+    if image_rgb.dtype != np.uint8:
+        raise InputError(f'image must have dtype uint8, got {image_rgb.dtype}')
+    if image_rgb.ndim != 3 or image_rgb.shape[2] != 3:
+        raise InputError(f'image must have shape (H, W, 3), got {image_rgb.shape}')
+    if image_rgb.shape[0] == 0 or image_rgb.shape[1] == 0:
+        raise InputError(f'image is empty: shape {image_rgb.shape}')
+    return image_rgb
+
+
+def _check_bins(bins: int, upper: int = 256) -> int:
+    if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)):
+        raise InputError(f'bins must be an integer, got {bins!r}')
+    if not 1 <= bins <= upper:
+        raise InputError(f'bins must be in 1..{upper}, got {bins}')
+    return int(bins)
+
+
+def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
+                          strength: float = 1.0, dark: float = 0.4, bright: float = 0.6,
+                          wrap: bool = False) -> np.ndarray:
+    """Lighten under-exposed and darken over-exposed regions of an RGB image.
+
+    A spatially modulated tone mapping in the spirit of Vonikakis & Andreadis (2007):
+    every pixel gets its own transfer curve, chosen by the brightness of its
+    *surround* (a Gaussian blur of the luminance), as the centre-surround
+    adaptation of the human visual system does. With the surround luminance
+    ``s`` in [0, 1]:
+
+    * ``s < dark`` (a shadow): the brightening curve ``f(x) = x (1 + a) / (x + a)``
+      (a Naka-Rushton-type response, ``a = 0.25``) is blended in with strength
+      ``k = (dark - s) / dark``;
+    * ``s > bright`` (near a strong light): the mirrored darkening curve
+      ``g(x) = 1 - f(1 - x)`` is blended in with strength ``k = (s - bright) / (1 - bright)``;
+    * ``dark <= s <= bright`` (well exposed): the pixel is left alone.
+
+    ``out = x + strength * k * (curve(x) - x)``, applied to each channel with the same
+    per-pixel ``k``; both curves are monotone and keep 0 and 1 fixed, so no clipping
+    or colour inversion occurs. This is our own numpy/OpenCV formulation of the idea,
+    not a port of the authors' code.
+
+    Parameters
+    ----------
+    image_rgb : np.ndarray
+        uint8 image of shape (H, W, 3).
+    sigma : float, optional
+        Standard deviation [px] of the surround blur; default ``max(2, min(H, W) / 8)``.
+    strength : float
+        0 (no change) .. 1 (full correction).
+    dark, bright : float
+        Surround luminance thresholds (fractions of full scale) of the identity band.
+    wrap : bool
+        Blur with wrap-around horizontally (for 360-degree panoramas).
+
+    Returns
+    -------
+    np.ndarray
+        uint8 image of the same shape.
+
+    Raises
+    ------
+    InputError
+        If the image is not a non-empty uint8 (H, W, 3) array or a parameter is out of range.
+
+    References
+    ----------
+    .. [1] V. Vonikakis and I. Andreadis, "Fast automatic compensation of under/over-
+       exposured image regions", Advances in Image and Video Technology (PSIVT 2007),
+       LNCS 4872, pp. 510-521, 2007.
+    .. [2] V. Vonikakis, I. Andreadis and A. Gasteratos, "Fast centre-surround contrast
+       modification", IET Image Processing 2(1), pp. 19-34, 2008.
+
+    Examples
+    --------
+    >>> img = np.full((8, 8, 3), 20, np.uint8)
+    >>> int(exposure_compensation(img)[4, 4, 0]) > 20
+    True
+    """
+    _check_image(image_rgb)
+    if not 0.0 <= strength <= 1.0:
+        raise InputError(f'strength must be in [0, 1], got {strength}')
+    if not 0.0 < dark <= bright < 1.0:
+        raise InputError(f'need 0 < dark <= bright < 1, got dark={dark}, bright={bright}')
+    h, w = image_rgb.shape[:2]
+    if sigma is None:
+        sigma = max(2.0, min(h, w) / 8.0)
+    if not np.isfinite(sigma) or sigma <= 0:
+        raise InputError(f'sigma must be positive, got {sigma}')
+    x = image_rgb.astype(np.float32) * np.float32(1.0 / 255.0)
+    lum = x @ np.array([0.299, 0.587, 0.114], np.float32)
+    if wrap:
+        pad = min(w, int(np.ceil(3 * sigma)))
+        padded = np.concatenate([lum[:, w - pad:], lum, lum[:, :pad]], axis=1)
+        surround = cv2.GaussianBlur(padded, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+        surround = surround[:, pad:pad + w]
+    else:
+        surround = cv2.GaussianBlur(lum, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)
+    k_dark = np.clip((dark - surround) / dark, 0.0, 1.0)[..., None] * np.float32(strength)
+    k_bright = np.clip((surround - bright) / (1.0 - bright), 0.0, 1.0)[..., None] \
+        * np.float32(strength)
+    a = np.float32(0.25)
+    up = x * (1 + a) / (x + a)
+    inv = 1 - x
+    down = 1 - inv * (1 + a) / (inv + a)
+    out = x + k_dark * (up - x) + k_bright * (down - x)
+    return np.clip(np.rint(out * 255.0), 0, 255).astype(np.uint8)
+
+
+def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = True
+                     ) -> np.ndarray:
+    """3-D RGB colour histogram with ``bins**3`` equal bins, normalised to sum 1.
+
+    Parameters
+    ----------
+    image_rgb : np.ndarray
+        uint8 image (H, W, 3), channels in R, G, B order.
+    bins : int
+        Bins per channel (the paper's N; 5 gives 125 bins).
+    compensate : bool
+        Apply :func:`exposure_compensation` (with horizontal wrap, for panoramas) first.
+
+    Returns
+    -------
+    np.ndarray
+        float64 vector of length ``bins**3``, index ``(r * bins + g) * bins + b``.
+
+    Raises
+    ------
+    InputError
+        On a bad image or bad ``bins``.
+    """
+    _check_image(image_rgb)
+    bins = _check_bins(bins, 64)
+    img = exposure_compensation(image_rgb, wrap=True) if compensate else image_rgb
+    hist = cv2.calcHist([np.ascontiguousarray(img)], [0, 1, 2], None, [bins] * 3,
+                        [0, 256, 0, 256, 0, 256])
+    hist = hist.astype(np.float64).ravel()
+    return hist / hist.sum()
+
+
+def channel_histogram(image_rgb: np.ndarray, bins: int = 256, compensate: bool = True
+                      ) -> np.ndarray:
+    """Concatenated per-channel R, G, B histograms, each normalised to sum 1/3.
+
+    Parameters
+    ----------
+    image_rgb : np.ndarray
+        uint8 image (H, W, 3).
+    bins : int
+        Bins per channel (256 in the paper's comparison).
+    compensate : bool
+        Apply :func:`exposure_compensation` (with horizontal wrap) first.
+
+    Returns
+    -------
+    np.ndarray
+        float64 vector of length ``3 * bins`` summing to 1.
+
+    Raises
+    ------
+    InputError
+        On a bad image or bad ``bins``.
+    """
+    _check_image(image_rgb)
+    bins = _check_bins(bins, 256)
+    img = np.ascontiguousarray(exposure_compensation(image_rgb, wrap=True)
+                               if compensate else image_rgb)
+    parts = [cv2.calcHist([img], [c], None, [bins], [0, 256]).astype(np.float64).ravel()
+             for c in range(3)]
+    return np.concatenate([p / (3.0 * p.sum()) for p in parts])
+
+
+# --------------------------------------------------------------------------- spaces
+
+@dataclass(frozen=True)
+class _Part:
+    kind: str
+    dim: int
+    metric: str          # 'abs' | 'tv'
+    scale: float
+    start: int
+
+
+def _parse_part(kind: str, start: int) -> _Part:
+    if kind == SONAR_KIND:
+        return _Part(kind, 1, 'abs', _SONAR_SCALE, start)
+    m = _HIST_RE.match(kind)
+    if m:
+        n1, n2, n3 = (int(g) for g in m.groups())
+        if not (n1 == n2 == n3) or not 1 <= n1 <= 64:
+            raise InputError(f'bad histogram kind {kind!r}: need rgb_hist_NxNxN, 1 <= N <= 64')
+        return _Part(kind, n1 ** 3, 'tv', _HIST_SCALE, start)
+    m = _CHANNELS_RE.match(kind)
+    if m:
+        n = int(m.group(1))
+        if not 1 <= n <= 256:
+            raise InputError(f'bad channel-histogram kind {kind!r}: need 1 <= N <= 256')
+        return _Part(kind, 3 * n, 'tv', _CHANNELS_SCALE, start)
+    raise InputError(f'unknown fingerprint kind {kind!r}; known: {SONAR_KIND!r}, '
+                     f"'rgb_hist_NxNxN', 'rgb_channels_3xN', or parts joined by '+'")
+
+
+class FingerprintSpace:
+    """A kind of fingerprint: its length, validation and distance.
+
+    Parameters
+    ----------
+    kind : str
+        ``'sonar_radius'``, ``'rgb_hist_NxNxN'``, ``'rgb_channels_3xN'`` or several of
+        them joined by ``'+'`` (a fused fingerprint, the concatenation of the parts).
+    weights : dict, optional
+        Fused kinds only matter: weight per part name (non-negative, not all zero);
+        missing parts get weight 0 when a dict is given. Default ``1 / K`` each.
+        For a single kind the distance stays in the kind's own units and the weight
+        is only checked.
+
+    Attributes
+    ----------
+    kind : str
+    dim : int
+        Length D of one fingerprint.
+    parts : tuple of str
+        Part kinds in order.
+    scale : float
+        Typical distance between two recordings of the same place (metres for sonar,
+        total variation for histograms, 1.0 for fused kinds, whose distance is in
+        units of the parts' scales). A sensible default for the particle filter's
+        sigma_l.
+
+    Raises
+    ------
+    InputError
+        Unknown kind or bad weights.
+
+    Examples
+    --------
+    >>> s = FingerprintSpace('sonar_radius')
+    >>> float(s.distance(np.array([1.25]), np.array([1.5])))
+    0.25
+    >>> FingerprintSpace.from_kind_label('sonar_radius+rgb_hist_5x5x5').dim
+    126
+    """
+
+    def __init__(self, kind: str, weights: Mapping[str, float] | None = None) -> None:
+        if not isinstance(kind, str) or not kind.strip():
+            raise InputError(f'fingerprint kind must be a non-empty string, got {kind!r}')
+        names = [p.strip() for p in kind.strip().split('+')]
+        if any(not p for p in names):
+            raise InputError(f'bad fused kind {kind!r}: empty part')
+        if len(set(names)) != len(names):
+            raise InputError(f'bad fused kind {kind!r}: repeated part')
+        parts, start = [], 0
+        for name in names:
+            part = _parse_part(name, start)
+            parts.append(part)
+            start += part.dim
+        self._parts = tuple(parts)
+        self.kind = '+'.join(names)
+        self.dim = start
+        self.parts = tuple(names)
+        if weights is None:
+            w = np.full(len(parts), 1.0 / len(parts))
+        else:
+            unknown = set(weights) - set(names)
+            if unknown:
+                raise InputError(f'weights name parts not in {self.kind!r}: {sorted(unknown)}')
+            w = np.array([float(weights.get(n, 0.0)) for n in names])
+            if not np.all(np.isfinite(w)) or np.any(w < 0) or not np.any(w > 0):
+                raise InputError(f'weights must be finite, >= 0 and not all 0, got {weights}')
+        self.weights = dict(zip(names, w.tolist()))
+        self._coef = w / np.array([p.scale for p in parts])
+        self.scale = parts[0].scale if len(parts) == 1 else 1.0
+        self._single = len(parts) == 1
+
+    @classmethod
+    def from_kind_label(cls, label: str, weights: Mapping[str, float] | None = None
+                        ) -> FingerprintSpace:
+        """Space named by a message's kind label (``layout.dim[0].label``)."""
+        return cls(label, weights)
+
+    def __repr__(self) -> str:
+        return f'FingerprintSpace({self.kind!r}, dim={self.dim})'
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, FingerprintSpace) and other.kind == self.kind
+                and other.weights == self.weights)
+
+    def __hash__(self) -> int:
+        return hash((self.kind, tuple(self.weights.values())))
+
+    def slices(self) -> dict[str, slice]:
+        """Where each part lies in a fingerprint vector."""
+        return {p.kind: slice(p.start, p.start + p.dim) for p in self._parts}
+
+    def validate(self, x: object) -> np.ndarray:
+        """Check one fingerprint (D,) or a history (T, D); return it as float64.
+
+        Raises
+        ------
+        InputError
+            If ``x`` is not numeric, empty, not 1-D/2-D, has the wrong length D,
+            or holds NaN or infinity.
+        """
+        try:
+            arr = np.asarray(x, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f'fingerprint is not numeric: {exc}') from None
+        if arr.size == 0:
+            raise InputError(f'empty fingerprint (shape {arr.shape}) for kind {self.kind!r}')
+        if arr.ndim not in (1, 2):
+            raise InputError(f'fingerprints must be (D,) or (T, D), got shape {arr.shape}')
+        if arr.shape[-1] != self.dim:
+            raise InputError(f'fingerprint length {arr.shape[-1]} does not match kind '
+                             f'{self.kind!r} (D = {self.dim})')
+        if not np.all(np.isfinite(arr)):
+            raise InputError('fingerprint holds NaN or infinity')
+        return arr
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Distance of fingerprints, broadcast over leading axes: (..., D), (..., D) -> (...).
+
+        Sonar: ``|r_a - r_b|`` [m]; histograms: total variation in [0, 1];
+        fused: ``sum_k w_k d_k / scale_k`` (see the module docstring).
+
+        Raises
+        ------
+        InputError
+            If the last axis of ``a`` or ``b`` is not D.
+        """
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        if a.ndim == 0 or b.ndim == 0 or a.shape[-1] != self.dim or b.shape[-1] != self.dim:
+            raise InputError(f'distance needs (..., {self.dim}) arrays for kind '
+                             f'{self.kind!r}, got {a.shape} and {b.shape}')
+        if self._single:
+            return self._part_distance(self._parts[0], a, b)
+        total = None
+        for part, c in zip(self._parts, self._coef):
+            if c == 0:
+                continue
+            d = c * self._part_distance(part, a, b)
+            total = d if total is None else total + d
+        return total
+
+    def pairwise(self, A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
+        """Distance matrix (m, k) between the rows of A (m, D) and B (k, D) (default A)."""
+        A = np.asarray(A, dtype=np.float64)
+        B = A if B is None else np.asarray(B, dtype=np.float64)
+        if A.ndim != 2 or B.ndim != 2:
+            raise InputError(f'pairwise needs 2-D arrays, got {A.shape} and {B.shape}')
+        return self.distance(A[:, None, :], B[None, :, :])
+
+    @staticmethod
+    def _part_distance(part: _Part, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        if part.metric == 'abs':
+            return np.abs(a[..., part.start] - b[..., part.start])
+        sl = slice(part.start, part.start + part.dim)
+        return 0.5 * np.abs(a[..., sl] - b[..., sl]).sum(axis=-1)
