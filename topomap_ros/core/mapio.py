@@ -577,6 +577,8 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
         rows = data['fingerprints']
         if not isinstance(rows, list):
             raise InputError(f'{p}: "fingerprints" must be a list of rows')
+        if not rows:
+            raise InputError(f'{p}: the fingerprint history is empty')
         width = None
         for t, row in enumerate(rows):
             if not isinstance(row, list):

@@ -1,0 +1,288 @@
+"""Tests of topomap_ros.core.mapio: map JSON / GraphML round trips and input readers."""
+
+import json
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros.core import mapio
+from topomap_ros.core.errors import InputError
+
+
+def _discrete_map():
+    G = nx.Graph([(0, 1), (1, 2), (2, 0), (2, 3)])
+    nx.set_node_attributes(G, {0: 'A', 1: 'B', 2: 'A', 3: 'C'}, 'label')
+    return G
+
+
+def _fingerprint_map():
+    G = nx.path_graph(3)
+    for v in G:
+        G.nodes[v]['label'] = np.array([v + 0.25, -1.5, 1e-3 * v])
+    return G
+
+
+# ------------------------------------------------------------------ map JSON
+
+def test_map_to_json_is_node_link_with_edges_key_and_plain_types():
+    G = _fingerprint_map()
+    G.nodes[0]['pos'] = (np.int64(1), np.int64(2))
+    d = mapio.map_to_json(G, n=np.int64(5), assignment=[np.int32(0), np.int64(1), 2, 1],
+                          extra={'schema': 'topomap_ros/map/1', 'weight': np.float32(0.5),
+                                 'current_place': np.int64(1)})
+    text = json.dumps(d, allow_nan=False)        # plain JSON types only
+    back = json.loads(text)
+    assert 'edges' in back and 'links' not in back
+    assert back['directed'] is False
+    assert back['n'] == 5 and back['assignment'] == [0, 1, 2, 1]
+    assert back['current_place'] == 1 and back['weight'] == 0.5
+    assert back['nodes'][0]['label'] == [0.25, -1.5, 0.0]
+    assert back['nodes'][0]['pos'] == [1, 2]
+    # readable by plain networkx as the design promises
+    H = nx.node_link_graph(back, edges='edges')
+    assert sorted(H.edges) == [(0, 1), (1, 2)]
+
+
+def test_map_json_round_trip_discrete(tmp_path):
+    G = _discrete_map()
+    path = mapio.write_map_json(tmp_path / 'm.json', G, n=3, assignment=[0, 1, 2, 3],
+                                extra={'schema': 'topomap_ros/map/1'})
+    H, meta = mapio.read_map_json(path)
+    assert nx.utils.graphs_equal(G, H)
+    assert dict(H.nodes(data='label')) == {0: 'A', 1: 'B', 2: 'A', 3: 'C'}
+    assert meta == {'n': 3, 'assignment': [0, 1, 2, 3], 'schema': 'topomap_ros/map/1'}
+
+
+def test_map_json_round_trip_fingerprints(tmp_path):
+    G = _fingerprint_map()
+    H, meta = mapio.read_map_json(mapio.write_map_json(tmp_path / 'f.json', G))
+    assert meta == {}
+    for v in G:
+        lab = H.nodes[v]['label']
+        assert isinstance(lab, np.ndarray) and lab.dtype == np.float64
+        assert np.array_equal(lab, G.nodes[v]['label'])      # exact: repr round trip
+
+
+def test_map_to_json_nan_becomes_null_and_tuple_ids_round_trip():
+    G = nx.Graph([((0, 0), (0, 1))])
+    nx.set_node_attributes(G, 'X', 'label')
+    d = mapio.map_to_json(G, extra={'consistency': float('nan')})
+    assert d['consistency'] is None
+    H = mapio.map_from_json(json.loads(json.dumps(d)))
+    assert set(H.nodes) == {(0, 0), (0, 1)}
+
+
+def test_map_to_json_rejects_directed_and_structure_keys():
+    with pytest.raises(InputError, match='undirected'):
+        mapio.map_to_json(nx.DiGraph([(0, 1)]))
+    with pytest.raises(InputError, match='nodes'):
+        mapio.map_to_json(_discrete_map(), extra={'nodes': []})
+
+
+def test_map_from_json_accepts_legacy_links_key():
+    d = mapio.map_to_json(_discrete_map())
+    d['links'] = d.pop('edges')
+    assert mapio.map_from_json(d).number_of_edges() == 4
+
+
+@pytest.mark.parametrize('mutate, message', [
+    (lambda d: d.pop('nodes'), 'no "nodes"'),
+    (lambda d: d.pop('edges'), 'no "edges"'),
+    (lambda d: d.update(directed=True), 'undirected'),
+    (lambda d: d['nodes'][1].pop('label'), 'node 1 has no "label"'),
+    (lambda d: d['nodes'][1].update(label={'a': 1}), 'label must be'),
+    (lambda d: d['nodes'][1].update(label=[1, 'x']), 'list of numbers'),
+    (lambda d: d['edges'].append({'source': 0, 'target': 99}), 'unknown node 99'),
+    (lambda d: d['nodes'].append({'id': 0, 'label': 'Z'}), 'duplicate node id 0'),
+])
+def test_map_from_json_errors(mutate, message):
+    d = json.loads(json.dumps(mapio.map_to_json(_discrete_map())))
+    mutate(d)
+    with pytest.raises(InputError, match=message):
+        mapio.map_from_json(d, source='m.json')
+
+
+def test_read_map_json_file_errors(tmp_path):
+    with pytest.raises(InputError, match='no such file'):
+        mapio.read_map_json(tmp_path / 'missing.json')
+    bad = tmp_path / 'bad.json'
+    bad.write_text('{"nodes": [}')
+    with pytest.raises(InputError, match=r'bad\.json: malformed JSON at line 1'):
+        mapio.read_map_json(bad)
+    notmap = tmp_path / 'list.json'
+    notmap.write_text('[1, 2]')
+    with pytest.raises(InputError, match='expected a JSON object'):
+        mapio.read_map_json(notmap)
+    badn = tmp_path / 'n.json'
+    badn.write_text(json.dumps({**mapio.map_to_json(_discrete_map()), 'n': 'three'}))
+    with pytest.raises(InputError, match='"n" must be an integer'):
+        mapio.read_map_json(badn)
+
+
+def test_write_map_json_missing_folder(tmp_path):
+    with pytest.raises(InputError, match='does not exist'):
+        mapio.write_map_json(tmp_path / 'no' / 'm.json', _discrete_map())
+
+
+# ------------------------------------------------------------------ GraphML
+
+def test_graphml_round_trip_fingerprints_and_pos(tmp_path):
+    G = _fingerprint_map()
+    nx.set_node_attributes(G, {v: (v, 2 * v) for v in G}, 'pos')
+    G.graph['n'] = 5
+    path = mapio.write_graphml(tmp_path / 'g.graphml', G)
+    text = path.read_text()
+    assert '<graphml' in text and 'json_attributes' in text
+    H = mapio.read_graphml(path)
+    assert sorted(H.nodes) == [0, 1, 2] and sorted(H.edges) == [(0, 1), (1, 2)]
+    assert H.graph == {'n': 5}
+    for v in G:
+        assert np.array_equal(H.nodes[v]['label'], G.nodes[v]['label'])
+        assert H.nodes[v]['pos'] == (v, 2 * v)
+
+
+def test_graphml_round_trip_discrete_and_tuple_ids(tmp_path):
+    G = nx.grid_2d_graph(2, 2)
+    nx.set_node_attributes(G, {v: f'L{v[0]}' for v in G}, 'label')
+    H = mapio.read_graphml(mapio.write_graphml(tmp_path / 'g.graphml', G))
+    assert nx.utils.graphs_equal(G, H)
+
+
+def test_read_graphml_errors(tmp_path):
+    with pytest.raises(InputError, match='no such file'):
+        mapio.read_graphml(tmp_path / 'x.graphml')
+    bad = tmp_path / 'bad.graphml'
+    bad.write_text('<graphml><graph')
+    with pytest.raises(InputError, match='not valid GraphML'):
+        mapio.read_graphml(bad)
+
+
+# ------------------------------------------------------------------ gram files
+
+def test_read_grams_file(tmp_path):
+    p = tmp_path / 'g.txt'
+    p.write_text('A B A\n\n  B  A\tB \nA B A\n')
+    grams, n = mapio.read_grams_file(p)
+    assert n == 3
+    assert grams == {('A', 'B', 'A'), ('B', 'A', 'B')}
+
+
+@pytest.mark.parametrize('content, message', [
+    ('A B A\nB A B\nA B\n', r'line 3 has 2 labels, but line 1 has 3'),
+    ('', 'no n-grams'),
+    ('\n  \n', 'no n-grams'),
+    ('A B\nB A\n', 'odd length'),
+])
+def test_read_grams_file_errors(tmp_path, content, message):
+    p = tmp_path / 'g.txt'
+    p.write_text(content)
+    with pytest.raises(InputError, match=message):
+        mapio.read_grams_file(p)
+
+
+def test_read_grams_file_missing_and_binary(tmp_path):
+    with pytest.raises(InputError, match=r'nope\.txt: no such file'):
+        mapio.read_grams_file(tmp_path / 'nope.txt')
+    p = tmp_path / 'bin.txt'
+    p.write_bytes(b'\xff\xfe\x00A')
+    with pytest.raises(InputError, match='not UTF-8'):
+        mapio.read_grams_file(p)
+    with pytest.raises(InputError, match='is a directory'):
+        mapio.read_grams_file(tmp_path)
+
+
+# ------------------------------------------------------------------ histories
+
+def test_read_history_text_and_json(tmp_path):
+    t = tmp_path / 'h.txt'
+    t.write_text('A\n B \n\nC\nA\n')
+    assert mapio.read_history_file(t) == ['A', 'B', 'C', 'A']
+    j = tmp_path / 'h.json'
+    j.write_text('["A", "B", 3, "A"]')
+    assert mapio.read_history_file(j) == ['A', 'B', '3', 'A']
+    k = tmp_path / 'h.lst'          # JSON detected by content too
+    k.write_text('  ["x", "y"]')
+    assert mapio.read_history_file(k) == ['x', 'y']
+
+
+@pytest.mark.parametrize('name, content, message', [
+    ('h.json', '["A", ', 'malformed JSON'),
+    ('h.json', '{"a": 1}', 'must be a list of labels'),
+    ('h.json', '["A", ["B"]]', 'entry 1 must be a string or number'),
+    ('h.json', '["A", true]', 'entry 1 must be a string or number'),
+    ('h.json', '["A", ""]', 'entry 1 is an empty label'),
+    ('h.json', '[]', 'empty'),
+    ('h.txt', '\n\n', 'empty'),
+])
+def test_read_history_errors(tmp_path, name, content, message):
+    p = tmp_path / name
+    p.write_text(content)
+    with pytest.raises(InputError, match=message):
+        mapio.read_history_file(p)
+
+
+# ------------------------------------------------------------------ fingerprints
+
+def test_read_fingerprints_json_and_npy(tmp_path):
+    rows = [[0.5, 1.0], [2, 3.25], [4.0, -1.0]]
+    j = tmp_path / 'f.json'
+    j.write_text(json.dumps({'fingerprints': rows}))
+    F = mapio.read_fingerprints_file(j)
+    assert F.dtype == np.float64 and F.shape == (3, 2)
+    assert np.array_equal(F, np.array(rows, dtype=float))
+    n = tmp_path / 'f.npy'
+    np.save(n, np.arange(6, dtype=np.float32).reshape(3, 2))
+    G = mapio.read_fingerprints_file(n)
+    assert G.dtype == np.float64 and np.array_equal(G, np.arange(6.0).reshape(3, 2))
+
+
+@pytest.mark.parametrize('content, message', [
+    ('{"fingerprints": [[1, 2], [3]]}', 'fingerprint 1 has 1 values, fingerprint 0 has 2'),
+    ('{"fingerprints": [[1, NaN]]}', 'fingerprint 0 has a non-finite value'),
+    ('{"fingerprints": [[1, 2], [Infinity, 2]]}', 'fingerprint 1 has a non-finite value'),
+    ('{"fingerprints": []}', 'empty'),
+    ('{"fingerprints": [[], []]}', 'zero length'),
+    ('{"fingerprints": [[1, "a"]]}', 'non-number'),
+    ('{"fingerprints": [1, 2]}', 'fingerprint 0 is not a list'),
+    ('{"fp": [[1]]}', 'expected a JSON object'),
+    ('[[1, 2]]', 'expected a JSON object'),
+    ('{"fingerprints": [[1, 2]', 'malformed JSON'),
+])
+def test_read_fingerprints_json_errors(tmp_path, content, message):
+    p = tmp_path / 'f.json'
+    p.write_text(content)
+    with pytest.raises(InputError, match=message):
+        mapio.read_fingerprints_file(p)
+
+
+@pytest.mark.parametrize('array, message', [
+    (np.array([[1.0, np.nan]]), 'non-finite'),
+    (np.array([[np.inf]]), 'non-finite'),
+    (np.zeros((0, 3)), 'empty'),
+    (np.zeros(4), r'shape \(T, D\)'),
+    (np.zeros((2, 2, 2)), r'shape \(T, D\)'),
+    (np.array([['a', 'b']]), 'numeric array'),
+])
+def test_read_fingerprints_npy_errors(tmp_path, array, message):
+    p = tmp_path / 'f.npy'
+    np.save(p, array)
+    with pytest.raises(InputError, match=message):
+        mapio.read_fingerprints_file(p)
+
+
+def test_read_fingerprints_npy_missing_and_corrupt(tmp_path):
+    with pytest.raises(InputError, match='no such file'):
+        mapio.read_fingerprints_file(tmp_path / 'x.npy')
+    p = tmp_path / 'c.npy'
+    p.write_bytes(b'not an npy file at all')
+    with pytest.raises(InputError, match='not a readable .npy'):
+        mapio.read_fingerprints_file(p)
+    o = tmp_path / 'o.npy'
+    np.save(o, np.array([{'a': 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(InputError, match='not a readable .npy'):
+        mapio.read_fingerprints_file(o)
+
+
+def test_input_error_is_value_error():
+    assert issubclass(InputError, ValueError)
