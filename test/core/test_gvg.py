@@ -1,0 +1,198 @@
+"""Meet-point detection, the place-visit state machine and scan simulation (core.gvg)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from topomap_ros.core import gvg
+from topomap_ros.core.errors import InputError
+
+
+def _detect(scan, **kw):
+    return gvg.detect_meet_point(scan.ranges, scan.angle_min, scan.angle_increment, **kw)
+
+
+def _dirs(scan, **kw):
+    return gvg.nearest_obstacle_directions(scan.ranges, scan.angle_min, scan.angle_increment,
+                                           **kw)
+
+
+def _t_junction(r, beams=72):
+    """Hand-built T-junction: side walls at +-90 deg, stem wall ahead, the rest open."""
+    inc = 2 * math.pi / beams
+    ang = -math.pi + inc * np.arange(beams)
+    ranges = np.full(beams, 8.0)
+    for phi in (-math.pi / 2, 0.0, math.pi / 2):
+        d = (ang - phi + math.pi) % (2 * math.pi) - math.pi
+        hit = np.abs(d) <= math.radians(35)
+        ranges[hit] = np.minimum(ranges[hit], r / np.cos(d[hit]))
+    return gvg.SimulatedScan(ranges, -math.pi, inc, 0.05, 10.0)
+
+
+def test_t_junction_is_a_meet_point():
+    scan = _t_junction(1.4)
+    assert _detect(scan) == pytest.approx(1.4)
+    r_min, dirs = _dirs(scan)
+    assert r_min == pytest.approx(1.4)
+    assert sorted(np.round(np.degrees(dirs)).tolist()) == [-90.0, 0.0, 90.0]
+
+
+@pytest.mark.parametrize('k', [3, 4, 5])
+@pytest.mark.parametrize('radius', [1.16, 1.67, 2.16])
+def test_simulated_junctions(k, radius):
+    for seed in range(40):
+        scan = gvg.meet_point_scan(radius, n_directions=k, noise=0.005, seed=seed)
+        r_min, dirs = _dirs(scan)
+        assert dirs.size == k
+        assert abs(r_min - radius) < 0.02
+        assert _detect(scan) == pytest.approx(r_min)
+
+
+def test_x_junction_directions_are_90_degrees_apart():
+    scan = gvg.meet_point_scan(1.3, np.radians([0, 90, 180, 270]), noise=0.0)
+    _, dirs = _dirs(scan)
+    assert sorted(np.round(np.degrees(dirs)).tolist()) == [-180.0, -90.0, 0.0, 90.0]
+    assert _detect(scan) == pytest.approx(1.3)
+
+
+def test_dead_end_spur_is_a_meet_point():
+    scan = gvg.meet_point_scan(1.68, gvg.dead_end_directions(0.7), noise=0.003, seed=2)
+    assert _detect(scan) == pytest.approx(1.68, abs=0.02)
+    assert _dirs(scan)[1].size == 3
+
+
+@pytest.mark.parametrize('half_width', [0.9, 1.3, 2.2])
+def test_corridor_is_not_a_meet_point(half_width):
+    for seed in range(40):
+        scan = gvg.corridor_scan(half_width, noise=0.005, seed=seed)
+        r_min, dirs = _dirs(scan)
+        assert dirs.size == 2
+        assert abs(r_min - half_width) < 0.02
+        assert _detect(scan) is None
+        # the two walls are opposite each other
+        diff = abs((dirs[0] - dirs[1] + math.pi) % (2 * math.pi) - math.pi)
+        assert diff == pytest.approx(math.pi, abs=math.radians(10))
+        assert _detect(scan, min_directions=2) == pytest.approx(r_min)
+
+
+@pytest.mark.parametrize('beams', [16, 24, 36, 72, 360])
+def test_beam_counts(beams):
+    scan = gvg.meet_point_scan(1.5, n_directions=3, beams=beams, noise=0.0, seed=1)
+    assert scan.ranges.size == beams
+    assert _detect(scan) == pytest.approx(1.5)
+    assert _detect(gvg.corridor_scan(1.5, beams=beams, noise=0.0, seed=1)) is None
+
+
+def test_unequal_walls_are_not_a_meet_point():
+    scan = _t_junction(1.4)
+    ranges = scan.ranges.copy()
+    ranges[np.abs(scan.angles) < math.radians(36)] += 0.5  # stem wall further away
+    assert gvg.detect_meet_point(ranges, scan.angle_min, scan.angle_increment) is None
+    assert gvg.detect_meet_point(ranges, scan.angle_min, scan.angle_increment,
+                                 tolerance=0.6) == pytest.approx(1.4)
+
+
+def test_wall_cluster_across_the_wrap_point():
+    # The stem wall straddles angle_min = -pi / angle_max: must count once.
+    scan = gvg.meet_point_scan(1.2, np.radians([180, -60, 60]), noise=0.0)
+    assert _dirs(scan)[1].size == 3
+
+
+def test_nan_and_inf_beams():
+    scan = gvg.meet_point_scan(1.5, n_directions=3, noise=0.0, seed=4)
+    r = scan.ranges.copy()
+    r[::7] = np.nan
+    r[r > 5] = np.inf  # openings without return
+    assert gvg.detect_meet_point(r, scan.angle_min, scan.angle_increment) == pytest.approx(1.5)
+
+
+def test_bad_scans():
+    with pytest.raises(InputError, match='empty'):
+        gvg.detect_meet_point([], 0.0, 0.1)
+    with pytest.raises(InputError, match='NaN'):
+        gvg.detect_meet_point([np.nan] * 36, -math.pi, math.radians(10))
+    with pytest.raises(InputError, match='angle_increment'):
+        gvg.detect_meet_point([1.0] * 36, -math.pi, 0.0)
+    with pytest.raises(InputError):
+        gvg.detect_meet_point([1.0] * 36, -math.pi, 0.1, min_directions=0)
+    # no return at all: free space, not a meet point, not an error
+    assert gvg.detect_meet_point([np.inf] * 36, -math.pi, math.radians(10)) is None
+
+
+def test_uniform_ring_is_one_obstacle():
+    # a round room: every beam equidistant, one surrounding obstacle, no distinct directions
+    assert _dirs(gvg.SimulatedScan(np.full(72, 2.0), -math.pi, math.radians(5), 0, 10))[1].size == 1
+
+
+def test_simulation_is_seeded():
+    a = gvg.meet_point_scan(1.3, seed=7)
+    b = gvg.meet_point_scan(1.3, seed=7)
+    c = gvg.meet_point_scan(1.3, seed=8)
+    assert np.array_equal(a.ranges, b.ranges)
+    assert not np.array_equal(a.ranges, c.ranges)
+    rng = np.random.default_rng(0)
+    assert gvg.corridor_scan(1.0, seed=rng).ranges.size == 72
+
+
+def test_simulation_rejects_bad_arguments():
+    with pytest.raises(InputError):
+        gvg.meet_point_scan(float('nan'))
+    with pytest.raises(InputError):
+        gvg.meet_point_scan(20.0)
+    with pytest.raises(InputError):
+        gvg.meet_point_scan(1.0, [0.0, 1.0])
+    with pytest.raises(InputError):
+        gvg.meet_point_scan(1.0, [0.0, 0.1, 3.0])
+    with pytest.raises(InputError):
+        gvg.meet_point_scan(1.0, beams=8)
+    with pytest.raises(InputError):
+        gvg.junction_directions(2)
+    with pytest.raises(InputError):
+        gvg.corridor_scan(0.0)
+
+
+def test_visit_detector_rising_edge():
+    d = gvg.PlaceVisitDetector()
+    seq = [None, None, 1.2, 1.21, 1.19, None, None, 1.5, None, 2.0, 2.1]
+    out = [d.update(x) for x in seq]
+    assert out == [None, None, 1.2, None, None, None, None, 1.5, None, 2.0, None]
+    assert d.visits == 3 and d.at_place
+
+
+def test_visit_detector_first_scan_at_a_place_counts():
+    d = gvg.PlaceVisitDetector()
+    assert d.update(1.0) == 1.0
+    assert d.update(1.0) is None
+
+
+def test_visit_detector_hysteresis():
+    d = gvg.PlaceVisitDetector(exit_after=2)
+    # one corridor scan is a flicker, not leaving the place
+    assert [d.update(x) for x in [1.0, None, 1.0, None, None, 1.3]] == \
+        [1.0, None, None, None, None, 1.3]
+    d = gvg.PlaceVisitDetector(enter_after=2)
+    assert [d.update(x) for x in [1.0, None, 1.1, 1.2, 1.3]] == [None, None, None, 1.1, None]
+    d.reset()
+    assert d.visits == 0 and not d.at_place
+    with pytest.raises(InputError):
+        gvg.PlaceVisitDetector(exit_after=0)
+
+
+def test_visit_detector_on_a_simulated_walk():
+    """Corridor scans between places, several meet scans per place: one event per visit."""
+    rng = np.random.default_rng(11)
+    radii = rng.uniform(1.0, 2.3, 30)
+    d = gvg.PlaceVisitDetector(exit_after=2)
+    events = []
+    for i, r in enumerate(radii):
+        for _ in range(3):
+            s = gvg.corridor_scan(rng.uniform(0.9, 1.4), seed=rng)
+            events.append(d.update(_detect(s)))
+        dirs = gvg.dead_end_directions(rng.uniform(0, 6)) if i % 4 == 0 else None
+        for _ in range(2):
+            s = gvg.meet_point_scan(r, dirs, n_directions=3 + i % 2, seed=rng)
+            events.append(d.update(_detect(s)))
+    got = [e for e in events if e is not None]
+    assert len(got) == len(radii)
+    assert np.allclose(got, radii, atol=0.02)

@@ -1,0 +1,470 @@
+"""Voronoi locus points (GVG meet points) from range scans, and scan simulation.
+
+The robot of the paper (section 5.2.1) explores with the Generalised Voronoi Graph
+strategy (Choset and Nagatani, 2001): it moves along points that are equidistant from
+the two nearest obstacles (a corridor) and treats the *meet points* — points equidistant
+from three or more obstacles, at T-junctions, crossings and dead ends — as places. There
+it takes a sonar reading and a panorama; the sonar fingerprint is the radius of the largest
+obstacle-free disc around the locus point, i.e. the minimum range.
+
+This module holds the numpy-only part of that:
+
+* :func:`nearest_obstacle_directions` and :func:`detect_meet_point` find the meet point in
+  one range scan: the beams whose range is within ``tolerance`` of the minimum range form
+  angular clusters, one per nearest obstacle; three or more well separated clusters make a
+  meet point and the free-disc radius is the minimum range.
+* :class:`PlaceVisitDetector` turns the per-scan decisions into exactly one event per place
+  visit (enter on a meet point, leave after ``exit_after`` non-meet scans).
+* :func:`meet_point_scan` and :func:`corridor_scan` simulate a sonar ring at a junction or
+  dead end (three or more equidistant nearest walls at the free-disc radius, openings read
+  far) and in a corridor (two equidistant walls), with seeded range noise; the traversal
+  node publishes them.
+
+Scans use the ROS LaserScan conventions: ``ranges[i]`` is measured at angle
+``angle_min + i * angle_increment``; NaN marks an invalid reading, ``+inf`` no return.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+
+__all__ = [
+    'SimulatedScan',
+    'nearest_obstacle_directions',
+    'detect_meet_point',
+    'PlaceVisitDetector',
+    'meet_point_scan',
+    'corridor_scan',
+    'dead_end_directions',
+    'junction_directions',
+]
+
+_log = logging.getLogger(__name__)
+
+#: Default tolerance (m) within which obstacles count as equidistant.
+DEFAULT_TOLERANCE = 0.08
+#: Default minimum angle (rad) between two distinct obstacle directions.
+DEFAULT_MIN_SEPARATION = math.radians(20.0)
+
+
+@dataclass(frozen=True)
+class SimulatedScan:
+    """A simulated range scan in LaserScan conventions.
+
+    Attributes
+    ----------
+    ranges : numpy.ndarray, shape (B,), float64
+    angle_min, angle_increment : float
+        Radians; beam ``i`` points at ``angle_min + i * angle_increment``.
+    range_min, range_max : float
+        Valid range interval (m).
+    """
+
+    ranges: np.ndarray
+    angle_min: float
+    angle_increment: float
+    range_min: float
+    range_max: float
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Beam angles (rad)."""
+        return self.angle_min + self.angle_increment * np.arange(self.ranges.size)
+
+
+# --------------------------------------------------------------------------- detection
+
+def _check_scan(ranges, angle_increment: float) -> np.ndarray:
+    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    if r.size == 0:
+        raise InputError('empty scan: no ranges')
+    if not math.isfinite(angle_increment) or angle_increment == 0.0:
+        raise InputError(f'angle_increment must be finite and non-zero, got {angle_increment}')
+    if np.all(np.isnan(r)):
+        raise InputError(f'scan has no valid reading: all {r.size} ranges are NaN')
+    return r
+
+
+def _runs(mask: np.ndarray, circular: bool) -> list[tuple[int, int]]:
+    """Index runs ``(start, end)`` (inclusive) of True in ``mask``; wraps when circular."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return []
+    if idx.size == mask.size:
+        return [(0, mask.size - 1)]
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate(([idx[0]], idx[breaks + 1]))
+    ends = np.concatenate((idx[breaks], [idx[-1]]))
+    runs = list(zip(starts.tolist(), ends.tolist()))
+    if circular and len(runs) > 1 and runs[0][0] == 0 and runs[-1][1] == mask.size - 1:
+        first = runs.pop(0)
+        last = runs.pop()
+        runs.append((last[0], first[1] + mask.size))  # end index may exceed size: wraps
+    return runs
+
+
+def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min: float,
+                                angle_increment: float, *,
+                                tolerance: float = DEFAULT_TOLERANCE,
+                                min_separation: float = DEFAULT_MIN_SEPARATION
+                                ) -> tuple[float, np.ndarray]:
+    """Directions of the obstacles that are (nearly) nearest to the sensor.
+
+    Parameters
+    ----------
+    ranges : array_like, shape (B,)
+        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return.
+    angle_min, angle_increment : float
+        Angle of beam 0 and between beams (rad).
+    tolerance : float
+        Beams with ``range <= min_range + tolerance`` belong to a nearest obstacle.
+    min_separation : float
+        Two clusters of such beams whose facing edge beams are less than this angle (rad)
+        apart are one obstacle (noise can split a wall's cluster).
+
+    Returns
+    -------
+    min_range : float
+        Minimum finite range (``inf`` if no beam returned).
+    directions : numpy.ndarray, shape (k,)
+        Angle of the closest beam of each nearest obstacle, in ``[-pi, pi)``; empty if
+        no beam returned.
+
+    Raises
+    ------
+    InputError
+        If the scan is empty or has only NaN readings, or ``angle_increment`` is 0/NaN,
+        or ``tolerance`` / ``min_separation`` is negative.
+    """
+    if not (tolerance >= 0) or not (min_separation >= 0):
+        raise InputError('tolerance and min_separation must be >= 0')
+    r = _check_scan(ranges, angle_increment)
+    finite = np.isfinite(r) & (r > 0)
+    if not finite.any():
+        return math.inf, np.empty(0)
+    r_min = float(r[finite].min())
+    near = finite & (r <= r_min + tolerance)
+    b = r.size
+    circular = b * abs(angle_increment) >= 2 * math.pi - 1.5 * abs(angle_increment)
+    runs = _runs(near, circular)
+    # Merge runs separated by gaps narrower than min_separation (noise splitting a wall).
+    min_gap_beams = min_separation / abs(angle_increment)
+    merged: list[list[int]] = []
+    for start, end in runs:
+        if merged and (start - merged[-1][1]) < min_gap_beams:
+            merged[-1][1] = end
+        else:
+            merged.append([start, end])
+    if circular and len(merged) > 1:
+        gap = (merged[0][0] + b) - merged[-1][1]
+        if gap < min_gap_beams:
+            first = merged.pop(0)
+            merged[-1][1] = first[1] + b
+    if circular and len(merged) == 1 and merged[0][1] - merged[0][0] + 1 >= b:
+        merged = [[0, b - 1]]
+    dirs = []
+    for start, end in merged:
+        span = np.arange(start, end + 1) % b
+        vals = np.where(near[span], r[span], np.inf)
+        best = int(span[int(np.argmin(vals))])
+        a = angle_min + best * angle_increment
+        dirs.append((a + math.pi) % (2 * math.pi) - math.pi)
+    return r_min, np.asarray(dirs, dtype=np.float64)
+
+
+def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
+                      angle_increment: float, *, tolerance: float = DEFAULT_TOLERANCE,
+                      min_directions: int = 3,
+                      min_separation: float = DEFAULT_MIN_SEPARATION) -> float | None:
+    """Free-disc radius if the scan was taken at a Voronoi meet point, else ``None``.
+
+    A meet point has at least ``min_directions`` distinct obstacle directions whose
+    ranges are within ``tolerance`` of the minimum range; its fingerprint is the radius of
+    the largest obstacle-free disc around it, the minimum range.
+
+    Parameters
+    ----------
+    ranges : array_like, shape (B,)
+        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return.
+    angle_min, angle_increment : float
+        Angle of beam 0 and between beams (rad).
+    tolerance : float
+        Equidistance tolerance (m).
+    min_directions : int
+        Distinct nearest obstacles needed (3 for a GVG meet point; a corridor has 2).
+    min_separation : float
+        Minimum angle (rad) between distinct obstacle directions.
+
+    Returns
+    -------
+    float or None
+        The minimum range at a meet point, ``None`` otherwise (a corridor, open space,
+        no return at all).
+
+    Raises
+    ------
+    InputError
+        On an empty scan, an all-NaN scan, a zero/NaN ``angle_increment`` or
+        ``min_directions < 1``.
+
+    Examples
+    --------
+    >>> s = meet_point_scan(1.5, n_directions=3, noise=0.0, seed=0)
+    >>> round(detect_meet_point(s.ranges, s.angle_min, s.angle_increment), 3)
+    1.5
+    >>> c = corridor_scan(1.2, noise=0.0, seed=0)
+    >>> detect_meet_point(c.ranges, c.angle_min, c.angle_increment) is None
+    True
+    """
+    if int(min_directions) < 1:
+        raise InputError(f'min_directions must be >= 1, got {min_directions}')
+    r_min, dirs = nearest_obstacle_directions(ranges, angle_min, angle_increment,
+                                              tolerance=tolerance,
+                                              min_separation=min_separation)
+    if dirs.size >= int(min_directions):
+        return r_min
+    return None
+
+
+class PlaceVisitDetector:
+    """One event per place visit from a stream of per-scan meet-point decisions.
+
+    The detector starts in the corridor state. It enters a place after ``enter_after``
+    consecutive meet-point scans and reports the visit once, with the free-disc radius of
+    the first of them; it leaves the place after ``exit_after`` consecutive non-meet scans
+    (hysteresis), and only then can the next visit be reported.
+
+    Parameters
+    ----------
+    enter_after : int
+        Consecutive meet-point scans that make a visit (>= 1).
+    exit_after : int
+        Consecutive non-meet scans that end a visit (>= 1).
+
+    Examples
+    --------
+    >>> d = PlaceVisitDetector(exit_after=2)
+    >>> [d.update(x) for x in [None, 1.2, 1.21, None, 1.3, None, None, 2.0]]
+    [None, 1.2, None, None, None, None, None, 2.0]
+    >>> d.visits
+    2
+    """
+
+    def __init__(self, enter_after: int = 1, exit_after: int = 1) -> None:
+        if int(enter_after) < 1 or int(exit_after) < 1:
+            raise InputError('enter_after and exit_after must be >= 1')
+        self.enter_after = int(enter_after)
+        self.exit_after = int(exit_after)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the corridor state; the visit count restarts at 0."""
+        self.at_place = False
+        self.visits = 0
+        self._meet_run = 0
+        self._first_radius: float | None = None
+        self._corridor_run = 0
+
+    def update(self, radius: float | None) -> float | None:
+        """Feed one scan's decision (a radius at a meet point, ``None`` elsewhere).
+
+        Returns
+        -------
+        float or None
+            The radius of a newly entered place visit, otherwise ``None``.
+        """
+        if radius is not None:
+            self._corridor_run = 0
+            if self.at_place:
+                return None
+            if self._meet_run == 0:
+                self._first_radius = float(radius)
+            self._meet_run += 1
+            if self._meet_run >= self.enter_after:
+                self.at_place = True
+                self._meet_run = 0
+                self.visits += 1
+                return self._first_radius
+            return None
+        self._meet_run = 0
+        if self.at_place:
+            self._corridor_run += 1
+            if self._corridor_run >= self.exit_after:
+                self.at_place = False
+                self._corridor_run = 0
+        return None
+
+
+# --------------------------------------------------------------------------- simulation
+
+def junction_directions(n_directions: int, *, seed=None) -> np.ndarray:
+    """Evenly spaced directions of the nearest walls of a junction, randomly rotated.
+
+    Parameters
+    ----------
+    n_directions : int
+        Number of nearest obstacles (>= 3).
+    seed : int, numpy.random.Generator or None
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_directions,), radians.
+    """
+    if int(n_directions) < 3:
+        raise InputError(f'a meet point needs n_directions >= 3, got {n_directions}')
+    rng = np.random.default_rng(seed)
+    k = int(n_directions)
+    return rng.uniform(0, 2 * math.pi) + 2 * math.pi * np.arange(k) / k
+
+
+def dead_end_directions(heading: float = 0.0) -> np.ndarray:
+    """Nearest-wall directions at the end of a dead-end spur: left, front, right.
+
+    At the GVG end point of a corridor of half-width ``w`` closed by an end wall, the
+    point at distance ``w`` from the end wall is equidistant from the two side walls and
+    the end wall; behind lies the open corridor.
+    """
+    return heading + np.array([-math.pi / 2, 0.0, math.pi / 2])
+
+
+def _beam_grid(beams: int) -> tuple[float, float, np.ndarray]:
+    if int(beams) < 12:
+        raise InputError(f'use at least 12 beams over 2*pi, got {beams}')
+    inc = 2 * math.pi / int(beams)
+    angle_min = -math.pi
+    return angle_min, inc, angle_min + inc * np.arange(int(beams))
+
+
+def _wrap(a):
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _finish(ranges: np.ndarray, noise: float, rng, range_min: float, range_max: float,
+            angle_min: float, inc: float) -> SimulatedScan:
+    if noise > 0:
+        ranges = ranges + rng.normal(0.0, noise, ranges.size)
+    ranges = np.clip(ranges, range_min, range_max)
+    return SimulatedScan(ranges=ranges, angle_min=angle_min, angle_increment=inc,
+                         range_min=range_min, range_max=range_max)
+
+
+def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | None = None, *,
+                    n_directions: int = 3, beams: int = 72,
+                    wall_half_extent: float = math.radians(40.0),
+                    open_range: float | None = None, range_min: float = 0.05,
+                    range_max: float = 10.0, noise: float = 0.003,
+                    seed=None) -> SimulatedScan:
+    """Simulate a sonar ring at a GVG meet point with free-disc radius ``radius``.
+
+    Each nearest obstacle is a flat wall perpendicular to its direction at distance
+    ``radius``, spanning at most ``wall_half_extent`` either side (less if a neighbouring
+    direction is closer, so walls meet at corners like in a dead end); beams between walls
+    look down a corridor opening and read ``open_range``.
+
+    Parameters
+    ----------
+    radius : float
+        Free-disc radius (m), > ``range_min``.
+    directions : array_like of float, optional
+        Directions (rad) of the nearest walls; default :func:`junction_directions`
+        with ``n_directions`` evenly spaced and randomly rotated. They are snapped to the
+        beam grid so the minimum range is ``radius`` (up to noise).
+    n_directions : int
+        Number of nearest walls when ``directions`` is not given (>= 3).
+    beams : int
+        Beams over 2*pi (>= 12; 36-72 is a dense sonar ring).
+    wall_half_extent : float
+        Largest angular half-width of a wall (rad).
+    open_range : float, optional
+        Range read through openings; default ``min(0.95 * range_max, max(4 * radius,
+        radius + 2))``.
+    range_min, range_max : float
+        Sensor limits; ranges are clipped to them.
+    noise : float
+        Standard deviation (m) of additive Gaussian range noise.
+    seed : int, numpy.random.Generator or None
+
+    Returns
+    -------
+    SimulatedScan
+
+    Raises
+    ------
+    InputError
+        On a non-positive or non-finite radius, fewer than 3 directions, fewer than 12
+        beams, or a radius beyond the sensor range.
+    """
+    if not (math.isfinite(radius) and radius > range_min):
+        raise InputError(f'radius must be finite and > range_min={range_min}, got {radius}')
+    if radius >= range_max:
+        raise InputError(f'radius {radius} is beyond range_max={range_max}')
+    rng = np.random.default_rng(seed)
+    angle_min, inc, ang = _beam_grid(beams)
+    if directions is None:
+        directions = junction_directions(n_directions, seed=rng)
+    dirs = np.asarray(directions, dtype=np.float64).reshape(-1)
+    if dirs.size < 3:
+        raise InputError(f'a meet point needs >= 3 nearest-wall directions, got {dirs.size}')
+    # Snap to the beam grid.
+    dirs = angle_min + inc * np.round((_wrap(dirs) - angle_min) / inc)
+    if open_range is None:
+        open_range = min(0.95 * range_max, max(4.0 * radius, radius + 2.0))
+    order = np.sort(_wrap(dirs))
+    gaps = np.diff(np.concatenate((order, [order[0] + 2 * math.pi])))
+    if np.any(gaps < math.radians(45.0)):
+        raise InputError('nearest-wall directions must be at least 45 deg apart')
+    ranges = np.full(ang.size, float(open_range))
+    for i, phi in enumerate(order):
+        half = min(wall_half_extent, gaps[i - 1] / 2, gaps[i] / 2)
+        d = _wrap(ang - phi)
+        hit = np.abs(d) <= half + 1e-9
+        ranges[hit] = np.minimum(ranges[hit], radius / np.cos(d[hit]))
+    return _finish(ranges, noise, rng, range_min, range_max, angle_min, inc)
+
+
+def corridor_scan(half_width: float, *, heading: float | None = None, beams: int = 72,
+                  open_range: float | None = None, range_min: float = 0.05,
+                  range_max: float = 10.0, noise: float = 0.003, seed=None) -> SimulatedScan:
+    """Simulate a sonar ring on a GVG edge: a corridor with two equidistant walls.
+
+    Parameters
+    ----------
+    half_width : float
+        Distance (m) to each wall.
+    heading : float, optional
+        Corridor axis direction (rad); random when ``None``.
+    beams : int
+        Beams over 2*pi (>= 12).
+    open_range : float, optional
+        Range read along the corridor axis; default ``0.95 * range_max``.
+    range_min, range_max : float
+        Sensor limits; ranges are clipped to them.
+    noise : float
+        Standard deviation (m) of the range noise.
+    seed : int, numpy.random.Generator or None
+
+    Returns
+    -------
+    SimulatedScan
+        Only two nearest-obstacle directions: never a meet point.
+    """
+    if not (math.isfinite(half_width) and range_min < half_width < range_max):
+        raise InputError(f'half_width must be in ({range_min}, {range_max}), got {half_width}')
+    rng = np.random.default_rng(seed)
+    angle_min, inc, ang = _beam_grid(beams)
+    if heading is None:
+        heading = rng.uniform(0, 2 * math.pi)
+    if open_range is None:
+        open_range = 0.95 * range_max
+    s = np.abs(np.sin(ang - heading))
+    with np.errstate(divide='ignore'):
+        ranges = np.where(s > 1e-9, half_width / np.maximum(s, 1e-12), np.inf)
+    ranges = np.minimum(ranges, open_range)
+    return _finish(ranges, noise, rng, range_min, range_max, angle_min, inc)
