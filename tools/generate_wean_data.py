@@ -81,12 +81,13 @@ PALETTES = {
                    door=(150, 40, 40), light='ceiling'),
     'brick':  dict(wall=(170, 95, 70), floor=(80, 70, 60), ceil=(200, 190, 180),
                    door=(70, 70, 75), light='wall'),
-    # 'blue' and 'violet' have nearly the same per-channel value sets but different
-    # RGB combinations: 3x256 channel histograms confuse them, 3-D histograms do not.
-    'blue':   dict(wall=(90, 150, 210), floor=(90, 80, 70), ceil=(210, 200, 200),
-                   door=(210, 150, 90), light='ceiling'),
-    'violet': dict(wall=(210, 150, 90), floor=(90, 80, 70), ceil=(200, 200, 210),
-                   door=(90, 150, 210), light='ceiling'),
+    # 'duo_a' and 'duo_b' have two-tone walls (alternating 64-px sections) whose
+    # per-channel values occupy equal areas in both, but in swapped RGB combinations:
+    # per-channel (3x256) histograms confuse them, 3-D histograms do not.
+    'duo_a':  dict(wall=(90, 150, 210), wall2=(210, 150, 90), floor=(90, 80, 70),
+                   ceil=(205, 200, 200), door=(120, 120, 120), light='ceiling'),
+    'duo_b':  dict(wall=(90, 150, 90), wall2=(210, 150, 210), floor=(90, 80, 70),
+                   ceil=(205, 200, 200), door=(120, 120, 120), light='ceiling'),
     'white':  dict(wall=(225, 222, 215), floor=(140, 130, 120), ceil=(235, 235, 235),
                    door=(100, 110, 60), light='wall'),
 }
@@ -95,7 +96,7 @@ PALETTE_OF = {
     5: 'green', 7: 'green',     # ... the two corridor bends ...
     3: 'grey', 9: 'grey',       # ... two T-junctions of the south corridor ...
     1: 'brick', 4: 'brick',     # ... and two junctions of the north corridor look alike
-    2: 'blue', 6: 'violet',     # channel-histogram twins
+    2: 'duo_a', 6: 'duo_b',     # channel-histogram twins
     10: 'white',
 }
 RECORDINGS_PER_PLACE = {0: 4, 1: 4, 2: 5, 3: 4, 4: 4, 5: 4, 6: 4, 7: 4, 8: 4, 9: 4, 10: 4}
@@ -105,18 +106,23 @@ def _degree(place: int) -> int:
     return sum(place in e for e in EDGES)
 
 
-def _layout(place: int, rng: np.random.Generator) -> dict:
-    """Fixed geometry of one place (same in all its recordings)."""
+def _layout(place: int, group_rng: np.random.Generator, rng: np.random.Generator) -> dict:
+    """Fixed geometry of one place (same in all its recordings).
+
+    Sizes and counts come from ``group_rng`` (shared by the places of one palette, so
+    look-alikes have alike histograms); positions come from the place's own ``rng``.
+    """
     deg = _degree(place)
-    # Corridor openings evenly spread with jitter; doors in between.
+    n_doors = int(group_rng.integers(3, 6))
+    door_widths = group_rng.uniform(22, 40, size=n_doors)
+    n_lights = int(group_rng.integers(3, 6))
+    open_width = float(group_rng.uniform(50, 70))
+    # Corridor openings evenly spread with jitter; doors and lights anywhere.
     base = rng.uniform(0, W)
     openings = [(base + i * W / deg + rng.uniform(-20, 20)) % W for i in range(deg)]
-    doors = []
-    for _ in range(rng.integers(3, 6)):
-        doors.append((rng.uniform(0, W), rng.uniform(22, 40)))
-    lights = sorted(rng.uniform(0, W, size=rng.integers(3, 6)))
-    return dict(openings=openings, open_width=rng.uniform(50, 70), doors=doors,
-                lights=lights)
+    doors = list(zip(rng.uniform(0, W, size=n_doors), door_widths))
+    lights = sorted(rng.uniform(0, W, size=n_lights))
+    return dict(openings=openings, open_width=open_width, doors=doors, lights=lights)
 
 
 def _render(place: int, layout: dict, rng: np.random.Generator) -> np.ndarray:
@@ -125,6 +131,8 @@ def _render(place: int, layout: dict, rng: np.random.Generator) -> np.ndarray:
     ceil_end, floor_start = 16, 46
     img[:ceil_end] = pal['ceil']
     img[ceil_end:floor_start] = pal['wall']
+    if 'wall2' in pal:
+        img[ceil_end:floor_start, (np.arange(W) // 64) % 2 == 1] = pal['wall2']
     img[floor_start:] = pal['floor']
     cols = np.arange(W)
     for centre, width in layout['doors']:
@@ -162,10 +170,12 @@ def generate_panoramas(seed: int = PANORAMA_SEED) -> dict[int, list[np.ndarray]]
     """Render all panoramas: ``{place: [image (H, W, 3) uint8 RGB, ...]}``."""
     ss = np.random.SeedSequence(seed)
     place_seeds = ss.spawn(len(TABLE2))
+    group_seeds = dict(zip(PALETTES, ss.spawn(len(PALETTES))))
     out = {}
     for place, pss in zip(sorted(TABLE2), place_seeds):
         layout_ss, rec_ss = pss.spawn(2)
-        layout = _layout(place, np.random.default_rng(layout_ss))
+        group_rng = np.random.default_rng(group_seeds[PALETTE_OF[place]])
+        layout = _layout(place, group_rng, np.random.default_rng(layout_ss))
         rec_rngs = [np.random.default_rng(s) for s in rec_ss.spawn(RECORDINGS_PER_PLACE[place])]
         out[place] = [_render(place, layout, r) for r in rec_rngs]
     return out

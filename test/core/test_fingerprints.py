@@ -97,3 +97,104 @@ def test_validate():
         c.validate(np.zeros(124))
     with pytest.raises(InputError):
         s.distance(np.zeros(2), np.zeros(1))
+
+
+# --------------------------------------------------------------------- images
+
+def _bands(dark=25, mid=128, bright=225, width=100, height=40):
+    img = np.empty((height, 3 * width, 3), np.uint8)
+    img[:, :width] = dark
+    img[:, width:2 * width] = mid
+    img[:, 2 * width:] = bright
+    return img
+
+
+def test_exposure_compensation_lightens_shadows_darkens_highlights():
+    img = _bands()
+    out = exposure_compensation(img)
+    assert out.dtype == np.uint8 and out.shape == img.shape
+    core = slice(10, 30)
+    dark, mid, bright = (out[core, 20:80], out[core, 120:180], out[core, 220:280])
+    assert dark.min() > 25 + 20           # under-exposed: brighter
+    assert bright.max() < 225 - 10        # over-exposed: darker
+    assert np.abs(mid.astype(int) - 128).max() <= 2   # well exposed: left alone
+    # order of grey levels is kept (monotone curves)
+    assert dark.max() < mid.min() <= mid.max() < bright.min()
+
+
+def test_exposure_compensation_extremes_and_strength():
+    img = _bands(dark=0, bright=255)
+    out = exposure_compensation(img)
+    assert out[20, 50, 0] == 0 and out[20, 250, 0] == 255     # curves keep 0 and 1 fixed
+    img = _bands()
+    assert np.array_equal(exposure_compensation(img, strength=0.0), img)
+    half = exposure_compensation(img, strength=0.5)[20, 50, 0]
+    assert 25 < half < exposure_compensation(img)[20, 50, 0]
+
+
+def test_exposure_compensation_wrap_is_rotation_equivariant():
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, size=(16, 64, 3), dtype=np.uint8)
+    a = np.roll(exposure_compensation(img, wrap=True), 10, axis=1)
+    b = exposure_compensation(np.roll(img, 10, axis=1), wrap=True)
+    assert np.abs(a.astype(int) - b.astype(int)).max() <= 1
+
+
+@pytest.mark.parametrize('bad', [
+    np.zeros((4, 4, 3), np.float32), np.zeros((4, 4), np.uint8), np.zeros((4, 4, 4), np.uint8),
+    np.zeros((0, 4, 3), np.uint8), np.zeros((4, 0, 3), np.uint8), [[[0, 0, 0]]],
+])
+def test_image_functions_reject_bad_input(bad):
+    for func in (exposure_compensation, rgb_histogram_3d, channel_histogram):
+        with pytest.raises(InputError):
+            func(bad)
+
+
+def test_bad_parameters():
+    img = _bands()
+    with pytest.raises(InputError):
+        exposure_compensation(img, strength=2.0)
+    with pytest.raises(InputError):
+        exposure_compensation(img, sigma=-1.0)
+    with pytest.raises(InputError):
+        rgb_histogram_3d(img, bins=0)
+    with pytest.raises(InputError):
+        channel_histogram(img, bins=1000)
+
+
+def test_rgb_histogram_3d():
+    img = np.zeros((10, 20, 3), np.uint8)
+    img[:, :10] = (255, 0, 0)
+    img[:, 10:] = (0, 0, 100)
+    h = rgb_histogram_3d(img, bins=5, compensate=False)
+    assert h.shape == (125,) and h.dtype == np.float64
+    assert h.sum() == pytest.approx(1.0)
+    assert h[(4 * 5 + 0) * 5 + 0] == pytest.approx(0.5)       # red: bin (4, 0, 0)
+    assert h[(0 * 5 + 0) * 5 + 1] == pytest.approx(0.5)       # dark blue: bin (0, 0, 1)
+    assert rgb_histogram_3d(img, bins=3, compensate=False).shape == (27,)
+    rng = np.random.default_rng(0)
+    pano = rng.integers(0, 256, size=(16, 64, 3), dtype=np.uint8)
+    assert np.allclose(rgb_histogram_3d(pano, compensate=False),
+                       rgb_histogram_3d(np.roll(pano, 17, axis=1), compensate=False))
+
+
+def test_channel_histogram():
+    img = np.zeros((10, 20, 3), np.uint8)
+    img[..., 0] = 200
+    h = channel_histogram(img, compensate=False)
+    assert h.shape == (768,) and h.sum() == pytest.approx(1.0)
+    assert h[200] == pytest.approx(1 / 3) and h[256] == pytest.approx(1 / 3)
+    assert h[512] == pytest.approx(1 / 3)
+    # 3D histograms see the RGB combinations; per-channel histograms do not
+    a = np.zeros((2, 2, 3), np.uint8)
+    a[0] = (200, 200, 0)
+    a[1] = (0, 0, 200)
+    b = np.zeros((2, 2, 3), np.uint8)
+    b[0] = (200, 0, 200)
+    b[1] = (0, 200, 0)
+    c3 = FingerprintSpace('rgb_hist_5x5x5')
+    c1 = FingerprintSpace('rgb_channels_3x256')
+    assert c1.distance(channel_histogram(a, compensate=False),
+                       channel_histogram(b, compensate=False)) == 0.0      # same marginals
+    assert c3.distance(rgb_histogram_3d(a, compensate=False),
+                       rgb_histogram_3d(b, compensate=False)) == pytest.approx(1.0)

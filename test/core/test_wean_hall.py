@@ -101,3 +101,104 @@ def test_database_sonar():
                                                     wh.TABLE2.items()}
     space = FingerprintSpace('sonar_radius')
     space.validate(np.concatenate(list(db.values())))
+
+
+# --------------------------------------------------------------------- colour
+
+def _place_means(db, space):
+    """Mean distance between the recordings of places i and j (i == j: off-diagonal)."""
+    M = np.zeros((11, 11))
+    for i in range(11):
+        for j in range(11):
+            d = space.pairwise(db[i], db[j])
+            M[i, j] = d[~np.eye(len(d), dtype=bool)].mean() if i == j else d.mean()
+    return M
+
+
+def _nn_accuracy(db, space):
+    X = np.concatenate([db[p] for p in range(11)])
+    lab = np.concatenate([[p] * len(db[p]) for p in range(11)])
+    D = space.pairwise(X) + np.diag(np.full(len(X), np.inf))
+    return float(np.mean(lab[D.argmin(1)] == lab))
+
+
+def test_panoramas_shipped():
+    P = wh.panoramas()
+    assert sorted(P) == list(range(11))
+    assert sum(len(v) for v in P.values()) == 45
+    assert all(4 <= len(v) <= 5 for v in P.values())
+    for imgs in P.values():
+        for img in imgs:
+            assert img.dtype == np.uint8 and img.shape == (64, 512, 3)
+    # saturated lights and dark shadows are present (exposure compensation matters)
+    allpix = np.concatenate([img.reshape(-1, 3) for v in P.values() for img in v])
+    assert np.mean(allpix.min(1) == 255) > 0.005 and np.mean(allpix.max(1) < 40) > 0.02
+    P[0][0][:] = 0
+    assert wh.panoramas()[0][0].any()      # copies
+
+
+def test_panoramas_are_the_generator_output():
+    sys.path.insert(0, str(ROOT / 'tools'))
+    try:
+        import generate_wean_data as gen
+    finally:
+        sys.path.pop(0)
+    fresh = gen.generate_panoramas()
+    stored = wh.panoramas()
+    assert all(np.array_equal(a, b) for p in stored for a, b in zip(stored[p], fresh[p]))
+
+
+def test_colour_fingerprints_shapes():
+    db = wh.colour_fingerprints()
+    assert {p: v.shape[1] for p, v in db.items()} == {p: 125 for p in range(11)}
+    assert np.allclose(np.concatenate(list(db.values())).sum(1), 1.0)
+    assert wh.colour_fingerprints(bins=3)[0].shape == (4, 27)
+    ch = wh.channel_fingerprints()
+    assert ch[2].shape == (5, 768)
+    assert wh.database('rgb_hist_5x5x5')[2].shape == (5, 125)
+    assert wh.database('rgb_channels_3x256')[2].shape == (5, 768)
+
+
+def test_lookalike_places():
+    c3 = FingerprintSpace('rgb_hist_5x5x5')
+    M = _place_means(wh.colour_fingerprints(), c3)
+    for a, b in [(0, 8), (5, 7), (3, 9), (1, 4)]:
+        for p, twin in [(a, b), (b, a)]:
+            others = [q for q in range(11) if q not in (a, b)]
+            assert M[p, twin] < M[p, others].min()          # colour confuses them
+    # 2 and 6: alike in per-channel histograms only
+    assert M[2, 6] > 2 * max(M[2, 2], M[6, 6])
+    c1 = FingerprintSpace('rgb_channels_3x256')
+    M1 = _place_means(wh.channel_fingerprints(), c1)
+    assert np.argsort(M1[2])[1] == 6 and np.argsort(M1[6])[1] == 2
+    # within-place spread smaller than the distance to most other places
+    for p in range(11):
+        assert np.mean(M[p, np.arange(11) != p] > M[p, p]) >= 0.8
+
+
+def test_compensation_and_3d_bins_help():
+    c3 = FingerprintSpace('rgb_hist_5x5x5')
+    c1 = FingerprintSpace('rgb_channels_3x256')
+    acc3 = _nn_accuracy(wh.colour_fingerprints(5, True), c3)
+    acc3_raw = _nn_accuracy(wh.colour_fingerprints(5, False), c3)
+    acc1 = _nn_accuracy(wh.channel_fingerprints(256, True), c1)
+    assert acc3 > acc1 and acc3 > acc3_raw
+    assert acc3 < 1.0                      # look-alikes remain
+
+
+def test_sample_fingerprints_colour_and_fused():
+    walk = [0, 1, 2, 3, 6, 9, 10, 9, 7, 4, 2, 8] * 5
+    c = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=0)
+    assert c.shape == (len(walk), 125)
+    db = wh.colour_fingerprints()
+    for p, row in zip(walk, c):
+        assert np.any(np.all(db[p] == row, axis=1))
+    f = wh.sample_fingerprints(walk, 'sonar_radius+rgb_hist_5x5x5', seed=0)
+    assert f.shape == (len(walk), 126)
+    sonar = wh.sonar_recordings()
+    for p, row in zip(walk, f):
+        assert row[0] in sonar[p] and np.any(np.all(db[p] == row[1:], axis=1))
+    FingerprintSpace('sonar_radius+rgb_hist_5x5x5').validate(f)
+    fused = wh.database('sonar_radius+rgb_hist_5x5x5')
+    assert fused[0].shape == (13 * 4, 126) and fused[2].shape == (11 * 5, 126)
+    assert len(np.unique(fused[0], axis=0)) == 52

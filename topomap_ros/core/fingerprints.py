@@ -63,11 +63,12 @@ FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
 # Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
 # Wean Hall database (topomap_ros.core.wean_hall): for sonar the pooled within-place
 # standard deviation of Table 2 (sqrt of the mean variance, 0.104 m); for the
-# histograms the mean within-place distance of the compensated panoramas. They set
+# histograms the mean within-place distance of the compensated panoramas (5 and 256
+# bins per channel; used for every N). They set
 # the units of fused distances and are sensible defaults for sigma_l.
 _SONAR_SCALE = 0.10
-_HIST_SCALE = 0.10
-_CHANNELS_SCALE = 0.30
+_HIST_SCALE = 0.13
+_CHANNELS_SCALE = 0.20
 
 _HIST_RE = re.compile(r'^rgb_hist_(\d+)x(\d+)x(\d+)$')
 _CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d+)$')
