@@ -1,0 +1,66 @@
+"""Tests of topomap_ros.core.isomorphism."""
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros.core.environments import grid_environment
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.isomorphism import is_label_isomorphic, structure_isomorphic
+
+
+def relabelled_copy(G, seed):
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(G.number_of_nodes())
+    mapping = {v: int(perm[i]) + 1000 for i, v in enumerate(G)}
+    return nx.relabel_nodes(G, mapping)
+
+
+def test_permuted_copy_is_isomorphic():
+    G = grid_environment(25, 'half', 0.5, seed=2)
+    H = relabelled_copy(G, 1)
+    assert is_label_isomorphic(G, H) and structure_isomorphic(G, H)
+
+
+def test_label_swap_breaks_label_isomorphism():
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, dict(zip(G, 'ABA')), 'label')
+    H = nx.path_graph(3)
+    nx.set_node_attributes(H, dict(zip(H, 'AAB')), 'label')
+    assert structure_isomorphic(G, H)
+    assert not is_label_isomorphic(G, H)
+
+
+def test_same_labels_different_structure():
+    G = nx.cycle_graph(4)
+    nx.set_node_attributes(G, dict(zip(G, 'ABAB')), 'label')
+    H = nx.star_graph(3)
+    nx.set_node_attributes(H, dict(zip(H, 'ABAB')), 'label')
+    assert not structure_isomorphic(G, H) and not is_label_isomorphic(G, H)
+    K = nx.path_graph(4)
+    nx.set_node_attributes(K, dict(zip(K, 'ABAB')), 'label')
+    assert not is_label_isomorphic(G, K)
+
+
+def test_numeric_labels_with_tolerance():
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {0: np.array([1.0, 2.0]), 1: np.array([0.0, 0.0]),
+                               2: np.array([5.0, 5.0])}, 'label')
+    H = nx.relabel_nodes(G, {0: 2, 2: 0})
+    for v in H:
+        H.nodes[v]['label'] = H.nodes[v]['label'] + 0.01
+    assert not is_label_isomorphic(G, H)
+    assert is_label_isomorphic(G, H, atol=0.05)
+    assert not is_label_isomorphic(G, H, atol=0.001)
+    # scalar floats
+    A = nx.path_graph(2)
+    nx.set_node_attributes(A, {0: 1.0, 1: 2.0}, 'label')
+    B = nx.path_graph(2)
+    nx.set_node_attributes(B, {0: 2.001, 1: 1.0}, 'label')
+    assert is_label_isomorphic(A, B, atol=0.01) and not is_label_isomorphic(A, B)
+
+
+def test_missing_label():
+    G = nx.path_graph(2)
+    with pytest.raises(InputError):
+        is_label_isomorphic(G, G.copy())

@@ -1,0 +1,553 @@
+"""n-grams of histories and of labelled graphs (paper section 3.1).
+
+An *n-gram* is a sequence of ``n`` labels (Definition 2).  ``Grams(H, n)`` is
+the set of all contiguous slices of length ``n`` of a history ``H``
+(Definition 3); ``Grams(G, n)`` is the set of label sequences of all walks of
+``n`` vertices in a labelled graph ``G`` (Definition 4).  Walks may repeat
+vertices and may go straight back along the edge they came from (U-turns,
+Table 1 of the paper), so a walk is any vertex sequence ``v_0 .. v_{n-1}``
+with ``v_i`` adjacent to ``v_{i+1}``.
+
+Graphs are :class:`networkx.Graph` objects whose nodes carry a ``label``
+attribute.  The functions here work on hashable (discrete) labels; numeric
+fingerprint labels (numpy arrays) are handled through :func:`walk_array`,
+which returns vertex indices only, and :func:`history_windows`.
+
+Everything that enumerates walks is vectorised with numpy: walks are grown
+column by column with a padded neighbour array, and label sequences are
+deduplicated as integer codes (base ``|L|``) whenever they fit in ``int64``.
+:func:`count_grams` counts distinct grams without enumerating walks, by a
+subset construction over the label automaton of the graph.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+from collections.abc import Hashable, Iterable, Sequence
+from numbers import Integral
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+
+__all__ = [
+    'check_n',
+    'gram_length',
+    'grams_of_history',
+    'grams_of_graph',
+    'Grams',
+    'gram_array',
+    'walk_array',
+    'count_grams',
+    'history_windows',
+    'label_index',
+    'neighbour_array',
+]
+
+_log = logging.getLogger(__name__)
+
+# Largest label-alphabet power that still fits in a signed 64-bit code.
+_INT64_MAX = np.iinfo(np.int64).max
+
+
+def check_n(n: Any) -> int:
+    """Validate the gram length ``n``.
+
+    Parameters
+    ----------
+    n : int
+        Gram length.  Must be an odd integer ``>= 1`` (the paper uses
+        n = 1, 3, 5, 7, ...; odd lengths give every gram a centre vertex).
+
+    Returns
+    -------
+    int
+        ``n`` as a plain ``int``.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is not an integer, is smaller than 1 or is even.
+
+    Examples
+    --------
+    >>> check_n(5)
+    5
+    """
+    if isinstance(n, bool) or not isinstance(n, Integral):
+        raise InputError(f'n must be an odd integer >= 1, got {n!r}')
+    n = int(n)
+    if n < 1:
+        raise InputError(f'n must be an odd integer >= 1, got {n}')
+    if n % 2 == 0:
+        raise InputError(f'n must be odd, got {n}')
+    return n
+
+
+def gram_length(grams: Iterable[Sequence[Hashable]]) -> int:
+    """Common length of the grams of a gram set.
+
+    Parameters
+    ----------
+    grams : iterable of sequences
+        A non-empty set of grams (tuples of labels).
+
+    Returns
+    -------
+    int
+        The length shared by every gram.
+
+    Raises
+    ------
+    InputError
+        If the set is empty, an element is not a sequence, or the grams do
+        not all have the same length.
+
+    Examples
+    --------
+    >>> gram_length({('A', 'B', 'A'), ('B', 'A', 'B')})
+    3
+    """
+    length = None
+    for g in grams:
+        if isinstance(g, (str, bytes)) or not isinstance(g, Sequence):
+            raise InputError(f'a gram must be a tuple of labels, got {g!r}')
+        if length is None:
+            length = len(g)
+        elif len(g) != length:
+            raise InputError(
+                f'grams of mixed lengths: {length} and {len(g)} (e.g. {g!r})')
+    if length is None:
+        raise InputError('the gram set is empty')
+    if length == 0:
+        raise InputError('grams must not be empty tuples')
+    return length
+
+
+def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
+    """``Grams(H, n)``: all contiguous slices of length ``n`` of a history.
+
+    Parameters
+    ----------
+    history : sequence of hashable
+        The label history ``l^1, ..., l^T``.
+    n : int
+        Gram length (odd, ``>= 1``).
+
+    Returns
+    -------
+    set of tuple
+        The distinct n-grams (at most ``T - n + 1`` of them).
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or the history is shorter than ``n``.
+
+    Examples
+    --------
+    >>> sorted(grams_of_history('ABCAB', 3))
+    [('A', 'B', 'C'), ('B', 'C', 'A'), ('C', 'A', 'B')]
+    """
+    n = check_n(n)
+    if isinstance(history, np.ndarray) and history.ndim != 1:
+        raise InputError('grams_of_history takes a 1-D sequence of discrete labels; '
+                         'use history_windows() for fingerprint histories')
+    h = list(history)
+    if len(h) < n:
+        raise InputError(f'history of length {len(h)} is shorter than n={n}')
+    try:
+        return {tuple(h[i:i + n]) for i in range(len(h) - n + 1)}
+    except TypeError as exc:  # unhashable labels
+        raise InputError(f'history labels must be hashable: {exc}') from None
+
+
+def history_windows(history: np.ndarray, n: int) -> np.ndarray:
+    """All length-``n`` windows of a numeric (fingerprint) history.
+
+    Parameters
+    ----------
+    history : ndarray, shape (T, D) or (T,)
+        Fingerprint history; a 1-D history is read as ``D = 1``.
+    n : int
+        Gram length (odd, ``>= 1``).
+
+    Returns
+    -------
+    ndarray, shape (T - n + 1, n, D)
+        A read-only view, window ``t`` is ``history[t:t + n]``.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or the history is shorter than ``n``.
+    """
+    n = check_n(n)
+    h = np.asarray(history, dtype=float)
+    if h.ndim == 1:
+        h = h[:, None]
+    if h.ndim != 2:
+        raise InputError(f'fingerprint history must have shape (T, D), got {h.shape}')
+    if h.shape[0] < n:
+        raise InputError(f'history of length {h.shape[0]} is shorter than n={n}')
+    w = np.lib.stride_tricks.sliding_window_view(h, n, axis=0)  # (T-n+1, D, n)
+    return np.swapaxes(w, 1, 2)
+
+
+def _node_order(G: nx.Graph, nodes: Sequence[Hashable] | None) -> list:
+    if nodes is None:
+        return list(G.nodes)
+    order = list(nodes)
+    if len(order) != G.number_of_nodes() or set(order) != set(G.nodes):
+        raise InputError('nodes must list every node of the graph exactly once')
+    return order
+
+
+def neighbour_array(G: nx.Graph, nodes: Sequence[Hashable] | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Padded neighbour table of a graph.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The graph.
+    nodes : sequence, optional
+        Node order (default ``list(G.nodes)``); indices refer to it.
+
+    Returns
+    -------
+    nbr : ndarray of int64, shape (N, max_degree)
+        ``nbr[i, :deg[i]]`` are the neighbour indices of node ``i`` (sorted),
+        the rest is ``-1``.  A self-loop lists the node as its own neighbour.
+    deg : ndarray of int64, shape (N,)
+        Number of neighbours of each node.
+    """
+    order = _node_order(G, nodes)
+    index = {v: i for i, v in enumerate(order)}
+    adj = [sorted(index[w] for w in G.adj[v]) for v in order]
+    deg = np.fromiter((len(a) for a in adj), dtype=np.int64, count=len(adj))
+    width = int(deg.max()) if len(adj) and deg.max() > 0 else 0
+    nbr = np.full((len(adj), width), -1, dtype=np.int64)
+    for i, a in enumerate(adj):
+        nbr[i, :len(a)] = a
+    return nbr, deg
+
+
+def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
+               ) -> np.ndarray:
+    """All walks of ``n`` vertices (U-turns allowed) as node indices.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The graph (labels are not used).
+    n : int
+        Number of vertices per walk (odd, ``>= 1``).
+    nodes : sequence, optional
+        Node order; row entries index into it (default ``list(G.nodes)``).
+
+    Returns
+    -------
+    ndarray of int64, shape (W, n)
+        One row per walk, ``W = sum over walks``; rows are in lexicographic
+        order of the node indices.  A graph with ``N`` vertices and adjacency
+        matrix ``A`` has ``W = 1^T A^(n-1) 1`` walks.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or ``nodes`` is not an ordering of ``G.nodes``.
+
+    Examples
+    --------
+    >>> walk_array(nx.path_graph(2), 3).tolist()
+    [[0, 1, 0], [1, 0, 1]]
+    """
+    n = check_n(n)
+    nbr, deg = neighbour_array(G, nodes)
+    walks = np.arange(len(deg), dtype=np.int64)[:, None]
+    for _ in range(n - 1):
+        last = walks[:, -1]
+        reps = deg[last]
+        nxt = nbr[last]
+        nxt = nxt[nxt >= 0]  # row-major: neighbours of row 0 first, then row 1, ...
+        walks = np.repeat(walks, reps, axis=0)
+        walks = np.column_stack([walks, nxt])
+    return walks
+
+
+def label_index(G: nx.Graph, label: str = 'label',
+                nodes: Sequence[Hashable] | None = None) -> tuple[np.ndarray, list]:
+    """Integer codes of the node labels.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Labelled graph.
+    label : str
+        Node attribute that holds the label.
+    nodes : sequence, optional
+        Node order (default ``list(G.nodes)``).
+
+    Returns
+    -------
+    codes : ndarray of int64, shape (N,)
+        ``codes[i]`` indexes ``labels`` for node ``i``.
+    labels : list
+        The distinct labels, in order of first appearance.
+
+    Raises
+    ------
+    InputError
+        If a node has no label or a label is unhashable.
+    """
+    order = _node_order(G, nodes)
+    lookup: dict = {}
+    codes = np.empty(len(order), dtype=np.int64)
+    for i, v in enumerate(order):
+        try:
+            lab = G.nodes[v][label]
+        except KeyError:
+            raise InputError(f'node {v!r} has no {label!r} attribute') from None
+        try:
+            codes[i] = lookup.setdefault(lab, len(lookup))
+        except TypeError:
+            raise InputError(
+                f'label of node {v!r} is unhashable ({type(lab).__name__}); '
+                'numeric labels need walk_array()') from None
+    return codes, list(lookup)
+
+
+def _unique_label_rows(rows: np.ndarray, base: int) -> np.ndarray:
+    """Distinct rows of a (W, n) label-index array."""
+    if rows.shape[0] == 0:
+        return rows
+    n = rows.shape[1]
+    if base ** n <= _INT64_MAX:
+        weights = base ** np.arange(n - 1, -1, -1, dtype=np.int64)
+        codes = rows @ weights
+        _, first = np.unique(codes, return_index=True)  # sorted by code = lexicographic
+        return rows[first]
+    return np.unique(rows, axis=0)
+
+
+def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, list]:
+    """Distinct grams of a graph as an integer array (fast internal form).
+
+    Walks are grown one vertex at a time; after every step the pairs
+    (label prefix, end vertex) are deduplicated, so aliased graphs never
+    enumerate more than ``distinct prefixes x vertices`` rows.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Labelled graph (hashable labels).
+    n : int
+        Gram length (odd, ``>= 1``).
+    label : str
+        Node attribute holding the label.
+
+    Returns
+    -------
+    grams : ndarray of int64, shape (K, n)
+        One row per distinct gram, entries index ``labels``; row order is
+        unspecified.
+    labels : list
+        Label list (order of first appearance in ``G.nodes``).
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or labels are missing/unhashable.
+    """
+    n = check_n(n)
+    codes, labels = label_index(G, label)
+    nbr, deg = neighbour_array(G)
+    nv = len(codes)
+    if nv == 0:
+        return np.zeros((0, n), dtype=np.int64), labels
+    base = max(len(labels), 1)
+    aliased = len(labels) < nv  # unique labels: walks and grams are in bijection
+    # rows: label prefixes (R, k); ends: end vertex of each row.
+    rows = codes[:, None]
+    ends = np.arange(nv, dtype=np.int64)
+    for _ in range(n - 1):
+        reps = deg[ends]
+        nxt = nbr[ends]
+        nxt = nxt[nxt >= 0]
+        rows = np.repeat(rows, reps, axis=0)
+        rows = np.column_stack([rows, codes[nxt]])
+        ends = nxt
+        if rows.shape[0] == 0 or not aliased:
+            continue
+        # Merge walks with equal (label prefix, end vertex): same continuations.
+        k = rows.shape[1]
+        if base ** k * nv <= _INT64_MAX:
+            weights = base ** np.arange(k - 1, -1, -1, dtype=np.int64)
+            key = (rows @ weights) * nv + ends
+            _, first = np.unique(key, return_index=True)
+        else:
+            _, first = np.unique(np.column_stack([rows, ends]), axis=0,
+                                 return_index=True)
+        if first.size < rows.shape[0]:
+            rows, ends = rows[first], ends[first]
+    if rows.shape[1] < n:  # no edges: no walks longer than one vertex
+        return np.zeros((0, n), dtype=np.int64), labels
+    if aliased:
+        rows = _unique_label_rows(rows, base)
+    return rows, labels
+
+
+def grams_of_graph(G: nx.Graph, n: int, label: str = 'label') -> set[tuple]:
+    """``Grams(G, n)``: label sequences of all walks of ``n`` vertices.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Labelled graph; node attribute ``label`` holds a hashable label.
+    n : int
+        Gram length (odd, ``>= 1``).
+    label : str
+        Node attribute holding the label.
+
+    Returns
+    -------
+    set of tuple
+        The distinct n-grams of ``G`` (tuples of the original labels).
+        U-turns are allowed, so ``(A, B, A)`` is a 3-gram of every edge A-B.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or labels are missing/unhashable.
+
+    Examples
+    --------
+    >>> G = nx.Graph([(0, 1)])
+    >>> nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    >>> sorted(grams_of_graph(G, 3))
+    [('A', 'B', 'A'), ('B', 'A', 'B')]
+    """
+    rows, labels = gram_array(G, n, label)
+    if rows.shape[0] == 0:
+        return set()
+    lab = np.empty(len(labels), dtype=object)
+    lab[:] = labels
+    columns = [lab[rows[:, j]].tolist() for j in range(rows.shape[1])]
+    # Building 1e5-1e6 tuples triggers many useless gc passes; pause the collector.
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return set(zip(*columns))
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def Grams(x: nx.Graph | Sequence[Hashable], n: int) -> set[tuple]:  # noqa: N802 (paper name)
+    """``Grams(X, n)`` of the paper: dispatch on graph or history.
+
+    Parameters
+    ----------
+    x : networkx.Graph or sequence
+        A labelled graph (Definition 4) or a label history (Definition 3).
+    n : int
+        Gram length (odd, ``>= 1``).
+
+    Returns
+    -------
+    set of tuple
+        :func:`grams_of_graph` for a graph, :func:`grams_of_history` otherwise.
+
+    Raises
+    ------
+    InputError
+        On invalid ``n``, a history shorter than ``n`` or unlabelled nodes.
+    """
+    if isinstance(x, nx.Graph):
+        return grams_of_graph(x, n)
+    return grams_of_history(x, n)
+
+
+def count_grams(G: nx.Graph, n: int, label: str = 'label') -> int:
+    """Number of distinct n-grams of a graph, without enumerating walks.
+
+    Determinises the label automaton of ``G`` (subset construction): the
+    state reached by a label prefix is the set of vertices a walk with that
+    label sequence can end at.  Distinct label strings of length ``n`` are in
+    bijection with paths of length ``n`` from the start in the determinised
+    automaton, so it suffices to carry a count per distinct state and merge
+    equal states after every step.  State sets are Python int bitmasks.
+
+    For unique labels every state is a single vertex and the count equals the
+    number of walks; with aliasing states merge and the work stays small even
+    at ``n = 11`` where the number of walks is astronomically larger.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        Labelled graph (hashable labels).
+    n : int
+        Gram length (odd, ``>= 1``).
+    label : str
+        Node attribute holding the label.
+
+    Returns
+    -------
+    int
+        ``len(grams_of_graph(G, n))``.
+
+    Raises
+    ------
+    InputError
+        If ``n`` is invalid or labels are missing/unhashable.
+
+    Examples
+    --------
+    >>> G = nx.path_graph(3)
+    >>> nx.set_node_attributes(G, {0: 'A', 1: 'B', 2: 'A'}, 'label')
+    >>> count_grams(G, 3)
+    2
+    """
+    n = check_n(n)
+    codes, labels = label_index(G, label)
+    order = list(G.nodes)
+    index = {v: i for i, v in enumerate(order)}
+    # step[v]: label -> bitmask of neighbours of v with that label.
+    step: list[dict[int, int]] = []
+    for v in order:
+        d: dict[int, int] = {}
+        for w in G.adj[v]:
+            j = index[w]
+            c = int(codes[j])
+            d[c] = d.get(c, 0) | (1 << j)
+        step.append(d)
+    states: dict[int, int] = {}
+    for j, c in enumerate(codes.tolist()):
+        states[c] = states.get(c, 0) | (1 << j)
+    counts = {mask: 1 for mask in states.values()}
+    trans_cache: dict[int, list[int]] = {}
+    for _ in range(n - 1):
+        nxt: dict[int, int] = {}
+        for mask, cnt in counts.items():
+            targets = trans_cache.get(mask)
+            if targets is None:
+                acc: dict[int, int] = {}
+                m = mask
+                while m:
+                    low = m & -m
+                    v = low.bit_length() - 1
+                    m ^= low
+                    for c, bits in step[v].items():
+                        acc[c] = acc.get(c, 0) | bits
+                targets = list(acc.values())
+                trans_cache[mask] = targets
+            for t in targets:
+                nxt[t] = nxt.get(t, 0) + cnt
+        counts = nxt
+        if not counts:
+            return 0
+    return int(sum(counts.values()))

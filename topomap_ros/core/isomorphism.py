@@ -1,0 +1,96 @@
+"""Isomorphism of topological maps (paper section 4.3.2).
+
+An induced map is *correct* when it is isomorphic to the environment graph
+with labels preserved: there is a bijection of vertices that maps edges to
+edges and every vertex to a vertex with the same label.  Discrete labels are
+compared with ``==``; numeric (fingerprint) labels, given as arrays, are
+compared with ``numpy.allclose`` within ``atol``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+
+__all__ = ['is_label_isomorphic', 'structure_isomorphic']
+
+
+def _label_match(label: str, atol: float | None):
+    def match(a: dict[str, Any], b: dict[str, Any]) -> bool:
+        if label not in a or label not in b:
+            raise InputError(f'every node needs a {label!r} attribute')
+        x, y = a[label], b[label]
+        if atol is None and not isinstance(x, np.ndarray) and not isinstance(y, np.ndarray):
+            return bool(x == y)
+        xa, ya = np.asarray(x), np.asarray(y)
+        if xa.shape != ya.shape:
+            return False
+        if xa.dtype.kind in 'biuf' and ya.dtype.kind in 'biuf':
+            return bool(np.allclose(xa, ya, rtol=0.0, atol=0.0 if atol is None else atol))
+        return bool(np.array_equal(xa, ya))
+    return match
+
+
+def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
+                        atol: float | None = None) -> bool:
+    """Whether two maps are isomorphic with labels preserved.
+
+    Parameters
+    ----------
+    G1, G2 : networkx.Graph
+        Labelled graphs.
+    label : str
+        Node attribute holding the label.
+    atol : float, optional
+        Absolute tolerance for numeric labels (scalars or arrays); ``None``
+        compares discrete labels with ``==`` and numeric ones exactly.
+
+    Returns
+    -------
+    bool
+        True iff a label-preserving graph isomorphism exists.
+
+    Raises
+    ------
+    InputError
+        If a node has no label (only detected when the matcher reaches it).
+
+    Examples
+    --------
+    >>> A = nx.path_graph(3); nx.set_node_attributes(A, dict(zip(A, 'XYX')), 'label')
+    >>> B = nx.path_graph([5, 6, 7]); nx.set_node_attributes(B, dict(zip(B, 'YXX')), 'label')
+    >>> is_label_isomorphic(A, B)
+    False
+    """
+    if G1.number_of_nodes() != G2.number_of_nodes() or \
+            G1.number_of_edges() != G2.number_of_edges():
+        return False
+    if atol is None:
+        try:  # cheap necessary condition for hashable labels: equal label multisets
+            l1 = sorted(map(repr, (d[label] for _, d in G1.nodes(data=True))))
+            l2 = sorted(map(repr, (d[label] for _, d in G2.nodes(data=True))))
+        except KeyError:
+            raise InputError(f'every node needs a {label!r} attribute') from None
+        if l1 != l2:
+            return False
+    return nx.is_isomorphic(G1, G2, node_match=_label_match(label, atol))
+
+
+def structure_isomorphic(G1: nx.Graph, G2: nx.Graph) -> bool:
+    """Whether two graphs are isomorphic, ignoring labels.
+
+    Parameters
+    ----------
+    G1, G2 : networkx.Graph
+        Graphs.
+
+    Returns
+    -------
+    bool
+        ``networkx.is_isomorphic(G1, G2)``.
+    """
+    return nx.is_isomorphic(G1, G2)
