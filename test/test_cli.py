@@ -1,0 +1,387 @@
+"""Tests of the ``topomap`` command: exit codes, one-line errors, real inductions."""
+
+import json
+import subprocess
+import sys
+import types
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros import cli
+from topomap_ros.core import mapio
+
+
+def run(argv, capsys):
+    """Run the CLI in-process: (exit code, stdout, stderr)."""
+    try:
+        code = cli.main([str(a) for a in argv])
+    except SystemExit as exc:           # argparse usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(code, err, *needles):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith('topomap: error: ')
+    assert 'Traceback' not in err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+
+
+def labelled(edges, labels):
+    G = nx.Graph(edges)
+    nx.set_node_attributes(G, labels, 'label')
+    return G
+
+
+# A 6-cycle with two aliased pairs: A B C A B D (vertex 0..5).
+CYCLE = labelled([(i, (i + 1) % 6) for i in range(6)],
+                 dict(enumerate(['A', 'B', 'C', 'A', 'B', 'D'])))
+
+
+@pytest.fixture
+def files(tmp_path):
+    """A few input files in tmp_path."""
+    grams = tmp_path / 'g.txt'
+    grams.write_text('A B A\nB A B\n')
+    history = tmp_path / 'h.txt'
+    history.write_text('A\nB\nA\n')
+    return types.SimpleNamespace(dir=tmp_path, grams=grams, history=history)
+
+
+# ------------------------------------------------------------------ bad input -> exit 2
+
+def test_missing_input_file(files, capsys):
+    code, _, err = run(['induce', '--grams', files.dir / 'nope.txt', '--n', 3,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'nope.txt', 'no such file')
+
+
+def test_malformed_json_history(files, capsys):
+    bad = files.dir / 'h.json'
+    bad.write_text('["A", "B"')
+    code, _, err = run(['induce', '--history', bad, '--n', 1, '--out', files.dir / 'm.json'],
+                       capsys)
+    assert_one_line_error(code, err, 'h.json', 'malformed JSON')
+
+
+def test_malformed_map_json(files, capsys):
+    bad = files.dir / 'a.json'
+    bad.write_text('{"nodes": [')
+    code, _, err = run(['isomorphic', bad, bad], capsys)
+    assert_one_line_error(code, err, 'a.json', 'malformed JSON')
+
+
+def test_grams_of_mixed_length(files, capsys):
+    files.grams.write_text('A B A\nB A B\nA B\n')
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'line 3 has 2 labels')
+
+
+def test_grams_length_differs_from_n(files, capsys):
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 5,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'length 3', '--n is 5')
+
+
+@pytest.mark.parametrize('n', [0, -1, 2, 4])
+def test_n_even_or_below_one(files, capsys, n):
+    code, _, err = run(['induce', '--grams', files.grams, '--n', n,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, '--n must be odd and >= 1')
+
+
+def test_history_shorter_than_n(files, capsys):
+    code, _, err = run(['induce', '--history', files.history, '--n', 5,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'h.txt', 'history has 3 labels', 'n = 5')
+
+
+def test_out_in_missing_folder_is_checked_before_induction(files, capsys, monkeypatch):
+    calls = []
+    fake = types.SimpleNamespace(induce_sls=lambda *a, **k: calls.append(a))
+    monkeypatch.setitem(sys.modules, 'topomap_ros.core.sls', fake)
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3,
+                        '--out', files.dir / 'no' / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'does not exist')
+    assert calls == []
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--out', files.dir],
+                       capsys)
+    assert_one_line_error(code, err, 'is a directory')
+    assert calls == []
+
+
+def test_grams_with_method_pf(files, capsys):
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--method', 'pf',
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, '--method pf needs --fingerprints')
+
+
+def test_fingerprints_with_method_sls(files, capsys):
+    fp = files.dir / 'f.json'
+    fp.write_text(json.dumps({'fingerprints': [[1.0], [2.0], [1.0]]}))
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', 1, '--method', 'sls',
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, '--method sls needs discrete labels')
+
+
+def test_bad_fingerprints_file(files, capsys):
+    fp = files.dir / 'f.json'
+    fp.write_text(json.dumps({'fingerprints': [[1.0, 2.0], [2.0]]}))
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', 1,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'fingerprint 1 has 1 values')
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['induce', '--grams', 'g.txt', '--n', '3', '--method', 'magic', '--out', 'm.json'],
+     "invalid choice: 'magic'"),
+    (['induce', '--grams', 'g.txt', '--out', 'm.json'], 'required: --n'),
+    (['induce', '--n', '3', '--out', 'm.json'], 'one of the arguments'),
+    (['induce', '--grams', 'g.txt', '--history', 'h.txt', '--n', '3', '--out', 'm.json'],
+     'not allowed with'),
+    (['induce', '--grams', 'g.txt', '--n', 'three', '--out', 'm.json'], 'invalid int value'),
+    (['induce', '--grams', 'g.txt', '--n', '3', '--restarts', '0', '--out', 'm.json'],
+     '--restarts must be >= 1'),
+    (['frobnicate'], 'invalid choice'),
+    ([], 'required: COMMAND'),
+])
+def test_usage_errors_are_one_line_exit_2(capsys, argv, needle):
+    code, _, err = run(argv, capsys)
+    assert_one_line_error(code, err, needle)
+
+
+def test_experiment_errors(capsys):
+    code, _, err = run(['experiment', 'nope'], capsys)
+    assert_one_line_error(code, err, "unknown experiment 'nope'")
+    code, _, err = run(['experiment'], capsys)
+    assert_one_line_error(code, err, '--list')
+
+
+def test_subprocess_has_no_traceback(tmp_path):
+    """The real entry point: exit code 2 and a single stderr line."""
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.cli', 'induce', '--grams',
+                           str(tmp_path / 'missing.txt'), '--n', '3', '--out',
+                           str(tmp_path / 'm.json')], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.count('\n') == 1 and 'Traceback' not in proc.stderr
+    assert proc.stderr.startswith('topomap: error: ')
+
+
+# ------------------------------------------------------------------ exit 1 paths (stubbed)
+
+@dataclass
+class _SLS:
+    graph: object
+    success: bool
+    sizes: list
+    first_success: object
+    trials: int
+
+
+@dataclass
+class _Exact:
+    status: str
+    graph: object
+    size: object
+    lower_bound: object
+    unique: object
+    seconds: float
+
+
+def test_sls_failure_exits_1_and_writes_nothing(files, capsys, monkeypatch):
+    fake = types.SimpleNamespace(
+        induce_sls=lambda gamma, n, **kw: _SLS(None, False, [None] * kw['restarts'], None, 7))
+    monkeypatch.setitem(sys.modules, 'topomap_ros.core.sls', fake)
+    out = files.dir / 'm.json'
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--restarts', 4,
+                        '--out', out], capsys)
+    assert code == 1
+    assert 'no 3-consistent map found in 4 restart(s)' in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('result, code, needle, written', [
+    (_Exact('infeasible', None, None, 3, None, 0.1), 1, 'no 3-consistent map exists', False),
+    (_Exact('unknown', None, None, 2, None, 1.0), 1, 'time limit reached before any', False),
+    (_Exact('unknown', CYCLE, 6, 4, None, 1.0), 0, 'not proven smallest', True),
+])
+def test_exact_status_exit_codes(files, capsys, monkeypatch, result, code, needle, written):
+    fake = types.SimpleNamespace(solve_exact=lambda gamma, n, **kw: result)
+    monkeypatch.setitem(sys.modules, 'topomap_ros.core.exact', fake)
+    out = files.dir / 'm.json'
+    got, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--method', 'exact',
+                       '--time-limit', 1, '--out', out], capsys)
+    assert got == code
+    assert needle in err
+    assert out.exists() == written
+    if written:
+        _, meta = mapio.read_map_json(out)
+        assert meta['status'] == 'unknown' and meta['optimal'] is False
+        assert meta['lower_bound'] == 4
+
+
+# ------------------------------------------------------------------ track_history
+
+def test_track_history_unique_walk():
+    # C=2 -> B=1 (not 4: not adjacent to 2) -> A=0 -> D=5 -> B=4 -> A=3.
+    walk, unique = cli.track_history(CYCLE, ['C', 'B', 'A', 'D', 'B', 'A'])
+    assert walk == [2, 1, 0, 5, 4, 3] and unique
+
+
+def test_track_history_ambiguous_and_impossible():
+    # A-B alone: vertices (0,1) or (3,4) -> two walks; the smallest id is chosen at the end.
+    walk, unique = cli.track_history(CYCLE, ['A', 'B'])
+    assert walk == [0, 1] and not unique
+    assert cli.track_history(CYCLE, ['C', 'D']) == (None, False)      # not adjacent
+    assert cli.track_history(CYCLE, ['Z']) == (None, False)           # unknown label
+
+
+def test_track_history_with_u_turns():
+    walk, unique = cli.track_history(CYCLE, ['D', 'A', 'D', 'B'])
+    assert walk == [5, 0, 5, 4] and unique
+
+
+# ------------------------------------------------------------------ real inductions
+
+def _env():
+    from topomap_ros.core.environments import grid_environment
+    return grid_environment(25, 'half', 0.75, seed=3)
+
+
+def _history(G, length=600, seed=1):
+    from topomap_ros.core.environments import history_of, random_traversal
+    return history_of(G, random_traversal(G, length, seed=seed))
+
+
+def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.sls')
+    G = _env()
+    walk_labels = _history(G)
+    hist = tmp_path / 'h.txt'
+    hist.write_text('\n'.join(walk_labels) + '\n')
+    out = tmp_path / 'm.json'
+    code, stdout, err = run(['induce', '--history', hist, '--n', 5, '--restarts', 5,
+                             '--seed', 7, '--out', out], capsys)
+    assert code == 0, err
+    M, meta = mapio.read_map_json(out)
+    assert meta['n'] == 5 and meta['method'] == 'sls' and meta['seed'] == 7
+    assert meta['schema'] == 'topomap_ros/map/1'
+    assign = meta['assignment']
+    assert len(assign) == len(walk_labels)
+    # the assignment is a walk in the map with the history's labels
+    assert [M.nodes[v]['label'] for v in assign] == walk_labels
+    assert all(M.has_edge(u, v) for u, v in zip(assign, assign[1:]))
+    assert meta['current_place'] == assign[-1]
+    # the same map from the same seed (reproducible)
+    out2 = tmp_path / 'm2.json'
+    assert run(['induce', '--history', hist, '--n', 5, '--restarts', 5, '--seed', 7,
+                '--out', out2], capsys)[0] == 0
+    assert json.loads(out.read_text()) == json.loads(out2.read_text())
+    # isomorphic to itself -> 0; to a different graph -> 1
+    gt = tmp_path / 'gt.json'
+    mapio.write_map_json(gt, G)
+    other = tmp_path / 'other.json'
+    mapio.write_map_json(other, CYCLE)
+    code, stdout, _ = run(['isomorphic', out, out2], capsys)
+    assert code == 0 and stdout.strip() == 'isomorphic'
+    code, stdout, _ = run(['isomorphic', gt, other], capsys)
+    assert code == 1 and stdout.strip() == 'not isomorphic'
+
+
+def test_induce_sls_from_grams_file(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.sls')
+    from topomap_ros.core.grams import grams_of_graph
+    from topomap_ros.core.isomorphism import is_label_isomorphic
+    gfile = tmp_path / 'g.txt'
+    gfile.write_text('\n'.join(' '.join(g) for g in sorted(grams_of_graph(CYCLE, 3))))
+    out = tmp_path / 'm.graphml'
+    code, _, err = run(['induce', '--grams', gfile, '--n', 3, '--seed', 1, '--out', out],
+                       capsys)
+    assert code == 0, err
+    M = mapio.read_graphml(out)
+    assert 'assignment' not in M.graph and M.graph['n'] == 3
+    assert is_label_isomorphic(M, CYCLE)
+
+
+def test_induce_exact_from_history(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.exact')
+    from topomap_ros.core.isomorphism import is_label_isomorphic
+    walk = [0, 1, 2, 3, 4, 5, 0, 5, 4, 3, 2, 1, 0, 1, 2, 1, 0, 5, 0, 1, 2, 3, 2, 3, 4, 3,
+            4, 5, 4, 5, 0]
+    hist = tmp_path / 'h.json'
+    hist.write_text(json.dumps([CYCLE.nodes[v]['label'] for v in walk]))
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--history', hist, '--n', 3, '--method', 'exact',
+                        '--time-limit', 30, '--out', out], capsys)
+    assert code == 0, err
+    M, meta = mapio.read_map_json(out)
+    assert meta['method'] == 'exact' and meta['status'] == 'optimal' and meta['optimal']
+    assert M.number_of_nodes() <= 6
+    assert len(meta['assignment']) == len(walk)
+
+
+def test_induce_pf_from_fingerprints(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.particle_filter')
+    rng = np.random.default_rng(0)
+    means = {0: 1.0, 1: 2.0, 2: 3.0}
+    walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]
+    fps = np.array([[means[v] + 0.01 * rng.standard_normal()] for v in walk])
+    path = tmp_path / 'f.npy'
+    np.save(path, fps)
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--particles', 4,
+                        '--seed', 0, '--out', out], capsys)
+    assert code == 0, err
+    M, meta = mapio.read_map_json(out)
+    assert meta['method'] == 'pf' and len(meta['assignment']) == len(walk)
+    assert set(meta['assignment']) <= set(M.nodes)
+    assert meta['current_place'] in M
+    assert all(isinstance(M.nodes[v]['label'], np.ndarray) for v in M)
+
+
+def test_grams_command(tmp_path, capsys):
+    from topomap_ros.core.grams import count_grams, grams_of_graph
+    g = tmp_path / 'g.json'
+    mapio.write_map_json(g, CYCLE)
+    code, out, _ = run(['grams', '--graph', g, '--n', 3], capsys)
+    assert code == 0
+    lines = out.splitlines()
+    assert lines == sorted(' '.join(x) for x in grams_of_graph(CYCLE, 3))
+    assert 'A B C' in lines and 'C B C' in lines and 'A B A' in lines and 'C A D' not in lines
+    code, out, _ = run(['grams', '--graph', g, '--n', 5, '--count'], capsys)
+    assert code == 0 and int(out) == count_grams(CYCLE, 5) == len(grams_of_graph(CYCLE, 5))
+    f = tmp_path / 'out.txt'
+    assert run(['grams', '--graph', g, '--n', 3, '--out', f], capsys)[0] == 0
+    assert f.read_text().splitlines() == lines
+    # the written file reads back as the same gram set
+    assert mapio.read_grams_file(f) == (grams_of_graph(CYCLE, 3), 3)
+
+
+def test_grams_command_errors(tmp_path, capsys):
+    g = tmp_path / 'g.json'
+    mapio.write_map_json(g, CYCLE)
+    code, _, err = run(['grams', '--graph', g, '--n', 2], capsys)
+    assert_one_line_error(code, err, '--n must be odd')
+    fp = tmp_path / 'fp.json'
+    F = nx.path_graph(2)
+    nx.set_node_attributes(F, {0: np.array([1.0]), 1: np.array([2.0])}, 'label')
+    mapio.write_map_json(fp, F)
+    code, _, err = run(['grams', '--graph', fp, '--n', 3], capsys)
+    assert_one_line_error(code, err, 'fingerprint label')
+
+
+def test_experiment_list(capsys):
+    code, out, _ = run(['experiment', '--list'], capsys)
+    assert code == 0
+    names = [line.split()[0] for line in out.splitlines()]
+    assert {'fig3', 'fig4', 'fig5'} <= set(names)
+    assert 'isomorphic' in out            # fig3's description
