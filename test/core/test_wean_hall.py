@@ -1,7 +1,6 @@
 """Tests of the embedded Wean Hall database (topomap_ros.core.wean_hall)."""
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 

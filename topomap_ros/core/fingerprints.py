@@ -37,7 +37,6 @@ This module imports numpy and OpenCV only (no ROS).
 
 from __future__ import annotations
 
-import logging
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -52,8 +51,6 @@ __all__ = [
     'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
     'histogram_kind', 'channels_kind', 'FingerprintSpace',
 ]
-
-_log = logging.getLogger(__name__)
 
 SONAR_KIND = 'sonar_radius'
 COLOUR_KIND = 'rgb_hist_5x5x5'
