@@ -96,9 +96,13 @@ POSITIONS: dict[int, tuple[float, float]] = {
 #: Groups of places whose panoramas share a palette (colour look-alikes).
 LOOKALIKE_GROUPS: tuple[tuple[int, ...], ...] = ((0, 8), (5, 7), (3, 9), (1, 4), (2, 6))
 
-_DATA = 'topomap_ros.core.data'
 _SONAR_FILE = 'sonar.json'
 _PANORAMA_DIR = 'panoramas'
+
+
+def _data_dir():  # noqa: ANN202  (an importlib.resources Traversable)
+    # data/ is package data of topomap_ros.core (not a package of its own)
+    return resources.files('topomap_ros.core').joinpath('data')
 
 
 def wean_graph() -> nx.Graph:
@@ -121,7 +125,7 @@ def wean_graph() -> nx.Graph:
 
 @functools.lru_cache(maxsize=1)
 def _sonar() -> dict[int, np.ndarray]:
-    text = resources.files(_DATA).joinpath(_SONAR_FILE).read_text()
+    text = _data_dir().joinpath(_SONAR_FILE).read_text()
     doc = json.loads(text)
     out = {}
     for key, values in doc['recordings'].items():
@@ -143,7 +147,7 @@ def sonar_recordings() -> dict[int, np.ndarray]:
 
 @functools.lru_cache(maxsize=1)
 def _panoramas() -> dict[int, tuple[np.ndarray, ...]]:
-    folder = resources.files(_DATA).joinpath(_PANORAMA_DIR)
+    folder = _data_dir().joinpath(_PANORAMA_DIR)
     found: dict[int, list[tuple[int, np.ndarray]]] = {p: [] for p in PLACES}
     for entry in folder.iterdir():
         name = entry.name
