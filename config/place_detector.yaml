@@ -1,0 +1,20 @@
+# Parameters of the `place_detector` node (meet points -> one fingerprint per place visit).
+# Load with:  place_detector --ros-args --params-file config/place_detector.yaml
+# All parameters are read at start-up.
+/**:
+  ros__parameters:
+    kind: sonar                # sonar (sonar_radius) | colour (rgb_hist_5x5x5) |
+                               #   both (sonar_radius+rgb_hist_5x5x5)
+    tolerance: 0.08            # m, nearest obstacles within this of the minimum range
+    min_directions: 3          # distinct nearest obstacles of a meet point
+    min_separation_deg: 20.0   # deg, closer clusters of near beams are one obstacle
+    enter_after: 1             # meet-point scans that start a visit
+    exit_after: 2              # non-meet scans that end a visit
+    image_timeout: 1.0         # s a visit waits for its panorama, then it is dropped
+    image_max_dt: 0.1          # s, max. |image stamp - scan stamp| to pair them
+    image_buffer: 16           # panoramas kept for pairing
+    image_width: 0             # required image size, 0 = any
+    image_height: 0
+    bins: 5                    # histogram bins per channel
+    exposure_compensation: true
+    sensor_qos: reliable       # reliable | sensor_data (best effort, for real drivers)

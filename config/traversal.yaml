@@ -1,0 +1,27 @@
+# Parameters of the `traversal` node (simulated Wean Hall robot, or bag replay).
+# Load with:  traversal --ros-args --params-file config/traversal.yaml
+# All parameters are read at start-up.
+/**:
+  ros__parameters:
+    mode: sensors              # sensors | fingerprints | bag
+    seed: 1                    # random seed of walk and sampling; -1 = fresh entropy
+    length: 100                # number of place visits
+    start: -1                  # start place 0..10, -1 = random
+    rate: 20.0                 # Hz: scans (sensors) or fingerprints (fingerprints mode)
+    scans_between_places: 3    # corridor scans (two equidistant walls) before each visit
+    scans_at_place: 2          # meet-point scans per visit (the panorama comes with the first)
+    kind: sonar_radius         # fingerprints mode: sonar_radius | rgb_hist_5x5x5 |
+                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both)
+    bag_path: ""               # bag mode: rosbag2 directory or .db3 / .mcap file
+    playback_rate: 1.0         # bag mode: speed factor, 0.0 = as fast as possible
+    wait_for_subscribers: true # wait for a subscriber of sonar/scan or place_fingerprint
+    start_delay: 0.5           # s after the first subscriber appears
+    exit_when_done: false      # exit 0 after the last visit
+    drain_time: 1.0            # s to wait before exiting when done
+    sensor_qos: reliable       # reliable | sensor_data; must match the place detector
+    beams: 72                  # sonar ring beams over 360 deg
+    range_noise: 0.003         # m, std. dev. of the simulated range noise
+    corridor_half_width: 1.0   # m, mean distance to the corridor walls
+    range_max: 10.0            # m, sonar range_max
+    image_encoding: rgb8       # rgb8 | bgr8
+    frame_id: base_link

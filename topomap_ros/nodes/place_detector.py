@@ -1,0 +1,305 @@
+"""The ``place_detector`` node: one place fingerprint per place visit from sonar and camera.
+
+It subscribes to ``sonar/scan`` (sensor_msgs/LaserScan, a sonar ring) and, unless
+``kind`` is ``sonar``, to ``camera/panorama`` (sensor_msgs/Image, ``rgb8`` or ``bgr8``).
+Each scan is tested for a Voronoi meet point (:func:`topomap_ros.core.gvg.detect_meet_point`:
+three or more distinct nearest obstacles within ``tolerance`` of the minimum range);
+:class:`topomap_ros.core.gvg.PlaceVisitDetector` turns these decisions into one event per
+place visit (enter after ``enter_after`` meet scans, leave after ``exit_after`` non-meet
+scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
+(std_msgs/Float32MultiArray, reliable, keep last 1000), the kind in ``layout.dim[0].label``:
+
+``kind: sonar``  -> ``sonar_radius``  (D = 1): the free-disc radius, the minimum range.
+``kind: colour`` -> ``rgb_hist_5x5x5`` (D = 125): 3-D RGB histogram of the panorama
+                    nearest in time, after exposure compensation.
+``kind: both``   -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126): radius, then histogram.
+
+Images are kept in a small time-ordered buffer (``image_buffer``). A visit is paired with
+the image whose stamp is nearest to the first meet scan's stamp, within ``image_max_dt``
+seconds; if none has arrived yet the visit waits up to ``image_timeout`` seconds. A visit
+whose image never comes is dropped (counted as ``missing_image``); fingerprints are always
+published in visit order.
+
+Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
+(e.g. ``mono8``), of the wrong size (``image_width`` / ``image_height``, 0 = any) or with
+inconsistent data are dropped; each cause is warned once through the logger and counted on
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``).
+
+``sensor_qos`` (``reliable`` by default, like the traversal node) selects the QoS of the
+two sensor subscriptions; ``sensor_data`` is the ROS best-effort sensor profile for real
+drivers. A reliable subscription does not match a best-effort publisher, so set it to
+``sensor_data`` for a real sonar/camera driver.
+
+Parameters are read at start-up. Run::
+
+    place_detector --ros-args -p kind:=both
+    place_detector --ros-args --params-file config/place_detector.yaml
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import Image, LaserScan
+from std_msgs.msg import Float32MultiArray
+
+from topomap_ros.core import gvg
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
+from topomap_ros.nodes import conversions as conv
+from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+
+__all__ = ['PlaceDetector', 'main', 'KINDS']
+
+#: Parameter value -> fingerprint kind label.
+KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
+_LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
+SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
+
+
+def _desc(text: str, *, lo=None, hi=None, integer: bool = False,
+          choices: tuple[str, ...] | None = None) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=text)
+    if choices:
+        d.additional_constraints = 'one of: ' + ', '.join(choices)
+    if lo is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
+
+
+class _Visit:
+    __slots__ = ('stamp', 'radius', 'deadline')
+
+    def __init__(self, stamp: float, radius: float, deadline: float) -> None:
+        self.stamp = stamp
+        self.radius = radius
+        self.deadline = deadline
+
+
+class PlaceDetector(Node):
+    """Meet-point detection on a sonar ring; one fingerprint per place visit."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('place_detector', **kwargs)
+        p = self.declare_parameter
+        p('kind', 'sonar', _desc('fingerprint: sonar | colour | both (or a kind label)',
+                                 choices=tuple(KINDS)))
+        p('tolerance', gvg.DEFAULT_TOLERANCE,
+          _desc('equidistance tolerance of the nearest obstacles [m]', lo=0.0, hi=2.0))
+        p('min_directions', 3, _desc('distinct nearest obstacles of a meet point',
+                                     lo=1, hi=32, integer=True))
+        p('min_separation_deg', math.degrees(gvg.DEFAULT_MIN_SEPARATION),
+          _desc('min. angle between distinct obstacle directions [deg]', lo=0.0, hi=180.0))
+        p('enter_after', 1, _desc('meet-point scans that start a visit', lo=1, hi=100,
+                                  integer=True))
+        p('exit_after', 2, _desc('non-meet scans that end a visit', lo=1, hi=100, integer=True))
+        p('image_timeout', 1.0, _desc('seconds a visit waits for its panorama', lo=0.0, hi=60.0))
+        p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
+                                     lo=0.0, hi=60.0))
+        p('image_buffer', 16, _desc('panoramas kept for pairing', lo=1, hi=1000, integer=True))
+        p('image_width', 0, _desc('required image width, 0 = any', lo=0, hi=100000,
+                                  integer=True))
+        p('image_height', 0, _desc('required image height, 0 = any', lo=0, hi=100000,
+                                   integer=True))
+        p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
+                           integer=True))
+        p('exposure_compensation', True, _desc('enhance images before the histogram'))
+        p('sensor_qos', 'reliable', _desc('QoS of the sensor subscriptions: sensor_data '
+                                          '(best effort) or reliable; must match the '
+                                          'publisher', choices=SENSOR_QOS_CHOICES))
+
+        names = ('kind', 'tolerance', 'min_directions', 'min_separation_deg', 'enter_after',
+                 'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer', 'image_width',
+                 'image_height', 'bins', 'exposure_compensation', 'sensor_qos')
+        self._params = {n: self.get_parameter(n).value for n in names}
+        problem = self._check(self._params)
+        if problem:
+            raise InputError(problem)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        prm = self._params
+        self.kind = _kind_param(prm['kind'])
+        self._label = KINDS[self.kind]
+        if self.kind != 'sonar' and int(prm['bins']) != 5:
+            self._label = self._label.replace('5x5x5', '{0}x{0}x{0}'.format(int(prm['bins'])))
+        self.diag = DiagnosticsReporter(self, task='place detection')
+        self.diag.set_value('kind', self._label)
+        self.detector = gvg.PlaceVisitDetector(enter_after=int(prm['enter_after']),
+                                               exit_after=int(prm['exit_after']))
+        self._images: deque[tuple[float, np.ndarray]] = deque(maxlen=int(prm['image_buffer']))
+        self._pending: deque[_Visit] = deque()
+        self.published = 0
+        qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
+        self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
+                                          conv.fingerprint_qos())
+        self.create_subscription(LaserScan, 'sonar/scan', self._on_scan, qos)
+        if self.kind != 'sonar':
+            self.create_subscription(Image, 'camera/panorama', self._on_image, qos)
+            self.create_timer(0.05, self._expire_pending)
+        self.get_logger().info(f'place detector publishing {self._label} fingerprints')
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _check(prm: dict) -> str | None:
+        try:
+            _kind_param(prm['kind'])
+        except InputError as err:
+            return str(err)
+        if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
+            return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
+        if (prm['image_width'] == 0) != (prm['image_height'] == 0):
+            return 'set both image_width and image_height, or neither (0 = any size)'
+        return None
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        new = dict(self._params)
+        for param in params:
+            new[param.name] = param.value
+        problem = self._check(new)
+        if problem:
+            return SetParametersResult(successful=False, reason=problem)
+        self._params = new  # read at start-up (documented)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ callbacks
+    def _stamp(self, header) -> float:
+        if header.stamp.sec == 0 and header.stamp.nanosec == 0:
+            return self.get_clock().now().nanoseconds * 1e-9
+        return conv.stamp_to_seconds(header.stamp)
+
+    def _on_scan(self, msg: LaserScan) -> None:
+        prm = self._params
+        self.diag.count('scans_received')
+        try:
+            ranges, _ = conv.scan_from_msg(msg)
+            radius = gvg.detect_meet_point(
+                ranges, msg.angle_min, msg.angle_increment, tolerance=float(prm['tolerance']),
+                min_directions=int(prm['min_directions']),
+                min_separation=math.radians(float(prm['min_separation_deg'])))
+        except InputError as err:
+            text = str(err)
+            cause = 'empty_scan' if 'empty' in text else (
+                'nan_scan' if 'NaN' in text else 'bad_scan')
+            self.diag.problem(cause, f'dropped a sonar scan: {text}')
+            return
+        event = self.detector.update(radius)
+        if event is None:
+            return
+        self.diag.count('visits_detected')
+        if self.kind == 'sonar':
+            self._publish(np.array([event]))
+            return
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self._pending.append(_Visit(self._stamp(msg.header), event,
+                                    now + float(prm['image_timeout'])))
+        self._resolve_pending()
+
+    def _on_image(self, msg: Image) -> None:
+        prm = self._params
+        shape = None
+        if prm['image_width'] > 0:
+            shape = (int(prm['image_height']), int(prm['image_width']))
+        try:
+            img = conv.image_from_msg(msg, expected_shape=shape)
+        except InputError as err:
+            if msg.encoding not in conv.SUPPORTED_ENCODINGS:
+                cause = 'bad_image_encoding'
+            elif 'expected' in str(err) and 'differs' in str(err):
+                cause = 'bad_image_size'
+            else:
+                cause = 'bad_image'
+            self.diag.problem(cause, f'dropped a panorama: {err}')
+            return
+        self.diag.count('images_received')
+        self._images.append((self._stamp(msg.header), img))
+        self._resolve_pending()
+
+    # ------------------------------------------------------------------ pairing
+    def _match(self, stamp: float) -> np.ndarray | None:
+        best, best_dt = None, float(self._params['image_max_dt'])
+        for t, img in self._images:
+            dt = abs(t - stamp)
+            if dt <= best_dt:
+                best, best_dt = img, dt
+        return best
+
+    def _resolve_pending(self) -> None:
+        while self._pending:
+            visit = self._pending[0]
+            img = self._match(visit.stamp)
+            if img is None:
+                return  # wait for the image (or the deadline) in visit order
+            self._pending.popleft()
+            hist = rgb_histogram_3d(img, bins=int(self._params['bins']),
+                                    compensate=bool(self._params['exposure_compensation']))
+            if self.kind == 'both':
+                self._publish(np.concatenate(([visit.radius], hist)))
+            else:
+                self._publish(hist)
+
+    def _expire_pending(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        expired = False
+        while self._pending and self._pending[0].deadline <= now:
+            visit = self._pending.popleft()
+            expired = True
+            self.diag.problem('missing_image',
+                              f'no panorama within {self._params["image_timeout"]} s of the '
+                              f'place visit at t={visit.stamp:.3f}; visit dropped')
+        if expired:
+            self._resolve_pending()
+
+    def _publish(self, values: np.ndarray) -> None:
+        self._pub.publish(conv.fingerprint_to_msg(self._label, values))
+        self.published += 1
+        self.diag.count('fingerprints_published')
+
+
+def _kind_param(value: str) -> str:
+    if value in KINDS:
+        return value
+    if value in _LABEL_TO_KIND:
+        return _LABEL_TO_KIND[value]
+    if value == 'color':
+        return 'colour'
+    raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())}), '
+                     f'got {value!r}')
+
+
+def main(args=None) -> int:
+    """Console script ``place_detector``."""
+    rclpy.init(args=args)
+    try:
+        node = PlaceDetector()
+    except InputError as err:
+        rclpy.logging.get_logger('place_detector').error(str(err))
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())

@@ -1,0 +1,406 @@
+"""The ``traversal`` node: a simulated robot walking the Wean Hall graph (or a bag replay).
+
+Modes (parameter ``mode``)
+--------------------------
+``sensors`` (default)
+    A random walk of ``length`` place visits on the Wean Hall ground-truth graph. Between
+    two places the robot drives along a corridor and publishes ``scans_between_places``
+    corridor scans (two equidistant walls, no meet point) on ``sonar/scan``. At a place it
+    publishes ``scans_at_place`` scans of a Voronoi meet point — three or more equidistant
+    nearest walls at a free-disc radius drawn from the place's sonar recordings (dead ends
+    and corners such as the spur places 8 and 10 read like the end of a corridor: left,
+    front and right walls) — and, with the first of them and the same stamp, one of the
+    place's panoramas on ``camera/panorama``. The place detector has to find the places
+    in the scans itself. One scan per tick of ``rate`` Hz.
+``fingerprints``
+    The paper's protocol: no sensors; one database fingerprint of kind ``kind`` per visit
+    (sampled with ``wean_hall.sample_fingerprints``) directly on ``place_fingerprint``,
+    ``rate`` visits per second.
+``bag``
+    Replays ``bag_path`` (a rosbag2 directory, or one ``.db3`` / ``.mcap`` file): its
+    ``place_fingerprint``, ``sonar/scan``, ``camera/panorama`` and ``traversal/true_place``
+    messages, in recorded order and at recorded speed times ``playback_rate``
+    (0 = as fast as possible). Make bags with ``python -m topomap_ros.bag synth|record``
+    (see :mod:`topomap_ros.bag`).
+
+In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place of every
+visit, published just before the visit's sensor data or fingerprint.
+
+With ``wait_for_subscribers`` (default) nothing is published until the main output
+(``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) has a subscriber, plus
+``start_delay`` seconds for the other endpoints to match. After the last visit the node
+logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
+with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
+
+Parameters are read at start-up. ``sensor_qos`` (``reliable`` by default) must be the same
+as the place detector's: a reliable subscription never matches a best-effort publisher.
+
+Run::
+
+    traversal --ros-args -p seed:=3 -p length:=100 -p rate:=50.0
+    traversal --ros-args --params-file config/traversal.yaml
+    traversal --ros-args -p mode:=fingerprints -p kind:=rgb_hist_5x5x5
+    traversal --ros-args -p mode:=bag -p bag_path:=walk_bag -p playback_rate:=0.0
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Iterator
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import Image, LaserScan
+from std_msgs.msg import Float32MultiArray, Int32
+
+from topomap_ros.core import gvg, wean_hall
+from topomap_ros.core.errors import InputError
+from topomap_ros.nodes import conversions as conv
+from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+
+__all__ = ['Traversal', 'main', 'MODES']
+
+MODES = ('sensors', 'fingerprints', 'bag')
+SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
+ENCODINGS = ('rgb8', 'bgr8')
+
+# Replayed topics: relative name -> (message class, QoS factory key).
+_BAG_TOPICS = {
+    'place_fingerprint': Float32MultiArray,
+    'sonar/scan': LaserScan,
+    'camera/panorama': Image,
+    'traversal/true_place': Int32,
+}
+_BAG_TICK = 0.005  # s between replay timer ticks
+_BURST = 50  # messages per tick at playback_rate 0
+
+
+def _desc(text: str, *, lo=None, hi=None, integer: bool = False,
+          choices: tuple[str, ...] | None = None) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=text)
+    if choices:
+        d.additional_constraints = 'one of: ' + ', '.join(choices)
+    if lo is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
+
+
+class Traversal(Node):
+    """Simulated Wean Hall traversal publishing sensor data, fingerprints or a bag."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('traversal', **kwargs)
+        p = self.declare_parameter
+        p('mode', 'sensors', _desc('sensors | fingerprints | bag', choices=MODES))
+        p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
+                           lo=-1, hi=2**31 - 1, integer=True))
+        p('length', 100, _desc('number of place visits', lo=1, hi=1_000_000, integer=True))
+        p('start', -1, _desc('start place (0..10), -1 = random', lo=-1, hi=10, integer=True))
+        p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
+                              '(fingerprints)', lo=0.1, hi=2000.0))
+        p('scans_between_places', 3, _desc('corridor scans before each visit',
+                                           lo=0, hi=1000, integer=True))
+        p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
+        p('kind', 'sonar_radius', _desc('fingerprint kind (fingerprints mode): sonar_radius, '
+                                        'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 or '
+                                        'sonar | colour | both'))
+        p('bag_path', '', _desc('rosbag2 directory or .db3/.mcap file (bag mode)'))
+        p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
+                                      lo=0.0, hi=1000.0))
+        p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
+        p('start_delay', 0.5, _desc('extra seconds after the first subscriber appears',
+                                    lo=0.0, hi=60.0))
+        p('exit_when_done', False, _desc('exit 0 after the last visit (and drain_time)'))
+        p('drain_time', 1.0, _desc('seconds to wait before exiting when done', lo=0.0, hi=60.0))
+        p('sensor_qos', 'reliable', _desc('QoS of sonar/scan and camera/panorama: '
+                                          'sensor_data (best effort) or reliable; must match '
+                                          'the place detector', choices=SENSOR_QOS_CHOICES))
+        p('beams', 72, _desc('sonar ring beams over 360 deg', lo=12, hi=3600, integer=True))
+        p('range_noise', 0.003, _desc('std. dev. of simulated range noise [m]', lo=0.0, hi=0.05))
+        p('corridor_half_width', 1.0, _desc('mean distance to the corridor walls [m]',
+                                            lo=0.3, hi=5.0))
+        p('range_max', 10.0, _desc('sonar range_max [m]', lo=3.0, hi=100.0))
+        p('image_encoding', 'rgb8', _desc('encoding of camera/panorama', choices=ENCODINGS))
+        p('frame_id', 'base_link', _desc('frame of the sonar ring and the camera'))
+
+        self._params = {name: self.get_parameter(name).value for name in (
+            'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
+            'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'wait_for_subscribers',
+            'start_delay', 'exit_when_done', 'drain_time', 'sensor_qos', 'beams',
+            'range_noise', 'corridor_half_width', 'range_max', 'image_encoding', 'frame_id')}
+        problem = self._check(self._params)
+        if problem:
+            raise InputError(problem)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        prm = self._params
+        self.diag = DiagnosticsReporter(self, task='traversal')
+        self.diag.set_value('mode', prm['mode'])
+        sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
+        self._pub_true = self.create_publisher(Int32, 'traversal/true_place', conv.event_qos())
+        self._pub_scan = self._pub_image = self._pub_fp = None
+        self.finished = False
+        self.should_exit = False
+        self.visits = 0
+        self._waiting_since = time.monotonic()
+        self._subscriber_seen: float | None = None
+        self._last_wait_log = 0.0
+        self._started = not prm['wait_for_subscribers']
+        self._finish_time: float | None = None
+        self._bag_pubs: dict[str, object] = {}
+
+        mode = prm['mode']
+        if mode == 'sensors':
+            self._pub_scan = self.create_publisher(LaserScan, 'sonar/scan', sensor_qos)
+            self._pub_image = self.create_publisher(Image, 'camera/panorama', sensor_qos)
+            self._main_topic = 'sonar/scan'
+            self._plan = self._sensor_plan()
+            period = 1.0 / prm['rate']
+        elif mode == 'fingerprints':
+            self._kind = _resolve_kind(prm['kind'])
+            self._pub_fp = self.create_publisher(Float32MultiArray, 'place_fingerprint',
+                                                 conv.fingerprint_qos())
+            self._main_topic = 'place_fingerprint'
+            self._plan = self._fingerprint_plan()
+            period = 1.0 / prm['rate']
+        else:
+            self._main_topic = self._open_bag(prm['bag_path'], sensor_qos)
+            self._plan = self._bag_plan()
+            period = _BAG_TICK
+        self._timer = self.create_timer(period, self._tick)
+        self.get_logger().info(
+            f'traversal in {mode} mode'
+            + (f': {prm["length"]} visits, seed {prm["seed"]}' if mode != 'bag'
+               else f': {self._bag_count} messages from {prm["bag_path"]}'))
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _check(prm: dict) -> str | None:
+        """A message for an invalid parameter combination, else ``None``."""
+        if prm['mode'] not in MODES:
+            return f'mode must be one of {", ".join(MODES)}, got {prm["mode"]!r}'
+        if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
+            return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
+        if prm['image_encoding'] not in ENCODINGS:
+            return f'image_encoding must be rgb8 or bgr8, got {prm["image_encoding"]!r}'
+        if prm['mode'] == 'bag' and not prm['bag_path']:
+            return 'mode bag needs bag_path'
+        if prm['mode'] == 'fingerprints':
+            try:
+                _resolve_kind(prm['kind'])
+            except InputError as err:
+                return str(err)
+        if prm['corridor_half_width'] * 1.25 >= prm['range_max'] * 0.9:
+            return 'corridor_half_width must be well below range_max'
+        return None
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        new = dict(self._params)
+        for param in params:
+            new[param.name] = param.value
+        problem = self._check(new)
+        if problem:
+            return SetParametersResult(successful=False, reason=problem)
+        self._params = new  # takes effect at the next start-up (documented)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ plans
+    def _walk(self, rng) -> list[int]:
+        from topomap_ros.bag import _random_walk
+
+        prm = self._params
+        start = None if prm['start'] < 0 else int(prm['start'])
+        return [int(v) for v in _random_walk(wean_hall.wean_graph(), int(prm['length']),
+                                             start, rng)]
+
+    def _rng(self):
+        seed = self._params['seed']
+        return np.random.default_rng(None if seed < 0 else int(seed))
+
+    def _sensor_plan(self) -> Iterator[None]:
+        prm = self._params
+        rng = self._rng()
+        walk = self._walk(rng)
+        graph = wean_hall.wean_graph()
+        sonar = wean_hall.sonar_recordings()
+        images = wean_hall.panoramas()
+        frame = prm['frame_id']
+        common = dict(beams=int(prm['beams']), range_max=float(prm['range_max']),
+                      noise=float(prm['range_noise']))
+        hw = float(prm['corridor_half_width'])
+        for place in walk:
+            for _ in range(int(prm['scans_between_places'])):
+                s = gvg.corridor_scan(hw * rng.uniform(0.8, 1.25), seed=rng, **common)
+                self._publish_scan(s, self.get_clock().now().to_msg(), frame)
+                yield
+            radius = float(rng.choice(sonar[place]))
+            degree = graph.degree(place)
+            if degree >= 3:
+                dirs = gvg.junction_directions(degree, seed=rng)
+            else:  # dead end or corner: the corridor ends in a wall ahead
+                dirs = gvg.dead_end_directions(rng.uniform(0, 2 * math.pi))
+            imgs = images[place]
+            image = imgs[int(rng.integers(len(imgs)))]
+            for k in range(int(prm['scans_at_place'])):
+                stamp = self.get_clock().now().to_msg()
+                s = gvg.meet_point_scan(radius, dirs, seed=rng, **common)
+                if k == 0:
+                    self._publish_true_place(place)
+                    self._pub_image.publish(conv.image_to_msg(
+                        image, encoding=prm['image_encoding'], stamp=stamp, frame_id=frame))
+                    self.diag.count('panoramas_published')
+                self._publish_scan(s, stamp, frame)
+                yield
+        # leave the last place so a detector sees the end of the visit
+        for _ in range(int(prm['scans_between_places'])):
+            s = gvg.corridor_scan(hw, seed=rng, **common)
+            self._publish_scan(s, self.get_clock().now().to_msg(), frame)
+            yield
+
+    def _fingerprint_plan(self) -> Iterator[None]:
+        rng = self._rng()
+        walk = self._walk(rng)
+        fps = wean_hall.sample_fingerprints(walk, self._kind, seed=rng)
+        for place, fp in zip(walk, fps):
+            self._publish_true_place(place)
+            self._pub_fp.publish(conv.fingerprint_to_msg(self._kind, fp))
+            self.diag.count('fingerprints_published')
+            yield
+
+    def _open_bag(self, path: str, sensor_qos) -> str:
+        from topomap_ros.bag import read_bag, topic_matches
+
+        messages = []
+        for m in read_bag(path):
+            rel = next((t for t in _BAG_TOPICS if topic_matches(m.topic, t)), None)
+            if rel is None:
+                continue
+            messages.append((m.timestamp, rel, m.data))
+        if not messages:
+            raise InputError(f'bag {path!r} has none of the topics {", ".join(_BAG_TOPICS)}')
+        messages.sort(key=lambda x: x[0])
+        for rel in sorted({rel for _, rel, _ in messages}):
+            if rel in ('sonar/scan', 'camera/panorama'):
+                qos = sensor_qos
+            elif rel == 'place_fingerprint':
+                qos = conv.fingerprint_qos()
+            else:
+                qos = conv.event_qos()
+            if rel == 'traversal/true_place':
+                self._bag_pubs[rel] = self._pub_true
+            else:
+                self._bag_pubs[rel] = self.create_publisher(_BAG_TOPICS[rel], rel, qos)
+        self._bag_messages = messages
+        self._bag_count = len(messages)
+        return 'place_fingerprint' if 'place_fingerprint' in self._bag_pubs else \
+            next(iter(self._bag_pubs))
+
+    def _bag_plan(self) -> Iterator[None]:
+        rate = float(self._params['playback_rate'])
+        t0_bag = self._bag_messages[0][0]
+        t0 = time.monotonic()
+        i = 0
+        n = len(self._bag_messages)
+        while i < n:
+            sent = 0
+            while i < n:
+                stamp, rel, data = self._bag_messages[i]
+                if rate > 0:
+                    due = (stamp - t0_bag) * 1e-9 / rate
+                    if time.monotonic() - t0 < due:
+                        break
+                elif sent >= _BURST:
+                    break
+                self._bag_pubs[rel].publish(data)
+                self.diag.count(f'replayed/{rel}')
+                if rel == 'traversal/true_place':
+                    self.visits += 1
+                i += 1
+                sent += 1
+            yield
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_scan(self, s: gvg.SimulatedScan, stamp, frame: str) -> None:
+        self._pub_scan.publish(conv.scan_to_msg(
+            s.ranges, s.angle_min, s.angle_increment, range_min=s.range_min,
+            range_max=s.range_max, stamp=stamp, frame_id=frame,
+            scan_time=1.0 / float(self._params['rate'])))
+        self.diag.count('scans_published')
+
+    def _publish_true_place(self, place: int) -> None:
+        self._pub_true.publish(Int32(data=int(place)))
+        self.visits += 1
+        self.diag.set_value('visits', self.visits)
+
+    # ------------------------------------------------------------------ timer
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.finished:
+            if (self._params['exit_when_done'] and self._finish_time is not None
+                    and now - self._finish_time >= self._params['drain_time']):
+                self.should_exit = True
+            return
+        if not self._started:
+            if self.count_subscribers(self._main_topic) > 0:
+                if self._subscriber_seen is None:
+                    self._subscriber_seen = now
+                if now - self._subscriber_seen >= self._params['start_delay']:
+                    self._started = True
+                    self.get_logger().info('subscriber found, starting')
+            elif now - self._last_wait_log >= 10.0:
+                self._last_wait_log = now
+                self.get_logger().info(f'waiting for a subscriber on {self._main_topic}')
+            if not self._started:
+                return
+        try:
+            next(self._plan)
+        except StopIteration:
+            self.finished = True
+            self._finish_time = now
+            self.diag.set_value('finished', True)
+            self.diag.publish()
+            self.get_logger().info(f'traversal finished: {self.visits} visits')
+
+
+def _resolve_kind(kind: str) -> str:
+    from topomap_ros.bag import resolve_kind
+
+    return resolve_kind(kind)
+
+
+def main(args=None) -> int:
+    """Console script ``traversal``."""
+    rclpy.init(args=args)
+    try:
+        node = Traversal()
+    except InputError as err:
+        rclpy.logging.get_logger('traversal').error(str(err))
+        rclpy.try_shutdown()
+        return 2
+    try:
+        while rclpy.ok() and not node.should_exit:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())
