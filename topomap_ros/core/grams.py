@@ -111,6 +111,16 @@ def gram_length(grams: Iterable[Sequence[Hashable]]) -> int:
     >>> gram_length({('A', 'B', 'A'), ('B', 'A', 'B')})
     3
     """
+    if isinstance(grams, (set, frozenset, list, tuple)) and grams \
+            and set(map(type, grams)) == {tuple}:  # fast path for the usual case
+        lengths = set(map(len, grams))
+        if len(lengths) > 1:
+            a, b = sorted(lengths)[:2]
+            raise InputError(f'grams of mixed lengths: {a} and {b}')
+        length = lengths.pop()
+        if length == 0:
+            raise InputError('grams must not be empty tuples')
+        return length
     length = None
     for g in grams:
         if isinstance(g, (str, bytes)) or not isinstance(g, Sequence):

@@ -1,0 +1,260 @@
+"""Tests of topomap_ros.core.sls (Algorithm 1)."""
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from topomap_ros.core.consistency import is_consistent, new_walk_grams
+from topomap_ros.core.environments import grid_environment, history_of, random_traversal
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.grams import grams_of_graph, grams_of_history
+from topomap_ros.core.isomorphism import is_label_isomorphic
+from topomap_ros.core.sls import GramIndex, SLSResult, induce_sls, prepare_grams, sls_trial
+from topomap_ros.core import sls as sls_module
+
+
+def labelled(edges, labels):
+    G = nx.Graph()
+    G.add_nodes_from((v, {'label': lab}) for v, lab in labels.items())
+    G.add_edges_from(edges)
+    return G
+
+
+def same_map(G, H):
+    return (dict(G.nodes(data='label')) == dict(H.nodes(data='label'))
+            and sorted(G.edges) == sorted(H.edges))
+
+
+@st.composite
+def connected_graphs(draw):
+    nv = draw(st.integers(2, 7))
+    # a random tree keeps it connected, plus random extra edges
+    edges = {(draw(st.integers(0, v - 1)), v) for v in range(1, nv)}
+    pairs = [(a, b) for a in range(nv) for b in range(a + 1, nv)]
+    edges |= set(draw(st.lists(st.sampled_from(pairs), max_size=nv)))
+    k = draw(st.integers(1, 4))
+    labels = {v: draw(st.sampled_from('ABCD'[:k])) for v in range(nv)}
+    return labelled(edges, labels)
+
+
+class TestSmall:
+    def test_single_edge(self):
+        G = sls_trial({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, seed=0)
+        assert sorted(nx.get_node_attributes(G, 'label').values()) == ['A', 'B']
+        assert G.number_of_edges() == 1
+
+    def test_first_gram_reuses_equal_labels(self):
+        # The first merge is into the empty map; ABABA must not become 5 vertices.
+        gamma = {tuple('ABABA'), tuple('BABAB')}
+        G = sls_trial(gamma, 5, seed=1)
+        assert G.number_of_nodes() == 2 and is_consistent(G, gamma, 5)
+
+    def test_n1(self):
+        G = sls_trial({('A',), ('B',), ('C',)}, 1, seed=0)
+        assert sorted(nx.get_node_attributes(G, 'label').values()) == ['A', 'B', 'C']
+        assert G.number_of_edges() == 0
+
+    def test_aliases_are_kept_apart_when_needed(self):
+        # Path A-B-C-A: merging the two A's gives a triangle with the 3-gram B-A-C,
+        # which the path does not have; the smallest consistent map is the path.
+        env = labelled([(0, 1), (1, 2), (2, 3)], {0: 'A', 1: 'B', 2: 'C', 3: 'A'})
+        gamma = grams_of_graph(env, 3)
+        res = induce_sls(gamma, 3, restarts=5, seed=3)
+        assert res.success and is_consistent(res.graph, gamma, 3)
+        assert is_label_isomorphic(res.graph, env)
+
+    def test_aliases_are_merged_when_possible(self):
+        # Path A-B-A-C folds onto B-A-C without changing any n-gram, for every n:
+        # the ground truth is not the smallest consistent map.
+        env = labelled([(0, 1), (1, 2), (2, 3)], {0: 'A', 1: 'B', 2: 'A', 3: 'C'})
+        folded = labelled([(0, 1), (1, 2)], {0: 'B', 1: 'A', 2: 'C'})
+        for n in (3, 5, 7):
+            gamma = grams_of_graph(env, n)
+            assert gamma == grams_of_graph(folded, n)
+            res = induce_sls(gamma, n, restarts=3, seed=n)
+            assert is_label_isomorphic(res.graph, folded)
+
+    def test_no_self_loops(self):
+        env = grid_environment(25, 'full', 0.5, seed=4)
+        G = sls_trial(grams_of_graph(env, 3), 3, seed=0)
+        assert nx.number_of_selfloops(G) == 0
+
+
+class TestFailure:
+    def test_not_closed_under_reversal(self):
+        # A walk A-B-C implies C-B-A: no map has exactly {ABC}.
+        res = induce_sls({('A', 'B', 'C')}, 3, restarts=4, seed=0)
+        assert not res.success and res.graph is None
+        assert res.sizes == [None] * 4 and res.first_success is None
+        assert sls_trial({('A', 'B', 'C')}, 3, seed=0) is None
+
+    def test_closed_but_unrealisable(self):
+        # {ABC, CBA} is closed under reversal but any edge A-B also gives A-B-A.
+        res = induce_sls({('A', 'B', 'C'), ('C', 'B', 'A')}, 3, restarts=3, seed=0)
+        assert not res.success and res.sizes == [None] * 3
+        assert res.failed_merges >= 3
+
+    def test_max_trials_zero(self):
+        gamma = {('A', 'B', 'C'), ('C', 'B', 'A')}
+        res = induce_sls(gamma, 3, restarts=2, max_trials=0, seed=0)
+        assert not res.success and res.failed_merges == 2
+
+    def test_partial_history(self):
+        # Too short a history: its grams need not be realisable; whatever the SLS
+        # returns must be consistent, a failure is reported as such.
+        env = grid_environment(25, 'full', 0.5, seed=2)
+        outcomes = set()
+        for s in range(6):
+            h = history_of(env, random_traversal(env, 40, seed=s))
+            gamma = grams_of_history(h, 3)
+            res = induce_sls(gamma, 3, restarts=2, seed=s)
+            outcomes.add(res.success)
+            if res.success:
+                assert is_consistent(res.graph, gamma, 3)
+            else:
+                assert res.graph is None
+        assert False in outcomes  # short random walks are rarely reversal-closed
+
+
+class TestBadInput:
+    @pytest.mark.parametrize('gamma, n', [
+        ({('A', 'B')}, 2), ({('A',)}, 0), ({('A', 'B', 'A')}, -1), ({('A', 'B', 'A')}, 5),
+        ({('A', 'B', 'A'), ('A', 'B', 'A', 'B', 'A')}, 3), (set(), 3), ({'ABA'}, 3)])
+    def test_bad_grams(self, gamma, n):
+        with pytest.raises(InputError):
+            induce_sls(gamma, n, restarts=1, seed=0)
+        with pytest.raises(InputError):
+            sls_trial(gamma, n, seed=0)
+
+    def test_bad_restarts_and_trials(self):
+        gamma = {('A', 'B', 'A'), ('B', 'A', 'B')}
+        for kw in ({'restarts': 0}, {'restarts': 1.5}, {'max_trials': -1}):
+            with pytest.raises(InputError):
+                induce_sls(gamma, 3, seed=0, **kw)
+
+    def test_index_of_other_n(self):
+        ix = prepare_grams({('A', 'B', 'A'), ('B', 'A', 'B')}, 3)
+        with pytest.raises(InputError):
+            sls_trial(ix, 5, seed=0)
+
+
+class TestGrids:
+    @pytest.mark.parametrize('density', ['full', 'half', 'minimal'])
+    @pytest.mark.parametrize('n', [3, 5])
+    def test_unique_labels_give_isomorphic_maps(self, density, n):
+        for seed in range(3):
+            env = grid_environment(25 if seed < 2 else 36, density, 1.0, seed=seed)
+            gamma = grams_of_graph(env, n)
+            G = sls_trial(gamma, n, seed=seed)
+            assert G is not None and is_consistent(G, gamma, n)
+            assert is_label_isomorphic(G, env)
+
+    @pytest.mark.parametrize('density', ['full', 'half', 'minimal'])
+    @pytest.mark.parametrize('ratio', [0.5, 0.75])
+    def test_aliased_maps_are_consistent(self, density, ratio):
+        for seed in range(3):
+            env = grid_environment(25, density, ratio, seed=seed)
+            for n in (3, 5):
+                gamma = grams_of_graph(env, n)
+                res = induce_sls(gamma, n, restarts=2, seed=seed)
+                assert res.success and is_consistent(res.graph, gamma, n)
+                assert res.graph.number_of_nodes() == min(res.sizes)
+
+    def test_large_full_grid(self):
+        env = grid_environment(100, 'full', 0.5, seed=0)
+        gamma = grams_of_graph(env, 5)
+        G = sls_trial(gamma, 5, seed=0)
+        assert is_consistent(G, gamma, 5)
+
+    def test_history_input(self):
+        # An exhaustive traversal gives the graph's grams (paper, section 4.3.1).
+        env = grid_environment(25, 'full', 0.75, seed=5)
+        h = history_of(env, random_traversal(env, 30000, seed=5))
+        gamma = grams_of_history(h, 3)
+        assert gamma == grams_of_graph(env, 3)
+        res = induce_sls(gamma, 3, restarts=3, seed=1)
+        assert res.success and is_consistent(res.graph, gamma, 3)
+
+
+class TestReproducibility:
+    def test_same_seed_same_map(self):
+        env = grid_environment(36, 'half', 0.5, seed=8)
+        gamma = grams_of_graph(env, 3)
+        a = induce_sls(gamma, 3, restarts=3, seed=42, keep_graphs=True)
+        b = induce_sls(set(gamma), 3, restarts=3, seed=42, keep_graphs=True)
+        assert a.sizes == b.sizes
+        assert all(same_map(x, y) for x, y in zip(a.graphs, b.graphs))
+        assert same_map(sls_trial(gamma, 3, seed=7), sls_trial(gamma, 3, seed=7))
+        # a Generator seed works too, and trials differ between seeds
+        maps = {tuple(sorted(sls_trial(gamma, 3, seed=np.random.default_rng(s)).edges))
+                for s in range(6)}
+        assert len(maps) > 1
+
+    def test_result_fields(self):
+        env = grid_environment(25, 'half', 0.5, seed=1)
+        gamma = grams_of_graph(env, 3)
+        res = induce_sls(gamma, 3, restarts=4, seed=0, keep_graphs=True)
+        assert isinstance(res, SLSResult)
+        assert res.trials == 4 == len(res.sizes) == len(res.graphs)
+        assert res.first_success == 0 and res.success
+        assert res.graph.number_of_nodes() == min(res.sizes)
+        assert res.picks >= 4 and res.seconds > 0
+        assert not induce_sls(gamma, 3, restarts=1, seed=0).graphs
+
+    def test_gram_index(self):
+        gamma = {('A', 'B', 'A'), ('B', 'A', 'B'), ('A', 'B', 'C'), ('C', 'B', 'A'),
+                 ('B', 'C', 'B'), ('C', 'B', 'C')}
+        ix = GramIndex(gamma, 3)
+        assert len(ix) == 6 and ix.closed and ix.labels == ['A', 'B', 'C']
+        assert ix.tuples() == gamma
+        assert prepare_grams(ix, 3) is ix
+        assert not GramIndex({('A', 'B', 'C')}, 3).closed
+
+    def test_large_alphabet_codes(self):
+        # 64 labels ** 11 does not fit in int64: codes fall back to Python ints.
+        # A perfect matching plus one path keeps the gram set small.
+        env = nx.Graph([(2 * i, 2 * i + 1) for i in range(30)] + [(60, 61), (61, 62), (62, 63)])
+        nx.set_node_attributes(env, {v: f'x{v:02d}' for v in env}, 'label')
+        gamma = grams_of_graph(env, 11)
+        ix = prepare_grams(gamma, 11)
+        assert ix.base ** 11 > np.iinfo(np.int64).max and ix.tuples() == gamma
+        G = sls_trial(ix, 11, seed=0)
+        assert is_label_isomorphic(G, env)
+
+
+class TestIncrementalCheck:
+    def test_edge_records_are_the_new_grams(self):
+        env = grid_environment(25, 'full', 0.5, seed=3)
+        n = 5
+        ix = prepare_grams(grams_of_graph(env, n), n)
+        search = sls_module._Search(ix, np.random.default_rng(0), True)
+        nodes = list(env)
+        pos = {v: i for i, v in enumerate(nodes)}
+        code = {lab: i for i, lab in enumerate(ix.labels)}
+        for v in nodes:
+            search.lab.append(code[env.nodes[v]['label']])
+            search.adj.append(set())
+        for u, v in env.edges:
+            search.adj[pos[u]].add(pos[v])
+            search.adj[pos[v]].add(pos[u])
+        for u, v in list(env.edges)[:6]:
+            rec = search.check_edge(pos[u], pos[v])
+            assert rec is not None
+            got = set()
+            for Ls, Rs, m in rec:
+                got |= {a * m + b for a in Ls for b in Rs}
+            got_tuples = {tuple(ix.labels[(c // ix.base ** (n - 1 - j)) % ix.base]
+                                for j in range(n)) for c in got}
+            expected = new_walk_grams(env, (u, v), n)
+            assert got_tuples | {g[::-1] for g in got_tuples} == expected
+
+
+@settings(max_examples=40, deadline=None)
+@given(connected_graphs(), st.sampled_from([3, 5]), st.integers(0, 2 ** 16))
+def test_property_sls_is_consistent(env, n, seed):
+    gamma = grams_of_graph(env, n)
+    res = induce_sls(gamma, n, restarts=2, seed=seed)
+    assert res.success, 'a gram set of a graph always has a consistent map'
+    assert is_consistent(res.graph, gamma, n)
+    assert nx.number_of_selfloops(res.graph) == 0

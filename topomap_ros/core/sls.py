@@ -1,0 +1,570 @@
+"""Map induction by stochastic local search (paper section 4.2, Algorithm 1).
+
+Starting from an empty map, the search repeatedly picks an arbitrary n-gram
+``gamma`` of the remaining set ``Gamma`` (uniformly, from a seeded RNG) and
+merges it into the map: ``gamma`` is embedded as a walk ``p_0 .. p_{n-1}``
+where every position is an existing map vertex with the same label or a new
+vertex, consecutive positions are adjacent or become adjacent through a new
+edge, and the walk may repeat vertices and make U-turns.  Of the embeddings
+whose new walks only produce grams of ``Gamma`` (mapping constraint 1:
+``Grams(G_map, n) <= Gamma``) one with the fewest new vertices is taken
+(constraint 2); ties are broken by fewer new edges and then at random.  The
+grams the map now produces are removed from the remaining set.  A trial
+succeeds when no gram remains, so the result is n-consistent with ``Gamma``
+by construction (Definition 5).  :func:`induce_sls` restarts the search and
+keeps the smallest map (section 4.2.2).
+
+Implementation
+--------------
+Labels are integers ``0 .. |L|-1`` and a label sequence is the integer
+``sum_j l_j |L|^(n-1-j)``.  Embeddings are enumerated by a depth-first search
+over the positions of ``gamma`` that edits the map in place and undoes its
+edits on backtracking.  Each new edge ``(x, y)`` is checked as soon as it is
+added: a walk that crosses the edge from ``x`` to ``y`` at step ``i`` is a
+reversed walk of ``i + 1`` vertices ending at ``x`` followed by a walk of
+``k - 1 - i`` vertices from ``y``.  With U-turns every walk of ``k < n``
+vertices extends to an n-walk, so its label sequence must be a length-``k``
+prefix of a gram in ``Gamma``; the check runs ``k = 2, 3, ..., n`` and stops
+at the first violation, which prunes the search early.  Walks that cross the
+edge the other way are reversals of these; ``Gamma`` must be closed under
+reversal for any consistent map to exist (walks of an undirected graph are),
+which is tested once.  Edges only ever get added during the search, so a
+partial embedding that fails can be cut, and the union of the per-edge checks
+is exactly the set of new walks of the final embedding.  A branch is also cut
+as soon as it needs more new vertices (then edges) than the best embedding
+found so far.
+
+A gram whose merge fails stays in ``Gamma``; it is retried after the map has
+changed.  The trial fails when more than ``max_trials`` merges failed, or when
+every remaining gram failed on the current map (then nothing can change any
+more).  For ``Gamma = Grams(G_env, n)`` of a graph a merge never fails: a
+path of new vertices labelled ``gamma`` maps onto a walk of ``G_env``, so all
+its grams are in ``Gamma``.  Self-loops are never created.
+
+References
+----------
+Topological Map Induction using Neighbourhood Information of Places,
+Algorithm 1 and section 4.2.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import deque
+from itertools import chain
+from collections.abc import Hashable, Iterable
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.grams import check_n, gram_length
+
+__all__ = ['GramIndex', 'SLSResult', 'prepare_grams', 'sls_trial', 'induce_sls']
+
+_log = logging.getLogger(__name__)
+
+_INT64_MAX = np.iinfo(np.int64).max
+
+SeedLike = int | np.random.Generator | None
+
+
+def _sorted_labels(labels: set) -> list:
+    try:
+        return sorted(labels)
+    except TypeError:  # mixed types: still deterministic
+        return sorted(labels, key=lambda x: (type(x).__name__, repr(x)))
+
+
+class GramIndex:
+    """A gram set prepared for the SLS (shared by all restarts).
+
+    Parameters
+    ----------
+    gamma : iterable of tuple
+        Non-empty set of n-grams of hashable labels.
+    n : int
+        Gram length (odd, ``>= 1``); every gram must have this length.
+
+    Attributes
+    ----------
+    n : int
+    labels : list
+        Sorted distinct labels; label ``labels[i]`` has code ``i``.
+    base : int
+        ``len(labels)``.
+    codes : list of int
+        Gram codes in increasing order (deterministic for a given gram set).
+    rows : ndarray of int64, shape (K, n)
+        ``rows[j]`` are the label codes of the gram with code ``codes[j]``.
+    closed : bool
+        Whether the set is closed under reversal (necessary for a map).
+
+    Raises
+    ------
+    InputError
+        On invalid ``n``, an empty or mixed-length set, or grams whose length
+        is not ``n``.
+    """
+
+    def __init__(self, gamma: Iterable[tuple], n: int):
+        n = check_n(n)
+        gamma = gamma if isinstance(gamma, (set, frozenset)) else set(gamma)
+        length = gram_length(gamma)
+        if length != n:
+            raise InputError(f'the grams have length {length}, expected n={n}')
+        flat = list(chain.from_iterable(gamma))
+        try:
+            labels = _sorted_labels(set(flat))
+        except TypeError:
+            raise InputError('gram labels must be hashable') from None
+        index = {x: i for i, x in enumerate(labels)}
+        base = len(labels)
+        rows = np.fromiter(map(index.__getitem__, flat), dtype=np.int64,
+                           count=len(flat)).reshape(len(gamma), n)
+        self.n = n
+        self.labels = labels
+        self.base = base
+        self.pow = [base ** k for k in range(n + 1)]
+        if base ** n <= _INT64_MAX:
+            w = base ** np.arange(n - 1, -1, -1, dtype=np.int64)
+            codes = rows @ w
+            order = np.argsort(codes)
+            rows, codes = rows[order], codes[order]
+            rev = rows[:, ::-1] @ w
+            self.codes = codes.tolist()
+            rev_list = rev.tolist()
+            self.prefix = [set()] + [
+                set(np.unique(rows[:, :k] @ w[n - k:]).tolist()) for k in range(1, n)]
+        else:  # Python integers (arbitrary precision)
+            def code(seq) -> int:
+                c = 0
+                for x in seq:
+                    c = c * base + int(x)
+                return c
+            pairs = sorted((code(r), i) for i, r in enumerate(rows.tolist()))
+            rows = rows[[i for _, i in pairs]]
+            self.codes = [c for c, _ in pairs]
+            rev_list = [code(r[::-1]) for r in rows.tolist()]
+            self.prefix = [set()] + [{code(r[:k]) for r in rows.tolist()} for k in range(1, n)]
+        self.all = set(self.codes)
+        self.prefix.append(self.all)
+        self.rev = dict(zip(self.codes, rev_list))
+        self.closed = set(rev_list) == self.all
+        self.rows = rows
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def tuples(self) -> set[tuple]:
+        """The gram set with the original labels."""
+        lab = self.labels
+        return {tuple(lab[i] for i in g) for g in self.rows.tolist()}
+
+
+def prepare_grams(gamma: Iterable[tuple] | GramIndex, n: int) -> GramIndex:
+    """Index a gram set once for many SLS trials.
+
+    Parameters
+    ----------
+    gamma : iterable of tuple or GramIndex
+        The n-grams (an existing index is returned as is).
+    n : int
+        Gram length.
+
+    Returns
+    -------
+    GramIndex
+
+    Raises
+    ------
+    InputError
+        On a bad gram set or ``n`` (also when an index of another ``n`` is given).
+    """
+    if isinstance(gamma, GramIndex):
+        if check_n(n) != gamma.n:
+            raise InputError(f'gram index has n={gamma.n}, expected n={n}')
+        return gamma
+    return GramIndex(gamma, n)
+
+
+class _Search:
+    """State of one SLS trial: the map being built and the merge search."""
+
+    def __init__(self, index: GramIndex, rng: np.random.Generator,
+                 prefer_fewer_edges: bool):
+        self.ix = index
+        self.rng = rng
+        self.prefer_edges = prefer_fewer_edges
+        self.lab: list[int] = []
+        self.adj: list[set[int]] = []
+        self.by_label: list[list[int]] = [[] for _ in range(index.base)]
+
+    # -- incremental check of one new edge -------------------------------------------
+    def check_edge(self, x: int, y: int):
+        """Check the walks that cross the (already added) edge x -> y.
+
+        Returns the per-split (left codes, right codes, multiplier) triples of the
+        n-walks (their products are the new grams, one orientation), or None if a
+        walk produces a label sequence that is not a prefix of a gram.
+        """
+        ix = self.ix
+        n, pw, B = ix.n, ix.pow, ix.base
+        lab, adj = self.lab, self.adj
+        left = [None, {lab[x]}]
+        right = [None, {lab[y]}]
+        lfront = {x: left[1]}
+        rfront = {y: right[1]}
+        for k in range(2, n + 1):
+            t = k - 1  # levels 1 .. k-1 are needed
+            if t >= 2 and len(left) <= t:
+                p = pw[t - 1]
+                nxt: dict[int, set[int]] = {}
+                for v, cs in lfront.items():
+                    for w in adj[v]:
+                        add = lab[w] * p
+                        s = nxt.get(w)
+                        if s is None:
+                            nxt[w] = {c + add for c in cs}
+                        else:
+                            s.update([c + add for c in cs])
+                lfront = nxt
+                left.append(set().union(*nxt.values()))
+                nxt = {}
+                for v, cs in rfront.items():
+                    for w in adj[v]:
+                        lw = lab[w]
+                        s = nxt.get(w)
+                        if s is None:
+                            nxt[w] = {c * B + lw for c in cs}
+                        else:
+                            s.update([c * B + lw for c in cs])
+                rfront = nxt
+                right.append(set().union(*nxt.values()))
+            P = ix.prefix[k]
+            for i in range(k - 1):
+                Ls = left[i + 1]
+                Rs = right[k - 1 - i]
+                m = pw[k - 1 - i]
+                if len(Ls) <= len(Rs):
+                    for code in Ls:
+                        if not P.issuperset(map((code * m).__add__, Rs)):
+                            return None
+                else:
+                    Lm = [code * m for code in Ls]
+                    for code in Rs:
+                        if not P.issuperset(map(code.__add__, Lm)):
+                            return None
+        return [(left[i + 1], right[n - 1 - i], pw[n - 1 - i]) for i in range(n - 1)]
+
+    # -- merge search ------------------------------------------------------------------
+    def merge_options(self, g: tuple[int, ...]):
+        """All embeddings of gram g with the fewest new vertices (then edges)."""
+        n = self.ix.n
+        lab, adj, by_label = self.lab, self.adj, self.by_label
+        prefer_edges = self.prefer_edges
+        v0 = len(lab)
+        best = [n + 1, 2 * n]  # (new vertices, new edges); anything real is smaller
+        options: list = []
+        path = [0] * n
+        stack: list = []  # (x, y, record) of the new edges on the current branch
+
+        def worse(nv: int, ne: int) -> bool:
+            if nv != best[0]:
+                return nv > best[0]
+            return prefer_edges and ne > best[1]
+
+        def leaf(nv: int, ne: int) -> None:
+            if nv < best[0] or (prefer_edges and nv == best[0] and ne < best[1]):
+                best[0], best[1] = nv, ne
+                options.clear()
+            options.append((nv, tuple(path), tuple(stack)))
+
+        def with_edge(i: int, prev: int, v: int, nv: int, ne: int) -> None:
+            adj[prev].add(v)
+            adj[v].add(prev)
+            rec = self.check_edge(prev, v)
+            if rec is not None:
+                stack.append((prev, v, rec))
+                dfs(i + 1, v, nv, ne + 1)
+                stack.pop()
+            adj[prev].discard(v)
+            adj[v].discard(prev)
+
+        def dfs(i: int, prev: int, nv: int, ne: int) -> None:
+            if i == n:
+                leaf(nv, ne)
+                return
+            a = g[i]
+            cands = by_label[a]
+            for j in range(len(cands)):
+                v = cands[j]
+                if v == prev:
+                    continue
+                path[i] = v
+                if prev < 0 or v in adj[prev]:
+                    if not worse(nv, ne):
+                        dfs(i + 1, v, nv, ne)
+                elif not worse(nv, ne + 1):
+                    with_edge(i, prev, v, nv, ne)
+            # a new vertex at position i
+            if worse(nv + 1, ne + (prev >= 0)):
+                return
+            f = len(lab)
+            lab.append(a)
+            adj.append(set())
+            cands.append(f)
+            path[i] = f
+            if prev < 0:
+                dfs(i + 1, f, nv + 1, ne)
+            else:
+                with_edge(i, prev, f, nv + 1, ne)
+            cands.pop()
+            adj.pop()
+            lab.pop()
+
+        dfs(0, -1, 0, 0)
+        return v0, options
+
+    def apply(self, g: tuple[int, ...], v0: int, option) -> list:
+        """Add the chosen embedding to the map; return its n-walk records."""
+        nv, path, edges = option
+        for f in range(v0, v0 + nv):
+            a = g[path.index(f)]
+            self.lab.append(a)
+            self.adj.append(set())
+            self.by_label[a].append(f)
+        records = []
+        for x, y, rec in edges:
+            self.adj[x].add(y)
+            self.adj[y].add(x)
+            records.append(rec)
+        return records
+
+    def graph(self) -> nx.Graph:
+        G = nx.Graph()
+        labels = self.ix.labels
+        G.add_nodes_from((v, {'label': labels[a]}) for v, a in enumerate(self.lab))
+        G.add_edges_from((v, w) for v, nb in enumerate(self.adj) for w in nb if v < w)
+        return G
+
+
+@dataclass
+class _TrialStats:
+    picks: int = 0
+    failed: int = 0
+
+
+def _run_trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
+               prefer_fewer_edges: bool, stats: _TrialStats) -> nx.Graph | None:
+    n = index.n
+    if not index.closed:
+        _log.info('gram set is not closed under reversal: no map can be %d-consistent', n)
+        return None
+    search = _Search(index, rng, prefer_fewer_edges)
+    if n == 1:  # Grams(G, 1) is the label set: one isolated vertex per label
+        for a in range(index.base):
+            search.lab.append(a)
+            search.adj.append(set())
+        stats.picks += index.base
+        return search.graph()
+    remaining = set(index.codes)
+    rev = index.rev
+    codes, rows = index.codes, index.rows
+    pending = deque(rng.permutation(len(codes)).tolist())
+    failed: list[int] = []          # grams whose merge failed, to retry later
+    failed_at: dict[int, int] = {}  # gram position -> map version when it failed
+    version = 0                     # number of successful merges so far
+    while remaining:
+        if not pending:
+            if all(failed_at[j] == version for j in failed):
+                _log.debug('no remaining gram can be merged into the current map')
+                return None
+            pending.extend(failed[i] for i in rng.permutation(len(failed)).tolist())
+            failed = []
+        j = pending.popleft()
+        c = codes[j]
+        if c not in remaining:
+            continue
+        if failed_at.get(j) == version:  # failed on this very map already
+            failed.append(j)
+            continue
+        stats.picks += 1
+        g = tuple(rows[j].tolist())
+        v0, options = search.merge_options(g)
+        if not options:
+            stats.failed += 1
+            failed.append(j)
+            failed_at[j] = version
+            if max_trials is not None and stats.failed > max_trials:
+                _log.debug('more than %d failed merges', max_trials)
+                return None
+            continue
+        option = options[int(rng.integers(len(options)))] if len(options) > 1 else options[0]
+        for rec in search.apply(g, v0, option):
+            # new grams of one edge: per split, left x right products, and reversals
+            for Ls, Rs, m in rec:
+                new = [code * m + r for code in Ls for r in Rs]
+                remaining.difference_update(new)
+                remaining.difference_update(map(rev.__getitem__, new))
+        version += 1
+    return search.graph()
+
+
+def _check_max_trials(max_trials) -> int | None:
+    if max_trials is None:
+        return None
+    if isinstance(max_trials, bool) or not isinstance(max_trials, (int, np.integer)) \
+            or max_trials < 0:
+        raise InputError(f'max_trials must be a non-negative integer or None, got {max_trials!r}')
+    return int(max_trials)
+
+
+def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = None,
+              max_trials: int | None = None, prefer_fewer_edges: bool = True
+              ) -> nx.Graph | None:
+    """One run of Algorithm 1.
+
+    Parameters
+    ----------
+    gamma : iterable of tuple or GramIndex
+        The n-grams ``Grams(H, n)`` (or a :func:`prepare_grams` index of them).
+    n : int
+        Gram length (odd, ``>= 1``).
+    seed : int, numpy.random.Generator or None
+        Random seed for the gram order and the choice among equally small merges.
+    max_trials : int, optional
+        Maximum number of failed merges before the trial gives up (Algorithm 1,
+        line 8).  ``None``: no limit; the trial still stops as soon as no
+        remaining gram can be merged into the current map.
+    prefer_fewer_edges : bool
+        Break ties between merges with equally few new vertices by the number of
+        new edges (default True) before choosing at random.
+
+    Returns
+    -------
+    networkx.Graph or None
+        A map with ``Grams(G, n) == gamma`` (nodes ``0 .. V-1``, attribute
+        ``label``), or None if the trial failed.
+
+    Raises
+    ------
+    InputError
+        On a bad gram set, ``n`` or ``max_trials``.
+
+    Examples
+    --------
+    >>> gamma = {('A', 'B', 'A'), ('B', 'A', 'B')}
+    >>> G = sls_trial(gamma, 3, seed=0)
+    >>> sorted(nx.get_node_attributes(G, 'label').values()), G.number_of_edges()
+    (['A', 'B'], 1)
+    """
+    index = prepare_grams(gamma, n)
+    rng = np.random.default_rng(seed)
+    return _run_trial(index, rng, _check_max_trials(max_trials), prefer_fewer_edges,
+                      _TrialStats())
+
+
+@dataclass
+class SLSResult:
+    """Outcome of :func:`induce_sls`.
+
+    Attributes
+    ----------
+    graph : networkx.Graph or None
+        The smallest map found over all restarts (None if every trial failed).
+    success : bool
+        Whether some trial produced an n-consistent map.
+    sizes : list of int or None
+        Number of vertices of each trial's map (None for a failed trial).
+    first_success : int or None
+        Index of the first successful trial.
+    trials : int
+        Number of trials (restarts) run.
+    picks : int
+        Merge attempts (gram picks) summed over all trials.
+    failed_merges : int
+        Merge attempts that found no consistent option.
+    seconds : float
+        Wall time.
+    graphs : list of networkx.Graph or None
+        Every trial's map, only when ``keep_graphs=True`` (else empty).
+    """
+
+    graph: nx.Graph | None
+    success: bool
+    sizes: list[int | None]
+    first_success: int | None
+    trials: int
+    picks: int = 0
+    failed_merges: int = 0
+    seconds: float = 0.0
+    graphs: list = field(default_factory=list)
+
+
+def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10,
+               max_trials: int | None = None, seed: SeedLike = None,
+               prefer_fewer_edges: bool = True, keep_graphs: bool = False) -> SLSResult:
+    """Algorithm 1 with restarts; keeps the smallest map (section 4.2.2).
+
+    Parameters
+    ----------
+    gamma : iterable of tuple or GramIndex
+        The n-grams ``Grams(H, n)``.
+    n : int
+        Gram length (odd, ``>= 1``).
+    restarts : int
+        Number of independent trials (``>= 1``).
+    max_trials : int, optional
+        Per trial, the maximum number of failed merges (see :func:`sls_trial`).
+    seed : int, numpy.random.Generator or None
+        Random seed; trial ``i`` uses the ``i``-th child of ``seed``, so results
+        are reproducible.
+    prefer_fewer_edges : bool
+        Secondary merge criterion, see :func:`sls_trial`.
+    keep_graphs : bool
+        Also return every trial's map in ``SLSResult.graphs``.
+
+    Returns
+    -------
+    SLSResult
+        ``graph`` is the first of the smallest maps found; ``success`` is False
+        (and ``graph`` None) if every trial failed.
+
+    Raises
+    ------
+    InputError
+        On a bad gram set, ``n``, ``restarts`` or ``max_trials``.
+    """
+    t0 = time.perf_counter()
+    index = prepare_grams(gamma, n)
+    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 1:
+        raise InputError(f'restarts must be an integer >= 1, got {restarts!r}')
+    max_trials = _check_max_trials(max_trials)
+    rngs = np.random.default_rng(seed).spawn(int(restarts))
+    best: nx.Graph | None = None
+    sizes: list[int | None] = []
+    graphs: list = []
+    first = None
+    stats = _TrialStats()
+    for i, rng in enumerate(rngs):
+        G = _run_trial(index, rng, max_trials, prefer_fewer_edges, stats)
+        sizes.append(None if G is None else G.number_of_nodes())
+        if keep_graphs:
+            graphs.append(G)
+        if G is not None:
+            if first is None:
+                first = i
+            if best is None or G.number_of_nodes() < best.number_of_nodes():
+                best = G
+        if not index.closed:  # every further trial fails the same way
+            sizes.extend([None] * (len(rngs) - i - 1))
+            if keep_graphs:
+                graphs.extend([None] * (len(rngs) - i - 1))
+            break
+    _log.debug('SLS: sizes %s', sizes)
+    return SLSResult(graph=best, success=best is not None, sizes=sizes, first_success=first,
+                     trials=len(sizes), picks=stats.picks, failed_merges=stats.failed,
+                     seconds=time.perf_counter() - t0, graphs=graphs)
