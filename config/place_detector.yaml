@@ -12,7 +12,7 @@
     exit_after: 2              # non-meet scans that end a visit
     image_timeout: 1.0         # s a visit waits for its panorama, then it is dropped
     image_max_dt: 0.1          # s, max. |image stamp - scan stamp| to pair them
-    image_buffer: 16           # panoramas kept for pairing
+    image_buffer: 100          # panoramas kept for pairing
     image_width: 0             # required image size, 0 = any
     image_height: 0
     bins: 5                    # histogram bins per channel

@@ -21,7 +21,7 @@ QoS (the ROS interface table of the design)
 -------------------------------------------
 =========================  =====================================================
 :func:`sensor_qos`          ``sonar/scan``, ``camera/panorama``: sensor data (best
-                            effort, volatile, depth 5), or reliable depth 50 with
+                            effort, volatile, depth 5), or reliable depth 200 with
                             ``reliable=True``.
 :func:`fingerprint_qos`     ``place_fingerprint``: reliable, volatile, keep last 1000
                             (a burst of a replayed bag is not lost).
@@ -352,7 +352,7 @@ def sensor_qos(reliable: bool = False) -> QoSProfile:
     ----------
     reliable : bool
         ``False`` (default): the ROS sensor-data profile (best effort, volatile, keep last
-        5). ``True``: reliable, volatile, keep last 50 — for simulated sensors where no
+        5). ``True``: reliable, volatile, keep last 200 — for simulated sensors where no
         sample may be lost. Publisher and subscriber must agree: a reliable subscription
         does not match a best-effort publisher.
     """
@@ -363,7 +363,7 @@ def sensor_qos(reliable: bool = False) -> QoSProfile:
             reliability=qos_profile_sensor_data.reliability,
             durability=qos_profile_sensor_data.durability,
         )
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 

@@ -16,9 +16,11 @@ scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
 
 Images are kept in a small time-ordered buffer (``image_buffer``). A visit is paired with
 the image whose stamp is nearest to the first meet scan's stamp, within ``image_max_dt``
-seconds; if none has arrived yet the visit waits up to ``image_timeout`` seconds. A visit
-whose image never comes is dropped (counted as ``missing_image``); fingerprints are always
-published in visit order.
+seconds and nearer to this visit than to the previous one. An image stamped within 1 ms of
+the scan (as the traversal node stamps them) is taken at once; otherwise the nearest one is
+taken as soon as a later-stamped image exists, or when the visit's ``image_timeout`` runs
+out. A visit without any eligible image by then is dropped (counted as
+``missing_image``); fingerprints are always published in visit order.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (``image_width`` / ``image_height``, 0 = any) or with
@@ -49,6 +51,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
@@ -82,13 +85,18 @@ def _desc(text: str, *, lo=None, hi=None, integer: bool = False,
     return d
 
 
-class _Visit:
-    __slots__ = ('stamp', 'radius', 'deadline')
+_EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
 
-    def __init__(self, stamp: float, radius: float, deadline: float) -> None:
+
+class _Visit:
+    __slots__ = ('stamp', 'radius', 'deadline', 'previous')
+
+    def __init__(self, stamp: float, radius: float, deadline: float,
+                 previous: float | None) -> None:
         self.stamp = stamp
         self.radius = radius
         self.deadline = deadline
+        self.previous = previous
 
 
 class PlaceDetector(Node):
@@ -111,7 +119,7 @@ class PlaceDetector(Node):
         p('image_timeout', 1.0, _desc('seconds a visit waits for its panorama', lo=0.0, hi=60.0))
         p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
                                      lo=0.0, hi=60.0))
-        p('image_buffer', 16, _desc('panoramas kept for pairing', lo=1, hi=1000, integer=True))
+        p('image_buffer', 100, _desc('panoramas kept for pairing', lo=1, hi=1000, integer=True))
         p('image_width', 0, _desc('required image width, 0 = any', lo=0, hi=100000,
                                   integer=True))
         p('image_height', 0, _desc('required image height, 0 = any', lo=0, hi=100000,
@@ -143,6 +151,7 @@ class PlaceDetector(Node):
                                                exit_after=int(prm['exit_after']))
         self._images: deque[tuple[float, np.ndarray]] = deque(maxlen=int(prm['image_buffer']))
         self._pending: deque[_Visit] = deque()
+        self._last_visit_stamp: float | None = None
         self.published = 0
         qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
@@ -205,8 +214,10 @@ class PlaceDetector(Node):
             self._publish(np.array([event]))
             return
         now = self.get_clock().now().nanoseconds * 1e-9
-        self._pending.append(_Visit(self._stamp(msg.header), event,
-                                    now + float(prm['image_timeout'])))
+        stamp = self._stamp(msg.header)
+        self._pending.append(_Visit(stamp, event, now + float(prm['image_timeout']),
+                                    self._last_visit_stamp))
+        self._last_visit_stamp = stamp
         self._resolve_pending()
 
     def _on_image(self, msg: Image) -> None:
@@ -230,21 +241,36 @@ class PlaceDetector(Node):
         self._resolve_pending()
 
     # ------------------------------------------------------------------ pairing
-    def _match(self, stamp: float) -> np.ndarray | None:
-        best, best_dt = None, float(self._params['image_max_dt'])
+    def _match(self, visit: _Visit, final: bool) -> np.ndarray | None:
+        """The panorama of a visit, or ``None`` to keep waiting (or to drop when final).
+
+        Eligible images are within ``image_max_dt`` of the visit's stamp and nearer to it
+        than to the previous visit's stamp. One stamped within 1 ms is taken at once; else
+        the nearest is taken once an image stamped after the visit exists (the camera has
+        moved on) or when the visit's ``image_timeout`` runs out (``final``).
+        """
+        best, best_dt, later = None, float(self._params['image_max_dt']), False
         for t, img in self._images:
-            dt = abs(t - stamp)
+            dt = abs(t - visit.stamp)
+            later = later or t > visit.stamp
+            if visit.previous is not None and abs(t - visit.previous) <= dt:
+                continue  # belongs to the previous visit
             if dt <= best_dt:
                 best, best_dt = img, dt
-        return best
+        if best is None:
+            return None
+        if best_dt <= _EXACT_DT or later or final:
+            return best
+        return None
 
-    def _resolve_pending(self) -> None:
+    def _resolve_pending(self, final: bool = False) -> None:
         while self._pending:
             visit = self._pending[0]
-            img = self._match(visit.stamp)
+            img = self._match(visit, final)
             if img is None:
-                return  # wait for the image (or the deadline) in visit order
+                return  # wait for the image (or the deadline), in visit order
             self._pending.popleft()
+            final = False
             hist = rgb_histogram_3d(img, bins=int(self._params['bins']),
                                     compensate=bool(self._params['exposure_compensation']))
             if self.kind == 'both':
@@ -254,15 +280,16 @@ class PlaceDetector(Node):
 
     def _expire_pending(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
-        expired = False
         while self._pending and self._pending[0].deadline <= now:
+            before = len(self._pending)
+            self._resolve_pending(final=True)  # the nearest eligible image, if any
+            if len(self._pending) < before:
+                continue
             visit = self._pending.popleft()
-            expired = True
             self.diag.problem('missing_image',
                               f'no panorama within {self._params["image_timeout"]} s of the '
                               f'place visit at t={visit.stamp:.3f}; visit dropped')
-        if expired:
-            self._resolve_pending()
+        self._resolve_pending()
 
     def _publish(self, values: np.ndarray) -> None:
         self._pub.publish(conv.fingerprint_to_msg(self._label, values))
@@ -286,8 +313,9 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = PlaceDetector()
-    except InputError as err:
-        rclpy.logging.get_logger('place_detector').error(str(err))
+    except (InputError, InvalidParameterTypeException, InvalidParameterValueException) as err:
+        # bad parameter: one error line, no traceback (floats need a '.': rate:=200.0)
+        rclpy.logging.get_logger('place_detector').error(f'bad parameter: {err}')
         rclpy.try_shutdown()
         return 2
     try:

@@ -57,6 +57,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
@@ -386,8 +387,9 @@ def main(args=None) -> int:
     rclpy.init(args=args)
     try:
         node = Traversal()
-    except InputError as err:
-        rclpy.logging.get_logger('traversal').error(str(err))
+    except (InputError, InvalidParameterTypeException, InvalidParameterValueException) as err:
+        # bad parameter: one error line, no traceback (floats need a '.': rate:=200.0)
+        rclpy.logging.get_logger('traversal').error(f'bad parameter: {err}')
         rclpy.try_shutdown()
         return 2
     try:

@@ -1,0 +1,326 @@
+"""place_detector node: one fingerprint per place visit, bad input counted, signals, config.
+
+Real DDS (localhost, per-run domain from test/conftest.py); each in-process test has its
+own rclpy Context with the nodes on one executor.
+"""
+
+import math
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import Image, LaserScan  # noqa: E402
+from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
+
+from topomap_ros.core import gvg, wean_hall  # noqa: E402
+from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.core.fingerprints import rgb_histogram_3d  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
+from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+
+
+class Harness:
+    """A context, an executor and a test node that publishes sensors and collects output."""
+
+    def __init__(self, *nodes_factories):
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.node = rclpy.create_node('h5_test', context=self.ctx)
+        self.ex.add_node(self.node)
+        self.nodes = []
+        self.fingerprints = []
+        self.true_places = []
+        self.diagnostics = []
+        qos = conv.sensor_qos(reliable=True)
+        self.scan_pub = self.node.create_publisher(LaserScan, 'sonar/scan', qos)
+        self.image_pub = self.node.create_publisher(Image, 'camera/panorama', qos)
+        self.node.create_subscription(
+            Float32MultiArray, 'place_fingerprint',
+            lambda m: self.fingerprints.append(conv.fingerprint_from_msg(m)),
+            conv.fingerprint_qos())
+        self.node.create_subscription(Int32, 'traversal/true_place',
+                                      lambda m: self.true_places.append(m.data),
+                                      conv.event_qos())
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      self.diagnostics.append, conv.diagnostics_qos())
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.ex.add_node(node)
+        return node
+
+    def spin_until(self, cond, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.01)
+        return cond()
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.01)
+
+    def wait_matched(self, detector, images=True):
+        assert self.spin_until(
+            lambda: self.scan_pub.get_subscription_count() > 0
+            and (not images or self.image_pub.get_subscription_count() > 0)
+            and self.node.count_publishers('place_fingerprint') > 0, 10)
+        self.spin_for(0.2)
+
+    def scan(self, s, stamp=None):
+        stamp = stamp or self.node.get_clock().now().to_msg()
+        self.scan_pub.publish(conv.scan_to_msg(s.ranges, s.angle_min, s.angle_increment,
+                                               range_min=s.range_min, range_max=s.range_max,
+                                               stamp=stamp))
+        self.spin_for(0.01)
+        return stamp
+
+    def close(self):
+        self.ex.shutdown()
+        for n in self.nodes:
+            n.destroy_node()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    yield h
+    h.close()
+
+
+def _detector(h, **params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return h.add(PlaceDetector(context=h.ctx, parameter_overrides=overrides))
+
+
+def _visit(h, radius, seed, stamp=None, n_corridor=3, n_meet=2, dirs=None):
+    rng = np.random.default_rng(seed)
+    for _ in range(n_corridor):
+        h.scan(gvg.corridor_scan(1.0, seed=rng))
+    first = None
+    for _ in range(n_meet):
+        st = h.scan(gvg.meet_point_scan(radius, dirs, seed=rng), stamp if first is None else None)
+        first = first or st
+    return first
+
+
+def test_sonar_one_fingerprint_per_visit(harness):
+    det = _detector(harness, kind='sonar')
+    harness.wait_matched(det, images=False)
+    radii = [1.17, 2.16, 1.68, 1.36, 1.16]
+    for i, r in enumerate(radii):
+        dirs = gvg.dead_end_directions(0.3 * i) if i % 2 else None
+        _visit(harness, r, i, dirs=dirs, n_meet=3)
+    assert harness.spin_until(lambda: len(harness.fingerprints) >= len(radii))
+    harness.spin_for(0.2)
+    assert len(harness.fingerprints) == len(radii)
+    assert all(k == 'sonar_radius' for k, _ in harness.fingerprints)
+    got = np.array([v[0] for _, v in harness.fingerprints])
+    assert np.allclose(got, radii, atol=0.02)
+    assert det.published == len(radii) and det.detector.visits == len(radii)
+
+
+def test_bad_scans_are_counted_and_the_node_keeps_working(harness):
+    det = _detector(harness, kind='sonar')
+    harness.wait_matched(det, images=False)
+    harness.scan_pub.publish(LaserScan())  # empty
+    nan = conv.scan_to_msg([math.nan] * 36, -math.pi, math.radians(10))
+    harness.scan_pub.publish(nan)
+    harness.scan_pub.publish(nan)
+    assert harness.spin_until(lambda: det.diag.problems('nan_scan') == 2)
+    assert det.diag.problems('empty_scan') == 1
+    _visit(harness, 1.5, 0)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert harness.fingerprints[0][1][0] == pytest.approx(1.5, abs=0.02)
+    # the counters reach /diagnostics
+    det.diag.publish()
+
+    def reported():
+        for arr in harness.diagnostics:
+            for st in arr.status:
+                kv = {v.key: v.value for v in st.values}
+                if st.name.startswith('place_detector') and kv.get('problem/nan_scan') == '2' \
+                        and kv.get('problem/empty_scan') == '1':
+                    return True
+        return False
+    assert harness.spin_until(reported, 5)
+
+
+@pytest.mark.parametrize('encoding', ['rgb8', 'bgr8'])
+def test_colour_fingerprint_from_the_panorama(harness, encoding):
+    det = _detector(harness, kind='colour')
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[4][1]
+    stamp = harness.node.get_clock().now().to_msg()
+    harness.image_pub.publish(conv.image_to_msg(img, encoding=encoding, stamp=stamp))
+    _visit(harness, 1.3, 1, stamp=stamp)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    kind, hist = harness.fingerprints[0]
+    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
+    assert np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
+    assert np.allclose(hist, wean_hall.colour_fingerprints()[4][1], atol=1e-6)
+
+
+def test_image_arriving_after_the_scan_is_waited_for(harness):
+    det = _detector(harness, kind='both', image_timeout=2.0)
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[2][0]
+    stamp = _visit(harness, 2.16, 5)
+    harness.spin_for(0.3)
+    assert harness.fingerprints == []
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=stamp))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    kind, fp = harness.fingerprints[0]
+    assert kind == 'sonar_radius+rgb_hist_5x5x5' and fp.shape == (126,)
+    assert fp[0] == pytest.approx(2.16, abs=0.02)
+    assert np.allclose(fp[1:], rgb_histogram_3d(img), atol=1e-6)
+
+
+def test_bad_images_and_missing_image(harness):
+    det = _detector(harness, kind='colour', image_timeout=0.3, image_width=512,
+                    image_height=64)
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[0][0]
+    # mono8 and wrong-size images: counted, dropped
+    now = harness.node.get_clock().now().to_msg()
+    mono = Image(height=64, width=512, encoding='mono8', step=512, data=bytes(64 * 512))
+    mono.header.stamp = now
+    harness.image_pub.publish(mono)
+    harness.image_pub.publish(conv.image_to_msg(img[:32], stamp=now))
+    assert harness.spin_until(lambda: det.diag.problems('bad_image_size') == 1
+                              and det.diag.problems('bad_image_encoding') == 1)
+    # this visit has only bad images -> after image_timeout it is dropped and counted
+    _visit(harness, 1.2, 2, stamp=now)
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
+    assert harness.fingerprints == []
+    # the next good visit is published
+    stamp = harness.node.get_clock().now().to_msg()
+    harness.image_pub.publish(conv.image_to_msg(img, encoding='bgr8', stamp=stamp))
+    _visit(harness, 1.2, 3, stamp=stamp)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
+    assert det.diag.counts('visits_detected') == 2
+
+
+def test_invalid_parameters_are_rejected():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InputError, match='kind'):
+            PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='sift')])
+        with pytest.raises(InputError, match='image_width'):
+            PlaceDetector(context=ctx,
+                          parameter_overrides=[Parameter('image_width', value=100)])
+        det = PlaceDetector(context=ctx)
+        res = det.set_parameters([Parameter('sensor_qos', value='fast')])
+        assert not res[0].successful
+        assert det.set_parameters([Parameter('tolerance', value=0.1)])[0].successful
+        assert not det.set_parameters([Parameter('tolerance', value=5.0)])[0].successful
+        det.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('kind', ['sonar', 'both'])
+def test_traversal_in_sensor_mode_gives_one_fingerprint_per_visit(harness, kind):
+    """The detector finds every place (spurs 0, 8, 10 included) in the traversal's scans."""
+    length = 60
+    tr = harness.add(Traversal(context=harness.ctx, parameter_overrides=[
+        Parameter('length', value=length), Parameter('rate', value=300.0),
+        Parameter('seed', value=5), Parameter('start_delay', value=0.3)]))
+    _detector(harness, kind=kind)
+    assert harness.spin_until(lambda: tr.finished and len(harness.fingerprints) >= length
+                              and len(harness.true_places) >= length, 30)
+    harness.spin_for(0.3)
+    assert len(harness.true_places) == length
+    assert len(harness.fingerprints) == length
+    assert {0, 8, 10} & set(harness.true_places)  # spurs visited and detected
+    sonar = wean_hall.sonar_recordings()
+    colour = wean_hall.colour_fingerprints()
+    for place, (label, fp) in zip(harness.true_places, harness.fingerprints):
+        assert np.min(np.abs(sonar[place] - fp[0])) < 0.02
+        if kind == 'both':
+            assert label == 'sonar_radius+rgb_hist_5x5x5'
+            assert np.min(np.abs(colour[place] - fp[1:]).max(axis=1)) < 1e-6
+
+
+class StderrWatcher:
+    """Collects a subprocess's stderr (ROS logs) in a thread; wait for a text in it."""
+
+    def __init__(self, proc):
+        self.proc = proc
+        self.text = ''
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self):
+        for line in self.proc.stderr:
+            with self._lock:
+                self.text += line
+
+    def wait_for(self, text, timeout=15.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                if text in self.text:
+                    return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f'{text!r} not seen; stderr: {self.text!r}')
+
+    def finish(self, timeout=10.0):
+        self.proc.wait(timeout=timeout)
+        self._thread.join(timeout=2)
+        return self.text
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signals_exit_cleanly_with_the_config_file(sig):
+    proc = subprocess.Popen(
+        [str(BIN / 'place_detector'), '--ros-args', '--params-file',
+         str(REPO / 'config' / 'place_detector.yaml'), '-p', 'kind:=both'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    watch = StderrWatcher(proc)
+    try:
+        watch.wait_for('publishing sonar_radius+rgb_hist_5x5x5')
+        time.sleep(0.3)
+        proc.send_signal(sig)
+        err = watch.finish()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0
+    assert 'Traceback' not in err
+
+
+def test_bad_parameter_exits_2_without_traceback():
+    proc = subprocess.run([str(BIN / 'place_detector'), '--ros-args', '-p', 'tolerance:=1'],
+                          capture_output=True, text=True, timeout=20)
+    assert proc.returncode == 2
+    assert 'Traceback' not in proc.stderr and 'tolerance' in proc.stderr
