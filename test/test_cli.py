@@ -253,27 +253,30 @@ def test_track_history_with_u_turns():
 # ------------------------------------------------------------------ real inductions
 
 def _env():
+    """A 25-vertex aliased grid that is identifiable at n = 3 (checked by exact)."""
     from topomap_ros.core.environments import grid_environment
-    return grid_environment(25, 'half', 0.75, seed=3)
+    return grid_environment(25, 'half', 0.75, seed=1)
 
 
-def _history(G, length=600, seed=1):
+def _history(G, length=3000, seed=1):
     from topomap_ros.core.environments import history_of, random_traversal
     return history_of(G, random_traversal(G, length, seed=seed))
 
 
 def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
     pytest.importorskip('topomap_ros.core.sls')
+    from topomap_ros.core.grams import grams_of_graph, grams_of_history
     G = _env()
     walk_labels = _history(G)
+    assert grams_of_history(walk_labels, 3) == grams_of_graph(G, 3)     # exhaustive
     hist = tmp_path / 'h.txt'
     hist.write_text('\n'.join(walk_labels) + '\n')
     out = tmp_path / 'm.json'
-    code, stdout, err = run(['induce', '--history', hist, '--n', 5, '--restarts', 5,
+    code, stdout, err = run(['induce', '--history', hist, '--n', 3, '--restarts', 5,
                              '--seed', 7, '--out', out], capsys)
     assert code == 0, err
     M, meta = mapio.read_map_json(out)
-    assert meta['n'] == 5 and meta['method'] == 'sls' and meta['seed'] == 7
+    assert meta['n'] == 3 and meta['method'] == 'sls' and meta['seed'] == 7
     assert meta['schema'] == 'topomap_ros/map/1'
     assign = meta['assignment']
     assert len(assign) == len(walk_labels)
@@ -283,7 +286,7 @@ def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
     assert meta['current_place'] == assign[-1]
     # the same map from the same seed (reproducible)
     out2 = tmp_path / 'm2.json'
-    assert run(['induce', '--history', hist, '--n', 5, '--restarts', 5, '--seed', 7,
+    assert run(['induce', '--history', hist, '--n', 3, '--restarts', 5, '--seed', 7,
                 '--out', out2], capsys)[0] == 0
     assert json.loads(out.read_text()) == json.loads(out2.read_text())
     # isomorphic to itself -> 0; to a different graph -> 1
@@ -292,6 +295,8 @@ def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
     other = tmp_path / 'other.json'
     mapio.write_map_json(other, CYCLE)
     code, stdout, _ = run(['isomorphic', out, out2], capsys)
+    assert code == 0 and stdout.strip() == 'isomorphic'
+    code, stdout, _ = run(['isomorphic', out, gt], capsys)     # identifiable -> recovered
     assert code == 0 and stdout.strip() == 'isomorphic'
     code, stdout, _ = run(['isomorphic', gt, other], capsys)
     assert code == 1 and stdout.strip() == 'not isomorphic'
@@ -302,31 +307,44 @@ def test_induce_sls_from_grams_file(tmp_path, capsys):
     from topomap_ros.core.grams import grams_of_graph
     from topomap_ros.core.isomorphism import is_label_isomorphic
     gfile = tmp_path / 'g.txt'
-    gfile.write_text('\n'.join(' '.join(g) for g in sorted(grams_of_graph(CYCLE, 3))))
+    # CYCLE is identifiable at n = 5 (not at 3: a smaller-or-other 6-vertex map exists)
+    gfile.write_text('\n'.join(' '.join(g) for g in sorted(grams_of_graph(CYCLE, 5))))
     out = tmp_path / 'm.graphml'
-    code, _, err = run(['induce', '--grams', gfile, '--n', 3, '--seed', 1, '--out', out],
+    code, _, err = run(['induce', '--grams', gfile, '--n', 5, '--seed', 1, '--out', out],
                        capsys)
     assert code == 0, err
     M = mapio.read_graphml(out)
-    assert 'assignment' not in M.graph and M.graph['n'] == 3
+    assert 'assignment' not in M.graph and M.graph['n'] == 5
     assert is_label_isomorphic(M, CYCLE)
 
 
 def test_induce_exact_from_history(tmp_path, capsys):
     pytest.importorskip('topomap_ros.core.exact')
     from topomap_ros.core.isomorphism import is_label_isomorphic
-    walk = [0, 1, 2, 3, 4, 5, 0, 5, 4, 3, 2, 1, 0, 1, 2, 1, 0, 5, 0, 1, 2, 3, 2, 3, 4, 3,
-            4, 5, 4, 5, 0]
+    from topomap_ros.core.environments import random_traversal
+    walk = random_traversal(CYCLE, 400, seed=2)
+    labels = [CYCLE.nodes[v]['label'] for v in walk]
     hist = tmp_path / 'h.json'
-    hist.write_text(json.dumps([CYCLE.nodes[v]['label'] for v in walk]))
+    hist.write_text(json.dumps(labels))
     out = tmp_path / 'm.json'
-    code, _, err = run(['induce', '--history', hist, '--n', 3, '--method', 'exact',
+    code, _, err = run(['induce', '--history', hist, '--n', 5, '--method', 'exact',
                         '--time-limit', 30, '--out', out], capsys)
     assert code == 0, err
     M, meta = mapio.read_map_json(out)
     assert meta['method'] == 'exact' and meta['status'] == 'optimal' and meta['optimal']
-    assert M.number_of_nodes() <= 6
-    assert len(meta['assignment']) == len(walk)
+    assert meta['unique'] is True and is_label_isomorphic(M, CYCLE)
+    assert [M.nodes[v]['label'] for v in meta['assignment']] == labels
+
+
+def test_induce_exact_incomplete_history_is_infeasible(tmp_path, capsys):
+    """A history whose grams are not closed under reversal has no consistent map."""
+    pytest.importorskip('topomap_ros.core.exact')
+    hist = tmp_path / 'h.txt'
+    hist.write_text('A\nB\nC\nD\n')                 # A B C but never C B A
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--history', hist, '--n', 3, '--method', 'exact',
+                        '--out', out], capsys)
+    assert code == 1 and 'no 3-consistent map exists' in err and not out.exists()
 
 
 def test_induce_pf_from_fingerprints(tmp_path, capsys):

@@ -1,0 +1,155 @@
+"""Tiny runs of the fig3 / fig4 / fig5 experiments through ``topomap experiment``."""
+
+import csv
+
+import pytest
+
+from topomap_ros import cli
+from topomap_ros.experiments import fig3
+
+PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
+TIMING = {'sls_seconds', 'exact_seconds', 'seconds'}
+
+
+def experiment(capsys, name, out_dir, *options):
+    code = cli.main(['experiment', name, '--out-dir', str(out_dir), '--no-progress',
+                     *map(str, options)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return out
+
+
+def read_csv(path):
+    with open(path, newline='') as fh:
+        return list(csv.DictReader(fh))
+
+
+def assert_png(path):
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC and len(data) > 5000     # a real figure, not an empty file
+
+
+def without_timing(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+
+
+def test_graph_seed_is_per_cell_and_stable():
+    a = fig3.graph_seed(0, 25, 'full', 0.5, 0)
+    assert a == fig3.graph_seed(0, 25, 'full', 0.5, 0)
+    others = {fig3.graph_seed(0, 25, 'full', 0.5, 1), fig3.graph_seed(0, 25, 'half', 0.5, 0),
+              fig3.graph_seed(0, 36, 'full', 0.5, 0), fig3.graph_seed(0, 25, 'full', 0.75, 0),
+              fig3.graph_seed(1, 25, 'full', 0.5, 0)}
+    assert a not in others and len(others) == 5
+
+
+@pytest.fixture(scope='module')
+def fig3_sequential(tmp_path_factory):
+    """One sequential fig3 run shared by the backend comparison."""
+    out = tmp_path_factory.mktemp('fig3_seq')
+    code = cli.main(['experiment', 'fig3', '--out-dir', str(out), '--no-progress',
+                     '--backend', 'sequential', '--graphs', '2', '--sizes', '25',
+                     '--densities', 'full', 'minimal', '--label-ratios', '1.0', '0.5',
+                     '--ns', '3', '5', '--restarts', '5', '--exact-time-limit', '20'])
+    assert code == 0
+    return out
+
+
+def test_fig3_content(fig3_sequential):
+    rows = read_csv(fig3_sequential / 'fig3.csv')
+    assert len(rows) == 2 * 2 * 2 * 2                      # graphs x densities x ratios x n
+    for col in ('size', 'density', 'label_ratio', 'n', 'seed', 'gt_vertices', 'sls_vertices',
+                'sls_isomorphic', 'sls_larger', 'exact_status', 'exact_size', 'identifiable',
+                'sls_seconds', 'exact_seconds'):
+        assert col in rows[0]
+    assert {(r['density'], float(r['label_ratio']), int(r['n'])) for r in rows} == {
+        (d, q, n) for d in ('full', 'minimal') for q in (1.0, 0.5) for n in (3, 5)}
+    for r in rows:
+        assert int(r['gt_vertices']) == 25
+        if float(r['label_ratio']) == 1.0:
+            # unaliased: every map is isomorphic, and the ceiling is 100 %
+            assert r['sls_isomorphic'] == '1' and r['sls_vertices'] == '25'
+            assert r['exact_status'] == 'optimal' and r['identifiable'] == '1'
+        if r['exact_status'] == 'optimal':
+            # the exact map is the smallest consistent one: never larger than GT or SLS
+            assert int(r['exact_size']) <= 25
+            assert int(r['exact_size']) <= int(r['sls_vertices'])
+        if r['sls_isomorphic'] == '1':
+            assert r['sls_larger'] == '0'
+    summary = read_csv(fig3_sequential / 'fig3_summary.csv')
+    unaliased = [s for s in summary if float(s['label_ratio']) == 1.0]
+    assert len(unaliased) == 4
+    assert all(float(s['sls_isomorphic_pct']) == 100.0 for s in unaliased)
+    assert all(float(s['ceiling_pct']) == 100.0 for s in unaliased)
+    assert_png(fig3_sequential / 'fig3.png')
+
+
+@pytest.mark.parametrize('backend', ['loky', 'threading'])
+def test_fig3_backends_give_the_same_rows(tmp_path, capsys, fig3_sequential, backend):
+    out = experiment(capsys, 'fig3', tmp_path, '--backend', backend, '--jobs', 2,
+                     '--graphs', 2, '--sizes', 25, '--densities', 'full', 'minimal',
+                     '--label-ratios', 1.0, 0.5, '--ns', 3, 5, '--restarts', 5,
+                     '--exact-time-limit', 20)
+    assert 'SLS iso%' in out                               # the summary table
+    assert without_timing(read_csv(tmp_path / 'fig3.csv')) == without_timing(
+        read_csv(fig3_sequential / 'fig3.csv'))
+    assert_png(tmp_path / 'fig3.png')
+
+
+def test_fig3_without_exact(tmp_path, capsys):
+    experiment(capsys, 'fig3', tmp_path, '--backend', 'sequential', '--graphs', 1,
+               '--sizes', 25, '--densities', 'half', '--label-ratios', 0.75, '--ns', 3,
+               '--restarts', 3, '--exact-max-size', 0)
+    rows = read_csv(tmp_path / 'fig3.csv')
+    assert len(rows) == 1 and rows[0]['exact_status'] == '' and rows[0]['identifiable'] == ''
+    summary = read_csv(tmp_path / 'fig3_summary.csv')
+    assert summary[0]['ceiling_pct'] == ''
+
+
+def test_fig4_content(tmp_path, capsys):
+    out = experiment(capsys, 'fig4', tmp_path, '--backend', 'sequential', '--graphs', 2,
+                     '--sizes', 25, '--densities', 'full', 'half', '--label-ratios', 1.0, 0.5,
+                     '--ns', 3, 5, '--trials', 10)
+    assert 'trial 1%' in out
+    rows = read_csv(tmp_path / 'fig4.csv')
+    assert len(rows) == 2 * 2 * 2 * 2
+    for r in rows:
+        assert 1 <= int(r['trials_run']) <= 10
+        if r['first_isomorphic']:
+            assert int(r['first_isomorphic']) == int(r['trials_run'])
+            assert int(r['consistent_trials']) >= 1
+        else:
+            assert int(r['trials_run']) == 10
+        if float(r['label_ratio']) == 1.0:
+            assert r['first_isomorphic'] == '1'            # unaliased: the first trial
+    assert_png(tmp_path / 'fig4.png')
+
+
+def test_fig5_content(tmp_path, capsys):
+    from topomap_ros.core.environments import grid_environment
+    from topomap_ros.core.grams import grams_of_graph
+    out = experiment(capsys, 'fig5', tmp_path, '--backend', 'loky', '--jobs', 2,
+                     '--graphs', 1, '--sizes', 25, '--ns', 3, 5, 7)
+    assert 'n=7' in out
+    rows = read_csv(tmp_path / 'fig5.csv')
+    assert len(rows) == 3 * 3 * 3                          # densities x ratios x n
+    by_graph = {}
+    for r in rows:
+        by_graph.setdefault((r['density'], r['label_ratio']), {})[int(r['n'])] = int(r['grams'])
+    for counts in by_graph.values():
+        assert counts[3] < counts[5] < counts[7]           # grows with n
+    # spot check against a full enumeration of the re-created graph
+    r = next(r for r in rows if r['density'] == 'half' and r['n'] == '5')
+    G = grid_environment(25, 'half', float(r['label_ratio']), seed=int(r['seed']))
+    assert int(r['grams']) == len(grams_of_graph(G, 5))
+    summary = read_csv(tmp_path / 'fig5_summary.csv')
+    assert len(summary) == 27
+    assert_png(tmp_path / 'fig5.png')
+
+
+def test_experiment_bad_arguments(tmp_path, capsys):
+    code = cli.main(['experiment', 'fig3', '--out-dir', str(tmp_path), '--ns', '4'])
+    _, err = capsys.readouterr()
+    assert code == 2 and err.startswith('topomap: error: ') and err.count('\n') == 1
+    with pytest.raises(SystemExit) as exc:
+        cli.main(['experiment', 'fig4', '--backend', 'nope'])
+    assert exc.value.code == 2

@@ -1,0 +1,314 @@
+"""Figure 3: share of SLS maps isomorphic to the environment, next to the exact ceiling.
+
+For every environment graph (grid of ``size`` vertices, edge ``density``,
+``label_ratio`` * size labels) and every n, the n-grams of the whole graph
+(exhaustive exploration, section 4.3.1) are given to the SLS of Algorithm 1
+with restarts; the smallest consistent map is compared with the graph up to a
+label-preserving isomorphism. The *ceiling* is what any method that returns a
+smallest n-consistent map can reach: the share of graphs whose smallest
+consistent map is unique and isomorphic to the graph (decided by the exact SAT
+solver; ``unknown`` when its time limit hits first, counted separately).
+
+Counts. The paper shows "700 environment graphs" per chart; a chart is one
+(n, density) pair with 4 sizes x 3 label ratios = 12 bars, so we read it as
+700 graphs per chart spread evenly over the bars: ``--full`` uses
+ceil(700 / 12) = 59 graphs per (size, density, label ratio) cell (708 per
+chart) with all four sizes. The same graphs are mapped with every n (paired
+comparison), as the figure's rows suggest.
+
+Seeds. Graph ``i`` of a cell is ``grid_environment(size, density, ratio,
+seed=s)`` with ``s`` derived from ``(--seed, size, density, ratio, i)`` (see
+:func:`graph_seed`) and written to the CSV, so any row can be re-created; the
+same graph seeds are used by fig4 and fig5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from topomap_ros.experiments import _runner
+
+__all__ = ['DESCRIPTION', 'add_arguments', 'run', 'graph_seed', 'DENSITIES', 'LABEL_RATIOS',
+           'PAPER_SIZES']
+
+DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
+
+DENSITIES = ('full', 'half', 'minimal')
+LABEL_RATIOS = (0.5, 0.75, 1.0)
+PAPER_SIZES = (25, 36, 49, 100)
+GRAPHS_PER_CHART = 700
+
+# Bar colours of the paper: white = unaliased, grey = 75 % labels, black = 50 % labels.
+RATIO_COLOURS = {1.0: 'white', 0.75: '0.6', 0.5: 'black'}
+
+
+def graph_seed(master: int, size: int, density: str, ratio: float, index: int) -> int:
+    """Seed of graph ``index`` of a (size, density, ratio) cell, independent of other cells.
+
+    Parameters
+    ----------
+    master : int
+        The experiment's ``--seed``.
+    size, density, ratio, index
+        The cell and the graph's index in it.
+
+    Returns
+    -------
+    int
+        A 63-bit seed for :func:`~topomap_ros.core.environments.grid_environment`.
+    """
+    ss = np.random.SeedSequence([master, size, DENSITIES.index(density),
+                                 int(round(ratio * 1000)), index])
+    return int(ss.generate_state(2, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def _sub_seed(seed: int, *tags: int) -> int:
+    return int(np.random.SeedSequence([seed, *tags]).generate_state(1)[0])
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``topomap experiment fig3``."""
+    _runner.add_common_arguments(parser)
+    parser.add_argument('--graphs', type=int, default=10,
+                        help='environment graphs per (size, density, label ratio) cell (10)')
+    parser.add_argument('--sizes', type=int, nargs='+', default=[25, 36],
+                        help='grid sizes (default 25 36; the paper also uses 49 100)')
+    parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
+    parser.add_argument('--label-ratios', type=float, nargs='+', default=list(LABEL_RATIOS))
+    parser.add_argument('--ns', type=int, nargs='+', default=[3, 5], help='gram lengths (3 5)')
+    parser.add_argument('--restarts', type=int, default=10, help='SLS restarts per graph (10)')
+    parser.add_argument('--max-trials', type=int, default=None,
+                        help='SLS merge trials per restart (default: automatic)')
+    parser.add_argument('--exact-time-limit', type=float, default=10.0,
+                        help='seconds per exact solve (10); beyond it the ceiling is "unknown"')
+    parser.add_argument('--exact-max-size', type=int, default=36,
+                        help='run the exact ceiling only for graphs of at most this many '
+                             'vertices (36); 0 disables it')
+    parser.add_argument('--full', action='store_true',
+                        help=f'paper counts: sizes {" ".join(map(str, PAPER_SIZES))} and '
+                             f'ceil({GRAPHS_PER_CHART}/12) graphs per cell')
+
+
+def _cell_graphs(args: argparse.Namespace) -> int:
+    if args.full:
+        return math.ceil(GRAPHS_PER_CHART / (len(PAPER_SIZES) * len(LABEL_RATIOS)))
+    return args.graphs
+
+
+def _task(size: int, density: str, ratio: float, index: int, seed: int, n: int,
+          restarts: int, max_trials: int | None, exact_time_limit: float,
+          do_exact: bool) -> dict[str, Any]:
+    """One (graph, n): SLS map vs. ground truth, and the exact ceiling."""
+    from topomap_ros.core.environments import grid_environment  # noqa: PLC0415
+    from topomap_ros.core.grams import grams_of_graph  # noqa: PLC0415
+    from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
+    from topomap_ros.core.sls import induce_sls  # noqa: PLC0415
+
+    G = grid_environment(size, density, ratio, seed=seed)
+    gamma = grams_of_graph(G, n)
+    t0 = time.perf_counter()
+    res = induce_sls(gamma, n, restarts=restarts, max_trials=max_trials,
+                     seed=_sub_seed(seed, n))
+    sls_seconds = time.perf_counter() - t0
+    gt = G.number_of_nodes()
+    sls_vertices = res.graph.number_of_nodes() if res.success and res.graph is not None else None
+    iso = bool(sls_vertices is not None and is_label_isomorphic(res.graph, G))
+    row: dict[str, Any] = {
+        'size': size, 'density': density, 'label_ratio': ratio, 'n': n, 'index': index,
+        'seed': seed, 'gt_vertices': gt, 'gt_edges': G.number_of_edges(),
+        'labels': len({lab for _, lab in G.nodes(data='label')}), 'grams': len(gamma),
+        'sls_vertices': sls_vertices if sls_vertices is not None else '',
+        'sls_isomorphic': int(iso),
+        'sls_larger': int(sls_vertices is not None and sls_vertices > gt),
+        'sls_smaller': int(sls_vertices is not None and sls_vertices < gt),
+        'sls_failed': int(sls_vertices is None),
+        'exact_status': '', 'exact_size': '', 'exact_unique': '', 'identifiable': '',
+        'sls_seconds': round(sls_seconds, 4), 'exact_seconds': '',
+    }
+    if do_exact:
+        from topomap_ros.core.exact import solve_exact  # noqa: PLC0415
+        t0 = time.perf_counter()
+        # As exact.identifiable: maps up to |V(G)| vertices (G itself is one), connected.
+        ex = solve_exact(gamma, n, time_limit=exact_time_limit, check_unique=True,
+                         max_vertices=gt, connected=True)
+        row['exact_seconds'] = round(time.perf_counter() - t0, 4)
+        row['exact_status'] = ex.status
+        row['exact_size'] = ex.size if ex.size is not None else ''
+        row['exact_unique'] = '' if ex.unique is None else int(bool(ex.unique))
+        row['identifiable'] = _identifiable(ex, G, is_label_isomorphic)
+    return row
+
+
+def _identifiable(ex: Any, G: Any, iso: Any) -> str | int:
+    """1: the smallest consistent map is unique and isomorphic to G; 0: not; 'unknown'.
+
+    Same decision as :func:`topomap_ros.core.exact.identifiable`, computed from
+    the one solve that also gives the status and size for the CSV.
+    """
+    if ex.status != 'optimal' or ex.graph is None:
+        return 'unknown'
+    if ex.size is not None and ex.size < G.number_of_nodes():
+        return 0                     # a smaller consistent map exists: GT is not minimal
+    if not iso(ex.graph, G):
+        return 0
+    if ex.unique is None:
+        return 'unknown'
+    return int(bool(ex.unique))
+
+
+def _tasks(args: argparse.Namespace) -> list[tuple]:
+    sizes = sorted(set(PAPER_SIZES if args.full else args.sizes))
+    per_cell = _cell_graphs(args)
+    tasks = []
+    for size in sizes:
+        for density in args.densities:
+            for ratio in args.label_ratios:
+                for i in range(per_cell):
+                    seed = graph_seed(args.seed, size, density, ratio, i)
+                    for n in args.ns:
+                        do_exact = args.exact_max_size > 0 and size <= args.exact_max_size
+                        tasks.append((size, density, ratio, i, seed, n, args.restarts,
+                                      args.max_trials, args.exact_time_limit, do_exact))
+    return tasks
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+    from topomap_ros.core.grams import check_n  # noqa: PLC0415
+    for n in args.ns:
+        check_n(n)
+    if args.graphs < 1 or args.restarts < 1:
+        raise InputError('--graphs and --restarts must be >= 1')
+    for s in args.sizes:
+        if s < 2:
+            raise InputError(f'--sizes: {s} is too small for a grid')
+    for r in args.label_ratios:
+        if not 0 < r <= 1:
+            raise InputError(f'--label-ratios: {r} is not in (0, 1]')
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One summary row per (n, density, size, label ratio): rates in percent.
+
+    ``ceiling`` is the share of graphs proven identifiable, ``unknown`` the
+    share whose exact solve hit the time limit (the true ceiling lies in
+    [ceiling, ceiling + unknown]); both are empty when no exact run was made.
+    """
+    cells: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        cells[(int(r['n']), r['density'], int(r['size']), float(r['label_ratio']))].append(r)
+    out = []
+    order = {d: i for i, d in enumerate(DENSITIES)}
+    for (n, density, size, ratio), rs in sorted(cells.items(),
+                                               key=lambda kv: (kv[0][0], order[kv[0][1]],
+                                                               kv[0][2], -kv[0][3])):
+        k = len(rs)
+        exact = [r for r in rs if r['identifiable'] != '']
+        s = {
+            'n': n, 'density': density, 'size': size, 'label_ratio': ratio, 'graphs': k,
+            'sls_isomorphic_pct': 100.0 * sum(int(r['sls_isomorphic']) for r in rs) / k,
+            'sls_larger_pct': 100.0 * sum(int(r['sls_larger']) for r in rs) / k,
+            'sls_failed_pct': 100.0 * sum(int(r['sls_failed']) for r in rs) / k,
+            'exact_graphs': len(exact),
+            'ceiling_pct': (100.0 * sum(r['identifiable'] in (1, '1') for r in exact)
+                            / len(exact)) if exact else '',
+            'unknown_pct': (100.0 * sum(r['identifiable'] == 'unknown' for r in exact)
+                            / len(exact)) if exact else '',
+            'sls_seconds_mean': float(np.mean([float(r['sls_seconds']) for r in rs])),
+        }
+        out.append(s)
+    return out
+
+
+def _format_summary(summary: list[dict[str, Any]]) -> str:
+    head = (f'{"n":>2} {"density":8} {"size":>4} {"ratio":>5} {"graphs":>6} {"SLS iso%":>8} '
+            f'{"ceiling%":>8} {"unknown%":>8} {"larger%":>7} {"failed%":>7} {"SLS s":>6}')
+    lines = [head, '-' * len(head)]
+    for s in summary:
+        ceil = f'{s["ceiling_pct"]:8.1f}' if s['ceiling_pct'] != '' else f'{"-":>8}'
+        unk = f'{s["unknown_pct"]:8.1f}' if s['unknown_pct'] != '' else f'{"-":>8}'
+        lines.append(f'{s["n"]:>2} {s["density"]:8} {s["size"]:>4} {s["label_ratio"]:>5.2f} '
+                     f'{s["graphs"]:>6} {s["sls_isomorphic_pct"]:8.1f} {ceil} {unk} '
+                     f'{s["sls_larger_pct"]:7.1f} {s["sls_failed_pct"]:7.1f} '
+                     f'{s["sls_seconds_mean"]:6.2f}')
+    return '\n'.join(lines)
+
+
+def plot(summary: list[dict[str, Any]], path: Path) -> Path:
+    """Paper-style grid of bar charts: rows n, columns densities, x sizes, bars label ratios.
+
+    The exact ceiling is a red tick over each bar; a thin red line above it
+    spans the 'unknown' share (where the true ceiling may lie).
+    """
+    import matplotlib  # noqa: PLC0415
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+    from matplotlib.lines import Line2D  # noqa: PLC0415
+    from matplotlib.patches import Patch  # noqa: PLC0415
+
+    ns = sorted({s['n'] for s in summary})
+    densities = [d for d in DENSITIES if any(s['density'] == d for s in summary)]
+    sizes = sorted({s['size'] for s in summary})
+    ratios = sorted({s['label_ratio'] for s in summary}, reverse=True)
+    fig, axes = plt.subplots(len(ns), len(densities), squeeze=False, sharey=True,
+                             figsize=(3.6 * len(densities), 2.9 * len(ns)))
+    width = 0.8 / max(len(ratios), 1)
+    by_key = {(s['n'], s['density'], s['size'], s['label_ratio']): s for s in summary}
+    for i, n in enumerate(ns):
+        for j, density in enumerate(densities):
+            ax = axes[i][j]
+            for k, ratio in enumerate(ratios):
+                xs, ys = [], []
+                for x, size in enumerate(sizes):
+                    s = by_key.get((n, density, size, ratio))
+                    if s is None:
+                        continue
+                    xpos = x + (k - (len(ratios) - 1) / 2) * width
+                    xs.append(xpos)
+                    ys.append(s['sls_isomorphic_pct'])
+                    if s['ceiling_pct'] != '':
+                        c, u = s['ceiling_pct'], s['unknown_pct']
+                        ax.plot([xpos - width / 2, xpos + width / 2], [c, c], color='red', lw=2)
+                        if u:
+                            ax.plot([xpos, xpos], [c, c + u], color='red', lw=1)
+                ax.bar(xs, ys, width=width, color=RATIO_COLOURS.get(ratio, 'C0'),
+                       edgecolor='black', linewidth=0.8)
+            ax.set_xticks(range(len(sizes)), [str(s) for s in sizes])
+            ax.set_ylim(0, 105)
+            ax.set_title(f'{density} connected, n = {n}', fontsize=9)
+            if j == 0:
+                ax.set_ylabel('isomorphic maps [%]')
+            if i == len(ns) - 1:
+                ax.set_xlabel('vertices')
+    handles = [Patch(facecolor=RATIO_COLOURS.get(r, 'C0'), edgecolor='black',
+                     label=f'{int(r * 100)} % labels') for r in ratios]
+    handles.append(Line2D([], [], color='red', lw=2, label='exact ceiling (| unknown)'))
+    fig.legend(handles=handles, loc='lower center', ncol=len(handles), fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the experiment; write ``fig3.csv``, ``fig3_summary.csv``, ``fig3.png``."""
+    _check_args(args)
+    out = _runner.output_dir(args.out_dir)
+    tasks = _tasks(args)
+    rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
+                                desc='fig3', progress=not args.no_progress)
+    _runner.write_csv(out / 'fig3.csv', rows)
+    summary = summarise(rows)
+    _runner.write_csv(out / 'fig3_summary.csv', summary)
+    plot(summary, out / 'fig3.png')
+    print(_format_summary(summary))
+    print(f'wrote {out / "fig3.csv"}, {out / "fig3_summary.csv"}, {out / "fig3.png"}')
+    return 0
