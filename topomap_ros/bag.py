@@ -275,7 +275,7 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[
     try:
         reader = Reader(p)
         reader.open()
-    except ReaderError as err:
+    except (ReaderError, OSError) as err:  # OSError: no metadata.yaml, unreadable file
         raise InputError(f'cannot read bag {str(p)!r}: {err}') from None
     try:
         conns = [c for c in reader.connections
@@ -310,7 +310,7 @@ def bag_info(path: str | Path) -> dict:
                 entry['count'] += int(c.msgcount)
             return {'topics': topics, 'duration': reader.duration * 1e-9,
                     'messages': int(reader.message_count)}
-    except ReaderError as err:
+    except (ReaderError, OSError) as err:  # OSError: no metadata.yaml, unreadable file
         raise InputError(f'cannot read bag {str(p)!r}: {err}') from None
 
 

@@ -1,0 +1,180 @@
+"""rosbag2 bags: synth (no ROS), read, replay through the traversal node, live record."""
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
+from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
+
+from topomap_ros import bag  # noqa: E402
+from topomap_ros.core import wean_hall  # noqa: E402
+from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+
+BIN = Path(sys.executable).parent
+
+
+def _contents(path):
+    """(true places, fingerprints) of a bag, in order."""
+    places, fps = [], []
+    for m in bag.read_bag(path):
+        if bag.topic_matches(m.topic, 'traversal/true_place'):
+            places.append(deserialize_message(m.data, Int32).data)
+        elif bag.topic_matches(m.topic, 'place_fingerprint'):
+            fps.append(conv.fingerprint_from_msg(deserialize_message(m.data, Float32MultiArray)))
+    return places, fps
+
+
+@pytest.mark.parametrize('storage', bag.STORAGES)
+@pytest.mark.parametrize('kind', ['sonar', 'sonar_radius+rgb_hist_5x5x5'])
+def test_synth_writes_a_readable_bag(tmp_path, storage, kind):
+    out = tmp_path / 'walk'
+    walk = bag.synth_bag(out, length=25, kind=kind, seed=4, storage=storage, period=0.1)
+    assert (out / 'metadata.yaml').exists()
+    places, fps = _contents(out)
+    assert places == walk[:, 0].tolist()
+    label = bag.resolve_kind(kind)
+    assert len(fps) == 25 and all(k == label for k, _ in fps)
+    db = wean_hall.database(label)
+    for p, (_, fp) in zip(places, fps):
+        assert np.min(np.abs(db[p] - fp).max(axis=1)) < 1e-6
+    info = bag.bag_info(out)
+    assert info['messages'] == 50
+    assert {t: e['count'] for t, e in info['topics'].items()} == {
+        '/place_fingerprint': 25, '/traversal/true_place': 25}
+    assert info['duration'] == pytest.approx(2.4, abs=1e-3)
+    # the single storage file can be read too
+    f = next(out.glob('*.mcap' if storage == 'mcap' else '*.db3'))
+    assert _contents(f)[0] == places
+    # seeded: same bag contents for the same seed
+    bag.synth_bag(tmp_path / 'again', length=25, kind=kind, seed=4, storage=storage)
+    p2, f2 = _contents(tmp_path / 'again')
+    assert p2 == places and all(np.array_equal(a[1], b[1]) for a, b in zip(fps, f2))
+
+
+def test_synth_bad_input(tmp_path):
+    with pytest.raises(InputError, match='kind'):
+        bag.synth_bag(tmp_path / 'a', kind='sift')
+    with pytest.raises(InputError, match='length'):
+        bag.synth_bag(tmp_path / 'a', length=0)
+    with pytest.raises(InputError, match='start'):
+        bag.synth_bag(tmp_path / 'a', start=42)
+    with pytest.raises(InputError, match='storage'):
+        bag.synth_bag(tmp_path / 'a', storage='bag1')
+    bag.synth_bag(tmp_path / 'b', length=2)
+    with pytest.raises(InputError, match='exists'):
+        bag.synth_bag(tmp_path / 'b', length=2)
+    with pytest.raises(InputError, match='does not exist'):
+        list(bag.read_bag(tmp_path / 'missing'))
+    (tmp_path / 'junk').mkdir()
+    with pytest.raises(InputError, match='cannot read'):
+        list(bag.read_bag(tmp_path / 'junk'))
+
+
+def test_cli_synth_and_info(tmp_path, capsys):
+    out = tmp_path / 'cli_bag'
+    assert bag.main(['synth', '--out', str(out), '--length', '10', '--seed', '1',
+                     '--kind', 'colour', '--storage', 'mcap', '--start', '3']) == 0
+    assert 'wrote 10 fingerprints (rgb_hist_5x5x5)' in capsys.readouterr().out
+    assert _contents(out)[0][0] == 3
+    assert bag.main(['info', str(out)]) == 0
+    assert '/place_fingerprint  std_msgs/msg/Float32MultiArray  10' in capsys.readouterr().out
+    assert bag.main(['synth', '--out', str(out)]) == 2
+    assert 'exists' in capsys.readouterr().err
+    assert bag.main(['info', str(tmp_path / 'nope')]) == 2
+
+
+def test_topic_matches():
+    assert bag.topic_matches('/place_fingerprint', 'place_fingerprint')
+    assert bag.topic_matches('/robot1/place_fingerprint', 'place_fingerprint')
+    assert not bag.topic_matches('/my_place_fingerprint', 'place_fingerprint')
+    assert bag.topic_matches('/r/traversal/true_place', 'traversal/true_place')
+
+
+def _replay(path, **params):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h5_bag_test', context=ctx)
+    fps, places = [], []
+    node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                             lambda m: fps.append(conv.fingerprint_from_msg(m)),
+                             conv.fingerprint_qos())
+    node.create_subscription(Int32, 'traversal/true_place', lambda m: places.append(m.data),
+                             conv.event_qos())
+    tr = Traversal(context=ctx, parameter_overrides=[
+        Parameter('mode', value='bag'), Parameter('bag_path', value=str(path)),
+        Parameter('start_delay', value=0.3)] + [Parameter(k, value=v) for k, v in params.items()])
+    ex.add_node(node)
+    ex.add_node(tr)
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 20 and not tr.finished:
+            ex.spin_once(timeout_sec=0.01)
+        t_done = time.monotonic()
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        return places, fps, tr, t_done - t0
+    finally:
+        ex.shutdown()
+        tr.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('storage', bag.STORAGES)
+def test_replay_publishes_all_fingerprints_in_order(tmp_path, storage):
+    out = tmp_path / 'walk'
+    bag.synth_bag(out, length=300, kind='both', seed=9, storage=storage, period=0.01)
+    want_places, want_fps = _contents(out)
+    places, fps, tr, _ = _replay(out, playback_rate=0.0)
+    assert tr.finished
+    assert places == want_places
+    assert len(fps) == 300
+    assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(fps, want_fps))
+
+
+@pytest.mark.ros
+def test_replay_at_recorded_speed(tmp_path):
+    out = tmp_path / 'slow'
+    bag.synth_bag(out, length=6, kind='sonar', seed=1, storage='mcap', period=0.2)
+    places, fps, _, elapsed = _replay(out / 'slow.mcap', playback_rate=2.0)
+    assert len(fps) == 6 and len(places) == 6
+    assert elapsed >= 0.5  # 1.0 s of bag at 2x, plus start_delay
+
+
+@pytest.mark.ros
+def test_record_live_topics(tmp_path):
+    out = tmp_path / 'rec'
+    tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', 'mode:=fingerprints',
+                           '-p', 'length:=15', '-p', 'rate:=50.0', '-p', 'kind:=sonar',
+                           '-p', 'seed:=7', '-p', 'start_delay:=0.5'],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
+                              str(out), '--topics', 'place_fingerprint', 'traversal/true_place',
+                              '--count', '15', '--duration', '30', '--storage', 'mcap'],
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        tr.terminate()
+        _, tr_err = tr.communicate(timeout=10)
+    assert rec.returncode == 0, rec.stderr
+    assert '/place_fingerprint: 15' in rec.stdout
+    assert tr.returncode == 0 and 'Traceback' not in tr_err
+    places, fps = _contents(out)
+    assert len(fps) == 15 and len(places) == 15
+    sonar = wean_hall.sonar_recordings()
+    assert all(np.min(np.abs(sonar[p] - fp[0])) < 1e-6 for p, (_, fp) in zip(places, fps))

@@ -1,0 +1,79 @@
+"""DiagnosticsReporter: per-cause counters, warn once, levels, publication on /diagnostics."""
+
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes._diagnostics import DiagnosticsReporter  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def ctx():
+    c = Context()
+    rclpy.init(context=c)
+    yield c
+    rclpy.try_shutdown(context=c)
+
+
+def test_counters_levels_and_warn_once(ctx):
+    node = rclpy.create_node('diag_subject', namespace='/ns', context=ctx)
+    warnings = []
+    logger = node.get_logger()
+    original = logger.warning
+    logger.warning = lambda msg, **kw: (warnings.append(msg), original(msg, **kw))
+    try:
+        d = DiagnosticsReporter(node, 'unit test', period=0.0)
+        st = d.status()
+        assert st.level == DiagnosticStatus.OK and st.message == 'OK'
+        assert st.name == 'diag_subject: unit test' and st.hardware_id == '/ns/diag_subject'
+        assert d.problem('empty_scan', 'dropped an empty scan') == 1
+        assert d.problem('empty_scan', 'dropped an empty scan') == 2
+        d.problem('missing_image', 'no image')
+        assert len(warnings) == 2  # once per cause
+        d.count('fingerprints_published', 3)
+        d.set_value('kind', 'sonar_radius')
+        st = d.status()
+        assert st.level == DiagnosticStatus.WARN and 'missing_image' in st.message
+        kv = {v.key: v.value for v in st.values}
+        assert kv['problem/empty_scan'] == '2' and kv['problem/missing_image'] == '1'
+        assert kv['fingerprints_published'] == '3' and kv['kind'] == 'sonar_radius'
+        assert kv['problems_total'] == '3'
+        d.publish()
+        st = d.status()  # nothing new since the last publication
+        assert st.level == DiagnosticStatus.OK and '3 bad input(s) in total' in st.message
+        assert d.problems() == {'empty_scan': 2, 'missing_image': 1}
+        assert d.total_problems == 3
+    finally:
+        node.destroy_node()
+
+
+def test_published_periodically_on_absolute_topic(ctx):
+    node = rclpy.create_node('diag_pub', namespace='/robot1', context=ctx)
+    listener = rclpy.create_node('diag_listener', context=ctx)
+    got = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics', got.append,
+                                 conv.diagnostics_qos())
+    d = DiagnosticsReporter(node, 'periodic', period=0.1)
+    d.problem('bad_scan', 'x')
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(listener)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and not any(
+            s.name == 'diag_pub: periodic' for a in got for s in a.status):
+        ex.spin_once(timeout_sec=0.02)
+    ex.shutdown()
+    statuses = [s for a in got for s in a.status if s.name == 'diag_pub: periodic']
+    assert statuses
+    assert {v.key: v.value for v in statuses[0].values}['problem/bad_scan'] == '1'
+    node.destroy_node()
+    listener.destroy_node()

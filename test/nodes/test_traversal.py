@@ -1,0 +1,249 @@
+"""traversal node: sensors and fingerprints modes, waiting for subscribers, parameters,
+params files, exit_when_done and signals (real DDS, localhost, per-run domain)."""
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import Image, LaserScan  # noqa: E402
+from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
+
+from topomap_ros.core import gvg, wean_hall  # noqa: E402
+from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+
+
+class Collector:
+    """Context + executor + a node recording everything the traversal publishes."""
+
+    def __init__(self, subscribe=True):
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.node = rclpy.create_node('h5_collector', context=self.ctx)
+        self.ex.add_node(self.node)
+        self.others = []
+        self.scans, self.images, self.fps, self.places = [], [], [], []
+        if subscribe:
+            self.subscribe()
+
+    def subscribe(self):
+        q = conv.sensor_qos(reliable=True)
+        n = self.node
+        n.create_subscription(LaserScan, 'sonar/scan', self.scans.append, q)
+        n.create_subscription(Image, 'camera/panorama', self.images.append, q)
+        n.create_subscription(Float32MultiArray, 'place_fingerprint', self.fps.append,
+                              conv.fingerprint_qos())
+        n.create_subscription(Int32, 'traversal/true_place',
+                              lambda m: self.places.append(m.data), conv.event_qos())
+
+    def add(self, node):
+        self.others.append(node)
+        self.ex.add_node(node)
+        return node
+
+    def spin_until(self, cond, timeout=15.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.01)
+        return cond()
+
+    def spin_for(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.01)
+
+    def close(self):
+        self.ex.shutdown()
+        for n in self.others:
+            n.destroy_node()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def col():
+    c = Collector()
+    yield c
+    c.close()
+
+
+def _traversal(col, **params):
+    params.setdefault('start_delay', 0.2)
+    return col.add(Traversal(context=col.ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()]))
+
+
+def test_sensor_mode_publishes_scans_images_and_true_places(col):
+    length, between, at = 12, 3, 2
+    tr = _traversal(col, length=length, rate=400.0, seed=2, scans_between_places=between,
+                    scans_at_place=at, image_encoding='bgr8')
+    assert col.spin_until(lambda: tr.finished)
+    col.spin_for(0.3)
+    assert len(col.places) == length
+    assert len(col.images) == length
+    assert len(col.scans) == length * (between + at) + between
+    G = wean_hall.wean_graph()
+    assert all(G.has_edge(a, b) for a, b in zip(col.places, col.places[1:]))
+    # scans: corridor scans are not meet points, meet scans are, with a recorded radius
+    sonar = wean_hall.sonar_recordings()
+    radii = []
+    for msg in col.scans:
+        r, _ = conv.scan_from_msg(msg)
+        radii.append(gvg.detect_meet_point(r, msg.angle_min, msg.angle_increment))
+    per_visit = between + at
+    for k, place in enumerate(col.places):
+        chunk = radii[k * per_visit:(k + 1) * per_visit]
+        assert all(x is None for x in chunk[:between])
+        assert all(x is not None for x in chunk[between:])
+        assert np.min(np.abs(sonar[place] - chunk[between])) < 0.02
+    assert all(x is None for x in radii[-between:])
+    # images: one of the place's panoramas, stamped like the first meet scan of the visit
+    pans = wean_hall.panoramas()
+    for k, (place, img) in enumerate(zip(col.places, col.images)):
+        assert img.encoding == 'bgr8'
+        rgb = conv.image_from_msg(img)
+        assert any(np.array_equal(rgb, p) for p in pans[place])
+        assert img.header.stamp == col.scans[k * per_visit + between].header.stamp
+    assert tr.diag.counts('scans_published') == len(col.scans)
+
+
+def test_sensor_mode_is_seeded():
+    def run(seed):
+        c = Collector()
+        try:
+            tr = _traversal(c, length=8, rate=400.0, seed=seed)
+            assert c.spin_until(lambda: tr.finished)
+            c.spin_for(0.2)
+            r = [round(float(np.nanmin(conv.scan_from_msg(m)[0])), 5) for m in c.scans]
+            return c.places, r
+        finally:
+            c.close()
+    a, b, other = run(4), run(4), run(5)
+    assert a == b
+    assert a != other
+
+
+@pytest.mark.parametrize('kind,label,d', [('sonar', 'sonar_radius', 1),
+                                          ('rgb_hist_5x5x5', 'rgb_hist_5x5x5', 125),
+                                          ('both', 'sonar_radius+rgb_hist_5x5x5', 126)])
+def test_fingerprints_mode(col, kind, label, d):
+    length = 30
+    tr = _traversal(col, mode='fingerprints', kind=kind, length=length, rate=500.0, seed=3,
+                    start=8)
+    assert col.spin_until(lambda: tr.finished and len(col.fps) == length)
+    col.spin_for(0.2)
+    assert col.scans == [] and col.images == []
+    assert len(col.places) == length and col.places[0] == 8
+    db = wean_hall.database(label)
+    for place, msg in zip(col.places, col.fps):
+        k, fp = conv.fingerprint_from_msg(msg)
+        assert k == label and fp.shape == (d,)
+        assert np.min(np.abs(db[place] - fp).max(axis=1)) < 1e-6  # a database row (float32)
+
+
+def test_waits_for_a_subscriber():
+    c = Collector(subscribe=False)
+    try:
+        tr = _traversal(c, mode='fingerprints', length=5, rate=200.0)
+        c.spin_for(0.8)
+        assert tr.visits == 0 and not tr.finished
+        c.subscribe()
+        assert c.spin_until(lambda: len(c.fps) == 5 and len(c.places) == 5)
+    finally:
+        c.close()
+
+
+def test_parameter_checks():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        for bad, match in ([('mode', 'bag')], 'bag_path'), ([('mode', 'walk')], 'mode'), \
+                ([('mode', 'fingerprints'), ('kind', 'sift')], 'kind'), \
+                ([('sensor_qos', 'fast')], 'sensor_qos'):
+            with pytest.raises(InputError, match=match):
+                Traversal(context=ctx, parameter_overrides=[Parameter(k, value=v)
+                                                            for k, v in bad])
+        with pytest.raises(InputError, match='does not exist'):
+            Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value='/nonexistent')])
+        tr = Traversal(context=ctx)
+        assert not tr.set_parameters([Parameter('mode', value='bag')])[0].successful
+        assert tr.set_parameters_atomically([Parameter('bag_path', value='x.mcap'),
+                                             Parameter('mode', value='bag')]).successful
+        assert not tr.set_parameters([Parameter('rate', value=0.0)])[0].successful
+        assert tr.set_parameters([Parameter('rate', value=5.0)])[0].successful
+        tr.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _run(args, timeout=30):
+    return subprocess.run([str(BIN / 'traversal'), '--ros-args', *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_params_file_takes_effect_and_exit_when_done(tmp_path):
+    # the shipped config loads; a node-name params file overrides parameters
+    extra = tmp_path / 'mine.yaml'
+    extra.write_text('traversal:\n  ros__parameters:\n    mode: fingerprints\n'
+                     '    length: 7\n    rate: 100.0\n    exit_when_done: true\n'
+                     '    drain_time: 0.1\n    wait_for_subscribers: false\n')
+    proc = _run(['--params-file', str(REPO / 'config' / 'traversal.yaml'),
+                 '--params-file', str(extra)])
+    assert proc.returncode == 0, proc.stderr
+    assert 'fingerprints mode: 7 visits, seed 1' in proc.stderr
+    assert 'traversal finished: 7 visits' in proc.stderr
+    assert 'Traceback' not in proc.stderr
+
+
+def test_bad_parameters_exit_2_without_traceback():
+    for args in (['-p', 'rate:=200'], ['-p', 'mode:=bag'], ['-p', 'start:=11']):
+        proc = _run(args)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert 'Traceback' not in proc.stderr and 'bad parameter' in proc.stderr
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signals_exit_cleanly(sig):
+    proc = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', 'rate:=50.0',
+                             '-p', 'wait_for_subscribers:=false'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 15
+        while not any('sensors mode' in x for x in lines) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)  # publishing by now
+        proc.send_signal(sig)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    reader.join(timeout=2)
+    err = ''.join(lines)
+    assert 'sensors mode' in err
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err
