@@ -121,7 +121,7 @@ def test_out_in_missing_folder_is_checked_before_induction(files, capsys, monkey
 def test_grams_with_method_pf(files, capsys):
     code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--method', 'pf',
                         '--out', files.dir / 'm.json'], capsys)
-    assert_one_line_error(code, err, '--method pf needs --fingerprints')
+    assert_one_line_error(code, err, '--method pf needs a history', 'not --grams')
 
 
 def test_fingerprints_with_method_sls(files, capsys):
@@ -364,6 +364,20 @@ def test_induce_pf_from_fingerprints(tmp_path, capsys):
     assert set(meta['assignment']) <= set(M.nodes)
     assert meta['current_place'] in M
     assert all(isinstance(M.nodes[v]['label'], np.ndarray) for v in M)
+
+
+def test_induce_pf_from_label_history(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.particle_filter')
+    labels = ['A', 'B', 'C', 'B'] * 6 + ['A']
+    hist = tmp_path / 'h.txt'
+    hist.write_text('\n'.join(labels))
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--history', hist, '--n', 3, '--method', 'pf',
+                        '--particles', 4, '--seed', 0, '--out', out], capsys)
+    assert code == 0, err
+    M, meta = mapio.read_map_json(out)
+    assert meta['method'] == 'pf' and len(meta['assignment']) == len(labels)
+    assert {M.nodes[v]['label'] for v in M} <= {'A', 'B', 'C'}
 
 
 def test_grams_command(tmp_path, capsys):

@@ -49,8 +49,10 @@ methods:
          written with "optimal": false, a warning goes to stderr, exit 0.
          Time limit hit before any consistent map, or proven that none exists
          (e.g. grams no graph can produce) -> exit 1, nothing written.
-  pf     particle filter over (map, place) from a fingerprint history (only with
-         --fingerprints); always writes the best particle's map.
+  pf     particle filter over (map, place) (section 5) from a fingerprint history
+         (--fingerprints; the default there) or from a label history (--history,
+         labels as one-hot fingerprints); writes the best particle's map and its
+         assignment. Not with --grams.
 
 With --history the map carries "assignment": the map vertex of every history
 step, found by tracking the history as a walk in the map (labels must match,
@@ -194,9 +196,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     out = _check_out(args.out)
     source = 'grams' if args.grams else 'history' if args.history else 'fingerprints'
     method = args.method or ('pf' if source == 'fingerprints' else 'sls')
-    if method == 'pf' and source != 'fingerprints':
-        raise InputError(f'--method pf needs --fingerprints (a fingerprint history), '
-                         f'not --{source}')
+    if method == 'pf' and source == 'grams':
+        raise InputError('--method pf needs a history (--fingerprints, or --history for '
+                         'discrete labels), not --grams')
     if method != 'pf' and source == 'fingerprints':
         raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
                          f'use --method pf with --fingerprints')
@@ -245,8 +247,11 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         res = solve_exact(gamma, n, time_limit=args.time_limit,
                           check_unique=not args.no_unique_check)
         if res.status == 'infeasible':
-            print(f'topomap: no {n}-consistent map exists for these n-grams (proven)',
-                  file=sys.stderr)
+            why = f': {res.reason}' if getattr(res, 'reason', '') else ''
+            hint = (' (the history must contain every n-gram of its walk in both '
+                    'directions)' if source == 'history' else '')
+            print(f'topomap: no {n}-consistent map exists for these n-grams (proven{why})'
+                  f'{hint}', file=sys.stderr)
             return EXIT_FAILURE
         if res.graph is None:
             print(f'topomap: time limit reached before any {n}-consistent map was found '
@@ -261,10 +266,15 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         extra.update(status=res.status, optimal=optimal, lower_bound=res.lower_bound,
                      unique=res.unique, seconds=round(float(res.seconds), 3))
     else:
-        from topomap_ros.core.particle_filter import induce_pf  # noqa: PLC0415
-        res = induce_pf(fingerprints, n, mode=args.mode or 'replay',
-                        particles=args.particles or 10, seed=seed)
-        G, assignment = res.graph, list(res.assignment)
+        from topomap_ros.core import particle_filter  # noqa: PLC0415
+        if source == 'history':     # discrete labels as one-hot fingerprints
+            res = particle_filter.induce_pf_labels(history, n, mode=args.mode or 'replay',
+                                                   particles=args.particles or 10, seed=seed)
+            history = None          # the filter's own assignment is used
+        else:
+            res = particle_filter.induce_pf(fingerprints, n, mode=args.mode or 'replay',
+                                            particles=args.particles or 10, seed=seed)
+        G, assignment = res.graph, [int(v) for v in res.assignment]
         extra.update(mode=args.mode or 'replay', particles=args.particles or 10,
                      current_place=res.current_place, weight=float(res.weight),
                      consistency=float(res.consistency))
