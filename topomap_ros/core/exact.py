@@ -311,11 +311,12 @@ class _Model:
     """CNF for "n-consistent map within the slot pools", plus a totalizer."""
 
     def __init__(self, an: _Analysis, caps: dict[int, int], solver_name: str,
-                 connected: bool, max_extra: int) -> None:
+                 connected: bool, max_extra: int, clock: _Clock) -> None:
         from pysat.card import ITotalizer
         from pysat.solvers import Solver
 
         self.an = an
+        self.clock = clock
         self.connected = connected
         self.nvars = 0
         self.clauses: list[list[int]] = []
@@ -388,6 +389,7 @@ class _Model:
     def _walk_clauses(self) -> None:
         an, lab, cl = self.an, self.lab, self.clauses
         for i, Pi in enumerate(self.P):
+            self.clock.check()
             for w, x in Pi.items():
                 rest = w[1:]
                 support = []
@@ -413,6 +415,7 @@ class _Model:
         # Upward closure for strings outside the prefix sets: forbid the walk.
         r = an.r
         for i in range(len(self.slots)):
+            self.clock.check()
             for j in self.nbrs[i]:
                 e = self.edge[(i, j)]
                 for length in range(2, r + 2):
@@ -436,6 +439,7 @@ class _Model:
         r = an.r
         # Soundness: incompatible half strings never start at the same slot.
         for c, hs in an.halves.items():
+            self.clock.check()
             ok = an.compat[c]
             for a, b in itertools.combinations_with_replacement(hs, 2):
                 if (a, b) in ok:
@@ -504,6 +508,14 @@ class _Model:
                 G.add_edge(i, j)
         return G, used
 
+    def graph(self, G: nx.Graph, labels: list) -> nx.Graph:
+        """The map of slot graph ``G`` with original labels, checked against Γ."""
+        H = _relabel(G, labels)
+        coded = {x: i for i, x in enumerate(labels)}
+        if {tuple(coded[x] for x in g) for g in grams_of_graph(H, self.an.n)} != self.an.gamma:
+            raise AssertionError('internal error: SAT model is not n-consistent')
+        return H
+
     def cut(self, G: nx.Graph) -> int:
         """Add "some edge leaves this component" for each component; return count."""
         comps = list(nx.connected_components(G))
@@ -518,8 +530,10 @@ class _Model:
             self.solver.add_clause(lits)
         return len(comps)
 
-    def block(self, model: list[int]) -> None:
-        val = set(x for x in model if x > 0)
+    def block(self, G: nx.Graph) -> None:
+        """Exclude the slot graph ``G`` (same used slots and same edges)."""
+        val = {self.used[i] for i in G.nodes}
+        val.update(self.edge[(i, j)] for i, j in G.edges)
         lits = [(-x if x in val else x) for x in self.optional + self.edge_vars]
         self.solver.add_clause(lits)
 
@@ -565,10 +579,6 @@ class _Clock:
 # Public API
 # ---------------------------------------------------------------------------
 
-def _graph_grams(G: nx.Graph, n: int) -> set[tuple]:
-    return grams_of_graph(G, n)
-
-
 def _relabel(G: nx.Graph, labels: list[Hashable]) -> nx.Graph:
     """Nodes 0..k-1 in slot order, original labels."""
     order = sorted(G.nodes)
@@ -604,7 +614,8 @@ def _solve_n1(labels: list, connected: bool, t0: float) -> ExactResult:
 def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                 time_limit: float | None = None, check_unique: bool = True,
                 max_vertices: int | None = None, connected: bool = True,
-                solver: str = 'cadical153', max_solutions: int = 10_000) -> ExactResult:
+                minimize_edges: bool = False, solver: str = 'cadical153',
+                max_solutions: int = 10_000) -> ExactResult:
     """Smallest map ``G`` with ``Grams(G, n) == Γ``, with a minimality proof.
 
     Parameters
@@ -627,6 +638,12 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
         walk per gram).
     connected : bool
         Require the map to be connected (the paper's topological maps are).
+    minimize_edges : bool
+        Among the maps with fewest vertices, also minimise the number of
+        edges (an edge all of whose walks are already explained elsewhere is
+        otherwise free, which makes many smallest maps non-unique).  The
+        uniqueness check then refers to maps with fewest vertices *and*
+        fewest edges among those.
     solver : str
         pysat solver name (``'cadical153'``, ``'glucose4'``, ...).
     max_solutions : int
@@ -695,12 +712,12 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
             top = min(lb + slack, limit)
             caps = {c: label_lb[c] + (top - lb) for c in label_lb}
             clock.check()
-            model = _Model(an, caps, solver, connected, top - lb)
+            model = _Model(an, caps, solver, connected, top - lb, clock)
             _log.debug('model: slack %d, %d slots, %d vars, %d clauses',
                        top - lb, len(model.slots), model.nvars, model.n_clauses)
             try:
                 found = _search(model, an, k, top, clock, result, labels, n,
-                                check_unique, max_solutions)
+                                check_unique, max_solutions, minimize_edges)
             finally:
                 model.solver.delete()
             if found:
@@ -727,59 +744,85 @@ def _finish(result: ExactResult, clock: _Clock) -> ExactResult:
     return result
 
 
+def _solve_connected(model: _Model, clock: _Clock, assumptions: list[int],
+                     result: ExactResult) -> nx.Graph | None:
+    """SAT call repeated with connectivity cuts; the slot graph or None if UNSAT."""
+    while True:
+        if not clock.solve(model.solver, assumptions):
+            return None
+        G, _ = model.decode(model.solver.get_model())
+        if model.connected and nx.number_connected_components(G) > 1:
+            result.connectivity_cuts += model.cut(G)
+            continue
+        return G
+
+
 def _search(model: _Model, an: _Analysis, k: int, top: int, clock: _Clock,
             result: ExactResult, labels: list, n: int, check_unique: bool,
-            max_solutions: int) -> bool:
+            max_solutions: int, minimize_edges: bool) -> bool:
     """Search sizes ``k .. top`` in one model; True when the optimum was found."""
-    solver = model.solver
     for size in range(k, top + 1):
         assumptions = model.bound(size - model.n_mandatory)
-        while True:
-            sat = clock.solve(solver, assumptions)
-            if not sat:
-                break
-            G, _ = model.decode(solver.get_model())
-            if model.connected and nx.number_connected_components(G) > 1:
-                result.connectivity_cuts += model.cut(G)
-                continue
-            break
-        if not sat:
+        G = _solve_connected(model, clock, assumptions, result)
+        if G is None:
             result.lower_bound = size + 1
             continue
-        best = _relabel(G, labels)
-        if _graph_grams(best, n) != {tuple(labels[x] for x in g) for g in an.gamma}:
-            raise AssertionError('internal error: SAT model is not n-consistent')
+        model.best = G
+        best = model.graph(G, labels)
         result.status, result.graph, result.size = 'optimal', best, best.number_of_nodes()
         result.lower_bound = result.size
+        if minimize_edges:
+            assumptions = _fewest_edges(model, clock, assumptions, result, labels)
         if check_unique:
             _uniqueness(model, assumptions, clock, result, labels, max_solutions)
         return True
     return False
 
 
+def _fewest_edges(model: _Model, clock: _Clock, assumptions: list[int],
+                  result: ExactResult, labels: list) -> list[int]:
+    """Lower the edge count of ``result.graph`` to the minimum at its size.
+
+    Returns the assumptions that pin "at most that many edges".  A timeout
+    leaves ``result.graph`` at the best edge count found so far.
+    """
+    from pysat.card import ITotalizer
+
+    m = result.graph.number_of_edges()
+    tot = ITotalizer(lits=model.edge_vars, ubound=m, top_id=model.nvars)
+    model.solver.append_formula(tot.cnf.clauses)
+    model.nvars = max(model.nvars, tot.top_id)
+    while m > 0:
+        bound = assumptions + [-tot.rhs[m - 1]]
+        G = _solve_connected(model, clock, bound, result)
+        if G is None:
+            break
+        model.best = G
+        result.graph = model.graph(G, labels)
+        m = result.graph.number_of_edges()
+    if m >= len(tot.rhs):
+        return assumptions
+    return assumptions + [-tot.rhs[m]]
+
+
 def _uniqueness(model: _Model, assumptions: list[int], clock: _Clock,
                 result: ExactResult, labels: list, max_solutions: int) -> None:
-    solver = model.solver
-    model.block(solver.get_model())
+    model.block(model.best)
     checked = 1
     while checked < max_solutions:
-        if not clock.solve(solver, assumptions):
+        G = _solve_connected(model, clock, assumptions, result)
+        if G is None:
             result.unique = True
             result.solutions_checked = checked
             return
-        m = solver.get_model()
-        G, _ = model.decode(m)
-        if model.connected and nx.number_connected_components(G) > 1:
-            result.connectivity_cuts += model.cut(G)
-            continue
         checked += 1
-        other = _relabel(G, labels)
+        other = model.graph(G, labels)
         if not _label_iso(other, result.graph):
             result.unique = False
             result.alternative = other
             result.solutions_checked = checked
             return
-        model.block(m)
+        model.block(G)
     result.solutions_checked = checked
     result.reason = f'uniqueness undecided after {checked} isomorphic models'
 
@@ -810,7 +853,8 @@ def solve_exact_history(history: Sequence[Hashable], n: int, **kwargs: Any) -> E
 
 
 def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  # noqa: N803
-                 connected: bool | None = None, solver: str = 'cadical153') -> bool | None:
+                 connected: bool | None = None, minimize_edges: bool = False,
+                 solver: str = 'cadical153') -> bool | None:
     """Whether ``G_env`` is the unique smallest n-consistent map of its own grams.
 
     This is the ceiling of every Occam (fewest-vertices) induction method on
@@ -828,14 +872,19 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
         Wall-clock seconds; past it the answer is None.
     connected : bool, optional
         Only consider connected maps.  Default: whether ``G_env`` is connected.
+    minimize_edges : bool
+        Break ties between smallest maps by the number of edges (see
+        :func:`solve_exact`).  False (default): any extra edge whose walks add
+        no new gram makes ``G_env`` unidentifiable.
     solver : str
         pysat solver name.
 
     Returns
     -------
     bool or None
-        True iff the smallest consistent map is unique and label-isomorphic
-        to ``G_env``; None if undecided within the time limit.
+        True iff the smallest consistent map (fewest vertices; then fewest
+        edges with ``minimize_edges``) is unique and label-isomorphic to
+        ``G_env``; None if undecided within the time limit.
 
     Raises
     ------
@@ -859,18 +908,16 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
     if connected is None:
         connected = nx.is_connected(G_env)
     gamma = grams_of_graph(G_env, n)
-    if not gamma:  # no edges and n > 1: an edgeless map; unique iff every label once
-        labels = [d['label'] for _, d in G_env.nodes(data=True)]
-        return len(set(labels)) == len(labels)
-    isolated = [v for v in G_env if G_env.degree(v) == 0]
-    if isolated and n > 1:
+    if n > 1 and (not gamma or any(G_env.degree(v) == 0 for v in G_env)):
         return False  # isolated vertices leave no n-grams: never recoverable
     res = solve_exact(gamma, n, time_limit=time_limit, check_unique=True,
                       max_vertices=G_env.number_of_nodes(), connected=connected,
-                      solver=solver)
+                      minimize_edges=minimize_edges, solver=solver)
     if res.status != 'optimal':
         return None
     if res.size < G_env.number_of_nodes():
+        return False
+    if minimize_edges and res.graph.number_of_edges() < G_env.number_of_edges():
         return False
     if res.unique is None:
         return None

@@ -1,0 +1,324 @@
+"""Tests of topomap_ros.core.exact (smallest n-consistent map by SAT)."""
+
+import itertools
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros.core.environments import grid_environment, history_of, random_traversal
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.exact import (
+    ExactResult, gram_lower_bound, identifiable, solve_exact, solve_exact_history)
+from topomap_ros.core.grams import grams_of_graph, grams_of_history
+from topomap_ros.core.isomorphism import is_label_isomorphic
+
+# Paper, Table 1 / Fig. 1(b): history, printed 3-grams, environment (aliases 1 and 4).
+TABLE1_HISTORY = list('ABCAEDABEACBEDABC')
+TABLE1_GRAMS = {tuple(g) for g in (
+    'ABA ABC EBA ADA EDA BAB DAB BCB ACB BEB DEB BEA CBC CBE CAC CAE DAD DED '
+    'AED EBE EDE EAE ACA AEA').split()}
+FIG1B_LABELS = {1: 'A', 2: 'B', 3: 'C', 4: 'A', 5: 'E', 6: 'D'}
+FIG1B_EDGES = [(1, 2), (1, 6), (4, 3), (4, 5), (2, 3), (2, 5), (6, 5)]
+
+
+def labelled(edges, labels):
+    G = nx.Graph()
+    G.add_nodes_from((v, {'label': lab}) for v, lab in labels.items())
+    G.add_edges_from(edges)
+    return G
+
+
+def path(labels):
+    return labelled(zip(range(len(labels) - 1), range(1, len(labels))), dict(enumerate(labels)))
+
+
+def cycle(labels):
+    k = len(labels)
+    return labelled([(i, (i + 1) % k) for i in range(k)], dict(enumerate(labels)))
+
+
+def consistent_maps(labels, k, gamma, n, connected=True):
+    """Brute force: every graph on k vertices (using all labels) with Grams == gamma."""
+    pairs = list(itertools.combinations(range(k), 2))
+    out = []
+    for lab in itertools.combinations_with_replacement(sorted(labels), k):
+        if set(lab) != set(labels):
+            continue
+        for mask in range(1 << len(pairs)):
+            G = labelled([p for b, p in enumerate(pairs) if mask >> b & 1], dict(enumerate(lab)))
+            if connected and not nx.is_connected(G):
+                continue
+            if grams_of_graph(G, n) == gamma:
+                out.append(G)
+    return out
+
+
+def iso_classes(graphs):
+    classes = []
+    for G in graphs:
+        if not any(is_label_isomorphic(G, C) for C in classes):
+            classes.append(G)
+    return classes
+
+
+def random_connected(rng, nv, n_labels):
+    while True:
+        G = nx.gnp_random_graph(nv, float(rng.uniform(0.3, 0.8)), seed=int(rng.integers(1 << 30)))
+        if nx.is_connected(G):
+            break
+    nx.set_node_attributes(G, {v: 'ABC'[int(rng.integers(n_labels))] for v in G}, 'label')
+    return G
+
+
+def check_result(res, gamma, n, connected=True):
+    assert isinstance(res, ExactResult)
+    assert res.status == 'optimal'
+    assert res.lower_bound == res.size == res.graph.number_of_nodes()
+    assert grams_of_graph(res.graph, n) == gamma
+    if connected:
+        assert nx.is_connected(res.graph)
+    assert res.seconds >= 0 and res.sat_calls >= 1
+
+
+# --- hand-checked cases -------------------------------------------------------
+
+def test_path_abc_is_its_own_unique_minimum():
+    G = path('ABC')
+    gamma = grams_of_graph(G, 3)
+    res = solve_exact(gamma, 3)
+    check_result(res, gamma, 3)
+    assert res.size == 3 and res.unique is True
+    assert is_label_isomorphic(res.graph, G)
+    assert identifiable(G, 3) is True
+
+
+def test_docstring_example_single_edge():
+    res = solve_exact({('A', 'B', 'A'), ('B', 'A', 'B')}, 3)
+    assert (res.status, res.size, res.unique) == ('optimal', 2, True)
+    assert sorted(d['label'] for _, d in res.graph.nodes(data=True)) == ['A', 'B']
+    assert res.graph.number_of_edges() == 1
+
+
+def test_paper_fig1_grams_give_fig1b_map():
+    G = labelled(FIG1B_EDGES, FIG1B_LABELS)
+    # Table 1 prints some grams in one direction only; with reversals it is Grams(Fig. 1b).
+    gamma = TABLE1_GRAMS | {g[::-1] for g in TABLE1_GRAMS}
+    assert gamma == grams_of_graph(G, 3)
+    assert solve_exact(TABLE1_GRAMS, 3).status == 'infeasible'
+    res = solve_exact(gamma, 3)
+    check_result(res, gamma, 3)
+    assert res.size == 6 and res.unique is True
+    assert is_label_isomorphic(res.graph, G)
+    # the two aliases are told apart by their neighbourhoods: 2 vertices labelled A
+    assert res.label_lower_bounds == {'A': 2, 'B': 1, 'C': 1, 'D': 1, 'E': 1}
+
+
+def test_history_wrapper():
+    G = labelled(FIG1B_EDGES, FIG1B_LABELS)
+    # The 17-step history of Table 1 has no U-turns, so no map reproduces exactly its grams.
+    assert solve_exact_history(TABLE1_HISTORY, 3).status == 'infeasible'
+    # A long random traversal (U-turns allowed) collects every 5-gram of the environment.
+    history = history_of(G, random_traversal(G, 3000, seed=4))
+    assert grams_of_history(history, 5) == grams_of_graph(G, 5)
+    res = solve_exact_history(history, 5)
+    assert res.status == 'optimal' and res.unique is True
+    assert is_label_isomorphic(res.graph, G)
+
+
+def test_fig1_with_1grams_collapses_to_one_vertex_per_label():
+    G = labelled(FIG1B_EDGES, FIG1B_LABELS)
+    res = solve_exact(grams_of_graph(G, 1), 1)
+    assert res.status == 'optimal' and res.size == 5
+    assert nx.is_connected(res.graph)
+    assert res.unique is False  # 1-grams say nothing about edges
+    assert identifiable(G, 1) is False
+
+
+@pytest.mark.parametrize('n', [3, 5, 7])
+def test_covering_cycle_merges_to_triangle(n):
+    # C6 labelled ABCABC covers the triangle ABC: same walks, hence same n-grams for every n.
+    G = cycle('ABCABC')
+    gamma = grams_of_graph(G, n)
+    res = solve_exact(gamma, n)
+    check_result(res, gamma, n)
+    assert res.size == 3 < G.number_of_nodes()
+    assert is_label_isomorphic(res.graph, cycle('ABC'))
+    assert res.unique is True
+    assert identifiable(G, n) is False
+
+
+def test_aliases_told_apart_at_5_not_at_3():
+    # Path C-C-A-C-A-B-B: 3-grams admit a 5-vertex map, 5-grams need all 7 vertices.
+    G = path('CCACABB')
+    g3, g5 = grams_of_graph(G, 3), grams_of_graph(G, 5)
+    r3, r5 = solve_exact(g3, 3), solve_exact(g5, 5)
+    check_result(r3, g3, 3)
+    check_result(r5, g5, 5)
+    assert (r3.size, r5.size) == (5, 7)
+    assert r5.unique is True and is_label_isomorphic(r5.graph, G)
+    assert identifiable(G, 3) is False and identifiable(G, 5) is True
+
+
+def test_non_unique_path_and_triangle():
+    # Path A-A-C and triangle A-A-C have the same 3-grams {AAA, AAC, CAA, ACA, CAC}.
+    P = path('AAC')
+    T = cycle('AAC')
+    gamma = grams_of_graph(P, 3)
+    assert gamma == grams_of_graph(T, 3)
+    res = solve_exact(gamma, 3)
+    check_result(res, gamma, 3)
+    assert res.size == 3 and res.unique is False
+    assert grams_of_graph(res.alternative, 3) == gamma
+    assert not is_label_isomorphic(res.graph, res.alternative)
+    assert {res.graph.number_of_edges(), res.alternative.number_of_edges()} == {2, 3}
+    assert identifiable(P, 3) is False
+    # with the edge tie-break the path (fewer edges) is the unique answer
+    res = solve_exact(gamma, 3, minimize_edges=True)
+    assert res.unique is True and is_label_isomorphic(res.graph, P)
+    assert identifiable(P, 3, minimize_edges=True) is True
+    assert identifiable(T, 3, minimize_edges=True) is False
+
+
+def test_unique_labels_are_identifiable():
+    G = grid_environment(16, 'half', 1.0, seed=3)
+    assert identifiable(G, 3) is True
+    assert identifiable(G, 5) is True
+
+
+def test_grid_result_is_consistent_and_not_larger_than_environment():
+    for seed, (density, ratio) in enumerate([('full', 0.5), ('half', 0.5), ('minimal', 0.75)]):
+        G = grid_environment(25, density, ratio, seed=seed)
+        for n in (3, 5):
+            gamma = grams_of_graph(G, n)
+            res = solve_exact(gamma, n)
+            check_result(res, gamma, n)
+            assert sum(res.label_lower_bounds.values()) <= res.size <= 25
+            if res.unique:  # a unique minimum of the same size must be the environment
+                assert res.size < 25 or is_label_isomorphic(res.graph, G)
+
+
+def test_minimize_edges_drops_redundant_edges():
+    G = grid_environment(25, 'full', 0.5, seed=0)
+    gamma = grams_of_graph(G, 5)
+    plain = solve_exact(gamma, 5)
+    fewest = solve_exact(gamma, 5, minimize_edges=True)
+    check_result(fewest, gamma, 5)
+    assert fewest.size == plain.size
+    assert fewest.graph.number_of_edges() <= plain.graph.number_of_edges()
+    assert fewest.graph.number_of_edges() <= G.number_of_edges()
+
+
+def test_disconnected_maps_allowed_on_request():
+    # Two disjoint edges A-B and C-D: no connected map has these 3-grams.
+    G = labelled([(0, 1), (2, 3)], dict(enumerate('ABCD')))
+    gamma = grams_of_graph(G, 3)
+    res = solve_exact(gamma, 3, connected=False)
+    check_result(res, gamma, 3, connected=False)
+    assert res.size == 4 and res.unique is True
+    assert identifiable(G, 3) is True  # connectivity defaults to that of G_env
+    res = solve_exact(gamma, 3, max_vertices=8)
+    assert res.status == 'infeasible' and res.graph is None
+    assert res.connectivity_cuts > 0 and res.lower_bound == 9
+
+
+# --- infeasible input, limits, bad input --------------------------------------
+
+@pytest.mark.parametrize('gamma', [
+    {('A', 'B', 'C')},                       # not closed under reversal
+    {('A', 'B', 'C'), ('C', 'B', 'A')},      # walk A-B-A of the same path missing
+])
+def test_infeasible_gram_sets(gamma):
+    res = solve_exact(gamma, 3)
+    assert res.status == 'infeasible' and res.graph is None and res.size is None
+    assert 'not in gamma' in res.reason
+
+
+def test_infeasible_closed_set_found_by_sat():
+    # Closed under reversal and path re-walks, but C-A and C-B never meet (no ACB):
+    # only the disconnected map A-C, C-B realises it.
+    gamma = {tuple(g) for g in ('ACA', 'CAC', 'BCB', 'CBC')}
+    res = solve_exact(gamma, 3, max_vertices=7)
+    assert res.status == 'infeasible' and res.lower_bound == 8
+    assert res.reason.startswith('no n-consistent map')
+    res = solve_exact(gamma, 3, connected=False)
+    check_result(res, gamma, 3, connected=False)
+    assert res.size == 4 and nx.number_connected_components(res.graph) == 2
+
+
+def test_max_vertices_below_lower_bound():
+    gamma = grams_of_graph(path('ABC'), 3)
+    res = solve_exact(gamma, 3, max_vertices=2)
+    assert res.status == 'infeasible' and res.lower_bound == 3
+
+
+def test_time_limit_gives_unknown():
+    G = grid_environment(49, 'full', 0.5, seed=1)
+    gamma = grams_of_graph(G, 5)
+    res = solve_exact(gamma, 5, time_limit=0.0)
+    assert res.status == 'unknown' and res.graph is None and res.unique is None
+    assert res.lower_bound >= G.number_of_nodes() // 2
+    assert identifiable(G, 5, time_limit=0.0) is None
+
+
+@pytest.mark.parametrize('gamma, n', [
+    (set(), 3),
+    ({('A', 'B', 'A'), ('A', 'B')}, 3),
+    ({('A', 'B', 'A')}, 4),
+    ({('A', 'B', 'A')}, 0),
+    ({('A', 'B', 'A')}, 5),
+    ([('A', ['x'], 'A')], 3),
+    ('ABA', 3),
+])
+def test_bad_input_raises(gamma, n):
+    with pytest.raises(InputError):
+        solve_exact(gamma, n)
+
+
+def test_bad_options_raise():
+    gamma = grams_of_graph(path('AB'), 3)
+    for kw in ({'time_limit': -1}, {'max_vertices': 0}, {'max_vertices': 2.5}):
+        with pytest.raises(InputError):
+            solve_exact(gamma, 3, **kw)
+    with pytest.raises(InputError):
+        identifiable(nx.Graph(), 3)
+    with pytest.raises(InputError):
+        identifiable(path('AB'), 2)
+
+
+def test_isolated_vertex_is_never_identifiable():
+    G = path('AB')
+    G.add_node(7, label='C')
+    assert identifiable(G, 3) is False
+
+
+def test_lower_bound_per_label():
+    G = cycle('ABCABC')
+    assert gram_lower_bound(grams_of_graph(G, 3), 3) == {'A': 1, 'B': 1, 'C': 1}
+    G = labelled(FIG1B_EDGES, FIG1B_LABELS)
+    assert gram_lower_bound(grams_of_graph(G, 3), 3)['A'] == 2
+
+
+# --- brute-force cross-check -----------------------------------------------------
+
+def test_brute_force_tiny_random_graphs():
+    """Optimum size and uniqueness agree with exhaustive search over small maps."""
+    rng = np.random.default_rng(20261212)
+    nontrivial = 0
+    for _ in range(40):
+        nv = int(rng.integers(2, 7))
+        G = random_connected(rng, nv, int(rng.integers(1, 4)))
+        n = int(rng.choice([3, 3, 5]))
+        connected = bool(rng.random() < 0.7)
+        gamma = grams_of_graph(G, n)
+        labels = {d['label'] for _, d in G.nodes(data=True)}
+        res = solve_exact(gamma, n, connected=connected)
+        check_result(res, gamma, n, connected)
+        assert res.size <= nv
+        for k in range(len(labels), res.size):  # nothing smaller exists
+            nontrivial += 1
+            assert not consistent_maps(labels, k, gamma, n, connected)
+        if res.size <= 4:
+            classes = iso_classes(consistent_maps(labels, res.size, gamma, n, connected))
+            assert (len(classes) == 1) == res.unique
+    assert nontrivial >= 5
