@@ -1,0 +1,69 @@
+"""Stable incremental layout of growing maps (display only)."""
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros.core.layout import Layout, incremental_layout
+from topomap_ros.core.wean_hall import wean_graph
+
+
+def _grow(G, start=0):
+    """Subgraphs of G growing one BFS vertex at a time."""
+    H = nx.Graph()
+    for v in nx.bfs_tree(G, start):
+        H.add_node(v)
+        H.add_edges_from((v, w) for w in G[v] if w in H)
+        yield H.copy()
+
+
+def test_existing_positions_never_move():
+    lay = Layout(seed=0)
+    history = []
+    for H in _grow(wean_graph()):
+        history.append(lay.update(H))
+    for before, after in zip(history, history[1:]):
+        for v, p in before.items():
+            assert after[v] == p
+    assert set(history[-1]) == set(range(11))
+
+
+def test_new_vertices_land_near_neighbours_and_apart():
+    pos = {}
+    for H in _grow(wean_graph()):
+        pos = incremental_layout(H, pos, spacing=1.0, seed=1)
+    P = np.array([pos[v] for v in range(11)])
+    D = np.linalg.norm(P[:, None] - P[None], axis=-1)
+    np.fill_diagonal(D, np.inf)
+    assert D.min() > 0.5                       # no two vertices on top of each other
+    edges = [np.linalg.norm(np.subtract(pos[a], pos[b])) for a, b in wean_graph().edges]
+    assert max(edges) < 4.0
+
+
+def test_fresh_layout_is_seeded_and_scaled():
+    G = wean_graph()
+    a = incremental_layout(G, seed=3, spacing=2.0)
+    b = incremental_layout(G, seed=3, spacing=2.0)
+    assert a == b
+    lengths = [np.linalg.norm(np.subtract(a[u], a[v])) for u, v in G.edges]
+    assert np.median(lengths) == pytest.approx(2.0)
+
+
+def test_edge_cases():
+    assert incremental_layout(nx.Graph()) == {}
+    G = nx.Graph()
+    G.add_node('a')
+    assert incremental_layout(G) == {'a': (0.0, 0.0)}
+    G.add_node('b')                             # a vertex without edges goes on a ring
+    pos = incremental_layout(G, {'a': (0.0, 0.0)}, seed=0)
+    assert pos['a'] == (0.0, 0.0) and np.hypot(*pos['b']) > 0.5
+    with pytest.raises(ValueError):
+        incremental_layout(G, spacing=0.0)
+
+
+def test_vanished_vertex_comes_back_in_place():
+    lay = Layout(seed=2)
+    p1 = lay.update(nx.path_graph(4))
+    lay.update(nx.path_graph(3))
+    p3 = lay.update(nx.path_graph(4))
+    assert p3[3] == p1[3]

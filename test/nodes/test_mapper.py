@@ -1,0 +1,387 @@
+"""In-process tests of the mapper node: real DDS, one fresh rclpy context per test."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float32MultiArray, Int32, MultiArrayDimension, String  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from topomap_ros.core import wean_hall  # noqa: E402
+from topomap_ros.core.environments import random_traversal  # noqa: E402
+from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+
+
+def _fingerprints(length: int, kind: str = 'sonar_radius', seed: int = 3) -> np.ndarray:
+    walk = random_traversal(wean_hall.wean_graph(), length, seed=seed)
+    return wean_hall.sample_fingerprints(walk, kind, seed=seed)
+
+
+class Harness:
+    """A mapper and a client node on one executor of a private context."""
+
+    def __init__(self, **params) -> None:
+        self.closed = False
+        self.ctx = Context()
+        rclpy.init(context=self.ctx)
+        overrides = [Parameter('diagnostics_period', value=0.1), Parameter('n', value=3),
+                     Parameter('particles', value=5)]
+        overrides = [p for p in overrides if p.name not in params]
+        overrides += [Parameter(k, value=v) for k, v in params.items()]
+        self.mapper = Mapper(context=self.ctx, parameter_overrides=overrides)
+        self.client = Node('test_client', context=self.ctx)
+        self.maps: list[dict] = []
+        self.markers: list[MarkerArray] = []
+        self.places: list[int] = []
+        self.diags: list[dict[str, str]] = []
+        c = self.client
+        c.create_subscription(String, 'topological_map',
+                              lambda m: self.maps.append(json.loads(m.data)), conv.map_qos())
+        c.create_subscription(MarkerArray, 'topological_map/markers', self.markers.append,
+                              conv.map_qos())
+        c.create_subscription(Int32, 'current_place', lambda m: self.places.append(m.data),
+                              conv.event_qos())
+        c.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
+                              conv.diagnostics_qos())
+        self.pub = c.create_publisher(Float32MultiArray, 'place_fingerprint',
+                                      conv.fingerprint_qos())
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.mapper)
+        self.executor.add_node(c)
+        assert self.spin_until(lambda: self.pub.get_subscription_count() > 0, 5.0)
+
+    def _on_diag(self, arr: DiagnosticArray) -> None:
+        for st in arr.status:
+            if st.name.startswith('mapper'):
+                self.diags.append({kv.key: kv.value for kv in st.values})
+
+    def spin_until(self, cond, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(cond())
+
+    def publish(self, kind: str, values) -> None:
+        self.pub.publish(conv.fingerprint_to_msg(kind, values))
+
+    def publish_raw(self, label: str | None, data, size: int | None = None) -> None:
+        msg = Float32MultiArray()
+        if label is not None:
+            n = len(data) if size is None else size
+            msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
+        msg.data = [float(v) for v in data]
+        self.pub.publish(msg)
+
+    def wait_assignment(self, length: int, timeout: float = 20.0) -> dict:
+        ok = self.spin_until(lambda: self.maps and len(self.maps[-1]['assignment']) == length,
+                             timeout)
+        assert ok, (f'no map with {length} assignments; last had '
+                    f'{len(self.maps[-1]["assignment"]) if self.maps else None}')
+        return self.maps[-1]
+
+    def call(self, service: str, timeout: float = 30.0) -> Trigger.Response:
+        cli = self.client.create_client(Trigger, f'/mapper/{service}')
+        assert self.spin_until(cli.service_is_ready, 5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert self.spin_until(fut.done, timeout)
+        self.client.destroy_client(cli)
+        return fut.result()
+
+    def diag_after(self, pred, timeout: float = 5.0) -> dict[str, str]:
+        assert self.spin_until(lambda: self.diags and pred(self.diags[-1]), timeout), \
+            self.diags[-1] if self.diags else 'no diagnostics'
+        return self.diags[-1]
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        self.executor.shutdown()
+        self.mapper.destroy_node()
+        self.client.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+@pytest.fixture
+def harness(request):
+    made: list[Harness] = []
+
+    def make(**params) -> Harness:
+        h = Harness(**params)
+        made.append(h)
+        return h
+
+    yield make
+    for h in made:
+        h.close()
+
+
+def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
+    h = harness()
+    X = _fingerprints(30)
+    for x in X:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(30)
+    assert data['schema'] == SCHEMA
+    assert data['n'] == 3 and data['kind'] == 'sonar_radius'
+    assert data['processed'] == 30 and data['received'] == 30
+    assert data['update'] >= 1 and data['stamp'] > 0
+    G = nx.node_link_graph(data, edges='edges')
+    assert set(data['assignment']) == set(G.nodes)
+    assert data['current_place'] == data['assignment'][-1]
+    for u, v in zip(data['assignment'], data['assignment'][1:]):
+        assert G.has_edge(u, v)                       # consecutive visits are adjacent
+    for _, lab in G.nodes(data='label'):
+        assert isinstance(lab, list) and len(lab) == 1
+    assert 0.0 <= data['weight'] <= 1.0
+    assert data['consistency'] is None or data['consistency'] >= 0
+    assert h.spin_until(lambda: h.places and h.places[-1] == data['current_place'], 5.0)
+
+    # Markers: DELETEALL first, one sphere and one text per vertex, one line pair per edge.
+    assert h.spin_until(lambda: h.markers and sum(
+        m.type == Marker.SPHERE for m in h.markers[-1].markers) == G.number_of_nodes(), 5.0)
+    ms = h.markers[-1].markers
+    assert ms[0].action == Marker.DELETEALL
+    spheres = {m.id: m for m in ms if m.type == Marker.SPHERE}
+    texts = {m.id: m for m in ms if m.type == Marker.TEXT_VIEW_FACING}
+    lines = [m for m in ms if m.type == Marker.LINE_LIST]
+    assert set(spheres) == set(texts) == set(G.nodes)
+    assert len(lines) == 1 and len(lines[0].points) == 2 * G.number_of_edges()
+    cur = spheres[data['current_place']]
+    others = [m for i, m in spheres.items() if i != data['current_place']]
+    assert all(cur.scale.x > m.scale.x for m in others)
+    assert all((cur.color.r, cur.color.g) != (m.color.r, m.color.g) for m in others)
+    assert texts[data['current_place']].text.startswith(f'{data["current_place"]}: ')
+    assert texts[data['current_place']].text.endswith(' m')
+
+
+def test_marker_positions_stay_put_across_updates(harness):
+    h = harness()
+    X = _fingerprints(40, seed=5)
+    seen: dict[int, tuple[float, float]] = {}
+    moved = []
+    for i, x in enumerate(X):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(i + 1)
+        assert h.spin_until(lambda: h.markers and h.maps[-1]['update'] <= len(h.markers), 5.0)
+    for arr in h.markers:
+        for m in arr.markers:
+            if m.type != Marker.SPHERE:
+                continue
+            p = (m.pose.position.x, m.pose.position.y)
+            if m.id in seen and seen[m.id] != p:
+                moved.append((m.id, seen[m.id], p))
+            seen.setdefault(m.id, p)
+    assert len(h.markers) >= 40
+    assert not moved
+
+
+def test_bad_messages_are_counted_dropped_and_good_ones_still_mapped(harness):
+    h = harness()
+    X = _fingerprints(12)
+    h.publish('sonar_radius', X[0])                  # fixes the kind
+    h.publish('rgb_hist_5x5x5', np.full(125, 1 / 125))   # wrong kind
+    h.publish_raw('sonar_radius', [1.0, 2.0])       # wrong length
+    h.publish_raw('sonar_radius', [float('nan')])   # NaN
+    h.publish_raw('sonar_radius', [])               # empty
+    h.publish_raw(None, [1.2])                      # no kind label
+    h.publish_raw('sonar_radius', [1.2], size=3)    # layout size != data length
+    h.publish_raw('no_such_kind', [1.2])            # unknown kind
+    for x in X[1:]:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X))
+    assert data['received'] == len(X) + 7
+    d = h.diag_after(lambda d: d.get('processed') == str(len(X)) and d.get('dropped') == '7')
+    for cause in ('wrong_kind', 'wrong_length', 'not_finite', 'empty', 'no_kind',
+                  'bad_layout', 'unknown_kind'):
+        assert d[f'problem/{cause}'] == '1', (cause, d)
+    assert d['received'] == str(len(X) + 7)
+    assert d['queue'] == '0' and d['kind'] == 'sonar_radius'
+    assert int(d['vertices']) == len(set(data['assignment']))
+    assert float(d['update_ms_median']) > 0 and float(d['latency_ms_p95']) > 0
+
+
+def test_kind_parameter_fixes_the_kind(harness):
+    h = harness(kind='colour')
+    X = _fingerprints(5, kind='rgb_hist_5x5x5')
+    h.publish('sonar_radius', [1.3])
+    for x in X:
+        h.publish('rgb_hist_5x5x5', x)
+    data = h.wait_assignment(5)
+    assert data['kind'] == 'rgb_hist_5x5x5'
+    d = h.diag_after(lambda d: d.get('problem/wrong_kind') == '1')
+    assert d['dropped'] == '1'
+    text = [m.text for m in h.markers[-1].markers if m.type == Marker.TEXT_VIEW_FACING]
+    assert text and all('hist[125]' in t for t in text)
+
+
+def test_late_subscriber_gets_the_map(harness):
+    h = harness()
+    for x in _fingerprints(8):
+        h.publish('sonar_radius', x)
+    first = h.wait_assignment(8)
+    late = Node('late_client', context=h.ctx)
+    got: list[dict] = []
+    marks: list[MarkerArray] = []
+    late.create_subscription(String, 'topological_map', lambda m: got.append(json.loads(m.data)),
+                             conv.map_qos())
+    late.create_subscription(MarkerArray, 'topological_map/markers', marks.append,
+                             conv.map_qos())
+    h.executor.add_node(late)
+    try:
+        assert h.spin_until(lambda: got and marks, 5.0)
+        assert len(got) == 1 and got[0]['update'] == h.maps[-1]['update']
+        assert got[0]['assignment'] == first['assignment']
+    finally:
+        h.executor.remove_node(late)
+        late.destroy_node()
+
+
+def test_save_reinduce_reset_services(harness, tmp_path):
+    target = tmp_path / 'sub' / 'map.json'
+    h = harness(map_path=str(target))
+    resp = h.call('save_map')
+    assert not resp.success and 'no map' in resp.message
+    resp = h.call('reinduce')
+    assert not resp.success and 'shorter than n' in resp.message
+
+    X = _fingerprints(25, seed=7)
+    for x in X:
+        h.publish('sonar_radius', x)
+    online = h.wait_assignment(25)
+
+    resp = h.call('save_map')
+    assert resp.success, resp.message
+    G, meta = read_map_json(target)
+    assert meta['schema'] == SCHEMA and meta['n'] == 3 and len(meta['assignment']) == 25
+    assert meta['kind'] == 'sonar_radius'
+    assert G.number_of_nodes() == len(online['nodes'])
+    assert isinstance(G.nodes[next(iter(G.nodes))]['label'], np.ndarray)
+    gml = read_graphml(target.with_suffix('.graphml'))
+    assert nx.is_isomorphic(gml, G)
+
+    before = h.maps[-1]['update']
+    resp = h.call('reinduce')
+    assert resp.success, resp.message
+    assert 'replayed 25 fingerprints' in resp.message
+    assert h.spin_until(lambda: h.maps[-1]['update'] > before, 5.0)
+    re = h.maps[-1]
+    assert len(re['assignment']) == 25 and re['n'] == 3
+    RG = nx.node_link_graph(re, edges='edges')
+    assert set(re['assignment']) == set(RG.nodes)
+    assert re['current_place'] == re['assignment'][-1]
+    # the online filter continues from the re-induced map
+    h.publish('sonar_radius', X[0])
+    after = h.wait_assignment(26)
+    assert after['assignment'][:25] == re['assignment']
+
+    resp = h.call('reset')
+    assert resp.success, resp.message
+    for x in X[:4]:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(4)
+    assert data['processed'] == 30        # counted over the node's life
+    d = h.diag_after(lambda d: d.get('history') == '4')
+    assert d['processed'] == '30'
+
+
+def test_parameters_validated_and_applied(harness):
+    h = harness()
+    m = h.mapper
+
+    def set_(name, value):
+        return m.set_parameters([Parameter(name, value=value)])[0]
+
+    r = set_('n', 4)
+    assert not r.successful and 'odd' in r.reason
+    r = set_('psi', 0.0)
+    assert not r.successful and 'psi' in r.reason
+    r = set_('sigma_l', -1.0)
+    assert not r.successful
+    r = set_('particles', 0)
+    assert not r.successful
+    r = set_('kind', 'sonarish')
+    assert not r.successful and 'sonarish' in r.reason
+    r = set_('initial_map', '/no/such/map.json')
+    assert not r.successful and 'not a file' in r.reason
+    r = set_('queue_depth', 5)
+    assert not r.successful                       # read-only
+    assert m.get_parameter('n').value == 3
+
+    h.publish('sonar_radius', [1.2])
+    h.wait_assignment(1)
+    assert set_('psi', 0.3).successful
+    assert m._pf.psi == pytest.approx(0.3)        # live
+    assert set_('sigma_l', 0.07).successful
+    assert m._pf.sigma_l == pytest.approx(0.07)
+    assert set_('n', 5).successful and set_('particles', 7).successful
+    assert m._pf.n == 3                           # takes effect at the reset
+    assert h.call('reset').success
+    for x in _fingerprints(6):
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(6)
+    assert data['n'] == 5 and m._pf.n == 5 and m._pf.particles == 7
+    assert m._pf.psi == pytest.approx(0.3)
+
+
+def test_bad_startup_parameters_raise():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InputError, match='odd'):
+            Mapper(context=ctx, parameter_overrides=[Parameter('n', value=4)])
+        with pytest.raises(InputError, match='not a file'):
+            Mapper(context=ctx, node_name='mapper2',
+                   parameter_overrides=[Parameter('initial_map', value='/no/such.json')])
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_initial_map_is_published_at_once_and_extended(harness, tmp_path):
+    target = tmp_path / 'start.json'
+    h = harness(map_path=str(target))
+    X = _fingerprints(20, seed=11)
+    for x in X:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(20)
+    assert h.call('save_map').success
+    G0, _ = read_map_json(target)
+    h.close()
+
+    h2 = harness(initial_map=str(target))
+    assert h2.spin_until(lambda: h2.maps, 5.0)
+    first = h2.maps[0]
+    assert first['kind'] == 'sonar_radius' and first['assignment'] == []
+    assert nx.is_isomorphic(nx.node_link_graph(first, edges='edges'), G0)
+    for x in X[:5]:
+        h2.publish('sonar_radius', x)
+    data = h2.wait_assignment(5)
+    assert set(G0.nodes) <= {n['id'] for n in data['nodes']}
+    assert math.isfinite(data['weight'])
+    # reset goes back to the initial map
+    assert h2.call('reset').success
+    assert h2.spin_until(lambda: h2.maps[-1]['assignment'] == [], 5.0)
+    assert len(h2.maps[-1]['nodes']) == G0.number_of_nodes()
+    assert Path(target).with_suffix('.graphml').is_file()

@@ -1,0 +1,203 @@
+"""Stable 2-D layouts of topological maps for display (markers, pictures).
+
+A topological map has no coordinates. For display the vertices need positions, and a map
+that grows one vertex at a time (the online particle filter) must not be redrawn from
+scratch at every update: vertices that already have a position keep it *exactly*, and only
+the new ones are placed — next to their already placed neighbours, then relaxed with a few
+Fruchterman-Reingold steps in which the old vertices stay fixed.
+
+The first layout of a graph (no previous positions) is a seeded
+:func:`networkx.spring_layout`, scaled so the median edge is ``spacing`` long.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Mapping
+
+import networkx as nx
+import numpy as np
+
+__all__ = ['incremental_layout', 'Layout']
+
+Position = tuple[float, float]
+SeedLike = int | np.random.Generator | None
+
+
+def _scale_to_spacing(G: nx.Graph, pos: dict[Hashable, np.ndarray], spacing: float
+                      ) -> dict[Hashable, np.ndarray]:
+    """Scale positions about their centroid so the median edge length is ``spacing``."""
+    if not pos:
+        return pos
+    lengths = [float(np.linalg.norm(pos[u] - pos[v])) for u, v in G.edges if u != v]
+    lengths = [x for x in lengths if x > 0]
+    if not lengths:
+        return pos
+    factor = spacing / float(np.median(lengths))
+    centre = np.mean(np.array(list(pos.values())), axis=0)
+    return {v: (p - centre) * factor for v, p in pos.items()}
+
+
+def _fresh_layout(G: nx.Graph, spacing: float, rng: np.random.Generator
+                  ) -> dict[Hashable, np.ndarray]:
+    nodes = list(G.nodes)
+    if len(nodes) == 1:
+        return {nodes[0]: np.zeros(2)}
+    if G.number_of_edges() == 0:
+        # Nothing pulls the vertices together: a row.
+        return {v: np.array([i * spacing, 0.0]) for i, v in enumerate(nodes)}
+    raw = nx.spring_layout(G, seed=int(rng.integers(2**31 - 1)))
+    pos = {v: np.asarray(p, dtype=float) for v, p in raw.items()}
+    return _scale_to_spacing(G, pos, spacing)
+
+
+def _relax(P: np.ndarray, A: np.ndarray, movable: np.ndarray, spacing: float,
+           iterations: int) -> np.ndarray:
+    """Fruchterman-Reingold steps moving only the ``movable`` rows of ``P``."""
+    if not movable.any() or iterations <= 0:
+        return P
+    P = P.copy()
+    k = spacing
+    t0 = 0.5 * spacing
+    for it in range(iterations):
+        delta = P[:, None, :] - P[None, :, :]                      # (N, N, 2)
+        dist = np.sqrt((delta ** 2).sum(axis=-1))
+        np.fill_diagonal(dist, k)          # delta is 0 there: no self force
+        dist = np.maximum(dist, 1e-3 * k)
+        rep = (k * k / dist ** 2)[:, :, None] * delta               # along unit * k^2/d
+        att = (A * dist / k)[:, :, None] * delta                   # along unit * d^2/k
+        disp = rep.sum(axis=1) - att.sum(axis=1)
+        norm = np.sqrt((disp ** 2).sum(axis=-1))
+        t = t0 * (1.0 - it / iterations)
+        step = np.where(norm > 0, np.minimum(norm, t) / np.maximum(norm, 1e-12), 0.0)
+        P[movable] += disp[movable] * step[movable, None]
+    return P
+
+
+def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None = None, *,
+                       spacing: float = 1.0, iterations: int = 50,
+                       seed: SeedLike = None) -> dict[Hashable, Position]:
+    """Positions for the vertices of ``G`` that keep the ``previous`` ones where they were.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The map (any node ids; labels are ignored).
+    previous : mapping node -> (x, y), optional
+        Positions of an earlier layout. Every vertex of ``G`` found here keeps its position
+        exactly; entries of vertices no longer in ``G`` are ignored.
+    spacing : float
+        Desired distance between adjacent vertices (the unit of the layout, e.g. metres in
+        RViz).
+    iterations : int
+        Relaxation steps for the new vertices.
+    seed : int, numpy.random.Generator or None
+        Randomness of the first layout and of the placement of new vertices.
+
+    Returns
+    -------
+    dict
+        node -> (x, y) floats, for every vertex of ``G``.
+
+    Examples
+    --------
+    >>> G = nx.path_graph(3)
+    >>> pos = incremental_layout(G, seed=0)
+    >>> G.add_edge(2, 3)
+    >>> pos2 = incremental_layout(G, pos, seed=0)
+    >>> all(pos2[v] == pos[v] for v in range(3))
+    True
+    """
+    if not (spacing > 0 and math.isfinite(spacing)):
+        raise ValueError(f'spacing must be positive and finite, got {spacing!r}')
+    rng = np.random.default_rng(seed)
+    previous = previous or {}
+    nodes = list(G.nodes)
+    if not nodes:
+        return {}
+    known = {v: np.asarray(previous[v], dtype=float) for v in nodes if v in previous}
+    new = [v for v in nodes if v not in known]
+    if not new:
+        return {v: (float(known[v][0]), float(known[v][1])) for v in nodes}
+    if not known:
+        pos = _fresh_layout(G, spacing, rng)
+        return {v: (float(pos[v][0]), float(pos[v][1])) for v in nodes}
+
+    # Place the new vertices one by one, those with the most placed neighbours first.
+    pos = dict(known)
+    pending = set(new)
+    while pending:
+        v = max(sorted(pending, key=nodes.index),
+                key=lambda u: sum(1 for w in G[u] if w in pos and w != u))
+        placed_nb = [pos[w] for w in G[v] if w in pos and w != v]
+        everything = np.array(list(pos.values()))
+        centre = everything.mean(axis=0)
+        if placed_nb:
+            anchor = np.mean(placed_nb, axis=0)
+            away = anchor - centre
+            norm = float(np.linalg.norm(away))
+            angle = math.atan2(away[1], away[0]) if norm > 1e-9 else rng.uniform(0, 2 * math.pi)
+            angle += rng.normal(0.0, 0.6)
+            p = anchor + spacing * np.array([math.cos(angle), math.sin(angle)])
+        else:
+            radius = float(np.max(np.linalg.norm(everything - centre, axis=1))) + spacing
+            angle = rng.uniform(0, 2 * math.pi)
+            p = centre + radius * np.array([math.cos(angle), math.sin(angle)])
+        pos[v] = p
+        pending.remove(v)
+
+    index = {v: i for i, v in enumerate(nodes)}
+    P = np.array([pos[v] for v in nodes], dtype=float)
+    A = np.zeros((len(nodes), len(nodes)))
+    for u, w in G.edges:
+        if u != w:
+            A[index[u], index[w]] = A[index[w], index[u]] = 1.0
+    movable = np.array([v not in known for v in nodes])
+    P = _relax(P, A, movable, spacing, iterations)
+    out = {v: (float(P[i, 0]), float(P[i, 1])) for v, i in index.items()}
+    for v, p in known.items():           # exactly, not merely approximately
+        out[v] = (float(p[0]), float(p[1]))
+    return out
+
+
+class Layout:
+    """A layout that remembers its positions between updates of a growing map.
+
+    Parameters
+    ----------
+    spacing : float
+        Distance between adjacent vertices.
+    iterations : int
+        Relaxation steps for new vertices.
+    seed : int, numpy.random.Generator or None
+
+    Examples
+    --------
+    >>> lay = Layout(seed=1)
+    >>> p1 = lay.update(nx.path_graph(2))
+    >>> p2 = lay.update(nx.path_graph(3))
+    >>> p2[0] == p1[0] and p2[1] == p1[1]
+    True
+    """
+
+    def __init__(self, spacing: float = 1.0, iterations: int = 50, seed: SeedLike = None
+                 ) -> None:
+        self.spacing = float(spacing)
+        self.iterations = int(iterations)
+        self._rng = np.random.default_rng(seed)
+        self.positions: dict[Hashable, Position] = {}
+
+    def update(self, G: nx.Graph) -> dict[Hashable, Position]:
+        """Positions of ``G``'s vertices; previously seen vertices keep theirs.
+
+        Positions of vertices that left the map are remembered, so a vertex that comes
+        back (e.g. when another particle becomes the best) reappears where it was.
+        """
+        pos = incremental_layout(G, self.positions, spacing=self.spacing,
+                                 iterations=self.iterations, seed=self._rng)
+        self.positions.update(pos)
+        return pos
+
+    def reset(self) -> None:
+        """Forget every position (the next update lays out from scratch)."""
+        self.positions = {}

@@ -1,0 +1,713 @@
+"""The ``mapper`` node: online topological map induction from place fingerprints.
+
+Every ``place_fingerprint`` (std_msgs/Float32MultiArray, kind in ``layout.dim[0].label``)
+is one place visit. The node runs the online particle filter of the paper's section 5
+(:class:`topomap_ros.core.particle_filter.ParticleFilter`, Γ growing with the history) and
+publishes after each update:
+
+``topological_map`` (std_msgs/String, reliable + transient local, depth 1)
+    Node-link JSON (``"edges"``) with ``"schema": "topomap_ros/map/1"``, ``"n"``,
+    ``"assignment"`` (map vertex of every fingerprint since the last reset, in order),
+    ``"current_place"``, ``"weight"``, ``"consistency"`` (Hausdorff distance, Eqs. 11-12,
+    ``null`` if unknown), ``"kind"``, ``"stamp"`` (node clock, s), ``"update"`` (count of
+    published maps), ``"processed"`` (fingerprints in the map) and ``"received"``.
+``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
+    Spheres, edge lines and text labels on a stable layout (see
+    :mod:`topomap_ros.nodes.markers`), unless ``publish_markers`` is false.
+``current_place`` (std_msgs/Int32)
+    The map vertex the robot is at.
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
+    Particles, vertices, consistency, update time, latency, received / processed /
+    dropped counts, queue length, and one ``problem/<cause>`` counter per kind of bad
+    message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
+    ``bad_layout``, ``unknown_kind``); each cause is logged once as a warning.
+
+Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, from
+``initial_map`` if set; fingerprints received but not processed yet are discarded),
+``~/save_map`` (JSON to ``map_path`` and GraphML next to it, same stem), ``~/reinduce``
+(the paper's replay mode over the whole history since the reset: Γ = all n-grams of the
+history, then the history is replayed; the result replaces the current map, and the online
+filter continues from it).
+
+Threading
+---------
+The subscription callback only checks the message and appends it to a queue; a worker
+thread runs the filter, in order, over every queued fingerprint and publishes. While the
+worker is behind (a burst, a replayed bag) the map is published after each batch (at most
+every ``publish_period`` seconds) instead of after every fingerprint; the filter itself
+still sees every fingerprint. Services and parameter changes are handled by the executor
+while the worker runs. A plain single-threaded executor (``rclpy.spin``) is used: rclpy's
+``MultiThreadedExecutor`` takes messages about ten times slower, measured ~200 msg/s
+against ~2500 msg/s, and with a thread of our own it has nothing left to do. The
+subscription keeps *all* samples (reliable, keep-all history, ``queue_depth`` = 0) so a
+burst of 10 000 fingerprints is not lost while the executor catches up; reliable keep-all
+makes DDS apply flow control to the publisher instead of dropping.
+
+Parameters
+----------
+Filter parameters (``n``, ``particles``, ``sigma_c``, ``seed``, ``kind``,
+``initial_map``) take effect when the filter is next built: at start-up, at ``~/reset``, or
+with ``~/reinduce``. ``psi`` and ``sigma_l`` also apply at once to the running filter.
+``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period`` and
+``frame_id`` apply at once. ``queue_depth`` and ``diagnostics_period`` are read-only.
+Invalid values are rejected with a reason (e.g. an even ``n``).
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float32MultiArray, Int32, String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.fingerprints import FingerprintSpace
+from topomap_ros.core.layout import Layout
+from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, write_map_json
+from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
+from topomap_ros.nodes import conversions as conv
+from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes.markers import map_markers
+
+__all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
+
+#: Value of the ``"schema"`` key of every published map.
+SCHEMA = 'topomap_ros/map/1'
+
+#: Short names accepted for the ``kind`` parameter.
+KIND_ALIASES = {
+    'sonar': 'sonar_radius',
+    'colour': 'rgb_hist_5x5x5',
+    'color': 'rgb_hist_5x5x5',
+    'both': 'sonar_radius+rgb_hist_5x5x5',
+}
+
+_FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'seed', 'kind', 'initial_map')
+_LIVE_PARAMS = ('psi', 'sigma_l')
+
+
+def canonical_kind(kind: str) -> str:
+    """The full kind name of ``kind`` (aliases ``sonar``, ``colour``, ``both`` resolved).
+
+    Raises
+    ------
+    InputError
+        If the kind is unknown.
+    """
+    full = KIND_ALIASES.get(kind, kind)
+    FingerprintSpace.from_kind_label(full)       # raises InputError when unknown
+    return full
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+class _Item:
+    __slots__ = ('t_recv', 'x', 'generation')
+
+    def __init__(self, t_recv: float, x: np.ndarray, generation: int) -> None:
+        self.t_recv = t_recv
+        self.x = x
+        self.generation = generation
+
+
+class Mapper(Node):
+    """Online topological mapping node (see the module docstring).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``context``, ``parameter_overrides``,
+        ``namespace``).
+
+    Raises
+    ------
+    InputError
+        On an invalid parameter at start-up (e.g. an even ``n``) or an unreadable
+        ``initial_map``.
+    """
+
+    def __init__(self, node_name: str = 'mapper', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._declare_parameters()
+        for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'seed', 'kind',
+                     'initial_map', 'publish_period'):
+            reason = self._check(name, self.get_parameter(name).value)
+            if reason:
+                raise InputError(f'parameter {name}: {reason}')
+
+        # State shared with the worker thread; guarded by self._lock.
+        self._lock = threading.RLock()
+        self._cv = threading.Condition()           # guards self._queue
+        self._queue: collections.deque[_Item] = collections.deque()
+        self._generation = 0
+        self._stop = threading.Event()
+        self._kind: str | None = None
+        self._space: FingerprintSpace | None = None
+        self._pf: ParticleFilter | None = None
+        self._initial_graph: nx.Graph | None = None
+        self._history: list[np.ndarray] = []
+        self._base_assignment: list[int] = []
+        self._result: PFResult | None = None
+        self._updates = 0
+        self._processed = 0
+        self._received = 0
+        self._last_update_ms = float('nan')
+        self._update_ms: collections.deque[float] = collections.deque(maxlen=1000)
+        self._latency_ms: collections.deque[float] = collections.deque(maxlen=1000)
+        self._layout = Layout(spacing=1.0, seed=0)
+        self._live = {'psi': self.get_parameter('psi').value,
+                      'sigma_l': self.get_parameter('sigma_l').value}
+
+        self._start_session()                      # may raise InputError (initial_map)
+
+        depth = int(self.get_parameter('queue_depth').value)
+        if depth > 0:
+            fp_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+        else:
+            fp_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
+        self._map_pub = self.create_publisher(String, 'topological_map', conv.map_qos())
+        self._marker_pub = self.create_publisher(MarkerArray, 'topological_map/markers',
+                                                 conv.map_qos())
+        self._place_pub = self.create_publisher(Int32, 'current_place', conv.event_qos())
+        self._diag = DiagnosticsReporter(self, task='topological mapping', period=0)
+        period = float(self.get_parameter('diagnostics_period').value)
+        self.create_timer(period, self._publish_diagnostics)
+        self.create_subscription(Float32MultiArray, 'place_fingerprint', self._on_fingerprint,
+                                 fp_qos)
+        self.create_service(Trigger, '~/reset', self._srv_reset)
+        self.create_service(Trigger, '~/save_map', self._srv_save)
+        self.create_service(Trigger, '~/reinduce', self._srv_reinduce)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        with self._lock:
+            if self._pf is not None and self._initial_graph is not None:
+                self._refresh_result()
+                self._publish()
+        self._worker = threading.Thread(target=self._work, name='mapper-worker', daemon=True)
+        self._worker.start()
+        self.get_logger().info(
+            f'mapper ready: n={self.get_parameter("n").value} '
+            f'particles={self.get_parameter("particles").value} '
+            f'kind={self._kind or "(from the first fingerprint)"}')
+
+    # ------------------------------------------------------------------ parameters
+
+    def _declare_parameters(self) -> None:
+        def desc(text: str, *, read_only: bool = False, integer=None, floating=None
+                 ) -> ParameterDescriptor:
+            d = ParameterDescriptor(description=text, read_only=read_only)
+            if integer is not None:
+                d.integer_range = [IntegerRange(from_value=integer[0], to_value=integer[1],
+                                                step=1)]
+            if floating is not None:
+                d.floating_point_range = [FloatingPointRange(
+                    from_value=floating[0], to_value=floating[1], step=0.0)]
+            return d
+
+        p = self.declare_parameter
+        p('n', 5, desc('gram length, odd >= 1 (next reset/reinduce)', integer=(1, 99)))
+        p('particles', 10, desc('particles N (next reset/reinduce)', integer=(1, 10000)))
+        p('psi', 0.05, desc('prior of a new vertex, Eq. 9, in (0, 1] (live)',
+                            floating=(0.0, 1.0)))
+        p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in the kind\'s distance units, '
+                               '> 0; 0 = the kind\'s default (live)', floating=(0.0, 1e6)))
+        p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
+                               'weighted (the filter\'s default; next reset/reinduce)',
+                               floating=(0.0, 1e6)))
+        p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
+                          integer=(-1, 2**31 - 1)))
+        p('kind', '', desc("fingerprint kind: '' = from the first message, sonar_radius, "
+                           'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, colour, '
+                           'both) (next reset)'))
+        p('map_path', 'topological_map.json',
+          desc('~/save_map target (JSON; GraphML with the same stem)'))
+        p('initial_map', '', desc('map JSON to start from, \'\' = empty map (next reset)'))
+        p('save_on_shutdown', False, desc('save the map to map_path on SIGINT/SIGTERM'))
+        p('publish_markers', True, desc('publish topological_map/markers'))
+        p('frame_id', 'map', desc('frame of the markers'))
+        p('publish_period', 0.25, desc('s, longest time between map publications while '
+                                       'catching up with a backlog', floating=(0.0, 60.0)))
+        p('queue_depth', 0, desc('place_fingerprint subscription depth, 0 = keep all',
+                                 read_only=True, integer=(0, 1000000)))
+        p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
+                                          floating=(0.01, 3600.0)))
+
+    def _check(self, name: str, value: Any) -> str | None:
+        """Reason why ``value`` is not acceptable for parameter ``name``, or None."""
+        if name == 'n' and (value < 1 or value % 2 == 0):
+            return f'n must be odd and >= 1, got {value}'
+        if name == 'psi' and not (0.0 < value <= 1.0):
+            return f'psi must be in (0, 1] (0 would forbid new vertices), got {value}'
+        if name in ('sigma_l', 'sigma_c') and not (value >= 0.0 and math.isfinite(value)):
+            return f'{name} must be > 0 (or 0 for the default), got {value}'
+        if name == 'kind' and value:
+            try:
+                canonical_kind(value)
+            except InputError as err:
+                return str(err)
+        if name == 'initial_map' and value:
+            if not Path(value).is_file():
+                return f'initial_map {value!r} is not a file'
+        if name == 'publish_period' and value < 0:
+            return f'publish_period must be >= 0, got {value}'
+        return None
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        for prm in params:
+            reason = self._check(prm.name, prm.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        later = []
+        for prm in params:
+            if prm.name in _LIVE_PARAMS:
+                self._live[prm.name] = prm.value
+                with self._lock:
+                    if self._pf is not None:
+                        self._apply_live(self._pf)
+            if prm.name in _FILTER_PARAMS:
+                later.append(prm.name)
+        if later:
+            self.get_logger().info(f'{", ".join(later)} take(s) effect at the next '
+                                   f'~/reset or ~/reinduce')
+        return SetParametersResult(successful=True)
+
+    def _apply_live(self, pf: ParticleFilter) -> None:
+        """Give the running filter the current psi and sigma_l."""
+        psi = float(self._live['psi'])
+        pf.psi = psi
+        pf._log_psi = math.log(psi)               # the filter's cached log psi
+        sl = float(self._live['sigma_l'])
+        if sl <= 0 and pf.space is not None:
+            sl = float(default_params(pf.space)['sigma_l'])
+        if sl > 0:
+            pf.sigma_l = sl
+
+    def _filter_kwargs(self) -> dict[str, Any]:
+        g = lambda name: self.get_parameter(name).value  # noqa: E731
+        seed = int(g('seed'))
+        sl, sc = float(g('sigma_l')), float(g('sigma_c'))
+        return dict(n=int(g('n')), particles=int(g('particles')), psi=float(g('psi')),
+                    sigma_l=sl if sl > 0 else None, sigma_c=sc if sc > 0 else None,
+                    seed=None if seed < 0 else seed)
+
+    # ------------------------------------------------------------------ filter state
+
+    def _start_session(self) -> None:
+        """(Re)build the filter state from the parameters (start-up and ~/reset)."""
+        kind = self.get_parameter('kind').value
+        path = self.get_parameter('initial_map').value
+        graph = None
+        if path:
+            graph, meta = read_map_json(path)
+            if not kind:
+                kind = meta.get('kind') or ''
+            if not kind and graph.number_of_nodes():
+                dim = np.asarray(next(iter(graph.nodes(data='label')))[1]).size
+                kind = {1: 'sonar_radius', 125: 'rgb_hist_5x5x5',
+                        126: 'sonar_radius+rgb_hist_5x5x5'}.get(dim, '')
+            if not kind:
+                raise InputError(f'{path}: cannot tell the fingerprint kind of the map; '
+                                 f'set the kind parameter')
+            if 'n' in meta and meta['n'] != self.get_parameter('n').value:
+                self.get_logger().warning(
+                    f'{path} was induced with n={meta["n"]}, the mapper runs '
+                    f'n={self.get_parameter("n").value}')
+        with self._lock:
+            self._generation += 1
+            self._history = []
+            self._base_assignment = []
+            self._result = None
+            self._layout.reset()
+            self._initial_graph = graph
+            if kind:
+                self._kind = canonical_kind(kind)
+                self._space = FingerprintSpace.from_kind_label(self._kind)
+                self._pf = self._new_filter(graph)
+            else:
+                self._kind, self._space, self._pf = None, None, None
+
+    def _new_filter(self, initial: nx.Graph | None) -> ParticleFilter:
+        pf = ParticleFilter(self._space, initial_map=initial, **self._filter_kwargs())
+        self._apply_live(pf)
+        return pf
+
+    def _refresh_result(self) -> None:
+        if self._pf is None:
+            return
+        try:
+            self._result = self._pf.best()
+        except InputError:            # no observation and no initial map yet
+            self._result = None
+
+    def _assignment(self) -> list[int]:
+        res = self._result
+        return self._base_assignment + (list(res.assignment) if res is not None else [])
+
+    def map_json(self) -> dict[str, Any] | None:
+        """The current map as the JSON dict published on ``topological_map`` (or None)."""
+        with self._lock:
+            res = self._result
+            if res is None:
+                return None
+            try:
+                stamp = self.get_clock().now().nanoseconds * 1e-9
+            except (RuntimeError, ValueError):        # clock gone during shutdown
+                stamp = time.time()
+            extra = {
+                'schema': SCHEMA,
+                'current_place': int(res.current_place),
+                'weight': _finite_or_none(res.weight),
+                'consistency': _finite_or_none(res.consistency),
+                'kind': self._kind,
+                'stamp': stamp,
+                'update': self._updates,
+                'processed': self._processed,
+                'received': self._received,
+            }
+            return map_to_json(res.graph, n=res.n, assignment=self._assignment(), extra=extra)
+
+    # ------------------------------------------------------------------ input
+
+    def _classify(self, msg: Float32MultiArray) -> tuple[str, str] | tuple[None, np.ndarray]:
+        dims = list(msg.layout.dim)
+        if not dims or not dims[0].label:
+            return 'no_kind', 'place_fingerprint without a kind label (layout.dim[0].label)'
+        label = dims[0].label
+        if len(msg.data) == 0:
+            return 'empty', f'empty place_fingerprint of kind {label!r}'
+        try:
+            kind = canonical_kind(label)
+        except InputError as err:
+            return 'unknown_kind', f'place_fingerprint of unknown kind {label!r}: {err}'
+        if self._kind is not None and kind != self._kind:
+            return 'wrong_kind', (f'place_fingerprint of kind {kind!r}, the mapper maps '
+                                  f'{self._kind!r}')
+        try:
+            _, x = conv.fingerprint_from_msg(msg)
+        except InputError as err:
+            text = str(err)
+            cause = 'not_finite' if 'NaN' in text or 'inf' in text else 'bad_layout'
+            return cause, text
+        dim = self._space.dim if self._space is not None else \
+            FingerprintSpace.from_kind_label(kind).dim
+        if x.size != dim:
+            return 'wrong_length', (f'place_fingerprint of kind {kind!r} has {x.size} values, '
+                                    f'expected {dim}')
+        if self._kind is None:
+            self._fix_kind(kind)
+        return None, x
+
+    def _fix_kind(self, kind: str) -> None:
+        with self._lock:
+            self._kind = kind
+            self._space = FingerprintSpace.from_kind_label(kind)
+            self._pf = self._new_filter(self._initial_graph)
+        self.get_logger().info(f'fingerprint kind {kind!r} (from the first message)')
+
+    def _on_fingerprint(self, msg: Float32MultiArray) -> None:
+        t_recv = time.perf_counter()
+        self._received += 1
+        self._diag.count('received')
+        cause, value = self._classify(msg)
+        if cause is not None:
+            self._diag.problem(cause, value)
+            return
+        with self._cv:
+            self._queue.append(_Item(t_recv, value, self._generation))
+            self._cv.notify()
+
+    # ------------------------------------------------------------------ worker
+
+    def _work(self) -> None:
+        while not self._stop.is_set():
+            with self._cv:
+                while not self._queue and not self._stop.is_set():
+                    self._cv.wait(0.2)
+            if self._stop.is_set():
+                break
+            period = float(self.get_parameter('publish_period').value)
+            batch_start = time.perf_counter()
+            received_at: list[float] = []
+            while not self._stop.is_set():
+                with self._cv:
+                    item = self._queue.popleft() if self._queue else None
+                if item is None:
+                    break
+                with self._lock:
+                    if item.generation != self._generation or self._pf is None:
+                        continue                  # received before a reset
+                    t0 = time.perf_counter()
+                    try:
+                        self._pf.update(item.x)
+                    except InputError as err:      # cannot happen for a checked message;
+                        self.get_logger().error(   # never fatal
+                            f'filter rejected a fingerprint: {err}')
+                        continue
+                    ms = (time.perf_counter() - t0) * 1e3
+                    self._history.append(item.x)
+                    self._processed += 1
+                self._last_update_ms = ms
+                self._update_ms.append(ms)
+                received_at.append(item.t_recv)
+                if time.perf_counter() - batch_start >= period:
+                    break
+            if received_at:
+                with self._lock:
+                    self._refresh_result()
+                    self._publish()
+                now = time.perf_counter()
+                self._latency_ms.extend((now - t) * 1e3 for t in received_at)
+
+    def _publish(self) -> None:
+        """Publish map, markers and current place (called with the lock held)."""
+        data = self.map_json()
+        if data is None:
+            return
+        res = self._result
+        self._updates += 1
+        data['update'] = self._updates
+        try:
+            self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
+            if res.current_place >= 0:
+                self._place_pub.publish(Int32(data=int(res.current_place)))
+            if self.get_parameter('publish_markers').value:
+                pos = self._layout.update(res.graph)
+                self._marker_pub.publish(map_markers(
+                    res.graph, pos, current_place=res.current_place,
+                    frame_id=self.get_parameter('frame_id').value))
+        except (InvalidHandle, RCLError):
+            pass                                   # the context is shutting down
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def _publish_diagnostics(self) -> None:
+        d = self._diag
+        with self._lock:
+            res = self._result
+            d.set_value('kind', self._kind or '')
+            d.set_value('particles', self._pf.particles if self._pf is not None else
+                        self.get_parameter('particles').value)
+            d.set_value('n', self._pf.n if self._pf is not None else
+                        self.get_parameter('n').value)
+            d.set_value('vertices', res.graph.number_of_nodes() if res is not None else 0)
+            d.set_value('consistency', f'{res.consistency:.4f}' if res is not None else 'nan')
+            d.set_value('history', len(self._history))
+        d.set_value('processed', self._processed)
+        d.set_value('dropped', d.total_problems)
+        d.set_value('queue', len(self._queue))
+        d.set_value('maps_published', self._updates)
+        d.set_value('update_ms', f'{self._last_update_ms:.3f}')
+        ups = list(self._update_ms)
+        d.set_value('update_ms_median', f'{np.median(ups):.3f}' if ups else 'nan')
+        lat = list(self._latency_ms)
+        d.set_value('latency_ms_median', f'{np.median(lat):.3f}' if lat else 'nan')
+        d.set_value('latency_ms_p95', f'{np.percentile(lat, 95):.3f}' if lat else 'nan')
+        d.publish()
+
+    def latencies_ms(self) -> list[float]:
+        """Fingerprint received -> its map published, ms, of the last 1000 fingerprints."""
+        return list(self._latency_ms)
+
+    # ------------------------------------------------------------------ services
+
+    def _srv_reset(self, request: Trigger.Request, response: Trigger.Response
+                   ) -> Trigger.Response:
+        with self._cv:
+            pending = len(self._queue)
+            self._queue.clear()
+        try:
+            self._start_session()
+        except InputError as err:
+            response.success, response.message = False, f'reset failed: {err}'
+            return response
+        with self._lock:
+            self._refresh_result()
+            self._publish()
+        response.success = True
+        response.message = (f'reset: kind {self._kind or "(next fingerprint)"}'
+                            f'{", from " + self.get_parameter("initial_map").value if self._initial_graph is not None else ""}'
+                            f'; {pending} queued fingerprint(s) discarded')
+        return response
+
+    def save_map(self, path: str | Path | None = None) -> tuple[Path, Path]:
+        """Write the current map as JSON and GraphML (same stem, ``.graphml``).
+
+        Raises
+        ------
+        InputError
+            If there is no map yet or the file cannot be written.
+        """
+        path = Path(path or self.get_parameter('map_path').value)
+        if not str(path):
+            raise InputError('map_path is empty')
+        with self._lock:
+            data = self.map_json()
+            if data is None:
+                raise InputError('no map yet (no fingerprint received)')
+            graph = self._result.graph
+        path.parent.mkdir(parents=True, exist_ok=True)
+        extra = {k: v for k, v in data.items()
+                 if k not in ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'n',
+                              'assignment')}
+        write_map_json(path, graph, n=data['n'], assignment=data['assignment'], extra=extra)
+        gml = path.with_suffix('.graphml')
+        write_graphml(gml, graph)
+        return path, gml
+
+    def _srv_save(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        try:
+            js, gml = self.save_map()
+        except (InputError, OSError) as err:
+            response.success, response.message = False, f'not saved: {err}'
+            return response
+        response.success, response.message = True, f'saved {js} and {gml}'
+        return response
+
+    def reinduce(self) -> PFResult:
+        """Replay mode over the whole history so far; the result becomes the map.
+
+        Returns
+        -------
+        PFResult
+            The replayed map (its assignment covers the history since the last reset).
+
+        Raises
+        ------
+        InputError
+            If the history is shorter than n.
+        """
+        with self._lock:
+            hist = np.array(self._history) if self._history else None
+            generation = self._generation
+            space, initial = self._space, self._initial_graph
+            kw = self._filter_kwargs()
+        if hist is None or len(hist) < kw['n']:
+            raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '
+                             f'is shorter than n={kw["n"]}')
+        t0 = time.perf_counter()
+        res = induce_pf(hist, kw.pop('n'), mode='replay', space=space, initial_map=initial,
+                        **kw)
+        seconds = time.perf_counter() - t0
+        with self._lock:
+            if generation != self._generation:
+                raise InputError('the mapper was reset during the re-induction')
+            # Continue online from the replayed map; fingerprints processed meanwhile
+            # are fed to the new filter.
+            pf = self._new_filter(res.graph)
+            for x in self._history[len(hist):]:
+                pf.update(x)
+            self._pf = pf
+            self._base_assignment = list(res.assignment)
+            self._refresh_result()
+            if len(self._history) == len(hist):
+                # Publish the replayed map itself (the new filter has seen nothing yet and
+                # would report an unknown current place).
+                self._result = PFResult(graph=res.graph, assignment=[],
+                                        consistency=res.consistency, weight=res.weight,
+                                        current_place=res.current_place,
+                                        log_score=res.log_score, n=res.n, params=res.params)
+            self._publish()
+        self.get_logger().info(f're-induced {len(hist)} fingerprints in {seconds:.2f} s: '
+                               f'{res.graph.number_of_nodes()} vertices')
+        return res
+
+    def _srv_reinduce(self, request: Trigger.Request, response: Trigger.Response
+                      ) -> Trigger.Response:
+        try:
+            res = self.reinduce()
+        except InputError as err:
+            response.success, response.message = False, f'not re-induced: {err}'
+            return response
+        response.success = True
+        response.message = (f'replayed {len(res.assignment)} fingerprints: '
+                            f'{res.graph.number_of_nodes()} vertices, '
+                            f'{res.graph.number_of_edges()} edges, consistency '
+                            f'{res.consistency:.4f}')
+        return response
+
+    # ------------------------------------------------------------------ shutdown
+
+    def shutdown(self) -> None:
+        """Stop the worker (after the fingerprint in progress); save if asked."""
+        self._stop.set()
+        with self._cv:
+            self._cv.notify_all()
+        if self._worker.is_alive():
+            self._worker.join(timeout=10.0)
+        if self._queue:
+            self.get_logger().warning(f'{len(self._queue)} received fingerprint(s) were '
+                                      f'not processed before shutdown')
+        if self.get_parameter('save_on_shutdown').value:
+            try:
+                js, gml = self.save_map()
+            except (InputError, OSError) as err:
+                self.get_logger().error(f'map not saved on shutdown: {err}')
+            else:
+                self.get_logger().info(f'map saved to {js} and {gml}')
+
+    def destroy_node(self) -> None:
+        """Stop the worker, then destroy the node."""
+        if not self._stop.is_set():
+            self._stop.set()
+            with self._cv:
+                self._cv.notify_all()
+            if self._worker.is_alive():
+                self._worker.join(timeout=10.0)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script ``mapper``: spin the node; SIGINT/SIGTERM exit 0 (map saved if asked)."""
+    rclpy.init(args=args)
+    try:
+        node = Mapper()
+    except InputError as err:
+        print(f'mapper: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        # A second signal while saving must not print a traceback either.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        node.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,160 @@
+"""``topological_map/markers``: a visualization_msgs/MarkerArray of a topological map.
+
+A topological map has no coordinates, so the vertices are laid out in the plane by
+:class:`topomap_ros.core.layout.Layout` (positions of existing vertices do not move when
+the map grows). The array holds, in this order:
+
+* one ``DELETEALL`` marker (so vertices that left the map vanish in RViz),
+* namespace ``places``: one ``SPHERE`` per vertex, ``id`` = vertex id (integer ids) or
+  its index; the current place is larger and orange, the others blue,
+* namespace ``edges``: one ``LINE_LIST`` (id 0) with two points per edge (left out
+  when the map has no edge),
+* namespace ``labels``: one ``TEXT_VIEW_FACING`` per vertex above its sphere:
+  ``"<id>: <label summary>"``.
+
+All markers are in ``frame_id`` (default ``map``) with an identity orientation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Mapping
+
+import networkx as nx
+import numpy as np
+from geometry_msgs.msg import Point
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+__all__ = ['label_summary', 'map_markers', 'PLACE_NS', 'EDGE_NS', 'LABEL_NS']
+
+PLACE_NS = 'places'
+EDGE_NS = 'edges'
+LABEL_NS = 'labels'
+
+_PLACE = ColorRGBA(r=0.20, g=0.45, b=0.85, a=0.9)
+_CURRENT = ColorRGBA(r=1.00, g=0.55, b=0.05, a=1.0)
+_EDGE = ColorRGBA(r=0.6, g=0.6, b=0.6, a=1.0)
+_TEXT = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+
+
+def label_summary(label: object) -> str:
+    """A short human readable summary of a vertex label.
+
+    Parameters
+    ----------
+    label : str or array_like
+        A discrete label, or a fingerprint (1-D floats).
+
+    Returns
+    -------
+    str
+        The label itself for a string; ``'1.23 m'`` for a 1-D sonar radius; for a longer
+        fingerprint its length and the index of its largest component (a colour histogram's
+        dominant bin), prefixed by the radius when the fingerprint is the fused kind (126).
+
+    Examples
+    --------
+    >>> label_summary('A'), label_summary([1.234])
+    ('A', '1.23 m')
+    >>> label_summary(np.eye(1, 125, 7)[0])
+    'hist[125] peak 7'
+    """
+    if isinstance(label, str):
+        return label
+    arr = np.asarray(label, dtype=float).reshape(-1)
+    if arr.size == 0:
+        return '?'
+    if arr.size == 1:
+        return f'{arr[0]:.2f} m'
+    if arr.size == 126:           # sonar_radius + rgb_hist_5x5x5
+        return f'{arr[0]:.2f} m, hist peak {int(np.argmax(arr[1:]))}'
+    return f'hist[{arr.size}] peak {int(np.argmax(arr))}'
+
+
+def _marker_ids(G: nx.Graph) -> dict[Hashable, int]:
+    nodes = list(G.nodes)
+    if all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v < 2**31
+           for v in nodes):
+        return {v: int(v) for v in nodes}
+    return {v: i for i, v in enumerate(nodes)}
+
+
+def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], *,
+                current_place: Hashable | None = None, frame_id: str = 'map',
+                stamp=None, scale: float = 0.3) -> MarkerArray:
+    """Markers of a laid-out map.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The map; node attribute ``label`` (string or fingerprint) is summarised in the text.
+    positions : mapping node -> (x, y)
+        A position for every vertex (e.g. from :class:`~topomap_ros.core.layout.Layout`).
+    current_place : node, optional
+        Highlighted vertex.
+    frame_id : str
+        Frame of every marker.
+    stamp : builtin_interfaces.msg.Time, optional
+        Header stamp (default: zero time, i.e. "latest" in RViz).
+    scale : float
+        Sphere diameter; the current place is 1.6 times larger, text height 0.7 times.
+
+    Returns
+    -------
+    visualization_msgs.msg.MarkerArray
+    """
+    ids = _marker_ids(G)
+    markers: list[Marker] = []
+
+    def base(ns: str, mid: int, mtype: int) -> Marker:
+        m = Marker()
+        m.header.frame_id = frame_id
+        if stamp is not None:
+            m.header.stamp = stamp
+        m.ns = ns
+        m.id = mid
+        m.type = mtype
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.frame_locked = False
+        return m
+
+    clear = Marker()
+    clear.header.frame_id = frame_id
+    if stamp is not None:
+        clear.header.stamp = stamp
+    clear.action = Marker.DELETEALL
+    markers.append(clear)
+
+    for v, data in G.nodes(data=True):
+        x, y = positions[v]
+        is_current = current_place is not None and v == current_place
+        s = base(PLACE_NS, ids[v], Marker.SPHERE)
+        s.pose.position.x, s.pose.position.y = float(x), float(y)
+        d = scale * (1.6 if is_current else 1.0)
+        s.scale.x = s.scale.y = s.scale.z = d
+        s.color = _CURRENT if is_current else _PLACE
+        markers.append(s)
+
+        t = base(LABEL_NS, ids[v], Marker.TEXT_VIEW_FACING)
+        t.pose.position.x, t.pose.position.y = float(x), float(y)
+        t.pose.position.z = scale * 1.5
+        t.scale.z = scale * 0.7
+        t.color = _TEXT
+        summary = label_summary(data['label']) if 'label' in data else ''
+        t.text = f'{v}: {summary}' if summary else str(v)
+        markers.append(t)
+
+    e = base(EDGE_NS, 0, Marker.LINE_LIST)
+    e.scale.x = scale * 0.15
+    e.color = _EDGE
+    for u, w in G.edges:
+        for end in (u, w):
+            x, y = positions[end]
+            e.points.append(Point(x=float(x), y=float(y), z=0.0))
+    if e.points:               # an empty LINE_LIST makes RViz complain
+        markers.append(e)
+
+    arr = MarkerArray()
+    arr.markers = markers
+    return arr
