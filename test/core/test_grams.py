@@ -179,12 +179,13 @@ class TestGraph:
         assert {tuple(labels[i] for i in r) for r in rows.tolist()} == grams_of_graph(G, 5)
         assert len({tuple(r) for r in rows.tolist()}) == len(rows)
 
-    def test_long_labels_fallback(self):
-        # 40 labels ** 13 does not fit in int64: the row-unique fallback is used.
-        G = nx.cycle_graph(40)
-        nx.set_node_attributes(G, {v: f'x{v % 39}' for v in G}, 'label')
-        assert grams_of_graph(G, 13) == set(map(tuple, (
-            [G.nodes[v]['label'] for v in w] for w in walk_array(G, 13).tolist())))
+    def test_long_grams_with_aliases(self):
+        # 11 ** 11 walks prefixes: ids stay dense, no base ** n codes are formed
+        G = nx.cycle_graph(12)
+        nx.set_node_attributes(G, {v: f'x{v % 11}' for v in G}, 'label')
+        ref = {tuple(G.nodes[v]['label'] for v in w) for w in walk_array(G, 11).tolist()}
+        assert grams_of_graph(G, 11) == ref
+        assert count_grams(G, 11) == len(ref)
 
     def test_self_loop(self):
         G = labelled([(0, 0), (0, 1)], {0: 'A', 1: 'B'})

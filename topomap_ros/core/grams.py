@@ -49,9 +49,6 @@ __all__ = [
 
 _log = logging.getLogger(__name__)
 
-# Largest label-alphabet power that still fits in a signed 64-bit code.
-_INT64_MAX = np.iinfo(np.int64).max
-
 
 def check_n(n: Any) -> int:
     """Validate the gram length ``n``.
@@ -278,15 +275,34 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     """
     n = check_n(n)
     nbr, deg = neighbour_array(G, nodes)
-    walks = np.arange(len(deg), dtype=np.int64)[:, None]
+    verts = [np.arange(len(deg), dtype=np.int64)]
+    parents = [None]
     for _ in range(n - 1):
-        last = walks[:, -1]
-        reps = deg[last]
-        nxt = nbr[last]
-        nxt = nxt[nxt >= 0]  # row-major: neighbours of row 0 first, then row 1, ...
-        walks = np.repeat(walks, reps, axis=0)
-        walks = np.column_stack([walks, nxt])
-    return walks
+        ends = verts[-1]
+        reps = deg[ends]
+        nxt = nbr[ends]
+        verts.append(nxt[nxt >= 0])  # row-major: neighbours of walk 0 first, ...
+        parents.append(np.repeat(np.arange(len(ends), dtype=np.int64), reps))
+    return _unroll(verts, parents, np.arange(len(verts[-1]), dtype=np.int64))
+
+
+def _unroll(verts: list[np.ndarray], parents: list, idx: np.ndarray,
+            values: np.ndarray | None = None) -> np.ndarray:
+    """Rows of the walks ending at ``verts[-1][idx]`` (each level links to its parent).
+
+    Walks are stored as a tree: level ``k`` holds the ``k``-th vertex of every
+    walk prefix and the index of its parent prefix, so extending never copies
+    whole rows; the rows are assembled once here (``values[v]`` per vertex if
+    given, else the vertex index).
+    """
+    n = len(verts)
+    out = np.empty((len(idx), n), dtype=np.int64)
+    for k in range(n - 1, -1, -1):
+        col = verts[k][idx]
+        out[:, k] = col if values is None else values[col]
+        if k:
+            idx = parents[k][idx]
+    return out
 
 
 def label_index(G: nx.Graph, label: str = 'label',
@@ -331,19 +347,6 @@ def label_index(G: nx.Graph, label: str = 'label',
     return codes, list(lookup)
 
 
-def _unique_label_rows(rows: np.ndarray, base: int) -> np.ndarray:
-    """Distinct rows of a (W, n) label-index array."""
-    if rows.shape[0] == 0:
-        return rows
-    n = rows.shape[1]
-    if base ** n <= _INT64_MAX:
-        weights = base ** np.arange(n - 1, -1, -1, dtype=np.int64)
-        codes = rows @ weights
-        _, first = np.unique(codes, return_index=True)  # sorted by code = lexicographic
-        return rows[first]
-    return np.unique(rows, axis=0)
-
-
 def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, list]:
     """Distinct grams of a graph as an integer array (fast internal form).
 
@@ -381,34 +384,34 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
         return np.zeros((0, n), dtype=np.int64), labels
     base = max(len(labels), 1)
     aliased = len(labels) < nv  # unique labels: walks and grams are in bijection
-    # rows: label prefixes (R, k); ends: end vertex of each row.
-    rows = codes[:, None]
-    ends = np.arange(nv, dtype=np.int64)
+    # Walk prefixes as a tree (see _unroll).  With aliasing, ids[i] is a dense id
+    # of prefix i's label sequence (equal ids <=> equal labels, so keys fit in
+    # int64 whatever |L| ** n is) and prefixes with equal (labels, end vertex)
+    # are merged after every step: they have the same continuations.
+    verts = [np.arange(nv, dtype=np.int64)]
+    parents: list = [None]
+    ids = codes.copy()
     for _ in range(n - 1):
+        ends = verts[-1]
         reps = deg[ends]
         nxt = nbr[ends]
         nxt = nxt[nxt >= 0]
-        rows = np.repeat(rows, reps, axis=0)
-        rows = np.column_stack([rows, codes[nxt]])
-        ends = nxt
-        if rows.shape[0] == 0 or not aliased:
-            continue
-        # Merge walks with equal (label prefix, end vertex): same continuations.
-        k = rows.shape[1]
-        if base ** k * nv <= _INT64_MAX:
-            weights = base ** np.arange(k - 1, -1, -1, dtype=np.int64)
-            key = (rows @ weights) * nv + ends
-            _, first = np.unique(key, return_index=True)
-        else:
-            _, first = np.unique(np.column_stack([rows, ends]), axis=0,
-                                 return_index=True)
-        if first.size < rows.shape[0]:
-            rows, ends = rows[first], ends[first]
-    if rows.shape[1] < n:  # no edges: no walks longer than one vertex
-        return np.zeros((0, n), dtype=np.int64), labels
+        if nxt.size == 0:
+            return np.zeros((0, n), dtype=np.int64), labels
+        parent = np.repeat(np.arange(len(ends), dtype=np.int64), reps)
+        if aliased:
+            ids = np.unique(ids[parent] * base + codes[nxt], return_inverse=True)[1]
+            ids = ids.astype(np.int64, copy=False).reshape(-1)
+            _, first = np.unique(ids * nv + nxt, return_index=True)
+            if first.size < nxt.size:
+                nxt, parent, ids = nxt[first], parent[first], ids[first]
+        verts.append(nxt)
+        parents.append(parent)
     if aliased:
-        rows = _unique_label_rows(rows, base)
-    return rows, labels
+        idx = np.unique(ids, return_index=True)[1]
+    else:
+        idx = np.arange(len(verts[-1]), dtype=np.int64)
+    return _unroll(verts, parents, idx, codes), labels
 
 
 def grams_of_graph(G: nx.Graph, n: int, label: str = 'label') -> set[tuple]:

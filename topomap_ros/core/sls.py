@@ -49,11 +49,13 @@ Algorithm 1 and section 4.2.
 
 from __future__ import annotations
 
+import gc
 import logging
 import time
 from collections import deque
 from itertools import chain
-from collections.abc import Hashable, Iterable
+from collections.abc import Iterable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -76,6 +78,23 @@ def _sorted_labels(labels: set) -> list:
         return sorted(labels)
     except TypeError:  # mixed types: still deterministic
         return sorted(labels, key=lambda x: (type(x).__name__, repr(x)))
+
+
+@contextmanager
+def _gc_paused():
+    """Pause the cyclic garbage collector.
+
+    A trial allocates many short-lived small sets; with large gram sets alive the
+    collector's generation scans would otherwise dominate the run time.  Nothing
+    here depends on cycle collection, and the previous state is restored.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 class GramIndex:
@@ -110,6 +129,10 @@ class GramIndex:
     """
 
     def __init__(self, gamma: Iterable[tuple], n: int):
+        with _gc_paused():
+            self._build(gamma, n)
+
+    def _build(self, gamma: Iterable[tuple], n: int) -> None:
         n = check_n(n)
         gamma = gamma if isinstance(gamma, (set, frozenset)) else set(gamma)
         length = gram_length(gamma)
@@ -359,6 +382,12 @@ class _TrialStats:
 
 def _run_trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
                prefer_fewer_edges: bool, stats: _TrialStats) -> nx.Graph | None:
+    with _gc_paused():
+        return _trial(index, rng, max_trials, prefer_fewer_edges, stats)
+
+
+def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
+           prefer_fewer_edges: bool, stats: _TrialStats) -> nx.Graph | None:
     n = index.n
     if not index.closed:
         _log.info('gram set is not closed under reversal: no map can be %d-consistent', n)
