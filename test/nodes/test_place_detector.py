@@ -324,3 +324,37 @@ def test_bad_parameter_exits_2_without_traceback():
                           capture_output=True, text=True, timeout=20)
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr and 'tolerance' in proc.stderr
+
+
+def test_best_effort_publisher_is_reported_as_incompatible(harness):
+    det = _detector(harness, kind='sonar')  # sensor_qos reliable (default)
+    pub = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+    assert harness.spin_until(lambda: det.diag.problems('incompatible_qos') >= 1)
+    harness.node.destroy_publisher(pub)
+
+
+def test_sensor_data_qos_detects_from_a_best_effort_publisher(harness):
+    det = _detector(harness, kind='sonar', sensor_qos='sensor_data')
+    pub = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+    assert harness.spin_until(lambda: pub.get_subscription_count() >= 1)
+    harness.spin_for(0.2)
+    s = gvg.meet_point_scan(1.8, seed=0)
+    for msg in (gvg.corridor_scan(1.0, seed=1), s, s):
+        pub.publish(conv.scan_to_msg(msg.ranges, msg.angle_min, msg.angle_increment))
+        harness.spin_for(0.02)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert det.diag.problems('incompatible_qos') == 0
+
+
+def test_namespaced_nodes(harness):
+    """Relative topic names: traversal and detector in /robot1 talk to each other."""
+    ns = '/robot1'
+    got = []
+    harness.node.create_subscription(Float32MultiArray, ns + '/place_fingerprint',
+                                     got.append, conv.fingerprint_qos())
+    tr = harness.add(Traversal(context=harness.ctx, namespace=ns, parameter_overrides=[
+        Parameter('length', value=5), Parameter('rate', value=200.0),
+        Parameter('start_delay', value=0.3)]))
+    harness.add(PlaceDetector(context=harness.ctx, namespace=ns))
+    assert harness.spin_until(lambda: tr.finished and len(got) == 5, 15)
+    assert harness.fingerprints == []  # nothing on the root namespace

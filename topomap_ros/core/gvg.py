@@ -26,7 +26,6 @@ Scans use the ROS LaserScan conventions: ``ranges[i]`` is measured at angle
 
 from __future__ import annotations
 
-import logging
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -45,8 +44,6 @@ __all__ = [
     'dead_end_directions',
     'junction_directions',
 ]
-
-_log = logging.getLogger(__name__)
 
 #: Default tolerance (m) within which obstacles count as equidistant.
 DEFAULT_TOLERANCE = 0.08

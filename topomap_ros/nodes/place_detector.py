@@ -30,7 +30,10 @@ inconsistent data are dropped; each cause is warned once through the logger and 
 ``sensor_qos`` (``reliable`` by default, like the traversal node) selects the QoS of the
 two sensor subscriptions; ``sensor_data`` is the ROS best-effort sensor profile for real
 drivers. A reliable subscription does not match a best-effort publisher, so set it to
-``sensor_data`` for a real sonar/camera driver.
+``sensor_data`` for a real sonar/camera driver; such a mismatch is warned about and counted
+as ``incompatible_qos``, and samples the middleware reports lost as
+``sensor_message_lost``. (Reliable is the default because best effort dropped a few percent
+of the simulated scans at several hundred Hz across processes.)
 
 Parameters are read at start-up. Run::
 
@@ -53,6 +56,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
@@ -157,9 +161,9 @@ class PlaceDetector(Node):
         qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
-        self.create_subscription(LaserScan, 'sonar/scan', self._on_scan, qos)
+        self._subscribe(LaserScan, 'sonar/scan', self._on_scan, qos)
         if self.kind != 'sonar':
-            self.create_subscription(Image, 'camera/panorama', self._on_image, qos)
+            self._subscribe(Image, 'camera/panorama', self._on_image, qos)
             self.create_timer(0.05, self._expire_pending)
         self.get_logger().info(f'place detector publishing {self._label} fingerprints')
 
@@ -185,6 +189,26 @@ class PlaceDetector(Node):
             return SetParametersResult(successful=False, reason=problem)
         self._params = new  # read at start-up (documented)
         return SetParametersResult(successful=True)
+
+    def _subscribe(self, msg_type, topic: str, callback, qos) -> None:
+        """Subscribe; incompatible publishers and lost samples are counted as problems."""
+        hint = ('sensor_data' if self._params['sensor_qos'] == 'reliable' else 'reliable')
+
+        def incompatible(_status, _topic=topic):
+            self.diag.problem('incompatible_qos',
+                              f'a publisher on {_topic} offers an incompatible QoS; try '
+                              f'sensor_qos:={hint} (best-effort drivers need sensor_data)')
+
+        def lost(status, _topic=topic):
+            self.diag.problem('sensor_message_lost', f'{status.total_count_change} message(s) '
+                              f'lost on {_topic}')
+
+        try:
+            events = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
+            self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
+        except UnsupportedEventTypeError:  # the RMW cannot report lost messages
+            events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
+            self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
 
     # ------------------------------------------------------------------ callbacks
     def _stamp(self, header) -> float:
