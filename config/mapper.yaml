@@ -1,0 +1,22 @@
+# Parameters of the `mapper` node (place fingerprints -> topological map).
+# Load with:  mapper --ros-args --params-file config/mapper.yaml
+# "next reset": read when the filter is built (start-up, ~/reset, ~/reinduce);
+# "live": also applied to the running filter at once; everything else applies at once.
+/**:
+  ros__parameters:
+    n: 5                       # gram length, odd >= 1 (paper: 5-consistency) [next reset]
+    particles: 10              # particles N, 1..10000 (paper: 10)           [next reset]
+    psi: 0.05                  # prior of a new vertex, Eq. 9, (0, 1]        [live]
+    sigma_l: 0.0               # label std. dev. of Eq. 10; 0 = kind default [live]
+    sigma_c: 0.0               # consistency std. dev. of Eq. 10; 0 = not weighted [next reset]
+    seed: 0                    # filter seed, -1 = fresh entropy             [next reset]
+    kind: ""                   # "" = from the first fingerprint; sonar_radius | rgb_hist_5x5x5 |
+                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both) [next reset]
+    initial_map: ""            # map JSON to start from, "" = empty          [next reset]
+    map_path: topological_map.json   # ~/save_map target (+ .graphml with the same stem)
+    save_on_shutdown: false    # save to map_path on SIGINT / SIGTERM
+    publish_markers: true      # topological_map/markers (MarkerArray)
+    frame_id: map              # frame of the markers
+    publish_period: 0.25       # s, longest gap between map publications while catching up
+    queue_depth: 0             # place_fingerprint subscription depth, 0 = keep all [read-only]
+    diagnostics_period: 1.0    # s between /diagnostics reports              [read-only]

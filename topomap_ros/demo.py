@@ -1,0 +1,419 @@
+"""The README demo: simulated robot -> place detector -> mapper, as three processes.
+
+``python -m topomap_ros.demo`` (or ``make demo``) starts the console scripts ``mapper``,
+``place_detector`` and ``traversal`` of this environment as separate processes, runs one
+random walk of length 100 through the embedded Wean Hall database (sonar scans and
+panoramas, ``traversal`` in ``sensors`` mode), then subscribes to ``topological_map`` the
+way any client would (reliable + transient local, *after* the map was published) and
+prints the final map: vertices with labels, edges, whether its structure is isomorphic to
+the visited part of the ground truth (the places and corridors the walk used), and the
+partition accuracy of the place assignment (best one-to-one matching of map vertices to
+true places, :func:`scipy.optimize.linear_sum_assignment`). A PNG picture of the map next
+to the ground truth is written to ``--out`` (default ``out/demo_map.png``).
+
+Options: ``--seed``, ``--length``, ``--kind sonar|colour|both`` (the place detector's
+fingerprint), ``--mode sensors|fingerprints|bag`` (``fingerprints``: the traversal samples
+database fingerprints itself, no detector; ``bag``: a synthesised rosbag2 is replayed),
+``--rate``, ``--n``, ``--particles``, ``--timeout``, ``--logs DIR`` (child process logs).
+
+All traffic stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set) in
+the current ``ROS_DOMAIN_ID``. Exit code 0 when a map was received, 1 otherwise.
+
+:func:`run_pipeline` is the reusable part (end-to-end tests, ``bench/e2e_seeds.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+__all__ = ['PipelineResult', 'run_pipeline', 'config_dir', 'console_script',
+           'partition_accuracy', 'visited_graph', 'main']
+
+
+def config_dir() -> Path:
+    """The package's ``config/`` folder (source tree, else the ament share directory)."""
+    here = Path(__file__).resolve().parent.parent / 'config'
+    if (here / 'mapper.yaml').is_file():
+        return here
+    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+    return Path(get_package_share_directory('topomap_ros')) / 'config'
+
+
+def console_script(name: str) -> str:
+    """Path of console script ``name`` of this interpreter's environment."""
+    local = Path(sys.executable).parent / name
+    if local.is_file():
+        return str(local)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'console script {name!r} not found next to {sys.executable} '
+                                f'nor on PATH (pip install -e . ?)')
+    return found
+
+
+def visited_graph(true_places: list[int]) -> nx.Graph:
+    """The part of the Wean Hall graph a walk used: its places and traversed corridors."""
+    from topomap_ros.core.wean_hall import wean_graph  # noqa: PLC0415
+    full = wean_graph()
+    G = nx.Graph()
+    for p in true_places:
+        G.add_node(p, **full.nodes[p])
+    G.add_edges_from((a, b) for a, b in zip(true_places, true_places[1:]) if a != b)
+    return G
+
+
+def partition_accuracy(true_places: list[int], assignment: list[int]) -> float:
+    """Share of steps whose map vertex is matched to their true place.
+
+    The matching is the one-to-one map vertex <-> place pairing with the most agreeing
+    steps (:func:`scipy.optimize.linear_sum_assignment` on the contingency table).
+    """
+    from scipy.optimize import linear_sum_assignment  # noqa: PLC0415
+    if len(true_places) != len(assignment) or not true_places:
+        return float('nan')
+    places = sorted(set(true_places))
+    verts = sorted(set(assignment))
+    pi = {p: i for i, p in enumerate(places)}
+    vi = {v: i for i, v in enumerate(verts)}
+    C = np.zeros((len(places), len(verts)), dtype=np.int64)
+    np.add.at(C, ([pi[p] for p in true_places], [vi[v] for v in assignment]), 1)
+    rows, cols = linear_sum_assignment(-C)
+    return float(C[rows, cols].sum()) / len(true_places)
+
+
+@dataclass
+class PipelineResult:
+    """What one end-to-end run produced."""
+
+    ok: bool
+    map_data: dict[str, Any] | None
+    true_places: list[int]
+    fingerprints: int
+    seconds: float
+    returncodes: dict[str, int | None] = field(default_factory=dict)
+    problem: str = ''
+    logs: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def graph(self) -> nx.Graph | None:
+        """The map (node-link JSON -> graph), or None."""
+        if self.map_data is None:
+            return None
+        from topomap_ros.core.mapio import map_from_json  # noqa: PLC0415
+        return map_from_json(self.map_data)
+
+    @property
+    def truth(self) -> nx.Graph:
+        return visited_graph(self.true_places)
+
+    @property
+    def isomorphic(self) -> bool:
+        """Structure of the map isomorphic to the visited ground truth."""
+        from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
+        G = self.graph
+        return G is not None and structure_isomorphic(G, self.truth)
+
+    @property
+    def one_per_visit(self) -> bool:
+        """The mapper saw exactly one fingerprint per true place visit."""
+        return self.fingerprints == len(self.true_places)
+
+    @property
+    def accuracy(self) -> float:
+        if self.map_data is None:
+            return float('nan')
+        return partition_accuracy(self.true_places, list(self.map_data['assignment']))
+
+
+def _tail(path: Path, lines: int = 15) -> str:
+    try:
+        return ''.join(path.read_text(errors='replace').splitlines(True)[-lines:])
+    except OSError:
+        return ''
+
+
+def _stop(procs: dict[str, subprocess.Popen], grace: float = 5.0) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    end = time.monotonic() + grace
+    for p in procs.values():
+        try:
+            p.wait(timeout=max(0.1, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
+                 mode: str = 'sensors', rate: float | None = None, n: int = 5,
+                 particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
+                 log_dir: str | os.PathLike | None = None,
+                 mapper_args: list[str] | None = None) -> PipelineResult:
+    """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the traversal (walk and database sampling).
+    length : int
+        Place visits.
+    kind : {'sonar', 'colour', 'both'}
+        Fingerprint kind (place detector in sensors mode; traversal/bag otherwise).
+    mode : {'sensors', 'fingerprints', 'bag'}
+        ``sensors``: traversal publishes scans and panoramas, the place detector makes
+        fingerprints. ``fingerprints``: the traversal publishes database fingerprints.
+        ``bag``: a bag is synthesised (``topomap_ros.bag.synth_bag``) and replayed.
+    rate : float, optional
+        Traversal rate (scans/s in sensors mode, visits/s otherwise). Default 200 / 50.
+    n, particles, mapper_seed : int
+        Mapper parameters (on top of ``config/mapper.yaml``).
+    timeout : float
+        Seconds for the whole run.
+    log_dir : path, optional
+        Where the children's output goes (default: a temporary folder, removed on success).
+    mapper_args : list of str, optional
+        Extra ``--ros-args`` for the mapper (e.g. ``['-p', 'save_on_shutdown:=true']``).
+
+    Returns
+    -------
+    PipelineResult
+    """
+    import rclpy  # noqa: PLC0415
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.node import Node  # noqa: PLC0415
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from std_msgs.msg import Float32MultiArray, Int32, String  # noqa: PLC0415
+
+    from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    t_start = time.monotonic()
+    deadline = t_start + timeout
+    own_logs = log_dir is None
+    logs = Path(tempfile.mkdtemp(prefix='topomap_demo_')) if own_logs else Path(log_dir)
+    logs.mkdir(parents=True, exist_ok=True)
+    cfg = config_dir()
+    kind_alias = {'sonar_radius': 'sonar', 'rgb_hist_5x5x5': 'colour',
+                  'sonar_radius+rgb_hist_5x5x5': 'both'}.get(kind, kind)
+    if rate is None:
+        rate = 200.0 if mode == 'sensors' else 50.0
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node('topomap_demo_client', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    true_places: list[int] = []
+    fingerprints = [0]
+    diag: dict[str, str] = {}
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(Int32, 'traversal/true_place',
+                             lambda m: true_places.append(int(m.data)), keep_all)
+    node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                             lambda m: fingerprints.__setitem__(0, fingerprints[0] + 1),
+                             keep_all)
+
+    def on_diag(arr: DiagnosticArray) -> None:
+        for st in arr.status:
+            if st.name.startswith('mapper:'):
+                diag.clear()
+                diag.update({kv.key: kv.value for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, conv.diagnostics_qos())
+
+    procs: dict[str, subprocess.Popen] = {}
+    files = {}
+
+    def start(name: str, args: list[str]) -> None:
+        files[name] = logs / f'{name}.log'
+        fh = open(files[name], 'w')  # noqa: SIM115  (closed after the child ends)
+        procs[name] = subprocess.Popen([console_script(name), *args], stdout=fh,
+                                       stderr=subprocess.STDOUT, env=os.environ.copy())
+        fh.close()
+
+    def spin_until(cond, until: float) -> bool:
+        while time.monotonic() < until:
+            if cond():
+                return True
+            ex.spin_once(timeout_sec=0.05)
+            for name, p in procs.items():
+                if name != 'traversal' and p.poll() is not None:
+                    return bool(cond())
+        return bool(cond())
+
+    def others(infos) -> list:
+        return [i for i in infos if i.node_name != node.get_name()]
+
+    result = PipelineResult(ok=False, map_data=None, true_places=true_places,
+                            fingerprints=0, seconds=0.0, logs=files)
+    try:
+        start('mapper', ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
+                         '-p', f'n:={n}', '-p', f'particles:={particles}',
+                         '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
+                         *(mapper_args or [])])
+        if not spin_until(lambda: others(node.get_subscriptions_info_by_topic(
+                '/place_fingerprint')), min(deadline, time.monotonic() + 30)):
+            result.problem = 'the mapper did not come up'
+            return result
+        trav = ['--ros-args', '--params-file', str(cfg / 'traversal.yaml'),
+                '-p', f'seed:={seed}', '-p', f'length:={length}',
+                '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
+                '-p', 'start_delay:=1.0']
+        if mode == 'sensors':
+            start('place_detector', ['--ros-args', '--params-file',
+                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
+            if not spin_until(lambda: others(node.get_publishers_info_by_topic(
+                    '/place_fingerprint')), min(deadline, time.monotonic() + 30)):
+                result.problem = 'the place detector did not come up'
+                return result
+            trav += ['-p', 'mode:=sensors']
+        elif mode == 'fingerprints':
+            trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={kind_alias}']
+        elif mode == 'bag':
+            from topomap_ros.bag import synth_bag  # noqa: PLC0415
+            bag = logs / 'walk_bag'
+            if bag.exists():
+                shutil.rmtree(bag)
+            synth_bag(bag, length=length, kind=kind_alias, seed=seed, period=1.0 / rate)
+            trav += ['-p', 'mode:=bag', '-p', f'bag_path:={bag}', '-p', 'playback_rate:=1.0']
+        else:
+            raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
+        start('traversal', trav)
+
+        if not spin_until(lambda: procs['traversal'].poll() is not None, deadline):
+            result.problem = 'the traversal did not finish in time'
+            return result
+        if procs['traversal'].returncode != 0:
+            result.problem = f'traversal exited with {procs["traversal"].returncode}'
+            return result
+        # All visits are out; wait until the mapper has processed every fingerprint it got
+        # (its /diagnostics report), and our own count has settled.
+        def settled() -> bool:
+            try:
+                got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
+                return (got == fingerprints[0] and int(diag.get('processed', -1)) == got
+                        and diag.get('queue') == '0' and len(true_places) >= length)
+            except ValueError:
+                return False
+        if not spin_until(settled, deadline):
+            result.problem = (f'the mapper did not process all fingerprints: {diag} vs '
+                              f'{fingerprints[0]} seen')
+            return result
+        # A client that joins now: transient local delivers the map already published.
+        maps: list[dict] = []
+        node.create_subscription(String, 'topological_map',
+                                 lambda m: maps.append(json.loads(m.data)), conv.map_qos())
+        want = int(diag['processed'])
+        if not spin_until(lambda: maps and len(maps[-1].get('assignment', [])) == want,
+                          min(deadline + 5, time.monotonic() + 10)):
+            result.problem = 'no map with every fingerprint arrived on topological_map'
+            result.map_data = maps[-1] if maps else None
+            return result
+        result.map_data = maps[-1]
+        result.ok = True
+        return result
+    finally:
+        result.fingerprints = fingerprints[0]
+        _stop(procs)
+        result.returncodes = {k: p.returncode for k, p in procs.items()}
+        result.seconds = time.monotonic() - t_start
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        if not result.ok:
+            for name, path in files.items():
+                result.problem += f'\n--- {name} ({path}):\n{_tail(path)}'
+        elif own_logs:
+            shutil.rmtree(logs, ignore_errors=True)
+
+
+def _describe(res: PipelineResult) -> str:
+    G = res.graph
+    data = res.map_data
+    lines = [f'map: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
+             f'(n = {data.get("n")}, kind {data.get("kind")}, '
+             f'{len(data["assignment"])} fingerprints, weight {data.get("weight"):.3f}, '
+             f'consistency {data.get("consistency")})']
+    from topomap_ros.nodes.markers import label_summary  # noqa: PLC0415
+    for v in sorted(G.nodes):
+        lines.append(f'  vertex {v:>3}: {label_summary(G.nodes[v]["label"]):>22}   '
+                     f'visits {data["assignment"].count(v):>3}   '
+                     f'neighbours {sorted(G[v])}')
+    lines.append('  edges: ' + ' '.join(f'{u}-{v}' for u, v in sorted(
+        tuple(sorted(e)) for e in G.edges)))
+    T = res.truth
+    lines.append(f'ground truth (visited part of Wean Hall): {T.number_of_nodes()} places, '
+                 f'{T.number_of_edges()} corridors')
+    lines.append(f'isomorphic to the ground truth: {"yes" if res.isomorphic else "no"}')
+    lines.append(f'partition accuracy: {res.accuracy:.3f}')
+    lines.append(f'fingerprints: {res.fingerprints} for {len(res.true_places)} visits '
+                 f'({"one per visit" if res.one_per_visit else "NOT one per visit"})')
+    return '\n'.join(lines)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog='python -m topomap_ros.demo', description=__doc__.split(
+        '\n\n')[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--seed', type=int, default=1, help='traversal seed (default 1)')
+    ap.add_argument('--length', type=int, default=100, help='place visits (default 100)')
+    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='sonar',
+                    help='fingerprint kind (default sonar)')
+    ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
+    ap.add_argument('--rate', type=float, default=None,
+                    help='traversal rate: scans/s (sensors, default 200) or visits/s (50)')
+    ap.add_argument('--n', type=int, default=5, help='gram length (default 5)')
+    ap.add_argument('--particles', type=int, default=10, help='particles (default 10)')
+    ap.add_argument('--timeout', type=float, default=180.0, help='seconds (default 180)')
+    ap.add_argument('--out', default='out/demo_map.png', help='PNG of the map')
+    ap.add_argument('--logs', default=None, help='folder for the child processes\' logs')
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the demo; exit code 0 when a map was received."""
+    args = _parser().parse_args(argv)
+    if args.length < 1 or args.n < 1 or args.n % 2 == 0 or args.particles < 1:
+        print('demo: --length and --particles must be >= 1 and --n odd >= 1', file=sys.stderr)
+        return 2
+    print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
+          f'kind {args.kind}; mapper n={args.n}, {args.particles} particles ...', flush=True)
+    try:
+        res = run_pipeline(seed=args.seed, length=args.length, kind=args.kind, mode=args.mode,
+                           rate=args.rate, n=args.n, particles=args.particles,
+                           timeout=args.timeout, log_dir=args.logs)
+    except KeyboardInterrupt:
+        print('demo: interrupted', file=sys.stderr)
+        return 130
+    if not res.ok:
+        print(f'demo: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
+        return 1
+    print(_describe(res))
+    from topomap_ros.draw import draw_map  # noqa: PLC0415
+    png = draw_map(res.graph, args.out, current_place=res.map_data.get('current_place'),
+                   ground_truth=res.truth,
+                   title=f'induced map (seed {args.seed}, {args.kind})')
+    print(f'picture: {png}')
+    print(f'done in {res.seconds:.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
