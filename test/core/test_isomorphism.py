@@ -64,3 +64,12 @@ def test_missing_label():
     G = nx.path_graph(2)
     with pytest.raises(InputError):
         is_label_isomorphic(G, G.copy())
+
+
+def test_labels_compare_with_equality():
+    A = nx.path_graph(2)
+    nx.set_node_attributes(A, {0: 1, 1: 2}, 'label')
+    B = nx.path_graph(2)
+    nx.set_node_attributes(B, {0: 2.0, 1: 1.0}, 'label')
+    assert is_label_isomorphic(A, B)
+    assert not is_label_isomorphic(A, nx.path_graph(3))

@@ -167,6 +167,16 @@ class TestGrids:
         G = sls_trial(gamma, 5, seed=0)
         assert is_consistent(G, gamma, 5)
 
+    def test_single_trial_can_exceed_the_environment(self):
+        # An unlucky merge order ends in a consistent map with an extra vertex
+        # (a local optimum, section 4.2.2); restarts recover.  Measured, not a bug.
+        env = grid_environment(25, 'full', 0.75, seed=5008)
+        ix = prepare_grams(grams_of_graph(env, 3), 3)
+        G = sls_trial(ix, 3, seed=0)
+        assert G.number_of_nodes() == 26 and is_consistent(G, ix.tuples(), 3)
+        res = induce_sls(ix, 3, restarts=10, seed=0)
+        assert res.graph.number_of_nodes() == 25
+
     def test_history_input(self):
         # An exhaustive traversal gives the graph's grams (paper, section 4.3.1).
         env = grid_environment(25, 'full', 0.75, seed=5)
@@ -258,3 +268,12 @@ def test_property_sls_is_consistent(env, n, seed):
     assert res.success, 'a gram set of a graph always has a consistent map'
     assert is_consistent(res.graph, gamma, n)
     assert nx.number_of_selfloops(res.graph) == 0
+
+
+def test_gram_containers():
+    gamma = [['A', 'B', 'A'], ['B', 'A', 'B'], ['A', 'B', 'A']]  # lists, duplicates
+    G = sls_trial(gamma, 3, seed=0)
+    assert G.number_of_nodes() == 2
+    assert sls_trial(frozenset(map(tuple, gamma)), 3, seed=0).number_of_edges() == 1
+    with pytest.raises(InputError):
+        sls_trial([[['x'], 'B', 'A']], 3, seed=0)

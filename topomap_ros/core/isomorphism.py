@@ -69,14 +69,13 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     if G1.number_of_nodes() != G2.number_of_nodes() or \
             G1.number_of_edges() != G2.number_of_edges():
         return False
-    if atol is None:
-        try:  # cheap necessary condition for hashable labels: equal label multisets
-            l1 = sorted(map(repr, (d[label] for _, d in G1.nodes(data=True))))
-            l2 = sorted(map(repr, (d[label] for _, d in G2.nodes(data=True))))
-        except KeyError:
-            raise InputError(f'every node needs a {label!r} attribute') from None
-        if l1 != l2:
-            return False
+    try:
+        l1 = [d[label] for _, d in G1.nodes(data=True)]
+        l2 = [d[label] for _, d in G2.nodes(data=True)]
+    except KeyError:
+        raise InputError(f'every node needs a {label!r} attribute') from None
+    if all(isinstance(x, str) for x in l1 + l2) and sorted(l1) != sorted(l2):
+        return False  # cheap necessary condition for discrete labels
     return nx.is_isomorphic(G1, G2, node_match=_label_match(label, atol))
 
 

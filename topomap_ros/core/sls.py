@@ -134,7 +134,13 @@ class GramIndex:
 
     def _build(self, gamma: Iterable[tuple], n: int) -> None:
         n = check_n(n)
-        gamma = gamma if isinstance(gamma, (set, frozenset)) else set(gamma)
+        if not isinstance(gamma, (set, frozenset)):
+            gamma = list(gamma)
+            gram_length(gamma)  # every element a sequence, all of one length
+            try:
+                gamma = {tuple(g) for g in gamma}
+            except TypeError:
+                raise InputError('gram labels must be hashable') from None
         length = gram_length(gamma)
         if length != n:
             raise InputError(f'the grams have length {length}, expected n={n}')
