@@ -233,18 +233,9 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
 
 
 def _random_walk(G, length: int, start, rng) -> list:
-    """A random walk on G (H1's ``random_traversal`` when available)."""
-    try:
-        from topomap_ros.core.environments import random_traversal
-    except ImportError:  # pragma: no cover - only before environments.py exists
-        nodes = sorted(G.nodes)
-        cur = nodes[int(rng.integers(len(nodes)))] if start is None else start
-        walk = [cur]
-        while len(walk) < length:
-            nbrs = sorted(G.neighbors(cur))
-            cur = nbrs[int(rng.integers(len(nbrs)))]
-            walk.append(cur)
-        return walk
+    """A random walk of ``length`` places on G (``environments.random_traversal``)."""
+    from topomap_ros.core.environments import random_traversal
+
     return list(random_traversal(G, length, start=start, seed=rng))
 
 
@@ -330,17 +321,36 @@ def _msg_class(msgtype: str):
         raise InputError(f'message type {msgtype!r} is not available') from None
 
 
-def _subscription_qos(relative: str):
+def _subscription_qos(node, relative: str, name: str):
+    """QoS to record ``name`` with: what its publishers offer, else the package default.
+
+    A best-effort subscription matches every publisher but may drop samples; when all
+    current publishers are reliable (transient local) the recorder subscribes alike.
+    """
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
     from topomap_ros.nodes import conversions as conv
 
     rel = relative.strip('/')
     if rel in ('sonar/scan', 'camera/panorama'):
-        return conv.sensor_qos(reliable=False)  # best effort matches any publisher
-    if rel in ('topological_map', 'topological_map/markers'):
-        return conv.map_qos()
-    if rel == FINGERPRINT_TOPIC:
-        return conv.fingerprint_qos()
-    return conv.event_qos()
+        qos = conv.sensor_qos(reliable=False)
+    elif rel in ('topological_map', 'topological_map/markers'):
+        qos = conv.map_qos()
+    elif rel == FINGERPRINT_TOPIC:
+        qos = conv.fingerprint_qos()
+    else:
+        qos = conv.event_qos()
+    infos = node.get_publishers_info_by_topic(name)
+    if infos:
+        offered = [i.qos_profile for i in infos]
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+        qos.reliability = ReliabilityPolicy.RELIABLE if reliable else \
+            ReliabilityPolicy.BEST_EFFORT
+        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else \
+            DurabilityPolicy.VOLATILE
+        qos.depth = max(qos.depth, 200)
+    return qos
 
 
 def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None = None,
@@ -380,6 +390,8 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
 
     if not topics:
         raise InputError('no topics to record')
+    if Path(out).exists():
+        raise InputError(f'{out} exists already; rosbag2 bags are never overwritten')
     if duration is not None and not duration > 0:
         raise InputError(f'duration must be > 0, got {duration}')
     ts = _typestore()
@@ -396,6 +408,11 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
             name = node.resolve_topic_name(t)
             msgtype = _lookup_type(node, executor, t, name, discovery_timeout)
             resolved.append((t, name, msgtype))
+        # let publishers be discovered so their QoS can be matched (at most 1 s)
+        deadline = time.monotonic() + min(1.0, discovery_timeout)
+        while time.monotonic() < deadline and not all(
+                node.count_publishers(name) > 0 for _, name, _ in resolved):
+            executor.spin_once(timeout_sec=0.05)
         writer = _open_writer(out, storage)
         writer.open()
         first = resolved[0][1]
@@ -408,7 +425,7 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
                 counts[_name] += 1
 
             node.create_subscription(_msg_class(msgtype), name, callback,
-                                     _subscription_qos(rel), raw=True)
+                                     _subscription_qos(node, rel, name), raw=True)
         node.get_logger().info(f'recording {", ".join(n for _, n, _ in resolved)} to {out}')
         t_end = None if duration is None else time.monotonic() + float(duration)
         while context.ok():

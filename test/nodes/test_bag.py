@@ -178,3 +178,60 @@ def test_record_live_topics(tmp_path):
     assert len(fps) == 15 and len(places) == 15
     sonar = wean_hall.sonar_recordings()
     assert all(np.min(np.abs(sonar[p] - fp[0])) < 1e-6 for p, (_, fp) in zip(places, fps))
+
+
+@pytest.mark.ros
+def test_record_sensors_then_replay_through_the_detector(tmp_path):
+    """Record a sensor-mode traversal's scans and panoramas, replay them into a detector."""
+    from topomap_ros.nodes.place_detector import PlaceDetector
+
+    out = tmp_path / 'sensors'
+    length, per_visit = 6, 5
+    tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', f'length:={length}',
+                           '-p', 'rate:=100.0', '-p', 'seed:=11', '-p', 'start_delay:=0.8'],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
+                              str(out), '--topics', 'sonar/scan', 'camera/panorama',
+                              'traversal/true_place', '--count',
+                              str(length * per_visit + 3), '--duration', '30'],
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        tr.terminate()
+        tr.communicate(timeout=10)
+    assert rec.returncode == 0, rec.stderr
+    info = bag.bag_info(out)['topics']
+    assert info['/sonar/scan']['count'] == length * per_visit + 3
+    assert info['/camera/panorama']['count'] == length
+    assert info['/traversal/true_place']['count'] == length
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h5_replay_test', context=ctx)
+    fps, places = [], []
+    node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                             lambda m: fps.append(conv.fingerprint_from_msg(m)),
+                             conv.fingerprint_qos())
+    node.create_subscription(Int32, 'traversal/true_place', lambda m: places.append(m.data),
+                             conv.event_qos())
+    det = PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='both')])
+    rp = Traversal(context=ctx, parameter_overrides=[
+        Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
+        Parameter('playback_rate', value=4.0), Parameter('start_delay', value=0.3)])
+    for n in (node, det, rp):
+        ex.add_node(n)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not (rp.finished and len(fps) >= length):
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        ex.shutdown()
+        for n in (rp, det, node):
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert len(places) == length and len(fps) == length
+    sonar, colour = wean_hall.sonar_recordings(), wean_hall.colour_fingerprints()
+    for p, (_, fp) in zip(places, fps):
+        assert np.min(np.abs(sonar[p] - fp[0])) < 0.02
+        assert np.min(np.abs(colour[p] - fp[1:]).max(axis=1)) < 1e-6
