@@ -244,34 +244,17 @@ class _Search:
         lab, adj = self.lab, self.adj
         left = [None, {lab[x]}]
         right = [None, {lab[y]}]
-        lfront = {x: left[1]}
-        rfront = {y: right[1]}
+        # frontiers: (code, end vertex) of the walk prefixes, deduplicated
+        lfront = [(lab[x], x)]
+        rfront = [(lab[y], y)]
         for k in range(2, n + 1):
             t = k - 1  # levels 1 .. k-1 are needed
-            if t >= 2 and len(left) <= t:
+            if t >= 2:
                 p = pw[t - 1]
-                nxt: dict[int, set[int]] = {}
-                for v, cs in lfront.items():
-                    for w in adj[v]:
-                        add = lab[w] * p
-                        s = nxt.get(w)
-                        if s is None:
-                            nxt[w] = {c + add for c in cs}
-                        else:
-                            s.update([c + add for c in cs])
-                lfront = nxt
-                left.append(set().union(*nxt.values()))
-                nxt = {}
-                for v, cs in rfront.items():
-                    for w in adj[v]:
-                        lw = lab[w]
-                        s = nxt.get(w)
-                        if s is None:
-                            nxt[w] = {c * B + lw for c in cs}
-                        else:
-                            s.update([c * B + lw for c in cs])
-                rfront = nxt
-                right.append(set().union(*nxt.values()))
+                lfront = {(c + lab[w] * p, w) for c, v in lfront for w in adj[v]}
+                left.append({c for c, _ in lfront})
+                rfront = {(c * B + lab[w], w) for c, v in rfront for w in adj[v]}
+                right.append({c for c, _ in rfront})
             P = ix.prefix[k]
             for i in range(k - 1):
                 Ls = left[i + 1]
