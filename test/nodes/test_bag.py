@@ -102,7 +102,7 @@ def test_topic_matches():
     assert bag.topic_matches('/r/traversal/true_place', 'traversal/true_place')
 
 
-def _replay(path, **params):
+def _replay(path, expect, **params):
     ctx = Context()
     rclpy.init(context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
@@ -123,8 +123,10 @@ def _replay(path, **params):
         while time.monotonic() - t0 < 20 and not tr.finished:
             ex.spin_once(timeout_sec=0.01)
         t_done = time.monotonic()
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
+        end = time.monotonic() + 10
+        while time.monotonic() < end and (len(fps) < expect or len(places) < expect):
+            ex.spin_once(timeout_sec=0.01)
+        for _ in range(20):  # anything beyond the expected count would show up now
             ex.spin_once(timeout_sec=0.01)
         return places, fps, tr, t_done - t0
     finally:
@@ -140,7 +142,7 @@ def test_replay_publishes_all_fingerprints_in_order(tmp_path, storage):
     out = tmp_path / 'walk'
     bag.synth_bag(out, length=300, kind='both', seed=9, storage=storage, period=0.01)
     want_places, want_fps = _contents(out)
-    places, fps, tr, _ = _replay(out, playback_rate=0.0)
+    places, fps, tr, _ = _replay(out, 300, playback_rate=0.0)
     assert tr.finished
     assert places == want_places
     assert len(fps) == 300
@@ -151,7 +153,7 @@ def test_replay_publishes_all_fingerprints_in_order(tmp_path, storage):
 def test_replay_at_recorded_speed(tmp_path):
     out = tmp_path / 'slow'
     bag.synth_bag(out, length=6, kind='sonar', seed=1, storage='mcap', period=0.2)
-    places, fps, _, elapsed = _replay(out / 'slow.mcap', playback_rate=2.0)
+    places, fps, _, elapsed = _replay(out / 'slow.mcap', 6, playback_rate=2.0)
     assert len(fps) == 6 and len(places) == 6
     assert elapsed >= 0.5  # 1.0 s of bag at 2x, plus start_delay
 
