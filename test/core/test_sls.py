@@ -277,3 +277,18 @@ def test_gram_containers():
     assert sls_trial(frozenset(map(tuple, gamma)), 3, seed=0).number_of_edges() == 1
     with pytest.raises(InputError):
         sls_trial([[['x'], 'B', 'A']], 3, seed=0)
+
+
+def test_disconnected_consistent_map_and_require_connected():
+    # Measured: on this 25-vertex Hamiltonian path (half as many labels as
+    # vertices) the SLS finds a 5-consistent map of 25 vertices in two components.
+    env = grid_environment(25, 'minimal', 0.5, seed=9003)
+    ix = prepare_grams(grams_of_graph(env, 5), 5)
+    G = sls_trial(ix, 5, seed=0)
+    assert is_consistent(G, ix.tuples(), 5) and G.number_of_nodes() == 25
+    assert nx.number_connected_components(G) == 2
+    assert sls_trial(ix, 5, seed=0, require_connected=True) is None
+    res = induce_sls(ix, 5, restarts=3, seed=0, require_connected=True)
+    assert all(size is None or size >= 25 for size in res.sizes)
+    if res.success:
+        assert nx.is_connected(res.graph)

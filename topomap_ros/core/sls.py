@@ -370,9 +370,15 @@ class _TrialStats:
 
 
 def _run_trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
-               prefer_fewer_edges: bool, stats: _TrialStats) -> nx.Graph | None:
+               prefer_fewer_edges: bool, stats: _TrialStats,
+               require_connected: bool = False) -> nx.Graph | None:
     with _gc_paused():
-        return _trial(index, rng, max_trials, prefer_fewer_edges, stats)
+        G = _trial(index, rng, max_trials, prefer_fewer_edges, stats)
+    if G is not None and require_connected and not nx.is_connected(G):
+        _log.debug('trial map has %d components: counted as failed',
+                   nx.number_connected_components(G))
+        return None
+    return G
 
 
 def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
@@ -441,8 +447,8 @@ def _check_max_trials(max_trials) -> int | None:
 
 
 def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = None,
-              max_trials: int | None = None, prefer_fewer_edges: bool = True
-              ) -> nx.Graph | None:
+              max_trials: int | None = None, prefer_fewer_edges: bool = True,
+              require_connected: bool = False) -> nx.Graph | None:
     """One run of Algorithm 1.
 
     Parameters
@@ -460,6 +466,10 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
     prefer_fewer_edges : bool
         Break ties between merges with equally few new vertices by the number of
         new edges (default True) before choosing at random.
+    require_connected : bool
+        Count a map with several components as a failed trial.  Algorithm 1
+        has no connectivity constraint, and a consistent map may split into
+        components (a history is one walk, so its environment is connected).
 
     Returns
     -------
@@ -482,7 +492,7 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
     index = prepare_grams(gamma, n)
     rng = np.random.default_rng(seed)
     return _run_trial(index, rng, _check_max_trials(max_trials), prefer_fewer_edges,
-                      _TrialStats())
+                      _TrialStats(), require_connected)
 
 
 @dataclass
@@ -524,7 +534,8 @@ class SLSResult:
 
 def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10,
                max_trials: int | None = None, seed: SeedLike = None,
-               prefer_fewer_edges: bool = True, keep_graphs: bool = False) -> SLSResult:
+               prefer_fewer_edges: bool = True, require_connected: bool = False,
+               keep_graphs: bool = False) -> SLSResult:
     """Algorithm 1 with restarts; keeps the smallest map (section 4.2.2).
 
     Parameters
@@ -542,6 +553,8 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
         are reproducible.
     prefer_fewer_edges : bool
         Secondary merge criterion, see :func:`sls_trial`.
+    require_connected : bool
+        Count disconnected maps as failed trials, see :func:`sls_trial`.
     keep_graphs : bool
         Also return every trial's map in ``SLSResult.graphs``.
 
@@ -568,7 +581,7 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     first = None
     stats = _TrialStats()
     for i, rng in enumerate(rngs):
-        G = _run_trial(index, rng, max_trials, prefer_fewer_edges, stats)
+        G = _run_trial(index, rng, max_trials, prefer_fewer_edges, stats, require_connected)
         sizes.append(None if G is None else G.number_of_nodes())
         if keep_graphs:
             graphs.append(G)
