@@ -157,7 +157,6 @@ class Traversal(Node):
         self.finished = False
         self.should_exit = False
         self.visits = 0
-        self._waiting_since = time.monotonic()
         self._subscriber_seen: float | None = None
         self._last_wait_log = 0.0
         self._started = not prm['wait_for_subscribers']
@@ -374,7 +373,11 @@ class Traversal(Node):
             self._finish_time = now
             self.diag.set_value('finished', True)
             self.diag.publish()
-            self.get_logger().info(f'traversal finished: {self.visits} visits')
+            if self._params['mode'] == 'bag':
+                self.get_logger().info(f'traversal finished: replayed {self._bag_count} '
+                                       f'messages, {self.visits} visits')
+            else:
+                self.get_logger().info(f'traversal finished: {self.visits} visits')
 
 
 def _resolve_kind(kind: str) -> str:
