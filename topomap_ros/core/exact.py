@@ -78,6 +78,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length, grams_of_graph, grams_of_history
@@ -180,24 +181,33 @@ def _normalise(gamma: Iterable[Sequence[Hashable]], n: int
     return {tuple(code[x] for x in g) for g in grams}, labels
 
 
-def _closure_violation(gamma: set[tuple[int, ...]], n: int) -> tuple | None:
+def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int) -> tuple | None:
     """A gram that every consistent map would also produce but Γ lacks, if any.
 
     The vertices of a walk realising ``γ`` form a homomorphic image of the
     path ``γ_0 - γ_1 - ... - γ_{n-1}``, so every n-walk on that labelled path
-    must be in Γ as well (in particular ``reverse(γ)``).
+    must be in Γ as well (in particular ``reverse(γ)``).  A quick necessary
+    test; the SAT model decides the rest.
     """
     for g in gamma:
         if g[::-1] not in gamma:
             return g[::-1]
-    walks = _path_walks(n)
-    if len(walks) * len(gamma) > 3_000_000:
-        return None  # too expensive; the SAT model catches it anyway
-    for g in gamma:
-        for w in walks:
-            h = tuple(g[i] for i in w)
-            if h not in gamma:
-                return h
+    base = max(n_labels, 1)
+    if base ** n >= 2 ** 62:
+        return None  # codes would overflow int64; the SAT model catches it anyway
+    rows = np.array(sorted(gamma), dtype=np.int64)
+    weights = base ** np.arange(n - 1, -1, -1, dtype=np.int64)
+    known = np.sort(rows @ weights)
+    walks = np.array(_path_walks(n), dtype=np.int64)
+    for start in range(0, rows.shape[0], 4096):
+        block = rows[start:start + 4096]
+        codes = block[:, walks] @ weights          # (B, W)
+        pos = np.searchsorted(known, codes)
+        pos[pos >= known.size] = 0
+        missing = known[pos] != codes
+        if missing.any():
+            i, w = np.argwhere(missing)[0]
+            return tuple(int(x) for x in block[i, walks[w]])
     return None
 
 
@@ -688,7 +698,7 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                                label_lower_bounds=res.label_lower_bounds,
                                reason=f'needs {res.size} > max_vertices vertices')
         return res
-    bad = _closure_violation(codes, n)
+    bad = _closure_violation(codes, n, len(labels))
     if bad is not None:
         missing = tuple(labels[x] for x in bad)
         return ExactResult('infeasible', None, None, len(labels), None, clock.elapsed(),
@@ -705,7 +715,7 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
             f'at least {lb} vertices needed, max_vertices = {limit}'
         result.seconds = clock.elapsed()
         return result
-    slack = 1
+    slack = 0
     k = lb  # smallest size not yet refuted
     try:
         while True:
@@ -728,7 +738,7 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                 result.status = 'infeasible'
                 result.reason = f'no n-consistent map with at most {limit} vertices'
                 return _finish(result, clock)
-            slack *= 2
+            slack = max(1, 2 * slack)
     except _Timeout:
         result.reason = result.reason or 'time limit reached'
         if result.status == 'optimal':  # uniqueness undecided
