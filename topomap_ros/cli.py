@@ -381,8 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help='fingerprint history (JSON {"fingerprints": [...]} or .npy (T, D))')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
-                   help='sls (default for grams/history), exact, or pf (default and only '
-                        'choice for fingerprints)')
+                   help='sls (default for --grams/--history), exact, or pf (default and '
+                        'only choice for --fingerprints; also takes --history); see below')
     p.add_argument('--restarts', type=_positive('--restarts'), help='SLS restarts (10)')
     p.add_argument('--max-trials', type=_positive('--max-trials'),
                    help='SLS: merge trials per restart before giving up (default: automatic)')

@@ -73,6 +73,10 @@ def test_fig3_content(fig3_sequential):
             # the exact map is the smallest consistent one: never larger than GT or SLS
             assert int(r['exact_size']) <= 25
             assert int(r['exact_size']) <= int(r['sls_vertices'])
+            assert r['gt_minimal'] == str(int(int(r['exact_size']) == 25))
+            assert r['sls_at_minimum'] == str(int(r['exact_size'] == r['sls_vertices']))
+        if r['identifiable'] == '1':
+            assert r['gt_minimal'] == '1'
         if r['sls_isomorphic'] == '1':
             assert r['sls_larger'] == '0'
     summary = read_csv(fig3_sequential / 'fig3_summary.csv')

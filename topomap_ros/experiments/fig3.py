@@ -106,6 +106,8 @@ def _task(size: int, density: str, ratio: float, index: int, seed: int, n: int,
           restarts: int, max_trials: int | None, exact_time_limit: float,
           do_exact: bool) -> dict[str, Any]:
     """One (graph, n): SLS map vs. ground truth, and the exact ceiling."""
+    import networkx as nx  # noqa: PLC0415
+
     from topomap_ros.core.environments import grid_environment  # noqa: PLC0415
     from topomap_ros.core.grams import grams_of_graph  # noqa: PLC0415
     from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
@@ -129,7 +131,9 @@ def _task(size: int, density: str, ratio: float, index: int, seed: int, n: int,
         'sls_larger': int(sls_vertices is not None and sls_vertices > gt),
         'sls_smaller': int(sls_vertices is not None and sls_vertices < gt),
         'sls_failed': int(sls_vertices is None),
+        'sls_connected': '' if sls_vertices is None else int(nx.is_connected(res.graph)),
         'exact_status': '', 'exact_size': '', 'exact_unique': '', 'identifiable': '',
+        'gt_minimal': '', 'sls_at_minimum': '',
         'sls_seconds': round(sls_seconds, 4), 'exact_seconds': '',
     }
     if do_exact:
@@ -143,6 +147,9 @@ def _task(size: int, density: str, ratio: float, index: int, seed: int, n: int,
         row['exact_size'] = ex.size if ex.size is not None else ''
         row['exact_unique'] = '' if ex.unique is None else int(bool(ex.unique))
         row['identifiable'] = _identifiable(ex, G, is_label_isomorphic)
+        if ex.status == 'optimal' and ex.size is not None:
+            row['gt_minimal'] = int(ex.size == gt)        # GT is *a* smallest map (ties ok)
+            row['sls_at_minimum'] = '' if sls_vertices is None else int(sls_vertices == ex.size)
     return row
 
 
@@ -194,12 +201,22 @@ def _check_args(args: argparse.Namespace) -> None:
             raise InputError(f'--label-ratios: {r} is not in (0, 1]')
 
 
+def _pct(rows: list[dict[str, Any]], key: str) -> float | str:
+    vals = [int(r[key]) for r in rows if r[key] not in ('', None)]
+    return 100.0 * sum(vals) / len(vals) if vals else ''
+
+
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One summary row per (n, density, size, label ratio): rates in percent.
 
     ``ceiling`` is the share of graphs proven identifiable, ``unknown`` the
     share whose exact solve hit the time limit (the true ceiling lies in
     [ceiling, ceiling + unknown]); both are empty when no exact run was made.
+    ``gt_minimal`` is the share where the environment is *a* smallest map
+    (possibly tied with others: an upper bound for any method returning a
+    smallest map, since SLS can pick the environment among ties and so exceed
+    ``ceiling``); ``sls_at_minimum`` the share where the SLS map has the
+    proven minimum size; ``sls_disconnected`` the share of disconnected SLS maps.
     """
     cells: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
@@ -221,6 +238,9 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                             / len(exact)) if exact else '',
             'unknown_pct': (100.0 * sum(r['identifiable'] == 'unknown' for r in exact)
                             / len(exact)) if exact else '',
+            'gt_minimal_pct': _pct(rs, 'gt_minimal'),
+            'sls_at_minimum_pct': _pct(rs, 'sls_at_minimum'),
+            'sls_disconnected_pct': 100.0 * sum(r['sls_connected'] in (0, '0') for r in rs) / k,
             'sls_seconds_mean': float(np.mean([float(r['sls_seconds']) for r in rs])),
         }
         out.append(s)
@@ -229,15 +249,20 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def _format_summary(summary: list[dict[str, Any]]) -> str:
     head = (f'{"n":>2} {"density":8} {"size":>4} {"ratio":>5} {"graphs":>6} {"SLS iso%":>8} '
-            f'{"ceiling%":>8} {"unknown%":>8} {"larger%":>7} {"failed%":>7} {"SLS s":>6}')
+            f'{"ceiling%":>8} {"unknown%":>8} {"GTmin%":>6} {"SLSmin%":>7} {"larger%":>7} '
+            f'{"discon%":>7} {"failed%":>7} {"SLS s":>6}')
     lines = [head, '-' * len(head)]
+
+    def fmt(value: Any, width: int) -> str:
+        return f'{value:{width}.1f}' if value != '' else f'{"-":>{width}}'
+
     for s in summary:
-        ceil = f'{s["ceiling_pct"]:8.1f}' if s['ceiling_pct'] != '' else f'{"-":>8}'
-        unk = f'{s["unknown_pct"]:8.1f}' if s['unknown_pct'] != '' else f'{"-":>8}'
         lines.append(f'{s["n"]:>2} {s["density"]:8} {s["size"]:>4} {s["label_ratio"]:>5.2f} '
-                     f'{s["graphs"]:>6} {s["sls_isomorphic_pct"]:8.1f} {ceil} {unk} '
-                     f'{s["sls_larger_pct"]:7.1f} {s["sls_failed_pct"]:7.1f} '
-                     f'{s["sls_seconds_mean"]:6.2f}')
+                     f'{s["graphs"]:>6} {s["sls_isomorphic_pct"]:8.1f} '
+                     f'{fmt(s["ceiling_pct"], 8)} {fmt(s["unknown_pct"], 8)} '
+                     f'{fmt(s["gt_minimal_pct"], 6)} {fmt(s["sls_at_minimum_pct"], 7)} '
+                     f'{s["sls_larger_pct"]:7.1f} {s["sls_disconnected_pct"]:7.1f} '
+                     f'{s["sls_failed_pct"]:7.1f} {s["sls_seconds_mean"]:6.2f}')
     return '\n'.join(lines)
 
 
@@ -245,7 +270,8 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
     """Paper-style grid of bar charts: rows n, columns densities, x sizes, bars label ratios.
 
     The exact ceiling is a red tick over each bar; a thin red line above it
-    spans the 'unknown' share (where the true ceiling may lie).
+    spans the 'unknown' share (where the true ceiling may lie); a blue
+    triangle marks the share of graphs that are *a* smallest map (ties allowed).
     """
     import matplotlib  # noqa: PLC0415
     matplotlib.use('Agg')
@@ -278,6 +304,9 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
                         ax.plot([xpos - width / 2, xpos + width / 2], [c, c], color='red', lw=2)
                         if u:
                             ax.plot([xpos, xpos], [c, c + u], color='red', lw=1)
+                    if s['gt_minimal_pct'] != '':
+                        ax.plot([xpos], [s['gt_minimal_pct']], marker='v', ms=4,
+                                color='tab:blue', linestyle='none')
                 ax.bar(xs, ys, width=width, color=RATIO_COLOURS.get(ratio, 'C0'),
                        edgecolor='black', linewidth=0.8)
             ax.set_xticks(range(len(sizes)), [str(s) for s in sizes])
@@ -289,7 +318,9 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
                 ax.set_xlabel('vertices')
     handles = [Patch(facecolor=RATIO_COLOURS.get(r, 'C0'), edgecolor='black',
                      label=f'{int(r * 100)} % labels') for r in ratios]
-    handles.append(Line2D([], [], color='red', lw=2, label='exact ceiling (| unknown)'))
+    handles.append(Line2D([], [], color='red', lw=2, label='ceiling: unique smallest = GT'))
+    handles.append(Line2D([], [], color='tab:blue', marker='v', linestyle='none', ms=4,
+                          label='GT is a smallest map'))
     fig.legend(handles=handles, loc='lower center', ncol=len(handles), fontsize=8,
                frameon=False)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
