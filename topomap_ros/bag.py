@@ -387,6 +387,7 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     if not topics:
         raise InputError('no topics to record')
@@ -396,7 +397,9 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
         raise InputError(f'duration must be > 0, got {duration}')
     ts = _typestore()
     context = Context()
-    rclpy.init(args=list(args) if args else None, context=context)
+    # ALL: SIGINT and SIGTERM shut the context down, the loop ends and the bag is closed
+    rclpy.init(args=list(args) if args else None, context=context,
+               signal_handler_options=SignalHandlerOptions.ALL)
     node = rclpy.create_node('topomap_bag_recorder', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)

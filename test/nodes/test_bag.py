@@ -237,3 +237,31 @@ def test_record_sensors_then_replay_through_the_detector(tmp_path):
     for p, (_, fp) in zip(places, fps):
         assert np.min(np.abs(sonar[p] - fp[0])) < 0.02
         assert np.min(np.abs(colour[p] - fp[1:]).max(axis=1)) < 1e-6
+
+
+@pytest.mark.ros
+def test_record_sigterm_closes_the_bag(tmp_path):
+    import signal
+    import threading
+
+    out = tmp_path / 'term'
+    rec = subprocess.Popen([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
+                            str(out), '--topics', 'place_fingerprint'],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(rec.stderr), daemon=True)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 20
+        while not any('recording' in x for x in lines) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        rec.send_signal(signal.SIGTERM)
+        rec.wait(timeout=10)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+            rec.wait()
+    reader.join(timeout=2)
+    assert rec.returncode == 0, ''.join(lines)
+    assert 'Traceback' not in ''.join(lines)
+    assert bag.bag_info(out)['messages'] == 0  # closed properly: metadata.yaml written

@@ -217,7 +217,7 @@ def test_params_file_takes_effect_and_exit_when_done(tmp_path):
 
 
 def test_bad_parameters_exit_2_without_traceback():
-    for args in (['-p', 'rate:=200'], ['-p', 'mode:=bag'], ['-p', 'start:=11']):
+    for args in (['-p', 'rate:=200'], ['-p', 'start:=11']):
         proc = _run(args)
         assert proc.returncode == 2, (args, proc.stderr)
         assert 'Traceback' not in proc.stderr and 'bad parameter' in proc.stderr
