@@ -35,6 +35,8 @@ import numpy as np
 from topomap_ros.core.errors import InputError
 
 __all__ = [
+    'DEFAULT_TOLERANCE',
+    'DEFAULT_MIN_SEPARATION',
     'SimulatedScan',
     'nearest_obstacle_directions',
     'detect_meet_point',
