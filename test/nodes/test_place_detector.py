@@ -358,3 +358,20 @@ def test_namespaced_nodes(harness):
     harness.add(PlaceDetector(context=harness.ctx, namespace=ns))
     assert harness.spin_until(lambda: tr.finished and len(got) == 5, 15)
     assert harness.fingerprints == []  # nothing on the root namespace
+
+
+def test_out_of_range_and_inconsistent_messages(harness):
+    det = _detector(harness, kind='colour')
+    harness.wait_matched(det)
+    # every reading beyond range_max: no valid reading
+    harness.scan_pub.publish(conv.scan_to_msg([20.0] * 36, -math.pi, math.radians(10),
+                                              range_max=10.0))
+    # zero angle increment
+    harness.scan_pub.publish(conv.scan_to_msg([1.0] * 36, -math.pi, 0.0))
+    # image whose data is shorter than step * height
+    bad = conv.image_to_msg(np.zeros((4, 4, 3), np.uint8))
+    bad.height = 8
+    harness.image_pub.publish(bad)
+    assert harness.spin_until(lambda: det.diag.problems('nan_scan') == 1
+                              and det.diag.problems('bad_scan') == 1
+                              and det.diag.problems('bad_image') == 1)

@@ -219,17 +219,21 @@ class PlaceDetector(Node):
     def _on_scan(self, msg: LaserScan) -> None:
         prm = self._params
         self.diag.count('scans_received')
+        if len(msg.ranges) == 0:
+            self.diag.problem('empty_scan', 'dropped a sonar scan without ranges')
+            return
         try:
             ranges, _ = conv.scan_from_msg(msg)
+            if np.all(np.isnan(ranges)):
+                self.diag.problem('nan_scan', 'dropped a sonar scan without a valid reading '
+                                  '(all ranges NaN or outside [range_min, range_max])')
+                return
             radius = gvg.detect_meet_point(
                 ranges, msg.angle_min, msg.angle_increment, tolerance=float(prm['tolerance']),
                 min_directions=int(prm['min_directions']),
                 min_separation=math.radians(float(prm['min_separation_deg'])))
         except InputError as err:
-            text = str(err)
-            cause = 'empty_scan' if 'empty' in text else (
-                'nan_scan' if 'NaN' in text else 'bad_scan')
-            self.diag.problem(cause, f'dropped a sonar scan: {text}')
+            self.diag.problem('bad_scan', f'dropped a sonar scan: {err}')
             return
         event = self.detector.update(radius)
         if event is None:
@@ -247,19 +251,19 @@ class PlaceDetector(Node):
 
     def _on_image(self, msg: Image) -> None:
         prm = self._params
-        shape = None
-        if prm['image_width'] > 0:
-            shape = (int(prm['image_height']), int(prm['image_width']))
+        if msg.encoding not in conv.SUPPORTED_ENCODINGS:
+            self.diag.problem('bad_image_encoding', f'dropped a panorama of encoding '
+                              f'{msg.encoding!r}; expected rgb8 or bgr8')
+            return
+        if prm['image_width'] > 0 and (msg.height, msg.width) != (prm['image_height'],
+                                                                   prm['image_width']):
+            self.diag.problem('bad_image_size', f'dropped a {msg.width}x{msg.height} '
+                              f'panorama; expected {prm["image_width"]}x{prm["image_height"]}')
+            return
         try:
-            img = conv.image_from_msg(msg, expected_shape=shape)
+            img = conv.image_from_msg(msg)
         except InputError as err:
-            if msg.encoding not in conv.SUPPORTED_ENCODINGS:
-                cause = 'bad_image_encoding'
-            elif 'expected' in str(err) and 'differs' in str(err):
-                cause = 'bad_image_size'
-            else:
-                cause = 'bad_image'
-            self.diag.problem(cause, f'dropped a panorama: {err}')
+            self.diag.problem('bad_image', f'dropped a panorama: {err}')
             return
         self.diag.count('images_received')
         self._images.append((self._stamp(msg.header), img))
