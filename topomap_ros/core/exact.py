@@ -181,7 +181,8 @@ def _normalise(gamma: Iterable[Sequence[Hashable]], n: int
     return {tuple(code[x] for x in g) for g in grams}, labels
 
 
-def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int) -> tuple | None:
+def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int,
+                       clock: _Clock | None = None) -> tuple | None:
     """A gram that every consistent map would also produce but Γ lacks, if any.
 
     The vertices of a walk realising ``γ`` form a homomorphic image of the
@@ -199,7 +200,11 @@ def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int) -> tu
     weights = base ** np.arange(n - 1, -1, -1, dtype=np.int64)
     known = np.sort(rows @ weights)
     walks = np.array(_path_walks(n), dtype=np.int64)
+    if rows.shape[0] * walks.shape[0] > 20_000_000:
+        return None  # large n: leave it to the SAT model
     for start in range(0, rows.shape[0], 4096):
+        if clock is not None:
+            clock.check()
         block = rows[start:start + 4096]
         codes = block[:, walks] @ weights          # (B, W)
         pos = np.searchsorted(known, codes)
@@ -233,7 +238,8 @@ class _Analysis:
     orbits: list            # one gram per reversal orbit
 
 
-def _analyse(gamma: set[tuple[int, ...]], n: int, n_labels: int) -> _Analysis:
+def _analyse(gamma: set[tuple[int, ...]], n: int, n_labels: int,
+             clock: _Clock | None = None) -> _Analysis:
     r = (n - 1) // 2
     half_set = {g[r:] for g in gamma}
     halves: dict[int, list] = {c: [] for c in range(n_labels)}
@@ -248,9 +254,11 @@ def _analyse(gamma: set[tuple[int, ...]], n: int, n_labels: int) -> _Analysis:
     independent: dict[int, list] = {}
     for c, hs in halves.items():
         pairs = set()
-        for a, b in itertools.combinations_with_replacement(hs, 2):
-            if a[::-1] + b[1:] in gamma:
-                pairs.add((a, b))
+        for k, a in enumerate(hs):
+            if clock is not None and k % 64 == 0:
+                clock.check()
+            ra = a[::-1]
+            pairs.update((a, b) for b in hs[k:] if ra + b[1:] in gamma)
         compat[c] = pairs
         independent[c] = _max_incompatible_set(hs, pairs)
     orbits = sorted({min(g, g[::-1]) for g in gamma})
@@ -607,6 +615,16 @@ def _label_iso(G1: nx.Graph, G2: nx.Graph) -> bool:
     return nx.is_isomorphic(G1, G2, node_match=lambda a, b: a['label'] == b['label'])
 
 
+def _check_solver(name: Any) -> str:
+    from pysat.solvers import SolverNames
+
+    known = {alias for key, aliases in vars(SolverNames).items()
+             if not key.startswith('_') and isinstance(aliases, tuple) for alias in aliases}
+    if not isinstance(name, str) or name not in known:
+        raise InputError(f'unknown SAT solver {name!r}; one of {sorted(known)}')
+    return name
+
+
 def _solve_n1(labels: list, connected: bool, t0: float) -> ExactResult:
     G = nx.Graph()
     for i, x in enumerate(labels):
@@ -685,6 +703,9 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     ('optimal', 2, True)
     """
     clock = _Clock(time_limit)
+    solver = _check_solver(solver)
+    if isinstance(max_solutions, bool) or not isinstance(max_solutions, int) or max_solutions < 1:
+        raise InputError(f'max_solutions must be a positive integer, got {max_solutions!r}')
     codes, labels = _normalise(gamma, n)
     n = check_n(n)
     if max_vertices is not None and (isinstance(max_vertices, bool)
@@ -698,54 +719,64 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                                label_lower_bounds=res.label_lower_bounds,
                                reason=f'needs {res.size} > max_vertices vertices')
         return res
-    bad = _closure_violation(codes, n, len(labels))
-    if bad is not None:
-        missing = tuple(labels[x] for x in bad)
-        return ExactResult('infeasible', None, None, len(labels), None, clock.elapsed(),
-                           reason=f'gram {missing!r} is produced by every graph '
-                                  'realising the others but is not in gamma')
-    an = _analyse(codes, n, len(labels))
-    label_lb = {c: len(an.independent[c]) for c in range(len(labels))}
-    lb = sum(label_lb.values())
-    limit = max_vertices if max_vertices is not None else len(an.orbits) * n
-    lbl = {labels[c]: k for c, k in label_lb.items()}
-    result = ExactResult('unknown', None, None, lb, None, 0.0, label_lower_bounds=lbl)
-    if lb > limit:
-        result.status, result.reason = 'infeasible', \
-            f'at least {lb} vertices needed, max_vertices = {limit}'
-        result.seconds = clock.elapsed()
-        return result
-    slack = 0
-    k = lb  # smallest size not yet refuted
+    result = ExactResult('unknown', None, None, len(labels), None, 0.0)
     try:
-        while True:
-            top = min(lb + slack, limit)
-            caps = {c: label_lb[c] + (top - lb) for c in label_lb}
-            clock.check()
-            model = _Model(an, caps, solver, connected, top - lb, clock)
-            _log.debug('model: slack %d, %d slots, %d vars, %d clauses',
-                       top - lb, len(model.slots), model.nvars, model.n_clauses)
-            try:
-                found = _search(model, an, k, top, clock, result, labels, n,
-                                check_unique, max_solutions, minimize_edges)
-            finally:
-                model.solver.delete()
-            if found:
-                return _finish(result, clock)
-            k = top + 1
-            result.lower_bound = k
-            if top >= limit:
-                result.status = 'infeasible'
-                result.reason = f'no n-consistent map with at most {limit} vertices'
-                return _finish(result, clock)
-            slack = max(1, 2 * slack)
+        _solve(codes, labels, n, result, clock, max_vertices=max_vertices,
+               connected=connected, check_unique=check_unique,
+               minimize_edges=minimize_edges, solver=solver, max_solutions=max_solutions)
     except _Timeout:
         result.reason = result.reason or 'time limit reached'
-        if result.status == 'optimal':  # uniqueness undecided
+        if result.status == 'optimal':  # uniqueness (or the edge minimum) undecided
             result.unique = None
         else:
             result.status = 'unknown'
-        return _finish(result, clock)
+    return _finish(result, clock)
+
+
+def _solve(codes: set, labels: list, n: int, result: ExactResult, clock: _Clock, *,
+           max_vertices: int | None, connected: bool, check_unique: bool,
+           minimize_edges: bool, solver: str, max_solutions: int) -> None:
+    """Fill ``result``; raises ``_Timeout`` past the deadline."""
+    bad = _closure_violation(codes, n, len(labels), clock)
+    if bad is not None:
+        missing = tuple(labels[x] for x in bad)
+        result.status = 'infeasible'
+        result.reason = (f'gram {missing!r} is produced by every graph realising the '
+                         'others but is not in gamma')
+        return
+    an = _analyse(codes, n, len(labels), clock)
+    label_lb = {c: len(an.independent[c]) for c in range(len(labels))}
+    lb = sum(label_lb.values())
+    limit = max_vertices if max_vertices is not None else len(an.orbits) * n
+    result.label_lower_bounds = {labels[c]: k for c, k in label_lb.items()}
+    result.lower_bound = lb
+    if lb > limit:
+        result.status = 'infeasible'
+        result.reason = f'at least {lb} vertices needed, max_vertices = {limit}'
+        return
+    slack = 0
+    k = lb  # smallest size not yet refuted
+    while True:
+        top = min(lb + slack, limit)
+        caps = {c: label_lb[c] + (top - lb) for c in label_lb}
+        clock.check()
+        model = _Model(an, caps, solver, connected, top - lb, clock)
+        _log.debug('model: slack %d, %d slots, %d vars, %d clauses',
+                   top - lb, len(model.slots), model.nvars, model.n_clauses)
+        try:
+            found = _search(model, an, k, top, clock, result, labels, n,
+                            check_unique, max_solutions, minimize_edges)
+        finally:
+            model.solver.delete()
+        if found:
+            return
+        k = top + 1
+        result.lower_bound = k
+        if top >= limit:
+            result.status = 'infeasible'
+            result.reason = f'no n-consistent map with at most {limit} vertices'
+            return
+        slack = max(1, 2 * slack)
 
 
 def _finish(result: ExactResult, clock: _Clock) -> ExactResult:
