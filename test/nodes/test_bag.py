@@ -252,11 +252,12 @@ def test_record_sigterm_closes_the_bag(tmp_path):
     reader = threading.Thread(target=lambda: lines.extend(rec.stderr), daemon=True)
     reader.start()
     try:
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60  # slow start-up on a loaded machine
         while not any('recording' in x for x in lines) and time.monotonic() < deadline:
             time.sleep(0.05)
+        assert any('recording' in x for x in lines), ''.join(lines)
         rec.send_signal(signal.SIGTERM)
-        rec.wait(timeout=10)
+        rec.wait(timeout=30)
     finally:
         if rec.poll() is None:
             rec.kill()

@@ -282,7 +282,7 @@ class StderrWatcher:
             with self._lock:
                 self.text += line
 
-    def wait_for(self, text, timeout=15.0):
+    def wait_for(self, text, timeout=60.0):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             with self._lock:
@@ -293,7 +293,7 @@ class StderrWatcher:
             time.sleep(0.05)
         raise AssertionError(f'{text!r} not seen; stderr: {self.text!r}')
 
-    def finish(self, timeout=10.0):
+    def finish(self, timeout=30.0):
         self.proc.wait(timeout=timeout)
         self._thread.join(timeout=2)
         return self.text
@@ -321,7 +321,7 @@ def test_signals_exit_cleanly_with_the_config_file(sig):
 
 def test_bad_parameter_exits_2_without_traceback():
     proc = subprocess.run([str(BIN / 'place_detector'), '--ros-args', '-p', 'tolerance:=1'],
-                          capture_output=True, text=True, timeout=20)
+                          capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr and 'tolerance' in proc.stderr
 

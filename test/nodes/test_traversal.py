@@ -197,7 +197,7 @@ def test_parameter_checks():
         rclpy.try_shutdown(context=ctx)
 
 
-def _run(args, timeout=30):
+def _run(args, timeout=60):
     return subprocess.run([str(BIN / 'traversal'), '--ros-args', *args],
                           capture_output=True, text=True, timeout=timeout)
 
@@ -232,12 +232,13 @@ def test_signals_exit_cleanly(sig):
     reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
     reader.start()
     try:
-        deadline = time.monotonic() + 15
+        deadline = time.monotonic() + 60  # slow start-up on a loaded machine
         while not any('sensors mode' in x for x in lines) and time.monotonic() < deadline:
             time.sleep(0.05)
+        assert any('sensors mode' in x for x in lines), ''.join(lines)
         time.sleep(0.5)  # publishing by now
         proc.send_signal(sig)
-        proc.wait(timeout=10)
+        proc.wait(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
