@@ -60,6 +60,13 @@ the same size is solved again.
 Uniqueness: models of the optimal size are enumerated with blocking clauses
 and compared with the first one by label-preserving isomorphism until a
 non-isomorphic one appears (not unique) or the solver reports UNSAT (unique).
+Smallest maps are often non-unique only because of *redundant edges* (an
+edge all of whose walks produce grams that are there anyway);
+``minimize_edges=True`` breaks such ties by the number of edges.
+
+Γ must be exactly a graph's gram set: a label history yields one only when it
+contains every n-gram of the explored graph, U-turns included (the 17-step
+history of the paper's Table 1 does not, so no map matches it exactly).
 
 References
 ----------
@@ -482,7 +489,6 @@ class _Model:
 
     def _symmetry_clauses(self) -> None:
         an, cl = self.an, self.clauses
-        r = an.r
         for i, (c, k) in enumerate(self.slots):
             ind = an.independent[c]
             if k < len(ind):
@@ -503,7 +509,6 @@ class _Model:
                 cl.append([-eq, -x, -y, nxt])
                 cl.append([-eq, x, y, nxt])
                 eq = nxt
-        del r
 
     # -- solving -----------------------------------------------------------
 
@@ -625,17 +630,25 @@ def _check_solver(name: Any) -> str:
     return name
 
 
-def _solve_n1(labels: list, connected: bool, t0: float) -> ExactResult:
-    G = nx.Graph()
-    for i, x in enumerate(labels):
-        G.add_node(i, label=x)
-    if connected:
-        G.add_edges_from((i, i + 1) for i in range(len(labels) - 1))
-    # 1-grams do not constrain edges: any (connected) graph on the labels works.
-    unique = len(labels) <= (2 if connected else 1)
+def _solve_n1(labels: list, connected: bool, minimize_edges: bool, t0: float) -> ExactResult:
+    """n = 1: one vertex per label; 1-grams do not constrain the edges at all."""
     k = len(labels)
+    G = nx.Graph()
+    G.add_nodes_from((i, {'label': x}) for i, x in enumerate(labels))
+    if connected:  # a path (a tree: fewest edges)
+        G.add_edges_from((i, i + 1) for i in range(k - 1))
+    alt = G.copy()
+    if connected and k >= 3:
+        alt.add_edge(0, k - 1)    # the cycle: same 1-grams
+        if minimize_edges:        # a star centred elsewhere: another tree
+            alt = nx.star_graph(k - 1)
+            nx.set_node_attributes(alt, dict(enumerate(labels)), 'label')
+    elif not connected and k >= 2 and not minimize_edges:
+        alt.add_edge(0, 1)
+    unique = nx.utils.graphs_equal(alt, G)
     return ExactResult('optimal', G, k, k, unique, time.perf_counter() - t0,
                        label_lower_bounds={x: 1 for x in labels},
+                       alternative=None if unique else alt,
                        reason='n = 1: one vertex per label; edges are unconstrained')
 
 
@@ -662,8 +675,8 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
         Largest map size considered; if no consistent map has at most this
         many vertices the status is ``'infeasible'``.  Default: the number of
         grams up to reversal times ``n`` (a consistent map always has a
-        consistent induced subgraph of that size: the union of one witness
-        walk per gram).
+        consistent induced subgraph of at most that size, the union of one
+        witness walk per gram; with ``connected`` the bound is a heuristic).
     connected : bool
         Require the map to be connected (the paper's topological maps are).
     minimize_edges : bool
@@ -713,7 +726,7 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                                      or max_vertices < 1):
         raise InputError(f'max_vertices must be a positive integer or None, got {max_vertices!r}')
     if n == 1:
-        res = _solve_n1(labels, connected, clock.t0)
+        res = _solve_n1(labels, connected, minimize_edges, clock.t0)
         if max_vertices is not None and res.size > max_vertices:
             return ExactResult('infeasible', None, None, res.size, None, clock.elapsed(),
                                label_lower_bounds=res.label_lower_bounds,
