@@ -135,6 +135,36 @@ def test_fig1_with_1grams_collapses_to_one_vertex_per_label():
     assert identifiable(G, 1) is False
 
 
+@pytest.mark.parametrize('labels, connected, minimize_edges, unique, edges', [
+    ('AB', True, False, True, 1),
+    ('ABC', True, False, False, 2),       # path or triangle (or another path)
+    ('ABC', True, True, False, 2),        # trees with different centres
+    ('AB', False, False, False, 0),       # with or without the edge
+    ('ABC', False, True, True, 0),        # edgeless is the only edge-minimal map
+])
+def test_1grams(labels, connected, minimize_edges, unique, edges):
+    gamma = {(x,) for x in labels}
+    res = solve_exact(gamma, 1, connected=connected, minimize_edges=minimize_edges)
+    assert res.status == 'optimal' and res.size == len(labels)
+    assert res.unique is unique and res.graph.number_of_edges() == edges
+    assert grams_of_graph(res.graph, 1) == gamma
+    if not unique:
+        assert grams_of_graph(res.alternative, 1) == gamma
+        assert not is_label_isomorphic(res.graph, res.alternative)
+
+
+def test_integer_labels_and_solvers():
+    G = labelled([(0, 1), (1, 2), (2, 3), (3, 0), (0, 4)], {0: 7, 1: 3, 2: 7, 3: 3, 4: 10})
+    gamma = grams_of_graph(G, 3)
+    for solver in ('cadical153', 'glucose4', 'minisat22'):
+        res = solve_exact(gamma, 3, solver=solver)
+        check_result(res, gamma, 3)
+        assert {d['label'] for _, d in res.graph.nodes(data=True)} == {3, 7, 10}
+        # vertex 2 (7) sees only 3's, a subset of what vertex 0 (7) sees: all merge
+        assert res.size == 3 and res.unique is True
+        assert is_label_isomorphic(res.graph, path([3, 7, 10]))
+
+
 @pytest.mark.parametrize('n', [3, 5, 7])
 def test_covering_cycle_merges_to_triangle(n):
     # C6 labelled ABCABC covers the triangle ABC: same walks, hence same n-grams for every n.
@@ -277,7 +307,8 @@ def test_bad_input_raises(gamma, n):
 
 def test_bad_options_raise():
     gamma = grams_of_graph(path('AB'), 3)
-    for kw in ({'time_limit': -1}, {'max_vertices': 0}, {'max_vertices': 2.5}):
+    for kw in ({'time_limit': -1}, {'max_vertices': 0}, {'max_vertices': 2.5},
+               {'solver': 'no-such-solver'}, {'max_solutions': 0}):
         with pytest.raises(InputError):
             solve_exact(gamma, 3, **kw)
     with pytest.raises(InputError):
