@@ -28,7 +28,6 @@ name and what is wrong; nothing here prints.
 from __future__ import annotations
 
 import json
-import logging
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -46,7 +45,6 @@ __all__ = [
     'read_grams_file', 'read_history_file', 'read_fingerprints_file',
 ]
 
-_log = logging.getLogger(__name__)
 
 PathLike = str | os.PathLike[str]
 

@@ -9,6 +9,15 @@ smallest n-consistent map can reach: the share of graphs whose smallest
 consistent map is unique and isomorphic to the graph (decided by the exact SAT
 solver; ``unknown`` when its time limit hits first, counted separately).
 
+The ceiling is not an upper bound of the SLS rate: when several smallest
+maps exist (so the graph is not identifiable) SLS may still return the
+environment, so SLS can exceed it. ``gt_minimal`` (the environment is *a*
+smallest map, ties allowed) is the bound for a method that always returns a
+smallest map. Like :func:`~topomap_ros.core.exact.identifiable`, the exact
+solve only considers connected maps with at most |V| vertices; an SLS map
+may be disconnected (column ``sls_connected``), which is how SLS can miss an
+identifiable graph with a map of the right size.
+
 Counts. The paper shows "700 environment graphs" per chart; a chart is one
 (n, density) pair with 4 sizes x 3 label ratios = 12 bars, so we read it as
 700 graphs per chart spread evenly over the bars: ``--full`` uses
