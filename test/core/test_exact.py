@@ -353,3 +353,30 @@ def test_brute_force_tiny_random_graphs():
             classes = iso_classes(consistent_maps(labels, res.size, gamma, n, connected))
             assert (len(classes) == 1) == res.unique
     assert nontrivial >= 5
+
+
+def test_brute_force_perturbed_gram_sets():
+    """Gram sets that are not a graph's (one orbit dropped or added) agree with brute force."""
+    rng = np.random.default_rng(7)
+    outcomes = set()
+    for _ in range(25):
+        G = random_connected(rng, int(rng.integers(3, 5)), 2)
+        n = int(rng.choice([3, 5]))
+        gamma = grams_of_graph(G, n)
+        orbits = sorted({min(g, g[::-1]) for g in gamma})
+        if rng.random() < 0.5 and len(orbits) > 1:
+            g = orbits[int(rng.integers(len(orbits)))]
+            gamma = gamma - {g, g[::-1]}
+        else:
+            g = tuple('AB'[int(rng.integers(2))] for _ in range(n))
+            gamma = gamma | {g, g[::-1]}
+        labels = {x for g in gamma for x in g}
+        res = solve_exact(gamma, n, max_vertices=4)
+        sizes = [k for k in range(len(labels), 5) if consistent_maps(labels, k, gamma, n)]
+        outcomes.add(res.status)
+        if res.status == 'infeasible':
+            assert not sizes
+        else:
+            check_result(res, gamma, n)
+            assert sizes[0] == res.size
+    assert outcomes == {'infeasible', 'optimal'}
