@@ -97,9 +97,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='SLS merge trials per restart (default: automatic)')
     parser.add_argument('--exact-time-limit', type=float, default=10.0,
                         help='seconds per exact solve (10); beyond it the ceiling is "unknown"')
-    parser.add_argument('--exact-max-size', type=int, default=36,
+    parser.add_argument('--exact-max-size', type=int, default=100,
                         help='run the exact ceiling only for graphs of at most this many '
-                             'vertices (36); 0 disables it')
+                             'vertices (100: all paper sizes); 0 disables it')
     parser.add_argument('--full', action='store_true',
                         help=f'paper counts: sizes {" ".join(map(str, PAPER_SIZES))} and '
                              f'ceil({GRAPHS_PER_CHART}/12) graphs per cell')
