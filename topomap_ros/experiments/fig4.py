@@ -141,7 +141,7 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
                        color=RATIO_COLOURS.get(ratio, 'C0'), edgecolor='black', linewidth=0.5,
                        label=f'{int(ratio * 100)} % labels')
                 bottom += counts
-            step = 5 if top <= 50 else 10
+            step = 5 if top <= 20 else 10 if top <= 50 else 20
             ticks = [1] + list(range(step, top + 1, step))
             ax.set_xticks(ticks + [top + 2.0], [str(t) for t in ticks] + [f'none\n(>{trials})'])
             ax.set_title(f'({next(panel)}) {size} vertices, n = {n}', fontsize=9)
