@@ -106,6 +106,12 @@ KIND_ALIASES = {
     'both': 'sonar_radius+rgb_hist_5x5x5',
 }
 
+#: While fingerprints keep arriving (the last one less than INTAKE_WINDOW s ago) and a
+#: backlog exists, the worker sleeps INTAKE_YIELD s between fingerprints so the executor
+#: thread gets the CPU to take the burst off DDS (the filter catches up afterwards).
+INTAKE_WINDOW = 0.005
+INTAKE_YIELD = 0.001
+
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'seed', 'kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 
@@ -174,9 +180,11 @@ class Mapper(Node):
         self._history: list[np.ndarray] = []
         self._base_assignment: list[int] = []
         self._result: PFResult | None = None
+        self._result_processed = 0
         self._updates = 0
         self._processed = 0
         self._received = 0
+        self._last_recv = 0.0
         self._last_update_ms = float('nan')
         self._update_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._latency_ms: collections.deque[float] = collections.deque(maxlen=1000)
@@ -368,6 +376,7 @@ class Mapper(Node):
             self._result = self._pf.best()
         except InputError:            # no observation and no initial map yet
             self._result = None
+        self._result_processed = self._processed
 
     def _assignment(self) -> list[int]:
         res = self._result
@@ -391,7 +400,7 @@ class Mapper(Node):
                 'kind': self._kind,
                 'stamp': stamp,
                 'update': self._updates,
-                'processed': self._processed,
+                'processed': self._result_processed,
                 'received': self._received,
             }
             return map_to_json(res.graph, n=res.n, assignment=self._assignment(), extra=extra)
@@ -436,6 +445,7 @@ class Mapper(Node):
 
     def _on_fingerprint(self, msg: Float32MultiArray) -> None:
         t_recv = time.perf_counter()
+        self._last_recv = t_recv
         self._received += 1
         self._diag.count('received')
         cause, value = self._classify(msg)
@@ -481,6 +491,8 @@ class Mapper(Node):
                 received_at.append(item.t_recv)
                 if time.perf_counter() - batch_start >= period:
                     break
+                if self._queue and time.perf_counter() - self._last_recv < INTAKE_WINDOW:
+                    time.sleep(INTAKE_YIELD)
             if received_at:
                 with self._lock:
                     self._refresh_result()
@@ -571,6 +583,8 @@ class Mapper(Node):
         if not str(path):
             raise InputError('map_path is empty')
         with self._lock:
+            if self._processed != self._result_processed:
+                self._refresh_result()             # everything processed so far
             data = self.map_json()
             if data is None:
                 raise InputError('no map yet (no fingerprint received)')

@@ -1,0 +1,88 @@
+"""The ``mapper`` console script on SIGINT / SIGTERM: exit 0, no traceback, map saved."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from std_msgs.msg import Float32MultiArray, String  # noqa: E402
+
+from topomap_ros.core.mapio import read_map_json  # noqa: E402
+from topomap_ros.demo import config_dir, console_script  # noqa: E402
+from topomap_ros.nodes import conversions as conv  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
+
+
+def _spin_until(ex, cond, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        ex.spin_once(timeout_sec=0.05)
+    return cond()
+
+
+@pytest.fixture
+def client():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node('signal_test_client', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    yield node, ex
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
+    node, ex = client
+    target = tmp_path / 'saved' / 'map.json'
+    proc = subprocess.Popen(
+        [console_script('mapper'), '--ros-args', '--params-file',
+         str(config_dir() / 'mapper.yaml'), '-p', 'n:=3', '-p', 'save_on_shutdown:=true',
+         '-p', f'map_path:={target}'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    try:
+        pub = node.create_publisher(Float32MultiArray, 'place_fingerprint',
+                                    conv.fingerprint_qos())
+        maps = []
+        node.create_subscription(String, 'topological_map',
+                                 lambda m: maps.append(json.loads(m.data)), conv.map_qos())
+        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 20), \
+            'mapper did not subscribe'
+        values = [1.17, 1.36, 2.16, 1.36, 1.17, 1.36, 2.16, 2.16]
+        for v in values:
+            pub.publish(conv.fingerprint_to_msg('sonar_radius', [v]))
+        assert _spin_until(ex, lambda: maps and len(maps[-1]['assignment']) == len(values), 20)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out, out
+    assert 'map saved to' in out, out
+    G, meta = read_map_json(target)
+    assert len(meta['assignment']) == len(values)
+    assert meta['assignment'] == maps[-1]['assignment']
+    assert target.with_suffix('.graphml').is_file()
+
+
+def test_bad_parameter_exits_2_with_one_line(tmp_path):
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '-p', 'n:=4'],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2
+    assert 'Traceback' not in proc.stderr
+    assert 'odd' in proc.stderr
