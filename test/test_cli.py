@@ -205,8 +205,12 @@ def test_sls_failure_exits_1_and_writes_nothing(files, capsys, monkeypatch):
     code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--restarts', 4,
                         '--out', out], capsys)
     assert code == 1
-    assert 'no 3-consistent map found in 4 restart(s)' in err
+    assert 'no 3-consistent map found in 4 restart(s)' in err and 'try more' in err
     assert not out.exists()
+    files.grams.write_text('A B C\n')          # its reverse C B A is missing
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--out', out], capsys)
+    assert code == 1 and 'A B C is an n-gram but its reverse is not' in err
+    assert err.count('\n') == 1
 
 
 @pytest.mark.parametrize('result, code, needle, written', [

@@ -175,6 +175,20 @@ def track_history(G: Any, history: Sequence[Hashable]) -> tuple[list[Hashable] |
     return walk, sum(counts[-1].values()) == 1
 
 
+def _failure_hint(gamma: set[tuple], source: str) -> str:
+    """Why SLS may have failed: a gram whose reverse is missing rules out every map."""
+    for g in sorted(gamma, key=lambda g: tuple(map(str, g))):
+        if tuple(reversed(g)) not in gamma:
+            return (f'none exists: {" ".join(map(str, g))} is an n-gram but its reverse is '
+                    f'not, and every walk of a map can be walked backwards'
+                    + ('; the history does not explore every n-gram' if source == 'history'
+                       else ''))
+    extra = ('; an incomplete history may have no consistent map at all (U-turns make '
+             'maps produce grams like A B A), --method exact decides it'
+             if source == 'history' else '; --method exact decides whether one exists')
+    return 'try more --restarts or --max-trials' + extra
+
+
 def _write_map(path: Path, G: Any, n: int, assignment: Sequence[Any] | None,
                extra: dict[str, Any]) -> None:
     extra = {'schema': SCHEMA, **extra}
@@ -236,7 +250,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                          seed=seed)
         if not res.success or res.graph is None:
             print(f'topomap: no {n}-consistent map found in {args.restarts or 10} restart(s) '
-                  f'(try more --restarts or --max-trials)', file=sys.stderr)
+                  f'({_failure_hint(gamma, source)})', file=sys.stderr)
             return EXIT_FAILURE
         G = res.graph
         extra.update(restarts=args.restarts or 10, trials=res.trials,
