@@ -9,47 +9,60 @@ weighted (Eq. 10) and resampled back to N.
 
 Target distribution and weights
 -------------------------------
-The filter tracks, for every particle ``s`` at time t, the log target density ::
+Every term is a *fresh* evaluation of the particle's current map and assignment
+``a_1..a_t`` (the log target density of the particle)::
 
-    log pi_t(s) =   sum_tau -(d(x_tau, l_{a_tau}) / sigma_l)^2        label term, Eq. 10
-                  + (#vertices) * log psi                            Eq. 9
-                  - walk_weight * sum_v dep(v) * log deg(v)           random-walk term
-                  - (d_H(Gamma, Grams(G_s, n)) / sigma_c)^2          consistency, Eqs. 10-12
+    log pi_t(s) = - sum_v SS_v / sigma_l^2                       label term, Eq. 10
+                  + (#new vertices) * log psi                    Eq. 9
+                  - walk_weight * sum_v dep(v) * log deg(v)      random-walk term
+                  - (d_H(Gamma, Grams(G_s, n)) / sigma_c)^2      consistency, Eqs. 10-12
 
-where ``a_tau`` is the vertex step tau was assigned to, ``l_v`` the label of v when the
-step was assigned (predictive; a new vertex takes the observation as its label, distance
-0), ``dep(v)`` the number of departures from v and ``deg(v)`` its degree in the map.
+``SS_v`` is the within-vertex sum of squared (Euclidean, Eq. 10's norm) distances of
+the observations assigned to v to their running mean, in units of the kind's
+typical within-place spread (:func:`label_scales`); adding observation x to a vertex
+with c observations and mean l adds ``c / (c + 1) * ||x - l||^2``, i.e. Eq. 10's label
+factor ``exp(-(||x - l|| / sigma_l)^2)`` with the shrinkage c / (c + 1) of a mean
+estimated from c observations; a new vertex takes the observation as its label.
+``dep(v)`` is the number of departures from v and ``deg(v)`` its degree.
 
-*Weights do not simply multiply the Eq. 10 factor of every step.* The consistency term is
-a property of the whole current map, evaluated afresh at every step (as the paper does),
-so multiplying it in at every step would count the same map's inconsistency t times.
-The filter is a sequential Monte Carlo sampler over the sequence of targets ``pi_t``
+*Weights are not simply multiplied by Eq. 10 at every step.* The consistency term is a
+property of the whole current map, evaluated afresh at every step (as the paper does),
+so multiplying it in at every step would count the same inconsistency t times. The
+filter is a sequential Monte Carlo sampler over the sequence of targets ``pi_t``
 (Del Moral, Doucet & Jasra 2006): a child's importance weight is its parent's weight
-times ``pi_t(child) / pi_{t-1}(parent)``. The label and prior factors of past steps thus
-accumulate, while the consistency factor of the parent is replaced by the child's. The
-proposal enumerates all K + 1 children exhaustively, so no proposal density enters.
+times ``pi_t(child) / pi_{t-1}(parent)``. The proposal enumerates all K + 1 children,
+so no proposal density enters. :func:`map_score` evaluates the same ``log pi`` for any
+given assignment (e.g. the ground truth), so search failures (the truth scores higher
+than the filter's map) can be told from model failures.
 
-Deviations from the paper (each switchable; see also ``experiments/pf_tradeoff.py``)
---------------------------------------------------------------------------------
-* **Random-walk term** (``walk_weight``, default 1; 0 switches it off). Eq. 9 gives a
-  move to an existing vertex the prior 1 whatever the map's edges. We use the uniform
-  random walk over the map's neighbours (the traversal model of the paper's own
-  simulation, "an arbitrary adjacent vertex") for the moves, 1/deg(v), evaluated with
-  the current degrees. It makes merging two places (which raises the degree of the merged
-  vertex) and spurious edges cost likelihood on every later pass. The pf-tradeoff study
-  shows why: with 100-step traversals a traversal sees only a small share of the graph's
-  5-grams, the max-based Hausdorff distance of the *true* map is dominated by walks the
-  traversal never made, and it is as large for merged maps as for the true one (often
-  larger), so it cannot separate them.
+Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measures them)
+---------------------------------------------------------------------------------------
+* **Random-walk term** (``walk_weight``, default 1; 0 gives the paper's Eq. 9): a move
+  along the map's edges has the probability of a uniform random walk, 1 / deg (the
+  traversal model of the paper's own simulation: "selects an arbitrary adjacent
+  vertex"), evaluated with the current degrees. Merging two places raises the degree
+  of the merged vertex and every later departure from it pays; so do spurious edges.
+* **Consistency term off by default** (``sigma_c=None``): a 100-step traversal shows
+  only a small share of the graph's 5-grams, so the max-based Hausdorff distance of the
+  *true* map is dominated by walks the traversal never made; pf-tradeoff shows it is
+  as large for wrongly merged maps as for the true one (often larger), i.e. it cannot
+  separate them and only adds noise to the weights. Set ``sigma_c`` to use it; the
+  distance itself is always computed for the returned map and reported.
 * **Resampling** (``resampling``): default ``'optimal'``, the stratified optimal
-  resampling of Fearnhead & Clifford (2003) for exhaustively enumerated discrete children:
-  no child is drawn twice, children with large weight are kept deterministically, the
-  rest are thinned with a systematic (low-variance) draw. ``'systematic'`` is plain
-  systematic resampling of all children to N equal-weight particles (the textbook SIR).
+  resampling of Fearnhead & Clifford (2003) for exhaustively enumerated discrete
+  children (no child drawn twice; large weights kept deterministically, the rest thinned
+  by a systematic low-variance draw); ``'systematic'`` is textbook systematic resampling
+  to N equal-weight particles.
+* **Refinement** (``refine``, :func:`refine_assignment`; on in :func:`induce_pf`): after
+  the last observation the final particles' assignments are improved by a greedy local
+  search on the same ``log pi`` (single-step reassignments, vertex merges, and splits of
+  a vertex whose visits fall into groups with disjoint neighbour sets). The filter
+  commits to merges early, when the evidence against them (later departures over
+  edges the merge forces) has not arrived yet; with 10 particles those decisions cannot
+  be undone, the refinement undoes them.
 * **Pruning** (``prune``): children whose weight, bounded from above without the
   consistency term (which is <= 0), is below ``exp(-prune)`` times the best child's are
-  not scored for consistency and get weight 0. With the default 30 nats this changes
-  nothing measurable and saves most Hausdorff evaluations.
+  not scored for consistency and get weight 0.
 * No self-loops: consecutive observations are distinct place visits (a place detector
   emits one event per visit), so a child never stays at the current vertex.
 
@@ -62,11 +75,14 @@ runs this, one :meth:`ParticleFilter.update` per observation.
 
 Speed
 -----
-The per-vertex distances of a particle's labels to every gram position,
-``Dg[v, j, k] = d(l_v, Gamma_j[k])``, are kept per particle; a child changes one row
-(its target vertex's label) and at most one edge. The Hausdorff distance of a child is
-then ``g[w, j] = max_k Dg[w_k, j, k]`` over the child's walk array, with min/max
-reductions (Eqs. 11-12). Only children that survive the pruning bound are scored.
+Per particle the sufficient statistics of every vertex (sum, count, within sum of
+squares), the adjacency, degrees and departures are kept, so a child's label, prior
+and walk terms are O(D) updates, vectorised over the K + 1 children. For the
+Hausdorff distance the per-vertex distances of the labels to every gram position,
+``Dg[v, j, k] = d(l_v, Gamma_j[k])``, are kept per particle; a child changes one row;
+its distance is ``g[w, j] = max_k Dg[w_k, j, k]`` over the child's walk array with the
+min/max reductions of Eqs. 11-12. Only children that survive the pruning bound are
+scored for consistency.
 """
 
 from __future__ import annotations
@@ -87,23 +103,58 @@ __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
-    'map_score', 'walks_of_adjacency', 'hausdorff_rows',
+    'map_score', 'walks_of_adjacency', 'hausdorff_rows', 'refine_assignment',
+    'label_scales', 'LABEL_SCALES',
 ]
 
 _log = logging.getLogger(__name__)
 
 SeedLike = int | np.random.Generator | None
 
-#: Default parameters per fingerprint kind (sigma_l in the kind's distance units).
-#: Kinds not listed use ``sigma_l = space.scale`` and the ``'*'`` row.
+#: Default parameters per fingerprint kind. ``sigma_l`` is relative to the kind's
+#: typical within-place spread (:func:`label_scales`), so 1.0 means "one typical
+#: within-place RMS distance"; kinds not listed use the ``'*'`` row.
 DEFAULTS: dict[str, dict[str, float | None]] = {
-    '*': dict(psi=0.05, sigma_c=None, walk_weight=1.0, sigma_l_scale=1.0),
-    'sonar_radius': dict(psi=0.05, sigma_c=None, walk_weight=1.0, sigma_l_scale=1.0),
-    'rgb_hist_5x5x5': dict(psi=0.05, sigma_c=None, walk_weight=1.0, sigma_l_scale=1.0),
-    'sonar_radius+rgb_hist_5x5x5': dict(psi=0.05, sigma_c=None, walk_weight=1.0,
-                                        sigma_l_scale=1.0),
-    'discrete': dict(psi=0.05, sigma_c=None, walk_weight=1.0, sigma_l_scale=0.3),
+    '*': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
+    'sonar_radius': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
+    'rgb_hist_5x5x5': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
+    'sonar_radius+rgb_hist_5x5x5': dict(psi=0.05, sigma_l=1.0, sigma_c=None,
+                                        walk_weight=1.0),
+    'discrete': dict(psi=0.05, sigma_l=0.5, sigma_c=None, walk_weight=1.0),
 }
+
+#: Typical within-place spread (RMS Euclidean distance of a recording to its place's
+#: mean) per single kind, measured on the embedded Wean Hall database
+#: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072.
+LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072}
+
+
+def label_scales(space: Any) -> np.ndarray:
+    """Per-component divisor (D,) that puts a fingerprint in units of typical spread.
+
+    The label term of Eq. 10 is the Euclidean norm of the difference of such scaled
+    fingerprints. Fused kinds scale every part by its own spread, so each part counts
+    about equally; unknown parts use ``FingerprintSpace(part).scale``; spaces without
+    parts use ``space.scale``.
+    """
+    dim = int(space.dim)
+    out = np.full(dim, float(getattr(space, 'scale', 1.0) or 1.0))
+    slices = space.slices() if hasattr(space, 'slices') else None
+    if slices:
+        from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+        for part, sl in slices.items():
+            sc = LABEL_SCALES.get(part)
+            if sc is None:
+                sc = float(FingerprintSpace(part).scale)
+            out[sl] = sc
+    elif isinstance(space, DiscreteSpace):
+        out[:] = 1.0
+    return out
+
+
+def default_params(space: Any) -> dict[str, float | None]:
+    """Default psi, sigma_l (relative), sigma_c and walk_weight of a space."""
+    return dict(DEFAULTS.get(getattr(space, 'kind', '*'), DEFAULTS['*']))
 
 
 # ----------------------------------------------------------------------------- spaces
@@ -235,14 +286,6 @@ def default_space(dim: int) -> Any:
     if dim in known:
         return FingerprintSpace(known[dim])
     return VectorSpace(dim)
-
-
-def default_params(space: Any) -> dict[str, float | None]:
-    """Default psi, sigma_l, sigma_c and walk_weight for a space (see :data:`DEFAULTS`)."""
-    row = dict(DEFAULTS.get(getattr(space, 'kind', '*'), DEFAULTS['*']))
-    scale = float(getattr(space, 'scale', 1.0))
-    row['sigma_l'] = row.pop('sigma_l_scale') * scale
-    return row
 
 
 # ------------------------------------------------------------------------- resampling
@@ -388,14 +431,9 @@ def hausdorff_rows(dg: np.ndarray, walks: np.ndarray, mask: np.ndarray | None = 
     return float(max(h, g.min(axis=1).max()))
 
 
-def _xlogy(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    x = np.asarray(x, float)
-    y = np.asarray(y, float)
-    out = np.zeros(np.broadcast(x, y).shape)
-    nz = np.broadcast_to(x != 0, out.shape)
-    with np.errstate(divide='ignore'):
-        out[nz] = np.broadcast_to(x, out.shape)[nz] * np.log(np.broadcast_to(y, out.shape)[nz])
-    return out
+def _xlogy(x: Any, y: Any) -> Any:
+    """``x * log(y)`` with 0 where x == 0 (there y may be 0); y >= 1 wherever x > 0."""
+    return np.asarray(x, float) * np.log(np.maximum(y, 1))
 
 
 # ------------------------------------------------------------------------ data classes
@@ -446,23 +484,73 @@ class PFResult:
     params: dict[str, Any] = field(default_factory=dict)
 
 
+# ------------------------------------------------------------------------ data classes
+
+@dataclass
+class PFStep:
+    """What one :meth:`ParticleFilter.update` reports (about the best particle)."""
+
+    t: int
+    current_place: int
+    n_vertices: int
+    consistency: float
+    weight: float
+    log_score: float
+    new_vertex: bool
+
+
+@dataclass
+class PFResult:
+    """The best map of a particle filter run.
+
+    Attributes
+    ----------
+    graph : networkx.Graph
+        Node attributes ``label`` (np.ndarray mean fingerprint; for a discrete run the
+        most frequent label, with ``label_vector`` holding the frequencies) and
+        ``count`` (observations assigned).
+    assignment : list of int
+        The map vertex of every history step.
+    consistency : float
+        Hausdorff distance (Eqs. 11-12) between the map's n-grams and Gamma.
+    weight : float
+        Normalised importance weight of the particle (NaN after refinement).
+    current_place : int
+        Vertex of the last step.
+    log_score : float
+        Its log target density (module docstring), comparable with :func:`map_score`.
+    n : int
+    params : dict
+        The parameters used.
+    """
+
+    graph: nx.Graph
+    assignment: list[int]
+    consistency: float
+    weight: float
+    current_place: int
+    log_score: float = float('nan')
+    n: int = 5
+    params: dict[str, Any] = field(default_factory=dict)
+
+
 # -------------------------------------------------------------------------- particles
 
 class _Particle:
-    __slots__ = ('assign', 'k', 'sums', 'counts', 'adj', 'deg', 'dep', 'visited',
-                 'lab', 'nnew', 'cons', 'dh', 'logw', 'dg', 'cur')
+    __slots__ = ('assign', 'k', 's1', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
+                 'nnew', 'cons', 'dh', 'logw', 'dg', 'cur')
 
     def copy(self) -> _Particle:
         p = _Particle.__new__(_Particle)
         p.assign = list(self.assign)
         p.k = self.k
-        p.sums = self.sums.copy()
-        p.counts = self.counts.copy()
+        p.s1 = self.s1.copy()
+        p.c = self.c.copy()
+        p.ss = self.ss.copy()
         p.adj = self.adj.copy()
         p.deg = self.deg.copy()
         p.dep = self.dep.copy()
         p.visited = self.visited.copy()
-        p.lab = self.lab
         p.nnew = self.nnew
         p.cons = self.cons
         p.dh = self.dh
@@ -475,8 +563,23 @@ class _Particle:
 def _grow(arr: np.ndarray, cap: int, axes: tuple[int, ...]) -> np.ndarray:
     pad = [(0, 0)] * arr.ndim
     for a in axes:
-        pad[a] = (0, cap - arr.shape[a])
+        pad[a] = (0, max(0, cap - arr.shape[a]))
     return np.pad(arr, pad)
+
+
+def _empty_particle(cap: int, dim: int) -> _Particle:
+    p = _Particle.__new__(_Particle)
+    p.assign, p.k, p.cur = [], 0, -1
+    p.s1 = np.zeros((cap, dim))
+    p.c = np.zeros(cap, dtype=np.int64)
+    p.ss = np.zeros(cap)
+    p.adj = np.zeros((cap, cap), dtype=bool)
+    p.deg = np.zeros(cap, dtype=np.int64)
+    p.dep = np.zeros(cap, dtype=np.int64)
+    p.visited = np.zeros(cap, dtype=bool)
+    p.nnew, p.cons, p.dh, p.logw = 0, 0.0, 0.0, 0.0
+    p.dg = None
+    return p
 
 
 class ParticleFilter:
@@ -496,12 +599,12 @@ class ParticleFilter:
         Prior of a move to a new vertex, Eq. 9, in (0, 1]. Default per kind
         (:data:`DEFAULTS`).
     sigma_l : float, optional
-        Label standard deviation of Eq. 10, in the space's distance units. Default
-        ``space.scale`` (a typical within-place distance), per kind.
+        Label standard deviation of Eq. 10, *relative* to the kind's typical
+        within-place spread (:func:`label_scales`). Default per kind.
     sigma_c : float or None, optional
-        Consistency standard deviation of Eq. 10; ``None`` (the default, see the
-        module docstring and pf-tradeoff) leaves the Hausdorff term out of the
-        weights; it is still computed for the best map and reported.
+        Consistency standard deviation of Eq. 10 in the units of the gram distance
+        (Eq. 12 with ``distance``); ``None`` (default, module docstring) leaves the
+        Hausdorff term out of the weights; it is still computed and reported.
     gamma_env : ndarray, optional
         Replay mode: the n-grams the maps are compared with, as an array (G, n, D),
         or a whole fingerprint history (T, D) whose n-grams are taken. ``None``:
@@ -511,18 +614,24 @@ class ParticleFilter:
     initial_map : networkx.Graph, optional
         Start from a saved map (node attribute ``label``: fingerprint; optional
         ``count``, default 1). The current place is unknown: the first observation
-        may be assigned to any vertex or a new one. Walks over vertices that the
-        new session has not visited do not take part in the map -> grams direction
-        of the Hausdorff distance (their grams are not in this session's history).
+        may be assigned to any vertex or a new one. Walks over vertices that this
+        session has not visited do not take part in the map -> grams direction of the
+        Hausdorff distance (their grams are not in this session's history).
     walk_weight : float, optional
-        Weight of the random-walk term (deviation, module docstring); 0 is the
-        paper's Eq. 9.
+        Weight of the random-walk term (module docstring); 0 is the paper's Eq. 9.
     distance : callable, optional
-        Per-fingerprint distance ``f(a, b) -> (...)`` vectorised over leading axes,
-        replacing ``space.distance`` (Eq. 12 takes the max over gram positions).
+        Per-fingerprint distance ``f(a, b) -> (...)`` vectorised over leading axes for
+        Eq. 12 (default ``space.distance``; Eq. 12 takes the max over gram positions).
     resampling : {'optimal', 'systematic'}
+    weights : {'fresh', 'sequential'}
+        'fresh' (default): a child's weight is its log target ``pi_t`` evaluated
+        afresh; 'sequential': the SMC importance weight, parent weight times
+        ``pi_t(child) / pi_{t-1}(parent)`` (module docstring).
     prune : float
-        Pruning bound in nats (module docstring); ``inf`` scores every child.
+        Pruning bound in nats (module docstring).
+    track_consistency : bool
+        Compute the best particle's Hausdorff distance at every step for
+        :attr:`PFStep.consistency` (costs one evaluation per step); otherwise NaN.
 
     Attributes
     ----------
@@ -544,7 +653,7 @@ class ParticleFilter:
                  seed: SeedLike = None, initial_map: nx.Graph | None = None,
                  walk_weight: float | None = None,
                  distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-                 resampling: str = 'optimal', prune: float = 30.0,
+                 resampling: str = 'optimal', weights: str = 'fresh', prune: float = 30.0,
                  track_consistency: bool = True) -> None:
         self.n = check_n(n)
         if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) \
@@ -555,22 +664,29 @@ class ParticleFilter:
             raise InputError(f"resampling must be 'optimal' or 'systematic', "
                              f'got {resampling!r}')
         self.resampling = resampling
+        if weights not in ('fresh', 'sequential'):
+            raise InputError(f"weights must be 'fresh' or 'sequential', got {weights!r}")
+        self.weights = weights
         if not (prune > 0):
             raise InputError(f'prune must be > 0, got {prune}')
         self.prune = float(prune)
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight)
-        self._sigma_c_given = sigma_c is not None
         self._distance_fn = distance
         self.track_consistency = bool(track_consistency)
+        self.refine_starts = 3
         self._gamma_input = gamma_env
+        if initial_map is not None and not isinstance(initial_map, nx.Graph):
+            raise InputError(f'initial_map must be a networkx.Graph, got {type(initial_map)}')
         self._initial_map = initial_map
         self.space = None
         if space is not None:
             self._set_space(space)
         elif initial_map is not None and initial_map.number_of_nodes():
             lab = next(iter(initial_map.nodes(data='label')))[1]
+            if lab is None:
+                raise InputError('initial map vertices need a label')
             self._set_space(default_space(np.asarray(lab).size))
         elif gamma_env is not None:
             self._set_space(default_space(np.asarray(gamma_env).shape[-1]))
@@ -586,7 +702,7 @@ class ParticleFilter:
         self.dim = int(space.dim)
         defaults = default_params(space)
         p = {k: (v if v is not None else defaults.get(k)) for k, v in self._user.items()}
-        if not self._sigma_c_given:
+        if self._user['sigma_c'] is None:
             p['sigma_c'] = defaults.get('sigma_c')
         psi, sl, sc, ww = p['psi'], p['sigma_l'], p['sigma_c'], p['walk_weight']
         if not (0 < psi <= 1):
@@ -597,23 +713,26 @@ class ParticleFilter:
             raise InputError(f'sigma_c must be positive (or None), got {sc}')
         if not (ww >= 0 and math.isfinite(ww)):
             raise InputError(f'walk_weight must be >= 0 and finite, got {ww}')
-        self.psi, self.sigma_l, self.sigma_c, self.walk_weight = (
-            float(psi), float(sl), None if sc is None or math.isinf(sc) else float(sc),
-            float(ww))
+        self.psi, self.sigma_l, self.walk_weight = float(psi), float(sl), float(ww)
+        self.sigma_c = None if sc is None or math.isinf(sc) else float(sc)
         self._log_psi = math.log(self.psi)
+        self._inv_var = 1.0 / self.sigma_l ** 2
         self._dist = self._distance_fn or space.distance
+        self._scales = label_scales(space)
 
     @property
     def params(self) -> dict[str, Any]:
         """The parameters in use."""
         return dict(n=self.n, particles=self.particles, psi=getattr(self, 'psi', None),
-                    sigma_l=getattr(self, 'sigma_l', None), sigma_c=getattr(self, 'sigma_c', None),
+                    sigma_l=getattr(self, 'sigma_l', None),
+                    sigma_c=getattr(self, 'sigma_c', None),
                     walk_weight=getattr(self, 'walk_weight', None),
-                    resampling=self.resampling, prune=self.prune,
-                    mode='online' if self._gamma_input is None else 'replay')
+                    resampling=self.resampling, weights=self.weights, prune=self.prune,
+                    mode=self.mode)
 
     @property
     def mode(self) -> str:
+        """``'online'`` or ``'replay'``."""
         return 'online' if self._gamma_input is None else 'replay'
 
     @property
@@ -629,7 +748,13 @@ class ParticleFilter:
 
     @property
     def uses_consistency(self) -> bool:
+        """Whether the Hausdorff term enters the weights (``sigma_c`` set)."""
         return self.sigma_c is not None
+
+    @property
+    def final_particles(self) -> list[list[int]]:
+        """Assignments (internal vertex indices) of the current particles."""
+        return [list(p.assign) for p in self._particles]
 
     # ------------------------------------------------------------------------ reset
 
@@ -644,8 +769,10 @@ class ParticleFilter:
         self._t = 0
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
         self._gamma = None
+        self._ngram = 0
         self._particles: list[_Particle] = []
-        self._last_step: PFStep | None = None
+        self._ids: list[int] = []
+        self._has_initial = False
         if self.space is not None:
             self._init_state()
 
@@ -675,39 +802,22 @@ class ParticleFilter:
         else:
             self._gamma = np.empty((64, self.n, d))
             self._ngram = 0
-        self._ids: list[int] = []
-        p = _Particle.__new__(_Particle)
-        cap = 16
-        p.assign, p.k, p.cur = [], 0, -1
-        p.sums = np.zeros((cap, d))
-        p.counts = np.zeros(cap, dtype=np.int64)
-        p.adj = np.zeros((cap, cap), dtype=bool)
-        p.deg = np.zeros(cap, dtype=np.int64)
-        p.dep = np.zeros(cap, dtype=np.int64)
-        p.visited = np.zeros(cap, dtype=bool)
-        p.lab, p.nnew, p.cons, p.dh, p.logw = 0.0, 0, 0.0, 0.0, 0.0
-        p.dg = None
+        p = _empty_particle(16, d)
+        self._ids = []
         self._has_initial = False
         if self._initial_map is not None and self._initial_map.number_of_nodes():
-            self._load_initial(p)
+            p = self._load_initial()
         if self.uses_consistency or self.track_consistency:
-            p.dg = np.zeros((p.sums.shape[0], self._gamma.shape[0], self.n))
+            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
             if p.k and self._ngram:
-                p.dg[:p.k, :self._ngram] = self._dg_rows(p.sums[:p.k] / p.counts[:p.k, None],
-                                                        self._gamma[:self._ngram])
+                p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
         self._particles = [p]
 
-    def _load_initial(self, p: _Particle) -> None:
+    def _load_initial(self) -> _Particle:
         G = self._initial_map
         nodes = list(G.nodes)
         k = len(nodes)
-        cap = max(16, 2 * k)
-        p.sums = np.zeros((cap, self.dim))
-        p.counts = np.zeros(cap, dtype=np.int64)
-        p.adj = np.zeros((cap, cap), dtype=bool)
-        p.deg = np.zeros(cap, dtype=np.int64)
-        p.dep = np.zeros(cap, dtype=np.int64)
-        p.visited = np.zeros(cap, dtype=bool)
+        p = _empty_particle(max(16, 2 * k), self.dim)
         index = {v: i for i, v in enumerate(nodes)}
         for v, data in G.nodes(data=True):
             if 'label' not in data:
@@ -717,18 +827,16 @@ class ParticleFilter:
                 raise InputError(f'initial map vertex {v!r}: label must be one fingerprint')
             c = data.get('count', 1)
             try:
-                c = int(c)
+                c = max(int(c), 1)
             except (TypeError, ValueError):
                 raise InputError(f'initial map vertex {v!r}: bad count {c!r}') from None
-            c = max(c, 1)
             i = index[v]
-            p.sums[i] = lab * c
-            p.counts[i] = c
+            p.s1[i] = lab / self._scales * c
+            p.c[i] = c
         for a, b in G.edges:
-            if a == b:
-                continue
-            i, j = index[a], index[b]
-            p.adj[i, j] = p.adj[j, i] = True
+            if a != b:
+                i, j = index[a], index[b]
+                p.adj[i, j] = p.adj[j, i] = True
         p.deg[:k] = p.adj[:k, :k].sum(axis=1)
         p.k = k
         ints = [v for v in nodes if isinstance(v, (int, np.integer)) and not isinstance(v, bool)]
@@ -738,12 +846,21 @@ class ParticleFilter:
             self._ids = list(range(k))
             _log.info('initial map node ids are not distinct ints; relabelled 0..%d', k - 1)
         self._has_initial = True
+        return p
 
     # ---------------------------------------------------------------------- scoring
 
+    def _means(self, p: _Particle, rows: Any = None) -> np.ndarray:
+        """Labels (means, original units) of vertices ``rows`` (default all)."""
+        if rows is None:
+            rows = slice(0, p.k)
+        c = p.c[rows]
+        return p.s1[rows] * self._scales / np.maximum(c, 1)[..., None]
+
     def _dg_rows(self, labels: np.ndarray, grams: np.ndarray) -> np.ndarray:
         """(k, G, n) distances of k labels to every position of G grams."""
-        return self._dist(labels[:, None, None, :], grams[None, :, :, :])
+        return np.asarray(self._dist(labels[:, None, None, :], grams[None, :, :, :]),
+                          dtype=float)
 
     def _walk_term(self, p: _Particle) -> float:
         if self.walk_weight == 0:
@@ -752,7 +869,8 @@ class ParticleFilter:
         return -self.walk_weight * float(_xlogy(p.dep[:k], p.deg[:k]).sum())
 
     def _log_pi_static(self, p: _Particle) -> float:
-        return p.lab + p.nnew * self._log_psi + self._walk_term(p)
+        return -float(p.ss[:p.k].sum()) * self._inv_var + p.nnew * self._log_psi \
+            + self._walk_term(p)
 
     def _ext_id(self, i: int) -> int:
         while len(self._ids) <= i:
@@ -780,8 +898,10 @@ class ParticleFilter:
             NaN/inf, wrong length, empty, or not one fingerprint.
         """
         if self.space is None:
-            arr = np.asarray(fingerprint, dtype=np.float64) if np.size(fingerprint) else \
-                np.asarray(fingerprint)
+            try:
+                arr = np.asarray(fingerprint, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f'fingerprint is not numeric: {exc}') from None
             if arr.ndim != 1 or arr.size == 0:
                 raise InputError(f'one fingerprint (D,) expected, got shape {arr.shape}')
             self._set_space(default_space(arr.size))
@@ -794,9 +914,8 @@ class ParticleFilter:
             self._hist = _grow(self._hist, 2 * len(self._hist), (0,))
         self._hist[t] = x
         self._t = t + 1
-        online = self._gamma_input is None
         tracked = self.uses_consistency or self.track_consistency
-        if online and self._t >= self.n:
+        if self._gamma_input is None and self._t >= self.n:
             j = self._ngram
             if j >= len(self._gamma):
                 self._gamma = _grow(self._gamma, 2 * len(self._gamma), (0,))
@@ -807,73 +926,69 @@ class ParticleFilter:
                     if p.dg.shape[1] <= j:
                         p.dg = _grow(p.dg, len(self._gamma), (1,))
                     if p.k:
-                        mu = p.sums[:p.k] / p.counts[:p.k, None]
-                        p.dg[:p.k, j] = self._dg_rows(mu, self._gamma[j:j + 1])[:, 0]
-        children = self._expand(x)
-        self._particles = self._select(children, x)
+                        p.dg[:p.k, j] = self._dg_rows(self._means(p), self._gamma[j:j + 1])[:, 0]
+        xs = x / self._scales
+        children = self._expand(xs)
+        self._particles = self._select(children, x, xs)
         best = self._best_particle()
         if self.track_consistency and not self.uses_consistency:
             best.dh = self._hausdorff(best)
-        step = PFStep(t=t, current_place=self._ext_id(best.cur), n_vertices=best.k,
+        init_k = self._initial_map.number_of_nodes() if self._has_initial else 0
+        return PFStep(t=t, current_place=self._ext_id(best.cur), n_vertices=best.k,
                       consistency=best.dh if tracked else float('nan'),
                       weight=float(math.exp(best.logw)),
                       log_score=self._log_pi_static(best) + best.cons,
-                      new_vertex=bool(best.assign and best.counts[best.cur] == 1
-                                      and best.cur >= (self._initial_k())))
-        self._last_step = step
-        return step
+                      new_vertex=bool(best.c[best.cur] == 1 and best.cur >= init_k))
 
-    def _initial_k(self) -> int:
-        return self._initial_map.number_of_nodes() if self._has_initial else 0
-
-    def _expand(self, x: np.ndarray) -> list[tuple]:
-        """All children as (upper-bound logw, parent index, target vertex, static logpi)."""
-        out = []
+    def _expand(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                               np.ndarray, np.ndarray]:
+        """All children: upper-bound log-weights, parent, target, static delta, label delta."""
+        ubs, parents, targets, deltas, labs = [], [], [], [], []
         lw = self.walk_weight
         for pi, p in enumerate(self._particles):
             k, u = p.k, p.cur
-            static = self._log_pi_static(p)
-            base = p.logw - static - p.cons
-            targets = np.arange(k + 1)
-            ll = np.zeros(k + 1)
+            # child logw = base + delta + child cons; 'fresh': the child's log target
+            base = (self._log_pi_static(p) if self.weights == 'fresh' else p.logw) - p.cons
+            lab = np.zeros(k + 1)
             if k:
-                mu = p.sums[:k] / p.counts[:k, None]
-                d = np.asarray(self._dist(x[None, :], mu), dtype=float)
-                ll[:k] = -(d / self.sigma_l) ** 2
-            prior = np.zeros(k + 1)
-            prior[k] = self._log_psi
-            dw = np.zeros(k + 1)
+                c = p.c[:k].astype(float)
+                diff = xs[None, :] - p.s1[:k] / c[:, None]
+                lab[:k] = -(c / (c + 1.0)) * np.einsum('ij,ij->i', diff, diff) * self._inv_var
+            delta = lab.copy()
+            delta[k] += self._log_psi
             if u >= 0 and lw:
                 du, deg_u = p.dep[u], p.deg[u]
-                has = np.zeros(k + 1, dtype=bool)
-                has[:k] = p.adj[u, :k]
-                cur_u = _xlogy(du, deg_u)
-                same = -float(_xlogy(du + 1, deg_u) - cur_u)
-                grow_u = -float(_xlogy(du + 1, deg_u + 1) - cur_u)
+                cur_u = float(_xlogy(du, deg_u))
+                same = -(float(_xlogy(du + 1, deg_u)) - cur_u)
+                grow_u = -(float(_xlogy(du + 1, deg_u + 1)) - cur_u)
                 dv = np.zeros(k + 1)
                 if k:
-                    dd = p.dep[:k].astype(float)
+                    dd = p.dep[:k]
                     dv[:k] = -(_xlogy(dd, p.deg[:k] + 1) - _xlogy(dd, p.deg[:k]))
-                dw = np.where(has, same, grow_u + dv)
-                dw = lw * dw
-            child_static = static + ll + prior + dw
-            ub = base + child_static
+                has = np.zeros(k + 1, dtype=bool)
+                has[:k] = p.adj[u, :k]
+                delta += lw * np.where(has, same, grow_u + dv)
+            ub = base + delta
             if u >= 0:
                 ub[u] = -np.inf  # no self-loops
-            for v in range(k + 1):
-                if ub[v] > -np.inf:
-                    out.append((float(ub[v]), pi, int(targets[v]), float(child_static[v]),
-                                float(ll[v])))
-        return out
+            ubs.append(ub)
+            parents.append(np.full(k + 1, pi))
+            targets.append(np.arange(k + 1))
+            deltas.append(delta)
+            labs.append(lab)
+        return (np.concatenate(ubs), np.concatenate(parents), np.concatenate(targets),
+                np.concatenate(deltas), np.concatenate(labs))
 
-    def _child_state(self, p: _Particle, v: int, x: np.ndarray, ll: float) -> _Particle:
+    def _child_state(self, p: _Particle, v: int, x: np.ndarray, xs: np.ndarray,
+                     lab: float) -> _Particle:
         c = p.copy()
-        cap = c.sums.shape[0]
+        cap = c.s1.shape[0]
         if v == c.k:
             if v >= cap:
                 ncap = 2 * cap
-                c.sums = _grow(c.sums, ncap, (0,))
-                c.counts = _grow(c.counts, ncap, (0,))
+                c.s1 = _grow(c.s1, ncap, (0,))
+                c.c = _grow(c.c, ncap, (0,))
+                c.ss = _grow(c.ss, ncap, (0,))
                 c.adj = _grow(c.adj, ncap, (0, 1))
                 c.deg = _grow(c.deg, ncap, (0,))
                 c.dep = _grow(c.dep, ncap, (0,))
@@ -882,11 +997,9 @@ class ParticleFilter:
                     c.dg = _grow(c.dg, ncap, (0,))
             c.k += 1
             c.nnew += 1
-            c.sums[v] = x
-            c.counts[v] = 1
-        else:
-            c.sums[v] += x
-            c.counts[v] += 1
+        c.ss[v] -= lab / self._inv_var  # lab = -c/(c+1) ||x - mean||^2 / sigma^2
+        c.s1[v] += xs
+        c.c[v] += 1
         u = c.cur
         if u >= 0:
             if not c.adj[u, v]:
@@ -895,62 +1008,59 @@ class ParticleFilter:
                 c.deg[v] += 1
             c.dep[u] += 1
         c.visited[v] = True
-        c.lab += ll
         c.assign.append(v)
         c.cur = v
         if c.dg is not None and self._ngram:
-            mu = c.sums[v] / c.counts[v]
-            c.dg[v, :self._ngram] = self._dg_rows(mu[None, :], self._gamma[:self._ngram])[0]
+            c.dg[v, :self._ngram] = self._dg_rows(self._means(c, [v]),
+                                                  self._gamma[:self._ngram])[0]
         return c
 
     def _hausdorff(self, p: _Particle) -> float:
         if not self._ngram or p.k == 0:
             return 0.0
+        if p.dg is None:
+            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
+            p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
         k = p.k
         walks = walks_of_adjacency(p.adj[:k, :k], self.n)
-        mask = None
-        if self._has_initial:
-            mask = p.visited[:k][walks].all(axis=1)
+        mask = p.visited[:k][walks].all(axis=1) if self._has_initial else None
         return hausdorff_rows(p.dg[:k, :self._ngram], walks, mask)
 
-    def _select(self, children: list[tuple], x: np.ndarray) -> list[_Particle]:
-        if not children:  # pragma: no cover - every particle has the new-vertex child
-            raise InputError('no children to resample')
-        ub = np.array([c[0] for c in children])
+    def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray) -> list[_Particle]:
+        ub, parents, targets, deltas, labs = children
+        states: dict[int, _Particle] = {}
         if not self.uses_consistency:
             logw = ub
-            states: dict[int, _Particle] = {}
         else:
             order = np.argsort(-ub, kind='stable')
-            logw = np.full(len(children), -np.inf)
-            states = {}
+            logw = np.full(len(ub), -np.inf)
             best = -np.inf
-            for i in order:
-                if ub[i] < best - self.prune:
+            for i in order.tolist():
+                if not ub[i] > best - self.prune:
                     break
-                _, pi, v, static, ll = children[i]
-                c = self._child_state(self._particles[pi], v, x, ll)
+                parent = self._particles[parents[i]]
+                c = self._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
                 c.dh = self._hausdorff(c)
                 c.cons = -(c.dh / self.sigma_c) ** 2 if math.isfinite(c.dh) else -np.inf
-                parent = self._particles[pi]
-                lw = parent.logw - (self._log_pi_static(parent) + parent.cons) + static + c.cons
-                logw[i] = lw
+                logw[i] = ub[i] + c.cons
                 states[i] = c
-                best = max(best, lw)
+                best = max(best, logw[i])
         if self.resampling == 'optimal':
             idx, new_lw = optimal_resample(logw, self.particles, self._rng)
         else:
             idx = systematic_resample(logw, self.particles, self._rng)
             new_lw = np.full(len(idx), -math.log(len(idx)))
         out = []
+        used: set[int] = set()
         for i, lw in zip(idx.tolist(), new_lw.tolist()):
             c = states.get(i)
-            if c is None or any(c is o for o in out):
-                _, pi, v, static, ll = children[i]
-                c = self._child_state(self._particles[pi], v, x, ll)
+            if c is None or i in used:
+                parent = self._particles[parents[i]]
+                c = self._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
                 if self.uses_consistency:
-                    c.dh = self._hausdorff(c)
-                    c.cons = -(c.dh / self.sigma_c) ** 2
+                    c.dh = states[i].dh
+                    c.cons = states[i].cons
+            used.add(i)
             c.logw = lw
             out.append(c)
         return out
@@ -961,8 +1071,14 @@ class ParticleFilter:
 
     # ------------------------------------------------------------------------- best
 
-    def best(self) -> PFResult:
+    def best(self, *, refine: bool = False) -> PFResult:
         """The particle with the highest log target density, as a map.
+
+        Parameters
+        ----------
+        refine : bool
+            Improve the final particles with :func:`refine_assignment` first (the
+            assignment may then differ from every particle; needs no initial map).
 
         Raises
         ------
@@ -972,39 +1088,314 @@ class ParticleFilter:
         if self.space is None or not self._particles or (self._t == 0 and not self._has_initial):
             raise InputError('no observation yet: nothing to return')
         p = self._best_particle()
-        dh = p.dh if (self.uses_consistency or self.track_consistency) else float('nan')
-        if not self.uses_consistency and not self.track_consistency:
-            dh = float('nan')
+        if refine and not self._has_initial and self._t >= 2:
+            return self._refined()
+        dh = p.dh if (self.uses_consistency or self.track_consistency) else self._hausdorff(p)
         return self._result(p, dh)
 
-    def consistency_of_best(self) -> float:
-        """Hausdorff distance of the best particle's map (computed now if needed)."""
-        p = self._best_particle()
-        if p.dg is None:
-            p.dg = np.zeros((p.sums.shape[0], max(1, self._ngram), self.n))
-            if p.k and self._ngram:
-                p.dg[:p.k, :self._ngram] = self._dg_rows(
-                    p.sums[:p.k] / p.counts[:p.k, None], self._gamma[:self._ngram])
-        return self._hausdorff(p)
+    def _refined(self) -> PFResult:
+        X = self._hist[:self._t]
+        starts = []
+        seen = set()
+        for q in sorted(self._particles, key=lambda q: -(self._log_pi_static(q) + q.cons)):
+            key = tuple(q.assign)
+            if key not in seen:
+                seen.add(key)
+                starts.append(q.assign)
+        best_a, best_s = None, -np.inf
+        for a in starts[:self.refine_starts]:
+            part = _Partition(X / self._scales, np.asarray(a), self._inv_var, self._log_psi,
+                              self.walk_weight)
+            part.local_search()
+            sc = part.total()
+            if sc > best_s + 1e-9:
+                best_s, best_a = sc, part.compact_assignment()
+        q = self._replay_assignment(best_a)
+        self._refined_particle = q
+        return self._result(q, self._hausdorff(q), weight=float('nan'))
 
-    def _result(self, p: _Particle, dh: float) -> PFResult:
+    def _replay_assignment(self, assignment: Sequence[int]) -> _Particle:
+        """A particle that followed ``assignment`` (indices in order of first use)."""
+        X = self._hist[:self._t]
+        p = _empty_particle(16, self.dim)
+        if self.uses_consistency or self.track_consistency:
+            p.dg = np.zeros((16, self._gamma.shape[0], self.n))
+        for t, v in enumerate(assignment):
+            x = X[t]
+            xs = x / self._scales
+            lab = 0.0
+            if v < p.k:
+                cnt = float(p.c[v])
+                diff = xs - p.s1[v] / cnt
+                lab = -(cnt / (cnt + 1.0)) * float(diff @ diff) * self._inv_var
+            elif v != p.k:
+                raise InputError('assignment must number vertices in order of first use')
+            saved = self._ngram
+            if self._gamma_input is None:
+                self._ngram = max(0, min(saved, t + 2 - self.n))
+            p = self._child_state(p, int(v), x, xs, lab)
+            self._ngram = saved
+        if p.dg is not None:
+            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
+            if self._ngram:
+                p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
+        p.dh = self._hausdorff(p) if (self.uses_consistency or self.track_consistency) else 0.0
+        p.cons = -(p.dh / self.sigma_c) ** 2 if self.uses_consistency else 0.0
+        return p
+
+    def _result(self, p: _Particle, dh: float, weight: float | None = None) -> PFResult:
         G = nx.Graph()
         discrete = isinstance(self.space, DiscreteSpace)
+        means = self._means(p)
         for i in range(p.k):
-            mu = p.sums[i] / p.counts[i]
+            mu = means[i]
             if discrete:
                 G.add_node(self._ext_id(i), label=self.space.decode(mu), label_vector=mu,
-                           count=int(p.counts[i]))
+                           count=int(p.c[i]))
             else:
-                G.add_node(self._ext_id(i), label=mu, count=int(p.counts[i]))
+                G.add_node(self._ext_id(i), label=mu, count=int(p.c[i]))
         rows, cols = np.nonzero(np.triu(p.adj[:p.k, :p.k]))
         G.add_edges_from((self._ext_id(int(a)), self._ext_id(int(b)))
                          for a, b in zip(rows, cols))
+        cons = -(dh / self.sigma_c) ** 2 if self.uses_consistency and math.isfinite(dh) else p.cons
         return PFResult(graph=G, assignment=[self._ext_id(v) for v in p.assign],
-                        consistency=float(dh), weight=float(math.exp(p.logw)),
+                        consistency=float(dh),
+                        weight=float(math.exp(p.logw)) if weight is None else weight,
                         current_place=self._ext_id(p.cur) if p.cur >= 0 else -1,
-                        log_score=self._log_pi_static(p) + p.cons, n=self.n,
+                        log_score=self._log_pi_static(p) + cons, n=self.n,
                         params=self.params)
+
+
+# ---------------------------------------------------------------------- refinement
+
+class _Partition:
+    """An assignment with the sufficient statistics of the log target (no consistency)."""
+
+    def __init__(self, xs: np.ndarray, a: np.ndarray, inv_var: float, log_psi: float,
+                 walk_weight: float) -> None:
+        self.xs = np.asarray(xs, float)
+        self.a = np.asarray(a, dtype=np.int64).copy()
+        self.inv_var, self.log_psi, self.lw = inv_var, log_psi, walk_weight
+        self.T = len(self.a)
+        self._xx = np.einsum('ij,ij->i', self.xs, self.xs)
+        self.rebuild()
+
+    def rebuild(self) -> None:
+        a, xs = self.a, self.xs
+        cap = max(int(a.max()) + 2, getattr(self, 'cap', 0))
+        self.cap = cap
+        self.c = np.bincount(a, minlength=cap).astype(float)
+        onehot = np.zeros((cap, len(a)))
+        onehot[a, np.arange(len(a))] = 1.0
+        self.s1 = onehot @ xs
+        self.sq = onehot @ self._xx
+        N = np.bincount(a[:-1] * cap + a[1:], minlength=cap * cap).reshape(cap, cap)
+        self.N = N + N.T
+        self.dep = np.bincount(a[:-1], minlength=cap).astype(float)
+
+    def _ensure(self, v: int) -> None:
+        if v >= self.cap:
+            ncap = v + 2
+            self.c = _grow(self.c, ncap, (0,))
+            self.s1 = _grow(self.s1, ncap, (0,))
+            self.sq = _grow(self.sq, ncap, (0,))
+            self.N = _grow(self.N, ncap, (0, 1))
+            self.dep = _grow(self.dep, ncap, (0,))
+            self.cap = ncap
+
+    def total(self) -> float:
+        alive = self.c > 0
+        c = self.c[alive]
+        ss = self.sq[alive] - np.einsum('ij,ij->i', self.s1[alive], self.s1[alive]) / c
+        deg = (self.N > 0).sum(axis=1)
+        walk = float(_xlogy(self.dep, deg).sum()) if self.lw else 0.0
+        return (-float(ss.sum()) * self.inv_var + int(alive.sum()) * self.log_psi
+                - self.lw * walk)
+
+    def _move(self, t: int, b: int) -> None:
+        a = self.a
+        u = int(a[t])
+        self._ensure(b)
+        x = self.xs[t]
+        xx = float(x @ x)
+        self.c[u] -= 1
+        self.s1[u] -= x
+        self.sq[u] -= xx
+        self.c[b] += 1
+        self.s1[b] += x
+        self.sq[b] += xx
+        if t > 0:
+            p = int(a[t - 1])
+            self.N[p, u] -= 1
+            self.N[u, p] -= 1
+            self.N[p, b] += 1
+            self.N[b, p] += 1
+        if t < self.T - 1:
+            q = int(a[t + 1])
+            self.N[q, u] -= 1
+            self.N[u, q] -= 1
+            self.N[q, b] += 1
+            self.N[b, q] += 1
+            self.dep[u] -= 1
+            self.dep[b] += 1
+        a[t] = b
+
+    def _free_vertex(self) -> int:
+        dead = np.flatnonzero(self.c == 0)
+        return int(dead[0]) if len(dead) else self.cap
+
+    def sweep_reassign(self, current: float, window: float = 12.0) -> tuple[float, bool]:
+        improved = False
+        a = self.a
+        for t in range(self.T):
+            u = int(a[t])
+            x = self.xs[t]
+            # label-only delta of moving x from u to every other vertex
+            cu = self.c[u]
+            if cu > 1:
+                mu_wo = (self.s1[u] - x) / (cu - 1)
+                d = x - mu_wo
+                gain_u = (cu - 1) / cu * float(d @ d) * self.inv_var
+            else:
+                gain_u = 0.0
+            alive = np.flatnonzero(self.c > 0)
+            cb = self.c[alive]
+            diff = x[None, :] - self.s1[alive] / cb[:, None]
+            cost = cb / (cb + 1) * np.einsum('ij,ij->i', diff, diff) * self.inv_var
+            lab_delta = gain_u - cost
+            forbid = {u}
+            if t > 0:
+                forbid.add(int(a[t - 1]))
+            if t < self.T - 1:
+                forbid.add(int(a[t + 1]))
+            cands = [int(v) for v, ld in zip(alive, lab_delta)
+                     if v not in forbid and ld > -window]
+            if cu > 1:
+                cands.append(self._free_vertex())
+            best_v, best_s = None, current
+            for v in cands:
+                self._move(t, v)
+                s = self.total()
+                self._move(t, u)
+                if s > best_s + 1e-9:
+                    best_v, best_s = v, s
+            if best_v is not None:
+                self._move(t, best_v)
+                current = best_s
+                improved = True
+        return current, improved
+
+    def _try(self, new_a: np.ndarray, current: float) -> tuple[float, bool]:
+        old = self.a
+        self.a = new_a
+        self.rebuild()
+        s = self.total()
+        if s > current + 1e-9:
+            return s, True
+        self.a = old
+        self.rebuild()
+        return current, False
+
+    def sweep_merge(self, current: float) -> tuple[float, bool]:
+        improved = False
+        alive = np.flatnonzero(self.c > 0)
+        for i, u in enumerate(alive):
+            for v in alive[i + 1:]:
+                if self.c[u] == 0 or self.c[v] == 0 or self.N[u, v] > 0:
+                    continue
+                new_a = self.a.copy()
+                new_a[new_a == v] = u
+                current, ok = self._try(new_a, current)
+                improved |= ok
+        return current, improved
+
+    def sweep_split(self, current: float) -> tuple[float, bool]:
+        improved = False
+        for v in np.flatnonzero(self.c > 1).tolist():
+            idx = np.flatnonzero(self.a == v)
+            parent: dict[int, int] = {}
+
+            def find(z: int) -> int:
+                while parent.setdefault(z, z) != z:
+                    parent[z] = parent[parent[z]]
+                    z = parent[z]
+                return z
+            sides = []
+            for t in idx.tolist():
+                nb = []
+                if t > 0:
+                    nb.append(int(self.a[t - 1]))
+                if t < self.T - 1:
+                    nb.append(int(self.a[t + 1]))
+                sides.append(nb)
+                for z in nb:
+                    find(z)
+                if len(nb) == 2:
+                    parent[find(nb[0])] = find(nb[1])
+            roots = {find(z) for z in parent}
+            if len(roots) < 2:
+                continue
+            w = self._free_vertex()
+            for r in sorted(roots):
+                new_a = self.a.copy()
+                moved = [t for t, nb in zip(idx.tolist(), sides) if nb and find(nb[0]) == r]
+                if not moved or len(moved) == len(idx):
+                    continue
+                new_a[moved] = w
+                current, ok = self._try(new_a, current)
+                if ok:
+                    improved = True
+                    break
+        return current, improved
+
+    def local_search(self, max_sweeps: int = 30) -> float:
+        current = self.total()
+        for _ in range(max_sweeps):
+            current, i1 = self.sweep_merge(current)
+            current, i2 = self.sweep_split(current)
+            current, i3 = self.sweep_reassign(current)
+            if not (i1 or i2 or i3):
+                break
+        return current
+
+    def compact_assignment(self) -> list[int]:
+        relabel: dict[int, int] = {}
+        return [relabel.setdefault(int(v), len(relabel)) for v in self.a]
+
+
+def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
+                      space: Any = None, psi: float | None = None,
+                      sigma_l: float | None = None, walk_weight: float | None = None,
+                      max_sweeps: int = 30) -> tuple[list[int], float]:
+    """Greedy local search on the filter's log target (without the consistency term).
+
+    Moves: reassign one step to another (or a new) vertex, merge two vertices that are
+    never visited consecutively, split a vertex whose visits fall into groups with
+    disjoint neighbour sets. Accepts improvements until none is left.
+
+    Returns
+    -------
+    assignment : list of int
+        Vertices numbered in order of first use.
+    log_score : float
+        Its log target (label + prior + walk terms).
+    """
+    arr, space = _check_history(fingerprints, space)
+    a = np.asarray(list(assignment), dtype=np.int64)
+    if len(a) != len(arr):
+        raise InputError(f'assignment has {len(a)} steps, history {len(arr)}')
+    d = default_params(space)
+    psi = d['psi'] if psi is None else psi
+    sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
+    walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
+    _, inv = np.unique(a, return_inverse=True)
+    part = _Partition(arr / label_scales(space), inv, 1.0 / sigma_l ** 2, math.log(psi),
+                      walk_weight)
+    part.local_search(max_sweeps)
+    out = part.compact_assignment()
+    part = _Partition(arr / label_scales(space), np.asarray(out), 1.0 / sigma_l ** 2,
+                      math.log(psi), walk_weight)
+    return out, part.total()
 
 
 # ------------------------------------------------------------------------ functions
@@ -1027,7 +1418,7 @@ def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
 
 def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
               particles: int = 10, seed: SeedLike = None, space: Any = None,
-              **params: Any) -> PFResult:
+              refine: bool = True, **params: Any) -> PFResult:
     """Induce a topological map from a fingerprint history with the particle filter.
 
     Parameters
@@ -1043,6 +1434,8 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     seed : int, Generator or None
     space : fingerprint space, optional
         Inferred from D when omitted (:func:`default_space`).
+    refine : bool
+        Improve the final particles by local search (module docstring).
     **params
         Passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
         distance, resampling, prune, initial_map).
@@ -1076,10 +1469,7 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
                         gamma_env=arr if mode == 'replay' else None, **params)
     for x in arr:
         pf.update(x)
-    res = pf.best()
-    if math.isnan(res.consistency):
-        res.consistency = pf.consistency_of_best()
-    return res
+    return pf.best(refine=refine and params.get('initial_map') is None)
 
 
 def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay',
@@ -1087,8 +1477,7 @@ def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay
     """The particle filter on a discrete, noise-free label history (sanity run).
 
     Labels become one-hot fingerprints of a :class:`DiscreteSpace`; the returned map's
-    ``label`` is the most frequent label of each vertex (a ``str`` when the history
-    held strings).
+    ``label`` is the most frequent label of each vertex.
     """
     hist = list(history)
     if not hist:
@@ -1098,64 +1487,48 @@ def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay
                      space=space, **params)
 
 
-def map_score(assignment: Sequence[int], fingerprints: np.ndarray, n: int, *,
+def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, *,
               space: Any = None, mode: str = 'replay', **params: Any) -> dict[str, float]:
-    """Score a given assignment (e.g. the ground truth) with the filter's own objective.
+    """Score a given assignment (e.g. the ground truth) with the filter's own log target.
 
-    Replays the assignment through a one-particle filter that is forced to follow it,
-    so the result is directly comparable with :attr:`PFResult.log_score`; used to tell
-    search failures (the true map scores higher than the filter's best) from model
-    failures (the filter's map scores higher than the truth).
+    The result's ``log_score`` is directly comparable with :attr:`PFResult.log_score`
+    of a run with the same parameters: a filter map scoring below the truth is a search
+    failure, above it a model failure.
 
     Returns
     -------
     dict
         ``log_score``, ``label``, ``prior``, ``walk``, ``consistency_term``,
         ``hausdorff``, ``n_vertices``.
+
+    Raises
+    ------
+    InputError
+        Bad history, length mismatch, or an assignment that stays at a vertex.
     """
     arr, space = _check_history(fingerprints, space)
     a = list(assignment)
     if len(a) != len(arr):
         raise InputError(f'assignment has {len(a)} steps, history {len(arr)}')
-    # relabel vertices in order of first appearance (new vertex = next index)
     relabel: dict[Hashable, int] = {}
     seq = [relabel.setdefault(v, len(relabel)) for v in a]
     for i in range(1, len(seq)):
         if seq[i] == seq[i - 1]:
             raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
-    params = dict(params)
-    params.setdefault('track_consistency', True)
-    pf = ParticleFilter(space, n=n, particles=1, seed=0,
+    params = {k: v for k, v in params.items()
+              if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'distance')}
+    pf = ParticleFilter(space, n=n, particles=1, seed=0, track_consistency=True,
                         gamma_env=arr if mode == 'replay' else None, **params)
-    for t, x in enumerate(arr):
-        pf._t += 0  # noqa: B018 (keep attribute access explicit)
-        # feed one observation by hand following the given assignment
-        pf._hist = pf._hist if t < len(pf._hist) else _grow(pf._hist, 2 * len(pf._hist), (0,))
-        pf._hist[t] = x
-        pf._t = t + 1
-        if pf._gamma_input is None and pf._t >= pf.n:
-            j = pf._ngram
-            if j >= len(pf._gamma):
-                pf._gamma = _grow(pf._gamma, 2 * len(pf._gamma), (0,))
-            pf._gamma[j] = pf._hist[pf._t - pf.n:pf._t]
-            pf._ngram = j + 1
-            p = pf._particles[0]
-            if p.dg.shape[1] <= j:
-                p.dg = _grow(p.dg, len(pf._gamma), (1,))
-            if p.k:
-                mu = p.sums[:p.k] / p.counts[:p.k, None]
-                p.dg[:p.k, j] = pf._dg_rows(mu, pf._gamma[j:j + 1])[:, 0]
-        p = pf._particles[0]
-        v = seq[t]
-        ll = 0.0
-        if v < p.k:
-            d = float(np.asarray(pf._dist(x, p.sums[v] / p.counts[v])))
-            ll = -(d / pf.sigma_l) ** 2
-        pf._particles = [pf._child_state(p, v, x, ll)]
-    p = pf._particles[0]
-    dh = pf._hausdorff(p)
-    cons = -(dh / pf.sigma_c) ** 2 if pf.sigma_c else 0.0
+    pf._hist = arr.copy()
+    pf._t = len(arr)
+    if mode == 'online' and len(arr) >= n:
+        g = np.lib.stride_tricks.sliding_window_view(arr, n, axis=0)
+        pf._gamma = np.ascontiguousarray(np.swapaxes(g, 1, 2))
+        pf._ngram = len(pf._gamma)
+    p = pf._replay_assignment(seq)
     walk = pf._walk_term(p)
     prior = p.nnew * pf._log_psi
-    return dict(log_score=p.lab + prior + walk + cons, label=p.lab, prior=prior, walk=walk,
-                consistency_term=cons, hausdorff=dh, n_vertices=p.k)
+    label = -float(p.ss[:p.k].sum()) * pf._inv_var
+    cons = p.cons
+    return dict(log_score=label + prior + walk + cons, label=label, prior=prior, walk=walk,
+                consistency_term=cons, hausdorff=p.dh, n_vertices=p.k)

@@ -1,0 +1,317 @@
+"""Tests of the section-5 particle filter (topomap_ros.core.particle_filter)."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from topomap_ros.core import wean_hall as wh
+from topomap_ros.core.consistency import hausdorff_distance
+from topomap_ros.core.environments import random_traversal
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.fingerprints import FingerprintSpace
+from topomap_ros.core.grams import history_windows, walk_array
+from topomap_ros.core.isomorphism import structure_isomorphic
+from topomap_ros.core.particle_filter import (
+    DiscreteSpace, ParticleFilter, VectorSpace, hausdorff_rows, induce_pf, induce_pf_labels,
+    map_score, normalise_log_weights, optimal_resample, refine_assignment,
+    systematic_resample, walks_of_adjacency)
+from topomap_ros.core.pf_oracle import fit_emissions, partition_accuracy, viterbi
+
+SONAR = FingerprintSpace('sonar_radius')
+COLOUR = FingerprintSpace('rgb_hist_5x5x5')
+
+
+def _visited(G, walk):
+    H = nx.Graph()
+    H.add_edges_from((a, b) for a, b in zip(walk[:-1], walk[1:]))
+    return H
+
+
+def _separated_history(seed, length=100, spread=0.03):
+    """Wean Hall traversal with well separated 1-D fingerprints (0.3 m apart)."""
+    G = wh.wean_graph()
+    rng = np.random.default_rng(seed)
+    walk = random_traversal(G, length, seed=rng)
+    means = 1.0 + 0.3 * np.arange(11)
+    X = (means[walk] + spread * rng.standard_normal(length))[:, None]
+    return G, walk, X
+
+
+# ------------------------------------------------------------------------ resampling
+
+def test_systematic_resample_is_proportional_and_sorted():
+    rng = np.random.default_rng(0)
+    logw = np.log(np.array([0.1, 0.2, 0.3, 0.4]))
+    idx = systematic_resample(logw, 1000, rng)
+    assert np.all(np.diff(idx) >= 0)
+    counts = np.bincount(idx, minlength=4)
+    assert np.all(np.abs(counts - [100, 200, 300, 400]) <= 1)
+
+
+def test_systematic_resample_all_zero_weights_is_uniform():
+    rng = np.random.default_rng(1)
+    idx = systematic_resample(np.full(5, -np.inf), 5, rng)
+    assert sorted(idx.tolist()) == [0, 1, 2, 3, 4]
+    w = normalise_log_weights(np.full(3, -np.inf))
+    assert np.allclose(w, 1 / 3)
+
+
+def test_systematic_resample_never_runs_past_the_last_bin():
+    # weights whose float cumulative sum ends below 1: the last bin must still be hit
+    w = np.full(10, 0.1)
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        idx = systematic_resample(np.log(w), 10, rng)
+        assert idx.max() <= 9 and len(idx) == 10
+
+
+def test_log_weights_extreme_values_and_nan():
+    w = normalise_log_weights(np.array([-1e6, -1e6 - 1, -np.inf]))
+    assert np.isclose(w.sum(), 1.0) and w[2] == 0.0 and w[0] > w[1]
+    with pytest.raises(InputError):
+        normalise_log_weights(np.array([0.0, np.nan]))
+
+
+def test_optimal_resample_keeps_big_weights_and_draws_no_duplicates():
+    rng = np.random.default_rng(3)
+    logw = np.log(np.array([0.5, 0.3] + [0.2 / 50] * 50))
+    for _ in range(20):
+        idx, lw = optimal_resample(logw, 10, rng)
+        assert len(idx) == 10 and len(set(idx.tolist())) == 10
+        assert 0 in idx and 1 in idx
+        assert np.isclose(np.exp(lw).sum(), 1.0)
+    idx, lw = optimal_resample(np.log([0.6, 0.4]), 10, rng)  # fewer children than N
+    assert sorted(idx.tolist()) == [0, 1]
+    idx, _ = optimal_resample(np.full(30, -np.inf), 10, rng)  # all-zero guard
+    assert len(idx) == 10
+
+
+# ------------------------------------------------------------------------ bad input
+
+@pytest.mark.parametrize('bad', [np.array([np.nan]), np.array([np.inf]), np.array([1.0, 2.0]),
+                                 np.array([]), np.array([[1.0]]), 'abc'])
+def test_update_rejects_bad_fingerprints(bad):
+    pf = ParticleFilter(SONAR, n=3, seed=0)
+    with pytest.raises(InputError):
+        pf.update(bad)
+
+
+def test_induce_rejects_bad_histories_and_parameters():
+    with pytest.raises(InputError):
+        induce_pf(np.empty((0, 1)), 3)
+    with pytest.raises(InputError):
+        induce_pf(np.array([[1.0], [np.nan], [2.0]]), 1)
+    with pytest.raises(InputError):
+        induce_pf(np.ones((3, 125)), 3, space=SONAR)  # wrong length for the kind
+    with pytest.raises(InputError):
+        induce_pf(np.ones((4, 1)), 4)  # even n
+    with pytest.raises(InputError):
+        induce_pf(np.ones((2, 1)), 3)  # shorter than n
+    with pytest.raises(InputError):
+        induce_pf(np.ones((5, 1)), 3, mode='sideways')
+    with pytest.raises(InputError):
+        induce_pf(np.ones((5, 1)), 3, psi=0.0)
+    with pytest.raises(InputError):
+        ParticleFilter(SONAR, particles=0)
+    with pytest.raises(InputError):
+        ParticleFilter(SONAR, n=3).best()  # nothing seen yet
+
+
+# ------------------------------------------------------------------------- recovery
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+@pytest.mark.parametrize('mode', ['replay', 'online'])
+def test_recovers_wean_graph_with_separated_fingerprints(seed, mode):
+    G, walk, X = _separated_history(seed)
+    res = induce_pf(X, 5, mode=mode, seed=seed, space=SONAR, psi=0.05, refine=False)
+    assert structure_isomorphic(res.graph, _visited(G, walk))
+    assert partition_accuracy(walk, res.assignment) == 1.0
+    assert len(res.assignment) == len(walk)
+    assert all(res.graph.nodes[v]['count'] >= 1 for v in res.graph)
+    assert sum(res.graph.nodes[v]['count'] for v in res.graph) == len(walk)
+
+
+@pytest.mark.parametrize('seed', [3, 4])
+def test_discrete_labels_unique_recover_exactly(seed):
+    G = wh.wean_graph()
+    walk = random_traversal(G, 80, seed=seed)
+    res = induce_pf_labels([f'p{v}' for v in walk], 3, seed=seed)
+    assert structure_isomorphic(res.graph, _visited(G, walk))
+    assert {res.graph.nodes[v]['label'] for v in res.graph} == {f'p{v}' for v in set(walk)}
+
+
+@pytest.mark.parametrize('kind,seeds,floor', [('sonar_radius', (11, 12), 0.35),
+                                              ('rgb_hist_5x5x5', (11, 12), 0.75)])
+def test_wean_database_traversals_beat_chance_partition(kind, seeds, floor):
+    """On the real (aliased) database the map is not always isomorphic (see
+    pf-tradeoff); the partition must still be far better than chance."""
+    G = wh.wean_graph()
+    for s in seeds:
+        rng = np.random.default_rng(s)
+        walk = random_traversal(G, 100, seed=rng)
+        X = wh.sample_fingerprints(walk, kind, seed=rng)
+        res = induce_pf(X, 5, seed=s, space=FingerprintSpace(kind))
+        assert partition_accuracy(walk, res.assignment) >= floor
+        assert 6 <= res.graph.number_of_nodes() <= 20
+
+
+def test_same_seed_same_result_and_reset_repeats():
+    _, _, X = _separated_history(5, length=40, spread=0.2)  # ambiguous on purpose
+    a = induce_pf(X, 3, seed=7, space=SONAR, refine=False)
+    b = induce_pf(X, 3, seed=7, space=SONAR, refine=False)
+    assert a.assignment == b.assignment and a.log_score == b.log_score
+    pf = ParticleFilter(SONAR, n=3, seed=7, gamma_env=X, track_consistency=False)
+    first = [pf.update(x).current_place for x in X]
+    pf.reset()
+    assert pf.t == 0 and pf.history.shape == (0, 1)
+    second = [pf.update(x).current_place for x in X]
+    assert first == second
+
+
+def test_online_steps_report_place_size_and_consistency():
+    _, walk, X = _separated_history(6, length=30)
+    pf = ParticleFilter(SONAR, n=3, seed=0)
+    steps = [pf.update(x) for x in X]
+    assert [s.t for s in steps] == list(range(30))
+    assert steps[0].n_vertices == 1 and steps[0].new_vertex
+    assert all(np.isfinite(s.consistency) and s.consistency >= 0 for s in steps)
+    assert steps[-1].n_vertices == len(set(walk))
+    assert pf.history.shape == (30, 1)
+    best = pf.best()
+    assert best.current_place == steps[-1].current_place
+    assert best.assignment[-1] == best.current_place
+
+
+def test_initial_map_is_continued():
+    G, walk, X = _separated_history(8, length=60)
+    first = induce_pf(X[:40], 3, seed=0, space=SONAR, mode='online', refine=False)
+    pf = ParticleFilter(SONAR, n=3, seed=0, initial_map=first.graph)
+    for x in X[40:]:
+        pf.update(x)
+    res = pf.best()
+    assert set(first.graph.nodes) <= set(res.graph.nodes)
+    # the continuation re-uses the saved vertices for already mapped places
+    seen = set(walk[:40])
+    for t, v in enumerate(walk[40:]):
+        if v in seen:
+            assert res.assignment[t] in first.graph.nodes
+    with pytest.raises(InputError):
+        ParticleFilter(SONAR, initial_map=nx.Graph([(0, 1)]))  # no labels
+
+
+# ---------------------------------------------------------------- consistency term
+
+@pytest.mark.parametrize('seed', range(4))
+def test_incremental_hausdorff_equals_reference(seed):
+    rng = np.random.default_rng(seed)
+    G = nx.gnm_random_graph(6, 8, seed=seed)
+    G.add_edges_from((i, i + 1) for i in range(5))  # connected
+    walk = random_traversal(G, 25, seed=rng)
+    n = 3
+    X = rng.random((25, 125))
+    X /= X.sum(axis=1, keepdims=True)
+    for mode in ('replay', 'online'):
+        pf = ParticleFilter(COLOUR, n=n, seed=0, track_consistency=True,
+                            gamma_env=X if mode == 'replay' else None)
+        seq = {v: i for i, v in enumerate(dict.fromkeys(walk))}
+        pf._hist = X.copy()
+        pf._t = len(X)
+        if mode == 'online':
+            pf._gamma = np.ascontiguousarray(history_windows(X, n))
+            pf._ngram = len(pf._gamma)
+        p = pf._replay_assignment([seq[v] for v in walk])
+        M = nx.Graph()
+        order = list(seq)
+        for v in order:
+            M.add_node(v)
+        M.add_edges_from((a, b) for a, b in zip(walk[:-1], walk[1:]))
+        W = walk_array(M, n, order)
+        means = np.stack([X[np.array(walk) == v].mean(axis=0) for v in order])
+        ref = hausdorff_distance(history_windows(X, n), means[W], distance=COLOUR.distance)
+        assert math.isclose(p.dh, ref, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def test_hausdorff_rows_against_brute_force():
+    rng = np.random.default_rng(9)
+    adj = np.zeros((4, 4), dtype=bool)
+    for a, b in [(0, 1), (1, 2), (2, 3), (3, 0)]:
+        adj[a, b] = adj[b, a] = True
+    W = walks_of_adjacency(adj, 3)
+    assert len(W) == int(np.ones(4) @ np.linalg.matrix_power(adj.astype(int), 2) @ np.ones(4))
+    dg = rng.random((4, 7, 3))
+    g = np.array([[max(dg[w[k], j, k] for k in range(3)) for j in range(7)] for w in W])
+    assert hausdorff_rows(dg, W) == pytest.approx(max(g.min(0).max(), g.min(1).max()))
+
+
+def test_sigma_c_puts_the_hausdorff_term_in_the_weights():
+    _, walk, X = _separated_history(10, length=40)
+    res = induce_pf(X, 3, seed=0, space=SONAR, sigma_c=0.5, refine=False)
+    score = map_score(res.assignment, X, 3, space=SONAR, sigma_c=0.5)
+    assert score['consistency_term'] == pytest.approx(-(res.consistency / 0.5) ** 2)
+    assert score['log_score'] == pytest.approx(res.log_score)
+    assert structure_isomorphic(res.graph, _visited(wh.wean_graph(), walk))
+
+
+def test_custom_distance_is_used_for_grams():
+    calls = []
+
+    def dist(a, b):
+        calls.append(1)
+        return np.abs(np.asarray(a) - np.asarray(b)).max(axis=-1)
+    _, _, X = _separated_history(12, length=20)
+    res = induce_pf(X, 3, seed=0, space=SONAR, distance=dist, refine=False)
+    assert calls and np.isfinite(res.consistency)
+
+
+# ------------------------------------------------------------- objective bookkeeping
+
+@pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5'])
+def test_filter_log_score_equals_map_score_of_its_assignment(kind):
+    G = wh.wean_graph()
+    rng = np.random.default_rng(21)
+    walk = random_traversal(G, 60, seed=rng)
+    space = FingerprintSpace(kind)
+    X = wh.sample_fingerprints(walk, kind, seed=rng)
+    res = induce_pf(X, 5, seed=1, space=space, refine=False)
+    assert map_score(res.assignment, X, 5, space=space)['log_score'] == \
+        pytest.approx(res.log_score, rel=1e-9, abs=1e-9)
+    ref = induce_pf(X, 5, seed=1, space=space, refine=True)
+    assert ref.log_score >= res.log_score - 1e-9
+    a, s = refine_assignment(res.assignment, X, space=space)
+    assert s >= res.log_score - 1e-9
+    assert map_score(a, X, 5, space=space)['log_score'] == pytest.approx(s)
+
+
+def test_discrete_space_round_trip_and_errors():
+    s = DiscreteSpace(['A', 'B', 'C'])
+    X = s.encode(['A', 'C'])
+    assert X.tolist() == [[1, 0, 0], [0, 0, 1]]
+    assert s.decode(np.array([0.2, 0.5, 0.3])) == 'B'
+    assert s.distance(X[0], X[1]) == 1.0
+    with pytest.raises(InputError):
+        s.encode(['Z'])
+    with pytest.raises(InputError):
+        VectorSpace(0)
+
+
+# ------------------------------------------------------------------------- oracle
+
+def test_oracle_decodes_wean_colour_traversal_well():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(5)
+    walk = random_traversal(G, 100, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    from topomap_ros.core.particle_filter import label_scales
+    em = fit_emissions(wh.database('rgb_hist_5x5x5'), scales=label_scales(COLOUR))
+    path = viterbi(G, em.log_density(X), em.places)
+    assert partition_accuracy(walk, path) >= 0.95
+    assert all(G.has_edge(a, b) for a, b in zip(path[:-1], path[1:]))
+
+
+def test_partition_accuracy_uses_best_matching():
+    assert partition_accuracy([0, 1, 0, 2], ['a', 'b', 'a', 'c']) == 1.0
+    assert partition_accuracy([0, 1, 0, 1], ['a', 'a', 'a', 'a']) == 0.5
+    with pytest.raises(InputError):
+        partition_accuracy([0], [])

@@ -1,0 +1,164 @@
+"""An oracle for the particle-filter experiments: Viterbi decoding with the true graph.
+
+The oracle knows what no mapping method knows: the environment graph and the noise model
+of the fingerprints. It decodes the most likely place sequence of a fingerprint history
+with the Viterbi algorithm on a hidden Markov model over the places: uniform transitions
+to the neighbours of the current place (the random traversal of the paper's simulation,
+section 5.2.2), uniform start, and an emission density per place fitted to the database
+recordings of that place. Its share of steps assigned to the right place is the best
+partition accuracy any method could reach from the same fingerprints, so a method that
+falls short of a target can be compared with it.
+
+Emission models (:func:`fit_emissions`):
+
+* ``'gaussian'`` (default): per place a Gaussian with the place's mean and an isotropic
+  variance (the mean squared distance of its recordings to their mean, per component,
+  floored), on the fingerprint scaled by :func:`~topomap_ros.core.particle_filter.
+  label_scales`; for sonar this is Table 2's mean and variance.
+* ``'kde'``: a Gaussian kernel density over the place's recordings with bandwidth
+  ``bandwidth`` (in scaled units); with a small bandwidth it degenerates to looking the
+  recording up, which is why it is not the default.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Mapping, Sequence
+
+import networkx as nx
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.special import logsumexp
+
+from topomap_ros.core.errors import InputError
+
+__all__ = ['Emissions', 'fit_emissions', 'viterbi', 'partition_accuracy']
+
+
+class Emissions:
+    """Log emission densities of the places (see :func:`fit_emissions`)."""
+
+    def __init__(self, places: list[Hashable], means: np.ndarray, variances: np.ndarray,
+                 scales: np.ndarray, kde: list[np.ndarray] | None = None,
+                 bandwidth: float = 0.0) -> None:
+        self.places = places
+        self.means = means
+        self.variances = variances
+        self.scales = scales
+        self.kde = kde
+        self.bandwidth = bandwidth
+
+    def log_density(self, X: np.ndarray) -> np.ndarray:
+        """(T, P) log density of every observation under every place."""
+        Xs = np.asarray(X, float) / self.scales
+        D = Xs.shape[1]
+        if self.kde is None:
+            out = np.empty((len(Xs), len(self.places)))
+            for j in range(len(self.places)):
+                d2 = ((Xs - self.means[j]) ** 2).sum(axis=1)
+                v = self.variances[j]
+                out[:, j] = -0.5 * d2 / v - 0.5 * D * math.log(2 * math.pi * v)
+            return out
+        h2 = self.bandwidth ** 2
+        out = np.empty((len(Xs), len(self.places)))
+        for j, R in enumerate(self.kde):
+            d2 = ((Xs[:, None, :] - R[None, :, :]) ** 2).sum(axis=2)
+            out[:, j] = (logsumexp(-0.5 * d2 / h2, axis=1) - math.log(len(R))
+                         - 0.5 * D * math.log(2 * math.pi * h2))
+        return out
+
+
+def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray | None = None,
+                  model: str = 'gaussian', bandwidth: float = 0.5,
+                  min_variance: float = 1e-4) -> Emissions:
+    """Fit the oracle's emission model to a database ``{place: (k, D) recordings}``.
+
+    Parameters
+    ----------
+    database : mapping
+        Recordings per place (e.g. ``wean_hall.database(kind)``).
+    scales : ndarray (D,), optional
+        Per-component divisor (default 1).
+    model : {'gaussian', 'kde'}
+    bandwidth : float
+        KDE bandwidth in scaled units.
+    min_variance : float
+        Floor of the per-component variance (scaled units).
+    """
+    places = list(database)
+    if not places:
+        raise InputError('empty database')
+    recs = [np.atleast_2d(np.asarray(database[p], float)) for p in places]
+    dim = recs[0].shape[1]
+    sc = np.ones(dim) if scales is None else np.asarray(scales, float)
+    recs = [r / sc for r in recs]
+    means = np.stack([r.mean(axis=0) for r in recs])
+    var = np.array([max(min_variance, float(((r - r.mean(0)) ** 2).sum(1).mean()) / dim
+                        * len(r) / max(len(r) - 1, 1)) for r in recs])
+    if model == 'gaussian':
+        return Emissions(places, means, var, sc)
+    if model == 'kde':
+        if not bandwidth > 0:
+            raise InputError(f'bandwidth must be > 0, got {bandwidth}')
+        return Emissions(places, means, var, sc, kde=recs, bandwidth=float(bandwidth))
+    raise InputError(f"model must be 'gaussian' or 'kde', got {model!r}")
+
+
+def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | None = None
+            ) -> list:
+    """Most likely place sequence of an HMM with uniform moves to neighbours.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The true environment graph.
+    log_emission : ndarray (T, P)
+        Log density of each observation under each place (columns in ``places`` order).
+    places : sequence, optional
+        Column order (default ``list(G.nodes)``).
+
+    Returns
+    -------
+    list
+        The decoded place of every step.
+    """
+    order = list(G.nodes) if places is None else list(places)
+    idx = {v: i for i, v in enumerate(order)}
+    P = len(order)
+    E = np.asarray(log_emission, float)
+    if E.ndim != 2 or E.shape[1] != P or len(E) == 0:
+        raise InputError(f'log_emission must be (T, {P}), got {E.shape}')
+    logA = np.full((P, P), -np.inf)
+    for v in order:
+        nb = [idx[w] for w in G.adj[v] if w in idx and w != v]
+        if nb:
+            logA[idx[v], nb] = -math.log(len(nb))
+    delta = E[0] - math.log(P)
+    back = np.zeros((len(E), P), dtype=np.int64)
+    for t in range(1, len(E)):
+        scores = delta[:, None] + logA
+        back[t] = np.argmax(scores, axis=0)
+        delta = scores[back[t], np.arange(P)] + E[t]
+    path = [int(np.argmax(delta))]
+    for t in range(len(E) - 1, 0, -1):
+        path.append(int(back[t, path[-1]]))
+    return [order[i] for i in reversed(path)]
+
+
+def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]) -> float:
+    """Share of steps assigned to the right place under the best vertex-place matching.
+
+    The matching maximises the matched counts of the contingency table (Hungarian
+    algorithm, ``scipy.optimize.linear_sum_assignment``); unmatched vertices count as
+    wrong.
+    """
+    truth, assignment = list(truth), list(assignment)
+    if len(truth) != len(assignment) or not truth:
+        raise InputError('truth and assignment must be non-empty and of equal length')
+    ti = {v: i for i, v in enumerate(dict.fromkeys(truth))}
+    ai = {v: i for i, v in enumerate(dict.fromkeys(assignment))}
+    C = np.zeros((len(ti), len(ai)))
+    for t, a in zip(truth, assignment):
+        C[ti[t], ai[a]] += 1
+    r, c = linear_sum_assignment(-C)
+    return float(C[r, c].sum() / len(truth))

@@ -1,0 +1,241 @@
+"""Shared code of the particle-filter experiments (fig7, fig10, pf-ablations, pf-tradeoff).
+
+One *traversal task* is a random walk of ``--length`` places on the (reconstructed) Wean
+Hall graph from a random start, a fingerprint history sampled from the embedded database
+(one random recording per visit, section 5.2.2), the particle filter on it, and the
+oracle (:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
+
+``n_vertices``, ``hausdorff``
+    size and Hausdorff consistency (Eqs. 11-12) of the induced map (Figs. 7 and 10);
+``isomorphic``
+    the map's structure is isomorphic to the part of the ground truth the traversal
+    visited (the subgraph of visited places and traversed corridors);
+``visited_all``
+    the traversal visited every place and every corridor (then that part is the whole
+    graph);
+``partition_accuracy``
+    share of steps assigned to the right place under the best vertex-place matching
+    (Hungarian algorithm on the contingency table);
+``oracle_accuracy``, ``oracle_isomorphic``
+    the same for the oracle's Viterbi decoding with the true graph and noise model;
+``log_score``, ``true_log_score``, ``found_ge_true``
+    the filter's log target of its map and of the ground-truth assignment: if the
+    filter's map scores at least as high as the truth, a non-isomorphic result is a
+    failure of the model (the objective prefers a wrong map), otherwise of the search.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+__all__ = ['add_pf_arguments', 'pf_params', 'traversal', 'run_traversal', 'summarise',
+           'plot_histograms', 'visited_subgraph', 'seeds', 'LOOKALIKES_DISCRETE']
+
+#: Discrete labels of the sanity run: the colour look-alike groups of the Wean Hall
+#: database share a label (0/8, 5/7, 3/9, 1/4), the others are unique.
+LOOKALIKES_DISCRETE = {0: 'a', 8: 'a', 5: 'b', 7: 'b', 3: 'c', 9: 'c', 1: 'd', 4: 'd',
+                       2: 'e', 6: 'f', 10: 'g'}
+
+
+def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) -> None:
+    """Flags shared by the particle-filter experiments."""
+    parser.add_argument('--traversals', type=int, default=traversals,
+                        help=f'number of random traversals ({traversals})')
+    parser.add_argument('--length', type=int, default=100, help='places per traversal (100)')
+    parser.add_argument('--particles', type=int, default=10, help='particles N (10)')
+    parser.add_argument('--n', type=int, default=5, help='gram length n (5)')
+    parser.add_argument('--mode', choices=('replay', 'online'), default='replay',
+                        help="'replay' (the paper's) or 'online'")
+    parser.add_argument('--psi', type=float, default=None, help='new-vertex prior (per kind)')
+    parser.add_argument('--sigma-l', type=float, default=None,
+                        help='label sigma, relative to the typical within-place spread')
+    parser.add_argument('--sigma-c', type=float, default=None,
+                        help='consistency sigma (default: Hausdorff term off, see docs)')
+    parser.add_argument('--walk-weight', type=float, default=None,
+                        help='weight of the random-walk term (0 = paper Eq. 9)')
+    parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
+    parser.add_argument('--no-refine', action='store_true',
+                        help='return the best particle without the final local search')
+
+
+def pf_params(args: argparse.Namespace) -> dict[str, Any]:
+    """Filter keyword arguments from parsed flags (None = per-kind default)."""
+    out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling,
+               refine=not args.no_refine)
+    for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight'):
+        val = getattr(args, key)
+        if val is not None:
+            out[key] = val
+    return out
+
+
+def seeds(master: int, k: int) -> list[int]:
+    """k independent integer seeds derived from a master seed."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(master).spawn(k)]
+
+
+def traversal(kind: str, length: int, seed: int) -> tuple[list[int], np.ndarray]:
+    """A random Wean Hall traversal and its sampled fingerprints (or one-hot labels)."""
+    from topomap_ros.core import wean_hall  # noqa: PLC0415
+    from topomap_ros.core.environments import random_traversal  # noqa: PLC0415
+    rng = np.random.default_rng(seed)
+    walk = random_traversal(wean_hall.wean_graph(), length, seed=rng)
+    if kind == 'discrete':
+        return walk, None
+    return walk, wean_hall.sample_fingerprints(walk, kind, seed=rng)
+
+
+def visited_subgraph(G: nx.Graph, walk: Sequence[int]) -> nx.Graph:
+    """The places and corridors a traversal visited."""
+    H = nx.Graph()
+    H.add_nodes_from(walk)
+    H.add_edges_from((a, b) for a, b in zip(walk[:-1], walk[1:]) if a != b)
+    return H
+
+
+def _map_of_assignment(assignment: Sequence[int]) -> nx.Graph:
+    M = nx.Graph()
+    M.add_nodes_from(assignment)
+    M.add_edges_from((a, b) for a, b in zip(assignment[:-1], assignment[1:]) if a != b)
+    return M
+
+
+def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, Any],
+                  variant: str = '') -> dict[str, Any]:
+    """One traversal through the particle filter and the oracle; one CSV row."""
+    from topomap_ros.core import wean_hall  # noqa: PLC0415
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
+    from topomap_ros.core.particle_filter import (  # noqa: PLC0415
+        DiscreteSpace, induce_pf, label_scales, map_score)
+    from topomap_ros.core.pf_oracle import (  # noqa: PLC0415
+        fit_emissions, partition_accuracy, viterbi)
+
+    G = wean_hall.wean_graph()
+    walk, X = traversal(kind, length, seed)
+    if kind == 'discrete':
+        labels = [LOOKALIKES_DISCRETE[p] for p in walk]
+        space = DiscreteSpace(sorted(set(LOOKALIKES_DISCRETE.values())))
+        X = space.encode(labels)
+    else:
+        space = FingerprintSpace(kind)
+    p = dict(params)
+    mode = p.pop('mode', 'replay')
+    particles = p.pop('particles', 10)
+    t0 = time.perf_counter()
+    res = induce_pf(X, n, mode=mode, particles=particles, seed=seed, space=space, **p)
+    seconds = time.perf_counter() - t0
+    truth = visited_subgraph(G, walk)
+    score_kw = {k: v for k, v in p.items() if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight')}
+    true_score = map_score(walk, X, n, space=space, mode=mode, **score_kw)['log_score']
+    # oracle: true graph, noise model fitted to the database
+    if kind == 'discrete':
+        E = np.where(np.array([[LOOKALIKES_DISCRETE[q] == lab for q in G.nodes]
+                               for lab in labels]), 0.0, -np.inf)
+        path = viterbi(G, E, list(G.nodes))
+    else:
+        em = fit_emissions(wean_hall.database(kind), scales=label_scales(space))
+        path = viterbi(G, em.log_density(X), em.places)
+    return dict(
+        variant=variant or kind, kind=kind, seed=seed, length=length, n=n,
+        start=walk[0], visited_places=truth.number_of_nodes(),
+        visited_edges=truth.number_of_edges(),
+        visited_all=bool(truth.number_of_nodes() == G.number_of_nodes()
+                         and truth.number_of_edges() == G.number_of_edges()),
+        n_vertices=res.graph.number_of_nodes(), n_edges=res.graph.number_of_edges(),
+        isomorphic=bool(structure_isomorphic(res.graph, truth)),
+        hausdorff=res.consistency,
+        partition_accuracy=partition_accuracy(walk, res.assignment),
+        oracle_accuracy=partition_accuracy(walk, path),
+        oracle_isomorphic=bool(structure_isomorphic(_map_of_assignment(path), truth)),
+        log_score=res.log_score, true_log_score=true_score,
+        found_ge_true=bool(res.log_score >= true_score - 1e-6),
+        seconds=seconds)
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Counts and means of a set of rows (one variant)."""
+    k = len(rows)
+    if not k:
+        return {}
+    def mean(key: str) -> float:
+        return float(np.mean([r[key] for r in rows]))
+    iso = sum(r['isomorphic'] for r in rows)
+    return dict(traversals=k, isomorphic=iso, iso_rate=iso / k,
+                visited_all=sum(r['visited_all'] for r in rows),
+                iso_among_visited_all=sum(r['isomorphic'] for r in rows if r['visited_all']),
+                eleven_vertices=sum(r['n_vertices'] == 11 for r in rows),
+                mean_vertices=mean('n_vertices'), mean_hausdorff=mean('hausdorff'),
+                partition_accuracy=mean('partition_accuracy'),
+                oracle_accuracy=mean('oracle_accuracy'),
+                oracle_isomorphic=sum(r['oracle_isomorphic'] for r in rows),
+                found_ge_true=sum(r['found_ge_true'] for r in rows),
+                mean_seconds=mean('seconds'))
+
+
+def format_summary(name: str, s: dict[str, Any]) -> str:
+    """One human-readable line."""
+    return (f"{name}: isomorphic {s['isomorphic']}/{s['traversals']} "
+            f"(oracle decoding isomorphic {s['oracle_isomorphic']}), "
+            f"11 vertices {s['eleven_vertices']}, visited all {s['visited_all']} "
+            f"(of those isomorphic {s['iso_among_visited_all']}), "
+            f"partition accuracy {s['partition_accuracy']:.3f} "
+            f"(oracle {s['oracle_accuracy']:.3f}), map score >= truth's "
+            f"{s['found_ge_true']}, mean Hausdorff {s['mean_hausdorff']:.3f}, "
+            f"{s['mean_seconds']:.2f} s/traversal")
+
+
+def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
+                    unit: str = '') -> None:
+    """Figs. 7/10: histograms of the number of vertices and of the Hausdorff distance."""
+    import matplotlib  # noqa: PLC0415
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    s = summarise(rows)
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    nv = np.array([r['n_vertices'] for r in rows])
+    bins = np.arange(nv.min() - 0.5, nv.max() + 1.5)
+    ax[0].hist(nv, bins=bins, color='0.4', edgecolor='k')
+    ax[0].axvline(11, color='tab:red', ls='--', lw=1, label='places (11)')
+    ax[0].set_xlabel('number of vertices')
+    ax[0].set_ylabel('maps')
+    ax[0].set_title('(a) number of vertices of the induced maps')
+    ax[0].legend()
+    hd = np.array([r['hausdorff'] for r in rows], float)
+    ax[1].hist(hd[np.isfinite(hd)], bins=20, color='0.4', edgecolor='k')
+    ax[1].set_xlabel(f'Hausdorff distance{unit}')
+    ax[1].set_title('(b) consistency of the induced maps')
+    fig.suptitle(f"{title}: isomorphic {s['isomorphic']}/{s['traversals']}, "
+                 f"partition accuracy {s['partition_accuracy']:.3f} "
+                 f"(oracle {s['oracle_accuracy']:.3f})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
+               unit: str = '') -> int:
+    """fig7 / fig10: ``--traversals`` traversals of one kind; CSV, PNG, summary line."""
+    import logging  # noqa: PLC0415
+
+    from topomap_ros.experiments import _runner  # noqa: PLC0415
+    out = _runner.output_dir(args.out_dir)
+    params = pf_params(args)
+    tasks = [(kind, s, args.length, args.n, params, kind)
+             for s in seeds(args.seed, args.traversals)]
+    rows = _runner.run_parallel(run_traversal, tasks, n_jobs=args.jobs, backend=args.backend,
+                                desc=name, progress=not args.no_progress)
+    _runner.write_csv(out / f'{name}.csv', rows)
+    plot_histograms(rows, out / f'{name}.png', title, unit)
+    line = format_summary(name, summarise(rows))
+    logging.getLogger(__name__).info(line)
+    print(line)  # noqa: T201 (experiment runner output, not core)
+    return 0

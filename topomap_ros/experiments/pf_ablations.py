@@ -1,0 +1,121 @@
+"""Ablations of the particle filter: n = 1 and 3, fused sonar + colour, discrete labels.
+
+Variants (``--variants``, default all), each run on ``--traversals`` random Wean Hall
+traversals (the same traversals for every variant of a kind):
+
+``sonar-n1``, ``sonar-n3``, ``colour-n1``, ``colour-n3``, ``paper-colour-n5``
+    Shorter grams, with the paper's objective: the Eq. 9 prior without the random-walk
+    term (walk weight 0) and the Hausdorff consistency term in the weights
+    (``--paper-sigma-c``). With the default objective n only enters the reported
+    Hausdorff distance, so the paper's claim (shorter grams give fewer vertices than
+    places) can only show with the consistency term in the weights;
+    ``paper-colour-n5`` is the n = 5 reference of that objective.
+``fused``
+    Sonar radius and 3-D colour histogram fused (kind ``sonar_radius+rgb_hist_5x5x5``).
+``discrete``
+    Label-noise-free sanity run: the colour look-alike groups as discrete labels
+    (0/8, 5/7, 3/9, 1/4 share a label), one-hot fingerprints, the same filter.
+
+Outputs: ``pf-ablations.csv`` (one row per variant and traversal, columns as in
+:mod:`topomap_ros.experiments._pf_common`), ``pf-ablations.png`` (isomorphic rate,
+partition and oracle accuracy, mean number of vertices per variant), and a summary line
+per variant on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+import numpy as np
+
+from topomap_ros.experiments import _pf_common, _runner
+
+__all__ = ['DESCRIPTION', 'VARIANTS', 'add_arguments', 'run']
+
+DESCRIPTION = 'Particle-filter ablations: n = 1, 3, paper objective, fused kind, discrete labels'
+
+_log = logging.getLogger(__name__)
+
+#: variant -> (kind, n, objective) with objective 'default' or 'paper'
+VARIANTS: dict[str, tuple[str, int, str]] = {
+    'sonar-n1': ('sonar_radius', 1, 'paper'),
+    'sonar-n3': ('sonar_radius', 3, 'paper'),
+    'colour-n1': ('rgb_hist_5x5x5', 1, 'paper'),
+    'colour-n3': ('rgb_hist_5x5x5', 3, 'paper'),
+    'paper-colour-n5': ('rgb_hist_5x5x5', 5, 'paper'),
+    'fused': ('sonar_radius+rgb_hist_5x5x5', 5, 'default'),
+    'discrete': ('discrete', 5, 'default'),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``topomap experiment pf-ablations``."""
+    _runner.add_common_arguments(parser)
+    _pf_common.add_pf_arguments(parser, traversals=100)
+    parser.add_argument('--variants', nargs='+', choices=sorted(VARIANTS),
+                        default=list(VARIANTS), help='variants to run (default all)')
+    parser.add_argument('--paper-sigma-c', type=float, default=0.2,
+                        help="sigma_c of the paper's objective (0.2)")
+
+
+def _params(args: argparse.Namespace, objective: str) -> dict:
+    p = _pf_common.pf_params(args)
+    if objective == 'paper':
+        p['walk_weight'] = 0.0
+        p['sigma_c'] = args.paper_sigma_c
+    return p
+
+
+def plot(summaries: dict[str, dict], path) -> None:
+    """Bars per variant: isomorphic rate, partition and oracle accuracy; mean vertices."""
+    import matplotlib  # noqa: PLC0415
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    names = list(summaries)
+    x = np.arange(len(names))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4))
+    w = 0.27
+    ax[0].bar(x - w, [summaries[k]['iso_rate'] for k in names], w, label='isomorphic rate')
+    ax[0].bar(x, [summaries[k]['partition_accuracy'] for k in names], w,
+              label='partition accuracy')
+    ax[0].bar(x + w, [summaries[k]['oracle_accuracy'] for k in names], w,
+              label='oracle accuracy')
+    ax[0].set_xticks(x, names, rotation=30, ha='right')
+    ax[0].set_ylim(0, 1.05)
+    ax[0].legend(fontsize=8)
+    ax[1].bar(x, [summaries[k]['mean_vertices'] for k in names], color='0.4')
+    ax[1].axhline(11, color='tab:red', ls='--', lw=1, label='places (11)')
+    ax[1].set_xticks(x, names, rotation=30, ha='right')
+    ax[1].set_ylabel('mean number of vertices')
+    ax[1].legend(fontsize=8)
+    fig.suptitle('particle-filter ablations', fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ablations; returns the exit code."""
+    out = _runner.output_dir(args.out_dir)
+    traversal_seeds = _pf_common.seeds(args.seed, args.traversals)
+    tasks = []
+    for name in args.variants:
+        kind, n, objective = VARIANTS[name]
+        params = _params(args, objective)
+        tasks.extend((kind, s, args.length, n, params, name) for s in traversal_seeds)
+    rows = _runner.run_parallel(_pf_common.run_traversal, tasks, n_jobs=args.jobs,
+                                backend=args.backend, desc='pf-ablations',
+                                progress=not args.no_progress)
+    for r in rows:
+        r['objective'] = VARIANTS[r['variant']][2]
+    _runner.write_csv(out / 'pf-ablations.csv', rows)
+    summaries = {name: _pf_common.summarise([r for r in rows if r['variant'] == name])
+                 for name in args.variants}
+    plot(summaries, out / 'pf-ablations.png')
+    for name, s in summaries.items():
+        line = _pf_common.format_summary(name, s)
+        _log.info(line)
+        print(line)  # noqa: T201 (experiment output)
+    return 0
