@@ -163,7 +163,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  mode: str = 'sensors', rate: float | None = None, n: int = 5,
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
                  log_dir: str | os.PathLike | None = None,
-                 mapper_args: list[str] | None = None) -> PipelineResult:
+                 mapper_args: list[str] | None = None,
+                 start_delay: float = 1.5) -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     Parameters
@@ -188,6 +189,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         Where the children's output goes (default: a temporary folder, removed on success).
     mapper_args : list of str, optional
         Extra ``--ros-args`` for the mapper (e.g. ``['-p', 'save_on_shutdown:=true']``).
+    start_delay : float
+        Seconds the traversal waits after its first subscriber appeared, so that every
+        reader (mapper, this client's ground-truth subscription) is matched before the
+        first visit; raise it on a loaded machine.
 
     Returns
     -------
@@ -227,9 +232,13 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                           reliability=ReliabilityPolicy.RELIABLE)
     node.create_subscription(Int32, 'traversal/true_place',
                              lambda m: true_places.append(int(m.data)), keep_all)
-    node.create_subscription(Float32MultiArray, 'place_fingerprint',
-                             lambda m: fingerprints.__setitem__(0, fingerprints[0] + 1),
-                             keep_all)
+    if mode == 'sensors':
+        # Count the detector's output. (In the other modes the traversal publishes the
+        # fingerprints itself, one per visit, and waits for *a* subscriber: it must be the
+        # mapper, so we do not subscribe; the mapper's own count is used.)
+        node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                                 lambda m: fingerprints.__setitem__(0, fingerprints[0] + 1),
+                                 keep_all)
 
     def on_diag(arr: DiagnosticArray) -> None:
         for st in arr.status:
@@ -269,19 +278,21 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                          '-p', f'n:={n}', '-p', f'particles:={particles}',
                          '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
                          *(mapper_args or [])])
+        if mode == 'sensors':      # start both at once; the traversal waits for the detector
+            start('place_detector', ['--ros-args', '--params-file',
+                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
+        up = min(deadline, time.monotonic() + 30)
         if not spin_until(lambda: others(node.get_subscriptions_info_by_topic(
-                '/place_fingerprint')), min(deadline, time.monotonic() + 30)):
+                '/place_fingerprint')), up):
             result.problem = 'the mapper did not come up'
             return result
         trav = ['--ros-args', '--params-file', str(cfg / 'traversal.yaml'),
                 '-p', f'seed:={seed}', '-p', f'length:={length}',
                 '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
-                '-p', 'start_delay:=1.0']
+                '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
         if mode == 'sensors':
-            start('place_detector', ['--ros-args', '--params-file',
-                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
             if not spin_until(lambda: others(node.get_publishers_info_by_topic(
-                    '/place_fingerprint')), min(deadline, time.monotonic() + 30)):
+                    '/place_fingerprint')), up):
                 result.problem = 'the place detector did not come up'
                 return result
             trav += ['-p', 'mode:=sensors']
@@ -309,14 +320,23 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         def settled() -> bool:
             try:
                 got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
+                if mode != 'sensors':
+                    fingerprints[0] = got
                 return (got == fingerprints[0] and int(diag.get('processed', -1)) == got
-                        and diag.get('queue') == '0' and len(true_places) >= length)
+                        and diag.get('queue') == '0')
             except ValueError:
                 return False
         if not spin_until(settled, deadline):
             result.problem = (f'the mapper did not process all fingerprints: {diag} vs '
                               f'{fingerprints[0]} seen')
             return result
+        # Ground-truth messages still in flight (a count short of `length` is reported by
+        # the caller, not waited for).
+        spin_until(lambda: len(true_places) >= length, min(deadline, time.monotonic() + 2))
+        if mode == 'bag':
+            # The bag holds the ground truth itself: exact, whatever was missed live.
+            from topomap_ros.bag import TRUE_PLACE_TOPIC, read_bag  # noqa: PLC0415
+            true_places[:] = _bag_true_places(bag, TRUE_PLACE_TOPIC, read_bag)
         # A client that joins now: transient local delivers the map already published.
         maps: list[dict] = []
         node.create_subscription(String, 'topological_map',
@@ -343,6 +363,13 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                 result.problem += f'\n--- {name} ({path}):\n{_tail(path)}'
         elif own_logs:
             shutil.rmtree(logs, ignore_errors=True)
+
+
+def _bag_true_places(bag: Path, topic: str, read_bag) -> list[int]:
+    from rclpy.serialization import deserialize_message  # noqa: PLC0415
+    from std_msgs.msg import Int32  # noqa: PLC0415
+    return [int(deserialize_message(m.data, Int32).data)
+            for m in read_bag(bag, topics=['/' + topic])]
 
 
 def _describe(res: PipelineResult) -> str:

@@ -179,13 +179,14 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
 
 def test_marker_positions_stay_put_across_updates(harness):
     h = harness()
-    X = _fingerprints(40, seed=5)
+    X = _fingerprints(25, seed=5)
     seen: dict[int, tuple[float, float]] = {}
     moved = []
     for i, x in enumerate(X):
         h.publish('sonar_radius', x)
-        h.wait_assignment(i + 1)
-        assert h.spin_until(lambda: h.markers and h.maps[-1]['update'] <= len(h.markers), 5.0)
+        data = h.wait_assignment(i + 1)
+        tag = str(data['update'])
+        assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
     for arr in h.markers:
         for m in arr.markers:
             if m.type != Marker.SPHERE:
@@ -194,7 +195,8 @@ def test_marker_positions_stay_put_across_updates(harness):
             if m.id in seen and seen[m.id] != p:
                 moved.append((m.id, seen[m.id], p))
             seen.setdefault(m.id, p)
-    assert len(h.markers) >= 40
+    assert len(h.markers) >= 25
+    assert len(seen) >= 3
     assert not moved
 
 

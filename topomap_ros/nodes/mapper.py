@@ -13,7 +13,9 @@ publishes after each update:
     published maps), ``"processed"`` (fingerprints in the map) and ``"received"``.
 ``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
     Spheres, edge lines and text labels on a stable layout (see
-    :mod:`topomap_ros.nodes.markers`), unless ``publish_markers`` is false.
+    :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s (building
+    them is kept off the filter's path), unless ``publish_markers`` is false. The leading
+    DELETEALL marker's ``text`` is the ``"update"`` number of the map drawn.
 ``current_place`` (std_msgs/Int32)
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
@@ -110,6 +112,8 @@ KIND_ALIASES = {
 #: backlog exists, the worker sleeps INTAKE_YIELD s between fingerprints so the executor
 #: thread gets the CPU to take the burst off DDS (the filter catches up afterwards).
 INTAKE_WINDOW = 0.005
+#: Seconds between marker arrays (the latest map's) at most.
+MARKER_PERIOD = 0.1
 INTAKE_YIELD = 0.001
 
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'seed', 'kind', 'initial_map')
@@ -189,6 +193,7 @@ class Mapper(Node):
         self._update_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._latency_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._layout = Layout(spacing=1.0, seed=0)
+        self._marker_pending: tuple[PFResult, int] | None = None
         self._live = {'psi': self.get_parameter('psi').value,
                       'sigma_l': self.get_parameter('sigma_l').value}
 
@@ -210,6 +215,7 @@ class Mapper(Node):
         self._diag = DiagnosticsReporter(self, task='topological mapping', period=0)
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
+        self.create_timer(MARKER_PERIOD, self._publish_markers)
         self.create_subscription(Float32MultiArray, 'place_fingerprint', self._on_fingerprint,
                                  fp_qos)
         self.create_service(Trigger, '~/reset', self._srv_reset)
@@ -355,6 +361,7 @@ class Mapper(Node):
             self._history = []
             self._base_assignment = []
             self._result = None
+            self._marker_pending = None
             self._layout.reset()
             self._initial_graph = graph
             if kind:
@@ -501,7 +508,7 @@ class Mapper(Node):
                 self._latency_ms.extend((now - t) * 1e3 for t in received_at)
 
     def _publish(self) -> None:
-        """Publish map, markers and current place (called with the lock held)."""
+        """Publish map and current place, queue the markers (called with the lock held)."""
         data = self.map_json()
         if data is None:
             return
@@ -512,13 +519,28 @@ class Mapper(Node):
             self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
             if res.current_place >= 0:
                 self._place_pub.publish(Int32(data=int(res.current_place)))
-            if self.get_parameter('publish_markers').value:
-                pos = self._layout.update(res.graph)
-                self._marker_pub.publish(map_markers(
-                    res.graph, pos, current_place=res.current_place,
-                    frame_id=self.get_parameter('frame_id').value))
         except (InvalidHandle, RCLError):
             pass                                   # the context is shutting down
+        self._marker_pending = (res, self._updates)
+
+    def _publish_markers(self) -> None:
+        """Timer (executor thread): markers of the latest map, at most every MARKER_PERIOD.
+
+        Building ~40 Marker messages costs about as much as a filter update, so it is kept
+        off the worker's path; a burst of map updates gives one marker array per period.
+        """
+        with self._lock:
+            pending, self._marker_pending = self._marker_pending, None
+        if pending is None or not self.get_parameter('publish_markers').value:
+            return
+        res, update = pending
+        pos = self._layout.update(res.graph)
+        try:
+            self._marker_pub.publish(map_markers(
+                res.graph, pos, current_place=res.current_place,
+                frame_id=self.get_parameter('frame_id').value, tag=str(update)))
+        except (InvalidHandle, RCLError):
+            pass
 
     # ------------------------------------------------------------------ diagnostics
 

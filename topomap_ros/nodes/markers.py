@@ -4,7 +4,8 @@ A topological map has no coordinates, so the vertices are laid out in the plane 
 :class:`topomap_ros.core.layout.Layout` (positions of existing vertices do not move when
 the map grows). The array holds, in this order:
 
-* one ``DELETEALL`` marker (so vertices that left the map vanish in RViz),
+* one ``DELETEALL`` marker (so vertices that left the map vanish in RViz; its ``text``
+  is the caller's ``tag``),
 * namespace ``places``: one ``SPHERE`` per vertex, ``id`` = vertex id (integer ids) or
   its index; the current place is larger and orange, the others blue,
 * namespace ``edges``: one ``LINE_LIST`` (id 0) with two points per edge (left out
@@ -81,7 +82,7 @@ def _marker_ids(G: nx.Graph) -> dict[Hashable, int]:
 
 def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], *,
                 current_place: Hashable | None = None, frame_id: str = 'map',
-                stamp=None, scale: float = 0.3) -> MarkerArray:
+                stamp=None, scale: float = 0.3, tag: str = '') -> MarkerArray:
     """Markers of a laid-out map.
 
     Parameters
@@ -98,6 +99,9 @@ def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], 
         Header stamp (default: zero time, i.e. "latest" in RViz).
     scale : float
         Sphere diameter; the current place is 1.6 times larger, text height 0.7 times.
+    tag : str
+        Stored in the ``text`` of the leading DELETEALL marker (the mapper puts the map's
+        update number there so clients can pair markers with maps).
 
     Returns
     -------
@@ -124,6 +128,7 @@ def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], 
     if stamp is not None:
         clear.header.stamp = stamp
     clear.action = Marker.DELETEALL
+    clear.text = tag
     markers.append(clear)
 
     for v, data in G.nodes(data=True):

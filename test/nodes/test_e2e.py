@@ -1,0 +1,71 @@
+"""End to end: the console scripts as processes, the map fetched by a late client.
+
+:func:`topomap_ros.demo.run_pipeline` starts ``mapper`` (+ ``place_detector`` in sensors
+mode) and ``traversal`` as subprocesses of this environment, waits until the traversal
+has exited and the mapper has processed every fingerprint (its ``/diagnostics``), and only
+then subscribes to ``topological_map`` (reliable + transient local): the map arrives only
+because it is latched. Three inputs: simulated sensors through the place detector,
+database fingerprints straight from the traversal, and a replay of a bag synthesised with
+:func:`topomap_ros.bag.synth_bag`. Fixed seeds throughout.
+"""
+
+from __future__ import annotations
+
+import networkx as nx
+import pytest
+
+pytest.importorskip('rclpy')
+
+from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: E402
+from topomap_ros.demo import run_pipeline  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
+
+SEED = 1
+LENGTH = 100
+
+_runs: dict[str, object] = {}
+
+
+def _run(mode: str):
+    if mode not in _runs:
+        # start_delay 3 s: every reader is matched before the first visit even on a
+        # loaded machine (ground truth arrives live, volatile).
+        _runs[mode] = run_pipeline(seed=SEED, length=LENGTH, kind='sonar', mode=mode,
+                                   timeout=90, start_delay=3.0)
+    res = _runs[mode]
+    assert res.ok, res.problem
+    return res
+
+
+def _check_pipeline(res) -> nx.Graph:
+    data = res.map_data
+    assert data['schema'] == 'topomap_ros/map/1'
+    assert data['kind'] == 'sonar_radius' and data['n'] == 5
+    assert len(res.true_places) == LENGTH
+    assert res.one_per_visit, (res.fingerprints, len(res.true_places))
+    assert len(data['assignment']) == LENGTH
+    G = res.graph
+    assert set(data['assignment']) == set(G.nodes)
+    for u, v in zip(data['assignment'], data['assignment'][1:]):
+        assert G.has_edge(u, v)
+    assert data['current_place'] == data['assignment'][-1]
+    assert all(rc == 0 for rc in res.returncodes.values()), res.returncodes
+    return G
+
+
+@pytest.mark.parametrize('mode', ['sensors', 'fingerprints', 'bag'])
+def test_pipeline_maps_every_visit(mode):
+    _check_pipeline(_run(mode))
+
+
+@pytest.mark.parametrize('mode', ['sensors', 'fingerprints', 'bag'])
+def test_map_isomorphic_to_ground_truth(mode):
+    res = _run(mode)
+    G = _check_pipeline(res)
+    T = res.truth
+    assert structure_isomorphic(G, T), (
+        f'{mode}: map {G.number_of_nodes()} vertices / {G.number_of_edges()} edges, '
+        f'truth {T.number_of_nodes()} / {T.number_of_edges()}, '
+        f'partition accuracy {res.accuracy:.2f}')
+
