@@ -1,0 +1,39 @@
+"""`python -m topomap_ros.demo` as the README runs it (shortened walk for speed)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
+
+
+def test_demo_runs_and_writes_picture(tmp_path):
+    png = tmp_path / 'pics' / 'demo_map.png'
+    proc = subprocess.run(
+        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '2', '--length', '40',
+         '--out', str(png)],
+        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    out = proc.stdout
+    assert 'Traceback' not in proc.stderr
+    assert out.count('  vertex ') >= 2
+    assert '  edges: ' in out
+    assert 'isomorphic to the ground truth: ' in out
+    assert 'partition accuracy: ' in out
+    assert 'fingerprints: 40 for 40 visits (one per visit)' in out
+    acc = float(out.split('partition accuracy: ')[1].split()[0])
+    assert 0.0 < acc <= 1.0
+    assert png.is_file() and png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_demo_bad_arguments_exit_2():
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--n', '4'],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert 'odd' in proc.stderr and 'Traceback' not in proc.stderr
