@@ -60,9 +60,10 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   commits to merges early, when the evidence against them (later departures over
   edges the merge forces) has not arrived yet; with 10 particles those decisions cannot
   be undone, the refinement undoes them.
-* **Pruning** (``prune``): children whose weight, bounded from above without the
-  consistency term (which is <= 0), is below ``exp(-prune)`` times the best child's are
-  not scored for consistency and get weight 0.
+* **Pruning** (``prune``, ``max_scored``): with ``sigma_c`` set, children whose weight,
+  bounded from above without the consistency term (which is <= 0), is below
+  ``exp(-prune)`` times the best scored child's, and all but the ``max_scored`` (3 N)
+  children with the highest bound, are not scored for consistency and get weight 0.
 * No self-loops: consecutive observations are distinct place visits (a place detector
   emits one event per visit), so a child never stays at the current vertex.
 
@@ -133,8 +134,10 @@ def label_scales(space: Any) -> np.ndarray:
     """Per-component divisor (D,) that puts a fingerprint in units of typical spread.
 
     The label term of Eq. 10 is the Euclidean norm of the difference of such scaled
-    fingerprints. Fused kinds scale every part by its own spread, so each part counts
-    about equally; unknown parts use ``FingerprintSpace(part).scale``; spaces without
+    fingerprints, so the expected squared distance of two recordings' scaled difference
+    to their place mean is about 1. Fused kinds of K parts scale every part by its own
+    spread times sqrt(K), so each part counts equally and the total stays about 1;
+    unknown parts use ``FingerprintSpace(part).scale``; spaces without
     parts use ``space.scale``.
     """
     dim = int(space.dim)
@@ -146,7 +149,8 @@ def label_scales(space: Any) -> np.ndarray:
             sc = LABEL_SCALES.get(part)
             if sc is None:
                 sc = float(FingerprintSpace(part).scale)
-            out[sl] = sc
+            # K parts: each part's expected within-place squared distance is 1 / K
+            out[sl] = sc * math.sqrt(len(slices))
     elif isinstance(space, DiscreteSpace):
         out[:] = 1.0
     return out
@@ -629,6 +633,10 @@ class ParticleFilter:
         ``pi_t(child) / pi_{t-1}(parent)`` (module docstring).
     prune : float
         Pruning bound in nats (module docstring).
+    max_scored : int, optional
+        At most this many children per step (those with the highest weight bound) are
+        scored for consistency when ``sigma_c`` is set; the others get weight 0.
+        Default 3 N.
     track_consistency : bool
         Compute the best particle's Hausdorff distance at every step for
         :attr:`PFStep.consistency` (costs one evaluation per step); otherwise NaN.
@@ -654,7 +662,7 @@ class ParticleFilter:
                  walk_weight: float | None = None,
                  distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  resampling: str = 'optimal', weights: str = 'fresh', prune: float = 30.0,
-                 track_consistency: bool = True) -> None:
+                 max_scored: int | None = None, track_consistency: bool = True) -> None:
         self.n = check_n(n)
         if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) \
                 or particles < 1:
@@ -670,6 +678,9 @@ class ParticleFilter:
         if not (prune > 0):
             raise InputError(f'prune must be > 0, got {prune}')
         self.prune = float(prune)
+        self.max_scored = 3 * self.particles if max_scored is None else int(max_scored)
+        if self.max_scored < 1:
+            raise InputError(f'max_scored must be >= 1, got {max_scored}')
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight)
@@ -1035,8 +1046,8 @@ class ParticleFilter:
             order = np.argsort(-ub, kind='stable')
             logw = np.full(len(ub), -np.inf)
             best = -np.inf
-            for i in order.tolist():
-                if not ub[i] > best - self.prune:
+            for rank, i in enumerate(order.tolist()):
+                if not ub[i] > best - self.prune or rank >= self.max_scored:
                     break
                 parent = self._particles[parents[i]]
                 c = self._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
@@ -1418,7 +1429,7 @@ def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
 
 def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
               particles: int = 10, seed: SeedLike = None, space: Any = None,
-              refine: bool = True, **params: Any) -> PFResult:
+              refine: bool | None = None, **params: Any) -> PFResult:
     """Induce a topological map from a fingerprint history with the particle filter.
 
     Parameters
@@ -1434,8 +1445,10 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     seed : int, Generator or None
     space : fingerprint space, optional
         Inferred from D when omitted (:func:`default_space`).
-    refine : bool
-        Improve the final particles by local search (module docstring).
+    refine : bool, optional
+        Improve the final particles by local search (module docstring). Default: on
+        unless ``sigma_c`` is given (the local search does not evaluate the consistency
+        term) or an ``initial_map`` is given.
     **params
         Passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
         distance, resampling, prune, initial_map).
@@ -1469,7 +1482,9 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
                         gamma_env=arr if mode == 'replay' else None, **params)
     for x in arr:
         pf.update(x)
-    return pf.best(refine=refine and params.get('initial_map') is None)
+    if refine is None:
+        refine = params.get('sigma_c') is None
+    return pf.best(refine=bool(refine) and params.get('initial_map') is None)
 
 
 def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay',

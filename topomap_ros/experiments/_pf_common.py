@@ -62,14 +62,18 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                         help='weight of the random-walk term (0 = paper Eq. 9)')
     parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
     parser.add_argument('--no-refine', action='store_true',
-                        help='return the best particle without the final local search')
+                        help='return the best particle without the final local search '
+                             '(always off when --sigma-c is given)')
+    parser.add_argument('--prune', type=float, default=None,
+                        help='pruning bound in nats for the consistency evaluation')
 
 
 def pf_params(args: argparse.Namespace) -> dict[str, Any]:
     """Filter keyword arguments from parsed flags (None = per-kind default)."""
-    out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling,
-               refine=not args.no_refine)
-    for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight'):
+    out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling)
+    if args.no_refine:
+        out['refine'] = False
+    for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'prune'):
         val = getattr(args, key)
         if val is not None:
             out[key] = val
