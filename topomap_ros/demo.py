@@ -4,7 +4,9 @@
 ``place_detector`` and ``traversal`` of this environment as separate processes, runs one
 random walk of length 100 through the embedded Wean Hall database (sonar scans and
 panoramas, ``traversal`` in ``sensors`` mode), then subscribes to ``topological_map`` the
-way any client would (reliable + transient local, *after* the map was published) and
+way any client would (reliable + transient local, *after* the map was published), calls
+the mapper's ``~/reinduce`` (the paper's protocol: the n-grams of the whole history, then
+the history replayed; ``--online`` skips it and keeps the online filter's map) and
 prints the final map: vertices with labels, edges, whether its structure is isomorphic to
 the visited part of the ground truth (the places and corridors the walk used), and the
 partition accuracy of the place assignment (best one-to-one matching of map vertices to
@@ -107,6 +109,23 @@ class PipelineResult:
     returncodes: dict[str, int | None] = field(default_factory=dict)
     problem: str = ''
     logs: dict[str, Path] = field(default_factory=dict)
+    online_map_data: dict[str, Any] | None = None
+
+    def _iso(self, data: dict[str, Any] | None) -> bool:
+        from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
+        from topomap_ros.core.mapio import map_from_json  # noqa: PLC0415
+        return data is not None and structure_isomorphic(map_from_json(data), self.truth)
+
+    @property
+    def online_isomorphic(self) -> bool:
+        """The online filter's map (before any ~/reinduce) isomorphic to the truth."""
+        return self._iso(self.online_map_data)
+
+    @property
+    def online_accuracy(self) -> float:
+        if self.online_map_data is None:
+            return float('nan')
+        return partition_accuracy(self.true_places, list(self.online_map_data['assignment']))
 
     @property
     def graph(self) -> nx.Graph | None:
@@ -123,9 +142,7 @@ class PipelineResult:
     @property
     def isomorphic(self) -> bool:
         """Structure of the map isomorphic to the visited ground truth."""
-        from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
-        G = self.graph
-        return G is not None and structure_isomorphic(G, self.truth)
+        return self._iso(self.map_data)
 
     @property
     def one_per_visit(self) -> bool:
@@ -164,7 +181,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
                  log_dir: str | os.PathLike | None = None,
                  mapper_args: list[str] | None = None,
-                 start_delay: float = 1.5) -> PipelineResult:
+                 start_delay: float = 1.5, reinduce: bool = False) -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     Parameters
@@ -193,6 +210,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         Seconds the traversal waits after its first subscriber appeared, so that every
         reader (mapper, this client's ground-truth subscription) is matched before the
         first visit; raise it on a loaded machine.
+    reinduce : bool
+        After the online map, call the mapper's ``~/reinduce`` (replay mode over the whole
+        history, the paper's protocol) and make its map the result; the online map stays
+        in :attr:`PipelineResult.online_map_data`.
 
     Returns
     -------
@@ -347,7 +368,22 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             result.problem = 'no map with every fingerprint arrived on topological_map'
             result.map_data = maps[-1] if maps else None
             return result
-        result.map_data = maps[-1]
+        result.map_data = result.online_map_data = maps[-1]
+        if reinduce:
+            # The paper's protocol: Gamma from the whole history, then the history replayed.
+            from std_srvs.srv import Trigger  # noqa: PLC0415
+            cli = node.create_client(Trigger, '/mapper/reinduce')
+            if not spin_until(cli.service_is_ready, min(deadline, time.monotonic() + 10)):
+                result.problem = 'the mapper has no ~/reinduce service'
+                return result
+            before = maps[-1]['update']
+            fut = cli.call_async(Trigger.Request())
+            if not spin_until(lambda: fut.done() and maps[-1]['update'] > before,
+                              deadline) or not fut.result().success:
+                result.problem = ('~/reinduce failed: '
+                                  f'{fut.result().message if fut.done() else "no answer"}')
+                return result
+            result.map_data = maps[-1]
         result.ok = True
         return result
     finally:
@@ -372,13 +408,18 @@ def _bag_true_places(bag: Path, topic: str, read_bag) -> list[int]:
             for m in read_bag(bag, topics=['/' + topic])]
 
 
+def _num(x) -> str:
+    return 'n/a' if x is None else f'{x:.3f}'
+
+
 def _describe(res: PipelineResult) -> str:
     G = res.graph
     data = res.map_data
-    lines = [f'map: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
+    how = 're-induced' if res.online_map_data is not res.map_data else 'online'
+    lines = [f'{how} map: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
              f'(n = {data.get("n")}, kind {data.get("kind")}, '
-             f'{len(data["assignment"])} fingerprints, weight {data.get("weight"):.3f}, '
-             f'consistency {data.get("consistency")})']
+             f'{len(data["assignment"])} fingerprints, weight {_num(data.get("weight"))}, '
+             f'consistency {_num(data.get("consistency"))})']
     from topomap_ros.nodes.markers import label_summary  # noqa: PLC0415
     for v in sorted(G.nodes):
         lines.append(f'  vertex {v:>3}: {label_summary(G.nodes[v]["label"]):>22}   '
@@ -391,6 +432,12 @@ def _describe(res: PipelineResult) -> str:
                  f'{T.number_of_edges()} corridors')
     lines.append(f'isomorphic to the ground truth: {"yes" if res.isomorphic else "no"}')
     lines.append(f'partition accuracy: {res.accuracy:.3f}')
+    if res.online_map_data is not None and res.online_map_data is not res.map_data:
+        on = res.online_map_data
+        lines.append(f'(online map before ~/reinduce: {len(on["nodes"])} vertices, '
+                     f'{len(on["edges"])} edges, isomorphic '
+                     f'{"yes" if res.online_isomorphic else "no"}, partition accuracy '
+                     f'{res.online_accuracy:.3f})')
     lines.append(f'fingerprints: {res.fingerprints} for {len(res.true_places)} visits '
                  f'({"one per visit" if res.one_per_visit else "NOT one per visit"})')
     return '\n'.join(lines)
@@ -409,6 +456,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--n', type=int, default=5, help='gram length (default 5)')
     ap.add_argument('--particles', type=int, default=10, help='particles (default 10)')
     ap.add_argument('--timeout', type=float, default=180.0, help='seconds (default 180)')
+    ap.add_argument('--online', action='store_true',
+                    help='show the online map as is (default: after the traversal, '
+                         'call ~/reinduce, the paper\'s replay over the whole history)')
     ap.add_argument('--out', default='out/demo_map.png', help='PNG of the map')
     ap.add_argument('--logs', default=None, help='folder for the child processes\' logs')
     return ap
@@ -425,7 +475,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         res = run_pipeline(seed=args.seed, length=args.length, kind=args.kind, mode=args.mode,
                            rate=args.rate, n=args.n, particles=args.particles,
-                           timeout=args.timeout, log_dir=args.logs)
+                           timeout=args.timeout, log_dir=args.logs,
+                           reinduce=not args.online)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
