@@ -105,7 +105,7 @@ __all__ = [
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'hausdorff_rows', 'refine_assignment',
-    'label_scales', 'LABEL_SCALES',
+    'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES',
 ]
 
 _log = logging.getLogger(__name__)
@@ -118,16 +118,53 @@ SeedLike = int | np.random.Generator | None
 DEFAULTS: dict[str, dict[str, float | None]] = {
     '*': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
     'sonar_radius': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
-    'rgb_hist_5x5x5': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
-    'sonar_radius+rgb_hist_5x5x5': dict(psi=0.05, sigma_l=1.0, sigma_c=None,
+    'rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
+    'sonar_radius+rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None,
                                         walk_weight=1.0),
-    'discrete': dict(psi=0.05, sigma_l=0.5, sigma_c=None, walk_weight=1.0),
+    'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0),
 }
+# psi per kind: the value at which a greedy local search started at the ground truth
+# most often stays at an isomorphic map (pf-tradeoff, 40 traversals each; colour
+# 0.01: 28/40, 0.05: 19/40; discrete 0.2: 28/40, 0.05: 24/40; sonar: 0/40 for every psi).
 
 #: Typical within-place spread (RMS Euclidean distance of a recording to its place's
 #: mean) per single kind, measured on the embedded Wean Hall database
-#: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072.
+#: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072
+#: (raw) and 0.127 (in the Hellinger embedding sqrt(h) that the label term uses).
 LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072}
+HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127}
+
+
+def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
+    """The map x -> label-space vector of the label term (Eq. 10), rows (..., D).
+
+    Scaled by :func:`label_scales`, except that histogram parts
+    (``rgb_hist_*``, ``rgb_channels_*``) enter as ``sqrt(h)`` (the Hellinger embedding,
+    the variance-stabilising transform of counts: it makes the look-alike places of
+    the Wean Hall database about twice as separable relative to the within-place
+    spread, 0.98 instead of 0.53 typical spreads for the closest pair of place means),
+    divided by their spread in that embedding. A deviation from the raw norm of Eq. 10.
+    """
+    scales = label_scales(space)
+    slices = space.slices() if hasattr(space, 'slices') else None
+    sqrt_parts = []
+    if slices:
+        for part, sl in slices.items():
+            if part.startswith(('rgb_hist_', 'rgb_channels_')):
+                sc = HELLINGER_SCALES.get(part)
+                if sc is None:
+                    sc = 1.77 * float(scales[sl][0]) / math.sqrt(len(slices))
+                scales[sl] = sc * math.sqrt(len(slices))
+                sqrt_parts.append(sl)
+    if not sqrt_parts:
+        return lambda x: np.asarray(x, float) / scales
+
+    def phi(x: np.ndarray) -> np.ndarray:
+        y = np.array(x, dtype=float, copy=True)
+        for sl in sqrt_parts:
+            y[..., sl] = np.sqrt(np.maximum(y[..., sl], 0.0))
+        return y / scales
+    return phi
 
 
 def label_scales(space: Any) -> np.ndarray:
@@ -541,7 +578,7 @@ class PFResult:
 # -------------------------------------------------------------------------- particles
 
 class _Particle:
-    __slots__ = ('assign', 'k', 's1', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
+    __slots__ = ('assign', 'k', 's1', 'raw', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
                  'nnew', 'cons', 'dh', 'logw', 'dg', 'cur')
 
     def copy(self) -> _Particle:
@@ -549,6 +586,7 @@ class _Particle:
         p.assign = list(self.assign)
         p.k = self.k
         p.s1 = self.s1.copy()
+        p.raw = self.raw.copy()
         p.c = self.c.copy()
         p.ss = self.ss.copy()
         p.adj = self.adj.copy()
@@ -575,6 +613,7 @@ def _empty_particle(cap: int, dim: int) -> _Particle:
     p = _Particle.__new__(_Particle)
     p.assign, p.k, p.cur = [], 0, -1
     p.s1 = np.zeros((cap, dim))
+    p.raw = np.zeros((cap, dim))
     p.c = np.zeros(cap, dtype=np.int64)
     p.ss = np.zeros(cap)
     p.adj = np.zeros((cap, cap), dtype=bool)
@@ -729,7 +768,7 @@ class ParticleFilter:
         self._log_psi = math.log(self.psi)
         self._inv_var = 1.0 / self.sigma_l ** 2
         self._dist = self._distance_fn or space.distance
-        self._scales = label_scales(space)
+        self._phi = label_features(space)
 
     @property
     def params(self) -> dict[str, Any]:
@@ -842,7 +881,8 @@ class ParticleFilter:
             except (TypeError, ValueError):
                 raise InputError(f'initial map vertex {v!r}: bad count {c!r}') from None
             i = index[v]
-            p.s1[i] = lab / self._scales * c
+            p.s1[i] = self._phi(lab) * c
+            p.raw[i] = lab * c
             p.c[i] = c
         for a, b in G.edges:
             if a != b:
@@ -866,7 +906,7 @@ class ParticleFilter:
         if rows is None:
             rows = slice(0, p.k)
         c = p.c[rows]
-        return p.s1[rows] * self._scales / np.maximum(c, 1)[..., None]
+        return p.raw[rows] / np.maximum(c, 1)[..., None]
 
     def _dg_rows(self, labels: np.ndarray, grams: np.ndarray) -> np.ndarray:
         """(k, G, n) distances of k labels to every position of G grams."""
@@ -938,7 +978,7 @@ class ParticleFilter:
                         p.dg = _grow(p.dg, len(self._gamma), (1,))
                     if p.k:
                         p.dg[:p.k, j] = self._dg_rows(self._means(p), self._gamma[j:j + 1])[:, 0]
-        xs = x / self._scales
+        xs = self._phi(x)
         children = self._expand(xs)
         self._particles = self._select(children, x, xs)
         best = self._best_particle()
@@ -998,6 +1038,7 @@ class ParticleFilter:
             if v >= cap:
                 ncap = 2 * cap
                 c.s1 = _grow(c.s1, ncap, (0,))
+                c.raw = _grow(c.raw, ncap, (0,))
                 c.c = _grow(c.c, ncap, (0,))
                 c.ss = _grow(c.ss, ncap, (0,))
                 c.adj = _grow(c.adj, ncap, (0, 1))
@@ -1010,6 +1051,7 @@ class ParticleFilter:
             c.nnew += 1
         c.ss[v] -= lab / self._inv_var  # lab = -c/(c+1) ||x - mean||^2 / sigma^2
         c.s1[v] += xs
+        c.raw[v] += x
         c.c[v] += 1
         u = c.cur
         if u >= 0:
@@ -1104,7 +1146,7 @@ class ParticleFilter:
         dh = p.dh if (self.uses_consistency or self.track_consistency) else self._hausdorff(p)
         return self._result(p, dh)
 
-    def _refined(self) -> PFResult:
+    def _refined(self, extra_starts: Sequence[Sequence[int]] = ()) -> PFResult:
         X = self._hist[:self._t]
         starts = []
         seen = set()
@@ -1113,9 +1155,10 @@ class ParticleFilter:
             if key not in seen:
                 seen.add(key)
                 starts.append(q.assign)
+        starts = starts[:self.refine_starts] + [list(a) for a in extra_starts]
         best_a, best_s = None, -np.inf
-        for a in starts[:self.refine_starts]:
-            part = _Partition(X / self._scales, np.asarray(a), self._inv_var, self._log_psi,
+        for a in starts:
+            part = _Partition(self._phi(X), np.asarray(a), self._inv_var, self._log_psi,
                               self.walk_weight)
             part.local_search()
             sc = part.total()
@@ -1133,7 +1176,7 @@ class ParticleFilter:
             p.dg = np.zeros((16, self._gamma.shape[0], self.n))
         for t, v in enumerate(assignment):
             x = X[t]
-            xs = x / self._scales
+            xs = self._phi(x)
             lab = 0.0
             if v < p.k:
                 cnt = float(p.c[v])
@@ -1400,11 +1443,12 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
     walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
     _, inv = np.unique(a, return_inverse=True)
-    part = _Partition(arr / label_scales(space), inv, 1.0 / sigma_l ** 2, math.log(psi),
+    phi = label_features(space)
+    part = _Partition(phi(arr), inv, 1.0 / sigma_l ** 2, math.log(psi),
                       walk_weight)
     part.local_search(max_sweeps)
     out = part.compact_assignment()
-    part = _Partition(arr / label_scales(space), np.asarray(out), 1.0 / sigma_l ** 2,
+    part = _Partition(phi(arr), np.asarray(out), 1.0 / sigma_l ** 2,
                       math.log(psi), walk_weight)
     return out, part.total()
 
@@ -1478,13 +1522,30 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     if len(arr) < n:
         raise InputError(f'history of length {len(arr)} is shorter than n={n}')
     params.setdefault('track_consistency', False)
+    passes = params.pop('passes', 1)
+    if passes not in (1, 2):
+        raise InputError(f'passes must be 1 or 2, got {passes!r}')
     pf = ParticleFilter(space, n=n, particles=particles, seed=seed,
                         gamma_env=arr if mode == 'replay' else None, **params)
     for x in arr:
         pf.update(x)
     if refine is None:
         refine = params.get('sigma_c') is None
-    return pf.best(refine=bool(refine) and params.get('initial_map') is None)
+    refine = bool(refine) and params.get('initial_map') is None
+    if not refine:
+        return pf.best()
+    extra = []
+    if passes == 2:  # the same filter on the reversed history (a random walk reversed
+        # is a random walk of the same graph); its particles, reversed, are extra starts
+        back = ParticleFilter(space, n=n, particles=particles, seed=seed,
+                              gamma_env=arr[::-1] if mode == 'replay' else None, **params)
+        for x in arr[::-1]:
+            back.update(x)
+        for a in back.final_particles[:pf.refine_starts]:
+            rev = a[::-1]
+            relabel: dict[int, int] = {}
+            extra.append([relabel.setdefault(v, len(relabel)) for v in rev])
+    return pf._refined(extra)
 
 
 def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay',

@@ -64,6 +64,9 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
     parser.add_argument('--no-refine', action='store_true',
                         help='return the best particle without the final local search '
                              '(always off when --sigma-c is given)')
+    parser.add_argument('--passes', type=int, choices=(1, 2), default=1,
+                        help='2: also run the filter on the reversed history and refine '
+                             'from both (replay only)')
     parser.add_argument('--prune', type=float, default=None,
                         help='pruning bound in nats for the consistency evaluation')
 
@@ -73,6 +76,8 @@ def pf_params(args: argparse.Namespace) -> dict[str, Any]:
     out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling)
     if args.no_refine:
         out['refine'] = False
+    if args.passes != 1:
+        out['passes'] = args.passes
     for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'prune'):
         val = getattr(args, key)
         if val is not None:
