@@ -38,16 +38,24 @@ def main() -> int:
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
     from topomap_ros.demo import run_pipeline
 
-    iso = one = ok = iso_online = 0
+    iso = one = ok = iso_online = retried = 0
     acc, secs, sizes = [], [], []
     print(f'{args.seeds} seeds from {args.first}, {args.mode} mode, kind {args.kind}, '
           f'{args.length} visits, n={args.n}, {args.particles} particles', flush=True)
     print(f'{"seed":>4} {"ok":>3} {"visits":>6} {"fps":>4} {"1/visit":>7} {"V":>3} {"E":>3} '
           f'{"truth V/E":>9} {"iso":>4} {"acc":>5} {"online iso/acc":>14} {"s":>5}')
     for seed in range(args.first, args.first + args.seeds):
-        r = run_pipeline(seed=seed, length=args.length, kind=args.kind, mode=args.mode,
-                         n=args.n, particles=args.particles, start_delay=args.start_delay,
-                         reinduce=not args.online)
+        for attempt in range(3):
+            r = run_pipeline(seed=seed, length=args.length, kind=args.kind, mode=args.mode,
+                             n=args.n, particles=args.particles,
+                             start_delay=args.start_delay * (1 + attempt),
+                             reinduce=not args.online)
+            if not r.ok or r.truth_complete:
+                break
+            retried += 1
+            print(f'{seed:>4} ground truth incomplete ({len(r.true_places)}/{r.visits} '
+                  f'visits seen: the client matched late); again with a longer start delay',
+                  flush=True)
         secs.append(r.seconds)
         if not r.ok:
             print(f'{seed:>4}  no  {r.problem.splitlines()[0]}', flush=True)
@@ -60,7 +68,7 @@ def main() -> int:
         iso_online += r.online_isomorphic
         acc.append(r.accuracy)
         sizes.append(G.number_of_nodes())
-        print(f'{seed:>4} yes {len(r.true_places):>6} {r.fingerprints:>4} '
+        print(f'{seed:>4} yes {r.visits:>6} {r.fingerprints:>4} '
               f'{"yes" if o else "NO":>7} {G.number_of_nodes():>3} {G.number_of_edges():>3} '
               f'{T.number_of_nodes():>4}/{T.number_of_edges():<4} {"yes" if i else "no":>4} '
               f'{r.accuracy:>5.2f} {"yes" if r.online_isomorphic else "no":>9} '
@@ -68,6 +76,8 @@ def main() -> int:
     print(f'online maps isomorphic to the ground truth: {iso_online}/{args.seeds}')
     print(f'final maps isomorphic to the ground truth: {iso}/{args.seeds}  (target >= '
           f'{int(np.ceil(0.95 * args.seeds))}/{args.seeds})')
+    if retried:
+        print(f'({retried} run(s) repeated because the ground truth arrived incomplete)')
     print(f'exactly one fingerprint per visit: {one}/{ok} runs '
           f'({"all" if one == ok == args.seeds else "NOT all"})')
     if acc:

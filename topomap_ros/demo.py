@@ -144,10 +144,17 @@ class PipelineResult:
         """Structure of the map isomorphic to the visited ground truth."""
         return self._iso(self.map_data)
 
+    visits: int = -1
+
+    @property
+    def truth_complete(self) -> bool:
+        """Every visit's ground truth arrived (a late-matched subscription misses the first)."""
+        return self.visits < 0 or len(self.true_places) == self.visits
+
     @property
     def one_per_visit(self) -> bool:
-        """The mapper saw exactly one fingerprint per true place visit."""
-        return self.fingerprints == len(self.true_places)
+        """Exactly one fingerprint per place visit (the traversal's own visit count)."""
+        return self.fingerprints == (self.visits if self.visits >= 0 else len(self.true_places))
 
     @property
     def accuracy(self) -> float:
@@ -261,11 +268,15 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                                  lambda m: fingerprints.__setitem__(0, fingerprints[0] + 1),
                                  keep_all)
 
+    trav_diag: dict[str, str] = {}
+
     def on_diag(arr: DiagnosticArray) -> None:
         for st in arr.status:
             if st.name.startswith('mapper:'):
                 diag.clear()
                 diag.update({kv.key: kv.value for kv in st.values})
+            elif st.name.startswith('traversal:'):
+                trav_diag.update({kv.key: kv.value for kv in st.values})
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, conv.diagnostics_qos())
 
@@ -354,10 +365,15 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         # Ground-truth messages still in flight (a count short of `length` is reported by
         # the caller, not waited for).
         spin_until(lambda: len(true_places) >= length, min(deadline, time.monotonic() + 2))
+        try:
+            result.visits = int(trav_diag.get('visits', -1))
+        except ValueError:
+            result.visits = -1
         if mode == 'bag':
             # The bag holds the ground truth itself: exact, whatever was missed live.
             from topomap_ros.bag import TRUE_PLACE_TOPIC, read_bag  # noqa: PLC0415
             true_places[:] = _bag_true_places(bag, TRUE_PLACE_TOPIC, read_bag)
+            result.visits = len(true_places)
         # A client that joins now: transient local delivers the map already published.
         maps: list[dict] = []
         node.create_subscription(String, 'topological_map',
@@ -438,7 +454,12 @@ def _describe(res: PipelineResult) -> str:
                      f'{len(on["edges"])} edges, isomorphic '
                      f'{"yes" if res.online_isomorphic else "no"}, partition accuracy '
                      f'{res.online_accuracy:.3f})')
-    lines.append(f'fingerprints: {res.fingerprints} for {len(res.true_places)} visits '
+    if not res.truth_complete:
+        lines.append(f'WARNING: ground truth of only {len(res.true_places)} of {res.visits} '
+                     f'visits arrived (raise the traversal start delay); isomorphism and '
+                     f'accuracy above are not meaningful')
+    lines.append(f'fingerprints: {res.fingerprints} for '
+                 f'{res.visits if res.visits >= 0 else len(res.true_places)} visits '
                  f'({"one per visit" if res.one_per_visit else "NOT one per visit"})')
     return '\n'.join(lines)
 

@@ -29,10 +29,12 @@ _runs: dict[str, object] = {}
 
 def _run(mode: str):
     if mode not in _runs:
-        # start_delay 3 s: every reader is matched before the first visit even on a
-        # loaded machine (ground truth arrives live, volatile).
+        # start_delay 2.5 s: every reader is matched before the first visit even on a
+        # loaded machine (ground truth arrives live, volatile). Fast rates for speed:
+        # 400 scans/s (80 visits/s) or 200 fingerprints/s.
         _runs[mode] = run_pipeline(seed=SEED, length=LENGTH, kind='sonar', mode=mode,
-                                   timeout=90, start_delay=3.0)
+                                   rate=400.0 if mode == 'sensors' else 200.0,
+                                   timeout=90, start_delay=2.5)
     res = _runs[mode]
     assert res.ok, res.problem
     return res
@@ -42,8 +44,9 @@ def _check_pipeline(res) -> nx.Graph:
     data = res.map_data
     assert data['schema'] == 'topomap_ros/map/1'
     assert data['kind'] == 'sonar_radius' and data['n'] == 5
-    assert len(res.true_places) == LENGTH
-    assert res.one_per_visit, (res.fingerprints, len(res.true_places))
+    assert res.visits == LENGTH
+    assert res.truth_complete, (len(res.true_places), res.visits)
+    assert res.one_per_visit, (res.fingerprints, res.visits)
     assert len(data['assignment']) == LENGTH
     G = res.graph
     assert set(data['assignment']) == set(G.nodes)
