@@ -315,3 +315,17 @@ def test_partition_accuracy_uses_best_matching():
     assert partition_accuracy([0, 1, 0, 1], ['a', 'a', 'a', 'a']) == 0.5
     with pytest.raises(InputError):
         partition_accuracy([0], [])
+
+
+def test_psi_and_sigma_l_can_be_changed_between_updates():
+    pf = ParticleFilter(SONAR, n=3, seed=0)
+    pf.update(np.array([1.0]))
+    pf.psi = 0.5
+    pf.sigma_l = 2.0
+    assert pf._log_psi == pytest.approx(math.log(0.5)) and pf._inv_var == pytest.approx(0.25)
+    assert pf.params['psi'] == 0.5 and pf.params['sigma_l'] == 2.0
+    pf.update(np.array([2.0]))
+    with pytest.raises(InputError):
+        pf.psi = 0.0
+    with pytest.raises(InputError):
+        pf.sigma_l = -1.0

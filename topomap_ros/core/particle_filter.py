@@ -765,16 +765,40 @@ class ParticleFilter:
             raise InputError(f'walk_weight must be >= 0 and finite, got {ww}')
         self.psi, self.sigma_l, self.walk_weight = float(psi), float(sl), float(ww)
         self.sigma_c = None if sc is None or math.isinf(sc) else float(sc)
-        self._log_psi = math.log(self.psi)
-        self._inv_var = 1.0 / self.sigma_l ** 2
         self._dist = self._distance_fn or space.distance
         self._phi = label_features(space)
 
     @property
+    def psi(self) -> float:
+        """Prior of a new vertex (Eq. 9); may be changed between updates."""
+        return self._psi
+
+    @psi.setter
+    def psi(self, value: float) -> None:
+        value = float(value)
+        if not (0 < value <= 1):
+            raise InputError(f'psi must be in (0, 1], got {value}')
+        self._psi = value
+        self._log_psi = math.log(value)
+
+    @property
+    def sigma_l(self) -> float:
+        """Relative label sigma (Eq. 10); may be changed between updates."""
+        return self._sigma_l
+
+    @sigma_l.setter
+    def sigma_l(self, value: float) -> None:
+        value = float(value)
+        if not (value > 0 and math.isfinite(value)):
+            raise InputError(f'sigma_l must be positive and finite, got {value}')
+        self._sigma_l = value
+        self._inv_var = 1.0 / value ** 2
+
+    @property
     def params(self) -> dict[str, Any]:
         """The parameters in use."""
-        return dict(n=self.n, particles=self.particles, psi=getattr(self, 'psi', None),
-                    sigma_l=getattr(self, 'sigma_l', None),
+        return dict(n=self.n, particles=self.particles, psi=getattr(self, '_psi', None),
+                    sigma_l=getattr(self, '_sigma_l', None),
                     sigma_c=getattr(self, 'sigma_c', None),
                     walk_weight=getattr(self, 'walk_weight', None),
                     resampling=self.resampling, weights=self.weights, prune=self.prune,
