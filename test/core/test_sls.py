@@ -279,16 +279,27 @@ def test_gram_containers():
         sls_trial([[['x'], 'B', 'A']], 3, seed=0)
 
 
-def test_disconnected_consistent_map_and_require_connected():
+def test_components_are_joined_when_gamma_allows():
     # Measured: on this 25-vertex Hamiltonian path (half as many labels as
-    # vertices) the SLS finds a 5-consistent map of 25 vertices in two components.
+    # vertices) the merges alone leave a 5-consistent 25-vertex map in two
+    # components; the joining step adds the missing edge and recovers the path.
     env = grid_environment(25, 'minimal', 0.5, seed=9003)
     ix = prepare_grams(grams_of_graph(env, 5), 5)
     G = sls_trial(ix, 5, seed=0)
     assert is_consistent(G, ix.tuples(), 5) and G.number_of_nodes() == 25
+    assert nx.is_connected(G)
+    assert is_label_isomorphic(G, env)
+
+
+def test_unjoinable_components_and_require_connected():
+    # Two components with disjoint labels: any edge between them makes a gram
+    # outside Gamma, so the map stays split and require_connected rejects it.
+    env = nx.Graph([(0, 1), (2, 3)])
+    nx.set_node_attributes(env, {0: 'A', 1: 'B', 2: 'C', 3: 'D'}, 'label')
+    ix = prepare_grams(grams_of_graph(env, 3), 3)
+    G = sls_trial(ix, 3, seed=0)
+    assert is_consistent(G, ix.tuples(), 3)
     assert nx.number_connected_components(G) == 2
-    assert sls_trial(ix, 5, seed=0, require_connected=True) is None
-    res = induce_sls(ix, 5, restarts=3, seed=0, require_connected=True)
-    assert all(size is None or size >= 25 for size in res.sizes)
-    if res.success:
-        assert nx.is_connected(res.graph)
+    assert sls_trial(ix, 3, seed=0, require_connected=True) is None
+    res = induce_sls(ix, 3, restarts=3, seed=0, require_connected=True)
+    assert not res.success and res.sizes == [None, None, None]

@@ -271,6 +271,49 @@ class _Search:
                             return None
         return [(left[i + 1], right[n - 1 - i], pw[n - 1 - i]) for i in range(n - 1)]
 
+    # -- joining components ---------------------------------------------------------------
+    def connect_components(self) -> int:
+        """Join the map's components by edges whose new walks stay inside Gamma.
+
+        Once every gram is produced, an edge whose walks only give grams of Gamma
+        keeps the map n-consistent.  A topological map is one connected graph (a
+        history is one walk), so components that Algorithm 1 left apart are joined
+        where Gamma allows it; vertex pairs are tried in random order.  Returns the
+        number of edges added.
+        """
+        adj = self.adj
+        comp = list(range(len(adj)))  # union-find over vertices
+
+        def find(v: int) -> int:
+            while comp[v] != v:
+                comp[v] = comp[comp[v]]
+                v = comp[v]
+            return v
+
+        for v, nb in enumerate(adj):
+            for w in nb:
+                comp[find(v)] = find(w)
+        roots = {find(v) for v in range(len(adj))}
+        if len(roots) < 2:
+            return 0
+        added = 0
+        order = self.rng.permutation(len(adj)).tolist()
+        for x in order:
+            for y in order:
+                if x >= y or find(x) == find(y):
+                    continue
+                adj[x].add(y)
+                adj[y].add(x)
+                if self.check_edge(x, y) is None:
+                    adj[x].discard(y)
+                    adj[y].discard(x)
+                    continue
+                comp[find(x)] = find(y)
+                added += 1
+                if added == len(roots) - 1:
+                    return added
+        return added
+
     # -- merge search ------------------------------------------------------------------
     def merge_options(self, g: tuple[int, ...]):
         """All embeddings of gram g with the fewest new vertices (then edges)."""
@@ -434,6 +477,7 @@ def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
                 remaining.difference_update(new)
                 remaining.difference_update(map(rev.__getitem__, new))
         version += 1
+    search.connect_components()
     return search.graph()
 
 
@@ -470,6 +514,8 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
         Count a map with several components as a failed trial.  Algorithm 1
         has no connectivity constraint, and a consistent map may split into
         components (a history is one walk, so its environment is connected).
+        Components are joined first wherever an edge keeps the map consistent
+        (an extension of Algorithm 1), so only maps that cannot be joined count.
 
     Returns
     -------
@@ -561,7 +607,8 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     Returns
     -------
     SLSResult
-        ``graph`` is the first of the smallest maps found; ``success`` is False
+        ``graph`` is the first of the smallest maps found (connected ones
+        preferred among equally small maps); ``success`` is False
         (and ``graph`` None) if every trial failed.
 
     Raises
@@ -588,7 +635,9 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
         if G is not None:
             if first is None:
                 first = i
-            if best is None or G.number_of_nodes() < best.number_of_nodes():
+            # smallest first; among equally small maps a connected one
+            if best is None or (G.number_of_nodes(), not nx.is_connected(G)) < (
+                    best.number_of_nodes(), not nx.is_connected(best)):
                 best = G
         if not index.closed:  # every further trial fails the same way
             sizes.extend([None] * (len(rngs) - i - 1))
