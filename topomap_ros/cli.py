@@ -377,7 +377,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, experiment)."""
     parser = _Parser(prog='topomap', description='Topological map induction from n-grams '
-                     'of place labels (Werner et al.).')
+                     'of place labels (neighbourhood information of places).')
     parser.add_argument('--version', action='version', version=f'topomap {__version__}')
     parser.add_argument('-v', '--verbose', action='count', default=0,
                         help='log progress to stderr (-vv: debug)')

@@ -70,8 +70,8 @@ history of the paper's Table 1 does not, so no map matches it exactly).
 
 References
 ----------
-.. [1] Werner, Maire, Sitte, Choset, Tully, Gerstner. "Topological Map
-   Induction using Neighbourhood Information of Places", sections 3-4.
+.. [1] "Topological Map Induction using Neighbourhood Information of Places",
+   sections 3-4.
 """
 
 from __future__ import annotations
