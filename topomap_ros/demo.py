@@ -258,8 +258,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     diag: dict[str, str] = {}
     keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(Int32, 'traversal/true_place',
-                             lambda m: true_places.append(int(m.data)), keep_all)
+    truth_sub = node.create_subscription(Int32, 'traversal/true_place',
+                                         lambda m: true_places.append(int(m.data)), keep_all)
     if mode == 'sensors':
         # Count the detector's output. (In the other modes the traversal publishes the
         # fingerprints itself, one per visit, and waits for *a* subscriber: it must be the
@@ -295,9 +295,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             if cond():
                 return True
             ex.spin_once(timeout_sec=0.05)
-            for name, p in procs.items():
-                if name != 'traversal' and p.poll() is not None:
-                    return bool(cond())
+            if any(p.poll() is not None and (name != 'traversal' or p.returncode != 0)
+                   for name, p in procs.items()):
+                return bool(cond())          # a child crashed
         return bool(cond())
 
     def others(infos) -> list:
@@ -306,27 +306,15 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     result = PipelineResult(ok=False, map_data=None, true_places=true_places,
                             fingerprints=0, seconds=0.0, logs=files)
     try:
-        start('mapper', ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
-                         '-p', f'n:={n}', '-p', f'particles:={particles}',
-                         '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
-                         *(mapper_args or [])])
-        if mode == 'sensors':      # start both at once; the traversal waits for the detector
-            start('place_detector', ['--ros-args', '--params-file',
-                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
-        up = min(deadline, time.monotonic() + 30)
-        if not spin_until(lambda: others(node.get_subscriptions_info_by_topic(
-                '/place_fingerprint')), up):
-            result.problem = 'the mapper did not come up'
-            return result
+        # Order matters: the traversal starts first and waits for a subscriber of its main
+        # output (sonar/scan: the detector; place_fingerprint: the mapper), so every other
+        # reader can be matched before it publishes its first (volatile) visit.
         trav = ['--ros-args', '--params-file', str(cfg / 'traversal.yaml'),
                 '-p', f'seed:={seed}', '-p', f'length:={length}',
                 '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
+                '-p', 'wait_for_subscribers:=true',
                 '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
         if mode == 'sensors':
-            if not spin_until(lambda: others(node.get_publishers_info_by_topic(
-                    '/place_fingerprint')), up):
-                result.problem = 'the place detector did not come up'
-                return result
             trav += ['-p', 'mode:=sensors']
         elif mode == 'fingerprints':
             trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={kind_alias}']
@@ -340,8 +328,35 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         else:
             raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
         start('traversal', trav)
+        mapper_cmd = ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
+                      '-p', f'n:={n}', '-p', f'particles:={particles}',
+                      '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
+                      *(mapper_args or [])]
+        up = min(deadline, time.monotonic() + 30)
+        if mode == 'sensors':
+            start('mapper', mapper_cmd)
+        # our ground-truth subscription matched to the (waiting) traversal
+        if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
+            result.problem = 'the traversal did not come up'
+            return result
+        if mode != 'sensors':
+            start('mapper', mapper_cmd)     # the traversal starts once it sees the mapper
+        if not spin_until(lambda: others(node.get_subscriptions_info_by_topic(
+                '/place_fingerprint')), up):
+            result.problem = 'the mapper did not come up'
+            return result
+        if mode == 'sensors':
+            start('place_detector', ['--ros-args', '--params-file',
+                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
+            if not spin_until(lambda: others(node.get_publishers_info_by_topic(
+                    '/place_fingerprint')), up):
+                result.problem = 'the place detector did not come up'
+                return result
 
-        if not spin_until(lambda: procs['traversal'].poll() is not None, deadline):
+        def traversal_done() -> bool:
+            return procs['traversal'].poll() is not None
+
+        if not spin_until(traversal_done, deadline):
             result.problem = 'the traversal did not finish in time'
             return result
         if procs['traversal'].returncode != 0:

@@ -20,7 +20,7 @@ publishes after each update:
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
     Particles, vertices, consistency, update time, latency, received / processed /
-    dropped counts, queue length, and one ``problem/<cause>`` counter per kind of bad
+    dropped counts, queue length, matched ``place_fingerprint`` publishers, and one ``problem/<cause>`` counter per kind of bad
     message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
     ``bad_layout``, ``unknown_kind``); each cause is logged once as a warning.
 
@@ -164,6 +164,15 @@ class Mapper(Node):
 
     def __init__(self, node_name: str = 'mapper', **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        self._stop = threading.Event()
+        self._worker: threading.Thread | None = None
+        try:
+            self._setup()
+        except InputError:
+            super().destroy_node()
+            raise
+
+    def _setup(self) -> None:
         self._declare_parameters()
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'seed', 'kind',
                      'initial_map', 'publish_period'):
@@ -176,7 +185,6 @@ class Mapper(Node):
         self._cv = threading.Condition()           # guards self._queue
         self._queue: collections.deque[_Item] = collections.deque()
         self._generation = 0
-        self._stop = threading.Event()
         self._kind: str | None = None
         self._space: FingerprintSpace | None = None
         self._pf: ParticleFilter | None = None
@@ -216,8 +224,8 @@ class Mapper(Node):
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(MARKER_PERIOD, self._publish_markers)
-        self.create_subscription(Float32MultiArray, 'place_fingerprint', self._on_fingerprint,
-                                 fp_qos)
+        self._fp_sub = self.create_subscription(Float32MultiArray, 'place_fingerprint',
+                                                self._on_fingerprint, fp_qos)
         self.create_service(Trigger, '~/reset', self._srv_reset)
         self.create_service(Trigger, '~/save_map', self._srv_save)
         self.create_service(Trigger, '~/reinduce', self._srv_reinduce)
@@ -559,6 +567,7 @@ class Mapper(Node):
         d.set_value('processed', self._processed)
         d.set_value('dropped', d.total_problems)
         d.set_value('queue', len(self._queue))
+        d.set_value('fingerprint_publishers', self._fp_sub.get_publisher_count())
         d.set_value('maps_published', self._updates)
         d.set_value('update_ms', f'{self._last_update_ms:.3f}')
         ups = list(self._update_ms)
@@ -699,7 +708,7 @@ class Mapper(Node):
         self._stop.set()
         with self._cv:
             self._cv.notify_all()
-        if self._worker.is_alive():
+        if self._worker is not None and self._worker.is_alive():
             self._worker.join(timeout=10.0)
         if self._queue:
             self.get_logger().warning(f'{len(self._queue)} received fingerprint(s) were '
@@ -718,7 +727,7 @@ class Mapper(Node):
             self._stop.set()
             with self._cv:
                 self._cv.notify_all()
-            if self._worker.is_alive():
+            if self._worker is not None and self._worker.is_alive():
                 self._worker.join(timeout=10.0)
         super().destroy_node()
 
