@@ -160,8 +160,8 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
     assert h.spin_until(lambda: h.places and h.places[-1] == data['current_place'], 5.0)
 
     # Markers: DELETEALL first, one sphere and one text per vertex, one line pair per edge.
-    assert h.spin_until(lambda: h.markers and sum(
-        m.type == Marker.SPHERE for m in h.markers[-1].markers) == G.number_of_nodes(), 5.0)
+    tag = str(data['update'])           # the markers of exactly this map
+    assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
     ms = h.markers[-1].markers
     assert ms[0].action == Marker.DELETEALL
     spheres = {m.id: m for m in ms if m.type == Marker.SPHERE}
@@ -235,6 +235,8 @@ def test_kind_parameter_fixes_the_kind(harness):
     assert data['kind'] == 'rgb_hist_5x5x5'
     d = h.diag_after(lambda d: d.get('problem/wrong_kind') == '1')
     assert d['dropped'] == '1'
+    tag = str(data['update'])
+    assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
     text = [m.text for m in h.markers[-1].markers if m.type == Marker.TEXT_VIEW_FACING]
     assert text and all('hist[125]' in t for t in text)
 
