@@ -47,10 +47,13 @@ __all__ = ['PipelineResult', 'run_pipeline', 'config_dir', 'console_script',
 
 
 def config_dir() -> Path:
-    """The package's ``config/`` folder (source tree, else the ament share directory)."""
+    """The package's ``config/`` folder: source tree, else ``<prefix>/share``, else ament."""
     here = Path(__file__).resolve().parent.parent / 'config'
     if (here / 'mapper.yaml').is_file():
         return here
+    installed = Path(sys.prefix) / 'share' / 'topomap_ros' / 'config'   # pip install .
+    if (installed / 'mapper.yaml').is_file():
+        return installed
     from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
     return Path(get_package_share_directory('topomap_ros')) / 'config'
 
