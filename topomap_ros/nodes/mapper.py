@@ -58,6 +58,7 @@ Invalid values are rejected with a reason (e.g. an even ``n``).
 from __future__ import annotations
 
 import collections
+import dataclasses
 import json
 import math
 import signal
@@ -678,10 +679,7 @@ class Mapper(Node):
             if len(self._history) == len(hist):
                 # Publish the replayed map itself (the new filter has seen nothing yet and
                 # would report an unknown current place).
-                self._result = PFResult(graph=res.graph, assignment=[],
-                                        consistency=res.consistency, weight=res.weight,
-                                        current_place=res.current_place,
-                                        log_score=res.log_score, n=res.n, params=res.params)
+                self._result = dataclasses.replace(res, assignment=[])
             self._publish()
         self.get_logger().info(f're-induced {len(hist)} fingerprints in {seconds:.2f} s: '
                                f'{res.graph.number_of_nodes()} vertices')
