@@ -329,3 +329,14 @@ def test_psi_and_sigma_l_can_be_changed_between_updates():
         pf.psi = 0.0
     with pytest.raises(InputError):
         pf.sigma_l = -1.0
+
+
+def test_edge_cost_enters_filter_and_map_score_alike():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(31)
+    walk = random_traversal(G, 60, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    res = induce_pf(X, 5, seed=2, space=COLOUR, edge_cost=2.0)
+    sc = map_score(res.assignment, X, 5, space=COLOUR, edge_cost=2.0)
+    assert sc['edges'] == pytest.approx(-2.0 * res.graph.number_of_edges())
+    assert sc['log_score'] == pytest.approx(res.log_score)

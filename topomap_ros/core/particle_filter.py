@@ -17,23 +17,37 @@ Every term is a *fresh* evaluation of the particle's current map and assignment
                   - walk_weight * sum_v dep(v) * log deg(v)      random-walk term
                   - (d_H(Gamma, Grams(G_s, n)) / sigma_c)^2      consistency, Eqs. 10-12
 
-``SS_v`` is the within-vertex sum of squared (Euclidean, Eq. 10's norm) distances of
-the observations assigned to v to their running mean, in units of the kind's
-typical within-place spread (:func:`label_scales`); adding observation x to a vertex
-with c observations and mean l adds ``c / (c + 1) * ||x - l||^2``, i.e. Eq. 10's label
-factor ``exp(-(||x - l|| / sigma_l)^2)`` with the shrinkage c / (c + 1) of a mean
+``SS_v`` is the within-vertex sum of squared Euclidean distances (Eq. 10's norm) of
+the observations assigned to v to their running mean, in the label space of
+:func:`label_features` (fingerprints in units of the kind's typical within-place
+spread; histograms in the Hellinger embedding sqrt(h)); adding observation x to a
+vertex with c observations and mean l adds ``c / (c + 1) * ||x - l||^2``, i.e. Eq. 10's
+label factor ``exp(-(||x - l|| / sigma_l)^2)`` with the shrinkage c / (c + 1) of a mean
 estimated from c observations; a new vertex takes the observation as its label.
 ``dep(v)`` is the number of departures from v and ``deg(v)`` its degree.
 
-*Weights are not simply multiplied by Eq. 10 at every step.* The consistency term is a
-property of the whole current map, evaluated afresh at every step (as the paper does),
-so multiplying it in at every step would count the same inconsistency t times. The
-filter is a sequential Monte Carlo sampler over the sequence of targets ``pi_t``
-(Del Moral, Doucet & Jasra 2006): a child's importance weight is its parent's weight
-times ``pi_t(child) / pi_{t-1}(parent)``. The proposal enumerates all K + 1 children,
-so no proposal density enters. :func:`map_score` evaluates the same ``log pi`` for any
-given assignment (e.g. the ground truth), so search failures (the truth scores higher
-than the filter's map) can be told from model failures.
+Weights: accumulated or recomputed? (``weights``)
+-------------------------------------------------
+The consistency term is a property of the whole current map, evaluated afresh at every
+step (as the paper does), so multiplying Eq. 10 into the previous weight at every step
+would count the same inconsistency t times. Two consistent choices remain:
+
+* ``'fresh'`` (default): a child's weight is its log target ``pi_t`` itself, i.e. the
+  whole map and assignment are scored afresh at every step (the label and prior terms
+  of the past are part of that score, not of the weight history). Resampling then
+  keeps the best-scoring hypotheses; this is a search for the most probable map.
+* ``'sequential'``: a sequential Monte Carlo sampler over the targets ``pi_t``
+  (Del Moral, Doucet & Jasra 2006): weight = parent weight x ``pi_t(child) /
+  pi_{t-1}(parent)``; the proposal enumerates all K + 1 children, so no proposal
+  density enters. With 10 particles this loses the true hypothesis while keeping far
+  worse ones: particles resampled with weight 1/c keep that weight whatever their
+  score, e.g. on a well separated 1-D history the ground-truth prefix (log pi -56.6,
+  best particle -55.6) was dropped while particles at -77 survived, and the run ended
+  with 14 vertices for 9 places; with ``'fresh'`` the same run is exact.
+
+:func:`map_score` evaluates the same ``log pi`` for any given assignment (e.g. the
+ground truth), so search failures (the truth scores higher than the filter's map) can
+be told from model failures (the filter's wrong map scores higher than the truth).
 
 Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measures them)
 ---------------------------------------------------------------------------------------
@@ -53,13 +67,24 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   children (no child drawn twice; large weights kept deterministically, the rest thinned
   by a systematic low-variance draw); ``'systematic'`` is textbook systematic resampling
   to N equal-weight particles.
-* **Refinement** (``refine``, :func:`refine_assignment`; on in :func:`induce_pf`): after
-  the last observation the final particles' assignments are improved by a greedy local
-  search on the same ``log pi`` (single-step reassignments, vertex merges, and splits of
-  a vertex whose visits fall into groups with disjoint neighbour sets). The filter
-  commits to merges early, when the evidence against them (later departures over
-  edges the merge forces) has not arrived yet; with 10 particles those decisions cannot
-  be undone, the refinement undoes them.
+* **Refinement** (``refine``, :func:`refine_assignment`; on in :func:`induce_pf` unless
+  ``sigma_c`` is set): after the last observation the best three final particles'
+  assignments are improved by a greedy local search on the same ``log pi`` without the
+  consistency term (single-step reassignments, vertex merges, and splits of a vertex
+  whose visits fall into groups with disjoint neighbour sets, and a hard-EM step that
+  re-decodes the whole history by Viterbi on the current map). The filter commits to
+  merges early, when the evidence against them (later departures over edges the merge
+  forces) has not arrived yet; with 10 particles those decisions cannot be undone, the
+  refinement undoes some. ``passes=2`` in :func:`induce_pf` also refines from the
+  particles of a second filter run on the reversed history.
+* **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
+  target. With 3 nats (and psi 0.05) a local search started at the true colour map
+  stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
+  isomorphic rates did not change measurably, so it is off by default.
+* **Tempering** (``temperature``, default 1): resampling uses ``weights ** (1 / T)``.
+* **Label space** (:func:`label_features`): histogram parts enter the label term as
+  sqrt(h) (Hellinger embedding) instead of raw bin values; the Hausdorff distance of
+  Eq. 12 still uses the kind's own distance (``space.distance``).
 * **Pruning** (``prune``, ``max_scored``): with ``sigma_c`` set, children whose weight,
   bounded from above without the consistency term (which is <= 0), is below
   ``exp(-prune)`` times the best scored child's, and all but the ``max_scored`` (3 N)
@@ -672,6 +697,10 @@ class ParticleFilter:
         ``pi_t(child) / pi_{t-1}(parent)`` (module docstring).
     prune : float
         Pruning bound in nats (module docstring).
+    edge_cost : float, optional
+        Log-prior cost (nats) of every map edge (module docstring); default 0.
+    temperature : float
+        Resampling uses weights ** (1 / temperature); 1 = plain.
     max_scored : int, optional
         At most this many children per step (those with the highest weight bound) are
         scored for consistency when ``sigma_c`` is set; the others get weight 0.
@@ -698,10 +727,11 @@ class ParticleFilter:
                  psi: float | None = None, sigma_l: float | None = None,
                  sigma_c: float | None = None, gamma_env: np.ndarray | None = None,
                  seed: SeedLike = None, initial_map: nx.Graph | None = None,
-                 walk_weight: float | None = None,
+                 walk_weight: float | None = None, edge_cost: float | None = None,
                  distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  resampling: str = 'optimal', weights: str = 'fresh', prune: float = 30.0,
-                 max_scored: int | None = None, track_consistency: bool = True) -> None:
+                 max_scored: int | None = None, temperature: float = 1.0,
+                 track_consistency: bool = True) -> None:
         self.n = check_n(n)
         if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) \
                 or particles < 1:
@@ -717,12 +747,16 @@ class ParticleFilter:
         if not (prune > 0):
             raise InputError(f'prune must be > 0, got {prune}')
         self.prune = float(prune)
+        if not (temperature > 0 and math.isfinite(temperature)):
+            raise InputError(f'temperature must be positive and finite, got {temperature}')
+        self.temperature = float(temperature)
         self.max_scored = 3 * self.particles if max_scored is None else int(max_scored)
         if self.max_scored < 1:
             raise InputError(f'max_scored must be >= 1, got {max_scored}')
         self._seed = seed
         self._rng = np.random.default_rng(seed)
-        self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight)
+        self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight,
+                          edge_cost=edge_cost)
         self._distance_fn = distance
         self.track_consistency = bool(track_consistency)
         self.refine_starts = 3
@@ -755,6 +789,11 @@ class ParticleFilter:
         if self._user['sigma_c'] is None:
             p['sigma_c'] = defaults.get('sigma_c')
         psi, sl, sc, ww = p['psi'], p['sigma_l'], p['sigma_c'], p['walk_weight']
+        ec = p.get('edge_cost')
+        ec = 0.0 if ec is None else float(ec)
+        if not (ec >= 0 and math.isfinite(ec)):
+            raise InputError(f'edge_cost must be >= 0 and finite, got {ec}')
+        self.edge_cost = ec
         if not (0 < psi <= 1):
             raise InputError(f'psi must be in (0, 1], got {psi}')
         if not (sl > 0 and math.isfinite(sl)):
@@ -801,6 +840,7 @@ class ParticleFilter:
                     sigma_l=getattr(self, '_sigma_l', None),
                     sigma_c=getattr(self, 'sigma_c', None),
                     walk_weight=getattr(self, 'walk_weight', None),
+                    edge_cost=getattr(self, 'edge_cost', None),
                     resampling=self.resampling, weights=self.weights, prune=self.prune,
                     mode=self.mode)
 
@@ -945,7 +985,7 @@ class ParticleFilter:
 
     def _log_pi_static(self, p: _Particle) -> float:
         return -float(p.ss[:p.k].sum()) * self._inv_var + p.nnew * self._log_psi \
-            + self._walk_term(p)
+            + self._walk_term(p) - self.edge_cost * 0.5 * float(p.deg[:p.k].sum())
 
     def _ext_id(self, i: int) -> int:
         while len(self._ids) <= i:
@@ -1043,6 +1083,10 @@ class ParticleFilter:
                 has = np.zeros(k + 1, dtype=bool)
                 has[:k] = p.adj[u, :k]
                 delta += lw * np.where(has, same, grow_u + dv)
+            if u >= 0 and self.edge_cost:
+                has = np.zeros(k + 1, dtype=bool)
+                has[:k] = p.adj[u, :k]
+                delta -= self.edge_cost * ~has
             ub = base + delta
             if u >= 0:
                 ub[u] = -np.inf  # no self-loops
@@ -1122,6 +1166,8 @@ class ParticleFilter:
                 logw[i] = ub[i] + c.cons
                 states[i] = c
                 best = max(best, logw[i])
+        if self.temperature != 1.0:
+            logw = logw / self.temperature
         if self.resampling == 'optimal':
             idx, new_lw = optimal_resample(logw, self.particles, self._rng)
         else:
@@ -1183,7 +1229,7 @@ class ParticleFilter:
         best_a, best_s = None, -np.inf
         for a in starts:
             part = _Partition(self._phi(X), np.asarray(a), self._inv_var, self._log_psi,
-                              self.walk_weight)
+                              self.walk_weight, self.edge_cost)
             part.local_search()
             sc = part.total()
             if sc > best_s + 1e-9:
@@ -1250,10 +1296,11 @@ class _Partition:
     """An assignment with the sufficient statistics of the log target (no consistency)."""
 
     def __init__(self, xs: np.ndarray, a: np.ndarray, inv_var: float, log_psi: float,
-                 walk_weight: float) -> None:
+                 walk_weight: float, edge_cost: float = 0.0) -> None:
         self.xs = np.asarray(xs, float)
         self.a = np.asarray(a, dtype=np.int64).copy()
         self.inv_var, self.log_psi, self.lw = inv_var, log_psi, walk_weight
+        self.edge_cost = edge_cost
         self.T = len(self.a)
         self._xx = np.einsum('ij,ij->i', self.xs, self.xs)
         self.rebuild()
@@ -1288,7 +1335,7 @@ class _Partition:
         deg = (self.N > 0).sum(axis=1)
         walk = float(_xlogy(self.dep, deg).sum()) if self.lw else 0.0
         return (-float(ss.sum()) * self.inv_var + int(alive.sum()) * self.log_psi
-                - self.lw * walk)
+                - self.lw * walk - self.edge_cost * 0.5 * float(deg.sum()))
 
     def _move(self, t: int, b: int) -> None:
         a = self.a
@@ -1426,13 +1473,48 @@ class _Partition:
                     break
         return current, improved
 
+    def viterbi_move(self, current: float) -> tuple[float, bool]:
+        """Re-decode the whole history on the current map (hard EM step).
+
+        Viterbi over the map's vertices: moves along the map's edges with probability
+        1 / deg (the walk term), emissions ``-||x - mean||^2 / sigma_l^2``; the decoded
+        assignment uses a subset of the edges, so unused (spurious) edges and vertices
+        disappear. Accepted if the log target improves.
+        """
+        alive = np.flatnonzero(self.c > 0)
+        k = len(alive)
+        if k < 2:
+            return current, False
+        mu = self.s1[alive] / self.c[alive, None]
+        d2 = (np.einsum('ij,ij->i', self.xs, self.xs)[:, None] - 2 * self.xs @ mu.T
+              + np.einsum('ij,ij->i', mu, mu)[None, :])
+        E = -np.maximum(d2, 0.0) * self.inv_var
+        adj = self.N[np.ix_(alive, alive)] > 0
+        deg = np.maximum(adj.sum(axis=1), 1)
+        logA = np.where(adj, -self.lw * np.log(deg)[:, None] - self.edge_cost * 0.0, -np.inf)
+        delta = E[0].copy()
+        back = np.zeros((self.T, k), dtype=np.int64)
+        for t in range(1, self.T):
+            sc = delta[:, None] + logA
+            back[t] = np.argmax(sc, axis=0)
+            delta = sc[back[t], np.arange(k)] + E[t]
+        path = np.empty(self.T, dtype=np.int64)
+        path[-1] = int(np.argmax(delta))
+        for t in range(self.T - 1, 0, -1):
+            path[t - 1] = back[t, path[t]]
+        new_a = alive[path]
+        if np.array_equal(new_a, self.a):
+            return current, False
+        return self._try(new_a, current)
+
     def local_search(self, max_sweeps: int = 30) -> float:
         current = self.total()
         for _ in range(max_sweeps):
+            current, i0 = self.viterbi_move(current)
             current, i1 = self.sweep_merge(current)
             current, i2 = self.sweep_split(current)
             current, i3 = self.sweep_reassign(current)
-            if not (i1 or i2 or i3):
+            if not (i0 or i1 or i2 or i3):
                 break
         return current
 
@@ -1444,6 +1526,7 @@ class _Partition:
 def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
                       space: Any = None, psi: float | None = None,
                       sigma_l: float | None = None, walk_weight: float | None = None,
+                      edge_cost: float | None = None,
                       max_sweeps: int = 30) -> tuple[list[int], float]:
     """Greedy local search on the filter's log target (without the consistency term).
 
@@ -1466,14 +1549,15 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     psi = d['psi'] if psi is None else psi
     sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
     walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
+    edge_cost = d.get('edge_cost', 0.0) if edge_cost is None else edge_cost
     _, inv = np.unique(a, return_inverse=True)
     phi = label_features(space)
     part = _Partition(phi(arr), inv, 1.0 / sigma_l ** 2, math.log(psi),
-                      walk_weight)
+                      walk_weight, edge_cost)
     part.local_search(max_sweeps)
     out = part.compact_assignment()
     part = _Partition(phi(arr), np.asarray(out), 1.0 / sigma_l ** 2,
-                      math.log(psi), walk_weight)
+                      math.log(psi), walk_weight, edge_cost)
     return out, part.total()
 
 
@@ -1598,8 +1682,8 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     Returns
     -------
     dict
-        ``log_score``, ``label``, ``prior``, ``walk``, ``consistency_term``,
-        ``hausdorff``, ``n_vertices``.
+        ``log_score``, ``label``, ``prior``, ``walk``, ``edges`` (edge prior),
+        ``consistency_term``, ``hausdorff``, ``n_vertices``.
 
     Raises
     ------
@@ -1616,7 +1700,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
         if seq[i] == seq[i - 1]:
             raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
     params = {k: v for k, v in params.items()
-              if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'distance')}
+              if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'distance')}
     pf = ParticleFilter(space, n=n, particles=1, seed=0, track_consistency=True,
                         gamma_env=arr if mode == 'replay' else None, **params)
     pf._hist = arr.copy()
@@ -1630,5 +1714,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     prior = p.nnew * pf._log_psi
     label = -float(p.ss[:p.k].sum()) * pf._inv_var
     cons = p.cons
-    return dict(log_score=label + prior + walk + cons, label=label, prior=prior, walk=walk,
-                consistency_term=cons, hausdorff=p.dh, n_vertices=p.k)
+    edges = -pf.edge_cost * 0.5 * float(p.deg[:p.k].sum())
+    return dict(log_score=label + prior + walk + edges + cons, label=label, prior=prior,
+                walk=walk, edges=edges, consistency_term=cons, hausdorff=p.dh,
+                n_vertices=p.k)

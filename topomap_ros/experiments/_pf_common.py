@@ -16,8 +16,11 @@ oracle (:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
 ``partition_accuracy``
     share of steps assigned to the right place under the best vertex-place matching
     (Hungarian algorithm on the contingency table);
-``oracle_accuracy``, ``oracle_isomorphic``
-    the same for the oracle's Viterbi decoding with the true graph and noise model;
+``oracle_accuracy``, ``oracle_perfect``, ``oracle_isomorphic``
+    the same for the oracle's Viterbi decoding with the true graph and noise model
+    (``oracle_perfect``: every step decoded right). The oracle's decoded map is
+    isomorphic far more often than its decoding is perfect, because Viterbi only moves
+    along true edges: a wrongly decoded step lands on a true neighbour;
 ``log_score``, ``true_log_score``, ``found_ge_true``
     the filter's log target of its map and of the ground-truth assignment: if the
     filter's map scores at least as high as the truth, a non-isomorphic result is a
@@ -60,6 +63,10 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                         help='consistency sigma (default: Hausdorff term off, see docs)')
     parser.add_argument('--walk-weight', type=float, default=None,
                         help='weight of the random-walk term (0 = paper Eq. 9)')
+    parser.add_argument('--edge-cost', type=float, default=None,
+                        help='log-prior cost of every map edge in nats (per kind)')
+    parser.add_argument('--temperature', type=float, default=None,
+                        help='resampling temperature (weights ** (1 / T)); 1 = none')
     parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
     parser.add_argument('--no-refine', action='store_true',
                         help='return the best particle without the final local search '
@@ -78,7 +85,8 @@ def pf_params(args: argparse.Namespace) -> dict[str, Any]:
         out['refine'] = False
     if args.passes != 1:
         out['passes'] = args.passes
-    for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'prune'):
+    for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'prune',
+                'temperature'):
         val = getattr(args, key)
         if val is not None:
             out[key] = val
@@ -142,7 +150,8 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
     res = induce_pf(X, n, mode=mode, particles=particles, seed=seed, space=space, **p)
     seconds = time.perf_counter() - t0
     truth = visited_subgraph(G, walk)
-    score_kw = {k: v for k, v in p.items() if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight')}
+    score_kw = {k: v for k, v in p.items()
+                if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost')}
     true_score = map_score(walk, X, n, space=space, mode=mode, **score_kw)['log_score']
     # oracle: true graph, noise model fitted to the database
     if kind == 'discrete':
@@ -163,6 +172,7 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
         hausdorff=res.consistency,
         partition_accuracy=partition_accuracy(walk, res.assignment),
         oracle_accuracy=partition_accuracy(walk, path),
+        oracle_perfect=bool(partition_accuracy(walk, path) == 1.0),
         oracle_isomorphic=bool(structure_isomorphic(_map_of_assignment(path), truth)),
         log_score=res.log_score, true_log_score=true_score,
         found_ge_true=bool(res.log_score >= true_score - 1e-6),
@@ -185,6 +195,7 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 partition_accuracy=mean('partition_accuracy'),
                 oracle_accuracy=mean('oracle_accuracy'),
                 oracle_isomorphic=sum(r['oracle_isomorphic'] for r in rows),
+                oracle_perfect=sum(r['oracle_perfect'] for r in rows),
                 found_ge_true=sum(r['found_ge_true'] for r in rows),
                 mean_seconds=mean('seconds'))
 
@@ -192,7 +203,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def format_summary(name: str, s: dict[str, Any]) -> str:
     """One human-readable line."""
     return (f"{name}: isomorphic {s['isomorphic']}/{s['traversals']} "
-            f"(oracle decoding isomorphic {s['oracle_isomorphic']}), "
+            f"(oracle: every step right {s['oracle_perfect']}, map isomorphic "
+            f"{s['oracle_isomorphic']}), "
             f"11 vertices {s['eleven_vertices']}, visited all {s['visited_all']} "
             f"(of those isomorphic {s['iso_among_visited_all']}), "
             f"partition accuracy {s['partition_accuracy']:.3f} "
