@@ -156,7 +156,11 @@ class PipelineResult:
 
     @property
     def one_per_visit(self) -> bool:
-        """Exactly one fingerprint per place visit (the traversal's own visit count)."""
+        """The mapper received exactly one fingerprint per place visit.
+
+        ``fingerprints`` is the mapper's count of valid fingerprints received; the visits
+        are the traversal's own count (``/diagnostics``), else the ground truth's length.
+        """
         return self.fingerprints == (self.visits if self.visits >= 0 else len(self.true_places))
 
     @property
@@ -235,7 +239,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
-    from std_msgs.msg import Float32MultiArray, Int32, String  # noqa: PLC0415
+    from std_msgs.msg import Int32, String  # noqa: PLC0415
 
     from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
 
@@ -263,15 +267,12 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                           reliability=ReliabilityPolicy.RELIABLE)
     truth_sub = node.create_subscription(Int32, 'traversal/true_place',
                                          lambda m: true_places.append(int(m.data)), keep_all)
-    if mode == 'sensors':
-        # Count the detector's output. (In the other modes the traversal publishes the
-        # fingerprints itself, one per visit, and waits for *a* subscriber: it must be the
-        # mapper, so we do not subscribe; the mapper's own count is used.)
-        node.create_subscription(Float32MultiArray, 'place_fingerprint',
-                                 lambda m: fingerprints.__setitem__(0, fingerprints[0] + 1),
-                                 keep_all)
+    # The fingerprint count is the mapper's (its /diagnostics): that is what it mapped;
+    # the detector's own count tells when every fingerprint it made has arrived.
 
     trav_diag: dict[str, str] = {}
+    det_diag: dict[str, str] = {}
+    det_seen = [0.0]
 
     def on_diag(arr: DiagnosticArray) -> None:
         for st in arr.status:
@@ -280,6 +281,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                 diag.update({kv.key: kv.value for kv in st.values})
             elif st.name.startswith('traversal:'):
                 trav_diag.update({kv.key: kv.value for kv in st.values})
+            elif st.name.startswith('place_detector:'):
+                det_diag.update({kv.key: kv.value for kv in st.values})
+                det_seen[0] = time.monotonic()
 
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, conv.diagnostics_qos())
 
@@ -367,18 +371,23 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             return result
         # All visits are out; wait until the mapper has processed every fingerprint it got
         # (its /diagnostics report), and our own count has settled.
+        t_end = time.monotonic()
+
         def settled() -> bool:
             try:
                 got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
-                if mode != 'sensors':
-                    fingerprints[0] = got
-                return (got == fingerprints[0] and int(diag.get('processed', -1)) == got
-                        and diag.get('queue') == '0')
+                fingerprints[0] = got
+                if mode == 'sensors':
+                    # a detector report issued after the walk ended, matching the mapper's
+                    if det_seen[0] <= t_end or \
+                            int(det_diag.get('fingerprints_published', -1)) != got:
+                        return False
+                return int(diag.get('processed', -1)) == got and diag.get('queue') == '0'
             except ValueError:
                 return False
         if not spin_until(settled, deadline):
-            result.problem = (f'the mapper did not process all fingerprints: {diag} vs '
-                              f'{fingerprints[0]} seen')
+            result.problem = (f'the mapper did not process all fingerprints: mapper {diag}, '
+                              f'detector {det_diag}')
             return result
         # Ground-truth messages still in flight (a count short of `length` is reported by
         # the caller, not waited for).
