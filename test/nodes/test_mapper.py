@@ -389,3 +389,38 @@ def test_initial_map_is_published_at_once_and_extended(harness, tmp_path):
     assert h2.spin_until(lambda: h2.maps[-1]['assignment'] == [], 5.0)
     assert len(h2.maps[-1]['nodes']) == G0.number_of_nodes()
     assert Path(target).with_suffix('.graphml').is_file()
+
+
+def test_namespace_moves_topics_and_services():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    m = Mapper(context=ctx, namespace='robot1',
+               parameter_overrides=[Parameter('n', value=1), Parameter('particles', value=2)])
+    c = Node('ns_client', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(m)
+    ex.add_node(c)
+    try:
+        maps: list[dict] = []
+        c.create_subscription(String, '/robot1/topological_map',
+                              lambda msg: maps.append(json.loads(msg.data)), conv.map_qos())
+        pub = c.create_publisher(Float32MultiArray, '/robot1/place_fingerprint',
+                                 conv.fingerprint_qos())
+        cli = c.create_client(Trigger, '/robot1/mapper/save_map')
+        end = time.monotonic() + 5
+        while time.monotonic() < end and not (pub.get_subscription_count() and
+                                              cli.service_is_ready()):
+            ex.spin_once(timeout_sec=0.02)
+        assert pub.get_subscription_count() == 1 and cli.service_is_ready()
+        pub.publish(conv.fingerprint_to_msg('sonar_radius', [1.2]))
+        end = time.monotonic() + 5
+        while time.monotonic() < end and not maps:
+            ex.spin_once(timeout_sec=0.02)
+        assert maps and maps[-1]['assignment'] == [0]
+        names = dict(c.get_topic_names_and_types())
+        assert '/robot1/topological_map/markers' in names and '/robot1/current_place' in names
+    finally:
+        ex.shutdown()
+        m.destroy_node()
+        c.destroy_node()
+        rclpy.shutdown(context=ctx)
