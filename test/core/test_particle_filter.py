@@ -340,3 +340,15 @@ def test_edge_cost_enters_filter_and_map_score_alike():
     sc = map_score(res.assignment, X, 5, space=COLOUR, edge_cost=2.0)
     assert sc['edges'] == pytest.approx(-2.0 * res.graph.number_of_edges())
     assert sc['log_score'] == pytest.approx(res.log_score)
+
+
+def test_cluster_starts_never_score_worse():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(41)
+    walk = random_traversal(G, 60, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    a = induce_pf(X, 5, seed=3, space=COLOUR)
+    b = induce_pf(X, 5, seed=3, space=COLOUR, cluster_starts=True)
+    assert b.log_score >= a.log_score - 1e-9
+    b2 = induce_pf(X, 5, seed=3, space=COLOUR, passes=2)
+    assert b2.log_score >= a.log_score - 1e-9

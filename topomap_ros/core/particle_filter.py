@@ -1581,7 +1581,8 @@ def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
 
 def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
               particles: int = 10, seed: SeedLike = None, space: Any = None,
-              refine: bool | None = None, **params: Any) -> PFResult:
+              refine: bool | None = None, cluster_starts: bool = False,
+              **params: Any) -> PFResult:
     """Induce a topological map from a fingerprint history with the particle filter.
 
     Parameters
@@ -1601,6 +1602,13 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         Improve the final particles by local search (module docstring). Default: on
         unless ``sigma_c`` is given (the local search does not evaluate the consistency
         term) or an ``initial_map`` is given.
+    cluster_starts : bool
+        With ``refine``, also start the local search from Ward clusterings of the
+        labels (as many clusters as the best particle has vertices, +-2), each decoded
+        on its own map by the Viterbi move: starts that do not inherit the filter's
+        early decisions. Off by default: on 20 colour traversals it raised the share of
+        runs whose map scores at least as high as the truth from 13 to 17 but not the
+        isomorphic count (1), at 2.5 times the cost.
     **params
         Passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
         distance, resampling, prune, initial_map).
@@ -1642,7 +1650,7 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     refine = bool(refine) and params.get('initial_map') is None
     if not refine:
         return pf.best()
-    extra = []
+    extra = _cluster_starts(pf, arr) if cluster_starts else []
     if passes == 2:  # the same filter on the reversed history (a random walk reversed
         # is a random walk of the same graph); its particles, reversed, are extra starts
         back = ParticleFilter(space, n=n, particles=particles, seed=seed,
@@ -1654,6 +1662,31 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
             relabel: dict[int, int] = {}
             extra.append([relabel.setdefault(v, len(relabel)) for v in rev])
     return pf._refined(extra)
+
+
+def _cluster_starts(pf: ParticleFilter, arr: np.ndarray) -> list[list[int]]:
+    """Ward clusterings of the label features as extra local-search starts."""
+    from scipy.cluster.hierarchy import fcluster, linkage  # noqa: PLC0415
+    xs = pf._phi(arr)
+    if len(xs) < 3:
+        return []
+    Z = linkage(xs, method='ward')
+    k0 = pf._best_particle().k
+    out = []
+    for k in range(max(2, k0 - 2), k0 + 3):
+        lab = fcluster(Z, k, criterion='maxclust') - 1
+        cent = np.stack([xs[lab == c].mean(axis=0) for c in range(lab.max() + 1)])
+        a = lab.copy()
+        for t in range(1, len(a)):  # no self-loops: move to the nearest other cluster
+            if a[t] == a[t - 1]:
+                d = ((cent - xs[t]) ** 2).sum(axis=1)
+                d[a[t - 1]] = np.inf
+                if t + 1 < len(a):
+                    d[a[t + 1]] = np.inf
+                a[t] = int(np.argmin(d))
+        relabel: dict[int, int] = {}
+        out.append([relabel.setdefault(int(v), len(relabel)) for v in a])
+    return out
 
 
 def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay',
