@@ -580,7 +580,8 @@ class PFResult:
     consistency : float
         Hausdorff distance (Eqs. 11-12) between the map's n-grams and Gamma.
     weight : float
-        Normalised importance weight of the particle (NaN after refinement).
+        Normalised weight of the particle (after refinement: of the filter's best
+        particle, which the refinement started from).
     current_place : int
         Vertex of the last step.
     log_score : float
@@ -1236,7 +1237,8 @@ class ParticleFilter:
                 best_s, best_a = sc, part.compact_assignment()
         q = self._replay_assignment(best_a)
         self._refined_particle = q
-        return self._result(q, self._hausdorff(q), weight=float('nan'))
+        best_w = float(math.exp(self._best_particle().logw))
+        return self._result(q, self._hausdorff(q), weight=best_w)
 
     def _replay_assignment(self, assignment: Sequence[int]) -> _Particle:
         """A particle that followed ``assignment`` (indices in order of first use)."""
