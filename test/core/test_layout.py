@@ -4,6 +4,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from topomap_ros.core.errors import InputError
 from topomap_ros.core.layout import Layout, incremental_layout
 from topomap_ros.core.wean_hall import wean_graph
 
@@ -57,7 +58,7 @@ def test_edge_cases():
     G.add_node('b')                             # a vertex without edges goes on a ring
     pos = incremental_layout(G, {'a': (0.0, 0.0)}, seed=0)
     assert pos['a'] == (0.0, 0.0) and np.hypot(*pos['b']) > 0.5
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         incremental_layout(G, spacing=0.0)
 
 

@@ -18,6 +18,8 @@ from collections.abc import Hashable, Mapping
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core.errors import InputError
+
 __all__ = ['incremental_layout', 'Layout']
 
 Position = tuple[float, float]
@@ -99,6 +101,11 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     dict
         node -> (x, y) floats, for every vertex of ``G``.
 
+    Raises
+    ------
+    InputError
+        If ``spacing`` is not a positive finite number.
+
     Examples
     --------
     >>> G = nx.path_graph(3)
@@ -109,7 +116,7 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     True
     """
     if not (spacing > 0 and math.isfinite(spacing)):
-        raise ValueError(f'spacing must be positive and finite, got {spacing!r}')
+        raise InputError(f'spacing must be positive and finite, got {spacing!r}')
     rng = np.random.default_rng(seed)
     previous = previous or {}
     nodes = list(G.nodes)
