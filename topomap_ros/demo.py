@@ -313,9 +313,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     result = PipelineResult(ok=False, map_data=None, true_places=true_places,
                             fingerprints=0, seconds=0.0, logs=files)
     try:
-        # Order matters: the traversal starts first and waits for a subscriber of its main
-        # output (sonar/scan: the detector; place_fingerprint: the mapper), so every other
-        # reader can be matched before it publishes its first (volatile) visit.
+        # Order matters: no fingerprint and no ground truth may be published before its
+        # readers are matched (the topics are volatile). The traversal waits for a
+        # subscriber of its main output (sonar/scan: the detector; place_fingerprint: the
+        # mapper) and then ``start_delay`` seconds.
         trav = ['--ros-args', '--params-file', str(cfg / 'traversal.yaml'),
                 '-p', f'seed:={seed}', '-p', f'length:={length}',
                 '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
@@ -334,30 +335,38 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             trav += ['-p', 'mode:=bag', '-p', f'bag_path:={bag}', '-p', 'playback_rate:=1.0']
         else:
             raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
-        start('traversal', trav)
         mapper_cmd = ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
                       '-p', f'n:={n}', '-p', f'particles:={particles}',
                       '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
                       *(mapper_args or [])]
         up = min(deadline, time.monotonic() + 30)
+
+        def mapper_up() -> bool:
+            return bool(others(node.get_subscriptions_info_by_topic('/place_fingerprint')))
+
         if mode == 'sensors':
+            # detector -> mapper first (checked from the mapper's side), then the walk.
             start('mapper', mapper_cmd)
-        # our ground-truth subscription matched to the (waiting) traversal
-        if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
-            result.problem = 'the traversal did not come up'
-            return result
-        if mode != 'sensors':
-            start('mapper', mapper_cmd)     # the traversal starts once it sees the mapper
-        if not spin_until(lambda: others(node.get_subscriptions_info_by_topic(
-                '/place_fingerprint')), up):
-            result.problem = 'the mapper did not come up'
-            return result
-        if mode == 'sensors':
             start('place_detector', ['--ros-args', '--params-file',
                                      str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
-            if not spin_until(lambda: others(node.get_publishers_info_by_topic(
-                    '/place_fingerprint')), up):
-                result.problem = 'the place detector did not come up'
+            if not spin_until(lambda: mapper_up() and
+                              diag.get('fingerprint_publishers', '0') not in ('0', ''), up):
+                result.problem = 'the mapper and the place detector did not come up'
+                return result
+            start('traversal', trav)
+            if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
+                result.problem = 'the traversal did not come up'
+                return result
+        else:
+            # the traversal waits for the mapper: start it first, match our ground-truth
+            # reader, then start the mapper.
+            start('traversal', trav)
+            if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
+                result.problem = 'the traversal did not come up'
+                return result
+            start('mapper', mapper_cmd)
+            if not spin_until(mapper_up, up):
+                result.problem = 'the mapper did not come up'
                 return result
 
         def traversal_done() -> bool:
