@@ -238,7 +238,6 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     from rclpy.context import Context  # noqa: PLC0415
     from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
     from rclpy.node import Node  # noqa: PLC0415
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
     from std_msgs.msg import Int32, String  # noqa: PLC0415
 
     from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
@@ -263,10 +262,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     true_places: list[int] = []
     fingerprints = [0]
     diag: dict[str, str] = {}
-    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
-                          reliability=ReliabilityPolicy.RELIABLE)
+    # Transient local like the traversal's publisher: a late match still gets every visit.
     truth_sub = node.create_subscription(Int32, 'traversal/true_place',
-                                         lambda m: true_places.append(int(m.data)), keep_all)
+                                         lambda m: true_places.append(int(m.data)),
+                                         conv.truth_qos())
     # The fingerprint count is the mapper's (its /diagnostics): that is what it mapped;
     # the detector's own count tells when every fingerprint it made has arrived.
 
@@ -505,8 +504,8 @@ def _parser() -> argparse.ArgumentParser:
         '\n\n')[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seed', type=int, default=1, help='traversal seed (default 1)')
     ap.add_argument('--length', type=int, default=100, help='place visits (default 100)')
-    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='sonar',
-                    help='fingerprint kind (default sonar)')
+    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
+                    help='fingerprint kind (default both: sonar radius + colour histogram)')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
     ap.add_argument('--rate', type=float, default=None,
                     help='traversal rate: scans/s (sensors, default 200) or visits/s (50)')

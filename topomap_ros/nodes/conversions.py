@@ -25,8 +25,9 @@ QoS (the ROS interface table of the design)
                             ``reliable=True``.
 :func:`fingerprint_qos`     ``place_fingerprint``: reliable, volatile, keep last 1000
                             (a burst of a replayed bag is not lost).
-:func:`event_qos`           ``traversal/true_place``, ``current_place``: reliable,
-                            volatile, keep last 1000.
+:func:`event_qos`           ``current_place``: reliable, volatile, keep last 1000.
+:func:`truth_qos`           ``traversal/true_place``: reliable, transient local, keep
+                            last 100 000 (a late evaluation client gets every visit).
 :func:`map_qos`             ``topological_map`` and its markers: reliable,
                             transient local, depth 1 (REP-2003 latched map).
 :func:`diagnostics_qos`     ``/diagnostics``: the default (reliable, volatile, depth 10).
@@ -68,6 +69,7 @@ __all__ = [
     'sensor_qos',
     'fingerprint_qos',
     'event_qos',
+    'truth_qos',
     'map_qos',
     'diagnostics_qos',
 ]
@@ -376,10 +378,22 @@ def fingerprint_qos() -> QoSProfile:
 
 
 def event_qos() -> QoSProfile:
-    """QoS of ``traversal/true_place`` and ``current_place``: reliable, keep last 1000."""
+    """QoS of ``current_place``: reliable, volatile, keep last 1000."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+
+
+def truth_qos() -> QoSProfile:
+    """QoS of ``traversal/true_place``: reliable, transient local, keep last 100 000.
+
+    The ground truth is a log that evaluation clients read: one that matches late (a
+    loaded machine, a client started after the walk) still gets every visit. Volatile
+    subscribers match it too; they just get no history.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def map_qos() -> QoSProfile:

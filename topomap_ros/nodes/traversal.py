@@ -152,7 +152,7 @@ class Traversal(Node):
         self.diag = DiagnosticsReporter(self, task='traversal')
         self.diag.set_value('mode', prm['mode'])
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
-        self._pub_true = self.create_publisher(Int32, 'traversal/true_place', conv.event_qos())
+        self._pub_true = self.create_publisher(Int32, 'traversal/true_place', conv.truth_qos())
         self._pub_scan = self._pub_image = self._pub_fp = None
         self.finished = False
         self.should_exit = False
