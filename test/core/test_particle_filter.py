@@ -352,3 +352,82 @@ def test_cluster_starts_never_score_worse():
     assert b.log_score >= a.log_score - 1e-9
     b2 = induce_pf(X, 5, seed=3, space=COLOUR, passes=2)
     assert b2.log_score >= a.log_score - 1e-9
+
+
+# ------------------------------------------------------------------- search (refinement)
+
+def _coarse_start(walk):
+    """The truth with places merged in threes (0-2, 3-5, ...), no self-loops."""
+    a = np.array(walk) // 3
+    for t in range(1, len(a)):
+        if a[t] == a[t - 1]:
+            a[t] += 20
+    return a
+
+
+def test_reassign_sweep_closed_form_deltas_equal_the_total():
+    from topomap_ros.core.particle_filter import _Partition, label_features
+    G = wh.wean_graph()
+    rng = np.random.default_rng(5)
+    walk = random_traversal(G, 80, seed=rng)
+    for kind, space in (('sonar_radius', SONAR), ('rgb_hist_5x5x5', COLOUR)):
+        X = wh.sample_fingerprints(walk, kind, seed=rng)
+        for k, ec in ((3, 0.0), (12, 2.0), (30, 0.0)):
+            a = rng.integers(0, k, len(X))
+            for t in range(1, len(a)):
+                while a[t] == a[t - 1]:
+                    a[t] = rng.integers(0, k)
+            part = _Partition(label_features(space)(X), a, 1.0, math.log(0.05), 1.0, ec)
+            before = part.total()
+            predicted, improved = part.sweep_reassign(before, exact=False)
+            assert improved and predicted > before
+            assert predicted == pytest.approx(part.total(), abs=1e-8)
+            assert not np.any(part.a[1:] == part.a[:-1])
+
+
+def test_refinement_never_scores_below_its_start():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(17)
+    walk = random_traversal(G, 70, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    starts = [list(walk), list(_coarse_start(walk)),
+              induce_pf(X, 5, seed=1, space=COLOUR, refine=False).assignment]
+    for a in starts:
+        s_start = map_score(a, X, 5, space=COLOUR)['log_score']
+        _, s_plain = refine_assignment(a, X, space=COLOUR)
+        out, s_ils = refine_assignment(a, X, space=COLOUR, iters=5, seed=3)
+        assert s_plain >= s_start - 1e-9
+        assert s_ils >= s_plain - 1e-9
+        assert s_ils == pytest.approx(map_score(out, X, 5, space=COLOUR)['log_score'])
+        assert all(x != y for x, y in zip(out[:-1], out[1:]))
+
+
+def test_iterated_search_undoes_merges_that_the_local_search_keeps():
+    # well separated 1-D places merged in threes: the greedy local search stops at
+    # 83 % of the steps right, the iterated search recovers the true partition
+    G, walk, X = _separated_history(2, spread=0.03)
+    a0 = _coarse_start(walk)
+    plain, s_plain = refine_assignment(a0, X, space=SONAR)
+    ils, s_ils = refine_assignment(a0, X, space=SONAR, iters=15, seed=2)
+    truth = map_score(walk, X, 5, space=SONAR)['log_score']
+    assert partition_accuracy(walk, plain) < 0.9 and s_plain < truth - 10
+    assert partition_accuracy(walk, ils) == 1.0
+    assert s_ils == pytest.approx(truth)
+
+
+def test_search_iters_in_induce_pf_is_seeded_and_checked():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(23)
+    walk = random_traversal(G, 60, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    a = induce_pf(X, 5, seed=4, space=COLOUR)
+    b = induce_pf(X, 5, seed=4, space=COLOUR, search_iters=4)
+    c = induce_pf(X, 5, seed=4, space=COLOUR, search_iters=4)
+    assert b.log_score >= a.log_score - 1e-9
+    assert b.assignment == c.assignment and b.log_score == c.log_score
+    assert b.log_score == pytest.approx(map_score(b.assignment, X, 5, space=COLOUR)['log_score'])
+    for bad in (-1, 1.5, True, 'x'):
+        with pytest.raises(InputError):
+            induce_pf(X, 5, seed=4, space=COLOUR, search_iters=bad)
+    with pytest.raises(InputError):
+        refine_assignment(walk, X, space=COLOUR, iters=-2)

@@ -76,7 +76,20 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   merges early, when the evidence against them (later departures over edges the merge
   forces) has not arrived yet; with 10 particles those decisions cannot be undone, the
   refinement undoes some. ``passes=2`` in :func:`induce_pf` also refines from the
-  particles of a second filter run on the reversed history.
+  particles of a second filter run on the reversed history; ``search_iters`` adds an
+  iterated local search (random 2-means splits and time-window transfers between
+  vertices, each followed by the local search, kept only if the score rises).
+* **What limits the isomorphic rate is the objective, not the search.** On 200 colour
+  traversals (fig10 seeds) the local search started at the ground truth ends at an
+  isomorphic map in 176, but in 138 the filter's (wrong) map scores strictly higher
+  than that refined truth; searching harder finds yet higher-scoring wrong maps and
+  leaves the isomorphic count about where it was: ``search_iters=30`` raised "map
+  scores >= truth" from 147 to 166 of 200 colour traversals and from 122 to 147 of 200
+  fused ones, isomorphic 6 -> 4 colour and 42 -> 45 fused, at 5 times the cost
+  (``passes=2`` on 40: 1 -> 2 colour, 12 -> 14 fused). Such a map typically merges
+  look-alike places and splits places whose recordings fall into two groups: e.g.
+  label term -36.5 instead of the truth's -99.1 for 9 nats of prior and 29 of walk
+  term (a new vertex costs only ``log psi``; its label is free).
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -130,7 +143,7 @@ __all__ = [
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'hausdorff_rows', 'refine_assignment',
-    'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES',
+    'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
 ]
 
 _log = logging.getLogger(__name__)
@@ -450,6 +463,15 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     return idx, lw
 
 
+#: Default rounds of the iterated local search of the refinement (perturb the best
+#: assignment, local search, keep it if it scores higher; ``search_iters`` of
+#: :func:`induce_pf`). 0 = off: on 200 colour traversals 30 rounds raised the number of
+#: maps scoring at least as high as the truth from 147 to 166 but not the isomorphic
+#: count (6 -> 4), i.e. the higher-scoring maps it finds are wrong maps (module
+#: docstring), at 5 times the refinement cost.
+REFINE_ITERS = 0
+
+
 # ----------------------------------------------------------------------- gram helpers
 
 def walks_of_adjacency(adj: np.ndarray, n: int) -> np.ndarray:
@@ -761,6 +783,7 @@ class ParticleFilter:
         self._distance_fn = distance
         self.track_consistency = bool(track_consistency)
         self.refine_starts = 3
+        self.refine_iters = REFINE_ITERS
         self._gamma_input = gamma_env
         if initial_map is not None and not isinstance(initial_map, nx.Graph):
             raise InputError(f'initial_map must be a networkx.Graph, got {type(initial_map)}')
@@ -1235,6 +1258,14 @@ class ParticleFilter:
             sc = part.total()
             if sc > best_s + 1e-9:
                 best_s, best_a = sc, part.compact_assignment()
+        if self.refine_iters > 0:
+            rng = (self._seed if isinstance(self._seed, np.random.Generator)
+                   else np.random.default_rng(self._seed))
+            part = _Partition(self._phi(X), np.asarray(best_a), self._inv_var,
+                              self._log_psi, self.walk_weight, self.edge_cost)
+            sc = part.iterated_search(rng, self.refine_iters)
+            if sc > best_s + 1e-9:
+                best_s, best_a = sc, part.compact_assignment()
         q = self._replay_assignment(best_a)
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
@@ -1371,13 +1402,24 @@ class _Partition:
         dead = np.flatnonzero(self.c == 0)
         return int(dead[0]) if len(dead) else self.cap
 
-    def sweep_reassign(self, current: float, window: float = 12.0) -> tuple[float, bool]:
+    def sweep_reassign(self, current: float, window: float = 12.0,
+                       exact: bool = True) -> tuple[float, bool]:
+        """Move single steps to the vertex (or a new one) that raises the score most.
+
+        The score change of every candidate is computed in closed form from the
+        sufficient statistics (label term of the two vertices, the degrees and
+        departures of the at most four vertices involved, the prior), vectorised over
+        the candidates; the accepted move is applied with :meth:`_move`. The returned
+        score is recomputed with :meth:`total` unless ``exact`` is False (then it is the
+        start plus the sum of the closed-form gains).
+        """
         improved = False
         a = self.a
-        for t in range(self.T):
+        T = self.T
+        lw, ec = self.lw, self.edge_cost
+        for t in range(T):
             u = int(a[t])
             x = self.xs[t]
-            # label-only delta of moving x from u to every other vertex
             cu = self.c[u]
             if cu > 1:
                 mu_wo = (self.s1[u] - x) / (cu - 1)
@@ -1389,27 +1431,59 @@ class _Partition:
             cb = self.c[alive]
             diff = x[None, :] - self.s1[alive] / cb[:, None]
             cost = cb / (cb + 1) * np.einsum('ij,ij->i', diff, diff) * self.inv_var
-            lab_delta = gain_u - cost
-            forbid = {u}
-            if t > 0:
-                forbid.add(int(a[t - 1]))
-            if t < self.T - 1:
-                forbid.add(int(a[t + 1]))
-            cands = [int(v) for v, ld in zip(alive, lab_delta)
-                     if v not in forbid and ld > -window]
-            if cu > 1:
-                cands.append(self._free_vertex())
-            best_v, best_s = None, current
-            for v in cands:
+            lab = gain_u - cost
+            p = int(a[t - 1]) if t > 0 else -1
+            q = int(a[t + 1]) if t < T - 1 else -1
+            ok = (alive != u) & (alive != p) & (alive != q) & (lab > -window)
+            B = alive[ok]
+            lab = lab[ok]
+            new = cu > 1
+            if not len(B) and not new:
+                continue
+            N = self.N
+            deg = (N > 0).sum(axis=1)
+            dec: dict[int, int] = {}
+            if p >= 0:
+                dec[p] = dec.get(p, 0) + 1
+            if q >= 0:
+                dec[q] = dec.get(q, 0) + 1
+            step = 1 if q >= 0 else 0
+            Nb = N[B]
+            deg_b = deg[B]
+            dep_b = self.dep[B]
+            if new:
+                Nb = np.vstack([Nb, np.zeros((1, N.shape[1]), dtype=Nb.dtype)])
+                deg_b = np.append(deg_b, 0)
+                dep_b = np.append(dep_b, 0.0)
+                lab = np.append(lab, gain_u)
+            lost_u = sum(1 for w, k in dec.items() if N[u, w] == k)
+            deg_u = deg[u] - lost_u
+            dW = float(_xlogy(self.dep[u] - step, deg_u) - _xlogy(self.dep[u], deg[u]))
+            dD = np.full(len(lab), float(deg_u - deg[u]))
+            gain_b = np.zeros(len(lab))
+            for w, k in dec.items():
+                gw = (Nb[:, w] == 0).astype(float)
+                gain_b += gw
+                lose = float(N[w, u] == k)
+                dw_deg = gw - lose
+                dW = dW + _xlogy(self.dep[w], deg[w] + dw_deg) - _xlogy(self.dep[w], deg[w])
+                dD += dw_deg
+            dW = dW + _xlogy(dep_b + step, deg_b + gain_b) - _xlogy(dep_b, deg_b)
+            dD += gain_b
+            prior = np.zeros(len(lab))
+            if new:
+                prior[-1] = self.log_psi
+            if cu == 1:
+                prior -= self.log_psi
+            gain = lab + prior - lw * dW - ec * 0.5 * dD
+            j = int(np.argmax(gain))
+            if gain[j] > 1e-9:
+                v = int(B[j]) if j < len(B) else self._free_vertex()
                 self._move(t, v)
-                s = self.total()
-                self._move(t, u)
-                if s > best_s + 1e-9:
-                    best_v, best_s = v, s
-            if best_v is not None:
-                self._move(t, best_v)
-                current = best_s
+                current += float(gain[j])
                 improved = True
+        if improved and exact:
+            current = self.total()
         return current, improved
 
     def _try(self, new_a: np.ndarray, current: float) -> tuple[float, bool]:
@@ -1509,6 +1583,80 @@ class _Partition:
             return current, False
         return self._try(new_a, current)
 
+    def perturb(self, rng: np.random.Generator) -> None:
+        """A random jump of the iterated local search (the score may drop).
+
+        One of (chosen with equal probability):
+
+        * split: a vertex with at least 4 visits is split in two by a 2-means of its
+          visits' labels (undoes a merge of two places whose labels differ);
+        * transfer: the visits of a vertex u within a random time window move to
+          another vertex v (drawn with a preference for labels close to u's) or to a
+          new vertex (undoes a confusion of look-alike places that the filter kept up
+          for a stretch of the history, which no single-step move can undo because
+          each step alone would add edges).
+
+        Steps whose move would put two consecutive steps on one vertex keep their
+        vertex. All randomness comes from ``rng``.
+        """
+        alive = np.flatnonzero(self.c > 0)
+        if int(rng.integers(2)) == 0:
+            big = alive[self.c[alive] >= 4]
+            if len(big):
+                v = int(rng.choice(big))
+                idx = np.flatnonzero(self.a == v)
+                xv = self.xs[idx]
+                cen = xv[rng.choice(len(idx), 2, replace=False)]
+                lab = np.zeros(len(idx), dtype=np.int64)
+                for _ in range(5):
+                    lab = ((xv[:, None, :] - cen[None]) ** 2).sum(axis=2).argmin(axis=1)
+                    if lab.min() == lab.max():
+                        break
+                    cen = np.stack([xv[lab == j].mean(axis=0) for j in range(2)])
+                if 0 < lab.sum() < len(lab):
+                    self.a[idx[lab == 1]] = self._free_vertex()
+                    self.rebuild()
+                    return
+        if len(alive) < 2:
+            return
+        several = alive[self.c[alive] >= 2]
+        u = int(rng.choice(several)) if len(several) else int(alive[0])
+        mu = self.s1[alive] / self.c[alive, None]
+        d = ((mu - self.s1[u] / self.c[u]) ** 2).sum(axis=1) * self.inv_var
+        w = np.exp(-0.25 * (d - d[alive != u].min()))
+        w[alive == u] = 0.0
+        w = np.append(w, 0.5 * w.max())  # last: a new vertex
+        j = int(rng.choice(len(w), p=w / w.sum()))
+        v = int(alive[j]) if j < len(alive) else self._free_vertex()
+        L = int(rng.integers(min(5, self.T), self.T + 1))
+        t0 = int(rng.integers(0, self.T - L + 1))
+        a = self.a
+        for t in range(t0, t0 + L):
+            if a[t] == u and (t == 0 or a[t - 1] != v) and (t + 1 >= self.T or a[t + 1] != v):
+                a[t] = v
+        self.rebuild()
+
+    def iterated_search(self, rng: np.random.Generator, iters: int,
+                        max_sweeps: int = 30) -> float:
+        """Local search, then ``iters`` rounds of perturb + local search from the best.
+
+        Never returns a lower score than the plain local search: a round is kept only
+        if it ends higher than the best so far.
+        """
+        best = self.local_search(max_sweeps)
+        best_a = self.a.copy()
+        for _ in range(iters):
+            self.perturb(rng)
+            s = self.local_search(max_sweeps)
+            if s > best + 1e-9:
+                best, best_a = s, self.a.copy()
+            else:
+                self.a = best_a.copy()
+                self.rebuild()
+        self.a = best_a
+        self.rebuild()
+        return best
+
     def local_search(self, max_sweeps: int = 30) -> float:
         current = self.total()
         for _ in range(max_sweeps):
@@ -1529,12 +1677,17 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
                       space: Any = None, psi: float | None = None,
                       sigma_l: float | None = None, walk_weight: float | None = None,
                       edge_cost: float | None = None,
-                      max_sweeps: int = 30) -> tuple[list[int], float]:
+                      max_sweeps: int = 30, iters: int = 0,
+                      seed: SeedLike = None) -> tuple[list[int], float]:
     """Greedy local search on the filter's log target (without the consistency term).
 
     Moves: reassign one step to another (or a new) vertex, merge two vertices that are
     never visited consecutively, split a vertex whose visits fall into groups with
-    disjoint neighbour sets. Accepts improvements until none is left.
+    disjoint neighbour sets, re-decode the history by Viterbi on the current map.
+    Accepts improvements until none is left. With ``iters`` > 0, then that many rounds
+    of an iterated local search (random split / time-window transfer, local search,
+    kept only if the score rises; randomness from ``seed``). The result never scores
+    lower than the start.
 
     Returns
     -------
@@ -1556,7 +1709,11 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     phi = label_features(space)
     part = _Partition(phi(arr), inv, 1.0 / sigma_l ** 2, math.log(psi),
                       walk_weight, edge_cost)
-    part.local_search(max_sweeps)
+    iters = _check_iters(iters)
+    if iters:
+        part.iterated_search(np.random.default_rng(seed), iters, max_sweeps)
+    else:
+        part.local_search(max_sweeps)
     out = part.compact_assignment()
     part = _Partition(phi(arr), np.asarray(out), 1.0 / sigma_l ** 2,
                       math.log(psi), walk_weight, edge_cost)
@@ -1564,6 +1721,12 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
 
 
 # ------------------------------------------------------------------------ functions
+
+def _check_iters(iters: Any) -> int:
+    if isinstance(iters, bool) or not isinstance(iters, (int, np.integer)) or iters < 0:
+        raise InputError(f'search_iters must be a non-negative integer, got {iters!r}')
+    return int(iters)
+
 
 def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
     try:
@@ -1612,7 +1775,10 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         runs whose map scores at least as high as the truth from 13 to 17 but not the
         isomorphic count (1), at 2.5 times the cost.
     **params
-        Passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
+        ``search_iters`` (int, default :data:`REFINE_ITERS` = 0): rounds of the
+        iterated local search after the refinement (:func:`refine_assignment`),
+        seeded from ``seed``; ``passes`` (1 or 2, module docstring). The rest are
+        passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
         distance, resampling, prune, initial_map).
 
     Returns
@@ -1641,10 +1807,12 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         raise InputError(f'history of length {len(arr)} is shorter than n={n}')
     params.setdefault('track_consistency', False)
     passes = params.pop('passes', 1)
+    search_iters = _check_iters(params.pop('search_iters', REFINE_ITERS))
     if passes not in (1, 2):
         raise InputError(f'passes must be 1 or 2, got {passes!r}')
     pf = ParticleFilter(space, n=n, particles=particles, seed=seed,
                         gamma_env=arr if mode == 'replay' else None, **params)
+    pf.refine_iters = search_iters
     for x in arr:
         pf.update(x)
     if refine is None:
