@@ -431,3 +431,20 @@ def test_search_iters_in_induce_pf_is_seeded_and_checked():
             induce_pf(X, 5, seed=4, space=COLOUR, search_iters=bad)
     with pytest.raises(InputError):
         refine_assignment(walk, X, space=COLOUR, iters=-2)
+
+
+def test_untracked_consistency_matches_tracked_online():
+    # The mapper runs without per-particle consistency tracking and asks best() for
+    # the published map's Hausdorff distance at every step; that must equal the
+    # tracked value and keep working as the history's grams outgrow the first tables.
+    space = FingerprintSpace('sonar_radius')
+    walk = random_traversal(wh.wean_graph(), 150, seed=1)
+    X = wh.sample_fingerprints(walk, 'sonar_radius', seed=1)
+    untracked = ParticleFilter(space, n=5, particles=10, seed=0, track_consistency=False)
+    tracked = ParticleFilter(space, n=5, particles=10, seed=0, track_consistency=True)
+    for x in X:
+        untracked.update(x)
+        tracked.update(x)
+        a, b = untracked.best(), tracked.best()
+        assert a.assignment == b.assignment
+        assert a.consistency == pytest.approx(b.consistency, abs=1e-9)

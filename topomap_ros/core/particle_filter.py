@@ -1163,13 +1163,16 @@ class ParticleFilter:
     def _hausdorff(self, p: _Particle) -> float:
         if not self._ngram or p.k == 0:
             return 0.0
-        if p.dg is None:
-            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
-            p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
         k = p.k
+        if p.dg is None:
+            # untracked: distances for this call only; a cached table would not grow
+            # with the history's grams (only tracked particles' tables do)
+            dg = self._dg_rows(self._means(p), self._gamma[:self._ngram])
+        else:
+            dg = p.dg[:k, :self._ngram]
         walks = walks_of_adjacency(p.adj[:k, :k], self.n)
         mask = p.visited[:k][walks].all(axis=1) if self._has_initial else None
-        return hausdorff_rows(p.dg[:k, :self._ngram], walks, mask)
+        return hausdorff_rows(dg, walks, mask)
 
     def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray) -> list[_Particle]:
         ub, parents, targets, deltas, labs = children
