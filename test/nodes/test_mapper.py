@@ -424,3 +424,28 @@ def test_namespace_moves_topics_and_services():
         m.destroy_node()
         c.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+def test_a_filter_failure_is_counted_and_the_worker_keeps_mapping(harness):
+    h = harness()
+    X = _fingerprints(8)
+    for x in X[:3]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(3)
+    pf = h.mapper._pf
+    real_update, calls = pf.update, []
+
+    def failing_once(x):
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError('injected filter bug')
+        return real_update(x)
+
+    pf.update = failing_once
+    for x in X[3:]:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X) - 1)      # every fingerprint but the failed one
+    assert len(calls) == len(X) - 3
+    d = h.diag_after(lambda d: d.get('problem/filter_error') == '1')
+    assert d['processed'] == str(len(X) - 1)
+    assert len(data['assignment']) == len(X) - 1

@@ -65,6 +65,7 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 from typing import Any
 
@@ -341,7 +342,10 @@ class Mapper(Node):
         sl, sc = float(g('sigma_l')), float(g('sigma_c'))
         return dict(n=int(g('n')), particles=int(g('particles')), psi=float(g('psi')),
                     sigma_l=sl if sl > 0 else None, sigma_c=sc if sc > 0 else None,
-                    seed=None if seed < 0 else seed)
+                    seed=None if seed < 0 else seed,
+                    # consistency of the published (best) map only, computed in best():
+                    # tracking it for every particle would triple the update time
+                    track_consistency=False)
 
     # ------------------------------------------------------------------ filter state
 
@@ -498,6 +502,14 @@ class Mapper(Node):
                     except InputError as err:      # cannot happen for a checked message;
                         self.get_logger().error(   # never fatal
                             f'filter rejected a fingerprint: {err}')
+                        continue
+                    except Exception:  # noqa: BLE001  a filter bug must not end the worker
+                        # Logged with its traceback and counted (not hidden); the
+                        # fingerprint stays in the history for ~/reinduce.
+                        self._diag.problem('filter_error',
+                                           'particle filter failed on a fingerprint:\n'
+                                           + traceback.format_exc())
+                        self._history.append(item.x)
                         continue
                     ms = (time.perf_counter() - t0) * 1e3
                     self._history.append(item.x)
