@@ -554,54 +554,6 @@ class PFResult:
     consistency : float
         Hausdorff distance (Eqs. 11-12) between the map's n-grams and Gamma.
     weight : float
-        Normalised importance weight of the particle.
-    current_place : int
-        Vertex of the last step.
-    log_score : float
-        Its log target density (see the module docstring).
-    n : int
-    """
-
-    graph: nx.Graph
-    assignment: list[int]
-    consistency: float
-    weight: float
-    current_place: int
-    log_score: float = float('nan')
-    n: int = 5
-    params: dict[str, Any] = field(default_factory=dict)
-
-
-# ------------------------------------------------------------------------ data classes
-
-@dataclass
-class PFStep:
-    """What one :meth:`ParticleFilter.update` reports (about the best particle)."""
-
-    t: int
-    current_place: int
-    n_vertices: int
-    consistency: float
-    weight: float
-    log_score: float
-    new_vertex: bool
-
-
-@dataclass
-class PFResult:
-    """The best map of a particle filter run.
-
-    Attributes
-    ----------
-    graph : networkx.Graph
-        Node attributes ``label`` (np.ndarray mean fingerprint; for a discrete run the
-        most frequent label, with ``label_vector`` holding the frequencies) and
-        ``count`` (observations assigned).
-    assignment : list of int
-        The map vertex of every history step.
-    consistency : float
-        Hausdorff distance (Eqs. 11-12) between the map's n-grams and Gamma.
-    weight : float
         Normalised weight of the particle (after refinement: of the filter's best
         particle, which the refinement started from).
     current_place : int
