@@ -7,7 +7,7 @@
     n: 5                       # gram length, odd >= 1 (paper: 5-consistency) [next reset]
     particles: 10              # particles N, 1..10000 (paper: 10)           [next reset]
     psi: 0.05                  # prior of a new vertex, Eq. 9, (0, 1]        [live]
-    sigma_l: 0.0               # label std. dev. of Eq. 10; 0 = kind default [live]
+    sigma_l: 0.0               # label std. dev. of Eq. 10, in typical within-place spreads; 0 = kind default [live]
     sigma_c: 0.0               # consistency std. dev. of Eq. 10; 0 = not weighted [next reset]
     seed: 0                    # filter seed, -1 = fresh entropy             [next reset]
     kind: ""                   # "" = from the first fingerprint; sonar_radius | rgb_hist_5x5x5 |

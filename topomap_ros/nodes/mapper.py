@@ -263,8 +263,8 @@ class Mapper(Node):
         p('particles', 10, desc('particles N (next reset/reinduce)', integer=(1, 10000)))
         p('psi', 0.05, desc('prior of a new vertex, Eq. 9, in (0, 1] (live)',
                             floating=(0.0, 1.0)))
-        p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in the kind\'s distance units, '
-                               '> 0; 0 = the kind\'s default (live)', floating=(0.0, 1e6)))
+        p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in units of the kind\'s typical '
+                               'within-place spread, > 0; 0 = the kind\'s default (live)', floating=(0.0, 1e6)))
         p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
                                'weighted (the filter\'s default; next reset/reinduce)',
                                floating=(0.0, 1e6)))
