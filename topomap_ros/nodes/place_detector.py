@@ -54,10 +54,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray
@@ -67,6 +64,7 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._main import run_node
 
 __all__ = ['PlaceDetector', 'main', 'KINDS']
 
@@ -339,26 +337,7 @@ def _kind_param(value: str) -> str:
 
 def main(args=None) -> int:
     """Console script ``place_detector``."""
-    rclpy.init(args=args)
-    try:
-        node = PlaceDetector()
-    except (InputError, InvalidParameterTypeException, InvalidParameterValueException) as err:
-        # bad parameter: one error line, no traceback (floats need a '.': rate:=200.0)
-        rclpy.logging.get_logger('place_detector').error(f'bad parameter: {err}')
-        rclpy.try_shutdown()
-        return 2
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (RCLError, InvalidHandle):
-        # SIGINT/SIGTERM shut the context down while a callback was publishing
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('place_detector', PlaceDetector, args)
 
 
 if __name__ == '__main__':

@@ -57,9 +57,6 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
@@ -68,6 +65,7 @@ from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._main import run_node
 
 __all__ = ['Traversal', 'main', 'MODES']
 
@@ -388,27 +386,7 @@ def _resolve_kind(kind: str) -> str:
 
 def main(args=None) -> int:
     """Console script ``traversal``."""
-    rclpy.init(args=args)
-    try:
-        node = Traversal()
-    except (InputError, InvalidParameterTypeException, InvalidParameterValueException) as err:
-        # bad parameter: one error line, no traceback (floats need a '.': rate:=200.0)
-        rclpy.logging.get_logger('traversal').error(f'bad parameter: {err}')
-        rclpy.try_shutdown()
-        return 2
-    try:
-        while rclpy.ok() and not node.should_exit:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (RCLError, InvalidHandle):
-        # SIGINT/SIGTERM shut the context down while a callback was publishing
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node('traversal', Traversal, args, done=lambda node: node.should_exit)
 
 
 if __name__ == '__main__':

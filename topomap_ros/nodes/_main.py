@@ -1,0 +1,55 @@
+"""The console-script ``main`` of the sensor-side nodes, in the Jazzy form of STYLE.md.
+
+A bad start-up parameter is one error line and exit code 2; SIGINT / SIGTERM (rclpy's
+own handlers shut the context down) end the spin with exit code 0 and no traceback, also
+when the signal lands while a callback is publishing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from topomap_ros.core.errors import InputError
+
+__all__ = ['BAD_PARAMETER', 'run_node']
+
+BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
+
+
+def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,
+             done: Callable[[Node], bool] | None = None) -> int:
+    """Initialise rclpy, build the node with ``make`` and spin it until shutdown.
+
+    ``done``, if given, is polled between spins and ends the node when it returns True
+    (the traversal's ``exit_when_done``). Returns the process exit code.
+    """
+    rclpy.init(args=args)
+    try:
+        node = make()
+    except BAD_PARAMETER as err:
+        # one error line, no traceback (floats need a '.': rate:=200.0)
+        rclpy.logging.get_logger(name).error(f'bad parameter: {err}')
+        rclpy.try_shutdown()
+        return 2
+    try:
+        if done is None:
+            rclpy.spin(node)
+        else:
+            while rclpy.ok() and not done(node):
+                rclpy.spin_once(node, timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (RCLError, InvalidHandle):
+        # SIGINT/SIGTERM shut the context down while a callback was publishing
+        if rclpy.ok():
+            raise
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
