@@ -338,6 +338,8 @@ def _subscription_qos(node, relative: str, name: str):
         qos = conv.map_qos()
     elif rel == FINGERPRINT_TOPIC:
         qos = conv.fingerprint_qos()
+    elif rel == TRUE_PLACE_TOPIC:
+        qos = conv.truth_qos()
     else:
         qos = conv.event_qos()
     infos = node.get_publishers_info_by_topic(name)
@@ -355,7 +357,8 @@ def _subscription_qos(node, relative: str, name: str):
 
 def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None = None,
                count: int | None = None, storage: str = 'sqlite3',
-               discovery_timeout: float = 5.0, args: Sequence[str] | None = None) -> dict:
+               discovery_timeout: float = 5.0, args: Sequence[str] | None = None,
+               drain: float = 0.5) -> dict:
     """Record live topics into a new bag (needs a running ROS graph, not ``ros2 bag``).
 
     Parameters
@@ -367,12 +370,16 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
     duration : float, optional
         Stop after this many seconds.
     count : int, optional
-        Stop after this many messages on the first topic.
+        Stop after this many messages on the first topic (later ones are not written),
+        once ``drain`` seconds have let messages still in flight on the other topics
+        arrive (topics are not ordered with respect to each other).
     storage : {'sqlite3', 'mcap'}
     discovery_timeout : float
         Seconds to wait for the type of a topic not in :data:`KNOWN_TOPIC_TYPES`.
     args : sequence of str, optional
         ROS arguments (``--ros-args ...``) for the recorder node.
+    drain : float
+        Seconds to keep recording the other topics after ``count`` was reached.
 
     Returns
     -------
@@ -424,6 +431,8 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
             counts[name] = 0
 
             def callback(raw, _conn=conn, _name=name):
+                if _name == first and count is not None and counts[first] >= int(count):
+                    return
                 writer.write(_conn, time.time_ns(), raw)
                 counts[_name] += 1
 
@@ -431,11 +440,14 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
                                      _subscription_qos(node, rel, name), raw=True)
         node.get_logger().info(f'recording {", ".join(n for _, n, _ in resolved)} to {out}')
         t_end = None if duration is None else time.monotonic() + float(duration)
+        draining = False
         while context.ok():
             if t_end is not None and time.monotonic() >= t_end:
                 break
-            if count is not None and counts[first] >= int(count):
-                break
+            if count is not None and counts[first] >= int(count) and not draining:
+                draining = True  # the callback writes no more of the first topic
+                drain_end = time.monotonic() + max(0.0, float(drain))
+                t_end = drain_end if t_end is None else min(t_end, drain_end)
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
