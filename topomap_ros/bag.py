@@ -503,6 +503,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument('--duration', type=float, default=None, help='seconds to record')
     r.add_argument('--count', type=int, default=None,
                    help='stop after this many messages on the first topic')
+    r.add_argument('--drain', type=float, default=0.5,
+                   help='seconds to keep the other topics after --count (0.5)')
     r.add_argument('--storage', choices=STORAGES, default='sqlite3')
     i = sub.add_parser('info', help='topics and message counts of a bag')
     i.add_argument('bag')
@@ -526,7 +528,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'wrote {len(walk)} fingerprints ({resolve_kind(args.kind)}) to {args.out}')
         elif args.command == 'record':
             counts = record_bag(args.out, args.topics, duration=args.duration,
-                                count=args.count, storage=args.storage,
+                                count=args.count, storage=args.storage, drain=args.drain,
                                 args=['prog'] + ros_args if ros_args else None)
             for topic, n in counts.items():
                 print(f'{topic}: {n}')
