@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -17,9 +18,25 @@ from rclpy.node import Node
 
 from topomap_ros.core.errors import InputError
 
-__all__ = ['BAD_PARAMETER', 'run_node']
+__all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'run_node']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
+SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
+
+
+def descriptor(text: str, *, lo=None, hi=None, integer: bool = False,
+               choices: tuple[str, ...] | None = None) -> ParameterDescriptor:
+    """A parameter descriptor with a description, optional choices and a range (step 0)."""
+    d = ParameterDescriptor(description=text)
+    if choices:
+        d.additional_constraints = 'one of: ' + ', '.join(choices)
+    if lo is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
 
 
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,

@@ -48,12 +48,7 @@ from collections import deque
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
@@ -64,28 +59,16 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import run_node
+from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, run_node
+from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
 _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
-SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
 
 
-def _desc(text: str, *, lo=None, hi=None, integer: bool = False,
-          choices: tuple[str, ...] | None = None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text)
-    if choices:
-        d.additional_constraints = 'one of: ' + ', '.join(choices)
-    if lo is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=0.0)]
-    return d
 
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama

@@ -51,12 +51,7 @@ from typing import Iterator
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
@@ -65,12 +60,12 @@ from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import run_node
+from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, run_node
+from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES']
 
 MODES = ('sensors', 'fingerprints', 'bag')
-SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
 ENCODINGS = ('rgb8', 'bgr8')
 
 # Replayed topics: relative name -> (message class, QoS factory key).
@@ -84,18 +79,6 @@ _BAG_TICK = 0.005  # s between replay timer ticks
 _BURST = 50  # messages per tick at playback_rate 0
 
 
-def _desc(text: str, *, lo=None, hi=None, integer: bool = False,
-          choices: tuple[str, ...] | None = None) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=text)
-    if choices:
-        d.additional_constraints = 'one of: ' + ', '.join(choices)
-    if lo is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=0.0)]
-    return d
 
 
 class Traversal(Node):
