@@ -636,9 +636,9 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
             if first is None:
                 first = i
             # smallest first; among equally small maps a connected one
-            if best is None or (G.number_of_nodes(), not nx.is_connected(G)) < (
-                    best.number_of_nodes(), not nx.is_connected(best)):
-                best = G
+            key = (G.number_of_nodes(), not nx.is_connected(G))
+            if best is None or key < best_key:
+                best, best_key = G, key
         if not index.closed:  # every further trial fails the same way
             sizes.extend([None] * (len(rngs) - i - 1))
             if keep_graphs:
