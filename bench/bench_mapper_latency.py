@@ -5,8 +5,9 @@ own process and publishes the fingerprints of one simulated Wean Hall traversal 
 database samples), one at a time, ``--gap`` seconds apart (no backlog). Reports
 
 * internal: from the subscription callback's entry to just after ``topological_map`` was
-  published, measured in the node (``latency_ms_*`` on ``/diagnostics``), and the filter
-  update alone (``update_ms_median``);
+  published, measured in the node (``latency_ms_*`` on ``/diagnostics``), the filter
+  update alone (``update_ms_median``), and the last consistency computation
+  (``consistency_ms``; done after the map is published, off this path);
 * external: from ``publish()`` in this process to the map (with this fingerprint in its
   assignment) arriving here — adds DDS transport both ways and JSON parsing.
 
@@ -105,6 +106,9 @@ def main() -> int:
         print(f'  internal (callback entry -> map published, last 1000): median '
               f'{diag.get("latency_ms_median")} ms, p95 {diag.get("latency_ms_p95")} ms')
         print(f'  filter update alone: median {diag.get("update_ms_median")} ms')
+        print(f'  consistency (after publishing, not in the latency): last '
+              f'{diag.get("consistency_ms")} ms, map {diag.get("consistency_update")} of '
+              f'{diag.get("maps_published")}')
         print(f'  external (publish -> map received here): median {np.median(ext):.2f} ms, '
               f'p95 {np.percentile(ext, 95):.2f} ms, max {ext.max():.2f} ms '
               f'({len(ext)}/{args.count} maps matched)')

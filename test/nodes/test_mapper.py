@@ -18,6 +18,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32, MultiArrayDimension, String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
@@ -200,6 +201,61 @@ def test_marker_positions_stay_put_across_updates(harness):
     assert not moved
 
 
+def test_consistency_off_the_path_then_published_with_the_same_map(harness):
+    h = harness()
+    every: list[dict] = []                  # depth 100: both messages of an update
+    h.client.create_subscription(String, 'topological_map',
+                                 lambda m: every.append(json.loads(m.data)),
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    X = _fingerprints(20, seed=4)
+    for i, x in enumerate(X):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(i + 1)
+        h.spin_until(lambda: False, 0.05)            # idle time for the worker
+    assert h.spin_until(lambda: every and len(every[-1]['assignment']) == len(X) and
+                        every[-1]['consistency'] is not None, 5.0)
+    by_update: dict[int, list[dict]] = {}
+    for m in every:
+        by_update.setdefault(m['update'], []).append(m)
+    pairs = 0
+    for update, ms in by_update.items():
+        assert len(ms) <= 2, update
+        if len(ms) == 2:            # published before it was computed, then completed
+            pairs += 1
+            assert ms[0]['consistency'] is None
+            assert ms[1]['consistency'] is not None and ms[1]['consistency'] >= 0
+            assert {k: v for k, v in ms[1].items() if k != 'consistency'} == \
+                {k: v for k, v in ms[0].items() if k != 'consistency'}
+    assert pairs >= 5, [(u, [m['consistency'] for m in ms]) for u, ms in by_update.items()]
+    last = every[-1]
+    assert len(last['assignment']) == len(X)
+    # the value is the filter's own Hausdorff distance of that map
+    assert last['consistency'] == pytest.approx(h.mapper._pf.best().consistency, abs=1e-12)
+    d = h.diag_after(lambda d: d.get('consistency_update') == str(last['update']))
+    assert float(d['consistency']) == pytest.approx(last['consistency'], abs=1e-4)
+    assert math.isfinite(float(d['consistency_ms']))
+
+
+def test_save_map_computes_a_pending_consistency(harness, tmp_path):
+    target = tmp_path / 'map.json'
+    h = harness(map_path=str(target))
+    h.mapper._cons_next = time.perf_counter() + 1e6     # the worker never gets to it
+    X = _fingerprints(15, seed=6)
+    for x in X:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X))
+    h.spin_until(lambda: False, 0.3)
+    assert h.maps[-1]['consistency'] is None
+    assert h.call('save_map').success
+    _, meta = read_map_json(target)
+    assert meta['consistency'] is not None and meta['consistency'] >= 0
+    assert meta['consistency'] == pytest.approx(h.mapper._pf.best().consistency, abs=1e-12)
+    # and the published map is completed too
+    assert h.spin_until(lambda: h.maps[-1]['consistency'] is not None, 5.0)
+    assert h.maps[-1]['update'] == data['update']
+    assert h.maps[-1]['consistency'] == meta['consistency']
+
+
 def test_bad_messages_are_counted_dropped_and_good_ones_still_mapped(harness):
     h = harness()
     X = _fingerprints(12)
@@ -246,6 +302,8 @@ def test_late_subscriber_gets_the_map(harness):
     for x in _fingerprints(8):
         h.publish('sonar_radius', x)
     first = h.wait_assignment(8)
+    # the map's re-publication with its consistency must not race the late subscriber
+    h.diag_after(lambda d: d.get('consistency_update') == str(first['update']))
     late = Node('late_client', context=h.ctx)
     got: list[dict] = []
     marks: list[MarkerArray] = []

@@ -9,8 +9,21 @@ publishes after each update:
     Node-link JSON (``"edges"``) with ``"schema": "topomap_ros/map/1"``, ``"n"``,
     ``"assignment"`` (map vertex of every fingerprint since the last reset, in order),
     ``"current_place"``, ``"weight"``, ``"consistency"`` (Hausdorff distance, Eqs. 11-12,
-    ``null`` if unknown), ``"kind"``, ``"stamp"`` (node clock, s), ``"update"`` (count of
-    published maps), ``"processed"`` (fingerprints in the map) and ``"received"``.
+    of *this* map to the n-grams of the history it was built from; ``null`` while not
+    computed yet, or if infinite), ``"kind"``, ``"stamp"`` (node clock, s), ``"update"``
+    (number of the map: count of distinct maps published), ``"processed"`` (fingerprints
+    in the map) and ``"received"``.
+
+    The consistency costs more than the filter update and grows with the history, so it
+    is kept off the fingerprint -> map path: a map is published at once with
+    ``"consistency": null``; when the worker is idle it computes the distance of that map
+    and publishes the same map again (same ``"update"`` and ``"stamp"``) with the value
+    filled in. That takes at most ``CONSISTENCY_DUTY`` of the worker's time (a map
+    superseded before its turn keeps ``null``); the latest map, which a late subscriber
+    gets, is always completed. ``~/save_map`` computes the current map's distance itself
+    if the worker has not yet; ``~/reinduce``, ``~/reset``, an ``initial_map`` and a
+    filter that weights the consistency (``sigma_c`` > 0, so it tracks it anyway)
+    publish theirs complete.
 ``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
     Spheres, edge lines and text labels on a stable layout (see
     :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s (building
@@ -19,8 +32,11 @@ publishes after each update:
 ``current_place`` (std_msgs/Int32)
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
-    Particles, vertices, consistency, update time, latency, received / processed /
-    dropped counts, queue length, matched ``place_fingerprint`` publishers, and one ``problem/<cause>`` counter per kind of bad
+    Particles, vertices, ``consistency`` (the latest computed one) with
+    ``consistency_update`` (the ``"update"`` of the map it belongs to) and
+    ``consistency_ms`` (its computation time), update time, latency, received /
+    processed / dropped counts, queue length, matched ``place_fingerprint`` publishers,
+    and one ``problem/<cause>`` counter per kind of bad
     message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
     ``bad_layout``, ``unknown_kind``); each cause is logged once as a warning.
 
@@ -33,14 +49,19 @@ filter continues from it).
 
 Threading
 ---------
-The subscription callback only checks the message and appends it to a queue; a worker
-thread runs the filter, in order, over every queued fingerprint and publishes. While the
+The subscription callback checks the message and appends it to a queue; a worker
+thread runs the filter, in order, over every queued fingerprint and publishes. A lone
+fingerprint (nothing queued, the worker idle, none received in the last
+``INTAKE_WINDOW`` s) is mapped and published by the callback itself, which saves the
+hand-over to the worker (about 1 ms of the fingerprint -> map latency). While the
 worker is behind (a burst, a replayed bag) the map is published after each batch (at most
 every ``publish_period`` seconds) instead of after every fingerprint; the filter itself
 still sees every fingerprint. Services and parameter changes are handled by the executor
-while the worker runs. A plain single-threaded executor (``rclpy.spin``) is used: rclpy's
-``MultiThreadedExecutor`` takes messages about ten times slower, measured ~200 msg/s
-against ~2500 msg/s, and with a thread of our own it has nothing left to do. The
+while the worker runs; the consistency is computed by the worker between fingerprints
+(never while a backlog is queued). A plain single-threaded executor (``rclpy.spin``)
+is used: rclpy's ``MultiThreadedExecutor`` takes messages about ten times slower,
+measured ~200 msg/s against ~2500 msg/s, and with a thread of our own it has nothing
+left to do. The
 subscription keeps *all* samples (reliable, keep-all history, ``queue_depth`` = 0) so a
 burst of 10 000 fingerprints is not lost while the executor catches up; reliable keep-all
 makes DDS apply flow control to the publisher instead of dropping.
@@ -95,7 +116,7 @@ from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, wr
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes.markers import map_markers
+from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
 
@@ -117,6 +138,10 @@ INTAKE_WINDOW = 0.005
 #: Seconds between marker arrays (the latest map's) at most.
 MARKER_PERIOD = 0.1
 INTAKE_YIELD = 0.001
+#: Largest share of the worker's time spent computing consistencies while idle: after a
+#: computation of d seconds the next starts d * (1 / CONSISTENCY_DUTY - 1) s later at the
+#: earliest, so at most about this share of fingerprints wait for one (by <= d).
+CONSISTENCY_DUTY = 0.2
 
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'seed', 'kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
@@ -185,6 +210,9 @@ class Mapper(Node):
         # State shared with the worker thread; guarded by self._lock.
         self._lock = threading.RLock()
         self._cv = threading.Condition()           # guards self._queue
+        # Held while the filter is updated or its consistency computed (worker, or the
+        # subscription callback for a lone fingerprint): one of them at a time.
+        self._busy = threading.Lock()
         self._queue: collections.deque[_Item] = collections.deque()
         self._generation = 0
         self._kind: str | None = None
@@ -195,14 +223,23 @@ class Mapper(Node):
         self._base_assignment: list[int] = []
         self._result: PFResult | None = None
         self._result_processed = 0
+        # The current map's consistency, while not computed yet: (filter, particle, result).
+        self._cons_job: tuple[ParticleFilter, Any, PFResult] | None = None
+        self._cons_last: tuple[int, float] = (0, float('nan'))   # (update, distance)
+        self._cons_next = 0.0                      # perf_counter before which none starts
+        # The current result's published JSON and its update number (None: not published).
+        self._published: dict[str, Any] | None = None
+        self._result_update: int | None = None
         self._updates = 0
         self._processed = 0
         self._received = 0
         self._last_recv = 0.0
         self._last_update_ms = float('nan')
+        self._cons_ms = float('nan')
         self._update_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._latency_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._layout = Layout(spacing=1.0, seed=0)
+        self._marker_cache = MarkerCache()
         self._marker_pending: tuple[PFResult, int] | None = None
         self._live = {'psi': self.get_parameter('psi').value,
                       'sigma_l': self.get_parameter('sigma_l').value}
@@ -343,8 +380,9 @@ class Mapper(Node):
         return dict(n=int(g('n')), particles=int(g('particles')), psi=float(g('psi')),
                     sigma_l=sl if sl > 0 else None, sigma_c=sc if sc > 0 else None,
                     seed=None if seed < 0 else seed,
-                    # consistency of the published (best) map only, computed in best():
-                    # tracking it for every particle would triple the update time
+                    # consistency of the published (best) map only, computed by the
+                    # worker when idle: tracking it for every particle would triple the
+                    # update time
                     track_consistency=False)
 
     # ------------------------------------------------------------------ filter state
@@ -374,8 +412,10 @@ class Mapper(Node):
             self._history = []
             self._base_assignment = []
             self._result = None
+            self._cons_job, self._published, self._result_update = None, None, None
             self._marker_pending = None
             self._layout.reset()
+            self._marker_cache.clear()
             self._initial_graph = graph
             if kind:
                 self._kind = canonical_kind(kind)
@@ -389,18 +429,58 @@ class Mapper(Node):
         self._apply_live(pf)
         return pf
 
-    def _refresh_result(self) -> None:
+    def _refresh_result(self, *, consistency: bool = True) -> None:
+        """The filter's best map becomes the current result (lock held).
+
+        With ``consistency=False`` the Hausdorff distance of an untracked filter (the
+        mapper's; it grows with the history) is left for :meth:`_compute_consistency`.
+        """
         if self._pf is None:
             return
-        try:
-            self._result = self._pf.best()
-        except InputError:            # no observation and no initial map yet
-            self._result = None
+        pf = self._pf
+        self._cons_job, self._published, self._result_update = None, None, None
         self._result_processed = self._processed
+        if consistency or pf.uses_consistency or pf.track_consistency or pf.t < pf.n:
+            # tracked (free) or no gram yet (0): best() costs no Hausdorff computation
+            try:
+                self._result = pf.best()
+            except InputError:            # no observation and no initial map yet
+                self._result = None
+            return
+        p = pf._best_particle()
+        self._result = pf._result(p, math.nan)
+        self._cons_job = (pf, p, self._result)
+
+    def _compute_consistency(self) -> None:
+        """Compute the current map's consistency now if still unknown (lock held)."""
+        job = self._cons_job
+        if job is not None:
+            self._set_consistency(job, job[0]._hausdorff(job[1]))
+
+    def _set_consistency(self, job: tuple[ParticleFilter, Any, PFResult], dh: float
+                         ) -> None:
+        """``dh`` becomes the consistency of ``job``'s map if that is still the current
+        one; a published map is published again with it (lock held)."""
+        if job is not self._cons_job or self._result is not job[2]:
+            return
+        self._result = dataclasses.replace(job[2], consistency=float(dh))
+        self._cons_job = None
+        if self._published is None:
+            return
+        self._cons_last = (self._result_update, float(dh))
+        # the same map again (same "update" and "stamp"), now with its consistency
+        data = self._published
+        data['consistency'] = _finite_or_none(dh)
+        try:
+            self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
+        except (InvalidHandle, RCLError):
+            pass
 
     def _assignment(self) -> list[int]:
         res = self._result
-        return self._base_assignment + (list(res.assignment) if res is not None else [])
+        # plain ints, so map_to_json need not convert them one by one (O(history))
+        return list(map(int, self._base_assignment)) + (
+            list(map(int, res.assignment)) if res is not None else [])
 
     def map_json(self) -> dict[str, Any] | None:
         """The current map as the JSON dict published on ``topological_map`` (or None)."""
@@ -416,14 +496,17 @@ class Mapper(Node):
                 'schema': SCHEMA,
                 'current_place': int(res.current_place),
                 'weight': _finite_or_none(res.weight),
-                'consistency': _finite_or_none(res.consistency),
+                'consistency': None if self._cons_job is not None else
+                _finite_or_none(res.consistency),
                 'kind': self._kind,
                 'stamp': stamp,
                 'update': self._updates,
                 'processed': self._result_processed,
                 'received': self._received,
             }
-            return map_to_json(res.graph, n=res.n, assignment=self._assignment(), extra=extra)
+            data = map_to_json(res.graph, n=res.n, assignment=[], extra=extra)
+            data['assignment'] = self._assignment()   # same key order as map_to_json's
+            return data
 
     # ------------------------------------------------------------------ input
 
@@ -465,15 +548,31 @@ class Mapper(Node):
 
     def _on_fingerprint(self, msg: Float32MultiArray) -> None:
         t_recv = time.perf_counter()
-        self._last_recv = t_recv
+        prev, self._last_recv = self._last_recv, t_recv
         self._received += 1
         self._diag.count('received')
         cause, value = self._classify(msg)
         if cause is not None:
             self._diag.problem(cause, value)
             return
+        item = _Item(t_recv, value, self._generation)
+        # A lone fingerprint (none queued, the worker idle, the last one not just before:
+        # no burst) is mapped here at once: the hand-over to the worker thread costs ~1 ms.
+        # Only this thread appends to the queue, so it stays empty while this runs.
+        if t_recv - prev >= INTAKE_WINDOW and not self._queue and \
+                self._busy.acquire(blocking=False):
+            try:
+                inline = not self._queue
+                if inline and self._process(item):
+                    self._publish_batch([item.t_recv])
+            finally:
+                self._busy.release()
+            if inline:
+                with self._cv:
+                    self._cv.notify()              # the worker computes the consistency
+                return
         with self._cv:
-            self._queue.append(_Item(t_recv, value, self._generation))
+            self._queue.append(item)
             self._cv.notify()
 
     # ------------------------------------------------------------------ worker
@@ -481,52 +580,101 @@ class Mapper(Node):
     def _work(self) -> None:
         while not self._stop.is_set():
             with self._cv:
-                while not self._queue and not self._stop.is_set():
-                    self._cv.wait(0.2)
+                if not self._queue:
+                    self._cv.wait(self._idle_wait())
             if self._stop.is_set():
                 break
-            period = float(self.get_parameter('publish_period').value)
-            batch_start = time.perf_counter()
-            received_at: list[float] = []
-            while not self._stop.is_set():
-                with self._cv:
-                    item = self._queue.popleft() if self._queue else None
-                if item is None:
-                    break
-                with self._lock:
-                    if item.generation != self._generation or self._pf is None:
-                        continue                  # received before a reset
-                    t0 = time.perf_counter()
-                    try:
-                        self._pf.update(item.x)
-                    except InputError as err:      # cannot happen for a checked message;
-                        self.get_logger().error(   # never fatal
-                            f'filter rejected a fingerprint: {err}')
-                        continue
-                    except Exception:  # noqa: BLE001  a filter bug must not end the worker
-                        # Logged with its traceback and counted (not hidden); the
-                        # fingerprint stays in the history for ~/reinduce.
-                        self._diag.problem('filter_error',
-                                           'particle filter failed on a fingerprint:\n'
-                                           + traceback.format_exc())
-                        self._history.append(item.x)
-                        continue
-                    ms = (time.perf_counter() - t0) * 1e3
-                    self._history.append(item.x)
-                    self._processed += 1
-                self._last_update_ms = ms
-                self._update_ms.append(ms)
-                received_at.append(item.t_recv)
-                if time.perf_counter() - batch_start >= period:
-                    break
-                if self._queue and time.perf_counter() - self._last_recv < INTAKE_WINDOW:
-                    time.sleep(INTAKE_YIELD)
-            if received_at:
-                with self._lock:
-                    self._refresh_result()
-                    self._publish()
-                now = time.perf_counter()
-                self._latency_ms.extend((now - t) * 1e3 for t in received_at)
+            with self._busy:
+                if not self._queue:
+                    if self._cons_job is not None and time.perf_counter() >= self._cons_next:
+                        self._catch_up_consistency()
+                    continue
+                self._work_batch()
+
+    def _work_batch(self) -> None:
+        """Map the queued fingerprints, in order; publish after the batch (busy held)."""
+        period = float(self.get_parameter('publish_period').value)
+        batch_start = time.perf_counter()
+        received_at: list[float] = []
+        while not self._stop.is_set():
+            with self._cv:
+                item = self._queue.popleft() if self._queue else None
+            if item is None:
+                break
+            if not self._process(item):
+                continue
+            received_at.append(item.t_recv)
+            if time.perf_counter() - batch_start >= period:
+                break
+            if self._queue and time.perf_counter() - self._last_recv < INTAKE_WINDOW:
+                time.sleep(INTAKE_YIELD)
+        if received_at:
+            self._publish_batch(received_at)
+
+    def _process(self, item: _Item) -> bool:
+        """One filter update (busy held); False if the fingerprint was not mapped."""
+        with self._lock:
+            if item.generation != self._generation or self._pf is None:
+                return False                      # received before a reset
+            t0 = time.perf_counter()
+            try:
+                self._pf.update(item.x)
+            except InputError as err:      # cannot happen for a checked message;
+                self.get_logger().error(   # never fatal
+                    f'filter rejected a fingerprint: {err}')
+                return False
+            except Exception:  # noqa: BLE001  a filter bug must not end the worker
+                # Logged with its traceback and counted (not hidden); the
+                # fingerprint stays in the history for ~/reinduce.
+                self._diag.problem('filter_error',
+                                   'particle filter failed on a fingerprint:\n'
+                                   + traceback.format_exc())
+                self._history.append(item.x)
+                return False
+            ms = (time.perf_counter() - t0) * 1e3
+            self._history.append(item.x)
+            self._processed += 1
+        self._last_update_ms = ms
+        self._update_ms.append(ms)
+        return True
+
+    def _publish_batch(self, received_at: list[float]) -> None:
+        """Publish the map of the fingerprints received at ``received_at`` (busy held)."""
+        with self._lock:
+            self._refresh_result(consistency=False)   # computed when idle
+            self._publish()
+        now = time.perf_counter()
+        self._latency_ms.extend((now - t) * 1e3 for t in received_at)
+
+    def _idle_wait(self) -> float:
+        """Seconds the idle worker waits for a fingerprint before it looks again."""
+        if self._cons_job is None:
+            return 0.2
+        return min(0.2, max(0.0, self._cons_next - time.perf_counter()))
+
+    def _catch_up_consistency(self) -> None:
+        """Worker, idle: the published map's consistency; re-publish the map with it.
+
+        Computed outside the lock but with ``_busy`` held (nothing updates the filter
+        meanwhile, so the particle and the grams stay as they were); CONSISTENCY_DUTY
+        bounds the share of the worker's time it takes, so a long history cannot keep
+        the worker busy when fingerprints come.
+        """
+        job = self._cons_job
+        if job is None:
+            return
+        t0 = time.perf_counter()
+        try:
+            dh = job[0]._hausdorff(job[1])
+        except Exception:  # noqa: BLE001  must not end the worker; the map stays as it is
+            self._diag.problem('consistency_error', 'consistency computation failed:\n'
+                               + traceback.format_exc())
+            dh = math.nan
+        t1 = time.perf_counter()
+        self._cons_ms = (t1 - t0) * 1e3
+        self._cons_next = t1 + (t1 - t0) * (1.0 / CONSISTENCY_DUTY - 1.0)
+        with self._lock:
+            self._set_consistency(job, dh)
 
     def _publish(self) -> None:
         """Publish map and current place, queue the markers (called with the lock held)."""
@@ -536,6 +684,9 @@ class Mapper(Node):
         res = self._result
         self._updates += 1
         data['update'] = self._updates
+        self._published, self._result_update = data, self._updates
+        if self._cons_job is None:
+            self._cons_last = (self._updates, float(res.consistency))
         try:
             self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
             if res.current_place >= 0:
@@ -548,7 +699,8 @@ class Mapper(Node):
         """Timer (executor thread): markers of the latest map, at most every MARKER_PERIOD.
 
         Building ~40 Marker messages costs about as much as a filter update, so it is kept
-        off the worker's path; a burst of map updates gives one marker array per period.
+        off the fingerprint's path and unchanged markers are reused (MarkerCache); a
+        burst of map updates gives one marker array per period.
         """
         with self._lock:
             pending, self._marker_pending = self._marker_pending, None
@@ -559,7 +711,8 @@ class Mapper(Node):
         try:
             self._marker_pub.publish(map_markers(
                 res.graph, pos, current_place=res.current_place,
-                frame_id=self.get_parameter('frame_id').value, tag=str(update)))
+                frame_id=self.get_parameter('frame_id').value, tag=str(update),
+                cache=self._marker_cache))
         except (InvalidHandle, RCLError):
             pass
 
@@ -575,7 +728,9 @@ class Mapper(Node):
             d.set_value('n', self._pf.n if self._pf is not None else
                         self.get_parameter('n').value)
             d.set_value('vertices', res.graph.number_of_nodes() if res is not None else 0)
-            d.set_value('consistency', f'{res.consistency:.4f}' if res is not None else 'nan')
+            cons_update, cons = self._cons_last
+            d.set_value('consistency', f'{cons:.4f}')
+            d.set_value('consistency_update', cons_update)
             d.set_value('history', len(self._history))
         d.set_value('processed', self._processed)
         d.set_value('dropped', d.total_problems)
@@ -583,6 +738,7 @@ class Mapper(Node):
         d.set_value('fingerprint_publishers', self._fp_sub.get_publisher_count())
         d.set_value('maps_published', self._updates)
         d.set_value('update_ms', f'{self._last_update_ms:.3f}')
+        d.set_value('consistency_ms', f'{self._cons_ms:.3f}')
         ups = list(self._update_ms)
         d.set_value('update_ms_median', f'{np.median(ups):.3f}' if ups else 'nan')
         lat = list(self._latency_ms)
@@ -629,6 +785,7 @@ class Mapper(Node):
         with self._lock:
             if self._processed != self._result_processed:
                 self._refresh_result()             # everything processed so far
+            self._compute_consistency()            # if the worker has not got to it yet
             data = self.map_json()
             if data is None:
                 raise InputError('no map yet (no fingerprint received)')

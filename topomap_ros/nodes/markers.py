@@ -14,6 +14,11 @@ the map grows). The array holds, in this order:
   ``"<id>: <label summary>"``.
 
 All markers are in ``frame_id`` (default ``map``) with an identity orientation.
+
+Building a visualization_msgs/Marker costs about 0.1 ms (its nested messages), most of
+the work for a map of a few dozen vertices; a :class:`MarkerCache` passed to
+:func:`map_markers` lets repeated calls reuse the Marker objects whose content has not
+changed (cached objects are never modified, so earlier arrays stay as they were).
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-__all__ = ['label_summary', 'map_markers', 'PLACE_NS', 'EDGE_NS', 'LABEL_NS']
+__all__ = ['label_summary', 'map_markers', 'MarkerCache', 'PLACE_NS', 'EDGE_NS',
+           'LABEL_NS']
 
 PLACE_NS = 'places'
 EDGE_NS = 'edges'
@@ -72,6 +78,27 @@ def label_summary(label: object) -> str:
     return f'hist[{arr.size}] peak {int(np.argmax(arr))}'
 
 
+class MarkerCache:
+    """Markers (and edge points) of earlier :func:`map_markers` calls, for reuse.
+
+    A marker is reused when everything it is built from is equal (kind, id, position,
+    size, colour, text, frame and stamp); entries not used by the latest call are
+    dropped. Cached messages are shared between the returned arrays and never modified.
+    """
+
+    def __init__(self) -> None:
+        self._markers: dict[tuple, Marker] = {}
+        self._points: dict[tuple[float, float], Point] = {}
+
+    def clear(self) -> None:
+        """Forget every cached message."""
+        self._markers.clear()
+        self._points.clear()
+
+    def __len__(self) -> int:
+        return len(self._markers)
+
+
 def _marker_ids(G: nx.Graph) -> dict[Hashable, int]:
     nodes = list(G.nodes)
     if all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 <= v < 2**31
@@ -82,7 +109,8 @@ def _marker_ids(G: nx.Graph) -> dict[Hashable, int]:
 
 def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], *,
                 current_place: Hashable | None = None, frame_id: str = 'map',
-                stamp=None, scale: float = 0.3, tag: str = '') -> MarkerArray:
+                stamp=None, scale: float = 0.3, tag: str = '',
+                cache: MarkerCache | None = None) -> MarkerArray:
     """Markers of a laid-out map.
 
     Parameters
@@ -102,6 +130,9 @@ def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], 
     tag : str
         Stored in the ``text`` of the leading DELETEALL marker (the mapper puts the map's
         update number there so clients can pair markers with maps).
+    cache : MarkerCache, optional
+        Reuse the unchanged markers of earlier calls with the same cache (the result is
+        the same as without it).
 
     Returns
     -------
@@ -109,6 +140,17 @@ def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], 
     """
     ids = _marker_ids(G)
     markers: list[Marker] = []
+    stamp_key = None if stamp is None else (int(stamp.sec), int(stamp.nanosec))
+    old = cache._markers if cache is not None else {}
+    new: dict[tuple, Marker] = {}
+
+    def cached(key: tuple, build) -> Marker:
+        key = key + (frame_id, stamp_key, scale)
+        m = old.get(key)
+        if m is None:
+            m = build()
+        new[key] = m
+        return m
 
     def base(ns: str, mid: int, mtype: int) -> Marker:
         m = Marker()
@@ -131,34 +173,51 @@ def map_markers(G: nx.Graph, positions: Mapping[Hashable, tuple[float, float]], 
     clear.text = tag
     markers.append(clear)
 
-    for v, data in G.nodes(data=True):
-        x, y = positions[v]
-        is_current = current_place is not None and v == current_place
-        s = base(PLACE_NS, ids[v], Marker.SPHERE)
-        s.pose.position.x, s.pose.position.y = float(x), float(y)
+    def sphere(mid: int, x: float, y: float, is_current: bool) -> Marker:
+        s = base(PLACE_NS, mid, Marker.SPHERE)
+        s.pose.position.x, s.pose.position.y = x, y
         d = scale * (1.6 if is_current else 1.0)
         s.scale.x = s.scale.y = s.scale.z = d
         s.color = _CURRENT if is_current else _PLACE
-        markers.append(s)
+        return s
 
-        t = base(LABEL_NS, ids[v], Marker.TEXT_VIEW_FACING)
-        t.pose.position.x, t.pose.position.y = float(x), float(y)
+    def text(mid: int, x: float, y: float, label: str) -> Marker:
+        t = base(LABEL_NS, mid, Marker.TEXT_VIEW_FACING)
+        t.pose.position.x, t.pose.position.y = x, y
         t.pose.position.z = scale * 1.5
         t.scale.z = scale * 0.7
         t.color = _TEXT
-        summary = label_summary(data['label']) if 'label' in data else ''
-        t.text = f'{v}: {summary}' if summary else str(v)
-        markers.append(t)
+        t.text = label
+        return t
 
-    e = base(EDGE_NS, 0, Marker.LINE_LIST)
-    e.scale.x = scale * 0.15
-    e.color = _EDGE
-    for u, w in G.edges:
-        for end in (u, w):
-            x, y = positions[end]
-            e.points.append(Point(x=float(x), y=float(y), z=0.0))
-    if e.points:               # an empty LINE_LIST makes RViz complain
-        markers.append(e)
+    for v, data in G.nodes(data=True):
+        x, y = (float(c) for c in positions[v])
+        mid = ids[v]
+        is_current = current_place is not None and v == current_place
+        markers.append(cached((PLACE_NS, mid, x, y, is_current),
+                              lambda: sphere(mid, x, y, is_current)))
+        summary = label_summary(data['label']) if 'label' in data else ''
+        label = f'{v}: {summary}' if summary else str(v)
+        markers.append(cached((LABEL_NS, mid, x, y, label), lambda: text(mid, x, y, label)))
+
+    ends = tuple((float(positions[end][0]), float(positions[end][1]))
+                 for u, w in G.edges for end in (u, w))
+    points = cache._points if cache is not None else {}
+    if ends:                   # an empty LINE_LIST makes RViz complain
+        def lines() -> Marker:
+            e = base(EDGE_NS, 0, Marker.LINE_LIST)
+            e.scale.x = scale * 0.15
+            e.color = _EDGE
+            for xy in ends:
+                pt = points.get(xy)
+                if pt is None:
+                    pt = points[xy] = Point(x=xy[0], y=xy[1], z=0.0)
+                e.points.append(pt)
+            return e
+        markers.append(cached((EDGE_NS, 0, ends), lines))
+    if cache is not None:
+        cache._markers = new
+        cache._points = {xy: points[xy] for xy in set(ends) if xy in points}
 
     arr = MarkerArray()
     arr.markers = markers

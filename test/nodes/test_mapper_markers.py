@@ -1,0 +1,69 @@
+"""The mapper's marker arrays: a MarkerCache gives the same arrays and reuses markers."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+import pytest
+
+pytest.importorskip('visualization_msgs')
+
+from topomap_ros.core.layout import Layout  # noqa: E402
+from topomap_ros.nodes.markers import MarkerCache, map_markers  # noqa: E402
+
+
+def _growing_maps(steps: int = 12, seed: int = 0) -> list[tuple[nx.Graph, int]]:
+    """Maps that grow by a vertex or an edge per step; labels drift; current moves."""
+    rng = np.random.default_rng(seed)
+    G = nx.Graph()
+    G.add_node(0, label=np.array([1.0]))
+    out = []
+    cur = 0
+    for t in range(steps):
+        if t % 3 == 0 or G.number_of_nodes() < 3:
+            v = G.number_of_nodes()
+            G.add_node(v, label=np.array([rng.uniform(0.5, 3.0)]))
+            G.add_edge(cur, v)
+            cur = v
+        else:
+            u, v = rng.choice(G.number_of_nodes(), 2, replace=False)
+            G.add_edge(int(u), int(v))
+            cur = int(v)
+        G.nodes[cur]['label'] = G.nodes[cur]['label'] + 0.01   # the visited label moves
+        out.append((G.copy(), cur))
+    return out
+
+
+def test_cached_markers_equal_uncached_and_are_reused():
+    lay = Layout(spacing=1.0, seed=0)
+    cache = MarkerCache()
+    arrays = []
+    reused = 0
+    for i, (G, cur) in enumerate(_growing_maps()):
+        pos = lay.update(G)
+        plain = map_markers(G, pos, current_place=cur, tag=str(i))
+        cached = map_markers(G, pos, current_place=cur, tag=str(i), cache=cache)
+        assert cached == plain
+        if arrays:
+            before = {id(m) for m in arrays[-1][1].markers}
+            reused += sum(id(m) in before for m in cached.markers)
+        arrays.append((plain, cached))
+    assert reused > 0                               # unchanged vertices were not rebuilt
+    for plain, cached in arrays:                    # later calls changed no earlier array
+        assert cached == plain
+    assert len(cache) == len(arrays[-1][1].markers) - 1     # all but the DELETEALL
+
+
+def test_cache_follows_frame_and_removed_vertices():
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {v: np.array([float(v)]) for v in G}, 'label')
+    pos = {v: (float(v), 0.0) for v in G}
+    cache = MarkerCache()
+    a = map_markers(G, pos, current_place=0, cache=cache)
+    b = map_markers(G, pos, current_place=0, frame_id='odom', cache=cache)
+    assert all(m.header.frame_id == 'odom' for m in b.markers)
+    assert all(m.header.frame_id == 'map' for m in a.markers)
+    G.remove_node(2)
+    c = map_markers(G, {v: pos[v] for v in G}, current_place=1, frame_id='odom', cache=cache)
+    assert c == map_markers(G, {v: pos[v] for v in G}, current_place=1, frame_id='odom')
+    assert len(cache) == 2 * G.number_of_nodes() + 1     # spheres, texts, one edge list
