@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -37,6 +38,22 @@ def descriptor(text: str, *, lo=None, hi=None, integer: bool = False,
             d.floating_point_range = [FloatingPointRange(from_value=float(lo),
                                                          to_value=float(hi), step=0.0)]
     return d
+
+
+def parameter_change(current: dict, params: Sequence, check: Callable[[dict], str | None]
+                     ) -> tuple[SetParametersResult, dict]:
+    """Validate a parameter change as a whole: (result, parameters to keep).
+
+    ``check`` returns a reason for rejecting the new values, or None; on rejection the
+    current parameters are kept unchanged.
+    """
+    new = dict(current)
+    for param in params:
+        new[param.name] = param.value
+    problem = check(new)
+    if problem:
+        return SetParametersResult(successful=False, reason=problem), current
+    return SetParametersResult(successful=True), new
 
 
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,

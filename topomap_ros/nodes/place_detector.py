@@ -59,7 +59,7 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, run_node
+from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, parameter_change, run_node
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS']
@@ -162,14 +162,8 @@ class PlaceDetector(Node):
         return None
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        new = dict(self._params)
-        for param in params:
-            new[param.name] = param.value
-        problem = self._check(new)
-        if problem:
-            return SetParametersResult(successful=False, reason=problem)
-        self._params = new  # read at start-up (documented)
-        return SetParametersResult(successful=True)
+        result, self._params = parameter_change(self._params, params, self._check)
+        return result  # new values read at start-up (documented)
 
     def _subscribe(self, msg_type, topic: str, callback, qos) -> None:
         """Subscribe; incompatible publishers and lost samples are counted as problems."""

@@ -60,7 +60,7 @@ from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, run_node
+from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, parameter_change, run_node
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES']
@@ -190,14 +190,8 @@ class Traversal(Node):
         return None
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        new = dict(self._params)
-        for param in params:
-            new[param.name] = param.value
-        problem = self._check(new)
-        if problem:
-            return SetParametersResult(successful=False, reason=problem)
-        self._params = new  # takes effect at the next start-up (documented)
-        return SetParametersResult(successful=True)
+        result, self._params = parameter_change(self._params, params, self._check)
+        return result  # new values takes effect at the next start-up (documented)
 
     # ------------------------------------------------------------------ plans
     def _walk(self, rng) -> list[int]:
