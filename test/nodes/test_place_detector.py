@@ -30,6 +30,7 @@ from topomap_ros.core.fingerprints import rgb_histogram_3d  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+from _ros_spin import spin_for, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -69,17 +70,10 @@ class Harness:
         return node
 
     def spin_until(self, cond, timeout=10.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.ex.spin_once(timeout_sec=0.01)
-        return cond()
+        return spin_until(self.ex, cond, timeout)
 
     def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
+        spin_for(self.ex, seconds)
 
     def wait_matched(self, detector, images=True):
         assert self.spin_until(

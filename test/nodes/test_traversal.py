@@ -23,6 +23,7 @@ from topomap_ros.core import gvg, wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+from _ros_spin import spin_for, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -60,17 +61,10 @@ class Collector:
         return node
 
     def spin_until(self, cond, timeout=15.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.ex.spin_once(timeout_sec=0.01)
-        return cond()
+        return spin_until(self.ex, cond, timeout)
 
     def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
+        spin_for(self.ex, seconds)
 
     def close(self):
         self.ex.shutdown()
