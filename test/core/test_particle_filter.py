@@ -11,7 +11,7 @@ from topomap_ros.core.consistency import hausdorff_distance
 from topomap_ros.core.environments import random_traversal
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import FingerprintSpace
-from topomap_ros.core.grams import history_windows, walk_array
+from topomap_ros.core.grams import grams_of_history, history_windows, walk_array
 from topomap_ros.core.isomorphism import structure_isomorphic
 from topomap_ros.core.particle_filter import (
     DiscreteSpace, ParticleFilter, VectorSpace, hausdorff_rows, induce_pf, induce_pf_labels,
@@ -275,12 +275,16 @@ def test_filter_log_score_equals_map_score_of_its_assignment(kind):
     space = FingerprintSpace(kind)
     X = wh.sample_fingerprints(walk, kind, seed=rng)
     res = induce_pf(X, 5, seed=1, space=space, refine=False)
-    assert map_score(res.assignment, X, 5, space=space)['log_score'] == \
+    # the unrefined filter's target has no unseen-gram term (only the refinement uses it)
+    assert map_score(res.assignment, X, 5, space=space, gram_weight=0.0)['log_score'] == \
         pytest.approx(res.log_score, rel=1e-9, abs=1e-9)
     ref = induce_pf(X, 5, seed=1, space=space, refine=True)
-    assert ref.log_score >= res.log_score - 1e-9
+    full = map_score(ref.assignment, X, 5, space=space)
+    assert full['log_score'] == pytest.approx(ref.log_score, rel=1e-9, abs=1e-9)
+    start = map_score(res.assignment, X, 5, space=space)['log_score']
+    assert ref.log_score >= start - 1e-9
     a, s = refine_assignment(res.assignment, X, space=space)
-    assert s >= res.log_score - 1e-9
+    assert s >= start - 1e-9
     assert map_score(a, X, 5, space=space)['log_score'] == pytest.approx(s)
 
 
@@ -448,3 +452,93 @@ def test_untracked_consistency_matches_tracked_online():
         a, b = untracked.best(), tracked.best()
         assert a.assignment == b.assignment
         assert a.consistency == pytest.approx(b.consistency, abs=1e-9)
+
+
+# ------------------------------------------------------------------ unseen-gram term
+
+def _label_walk_grams(adj, labels, n):
+    """Label sequences of all walks of n vertices of a boolean adjacency (brute force)."""
+    out = []
+
+    def extend(path):
+        if len(path) == n:
+            out.append(tuple(labels[v] for v in path))
+            return
+        for w in np.flatnonzero(adj[path[-1]]):
+            extend(path + [int(w)])
+    for v in range(len(adj)):
+        extend([v])
+    return out
+
+
+@pytest.mark.parametrize('merge', [None, (0, 8), (1, 4)])
+def test_gram_term_counts_the_map_walks_the_history_never_showed(merge):
+    from topomap_ros.core.particle_filter import _GramTerm, label_features
+    from topomap_ros.experiments._pf_common import LOOKALIKES_DISCRETE
+    walk = random_traversal(wh.wean_graph(), 120, seed=8)
+    labels = [LOOKALIKES_DISCRETE[p] for p in walk]
+    space = DiscreteSpace(sorted(set(LOOKALIKES_DISCRETE.values())))
+    xs = label_features(space)(space.encode(labels))
+    a = np.array(walk)
+    if merge:
+        a[a == merge[1]] = merge[0]
+    verts = sorted(set(a.tolist()))
+    idx = np.array([verts.index(v) for v in a])
+    adj = np.zeros((len(verts), len(verts)), bool)
+    adj[idx[:-1], idx[1:]] = True
+    adj |= adj.T
+    mu = np.stack([xs[idx == i].mean(axis=0) for i in range(len(verts))])
+    lab = {i: LOOKALIKES_DISCRETE[v] for i, v in enumerate(verts)}
+    seen = grams_of_history(labels, 3)
+    unseen = sum(g not in seen for g in _label_walk_grams(adj, lab, 3))
+    # sigma_l 0.5: one wrong position is a squared distance of 2 / 0.25 = 8 = saturation
+    term = _GramTerm(xs, 3, weight=1.5, scale=8.0, inv_var=4.0)
+    assert term.value(mu, adj) == pytest.approx(-1.5 * unseen)
+    if merge:  # merging look-alikes creates walks across their neighbourhoods
+        truth_idx = np.array([sorted(set(walk)).index(v) for v in walk])
+        tadj = np.zeros((11, 11), bool)
+        tadj[truth_idx[:-1], truth_idx[1:]] = True
+        tadj |= tadj.T
+        tmu = np.stack([xs[truth_idx == i].mean(axis=0) for i in range(11)])
+        assert term.value(mu, adj) < term.value(tmu, tadj)
+
+
+def test_gram_term_enters_refinement_and_map_score_alike():
+    G = wh.wean_graph()
+    rng = np.random.default_rng(37)
+    walk = random_traversal(G, 80, seed=rng)
+    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    off = map_score(walk, X, 5, space=COLOUR, gram_weight=0.0)
+    on = map_score(walk, X, 5, space=COLOUR, gram_weight=2.0)
+    assert off['grams'] == 0.0 and on['grams'] < 0.0
+    assert on['log_score'] == pytest.approx(off['log_score'] + on['grams'])
+    a, s = refine_assignment(walk, X, space=COLOUR, gram_weight=2.0)
+    assert s >= on['log_score'] - 1e-9
+    assert map_score(a, X, 5, space=COLOUR, gram_weight=2.0)['log_score'] == pytest.approx(s)
+    res = induce_pf(X, 5, seed=4, space=COLOUR, gram_weight=2.0)
+    assert res.params['gram_weight'] == 2.0
+    assert map_score(res.assignment, X, 5, space=COLOUR, gram_weight=2.0)['log_score'] == \
+        pytest.approx(res.log_score)
+
+
+@pytest.mark.parametrize('bad', [dict(gram_weight=-1.0), dict(gram_weight=float('nan')),
+                                 dict(gram_scale=0.0), dict(gram_n=2)])
+def test_gram_parameters_are_checked(bad):
+    X = np.array([[1.2], [2.1], [1.2], [2.1], [1.2]])
+    with pytest.raises(InputError):
+        induce_pf(X, 1, space=SONAR, **bad)
+    with pytest.raises(InputError):
+        refine_assignment([0, 1, 0, 1, 0], X, space=SONAR, **bad)
+
+
+@pytest.mark.parametrize('seed', [1397135628, 401703394])
+def test_gram_term_recovers_colour_traversals_the_plain_refinement_misses(seed):
+    # two of the fig10 traversals (seed 0) that the refinement without the term gets wrong
+    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    walk, X = traversal('rgb_hist_5x5x5', 100, seed)
+    truth = visited_subgraph(wh.wean_graph(), walk)
+    plain = induce_pf(X, 5, seed=seed, space=COLOUR, gram_weight=0.0)
+    full = induce_pf(X, 5, seed=seed, space=COLOUR)
+    assert not structure_isomorphic(plain.graph, truth)
+    assert structure_isomorphic(full.graph, truth)
+    assert partition_accuracy(walk, full.assignment) > partition_accuracy(walk, plain.assignment)

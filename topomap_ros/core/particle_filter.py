@@ -90,6 +90,20 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   look-alike places and splits places whose recordings fall into two groups: e.g.
   label term -36.5 instead of the truth's -99.1 for 9 nats of prior and 29 of walk
   term (a new vertex costs only ``log psi``; its label is free).
+* **Unseen-gram term in the refinement** (``gram_weight``, ``gram_n`` = 3,
+  ``gram_scale``; :class:`_GramTerm`): the refinement's local search, from the filter's
+  best particles and from the best map without the term, adds
+  ``-gram_weight * sum_w min(1, g(w) / gram_scale)`` over the map's walks w of
+  ``gram_n`` vertices, with ``g(w)`` the max-norm (Eq. 12) squared label distance of
+  w's label sequence to the nearest history n-gram (units of ``sigma_l^2``). The
+  paper's consistency idea as a soft count instead of the Hausdorff maximum: a merge of
+  look-alike places creates walks that cross between their neighbourhoods, which the
+  history never shows. On the 200 fig10 colour traversals it raised the isomorphic
+  count from 6 to 25 (fused 42 -> 54); on sonar and on discrete labels it changed
+  nothing on 40 tuning traversals (seed 1) for weights 0.3-3, so its default weight is
+  1 for colour and fused kinds and 0 otherwise. Only the refinement uses it (the
+  filter's weights and :class:`PFStep` scores do not); :attr:`PFResult.log_score` of a
+  refined result and :func:`map_score` include it.
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -144,6 +158,7 @@ __all__ = [
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'hausdorff_rows', 'refine_assignment',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
+    'GRAM_N', 'GRAM_SCALE',
 ]
 
 _log = logging.getLogger(__name__)
@@ -154,13 +169,21 @@ SeedLike = int | np.random.Generator | None
 #: typical within-place spread (:func:`label_scales`), so 1.0 means "one typical
 #: within-place RMS distance"; kinds not listed use the ``'*'`` row.
 DEFAULTS: dict[str, dict[str, float | None]] = {
-    '*': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
-    'sonar_radius': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
-    'rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None, walk_weight=1.0),
+    '*': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0, gram_weight=0.0),
+    'sonar_radius': dict(psi=0.05, sigma_l=1.0, sigma_c=None, walk_weight=1.0,
+                         gram_weight=0.0),
+    'rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None, walk_weight=1.0,
+                           gram_weight=1.0),
     'sonar_radius+rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None,
-                                        walk_weight=1.0),
-    'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0),
+                                        walk_weight=1.0, gram_weight=1.0),
+    'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0, gram_weight=0.0),
 }
+#: Walk length and saturation (squared label distance in units of sigma_l^2) of the
+#: unseen-gram term of the refinement (:class:`_GramTerm`).
+GRAM_N = 3
+GRAM_SCALE = 8.0
+# gram_weight per kind: 1 where it raised the isomorphic count on 40 tuning traversals
+# (seed 1: colour 0 -> 4, fused 9 -> 12), 0 where no weight in 0.3-3 did (sonar, discrete).
 # psi per kind: the value at which a greedy local search started at the ground truth
 # most often stays at an isomorphic map (pf-tradeoff, 40 traversals each; colour
 # 0.01: 28/40, 0.05: 19/40; discrete 0.2: 28/40, 0.05: 24/40; sonar: 0/40 for every psi).
@@ -232,7 +255,7 @@ def label_scales(space: Any) -> np.ndarray:
 
 
 def default_params(space: Any) -> dict[str, float | None]:
-    """Default psi, sigma_l (relative), sigma_c and walk_weight of a space."""
+    """Default psi, sigma_l (relative), sigma_c, walk_weight and gram_weight of a space."""
     return dict(DEFAULTS.get(getattr(space, 'kind', '*'), DEFAULTS['*']))
 
 
@@ -683,6 +706,14 @@ class ParticleFilter:
     track_consistency : bool
         Compute the best particle's Hausdorff distance at every step for
         :attr:`PFStep.consistency` (costs one evaluation per step); otherwise NaN.
+    gram_weight : float, optional
+        Weight (nats) of the unseen-gram term of the refinement (module docstring);
+        0 = off. Default per kind (:data:`DEFAULTS`).
+    gram_n : int
+        Walk length of that term (odd; default :data:`GRAM_N`).
+    gram_scale : float
+        Squared label distance, in units of ``sigma_l ** 2``, at which a map walk
+        counts as wholly unseen (default :data:`GRAM_SCALE`).
 
     Attributes
     ----------
@@ -706,7 +737,8 @@ class ParticleFilter:
                  distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
                  resampling: str = 'optimal', weights: str = 'fresh', prune: float = 30.0,
                  max_scored: int | None = None, temperature: float = 1.0,
-                 track_consistency: bool = True) -> None:
+                 track_consistency: bool = True, gram_weight: float | None = None,
+                 gram_n: int = GRAM_N, gram_scale: float = GRAM_SCALE) -> None:
         self.n = check_n(n)
         if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) \
                 or particles < 1:
@@ -731,7 +763,11 @@ class ParticleFilter:
         self._seed = seed
         self._rng = np.random.default_rng(seed)
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight,
-                          edge_cost=edge_cost)
+                          edge_cost=edge_cost, gram_weight=gram_weight)
+        self.gram_n = check_n(gram_n)
+        if not (gram_scale > 0 and math.isfinite(gram_scale)):
+            raise InputError(f'gram_scale must be positive and finite, got {gram_scale}')
+        self.gram_scale = float(gram_scale)
         self._distance_fn = distance
         self.track_consistency = bool(track_consistency)
         self.refine_starts = 3
@@ -770,6 +806,11 @@ class ParticleFilter:
         if not (ec >= 0 and math.isfinite(ec)):
             raise InputError(f'edge_cost must be >= 0 and finite, got {ec}')
         self.edge_cost = ec
+        gw = p.get('gram_weight')
+        gw = 0.0 if gw is None else float(gw)
+        if not (gw >= 0 and math.isfinite(gw)):
+            raise InputError(f'gram_weight must be >= 0 and finite, got {gw}')
+        self.gram_weight = gw
         if not (0 < psi <= 1):
             raise InputError(f'psi must be in (0, 1], got {psi}')
         if not (sl > 0 and math.isfinite(sl)):
@@ -817,6 +858,8 @@ class ParticleFilter:
                     sigma_c=getattr(self, 'sigma_c', None),
                     walk_weight=getattr(self, 'walk_weight', None),
                     edge_cost=getattr(self, 'edge_cost', None),
+                    gram_weight=getattr(self, 'gram_weight', None), gram_n=self.gram_n,
+                    gram_scale=self.gram_scale,
                     resampling=self.resampling, weights=self.weights, prune=self.prune,
                     mode=self.mode)
 
@@ -1221,10 +1264,38 @@ class ParticleFilter:
             sc = part.iterated_search(rng, self.refine_iters)
             if sc > best_s + 1e-9:
                 best_s, best_a = sc, part.compact_assignment()
+        gram = self._gram_term()
+        if gram is not None:
+            # the same local search with the unseen-gram term, from every start and from
+            # the best map without it; the best of these under the full score wins
+            best_s = -np.inf
+            for a in starts + [best_a]:
+                _, inv = np.unique(np.asarray(a), return_inverse=True)
+                part = _Partition(self._phi(X), inv, self._inv_var, self._log_psi,
+                                  self.walk_weight, self.edge_cost, gram)
+                sc = part.local_search()
+                if sc > best_s + 1e-9:
+                    best_s, best_gram_a = sc, part.compact_assignment()
+            best_a = best_gram_a
         q = self._replay_assignment(best_a)
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
-        return self._result(q, self._hausdorff(q), weight=best_w)
+        return self._result(q, self._hausdorff(q), weight=best_w,
+                            gram=self._gram_of(q) if gram is not None else 0.0)
+
+    def _gram_term(self) -> _GramTerm | None:
+        """The unseen-gram term over the whole history (None when its weight is 0)."""
+        if self.gram_weight == 0 or self._t < self.gram_n:
+            return None
+        return _GramTerm(self._phi(self._hist[:self._t]), self.gram_n, self.gram_weight,
+                         self.gram_scale, self._inv_var)
+
+    def _gram_of(self, p: _Particle) -> float:
+        gram = self._gram_term()
+        if gram is None or p.k == 0:
+            return 0.0
+        mu = p.s1[:p.k] / np.maximum(p.c[:p.k], 1)[:, None]
+        return gram.value(mu, p.adj[:p.k, :p.k])
 
     def _replay_assignment(self, assignment: Sequence[int]) -> _Particle:
         """A particle that followed ``assignment`` (indices in order of first use)."""
@@ -1255,7 +1326,8 @@ class ParticleFilter:
         p.cons = -(p.dh / self.sigma_c) ** 2 if self.uses_consistency else 0.0
         return p
 
-    def _result(self, p: _Particle, dh: float, weight: float | None = None) -> PFResult:
+    def _result(self, p: _Particle, dh: float, weight: float | None = None,
+                gram: float = 0.0) -> PFResult:
         G = nx.Graph()
         discrete = isinstance(self.space, DiscreteSpace)
         means = self._means(p)
@@ -1274,21 +1346,62 @@ class ParticleFilter:
                         consistency=float(dh),
                         weight=float(math.exp(p.logw)) if weight is None else weight,
                         current_place=self._ext_id(p.cur) if p.cur >= 0 else -1,
-                        log_score=self._log_pi_static(p) + cons, n=self.n,
+                        log_score=self._log_pi_static(p) + cons + gram, n=self.n,
                         params=self.params)
 
 
 # ---------------------------------------------------------------------- refinement
 
+class _GramTerm:
+    """Soft count of the map walks whose label sequence the history never showed.
+
+    For every walk w of ``n`` vertices of the map (U-turns allowed), ``g(w)`` is the
+    squared label distance (units of sigma_l^2) of its label sequence to the nearest
+    n-gram of the history, taken as the largest over the n positions (the max-norm of
+    Eq. 12); the term is ``-weight * sum_w min(1, g(w) / scale)``. Seen walks cost
+    little, walks the history never showed cost ``weight`` each; a merge of look-alike
+    places creates walks that cross between their neighbourhoods, which the history
+    never made.
+    """
+
+    def __init__(self, xs: np.ndarray, n: int, weight: float, scale: float,
+                 inv_var: float) -> None:
+        self.xs = np.asarray(xs, float)
+        self.n, self.weight = n, weight
+        self.limit = scale / inv_var  # squared feature distance that saturates
+        self.G = len(self.xs) - n + 1
+        self._xx = np.einsum('ij,ij->i', self.xs, self.xs)
+
+    def value(self, mu: np.ndarray, adj: np.ndarray) -> float:
+        """The term for vertex labels ``mu`` (k, D) and adjacency ``adj`` (k, k)."""
+        if self.weight == 0 or self.G <= 0 or len(mu) == 0:
+            return 0.0
+        walks = walks_of_adjacency(adj, self.n)
+        if not len(walks):
+            return 0.0
+        d2 = self._xx[None, :] - 2.0 * mu @ self.xs.T + np.einsum('ij,ij->i', mu, mu)[:, None]
+        G = self.G
+        g = d2[walks[:, 0], :G]
+        for k in range(1, self.n):
+            g = np.maximum(g, d2[walks[:, k], k:k + G])
+        unseen = np.minimum(1.0, np.maximum(g.min(axis=1), 0.0) / self.limit)
+        return -self.weight * float(unseen.sum())
+
+
 class _Partition:
-    """An assignment with the sufficient statistics of the log target (no consistency)."""
+    """An assignment with the sufficient statistics of the log target (no consistency).
+
+    With ``gram`` the score also holds the unseen-gram term (:class:`_GramTerm`).
+    """
 
     def __init__(self, xs: np.ndarray, a: np.ndarray, inv_var: float, log_psi: float,
-                 walk_weight: float, edge_cost: float = 0.0) -> None:
+                 walk_weight: float, edge_cost: float = 0.0,
+                 gram: _GramTerm | None = None) -> None:
         self.xs = np.asarray(xs, float)
         self.a = np.asarray(a, dtype=np.int64).copy()
         self.inv_var, self.log_psi, self.lw = inv_var, log_psi, walk_weight
         self.edge_cost = edge_cost
+        self.gram = gram if gram is not None and gram.weight > 0 else None
         self.T = len(self.a)
         self._xx = np.einsum('ij,ij->i', self.xs, self.xs)
         self.rebuild()
@@ -1323,7 +1436,16 @@ class _Partition:
         deg = (self.N > 0).sum(axis=1)
         walk = float(_xlogy(self.dep, deg).sum()) if self.lw else 0.0
         return (-float(ss.sum()) * self.inv_var + int(alive.sum()) * self.log_psi
-                - self.lw * walk - self.edge_cost * 0.5 * float(deg.sum()))
+                - self.lw * walk - self.edge_cost * 0.5 * float(deg.sum())
+                + self.gram_value())
+
+    def gram_value(self) -> float:
+        """The unseen-gram term of the current map (0 without one)."""
+        if self.gram is None:
+            return 0.0
+        alive = np.flatnonzero(self.c > 0)
+        mu = self.s1[alive] / self.c[alive, None]
+        return self.gram.value(mu, self.N[np.ix_(alive, alive)] > 0)
 
     def _move(self, t: int, b: int) -> None:
         a = self.a
@@ -1366,8 +1488,11 @@ class _Partition:
         departures of the at most four vertices involved, the prior), vectorised over
         the candidates; the accepted move is applied with :meth:`_move`. The returned
         score is recomputed with :meth:`total` unless ``exact`` is False (then it is the
-        start plus the sum of the closed-form gains).
+        start plus the sum of the closed-form gains). With the unseen-gram term the sweep is
+        kept only if the full score rises (:meth:`_sweep_reassign_gram`).
         """
+        if self.gram is not None:
+            return self._sweep_reassign_gram(current, window)
         improved = False
         a = self.a
         T = self.T
@@ -1440,6 +1565,28 @@ class _Partition:
         if improved and exact:
             current = self.total()
         return current, improved
+
+    def _sweep_reassign_gram(self, current: float, window: float) -> tuple[float, bool]:
+        """A whole sweep of closed-form single-step moves, kept if the full score rises.
+
+        The unseen-gram term has no closed-form change per move and scoring every
+        candidate with it costs O(T) each (90 s instead of 12 s for one 1000-step colour
+        history, the same isomorphic count on 200 of 100 steps), so the moves are
+        chosen without it and the sweep as a whole is accepted or undone.
+        """
+        old = self.a.copy()
+        gram, self.gram = self.gram, None
+        try:
+            _, improved = self.sweep_reassign(current, window)
+        finally:
+            self.gram = gram
+        if improved:
+            score = self.total()
+            if score > current + 1e-9:
+                return score, True
+            self.a = old
+            self.rebuild()
+        return current, False
 
     def _try(self, new_a: np.ndarray, current: float) -> tuple[float, bool]:
         old = self.a
@@ -1631,10 +1778,14 @@ class _Partition:
 def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
                       space: Any = None, psi: float | None = None,
                       sigma_l: float | None = None, walk_weight: float | None = None,
-                      edge_cost: float | None = None,
+                      edge_cost: float | None = None, gram_weight: float | None = None,
+                      gram_n: int = GRAM_N, gram_scale: float = GRAM_SCALE,
                       max_sweeps: int = 30, iters: int = 0,
                       seed: SeedLike = None) -> tuple[list[int], float]:
     """Greedy local search on the filter's log target (without the consistency term).
+
+    The target includes the unseen-gram term (:class:`_GramTerm`) when ``gram_weight``
+    (default per kind) is positive.
 
     Moves: reassign one step to another (or a new) vertex, merge two vertices that are
     never visited consecutively, split a vertex whose visits fall into groups with
@@ -1660,18 +1811,27 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
     walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
     edge_cost = d.get('edge_cost', 0.0) if edge_cost is None else edge_cost
+    gram_weight = d.get('gram_weight', 0.0) if gram_weight is None else gram_weight
+    if not (gram_weight >= 0 and math.isfinite(gram_weight)):
+        raise InputError(f'gram_weight must be >= 0 and finite, got {gram_weight}')
+    if not (gram_scale > 0 and math.isfinite(gram_scale)):
+        raise InputError(f'gram_scale must be positive and finite, got {gram_scale}')
+    gram_n = check_n(gram_n)
     _, inv = np.unique(a, return_inverse=True)
     phi = label_features(space)
-    part = _Partition(phi(arr), inv, 1.0 / sigma_l ** 2, math.log(psi),
-                      walk_weight, edge_cost)
+    xs = phi(arr)
+    gram = _GramTerm(xs, gram_n, float(gram_weight), float(gram_scale),
+                     1.0 / sigma_l ** 2) if gram_weight else None
+    part = _Partition(xs, inv, 1.0 / sigma_l ** 2, math.log(psi),
+                      walk_weight, edge_cost, gram)
     iters = _check_iters(iters)
     if iters:
         part.iterated_search(np.random.default_rng(seed), iters, max_sweeps)
     else:
         part.local_search(max_sweeps)
     out = part.compact_assignment()
-    part = _Partition(phi(arr), np.asarray(out), 1.0 / sigma_l ** 2,
-                      math.log(psi), walk_weight, edge_cost)
+    part = _Partition(xs, np.asarray(out), 1.0 / sigma_l ** 2,
+                      math.log(psi), walk_weight, edge_cost, gram)
     return out, part.total()
 
 
@@ -1841,7 +2001,8 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     -------
     dict
         ``log_score``, ``label``, ``prior``, ``walk``, ``edges`` (edge prior),
-        ``consistency_term``, ``hausdorff``, ``n_vertices``.
+        ``grams`` (unseen-gram term; 0 when ``gram_weight`` is 0), ``consistency_term``,
+        ``hausdorff``, ``n_vertices``.
 
     Raises
     ------
@@ -1858,7 +2019,8 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
         if seq[i] == seq[i - 1]:
             raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
     params = {k: v for k, v in params.items()
-              if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'distance')}
+              if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'distance',
+                       'gram_weight', 'gram_n', 'gram_scale')}
     pf = ParticleFilter(space, n=n, particles=1, seed=0, track_consistency=True,
                         gamma_env=arr if mode == 'replay' else None, **params)
     pf._hist = arr.copy()
@@ -1873,6 +2035,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     label = -float(p.ss[:p.k].sum()) * pf._inv_var
     cons = p.cons
     edges = -pf.edge_cost * 0.5 * float(p.deg[:p.k].sum())
-    return dict(log_score=label + prior + walk + edges + cons, label=label, prior=prior,
-                walk=walk, edges=edges, consistency_term=cons, hausdorff=p.dh,
-                n_vertices=p.k)
+    grams = pf._gram_of(p)
+    return dict(log_score=label + prior + walk + edges + cons + grams, label=label,
+                prior=prior, walk=walk, edges=edges, grams=grams, consistency_term=cons,
+                hausdorff=p.dh, n_vertices=p.k)

@@ -65,6 +65,9 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                         help='weight of the random-walk term (0 = paper Eq. 9)')
     parser.add_argument('--edge-cost', type=float, default=None,
                         help='log-prior cost of every map edge in nats (per kind)')
+    parser.add_argument('--gram-weight', type=float, default=None,
+                        help='weight of the unseen-gram term of the refinement in nats '
+                             '(per kind; 0 = off)')
     parser.add_argument('--temperature', type=float, default=None,
                         help='resampling temperature (weights ** (1 / T)); 1 = none')
     parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
@@ -90,7 +93,7 @@ def pf_params(args: argparse.Namespace) -> dict[str, Any]:
     if getattr(args, 'cluster_starts', False):
         out['cluster_starts'] = True
     for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'prune',
-                'temperature'):
+                'temperature', 'gram_weight'):
         val = getattr(args, key)
         if val is not None:
             out[key] = val
@@ -155,7 +158,10 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
     seconds = time.perf_counter() - t0
     truth = visited_subgraph(G, walk)
     score_kw = {k: v for k, v in p.items()
-                if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost')}
+                if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost',
+                         'gram_weight')}
+    if p.get('refine') is False or p.get('sigma_c') is not None:
+        score_kw['gram_weight'] = 0.0  # only the refinement uses the unseen-gram term
     true_score = map_score(walk, X, n, space=space, mode=mode, **score_kw)['log_score']
     # oracle: true graph, noise model fitted to the database
     if kind == 'discrete':
