@@ -9,6 +9,7 @@
     psi: 0.05                  # prior of a new vertex, Eq. 9, (0, 1]        [live]
     sigma_l: 0.0               # label std. dev. of Eq. 10, in typical within-place spreads; 0 = kind default [live]
     sigma_c: 0.0               # consistency std. dev. of Eq. 10; 0 = not weighted [next reset]
+    gram_weight: -1.0          # unseen-gram term of ~/reinduce's refinement, nats; -1 = kind default [next reset]
     seed: 0                    # filter seed, -1 = fresh entropy             [next reset]
     kind: ""                   # "" = from the first fingerprint; sonar_radius | rgb_hist_5x5x5 |
                                #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both) [next reset]

@@ -390,7 +390,10 @@ def test_parameters_validated_and_applied(harness):
     assert not r.successful and 'not a file' in r.reason
     r = set_('queue_depth', 5)
     assert not r.successful                       # read-only
+    r = set_('gram_weight', -0.5)
+    assert not r.successful and 'gram_weight' in r.reason
     assert m.get_parameter('n').value == 3
+    assert m._filter_kwargs()['gram_weight'] is None   # -1: the kind's default
 
     h.publish('sonar_radius', [1.2])
     h.wait_assignment(1)
@@ -399,6 +402,8 @@ def test_parameters_validated_and_applied(harness):
     assert set_('sigma_l', 0.07).successful
     assert m._pf.sigma_l == pytest.approx(0.07)
     assert set_('n', 5).successful and set_('particles', 7).successful
+    assert set_('gram_weight', 2.5).successful
+    assert m._filter_kwargs()['gram_weight'] == 2.5
     assert m._pf.n == 3                           # takes effect at the reset
     assert h.call('reset').success
     for x in _fingerprints(6):

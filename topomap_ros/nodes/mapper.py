@@ -68,7 +68,7 @@ makes DDS apply flow control to the publisher instead of dropping.
 
 Parameters
 ----------
-Filter parameters (``n``, ``particles``, ``sigma_c``, ``seed``, ``kind``,
+Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``, ``kind``,
 ``initial_map``) take effect when the filter is next built: at start-up, at ``~/reset``, or
 with ``~/reinduce``. ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period`` and
@@ -143,7 +143,7 @@ INTAKE_YIELD = 0.001
 #: earliest, so at most about this share of fingerprints wait for one (by <= d).
 CONSISTENCY_DUTY = 0.2
 
-_FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'seed', 'kind', 'initial_map')
+_FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 
 
@@ -201,8 +201,8 @@ class Mapper(Node):
 
     def _setup(self) -> None:
         self._declare_parameters()
-        for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'seed', 'kind',
-                     'initial_map', 'publish_period'):
+        for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
+                     'kind', 'initial_map', 'publish_period'):
             reason = self._check(name, self.get_parameter(name).value)
             if reason:
                 raise InputError(f'parameter {name}: {reason}')
@@ -305,6 +305,9 @@ class Mapper(Node):
         p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
                                'weighted (the filter\'s default; next reset/reinduce)',
                                floating=(0.0, 1e6)))
+        p('gram_weight', -1.0, desc('weight of the unseen-gram term of ~/reinduce\'s '
+                                    'refinement in nats, >= 0; -1 = the kind\'s default '
+                                    '(next reset/reinduce)', floating=(-1.0, 1e6)))
         p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
                           integer=(-1, 2**31 - 1)))
         p('kind', '', desc("fingerprint kind: '' = from the first message, sonar_radius, "
@@ -331,6 +334,9 @@ class Mapper(Node):
             return f'psi must be in (0, 1] (0 would forbid new vertices), got {value}'
         if name in ('sigma_l', 'sigma_c') and not (value >= 0.0 and math.isfinite(value)):
             return f'{name} must be > 0 (or 0 for the default), got {value}'
+        if name == 'gram_weight' and not ((value >= 0.0 or value == -1.0)
+                                          and math.isfinite(value)):
+            return f'gram_weight must be >= 0 (or -1 for the default), got {value}'
         if name == 'kind' and value:
             try:
                 canonical_kind(value)
@@ -377,8 +383,10 @@ class Mapper(Node):
         g = lambda name: self.get_parameter(name).value  # noqa: E731
         seed = int(g('seed'))
         sl, sc = float(g('sigma_l')), float(g('sigma_c'))
+        gw = float(g('gram_weight'))
         return dict(n=int(g('n')), particles=int(g('particles')), psi=float(g('psi')),
                     sigma_l=sl if sl > 0 else None, sigma_c=sc if sc > 0 else None,
+                    gram_weight=gw if gw >= 0 else None,
                     seed=None if seed < 0 else seed,
                     # consistency of the published (best) map only, computed by the
                     # worker when idle: tracking it for every particle would triple the
