@@ -360,9 +360,9 @@ def test_cluster_starts_never_score_worse():
 
 # ------------------------------------------------------------------- search (refinement)
 
-def _coarse_start(walk):
-    """The truth with places merged in threes (0-2, 3-5, ...), no self-loops."""
-    a = np.array(walk) // 3
+def _coarse_start(walk, size=3):
+    """The truth with places merged in groups of ``size`` (0-2, 3-5, ...), no self-loops."""
+    a = np.array(walk) // size
     for t in range(1, len(a)):
         if a[t] == a[t - 1]:
             a[t] += 20
@@ -407,10 +407,10 @@ def test_refinement_never_scores_below_its_start():
 
 
 def test_iterated_search_undoes_merges_that_the_local_search_keeps():
-    # well separated 1-D places merged in threes: the greedy local search stops at
-    # 83 % of the steps right, the iterated search recovers the true partition
-    G, walk, X = _separated_history(2, spread=0.03)
-    a0 = _coarse_start(walk)
+    # well separated 1-D places merged in fives: the greedy local search stops at
+    # 84 % of the steps right, the iterated search recovers the true partition
+    G, walk, X = _separated_history(0, spread=0.03)
+    a0 = _coarse_start(walk, 5)
     plain, s_plain = refine_assignment(a0, X, space=SONAR)
     ils, s_ils = refine_assignment(a0, X, space=SONAR, iters=15, seed=2)
     truth = map_score(walk, X, 5, space=SONAR)['log_score']
@@ -542,3 +542,32 @@ def test_gram_term_recovers_colour_traversals_the_plain_refinement_misses(seed):
     assert not structure_isomorphic(plain.graph, truth)
     assert structure_isomorphic(full.graph, truth)
     assert partition_accuracy(walk, full.assignment) > partition_accuracy(walk, plain.assignment)
+
+
+def test_split_through_a_shared_neighbour_undoes_a_look_alike_merge():
+    # 1 and 4 of Wean Hall both border 2: with the same label, their merge joins all
+    # their visits through 2; only the split that ignores the links through 2 undoes it
+    from topomap_ros.core.particle_filter import _Partition, label_features
+    G, walk, X = _separated_history(3, length=150, spread=0.03)
+    X = X.copy()
+    w = np.array(walk)
+    X[w == 4] += (1.0 + 0.3 * 1) - (1.0 + 0.3 * 4)   # 4 looks like 1
+    merged = w.copy()
+    merged[merged == 4] = 1
+    xs = label_features(SONAR)(X)
+    part = _Partition(xs, merged, 1.0, math.log(0.05), 1.0)
+    idx = np.flatnonzero(part.a == 1)
+    assert part._visit_groups(idx, -1).max() == 0     # one group over all neighbours
+    groups = part._visit_groups(idx, 2)
+    assert groups.max() == 1
+    # visits that touch a neighbour other than 2 are grouped by place; a U-turn
+    # 2 -> v -> 2 is equally likely at 1 or 4 (same label, same degree)
+    crossing = np.array([not (w[t - 1] == 2 and t + 1 < len(w) and w[t + 1] == 2)
+                         for t in idx])
+    assert {frozenset(w[idx[crossing & (groups == g)]].tolist()) for g in (0, 1)} == \
+        {frozenset([1]), frozenset([4])}
+    before = part.total()
+    score, improved = part.sweep_split(before)
+    assert improved and score > before
+    truth = _Partition(xs, w, 1.0, math.log(0.05), 1.0).total()
+    assert score >= truth - 1e-9      # as good as the truth (the U-turns are a tie)

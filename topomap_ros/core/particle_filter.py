@@ -1612,40 +1612,65 @@ class _Partition:
                 improved |= ok
         return current, improved
 
+    def _visit_groups(self, idx: np.ndarray, skip: int) -> np.ndarray:
+        """Groups of the visits ``idx`` of a vertex, by the neighbours they connect.
+
+        Two neighbours are joined when a visit goes from one to the other (union-find),
+        except through ``skip`` (-1: none). A visit whose only neighbour is ``skip``
+        joins the group with the nearest label mean. Returns one group index per visit.
+        """
+        parent: dict[int, int] = {}
+
+        def find(z: int) -> int:
+            while parent.setdefault(z, z) != z:
+                parent[z] = parent[parent[z]]
+                z = parent[z]
+            return z
+        sides = []
+        for t in idx.tolist():
+            nb = [int(self.a[s]) for s in (t - 1, t + 1)
+                  if 0 <= s < self.T and int(self.a[s]) != skip]
+            sides.append(nb)
+            for z in nb:
+                find(z)
+            if len(nb) == 2:
+                parent[find(nb[0])] = find(nb[1])
+        roots = sorted({find(z) for z in parent})
+        group = np.array([roots.index(find(nb[0])) if nb else -1 for nb in sides])
+        free = np.flatnonzero(group < 0)
+        if len(roots) > 1 and len(free):
+            xv = self.xs[idx]
+            means = np.stack([xv[group == r].mean(axis=0) for r in range(len(roots))])
+            group[free] = ((xv[free][:, None, :] - means[None]) ** 2).sum(axis=2).argmin(axis=1)
+        return group
+
     def sweep_split(self, current: float) -> tuple[float, bool]:
+        """Split a vertex whose visits fall into groups that connect disjoint neighbours.
+
+        The groups are tried first over all neighbours, then with the links through
+        each single neighbour ignored: two look-alike places merged into one vertex
+        usually share a neighbour (1 and 4 of Wean Hall both border 2), which joins all
+        their visits into one group otherwise. One group moves to a new vertex; the
+        first split that raises the score is kept.
+        """
         improved = False
         for v in np.flatnonzero(self.c > 1).tolist():
             idx = np.flatnonzero(self.a == v)
-            parent: dict[int, int] = {}
-
-            def find(z: int) -> int:
-                while parent.setdefault(z, z) != z:
-                    parent[z] = parent[parent[z]]
-                    z = parent[z]
-                return z
-            sides = []
-            for t in idx.tolist():
-                nb = []
-                if t > 0:
-                    nb.append(int(self.a[t - 1]))
-                if t < self.T - 1:
-                    nb.append(int(self.a[t + 1]))
-                sides.append(nb)
-                for z in nb:
-                    find(z)
-                if len(nb) == 2:
-                    parent[find(nb[0])] = find(nb[1])
-            roots = {find(z) for z in parent}
-            if len(roots) < 2:
-                continue
-            w = self._free_vertex()
-            for r in sorted(roots):
-                new_a = self.a.copy()
-                moved = [t for t, nb in zip(idx.tolist(), sides) if nb and find(nb[0]) == r]
-                if not moved or len(moved) == len(idx):
+            for skip in [-1] + np.flatnonzero(self.N[v] > 0).tolist():
+                group = self._visit_groups(idx, skip)
+                if group.max() < 1:
                     continue
-                new_a[moved] = w
-                current, ok = self._try(new_a, current)
+                w = self._free_vertex()
+                ok = False
+                for r in range(int(group.max()) + 1):
+                    moved = idx[group == r]
+                    if not len(moved) or len(moved) == len(idx):
+                        continue
+                    new_a = self.a.copy()
+                    new_a[moved] = w
+                    current, ok = self._try(new_a, current)
+                    if ok:
+                        break
                 if ok:
                     improved = True
                     break
