@@ -67,7 +67,8 @@ def test_pipeline_maps_every_visit(mode):
 
 @pytest.mark.xfail(strict=True, reason=(
     'the particle filter recovers the Wean Hall graph in a minority of fused traversals '
-    '(pf-ablations: 42/200); strict, so an improvement that makes this pass must drop it'))
+    '(pf-ablations: 85/200; bench/e2e_seeds.py: 5/20 after ~/reinduce, 1/20 online); '
+    'strict, so an improvement that makes this pass must drop it'))
 @pytest.mark.parametrize('mode', ['sensors', 'fingerprints', 'bag'])
 def test_map_isomorphic_to_ground_truth(mode):
     res = _run(mode)

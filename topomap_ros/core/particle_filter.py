@@ -71,7 +71,8 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   ``sigma_c`` is set): after the last observation the best three final particles'
   assignments are improved by a greedy local search on the same ``log pi`` without the
   consistency term (single-step reassignments, vertex merges, and splits of a vertex
-  whose visits fall into groups with disjoint neighbour sets, and a hard-EM step that
+  whose visits fall into groups with disjoint neighbour sets, also with the links
+  through one shared neighbour ignored, and a hard-EM step that
   re-decodes the whole history by Viterbi on the current map). The filter commits to
   merges early, when the evidence against them (later departures over edges the merge
   forces) has not arrived yet; with 10 particles those decisions cannot be undone, the
@@ -79,7 +80,8 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   particles of a second filter run on the reversed history; ``search_iters`` adds an
   iterated local search (random 2-means splits and time-window transfers between
   vertices, each followed by the local search, kept only if the score rises).
-* **What limits the isomorphic rate is the objective, not the search.** On 200 colour
+* **What limits the isomorphic rate is the objective, not the search** (measured before
+  the unseen-gram term and the shared-neighbour split below). On 200 colour
   traversals (fig10 seeds) the local search started at the ground truth ends at an
   isomorphic map in 176, but in 138 the filter's (wrong) map scores strictly higher
   than that refined truth; searching harder finds yet higher-scoring wrong maps and
