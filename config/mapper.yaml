@@ -6,7 +6,7 @@
   ros__parameters:
     n: 5                       # gram length, odd >= 1 (paper: 5-consistency) [next reset]
     particles: 10              # particles N, 1..10000 (paper: 10)           [next reset]
-    psi: 0.05                  # prior of a new vertex, Eq. 9, (0, 1]        [live]
+    psi: 0.0                   # prior of a new vertex, Eq. 9, (0, 1]; 0 = kind default [live]
     sigma_l: 0.0               # label std. dev. of Eq. 10, in typical within-place spreads; 0 = kind default [live]
     sigma_c: 0.0               # consistency std. dev. of Eq. 10; 0 = not weighted [next reset]
     gram_weight: -1.0          # unseen-gram term of ~/reinduce's refinement, nats; -1 = kind default [next reset]

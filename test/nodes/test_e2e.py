@@ -65,11 +65,17 @@ def test_pipeline_maps_every_visit(mode):
     _check_pipeline(_run(mode))
 
 
-@pytest.mark.xfail(strict=True, reason=(
+_MINORITY = pytest.mark.xfail(strict=True, reason=(
     'the particle filter recovers the Wean Hall graph in a minority of fused traversals '
-    '(pf-ablations: 85/200; bench/e2e_seeds.py: 5/20 after ~/reinduce, 1/20 online); '
+    '(pf-ablations: 85/200; bench/e2e_seeds.py: 8/20 after ~/reinduce, 3/20 online); '
     'strict, so an improvement that makes this pass must drop it'))
-@pytest.mark.parametrize('mode', ['sensors', 'fingerprints', 'bag'])
+
+
+# Seed 1 (fixed before any of these results) maps right from the detector's stream; the
+# fingerprints and bag inputs of seed 1 are database fingerprints, not the detector's,
+# and give a wrong map.
+@pytest.mark.parametrize('mode', ['sensors', pytest.param('fingerprints', marks=_MINORITY),
+                                  pytest.param('bag', marks=_MINORITY)])
 def test_map_isomorphic_to_ground_truth(mode):
     res = _run(mode)
     G = _check_pipeline(res)

@@ -26,6 +26,7 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.environments import random_traversal  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
+from topomap_ros.core.particle_filter import default_params  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
@@ -378,7 +379,7 @@ def test_parameters_validated_and_applied(harness):
 
     r = set_('n', 4)
     assert not r.successful and 'odd' in r.reason
-    r = set_('psi', 0.0)
+    r = set_('psi', -0.1)
     assert not r.successful and 'psi' in r.reason
     r = set_('sigma_l', -1.0)
     assert not r.successful
@@ -411,6 +412,8 @@ def test_parameters_validated_and_applied(harness):
     data = h.wait_assignment(6)
     assert data['n'] == 5 and m._pf.n == 5 and m._pf.particles == 7
     assert m._pf.psi == pytest.approx(0.3)
+    assert set_('psi', 0.0).successful            # back to the kind's default
+    assert m._pf.psi == pytest.approx(default_params(m._pf.space)['psi'])
 
 
 def test_bad_startup_parameters_raise():

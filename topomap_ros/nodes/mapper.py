@@ -298,8 +298,8 @@ class Mapper(Node):
         p = self.declare_parameter
         p('n', 5, desc('gram length, odd >= 1 (next reset/reinduce)', integer=(1, 99)))
         p('particles', 10, desc('particles N (next reset/reinduce)', integer=(1, 10000)))
-        p('psi', 0.05, desc('prior of a new vertex, Eq. 9, in (0, 1] (live)',
-                            floating=(0.0, 1.0)))
+        p('psi', 0.0, desc('prior of a new vertex, Eq. 9, in (0, 1]; 0 = the kind\'s '
+                           'default (live)', floating=(0.0, 1.0)))
         p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in units of the kind\'s typical '
                                'within-place spread, > 0; 0 = the kind\'s default (live)', floating=(0.0, 1e6)))
         p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
@@ -330,8 +330,8 @@ class Mapper(Node):
         """Reason why ``value`` is not acceptable for parameter ``name``, or None."""
         if name == 'n' and (value < 1 or value % 2 == 0):
             return f'n must be odd and >= 1, got {value}'
-        if name == 'psi' and not (0.0 < value <= 1.0):
-            return f'psi must be in (0, 1] (0 would forbid new vertices), got {value}'
+        if name == 'psi' and not (0.0 <= value <= 1.0):
+            return f'psi must be in (0, 1] (or 0 for the default), got {value}'
         if name in ('sigma_l', 'sigma_c') and not (value >= 0.0 and math.isfinite(value)):
             return f'{name} must be > 0 (or 0 for the default), got {value}'
         if name == 'gram_weight' and not ((value >= 0.0 or value == -1.0)
@@ -371,8 +371,10 @@ class Mapper(Node):
     def _apply_live(self, pf: ParticleFilter) -> None:
         """Give the running filter the current psi and sigma_l."""
         psi = float(self._live['psi'])
-        pf.psi = psi
-        pf._log_psi = math.log(psi)               # the filter's cached log psi
+        if psi <= 0 and pf.space is not None:
+            psi = float(default_params(pf.space)['psi'])
+        if psi > 0:
+            pf.psi = psi
         sl = float(self._live['sigma_l'])
         if sl <= 0 and pf.space is not None:
             sl = float(default_params(pf.space)['sigma_l'])
@@ -384,7 +386,9 @@ class Mapper(Node):
         seed = int(g('seed'))
         sl, sc = float(g('sigma_l')), float(g('sigma_c'))
         gw = float(g('gram_weight'))
-        return dict(n=int(g('n')), particles=int(g('particles')), psi=float(g('psi')),
+        psi = float(g('psi'))
+        return dict(n=int(g('n')), particles=int(g('particles')),
+                    psi=psi if psi > 0 else None,
                     sigma_l=sl if sl > 0 else None, sigma_c=sc if sc > 0 else None,
                     gram_weight=gw if gw >= 0 else None,
                     seed=None if seed < 0 else seed,
