@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Probe: would counting a map's unseen n-grams let the true map outscore wrong ones?
 
-Exploratory measurement behind the "next step" of results/README.md, not part of the
-filter. On random Wean Hall traversals with noise-free discrete labels (the colour
+Exploratory measurement that led to the unseen-gram term of the refinement
+(``gram_weight``, a soft 3-gram version of this count; results/README.md). On random Wean Hall traversals with noise-free discrete labels (the colour
 look-alike groups, as in ``pf-ablations --variants discrete``) it scores the true map
 and some wrong ones (the particle filter's map when it is not isomorphic, and the
 merge of each look-alike pair of places) with
