@@ -1921,7 +1921,7 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         iterated local search after the refinement (:func:`refine_assignment`),
         seeded from ``seed``; ``passes`` (1 or 2, module docstring). The rest are
         passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
-        distance, resampling, prune, initial_map).
+        gram_weight, gram_n, gram_scale, distance, resampling, prune, initial_map).
 
     Returns
     -------
