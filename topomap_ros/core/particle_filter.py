@@ -766,10 +766,7 @@ class ParticleFilter:
         self._rng = np.random.default_rng(seed)
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight,
                           edge_cost=edge_cost, gram_weight=gram_weight)
-        self.gram_n = check_n(gram_n)
-        if not (gram_scale > 0 and math.isfinite(gram_scale)):
-            raise InputError(f'gram_scale must be positive and finite, got {gram_scale}')
-        self.gram_scale = float(gram_scale)
+        _, self.gram_n, self.gram_scale = _check_gram(None, gram_n, gram_scale)
         self._distance_fn = distance
         self.track_consistency = bool(track_consistency)
         self.refine_starts = 3
@@ -808,11 +805,7 @@ class ParticleFilter:
         if not (ec >= 0 and math.isfinite(ec)):
             raise InputError(f'edge_cost must be >= 0 and finite, got {ec}')
         self.edge_cost = ec
-        gw = p.get('gram_weight')
-        gw = 0.0 if gw is None else float(gw)
-        if not (gw >= 0 and math.isfinite(gw)):
-            raise InputError(f'gram_weight must be >= 0 and finite, got {gw}')
-        self.gram_weight = gw
+        self.gram_weight = _check_gram(p.get('gram_weight'), self.gram_n, self.gram_scale)[0]
         if not (0 < psi <= 1):
             raise InputError(f'psi must be in (0, 1], got {psi}')
         if not (sl > 0 and math.isfinite(sl)):
@@ -1273,7 +1266,7 @@ class ParticleFilter:
             best_s = -np.inf
             for a in starts + [best_a]:
                 _, inv = np.unique(np.asarray(a), return_inverse=True)
-                part = _Partition(self._phi(X), inv, self._inv_var, self._log_psi,
+                part = _Partition(gram.xs, inv, self._inv_var, self._log_psi,
                                   self.walk_weight, self.edge_cost, gram)
                 sc = part.local_search()
                 if sc > best_s + 1e-9:
@@ -1283,7 +1276,7 @@ class ParticleFilter:
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
         return self._result(q, self._hausdorff(q), weight=best_w,
-                            gram=self._gram_of(q) if gram is not None else 0.0)
+                            gram=self._gram_of(q, gram) if gram is not None else 0.0)
 
     def _gram_term(self) -> _GramTerm | None:
         """The unseen-gram term over the whole history (None when its weight is 0)."""
@@ -1292,8 +1285,9 @@ class ParticleFilter:
         return _GramTerm(self._phi(self._hist[:self._t]), self.gram_n, self.gram_weight,
                          self.gram_scale, self._inv_var)
 
-    def _gram_of(self, p: _Particle) -> float:
-        gram = self._gram_term()
+    def _gram_of(self, p: _Particle, gram: _GramTerm | None = None) -> float:
+        """The unseen-gram term of particle p's map (``gram``: one already built)."""
+        gram = gram or self._gram_term()
         if gram is None or p.k == 0:
             return 0.0
         mu = p.s1[:p.k] / np.maximum(p.c[:p.k], 1)[:, None]
@@ -1582,24 +1576,24 @@ class _Partition:
             _, improved = self.sweep_reassign(current, window)
         finally:
             self.gram = gram
-        if improved:
-            score = self.total()
-            if score > current + 1e-9:
-                return score, True
-            self.a = old
-            self.rebuild()
-        return current, False
+        if not improved:
+            return current, False
+        return self._keep_if_better(old, current)
 
-    def _try(self, new_a: np.ndarray, current: float) -> tuple[float, bool]:
-        old = self.a
-        self.a = new_a
-        self.rebuild()
+    def _keep_if_better(self, old: np.ndarray, current: float) -> tuple[float, bool]:
+        """Keep the current assignment if it scores above ``current``, else restore ``old``."""
         s = self.total()
         if s > current + 1e-9:
             return s, True
         self.a = old
         self.rebuild()
         return current, False
+
+    def _try(self, new_a: np.ndarray, current: float) -> tuple[float, bool]:
+        old = self.a
+        self.a = new_a
+        self.rebuild()
+        return self._keep_if_better(old, current)
 
     def sweep_merge(self, current: float) -> tuple[float, bool]:
         improved = False
@@ -1838,16 +1832,12 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
     walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
     edge_cost = d.get('edge_cost', 0.0) if edge_cost is None else edge_cost
-    gram_weight = d.get('gram_weight', 0.0) if gram_weight is None else gram_weight
-    if not (gram_weight >= 0 and math.isfinite(gram_weight)):
-        raise InputError(f'gram_weight must be >= 0 and finite, got {gram_weight}')
-    if not (gram_scale > 0 and math.isfinite(gram_scale)):
-        raise InputError(f'gram_scale must be positive and finite, got {gram_scale}')
-    gram_n = check_n(gram_n)
+    gram_weight, gram_n, gram_scale = _check_gram(
+        d.get('gram_weight') if gram_weight is None else gram_weight, gram_n, gram_scale)
     _, inv = np.unique(a, return_inverse=True)
     phi = label_features(space)
     xs = phi(arr)
-    gram = _GramTerm(xs, gram_n, float(gram_weight), float(gram_scale),
+    gram = _GramTerm(xs, gram_n, gram_weight, gram_scale,
                      1.0 / sigma_l ** 2) if gram_weight else None
     part = _Partition(xs, inv, 1.0 / sigma_l ** 2, math.log(psi),
                       walk_weight, edge_cost, gram)
@@ -1863,6 +1853,16 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
 
 
 # ------------------------------------------------------------------------ functions
+
+def _check_gram(weight: Any, n: Any, scale: Any) -> tuple[float, int, float]:
+    """Validated (gram_weight, gram_n, gram_scale) of the unseen-gram term."""
+    weight = 0.0 if weight is None else float(weight)
+    if not (weight >= 0 and math.isfinite(weight)):
+        raise InputError(f'gram_weight must be >= 0 and finite, got {weight}')
+    if not (scale > 0 and math.isfinite(scale)):
+        raise InputError(f'gram_scale must be positive and finite, got {scale}')
+    return weight, check_n(n), float(scale)
+
 
 def _check_iters(iters: Any) -> int:
     if isinstance(iters, bool) or not isinstance(iters, (int, np.integer)) or iters < 0:
