@@ -39,6 +39,13 @@ def _separated_history(seed, length=100, spread=0.03):
     return G, walk, X
 
 
+def _wean_history(seed, length, kind='rgb_hist_5x5x5'):
+    """A random Wean Hall traversal and database fingerprints, both from one generator."""
+    rng = np.random.default_rng(seed)
+    walk = random_traversal(wh.wean_graph(), length, seed=rng)
+    return walk, wh.sample_fingerprints(walk, kind, seed=rng)
+
+
 # ------------------------------------------------------------------------ resampling
 
 def test_systematic_resample_is_proportional_and_sorted():
@@ -304,9 +311,7 @@ def test_discrete_space_round_trip_and_errors():
 
 def test_oracle_decodes_wean_colour_traversal_well():
     G = wh.wean_graph()
-    rng = np.random.default_rng(5)
-    walk = random_traversal(G, 100, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(5, 100)
     from topomap_ros.core.particle_filter import label_scales
     em = fit_emissions(wh.database('rgb_hist_5x5x5'), scales=label_scales(COLOUR))
     path = viterbi(G, em.log_density(X), em.places)
@@ -336,10 +341,7 @@ def test_psi_and_sigma_l_can_be_changed_between_updates():
 
 
 def test_edge_cost_enters_filter_and_map_score_alike():
-    G = wh.wean_graph()
-    rng = np.random.default_rng(31)
-    walk = random_traversal(G, 60, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(31, 60)
     res = induce_pf(X, 5, seed=2, space=COLOUR, edge_cost=2.0)
     sc = map_score(res.assignment, X, 5, space=COLOUR, edge_cost=2.0)
     assert sc['edges'] == pytest.approx(-2.0 * res.graph.number_of_edges())
@@ -347,10 +349,7 @@ def test_edge_cost_enters_filter_and_map_score_alike():
 
 
 def test_cluster_starts_never_score_worse():
-    G = wh.wean_graph()
-    rng = np.random.default_rng(41)
-    walk = random_traversal(G, 60, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(41, 60)
     a = induce_pf(X, 5, seed=3, space=COLOUR)
     b = induce_pf(X, 5, seed=3, space=COLOUR, cluster_starts=True)
     assert b.log_score >= a.log_score - 1e-9
@@ -390,10 +389,7 @@ def test_reassign_sweep_closed_form_deltas_equal_the_total():
 
 
 def test_refinement_never_scores_below_its_start():
-    G = wh.wean_graph()
-    rng = np.random.default_rng(17)
-    walk = random_traversal(G, 70, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(17, 70)
     starts = [list(walk), list(_coarse_start(walk)),
               induce_pf(X, 5, seed=1, space=COLOUR, refine=False).assignment]
     for a in starts:
@@ -420,10 +416,7 @@ def test_iterated_search_undoes_merges_that_the_local_search_keeps():
 
 
 def test_search_iters_in_induce_pf_is_seeded_and_checked():
-    G = wh.wean_graph()
-    rng = np.random.default_rng(23)
-    walk = random_traversal(G, 60, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(23, 60)
     a = induce_pf(X, 5, seed=4, space=COLOUR)
     b = induce_pf(X, 5, seed=4, space=COLOUR, search_iters=4)
     c = induce_pf(X, 5, seed=4, space=COLOUR, search_iters=4)
@@ -504,10 +497,7 @@ def test_gram_term_counts_the_map_walks_the_history_never_showed(merge):
 
 
 def test_gram_term_enters_refinement_and_map_score_alike():
-    G = wh.wean_graph()
-    rng = np.random.default_rng(37)
-    walk = random_traversal(G, 80, seed=rng)
-    X = wh.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=rng)
+    walk, X = _wean_history(37, 80)
     off = map_score(walk, X, 5, space=COLOUR, gram_weight=0.0)
     on = map_score(walk, X, 5, space=COLOUR, gram_weight=2.0)
     assert off['grams'] == 0.0 and on['grams'] < 0.0
