@@ -528,20 +528,28 @@ def hausdorff_rows(dg: np.ndarray, walks: np.ndarray, mask: np.ndarray | None = 
         ``max(max_j min_w g, max_w min_j g)`` with ``g[w, j] = max_k dg[w_k, j, k]``;
         0 when there are no grams; inf when there are grams but no walks.
     """
-    n = walks.shape[1] if walks.ndim == 2 else dg.shape[2]
     if dg.shape[1] == 0:
         return 0.0
     if len(walks) == 0:
         return math.inf
-    g = dg[walks[:, 0], :, 0]
-    for k in range(1, n):
-        g = np.maximum(g, dg[walks[:, k], :, k])
+    g = _walk_gram_distances(dg, walks)
     h = g.min(axis=0).max()
     if mask is not None:
         if not mask.any():
             return float(h)
         g = g[mask]
     return float(max(h, g.min(axis=1).max()))
+
+
+def _walk_gram_distances(dg: np.ndarray, walks: np.ndarray) -> np.ndarray:
+    """(W, G) max-norm distances (Eq. 12) of every walk to every gram.
+
+    ``dg[v, j, k]`` is the distance of vertex v's label to position k of gram j.
+    """
+    g = dg[walks[:, 0], :, 0]
+    for k in range(1, walks.shape[1]):
+        g = np.maximum(g, dg[walks[:, k], :, k])
+    return g
 
 
 def _xlogy(x: Any, y: Any) -> Any:
@@ -1376,10 +1384,9 @@ class _GramTerm:
         if not len(walks):
             return 0.0
         d2 = self._xx[None, :] - 2.0 * mu @ self.xs.T + np.einsum('ij,ij->i', mu, mu)[:, None]
-        G = self.G
-        g = d2[walks[:, 0], :G]
-        for k in range(1, self.n):
-            g = np.maximum(g, d2[walks[:, k], k:k + G])
+        # dg[v, j, k] = d2[v, j + k]: the history's grams as windows, without a copy
+        dg = np.lib.stride_tricks.sliding_window_view(d2, self.n, axis=1)
+        g = _walk_gram_distances(dg, walks)
         unseen = np.minimum(1.0, np.maximum(g.min(axis=1), 0.0) / self.limit)
         return -self.weight * float(unseen.sum())
 
