@@ -547,8 +547,8 @@ def test_split_through_a_shared_neighbour_undoes_a_look_alike_merge():
     xs = label_features(SONAR)(X)
     part = _Partition(xs, merged, 1.0, math.log(0.05), 1.0)
     idx = np.flatnonzero(part.a == 1)
-    assert part._visit_groups(idx, -1).max() == 0     # one group over all neighbours
-    groups = part._visit_groups(idx, 2)
+    assert part._visit_groups(idx).max() == 0     # one group over all neighbours
+    groups = part._visit_groups(idx, (2,))
     assert groups.max() == 1
     # visits that touch a neighbour other than 2 are grouped by place; a U-turn
     # 2 -> v -> 2 is equally likely at 1 or 4 (same label, same degree)
@@ -561,3 +561,56 @@ def test_split_through_a_shared_neighbour_undoes_a_look_alike_merge():
     assert improved and score > before
     truth = _Partition(xs, w, 1.0, math.log(0.05), 1.0).total()
     assert score >= truth - 1e-9      # as good as the truth (the U-turns are a tie)
+
+
+def test_deep_search_undoes_a_coupled_look_alike_merge():
+    # 4 looks like 1 and 7 like 5; 1-5 and 4-7 are edges, so merging both pairs makes
+    # one edge of the two: undoing one merge alone lowers the score, the greedy local
+    # search stays merged, the look-ahead split (then a local search) undoes both
+    from topomap_ros.core.particle_filter import _GramTerm, _Partition, label_features
+    G, walk, X = _separated_history(0, length=120, spread=0.03)
+    X = X.copy()
+    w = np.array(walk)
+    X[w == 4] += 0.3 * (1 - 4)
+    X[w == 7] += 0.3 * (5 - 7)
+    merged = w.copy()
+    merged[merged == 4] = 1
+    merged[merged == 7] = 5
+    xs = label_features(SONAR)(X)
+    gram = _GramTerm(xs, 3, 1.0, 8.0, 1.0)
+
+    def partition(a):
+        return _Partition(xs, np.unique(a, return_inverse=True)[1], 1.0, math.log(0.05),
+                          1.0, 0.0, gram)
+    truth = partition(w).total()
+    part = partition(merged)
+    greedy = part.local_search()
+    greedy_acc = partition_accuracy(walk, part.compact_assignment())
+    assert greedy < truth - 1.0
+    deep = part.deep_search(greedy)
+    assert deep >= truth - 1e-9
+    assert deep == pytest.approx(part.total())
+    assert partition_accuracy(walk, part.compact_assignment()) > greedy_acc + 0.05
+
+
+@pytest.mark.parametrize('seed', [2471122328, 3864314740])
+def test_deep_search_recovers_fused_traversals_the_greedy_refinement_misses(seed):
+    # two of the pf-ablations fused traversals (seed 0)
+    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    kind = 'sonar_radius+rgb_hist_5x5x5'
+    walk, X = traversal(kind, 100, seed)
+    truth = visited_subgraph(wh.wean_graph(), walk)
+    space = FingerprintSpace(kind)
+    greedy = induce_pf(X, 5, seed=seed, space=space, deep_search=False)
+    deep = induce_pf(X, 5, seed=seed, space=space)
+    assert not structure_isomorphic(greedy.graph, truth)
+    assert structure_isomorphic(deep.graph, truth)
+    assert deep.log_score > greedy.log_score
+    assert map_score(deep.assignment, X, 5, space=space)['log_score'] == \
+        pytest.approx(deep.log_score)
+
+
+def test_deep_search_flag_is_checked():
+    X = np.array([[1.2], [2.1], [1.2], [2.1], [1.2]])
+    with pytest.raises(InputError):
+        induce_pf(X, 1, space=SONAR, deep_search='yes')

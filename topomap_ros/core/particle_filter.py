@@ -106,6 +106,17 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   1 for colour and fused kinds and 0 otherwise. Only the refinement uses it (the
   filter's weights and :class:`PFStep` scores do not); :attr:`PFResult.log_score` of a
   refined result and :func:`map_score` include it.
+* **Look-ahead search with the unseen-gram term** (``deep_search``, on by default;
+  :meth:`_Partition.deep_search`): after that local search, every split (the groups
+  of the split move, also with the links through any two neighbours ignored) and every
+  merge of two non-adjacent vertices with close labels is followed by a local search
+  and kept if the result scores higher. Merged look-alike places often come in coupled
+  pairs (Wean Hall 1/4 and their neighbours 5/7: the edges 1-5 and 4-7 become one), and
+  undoing one merge alone lowers the score; only undoing both raises it. On 200 tuning
+  traversals (seed 1) it raised the isomorphic count from 82 to 97 (fused) and from 26
+  to 39 (colour), at 1.8 times the refinement's cost. Without the gram term (sonar,
+  discrete labels) it changed nothing on 200 tuning traversals (0 -> 0, 7 -> 6) at 12
+  times the cost, so it runs only with the term.
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -142,9 +153,10 @@ scored for consistency.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -779,6 +791,7 @@ class ParticleFilter:
         self.track_consistency = bool(track_consistency)
         self.refine_starts = 3
         self.refine_iters = REFINE_ITERS
+        self.deep_search = True
         self._gamma_input = gamma_env
         if initial_map is not None and not isinstance(initial_map, nx.Graph):
             raise InputError(f'initial_map must be a networkx.Graph, got {type(initial_map)}')
@@ -1280,6 +1293,12 @@ class ParticleFilter:
                 if sc > best_s + 1e-9:
                     best_s, best_gram_a = sc, part.compact_assignment()
             best_a = best_gram_a
+            if self.deep_search:
+                part = _Partition(gram.xs, np.unique(best_a, return_inverse=True)[1],
+                                  self._inv_var, self._log_psi, self.walk_weight,
+                                  self.edge_cost, gram)
+                part.deep_search(part.local_search())
+                best_a = part.compact_assignment()
         q = self._replay_assignment(best_a)
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
@@ -1615,14 +1634,16 @@ class _Partition:
                 improved |= ok
         return current, improved
 
-    def _visit_groups(self, idx: np.ndarray, skip: int) -> np.ndarray:
+    def _visit_groups(self, idx: np.ndarray, skip: Sequence[int] = ()) -> np.ndarray:
         """Groups of the visits ``idx`` of a vertex, by the neighbours they connect.
 
         Two neighbours are joined when a visit goes from one to the other (union-find),
-        except through ``skip`` (-1: none). A visit whose only neighbour is ``skip``
-        joins the group with the nearest label mean. Returns one group index per visit.
+        except through the vertices in ``skip``. A visit whose only neighbours are in
+        ``skip`` joins the group with the nearest label mean. Returns one group index
+        per visit.
         """
         parent: dict[int, int] = {}
+        skip = set(skip)
 
         def find(z: int) -> int:
             while parent.setdefault(z, z) != z:
@@ -1632,7 +1653,7 @@ class _Partition:
         sides = []
         for t in idx.tolist():
             nb = [int(self.a[s]) for s in (t - 1, t + 1)
-                  if 0 <= s < self.T and int(self.a[s]) != skip]
+                  if 0 <= s < self.T and int(self.a[s]) not in skip]
             sides.append(nb)
             for z in nb:
                 find(z)
@@ -1658,26 +1679,77 @@ class _Partition:
         """
         improved = False
         for v in np.flatnonzero(self.c > 1).tolist():
-            idx = np.flatnonzero(self.a == v)
-            for skip in [-1] + np.flatnonzero(self.N[v] > 0).tolist():
-                group = self._visit_groups(idx, skip)
-                if group.max() < 1:
-                    continue
-                w = self._free_vertex()
-                ok = False
-                for r in range(int(group.max()) + 1):
-                    moved = idx[group == r]
-                    if not len(moved) or len(moved) == len(idx):
-                        continue
-                    new_a = self.a.copy()
-                    new_a[moved] = w
-                    current, ok = self._try(new_a, current)
-                    if ok:
-                        break
+            nbrs = np.flatnonzero(self.N[v] > 0).tolist()
+            for moved in self._split_candidates(v, [()] + [(z,) for z in nbrs]):
+                new_a = self.a.copy()
+                new_a[moved] = self._free_vertex()
+                current, ok = self._try(new_a, current)
                 if ok:
                     improved = True
                     break
         return current, improved
+
+    def _split_candidates(self, v: int, skips: Sequence[Sequence[int]]) -> Iterator[np.ndarray]:
+        """The visits of v to move to a new vertex: each group of each skip set in turn."""
+        idx = np.flatnonzero(self.a == v)
+        for skip in skips:
+            group = self._visit_groups(idx, skip)
+            if group.max() < 1:  # one group (visits with no other neighbour stay put)
+                continue
+            for r in range(int(group.max()) + 1):
+                moved = idx[group == r]
+                if 0 < len(moved) < len(idx):
+                    yield moved
+
+    def _merge_candidates(self, window: float) -> Iterator[tuple[int, int]]:
+        """Non-adjacent vertex pairs whose label means lie within ``window`` (sigma_l^2)."""
+        alive = np.flatnonzero(self.c > 0)
+        mu = self.s1[alive] / self.c[alive, None]
+        d2 = ((mu[:, None, :] - mu[None, :, :]) ** 2).sum(axis=2) * self.inv_var
+        for i, j in zip(*np.triu_indices(len(alive), 1)):
+            u, v = int(alive[i]), int(alive[j])
+            if d2[i, j] <= window and self.N[u, v] == 0:
+                yield u, v
+
+    def deep_search(self, current: float, max_sweeps: int = 30,
+                    merge_window: float = 9.0) -> float:
+        """Look-ahead moves: a split or merge, then a local search, kept if it ends higher.
+
+        Splits: the groups of :meth:`sweep_split`, also with the links through any two
+        neighbours ignored, for vertices with at least 3 visits. Merges: non-adjacent
+        vertices whose label means lie within ``merge_window`` squared label spreads.
+        Coupled merges (two look-alike pairs whose edges coincide in the merged map) are
+        undone only by a split followed by a second one, which a greedy search never
+        takes because the first lowers the score. Repeats until no move helps; ``current``
+        must be the score of the current assignment (a local optimum).
+        """
+        while True:
+            for new_a in self._deep_moves(merge_window):
+                old = self.a
+                self.a = new_a
+                self.rebuild()
+                s = self.local_search(max_sweeps)
+                if s > current + 1e-9:
+                    current = s
+                    break
+                self.a = old
+                self.rebuild()
+            else:
+                return current
+
+    def _deep_moves(self, merge_window: float) -> Iterator[np.ndarray]:
+        """The candidate assignments of :meth:`deep_search`, splits first."""
+        for v in np.flatnonzero(self.c >= 3).tolist():
+            nbrs = np.flatnonzero(self.N[v] > 0).tolist()
+            skips = [()] + [(z,) for z in nbrs] + list(itertools.combinations(nbrs, 2))
+            for moved in self._split_candidates(v, skips):
+                new_a = self.a.copy()
+                new_a[moved] = self._free_vertex()
+                yield new_a
+        for u, v in self._merge_candidates(merge_window):
+            new_a = self.a.copy()
+            new_a[new_a == v] = u
+            yield new_a
 
     def viterbi_move(self, current: float) -> tuple[float, bool]:
         """Re-decode the whole history on the current map (hard EM step).
@@ -1926,7 +1998,9 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     **params
         ``search_iters`` (int, default :data:`REFINE_ITERS` = 0): rounds of the
         iterated local search after the refinement (:func:`refine_assignment`),
-        seeded from ``seed``; ``passes`` (1 or 2, module docstring). The rest are
+        seeded from ``seed``; ``passes`` (1 or 2, module docstring); ``deep_search``
+        (bool, default True: the look-ahead search with the unseen-gram term, module
+        docstring). The rest are
         passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
         gram_weight, gram_n, gram_scale, distance, resampling, prune, initial_map).
 
@@ -1956,12 +2030,16 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         raise InputError(f'history of length {len(arr)} is shorter than n={n}')
     params.setdefault('track_consistency', False)
     passes = params.pop('passes', 1)
+    deep_search = params.pop('deep_search', True)
+    if not isinstance(deep_search, (bool, np.bool_)):
+        raise InputError(f'deep_search must be True or False, got {deep_search!r}')
     search_iters = _check_iters(params.pop('search_iters', REFINE_ITERS))
     if passes not in (1, 2):
         raise InputError(f'passes must be 1 or 2, got {passes!r}')
     pf = ParticleFilter(space, n=n, particles=particles, seed=seed,
                         gamma_env=arr if mode == 'replay' else None, **params)
     pf.refine_iters = search_iters
+    pf.deep_search = bool(deep_search)
     for x in arr:
         pf.update(x)
     if refine is None:

@@ -77,6 +77,9 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
     parser.add_argument('--passes', type=int, choices=(1, 2), default=1,
                         help='2: also run the filter on the reversed history and refine '
                              'from both (replay only)')
+    parser.add_argument('--no-deep-search', action='store_true',
+                        help='refine without the look-ahead splits and merges (they run '
+                             'only with the unseen-gram term)')
     parser.add_argument('--cluster-starts', action='store_true',
                         help='also refine from Ward clusterings of the labels')
     parser.add_argument('--prune', type=float, default=None,
@@ -90,6 +93,8 @@ def pf_params(args: argparse.Namespace) -> dict[str, Any]:
         out['refine'] = False
     if args.passes != 1:
         out['passes'] = args.passes
+    if getattr(args, 'no_deep_search', False):
+        out['deep_search'] = False
     if getattr(args, 'cluster_starts', False):
         out['cluster_starts'] = True
     for key in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'prune',
