@@ -18,6 +18,8 @@
     save_on_shutdown: false    # save to map_path on SIGINT / SIGTERM
     publish_markers: true      # topological_map/markers (MarkerArray)
     frame_id: map              # frame of the markers
+    reinduce_idle: 2.0         # s without a fingerprint, then re-induce as ~/reinduce does; 0 = never
+    reinduce_max_history: 2000 # longest history re-induced when idle (longer: ~/reinduce only)
     publish_period: 0.25       # s, longest gap between map publications while catching up
     queue_depth: 0             # place_fingerprint subscription depth, 0 = keep all [read-only]
     diagnostics_period: 1.0    # s between /diagnostics reports              [read-only]

@@ -227,7 +227,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     reinduce : bool
         After the online map, call the mapper's ``~/reinduce`` (replay mode over the whole
         history, the paper's protocol) and make its map the result; the online map stays
-        in :attr:`PipelineResult.online_map_data`.
+        in :attr:`PipelineResult.online_map_data`. The mapper's idle re-induction is off
+        here (``reinduce_idle`` 0, unless ``mapper_args`` set it), so the online map is
+        the filter's whatever the timing.
 
     Returns
     -------
@@ -337,7 +339,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         mapper_cmd = ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
                       '-p', f'n:={n}', '-p', f'particles:={particles}',
                       '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
-                      *(mapper_args or [])]
+                      # the online map stays the online filter's (no idle re-induction):
+                      # which map a client sees must not depend on how long it waited
+                      '-p', 'reinduce_idle:=0.0', *(mapper_args or [])]
         up = min(deadline, time.monotonic() + 30)
 
         def mapper_up() -> bool:

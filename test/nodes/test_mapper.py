@@ -26,7 +26,8 @@ from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.environments import random_traversal  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
-from topomap_ros.core.particle_filter import default_params  # noqa: E402
+from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
+from topomap_ros.core.particle_filter import default_params, induce_pf  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
@@ -46,8 +47,9 @@ class Harness:
         self.closed = False
         self.ctx = Context()
         rclpy.init(context=self.ctx)
+        # no idle re-induction unless a test asks: it would replace the online map
         overrides = [Parameter('diagnostics_period', value=0.1), Parameter('n', value=3),
-                     Parameter('particles', value=5)]
+                     Parameter('particles', value=5), Parameter('reinduce_idle', value=0.0)]
         overrides = [p for p in overrides if p.name not in params]
         overrides += [Parameter(k, value=v) for k, v in params.items()]
         self.mapper = Mapper(context=self.ctx, parameter_overrides=overrides)
@@ -320,6 +322,38 @@ def test_late_subscriber_gets_the_map(harness):
     finally:
         h.executor.remove_node(late)
         late.destroy_node()
+
+
+def test_idle_reinduction_publishes_the_replayed_map(harness):
+    h = harness(reinduce_idle=0.3)
+    X = _fingerprints(30, seed=11)
+
+    # what ~/reinduce computes: replay over the history as received (float32 messages)
+    def replayed(hist):
+        return induce_pf(np.asarray(hist, np.float32).astype(float), 3, mode='replay',
+                         particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
+    for x in X:
+        h.publish('sonar_radius', x)
+    online = h.wait_assignment(30)
+    assert h.spin_until(lambda: h.maps[-1]['update'] > online['update'], 15.0)
+    first = h.maps[-1]
+    assert first['assignment'] == replayed(X).assignment
+    assert first['processed'] == 30
+    # nothing new: no second re-induction
+    assert not h.spin_until(lambda: h.maps[-1]['update'] > first['update'], 1.5)
+    # one more fingerprint: the online filter goes on from the replayed map, then the
+    # history of 31 is re-induced once idle
+    h.publish('sonar_radius', X[0])
+    h.wait_assignment(31)
+    want = replayed(np.vstack([X, X[:1]])).assignment
+    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 15.0)
+    # longer than reinduce_max_history: left to the service
+    h.mapper.set_parameters([Parameter('reinduce_max_history', value=31)])
+    last = h.maps[-1]['update']
+    h.publish('sonar_radius', X[1])
+    h.wait_assignment(32)
+    assert not h.spin_until(lambda: h.maps[-1]['update'] > last + 1, 1.5)
+    assert h.call('reinduce').success
 
 
 def test_save_reinduce_reset_services(harness, tmp_path):

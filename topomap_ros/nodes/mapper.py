@@ -47,6 +47,17 @@ Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, fr
 history, then the history is replayed; the result replaces the current map, and the online
 filter continues from it).
 
+Re-induction when idle
+----------------------
+The online filter's map gets no final local search; the replayed one does, and is
+right more often (``bench/e2e_seeds.py``). So when no fingerprint has come for
+``reinduce_idle`` seconds (the robot stopped, the bag ended) and the history has grown
+since the last re-induction, the mapper does what ``~/reinduce`` does on a thread of its
+own and publishes the result; the worker keeps mapping fingerprints meanwhile, and those
+that arrive during it are replayed onto the new map. Histories longer than
+``reinduce_max_history`` are left to the service (the replay costs seconds per thousand
+fingerprints). ``reinduce_idle: 0`` turns it off. One re-induction runs at a time.
+
 Threading
 ---------
 The subscription callback checks the message and appends it to a queue; a worker
@@ -71,8 +82,8 @@ Parameters
 Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``, ``kind``,
 ``initial_map``) take effect when the filter is next built: at start-up, at ``~/reset``, or
 with ``~/reinduce``. ``psi`` and ``sigma_l`` also apply at once to the running filter.
-``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period`` and
-``frame_id`` apply at once. ``queue_depth`` and ``diagnostics_period`` are read-only.
+``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
+``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once. ``queue_depth`` and ``diagnostics_period`` are read-only.
 Invalid values are rejected with a reason (e.g. an even ``n``).
 """
 
@@ -241,6 +252,10 @@ class Mapper(Node):
         self._layout = Layout(spacing=1.0, seed=0)
         self._marker_cache = MarkerCache()
         self._marker_pending: tuple[PFResult, int] | None = None
+        self._reinduce_lock = threading.Lock()     # one re-induction at a time
+        self._reinduced_len = 0                    # history length of the last one
+        self._reinduce_tried = 0                   # ... of the last idle attempt
+        self._auto: threading.Thread | None = None
         self._live = {'psi': self.get_parameter('psi').value,
                       'sigma_l': self.get_parameter('sigma_l').value}
 
@@ -321,6 +336,12 @@ class Mapper(Node):
         p('frame_id', 'map', desc('frame of the markers'))
         p('publish_period', 0.25, desc('s, longest time between map publications while '
                                        'catching up with a backlog', floating=(0.0, 60.0)))
+        p('reinduce_idle', 2.0, desc('s without a fingerprint after which the history is '
+                                     're-induced as by ~/reinduce, 0 = never',
+                                     floating=(0.0, 86400.0)))
+        p('reinduce_max_history', 2000, desc('longest history re-induced when idle '
+                                             '(longer: ~/reinduce only)',
+                                             integer=(0, 100000000)))
         p('queue_depth', 0, desc('place_fingerprint subscription depth, 0 = keep all',
                                  read_only=True, integer=(0, 1000000)))
         p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
@@ -426,6 +447,7 @@ class Mapper(Node):
             self._result = None
             self._cons_job, self._published, self._result_update = None, None, None
             self._marker_pending = None
+            self._reinduced_len = self._reinduce_tried = 0
             self._layout.reset()
             self._marker_cache.clear()
             self._initial_graph = graph
@@ -600,8 +622,42 @@ class Mapper(Node):
                 if not self._queue:
                     if self._cons_job is not None and time.perf_counter() >= self._cons_next:
                         self._catch_up_consistency()
+                    self._maybe_reinduce()
                     continue
                 self._work_batch()
+
+    def _maybe_reinduce(self) -> None:
+        """Worker, idle: start a re-induction if idle long enough and the history grew."""
+        idle = float(self.get_parameter('reinduce_idle').value)
+        if idle <= 0 or (self._auto is not None and self._auto.is_alive()):
+            return
+        if time.perf_counter() - self._last_recv < idle:
+            return
+        with self._lock:
+            size = len(self._history)
+            n = self._pf.n if self._pf is not None else 0
+            if self._pf is None or size <= max(self._reinduced_len, self._reinduce_tried) \
+                    or size < max(n, 2) \
+                    or size > int(self.get_parameter('reinduce_max_history').value):
+                return
+            self._reinduce_tried = size        # once per length, even if it fails
+        self._auto = threading.Thread(target=self._auto_reinduce, name='mapper-reinduce',
+                                      daemon=True)
+        self._auto.start()
+
+    def _auto_reinduce(self) -> None:
+        try:
+            with self._reinduce_lock:
+                with self._lock:   # a ~/reinduce that ran meanwhile may have done it
+                    if len(self._history) <= self._reinduced_len:
+                        return
+                self._reinduce()
+        except InputError as err:                  # e.g. a reset meanwhile
+            if not self._stop.is_set():
+                self.get_logger().info(f'idle re-induction skipped: {err}')
+        except Exception:  # noqa: BLE001  must not pass silently, nor end the node
+            self._diag.problem('reinduce_error', 'idle re-induction failed:\n'
+                               + traceback.format_exc())
 
     def _work_batch(self) -> None:
         """Map the queued fingerprints, in order; publish after the batch (busy held)."""
@@ -834,6 +890,10 @@ class Mapper(Node):
         InputError
             If the history is shorter than n.
         """
+        with self._reinduce_lock:
+            return self._reinduce()
+
+    def _reinduce(self) -> PFResult:
         with self._lock:
             hist = np.array(self._history) if self._history else None
             generation = self._generation
@@ -849,6 +909,9 @@ class Mapper(Node):
         with self._lock:
             if generation != self._generation:
                 raise InputError('the mapper was reset during the re-induction')
+            if self._stop.is_set():
+                raise InputError('the mapper is shutting down')
+            self._reinduced_len = max(self._reinduced_len, len(hist))
             # Continue online from the replayed map; fingerprints processed meanwhile
             # are fed to the new filter.
             pf = self._new_filter(res.graph)
