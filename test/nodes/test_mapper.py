@@ -339,6 +339,8 @@ def test_idle_reinduction_publishes_the_replayed_map(harness):
     first = h.maps[-1]
     assert first['assignment'] == replayed(X).assignment
     assert first['processed'] == 30
+    d = h.diag_after(lambda d: d.get('reinductions') == '1')
+    assert float(d['reinduce_s']) > 0
     # nothing new: no second re-induction
     assert not h.spin_until(lambda: h.maps[-1]['update'] > first['update'], 1.5)
     # one more fingerprint: the online filter goes on from the replayed map, then the

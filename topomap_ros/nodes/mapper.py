@@ -34,7 +34,9 @@ publishes after each update:
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
     Particles, vertices, ``consistency`` (the latest computed one) with
     ``consistency_update`` (the ``"update"`` of the map it belongs to) and
-    ``consistency_ms`` (its computation time), update time, latency, received /
+    ``consistency_ms`` (its computation time), ``reinductions`` (re-inductions
+    done, by the service or when idle) and ``reinduce_s`` (the last one's time), update
+    time, latency, received /
     processed / dropped counts, queue length, matched ``place_fingerprint`` publishers,
     and one ``problem/<cause>`` counter per kind of bad
     message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
@@ -255,6 +257,7 @@ class Mapper(Node):
         self._reinduce_lock = threading.Lock()     # one re-induction at a time
         self._reinduced_len = 0                    # history length of the last one
         self._reinduce_tried = 0                   # ... of the last idle attempt
+        self._reinductions, self._reinduce_s = 0, math.nan
         self._auto: threading.Thread | None = None
         self._live = {'psi': self.get_parameter('psi').value,
                       'sigma_l': self.get_parameter('sigma_l').value}
@@ -800,6 +803,8 @@ class Mapper(Node):
             d.set_value('consistency', f'{cons:.4f}')
             d.set_value('consistency_update', cons_update)
             d.set_value('history', len(self._history))
+            d.set_value('reinductions', self._reinductions)
+            d.set_value('reinduce_s', f'{self._reinduce_s:.3f}')
         d.set_value('processed', self._processed)
         d.set_value('dropped', d.total_problems)
         d.set_value('queue', len(self._queue))
@@ -925,6 +930,8 @@ class Mapper(Node):
                 # would report an unknown current place).
                 self._result = dataclasses.replace(res, assignment=[])
             self._publish()
+            self._reinductions += 1
+            self._reinduce_s = seconds
         self.get_logger().info(f're-induced {len(hist)} fingerprints in {seconds:.2f} s: '
                                f'{res.graph.number_of_nodes()} vertices')
         return res
