@@ -614,3 +614,54 @@ def test_deep_search_flag_is_checked():
     X = np.array([[1.2], [2.1], [1.2], [2.1], [1.2]])
     with pytest.raises(InputError):
         induce_pf(X, 1, space=SONAR, deep_search='yes')
+
+
+def test_link_groups_join_items_through_shared_ends_except_skipped():
+    from topomap_ros.core.particle_filter import _link_groups
+    ends = [[0, 3], [3], [6, 9], [2, 6], [2]]
+    feats = np.array([[0.0], [0.1], [5.0], [5.1], [4.9]])
+    # [0, 3], [3] form one component, [6, 9], [2, 6], [2] another
+    g = _link_groups(ends, feats)
+    assert len({g[0], g[1]}) == 1 and len({g[2], g[3], g[4]}) == 1 and g[0] != g[2]
+    # skipping 6 cuts [6, 9] from [2, 6]; [2] follows [2, 6]
+    g = _link_groups(ends, feats, skip=(6,))
+    assert g.max() == 2 and g[3] == g[4] and g[2] not in (g[0], g[3])
+    # an item with only skipped ends joins the group with the nearest feature mean
+    g = _link_groups(ends, feats, skip=(2, 6))
+    assert g[4] == g[2] and g[3] == g[2]
+
+
+def test_pair_split_candidates_include_the_unmerged_coupled_pair():
+    # the coupled merge of the deep-search test: one of the pair splits of the merged
+    # edge (1/4)-(5/7) is (nearly) the true partition
+    from topomap_ros.core.particle_filter import _Partition, label_features
+    G, walk, X = _separated_history(0, length=120, spread=0.03)
+    X = X.copy()
+    w = np.array(walk)
+    X[w == 4] += 0.3 * (1 - 4)
+    X[w == 7] += 0.3 * (5 - 7)
+    merged = w.copy()
+    merged[merged == 4] = 1
+    merged[merged == 7] = 5
+    xs = label_features(SONAR)(X)
+    part = _Partition(xs, np.unique(merged, return_inverse=True)[1], 1.0, math.log(0.05), 1.0)
+    start = partition_accuracy(walk, part.compact_assignment())
+    cands = part._pair_splits(10 ** 6)
+    assert cands and all(len(c) == len(walk) for c in cands)
+    best = max(partition_accuracy(walk, c.tolist()) for c in cands)
+    assert start < 0.9 and best >= 0.97
+
+
+@pytest.mark.parametrize('seed', [2078861726, 31145354])
+def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monkeypatch):
+    # two of the fig10 traversals (seed 0): chains of merged look-alike pairs
+    from topomap_ros.core import particle_filter as pf_mod
+    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    walk, X = traversal('rgb_hist_5x5x5', 100, seed)
+    truth = visited_subgraph(wh.wean_graph(), walk)
+    full = induce_pf(X, 5, seed=seed, space=COLOUR)
+    monkeypatch.setattr(pf_mod, 'PAIR_SPLITS', 0)
+    single = induce_pf(X, 5, seed=seed, space=COLOUR)
+    assert not structure_isomorphic(single.graph, truth)
+    assert structure_isomorphic(full.graph, truth)
+    assert full.log_score > single.log_score

@@ -114,9 +114,12 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   pairs (Wean Hall 1/4 and their neighbours 5/7: the edges 1-5 and 4-7 become one), and
   undoing one merge alone lowers the score; only undoing both raises it. On 200 tuning
   traversals (seed 1) it raised the isomorphic count from 82 to 97 (fused) and from 26
-  to 39 (colour), at 1.8 times the refinement's cost. Without the gram term (sonar,
-  discrete labels) it changed nothing on 200 tuning traversals (0 -> 0, 7 -> 6) at 12
-  times the cost, so it runs only with the term.
+  to 39 (colour), at 1.8 times the refinement's cost. Chains of such pairs (1/4, 5/7,
+  3/9) need two adjacent vertices split together: the ``PAIR_SPLITS`` best of those
+  (by the score without the gram term) are tried too, which raised the counts to 108
+  (fused) and 52 (colour) at 1.6 times the cost again. Without the gram term (sonar,
+  discrete labels) the look-ahead changed nothing on 200 tuning traversals (0 -> 0,
+  7 -> 6) at 12 times the cost, so it runs only with the term.
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -196,6 +199,11 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
 #: unseen-gram term of the refinement (:class:`_GramTerm`).
 GRAM_N = 3
 GRAM_SCALE = 8.0
+#: Pair splits (two adjacent vertices split together) the look-ahead search tries per
+#: round, the best by the score without the gram term (:meth:`_Partition.deep_search`).
+#: 10 and 30 gave the same isomorphic counts on 200 tuning traversals (colour 52 / 56,
+#: fused 108 / 107) at 1.5 times the cost for 30.
+PAIR_SPLITS = 10
 # gram_weight per kind: 1 where it raised the isomorphic count on 40 tuning traversals
 # (seed 1: colour 0 -> 4, fused 9 -> 12), 0 where no weight in 0.3-3 did (sonar, discrete).
 # psi per kind: the value at which a greedy local search started at the ground truth
@@ -1410,6 +1418,40 @@ class _GramTerm:
         return -self.weight * float(unseen.sum())
 
 
+def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
+                 skip: Sequence[int] = ()) -> np.ndarray:
+    """Groups of items (visits, excursions) by the outside vertices they connect.
+
+    Item i touches the vertices ``ends[i]``; two vertices are joined when one item
+    touches both (union-find), except vertices in ``skip``, which join nothing. An item
+    that touches only skipped vertices joins the group whose mean of ``feats`` (one
+    row per item) is nearest. Returns one group index per item (-1: no group at all).
+    """
+    parent: dict[int, int] = {}
+    skip = set(skip)
+
+    def find(z: int) -> int:
+        while parent.setdefault(z, z) != z:
+            parent[z] = parent[parent[z]]
+            z = parent[z]
+        return z
+    sides = []
+    for e in ends:
+        nb = [z for z in e if z not in skip]
+        sides.append(nb)
+        for z in nb:
+            find(z)
+        for z in nb[1:]:
+            parent[find(nb[0])] = find(z)
+    roots = sorted({find(z) for z in parent})
+    group = np.array([roots.index(find(nb[0])) if nb else -1 for nb in sides])
+    free = np.flatnonzero(group < 0)
+    if len(roots) > 1 and len(free):
+        means = np.stack([feats[group == r].mean(axis=0) for r in range(len(roots))])
+        group[free] = ((feats[free][:, None, :] - means[None]) ** 2).sum(axis=2).argmin(axis=1)
+    return group
+
+
 class _Partition:
     """An assignment with the sufficient statistics of the log target (no consistency).
 
@@ -1642,31 +1684,9 @@ class _Partition:
         ``skip`` joins the group with the nearest label mean. Returns one group index
         per visit.
         """
-        parent: dict[int, int] = {}
-        skip = set(skip)
-
-        def find(z: int) -> int:
-            while parent.setdefault(z, z) != z:
-                parent[z] = parent[parent[z]]
-                z = parent[z]
-            return z
-        sides = []
-        for t in idx.tolist():
-            nb = [int(self.a[s]) for s in (t - 1, t + 1)
-                  if 0 <= s < self.T and int(self.a[s]) not in skip]
-            sides.append(nb)
-            for z in nb:
-                find(z)
-            if len(nb) == 2:
-                parent[find(nb[0])] = find(nb[1])
-        roots = sorted({find(z) for z in parent})
-        group = np.array([roots.index(find(nb[0])) if nb else -1 for nb in sides])
-        free = np.flatnonzero(group < 0)
-        if len(roots) > 1 and len(free):
-            xv = self.xs[idx]
-            means = np.stack([xv[group == r].mean(axis=0) for r in range(len(roots))])
-            group[free] = ((xv[free][:, None, :] - means[None]) ** 2).sum(axis=2).argmin(axis=1)
-        return group
+        ends = [[int(self.a[s]) for s in (t - 1, t + 1) if 0 <= s < self.T]
+                for t in idx.tolist()]
+        return _link_groups(ends, self.xs[idx], skip)
 
     def sweep_split(self, current: float) -> tuple[float, bool]:
         """Split a vertex whose visits fall into groups that connect disjoint neighbours.
@@ -1712,19 +1732,22 @@ class _Partition:
                 yield u, v
 
     def deep_search(self, current: float, max_sweeps: int = 30,
-                    merge_window: float = 9.0) -> float:
+                    merge_window: float = 9.0, pair_splits: int | None = None) -> float:
         """Look-ahead moves: a split or merge, then a local search, kept if it ends higher.
 
         Splits: the groups of :meth:`sweep_split`, also with the links through any two
         neighbours ignored, for vertices with at least 3 visits. Merges: non-adjacent
         vertices whose label means lie within ``merge_window`` squared label spreads.
+        Pair splits: the ``pair_splits`` (default :data:`PAIR_SPLITS`) best splits of two
+        adjacent vertices together (:meth:`_pair_splits`).
         Coupled merges (two look-alike pairs whose edges coincide in the merged map) are
         undone only by a split followed by a second one, which a greedy search never
         takes because the first lowers the score. Repeats until no move helps; ``current``
         must be the score of the current assignment (a local optimum).
         """
+        pair_splits = PAIR_SPLITS if pair_splits is None else pair_splits
         while True:
-            for new_a in self._deep_moves(merge_window):
+            for new_a in self._deep_moves(merge_window, pair_splits):
                 old = self.a
                 self.a = new_a
                 self.rebuild()
@@ -1737,8 +1760,8 @@ class _Partition:
             else:
                 return current
 
-    def _deep_moves(self, merge_window: float) -> Iterator[np.ndarray]:
-        """The candidate assignments of :meth:`deep_search`, splits first."""
+    def _deep_moves(self, merge_window: float, pair_splits: int) -> Iterator[np.ndarray]:
+        """The candidate assignments of :meth:`deep_search`: splits, merges, pair splits."""
         for v in np.flatnonzero(self.c >= 3).tolist():
             nbrs = np.flatnonzero(self.N[v] > 0).tolist()
             skips = [()] + [(z,) for z in nbrs] + list(itertools.combinations(nbrs, 2))
@@ -1750,6 +1773,62 @@ class _Partition:
             new_a = self.a.copy()
             new_a[new_a == v] = u
             yield new_a
+        yield from self._pair_splits(pair_splits)
+
+    def _pair_splits(self, top: int) -> list[np.ndarray]:
+        """Splits of two adjacent vertices together, the ``top`` best without the gram term.
+
+        For adjacent u, v (3 or more visits each) the excursions into {u, v} (maximal
+        runs of steps on either) are grouped by the vertices outside at their two ends
+        (:func:`_link_groups`, also ignoring any one or two of those); one group's
+        excursions move to two new vertices u', v'. A chain of merged look-alike pairs
+        (Wean Hall 1/4, 5/7, 3/9) is undone this way one link at a time: splitting one
+        merged vertex alone leaves its merged neighbour joined to both halves.
+        """
+        a, T = self.a, self.T
+        cands = []
+        for u in np.flatnonzero(self.c >= 3).tolist():
+            for v in np.flatnonzero(self.N[u] > 0).tolist():
+                if v <= u or self.c[v] < 3:
+                    continue
+                on = (a == u) | (a == v)
+                starts = np.flatnonzero(on & ~np.r_[False, on[:-1]])
+                stops = np.flatnonzero(on & ~np.r_[on[1:], False])
+                if len(starts) < 2:
+                    continue
+                ends = [[int(a[t]) for t in (r0 - 1, r1 + 1) if 0 <= t < T]
+                        for r0, r1 in zip(starts, stops)]
+                feats = np.stack([self.xs[r0:r1 + 1].mean(axis=0)
+                                  for r0, r1 in zip(starts, stops)])
+                outside = sorted({z for e in ends for z in e})
+                seen: set[tuple[int, ...]] = set()
+                for skip in [()] + [(z,) for z in outside] + \
+                        list(itertools.combinations(outside, 2)):
+                    group = _link_groups(ends, feats, skip)
+                    for r in range(int(group.max()) + 1 if group.max() >= 1 else 0):
+                        sel = tuple(np.flatnonzero(group == r).tolist())
+                        if not 0 < len(sel) < len(starts) or sel in seen:
+                            continue
+                        seen.add(sel)
+                        new_a = a.copy()
+                        for i in sel:
+                            seg = new_a[starts[i]:stops[i] + 1]
+                            seg[seg == u] = self.cap          # two unused vertex ids
+                            seg[seg == v] = self.cap + 1
+                        cands.append(new_a)
+        if not cands:
+            return []
+        # rank by the score without the gram term (cheap), look ahead from the best
+        old, gram = self.a, self.gram
+        self.gram = None
+        raw = []
+        for new_a in cands:
+            self.a = new_a
+            self.rebuild()
+            raw.append(self.total())
+        self.a, self.gram = old, gram
+        self.rebuild()
+        return [cands[i] for i in np.argsort(raw)[::-1][:top]]
 
     def viterbi_move(self, current: float) -> tuple[float, bool]:
         """Re-decode the whole history on the current map (hard EM step).
