@@ -67,7 +67,7 @@ def test_pipeline_maps_every_visit(mode):
 
 _MINORITY = pytest.mark.xfail(strict=True, reason=(
     'the particle filter recovers the Wean Hall graph in a minority of fused traversals '
-    '(pf-ablations: 98/200; bench/e2e_seeds.py: 9/20 after ~/reinduce, 3/20 online); '
+    '(pf-ablations: 100/200; bench/e2e_seeds.py: 8/20 after ~/reinduce, 3/20 online); '
     'strict, so an improvement that makes this pass must drop it'))
 
 
