@@ -370,6 +370,30 @@ def test_induce_pf_from_fingerprints(tmp_path, capsys):
     assert all(isinstance(M.nodes[v]['label'], np.ndarray) for v in M)
 
 
+def test_induce_pf_parameters_are_used_and_stored(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.particle_filter')
+    rng = np.random.default_rng(1)
+    walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]
+    fps = np.array([[1.0 + v + 0.01 * rng.standard_normal()] for v in walk])
+    path = tmp_path / 'f.npy'
+    np.save(path, fps)
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--seed', 0,
+                        '--psi', 0.2, '--sigma-l', 2.0, '--gram-weight', 0.5,
+                        '--no-deep-search', '--out', out], capsys)
+    assert code == 0, err
+    _, meta = mapio.read_map_json(out)
+    assert (meta['psi'], meta['sigma_l'], meta['gram_weight']) == (0.2, 2.0, 0.5)
+    # a psi the filter rejects, a negative weight: one line, exit 2, no map
+    out2 = tmp_path / 'm2.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--psi', 2.0,
+                        '--out', out2], capsys)
+    assert_one_line_error(code, err, 'psi')
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--gram-weight', -1,
+                        '--out', out2], capsys)
+    assert code == 2 and 'gram-weight' in err and not out2.exists()
+
+
 def test_induce_pf_from_label_history(tmp_path, capsys):
     pytest.importorskip('topomap_ros.core.particle_filter')
     labels = ['A', 'B', 'C', 'B'] * 6 + ['A']

@@ -114,6 +114,16 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+    if not value >= 0 or value == float('inf'):
+        raise argparse.ArgumentTypeError(f'expected a number >= 0, got {text!r}')
+    return value
+
+
 def _warn(message: str) -> None:
     print(f'topomap: warning: {message}', file=sys.stderr)
 
@@ -215,8 +225,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     if method != 'pf' and source == 'fingerprints':
         raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
                          f'use --method pf with --fingerprints')
-    ignored = {'sls': ('time_limit', 'particles', 'mode', 'no_unique_check'),
-               'exact': ('restarts', 'max_trials', 'particles', 'mode'),
+    pf_only = ('particles', 'mode', 'psi', 'sigma_l', 'gram_weight', 'no_deep_search')
+    ignored = {'sls': ('time_limit', 'no_unique_check') + pf_only,
+               'exact': ('restarts', 'max_trials') + pf_only,
                'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
     for name in ignored:
         if getattr(args, name) not in (None, False):
@@ -280,17 +291,26 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                      unique=res.unique, seconds=round(float(res.seconds), 3))
     else:
         from topomap_ros.core import particle_filter  # noqa: PLC0415
+        # unset: the kind's default (particle_filter.DEFAULTS)
+        params = {k: getattr(args, k) for k in ('psi', 'sigma_l', 'gram_weight')
+                  if getattr(args, k) is not None}
+        if args.no_deep_search:
+            params['deep_search'] = False
         if source == 'history':     # discrete labels as one-hot fingerprints
             res = particle_filter.induce_pf_labels(history, n, mode=args.mode or 'replay',
-                                                   particles=args.particles or 10, seed=seed)
+                                                   particles=args.particles or 10, seed=seed,
+                                                   **params)
             history = None          # the filter's own assignment is used
         else:
             res = particle_filter.induce_pf(fingerprints, n, mode=args.mode or 'replay',
-                                            particles=args.particles or 10, seed=seed)
+                                            particles=args.particles or 10, seed=seed,
+                                            **params)
         G, assignment = res.graph, [int(v) for v in res.assignment]
         extra.update(mode=args.mode or 'replay', particles=args.particles or 10,
                      current_place=res.current_place, weight=float(res.weight),
-                     consistency=float(res.consistency))
+                     consistency=float(res.consistency),
+                     **{k: res.params[k] for k in ('psi', 'sigma_l', 'gram_weight')
+                        if res.params.get(k) is not None})
 
     if history is not None:
         assignment, unique = track_history(G, history)
@@ -406,6 +426,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--particles', type=_positive('--particles'), help='pf: particles (10)')
     p.add_argument('--mode', choices=('replay', 'online'),
                    help='pf: replay (Γ from the whole history) or online (default replay)')
+    p.add_argument('--psi', type=_positive_float, help='pf: new-vertex prior (per kind)')
+    p.add_argument('--sigma-l', type=_positive_float,
+                   help='pf: label sigma, in typical within-place spreads (per kind)')
+    p.add_argument('--gram-weight', type=_non_negative_float,
+                   help='pf: weight of the unseen-gram term of the refinement, nats '
+                        '(per kind; 0 = off)')
+    p.add_argument('--no-deep-search', action='store_true',
+                   help='pf: refine without the look-ahead splits and merges')
     p.add_argument('--seed', type=int, help='random seed (default: fresh, stored in the map)')
     p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')
     p.set_defaults(func=_cmd_induce)
