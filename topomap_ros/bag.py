@@ -392,6 +392,7 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
         On no topics, an existing ``out``, or a topic whose type cannot be found.
     """
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -448,7 +449,12 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
                 draining = True  # the callback writes no more of the first topic
                 drain_end = time.monotonic() + max(0.0, float(drain))
                 t_end = drain_end if t_end is None else min(t_end, drain_end)
-            executor.spin_once(timeout_sec=0.05)
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except RCLError:
+                if context.ok():
+                    raise
+                break  # a signal shut the context down after the check above
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
