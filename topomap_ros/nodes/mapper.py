@@ -994,6 +994,10 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (RCLError, InvalidHandle):
+        # a signal shut the context down between spin's check and its wait set
+        if rclpy.ok():
+            raise
     finally:
         # A second signal while saving must not print a traceback either.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
