@@ -156,6 +156,7 @@ scored for consistency.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import logging
 import math
@@ -1418,6 +1419,11 @@ class _GramTerm:
         return -self.weight * float(unseen.sum())
 
 
+def _skip_sets(vertices: Sequence[int], most: int) -> list[tuple[int, ...]]:
+    """Every set of at most ``most`` of ``vertices`` (the empty one first), smallest first."""
+    return [c for k in range(most + 1) for c in itertools.combinations(vertices, k)]
+
+
 def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
                  skip: Sequence[int] = ()) -> np.ndarray:
     """Groups of items (visits, excursions) by the outside vertices they connect.
@@ -1639,14 +1645,20 @@ class _Partition:
         chosen without it and the sweep as a whole is accepted or undone.
         """
         old = self.a.copy()
-        gram, self.gram = self.gram, None
-        try:
+        with self._without_gram():
             _, improved = self.sweep_reassign(current, window)
-        finally:
-            self.gram = gram
         if not improved:
             return current, False
         return self._keep_if_better(old, current)
+
+    @contextlib.contextmanager
+    def _without_gram(self) -> Iterator[None]:
+        """Score without the unseen-gram term inside the block (cheap ranking of moves)."""
+        gram, self.gram = self.gram, None
+        try:
+            yield
+        finally:
+            self.gram = gram
 
     def _keep_if_better(self, old: np.ndarray, current: float) -> tuple[float, bool]:
         """Keep the current assignment if it scores above ``current``, else restore ``old``."""
@@ -1700,7 +1712,7 @@ class _Partition:
         improved = False
         for v in np.flatnonzero(self.c > 1).tolist():
             nbrs = np.flatnonzero(self.N[v] > 0).tolist()
-            for moved in self._split_candidates(v, [()] + [(z,) for z in nbrs]):
+            for moved in self._split_candidates(v, _skip_sets(nbrs, 1)):
                 new_a = self.a.copy()
                 new_a[moved] = self._free_vertex()
                 current, ok = self._try(new_a, current)
@@ -1764,8 +1776,7 @@ class _Partition:
         """The candidate assignments of :meth:`deep_search`: splits, merges, pair splits."""
         for v in np.flatnonzero(self.c >= 3).tolist():
             nbrs = np.flatnonzero(self.N[v] > 0).tolist()
-            skips = [()] + [(z,) for z in nbrs] + list(itertools.combinations(nbrs, 2))
-            for moved in self._split_candidates(v, skips):
+            for moved in self._split_candidates(v, _skip_sets(nbrs, 2)):
                 new_a = self.a.copy()
                 new_a[moved] = self._free_vertex()
                 yield new_a
@@ -1802,8 +1813,7 @@ class _Partition:
                                   for r0, r1 in zip(starts, stops)])
                 outside = sorted({z for e in ends for z in e})
                 seen: set[tuple[int, ...]] = set()
-                for skip in [()] + [(z,) for z in outside] + \
-                        list(itertools.combinations(outside, 2)):
+                for skip in _skip_sets(outside, 2):
                     group = _link_groups(ends, feats, skip)
                     for r in range(int(group.max()) + 1 if group.max() >= 1 else 0):
                         sel = tuple(np.flatnonzero(group == r).tolist())
@@ -1819,14 +1829,14 @@ class _Partition:
         if not cands:
             return []
         # rank by the score without the gram term (cheap), look ahead from the best
-        old, gram = self.a, self.gram
-        self.gram = None
+        old = self.a
         raw = []
-        for new_a in cands:
-            self.a = new_a
-            self.rebuild()
-            raw.append(self.total())
-        self.a, self.gram = old, gram
+        with self._without_gram():
+            for new_a in cands:
+                self.a = new_a
+                self.rebuild()
+                raw.append(self.total())
+        self.a = old
         self.rebuild()
         return [cands[i] for i in np.argsort(raw)[::-1][:top]]
 
