@@ -563,12 +563,14 @@ def test_split_through_a_shared_neighbour_undoes_a_look_alike_merge():
     assert score >= truth - 1e-9      # as good as the truth (the U-turns are a tie)
 
 
-def test_deep_search_undoes_a_coupled_look_alike_merge():
-    # 4 looks like 1 and 7 like 5; 1-5 and 4-7 are edges, so merging both pairs makes
-    # one edge of the two: undoing one merge alone lowers the score, the greedy local
-    # search stays merged, the look-ahead split (then a local search) undoes both
-    from topomap_ros.core.particle_filter import _GramTerm, _Partition, label_features
-    G, walk, X = _separated_history(0, length=120, spread=0.03)
+def _coupled_merge():
+    """A separated history where 4 looks like 1 and 7 like 5, and both pairs merged.
+
+    1-5 and 4-7 are edges, so the merged map has one edge for the two. Returns the walk,
+    the label features and the merged assignment.
+    """
+    from topomap_ros.core.particle_filter import label_features
+    _, walk, X = _separated_history(0, length=120, spread=0.03)
     X = X.copy()
     w = np.array(walk)
     X[w == 4] += 0.3 * (1 - 4)
@@ -576,13 +578,21 @@ def test_deep_search_undoes_a_coupled_look_alike_merge():
     merged = w.copy()
     merged[merged == 4] = 1
     merged[merged == 7] = 5
-    xs = label_features(SONAR)(X)
+    return walk, label_features(SONAR)(X), merged
+
+
+def test_deep_search_undoes_a_coupled_look_alike_merge():
+    # 4 looks like 1 and 7 like 5; 1-5 and 4-7 are edges, so merging both pairs makes
+    # one edge of the two: undoing one merge alone lowers the score, the greedy local
+    # search stays merged, the look-ahead split (then a local search) undoes both
+    from topomap_ros.core.particle_filter import _GramTerm, _Partition
+    walk, xs, merged = _coupled_merge()
     gram = _GramTerm(xs, 3, 1.0, 8.0, 1.0)
 
     def partition(a):
         return _Partition(xs, np.unique(a, return_inverse=True)[1], 1.0, math.log(0.05),
                           1.0, 0.0, gram)
-    truth = partition(w).total()
+    truth = partition(np.array(walk)).total()
     part = partition(merged)
     greedy = part.local_search()
     greedy_acc = partition_accuracy(walk, part.compact_assignment())
@@ -634,16 +644,8 @@ def test_link_groups_join_items_through_shared_ends_except_skipped():
 def test_pair_split_candidates_include_the_unmerged_coupled_pair():
     # the coupled merge of the deep-search test: one of the pair splits of the merged
     # edge (1/4)-(5/7) is (nearly) the true partition
-    from topomap_ros.core.particle_filter import _Partition, label_features
-    G, walk, X = _separated_history(0, length=120, spread=0.03)
-    X = X.copy()
-    w = np.array(walk)
-    X[w == 4] += 0.3 * (1 - 4)
-    X[w == 7] += 0.3 * (5 - 7)
-    merged = w.copy()
-    merged[merged == 4] = 1
-    merged[merged == 7] = 5
-    xs = label_features(SONAR)(X)
+    from topomap_ros.core.particle_filter import _Partition
+    walk, xs, merged = _coupled_merge()
     part = _Partition(xs, np.unique(merged, return_inverse=True)[1], 1.0, math.log(0.05), 1.0)
     start = partition_accuracy(walk, part.compact_assignment())
     cands = part._pair_splits(10 ** 6)
