@@ -21,7 +21,7 @@ import argparse
 import importlib
 import logging
 import sys
-from collections.abc import Hashable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -104,24 +104,21 @@ def _positive(name: str):
     return parse
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not value > 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'expected a positive number, got {text!r}')
-    return value
+def _float_arg(ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
+    """An argparse type: a finite float for which ``ok`` holds (else "expected WHAT")."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+        if not ok(value) or value == float('inf'):
+            raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
+        return value
+    return parse
 
 
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not value >= 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'expected a number >= 0, got {text!r}')
-    return value
+_positive_float = _float_arg(lambda v: v > 0, 'a positive number')
+_non_negative_float = _float_arg(lambda v: v >= 0, 'a number >= 0')
 
 
 def _warn(message: str) -> None:

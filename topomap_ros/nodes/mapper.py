@@ -85,7 +85,8 @@ Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``,
 ``initial_map``) take effect when the filter is next built: at start-up, at ``~/reset``, or
 with ``~/reinduce``. ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
-``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once. ``queue_depth`` and ``diagnostics_period`` are read-only.
+``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once.
+``queue_depth`` and ``diagnostics_period`` are read-only.
 Invalid values are rejected with a reason (e.g. an even ``n``).
 """
 
