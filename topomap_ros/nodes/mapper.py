@@ -394,17 +394,13 @@ class Mapper(Node):
         return SetParametersResult(successful=True)
 
     def _apply_live(self, pf: ParticleFilter) -> None:
-        """Give the running filter the current psi and sigma_l."""
-        psi = float(self._live['psi'])
-        if psi <= 0 and pf.space is not None:
-            psi = float(default_params(pf.space)['psi'])
-        if psi > 0:
-            pf.psi = psi
-        sl = float(self._live['sigma_l'])
-        if sl <= 0 and pf.space is not None:
-            sl = float(default_params(pf.space)['sigma_l'])
-        if sl > 0:
-            pf.sigma_l = sl
+        """Give the running filter the current psi and sigma_l (<= 0: the kind's default)."""
+        for name in ('psi', 'sigma_l'):
+            value = float(self._live[name])
+            if value <= 0 and pf.space is not None:
+                value = float(default_params(pf.space)[name])
+            if value > 0:
+                setattr(pf, name, value)
 
     def _filter_kwargs(self) -> dict[str, Any]:
         g = lambda name: self.get_parameter(name).value  # noqa: E731
