@@ -86,3 +86,18 @@ def test_bad_parameter_exits_2_with_one_line(tmp_path):
     assert proc.returncode == 2
     assert 'Traceback' not in proc.stderr
     assert 'odd' in proc.stderr
+
+
+@pytest.mark.parametrize('arg, words', [
+    ('n:=0', 'n'),                        # outside the declared range (rclpy's check)
+    ('psi:=1.5', 'psi'),
+    ('n:=5.0', 'n'),                      # wrong type
+    ('queue_depth:=10', 'queue_depth'),   # below the contract's depth 100
+])
+def test_out_of_range_or_mistyped_parameter_exits_2_with_one_line(arg, words):
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '-p', arg],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith('mapper: ') and words in lines[0], lines

@@ -37,8 +37,9 @@ publishes after each update:
     ``consistency_ms`` (its computation time), ``reinductions`` (re-inductions
     done, by the service or when idle) and ``reinduce_s`` (the last one's time), update
     time, latency, received /
-    processed / dropped counts, queue length, matched ``place_fingerprint`` publishers,
-    and one ``problem/<cause>`` counter per kind of bad
+    processed / dropped counts (``dropped``: received fingerprints that will never be
+    mapped -- bad messages, and those a ``~/reset`` discarded), queue length, matched
+    ``place_fingerprint`` publishers, and one ``problem/<cause>`` counter per kind of bad
     message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
     ``bad_layout``, ``unknown_kind``); each cause is logged once as a warning.
 
@@ -114,7 +115,8 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import InvalidHandle
+from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
+                              InvalidParameterValueException)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -157,6 +159,12 @@ INTAKE_YIELD = 0.001
 #: earliest, so at most about this share of fingerprints wait for one (by <= d).
 CONSISTENCY_DUTY = 0.2
 
+#: What a bad start-up parameter raises: our checks, and rclpy's for a value outside
+#: the declared range or of the wrong type.
+BAD_START_PARAMETER = (InputError, InvalidParameterTypeException,
+                       InvalidParameterValueException)
+#: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
+MIN_QUEUE_DEPTH = 100
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 
@@ -209,14 +217,14 @@ class Mapper(Node):
         self._worker: threading.Thread | None = None
         try:
             self._setup()
-        except InputError:
+        except BAD_START_PARAMETER:
             super().destroy_node()
             raise
 
     def _setup(self) -> None:
         self._declare_parameters()
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
-                     'kind', 'initial_map', 'publish_period'):
+                     'kind', 'initial_map', 'publish_period', 'queue_depth'):
             reason = self._check(name, self.get_parameter(name).value)
             if reason:
                 raise InputError(f'parameter {name}: {reason}')
@@ -247,6 +255,7 @@ class Mapper(Node):
         self._updates = 0
         self._processed = 0
         self._received = 0
+        self._dropped = 0       # received fingerprints that will never be mapped
         self._last_recv = 0.0
         self._last_update_ms = float('nan')
         self._cons_ms = float('nan')
@@ -329,9 +338,12 @@ class Mapper(Node):
                                     '(next reset/reinduce)', floating=(-1.0, 1e6)))
         p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
                           integer=(-1, 2**31 - 1)))
-        p('kind', '', desc("fingerprint kind: '' = from the first message, sonar_radius, "
-                           'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, colour, '
-                           'both) (next reset)'))
+        kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
+                         'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, colour, '
+                         'both) (next reset)')
+        kind_desc.additional_constraints = ("one of: '', sonar_radius, rgb_hist_5x5x5, "
+                                            'sonar_radius+rgb_hist_5x5x5, sonar, colour, both')
+        p('kind', '', kind_desc)
         p('map_path', 'topological_map.json',
           desc('~/save_map target (JSON; GraphML with the same stem)'))
         p('initial_map', '', desc('map JSON to start from, \'\' = empty map (next reset)'))
@@ -346,7 +358,8 @@ class Mapper(Node):
         p('reinduce_max_history', 2000, desc('longest history re-induced when idle '
                                              '(longer: ~/reinduce only)',
                                              integer=(0, 100000000)))
-        p('queue_depth', 0, desc('place_fingerprint subscription depth, 0 = keep all',
+        p('queue_depth', 0, desc(f'place_fingerprint subscription depth, 0 = keep all, '
+                                 f'else >= {MIN_QUEUE_DEPTH}',
                                  read_only=True, integer=(0, 1000000)))
         p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
                                           floating=(0.01, 3600.0)))
@@ -372,6 +385,8 @@ class Mapper(Node):
                 return f'initial_map {value!r} is not a file'
         if name == 'publish_period' and value < 0:
             return f'publish_period must be >= 0, got {value}'
+        if name == 'queue_depth' and 0 < value < MIN_QUEUE_DEPTH:
+            return f'queue_depth must be 0 (keep all) or >= {MIN_QUEUE_DEPTH}, got {value}'
         return None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -588,6 +603,7 @@ class Mapper(Node):
         cause, value = self._classify(msg)
         if cause is not None:
             self._diag.problem(cause, value)
+            self._dropped += 1
             return
         item = _Item(t_recv, value, self._generation)
         # A lone fingerprint (none queued, the worker idle, the last one not just before:
@@ -683,13 +699,15 @@ class Mapper(Node):
         """One filter update (busy held); False if the fingerprint was not mapped."""
         with self._lock:
             if item.generation != self._generation or self._pf is None:
-                return False                      # received before a reset
+                self._dropped += 1                # received before a reset
+                return False
             t0 = time.perf_counter()
             try:
                 self._pf.update(item.x)
             except InputError as err:      # cannot happen for a checked message;
                 self.get_logger().error(   # never fatal
                     f'filter rejected a fingerprint: {err}')
+                self._dropped += 1
                 return False
             except Exception:  # noqa: BLE001  a filter bug must not end the worker
                 # Logged with its traceback and counted (not hidden); the
@@ -803,7 +821,7 @@ class Mapper(Node):
             d.set_value('reinductions', self._reinductions)
             d.set_value('reinduce_s', f'{self._reinduce_s:.3f}')
         d.set_value('processed', self._processed)
-        d.set_value('dropped', d.total_problems)
+        d.set_value('dropped', self._dropped)
         d.set_value('queue', len(self._queue))
         d.set_value('fingerprint_publishers', self._fp_sub.get_publisher_count())
         d.set_value('maps_published', self._updates)
@@ -827,6 +845,7 @@ class Mapper(Node):
         with self._cv:
             pending = len(self._queue)
             self._queue.clear()
+        self._dropped += pending
         try:
             self._start_session()
         except InputError as err:
@@ -983,7 +1002,8 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     try:
         node = Mapper()
-    except InputError as err:
+    except BAD_START_PARAMETER as err:
+        # one line, no traceback (out of range, wrong type: floats need a '.')
         print(f'mapper: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         sys.exit(2)
