@@ -57,6 +57,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from topomap_ros._cli_util import EXIT_INPUT, one_line_parser
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -487,7 +488,7 @@ def _lookup_type(node, executor, relative: str, name: str, timeout: float) -> st
 # --------------------------------------------------------------------------- CLI
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='python -m topomap_ros.bag',
+    p = one_line_parser('topomap_ros.bag')(prog='python -m topomap_ros.bag',
                                 description='Synthesise, record and inspect rosbag2 bags '
                                             'of place fingerprints.')
     sub = p.add_subparsers(dest='command', required=True)
@@ -544,8 +545,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f'{topic}  {entry["type"]}  {entry["count"]}')
             print(f'{info["messages"]} messages, {info["duration"]:.3f} s')
     except InputError as err:
-        print(f'error: {err}', file=sys.stderr)
-        return 2
+        print(f'topomap_ros.bag: error: {err}', file=sys.stderr)
+        return EXIT_INPUT
     return 0
 
 

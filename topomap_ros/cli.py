@@ -23,11 +23,12 @@ import logging
 import sys
 from collections.abc import Callable, Hashable, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 
 from topomap_ros import __version__
+from topomap_ros._cli_util import EXIT_INPUT, one_line_parser
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InductionFailure, InputError
 
@@ -37,7 +38,7 @@ _log = logging.getLogger('topomap')
 
 SCHEMA = 'topomap_ros/map/1'
 
-EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILURE = 0, 1
 
 _INDUCE_EPILOG = """\
 methods:
@@ -66,11 +67,8 @@ An --out ending in .graphml writes GraphML instead of map JSON.
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line on stderr and exit code 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_INPUT, f'topomap: error: {message} (see: {self.prog} --help)\n')
+#: ArgumentParser whose usage errors are one line on stderr and exit code 2.
+_Parser = one_line_parser('topomap')
 
 
 # --------------------------------------------------------------------------- helpers

@@ -266,3 +266,13 @@ def test_record_sigterm_closes_the_bag(tmp_path):
     assert rec.returncode == 0, ''.join(lines)
     assert 'Traceback' not in ''.join(lines)
     assert bag.bag_info(out)['messages'] == 0  # closed properly: metadata.yaml written
+
+
+@pytest.mark.parametrize('argv', [['synth', '--out', 'x', '--length', 'nope'], [],
+                                  ['no-such-command']])
+def test_usage_errors_are_one_line_and_exit_2(argv, tmp_path):
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', *argv], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('topomap_ros.bag: error: '), lines
