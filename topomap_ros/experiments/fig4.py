@@ -122,12 +122,13 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
     fig, axes = plt.subplots(len(sizes), len(ns), squeeze=False,
                              figsize=(4.2 * len(ns), 3.0 * len(sizes)))
     panel = iter('abcdefghijklmnopqrstuvwxyz')
+    # one x range for all panels, so that they compare at a glance
+    found = [int(r['first_isomorphic']) for r in rows if r['first_isomorphic'] != '']
+    top = max(max(found, default=1), 5)
     for i, size in enumerate(sizes):
         for j, n in enumerate(ns):
             ax = axes[i][j]
             rs = [r for r in rows if int(r['size']) == size and int(r['n']) == n]
-            found = [int(r['first_isomorphic']) for r in rs if r['first_isomorphic'] != '']
-            top = max(max(found, default=1), 5)
             xs = np.append(np.arange(1, top + 1), top + 2.0)     # last slot = "none"
             bottom = np.zeros(len(xs))
             for ratio in ratios:
