@@ -1,6 +1,8 @@
 # Parameters of the `place_detector` node (meet points -> one fingerprint per place visit).
 # Load with:  place_detector --ros-args --params-file config/place_detector.yaml
-# All parameters are read at start-up.
+# Live (`ros2 param set` applies at once): tolerance, min_directions, min_separation_deg,
+# image_timeout, image_max_dt, image_width/height, exposure_compensation. The others are
+# read at start-up; changing them at runtime is rejected (restart the node).
 /**:
   ros__parameters:
     kind: sonar                # sonar (sonar_radius) | colour (rgb_hist_5x5x5) |
@@ -17,4 +19,5 @@
     image_height: 0
     bins: 5                    # histogram bins per channel
     exposure_compensation: true
-    sensor_qos: reliable       # reliable | sensor_data (best effort, for real drivers)
+    # reliable: the simulated traversal is lossless; real best-effort drivers: sensor_data
+    sensor_qos: reliable       # reliable | sensor_data (the node's default)

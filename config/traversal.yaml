@@ -1,6 +1,7 @@
 # Parameters of the `traversal` node (simulated Wean Hall robot, or bag replay).
 # Load with:  traversal --ros-args --params-file config/traversal.yaml
-# All parameters are read at start-up.
+# Live (`ros2 param set` applies at once): rate, start_delay, exit_when_done, drain_time.
+# The others are read at start-up; changing them at runtime is rejected (restart the node).
 /**:
   ros__parameters:
     mode: sensors              # sensors | fingerprints | bag
@@ -18,7 +19,8 @@
     start_delay: 0.5           # s after the first subscriber appears
     exit_when_done: false      # exit 0 after the last visit
     drain_time: 1.0            # s to wait before exiting when done
-    sensor_qos: reliable       # reliable | sensor_data; must match the place detector
+    # reliable: a lossless simulated stream, and it also serves best-effort subscribers
+    sensor_qos: reliable       # reliable | sensor_data (the node's default)
     beams: 72                  # sonar ring beams over 360 deg
     range_noise: 0.003         # m, std. dev. of the simulated range noise
     corridor_half_width: 1.0   # m, mean distance to the corridor walls

@@ -190,7 +190,9 @@ def test_record_sensors_then_replay_through_the_detector(tmp_path):
     out = tmp_path / 'sensors'
     length, per_visit = 6, 5
     tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', f'length:={length}',
-                           '-p', 'rate:=100.0', '-p', 'seed:=11', '-p', 'start_delay:=0.8'],
+                           '-p', 'rate:=100.0', '-p', 'seed:=11', '-p', 'start_delay:=0.8',
+                           # exact counts below: the lossless profile, not the best-effort default
+                           '-p', 'sensor_qos:=reliable'],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -21,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image, LaserScan  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
@@ -106,6 +108,8 @@ def harness():
 
 
 def _detector(h, **params):
+    # the harness publishes reliable and the tests count exact fingerprints: lossless
+    params.setdefault('sensor_qos', 'reliable')
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     return h.add(PlaceDetector(context=h.ctx, parameter_overrides=overrides))
 
@@ -230,12 +234,96 @@ def test_invalid_parameters_are_rejected():
                           parameter_overrides=[Parameter('image_width', value=100)])
         det = PlaceDetector(context=ctx)
         res = det.set_parameters([Parameter('sensor_qos', value='fast')])
-        assert not res[0].successful
+        assert not res[0].successful and 'sensor_qos' in res[0].reason
         assert det.set_parameters([Parameter('tolerance', value=0.1)])[0].successful
         assert not det.set_parameters([Parameter('tolerance', value=5.0)])[0].successful
         det.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
+                                        ('sensor_qos', 'reliable'), ('enter_after', 2),
+                                        ('exit_after', 3), ('image_buffer', 10)])
+def test_startup_parameters_are_rejected_at_runtime(name, value):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        det = PlaceDetector(context=ctx)
+        before = det.get_parameter(name).value
+        tolerance = det.get_parameter('tolerance').value
+        res = det.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful
+        assert res.reason == f'{name} is read at start-up; restart the node to change it'
+        assert det.get_parameter(name).value == before
+        assert det._params[name] == before
+        # the same value is no change: accepted (`ros2 param load` of the start-up file)
+        assert det.set_parameters([Parameter(name, value=before)])[0].successful
+        # atomically with a live parameter: all rejected, the live one too
+        res = det.set_parameters_atomically([Parameter('tolerance', value=0.1),
+                                             Parameter(name, value=value)])
+        assert not res.successful and name in res.reason
+        assert det.get_parameter('tolerance').value == tolerance
+        det.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_bins_stay_fixed_while_live_parameters_apply(harness):
+    """A runtime ``bins`` change is refused (the label would lie about the length); the
+    live ``exposure_compensation`` applies to the next visit."""
+    det = _detector(harness, kind='colour')
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[3][0]
+    assert not np.allclose(rgb_histogram_3d(img), rgb_histogram_3d(img, compensate=False))
+
+    def visit(seed):
+        stamp = harness.node.get_clock().now().to_msg()
+        harness.image_pub.publish(conv.image_to_msg(img, stamp=stamp))
+        _visit(harness, 1.4, seed, stamp=stamp)
+
+    res = det.set_parameters([Parameter('bins', value=4)])[0]
+    assert not res.successful and 'bins is read at start-up' in res.reason
+    visit(0)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    kind, hist = harness.fingerprints[0]
+    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
+    assert np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
+
+    assert det.set_parameters([Parameter('exposure_compensation', value=False)])[0].successful
+    visit(1)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 2)
+    kind, hist = harness.fingerprints[1]
+    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
+    assert np.allclose(hist, rgb_histogram_3d(img, compensate=False), atol=1e-6)
+
+
+def test_live_min_directions_applies_to_the_next_scan(harness):
+    det = _detector(harness, kind='sonar')
+    harness.wait_matched(det, images=False)
+    dead_end = gvg.dead_end_directions(0.5)  # three walls: a meet point of 3 directions
+    _visit(harness, 1.3, 0, dirs=dead_end)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert det.set_parameters([Parameter('min_directions', value=4)])[0].successful
+    _visit(harness, 1.3, 1, dirs=dead_end)
+    harness.spin_for(0.3)
+    assert len(harness.fingerprints) == 1  # three directions are no meet point any more
+    assert det.detector.visits == 1
+
+
+def test_default_sensor_qos_is_sensor_data_and_the_config_sets_reliable(harness):
+    det = harness.add(PlaceDetector(context=harness.ctx,
+                                    parameter_overrides=[Parameter('kind', value='both')]))
+    assert det.get_parameter('sensor_qos').value == 'sensor_data'
+    for topic in ('/sonar/scan', '/camera/panorama'):
+        assert harness.spin_until(lambda t=topic: any(
+            i.node_name == 'place_detector'
+            for i in harness.node.get_subscriptions_info_by_topic(t)), 5)
+        infos = [i for i in harness.node.get_subscriptions_info_by_topic(topic)
+                 if i.node_name == 'place_detector']
+        assert infos[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    cfg = yaml.safe_load((REPO / 'config' / 'place_detector.yaml').read_text())
+    assert cfg['/**']['ros__parameters']['sensor_qos'] == 'reliable'
 
 
 @pytest.mark.parametrize('kind', ['sonar', 'both'])
@@ -244,7 +332,8 @@ def test_traversal_in_sensor_mode_gives_one_fingerprint_per_visit(harness, kind)
     length = 60
     tr = harness.add(Traversal(context=harness.ctx, parameter_overrides=[
         Parameter('length', value=length), Parameter('rate', value=300.0),
-        Parameter('seed', value=5), Parameter('start_delay', value=0.3)]))
+        Parameter('seed', value=5), Parameter('start_delay', value=0.3),
+        Parameter('sensor_qos', value='reliable')]))  # exact counts: lossless, as the config
     _detector(harness, kind=kind)
     assert harness.spin_until(lambda: tr.finished and len(harness.fingerprints) >= length
                               and len(harness.true_places) >= length, 30)
@@ -321,14 +410,15 @@ def test_bad_parameter_exits_2_without_traceback():
 
 
 def test_best_effort_publisher_is_reported_as_incompatible(harness):
-    det = _detector(harness, kind='sonar')  # sensor_qos reliable (default)
+    det = _detector(harness, kind='sonar', sensor_qos='reliable')
     pub = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
     assert harness.spin_until(lambda: det.diag.problems('incompatible_qos') >= 1)
     harness.node.destroy_publisher(pub)
 
 
-def test_sensor_data_qos_detects_from_a_best_effort_publisher(harness):
-    det = _detector(harness, kind='sonar', sensor_qos='sensor_data')
+def test_default_qos_detects_from_a_best_effort_publisher(harness):
+    """A real driver publishes best effort; the default sensor_data subscription matches."""
+    det = harness.add(PlaceDetector(context=harness.ctx))  # kind sonar, sensor_qos default
     pub = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
     assert harness.spin_until(lambda: pub.get_subscription_count() >= 1)
     harness.spin_for(0.2)
@@ -346,10 +436,12 @@ def test_namespaced_nodes(harness):
     got = []
     harness.node.create_subscription(Float32MultiArray, ns + '/place_fingerprint',
                                      got.append, conv.fingerprint_qos())
+    reliable = Parameter('sensor_qos', value='reliable')  # exact count: lossless
     tr = harness.add(Traversal(context=harness.ctx, namespace=ns, parameter_overrides=[
         Parameter('length', value=5), Parameter('rate', value=200.0),
-        Parameter('start_delay', value=0.3)]))
-    harness.add(PlaceDetector(context=harness.ctx, namespace=ns))
+        Parameter('start_delay', value=0.3), reliable]))
+    harness.add(PlaceDetector(context=harness.ctx, namespace=ns,
+                              parameter_overrides=[reliable]))
     assert harness.spin_until(lambda: tr.finished and len(got) == 5, 15)
     assert harness.fingerprints == []  # nothing on the root namespace
 

@@ -10,12 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image, LaserScan  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
@@ -83,6 +85,8 @@ def col():
 
 def _traversal(col, **params):
     params.setdefault('start_delay', 0.2)
+    # the collector subscribes reliable and the tests count exact scans: lossless
+    params.setdefault('sensor_qos', 'reliable')
     return col.add(Traversal(context=col.ctx, parameter_overrides=[
         Parameter(k, value=v) for k, v in params.items()]))
 
@@ -182,13 +186,86 @@ def test_parameter_checks():
                 Parameter('mode', value='bag'), Parameter('bag_path', value='/nonexistent')])
         tr = Traversal(context=ctx)
         assert not tr.set_parameters([Parameter('mode', value='bag')])[0].successful
-        assert tr.set_parameters_atomically([Parameter('bag_path', value='x.mcap'),
-                                             Parameter('mode', value='bag')]).successful
+        res = tr.set_parameters_atomically([Parameter('bag_path', value='x.mcap'),
+                                            Parameter('mode', value='bag')])
+        assert not res.successful and 'read at start-up' in res.reason
+        assert tr.get_parameter('mode').value == 'sensors'
         assert not tr.set_parameters([Parameter('rate', value=0.0)])[0].successful
         assert tr.set_parameters([Parameter('rate', value=5.0)])[0].successful
+        assert tr._timer.timer_period_ns == 200_000_000  # the live rate reached the timer
         tr.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('name,value', [
+    ('mode', 'fingerprints'), ('seed', 7), ('length', 50), ('start', 3),
+    ('scans_between_places', 1), ('scans_at_place', 4), ('kind', 'both'),
+    ('bag_path', 'x.mcap'), ('playback_rate', 2.0), ('wait_for_subscribers', False),
+    ('sensor_qos', 'reliable'), ('beams', 36), ('range_noise', 0.01),
+    ('corridor_half_width', 1.5), ('range_max', 20.0), ('image_encoding', 'bgr8'),
+    ('frame_id', 'sonar')])
+def test_startup_parameters_are_rejected_at_runtime(name, value):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        tr = Traversal(context=ctx)
+        before = tr.get_parameter(name).value
+        res = tr.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful
+        assert res.reason == f'{name} is read at start-up; restart the node to change it'
+        assert tr.get_parameter(name).value == before and tr._params[name] == before
+        # the same value is no change: accepted (`ros2 param load` of the start-up file)
+        assert tr.set_parameters([Parameter(name, value=before)])[0].successful
+        tr.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_rejected_length_and_seed_leave_the_walk_unchanged(col):
+    tr = _traversal(col, mode='fingerprints', length=5, rate=200.0, seed=3, start=8)
+    for prm in (Parameter('length', value=50), Parameter('seed', value=9)):
+        assert not tr.set_parameters([prm])[0].successful
+    assert col.spin_until(lambda: tr.finished and len(col.places) == 5)
+    col.spin_for(0.2)
+    assert len(col.places) == 5 and tr.visits == 5 and col.places[0] == 8
+
+
+def test_live_rate_changes_the_timer_at_once(col):
+    # at 0.5 Hz six visits take 12 s; at the new 200 Hz the rest is done in well under 5 s
+    tr = _traversal(col, mode='fingerprints', length=6, rate=0.5, seed=3)
+    assert col.spin_until(lambda: tr.visits >= 1, 10)
+    assert tr.set_parameters([Parameter('rate', value=200.0)])[0].successful
+    t0 = time.monotonic()
+    assert col.spin_until(lambda: tr.finished and len(col.fps) == 6, 5)
+    assert time.monotonic() - t0 < 4.0
+    # live exit_when_done / drain_time: the node asks to exit after the new drain time
+    assert tr.set_parameters([Parameter('drain_time', value=0.1),
+                              Parameter('exit_when_done', value=True)])[0].successful
+    assert col.spin_until(lambda: tr.should_exit, 3)
+
+
+def test_default_sensor_qos_is_best_effort_and_the_config_sets_reliable():
+    c = Collector(subscribe=False)
+    try:
+        scans = []
+        c.node.create_subscription(LaserScan, 'sonar/scan', scans.append,
+                                   conv.sensor_qos())  # a best-effort reader, as the default
+        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+            Parameter('length', value=3), Parameter('rate', value=50.0),
+            Parameter('start_delay', value=0.2)]))
+        assert tr.get_parameter('sensor_qos').value == 'sensor_data'
+        for topic in ('/sonar/scan', '/camera/panorama'):
+            def infos(t=topic):
+                return [i for i in c.node.get_publishers_info_by_topic(t)
+                        if i.node_name == 'traversal']
+            assert c.spin_until(infos, 5)
+            assert infos()[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+        assert c.spin_until(lambda: tr.finished and scans, 10)
+    finally:
+        c.close()
+    cfg = yaml.safe_load((REPO / 'config' / 'traversal.yaml').read_text())
+    assert cfg['/**']['ros__parameters']['sensor_qos'] == 'reliable'
 
 
 def _run(args, timeout=60):

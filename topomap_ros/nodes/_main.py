@@ -19,7 +19,8 @@ from rclpy.node import Node
 
 from topomap_ros.core.errors import InputError
 
-__all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'run_node']
+__all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'parameter_change',
+           'startup_change', 'run_node']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -54,6 +55,19 @@ def parameter_change(current: dict, params: Sequence, check: Callable[[dict], st
     if problem:
         return SetParametersResult(successful=False, reason=problem), current
     return SetParametersResult(successful=True), new
+
+
+def startup_change(current: dict, params: Sequence, live: Callable[[str], bool]
+                   ) -> str | None:
+    """The rejection reason if ``params`` change a parameter that is not ``live``, else None.
+
+    Setting one to its current value is accepted, so ``ros2 param load`` of the file the
+    node was started with succeeds.
+    """
+    for prm in params:
+        if not live(prm.name) and prm.value != current[prm.name]:
+            return f'{prm.name} is read at start-up; restart the node to change it'
+    return None
 
 
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,

@@ -27,15 +27,27 @@ Bad input never stops the node: empty scans, all-NaN scans, images of another en
 inconsistent data are dropped; each cause is warned once through the logger and counted on
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``).
 
-``sensor_qos`` (``reliable`` by default, like the traversal node) selects the QoS of the
-two sensor subscriptions; ``sensor_data`` is the ROS best-effort sensor profile for real
-drivers. A reliable subscription does not match a best-effort publisher, so set it to
-``sensor_data`` for a real sonar/camera driver; such a mismatch is warned about and counted
-as ``incompatible_qos``, and samples the middleware reports lost as
-``sensor_message_lost``. (Reliable is the default because best effort dropped a few percent
-of the simulated scans at several hundred Hz across processes.)
+``sensor_qos`` selects the QoS of the two sensor subscriptions: ``sensor_data`` (the
+default, the ROS best-effort sensor profile real drivers publish with) or ``reliable``. A
+reliable subscription does not match a best-effort publisher, while a reliable publisher
+also serves a best-effort subscription; a mismatch is warned about and counted as
+``incompatible_qos``, and samples the middleware reports lost as ``sensor_message_lost``.
+config/place_detector.yaml sets ``reliable`` for the simulated traversal, whose stream
+must stay lossless (best effort dropped a few percent of its scans at several hundred Hz
+across processes).
 
-Parameters are read at start-up. Run::
+Parameters
+----------
+Live (a change applies from the next message on): ``tolerance``, ``min_directions``,
+``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
+``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
+Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
+``sensor_qos`` (shapes the subscriptions), ``enter_after`` / ``exit_after`` and
+``image_buffer``; a runtime change to another value is rejected with the reason
+``<name> is read at start-up; restart the node to change it``. Invalid values are
+rejected with a reason too.
+
+Run::
 
     place_detector --ros-args -p kind:=both
     place_detector --ros-args --params-file config/place_detector.yaml
@@ -51,6 +63,7 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray
 
@@ -59,7 +72,8 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, parameter_change, run_node
+from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
+                                     startup_change)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS']
@@ -68,8 +82,10 @@ __all__ = ['PlaceDetector', 'main', 'KINDS']
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
 _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 
-
-
+# Parameters that shape the subscriptions, the visit detector, the image buffer or the
+# fingerprint label and length: a runtime change cannot be applied consistently.
+_STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'enter_after', 'exit_after',
+                             'image_buffer'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
 
@@ -113,9 +129,10 @@ class PlaceDetector(Node):
         p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
                            integer=True))
         p('exposure_compensation', True, _desc('enhance images before the histogram'))
-        p('sensor_qos', 'reliable', _desc('QoS of the sensor subscriptions: sensor_data '
-                                          '(best effort) or reliable; must match the '
-                                          'publisher', choices=SENSOR_QOS_CHOICES))
+        p('sensor_qos', 'sensor_data', _desc('QoS of the sensor subscriptions: sensor_data '
+                                             '(best effort, as real drivers publish) or '
+                                             'reliable (needs a reliable publisher)',
+                                             choices=SENSOR_QOS_CHOICES))
 
         names = ('kind', 'tolerance', 'min_directions', 'min_separation_deg', 'enter_after',
                  'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer', 'image_width',
@@ -161,9 +178,14 @@ class PlaceDetector(Node):
             return 'set both image_width and image_height, or neither (0 = any size)'
         return None
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        reason = startup_change(self._params, params,
+                                lambda name: name not in _STARTUP_PARAMS)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        # the callbacks read self._params on every message: accepted values are live
         result, self._params = parameter_change(self._params, params, self._check)
-        return result  # new values read at start-up (documented)
+        return result
 
     def _subscribe(self, msg_type, topic: str, callback, qos) -> None:
         """Subscribe; incompatible publishers and lost samples are counted as problems."""

@@ -32,8 +32,25 @@ With ``wait_for_subscribers`` (default) nothing is published until the main outp
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
 
-Parameters are read at start-up. ``sensor_qos`` (``reliable`` by default) must be the same
-as the place detector's: a reliable subscription never matches a best-effort publisher.
+``sensor_qos`` is the QoS of ``sonar/scan`` and ``camera/panorama`` (also when replayed):
+``sensor_data`` (the default, best effort, as DESIGN specifies for the sensor topics) or
+``reliable``. A best-effort publisher does not serve a reliable subscription, so the place
+detector must use ``sensor_data`` too, or both ``reliable``. config/traversal.yaml sets
+``reliable``: the simulated stream must stay lossless (best effort dropped a few percent
+of the scans at several hundred Hz across processes), and a reliable publisher also serves
+best-effort subscribers.
+
+Parameters
+----------
+Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start_delay``
+(while still waiting), ``exit_when_done`` and ``drain_time``. Every other parameter is
+read at start-up — the walk and its sampling (``mode``, ``seed``, ``length``, ``start``,
+``scans_between_places``, ``scans_at_place``, ``kind``, ``beams``, ``range_noise``,
+``corridor_half_width``, ``range_max``, ``image_encoding``, ``frame_id``), the bag
+(``bag_path``, ``playback_rate``), the publishers (``sensor_qos``) and
+``wait_for_subscribers``; a runtime change to another value is rejected with the reason
+``<name> is read at start-up; restart the node to change it``. Invalid values are
+rejected with a reason too.
 
 Run::
 
@@ -53,6 +70,7 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
@@ -60,7 +78,8 @@ from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import SENSOR_QOS_CHOICES, parameter_change, run_node
+from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
+                                     startup_change)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES']
@@ -78,7 +97,9 @@ _BAG_TOPICS = {
 _BAG_TICK = 0.005  # s between replay timer ticks
 _BURST = 50  # messages per tick at playback_rate 0
 
-
+# Read by the timer on every tick; all other parameters shape the walk, the bag replay
+# or the publishers when the node starts, so a runtime change cannot take effect.
+_LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time'})
 
 
 class Traversal(Node):
@@ -108,9 +129,10 @@ class Traversal(Node):
                                     lo=0.0, hi=60.0))
         p('exit_when_done', False, _desc('exit 0 after the last visit (and drain_time)'))
         p('drain_time', 1.0, _desc('seconds to wait before exiting when done', lo=0.0, hi=60.0))
-        p('sensor_qos', 'reliable', _desc('QoS of sonar/scan and camera/panorama: '
-                                          'sensor_data (best effort) or reliable; must match '
-                                          'the place detector', choices=SENSOR_QOS_CHOICES))
+        p('sensor_qos', 'sensor_data', _desc('QoS of sonar/scan and camera/panorama: '
+                                             'sensor_data (best effort) or reliable (also '
+                                             'serves best-effort subscribers)',
+                                             choices=SENSOR_QOS_CHOICES))
         p('beams', 72, _desc('sonar ring beams over 360 deg', lo=12, hi=3600, integer=True))
         p('range_noise', 0.003, _desc('std. dev. of simulated range noise [m]', lo=0.0, hi=0.05))
         p('corridor_half_width', 1.0, _desc('mean distance to the corridor walls [m]',
@@ -189,9 +211,18 @@ class Traversal(Node):
             return 'corridor_half_width must be well below range_max'
         return None
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
+        old_rate = self._params['rate']
         result, self._params = parameter_change(self._params, params, self._check)
-        return result  # new values takes effect at the next start-up (documented)
+        if result.successful and self._params['rate'] != old_rate \
+                and self._params['mode'] != 'bag':
+            # reset: the next tick is one new period away, not one old (maybe long) period
+            self._timer.timer_period_ns = int(round(1e9 / float(self._params['rate'])))
+            self._timer.reset()
+        return result
 
     # ------------------------------------------------------------------ plans
     def _walk(self, rng) -> list[int]:
