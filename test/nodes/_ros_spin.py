@@ -18,3 +18,15 @@ def spin_for(executor, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.01)
+
+
+def assert_read_at_startup(node, name: str, value) -> None:
+    """A runtime change of ``name`` to ``value`` is rejected with the start-up reason and
+    changes nothing; setting the current value again is accepted (``ros2 param load``)."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    before = node.get_parameter(name).value
+    res = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not res.successful
+    assert res.reason == f'{name} is read at start-up; restart the node to change it'
+    assert node.get_parameter(name).value == before and node._params[name] == before
+    assert node.set_parameters([Parameter(name, value=before)])[0].successful

@@ -32,7 +32,7 @@ from topomap_ros.core.fingerprints import rgb_histogram_3d  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
-from _ros_spin import spin_for, spin_until  # noqa: E402
+from _ros_spin import assert_read_at_startup, spin_for, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -250,15 +250,8 @@ def test_startup_parameters_are_rejected_at_runtime(name, value):
     rclpy.init(context=ctx)
     try:
         det = PlaceDetector(context=ctx)
-        before = det.get_parameter(name).value
         tolerance = det.get_parameter('tolerance').value
-        res = det.set_parameters([Parameter(name, value=value)])[0]
-        assert not res.successful
-        assert res.reason == f'{name} is read at start-up; restart the node to change it'
-        assert det.get_parameter(name).value == before
-        assert det._params[name] == before
-        # the same value is no change: accepted (`ros2 param load` of the start-up file)
-        assert det.set_parameters([Parameter(name, value=before)])[0].successful
+        assert_read_at_startup(det, name, value)
         # atomically with a live parameter: all rejected, the live one too
         res = det.set_parameters_atomically([Parameter('tolerance', value=0.1),
                                              Parameter(name, value=value)])

@@ -25,7 +25,7 @@ from topomap_ros.core import gvg, wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
-from _ros_spin import spin_for, spin_until  # noqa: E402
+from _ros_spin import assert_read_at_startup, spin_for, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -210,13 +210,7 @@ def test_startup_parameters_are_rejected_at_runtime(name, value):
     rclpy.init(context=ctx)
     try:
         tr = Traversal(context=ctx)
-        before = tr.get_parameter(name).value
-        res = tr.set_parameters([Parameter(name, value=value)])[0]
-        assert not res.successful
-        assert res.reason == f'{name} is read at start-up; restart the node to change it'
-        assert tr.get_parameter(name).value == before and tr._params[name] == before
-        # the same value is no change: accepted (`ros2 param load` of the start-up file)
-        assert tr.set_parameters([Parameter(name, value=before)])[0].successful
+        assert_read_at_startup(tr, name, value)
         tr.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
