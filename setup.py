@@ -29,6 +29,7 @@ setup(
             'mapper = topomap_ros.nodes.mapper:main',
             'place_detector = topomap_ros.nodes.place_detector:main',
             'traversal = topomap_ros.nodes.traversal:main',
+            'demo_client = topomap_ros.demo:client_main',
         ],
     },
 )

@@ -1,44 +1,69 @@
-"""The demo on a real ROS 2 install: traversal -> place_detector -> mapper.
+"""The README demo on a real ROS 2 install: traversal -> place_detector -> mapper -> client.
 
-    ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=100] [kind:=sonar]
+    ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=100] [kind:=both]
+                                           [out:=out/demo_map.png]
 
-The same three nodes as ``python -m topomap_ros.demo`` (which runs them without ``launch``
-in the pip route), each with its ``config/*.yaml`` from the package share directory plus
-the launch arguments. Watch the result with ``ros2 topic echo /topological_map`` (the map
-is latched: transient local) or in RViz (MarkerArray ``/topological_map/markers``, frame
-``map``). The traversal stops after ``length`` visits; the mapper and the detector keep
-running until Ctrl-C.
+What ``python -m topomap_ros.demo`` does without ``launch`` in the pip route: the three
+nodes, each with its ``config/*.yaml`` from the package share directory plus the launch
+arguments, walk ``length`` visits through the embedded Wean Hall database (``traversal``
+in ``sensors`` mode: sonar scans and panoramas; the place detector makes fingerprints of
+kind ``kind``), and ``demo_client`` waits for the end of the walk, subscribes to
+``/topological_map`` as any client would (reliable + transient local), calls the
+mapper's ``~/reinduce`` and prints the final map, whether it is isomorphic to the visited
+part of the ground truth and the partition accuracy, and writes a PNG picture to ``out``
+(relative to the directory ``ros2 launch`` runs in). When the client exits, the launch
+shuts the nodes down (the client's exit code, shown in the launch log, is 0 with a map, 1
+without one in time, 2 for bad arguments). The map can also be watched in RViz
+(MarkerArray ``/topological_map/markers``, frame ``map``).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
 
-def generate_launch_description():
+def generate_launch_description() -> LaunchDescription:
+    """The three nodes and the client; the client's exit ends the launch."""
     config = os.path.join(get_package_share_directory('topomap_ros'), 'config')
     seed = LaunchConfiguration('seed')
     length = LaunchConfiguration('length')
     kind = LaunchConfiguration('kind')
+    out = LaunchConfiguration('out')
+    client = Node(
+        package='topomap_ros',
+        executable='demo_client',
+        name='demo_client',
+        output='screen',
+        # its own options: launch puts them before the --ros-args it appends
+        arguments=['--seed', seed, '--length', length, '--kind', kind, '--out', out],
+    )
     return LaunchDescription([
         DeclareLaunchArgument('seed', default_value='1',
                               description='seed of the random walk and the sampling'),
         DeclareLaunchArgument('length', default_value='100',
                               description='number of place visits'),
-        DeclareLaunchArgument('kind', default_value='sonar',
-                              description='fingerprint of the place detector: '
-                                          'sonar | colour | both'),
+        DeclareLaunchArgument('kind', default_value='both',
+                              choices=['sonar', 'colour', 'both'],
+                              description='fingerprint of the place detector: sonar radius, '
+                                          'colour histogram or both'),
+        DeclareLaunchArgument('out', default_value='out/demo_map.png',
+                              description='PNG picture of the map next to the ground truth'),
         Node(
             package='topomap_ros',
             executable='mapper',
             name='mapper',
             output='screen',
-            parameters=[os.path.join(config, 'mapper.yaml')],
+            parameters=[os.path.join(config, 'mapper.yaml'),
+                        # as the demo: no idle re-induction, the client's ~/reinduce makes
+                        # the final map; frequent reports let the client see the end soon
+                        {'reinduce_idle': 0.0, 'diagnostics_period': 0.2}],
         ),
         Node(
             package='topomap_ros',
@@ -57,6 +82,18 @@ def generate_launch_description():
                         {'mode': 'sensors',
                          'seed': ParameterValue(seed, value_type=int),
                          'length': ParameterValue(length, value_type=int),
-                         'start_delay': 2.0}],
+                         # the demo's speed: 200 scans/s, 40 visits/s
+                         'rate': 200.0,
+                         # all nodes start at once: the mapper must be subscribed before
+                         # the first fingerprint (a volatile topic), counted from the
+                         # detector's subscription
+                         'start_delay': 3.0,
+                         # stays up after the walk: its transient-local ground truth
+                         # reaches the client whenever that joins
+                         'exit_when_done': False}],
         ),
+        client,
+        RegisterEventHandler(OnProcessExit(
+            target_action=client,
+            on_exit=[EmitEvent(event=Shutdown(reason='demo_client finished'))])),
     ])

@@ -21,7 +21,10 @@ database fingerprints itself, no detector; ``bag``: a synthesised rosbag2 is rep
 All traffic stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set) in
 the current ``ROS_DOMAIN_ID``. Exit code 0 when a map was received, 1 otherwise.
 
-:func:`run_pipeline` is the reusable part (end-to-end tests, ``bench/e2e_seeds.py``).
+:func:`run_pipeline` is the reusable part (end-to-end tests, ``bench/e2e_seeds.py``); its
+client half, :func:`run_client`, is also the console script ``demo_client``
+(:func:`client_main`): the same report against nodes started by someone else, e.g.
+``launch/demo.launch.py`` on a real ROS install.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,8 +46,10 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-__all__ = ['PipelineResult', 'run_pipeline', 'config_dir', 'console_script',
-           'partition_accuracy', 'visited_graph', 'main']
+from topomap_ros._cli_util import one_line_parser
+
+__all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
+           'console_script', 'partition_accuracy', 'visited_graph', 'main', 'client_main']
 
 
 def config_dir() -> Path:
@@ -190,6 +196,252 @@ def _stop(procs: dict[str, subprocess.Popen], grace: float = 5.0) -> None:
             p.wait()
 
 
+_KIND_ALIAS = {'sonar_radius': 'sonar', 'rgb_hist_5x5x5': 'colour',
+               'sonar_radius+rgb_hist_5x5x5': 'both'}
+
+
+class DemoClient:
+    """The demo's client: one rclpy node that watches the pipeline as a user's would.
+
+    Made *before* any node publishes when it can be (the pipeline makes it first), but a
+    late client works too: the ground truth is transient local (every visit, as long as
+    the traversal runs) and so is the map.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line for ``rclpy.init`` (its ``--ros-args`` part: remappings, node name);
+        default ``sys.argv``.
+    procs : dict of str to subprocess.Popen, optional
+        Child processes to watch: :meth:`spin_until` gives up as soon as one ended, except
+        a traversal that exited 0. The dictionary may still be filled after this call.
+
+    Attributes
+    ----------
+    node : rclpy.node.Node
+        The client node (``topomap_demo_client`` unless remapped).
+    true_places : list of int
+        ``traversal/true_place`` messages received, in order.
+    mapper_diag, traversal_diag, detector_diag : dict of str to str
+        The latest ``/diagnostics`` values of each node.
+    detector_seen : float
+        ``time.monotonic()`` of the latest place detector report (0 = none yet).
+    """
+
+    def __init__(self, args: list[str] | None = None, *,
+                 procs: dict[str, subprocess.Popen] | None = None) -> None:
+        import rclpy  # noqa: PLC0415
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+        from rclpy.context import Context  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.node import Node  # noqa: PLC0415
+        from std_msgs.msg import Int32  # noqa: PLC0415
+
+        from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
+
+        self.procs = procs if procs is not None else {}
+        # Own context: no rclpy signal handlers, so Ctrl-C is a KeyboardInterrupt here.
+        self._ctx = Context()
+        rclpy.init(args=args, context=self._ctx)
+        self.node = Node('topomap_demo_client', context=self._ctx)
+        self._ex = SingleThreadedExecutor(context=self._ctx)
+        self._ex.add_node(self.node)
+        self.true_places: list[int] = []
+        self.mapper_diag: dict[str, str] = {}
+        self.traversal_diag: dict[str, str] = {}
+        self.detector_diag: dict[str, str] = {}
+        self.detector_seen = 0.0
+        # Transient local like the traversal's publisher: a late match still gets every visit.
+        self.truth_sub = self.node.create_subscription(
+            Int32, 'traversal/true_place', lambda m: self.true_places.append(int(m.data)),
+            conv.truth_qos())
+        # The fingerprint count is the mapper's (its /diagnostics): that is what it mapped;
+        # the detector's own count tells when every fingerprint it made has arrived.
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag,
+                                      conv.diagnostics_qos())
+
+    def _on_diag(self, arr) -> None:
+        for st in arr.status:
+            if st.name.startswith('mapper:'):
+                self.mapper_diag.clear()
+                self.mapper_diag.update({kv.key: kv.value for kv in st.values})
+            elif st.name.startswith('traversal:'):
+                self.traversal_diag.update({kv.key: kv.value for kv in st.values})
+            elif st.name.startswith('place_detector:'):
+                self.detector_diag.update({kv.key: kv.value for kv in st.values})
+                self.detector_seen = time.monotonic()
+
+    def spin_until(self, cond: Callable[[], Any], until: float) -> bool:
+        """Spin until ``cond()`` holds or ``time.monotonic()`` passes ``until``."""
+        while time.monotonic() < until:
+            if cond():
+                return True
+            self._ex.spin_once(timeout_sec=0.05)
+            if any(p.poll() is not None and (name != 'traversal' or p.returncode != 0)
+                   for name, p in self.procs.items()):
+                return bool(cond())          # a child crashed
+        return bool(cond())
+
+    def _others(self, infos) -> list:
+        return [i for i in infos if i.node_name != self.node.get_name()]
+
+    def mapper_up(self) -> bool:
+        """Someone other than this client subscribes to ``/place_fingerprint``."""
+        return bool(self._others(self.node.get_subscriptions_info_by_topic(
+            '/place_fingerprint')))
+
+    def traversal_up(self) -> bool:
+        """The ground-truth publisher (the traversal) is matched."""
+        return self.truth_sub.get_publisher_count() > 0
+
+    def close(self) -> None:
+        """Destroy the node and shut the client's context down."""
+        import rclpy  # noqa: PLC0415
+        self._ex.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self._ctx)
+
+
+def _int(value: str | None, default: int = -1) -> int:
+    try:
+        return int(value)
+    except (TypeError, ValueError):
+        return default
+
+
+def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
+               reinduce: bool = True, length: int | None = None, mode: str | None = None,
+               traversal_done: Callable[[], bool] | None = None,
+               args: list[str] | None = None) -> PipelineResult:
+    """The client part of the demo: wait for the end of the traversal, fetch the final map.
+
+    Waits until the traversal has finished and the mapper has processed every fingerprint
+    (their ``/diagnostics``), then subscribes to ``topological_map`` (reliable +
+    transient local: the map arrives because it is latched) and, with ``reinduce``, calls
+    the mapper's ``~/reinduce``.
+
+    Parameters
+    ----------
+    client : DemoClient, optional
+        A client made before the nodes started (:func:`run_pipeline`); it stays open.
+        Default: make one from ``args``, wait for the traversal and the mapper to appear,
+        and close it at the end (the ``demo_client`` console script).
+    timeout : float
+        Seconds for this part.
+    reinduce : bool
+        Call ``~/reinduce`` (the paper's protocol) and make its map the result; the online
+        map stays in :attr:`PipelineResult.online_map_data`.
+    length : int, optional
+        Place visits expected in the ground truth (default: the traversal's own count).
+    mode : {'sensors', 'fingerprints', 'bag'}, optional
+        The traversal's mode (default: from its ``/diagnostics``); ``sensors`` also waits
+        for the place detector's count to match the mapper's.
+    traversal_done : callable, optional
+        Tells when the traversal has finished. Default: its ``/diagnostics`` say
+        ``finished``, or its ground-truth publisher went away after it was seen.
+    args : list of str, optional
+        ``rclpy.init`` command line of a client made here.
+
+    Returns
+    -------
+    PipelineResult
+        Without ``logs`` and ``returncodes`` (no processes of its own).
+    """
+    from std_msgs.msg import String  # noqa: PLC0415
+
+    from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
+
+    t_start = time.monotonic()
+    deadline = t_start + timeout
+    own = client is None
+    if own:
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        client = DemoClient(args)
+    c = client
+    true_places = c.true_places
+    fingerprints = [0]
+    result = PipelineResult(ok=False, map_data=None, true_places=true_places,
+                            fingerprints=0, seconds=0.0)
+    try:
+        if traversal_done is None:
+            if not c.spin_until(lambda: c.traversal_up() and (c.mapper_up() or c.mapper_diag),
+                                deadline):
+                result.problem = ('no traversal and mapper found (running? same '
+                                  'ROS_DOMAIN_ID and namespace?)')
+                return result
+
+            def traversal_done() -> bool:
+                # exit_when_done: the publisher is gone, its messages were delivered
+                return c.traversal_diag.get('finished') == 'True' or not c.traversal_up()
+
+        if not c.spin_until(traversal_done, deadline):
+            result.problem = 'the traversal did not finish in time'
+            return result
+        if mode is None:
+            mode = c.traversal_diag.get('mode', '')
+        # All visits are out; wait until the mapper has processed every fingerprint it got
+        # (its /diagnostics report), and our own count has settled.
+        t_end = time.monotonic()
+        diag, det_diag = c.mapper_diag, c.detector_diag
+
+        def settled() -> bool:
+            try:
+                got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
+                fingerprints[0] = got
+                if mode == 'sensors':
+                    # a detector report issued after the walk ended, matching the mapper's
+                    if c.detector_seen <= t_end or \
+                            int(det_diag.get('fingerprints_published', -1)) != got:
+                        return False
+                return int(diag.get('processed', -1)) == got and diag.get('queue') == '0'
+            except ValueError:
+                return False
+        if not c.spin_until(settled, deadline):
+            result.problem = (f'the mapper did not process all fingerprints: mapper {diag}, '
+                              f'detector {det_diag}')
+            return result
+        # Ground-truth messages still in flight (a count short of the visits is reported
+        # by the caller, not waited for).
+        want_truth = length if length is not None else _int(c.traversal_diag.get('visits'))
+        c.spin_until(lambda: len(true_places) >= want_truth,
+                     min(deadline, time.monotonic() + 2))
+        result.visits = _int(c.traversal_diag.get('visits'))
+        # A client that joins now: transient local delivers the map already published.
+        maps: list[dict] = []
+        c.node.create_subscription(String, 'topological_map',
+                                   lambda m: maps.append(json.loads(m.data)), conv.map_qos())
+        want = int(diag['processed'])
+        if not c.spin_until(lambda: maps and len(maps[-1].get('assignment', [])) == want,
+                            min(deadline + 5, time.monotonic() + 10)):
+            result.problem = 'no map with every fingerprint arrived on topological_map'
+            result.map_data = maps[-1] if maps else None
+            return result
+        result.map_data = result.online_map_data = maps[-1]
+        if reinduce:
+            # The paper's protocol: Gamma from the whole history, then the history replayed.
+            from std_srvs.srv import Trigger  # noqa: PLC0415
+            # relative: the mapper of this client's namespace (/mapper in the root one)
+            cli = c.node.create_client(Trigger, 'mapper/reinduce')
+            if not c.spin_until(cli.service_is_ready, min(deadline, time.monotonic() + 10)):
+                result.problem = 'the mapper has no ~/reinduce service'
+                return result
+            before = maps[-1]['update']
+            fut = cli.call_async(Trigger.Request())
+            if not c.spin_until(lambda: fut.done() and maps[-1]['update'] > before,
+                                deadline) or not fut.result().success:
+                result.problem = ('~/reinduce failed: '
+                                  f'{fut.result().message if fut.done() else "no answer"}')
+                return result
+            result.map_data = maps[-1]
+        result.ok = True
+        return result
+    finally:
+        result.fingerprints = fingerprints[0]
+        result.seconds = time.monotonic() - t_start
+        if own:
+            c.close()
+
+
 def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  mode: str = 'sensors', rate: float | None = None, n: int = 5,
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
@@ -197,6 +449,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  mapper_args: list[str] | None = None,
                  start_delay: float = 1.5, reinduce: bool = False) -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
+
+    The client part (after the traversal has exited) is :func:`run_client`.
 
     Parameters
     ----------
@@ -235,15 +489,6 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     -------
     PipelineResult
     """
-    import rclpy  # noqa: PLC0415
-    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
-    from rclpy.context import Context  # noqa: PLC0415
-    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
-    from rclpy.node import Node  # noqa: PLC0415
-    from std_msgs.msg import Int32, String  # noqa: PLC0415
-
-    from topomap_ros.nodes import conversions as conv  # noqa: PLC0415
-
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t_start = time.monotonic()
     deadline = t_start + timeout
@@ -251,45 +496,14 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     logs = Path(tempfile.mkdtemp(prefix='topomap_demo_')) if own_logs else Path(log_dir)
     logs.mkdir(parents=True, exist_ok=True)
     cfg = config_dir()
-    kind_alias = {'sonar_radius': 'sonar', 'rgb_hist_5x5x5': 'colour',
-                  'sonar_radius+rgb_hist_5x5x5': 'both'}.get(kind, kind)
+    kind_alias = _KIND_ALIAS.get(kind, kind)
     if rate is None:
         rate = 200.0 if mode == 'sensors' else 50.0
 
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node('topomap_demo_client', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    true_places: list[int] = []
-    fingerprints = [0]
-    diag: dict[str, str] = {}
-    # Transient local like the traversal's publisher: a late match still gets every visit.
-    truth_sub = node.create_subscription(Int32, 'traversal/true_place',
-                                         lambda m: true_places.append(int(m.data)),
-                                         conv.truth_qos())
-    # The fingerprint count is the mapper's (its /diagnostics): that is what it mapped;
-    # the detector's own count tells when every fingerprint it made has arrived.
-
-    trav_diag: dict[str, str] = {}
-    det_diag: dict[str, str] = {}
-    det_seen = [0.0]
-
-    def on_diag(arr: DiagnosticArray) -> None:
-        for st in arr.status:
-            if st.name.startswith('mapper:'):
-                diag.clear()
-                diag.update({kv.key: kv.value for kv in st.values})
-            elif st.name.startswith('traversal:'):
-                trav_diag.update({kv.key: kv.value for kv in st.values})
-            elif st.name.startswith('place_detector:'):
-                det_diag.update({kv.key: kv.value for kv in st.values})
-                det_seen[0] = time.monotonic()
-
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, conv.diagnostics_qos())
-
     procs: dict[str, subprocess.Popen] = {}
     files = {}
+    # Before any child: every reader of ours is matched when the first visit goes out.
+    client = DemoClient(procs=procs)
 
     def start(name: str, args: list[str]) -> None:
         files[name] = logs / f'{name}.log'
@@ -298,20 +512,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                                        stderr=subprocess.STDOUT, env=os.environ.copy())
         fh.close()
 
-    def spin_until(cond, until: float) -> bool:
-        while time.monotonic() < until:
-            if cond():
-                return True
-            ex.spin_once(timeout_sec=0.05)
-            if any(p.poll() is not None and (name != 'traversal' or p.returncode != 0)
-                   for name, p in procs.items()):
-                return bool(cond())          # a child crashed
-        return bool(cond())
-
-    def others(infos) -> list:
-        return [i for i in infos if i.node_name != node.get_name()]
-
-    result = PipelineResult(ok=False, map_data=None, true_places=true_places,
+    spin_until = client.spin_until
+    result = PipelineResult(ok=False, map_data=None, true_places=client.true_places,
                             fingerprints=0, seconds=0.0, logs=files)
     try:
         # Order matters: no fingerprint and no ground truth may be published before its
@@ -344,111 +546,55 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                       '-p', 'reinduce_idle:=0.0', *(mapper_args or [])]
         up = min(deadline, time.monotonic() + 30)
 
-        def mapper_up() -> bool:
-            return bool(others(node.get_subscriptions_info_by_topic('/place_fingerprint')))
-
         if mode == 'sensors':
             # detector -> mapper first (checked from the mapper's side), then the walk.
             start('mapper', mapper_cmd)
             start('place_detector', ['--ros-args', '--params-file',
                                      str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
-            if not spin_until(lambda: mapper_up() and
-                              diag.get('fingerprint_publishers', '0') not in ('0', ''), up):
+            if not spin_until(lambda: client.mapper_up() and client.mapper_diag.get(
+                    'fingerprint_publishers', '0') not in ('0', ''), up):
                 result.problem = 'the mapper and the place detector did not come up'
                 return result
             start('traversal', trav)
-            if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
+            if not spin_until(client.traversal_up, up):
                 result.problem = 'the traversal did not come up'
                 return result
         else:
             # the traversal waits for the mapper: start it first, match our ground-truth
             # reader, then start the mapper.
             start('traversal', trav)
-            if not spin_until(lambda: truth_sub.get_publisher_count() > 0, up):
+            if not spin_until(client.traversal_up, up):
                 result.problem = 'the traversal did not come up'
                 return result
             start('mapper', mapper_cmd)
-            if not spin_until(mapper_up, up):
+            if not spin_until(client.mapper_up, up):
                 result.problem = 'the mapper did not come up'
                 return result
 
-        def traversal_done() -> bool:
+        def traversal_exited() -> bool:
             return procs['traversal'].poll() is not None
 
-        if not spin_until(traversal_done, deadline):
+        if not spin_until(traversal_exited, deadline):
             result.problem = 'the traversal did not finish in time'
             return result
         if procs['traversal'].returncode != 0:
             result.problem = f'traversal exited with {procs["traversal"].returncode}'
             return result
-        # All visits are out; wait until the mapper has processed every fingerprint it got
-        # (its /diagnostics report), and our own count has settled.
-        t_end = time.monotonic()
-
-        def settled() -> bool:
-            try:
-                got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
-                fingerprints[0] = got
-                if mode == 'sensors':
-                    # a detector report issued after the walk ended, matching the mapper's
-                    if det_seen[0] <= t_end or \
-                            int(det_diag.get('fingerprints_published', -1)) != got:
-                        return False
-                return int(diag.get('processed', -1)) == got and diag.get('queue') == '0'
-            except ValueError:
-                return False
-        if not spin_until(settled, deadline):
-            result.problem = (f'the mapper did not process all fingerprints: mapper {diag}, '
-                              f'detector {det_diag}')
-            return result
-        # Ground-truth messages still in flight (a count short of `length` is reported by
-        # the caller, not waited for).
-        spin_until(lambda: len(true_places) >= length, min(deadline, time.monotonic() + 2))
-        try:
-            result.visits = int(trav_diag.get('visits', -1))
-        except ValueError:
-            result.visits = -1
+        # The traversal has exited (checked above): the client part starts right away.
+        result = run_client(client, timeout=deadline - time.monotonic(), reinduce=reinduce,
+                            length=length, mode=mode, traversal_done=lambda: True)
+        result.logs = files
         if mode == 'bag':
             # The bag holds the ground truth itself: exact, whatever was missed live.
             from topomap_ros.bag import TRUE_PLACE_TOPIC, read_bag  # noqa: PLC0415
-            true_places[:] = _bag_true_places(bag, TRUE_PLACE_TOPIC, read_bag)
-            result.visits = len(true_places)
-        # A client that joins now: transient local delivers the map already published.
-        maps: list[dict] = []
-        node.create_subscription(String, 'topological_map',
-                                 lambda m: maps.append(json.loads(m.data)), conv.map_qos())
-        want = int(diag['processed'])
-        if not spin_until(lambda: maps and len(maps[-1].get('assignment', [])) == want,
-                          min(deadline + 5, time.monotonic() + 10)):
-            result.problem = 'no map with every fingerprint arrived on topological_map'
-            result.map_data = maps[-1] if maps else None
-            return result
-        result.map_data = result.online_map_data = maps[-1]
-        if reinduce:
-            # The paper's protocol: Gamma from the whole history, then the history replayed.
-            from std_srvs.srv import Trigger  # noqa: PLC0415
-            cli = node.create_client(Trigger, '/mapper/reinduce')
-            if not spin_until(cli.service_is_ready, min(deadline, time.monotonic() + 10)):
-                result.problem = 'the mapper has no ~/reinduce service'
-                return result
-            before = maps[-1]['update']
-            fut = cli.call_async(Trigger.Request())
-            if not spin_until(lambda: fut.done() and maps[-1]['update'] > before,
-                              deadline) or not fut.result().success:
-                result.problem = ('~/reinduce failed: '
-                                  f'{fut.result().message if fut.done() else "no answer"}')
-                return result
-            result.map_data = maps[-1]
-        result.ok = True
+            result.true_places[:] = _bag_true_places(bag, TRUE_PLACE_TOPIC, read_bag)
+            result.visits = len(result.true_places)
         return result
     finally:
-        result.fingerprints = fingerprints[0]
         _stop(procs)
         result.returncodes = {k: p.returncode for k, p in procs.items()}
         result.seconds = time.monotonic() - t_start
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        client.close()
         if not result.ok:
             for name, path in files.items():
                 result.problem += f'\n--- {name} ({path}):\n{_tail(path)}'
@@ -504,8 +650,9 @@ def _describe(res: PipelineResult) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='python -m topomap_ros.demo', description=__doc__.split(
-        '\n\n')[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = one_line_parser('topomap_ros.demo')(
+        prog='python -m topomap_ros.demo', description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seed', type=int, default=1, help='traversal seed (default 1)')
     ap.add_argument('--length', type=int, default=100, help='place visits (default 100)')
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
@@ -544,13 +691,111 @@ def main(argv: list[str] | None = None) -> int:
         print(f'demo: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
         return 1
     print(_describe(res))
-    from topomap_ros.draw import draw_map  # noqa: PLC0415
-    png = draw_map(res.graph, args.out, current_place=res.map_data.get('current_place'),
-                   ground_truth=res.truth,
-                   title=f'induced map (seed {args.seed}, {args.kind})')
+    png = _draw(res, args.out, f'induced map (seed {args.seed}, {args.kind})')
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
+
+
+def _draw(res: PipelineResult, out: str, title: str) -> Path:
+    from topomap_ros.draw import draw_map  # noqa: PLC0415
+    return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
+                    ground_truth=res.truth, title=title)
+
+
+def _client_parser() -> argparse.ArgumentParser:
+    ap = one_line_parser('demo_client')(
+        prog='demo_client', description=(
+            'The client half of the demo: against running traversal, place_detector and '
+            'mapper nodes, wait for the end of the traversal, fetch the map from '
+            'topological_map, call ~/reinduce, print the report and write a PNG. '
+            'ROS arguments (--ros-args ...) may follow.'))
+    ap.add_argument('--seed', type=int, default=None,
+                    help="the traversal's seed, shown in the report and the picture title")
+    ap.add_argument('--length', type=int, default=None,
+                    help="place visits to expect (default: the traversal's own count)")
+    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
+                    help="fingerprint kind shown in the picture title (default: the map's)")
+    ap.add_argument('--timeout', type=float, default=180.0,
+                    help='seconds to wait for the nodes, the traversal and the map '
+                         '(default 180)')
+    ap.add_argument('--online', action='store_true',
+                    help='show the online map as is (default: call ~/reinduce)')
+    ap.add_argument('--out', default='out/demo_map.png', help='PNG of the map')
+    return ap
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt  # a launch shutdown: leave through the same clean path as Ctrl-C
+
+
+def client_main(argv: list[str] | None = None) -> int:
+    """Console script ``demo_client``: the demo's report from nodes already running.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``); a ``--ros-args``
+        part (remappings, as appended by ``launch``) is passed to rclpy.
+
+    Returns
+    -------
+    int
+        0 when the map was received and reported, 1 when none came in time, 2 for bad
+        arguments, 130 when interrupted.
+    """
+    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError  # noqa: PLC0415
+    from rclpy.utilities import remove_ros_args  # noqa: PLC0415
+
+    full = ['demo_client', *(sys.argv[1:] if argv is None else argv)]
+    try:
+        own = remove_ros_args(full)[1:]
+    except UnknownROSArgsError as err:
+        print(f'demo_client: unknown ROS arguments {err} (own options go before '
+              f'--ros-args, or after a closing --)', file=sys.stderr)
+        return 2
+    except RCLError as err:
+        # rcl's message ends in source locations: keep the part a user can act on
+        print(f'demo_client: bad --ros-args: {str(err).split(". Error:")[0]}',
+              file=sys.stderr)
+        return 2
+    args = _client_parser().parse_args(own)
+    if (args.length is not None and args.length < 1) or not args.timeout > 0:
+        print('demo_client: --length must be >= 1 and --timeout > 0', file=sys.stderr)
+        return 2
+    shown = ', '.join(x for x in (
+        f'seed {args.seed}' if args.seed is not None else '',
+        f'{args.length} visits' if args.length is not None else '',
+        f'kind {args.kind}' if args.kind else '') if x)
+    print(f'demo_client: waiting for traversal and mapper{f" ({shown})" if shown else ""}, '
+          f'then {"the online map" if args.online else "~/reinduce"} ...', flush=True)
+    # Also SIGINT: a shell starting us in the background leaves it ignored, and launch
+    # stops its processes with SIGINT (then SIGTERM), as rclpy's nodes expect.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        res = run_client(timeout=args.timeout, reinduce=not args.online, length=args.length,
+                         args=full)
+        if not res.ok:
+            print(f'demo_client: FAILED after {res.seconds:.1f} s: {res.problem}',
+                  file=sys.stderr)
+            return 1
+        print(_describe(res))
+        kind = args.kind or _KIND_ALIAS.get(res.map_data.get('kind'), res.map_data.get('kind'))
+        title = 'induced map (' + ', '.join(
+            ([f'seed {args.seed}'] if args.seed is not None else []) + [str(kind)]) + ')'
+        try:
+            png = _draw(res, args.out, title)
+        except OSError as err:
+            print(f'demo_client: cannot write {args.out}: {err.strerror or err}',
+                  file=sys.stderr)
+            return 2
+        print(f'picture: {png.resolve()}')
+        print(f'done in {res.seconds:.1f} s', flush=True)
+        return 0
+    except KeyboardInterrupt:
+        print('demo_client: interrupted', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':
