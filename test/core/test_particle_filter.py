@@ -1,5 +1,6 @@
 """Tests of the section-5 particle filter (topomap_ros.core.particle_filter)."""
 
+import itertools
 import math
 
 import networkx as nx
@@ -17,7 +18,8 @@ from topomap_ros.core.particle_filter import (
     DiscreteSpace, ParticleFilter, VectorSpace, hausdorff_rows, induce_pf, induce_pf_labels,
     map_score, normalise_log_weights, optimal_resample, refine_assignment,
     systematic_resample, walks_of_adjacency)
-from topomap_ros.core.pf_oracle import fit_emissions, partition_accuracy, viterbi
+from topomap_ros.core.pf_oracle import (fit_emissions, forward_log_likelihood,
+                                        partition_accuracy, viterbi)
 
 SONAR = FingerprintSpace('sonar_radius')
 COLOUR = FingerprintSpace('rgb_hist_5x5x5')
@@ -317,6 +319,25 @@ def test_oracle_decodes_wean_colour_traversal_well():
     path = viterbi(G, em.log_density(X), em.places)
     assert partition_accuracy(walk, path) >= 0.95
     assert all(G.has_edge(a, b) for a, b in zip(path[:-1], path[1:]))
+
+
+def test_forward_log_likelihood_sums_over_all_walks():
+    G = nx.Graph([('a', 'b'), ('b', 'c'), ('c', 'a'), ('c', 'd')])
+    order = ['a', 'b', 'c', 'd']
+    E = np.random.default_rng(4).normal(size=(5, 4))
+    total = 0.0
+    for seq in itertools.product(range(4), repeat=5):   # brute force over walks
+        if all(G.has_edge(order[u], order[v]) for u, v in zip(seq[:-1], seq[1:])):
+            p = 1 / 4 * math.exp(E[0, seq[0]])
+            for t in range(1, 5):
+                p *= math.exp(E[t, seq[t]]) / G.degree(order[seq[t - 1]])
+            total += p
+    assert forward_log_likelihood(G, E, order) == pytest.approx(math.log(total), rel=1e-12)
+    # no walk can explain an observation no vertex emits
+    E[2] = -np.inf
+    assert forward_log_likelihood(G, E, order) == -math.inf
+    with pytest.raises(InputError):
+        forward_log_likelihood(G, E[:, :3], order)
 
 
 def test_partition_accuracy_uses_best_matching():

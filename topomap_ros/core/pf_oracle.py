@@ -32,7 +32,8 @@ from scipy.special import logsumexp
 
 from topomap_ros.core.errors import InputError
 
-__all__ = ['Emissions', 'fit_emissions', 'viterbi', 'partition_accuracy']
+__all__ = ['Emissions', 'fit_emissions', 'viterbi', 'forward_log_likelihood',
+           'partition_accuracy']
 
 
 class Emissions:
@@ -104,6 +105,49 @@ def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray
     raise InputError(f"model must be 'gaussian' or 'kde', got {model!r}")
 
 
+def _hmm(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | None
+         ) -> tuple[list, np.ndarray, np.ndarray]:
+    """(place order, checked emissions (T, P), log transitions (P, P)) of the random walk."""
+    order = list(G.nodes) if places is None else list(places)
+    idx = {v: i for i, v in enumerate(order)}
+    P = len(order)
+    E = np.asarray(log_emission, float)
+    if E.ndim != 2 or E.shape[1] != P or len(E) == 0:
+        raise InputError(f'log_emission must be (T, {P}), got {E.shape}')
+    logA = np.full((P, P), -np.inf)
+    for v in order:
+        nb = [idx[w] for w in G.adj[v] if w in idx and w != v]
+        if nb:
+            logA[idx[v], nb] = -math.log(len(nb))
+    return order, E, logA
+
+
+def forward_log_likelihood(G: nx.Graph, log_emission: np.ndarray,
+                           places: Sequence[Hashable] | None = None) -> float:
+    """Log likelihood of an observation sequence under the random walk on ``G``.
+
+    The model of :func:`viterbi` (uniform start, uniform moves to the neighbours, one
+    emission column per vertex), summed over all walks with the forward algorithm
+    instead of maximised. With ``G`` a candidate map and each vertex given the emission
+    density of the place it stands for, it says how well the map explains the
+    fingerprints under the true noise model.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The graph walked on.
+    log_emission : ndarray (T, P)
+        Log density of each observation under each vertex (columns in ``places`` order).
+    places : sequence, optional
+        Column order (default ``list(G.nodes)``).
+    """
+    order, E, logA = _hmm(G, log_emission, places)
+    alpha = E[0] - math.log(len(order))
+    for t in range(1, len(E)):
+        alpha = logsumexp(alpha[:, None] + logA, axis=0) + E[t]
+    return float(logsumexp(alpha))
+
+
 def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | None = None
             ) -> list:
     """Most likely place sequence of an HMM with uniform moves to neighbours.
@@ -122,17 +166,8 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     list
         The decoded place of every step.
     """
-    order = list(G.nodes) if places is None else list(places)
-    idx = {v: i for i, v in enumerate(order)}
+    order, E, logA = _hmm(G, log_emission, places)
     P = len(order)
-    E = np.asarray(log_emission, float)
-    if E.ndim != 2 or E.shape[1] != P or len(E) == 0:
-        raise InputError(f'log_emission must be (T, {P}), got {E.shape}')
-    logA = np.full((P, P), -np.inf)
-    for v in order:
-        nb = [idx[w] for w in G.adj[v] if w in idx and w != v]
-        if nb:
-            logA[idx[v], nb] = -math.log(len(nb))
     delta = E[0] - math.log(P)
     back = np.zeros((len(E), P), dtype=np.int64)
     for t in range(1, len(E)):
