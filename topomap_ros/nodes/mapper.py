@@ -256,6 +256,7 @@ class Mapper(Node):
         self._processed = 0
         self._received = 0
         self._dropped = 0       # received fingerprints that will never be mapped
+        self._dropped_lock = threading.Lock()   # counted by the callback and the worker
         self._last_recv = 0.0
         self._last_update_ms = float('nan')
         self._cons_ms = float('nan')
@@ -603,7 +604,7 @@ class Mapper(Node):
         cause, value = self._classify(msg)
         if cause is not None:
             self._diag.problem(cause, value)
-            self._dropped += 1
+            self._drop()
             return
         item = _Item(t_recv, value, self._generation)
         # A lone fingerprint (none queued, the worker idle, the last one not just before:
@@ -695,11 +696,15 @@ class Mapper(Node):
         if received_at:
             self._publish_batch(received_at)
 
+    def _drop(self, count: int = 1) -> None:
+        with self._dropped_lock:
+            self._dropped += count
+
     def _process(self, item: _Item) -> bool:
         """One filter update (busy held); False if the fingerprint was not mapped."""
         with self._lock:
             if item.generation != self._generation or self._pf is None:
-                self._dropped += 1                # received before a reset
+                self._drop()                      # received before a reset
                 return False
             t0 = time.perf_counter()
             try:
@@ -707,7 +712,7 @@ class Mapper(Node):
             except InputError as err:      # cannot happen for a checked message;
                 self.get_logger().error(   # never fatal
                     f'filter rejected a fingerprint: {err}')
-                self._dropped += 1
+                self._drop()
                 return False
             except Exception:  # noqa: BLE001  a filter bug must not end the worker
                 # Logged with its traceback and counted (not hidden); the
@@ -845,7 +850,7 @@ class Mapper(Node):
         with self._cv:
             pending = len(self._queue)
             self._queue.clear()
-        self._dropped += pending
+        self._drop(pending)
         try:
             self._start_session()
         except InputError as err:
