@@ -137,6 +137,11 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
     -------
     set of tuple
         Distinct label sequences (each of length ``k``).
+
+    Raises
+    ------
+    InputError
+        If ``k < 1``.
     """
     if k < 1:
         raise InputError(f'k must be >= 1, got {k}')
@@ -155,8 +160,8 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
     return out
 
 
-def new_walk_grams(G: nx.Graph, edge_or_vertex, n: int, label: str = 'label'
-                   ) -> set[tuple]:
+def new_walk_grams(G: nx.Graph, edge_or_vertex: Hashable | tuple[Hashable, Hashable],
+                   n: int, label: str = 'label') -> set[tuple]:
     """Grams of the walks that use a given edge (or visit a given vertex).
 
     This is the incremental consistency check: after adding edge ``(u, v)``
@@ -187,7 +192,8 @@ def new_walk_grams(G: nx.Graph, edge_or_vertex, n: int, label: str = 'label'
     Raises
     ------
     InputError
-        If ``edge_or_vertex`` is neither a node nor an edge of ``G``.
+        If ``n`` is invalid or ``edge_or_vertex`` is neither a node nor an edge
+        of ``G``.
 
     Examples
     --------
@@ -289,6 +295,7 @@ def gram_distance_matrix(A: np.ndarray, B: np.ndarray,
     Returns
     -------
     ndarray, shape (a, b)
+        ``out[i, j] = d(A[i], B[j])``.
 
     Raises
     ------
@@ -329,7 +336,8 @@ def hausdorff_distance(A: np.ndarray, B: np.ndarray,
     Raises
     ------
     InputError
-        On empty sets, non-finite values or mismatched shapes.
+        On empty sets, non-finite values, mismatched shapes, or a ``distance``
+        that does not return one value per fingerprint pair.
 
     Examples
     --------

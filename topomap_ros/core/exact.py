@@ -314,7 +314,8 @@ def gram_lower_bound(gamma: Iterable[Sequence[Hashable]], n: int) -> dict[Hashab
     Raises
     ------
     InputError
-        On an empty set, mixed gram lengths or a bad ``n``.
+        On an empty set, mixed gram lengths, lengths different from ``n``, a
+        bad ``n`` or unhashable labels.
 
     Examples
     --------
@@ -700,8 +701,8 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     ------
     InputError
         Empty ``Γ``, mixed gram lengths, lengths different from ``n``, even or
-        non-positive ``n``, unhashable labels, bad ``time_limit`` or
-        ``max_vertices``.
+        non-positive ``n``, unhashable labels, an unknown ``solver``, or bad
+        ``time_limit``, ``max_vertices`` or ``max_solutions``.
 
     Notes
     -----
@@ -901,7 +902,8 @@ def solve_exact_history(history: Sequence[Hashable], n: int, **kwargs: Any) -> E
     Raises
     ------
     InputError
-        On a bad ``n`` or a history shorter than ``n``.
+        On a bad ``n``, a history shorter than ``n``, or anything
+        :func:`solve_exact` rejects.
     """
     return solve_exact(grams_of_history(history, n), n, **kwargs)
 
@@ -943,7 +945,9 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
     Raises
     ------
     InputError
-        If ``G_env`` is empty, has unlabelled nodes, or ``n`` is invalid.
+        If ``G_env`` is empty, directed, a multigraph, has self-loops or
+        unlabelled nodes, ``n`` is invalid, or :func:`solve_exact` rejects
+        ``time_limit`` or ``solver``.
 
     Examples
     --------

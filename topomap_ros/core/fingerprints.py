@@ -72,12 +72,34 @@ _CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d+)$')
 
 
 def histogram_kind(bins: int = 5) -> str:
-    """Kind name of the 3-D RGB histogram with ``bins`` bins per channel."""
+    """Kind name of the 3-D RGB histogram with ``bins`` bins per channel.
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel (not checked here; :class:`FingerprintSpace` accepts 1..64).
+
+    Returns
+    -------
+    str
+        ``'rgb_hist_{bins}x{bins}x{bins}'``.
+    """
     return f'rgb_hist_{bins}x{bins}x{bins}'
 
 
 def channels_kind(bins: int = 256) -> str:
-    """Kind name of the per-channel RGB histogram with ``bins`` bins per channel."""
+    """Kind name ``'rgb_channels_3x{bins}'`` of the per-channel RGB histogram.
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel; like :func:`histogram_kind` it does not check them
+        (:class:`FingerprintSpace` accepts 1..256).
+
+    Returns
+    -------
+    str
+    """
     return f'rgb_channels_3x{bins}'
 
 
@@ -304,10 +326,13 @@ class FingerprintSpace:
     Attributes
     ----------
     kind : str
+        The normalised kind name (parts stripped, joined by ``'+'``).
     dim : int
         Length D of one fingerprint.
     parts : tuple of str
         Part kinds in order.
+    weights : dict
+        Weight of every part (``1 / K`` each by default).
     scale : float
         Typical distance between two recordings of the same place (metres for sonar,
         total variation for histograms, 1.0 for fused kinds, whose distance is in
@@ -317,7 +342,8 @@ class FingerprintSpace:
     Raises
     ------
     InputError
-        Unknown kind or bad weights.
+        Empty, unknown or malformed kind (empty or repeated part), or bad
+        weights (unknown part names, negative, non-finite or all zero).
 
     Examples
     --------
@@ -362,7 +388,24 @@ class FingerprintSpace:
     @classmethod
     def from_kind_label(cls, label: str, weights: Mapping[str, float] | None = None
                         ) -> FingerprintSpace:
-        """Space named by a message's kind label (``layout.dim[0].label``)."""
+        """Space named by a message's kind label (``layout.dim[0].label``).
+
+        Parameters
+        ----------
+        label : str
+            The kind name, e.g. ``'sonar_radius+rgb_hist_5x5x5'``.
+        weights : mapping, optional
+            As for the constructor.
+
+        Returns
+        -------
+        FingerprintSpace
+
+        Raises
+        ------
+        InputError
+            As the constructor.
+        """
         return cls(label, weights)
 
     def __repr__(self) -> str:
@@ -376,11 +419,27 @@ class FingerprintSpace:
         return hash((self.kind, tuple(self.weights.values())))
 
     def slices(self) -> dict[str, slice]:
-        """Where each part lies in a fingerprint vector."""
+        """Where each part lies in a fingerprint vector.
+
+        Returns
+        -------
+        dict
+            Part kind -> ``slice`` of the fingerprint components, in order.
+        """
         return {p.kind: slice(p.start, p.start + p.dim) for p in self._parts}
 
     def validate(self, x: object) -> np.ndarray:
         """Check one fingerprint (D,) or a history (T, D); return it as float64.
+
+        Parameters
+        ----------
+        x : array_like
+            One fingerprint or a history of them.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``x`` as a float64 array of the same shape.
 
         Raises
         ------
@@ -409,6 +468,16 @@ class FingerprintSpace:
         Sonar: ``|r_a - r_b|`` [m]; histograms: total variation in [0, 1];
         fused: ``sum_k w_k d_k / scale_k`` (see the module docstring).
 
+        Parameters
+        ----------
+        a, b : numpy.ndarray, shape (..., D)
+            Fingerprints; the leading axes broadcast.
+
+        Returns
+        -------
+        numpy.ndarray
+            Distances, shape of the broadcast leading axes.
+
         Raises
         ------
         InputError
@@ -430,7 +499,24 @@ class FingerprintSpace:
         return total
 
     def pairwise(self, A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:
-        """Distance matrix (m, k) between the rows of A (m, D) and B (k, D) (default A)."""
+        """Distance matrix (m, k) between the rows of A (m, D) and B (k, D) (default A).
+
+        Parameters
+        ----------
+        A : numpy.ndarray, shape (m, D)
+        B : numpy.ndarray, shape (k, D), optional
+            Default ``A``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, k)
+            ``out[i, j] = distance(A[i], B[j])``.
+
+        Raises
+        ------
+        InputError
+            If ``A`` or ``B`` is not 2-D or their rows are not of length D.
+        """
         A = np.asarray(A, dtype=np.float64)
         B = A if B is None else np.asarray(B, dtype=np.float64)
         if A.ndim != 2 or B.ndim != 2:

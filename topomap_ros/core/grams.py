@@ -152,7 +152,8 @@ def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
     Raises
     ------
     InputError
-        If ``n`` is invalid or the history is shorter than ``n``.
+        If ``n`` is invalid, the history is shorter than ``n``, is a numpy
+        array that is not 1-D, or holds unhashable labels.
 
     Examples
     --------
@@ -190,7 +191,8 @@ def history_windows(history: np.ndarray, n: int) -> np.ndarray:
     Raises
     ------
     InputError
-        If ``n`` is invalid or the history is shorter than ``n``.
+        If ``n`` is invalid, the history is not 1-D or 2-D, or it is shorter
+        than ``n``.
     """
     n = check_n(n)
     h = np.asarray(history, dtype=float)
@@ -231,6 +233,11 @@ def neighbour_array(G: nx.Graph, nodes: Sequence[Hashable] | None = None
         the rest is ``-1``.  A self-loop lists the node as its own neighbour.
     deg : ndarray of int64, shape (N,)
         Number of neighbours of each node.
+
+    Raises
+    ------
+    InputError
+        If ``nodes`` is not an ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     index = {v: i for i, v in enumerate(order)}
@@ -328,7 +335,8 @@ def label_index(G: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If a node has no label or a label is unhashable.
+        If a node has no label, a label is unhashable, or ``nodes`` is not an
+        ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     lookup: dict = {}

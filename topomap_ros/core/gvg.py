@@ -210,8 +210,8 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     Raises
     ------
     InputError
-        On an empty scan, an all-NaN scan, a zero/NaN ``angle_increment`` or
-        ``min_directions < 1``.
+        On an empty scan, an all-NaN scan, a zero/NaN ``angle_increment``,
+        ``min_directions < 1``, or a negative ``tolerance`` / ``min_separation``.
 
     Examples
     --------
@@ -247,6 +247,18 @@ class PlaceVisitDetector:
     exit_after : int
         Consecutive non-meet scans that end a visit (>= 1).
 
+    Attributes
+    ----------
+    at_place : bool
+        Whether the detector is inside a place visit.
+    visits : int
+        Visits reported since the last :meth:`reset`.
+
+    Raises
+    ------
+    InputError
+        If ``enter_after`` or ``exit_after`` is below 1.
+
     Examples
     --------
     >>> d = PlaceVisitDetector(exit_after=2)
@@ -273,6 +285,11 @@ class PlaceVisitDetector:
 
     def update(self, radius: float | None) -> float | None:
         """Feed one scan's decision (a radius at a meet point, ``None`` elsewhere).
+
+        Parameters
+        ----------
+        radius : float or None
+            E.g. the result of :func:`detect_meet_point` for the scan.
 
         Returns
         -------
@@ -303,7 +320,8 @@ class PlaceVisitDetector:
 
 # --------------------------------------------------------------------------- simulation
 
-def junction_directions(n_directions: int, *, seed=None) -> np.ndarray:
+def junction_directions(n_directions: int, *,
+                        seed: int | np.random.Generator | None = None) -> np.ndarray:
     """Evenly spaced directions of the nearest walls of a junction, randomly rotated.
 
     Parameters
@@ -311,10 +329,18 @@ def junction_directions(n_directions: int, *, seed=None) -> np.ndarray:
     n_directions : int
         Number of nearest obstacles (>= 3).
     seed : int, numpy.random.Generator or None
+        Randomness of the rotation.
 
     Returns
     -------
-    numpy.ndarray, shape (n_directions,), radians.
+    numpy.ndarray, shape (n_directions,)
+        Directions (rad), from a uniform random angle in ``[0, 2 pi)`` upwards in
+        steps of ``2 pi / n_directions`` (not wrapped).
+
+    Raises
+    ------
+    InputError
+        If ``n_directions < 3``.
     """
     if int(n_directions) < 3:
         raise InputError(f'a meet point needs n_directions >= 3, got {n_directions}')
@@ -329,6 +355,16 @@ def dead_end_directions(heading: float = 0.0) -> np.ndarray:
     At the GVG end point of a corridor of half-width ``w`` closed by an end wall, the
     point at distance ``w`` from the end wall is equidistant from the two side walls and
     the end wall; behind lies the open corridor.
+
+    Parameters
+    ----------
+    heading : float
+        Direction (rad) of the end wall, i.e. along the spur towards its end.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        ``heading - pi/2, heading, heading + pi/2`` (rad, not wrapped).
     """
     return heading + np.array([-math.pi / 2, 0.0, math.pi / 2])
 
@@ -359,7 +395,7 @@ def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | No
                     wall_half_extent: float = math.radians(40.0),
                     open_range: float | None = None, range_min: float = 0.05,
                     range_max: float = 10.0, noise: float = 0.003,
-                    seed=None) -> SimulatedScan:
+                    seed: int | np.random.Generator | None = None) -> SimulatedScan:
     """Simulate a sonar ring at a GVG meet point with free-disc radius ``radius``.
 
     Each nearest obstacle is a flat wall perpendicular to its direction at distance
@@ -389,6 +425,7 @@ def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | No
     noise : float
         Standard deviation (m) of additive Gaussian range noise.
     seed : int, numpy.random.Generator or None
+        Randomness of the default directions and of the noise.
 
     Returns
     -------
@@ -397,8 +434,9 @@ def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | No
     Raises
     ------
     InputError
-        On a non-positive or non-finite radius, fewer than 3 directions, fewer than 12
-        beams, or a radius beyond the sensor range.
+        On a non-finite radius or one not above ``range_min``, a radius at or beyond
+        ``range_max``, fewer than 3 directions, directions (after snapping) less than
+        45 degrees apart, or fewer than 12 beams.
     """
     if not (math.isfinite(radius) and radius > range_min):
         raise InputError(f'radius must be finite and > range_min={range_min}, got {radius}')
@@ -430,7 +468,8 @@ def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | No
 
 def corridor_scan(half_width: float, *, heading: float | None = None, beams: int = 72,
                   open_range: float | None = None, range_min: float = 0.05,
-                  range_max: float = 10.0, noise: float = 0.003, seed=None) -> SimulatedScan:
+                  range_max: float = 10.0, noise: float = 0.003,
+                  seed: int | np.random.Generator | None = None) -> SimulatedScan:
     """Simulate a sonar ring on a GVG edge: a corridor with two equidistant walls.
 
     Parameters
@@ -448,11 +487,18 @@ def corridor_scan(half_width: float, *, heading: float | None = None, beams: int
     noise : float
         Standard deviation (m) of the range noise.
     seed : int, numpy.random.Generator or None
+        Randomness of the default heading and of the noise.
 
     Returns
     -------
     SimulatedScan
         Only two nearest-obstacle directions: never a meet point.
+
+    Raises
+    ------
+    InputError
+        If ``half_width`` is not finite or not strictly between ``range_min`` and
+        ``range_max``, or on fewer than 12 beams.
     """
     if not (math.isfinite(half_width) and range_min < half_width < range_max):
         raise InputError(f'half_width must be in ({range_min}, {range_max}), got {half_width}')

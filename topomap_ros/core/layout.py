@@ -177,6 +177,13 @@ class Layout:
     iterations : int
         Relaxation steps for new vertices.
     seed : int, numpy.random.Generator or None
+        Randomness of all layouts made by this object (one generator, shared by the
+        updates).
+
+    Attributes
+    ----------
+    positions : dict
+        node -> (x, y) of every vertex seen so far.
 
     Examples
     --------
@@ -199,6 +206,21 @@ class Layout:
 
         Positions of vertices that left the map are remembered, so a vertex that comes
         back (e.g. when another particle becomes the best) reappears where it was.
+
+        Parameters
+        ----------
+        G : networkx.Graph
+            The current map.
+
+        Returns
+        -------
+        dict
+            As :func:`incremental_layout`.
+
+        Raises
+        ------
+        InputError
+            As :func:`incremental_layout` (a bad ``spacing``).
         """
         pos = incremental_layout(G, self.positions, spacing=self.spacing,
                                  iterations=self.iterations, seed=self._rng)

@@ -255,11 +255,13 @@ def write_map_json(path: PathLike, G: nx.Graph, **kw: Any) -> Path:
     Returns
     -------
     pathlib.Path
+        ``path`` as a ``Path``.
 
     Raises
     ------
     InputError
-        If the folder does not exist or the file cannot be written.
+        If :func:`map_to_json` rejects ``G`` or ``extra``, the folder does not
+        exist or the file cannot be written.
     """
     p = Path(path)
     text = json.dumps(map_to_json(G, **kw), indent=1, allow_nan=False)
@@ -278,6 +280,7 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
     Parameters
     ----------
     path : str or os.PathLike
+        The map JSON file.
 
     Returns
     -------
@@ -290,7 +293,7 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
     Raises
     ------
     InputError
-        Missing file, malformed JSON, not a map.
+        Missing file, malformed JSON, not a map, a non-integer ``"n"``.
     """
     data = _read_json(path)
     G = map_from_json(data, source=str(path))
@@ -314,24 +317,28 @@ def _graphml_value(value: Any) -> tuple[Any, bool]:
 def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     """Write a labelled map as GraphML.
 
-    List, tuple and array attributes (fingerprint labels, ``pos``) are stored
-    as JSON strings; their names are listed, comma separated, in the graph
-    attribute ``json_attributes`` so :func:`read_graphml` restores them.
+    List, tuple, array, dict and set attributes (fingerprint labels, ``pos``)
+    are stored as JSON strings; their names are listed, comma separated, in the
+    graph attribute ``json_attributes`` so :func:`read_graphml` restores them.
+    Node ids other than ``str`` and ``int`` are stored as JSON strings too.
     ``None`` attributes are dropped.
 
     Parameters
     ----------
     path : str or os.PathLike
+        Output file; its folder must exist.
     G : networkx.Graph
+        The map.
 
     Returns
     -------
     pathlib.Path
+        ``path`` as a ``Path``.
 
     Raises
     ------
     InputError
-        If the file cannot be written.
+        If the folder does not exist or the file cannot be written.
     """
     H = nx.Graph()
     encoded: set[str] = set()
@@ -385,6 +392,7 @@ def read_graphml(path: PathLike) -> nx.Graph:
     Parameters
     ----------
     path : str or os.PathLike
+        The GraphML file.
 
     Returns
     -------
@@ -393,7 +401,9 @@ def read_graphml(path: PathLike) -> nx.Graph:
     Raises
     ------
     InputError
-        Missing file, not GraphML, directed graph.
+        Missing file, not GraphML, a directed or multi graph, an encoded
+        attribute that is not valid JSON, or a list label that is not a
+        non-empty flat list of numbers.
     """
     p = Path(path)
     if not p.is_file():
@@ -454,10 +464,12 @@ def read_grams_file(path: PathLike) -> tuple[set[tuple[str, ...]], int]:
     Parameters
     ----------
     path : str or os.PathLike
+        The n-gram file.
 
     Returns
     -------
     grams : set of tuple of str
+        The distinct n-grams.
     n : int
         The common gram length (odd).
 
@@ -503,6 +515,7 @@ def read_history_file(path: PathLike) -> list[str]:
     Parameters
     ----------
     path : str or os.PathLike
+        The history file.
 
     Returns
     -------
@@ -513,7 +526,7 @@ def read_history_file(path: PathLike) -> list[str]:
     ------
     InputError
         Missing file, malformed JSON, a JSON value that is not a list of
-        strings/numbers, an empty history.
+        strings/numbers, a non-finite number or empty label, an empty history.
     """
     text = _read_text(path)
     if str(path).lower().endswith('.json') or text.lstrip().startswith('['):
@@ -545,6 +558,7 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
     Parameters
     ----------
     path : str or os.PathLike
+        The history file; ``.npy`` by suffix, JSON otherwise.
 
     Returns
     -------

@@ -228,6 +228,16 @@ def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
     the Wean Hall database about twice as separable relative to the within-place
     spread, 0.98 instead of 0.53 typical spreads for the closest pair of place means),
     divided by their spread in that embedding. A deviation from the raw norm of Eq. 10.
+
+    Parameters
+    ----------
+    space : FingerprintSpace, DiscreteSpace or VectorSpace
+        Needs ``.dim``; ``.slices()`` and ``.scale`` are used when present.
+
+    Returns
+    -------
+    callable
+        ``phi(x)`` mapping fingerprints (..., D) to label-space vectors (..., D).
     """
     scales = label_scales(space)
     slices = space.slices() if hasattr(space, 'slices') else None
@@ -259,7 +269,17 @@ def label_scales(space: Any) -> np.ndarray:
     to their place mean is about 1. Fused kinds of K parts scale every part by its own
     spread times sqrt(K), so each part counts equally and the total stays about 1;
     unknown parts use ``FingerprintSpace(part).scale``; spaces without
-    parts use ``space.scale``.
+    parts use ``space.scale`` (1 for a :class:`DiscreteSpace`).
+
+    Parameters
+    ----------
+    space : fingerprint space
+        As for :func:`label_features`.
+
+    Returns
+    -------
+    ndarray (D,)
+        A fresh array; the caller may modify it.
     """
     dim = int(space.dim)
     out = np.full(dim, float(getattr(space, 'scale', 1.0) or 1.0))
@@ -278,7 +298,19 @@ def label_scales(space: Any) -> np.ndarray:
 
 
 def default_params(space: Any) -> dict[str, float | None]:
-    """Default psi, sigma_l (relative), sigma_c, walk_weight and gram_weight of a space."""
+    """Default psi, sigma_l (relative), sigma_c, walk_weight and gram_weight of a space.
+
+    Parameters
+    ----------
+    space : object
+        A fingerprint space; its ``.kind`` selects the row of :data:`DEFAULTS`
+        (kinds not listed, or no ``.kind``, get the ``'*'`` row).
+
+    Returns
+    -------
+    dict
+        A copy of that row.
+    """
     return dict(DEFAULTS.get(getattr(space, 'kind', '*'), DEFAULTS['*']))
 
 
@@ -297,6 +329,16 @@ class VectorSpace:
     scale : float
         Typical distance between two recordings of the same place (sets the default
         sigma_l).
+
+    Attributes
+    ----------
+    kind : str
+        ``'vector_{dim}'``.
+
+    Raises
+    ------
+    InputError
+        If ``dim < 1`` or ``scale`` is not positive and finite.
     """
 
     def __init__(self, dim: int, scale: float = 1.0) -> None:
@@ -312,9 +354,39 @@ class VectorSpace:
         return f'VectorSpace(dim={self.dim}, scale={self.scale:g})'
 
     def validate(self, x: object) -> np.ndarray:
+        """One fingerprint (D,) or a history (T, D) as float64, checked.
+
+        The checks are those of
+        :meth:`~topomap_ros.core.fingerprints.FingerprintSpace.validate`.
+
+        Parameters
+        ----------
+        x : array_like
+            Fingerprint(s) of length D.
+
+        Returns
+        -------
+        ndarray
+
+        Raises
+        ------
+        InputError
+            Not numeric, empty, not 1-D/2-D, wrong length, NaN or infinity.
+        """
         return _validate_array(x, self.dim, self.kind)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``max |a - b|`` over the last axis; leading axes broadcast.
+
+        Parameters
+        ----------
+        a, b : ndarray (..., D)
+            Fingerprints.
+
+        Returns
+        -------
+        ndarray (...)
+        """
         return np.abs(np.asarray(a, float) - np.asarray(b, float)).max(axis=-1)
 
 
@@ -331,6 +403,18 @@ class DiscreteSpace:
     ----------
     labels : sequence of hashable
         The alphabet (order defines the one-hot positions); duplicates are dropped.
+
+    Attributes
+    ----------
+    labels : list
+        The alphabet without duplicates.
+    index : dict
+        Label -> one-hot position.
+
+    Raises
+    ------
+    InputError
+        If ``labels`` is empty or holds an unhashable label.
 
     Examples
     --------
@@ -361,7 +445,23 @@ class DiscreteSpace:
         return f'DiscreteSpace({self.labels!r})'
 
     def encode(self, history: Sequence[Hashable]) -> np.ndarray:
-        """One-hot rows (T, L) of a label history."""
+        """One-hot rows (T, L) of a label history.
+
+        Parameters
+        ----------
+        history : sequence of hashable
+            Labels of the alphabet.
+
+        Returns
+        -------
+        ndarray (T, L)
+            float64 one-hot rows.
+
+        Raises
+        ------
+        InputError
+            If a label is not in the alphabet or is unhashable.
+        """
         try:
             idx = np.fromiter((self.index[h] for h in history), dtype=np.int64)
         except KeyError as exc:
@@ -373,13 +473,53 @@ class DiscreteSpace:
         return out
 
     def decode(self, vec: np.ndarray) -> Hashable:
-        """The most frequent label of a (mean) one-hot vector."""
+        """The most frequent label of a (mean) one-hot vector.
+
+        Parameters
+        ----------
+        vec : ndarray (L,)
+            Label frequencies.
+
+        Returns
+        -------
+        hashable
+            The label of the largest entry (the first one on ties).
+        """
         return self.labels[int(np.argmax(vec))]
 
     def validate(self, x: object) -> np.ndarray:
+        """As :meth:`VectorSpace.validate`, with D = L, the size of the alphabet.
+
+        Parameters
+        ----------
+        x : array_like
+            One-hot or frequency row(s).
+
+        Returns
+        -------
+        ndarray
+            float64, the shape of ``x``.
+
+        Raises
+        ------
+        InputError
+            As :meth:`VectorSpace.validate`.
+        """
         return _validate_array(x, self.dim, self.kind)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Total variation ``0.5 * sum |a - b|`` over the last axis.
+
+        Parameters
+        ----------
+        a, b : ndarray (..., L)
+            One-hot or frequency rows; leading axes broadcast.
+
+        Returns
+        -------
+        ndarray (...)
+            In [0, 1].
+        """
         return 0.5 * np.abs(np.asarray(a, float) - np.asarray(b, float)).sum(axis=-1)
 
 
@@ -405,6 +545,20 @@ def default_space(dim: int) -> Any:
 
     D = 1: ``'sonar_radius'``; D = 125: ``'rgb_hist_5x5x5'``; D = 126: the fused kind;
     otherwise a :class:`VectorSpace` (max-abs distance, scale 1).
+
+    Parameters
+    ----------
+    dim : int
+        Fingerprint length D.
+
+    Returns
+    -------
+    FingerprintSpace or VectorSpace
+
+    Raises
+    ------
+    InputError
+        If ``dim < 1``.
     """
     from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
     known = {1: 'sonar_radius', 125: 'rgb_hist_5x5x5', 126: 'sonar_radius+rgb_hist_5x5x5'}
@@ -416,7 +570,24 @@ def default_space(dim: int) -> Any:
 # ------------------------------------------------------------------------- resampling
 
 def normalise_log_weights(logw: np.ndarray) -> np.ndarray:
-    """Normalised weights from log-weights with log-sum-exp; all -inf gives uniform."""
+    """Normalised weights from log-weights with log-sum-exp; all -inf gives uniform.
+
+    Parameters
+    ----------
+    logw : ndarray (M,)
+        Unnormalised log-weights; ``-inf`` allowed. If any is ``+inf``, those share
+        the whole weight equally.
+
+    Returns
+    -------
+    ndarray (M,)
+        Non-negative weights summing to 1.
+
+    Raises
+    ------
+    InputError
+        If ``logw`` is empty or holds NaN.
+    """
     logw = np.asarray(logw, dtype=np.float64)
     if logw.size == 0:
         raise InputError('no weights to normalise')
@@ -456,6 +627,11 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     -------
     ndarray of int64 (size,)
         Sorted indices into ``logw``.
+
+    Raises
+    ------
+    InputError
+        As :func:`normalise_log_weights`.
     """
     w = normalise_log_weights(logw)
     cs = _cumulative(w)
@@ -470,7 +646,17 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Children whose normalised weight q_i satisfies ``c q_i >= 1`` are kept with their
     weight; from the others ``size - kept`` are drawn by systematic sampling with
     spacing ``1 / c`` (so none twice), each with weight ``1 / c``; ``c`` solves
-    ``sum_i min(1, c q_i) = size``.
+    ``sum_i min(1, c q_i) = size``. When at most ``size`` children have non-zero
+    weight, all of them are kept with their weights.
+
+    Parameters
+    ----------
+    logw : ndarray (M,)
+        Log-weights (unnormalised; -inf allowed; all -inf counts as uniform).
+    size : int
+        Largest number of children kept.
+    rng : numpy.random.Generator
+        The filter's own generator (at most one uniform per call).
 
     Returns
     -------
@@ -478,6 +664,11 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
         Chosen children (distinct).
     logw_new : ndarray
         Their normalised log-weights (summing to 1 in linear space).
+
+    Raises
+    ------
+    InputError
+        As :func:`normalise_log_weights`.
     """
     q = normalise_log_weights(logw)
     m = len(q)
@@ -521,7 +712,20 @@ REFINE_ITERS = 0
 # ----------------------------------------------------------------------- gram helpers
 
 def walks_of_adjacency(adj: np.ndarray, n: int) -> np.ndarray:
-    """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix."""
+    """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
+
+    Parameters
+    ----------
+    adj : ndarray of bool (K, K)
+        Adjacency matrix; row ``v`` marks the neighbours of vertex ``v``.
+    n : int
+        Vertices per walk (``>= 1``; not checked).
+
+    Returns
+    -------
+    ndarray of int64 (W, n)
+        One row per walk, in lexicographic order of the vertex indices.
+    """
     k = adj.shape[0]
     walks = np.arange(k, dtype=np.int64)[:, None]
     for _ in range(n - 1):
@@ -582,7 +786,25 @@ def _xlogy(x: Any, y: Any) -> Any:
 
 @dataclass
 class PFStep:
-    """What one :meth:`ParticleFilter.update` reports (about the best particle)."""
+    """What one :meth:`ParticleFilter.update` reports (about the best particle).
+
+    Attributes
+    ----------
+    t : int
+        Index of the observation (0 for the first).
+    current_place : int
+        Map vertex id the observation was assigned to.
+    n_vertices : int
+        Number of vertices of the best particle's map.
+    consistency : float
+        Its Hausdorff distance (Eqs. 11-12) to Gamma; NaN when not tracked.
+    weight : float
+        Its normalised weight after resampling.
+    log_score : float
+        Its log target density without the unseen-gram term.
+    new_vertex : bool
+        Whether the observation opened a new vertex.
+    """
 
     t: int
     current_place: int
@@ -613,8 +835,11 @@ class PFResult:
     current_place : int
         Vertex of the last step.
     log_score : float
-        Its log target density (module docstring), comparable with :func:`map_score`.
+        Its log target density (module docstring). The unseen-gram term is included
+        only in a refined result, so only then (or with ``gram_weight`` 0) does it
+        compare directly with :func:`map_score`.
     n : int
+        Gram length.
     params : dict
         The parameters used.
     """
@@ -686,8 +911,9 @@ class ParticleFilter:
     ----------
     space : FingerprintSpace, DiscreteSpace, VectorSpace or None
         Fingerprint kind: ``.dim``, ``.distance(a, b)`` (vectorised over leading axes),
-        ``.validate(x)`` and ``.scale``. ``None``: inferred from the first observation's
-        length (see :func:`default_space`).
+        ``.validate(x)`` and optionally ``.scale``. ``None``: inferred from the initial
+        map's labels, else from ``gamma_env``, else from the first observation's length
+        (see :func:`default_space`).
     n : int
         Gram length (odd, >= 1).
     particles : int
@@ -720,6 +946,7 @@ class ParticleFilter:
         Per-fingerprint distance ``f(a, b) -> (...)`` vectorised over leading axes for
         Eq. 12 (default ``space.distance``; Eq. 12 takes the max over gram positions).
     resampling : {'optimal', 'systematic'}
+        Resampling scheme (module docstring).
     weights : {'fresh', 'sequential'}
         'fresh' (default): a child's weight is its log target ``pi_t`` evaluated
         afresh; 'sequential': the SMC importance weight, parent weight times
@@ -750,6 +977,17 @@ class ParticleFilter:
     ----------
     history : ndarray (T, D)
         Observations so far.
+
+    Raises
+    ------
+    InputError
+        On a bad ``n``, ``particles``, ``resampling``, ``weights``, ``prune``,
+        ``temperature``, ``max_scored``, ``gram_n`` or ``gram_scale``; a ``space``
+        without ``.dim``/``.distance``/``.validate``; an ``initial_map`` that is not
+        a graph or has unlabelled vertices; a ``gamma_env`` of the wrong shape, with
+        NaN/inf or shorter than ``n``; and, once the space is known (here, or at the
+        first :meth:`update`), out-of-range ``psi``, ``sigma_l``, ``sigma_c``,
+        ``walk_weight``, ``edge_cost`` or ``gram_weight``.
 
     Examples
     --------
@@ -851,7 +1089,10 @@ class ParticleFilter:
 
     @property
     def psi(self) -> float:
-        """Prior of a new vertex (Eq. 9); may be changed between updates."""
+        """Prior of a new vertex (Eq. 9); may be changed between updates.
+
+        Setting a value outside ``(0, 1]`` raises :class:`InputError`.
+        """
         return self._psi
 
     @psi.setter
@@ -864,7 +1105,10 @@ class ParticleFilter:
 
     @property
     def sigma_l(self) -> float:
-        """Relative label sigma (Eq. 10); may be changed between updates."""
+        """Relative label sigma (Eq. 10); may be changed between updates.
+
+        Setting a value that is not positive and finite raises :class:`InputError`.
+        """
         return self._sigma_l
 
     @sigma_l.setter
@@ -919,8 +1163,15 @@ class ParticleFilter:
     def reset(self) -> None:
         """Forget the history and start again (from ``initial_map`` if one was given).
 
-        With an integer seed (or None) the generator is re-created from it, so a reset
-        filter repeats its run on the same observations.
+        The generator is re-created from the seed unless the seed was a
+        ``numpy.random.Generator`` (that one continues). With an integer seed a reset
+        filter therefore repeats its run on the same observations; with ``None`` it
+        draws fresh OS entropy and need not.
+
+        Raises
+        ------
+        InputError
+            If ``gamma_env`` or ``initial_map`` is invalid for the space.
         """
         if not isinstance(self._seed, np.random.Generator):
             self._rng = np.random.default_rng(self._seed)
@@ -1044,6 +1295,7 @@ class ParticleFilter:
         Parameters
         ----------
         fingerprint : ndarray (D,)
+            One observation (the first one fixes the space when none was given).
 
         Returns
         -------
@@ -1054,7 +1306,9 @@ class ParticleFilter:
         Raises
         ------
         InputError
-            NaN/inf, wrong length, empty, or not one fingerprint.
+            NaN/inf, non-numeric, wrong length, empty, or not one fingerprint; for
+            the first observation also what :class:`ParticleFilter` checks once the
+            space is known.
         """
         if self.space is None:
             try:
@@ -1248,7 +1502,12 @@ class ParticleFilter:
         ----------
         refine : bool
             Improve the final particles with :func:`refine_assignment` first (the
-            assignment may then differ from every particle; needs no initial map).
+            assignment may then differ from every particle). Ignored with an
+            ``initial_map`` or before the second observation.
+
+        Returns
+        -------
+        PFResult
 
         Raises
         ------
@@ -1984,12 +2243,39 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     kept only if the score rises; randomness from ``seed``). The result never scores
     lower than the start.
 
+    Parameters
+    ----------
+    assignment : sequence of int
+        Start: the map vertex of every step (any integer ids).
+    fingerprints : ndarray (T, D)
+        The history (``(T,)`` is read as ``D = 1`` for a one-dimensional ``space``).
+    space : fingerprint space, optional
+        Inferred from D when omitted (:func:`default_space`).
+    psi, sigma_l, walk_weight, edge_cost, gram_weight : float, optional
+        As for :class:`ParticleFilter`; defaults per kind (:data:`DEFAULTS`; edge
+        cost 0).
+    gram_n, gram_scale
+        As for :class:`ParticleFilter`.
+    max_sweeps : int
+        Most sweeps of the local search (each sweep tries every kind of move).
+    iters : int
+        Rounds of the iterated local search (0: off).
+    seed : int, numpy.random.Generator or None
+        Randomness of the iterated local search.
+
     Returns
     -------
     assignment : list of int
         Vertices numbered in order of first use.
     log_score : float
-        Its log target (label + prior + walk terms).
+        Its log target without the consistency term (label, prior, walk and edge
+        terms, plus the unseen-gram term when ``gram_weight`` is positive).
+
+    Raises
+    ------
+    InputError
+        On a bad history, an assignment of another length, bad ``gram_weight``,
+        ``gram_n``, ``gram_scale`` or ``iters``.
     """
     arr, space = _check_history(fingerprints, space)
     a = np.asarray(list(assignment), dtype=np.int64)
@@ -2070,13 +2356,15 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         'replay' (the paper's): Gamma = the n-grams of the whole history, then the
         history is replayed; 'online': Gamma grows with the history.
     particles : int
+        N, the particles kept after resampling.
     seed : int, Generator or None
+        Randomness of the filter (and of the iterated local search).
     space : fingerprint space, optional
         Inferred from D when omitted (:func:`default_space`).
     refine : bool, optional
         Improve the final particles by local search (module docstring). Default: on
         unless ``sigma_c`` is given (the local search does not evaluate the consistency
-        term) or an ``initial_map`` is given.
+        term). Never with an ``initial_map``, even when asked for.
     cluster_starts : bool
         With ``refine``, also start the local search from Ward clusterings of the
         labels (as many clusters as the best particle has vertices, +-2), each decoded
@@ -2181,6 +2469,26 @@ def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay
 
     Labels become one-hot fingerprints of a :class:`DiscreteSpace`; the returned map's
     ``label`` is the most frequent label of each vertex.
+
+    Parameters
+    ----------
+    history : sequence of hashable
+        The label history.
+    n : int
+        Gram length (odd, >= 1).
+    mode, particles, seed, **params
+        As for :func:`induce_pf`.
+
+    Returns
+    -------
+    PFResult
+        As :func:`induce_pf`; every vertex also has ``label_vector`` (the label
+        frequencies).
+
+    Raises
+    ------
+    InputError
+        On an empty history, and as :func:`induce_pf`.
     """
     hist = list(history)
     if not hist:
@@ -2195,8 +2503,27 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     """Score a given assignment (e.g. the ground truth) with the filter's own log target.
 
     The result's ``log_score`` is directly comparable with :attr:`PFResult.log_score`
-    of a run with the same parameters: a filter map scoring below the truth is a search
-    failure, above it a model failure.
+    of a refined run with the same parameters (an unrefined result leaves out the
+    unseen-gram term, which is in ``grams`` here): a filter map scoring below the truth
+    is a search failure, above it a model failure.
+
+    Parameters
+    ----------
+    assignment : sequence of hashable
+        The map vertex of every step (any ids).
+    fingerprints : ndarray (T, D)
+        The history.
+    n : int
+        Gram length (odd, >= 1).
+    space : fingerprint space, optional
+        Inferred from D when omitted (:func:`default_space`).
+    mode : {'replay', 'online'}
+        Which grams the Hausdorff distance uses; for the whole history both give the
+        history's n-grams.
+    **params
+        ``psi``, ``sigma_l``, ``sigma_c``, ``walk_weight``, ``edge_cost``,
+        ``distance``, ``gram_weight``, ``gram_n``, ``gram_scale`` as for
+        :class:`ParticleFilter`; other keys are ignored.
 
     Returns
     -------
@@ -2208,7 +2535,8 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     Raises
     ------
     InputError
-        Bad history, length mismatch, or an assignment that stays at a vertex.
+        Bad history, length mismatch, an assignment that stays at a vertex, a bad
+        ``n`` (in replay mode also ``T < n``) or bad parameters.
     """
     arr, space = _check_history(fingerprints, space)
     a = list(assignment)

@@ -37,7 +37,24 @@ __all__ = ['Emissions', 'fit_emissions', 'viterbi', 'forward_log_likelihood',
 
 
 class Emissions:
-    """Log emission densities of the places (see :func:`fit_emissions`)."""
+    """Log emission densities of the places (see :func:`fit_emissions`).
+
+    Parameters
+    ----------
+    places : list
+        Place ids, in column order.
+    means : ndarray (P, D)
+        Mean recording of every place (scaled units).
+    variances : ndarray (P,)
+        Isotropic variance of every place (scaled units, per component).
+    scales : ndarray (D,)
+        Per-component divisor applied to observations.
+    kde : list of ndarray (k, D), optional
+        Scaled recordings per place; given, the density is a Gaussian KDE instead of
+        the Gaussian of ``means`` / ``variances``.
+    bandwidth : float
+        KDE bandwidth (scaled units); only used with ``kde``.
+    """
 
     def __init__(self, places: list[Hashable], means: np.ndarray, variances: np.ndarray,
                  scales: np.ndarray, kde: list[np.ndarray] | None = None,
@@ -50,7 +67,18 @@ class Emissions:
         self.bandwidth = bandwidth
 
     def log_density(self, X: np.ndarray) -> np.ndarray:
-        """(T, P) log density of every observation under every place."""
+        """(T, P) log density of every observation under every place.
+
+        Parameters
+        ----------
+        X : ndarray (T, D)
+            Observations (unscaled).
+
+        Returns
+        -------
+        ndarray (T, P)
+            Columns in ``places`` order.
+        """
         Xs = np.asarray(X, float) / self.scales
         D = Xs.shape[1]
         if self.kde is None:
@@ -81,10 +109,24 @@ def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray
     scales : ndarray (D,), optional
         Per-component divisor (default 1).
     model : {'gaussian', 'kde'}
+        Emission model (module docstring).
     bandwidth : float
         KDE bandwidth in scaled units.
     min_variance : float
         Floor of the per-component variance (scaled units).
+
+    Returns
+    -------
+    Emissions
+        Places in the order of ``database``. The variance is the mean squared
+        distance of a place's recordings to their mean per component, with Bessel's
+        correction ``k / (k - 1)``, floored at ``min_variance``.
+
+    Raises
+    ------
+    InputError
+        On an empty database, an unknown ``model`` or (for ``'kde'``) a bandwidth
+        that is not positive.
     """
     places = list(database)
     if not places:
@@ -140,6 +182,16 @@ def forward_log_likelihood(G: nx.Graph, log_emission: np.ndarray,
         Log density of each observation under each vertex (columns in ``places`` order).
     places : sequence, optional
         Column order (default ``list(G.nodes)``).
+
+    Returns
+    -------
+    float
+        ``log p(x_1 .. x_T)``; ``-inf`` if no walk explains the observations.
+
+    Raises
+    ------
+    InputError
+        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``.
     """
     order, E, logA = _hmm(G, log_emission, places)
     alpha = E[0] - math.log(len(order))
@@ -165,6 +217,11 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     -------
     list
         The decoded place of every step.
+
+    Raises
+    ------
+    InputError
+        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``.
     """
     order, E, logA = _hmm(G, log_emission, places)
     P = len(order)
@@ -186,6 +243,23 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     The matching maximises the matched counts of the contingency table (Hungarian
     algorithm, ``scipy.optimize.linear_sum_assignment``); unmatched vertices count as
     wrong.
+
+    Parameters
+    ----------
+    truth : sequence
+        True place of every step.
+    assignment : sequence
+        Map vertex of every step (any hashable ids).
+
+    Returns
+    -------
+    float
+        In ``[0, 1]``.
+
+    Raises
+    ------
+    InputError
+        If the sequences are empty or of different lengths.
     """
     truth, assignment = list(truth), list(assignment)
     if len(truth) != len(assignment) or not truth:

@@ -110,6 +110,7 @@ class GramIndex:
     Attributes
     ----------
     n : int
+        Gram length.
     labels : list
         Sorted distinct labels; label ``labels[i]`` has code ``i``.
     base : int
@@ -120,15 +121,24 @@ class GramIndex:
         ``rows[j]`` are the label codes of the gram with code ``codes[j]``.
     closed : bool
         Whether the set is closed under reversal (necessary for a map).
+    rev : dict
+        Gram code -> code of the reversed gram.
+    prefix : list of set of int
+        ``prefix[k]`` holds the codes of the length-``k`` prefixes of the grams
+        (``prefix[0]`` empty, ``prefix[n]`` the gram codes themselves).
+    all : set of int
+        ``set(codes)``.
+    pow : list of int
+        ``base ** k`` for ``k = 0 .. n``.
 
     Raises
     ------
     InputError
-        On invalid ``n``, an empty or mixed-length set, or grams whose length
-        is not ``n``.
+        On invalid ``n``, an empty or mixed-length set, grams whose length
+        is not ``n``, or unhashable labels.
     """
 
-    def __init__(self, gamma: Iterable[tuple], n: int):
+    def __init__(self, gamma: Iterable[tuple], n: int) -> None:
         with _gc_paused():
             self._build(gamma, n)
 
@@ -188,7 +198,12 @@ class GramIndex:
         return len(self.codes)
 
     def tuples(self) -> set[tuple]:
-        """The gram set with the original labels."""
+        """The gram set with the original labels.
+
+        Returns
+        -------
+        set of tuple
+        """
         lab = self.labels
         return {tuple(lab[i] for i in g) for g in self.rows.tolist()}
 
@@ -556,7 +571,9 @@ class SLSResult:
     first_success : int or None
         Index of the first successful trial.
     trials : int
-        Number of trials (restarts) run.
+        Number of trials (``restarts``). A gram set that is not closed under
+        reversal stops the search after the first trial; the others count as
+        failed without being run.
     picks : int
         Merge attempts (gram picks) summed over all trials.
     failed_merges : int

@@ -138,7 +138,11 @@ def _sonar() -> dict[int, np.ndarray]:
 def sonar_recordings() -> dict[int, np.ndarray]:
     """The 105 shipped sonar radii [m]: ``{place: array (count,)}`` (synthesised, Table 2).
 
-    Returns fresh copies; the caller may modify them.
+    Returns
+    -------
+    dict
+        Place id (0..10, in order) -> float64 array of its radii; fresh copies, the
+        caller may modify them.
     """
     return {p: v.copy() for p, v in sorted(_sonar().items())}
 
@@ -167,7 +171,15 @@ def _panoramas() -> dict[int, tuple[np.ndarray, ...]]:
 def panoramas() -> dict[int, list[np.ndarray]]:
     """The 45 shipped panoramas: ``{place: [uint8 RGB image (64, 512, 3), ...]}``.
 
-    Returns fresh copies, ordered by recording number.
+    Returns
+    -------
+    dict
+        Place id -> list of images, ordered by recording number; fresh copies.
+
+    Raises
+    ------
+    InputError
+        If a shipped PNG cannot be decoded (a broken installation).
     """
     return {p: [img.copy() for img in imgs] for p, imgs in _panoramas().items()}
 
@@ -193,12 +205,40 @@ def colour_fingerprints(bins: int = 5, compensate: bool = True) -> dict[int, np.
         Bins per channel (N; the paper uses 5).
     compensate : bool
         Apply the exposure compensation first (the paper does).
+
+    Returns
+    -------
+    dict
+        Place id -> float64 array (k, bins**3), one row per panorama; fresh copies.
+
+    Raises
+    ------
+    InputError
+        If ``bins`` is not in 1..64.
     """
     return {p: h.copy() for p, h in _colour(int(bins), bool(compensate)).items()}
 
 
 def channel_fingerprints(bins: int = 256, compensate: bool = True) -> dict[int, np.ndarray]:
-    """Per-channel RGB histograms of the panoramas: ``{place: array (k, 3 * bins)}``."""
+    """Per-channel RGB histograms of the panoramas: ``{place: array (k, 3 * bins)}``.
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel (256 in the paper's comparison).
+    compensate : bool
+        Apply the exposure compensation first.
+
+    Returns
+    -------
+    dict
+        Place id -> float64 array (k, 3 * bins), one row per panorama; fresh copies.
+
+    Raises
+    ------
+    InputError
+        If ``bins`` is not in 1..256.
+    """
     return {p: h.copy() for p, h in _channels(int(bins), bool(compensate)).items()}
 
 
@@ -223,6 +263,16 @@ def database(kind: str) -> dict[int, np.ndarray]:
     Colour kinds use the exposure-compensated panoramas. For a fused kind the rows are
     every combination of one recording of each part at that place (e.g. 13 sonar x 4
     panoramas = 52 rows for place 0), parts in the order of the kind name.
+
+    Parameters
+    ----------
+    kind : str
+        Fingerprint kind, e.g. ``'sonar_radius'`` or ``'sonar_radius+rgb_hist_5x5x5'``.
+
+    Returns
+    -------
+    dict
+        Place id (0..10) -> float64 array (k, D).
 
     Raises
     ------
