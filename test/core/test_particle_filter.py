@@ -688,3 +688,22 @@ def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monk
     assert not structure_isomorphic(single.graph, truth)
     assert structure_isomorphic(full.graph, truth)
     assert full.log_score > single.log_score
+
+
+@pytest.mark.parametrize('kwargs', [dict(psi=0), dict(psi=1.5), dict(sigma_l=0),
+                                    dict(sigma_l=float('inf')), dict(walk_weight=-1),
+                                    dict(edge_cost=float('nan')), dict(psi='x')])
+def test_bad_target_parameters_are_input_errors(kwargs):
+    X = np.array([[1.0], [2.0], [1.0], [2.0]])
+    with pytest.raises(InputError, match=next(iter(kwargs))):
+        refine_assignment([0, 1, 0, 1], X, space=SONAR, **kwargs)
+    with pytest.raises(InputError, match=next(iter(kwargs))):
+        ParticleFilter(SONAR, n=3, **kwargs)
+
+
+def test_unhashable_labels_and_unknown_score_mode_are_input_errors():
+    with pytest.raises(InputError, match='hashable'):
+        induce_pf_labels([['a'], ['b']], 3)
+    X = np.array([[1.0], [2.0], [1.0], [2.0]])
+    with pytest.raises(InputError, match='mode'):
+        map_score([0, 1, 0, 1], X, 3, space=SONAR, mode='replayed')

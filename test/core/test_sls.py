@@ -51,9 +51,13 @@ class TestSmall:
         assert G.number_of_nodes() == 2 and is_consistent(G, gamma, 5)
 
     def test_n1(self):
-        G = sls_trial({('A',), ('B',), ('C',)}, 1, seed=0)
-        assert sorted(nx.get_node_attributes(G, 'label').values()) == ['A', 'B', 'C']
-        assert G.number_of_edges() == 0
+        # one vertex per label; any edge keeps 1-consistency, so the components are
+        # joined by as few edges as connect them (also with require_connected)
+        for connected in (False, True):
+            G = sls_trial({('A',), ('B',), ('C',)}, 1, seed=0, require_connected=connected)
+            assert sorted(nx.get_node_attributes(G, 'label').values()) == ['A', 'B', 'C']
+            assert nx.is_connected(G) and G.number_of_edges() == 2
+            assert is_consistent(G, {('A',), ('B',), ('C',)}, 1)
 
     def test_aliases_are_kept_apart_when_needed(self):
         # Path A-B-C-A: merging the two A's gives a triangle with the 3-gram B-A-C,

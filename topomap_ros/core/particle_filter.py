@@ -1068,21 +1068,11 @@ class ParticleFilter:
         if self._user['sigma_c'] is None:
             p['sigma_c'] = defaults.get('sigma_c')
         psi, sl, sc, ww = p['psi'], p['sigma_l'], p['sigma_c'], p['walk_weight']
-        ec = p.get('edge_cost')
-        ec = 0.0 if ec is None else float(ec)
-        if not (ec >= 0 and math.isfinite(ec)):
-            raise InputError(f'edge_cost must be >= 0 and finite, got {ec}')
-        self.edge_cost = ec
+        psi, sl, ww, self.edge_cost = _check_target(psi, sl, ww, p.get('edge_cost'))
         self.gram_weight = _check_gram(p.get('gram_weight'), self.gram_n, self.gram_scale)[0]
-        if not (0 < psi <= 1):
-            raise InputError(f'psi must be in (0, 1], got {psi}')
-        if not (sl > 0 and math.isfinite(sl)):
-            raise InputError(f'sigma_l must be positive and finite, got {sl}')
         if sc is not None and not (sc > 0):
             raise InputError(f'sigma_c must be positive (or None), got {sc}')
-        if not (ww >= 0 and math.isfinite(ww)):
-            raise InputError(f'walk_weight must be >= 0 and finite, got {ww}')
-        self.psi, self.sigma_l, self.walk_weight = float(psi), float(sl), float(ww)
+        self.psi, self.sigma_l, self.walk_weight = psi, sl, ww
         self.sigma_c = None if sc is None or math.isinf(sc) else float(sc)
         self._dist = self._distance_fn or space.distance
         self._phi = label_features(space)
@@ -2282,10 +2272,10 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     if len(a) != len(arr):
         raise InputError(f'assignment has {len(a)} steps, history {len(arr)}')
     d = default_params(space)
-    psi = d['psi'] if psi is None else psi
-    sigma_l = d['sigma_l'] if sigma_l is None else sigma_l
-    walk_weight = d['walk_weight'] if walk_weight is None else walk_weight
-    edge_cost = d.get('edge_cost', 0.0) if edge_cost is None else edge_cost
+    psi, sigma_l, walk_weight, edge_cost = _check_target(
+        d['psi'] if psi is None else psi, d['sigma_l'] if sigma_l is None else sigma_l,
+        d['walk_weight'] if walk_weight is None else walk_weight,
+        d.get('edge_cost', 0.0) if edge_cost is None else edge_cost)
     gram_weight, gram_n, gram_scale = _check_gram(
         d.get('gram_weight') if gram_weight is None else gram_weight, gram_n, gram_scale)
     _, inv = np.unique(a, return_inverse=True)
@@ -2307,6 +2297,26 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
 
 
 # ------------------------------------------------------------------------ functions
+
+def _check_target(psi: Any, sigma_l: Any, walk_weight: Any, edge_cost: Any
+                  ) -> tuple[float, float, float, float]:
+    """Validated (psi, sigma_l, walk_weight, edge_cost) of the log target (None edge cost: 0)."""
+    ec = 0.0 if edge_cost is None else edge_cost
+    checks = ((psi, lambda v: 0 < v <= 1, 'psi must be in (0, 1]'),
+              (sigma_l, lambda v: 0 < v < math.inf, 'sigma_l must be positive and finite'),
+              (walk_weight, lambda v: 0 <= v < math.inf, 'walk_weight must be >= 0 and finite'),
+              (ec, lambda v: 0 <= v < math.inf, 'edge_cost must be >= 0 and finite'))
+    out = []
+    for value, ok, what in checks:
+        try:
+            good = ok(float(value))
+        except (TypeError, ValueError):
+            good = False
+        if not good:
+            raise InputError(f'{what}, got {value!r}')
+        out.append(float(value))
+    return out[0], out[1], out[2], out[3]
+
 
 def _check_gram(weight: Any, n: Any, scale: Any) -> tuple[float, int, float]:
     """Validated (gram_weight, gram_n, gram_scale) of the unseen-gram term."""
@@ -2493,7 +2503,11 @@ def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay
     hist = list(history)
     if not hist:
         raise InputError('label history is empty')
-    space = DiscreteSpace(sorted(set(hist), key=str))
+    try:
+        labels = set(hist)
+    except TypeError as err:
+        raise InputError(f'labels must be hashable: {err}') from None
+    space = DiscreteSpace(sorted(labels, key=str))
     return induce_pf(space.encode(hist), n, mode=mode, particles=particles, seed=seed,
                      space=space, **params)
 
@@ -2536,8 +2550,11 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     ------
     InputError
         Bad history, length mismatch, an assignment that stays at a vertex, a bad
-        ``n`` (in replay mode also ``T < n``) or bad parameters.
+        ``n`` (in replay mode also ``T < n``), a ``mode`` other than 'replay' or
+        'online', or bad parameters.
     """
+    if mode not in ('replay', 'online'):
+        raise InputError(f"mode must be 'replay' or 'online', got {mode!r}")
     arr, space = _check_history(fingerprints, space)
     a = list(assignment)
     if len(a) != len(arr):

@@ -451,6 +451,7 @@ def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
             search.lab.append(a)
             search.adj.append(set())
         stats.picks += index.base
+        search.connect_components()  # every edge keeps 1-consistency: a connected map
         return search.graph()
     remaining = set(index.codes)
     rev = index.rev
