@@ -262,6 +262,20 @@ def test_startup_parameters_are_rejected_at_runtime(name, value):
         rclpy.try_shutdown(context=ctx)
 
 
+def test_another_spelling_of_the_running_kind_is_no_change():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        det = PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='sonar')])
+        assert det.set_parameters([Parameter('kind', value='sonar_radius')])[0].successful
+        assert det.kind == 'sonar'
+        res = det.set_parameters([Parameter('kind', value='rgb_hist_5x5x5')])[0]
+        assert not res.successful and 'read at start-up' in res.reason
+        det.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_bins_stay_fixed_while_live_parameters_apply(harness):
     """A runtime ``bins`` change is refused (the label would lie about the length); the
     live ``exposure_compensation`` applies to the next visit."""

@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -179,7 +180,10 @@ class PlaceDetector(Node):
         return None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        reason = startup_change(self._params, params,
+        # another spelling of the running kind (sonar_radius for sonar) is no change
+        changes = [prm for prm in params
+                   if not (prm.name == 'kind' and _same_kind(prm.value, self.kind))]
+        reason = startup_change(self._params, changes,
                                 lambda name: name not in _STARTUP_PARAMS)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
@@ -332,6 +336,13 @@ def _kind_param(value: str) -> str:
         return 'colour'
     raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())}), '
                      f'got {value!r}')
+
+
+def _same_kind(value: Any, kind: str) -> bool:
+    try:
+        return _kind_param(value) == kind
+    except (InputError, TypeError):
+        return False
 
 
 def main(args=None) -> int:
