@@ -262,6 +262,18 @@ def test_default_sensor_qos_is_best_effort_and_the_config_sets_reliable():
     assert cfg['/**']['ros__parameters']['sensor_qos'] == 'reliable'
 
 
+def test_a_reliable_reader_of_the_best_effort_default_is_counted_as_incompatible():
+    c = Collector(subscribe=False)
+    try:
+        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
+                                   conv.sensor_qos(reliable=True))
+        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+            Parameter('length', value=2), Parameter('wait_for_subscribers', value=False)]))
+        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+    finally:
+        c.close()
+
+
 def _run(args, timeout=60):
     return subprocess.run([str(BIN / 'traversal'), '--ros-args', *args],
                           capture_output=True, text=True, timeout=timeout)

@@ -38,7 +38,8 @@ with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
 detector must use ``sensor_data`` too, or both ``reliable``. config/traversal.yaml sets
 ``reliable``: the simulated stream must stay lossless (best effort dropped a few percent
 of the scans at several hundred Hz across processes), and a reliable publisher also serves
-best-effort subscribers.
+best-effort subscribers. A subscriber this node's QoS cannot serve is warned about and
+counted on ``/diagnostics`` (``problem/incompatible_qos``).
 
 Parameters
 ----------
@@ -69,6 +70,7 @@ from typing import Iterator
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, LaserScan
@@ -155,7 +157,7 @@ class Traversal(Node):
         self.diag = DiagnosticsReporter(self, task='traversal')
         self.diag.set_value('mode', prm['mode'])
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
-        self._pub_true = self.create_publisher(Int32, 'traversal/true_place', conv.truth_qos())
+        self._pub_true = self._publisher(Int32, 'traversal/true_place', conv.truth_qos())
         self._pub_scan = self._pub_image = self._pub_fp = None
         self.finished = False
         self.should_exit = False
@@ -168,15 +170,15 @@ class Traversal(Node):
 
         mode = prm['mode']
         if mode == 'sensors':
-            self._pub_scan = self.create_publisher(LaserScan, 'sonar/scan', sensor_qos)
-            self._pub_image = self.create_publisher(Image, 'camera/panorama', sensor_qos)
+            self._pub_scan = self._publisher(LaserScan, 'sonar/scan', sensor_qos)
+            self._pub_image = self._publisher(Image, 'camera/panorama', sensor_qos)
             self._main_topic = 'sonar/scan'
             self._plan = self._sensor_plan()
             period = 1.0 / prm['rate']
         elif mode == 'fingerprints':
             self._kind = _resolve_kind(prm['kind'])
-            self._pub_fp = self.create_publisher(Float32MultiArray, 'place_fingerprint',
-                                                 conv.fingerprint_qos())
+            self._pub_fp = self._publisher(Float32MultiArray, 'place_fingerprint',
+                                           conv.fingerprint_qos())
             self._main_topic = 'place_fingerprint'
             self._plan = self._fingerprint_plan()
             period = 1.0 / prm['rate']
@@ -210,6 +212,16 @@ class Traversal(Node):
         if prm['corridor_half_width'] * 1.25 >= prm['range_max'] * 0.9:
             return 'corridor_half_width must be well below range_max'
         return None
+
+    def _publisher(self, msg_type, topic: str, qos):
+        """A publisher whose incompatible subscribers are warned about and counted."""
+        def incompatible(_status, _topic=topic):
+            self.diag.problem('incompatible_qos',
+                              f'a subscriber on {_topic} requests a QoS this publisher does '
+                              f'not offer (a reliable reader of a best-effort topic? set '
+                              f'sensor_qos:=reliable here or sensor_data there)')
+        events = PublisherEventCallbacks(incompatible_qos=incompatible)
+        return self.create_publisher(msg_type, topic, qos, event_callbacks=events)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__)
@@ -309,7 +321,7 @@ class Traversal(Node):
             if rel == 'traversal/true_place':
                 self._bag_pubs[rel] = self._pub_true
             else:
-                self._bag_pubs[rel] = self.create_publisher(_BAG_TOPICS[rel], rel, qos)
+                self._bag_pubs[rel] = self._publisher(_BAG_TOPICS[rel], rel, qos)
         self._bag_messages = messages
         self._bag_count = len(messages)
         return 'place_fingerprint' if 'place_fingerprint' in self._bag_pubs else \
