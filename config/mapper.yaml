@@ -21,5 +21,5 @@
     reinduce_idle: 2.0         # s without a fingerprint, then re-induce as ~/reinduce does; 0 = never
     reinduce_max_history: 2000 # longest history re-induced when idle (longer: ~/reinduce only)
     publish_period: 0.25       # s, longest gap between map publications while catching up
-    queue_depth: 0             # place_fingerprint subscription depth, 0 = keep all [read-only]
+    queue_depth: 0             # place_fingerprint depth: 0 = keep all, else >= 100 [read-only]
     diagnostics_period: 1.0    # s between /diagnostics reports              [read-only]
