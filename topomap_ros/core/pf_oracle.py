@@ -176,12 +176,9 @@ def forward_log_likelihood(G: nx.Graph, log_emission: np.ndarray,
 
     Parameters
     ----------
-    G : networkx.Graph
-        The graph walked on.
-    log_emission : ndarray (T, P)
-        Log density of each observation under each vertex (columns in ``places`` order).
-    places : sequence, optional
-        Column order (default ``list(G.nodes)``).
+    G, log_emission, places
+        As for :func:`viterbi`: the graph walked on, the (T, P) log density of each
+        observation under each of its vertices, and their column order.
 
     Returns
     -------
