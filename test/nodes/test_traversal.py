@@ -216,6 +216,19 @@ def test_startup_parameters_are_rejected_at_runtime(name, value):
         rclpy.try_shutdown(context=ctx)
 
 
+def test_another_spelling_of_the_kind_is_no_change():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        tr = Traversal(context=ctx, parameter_overrides=[Parameter('kind', value='sonar')])
+        assert tr.set_parameters([Parameter('kind', value='sonar_radius')])[0].successful
+        res = tr.set_parameters([Parameter('kind', value='colour')])[0]
+        assert not res.successful and 'read at start-up' in res.reason
+        tr.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_rejected_length_and_seed_leave_the_walk_unchanged(col):
     tr = _traversal(col, mode='fingerprints', length=5, rate=200.0, seed=3, start=8)
     for prm in (Parameter('length', value=50), Parameter('seed', value=9)):

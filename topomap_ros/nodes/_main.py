@@ -7,7 +7,8 @@ when the signal lands while a callback is publishing.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -57,17 +58,30 @@ def parameter_change(current: dict, params: Sequence, check: Callable[[dict], st
     return SetParametersResult(successful=True), new
 
 
-def startup_change(current: dict, params: Sequence, live: Callable[[str], bool]
-                   ) -> str | None:
+def startup_change(current: dict, params: Sequence, live: Callable[[str], bool],
+                   canonical: Mapping[str, Callable[[Any], Any]] | None = None) -> str | None:
     """The rejection reason if ``params`` change a parameter that is not ``live``, else None.
 
     Setting one to its current value is accepted, so ``ros2 param load`` of the file the
-    node was started with succeeds.
+    node was started with succeeds; ``canonical`` maps a parameter name to the function
+    that spells its values alike (a kind alias is its kind), compared instead.
     """
+    canonical = canonical or {}
     for prm in params:
-        if not live(prm.name) and prm.value != current[prm.name]:
+        if live(prm.name):
+            continue
+        spell = canonical.get(prm.name, _as_is)
+        try:
+            same = spell(prm.value) == spell(current[prm.name])
+        except (InputError, TypeError):   # not a valid spelling: a change (then checked)
+            same = False
+        if not same:
             return f'{prm.name} is read at start-up; restart the node to change it'
     return None
+
+
+def _as_is(value: Any) -> Any:
+    return value
 
 
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,

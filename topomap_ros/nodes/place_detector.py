@@ -57,7 +57,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from typing import Any
 
 import numpy as np
 import rclpy
@@ -181,10 +180,8 @@ class PlaceDetector(Node):
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # another spelling of the running kind (sonar_radius for sonar) is no change
-        changes = [prm for prm in params
-                   if not (prm.name == 'kind' and _same_kind(prm.value, self.kind))]
-        reason = startup_change(self._params, changes,
-                                lambda name: name not in _STARTUP_PARAMS)
+        reason = startup_change(self._params, params, lambda name: name not in _STARTUP_PARAMS,
+                                canonical={'kind': _kind_param})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         # the callbacks read self._params on every message: accepted values are live
@@ -336,13 +333,6 @@ def _kind_param(value: str) -> str:
         return 'colour'
     raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())}), '
                      f'got {value!r}')
-
-
-def _same_kind(value: Any, kind: str) -> bool:
-    try:
-        return _kind_param(value) == kind
-    except (InputError, TypeError):
-        return False
 
 
 def main(args=None) -> int:

@@ -224,7 +224,9 @@ class Traversal(Node):
         return self.create_publisher(msg_type, topic, qos, event_callbacks=events)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__)
+        # another spelling of the kind (sonar_radius for sonar) is no change
+        reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__,
+                                canonical={'kind': _resolve_kind})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         old_rate = self._params['rate']
