@@ -488,9 +488,9 @@ def _lookup_type(node, executor, relative: str, name: str, timeout: float) -> st
 # --------------------------------------------------------------------------- CLI
 
 def _parser() -> argparse.ArgumentParser:
-    p = one_line_parser('topomap_ros.bag')(prog='python -m topomap_ros.bag',
-                                description='Synthesise, record and inspect rosbag2 bags '
-                                            'of place fingerprints.')
+    p = one_line_parser('topomap_ros.bag')(
+        prog='python -m topomap_ros.bag',
+        description='Synthesise, record and inspect rosbag2 bags of place fingerprints.')
     sub = p.add_subparsers(dest='command', required=True)
     s = sub.add_parser('synth', help='write a bag of a random Wean Hall traversal (no ROS)')
     s.add_argument('--out', required=True, help='bag directory to create')
