@@ -690,17 +690,24 @@ def main(argv: list[str] | None = None) -> int:
     if not res.ok:
         print(f'demo: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
         return 1
-    print(_describe(res))
-    png = _draw(res, args.out, f'induced map (seed {args.seed}, {args.kind})')
+    png = _report(res, args.out, f'induced map (seed {args.seed}, {args.kind})', 'demo')
+    if png is None:
+        return 2
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
 
 
-def _draw(res: PipelineResult, out: str, title: str) -> Path:
+def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None:
+    """Print the map report and write its PNG; None (after one error line) if unwritable."""
     from topomap_ros.draw import draw_map  # noqa: PLC0415
-    return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
-                    ground_truth=res.truth, title=title)
+    print(_describe(res))
+    try:
+        return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
+                        ground_truth=res.truth, title=title)
+    except OSError as err:
+        print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
+        return None
 
 
 def _client_parser() -> argparse.ArgumentParser:
@@ -780,15 +787,11 @@ def client_main(argv: list[str] | None = None) -> int:
             print(f'demo_client: FAILED after {res.seconds:.1f} s: {res.problem}',
                   file=sys.stderr)
             return 1
-        print(_describe(res))
         kind = args.kind or _KIND_ALIAS.get(res.map_data.get('kind'), res.map_data.get('kind'))
         title = 'induced map (' + ', '.join(
             ([f'seed {args.seed}'] if args.seed is not None else []) + [str(kind)]) + ')'
-        try:
-            png = _draw(res, args.out, title)
-        except OSError as err:
-            print(f'demo_client: cannot write {args.out}: {err.strerror or err}',
-                  file=sys.stderr)
+        png = _report(res, args.out, title, 'demo_client')
+        if png is None:
             return 2
         print(f'picture: {png.resolve()}')
         print(f'done in {res.seconds:.1f} s', flush=True)
