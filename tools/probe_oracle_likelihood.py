@@ -28,7 +28,6 @@ import collections
 import sys
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 from joblib import Parallel, delayed
 
@@ -40,13 +39,6 @@ from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: E402
 from topomap_ros.core.particle_filter import induce_pf, label_scales  # noqa: E402
 from topomap_ros.core.pf_oracle import fit_emissions, forward_log_likelihood  # noqa: E402
 from topomap_ros.experiments import _pf_common as C  # noqa: E402
-
-
-def _map_of(assignment) -> nx.Graph:
-    G = nx.Graph()
-    G.add_nodes_from(assignment)
-    G.add_edges_from(zip(assignment[:-1], assignment[1:]))
-    return G
 
 
 def one(kind: str, seed: int, length: int) -> tuple | None:
@@ -61,7 +53,7 @@ def one(kind: str, seed: int, length: int) -> tuple | None:
     col = {p: i for i, p in enumerate(em.places)}
     places = list(truth.nodes)
     ll_truth = forward_log_likelihood(truth, logE[:, [col[p] for p in places]], places)
-    found = _map_of(list(res.assignment))
+    found = C.map_of_assignment(list(res.assignment))
     steps = collections.defaultdict(collections.Counter)
     for p, v in zip(walk, res.assignment):
         steps[v][p] += 1

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +39,8 @@ import networkx as nx
 import numpy as np
 
 __all__ = ['add_pf_arguments', 'pf_params', 'traversal', 'run_traversal', 'summarise',
-           'plot_histograms', 'visited_subgraph', 'seeds', 'LOOKALIKES_DISCRETE']
+           'plot_histograms', 'visited_subgraph', 'map_of_assignment', 'seeds',
+           'LOOKALIKES_DISCRETE']
 
 #: Discrete labels of the sanity run: the colour look-alike groups of the Wean Hall
 #: database share a label (0/8, 5/7, 3/9, 1/4), the others are unique.
@@ -129,7 +130,8 @@ def visited_subgraph(G: nx.Graph, walk: Sequence[int]) -> nx.Graph:
     return H
 
 
-def _map_of_assignment(assignment: Sequence[int]) -> nx.Graph:
+def map_of_assignment(assignment: Sequence[Hashable]) -> nx.Graph:
+    """The map a step assignment traces: its vertices and the moves between them."""
     M = nx.Graph()
     M.add_nodes_from(assignment)
     M.add_edges_from((a, b) for a, b in zip(assignment[:-1], assignment[1:]) if a != b)
@@ -188,7 +190,7 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
         partition_accuracy=partition_accuracy(walk, res.assignment),
         oracle_accuracy=partition_accuracy(walk, path),
         oracle_perfect=bool(partition_accuracy(walk, path) == 1.0),
-        oracle_isomorphic=bool(structure_isomorphic(_map_of_assignment(path), truth)),
+        oracle_isomorphic=bool(structure_isomorphic(map_of_assignment(path), truth)),
         log_score=res.log_score, true_log_score=true_score,
         found_ge_true=bool(res.log_score >= true_score - 1e-6),
         seconds=seconds)
