@@ -115,8 +115,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
-                              InvalidParameterValueException)
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -132,6 +131,7 @@ from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, wr
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._main import BAD_PARAMETER
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -159,10 +159,6 @@ INTAKE_YIELD = 0.001
 #: earliest, so at most about this share of fingerprints wait for one (by <= d).
 CONSISTENCY_DUTY = 0.2
 
-#: What a bad start-up parameter raises: our checks, and rclpy's for a value outside
-#: the declared range or of the wrong type.
-BAD_START_PARAMETER = (InputError, InvalidParameterTypeException,
-                       InvalidParameterValueException)
 #: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
 MIN_QUEUE_DEPTH = 100
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'initial_map')
@@ -217,7 +213,7 @@ class Mapper(Node):
         self._worker: threading.Thread | None = None
         try:
             self._setup()
-        except BAD_START_PARAMETER:
+        except BAD_PARAMETER:
             super().destroy_node()
             raise
 
@@ -1007,7 +1003,7 @@ def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     try:
         node = Mapper()
-    except BAD_START_PARAMETER as err:
+    except BAD_PARAMETER as err:
         # one line, no traceback (out of range, wrong type: floats need a '.')
         print(f'mapper: {err}', file=sys.stderr)
         rclpy.try_shutdown()
