@@ -19,7 +19,9 @@ import yaml
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.context import Context  # noqa: E402
+from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import ReliabilityPolicy  # noqa: E402
@@ -229,14 +231,111 @@ def test_invalid_parameters_are_rejected():
     try:
         with pytest.raises(InputError, match='kind'):
             PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='sift')])
-        with pytest.raises(InputError, match='image_width'):
+        with pytest.raises(InvalidParameterValueException, match='image_width'):
             PlaceDetector(context=ctx,
-                          parameter_overrides=[Parameter('image_width', value=100)])
+                          parameter_overrides=[Parameter('image_width', value=-1)])
         det = PlaceDetector(context=ctx)
         res = det.set_parameters([Parameter('sensor_qos', value='fast')])
         assert not res[0].successful and 'sensor_qos' in res[0].reason
         assert det.set_parameters([Parameter('tolerance', value=0.1)])[0].successful
         assert not det.set_parameters([Parameter('tolerance', value=5.0)])[0].successful
+        det.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _sized(height, width):
+    return conv.image_to_msg(np.zeros((height, width, 3), np.uint8))
+
+
+def _record_problems(det):
+    """Record (cause, message) of every problem the detector reports."""
+    got = []
+    report = det.diag.problem
+
+    def problem(cause, message):
+        got.append((cause, message))
+        return report(cause, message)
+    det.diag.problem = problem
+    return got
+
+
+def _set_one_at_a_time(harness, det, mode, **values):
+    """Set parameters one at a time, as ``ros2 param set`` / ``ros2 param load`` do:
+    separate ``set_parameters`` calls, one non-atomic list, or the SetParameters service."""
+    params = [Parameter(k, value=v) for k, v in values.items()]
+    if mode == 'calls':
+        results = [det.set_parameters([prm])[0] for prm in params]
+    elif mode == 'list':
+        results = det.set_parameters(params)
+    else:
+        client = harness.node.create_client(SetParameters, '/place_detector/set_parameters')
+        assert harness.spin_until(lambda: client.service_is_ready(), 10)
+        future = client.call_async(SetParameters.Request(
+            parameters=[prm.to_parameter_msg() for prm in params]))
+        assert harness.spin_until(future.done, 10)
+        results = future.result().results
+        harness.node.destroy_client(client)
+    assert [(r.successful, r.reason) for r in results] == [(True, '')] * len(params)
+    for k, v in values.items():
+        assert det.get_parameter(k).value == v and det._params[k] == v
+
+
+@pytest.mark.parametrize('mode', ['calls', 'list', 'service'])
+def test_image_size_set_one_at_a_time_applies(harness, mode):
+    """From the default 0/0 (any size) to 64x32 and back, one parameter at a time."""
+    det = _detector(harness, kind='colour')
+    harness.wait_matched(det)
+    _set_one_at_a_time(harness, det, mode, image_width=64, image_height=32)
+    for h, w in ((32, 48), (16, 64), (32, 64)):  # wrong width, wrong height, right
+        harness.image_pub.publish(_sized(h, w))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 1
+                              and det.diag.problems('bad_image_size') == 2)
+    _set_one_at_a_time(harness, det, mode, image_width=0, image_height=0)
+    harness.image_pub.publish(_sized(16, 48))  # any size again
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 2)
+    assert det.diag.problems('bad_image_size') == 2
+
+
+def test_width_only_constraint_checks_only_the_width(harness):
+    """Each dimension is checked on its own, 0 = any; every intermediate state holds."""
+    det = _detector(harness, kind='colour', image_width=64)  # valid at start-up too
+    harness.wait_matched(det)
+    problems = _record_problems(det)
+    for h, w in ((16, 64), (48, 64), (16, 32)):
+        harness.image_pub.publish(_sized(h, w))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 2
+                              and det.diag.problems('bad_image_size') == 1)
+    assert problems == [('bad_image_size',
+                         'dropped a 32x16 panorama; expected width 64 (any height)')]
+    # to height only, one at a time: 64x16 in between, then any width, height 16
+    assert det.set_parameters([Parameter('image_height', value=16)])[0].successful
+    harness.image_pub.publish(_sized(16, 32))
+    assert harness.spin_until(lambda: det.diag.problems('bad_image_size') == 2)
+    assert problems[-1] == ('bad_image_size', 'dropped a 32x16 panorama; expected 64x16')
+    assert det.set_parameters([Parameter('image_width', value=0)])[0].successful
+    for h, w in ((16, 32), (48, 64)):
+        harness.image_pub.publish(_sized(h, w))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 3
+                              and det.diag.problems('bad_image_size') == 3)
+    assert problems[-1] == ('bad_image_size',
+                            'dropped a 64x48 panorama; expected height 16 (any width)')
+
+
+@pytest.mark.parametrize('name', ['image_width', 'image_height'])
+def test_negative_image_size_is_rejected_with_a_reason(name):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        det = PlaceDetector(context=ctx, parameter_overrides=[Parameter(name, value=64)])
+        for results in (det.set_parameters([Parameter(name, value=-1)]),
+                        [det.set_parameters_atomically([Parameter(name, value=-1)])]):
+            assert not results[0].successful and name in results[0].reason
+            assert det.get_parameter(name).value == 64 and det._params[name] == 64
+        # the node's own check gives the reason too (start-up and runtime validation)
+        reason = PlaceDetector._check({**det._params, name: -1})
+        assert reason and name in reason and '0 = any' in reason
+        assert PlaceDetector._check({**det._params, name: 0}) is None
         det.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)

@@ -23,9 +23,16 @@ out. A visit without any eligible image by then is dropped (counted as
 ``missing_image``); fingerprints are always published in visit order.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
-(e.g. ``mono8``), of the wrong size (``image_width`` / ``image_height``, 0 = any) or with
-inconsistent data are dropped; each cause is warned once through the logger and counted on
-``/diagnostics`` (diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``).
+(e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
+each cause is warned once through the logger and counted on ``/diagnostics``
+(diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``).
+
+``image_width`` and ``image_height`` constrain the panorama size, each dimension on its
+own: a positive value is the required width (height) in pixels, 0 accepts any width
+(height). Both 0 (the default) accept any size; ``image_width: 512`` alone accepts any
+image 512 pixels wide. Every combination is valid, so the two can be set one at a time
+(``ros2 param set``, ``ros2 param load``) and each intermediate state is a well-defined
+constraint; an image that breaks it is dropped as ``bad_image_size``.
 
 ``sensor_qos`` selects the QoS of the two sensor subscriptions: ``sensor_data`` (the
 default, the ROS best-effort sensor profile real drivers publish with) or ``reliable``. A
@@ -122,9 +129,11 @@ class PlaceDetector(Node):
         p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
                                      lo=0.0, hi=60.0))
         p('image_buffer', 100, _desc('panoramas kept for pairing', lo=1, hi=1000, integer=True))
-        p('image_width', 0, _desc('required image width, 0 = any', lo=0, hi=100000,
+        p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
+                                  'independently of image_height)', lo=0, hi=100000,
                                   integer=True))
-        p('image_height', 0, _desc('required image height, 0 = any', lo=0, hi=100000,
+        p('image_height', 0, _desc('required image height [px], 0 = any height (checked '
+                                   'independently of image_width)', lo=0, hi=100000,
                                    integer=True))
         p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
                            integer=True))
@@ -174,8 +183,10 @@ class PlaceDetector(Node):
             return str(err)
         if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
             return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
-        if (prm['image_width'] == 0) != (prm['image_height'] == 0):
-            return 'set both image_width and image_height, or neither (0 = any size)'
+        # each dimension on its own (0 = any), so one-at-a-time changes are all valid
+        for name, dim in (('image_width', 'width'), ('image_height', 'height')):
+            if prm[name] < 0:
+                return f'{name} must be >= 0 (0 = any {dim}), got {prm[name]}'
         return None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -253,10 +264,10 @@ class PlaceDetector(Node):
             self.diag.problem('bad_image_encoding', f'dropped a panorama of encoding '
                               f'{msg.encoding!r}; expected rgb8 or bgr8')
             return
-        if prm['image_width'] > 0 and (msg.height, msg.width) != (prm['image_height'],
-                                                                   prm['image_width']):
+        width, height = prm['image_width'], prm['image_height']
+        if (width and msg.width != width) or (height and msg.height != height):
             self.diag.problem('bad_image_size', f'dropped a {msg.width}x{msg.height} '
-                              f'panorama; expected {prm["image_width"]}x{prm["image_height"]}')
+                              f'panorama; expected {_size_text(width, height)}')
             return
         try:
             img = conv.image_from_msg(msg)
@@ -322,6 +333,15 @@ class PlaceDetector(Node):
         self._pub.publish(conv.fingerprint_to_msg(self._label, values))
         self.published += 1
         self.diag.count('fingerprints_published')
+
+
+def _size_text(width: int, height: int) -> str:
+    """The required image size for a message: ``512x64``, ``width 512 (any height)``."""
+    if width and height:
+        return f'{width}x{height}'
+    if width:
+        return f'width {width} (any height)'
+    return f'height {height} (any width)'
 
 
 def _kind_param(value: str) -> str:
