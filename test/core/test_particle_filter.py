@@ -7,16 +7,17 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from topomap_ros.core import particle_filter as pf_mod
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.consistency import hausdorff_distance
 from topomap_ros.core.environments import random_traversal
-from topomap_ros.core.errors import InputError
+from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.grams import grams_of_history, history_windows, walk_array
 from topomap_ros.core.isomorphism import structure_isomorphic
 from topomap_ros.core.particle_filter import (
     DiscreteSpace, ParticleFilter, VectorSpace, hausdorff_rows, induce_pf, induce_pf_labels,
-    map_score, normalise_log_weights, optimal_resample, refine_assignment,
+    count_walks, map_score, normalise_log_weights, optimal_resample, refine_assignment,
     systematic_resample, walks_of_adjacency)
 from topomap_ros.core.pf_oracle import (fit_emissions, forward_log_likelihood,
                                         partition_accuracy, viterbi)
@@ -252,6 +253,41 @@ def test_hausdorff_rows_against_brute_force():
     dg = rng.random((4, 7, 3))
     g = np.array([[max(dg[w[k], j, k] for k in range(3)) for j in range(7)] for w in W])
     assert hausdorff_rows(dg, W) == pytest.approx(max(g.min(0).max(), g.min(1).max()))
+
+
+@pytest.mark.parametrize('n', [1, 3, 5, 8])
+def test_count_walks_counts_what_walks_of_adjacency_lists(n):
+    rng = np.random.default_rng(n)
+    upper = np.triu(rng.random((7, 7)) < 0.4, 1)
+    adj = upper | upper.T
+    assert count_walks(adj, n) == len(walks_of_adjacency(adj, n, limit=None))
+
+
+def test_walks_beyond_the_limit_are_refused_not_listed():
+    adj = nx.to_numpy_array(wh.wean_graph()).astype(bool)
+    assert count_walks(adj, 13) == 1722574       # walks of 13 places of Wean Hall
+    with pytest.raises(TooManyWalks, match='1.72e[+]06 walks of 13 vertices'):
+        walks_of_adjacency(adj, 13, limit=1e6)
+    assert isinstance(TooManyWalks('x'), InputError)
+
+
+def test_hausdorff_rows_in_blocks_equals_all_at_once(monkeypatch):
+    rng = np.random.default_rng(4)
+    upper = np.triu(rng.random((6, 6)) < 0.5, 1)
+    adj = upper | upper.T
+    W = walks_of_adjacency(adj, 4)
+    dg = rng.random((6, 9, 4))
+    mask = rng.random(len(W)) < 0.3
+    whole = hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)
+    monkeypatch.setattr(pf_mod, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
+    assert (hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)) == whole
+
+
+def test_an_n_too_large_for_the_map_is_a_clear_error_not_an_exhausted_memory():
+    walk = random_traversal(wh.wean_graph(), 100, seed=1)
+    X = wh.sample_fingerprints(walk, 'sonar_radius', seed=1)
+    with pytest.raises(TooManyWalks, match='use a smaller n'):
+        induce_pf(X, 41, seed=0, space=SONAR)
 
 
 def test_sigma_c_puts_the_hausdorff_term_in_the_weights():

@@ -551,3 +551,22 @@ def test_a_filter_failure_is_counted_and_the_worker_keeps_mapping(harness):
     d = h.diag_after(lambda d: d.get('problem/filter_error') == '1')
     assert d['processed'] == str(len(X) - 1)
     assert len(data['assignment']) == len(X) - 1
+
+
+def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(harness,
+                                                                           tmp_path):
+    # n = 61: every map of three or more places has over 2**30 walks of n vertices,
+    # far more than the consistency check lists; the map itself must not be lost
+    target = tmp_path / 'map.json'
+    h = harness(n=61, map_path=str(target))
+    X = _fingerprints(70, seed=5)
+    for x in X:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X))
+    d = h.diag_after(lambda d: int(d.get('problem/consistency_unavailable', '0')) >= 1)
+    assert d['processed'] == str(len(X))
+    assert data['consistency'] is None and len(data['nodes']) >= 3
+    assert h.call('save_map').success
+    graph, meta = read_map_json(target)
+    assert meta['consistency'] is None
+    assert graph.number_of_nodes() == len(data['nodes'])

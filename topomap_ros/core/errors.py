@@ -2,10 +2,12 @@
 
 ``InputError`` marks bad user input (a CLI turns it into one line on stderr and
 exit code 2); ``InductionFailure`` means no consistent map was found within the
-allowed trials (exit code 1).
+allowed trials (exit code 1). ``TooManyWalks`` is the ``InputError`` of a map whose
+walks of n vertices are too many to list for the consistency check (an n too large for
+the map).
 """
 
-__all__ = ['TopomapError', 'InputError', 'InductionFailure']
+__all__ = ['TopomapError', 'InputError', 'TooManyWalks', 'InductionFailure']
 
 
 class TopomapError(Exception):
@@ -14,6 +16,10 @@ class TopomapError(Exception):
 
 class InputError(TopomapError, ValueError):
     """Malformed or inconsistent input: bad file, bad n, mixed gram lengths, ..."""
+
+
+class TooManyWalks(InputError):
+    """The map has more walks of n vertices than the consistency check can list."""
 
 
 class InductionFailure(TopomapError):

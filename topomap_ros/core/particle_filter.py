@@ -167,14 +167,14 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core.errors import InputError
+from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import check_n
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
-    'map_score', 'walks_of_adjacency', 'hausdorff_rows', 'refine_assignment',
+    'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows', 'refine_assignment',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
     'GRAM_N', 'GRAM_SCALE',
 ]
@@ -711,7 +711,38 @@ REFINE_ITERS = 0
 
 # ----------------------------------------------------------------------- gram helpers
 
-def walks_of_adjacency(adj: np.ndarray, n: int) -> np.ndarray:
+#: Most walks of n vertices the consistency (Hausdorff distance) enumerates. Their number
+#: grows as the degree to the power n - 1: the Wean Hall graph has 534 walks at n = 5,
+#: 1.7 million at n = 13 and 13 million at n = 15.
+MAX_WALKS = 2_000_000
+#: Walk-to-gram distances held at once by :func:`hausdorff_rows` (memory bound, 32 MB).
+_DISTANCE_BLOCK = 4_000_000
+
+
+def count_walks(adj: np.ndarray, n: int) -> float:
+    """Number of walks of ``n`` vertices (U-turns allowed), without listing them.
+
+    Parameters
+    ----------
+    adj : ndarray of bool (K, K)
+        Adjacency matrix.
+    n : int
+        Vertices per walk (``>= 1``).
+
+    Returns
+    -------
+    float
+        The count (a float, so that huge counts compare instead of overflowing).
+    """
+    a = np.asarray(adj, dtype=float)
+    ends = np.ones(a.shape[0])
+    for _ in range(n - 1):
+        ends = a @ ends
+    return float(ends.sum())
+
+
+def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
+                       ) -> np.ndarray:
     """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
 
     Parameters
@@ -720,12 +751,24 @@ def walks_of_adjacency(adj: np.ndarray, n: int) -> np.ndarray:
         Adjacency matrix; row ``v`` marks the neighbours of vertex ``v``.
     n : int
         Vertices per walk (``>= 1``; not checked).
+    limit : float or None
+        Most walks to list (default :data:`MAX_WALKS`); None lists any number.
 
     Returns
     -------
     ndarray of int64 (W, n)
         One row per walk, in lexicographic order of the vertex indices.
+
+    Raises
+    ------
+    TooManyWalks
+        If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
     """
+    if limit is not None:
+        count = count_walks(adj, n)
+        if count > limit:
+            raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
+                             f'{limit:.3g} the consistency check can list; use a smaller n')
     k = adj.shape[0]
     walks = np.arange(k, dtype=np.int64)[:, None]
     for _ in range(n - 1):
@@ -757,13 +800,21 @@ def hausdorff_rows(dg: np.ndarray, walks: np.ndarray, mask: np.ndarray | None = 
         return 0.0
     if len(walks) == 0:
         return math.inf
-    g = _walk_gram_distances(dg, walks)
-    h = g.min(axis=0).max()
-    if mask is not None:
-        if not mask.any():
-            return float(h)
-        g = g[mask]
-    return float(max(h, g.min(axis=1).max()))
+    nearest_walk = np.full(dg.shape[1], np.inf)   # per gram, over all walks
+    farthest_walk = -np.inf                        # over (masked) walks
+    step = max(1, _DISTANCE_BLOCK // dg.shape[1])
+    for start in range(0, len(walks), step):
+        g = _walk_gram_distances(dg, walks[start:start + step])
+        np.minimum(nearest_walk, g.min(axis=0), out=nearest_walk)
+        rows = g.min(axis=1)
+        if mask is not None:
+            rows = rows[mask[start:start + step]]
+        if len(rows):
+            farthest_walk = max(farthest_walk, float(rows.max()))
+    h = float(nearest_walk.max())
+    if mask is not None and not mask.any():
+        return h
+    return max(h, farthest_walk)
 
 
 def _walk_gram_distances(dg: np.ndarray, walks: np.ndarray) -> np.ndarray:

@@ -124,7 +124,7 @@ from std_msgs.msg import Float32MultiArray, Int32, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from topomap_ros.core.errors import InputError
+from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
 from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, write_map_json
@@ -490,18 +490,32 @@ class Mapper(Node):
             # tracked (free) or no gram yet (0): best() costs no Hausdorff computation
             try:
                 self._result = pf.best()
+                return
+            except TooManyWalks as err:   # the map without its consistency
+                self._consistency_unavailable(err)
             except InputError:            # no observation and no initial map yet
                 self._result = None
-            return
+                return
         p = pf._best_particle()
         self._result = pf._result(p, math.nan)
         self._cons_job = (pf, p, self._result)
+
+    def _consistency_unavailable(self, err: TooManyWalks) -> None:
+        self._diag.problem('consistency_unavailable', f'consistency not computed: {err}')
+
+    def _hausdorff(self, pf: ParticleFilter, p: Any) -> float:
+        """The Hausdorff distance of particle ``p``'s map, NaN if it has too many walks."""
+        try:
+            return pf._hausdorff(p)
+        except TooManyWalks as err:
+            self._consistency_unavailable(err)
+            return math.nan
 
     def _compute_consistency(self) -> None:
         """Compute the current map's consistency now if still unknown (lock held)."""
         job = self._cons_job
         if job is not None:
-            self._set_consistency(job, job[0]._hausdorff(job[1]))
+            self._set_consistency(job, self._hausdorff(job[0], job[1]))
 
     def _set_consistency(self, job: tuple[ParticleFilter, Any, PFResult], dh: float
                          ) -> None:
@@ -705,6 +719,10 @@ class Mapper(Node):
             t0 = time.perf_counter()
             try:
                 self._pf.update(item.x)
+            except TooManyWalks as err:    # consistency-weighted filter, n too large
+                self._consistency_unavailable(err)
+                self._drop()
+                return False
             except InputError as err:      # cannot happen for a checked message;
                 self.get_logger().error(   # never fatal
                     f'filter rejected a fingerprint: {err}')
@@ -752,7 +770,7 @@ class Mapper(Node):
             return
         t0 = time.perf_counter()
         try:
-            dh = job[0]._hausdorff(job[1])
+            dh = self._hausdorff(job[0], job[1])
         except Exception:  # noqa: BLE001  must not end the worker; the map stays as it is
             self._diag.problem('consistency_error', 'consistency computation failed:\n'
                                + traceback.format_exc())
