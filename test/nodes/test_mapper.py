@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from pathlib import Path
 
@@ -30,6 +31,7 @@ from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
 from topomap_ros.core.particle_filter import default_params, induce_pf  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
+from topomap_ros.nodes import mapper as mapper_module  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
@@ -570,3 +572,36 @@ def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(ha
     graph, meta = read_map_json(target)
     assert meta['consistency'] is None
     assert graph.number_of_nodes() == len(data['nodes'])
+
+
+def test_the_node_keeps_mapping_and_answering_while_reinduce_runs(harness, monkeypatch,
+                                                                  tmp_path):
+    h = harness(map_path=str(tmp_path / 'map.json'))
+    X = _fingerprints(30, seed=7)
+    for x in X[:20]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(20)
+    started, release = threading.Event(), threading.Event()
+    real = mapper_module.induce_pf
+
+    def held_induce_pf(*args, **kwargs):          # a re-induction that takes a while
+        started.set()
+        assert release.wait(10), 'the test never released the re-induction'
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mapper_module, 'induce_pf', held_induce_pf)
+    cli = h.client.create_client(Trigger, '/mapper/reinduce')
+    assert h.spin_until(cli.service_is_ready, 5.0)
+    pending = cli.call_async(Trigger.Request())
+    assert h.spin_until(started.is_set, 5.0)
+    for x in X[20:]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(30, timeout=5.0)            # fingerprints still mapped
+    assert h.call('save_map', timeout=5.0).success
+    assert not pending.done()
+    release.set()
+    assert h.spin_until(pending.done, 30.0)
+    assert pending.result().success, pending.result().message
+    assert 'replayed 20 fingerprints' in pending.result().message
+    data = h.wait_assignment(30)                  # the replayed 20 plus the 10 since
+    assert data['processed'] == 30

@@ -71,7 +71,9 @@ hand-over to the worker (about 1 ms of the fingerprint -> map latency). While th
 worker is behind (a burst, a replayed bag) the map is published after each batch (at most
 every ``publish_period`` seconds) instead of after every fingerprint; the filter itself
 still sees every fingerprint. Services and parameter changes are handled by the executor
-while the worker runs; the consistency is computed by the worker between fingerprints
+while the worker runs; ``~/reinduce`` runs on a thread of its own, awaited by its
+callback in a callback group of its own, so fingerprints, the other services and the
+timers go on during a re-induction of many seconds; the consistency is computed by the worker between fingerprints
 (never while a backlog is queued). A plain single-threaded executor (``rclpy.spin``)
 is used: rclpy's ``MultiThreadedExecutor`` takes messages about ten times slower,
 measured ~200 msg/s against ~2500 msg/s, and with a thread of our own it has nothing
@@ -94,6 +96,7 @@ Invalid values are rejected with a reason (e.g. an even ``n``).
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import json
 import math
@@ -115,11 +118,13 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from std_msgs.msg import Float32MultiArray, Int32, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -292,7 +297,10 @@ class Mapper(Node):
                                                 self._on_fingerprint, fp_qos)
         self.create_service(Trigger, '~/reset', self._srv_reset)
         self.create_service(Trigger, '~/save_map', self._srv_save)
-        self.create_service(Trigger, '~/reinduce', self._srv_reinduce)
+        # its own group: while a re-induction runs (seconds), the node's other callbacks
+        # (fingerprints, services, timers) go on (see _srv_reinduce)
+        self.create_service(Trigger, '~/reinduce', self._srv_reinduce,
+                            callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         with self._lock:
@@ -971,11 +979,28 @@ class Mapper(Node):
                                f'{res.graph.number_of_nodes()} vertices')
         return res
 
-    def _srv_reinduce(self, request: Trigger.Request, response: Trigger.Response
-                      ) -> Trigger.Response:
-        try:
-            res = self.reinduce()
-        except InputError as err:
+    async def _srv_reinduce(self, request: Trigger.Request, response: Trigger.Response
+                            ) -> Trigger.Response:
+        """Re-induce on a thread and await it, so the executor is not blocked meanwhile."""
+        done = Future()
+        executor = self.executor
+
+        def run() -> None:
+            try:
+                done.set_result((self.reinduce(), None))
+            except InputError as err:
+                done.set_result((None, err))
+            except Exception as err:  # noqa: BLE001  reported to the caller, not lost
+                done.set_result((None, err))
+                self.get_logger().error('re-induction failed:\n' + traceback.format_exc())
+            if executor is not None:
+                # a Future set from another thread does not wake the executor by itself
+                with contextlib.suppress(InvalidHandle, RuntimeError):
+                    executor.wake()
+
+        threading.Thread(target=run, name='mapper-reinduce-service', daemon=True).start()
+        res, err = await done
+        if err is not None:
             response.success, response.message = False, f'not re-induced: {err}'
             return response
         response.success = True
