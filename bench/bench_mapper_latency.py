@@ -11,7 +11,13 @@ database samples), one at a time, ``--gap`` seconds apart (no backlog). Reports
 * external: from ``publish()`` in this process to the map (with this fingerprint in its
   assignment) arriving here — adds DDS transport both ways and JSON parsing.
 
-Usage: ``.venv/bin/python bench/bench_mapper_latency.py [--count 200] [--kind sonar]``
+With ``--during-reinduce K`` it first sends K fingerprints as a burst (not measured),
+calls ``~/reinduce`` and measures the next ``--count`` fingerprints while the
+re-induction runs on its thread (it shares the interpreter with the online filter):
+only the external latency of those sent before the service answered is reported.
+
+Usage: ``.venv/bin/python bench/bench_mapper_latency.py [--count 200] [--kind sonar]
+[--during-reinduce 1500]``
 Target: internal median <= 5 ms.
 """
 
@@ -19,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import subprocess
@@ -35,6 +42,8 @@ def main() -> int:
                     choices=('sonar_radius', 'rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5'))
     ap.add_argument('--gap', type=float, default=0.05, help='s between fingerprints')
     ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--during-reinduce', type=int, default=0, metavar='K',
+                    help='measure during a ~/reinduce of K fingerprints sent first')
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
@@ -51,11 +60,16 @@ def main() -> int:
     from topomap_ros.demo import config_dir, console_script
     from topomap_ros.nodes import conversions as conv
 
-    walk = random_traversal(wean_hall.wean_graph(), args.count, seed=args.seed)
+    from std_srvs.srv import Trigger
+
+    pre = args.during_reinduce
+    walk = random_traversal(wean_hall.wean_graph(), pre + args.count, seed=args.seed)
     X = wean_hall.sample_fingerprints(walk, args.kind, seed=args.seed)
     proc = subprocess.Popen([console_script('mapper'), '--ros-args', '--params-file',
                              str(config_dir() / 'mapper.yaml'), '-p',
-                             'diagnostics_period:=0.2'],
+                             'diagnostics_period:=0.2', '-p',
+                             # only the re-induction asked for (no idle one)
+                             f'reinduce_idle:={0.0 if pre else 2.0}'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctx = Context()
     rclpy.init(context=ctx)
@@ -92,14 +106,44 @@ def main() -> int:
             print('mapper did not come up', file=sys.stderr)
             return 1
         spin_until(lambda: False, 1.0)
+        pending = None
+        if pre:
+            for x in X[:pre]:
+                pub.publish(conv.fingerprint_to_msg(args.kind, x))
+            if not spin_until(lambda: diag.get('processed') == str(pre), 120):
+                print('the burst was not mapped in time', file=sys.stderr)
+                return 1
+            cli = node.create_client(Trigger, '/mapper/reinduce')
+            spin_until(cli.service_is_ready, 10)
+            pending = cli.call_async(Trigger.Request())
+            spin_until(lambda: False, 0.2)
         sent: dict[int, float] = {}
-        for i, x in enumerate(X, start=1):
+        answered_at = math.inf
+        for i, x in enumerate(X[pre:], start=pre + 1):
             msg = conv.fingerprint_to_msg(args.kind, x)
             sent[i] = time.perf_counter()
             pub.publish(msg)
             spin_until(lambda: i in arrivals, 5.0)
             spin_until(lambda: False, args.gap)
-        spin_until(lambda: diag.get('processed') == str(args.count), 5.0)
+            if pending is not None and pending.done() and answered_at == math.inf:
+                answered_at = time.perf_counter()
+        spin_until(lambda: diag.get('processed') == str(pre + args.count), 5.0)
+        if pending is not None:
+            if not spin_until(pending.done, 600):
+                print('~/reinduce did not answer', file=sys.stderr)
+                return 1
+            during = {i: t for i, t in sent.items() if t < answered_at}
+            ext = np.array([(arrivals[i] - t) * 1e3 for i, t in during.items()
+                            if i in arrivals])
+            print(f'during ~/reinduce of {pre} {args.kind} fingerprints '
+                  f'({pending.result().message}):')
+            if len(ext):
+                print(f'  external latency of the {len(ext)} fingerprints sent before it '
+                      f'answered: median {np.median(ext):.2f} ms, p95 '
+                      f'{np.percentile(ext, 95):.2f} ms, max {ext.max():.2f} ms')
+            else:
+                print('  it answered before the first measured fingerprint')
+            return 0
         ext = np.array([(arrivals[i] - sent[i]) * 1e3 for i in sent if i in arrivals])
         print(f'mapper latency over {args.count} {args.kind} fingerprints '
               f'(n=5, 10 particles, {args.gap * 1e3:.0f} ms apart)')

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import threading
 import time
 from pathlib import Path
@@ -31,7 +32,6 @@ from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
 from topomap_ros.core.particle_filter import default_params, induce_pf  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
-from topomap_ros.nodes import mapper as mapper_module  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
@@ -582,14 +582,14 @@ def test_the_node_keeps_mapping_and_answering_while_reinduce_runs(harness, monke
         h.publish('sonar_radius', x)
     h.wait_assignment(20)
     started, release = threading.Event(), threading.Event()
-    real = mapper_module.induce_pf
+    real = h.mapper._induce
 
-    def held_induce_pf(*args, **kwargs):          # a re-induction that takes a while
+    def held_induce(*args, **kwargs):             # a re-induction that takes a while
         started.set()
         assert release.wait(10), 'the test never released the re-induction'
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(mapper_module, 'induce_pf', held_induce_pf)
+    monkeypatch.setattr(h.mapper, '_induce', held_induce)
     cli = h.client.create_client(Trigger, '/mapper/reinduce')
     assert h.spin_until(cli.service_is_ready, 5.0)
     pending = cli.call_async(Trigger.Request())
@@ -605,3 +605,21 @@ def test_the_node_keeps_mapping_and_answering_while_reinduce_runs(harness, monke
     assert 'replayed 20 fingerprints' in pending.result().message
     data = h.wait_assignment(30)                  # the replayed 20 plus the 10 since
     assert data['processed'] == 30
+
+
+def test_reinduce_runs_in_a_process_of_its_own_with_the_filter_parameters(harness):
+    h = harness(seed=11)
+    X = _fingerprints(25, seed=8)
+    for x in X:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(25)
+    res = h.mapper.reinduce()
+    pool = h.mapper._pool
+    assert pool is not None
+    assert pool.apply(os.getpid) != os.getpid()
+    kw = h.mapper._filter_kwargs()
+    here = induce_pf(X.astype(np.float32).astype(float), kw.pop('n'), mode='replay',
+                     space=FingerprintSpace('sonar_radius'), **kw)
+    assert list(res.assignment) == list(here.assignment)
+    h.close()
+    assert h.mapper._pool is None             # the process ended with the node

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +16,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float32MultiArray, String  # noqa: E402
 
 from topomap_ros.core.mapio import read_map_json  # noqa: E402
@@ -101,3 +103,60 @@ def test_out_of_range_or_mistyped_parameter_exits_2_with_one_line(arg, words):
     assert 'Traceback' not in proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith('mapper: ') and words in lines[0], lines
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_path, sig):
+    # Ctrl-C in a terminal signals the whole process group, the re-induction's process too
+    node, ex = client
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.environments import random_traversal
+
+    kind = 'sonar_radius+rgb_hist_5x5x5'          # its replay of 1000 takes ~10 s
+    walk = random_traversal(wean_hall.wean_graph(), 1000, seed=2)
+    X = wean_hall.sample_fingerprints(walk, kind, seed=2)
+    proc = subprocess.Popen(
+        [console_script('mapper'), '--ros-args', '--params-file',
+         str(config_dir() / 'mapper.yaml'), '-p', 'reinduce_idle:=0.3'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy(),
+        start_new_session=True)
+    try:
+        pub = node.create_publisher(Float32MultiArray, 'place_fingerprint',
+                                    QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                                               reliability=ReliabilityPolicy.RELIABLE))
+        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 20)
+        for x in X:
+            pub.publish(conv.fingerprint_to_msg(kind, x))
+        # the idle re-induction starts its process 0.3 s after the last fingerprint
+        assert _spin_until(ex, lambda: _children(proc.pid), 60), 'no re-induction process'
+        children = _children(proc.pid)
+        _spin_until(ex, lambda: False, 1.0)
+        os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out, out
+    time.sleep(0.5)
+    assert not [c for c in children if _alive(c)], 'the re-induction process outlived the node'
+
+
+def _children(pid: int) -> list[int]:
+    """Child processes of ``pid``, started by any of its threads."""
+    out = []
+    for task in Path(f'/proc/{pid}/task').glob('*'):
+        try:
+            out += [int(c) for c in (task / 'children').read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().split()[2] != 'Z'
+    except OSError:
+        return False

@@ -100,6 +100,7 @@ import contextlib
 import dataclasses
 import json
 import math
+import multiprocessing
 import signal
 import sys
 import threading
@@ -267,6 +268,8 @@ class Mapper(Node):
         self._marker_cache = MarkerCache()
         self._marker_pending: tuple[PFResult, int] | None = None
         self._reinduce_lock = threading.Lock()     # one re-induction at a time
+        self._pool: Any = None                     # its process, started on first use
+        self._pool_lock = threading.Lock()
         self._reinduced_len = 0                    # history length of the last one
         self._reinduce_tried = 0                   # ... of the last idle attempt
         self._reinductions, self._reinduce_s = 0, math.nan
@@ -951,8 +954,8 @@ class Mapper(Node):
             raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '
                              f'is shorter than n={kw["n"]}')
         t0 = time.perf_counter()
-        res = induce_pf(hist, kw.pop('n'), mode='replay', space=space, initial_map=initial,
-                        **kw)
+        res = self._induce(hist, kw.pop('n'), dict(mode='replay', space=space,
+                                                   initial_map=initial, **kw))
         seconds = time.perf_counter() - t0
         with self._lock:
             if generation != self._generation:
@@ -978,6 +981,35 @@ class Mapper(Node):
         self.get_logger().info(f're-induced {len(hist)} fingerprints in {seconds:.2f} s: '
                                f'{res.graph.number_of_nodes()} vertices')
         return res
+
+    def _induce(self, hist: np.ndarray, n: int, kwargs: dict[str, Any]) -> PFResult:
+        """``induce_pf`` in the mapper's re-induction process.
+
+        A process of its own, not a thread: the replay is mostly Python and would hold
+        the interpreter lock for seconds, raising the online update's latency from about
+        3 ms to 40 ms (``bench/bench_mapper_latency.py --during-reinduce``).
+        """
+        with self._pool_lock:
+            if self._stop.is_set():
+                raise InputError('the mapper is shutting down')
+            if self._pool is None:
+                # spawn, not fork: this process runs DDS threads
+                self._pool = multiprocessing.get_context('spawn').Pool(
+                    1, initializer=_induction_process_init)
+            job = self._pool.apply_async(induce_pf, (hist, n), kwargs)
+        while True:
+            try:
+                return job.get(timeout=0.2)
+            except multiprocessing.TimeoutError:
+                if self._stop.is_set():
+                    raise InputError('the mapper is shutting down') from None
+
+    def _stop_pool(self) -> None:
+        with self._pool_lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.terminate()        # a re-induction in progress is abandoned
+            pool.join()
 
     async def _srv_reinduce(self, request: Trigger.Request, response: Trigger.Response
                             ) -> Trigger.Response:
@@ -1017,6 +1049,7 @@ class Mapper(Node):
         self._stop.set()
         with self._cv:
             self._cv.notify_all()
+        self._stop_pool()
         if self._worker is not None and self._worker.is_alive():
             self._worker.join(timeout=10.0)
         if self._queue:
@@ -1038,7 +1071,13 @@ class Mapper(Node):
                 self._cv.notify_all()
             if self._worker is not None and self._worker.is_alive():
                 self._worker.join(timeout=10.0)
+        self._stop_pool()
         super().destroy_node()
+
+
+def _induction_process_init() -> None:
+    # Ctrl-C reaches the whole process group; the mapper ends this process itself
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def main(args: list[str] | None = None) -> None:
