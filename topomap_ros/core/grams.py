@@ -45,6 +45,7 @@ __all__ = [
     'history_windows',
     'label_index',
     'neighbour_array',
+    'count_walks',
 ]
 
 _log = logging.getLogger(__name__)
@@ -572,3 +573,28 @@ def count_grams(G: nx.Graph, n: int, label: str = 'label') -> int:
         if not counts:
             return 0
     return int(sum(counts.values()))
+
+
+def count_walks(adj: np.ndarray, n: int) -> float:
+    """Number of walks of ``n`` vertices (U-turns allowed), without listing them.
+
+    Parameters
+    ----------
+    adj : ndarray of bool (K, K)
+        Adjacency matrix.
+    n : int
+        Vertices per walk (``>= 1``).
+
+    Returns
+    -------
+    float
+        The count (a float, so that huge counts compare instead of overflowing).
+    """
+    a = np.asarray(adj, dtype=float)
+    ends = np.ones(a.shape[0])
+    for _ in range(n - 1):
+        with np.errstate(over='ignore'):                 # inf is the answer then
+            ends = a @ ends
+        if not ends.any() or np.isinf(ends).any():     # stays 0, or stays infinite
+            break
+    return float(ends.sum())

@@ -168,7 +168,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.grams import check_n
+from topomap_ros.core.grams import check_n, count_walks
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
@@ -717,28 +717,6 @@ REFINE_ITERS = 0
 MAX_WALKS = 2_000_000
 #: Walk-to-gram distances held at once by :func:`hausdorff_rows` (memory bound, 32 MB).
 _DISTANCE_BLOCK = 4_000_000
-
-
-def count_walks(adj: np.ndarray, n: int) -> float:
-    """Number of walks of ``n`` vertices (U-turns allowed), without listing them.
-
-    Parameters
-    ----------
-    adj : ndarray of bool (K, K)
-        Adjacency matrix.
-    n : int
-        Vertices per walk (``>= 1``).
-
-    Returns
-    -------
-    float
-        The count (a float, so that huge counts compare instead of overflowing).
-    """
-    a = np.asarray(adj, dtype=float)
-    ends = np.ones(a.shape[0])
-    for _ in range(n - 1):
-        ends = a @ ends
-    return float(ends.sum())
 
 
 def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
