@@ -10,28 +10,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from _cli_run import assert_one_line_error, run
+
 from topomap_ros import cli
 from topomap_ros.core import mapio
-
-
-def run(argv, capsys):
-    """Run the CLI in-process: (exit code, stdout, stderr)."""
-    try:
-        code = cli.main([str(a) for a in argv])
-    except SystemExit as exc:           # argparse usage errors
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(code, err, *needles):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith('topomap: error: ')
-    assert 'Traceback' not in err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def labelled(edges, labels):

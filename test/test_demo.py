@@ -39,14 +39,15 @@ def test_demo_bad_arguments_exit_2():
     assert 'odd' in proc.stderr and 'Traceback' not in proc.stderr
 
 
-def test_demo_unwritable_picture_is_one_line_and_exit_2_after_the_report(tmp_path):
+def test_demo_unwritable_picture_is_one_line_and_exit_2_before_the_run(tmp_path):
     blocker = tmp_path / 'file'
     blocker.write_text('')       # a file where the picture's folder should be
     proc = subprocess.run(
         [sys.executable, '-m', 'topomap_ros.demo', '--length', '10', '--mode', 'fingerprints',
          '--out', str(blocker / 'map.png')],
-        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+        capture_output=True, text=True, timeout=60, env=os.environ.copy())
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert 'partition accuracy: ' in proc.stdout          # the report is not lost
+    assert proc.stdout == ''                               # no node was started
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('demo: cannot write '), lines
+    assert 'Not a directory' in lines[0] and 'Traceback' not in proc.stderr

@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import errno
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
 from typing import NoReturn
 
-__all__ = ['EXIT_INPUT', 'one_line_parser']
+__all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
+           'positive_arg', 'non_negative_arg', 'writable_dir']
 
 EXIT_INPUT = 2
 
@@ -22,3 +29,59 @@ def one_line_parser(tool: str) -> type[argparse.ArgumentParser]:
             self.exit(EXIT_INPUT, f'{tool}: error: {message} (see: {self.prog} --help)\n')
 
     return OneLineParser
+
+
+def int_arg(ok: Callable[[int], bool], what: str) -> Callable[[str], int]:
+    """An argparse type: an integer for which ``ok`` holds (else "expected WHAT")."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
+        return value
+    return parse
+
+
+def float_arg(ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
+    """An argparse type: a finite float for which ``ok`` holds (else "expected WHAT")."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
+        # NaN fails every comparison in ``ok``; infinity is refused here
+        if not ok(value) or math.isinf(value):
+            raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
+        return value
+    return parse
+
+
+#: Counts (traversals, graphs, trials, ...): an integer >= 1.
+count_arg = int_arg(lambda v: v >= 1, 'an integer >= 1')
+#: Gram lengths: odd, so that every gram has a centre vertex.
+odd_arg = int_arg(lambda v: v >= 1 and v % 2 == 1, 'an odd integer >= 1')
+positive_arg = float_arg(lambda v: v > 0, 'a positive number')
+non_negative_arg = float_arg(lambda v: v >= 0, 'a number >= 0')
+
+
+def writable_dir(path: str | os.PathLike[str]) -> Path:
+    """Create folder ``path`` if needed and check that a file can be made in it.
+
+    Meant to run before any long work, so that an unwritable output fails at once.
+    Permission bits alone do not tell (root, read-only mounts, ``/proc``): a
+    temporary file is made and removed.
+
+    Raises
+    ------
+    OSError
+        Its ``strerror`` says why the folder cannot be made or written.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(p))
+    p.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryFile(dir=p):
+        pass
+    return p

@@ -5,7 +5,7 @@ Commands (the contract is fixed in ``DESIGN.md``)::
     topomap induce --grams FILE --n N [--method sls|exact] [...] --out MAP
     topomap induce --history FILE --n N [--method sls|exact] [...] --out MAP
     topomap induce --fingerprints FILE --method pf --n N [--particles P] [...] --out MAP
-    topomap isomorphic A.json B.json
+    topomap isomorphic A.json B.json [--atol TOL]    (or .graphml maps)
     topomap grams --graph G.json --n N [--count] [--out FILE]
     topomap experiment NAME [options] | topomap experiment --list
 
@@ -21,14 +21,15 @@ import argparse
 import importlib
 import logging
 import sys
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Hashable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from topomap_ros import __version__
-from topomap_ros._cli_util import EXIT_INPUT, one_line_parser
+from topomap_ros._cli_util import (EXIT_INPUT, non_negative_arg, one_line_parser,
+                                   positive_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InductionFailure, InputError
 
@@ -39,6 +40,11 @@ _log = logging.getLogger('topomap')
 SCHEMA = 'topomap_ros/map/1'
 
 EXIT_OK, EXIT_FAILURE = 0, 1
+
+#: Most distinct n-grams ``grams`` lists (bounded by the walks and by labels ** n):
+#: listing holds them all at once, about 500 bytes each (2 million: ~1 GB, ~15 s);
+#: beyond it ``--count`` is the way.
+MAX_LISTED_GRAMS = 2_000_000
 
 _INDUCE_EPILOG = """\
 methods:
@@ -100,23 +106,6 @@ def _positive(name: str):
             raise argparse.ArgumentTypeError(f'{name} must be >= 1, got {value}')
         return value
     return parse
-
-
-def _float_arg(ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
-    """An argparse type: a finite float for which ``ok`` holds (else "expected WHAT")."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-        if not ok(value) or value == float('inf'):
-            raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
-        return value
-    return parse
-
-
-_positive_float = _float_arg(lambda v: v > 0, 'a positive number')
-_non_negative_float = _float_arg(lambda v: v >= 0, 'a number >= 0')
 
 
 def _warn(message: str) -> None:
@@ -192,6 +181,17 @@ def _failure_hint(gamma: set[tuple], source: str) -> str:
              'maps produce grams like A B A), --method exact decides it'
              if source == 'history' else '; --method exact decides whether one exists')
     return 'try more --restarts or --max-trials' + extra
+
+
+def _read_map(path: str) -> Any:
+    """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes)."""
+    if Path(path).suffix.lower() != '.graphml':
+        return mapio.read_map_json(path)[0]
+    G = mapio.read_graphml(path)
+    for v, lab in G.nodes(data='label'):
+        if lab is None:     # as map JSON: every vertex needs one
+            raise InputError(f'{path}: node {v!r} has no "label"')
+    return G
 
 
 def _write_map(path: Path, G: Any, n: int, assignment: Sequence[Any] | None,
@@ -322,8 +322,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
 
 def _cmd_isomorphic(args: argparse.Namespace) -> int:
     from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
-    G1, _ = mapio.read_map_json(args.a)
-    G2, _ = mapio.read_map_json(args.b)
+    G1, G2 = _read_map(args.a), _read_map(args.b)
     same = is_label_isomorphic(G1, G2, atol=args.atol)
     print('isomorphic' if same else 'not isomorphic')
     return EXIT_OK if same else EXIT_FAILURE
@@ -344,7 +343,19 @@ def _cmd_grams(args: argparse.Namespace) -> int:
         from topomap_ros.core.grams import count_grams  # noqa: PLC0415
         lines = [str(count_grams(G, n))]
     else:
-        from topomap_ros.core.grams import grams_of_graph  # noqa: PLC0415
+        import networkx as nx  # noqa: PLC0415
+
+        from topomap_ros.core.grams import count_walks, grams_of_graph  # noqa: PLC0415
+        # distinct grams: at most one per walk, and at most labels ** n
+        bound = count_walks(nx.to_numpy_array(G), n)
+        try:
+            bound = min(bound, float(len({lab for _, lab in G.nodes(data='label')})) ** n)
+        except TypeError:       # unhashable (fingerprint) labels: the walks bound it
+            pass
+        if bound > MAX_LISTED_GRAMS:
+            raise InputError(f'{args.graph}: up to {bound:.3g} distinct {n}-grams, more than '
+                             f'the {MAX_LISTED_GRAMS:,} that can be listed; --count prints '
+                             f'their number without listing them')
         lines = sorted(' '.join(map(str, g)) for g in grams_of_graph(G, n))
     text = '\n'.join(lines) + ('\n' if lines else '')
     if out is None:
@@ -414,17 +425,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--restarts', type=_positive('--restarts'), help='SLS restarts (10)')
     p.add_argument('--max-trials', type=_positive('--max-trials'),
                    help='SLS: merge trials per restart before giving up (default: automatic)')
-    p.add_argument('--time-limit', type=_positive_float, metavar='SECONDS',
+    p.add_argument('--time-limit', type=positive_arg, metavar='SECONDS',
                    help='exact: time limit (default: none)')
     p.add_argument('--no-unique-check', action='store_true',
                    help='exact: skip the proof that the smallest map is unique')
     p.add_argument('--particles', type=_positive('--particles'), help='pf: particles (10)')
     p.add_argument('--mode', choices=('replay', 'online'),
                    help='pf: replay (Γ from the whole history) or online (default replay)')
-    p.add_argument('--psi', type=_positive_float, help='pf: new-vertex prior (per kind)')
-    p.add_argument('--sigma-l', type=_positive_float,
+    p.add_argument('--psi', type=positive_arg, help='pf: new-vertex prior (per kind)')
+    p.add_argument('--sigma-l', type=positive_arg,
                    help='pf: label sigma, in typical within-place spreads (per kind)')
-    p.add_argument('--gram-weight', type=_non_negative_float,
+    p.add_argument('--gram-weight', type=non_negative_arg,
                    help='pf: weight of the unseen-gram term of the refinement, nats '
                         '(per kind; 0 = off)')
     p.add_argument('--no-deep-search', action='store_true',
@@ -434,12 +445,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_induce)
 
     p = sub.add_parser('isomorphic', help='exit 0 if two maps are label-isomorphic, else 1',
-                       description='Compare two map JSON files up to a label-preserving '
-                                   'isomorphism. Exit 0 if isomorphic, 1 if not.')
+                       description='Compare two maps (map JSON, or GraphML for a .graphml '
+                                   'name) up to a label-preserving isomorphism. Exit 0 if '
+                                   'isomorphic, 1 if not.')
     p.add_argument('a', metavar='A.json')
     p.add_argument('b', metavar='B.json')
-    p.add_argument('--atol', type=float, default=None,
-                   help='tolerance for fingerprint labels (default: exact equality)')
+    p.add_argument('--atol', type=non_negative_arg, default=None,
+                   help='tolerance for fingerprint labels, >= 0 (default: exact equality)')
     p.set_defaults(func=_cmd_isomorphic)
 
     p = sub.add_parser('grams', help="print a graph's n-grams (sorted) or their number",

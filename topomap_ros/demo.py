@@ -30,6 +30,7 @@ client half, :func:`run_client`, is also the console script ``demo_client``
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import shutil
@@ -46,7 +47,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import one_line_parser
+from topomap_ros._cli_util import one_line_parser, writable_dir
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'partition_accuracy', 'visited_graph', 'main', 'client_main']
@@ -677,6 +678,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.length < 1 or args.n < 1 or args.n % 2 == 0 or args.particles < 1:
         print('demo: --length and --particles must be >= 1 and --n odd >= 1', file=sys.stderr)
         return 2
+    if not _check_out(args.out, 'demo'):
+        return 2
     print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
           f'kind {args.kind}; mapper n={args.n}, {args.particles} particles ...', flush=True)
     try:
@@ -696,6 +699,24 @@ def main(argv: list[str] | None = None) -> int:
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
+
+
+def _check_out(out: str, prog: str) -> bool:
+    """Whether the picture ``out`` can be written (else one error line), before any node starts.
+
+    Its folder is created now, as :func:`~topomap_ros.draw.draw_map` would at the end.
+    """
+    p = Path(out)
+    try:
+        if p.is_dir():
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR))
+        writable_dir(p.parent)
+        if p.exists() and not os.access(p, os.W_OK):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+    except OSError as err:
+        print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
+        return False
+    return True
 
 
 def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None:
@@ -769,6 +790,8 @@ def client_main(argv: list[str] | None = None) -> int:
     args = _client_parser().parse_args(own)
     if (args.length is not None and args.length < 1) or not args.timeout > 0:
         print('demo_client: --length must be >= 1 and --timeout > 0', file=sys.stderr)
+        return 2
+    if not _check_out(args.out, 'demo_client'):
         return 2
     shown = ', '.join(x for x in (
         f'seed {args.seed}' if args.seed is not None else '',

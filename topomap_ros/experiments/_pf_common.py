@@ -38,38 +38,46 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-__all__ = ['add_pf_arguments', 'pf_params', 'traversal', 'run_traversal', 'summarise',
-           'plot_histograms', 'visited_subgraph', 'map_of_assignment', 'seeds',
-           'LOOKALIKES_DISCRETE']
+from topomap_ros._cli_util import count_arg, float_arg, non_negative_arg, odd_arg, positive_arg
+from topomap_ros.core.errors import InputError
+
+__all__ = ['add_pf_arguments', 'check_length', 'pf_params', 'traversal', 'run_traversal',
+           'summarise', 'plot_histograms', 'visited_subgraph', 'map_of_assignment', 'seeds',
+           'LOOKALIKES_DISCRETE', 'PSI_ARG']
 
 #: Discrete labels of the sanity run: the colour look-alike groups of the Wean Hall
 #: database share a label (0/8, 5/7, 3/9, 1/4), the others are unique.
 LOOKALIKES_DISCRETE = {0: 'a', 8: 'a', 5: 'b', 7: 'b', 3: 'c', 9: 'c', 1: 'd', 4: 'd',
                        2: 'e', 6: 'f', 10: 'g'}
 
+#: The filter's new-vertex prior is a probability.
+PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
+
 
 def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) -> None:
     """Flags shared by the particle-filter experiments."""
-    parser.add_argument('--traversals', type=int, default=traversals,
+    parser.add_argument('--traversals', type=count_arg, default=traversals,
                         help=f'number of random traversals ({traversals})')
-    parser.add_argument('--length', type=int, default=100, help='places per traversal (100)')
-    parser.add_argument('--particles', type=int, default=10, help='particles N (10)')
-    parser.add_argument('--n', type=int, default=5, help='gram length n (5)')
+    parser.add_argument('--length', type=count_arg, default=100,
+                        help='places per traversal (100; at least n)')
+    parser.add_argument('--particles', type=count_arg, default=10, help='particles N (10)')
+    parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
     parser.add_argument('--mode', choices=('replay', 'online'), default='replay',
                         help="'replay' (the paper's) or 'online'")
-    parser.add_argument('--psi', type=float, default=None, help='new-vertex prior (per kind)')
-    parser.add_argument('--sigma-l', type=float, default=None,
+    parser.add_argument('--psi', type=PSI_ARG, default=None,
+                        help='new-vertex prior in (0, 1] (per kind)')
+    parser.add_argument('--sigma-l', type=positive_arg, default=None,
                         help='label sigma, relative to the typical within-place spread')
-    parser.add_argument('--sigma-c', type=float, default=None,
+    parser.add_argument('--sigma-c', type=positive_arg, default=None,
                         help='consistency sigma (default: Hausdorff term off, see docs)')
-    parser.add_argument('--walk-weight', type=float, default=None,
+    parser.add_argument('--walk-weight', type=non_negative_arg, default=None,
                         help='weight of the random-walk term (0 = paper Eq. 9)')
-    parser.add_argument('--edge-cost', type=float, default=None,
+    parser.add_argument('--edge-cost', type=non_negative_arg, default=None,
                         help='log-prior cost of every map edge in nats (per kind)')
-    parser.add_argument('--gram-weight', type=float, default=None,
+    parser.add_argument('--gram-weight', type=non_negative_arg, default=None,
                         help='weight of the unseen-gram term of the refinement in nats '
                              '(per kind; 0 = off)')
-    parser.add_argument('--temperature', type=float, default=None,
+    parser.add_argument('--temperature', type=positive_arg, default=None,
                         help='resampling temperature (weights ** (1 / T)); 1 = none')
     parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
     parser.add_argument('--no-refine', action='store_true',
@@ -83,8 +91,14 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                              'only with the unseen-gram term)')
     parser.add_argument('--cluster-starts', action='store_true',
                         help='also refine from Ward clusterings of the labels')
-    parser.add_argument('--prune', type=float, default=None,
+    parser.add_argument('--prune', type=positive_arg, default=None,
                         help='pruning bound in nats for the consistency evaluation')
+
+
+def check_length(length: int, n: int) -> None:
+    """Before any work: a traversal shorter than n has no n-gram to fit."""
+    if length < n:
+        raise InputError(f'--length {length} is shorter than the gram length n = {n}')
 
 
 def pf_params(args: argparse.Namespace) -> dict[str, Any]:
@@ -265,7 +279,8 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
     import logging  # noqa: PLC0415
 
     from topomap_ros.experiments import _runner  # noqa: PLC0415
-    out = _runner.output_dir(args.out_dir)
+    check_length(args.length, args.n)
+    out = _runner.prepare(args)
     params = pf_params(args)
     tasks = [(kind, s, args.length, args.n, params, kind)
              for s in seeds(args.seed, args.traversals)]

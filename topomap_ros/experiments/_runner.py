@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import importlib
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
@@ -18,19 +19,59 @@ from typing import Any
 import joblib
 from tqdm import tqdm
 
-__all__ = ['BACKENDS', 'add_common_arguments', 'run_parallel', 'write_csv', 'output_dir']
+from topomap_ros._cli_util import int_arg, writable_dir
+from topomap_ros.core.errors import InputError
+
+__all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_parallel',
+           'write_csv', 'output_dir']
 
 BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
+
+#: backend -> (module it imports, what to install for it)
+_EXTRAS = {'dask': ('dask.distributed', 'dask[distributed]'), 'ray': ('ray.util.joblib', 'ray')}
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags every experiment takes: output folder, parallelism, seed, progress."""
     parser.add_argument('--out-dir', default='out', help='folder for the CSV and PNG (created)')
-    parser.add_argument('--jobs', type=int, default=-1, help='parallel workers (-1: all cores)')
+    # joblib: n_jobs >= 1 workers, or negative (-1 all cores, -2 all but one); 0 is an error
+    parser.add_argument('--jobs', type=int_arg(lambda v: v != 0, 'an integer other than 0'),
+                        default=-1, help='parallel workers (-1: all cores, -2: all but one)')
     parser.add_argument('--backend', choices=BACKENDS, default='loky',
                         help='joblib backend; dask and ray need their extras and a cluster')
-    parser.add_argument('--seed', type=int, default=0, help='master seed of the experiment')
+    # numpy's SeedSequence takes non-negative integers only
+    parser.add_argument('--seed', type=int_arg(lambda v: v >= 0, 'an integer >= 0'),
+                        default=0, help='master seed of the experiment')
     parser.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+
+
+def check_backend(name: str) -> None:
+    """Raise :class:`InputError` if backend ``name`` is unknown or its extra is missing."""
+    if name not in BACKENDS:
+        raise InputError(f'unknown backend {name!r}; choose one of {", ".join(BACKENDS)}')
+    if name in _EXTRAS:
+        module, extra = _EXTRAS[name]
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise InputError(f'--backend {name} needs {module}, which cannot be imported '
+                             f'({exc}); install it with: pip install "{extra}"') from None
+
+
+def prepare(args: argparse.Namespace) -> Path:
+    """Checks of the common flags before any work; returns the (created) output folder.
+
+    Raises
+    ------
+    InputError
+        The backend's extra is missing, or ``--out-dir`` cannot be created or written.
+    """
+    check_backend(args.backend)
+    try:
+        return writable_dir(args.out_dir)
+    except OSError as exc:
+        raise InputError(f'--out-dir {args.out_dir}: cannot write there '
+                         f'({exc.strerror or exc})') from None
 
 
 @contextlib.contextmanager
@@ -59,8 +100,7 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
     Results come back in task order whatever the backend; a tqdm bar counts
     finished tasks.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f'unknown backend {backend!r}; choose one of {", ".join(BACKENDS)}')
+    check_backend(backend)
     tasks = list(tasks)
     calls = (joblib.delayed(func)(*t) if isinstance(t, tuple) else joblib.delayed(func)(t)
              for t in tasks)

@@ -42,10 +42,11 @@ from typing import Any
 
 import numpy as np
 
+from topomap_ros._cli_util import count_arg, float_arg, int_arg, positive_arg
 from topomap_ros.experiments import _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'graph_seed', 'DENSITIES', 'LABEL_RATIOS',
-           'PAPER_SIZES']
+           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG']
 
 DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
 
@@ -56,6 +57,12 @@ GRAPHS_PER_CHART = 700
 
 # Bar colours of the paper: white = unaliased, grey = 75 % labels, black = 50 % labels.
 RATIO_COLOURS = {1.0: 'white', 0.75: '0.6', 0.5: 'black'}
+
+#: --sizes and --label-ratios of fig3, fig4 and fig5: what grid_environment accepts,
+#: checked when parsing, so that no worker fails after the progress bar started.
+SIZE_ARG = int_arg(lambda v: v >= 4 and math.isqrt(v) ** 2 == v,
+                   'a square number >= 4 (side x side grid)')
+RATIO_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
 
 
 def graph_seed(master: int, size: int, density: str, ratio: float, index: int) -> int:
@@ -85,17 +92,18 @@ def _sub_seed(seed: int, *tags: int) -> int:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig3``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=int, default=10,
+    parser.add_argument('--graphs', type=count_arg, default=10,
                         help='environment graphs per (size, density, label ratio) cell (10)')
-    parser.add_argument('--sizes', type=int, nargs='+', default=[25, 36],
+    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=[25, 36],
                         help='grid sizes (default 25 36; the paper also uses 49 100)')
     parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=float, nargs='+', default=list(LABEL_RATIOS))
+    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
     parser.add_argument('--ns', type=int, nargs='+', default=[3, 5], help='gram lengths (3 5)')
-    parser.add_argument('--restarts', type=int, default=10, help='SLS restarts per graph (10)')
-    parser.add_argument('--max-trials', type=int, default=None,
+    parser.add_argument('--restarts', type=count_arg, default=10,
+                        help='SLS restarts per graph (10)')
+    parser.add_argument('--max-trials', type=count_arg, default=None,
                         help='SLS merge trials per restart (default: automatic)')
-    parser.add_argument('--exact-time-limit', type=float, default=10.0,
+    parser.add_argument('--exact-time-limit', type=positive_arg, default=10.0,
                         help='seconds per exact solve (10); beyond it the ceiling is "unknown"')
     parser.add_argument('--exact-max-size', type=int, default=100,
                         help='run the exact ceiling only for graphs of at most this many '
@@ -203,8 +211,8 @@ def _check_args(args: argparse.Namespace) -> None:
     if args.graphs < 1 or args.restarts < 1:
         raise InputError('--graphs and --restarts must be >= 1')
     for s in args.sizes:
-        if s < 2:
-            raise InputError(f'--sizes: {s} is too small for a grid')
+        if s < 4 or math.isqrt(s) ** 2 != s:
+            raise InputError(f'--sizes: {s} is not a square number >= 4 (side x side grid)')
     for r in args.label_ratios:
         if not 0 < r <= 1:
             raise InputError(f'--label-ratios: {r} is not in (0, 1]')
@@ -341,7 +349,7 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; write ``fig3.csv``, ``fig3_summary.csv``, ``fig3.png``."""
     _check_args(args)
-    out = _runner.output_dir(args.out_dir)
+    out = _runner.prepare(args)
     tasks = _tasks(args)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig3', progress=not args.no_progress)

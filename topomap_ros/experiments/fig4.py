@@ -23,8 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import DENSITIES, LABEL_RATIOS, RATIO_COLOURS, graph_seed
+from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, RATIO_ARG, RATIO_COLOURS,
+                                          SIZE_ARG, graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
 
@@ -36,15 +38,16 @@ FULL_GRAPHS_PER_CELL = 120       # 2160 / (2 sizes * 3 densities * 3 ratios)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig4``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=int, default=3,
+    parser.add_argument('--graphs', type=count_arg, default=3,
                         help='graphs per (size, density, label ratio) cell (3)')
-    parser.add_argument('--sizes', type=int, nargs='+', default=[25, 100],
+    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=[25, 100],
                         help='grid sizes (25 100, as the paper)')
     parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=float, nargs='+', default=list(LABEL_RATIOS))
+    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
     parser.add_argument('--ns', type=int, nargs='+', default=[3, 5], help='gram lengths (3 5)')
-    parser.add_argument('--trials', type=int, default=100, help='SLS trials per graph (100)')
-    parser.add_argument('--max-trials', type=int, default=None,
+    parser.add_argument('--trials', type=count_arg, default=100,
+                        help='SLS trials per graph (100)')
+    parser.add_argument('--max-trials', type=count_arg, default=None,
                         help='merge trials inside one SLS trial (default: automatic)')
     parser.add_argument('--full', action='store_true',
                         help=f'paper count: {FULL_GRAPHS_PER_CELL} graphs per cell (2160 graphs)')
@@ -169,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
               args.max_trials)
              for size in sorted(set(args.sizes)) for d in args.densities
              for ratio in args.label_ratios for i in range(per) for n in args.ns]
-    out = _runner.output_dir(args.out_dir)
+    out = _runner.prepare(args)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig4', progress=not args.no_progress)
     _runner.write_csv(out / 'fig4.csv', rows)

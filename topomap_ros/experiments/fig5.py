@@ -19,8 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import DENSITIES, LABEL_RATIOS, PAPER_SIZES, graph_seed
+from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, PAPER_SIZES, RATIO_ARG,
+                                          SIZE_ARG, graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'summarise']
 
@@ -32,12 +34,12 @@ LINESTYLES = {1.0: '-', 0.75: '--', 0.5: ':'}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig5``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=int, default=5,
+    parser.add_argument('--graphs', type=count_arg, default=5,
                         help='graphs per (size, density, label ratio) series (5)')
-    parser.add_argument('--sizes', type=int, nargs='+', default=list(PAPER_SIZES),
+    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=list(PAPER_SIZES),
                         help='grid sizes (25 36 49 100)')
     parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=float, nargs='+', default=list(LABEL_RATIOS))
+    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
     parser.add_argument('--ns', type=int, nargs='+', default=[3, 5, 7, 9, 11],
                         help='gram lengths (3 5 7 9 11)')
     parser.add_argument('--full', action='store_true',
@@ -128,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     tasks = [(size, d, ratio, i, graph_seed(args.seed, size, d, ratio, i), ns)
              for size in sizes for d in args.densities for ratio in args.label_ratios
              for i in range(per)]
-    out = _runner.output_dir(args.out_dir)
+    out = _runner.prepare(args)
     chunks = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                   desc='fig5', progress=not args.no_progress)
     rows = [r for chunk in chunks for r in chunk]

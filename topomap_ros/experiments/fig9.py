@@ -156,13 +156,16 @@ def run(args: argparse.Namespace) -> int:
         raise InputError('--bins must be in 1..64')
     if not 1 <= args.channel_bins <= 256:
         raise InputError('--channel-bins must be in 1..256')
+    import matplotlib  # noqa: PLC0415
+    if args.cmap not in matplotlib.colormaps:   # else plot() fails after the work
+        raise InputError(f'--cmap {args.cmap!r} is not a matplotlib colour map')
+    out = _runner.prepare(args)
     kinds = [channels_kind(args.channel_bins), histogram_kind(args.bins)]
     compensate = not args.no_compensation
     tasks = [(k, c) for c in (True, False) for k in kinds]
     results = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                    desc='fig9', progress=not args.no_progress)
     mats = {(k, c): (D, places, recs) for k, c, D, places, recs in results}
-    out = _runner.output_dir(args.out_dir)
 
     _, places, recs = mats[(kinds[0], compensate)]
     D1, D3 = mats[(kinds[0], compensate)][0], mats[(kinds[1], compensate)][0]

@@ -29,6 +29,7 @@ import logging
 
 import numpy as np
 
+from topomap_ros._cli_util import positive_arg
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'VARIANTS', 'add_arguments', 'run']
@@ -55,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _pf_common.add_pf_arguments(parser, traversals=100)
     parser.add_argument('--variants', nargs='+', choices=sorted(VARIANTS),
                         default=list(VARIANTS), help='variants to run (default all)')
-    parser.add_argument('--paper-sigma-c', type=float, default=0.2,
+    parser.add_argument('--paper-sigma-c', type=positive_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
 
 
@@ -98,7 +99,9 @@ def plot(summaries: dict[str, dict], path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the ablations; returns the exit code."""
-    out = _runner.output_dir(args.out_dir)
+    # each variant has its own n (--n is not used)
+    _pf_common.check_length(args.length, max(VARIANTS[name][1] for name in args.variants))
+    out = _runner.prepare(args)
     traversal_seeds = _pf_common.seeds(args.seed, args.traversals)
     tasks = []
     for name in args.variants:

@@ -1,0 +1,285 @@
+"""Bad input to ``topomap`` is found before any work: one stderr line, exit code 2.
+
+Experiments must fail on their arguments before a worker, a progress bar or an output
+folder exists; ``isomorphic`` reads the GraphML maps ``induce`` writes; ``grams`` refuses
+to list more n-grams than fit in memory.
+"""
+
+import math
+import subprocess
+import sys
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from _cli_run import assert_one_line_error, run
+
+from topomap_ros import cli
+from topomap_ros.core import mapio
+from topomap_ros.experiments import _runner
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fail the test if an experiment starts its parallel work."""
+    def boom(*args, **kwargs):
+        raise AssertionError('the experiment started working before checking its input')
+    monkeypatch.setattr(_runner, 'run_parallel', boom)
+
+
+def experiment(capsys, tmp_path, name, *options):
+    return run(['experiment', name, '--out-dir', tmp_path / 'out', *options], capsys)
+
+
+# ------------------------------------------------------------------ experiments
+
+@pytest.mark.parametrize('name, option', [
+    ('fig7', '--traversals'), ('fig7', '--length'), ('fig7', '--particles'),
+    ('fig10', '--traversals'), ('pf-ablations', '--traversals'),
+    ('pf-tradeoff', '--traversals'), ('pf-tradeoff', '--length'),
+    ('fig3', '--graphs'), ('fig3', '--restarts'), ('fig3', '--max-trials'),
+    ('fig4', '--graphs'), ('fig4', '--trials'), ('fig5', '--graphs'),
+])
+@pytest.mark.parametrize('value', ['0', '-3'])
+def test_experiment_counts_must_be_at_least_one(capsys, tmp_path, no_work, name, option,
+                                                 value):
+    code, _, err = experiment(capsys, tmp_path, name, option, value)
+    assert_one_line_error(code, err, f'argument {option}', 'an integer >= 1')
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('options, needle', [
+    (['--n', '4'], 'argument --n: expected an odd integer >= 1'),
+    (['--n', '0'], 'argument --n: expected an odd integer >= 1'),
+    (['--length', '3'], '--length 3 is shorter than the gram length n = 5'),
+    (['--psi', '2'], 'argument --psi: expected a number in (0, 1]'),
+    (['--sigma-l', 'nan'], 'argument --sigma-l: expected a positive number'),
+    (['--walk-weight', '-1'], 'argument --walk-weight: expected a number >= 0'),
+    (['--temperature', 'inf'], 'argument --temperature: expected a positive number'),
+    (['--seed', '-1'], 'argument --seed: expected an integer >= 0'),
+])
+def test_pf_experiment_arguments_checked_before_the_progress_bar(capsys, tmp_path, no_work,
+                                                                 options, needle):
+    # progress on (no --no-progress): nothing of a bar may come before the error line
+    code, out, err = experiment(capsys, tmp_path, 'fig7', '--traversals', '1', *options)
+    assert_one_line_error(code, err, needle)
+    assert '\r' not in err and 'it/s' not in err and out == ''
+    assert not (tmp_path / 'out').exists()
+
+
+def test_pf_experiments_check_length_against_their_n(capsys, tmp_path, no_work):
+    code, _, err = experiment(capsys, tmp_path, 'pf-tradeoff', '--n', '7', '--length', '6')
+    assert_one_line_error(code, err, '--length 6 is shorter than the gram length n = 7')
+    # pf-ablations: the variants' own n, not --n
+    code, _, err = experiment(capsys, tmp_path, 'pf-ablations', '--variants', 'sonar-n1',
+                              'sonar-n3', '--length', '2')
+    assert_one_line_error(code, err, '--length 2 is shorter than the gram length n = 3')
+
+
+@pytest.mark.parametrize('name, options, needle', [
+    ('fig3', ['--sizes', '24'], 'argument --sizes: expected a square number >= 4'),
+    ('fig4', ['--sizes', '25', '1'], 'argument --sizes: expected a square number >= 4'),
+    ('fig5', ['--sizes', '2'], 'argument --sizes: expected a square number >= 4'),
+    ('fig4', ['--label-ratios', '2'], 'argument --label-ratios: expected a number in (0, 1]'),
+    ('fig5', ['--label-ratios', '0'], 'argument --label-ratios: expected a number in (0, 1]'),
+    ('fig3', ['--exact-time-limit', 'nan'], 'argument --exact-time-limit'),
+    ('fig9', ['--cmap', 'no-such-map'], "--cmap 'no-such-map' is not a matplotlib colour map"),
+])
+def test_grid_and_fig9_arguments_checked_before_work(capsys, tmp_path, no_work, name, options,
+                                                     needle):
+    code, _, err = experiment(capsys, tmp_path, name, *options)
+    assert_one_line_error(code, err, needle)
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('name', ['fig7', 'fig3', 'fig9'])
+def test_jobs_zero_is_rejected(capsys, tmp_path, no_work, name):
+    code, _, err = experiment(capsys, tmp_path, name, '--jobs', '0')
+    assert_one_line_error(code, err, 'argument --jobs', 'other than 0')
+
+
+def test_negative_jobs_are_joblib_core_counts():
+    from topomap_ros.experiments import fig7
+    parser = cli._Parser()
+    fig7.add_arguments(parser)
+    assert parser.parse_args(['--jobs', '-2']).jobs == -2
+    assert parser.parse_args(['--jobs', '3']).jobs == 3
+
+
+@pytest.mark.parametrize('backend, module, extra', [
+    ('dask', 'dask', 'pip install "dask[distributed]"'),
+    ('ray', 'ray', 'pip install "ray"'),
+])
+def test_missing_backend_extra_is_one_line(capsys, tmp_path, monkeypatch, no_work, backend,
+                                           module, extra):
+    monkeypatch.setitem(sys.modules, module, None)      # not importable, installed or not
+    code, _, err = experiment(capsys, tmp_path, 'fig7', '--traversals', '1',
+                              '--backend', backend)
+    assert_one_line_error(code, err, f'--backend {backend} needs', extra)
+    assert not (tmp_path / 'out').exists()
+
+
+def test_unwritable_out_dir_is_found_before_work(capsys, tmp_path, no_work):
+    blocker = tmp_path / 'file'
+    blocker.write_text('')               # a file where a folder should be (even root fails)
+    for out_dir in (blocker, blocker / 'sub'):
+        code, _, err = run(['experiment', 'fig7', '--traversals', '1', '--out-dir', out_dir],
+                           capsys)
+        assert_one_line_error(code, err, f'--out-dir {out_dir}: cannot write there',
+                              'Not a directory')
+    code, _, err = run(['experiment', 'fig9', '--out-dir', blocker / 'sub'], capsys)
+    assert_one_line_error(code, err, 'cannot write there')
+
+
+@pytest.mark.parametrize('argv', [
+    ['experiment', 'fig7', '--traversals', '0'],
+    ['experiment', 'fig7', '--traversals', '1', '--jobs', '0'],
+    ['experiment', 'fig7', '--traversals', '1', '--n', '4'],
+    ['experiment', 'fig7', '--traversals', '1', '--out-dir', '{blocker}/out'],
+    ['experiment', 'pf-tradeoff', '--traversals', '0'],
+])
+def test_real_entry_point_has_no_traceback(tmp_path, argv):
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.cli',
+                           *(a.format(blocker=blocker) for a in argv)],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count('\n') == 1 and '\r' not in proc.stderr
+    assert proc.stderr.startswith('topomap: error: ') and 'Traceback' not in proc.stderr
+    assert 'Warning' not in proc.stderr and proc.stdout == ''
+
+
+# ------------------------------------------------------------------ isomorphic
+
+@pytest.fixture
+def path_map(tmp_path):
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, dict(zip(G, 'ABC')), 'label')
+    p = tmp_path / 'p.json'
+    mapio.write_map_json(p, G)
+    return p
+
+
+@pytest.mark.parametrize('atol', ['nan', 'inf', '-inf', '-1', '-0.5'])
+def test_isomorphic_atol_must_be_finite_and_non_negative(capsys, path_map, atol):
+    code, out, err = run(['isomorphic', path_map, path_map, f'--atol={atol}'], capsys)
+    assert_one_line_error(code, err, 'argument --atol', f"'{atol}'")
+    assert out == ''
+
+
+def test_isomorphic_atol_zero_is_accepted(capsys, path_map):
+    code, out, _ = run(['isomorphic', path_map, path_map, '--atol', '0'], capsys)
+    assert code == 0 and out.strip() == 'isomorphic'
+
+
+def test_isomorphic_reads_graphml_written_by_induce(tmp_path, capsys):
+    G = nx.cycle_graph(4)                # unique labels: Grams(G, 3) identifies it
+    nx.set_node_attributes(G, dict(zip(G, 'ABCD')), 'label')
+    from topomap_ros.core.grams import grams_of_graph
+    grams = tmp_path / 'g.txt'
+    grams.write_text(''.join(' '.join(g) + '\n' for g in sorted(grams_of_graph(G, 3))))
+    a_json, a_graphml = tmp_path / 'a.json', tmp_path / 'a.graphml'
+    for out in (a_json, a_graphml):
+        code, _, err = run(['induce', '--grams', grams, '--n', 3, '--seed', 0, '--out', out],
+                           capsys)
+        assert code == 0, err
+    code, out, err = run(['isomorphic', a_json, a_graphml], capsys)
+    assert code == 0 and out.strip() == 'isomorphic', err
+    code, out, _ = run(['isomorphic', a_graphml, a_graphml], capsys)
+    assert code == 0 and out.strip() == 'isomorphic'
+    other = tmp_path / 'other.graphml'
+    H = nx.path_graph(4)
+    nx.set_node_attributes(H, dict(zip(H, 'ABCD')), 'label')
+    mapio.write_graphml(other, H)
+    code, out, _ = run(['isomorphic', a_json, other], capsys)
+    assert code == 1 and out.strip() == 'not isomorphic'
+
+
+def test_isomorphic_graphml_fingerprint_labels_round_trip_exactly(tmp_path, capsys):
+    pytest.importorskip('topomap_ros.core.particle_filter')
+    rng = np.random.default_rng(0)
+    walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]
+    fps = tmp_path / 'f.npy'
+    np.save(fps, np.array([[1.0 + v + 0.01 * rng.standard_normal()] for v in walk]))
+    a_json, a_graphml = tmp_path / 'a.json', tmp_path / 'a.graphml'
+    for out in (a_json, a_graphml):
+        code, _, err = run(['induce', '--fingerprints', fps, '--n', 3, '--particles', 4,
+                            '--seed', 0, '--out', out], capsys)
+        assert code == 0, err
+    M = mapio.read_graphml(a_graphml)
+    assert all(isinstance(lab, np.ndarray) for _, lab in M.nodes(data='label'))
+    # without --atol the float labels must be equal exactly
+    code, out, err = run(['isomorphic', a_json, a_graphml], capsys)
+    assert code == 0 and out.strip() == 'isomorphic', err
+
+
+def test_isomorphic_graphml_without_labels(tmp_path, capsys, path_map):
+    bare = tmp_path / 'bare.graphml'
+    nx.write_graphml(nx.path_graph(3), bare)
+    code, _, err = run(['isomorphic', path_map, bare], capsys)
+    assert_one_line_error(code, err, 'bare.graphml', 'has no "label"')
+    bad = tmp_path / 'bad.graphml'
+    bad.write_text('<graphml')
+    code, _, err = run(['isomorphic', bad, path_map], capsys)
+    assert_one_line_error(code, err, 'bad.graphml', 'not valid GraphML')
+
+
+# ------------------------------------------------------------------ grams
+
+@pytest.fixture
+def cycle_map(tmp_path):
+    G = nx.cycle_graph(6)
+    nx.set_node_attributes(G, dict(zip(G, ['A', 'B', 'C', 'A', 'B', 'D'])), 'label')
+    p = tmp_path / 'c.json'
+    mapio.write_map_json(p, G)
+    return p
+
+
+def test_grams_refuses_to_list_too_many_grams(capsys, cycle_map, monkeypatch):
+    def boom(*args, **kwargs):
+        raise AssertionError('grams_of_graph called despite too many grams')
+    monkeypatch.setattr('topomap_ros.core.grams.grams_of_graph', boom)
+    # a 6-cycle with 4 labels: up to min(6 * 2 ** 20 walks, 4 ** 21) > 2 million 21-grams
+    code, out, err = run(['grams', '--graph', cycle_map, '--n', 21], capsys)
+    assert_one_line_error(code, err, f'up to {6 * 2 ** 20:.3g} distinct 21-grams',
+                          f'{cli.MAX_LISTED_GRAMS:,}', '--count')
+    assert out == ''
+
+
+def test_grams_lists_an_aliased_graph_with_many_walks_but_few_grams(capsys, tmp_path):
+    # 2 labels on a 5 x 5 grid: 4e8 walks of 13 vertices, but at most 2 ** 13 grams
+    G = nx.convert_node_labels_to_integers(nx.grid_2d_graph(5, 5))
+    nx.set_node_attributes(G, {v: 'AB'[v % 2] for v in G}, 'label')
+    p = tmp_path / 'grid.json'
+    mapio.write_map_json(p, G)
+    code, out, _ = run(['grams', '--graph', p, '--n', 13], capsys)
+    assert code == 0
+    from topomap_ros.core.grams import count_grams
+    assert len(out.splitlines()) == count_grams(G, 13) > 0
+
+
+def test_grams_count_stays_available_for_large_n(capsys, cycle_map):
+    from topomap_ros.core.grams import count_grams
+    code, out, _ = run(['grams', '--graph', cycle_map, '--n', 21, '--count'], capsys)
+    G, _ = mapio.read_map_json(cycle_map)
+    assert code == 0 and int(out) == count_grams(G, 21)
+    code, out, _ = run(['grams', '--graph', cycle_map, '--n', 201, '--count'], capsys)
+    assert code == 0 and int(out) > 0
+
+
+def test_grams_lists_below_the_limit(capsys, cycle_map):
+    # 6 * 2 ** 2 walks of 3 vertices: under the limit, listed as before
+    code, out, _ = run(['grams', '--graph', cycle_map, '--n', 3], capsys)
+    assert code == 0 and 'A B C' in out.splitlines()
+
+
+def test_walk_count():
+    from topomap_ros.core.grams import count_walks
+    A = nx.to_numpy_array(nx.cycle_graph(6))
+    assert count_walks(A, 1) == 6
+    assert count_walks(A, 21) == 6 * 2 ** 20
+    assert count_walks(A, 10 ** 6) == math.inf              # overflows, stops early
+    E = nx.to_numpy_array(nx.empty_graph(3))
+    assert [count_walks(E, n) for n in (1, 2, 10 ** 6)] == [3, 0, 0]

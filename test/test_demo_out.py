@@ -1,0 +1,78 @@
+"""``demo`` and ``demo_client``: an unwritable ``--out`` fails before any node or wait.
+
+In-process with the pipeline stubbed out (no ROS traffic), so these are fast; the late
+failure (the picture cannot be written after the run) keeps the report.
+"""
+
+import networkx as nx
+import pytest
+
+from topomap_ros import demo
+from topomap_ros.core import mapio
+
+
+def _boom(*args, **kwargs):
+    raise AssertionError('the run started before --out was checked')
+
+
+@pytest.fixture
+def blocker(tmp_path):
+    path = tmp_path / 'file'
+    path.write_text('')          # a file where a folder should be: unwritable even for root
+    return path
+
+
+def _one_line(err, prog):
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f'{prog}: cannot write ') and 'Traceback' not in err
+    return lines[0]
+
+
+@pytest.mark.parametrize('where', ['file/x.png', 'file/sub/x.png', 'folder'])
+def test_demo_checks_out_before_starting_nodes(tmp_path, blocker, capsys, monkeypatch, where):
+    (tmp_path / 'folder').mkdir()
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    assert demo.main(['--out', str(tmp_path / where)]) == 2
+    out, err = capsys.readouterr()
+    line = _one_line(err, 'demo')
+    assert ('Is a directory' if where == 'folder' else 'Not a directory') in line
+    assert out == ''             # not even the start line
+
+
+def test_demo_creates_the_picture_folder_up_front(tmp_path, capsys, monkeypatch):
+    ran = []
+
+    def stop_here(**kwargs):
+        ran.append(kwargs)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(demo, 'run_pipeline', stop_here)
+    png = tmp_path / 'new' / 'pics' / 'map.png'
+    assert demo.main(['--out', str(png)]) == 130
+    assert ran and png.parent.is_dir() and not png.exists()
+    assert not list(png.parent.iterdir())      # the write probe left nothing behind
+
+
+def test_demo_client_checks_out_before_waiting(blocker, capsys, monkeypatch):
+    pytest.importorskip('rclpy')
+    monkeypatch.setattr(demo, 'run_client', _boom)
+    assert demo.client_main(['--out', str(blocker / 'x.png')]) == 2
+    out, err = capsys.readouterr()
+    assert 'Not a directory' in _one_line(err, 'demo_client')
+    assert out == ''
+
+
+def test_picture_failing_after_the_run_keeps_the_report(tmp_path, capsys, monkeypatch):
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    res = demo.PipelineResult(ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 1]),
+                              true_places=[0, 1], fingerprints=2, seconds=1.0)
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr('topomap_ros.draw.draw_map', full_disk)
+    monkeypatch.setattr(demo, '_describe', lambda r: 'the report')
+    assert demo._report(res, str(tmp_path / 'x.png'), 'title', 'demo') is None
+    out, err = capsys.readouterr()
+    assert out == 'the report\n'
+    assert 'No space left on device' in _one_line(err, 'demo')
