@@ -742,12 +742,13 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
     TooManyWalks
         If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
     """
-    if limit is not None:
+    k = adj.shape[0]
+    # cheap bound first: the count costs more than listing the few walks of small maps
+    if limit is not None and k ** n > limit:
         count = count_walks(adj, n)
         if count > limit:
             raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
                              f'{limit:.3g} the consistency check can list; use a smaller n')
-    k = adj.shape[0]
     walks = np.arange(k, dtype=np.int64)[:, None]
     for _ in range(n - 1):
         r, c = np.nonzero(adj[walks[:, -1]])
