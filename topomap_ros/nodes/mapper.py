@@ -497,17 +497,17 @@ class Mapper(Node):
         pf = self._pf
         self._cons_job, self._published, self._result_update = None, None, None
         self._result_processed = self._processed
-        if consistency or pf.uses_consistency or pf.track_consistency or pf.t < pf.n:
+        if pf.uses_consistency or pf.track_consistency or pf.t < pf.n:
             # tracked (free) or no gram yet (0): best() costs no Hausdorff computation
             try:
                 self._result = pf.best()
-                return
-            except TooManyWalks as err:   # the map without its consistency
-                self._consistency_unavailable(err)
             except InputError:            # no observation and no initial map yet
                 self._result = None
-                return
+            return
         p = pf._best_particle()
+        if consistency:
+            self._result = pf._result(p, self._hausdorff(pf, p))
+            return
         self._result = pf._result(p, math.nan)
         self._cons_job = (pf, p, self._result)
 
