@@ -9,7 +9,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'writable_dir']
@@ -31,31 +31,28 @@ def one_line_parser(tool: str) -> type[argparse.ArgumentParser]:
     return OneLineParser
 
 
-def int_arg(ok: Callable[[int], bool], what: str) -> Callable[[str], int]:
-    """An argparse type: an integer for which ``ok`` holds (else "expected WHAT")."""
-    def parse(text: str) -> int:
+def _checked(convert: Callable[[str], Any], noun: str, ok: Callable[[Any], bool],
+             what: str) -> Callable[[str], Any]:
+    def parse(text: str) -> Any:
         try:
-            value = int(text)
+            value = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+            raise argparse.ArgumentTypeError(f'expected {noun}, got {text!r}') from None
         if not ok(value):
             raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
         return value
     return parse
 
 
+def int_arg(ok: Callable[[int], bool], what: str) -> Callable[[str], int]:
+    """An argparse type: an integer for which ``ok`` holds (else "expected WHAT")."""
+    return _checked(int, 'an integer', ok, what)
+
+
 def float_arg(ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
     """An argparse type: a finite float for which ``ok`` holds (else "expected WHAT")."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-        # NaN fails every comparison in ``ok``; infinity is refused here
-        if not ok(value) or math.isinf(value):
-            raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}')
-        return value
-    return parse
+    # NaN fails every comparison in ``ok``; infinity is refused here
+    return _checked(float, 'a number', lambda v: ok(v) and not math.isinf(v), what)
 
 
 #: Counts (traversals, graphs, trials, ...): an integer >= 1.

@@ -23,7 +23,7 @@ from topomap_ros._cli_util import int_arg, writable_dir
 from topomap_ros.core.errors import InputError
 
 __all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_parallel',
-           'write_csv', 'output_dir']
+           'write_csv']
 
 BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
 
@@ -109,13 +109,6 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
             'dask', 'ray') else -1)(calls)
         return list(tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
                          leave=False))
-
-
-def output_dir(path: str | os.PathLike[str]) -> Path:
-    """Create (if needed) and return the output folder."""
-    p = Path(path)
-    p.mkdir(parents=True, exist_ok=True)
-    return p
 
 
 def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> Path:
