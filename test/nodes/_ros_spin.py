@@ -1,5 +1,6 @@
-"""Executor spinning helpers shared by the in-process node tests."""
+"""Executor spinning and private-context helpers shared by the in-process node tests."""
 
+import contextlib
 import time
 
 
@@ -30,3 +31,29 @@ def assert_read_at_startup(node, name: str, value) -> None:
     assert res.reason == f'{name} is read at start-up; restart the node to change it'
     assert node.get_parameter(name).value == before and node._params[name] == before
     assert node.set_parameters([Parameter(name, value=before)])[0].successful
+
+
+@contextlib.contextmanager
+def private_context():
+    """A fresh rclpy Context for one test, shut down afterwards."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.context import Context  # noqa: PLC0415
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@contextlib.contextmanager
+def node_in_private_context(node_class, **params):
+    """``node_class`` with ``params`` as parameter overrides, in a :func:`private_context`."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    with private_context() as ctx:
+        node = node_class(context=ctx, parameter_overrides=[Parameter(k, value=v)
+                                                            for k, v in params.items()])
+        try:
+            yield node
+        finally:
+            node.destroy_node()

@@ -34,7 +34,8 @@ from topomap_ros.core.fingerprints import rgb_histogram_3d  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
-from _ros_spin import assert_read_at_startup, spin_for, spin_until  # noqa: E402
+from _ros_spin import (  # noqa: E402
+    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -226,9 +227,7 @@ def test_bad_images_and_missing_image(harness):
 
 
 def test_invalid_parameters_are_rejected():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_context() as ctx:
         with pytest.raises(InputError, match='kind'):
             PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='sift')])
         with pytest.raises(InvalidParameterValueException, match='image_width'):
@@ -240,8 +239,6 @@ def test_invalid_parameters_are_rejected():
         assert det.set_parameters([Parameter('tolerance', value=0.1)])[0].successful
         assert not det.set_parameters([Parameter('tolerance', value=5.0)])[0].successful
         det.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def _sized(height, width):
@@ -324,10 +321,7 @@ def test_width_only_constraint_checks_only_the_width(harness):
 
 @pytest.mark.parametrize('name', ['image_width', 'image_height'])
 def test_negative_image_size_is_rejected_with_a_reason(name):
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        det = PlaceDetector(context=ctx, parameter_overrides=[Parameter(name, value=64)])
+    with node_in_private_context(PlaceDetector, **{name: 64}) as det:
         for results in (det.set_parameters([Parameter(name, value=-1)]),
                         [det.set_parameters_atomically([Parameter(name, value=-1)])]):
             assert not results[0].successful and name in results[0].reason
@@ -336,19 +330,13 @@ def test_negative_image_size_is_rejected_with_a_reason(name):
         reason = PlaceDetector._check({**det._params, name: -1})
         assert reason and name in reason and '0 = any' in reason
         assert PlaceDetector._check({**det._params, name: 0}) is None
-        det.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
                                         ('sensor_qos', 'reliable'), ('enter_after', 2),
                                         ('exit_after', 3), ('image_buffer', 10)])
 def test_startup_parameters_are_rejected_at_runtime(name, value):
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        det = PlaceDetector(context=ctx)
+    with node_in_private_context(PlaceDetector) as det:
         tolerance = det.get_parameter('tolerance').value
         assert_read_at_startup(det, name, value)
         # atomically with a live parameter: all rejected, the live one too
@@ -356,23 +344,14 @@ def test_startup_parameters_are_rejected_at_runtime(name, value):
                                              Parameter(name, value=value)])
         assert not res.successful and name in res.reason
         assert det.get_parameter('tolerance').value == tolerance
-        det.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_another_spelling_of_the_running_kind_is_no_change():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        det = PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='sonar')])
+    with node_in_private_context(PlaceDetector, kind='sonar') as det:
         assert det.set_parameters([Parameter('kind', value='sonar_radius')])[0].successful
         assert det.kind == 'sonar'
         res = det.set_parameters([Parameter('kind', value='rgb_hist_5x5x5')])[0]
         assert not res.successful and 'read at start-up' in res.reason
-        det.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_bins_stay_fixed_while_live_parameters_apply(harness):

@@ -25,7 +25,8 @@ from topomap_ros.core import gvg, wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
-from _ros_spin import assert_read_at_startup, spin_for, spin_until  # noqa: E402
+from _ros_spin import (  # noqa: E402
+    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -172,9 +173,7 @@ def test_waits_for_a_subscriber():
 
 
 def test_parameter_checks():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
+    with private_context() as ctx:
         for bad, match in ([('mode', 'bag')], 'bag_path'), ([('mode', 'walk')], 'mode'), \
                 ([('mode', 'fingerprints'), ('kind', 'sift')], 'kind'), \
                 ([('sensor_qos', 'fast')], 'sensor_qos'):
@@ -194,8 +193,6 @@ def test_parameter_checks():
         assert tr.set_parameters([Parameter('rate', value=5.0)])[0].successful
         assert tr._timer.timer_period_ns == 200_000_000  # the live rate reached the timer
         tr.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.parametrize('name,value', [
@@ -206,27 +203,15 @@ def test_parameter_checks():
     ('corridor_half_width', 1.5), ('range_max', 20.0), ('image_encoding', 'bgr8'),
     ('frame_id', 'sonar')])
 def test_startup_parameters_are_rejected_at_runtime(name, value):
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        tr = Traversal(context=ctx)
+    with node_in_private_context(Traversal) as tr:
         assert_read_at_startup(tr, name, value)
-        tr.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_another_spelling_of_the_kind_is_no_change():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        tr = Traversal(context=ctx, parameter_overrides=[Parameter('kind', value='sonar')])
+    with node_in_private_context(Traversal, kind='sonar') as tr:
         assert tr.set_parameters([Parameter('kind', value='sonar_radius')])[0].successful
         res = tr.set_parameters([Parameter('kind', value='colour')])[0]
         assert not res.successful and 'read at start-up' in res.reason
-        tr.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_rejected_length_and_seed_leave_the_walk_unchanged(col):
