@@ -24,26 +24,19 @@ Usage: ``.venv/bin/python tools/probe_failure_kinds.py [--kind sonar_radius+rgb_
 
 from __future__ import annotations
 
-import argparse
 import collections
 import sys
-from pathlib import Path
 
-from joblib import Parallel, delayed
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from topomap_ros.core import wean_hall  # noqa: E402
-from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
-from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: E402
-from topomap_ros.core.particle_filter import default_params, induce_pf, map_score  # noqa: E402
-from topomap_ros.experiments import _pf_common as C  # noqa: E402
+import _probe  # first: puts the package on sys.path
+from topomap_ros.core.particle_filter import default_params, map_score
 
 TERMS = ('log_score', 'label', 'prior', 'walk', 'grams')
 
 
-def classify(walk: list[int], assignment: list[int]) -> tuple[str, list, list[int]]:
-    """(kind, merged place groups, split places) of a wrong assignment (module docstring)."""
+def classify(walk: list[int], assignment: list[int]
+             ) -> tuple[str, list, list[int], set[int]]:
+    """(kind, merged place groups, split places, the places' main vertices) of a wrong
+    assignment (module docstring)."""
     steps = collections.defaultdict(collections.Counter)
     for p, v in zip(walk, assignment):
         steps[p][v] += 1
@@ -57,40 +50,26 @@ def classify(walk: list[int], assignment: list[int]) -> tuple[str, list, list[in
     off = sum(main[p] != v for p, v in zip(walk, assignment))
     kind = ('merge' if merged else 'split' if split else
             'few-steps' if off <= 2 else 'other')
-    return kind, merged, split
+    return kind, merged, split, set(owners)
 
 
-def one(kind: str, seed: int, length: int) -> tuple | None:
-    walk, X = C.traversal(kind, length, seed)
-    space = FingerprintSpace(kind)
-    res = induce_pf(X, 5, particles=10, seed=seed, space=space)
-    if structure_isomorphic(res.graph, C.visited_subgraph(wean_hall.wean_graph(), walk)):
-        return None
-    found = list(res.assignment)
-    cls, merged, split = classify(walk, found)
+def one(f: _probe.Failure) -> tuple:
+    walk, X, space, found = f.walk, f.X, f.space, list(f.result.assignment)
+    cls, merged, split, owned = classify(walk, found)
     params = default_params(space)
     base = map_score(walk, X, 5, space=space, **params)
-    owned = {collections.Counter(v for q, v in zip(walk, found) if q == p).most_common(1)[0][0]
-             for p in set(walk)}
     splits = []
     for p in split:
         # the truth with only place p's steps on its extra vertices moved there
         a = [('split', v) if q == p and v not in owned else q for q, v in zip(walk, found)]
         sc = map_score(a, X, 5, space=space, **params)
         splits.append((p, {t: sc[t] - base[t] for t in TERMS}))
-    return seed, cls, merged, splits
+    return f.seed, cls, merged, splits
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--kind', default='sonar_radius+rgb_hist_5x5x5')
-    ap.add_argument('--traversals', type=int, default=100)
-    ap.add_argument('--length', type=int, default=100)
-    ap.add_argument('--seed', type=int, default=1)
-    args = ap.parse_args()
-    out = Parallel(n_jobs=2)(delayed(one)(args.kind, s, args.length)
-                             for s in C.seeds(args.seed, args.traversals))
-    fails = [o for o in out if o is not None]
+    args = _probe.arguments(__doc__)
+    fails = _probe.over_failures(one, args)
     kinds = collections.Counter()
     total, alone = 0, []
     for seed, cls, merged, splits in fails:

@@ -23,31 +23,18 @@ Usage: ``.venv/bin/python tools/probe_oracle_likelihood.py [--kind sonar_radius+
 
 from __future__ import annotations
 
-import argparse
 import collections
 import sys
-from pathlib import Path
 
-import numpy as np
-from joblib import Parallel, delayed
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from topomap_ros.core import wean_hall  # noqa: E402
-from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
-from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: E402
-from topomap_ros.core.particle_filter import induce_pf, label_scales  # noqa: E402
-from topomap_ros.core.pf_oracle import fit_emissions, forward_log_likelihood  # noqa: E402
-from topomap_ros.experiments import _pf_common as C  # noqa: E402
+import _probe  # first: puts the package on sys.path
+from topomap_ros.core import wean_hall
+from topomap_ros.core.particle_filter import label_scales
+from topomap_ros.core.pf_oracle import fit_emissions, forward_log_likelihood
+from topomap_ros.experiments import _pf_common as C
 
 
-def one(kind: str, seed: int, length: int) -> tuple | None:
-    walk, X = C.traversal(kind, length, seed)
-    space = FingerprintSpace(kind)
-    res = induce_pf(X, 5, particles=10, seed=seed, space=space)
-    truth = C.visited_subgraph(wean_hall.wean_graph(), walk)
-    if structure_isomorphic(res.graph, truth):
-        return None
+def one(f: _probe.Failure) -> tuple:
+    kind, walk, X, space, res, truth = f.space.kind, f.walk, f.X, f.space, f.result, f.truth
     em = fit_emissions(wean_hall.database(kind), scales=label_scales(space))
     logE = em.log_density(X)
     col = {p: i for i, p in enumerate(em.places)}
@@ -60,20 +47,13 @@ def one(kind: str, seed: int, length: int) -> tuple | None:
     verts = list(found.nodes)
     cols = [col[steps[v].most_common(1)[0][0]] for v in verts]
     ll_found = forward_log_likelihood(found, logE[:, cols], verts)
-    return (seed, ll_found - ll_truth, found.number_of_nodes(), truth.number_of_nodes(),
+    return (f.seed, ll_found - ll_truth, found.number_of_nodes(), truth.number_of_nodes(),
             found.number_of_edges(), truth.number_of_edges())
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--kind', default='sonar_radius+rgb_hist_5x5x5')
-    ap.add_argument('--traversals', type=int, default=100)
-    ap.add_argument('--length', type=int, default=100)
-    ap.add_argument('--seed', type=int, default=1)
-    args = ap.parse_args()
-    out = Parallel(n_jobs=2)(delayed(one)(args.kind, s, args.length)
-                             for s in C.seeds(args.seed, args.traversals))
-    fails = [o for o in out if o is not None]
+    args = _probe.arguments(__doc__)
+    fails = _probe.over_failures(one, args)
     print(f'{"seed":>10} {"dLL":>9} {"V found/truth":>13} {"E found/truth":>13}')
     for seed, d, vf, vt, ef, et in fails:
         print(f'{seed:>10} {d:>9.1f} {vf:>6}/{vt:<6} {ef:>6}/{et:<6}')
