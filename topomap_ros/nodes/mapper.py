@@ -1020,11 +1020,10 @@ class Mapper(Node):
         def run() -> None:
             try:
                 done.set_result((self.reinduce(), None))
-            except InputError as err:
-                done.set_result((None, err))
             except Exception as err:  # noqa: BLE001  reported to the caller, not lost
                 done.set_result((None, err))
-                self.get_logger().error('re-induction failed:\n' + traceback.format_exc())
+                if not isinstance(err, InputError):     # a bug: with its traceback
+                    self.get_logger().error('re-induction failed:\n' + traceback.format_exc())
             if executor is not None:
                 # a Future set from another thread does not wake the executor by itself
                 with contextlib.suppress(InvalidHandle, RuntimeError):
