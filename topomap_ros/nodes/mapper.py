@@ -59,7 +59,10 @@ since the last re-induction, the mapper does what ``~/reinduce`` does on a threa
 own and publishes the result; the worker keeps mapping fingerprints meanwhile, and those
 that arrive during it are replayed onto the new map. Histories longer than
 ``reinduce_max_history`` are left to the service (the replay costs seconds per thousand
-fingerprints). ``reinduce_idle: 0`` turns it off. One re-induction runs at a time.
+fingerprints). ``reinduce_idle: 0`` turns it off. One re-induction runs at a time, in
+a process of its own (started on first use, ended with the node), so that the replay
+does not hold this interpreter while the worker maps
+(``bench/bench_reinduce_isolation.py``).
 
 Threading
 ---------
@@ -71,13 +74,13 @@ hand-over to the worker (about 1 ms of the fingerprint -> map latency). While th
 worker is behind (a burst, a replayed bag) the map is published after each batch (at most
 every ``publish_period`` seconds) instead of after every fingerprint; the filter itself
 still sees every fingerprint. Services and parameter changes are handled by the executor
-while the worker runs; ``~/reinduce`` runs on a thread of its own, awaited by its
-callback in a callback group of its own, so fingerprints, the other services and the
-timers go on during a re-induction of many seconds; the consistency is computed by the worker between fingerprints
-(never while a backlog is queued). A plain single-threaded executor (``rclpy.spin``)
-is used: rclpy's ``MultiThreadedExecutor`` takes messages about ten times slower,
-measured ~200 msg/s against ~2500 msg/s, and with a thread of our own it has nothing
-left to do. The
+while the worker runs; ``~/reinduce`` waits for the re-induction on a thread of its
+own, awaited by its callback in a callback group of its own, so fingerprints, the other
+services and the timers go on during a re-induction of many seconds; the consistency
+is computed by the worker between fingerprints (never while a backlog is queued). A
+plain single-threaded executor (``rclpy.spin``) is used: rclpy's
+``MultiThreadedExecutor`` takes messages about ten times slower, measured ~200 msg/s
+against ~2500 msg/s, and with a thread of our own it has nothing left to do. The
 subscription keeps *all* samples (reliable, keep-all history, ``queue_depth`` = 0) so a
 burst of 10 000 fingerprints is not lost while the executor catches up; reliable keep-all
 makes DDS apply flow control to the publisher instead of dropping.
