@@ -397,6 +397,26 @@ def test_psi_and_sigma_l_can_be_changed_between_updates():
         pf.sigma_l = -1.0
 
 
+
+def test_step_score_follows_parameter_changes():
+    # the filter keeps each particle's score; a change of psi, sigma_l or the walk
+    # weight between updates must give the score of the new parameters
+    X = np.array([[1.0], [2.0], [1.1], [3.0], [2.1]])
+    pf = ParticleFilter(SONAR, n=3, seed=0, gamma_env=X)
+    for x in X[:4]:
+        pf.update(x)
+    pf.psi, pf.sigma_l, pf.walk_weight = 0.3, 1.7, 0.4
+    step = pf.update(X[4])
+    best = pf.best()
+    fresh = map_score(best.assignment, X, 3, space=SONAR, psi=0.3, sigma_l=1.7,
+                      walk_weight=0.4)
+    assert step.log_score == pytest.approx(fresh['log_score'], rel=1e-12)
+    pf.psi = 0.9  # no update since: the kept scores must not be used
+    best = pf.best()
+    assert best.log_score == pytest.approx(
+        map_score(best.assignment, X, 3, space=SONAR, psi=0.9, sigma_l=1.7,
+                  walk_weight=0.4)['log_score'], rel=1e-12)
+
 def test_edge_cost_enters_filter_and_map_score_alike():
     walk, X = _wean_history(31, 60)
     res = induce_pf(X, 5, seed=2, space=COLOUR, edge_cost=2.0)

@@ -812,6 +812,22 @@ def _xlogy(x: Any, y: Any) -> Any:
     return np.asarray(x, float) * np.log(np.maximum(y, 1))
 
 
+_LOG_DEG = np.log(np.maximum(np.arange(64), 1))
+
+
+def _log_deg(size: int) -> np.ndarray:
+    """``log(max(d, 1))`` for the integer degrees d = 0 .. at least ``size - 1``.
+
+    The walk term's ``dep * log(deg)`` by lookup: the filter and the local search
+    evaluate it for every child and candidate move, where the ufunc calls of
+    :func:`_xlogy` on a few elements cost more than the arithmetic.
+    """
+    global _LOG_DEG
+    if len(_LOG_DEG) < size:
+        _LOG_DEG = np.log(np.maximum(np.arange(2 * size), 1))
+    return _LOG_DEG
+
+
 # ------------------------------------------------------------------------ data classes
 
 @dataclass
@@ -888,7 +904,7 @@ class PFResult:
 
 class _Particle:
     __slots__ = ('assign', 'k', 's1', 'raw', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
-                 'nnew', 'cons', 'dh', 'logw', 'dg', 'cur')
+                 'nnew', 'cons', 'dh', 'logw', 'dg', 'cur', 'static', 'static_key')
 
     def copy(self) -> _Particle:
         p = _Particle.__new__(_Particle)
@@ -908,6 +924,7 @@ class _Particle:
         p.logw = self.logw
         p.dg = None if self.dg is None else self.dg.copy()
         p.cur = self.cur
+        p.static, p.static_key = 0.0, None  # a copy is made to be changed
         return p
 
 
@@ -931,6 +948,7 @@ def _empty_particle(cap: int, dim: int) -> _Particle:
     p.visited = np.zeros(cap, dtype=bool)
     p.nnew, p.cons, p.dh, p.logw = 0, 0.0, 0.0, 0.0
     p.dg = None
+    p.static, p.static_key = 0.0, None
     return p
 
 
@@ -1296,11 +1314,18 @@ class ParticleFilter:
         if self.walk_weight == 0:
             return 0.0
         k = p.k
-        return -self.walk_weight * float(_xlogy(p.dep[:k], p.deg[:k]).sum())
+        deg = p.deg[:k]
+        return -self.walk_weight * float((p.dep[:k] * _log_deg(k + 1)[deg]).sum())
 
     def _log_pi_static(self, p: _Particle) -> float:
-        return -float(p.ss[:p.k].sum()) * self._inv_var + p.nnew * self._log_psi \
-            + self._walk_term(p) - self.edge_cost * 0.5 * float(p.deg[:p.k].sum())
+        # kept per particle (a particle is not changed once made; the filter scores
+        # each several times per step) for the parameters it was computed with
+        key = (self._inv_var, self._log_psi, self.walk_weight, self.edge_cost)
+        if p.static_key != key:
+            p.static = -float(p.ss[:p.k].sum()) * self._inv_var + p.nnew * self._log_psi \
+                + self._walk_term(p) - self.edge_cost * 0.5 * float(p.deg[:p.k].sum())
+            p.static_key = key
+        return p.static
 
     def _ext_id(self, i: int) -> int:
         while len(self._ids) <= i:
@@ -1390,14 +1415,15 @@ class ParticleFilter:
             delta = lab.copy()
             delta[k] += self._log_psi
             if u >= 0 and lw:
-                du, deg_u = p.dep[u], p.deg[u]
-                cur_u = float(_xlogy(du, deg_u))
-                same = -(float(_xlogy(du + 1, deg_u)) - cur_u)
-                grow_u = -(float(_xlogy(du + 1, deg_u + 1)) - cur_u)
+                logd = _log_deg(k + 2)
+                du, deg_u = int(p.dep[u]), int(p.deg[u])
+                cur_u = float(du * logd[deg_u])
+                same = -(float((du + 1) * logd[deg_u]) - cur_u)
+                grow_u = -(float((du + 1) * logd[deg_u + 1]) - cur_u)
                 dv = np.zeros(k + 1)
                 if k:
-                    dd = p.dep[:k]
-                    dv[:k] = -(_xlogy(dd, p.deg[:k] + 1) - _xlogy(dd, p.deg[:k]))
+                    dd, deg = p.dep[:k], p.deg[:k]
+                    dv[:k] = -(dd * logd[deg + 1] - dd * logd[deg])
                 has = np.zeros(k + 1, dtype=bool)
                 has[:k] = p.adj[u, :k]
                 delta += lw * np.where(has, same, grow_u + dv)
@@ -1783,7 +1809,7 @@ class _Partition:
         c = self.c[alive]
         ss = self.sq[alive] - np.einsum('ij,ij->i', self.s1[alive], self.s1[alive]) / c
         deg = (self.N > 0).sum(axis=1)
-        walk = float(_xlogy(self.dep, deg).sum()) if self.lw else 0.0
+        walk = float((self.dep * _log_deg(self.cap + 1)[deg]).sum()) if self.lw else 0.0
         return (-float(ss.sum()) * self.inv_var + int(alive.sum()) * self.log_psi
                 - self.lw * walk - self.edge_cost * 0.5 * float(deg.sum())
                 + self.gram_value())
@@ -1846,7 +1872,22 @@ class _Partition:
         a = self.a
         T = self.T
         lw, ec = self.lw, self.edge_cost
+        # x * log(deg) by table lookup: degrees are integers <= T + 1 (+2 gained edges)
+        logd = _log_deg(T + 4)
+        logl = logd.tolist()
+        stale = True
         for t in range(T):
+            if stale:  # the vertex set, means and degrees change only when a step moves
+                free = self._free_vertex()
+                self._ensure(free)  # its zero row is the candidate "new vertex"
+                alive = np.flatnonzero(self.c > 0)
+                cb = self.c[alive]
+                mu = self.s1[alive] / cb[:, None]
+                shrink = cb / (cb + 1) * self.inv_var
+                N = self.N
+                deg = (N > 0).sum(axis=1)
+                degl = deg.tolist()
+                stale = False
             u = int(a[t])
             x = self.xs[t]
             cu = self.c[u]
@@ -1856,11 +1897,8 @@ class _Partition:
                 gain_u = (cu - 1) / cu * float(d @ d) * self.inv_var
             else:
                 gain_u = 0.0
-            alive = np.flatnonzero(self.c > 0)
-            cb = self.c[alive]
-            diff = x[None, :] - self.s1[alive] / cb[:, None]
-            cost = cb / (cb + 1) * np.einsum('ij,ij->i', diff, diff) * self.inv_var
-            lab = gain_u - cost
+            diff = x[None, :] - mu
+            lab = gain_u - shrink * np.einsum('ij,ij->i', diff, diff)
             p = int(a[t - 1]) if t > 0 else -1
             q = int(a[t + 1]) if t < T - 1 else -1
             ok = (alive != u) & (alive != p) & (alive != q) & (lab > -window)
@@ -1869,48 +1907,46 @@ class _Partition:
             new = cu > 1
             if not len(B) and not new:
                 continue
-            N = self.N
-            deg = (N > 0).sum(axis=1)
             dec: dict[int, int] = {}
             if p >= 0:
                 dec[p] = dec.get(p, 0) + 1
             if q >= 0:
                 dec[q] = dec.get(q, 0) + 1
             step = 1 if q >= 0 else 0
+            if new:
+                B = np.append(B, free)
+                lab = np.append(lab, gain_u + self.log_psi)
+            elif cu == 1:  # u disappears
+                lab = lab - self.log_psi
             Nb = N[B]
             deg_b = deg[B]
             dep_b = self.dep[B]
-            if new:
-                Nb = np.vstack([Nb, np.zeros((1, N.shape[1]), dtype=Nb.dtype)])
-                deg_b = np.append(deg_b, 0)
-                dep_b = np.append(dep_b, 0.0)
-                lab = np.append(lab, gain_u)
             lost_u = sum(1 for w, k in dec.items() if N[u, w] == k)
-            deg_u = deg[u] - lost_u
-            dW = float(_xlogy(self.dep[u] - step, deg_u) - _xlogy(self.dep[u], deg[u]))
-            dD = np.full(len(lab), float(deg_u - deg[u]))
-            gain_b = np.zeros(len(lab))
+            deg_u = degl[u] - lost_u
+            dep_u = float(self.dep[u])
+            dW = (dep_u - step) * logl[deg_u] - dep_u * logl[degl[u]]
+            # change of the number of edge ends (only the edge prior needs it)
+            dD = float(deg_u - degl[u])
+            gain_b = np.zeros(len(lab), dtype=np.int64)
             for w, k in dec.items():
-                gw = (Nb[:, w] == 0).astype(float)
+                gw = (Nb[:, w] == 0).astype(np.int64)
                 gain_b += gw
-                lose = float(N[w, u] == k)
-                dw_deg = gw - lose
-                dW = dW + _xlogy(self.dep[w], deg[w] + dw_deg) - _xlogy(self.dep[w], deg[w])
-                dD += dw_deg
-            dW = dW + _xlogy(dep_b + step, deg_b + gain_b) - _xlogy(dep_b, deg_b)
-            dD += gain_b
-            prior = np.zeros(len(lab))
-            if new:
-                prior[-1] = self.log_psi
-            if cu == 1:
-                prior -= self.log_psi
-            gain = lab + prior - lw * dW - ec * 0.5 * dD
+                dw_deg = gw - int(N[w, u] == k)
+                dep_w = self.dep[w]
+                dW = dW + dep_w * logd[degl[w] + dw_deg] - dep_w * logl[degl[w]]
+                if ec:
+                    dD = dD + dw_deg
+            dW = dW + (dep_b + step) * logd[deg_b + gain_b] - dep_b * logd[deg_b]
+            gain = lab - lw * dW
+            if ec:
+                gain = gain - ec * 0.5 * (dD + gain_b)
             j = int(np.argmax(gain))
             if gain[j] > 1e-9:
-                v = int(B[j]) if j < len(B) else self._free_vertex()
+                v = int(B[j])
                 self._move(t, v)
                 current += float(gain[j])
                 improved = True
+                stale = True
         if improved and exact:
             current = self.total()
         return current, improved
