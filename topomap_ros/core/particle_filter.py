@@ -807,20 +807,15 @@ def _walk_gram_distances(dg: np.ndarray, walks: np.ndarray) -> np.ndarray:
     return g
 
 
-def _xlogy(x: Any, y: Any) -> Any:
-    """``x * log(y)`` with 0 where x == 0 (there y may be 0); y >= 1 wherever x > 0."""
-    return np.asarray(x, float) * np.log(np.maximum(y, 1))
-
-
 _LOG_DEG = np.log(np.maximum(np.arange(64), 1))
 
 
 def _log_deg(size: int) -> np.ndarray:
     """``log(max(d, 1))`` for the integer degrees d = 0 .. at least ``size - 1``.
 
-    The walk term's ``dep * log(deg)`` by lookup: the filter and the local search
-    evaluate it for every child and candidate move, where the ufunc calls of
-    :func:`_xlogy` on a few elements cost more than the arithmetic.
+    The walk term's ``dep * log(deg)`` (0 where dep = 0, where deg may be 0) by
+    lookup: the filter and the local search evaluate it for every child and candidate
+    move, where ufunc calls on a few elements cost more than the arithmetic.
     """
     global _LOG_DEG
     if len(_LOG_DEG) < size:
@@ -1401,9 +1396,9 @@ class ParticleFilter:
     def _expand(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                np.ndarray, np.ndarray]:
         """All children: upper-bound log-weights, parent, target, static delta, label delta."""
-        ubs, parents, targets, deltas, labs = [], [], [], [], []
+        ubs, deltas, labs, sizes = [], [], [], []
         lw = self.walk_weight
-        for pi, p in enumerate(self._particles):
+        for p in self._particles:
             k, u = p.k, p.cur
             # child logw = base + delta + child cons; 'fresh': the child's log target
             base = (self._log_pi_static(p) if self.weights == 'fresh' else p.logw) - p.cons
@@ -1414,6 +1409,9 @@ class ParticleFilter:
                 lab[:k] = -(c / (c + 1.0)) * np.einsum('ij,ij->i', diff, diff) * self._inv_var
             delta = lab.copy()
             delta[k] += self._log_psi
+            if u >= 0 and (lw or self.edge_cost):
+                has = np.zeros(k + 1, dtype=bool)
+                has[:k] = p.adj[u, :k]
             if u >= 0 and lw:
                 logd = _log_deg(k + 2)
                 du, deg_u = int(p.dep[u]), int(p.deg[u])
@@ -1424,23 +1422,21 @@ class ParticleFilter:
                 if k:
                     dd, deg = p.dep[:k], p.deg[:k]
                     dv[:k] = -(dd * logd[deg + 1] - dd * logd[deg])
-                has = np.zeros(k + 1, dtype=bool)
-                has[:k] = p.adj[u, :k]
                 delta += lw * np.where(has, same, grow_u + dv)
             if u >= 0 and self.edge_cost:
-                has = np.zeros(k + 1, dtype=bool)
-                has[:k] = p.adj[u, :k]
                 delta -= self.edge_cost * ~has
             ub = base + delta
             if u >= 0:
                 ub[u] = -np.inf  # no self-loops
             ubs.append(ub)
-            parents.append(np.full(k + 1, pi))
-            targets.append(np.arange(k + 1))
             deltas.append(delta)
             labs.append(lab)
-        return (np.concatenate(ubs), np.concatenate(parents), np.concatenate(targets),
-                np.concatenate(deltas), np.concatenate(labs))
+            sizes.append(k + 1)
+        parents = np.repeat(np.arange(len(sizes)), sizes)
+        starts = np.cumsum(sizes) - sizes
+        targets = np.arange(len(parents)) - np.repeat(starts, sizes)
+        return (np.concatenate(ubs), parents, targets, np.concatenate(deltas),
+                np.concatenate(labs))
 
     def _child_state(self, p: _Particle, v: int, x: np.ndarray, xs: np.ndarray,
                      lab: float) -> _Particle:
