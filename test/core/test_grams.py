@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from topomap_ros.core.errors import InputError
+from topomap_ros.core import grams as grams_mod
+from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import (
-    Grams, check_n, count_grams, gram_array, gram_length, grams_of_graph,
+    Grams, check_n, count_grams, count_walks, gram_array, gram_length, grams_of_graph,
     grams_of_history, history_windows, walk_array)
 
 # Paper, Table 1: the history and the 3-grams printed next to it.
@@ -186,6 +187,33 @@ class TestGraph:
         ref = {tuple(G.nodes[v]['label'] for v in w) for w in walk_array(G, 11).tolist()}
         assert grams_of_graph(G, 11) == ref
         assert count_grams(G, 11) == len(ref)
+
+    def test_listings_past_the_limit_raise_before_allocating(self):
+        # 5 x 5 grid: 64 million walks of 13 vertices (gigabytes as rows), 5.4 million of
+        # 11; with unique labels each is a gram, so both listings refuse at level 11
+        G = nx.convert_node_labels_to_integers(nx.grid_2d_graph(5, 5))
+        nx.set_node_attributes(G, {v: f'p{v}' for v in G}, 'label')
+        A = nx.to_numpy_array(G)
+        for listing in (walk_array, lambda g, n: gram_array(g, n)[0]):
+            with pytest.raises(TooManyWalks, match='more than 2e[+]06 walks of 11 vertices'):
+                listing(G, 13)
+            assert len(listing(G, 9)) == count_walks(A, 9) == 447_228   # under: listed
+        # aliased: the limit counts distinct (label prefix, end vertex) pairs, not walks
+        nx.set_node_attributes(G, {v: 'AB'[v % 2] for v in G}, 'label')
+        assert len(gram_array(G, 13)[0]) == count_grams(G, 13)
+
+    def test_limit_is_the_module_constant(self, monkeypatch):
+        G = nx.cycle_graph(6)
+        nx.set_node_attributes(G, {v: 'ABC'[v % 3] for v in G}, 'label')
+        monkeypatch.setattr(grams_mod, 'MAX_WALKS', 23)   # 6 * 2 ** 2 = 24 walks of 3
+        with pytest.raises(TooManyWalks):
+            walk_array(G, 3)
+        with pytest.raises(TooManyWalks):   # no two walks share labels and end vertex
+            gram_array(G, 3)
+        monkeypatch.setattr(grams_mod, 'MAX_WALKS', 24)
+        assert len(walk_array(G, 3)) == 24
+        rows, labels = gram_array(G, 3)
+        assert {tuple(labels[i] for i in r) for r in rows.tolist()} == brute_grams(G, 3)
 
     def test_self_loop(self):
         G = labelled([(0, 0), (0, 1)], {0: 'A', 1: 'B'})

@@ -31,7 +31,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core.errors import InputError
+from topomap_ros.core.errors import InputError, TooManyWalks
 
 __all__ = [
     'check_n',
@@ -46,9 +46,25 @@ __all__ = [
     'label_index',
     'neighbour_array',
     'count_walks',
+    'MAX_WALKS',
 ]
 
 _log = logging.getLogger(__name__)
+
+#: Most rows (walks, or deduplicated walk prefixes) a listing of walks or grams holds;
+#: beyond it :func:`walk_array`, :func:`gram_array` and the consistency check raise
+#: :class:`~topomap_ros.core.errors.TooManyWalks` instead of exhausting memory. Their
+#: number grows as the degree to the power n - 1: the Wean Hall graph has 534 walks at
+#: n = 5, 1.7 million at n = 13 and 13 million at n = 15; a 5 x 5 grid 34 million at
+#: n = 13.
+MAX_WALKS = 2_000_000
+
+
+def _check_rows(rows: int, k: int, what: str, listing: str) -> None:
+    """Raise TooManyWalks before a listing of walks grows past :data:`MAX_WALKS` rows."""
+    if rows > MAX_WALKS:
+        raise TooManyWalks(f'the graph has more than {MAX_WALKS:.3g} {what} of {k} vertices, '
+                           f'too many to list its {listing}; use a smaller n')
 
 
 def check_n(n: Any) -> int:
@@ -275,6 +291,8 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     ------
     InputError
         If ``n`` is invalid or ``nodes`` is not an ordering of ``G.nodes``.
+    TooManyWalks
+        If there are more than :data:`MAX_WALKS` walks (an ``InputError``).
 
     Examples
     --------
@@ -285,9 +303,10 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     nbr, deg = neighbour_array(G, nodes)
     verts = [np.arange(len(deg), dtype=np.int64)]
     parents = [None]
-    for _ in range(n - 1):
+    for k in range(2, n + 1):
         ends = verts[-1]
         reps = deg[ends]
+        _check_rows(int(reps.sum()), k, 'walks', f'walks of {n} vertices')
         nxt = nbr[ends]
         verts.append(nxt[nxt >= 0])  # row-major: neighbours of walk 0 first, ...
         parents.append(np.repeat(np.arange(len(ends), dtype=np.int64), reps))
@@ -384,6 +403,9 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
     ------
     InputError
         If ``n`` is invalid or labels are missing/unhashable.
+    TooManyWalks
+        If more than :data:`MAX_WALKS` distinct (label prefix, end vertex) pairs of
+        some length arise (an ``InputError``; at most the number of walks).
     """
     n = check_n(n)
     codes, labels = label_index(G, label)
@@ -400,9 +422,11 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
     verts = [np.arange(nv, dtype=np.int64)]
     parents: list = [None]
     ids = codes.copy()
-    for _ in range(n - 1):
+    for k in range(2, n + 1):
         ends = verts[-1]
         reps = deg[ends]
+        if not aliased:  # walks and grams are one to one
+            _check_rows(int(reps.sum()), k, 'walks', f'{n}-grams')
         nxt = nbr[ends]
         nxt = nxt[nxt >= 0]
         if nxt.size == 0:
@@ -414,6 +438,7 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
             _, first = np.unique(ids * nv + nxt, return_index=True)
             if first.size < nxt.size:
                 nxt, parent, ids = nxt[first], parent[first], ids[first]
+            _check_rows(len(nxt), k, 'distinct (label prefix, end) pairs', f'{n}-grams')
         verts.append(nxt)
         parents.append(parent)
     if aliased:

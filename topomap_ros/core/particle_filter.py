@@ -168,7 +168,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.grams import check_n, count_walks
+from topomap_ros.core.grams import MAX_WALKS, check_n, count_walks
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
@@ -711,10 +711,6 @@ REFINE_ITERS = 0
 
 # ----------------------------------------------------------------------- gram helpers
 
-#: Most walks of n vertices the consistency (Hausdorff distance) enumerates. Their number
-#: grows as the degree to the power n - 1: the Wean Hall graph has 534 walks at n = 5,
-#: 1.7 million at n = 13 and 13 million at n = 15.
-MAX_WALKS = 2_000_000
 #: Walk-to-gram distances held at once by :func:`hausdorff_rows` (memory bound, 32 MB).
 _DISTANCE_BLOCK = 4_000_000
 
