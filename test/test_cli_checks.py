@@ -53,6 +53,8 @@ def test_experiment_counts_must_be_at_least_one(capsys, tmp_path, no_work, name,
     (['--n', '4'], 'argument --n: expected an odd integer >= 1'),
     (['--n', '0'], 'argument --n: expected an odd integer >= 1'),
     (['--length', '3'], '--length 3 is shorter than the gram length n = 5'),
+    # 13 million walks of 15 vertices: each traversal failed after the bar had started
+    (['--n', '15'], 'n = 15: the Wean Hall graph has 1.3e+07 walks of 15 vertices'),
     (['--psi', '2'], 'argument --psi: expected a number in (0, 1]'),
     (['--sigma-l', 'nan'], 'argument --sigma-l: expected a positive number'),
     (['--walk-weight', '-1'], 'argument --walk-weight: expected a number >= 0'),
@@ -71,6 +73,8 @@ def test_pf_experiment_arguments_checked_before_the_progress_bar(capsys, tmp_pat
 def test_pf_experiments_check_length_against_their_n(capsys, tmp_path, no_work):
     code, _, err = experiment(capsys, tmp_path, 'pf-tradeoff', '--n', '7', '--length', '6')
     assert_one_line_error(code, err, '--length 6 is shorter than the gram length n = 7')
+    code, _, err = experiment(capsys, tmp_path, 'pf-tradeoff', '--n', '17')
+    assert_one_line_error(code, err, 'n = 17: the Wean Hall graph has', 'use a smaller n')
     # pf-ablations: the variants' own n, not --n
     code, _, err = experiment(capsys, tmp_path, 'pf-ablations', '--variants', 'sonar-n1',
                               'sonar-n3', '--length', '2')
@@ -90,6 +94,17 @@ def test_grid_and_fig9_arguments_checked_before_work(capsys, tmp_path, no_work, 
                                                      needle):
     code, _, err = experiment(capsys, tmp_path, name, *options)
     assert_one_line_error(code, err, needle)
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('name', ['fig3', 'fig4'])
+def test_grid_experiments_refuse_grams_they_cannot_list(capsys, tmp_path, no_work, name):
+    # a 5 x 5 grid has millions of distinct 11-grams (with every label ratio); before, the
+    # worker ran out of memory listing them after the progress bar started
+    code, _, err = experiment(capsys, tmp_path, name, '--sizes', '25', '--graphs', '1',
+                              '--ns', '3', '11')
+    assert_one_line_error(code, err, '--ns 11: a full 25-vertex grid', 'distinct 11-grams',
+                          'use a smaller n')
     assert not (tmp_path / 'out').exists()
 
 

@@ -157,3 +157,17 @@ def test_experiment_bad_arguments(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(['experiment', 'fig4', '--backend', 'nope'])
     assert exc.value.code == 2
+
+
+def test_gram_listing_check_counts_the_cells_only_when_the_full_grid_is_too_big():
+    from topomap_ros.core.errors import InputError
+    from topomap_ros.core.environments import grid_environment
+    from topomap_ros.core.grams import MAX_WALKS, count_grams
+    seed = fig3.graph_seed(0, 25, 'minimal', 1.0, 0)
+    # a spanning tree of the 5 x 5 grid has far fewer 11-grams than the full grid
+    assert count_grams(grid_environment(25, 'minimal', 1.0, seed=seed), 11) <= MAX_WALKS
+    fig3.check_gram_listing([(25, 'minimal', 1.0, seed)], [3, 11])
+    fig3.check_gram_listing([(25, 'full', 1.0, seed)], [3, 9])     # bound passes
+    with pytest.raises(InputError, match='--ns 11: a full 25-vertex grid'):
+        fig3.check_gram_listing([(25, 'minimal', 1.0, seed), (25, 'full', 1.0, seed)],
+                                [11])

@@ -41,7 +41,7 @@ import numpy as np
 from topomap_ros._cli_util import count_arg, float_arg, non_negative_arg, odd_arg, positive_arg
 from topomap_ros.core.errors import InputError
 
-__all__ = ['add_pf_arguments', 'check_length', 'pf_params', 'traversal', 'run_traversal',
+__all__ = ['add_pf_arguments', 'check_gram_length', 'pf_params', 'traversal', 'run_traversal',
            'summarise', 'plot_histograms', 'visited_subgraph', 'map_of_assignment', 'seeds',
            'LOOKALIKES_DISCRETE', 'PSI_ARG']
 
@@ -95,10 +95,23 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                         help='pruning bound in nats for the consistency evaluation')
 
 
-def check_length(length: int, n: int) -> None:
-    """Before any work: a traversal shorter than n has no n-gram to fit."""
+def check_gram_length(length: int, n: int) -> None:
+    """Before any work: n must fit the traversals and the consistency check.
+
+    A traversal shorter than n has no n-gram to fit; past
+    :data:`~topomap_ros.core.grams.MAX_WALKS` walks of n vertices of the Wean Hall graph
+    the true map's Hausdorff distance cannot be computed, and every traversal would fail
+    after the progress bar started.
+    """
+    from topomap_ros.core import wean_hall  # noqa: PLC0415
+    from topomap_ros.core.grams import MAX_WALKS, count_walks  # noqa: PLC0415
     if length < n:
         raise InputError(f'--length {length} is shorter than the gram length n = {n}')
+    walks = count_walks(nx.to_numpy_array(wean_hall.wean_graph(), dtype=bool), n)
+    if walks > MAX_WALKS:
+        raise InputError(f'n = {n}: the Wean Hall graph has {walks:.3g} walks of {n} vertices, '
+                         f'more than the {MAX_WALKS:.3g} the consistency check can list; '
+                         f'use a smaller n')
 
 
 def pf_params(args: argparse.Namespace) -> dict[str, Any]:
@@ -279,7 +292,7 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
     import logging  # noqa: PLC0415
 
     from topomap_ros.experiments import _runner  # noqa: PLC0415
-    check_length(args.length, args.n)
+    check_gram_length(args.length, args.n)
     out = _runner.prepare(args)
     params = pf_params(args)
     tasks = [(kind, s, args.length, args.n, params, kind)

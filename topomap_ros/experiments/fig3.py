@@ -37,16 +37,19 @@ import argparse
 import math
 import time
 from collections import defaultdict
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import networkx as nx
 import numpy as np
 
 from topomap_ros._cli_util import count_arg, float_arg, int_arg, positive_arg
+from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'graph_seed', 'DENSITIES', 'LABEL_RATIOS',
-           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG']
+           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'check_gram_listing']
 
 DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
 
@@ -83,6 +86,45 @@ def graph_seed(master: int, size: int, density: str, ratio: float, index: int) -
     ss = np.random.SeedSequence([master, size, DENSITIES.index(density),
                                  int(round(ratio * 1000)), index])
     return int(ss.generate_state(2, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def check_gram_listing(cells: Iterable[tuple[int, str, float, int]], ns: Iterable[int]
+                       ) -> None:
+    """Before any work: refuse a gram length whose grams an environment cannot list.
+
+    The SLS lists the environment's distinct n-grams; past
+    :data:`~topomap_ros.core.grams.MAX_WALKS` of them a worker would fail after the
+    progress bar started. A full grid of the largest size bounds every cell; only when it
+    does not pass are the cells' graphs themselves counted (:func:`count_grams`).
+
+    Parameters
+    ----------
+    cells : iterable of (size, density, label ratio, graph seed)
+        The environment graphs of the run.
+    ns : iterable of int
+        The gram lengths.
+
+    Raises
+    ------
+    InputError
+        Naming the first graph with too many grams and its n.
+    """
+    from topomap_ros.core.environments import grid_edges, grid_environment  # noqa: PLC0415
+    from topomap_ros.core.grams import MAX_WALKS, count_grams, count_walks  # noqa: PLC0415
+    cells = sorted(set(cells))
+    if not cells:
+        return
+    n = max(ns)
+    side = math.isqrt(max(c[0] for c in cells))
+    full = nx.to_numpy_array(nx.Graph(grid_edges(side)), dtype=bool)
+    if count_walks(full, n) <= MAX_WALKS:
+        return
+    for size, density, ratio, seed in cells:
+        grams = count_grams(grid_environment(size, density, ratio, seed=seed), n)
+        if grams > MAX_WALKS:
+            raise InputError(f'--ns {n}: a {density} {size}-vertex grid with label ratio '
+                             f'{ratio} has {grams:.3g} distinct {n}-grams, more than the '
+                             f'{MAX_WALKS:.3g} the SLS can list; use a smaller n')
 
 
 def _sub_seed(seed: int, *tags: int) -> int:
@@ -204,7 +246,6 @@ def _tasks(args: argparse.Namespace) -> list[tuple]:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.core.grams import check_n  # noqa: PLC0415
     for n in args.ns:
         check_n(n)
@@ -349,8 +390,9 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; write ``fig3.csv``, ``fig3_summary.csv``, ``fig3.png``."""
     _check_args(args)
-    out = _runner.prepare(args)
     tasks = _tasks(args)
+    check_gram_listing([(t[0], t[1], t[2], t[4]) for t in tasks], args.ns)
+    out = _runner.prepare(args)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig3', progress=not args.no_progress)
     _runner.write_csv(out / 'fig3.csv', rows)

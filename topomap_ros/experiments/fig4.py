@@ -26,7 +26,7 @@ import numpy as np
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
 from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, RATIO_ARG, RATIO_COLOURS,
-                                          SIZE_ARG, graph_seed)
+                                          SIZE_ARG, check_gram_listing, graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
 
@@ -172,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
               args.max_trials)
              for size in sorted(set(args.sizes)) for d in args.densities
              for ratio in args.label_ratios for i in range(per) for n in args.ns]
+    check_gram_listing([(t[0], t[1], t[2], t[4]) for t in tasks], args.ns)
     out = _runner.prepare(args)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig4', progress=not args.no_progress)

@@ -100,7 +100,7 @@ def plot(summaries: dict[str, dict], path) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the ablations; returns the exit code."""
     # each variant has its own n (--n is not used)
-    _pf_common.check_length(args.length, max(VARIANTS[name][1] for name in args.variants))
+    _pf_common.check_gram_length(args.length, max(VARIANTS[name][1] for name in args.variants))
     out = _runner.prepare(args)
     traversal_seeds = _pf_common.seeds(args.seed, args.traversals)
     tasks = []

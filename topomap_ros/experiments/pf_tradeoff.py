@@ -185,7 +185,7 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
 
 def run(args: argparse.Namespace) -> int:
     """Run the trade-off study; returns the exit code."""
-    _pf_common.check_length(args.length, args.n)
+    _pf_common.check_gram_length(args.length, args.n)
     out = _runner.prepare(args)
     tasks = [(kind, s, args.length, args.n, args.psi, args.sigma_l, args.paper_sigma_c)
              for kind in args.kinds for s in _pf_common.seeds(args.seed, args.traversals)]
