@@ -11,7 +11,7 @@ from topomap_ros.core import grams as grams_mod
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import (
     Grams, check_n, count_grams, count_walks, gram_array, gram_length, grams_of_graph,
-    grams_of_history, history_windows, walk_array)
+    grams_of_history, history_windows, walk_array, walks_of_adjacency)
 
 # Paper, Table 1: the history and the 3-grams printed next to it.
 TABLE1_HISTORY = list('ABCAEDABEACBEDABC')
@@ -187,6 +187,15 @@ class TestGraph:
         ref = {tuple(G.nodes[v]['label'] for v in w) for w in walk_array(G, 11).tolist()}
         assert grams_of_graph(G, 11) == ref
         assert count_grams(G, 11) == len(ref)
+
+    @pytest.mark.parametrize('seed', range(6))
+    def test_walks_of_adjacency_is_walk_array_of_the_matrix(self, seed):
+        G = random_labelled(seed, nv=8, p=0.35)
+        A = nx.to_numpy_array(G, nodelist=list(G), dtype=bool)
+        for n in (1, 3, 5):
+            assert np.array_equal(walks_of_adjacency(A, n), walk_array(G, n))
+        assert walks_of_adjacency(np.zeros((0, 0), dtype=bool), 3).shape == (0, 3)
+        assert walks_of_adjacency(np.zeros((2, 2), dtype=bool), 3).shape == (0, 3)
 
     def test_listings_past_the_limit_raise_before_allocating(self):
         # 5 x 5 grid: 64 million walks of 13 vertices (gigabytes as rows), 5.4 million of

@@ -41,6 +41,7 @@ __all__ = [
     'Grams',
     'gram_array',
     'walk_array',
+    'walks_of_adjacency',
     'count_grams',
     'history_windows',
     'label_index',
@@ -65,6 +66,24 @@ def _check_rows(rows: int, k: int, what: str, listing: str) -> None:
     if rows > MAX_WALKS:
         raise TooManyWalks(f'the graph has more than {MAX_WALKS:.3g} {what} of {k} vertices, '
                            f'too many to list its {listing}; use a smaller n')
+
+
+def _walk_rows(nbr: np.ndarray, deg: np.ndarray, n: int, checked: bool = True) -> np.ndarray:
+    """Every walk of ``n`` vertices of the padded neighbour array, lexicographic rows.
+
+    With ``checked`` each level's size is compared with :data:`MAX_WALKS` first.
+    """
+    verts = [np.arange(len(deg), dtype=np.int64)]
+    parents = [None]
+    for k in range(2, n + 1):
+        ends = verts[-1]
+        reps = deg[ends]
+        if checked:
+            _check_rows(int(reps.sum()), k, 'walks', f'walks of {n} vertices')
+        nxt = nbr[ends]
+        verts.append(nxt[nxt >= 0])  # row-major: neighbours of walk 0 first, ...
+        parents.append(np.repeat(np.arange(len(ends), dtype=np.int64), reps))
+    return _unroll(verts, parents, np.arange(len(verts[-1]), dtype=np.int64))
 
 
 def check_n(n: Any) -> int:
@@ -301,16 +320,47 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     """
     n = check_n(n)
     nbr, deg = neighbour_array(G, nodes)
-    verts = [np.arange(len(deg), dtype=np.int64)]
-    parents = [None]
-    for k in range(2, n + 1):
-        ends = verts[-1]
-        reps = deg[ends]
-        _check_rows(int(reps.sum()), k, 'walks', f'walks of {n} vertices')
-        nxt = nbr[ends]
-        verts.append(nxt[nxt >= 0])  # row-major: neighbours of walk 0 first, ...
-        parents.append(np.repeat(np.arange(len(ends), dtype=np.int64), reps))
-    return _unroll(verts, parents, np.arange(len(verts[-1]), dtype=np.int64))
+    return _walk_rows(nbr, deg, n)
+
+
+def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
+                       ) -> np.ndarray:
+    """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
+
+    :func:`walk_array` for a matrix instead of a graph (the particle filter's maps).
+
+    Parameters
+    ----------
+    adj : ndarray of bool (K, K)
+        Adjacency matrix; row ``v`` marks the neighbours of vertex ``v``.
+    n : int
+        Vertices per walk (``>= 1``; not checked, even n allowed).
+    limit : float or None
+        Most walks to list (default :data:`MAX_WALKS`); None lists any number.
+
+    Returns
+    -------
+    ndarray of int64 (W, n)
+        One row per walk, in lexicographic order of the vertex indices.
+
+    Raises
+    ------
+    TooManyWalks
+        If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
+    """
+    adj = np.asarray(adj, dtype=bool)
+    k = adj.shape[0]
+    # cheap bound first: the count costs more than listing the few walks of small maps
+    if limit is not None and k ** n > limit:
+        count = count_walks(adj, n)
+        if count > limit:
+            raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
+                               f'{limit:.3g} the consistency check can list; use a smaller n')
+    deg = adj.sum(axis=1)
+    rows, cols = np.nonzero(adj)               # row-major: each row's neighbours sorted
+    nbr = np.full((k, int(deg.max()) if k else 0), -1, dtype=np.int64)
+    nbr[rows, np.arange(len(rows)) - np.repeat(np.cumsum(deg) - deg, deg)] = cols
+    return _walk_rows(nbr, deg, n, checked=False)
 
 
 def _unroll(verts: list[np.ndarray], parents: list, idx: np.ndarray,

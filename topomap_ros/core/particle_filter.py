@@ -167,8 +167,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.grams import MAX_WALKS, check_n, count_walks
+from topomap_ros.core.errors import InputError
+from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
@@ -713,43 +713,6 @@ REFINE_ITERS = 0
 
 #: Walk-to-gram distances held at once by :func:`hausdorff_rows` (memory bound, 32 MB).
 _DISTANCE_BLOCK = 4_000_000
-
-
-def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
-                       ) -> np.ndarray:
-    """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
-
-    Parameters
-    ----------
-    adj : ndarray of bool (K, K)
-        Adjacency matrix; row ``v`` marks the neighbours of vertex ``v``.
-    n : int
-        Vertices per walk (``>= 1``; not checked).
-    limit : float or None
-        Most walks to list (default :data:`MAX_WALKS`); None lists any number.
-
-    Returns
-    -------
-    ndarray of int64 (W, n)
-        One row per walk, in lexicographic order of the vertex indices.
-
-    Raises
-    ------
-    TooManyWalks
-        If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
-    """
-    k = adj.shape[0]
-    # cheap bound first: the count costs more than listing the few walks of small maps
-    if limit is not None and k ** n > limit:
-        count = count_walks(adj, n)
-        if count > limit:
-            raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
-                             f'{limit:.3g} the consistency check can list; use a smaller n')
-    walks = np.arange(k, dtype=np.int64)[:, None]
-    for _ in range(n - 1):
-        r, c = np.nonzero(adj[walks[:, -1]])
-        walks = np.concatenate([walks[r], c[:, None]], axis=1)
-    return walks
 
 
 def hausdorff_rows(dg: np.ndarray, walks: np.ndarray, mask: np.ndarray | None = None
