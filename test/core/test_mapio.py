@@ -73,6 +73,19 @@ def test_map_to_json_nan_becomes_null_and_tuple_ids_round_trip():
     assert set(H.nodes) == {(0, 0), (0, 1)}
 
 
+def test_map_to_json_arrays_plain_and_non_finite_entries_null():
+    G = nx.Graph([(0, 1)])
+    G.nodes[0]['label'] = np.array([0.5, np.nan, -np.inf], dtype=np.float32)
+    G.nodes[1]['label'] = np.array([[1, 2], [3, 4]], dtype=np.int16)
+    G.nodes[1]['mask'] = np.array([True, False])
+    d = mapio.map_to_json(G)
+    nodes = {v['id']: v for v in d['nodes']}
+    assert nodes[0]['label'] == [0.5, None, None]
+    assert nodes[1]['label'] == [[1, 2], [3, 4]] and nodes[1]['mask'] == [True, False]
+    assert [type(x) for x in nodes[1]['label'][0] + nodes[1]['mask']] == [int, int, bool, bool]
+    json.dumps(d, allow_nan=False)               # plain JSON types only
+
+
 def test_map_to_json_rejects_directed_and_structure_keys():
     with pytest.raises(InputError, match='undirected'):
         mapio.map_to_json(nx.DiGraph([(0, 1)]))

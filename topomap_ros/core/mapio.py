@@ -57,6 +57,10 @@ _STRUCTURE_KEYS = ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'links')
 def _jsonable(value: Any) -> Any:
     """Turn numpy scalars/arrays, tuples and sets into plain JSON types (recursively)."""
     if isinstance(value, np.ndarray):
+        # numeric arrays at once (a fused label is 126 floats): tolist() already gives
+        # Python numbers, so only non-finite values need the element-wise path
+        if value.dtype.kind in 'biu' or (value.dtype.kind == 'f' and np.isfinite(value).all()):
+            return value.tolist()
         return _jsonable(value.tolist())
     if isinstance(value, (np.bool_, bool)):
         return bool(value)
