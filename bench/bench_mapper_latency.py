@@ -13,8 +13,8 @@ database samples), one at a time, ``--gap`` seconds apart (no backlog). Reports
 
 With ``--during-reinduce K`` it first sends K fingerprints as a burst (not measured),
 calls ``~/reinduce`` and measures the next ``--count`` fingerprints while the
-re-induction runs on its thread (it shares the interpreter with the online filter):
-only the external latency of those sent before the service answered is reported.
+re-induction runs (in the mapper's re-induction process, on the same 2 cores): only the
+external latency of those sent before the service answered is reported.
 
 Usage: ``.venv/bin/python bench/bench_mapper_latency.py [--count 200] [--kind sonar]
 [--during-reinduce 1500]``

@@ -989,8 +989,9 @@ class Mapper(Node):
         """``induce_pf`` in the mapper's re-induction process.
 
         A process of its own, not a thread: the replay is mostly Python and would hold
-        the interpreter lock for seconds, raising the online update's latency from about
-        3 ms to 40 ms (``bench/bench_mapper_latency.py --during-reinduce``).
+        the interpreter lock for seconds; next to a re-induction thread the online
+        update took 2.9-5.1 ms instead of 1.4-2.1 ms alone, next to the process
+        1.3-1.4 ms (``bench/bench_reinduce_isolation.py``).
         """
         with self._pool_lock:
             if self._stop.is_set():
