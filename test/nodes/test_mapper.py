@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -30,7 +31,7 @@ from topomap_ros.core.environments import random_traversal  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
 from topomap_ros.core.particle_filter import default_params, induce_pf  # noqa: E402
-from topomap_ros.core.mapio import read_graphml, read_map_json  # noqa: E402
+from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
 
@@ -454,6 +455,43 @@ def test_parameters_validated_and_applied(harness):
     assert m._pf.psi == pytest.approx(default_params(m._pf.space)['psi'])
 
 
+def test_failed_reset_leaves_the_session_as_it_was(harness, tmp_path):
+    h = harness(kind='sonar_radius')
+    for x in _fingerprints(5):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+    colour = nx.Graph([(0, 1)])                   # a readable map, of another kind
+    nx.set_node_attributes(colour, {v: np.full(125, 1 / 125) for v in colour}, 'label')
+    write_map_json(tmp_path / 'colour.json', colour, extra={'kind': 'rgb_hist_5x5x5'})
+    m = h.mapper
+    assert m.set_parameters([Parameter('initial_map',
+                                       value=str(tmp_path / 'colour.json'))])[0].successful
+    resp = h.call('reset')
+    assert not resp.success and 'reset failed' in resp.message
+    assert m._kind == 'sonar_radius' and len(m._history) == 5
+    h.publish('sonar_radius', _fingerprints(6)[5])  # still mapped, into the same session
+    assert len(h.wait_assignment(6)['assignment']) == 6
+
+
+def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tmp_path):
+    h = harness()
+    m = h.mapper
+    for name, value, words in (('sigma_l', 1e-300, 'sigma_l must be >= 1e-06'),
+                               ('sigma_c', 1e-9, 'sigma_c must be >= 1e-06'),
+                               ('map_path', '', 'map_path must name the JSON file'),
+                               ('map_path', str(tmp_path / 'm.graphml'), 'JSON file')):
+        r = m.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful and words in r.reason, (name, r.reason)
+    (tmp_path / 'bad.json').write_text('{"nodes": [{"id": 0}], "edges": []}')
+    r = m.set_parameters([Parameter('initial_map', value=str(tmp_path / 'bad.json'))])[0]
+    assert not r.successful and 'label' in r.reason
+    with pytest.raises(InputError, match='must name the JSON file'):
+        m.save_map(tmp_path / 'm.graphml')
+    (tmp_path / 'file').write_text('x')
+    with pytest.raises(InputError, match='is not a folder'):
+        m.save_map(tmp_path / 'file' / 'm.json')
+
+
 def test_bad_startup_parameters_raise():
     ctx = Context()
     rclpy.init(context=ctx)
@@ -463,6 +501,9 @@ def test_bad_startup_parameters_raise():
         with pytest.raises(InputError, match='not a file'):
             Mapper(context=ctx, node_name='mapper2',
                    parameter_overrides=[Parameter('initial_map', value='/no/such.json')])
+        with pytest.raises(InputError, match='sigma_l must be >= 1e-06'):
+            Mapper(context=ctx, node_name='mapper3',
+                   parameter_overrides=[Parameter('sigma_l', value=1e-300)])
     finally:
         rclpy.shutdown(context=ctx)
 
@@ -616,10 +657,38 @@ def test_reinduce_runs_in_a_process_of_its_own_with_the_filter_parameters(harnes
     res = h.mapper.reinduce()
     pool = h.mapper._pool
     assert pool is not None
-    assert pool.apply(os.getpid) != os.getpid()
+    assert pool.run(os.getpid, (), {}, threading.Event()) == pool.pid != os.getpid()
     kw = h.mapper._filter_kwargs()
     here = induce_pf(X.astype(np.float32).astype(float), kw.pop('n'), mode='replay',
                      space=FingerprintSpace('sonar_radius'), **kw)
     assert list(res.assignment) == list(here.assignment)
     h.close()
     assert h.mapper._pool is None             # the process ended with the node
+
+
+def test_reinduce_reports_a_killed_process_and_starts_a_new_one(harness):
+    # the out-of-memory killer, say: before, ~/reinduce then never answered
+    h = harness(seed=3)
+    for x in _fingerprints(1200, seed=4):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(1200, timeout=60.0)
+    h.mapper.reinduce()                       # starts the process
+    first = h.mapper._pool
+    outcome: list = []
+    job = threading.Thread(target=lambda: outcome.append(_attempt(h.mapper.reinduce)))
+    job.start()
+    time.sleep(0.5)                           # the replay of 1200 takes seconds
+    os.kill(first.pid, signal.SIGKILL)
+    job.join(timeout=10.0)
+    assert not job.is_alive(), 'reinduce did not return after its process was killed'
+    assert isinstance(outcome[0], InputError) and 'process ended' in str(outcome[0])
+    assert h.mapper._pool is None
+    h.mapper.reinduce()                       # a new process
+    assert h.mapper._pool is not None and h.mapper._pool.pid != first.pid
+
+
+def _attempt(func):
+    try:
+        return func()
+    except InputError as err:
+        return err

@@ -105,6 +105,25 @@ def test_out_of_range_or_mistyped_parameter_exits_2_with_one_line(arg, words):
     assert len(lines) == 1 and lines[0].startswith('mapper: ') and words in lines[0], lines
 
 
+@pytest.mark.parametrize('node', ['mapper', 'place_detector', 'traversal'])
+@pytest.mark.parametrize('ros_args', [['--params-file', '/no/such/params.yaml'],
+                                      ['-p', 'n']], ids=['missing-params-file', 'no-value'])
+def test_arguments_rcl_cannot_parse_exit_2_with_one_line(node, ros_args):
+    # before: rclpy.init's RCLError as a 15-line traceback and exit code 1
+    proc = subprocess.run([console_script(node), '--ros-args', *ros_args],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    assert 'Traceback' not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert lines[-1].startswith(f'{node}: cannot start: '), lines
+    assert ' at /' not in lines[-1]           # rcl's source locations are cut off
+    if ros_args[0] == '--params-file':        # checked before rcl logs a line of its own
+        assert lines == [f'{node}: cannot start: --params-file /no/such/params.yaml: '
+                         f'no such file']
+    else:                                     # rcl's own error line, then ours
+        assert len(lines) == 2 and '[rcl]' in lines[0], lines
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_path, sig):
     # Ctrl-C in a terminal signals the whole process group, the re-induction's process too

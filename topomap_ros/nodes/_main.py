@@ -7,6 +7,8 @@ when the signal lands while a callback is publishing.
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -21,7 +23,7 @@ from rclpy.node import Node
 from topomap_ros.core.errors import InputError
 
 __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'parameter_change',
-           'startup_change', 'run_node']
+           'startup_change', 'run_node', 'start_node']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -84,6 +86,50 @@ def _as_is(value: Any) -> Any:
     return value
 
 
+def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None
+               ) -> Node | int:
+    """Initialise rclpy and build the node with ``make``: the node, or an exit code.
+
+    2 (one error line, no traceback) for arguments rcl cannot parse (a missing or
+    malformed ``--params-file``, ``-p name`` without ``:=``) and for a bad parameter;
+    0 when a signal shut the context down while the node was being built.
+    """
+    problem = _params_file_problem(sys.argv if args is None else args)
+    if problem:                   # found here, rcl would add a log line and a traceback
+        print(f'{name}: cannot start: {problem}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except RCLError as err:       # rcl has logged its own line; ours says what to fix
+        text = ' '.join(str(err).split()).split(', at /')[0]
+        print(f'{name}: cannot start: {text}', file=sys.stderr)
+        return 2
+    try:
+        return make()
+    except BAD_PARAMETER as err:
+        # one error line, no traceback (floats need a '.': rate:=200.0)
+        print(f'{name}: bad parameter: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    except (RCLError, InvalidHandle):
+        if rclpy.ok():
+            raise
+        return 0                     # SIGINT / SIGTERM during start-up
+
+
+def _params_file_problem(argv: Sequence[str]) -> str | None:
+    """Why a ``--params-file`` of the ROS arguments cannot be read, or None."""
+    argv = list(argv)
+    for i, arg in enumerate(argv[:-1]):
+        if arg == '--params-file':
+            path = argv[i + 1]
+            if not os.path.isfile(path):
+                return f'--params-file {path}: no such file'
+            if not os.access(path, os.R_OK):
+                return f'--params-file {path}: not readable'
+    return None
+
+
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,
              done: Callable[[Node], bool] | None = None) -> int:
     """Initialise rclpy, build the node with ``make`` and spin it until shutdown.
@@ -91,14 +137,9 @@ def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = N
     ``done``, if given, is polled between spins and ends the node when it returns True
     (the traversal's ``exit_when_done``). Returns the process exit code.
     """
-    rclpy.init(args=args)
-    try:
-        node = make()
-    except BAD_PARAMETER as err:
-        # one error line, no traceback (floats need a '.': rate:=200.0)
-        rclpy.logging.get_logger(name).error(f'bad parameter: {err}')
-        rclpy.try_shutdown()
-        return 2
+    node = start_node(name, make, args)
+    if isinstance(node, int):
+        return node
     try:
         if done is None:
             rclpy.spin(node)

@@ -12,7 +12,7 @@ publishes after each update:
     of *this* map to the n-grams of the history it was built from; ``null`` while not
     computed yet, or if infinite), ``"kind"``, ``"stamp"`` (node clock, s), ``"update"``
     (number of the map: count of distinct maps published), ``"processed"`` (fingerprints
-    in the map) and ``"received"``.
+    mapped since the node started, not reset by ``~/reset``) and ``"received"``.
 
     The consistency costs more than the filter update and grows with the history, so it
     is kept off the fingerprint -> map path: a map is published at once with
@@ -137,10 +137,11 @@ from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
 from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, write_map_json
-from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
+from topomap_ros.core.particle_filter import (MIN_SIGMA, ParticleFilter, PFResult,
+                                              default_params, induce_pf)
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import BAD_PARAMETER
+from topomap_ros.nodes._main import BAD_PARAMETER, start_node
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -229,7 +230,7 @@ class Mapper(Node):
     def _setup(self) -> None:
         self._declare_parameters()
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
-                     'kind', 'initial_map', 'publish_period', 'queue_depth'):
+                     'kind', 'initial_map', 'map_path', 'publish_period', 'queue_depth'):
             reason = self._check(name, self.get_parameter(name).value)
             if reason:
                 raise InputError(f'parameter {name}: {reason}')
@@ -381,8 +382,9 @@ class Mapper(Node):
             return f'n must be odd and >= 1, got {value}'
         if name == 'psi' and not (0.0 <= value <= 1.0):
             return f'psi must be in (0, 1] (or 0 for the default), got {value}'
-        if name in ('sigma_l', 'sigma_c') and not (value >= 0.0 and math.isfinite(value)):
-            return f'{name} must be > 0 (or 0 for the default), got {value}'
+        if name in ('sigma_l', 'sigma_c') and not (value == 0.0 or
+                                                    MIN_SIGMA <= value < math.inf):
+            return f'{name} must be >= {MIN_SIGMA:g} (or 0 for the default), got {value}'
         if name == 'gram_weight' and not ((value >= 0.0 or value == -1.0)
                                           and math.isfinite(value)):
             return f'gram_weight must be >= 0 (or -1 for the default), got {value}'
@@ -394,6 +396,14 @@ class Mapper(Node):
         if name == 'initial_map' and value:
             if not Path(value).is_file():
                 return f'initial_map {value!r} is not a file'
+            try:
+                read_map_json(value)
+            except (InputError, OSError) as err:
+                return f'initial_map: {err}'
+        if name == 'map_path' and (not value.strip() or
+                                   Path(value).suffix.lower() == '.graphml'):
+            return (f'map_path must name the JSON file (GraphML goes next to it), '
+                    f'got {value!r}')
         if name == 'publish_period' and value < 0:
             return f'publish_period must be >= 0, got {value}'
         if name == 'queue_depth' and 0 < value < MIN_QUEUE_DEPTH:
@@ -448,6 +458,15 @@ class Mapper(Node):
 
     def _start_session(self) -> None:
         """(Re)build the filter state from the parameters (start-up and ~/reset)."""
+        self._install_session(*self._prepare_session())
+
+    def _prepare_session(self) -> tuple[str | None, nx.Graph | None, FingerprintSpace | None,
+                                         ParticleFilter | None]:
+        """The kind, initial map, space and filter the parameters ask for.
+
+        Changes nothing, so a reset that fails here (a map of another kind, say) leaves
+        the running session as it was.
+        """
         kind = self.get_parameter('kind').value
         path = self.get_parameter('initial_map').value
         graph = None
@@ -466,6 +485,15 @@ class Mapper(Node):
                 self.get_logger().warning(
                     f'{path} was induced with n={meta["n"]}, the mapper runs '
                     f'n={self.get_parameter("n").value}')
+        if not kind:
+            return None, graph, None, None
+        kind = canonical_kind(kind)
+        space = FingerprintSpace.from_kind_label(kind)
+        return kind, graph, space, self._new_filter(space, graph)
+
+    def _install_session(self, kind: str | None, graph: nx.Graph | None,
+                         space: FingerprintSpace | None, pf: ParticleFilter | None) -> None:
+        """Make a prepared session the current one (the old history is dropped)."""
         with self._lock:
             self._generation += 1
             self._history = []
@@ -477,15 +505,10 @@ class Mapper(Node):
             self._layout.reset()
             self._marker_cache.clear()
             self._initial_graph = graph
-            if kind:
-                self._kind = canonical_kind(kind)
-                self._space = FingerprintSpace.from_kind_label(self._kind)
-                self._pf = self._new_filter(graph)
-            else:
-                self._kind, self._space, self._pf = None, None, None
+            self._kind, self._space, self._pf = kind, space, pf
 
-    def _new_filter(self, initial: nx.Graph | None) -> ParticleFilter:
-        pf = ParticleFilter(self._space, initial_map=initial, **self._filter_kwargs())
+    def _new_filter(self, space: FingerprintSpace, initial: nx.Graph | None) -> ParticleFilter:
+        pf = ParticleFilter(space, initial_map=initial, **self._filter_kwargs())
         self._apply_live(pf)
         return pf
 
@@ -615,9 +638,9 @@ class Mapper(Node):
 
     def _fix_kind(self, kind: str) -> None:
         with self._lock:
-            self._kind = kind
-            self._space = FingerprintSpace.from_kind_label(kind)
-            self._pf = self._new_filter(self._initial_graph)
+            space = FingerprintSpace.from_kind_label(kind)
+            self._pf = self._new_filter(space, self._initial_graph)
+            self._kind, self._space = kind, space
         self.get_logger().info(f'fingerprint kind {kind!r} (from the first message)')
 
     def _on_fingerprint(self, msg: Float32MultiArray) -> None:
@@ -875,15 +898,16 @@ class Mapper(Node):
 
     def _srv_reset(self, request: Trigger.Request, response: Trigger.Response
                    ) -> Trigger.Response:
+        try:
+            session = self._prepare_session()
+        except InputError as err:       # nothing changed: the session goes on
+            response.success, response.message = False, f'reset failed: {err}'
+            return response
         with self._cv:
             pending = len(self._queue)
             self._queue.clear()
         self._drop(pending)
-        try:
-            self._start_session()
-        except InputError as err:
-            response.success, response.message = False, f'reset failed: {err}'
-            return response
+        self._install_session(*session)
         with self._lock:
             self._refresh_result()
             self._publish()
@@ -901,9 +925,15 @@ class Mapper(Node):
         InputError
             If there is no map yet or the file cannot be written.
         """
-        path = Path(path or self.get_parameter('map_path').value)
-        if not str(path):
+        raw = str(path or self.get_parameter('map_path').value)
+        if not raw.strip():
             raise InputError('map_path is empty')
+        path = Path(raw)
+        if path.suffix.lower() == '.graphml':   # the GraphML would overwrite the JSON
+            raise InputError(f'map_path {raw!r} must name the JSON file (the GraphML '
+                             f'is written next to it with the stem)')
+        if path.parent.exists() and not path.parent.is_dir():
+            raise InputError(f'map_path {raw!r}: {path.parent} is not a folder')
         with self._lock:
             if self._processed != self._result_processed:
                 self._refresh_result()             # everything processed so far
@@ -968,7 +998,7 @@ class Mapper(Node):
             self._reinduced_len = max(self._reinduced_len, len(hist))
             # Continue online from the replayed map; fingerprints processed meanwhile
             # are fed to the new filter.
-            pf = self._new_filter(res.graph)
+            pf = self._new_filter(self._space, res.graph)
             for x in self._history[len(hist):]:
                 pf.update(x)
             self._pf = pf
@@ -997,23 +1027,24 @@ class Mapper(Node):
             if self._stop.is_set():
                 raise InputError('the mapper is shutting down')
             if self._pool is None:
-                # spawn, not fork: this process runs DDS threads
-                self._pool = multiprocessing.get_context('spawn').Pool(
-                    1, initializer=_induction_process_init)
-            job = self._pool.apply_async(induce_pf, (hist, n), kwargs)
-        while True:
-            try:
-                return job.get(timeout=0.2)
-            except multiprocessing.TimeoutError:
-                if self._stop.is_set():
-                    raise InputError('the mapper is shutting down') from None
+                self._pool = _InductionProcess()
+            pool = self._pool
+        try:
+            return pool.run(induce_pf, (hist, n), kwargs, self._stop)
+        except _ProcessDied as err:
+            if self._stop.is_set():   # ended by the shutdown (which closes it)
+                raise InputError('the mapper is shutting down') from None
+            with self._pool_lock:     # the next re-induction starts a new process
+                if self._pool is pool:
+                    self._pool = None
+            pool.close()
+            raise InputError(str(err)) from None
 
     def _stop_pool(self) -> None:
         with self._pool_lock:
             pool, self._pool = self._pool, None
         if pool is not None:
-            pool.terminate()        # a re-induction in progress is abandoned
-            pool.join()
+            pool.close()            # a re-induction in progress is abandoned
 
     async def _srv_reinduce(self, request: Trigger.Request, response: Trigger.Response
                             ) -> Trigger.Response:
@@ -1078,21 +1109,90 @@ class Mapper(Node):
         super().destroy_node()
 
 
-def _induction_process_init() -> None:
+class _ProcessDied(Exception):
+    """The re-induction process ended while it had a job (killed, out of memory)."""
+
+
+class _InductionProcess:
+    """A spawned process that runs the mapper's re-inductions, one job at a time.
+
+    Not a ``multiprocessing.Pool``: when a pool's worker is killed (the out-of-memory
+    killer, say) the pool starts another and the job's result never comes, so
+    ``~/reinduce`` would wait forever. Here a dead process is noticed within 0.2 s.
+    """
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context('spawn')     # not fork: DDS threads run here
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_induction_loop, args=(child,), daemon=True,
+                                 name='mapper-reinduce')
+        self._proc.start()
+        child.close()
+        self._close_lock = threading.Lock()
+        self._closed = False
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid
+
+    def run(self, func: Any, args: tuple, kwargs: dict[str, Any],
+            stop: threading.Event) -> Any:
+        """``func(*args, **kwargs)`` in the process; its exception is raised here."""
+        try:
+            self._conn.send((func, args, kwargs))
+            while not self._conn.poll(0.2):
+                if stop.is_set():
+                    raise InputError('the mapper is shutting down')
+                if not self._proc.is_alive():
+                    break
+            else:
+                ok, value = self._conn.recv()
+                if ok:
+                    return value
+                raise value
+        except (EOFError, OSError):
+            pass                       # the pipe broke: the process is gone
+        self._proc.join(timeout=1.0)
+        raise _ProcessDied(f'the re-induction process ended (exit code '
+                           f'{self._proc.exitcode}) before it had finished')
+
+    def close(self) -> None:
+        """End the process (a job in progress is abandoned); once, from any thread."""
+        with self._close_lock:
+            if self._closed:
+                return
+            self._closed = True
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join(timeout=5.0)
+        # the pipe is left to the garbage collector: a re-induction thread may still be
+        # polling it, and closing it under that poll fails (EBADF)
+
+
+def _induction_loop(conn: Any) -> None:
+    """The re-induction process: run each job received, send back (ok, result)."""
     # Ctrl-C reaches the whole process group; the mapper ends this process itself
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            func, args, kwargs = conn.recv()
+        except (EOFError, OSError):    # the mapper is gone
+            return
+        try:
+            reply = (True, func(*args, **kwargs))
+        except Exception as exc:  # noqa: BLE001  reported to the caller, who decides
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception as exc:  # noqa: BLE001  e.g. an exception that does not pickle
+            conn.send((False, RuntimeError(f'{type(exc).__name__}: {exc}')))
 
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``mapper``: spin the node; SIGINT/SIGTERM exit 0 (map saved if asked)."""
-    rclpy.init(args=args)
-    try:
-        node = Mapper()
-    except BAD_PARAMETER as err:
-        # one line, no traceback (out of range, wrong type: floats need a '.')
-        print(f'mapper: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
+    node = start_node('mapper', Mapper, args)
+    if isinstance(node, int):
+        sys.exit(node)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
