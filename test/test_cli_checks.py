@@ -298,3 +298,18 @@ def test_walk_count():
     assert count_walks(A, 10 ** 6) == math.inf              # overflows, stops early
     E = nx.to_numpy_array(nx.empty_graph(3))
     assert [count_walks(E, n) for n in (1, 2, 10 ** 6)] == [3, 0, 0]
+
+
+def test_experiment_outputs_are_replaced_only_when_complete(tmp_path, monkeypatch):
+    from topomap_ros.core.errors import InputError
+    path = _runner.write_csv(tmp_path / 'r.csv', [{'a': 1}])
+    real = _runner.csv.DictWriter.writerows
+
+    def full_disk(self, rows):
+        real(self, rows[:1])
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(_runner.csv.DictWriter, 'writerows', full_disk)
+    with pytest.raises(InputError, match='r.csv: cannot write'):
+        _runner.write_csv(path, [{'a': 2}, {'a': 3}])
+    assert path.read_text().split() == ['a', '1']
+    assert [p.name for p in tmp_path.iterdir()] == ['r.csv']

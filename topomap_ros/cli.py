@@ -362,7 +362,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
     else:
         try:
-            out.write_text(text, encoding='utf-8')
+            with mapio.replacing(out) as tmp:
+                tmp.write_text(text, encoding='utf-8')
         except OSError as exc:
             raise InputError(f'--out {out}: cannot write ({exc.strerror or exc})') from None
     return EXIT_OK

@@ -27,6 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from topomap_ros.core.layout import incremental_layout
+from topomap_ros.core.mapio import replacing
 from topomap_ros.nodes.markers import label_summary
 
 __all__ = ['draw_map']
@@ -115,5 +116,6 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
                     title=f'ground truth: {ground_truth.number_of_nodes()} places, '
                           f'{ground_truth.number_of_edges()} edges')
     fig.tight_layout()
-    fig.savefig(out, format='png')
+    with replacing(out) as tmp:          # an earlier picture stays if this fails
+        fig.savefig(tmp, format='png')
     return out

@@ -1,6 +1,7 @@
 """Tests of topomap_ros.core.mapio: map JSON / GraphML round trips and input readers."""
 
 import json
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -299,3 +300,36 @@ def test_read_fingerprints_npy_missing_and_corrupt(tmp_path):
 
 def test_input_error_is_value_error():
     assert issubclass(InputError, ValueError)
+
+
+# ------------------------------------------------------------------ writing safely
+
+def test_replacing_keeps_the_old_file_when_the_write_fails(tmp_path):
+    target = tmp_path / 'out.txt'
+    target.write_text('old')
+    with pytest.raises(RuntimeError):
+        with mapio.replacing(target) as tmp:
+            tmp.write_text('half of the ne')
+            raise RuntimeError('disk full')
+    assert target.read_text() == 'old'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['out.txt']   # no temp left
+    with mapio.replacing(target) as tmp:
+        tmp.write_text('new')
+    assert target.read_text() == 'new'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['out.txt']
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mapio._UMASK   # not mkstemp's 0600
+
+
+def test_a_map_write_that_fails_midway_leaves_the_earlier_map(tmp_path, monkeypatch):
+    path = mapio.write_map_json(tmp_path / 'm.json', _discrete_map(), n=3)
+    before = path.read_text()
+    real = Path.write_text
+
+    def full_disk(self, text, *args, **kwargs):
+        real(self, text[:10], *args, **kwargs)
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(Path, 'write_text', full_disk)
+    with pytest.raises(InputError, match='No space left on device'):
+        mapio.write_map_json(path, _fingerprint_map(), n=5)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ['m.json']

@@ -22,15 +22,19 @@ The file formats are fixed (see ``DESIGN.md``):
   rows of equal length, or a ``.npy`` array of shape (T, D).
 
 Every reader raises :class:`~topomap_ros.core.errors.InputError` with the file
-name and what is wrong; nothing here prints.
+name and what is wrong; nothing here prints. Writers replace their file only once the
+new content is complete (:func:`replacing`), so a failed write (a full disk) leaves
+the old file as it was.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
-from collections.abc import Mapping, Sequence
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +46,7 @@ from topomap_ros.core.errors import InputError
 __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
-    'read_grams_file', 'read_history_file', 'read_fingerprints_file',
+    'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
 ]
 
 
@@ -50,6 +54,46 @@ PathLike = str | os.PathLike[str]
 
 # Top-level keys of node-link data that describe the graph itself.
 _STRUCTURE_KEYS = ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'links')
+
+
+# Permission bits a new file gets (the process umask); read once, os.umask sets it too.
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
+
+@contextlib.contextmanager
+def replacing(path: PathLike) -> Iterator[Path]:
+    """A temporary file next to ``path`` that replaces ``path`` when the block succeeds.
+
+    Write the new content to the yielded path; if the block raises (a full disk, a bug),
+    the temporary file is removed and an existing ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write; its folder must exist.
+
+    Yields
+    ------
+    Path
+        The temporary file (same folder, so the final rename is atomic).
+
+    Raises
+    ------
+    OSError
+        If the folder does not exist or cannot be written, or from the block.
+    """
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f'.{p.name}.', suffix='.tmp', dir=p.parent)
+    os.close(fd)
+    try:
+        os.chmod(tmp, 0o666 & ~_UMASK)       # as an ordinary new file, not mkstemp's 0600
+        yield Path(tmp)
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 # --------------------------------------------------------------------------- helpers
@@ -270,7 +314,8 @@ def write_map_json(path: PathLike, G: nx.Graph, **kw: Any) -> Path:
     p = Path(path)
     text = json.dumps(map_to_json(G, **kw), indent=1, allow_nan=False)
     try:
-        p.write_text(text + '\n', encoding='utf-8')
+        with replacing(p) as tmp:
+            tmp.write_text(text + '\n', encoding='utf-8')
     except FileNotFoundError:
         raise InputError(f'{p}: folder {p.parent} does not exist') from None
     except OSError as exc:
@@ -378,7 +423,8 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
         H.graph['json_attributes'] = ','.join(sorted(encoded))
     p = Path(path)
     try:
-        nx.write_graphml(H, p)
+        with replacing(p) as tmp:
+            nx.write_graphml(H, tmp)
     except FileNotFoundError:
         raise InputError(f'{p}: folder {p.parent} does not exist') from None
     except OSError as exc:

@@ -282,7 +282,7 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
                  f"partition accuracy {s['partition_accuracy']:.3f} "
                  f"(oracle {s['oracle_accuracy']:.3f})", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
 
 

@@ -21,9 +21,10 @@ from tqdm import tqdm
 
 from topomap_ros._cli_util import int_arg, writable_dir
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.mapio import replacing
 
 __all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_parallel',
-           'write_csv']
+           'write_csv', 'save_png']
 
 BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
 
@@ -112,13 +113,31 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
 
 
 def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> Path:
-    """Write dict rows as CSV with the union of their keys as header, in first-seen order."""
+    """Write dict rows as CSV with the union of their keys as header, in first-seen order.
+
+    The file is replaced only when complete (:func:`~topomap_ros.core.mapio.replacing`);
+    a failed write is an :class:`InputError` and leaves an earlier file as it was.
+    """
     fields: list[str] = []
     for row in rows:
         fields.extend(k for k in row if k not in fields)
     p = Path(path)
-    with p.open('w', newline='') as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(rows)
+    try:
+        with replacing(p) as tmp, tmp.open('w', newline='') as fh:
+            writer = csv.DictWriter(fh, fieldnames=fields)
+            writer.writeheader()
+            writer.writerows(rows)
+    except OSError as exc:
+        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
+    return p
+
+
+def save_png(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
+    """``fig.savefig`` as PNG, replacing ``path`` only when complete (as :func:`write_csv`)."""
+    p = Path(path)
+    try:
+        with replacing(p) as tmp:
+            fig.savefig(tmp, dpi=dpi, format='png')
+    except OSError as exc:
+        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
     return p

@@ -382,7 +382,7 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
     fig.legend(handles=handles, loc='lower center', ncol=len(handles), fontsize=8,
                frameon=False)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
     return path
 

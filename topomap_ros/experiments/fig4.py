@@ -154,7 +154,7 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
                 ax.set_ylabel('graphs')
     axes[0][-1].legend(fontsize=7, frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
     return path
 

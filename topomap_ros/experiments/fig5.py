@@ -111,7 +111,7 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
                        label=f'{int(r * 100)} % labels') for r in ratios]
     axes[0][0].legend(handles=handles, fontsize=7, frameon=False, loc='upper left')
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
     return path
 

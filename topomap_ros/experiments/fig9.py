@@ -142,7 +142,7 @@ def plot(mats: list[tuple[str, np.ndarray]], places: np.ndarray, path: Path,
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
     return path
 

@@ -93,7 +93,7 @@ def plot(summaries: dict[str, dict], path) -> None:
     ax[1].legend(fontsize=8)
     fig.suptitle('particle-filter ablations', fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
 
 

@@ -179,7 +179,7 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
     ax[1].set_ylabel('merged maps')
     ax[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _runner.save_png(fig, path)
     plt.close(fig)
 
 
