@@ -282,6 +282,7 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
                  f"partition accuracy {s['partition_accuracy']:.3f} "
                  f"(oracle {s['oracle_accuracy']:.3f})", fontsize=10)
     fig.tight_layout()
+    from topomap_ros.experiments import _runner  # noqa: PLC0415
     _runner.save_png(fig, path)
     plt.close(fig)
 
