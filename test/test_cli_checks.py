@@ -45,7 +45,8 @@ def experiment(capsys, tmp_path, name, *options):
 def test_experiment_counts_must_be_at_least_one(capsys, tmp_path, no_work, name, option,
                                                  value):
     code, _, err = experiment(capsys, tmp_path, name, option, value)
-    assert_one_line_error(code, err, f'argument {option}', 'an integer >= 1')
+    assert_one_line_error(code, err, f'argument {option}: expected an integer')
+    assert 'an integer >= 1' in err or 'an integer in 1..' in err
     assert not (tmp_path / 'out').exists()
 
 
@@ -56,8 +57,14 @@ def test_experiment_counts_must_be_at_least_one(capsys, tmp_path, no_work, name,
     # 13 million walks of 15 vertices: each traversal failed after the bar had started
     (['--n', '15'], 'n = 15: the Wean Hall graph has 1.3e+07 walks of 15 vertices'),
     (['--psi', '2'], 'argument --psi: expected a number in (0, 1]'),
-    (['--sigma-l', 'nan'], 'argument --sigma-l: expected a positive number'),
-    (['--walk-weight', '-1'], 'argument --walk-weight: expected a number >= 0'),
+    # inside the filter's ranges here, not in the workers after the bar started
+    (['--sigma-c', '1e-7'], 'argument --sigma-c: expected a number in [1e-06, 1e+06]'),
+    (['--sigma-l', '1e308'], 'argument --sigma-l: expected a number in [1e-06, 1e+06]'),
+    (['--gram-weight', '1e308'], 'argument --gram-weight: expected a number in [0, 1e+06]'),
+    (['--particles', '1000000000'], 'argument --particles: expected an integer in 1..10000'),
+    (['--length', '1000000000'], 'argument --length: expected an integer in 1..1000000'),
+    (['--sigma-l', 'nan'], 'argument --sigma-l: expected a number in [1e-06, 1e+06]'),
+    (['--walk-weight', '-1'], 'argument --walk-weight: expected a number in [0, 1e+06]'),
     (['--temperature', 'inf'], 'argument --temperature: expected a positive number'),
     (['--seed', '-1'], 'argument --seed: expected an integer >= 0'),
 ])
@@ -82,9 +89,13 @@ def test_pf_experiments_check_length_against_their_n(capsys, tmp_path, no_work):
 
 
 @pytest.mark.parametrize('name, options, needle', [
-    ('fig3', ['--sizes', '24'], 'argument --sizes: expected a square number >= 4'),
-    ('fig4', ['--sizes', '25', '1'], 'argument --sizes: expected a square number >= 4'),
-    ('fig5', ['--sizes', '2'], 'argument --sizes: expected a square number >= 4'),
+    ('fig3', ['--sizes', '24'], 'argument --sizes: expected a square number in 4..10000'),
+    ('fig4', ['--sizes', '25', '1'], 'argument --sizes: expected a square number in 4..'),
+    ('fig5', ['--sizes', '2'], 'argument --sizes: expected a square number in 4..10000'),
+    # 1e6 vertices: the worker asked for 931 GiB
+    ('fig3', ['--sizes', '1000000'], 'argument --sizes: expected a square number in 4..'),
+    ('fig5', ['--ns', '1001'], 'argument --ns: expected an odd integer in 1..99'),
+    ('fig9', ['--bins', '1'], '--bins must be in 2..64'),   # before: division by zero
     ('fig4', ['--label-ratios', '2'], 'argument --label-ratios: expected a number in (0, 1]'),
     ('fig5', ['--label-ratios', '0'], 'argument --label-ratios: expected a number in (0, 1]'),
     ('fig3', ['--exact-time-limit', 'nan'], 'argument --exact-time-limit'),
@@ -313,3 +324,19 @@ def test_experiment_outputs_are_replaced_only_when_complete(tmp_path, monkeypatc
         _runner.write_csv(path, [{'a': 2}, {'a': 3}])
     assert path.read_text().split() == ['a', '1']
     assert [p.name for p in tmp_path.iterdir()] == ['r.csv']
+
+
+@pytest.mark.parametrize('option, value, needle', [
+    ('--seed', '-1', 'argument --seed: expected an integer >= 0'),          # was a traceback
+    ('--sigma-l', '1e308', 'argument --sigma-l: expected a number in [1e-06'),  # overflow
+    ('--sigma-l', '1e-308', 'argument --sigma-l: expected a number in [1e-06'),  # 1 / 0
+    ('--gram-weight', '1e308', 'argument --gram-weight: expected a number in [0'),
+    ('--particles', '1000000000', 'argument --particles: expected an integer in 1..10000'),
+])
+def test_induce_filter_options_checked_in_the_parser(capsys, tmp_path, option, value, needle):
+    fp = tmp_path / 'fp.json'
+    fp.write_text('{"fingerprints": [[1.0], [2.0], [1.1], [2.1]]}')
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', '1', option, value,
+                        '--out', tmp_path / 'm.json'], capsys)
+    assert_one_line_error(code, err, needle)
+    assert not (tmp_path / 'm.json').exists()

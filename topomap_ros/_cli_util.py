@@ -11,8 +11,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
+from topomap_ros.core.particle_filter import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
-           'positive_arg', 'non_negative_arg', 'writable_dir']
+           'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
+           'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'MAX_PARTICLES',
+           'MAX_LENGTH']
 
 EXIT_INPUT = 2
 
@@ -61,6 +65,26 @@ count_arg = int_arg(lambda v: v >= 1, 'an integer >= 1')
 odd_arg = int_arg(lambda v: v >= 1 and v % 2 == 1, 'an odd integer >= 1')
 positive_arg = float_arg(lambda v: v > 0, 'a positive number')
 non_negative_arg = float_arg(lambda v: v >= 0, 'a number >= 0')
+#: The particle filter's sigmas and term weights, in the ranges the filter accepts
+#: (checked here, so that no worker fails after the progress bar started).
+sigma_arg = float_arg(lambda v: MIN_SIGMA <= v <= MAX_SIGMA,
+                      f'a number in [{MIN_SIGMA:g}, {MAX_SIGMA:g}]')
+weight_arg = float_arg(lambda v: 0 <= v <= MAX_WEIGHT, f'a number in [0, {MAX_WEIGHT:g}]')
+#: numpy's SeedSequence takes non-negative integers only
+seed_arg = int_arg(lambda v: v >= 0, 'an integer >= 0')
+
+
+def count_upto(limit: int) -> Callable[[str], int]:
+    """An argparse type: an integer in ``1..limit``."""
+    return int_arg(lambda v: 1 <= v <= limit, f'an integer in 1..{limit}')
+
+
+#: Most particles (the mapper's range too), and most steps or traversals of a
+#: simulation: beyond, the filter's arrays or the seeds alone need gigabytes.
+MAX_PARTICLES = 10_000
+MAX_LENGTH = 1_000_000
+particles_arg = count_upto(MAX_PARTICLES)
+length_arg = count_upto(MAX_LENGTH)
 
 
 def writable_dir(path: str | os.PathLike[str]) -> Path:

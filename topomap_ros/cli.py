@@ -29,7 +29,8 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, non_negative_arg, one_line_parser,
-                                   positive_arg)
+                                   particles_arg, positive_arg, seed_arg, sigma_arg,
+                                   weight_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InductionFailure, InputError
 
@@ -430,18 +431,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help='exact: time limit (default: none)')
     p.add_argument('--no-unique-check', action='store_true',
                    help='exact: skip the proof that the smallest map is unique')
-    p.add_argument('--particles', type=_positive('--particles'), help='pf: particles (10)')
+    p.add_argument('--particles', type=particles_arg, help='pf: particles (10)')
     p.add_argument('--mode', choices=('replay', 'online'),
                    help='pf: replay (Γ from the whole history) or online (default replay)')
     p.add_argument('--psi', type=positive_arg, help='pf: new-vertex prior (per kind)')
-    p.add_argument('--sigma-l', type=positive_arg,
+    p.add_argument('--sigma-l', type=sigma_arg,
                    help='pf: label sigma, in typical within-place spreads (per kind)')
-    p.add_argument('--gram-weight', type=non_negative_arg,
+    p.add_argument('--gram-weight', type=weight_arg,
                    help='pf: weight of the unseen-gram term of the refinement, nats '
                         '(per kind; 0 = off)')
     p.add_argument('--no-deep-search', action='store_true',
                    help='pf: refine without the look-ahead splits and merges')
-    p.add_argument('--seed', type=int, help='random seed (default: fresh, stored in the map)')
+    p.add_argument('--seed', type=seed_arg,
+                   help='random seed, >= 0 (default: fresh, stored in the map)')
     p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')
     p.set_defaults(func=_cmd_induce)
 

@@ -1,6 +1,7 @@
 """Tests of topomap_ros.core.mapio: map JSON / GraphML round trips and input readers."""
 
 import json
+import re
 from pathlib import Path
 
 import networkx as nx
@@ -333,3 +334,26 @@ def test_a_map_write_that_fails_midway_leaves_the_earlier_map(tmp_path, monkeypa
         mapio.write_map_json(path, _fingerprint_map(), n=5)
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ['m.json']
+
+
+@pytest.mark.parametrize('node, words', [
+    ('{"id": {"a": 1}, "label": "A"}', 'node id {"a": 1} is not a string, number or list'),
+    ('{"id": null, "label": "A"}', 'node id null'),
+    ('{"id": 0, "label": NaN}', 'label nan is not a finite number'),
+    ('{"id": 0, "label": [1.0, NaN]}', 'holds NaN or infinity'),
+    ('{"id": 0, "label": ""}', 'label is the empty string'),
+    ('{"id": 0, "label": 1' + '0' * 5000 + '}', 'malformed JSON'),
+])
+def test_map_json_refuses_ids_and_labels_a_map_cannot_have(tmp_path, node, words):
+    # before: a traceback (unhashable id, a 5000-digit int) or silently wrong results
+    path = tmp_path / 'm.json'
+    path.write_text('{"nodes": [' + node + '], "edges": []}')
+    with pytest.raises(InputError, match=re.escape(words)):
+        mapio.read_map_json(path)
+
+
+def test_text_inputs_may_start_with_a_byte_order_mark(tmp_path):
+    path = tmp_path / 'g.grams'
+    path.write_bytes('\ufeffA B A\nB A B\n'.encode())
+    gamma, n = mapio.read_grams_file(path)
+    assert n == 3 and ('A', 'B', 'A') in gamma

@@ -151,9 +151,11 @@ def test_fig5_content(tmp_path, capsys):
 
 
 def test_experiment_bad_arguments(tmp_path, capsys):
-    code = cli.main(['experiment', 'fig3', '--out-dir', str(tmp_path), '--ns', '4'])
+    with pytest.raises(SystemExit) as exc:
+        cli.main(['experiment', 'fig3', '--out-dir', str(tmp_path), '--ns', '4'])
     _, err = capsys.readouterr()
-    assert code == 2 and err.startswith('topomap: error: ') and err.count('\n') == 1
+    assert exc.value.code == 2 and err.startswith('topomap: error: ') and err.count('\n') == 1
+    assert 'expected an odd integer in 1..99' in err
     with pytest.raises(SystemExit) as exc:
         cli.main(['experiment', 'fig4', '--backend', 'nope'])
     assert exc.value.code == 2

@@ -122,10 +122,16 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def _node_key(value: Any) -> Any:
-    """Node ids read from JSON: lists (tuples written by JSON) become tuples again."""
+def _node_key(value: Any, where: str = 'map') -> Any:
+    """Node ids read from JSON: lists (tuples written by JSON) become tuples again.
+
+    Raises InputError for an id that cannot be a node (an object, null).
+    """
     if isinstance(value, list):
-        return tuple(_node_key(v) for v in value)
+        return tuple(_node_key(v, where) for v in value)
+    if value is None or isinstance(value, Mapping):
+        raise InputError(f'{where}: node id {json.dumps(value)} is not a string, number or '
+                         f'list')
     return value
 
 
@@ -138,16 +144,23 @@ def _label_from_json(label: Any, where: str) -> Any:
             raise InputError(f'{where}: a list label must be a list of numbers ({exc})') from None
         if arr.ndim != 1 or arr.size == 0:
             raise InputError(f'{where}: a fingerprint label must be a non-empty flat list of numbers')
+        if not np.isfinite(arr).all():
+            raise InputError(f'{where}: a fingerprint label holds NaN or infinity')
         return arr
     if isinstance(label, (dict, bool)) or label is None:
         raise InputError(f'{where}: label must be a string or a list of floats, got {label!r}')
+    if isinstance(label, float) and not math.isfinite(label):
+        raise InputError(f'{where}: label {label} is not a finite number')   # NaN != NaN
+    if label == '':
+        raise InputError(f'{where}: label is the empty string (n-gram files could not '
+                         f'hold it)')
     return label
 
 
 def _read_text(path: PathLike) -> str:
     p = Path(path)
     try:
-        return p.read_text(encoding='utf-8')
+        return p.read_text(encoding='utf-8-sig')   # a byte-order mark is not content
     except FileNotFoundError:
         raise InputError(f'{p}: no such file') from None
     except IsADirectoryError:
@@ -165,6 +178,8 @@ def _read_json(path: PathLike) -> Any:
     except json.JSONDecodeError as exc:
         raise InputError(f'{path}: malformed JSON at line {exc.lineno} column {exc.colno}: '
                          f'{exc.msg}') from None
+    except ValueError as exc:       # e.g. an integer of more than 4300 digits
+        raise InputError(f'{path}: malformed JSON ({exc})') from None
 
 
 def _check_odd(n: int, where: str) -> int:
@@ -269,7 +284,7 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     for i, node in enumerate(nodes):
         if not isinstance(node, Mapping) or 'id' not in node:
             raise InputError(f'{source}: node #{i} is not an object with an "id"')
-        nid = _node_key(node['id'])
+        nid = _node_key(node['id'], source)
         if nid in G:
             raise InputError(f'{source}: duplicate node id {node["id"]!r}')
         if 'label' not in node:
@@ -280,7 +295,7 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     for i, edge in enumerate(edges):
         if not isinstance(edge, Mapping) or 'source' not in edge or 'target' not in edge:
             raise InputError(f'{source}: edge #{i} is not an object with "source" and "target"')
-        u, v = _node_key(edge['source']), _node_key(edge['target'])
+        u, v = _node_key(edge['source'], source), _node_key(edge['target'], source)
         for end in (u, v):
             if end not in G:
                 raise InputError(f'{source}: edge #{i} refers to unknown node {end!r}')

@@ -176,7 +176,7 @@ __all__ = [
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows', 'refine_assignment',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
-    'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA',
+    'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT',
 ]
 
 _log = logging.getLogger(__name__)
@@ -199,6 +199,9 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
 #: Smallest sigma_l and sigma_c: below, 1 / sigma^2 and (d / sigma)^2 overflow or lose
 #: every weight to underflow (a sigma of 1e-6 typical spreads is already a step function).
 MIN_SIGMA = 1e-6
+#: Largest sigma and term weight (walk, edge, unseen-gram): beyond, the squares overflow
+#: and a term swamps every other by hundreds of orders of magnitude.
+MAX_SIGMA = MAX_WEIGHT = 1e6
 #: Walk length and saturation (squared label distance in units of sigma_l^2) of the
 #: unseen-gram term of the refinement (:class:`_GramTerm`).
 GRAM_N = 3
@@ -1075,8 +1078,9 @@ class ParticleFilter:
         psi, sl, sc, ww = p['psi'], p['sigma_l'], p['sigma_c'], p['walk_weight']
         psi, sl, ww, self.edge_cost = _check_target(psi, sl, ww, p.get('edge_cost'))
         self.gram_weight = _check_gram(p.get('gram_weight'), self.gram_n, self.gram_scale)[0]
-        if sc is not None and not (sc >= MIN_SIGMA):
-            raise InputError(f'sigma_c must be >= {MIN_SIGMA:g} (or None), got {sc}')
+        if sc is not None and not (MIN_SIGMA <= sc <= MAX_SIGMA or sc == math.inf):
+            raise InputError(f'sigma_c must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}] (or None), '
+                             f'got {sc}')
         self.psi, self.sigma_l, self.walk_weight = psi, sl, ww
         self.sigma_c = None if sc is None or math.isinf(sc) else float(sc)
         self._dist = self._distance_fn or space.distance
@@ -1102,7 +1106,7 @@ class ParticleFilter:
     def sigma_l(self) -> float:
         """Relative label sigma (Eq. 10); may be changed between updates.
 
-        Setting a value that is not finite and >= :data:`MIN_SIGMA` raises
+        Setting a value outside [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] raises
         :class:`InputError`.
         """
         return self._sigma_l
@@ -1110,8 +1114,8 @@ class ParticleFilter:
     @sigma_l.setter
     def sigma_l(self, value: float) -> None:
         value = float(value)
-        if not (MIN_SIGMA <= value < math.inf):
-            raise InputError(f'sigma_l must be finite and >= {MIN_SIGMA:g}, got {value}')
+        if not (MIN_SIGMA <= value <= MAX_SIGMA):
+            raise InputError(f'sigma_l must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}], got {value}')
         self._sigma_l = value
         self._inv_var = 1.0 / value ** 2
 
@@ -2328,10 +2332,11 @@ def _check_target(psi: Any, sigma_l: Any, walk_weight: Any, edge_cost: Any
     """Validated (psi, sigma_l, walk_weight, edge_cost) of the log target (None edge cost: 0)."""
     ec = 0.0 if edge_cost is None else edge_cost
     checks = ((psi, lambda v: 0 < v <= 1, 'psi must be in (0, 1]'),
-              (sigma_l, lambda v: MIN_SIGMA <= v < math.inf,
-               f'sigma_l must be finite and >= {MIN_SIGMA:g}'),
-              (walk_weight, lambda v: 0 <= v < math.inf, 'walk_weight must be >= 0 and finite'),
-              (ec, lambda v: 0 <= v < math.inf, 'edge_cost must be >= 0 and finite'))
+              (sigma_l, lambda v: MIN_SIGMA <= v <= MAX_SIGMA,
+               f'sigma_l must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}]'),
+              (walk_weight, lambda v: 0 <= v <= MAX_WEIGHT,
+               f'walk_weight must be in [0, {MAX_WEIGHT:g}]'),
+              (ec, lambda v: 0 <= v <= MAX_WEIGHT, f'edge_cost must be in [0, {MAX_WEIGHT:g}]'))
     out = []
     for value, ok, what in checks:
         try:
@@ -2347,8 +2352,8 @@ def _check_target(psi: Any, sigma_l: Any, walk_weight: Any, edge_cost: Any
 def _check_gram(weight: Any, n: Any, scale: Any) -> tuple[float, int, float]:
     """Validated (gram_weight, gram_n, gram_scale) of the unseen-gram term."""
     weight = 0.0 if weight is None else float(weight)
-    if not (weight >= 0 and math.isfinite(weight)):
-        raise InputError(f'gram_weight must be >= 0 and finite, got {weight}')
+    if not (0 <= weight <= MAX_WEIGHT):
+        raise InputError(f'gram_weight must be in [0, {MAX_WEIGHT:g}], got {weight}')
     if not (scale > 0 and math.isfinite(scale)):
         raise InputError(f'gram_scale must be positive and finite, got {scale}')
     return weight, check_n(n), float(scale)

@@ -38,7 +38,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import count_arg, float_arg, non_negative_arg, odd_arg, positive_arg
+from topomap_ros._cli_util import (float_arg, length_arg, odd_arg,
+                                   particles_arg, positive_arg, sigma_arg, weight_arg)
 from topomap_ros.core.errors import InputError
 
 __all__ = ['add_pf_arguments', 'check_gram_length', 'pf_params', 'traversal', 'run_traversal',
@@ -56,25 +57,25 @@ PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
 
 def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) -> None:
     """Flags shared by the particle-filter experiments."""
-    parser.add_argument('--traversals', type=count_arg, default=traversals,
+    parser.add_argument('--traversals', type=length_arg, default=traversals,
                         help=f'number of random traversals ({traversals})')
-    parser.add_argument('--length', type=count_arg, default=100,
+    parser.add_argument('--length', type=length_arg, default=100,
                         help='places per traversal (100; at least n)')
-    parser.add_argument('--particles', type=count_arg, default=10, help='particles N (10)')
+    parser.add_argument('--particles', type=particles_arg, default=10, help='particles N (10)')
     parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
     parser.add_argument('--mode', choices=('replay', 'online'), default='replay',
                         help="'replay' (the paper's) or 'online'")
     parser.add_argument('--psi', type=PSI_ARG, default=None,
                         help='new-vertex prior in (0, 1] (per kind)')
-    parser.add_argument('--sigma-l', type=positive_arg, default=None,
+    parser.add_argument('--sigma-l', type=sigma_arg, default=None,
                         help='label sigma, relative to the typical within-place spread')
-    parser.add_argument('--sigma-c', type=positive_arg, default=None,
+    parser.add_argument('--sigma-c', type=sigma_arg, default=None,
                         help='consistency sigma (default: Hausdorff term off, see docs)')
-    parser.add_argument('--walk-weight', type=non_negative_arg, default=None,
+    parser.add_argument('--walk-weight', type=weight_arg, default=None,
                         help='weight of the random-walk term (0 = paper Eq. 9)')
-    parser.add_argument('--edge-cost', type=non_negative_arg, default=None,
+    parser.add_argument('--edge-cost', type=weight_arg, default=None,
                         help='log-prior cost of every map edge in nats (per kind)')
-    parser.add_argument('--gram-weight', type=non_negative_arg, default=None,
+    parser.add_argument('--gram-weight', type=weight_arg, default=None,
                         help='weight of the unseen-gram term of the refinement in nats '
                              '(per kind; 0 = off)')
     parser.add_argument('--temperature', type=positive_arg, default=None,

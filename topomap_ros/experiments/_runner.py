@@ -19,7 +19,7 @@ from typing import Any
 import joblib
 from tqdm import tqdm
 
-from topomap_ros._cli_util import int_arg, writable_dir
+from topomap_ros._cli_util import int_arg, seed_arg, writable_dir
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.mapio import replacing
 
@@ -40,8 +40,7 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                         default=-1, help='parallel workers (-1: all cores, -2: all but one)')
     parser.add_argument('--backend', choices=BACKENDS, default='loky',
                         help='joblib backend; dask and ray need their extras and a cluster')
-    # numpy's SeedSequence takes non-negative integers only
-    parser.add_argument('--seed', type=int_arg(lambda v: v >= 0, 'an integer >= 0'),
+    parser.add_argument('--seed', type=seed_arg,
                         default=0, help='master seed of the experiment')
     parser.add_argument('--no-progress', action='store_true', help='hide the progress bar')
 

@@ -49,7 +49,7 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'graph_seed', 'DENSITIES', 'LABEL_RATIOS',
-           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'check_gram_listing']
+           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'NS_ARG', 'check_gram_listing']
 
 DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
 
@@ -63,8 +63,11 @@ RATIO_COLOURS = {1.0: 'white', 0.75: '0.6', 0.5: 'black'}
 
 #: --sizes and --label-ratios of fig3, fig4 and fig5: what grid_environment accepts,
 #: checked when parsing, so that no worker fails after the progress bar started.
-SIZE_ARG = int_arg(lambda v: v >= 4 and math.isqrt(v) ** 2 == v,
-                   'a square number >= 4 (side x side grid)')
+SIZE_ARG = int_arg(lambda v: 4 <= v <= 10_000 and math.isqrt(v) ** 2 == v,
+                   'a square number in 4..10000 (side x side grid)')
+#: --ns of fig3, fig4 and fig5: the mapper's range; past it fig5's counts overflow
+#: a float and the grids' walks cannot be listed anyway.
+NS_ARG = int_arg(lambda v: 1 <= v <= 99 and v % 2 == 1, 'an odd integer in 1..99')
 RATIO_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
 
 
@@ -140,7 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='grid sizes (default 25 36; the paper also uses 49 100)')
     parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
     parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
-    parser.add_argument('--ns', type=int, nargs='+', default=[3, 5], help='gram lengths (3 5)')
+    parser.add_argument('--ns', type=NS_ARG, nargs='+', default=[3, 5], help='gram lengths (3 5)')
     parser.add_argument('--restarts', type=count_arg, default=10,
                         help='SLS restarts per graph (10)')
     parser.add_argument('--max-trials', type=count_arg, default=None,

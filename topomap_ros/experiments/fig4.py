@@ -25,8 +25,9 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, RATIO_ARG, RATIO_COLOURS,
-                                          SIZE_ARG, check_gram_listing, graph_seed)
+from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, NS_ARG, RATIO_ARG,
+                                          RATIO_COLOURS, SIZE_ARG, check_gram_listing,
+                                          graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
 
@@ -44,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='grid sizes (25 100, as the paper)')
     parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
     parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
-    parser.add_argument('--ns', type=int, nargs='+', default=[3, 5], help='gram lengths (3 5)')
+    parser.add_argument('--ns', type=NS_ARG, nargs='+', default=[3, 5], help='gram lengths (3 5)')
     parser.add_argument('--trials', type=count_arg, default=100,
                         help='SLS trials per graph (100)')
     parser.add_argument('--max-trials', type=count_arg, default=None,

@@ -152,10 +152,11 @@ def run(args: argparse.Namespace) -> int:
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.core.fingerprints import channels_kind, histogram_kind  # noqa: PLC0415
 
-    if not 1 <= args.bins <= 64:
-        raise InputError('--bins must be in 1..64')
-    if not 1 <= args.channel_bins <= 256:
-        raise InputError('--channel-bins must be in 1..256')
+    # one bin makes every histogram the same: no distance to compare
+    if not 2 <= args.bins <= 64:
+        raise InputError('--bins must be in 2..64')
+    if not 2 <= args.channel_bins <= 256:
+        raise InputError('--channel-bins must be in 2..256')
     import matplotlib  # noqa: PLC0415
     if args.cmap not in matplotlib.colormaps:   # else plot() fails after the work
         raise InputError(f'--cmap {args.cmap!r} is not a matplotlib colour map')

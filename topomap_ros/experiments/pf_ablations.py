@@ -29,7 +29,7 @@ import logging
 
 import numpy as np
 
-from topomap_ros._cli_util import positive_arg
+from topomap_ros._cli_util import sigma_arg
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'VARIANTS', 'add_arguments', 'run']
@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _pf_common.add_pf_arguments(parser, traversals=100)
     parser.add_argument('--variants', nargs='+', choices=sorted(VARIANTS),
                         default=list(VARIANTS), help='variants to run (default all)')
-    parser.add_argument('--paper-sigma-c', type=positive_arg, default=0.2,
+    parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
 
 

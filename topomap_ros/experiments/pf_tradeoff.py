@@ -37,7 +37,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import count_arg, odd_arg, positive_arg
+from topomap_ros._cli_util import length_arg, odd_arg, sigma_arg
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'candidates', 'score_traversal']
@@ -52,17 +52,17 @@ KINDS = ('sonar_radius', 'rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5', 'discr
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment pf-tradeoff``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--traversals', type=count_arg, default=30,
+    parser.add_argument('--traversals', type=length_arg, default=30,
                         help='traversals per kind (30)')
-    parser.add_argument('--length', type=count_arg, default=100,
+    parser.add_argument('--length', type=length_arg, default=100,
                         help='places per traversal (100; at least n)')
     parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
     parser.add_argument('--kinds', nargs='+', choices=KINDS, default=list(KINDS))
     parser.add_argument('--psi', type=_pf_common.PSI_ARG, default=None,
                         help='new-vertex prior in (0, 1] (per kind)')
-    parser.add_argument('--sigma-l', type=positive_arg, default=None,
+    parser.add_argument('--sigma-l', type=sigma_arg, default=None,
                         help='relative label sigma')
-    parser.add_argument('--paper-sigma-c', type=positive_arg, default=0.2,
+    parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
 
 
