@@ -198,3 +198,16 @@ def test_channel_histogram():
                        channel_histogram(b, compensate=False)) == 0.0      # same marginals
     assert c3.distance(rgb_histogram_3d(a, compensate=False),
                        rgb_histogram_3d(b, compensate=False)) == pytest.approx(1.0)
+
+
+def test_kinds_have_one_spelling_and_absurd_labels_are_input_errors():
+    assert FingerprintSpace(' sonar_radius').kind == 'sonar_radius'
+    assert FingerprintSpace('rgb_hist_05x05x05').kind == 'rgb_hist_5x5x5'
+    assert FingerprintSpace('sonar_radius + rgb_channels_3x0256').kind == \
+        'sonar_radius+rgb_channels_3x256'
+    with pytest.raises(InputError, match='repeated part'):
+        FingerprintSpace('rgb_hist_5x5x5+rgb_hist_05x5x5')
+    huge = 'rgb_hist_' + 'x'.join(['9' * 5000] * 3)      # int() refuses 5000 digits
+    with pytest.raises(InputError, match='unknown fingerprint kind') as err:
+        FingerprintSpace(huge)
+    assert len(str(err.value)) < 300                       # the label is shortened

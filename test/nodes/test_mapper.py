@@ -273,15 +273,18 @@ def test_bad_messages_are_counted_dropped_and_good_ones_still_mapped(harness):
     h.publish_raw(None, [1.2])                      # no kind label
     h.publish_raw('sonar_radius', [1.2], size=3)    # layout size != data length
     h.publish_raw('no_such_kind', [1.2])            # unknown kind
-    for x in X[1:]:
+    # thousands of digits: int() refused them with a ValueError that ended the node
+    h.publish_raw('rgb_hist_' + 'x'.join(['9' * 5000] * 3), [1.2])
+    h.publish_raw(' sonar_radius', X[1])            # another spelling of the kind: mapped
+    for x in X[2:]:
         h.publish('sonar_radius', x)
     data = h.wait_assignment(len(X))
-    assert data['received'] == len(X) + 7
-    d = h.diag_after(lambda d: d.get('processed') == str(len(X)) and d.get('dropped') == '7')
-    for cause in ('wrong_kind', 'wrong_length', 'not_finite', 'empty', 'no_kind',
-                  'bad_layout', 'unknown_kind'):
-        assert d[f'problem/{cause}'] == '1', (cause, d)
-    assert d['received'] == str(len(X) + 7)
+    assert data['received'] == len(X) + 8
+    d = h.diag_after(lambda d: d.get('processed') == str(len(X)) and d.get('dropped') == '8')
+    for cause, count in (('wrong_kind', 1), ('wrong_length', 1), ('not_finite', 1),
+                         ('empty', 1), ('no_kind', 1), ('bad_layout', 1), ('unknown_kind', 2)):
+        assert d[f'problem/{cause}'] == str(count), (cause, d)
+    assert d['received'] == str(len(X) + 8)
     assert d['queue'] == '0' and d['kind'] == 'sonar_radius'
     assert int(d['vertices']) == len(set(data['assignment']))
     assert float(d['update_ms_median']) > 0 and float(d['latency_ms_p95']) > 0

@@ -67,8 +67,14 @@ _SONAR_SCALE = 0.10
 _HIST_SCALE = 0.13
 _CHANNELS_SCALE = 0.20
 
-_HIST_RE = re.compile(r'^rgb_hist_(\d+)x(\d+)x(\d+)$')
-_CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d+)$')
+# at most 4 digits each: a label of thousands of digits is no kind (and int() refuses it)
+_HIST_RE = re.compile(r'^rgb_hist_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
+_CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d{1,4})$')
+
+
+def _shown(kind: str) -> str:
+    """A kind for an error message (a bad message's label can be any length)."""
+    return repr(kind) if len(kind) <= 60 else repr(kind[:60]) + '...'
 
 
 def histogram_kind(bins: int = 5) -> str:
@@ -297,15 +303,17 @@ def _parse_part(kind: str, start: int) -> _Part:
     if m:
         n1, n2, n3 = (int(g) for g in m.groups())
         if not (n1 == n2 == n3) or not 1 <= n1 <= 64:
-            raise InputError(f'bad histogram kind {kind!r}: need rgb_hist_NxNxN, 1 <= N <= 64')
-        return _Part(kind, n1 ** 3, 'tv', _HIST_SCALE, start)
+            raise InputError(f'bad histogram kind {_shown(kind)}: need rgb_hist_NxNxN, '
+                             f'1 <= N <= 64')
+        # one spelling per kind (rgb_hist_05x05x05 is rgb_hist_5x5x5), so kinds compare
+        return _Part(f'rgb_hist_{n1}x{n1}x{n1}', n1 ** 3, 'tv', _HIST_SCALE, start)
     m = _CHANNELS_RE.match(kind)
     if m:
         n = int(m.group(1))
         if not 1 <= n <= 256:
-            raise InputError(f'bad channel-histogram kind {kind!r}: need 1 <= N <= 256')
-        return _Part(kind, 3 * n, 'tv', _CHANNELS_SCALE, start)
-    raise InputError(f'unknown fingerprint kind {kind!r}; known: {SONAR_KIND!r}, '
+            raise InputError(f'bad channel-histogram kind {_shown(kind)}: need 1 <= N <= 256')
+        return _Part(f'rgb_channels_3x{n}', 3 * n, 'tv', _CHANNELS_SCALE, start)
+    raise InputError(f'unknown fingerprint kind {_shown(kind)}; known: {SONAR_KIND!r}, '
                      f"'rgb_hist_NxNxN', 'rgb_channels_3xN', or parts joined by '+'")
 
 
@@ -357,16 +365,17 @@ class FingerprintSpace:
     def __init__(self, kind: str, weights: Mapping[str, float] | None = None) -> None:
         if not isinstance(kind, str) or not kind.strip():
             raise InputError(f'fingerprint kind must be a non-empty string, got {kind!r}')
-        names = [p.strip() for p in kind.strip().split('+')]
-        if any(not p for p in names):
-            raise InputError(f'bad fused kind {kind!r}: empty part')
-        if len(set(names)) != len(names):
-            raise InputError(f'bad fused kind {kind!r}: repeated part')
+        given = [p.strip() for p in kind.strip().split('+')]
+        if any(not p for p in given):
+            raise InputError(f'bad fused kind {_shown(kind)}: empty part')
         parts, start = [], 0
-        for name in names:
+        for name in given:
             part = _parse_part(name, start)
             parts.append(part)
             start += part.dim
+        names = [p.kind for p in parts]
+        if len(set(names)) != len(names):
+            raise InputError(f'bad fused kind {_shown(kind)}: repeated part')
         self._parts = tuple(parts)
         self.kind = '+'.join(names)
         self.dim = start

@@ -183,9 +183,8 @@ def canonical_kind(kind: str) -> str:
     InputError
         If the kind is unknown.
     """
-    full = KIND_ALIASES.get(kind, kind)
-    FingerprintSpace.from_kind_label(full)       # raises InputError when unknown
-    return full
+    # one spelling per kind (' sonar_radius', rgb_hist_05x05x05), so that kinds compare
+    return FingerprintSpace.from_kind_label(KIND_ALIASES.get(kind, kind)).kind
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -617,7 +616,7 @@ class Mapper(Node):
         try:
             kind = canonical_kind(label)
         except InputError as err:
-            return 'unknown_kind', f'place_fingerprint of unknown kind {label!r}: {err}'
+            return 'unknown_kind', f'place_fingerprint of an unknown kind: {err}'
         if self._kind is not None and kind != self._kind:
             return 'wrong_kind', (f'place_fingerprint of kind {kind!r}, the mapper maps '
                                   f'{self._kind!r}')
