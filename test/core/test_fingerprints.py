@@ -1,5 +1,7 @@
 """Tests of fingerprint kinds, distances and image processing (topomap_ros.core.fingerprints)."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -211,3 +213,24 @@ def test_kinds_have_one_spelling_and_absurd_labels_are_input_errors():
     with pytest.raises(InputError, match='unknown fingerprint kind') as err:
         FingerprintSpace(huge)
     assert len(str(err.value)) < 300                       # the label is shortened
+
+
+@pytest.mark.parametrize('kind, x, words', [
+    ('sonar_radius', [-3.0], 'a free-disc radius must be in (0, 100] m, got -3'),
+    ('sonar_radius', [0.0], 'got 0'),
+    ('sonar_radius', [3e38], 'got 3e+38'),
+    ('rgb_hist_5x5x5', [100 / 125] * 125, 'the bins sum to 100'),
+    ('rgb_hist_5x5x5', [-1.0] + [2 / 124] * 124, 'a histogram bin is negative'),
+    ('sonar_radius+rgb_hist_5x5x5', [1.2] + [0.0] * 125, 'the bins sum to 0'),
+])
+def test_validate_refuses_values_a_kind_cannot_have(kind, x, words):
+    space = FingerprintSpace(kind)
+    with pytest.raises(InputError, match=re.escape(words)):
+        space.validate(x)
+    with pytest.raises(InputError):             # in a history too
+        space.validate([x, x])
+
+
+def test_validate_accepts_float32_rounded_histograms():
+    h = np.random.default_rng(0).dirichlet(np.ones(125)).astype(np.float32)
+    FingerprintSpace('rgb_hist_5x5x5').validate(h)

@@ -290,6 +290,27 @@ def test_bad_messages_are_counted_dropped_and_good_ones_still_mapped(harness):
     assert float(d['update_ms_median']) > 0 and float(d['latency_ms_p95']) > 0
 
 
+def test_values_a_kind_cannot_have_are_dropped_as_bad_value(harness):
+    # before: mapped, giving vertices at -3 m or 3e38 m and histograms summing to 100
+    h = harness()
+    X = _fingerprints(6)
+    h.publish('sonar_radius', X[0])
+    for bad in ([-3.0], [0.0], [3e38]):
+        h.publish_raw('sonar_radius', bad)
+    for x in X[1:]:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X))
+    assert all(float(v['label'][0]) > 0.5 for v in data['nodes'])
+    d = h.diag_after(lambda d: d.get('dropped') == '3' and d.get('processed') == str(len(X)))
+    assert d['problem/bad_value'] == '3'
+    c = harness(kind='rgb_hist_5x5x5')
+    for bins in (np.full(125, 100 / 125), np.r_[-1.0, np.full(124, 2 / 124)]):
+        c.publish_raw('rgb_hist_5x5x5', bins)
+    c.publish('rgb_hist_5x5x5', np.full(125, 1 / 125))
+    c.wait_assignment(1)
+    assert c.diag_after(lambda d: d.get('dropped') == '2')['problem/bad_value'] == '2'
+
+
 def test_kind_parameter_fixes_the_kind(harness):
     h = harness(kind='colour')
     X = _fingerprints(5, kind='rgb_hist_5x5x5')

@@ -49,7 +49,8 @@ from topomap_ros.core.errors import InputError
 __all__ = [
     'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND',
     'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
-    'histogram_kind', 'channels_kind', 'FingerprintSpace',
+    'histogram_kind', 'channels_kind', 'FingerprintSpace', 'MAX_RADIUS',
+    'HIST_SUM_TOLERANCE',
 ]
 
 SONAR_KIND = 'sonar_radius'
@@ -287,6 +288,13 @@ def channel_histogram(image_rgb: np.ndarray, bins: int = 256, compensate: bool =
 
 # --------------------------------------------------------------------------- spaces
 
+#: Largest free-disc radius a sonar fingerprint may have, m (sonar ranges are metres; a
+#: value far beyond is a corrupt message, and its square swamps every other distance).
+MAX_RADIUS = 100.0
+#: How far a histogram's bins may sum from 1 (float32 messages round at ~1e-7 per bin).
+HIST_SUM_TOLERANCE = 1e-3
+
+
 @dataclass(frozen=True)
 class _Part:
     kind: str
@@ -454,7 +462,9 @@ class FingerprintSpace:
         ------
         InputError
             If ``x`` is not numeric, empty, not 1-D/2-D, has the wrong length D,
-            or holds NaN or infinity.
+            holds NaN or infinity, or a value its kind cannot have: a sonar radius
+            outside (0, :data:`MAX_RADIUS`] m, a histogram with a negative bin or bins
+            that do not sum to 1 (within :data:`HIST_SUM_TOLERANCE`).
         """
         try:
             arr = np.asarray(x, dtype=np.float64)
@@ -469,6 +479,22 @@ class FingerprintSpace:
                              f'{self.kind!r} (D = {self.dim})')
         if not np.all(np.isfinite(arr)):
             raise InputError('fingerprint holds NaN or infinity')
+        for part in self._parts:
+            seg = arr[..., part.start:part.start + part.dim]
+            if part.metric == 'abs':
+                bad = (seg <= 0) | (seg > MAX_RADIUS)
+                if bad.any():
+                    raise InputError(f'{part.kind}: a free-disc radius must be in '
+                                     f'(0, {MAX_RADIUS:g}] m, got {float(seg[bad][0]):g}')
+            elif (seg < 0).any():
+                raise InputError(f'{part.kind}: a histogram bin is negative')
+            else:
+                total = seg.sum(axis=-1)
+                off = np.abs(total - 1.0) > HIST_SUM_TOLERANCE
+                if np.any(off):
+                    raise InputError(f'{part.kind}: the bins sum to '
+                                     f'{float(np.atleast_1d(total)[np.atleast_1d(off)][0]):g}'
+                                     f', not 1 (a normalised histogram)')
         return arr
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -41,7 +41,9 @@ publishes after each update:
     mapped -- bad messages, and those a ``~/reset`` discarded), queue length, matched
     ``place_fingerprint`` publishers, and one ``problem/<cause>`` counter per kind of bad
     message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
-    ``bad_layout``, ``unknown_kind``); each cause is logged once as a warning.
+    ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius outside (0, 100] m, a
+    histogram with a negative bin or not summing to 1); each cause is logged once as a
+    warning.
 
 Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, from
 ``initial_map`` if set; fingerprints received but not processed yet are discarded),
@@ -626,11 +628,15 @@ class Mapper(Node):
             text = str(err)
             cause = 'not_finite' if 'NaN' in text or 'inf' in text else 'bad_layout'
             return cause, text
-        dim = self._space.dim if self._space is not None else \
-            FingerprintSpace.from_kind_label(kind).dim
-        if x.size != dim:
+        space = self._space if self._space is not None else \
+            FingerprintSpace.from_kind_label(kind)
+        if x.size != space.dim:
             return 'wrong_length', (f'place_fingerprint of kind {kind!r} has {x.size} values, '
-                                    f'expected {dim}')
+                                    f'expected {space.dim}')
+        try:
+            space.validate(x)          # values the kind cannot have: a negative radius, ...
+        except InputError as err:
+            return 'bad_value', f'place_fingerprint with a value its kind cannot have: {err}'
         if self._kind is None:
             self._fix_kind(kind)
         return None, x
