@@ -340,3 +340,29 @@ def test_induce_filter_options_checked_in_the_parser(capsys, tmp_path, option, v
                         '--out', tmp_path / 'm.json'], capsys)
     assert_one_line_error(code, err, needle)
     assert not (tmp_path / 'm.json').exists()
+
+
+def test_grams_count_prints_counts_of_any_size_and_large_n_lists_no_traceback(capsys, cycle_map):
+    code, out, _ = run(['grams', '--graph', cycle_map, '--n', 20001, '--count'], capsys)
+    assert code == 0 and len(out.strip()) > 4300              # was a ValueError
+    code, _, err = run(['grams', '--graph', cycle_map, '--n', 1001], capsys)
+    assert_one_line_error(code, err, 'distinct 1001-grams', '--count')   # was an OverflowError
+
+
+def test_induce_out_folder_must_be_writable_before_work(capsys, tmp_path, monkeypatch):
+    fp = tmp_path / 'fp.json'
+    fp.write_text('{"fingerprints": [[1.0], [2.0], [1.1], [2.1]]}')
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, 'Read-only file system')
+    monkeypatch.setattr(cli.tempfile, 'TemporaryFile', refuse)
+    monkeypatch.setattr('topomap_ros.core.particle_filter.induce_pf', lambda *a, **k: 1 / 0)
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', '1', '--out',
+                        tmp_path / 'm.json'], capsys)
+    assert_one_line_error(code, err, 'cannot write in', 'Read-only file system')
+
+
+def test_ignored_options_are_not_warned_before_an_input_error(capsys, tmp_path):
+    code, _, err = run(['induce', '--grams', tmp_path / 'none.grams', '--n', '3', '--mode',
+                        'online', '--particles', '5', '--out', tmp_path / 'o.json'], capsys)
+    assert_one_line_error(code, err, 'no such file')

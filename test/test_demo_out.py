@@ -76,3 +76,23 @@ def test_picture_failing_after_the_run_keeps_the_report(tmp_path, capsys, monkey
     out, err = capsys.readouterr()
     assert out == 'the report\n'
     assert 'No space left on device' in _one_line(err, 'demo')
+
+
+@pytest.mark.parametrize('entry, argv, needle', [
+    (demo.main, ['--rate', 'nan'], 'argument --rate: expected a positive number'),
+    (demo.main, ['--rate', '-1'], 'argument --rate: expected a positive number'),
+    (demo.main, ['--timeout', 'inf'], 'argument --timeout: expected a positive number'),
+    (demo.main, ['--n', '4'], 'argument --n: expected an odd integer >= 1'),
+    (demo.main, ['--particles', '0'], 'argument --particles: expected an integer in 1..'),
+    (demo.client_main, ['--timeout', 'inf'], 'argument --timeout: expected a positive'),
+    (demo.client_main, ['--length', '0'], 'argument --length: expected an integer in 1..'),
+])
+def test_demo_numbers_are_checked_before_any_node_starts(capsys, monkeypatch, entry, argv,
+                                                         needle):
+    # before: --rate nan started the nodes and failed after 7 s; --timeout inf waited for ever
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    with pytest.raises(SystemExit) as exc:
+        entry(argv)
+    _, err = capsys.readouterr()
+    assert exc.value.code == 2 and len(err.splitlines()) == 1 and needle in err, err
+    assert ': error: ' in err

@@ -21,6 +21,7 @@ import argparse
 import importlib
 import logging
 import sys
+import tempfile
 from collections.abc import Hashable, Sequence
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,12 @@ def _check_out(path: str) -> Path:
     parent = p.parent if str(p.parent) else Path('.')
     if not parent.is_dir():
         raise InputError(f'--out {path}: folder {parent} does not exist')
+    try:   # a file must be makeable there (permission bits do not tell: root, read-only
+        with tempfile.TemporaryFile(dir=parent):   # mounts, /proc), before any work
+            pass
+    except OSError as exc:
+        raise InputError(f'--out {path}: cannot write in {parent} '
+                         f'({exc.strerror or exc})') from None
     return p
 
 
@@ -225,9 +232,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     ignored = {'sls': ('time_limit', 'no_unique_check') + pf_only,
                'exact': ('restarts', 'max_trials') + pf_only,
                'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
-    for name in ignored:
-        if getattr(args, name) not in (None, False):
-            _warn(f'--{name.replace("_", "-")} is ignored by --method {method}')
+    ignored_given = [name for name in ignored if getattr(args, name) not in (None, False)]
     seed = args.seed if args.seed is not None else int(
         np.random.SeedSequence().generate_state(1)[0])
 
@@ -249,6 +254,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
             raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
                              f'fingerprints, shorter than n = {n}')
 
+    # warned once the inputs are read: a failing command prints its error line alone
+    for name in ignored_given:
+        _warn(f'--{name.replace("_", "-")} is ignored by --method {method}')
     extra: dict[str, Any] = {'method': method, 'seed': seed}
     assignment = None
     if method == 'sls':
@@ -342,7 +350,9 @@ def _cmd_grams(args: argparse.Namespace) -> int:
                              f'and cannot be written in an n-gram file')
     if args.count:
         from topomap_ros.core.grams import count_grams  # noqa: PLC0415
-        lines = [str(count_grams(G, n))]
+        count = count_grams(G, n)
+        sys.set_int_max_str_digits(0)     # the count may have thousands of digits
+        lines = [str(count)]
     else:
         import networkx as nx  # noqa: PLC0415
 
@@ -352,6 +362,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
         try:
             bound = min(bound, float(len({lab for _, lab in G.nodes(data='label')})) ** n)
         except TypeError:       # unhashable (fingerprint) labels: the walks bound it
+            pass
+        except OverflowError:   # labels ** n beyond a float: the walks bound it
             pass
         if bound > MAX_LISTED_GRAMS:
             raise InputError(f'{args.graph}: up to {bound:.3g} distinct {n}-grams, more than '

@@ -47,7 +47,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import one_line_parser, writable_dir
+from topomap_ros._cli_util import (length_arg, odd_arg, one_line_parser, particles_arg,
+                                   positive_arg, seed_arg, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'partition_accuracy', 'visited_graph', 'main', 'client_main']
@@ -654,16 +655,17 @@ def _parser() -> argparse.ArgumentParser:
     ap = one_line_parser('topomap_ros.demo')(
         prog='python -m topomap_ros.demo', description=__doc__.split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--seed', type=int, default=1, help='traversal seed (default 1)')
-    ap.add_argument('--length', type=int, default=100, help='place visits (default 100)')
+    # checked here, before any node starts (a NaN rate failed after 7 s of start-up)
+    ap.add_argument('--seed', type=seed_arg, default=1, help='traversal seed (default 1)')
+    ap.add_argument('--length', type=length_arg, default=100, help='place visits (default 100)')
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
                     help='fingerprint kind (default both: sonar radius + colour histogram)')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
-    ap.add_argument('--rate', type=float, default=None,
+    ap.add_argument('--rate', type=positive_arg, default=None,
                     help='traversal rate: scans/s (sensors, default 200) or visits/s (50)')
-    ap.add_argument('--n', type=int, default=5, help='gram length (default 5)')
-    ap.add_argument('--particles', type=int, default=10, help='particles (default 10)')
-    ap.add_argument('--timeout', type=float, default=180.0, help='seconds (default 180)')
+    ap.add_argument('--n', type=odd_arg, default=5, help='gram length (default 5)')
+    ap.add_argument('--particles', type=particles_arg, default=10, help='particles (default 10)')
+    ap.add_argument('--timeout', type=positive_arg, default=180.0, help='seconds (default 180)')
     ap.add_argument('--online', action='store_true',
                     help='show the online map as is (default: after the traversal, '
                          'call ~/reinduce, the paper\'s replay over the whole history)')
@@ -675,9 +677,6 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; exit code 0 when a map was received."""
     args = _parser().parse_args(argv)
-    if args.length < 1 or args.n < 1 or args.n % 2 == 0 or args.particles < 1:
-        print('demo: --length and --particles must be >= 1 and --n odd >= 1', file=sys.stderr)
-        return 2
     if not _check_out(args.out, 'demo'):
         return 2
     print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
@@ -738,13 +737,13 @@ def _client_parser() -> argparse.ArgumentParser:
             'mapper nodes, wait for the end of the traversal, fetch the map from '
             'topological_map, call ~/reinduce, print the report and write a PNG. '
             'ROS arguments (--ros-args ...) may follow.'))
-    ap.add_argument('--seed', type=int, default=None,
+    ap.add_argument('--seed', type=seed_arg, default=None,
                     help="the traversal's seed, shown in the report and the picture title")
-    ap.add_argument('--length', type=int, default=None,
+    ap.add_argument('--length', type=length_arg, default=None,
                     help="place visits to expect (default: the traversal's own count)")
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
                     help="fingerprint kind shown in the picture title (default: the map's)")
-    ap.add_argument('--timeout', type=float, default=180.0,
+    ap.add_argument('--timeout', type=positive_arg, default=180.0,
                     help='seconds to wait for the nodes, the traversal and the map '
                          '(default 180)')
     ap.add_argument('--online', action='store_true',
@@ -788,9 +787,6 @@ def client_main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     args = _client_parser().parse_args(own)
-    if (args.length is not None and args.length < 1) or not args.timeout > 0:
-        print('demo_client: --length must be >= 1 and --timeout > 0', file=sys.stderr)
-        return 2
     if not _check_out(args.out, 'demo_client'):
         return 2
     shown = ', '.join(x for x in (
