@@ -278,3 +278,40 @@ def test_usage_errors_are_one_line_and_exit_2(argv, tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('topomap_ros.bag: error: '), lines
+
+
+def _bad_bag(out, records):
+    """A bag of (topic, msgtype, raw CDR bytes) records, 10 ms apart."""
+    writer = bag._open_writer(out, 'sqlite3')
+    ts = bag._typestore()
+    conns = {}
+    with writer:
+        for i, (topic, msgtype, raw) in enumerate(records):
+            if (topic, msgtype) not in conns:
+                conns[topic, msgtype] = writer.add_connection(topic, msgtype, typestore=ts)
+            writer.write(conns[topic, msgtype], (i + 1) * 10_000_000, raw)
+
+
+@pytest.mark.ros
+def test_replay_refuses_a_topic_of_another_type_and_skips_undecodable_records(tmp_path):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    wrong = tmp_path / 'wrong'        # before: "replayed 3 messages" nobody could read
+    _bad_bag(wrong, [('/place_fingerprint', 'std_msgs/msg/String',
+                      bytes(serialize_message(String(data='x'))))] * 3)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InputError, match='holds std_msgs/msg/String, expected '
+                                             'std_msgs/msg/Float32MultiArray'):
+            Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value=str(wrong))])
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    good = bytes(serialize_message(conv.fingerprint_to_msg('sonar_radius', [1.25])))
+    mixed = tmp_path / 'mixed'        # before: raw decoding errors in every subscriber
+    _bad_bag(mixed, [('/place_fingerprint', 'std_msgs/msg/Float32MultiArray', raw)
+                     for raw in (good, good[:9], good, good[:-6], good)])
+    _, fps, tr, _ = _replay(mixed, 3, playback_rate=0.0)
+    assert len(fps) == 3 and all(np.array_equal(x, [1.25]) for _, x in fps)
+    assert tr.diag.problems('undecodable_message') == 2

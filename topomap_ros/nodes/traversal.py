@@ -73,6 +73,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
@@ -305,11 +306,26 @@ class Traversal(Node):
         from topomap_ros.bag import read_bag, topic_matches
 
         messages = []
+        undecodable = 0
         for m in read_bag(path):
             rel = next((t for t in _BAG_TOPICS if topic_matches(m.topic, t)), None)
             if rel is None:
                 continue
+            cls = _BAG_TOPICS[rel]
+            expected = f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+            if m.msgtype != expected:   # replayed as is, nobody could read them
+                raise InputError(f'bag {path!r}: topic {m.topic} holds {m.msgtype}, '
+                                 f'expected {expected}')
+            try:                        # a truncated record would fail in every reader
+                deserialize_message(m.data, cls)
+            except Exception:  # noqa: BLE001  any decoding failure: skip, count, warn once
+                undecodable += 1
+                continue
             messages.append((m.timestamp, rel, m.data))
+        for _ in range(undecodable):    # counted each, warned about once
+            self.diag.problem('undecodable_message',
+                              f'bag {path!r}: {undecodable} message(s) cannot be decoded '
+                              f'and are not replayed')
         if not messages:
             raise InputError(f'bag {path!r} has none of the topics {", ".join(_BAG_TOPICS)}')
         messages.sort(key=lambda x: x[0])
