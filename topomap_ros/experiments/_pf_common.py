@@ -86,7 +86,7 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                              '(always off when --sigma-c is given)')
     parser.add_argument('--passes', type=int, choices=(1, 2), default=1,
                         help='2: also run the filter on the reversed history and refine '
-                             'from both (replay only)')
+                             'from both')
     parser.add_argument('--no-deep-search', action='store_true',
                         help='refine without the look-ahead splits and merges (they run '
                              'only with the unseen-gram term)')
