@@ -311,6 +311,15 @@ def test_values_a_kind_cannot_have_are_dropped_as_bad_value(harness):
     assert c.diag_after(lambda d: d.get('dropped') == '2')['problem/bad_value'] == '2'
 
 
+def test_a_best_effort_fingerprint_publisher_is_counted_as_incompatible(harness):
+    h = harness()
+    h.client.create_publisher(Float32MultiArray, 'place_fingerprint',
+                              QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    h.diag_after(lambda d: d.get('problem/incompatible_qos') == '1')
+    h.publish('sonar_radius', [1.2])              # the reliable publisher still maps
+    h.wait_assignment(1)
+
+
 def test_kind_parameter_fixes_the_kind(harness):
     h = harness(kind='colour')
     X = _fingerprints(5, kind='rgb_hist_5x5x5')

@@ -38,9 +38,10 @@ publishes after each update:
     done, by the service or when idle) and ``reinduce_s`` (the last one's time), update
     time, latency, received /
     processed / dropped counts (``dropped``: received fingerprints that will never be
-    mapped -- bad messages, and those a ``~/reset`` discarded), queue length, matched
-    ``place_fingerprint`` publishers, and one ``problem/<cause>`` counter per kind of bad
-    message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
+    mapped -- bad messages, and those a ``~/reset`` discarded), queue length,
+    ``place_fingerprint`` publishers (all of them; one whose QoS cannot match, e.g. best
+    effort, is also counted as ``problem/incompatible_qos``), and one ``problem/<cause>``
+    counter per kind of bad message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
     ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius outside (0, 100] m, a
     histogram with a negative bin or not summing to 1); each cause is logged once as a
     warning.
@@ -125,6 +126,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -301,8 +303,13 @@ class Mapper(Node):
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(MARKER_PERIOD, self._publish_markers)
-        self._fp_sub = self.create_subscription(Float32MultiArray, 'place_fingerprint',
-                                                self._on_fingerprint, fp_qos)
+        def incompatible(_status: Any) -> None:
+            # e.g. a best-effort publisher: its fingerprints never arrive here
+            self._diag.problem('incompatible_qos', 'a place_fingerprint publisher offers a '
+                               'QoS this reliable subscription cannot match (best effort?)')
+        self._fp_sub = self.create_subscription(
+            Float32MultiArray, 'place_fingerprint', self._on_fingerprint, fp_qos,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
         self.create_service(Trigger, '~/reset', self._srv_reset)
         self.create_service(Trigger, '~/save_map', self._srv_save)
         # its own group: while a re-induction runs (seconds), the node's other callbacks
