@@ -76,6 +76,7 @@ def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
     assert 'map saved to' in out, out
+    assert 'Failed to publish log message' not in out, out   # to the /rosout that is gone
     G, meta = read_map_json(target)
     assert len(meta['assignment']) == len(values)
     assert meta['assignment'] == maps[-1]['assignment']

@@ -1098,16 +1098,20 @@ class Mapper(Node):
         self._stop_pool()
         if self._worker is not None and self._worker.is_alive():
             self._worker.join(timeout=10.0)
+        # after a signal the context is gone and the node's logger would also try
+        # /rosout, printing 'Failed to publish log message to rosout' after each line
+        log = self.get_logger() if self.context.ok() else \
+            rclpy.logging.get_logger(f'{self.get_name()}.shutdown')
         if self._queue:
-            self.get_logger().warning(f'{len(self._queue)} received fingerprint(s) were '
-                                      f'not processed before shutdown')
+            log.warning(f'{len(self._queue)} received fingerprint(s) were not processed '
+                        f'before shutdown')
         if self.get_parameter('save_on_shutdown').value:
             try:
                 js, gml = self.save_map()
             except (InputError, OSError) as err:
-                self.get_logger().error(f'map not saved on shutdown: {err}')
+                log.error(f'map not saved on shutdown: {err}')
             else:
-                self.get_logger().info(f'map saved to {js} and {gml}')
+                log.info(f'map saved to {js} and {gml}')
 
     def destroy_node(self) -> None:
         """Stop the worker, then destroy the node."""
