@@ -366,3 +366,12 @@ def test_ignored_options_are_not_warned_before_an_input_error(capsys, tmp_path):
     code, _, err = run(['induce', '--grams', tmp_path / 'none.grams', '--n', '3', '--mode',
                         'online', '--particles', '5', '--out', tmp_path / 'o.json'], capsys)
     assert_one_line_error(code, err, 'no such file')
+
+
+def test_exact_warns_that_it_ignores_the_seed(capsys, tmp_path):
+    grams = tmp_path / 'g.grams'
+    grams.write_text('A B A\nB A B\n')
+    for seed in ('3', '0'):
+        code, _, err = run(['induce', '--grams', grams, '--n', '3', '--method', 'exact',
+                            '--seed', seed, '--out', tmp_path / 'm.json'], capsys)
+        assert code == 0 and 'topomap: warning: --seed is ignored by --method exact' in err

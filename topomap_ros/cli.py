@@ -230,9 +230,11 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                          f'use --method pf with --fingerprints')
     pf_only = ('particles', 'mode', 'psi', 'sigma_l', 'gram_weight', 'no_deep_search')
     ignored = {'sls': ('time_limit', 'no_unique_check') + pf_only,
-               'exact': ('restarts', 'max_trials') + pf_only,
+               'exact': ('restarts', 'max_trials', 'seed') + pf_only,   # deterministic
                'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
-    ignored_given = [name for name in ignored if getattr(args, name) not in (None, False)]
+    # given: not None and a flag that is set (seed 0 counts, although 0 == False)
+    ignored_given = [name for name in ignored
+                     if getattr(args, name) is not None and getattr(args, name) is not False]
     seed = args.seed if args.seed is not None else int(
         np.random.SeedSequence().generate_state(1)[0])
 
