@@ -357,3 +357,12 @@ def test_text_inputs_may_start_with_a_byte_order_mark(tmp_path):
     path.write_bytes('\ufeffA B A\nB A B\n'.encode())
     gamma, n = mapio.read_grams_file(path)
     assert n == 3 and ('A', 'B', 'A') in gamma
+
+
+def test_fingerprint_file_errors_name_what_the_path_is(tmp_path):
+    (tmp_path / 'd.npy').mkdir()
+    with pytest.raises(InputError, match='is a directory'):
+        mapio.read_fingerprints_file(tmp_path / 'd.npy')
+    np.savez(tmp_path / 'x.npz', a=np.ones((3, 1)))   # was "not UTF-8 text"
+    with pytest.raises(InputError, match='an .npz archive'):
+        mapio.read_fingerprints_file(tmp_path / 'x.npz')

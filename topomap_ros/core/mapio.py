@@ -637,7 +637,12 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
         ragged rows, non-numbers, NaN or infinity, an empty history, wrong shape.
     """
     p = Path(path)
+    if p.suffix.lower() == '.npz':
+        raise InputError(f'{p}: an .npz archive; save the (T, D) array alone as .npy '
+                         f'(numpy.save) or as JSON')
     if p.suffix.lower() == '.npy':
+        if p.is_dir():
+            raise InputError(f'{p}: is a directory, expected a file')
         if not p.is_file():
             raise InputError(f'{p}: no such file')
         try:
