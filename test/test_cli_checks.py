@@ -355,7 +355,7 @@ def test_induce_out_folder_must_be_writable_before_work(capsys, tmp_path, monkey
 
     def refuse(*args, **kwargs):
         raise PermissionError(13, 'Read-only file system')
-    monkeypatch.setattr(cli.tempfile, 'TemporaryFile', refuse)
+    monkeypatch.setattr('tempfile.TemporaryFile', refuse)
     monkeypatch.setattr('topomap_ros.core.particle_filter.induce_pf', lambda *a, **k: 1 / 0)
     code, _, err = run(['induce', '--fingerprints', fp, '--n', '1', '--out',
                         tmp_path / 'm.json'], capsys)

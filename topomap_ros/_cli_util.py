@@ -11,11 +11,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
-from topomap_ros.core.particle_filter import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
-           'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'MAX_PARTICLES',
+           'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
+           'MAX_PARTICLES',
            'MAX_LENGTH']
 
 EXIT_INPUT = 2
@@ -79,9 +80,8 @@ def count_upto(limit: int) -> Callable[[str], int]:
     return int_arg(lambda v: 1 <= v <= limit, f'an integer in 1..{limit}')
 
 
-#: Most particles (the mapper's range too), and most steps or traversals of a
-#: simulation: beyond, the filter's arrays or the seeds alone need gigabytes.
-MAX_PARTICLES = 10_000
+#: Most steps or traversals of a simulation: beyond, the filter's arrays or the seeds
+#: alone need gigabytes (particles: core.bounds.MAX_PARTICLES, the mapper's range too).
 MAX_LENGTH = 1_000_000
 particles_arg = count_upto(MAX_PARTICLES)
 length_arg = count_upto(MAX_LENGTH)
@@ -103,6 +103,14 @@ def writable_dir(path: str | os.PathLike[str]) -> Path:
     if p.exists() and not p.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(p))
     p.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryFile(dir=p):
-        pass
+    probe_writable(p)
     return p
+
+
+def probe_writable(folder: str | os.PathLike[str]) -> None:
+    """Make and remove a temporary file in an existing ``folder`` (OSError if it cannot).
+
+    Permission bits alone do not tell (root, read-only mounts, ``/proc``).
+    """
+    with tempfile.TemporaryFile(dir=folder):
+        pass

@@ -21,7 +21,6 @@ import argparse
 import importlib
 import logging
 import sys
-import tempfile
 from collections.abc import Hashable, Sequence
 from pathlib import Path
 from typing import Any
@@ -30,8 +29,8 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, non_negative_arg, one_line_parser,
-                                   particles_arg, positive_arg, seed_arg, sigma_arg,
-                                   weight_arg)
+                                   particles_arg, positive_arg, probe_writable, seed_arg,
+                                   sigma_arg, weight_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InductionFailure, InputError
 
@@ -95,9 +94,8 @@ def _check_out(path: str) -> Path:
     parent = p.parent if str(p.parent) else Path('.')
     if not parent.is_dir():
         raise InputError(f'--out {path}: folder {parent} does not exist')
-    try:   # a file must be makeable there (permission bits do not tell: root, read-only
-        with tempfile.TemporaryFile(dir=parent):   # mounts, /proc), before any work
-            pass
+    try:                          # before any work
+        probe_writable(parent)
     except OSError as exc:
         raise InputError(f'--out {path}: cannot write in {parent} '
                          f'({exc.strerror or exc})') from None

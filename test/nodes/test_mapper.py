@@ -725,3 +725,15 @@ def _attempt(func):
         return func()
     except InputError as err:
         return err
+
+
+def test_the_induction_process_raises_the_jobs_own_os_error():
+    # an OSError of the job itself is the job's error, not a dead process
+    from topomap_ros.nodes.mapper import _InductionProcess
+    proc = _InductionProcess()
+    try:
+        with pytest.raises(FileNotFoundError):
+            proc.run(os.stat, ('/no/such/file',), {}, threading.Event())
+        assert proc.run(os.getpid, (), {}, threading.Event()) == proc.pid
+    finally:
+        proc.close()

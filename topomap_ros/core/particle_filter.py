@@ -167,6 +167,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
 
@@ -196,12 +197,6 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
                                         walk_weight=1.0, gram_weight=1.0),
     'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0, gram_weight=0.0),
 }
-#: Smallest sigma_l and sigma_c: below, 1 / sigma^2 and (d / sigma)^2 overflow or lose
-#: every weight to underflow (a sigma of 1e-6 typical spreads is already a step function).
-MIN_SIGMA = 1e-6
-#: Largest sigma and term weight (walk, edge, unseen-gram): beyond, the squares overflow
-#: and a term swamps every other by hundreds of orders of magnitude.
-MAX_SIGMA = MAX_WEIGHT = 1e6
 #: Walk length and saturation (squared label distance in units of sigma_l^2) of the
 #: unseen-gram term of the refinement (:class:`_GramTerm`).
 GRAM_N = 3

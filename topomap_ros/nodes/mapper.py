@@ -141,8 +141,8 @@ from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
 from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, write_map_json
-from topomap_ros.core.particle_filter import (MIN_SIGMA, ParticleFilter, PFResult,
-                                              default_params, induce_pf)
+from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import BAD_PARAMETER, start_node
@@ -345,17 +345,20 @@ class Mapper(Node):
 
         p = self.declare_parameter
         p('n', 5, desc('gram length, odd >= 1 (next reset/reinduce)', integer=(1, 99)))
-        p('particles', 10, desc('particles N (next reset/reinduce)', integer=(1, 10000)))
+        p('particles', 10, desc('particles N (next reset/reinduce)',
+                                integer=(1, MAX_PARTICLES)))
         p('psi', 0.0, desc('prior of a new vertex, Eq. 9, in (0, 1]; 0 = the kind\'s '
                            'default (live)', floating=(0.0, 1.0)))
         p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in units of the kind\'s typical '
-                               'within-place spread, > 0; 0 = the kind\'s default (live)', floating=(0.0, 1e6)))
+                               'within-place spread, > 0; 0 = the kind\'s default (live)',
+                               floating=(0.0, MAX_SIGMA)))
         p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
                                'weighted (the filter\'s default; next reset/reinduce)',
-                               floating=(0.0, 1e6)))
+                               floating=(0.0, MAX_SIGMA)))
         p('gram_weight', -1.0, desc('weight of the unseen-gram term of ~/reinduce\'s '
                                     'refinement in nats, >= 0; -1 = the kind\'s default '
-                                    '(next reset/reinduce)', floating=(-1.0, 1e6)))
+                                    '(next reset/reinduce)',
+                                    floating=(-1.0, MAX_WEIGHT)))
         p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
                           integer=(-1, 2**31 - 1)))
         kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
@@ -645,12 +648,11 @@ class Mapper(Node):
         except InputError as err:
             return 'bad_value', f'place_fingerprint with a value its kind cannot have: {err}'
         if self._kind is None:
-            self._fix_kind(kind)
+            self._fix_kind(kind, space)
         return None, x
 
-    def _fix_kind(self, kind: str) -> None:
+    def _fix_kind(self, kind: str, space: FingerprintSpace) -> None:
         with self._lock:
-            space = FingerprintSpace.from_kind_label(kind)
             self._pf = self._new_filter(space, self._initial_graph)
             self._kind, self._space = kind, space
         self.get_logger().info(f'fingerprint kind {kind!r} (from the first message)')
@@ -938,12 +940,10 @@ class Mapper(Node):
             If there is no map yet or the file cannot be written.
         """
         raw = str(path or self.get_parameter('map_path').value)
-        if not raw.strip():
-            raise InputError('map_path is empty')
+        reason = self._check('map_path', raw)   # the parameter's rule, for any path
+        if reason:
+            raise InputError(reason)
         path = Path(raw)
-        if path.suffix.lower() == '.graphml':   # the GraphML would overwrite the JSON
-            raise InputError(f'map_path {raw!r} must name the JSON file (the GraphML '
-                             f'is written next to it with the stem)')
         if path.parent.exists() and not path.parent.is_dir():
             raise InputError(f'map_path {raw!r}: {path.parent} is not a folder')
         with self._lock:
@@ -1154,6 +1154,7 @@ class _InductionProcess:
     def run(self, func: Any, args: tuple, kwargs: dict[str, Any],
             stop: threading.Event) -> Any:
         """``func(*args, **kwargs)`` in the process; its exception is raised here."""
+        reply = None
         try:
             self._conn.send((func, args, kwargs))
             while not self._conn.poll(0.2):
@@ -1162,12 +1163,14 @@ class _InductionProcess:
                 if not self._proc.is_alive():
                     break
             else:
-                ok, value = self._conn.recv()
-                if ok:
-                    return value
-                raise value
+                reply = self._conn.recv()
         except (EOFError, OSError):
             pass                       # the pipe broke: the process is gone
+        if reply is not None:          # outside the try: the job's own OSError is its own
+            ok, value = reply
+            if ok:
+                return value
+            raise value
         self._proc.join(timeout=1.0)
         raise _ProcessDied(f'the re-induction process ended (exit code '
                            f'{self._proc.exitcode}) before it had finished')

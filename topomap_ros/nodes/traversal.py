@@ -303,7 +303,7 @@ class Traversal(Node):
             yield
 
     def _open_bag(self, path: str, sensor_qos) -> str:
-        from topomap_ros.bag import read_bag, topic_matches
+        from topomap_ros.bag import KNOWN_TOPIC_TYPES, read_bag, topic_matches
 
         messages = []
         undecodable = 0
@@ -311,13 +311,12 @@ class Traversal(Node):
             rel = next((t for t in _BAG_TOPICS if topic_matches(m.topic, t)), None)
             if rel is None:
                 continue
-            cls = _BAG_TOPICS[rel]
-            expected = f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+            expected = KNOWN_TOPIC_TYPES[rel]
             if m.msgtype != expected:   # replayed as is, nobody could read them
                 raise InputError(f'bag {path!r}: topic {m.topic} holds {m.msgtype}, '
                                  f'expected {expected}')
             try:                        # a truncated record would fail in every reader
-                deserialize_message(m.data, cls)
+                deserialize_message(m.data, _BAG_TOPICS[rel])
             except Exception:  # noqa: BLE001  any decoding failure: skip, count, warn once
                 undecodable += 1
                 continue
