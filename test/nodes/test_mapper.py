@@ -541,6 +541,32 @@ def test_bad_startup_parameters_raise():
         rclpy.shutdown(context=ctx)
 
 
+def test_startup_reads_the_initial_map_once_and_names_the_parameter(tmp_path, monkeypatch):
+    import topomap_ros.nodes.mapper as mapper_mod
+    good = tmp_path / 'start.json'
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {v: np.array([1.0 + v]) for v in G}, 'label')
+    write_map_json(good, G, extra={'kind': 'sonar_radius'})
+    (tmp_path / 'bad.json').write_text('{"nodes": [{"id": 0}], "edges": []}')
+    reads = []
+    real = mapper_mod.read_map_json
+    monkeypatch.setattr(mapper_mod, 'read_map_json',
+                        lambda path: reads.append(path) or real(path))
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        m = Mapper(context=ctx, parameter_overrides=[Parameter('initial_map', value=str(good))])
+        try:
+            assert len(reads) == 1 and m._initial_graph.number_of_nodes() == 3
+        finally:
+            m.destroy_node()
+        with pytest.raises(InputError, match='^parameter initial_map: .*label'):
+            Mapper(context=ctx, node_name='mapper2', parameter_overrides=[
+                Parameter('initial_map', value=str(tmp_path / 'bad.json'))])
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
 def test_initial_map_is_published_at_once_and_extended(harness, tmp_path):
     target = tmp_path / 'start.json'
     h = harness(map_path=str(target))

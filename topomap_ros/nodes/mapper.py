@@ -234,7 +234,8 @@ class Mapper(Node):
         self._declare_parameters()
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
                      'kind', 'initial_map', 'map_path', 'publish_period', 'queue_depth'):
-            reason = self._check(name, self.get_parameter(name).value)
+            # the session below reads initial_map; checking it here would read it twice
+            reason = self._check(name, self.get_parameter(name).value, read_map=False)
             if reason:
                 raise InputError(f'parameter {name}: {reason}')
 
@@ -284,7 +285,10 @@ class Mapper(Node):
         self._live = {'psi': self.get_parameter('psi').value,
                       'sigma_l': self.get_parameter('sigma_l').value}
 
-        self._start_session()                      # may raise InputError (initial_map)
+        try:
+            self._start_session()
+        except InputError as err:
+            raise InputError(f'parameter initial_map: {err}') from None
 
         depth = int(self.get_parameter('queue_depth').value)
         if depth > 0:
@@ -387,8 +391,11 @@ class Mapper(Node):
         p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
                                           floating=(0.01, 3600.0)))
 
-    def _check(self, name: str, value: Any) -> str | None:
-        """Reason why ``value`` is not acceptable for parameter ``name``, or None."""
+    def _check(self, name: str, value: Any, *, read_map: bool = True) -> str | None:
+        """Reason why ``value`` is not acceptable for parameter ``name``, or None.
+
+        ``read_map=False`` checks only that ``initial_map`` is a file.
+        """
         if name == 'n' and (value < 1 or value % 2 == 0):
             return f'n must be odd and >= 1, got {value}'
         if name == 'psi' and not (0.0 <= value <= 1.0):
@@ -407,10 +414,11 @@ class Mapper(Node):
         if name == 'initial_map' and value:
             if not Path(value).is_file():
                 return f'initial_map {value!r} is not a file'
-            try:
-                read_map_json(value)
-            except (InputError, OSError) as err:
-                return f'initial_map: {err}'
+            if read_map:
+                try:
+                    read_map_json(value)
+                except (InputError, OSError) as err:
+                    return f'initial_map: {err}'
         if name == 'map_path' and (not value.strip() or
                                    Path(value).suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
