@@ -374,11 +374,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
     if out is None:
         sys.stdout.write(text)
     else:
-        try:
-            with mapio.replacing(out) as tmp:
-                tmp.write_text(text, encoding='utf-8')
-        except OSError as exc:
-            raise InputError(f'--out {out}: cannot write ({exc.strerror or exc})') from None
+        mapio.write_replacing(out, lambda tmp: tmp.write_text(text, encoding='utf-8'),
+                              name=f'--out {out}')
     return EXIT_OK
 
 

@@ -321,6 +321,22 @@ def test_replacing_keeps_the_old_file_when_the_write_fails(tmp_path):
     assert target.stat().st_mode & 0o777 == 0o666 & ~mapio._UMASK   # not mkstemp's 0600
 
 
+def test_write_replacing_names_the_file_and_turns_os_errors_into_input_errors(tmp_path):
+    target = tmp_path / 'out.txt'
+    assert mapio.write_replacing(target, lambda tmp: tmp.write_text('x')) == target
+    assert target.read_text() == 'x'
+    with pytest.raises(InputError, match=r'^--out a/b.txt: folder .*nowhere does not exist$'):
+        mapio.write_replacing(tmp_path / 'nowhere' / 'b.txt', lambda tmp: None,
+                              name='--out a/b.txt')
+
+    def fails(tmp):
+        raise PermissionError(13, 'Permission denied')
+    with pytest.raises(InputError, match=r'out.txt: cannot write \(Permission denied\)$'):
+        mapio.write_replacing(target, fails)
+    assert target.read_text() == 'x'
+    assert [p.name for p in tmp_path.iterdir()] == ['out.txt']
+
+
 def test_a_map_write_that_fails_midway_leaves_the_earlier_map(tmp_path, monkeypatch):
     path = mapio.write_map_json(tmp_path / 'm.json', _discrete_map(), n=3)
     before = path.read_text()

@@ -34,7 +34,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,7 @@ __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
     'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
+    'write_replacing',
 ]
 
 
@@ -94,6 +95,42 @@ def replacing(path: PathLike) -> Iterator[Path]:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def write_replacing(path: PathLike, write: Callable[[Path], Any], *,
+                    name: str | None = None) -> Path:
+    """Write a file with ``write(tmp)``; ``path`` is replaced only when it returns.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write; its folder must exist.
+    write : callable
+        Called with the temporary file's path; writes the whole content there.
+    name : str, optional
+        How error messages name the file (default: ``path``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        If the folder does not exist or the file cannot be written (``path`` is
+        left as it was).
+    """
+    p = Path(path)
+    shown = str(p) if name is None else name
+    try:
+        with replacing(p) as tmp:
+            write(tmp)
+    except FileNotFoundError:
+        raise InputError(f'{shown}: folder {p.parent} does not exist') from None
+    except OSError as exc:
+        raise InputError(f'{shown}: cannot write ({exc.strerror or exc})') from None
+    return p
 
 
 # --------------------------------------------------------------------------- helpers
@@ -326,16 +363,8 @@ def write_map_json(path: PathLike, G: nx.Graph, **kw: Any) -> Path:
         If :func:`map_to_json` rejects ``G`` or ``extra``, the folder does not
         exist or the file cannot be written.
     """
-    p = Path(path)
     text = json.dumps(map_to_json(G, **kw), indent=1, allow_nan=False)
-    try:
-        with replacing(p) as tmp:
-            tmp.write_text(text + '\n', encoding='utf-8')
-    except FileNotFoundError:
-        raise InputError(f'{p}: folder {p.parent} does not exist') from None
-    except OSError as exc:
-        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
-    return p
+    return write_replacing(path, lambda tmp: tmp.write_text(text + '\n', encoding='utf-8'))
 
 
 def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
@@ -436,15 +465,7 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
         H.add_edge(*conv, **clean)
     if encoded:
         H.graph['json_attributes'] = ','.join(sorted(encoded))
-    p = Path(path)
-    try:
-        with replacing(p) as tmp:
-            nx.write_graphml(H, tmp)
-    except FileNotFoundError:
-        raise InputError(f'{p}: folder {p.parent} does not exist') from None
-    except OSError as exc:
-        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
-    return p
+    return write_replacing(path, lambda tmp: nx.write_graphml(H, tmp))
 
 
 def read_graphml(path: PathLike) -> nx.Graph:

@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from topomap_ros._cli_util import int_arg, seed_arg, writable_dir
 from topomap_ros.core.errors import InputError
-from topomap_ros.core.mapio import replacing
+from topomap_ros.core.mapio import write_replacing
 
 __all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_parallel',
            'write_csv', 'save_png']
@@ -120,23 +120,15 @@ def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> P
     fields: list[str] = []
     for row in rows:
         fields.extend(k for k in row if k not in fields)
-    p = Path(path)
-    try:
-        with replacing(p) as tmp, tmp.open('w', newline='') as fh:
+
+    def write(tmp: Path) -> None:
+        with tmp.open('w', newline='') as fh:
             writer = csv.DictWriter(fh, fieldnames=fields)
             writer.writeheader()
             writer.writerows(rows)
-    except OSError as exc:
-        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
-    return p
+    return write_replacing(path, write)
 
 
 def save_png(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
     """``fig.savefig`` as PNG, replacing ``path`` only when complete (as :func:`write_csv`)."""
-    p = Path(path)
-    try:
-        with replacing(p) as tmp:
-            fig.savefig(tmp, dpi=dpi, format='png')
-    except OSError as exc:
-        raise InputError(f'{p}: cannot write ({exc.strerror or exc})') from None
-    return p
+    return write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format='png'))
