@@ -26,10 +26,10 @@ setup(
     entry_points={
         'console_scripts': [
             'topomap = topomap_ros.cli:main',
-            'mapper = topomap_ros.nodes.mapper:main',
-            'place_detector = topomap_ros.nodes.place_detector:main',
-            'traversal = topomap_ros.nodes.traversal:main',
-            'demo_client = topomap_ros.demo:client_main',
+            'mapper = topomap_ros.nodes.entry:mapper',
+            'place_detector = topomap_ros.nodes.entry:place_detector',
+            'traversal = topomap_ros.nodes.entry:traversal',
+            'demo_client = topomap_ros.nodes.entry:demo_client',
         ],
     },
 )

@@ -1,0 +1,91 @@
+"""The nodes' console scripts: a signal while the node is still being imported exits 0."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from topomap_ros.demo import console_script
+
+pytestmark = pytest.mark.timeout(60)
+
+# A node module whose import takes long; it signals its own process halfway through.
+_SLOW_NODE = '''
+import os, signal, time
+os.kill(os.getpid(), signal.{sig})
+time.sleep(20)
+
+def main():
+    return 3
+'''
+
+_PLAIN_NODE = '''
+import signal
+
+def main():
+    # the start-up handler is gone: rclpy.init installs the node's own
+    return 4 if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL else 5
+'''
+
+_RUN = ('import sys; from topomap_ros.nodes.entry import run_entry; '
+        'sys.exit(run_entry(sys.argv[1]))')
+
+
+def _run_entry(tmp_path: Path, module: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(tmp_path)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    return subprocess.run([sys.executable, '-c', _RUN, module], env=env, text=True,
+                          capture_output=True, timeout=30)
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_a_signal_during_the_import_exits_0_without_traceback(tmp_path, sig):
+    (tmp_path / 'slow_node.py').write_text(_SLOW_NODE.format(sig=sig))
+    start = time.monotonic()
+    proc = _run_entry(tmp_path, 'slow_node')
+    assert time.monotonic() - start < 15            # the import was cut short
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert 'Traceback' not in proc.stderr and proc.stdout == ''
+
+
+def test_without_a_signal_main_runs_with_the_default_sigterm_handler(tmp_path):
+    (tmp_path / 'plain_node.py').write_text(_PLAIN_NODE)
+    assert _run_entry(tmp_path, 'plain_node').returncode == 4
+
+
+def _caught(pid: int) -> int:
+    """The process's mask of caught signals (0 once it is gone)."""
+    try:
+        text = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return 0
+    return int(next(line.split()[1] for line in text.splitlines()
+                    if line.startswith('SigCgt:')), 16)
+
+
+@pytest.mark.ros
+@pytest.mark.skipif(not Path('/proc/self/status').exists(), reason='needs /proc')
+@pytest.mark.parametrize('node', ['mapper', 'place_detector', 'traversal'])
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_the_console_scripts_exit_0_on_a_signal_as_soon_as_they_catch_it(node, sig):
+    proc = subprocess.Popen([console_script(node)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        # SIGTERM is caught from the entry point on (before: only from rclpy.init on)
+        while not _caught(proc.pid) & (1 << (signal.SIGTERM - 1)):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.poll()
+            time.sleep(0.002)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert proc.returncode == 0, (proc.returncode, out)
+    assert 'Traceback' not in out, out
