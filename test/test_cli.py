@@ -131,7 +131,11 @@ def test_bad_fingerprints_file(files, capsys):
      'not allowed with'),
     (['induce', '--grams', 'g.txt', '--n', 'three', '--out', 'm.json'], 'invalid int value'),
     (['induce', '--grams', 'g.txt', '--n', '3', '--restarts', '0', '--out', 'm.json'],
-     '--restarts must be >= 1'),
+     "argument --restarts: expected an integer in 1..100000, got '0'"),
+    (['induce', '--grams', 'g.txt', '--n', '3', '--restarts', '1000000000', '--out', 'm.json'],
+     'expected an integer in 1..100000'),         # was a run of days
+    (['induce', '--grams', 'g.txt', '--n', '3', '--max-trials', '-2', '--out', 'm.json'],
+     "argument --max-trials: expected an integer >= 1, got '-2'"),
     (['frobnicate'], 'invalid choice'),
     ([], 'required: COMMAND'),
 ])

@@ -28,13 +28,16 @@ from typing import Any
 import numpy as np
 
 from topomap_ros import __version__
-from topomap_ros._cli_util import (EXIT_INPUT, non_negative_arg, one_line_parser,
-                                   particles_arg, positive_arg, probe_writable, seed_arg,
-                                   sigma_arg, weight_arg)
+from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, non_negative_arg,
+                                   one_line_parser, particles_arg, positive_arg,
+                                   probe_writable, seed_arg, sigma_arg, weight_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InductionFailure, InputError
 
 __all__ = ['main', 'build_parser', 'track_history']
+
+#: Most SLS restarts ``induce`` takes: each costs up to seconds, so more is a typo.
+MAX_RESTARTS = 100_000
 
 _log = logging.getLogger('topomap')
 
@@ -100,18 +103,6 @@ def _check_out(path: str) -> Path:
         raise InputError(f'--out {path}: cannot write in {parent} '
                          f'({exc.strerror or exc})') from None
     return p
-
-
-def _positive(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f'{name} must be an integer, got {text!r}') from None
-        if value < 1:
-            raise argparse.ArgumentTypeError(f'{name} must be >= 1, got {value}')
-        return value
-    return parse
 
 
 def _warn(message: str) -> None:
@@ -433,8 +424,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
                    help='sls (default for --grams/--history), exact, or pf (default and '
                         'only choice for --fingerprints; also takes --history); see below')
-    p.add_argument('--restarts', type=_positive('--restarts'), help='SLS restarts (10)')
-    p.add_argument('--max-trials', type=_positive('--max-trials'),
+    p.add_argument('--restarts', type=count_upto(MAX_RESTARTS),
+                   help=f'SLS restarts (10, at most {MAX_RESTARTS})')
+    p.add_argument('--max-trials', type=count_arg,
                    help='SLS: merge trials per restart before giving up (default: automatic)')
     p.add_argument('--time-limit', type=positive_arg, metavar='SECONDS',
                    help='exact: time limit (default: none)')
