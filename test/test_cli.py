@@ -73,11 +73,22 @@ def test_grams_length_differs_from_n(files, capsys):
     assert_one_line_error(code, err, 'length 3', '--n is 5')
 
 
-@pytest.mark.parametrize('n', [0, -1, 2, 4])
-def test_n_even_or_below_one(files, capsys, n):
+@pytest.mark.parametrize('n', [0, -1, 2, 4, 10001])
+def test_n_even_or_out_of_range(files, capsys, n):
     code, _, err = run(['induce', '--grams', files.grams, '--n', n,
                         '--out', files.dir / 'm.json'], capsys)
-    assert_one_line_error(code, err, '--n must be odd and >= 1')
+    assert_one_line_error(code, err, f'--n must be odd and in 1..9999, got {n}')
+
+
+def test_grams_count_refuses_an_n_of_hours_at_once(files, capsys):
+    g = files.dir / 'g.json'
+    G = nx.path_graph(4)
+    nx.set_node_attributes(G, {v: 'AB'[v % 2] for v in G}, 'label')
+    mapio.write_map_json(g, G)
+    code, _, err = run(['grams', '--graph', g, '--n', 10 ** 6 + 1, '--count'], capsys)
+    assert_one_line_error(code, err, '--n must be odd and in 1..9999')   # ran for minutes
+    code, out, _ = run(['grams', '--graph', g, '--n', 9999, '--count'], capsys)
+    assert code == 0 and out.strip() == '2'     # ABAB... and BABA...
 
 
 def test_history_shorter_than_n(files, capsys):

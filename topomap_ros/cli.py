@@ -36,6 +36,9 @@ from topomap_ros.core.errors import InductionFailure, InputError
 
 __all__ = ['main', 'build_parser', 'track_history']
 
+#: Longest grams: ``grams --count`` takes seconds per 100000 of n and prints a number of
+#: as many digits; no induction needs grams of thousands of places.
+MAX_N = 9999
 #: Most SLS restarts ``induce`` takes: each costs up to seconds, so more is a typo.
 MAX_RESTARTS = 100_000
 
@@ -84,8 +87,8 @@ _Parser = one_line_parser('topomap')
 # --------------------------------------------------------------------------- helpers
 
 def _check_n(n: int) -> int:
-    if n < 1 or n % 2 == 0:
-        raise InputError(f'--n must be odd and >= 1, got {n}')
+    if not (1 <= n <= MAX_N and n % 2 == 1):
+        raise InputError(f'--n must be odd and in 1..{MAX_N}, got {n}')
     return n
 
 
