@@ -53,7 +53,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 
@@ -259,16 +259,7 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[
     InputError
         If the bag does not exist or cannot be read.
     """
-    from rosbags.rosbag2 import Reader, ReaderError
-
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f'bag {str(p)!r} does not exist')
-    try:
-        reader = Reader(p)
-        reader.open()
-    except (ReaderError, OSError) as err:  # OSError: no metadata.yaml, unreadable file
-        raise InputError(f'cannot read bag {str(p)!r}: {err}') from None
+    reader = _open_reader(path)
     try:
         conns = [c for c in reader.connections
                  if topics is None or any(topic_matches(c.topic, t) for t in topics)]
@@ -289,21 +280,32 @@ def bag_info(path: str | Path) -> dict:
         ``{'topics': {topic: {'type': str, 'count': int}}, 'duration': float (s),
         'messages': int}``
     """
+    reader = _open_reader(path)
+    try:
+        topics: dict[str, dict] = {}
+        for c in reader.connections:
+            entry = topics.setdefault(c.topic, {'type': c.msgtype, 'count': 0})
+            entry['count'] += int(c.msgcount)
+        return {'topics': topics, 'duration': reader.duration * 1e-9,
+                'messages': int(reader.message_count)}
+    finally:
+        reader.close()
+
+
+def _open_reader(path: str | Path) -> Any:
+    """An opened rosbags ``Reader`` of the bag at ``path``; InputError (one line) if none."""
     from rosbags.rosbag2 import Reader, ReaderError
 
     p = Path(path)
     if not p.exists():
         raise InputError(f'bag {str(p)!r} does not exist')
     try:
-        with Reader(p) as reader:
-            topics: dict[str, dict] = {}
-            for c in reader.connections:
-                entry = topics.setdefault(c.topic, {'type': c.msgtype, 'count': 0})
-                entry['count'] += int(c.msgcount)
-            return {'topics': topics, 'duration': reader.duration * 1e-9,
-                    'messages': int(reader.message_count)}
+        reader = Reader(p)
+        reader.open()
     except (ReaderError, OSError) as err:  # OSError: no metadata.yaml, unreadable file
-        raise InputError(f'cannot read bag {str(p)!r}: {err}') from None
+        # a YAML error spans lines (the offending text, a caret)
+        raise InputError(f'cannot read bag {str(p)!r}: {" ".join(str(err).split())}') from None
+    return reader
 
 
 # --------------------------------------------------------------------------- recording

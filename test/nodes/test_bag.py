@@ -80,6 +80,12 @@ def test_synth_bad_input(tmp_path):
     (tmp_path / 'junk').mkdir()
     with pytest.raises(InputError, match='cannot read'):
         list(bag.read_bag(tmp_path / 'junk'))
+    (tmp_path / 'junk' / 'metadata.yaml').write_text(
+        'rosbag2_bagfile_information:\n  version: [\n  storage_identifier: x\n')
+    for read in (lambda p: list(bag.read_bag(p)), bag.bag_info):
+        with pytest.raises(InputError, match="^cannot read bag .*YAML") as err:
+            read(tmp_path / 'junk')
+        assert '\n' not in str(err.value)        # the YAML error spans lines
 
 
 def test_cli_synth_and_info(tmp_path, capsys):
