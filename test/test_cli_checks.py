@@ -342,9 +342,16 @@ def test_induce_filter_options_checked_in_the_parser(capsys, tmp_path, option, v
     assert not (tmp_path / 'm.json').exists()
 
 
-def test_grams_count_prints_counts_of_any_size_and_large_n_lists_no_traceback(capsys, cycle_map):
-    code, out, _ = run(['grams', '--graph', cycle_map, '--n', 20001, '--count'], capsys)
-    assert code == 0 and len(out.strip()) > 4300              # was a ValueError
+def test_grams_count_prints_counts_of_any_size_and_large_n_lists_no_traceback(
+        capsys, cycle_map, tmp_path):
+    K4 = nx.complete_graph(4)               # 4 * 3 ** (n - 1) grams: 4771 digits at n = 9999
+    nx.set_node_attributes(K4, dict(zip(K4, 'ABCD')), 'label')
+    mapio.write_map_json(tmp_path / 'k4.json', K4)
+    code, out, _ = run(['grams', '--graph', tmp_path / 'k4.json', '--n', 9999, '--count'],
+                       capsys)
+    digits = math.floor(9998 * math.log10(3) + math.log10(4)) + 1
+    # was a ValueError (more than Python's 4300 digits); 4 * 3 ** 9998 ends in 6
+    assert code == 0 and len(out.strip()) == digits > 4300 and out.strip()[-1] == '6'
     code, _, err = run(['grams', '--graph', cycle_map, '--n', 1001], capsys)
     assert_one_line_error(code, err, 'distinct 1001-grams', '--count')   # was an OverflowError
 
