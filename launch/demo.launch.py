@@ -84,10 +84,10 @@ def generate_launch_description() -> LaunchDescription:
                          'length': ParameterValue(length, value_type=int),
                          # the demo's speed: 200 scans/s, 40 visits/s
                          'rate': 200.0,
-                         # all nodes start at once: the mapper must be subscribed before
-                         # the first fingerprint (a volatile topic), counted from the
-                         # detector's subscription
-                         'start_delay': 3.0,
+                         # all nodes start at once: the config's wait_for_topics holds
+                         # the walk until the mapper subscribes too; then a margin for
+                         # the detector to match it
+                         'start_delay': 1.0,
                          # stays up after the walk: its transient-local ground truth
                          # reaches the client whenever that joins
                          'exit_when_done': False}],

@@ -39,9 +39,9 @@ def nodes(tmp_path_factory):
         # as in the launch file: no idle re-induction, so the client's ~/reinduce decides
         'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'diagnostics_period:=0.2'],
         'place_detector': ['-p', 'kind:=both'],
-        # start_delay: the mapper is matched before the first fingerprint (volatile topic)
+        # the config's wait_for_topics holds the walk until the mapper subscribes
         'traversal': ['-p', 'mode:=sensors', '-p', 'seed:=1', '-p', f'length:={LENGTH}',
-                      '-p', 'rate:=400.0', '-p', 'start_delay:=3.0'],
+                      '-p', 'rate:=400.0', '-p', 'start_delay:=1.0'],
     }
     procs: dict[str, subprocess.Popen] = {}
     try:

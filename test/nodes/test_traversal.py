@@ -172,11 +172,26 @@ def test_waits_for_a_subscriber():
         c.close()
 
 
+def test_waits_for_the_subscribers_of_wait_for_topics_too():
+    c = Collector()                           # the main output has its subscriber
+    try:
+        tr = _traversal(c, mode='fingerprints', length=5, rate=200.0, start_delay=0.0,
+                        wait_for_topics='mapper_ready place_fingerprint')
+        c.spin_for(0.8)
+        assert tr.visits == 0 and c.fps == []
+        c.node.create_subscription(Int32, 'mapper_ready', lambda m: None, 1)
+        assert c.spin_until(lambda: len(c.fps) == 5 and len(c.places) == 5)
+    finally:
+        c.close()
+
+
 def test_parameter_checks():
     with private_context() as ctx:
         for bad, match in ([('mode', 'bag')], 'bag_path'), ([('mode', 'walk')], 'mode'), \
                 ([('mode', 'fingerprints'), ('kind', 'sift')], 'kind'), \
-                ([('sensor_qos', 'fast')], 'sensor_qos'):
+                ([('sensor_qos', 'fast')], 'sensor_qos'), \
+                ([('wait_for_topics', 'place_fingerprint 2nd')],
+                 'wait_for_topics: Invalid topic name: .* must not start with a number'):
             with pytest.raises(InputError, match=match):
                 Traversal(context=ctx, parameter_overrides=[Parameter(k, value=v)
                                                             for k, v in bad])
@@ -199,6 +214,7 @@ def test_parameter_checks():
     ('mode', 'fingerprints'), ('seed', 7), ('length', 50), ('start', 3),
     ('scans_between_places', 1), ('scans_at_place', 4), ('kind', 'both'),
     ('bag_path', 'x.mcap'), ('playback_rate', 2.0), ('wait_for_subscribers', False),
+    ('wait_for_topics', 'place_fingerprint'),
     ('sensor_qos', 'reliable'), ('beams', 36), ('range_noise', 0.01),
     ('corridor_half_width', 1.5), ('range_max', 20.0), ('image_encoding', 'bgr8'),
     ('frame_id', 'sonar')])

@@ -27,7 +27,9 @@ In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place o
 visit, published just before the visit's sensor data or fingerprint.
 
 With ``wait_for_subscribers`` (default) nothing is published until the main output
-(``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) has a subscriber, plus
+(``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) and every topic of
+``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
+so that in sensors mode the mapper behind the detector is up too) have a subscriber, plus
 ``start_delay`` seconds for the other endpoints to match. After the last visit the node
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
@@ -71,9 +73,11 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
+from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
@@ -128,6 +132,9 @@ class Traversal(Node):
         p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
                                       lo=0.0, hi=1000.0))
         p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
+        p('wait_for_topics', '', _desc('further topics (space-separated) that need a '
+                                       'subscriber before the start, e.g. '
+                                       'place_fingerprint: the mapper behind the detector'))
         p('start_delay', 0.5, _desc('extra seconds after the first subscriber appears',
                                     lo=0.0, hi=60.0))
         p('exit_when_done', False, _desc('exit 0 after the last visit (and drain_time)'))
@@ -147,7 +154,7 @@ class Traversal(Node):
         self._params = {name: self.get_parameter(name).value for name in (
             'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
             'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'wait_for_subscribers',
-            'start_delay', 'exit_when_done', 'drain_time', 'sensor_qos', 'beams',
+            'wait_for_topics', 'start_delay', 'exit_when_done', 'drain_time', 'sensor_qos', 'beams',
             'range_noise', 'corridor_half_width', 'range_max', 'image_encoding', 'frame_id')}
         problem = self._check(self._params)
         if problem:
@@ -187,6 +194,8 @@ class Traversal(Node):
             self._main_topic = self._open_bag(prm['bag_path'], sensor_qos)
             self._plan = self._bag_plan()
             period = _BAG_TICK
+        self._wait_topics = [self._main_topic] + [
+            t for t in prm['wait_for_topics'].split() if t != self._main_topic]
         self._timer = self.create_timer(period, self._tick)
         self.get_logger().info(
             f'traversal in {mode} mode'
@@ -212,6 +221,11 @@ class Traversal(Node):
                 return str(err)
         if prm['corridor_half_width'] * 1.25 >= prm['range_max'] * 0.9:
             return 'corridor_half_width must be well below range_max'
+        for topic in prm['wait_for_topics'].split():
+            try:
+                validate_topic_name(topic)
+            except InvalidTopicNameException as err:
+                return f'wait_for_topics: {" ".join(str(err).split())}'
         return None
 
     def _publisher(self, msg_type, topic: str, qos):
@@ -390,15 +404,19 @@ class Traversal(Node):
                 self.should_exit = True
             return
         if not self._started:
-            if self.count_subscribers(self._main_topic) > 0:
+            missing = [t for t in self._wait_topics if self.count_subscribers(t) == 0]
+            if not missing:
                 if self._subscriber_seen is None:
                     self._subscriber_seen = now
                 if now - self._subscriber_seen >= self._params['start_delay']:
                     self._started = True
                     self.get_logger().info('subscriber found, starting')
-            elif now - self._last_wait_log >= 10.0:
-                self._last_wait_log = now
-                self.get_logger().info(f'waiting for a subscriber on {self._main_topic}')
+            else:
+                self._subscriber_seen = None      # one went away: wait again
+                if now - self._last_wait_log >= 10.0:
+                    self._last_wait_log = now
+                    self.get_logger().info(f'waiting for a subscriber on '
+                                           f'{" and ".join(missing)}')
             if not self._started:
                 return
         try:
