@@ -288,6 +288,25 @@ def test_a_reliable_reader_of_the_best_effort_default_is_counted_as_incompatible
         c.close()
 
 
+def test_the_walk_waits_for_a_reader_its_qos_serves():
+    c = Collector(subscribe=False)
+    try:
+        # a reliable reader of the best-effort default gets nothing: no start for it
+        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
+                                   conv.sensor_qos(reliable=True))
+        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+            Parameter('length', value=2), Parameter('start_delay', value=0.0),
+            Parameter('rate', value=200.0)]))
+        c.spin_for(0.8)
+        assert tr.visits == 0 and tr._readers('sonar/scan') == 0
+        assert tr.count_subscribers('sonar/scan') == 1
+        got = []
+        c.node.create_subscription(LaserScan, 'sonar/scan', got.append, conv.sensor_qos())
+        assert c.spin_until(lambda: tr.finished and got)
+    finally:
+        c.close()
+
+
 def _run(args, timeout=60):
     return subprocess.run([str(BIN / 'traversal'), '--ros-args', *args],
                           capture_output=True, text=True, timeout=timeout)

@@ -29,7 +29,8 @@ visit, published just before the visit's sensor data or fingerprint.
 With ``wait_for_subscribers`` (default) nothing is published until the main output
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) and every topic of
 ``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
-so that in sensors mode the mapper behind the detector is up too) have a subscriber, plus
+so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
+the node's own topics, one whose QoS its publisher serves), plus
 ``start_delay`` seconds for the other endpoints to match. After the last visit the node
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
@@ -67,7 +68,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Iterator
+from typing import Any, Iterator
 
 import numpy as np
 import rclpy
@@ -76,6 +77,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import Image, LaserScan
@@ -107,6 +109,19 @@ _BURST = 50  # messages per tick at playback_rate 0
 # Read by the timer on every tick; all other parameters shape the walk, the bag replay
 # or the publishers when the node starts, so a runtime change cannot take effect.
 _LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time'})
+
+
+def _serves(pub: QoSProfile, sub: QoSProfile) -> bool:
+    """Whether a publisher with QoS ``pub`` delivers to a subscription with QoS ``sub``.
+
+    The two request-offered rules that matter here (``qos_check_compatible`` takes the
+    graph's infinite deadline for a set one and refuses every pair).
+    """
+    if pub.reliability == ReliabilityPolicy.BEST_EFFORT and \
+            sub.reliability == ReliabilityPolicy.RELIABLE:
+        return False
+    return not (pub.durability == DurabilityPolicy.VOLATILE and
+                sub.durability == DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class Traversal(Node):
@@ -165,6 +180,7 @@ class Traversal(Node):
         self.diag = DiagnosticsReporter(self, task='traversal')
         self.diag.set_value('mode', prm['mode'])
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
+        self._own_pubs: dict[str, Any] = {}      # topic -> publisher (see _readers)
         self._pub_true = self._publisher(Int32, 'traversal/true_place', conv.truth_qos())
         self._pub_scan = self._pub_image = self._pub_fp = None
         self.finished = False
@@ -236,7 +252,21 @@ class Traversal(Node):
                               f'not offer (a reliable reader of a best-effort topic? set '
                               f'sensor_qos:=reliable here or sensor_data there)')
         events = PublisherEventCallbacks(incompatible_qos=incompatible)
-        return self.create_publisher(msg_type, topic, qos, event_callbacks=events)
+        pub = self.create_publisher(msg_type, topic, qos, event_callbacks=events)
+        self._own_pubs[topic] = pub
+        return pub
+
+    def _readers(self, topic: str) -> int:
+        """Subscribers of ``topic`` that this node's publisher there serves (all if none).
+
+        ``count_subscribers`` also counts a reader whose QoS the publisher does not
+        offer; the walk must not start for it, it would get nothing.
+        """
+        infos = self.get_subscriptions_info_by_topic(topic)
+        pub = self._own_pubs.get(topic)
+        if pub is None:
+            return len(infos)
+        return sum(_serves(pub.qos_profile, info.qos_profile) for info in infos)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # another spelling of the kind (sonar_radius for sonar) is no change
@@ -404,7 +434,7 @@ class Traversal(Node):
                 self.should_exit = True
             return
         if not self._started:
-            missing = [t for t in self._wait_topics if self.count_subscribers(t) == 0]
+            missing = [t for t in self._wait_topics if self._readers(t) == 0]
             if not missing:
                 if self._subscriber_seen is None:
                     self._subscriber_seen = now
