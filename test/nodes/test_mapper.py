@@ -434,6 +434,17 @@ def test_save_reinduce_reset_services(harness, tmp_path):
 
     resp = h.call('reset')
     assert resp.success, resp.message
+    # an empty map replaces the latched one: a late subscriber gets no pre-reset map
+    assert h.spin_until(lambda: h.maps[-1]['nodes'] == [], 5.0)
+    late = []
+    h.client.create_subscription(String, 'topological_map',
+                                 lambda m: late.append(json.loads(m.data)), conv.map_qos())
+    assert h.spin_until(lambda: late, 5.0)
+    assert late == [h.maps[-1]] and late[0]['assignment'] == [] and late[0]['edges'] == []
+    assert late[0]['current_place'] == -1 and late[0]['kind'] is None   # the next one's
+    assert late[0]['update'] > after['update'] and late[0]['schema'] == SCHEMA
+    assert h.spin_until(lambda: [m.action for m in h.markers[-1].markers] == [Marker.DELETEALL],
+                        5.0)
     for x in X[:4]:
         h.publish('sonar_radius', x)
     data = h.wait_assignment(4)

@@ -90,9 +90,10 @@ makes DDS apply flow control to the publisher instead of dropping.
 
 Parameters
 ----------
-Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``, ``kind``,
-``initial_map``) take effect when the filter is next built: at start-up, at ``~/reset``, or
-with ``~/reinduce``. ``psi`` and ``sigma_l`` also apply at once to the running filter.
+Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``) take
+effect when the filter is next built: at start-up, at ``~/reset``, or with ``~/reinduce``;
+``kind`` and ``initial_map`` start a session, so they take effect at ``~/reset`` only (a
+re-induction replays the session's history, of the session's kind). ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
 ``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once.
 ``queue_depth`` and ``diagnostics_period`` are read-only.
@@ -176,6 +177,8 @@ CONSISTENCY_DUTY = 0.2
 #: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
 MIN_QUEUE_DEPTH = 100
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'initial_map')
+#: ... of which these start a session: ~/reinduce keeps the session's.
+_SESSION_PARAMS = ('kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 
 
@@ -274,7 +277,7 @@ class Mapper(Node):
         self._latency_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self._layout = Layout(spacing=1.0, seed=0)
         self._marker_cache = MarkerCache()
-        self._marker_pending: tuple[PFResult, int] | None = None
+        self._marker_pending: tuple[nx.Graph, int, int] | None = None  # (map, place, update)
         self._reinduce_lock = threading.Lock()     # one re-induction at a time
         self._pool: Any = None                     # its process, started on first use
         self._pool_lock = threading.Lock()
@@ -443,9 +446,14 @@ class Mapper(Node):
                         self._apply_live(self._pf)
             if prm.name in _FILTER_PARAMS:
                 later.append(prm.name)
-        if later:
-            self.get_logger().info(f'{", ".join(later)} take(s) effect at the next '
+        session = [name for name in later if name in _SESSION_PARAMS]
+        rebuilt = [name for name in later if name not in _SESSION_PARAMS]
+        if rebuilt:
+            self.get_logger().info(f'{", ".join(rebuilt)} take(s) effect at the next '
                                    f'~/reset or ~/reinduce')
+        if session:
+            self.get_logger().info(f'{", ".join(session)} take(s) effect at the next '
+                                   f'~/reset')
         return SetParametersResult(successful=True)
 
     def _apply_live(self, pf: ParticleFilter) -> None:
@@ -604,25 +612,25 @@ class Mapper(Node):
             res = self._result
             if res is None:
                 return None
-            try:
-                stamp = self.get_clock().now().nanoseconds * 1e-9
-            except (RuntimeError, ValueError):        # clock gone during shutdown
-                stamp = time.time()
-            extra = {
-                'schema': SCHEMA,
-                'current_place': int(res.current_place),
-                'weight': _finite_or_none(res.weight),
-                'consistency': None if self._cons_job is not None else
-                _finite_or_none(res.consistency),
-                'kind': self._kind,
-                'stamp': stamp,
-                'update': self._updates,
-                'processed': self._result_processed,
-                'received': self._received,
-            }
+            extra = self._map_extra(
+                int(res.current_place), _finite_or_none(res.weight),
+                None if self._cons_job is not None else _finite_or_none(res.consistency),
+                self._result_processed)
             data = map_to_json(res.graph, n=res.n, assignment=[], extra=extra)
             data['assignment'] = self._assignment()   # same key order as map_to_json's
             return data
+
+    def _map_extra(self, current_place: int, weight: float | None,
+                   consistency: float | None, processed: int) -> dict[str, Any]:
+        """The published map's keys besides the graph and the assignment."""
+        try:
+            stamp = self.get_clock().now().nanoseconds * 1e-9
+        except (RuntimeError, ValueError):        # clock gone during shutdown
+            stamp = time.time()
+        return {'schema': SCHEMA, 'current_place': current_place, 'weight': weight,
+                'consistency': consistency, 'kind': self._kind, 'stamp': stamp,
+                'update': self._updates, 'processed': processed,
+                'received': self._received}
 
     # ------------------------------------------------------------------ input
 
@@ -857,7 +865,23 @@ class Mapper(Node):
                 self._place_pub.publish(Int32(data=int(res.current_place)))
         except (InvalidHandle, RCLError):
             pass                                   # the context is shutting down
-        self._marker_pending = (res, self._updates)
+        self._marker_pending = (res.graph, res.current_place, self._updates)
+
+    def _publish_empty(self) -> None:
+        """After a reset that leaves no map: an empty map replaces the latched one.
+
+        Called with the lock held. Without it a late subscriber would still get the map
+        from before the reset.
+        """
+        self._updates += 1
+        data = map_to_json(nx.Graph(), n=int(self.get_parameter('n').value), assignment=[],
+                           extra=self._map_extra(-1, None, None, self._processed))
+        self._published, self._result_update = data, self._updates
+        try:
+            self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
+        except (InvalidHandle, RCLError):
+            pass                                   # the context is shutting down
+        self._marker_pending = (nx.Graph(), -1, self._updates)
 
     def _publish_markers(self) -> None:
         """Timer (executor thread): markers of the latest map, at most every MARKER_PERIOD.
@@ -870,11 +894,11 @@ class Mapper(Node):
             pending, self._marker_pending = self._marker_pending, None
         if pending is None or not self.get_parameter('publish_markers').value:
             return
-        res, update = pending
-        pos = self._layout.update(res.graph)
+        graph, current_place, update = pending
+        pos = self._layout.update(graph)
         try:
             self._marker_pub.publish(map_markers(
-                res.graph, pos, current_place=res.current_place,
+                graph, pos, current_place=current_place,
                 frame_id=self.get_parameter('frame_id').value, tag=str(update),
                 cache=self._marker_cache))
         except (InvalidHandle, RCLError):
@@ -932,7 +956,10 @@ class Mapper(Node):
         self._install_session(*session)
         with self._lock:
             self._refresh_result()
-            self._publish()
+            if self._result is None:
+                self._publish_empty()
+            else:
+                self._publish()
         response.success = True
         response.message = (f'reset: kind {self._kind or "(next fingerprint)"}'
                             f'{", from " + self.get_parameter("initial_map").value if self._initial_graph is not None else ""}'
