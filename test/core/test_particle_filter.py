@@ -288,6 +288,14 @@ def test_an_n_too_large_for_the_map_is_a_clear_error_not_an_exhausted_memory():
     X = wh.sample_fingerprints(walk, 'sonar_radius', seed=1)
     with pytest.raises(TooManyWalks, match='use a smaller n'):
         induce_pf(X, 41, seed=0, space=SONAR)
+    # or the map without its Hausdorff distance, when that is only reported
+    res = induce_pf(X, 41, seed=0, space=SONAR, too_many_walks='nan')
+    assert math.isnan(res.consistency) and len(res.assignment) == 100
+    assert math.isnan(map_score(walk, X, 41, space=SONAR, too_many_walks='nan')['hausdorff'])
+    with pytest.raises(TooManyWalks):            # in the weights it cannot be left out
+        induce_pf(X, 41, seed=0, space=SONAR, sigma_c=0.5, too_many_walks='nan')
+    with pytest.raises(InputError, match="too_many_walks must be 'raise' or 'nan'"):
+        ParticleFilter(SONAR, n=3, too_many_walks='skip')
 
 
 def test_sigma_c_puts_the_hausdorff_term_in_the_weights():

@@ -7,6 +7,7 @@ import networkx as nx
 import pytest
 
 from topomap_ros.core import wean_hall as wh
+from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import EXPERIMENTS, _pf_common, fig7, fig10, pf_ablations, pf_tradeoff
 
 
@@ -43,6 +44,17 @@ def test_figure_experiments_write_rows_and_plot(module, name, tmp_path, capsys):
     assert len({r['seed'] for r in rows}) == 3
     out = capsys.readouterr().out
     assert f'{name}: isomorphic' in out and 'oracle' in out
+
+
+def test_a_map_with_too_many_walks_loses_its_hausdorff_distance_not_the_run(tmp_path, capsys):
+    # n = 13: the truth has 1.7e6 walks, the filter's maps of this seed more than 2e6
+    assert fig7.run(_args(fig7, tmp_path, '--traversals', '2', '--n', '13', '--seed', '0')) == 0
+    rows = _rows(tmp_path / 'fig7.csv')          # was an error after the progress bar
+    assert len(rows) == 2 and any(r['hausdorff'] == 'nan' for r in rows)
+    assert all(int(r['n_vertices']) >= 1 for r in rows)
+    assert 'not computed for ' in capsys.readouterr().out
+    with pytest.raises(InputError, match=r'times 2 for its split maps'):
+        pf_tradeoff.run(_args(pf_tradeoff, tmp_path, '--traversals', '1', '--n', '13'))
 
 
 def test_figure_experiment_is_reproducible(tmp_path):

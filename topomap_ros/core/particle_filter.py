@@ -168,7 +168,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
-from topomap_ros.core.errors import InputError
+from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
 
 __all__ = [
@@ -975,6 +975,11 @@ class ParticleFilter:
     gram_scale : float
         Squared label distance, in units of ``sigma_l ** 2``, at which a map walk
         counts as wholly unseen (default :data:`GRAM_SCALE`).
+    too_many_walks : {'raise', 'nan'}
+        When a map has more than :data:`~topomap_ros.core.grams.MAX_WALKS` walks of
+        ``n`` vertices its Hausdorff distance cannot be computed: raise
+        :class:`~topomap_ros.core.errors.TooManyWalks` (the default), or report NaN.
+        With ``sigma_c`` set the distance is in the weights, and it always raises.
 
     Attributes
     ----------
@@ -1010,8 +1015,12 @@ class ParticleFilter:
                  resampling: str = 'optimal', weights: str = 'fresh', prune: float = 30.0,
                  max_scored: int | None = None, temperature: float = 1.0,
                  track_consistency: bool = True, gram_weight: float | None = None,
-                 gram_n: int = GRAM_N, gram_scale: float = GRAM_SCALE) -> None:
+                 gram_n: int = GRAM_N, gram_scale: float = GRAM_SCALE,
+                 too_many_walks: str = 'raise') -> None:
         self.n = check_n(n)
+        if too_many_walks not in ('raise', 'nan'):
+            raise InputError(f"too_many_walks must be 'raise' or 'nan', got {too_many_walks!r}")
+        self.too_many_walks = too_many_walks
         if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) \
                 or particles < 1:
             raise InputError(f'particles must be a positive integer, got {particles!r}')
@@ -1448,7 +1457,12 @@ class ParticleFilter:
             dg = self._dg_rows(self._means(p), self._gamma[:self._ngram])
         else:
             dg = p.dg[:k, :self._ngram]
-        walks = walks_of_adjacency(p.adj[:k, :k], self.n)
+        try:
+            walks = walks_of_adjacency(p.adj[:k, :k], self.n)
+        except TooManyWalks:
+            if self.too_many_walks == 'nan' and not self.uses_consistency:
+                return math.nan
+            raise
         mask = p.visited[:k][walks].all(axis=1) if self._has_initial else None
         return hausdorff_rows(dg, walks, mask)
 
@@ -2562,8 +2576,8 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
         history's n-grams.
     **params
         ``psi``, ``sigma_l``, ``sigma_c``, ``walk_weight``, ``edge_cost``,
-        ``distance``, ``gram_weight``, ``gram_n``, ``gram_scale`` as for
-        :class:`ParticleFilter`; other keys are ignored.
+        ``distance``, ``gram_weight``, ``gram_n``, ``gram_scale``, ``too_many_walks``
+        as for :class:`ParticleFilter`; other keys are ignored.
 
     Returns
     -------
@@ -2592,7 +2606,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
             raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
     params = {k: v for k, v in params.items()
               if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'distance',
-                       'gram_weight', 'gram_n', 'gram_scale')}
+                       'gram_weight', 'gram_n', 'gram_scale', 'too_many_walks')}
     pf = ParticleFilter(space, n=n, particles=1, seed=0, track_consistency=True,
                         gamma_env=arr if mode == 'replay' else None, **params)
     pf._hist = arr.copy()

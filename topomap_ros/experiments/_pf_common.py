@@ -30,6 +30,7 @@ oracle (:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from collections.abc import Hashable, Sequence
 from pathlib import Path
@@ -96,28 +97,34 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) 
                         help='pruning bound in nats for the consistency evaluation')
 
 
-def check_gram_length(length: int, n: int) -> None:
+def check_gram_length(length: int, n: int, headroom: float = 1.0) -> None:
     """Before any work: n must fit the traversals and the consistency check.
 
     A traversal shorter than n has no n-gram to fit; past
     :data:`~topomap_ros.core.grams.MAX_WALKS` walks of n vertices of the Wean Hall graph
     the true map's Hausdorff distance cannot be computed, and every traversal would fail
-    after the progress bar started.
+    after the progress bar started. ``headroom`` > 1 asks for that many times the true
+    map's walks (for maps that must be scored, such as splits of the truth); an induced
+    map past the limit only loses its Hausdorff distance (NaN, ``too_many_walks``).
     """
     from topomap_ros.core import wean_hall  # noqa: PLC0415
     from topomap_ros.core.grams import MAX_WALKS, count_walks  # noqa: PLC0415
     if length < n:
         raise InputError(f'--length {length} is shorter than the gram length n = {n}')
     walks = count_walks(nx.to_numpy_array(wean_hall.wean_graph(), dtype=bool), n)
-    if walks > MAX_WALKS:
-        raise InputError(f'n = {n}: the Wean Hall graph has {walks:.3g} walks of {n} vertices, '
-                         f'more than the {MAX_WALKS:.3g} the consistency check can list; '
-                         f'use a smaller n')
+    if walks * headroom > MAX_WALKS:
+        room = f' (times {headroom:g} for its split maps)' if headroom != 1 else ''
+        raise InputError(f'n = {n}: the Wean Hall graph has {walks:.3g} walks of {n} '
+                         f'vertices{room}, more than the {MAX_WALKS:.3g} the consistency '
+                         f'check can list; use a smaller n')
 
 
 def pf_params(args: argparse.Namespace) -> dict[str, Any]:
     """Filter keyword arguments from parsed flags (None = per-kind default)."""
-    out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling)
+    # a map with too many walks of n vertices gets no Hausdorff distance (NaN in its row)
+    # instead of ending the experiment after its progress bar started
+    out = dict(particles=args.particles, mode=args.mode, resampling=args.resampling,
+               too_many_walks='nan')
     if args.no_refine:
         out['refine'] = False
     if args.passes != 1:
@@ -194,7 +201,7 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
     truth = visited_subgraph(G, walk)
     score_kw = {k: v for k, v in p.items()
                 if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost',
-                         'gram_weight')}
+                         'gram_weight', 'too_many_walks')}
     if p.get('refine') is False or p.get('sigma_c') is not None:
         score_kw['gram_weight'] = 0.0  # only the refinement uses the unseen-gram term
     true_score = map_score(walk, X, n, space=space, mode=mode, **score_kw)['log_score']
@@ -232,11 +239,14 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     def mean(key: str) -> float:
         return float(np.mean([r[key] for r in rows]))
     iso = sum(r['isomorphic'] for r in rows)
+    hd = np.array([r['hausdorff'] for r in rows], float)
     return dict(traversals=k, isomorphic=iso, iso_rate=iso / k,
                 visited_all=sum(r['visited_all'] for r in rows),
                 iso_among_visited_all=sum(r['isomorphic'] for r in rows if r['visited_all']),
                 eleven_vertices=sum(r['n_vertices'] == 11 for r in rows),
-                mean_vertices=mean('n_vertices'), mean_hausdorff=mean('hausdorff'),
+                mean_vertices=mean('n_vertices'),
+                mean_hausdorff=float(np.nanmean(hd)) if np.isfinite(hd).any() else math.nan,
+                hausdorff_unavailable=int(np.isnan(hd).sum()),
                 partition_accuracy=mean('partition_accuracy'),
                 oracle_accuracy=mean('oracle_accuracy'),
                 oracle_isomorphic=sum(r['oracle_isomorphic'] for r in rows),
@@ -254,7 +264,9 @@ def format_summary(name: str, s: dict[str, Any]) -> str:
             f"(of those isomorphic {s['iso_among_visited_all']}), "
             f"partition accuracy {s['partition_accuracy']:.3f} "
             f"(oracle {s['oracle_accuracy']:.3f}), map score >= truth's "
-            f"{s['found_ge_true']}, mean Hausdorff {s['mean_hausdorff']:.3f}, "
+            f"{s['found_ge_true']}, mean Hausdorff {s['mean_hausdorff']:.3f}"
+            + (f" (not computed for {s['hausdorff_unavailable']}: more walks of n vertices "
+               f"than can be listed)" if s.get('hausdorff_unavailable') else '') + ", "
             f"{s['mean_seconds']:.2f} s/traversal")
 
 

@@ -46,6 +46,9 @@ DESCRIPTION = 'PF objective trade-off: true map vs merged/split maps (Hausdorff,
 
 _log = logging.getLogger(__name__)
 
+#: How many times the true map's walks the candidates may have (a split of the hub adds
+#: about a third at n = 11); n = 13 is refused up front rather than failing mid-run.
+SPLIT_HEADROOM = 2.0
 KINDS = ('sonar_radius', 'rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5', 'discrete')
 
 
@@ -185,7 +188,9 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
 
 def run(args: argparse.Namespace) -> int:
     """Run the trade-off study; returns the exit code."""
-    _pf_common.check_gram_length(args.length, args.n)
+    # the split candidates have more walks than the truth, and the paper's objective
+    # needs every candidate's Hausdorff distance
+    _pf_common.check_gram_length(args.length, args.n, headroom=SPLIT_HEADROOM)
     out = _runner.prepare(args)
     tasks = [(kind, s, args.length, args.n, args.psi, args.sigma_l, args.paper_sigma_c)
              for kind in args.kinds for s in _pf_common.seeds(args.seed, args.traversals)]
