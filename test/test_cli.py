@@ -391,6 +391,35 @@ def test_induce_pf_parameters_are_used_and_stored(tmp_path, capsys):
     assert code == 2 and 'gram-weight' in err and not out2.exists()
 
 
+def test_induce_pf_sigma_c_reaches_the_filter_and_online_mode_without_it_is_warned(
+        tmp_path, capsys):
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.environments import random_traversal
+    from topomap_ros.core.fingerprints import FingerprintSpace
+    from topomap_ros.core.particle_filter import induce_pf
+    walk = random_traversal(wean_hall.wean_graph(), 30, seed=2)
+    X = wean_hall.sample_fingerprints(walk, 'sonar_radius', seed=2)
+    path = tmp_path / 'f.npy'
+    np.save(path, X)
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--seed', 0,
+                        '--mode', 'online', '--sigma-c', 0.3, '--out', out], capsys)
+    assert code == 0 and err == '', err
+    _, meta = mapio.read_map_json(out)
+    want = induce_pf(X, 3, mode='online', seed=0, sigma_c=0.3,
+                     space=FingerprintSpace('sonar_radius'))
+    assert meta['sigma_c'] == 0.3 and meta['assignment'] == [int(v) for v in want.assignment]
+    assert meta['consistency'] == pytest.approx(want.consistency)
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--seed', 0,
+                        '--mode', 'online', '--out', out], capsys)
+    assert code == 0 and 'warning: --mode online gives the map of replay mode' in err
+    hist = tmp_path / 'h.txt'
+    hist.write_text('\n'.join('AB' * 8))       # the map A - B
+    code, _, err = run(['induce', '--history', hist, '--n', 3, '--sigma-c', 0.3,
+                        '--out', out], capsys)
+    assert code == 0 and 'warning: --sigma-c is ignored by --method sls' in err
+
+
 def test_induce_pf_from_label_history(tmp_path, capsys):
     pytest.importorskip('topomap_ros.core.particle_filter')
     labels = ['A', 'B', 'C', 'B'] * 6 + ['A']

@@ -220,7 +220,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     if method != 'pf' and source == 'fingerprints':
         raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
                          f'use --method pf with --fingerprints')
-    pf_only = ('particles', 'mode', 'psi', 'sigma_l', 'gram_weight', 'no_deep_search')
+    pf_only = ('particles', 'mode', 'psi', 'sigma_l', 'sigma_c', 'gram_weight',
+               'no_deep_search')
     ignored = {'sls': ('time_limit', 'no_unique_check') + pf_only,
                'exact': ('restarts', 'max_trials', 'seed') + pf_only,   # deterministic
                'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
@@ -251,6 +252,11 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     # warned once the inputs are read: a failing command prints its error line alone
     for name in ignored_given:
         _warn(f'--{name.replace("_", "-")} is ignored by --method {method}')
+    if method == 'pf' and args.mode == 'online' and args.sigma_c is None:
+        # Gamma only enters the weights through the consistency term; the reported
+        # distance uses the whole history's grams either way
+        _warn('--mode online gives the map of replay mode unless --sigma-c puts the '
+              'consistency term in the weights')
     extra: dict[str, Any] = {'method': method, 'seed': seed}
     assignment = None
     if method == 'sls':
@@ -290,7 +296,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     else:
         from topomap_ros.core import particle_filter  # noqa: PLC0415
         # unset: the kind's default (particle_filter.DEFAULTS)
-        params = {k: getattr(args, k) for k in ('psi', 'sigma_l', 'gram_weight')
+        params = {k: getattr(args, k) for k in ('psi', 'sigma_l', 'sigma_c', 'gram_weight')
                   if getattr(args, k) is not None}
         if args.no_deep_search:
             params['deep_search'] = False
@@ -307,7 +313,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         extra.update(mode=args.mode or 'replay', particles=args.particles or 10,
                      current_place=res.current_place, weight=float(res.weight),
                      consistency=float(res.consistency),
-                     **{k: res.params[k] for k in ('psi', 'sigma_l', 'gram_weight')
+                     **{k: res.params[k] for k in ('psi', 'sigma_l', 'sigma_c', 'gram_weight')
                         if res.params.get(k) is not None})
 
     if history is not None:
@@ -437,10 +443,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help='exact: skip the proof that the smallest map is unique')
     p.add_argument('--particles', type=particles_arg, help='pf: particles (10)')
     p.add_argument('--mode', choices=('replay', 'online'),
-                   help='pf: replay (Γ from the whole history) or online (default replay)')
+                   help='pf: replay (Γ from the whole history) or online (default replay); '
+                        'only the consistency term (--sigma-c) uses Γ')
     p.add_argument('--psi', type=positive_arg, help='pf: new-vertex prior (per kind)')
     p.add_argument('--sigma-l', type=sigma_arg,
                    help='pf: label sigma, in typical within-place spreads (per kind)')
+    p.add_argument('--sigma-c', type=sigma_arg,
+                   help="pf: consistency sigma: the paper's Hausdorff term (Eq. 10) in the "
+                        'weights (default: off, see results/README.md)')
     p.add_argument('--gram-weight', type=weight_arg,
                    help='pf: weight of the unseen-gram term of the refinement, nats '
                         '(per kind; 0 = off)')
