@@ -164,6 +164,37 @@ def test_graphml_round_trip_discrete_and_tuple_ids(tmp_path):
     assert nx.utils.graphs_equal(G, H)
 
 
+@pytest.mark.parametrize('edges, labels', [
+    ([(1, '1'), ('1', 2)], {1: 'A', '1': 'B', 2: 'C'}),      # was: 1 and '1' merged
+    ([('007', '8')], {'007': 'A', '8': 'B'}),                # was: ids 7 and 8
+    ([((1, 2), '[1]')], {(1, 2): 'A', '[1]': 'B'}),          # was: '[1]' became (1,)
+])
+def test_graphml_keeps_every_node_and_its_id_type(tmp_path, edges, labels):
+    G = nx.Graph(edges)
+    nx.set_node_attributes(G, labels, 'label')
+    H = mapio.read_graphml(mapio.write_graphml(tmp_path / 'g.graphml', G))
+    assert nx.utils.graphs_equal(G, H)
+    assert sorted(map(repr, H.nodes)) == sorted(map(repr, G.nodes))
+
+
+def test_graphml_mixed_label_kinds_round_trip_and_maps_are_undirected(tmp_path):
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: 'A', 1: np.array([1.0, 2.0])}, 'label')
+    H = mapio.read_graphml(mapio.write_graphml(tmp_path / 'g.graphml', G))
+    assert H.nodes[0]['label'] == 'A'               # was: "not valid JSON" on reading
+    assert np.array_equal(H.nodes[1]['label'], [1.0, 2.0])
+    with pytest.raises(InputError, match='simple undirected'):
+        mapio.write_graphml(tmp_path / 'd.graphml', nx.DiGraph([(0, 1)]))
+
+
+def test_graphml_of_another_program_with_digit_ids_reads_them_as_ints(tmp_path):
+    path = tmp_path / 'other.graphml'
+    H = nx.Graph([('0', '1')])
+    nx.set_node_attributes(H, {'0': 'A', '1': 'B'}, 'label')
+    nx.write_graphml(H, path)                        # no node_ids attribute
+    assert sorted(mapio.read_graphml(path).nodes) == [0, 1]
+
+
 def test_read_graphml_errors(tmp_path):
     with pytest.raises(InputError, match='no such file'):
         mapio.read_graphml(tmp_path / 'x.graphml')

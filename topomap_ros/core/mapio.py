@@ -398,30 +398,22 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
 
 # --------------------------------------------------------------------------- GraphML
 
-def _graphml_value(value: Any) -> tuple[Any, bool]:
-    """(value GraphML can store, whether it was JSON-encoded)."""
-    if isinstance(value, (np.ndarray, list, tuple, dict, set, frozenset)):
-        return json.dumps(_jsonable(value)), True
-    if isinstance(value, np.generic):
-        return value.item(), False
-    return value, False
-
-
 def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     """Write a labelled map as GraphML.
 
-    List, tuple, array, dict and set attributes (fingerprint labels, ``pos``)
-    are stored as JSON strings; their names are listed, comma separated, in the
-    graph attribute ``json_attributes`` so :func:`read_graphml` restores them.
-    Node ids other than ``str`` and ``int`` are stored as JSON strings too.
-    ``None`` attributes are dropped.
+    An attribute that holds a list, tuple, array, dict or set anywhere (fingerprint
+    labels, ``pos``) is stored as JSON for every node (edge) that has it; such names are
+    listed, comma separated, in the graph attribute ``json_attributes`` so
+    :func:`read_graphml` restores them. Node ids keep their type: the graph attribute
+    ``node_ids`` says whether they are all ``int``, all ``str``, or JSON strings (any
+    other mix, e.g. ``1`` next to ``'1'``). ``None`` attributes are dropped.
 
     Parameters
     ----------
     path : str or os.PathLike
         Output file; its folder must exist.
     G : networkx.Graph
-        The map.
+        The map (undirected, simple).
 
     Returns
     -------
@@ -431,49 +423,61 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     Raises
     ------
     InputError
-        If the folder does not exist or the file cannot be written.
+        A directed or multi graph, a folder that does not exist, or a file that
+        cannot be written.
     """
+    if G.is_directed() or G.is_multigraph():
+        raise InputError('a map must be a simple undirected graph')
+    nodes = list(G.nodes)
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in nodes):
+        id_mode = 'int'
+    elif all(isinstance(v, str) for v in nodes):
+        id_mode = 'str'
+    else:
+        id_mode = 'json'
+
+    def gid(v: Any) -> Any:
+        return json.dumps(_jsonable(v)) if id_mode == 'json' else v
+
+    def structured(items: Iterator[dict[str, Any]]) -> set[str]:
+        return {k for attrs in items for k, v in attrs.items() if _is_structured(v)}
+
+    node_json = structured(a for _, a in G.nodes(data=True))
+    edge_json = structured(a for _, _, a in G.edges(data=True))
+    graph_json = structured(iter([G.graph]))
+
+    def clean(attrs: Mapping[str, Any], as_json: set[str]) -> dict[str, Any]:
+        return {k: (json.dumps(_jsonable(v)) if k in as_json else
+                    v.item() if isinstance(v, np.generic) else v)
+                for k, v in attrs.items() if v is not None}
+
     H = nx.Graph()
-    encoded: set[str] = set()
-    for key, value in G.graph.items():
-        if value is None or key == 'json_attributes':
-            continue
-        H.graph[key], enc = _graphml_value(value)
-        if enc:
-            encoded.add(f'graph:{key}')
+    H.graph.update(clean({k: v for k, v in G.graph.items()
+                          if k not in ('json_attributes', 'node_ids')}, graph_json))
+    H.graph['node_ids'] = id_mode
     for node, attrs in G.nodes(data=True):
-        clean = {}
-        for key, value in attrs.items():
-            if value is None:
-                continue
-            clean[key], enc = _graphml_value(value)
-            if enc:
-                encoded.add(f'node:{key}')
-        if not isinstance(node, (str, int)):
-            encoded.add('node:@id')
-            node = json.dumps(_jsonable(node))
-        H.add_node(node, **clean)
+        H.add_node(gid(node), **clean(attrs, node_json))
     for u, v, attrs in G.edges(data=True):
-        clean = {}
-        for key, value in attrs.items():
-            if value is None:
-                continue
-            clean[key], enc = _graphml_value(value)
-            if enc:
-                encoded.add(f'edge:{key}')
-        conv = [x if isinstance(x, (str, int)) else json.dumps(_jsonable(x)) for x in (u, v)]
-        H.add_edge(*conv, **clean)
+        H.add_edge(gid(u), gid(v), **clean(attrs, edge_json))
+    encoded = ({f'graph:{k}' for k in graph_json} | {f'node:{k}' for k in node_json}
+               | {f'edge:{k}' for k in edge_json})
     if encoded:
         H.graph['json_attributes'] = ','.join(sorted(encoded))
     return write_replacing(path, lambda tmp: nx.write_graphml(H, tmp))
+
+
+def _is_structured(value: Any) -> bool:
+    """Whether GraphML cannot hold ``value`` as it is (it is stored as JSON)."""
+    return isinstance(value, (np.ndarray, list, tuple, dict, set, frozenset))
 
 
 def read_graphml(path: PathLike) -> nx.Graph:
     """Read a GraphML map written by :func:`write_graphml`.
 
     Attributes named in ``json_attributes`` are decoded; list labels become
-    ``float64`` arrays. Node ids that are all decimal integers become ``int``;
-    tuple node ids (written as JSON strings) become tuples again.
+    ``float64`` arrays. Node ids get the type the graph attribute ``node_ids`` names
+    (``int``, ``str``, or ``json``: tuples become tuples again). In a file without it
+    (another program's), ids that are all decimal integers become ``int``.
 
     Parameters
     ----------
@@ -488,7 +492,7 @@ def read_graphml(path: PathLike) -> nx.Graph:
     ------
     InputError
         Missing file, not GraphML, a directed or multi graph, an encoded
-        attribute that is not valid JSON, or a list label that is not a
+        attribute or node id that is not valid JSON, or a list label that is not a
         non-empty flat list of numbers.
     """
     p = Path(path)
@@ -518,12 +522,26 @@ def read_graphml(path: PathLike) -> nx.Graph:
         return tuple(out) if isinstance(out, list) and key == 'pos' else out
 
     ids = list(H.nodes)
-    as_int = bool(ids) and all(isinstance(i, str) and i.lstrip('-').isdigit() for i in ids)
+    id_mode = H.graph.pop('node_ids', None)
+    if id_mode is None:           # a file of an earlier version, or of another program
+        as_int = bool(ids) and all(isinstance(i, str) and i.lstrip('-').isdigit()
+                                   for i in ids)
+        id_mode = 'int' if as_int else 'old'
+    elif id_mode not in ('int', 'str', 'json'):
+        raise InputError(f'{p}: node_ids must be int, str or json, got {id_mode!r}')
 
     def node_id(i: str) -> Any:
-        if as_int:
-            return int(i)
-        if 'node:@id' in encoded and i[:1] == '[':
+        if id_mode == 'int':
+            try:
+                return int(i)
+            except ValueError:
+                raise InputError(f'{p}: node id {i!r} is not an integer') from None
+        if id_mode == 'json':
+            try:
+                return _node_key(json.loads(i), str(p))
+            except json.JSONDecodeError:
+                raise InputError(f'{p}: node id {i!r} is not valid JSON') from None
+        if id_mode == 'old' and 'node:@id' in encoded and i[:1] == '[':
             try:
                 return _node_key(json.loads(i))
             except json.JSONDecodeError:
