@@ -195,3 +195,44 @@ class TestHausdorff:
             hausdorff_distance(A, np.zeros(3))
         with pytest.raises(InputError):
             hausdorff_distance(A, A, distance=lambda x, y: np.abs(x - y))  # keeps D
+
+    def test_a_distance_returning_nan_is_refused_not_read_as_zero(self):
+        A = np.array([[[0.0], [1.0], [0.0]]])
+        B = np.array([[[5.0], [5.0], [5.0]]])
+
+        def nan_distance(x, y):
+            return np.full(np.broadcast_shapes(x.shape, y.shape)[:-1], np.nan)
+        assert hausdorff_distance(A, B) == 5.0
+        with pytest.raises(InputError, match='NaN or infinite'):   # was 0.0: "identical"
+            hausdorff_distance(A, B, distance=nan_distance)
+        with pytest.raises(InputError, match='NaN or infinite'):
+            gram_distance_matrix(A, B, distance=nan_distance)
+
+
+def test_maps_must_be_undirected_and_walk_inputs_are_checked():
+    D = nx.DiGraph([(0, 1), (1, 2)])
+    nx.set_node_attributes(D, dict(zip(D, 'ABC')), 'label')
+    with pytest.raises(InputError, match='undirected'):   # was True, for directed walks
+        is_consistent(D, {('A', 'B', 'C')}, 3)
+    with pytest.raises(InputError, match='undirected'):
+        walk_label_sequences(D, 0, 3)
+    P = nx.path_graph(3)
+    with pytest.raises(InputError, match="node 0 has no 'label'"):
+        walk_label_sequences(P, 0, 2)
+    with pytest.raises(InputError, match="node 0 has no 'label'"):
+        new_walk_grams(P, 0, 3)
+    nx.set_node_attributes(P, dict(zip(P, 'ABA')), 'label')
+    with pytest.raises(InputError, match='start 9 is not a node'):
+        walk_label_sequences(P, 9, 3)
+    with pytest.raises(InputError, match='k must be an integer >= 1'):
+        walk_label_sequences(P, 0, 2.5)
+
+
+def test_is_consistent_takes_grams_as_lists():
+    P = nx.path_graph(2)
+    nx.set_node_attributes(P, {0: 'A', 1: 'B'}, 'label')
+    assert is_consistent(P, [['A', 'B', 'A'], ['B', 'A', 'B']], 3)   # was a TypeError
+    assert grams_within(P, [['A', 'B', 'A'], ['B', 'A', 'B'], ['A', 'A', 'A']], 3)
+    with pytest.raises(InputError, match='iterable of grams'):
+        is_consistent(P, [[['A'], 'B', 'A']], 3)
+

@@ -33,7 +33,11 @@ def _gamma_codes(G: nx.Graph, gamma: Iterable[tuple], n: int, label: str
                  ) -> tuple[np.ndarray, set[tuple], set]:
     """Check gamma, return (graph gram rows, gamma as set, graph labels)."""
     n = check_n(n)
-    gamma = set(gamma)
+    try:
+        gamma = {tuple(g) for g in gamma}      # lists of labels too, as GramIndex takes
+    except TypeError:
+        raise InputError('gamma must be an iterable of grams (sequences of hashable '
+                         'labels)') from None
     if gram_length(gamma) != n:
         raise InputError(f'the grams have length {gram_length(gamma)}, expected n={n}')
     rows, labels = gram_array(G, n, label)
@@ -141,17 +145,28 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
     Raises
     ------
     InputError
-        If ``k < 1``.
+        If ``k`` is not an integer >= 1, ``start`` is not a node, ``G`` is directed,
+        or a node reached has no label.
     """
-    if k < 1:
-        raise InputError(f'k must be >= 1, got {k}')
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise InputError(f'k must be an integer >= 1, got {k!r}')
+    if G.is_directed():
+        raise InputError('a map must be an undirected graph (its walks go both ways)')
+    if start not in G:
+        raise InputError(f'start {start!r} is not a node of the graph')
     lab = G.nodes
-    frontier: dict = {start: {(lab[start][label],)}}
+
+    def label_of(v: Hashable) -> Hashable:
+        try:
+            return lab[v][label]
+        except KeyError:
+            raise InputError(f'node {v!r} has no {label!r} attribute') from None
+    frontier: dict = {start: {(label_of(start),)}}
     for _ in range(k - 1):
         nxt: dict = {}
         for v, seqs in frontier.items():
             for w in G.adj[v]:
-                lw = lab[w][label]
+                lw = label_of(w)
                 nxt.setdefault(w, set()).update(s + (lw,) for s in seqs)
         frontier = nxt
     out: set[tuple] = set()
@@ -267,6 +282,8 @@ def _blocks(A: np.ndarray, B: np.ndarray,
         if d.shape != (rows, b, n):
             raise InputError(f'distance returned shape {d.shape}, expected '
                              f'{(rows, b, n)} (one value per fingerprint pair)')
+        if not np.isfinite(d).all():       # a NaN would vanish in the max/min below
+            raise InputError('distance returned NaN or infinite values')
         yield s, d.max(axis=2)
 
 
@@ -301,7 +318,7 @@ def gram_distance_matrix(A: np.ndarray, B: np.ndarray,
     ------
     InputError
         On empty sets, non-finite values, mismatched ``n`` / ``D``, or a
-        ``distance`` that does not return one value per fingerprint pair.
+        ``distance`` that does not return one finite value per fingerprint pair.
     """
     return np.concatenate([blk for _, blk in _blocks(A, B, distance, chunk)], axis=0)
 
@@ -337,7 +354,7 @@ def hausdorff_distance(A: np.ndarray, B: np.ndarray,
     ------
     InputError
         On empty sets, non-finite values, mismatched shapes, or a ``distance``
-        that does not return one value per fingerprint pair.
+        that does not return one finite value per fingerprint pair.
 
     Examples
     --------

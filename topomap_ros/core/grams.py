@@ -243,6 +243,8 @@ def history_windows(history: np.ndarray, n: int) -> np.ndarray:
 
 
 def _node_order(G: nx.Graph, nodes: Sequence[Hashable] | None) -> list:
+    if G.is_directed():               # G.adj would give successors only
+        raise InputError('a map must be an undirected graph (its walks go both ways)')
     if nodes is None:
         return list(G.nodes)
     order = list(nodes)
@@ -273,7 +275,7 @@ def neighbour_array(G: nx.Graph, nodes: Sequence[Hashable] | None = None
     Raises
     ------
     InputError
-        If ``nodes`` is not an ordering of ``G.nodes``.
+        If ``G`` is directed or ``nodes`` is not an ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     index = {v: i for i, v in enumerate(order)}
@@ -405,8 +407,8 @@ def label_index(G: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If a node has no label, a label is unhashable, or ``nodes`` is not an
-        ordering of ``G.nodes``.
+        If ``G`` is directed, a node has no label, a label is unhashable, or
+        ``nodes`` is not an ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     lookup: dict = {}
