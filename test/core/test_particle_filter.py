@@ -384,6 +384,27 @@ def test_forward_log_likelihood_sums_over_all_walks():
         forward_log_likelihood(G, E[:, :3], order)
 
 
+def test_oracle_inputs_are_checked():
+    em = fit_emissions({0: [[1.0], [1.1]], 1: [[2.0], [2.1]]})
+    with pytest.raises(InputError, match=r'observations must be \(T, 1\)'):
+        em.log_density(np.ones((2, 3)))          # was broadcast into numbers
+    with pytest.raises(InputError, match='observations must be'):
+        em.log_density(np.array([1.0, 2.0]))
+    G = nx.Graph()
+    G.add_nodes_from([0, 1])
+    with pytest.raises(InputError, match='no walk on the graph'):   # was [0, 0, 0]
+        viterbi(G, np.zeros((3, 2)))
+    with pytest.raises(InputError, match=r'places \[5\] are not vertices'):
+        viterbi(nx.path_graph(2), np.zeros((3, 2)), places=[0, 5])
+    for database, words in (({0: np.ones((0, 1)), 1: [[1.0]]}, 'recordings must be'),
+                            ({0: [[1.0]], 1: [[1.0, 2.0]]}, 'recordings must be'),
+                            ({0: [[np.nan]]}, 'NaN')):
+        with pytest.raises(InputError, match=words):
+            fit_emissions(database)
+    with pytest.raises(InputError, match='min_variance must be > 0'):
+        fit_emissions({0: [[1.0]]}, min_variance=0)
+
+
 def test_partition_accuracy_uses_best_matching():
     assert partition_accuracy([0, 1, 0, 2], ['a', 'b', 'a', 'c']) == 1.0
     assert partition_accuracy([0, 1, 0, 1], ['a', 'a', 'a', 'a']) == 0.5

@@ -78,9 +78,17 @@ class Emissions:
         -------
         ndarray (T, P)
             Columns in ``places`` order.
+
+        Raises
+        ------
+        InputError
+            If ``X`` is not (T, D) with the database's D.
         """
-        Xs = np.asarray(X, float) / self.scales
-        D = Xs.shape[1]
+        X = np.asarray(X, float)
+        D = self.means.shape[1]
+        if X.ndim != 2 or X.shape[1] != D:
+            raise InputError(f'observations must be (T, {D}), got shape {X.shape}')
+        Xs = X / self.scales
         if self.kde is None:
             out = np.empty((len(Xs), len(self.places)))
             for j in range(len(self.places)):
@@ -125,15 +133,27 @@ def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray
     Raises
     ------
     InputError
-        On an empty database, an unknown ``model`` or (for ``'kde'``) a bandwidth
-        that is not positive.
+        On an empty database, a place without recordings, places of different D,
+        non-finite recordings, ``min_variance`` <= 0, scales that are not D positive
+        numbers, an unknown ``model`` or (for ``'kde'``) a bandwidth that is not
+        positive.
     """
     places = list(database)
     if not places:
         raise InputError('empty database')
     recs = [np.atleast_2d(np.asarray(database[p], float)) for p in places]
     dim = recs[0].shape[1]
+    for p, r in zip(places, recs):
+        if r.ndim != 2 or len(r) == 0 or r.shape[1] != dim:
+            raise InputError(f'place {p!r}: recordings must be (k >= 1, {dim}), got '
+                             f'shape {r.shape}')
+        if not np.isfinite(r).all():
+            raise InputError(f'place {p!r}: recordings hold NaN or infinity')
+    if not min_variance > 0:
+        raise InputError(f'min_variance must be > 0, got {min_variance}')
     sc = np.ones(dim) if scales is None else np.asarray(scales, float)
+    if sc.shape != (dim,) or not (np.isfinite(sc).all() and (sc > 0).all()):
+        raise InputError(f'scales must be {dim} positive numbers, got shape {sc.shape}')
     recs = [r / sc for r in recs]
     means = np.stack([r.mean(axis=0) for r in recs])
     var = np.array([max(min_variance, float(((r - r.mean(0)) ** 2).sum(1).mean()) / dim
@@ -151,7 +171,12 @@ def _hmm(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | Non
          ) -> tuple[list, np.ndarray, np.ndarray]:
     """(place order, checked emissions (T, P), log transitions (P, P)) of the random walk."""
     order = list(G.nodes) if places is None else list(places)
+    missing = [v for v in order if v not in G]
+    if missing:
+        raise InputError(f'places {missing!r} are not vertices of the graph')
     idx = {v: i for i, v in enumerate(order)}
+    if len(idx) != len(order):
+        raise InputError('places must not repeat')
     P = len(order)
     E = np.asarray(log_emission, float)
     if E.ndim != 2 or E.shape[1] != P or len(E) == 0:
@@ -188,7 +213,8 @@ def forward_log_likelihood(G: nx.Graph, log_emission: np.ndarray,
     Raises
     ------
     InputError
-        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``.
+        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``, or a
+        place is not a vertex of ``G``.
     """
     order, E, logA = _hmm(G, log_emission, places)
     alpha = E[0] - math.log(len(order))
@@ -218,7 +244,9 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     Raises
     ------
     InputError
-        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``.
+        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)``, a
+        place is not a vertex of ``G``, or no walk on ``G`` explains the observations
+        (every path has probability 0).
     """
     order, E, logA = _hmm(G, log_emission, places)
     P = len(order)
@@ -228,6 +256,8 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
         scores = delta[:, None] + logA
         back[t] = np.argmax(scores, axis=0)
         delta = scores[back[t], np.arange(P)] + E[t]
+    if not np.isfinite(delta).any():        # argmax would pick a path that is no walk
+        raise InputError('no walk on the graph explains the observations')
     path = [int(np.argmax(delta))]
     for t in range(len(E) - 1, 0, -1):
         path.append(int(back[t, path[-1]]))
