@@ -508,6 +508,21 @@ def test_refinement_never_scores_below_its_start():
         assert all(x != y for x, y in zip(out[:-1], out[1:]))
 
 
+def test_refinement_takes_any_ids_and_refuses_a_start_that_stays():
+    walk, X = _wean_history(17, 40)
+    floats = [0.5 + 0.01 * v for v in walk]           # were truncated: 0.5 and 0.51 merged
+    names = [f'place {v}' for v in walk]
+    want = refine_assignment(walk, X, space=COLOUR)
+    assert refine_assignment(floats, X, space=COLOUR) == want
+    assert refine_assignment(names, X, space=COLOUR)[1] == pytest.approx(want[1])
+    stay = list(walk)
+    stay[5] = stay[4]
+    with pytest.raises(InputError, match='stays at vertex .* at step 5'):   # was accepted
+        refine_assignment(stay, X, space=COLOUR)
+    with pytest.raises(InputError, match='assignment has 39 steps, history 40'):
+        refine_assignment(walk[:-1], X, space=COLOUR)
+
+
 def test_iterated_search_undoes_merges_that_the_local_search_keeps():
     # well separated 1-D places merged in fives: the greedy local search stops at
     # 84 % of the steps right, the iterated search recovers the true partition

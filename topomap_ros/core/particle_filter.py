@@ -2273,8 +2273,8 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
 
     Parameters
     ----------
-    assignment : sequence of int
-        Start: the map vertex of every step (any integer ids).
+    assignment : sequence of hashable
+        Start: the map vertex of every step (any ids).
     fingerprints : ndarray (T, D)
         The history (``(T,)`` is read as ``D = 1`` for a one-dimensional ``space``).
     space : fingerprint space, optional
@@ -2302,13 +2302,18 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     Raises
     ------
     InputError
-        On a bad history, an assignment of another length, bad ``gram_weight``,
-        ``gram_n``, ``gram_scale`` or ``iters``.
+        On a bad history, an assignment of another length or one that stays at a
+        vertex, bad ``gram_weight``, ``gram_n``, ``gram_scale`` or ``iters``.
     """
     arr, space = _check_history(fingerprints, space)
-    a = np.asarray(list(assignment), dtype=np.int64)
-    if len(a) != len(arr):
-        raise InputError(f'assignment has {len(a)} steps, history {len(arr)}')
+    ids = list(assignment)
+    inv = _walk_of_assignment(ids, len(arr))
+    try:                        # sortable ids are numbered in sorted order, as always
+        rank = {v: i for i, v in enumerate(sorted(set(ids)))}
+        inv = [rank[v] for v in ids]
+    except TypeError:           # else in order of first use
+        pass
+    inv = np.asarray(inv, dtype=np.int64)
     d = default_params(space)
     psi, sigma_l, walk_weight, edge_cost = _check_target(
         d['psi'] if psi is None else psi, d['sigma_l'] if sigma_l is None else sigma_l,
@@ -2316,7 +2321,6 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
         d.get('edge_cost', 0.0) if edge_cost is None else edge_cost)
     gram_weight, gram_n, gram_scale = _check_gram(
         d.get('gram_weight') if gram_weight is None else gram_weight, gram_n, gram_scale)
-    _, inv = np.unique(a, return_inverse=True)
     phi = label_features(space)
     xs = phi(arr)
     gram = _GramTerm(xs, gram_n, gram_weight, gram_scale,
@@ -2335,6 +2339,22 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
 
 
 # ------------------------------------------------------------------------ functions
+
+def _walk_of_assignment(assignment: Sequence[Hashable], steps: int) -> list[int]:
+    """Vertex ids (any hashables) renumbered in order of first use, checked as a walk."""
+    a = list(assignment)
+    if len(a) != steps:
+        raise InputError(f'assignment has {len(a)} steps, history {steps}')
+    relabel: dict[Hashable, int] = {}
+    try:
+        seq = [relabel.setdefault(v, len(relabel)) for v in a]
+    except TypeError:
+        raise InputError('assignment ids must be hashable') from None
+    for i in range(1, len(seq)):
+        if seq[i] == seq[i - 1]:     # a map has no self-loops: every step moves
+            raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
+    return seq
+
 
 def _check_target(psi: Any, sigma_l: Any, walk_weight: Any, edge_cost: Any
                   ) -> tuple[float, float, float, float]:
@@ -2596,14 +2616,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     if mode not in ('replay', 'online'):
         raise InputError(f"mode must be 'replay' or 'online', got {mode!r}")
     arr, space = _check_history(fingerprints, space)
-    a = list(assignment)
-    if len(a) != len(arr):
-        raise InputError(f'assignment has {len(a)} steps, history {len(arr)}')
-    relabel: dict[Hashable, int] = {}
-    seq = [relabel.setdefault(v, len(relabel)) for v in a]
-    for i in range(1, len(seq)):
-        if seq[i] == seq[i - 1]:
-            raise InputError(f'assignment stays at vertex {a[i]!r} at step {i}')
+    seq = _walk_of_assignment(assignment, len(arr))
     params = {k: v for k, v in params.items()
               if k in ('psi', 'sigma_l', 'sigma_c', 'walk_weight', 'edge_cost', 'distance',
                        'gram_weight', 'gram_n', 'gram_scale', 'too_many_walks')}
