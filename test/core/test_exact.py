@@ -153,6 +153,12 @@ def test_1grams(labels, connected, minimize_edges, unique, edges):
         assert not is_label_isomorphic(res.graph, res.alternative)
 
 
+def test_1grams_without_the_unique_check_say_unchecked():
+    res = solve_exact({('A',), ('B',), ('C',)}, 1, check_unique=False)
+    assert res.status == 'optimal' and res.size == 3
+    assert res.unique is None and res.alternative is None      # was False and a graph
+
+
 def test_integer_labels_and_solvers():
     G = labelled([(0, 1), (1, 2), (2, 3), (3, 0), (0, 4)], {0: 7, 1: 3, 2: 7, 3: 3, 4: 10})
     gamma = grams_of_graph(G, 3)

@@ -732,6 +732,8 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
             return ExactResult('infeasible', None, None, res.size, None, clock.elapsed(),
                                label_lower_bounds=res.label_lower_bounds,
                                reason=f'needs {res.size} > max_vertices vertices')
+        if not check_unique:               # as for n > 1: None when not asked
+            res.unique, res.alternative = None, None
         return res
     result = ExactResult('unknown', None, None, len(labels), None, 0.0)
     try:
