@@ -84,6 +84,14 @@ def test_log_weights_extreme_values_and_nan():
         normalise_log_weights(np.array([0.0, np.nan]))
 
 
+@pytest.mark.parametrize('size', [-1, 0, 2.5, True])
+def test_resamplers_refuse_a_size_that_is_no_count(size):
+    rng = np.random.default_rng(0)
+    for resample in (systematic_resample, optimal_resample):   # were M - 1 or 3 draws
+        with pytest.raises(InputError, match='size must be an integer >= 1'):
+            resample(np.array([0.0, -1.0, -2.0, -3.0]), size, rng)
+
+
 def test_optimal_resample_keeps_big_weights_and_draws_no_duplicates():
     rng = np.random.default_rng(3)
     logw = np.log(np.array([0.5, 0.3] + [0.2 / 50] * 50))
@@ -261,6 +269,18 @@ def test_count_walks_counts_what_walks_of_adjacency_lists(n):
     upper = np.triu(rng.random((7, 7)) < 0.4, 1)
     adj = upper | upper.T
     assert count_walks(adj, n) == len(walks_of_adjacency(adj, n, limit=None))
+
+
+@pytest.mark.parametrize('adj, n, words', [
+    (~np.eye(2, dtype=bool), 0, 'n >= 1'),            # were rows of 1 vertex
+    (~np.eye(2, dtype=bool), -3, 'n >= 1'),
+    (~np.eye(2, dtype=bool), 2.0, 'an integer'),
+    (np.ones((2, 3), dtype=bool), 2, 'square matrix'),  # was an IndexError
+])
+def test_walk_listing_and_counting_check_their_input(adj, n, words):
+    for f in (walks_of_adjacency, count_walks):
+        with pytest.raises(InputError, match=words):
+            f(adj, n)
 
 
 def test_walks_beyond_the_limit_are_refused_not_listed():

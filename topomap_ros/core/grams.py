@@ -325,6 +325,16 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     return _walk_rows(nbr, deg, n)
 
 
+def _square(adj: Any, n: Any, dtype: type) -> np.ndarray:
+    """``adj`` as a square ``dtype`` matrix; InputError for it or for an n below 1."""
+    a = np.asarray(adj, dtype=dtype)
+    if a.ndim != 2 or a.shape[0] != a.shape[1]:
+        raise InputError(f'adjacency must be a square matrix, got shape {a.shape}')
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f'walks need n >= 1 vertices (an integer), got {n!r}')
+    return a
+
+
 def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
                        ) -> np.ndarray:
     """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
@@ -336,7 +346,7 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
     adj : ndarray of bool (K, K)
         Adjacency matrix; row ``v`` marks the neighbours of vertex ``v``.
     n : int
-        Vertices per walk (``>= 1``; not checked, even n allowed).
+        Vertices per walk (``>= 1``; even n allowed).
     limit : float or None
         Most walks to list (default :data:`MAX_WALKS`); None lists any number.
 
@@ -347,10 +357,12 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
 
     Raises
     ------
+    InputError
+        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
     TooManyWalks
         If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
     """
-    adj = np.asarray(adj, dtype=bool)
+    adj = _square(adj, n, bool)
     k = adj.shape[0]
     # cheap bound first: the count costs more than listing the few walks of small maps
     if limit is not None and k ** n > limit:
@@ -666,8 +678,13 @@ def count_walks(adj: np.ndarray, n: int) -> float:
     -------
     float
         The count (a float, so that huge counts compare instead of overflowing).
+
+    Raises
+    ------
+    InputError
+        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
     """
-    a = np.asarray(adj, dtype=float)
+    a = _square(adj, n, float)
     ends = np.ones(a.shape[0])
     for _ in range(n - 1):
         with np.errstate(over='ignore'):                 # inf is the answer then

@@ -611,6 +611,12 @@ def _cumulative(w: np.ndarray) -> np.ndarray:
     return cs
 
 
+def _check_size(size: Any) -> int:
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
+        raise InputError(f'size must be an integer >= 1, got {size!r}')
+    return int(size)
+
+
 def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
                         ) -> np.ndarray:
     """Systematic (low-variance) resampling: indices of ``size`` draws.
@@ -632,8 +638,9 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`.
+        As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
     """
+    size = _check_size(size)
     w = normalise_log_weights(logw)
     cs = _cumulative(w)
     pos = (rng.random() + np.arange(size)) / size
@@ -669,8 +676,9 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`.
+        As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
     """
+    size = _check_size(size)
     q = normalise_log_weights(logw)
     m = len(q)
     alive = np.flatnonzero(q > 0)
