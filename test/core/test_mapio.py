@@ -77,15 +77,41 @@ def test_map_to_json_nan_becomes_null_and_tuple_ids_round_trip():
 
 def test_map_to_json_arrays_plain_and_non_finite_entries_null():
     G = nx.Graph([(0, 1)])
-    G.nodes[0]['label'] = np.array([0.5, np.nan, -np.inf], dtype=np.float32)
-    G.nodes[1]['label'] = np.array([[1, 2], [3, 4]], dtype=np.int16)
+    G.nodes[0]['label'] = np.array([0.5, 1.5], dtype=np.float32)
+    G.nodes[0]['score'] = np.array([0.5, np.nan, -np.inf], dtype=np.float32)
+    G.nodes[1]['label'] = 'B'
+    G.nodes[1]['grid'] = np.array([[1, 2], [3, 4]], dtype=np.int16)
     G.nodes[1]['mask'] = np.array([True, False])
     d = mapio.map_to_json(G)
     nodes = {v['id']: v for v in d['nodes']}
-    assert nodes[0]['label'] == [0.5, None, None]
-    assert nodes[1]['label'] == [[1, 2], [3, 4]] and nodes[1]['mask'] == [True, False]
-    assert [type(x) for x in nodes[1]['label'][0] + nodes[1]['mask']] == [int, int, bool, bool]
+    assert nodes[0]['label'] == [0.5, 1.5] and nodes[0]['score'] == [0.5, None, None]
+    assert nodes[1]['grid'] == [[1, 2], [3, 4]] and nodes[1]['mask'] == [True, False]
+    assert [type(x) for x in nodes[1]['grid'][0] + nodes[1]['mask']] == [int, int, bool, bool]
     json.dumps(d, allow_nan=False)               # plain JSON types only
+
+
+@pytest.mark.parametrize('label, words', [
+    (None, 'has no "label"'),
+    (np.array([1.0, np.nan]), 'non-empty flat array of finite numbers'),
+    (np.array([[1.0, 2.0]]), 'non-empty flat array'),
+    (np.array([]), 'non-empty flat array'),
+    ('', 'empty string'),
+    (float('inf'), 'not a finite number'),
+])
+def test_map_to_json_refuses_labels_the_reader_would_refuse(tmp_path, label, words):
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: 'A'}, 'label')
+    if label is not None:
+        G.nodes[1]['label'] = label
+    with pytest.raises(InputError, match=words):     # was written, then unreadable
+        mapio.write_map_json(tmp_path / 'm.json', G)
+    assert not (tmp_path / 'm.json').exists()
+
+
+@pytest.mark.parametrize('n', [4, 2.7, 'x', 0])
+def test_map_to_json_refuses_an_n_that_is_no_gram_length(n):
+    with pytest.raises(InputError, match='n must be'):   # was 4, 2 and a ValueError
+        mapio.map_to_json(_discrete_map(), n=n)
 
 
 def test_map_to_json_rejects_directed_and_structure_keys():

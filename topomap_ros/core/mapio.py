@@ -42,6 +42,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.grams import check_n
 
 __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
@@ -172,6 +173,37 @@ def _node_key(value: Any, where: str = 'map') -> Any:
     return value
 
 
+def _all_finite_vectors(labels: list[Any]) -> bool:
+    """Whether every label is a non-empty 1-D array of finite numbers (one numpy call)."""
+    if not labels or not all(isinstance(x, np.ndarray) and x.ndim == 1 and x.size
+                             for x in labels):
+        return False
+    try:
+        return bool(np.isfinite(np.concatenate(labels)).all())
+    except TypeError:
+        return False
+
+
+def _check_label(node: Any, label: Any) -> None:
+    """InputError if map JSON could not hold ``label`` as a node label (as the reader)."""
+    where = f'node {node!r}'
+    if label is None:
+        raise InputError(f'{where} has no "label" (a map needs one per node)')
+    if isinstance(label, np.ndarray):           # the fast path of every mapper update
+        try:
+            ok = label.ndim == 1 and label.size > 0 and bool(np.isfinite(label).all())
+        except TypeError:
+            ok = False
+        if not ok:
+            raise InputError(f'{where}: a fingerprint label must be a non-empty flat '
+                             f'array of finite numbers')
+        return
+    if isinstance(label, np.generic):
+        label = label.item()
+    # scalars as they are: the JSON form of a non-finite float is null
+    _label_from_json(label if isinstance(label, (str, int, float)) else _jsonable(label), where)
+
+
 def _label_from_json(label: Any, where: str) -> Any:
     """A JSON label: list of numbers -> float64 array; str/number kept."""
     if isinstance(label, list):
@@ -252,7 +284,9 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] 
     Raises
     ------
     InputError
-        If ``G`` is directed or a multigraph, or ``extra`` shadows a structure key.
+        If ``G`` is directed or a multigraph, a node has no label or one that
+        :func:`read_map_json` would refuse (NaN, the empty string, ...), ``n`` is not
+        an odd integer >= 1, or ``extra`` shadows a structure key.
 
     Examples
     --------
@@ -263,10 +297,15 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] 
     """
     if G.is_directed() or G.is_multigraph():
         raise InputError('a map must be a simple undirected graph')
+    if not _all_finite_vectors([lab for _, lab in G.nodes(data='label')]):
+        for v, lab in G.nodes(data='label'):   # what the reader refuses is not written
+            _check_label(v, lab)
+    if n is not None:
+        n = check_n(n)
     data = nx.node_link_data(G, edges='edges')
     data = _jsonable(data)
     if n is not None:
-        data['n'] = int(n)
+        data['n'] = n
     if assignment is not None:
         data['assignment'] = [_jsonable(v) for v in assignment]
     for key, value in (extra or {}).items():
