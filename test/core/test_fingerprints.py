@@ -134,6 +134,13 @@ def test_exposure_compensation_extremes_and_strength():
     assert 25 < half < exposure_compensation(img)[20, 50, 0]
 
 
+def test_exposure_compensation_takes_a_huge_sigma_at_the_cost_of_a_wide_one():
+    img = np.random.default_rng(0).integers(0, 256, (8, 8, 3), dtype=np.uint8)
+    wide = exposure_compensation(img, sigma=32.0)          # 4 max(H, W): the cap
+    for sigma in (1e4, 1e300):                             # 1e4 took 0.9 s, 1e5 minutes
+        assert np.array_equal(exposure_compensation(img, sigma=sigma), wide)
+
+
 def test_exposure_compensation_wrap_is_rotation_equivariant():
     rng = np.random.default_rng(1)
     img = rng.integers(0, 256, size=(16, 64, 3), dtype=np.uint8)

@@ -161,6 +161,9 @@ def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
         uint8 image of shape (H, W, 3).
     sigma : float, optional
         Standard deviation [px] of the surround blur; default ``max(2, min(H, W) / 8)``.
+        Values above ``4 max(H, W)`` are taken as that: the surround is then about
+        the image's mean luminance already, and a wider kernel only costs time
+        (quadratic in sigma).
     strength : float
         0 (no change) .. 1 (full correction).
     dark, bright : float
@@ -202,6 +205,7 @@ def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
         sigma = max(2.0, min(h, w) / 8.0)
     if not np.isfinite(sigma) or sigma <= 0:
         raise InputError(f'sigma must be positive, got {sigma}')
+    sigma = min(float(sigma), 4.0 * max(h, w))
     x = image_rgb.astype(np.float32) * np.float32(1.0 / 255.0)
     lum = x @ np.array([0.299, 0.587, 0.114], np.float32)
     if wrap:
