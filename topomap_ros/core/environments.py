@@ -42,6 +42,7 @@ from typing import Literal
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -119,7 +120,7 @@ def random_spanning_tree(G: nx.Graph, *, seed: SeedLike = None) -> list[tuple]:
     D. B. Wilson, "Generating random spanning trees more quickly than the
     cover time", STOC 1996.
     """
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     nodes = list(G.nodes)
     if not nodes or not nx.is_connected(G):
         raise InputError('random_spanning_tree needs a non-empty connected graph')
@@ -165,7 +166,7 @@ def random_hamiltonian_path(side: int, *, moves: int | None = None,
     N. Madras and G. Slade (backbite move); R. Oliveira and M. Mansfield,
     "Some results for the Hamiltonian walk on the lattice", 2006.
     """
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     nv = side * side
     path = []
     for r in range(side):
@@ -231,7 +232,7 @@ def assign_labels(n_vertices: int, label_ratio: float, *, seed: SeedLike = None
     if isinstance(label_ratio, bool) or not isinstance(label_ratio, Real) \
             or not 0.0 < float(label_ratio) <= 1.0:
         raise InputError(f'label_ratio must be in (0, 1], got {label_ratio!r}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     k = max(1, min(n_vertices, int(math.floor(float(label_ratio) * n_vertices + 0.5))))
     codes = np.concatenate([np.arange(k), rng.integers(0, k, n_vertices - k)])
     rng.shuffle(codes)
@@ -282,7 +283,7 @@ def grid_environment(n_vertices: int,
         raise InputError(f'density must be one of {DENSITIES}, got {density!r}')
     if n_edges is not None and density != 'half':
         raise InputError("n_edges applies only to density 'half'")
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     full = grid_edges(side)
     if density == 'full':
         edges = full
@@ -344,7 +345,7 @@ def random_traversal(G: nx.Graph, length: int, *, start: Hashable | None = None,
         raise InputError(f'length must be an integer >= 1, got {length!r}')
     if G.number_of_nodes() == 0:
         raise InputError('cannot traverse an empty graph')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     nodes = list(G.nodes)
     if start is None:
         v = nodes[int(rng.integers(len(nodes)))]

@@ -32,6 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -344,7 +345,7 @@ def junction_directions(n_directions: int, *,
     """
     if int(n_directions) < 3:
         raise InputError(f'a meet point needs n_directions >= 3, got {n_directions}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     k = int(n_directions)
     return rng.uniform(0, 2 * math.pi) + 2 * math.pi * np.arange(k) / k
 
@@ -442,7 +443,7 @@ def meet_point_scan(radius: float, directions: Sequence[float] | np.ndarray | No
         raise InputError(f'radius must be finite and > range_min={range_min}, got {radius}')
     if radius >= range_max:
         raise InputError(f'radius {radius} is beyond range_max={range_max}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     angle_min, inc, ang = _beam_grid(beams)
     if directions is None:
         directions = junction_directions(n_directions, seed=rng)
@@ -502,7 +503,7 @@ def corridor_scan(half_width: float, *, heading: float | None = None, beams: int
     """
     if not (math.isfinite(half_width) and range_min < half_width < range_max):
         raise InputError(f'half_width must be in ({range_min}, {range_max}), got {half_width}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     angle_min, inc, ang = _beam_grid(beams)
     if heading is None:
         heading = rng.uniform(0, 2 * math.pi)

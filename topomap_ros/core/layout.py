@@ -18,6 +18,7 @@ from collections.abc import Hashable, Mapping
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError
 
 __all__ = ['incremental_layout', 'Layout']
@@ -117,7 +118,7 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     """
     if not (spacing > 0 and math.isfinite(spacing)):
         raise InputError(f'spacing must be positive and finite, got {spacing!r}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     previous = previous or {}
     nodes = list(G.nodes)
     if not nodes:
@@ -198,7 +199,7 @@ class Layout:
                  ) -> None:
         self.spacing = float(spacing)
         self.iterations = int(iterations)
-        self._rng = np.random.default_rng(seed)
+        self._rng = make_rng(seed)
         self.positions: dict[Hashable, Position] = {}
 
     def update(self, G: nx.Graph) -> dict[Hashable, Position]:

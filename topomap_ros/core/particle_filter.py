@@ -168,6 +168,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
 
@@ -1050,7 +1051,7 @@ class ParticleFilter:
         if self.max_scored < 1:
             raise InputError(f'max_scored must be >= 1, got {max_scored}')
         self._seed = seed
-        self._rng = np.random.default_rng(seed)
+        self._rng = make_rng(seed)
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight,
                           edge_cost=edge_cost, gram_weight=gram_weight)
         _, self.gram_n, self.gram_scale = _check_gram(None, gram_n, gram_scale)
@@ -1186,7 +1187,7 @@ class ParticleFilter:
             If ``gamma_env`` or ``initial_map`` is invalid for the space.
         """
         if not isinstance(self._seed, np.random.Generator):
-            self._rng = np.random.default_rng(self._seed)
+            self._rng = make_rng(self._seed)
         self._t = 0
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
         self._gamma = None
@@ -1568,7 +1569,7 @@ class ParticleFilter:
                 best_s, best_a = sc, part.compact_assignment()
         if self.refine_iters > 0:
             rng = (self._seed if isinstance(self._seed, np.random.Generator)
-                   else np.random.default_rng(self._seed))
+                   else make_rng(self._seed))
             part = _Partition(self._phi(X), np.asarray(best_a), self._inv_var,
                               self._log_psi, self.walk_weight, self.edge_cost)
             sc = part.iterated_search(rng, self.refine_iters)
@@ -2337,7 +2338,7 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
                       walk_weight, edge_cost, gram)
     iters = _check_iters(iters)
     if iters:
-        part.iterated_search(np.random.default_rng(seed), iters, max_sweeps)
+        part.iterated_search(make_rng(seed), iters, max_sweeps)
     else:
         part.local_search(max_sweeps)
     out = part.compact_assignment()

@@ -61,6 +61,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length
 
@@ -552,7 +553,7 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
     (['A', 'B'], 1)
     """
     index = prepare_grams(gamma, n)
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     return _run_trial(index, rng, _check_max_trials(max_trials), prefer_fewer_edges,
                       _TrialStats(), require_connected)
 
@@ -639,7 +640,7 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 1:
         raise InputError(f'restarts must be an integer >= 1, got {restarts!r}')
     max_trials = _check_max_trials(max_trials)
-    rngs = np.random.default_rng(seed).spawn(int(restarts))
+    rngs = make_rng(seed).spawn(int(restarts))
     best: nx.Graph | None = None
     sizes: list[int | None] = []
     graphs: list = []

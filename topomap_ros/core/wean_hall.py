@@ -50,6 +50,7 @@ import cv2
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._rng import make_rng
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import (
     FingerprintSpace, channel_histogram, rgb_histogram_3d,
@@ -342,7 +343,7 @@ def sample_fingerprints(walk: Sequence[int], kind: str, *,
     if bad.size:
         raise InputError(f'walk visits unknown places {sorted(set(bad.tolist()))}; '
                          f'Wean Hall places are 0..{len(PLACES) - 1}')
-    rng = np.random.default_rng(seed)
+    rng = make_rng(seed)
     out = np.empty((len(places), space.dim), dtype=np.float64)
     for kind_part, sl in space.slices().items():
         db = _part_database(kind_part)
