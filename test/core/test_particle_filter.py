@@ -283,6 +283,25 @@ def test_walk_listing_and_counting_check_their_input(adj, n, words):
             f(adj, n)
 
 
+@pytest.mark.parametrize('kw, words', [
+    (dict(prune='x'), 'prune must be a number'),           # were TypeErrors
+    (dict(temperature='x'), 'temperature must be a number'),
+    (dict(gram_scale='x'), 'gram_scale must be a number'),
+    (dict(sigma_c='x'), 'sigma_c must be a number'),        # was taken until the first update
+    (dict(max_scored=2.5), 'max_scored must be an integer'),  # was truncated to 2
+    (dict(gamma_env=np.array(1.0)), 'gamma_env must be'),    # was an IndexError
+])
+def test_filter_options_of_the_wrong_type_are_input_errors(kw, words):
+    with pytest.raises(InputError, match=words):
+        ParticleFilter(n=3, **kw)
+
+
+def test_vector_space_length_must_be_a_whole_number():
+    for dim in (2.7, 0, True):                              # 2.7 was truncated to 2
+        with pytest.raises(InputError, match='an integer >= 1'):
+            VectorSpace(dim)
+
+
 def test_walks_beyond_the_limit_are_refused_not_listed():
     adj = nx.to_numpy_array(wh.wean_graph()).astype(bool)
     assert count_walks(adj, 13) == 1722574       # walks of 13 places of Wean Hall

@@ -344,12 +344,10 @@ class VectorSpace:
     """
 
     def __init__(self, dim: int, scale: float = 1.0) -> None:
-        if int(dim) < 1:
-            raise InputError(f'fingerprint length must be >= 1, got {dim}')
-        if not (scale > 0 and math.isfinite(scale)):
-            raise InputError(f'scale must be positive and finite, got {scale}')
+        if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
+            raise InputError(f'fingerprint length must be an integer >= 1, got {dim!r}')
         self.dim = int(dim)
-        self.scale = float(scale)
+        self.scale = _positive_real('scale', scale)
         self.kind = f'vector_{self.dim}'
 
     def __repr__(self) -> str:
@@ -1041,17 +1039,18 @@ class ParticleFilter:
         if weights not in ('fresh', 'sequential'):
             raise InputError(f"weights must be 'fresh' or 'sequential', got {weights!r}")
         self.weights = weights
-        if not (prune > 0):
-            raise InputError(f'prune must be > 0, got {prune}')
-        self.prune = float(prune)
-        if not (temperature > 0 and math.isfinite(temperature)):
-            raise InputError(f'temperature must be positive and finite, got {temperature}')
-        self.temperature = float(temperature)
-        self.max_scored = 3 * self.particles if max_scored is None else int(max_scored)
-        if self.max_scored < 1:
-            raise InputError(f'max_scored must be >= 1, got {max_scored}')
+        self.prune = _positive_real('prune', prune, finite=False)
+        self.temperature = _positive_real('temperature', temperature)
+        if max_scored is None:
+            self.max_scored = 3 * self.particles
+        elif isinstance(max_scored, bool) or not isinstance(max_scored, (int, np.integer)) \
+                or max_scored < 1:
+            raise InputError(f'max_scored must be an integer >= 1, got {max_scored!r}')
+        else:
+            self.max_scored = int(max_scored)
         self._seed = seed
         self._rng = make_rng(seed)
+        _check_sigma_c(sigma_c)             # now, not at the first update
         self._user = dict(psi=psi, sigma_l=sigma_l, sigma_c=sigma_c, walk_weight=walk_weight,
                           edge_cost=edge_cost, gram_weight=gram_weight)
         _, self.gram_n, self.gram_scale = _check_gram(None, gram_n, gram_scale)
@@ -1073,7 +1072,11 @@ class ParticleFilter:
                 raise InputError('initial map vertices need a label')
             self._set_space(default_space(np.asarray(lab).size))
         elif gamma_env is not None:
-            self._set_space(default_space(np.asarray(gamma_env).shape[-1]))
+            shape = np.shape(gamma_env)
+            if len(shape) not in (2, 3):
+                raise InputError(f'gamma_env must be (G, n, D) grams or a (T, D) history, '
+                                 f'got shape {shape}')
+            self._set_space(default_space(shape[-1]))
         self.reset()
 
     # ------------------------------------------------------------------ configuration
@@ -1091,11 +1094,8 @@ class ParticleFilter:
         psi, sl, sc, ww = p['psi'], p['sigma_l'], p['sigma_c'], p['walk_weight']
         psi, sl, ww, self.edge_cost = _check_target(psi, sl, ww, p.get('edge_cost'))
         self.gram_weight = _check_gram(p.get('gram_weight'), self.gram_n, self.gram_scale)[0]
-        if sc is not None and not (MIN_SIGMA <= sc <= MAX_SIGMA or sc == math.inf):
-            raise InputError(f'sigma_c must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}] (or None), '
-                             f'got {sc}')
         self.psi, self.sigma_l, self.walk_weight = psi, sl, ww
-        self.sigma_c = None if sc is None or math.isinf(sc) else float(sc)
+        self.sigma_c = _check_sigma_c(sc)
         self._dist = self._distance_fn or space.distance
         self._phi = label_features(space)
 
@@ -2387,14 +2387,38 @@ def _check_target(psi: Any, sigma_l: Any, walk_weight: Any, edge_cost: Any
     return out[0], out[1], out[2], out[3]
 
 
+def _check_sigma_c(sigma_c: Any) -> float | None:
+    """The consistency sigma in use: None (term off; also for infinity) or a float."""
+    if sigma_c is None:
+        return None
+    v = _real('sigma_c', sigma_c)
+    if not (MIN_SIGMA <= v <= MAX_SIGMA or v == math.inf):
+        raise InputError(f'sigma_c must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}] (or None), '
+                         f'got {sigma_c!r}')
+    return None if math.isinf(v) else v
+
+
 def _check_gram(weight: Any, n: Any, scale: Any) -> tuple[float, int, float]:
     """Validated (gram_weight, gram_n, gram_scale) of the unseen-gram term."""
-    weight = 0.0 if weight is None else float(weight)
+    weight = 0.0 if weight is None else _real('gram_weight', weight)
     if not (0 <= weight <= MAX_WEIGHT):
         raise InputError(f'gram_weight must be in [0, {MAX_WEIGHT:g}], got {weight}')
-    if not (scale > 0 and math.isfinite(scale)):
-        raise InputError(f'gram_scale must be positive and finite, got {scale}')
-    return weight, check_n(n), float(scale)
+    return weight, check_n(n), _positive_real('gram_scale', scale)
+
+
+def _real(name: str, value: Any) -> float:
+    """``value`` as a float; InputError for a string, None or another non-number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f'{name} must be a number, got {value!r}')
+    return float(value)
+
+
+def _positive_real(name: str, value: Any, *, finite: bool = True) -> float:
+    v = _real(name, value)
+    if not (v > 0 and (math.isfinite(v) or not finite)):
+        raise InputError(f'{name} must be positive{" and finite" if finite else ""}, '
+                         f'got {value!r}')
+    return v
 
 
 def _check_iters(iters: Any) -> int:
