@@ -127,3 +127,15 @@ def test_random_traversal_bad():
         random_traversal(G, 1, start=5, seed=0)
     with pytest.raises(InputError):
         history_of(G, [0, 1])
+
+
+@pytest.mark.parametrize('call, words', [
+    (lambda: assign_labels(0, 0.5), 'n_vertices must be an integer >= 1'),  # numpy error
+    (lambda: random_hamiltonian_path(-2), 'side must be an integer >= 1'),   # IndexError
+    (lambda: random_hamiltonian_path(0), 'side must be an integer >= 1'),    # []
+    (lambda: random_hamiltonian_path(3, moves=-1), 'moves must be an integer >= 0'),
+    (lambda: grid_edges(2.5), 'side must be an integer >= 1'),
+])
+def test_sizes_are_whole_numbers_in_range(call, words):
+    with pytest.raises(InputError, match=words):
+        call()

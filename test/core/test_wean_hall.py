@@ -156,6 +156,9 @@ def test_colour_fingerprints_shapes():
     assert ch[2].shape == (5, 768)
     assert wh.database('rgb_hist_5x5x5')[2].shape == (5, 125)
     assert wh.database('rgb_channels_3x256')[2].shape == (5, 768)
+    for f in (wh.colour_fingerprints, wh.channel_fingerprints):
+        with pytest.raises(InputError, match='bins must be an integer'):   # was 2 bins
+            f(2.7)
 
 
 def test_lookalike_places():

@@ -71,6 +71,13 @@ def _side(n_vertices: int) -> int:
     return side
 
 
+def _count(name: str, value: object, lo: int = 1) -> int:
+    """``value`` as an int >= ``lo``; InputError for a float, bool or smaller number."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < lo:
+        raise InputError(f'{name} must be an integer >= {lo}, got {value!r}')
+    return int(value)
+
+
 def grid_edges(side: int) -> list[tuple[int, int]]:
     """All edges of a ``side x side`` grid, nodes numbered row-major.
 
@@ -83,7 +90,13 @@ def grid_edges(side: int) -> list[tuple[int, int]]:
     -------
     list of (int, int)
         ``2 side (side - 1)`` edges ``(u, v)`` with ``u < v``.
+
+    Raises
+    ------
+    InputError
+        If ``side`` is not an integer >= 1.
     """
+    side = _count('side', side)
     edges = []
     for r in range(side):
         for c in range(side):
@@ -161,11 +174,19 @@ def random_hamiltonian_path(side: int, *, moves: int | None = None,
         The vertices (row-major ids) in path order; consecutive ones are grid
         neighbours and every vertex appears once.
 
+    Raises
+    ------
+    InputError
+        If ``side`` is not an integer >= 1 or ``moves`` not one >= 0.
+
     References
     ----------
     N. Madras and G. Slade (backbite move); R. Oliveira and M. Mansfield,
     "Some results for the Hamiltonian walk on the lattice", 2006.
     """
+    side = _count('side', side)
+    if moves is not None:
+        moves = _count('moves', moves, lo=0)
     rng = make_rng(seed)
     nv = side * side
     path = []
@@ -227,8 +248,10 @@ def assign_labels(n_vertices: int, label_ratio: float, *, seed: SeedLike = None
     Raises
     ------
     InputError
-        If ``label_ratio`` is outside ``(0, 1]``.
+        If ``n_vertices`` is not an integer >= 1 or ``label_ratio`` is outside
+        ``(0, 1]``.
     """
+    n_vertices = _count('n_vertices', n_vertices)
     if isinstance(label_ratio, bool) or not isinstance(label_ratio, Real) \
             or not 0.0 < float(label_ratio) <= 1.0:
         raise InputError(f'label_ratio must be in (0, 1], got {label_ratio!r}')
