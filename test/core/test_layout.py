@@ -68,3 +68,20 @@ def test_vanished_vertex_comes_back_in_place():
     lay.update(nx.path_graph(3))
     p3 = lay.update(nx.path_graph(4))
     assert p3[3] == p1[3]
+
+
+@pytest.mark.parametrize('kw, words', [
+    (dict(spacing='x'), 'spacing must be positive'),          # was a TypeError
+    (dict(spacing=-1.0), 'spacing must be positive'),
+    (dict(iterations=-1), 'iterations must be an integer'),
+    (dict(previous={0: (0.0, 0.0, 0.0)}), 'two finite numbers'),  # was a broadcast error
+    (dict(previous={0: (float('nan'), 0.0)}), 'two finite numbers'),  # NaN spread
+])
+def test_layout_inputs_are_checked(kw, words):
+    with pytest.raises(InputError, match=words):
+        incremental_layout(nx.path_graph(3), **kw)
+
+
+def test_layout_object_checks_at_construction():
+    with pytest.raises(InputError, match='spacing must be positive'):
+        Layout(spacing=-1)                                     # was refused only at update()

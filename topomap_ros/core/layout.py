@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Hashable, Mapping
+from numbers import Integral, Real
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -77,6 +79,27 @@ def _relax(P: np.ndarray, A: np.ndarray, movable: np.ndarray, spacing: float,
     return P
 
 
+def _check_layout(spacing: Any, iterations: Any) -> tuple[float, int]:
+    """(spacing, iterations) checked: a positive finite number, an integer >= 0."""
+    if isinstance(spacing, bool) or not isinstance(spacing, Real) \
+            or not (spacing > 0 and math.isfinite(spacing)):
+        raise InputError(f'spacing must be positive and finite, got {spacing!r}')
+    if isinstance(iterations, bool) or not isinstance(iterations, Integral) or iterations < 0:
+        raise InputError(f'iterations must be an integer >= 0, got {iterations!r}')
+    return float(spacing), int(iterations)
+
+
+def _position(node: Hashable, xy: Any) -> np.ndarray:
+    """An earlier position as a float (2,) array; InputError unless two finite numbers."""
+    try:
+        p = np.asarray(xy, dtype=float)
+    except (TypeError, ValueError):
+        p = np.empty(0)
+    if p.shape != (2,) or not np.isfinite(p).all():    # NaN would spread to new vertices
+        raise InputError(f'position of {node!r} must be two finite numbers, got {xy!r}')
+    return p
+
+
 def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None = None, *,
                        spacing: float = 1.0, iterations: int = 50,
                        seed: SeedLike = None) -> dict[Hashable, Position]:
@@ -105,7 +128,8 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     Raises
     ------
     InputError
-        If ``spacing`` is not a positive finite number.
+        If ``spacing`` is not a positive finite number, ``iterations`` not an integer
+        >= 0, or a ``previous`` position not two finite numbers.
 
     Examples
     --------
@@ -116,14 +140,13 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     >>> all(pos2[v] == pos[v] for v in range(3))
     True
     """
-    if not (spacing > 0 and math.isfinite(spacing)):
-        raise InputError(f'spacing must be positive and finite, got {spacing!r}')
+    spacing, iterations = _check_layout(spacing, iterations)
     rng = make_rng(seed)
     previous = previous or {}
     nodes = list(G.nodes)
     if not nodes:
         return {}
-    known = {v: np.asarray(previous[v], dtype=float) for v in nodes if v in previous}
+    known = {v: _position(v, previous[v]) for v in nodes if v in previous}
     new = [v for v in nodes if v not in known]
     if not new:
         return {v: (float(known[v][0]), float(known[v][1])) for v in nodes}
@@ -197,8 +220,7 @@ class Layout:
 
     def __init__(self, spacing: float = 1.0, iterations: int = 50, seed: SeedLike = None
                  ) -> None:
-        self.spacing = float(spacing)
-        self.iterations = int(iterations)
+        self.spacing, self.iterations = _check_layout(spacing, iterations)
         self._rng = make_rng(seed)
         self.positions: dict[Hashable, Position] = {}
 
