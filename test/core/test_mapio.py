@@ -121,6 +121,18 @@ def test_map_to_json_rejects_directed_and_structure_keys():
         mapio.map_to_json(_discrete_map(), extra={'nodes': []})
 
 
+def test_map_from_json_does_not_share_the_callers_lists():
+    data = {'graph': {'tags': ['a']}, 'nodes': [{'id': 0, 'label': 'A', 'pos': [0.0, 1.0]},
+                                                 {'id': 1, 'label': 'B'}],
+            'edges': [{'source': 0, 'target': 1, 'via': [2]}]}
+    G = mapio.map_from_json(data)
+    G.nodes[0]['pos'][0] = 99.0
+    G.edges[0, 1]['via'].append(3)
+    G.graph['tags'].append('b')
+    assert data['nodes'][0]['pos'] == [0.0, 1.0]          # was [99.0, 1.0]
+    assert data['edges'][0]['via'] == [2] and data['graph']['tags'] == ['a']
+
+
 def test_map_from_json_accepts_legacy_links_key():
     d = mapio.map_to_json(_discrete_map())
     d['links'] = d.pop('edges')

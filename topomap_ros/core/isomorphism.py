@@ -57,7 +57,9 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If a node has no label (only detected when the matcher reaches it).
+        If a node has no label (checked before matching, once the two graphs have
+        the same numbers of nodes and edges; graphs that differ there are not
+        isomorphic whatever their labels).
 
     Examples
     --------

@@ -30,6 +30,7 @@ the old file as it was.
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import math
 import os
@@ -356,7 +357,8 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     graph_attrs = data.get('graph') or {}
     if not isinstance(graph_attrs, Mapping):
         raise InputError(f'{source}: "graph" must be an object')
-    G.graph.update(graph_attrs)
+    # copies: the graph must not share lists or dicts with the caller's data
+    G.graph.update(copy.deepcopy(dict(graph_attrs)))
     for i, node in enumerate(nodes):
         if not isinstance(node, Mapping) or 'id' not in node:
             raise InputError(f'{source}: node #{i} is not an object with an "id"')
@@ -365,7 +367,7 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
             raise InputError(f'{source}: duplicate node id {node["id"]!r}')
         if 'label' not in node:
             raise InputError(f'{source}: node {node["id"]!r} has no "label"')
-        attrs = {k: v for k, v in node.items() if k != 'id'}
+        attrs = {k: copy.deepcopy(v) for k, v in node.items() if k not in ('id', 'label')}
         attrs['label'] = _label_from_json(node['label'], f'{source}: node {node["id"]!r}')
         G.add_node(nid, **attrs)
     for i, edge in enumerate(edges):
@@ -375,7 +377,8 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
         for end in (u, v):
             if end not in G:
                 raise InputError(f'{source}: edge #{i} refers to unknown node {end!r}')
-        G.add_edge(u, v, **{k: w for k, w in edge.items() if k not in ('source', 'target')})
+        G.add_edge(u, v, **{k: copy.deepcopy(w) for k, w in edge.items()
+                            if k not in ('source', 'target')})
     return G
 
 
