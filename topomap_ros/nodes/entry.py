@@ -45,7 +45,8 @@ def run_entry(module: str, function: str = 'main') -> Any:
         return 0
     finally:
         # rclpy.init installs its own; ours must not raise inside the node later
-        signal.signal(signal.SIGTERM, previous)
+        # (None: the previous handler was not set from Python; the default then)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
     return main()
 
 
