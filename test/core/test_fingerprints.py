@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from topomap_ros.core.errors import InputError
+from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.fingerprints import (
-    FingerprintSpace, channel_histogram, exposure_compensation, rgb_histogram_3d,
+    HIST_SUM_TOLERANCE, FingerprintSpace, channel_histogram, exposure_compensation,
+    rgb_histogram_3d,
 )
 
 
@@ -16,7 +18,9 @@ from topomap_ros.core.fingerprints import (
 def test_sonar_space():
     s = FingerprintSpace('sonar_radius')
     assert s.kind == 'sonar_radius' and s.dim == 1 and s.parts == ('sonar_radius',)
-    assert 0.05 <= s.scale <= 0.2
+    # the pooled within-place standard deviation of Table 2 (weighted by recordings)
+    counts, _, var = zip(*wh.TABLE2.values())
+    assert s.scale == pytest.approx(np.sqrt(np.average(var, weights=counts)), abs=5e-4)
     assert s.distance(np.array([1.25]), np.array([1.5])) == pytest.approx(0.25)
 
 
@@ -238,6 +242,20 @@ def test_validate_refuses_values_a_kind_cannot_have(kind, x, words):
         space.validate([x, x])
 
 
+@pytest.mark.parametrize('total, ok', [(1 + 5e-4, True), (1 - 5e-4, True),
+                                        (1.01, False), (0.99, False)])
+def test_validate_takes_histograms_summing_to_1_within_the_tolerance(total, ok):
+    assert HIST_SUM_TOLERANCE == 1e-3
+    h = np.full(125, total / 125)
+    space = FingerprintSpace('rgb_hist_5x5x5')
+    if ok:
+        assert np.array_equal(space.validate(h), h)
+    else:
+        with pytest.raises(InputError, match='the bins sum to'):
+            space.validate(h)
+
+
 def test_validate_accepts_float32_rounded_histograms():
     h = np.random.default_rng(0).dirichlet(np.ones(125)).astype(np.float32)
-    FingerprintSpace('rgb_hist_5x5x5').validate(h)
+    out = FingerprintSpace('rgb_hist_5x5x5').validate(h)
+    assert out.dtype == np.float64 and np.array_equal(out, h.astype(np.float64))

@@ -71,10 +71,23 @@ def test_systematic_resample_all_zero_weights_is_uniform():
 def test_systematic_resample_never_runs_past_the_last_bin():
     # weights whose float cumulative sum ends below 1: the last bin must still be hit
     w = np.full(10, 0.1)
+    assert np.cumsum(w)[-1] < 1.0                       # 0.9999999999999999
+    assert pf_mod._cumulative(w.copy())[-1] == 1.0
+    w3 = np.array([0.1, 0.2, 0.7])
+
+    class Top:                                           # the largest uniform numpy draws
+        def random(self):
+            return 1.0 - 2 ** -53
+    idx = systematic_resample(np.log(w3), 3, Top())
+    assert idx.tolist() == [2, 2, 2]                     # positions 0.33, 0.67, 1 - 1e-16
     rng = np.random.default_rng(2)
     for _ in range(200):
         idx = systematic_resample(np.log(w), 10, rng)
         assert idx.max() <= 9 and len(idx) == 10
+
+
+def test_infinite_log_weights_share_all_the_mass():
+    assert normalise_log_weights(np.array([0.0, np.inf, np.inf])).tolist() == [0.0, 0.5, 0.5]
 
 
 def test_log_weights_extreme_values_and_nan():
@@ -261,6 +274,16 @@ def test_hausdorff_rows_against_brute_force():
     dg = rng.random((4, 7, 3))
     g = np.array([[max(dg[w[k], j, k] for k in range(3)) for j in range(7)] for w in W])
     assert hausdorff_rows(dg, W) == pytest.approx(max(g.min(0).max(), g.min(1).max()))
+    # a mask leaves walks out of the map -> grams direction only: vertex 3 is far
+    # from every gram, so only the walks through it decide that direction
+    dg = rng.random((4, 7, 3)) * 0.1
+    dg[3] += 5.0
+    g = np.array([[max(dg[w[k], j, k] for k in range(3)) for j in range(7)] for w in W])
+    mask = ~(W == 3).any(axis=1)                 # as the filter's unvisited vertices
+    want = max(g.min(0).max(), g[mask].min(1).max())
+    assert want < 1.0 < hausdorff_rows(dg, W)
+    assert hausdorff_rows(dg, W, mask) == pytest.approx(want)
+    assert hausdorff_rows(dg, W, np.zeros(len(W), bool)) == pytest.approx(g.min(0).max())
 
 
 @pytest.mark.parametrize('n', [1, 3, 5, 8])

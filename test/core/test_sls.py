@@ -8,6 +8,7 @@ from hypothesis import given, settings, strategies as st
 from topomap_ros.core.consistency import is_consistent, new_walk_grams
 from topomap_ros.core.environments import grid_environment, history_of, random_traversal
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.exact import solve_exact
 from topomap_ros.core.grams import grams_of_graph, grams_of_history
 from topomap_ros.core.isomorphism import is_label_isomorphic
 from topomap_ros.core.sls import GramIndex, SLSResult, induce_sls, prepare_grams, sls_trial
@@ -164,6 +165,8 @@ class TestGrids:
                 res = induce_sls(gamma, n, restarts=2, seed=seed)
                 assert res.success and is_consistent(res.graph, gamma, n)
                 assert res.graph.number_of_nodes() == min(res.sizes)
+                # the environment is a consistent map: a smallest one is no larger
+                assert res.graph.number_of_nodes() <= env.number_of_nodes()
 
     def test_large_full_grid(self):
         env = grid_environment(100, 'full', 0.5, seed=0)
@@ -177,9 +180,17 @@ class TestGrids:
         env = grid_environment(25, 'full', 0.75, seed=5008)
         ix = prepare_grams(grams_of_graph(env, 3), 3)
         G = sls_trial(ix, 3, seed=0)
-        assert G.number_of_nodes() == 26 and is_consistent(G, ix.tuples(), 3)
+        assert G.number_of_nodes() > env.number_of_nodes() and is_consistent(G, ix.tuples(), 3)
         res = induce_sls(ix, 3, restarts=10, seed=0)
-        assert res.graph.number_of_nodes() == 25
+        assert res.graph.number_of_nodes() == env.number_of_nodes()
+
+    @pytest.mark.parametrize('seed', range(4))
+    def test_restarts_reach_the_proven_minimum(self, seed):
+        # the exact solver's smallest size, for aliased grids (fig3: never missed)
+        env = grid_environment(16, 'full', 0.5, seed=seed)
+        gamma = grams_of_graph(env, 3)
+        res = induce_sls(gamma, 3, restarts=10, seed=seed)
+        assert res.graph.number_of_nodes() == solve_exact(gamma, 3, check_unique=False).size
 
     def test_history_input(self):
         # An exhaustive traversal gives the graph's grams (paper, section 4.3.1).

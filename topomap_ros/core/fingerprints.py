@@ -60,7 +60,8 @@ FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
 
 # Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
 # Wean Hall database (topomap_ros.core.wean_hall): for sonar the pooled within-place
-# standard deviation of Table 2 (sqrt of the mean variance, 0.104 m); for the
+# standard deviation of Table 2 (sqrt of the recording-weighted mean variance, 0.100 m);
+# for the
 # histograms the mean within-place distance of the compensated panoramas (5 and 256
 # bins per channel; used for every N). They set
 # the units of fused distances and are sensible defaults for sigma_l.
