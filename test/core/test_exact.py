@@ -223,6 +223,7 @@ def test_unique_labels_are_identifiable():
 
 
 def test_grid_result_is_consistent_and_not_larger_than_environment():
+    unique_full_size = 0
     for seed, (density, ratio) in enumerate([('full', 0.5), ('half', 0.5), ('minimal', 0.75)]):
         G = grid_environment(25, density, ratio, seed=seed)
         for n in (3, 5):
@@ -230,8 +231,11 @@ def test_grid_result_is_consistent_and_not_larger_than_environment():
             res = solve_exact(gamma, n)
             check_result(res, gamma, n)
             assert sum(res.label_lower_bounds.values()) <= res.size <= 25
-            if res.unique:  # a unique minimum of the same size must be the environment
-                assert res.size < 25 or is_label_isomorphic(res.graph, G)
+            if res.unique and res.size == 25:
+                # a unique minimum of the environment's size must be the environment
+                assert is_label_isomorphic(res.graph, G)
+                unique_full_size += 1
+    assert unique_full_size >= 1              # the branch above is taken
 
 
 def test_minimize_edges_drops_redundant_edges():

@@ -148,6 +148,10 @@ def test_map_from_json_accepts_legacy_links_key():
     (lambda d: d['nodes'][1].update(label=[1, 'x']), 'list of numbers'),
     (lambda d: d['edges'].append({'source': 0, 'target': 99}), 'unknown node 99'),
     (lambda d: d['nodes'].append({'id': 0, 'label': 'Z'}), 'duplicate node id 0'),
+    (lambda d: d.update(graph='x'), '"graph" must be an object'),
+    (lambda d: d.update(nodes={}), '"nodes" and "edges" must be lists'),
+    (lambda d: d['nodes'].append(7), 'node #4 is not an object with an "id"'),
+    (lambda d: d['edges'].append(1), 'edge #4 is not an object with "source" and "target"'),
 ])
 def test_map_from_json_errors(mutate, message):
     d = json.loads(json.dumps(mapio.map_to_json(_discrete_map())))
@@ -225,6 +229,26 @@ def test_graphml_mixed_label_kinds_round_trip_and_maps_are_undirected(tmp_path):
         mapio.write_graphml(tmp_path / 'd.graphml', nx.DiGraph([(0, 1)]))
 
 
+@pytest.mark.parametrize('node_ids, ids, words', [
+    ('float', ['0', '1'], 'node_ids must be int, str or json'),
+    ('int', ['0', 'x'], "node id 'x' is not an integer"),
+    ('json', ['0', '[1'], "node id '\\[1' is not valid JSON"),
+])
+def test_read_graphml_refuses_node_ids_it_cannot_decode(tmp_path, node_ids, ids, words):
+    H = nx.Graph([tuple(ids)])
+    nx.set_node_attributes(H, dict(zip(ids, 'AB')), 'label')
+    H.graph['node_ids'] = node_ids
+    nx.write_graphml(H, tmp_path / 'g.graphml')
+    with pytest.raises(InputError, match=words):
+        mapio.read_graphml(tmp_path / 'g.graphml')
+
+
+def test_read_graphml_refuses_a_directed_graph(tmp_path):
+    nx.write_graphml(nx.DiGraph([('0', '1')]), tmp_path / 'd.graphml')
+    with pytest.raises(InputError, match='must be undirected and simple'):
+        mapio.read_graphml(tmp_path / 'd.graphml')
+
+
 def test_graphml_of_another_program_with_digit_ids_reads_them_as_ints(tmp_path):
     path = tmp_path / 'other.graphml'
     H = nx.Graph([('0', '1')])
@@ -296,6 +320,7 @@ def test_read_history_text_and_json(tmp_path):
     ('h.json', '["A", ["B"]]', 'entry 1 must be a string or number'),
     ('h.json', '["A", true]', 'entry 1 must be a string or number'),
     ('h.json', '["A", ""]', 'entry 1 is an empty label'),
+    ('h.json', '["A", NaN]', 'entry 1 is not finite'),
     ('h.json', '[]', 'empty'),
     ('h.txt', '\n\n', 'empty'),
 ])

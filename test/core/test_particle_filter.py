@@ -173,19 +173,29 @@ def test_discrete_labels_unique_recover_exactly(seed):
     assert {res.graph.nodes[v]['label'] for v in res.graph} == {f'p{v}' for v in set(walk)}
 
 
-@pytest.mark.parametrize('kind,seeds,floor', [('sonar_radius', (11, 12), 0.35),
-                                              ('rgb_hist_5x5x5', (11, 12), 0.75)])
-def test_wean_database_traversals_beat_chance_partition(kind, seeds, floor):
-    """On the real (aliased) database the map is not always isomorphic (see
-    pf-tradeoff); the partition must still be far better than chance."""
+@pytest.mark.parametrize('kind,seeds,margin', [('sonar_radius', (11, 12, 13, 14), 0.05),
+                                               ('rgb_hist_5x5x5', (11, 12, 13), 0.1)])
+def test_wean_database_partitions_beat_clustering_the_labels_alone(kind, seeds, margin):
+    """On the aliased database the map is not always isomorphic (results/README.md),
+    but the neighbourhoods must add to what the labels say: the filter's partition
+    beats 11-means of the fingerprints (and a 2-vertex map) on every traversal, and
+    on average by ``margin``."""
+    from scipy.cluster.vq import kmeans2
     G = wh.wean_graph()
+    gains = []
     for s in seeds:
         rng = np.random.default_rng(s)
         walk = random_traversal(G, 100, seed=rng)
         X = wh.sample_fingerprints(walk, kind, seed=rng)
         res = induce_pf(X, 5, seed=s, space=FingerprintSpace(kind))
-        assert partition_accuracy(walk, res.assignment) >= floor
-        assert 6 <= res.graph.number_of_nodes() <= 20
+        acc = partition_accuracy(walk, res.assignment)
+        clusters = kmeans2(X, 11, seed=s, minit='++')[1]
+        base = max(partition_accuracy(walk, list(clusters)),
+                   partition_accuracy(walk, [t % 2 for t in range(len(walk))]))
+        assert acc > base, (s, acc, base)
+        gains.append(acc - base)
+        assert 8 <= res.graph.number_of_nodes() <= 14       # 11 places
+    assert np.mean(gains) >= margin, gains
 
 
 def test_same_seed_same_result_and_reset_repeats():
@@ -327,7 +337,9 @@ def test_vector_space_length_must_be_a_whole_number():
 
 def test_walks_beyond_the_limit_are_refused_not_listed():
     adj = nx.to_numpy_array(wh.wean_graph()).astype(bool)
-    assert count_walks(adj, 13) == 1722574       # walks of 13 places of Wean Hall
+    ones = np.ones(len(adj))                     # walks of 13 places: 1 A^12 1
+    assert count_walks(adj, 13) == ones @ np.linalg.matrix_power(adj.astype(int), 12) @ ones
+    assert count_walks(adj, 13) == 1722574
     with pytest.raises(TooManyWalks, match='1.72e[+]06 walks of 13 vertices'):
         walks_of_adjacency(adj, 13, limit=1e6)
     assert isinstance(TooManyWalks('x'), InputError)
@@ -377,7 +389,14 @@ def test_custom_distance_is_used_for_grams():
         return np.abs(np.asarray(a) - np.asarray(b)).max(axis=-1)
     _, _, X = _separated_history(12, length=20)
     res = induce_pf(X, 3, seed=0, space=SONAR, distance=dist, refine=False)
-    assert calls and np.isfinite(res.consistency)
+    assert calls and np.isfinite(res.consistency) and res.consistency > 0
+    # the sonar space's own distance is this one; twice it doubles the Hausdorff distance
+    plain = induce_pf(X, 3, seed=0, space=SONAR, refine=False)
+    double = induce_pf(X, 3, seed=0, space=SONAR, distance=lambda a, b: 2 * dist(a, b),
+                       refine=False)
+    assert plain.assignment == res.assignment == double.assignment
+    assert res.consistency == pytest.approx(plain.consistency)
+    assert double.consistency == pytest.approx(2 * res.consistency)
 
 
 # ------------------------------------------------------------- objective bookkeeping

@@ -20,9 +20,24 @@ CALLS = {
     'junction_directions': lambda seed: gvg.junction_directions(3, seed=seed),
     'sample_fingerprints': lambda seed: wean_hall.sample_fingerprints(
         [0, 1], 'sonar_radius', seed=seed),
-    'ParticleFilter': lambda seed: particle_filter.ParticleFilter(
-        FingerprintSpace('sonar_radius'), n=3, seed=seed),
+    'ParticleFilter': lambda seed: _filtered(seed),
 }
+
+
+def _filtered(seed):
+    pf = particle_filter.ParticleFilter(FingerprintSpace('sonar_radius'), n=3, particles=3,
+                                        seed=seed)
+    for x in wean_hall.sample_fingerprints([0, 1, 2, 1, 0, 1, 2, 4], 'sonar_radius', seed=0):
+        pf.update(x)
+    return pf.best(refine=False).assignment
+
+
+def _comparable(result):
+    if isinstance(result, nx.Graph):
+        return sorted(map(repr, result.nodes(data=True))), sorted(map(repr, result.edges))
+    if isinstance(result, dict):
+        return sorted((repr(k), np.asarray(v).tolist()) for k, v in result.items())
+    return np.asarray(result).tolist()
 
 
 @pytest.mark.parametrize('name', sorted(CALLS))
@@ -33,9 +48,21 @@ def test_a_bad_seed_is_an_input_error(name, seed):
 
 
 @pytest.mark.parametrize('name', sorted(CALLS))
-def test_the_documented_seeds_are_taken(name):
+def test_the_documented_seeds_are_taken_and_repeat_their_results(name):
     for seed in (None, 0, np.int64(7), np.random.default_rng(3)):
         CALLS[name](seed)
+    same = [_comparable(CALLS[name](seed)) for seed in (7, np.int64(7), 7)]
+    assert same[0] == same[1] == same[2]
+    assert _comparable(CALLS[name](np.random.default_rng(7))) == same[0]
+
+
+def test_different_seeds_give_different_results():
+    differs = {name: _comparable(call(7)) != _comparable(call(8))
+               for name, call in CALLS.items()}
+    # each of these is random enough that seeds 7 and 8 part at once
+    assert all(differs[name] for name in ('random_traversal', 'assign_labels',
+                                          'incremental_layout', 'junction_directions',
+                                          'sample_fingerprints')), differs
 
 
 def test_make_rng_is_default_rng_for_what_it_takes():

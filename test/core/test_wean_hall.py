@@ -144,6 +144,8 @@ def test_panoramas_are_the_generator_output():
         sys.path.pop(0)
     fresh = gen.generate_panoramas()
     stored = wh.panoramas()
+    assert stored.keys() == fresh.keys()
+    assert {p: len(v) for p, v in stored.items()} == {p: len(v) for p, v in fresh.items()}
     assert all(np.array_equal(a, b) for p in stored for a, b in zip(stored[p], fresh[p]))
 
 

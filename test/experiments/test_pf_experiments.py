@@ -59,12 +59,13 @@ def test_a_map_with_too_many_walks_loses_its_hausdorff_distance_not_the_run(tmp_
 
 def test_figure_experiment_is_reproducible(tmp_path):
     a, b = tmp_path / 'a', tmp_path / 'b'
-    fig10.run(_args(fig10, a, '--traversals', '2', '--length', '40', '--seed', '5'))
-    fig10.run(_args(fig10, b, '--traversals', '2', '--length', '40', '--seed', '5'))
+    assert fig10.run(_args(fig10, a, '--traversals', '2', '--length', '40', '--seed', '5')) == 0
+    assert fig10.run(_args(fig10, b, '--traversals', '2', '--length', '40', '--seed', '5')) == 0
     ra, rb = _rows(a / 'fig10.csv'), _rows(b / 'fig10.csv')
-    for x, y in zip(ra, rb):
-        assert x['seed'] == y['seed'] and x['n_vertices'] == y['n_vertices']
-        assert x['partition_accuracy'] == y['partition_accuracy']
+    assert len(ra) == len(rb) == 2
+    for x, y in zip(ra, rb):     # every column but the run time
+        assert {k: v for k, v in x.items() if k != 'seconds'} == \
+            {k: v for k, v in y.items() if k != 'seconds'}
 
 
 def test_ablations_one_row_per_variant_and_traversal(tmp_path, capsys):
