@@ -65,7 +65,9 @@ def test_pipeline_maps_every_visit(mode):
     _check_pipeline(_run(mode))
 
 
-_MINORITY = pytest.mark.xfail(strict=True, reason=(
+# raises=AssertionError: only the isomorphism check may fail; a crash or a timeout of
+# the pipeline is a failure (its checks run before, in _check_pipeline)
+_MINORITY = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     'the particle filter recovers the Wean Hall graph in a minority of fused traversals '
     '(pf-ablations: 100/200; bench/e2e_seeds.py: 8/20 after ~/reinduce, 3/20 online); '
     'strict, so an improvement that makes this pass must drop it'))

@@ -747,7 +747,9 @@ def test_reinduce_reports_a_killed_process_and_starts_a_new_one(harness):
     outcome: list = []
     job = threading.Thread(target=lambda: outcome.append(_attempt(h.mapper.reinduce)))
     job.start()
-    time.sleep(0.5)                           # the replay of 1200 takes seconds
+    # a kill at any time before the reply ends the job (a send to the dead process
+    # fails, or its poll sees it gone); the replay of 1200 takes seconds, so kill soon
+    time.sleep(0.1)
     os.kill(first.pid, signal.SIGKILL)
     job.join(timeout=10.0)
     assert not job.is_alive(), 'reinduce did not return after its process was killed'

@@ -159,7 +159,9 @@ def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_pa
             proc.communicate()
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
-    time.sleep(0.5)
+    deadline = time.monotonic() + 10.0          # reaped by now on a loaded machine too
+    while [c for c in children if _alive(c)] and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert not [c for c in children if _alive(c)], 'the re-induction process outlived the node'
 
 

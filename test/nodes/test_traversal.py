@@ -244,9 +244,9 @@ def test_live_rate_changes_the_timer_at_once(col):
     tr = _traversal(col, mode='fingerprints', length=6, rate=0.5, seed=3)
     assert col.spin_until(lambda: tr.visits >= 1, 10)
     assert tr.set_parameters([Parameter('rate', value=200.0)])[0].successful
-    t0 = time.monotonic()
+    assert tr._timer.timer_period_ns == 5_000_000
+    # five visits left: 10 s at the old rate, so finishing within 5 s shows the new one
     assert col.spin_until(lambda: tr.finished and len(col.fps) == 6, 5)
-    assert time.monotonic() - t0 < 4.0
     # live exit_when_done / drain_time: the node asks to exit after the new drain time
     assert tr.set_parameters([Parameter('drain_time', value=0.1),
                               Parameter('exit_when_done', value=True)])[0].successful
