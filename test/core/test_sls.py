@@ -168,6 +168,24 @@ class TestGrids:
                 # the environment is a consistent map: a smallest one is no larger
                 assert res.graph.number_of_nodes() <= env.number_of_nodes()
 
+    def test_prefer_fewer_edges_gives_maps_with_fewer_edges(self):
+        # among equally small embeddings of a merge it takes the one adding fewest
+        # edges; greedy, so not every map is smaller, but most that differ are
+        fewer = more = 0
+        total = {True: 0, False: 0}
+        for seed in range(24):
+            env = grid_environment(25, ('full', 'half', 'minimal')[seed % 3], 0.5, seed=seed)
+            gamma = grams_of_graph(env, 3)
+            edges = {}
+            for prefer in (True, False):
+                G = sls_trial(gamma, 3, seed=seed, prefer_fewer_edges=prefer)
+                assert is_consistent(G, gamma, 3)
+                edges[prefer] = G.number_of_edges()
+                total[prefer] += edges[prefer]
+            fewer += edges[True] < edges[False]
+            more += edges[True] > edges[False]
+        assert total[True] < total[False] and fewer >= 3 * max(more, 1), (fewer, more, total)
+
     def test_large_full_grid(self):
         env = grid_environment(100, 'full', 0.5, seed=0)
         gamma = grams_of_graph(env, 5)
