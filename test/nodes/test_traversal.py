@@ -276,28 +276,18 @@ def test_default_sensor_qos_is_best_effort_and_the_config_sets_reliable():
     assert cfg['/**']['ros__parameters']['sensor_qos'] == 'reliable'
 
 
-def test_a_reliable_reader_of_the_best_effort_default_is_counted_as_incompatible():
+def test_a_reliable_reader_of_the_best_effort_default_is_counted_and_not_waited_for():
     c = Collector(subscribe=False)
     try:
-        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
-                                   conv.sensor_qos(reliable=True))
-        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
-            Parameter('length', value=2), Parameter('wait_for_subscribers', value=False)]))
-        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
-    finally:
-        c.close()
-
-
-def test_the_walk_waits_for_a_reader_its_qos_serves():
-    c = Collector(subscribe=False)
-    try:
-        # a reliable reader of the best-effort default gets nothing: no start for it
+        # a reliable reader of the best-effort default gets nothing: counted as an
+        # incompatible QoS, and the walk does not start for it
         c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
                                    conv.sensor_qos(reliable=True))
         tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
             Parameter('length', value=2), Parameter('start_delay', value=0.0),
             Parameter('rate', value=200.0)]))
-        c.spin_for(0.8)
+        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+        c.spin_for(0.5)
         assert tr.visits == 0 and tr._readers('sonar/scan') == 0
         assert tr.count_subscribers('sonar/scan') == 1
         got = []
