@@ -86,3 +86,11 @@ def test_setup_cfg_installs_the_scripts_where_ros2_run_finds_them():
     cfg.read(ROOT / 'setup.cfg')
     assert cfg['develop']['script_dir'] == '$base/lib/topomap_ros'
     assert cfg['install']['install_scripts'] == '$base/lib/topomap_ros'
+
+
+def test_the_license_file_names_the_license_package_xml_declares():
+    declared = re.search(r'<license>([^<]+)</license>', (ROOT / 'package.xml').read_text())
+    assert declared and declared.group(1) == 'BSD-3-Clause'
+    text = (ROOT / 'LICENSE').read_text()
+    assert text.startswith('BSD 3-Clause License') and 'Neither the name of' in text
+    assert "'LICENSE'" in (ROOT / 'setup.py').read_text()       # installed with the package
