@@ -420,6 +420,23 @@ def test_induce_pf_sigma_c_reaches_the_filter_and_online_mode_without_it_is_warn
     assert code == 0 and 'warning: --sigma-c is ignored by --method sls' in err
 
 
+def test_induce_pf_writes_a_map_whose_walks_are_too_many_to_list(tmp_path, capsys):
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.environments import random_traversal
+    walk = random_traversal(wean_hall.wean_graph(), 60, seed=1)
+    path = tmp_path / 'f.npy'
+    np.save(path, wean_hall.sample_fingerprints(walk, 'sonar_radius', seed=1))
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 41, '--seed', 0,
+                        '--out', out], capsys)      # was exit 2 after the whole induction
+    assert code == 0 and 'written with "consistency": null' in err
+    M, meta = mapio.read_map_json(out)
+    assert meta['consistency'] is None and len(meta['assignment']) == 60 and len(M) > 1
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 41, '--sigma-c', 0.5,
+                        '--out', tmp_path / 'm2.json'], capsys)
+    assert_one_line_error(code, err, 'walks of 41 vertices')    # the weights need it
+
+
 def test_induce_pf_from_label_history(tmp_path, capsys):
     pytest.importorskip('topomap_ros.core.particle_filter')
     labels = ['A', 'B', 'C', 'B'] * 6 + ['A']

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import math
 import sys
 from collections.abc import Hashable, Sequence
 from pathlib import Path
@@ -300,6 +301,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                   if getattr(args, k) is not None}
         if args.no_deep_search:
             params['deep_search'] = False
+        # a map with too many walks of n vertices is still a map: it is written with
+        # "consistency": null (with sigma_c the weights need the distance: an error)
+        params['too_many_walks'] = 'nan'
         if source == 'history':     # discrete labels as one-hot fingerprints
             res = particle_filter.induce_pf_labels(history, n, mode=args.mode or 'replay',
                                                    particles=args.particles or 10, seed=seed,
@@ -310,9 +314,13 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                                             particles=args.particles or 10, seed=seed,
                                             **params)
         G, assignment = res.graph, [int(v) for v in res.assignment]
+        if math.isnan(res.consistency):
+            _warn(f'the map has more walks of {n} vertices than the consistency check can '
+                  f'list; written with "consistency": null')
         extra.update(mode=args.mode or 'replay', particles=args.particles or 10,
                      current_place=res.current_place, weight=float(res.weight),
-                     consistency=float(res.consistency),
+                     consistency=None if math.isnan(res.consistency) else
+                     float(res.consistency),
                      **{k: res.params[k] for k in ('psi', 'sigma_l', 'sigma_c', 'gram_weight')
                         if res.params.get(k) is not None})
 
