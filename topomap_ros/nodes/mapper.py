@@ -105,6 +105,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import functools
 import json
 import math
 import multiprocessing
@@ -182,6 +183,7 @@ _SESSION_PARAMS = ('kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 
 
+@functools.lru_cache(maxsize=64)   # every message names its kind; few are ever seen
 def canonical_kind(kind: str) -> str:
     """The full kind name of ``kind`` (aliases ``sonar``, ``colour``, ``both`` resolved).
 
