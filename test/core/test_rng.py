@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from topomap_ros.core import environments, gvg, layout, particle_filter, sls, wean_hall
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.grams import grams_of_history

@@ -16,6 +16,7 @@ from collections.abc import Callable, Hashable, Iterable
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._args import whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_array, gram_length
 
@@ -148,8 +149,7 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
         If ``k`` is not an integer >= 1, ``start`` is not a node, ``G`` is directed,
         or a node reached has no label.
     """
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise InputError(f'k must be an integer >= 1, got {k!r}')
+    whole('k', k)
     if G.is_directed():
         raise InputError('a map must be an undirected graph (its walks go both ways)')
     if start not in G:

@@ -42,7 +42,7 @@ from typing import Literal
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng, whole
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -71,13 +71,6 @@ def _side(n_vertices: int) -> int:
     return side
 
 
-def _count(name: str, value: object, lo: int = 1) -> int:
-    """``value`` as an int >= ``lo``; InputError for a float, bool or smaller number."""
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < lo:
-        raise InputError(f'{name} must be an integer >= {lo}, got {value!r}')
-    return int(value)
-
-
 def grid_edges(side: int) -> list[tuple[int, int]]:
     """All edges of a ``side x side`` grid, nodes numbered row-major.
 
@@ -96,7 +89,7 @@ def grid_edges(side: int) -> list[tuple[int, int]]:
     InputError
         If ``side`` is not an integer >= 1.
     """
-    side = _count('side', side)
+    side = whole('side', side)
     edges = []
     for r in range(side):
         for c in range(side):
@@ -184,9 +177,9 @@ def random_hamiltonian_path(side: int, *, moves: int | None = None,
     N. Madras and G. Slade (backbite move); R. Oliveira and M. Mansfield,
     "Some results for the Hamiltonian walk on the lattice", 2006.
     """
-    side = _count('side', side)
+    side = whole('side', side)
     if moves is not None:
-        moves = _count('moves', moves, lo=0)
+        moves = whole('moves', moves, lo=0)
     rng = make_rng(seed)
     nv = side * side
     path = []
@@ -251,7 +244,7 @@ def assign_labels(n_vertices: int, label_ratio: float, *, seed: SeedLike = None
         If ``n_vertices`` is not an integer >= 1 or ``label_ratio`` is outside
         ``(0, 1]``.
     """
-    n_vertices = _count('n_vertices', n_vertices)
+    n_vertices = whole('n_vertices', n_vertices)
     if isinstance(label_ratio, bool) or not isinstance(label_ratio, Real) \
             or not 0.0 < float(label_ratio) <= 1.0:
         raise InputError(f'label_ratio must be in (0, 1], got {label_ratio!r}')
@@ -364,8 +357,7 @@ def random_traversal(G: nx.Graph, length: int, *, start: Hashable | None = None,
         If ``G`` is empty, ``length < 1``, ``start`` is not a node, or the walk
         reaches a vertex without neighbours before it is long enough.
     """
-    if isinstance(length, bool) or not isinstance(length, Integral) or length < 1:
-        raise InputError(f'length must be an integer >= 1, got {length!r}')
+    length = whole('length', length)
     if G.number_of_nodes() == 0:
         raise InputError('cannot traverse an empty graph')
     rng = make_rng(seed)

@@ -32,7 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng
 from topomap_ros.core.errors import InputError
 
 __all__ = [

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Hashable, Mapping
-from numbers import Integral, Real
+from numbers import Real
 from typing import Any
 
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng, whole
 from topomap_ros.core.errors import InputError
 
 __all__ = ['incremental_layout', 'Layout']
@@ -84,9 +84,7 @@ def _check_layout(spacing: Any, iterations: Any) -> tuple[float, int]:
     if isinstance(spacing, bool) or not isinstance(spacing, Real) \
             or not (spacing > 0 and math.isfinite(spacing)):
         raise InputError(f'spacing must be positive and finite, got {spacing!r}')
-    if isinstance(iterations, bool) or not isinstance(iterations, Integral) or iterations < 0:
-        raise InputError(f'iterations must be an integer >= 0, got {iterations!r}')
-    return float(spacing), int(iterations)
+    return float(spacing), whole('iterations', iterations, lo=0)
 
 
 def _position(node: Hashable, xy: Any) -> np.ndarray:

@@ -168,7 +168,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng, positive_real, real, whole
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
 
@@ -344,10 +344,8 @@ class VectorSpace:
     """
 
     def __init__(self, dim: int, scale: float = 1.0) -> None:
-        if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
-            raise InputError(f'fingerprint length must be an integer >= 1, got {dim!r}')
-        self.dim = int(dim)
-        self.scale = _positive_real('scale', scale)
+        self.dim = whole('fingerprint length', dim)
+        self.scale = positive_real('scale', scale)
         self.kind = f'vector_{self.dim}'
 
     def __repr__(self) -> str:
@@ -610,12 +608,6 @@ def _cumulative(w: np.ndarray) -> np.ndarray:
     return cs
 
 
-def _check_size(size: Any) -> int:
-    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < 1:
-        raise InputError(f'size must be an integer >= 1, got {size!r}')
-    return int(size)
-
-
 def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
                         ) -> np.ndarray:
     """Systematic (low-variance) resampling: indices of ``size`` draws.
@@ -639,7 +631,7 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     InputError
         As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
     """
-    size = _check_size(size)
+    size = whole('size', size)
     w = normalise_log_weights(logw)
     cs = _cumulative(w)
     pos = (rng.random() + np.arange(size)) / size
@@ -677,7 +669,7 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     InputError
         As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
     """
-    size = _check_size(size)
+    size = whole('size', size)
     q = normalise_log_weights(logw)
     m = len(q)
     alive = np.flatnonzero(q > 0)
@@ -1039,15 +1031,10 @@ class ParticleFilter:
         if weights not in ('fresh', 'sequential'):
             raise InputError(f"weights must be 'fresh' or 'sequential', got {weights!r}")
         self.weights = weights
-        self.prune = _positive_real('prune', prune, finite=False)
-        self.temperature = _positive_real('temperature', temperature)
-        if max_scored is None:
-            self.max_scored = 3 * self.particles
-        elif isinstance(max_scored, bool) or not isinstance(max_scored, (int, np.integer)) \
-                or max_scored < 1:
-            raise InputError(f'max_scored must be an integer >= 1, got {max_scored!r}')
-        else:
-            self.max_scored = int(max_scored)
+        self.prune = positive_real('prune', prune, finite=False)
+        self.temperature = positive_real('temperature', temperature)
+        self.max_scored = 3 * self.particles if max_scored is None else \
+            whole('max_scored', max_scored)
         self._seed = seed
         self._rng = make_rng(seed)
         _check_sigma_c(sigma_c)             # now, not at the first update
@@ -2391,7 +2378,7 @@ def _check_sigma_c(sigma_c: Any) -> float | None:
     """The consistency sigma in use: None (term off; also for infinity) or a float."""
     if sigma_c is None:
         return None
-    v = _real('sigma_c', sigma_c)
+    v = real('sigma_c', sigma_c)
     if not (MIN_SIGMA <= v <= MAX_SIGMA or v == math.inf):
         raise InputError(f'sigma_c must be in [{MIN_SIGMA:g}, {MAX_SIGMA:g}] (or None), '
                          f'got {sigma_c!r}')
@@ -2400,25 +2387,11 @@ def _check_sigma_c(sigma_c: Any) -> float | None:
 
 def _check_gram(weight: Any, n: Any, scale: Any) -> tuple[float, int, float]:
     """Validated (gram_weight, gram_n, gram_scale) of the unseen-gram term."""
-    weight = 0.0 if weight is None else _real('gram_weight', weight)
+    weight = 0.0 if weight is None else real('gram_weight', weight)
     if not (0 <= weight <= MAX_WEIGHT):
         raise InputError(f'gram_weight must be in [0, {MAX_WEIGHT:g}], got {weight}')
-    return weight, check_n(n), _positive_real('gram_scale', scale)
+    return weight, check_n(n), positive_real('gram_scale', scale)
 
-
-def _real(name: str, value: Any) -> float:
-    """``value`` as a float; InputError for a string, None or another non-number."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f'{name} must be a number, got {value!r}')
-    return float(value)
-
-
-def _positive_real(name: str, value: Any, *, finite: bool = True) -> float:
-    v = _real(name, value)
-    if not (v > 0 and (math.isfinite(v) or not finite)):
-        raise InputError(f'{name} must be positive{" and finite" if finite else ""}, '
-                         f'got {value!r}')
-    return v
 
 
 def _check_iters(iters: Any) -> int:

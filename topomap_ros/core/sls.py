@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length
 

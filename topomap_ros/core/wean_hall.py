@@ -50,7 +50,7 @@ import cv2
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._rng import make_rng
+from topomap_ros.core._args import make_rng, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import (
     FingerprintSpace, channel_histogram, rgb_histogram_3d,
@@ -197,13 +197,6 @@ def _channels(bins: int, compensate: bool) -> dict[int, np.ndarray]:
             for p, imgs in _panoramas().items()}
 
 
-def _whole(bins: object) -> int:
-    """``bins`` as an int, refusing floats (``int(2.7)`` would histogram 2 bins)."""
-    if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)):
-        raise InputError(f'bins must be an integer, got {bins!r}')
-    return int(bins)
-
-
 def colour_fingerprints(bins: int = 5, compensate: bool = True) -> dict[int, np.ndarray]:
     """3-D RGB histograms of the panoramas: ``{place: array (k, bins**3)}``.
 
@@ -224,7 +217,7 @@ def colour_fingerprints(bins: int = 5, compensate: bool = True) -> dict[int, np.
     InputError
         If ``bins`` is not in 1..64.
     """
-    return {p: h.copy() for p, h in _colour(_whole(bins), bool(compensate)).items()}
+    return {p: h.copy() for p, h in _colour(whole('bins', bins, lo=None), bool(compensate)).items()}
 
 
 def channel_fingerprints(bins: int = 256, compensate: bool = True) -> dict[int, np.ndarray]:
@@ -247,7 +240,7 @@ def channel_fingerprints(bins: int = 256, compensate: bool = True) -> dict[int, 
     InputError
         If ``bins`` is not in 1..256.
     """
-    return {p: h.copy() for p, h in _channels(_whole(bins), bool(compensate)).items()}
+    return {p: h.copy() for p, h in _channels(whole('bins', bins, lo=None), bool(compensate)).items()}
 
 
 # -------------------------------------------------------------------------- sampling
