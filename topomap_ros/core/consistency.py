@@ -18,7 +18,7 @@ import numpy as np
 
 from topomap_ros.core._args import whole
 from topomap_ros.core.errors import InputError
-from topomap_ros.core.grams import check_n, gram_array, gram_length
+from topomap_ros.core.grams import check_n, check_undirected, gram_array, gram_length
 
 __all__ = [
     'is_consistent',
@@ -150,8 +150,7 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
         or a node reached has no label.
     """
     whole('k', k)
-    if G.is_directed():
-        raise InputError('a map must be an undirected graph (its walks go both ways)')
+    check_undirected(G)
     if start not in G:
         raise InputError(f'start {start!r} is not a node of the graph')
     lab = G.nodes

@@ -35,6 +35,7 @@ from topomap_ros.core.errors import InputError, TooManyWalks
 
 __all__ = [
     'check_n',
+    'check_undirected',
     'gram_length',
     'grams_of_history',
     'grams_of_graph',
@@ -242,9 +243,28 @@ def history_windows(history: np.ndarray, n: int) -> np.ndarray:
     return np.swapaxes(w, 1, 2)
 
 
-def _node_order(G: nx.Graph, nodes: Sequence[Hashable] | None) -> list:
-    if G.is_directed():               # G.adj would give successors only
+def check_undirected(G: nx.Graph) -> None:
+    """Refuse a directed graph: a map's walks go both ways.
+
+    ``G.adj`` of a directed graph gives successors only, so its walks would be read one
+    way and its grams would not be closed under reversal.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The map.
+
+    Raises
+    ------
+    InputError
+        If ``G`` is directed.
+    """
+    if G.is_directed():
         raise InputError('a map must be an undirected graph (its walks go both ways)')
+
+
+def _node_order(G: nx.Graph, nodes: Sequence[Hashable] | None) -> list:
+    check_undirected(G)
     if nodes is None:
         return list(G.nodes)
     order = list(nodes)

@@ -174,6 +174,12 @@ def _node_key(value: Any, where: str = 'map') -> Any:
     return value
 
 
+def _check_simple(G: nx.Graph) -> None:
+    """InputError unless ``G`` can be written as a map (undirected, no parallel edges)."""
+    if G.is_directed() or G.is_multigraph():
+        raise InputError('a map must be a simple undirected graph')
+
+
 def _all_finite_vectors(labels: list[Any]) -> bool:
     """Whether every label is a non-empty 1-D array of finite numbers (one numpy call)."""
     if not labels or not all(isinstance(x, np.ndarray) and x.ndim == 1 and x.size
@@ -190,12 +196,8 @@ def _check_label(node: Any, label: Any) -> None:
     where = f'node {node!r}'
     if label is None:
         raise InputError(f'{where} has no "label" (a map needs one per node)')
-    if isinstance(label, np.ndarray):           # the fast path of every mapper update
-        try:
-            ok = label.ndim == 1 and label.size > 0 and bool(np.isfinite(label).all())
-        except TypeError:
-            ok = False
-        if not ok:
+    if isinstance(label, np.ndarray):
+        if not _all_finite_vectors([label]):
             raise InputError(f'{where}: a fingerprint label must be a non-empty flat '
                              f'array of finite numbers')
         return
@@ -296,8 +298,7 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] 
     >>> d['n'], [v['label'] for v in d['nodes']], len(d['edges'])
     (3, ['A', 'B'], 1)
     """
-    if G.is_directed() or G.is_multigraph():
-        raise InputError('a map must be a simple undirected graph')
+    _check_simple(G)
     if not _all_finite_vectors([lab for _, lab in G.nodes(data='label')]):
         for v, lab in G.nodes(data='label'):   # what the reader refuses is not written
             _check_label(v, lab)
@@ -468,8 +469,7 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
         A directed or multi graph, a folder that does not exist, or a file that
         cannot be written.
     """
-    if G.is_directed() or G.is_multigraph():
-        raise InputError('a map must be a simple undirected graph')
+    _check_simple(G)
     nodes = list(G.nodes)
     if all(isinstance(v, int) and not isinstance(v, bool) for v in nodes):
         id_mode = 'int'
