@@ -52,6 +52,10 @@ def test_counters_levels_and_warn_once(ctx):
         assert st.level == DiagnosticStatus.OK and '3 bad input(s) in total' in st.message
         assert d.problems() == {'empty_scan': 2, 'missing_image': 1}
         assert d.total_problems == 3
+        # several found at once: each counted, one warning
+        assert d.problem('undecodable_message', '4 records', increment=4) == 4
+        assert d.problem('undecodable_message', '1 record') == 5 and len(warnings) == 3
+        assert d.total_problems == 8
     finally:
         node.destroy_node()
 

@@ -66,8 +66,8 @@ class DiagnosticsReporter:
         self._timer = node.create_timer(period, self.publish) if period > 0 else None
 
     # ------------------------------------------------------------------ recording
-    def problem(self, cause: str, message: str) -> int:
-        """Count one problem of ``cause``; warn through the node's logger the first time.
+    def problem(self, cause: str, message: str, increment: int = 1) -> int:
+        """Count a problem of ``cause``; warn through the node's logger the first time.
 
         Parameters
         ----------
@@ -76,16 +76,19 @@ class DiagnosticsReporter:
         message : str
             Human readable detail (logged on the first occurrence and kept as the status
             message).
+        increment : int
+            How many occurrences this is (several found at once: one warning).
 
         Returns
         -------
         int
             The count of this cause after the increment.
         """
-        n = self._problems.get(cause, 0) + 1
+        first = cause not in self._problems
+        n = self._problems.get(cause, 0) + increment
         self._problems[cause] = n
         self._last_message = f'{cause}: {message}'
-        if n == 1:
+        if first:
             self._node.get_logger().warning(
                 f'{message} (cause {cause!r}; further occurrences are only counted on '
                 f'{DIAGNOSTICS_TOPIC})')

@@ -365,10 +365,10 @@ class Traversal(Node):
                 undecodable += 1
                 continue
             messages.append((m.timestamp, rel, m.data))
-        for _ in range(undecodable):    # counted each, warned about once
+        if undecodable:                 # each counted, one warning
             self.diag.problem('undecodable_message',
                               f'bag {path!r}: {undecodable} message(s) cannot be decoded '
-                              f'and are not replayed')
+                              f'and are not replayed', increment=undecodable)
         if not messages:
             raise InputError(f'bag {path!r} has none of the topics {", ".join(_BAG_TOPICS)}')
         messages.sort(key=lambda x: x[0])
