@@ -597,10 +597,7 @@ class Mapper(Node):
         # the same map again (same "update" and "stamp"), now with its consistency
         data = self._published
         data['consistency'] = _finite_or_none(dh)
-        try:
-            self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
-        except (InvalidHandle, RCLError):
-            pass
+        self._send_json(data)
 
     def _assignment(self) -> list[int]:
         res = self._result
@@ -856,18 +853,9 @@ class Mapper(Node):
         if data is None:
             return
         res = self._result
-        self._updates += 1
-        data['update'] = self._updates
-        self._published, self._result_update = data, self._updates
+        self._send_map(data, res.graph, res.current_place)
         if self._cons_job is None:
             self._cons_last = (self._updates, float(res.consistency))
-        try:
-            self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
-            if res.current_place >= 0:
-                self._place_pub.publish(Int32(data=int(res.current_place)))
-        except (InvalidHandle, RCLError):
-            pass                                   # the context is shutting down
-        self._marker_pending = (res.graph, res.current_place, self._updates)
 
     def _publish_empty(self) -> None:
         """After a reset that leaves no map: an empty map replaces the latched one.
@@ -875,15 +863,30 @@ class Mapper(Node):
         Called with the lock held. Without it a late subscriber would still get the map
         from before the reset.
         """
-        self._updates += 1
         data = map_to_json(nx.Graph(), n=int(self.get_parameter('n').value), assignment=[],
                            extra=self._map_extra(-1, None, None, self._processed))
+        self._send_map(data, nx.Graph(), -1)
+
+    def _send_map(self, data: dict[str, Any], graph: nx.Graph, current_place: int) -> None:
+        """Publish ``data`` as the next update (and the current place, if any); the
+        markers follow on their timer. Called with the lock held."""
+        self._updates += 1
+        data['update'] = self._updates
         self._published, self._result_update = data, self._updates
+        if self._send_json(data) and current_place >= 0:
+            try:
+                self._place_pub.publish(Int32(data=int(current_place)))
+            except (InvalidHandle, RCLError):
+                pass                               # the context is shutting down
+        self._marker_pending = (graph, current_place, self._updates)
+
+    def _send_json(self, data: dict[str, Any]) -> bool:
+        """Publish map JSON on topological_map; False if the context is shutting down."""
         try:
             self._map_pub.publish(String(data=json.dumps(data, allow_nan=False)))
         except (InvalidHandle, RCLError):
-            pass                                   # the context is shutting down
-        self._marker_pending = (nx.Graph(), -1, self._updates)
+            return False
+        return True
 
     def _publish_markers(self) -> None:
         """Timer (executor thread): markers of the latest map, at most every MARKER_PERIOD.
