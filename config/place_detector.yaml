@@ -15,6 +15,7 @@
     image_timeout: 1.0         # s a visit waits for its panorama, then it is dropped
     image_max_dt: 0.1          # s, max. |image stamp - scan stamp| to pair them
     image_buffer: 100          # panoramas kept for pairing
+    hold_unmatched: 1000       # fingerprints held until place_fingerprint has a subscriber; 0 = none
     image_width: 0             # required width [px], 0 = any width (each checked on its own)
     image_height: 0            # required height [px], 0 = any height
     bins: 5                    # histogram bins per channel

@@ -16,8 +16,9 @@
     bag_path: ""               # bag mode: rosbag2 directory or .db3 / .mcap file
     playback_rate: 1.0         # bag mode: speed factor, 0.0 = as fast as possible
     wait_for_subscribers: true # wait for a subscriber of sonar/scan or place_fingerprint
-    # and of these topics too: in sensors mode the mapper, behind the place detector, must
-    # be up before the first fingerprint (a volatile topic); "" = the main output only
+    # and of these topics too: in sensors mode the mapper, behind the place detector, is
+    # up before the first visit (the detector holds fingerprints until it has matched too);
+    # "" = the main output only
     wait_for_topics: "place_fingerprint"
     start_delay: 0.5           # s after the first subscriber appears
     exit_when_done: false      # exit 0 after the last visit

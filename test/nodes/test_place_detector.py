@@ -46,7 +46,7 @@ BIN = Path(sys.executable).parent
 class Harness:
     """A context, an executor and a test node that publishes sensors and collects output."""
 
-    def __init__(self, *nodes_factories):
+    def __init__(self, *nodes_factories, fingerprints=True):
         self.ctx = Context()
         rclpy.init(context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -59,15 +59,19 @@ class Harness:
         qos = conv.sensor_qos(reliable=True)
         self.scan_pub = self.node.create_publisher(LaserScan, 'sonar/scan', qos)
         self.image_pub = self.node.create_publisher(Image, 'camera/panorama', qos)
-        self.node.create_subscription(
-            Float32MultiArray, 'place_fingerprint',
-            lambda m: self.fingerprints.append(conv.fingerprint_from_msg(m)),
-            conv.fingerprint_qos())
+        if fingerprints:
+            self.subscribe_fingerprints()
         self.node.create_subscription(Int32, 'traversal/true_place',
                                       lambda m: self.true_places.append(m.data),
                                       conv.event_qos())
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       self.diagnostics.append, conv.diagnostics_qos())
+
+    def subscribe_fingerprints(self):
+        self.node.create_subscription(
+            Float32MultiArray, 'place_fingerprint',
+            lambda m: self.fingerprints.append(conv.fingerprint_from_msg(m)),
+            conv.fingerprint_qos())
 
     def add(self, node):
         self.nodes.append(node)
@@ -142,6 +146,39 @@ def test_sonar_one_fingerprint_per_visit(harness):
     got = np.array([v[0] for _, v in harness.fingerprints])
     assert np.allclose(got, radii, atol=0.02)
     assert det.published == len(radii) and det.detector.visits == len(radii)
+
+
+def _held(det):
+    return {v.key: v.value for v in det.diag.status().values}['fingerprints_held']
+
+
+@pytest.mark.parametrize('hold', [1000, 2, 0])
+def test_fingerprints_wait_for_the_first_subscriber(hold):
+    # visits before the mapper has matched: held (the oldest dropped when full), then
+    # sent in order; hold_unmatched 0 publishes them to nobody
+    h = Harness(fingerprints=False)
+    try:
+        det = _detector(h, kind='sonar', hold_unmatched=hold)
+        assert h.spin_until(lambda: h.scan_pub.get_subscription_count() > 0, 10)
+        radii = [1.17, 2.16, 1.68, 1.36]
+        for i, r in enumerate(radii):
+            _visit(h, r, i)
+        assert h.spin_until(lambda: det.diag.counts('visits_detected') == len(radii))
+        kept = radii[-hold:] if hold else []
+        overflow = len(radii) - len(kept) if hold else 0
+        assert _held(det) == str(len(kept))
+        assert det.published == (0 if hold else len(radii))
+        assert det.diag.problems('hold_overflow') == overflow
+        h.subscribe_fingerprints()
+        assert h.spin_until(lambda: det._pub.get_subscription_count() > 0, 10)
+        h.spin_for(0.3)
+        assert np.allclose([v[0] for _, v in h.fingerprints], kept, atol=0.02)
+        assert _held(det) == '0' and det.published == len(radii) - overflow
+        _visit(h, 1.5, 9)  # matched now: published at once
+        assert h.spin_until(lambda: len(h.fingerprints) == len(kept) + 1)
+        assert h.fingerprints[-1][1][0] == pytest.approx(1.5, abs=0.02)
+    finally:
+        h.close()
 
 
 def test_bad_scans_are_counted_and_the_node_keeps_working(harness):
@@ -334,7 +371,8 @@ def test_negative_image_size_is_rejected_with_a_reason(name):
 
 @pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
                                         ('sensor_qos', 'reliable'), ('enter_after', 2),
-                                        ('exit_after', 3), ('image_buffer', 10)])
+                                        ('exit_after', 3), ('image_buffer', 10),
+                                        ('hold_unmatched', 5)])
 def test_startup_parameters_are_rejected_at_runtime(name, value):
     with node_in_private_context(PlaceDetector) as det:
         tolerance = det.get_parameter('tolerance').value

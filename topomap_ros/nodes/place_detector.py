@@ -14,6 +14,14 @@ scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
                     nearest in time, after exposure compensation.
 ``kind: both``   -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126): radius, then histogram.
 
+While no subscriber has matched ``place_fingerprint`` (the mapper is still starting, or
+has gone away), fingerprints are held, up to ``hold_unmatched`` of them, and sent in
+order as soon as one matches: a volatile topic would drop them, and a map needs every
+visit. Discovery between two nodes can take seconds on a busy machine, longer than any
+start-up delay of the sensor source. A full hold drops its oldest fingerprint (counted as
+``hold_overflow``); ``hold_unmatched: 0`` publishes at once, as plain ROS does. The number
+held is ``fingerprints_held`` on ``/diagnostics``.
+
 Images are kept in a small time-ordered buffer (``image_buffer``). A visit is paired with
 the image whose stamp is nearest to the first meet scan's stamp, within ``image_max_dt``
 seconds and nearer to this visit than to the previous one. An image stamped within 1 ms of
@@ -49,8 +57,8 @@ Live (a change applies from the next message on): ``tolerance``, ``min_direction
 ``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
 Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
-``sensor_qos`` (shapes the subscriptions), ``enter_after`` / ``exit_after`` and
-``image_buffer``; a runtime change to another value is rejected with the reason
+``sensor_qos`` (shapes the subscriptions), ``enter_after`` / ``exit_after``,
+``image_buffer`` and ``hold_unmatched``; a runtime change to another value is rejected with the reason
 ``<name> is read at start-up; restart the node to change it``. Invalid values are
 rejected with a reason too.
 
@@ -92,9 +100,10 @@ _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
 _STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'enter_after', 'exit_after',
-                             'image_buffer'})
+                             'image_buffer', 'hold_unmatched'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
+_HOLD_CHECK = 0.05  # s between checks for a first subscriber while fingerprints are held
 
 
 class _Visit:
@@ -142,10 +151,14 @@ class PlaceDetector(Node):
                                              '(best effort, as real drivers publish) or '
                                              'reliable (needs a reliable publisher)',
                                              choices=SENSOR_QOS_CHOICES))
+        p('hold_unmatched', 1000, _desc('fingerprints held while place_fingerprint has no '
+                                        'subscriber, sent when one matches; 0 = none',
+                                        lo=0, hi=100000, integer=True))
 
         names = ('kind', 'tolerance', 'min_directions', 'min_separation_deg', 'enter_after',
                  'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer', 'image_width',
-                 'image_height', 'bins', 'exposure_compensation', 'sensor_qos')
+                 'image_height', 'bins', 'exposure_compensation', 'sensor_qos',
+                 'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
         problem = self._check(self._params)
         if problem:
@@ -164,7 +177,9 @@ class PlaceDetector(Node):
         self._images: deque[tuple[float, np.ndarray]] = deque(maxlen=int(prm['image_buffer']))
         self._pending: deque[_Visit] = deque()
         self._last_visit_stamp: float | None = None
+        self._held: deque[np.ndarray] = deque()
         self.published = 0
+        self.diag.set_value('fingerprints_held', 0)
         qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
@@ -172,6 +187,8 @@ class PlaceDetector(Node):
         if self.kind != 'sonar':
             self._subscribe(Image, 'camera/panorama', self._on_image, qos)
             self.create_timer(0.05, self._expire_pending)
+        if prm['hold_unmatched'] > 0:
+            self.create_timer(_HOLD_CHECK, self._send_held)
         self.get_logger().info(f'place detector publishing {self._label} fingerprints')
 
     # ------------------------------------------------------------------ parameters
@@ -329,7 +346,28 @@ class PlaceDetector(Node):
                               f'place visit at t={visit.stamp:.3f}; visit dropped')
         self._resolve_pending()
 
+    # ------------------------------------------------------------------ output
     def _publish(self, values: np.ndarray) -> None:
+        """Publish a fingerprint, or hold it while no subscriber has matched."""
+        hold = int(self._params['hold_unmatched'])
+        if hold > 0 and (self._held or self._pub.get_subscription_count() == 0):
+            if len(self._held) >= hold:
+                self._held.popleft()
+                self.diag.problem('hold_overflow', f'no subscriber on place_fingerprint and '
+                                  f'{hold} fingerprints held: dropped the oldest')
+            self._held.append(values)
+            self._send_held()
+            return
+        self._send(values)
+
+    def _send_held(self) -> None:
+        """Send the held fingerprints, oldest first, once a subscriber has matched."""
+        if self._held and self._pub.get_subscription_count() > 0:
+            while self._held:
+                self._send(self._held.popleft())
+        self.diag.set_value('fingerprints_held', len(self._held))
+
+    def _send(self, values: np.ndarray) -> None:
         self._pub.publish(conv.fingerprint_to_msg(self._label, values))
         self.published += 1
         self.diag.count('fingerprints_published')

@@ -30,7 +30,7 @@ With ``wait_for_subscribers`` (default) nothing is published until the main outp
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) and every topic of
 ``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
 so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
-the node's own topics, one whose QoS its publisher serves), plus
+the node's own topics, one its publisher has matched: compatible QoS, discovery done), plus
 ``start_delay`` seconds for the other endpoints to match. After the last visit the node
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
@@ -77,7 +77,6 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import Image, LaserScan
@@ -109,19 +108,6 @@ _BURST = 50  # messages per tick at playback_rate 0
 # Read by the timer on every tick; all other parameters shape the walk, the bag replay
 # or the publishers when the node starts, so a runtime change cannot take effect.
 _LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time'})
-
-
-def _serves(pub: QoSProfile, sub: QoSProfile) -> bool:
-    """Whether a publisher with QoS ``pub`` delivers to a subscription with QoS ``sub``.
-
-    The two request-offered rules that matter here (``qos_check_compatible`` takes the
-    graph's infinite deadline for a set one and refuses every pair).
-    """
-    if pub.reliability == ReliabilityPolicy.BEST_EFFORT and \
-            sub.reliability == ReliabilityPolicy.RELIABLE:
-        return False
-    return not (pub.durability == DurabilityPolicy.VOLATILE and
-                sub.durability == DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class Traversal(Node):
@@ -257,16 +243,15 @@ class Traversal(Node):
         return pub
 
     def _readers(self, topic: str) -> int:
-        """Subscribers of ``topic`` that this node's publisher there serves (all if none).
+        """Subscribers of ``topic``: on the node's own topics, those its publisher has matched.
 
-        ``count_subscribers`` also counts a reader whose QoS the publisher does not
-        offer; the walk must not start for it, it would get nothing.
+        The graph also lists a reader whose QoS the publisher does not offer (it would get
+        nothing) and one whose discovery has not finished (it would miss the first messages).
         """
-        infos = self.get_subscriptions_info_by_topic(topic)
         pub = self._own_pubs.get(topic)
         if pub is None:
-            return len(infos)
-        return sum(_serves(pub.qos_profile, info.qos_profile) for info in infos)
+            return self.count_subscribers(topic)
+        return pub.get_subscription_count()
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # another spelling of the kind (sonar_radius for sonar) is no change
