@@ -225,10 +225,13 @@ def test_record_sensors_then_replay_through_the_detector(tmp_path):
                              conv.fingerprint_qos())
     node.create_subscription(Int32, 'traversal/true_place', lambda m: places.append(m.data),
                              conv.event_qos())
-    det = PlaceDetector(context=ctx, parameter_overrides=[Parameter('kind', value='both')])
+    # reliable both ways, as recorded: best effort (depth 5) drops scans on a busy machine
+    det = PlaceDetector(context=ctx, parameter_overrides=[
+        Parameter('kind', value='both'), Parameter('sensor_qos', value='reliable')])
     rp = Traversal(context=ctx, parameter_overrides=[
         Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
-        Parameter('playback_rate', value=4.0), Parameter('start_delay', value=0.3)])
+        Parameter('playback_rate', value=4.0), Parameter('start_delay', value=0.3),
+        Parameter('sensor_qos', value='reliable')])
     for n in (node, det, rp):
         ex.add_node(n)
     try:
