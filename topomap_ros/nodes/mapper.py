@@ -73,7 +73,9 @@ The subscription callback checks the message and appends it to a queue; a worker
 thread runs the filter, in order, over every queued fingerprint and publishes. A lone
 fingerprint (nothing queued, the worker idle, none received in the last
 ``INTAKE_WINDOW`` s) is mapped and published by the callback itself, which saves the
-hand-over to the worker (about 1 ms of the fingerprint -> map latency). While the
+hand-over to the worker (about 1 ms of the fingerprint -> map latency). While
+fingerprints keep coming and some are queued, the worker pauses briefly after each one
+so that the callback takes the burst off DDS into the queue. While the
 worker is behind (a burst, a replayed bag) the map is published after each batch (at most
 every ``publish_period`` seconds) instead of after every fingerprint; the filter itself
 still sees every fingerprint. Services and parameter changes are handled by the executor
@@ -163,10 +165,15 @@ KIND_ALIASES = {
     'both': 'sonar_radius+rgb_hist_5x5x5',
 }
 
-#: While fingerprints keep arriving (the last one less than INTAKE_WINDOW s ago) and a
-#: backlog exists, the worker sleeps INTAKE_YIELD s between fingerprints so the executor
-#: thread gets the CPU to take the burst off DDS (the filter catches up afterwards).
+#: A fingerprint that arrives INTAKE_WINDOW s or more after the previous one, with none
+#: queued, is a lone one, mapped in the callback at once.
 INTAKE_WINDOW = 0.005
+#: While fingerprints keep arriving (the last one less than INTAKE_ACTIVE s ago) and a
+#: backlog exists, the worker sleeps INTAKE_YIELD s between fingerprints so the executor
+#: thread gets the interpreter to take the burst off DDS (the filter catches up
+#: afterwards). Without the sleep the intake gets one message per thread switch (5 ms),
+#: and on a busy machine a burst's messages arrive more than INTAKE_WINDOW apart.
+INTAKE_ACTIVE = 0.05
 #: Seconds between marker arrays (the latest map's) at most.
 MARKER_PERIOD = 0.1
 INTAKE_YIELD = 0.001
@@ -767,7 +774,7 @@ class Mapper(Node):
             received_at.append(item.t_recv)
             if time.perf_counter() - batch_start >= period:
                 break
-            if self._queue and time.perf_counter() - self._last_recv < INTAKE_WINDOW:
+            if self._queue and time.perf_counter() - self._last_recv < INTAKE_ACTIVE:
                 time.sleep(INTAKE_YIELD)
         if received_at:
             self._publish_batch(received_at)
