@@ -661,8 +661,10 @@ def test_a_filter_failure_is_counted_and_the_worker_keeps_mapping(harness):
         h.publish('sonar_radius', x)
     data = h.wait_assignment(len(X) - 1)      # every fingerprint but the failed one
     assert len(calls) == len(X) - 3
-    d = h.diag_after(lambda d: d.get('problem/filter_error') == '1')
-    assert d['processed'] == str(len(X) - 1)
+    # a report sent before the last update may arrive after the map: wait for the last
+    d = h.diag_after(lambda d: d.get('problem/filter_error') == '1'
+                     and d.get('processed') == str(len(X) - 1))
+    assert d['history'] == str(len(X))      # the failed one stays for ~/reinduce
     assert len(data['assignment']) == len(X) - 1
 
 
@@ -676,8 +678,8 @@ def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(ha
     for x in X:
         h.publish('sonar_radius', x)
     data = h.wait_assignment(len(X))
-    d = h.diag_after(lambda d: int(d.get('problem/consistency_unavailable', '0')) >= 1)
-    assert d['processed'] == str(len(X))
+    d = h.diag_after(lambda d: int(d.get('problem/consistency_unavailable', '0')) >= 1
+                     and d.get('processed') == str(len(X)))
     assert data['consistency'] is None and len(data['nodes']) >= 3
     assert h.call('save_map').success
     graph, meta = read_map_json(target)
