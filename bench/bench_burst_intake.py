@@ -8,7 +8,10 @@ how many were processed by then (a burst that is received as fast as it is proce
 stayed in DDS, where ``~/reset`` cannot discard it), and the largest gap between two
 diagnostics reports (the executor kept answering while the worker ran).
 
-``--busy K`` runs K CPU-bound processes next to it, for a loaded machine.
+``--busy K`` runs K CPU-bound processes next to it, for a loaded machine. The intake
+rate also depends on the DDS transport and on rclpy's executor (about 2-3 ms of Python
+per message when the machine is slow), and it varies from hour to hour: compare two
+versions with runs made alternately.
 
 Usage: ``.venv/bin/python bench/bench_burst_intake.py [--count 10000] [--watch 30]
 [--busy 4]``
@@ -17,13 +20,13 @@ Usage: ``.venv/bin/python bench/bench_burst_intake.py [--count 10000] [--watch 3
 from __future__ import annotations
 
 import argparse
-import os
-import random
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+from _bench_client import client_node, isolate_domain, shutdown
 
 _SPIN = 'while True:\n    pass\n'
 
@@ -35,14 +38,9 @@ def main() -> int:
     ap.add_argument('--busy', type=int, default=0, metavar='K',
                     help='CPU-bound processes to run alongside')
     args = ap.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+    isolate_domain()
 
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float32MultiArray
 
@@ -55,11 +53,7 @@ def main() -> int:
          '-p', 'diagnostics_period:=0.2', '-p', 'publish_markers:=false',
          '-p', 'reinduce_idle:=0.0'],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node('bench_burst_intake', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    node, ex = client_node('bench_burst_intake')
     reports: list[tuple[float, int, int]] = []     # (time, received, processed)
 
     def on_diag(arr: DiagnosticArray) -> None:
@@ -94,9 +88,7 @@ def main() -> int:
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.02)
     finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        shutdown(node, ex)
         mapper.terminate()
         mapper.wait(15)
         for h in hogs:

@@ -26,13 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import random
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+from _bench_client import client_node, isolate_domain, shutdown
 
 
 def main() -> int:
@@ -45,14 +45,9 @@ def main() -> int:
     ap.add_argument('--during-reinduce', type=int, default=0, metavar='K',
                     help='measure during a ~/reinduce of K fingerprints sent first')
     args = ap.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+    isolate_domain()
 
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
     from std_msgs.msg import Float32MultiArray, String
 
     from topomap_ros.core import wean_hall
@@ -71,11 +66,7 @@ def main() -> int:
                              # only the re-induction asked for (no idle one)
                              f'reinduce_idle:={0.0 if pre else 2.0}'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = Node('latency_bench', context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    node, ex = client_node('latency_bench')
     arrivals: dict[int, float] = {}
     diag: dict[str, str] = {}
 
@@ -158,9 +149,7 @@ def main() -> int:
               f'({len(ext)}/{args.count} maps matched)')
         return 0
     finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        shutdown(node, ex)
         proc.terminate()
         proc.wait(timeout=15)
 
