@@ -174,9 +174,9 @@ INTAKE_WINDOW = 0.005
 #: afterwards). Without the sleep the intake gets one message per thread switch (5 ms),
 #: and on a busy machine a burst's messages arrive more than INTAKE_WINDOW apart.
 INTAKE_ACTIVE = 0.05
+INTAKE_YIELD = 0.001
 #: Seconds between marker arrays (the latest map's) at most.
 MARKER_PERIOD = 0.1
-INTAKE_YIELD = 0.001
 #: Largest share of the worker's time spent computing consistencies while idle: after a
 #: computation of d seconds the next starts d * (1 / CONSISTENCY_DUTY - 1) s later at the
 #: earliest, so at most about this share of fingerprints wait for one (by <= d).
