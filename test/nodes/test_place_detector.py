@@ -172,6 +172,7 @@ def test_fingerprints_wait_for_the_first_subscriber(hold):
         h.subscribe_fingerprints()
         assert h.spin_until(lambda: det._pub.get_subscription_count() > 0, 10)
         h.spin_for(0.3)
+        assert len(h.fingerprints) == len(kept)    # allclose alone would broadcast
         assert np.allclose([v[0] for _, v in h.fingerprints], kept, atol=0.02)
         assert _held(det) == '0' and det.published == len(radii) - overflow
         _visit(h, 1.5, 9)  # matched now: published at once
