@@ -1,6 +1,7 @@
 """traversal node: sensors and fingerprints modes, waiting for subscribers, parameters,
 params files, exit_when_done and signals (real DDS, localhost, per-run domain)."""
 
+import contextlib
 import signal
 import subprocess
 import sys
@@ -181,6 +182,44 @@ def test_waits_for_the_subscribers_of_wait_for_topics_too():
         assert tr.visits == 0 and c.fps == []
         c.node.create_subscription(Int32, 'mapper_ready', lambda m: None, 1)
         assert c.spin_until(lambda: len(c.fps) == 5 and len(c.places) == 5)
+    finally:
+        c.close()
+
+
+def test_waits_for_every_listed_reader_to_be_matched_at_most_match_wait(monkeypatch):
+    # a camera reader the graph lists but the publisher has not matched would miss the
+    # first panoramas; one of another type is never matched: the start waits MATCH_WAIT
+    monkeypatch.setattr('topomap_ros.nodes.traversal.MATCH_WAIT', 1.5)
+    stack = contextlib.ExitStack()
+    c = Collector(subscribe=False)
+    try:
+        q = conv.sensor_qos(reliable=True)
+        c.node.create_subscription(LaserScan, 'sonar/scan', c.scans.append, q)
+        # another participant: one may not hold a topic under two types
+        other = stack.enter_context(private_context())
+        stranger = rclpy.create_node('h5_stranger', context=other)
+        stack.callback(stranger.destroy_node)
+        stranger.create_subscription(Int32, 'camera/panorama', lambda m: None, q)
+        tr = _traversal(c, length=2, rate=200.0, start_delay=0.0)
+        assert c.spin_until(lambda: tr._readers('sonar/scan') == 1, 5)
+        seen = time.monotonic()
+        assert c.spin_until(lambda: tr._unmatched() == ['camera/panorama'], 5)
+        c.spin_for(0.8)
+        assert tr.visits == 0 and c.scans == []
+        assert c.spin_until(lambda: tr.finished, 10)
+        assert time.monotonic() - seen >= 1.4 and tr.visits == 2
+    finally:
+        c.close()
+        stack.close()
+
+
+def test_a_matched_camera_reader_does_not_delay_the_start(monkeypatch):
+    monkeypatch.setattr('topomap_ros.nodes.traversal.MATCH_WAIT', 30.0)
+    c = Collector()
+    try:
+        tr = _traversal(c, length=2, rate=200.0, start_delay=0.0)
+        assert c.spin_until(lambda: tr.finished, 10)
+        assert tr._unmatched() == [] and len(c.images) == 2
     finally:
         c.close()
 

@@ -31,7 +31,9 @@ With ``wait_for_subscribers`` (default) nothing is published until the main outp
 ``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
 so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
 the node's own topics, one its publisher has matched: compatible QoS, discovery done), plus
-``start_delay`` seconds for the other endpoints to match. After the last visit the node
+``start_delay`` seconds for the other endpoints to match, and until every other reader the
+graph lists on the node's topics (a detector's ``camera/panorama`` reader, a client's
+``traversal/true_place`` one) is matched too, for at most 5 s. After the last visit the node
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
 
@@ -104,6 +106,9 @@ _BAG_TOPICS = {
 }
 _BAG_TICK = 0.005  # s between replay timer ticks
 _BURST = 50  # messages per tick at playback_rate 0
+# s the start waits, once the wait topics are served, for the other readers the graph
+# lists on the node's topics to be matched (a camera reader can match after the scan one)
+MATCH_WAIT = 5.0
 
 # Read by the timer on every tick; all other parameters shape the walk, the bag replay
 # or the publishers when the node starts, so a runtime change cannot take effect.
@@ -167,6 +172,7 @@ class Traversal(Node):
         self.diag.set_value('mode', prm['mode'])
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._own_pubs: dict[str, Any] = {}      # topic -> publisher (see _readers)
+        self._incompatible: dict[str, int] = {}  # topic -> readers it cannot serve
         self._pub_true = self._publisher(Int32, 'traversal/true_place', conv.truth_qos())
         self._pub_scan = self._pub_image = self._pub_fp = None
         self.finished = False
@@ -232,7 +238,8 @@ class Traversal(Node):
 
     def _publisher(self, msg_type, topic: str, qos):
         """A publisher whose incompatible subscribers are warned about and counted."""
-        def incompatible(_status, _topic=topic):
+        def incompatible(status, _topic=topic):
+            self._incompatible[_topic] = status.total_count
             self.diag.problem('incompatible_qos',
                               f'a subscriber on {_topic} requests a QoS this publisher does '
                               f'not offer (a reliable reader of a best-effort topic? set '
@@ -252,6 +259,15 @@ class Traversal(Node):
         if pub is None:
             return self.count_subscribers(topic)
         return pub.get_subscription_count()
+
+    def _unmatched(self) -> list[str]:
+        """Own topics with a reader the graph lists but the publisher has not matched yet.
+
+        Readers the publisher cannot serve (incompatible QoS) are not waited for.
+        """
+        return [topic for topic, pub in self._own_pubs.items()
+                if self.count_subscribers(topic) > pub.get_subscription_count()
+                + self._incompatible.get(topic, 0)]
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # another spelling of the kind (sonar_radius for sonar) is no change
@@ -423,7 +439,9 @@ class Traversal(Node):
             if not missing:
                 if self._subscriber_seen is None:
                     self._subscriber_seen = now
-                if now - self._subscriber_seen >= self._params['start_delay']:
+                waited = now - self._subscriber_seen
+                unmatched = self._unmatched() if waited < MATCH_WAIT else []
+                if waited >= self._params['start_delay'] and not unmatched:
                     self._started = True
                     self.get_logger().info('subscriber found, starting')
             else:
