@@ -200,14 +200,16 @@ def test_waits_for_every_listed_reader_to_be_matched_at_most_match_wait(monkeypa
         stranger = rclpy.create_node('h5_stranger', context=other)
         stack.callback(stranger.destroy_node)
         stranger.create_subscription(Int32, 'camera/panorama', lambda m: None, q)
+        # only a reader the graph lists can be waited for: the traversal's participant
+        # (the collector's context) must have discovered it before the first tick
+        assert c.spin_until(lambda: c.node.count_subscribers('camera/panorama') == 1, 5)
         tr = _traversal(c, length=2, rate=200.0, start_delay=0.0)
-        assert c.spin_until(lambda: tr._readers('sonar/scan') == 1, 5)
-        seen = time.monotonic()
         assert c.spin_until(lambda: tr._unmatched() == ['camera/panorama'], 5)
         c.spin_for(0.8)
         assert tr.visits == 0 and c.scans == []
         assert c.spin_until(lambda: tr.finished, 10)
-        assert time.monotonic() - seen >= 1.4 and tr.visits == 2
+        # the walk took 10 ms at 200 Hz: it started MATCH_WAIT after the scan reader matched
+        assert tr._finish_time - tr._subscriber_seen >= 1.5 and tr.visits == 2
     finally:
         c.close()
         stack.close()
