@@ -36,7 +36,7 @@ def main() -> int:
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
-    from topomap_ros.demo import run_pipeline
+    from topomap_ros.demo import detector_counts, run_pipeline
 
     iso = one = ok = iso_online = retried = 0
     acc, secs, sizes = [], [], []
@@ -73,6 +73,8 @@ def main() -> int:
               f'{T.number_of_nodes():>4}/{T.number_of_edges():<4} {"yes" if i else "no":>4} '
               f'{r.accuracy:>5.2f} {"yes" if r.online_isomorphic else "no":>9} '
               f'{r.online_accuracy:>4.2f} {r.seconds:>5.1f}', flush=True)
+        if not o and r.detector_diag:
+            print(f'     {detector_counts(r)}', flush=True)
     print(f'online maps isomorphic to the ground truth: {iso_online}/{args.seeds}')
     print(f'final maps isomorphic to the ground truth: {iso}/{args.seeds}  (target >= '
           f'{int(np.ceil(0.95 * args.seeds))}/{args.seeds})')

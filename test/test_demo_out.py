@@ -96,3 +96,19 @@ def test_demo_numbers_are_checked_before_any_node_starts(capsys, monkeypatch, en
     _, err = capsys.readouterr()
     assert exc.value.code == 2 and len(err.splitlines()) == 1 and needle in err, err
     assert ': error: ' in err
+
+
+def test_a_report_short_of_fingerprints_says_where_the_visits_went():
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    diag = {'scans_received': '14', 'images_received': '3', 'visits_detected': '2',
+            'fingerprints_published': '2', 'problem/missing_image': '1'}
+    res = demo.PipelineResult(ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 1]),
+                              true_places=[0, 1, 0], fingerprints=2, seconds=1.0, visits=3,
+                              traversal_diag={'scans_published': '15'}, detector_diag=diag)
+    text = demo._describe(res)
+    assert 'fingerprints: 2 for 3 visits (NOT one per visit)' in text
+    assert ('traversal published 15 scans; detector received 14 scans and 3 images; '
+            'detected 2 visits; published 2 fingerprints; problems: missing_image 1') in text
+    res.visits, res.fingerprints = 2, 2
+    assert 'detector received' not in demo._describe(res)

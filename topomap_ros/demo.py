@@ -51,7 +51,8 @@ from topomap_ros._cli_util import (length_arg, odd_arg, one_line_parser, particl
                                    positive_arg, seed_arg, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
-           'console_script', 'partition_accuracy', 'visited_graph', 'main', 'client_main']
+           'console_script', 'detector_counts', 'partition_accuracy', 'visited_graph',
+           'main', 'client_main']
 
 
 def config_dir() -> Path:
@@ -121,6 +122,9 @@ class PipelineResult:
     problem: str = ''
     logs: dict[str, Path] = field(default_factory=dict)
     online_map_data: dict[str, Any] | None = None
+    # the last /diagnostics values of the traversal and the place detector (sensors mode)
+    traversal_diag: dict[str, str] = field(default_factory=dict)
+    detector_diag: dict[str, str] = field(default_factory=dict)
 
     def _iso(self, data: dict[str, Any] | None) -> bool:
         from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
@@ -440,6 +444,8 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
     finally:
         result.fingerprints = fingerprints[0]
         result.seconds = time.monotonic() - t_start
+        result.traversal_diag = dict(c.traversal_diag)
+        result.detector_diag = dict(c.detector_diag)
         if own:
             c.close()
 
@@ -648,7 +654,22 @@ def _describe(res: PipelineResult) -> str:
     lines.append(f'fingerprints: {res.fingerprints} for '
                  f'{res.visits if res.visits >= 0 else len(res.true_places)} visits '
                  f'({"one per visit" if res.one_per_visit else "NOT one per visit"})')
+    if not res.one_per_visit and res.detector_diag:
+        lines.append('  ' + detector_counts(res))
     return '\n'.join(lines)
+
+
+def detector_counts(res: PipelineResult) -> str:
+    """Where visits went missing: the traversal's and the detector's counts and problems."""
+    t, d = res.traversal_diag, res.detector_diag
+    parts = [f'traversal published {t.get("scans_published", "?")} scans',
+             f'detector received {d.get("scans_received", "?")} scans and '
+             f'{d.get("images_received", "?")} images',
+             f'detected {d.get("visits_detected", "?")} visits',
+             f'published {d.get("fingerprints_published", "?")} fingerprints']
+    problems = [f'{k.removeprefix("problem/")} {v}' for k, v in sorted(d.items())
+                if k.startswith('problem/')]
+    return '; '.join(parts) + f'; problems: {", ".join(problems) if problems else "none"}'
 
 
 def _parser() -> argparse.ArgumentParser:
