@@ -112,3 +112,21 @@ def test_a_report_short_of_fingerprints_says_where_the_visits_went():
             'detected 2 visits; published 2 fingerprints; problems: missing_image 1') in text
     res.visits, res.fingerprints = 2, 2
     assert 'detector received' not in demo._describe(res)
+
+
+def test_the_client_waits_for_a_detector_still_working_through_its_scans():
+    trav = {'scans_published': '150'}
+    det = {'fingerprints_published': '26', 'scans_received': '131', 'visits_pending': '0',
+           'fingerprints_held': '0'}
+    # the mapper has all 26 the detector made so far, but 19 scans are still to come
+    assert not demo.detector_done(det, trav, 26, idle=False)
+    det['scans_received'] = '150'
+    assert demo.detector_done(det, trav, 26, idle=False)
+    assert not demo.detector_done(det, trav, 25, idle=False)      # one still in flight
+    det['visits_pending'] = '1'                                     # waits for its panorama
+    assert not demo.detector_done(det, trav, 26, idle=True)
+    # a lossy stream never delivers every scan: no new scan since the last report is done
+    det.update(visits_pending='0', scans_received='140')
+    assert demo.detector_done(det, trav, 26, idle=True)
+    det['fingerprints_held'] = '3'                                  # no subscriber matched
+    assert not demo.detector_done(det, trav, 26, idle=True)

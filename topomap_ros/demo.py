@@ -51,8 +51,8 @@ from topomap_ros._cli_util import (length_arg, odd_arg, one_line_parser, particl
                                    positive_arg, seed_arg, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
-           'console_script', 'detector_counts', 'partition_accuracy', 'visited_graph',
-           'main', 'client_main']
+           'console_script', 'detector_counts', 'detector_done', 'partition_accuracy',
+           'visited_graph', 'main', 'client_main']
 
 
 def config_dir() -> Path:
@@ -182,6 +182,38 @@ class PipelineResult:
         return partition_accuracy(self.true_places, list(self.map_data['assignment']))
 
 
+def detector_done(detector: dict[str, str], traversal: dict[str, str], got: int, *,
+                  idle: bool) -> bool:
+    """Whether the place detector has made every fingerprint of a finished walk.
+
+    A busy detector still works through its scans after the traversal has finished, so
+    its count can match the mapper's and still grow. Done: it has published ``got``
+    fingerprints (the mapper's count), has received every scan the traversal published
+    or (a lossy stream) none since its previous report (``idle``), and no visit waits for
+    its panorama or for a subscriber.
+
+    Parameters
+    ----------
+    detector, traversal : dict of str to str
+        The nodes' latest ``/diagnostics`` values.
+    got : int
+        Fingerprints the mapper received.
+    idle : bool
+        The detector's latest report counts no scan more than the one before it.
+
+    Raises
+    ------
+    ValueError
+        A count that is not an integer.
+    """
+    if int(detector.get('fingerprints_published', -1)) != got:
+        return False
+    caught_up = int(detector.get('scans_received', -1)) >= int(
+        traversal.get('scans_published', 0))
+    return ((caught_up or idle) and detector.get('visits_pending', '0') == '0'
+            and detector.get('fingerprints_held', '0') == '0')
+
+
 def _tail(path: Path, lines: int = 15) -> str:
     try:
         return ''.join(path.read_text(errors='replace').splitlines(True)[-lines:])
@@ -232,6 +264,8 @@ class DemoClient:
         The latest ``/diagnostics`` values of each node.
     detector_seen : float
         ``time.monotonic()`` of the latest place detector report (0 = none yet).
+    detector_idle : bool
+        The latest detector report counts no scan more than the one before it.
     """
 
     def __init__(self, args: list[str] | None = None, *,
@@ -257,6 +291,7 @@ class DemoClient:
         self.traversal_diag: dict[str, str] = {}
         self.detector_diag: dict[str, str] = {}
         self.detector_seen = 0.0
+        self.detector_idle = False
         # Transient local like the traversal's publisher: a late match still gets every visit.
         self.truth_sub = self.node.create_subscription(
             Int32, 'traversal/true_place', lambda m: self.true_places.append(int(m.data)),
@@ -274,8 +309,10 @@ class DemoClient:
             elif st.name.startswith('traversal:'):
                 self.traversal_diag.update({kv.key: kv.value for kv in st.values})
             elif st.name.startswith('place_detector:'):
+                before = self.detector_diag.get('scans_received')
                 self.detector_diag.update({kv.key: kv.value for kv in st.values})
                 self.detector_seen = time.monotonic()
+                self.detector_idle = before == self.detector_diag.get('scans_received')
 
     def spin_until(self, cond: Callable[[], Any], until: float) -> bool:
         """Spin until ``cond()`` holds or ``time.monotonic()`` passes ``until``."""
@@ -394,11 +431,10 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
             try:
                 got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
                 fingerprints[0] = got
-                if mode == 'sensors':
-                    # a detector report issued after the walk ended, matching the mapper's
-                    if c.detector_seen <= t_end or \
-                            int(det_diag.get('fingerprints_published', -1)) != got:
-                        return False
+                # the detector's report must be one issued after the walk ended
+                if mode == 'sensors' and (c.detector_seen <= t_end or not detector_done(
+                        det_diag, c.traversal_diag, got, idle=c.detector_idle)):
+                    return False
                 return int(diag.get('processed', -1)) == got and diag.get('queue') == '0'
             except ValueError:
                 return False

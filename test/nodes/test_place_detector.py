@@ -148,8 +148,12 @@ def test_sonar_one_fingerprint_per_visit(harness):
     assert det.published == len(radii) and det.detector.visits == len(radii)
 
 
+def _value(det, key):
+    return {v.key: v.value for v in det.diag.status().values}[key]
+
+
 def _held(det):
-    return {v.key: v.value for v in det.diag.status().values}['fingerprints_held']
+    return _value(det, 'fingerprints_held')
 
 
 @pytest.mark.parametrize('hold', [1000, 2, 0])
@@ -227,11 +231,13 @@ def test_image_arriving_after_the_scan_is_waited_for(harness):
     det = _detector(harness, kind='both', image_timeout=2.0)
     harness.wait_matched(det)
     img = wean_hall.panoramas()[2][0]
+    assert _value(det, 'visits_pending') == '0'
     stamp = _visit(harness, 2.16, 5)
     harness.spin_for(0.3)
-    assert harness.fingerprints == []
+    assert harness.fingerprints == [] and _value(det, 'visits_pending') == '1'
     harness.image_pub.publish(conv.image_to_msg(img, stamp=stamp))
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert _value(det, 'visits_pending') == '0'
     kind, fp = harness.fingerprints[0]
     assert kind == 'sonar_radius+rgb_hist_5x5x5' and fp.shape == (126,)
     assert fp[0] == pytest.approx(2.16, abs=0.02)
@@ -254,7 +260,7 @@ def test_bad_images_and_missing_image(harness):
     # this visit has only bad images -> after image_timeout it is dropped and counted
     _visit(harness, 1.2, 2, stamp=now)
     assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
-    assert harness.fingerprints == []
+    assert harness.fingerprints == [] and _value(det, 'visits_pending') == '0'
     # the next good visit is published
     stamp = harness.node.get_clock().now().to_msg()
     harness.image_pub.publish(conv.image_to_msg(img, encoding='bgr8', stamp=stamp))

@@ -28,7 +28,8 @@ seconds and nearer to this visit than to the previous one. An image stamped with
 the scan (as the traversal node stamps them) is taken at once; otherwise the nearest one is
 taken as soon as a later-stamped image exists, or when the visit's ``image_timeout`` runs
 out. A visit without any eligible image by then is dropped (counted as
-``missing_image``); fingerprints are always published in visit order.
+``missing_image``); fingerprints are always published in visit order. The visits still
+waiting for their image are ``visits_pending`` on ``/diagnostics``.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
@@ -180,6 +181,7 @@ class PlaceDetector(Node):
         self._held: deque[np.ndarray] = deque()
         self.published = 0
         self.diag.set_value('fingerprints_held', 0)
+        self.diag.set_value('visits_pending', 0)   # detected, waiting for their panorama
         qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
@@ -323,7 +325,7 @@ class PlaceDetector(Node):
             visit = self._pending[0]
             img = self._match(visit, final)
             if img is None:
-                return  # wait for the image (or the deadline), in visit order
+                break  # wait for the image (or the deadline), in visit order
             self._pending.popleft()
             final = False
             hist = rgb_histogram_3d(img, bins=int(self._params['bins']),
@@ -332,6 +334,7 @@ class PlaceDetector(Node):
                 self._publish(np.concatenate(([visit.radius], hist)))
             else:
                 self._publish(hist)
+        self.diag.set_value('visits_pending', len(self._pending))
 
     def _expire_pending(self) -> None:
         now = self.get_clock().now().nanoseconds * 1e-9
