@@ -13,11 +13,11 @@ Usage: ``.venv/bin/python bench/e2e_seeds.py [--seeds 20] [--first 1] [--kind so
 from __future__ import annotations
 
 import argparse
-import os
-import random
 import sys
 
 import numpy as np
+
+from _bench_client import isolate_domain
 
 
 def main() -> int:
@@ -34,8 +34,7 @@ def main() -> int:
                     help='skip ~/reinduce (default: count both the online map and the '
                          'replayed one, like the demo)')
     args = ap.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+    isolate_domain()
     from topomap_ros.demo import detector_counts, run_pipeline
 
     iso = one = ok = iso_online = retried = 0
