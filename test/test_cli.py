@@ -60,6 +60,19 @@ def test_malformed_map_json(files, capsys):
     assert_one_line_error(code, err, 'a.json', 'malformed JSON')
 
 
+@pytest.mark.parametrize('top, words', [
+    ({'n': 4}, '"n" must be an odd gram length'),
+    ({'assignment': [0, 9]}, 'assignment entry 1 (9) is not a node of the map'),
+])
+def test_isomorphic_refuses_a_map_the_writer_would_not_write(files, capsys, top, words):
+    # mapio's reader is now as strict as its writer; was: exit 0 on such a map
+    bad = files.dir / 'a.json'
+    bad.write_text(json.dumps({**mapio.map_to_json(CYCLE), **top}))
+    good = mapio.write_map_json(files.dir / 'b.json', CYCLE)
+    code, _, err = run(['isomorphic', bad, good], capsys)
+    assert_one_line_error(code, err, 'a.json', words)
+
+
 def test_grams_of_mixed_length(files, capsys):
     files.grams.write_text('A B A\nB A B\nA B\n')
     code, _, err = run(['induce', '--grams', files.grams, '--n', 3,

@@ -476,3 +476,203 @@ def test_fingerprint_file_errors_name_what_the_path_is(tmp_path):
     np.savez(tmp_path / 'x.npz', a=np.ones((3, 1)))   # was "not UTF-8 text"
     with pytest.raises(InputError, match='an .npz archive'):
         mapio.read_fingerprints_file(tmp_path / 'x.npz')
+
+
+# ------------------------------------------------------------------ tuple labels
+
+def _tuple_label_map():
+    G = nx.path_graph(4)
+    nx.set_node_attributes(G, {0: ('door', 'red'), 1: (0, 1), 2: ('a', (1, 2.5)), 3: 'plain'},
+                           'label')
+    return G
+
+
+def _write_read(fmt, path, G):
+    if fmt == 'json':
+        return mapio.read_map_json(mapio.write_map_json(path, G, n=1))[0]
+    return mapio.read_graphml(mapio.write_graphml(path, G))
+
+
+@pytest.mark.parametrize('fmt', ['json', 'graphml'])
+def test_tuple_labels_come_back_as_the_same_tuples(tmp_path, fmt):
+    from topomap_ros.core.grams import grams_of_graph
+    G = _tuple_label_map()
+    # was: GraphML "a list label must be a list of numbers"; JSON (0, 1) -> array([0., 1.])
+    H = _write_read(fmt, tmp_path / f'm.{fmt}', G)
+    assert dict(H.nodes(data='label')) == dict(G.nodes(data='label'))
+    assert all(type(H.nodes[v]['label']) is type(G.nodes[v]['label']) for v in G)
+    assert all('label_encoding' not in d for _, d in H.nodes(data=True))
+    assert grams_of_graph(H, 3) == grams_of_graph(G, 3)       # was: unhashable ndarray
+
+
+def test_tuple_labels_are_strings_in_the_file_and_fingerprints_stay_lists(tmp_path):
+    G = _tuple_label_map()
+    G.add_edge(3, 4)
+    G.nodes[4]['label'] = np.array([0.5, 1.0])
+    G.add_edge(4, 5)
+    G.nodes[5]['label'] = '[0,1]'              # a string that looks like a tagged label
+    path = mapio.write_map_json(tmp_path / 'm.json', G)
+    nodes = {v['id']: v for v in json.loads(path.read_text())['nodes']}
+    # the fixed format: a discrete label is a string, a list of floats a fingerprint
+    assert nodes[0]['label'] == '["door","red"]' and nodes[1]['label'] == '[0,1]'
+    assert nodes[0]['label_encoding'] == 'json-tuple'
+    assert nodes[4]['label'] == [0.5, 1.0] and 'label_encoding' not in nodes[4]
+    assert nodes[5]['label'] == '[0,1]' and 'label_encoding' not in nodes[5]
+    H, _ = mapio.read_map_json(path)
+    assert H.nodes[1]['label'] == (0, 1) and H.nodes[5]['label'] == '[0,1]'
+    assert isinstance(H.nodes[4]['label'], np.ndarray)
+    # and GraphML with array labels too (every label is then JSON-encoded)
+    K = mapio.read_graphml(mapio.write_graphml(tmp_path / 'm.graphml', G))
+    assert K.nodes[1]['label'] == (0, 1) and K.nodes[5]['label'] == '[0,1]'
+    assert np.array_equal(K.nodes[4]['label'], [0.5, 1.0])
+
+
+@pytest.mark.parametrize('fmt', ['json', 'graphml'])
+@pytest.mark.parametrize('label, words', [
+    (('a', float('nan')), 'holds nan'),
+    (('a', None), 'holds None'),
+    (('a', b'x'), "holds b'x'"),
+    (['door', 'red'], 'a list label must be a list of numbers'),    # lists are fingerprints
+])
+def test_labels_the_reader_would_refuse_are_not_written(tmp_path, fmt, label, words):
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: label}, 'label')
+    if fmt == 'graphml' and isinstance(label, list):
+        G.nodes[0]['label'] = np.array([1.0])    # a structured label: all are decoded
+    path = tmp_path / f'm.{fmt}'
+    write = mapio.write_map_json if fmt == 'json' else mapio.write_graphml
+    with pytest.raises(InputError, match=re.escape(words)):   # was: written, then unreadable
+        write(path, G)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_tuple_tag_cannot_be_faked_or_lost(tmp_path):
+    G = nx.path_graph(1)
+    G.nodes[0].update(label='A', label_encoding='json-tuple')
+    with pytest.raises(InputError, match='marks tuple labels'):
+        mapio.map_to_json(G)
+    G.nodes[0].update(label=('A',), label_encoding='mine')
+    with pytest.raises(InputError, match="'label_encoding' is taken"):
+        mapio.write_graphml(tmp_path / 'm.graphml', G)
+    G.nodes[0].update(label='A', label_encoding='utf-8')     # any other value: an attribute
+    H, _ = mapio.read_map_json(mapio.write_map_json(tmp_path / 'm.json', G))
+    assert H.nodes[0] == {'label': 'A', 'label_encoding': 'utf-8'}
+    bad = tmp_path / 'bad.json'
+    bad.write_text('{"nodes": [{"id": 0, "label": "door", "label_encoding": "json-tuple"}],'
+                   ' "edges": []}')
+    with pytest.raises(InputError, match="label 'door' is not the JSON text of a list"):
+        mapio.read_map_json(bad)
+
+
+def test_maps_in_the_format_written_so_far_still_read(tmp_path):
+    # as the mapper saves a fingerprint map and `topomap induce` a discrete one
+    path = tmp_path / 'saved.json'
+    path.write_text(json.dumps({
+        'directed': False, 'multigraph': False, 'graph': {},
+        'nodes': [{'label': [1.2, 0.5], 'count': 3, 'id': 0},
+                  {'label': [2.1, 0.25], 'count': 2, 'id': 1}],
+        'edges': [{'source': 0, 'target': 1}], 'n': 3, 'assignment': [0, 1, 0, 1],
+        'schema': 'topomap_ros/map/1', 'current_place': 1, 'weight': None,
+        'consistency': 0.1, 'kind': 'sonar_radius'}))
+    G, meta = mapio.read_map_json(path)
+    assert np.array_equal(G.nodes[0]['label'], [1.2, 0.5]) and G.nodes[1]['count'] == 2
+    assert meta['assignment'] == [0, 1, 0, 1] and meta['n'] == 3
+    legacy = tmp_path / 'legacy.json'
+    legacy.write_text('{"nodes": [{"id": "a", "label": "A"}, {"id": "b", "label": "[1]"}],'
+                      ' "links": [{"source": "a", "target": "b"}], "assignment": ["a", "b"]}')
+    G, meta = mapio.read_map_json(legacy)
+    assert dict(G.nodes(data='label')) == {'a': 'A', 'b': '[1]'}
+    assert meta == {'assignment': ['a', 'b']}
+
+
+# ------------------------------------------------------------------ values JSON cannot hold
+
+def _attr_graph():
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    return G
+
+
+class _Stamp:
+    pass
+
+
+@pytest.mark.parametrize('change, kw, where', [
+    (None, {'extra': {'when': _Stamp()}}, "extra 'when'"),
+    (None, {'extra': {'meta': {'runs': [1, _Stamp()]}}}, "extra 'meta'['runs'][1]"),
+    (None, {'assignment': [0, _Stamp()]}, 'assignment entry 1'),
+    (lambda G: G.nodes[1].update(stamp=_Stamp()), {}, "node 1 attribute 'stamp'"),
+    (lambda G: G.edges[0, 1].update(w=1 + 2j), {}, "edge 0-1 attribute 'w'"),
+    (lambda G: G.graph.update(tag=b'x'), {}, "graph attribute 'tag'"),
+])
+def test_a_value_json_cannot_hold_is_an_input_error_naming_where(tmp_path, change, kw, where):
+    G = _attr_graph()
+    if change is not None:
+        change(G)
+    with pytest.raises(InputError, match=re.escape(where) + ': JSON cannot hold'):
+        mapio.map_to_json(G, **kw)       # was: returned the object (extra) or TypeError
+    path = mapio.write_map_json(tmp_path / 'm.json', _attr_graph(), n=3)
+    before = path.read_text()
+    with pytest.raises(InputError, match=re.escape(where)):   # was: a raw TypeError
+        mapio.write_map_json(path, G, **kw)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ['m.json']  # no temporary file left
+
+
+@pytest.mark.parametrize('change, where', [
+    (lambda G: G.nodes[1].update(stamp=_Stamp()), "node 1 attribute 'stamp': GraphML"),
+    (lambda G: G.nodes[1].update(stamps=[_Stamp()]), "node 1 attribute 'stamps'[0]: JSON"),
+])
+def test_write_graphml_names_a_value_it_cannot_hold_and_keeps_the_old_file(tmp_path, change,
+                                                                           where):
+    path = mapio.write_graphml(tmp_path / 'm.graphml', _attr_graph())
+    before = path.read_text()
+    G = _attr_graph()
+    change(G)
+    with pytest.raises(InputError, match=re.escape(where)):   # was: NetworkXError, TypeError
+        mapio.write_graphml(path, G)
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ['m.graphml']
+
+
+# ------------------------------------------------------------------ assignment and n
+
+def test_assignment_of_tuple_node_ids_names_the_nodes_after_reading(tmp_path):
+    G = nx.Graph([((0, 0), (0, 1))])
+    nx.set_node_attributes(G, {(0, 0): 'A', (0, 1): 'B'}, 'label')
+    path = mapio.write_map_json(tmp_path / 'a.json', G, n=3,
+                                assignment=[(0, 0), (np.int64(0), 1), [0, 0]])
+    H, meta = mapio.read_map_json(path)
+    assert meta['assignment'] == [(0, 0), (0, 1), (0, 0)]    # was: lists, naming no node
+    assert all(v in H for v in meta['assignment'])
+
+
+@pytest.mark.parametrize('kw, words', [
+    ({'assignment': [0, 1, 5]}, 'assignment entry 2 (5) is not a node of the map'),
+    ({'assignment': [0, '1']}, "assignment entry 1 ('1') is not a node"),
+    ({'assignment': 7}, 'assignment must be a sequence of node ids'),
+    ({'extra': {'assignment': [9]}}, 'assignment entry 0 (9) is not a node'),
+    ({'extra': {'n': 2}}, 'n must be odd'),
+    ({'n': 3, 'extra': {'n': 5}}, 'n is given twice'),
+])
+def test_map_to_json_refuses_an_assignment_or_n_the_reader_would_refuse(kw, words):
+    with pytest.raises(InputError, match=re.escape(words)):
+        mapio.map_to_json(_attr_graph(), **kw)
+
+
+@pytest.mark.parametrize('top, words', [
+    ({'n': 2}, '"n" must be an odd gram length >= 1, got 2'),        # was: accepted
+    ({'n': 0}, '"n" must be an odd gram length >= 1, got 0'),
+    ({'n': True}, '"n" must be an integer'),
+    ({'assignment': [0, 5]}, 'assignment entry 1 (5) is not a node of the map'),   # was: accepted
+    ({'assignment': [0, '1']}, 'assignment entry 1 ("1") is not a node'),
+    ({'assignment': [[0, 1]]}, 'assignment entry 0 ([0, 1]) is not a node'),
+    ({'assignment': [None]}, 'assignment entry 0 (null) is not a node'),
+    ({'assignment': [{'id': 0}]}, 'assignment entry 0 ({"id": 0}) is not a node'),
+    ({'assignment': {'0': 0}}, '"assignment" must be a list of node ids, got dict'),
+])
+def test_read_map_json_is_as_strict_as_the_writer(tmp_path, top, words):
+    path = tmp_path / 'm.json'
+    path.write_text(json.dumps({**mapio.map_to_json(_attr_graph()), **top}))
+    with pytest.raises(InputError, match=re.escape(words)):
+        mapio.read_map_json(path)

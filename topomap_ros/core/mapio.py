@@ -8,11 +8,15 @@ The file formats are fixed (see ``DESIGN.md``):
   A map written by an induction also carries ``"n"`` and, when it came from a
   history, ``"assignment"`` (the map vertex id of every history step, in
   order), plus any extra top-level keys (the mapper adds ``"schema"``,
-  ``"current_place"``, ``"weight"``, ``"consistency"``).
+  ``"current_place"``, ``"weight"``, ``"consistency"``). A tuple label (a discrete
+  label such as ``('door', 'red')``) is stored as its compact JSON text, a string
+  (``'["door","red"]'``), with the node key ``"label_encoding": "json-tuple"``
+  so it is read back as the tuple; a reader that does not know the key still sees a
+  discrete label, and lists of floats stay fingerprints.
 * **GraphML** -- the same graph for other tools; attributes that GraphML cannot
   hold (lists, arrays, tuples) are stored as JSON strings and their names are
   recorded in the graph attribute ``"json_attributes"`` so they are decoded on
-  reading.
+  reading. Tuple labels are tagged as in map JSON.
 * **n-gram file** -- one n-gram per line, labels separated by white space;
   blank lines are ignored.
 * **Label history** -- one label per line (text; surrounding white space is
@@ -23,8 +27,8 @@ The file formats are fixed (see ``DESIGN.md``):
 
 Every reader raises :class:`~topomap_ros.core.errors.InputError` with the file
 name and what is wrong; nothing here prints. Writers replace their file only once the
-new content is complete (:func:`replacing`), so a failed write (a full disk) leaves
-the old file as it was.
+new content is complete (:func:`replacing`), so a failed write (a full disk, a value
+JSON or GraphML cannot hold) leaves the old file as it was.
 """
 
 from __future__ import annotations
@@ -57,6 +61,13 @@ PathLike = str | os.PathLike[str]
 
 # Top-level keys of node-link data that describe the graph itself.
 _STRUCTURE_KEYS = ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'links')
+
+
+# A tuple label (hashable, so a discrete label) is stored as its JSON text: a string,
+# which a reader of the fixed format takes for a discrete label, as it is; this node
+# attribute tells read_map_json / read_graphml to make the tuple again.
+_LABEL_ENCODING = 'label_encoding'
+_JSON_TUPLE = 'json-tuple'
 
 
 # Permission bits a new file gets (the process umask); read once, os.umask sets it too.
@@ -137,14 +148,23 @@ def write_replacing(path: PathLike, write: Callable[[Path], Any], *,
 
 # --------------------------------------------------------------------------- helpers
 
-def _jsonable(value: Any) -> Any:
-    """Turn numpy scalars/arrays, tuples and sets into plain JSON types (recursively)."""
+class _NotJSON(Exception):
+    """A value JSON cannot hold; ``path`` lists the keys/indices to it, innermost first."""
+
+    def __init__(self, value: Any) -> None:
+        super().__init__()
+        self.value = value
+        self.path: list[Any] = []
+
+
+def _plain(value: Any) -> Any:
+    """:func:`_jsonable` without the error message (raises :class:`_NotJSON`)."""
     if isinstance(value, np.ndarray):
         # numeric arrays at once (a fused label is 126 floats): tolist() already gives
         # Python numbers, so only non-finite values need the element-wise path
         if value.dtype.kind in 'biu' or (value.dtype.kind == 'f' and np.isfinite(value).all()):
             return value.tolist()
-        return _jsonable(value.tolist())
+        return _plain(value.tolist())
     if isinstance(value, (np.bool_, bool)):
         return bool(value)
     if isinstance(value, np.integer):
@@ -152,13 +172,43 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, (np.floating, float)):
         # JSON has no NaN/inf: they become null.
         return float(value) if math.isfinite(value) else None
+    if value is None or isinstance(value, (str, int)):
+        return value
     if isinstance(value, Mapping):
-        return {str(k) if not isinstance(k, str) else k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (set, frozenset)):
-        return [_jsonable(v) for v in sorted(value, key=repr)]
-    return value
+        out: dict[str, Any] = {}
+        for k, v in value.items():
+            try:
+                out[k if isinstance(k, str) else str(k)] = _plain(v)
+            except _NotJSON as exc:
+                exc.path.append(k)
+                raise
+        return out
+    if isinstance(value, (list, tuple, set, frozenset)):
+        items = sorted(value, key=repr) if isinstance(value, (set, frozenset)) else value
+        seq = []
+        for i, v in enumerate(items):
+            try:
+                seq.append(_plain(v))
+            except _NotJSON as exc:
+                exc.path.append(i)
+                raise
+        return seq
+    raise _NotJSON(value)
+
+
+def _jsonable(value: Any, where: str = 'value') -> Any:
+    """Turn numpy scalars/arrays, tuples and sets into plain JSON types (recursively).
+
+    Raises InputError, naming ``where`` and the key path inside it, for a value JSON
+    cannot hold (an object, bytes, a complex number, ...).
+    """
+    try:
+        return _plain(value)
+    except _NotJSON as exc:
+        inside = ''.join(f'[{k!r}]' for k in reversed(exc.path))
+        raise InputError(f'{where}{inside}: JSON cannot hold a value of type '
+                         f'{type(exc.value).__name__} (use numbers, strings, lists or '
+                         f'dicts)') from None
 
 
 def _node_key(value: Any, where: str = 'map') -> Any:
@@ -229,6 +279,70 @@ def _label_from_json(label: Any, where: str) -> Any:
     return label
 
 
+def _tuple_text(label: tuple, where: str) -> str:
+    """The compact JSON text of a tuple label (InputError if JSON cannot give it back)."""
+    def plain(x: Any) -> Any:
+        if isinstance(x, tuple):
+            return [plain(y) for y in x]
+        if isinstance(x, np.generic):
+            x = x.item()
+        if isinstance(x, float) and not math.isfinite(x):
+            raise InputError(f'{where}: tuple label {label!r} holds {x} (NaN != NaN, so '
+                             f'no vertex would match it)')
+        if isinstance(x, (str, int, float)):
+            return x
+        raise InputError(f'{where}: tuple label {label!r} holds {x!r}; a tuple label may '
+                         f'hold only strings, numbers and tuples')
+    # no spaces: a label stays one word of an n-gram file
+    return json.dumps(plain(label), separators=(',', ':'), ensure_ascii=False)
+
+
+def _tuple_from_text(text: Any, where: str) -> tuple:
+    """The tuple label whose JSON text :func:`_tuple_text` wrote (lists -> tuples)."""
+    def back(x: Any) -> Any:
+        if isinstance(x, list):
+            return tuple(back(y) for y in x)
+        if (isinstance(x, (str, int)) or isinstance(x, float) and math.isfinite(x)):
+            return x
+        raise ValueError(x)
+    try:
+        out = json.loads(text)
+        if not isinstance(out, list):
+            raise ValueError(out)
+        return back(out)
+    except (TypeError, ValueError, RecursionError):   # JSONDecodeError is a ValueError
+        raise InputError(f'{where}: {_LABEL_ENCODING} is {_JSON_TUPLE!r}, but the label '
+                         f'{text!r} is not the JSON text of a list of strings, numbers '
+                         f'and lists') from None
+
+
+def _tagged(node: Any, attrs: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``attrs`` as map files hold them: a tuple label becomes its JSON text, tagged.
+
+    Returns ``attrs`` itself when there is no tuple label.
+    """
+    label, tag = attrs.get('label'), attrs.get(_LABEL_ENCODING)
+    if isinstance(label, tuple):
+        if tag is not None:
+            raise InputError(f'node {node!r}: attribute {_LABEL_ENCODING!r} is taken; map '
+                             f'files use it to mark the tuple label')
+        return {**attrs, 'label': _tuple_text(label, f'node {node!r}'),
+                _LABEL_ENCODING: _JSON_TUPLE}
+    if tag == _JSON_TUPLE:
+        # the reader would decode this label as a tuple's JSON text
+        raise InputError(f'node {node!r}: attribute {_LABEL_ENCODING}={_JSON_TUPLE!r} '
+                         f'marks tuple labels, but the label is {label!r}')
+    return attrs
+
+
+def _untagged(attrs: dict[str, Any], where: str) -> dict[str, Any]:
+    """Undo :func:`_tagged` in place: a tagged label becomes the tuple again."""
+    if attrs.get(_LABEL_ENCODING) == _JSON_TUPLE:
+        del attrs[_LABEL_ENCODING]
+        attrs['label'] = _tuple_from_text(attrs.get('label'), where)
+    return attrs
+
+
 def _read_text(path: PathLike) -> str:
     p = Path(path)
     try:
@@ -262,34 +376,40 @@ def _check_odd(n: int, where: str) -> int:
 
 # --------------------------------------------------------------------------- map JSON
 
-def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] | None = None,
+def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] | None = None,
                 extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Node-link data of a labelled map, ready for :func:`json.dumps`.
 
     Parameters
     ----------
     G : networkx.Graph
-        Undirected labelled graph (node attribute ``label``: ``str`` or 1-D array).
+        Undirected labelled graph (node attribute ``label``: ``str``, number, tuple
+        of strings/numbers/tuples, or 1-D array).
     n : int, optional
         Gram length the map is consistent with; stored as ``"n"``.
-    assignment : sequence of int, optional
+    assignment : sequence of node ids, optional
         Map vertex id of every history step; stored as ``"assignment"``.
     extra : mapping, optional
         Further top-level keys (``"schema"``, ``"current_place"``, ...). They may
-        not replace the node-link structure keys.
+        not replace the node-link structure keys; an ``"n"`` or ``"assignment"`` here
+        is checked as the keyword is.
 
     Returns
     -------
     dict
         Plain JSON types only: numpy arrays become lists, numpy scalars Python
-        numbers, tuples lists.
+        numbers, tuples lists; tuple labels become tagged JSON text (see the module
+        docstring).
 
     Raises
     ------
     InputError
         If ``G`` is directed or a multigraph, a node has no label or one that
-        :func:`read_map_json` would refuse (NaN, the empty string, ...), ``n`` is not
-        an odd integer >= 1, or ``extra`` shadows a structure key.
+        :func:`read_map_json` would refuse (NaN, the empty string, a tuple holding a
+        list, ...), ``n`` is not an odd integer >= 1, an assignment entry is not a
+        node of ``G``, ``extra`` shadows a structure key, or a node id, attribute,
+        assignment entry or ``extra`` value is not JSON (an object, bytes, ...; the
+        message says where).
 
     Examples
     --------
@@ -299,22 +419,74 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[int] 
     (3, ['A', 'B'], 1)
     """
     _check_simple(G)
-    if not _all_finite_vectors([lab for _, lab in G.nodes(data='label')]):
-        for v, lab in G.nodes(data='label'):   # what the reader refuses is not written
-            _check_label(v, lab)
+    extra = dict(extra or {})
+    for key in extra:
+        if key in _STRUCTURE_KEYS:
+            raise InputError(f'extra key {key!r} would overwrite the node-link structure')
+    # "n" and "assignment" in extra get the checks of the keywords (the reader's)
+    if 'n' in extra:
+        if n is not None:
+            raise InputError("n is given twice (n= and extra['n'])")
+        n = extra.pop('n')
+    if 'assignment' in extra:
+        if assignment is not None:
+            raise InputError("assignment is given twice (assignment= and extra['assignment'])")
+        assignment = extra.pop('assignment')
     if n is not None:
         n = check_n(n)
     data = nx.node_link_data(G, edges='edges')
-    data = _jsonable(data)
+    # tuple labels go as tagged text; what the reader would refuse is not written
+    nodes = [_tagged(node['id'], node) for node in data['nodes']]
+    if not _all_finite_vectors([node.get('label') for node in nodes]):
+        for node in nodes:
+            _check_label(node['id'], node.get('label'))
+    data['graph'] = _attrs_json(data['graph'], 'graph')
+    data['nodes'] = [{**_attrs_json(node, f'node {node["id"]!r}', skip='id'),
+                      'id': _jsonable(node['id'], f'node id {node["id"]!r}')}
+                     for node in nodes]
+    data['edges'] = [_attrs_json(e, f'edge {e["source"]!r}-{e["target"]!r}')
+                     for e in data['edges']]
     if n is not None:
         data['n'] = n
     if assignment is not None:
-        data['assignment'] = [_jsonable(v) for v in assignment]
-    for key, value in (extra or {}).items():
-        if key in _STRUCTURE_KEYS:
-            raise InputError(f'extra key {key!r} would overwrite the node-link structure')
-        data[key] = _jsonable(value)
+        data['assignment'] = _assignment_json(G, assignment)
+    for key, value in extra.items():
+        data[key] = _jsonable(value, f'extra {key!r}')
     return data
+
+
+def _attrs_json(attrs: Mapping[Any, Any], where: str, skip: str = '') -> dict[str, Any]:
+    """Plain JSON copies of the attributes of ``where`` (a node, an edge, the graph)."""
+    return {k if isinstance(k, str) else str(k): _jsonable(v, f'{where} attribute {k!r}')
+            for k, v in attrs.items() if k != skip}
+
+
+def _assignment_json(G: nx.Graph, assignment: Any) -> list[Any]:
+    """The JSON form of an assignment; InputError for an entry that is no node of ``G``."""
+    try:
+        steps = list(assignment)
+    except TypeError:
+        raise InputError(f'assignment must be a sequence of node ids, got '
+                         f'{type(assignment).__name__}') from None
+    out = []
+    for t, v in enumerate(steps):
+        if type(v) is int and v in G:          # the common case (an int-labelled map)
+            out.append(v)
+            continue
+        jv = _jsonable(v, f'assignment entry {t}')
+        try:
+            ok = v in G
+        except TypeError:                      # unhashable, e.g. [0, 1]
+            ok = False
+        if not ok:
+            try:                               # [0, 1] names the node (0, 1), as on reading
+                ok = _node_key(jv) in G
+            except (InputError, TypeError):
+                ok = False
+        if not ok:
+            raise InputError(f'assignment entry {t} ({v!r}) is not a node of the map')
+        out.append(jv)
+    return out
 
 
 def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
@@ -331,14 +503,16 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     Returns
     -------
     networkx.Graph
-        Labels that are lists of numbers become ``float64`` arrays; node ids
-        that are JSON lists become tuples. Graph attributes come from ``"graph"``.
+        Labels that are lists of numbers become ``float64`` arrays; tagged tuple
+        labels become tuples again; node ids that are JSON lists become tuples.
+        Graph attributes come from ``"graph"``.
 
     Raises
     ------
     InputError
-        Not node-link data, a node without ``"label"``, an edge to an unknown
-        node, a directed or multi graph.
+        Not node-link data, a node without ``"label"`` or with one that is not a
+        map label (see :func:`map_to_json`), an edge to an unknown node, a directed
+        or multi graph.
     """
     if not isinstance(data, Mapping):
         raise InputError(f'{source}: expected a JSON object with "nodes" and "edges", '
@@ -368,9 +542,10 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
             raise InputError(f'{source}: duplicate node id {node["id"]!r}')
         if 'label' not in node:
             raise InputError(f'{source}: node {node["id"]!r} has no "label"')
+        where = f'{source}: node {node["id"]!r}'
         attrs = {k: copy.deepcopy(v) for k, v in node.items() if k not in ('id', 'label')}
-        attrs['label'] = _label_from_json(node['label'], f'{source}: node {node["id"]!r}')
-        G.add_node(nid, **attrs)
+        attrs['label'] = _label_from_json(node['label'], where)
+        G.add_node(nid, **_untagged(attrs, where))
     for i, edge in enumerate(edges):
         if not isinstance(edge, Mapping) or 'source' not in edge or 'target' not in edge:
             raise InputError(f'{source}: edge #{i} is not an object with "source" and "target"')
@@ -403,8 +578,8 @@ def write_map_json(path: PathLike, G: nx.Graph, **kw: Any) -> Path:
     Raises
     ------
     InputError
-        If :func:`map_to_json` rejects ``G`` or ``extra``, the folder does not
-        exist or the file cannot be written.
+        If :func:`map_to_json` rejects its arguments, the folder does not exist or
+        the file cannot be written. Nothing is written then.
     """
     text = json.dumps(map_to_json(G, **kw), indent=1, allow_nan=False)
     return write_replacing(path, lambda tmp: tmp.write_text(text + '\n', encoding='utf-8'))
@@ -424,19 +599,46 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
         As :func:`map_from_json`.
     meta : dict
         Every top-level key that is not node-link structure (``"n"``,
-        ``"assignment"``, ``"schema"``, ``"current_place"``, ...).
+        ``"assignment"``, ``"schema"``, ``"current_place"``, ...). Entries of
+        ``"assignment"`` are node ids of ``G`` (lists become tuples, as in ``G``).
 
     Raises
     ------
     InputError
-        Missing file, malformed JSON, not a map, a non-integer ``"n"``.
+        Missing file, malformed JSON, not a map, an ``"n"`` that is not an odd
+        integer >= 1, an ``"assignment"`` that is not a list of node ids of the map.
     """
     data = _read_json(path)
     G = map_from_json(data, source=str(path))
     meta = {k: v for k, v in data.items() if k not in _STRUCTURE_KEYS}
-    if 'n' in meta and (not isinstance(meta['n'], int) or isinstance(meta['n'], bool)):
-        raise InputError(f'{path}: "n" must be an integer, got {meta["n"]!r}')
+    if 'n' in meta:
+        n = meta['n']
+        if not isinstance(n, int) or isinstance(n, bool):
+            raise InputError(f'{path}: "n" must be an integer, got {n!r}')
+        if n < 1 or n % 2 == 0:                # map_to_json writes no other
+            raise InputError(f'{path}: "n" must be an odd gram length >= 1, got {n}')
+    if 'assignment' in meta:
+        meta['assignment'] = _assignment_from_json(meta['assignment'], G, str(path))
     return G, meta
+
+
+def _assignment_from_json(value: Any, G: nx.Graph, source: str) -> list[Any]:
+    """An assignment read from JSON: entries restored as node ids, each a node of ``G``."""
+    if not isinstance(value, list):
+        raise InputError(f'{source}: "assignment" must be a list of node ids, got '
+                         f'{type(value).__name__}')
+    out = []
+    for t, v in enumerate(value):
+        try:
+            key = _node_key(v, source)         # lists -> tuples, as node ids
+            ok = key in G
+        except InputError:                     # null or an object: never a node
+            ok = False
+        if not ok:
+            raise InputError(f'{source}: assignment entry {t} ({json.dumps(v)}) is not a '
+                             f'node of the map')
+        out.append(key)
+    return out
 
 
 # --------------------------------------------------------------------------- GraphML
@@ -449,7 +651,8 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     listed, comma separated, in the graph attribute ``json_attributes`` so
     :func:`read_graphml` restores them. Node ids keep their type: the graph attribute
     ``node_ids`` says whether they are all ``int``, all ``str``, or JSON strings (any
-    other mix, e.g. ``1`` next to ``'1'``). ``None`` attributes are dropped.
+    other mix, e.g. ``1`` next to ``'1'``). ``None`` attributes are dropped. Tuple
+    labels are stored as in map JSON (tagged JSON text), so they come back as tuples.
 
     Parameters
     ----------
@@ -466,8 +669,9 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     Raises
     ------
     InputError
-        A directed or multi graph, a folder that does not exist, or a file that
-        cannot be written.
+        A directed or multi graph, a label :func:`read_graphml` would refuse, a value
+        neither GraphML nor JSON can hold (the message says where), a folder that
+        does not exist, or a file that cannot be written. Nothing is written then.
     """
     _check_simple(G)
     nodes = list(G.nodes)
@@ -479,28 +683,46 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
         id_mode = 'json'
 
     def gid(v: Any) -> Any:
-        return json.dumps(_jsonable(v)) if id_mode == 'json' else v
+        return json.dumps(_jsonable(v, f'node id {v!r}')) if id_mode == 'json' else v
 
-    def structured(items: Iterator[dict[str, Any]]) -> set[str]:
+    def structured(items: Iterator[Mapping[str, Any]]) -> set[str]:
         return {k for attrs in items for k, v in attrs.items() if _is_structured(v)}
 
-    node_json = structured(a for _, a in G.nodes(data=True))
+    # tuple labels go as tagged JSON text, as in map JSON
+    node_attrs = {node: _tagged(node, attrs) for node, attrs in G.nodes(data=True)}
+    node_json = structured(iter(node_attrs.values()))
     edge_json = structured(a for _, _, a in G.edges(data=True))
     graph_json = structured(iter([G.graph]))
+    if 'label' in node_json:
+        # read_graphml then decodes every label as map JSON does: refuse what it would
+        for node, attrs in node_attrs.items():
+            if attrs.get('label') is not None:
+                _check_label(node, attrs['label'])
 
-    def clean(attrs: Mapping[str, Any], as_json: set[str]) -> dict[str, Any]:
-        return {k: (json.dumps(_jsonable(v)) if k in as_json else
-                    v.item() if isinstance(v, np.generic) else v)
-                for k, v in attrs.items() if v is not None}
+    def clean(attrs: Mapping[str, Any], as_json: set[str], where: str) -> dict[str, Any]:
+        out = {}
+        for k, v in attrs.items():
+            if v is None:
+                continue
+            if k in as_json:
+                out[k] = json.dumps(_jsonable(v, f'{where} attribute {k!r}'))
+                continue
+            v = v.item() if isinstance(v, np.generic) else v
+            if not isinstance(v, (str, int, float)):   # bool is an int
+                raise InputError(f'{where} attribute {k!r}: GraphML cannot hold a value of '
+                                 f'type {type(v).__name__} (use numbers, strings, lists or '
+                                 f'dicts)')
+            out[k] = v
+        return out
 
     H = nx.Graph()
     H.graph.update(clean({k: v for k, v in G.graph.items()
-                          if k not in ('json_attributes', 'node_ids')}, graph_json))
+                          if k not in ('json_attributes', 'node_ids')}, graph_json, 'graph'))
     H.graph['node_ids'] = id_mode
-    for node, attrs in G.nodes(data=True):
-        H.add_node(gid(node), **clean(attrs, node_json))
+    for node, attrs in node_attrs.items():
+        H.add_node(gid(node), **clean(attrs, node_json, f'node {node!r}'))
     for u, v, attrs in G.edges(data=True):
-        H.add_edge(gid(u), gid(v), **clean(attrs, edge_json))
+        H.add_edge(gid(u), gid(v), **clean(attrs, edge_json, f'edge {u!r}-{v!r}'))
     encoded = ({f'graph:{k}' for k in graph_json} | {f'node:{k}' for k in node_json}
                | {f'edge:{k}' for k in edge_json})
     if encoded:
@@ -517,9 +739,10 @@ def read_graphml(path: PathLike) -> nx.Graph:
     """Read a GraphML map written by :func:`write_graphml`.
 
     Attributes named in ``json_attributes`` are decoded; list labels become
-    ``float64`` arrays. Node ids get the type the graph attribute ``node_ids`` names
-    (``int``, ``str``, or ``json``: tuples become tuples again). In a file without it
-    (another program's), ids that are all decimal integers become ``int``.
+    ``float64`` arrays, tagged tuple labels tuples. Node ids get the type the graph
+    attribute ``node_ids`` names (``int``, ``str``, or ``json``: tuples become tuples
+    again). In a file without it (another program's), ids that are all decimal
+    integers become ``int``.
 
     Parameters
     ----------
@@ -534,8 +757,9 @@ def read_graphml(path: PathLike) -> nx.Graph:
     ------
     InputError
         Missing file, not GraphML, a directed or multi graph, an encoded
-        attribute or node id that is not valid JSON, or a list label that is not a
-        non-empty flat list of numbers.
+        attribute or node id that is not valid JSON, a list label that is not a
+        non-empty flat list of numbers, or a tagged tuple label that is not the JSON
+        text of a list.
     """
     p = Path(path)
     if not p.is_file():
@@ -594,8 +818,9 @@ def read_graphml(path: PathLike) -> nx.Graph:
     G = nx.Graph()
     G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
     for node, attrs in H.nodes(data=True):
-        G.add_node(relabel[node], **{k: decode('node', k, v, f'node {node!r}')
-                                     for k, v in attrs.items()})
+        where = f'node {node!r}'
+        G.add_node(relabel[node], **_untagged({k: decode('node', k, v, where)
+                                               for k, v in attrs.items()}, f'{p}: {where}'))
     for u, v, attrs in H.edges(data=True):
         G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, f'edge {u!r}-{v!r}')
                                               for k, w in attrs.items()})
