@@ -208,6 +208,18 @@ class TestHausdorff:
         with pytest.raises(InputError, match='NaN or infinite'):
             gram_distance_matrix(A, B, distance=nan_distance)
 
+    @pytest.mark.parametrize('measure', [hausdorff_distance, gram_distance_matrix])
+    @pytest.mark.parametrize('A, B, kw, words', [
+        (np.zeros((1, 3, 0)), np.zeros((2, 3, 0)), {}, 'D >= 1'),      # reshape ValueError
+        (np.zeros((1, 0, 2)), np.zeros((2, 0, 2)), {}, 'n >= 1'),
+        ([[[0.0], [1.0]], [[0.0]]], np.zeros((1, 2, 1)), {}, 'rows of equal length'),
+        (np.zeros((1, 3, 1)), np.zeros((1, 3, 1)), {'chunk': None}, 'chunk must be an integer'),
+        (np.zeros((1, 3, 1)), np.zeros((1, 3, 1)), {'chunk': 2.5}, 'chunk must be an integer'),
+    ])
+    def test_empty_ragged_and_bad_chunk_are_input_errors(self, measure, A, B, kw, words):
+        with pytest.raises(InputError, match=words):
+            measure(A, B, **kw)
+
 
 def test_maps_must_be_undirected_and_walk_inputs_are_checked():
     D = nx.DiGraph([(0, 1), (1, 2)])
@@ -236,3 +248,15 @@ def test_is_consistent_takes_grams_as_lists():
     with pytest.raises(InputError, match='iterable of grams'):
         is_consistent(P, [[['A'], 'B', 'A']], 3)
 
+
+
+def test_nan_labels_in_gamma_are_refused():
+    P = nx.path_graph(2)
+    nx.set_node_attributes(P, {0: 1.0, 1: 2.0}, 'label')
+    nan = float('nan')
+    for check in (is_consistent, grams_within):
+        with pytest.raises(InputError, match='NaN label'):   # was False: a NaN gram
+            check(P, {(1.0, 2.0, 1.0), (2.0, 1.0, 2.0), (nan, 1.0, nan)}, 3)
+    P.nodes[0]['label'] = nan
+    with pytest.raises(InputError, match='NaN label'):
+        is_consistent(P, {(1.0, 2.0, 1.0)}, 3)

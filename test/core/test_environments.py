@@ -87,6 +87,11 @@ def test_spanning_tree():
         random_spanning_tree(nx.empty_graph(3), seed=0)
 
 
+def test_spanning_tree_refuses_a_directed_graph():
+    with pytest.raises(InputError, match='undirected'):   # was NetworkXNotImplemented
+        random_spanning_tree(nx.DiGraph([(0, 1)]), seed=0)
+
+
 def test_assign_labels():
     labs = assign_labels(25, 0.5, seed=0)  # 12.5 rounds up to 13 labels
     assert set(labs) == {f'L{i}' for i in range(13)}

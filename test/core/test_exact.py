@@ -327,6 +327,47 @@ def test_bad_options_raise():
         identifiable(path('AB'), 2)
 
 
+@pytest.mark.parametrize('kw', [
+    {'max_vertices': np.int64(3)}, {'max_solutions': np.int64(3)},   # were refused with
+    {'time_limit': np.int64(5)}, {'time_limit': np.float32(5)},    # "... integer, got 3"
+])
+def test_numpy_numbers_are_accepted(kw):
+    res = solve_exact(grams_of_graph(path('AB'), 3), 3, **kw)
+    assert (res.status, res.size, res.unique) == ('optimal', 2, True)
+
+
+@pytest.mark.parametrize('kw, words', [
+    ({'time_limit': '5'}, 'time_limit must be a number'),
+    ({'time_limit': float('nan')}, 'time_limit must be >= 0'),
+    ({'time_limit': True}, 'time_limit must be a number'),
+    ({'max_vertices': True}, 'max_vertices must be an integer >= 1'),
+    ({'max_vertices': np.float64(3)}, 'max_vertices must be an integer >= 1'),
+    ({'max_solutions': 2.5}, 'max_solutions must be an integer >= 1'),
+])
+def test_bad_numbers_are_refused(kw, words):
+    with pytest.raises(InputError, match=words):
+        solve_exact(grams_of_graph(path('AB'), 3), 3, **kw)
+
+
+@pytest.mark.parametrize('history', [
+    [1.0, float('nan'), 1.0, float('nan'), 1.0],   # "optimal" map of 3 with 2 NaN places
+    np.array([1.0, np.nan, 1.0, np.nan, 1.0]),
+])
+def test_nan_labels_are_refused(history):
+    with pytest.raises(InputError, match='NaN label'):
+        solve_exact_history(history, 1)
+    grams = {(1.0,), (float('nan'),), (float('nan'),)}
+    with pytest.raises(InputError, match='NaN label'):
+        solve_exact(grams, 1)
+    with pytest.raises(InputError, match='NaN label'):
+        solve_exact({('A', float('nan'), 'A'), (float('nan'), 'A', float('nan'))}, 3)
+
+
+def test_a_history_must_be_a_sequence():
+    with pytest.raises(InputError, match='sequence of labels'):   # was a TypeError
+        solve_exact_history(None, 3)
+
+
 def test_isolated_vertex_is_never_identifiable():
     G = path('AB')
     G.add_node(7, label='C')

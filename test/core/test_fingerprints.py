@@ -259,3 +259,28 @@ def test_validate_accepts_float32_rounded_histograms():
     h = np.random.default_rng(0).dirichlet(np.ones(125)).astype(np.float32)
     out = FingerprintSpace('rgb_hist_5x5x5').validate(h)
     assert out.dtype == np.float64 and np.array_equal(out, h.astype(np.float64))
+
+
+@pytest.mark.parametrize('kw, words', [
+    ({'strength': '1'}, 'strength must be a number'),   # were TypeErrors
+    ({'sigma': '1'}, 'sigma must be a number'),
+    ({'dark': None}, 'dark must be a number'),
+    ({'bright': '0.6'}, 'bright must be a number'),
+])
+def test_exposure_compensation_parameters_must_be_numbers(kw, words):
+    with pytest.raises(InputError, match=words):
+        exposure_compensation(np.zeros((8, 8, 3), np.uint8), **kw)
+    img = np.full((8, 8, 3), 20, np.uint8)   # numpy numbers are numbers
+    assert np.array_equal(exposure_compensation(img, strength=np.float32(0.5), sigma=np.int64(2)),
+                          exposure_compensation(img, strength=0.5, sigma=2.0))
+
+
+@pytest.mark.parametrize('weights, words', [
+    ({'sonar_radius': 'a'}, 'weight of sonar_radius must be a number'),   # ValueError
+    ({'sonar_radius': None, 'rgb_hist_5x5x5': 1}, 'weight of sonar_radius'),   # TypeError
+    (['sonar_radius'], 'weights must be a dict'),                        # AttributeError
+    ({1: 1.0, 'x': 1.0}, 'weights name parts not in'),                    # TypeError of sorted
+])
+def test_bad_weights_are_input_errors(weights, words):
+    with pytest.raises(InputError, match=words):
+        FingerprintSpace('sonar_radius+rgb_hist_5x5x5', weights)

@@ -111,6 +111,32 @@ class TestHistory:
         with pytest.raises(InputError):
             history_windows(h, 7)
 
+    @pytest.mark.parametrize('history', [
+        [1.0, float('nan'), 1.0, float('nan'), 1.0],   # gave two distinct (nan,) grams
+        np.array([1.0, np.nan, 1.0, np.nan, 1.0]),
+        ['A', np.float64('nan'), 'A'],
+        np.array(['A', float('nan'), 'A'], dtype=object),
+    ])
+    def test_nan_labels_are_refused(self, history):
+        with pytest.raises(InputError, match='NaN label'):
+            grams_of_history(history, 1)
+
+    @pytest.mark.parametrize('history', [None, 5])
+    def test_a_history_must_be_a_sequence(self, history):
+        with pytest.raises(InputError, match='sequence of labels'):   # was a TypeError
+            grams_of_history(history, 1)
+
+    @pytest.mark.parametrize('history, words', [
+        ([[np.nan], [1.0]], 'NaN or infinite'),             # NaN windows were returned
+        ([[1.0], [np.inf]], 'NaN or infinite'),
+        (np.zeros((3, 0)), r'D >= 1'),                      # windows of shape (3, 1, 0)
+        ([[1.0, 2.0], [1.0]], 'rows of equal length'),      # numpy's ValueError
+        ([['a'], ['b']], 'array of numbers'),
+    ])
+    def test_windows_refuse_bad_histories(self, history, words):
+        with pytest.raises(InputError, match=words):
+            history_windows(history, 1)
+
 
 class TestGraph:
     def test_edge_has_uturn_grams(self):
@@ -237,6 +263,13 @@ class TestGraph:
         assert count_grams(G, n) == len(ref)
         # grams of a graph are closed under reversal (walks are undirected)
         assert {g[::-1] for g in ref} == ref
+
+
+def test_nan_graph_labels_are_refused():
+    G = labelled([(0, 1), (1, 2)], {0: float('nan'), 1: 1.0, 2: float('nan')})
+    for grams_of in (grams_of_graph, gram_array, count_grams):   # two NaN labels before
+        with pytest.raises(InputError, match='NaN label'):
+            grams_of(G, 3)
 
 
 class TestCountGrams:

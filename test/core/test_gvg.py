@@ -196,3 +196,41 @@ def test_visit_detector_on_a_simulated_walk():
     got = [e for e in events if e is not None]
     assert len(got) == len(radii)
     assert np.allclose(got, radii, atol=0.02)
+
+
+def _scan_args(**kw):
+    s = gvg.meet_point_scan(1.5, n_directions=3, noise=0.0, seed=0)
+    args = dict(ranges=s.ranges, angle_min=s.angle_min, angle_increment=s.angle_increment)
+    args.update(kw)
+    return [args.pop(k) for k in ('ranges', 'angle_min', 'angle_increment')], args
+
+
+@pytest.mark.parametrize('kw, words', [
+    ({'angle_min': float('nan')}, 'angle_min must be finite'),        # directions were NaN
+    ({'angle_min': 'x'}, 'angle_min must be a number'),
+    ({'angle_increment': 'x'}, 'angle_increment must be a number'),   # TypeError
+    ({'tolerance': 'x'}, 'tolerance must be a number'),               # TypeError
+    ({'min_separation': None}, 'min_separation must be a number'),
+    ({'ranges': [[1.0, 2.0], [1.0]]}, 'ranges must be an array of numbers'),
+])
+def test_scan_arguments_must_be_numbers(kw, words):
+    pos, kws = _scan_args(**kw)
+    with pytest.raises(InputError, match=words):
+        gvg.nearest_obstacle_directions(*pos, **kws)
+    with pytest.raises(InputError, match=words):
+        gvg.detect_meet_point(*pos, **kws)
+
+
+@pytest.mark.parametrize('call', [
+    lambda pos: gvg.detect_meet_point(*pos, min_directions=2.5),   # was truncated to 2
+    lambda pos: gvg.detect_meet_point(*pos, min_directions='x'),   # ValueError of int()
+    lambda pos: gvg.PlaceVisitDetector(enter_after=1.5),
+    lambda pos: gvg.PlaceVisitDetector(exit_after='2'),
+    lambda pos: gvg.junction_directions(3.5),
+    lambda pos: gvg.meet_point_scan(1.0, beams=72.5),
+])
+def test_counts_are_integers_not_truncated(call):
+    pos, _ = _scan_args()
+    with pytest.raises(InputError, match='must be an integer'):
+        call(pos)
+    assert gvg.detect_meet_point(*pos, min_directions=np.int64(3)) is not None

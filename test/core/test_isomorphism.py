@@ -73,3 +73,19 @@ def test_labels_compare_with_equality():
     nx.set_node_attributes(B, {0: 2.0, 1: 1.0}, 'label')
     assert is_label_isomorphic(A, B)
     assert not is_label_isomorphic(A, nx.path_graph(3))
+
+
+@pytest.mark.parametrize('atol, words', [
+    (float('nan'), 'atol must be >= 0 and finite'),   # was True, with a numpy warning
+    (-0.1, 'atol must be >= 0'),
+    (np.inf, 'atol must be >= 0 and finite'),
+    ('x', 'atol must be a number'),                    # TypeError
+])
+def test_atol_must_be_a_finite_number_at_least_0(atol, words):
+    G = nx.path_graph(1)
+    nx.set_node_attributes(G, {0: np.array([1.0])}, 'label')
+    with pytest.raises(InputError, match=words):
+        is_label_isomorphic(G, G, atol=atol)
+    H = nx.path_graph(1)
+    nx.set_node_attributes(H, {0: np.array([1.05])}, 'label')
+    assert is_label_isomorphic(G, H, atol=np.float32(0.1))

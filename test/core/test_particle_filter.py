@@ -105,6 +105,19 @@ def test_resamplers_refuse_a_size_that_is_no_count(size):
             resample(np.array([0.0, -1.0, -2.0, -3.0]), size, rng)
 
 
+@pytest.mark.parametrize('logw', [
+    [[0.0, 1.0], [2.0, 3.0]],      # optimal: IndexError; systematic: flattened indices
+    np.zeros((2, 2)),
+    np.full((2, 2), -np.inf),
+    0.0,
+])
+def test_resamplers_refuse_logw_that_is_not_one_dimensional(logw):
+    rng = np.random.default_rng(0)
+    for resample in (systematic_resample, optimal_resample):
+        with pytest.raises(InputError, match=r'logw must have shape \(M,\)'):
+            resample(logw, 2, rng)
+
+
 def test_optimal_resample_keeps_big_weights_and_draws_no_duplicates():
     rng = np.random.default_rng(3)
     logw = np.log(np.array([0.5, 0.3] + [0.2 / 50] * 50))

@@ -336,3 +336,34 @@ def test_unjoinable_components_and_require_connected():
     assert sls_trial(ix, 3, seed=0, require_connected=True) is None
     res = induce_sls(ix, 3, restarts=3, seed=0, require_connected=True)
     assert not res.success and res.sizes == [None, None, None]
+
+
+@pytest.mark.parametrize('gamma, n', [
+    ({(1.0,), (float('nan'),), (float('nan'),)}, 1),   # a map with two NaN places
+    ([(np.nan,)], 1),
+    ({('A', np.float64('nan'), 'A'), ('A', 'A', 'A')}, 3),
+])
+def test_nan_labels_in_the_gram_set_are_refused(gamma, n):
+    for induce in (induce_sls, sls_trial, prepare_grams):
+        with pytest.raises(InputError, match='NaN label'):
+            induce(gamma, n)
+
+
+@pytest.mark.parametrize('gamma', [None, 5])
+def test_gamma_must_be_an_iterable(gamma):
+    for induce in (induce_sls, sls_trial, prepare_grams):
+        with pytest.raises(InputError, match='iterable of grams'):   # was a TypeError
+            induce(gamma, 3)
+
+
+@pytest.mark.parametrize('kw, words', [
+    ({'restarts': 2.0}, 'restarts must be an integer >= 1'),
+    ({'restarts': 0}, 'restarts must be an integer >= 1'),
+    ({'max_trials': -1}, 'max_trials must be an integer >= 0'),
+    ({'max_trials': 1.5}, 'max_trials must be an integer >= 0'),
+])
+def test_counts_are_whole_numbers(kw, words):
+    with pytest.raises(InputError, match=words):
+        induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, **kw)
+    assert induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, restarts=np.int64(2),
+                      max_trials=np.int64(0), seed=0).success

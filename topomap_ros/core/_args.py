@@ -1,4 +1,5 @@
-"""Checks of arguments the core's modules share: seeds, whole numbers, real numbers.
+"""Checks of arguments the core's modules share: seeds, whole numbers, real numbers,
+numeric arrays and discrete labels.
 
 Each gives the clear :class:`InputError` the core promises where numpy or Python would
 raise their own TypeError or ValueError, or silently truncate (``int(2.7)``).
@@ -7,7 +8,7 @@ raise their own TypeError or ValueError, or silently truncate (``int(2.7)``).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from numbers import Integral, Real
 from typing import Any
 
@@ -15,7 +16,8 @@ import numpy as np
 
 from topomap_ros.core.errors import InputError
 
-__all__ = ['make_rng', 'whole', 'real', 'positive_real']
+__all__ = ['make_rng', 'whole', 'real', 'positive_real', 'nonnegative_real', 'float_array',
+           'no_nan_labels']
 
 
 def make_rng(seed: Any) -> np.random.Generator:
@@ -75,17 +77,91 @@ def whole(name: str, value: Any, lo: int | None = 1) -> int:
     return int(value)
 
 
-def real(name: str, value: Any) -> float:
-    """``value`` as a float; InputError for a string, None, a bool or another non-number."""
+def real(name: str, value: Any, *, finite: bool = False) -> float:
+    """``value`` as a float (numpy numbers count); InputError for a non-number.
+
+    A string, None or a bool is refused; with ``finite`` so are NaN and infinity.
+    """
     if isinstance(value, bool) or not isinstance(value, Real):
         raise InputError(f'{name} must be a number, got {value!r}')
-    return float(value)
+    v = float(value)
+    if finite and not math.isfinite(v):
+        raise InputError(f'{name} must be finite, got {value!r}')
+    return v
+
+
+def _signed(name: str, value: Any, strict: bool, finite: bool) -> float:
+    v = real(name, value)
+    # written so that NaN fails both comparisons
+    if not ((v > 0 if strict else v >= 0) and (math.isfinite(v) or not finite)):
+        raise InputError(f'{name} must be {"positive" if strict else ">= 0"}'
+                         f'{" and finite" if finite else ""}, got {value!r}')
+    return v
 
 
 def positive_real(name: str, value: Any, *, finite: bool = True) -> float:
     """:func:`real`, and > 0 (and finite unless ``finite=False``)."""
-    v = real(name, value)
-    if not (v > 0 and (math.isfinite(v) or not finite)):
-        raise InputError(f'{name} must be positive{" and finite" if finite else ""}, '
-                         f'got {value!r}')
-    return v
+    return _signed(name, value, True, finite)
+
+
+def nonnegative_real(name: str, value: Any, *, finite: bool = True) -> float:
+    """:func:`real`, and >= 0 (and finite unless ``finite=False``); NaN is refused."""
+    return _signed(name, value, False, finite)
+
+
+def float_array(name: str, value: Any, *, finite: bool = True) -> np.ndarray:
+    """``value`` as a float64 array; InputError where numpy would raise its own error.
+
+    Parameters
+    ----------
+    name : str
+        How the message names the argument.
+    value : array_like
+        Numbers, nested in lists of equal length (or an array).
+    finite : bool
+        Also refuse NaN and infinity.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, no copy if ``value`` already is one.
+
+    Raises
+    ------
+    InputError
+        For ragged rows, strings, None and other non-numbers, or (with ``finite``) a
+        NaN or infinite entry.
+    """
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f'{name} must be an array of numbers with rows of equal length, '
+                         f'got {type(value).__name__}') from None
+    if finite and not np.isfinite(a).all():
+        raise InputError(f'{name} holds NaN or infinite values')
+    return a
+
+
+def no_nan_labels(what: str, labels: Iterable[Any]) -> None:
+    """Refuse a NaN among discrete labels.
+
+    NaN is unequal even to itself, so every NaN would be a label of its own: a history
+    ``[1, nan, 1, nan]`` would give two different NaN grams and a map with two NaN
+    places.
+
+    Parameters
+    ----------
+    what : str
+        What holds the labels, for the message (``'history'``, ``'gram set'``).
+    labels : iterable
+        The labels (hashable); pass the distinct ones where they are at hand.
+
+    Raises
+    ------
+    InputError
+        If a label is NaN (a float, numpy or Decimal NaN: anything unequal to itself).
+    """
+    for x in labels:
+        if x != x:
+            raise InputError(f'{what} holds a NaN label ({x!r}); NaN equals no label, '
+                             f'not even itself')

@@ -12,11 +12,12 @@ noisy fingerprints.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Iterable
+from itertools import chain
 
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import whole
+from topomap_ros.core._args import float_array, no_nan_labels, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, check_undirected, gram_array, gram_length
 
@@ -41,6 +42,7 @@ def _gamma_codes(G: nx.Graph, gamma: Iterable[tuple], n: int, label: str
                          'labels)') from None
     if gram_length(gamma) != n:
         raise InputError(f'the grams have length {gram_length(gamma)}, expected n={n}')
+    no_nan_labels('gamma', set(chain.from_iterable(gamma)))
     rows, labels = gram_array(G, n, label)
     return rows, gamma, labels
 
@@ -246,15 +248,15 @@ def new_walk_grams(G: nx.Graph, edge_or_vertex: Hashable | tuple[Hashable, Hasha
 
 
 def _as_gram_array(X: np.ndarray, name: str) -> np.ndarray:
-    A = np.asarray(X, dtype=float)
+    A = float_array(name, X)
     if A.ndim == 2:
         A = A[:, :, None]
     if A.ndim != 3:
         raise InputError(f'{name} must have shape (count, n, D) or (count, n), got {A.shape}')
     if A.shape[0] == 0:
         raise InputError(f'{name} is an empty gram set')
-    if not np.all(np.isfinite(A)):
-        raise InputError(f'{name} contains NaN or infinite values')
+    if A.shape[1] == 0 or A.shape[2] == 0:   # nothing to measure a distance on
+        raise InputError(f'{name} must have n >= 1 and D >= 1, got shape {A.shape}')
     return A
 
 
@@ -262,6 +264,7 @@ def _blocks(A: np.ndarray, B: np.ndarray,
             distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None,
             chunk: int):
     """Yield ``(start, block)`` with ``block[i, j] = d(A[start + i], B[j])``."""
+    chunk = whole('chunk', chunk)
     A = _as_gram_array(A, 'A')
     B = _as_gram_array(B, 'B')
     if A.shape[1:] != B.shape[1:]:
@@ -316,8 +319,10 @@ def gram_distance_matrix(A: np.ndarray, B: np.ndarray,
     Raises
     ------
     InputError
-        On empty sets, non-finite values, mismatched ``n`` / ``D``, or a
-        ``distance`` that does not return one finite value per fingerprint pair.
+        On empty sets (no grams, ``n = 0`` or ``D = 0``), ragged or non-numeric input,
+        non-finite values, mismatched ``n`` / ``D``, a ``chunk`` that is not an
+        integer >= 1, or a ``distance`` that does not return one finite value per
+        fingerprint pair.
     """
     return np.concatenate([blk for _, blk in _blocks(A, B, distance, chunk)], axis=0)
 
@@ -352,8 +357,9 @@ def hausdorff_distance(A: np.ndarray, B: np.ndarray,
     Raises
     ------
     InputError
-        On empty sets, non-finite values, mismatched shapes, or a ``distance``
-        that does not return one finite value per fingerprint pair.
+        On empty sets (no grams, ``n = 0`` or ``D = 0``), ragged or non-numeric input,
+        non-finite values, mismatched shapes, a ``chunk`` that is not an integer >= 1,
+        or a ``distance`` that does not return one finite value per fingerprint pair.
 
     Examples
     --------

@@ -44,6 +44,7 @@ import numpy as np
 
 from topomap_ros.core._args import make_rng, whole
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.grams import check_undirected
 
 __all__ = [
     'DENSITIES',
@@ -107,7 +108,7 @@ def random_spanning_tree(G: nx.Graph, *, seed: SeedLike = None) -> list[tuple]:
     Parameters
     ----------
     G : networkx.Graph
-        A connected graph.
+        A connected undirected graph.
     seed : int, numpy.random.Generator or None
         Random seed.
 
@@ -119,13 +120,14 @@ def random_spanning_tree(G: nx.Graph, *, seed: SeedLike = None) -> list[tuple]:
     Raises
     ------
     InputError
-        If ``G`` is empty or not connected.
+        If ``G`` is directed, empty or not connected.
 
     References
     ----------
     D. B. Wilson, "Generating random spanning trees more quickly than the
     cover time", STOC 1996.
     """
+    check_undirected(G)
     rng = make_rng(seed)
     nodes = list(G.nodes)
     if not nodes or not nx.is_connected(G):

@@ -78,7 +78,6 @@ from __future__ import annotations
 
 import itertools
 import logging
-import math
 import time
 from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -87,6 +86,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._args import no_nan_labels, nonnegative_real, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length, grams_of_graph, grams_of_history
 
@@ -181,9 +181,11 @@ def _normalise(gamma: Iterable[Sequence[Hashable]], n: int
     if length != n:
         raise InputError(f'grams have length {length} but n = {n}')
     try:
-        labels = sorted({x for g in grams for x in g}, key=_label_key)
+        distinct = {x for g in grams for x in g}
     except TypeError:
         raise InputError('labels must be hashable (discrete labels)') from None
+    no_nan_labels('the gram set', distinct)
+    labels = sorted(distinct, key=_label_key)
     code = {x: i for i, x in enumerate(labels)}
     return {tuple(code[x] for x in g) for g in grams}, labels
 
@@ -565,11 +567,9 @@ class _Model:
 class _Clock:
     def __init__(self, time_limit: float | None) -> None:
         self.t0 = time.perf_counter()
-        if time_limit is not None and (not isinstance(time_limit, (int, float))
-                                       or isinstance(time_limit, bool)
-                                       or math.isnan(time_limit) or time_limit < 0):
-            raise InputError(f'time_limit must be a number >= 0 or None, got {time_limit!r}')
-        self.deadline = None if time_limit is None else self.t0 + float(time_limit)
+        if time_limit is not None:   # inf is no limit, as None
+            time_limit = nonnegative_real('time_limit', time_limit, finite=False)
+        self.deadline = None if time_limit is None else self.t0 + time_limit
         self.chunk = _FIRST_CHUNK
         self.calls = 0
 
@@ -701,8 +701,9 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     ------
     InputError
         Empty ``Γ``, mixed gram lengths, lengths different from ``n``, even or
-        non-positive ``n``, unhashable labels, an unknown ``solver``, or bad
-        ``time_limit``, ``max_vertices`` or ``max_solutions``.
+        non-positive ``n``, unhashable or NaN labels, an unknown ``solver``, or bad
+        ``time_limit`` (not a number >= 0), ``max_vertices`` or ``max_solutions`` (not
+        integers >= 1; numpy numbers count).
 
     Notes
     -----
@@ -718,14 +719,11 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     """
     clock = _Clock(time_limit)
     solver = _check_solver(solver)
-    if isinstance(max_solutions, bool) or not isinstance(max_solutions, int) or max_solutions < 1:
-        raise InputError(f'max_solutions must be a positive integer, got {max_solutions!r}')
+    max_solutions = whole('max_solutions', max_solutions)
     codes, labels = _normalise(gamma, n)
     n = check_n(n)
-    if max_vertices is not None and (isinstance(max_vertices, bool)
-                                     or not isinstance(max_vertices, int)
-                                     or max_vertices < 1):
-        raise InputError(f'max_vertices must be a positive integer or None, got {max_vertices!r}')
+    if max_vertices is not None:
+        max_vertices = whole('max_vertices', max_vertices)
     if n == 1:
         res = _solve_n1(labels, connected, minimize_edges, clock.t0)
         if max_vertices is not None and res.size > max_vertices:

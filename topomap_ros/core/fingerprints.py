@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from topomap_ros.core._args import positive_real, real
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -197,16 +198,16 @@ def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
     True
     """
     _check_image(image_rgb)
+    strength = real('strength', strength)
     if not 0.0 <= strength <= 1.0:
         raise InputError(f'strength must be in [0, 1], got {strength}')
+    dark, bright = real('dark', dark), real('bright', bright)
     if not 0.0 < dark <= bright < 1.0:
         raise InputError(f'need 0 < dark <= bright < 1, got dark={dark}, bright={bright}')
     h, w = image_rgb.shape[:2]
     if sigma is None:
         sigma = max(2.0, min(h, w) / 8.0)
-    if not np.isfinite(sigma) or sigma <= 0:
-        raise InputError(f'sigma must be positive, got {sigma}')
-    sigma = min(float(sigma), 4.0 * max(h, w))
+    sigma = min(positive_real('sigma', sigma), 4.0 * max(h, w))
     x = image_rgb.astype(np.float32) * np.float32(1.0 / 255.0)
     lum = x @ np.array([0.299, 0.587, 0.114], np.float32)
     if wrap:
@@ -364,7 +365,8 @@ class FingerprintSpace:
     ------
     InputError
         Empty, unknown or malformed kind (empty or repeated part), or bad
-        weights (unknown part names, negative, non-finite or all zero).
+        weights (not a dict, unknown part names, a weight that is not a number,
+        negative, non-finite or all zero).
 
     Examples
     --------
@@ -396,10 +398,14 @@ class FingerprintSpace:
         if weights is None:
             w = np.full(len(parts), 1.0 / len(parts))
         else:
+            if not isinstance(weights, Mapping):
+                raise InputError(f'weights must be a dict of part -> weight, '
+                                 f'got {type(weights).__name__}')
             unknown = set(weights) - set(names)
             if unknown:
-                raise InputError(f'weights name parts not in {self.kind!r}: {sorted(unknown)}')
-            w = np.array([float(weights.get(n, 0.0)) for n in names])
+                raise InputError(f'weights name parts not in {self.kind!r}: '
+                                 f'{sorted(unknown, key=repr)}')
+            w = np.array([real(f'the weight of {n}', weights.get(n, 0.0)) for n in names])
             if not np.all(np.isfinite(w)) or np.any(w < 0) or not np.any(w > 0):
                 raise InputError(f'weights must be finite, >= 0 and not all 0, got {weights}')
         self.weights = dict(zip(names, w.tolist()))

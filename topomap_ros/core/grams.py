@@ -31,6 +31,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._args import float_array, no_nan_labels
 from topomap_ros.core.errors import InputError, TooManyWalks
 
 __all__ = [
@@ -189,8 +190,9 @@ def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
     Raises
     ------
     InputError
-        If ``n`` is invalid, the history is shorter than ``n``, is a numpy
-        array that is not 1-D, or holds unhashable labels.
+        If ``n`` is invalid, the history is not a sequence (None), is shorter
+        than ``n``, is a numpy array that is not 1-D, or holds unhashable or NaN
+        labels.
 
     Examples
     --------
@@ -201,13 +203,19 @@ def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
     if isinstance(history, np.ndarray) and history.ndim != 1:
         raise InputError('grams_of_history takes a 1-D sequence of discrete labels; '
                          'use history_windows() for fingerprint histories')
-    h = list(history)
+    try:
+        h = list(history)
+    except TypeError:
+        raise InputError(f'a history must be a sequence of labels, '
+                         f'got {type(history).__name__}') from None
     if len(h) < n:
         raise InputError(f'history of length {len(h)} is shorter than n={n}')
     try:
-        return {tuple(h[i:i + n]) for i in range(len(h) - n + 1)}
+        labels = set(h)
     except TypeError as exc:  # unhashable labels
         raise InputError(f'history labels must be hashable: {exc}') from None
+    no_nan_labels('the history', labels)
+    return {tuple(h[i:i + n]) for i in range(len(h) - n + 1)}
 
 
 def history_windows(history: np.ndarray, n: int) -> np.ndarray:
@@ -228,15 +236,17 @@ def history_windows(history: np.ndarray, n: int) -> np.ndarray:
     Raises
     ------
     InputError
-        If ``n`` is invalid, the history is not 1-D or 2-D, or it is shorter
-        than ``n``.
+        If ``n`` is invalid, the history is not numeric (ragged rows, strings), is
+        not 1-D or 2-D, has fingerprints of length 0, holds NaN or infinity, or is
+        shorter than ``n``.
     """
     n = check_n(n)
-    h = np.asarray(history, dtype=float)
+    h = float_array('fingerprint history', history)
     if h.ndim == 1:
         h = h[:, None]
-    if h.ndim != 2:
-        raise InputError(f'fingerprint history must have shape (T, D), got {h.shape}')
+    if h.ndim != 2 or h.shape[1] == 0:
+        raise InputError(f'fingerprint history must have shape (T, D) with D >= 1, '
+                         f'got {h.shape}')
     if h.shape[0] < n:
         raise InputError(f'history of length {h.shape[0]} is shorter than n={n}')
     w = np.lib.stride_tricks.sliding_window_view(h, n, axis=0)  # (T-n+1, D, n)
@@ -439,7 +449,7 @@ def label_index(G: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If ``G`` is directed, a node has no label, a label is unhashable, or
+        If ``G`` is directed, a node has no label, a label is unhashable or NaN, or
         ``nodes`` is not an ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
@@ -456,6 +466,7 @@ def label_index(G: nx.Graph, label: str = 'label',
             raise InputError(
                 f'label of node {v!r} is unhashable ({type(lab).__name__}); '
                 'numeric labels need walk_array()') from None
+    no_nan_labels('the graph', lookup)
     return codes, list(lookup)
 
 
@@ -486,7 +497,7 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing/unhashable.
+        If ``n`` is invalid or labels are missing, unhashable or NaN.
     TooManyWalks
         If more than :data:`MAX_WALKS` distinct (label prefix, end vertex) pairs of
         some length arise (an ``InputError``; at most the number of walks).
@@ -553,7 +564,7 @@ def grams_of_graph(G: nx.Graph, n: int, label: str = 'label') -> set[tuple]:
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing/unhashable.
+        If ``n`` is invalid or labels are missing, unhashable or NaN.
 
     Examples
     --------
@@ -634,7 +645,7 @@ def count_grams(G: nx.Graph, n: int, label: str = 'label') -> int:
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing/unhashable.
+        If ``n`` is invalid or labels are missing, unhashable or NaN.
 
     Examples
     --------

@@ -32,7 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-from topomap_ros.core._args import make_rng
+from topomap_ros.core._args import float_array, make_rng, nonnegative_real, real, whole
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -82,10 +82,10 @@ class SimulatedScan:
 # --------------------------------------------------------------------------- detection
 
 def _check_scan(ranges, angle_increment: float) -> np.ndarray:
-    r = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    r = float_array('ranges', ranges, finite=False).reshape(-1)   # NaN and inf are readings
     if r.size == 0:
         raise InputError('empty scan: no ranges')
-    if not math.isfinite(angle_increment) or angle_increment == 0.0:
+    if real('angle_increment', angle_increment, finite=True) == 0.0:
         raise InputError(f'angle_increment must be finite and non-zero, got {angle_increment}')
     if np.all(np.isnan(r)):
         raise InputError(f'scan has no valid reading: all {r.size} ranges are NaN')
@@ -140,11 +140,13 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
     Raises
     ------
     InputError
-        If the scan is empty or has only NaN readings, or ``angle_increment`` is 0/NaN,
-        or ``tolerance`` / ``min_separation`` is negative.
+        If the scan is empty, not numeric or has only NaN readings, ``angle_min`` is
+        not a finite number, ``angle_increment`` is 0 or not a finite number, or
+        ``tolerance`` / ``min_separation`` is not a number >= 0.
     """
-    if not (tolerance >= 0) or not (min_separation >= 0):
-        raise InputError('tolerance and min_separation must be >= 0')
+    tolerance = nonnegative_real('tolerance', tolerance, finite=False)
+    min_separation = nonnegative_real('min_separation', min_separation, finite=False)
+    angle_min = real('angle_min', angle_min, finite=True)   # NaN would make every direction NaN
     r = _check_scan(ranges, angle_increment)
     finite = np.isfinite(r) & (r > 0)
     if not finite.any():
@@ -211,8 +213,8 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     Raises
     ------
     InputError
-        On an empty scan, an all-NaN scan, a zero/NaN ``angle_increment``,
-        ``min_directions < 1``, or a negative ``tolerance`` / ``min_separation``.
+        As :func:`nearest_obstacle_directions`, or if ``min_directions`` is not an
+        integer >= 1 (numpy integers count; 2.5 is refused, not truncated).
 
     Examples
     --------
@@ -223,12 +225,11 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     >>> detect_meet_point(c.ranges, c.angle_min, c.angle_increment) is None
     True
     """
-    if int(min_directions) < 1:
-        raise InputError(f'min_directions must be >= 1, got {min_directions}')
+    min_directions = whole('min_directions', min_directions)
     r_min, dirs = nearest_obstacle_directions(ranges, angle_min, angle_increment,
                                               tolerance=tolerance,
                                               min_separation=min_separation)
-    if dirs.size >= int(min_directions):
+    if dirs.size >= min_directions:
         return r_min
     return None
 
@@ -258,7 +259,7 @@ class PlaceVisitDetector:
     Raises
     ------
     InputError
-        If ``enter_after`` or ``exit_after`` is below 1.
+        If ``enter_after`` or ``exit_after`` is not an integer >= 1.
 
     Examples
     --------
@@ -270,10 +271,8 @@ class PlaceVisitDetector:
     """
 
     def __init__(self, enter_after: int = 1, exit_after: int = 1) -> None:
-        if int(enter_after) < 1 or int(exit_after) < 1:
-            raise InputError('enter_after and exit_after must be >= 1')
-        self.enter_after = int(enter_after)
-        self.exit_after = int(exit_after)
+        self.enter_after = whole('enter_after', enter_after)
+        self.exit_after = whole('exit_after', exit_after)
         self.reset()
 
     def reset(self) -> None:
@@ -341,12 +340,12 @@ def junction_directions(n_directions: int, *,
     Raises
     ------
     InputError
-        If ``n_directions < 3``.
+        If ``n_directions`` is not an integer >= 3.
     """
-    if int(n_directions) < 3:
+    k = whole('n_directions', n_directions, lo=None)
+    if k < 3:
         raise InputError(f'a meet point needs n_directions >= 3, got {n_directions}')
     rng = make_rng(seed)
-    k = int(n_directions)
     return rng.uniform(0, 2 * math.pi) + 2 * math.pi * np.arange(k) / k
 
 
@@ -371,11 +370,12 @@ def dead_end_directions(heading: float = 0.0) -> np.ndarray:
 
 
 def _beam_grid(beams: int) -> tuple[float, float, np.ndarray]:
-    if int(beams) < 12:
+    beams = whole('beams', beams, lo=None)
+    if beams < 12:
         raise InputError(f'use at least 12 beams over 2*pi, got {beams}')
-    inc = 2 * math.pi / int(beams)
+    inc = 2 * math.pi / beams
     angle_min = -math.pi
-    return angle_min, inc, angle_min + inc * np.arange(int(beams))
+    return angle_min, inc, angle_min + inc * np.arange(beams)
 
 
 def _wrap(a):

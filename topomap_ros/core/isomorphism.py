@@ -14,6 +14,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._args import nonnegative_real
 from topomap_ros.core.errors import InputError
 
 __all__ = ['is_label_isomorphic', 'structure_isomorphic']
@@ -46,8 +47,8 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     label : str
         Node attribute holding the label.
     atol : float, optional
-        Absolute tolerance for numeric labels (scalars or arrays); ``None``
-        compares discrete labels with ``==`` and numeric ones exactly.
+        Absolute tolerance for numeric labels (scalars or arrays), a finite number
+        >= 0; ``None`` compares discrete labels with ``==`` and numeric ones exactly.
 
     Returns
     -------
@@ -57,9 +58,9 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If a node has no label (checked before matching, once the two graphs have
-        the same numbers of nodes and edges; graphs that differ there are not
-        isomorphic whatever their labels).
+        If ``atol`` is not None or a finite number >= 0, or a node has no label
+        (checked before matching, once the two graphs have the same numbers of nodes
+        and edges; graphs that differ there are not isomorphic whatever their labels).
 
     Examples
     --------
@@ -68,6 +69,8 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     >>> is_label_isomorphic(A, B)
     False
     """
+    if atol is not None:   # numpy would warn at a NaN and compare exactly
+        atol = nonnegative_real('atol', atol)
     if G1.number_of_nodes() != G2.number_of_nodes() or \
             G1.number_of_edges() != G2.number_of_edges():
         return False

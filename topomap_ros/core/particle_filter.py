@@ -629,9 +629,13 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
+        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, or a ``size`` that
+        is not an integer >= 1.
     """
     size = whole('size', size)
+    logw = np.asarray(logw, dtype=np.float64)
+    if logw.ndim != 1:   # a 2-D array would be resampled flattened
+        raise InputError(f'logw must have shape (M,), got {logw.shape}')
     w = normalise_log_weights(logw)
     cs = _cumulative(w)
     pos = (rng.random() + np.arange(size)) / size
@@ -667,9 +671,13 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`, or a ``size`` that is not an integer >= 1.
+        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, or a ``size`` that
+        is not an integer >= 1.
     """
     size = whole('size', size)
+    logw = np.asarray(logw, dtype=np.float64)
+    if logw.ndim != 1:   # its flat indices would not index the particles
+        raise InputError(f'logw must have shape (M,), got {logw.shape}')
     q = normalise_log_weights(logw)
     m = len(q)
     alive = np.flatnonzero(q > 0)

@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import make_rng
+from topomap_ros.core._args import make_rng, no_nan_labels, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length
 
@@ -135,8 +135,9 @@ class GramIndex:
     Raises
     ------
     InputError
-        On invalid ``n``, an empty or mixed-length set, grams whose length
-        is not ``n``, or unhashable labels.
+        On invalid ``n``, a ``gamma`` that is not an iterable (None), an empty or
+        mixed-length set, grams whose length is not ``n``, or unhashable or NaN
+        labels.
     """
 
     def __init__(self, gamma: Iterable[tuple], n: int) -> None:
@@ -146,7 +147,11 @@ class GramIndex:
     def _build(self, gamma: Iterable[tuple], n: int) -> None:
         n = check_n(n)
         if not isinstance(gamma, (set, frozenset)):
-            gamma = list(gamma)
+            try:
+                gamma = list(gamma)
+            except TypeError:
+                raise InputError(f'gamma must be an iterable of grams, '
+                                 f'got {type(gamma).__name__}') from None
             gram_length(gamma)  # every element a sequence, all of one length
             try:
                 gamma = {tuple(g) for g in gamma}
@@ -157,9 +162,11 @@ class GramIndex:
             raise InputError(f'the grams have length {length}, expected n={n}')
         flat = list(chain.from_iterable(gamma))
         try:
-            labels = _sorted_labels(set(flat))
+            distinct = set(flat)
         except TypeError:
             raise InputError('gram labels must be hashable') from None
+        no_nan_labels('the gram set', distinct)
+        labels = _sorted_labels(distinct)
         index = {x: i for i, x in enumerate(labels)}
         base = len(labels)
         rows = np.fromiter(map(index.__getitem__, flat), dtype=np.int64,
@@ -499,12 +506,7 @@ def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
 
 
 def _check_max_trials(max_trials) -> int | None:
-    if max_trials is None:
-        return None
-    if isinstance(max_trials, bool) or not isinstance(max_trials, (int, np.integer)) \
-            or max_trials < 0:
-        raise InputError(f'max_trials must be a non-negative integer or None, got {max_trials!r}')
-    return int(max_trials)
+    return None if max_trials is None else whole('max_trials', max_trials, lo=0)
 
 
 def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = None,
@@ -637,10 +639,9 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     """
     t0 = time.perf_counter()
     index = prepare_grams(gamma, n)
-    if isinstance(restarts, bool) or not isinstance(restarts, (int, np.integer)) or restarts < 1:
-        raise InputError(f'restarts must be an integer >= 1, got {restarts!r}')
+    restarts = whole('restarts', restarts)
     max_trials = _check_max_trials(max_trials)
-    rngs = make_rng(seed).spawn(int(restarts))
+    rngs = make_rng(seed).spawn(restarts)
     best: nx.Graph | None = None
     sizes: list[int | None] = []
     graphs: list = []
