@@ -255,6 +255,23 @@ def test_initial_map_is_continued():
         ParticleFilter(SONAR, initial_map=nx.Graph([(0, 1)]))  # no labels
 
 
+def test_a_directed_initial_map_is_refused():
+    # its adjacency would give successors only: the walks back would be missing
+    D = nx.DiGraph([(0, 1)])
+    nx.set_node_attributes(D, {0: np.array([1.0]), 1: np.array([2.0])}, 'label')
+    with pytest.raises(InputError, match='undirected'):
+        ParticleFilter(SONAR, n=1, initial_map=D)
+
+
+@pytest.mark.parametrize('nan', [float('nan'), np.nan, np.float32('nan')])
+def test_nan_discrete_labels_are_refused(nan):
+    # every NaN is unequal to every other: each would be a label of its own
+    with pytest.raises(InputError, match='NaN'):
+        induce_pf_labels([1.0, nan, 1.0, nan, 1.0], 1, seed=0)
+    with pytest.raises(InputError, match='NaN'):
+        DiscreteSpace(['a', nan])
+
+
 # ---------------------------------------------------------------- consistency term
 
 @pytest.mark.parametrize('seed', range(4))

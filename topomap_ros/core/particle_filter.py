@@ -168,9 +168,9 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
-from topomap_ros.core._args import make_rng, positive_real, real, whole
+from topomap_ros.core._args import make_rng, no_nan_labels, positive_real, real, whole
 from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.grams import check_n, count_walks, walks_of_adjacency
+from topomap_ros.core.grams import check_n, check_undirected, count_walks, walks_of_adjacency
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
@@ -434,6 +434,7 @@ class DiscreteSpace:
                 raise InputError(f'discrete labels must be hashable, got {lab!r}') from None
         if not seen:
             raise InputError('discrete space needs at least one label')
+        no_nan_labels('discrete space', seen)
         self.labels = list(seen)
         self.index = seen
         self.dim = len(self.labels)
@@ -1057,6 +1058,8 @@ class ParticleFilter:
         self._gamma_input = gamma_env
         if initial_map is not None and not isinstance(initial_map, nx.Graph):
             raise InputError(f'initial_map must be a networkx.Graph, got {type(initial_map)}')
+        if initial_map is not None:
+            check_undirected(initial_map)
         self._initial_map = initial_map
         self.space = None
         if space is not None:
