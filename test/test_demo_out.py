@@ -130,3 +130,34 @@ def test_the_client_waits_for_a_detector_still_working_through_its_scans():
     assert demo.detector_done(det, trav, 26, idle=True)
     det['fingerprints_held'] = '3'                                  # no subscriber matched
     assert not demo.detector_done(det, trav, 26, idle=True)
+
+
+def test_the_client_waits_for_every_fingerprint_the_traversal_published_itself():
+    # fingerprints mode: a mapper report from before the last 10 arrived looks settled
+    trav = {'fingerprints_published': '30', 'finished': 'True'}
+    mapper = {'received': '20', 'processed': '20', 'dropped': '0', 'queue': '0'}
+    assert not demo.mapper_done(mapper, trav, idle=False)
+    mapper.update(received='30', processed='29', queue='1')
+    assert not demo.mapper_done(mapper, trav, idle=False)
+    mapper.update(processed='30', queue='0')
+    assert demo.mapper_done(mapper, trav, idle=False)
+    # bad fingerprints are received and dropped, not processed
+    mapper.update(dropped='2', processed='28')
+    assert demo.mapper_done(mapper, trav, idle=False)
+    # a bag replay counts what it replayed; a lossy stream that stopped growing is done
+    bag = {'replayed/place_fingerprint': '40', 'replayed/traversal/true_place': '40'}
+    mapper = {'received': '37', 'processed': '37', 'dropped': '0', 'queue': '0'}
+    assert not demo.mapper_done(mapper, bag, idle=False)
+    assert demo.mapper_done(mapper, bag, idle=True)
+    # sensors mode: the detector's fingerprints are detector_done's to check
+    assert demo.mapper_done(mapper, {'scans_published': '500'}, idle=False)
+
+
+def test_the_client_counts_the_scans_a_bag_replayed():
+    det = {'fingerprints_published': '5', 'scans_received': '20', 'visits_pending': '0',
+           'fingerprints_held': '0'}
+    bag = {'replayed/sonar/scan': '25'}
+    assert demo.traversal_sent(bag, 'scans') == 25
+    assert not demo.detector_done(det, bag, 5, idle=False)
+    det['scans_received'] = '25'
+    assert demo.detector_done(det, bag, 5, idle=False)

@@ -51,8 +51,8 @@ from topomap_ros._cli_util import (length_arg, odd_arg, one_line_parser, particl
                                    positive_arg, seed_arg, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
-           'console_script', 'detector_counts', 'detector_done', 'partition_accuracy',
-           'visited_graph', 'main', 'client_main']
+           'console_script', 'detector_counts', 'detector_done', 'mapper_done',
+           'partition_accuracy', 'traversal_sent', 'visited_graph', 'main', 'client_main']
 
 
 def config_dir() -> Path:
@@ -182,6 +182,57 @@ class PipelineResult:
         return partition_accuracy(self.true_places, list(self.map_data['assignment']))
 
 
+# What the traversal's /diagnostics call what it sent, per mode (simulated or a bag).
+_SENT_KEYS = {'fingerprints': ('fingerprints_published', 'replayed/place_fingerprint'),
+              'scans': ('scans_published', 'replayed/sonar/scan')}
+
+
+def traversal_sent(traversal: dict[str, str], what: str) -> int:
+    """How many fingerprints or scans the traversal published (simulated or replayed).
+
+    Parameters
+    ----------
+    traversal : dict of str to str
+        The traversal's latest ``/diagnostics`` values.
+    what : {'fingerprints', 'scans'}
+
+    Raises
+    ------
+    ValueError
+        A count that is not an integer.
+    """
+    return sum(int(traversal.get(key, 0)) for key in _SENT_KEYS[what])
+
+
+def mapper_done(mapper: dict[str, str], traversal: dict[str, str], *, idle: bool) -> bool:
+    """Whether the mapper has mapped every fingerprint of a finished walk.
+
+    A report written before the last fingerprints arrived also shows an empty queue, so
+    the mapper must also have received every fingerprint the traversal published itself
+    (fingerprints mode, a bag replay) or, on a lossy stream, none since its previous
+    report (``idle``). Fingerprints from the place detector are checked by
+    :func:`detector_done`.
+
+    Parameters
+    ----------
+    mapper, traversal : dict of str to str
+        The nodes' latest ``/diagnostics`` values (the mapper's issued after the walk
+        ended).
+    idle : bool
+        The mapper's latest report counts no fingerprint more than the one before it.
+
+    Raises
+    ------
+    ValueError
+        A count that is not an integer.
+    """
+    received = int(mapper.get('received', -1))
+    if received < traversal_sent(traversal, 'fingerprints') and not idle:
+        return False
+    return (int(mapper.get('processed', -1)) == received - int(mapper.get('dropped', 0))
+            and mapper.get('queue') == '0')
+
+
 def detector_done(detector: dict[str, str], traversal: dict[str, str], got: int, *,
                   idle: bool) -> bool:
     """Whether the place detector has made every fingerprint of a finished walk.
@@ -208,8 +259,7 @@ def detector_done(detector: dict[str, str], traversal: dict[str, str], got: int,
     """
     if int(detector.get('fingerprints_published', -1)) != got:
         return False
-    caught_up = int(detector.get('scans_received', -1)) >= int(
-        traversal.get('scans_published', 0))
+    caught_up = int(detector.get('scans_received', -1)) >= traversal_sent(traversal, 'scans')
     return ((caught_up or idle) and detector.get('visits_pending', '0') == '0'
             and detector.get('fingerprints_held', '0') == '0')
 
@@ -262,10 +312,12 @@ class DemoClient:
         ``traversal/true_place`` messages received, in order.
     mapper_diag, traversal_diag, detector_diag : dict of str to str
         The latest ``/diagnostics`` values of each node.
-    detector_seen : float
-        ``time.monotonic()`` of the latest place detector report (0 = none yet).
+    detector_seen, mapper_seen : float
+        ``time.monotonic()`` of the latest place detector / mapper report (0 = none yet).
     detector_idle : bool
         The latest detector report counts no scan more than the one before it.
+    mapper_idle : bool
+        The latest mapper report counts no fingerprint more than the one before it.
     """
 
     def __init__(self, args: list[str] | None = None, *,
@@ -290,8 +342,8 @@ class DemoClient:
         self.mapper_diag: dict[str, str] = {}
         self.traversal_diag: dict[str, str] = {}
         self.detector_diag: dict[str, str] = {}
-        self.detector_seen = 0.0
-        self.detector_idle = False
+        self.detector_seen = self.mapper_seen = 0.0
+        self.detector_idle = self.mapper_idle = False
         # Transient local like the traversal's publisher: a late match still gets every visit.
         self.truth_sub = self.node.create_subscription(
             Int32, 'traversal/true_place', lambda m: self.true_places.append(int(m.data)),
@@ -304,8 +356,11 @@ class DemoClient:
     def _on_diag(self, arr) -> None:
         for st in arr.status:
             if st.name.startswith('mapper:'):
+                before = self.mapper_diag.get('received')
                 self.mapper_diag.clear()
                 self.mapper_diag.update({kv.key: kv.value for kv in st.values})
+                self.mapper_seen = time.monotonic()
+                self.mapper_idle = before == self.mapper_diag.get('received')
             elif st.name.startswith('traversal:'):
                 self.traversal_diag.update({kv.key: kv.value for kv in st.values})
             elif st.name.startswith('place_detector:'):
@@ -359,7 +414,8 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
     """The client part of the demo: wait for the end of the traversal, fetch the final map.
 
     Waits until the traversal has finished and the mapper has processed every fingerprint
-    (their ``/diagnostics``), then subscribes to ``topological_map`` (reliable +
+    (their ``/diagnostics``: :func:`mapper_done`, and :func:`detector_done` when the
+    traversal published scans), then subscribes to ``topological_map`` (reliable +
     transient local: the map arrives because it is latched) and, with ``reinduce``, calls
     the mapper's ``~/reinduce``.
 
@@ -431,11 +487,14 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
             try:
                 got = int(diag.get('received', -1)) - int(diag.get('dropped', 0))
                 fingerprints[0] = got
-                # the detector's report must be one issued after the walk ended
-                if mode == 'sensors' and (c.detector_seen <= t_end or not detector_done(
-                        det_diag, c.traversal_diag, got, idle=c.detector_idle)):
+                # only reports issued after the walk ended count (they come every
+                # diagnostics_period: an older one misses the last fingerprints)
+                if c.mapper_seen <= t_end or not mapper_done(diag, c.traversal_diag,
+                                                              idle=c.mapper_idle):
                     return False
-                return int(diag.get('processed', -1)) == got and diag.get('queue') == '0'
+                detector = mode == 'sensors' or traversal_sent(c.traversal_diag, 'scans')
+                return not detector or (c.detector_seen > t_end and detector_done(
+                    det_diag, c.traversal_diag, got, idle=c.detector_idle))
             except ValueError:
                 return False
         if not c.spin_until(settled, deadline):
