@@ -523,7 +523,9 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
     for name, value, words in (('sigma_l', 1e-300, 'sigma_l must be >= 1e-06'),
                                ('sigma_c', 1e-9, 'sigma_c must be >= 1e-06'),
                                ('map_path', '', 'map_path must name the JSON file'),
-                               ('map_path', str(tmp_path / 'm.graphml'), 'JSON file')):
+                               ('map_path', str(tmp_path / 'm.graphml'), 'JSON file'),
+                               ('frame_id', '', 'frame_id must be a tf2 frame name'),
+                               ('frame_id', '/map', 'no leading /')):
         r = m.set_parameters([Parameter(name, value=value)])[0]
         assert not r.successful and words in r.reason, (name, r.reason)
     (tmp_path / 'bad.json').write_text('{"nodes": [{"id": 0}], "edges": []}')
@@ -548,6 +550,9 @@ def test_bad_startup_parameters_raise():
         with pytest.raises(InputError, match='sigma_l must be >= 1e-06'):
             Mapper(context=ctx, node_name='mapper3',
                    parameter_overrides=[Parameter('sigma_l', value=1e-300)])
+        with pytest.raises(InputError, match='frame_id must be a tf2 frame name'):
+            Mapper(context=ctx, node_name='mapper4',
+                   parameter_overrides=[Parameter('frame_id', value=' ')])
     finally:
         rclpy.shutdown(context=ctx)
 

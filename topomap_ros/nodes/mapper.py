@@ -245,7 +245,8 @@ class Mapper(Node):
     def _setup(self) -> None:
         self._declare_parameters()
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
-                     'kind', 'initial_map', 'map_path', 'publish_period', 'queue_depth'):
+                     'kind', 'initial_map', 'map_path', 'frame_id', 'publish_period',
+                     'queue_depth'):
             # the session below reads initial_map; checking it here would read it twice
             reason = self._check(name, self.get_parameter(name).value, read_map=False)
             if reason:
@@ -435,6 +436,9 @@ class Mapper(Node):
                                    Path(value).suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
                     f'got {value!r}')
+        if name == 'frame_id' and (not value.strip() or value.startswith('/')):
+            # tf2 refuses such frames, so RViz could not place the markers
+            return f'frame_id must be a tf2 frame name (not empty, no leading /), got {value!r}'
         if name == 'publish_period' and value < 0:
             return f'publish_period must be >= 0, got {value}'
         if name == 'queue_depth' and 0 < value < MIN_QUEUE_DEPTH:
