@@ -13,7 +13,8 @@ mapper's ``~/reinduce`` and prints the final map, whether it is isomorphic to th
 part of the ground truth and the partition accuracy, and writes a PNG picture to ``out``
 (relative to the directory ``ros2 launch`` runs in). When the client exits, the launch
 shuts the nodes down (the client's exit code, shown in the launch log, is 0 with a map, 1
-without one in time, 2 for bad arguments). The map can also be watched in RViz
+without one in time, 2 for bad arguments, 130 when the launch was stopped before it had
+one). The map can also be watched in RViz
 (MarkerArray ``/topological_map/markers``, frame ``map``).
 """
 

@@ -1,4 +1,5 @@
-"""The nodes' console scripts: a signal while the node is still being imported exits 0."""
+"""The nodes' console scripts: a signal while the node is still being imported exits 0
+(``demo_client``, which reports a map, 130 as at any later time)."""
 
 from __future__ import annotations
 
@@ -34,23 +35,25 @@ def main():
 '''
 
 _RUN = ('import sys; from topomap_ros.nodes.entry import run_entry; '
-        'sys.exit(run_entry(sys.argv[1]))')
+        'sys.exit(run_entry(sys.argv[1], interrupted=int(sys.argv[2])))')
 
 
-def _run_entry(tmp_path: Path, module: str) -> subprocess.CompletedProcess:
+def _run_entry(tmp_path: Path, module: str, interrupted: int = 0
+               ) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [str(tmp_path)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
-    return subprocess.run([sys.executable, '-c', _RUN, module], env=env, text=True,
-                          capture_output=True, timeout=30)
+    return subprocess.run([sys.executable, '-c', _RUN, module, str(interrupted)], env=env,
+                          text=True, capture_output=True, timeout=30)
 
 
+@pytest.mark.parametrize('interrupted', [0, 130])
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
-def test_a_signal_during_the_import_exits_0_without_traceback(tmp_path, sig):
+def test_a_signal_during_the_import_exits_0_without_traceback(tmp_path, sig, interrupted):
     (tmp_path / 'slow_node.py').write_text(_SLOW_NODE.format(sig=sig))
     start = time.monotonic()
-    proc = _run_entry(tmp_path, 'slow_node')
+    proc = _run_entry(tmp_path, 'slow_node', interrupted)
     assert time.monotonic() - start < 15            # the import was cut short
-    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert proc.returncode == interrupted, (proc.returncode, proc.stderr)
     assert 'Traceback' not in proc.stderr and proc.stdout == ''
 
 
@@ -89,3 +92,13 @@ def test_the_console_scripts_exit_0_on_a_signal_as_soon_as_they_catch_it(node, s
         proc.wait()
     assert proc.returncode == 0, (proc.returncode, out)
     assert 'Traceback' not in out, out
+
+
+def test_demo_client_exits_130_on_a_signal_during_its_import(monkeypatch):
+    from topomap_ros.nodes import entry
+
+    def cut_short(module, function='main', interrupted=0):
+        return interrupted            # as run_entry does after a signal in the import
+    monkeypatch.setattr(entry, 'run_entry', cut_short)
+    assert entry.demo_client() == 130
+    assert entry.mapper() == 0

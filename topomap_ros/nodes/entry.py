@@ -4,7 +4,8 @@ Importing a node (rclpy, numpy, networkx, OpenCV) takes up to a second, and rclp
 signal handlers exist only once the node's ``main`` has called ``rclpy.init``. A node
 stopped in that time (a launch cancelled at once) would print a KeyboardInterrupt
 traceback on SIGINT, or die by SIGTERM with exit code 143. Here both end the start-up
-with exit code 0, as a signal does at any later time.
+with exit code 0, as a signal does at any later time. ``demo_client`` is a client, not a
+node: interrupted, it has no map to report, so it exits 130 then as at any later time.
 
 This module imports nothing heavy, so that its handler is in place early.
 """
@@ -22,7 +23,7 @@ def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def run_entry(module: str, function: str = 'main') -> Any:
+def run_entry(module: str, function: str = 'main', interrupted: int = 0) -> Any:
     """Import ``module`` and call its ``function``; a signal during the import exits 0.
 
     Parameters
@@ -31,18 +32,21 @@ def run_entry(module: str, function: str = 'main') -> Any:
         The node's module, e.g. ``'topomap_ros.nodes.mapper'``.
     function : str
         Its console-script function, called without arguments.
+    interrupted : int
+        The exit code after a signal during the import (what the function returns
+        after one later).
 
     Returns
     -------
     object
-        What the function returns (the exit code), or 0 after a signal during the
-        import.
+        What the function returns (the exit code), or ``interrupted`` after a signal
+        during the import.
     """
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         main = getattr(importlib.import_module(module), function)
     except KeyboardInterrupt:                # SIGINT (Python's handler) or SIGTERM (ours)
-        return 0
+        return interrupted
     finally:
         # rclpy.init installs its own; ours must not raise inside the node later
         # (None: the previous handler was not set from Python; the default then)
@@ -67,4 +71,4 @@ def traversal() -> Any:
 
 def demo_client() -> Any:
     """``demo_client``: :func:`topomap_ros.demo.client_main`."""
-    return run_entry('topomap_ros.demo', 'client_main')
+    return run_entry('topomap_ros.demo', 'client_main', interrupted=130)
