@@ -79,8 +79,10 @@ def test_picture_failing_after_the_run_keeps_the_report(tmp_path, capsys, monkey
 
 
 @pytest.mark.parametrize('entry, argv, needle', [
-    (demo.main, ['--rate', 'nan'], 'argument --rate: expected a positive number'),
-    (demo.main, ['--rate', '-1'], 'argument --rate: expected a positive number'),
+    (demo.main, ['--rate', 'nan'], 'argument --rate: expected a rate in [0.1, 2000]'),
+    (demo.main, ['--rate', '-1'], 'argument --rate: expected a rate in [0.1, 2000]'),
+    # past the traversal's range (and a bag's timestamps at 1e7): refused before start-up
+    (demo.main, ['--rate', '1e7', '--mode', 'bag'], 'argument --rate: expected a rate in'),
     (demo.main, ['--timeout', 'inf'], 'argument --timeout: expected a positive number'),
     (demo.main, ['--n', '4'], 'argument --n: expected an odd integer >= 1'),
     (demo.main, ['--particles', '0'], 'argument --particles: expected an integer in 1..'),

@@ -47,8 +47,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import (length_arg, odd_arg, one_line_parser, particles_arg,
-                                   positive_arg, seed_arg, writable_dir)
+from topomap_ros._cli_util import (float_arg, length_arg, odd_arg, one_line_parser,
+                                   particles_arg, positive_arg, seed_arg, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'mapper_done',
@@ -777,7 +777,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
                     help='fingerprint kind (default both: sonar radius + colour histogram)')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
-    ap.add_argument('--rate', type=positive_arg, default=None,
+    # the traversal node's range: past it the node would refuse the rate after start-up
+    ap.add_argument('--rate', type=float_arg(lambda r: 0.1 <= r <= 2000.0, 'a rate in [0.1, 2000]'),
+                    default=None,
                     help='traversal rate: scans/s (sensors, default 200) or visits/s (50)')
     ap.add_argument('--n', type=odd_arg, default=5, help='gram length (default 5)')
     ap.add_argument('--particles', type=particles_arg, default=10, help='particles (default 10)')
