@@ -15,10 +15,13 @@ paper's protocol: one database fingerprint per visited place)::
         --kind sonar_radius [--storage sqlite3|mcap] [--period 0.25] [--start -1]
 
 It writes ``/place_fingerprint`` (std_msgs/Float32MultiArray, kind in
-``layout.dim[0].label``) and ``/traversal/true_place`` (std_msgs/Int32, the ground truth)
-for every visit, ``--period`` seconds apart. ``--kind`` is ``sonar_radius``,
-``rgb_hist_5x5x5`` or ``sonar_radius+rgb_hist_5x5x5`` (or the aliases ``sonar``,
-``colour``, ``both``).
+``layout.dim[0].label``) and ``/traversal/true_place`` (std_msgs/Int32, the ground truth,
+1 µs before its fingerprint) for every visit, ``--period`` seconds apart. ``--kind`` is
+``sonar_radius``, ``rgb_hist_5x5x5`` or ``sonar_radius+rgb_hist_5x5x5`` (or the aliases
+``sonar``, ``colour``, ``both``). ``--length`` is 1..1000000 (as the traversal node's);
+``--seed`` an integer >= 0 (omitted: fresh entropy, as the other tools); ``--period``
+more than 1 µs (at least 1 ns with ``--no-true-place``: the bag's timestamps are
+nanoseconds) and short enough for the last visit to fit in them (year 2262).
 
 Record live topics (any nodes running, e.g. a traversal and a place detector)::
 
@@ -27,7 +30,8 @@ Record live topics (any nodes running, e.g. a traversal and a place detector)::
         [--storage sqlite3|mcap] [--ros-args -r __ns:=/robot1]
 
 It stops after ``--duration`` seconds, after ``--count`` messages on the first topic, or
-on Ctrl-C, and always closes the bag properly. Relative topic names are resolved in the
+on Ctrl-C or SIGTERM, and always closes the bag properly (interrupted before recording
+started, it writes none and exits 130). Relative topic names are resolved in the
 recorder's namespace. Types of the topics of this package are known; other topics are
 looked up in the ROS graph.
 
@@ -39,7 +43,11 @@ Replay a bag (recorded speed; ``playback_rate`` multiplies it, 0 = as fast as po
 
     traversal --ros-args -p mode:=bag -p bag_path:=walk_bag -p playback_rate:=0.0
 
-Exit codes: 0 done, 2 bad input (one line on stderr, no traceback).
+Exit codes: 0 done, 2 bad input (one line on stderr, no traceback), 130 interrupted.
+
+A bag is written in a hidden sibling folder (``.NAME.XXXXXXXX.partial``) and renamed to
+``--out`` only once it is complete: bad input, an unwritable target, a full disk or an
+interruption never leave a half-written bag at ``--out`` (nor the sibling).
 
 Python API
 ----------
@@ -49,7 +57,14 @@ Python API
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import re
+import shutil
+import sqlite3
+import struct
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,7 +72,9 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from topomap_ros._cli_util import EXIT_INPUT, one_line_parser
+from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
+                                   non_negative_arg, one_line_parser, positive_arg, seed_arg)
+from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -100,6 +117,10 @@ _KIND_ALIASES = {
 }
 
 _EPOCH_NS = 1_700_000_000 * 1_000_000_000  # fixed start time of synthesised bags
+#: true_place is written this many ns before its fingerprint
+_TRUE_PLACE_LEAD_NS = 1000
+#: largest timestamp of a bag: sqlite3 stores them as signed 64-bit integers
+_MAX_TIMESTAMP_NS = 2**63 - 1
 
 
 @dataclass(frozen=True)
@@ -122,6 +143,8 @@ def resolve_kind(kind: str) -> str:
     """
     from topomap_ros.core.fingerprints import FingerprintSpace
 
+    if not isinstance(kind, str):
+        raise InputError(f'kind must be a string, got {kind!r}')
     label = _KIND_ALIASES.get(kind, kind)
     FingerprintSpace(label)  # raises InputError on unknown kinds
     return label
@@ -156,9 +179,95 @@ def _open_writer(out: str | Path, storage: str):
     from rosbags.rosbag2 import Writer
 
     out = Path(out)
-    if out.exists():
-        raise InputError(f'{out} exists already; rosbag2 bags are never overwritten')
+    _refuse_existing(out)
     return Writer(out, version=9, storage_plugin=_storage_plugin(storage))
+
+
+def _refuse_existing(out: Path) -> None:
+    if out.exists() or out.is_symlink():
+        raise InputError(f'{out} exists already; rosbag2 bags are never overwritten')
+    if out.name in ('', '.', '..'):
+        raise InputError(f'{str(out)!r} is not a name for a new bag folder')
+
+
+def _oserror_text(err: BaseException) -> str:
+    text = getattr(err, 'strerror', None) or str(err) or type(err).__name__
+    return ' '.join(text.split())
+
+
+@contextlib.contextmanager
+def _staged_bag(out: str | Path) -> Iterator[Path]:
+    """The path to write the new bag ``out`` at; moved to ``out`` when the block succeeds.
+
+    The bag is written in a hidden sibling folder ``.NAME.XXXXXXXX.partial`` (same file
+    system: the final rename is atomic) and keeps its own name inside it, so the storage
+    file is ``NAME.db3`` / ``NAME.mcap`` as ``rosbags`` names it. Whatever the block
+    raises (bad input, a full disk, KeyboardInterrupt), the sibling and any parent
+    folders made for it are removed: a half-written bag is never left behind. If the
+    block leaves nothing at the path (nothing to record), nothing is made.
+
+    Raises
+    ------
+    InputError
+        If ``out`` exists, or on an OSError or sqlite3 error (unwritable folder, full
+        disk) while the bag is written; one line. If ``out`` appeared while the bag was
+        written, the complete bag is kept in the sibling and the message says where.
+    """
+    out = Path(out)
+    _refuse_existing(out)
+    parent = out.parent
+    made = []                                 # missing parent folders, deepest first
+    p = parent
+    while not p.exists() and not p.is_symlink() and p != p.parent:
+        made.append(p)
+        p = p.parent
+    if p.exists() and not p.is_dir():
+        raise InputError(f'cannot write bag {str(out)!r}: {p} is not a folder')
+    stage = None
+
+    def remove_all() -> None:
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
+        for folder in made:                   # only the ones made here, if still empty
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f'.{out.name}.', suffix='.partial', dir=parent))
+        target = stage / out.name
+        yield target
+    except (OSError, sqlite3.Error) as err:
+        remove_all()
+        raise InputError(f'cannot write bag {str(out)!r}: {_oserror_text(err)}') from None
+    except BaseException:
+        remove_all()
+        raise
+    if not target.exists():                   # nothing was written
+        remove_all()
+        return
+    try:
+        if out.exists() or out.is_symlink():  # made by someone else meanwhile
+            raise FileExistsError(f'{out} appeared meanwhile')
+        os.rename(target, out)                # atomic, same folder
+    except OSError as err:                    # the bag is complete: keep it
+        raise InputError(f'cannot move the bag to {str(out)!r} ({_oserror_text(err)}); '
+                         f'it is in {target}') from None
+    with contextlib.suppress(OSError):
+        stage.rmdir()
+
+
+def _period_ns(period: Any, length: int) -> int:
+    """``period`` s in ns; InputError unless > 0 and the last of ``length`` visits fits."""
+    period = positive_real('period', period)            # finite, > 0 (NaN refused)
+    limit_ns = (_MAX_TIMESTAMP_NS - _EPOCH_NS - _TRUE_PLACE_LEAD_NS) // max(1, length - 1)
+    ns = period * 1e9
+    if ns > limit_ns:                                   # before round(): 1e300 * 1e9 is inf
+        visits = f'{length} visit{"s" if length > 1 else ""}'
+        raise InputError(f'period must be at most {limit_ns * 1e-9:.6g} s for {visits} '
+                         f'(the bag\'s timestamps are 64-bit nanoseconds, up to the year '
+                         f'2262), got {period!r}')
+    return round(ns)
 
 
 def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
@@ -174,13 +283,15 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
         Number of place visits (>= 1).
     kind : str
         Fingerprint kind or alias (see :func:`resolve_kind`).
-    seed : int, numpy.random.Generator or None
-        Seeds the walk and the database sampling.
+    seed : int >= 0, numpy.random.Generator or None
+        Seeds the walk and the database sampling; None draws fresh entropy.
     start : int, optional
         Start place; random when ``None``.
     storage : {'sqlite3', 'mcap'}
     period : float
-        Seconds between visits (> 0).
+        Seconds between visits: more than 1 µs (at least 1 ns without ``true_place``),
+        so that every message has a timestamp of its own in time order, and at most
+        what lets the last visit fit in the bag's 64-bit nanosecond timestamps.
     true_place : bool
         Also write ``/traversal/true_place`` (1 µs before each fingerprint).
 
@@ -192,35 +303,56 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
     Raises
     ------
     InputError
-        On a bad length, period, kind, start place, storage or an existing ``out``.
+        On a bad length, seed, period, kind, start place, storage, an existing ``out``
+        or one that cannot be written (one line; nothing is left at ``out``).
     """
+    from rosbags.rosbag2 import Writer
+
     from topomap_ros.core import wean_hall
 
-    if int(length) < 1:
-        raise InputError(f'length must be >= 1, got {length}')
-    if not period > 0:
-        raise InputError(f'period must be > 0, got {period}')
+    length = whole('length', length)
+    if length > MAX_LENGTH:
+        raise InputError(f'length must be at most {MAX_LENGTH}, got {length}')
+    period_ns = _period_ns(period, length)
+    if true_place and period_ns <= _TRUE_PLACE_LEAD_NS:
+        raise InputError(f'period must be more than 1e-06 s: true_place is written 1 µs '
+                         f'before each fingerprint, in nanoseconds, got {period!r}')
+    if period_ns < 1:
+        raise InputError(f'period must be at least 1e-09 s: the bag\'s timestamps are '
+                         f'nanoseconds, got {period!r}')
     label = resolve_kind(kind)
-    rng = np.random.default_rng(seed)
+    plugin = _storage_plugin(storage)
+    rng = make_rng(seed)
     G = wean_hall.wean_graph()
-    if start is not None and start not in G:
-        raise InputError(f'start place {start} is not a Wean Hall place (0..{len(G) - 1})')
-    walk = _random_walk(G, int(length), start, rng)
-    fps = wean_hall.sample_fingerprints(walk, label, seed=rng)
+    if start is not None:
+        start = whole('start', start, lo=0)
+        if start not in G:
+            raise InputError(f'start place {start} is not a Wean Hall place '
+                             f'(0..{len(G) - 1})')
     ts = _typestore()
+    with _staged_bag(out) as path:            # an unwritable out fails before the work
+        walk = _random_walk(G, length, start, rng)
+        fps = wean_hall.sample_fingerprints(walk, label, seed=rng)
+        d = int(fps.shape[1])
+        _write_synth(Writer(path, version=9, storage_plugin=plugin), ts, walk, fps, label, d,
+                     period_ns, true_place)
+    return np.column_stack([np.asarray(walk, dtype=np.int64), np.arange(len(walk))])
+
+
+def _write_synth(writer, ts, walk, fps, label: str, d: int, period_ns: int,
+                 true_place: bool) -> None:
     Float32MultiArray = ts.types['std_msgs/msg/Float32MultiArray']
     MultiArrayLayout = ts.types['std_msgs/msg/MultiArrayLayout']
     MultiArrayDimension = ts.types['std_msgs/msg/MultiArrayDimension']
     Int32 = ts.types['std_msgs/msg/Int32']
-    d = int(fps.shape[1])
-    writer = _open_writer(out, storage)
     with writer:
         fp_conn = writer.add_connection('/' + FINGERPRINT_TOPIC, Float32MultiArray.__msgtype__,
                                         typestore=ts)
         tp_conn = (writer.add_connection('/' + TRUE_PLACE_TOPIC, Int32.__msgtype__,
                                          typestore=ts) if true_place else None)
         for i, (place, fp) in enumerate(zip(walk, fps)):
-            t = _EPOCH_NS + int(round(i * period * 1e9))
+            # integer arithmetic: strictly increasing, exact, within int64 (_period_ns)
+            t = _EPOCH_NS + i * period_ns
             if tp_conn is not None:
                 writer.write(tp_conn, t, bytes(ts.serialize_cdr(Int32(data=int(place)),
                                                                 Int32.__msgtype__)))
@@ -228,9 +360,8 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
                 layout=MultiArrayLayout(
                     dim=[MultiArrayDimension(label=label, size=d, stride=d)], data_offset=0),
                 data=np.asarray(fp, dtype=np.float32))
-            writer.write(fp_conn, t + 1000,
+            writer.write(fp_conn, t + _TRUE_PLACE_LEAD_NS,
                          bytes(ts.serialize_cdr(msg, Float32MultiArray.__msgtype__)))
-    return np.column_stack([np.asarray(walk, dtype=np.int64), np.arange(len(walk))])
 
 
 def _random_walk(G, length: int, start, rng) -> list:
@@ -259,13 +390,26 @@ def read_bag(path: str | Path, topics: Sequence[str] | None = None) -> Iterator[
     InputError
         If the bag does not exist or cannot be read.
     """
+    from rosbags.rosbag2 import ReaderError
+
     reader = _open_reader(path)
     try:
         conns = [c for c in reader.connections
                  if topics is None or any(topic_matches(c.topic, t) for t in topics)]
         if not conns:
             return
-        for conn, timestamp, raw in reader.messages(connections=conns):
+        messages = reader.messages(connections=conns)
+        while True:
+            try:
+                conn, timestamp, raw = next(messages)
+            except StopIteration:
+                return
+            except (ReaderError, OverflowError, ValueError, struct.error,
+                    sqlite3.Error) as err:
+                # a damaged storage file: rosbags fails in the middle of the messages
+                # (a record length beyond the file or too short for its fields)
+                raise InputError(f'cannot read bag {str(path)!r}: '
+                                 f'{_oserror_text(err)}') from None
             yield BagMessage(conn.topic, conn.msgtype, int(timestamp), bytes(raw))
     finally:
         reader.close()
@@ -281,13 +425,21 @@ def bag_info(path: str | Path) -> dict:
         'messages': int}``
     """
     reader = _open_reader(path)
+
+    def counted(what: str, value: Any) -> int:
+        # rosbags takes the counts and the duration from metadata.yaml as they are
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise InputError(f'cannot read bag {str(path)!r}: metadata.yaml gives {what} '
+                             f'{value!r}, not an integer >= 0')
+        return value
+
     try:
         topics: dict[str, dict] = {}
         for c in reader.connections:
             entry = topics.setdefault(c.topic, {'type': c.msgtype, 'count': 0})
-            entry['count'] += int(c.msgcount)
-        return {'topics': topics, 'duration': reader.duration * 1e-9,
-                'messages': int(reader.message_count)}
+            entry['count'] += counted(f'message count of {c.topic}', c.msgcount)
+        return {'topics': topics, 'duration': counted('duration', reader.duration) * 1e-9,
+                'messages': counted('message count', reader.message_count)}
     finally:
         reader.close()
 
@@ -302,9 +454,14 @@ def _open_reader(path: str | Path) -> Any:
     try:
         reader = Reader(p)
         reader.open()
-    except (ReaderError, OSError) as err:  # OSError: no metadata.yaml, unreadable file
+    # OSError: no metadata.yaml, unreadable file; UnicodeDecodeError (a ValueError): a
+    # metadata.yaml that is no UTF-8 text
+    except (ReaderError, OSError, ValueError) as err:
         # a YAML error spans lines (the offending text, a caret)
         raise InputError(f'cannot read bag {str(p)!r}: {" ".join(str(err).split())}') from None
+    except TypeError as err:  # a duration that is no number: rosbags adds 1 to it unchecked
+        raise InputError(f'cannot read bag {str(p)!r}: metadata.yaml holds a value of the '
+                         f'wrong type ({" ".join(str(err).split())})') from None
     return reader
 
 
@@ -364,25 +521,30 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
                drain: float = 0.5) -> dict:
     """Record live topics into a new bag (needs a running ROS graph, not ``ros2 bag``).
 
+    The bag is written in a hidden sibling folder and renamed to ``out`` when closed;
+    on an error (or an interruption before recording started) nothing is left behind.
+
     Parameters
     ----------
     out : path
         Bag directory to create (must not exist).
     topics : sequence of str
-        Topic names; relative ones resolve in the recorder's namespace.
+        Topic names; relative ones resolve in the recorder's namespace. A name given
+        twice (``place_fingerprint /place_fingerprint``) is recorded once.
     duration : float, optional
-        Stop after this many seconds.
+        Stop after this many seconds (> 0, finite).
     count : int, optional
-        Stop after this many messages on the first topic (later ones are not written),
-        once ``drain`` seconds have let messages still in flight on the other topics
-        arrive (topics are not ordered with respect to each other).
+        Stop after this many messages on the first topic (>= 1; later ones are not
+        written), once ``drain`` seconds have let messages still in flight on the other
+        topics arrive (topics are not ordered with respect to each other).
     storage : {'sqlite3', 'mcap'}
     discovery_timeout : float
-        Seconds to wait for the type of a topic not in :data:`KNOWN_TOPIC_TYPES`.
+        Seconds (>= 0) to wait for the type of a topic not in :data:`KNOWN_TOPIC_TYPES`.
     args : sequence of str, optional
         ROS arguments (``--ros-args ...``) for the recorder node.
     drain : float
-        Seconds to keep recording the other topics after ``count`` was reached.
+        Seconds (>= 0, finite) to keep recording the other topics after ``count`` was
+        reached.
 
     Returns
     -------
@@ -392,84 +554,210 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
     Raises
     ------
     InputError
-        On no topics, an existing ``out``, or a topic whose type cannot be found.
+        On no topics, a bad topic name, a bad number, bad ROS
+        arguments, an existing ``out`` or one that cannot be written, or a topic whose
+        type cannot be found (one line each).
+    KeyboardInterrupt
+        If interrupted (Ctrl-C, SIGTERM) before recording started; no bag is written.
     """
-    import rclpy
-    from rclpy._rclpy_pybind11 import RCLError
-    from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
-
+    topics = [topics] if isinstance(topics, str) else list(topics)
     if not topics:
         raise InputError('no topics to record')
-    if Path(out).exists():
-        raise InputError(f'{out} exists already; rosbag2 bags are never overwritten')
-    if duration is not None and not duration > 0:
-        raise InputError(f'duration must be > 0, got {duration}')
+    for t in topics:
+        if not isinstance(t, str):
+            raise InputError(f'topic names must be strings, got {t!r}')
+    if duration is not None:
+        duration = positive_real('duration', duration)
+    if count is not None:
+        count = whole('count', count)
+    drain = nonnegative_real('drain', drain)
+    discovery_timeout = nonnegative_real('discovery_timeout', discovery_timeout)
+    plugin = _storage_plugin(storage)
+    if args:
+        _check_ros_args(list(args))
+    with _staged_bag(out) as path:            # an unwritable out fails before ROS starts
+        return _record(path, out, topics, duration, count, plugin, discovery_timeout,
+                       args, drain)
+
+
+def _check_ros_args(args: list) -> None:
+    """InputError for ROS arguments rcl cannot parse, before rclpy.init.
+
+    rcl's own log lines on the way (a warning before the error) are silenced, so that the
+    error is one line; init applies the arguments' log levels afterwards.
+    """
+    from rclpy import logging as rcl_logging
+    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
+    from rclpy.utilities import remove_ros_args
+
+    level = rcl_logging.get_logger_level('rcl')
+    rcl_logging.set_logger_level('rcl', rcl_logging.LoggingSeverity.FATAL)
+    try:
+        remove_ros_args(args)
+    except UnknownROSArgsError as err:
+        raise InputError(f'unknown ROS arguments {err}') from None
+    except RCLError as err:
+        text = _rcl_text(err).removeprefix('Failed to parse ROS arguments: ')
+        raise InputError(f'bad ROS arguments: {text}') from None
+    finally:
+        rcl_logging.set_logger_level('rcl', level)
+
+
+def _rcl_text(err: BaseException) -> str:
+    """An rcl error message on one line, without the C source location."""
+    return re.sub(r',? at \S+\.c:\d+', '', ' '.join(str(err).split()))
+
+
+class _Interrupted(Exception):
+    """A signal stopped the recorder while it was still looking up topics."""
+
+
+@contextlib.contextmanager
+def _quiet_signals(flag: list):
+    """SIGINT and SIGTERM only set ``flag[0]`` (and, through rclpy, shut the context down).
+
+    Installed before ``rclpy.init``, whose handlers then chain to these instead of
+    Python's default SIGINT handler: no KeyboardInterrupt can strike in the middle of a
+    write or of closing the bag. Left alone off the main thread, or when rclpy's
+    handlers are installed already (they would be replaced).
+    """
+    import signal
+    import threading
+
+    from rclpy.signals import (SignalHandlerOptions, get_current_signal_handlers_options,
+                               uninstall_signal_handlers)
+
+    if threading.current_thread() is not threading.main_thread() or \
+            get_current_signal_handlers_options() != SignalHandlerOptions.NO:
+        yield
+        return
+
+    def note(signum, frame):
+        flag[0] = True
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        if get_current_signal_handlers_options() != SignalHandlerOptions.NO:
+            uninstall_signal_handlers()       # installed by our init: gives ours back
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _record(path: Path, out, topics: list, duration, count, plugin, discovery_timeout,
+            args, drain) -> dict:
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
+    from rclpy.context import Context
+    from rclpy.exceptions import NotInitializedException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from rosbags.rosbag2 import Writer
+
     ts = _typestore()
     context = Context()
-    # ALL: SIGINT and SIGTERM shut the context down, the loop ends and the bag is closed
-    rclpy.init(args=list(args) if args else None, context=context,
-               signal_handler_options=SignalHandlerOptions.ALL)
-    node = rclpy.create_node('topomap_bag_recorder', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    writer = None
-    counts: dict[str, int] = {}
-    try:
-        resolved = []
-        for t in topics:
-            name = node.resolve_topic_name(t)
-            msgtype = _lookup_type(node, executor, t, name, discovery_timeout)
-            resolved.append((t, name, msgtype))
-        # let publishers be discovered so their QoS can be matched (at most 1 s)
-        deadline = time.monotonic() + min(1.0, discovery_timeout)
-        while time.monotonic() < deadline and not all(
-                node.count_publishers(name) > 0 for _, name, _ in resolved):
-            executor.spin_once(timeout_sec=0.05)
-        writer = _open_writer(out, storage)
-        writer.open()
-        first = resolved[0][1]
-        for rel, name, msgtype in resolved:
-            conn = writer.add_connection(name, msgtype, typestore=ts)
-            counts[name] = 0
+    signalled = [False]
 
-            def callback(raw, _conn=conn, _name=name):
-                if _name == first and count is not None and counts[first] >= int(count):
-                    return
-                writer.write(_conn, time.time_ns(), raw)
-                counts[_name] += 1
+    def running() -> bool:
+        return context.ok() and not signalled[0]
 
-            node.create_subscription(_msg_class(msgtype), name, callback,
-                                     _subscription_qos(node, rel, name), raw=True)
-        node.get_logger().info(f'recording {", ".join(n for _, n, _ in resolved)} to {out}')
-        t_end = None if duration is None else time.monotonic() + float(duration)
-        draining = False
-        while context.ok():
-            if t_end is not None and time.monotonic() >= t_end:
-                break
-            if count is not None and counts[first] >= int(count) and not draining:
-                draining = True  # the callback writes no more of the first topic
-                drain_end = time.monotonic() + max(0.0, float(drain))
-                t_end = drain_end if t_end is None else min(t_end, drain_end)
+    def refused(what: str, err: BaseException) -> Exception:
+        # after a signal rcl fails on the shut-down context: an interruption, not input
+        return _Interrupted() if not running() else InputError(f'{what}: {_rcl_text(err)}')
+
+    with _quiet_signals(signalled):
+        try:
+            # ALL: SIGINT and SIGTERM shut the context down, the loop ends, the bag is closed
+            rclpy.init(args=list(args) if args else None, context=context,
+                       signal_handler_options=SignalHandlerOptions.ALL)
+        except (RCLError, UnknownROSArgsError) as err:
+            rclpy.try_shutdown(context=context)
+            raise InputError(f'bad ROS arguments: {_rcl_text(err)}') from None
+        node = executor = writer = None
+        counts: dict[str, int] = {}
+        failed = True
+        try:
             try:
+                node = rclpy.create_node('topomap_bag_recorder', context=context)
+            except (RCLError, NotInitializedException) as err:
+                raise refused('cannot start the recorder', err) from None
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            resolved = []
+            for t in topics:
+                try:
+                    name = node.resolve_topic_name(t)
+                except RCLError as err:
+                    raise refused(f'bad topic name {t!r}', err) from None
+                if any(name == n for _, n, _, _ in resolved):
+                    continue                  # given twice (as the CLI's Distinct lists)
+                msgtype = _lookup_type(node, executor, t, name, discovery_timeout, running)
+                if msgtype not in ts.types:
+                    raise InputError(f'cannot record {name}: type {msgtype} is not known to '
+                                     f'the rosbags typestore (ROS 2 Jazzy)')
+                resolved.append((t, name, msgtype, _msg_class(msgtype)))
+            # let publishers be discovered so their QoS can be matched (at most 1 s)
+            deadline = time.monotonic() + min(1.0, discovery_timeout)
+            while running() and time.monotonic() < deadline and not all(
+                    node.count_publishers(name) > 0 for _, name, _, _ in resolved):
                 executor.spin_once(timeout_sec=0.05)
-            except RCLError:
-                if context.ok():
-                    raise
-                break  # a signal shut the context down after the check above
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if writer is not None and writer.storage is not None:
-            writer.close()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+            if not running():
+                raise _Interrupted
+            writer = Writer(path, version=9, storage_plugin=plugin)
+            writer.open()
+            first = resolved[0][1]
+            for rel, name, msgtype, cls in resolved:
+                conn = writer.add_connection(name, msgtype, typestore=ts)
+                counts[name] = 0
+
+                def callback(raw, _conn=conn, _name=name):
+                    if _name == first and count is not None and counts[first] >= count:
+                        return
+                    writer.write(_conn, time.time_ns(), raw)
+                    counts[_name] += 1
+
+                node.create_subscription(cls, name, callback,
+                                         _subscription_qos(node, rel, name), raw=True)
+            node.get_logger().info(f'recording {", ".join(n for _, n, _, _ in resolved)} '
+                                   f'to {out}')
+            t_end = None if duration is None else time.monotonic() + duration
+            draining = False
+            while running():
+                if t_end is not None and time.monotonic() >= t_end:
+                    break
+                if count is not None and counts[first] >= count and not draining:
+                    draining = True  # the callback writes no more of the first topic
+                    drain_end = time.monotonic() + drain
+                    t_end = drain_end if t_end is None else min(t_end, drain_end)
+                executor.spin_once(timeout_sec=0.05)
+            failed = False
+        except (KeyboardInterrupt, ExternalShutdownException, _Interrupted):
+            failed = False
+        except RCLError:
+            if context.ok():
+                raise
+            failed = False  # a signal shut the context down in the middle of a wait
+        finally:
+            try:
+                if writer is not None and writer.storage is not None:
+                    if failed:
+                        writer.abort()    # the staged bag is removed anyway
+                    else:
+                        writer.close()
+            finally:
+                if executor is not None:
+                    executor.shutdown()
+                if node is not None:
+                    node.destroy_node()
+                rclpy.try_shutdown(context=context)
+    if writer is None:
+        raise KeyboardInterrupt       # interrupted before recording started: no bag
     return counts
 
 
-def _lookup_type(node, executor, relative: str, name: str, timeout: float) -> str:
+def _lookup_type(node, executor, relative: str, name: str, timeout: float,
+                 running=lambda: True) -> str:
     known = KNOWN_TOPIC_TYPES.get(relative.strip('/'))
     if known is None:
         for key, value in KNOWN_TOPIC_TYPES.items():
@@ -480,6 +768,8 @@ def _lookup_type(node, executor, relative: str, name: str, timeout: float) -> st
         return known
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
+        if not running():
+            raise _Interrupted
         for topic, types in node.get_topic_names_and_types():
             if topic == name and types:
                 return types[0]
@@ -496,23 +786,27 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='command', required=True)
     s = sub.add_parser('synth', help='write a bag of a random Wean Hall traversal (no ROS)')
     s.add_argument('--out', required=True, help='bag directory to create')
-    s.add_argument('--length', type=int, default=100, help='place visits (default 100)')
-    s.add_argument('--seed', type=int, default=None, help='random seed')
+    s.add_argument('--length', type=length_arg, default=100,
+                   help=f'place visits, 1..{MAX_LENGTH} (default 100)')
+    s.add_argument('--seed', type=seed_arg, default=None,
+                   help='random seed, >= 0 (default: fresh entropy)')
     s.add_argument('--kind', default='sonar_radius',
                    help='sonar_radius | rgb_hist_5x5x5 | sonar_radius+rgb_hist_5x5x5 '
                         '(aliases sonar, colour, both)')
-    s.add_argument('--start', type=int, default=-1, help='start place (-1 random)')
+    s.add_argument('--start', type=int_arg(lambda v: v >= -1, 'an integer >= -1'),
+                   default=-1, help='start place (-1 random)')
     s.add_argument('--storage', choices=STORAGES, default='sqlite3')
-    s.add_argument('--period', type=float, default=0.25, help='seconds between visits')
+    s.add_argument('--period', type=positive_arg, default=0.25,
+                   help='seconds between visits, > 1e-6 (default 0.25)')
     s.add_argument('--no-true-place', action='store_true',
                    help='do not write traversal/true_place')
     r = sub.add_parser('record', help='record live topics into a bag')
     r.add_argument('--out', required=True, help='bag directory to create')
     r.add_argument('--topics', nargs='+', default=[FINGERPRINT_TOPIC, TRUE_PLACE_TOPIC])
-    r.add_argument('--duration', type=float, default=None, help='seconds to record')
-    r.add_argument('--count', type=int, default=None,
-                   help='stop after this many messages on the first topic')
-    r.add_argument('--drain', type=float, default=0.5,
+    r.add_argument('--duration', type=positive_arg, default=None, help='seconds to record')
+    r.add_argument('--count', type=count_arg, default=None,
+                   help='stop after this many messages on the first topic (>= 1)')
+    r.add_argument('--drain', type=non_negative_arg, default=0.5,
                    help='seconds to keep the other topics after --count (0.5)')
     r.add_argument('--storage', choices=STORAGES, default='sqlite3')
     i = sub.add_parser('info', help='topics and message counts of a bag')
@@ -529,26 +823,58 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv, ros_args = argv[:k], argv[k:]
     args = _parser().parse_args(argv)
     try:
-        if args.command == 'synth':
-            start = None if args.start < 0 else args.start
-            walk = synth_bag(args.out, length=args.length, kind=args.kind, seed=args.seed,
-                             start=start, storage=args.storage, period=args.period,
-                             true_place=not args.no_true_place)
-            print(f'wrote {len(walk)} fingerprints ({resolve_kind(args.kind)}) to {args.out}')
-        elif args.command == 'record':
-            counts = record_bag(args.out, args.topics, duration=args.duration,
-                                count=args.count, storage=args.storage, drain=args.drain,
-                                args=['prog'] + ros_args if ros_args else None)
-            for topic, n in counts.items():
-                print(f'{topic}: {n}')
-        else:
-            info = bag_info(args.bag)
-            for topic, entry in sorted(info['topics'].items()):
-                print(f'{topic}  {entry["type"]}  {entry["count"]}')
-            print(f'{info["messages"]} messages, {info["duration"]:.3f} s')
+        with _sigterm_interrupts():
+            return _run(args, ros_args)
     except InputError as err:
         print(f'topomap_ros.bag: error: {err}', file=sys.stderr)
         return EXIT_INPUT
+    except KeyboardInterrupt:       # synth, or record before recording started: no bag
+        print('topomap_ros.bag: interrupted', file=sys.stderr)
+        return 130
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """SIGTERM raises KeyboardInterrupt, as SIGINT does, so a staged bag is removed.
+
+    (While recording, rclpy's handlers and :func:`_quiet_signals` take both over: the bag
+    is closed and kept.)
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
+    if args.command == 'synth':
+        start = None if args.start < 0 else args.start
+        walk = synth_bag(args.out, length=args.length, kind=args.kind, seed=args.seed,
+                         start=start, storage=args.storage, period=args.period,
+                         true_place=not args.no_true_place)
+        print(f'wrote {len(walk)} fingerprints ({resolve_kind(args.kind)}) to {args.out}')
+    elif args.command == 'record':
+        counts = record_bag(args.out, args.topics, duration=args.duration,
+                            count=args.count, storage=args.storage, drain=args.drain,
+                            args=['prog'] + ros_args if ros_args else None)
+        for topic, n in counts.items():
+            print(f'{topic}: {n}')
+    else:
+        info = bag_info(args.bag)
+        for topic, entry in sorted(info['topics'].items()):
+            print(f'{topic}  {entry["type"]}  {entry["count"]}')
+        print(f'{info["messages"]} messages, {info["duration"]:.3f} s')
     return 0
 
 

@@ -1,5 +1,7 @@
 """rosbag2 bags: synth (no ROS), read, replay through the traversal node, live record."""
 
+import re
+import sqlite3
 import subprocess
 import sys
 import time
@@ -324,3 +326,244 @@ def test_replay_refuses_a_topic_of_another_type_and_skips_undecodable_records(tm
     _, fps, tr, _ = _replay(mixed, 3, playback_rate=0.0)
     assert len(fps) == 3 and all(np.array_equal(x, [1.25]) for _, x in fps)
     assert tr.diag.problems('undecodable_message') == 2
+
+
+# --------------------------------------------------------------------------- bad input
+
+def _cli(argv, capsys):
+    """(exit code, stderr lines) of ``bag.main(argv)``, in-process (argparse exits)."""
+    try:
+        rc = bag.main(argv)
+    except SystemExit as stop:
+        rc = stop.code
+    except KeyboardInterrupt:             # would end the whole pytest session
+        pytest.fail('KeyboardInterrupt escaped bag.main()')
+    return rc, capsys.readouterr().err.strip().splitlines()
+
+
+def _left_behind(folder):
+    """Everything under ``folder``, hidden staging folders included."""
+    return sorted(str(p.relative_to(folder)) for p in Path(folder).rglob('*'))
+
+
+@pytest.mark.parametrize('argv, word', [
+    # before: ValueError tracebacks (numpy's seed, NaN timestamps, SQLite overflow)
+    (['synth', '--seed', '-1'], 'seed'),
+    (['synth', '--period', 'inf'], 'period'),
+    (['synth', '--period', '1e10'], 'period'),
+    (['synth', '--length', str(10**20)], 'length'),
+    # before: accepted (a random start; a bag in scrambled order)
+    (['synth', '--start', '-2'], 'start'),
+    (['synth', '--period', '1e-7'], 'period'),
+    # before: accepted, recorded nothing (count), or never stopped (drain)
+    (['record', '--count', '-3', '--duration', '0.2'], 'count'),
+    (['record', '--duration', 'inf'], 'duration'),
+    (['record', '--count', '1', '--drain', 'nan', '--duration', '0.2'], 'drain'),
+    (['record', '--count', '1', '--drain', '-1', '--duration', '0.2'], 'drain'),
+])
+@pytest.mark.timeout(60)                  # backstop: before, --duration inf never ended
+def test_cli_bad_numbers_are_one_line_exit_2_and_leave_nothing(tmp_path, capsys, argv, word):
+    rc, err = _cli([argv[0], '--out', str(tmp_path / 'b'), *argv[1:]], capsys)
+    assert rc == 2
+    assert len(err) == 1 and err[0].startswith('topomap_ros.bag: error: ') and word in err[0]
+    assert _left_behind(tmp_path) == []
+
+
+def test_synth_api_refuses_bad_numbers_before_writing(tmp_path):
+    out = tmp_path / 'b'
+    for kwargs, word in [({'seed': -1}, 'seed'), ({'seed': 1.5}, 'seed'),
+                         ({'period': float('inf')}, 'period'),
+                         ({'period': float('nan')}, 'period'), ({'period': 1e10}, 'period'),
+                         ({'period': 'x'}, 'period'), ({'period': 1e-6}, 'period'),
+                         ({'length': 2.7}, 'length'), ({'length': True}, 'length'),
+                         ({'length': 10**7}, 'length'), ({'start': 3.0}, 'start'),
+                         ({'start': -1}, 'start'), ({'kind': None}, 'kind')]:
+        with pytest.raises(InputError, match=word):
+            bag.synth_bag(out, length=kwargs.pop('length', 3), **kwargs)
+    assert _left_behind(tmp_path) == []
+    # the largest period that fits: the last fingerprint at the largest int64 timestamp
+    longest = (2**63 - 1 - bag._EPOCH_NS - 1000) * 1e-9
+    bag.synth_bag(out, length=2, seed=1, period=longest * (1 - 1e-12))
+    assert len(list(bag.read_bag(out))) == 4
+    assert bag.synth_bag(tmp_path / 'fresh', length=3).shape == (3, 2)  # seed None: entropy
+
+
+@pytest.mark.parametrize('storage', bag.STORAGES)
+def test_synth_short_periods_keep_the_order_on_read_back(tmp_path, storage):
+    # before: at 1e-7 s every true_place came before any fingerprint; now refused, and
+    # the shortest periods accepted read back as written
+    with pytest.raises(InputError, match=r'period must be more than 1e-06'):
+        bag.synth_bag(tmp_path / 'a', length=5, period=1e-7, storage=storage)
+    with pytest.raises(InputError, match=r'period must be more than 1e-06'):
+        bag.synth_bag(tmp_path / 'a', length=5, period=1e-6, storage=storage)  # a tie
+    walk = bag.synth_bag(tmp_path / 'b', length=40, seed=3, period=1.001e-6, storage=storage)
+    msgs = list(bag.read_bag(tmp_path / 'b'))
+    assert [bag.topic_matches(m.topic, 'traversal/true_place') for m in msgs] == \
+        [True, False] * 40
+    stamps = [m.timestamp for m in msgs]
+    assert all(a < b for a, b in zip(stamps, stamps[1:]))
+    assert _contents(tmp_path / 'b')[0] == walk[:, 0].tolist()
+    # without true_place only the nanosecond grid limits the period
+    bag.synth_bag(tmp_path / 'c', length=40, seed=3, period=1e-7, storage=storage,
+                  true_place=False)
+    stamps = [m.timestamp for m in bag.read_bag(tmp_path / 'c')]
+    assert len(stamps) == 40 and all(b - a == 100 for a, b in zip(stamps, stamps[1:]))
+    with pytest.raises(InputError, match='at least 1e-09'):
+        bag.synth_bag(tmp_path / 'd', length=5, period=1e-10, true_place=False)
+
+
+@pytest.mark.parametrize('error', [OSError(28, 'No space left on device'),
+                                   sqlite3.OperationalError('database or disk is full')])
+def test_a_failed_synth_leaves_no_half_written_bag(tmp_path, capsys, monkeypatch, error):
+    from rosbags.rosbag2 import Writer
+    real_write = Writer.write
+    written = []
+
+    def write(self, *args):
+        if len(written) == 7:
+            raise error
+        written.append(1)
+        real_write(self, *args)
+
+    monkeypatch.setattr(Writer, 'write', write)
+    out = tmp_path / 'full'
+    rc, err = _cli(['synth', '--out', str(out), '--length', '10'], capsys)
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith(f"topomap_ros.bag: error: cannot write bag '{out}': ")
+    assert ('No space left' in err[0]) or ('disk is full' in err[0])
+    assert _left_behind(tmp_path) == []   # before: full/full.db3 and no metadata.yaml
+    monkeypatch.setattr(Writer, 'write', real_write)
+    assert bag.main(['synth', '--out', str(out), '--length', '10']) == 0  # not "exists"
+    assert bag.bag_info(out)['messages'] == 20
+
+
+def test_an_interrupted_synth_leaves_nothing(tmp_path, capsys, monkeypatch):
+    from rosbags.rosbag2 import Writer
+
+    def write(self, *args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Writer, 'write', write)
+    rc, err = _cli(['synth', '--out', str(tmp_path / 'x' / 'b'), '--length', '5'], capsys)
+    assert rc == 130 and err == ['topomap_ros.bag: interrupted']
+    assert _left_behind(tmp_path) == []   # the parent folder made for it too
+
+
+@pytest.mark.parametrize('command', ['synth', 'record'])
+def test_unwritable_out_is_one_line_exit_2(tmp_path, capsys, command):
+    (tmp_path / 'file').write_text('x')
+    targets = [tmp_path / 'file' / 'b', tmp_path / 'file' / 'deeper' / 'b']
+    if Path('/proc/self').is_dir():
+        targets.append(Path('/proc/b'))       # cannot be made, even by root
+    for out in targets:
+        extra = ['--length', '3'] if command == 'synth' else ['--duration', '0.2']
+        rc, err = _cli([command, '--out', str(out), *extra], capsys)
+        assert rc == 2 and len(err) == 1, err
+        assert err[0].startswith(f"topomap_ros.bag: error: cannot write bag '{out}': ")
+    assert _left_behind(tmp_path) == ['file']
+
+
+def test_info_refuses_metadata_with_bad_numbers(tmp_path):
+    import shutil
+    bag.synth_bag(tmp_path / 'good', length=3, seed=1)
+    text = (tmp_path / 'good' / 'metadata.yaml').read_text()
+    cases = {'count': text.replace('message_count: 6', 'message_count: abc'),
+             'negative': text.replace('message_count: 3', 'message_count: -5', 1),
+             'duration': text.replace('nanoseconds: 500001000', 'nanoseconds: abc', 1),
+             'infinite': text.replace('nanoseconds: 500001000', 'nanoseconds: 1e400', 1)}
+    for name, meta in cases.items():
+        shutil.copytree(tmp_path / 'good', tmp_path / name)
+        (tmp_path / name / 'metadata.yaml').write_text(meta)
+    (tmp_path / 'binary').mkdir()
+    (tmp_path / 'binary' / 'metadata.yaml').write_bytes(text.encode() + b'\xff\xfe')
+    for name in [*cases, 'binary']:       # before: ValueError, TypeError tracebacks
+        where = re.escape(str(tmp_path / name))
+        with pytest.raises(InputError, match=f"^cannot read bag '{where}': ") as e:
+            bag.bag_info(tmp_path / name)
+        assert '\n' not in str(e.value)
+
+
+@pytest.mark.parametrize('length', [2**62, 5])
+def test_read_bag_of_a_damaged_mcap_is_an_input_error(tmp_path, length):
+    import struct
+    out = tmp_path / 'm'
+    bag.synth_bag(out, length=50, seed=1, storage='mcap')
+    f = out / 'm.mcap'
+    data = bytearray(f.read_bytes())
+
+    def skip_to(opcode, off):             # MCAP records: opcode u8, length u64, content
+        while data[off] != opcode:
+            off += 9 + struct.unpack_from('<Q', data, off + 1)[0]
+        return off
+
+    chunk = skip_to(0x06, 8) + 9          # after the magic: the first chunk's content
+    compression = struct.unpack_from('<I', data, chunk + 28)[0]
+    assert compression == 0               # uncompressed: its records follow as they are
+    message = skip_to(0x05, chunk + 32 + 8)
+    # beyond the file (before: ReaderError) or too short for its fields (struct.error)
+    struct.pack_into('<Q', data, message + 1, length)
+    f.write_bytes(bytes(data))
+    with pytest.raises(InputError, match=f"^cannot read bag '{re.escape(str(out))}': "):
+        list(bag.read_bag(out))
+
+
+def _run_cli(argv, cwd, timeout=60):
+    return subprocess.run([sys.executable, '-m', 'topomap_ros.bag', *argv], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('argv, words', [
+    # before: RCLError / UnknownROSArgsError tracebacks
+    (['--topics', 'bad topic!'], 'bad topic name'),
+    (['--topics', ''], 'bad topic name'),
+    (['--ros-args', '--bogus'], 'unknown ROS arguments'),
+    (['--ros-args', '-r', '__ns:=bad!'], 'bad ROS arguments'),   # rcl warns first
+    (['--ros-args', '--enclave', 'x'], 'bad ROS arguments'),     # fails in rclpy.init
+])
+def test_record_bad_topics_and_ros_args_are_one_line(tmp_path, argv, words):
+    proc = _run_cli(['record', '--out', 'r', '--duration', '1', *argv], tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('topomap_ros.bag: error: '), lines
+    assert words in lines[0]
+    assert _left_behind(tmp_path) == []
+
+
+@pytest.mark.ros
+def test_record_a_topic_given_twice_once(tmp_path):
+    proc = _run_cli(['record', '--out', 'r', '--duration', '0.3', '--topics',
+                     'place_fingerprint', '/place_fingerprint', 'place_fingerprint'], tmp_path)
+    assert proc.returncode == 0, proc.stderr      # before: a WriterError traceback
+    assert proc.stdout.splitlines() == ['/place_fingerprint: 0']
+    assert list(bag.bag_info(tmp_path / 'r')['topics']) == ['/place_fingerprint']
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('sig', ['SIGTERM', 'SIGINT'])
+def test_record_interrupted_before_recording_writes_nothing(tmp_path, sig):
+    import signal
+    # a topic nobody publishes: the recorder waits (5 s) for its type
+    rec = subprocess.Popen([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out', 'r',
+                            '--topics', 'nobody_publishes_this'], cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not list(tmp_path.glob('.r.*.partial')) and rec.poll() is None and \
+                time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert rec.poll() is None, rec.communicate()  # before: no staging folder, rc 2
+        time.sleep(0.3)
+        rec.send_signal(getattr(signal, sig))
+        _, err = rec.communicate(timeout=30)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+            rec.wait()
+    # -SIGINT: when the KeyboardInterrupt struck in code that C ran through PyRun_* (while
+    # importing), CPython ends the process by SIGINT after main() returned 130 (its
+    # "unhandled KeyboardInterrupt" flag); a shell shows both as 130
+    assert rec.returncode in (130, -signal.SIGINT), err
+    assert err.strip().splitlines()[-1] == 'topomap_ros.bag: interrupted', err
+    assert 'Traceback' not in err
+    assert _left_behind(tmp_path) == []
