@@ -5,6 +5,7 @@ import subprocess
 import sys
 import types
 from dataclasses import dataclass
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
@@ -501,3 +502,201 @@ def test_experiment_list(capsys):
     names = [line.split()[0] for line in out.splitlines()]
     assert {'fig3', 'fig4', 'fig5'} <= set(names)
     assert 'isomorphic' in out            # fig3's description
+
+
+# ------------------------------------------------------------------ hostile inputs
+
+_DEEP = '[' * 100_000 + ']' * 100_000
+
+
+@pytest.mark.parametrize('argv', [
+    ['isomorphic', '{f}', '{f}'],              # was exit 1, "not isomorphic", after a crash
+    ['induce', '--history', '{f}', '--n', '1', '--out', '{dir}/m.json'],
+    ['induce', '--fingerprints', '{f}', '--n', '1', '--out', '{dir}/m.json'],
+    ['grams', '--graph', '{f}', '--n', '1'],
+])
+def test_deeply_nested_json_is_one_line_exit_2(tmp_path, capsys, argv):
+    deep = tmp_path / 'deep.json'
+    deep.write_text(_DEEP)
+    code, out, err = run([a.format(f=deep, dir=tmp_path) for a in argv], capsys)
+    assert_one_line_error(code, err, 'deep.json: JSON nested more than 100 levels deep')
+    assert out == '' and not (tmp_path / 'm.json').exists()
+
+
+def test_huge_integer_in_a_fingerprint_file_is_one_line_naming_the_file(tmp_path, capsys):
+    fp = tmp_path / 'fp.json'
+    fp.write_text('{"fingerprints": [[' + '9' * 400 + '], [1]]}')     # was OverflowError
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', 1, '--out', tmp_path / 'm.json'],
+                       capsys)
+    assert_one_line_error(code, err, 'fp.json: fingerprint 0 has an integer',
+                          'beyond the range of a float')
+
+
+@pytest.mark.parametrize('dim, values, words', [
+    (1, [[2.0], [-1.0], [2.0]], 'D = 1 are read as sonar_radius'),
+    (125, [[1.0] * 125] * 3, 'D = 125 are read as rgb_hist_5x5x5'),
+])
+def test_fingerprint_kind_errors_name_the_file_and_the_d_rule(tmp_path, capsys, dim, values,
+                                                              words):
+    # before: "sonar_radius: a free-disc radius must be in ..." without the file or why
+    fp = tmp_path / 'fp.npy'
+    np.save(fp, np.array(values))
+    code, _, err = run(['induce', '--fingerprints', fp, '--n', 1, '--out', tmp_path / 'm.json'],
+                       capsys)
+    assert_one_line_error(code, err, f'{fp}: rows of length {words}', 'topomap induce --help')
+
+
+def test_induce_help_documents_the_fingerprint_kinds_and_the_history_rule(capsys):
+    from topomap_ros.core.fingerprints import MAX_RADIUS
+    code, out, _ = run(['induce', '--help'], capsys)
+    assert code == 0
+    flat = ' '.join(out.split())
+    for words in (f'D = 1 a sonar free-disc radius in metres, in (0, {MAX_RADIUS:g}]',
+                  'D = 125 a 3-D RGB histogram', 'D = 126 both fused', 'other D plain vectors',
+                  'a file named *.json is a JSON list of labels',
+                  'else one label per line'):
+        assert words in flat
+
+
+def test_a_text_history_of_bracketed_labels_is_read_as_lines(tmp_path, capsys):
+    h = tmp_path / 'br.txt'
+    h.write_text('[A]\n[B]\n[A]\n')               # was: "malformed JSON"
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--history', h, '--n', 1, '--seed', 0, '--out', out], capsys)
+    assert code == 0, err
+    M, meta = mapio.read_map_json(out)
+    assert sorted(M.nodes[v]['label'] for v in M) == ['[A]', '[B]']
+    assert len(meta['assignment']) == 3
+    j = tmp_path / 'br.json'
+    j.write_text('[A]\n[B]\n[A]\n')
+    code, _, err = run(['induce', '--history', j, '--n', 1, '--out', out], capsys)
+    assert_one_line_error(code, err, 'br.json: malformed JSON', 'needs another name, e.g. .txt')
+
+
+# ------------------------------------------------------------------ label text
+
+def test_grams_refuses_labels_that_print_the_same(tmp_path, capsys):
+    g = tmp_path / 'g.json'
+    g.write_text(json.dumps({'nodes': [{'id': 0, 'label': 1}, {'id': 1, 'label': '1'}],
+                             'edges': [{'source': 0, 'target': 1}]}))
+    for extra in ([], ['--count']):              # was: "1 1 1" printed twice
+        code, out, err = run(['grams', '--graph', g, '--n', 3, *extra], capsys)
+        assert_one_line_error(code, err, "labels 1 (node 0) and '1' (node 1) differ",
+                              "both are '1' in an n-gram file")
+        assert out == ''
+
+
+@pytest.mark.parametrize('labels', [
+    {0: 1, 1: 2, 2: 3},                          # was: "not isomorphic" (induced: '1', ...)
+    {0: ('door', 1), 1: 2, 2: 'x'},              # a tuple label: its JSON text, no spaces
+])
+def test_grams_induce_isomorphic_round_trip_with_non_string_labels(tmp_path, capsys, labels):
+    G = labelled([(0, 1), (1, 2)], labels)
+    g, grams, m = tmp_path / 'g.json', tmp_path / 'g.txt', tmp_path / 'm.json'
+    mapio.write_map_json(g, G)
+    assert run(['grams', '--graph', g, '--n', 3, '--out', grams], capsys)[0] == 0
+    code, _, err = run(['induce', '--grams', grams, '--n', 3, '--seed', 0, '--out', m], capsys)
+    assert code == 0, err
+    code, out, _ = run(['isomorphic', g, m], capsys)
+    assert (code, out) == (0, 'isomorphic\n')
+
+
+def test_isomorphic_compares_discrete_labels_by_text_and_fingerprints_by_value(tmp_path,
+                                                                             capsys):
+    a, b = tmp_path / 'a.json', tmp_path / 'b.json'
+    mapio.write_map_json(a, labelled([(0, 1)], {0: 1, 1: 'x'}))
+    mapio.write_map_json(b, labelled([(0, 1)], {0: '1', 1: 'x'}))
+    assert run(['isomorphic', a, b], capsys)[:2] == (0, 'isomorphic\n')
+    mapio.write_map_json(b, labelled([(0, 1)], {0: '2', 1: 'x'}))
+    assert run(['isomorphic', a, b], capsys)[:2] == (1, 'not isomorphic\n')
+    mapio.write_map_json(a, labelled([(0, 1)], {0: np.array([1.0]), 1: np.array([2.0])}))
+    mapio.write_map_json(b, labelled([(0, 1)], {0: np.array([1.05]), 1: np.array([2.0])}))
+    assert run(['isomorphic', a, b], capsys)[0] == 1
+    assert run(['isomorphic', a, b, '--atol', 0.1], capsys)[0] == 0
+
+
+def test_grams_count_leaves_the_int_digit_limit_as_it_was(tmp_path, capsys):
+    # was: set to unlimited for the rest of the process (later JSON readers took
+    # 5000-digit integers)
+    g = tmp_path / 'g.json'
+    mapio.write_map_json(g, CYCLE)
+    before = sys.get_int_max_str_digits()
+    assert run(['grams', '--graph', g, '--n', 3, '--count'], capsys)[0] == 0
+    assert sys.get_int_max_str_digits() == before
+
+
+# ------------------------------------------------------------------ standard output
+
+class _FailingStdout:
+    """A stdout whose writes fail as a full disk or a closed pipe does."""
+
+    def __init__(self, error):
+        self.error = error
+
+    def write(self, text):
+        raise self.error
+
+    def flush(self):
+        pass
+
+
+@pytest.fixture
+def cycle_files(tmp_path):
+    g = tmp_path / 'g.json'
+    mapio.write_map_json(g, CYCLE)
+    grams = tmp_path / 'g.txt'
+    grams.write_text('A B A\nB A B\n')
+    return types.SimpleNamespace(dir=tmp_path, graph=g, grams=grams)
+
+
+_STDOUT_COMMANDS = [
+    ['grams', '--graph', '{graph}', '--n', '3'],
+    ['experiment', '--list'],
+    ['induce', '--grams', '{grams}', '--n', '3', '--seed', '0', '--out', '{dir}/m.json'],
+    ['--version'],
+]
+
+
+@pytest.mark.parametrize('argv', _STDOUT_COMMANDS)
+def test_a_failed_write_to_stdout_is_one_line_exit_2(cycle_files, capsys, monkeypatch, argv):
+    # before: an OSError traceback, exit 1 (for induce: "no map" after the map was written)
+    monkeypatch.setattr(sys, 'stdout', _FailingStdout(OSError(28, 'No space left on device')))
+    code, _, err = run([a.format(**vars(cycle_files)) for a in argv], capsys)
+    assert_one_line_error(code, err, 'cannot write to standard output',
+                          'No space left on device')
+
+
+@pytest.mark.parametrize('argv', _STDOUT_COMMANDS)
+def test_a_closed_pipe_on_stdout_ends_quietly(cycle_files, capsys, monkeypatch, argv):
+    monkeypatch.setattr(sys, 'stdout', _FailingStdout(BrokenPipeError(32, 'Broken pipe')))
+    code, _, err = run([a.format(**vars(cycle_files)) for a in argv], capsys)
+    assert (code, err) == (0, '')
+
+
+def test_an_oserror_of_the_command_itself_is_not_taken_for_stdout(cycle_files, capsys,
+                                                                   monkeypatch):
+    def broken(args):
+        raise OSError(5, 'Input/output error')
+    monkeypatch.setattr(cli, '_cmd_grams', broken)
+    with pytest.raises(OSError, match='Input/output error'):   # a bug stays visible
+        cli.main(['grams', '--graph', str(cycle_files.graph), '--n', '3'])
+
+
+@pytest.mark.skipif(not Path('/dev/full').exists(), reason='needs /dev/full')
+@pytest.mark.parametrize('argv', _STDOUT_COMMANDS)
+def test_real_full_stdout_is_one_line_exit_2(cycle_files, argv):
+    with open('/dev/full', 'w') as full:
+        proc = subprocess.run([sys.executable, '-m', 'topomap_ros.cli',
+                               *(a.format(**vars(cycle_files)) for a in argv)],
+                              stdout=full, stderr=subprocess.PIPE, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == ('topomap: error: cannot write to standard output '
+                           '(No space left on device)\n')
+
+
+def test_real_closed_pipe_ends_quietly(cycle_files):
+    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.cli', 'experiment', '--list'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()                          # the reader is gone before any output
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err) == (0, b'')

@@ -382,3 +382,91 @@ def test_exact_warns_that_it_ignores_the_seed(capsys, tmp_path):
         code, _, err = run(['induce', '--grams', grams, '--n', '3', '--method', 'exact',
                             '--seed', seed, '--out', tmp_path / 'm.json'], capsys)
         assert code == 0 and 'topomap: warning: --seed is ignored by --method exact' in err
+
+
+# ------------------------------------------------------------------ list options, --n, --jobs
+
+def _parsed(name, *argv):
+    import importlib
+    from topomap_ros.experiments import EXPERIMENTS
+    parser = cli._Parser()
+    importlib.import_module(EXPERIMENTS[name]).add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+@pytest.mark.parametrize('name, option, values, distinct', [
+    (name, option, values, distinct)
+    for name in ('fig3', 'fig4', 'fig5')
+    for option, values, distinct in (
+        ('--sizes', ['36', '25', '36'], [36, 25]),
+        ('--densities', ['half', 'full', 'half'], ['half', 'full']),
+        ('--label-ratios', ['0.5', '1', '0.50', '1.0'], [0.5, 1.0]),
+        ('--ns', ['5', '3', '5', '3'], [5, 3]))
+] + [
+    ('pf-ablations', '--variants', ['fused', 'sonar-n1', 'fused'], ['fused', 'sonar-n1']),
+    ('pf-tradeoff', '--kinds', ['discrete', 'discrete'], ['discrete']),
+])
+def test_list_options_count_a_repeated_value_once_in_the_order_given(name, option, values,
+                                                                     distinct):
+    # before: only --sizes was de-duplicated; --ns 3 3 ran (and counted) every graph twice
+    args = _parsed(name, option, *values)
+    assert getattr(args, option[2:].replace('-', '_')) == distinct
+
+
+def test_fig3_repeated_n_counts_each_graph_once(tmp_path, capsys):
+    code, out, err = experiment(capsys, tmp_path, 'fig3', '--graphs', '1', '--sizes', '9',
+                                '--ns', '3', '3', '--densities', 'full', 'full',
+                                '--label-ratios', '1', '1.0', '--exact-max-size', '0',
+                                '--backend', 'sequential', '--no-progress')
+    assert code == 0, err
+    row = out.splitlines()[2].split()             # under the header and the rule
+    assert row[:5] == ['3', 'full', '9', '1.00', '1']           # graphs 1, was 2
+    assert (tmp_path / 'out' / 'fig3.csv').read_text().count('\n') == 2   # header + 1 row
+
+
+def test_pf_ablations_refuses_n_and_does_not_offer_it(capsys, tmp_path, no_work):
+    # before: --n 15 was accepted and ignored (each variant has its own n)
+    code, _, err = experiment(capsys, tmp_path, 'pf-ablations', '--n', '15')
+    assert_one_line_error(code, err, 'argument --n: each variant has its own n',
+                          'sonar-n1 1', 'takes none')
+    code, out, _ = experiment(capsys, tmp_path, 'pf-ablations', '--help')
+    assert code == 0 and '--n ' not in out and '--variants' in out
+    code, out, _ = experiment(capsys, tmp_path, 'fig7', '--help')
+    assert '--n N' in out
+
+
+@pytest.fixture
+def parallel_calls(monkeypatch):
+    """The n_jobs every joblib.Parallel of the runner is made with."""
+    import joblib
+    seen = []
+
+    class Spy(joblib.Parallel):
+        def __init__(self, *args, **kwargs):
+            seen.append(kwargs.get('n_jobs'))
+            super().__init__(*args, **kwargs)
+    monkeypatch.setattr(joblib, 'Parallel', Spy)
+    return seen
+
+
+@pytest.mark.parametrize('backend, n_jobs, tasks, workers', [
+    ('threading', 1000, 3, 3),                   # was 1000 (loky: minutes of start-up)
+    ('loky', 1000, 2, 2),
+    ('threading', -1, 1, 1),
+    ('threading', 2, 5, 2),
+    ('sequential', 8, 4, 1),
+])
+def test_workers_are_capped_at_the_number_of_tasks(parallel_calls, backend, n_jobs, tasks,
+                                                   workers):
+    out = _runner.run_parallel(abs, [-t for t in range(tasks)], n_jobs=n_jobs,
+                               backend=backend, progress=False)
+    assert out == list(range(tasks))
+    assert parallel_calls == [workers]
+
+
+def test_experiment_jobs_beyond_its_tasks_start_no_more_workers(capsys, tmp_path,
+                                                                parallel_calls):
+    code, _, err = experiment(capsys, tmp_path, 'fig7', '--traversals', '2', '--length', '12',
+                              '--jobs', '1000', '--no-progress')
+    assert code == 0, err
+    assert parallel_calls == [2]

@@ -16,8 +16,7 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'MAX_PARTICLES',
-           'MAX_LENGTH']
+           'Distinct', 'MAX_PARTICLES', 'MAX_LENGTH']
 
 EXIT_INPUT = 2
 
@@ -85,6 +84,18 @@ def count_upto(limit: int) -> Callable[[str], int]:
 MAX_LENGTH = 1_000_000
 particles_arg = count_upto(MAX_PARTICLES)
 length_arg = count_upto(MAX_LENGTH)
+
+
+class Distinct(argparse.Action):
+    """Store the values of a list option once each, in the order given.
+
+    ``--ns 3 3 5`` gives ``[3, 5]``: a repeated value would run the same work twice and
+    be counted twice in the summaries. Use with ``nargs='+'``.
+    """
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, list(dict.fromkeys(values)))
 
 
 def writable_dir(path: str | os.PathLike[str]) -> Path:

@@ -12,17 +12,21 @@ Commands (the contract is fixed in ``DESIGN.md``)::
 Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
 exact: proven that none exists, or the time limit hit before any was found;
 ``isomorphic``: the maps differ); 2 bad input, reported as one line
-``topomap: error: ...`` on stderr without a traceback.
+``topomap: error: ...`` on stderr without a traceback, or a standard output that
+cannot be written (a full disk). A closed pipe (``| head -1``) ends quietly with 0.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
 import logging
 import math
+import os
 import sys
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +82,19 @@ assignment is omitted with a warning.
 
 --seed defaults to a fresh random seed; the seed used is stored in the map.
 An --out ending in .graphml writes GraphML instead of map JSON.
+
+inputs:
+  --history  a file named *.json is a JSON list of labels; any other file is a
+             JSON list if its whole content is one, else one label per line
+             (so a text history of labels like [A] stays text).
+  --fingerprints  JSON {"fingerprints": [[...], ...]} or a .npy array (T, D);
+             the row length D says what a row is, and it is checked as such:
+               D = 1    a sonar free-disc radius in metres, in (0, 100]
+                        (sonar_radius)
+               D = 125  a 3-D RGB histogram, 5 bins per channel, bins >= 0
+                        summing to 1 (rgb_hist_5x5x5)
+               D = 126  both fused: the radius, then the 125 bins
+               other D  plain vectors (max-abs distance, scale 1)
 """
 
 
@@ -184,6 +201,27 @@ def _failure_hint(gamma: set[tuple], source: str) -> str:
     return 'try more --restarts or --max-trials' + extra
 
 
+def _label_text(label: Any) -> str:
+    """A discrete label as an n-gram file has it (a tuple: its compact JSON text)."""
+    if isinstance(label, tuple):
+        return mapio._tuple_text(label, f'label {label!r}')
+    return str(label)
+
+
+def _with_text_labels(G: Any) -> Any:
+    """A copy of ``G`` whose discrete labels are their n-gram file text.
+
+    Gram files are text, so a map induced from them has string labels: compared by
+    text, 1 and '1' are one label and grams -> induce -> isomorphic holds. Fingerprint
+    (array) labels stay as they are.
+    """
+    H = G.copy()
+    for v, lab in list(H.nodes(data='label')):
+        if lab is not None and not isinstance(lab, np.ndarray):
+            H.nodes[v]['label'] = _label_text(lab)
+    return H
+
+
 def _read_map(path: str) -> Any:
     """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes)."""
     if Path(path).suffix.lower() != '.graphml':
@@ -193,6 +231,19 @@ def _read_map(path: str) -> Any:
         if lab is None:     # as map JSON: every vertex needs one
             raise InputError(f'{path}: node {v!r} has no "label"')
     return G
+
+
+def _fingerprint_space(path: str, fingerprints: np.ndarray) -> Any:
+    """The space the filter reads ``fingerprints`` in (by D), checked; errors name ``path``."""
+    from topomap_ros.core.particle_filter import default_space  # noqa: PLC0415
+    dim = fingerprints.shape[1]
+    space = default_space(dim)
+    try:
+        space.validate(fingerprints)
+    except InputError as exc:
+        raise InputError(f'{path}: rows of length D = {dim} are read as {space.kind} '
+                         f'(see topomap induce --help): {exc}') from None
+    return space
 
 
 def _write_map(path: Path, G: Any, n: int, assignment: Sequence[Any] | None,
@@ -249,6 +300,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         if len(fingerprints) < n:
             raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
                              f'fingerprints, shorter than n = {n}')
+        space = _fingerprint_space(args.fingerprints, fingerprints)
 
     # warned once the inputs are read: a failing command prints its error line alone
     for name in ignored_given:
@@ -312,7 +364,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         else:
             res = particle_filter.induce_pf(fingerprints, n, mode=args.mode or 'replay',
                                             particles=args.particles or 10, seed=seed,
-                                            **params)
+                                            space=space, **params)
         G, assignment = res.graph, [int(v) for v in res.assignment]
         if math.isnan(res.consistency):
             _warn(f'the map has more walks of {n} vertices than the consistency check can '
@@ -339,7 +391,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
 
 def _cmd_isomorphic(args: argparse.Namespace) -> int:
     from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
-    G1, G2 = _read_map(args.a), _read_map(args.b)
+    G1, G2 = (_with_text_labels(_read_map(path)) for path in (args.a, args.b))
     same = is_label_isomorphic(G1, G2, atol=args.atol)
     print('isomorphic' if same else 'not isomorphic')
     return EXIT_OK if same else EXIT_FAILURE
@@ -349,18 +401,30 @@ def _cmd_grams(args: argparse.Namespace) -> int:
     n = _check_n(args.n)
     out = _check_out(args.out) if args.out else None
     G, _ = mapio.read_map_json(args.graph)
+    seen: dict[str, tuple[Any, Any]] = {}         # text -> (label, node) of its first use
     for v, lab in G.nodes(data='label'):
         if isinstance(lab, np.ndarray):
             raise InputError(f'{args.graph}: node {v!r} has a fingerprint label; '
                              f'n-grams are listed for discrete labels only')
-        if any(ch.isspace() for ch in str(lab)):
+        text = _label_text(lab)
+        if any(ch.isspace() for ch in text):
             raise InputError(f'{args.graph}: label {lab!r} of node {v!r} contains white space '
                              f'and cannot be written in an n-gram file')
+        first, u = seen.setdefault(text, (lab, v))
+        if first != lab:        # else the listing would have the same line twice
+            raise InputError(f'{args.graph}: labels {first!r} (node {u!r}) and {lab!r} '
+                             f'(node {v!r}) differ but both are {text!r} in an n-gram file; '
+                             f'rename one')
+    G = _with_text_labels(G)
     if args.count:
         from topomap_ros.core.grams import count_grams  # noqa: PLC0415
         count = count_grams(G, n)
+        limit = sys.get_int_max_str_digits()
         sys.set_int_max_str_digits(0)     # the count may have thousands of digits
-        lines = [str(count)]
+        try:
+            lines = [str(count)]
+        finally:                          # process-wide: other readers keep the limit
+            sys.set_int_max_str_digits(limit)
     else:
         import networkx as nx  # noqa: PLC0415
 
@@ -368,16 +432,14 @@ def _cmd_grams(args: argparse.Namespace) -> int:
         # distinct grams: at most one per walk, and at most labels ** n
         bound = count_walks(nx.to_numpy_array(G), n)
         try:
-            bound = min(bound, float(len({lab for _, lab in G.nodes(data='label')})) ** n)
-        except TypeError:       # unhashable (fingerprint) labels: the walks bound it
-            pass
+            bound = min(bound, float(len(seen)) ** n)
         except OverflowError:   # labels ** n beyond a float: the walks bound it
             pass
         if bound > MAX_LISTED_GRAMS:
             raise InputError(f'{args.graph}: up to {bound:.3g} distinct {n}-grams, more than '
                              f'the {MAX_LISTED_GRAMS:,} that can be listed; --count prints '
                              f'their number without listing them')
-        lines = sorted(' '.join(map(str, g)) for g in grams_of_graph(G, n))
+        lines = sorted(' '.join(g) for g in grams_of_graph(G, n))
     text = '\n'.join(lines) + ('\n' if lines else '')
     if out is None:
         sys.stdout.write(text)
@@ -434,9 +496,11 @@ def build_parser() -> argparse.ArgumentParser:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument('--grams', metavar='FILE', help='n-gram file (one n-gram per line)')
     src.add_argument('--history', metavar='FILE',
-                     help='label history (one label per line, or a JSON list)')
+                     help='label history: one label per line, or a JSON list (always for a '
+                          '.json name); see "inputs" below')
     src.add_argument('--fingerprints', metavar='FILE',
-                     help='fingerprint history (JSON {"fingerprints": [...]} or .npy (T, D))')
+                     help='fingerprint history (JSON {"fingerprints": [...]} or .npy (T, D)); '
+                          'the length D says the kind, see "inputs" below')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
                    help='sls (default for --grams/--history), exact, or pf (default and '
@@ -472,7 +536,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser('isomorphic', help='exit 0 if two maps are label-isomorphic, else 1',
                        description='Compare two maps (map JSON, or GraphML for a .graphml '
                                    'name) up to a label-preserving isomorphism. Exit 0 if '
-                                   'isomorphic, 1 if not.')
+                                   'isomorphic, 1 if not. Discrete labels are compared by '
+                                   'their text, as an n-gram file has them (1 and "1" are '
+                                   'the same label), so a map induced from `topomap grams` '
+                                   'output compares with the original; fingerprint labels '
+                                   'by value (--atol).')
     p.add_argument('a', metavar='A.json')
     p.add_argument('b', metavar='B.json')
     p.add_argument('--atol', type=non_negative_arg, default=None,
@@ -480,7 +548,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_isomorphic)
 
     p = sub.add_parser('grams', help="print a graph's n-grams (sorted) or their number",
-                       description="Print Grams(G, n), one n-gram per line, sorted.")
+                       description='Print Grams(G, n), one n-gram per line, sorted, each '
+                                   'label as its text (a tuple label: its JSON text). A map '
+                                   'whose different labels have the same text (1 and "1") '
+                                   'is refused.')
     p.add_argument('--graph', required=True, metavar='G.json', help='map / graph JSON')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--count', action='store_true',
@@ -499,8 +570,61 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``topomap``; returns the exit code."""
+class _StdoutFailed(Exception):
+    """Writing to standard output failed (a full disk, a closed pipe): ``error`` says how."""
+
+    def __init__(self, error: OSError) -> None:
+        super().__init__(error)
+        self.error = error
+
+
+@contextlib.contextmanager
+def _stdout_errors() -> Iterator[None]:
+    try:
+        yield
+    except OSError as exc:
+        raise _StdoutFailed(exc) from exc
+
+
+class _GuardedStdout:
+    """``sys.stdout`` whose failures are told apart from OSErrors of the command itself.
+
+    A closed stdout (``topomap ... >&-``: ``sys.stdout`` is None) fails on the first write.
+    """
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        with _stdout_errors():
+            if self._stream is None:
+                raise OSError(errno.EBADF, 'standard output is closed')
+            return self._stream.write(text)
+
+    def flush(self) -> None:
+        with _stdout_errors():
+            if self._stream is not None:
+                self._stream.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def _discard_stdout(stream: Any) -> None:
+    """Point the failed stdout at /dev/null: the interpreter flushes what is left at exit,
+    which would fail again and print a traceback ("Exception ignored ...")."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):     # not a file (a test's capture)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+    finally:
+        os.close(devnull)
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
@@ -516,10 +640,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print('topomap: interrupted', file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # Output piped into e.g. `head`: not an error of ours.
-        sys.stderr.close()
-        return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``topomap``; returns the exit code."""
+    stdout = sys.stdout
+    sys.stdout = _GuardedStdout(stdout)
+    try:
+        try:
+            code = _run(argv)
+        except SystemExit:      # --help, --version, usage errors: flushed here as well
+            sys.stdout.flush()
+            raise
+        sys.stdout.flush()      # a full disk shows now, not at exit after the exit code
+        return code
+    except _StdoutFailed as exc:
+        _discard_stdout(stdout)
+        if isinstance(exc.error, BrokenPipeError):
+            # the reader (`| head -1`) has all it wanted: quiet, and exit 0 as when Python
+            # does not notice (a large write into a closed pipe can end without an error)
+            return EXIT_OK
+        print(f'topomap: error: cannot write to standard output '
+              f'({exc.error.strerror or exc.error})', file=sys.stderr)
+        return EXIT_INPUT
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == '__main__':

@@ -331,6 +331,64 @@ def test_read_history_errors(tmp_path, name, content, message):
         mapio.read_history_file(p)
 
 
+@pytest.mark.parametrize('content, history', [
+    ('[A]\n[B]\n[A]\n', ['[A]', '[B]', '[A]']),    # was: "malformed JSON"
+    ('[1]\n[2]\n', ['[1]', '[2]']),                 # lines, not one JSON list
+    ('[A\n', ['[A']),
+    ('["x",\n "y"]\n', ['x', 'y']),                 # the whole content is a JSON list
+    ('{"a": 1}\n', ['{"a": 1}']),                    # JSON, but not a list: text
+])
+def test_a_text_history_is_json_only_when_its_whole_content_is_a_list(tmp_path, content,
+                                                                      history):
+    p = tmp_path / 'h.txt'
+    p.write_text(content)
+    assert mapio.read_history_file(p) == history
+
+
+def test_a_json_history_that_is_not_json_says_how_to_give_text(tmp_path):
+    p = tmp_path / 'h.json'
+    p.write_text('[A]\n[B]\n')
+    with pytest.raises(InputError, match=r'h\.json: malformed JSON at line 1 column 2.*'
+                                         r'a history of one label per line needs another '
+                                         r'name, e\.g\. \.txt'):
+        mapio.read_history_file(p)
+
+
+# ------------------------------------------------------------------ deep JSON
+
+_DEEP = '[' * 100_000 + ']' * 100_000          # past the decoder's own recursion limit
+
+
+def _nested(depth):
+    return '[' * depth + ']' * depth
+
+
+@pytest.mark.parametrize('text', [
+    _DEEP,
+    '{"fingerprints": ' + _DEEP + '}',
+    '{"nodes": [], "edges": [], "graph": {"x": ' + _nested(900) + '}}',   # parses; deepcopy
+    '{"nodes": [{"id": ' + _nested(900) + ', "label": "A"}], "edges": []}',  # did not
+])
+@pytest.mark.parametrize('reader', [mapio.read_map_json, mapio.read_history_file,
+                                    mapio.read_fingerprints_file])
+def test_deeply_nested_json_is_an_input_error_in_every_reader(tmp_path, text, reader):
+    # before: RecursionError (a traceback, and exit 1 = "not isomorphic" in the CLI)
+    p = tmp_path / 'deep.json'
+    p.write_text(text)
+    with pytest.raises(InputError, match=re.escape(f'{p}: JSON nested more than '
+                                                   f'{mapio.MAX_JSON_DEPTH} levels deep')):
+        reader(p)
+
+
+def test_json_nested_up_to_the_limit_is_read(tmp_path):
+    p = tmp_path / 'm.json'
+    attr = _nested(mapio.MAX_JSON_DEPTH - 2)      # inside {"graph": {"x": ...}}
+    p.write_text('{"nodes": [{"id": 0, "label": "A"}], "edges": [], "graph": {"x": '
+                 + attr + '}}')
+    G, _ = mapio.read_map_json(p)
+    assert list(G.nodes) == [0]
+
+
 # ------------------------------------------------------------------ fingerprints
 
 def test_read_fingerprints_json_and_npy(tmp_path):
@@ -357,6 +415,11 @@ def test_read_fingerprints_json_and_npy(tmp_path):
     ('{"fp": [[1]]}', 'expected a JSON object'),
     ('[[1, 2]]', 'expected a JSON object'),
     ('{"fingerprints": [[1, 2]', 'malformed JSON'),
+    # before: OverflowError from numpy
+    ('{"fingerprints": [[1], [' + '9' * 400 + ']]}',
+     'f.json: fingerprint 1 has an integer at position 0 beyond the range of a float'),
+    ('{"fingerprints": [[' + '9' * 308 + ', -' + '9' * 309 + ']]}',
+     'fingerprint 0 has an integer at position 1 beyond'),
 ])
 def test_read_fingerprints_json_errors(tmp_path, content, message):
     p = tmp_path / 'f.json'

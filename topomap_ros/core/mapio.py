@@ -20,8 +20,8 @@ The file formats are fixed (see ``DESIGN.md``):
 * **n-gram file** -- one n-gram per line, labels separated by white space;
   blank lines are ignored.
 * **Label history** -- one label per line (text; surrounding white space is
-  stripped and blank lines are ignored), or a JSON list of labels (chosen when
-  the file name ends in ``.json`` or the content starts with ``[``).
+  stripped and blank lines are ignored), or a JSON list of labels: always for a
+  name ending in ``.json``, otherwise when the whole content is a JSON list.
 * **Fingerprint history** -- JSON ``{"fingerprints": [[...], ...]}`` with
   rows of equal length, or a ``.npy`` array of shape (T, D).
 
@@ -38,6 +38,7 @@ import copy
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
@@ -357,15 +358,47 @@ def _read_text(path: PathLike) -> str:
         raise InputError(f'{p}: cannot read ({exc.strerror or exc})') from None
 
 
-def _read_json(path: PathLike) -> Any:
-    text = _read_text(path)
+#: Deepest nesting of lists and objects a JSON input may have. Maps, histories and
+#: fingerprint files need a few levels; the readers and the checks after them recurse
+#: per level, so a deeper file would end in a RecursionError instead of an InputError.
+MAX_JSON_DEPTH = 100
+
+
+def _nested_deeper(value: Any, limit: int) -> bool:
+    """Whether lists/objects in ``value`` nest more than ``limit`` levels (no recursion)."""
+    stack = [(value, 1)]
+    while stack:
+        v, depth = stack.pop()
+        items = v.values() if isinstance(v, dict) else v
+        if depth > limit:
+            return True
+        stack.extend((x, depth + 1) for x in items if isinstance(x, (dict, list)))
+    return False
+
+
+def _too_deep(path: PathLike) -> InputError:
+    return InputError(f'{path}: JSON nested more than {MAX_JSON_DEPTH} levels deep (no map, '
+                      f'history or fingerprint file needs that many)')
+
+
+def _parse_json(text: str, path: PathLike) -> Any:
+    """The JSON value of ``text`` (read from ``path``); InputError naming ``path``."""
     try:
-        return json.loads(text)
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f'{path}: malformed JSON at line {exc.lineno} column {exc.colno}: '
                          f'{exc.msg}') from None
     except ValueError as exc:       # e.g. an integer of more than 4300 digits
         raise InputError(f'{path}: malformed JSON ({exc})') from None
+    except RecursionError:          # the decoder's own limit, about 1000 levels
+        raise _too_deep(path) from None
+    if isinstance(data, (dict, list)) and _nested_deeper(data, MAX_JSON_DEPTH):
+        raise _too_deep(path)
+    return data
+
+
+def _read_json(path: PathLike) -> Any:
+    return _parse_json(_read_text(path), path)
 
 
 def _check_odd(n: int, where: str) -> int:
@@ -878,8 +911,10 @@ def read_grams_file(path: PathLike) -> tuple[set[tuple[str, ...]], int]:
 def read_history_file(path: PathLike) -> list[str]:
     """Read a label history: one label per line, or a JSON list of labels.
 
-    The JSON form is used when the name ends in ``.json`` or the first
-    non-blank character is ``[``. JSON numbers are turned into strings
+    A file whose name ends in ``.json`` is a JSON list (anything else there is an
+    error). Any other file is a JSON list when its whole content is one (it starts
+    with ``[`` and parses), and otherwise one label per line: a text history whose
+    labels look like ``[A]`` stays text. JSON numbers are turned into strings
     (``[1, 2]`` -> ``['1', '2']``). In the text form every line is stripped and
     blank lines are skipped.
 
@@ -896,15 +931,27 @@ def read_history_file(path: PathLike) -> list[str]:
     Raises
     ------
     InputError
-        Missing file, malformed JSON, a JSON value that is not a list of
-        strings/numbers, a non-finite number or empty label, an empty history.
+        Missing file, a ``.json`` file that is not a JSON list of strings/numbers
+        (the message says to rename a one-label-per-line history), a non-finite
+        number or empty label, an empty history.
     """
     text = _read_text(path)
-    if str(path).lower().endswith('.json') or text.lstrip().startswith('['):
-        data = _read_json(path)
+    data = None
+    if str(path).lower().endswith('.json'):
+        try:
+            data = _parse_json(text, path)
+            if not isinstance(data, list):
+                raise InputError(f'{path}: a JSON history must be a list of labels, '
+                                 f'got {type(data).__name__}')
+        except InputError as exc:
+            raise InputError(f'{exc} (a .json file is read as JSON; a history of one label '
+                             f'per line needs another name, e.g. .txt)') from None
+    elif text.lstrip().startswith('['):
+        with contextlib.suppress(InputError):     # not JSON: labels such as [A]
+            data = _parse_json(text, path)
         if not isinstance(data, list):
-            raise InputError(f'{path}: a JSON history must be a list of labels, '
-                             f'got {type(data).__name__}')
+            data = None
+    if data is not None:
         history = []
         for i, label in enumerate(data):
             if isinstance(label, bool) or not isinstance(label, (str, int, float)):
@@ -921,6 +968,15 @@ def read_history_file(path: PathLike) -> list[str]:
     if not history:
         raise InputError(f'{path}: the history is empty')
     return history
+
+
+def _fits_float(x: int | float) -> bool:
+    """Whether a JSON number converts to a float (an integer of 309 digits does not)."""
+    try:
+        float(x)
+    except OverflowError:
+        return False
+    return True
 
 
 def read_fingerprints_file(path: PathLike) -> np.ndarray:
@@ -979,7 +1035,13 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
             for x in row:
                 if isinstance(x, bool) or not isinstance(x, (int, float)):
                     raise InputError(f'{p}: fingerprint {t} contains a non-number {x!r}')
-        arr = np.asarray(rows, dtype=np.float64)
+        try:
+            arr = np.asarray(rows, dtype=np.float64)
+        except OverflowError:       # an integer beyond the float range, e.g. 400 digits
+            t, d = next((t, d) for t, row in enumerate(rows) for d, x in enumerate(row)
+                        if not _fits_float(x))
+            raise InputError(f'{p}: fingerprint {t} has an integer at position {d} beyond '
+                             f'the range of a float (about {sys.float_info.max:.3g})') from None
         if arr.size == 0 and width is not None:
             arr = arr.reshape(len(rows), width)
     if arr.ndim != 2:

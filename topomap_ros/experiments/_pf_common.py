@@ -56,14 +56,16 @@ LOOKALIKES_DISCRETE = {0: 'a', 8: 'a', 5: 'b', 7: 'b', 3: 'c', 9: 'c', 1: 'd', 4
 PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
 
 
-def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200) -> None:
-    """Flags shared by the particle-filter experiments."""
+def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
+                     gram_length: bool = True) -> None:
+    """Flags shared by the particle-filter experiments (``--n`` only with ``gram_length``)."""
     parser.add_argument('--traversals', type=length_arg, default=traversals,
                         help=f'number of random traversals ({traversals})')
     parser.add_argument('--length', type=length_arg, default=100,
                         help='places per traversal (100; at least n)')
     parser.add_argument('--particles', type=particles_arg, default=10, help='particles N (10)')
-    parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
+    if gram_length:
+        parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
     parser.add_argument('--mode', choices=('replay', 'online'), default='replay',
                         help="'replay' (the paper's) or 'online'")
     parser.add_argument('--psi', type=PSI_ARG, default=None,

@@ -37,7 +37,8 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out-dir', default='out', help='folder for the CSV and PNG (created)')
     # joblib: n_jobs >= 1 workers, or negative (-1 all cores, -2 all but one); 0 is an error
     parser.add_argument('--jobs', type=int_arg(lambda v: v != 0, 'an integer other than 0'),
-                        default=-1, help='parallel workers (-1: all cores, -2: all but one)')
+                        default=-1, help='parallel workers (-1: all cores, -2: all but one; '
+                                         'dask, ray: the cluster\'s); never more than tasks')
     parser.add_argument('--backend', choices=BACKENDS, default='loky',
                         help='joblib backend; dask and ray need their extras and a cluster')
     parser.add_argument('--seed', type=seed_arg,
@@ -83,7 +84,12 @@ def _backend(name: str, n_jobs: int) -> Iterator[None]:
         with Client(address) if address else Client(), joblib.parallel_config(backend='dask'):
             yield
     elif name == 'ray':
-        from ray.util.joblib import register_ray  # noqa: PLC0415  (optional extra)
+        import ray  # noqa: PLC0415  (optional extra)
+        from ray.util.joblib import register_ray  # noqa: PLC0415
+        if not ray.is_initialized():
+            # as joblib's ray backend does for n_jobs=-1 (RAY_ADDRESS names a cluster);
+            # needed now so that the cluster's size caps the workers (run_parallel)
+            ray.init()
         register_ray()
         with joblib.parallel_config(backend='ray'):
             yield
@@ -98,15 +104,20 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
     """Apply ``func`` to every task (a tuple of arguments or one argument), in order.
 
     Results come back in task order whatever the backend; a tqdm bar counts
-    finished tasks.
+    finished tasks. ``n_jobs`` as joblib's (negative: counted from the cores); dask and
+    ray use every worker of the cluster. Either way there are never more workers than
+    tasks: each loky worker is a process to start (``--jobs 1000`` for 3 tasks took
+    minutes), each ray worker an actor.
     """
     check_backend(backend)
     tasks = list(tasks)
     calls = (joblib.delayed(func)(*t) if isinstance(t, tuple) else joblib.delayed(func)(t)
              for t in tasks)
     with _backend(backend, n_jobs):
-        out = joblib.Parallel(return_as='generator', n_jobs=n_jobs if backend not in (
-            'dask', 'ray') else -1)(calls)
+        # the active backend resolves -1 (local cores, or the cluster's workers)
+        wanted = joblib.effective_n_jobs(-1 if backend in ('dask', 'ray') else n_jobs)
+        workers = max(1, min(wanted, len(tasks)))
+        out = joblib.Parallel(return_as='generator', n_jobs=workers)(calls)
         return list(tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
                          leave=False))
 

@@ -44,12 +44,13 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import count_arg, float_arg, int_arg, positive_arg
+from topomap_ros._cli_util import Distinct, count_arg, float_arg, int_arg, positive_arg
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
-__all__ = ['DESCRIPTION', 'add_arguments', 'run', 'graph_seed', 'DENSITIES', 'LABEL_RATIOS',
-           'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'NS_ARG', 'check_gram_listing']
+__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run', 'graph_seed',
+           'DENSITIES', 'LABEL_RATIOS', 'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'NS_ARG',
+           'check_gram_listing']
 
 DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
 
@@ -134,16 +135,29 @@ def _sub_seed(seed: int, *tags: int) -> int:
     return int(np.random.SeedSequence([seed, *tags]).generate_state(1)[0])
 
 
+def add_grid_arguments(parser: argparse.ArgumentParser, *, sizes: tuple[int, ...],
+                       ns: tuple[int, ...], sizes_help: str) -> None:
+    """``--sizes``, ``--densities``, ``--label-ratios``, ``--ns`` of fig3, fig4 and fig5.
+
+    Each is a list whose repeats are dropped (:class:`~topomap_ros._cli_util.Distinct`).
+    """
+    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', action=Distinct,
+                        default=list(sizes), help=sizes_help)
+    parser.add_argument('--densities', nargs='+', action=Distinct, choices=DENSITIES,
+                        default=list(DENSITIES))
+    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', action=Distinct,
+                        default=list(LABEL_RATIOS))
+    parser.add_argument('--ns', type=NS_ARG, nargs='+', action=Distinct, default=list(ns),
+                        help=f'gram lengths ({" ".join(map(str, ns))})')
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig3``."""
     _runner.add_common_arguments(parser)
     parser.add_argument('--graphs', type=count_arg, default=10,
                         help='environment graphs per (size, density, label ratio) cell (10)')
-    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=[25, 36],
-                        help='grid sizes (default 25 36; the paper also uses 49 100)')
-    parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
-    parser.add_argument('--ns', type=NS_ARG, nargs='+', default=[3, 5], help='gram lengths (3 5)')
+    add_grid_arguments(parser, sizes=(25, 36), ns=(3, 5),
+                       sizes_help='grid sizes (default 25 36; the paper also uses 49 100)')
     parser.add_argument('--restarts', type=count_arg, default=10,
                         help='SLS restarts per graph (10)')
     parser.add_argument('--max-trials', type=count_arg, default=None,

@@ -25,9 +25,8 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, NS_ARG, RATIO_ARG,
-                                          RATIO_COLOURS, SIZE_ARG, check_gram_listing,
-                                          graph_seed)
+from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments,
+                                          check_gram_listing, graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
 
@@ -41,11 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _runner.add_common_arguments(parser)
     parser.add_argument('--graphs', type=count_arg, default=3,
                         help='graphs per (size, density, label ratio) cell (3)')
-    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=[25, 100],
-                        help='grid sizes (25 100, as the paper)')
-    parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
-    parser.add_argument('--ns', type=NS_ARG, nargs='+', default=[3, 5], help='gram lengths (3 5)')
+    add_grid_arguments(parser, sizes=(25, 100), ns=(3, 5),
+                       sizes_help='grid sizes (25 100, as the paper)')
     parser.add_argument('--trials', type=count_arg, default=100,
                         help='SLS trials per graph (100)')
     parser.add_argument('--max-trials', type=count_arg, default=None,

@@ -21,8 +21,8 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (DENSITIES, LABEL_RATIOS, NS_ARG, PAPER_SIZES,
-                                          RATIO_ARG, SIZE_ARG, graph_seed)
+from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments,
+                                          graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'summarise']
 
@@ -36,12 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _runner.add_common_arguments(parser)
     parser.add_argument('--graphs', type=count_arg, default=5,
                         help='graphs per (size, density, label ratio) series (5)')
-    parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', default=list(PAPER_SIZES),
-                        help='grid sizes (25 36 49 100)')
-    parser.add_argument('--densities', nargs='+', choices=DENSITIES, default=list(DENSITIES))
-    parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', default=list(LABEL_RATIOS))
-    parser.add_argument('--ns', type=NS_ARG, nargs='+', default=[3, 5, 7, 9, 11],
-                        help='gram lengths (3 5 7 9 11)')
+    add_grid_arguments(parser, sizes=PAPER_SIZES, ns=(3, 5, 7, 9, 11),
+                       sizes_help='grid sizes (25 36 49 100)')
     parser.add_argument('--full', action='store_true',
                         help='the fig3 --full count: ceil(700/12) graphs per series')
 

@@ -1,7 +1,8 @@
 """Ablations of the particle filter: n = 1 and 3, fused sonar + colour, discrete labels.
 
 Variants (``--variants``, default all), each run on ``--traversals`` random Wean Hall
-traversals (the same traversals for every variant of a kind):
+traversals (the same traversals for every variant of a kind) with its own gram length n
+(there is no ``--n``):
 
 ``sonar-n1``, ``sonar-n3``, ``colour-n1``, ``colour-n3``, ``paper-colour-n5``
     Shorter grams, with the paper's objective: the Eq. 9 prior without the random-walk
@@ -29,7 +30,7 @@ import logging
 
 import numpy as np
 
-from topomap_ros._cli_util import sigma_arg
+from topomap_ros._cli_util import Distinct, sigma_arg
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'VARIANTS', 'add_arguments', 'run']
@@ -53,11 +54,20 @@ VARIANTS: dict[str, tuple[str, int, str]] = {
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment pf-ablations``."""
     _runner.add_common_arguments(parser)
-    _pf_common.add_pf_arguments(parser, traversals=100)
-    parser.add_argument('--variants', nargs='+', choices=sorted(VARIANTS),
+    _pf_common.add_pf_arguments(parser, traversals=100, gram_length=False)
+    # not in --help; without it argparse would take --n for an ambiguous abbreviation
+    # of --no-refine, --no-progress, ...
+    parser.add_argument('--n', type=_no_gram_length, help=argparse.SUPPRESS)
+    parser.add_argument('--variants', nargs='+', action=Distinct, choices=sorted(VARIANTS),
                         default=list(VARIANTS), help='variants to run (default all)')
     parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
+
+
+def _no_gram_length(text: str) -> int:
+    ns = ', '.join(f'{name} {n}' for name, (_, n, _) in VARIANTS.items())
+    raise argparse.ArgumentTypeError(f'each variant has its own n ({ns}), so pf-ablations '
+                                     f'takes none; choose variants with --variants')
 
 
 def _params(args: argparse.Namespace, objective: str) -> dict:
@@ -99,7 +109,7 @@ def plot(summaries: dict[str, dict], path) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the ablations; returns the exit code."""
-    # each variant has its own n (--n is not used)
+    # each variant has its own n (there is no --n)
     _pf_common.check_gram_length(args.length, max(VARIANTS[name][1] for name in args.variants))
     out = _runner.prepare(args)
     traversal_seeds = _pf_common.seeds(args.seed, args.traversals)

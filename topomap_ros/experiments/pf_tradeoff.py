@@ -37,7 +37,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import length_arg, odd_arg, sigma_arg
+from topomap_ros._cli_util import Distinct, length_arg, odd_arg, sigma_arg
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'candidates', 'score_traversal']
@@ -60,7 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--length', type=length_arg, default=100,
                         help='places per traversal (100; at least n)')
     parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
-    parser.add_argument('--kinds', nargs='+', choices=KINDS, default=list(KINDS))
+    parser.add_argument('--kinds', nargs='+', action=Distinct, choices=KINDS,
+                        default=list(KINDS))
     parser.add_argument('--psi', type=_pf_common.PSI_ARG, default=None,
                         help='new-vertex prior in (0, 1] (per kind)')
     parser.add_argument('--sigma-l', type=sigma_arg, default=None,
