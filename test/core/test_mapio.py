@@ -516,6 +516,7 @@ def test_a_map_write_that_fails_midway_leaves_the_earlier_map(tmp_path, monkeypa
     ('{"id": 0, "label": [1.0, NaN]}', 'holds NaN or infinity'),
     ('{"id": 0, "label": ""}', 'label is the empty string'),
     ('{"id": 0, "label": 1' + '0' * 5000 + '}', 'malformed JSON'),
+    ('{"id": 0, "label": [1.0, 9' + '9' * 400 + ']}', 'integer beyond the range of a float'),
 ])
 def test_map_json_refuses_ids_and_labels_a_map_cannot_have(tmp_path, node, words):
     # before: a traceback (unhashable id, a 5000-digit int) or silently wrong results

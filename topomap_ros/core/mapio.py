@@ -265,6 +265,9 @@ def _label_from_json(label: Any, where: str) -> Any:
             arr = np.asarray(label, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise InputError(f'{where}: a list label must be a list of numbers ({exc})') from None
+        except OverflowError:       # an integer beyond the float range, e.g. 400 digits
+            raise InputError(f'{where}: a fingerprint label holds an integer beyond the '
+                             f'range of a float (about {sys.float_info.max:.3g})') from None
         if arr.ndim != 1 or arr.size == 0:
             raise InputError(f'{where}: a fingerprint label must be a non-empty flat list of numbers')
         if not np.isfinite(arr).all():
