@@ -30,10 +30,20 @@ def _client(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
                           timeout=timeout, env=os.environ.copy())
 
 
+def _start(cmds: dict[str, list[str]], logs, procs: dict[str, subprocess.Popen]) -> None:
+    """Start each console script with its config file and ``cmds``' extra arguments."""
+    cfg = config_dir()
+    for name, extra in cmds.items():
+        with open(logs / f'{name}.log', 'w') as fh:
+            procs[name] = subprocess.Popen(
+                [console_script(name), '--ros-args', '--params-file',
+                 str(cfg / f'{name}.yaml'), *extra],
+                stdout=fh, stderr=subprocess.STDOUT, env=os.environ.copy())
+
+
 @pytest.fixture(scope='module')
 def nodes(tmp_path_factory):
     """mapper, place_detector, traversal started in the launch file's order, not awaited."""
-    cfg = config_dir()
     logs = tmp_path_factory.mktemp('node_logs')
     cmds = {
         # as in the launch file: no idle re-induction, so the client's ~/reinduce decides
@@ -45,12 +55,7 @@ def nodes(tmp_path_factory):
     }
     procs: dict[str, subprocess.Popen] = {}
     try:
-        for name, extra in cmds.items():
-            with open(logs / f'{name}.log', 'w') as fh:
-                procs[name] = subprocess.Popen(
-                    [console_script(name), '--ros-args', '--params-file',
-                     str(cfg / f'{name}.yaml'), *extra],
-                    stdout=fh, stderr=subprocess.STDOUT, env=os.environ.copy())
+        _start(cmds, logs, procs)
         yield procs
     finally:
         _stop(procs)
@@ -101,18 +106,12 @@ def test_client_against_a_traversal_in_fingerprints_mode(tmp_path):
     # No place detector; the mapper's reports come at the config's period (1 s), so the
     # last one before the walk ended misses the last fingerprints: the client must wait
     # for a later one that counts every fingerprint the traversal published.
-    cfg = config_dir()
     cmds = {'mapper': ['-p', 'reinduce_idle:=0.0'],
             'traversal': ['-p', 'mode:=fingerprints', '-p', 'kind:=both', '-p', 'seed:=2',
                           '-p', f'length:={LENGTH}', '-p', 'rate:=40.0']}
     procs: dict[str, subprocess.Popen] = {}
     try:
-        for name, extra in cmds.items():
-            with open(tmp_path / f'{name}.log', 'w') as fh:
-                procs[name] = subprocess.Popen(
-                    [console_script(name), '--ros-args', '--params-file',
-                     str(cfg / f'{name}.yaml'), *extra],
-                    stdout=fh, stderr=subprocess.STDOUT, env=os.environ.copy())
+        _start(cmds, tmp_path, procs)
         proc = _client('--online', '--length', str(LENGTH), '--out', str(tmp_path / 'f.png'),
                        '--timeout', '45')
     finally:
