@@ -367,3 +367,95 @@ def test_counts_are_whole_numbers(kw, words):
         induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, **kw)
     assert induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, restarts=np.int64(2),
                       max_trials=np.int64(0), seed=0).success
+
+
+class TestLargeN:
+    """n up to 9999 (the CLI's range): no recursion per gram position, O(n^2) checks."""
+
+    @staticmethod
+    def alternating(n):
+        ab = ('A', 'B') * (n // 2 + 1)
+        return {ab[:n], ab[1:n + 1]}
+
+    @pytest.mark.parametrize('n', [1001, 2001])
+    def test_merge_search_is_not_recursive(self, n):
+        # was RecursionError: two nested calls per gram position
+        res = induce_sls(self.alternating(n), n, restarts=2, seed=0)
+        assert res.success and res.sizes == [2, 2]
+        assert is_label_isomorphic(res.graph, labelled([(0, 1)], {0: 'A', 1: 'B'}))
+        assert is_consistent(res.graph, self.alternating(n), n)
+
+    def test_history_input_with_large_n(self):
+        # the CLI's --history case: 12000 alternating labels, n = 1001
+        gamma = grams_of_history(['A', 'B'] * 6000, 1001)
+        G = sls_trial(gamma, 1001, seed=0)
+        assert sorted(lab for _, lab in G.nodes(data='label')) == ['A', 'B']
+        assert G.number_of_edges() == 1
+
+    def test_one_label(self):
+        n = 2001
+        G = sls_trial({('A',) * n}, n, seed=0)
+        assert G.number_of_nodes() == 2 and G.number_of_edges() == 1
+
+    def test_n_9999_needs_few_prefix_checks(self, monkeypatch):
+        # Checking the walks of every length k = 2 .. n over all k - 1 splits took
+        # about n^2 / 2 = 5e7 set checks on big integers here (no answer in 120 s);
+        # the doubling schedule needs O(n) of them.
+        n = 9999
+        ix = prepare_grams(self.alternating(n), n)
+        calls = [0]
+
+        class Counting(set):
+            def issuperset(self, other):
+                calls[0] += 1
+                return super().issuperset(other)
+
+        monkeypatch.setattr(ix, 'prefix', [Counting(p) for p in ix.prefix])
+        G = sls_trial(ix, n, seed=0)
+        assert G.number_of_nodes() == 2 and G.number_of_edges() == 1
+        assert calls[0] < 3 * n
+
+    def test_check_levels(self):
+        for n in (1, 3, 5, 17, 33, 1001, 9999):
+            checked = sls_module._check_levels(n)
+            assert len(checked) == n + 1 and checked[n]
+            assert all(checked[2:min(n, sls_module._DENSE_LEVELS) + 1])
+            assert sum(checked) <= sls_module._DENSE_LEVELS + n.bit_length()
+
+    @pytest.mark.parametrize('seed', [0, 1, 2])
+    def test_skipped_levels_do_not_change_the_edge_check(self, monkeypatch, seed):
+        # A bad walk of k vertices starts a bad n-walk across the same edge, so
+        # checking only some lengths gives the same answer as checking all of them.
+        n = 7
+        env = grid_environment(25, 'half', 0.5, seed=seed)
+        ix = prepare_grams(grams_of_graph(env, n), n)
+        monkeypatch.setattr(sls_module, '_DENSE_LEVELS', 2)   # check k = 2, 4, 7 only
+        sparse = sls_module._Search(ix, np.random.default_rng(0), True)
+        dense = sls_module._Search(ix, np.random.default_rng(0), True)
+        assert sparse.checked == [False, False, True, False, True, False, False, True]
+        dense.checked = [True] * (n + 1)
+        code = {lab: i for i, lab in enumerate(ix.labels)}
+        nodes = list(env)
+        for search in (sparse, dense):
+            search.lab.extend(code[env.nodes[v]['label']] for v in nodes)
+            search.adj.extend(set() for _ in nodes)
+        pos = {v: i for i, v in enumerate(nodes)}
+        rng = np.random.default_rng(seed)
+        outcomes = set()
+        for u, v in env.edges:
+            for search in (sparse, dense):
+                search.adj[pos[u]].add(pos[v])
+                search.adj[pos[v]].add(pos[u])
+        for x, y in rng.integers(len(nodes), size=(60, 2)).tolist():
+            if x == y or y in sparse.adj[x]:
+                continue
+            for search in (sparse, dense):
+                search.adj[x].add(y)
+                search.adj[y].add(x)
+            a, b = sparse.check_edge(x, y), dense.check_edge(x, y)
+            assert a == b
+            outcomes.add(a is None)
+            for search in (sparse, dense):
+                search.adj[x].discard(y)
+                search.adj[y].discard(x)
+        assert outcomes == {True, False}   # both accepted and refused edges were compared

@@ -18,14 +18,18 @@ Implementation
 --------------
 Labels are integers ``0 .. |L|-1`` and a label sequence is the integer
 ``sum_j l_j |L|^(n-1-j)``.  Embeddings are enumerated by a depth-first search
-over the positions of ``gamma`` that edits the map in place and undoes its
-edits on backtracking.  Each new edge ``(x, y)`` is checked as soon as it is
+over the positions of ``gamma`` (with an explicit stack, so any n up to the
+CLI's 9999 works) that edits the map in place and undoes its edits on
+backtracking.  Each new edge ``(x, y)`` is checked as soon as it is
 added: a walk that crosses the edge from ``x`` to ``y`` at step ``i`` is a
 reversed walk of ``i + 1`` vertices ending at ``x`` followed by a walk of
 ``k - 1 - i`` vertices from ``y``.  With U-turns every walk of ``k < n``
 vertices extends to an n-walk, so its label sequence must be a length-``k``
-prefix of a gram in ``Gamma``; the check runs ``k = 2, 3, ..., n`` and stops
-at the first violation, which prunes the search early.  Walks that cross the
+prefix of a gram in ``Gamma``; the check runs ``k = 2, 3, ..., 16``, then
+``32, 64, ...`` and ``n``, and stops at the first violation, which prunes the
+search early (a violation at length ``k`` is one at every longer length, so
+skipping lengths changes no answer; checking all n lengths cost O(n^3) digit
+operations per edge, minutes at n = 9999).  Walks that cross the
 edge the other way are reversals of these; ``Gamma`` must be closed under
 reversal for any consistent map to exist (walks of an undirected graph are),
 which is tested once.  Edges only ever get added during the search, so a
@@ -72,6 +76,13 @@ _log = logging.getLogger(__name__)
 _INT64_MAX = np.iinfo(np.int64).max
 
 SeedLike = int | np.random.Generator | None
+
+# what a frame of the merge search undoes when the search returns to it
+_EDGE, _VERTEX = 1, 2
+
+#: check_edge runs the prefix check of every walk length k <= _DENSE_LEVELS, then of
+#: k = 2 _DENSE_LEVELS, 4 _DENSE_LEVELS, ... and n (see :func:`_check_levels`).
+_DENSE_LEVELS = 16
 
 
 def _sorted_labels(labels: set) -> list:
@@ -194,8 +205,15 @@ class GramIndex:
             pairs = sorted((code(r), i) for i, r in enumerate(rows.tolist()))
             rows = rows[[i for _, i in pairs]]
             self.codes = [c for c, _ in pairs]
-            rev_list = [code(r[::-1]) for r in rows.tolist()]
-            self.prefix = [set()] + [{code(r[:k]) for r in rows.tolist()} for k in range(1, n)]
+            lists = rows.tolist()
+            rev_list = [code(r[::-1]) for r in lists]
+            # prefix codes incrementally: O(n) big-integer steps per gram, not O(n^2)
+            self.prefix = [set() for _ in range(n)]
+            for r in lists:
+                c = 0
+                for k in range(1, n):
+                    c = c * base + r[k - 1]
+                    self.prefix[k].add(c)
         self.all = set(self.codes)
         self.prefix.append(self.all)
         self.rev = dict(zip(self.codes, rev_list))
@@ -242,6 +260,22 @@ def prepare_grams(gamma: Iterable[tuple] | GramIndex, n: int) -> GramIndex:
     return GramIndex(gamma, n)
 
 
+def _check_levels(n: int) -> list[bool]:
+    """``checked[k]``: whether :meth:`_Search.check_edge` checks the walks of k vertices.
+
+    Every k up to ``_DENSE_LEVELS`` (a violation is usually found in a short walk,
+    cheaply), then ``2 _DENSE_LEVELS``, ``4 _DENSE_LEVELS``, ... and always n, so a
+    violation first visible at length k is still found by length 2 k.
+    """
+    checked = [2 <= k <= _DENSE_LEVELS for k in range(n + 1)]
+    k = 2 * _DENSE_LEVELS
+    while k < n:
+        checked[k] = True
+        k *= 2
+    checked[n] = True
+    return checked
+
+
 class _Search:
     """State of one SLS trial: the map being built and the merge search."""
 
@@ -253,6 +287,7 @@ class _Search:
         self.lab: list[int] = []
         self.adj: list[set[int]] = []
         self.by_label: list[list[int]] = [[] for _ in range(index.base)]
+        self.checked = _check_levels(index.n)
 
     # -- incremental check of one new edge -------------------------------------------
     def check_edge(self, x: int, y: int):
@@ -261,6 +296,13 @@ class _Search:
         Returns the per-split (left codes, right codes, multiplier) triples of the
         n-walks (their products are the new grams, one orientation), or None if a
         walk produces a label sequence that is not a prefix of a gram.
+
+        The walks of k vertices are checked for the lengths k of
+        :func:`_check_levels` only (all k up to ``_DENSE_LEVELS``, then doubling, and
+        n): a bad walk of k vertices is the start of a bad n-walk crossing the edge at
+        the same step (every walk extends, with U-turns), so the answer is the same
+        as with every k, while a large n needs O(n) split checks (k - 1 at each
+        checked length) instead of O(n^2), each on codes of O(n) digits.
         """
         ix = self.ix
         n, pw, B = ix.n, ix.pow, ix.base
@@ -270,6 +312,7 @@ class _Search:
         # frontiers: (code, end vertex) of the walk prefixes, deduplicated
         lfront = [(lab[x], x)]
         rfront = [(lab[y], y)]
+        checked = self.checked
         for k in range(2, n + 1):
             t = k - 1  # levels 1 .. k-1 are needed
             if t >= 2:
@@ -278,6 +321,8 @@ class _Search:
                 left.append({c for c, _ in lfront})
                 rfront = {(c * B + lab[w], w) for c, v in rfront for w in adj[v]}
                 right.append({c for c, _ in rfront})
+            if not checked[k]:
+                continue
             P = ix.prefix[k]
             for i in range(k - 1):
                 Ls = left[i + 1]
@@ -339,71 +384,117 @@ class _Search:
 
     # -- merge search ------------------------------------------------------------------
     def merge_options(self, g: tuple[int, ...]):
-        """All embeddings of gram g with the fewest new vertices (then edges)."""
+        """All embeddings of gram g with the fewest new vertices (then edges).
+
+        A depth-first search over the positions of g with an explicit stack (one
+        frame per position, so any n works; one or two nested calls per position hit
+        Python's recursion limit from n of about 1000).  The frame of position i
+        keeps the walk's previous vertex, the new vertices and edges so far, the next
+        candidate to try, and what the branch it descended into added (an edge, a new
+        vertex, or both), which is undone when the search comes back to it.  The
+        options come in the order of the recursive formulation: existing vertices of
+        the label in map order, then a new vertex.
+        """
         n = self.ix.n
         lab, adj, by_label = self.lab, self.adj, self.by_label
+        check_edge = self.check_edge
         prefer_edges = self.prefer_edges
         v0 = len(lab)
-        best = [n + 1, 2 * n]  # (new vertices, new edges); anything real is smaller
+        best_nv, best_ne = n + 1, 2 * n  # anything real is smaller
         options: list = []
         path = [0] * n
         stack: list = []  # (x, y, record) of the new edges on the current branch
-
-        def worse(nv: int, ne: int) -> bool:
-            if nv != best[0]:
-                return nv > best[0]
-            return prefer_edges and ne > best[1]
-
-        def leaf(nv: int, ne: int) -> None:
-            if nv < best[0] or (prefer_edges and nv == best[0] and ne < best[1]):
-                best[0], best[1] = nv, ne
-                options.clear()
-            options.append((nv, tuple(path), tuple(stack)))
-
-        def with_edge(i: int, prev: int, v: int, nv: int, ne: int) -> None:
-            adj[prev].add(v)
-            adj[v].add(prev)
-            rec = self.check_edge(prev, v)
-            if rec is not None:
-                stack.append((prev, v, rec))
-                dfs(i + 1, v, nv, ne + 1)
-                stack.pop()
-            adj[prev].discard(v)
-            adj[v].discard(prev)
-
-        def dfs(i: int, prev: int, nv: int, ne: int) -> None:
-            if i == n:
-                leaf(nv, ne)
-                return
+        # frame of position i: previous vertex, new vertices / edges before position i,
+        # index of the next candidate (-1: the new-vertex branch is done), undo bits
+        f_prev = [-1] * n
+        f_nv = [0] * n
+        f_ne = [0] * n
+        f_next = [0] * n
+        f_undo = [0] * n  # _EDGE: the edge (prev, path[i]); _VERTEX: path[i] is new
+        i = 0
+        while i >= 0:
+            undo = f_undo[i]
+            if undo:  # back from the branch below position i
+                prev, v = f_prev[i], path[i]
+                if undo & _EDGE:
+                    stack.pop()
+                    adj[prev].discard(v)
+                    adj[v].discard(prev)
+                if undo & _VERTEX:
+                    by_label[g[i]].pop()
+                    adj.pop()
+                    lab.pop()
+                f_undo[i] = 0
+            j = f_next[i]
+            if j < 0:
+                i -= 1
+                continue
+            prev, nv, ne = f_prev[i], f_nv[i], f_ne[i]
             a = g[i]
             cands = by_label[a]
-            for j in range(len(cands)):
+            child = -1  # vertex of the branch to descend into
+            while j < len(cands):
                 v = cands[j]
+                j += 1
                 if v == prev:
                     continue
-                path[i] = v
                 if prev < 0 or v in adj[prev]:
-                    if not worse(nv, ne):
-                        dfs(i + 1, v, nv, ne)
-                elif not worse(nv, ne + 1):
-                    with_edge(i, prev, v, nv, ne)
-            # a new vertex at position i
-            if worse(nv + 1, ne + (prev >= 0)):
-                return
-            f = len(lab)
-            lab.append(a)
-            adj.append(set())
-            cands.append(f)
-            path[i] = f
-            if prev < 0:
-                dfs(i + 1, f, nv + 1, ne)
-            else:
-                with_edge(i, prev, f, nv + 1, ne)
-            cands.pop()
-            adj.pop()
-            lab.pop()
-
-        dfs(0, -1, 0, 0)
+                    # worse(nv, ne)?
+                    if nv > best_nv if nv != best_nv else (prefer_edges and ne > best_ne):
+                        continue
+                    path[i] = v
+                    child, cnv, cne = v, nv, ne
+                    break
+                if nv > best_nv if nv != best_nv else (prefer_edges and ne + 1 > best_ne):
+                    continue
+                path[i] = v
+                adj[prev].add(v)
+                adj[v].add(prev)
+                rec = check_edge(prev, v)
+                if rec is not None:
+                    stack.append((prev, v, rec))
+                    f_undo[i] = _EDGE
+                    child, cnv, cne = v, nv, ne + 1
+                    break
+                adj[prev].discard(v)
+                adj[v].discard(prev)
+            if child < 0:
+                # a new vertex at position i (the last branch of this frame)
+                j = -1
+                cnv, cne = nv + 1, ne + (prev >= 0)
+                if cnv > best_nv if cnv != best_nv else (prefer_edges and cne > best_ne):
+                    i -= 1
+                    continue
+                child = len(lab)
+                lab.append(a)
+                adj.append(set())
+                cands.append(child)
+                path[i] = child
+                if prev < 0:
+                    f_undo[i] = _VERTEX
+                else:
+                    adj[prev].add(child)
+                    adj[child].add(prev)
+                    rec = check_edge(prev, child)
+                    if rec is None:
+                        adj[prev].discard(child)
+                        adj[child].discard(prev)
+                        cands.pop()
+                        adj.pop()
+                        lab.pop()
+                        i -= 1
+                        continue
+                    stack.append((prev, child, rec))
+                    f_undo[i] = _EDGE | _VERTEX
+            f_next[i] = j
+            if i + 1 == n:  # a complete embedding; frame i resumes next
+                if cnv < best_nv or (prefer_edges and cnv == best_nv and cne < best_ne):
+                    best_nv, best_ne = cnv, cne
+                    options.clear()
+                options.append((cnv, tuple(path), tuple(stack)))
+                continue
+            i += 1
+            f_prev[i], f_nv[i], f_ne[i], f_next[i] = child, cnv, cne, 0
         return v0, options
 
     def apply(self, g: tuple[int, ...], v0: int, option) -> list:
