@@ -918,3 +918,129 @@ def test_unhashable_labels_and_unknown_score_mode_are_input_errors():
     X = np.array([[1.0], [2.0], [1.0], [2.0]])
     with pytest.raises(InputError, match='mode'):
         map_score([0, 1, 0, 1], X, 3, space=SONAR, mode='replayed')
+
+
+# ------------------------------------------------------- magnitudes and long histories
+
+@pytest.mark.filterwarnings('error')
+def test_optimal_resample_weights_far_below_the_largest():
+    # the tail sum e^-720 made c = 1 / tail overflow (RuntimeWarning), and the
+    # float loop then kept the two largest instead of thinning the second slot
+    logw = np.array([0.0, -720.0, -725.0, -730.0])
+    rest = np.logaddexp.reduce(logw[1:])
+    picks = []
+    for seed in range(400):
+        idx, lw = optimal_resample(logw, 2, np.random.default_rng(seed))
+        assert idx[0] == 0 and len(idx) == 2 and idx[1] in (1, 2, 3)
+        # the thinned slot weighs the whole rest: 1 / c = sum_{i >= 1} q_i
+        assert np.allclose(lw, [-np.logaddexp(0.0, rest), rest - np.logaddexp(0.0, rest)],
+                           rtol=0, atol=1e-12)
+        picks.append(int(idx[1]))
+    # drawn in proportion to their weights: 1 : e^-5 : e^-10
+    assert 0.97 < picks.count(1) / len(picks) < 1.0 and picks.count(3) <= 2
+
+
+@pytest.mark.filterwarnings('error')
+def test_negligible_children_do_not_change_the_resampling():
+    # Children 730 nats below the rest (subnormal weights) send the resampling through
+    # its log-space path; it must choose what the linear path chooses without them.
+    base = np.log(np.array([0.5, 0.3] + [0.2 / 50] * 50))
+    tiny = np.full(5, -730.0)
+    for seed in range(50):
+        idx, lw = optimal_resample(base, 10, np.random.default_rng(seed))
+        idx2, lw2 = optimal_resample(np.concatenate([tiny, base]), 10,
+                                     np.random.default_rng(seed))
+        assert (idx2 - 5).tolist() == idx.tolist()
+        assert np.allclose(lw2, lw, rtol=0, atol=1e-12)
+    for m in (3, 12):   # fewer children than N: all kept, log weights exact
+        logw = np.array([0.0] + [-730.0] * (m - 1))
+        idx, lw = optimal_resample(logw, 12, np.random.default_rng(0))
+        assert idx.tolist() == list(range(m))
+        assert np.allclose(lw, logw - np.logaddexp.reduce(logw), rtol=0, atol=1e-12)
+
+
+@pytest.mark.filterwarnings('error')
+def test_long_histories_and_a_tiny_psi_raise_no_warnings():
+    # 3000 steps (were RuntimeWarning: overflow in scalar divide once the children's
+    # weights span more than about 708 nats) and psi = 1e-320 (log psi = -737: a new
+    # vertex's weight is subnormal)
+    r = induce_pf_labels(['A', 'B'] * 1500, 3, seed=0)
+    assert r.graph.number_of_nodes() == 2 and r.graph.number_of_edges() == 1
+    r = induce_pf_labels(['A', 'B'] * 50, 3, seed=0, psi=1e-320)
+    assert r.graph.number_of_nodes() == 2 and r.graph.number_of_edges() == 1
+    rng = np.random.default_rng(0)
+    X = np.array([[0.0, 0.0], [5.0, 5.0]] * 1500) + rng.normal(0, 0.1, (3000, 2))
+    r = induce_pf(X, 3, seed=0, refine=False)
+    assert r.graph.number_of_nodes() == 2 and r.graph.number_of_edges() == 1
+
+
+@pytest.mark.parametrize('space, x', [
+    (VectorSpace(2), [1e155, 2.0]),                  # its square overflowed
+    (VectorSpace(2), [-1.01e100, 2.0]),
+    (VectorSpace(2, scale=1e-3), [1e98, 0.0]),        # 1e101 in units of the scale
+    (VectorSpace(1, scale=1e-300), [1e10]),           # overflows when scaled
+    (DiscreteSpace(['a', 'b']), [1e300, 0.0]),
+])
+def test_values_beyond_max_magnitude_are_refused_at_validation(space, x):
+    with pytest.raises(InputError, match='too large: at most 1e\\+100'):
+        space.validate(x)
+    with pytest.raises(InputError, match='too large'):
+        space.validate(np.array([x, x]))
+    with pytest.raises(InputError, match='too large'):
+        ParticleFilter(space, n=3).update(np.array(x))
+    space.validate(np.clip(x, -1e100 * space.scale, 1e100 * space.scale))
+
+
+def test_huge_fingerprints_are_an_input_error_not_a_crash():
+    # was: RuntimeWarnings, then TypeError 'NoneType' object is not iterable (refinement)
+    mag = np.array([[w * 1e155 + 1, 2.0] for w in [0, 1] * 5])
+    for call in (lambda: induce_pf(mag, 3, seed=0),
+                 lambda: refine_assignment([0, 1] * 5, mag),
+                 lambda: map_score([0, 1] * 5, mag, 3),
+                 lambda: ParticleFilter(VectorSpace(2), n=3, gamma_env=mag)):
+        with pytest.raises(InputError, match='magnitude 1e\\+155 is too large'):
+            call()
+    grams = np.stack([mag[:3], mag[1:4]])          # (G, n, D) grams
+    with pytest.raises(InputError, match='gamma_env value of magnitude'):
+        ParticleFilter(VectorSpace(2), n=3, gamma_env=grams)
+
+
+def test_spaces_without_bounds_are_checked_in_the_filter():
+    class Loose:      # a duck-typed space whose validate only converts
+        dim, scale = 2, 1.0
+
+        def validate(self, x):
+            return np.asarray(x, dtype=float)
+
+        def distance(self, a, b):
+            return np.abs(np.asarray(a) - np.asarray(b)).max(axis=-1)
+
+    pf = ParticleFilter(Loose(), n=3, seed=0)
+    pf.update(np.array([1.0, 2.0]))
+    with pytest.raises(InputError, match='too large'):
+        pf.update(np.array([1e200, 2.0]))
+    with pytest.raises(InputError, match='too large'):
+        induce_pf(np.array([[1.0, 2.0], [1e200, 2.0], [1.0, 2.0]]), 1, space=Loose())
+
+
+@pytest.mark.filterwarnings('error')
+def test_values_up_to_max_magnitude_work():
+    X = np.array([[w * 1e100 + 1, 2.0] for w in [0, 1] * 5])
+    r = induce_pf(X, 3, seed=0)
+    assert r.graph.number_of_nodes() == 2 and r.graph.number_of_edges() == 1
+    assert r.assignment[0::2] == [r.assignment[0]] * 5 != r.assignment[1::2]
+
+
+def test_refinement_falls_back_to_the_best_particle_without_a_finite_score(monkeypatch, caplog):
+    # best_a stayed None when every start scored -inf or NaN: TypeError in the replay
+    X = np.array([[1.0], [2.0], [1.0], [2.0], [1.0], [2.0]])
+    pf = ParticleFilter(SONAR, n=3, seed=0, gamma_env=X)
+    for x in X:
+        pf.update(x)
+    plain = pf.best()
+    monkeypatch.setattr(pf_mod._Partition, 'total', lambda self: math.nan)
+    with caplog.at_level('WARNING', logger=pf_mod.__name__):
+        refined = pf.best(refine=True)
+    assert 'no start has a finite score' in caplog.text
+    assert refined.assignment == plain.assignment
+    assert refined.log_score == plain.log_score

@@ -178,7 +178,7 @@ __all__ = [
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows', 'refine_assignment',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
-    'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT',
+    'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT', 'MAX_MAGNITUDE',
 ]
 
 _log = logging.getLogger(__name__)
@@ -219,6 +219,14 @@ PAIR_SPLITS = 10
 #: (raw) and 0.127 (in the Hellinger embedding sqrt(h) that the label term uses).
 LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072}
 HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127}
+
+#: Largest magnitude of a fingerprint value, and of its label-space value (in units of
+#: the kind's spread, :func:`label_features`), that the filter accepts. The label term
+#: sums squared distances over the history and divides them by ``sigma_l^2`` (down to
+#: :data:`MIN_SIGMA`), the consistency term squares distances divided by ``sigma_c``:
+#: with values up to 1e100 a term is at most 4e212 D per observation, far from the
+#: float64 overflow at 1.8e308, while a value of 1e155 already overflows its square.
+MAX_MAGNITUDE = 1e100
 
 
 def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
@@ -369,9 +377,11 @@ class VectorSpace:
         Raises
         ------
         InputError
-            Not numeric, empty, not 1-D/2-D, wrong length, NaN or infinity.
+            Not numeric, empty, not 1-D/2-D, wrong length, NaN or infinity, or a value
+            whose magnitude, or its magnitude divided by ``scale``, exceeds
+            :data:`MAX_MAGNITUDE` (its squared distances would overflow).
         """
-        return _validate_array(x, self.dim, self.kind)
+        return _validate_array(x, self.dim, self.kind, self.scale)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``max |a - b|`` over the last axis; leading axes broadcast.
@@ -502,9 +512,9 @@ class DiscreteSpace:
         Raises
         ------
         InputError
-            As :meth:`VectorSpace.validate`.
+            As :meth:`VectorSpace.validate` (scale 1).
         """
-        return _validate_array(x, self.dim, self.kind)
+        return _validate_array(x, self.dim, self.kind, 1.0)
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Total variation ``0.5 * sum |a - b|`` over the last axis.
@@ -522,7 +532,7 @@ class DiscreteSpace:
         return 0.5 * np.abs(np.asarray(a, float) - np.asarray(b, float)).sum(axis=-1)
 
 
-def _validate_array(x: object, dim: int, kind: str) -> np.ndarray:
+def _validate_array(x: object, dim: int, kind: str, scale: float) -> np.ndarray:
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -536,7 +546,29 @@ def _validate_array(x: object, dim: int, kind: str) -> np.ndarray:
                          f'{kind!r} (D = {dim})')
     if not np.all(np.isfinite(arr)):
         raise InputError('fingerprint holds NaN or infinity')
+    _check_magnitude(arr, 'fingerprint', (lambda a: a / scale) if scale < 1.0 else None)
     return arr
+
+
+def _check_magnitude(arr: np.ndarray, what: str,
+                     phi: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+    """InputError if a value of ``arr``, or of ``phi(arr)``, exceeds :data:`MAX_MAGNITUDE`.
+
+    ``arr`` is finite; ``phi`` maps it to label-space values (:func:`label_features`);
+    a value that overflows there counts as too large.
+    """
+    top = float(np.max(np.abs(arr))) if arr.size else 0.0
+    unit = ''
+    if top <= MAX_MAGNITUDE and phi is not None and arr.size:
+        with np.errstate(over='ignore', invalid='ignore'):
+            top = float(np.max(np.abs(phi(arr))))
+        unit = ' in units of its spread'
+    if not top <= MAX_MAGNITUDE:
+        size = f'{top:.3g}' if math.isfinite(top) else 'beyond float64'
+        raise InputError(
+            f'{what} value of magnitude {size}{unit} is too large: at most '
+            f'{MAX_MAGNITUDE:g} (squared distances of the label and consistency terms '
+            f'would overflow float64); rescale the fingerprints')
 
 
 def default_space(dim: int) -> Any:
@@ -643,6 +675,12 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     return np.minimum(np.searchsorted(cs, pos, side='right'), len(w) - 1)
 
 
+#: :func:`optimal_resample` computes in linear space while every non-zero normalised
+#: weight is at least ``size`` times this (then ``c <= 2^960``, and every weight is a
+#: normal float64 with all its digits), else from the log-weights.
+_LINEAR_MIN_WEIGHT = 2.0 ** -960
+
+
 def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
                      ) -> tuple[np.ndarray, np.ndarray]:
     """Fearnhead-Clifford stratified optimal resampling to at most ``size`` particles.
@@ -651,7 +689,12 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     weight; from the others ``size - kept`` are drawn by systematic sampling with
     spacing ``1 / c`` (so none twice), each with weight ``1 / c``; ``c`` solves
     ``sum_i min(1, c q_i) = size``. When at most ``size`` children have non-zero
-    weight, all of them are kept with their weights.
+    weight, all of them are kept with their weights. A child whose normalised weight
+    underflows to 0 in float64 (below about ``e^-745``) has weight zero.
+
+    Weights far below the largest (long histories, a tiny ``psi``) are handled in log
+    space: there ``1 / tail`` would overflow and subnormal weights have lost digits
+    (:func:`_optimal_resample_log`).
 
     Parameters
     ----------
@@ -680,11 +723,13 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     if logw.ndim != 1:   # its flat indices would not index the particles
         raise InputError(f'logw must have shape (M,), got {logw.shape}')
     q = normalise_log_weights(logw)
-    m = len(q)
     alive = np.flatnonzero(q > 0)
+    qa = q[alive]
+    if qa.min() < size * _LINEAR_MIN_WEIGHT:
+        return _optimal_resample_log(logw, q, alive, size, rng)
     if len(alive) <= size:
-        return alive, np.log(q[alive] / q[alive].sum())
-    order = alive[np.argsort(-q[alive], kind='stable')]
+        return alive, np.log(qa / qa.sum())
+    order = alive[np.argsort(-qa, kind='stable')]
     qs = q[order]
     tail = np.cumsum(qs[::-1])[::-1]  # tail[k] = sum_{i >= k} qs[i]
     c = None
@@ -693,7 +738,7 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
         if ck * qs[k] < 1.0:
             c, kept = ck, k
             break
-    if c is None:  # pragma: no cover - cannot happen when len(alive) > size
+    if c is None:  # c q_k rounded to 1 at k = size - 1: the rest is below 1e-16 of q_k
         return order[:size], np.log(qs[:size] / qs[:size].sum())
     keep = order[:kept]
     rest = np.sort(order[kept:])
@@ -705,7 +750,48 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     idx = np.concatenate([keep, pick])
     lw = np.concatenate([np.log(qs[:kept]), np.full(len(pick), -math.log(c))])
     lw -= np.logaddexp.reduce(lw)
-    del m
+    return idx, lw
+
+
+def _optimal_resample_log(logw: np.ndarray, q: np.ndarray, alive: np.ndarray, size: int,
+                          rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`optimal_resample` from the log-weights, for weights of any magnitude.
+
+    ``q = normalise_log_weights(logw)`` and ``alive`` are the children with ``q > 0``.
+    Their log-weights are normalised by log-sum-exp (exact to rounding, also where
+    ``q`` is subnormal), the tails ``sum_{i >= k} q_i`` are log-sum-exp accumulations,
+    and child k (by decreasing weight) is the first one thinned when
+    ``(size - k - 1) q_k < sum_{i > k} q_i`` (``c_k q_k < 1`` without the division
+    that overflows, nor the cancellation of ``tail_k - q_k``); the systematic draw
+    uses the thinned weights relative to their largest.
+    """
+    la = logw[alive]
+    top = float(la.max())
+    if math.isfinite(top):
+        lq = la - (top + math.log(float(np.exp(la - top).sum())))
+    else:  # all -inf (uniform) or +inf entries (equal shares): q is exact
+        lq = np.log(q[alive])
+    if len(alive) <= size:
+        return alive, lq - np.logaddexp.reduce(lq)
+    rank = np.argsort(-lq, kind='stable')
+    order, lqs = alive[rank], lq[rank]
+    log_tail = np.logaddexp.accumulate(lqs[::-1])[::-1]   # log sum_{i >= k} qs[i]
+    with np.errstate(divide='ignore'):                     # log 0 = -inf at k = size - 1
+        log_more = np.log(size - 1 - np.arange(size))
+    kept = int(np.flatnonzero(log_more + lqs[:size] < log_tail[1:size + 1])[0])
+    log_c = math.log(size - kept) - float(log_tail[kept])
+    keep = order[:kept]
+    rest_rank = np.sort(rank[kept:])                       # the others, in child order
+    rest = alive[rest_rank]
+    lr = lq[rest_rank]
+    need = size - kept
+    cs = _cumulative(np.exp(lr - lr.max()))
+    pos = (rng.random() + np.arange(need)) / need
+    pick = rest[np.minimum(np.searchsorted(cs, pos, side='right'), len(rest) - 1)]
+    pick = np.unique(pick)
+    idx = np.concatenate([keep, pick])
+    lw = np.concatenate([lqs[:kept], np.full(len(pick), -log_c)])
+    lw -= np.logaddexp.reduce(lw)
     return idx, lw
 
 
@@ -1001,9 +1087,10 @@ class ParticleFilter:
         ``temperature``, ``max_scored``, ``gram_n`` or ``gram_scale``; a ``space``
         without ``.dim``/``.distance``/``.validate``; an ``initial_map`` that is not
         a graph or has unlabelled vertices; a ``gamma_env`` of the wrong shape, with
-        NaN/inf or shorter than ``n``; and, once the space is known (here, or at the
-        first :meth:`update`), out-of-range ``psi``, ``sigma_l``, ``sigma_c``,
-        ``walk_weight``, ``edge_cost`` or ``gram_weight``.
+        NaN/inf or values beyond :data:`MAX_MAGNITUDE`, or shorter than ``n``; and,
+        once the space is known (here, or at the first :meth:`update`), out-of-range
+        ``psi``, ``sigma_l``, ``sigma_c``, ``walk_weight``, ``edge_cost`` or
+        ``gram_weight``.
 
     Examples
     --------
@@ -1096,6 +1183,11 @@ class ParticleFilter:
         self.sigma_c = _check_sigma_c(sc)
         self._dist = self._distance_fn or space.distance
         self._phi = label_features(space)
+        from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+        # these spaces' validate bounds the values (MAX_MAGNITUDE, the kinds' ranges);
+        # observations of any other space are checked in update
+        self._check_values = not isinstance(space, (VectorSpace, DiscreteSpace,
+                                                    FingerprintSpace))
 
     @property
     def psi(self) -> float:
@@ -1214,6 +1306,7 @@ class ParticleFilter:
                                      f'got shape {g.shape}')
                 if not np.all(np.isfinite(g)):
                     raise InputError('gamma_env holds NaN or infinity')
+                _check_magnitude(g, 'gamma_env', self._phi)
             else:
                 raise InputError(f'gamma_env must be (G, n, D) grams or a (T, D) history, '
                                  f'got shape {g.shape}')
@@ -1324,9 +1417,10 @@ class ParticleFilter:
         Raises
         ------
         InputError
-            NaN/inf, non-numeric, wrong length, empty, or not one fingerprint; for
-            the first observation also what :class:`ParticleFilter` checks once the
-            space is known.
+            NaN/inf, non-numeric, wrong length, empty, or not one fingerprint, or a
+            value beyond :data:`MAX_MAGNITUDE` (also in label space); for the first
+            observation also what :class:`ParticleFilter` checks once the space is
+            known.
         """
         if self.space is None:
             try:
@@ -1340,6 +1434,8 @@ class ParticleFilter:
         x = self.space.validate(fingerprint)
         if x.ndim != 1:
             raise InputError(f'one fingerprint (D,) expected, got shape {x.shape}')
+        if self._check_values:
+            _check_magnitude(x, 'fingerprint', self._phi)
         t = self._t
         if t >= len(self._hist):
             self._hist = _grow(self._hist, 2 * len(self._hist), (0,))
@@ -1565,6 +1661,14 @@ class ParticleFilter:
             sc = part.total()
             if sc > best_s + 1e-9:
                 best_s, best_a = sc, part.compact_assignment()
+        if best_a is None:
+            # no start scores finitely (cannot happen for inputs within MAX_MAGNITUDE):
+            # the filter's best particle, unrefined
+            _log.warning('refinement: no start has a finite score; returning the '
+                         "filter's best particle unrefined")
+            p = self._best_particle()
+            return self._result(p, p.dh if (self.uses_consistency or self.track_consistency)
+                                else self._hausdorff(p))
         if self.refine_iters > 0:
             rng = (self._seed if isinstance(self._seed, np.random.Generator)
                    else make_rng(self._seed))
@@ -1577,7 +1681,7 @@ class ParticleFilter:
         if gram is not None:
             # the same local search with the unseen-gram term, from every start and from
             # the best map without it; the best of these under the full score wins
-            best_s = -np.inf
+            best_s, best_gram_a = -np.inf, best_a   # kept if none scores finitely
             for a in starts + [best_a]:
                 _, inv = np.unique(np.asarray(a), return_inverse=True)
                 part = _Partition(gram.xs, inv, self._inv_var, self._log_psi,
@@ -2424,6 +2528,8 @@ def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
     if space is None:
         space = default_space(arr.shape[1])
     arr = space.validate(arr)
+    # also for spaces whose validate does not bound the values
+    _check_magnitude(arr, 'fingerprint', label_features(space))
     return arr, space
 
 
@@ -2477,7 +2583,8 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     Raises
     ------
     InputError
-        Bad history (empty, NaN, wrong length), bad n, T < n, bad mode or parameters.
+        Bad history (empty, NaN, wrong length, values beyond :data:`MAX_MAGNITUDE`),
+        bad n, T < n, bad mode or parameters.
 
     Examples
     --------
