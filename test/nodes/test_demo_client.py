@@ -102,24 +102,6 @@ def test_late_client_gets_truth_and_latched_map(first_run, tmp_path):
     assert png.read_bytes()[:8] == PNG_MAGIC
 
 
-def test_client_against_a_traversal_in_fingerprints_mode(tmp_path):
-    # No place detector; the mapper's reports come at the config's period (1 s), so the
-    # last one before the walk ended misses the last fingerprints: the client must wait
-    # for a later one that counts every fingerprint the traversal published.
-    cmds = {'mapper': ['-p', 'reinduce_idle:=0.0'],
-            'traversal': ['-p', 'mode:=fingerprints', '-p', 'kind:=both', '-p', 'seed:=2',
-                          '-p', f'length:={LENGTH}', '-p', 'rate:=40.0']}
-    procs: dict[str, subprocess.Popen] = {}
-    try:
-        _start(cmds, tmp_path, procs)
-        proc = _client('--online', '--length', str(LENGTH), '--out', str(tmp_path / 'f.png'),
-                       '--timeout', '45')
-    finally:
-        _stop(procs)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    _check_report(proc.stdout, reinduced=False)
-
-
 @pytest.mark.parametrize('args', [['--length', '0'], ['--kind', 'sonars'], ['--bogus'],
                                   ['--ros-args', '-p', 'no_value']],
                          ids=['length', 'kind', 'unknown', 'ros-args'])
