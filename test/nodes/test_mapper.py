@@ -30,7 +30,8 @@ from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.environments import random_traversal  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
-from topomap_ros.core.particle_filter import default_params, induce_pf  # noqa: E402
+from topomap_ros.core.particle_filter import (  # noqa: E402
+    ParticleFilter, default_params, induce_pf)
 from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
@@ -240,6 +241,47 @@ def test_consistency_off_the_path_then_published_with_the_same_map(harness):
     d = h.diag_after(lambda d: d.get('consistency_update') == str(last['update']))
     assert float(d['consistency']) == pytest.approx(last['consistency'], abs=1e-4)
     assert math.isfinite(float(d['consistency_ms']))
+
+
+def test_mapping_goes_on_while_a_consistency_is_computed(harness, monkeypatch):
+    # On a long history one consistency takes seconds; it used to hold the worker's
+    # lock, so no fingerprint was mapped or published until it was done.
+    armed, started, release = threading.Event(), threading.Event(), threading.Event()
+    real = ParticleFilter.hausdorff_task
+
+    def slow(self, p):
+        task = real(self, p)
+
+        def run():
+            # any thread but the executor's: the old worker computed it itself
+            if armed.is_set() and threading.current_thread() is not threading.main_thread():
+                started.set()
+                release.wait(10.0)
+            return task()
+        return run
+
+    monkeypatch.setattr(ParticleFilter, 'hausdorff_task', slow)
+    h = harness()
+    X = _fingerprints(15, seed=5)
+    try:
+        for i, x in enumerate(X[:6]):
+            h.publish('sonar_radius', x)
+            h.wait_assignment(i + 1)
+        armed.set()
+        h.publish('sonar_radius', X[6])
+        h.wait_assignment(7)
+        assert h.spin_until(started.is_set, 5.0)   # a computation is under way
+        for i, x in enumerate(X[7:], start=8):
+            h.publish('sonar_radius', x)
+            h.wait_assignment(i, timeout=5.0)      # mapped and published meanwhile
+        assert not release.is_set() and h.maps[-1]['consistency'] is None
+    finally:
+        release.set()
+    # the computation in the way is superseded; the latest map still gets its own
+    assert h.spin_until(lambda: h.maps[-1]['consistency'] is not None, 10.0)
+    assert len(h.maps[-1]['assignment']) == len(X)
+    assert h.maps[-1]['consistency'] == pytest.approx(h.mapper._pf.best().consistency,
+                                                      abs=1e-12)
 
 
 def test_save_map_computes_a_pending_consistency(harness, tmp_path):

@@ -1551,23 +1551,40 @@ class ParticleFilter:
         return c
 
     def _hausdorff(self, p: _Particle) -> float:
+        return self.hausdorff_task(p)()
+
+    def hausdorff_task(self, p: _Particle) -> Callable[[], float]:
+        """Particle ``p``'s Hausdorff distance as a call that needs neither ``p`` nor
+        the filter again.
+
+        The call works on copies of ``p``'s labels and adjacency and on the history's
+        grams so far (rows the filter never writes again), so the filter may go on
+        updating, in another thread, while it runs. It raises :class:`TooManyWalks` as
+        the distance would (or returns NaN, per ``too_many_walks``).
+        """
         if not self._ngram or p.k == 0:
-            return 0.0
-        k = p.k
-        if p.dg is None:
-            # untracked: distances for this call only; a cached table would not grow
-            # with the history's grams (only tracked particles' tables do)
-            dg = self._dg_rows(self._means(p), self._gamma[:self._ngram])
-        else:
-            dg = p.dg[:k, :self._ngram]
-        try:
-            walks = walks_of_adjacency(p.adj[:k, :k], self.n)
-        except TooManyWalks:
-            if self.too_many_walks == 'nan' and not self.uses_consistency:
-                return math.nan
-            raise
-        mask = p.visited[:k][walks].all(axis=1) if self._has_initial else None
-        return hausdorff_rows(dg, walks, mask)
+            return lambda: 0.0
+        k, n = p.k, self.n
+        grams = self._gamma[:self._ngram]
+        # untracked: distances for this call only; a cached table would not grow with
+        # the history's grams (only tracked particles' tables do)
+        dg = None if p.dg is None else p.dg[:k, :self._ngram].copy()
+        means = self._means(p) if dg is None else None          # a new array
+        adj = p.adj[:k, :k].copy()
+        visited = p.visited[:k].copy() if self._has_initial else None
+        nan_ok = self.too_many_walks == 'nan' and not self.uses_consistency
+        dg_rows = self._dg_rows
+
+        def run() -> float:
+            try:
+                walks = walks_of_adjacency(adj, n)
+            except TooManyWalks:
+                if nan_ok:
+                    return math.nan
+                raise
+            mask = visited[walks].all(axis=1) if visited is not None else None
+            return hausdorff_rows(dg if dg is not None else dg_rows(means, grams), walks, mask)
+        return run
 
     def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray) -> list[_Particle]:
         ub, parents, targets, deltas, labs = children

@@ -16,9 +16,10 @@ publishes after each update:
 
     The consistency costs more than the filter update and grows with the history, so it
     is kept off the fingerprint -> map path: a map is published at once with
-    ``"consistency": null``; when the worker is idle it computes the distance of that map
-    and publishes the same map again (same ``"update"`` and ``"stamp"``) with the value
-    filled in. That takes at most ``CONSISTENCY_DUTY`` of the worker's time (a map
+    ``"consistency": null``; when the worker is idle it has the distance of that map
+    computed in a thread of its own (on copies, so mapping goes on meanwhile) and
+    publishes the same map again (same ``"update"`` and ``"stamp"``) with the value
+    filled in. That takes at most ``CONSISTENCY_DUTY`` of the time (a map
     superseded before its turn keeps ``null``); the latest map, which a late subscriber
     gets, is always completed. ``~/save_map`` computes the current map's distance itself
     if the worker has not yet; ``~/reinduce``, ``~/reset``, an ``initial_map`` and a
@@ -116,6 +117,7 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -272,6 +274,8 @@ class Mapper(Node):
         self._cons_job: tuple[ParticleFilter, Any, PFResult] | None = None
         self._cons_last: tuple[int, float] = (0, float('nan'))   # (update, distance)
         self._cons_next = 0.0                      # perf_counter before which none starts
+        # Computes one consistency at a time, so the worker stays free to map.
+        self._cons_thread: threading.Thread | None = None
         # The current result's published JSON and its update number (None: not published).
         self._published: dict[str, Any] | None = None
         self._result_update: int | None = None
@@ -835,28 +839,44 @@ class Mapper(Node):
         return min(0.2, max(0.0, self._cons_next - time.perf_counter()))
 
     def _catch_up_consistency(self) -> None:
-        """Worker, idle: the published map's consistency; re-publish the map with it.
+        """Worker, idle (busy held): start computing the published map's consistency.
 
-        Computed outside the lock but with ``_busy`` held (nothing updates the filter
-        meanwhile, so the particle and the grams stay as they were); CONSISTENCY_DUTY
-        bounds the share of the worker's time it takes, so a long history cannot keep
-        the worker busy when fingerprints come.
+        It runs in a thread of its own on copies of what it reads
+        (:meth:`ParticleFilter.hausdorff_task`), so the worker goes on mapping: on a
+        long history one computation takes seconds, and holding ``_busy`` for it
+        stalled the maps. CONSISTENCY_DUTY bounds the share of the time it takes.
         """
         job = self._cons_job
-        if job is None:
+        if job is None or (self._cons_thread is not None and self._cons_thread.is_alive()):
             return
+        with self._lock:
+            task = job[0].hausdorff_task(job[1])
+        self._cons_next = math.inf                 # until this one is done
+        self._cons_thread = threading.Thread(target=self._run_consistency, args=(job, task),
+                                             name='mapper-consistency', daemon=True)
+        self._cons_thread.start()
+
+    def _run_consistency(self, job: tuple[ParticleFilter, Any, PFResult],
+                         task: Callable[[], float]) -> None:
+        """Consistency thread: compute, then re-publish the map with it if still current."""
         t0 = time.perf_counter()
         try:
-            dh = self._hausdorff(job[0], job[1])
-        except Exception:  # noqa: BLE001  must not end the worker; the map stays as it is
+            dh = task()
+        except TooManyWalks as err:
+            self._consistency_unavailable(err)
+            dh = math.nan
+        except Exception:  # noqa: BLE001  must not pass silently; the map stays as it is
             self._diag.problem('consistency_error', 'consistency computation failed:\n'
                                + traceback.format_exc())
             dh = math.nan
         t1 = time.perf_counter()
         self._cons_ms = (t1 - t0) * 1e3
-        self._cons_next = t1 + (t1 - t0) * (1.0 / CONSISTENCY_DUTY - 1.0)
         with self._lock:
-            self._set_consistency(job, dh)
+            if not self._stop.is_set():           # publishers may be gone at shutdown
+                self._set_consistency(job, dh)
+        self._cons_next = t1 + (t1 - t0) * (1.0 / CONSISTENCY_DUTY - 1.0)
+        with self._cv:
+            self._cv.notify()                      # the worker may start the next one
 
     def _publish(self) -> None:
         """Publish map and current place, queue the markers (called with the lock held)."""
@@ -1173,7 +1193,9 @@ class Mapper(Node):
             if self._worker is not None and self._worker.is_alive():
                 self._worker.join(timeout=10.0)
         self._stop_pool()
-        super().destroy_node()
+        # under the lock: the consistency thread checks _stop and publishes under it
+        with self._lock:
+            super().destroy_node()
 
 
 class _ProcessDied(Exception):
