@@ -640,10 +640,13 @@ def test_initial_map_is_published_at_once_and_extended(harness, tmp_path):
     assert h2.spin_until(lambda: h2.maps, 5.0)
     first = h2.maps[0]
     assert first['kind'] == 'sonar_radius' and first['assignment'] == []
+    # no fingerprint yet: where the robot is and how consistent the map is are unknown
+    assert first['current_place'] == -1 and first['consistency'] is None
     assert nx.is_isomorphic(nx.node_link_graph(first, edges='edges'), G0)
     for x in X[:5]:
         h2.publish('sonar_radius', x)
     data = h2.wait_assignment(5)
+    assert h2.spin_until(lambda: h2.maps[-1]['consistency'] is not None, 5.0)  # n = 3 grams
     assert set(G0.nodes) <= {n['id'] for n in data['nodes']}
     assert math.isfinite(data['weight'])
     # reset goes back to the initial map

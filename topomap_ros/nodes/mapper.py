@@ -573,6 +573,9 @@ class Mapper(Node):
                 self._result = pf.best()
             except InputError:            # no observation and no initial map yet
                 self._result = None
+            if self._result is not None and pf.t < pf.n:
+                # no gram to measure it by: unknown (null), not a perfect 0
+                self._result = dataclasses.replace(self._result, consistency=math.nan)
             return
         p = pf._best_particle()
         if consistency:
