@@ -669,10 +669,24 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     logw = np.asarray(logw, dtype=np.float64)
     if logw.ndim != 1:   # a 2-D array would be resampled flattened
         raise InputError(f'logw must have shape (M,), got {logw.shape}')
-    w = normalise_log_weights(logw)
+    return _systematic_draw(normalise_log_weights(logw), size, rng)
+
+
+def _systematic_draw(w: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` indices into ``w`` (weights, any positive scale), drawn systematically."""
     cs = _cumulative(w)
-    pos = (rng.random() + np.arange(size)) / size
+    pos = (rng.random() + np.arange(count)) / count
     return np.minimum(np.searchsorted(cs, pos, side='right'), len(w) - 1)
+
+
+def _thinned(keep: np.ndarray, keep_lw: np.ndarray, pick: np.ndarray, log_c: float
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """The kept children with their log-weights, then the drawn ones, each ``1 / c``."""
+    pick = np.unique(pick)
+    idx = np.concatenate([keep, pick])
+    lw = np.concatenate([keep_lw, np.full(len(pick), -log_c)])
+    lw -= np.logaddexp.reduce(lw)
+    return idx, lw
 
 
 #: :func:`optimal_resample` computes in linear space while every non-zero normalised
@@ -740,17 +754,9 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
             break
     if c is None:  # c q_k rounded to 1 at k = size - 1: the rest is below 1e-16 of q_k
         return order[:size], np.log(qs[:size] / qs[:size].sum())
-    keep = order[:kept]
     rest = np.sort(order[kept:])
-    need = size - kept
-    cs = _cumulative(q[rest])
-    pos = (rng.random() + np.arange(need)) / need
-    pick = rest[np.minimum(np.searchsorted(cs, pos, side='right'), len(rest) - 1)]
-    pick = np.unique(pick)
-    idx = np.concatenate([keep, pick])
-    lw = np.concatenate([np.log(qs[:kept]), np.full(len(pick), -math.log(c))])
-    lw -= np.logaddexp.reduce(lw)
-    return idx, lw
+    pick = rest[_systematic_draw(q[rest], size - kept, rng)]
+    return _thinned(order[:kept], np.log(qs[:kept]), pick, math.log(c))
 
 
 def _optimal_resample_log(logw: np.ndarray, q: np.ndarray, alive: np.ndarray, size: int,
@@ -780,19 +786,10 @@ def _optimal_resample_log(logw: np.ndarray, q: np.ndarray, alive: np.ndarray, si
         log_more = np.log(size - 1 - np.arange(size))
     kept = int(np.flatnonzero(log_more + lqs[:size] < log_tail[1:size + 1])[0])
     log_c = math.log(size - kept) - float(log_tail[kept])
-    keep = order[:kept]
     rest_rank = np.sort(rank[kept:])                       # the others, in child order
-    rest = alive[rest_rank]
     lr = lq[rest_rank]
-    need = size - kept
-    cs = _cumulative(np.exp(lr - lr.max()))
-    pos = (rng.random() + np.arange(need)) / need
-    pick = rest[np.minimum(np.searchsorted(cs, pos, side='right'), len(rest) - 1)]
-    pick = np.unique(pick)
-    idx = np.concatenate([keep, pick])
-    lw = np.concatenate([lqs[:kept], np.full(len(pick), -log_c)])
-    lw -= np.logaddexp.reduce(lw)
-    return idx, lw
+    pick = alive[rest_rank][_systematic_draw(np.exp(lr - lr.max()), size - kept, rng)]
+    return _thinned(order[:kept], lqs[:kept], pick, log_c)
 
 
 #: Default rounds of the iterated local search of the refinement (perturb the best
