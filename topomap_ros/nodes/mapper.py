@@ -274,8 +274,6 @@ class Mapper(Node):
         self._cons_job: tuple[ParticleFilter, Any, PFResult] | None = None
         self._cons_last: tuple[int, float] = (0, float('nan'))   # (update, distance)
         self._cons_next = 0.0                      # perf_counter before which none starts
-        # Computes one consistency at a time, so the worker stays free to map.
-        self._cons_thread: threading.Thread | None = None
         # The current result's published JSON and its update number (None: not published).
         self._published: dict[str, Any] | None = None
         self._result_update: int | None = None
@@ -589,8 +587,12 @@ class Mapper(Node):
 
     def _hausdorff(self, pf: ParticleFilter, p: Any) -> float:
         """The Hausdorff distance of particle ``p``'s map, NaN if it has too many walks."""
+        return self._distance(pf.hausdorff_task(p))
+
+    def _distance(self, task: Callable[[], float]) -> float:
+        """``task()`` (a :meth:`ParticleFilter.hausdorff_task`), NaN if too many walks."""
         try:
-            return pf._hausdorff(p)
+            return task()
         except TooManyWalks as err:
             self._consistency_unavailable(err)
             return math.nan
@@ -850,36 +852,34 @@ class Mapper(Node):
         stalled the maps. CONSISTENCY_DUTY bounds the share of the time it takes.
         """
         job = self._cons_job
-        if job is None or (self._cons_thread is not None and self._cons_thread.is_alive()):
+        if job is None:
             return
         with self._lock:
             task = job[0].hausdorff_task(job[1])
-        self._cons_next = math.inf                 # until this one is done
-        self._cons_thread = threading.Thread(target=self._run_consistency, args=(job, task),
-                                             name='mapper-consistency', daemon=True)
-        self._cons_thread.start()
+        self._cons_next = math.inf                 # no other one until this one is done
+        threading.Thread(target=self._run_consistency, args=(job, task),
+                         name='mapper-consistency', daemon=True).start()
 
     def _run_consistency(self, job: tuple[ParticleFilter, Any, PFResult],
                          task: Callable[[], float]) -> None:
         """Consistency thread: compute, then re-publish the map with it if still current."""
         t0 = time.perf_counter()
         try:
-            dh = task()
-        except TooManyWalks as err:
-            self._consistency_unavailable(err)
-            dh = math.nan
+            dh = self._distance(task)
         except Exception:  # noqa: BLE001  must not pass silently; the map stays as it is
             self._diag.problem('consistency_error', 'consistency computation failed:\n'
                                + traceback.format_exc())
             dh = math.nan
         t1 = time.perf_counter()
         self._cons_ms = (t1 - t0) * 1e3
-        with self._lock:
-            if not self._stop.is_set():           # publishers may be gone at shutdown
-                self._set_consistency(job, dh)
-        self._cons_next = t1 + (t1 - t0) * (1.0 / CONSISTENCY_DUTY - 1.0)
-        with self._cv:
-            self._cv.notify()                      # the worker may start the next one
+        try:
+            with self._lock:
+                if not self._stop.is_set():       # publishers may be gone at shutdown
+                    self._set_consistency(job, dh)
+        finally:                                  # whatever happened, the next one may start
+            self._cons_next = t1 + (t1 - t0) * (1.0 / CONSISTENCY_DUTY - 1.0)
+            with self._cv:
+                self._cv.notify()
 
     def _publish(self) -> None:
         """Publish map and current place, queue the markers (called with the lock held)."""
