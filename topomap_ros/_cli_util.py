@@ -6,6 +6,7 @@ import argparse
 import errno
 import math
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -16,7 +17,7 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'MAX_PARTICLES', 'MAX_LENGTH']
+           'Distinct', 'split_ros_args', 'rcl_text', 'MAX_PARTICLES', 'MAX_LENGTH']
 
 EXIT_INPUT = 2
 
@@ -125,3 +126,39 @@ def probe_writable(folder: str | os.PathLike[str]) -> None:
     """
     with tempfile.TemporaryFile(dir=folder):
         pass
+
+
+def split_ros_args(argv: list[str]) -> list[str]:
+    """``argv`` without its ROS arguments (``--ros-args ...``), checked before rclpy.init.
+
+    rcl's own log lines on the way (a warning before the error) are silenced, so that the
+    error is one line; init applies the arguments' log levels afterwards.
+
+    Raises
+    ------
+    InputError
+        For ROS arguments rcl does not know or cannot parse.
+    """
+    from rclpy import logging as rcl_logging  # noqa: PLC0415  (ROS only where used)
+    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError  # noqa: PLC0415
+    from rclpy.utilities import remove_ros_args  # noqa: PLC0415
+
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+
+    level = rcl_logging.get_logger_level('rcl')
+    rcl_logging.set_logger_level('rcl', rcl_logging.LoggingSeverity.FATAL)
+    try:
+        return remove_ros_args(argv)
+    except UnknownROSArgsError as err:
+        raise InputError(f'unknown ROS arguments {err}') from None
+    except RCLError as err:
+        # the part a user can act on: not the lexer's detail after '. Error:'
+        text = rcl_text(err).removeprefix('Failed to parse ROS arguments: ')
+        raise InputError(f'bad ROS arguments: {text.split(". Error:")[0]}') from None
+    finally:
+        rcl_logging.set_logger_level('rcl', level)
+
+
+def rcl_text(err: BaseException) -> str:
+    """An rcl error message on one line, without the C source location."""
+    return re.sub(r',? at \S+\.c:\d+', '', ' '.join(str(err).split()))

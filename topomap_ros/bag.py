@@ -59,7 +59,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import re
 import shutil
 import sqlite3
 import struct
@@ -73,7 +72,8 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
-                                   non_negative_arg, one_line_parser, positive_arg, seed_arg)
+                                   non_negative_arg, one_line_parser, positive_arg, rcl_text,
+                                   seed_arg, split_ros_args)
 from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
 
@@ -173,14 +173,6 @@ def _typestore():
     from rosbags.typesys import Stores, get_typestore
 
     return get_typestore(Stores.ROS2_JAZZY)
-
-
-def _open_writer(out: str | Path, storage: str):
-    from rosbags.rosbag2 import Writer
-
-    out = Path(out)
-    _refuse_existing(out)
-    return Writer(out, version=9, storage_plugin=_storage_plugin(storage))
 
 
 def _refuse_existing(out: Path) -> None:
@@ -574,38 +566,10 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
     discovery_timeout = nonnegative_real('discovery_timeout', discovery_timeout)
     plugin = _storage_plugin(storage)
     if args:
-        _check_ros_args(list(args))
+        split_ros_args(list(args))
     with _staged_bag(out) as path:            # an unwritable out fails before ROS starts
         return _record(path, out, topics, duration, count, plugin, discovery_timeout,
                        args, drain)
-
-
-def _check_ros_args(args: list) -> None:
-    """InputError for ROS arguments rcl cannot parse, before rclpy.init.
-
-    rcl's own log lines on the way (a warning before the error) are silenced, so that the
-    error is one line; init applies the arguments' log levels afterwards.
-    """
-    from rclpy import logging as rcl_logging
-    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
-    from rclpy.utilities import remove_ros_args
-
-    level = rcl_logging.get_logger_level('rcl')
-    rcl_logging.set_logger_level('rcl', rcl_logging.LoggingSeverity.FATAL)
-    try:
-        remove_ros_args(args)
-    except UnknownROSArgsError as err:
-        raise InputError(f'unknown ROS arguments {err}') from None
-    except RCLError as err:
-        text = _rcl_text(err).removeprefix('Failed to parse ROS arguments: ')
-        raise InputError(f'bad ROS arguments: {text}') from None
-    finally:
-        rcl_logging.set_logger_level('rcl', level)
-
-
-def _rcl_text(err: BaseException) -> str:
-    """An rcl error message on one line, without the C source location."""
-    return re.sub(r',? at \S+\.c:\d+', '', ' '.join(str(err).split()))
 
 
 class _Interrupted(Exception):
@@ -664,7 +628,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
 
     def refused(what: str, err: BaseException) -> Exception:
         # after a signal rcl fails on the shut-down context: an interruption, not input
-        return _Interrupted() if not running() else InputError(f'{what}: {_rcl_text(err)}')
+        return _Interrupted() if not running() else InputError(f'{what}: {rcl_text(err)}')
 
     with _quiet_signals(signalled):
         try:
@@ -673,7 +637,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
                        signal_handler_options=SignalHandlerOptions.ALL)
         except (RCLError, UnknownROSArgsError) as err:
             rclpy.try_shutdown(context=context)
-            raise InputError(f'bad ROS arguments: {_rcl_text(err)}') from None
+            raise InputError(f'bad ROS arguments: {rcl_text(err)}') from None
         node = executor = writer = None
         counts: dict[str, int] = {}
         failed = True

@@ -48,7 +48,8 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros._cli_util import (float_arg, length_arg, odd_arg, one_line_parser,
-                                   particles_arg, positive_arg, seed_arg, writable_dir)
+                                   particles_arg, positive_arg, seed_arg, split_ros_args,
+                                   writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'mapper_done',
@@ -889,20 +890,15 @@ def client_main(argv: list[str] | None = None) -> int:
         0 when the map was received and reported, 1 when none came in time, 2 for bad
         arguments, 130 when interrupted.
     """
-    from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError  # noqa: PLC0415
-    from rclpy.utilities import remove_ros_args  # noqa: PLC0415
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
 
     full = ['demo_client', *(sys.argv[1:] if argv is None else argv)]
     try:
-        own = remove_ros_args(full)[1:]
-    except UnknownROSArgsError as err:
-        print(f'demo_client: unknown ROS arguments {err} (own options go before '
-              f'--ros-args, or after a closing --)', file=sys.stderr)
-        return 2
-    except RCLError as err:
-        # rcl's message ends in source locations: keep the part a user can act on
-        print(f'demo_client: bad --ros-args: {str(err).split(". Error:")[0]}',
-              file=sys.stderr)
+        own = split_ros_args(full)[1:]
+    except InputError as err:
+        hint = (' (own options go before --ros-args, or after a closing --)'
+                if str(err).startswith('unknown') else '')
+        print(f'demo_client: {err}{hint}', file=sys.stderr)
         return 2
     args = _client_parser().parse_args(own)
     if not _check_out(args.out, 'demo_client'):

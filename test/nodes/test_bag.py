@@ -293,7 +293,8 @@ def test_usage_errors_are_one_line_and_exit_2(argv, tmp_path):
 
 def _bad_bag(out, records):
     """A bag of (topic, msgtype, raw CDR bytes) records, 10 ms apart."""
-    writer = bag._open_writer(out, 'sqlite3')
+    from rosbags.rosbag2 import Writer
+    writer = Writer(out, version=9, storage_plugin=bag._storage_plugin('sqlite3'))
     ts = bag._typestore()
     conns = {}
     with writer:
