@@ -112,6 +112,8 @@ def test_a_report_short_of_fingerprints_says_where_the_visits_went():
     assert 'fingerprints: 2 for 3 visits (NOT one per visit)' in text
     assert ('traversal published 15 scans; detector received 14 scans and 3 images; '
             'detected 2 visits; published 2 fingerprints; problems: missing_image 1') in text
+    res.traversal_diag = {'replayed/sonar/scan': '15'}          # a bag's replayed scans
+    assert 'traversal published 15 scans; detector received' in demo._describe(res)
     res.visits, res.fingerprints = 2, 2
     assert 'detector received' not in demo._describe(res)
 

@@ -17,7 +17,8 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'split_ros_args', 'rcl_text', 'MAX_PARTICLES', 'MAX_LENGTH']
+           'Distinct', 'split_ros_args', 'rcl_text', 'MAX_PARTICLES', 'MAX_LENGTH',
+           'MIN_RATE', 'MAX_RATE']
 
 EXIT_INPUT = 2
 
@@ -85,6 +86,9 @@ def count_upto(limit: int) -> Callable[[str], int]:
 MAX_LENGTH = 1_000_000
 particles_arg = count_upto(MAX_PARTICLES)
 length_arg = count_upto(MAX_LENGTH)
+#: The traversal node's rate range (scans or visits per second), which the demo checks
+#: before it starts the node.
+MIN_RATE, MAX_RATE = 0.1, 2000.0
 
 
 class Distinct(argparse.Action):

@@ -47,9 +47,9 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import (float_arg, length_arg, odd_arg, one_line_parser,
-                                   particles_arg, positive_arg, seed_arg, split_ros_args,
-                                   writable_dir)
+from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
+                                   one_line_parser, particles_arg, positive_arg, seed_arg,
+                                   split_ros_args, writable_dir)
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'mapper_done',
@@ -758,7 +758,9 @@ def _describe(res: PipelineResult) -> str:
 def detector_counts(res: PipelineResult) -> str:
     """Where visits went missing: the traversal's and the detector's counts and problems."""
     t, d = res.traversal_diag, res.detector_diag
-    parts = [f'traversal published {t.get("scans_published", "?")} scans',
+    scans = (traversal_sent(t, 'scans') if any(k in t for k in _SENT_KEYS['scans'])
+             else '?')                                  # simulated or replayed
+    parts = [f'traversal published {scans} scans',
              f'detector received {d.get("scans_received", "?")} scans and '
              f'{d.get("images_received", "?")} images',
              f'detected {d.get("visits_detected", "?")} visits',
@@ -779,7 +781,8 @@ def _parser() -> argparse.ArgumentParser:
                     help='fingerprint kind (default both: sonar radius + colour histogram)')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
     # the traversal node's range: past it the node would refuse the rate after start-up
-    ap.add_argument('--rate', type=float_arg(lambda r: 0.1 <= r <= 2000.0, 'a rate in [0.1, 2000]'),
+    ap.add_argument('--rate', type=float_arg(lambda r: MIN_RATE <= r <= MAX_RATE,
+                                             f'a rate in [{MIN_RATE:g}, {MAX_RATE:g}]'),
                     default=None,
                     help='traversal rate: scans/s (sensors, default 200) or visits/s (50)')
     ap.add_argument('--n', type=odd_arg, default=5, help='gram length (default 5)')

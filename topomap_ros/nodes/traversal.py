@@ -84,6 +84,7 @@ from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
+from topomap_ros._cli_util import MAX_LENGTH, MAX_RATE, MIN_RATE
 from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
@@ -124,10 +125,10 @@ class Traversal(Node):
         p('mode', 'sensors', _desc('sensors | fingerprints | bag', choices=MODES))
         p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
                            lo=-1, hi=2**31 - 1, integer=True))
-        p('length', 100, _desc('number of place visits', lo=1, hi=1_000_000, integer=True))
+        p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
         p('start', -1, _desc('start place (0..10), -1 = random', lo=-1, hi=10, integer=True))
         p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
-                              '(fingerprints)', lo=0.1, hi=2000.0))
+                              '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
         p('scans_between_places', 3, _desc('corridor scans before each visit',
                                            lo=0, hi=1000, integer=True))
         p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
