@@ -1,12 +1,16 @@
 """The package builds on a real ROS 2 install: package.xml and the requirements files
-cover every import of the installed code (package, launch files), and the pins agree."""
+cover every import of the installed code (package, launch files), the pins agree, and
+``colcon build`` installs scripts, data and share files where ``ros2 run`` and
+``ros2 launch`` look for them."""
 
 from __future__ import annotations
 
 import ast
+import os
 import configparser
 import importlib.metadata
 import re
+import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -94,3 +98,59 @@ def test_the_license_file_names_the_license_package_xml_declares():
     text = (ROOT / 'LICENSE').read_text()
     assert text.startswith('BSD 3-Clause License') and 'Neither the name of' in text
     assert "'LICENSE'" in (ROOT / 'setup.py').read_text()       # installed with the package
+
+
+def _colcon_install(tmp: Path) -> Path:
+    """``colcon build`` of this source tree into ``tmp``; the package's install prefix."""
+    colcon = Path(sys.executable).parent / 'colcon'
+    proc = subprocess.run(
+        [str(colcon), '--log-base', str(tmp / 'log'), 'build', '--paths', str(ROOT),
+         '--build-base', str(tmp / 'build'), '--install-base', str(tmp / 'install')],
+        cwd=tmp, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return tmp / 'install' / 'topomap_ros'
+
+
+def test_colcon_build_installs_what_ros2_run_and_ros2_launch_look_for(tmp_path):
+    prefix = _colcon_install(tmp_path)
+    scripts = {ep.name for ep in importlib.metadata.distribution('topomap_ros').entry_points
+               if ep.group == 'console_scripts'}
+    assert scripts >= {'mapper', 'place_detector', 'traversal', 'demo_client', 'topomap'}
+    assert {p.name for p in (prefix / 'lib' / 'topomap_ros').iterdir()} == scripts
+    share = prefix / 'share' / 'topomap_ros'
+    assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
+            / 'topomap_ros').is_file()
+    for rel in ['package.xml', 'LICENSE', *(f'config/{p.name}' for p in ROOT.glob('config/*')),
+                *(f'launch/{p.name}' for p in ROOT.glob('launch/*.py'))]:
+        assert (share / rel).read_bytes() == (ROOT / rel).read_bytes(), rel
+
+    # The installed copy, not this source tree, answers, and finds its data and scripts
+    # the way it would after `source install/setup.bash` (no scripts on PATH).
+    site = next((prefix / 'lib').glob('python3*/site-packages'))
+    env = {**os.environ, 'PYTHONPATH': str(site), 'AMENT_PREFIX_PATH': str(prefix),
+           'PATH': '/usr/bin:/bin'}
+    probe = ("import sys; sys.executable = '/nonexistent/python'\n"
+             "import topomap_ros, topomap_ros.demo as d\n"
+             "from topomap_ros.core import wean_hall\n"
+             "print(topomap_ros.__file__); print(d.config_dir()); print(d.console_script('mapper'))\n"
+             "print(sum(len(v) for v in wean_hall.sonar_recordings().values()),"
+             " sum(len(v) for v in wean_hall.panoramas().values()))\n")
+    proc = subprocess.run([sys.executable, '-c', probe], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    module, config, mapper, counts = proc.stdout.splitlines()
+    assert Path(module).is_relative_to(site)
+    assert Path(config) == share / 'config'
+    assert Path(mapper) == prefix / 'lib' / 'topomap_ros' / 'mapper'
+    assert counts == '105 45'
+
+    # An installed console script runs (as `ros2 run topomap_ros topomap` would start it).
+    topomap = prefix / 'lib' / 'topomap_ros' / 'topomap'
+    (tmp_path / 'labels.txt').write_text('\n'.join('ababcbcbab'))   # a path a-b-c
+    for args in (['induce', '--history', 'labels.txt', '--n', '3', '--method', 'sls',
+                  '--seed', '0', '--out', 'map.json'],
+                 ['grams', '--graph', 'map.json', '--n', '3', '--count']):
+        proc = subprocess.run([str(topomap), *args], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout) == 6    # aba abc bab bcb cba cbc

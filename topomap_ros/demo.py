@@ -69,15 +69,26 @@ def config_dir() -> Path:
 
 
 def console_script(name: str) -> str:
-    """Path of console script ``name`` of this interpreter's environment."""
+    """Path of console script ``name``: this interpreter's environment, PATH, else ament.
+
+    A colcon install puts the scripts in ``<prefix>/lib/topomap_ros`` (where ``ros2 run``
+    looks), which is on neither.
+    """
     local = Path(sys.executable).parent / name
     if local.is_file():
         return str(local)
     found = shutil.which(name)
-    if found is None:
-        raise FileNotFoundError(f'console script {name!r} not found next to {sys.executable} '
-                                f'nor on PATH (pip install -e . ?)')
-    return found
+    if found is not None:
+        return found
+    try:
+        from ament_index_python.packages import get_package_prefix  # noqa: PLC0415
+        installed = Path(get_package_prefix('topomap_ros')) / 'lib' / 'topomap_ros' / name
+    except (ImportError, LookupError, OSError):   # no ament, not installed, no prefix path
+        installed = None
+    if installed is not None and installed.is_file():
+        return str(installed)
+    raise FileNotFoundError(f'console script {name!r} not found next to {sys.executable}, '
+                            f'on PATH nor in an ament prefix (pip install -e . ?)')
 
 
 def visited_graph(true_places: list[int]) -> nx.Graph:
