@@ -144,3 +144,47 @@ def test_random_traversal_bad():
 def test_sizes_are_whole_numbers_in_range(call, words):
     with pytest.raises(InputError, match=words):
         call()
+
+
+def is_hamiltonian_path(p, side):
+    adjacent = all(abs(a // side - b // side) + abs(a % side - b % side) == 1
+                   for a, b in zip(p, p[1:]))
+    return adjacent and sorted(p) == list(range(side * side))
+
+
+def test_hamiltonian_path_starts_as_a_snake_and_every_move_keeps_it_valid():
+    assert random_hamiltonian_path(4, moves=0, seed=0) == [
+        0, 1, 2, 3, 7, 6, 5, 4, 8, 9, 10, 11, 15, 14, 13, 12]
+    for moves in (1, 2, 5, 20):
+        for s in range(4):
+            assert is_hamiltonian_path(random_hamiltonian_path(4, moves=moves, seed=s), 4)
+
+
+def test_hamiltonian_path_moves_both_ends():
+    # backbite moves act on a randomly chosen end: neither end stays where the snake
+    # put it (0 and 30 on a 6 x 6 grid)
+    paths = [random_hamiltonian_path(6, seed=s) for s in range(10)]
+    assert len({p[0] for p in paths}) > 1 and len({p[-1] for p in paths}) > 1
+    assert len({frozenset((p[0], p[-1])) for p in paths}) > 1
+    assert not all({p[0], p[-1]} & {0, 30} for p in paths)
+
+
+@pytest.mark.parametrize('side', [1, 2])
+def test_hamiltonian_paths_of_tiny_grids(side):
+    for s in range(3):
+        assert is_hamiltonian_path(random_hamiltonian_path(side, seed=s), side)
+    assert random_hamiltonian_path(1, seed=0) == [0]
+
+
+def test_a_tiny_label_ratio_still_gives_one_label():
+    # 0.01 * 25 = 0.25 rounds to 0 labels; at least one is used
+    assert assign_labels(25, 0.01, seed=0) == ['L0'] * 25
+    G = grid_environment(25, 'full', 0.01, seed=0)
+    assert {lab for _, lab in G.nodes(data='label')} == {'L0'}
+
+
+def test_half_n_edges_may_be_every_grid_edge():
+    G = grid_environment(25, 'half', 1.0, seed=3, n_edges=40)
+    assert sorted(G.edges) == sorted(grid_edges(5))
+    with pytest.raises(InputError, match='n_edges'):
+        grid_environment(25, 'half', 1.0, seed=3, n_edges=41)

@@ -6,6 +6,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from topomap_ros.core import exact as exact_module
 from topomap_ros.core.environments import grid_environment, history_of, random_traversal
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.exact import (
@@ -431,3 +432,64 @@ def test_brute_force_perturbed_gram_sets():
             check_result(res, gamma, n)
             assert sizes[0] == res.size
     assert outcomes == {'infeasible', 'optimal'}
+
+
+def leaves_around_centres(pairs):
+    """A path x - C - y per pair: C's half walks C-x, C-y are compatible for these pairs."""
+    G = nx.Graph()
+    for k, (x, y) in enumerate(pairs):
+        G.add_nodes_from([(3 * k, {'label': x}), (3 * k + 1, {'label': 'C'}),
+                          (3 * k + 2, {'label': y})])
+        G.add_edges_from([(3 * k, 3 * k + 1), (3 * k + 1, 3 * k + 2)])
+    return G
+
+
+def test_label_lower_bound_is_a_largest_incompatible_set_not_a_greedy_one():
+    # C's half walks C-x and C-y are compatible (x-C-y is a gram) exactly for the
+    # pairs below, a 4-cycle a-b-d-c and a triangle d-e-f.  {b, c, e} are pairwise
+    # incompatible, so every map needs three C's; the min-degree greedy finds only two
+    # (it takes a, which rules out b and c, and then one of the triangle d, e, f).
+    pairs = [('a', 'b'), ('a', 'c'), ('b', 'd'), ('c', 'd'), ('d', 'e'), ('d', 'f'), ('e', 'f')]
+    gamma = grams_of_graph(leaves_around_centres(pairs), 3)
+    bound = gram_lower_bound(gamma, 3)
+    assert bound['C'] == 3
+    assert all(bound[x] == 1 for x in 'abcdef')
+    # the bound is not tight: a C's neighbours are pairwise compatible, and covering
+    # the four cycle edges and the triangle takes five C's, plus one per other label
+    res = solve_exact(gamma, 3, connected=False, check_unique=False)
+    assert res.label_lower_bounds == bound and res.size == 11
+
+
+def test_lower_bound_after_a_timeout_is_one_more_than_the_sizes_refuted(monkeypatch):
+    # Compatibility of C's neighbours is the 8-cycle a-b-...-h: the per-label bounds
+    # give 4 C's + 8 leaves = 12, but a C's neighbours must be pairwise compatible (an
+    # edge of the cycle at most) and all 8 edges need a C: the minimum is 16.  Sizes
+    # 12 to 15 are refuted one after the other (the last two sizes in one model);
+    # stop the search after the K-th refutation and the proved bound must be 12 + K.
+    cyc = 'abcdefgh'
+    gamma = grams_of_graph(leaves_around_centres(zip(cyc, cyc[1:] + cyc[0])), 3)
+    full = solve_exact(gamma, 3, connected=False, check_unique=False)
+    assert full.status == 'optimal' and full.size == 16
+    assert sum(full.label_lower_bounds.values()) == 12
+    solve = exact_module._Clock.solve
+    for stop_after in (1, 2, 3, 4):
+        refuted = []
+
+        def solve_until_refuted(self, solver, assumptions):
+            if len(refuted) == stop_after:
+                raise exact_module._Timeout
+            answer = solve(self, solver, assumptions)
+            if not answer:
+                refuted.append(True)
+            return answer
+        monkeypatch.setattr(exact_module._Clock, 'solve', solve_until_refuted)
+        res = solve_exact(gamma, 3, connected=False, check_unique=False)
+        assert len(refuted) == stop_after and res.status == 'unknown' and res.graph is None
+        assert res.lower_bound == 12 + stop_after
+
+
+def test_1grams_fit_in_max_vertices_equal_to_the_label_count():
+    gamma = {('A',), ('B',), ('C',)}
+    res = solve_exact(gamma, 1, max_vertices=3)
+    assert res.status == 'optimal' and res.size == 3
+    assert solve_exact(gamma, 1, max_vertices=2).status == 'infeasible'

@@ -297,3 +297,31 @@ class TestCountGrams:
     def test_bad_n(self):
         with pytest.raises(InputError):
             count_grams(nx.path_graph(2), 4)
+
+
+def test_walk_rows_are_lexicographic_whatever_the_edge_insertion_order():
+    # networkx keeps neighbours in insertion order: node 0 lists 2 before 1 here
+    G = nx.Graph()
+    G.add_nodes_from([0, 1, 2])
+    G.add_edges_from([(0, 2), (0, 1), (2, 1)])
+    assert list(G.adj[0]) == [2, 1]
+    for n in (3, 5):
+        rows = walk_array(G, n).tolist()
+        assert rows == sorted(rows)
+        A = nx.to_numpy_array(G, nodelist=[0, 1, 2], dtype=bool)
+        assert walks_of_adjacency(A, n).tolist() == rows
+
+
+def test_a_node_order_that_repeats_a_node_is_refused():
+    # same set of nodes as the graph, but one of them twice
+    G = labelled([(0, 1), (1, 2)], {0: 'A', 1: 'B', 2: 'C'})
+    with pytest.raises(InputError, match='exactly once'):
+        walk_array(G, 3, nodes=[0, 1, 2, 2])
+
+
+def test_count_walks_of_a_huge_n_is_infinite_not_nan():
+    # the triangle has 3 * 2 ** (n - 1) walks of n vertices; at n = 2000 that
+    # overflows a float, and the zero diagonal must not turn inf into NaN (0 * inf)
+    K3 = ~np.eye(3, dtype=bool)
+    assert count_walks(K3, 5) == 3 * 2 ** 4
+    assert count_walks(K3, 2000) == float('inf')

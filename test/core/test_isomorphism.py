@@ -89,3 +89,39 @@ def test_atol_must_be_a_finite_number_at_least_0(atol, words):
     H = nx.path_graph(1)
     nx.set_node_attributes(H, {0: np.array([1.05])}, 'label')
     assert is_label_isomorphic(G, H, atol=np.float32(0.1))
+
+
+def one_edge(a, b):
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: a, 1: b}, 'label')
+    return G
+
+
+def test_tolerance_is_absolute_not_relative_to_the_label_size():
+    G = one_edge(np.array([100.0]), np.array([200.0]))
+    H = one_edge(np.array([100.5]), np.array([200.0]))
+    assert not is_label_isomorphic(G, H, atol=0.1)    # 0.5 apart: more than 0.1
+    assert is_label_isomorphic(G, H, atol=0.5)
+
+
+def test_numeric_labels_without_tolerance_compare_exactly():
+    G = one_edge(np.array([1.0, 2.0]), np.array([3.0, 4.0]))
+    H = one_edge(np.array([1.0, 2.0 + 1e-12]), np.array([3.0, 4.0]))
+    assert is_label_isomorphic(G, G.copy())
+    assert not is_label_isomorphic(G, H)
+    assert is_label_isomorphic(G, H, atol=1e-9)
+
+
+def test_array_labels_of_different_lengths_never_match():
+    # [1] would broadcast against [1, 1]; a fingerprint of another length differs
+    G = one_edge(np.array([1.0]), np.array([2.0]))
+    H = one_edge(np.array([1.0, 1.0]), np.array([2.0]))
+    assert not is_label_isomorphic(G, H)
+    assert not is_label_isomorphic(G, H, atol=0.5)
+
+
+def test_non_numeric_array_labels_compare_element_by_element():
+    G = one_edge(np.array(['a', 'b']), np.array(['c', 'd']))
+    H = one_edge(np.array(['a', 'x']), np.array(['c', 'd']))
+    assert is_label_isomorphic(G, G.copy())
+    assert not is_label_isomorphic(G, H)

@@ -459,3 +459,89 @@ class TestLargeN:
                 search.adj[x].discard(y)
                 search.adj[y].discard(x)
         assert outcomes == {True, False}   # both accepted and refused edges were compared
+
+
+def test_a_gram_set_missing_one_reversal_has_no_map():
+    # The 3-grams of the path A-B-C without C-B-A: every map with the walk A-B-C also
+    # has C-B-A, so no trial may return a map, whichever gram it merges first.
+    path_abc = labelled([(0, 1), (1, 2)], {0: 'A', 1: 'B', 2: 'C'})
+    gamma = grams_of_graph(path_abc, 3) - {('C', 'B', 'A')}
+    assert ('A', 'B', 'C') in gamma
+    for s in range(8):
+        assert sls_trial(gamma, 3, seed=s) is None
+    res = induce_sls(gamma, 3, restarts=3, seed=0)
+    assert not res.success and res.graph is None and res.sizes == [None] * 3
+
+
+def two_vertex_map(connected):
+    return labelled([(0, 1)] if connected else [], {0: 'A', 1: 'B'})
+
+
+def test_induce_sls_keeps_the_first_of_the_smallest_maps(monkeypatch):
+    # trial maps of 3, 2 and 2 vertices: the result is the first 2-vertex map
+    maps = [labelled([(0, 1), (1, 2)], {0: 'A', 1: 'B', 2: 'A'}),
+            two_vertex_map(True), two_vertex_map(True)]
+    trials = iter(maps)
+    monkeypatch.setattr(sls_module, '_run_trial', lambda *args, **kw: next(trials))
+    res = induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, restarts=3, seed=0)
+    assert res.sizes == [3, 2, 2] and res.first_success == 0
+    assert res.graph is maps[1]
+
+
+def test_induce_sls_prefers_a_connected_map_among_equally_small_ones(monkeypatch):
+    maps = [two_vertex_map(False), two_vertex_map(True), two_vertex_map(False)]
+    trials = iter(maps)
+    monkeypatch.setattr(sls_module, '_run_trial', lambda *args, **kw: next(trials))
+    res = induce_sls({('A', 'B', 'A'), ('B', 'A', 'B')}, 3, restarts=3, seed=0)
+    assert res.sizes == [2, 2, 2]
+    assert res.graph is maps[1]
+
+
+def test_prefix_sets_hold_the_gram_prefixes_with_python_integer_codes():
+    # 9 labels ** 21 > int64: prefix codes are built incrementally on Python ints
+    n = 21
+    word = tuple('abcdefghi' * 3)[:n]
+    gamma = {word, word[::-1]}
+    for ix in (prepare_grams(gamma, n), prepare_grams({w[:5] for w in gamma}, 5)):
+        def code(seq):
+            c = 0
+            for x in seq:
+                c = c * ix.base + ix.labels.index(x)
+            return c
+        grams = ix.tuples()
+        assert len(ix.prefix) == ix.n + 1 and ix.prefix[0] == set()
+        for k in range(1, ix.n + 1):
+            assert ix.prefix[k] == {code(g[:k]) for g in grams}
+    assert prepare_grams(gamma, n).base ** n > np.iinfo(np.int64).max
+
+
+def test_max_trials_is_the_number_of_failed_merges_allowed():
+    # Each gram needs an edge A-B (or D-B), whose U-turn A-B-A is not in the set:
+    # every merge fails on the empty map.  max_trials = k allows k failed merges and
+    # gives up at failure k + 1; without a limit all four grams fail once.
+    gamma = {('A', 'B', 'C'), ('C', 'B', 'A'), ('A', 'B', 'D'), ('D', 'B', 'A')}
+    for k in (0, 1, 2, 3):
+        res = induce_sls(gamma, 3, restarts=1, max_trials=k, seed=0)
+        assert not res.success and res.failed_merges == k + 1
+    assert induce_sls(gamma, 3, restarts=1, seed=0).failed_merges == 4
+
+
+def test_a_failed_gram_is_not_retried_on_an_unchanged_map(monkeypatch):
+    # C-D-E can never be merged (its U-turn C-D-C is missing); A-B-A always can.
+    # A gram is retried only after the map has changed (vertices or edges added).
+    gamma = {('A', 'B', 'A'), ('B', 'A', 'B'), ('C', 'D', 'E'), ('E', 'D', 'C')}
+    attempts = []
+    merge_options = sls_module._Search.merge_options
+
+    def recording(self, g):
+        attempts.append((g, len(self.lab), sum(map(len, self.adj))))
+        return merge_options(self, g)
+    monkeypatch.setattr(sls_module._Search, 'merge_options', recording)
+    retried = 0
+    for s in range(12):
+        attempts.clear()
+        res = induce_sls(gamma, 3, restarts=1, seed=s)
+        assert not res.success
+        assert len(attempts) == len(set(attempts)) == res.picks
+        retried += len(attempts) > len({g for g, _, _ in attempts})
+    assert retried   # some orders do retry a gram, after the merge of A-B-A
