@@ -284,3 +284,69 @@ def test_exposure_compensation_parameters_must_be_numbers(kw, words):
 def test_bad_weights_are_input_errors(weights, words):
     with pytest.raises(InputError, match=words):
         FingerprintSpace('sonar_radius+rgb_hist_5x5x5', weights)
+
+
+# --------------------------------------------------------------------- found by mutation testing
+
+def test_exposure_compensation_of_a_uniform_grey_follows_the_curves_by_hand():
+    # uniform image: the surround is the grey level s itself; with a = 0.25 the
+    # brightening curve is f(x) = 1.25 x / (x + 0.25), blended in with k = (0.4 - s) / 0.4,
+    # the darkening curve 1 - f(1 - x) with k = (s - 0.6) / 0.4
+    def expected(s):
+        if s < 0.4:
+            k, curve = (0.4 - s) / 0.4, 1.25 * s / (s + 0.25)
+        elif s > 0.6:
+            k, curve = (s - 0.6) / 0.4, 1 - 1.25 * (1 - s) / (1 - s + 0.25)
+        else:
+            k, curve = 0.0, s
+        return round(255 * (s + k * (curve - s)))
+    for level in (51, 102, 128, 153, 204):          # s = 0.2, 0.4, ~0.5, 0.6, 0.8
+        img = np.full((8, 8, 3), level, np.uint8)
+        out = exposure_compensation(img)
+        assert abs(int(out[4, 4, 0]) - expected(level / 255)) <= 1, level
+    assert int(exposure_compensation(np.full((8, 8, 3), 51, np.uint8))[4, 4, 0]) == 96
+    assert int(exposure_compensation(np.full((8, 8, 3), 204, np.uint8))[4, 4, 0]) == 159
+
+
+def test_exposure_compensation_wrap_joins_the_two_ends_of_a_panorama():
+    # dark, grey and bright bands: with wrap-around the dark left edge sees the bright
+    # right edge as its surround, so rolling the panorama commutes with the compensation
+    img = _bands(width=32, height=16)
+    for shift in (5, 40, 70):
+        a = np.roll(exposure_compensation(img, wrap=True), shift, axis=1)
+        b = exposure_compensation(np.roll(img, shift, axis=1), wrap=True)
+        assert np.abs(a.astype(int) - b.astype(int)).max() <= 1
+
+
+def test_a_fused_kind_has_scale_one_and_a_single_kind_its_own():
+    assert FingerprintSpace('sonar_radius+rgb_hist_5x5x5').scale == 1.0
+    assert FingerprintSpace('rgb_hist_5x5x5+rgb_channels_3x256').scale == 1.0
+    s, c = FingerprintSpace('sonar_radius'), FingerprintSpace('rgb_hist_5x5x5')
+    assert 0 < s.scale < 1 and 0 < c.scale < 1 and s.scale != c.scale
+
+
+def test_spaces_with_different_weights_are_not_equal():
+    kind = 'sonar_radius+rgb_hist_5x5x5'
+    a = FingerprintSpace(kind)
+    b = FingerprintSpace(kind, weights={'sonar_radius': 0.9, 'rgb_hist_5x5x5': 0.1})
+    assert a != b and a == FingerprintSpace(kind) and b == FingerprintSpace(kind, b.weights)
+
+
+def test_a_histogram_kind_needs_three_equal_bin_counts():
+    for bad in ('rgb_hist_5x5x4', 'rgb_hist_4x5x5', 'rgb_hist_5x4x5'):
+        with pytest.raises(InputError, match='need rgb_hist_NxNxN'):
+            FingerprintSpace(bad)
+
+
+def test_exposure_compensation_takes_dark_equal_to_bright():
+    img = _bands()
+    out = exposure_compensation(img, dark=0.5, bright=0.5)     # 0 < dark <= bright < 1
+    assert out.shape == img.shape
+    with pytest.raises(InputError, match='need 0 < dark <= bright < 1'):
+        exposure_compensation(img, dark=0.6, bright=0.5)
+
+
+def test_a_negative_part_weight_is_refused_even_beside_a_positive_one():
+    with pytest.raises(InputError, match='weights must be finite, >= 0'):
+        FingerprintSpace('sonar_radius+rgb_hist_5x5x5',
+                         weights={'sonar_radius': -1.0, 'rgb_hist_5x5x5': 1.0})

@@ -234,3 +234,79 @@ def test_counts_are_integers_not_truncated(call):
     with pytest.raises(InputError, match='must be an integer'):
         call(pos)
     assert gvg.detect_meet_point(*pos, min_directions=np.int64(3)) is not None
+
+
+# --------------------------------------------------------------------- found by mutation testing
+
+def test_a_beam_exactly_tolerance_beyond_the_minimum_is_a_nearest_obstacle():
+    # "beams with range <= min_range + tolerance": 1.0 + 0.25 is exactly 1.25 in floats
+    inc = 2 * math.pi / 12
+    ranges = np.full(12, 5.0)
+    ranges[[0, 4, 8]] = [1.0, 1.25, 1.0]
+    assert gvg.detect_meet_point(ranges, -math.pi, inc, tolerance=0.25) == 1.0
+    assert gvg.detect_meet_point(ranges, -math.pi, inc, tolerance=0.2) is None
+
+
+def test_clusters_exactly_min_separation_apart_are_two_obstacles():
+    # facing edge beams 2 increments apart: less than 2.5 increments merges, 2 does not
+    inc = 2 * math.pi / 36
+    ranges = np.full(36, 5.0)
+    ranges[[10, 12]] = 1.0
+    _, dirs = gvg.nearest_obstacle_directions(ranges, -math.pi, inc, min_separation=2 * inc)
+    assert np.allclose(dirs, [-math.pi + 10 * inc, -math.pi + 12 * inc])
+    _, dirs = gvg.nearest_obstacle_directions(ranges, -math.pi, inc, min_separation=2.5 * inc)
+    assert dirs.size == 1
+
+
+def test_a_wall_across_the_wrap_point_is_one_obstacle_without_min_separation():
+    # contiguous beams on both sides of angle_min = -pi join even when no gap is bridged
+    scan = gvg.meet_point_scan(1.2, np.radians([180, -60, 60]), noise=0.0)
+    assert _dirs(scan, min_separation=0.0)[1].size == 3
+
+
+def test_a_wall_across_the_wrap_point_split_by_one_noisy_beam_is_one_obstacle():
+    scan = gvg.meet_point_scan(1.2, np.radians([180, -60, 60]), noise=0.0)
+    ranges = scan.ranges.copy()
+    ranges[-1] = 3.0          # the last beam (just before angle_min + 2 pi) reads far
+    _, dirs = gvg.nearest_obstacle_directions(ranges, scan.angle_min, scan.angle_increment)
+    assert sorted(np.round(np.degrees(dirs)).tolist()) == [-180.0, -60.0, 60.0]
+
+
+def test_a_meet_scan_while_at_a_place_restarts_the_exit_count():
+    # exit_after=2 needs two *consecutive* corridor scans: None, meet, None is no exit
+    d = gvg.PlaceVisitDetector(exit_after=2)
+    assert [d.update(x) for x in [1.0, None, 1.0, None, 1.2]] == [1.0, None, None, None, None]
+    assert d.visits == 1 and d.at_place
+
+
+def test_zero_ranges_are_no_readings():
+    scan = _t_junction(1.4)
+    ranges = scan.ranges.copy()
+    ranges[[20, 40, 60]] = 0.0                      # invalid beams some drivers report
+    assert gvg.detect_meet_point(ranges, scan.angle_min, scan.angle_increment) == \
+        pytest.approx(1.4)
+
+
+def test_directions_are_wrapped_into_minus_pi_to_pi():
+    scan = _t_junction(1.4)          # walls at -90, 0 and 90 deg from angle_min = -pi
+    _, dirs = gvg.nearest_obstacle_directions(scan.ranges, 0.0, scan.angle_increment)
+    assert np.all((dirs >= -math.pi) & (dirs < math.pi))
+    assert sorted(np.round(np.degrees(dirs)).tolist()) == [-180.0, -90.0, 90.0]
+
+
+def test_dead_end_walls_end_at_the_corners_and_leave_the_corridor_behind_open():
+    # side walls +-90 deg: each reaches at most half-way to the front wall (45 deg);
+    # towards the open side they stop there as well, however wide wall_half_extent is
+    scan = gvg.meet_point_scan(1.0, gvg.dead_end_directions(0.0),
+                               wall_half_extent=math.radians(80), noise=0.0)
+    behind = np.abs(np.abs(scan.angles) - math.pi) <= math.radians(40)
+    assert behind.sum() >= 10
+    assert np.all(scan.ranges[behind] == 4.0)        # open_range = max(4 r, r + 2)
+    assert _detect(scan) == pytest.approx(1.0)
+
+
+def test_simulated_ranges_are_clipped_to_the_sensor_limits():
+    c = gvg.corridor_scan(1.0, heading=0.0, open_range=50.0, noise=0.0)
+    assert c.ranges.max() == c.range_max == 10.0
+    m = gvg.meet_point_scan(0.1, n_directions=3, noise=0.2, seed=0)
+    assert m.ranges.min() == m.range_min == 0.05

@@ -85,3 +85,29 @@ def test_layout_inputs_are_checked(kw, words):
 def test_layout_object_checks_at_construction():
     with pytest.raises(InputError, match='spacing must be positive'):
         Layout(spacing=-1)                                     # was refused only at update()
+
+
+def test_without_relaxation_each_new_vertex_sits_one_spacing_from_its_placed_neighbour():
+    # a chain 0-1-2-3 grown from 0 alone: 1 is placed next to 0, then 2 next to 1, then
+    # 3 next to 2 (the vertex with the most placed neighbours first), each at distance
+    # spacing from its anchor
+    G = nx.path_graph(4)
+    for seed in range(5):
+        pos = incremental_layout(G, {0: (0.0, 0.0)}, spacing=2.0, iterations=0, seed=seed)
+        for u, v in G.edges:
+            assert np.linalg.norm(np.subtract(pos[u], pos[v])) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize('spacing', [1.5, 2.0])
+def test_a_new_vertex_between_two_fixed_neighbours_relaxes_to_edges_of_one_spacing(spacing):
+    # Fruchterman-Reingold forces k^2/d (repulsion) and d^2/k (attraction) with k =
+    # spacing balance at d = k; by symmetry the new vertex ends on the perpendicular
+    # bisector of its two fixed neighbours at distance spacing from both
+    G = nx.Graph([(0, 2), (1, 2)])
+    for seed in range(5):
+        pos = incremental_layout(G, {0: (-1.0, 0.0), 1: (1.0, 0.0)}, spacing=spacing,
+                                 seed=seed)
+        assert pos[0] == (-1.0, 0.0) and pos[1] == (1.0, 0.0)
+        for fixed in (0, 1):
+            d = np.linalg.norm(np.subtract(pos[2], pos[fixed]))
+            assert d == pytest.approx(spacing, rel=0.02)

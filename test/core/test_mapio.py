@@ -740,3 +740,54 @@ def test_read_map_json_is_as_strict_as_the_writer(tmp_path, top, words):
     path.write_text(json.dumps({**mapio.map_to_json(_attr_graph()), **top}))
     with pytest.raises(InputError, match=re.escape(words)):
         mapio.read_map_json(path)
+
+
+# ------------------------------------------------------------------ found by mutation testing
+
+def test_a_json_history_entry_of_white_space_only_is_an_empty_label(tmp_path):
+    # a label of blanks would be no word of an n-gram file (a text history drops it too)
+    p = tmp_path / 'h.json'
+    p.write_text('["A", "  \\t"]')
+    with pytest.raises(InputError, match='entry 1 is an empty label'):
+        mapio.read_history_file(p)
+
+
+def test_graphml_keeps_bool_node_ids_apart_from_ints(tmp_path):
+    # True == 1 in Python, but a bool id must come back as a bool, not be refused
+    G = nx.Graph([(True, 2)])
+    nx.set_node_attributes(G, {True: 'A', 2: 'B'}, 'label')
+    H = mapio.read_graphml(mapio.write_graphml(tmp_path / 'b.graphml', G))
+    assert sorted(H.nodes, key=repr) == [2, True]
+    assert {type(v) for v in H.nodes} == {bool, int}
+    assert H.nodes[True]['label'] == 'A' and H.has_edge(True, 2)
+
+
+def test_graphml_of_another_program_with_negative_digit_ids_reads_them_as_ints(tmp_path):
+    path = tmp_path / 'other.graphml'
+    H = nx.Graph([('-1', '0'), ('0', '1')])
+    nx.set_node_attributes(H, {'-1': 'A', '0': 'B', '1': 'C'}, 'label')
+    nx.write_graphml(H, path)                        # no node_ids attribute
+    G = mapio.read_graphml(path)
+    assert sorted(G.nodes) == [-1, 0, 1] and G.has_edge(-1, 0)
+
+
+def test_a_multigraph_is_refused_by_the_writers_and_the_reader(tmp_path):
+    M = nx.MultiGraph([(0, 1), (0, 1)])
+    nx.set_node_attributes(M, {0: 'A', 1: 'B'}, 'label')
+    with pytest.raises(InputError, match='simple undirected'):
+        mapio.map_to_json(M)
+    with pytest.raises(InputError, match='simple undirected'):
+        mapio.write_graphml(tmp_path / 'm.graphml', M)
+    data = {**mapio.map_to_json(_discrete_map()), 'multigraph': True}
+    with pytest.raises(InputError, match='undirected and simple'):
+        mapio.map_from_json(data)
+
+
+def test_json_nested_one_level_past_the_limit_is_refused(tmp_path):
+    # the counterpart of test_json_nested_up_to_the_limit_is_read: one more level
+    p = tmp_path / 'm.json'
+    attr = _nested(mapio.MAX_JSON_DEPTH - 1)      # innermost list at depth MAX + 1
+    p.write_text('{"nodes": [{"id": 0, "label": "A"}], "edges": [], "graph": {"x": '
+                 + attr + '}}')
+    with pytest.raises(InputError, match=f'nested more than {mapio.MAX_JSON_DEPTH} levels'):
+        mapio.read_map_json(p)

@@ -1044,3 +1044,131 @@ def test_refinement_falls_back_to_the_best_particle_without_a_finite_score(monke
     assert 'no start has a finite score' in caplog.text
     assert refined.assignment == plain.assignment
     assert refined.log_score == plain.log_score
+
+
+# ------------------------------------------------------------- found by mutation testing
+
+@pytest.mark.parametrize('kw', [dict(), dict(edge_cost=2.0), dict(walk_weight=0.5, psi=0.2),
+                                dict(weights='sequential')])
+def test_children_upper_bounds_equal_a_fresh_score_of_every_child(kw):
+    # the vectorised O(D) deltas of _expand (label, prior, walk and edge terms) must give
+    # each child's log target exactly as scoring the child's own statistics afresh
+    # ('fresh'), or the parent's weight times pi_t(child) / pi_{t-1}(parent) ('sequential')
+    rng = np.random.default_rng(8)
+    walk = random_traversal(wh.wean_graph(), 25, seed=rng)
+    X = wh.sample_fingerprints(walk, 'sonar_radius', seed=rng)
+    pf = ParticleFilter(SONAR, n=3, seed=0, **kw)
+    checked = 0
+    for x in X:
+        x = np.asarray(x, float)
+        xs = pf._phi(x)
+        ub, parents, targets, _, labs = pf._expand(xs)
+        for i in range(len(ub)):
+            parent = pf._particles[parents[i]]
+            if targets[i] == parent.cur:
+                assert ub[i] == -np.inf                 # no self-loops
+                continue
+            child = pf._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
+            want = pf._log_pi_static(child)
+            if pf.weights == 'sequential':
+                want += parent.logw - pf._log_pi_static(parent)
+            assert ub[i] == pytest.approx(want, rel=1e-9, abs=1e-9)
+            checked += 1
+        pf.update(x)
+    assert checked > 200
+
+
+def test_fit_emissions_variance_has_bessels_correction_and_a_floor():
+    em = fit_emissions({'a': [[0.0], [2.0]], 'b': [[5.0]]}, min_variance=1e-3)
+    assert em.means.ravel().tolist() == [1.0, 5.0]
+    # mean squared distance 1, times k / (k - 1) = 2; one recording: the floor
+    assert em.variances.tolist() == [2.0, 1e-3]
+    two_d = fit_emissions({0: [[0.0, 0.0], [2.0, 4.0]]})   # per component: (1 + 4) / 2 * 2
+    assert two_d.variances.tolist() == [5.0]
+
+
+def test_gaussian_and_kde_densities_are_normalised_densities():
+    from scipy.stats import multivariate_normal
+    rng = np.random.default_rng(3)
+    db = {p: rng.normal(p, 0.5, size=(4 + p, 3)) for p in range(3)}
+    scales = np.array([1.0, 2.0, 0.5])
+    X = rng.normal(1.0, 1.0, size=(6, 3))
+    em = fit_emissions(db, scales=scales)
+    ld = em.log_density(X)
+    for j in range(3):
+        ref = multivariate_normal(em.means[j], em.variances[j] * np.eye(3)).logpdf(X / scales)
+        assert np.allclose(ld[:, j], ref, rtol=0, atol=1e-9)
+    kde = fit_emissions(db, scales=scales, model='kde', bandwidth=0.7)
+    lk = kde.log_density(X)
+    for j in range(3):
+        R = db[j] / scales
+        ref = np.log(np.mean([multivariate_normal(r, 0.49 * np.eye(3)).pdf(X / scales)
+                              for r in R], axis=0))
+        assert np.allclose(lk[:, j], ref, rtol=0, atol=1e-9)
+
+
+def test_oracle_ignores_self_loops_and_refuses_repeated_places():
+    G = nx.Graph([('a', 'b'), ('b', 'c'), ('c', 'a'), ('c', 'd')])
+    L = G.copy()
+    L.add_edge('c', 'c')                       # consecutive visits are distinct places
+    E = np.random.default_rng(4).normal(size=(6, 4))
+    order = ['a', 'b', 'c', 'd']
+    assert forward_log_likelihood(L, E, order) == pytest.approx(
+        forward_log_likelihood(G, E, order), rel=1e-12)
+    E2 = np.full((4, 4), -10.0)
+    E2[:, 2] = 0.0                             # every observation looks like c
+    path = viterbi(L, E2, order)
+    assert all(u != v for u, v in zip(path[:-1], path[1:]))
+    with pytest.raises(InputError, match='places must not repeat'):
+        viterbi(G, np.zeros((3, 4)), places=['a', 'b', 'a', 'c'])
+
+
+@pytest.mark.parametrize('resampling', ['optimal', 'systematic'])
+def test_temperature_divides_the_log_weights_before_resampling(monkeypatch, resampling):
+    # "Tempering: resampling uses weights ** (1 / T)"
+    seen = []
+    for name in ('optimal_resample', 'systematic_resample'):
+        real_fn = getattr(pf_mod, name)
+
+        def spy(logw, size, rng, _real=real_fn):
+            seen.append(np.array(logw, copy=True))
+            return _real(logw, size, rng)
+        monkeypatch.setattr(pf_mod, name, spy)
+    _, _, X = _separated_history(2, length=12)
+    pf = ParticleFilter(SONAR, n=3, seed=0, temperature=4.0, resampling=resampling)
+    for x in X:
+        ub = pf._expand(pf._phi(np.asarray(x, float)))[0]
+        pf.update(x)
+        assert np.allclose(seen[-1], ub / 4.0, rtol=1e-12, atol=0)
+    assert len(seen) == len(X)
+
+
+def test_reassign_sweep_removes_a_singleton_vertex_by_hand():
+    # x = 0, 5, 0, 5, 0, 5 with the third 0 on a vertex of its own (2): moving it to
+    # vertex 0 (same label) drops one vertex (+ -log psi) and vertex 1's second edge
+    # (its 2 departures pay log 1 instead of log 2); the closed-form gain must say so
+    from topomap_ros.core.particle_filter import _Partition
+    xs = np.array([[0.0], [5.0], [0.0], [5.0], [0.0], [5.0]])
+    part = _Partition(xs, np.array([0, 1, 0, 1, 2, 1]), 1.0, math.log(0.05), 1.0)
+    before = part.total()
+    assert before == pytest.approx(3 * math.log(0.05) - 2 * math.log(2))
+    predicted, improved = part.sweep_reassign(before, exact=False)
+    assert improved and part.a.tolist() == [0, 1, 0, 1, 0, 1]
+    assert predicted == pytest.approx(2 * math.log(0.05))
+    assert part.total() == pytest.approx(predicted)
+
+
+def test_step_log_score_with_sigma_c_is_the_map_score_of_the_best_particle():
+    # with sigma_c the consistency term -(d_H / sigma_c)^2 enters the weights and the
+    # reported score; online, map_score of the best particle's assignment agrees
+    _, _, X = _separated_history(4, length=14)
+    pf = ParticleFilter(SONAR, n=3, seed=0, sigma_c=0.2)
+    for t, x in enumerate(X):
+        step = pf.update(x)
+        if t < 3:
+            continue
+        a = pf._best_particle().assign
+        ref = map_score(a, X[:t + 1], 3, space=SONAR, mode='online', sigma_c=0.2,
+                        gram_weight=0.0)
+        assert step.consistency == pytest.approx(ref['hausdorff'])
+        assert step.log_score == pytest.approx(ref['log_score'], rel=1e-9, abs=1e-9)

@@ -206,3 +206,24 @@ def test_sample_fingerprints_colour_and_fused():
     fused = wh.database('sonar_radius+rgb_hist_5x5x5')
     assert fused[0].shape == (13 * 4, 126) and fused[2].shape == (11 * 5, 126)
     assert len(np.unique(fused[0], axis=0)) == 52
+
+
+# --------------------------------------------------------------------- found by mutation testing
+
+def test_database_colour_kinds_are_the_compensated_histograms():
+    # "Colour kinds use the exposure-compensated panoramas" (also for the channel kind)
+    for kind, ref in (('rgb_hist_5x5x5', wh.colour_fingerprints(5, True)),
+                      ('rgb_channels_3x256', wh.channel_fingerprints(256, True))):
+        db = wh.database(kind)
+        assert all(np.array_equal(db[p], ref[p]) for p in wh.PLACES), kind
+    raw = wh.channel_fingerprints(256, False)
+    assert not all(np.array_equal(wh.database('rgb_channels_3x256')[p], raw[p])
+                   for p in wh.PLACES)
+
+
+def test_histogram_fingerprints_are_fresh_copies():
+    for get in (wh.colour_fingerprints, wh.channel_fingerprints):
+        first = get()
+        keep = first[0].copy()
+        first[0][:] = -1.0
+        assert np.array_equal(get()[0], keep)
