@@ -51,6 +51,18 @@ def test_fingerprint_to_msg_rejects_empty_kind():
         conv.fingerprint_to_msg('', [1.0])
 
 
+def test_fingerprint_from_msg_skips_the_data_offset():
+    # layout.data_offset elements of padding precede the fingerprint
+    m = Float32MultiArray()
+    m.layout.dim = [MultiArrayDimension(label='sonar_radius', size=1, stride=1)]
+    m.layout.data_offset = 2
+    m.data = [7.0, 9.0, 1.5]
+    assert conv.fingerprint_from_msg(m) == ('sonar_radius', pytest.approx(np.array([1.5])))
+    m.data = [7.0, 9.0]
+    with pytest.raises(InputError, match='no data'):
+        conv.fingerprint_from_msg(m)
+
+
 def test_fingerprint_from_msg_errors():
     m = Float32MultiArray()
     m.data = [1.0]
@@ -112,6 +124,15 @@ def test_image_from_msg_errors():
         conv.image_from_msg(Image(encoding='rgb8'))
 
 
+def test_image_step_shorter_than_a_row_is_refused_with_consistent_data():
+    # data length = step * height, but a row needs 3 * width bytes: an InputError, not
+    # a numpy reshape error escaping to the node
+    msg = Image(height=2, width=3, encoding='rgb8', step=6)
+    msg.data = bytes(12)
+    with pytest.raises(InputError, match='shorter than 3 \\* width'):
+        conv.image_from_msg(msg)
+
+
 def test_image_to_msg_errors():
     with pytest.raises(InputError):
         conv.image_to_msg(np.zeros((4, 5), np.uint8))
@@ -135,6 +156,16 @@ def test_scan_roundtrip_and_masking():
     assert raw[4] == 20.0
 
 
+def test_scan_masking_keeps_the_limits_and_needs_a_positive_range_max():
+    msg = conv.scan_to_msg([0.5, 10.0, 0.25, 10.5], 0.0, 0.1, range_min=0.5, range_max=10.0)
+    ranges, _ = conv.scan_from_msg(msg)
+    assert ranges[:2].tolist() == [0.5, 10.0]         # [range_min, range_max] is closed
+    assert np.isnan(ranges[2:]).all()
+    msg = conv.scan_to_msg([0.5, 20.0], 0.0, 0.1, range_min=1.0, range_max=0.0)
+    ranges, _ = conv.scan_from_msg(msg)               # range_max 0: no valid interval given
+    assert ranges.tolist() == [0.5, 20.0]
+
+
 def test_scan_from_msg_errors():
     with pytest.raises(InputError, match='empty'):
         conv.scan_from_msg(LaserScan())
@@ -147,6 +178,8 @@ def test_stamp_conversion():
     st = conv.seconds_to_stamp(12.75)
     assert (st.sec, st.nanosec) == (12, 750_000_000)
     assert conv.stamp_to_seconds(st) == pytest.approx(12.75)
+    st = conv.seconds_to_stamp(1.9999999999)        # rounds up to a whole second
+    assert (st.sec, st.nanosec) == (2, 0)
 
 
 def test_qos_profiles():
@@ -158,3 +191,7 @@ def test_qos_profiles():
     assert (m.reliability, m.durability, m.depth) == (ReliabilityPolicy.RELIABLE,
                                                      DurabilityPolicy.TRANSIENT_LOCAL, 1)
     assert conv.event_qos().reliability == ReliabilityPolicy.RELIABLE
+    t = conv.truth_qos()        # a late evaluation client still gets every visit
+    assert (t.reliability, t.durability) == (ReliabilityPolicy.RELIABLE,
+                                             DurabilityPolicy.TRANSIENT_LOCAL)
+    assert t.depth >= 10_000

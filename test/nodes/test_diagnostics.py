@@ -81,3 +81,39 @@ def test_published_periodically_on_absolute_topic(ctx):
     assert {v.key: v.value for v in statuses[0].values}['problem/bad_scan'] == '1'
     node.destroy_node()
     listener.destroy_node()
+
+
+def test_published_level_is_warn_for_new_problems_then_ok(ctx):
+    node = rclpy.create_node('diag_levels', context=ctx)
+    listener = rclpy.create_node('diag_level_listener', context=ctx)
+    got = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics', got.append,
+                                 conv.diagnostics_qos())
+    d = DiagnosticsReporter(node, 'levels', period=0.0)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(listener)
+
+    def published(count):
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and len(statuses()) < count:
+            ex.spin_once(timeout_sec=0.02)
+        return statuses()
+
+    def statuses():
+        return [s for a in got for s in a.status if s.name == 'diag_levels: levels']
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and d._pub.get_subscription_count() == 0:
+            ex.spin_once(timeout_sec=0.02)
+        d.problem('bad_scan', 'x')
+        d.publish()                     # the report that carries the new problem warns
+        d.publish()                     # nothing new since: OK
+        first, second = published(2)[:2]
+        assert first.level == DiagnosticStatus.WARN and 'bad_scan' in first.message
+        assert second.level == DiagnosticStatus.OK
+        assert {v.key: v.value for v in second.values}['problem/bad_scan'] == '1'
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        listener.destroy_node()

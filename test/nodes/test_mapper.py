@@ -828,3 +828,62 @@ def test_the_induction_process_raises_the_jobs_own_os_error():
         assert proc.run(os.getpid, (), {}, threading.Event()) == proc.pid
     finally:
         proc.close()
+
+
+def test_parameter_bounds_are_inclusive(harness):
+    # psi in (0, 1], gram_weight >= 0, publish_period >= 0, queue_depth >= 100
+    h = harness(queue_depth=100)
+    m = h.mapper
+    for name, value in (('psi', 1.0), ('gram_weight', 0.0), ('publish_period', 0.0)):
+        r = m.set_parameters([Parameter(name, value=value)])[0]
+        assert r.successful, (name, r.reason)
+    assert m._filter_kwargs()['gram_weight'] == 0.0 and m._filter_kwargs()['psi'] == 1.0
+    assert not m.set_parameters([Parameter('psi', value=1.5)])[0].successful
+    h.publish('sonar_radius', [1.2])
+    h.wait_assignment(1)
+    assert m._pf.psi == 1.0
+
+
+def test_markers_follow_frame_id_and_publish_markers(harness):
+    h = harness(frame_id='odom')
+    h.publish('sonar_radius', [1.2])
+    data = h.wait_assignment(1)
+    tag = str(data['update'])
+    assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
+    assert all(m.header.frame_id == 'odom' for m in h.markers[-1].markers)
+    assert h.mapper.set_parameters([Parameter('publish_markers', value=False)])[0].successful
+    count = len(h.markers)
+    h.publish('sonar_radius', [2.1])
+    h.wait_assignment(2)
+    h.spin_until(lambda: False, 0.5)            # several marker periods
+    assert len(h.markers) == count
+
+
+def test_reset_counts_the_queued_fingerprints_it_discards_as_dropped(harness):
+    h = harness()
+    m = h.mapper
+    m._busy.acquire()                 # the worker (and the callback) cannot map meanwhile
+    try:
+        for x in _fingerprints(3):
+            h.publish('sonar_radius', x)
+        assert h.spin_until(lambda: len(m._queue) == 3, 5.0)
+        resp = h.call('reset')
+    finally:
+        m._busy.release()
+    assert resp.success and '3 queued fingerprint(s) discarded' in resp.message
+    d = h.diag_after(lambda d: d.get('received') == '3' and d.get('dropped') == '3')
+    assert d['processed'] == '0' and d['queue'] == '0'
+
+
+def test_bad_messages_are_counted_by_cause_and_not_as_processed(harness):
+    h = harness()
+    h.publish('sonar_radius', [1.2])
+    for bad in ([float('nan')], [float('inf')], [float('-inf')]):
+        h.publish_raw('sonar_radius', bad)          # three not finite
+    h.publish_raw('sonar_radius', [1.2], size=2)    # one bad layout
+    h.publish('sonar_radius', [2.1])
+    data = h.wait_assignment(2)
+    assert (data['processed'], data['received']) == (2, 6)
+    d = h.diag_after(lambda d: d.get('dropped') == '4')
+    assert (d['problem/not_finite'], d['problem/bad_layout']) == ('3', '1')
+    assert d['processed'] == '2'

@@ -9,7 +9,8 @@ import pytest
 pytest.importorskip('visualization_msgs')
 
 from topomap_ros.core.layout import Layout  # noqa: E402
-from topomap_ros.nodes.markers import MarkerCache, map_markers  # noqa: E402
+from topomap_ros.nodes.markers import (  # noqa: E402
+    EDGE_NS, LABEL_NS, PLACE_NS, MarkerCache, label_summary, map_markers)
 
 
 def _growing_maps(steps: int = 12, seed: int = 0) -> list[tuple[nx.Graph, int]]:
@@ -67,3 +68,34 @@ def test_cache_follows_frame_and_removed_vertices():
     c = map_markers(G, {v: pos[v] for v in G}, current_place=1, frame_id='odom', cache=cache)
     assert c == map_markers(G, {v: pos[v] for v in G}, current_place=1, frame_id='odom')
     assert len(cache) == 2 * G.number_of_nodes() + 1     # spheres, texts, one edge list
+
+
+def test_integer_vertex_ids_are_the_marker_ids_and_edges_join_their_ends():
+    G = nx.Graph([(0, 3), (3, 7)])
+    nx.set_node_attributes(G, {v: np.array([1.0 + v]) for v in G}, 'label')
+    pos = {0: (0.0, 0.0), 3: (1.0, 0.5), 7: (2.0, -1.0)}
+    arr = map_markers(G, pos, current_place=3)
+    spheres = {m.id: m for m in arr.markers if m.ns == PLACE_NS}
+    texts = {m.id: m for m in arr.markers if m.ns == LABEL_NS}
+    assert set(spheres) == set(texts) == {0, 3, 7}     # the vertex ids, gaps and all
+    for v, (x, y) in pos.items():
+        assert (spheres[v].pose.position.x, spheres[v].pose.position.y) == (x, y)
+    assert spheres[3].scale.x > spheres[0].scale.x == spheres[7].scale.x
+    [edges] = [m for m in arr.markers if m.ns == EDGE_NS]
+    pts = [(p.x, p.y) for p in edges.points]
+    segments = {frozenset(pts[i:i + 2]) for i in range(0, len(pts), 2)}
+    assert len(pts) == 4
+    assert segments == {frozenset((pos[u], pos[v])) for u, v in G.edges}
+    # a vertex leaving the map does not renumber the others
+    G.remove_node(0)
+    later = map_markers(G, {v: pos[v] for v in G}, current_place=7)
+    assert {m.id for m in later.markers if m.ns == PLACE_NS} == {3, 7}
+
+
+def test_label_summary_of_each_kind():
+    hist = np.eye(1, 125, 7)[0]
+    assert label_summary('A') == 'A'
+    assert label_summary([1.234]) == '1.23 m'
+    assert label_summary(hist) == 'hist[125] peak 7'
+    # fused: the radius, then the peak of the histogram part (bin 7, not the radius)
+    assert label_summary(np.r_[2.5, hist]) == '2.50 m, hist peak 7'

@@ -591,3 +591,66 @@ def test_out_of_range_and_inconsistent_messages(harness):
     assert harness.spin_until(lambda: det.diag.problems('nan_scan') == 1
                               and det.diag.problems('bad_scan') == 1
                               and det.diag.problems('bad_image') == 1)
+
+
+def _stamp_at(t):
+    return conv.seconds_to_stamp(t)
+
+
+def _now_s(harness):
+    return harness.node.get_clock().now().nanoseconds * 1e-9
+
+
+def test_visit_takes_the_nearest_image_as_soon_as_a_later_one_exists(harness):
+    # neither image is within 1 ms of the visit; the later one closes the choice, long
+    # before image_timeout, and the nearer of the two is the visit's panorama
+    det = _detector(harness, kind='colour', image_timeout=30.0)
+    harness.wait_matched(det)
+    pans = wean_hall.panoramas()
+    far, near = pans[1][0], pans[6][0]
+    assert not np.allclose(rgb_histogram_3d(far), rgb_histogram_3d(near))
+    t = _now_s(harness)
+    harness.image_pub.publish(conv.image_to_msg(far, stamp=_stamp_at(t - 0.08)))
+    harness.image_pub.publish(conv.image_to_msg(near, stamp=_stamp_at(t + 0.02)))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 2)
+    _visit(harness, 1.4, 0, stamp=_stamp_at(t))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1, 5)
+    assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(near), atol=1e-6)
+
+
+def test_images_of_the_previous_visit_or_too_far_in_time_are_not_paired(harness):
+    det = _detector(harness, kind='colour', image_timeout=0.3)
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[5][0]
+    t = _now_s(harness)
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t)))
+    _visit(harness, 1.4, 0, stamp=_stamp_at(t))          # its own image: published
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    # 60 ms later, within image_max_dt of that image, but it is the previous visit's
+    _visit(harness, 1.4, 1, stamp=_stamp_at(t + 0.06))
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
+    # an image 0.3 s before the visit: beyond image_max_dt (0.1 s)
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t + 0.7)))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 2)
+    _visit(harness, 1.4, 2, stamp=_stamp_at(t + 1.0))
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 2, 5)
+    harness.spin_for(0.2)
+    assert len(harness.fingerprints) == 1 and det.diag.counts('visits_detected') == 3
+    assert _value(det, 'visits_pending') == '0'
+
+
+def test_a_scan_with_some_invalid_beams_is_still_used(harness):
+    det = _detector(harness, kind='sonar')
+    harness.wait_matched(det, images=False)
+    corridor = gvg.corridor_scan(1.0, seed=0)
+    meet = gvg.meet_point_scan(1.6, seed=1)
+    ranges = np.array(meet.ranges, dtype=float)
+    ranges[[1, 20]] = math.nan                 # two beams without a valid reading
+    for s in (corridor, corridor):
+        harness.scan_pub.publish(conv.scan_to_msg(s.ranges, s.angle_min, s.angle_increment))
+    for _ in range(2):
+        harness.scan_pub.publish(conv.scan_to_msg(ranges, meet.angle_min,
+                                                  meet.angle_increment))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert harness.fingerprints[0][1][0] == pytest.approx(1.6, abs=0.02)
+    assert det.diag.problems() == {}

@@ -389,3 +389,54 @@ def test_signals_exit_cleanly(sig):
     assert 'sensors mode' in err
     assert proc.returncode == 0, err
     assert 'Traceback' not in err
+
+
+def test_start_delay_and_drain_time_are_waited():
+    c = Collector()
+    try:
+        tr = _traversal(c, mode='fingerprints', length=3, rate=200.0, start_delay=1.0,
+                        exit_when_done=True, drain_time=1.0)
+        assert c.spin_until(lambda: tr.finished, 10)
+        # 3 visits at 200 Hz take 15 ms: the rest is the start delay after the subscriber
+        assert tr._finish_time - tr._subscriber_seen >= 1.0
+        c.spin_for(0.5)
+        assert not tr.should_exit                # drain_time not over yet
+        assert c.spin_until(lambda: tr.should_exit, 5)
+        assert time.monotonic() - tr._finish_time >= 1.0
+        assert len(c.fps) == 3
+    finally:
+        c.close()
+
+
+def test_start_place_zero_is_a_start_place():
+    c = Collector()
+    try:
+        for seed in (1, 2):
+            c.places.clear()
+            tr = _traversal(c, mode='fingerprints', length=3, rate=200.0, seed=seed, start=0)
+            assert c.spin_until(lambda: tr.finished and len(c.places) == 3)
+            assert c.places[0] == 0
+            c.others.remove(tr)
+            c.ex.remove_node(tr)
+            tr.destroy_node()
+    finally:
+        c.close()
+
+
+def test_a_reader_that_cannot_be_served_does_not_delay_the_start(monkeypatch):
+    # the reliable reader of the best-effort default is listed in the graph but never
+    # matched; once it is known to be incompatible the start does not wait MATCH_WAIT
+    monkeypatch.setattr('topomap_ros.nodes.traversal.MATCH_WAIT', 30.0)
+    c = Collector(subscribe=False)
+    try:
+        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
+                                   conv.sensor_qos(reliable=True))
+        got = []
+        c.node.create_subscription(LaserScan, 'sonar/scan', got.append, conv.sensor_qos())
+        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+            Parameter('length', value=2), Parameter('start_delay', value=0.0),
+            Parameter('rate', value=200.0)]))
+        assert c.spin_until(lambda: tr.finished and got, 10)
+        assert tr.diag.problems('incompatible_qos') >= 1
+    finally:
+        c.close()
