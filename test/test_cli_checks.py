@@ -15,7 +15,8 @@ import pytest
 
 from _cli_run import assert_one_line_error, run
 
-from topomap_ros import cli
+from topomap_ros import _cli_util, cli
+from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core import mapio
 from topomap_ros.experiments import _runner
 
@@ -470,3 +471,19 @@ def test_experiment_jobs_beyond_its_tasks_start_no_more_workers(capsys, tmp_path
                               '--jobs', '1000', '--no-progress')
     assert code == 0, err
     assert parallel_calls == [2]
+
+
+@pytest.mark.parametrize('parse, text, value', [
+    (_cli_util.sigma_arg, '1e-06', MIN_SIGMA), (_cli_util.sigma_arg, '1e6', MAX_SIGMA),
+    (_cli_util.weight_arg, '0', 0.0), (_cli_util.weight_arg, '1e6', MAX_WEIGHT),
+    (_cli_util.particles_arg, '1', 1), (_cli_util.particles_arg, '10000', MAX_PARTICLES),
+    (_cli_util.length_arg, '1000000', _cli_util.MAX_LENGTH),
+    (_cli_util.count_arg, '1', 1), (_cli_util.seed_arg, '0', 0),
+])
+def test_the_ends_of_a_documented_range_are_accepted(parse, text, value):
+    assert parse(text) == value
+
+
+def test_write_csv_header_is_the_union_of_the_row_keys_in_first_seen_order(tmp_path):
+    path = _runner.write_csv(tmp_path / 'r.csv', [{'b': 1, 'a': 2}, {'a': 3, 'c': 4}])
+    assert path.read_text().splitlines() == ['b,a,c', '1,2,', ',3,4']

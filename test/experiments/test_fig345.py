@@ -2,10 +2,11 @@
 
 import csv
 
+import networkx as nx
 import pytest
 
 from topomap_ros import cli
-from topomap_ros.experiments import fig3
+from topomap_ros.experiments import fig3, fig4, fig5
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 TIMING = {'sls_seconds', 'exact_seconds', 'seconds'}
@@ -173,3 +174,93 @@ def test_gram_listing_check_counts_the_cells_only_when_the_full_grid_is_too_big(
     with pytest.raises(InputError, match='--ns 11: a full 25-vertex grid'):
         fig3.check_gram_listing([(25, 'minimal', 1.0, seed), (25, 'full', 1.0, seed)],
                                 [11])
+
+
+def _fig3_row(iso, larger, failed, identifiable, gt_minimal, at_minimum, connected,
+              size=25, density='half', ratio=0.75, n=3):
+    return {'n': n, 'density': density, 'size': size, 'label_ratio': ratio,
+            'sls_isomorphic': iso, 'sls_larger': larger, 'sls_failed': failed,
+            'identifiable': identifiable, 'gt_minimal': gt_minimal,
+            'sls_at_minimum': at_minimum, 'sls_connected': connected, 'sls_seconds': 1.0}
+
+
+def test_fig3_summary_rates_of_hand_made_rows():
+    rows = [_fig3_row(1, 0, 0, 1, 1, 1, 1),
+            _fig3_row(0, 1, 0, 0, 0, 0, 0),             # a smaller map exists, SLS disconnected
+            _fig3_row(0, 0, 1, 'unknown', '', '', ''),  # SLS failed, exact timed out
+            _fig3_row(1, 0, 0, 1, 1, 1, 1)]
+    [s] = fig3.summarise(rows)
+    assert (s['n'], s['density'], s['size'], s['label_ratio'], s['graphs']) == (
+        3, 'half', 25, 0.75, 4)
+    assert s['sls_isomorphic_pct'] == 50.0
+    assert s['sls_larger_pct'] == 25.0 and s['sls_failed_pct'] == 25.0
+    assert s['exact_graphs'] == 4
+    assert s['ceiling_pct'] == 50.0 and s['unknown_pct'] == 25.0
+    # shares of the graphs whose exact solve finished (3), not of all 4
+    assert s['gt_minimal_pct'] == pytest.approx(200 / 3)
+    assert s['sls_at_minimum_pct'] == pytest.approx(200 / 3)
+    assert s['sls_disconnected_pct'] == 25.0           # only the one map known disconnected
+
+
+def test_fig3_summary_of_the_csv_rows_it_was_made_from(fig3_sequential):
+    rows = read_csv(fig3_sequential / 'fig3.csv')
+    summary = read_csv(fig3_sequential / 'fig3_summary.csv')
+    assert len(summary) == len({(r['n'], r['density'], r['size'], r['label_ratio'])
+                                for r in rows})
+    for s in summary:
+        cell = [r for r in rows if (r['n'], r['density'], r['size'], r['label_ratio']) ==
+                (s['n'], s['density'], s['size'], s['label_ratio'])]
+        assert int(s['graphs']) == len(cell)
+        assert float(s['sls_isomorphic_pct']) == pytest.approx(
+            100 * sum(r['sls_isomorphic'] == '1' for r in cell) / len(cell))
+        assert float(s['sls_disconnected_pct']) == pytest.approx(
+            100 * sum(r['sls_connected'] == '0' for r in cell) / len(cell))
+
+
+def test_fig3_exact_ceiling_runs_up_to_and_including_exact_max_size(tmp_path, capsys):
+    experiment(capsys, 'fig3', tmp_path, '--backend', 'sequential', '--graphs', 1,
+               '--sizes', 4, 9, '--densities', 'full', '--label-ratios', 1.0, '--ns', 3,
+               '--restarts', 2, '--exact-max-size', 4)
+    status = {int(r['size']): r['exact_status'] for r in read_csv(tmp_path / 'fig3.csv')}
+    assert status == {4: 'optimal', 9: ''}
+
+
+def test_fig5_summary_is_the_mean_and_spread_of_each_series():
+    rows = [{'size': 25, 'density': 'full', 'label_ratio': 0.5, 'n': 3, 'grams': g}
+            for g in (1, 2, 6)]
+    rows.append({'size': 25, 'density': 'full', 'label_ratio': 0.5, 'n': 5, 'grams': 7})
+    s3, s5 = fig5.summarise(rows)
+    assert (s3['n'], s3['graphs'], s5['n'], s5['graphs']) == (3, 3, 5, 1)
+    assert s3['mean_grams'] == 3.0                         # the mean, not the median 2
+    assert s3['std_grams'] == pytest.approx((14 / 3) ** 0.5)
+    assert (s5['mean_grams'], s5['std_grams']) == (7.0, 0.0)
+
+
+def test_fig3_sls_seed_differs_between_the_gram_lengths_of_a_graph(monkeypatch):
+    from topomap_ros.core import sls
+    seeds = []
+    real = sls.induce_sls
+
+    def spy(gamma, n, **kw):
+        seeds.append(kw['seed'])
+        return real(gamma, n, **kw)
+    monkeypatch.setattr(sls, 'induce_sls', spy)
+    graph = fig3.graph_seed(0, 9, 'full', 1.0, 0)
+    for n in (3, 5, 3):
+        fig3._task(9, 'full', 1.0, 0, graph, n, 1, None, 1.0, False)
+    # reproducible, but the SLS of n = 5 does not replay the random choices of n = 3
+    assert seeds[0] == seeds[2] and seeds[0] != seeds[1]
+
+
+def test_fig4_first_isomorphic_trial_counts_the_trials_that_found_no_map(monkeypatch):
+    from topomap_ros.core import sls
+    from topomap_ros.core.environments import grid_environment
+    G = grid_environment(4, 'full', 1.0, seed=0)
+    wrong = nx.Graph()
+    wrong.add_node(0, label='nowhere')
+    answers = iter([None, wrong, None, G.copy(), G.copy()])
+    monkeypatch.setattr(sls, 'sls_trial', lambda gamma, n, **kw: next(answers))
+    res = fig4.first_isomorphic_trial(G, 3, trials=10, seed=0)
+    # trials 1 and 3 found no map, trial 2 a wrong one, trial 4 the environment
+    assert res['first_isomorphic'] == 4 and res['trials_run'] == 4
+    assert res['consistent_trials'] == 2

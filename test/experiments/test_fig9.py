@@ -62,3 +62,17 @@ def test_separation_statistics():
     s = fig9.separation(D, np.array([0, 0, 1]))
     assert s['mean_within'] == 1.0 and s['mean_between'] == pytest.approx(4.5)
     assert s['nn_accuracy'] == pytest.approx(2 / 3)
+
+
+def test_fig9_summary_agrees_with_the_matrices_in_the_csv(tmp_path):
+    assert fig9.run(_args(tmp_path)) == 0
+    with (tmp_path / 'fig9.csv').open() as fh:
+        rows = list(csv.DictReader(fh))
+    places = np.array([int(r['place_i']) for r in rows[::45]])
+    with (tmp_path / 'fig9_summary.csv').open() as fh:
+        summary = {(r['kind'], r['compensation']): r for r in csv.DictReader(fh)}
+    for col, kind in (('dist_3x256', 'rgb_channels_3x256'), ('dist_5x5x5', 'rgb_hist_5x5x5')):
+        D = np.array([float(r[col]) for r in rows]).reshape(45, 45)
+        # each column holds its own kind's matrix, of the (default) compensated images
+        for key, value in fig9.separation(D, places).items():
+            assert float(summary[(kind, 'True')][key]) == pytest.approx(value), (kind, key)

@@ -117,3 +117,132 @@ def test_visited_subgraph():
     H = _pf_common.visited_subgraph(G, [0, 1, 2, 1, 0])
     assert set(H.nodes) == {0, 1, 2} and H.number_of_edges() == 2
     assert nx.is_isomorphic(H, nx.path_graph(3))
+
+
+def test_seeds_are_distinct_stable_and_do_not_overlap_between_master_seeds():
+    a = _pf_common.seeds(0, 5)
+    assert len(set(a)) == 5 and a == _pf_common.seeds(0, 5)
+    assert _pf_common.seeds(0, 3) == a[:3]          # more traversals extend the same run
+    # --seed 1 is another run: none of its traversals is one of --seed 0's
+    assert not set(a) & set(_pf_common.seeds(1, 5))
+
+
+def _row(iso, visited_all, n_vertices, accuracy, oracle_accuracy, oracle_iso, oracle_perfect,
+         hausdorff, found=True):
+    return dict(isomorphic=iso, visited_all=visited_all, n_vertices=n_vertices,
+                partition_accuracy=accuracy, oracle_accuracy=oracle_accuracy,
+                oracle_isomorphic=oracle_iso, oracle_perfect=oracle_perfect,
+                hausdorff=hausdorff, found_ge_true=found, seconds=1.0)
+
+
+def test_summary_counts_and_means_of_hand_made_rows():
+    rows = [_row(True, True, 11, 1.0, 1.0, True, True, 0.0),
+            _row(True, False, 9, 0.9, 0.5, True, False, float('nan')),
+            _row(False, True, 12, 0.2, 0.6, False, False, 0.4, found=False)]
+    s = _pf_common.summarise(rows)
+    assert s['traversals'] == 3 and s['isomorphic'] == 2
+    assert s['iso_rate'] == pytest.approx(2 / 3)
+    assert s['visited_all'] == 2
+    assert s['iso_among_visited_all'] == 1          # only the first is both
+    assert s['eleven_vertices'] == 1                # exactly 11, not 12
+    assert s['mean_vertices'] == pytest.approx(32 / 3)
+    assert s['partition_accuracy'] == pytest.approx(0.7)   # the mean, not the median 0.9
+    assert s['oracle_accuracy'] == pytest.approx(0.7)
+    assert s['oracle_isomorphic'] == 2 and s['oracle_perfect'] == 1
+    assert s['mean_hausdorff'] == pytest.approx(0.2)       # of the two computed
+    assert s['hausdorff_unavailable'] == 1
+    assert s['found_ge_true'] == 2
+
+
+def _fake_filter(monkeypatch, length, relabel):
+    """Replace the particle filter by one that returns ``relabel`` of the true walk."""
+    from types import SimpleNamespace
+
+    from topomap_ros.core import particle_filter
+    seen = []
+
+    def induce_pf(X, n, *, seed, **kwargs):
+        seen.append(seed)
+        walk, _ = _pf_common.traversal('discrete', length, seed)
+        a = [relabel(p) for p in walk]
+        return SimpleNamespace(graph=_pf_common.map_of_assignment(a), assignment=a,
+                               consistency=0.0, log_score=float('inf'))
+    monkeypatch.setattr(particle_filter, 'induce_pf', induce_pf)
+    return seen
+
+
+def test_traversal_row_of_a_perfect_filter_is_judged_against_the_visited_part(monkeypatch):
+    G = wh.wean_graph()
+    length = 60
+    params = dict(particles=2, mode='replay', too_many_walks='nan')
+    seen = _fake_filter(monkeypatch, length, lambda p: 100 + (p * 7) % 11)  # renamed places
+    cases = {}
+    for s in range(100):
+        H = _pf_common.visited_subgraph(G, _pf_common.traversal('discrete', length, s)[0])
+        cases.setdefault((H.number_of_nodes() == 11, H.number_of_edges() == 13), (s, H))
+        if len(cases) == 3:
+            break
+    # some place unvisited; every place but not every corridor; everything
+    assert set(cases) == {(False, False), (True, False), (True, True)}
+    for (places_all, corridors_all), (s, H) in cases.items():
+        row = _pf_common.run_traversal('discrete', s, length, 5, params)
+        assert seen[-1] == s == row['seed']             # the filter runs with the row's seed
+        assert row['visited_places'] == H.number_of_nodes()
+        assert row['visited_edges'] == H.number_of_edges()
+        assert row['visited_all'] is (places_all and corridors_all)
+        # the true map under other vertex names: isomorphic to what was visited,
+        # every step right under the best vertex-place matching
+        assert row['isomorphic'] is True
+        assert row['n_vertices'] == H.number_of_nodes()
+        assert row['partition_accuracy'] == 1.0
+        assert row['found_ge_true'] is True
+
+
+def test_partition_accuracy_of_a_filter_that_merges_everything(monkeypatch):
+    length = 40
+    _fake_filter(monkeypatch, length, lambda p: 0)       # one vertex for every place
+    walk, _ = _pf_common.traversal('discrete', length, 3)
+    row = _pf_common.run_traversal('discrete', 3, length, 5,
+                                   dict(particles=2, mode='replay', too_many_walks='nan'))
+    # one vertex matches one place: the most visited one is right, the rest wrong
+    most = max(walk.count(p) for p in set(walk))
+    assert row['partition_accuracy'] == pytest.approx(most / length)
+    assert row['n_vertices'] == 1 and row['isomorphic'] is False
+
+
+def test_split_time_moves_the_later_visits_to_a_new_vertex():
+    G = wh.wean_graph()
+    walk = [0, 1, 2, 1, 0, 1, 2]
+    splits = {what: a for typ, what, a in pf_tradeoff.candidates(walk, G) if typ == 'split-time'}
+    new = max(walk) + 1
+    # place 1 is visited at steps 1, 3, 5: the later half of its visits (3, 5) moves
+    assert splits['1'] == [0, 1, 2, new, 0, new, 2]
+    assert splits['0'] == [0, 1, 2, 1, new, 1, 2]
+
+
+def test_gram_length_may_equal_the_traversal_length():
+    _pf_common.check_gram_length(5, 5)                  # one n-gram: enough
+    with pytest.raises(InputError, match='shorter than the gram length'):
+        _pf_common.check_gram_length(4, 5)
+
+
+def test_tradeoff_beats_columns_agree_with_the_scores_ties_included():
+    seed = _pf_common.seeds(0, 1)[0]
+    res = pf_tradeoff.score_traversal('discrete', seed, 60, 5, None, None, 0.2)
+    truth, *cands = res['rows']
+    assert truth['candidate'] == 'truth' and cands
+    # discrete labels: many wrong maps are exactly as far (Hausdorff) as the truth
+    assert any(r['hausdorff'] == truth['hausdorff'] for r in cands)
+    for r in cands:
+        assert r['beats_hausdorff'] == (r['hausdorff'] <= truth['hausdorff'])
+        assert r['beats_default'] == (r['score_default'] >= truth['score_default'])
+        assert r['beats_paper'] == (r['score_paper'] >= truth['score_paper'])
+
+
+def test_a_failing_picture_keeps_the_rows_of_the_finished_work(tmp_path, monkeypatch):
+    def full_disk(*args, **kwargs):
+        raise InputError('fig7.png: cannot write (No space left on device)')
+    monkeypatch.setattr(_pf_common, 'plot_histograms', full_disk)
+    with pytest.raises(InputError, match='fig7.png'):
+        fig7.run(_args(fig7, tmp_path, '--traversals', '2', '--length', '12'))
+    assert len(_rows(tmp_path / 'fig7.csv')) == 2
