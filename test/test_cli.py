@@ -279,7 +279,6 @@ def _history(G, length=3000, seed=1):
 
 
 def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.sls')
     from topomap_ros.core.grams import grams_of_graph, grams_of_history
     G = _env()
     walk_labels = _history(G)
@@ -318,7 +317,6 @@ def test_induce_sls_from_history_and_isomorphic(tmp_path, capsys):
 
 
 def test_induce_sls_from_grams_file(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.sls')
     from topomap_ros.core.grams import grams_of_graph
     from topomap_ros.core.isomorphism import is_label_isomorphic
     gfile = tmp_path / 'g.txt'
@@ -334,7 +332,6 @@ def test_induce_sls_from_grams_file(tmp_path, capsys):
 
 
 def test_induce_exact_from_history(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.exact')
     from topomap_ros.core.isomorphism import is_label_isomorphic
     from topomap_ros.core.environments import random_traversal
     walk = random_traversal(CYCLE, 400, seed=2)
@@ -353,7 +350,6 @@ def test_induce_exact_from_history(tmp_path, capsys):
 
 def test_induce_exact_incomplete_history_is_infeasible(tmp_path, capsys):
     """A history whose grams are not closed under reversal has no consistent map."""
-    pytest.importorskip('topomap_ros.core.exact')
     hist = tmp_path / 'h.txt'
     hist.write_text('A\nB\nC\nD\n')                 # A B C but never C B A
     out = tmp_path / 'm.json'
@@ -363,7 +359,6 @@ def test_induce_exact_incomplete_history_is_infeasible(tmp_path, capsys):
 
 
 def test_induce_pf_from_fingerprints(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.particle_filter')
     rng = np.random.default_rng(0)
     means = {0: 1.0, 1: 2.0, 2: 3.0}
     walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]
@@ -382,7 +377,6 @@ def test_induce_pf_from_fingerprints(tmp_path, capsys):
 
 
 def test_induce_pf_parameters_are_used_and_stored(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.particle_filter')
     rng = np.random.default_rng(1)
     walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]
     fps = np.array([[1.0 + v + 0.01 * rng.standard_normal()] for v in walk])
@@ -452,7 +446,6 @@ def test_induce_pf_writes_a_map_whose_walks_are_too_many_to_list(tmp_path, capsy
 
 
 def test_induce_pf_from_label_history(tmp_path, capsys):
-    pytest.importorskip('topomap_ros.core.particle_filter')
     labels = ['A', 'B', 'C', 'B'] * 6 + ['A']
     hist = tmp_path / 'h.txt'
     hist.write_text('\n'.join(labels))
@@ -700,3 +693,23 @@ def test_real_closed_pipe_ends_quietly(cycle_files):
     proc.stdout.close()                          # the reader is gone before any output
     _, err = proc.communicate(timeout=60)
     assert (proc.returncode, err) == (0, b'')
+
+
+def test_track_history_two_walks_to_the_same_end_are_not_unique():
+    # A-B-C-B square: A B C is 0-1-3 or 0-2-3, both ending at vertex 3
+    G = labelled([(0, 1), (0, 2), (1, 3), (2, 3)], {0: 'A', 1: 'B', 2: 'B', 3: 'C'})
+    walk, unique = cli.track_history(G, ['A', 'B', 'C'])
+    assert walk == [0, 1, 3] and not unique
+    walk, unique = cli.track_history(G, ['B', 'A', 'B', 'C'])   # four walks, all end at 3
+    assert walk == [1, 0, 1, 3] and not unique
+
+
+def test_a_history_exactly_n_labels_long_is_induced(tmp_path, capsys):
+    history = tmp_path / 'h.txt'
+    history.write_text('A\n')
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--history', history, '--n', 1, '--seed', 0, '--out', out],
+                       capsys)
+    assert code == 0, err
+    G, meta = mapio.read_map_json(out)
+    assert G.number_of_nodes() == 1 and meta['assignment'] == [0]
