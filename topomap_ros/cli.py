@@ -37,7 +37,7 @@ from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, non_negati
                                    one_line_parser, particles_arg, positive_arg,
                                    probe_writable, seed_arg, sigma_arg, weight_arg)
 from topomap_ros.core import mapio
-from topomap_ros.core.errors import InductionFailure, InputError
+from topomap_ros.core.errors import InputError
 
 __all__ = ['main', 'build_parser', 'track_history']
 
@@ -634,9 +634,6 @@ def _run(argv: Sequence[str] | None) -> int:
     except InputError as exc:
         print(f'topomap: error: {exc}', file=sys.stderr)
         return EXIT_INPUT
-    except InductionFailure as exc:
-        print(f'topomap: {exc}', file=sys.stderr)
-        return EXIT_FAILURE
     except KeyboardInterrupt:
         print('topomap: interrupted', file=sys.stderr)
         return 130

@@ -1,13 +1,13 @@
 """Exceptions of the topomap core.
 
 ``InputError`` marks bad user input (a CLI turns it into one line on stderr and
-exit code 2); ``InductionFailure`` means no consistent map was found within the
-allowed trials (exit code 1). ``TooManyWalks`` is the ``InputError`` of a map whose
+exit code 2). An induction that finds no map is not an error: its result says so
+(e.g. ``SLSResult.success``). ``TooManyWalks`` is the ``InputError`` of a map whose
 walks of n vertices are too many to list for the consistency check (an n too large for
 the map).
 """
 
-__all__ = ['TopomapError', 'InputError', 'TooManyWalks', 'InductionFailure']
+__all__ = ['TopomapError', 'InputError', 'TooManyWalks']
 
 
 class TopomapError(Exception):
@@ -21,6 +21,3 @@ class InputError(TopomapError, ValueError):
 class TooManyWalks(InputError):
     """The map has more walks of n vertices than the consistency check can list."""
 
-
-class InductionFailure(TopomapError):
-    """No n-consistent map was found within the allowed trials."""
