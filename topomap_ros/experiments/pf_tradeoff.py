@@ -6,8 +6,9 @@ scored against wrong ones built from it:
 ``merge``
     two places that are never visited consecutively share one vertex (every pair);
 ``split-time``
-    the visits of one place after the middle one go to a new vertex (every place with
-    two or more visits) -- the filter's typical error when it misses a revisit;
+    the later half of the visits of one place (of k visits, the last ``k - k // 2``,
+    the middle one included when k is odd) go to a new vertex (every place with two or
+    more visits) -- the filter's typical error when it misses a revisit;
 ``split-context``
     the visits of one place arriving from its lowest-numbered neighbour go to a new
     vertex.
