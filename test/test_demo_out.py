@@ -4,7 +4,12 @@ In-process with the pipeline stubbed out (no ROS traffic), so these are fast; th
 failure (the picture cannot be written after the run) keeps the report.
 """
 
+import json
+import time
+from types import SimpleNamespace
+
 import networkx as nx
+import numpy as np
 import pytest
 
 from topomap_ros import demo
@@ -165,3 +170,255 @@ def test_the_client_counts_the_scans_a_bag_replayed():
     assert not demo.detector_done(det, bag, 5, idle=False)
     det['scans_received'] = '25'
     assert demo.detector_done(det, bag, 5, idle=False)
+
+
+# --------------------------------------------------------------- ground truth and accuracy
+
+def test_visited_graph_holds_only_the_corridors_the_walk_used():
+    from topomap_ros.core.wean_hall import wean_graph
+    full = wean_graph()
+    walk = [6, 4, 7, 9]                      # along a cycle of Wean Hall, one corridor short
+    assert all(full.has_edge(a, b) for a, b in zip(walk, walk[1:])) and full.has_edge(9, 6)
+    G = demo.visited_graph(walk)
+    assert set(G.nodes) == {6, 4, 7, 9}
+    assert {frozenset(e) for e in G.edges} == {frozenset(e) for e in [(6, 4), (4, 7), (7, 9)]}
+    assert all(G.nodes[p] == full.nodes[p] for p in G)       # labels and positions kept
+    one = demo.visited_graph([3, 3])         # a walk that stayed: one place, no self-loop
+    assert list(one.nodes) == [3] and one.number_of_edges() == 0
+    assert one.nodes[3] == full.nodes[3]
+
+
+def test_partition_accuracy_is_the_best_one_to_one_matching():
+    # relabelled but perfect: the vertex names do not matter
+    assert demo.partition_accuracy([0, 0, 1, 1], [7, 7, 8, 8]) == 1.0
+    # one vertex for two places: it matches one of them only
+    assert demo.partition_accuracy([0, 0, 1, 1], [5, 5, 5, 5]) == 0.5
+    # place 0 -> vertex 4 (2 steps) leaves place 1 nothing; 0 -> 3, 1 -> 4 also gives 2
+    assert demo.partition_accuracy([0, 0, 0, 1], [3, 4, 4, 4]) == 0.5
+    # the matching maximises: 0 -> 2 and 1 -> 1 agree on 3 of 5 steps (0 -> 1, 1 -> 2: 2)
+    assert demo.partition_accuracy([0, 0, 0, 1, 1], [2, 2, 1, 1, 2]) == 0.6
+    for truth, assignment in [([], []), ([0, 1], [0]), ([0], [0, 1])]:
+        assert np.isnan(demo.partition_accuracy(truth, assignment))
+
+
+def test_mapper_without_a_report_is_not_done():
+    assert not demo.mapper_done({}, {}, idle=True)
+    assert not demo.mapper_done({}, {'fingerprints_published': '0'}, idle=False)
+
+
+def test_truth_is_complete_unless_the_traversal_counted_more_visits():
+    res = demo.PipelineResult(ok=True, map_data=None, true_places=[0, 1], fingerprints=2,
+                              seconds=1.0)
+    assert res.truth_complete                  # no count from the traversal: nothing to miss
+    res.visits = 2
+    assert res.truth_complete
+    res.visits = 3
+    assert not res.truth_complete
+
+
+# --------------------------------------------------------------- exit codes of main()
+
+def _result(ok, **kwargs):
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    return demo.PipelineResult(ok=ok, map_data=mapio.map_to_json(G, n=1, assignment=[0, 1]),
+                               true_places=[0, 1], fingerprints=2, seconds=1.0, **kwargs)
+
+
+def test_demo_without_a_map_exits_1(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(demo, 'run_pipeline', lambda **kw: _result(False, problem='no map'))
+    assert demo.main(['--out', str(tmp_path / 'x.png')]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith('demo: FAILED after 1.0 s: no map')
+    assert not (tmp_path / 'x.png').exists()
+
+
+def test_demo_with_an_unwritable_picture_after_the_run_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(demo, 'run_pipeline', lambda **kw: _result(True))
+    monkeypatch.setattr(demo, '_report', lambda *args: None)
+    assert demo.main(['--out', str(tmp_path / 'x.png')]) == 2
+
+
+@pytest.fixture
+def signal_handlers():
+    """client_main installs SIGINT / SIGTERM handlers: give pytest's back."""
+    import signal
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+
+
+def test_demo_client_without_a_map_exits_1(tmp_path, capsys, monkeypatch, signal_handlers):
+    pytest.importorskip('rclpy')
+    monkeypatch.setattr(demo, 'run_client', lambda **kw: _result(False, problem='no map'))
+    assert demo.client_main(['--out', str(tmp_path / 'x.png')]) == 1
+    assert 'demo_client: FAILED after 1.0 s: no map' in capsys.readouterr().err
+    monkeypatch.setattr(demo, 'run_client', lambda **kw: _result(True))
+    monkeypatch.setattr(demo, '_report', lambda *args: None)
+    assert demo.client_main(['--out', str(tmp_path / 'x.png')]) == 2
+
+
+# --------------------------------------------------------------- the client's settle logic
+
+def _status(name, **values):
+    return SimpleNamespace(name=name, values=[SimpleNamespace(key=k, value=str(v))
+                                              for k, v in values.items()])
+
+
+class _ScriptedClient:
+    """What :func:`demo.run_client` uses of a DemoClient, fed by a script, one step a spin.
+
+    The steps are /diagnostics reports (through the real ``DemoClient._on_diag``), maps
+    published on ``topological_map`` (latched: a later subscriber gets the last one) and
+    the answer of ``~/reinduce``. A spin with no step left ends the wait.
+    """
+
+    def __init__(self, steps, true_places):
+        self.steps = list(steps)
+        self.true_places = list(true_places)
+        self.mapper_diag, self.traversal_diag, self.detector_diag = {}, {}, {}
+        self.detector_seen = self.mapper_seen = 0.0
+        self.detector_idle = self.mapper_idle = False
+        self.node = self
+        self.latched = None
+        self.map_cb = None
+        self.answered = False
+
+    def spin_until(self, cond, until):
+        while not cond():
+            if not self.steps:
+                return bool(cond())
+            time.sleep(0.001)                 # monotonic stamps of their own
+            step = self.steps.pop(0)
+            step(self)
+        return True
+
+    # rclpy.node.Node's part
+    def create_subscription(self, msg_type, topic, callback, qos):
+        assert topic == 'topological_map'
+        self.map_cb = callback
+        if self.latched is not None:
+            callback(SimpleNamespace(data=json.dumps(self.latched)))
+        return None
+
+    def create_client(self, srv_type, name):
+        assert name == 'mapper/reinduce'
+        return SimpleNamespace(service_is_ready=lambda: True, call_async=lambda req: SimpleNamespace(
+            done=lambda: self.answered,
+            result=lambda: SimpleNamespace(success=True, message='')))
+
+
+def _diag(**statuses):
+    def step(c):
+        demo.DemoClient._on_diag(c, SimpleNamespace(status=[
+            _status(f'{name}: x', **values) for name, values in statuses.items()]))
+    return step
+
+
+def _mapper(received, processed, dropped=0, queue=0):
+    return _diag(mapper={'received': received, 'processed': processed, 'dropped': dropped,
+                         'queue': queue})
+
+
+def _detector(published, scans, pending=0):
+    return _diag(place_detector={'fingerprints_published': published, 'scans_received': scans,
+                                 'visits_pending': pending, 'fingerprints_held': 0})
+
+
+def _publish(assignment, update=1):
+    def step(c):
+        c.latched = {'assignment': list(assignment), 'update': update}
+        if c.map_cb is not None:
+            c.map_cb(SimpleNamespace(data=json.dumps(c.latched)))
+    return step
+
+
+def _answer(c):
+    c.answered = True
+
+
+def _run(steps, mode, length, reinduce=False):
+    pytest.importorskip('rclpy')
+    c = _ScriptedClient(steps, true_places=range(length))
+    return demo.run_client(c, timeout=30, reinduce=reinduce, length=length, mode=mode,
+                           traversal_done=lambda: c.traversal_diag.get('finished') == 'True')
+
+
+def test_the_client_ignores_a_mapper_report_from_before_the_walk_ended():
+    # a pause in the walk: two reports counting 20 (idle) before the last 10 fingerprints
+    res = _run([_diag(traversal={'fingerprints_published': 20}), _mapper(20, 20),
+                _mapper(20, 20), _diag(traversal={'fingerprints_published': 30,
+                                                  'finished': 'True'}),
+                _mapper(30, 30), _publish(range(30))], 'fingerprints', 30)
+    assert res.ok, res.problem
+    assert res.fingerprints == 30 and len(res.map_data['assignment']) == 30
+
+
+def test_the_client_ignores_a_detector_report_from_before_the_walk_ended():
+    # the detector's last report of the walk looks done (idle, as many as the mapper has)
+    res = _run([_diag(traversal={'scans_published': 40}), _detector(5, 40), _detector(5, 40),
+                _mapper(5, 5), _diag(traversal={'scans_published': 50, 'finished': 'True'}),
+                _mapper(5, 5), _detector(6, 50), _mapper(6, 6), _publish(range(6))],
+               'sensors', 6)
+    assert res.ok, res.problem
+    assert res.fingerprints == 6
+
+
+def test_the_client_waits_for_the_detector_of_a_bag_of_scans():
+    # a bag replay of scans: the detector still has a visit waiting for its panorama
+    res = _run([_diag(traversal={'replayed/sonar/scan': 50, 'finished': 'True'}),
+                _mapper(5, 5), _detector(5, 50, pending=1), _detector(6, 50),
+                _mapper(6, 6), _publish(range(6))], 'bag', 6)
+    assert res.ok, res.problem
+    assert res.fingerprints == 6
+
+
+def test_the_client_counts_the_fingerprints_the_mapper_kept():
+    # 7 received, 1 dropped (bad): the map has 6 steps, 6 fingerprints for 7 visits
+    res = _run([_diag(traversal={'fingerprints_published': 7, 'finished': 'True',
+                                 'visits': 7}),
+                _mapper(7, 6, dropped=1), _publish(range(6))], 'fingerprints', 7)
+    assert res.ok, res.problem
+    assert res.fingerprints == 6 and len(res.map_data['assignment']) == 6
+    assert res.visits == 7 and not res.one_per_visit
+
+
+def test_the_client_waits_for_the_map_of_reinduce_after_its_answer():
+    # the service answers before the re-induced map arrives
+    res = _run([_diag(traversal={'fingerprints_published': 4, 'finished': 'True'}),
+                _mapper(4, 4), _publish(range(4), update=1), _answer,
+                _publish([0, 0, 1, 1], update=2)], 'fingerprints', 4, reinduce=True)
+    assert res.ok, res.problem
+    assert res.online_map_data['update'] == 1 and res.map_data['update'] == 2
+    assert res.map_data['assignment'] == [0, 0, 1, 1]
+
+
+def test_the_idle_flags_compare_each_report_with_the_one_before():
+    c = _ScriptedClient([], true_places=[])
+    for report, idle in [(3, False), (3, True), (4, False), (4, True)]:
+        _mapper(report, report)(c)
+        _detector(1, report)(c)
+        assert (c.mapper_idle, c.detector_idle) == (idle, idle), report
+
+
+class _Proc:
+    def __init__(self, returncode):
+        self.returncode = returncode
+
+    def poll(self):
+        return self.returncode
+
+
+@pytest.mark.parametrize('crashed', ['mapper', 'traversal'])
+def test_spin_until_gives_up_when_a_child_failed(crashed):
+    spins = []
+    c = demo.DemoClient.__new__(demo.DemoClient)      # no rclpy: the loop only
+    c._ex = SimpleNamespace(spin_once=lambda timeout_sec: spins.append(timeout_sec))
+    c.procs = {'traversal': _Proc(0), 'mapper': _Proc(None)}   # a traversal done is fine
+    assert not c.spin_until(lambda: False, time.monotonic() + 0.3)
+    assert len(spins) > 1
+    spins.clear()
+    c.procs[crashed] = _Proc(1)
+    assert not c.spin_until(lambda: False, time.monotonic() + 5)
+    assert len(spins) == 1

@@ -568,3 +568,108 @@ def test_record_interrupted_before_recording_writes_nothing(tmp_path, sig):
     assert err.strip().splitlines()[-1] == 'topomap_ros.bag: interrupted', err
     assert 'Traceback' not in err
     assert _left_behind(tmp_path) == []
+
+
+# --------------------------------------------------------------------------- staging
+
+def test_a_complete_bag_leaves_no_staging_folder(tmp_path):
+    bag.synth_bag(tmp_path / 'walk', length=3, seed=1)
+    assert _left_behind(tmp_path) == ['walk', 'walk/metadata.yaml', 'walk/walk.db3']
+
+
+def test_a_staged_bag_with_nothing_written_leaves_nothing(tmp_path):
+    with bag._staged_bag(tmp_path / 'x' / 'b') as path:
+        assert path.name == 'b' and not path.exists()
+    assert _left_behind(tmp_path) == []
+
+
+def test_a_dangling_symlink_at_out_is_not_replaced(tmp_path):
+    out = tmp_path / 'b'
+    out.symlink_to(tmp_path / 'nowhere')
+    with pytest.raises(InputError, match='exists already'):
+        bag.synth_bag(out, length=3, seed=1)
+    assert out.is_symlink() and _left_behind(tmp_path) == ['b']
+
+
+def test_an_out_made_meanwhile_is_kept_and_the_bag_too(tmp_path):
+    out = tmp_path / 'b'
+    with pytest.raises(InputError, match='cannot move the bag to') as err:
+        with bag._staged_bag(out) as path:
+            path.mkdir()
+            (path / 'data').write_text('bag')
+            out.mkdir()                   # someone else's, empty: no rename over it
+    assert list(out.iterdir()) == []
+    staged = Path(str(err.value).split('it is in ')[1])
+    assert (staged / 'data').read_text() == 'bag' and staged.parent.parent == tmp_path
+
+
+# --------------------------------------------------------------------------- bounds, order
+
+def test_synth_length_bound_is_inclusive(tmp_path):
+    # the length is checked first: a bad storage after it shows the length was accepted
+    with pytest.raises(InputError, match='storage'):
+        bag.synth_bag(tmp_path / 'b', length=bag.MAX_LENGTH, storage='bag1')
+    with pytest.raises(InputError, match='length must be at most'):
+        bag.synth_bag(tmp_path / 'b', length=bag.MAX_LENGTH + 1, storage='bag1')
+    assert _left_behind(tmp_path) == []
+
+
+def test_synth_periods_are_rounded_to_whole_nanoseconds(tmp_path):
+    # 1.005e-6 * 1e9 is 1004.999...: the period is 1005 ns, not truncated to 1004
+    bag.synth_bag(tmp_path / 'a', length=4, seed=1, period=1.005e-6)
+    stamps = [m.timestamp for m in bag.read_bag(tmp_path / 'a')]
+    assert [b - a for a, b in zip(stamps, stamps[1:])] == [1000, 5] * 3 + [1000]
+    # the shortest period without true_place: 1 ns
+    bag.synth_bag(tmp_path / 'b', length=4, seed=1, period=1e-9, true_place=False)
+    stamps = [m.timestamp for m in bag.read_bag(tmp_path / 'b')]
+    assert [b - a for a, b in zip(stamps, stamps[1:])] == [1, 1, 1]
+
+
+def test_read_bag_keeps_every_topic_asked_for_in_time_order(tmp_path):
+    bag.synth_bag(tmp_path / 'w', length=5, seed=2)
+    every = list(bag.read_bag(tmp_path / 'w'))
+    both = list(bag.read_bag(tmp_path / 'w', topics=['place_fingerprint',
+                                                     'traversal/true_place']))
+    assert both == every and len(every) == 10
+    truth = list(bag.read_bag(tmp_path / 'w', topics=['traversal/true_place']))
+    assert truth == every[0::2]
+    assert list(bag.read_bag(tmp_path / 'w', topics=['current_place'])) == []
+
+
+def test_info_adds_the_counts_of_one_topic_recorded_with_two_types(tmp_path):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+    s = bytes(serialize_message(String(data='x')))
+    i = bytes(serialize_message(Int32(data=1)))
+    _bad_bag(tmp_path / 'b', [('/x', 'std_msgs/msg/String', s)] * 2 +
+             [('/x', 'std_msgs/msg/Int32', i)] * 3)
+    info = bag.bag_info(tmp_path / 'b')
+    assert info['messages'] == 5 and info['topics']['/x']['count'] == 5
+
+
+def test_cli_synth_start_0_is_place_0(tmp_path, capsys):
+    for seed in ('1', '2', '3'):                 # a random start would differ for some
+        out = tmp_path / f'b{seed}'
+        assert bag.main(['synth', '--out', str(out), '--length', '3', '--seed', seed,
+                         '--start', '0']) == 0
+        assert _contents(out)[0][0] == 0
+
+
+@pytest.mark.ros
+def test_record_count_writes_exactly_count_of_the_first_topic(tmp_path):
+    out = tmp_path / 'rec'
+    tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', 'mode:=fingerprints',
+                           '-p', 'length:=40', '-p', 'rate:=50.0', '-p', 'kind:=sonar',
+                           '-p', 'seed:=7', '-p', 'start_delay:=0.5'],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
+                              str(out), '--topics', 'place_fingerprint', '--count', '8',
+                              '--drain', '0.5', '--duration', '30'],
+                             capture_output=True, text=True, timeout=60)
+    finally:
+        tr.terminate()
+        tr.communicate(timeout=10)
+    assert rec.returncode == 0, rec.stderr
+    assert rec.stdout.splitlines() == ['/place_fingerprint: 8']   # more came during drain
+    assert bag.bag_info(out)['topics']['/place_fingerprint']['count'] == 8

@@ -125,6 +125,16 @@ def test_arguments_rcl_cannot_parse_exit_2_with_one_line(node, ros_args):
         assert len(lines) == 2 and '[rcl]' in lines[0], lines
 
 
+
+def test_a_folder_as_params_file_is_one_line_before_rcl(tmp_path):
+    # a folder is no parameters file: refused by our check, before rcl logs its own line
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '--params-file',
+                           str(tmp_path)],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert lines == [f'mapper: cannot start: --params-file {tmp_path}: no such file'], lines
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_path, sig):
     # Ctrl-C in a terminal signals the whole process group, the re-induction's process too
