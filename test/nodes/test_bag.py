@@ -166,21 +166,30 @@ def test_replay_at_recorded_speed(tmp_path):
     assert elapsed >= 0.5  # 1.0 s of bag at 2x, plus start_delay
 
 
-@pytest.mark.ros
-def test_record_live_topics(tmp_path):
-    out = tmp_path / 'rec'
+def _record_a_fingerprint_traversal(length, record_args):
+    """``bag record RECORD_ARGS`` while a fingerprints-mode traversal of ``length`` runs.
+
+    Returns the record's CompletedProcess, the traversal's Popen and its stderr.
+    """
     tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', 'mode:=fingerprints',
-                           '-p', 'length:=15', '-p', 'rate:=50.0', '-p', 'kind:=sonar',
+                           '-p', f'length:={length}', '-p', 'rate:=50.0', '-p', 'kind:=sonar',
                            '-p', 'seed:=7', '-p', 'start_delay:=0.5'],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
-                              str(out), '--topics', 'place_fingerprint', 'traversal/true_place',
-                              '--count', '15', '--duration', '30', '--storage', 'mcap'],
+        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', *record_args],
                              capture_output=True, text=True, timeout=60)
     finally:
         tr.terminate()
         _, tr_err = tr.communicate(timeout=10)
+    return rec, tr, tr_err
+
+
+@pytest.mark.ros
+def test_record_live_topics(tmp_path):
+    out = tmp_path / 'rec'
+    rec, tr, tr_err = _record_a_fingerprint_traversal(
+        15, ['--out', str(out), '--topics', 'place_fingerprint', 'traversal/true_place',
+             '--count', '15', '--duration', '30', '--storage', 'mcap'])
     assert rec.returncode == 0, rec.stderr
     assert '/place_fingerprint: 15' in rec.stdout
     assert tr.returncode == 0 and 'Traceback' not in tr_err
@@ -658,18 +667,9 @@ def test_cli_synth_start_0_is_place_0(tmp_path, capsys):
 @pytest.mark.ros
 def test_record_count_writes_exactly_count_of_the_first_topic(tmp_path):
     out = tmp_path / 'rec'
-    tr = subprocess.Popen([str(BIN / 'traversal'), '--ros-args', '-p', 'mode:=fingerprints',
-                           '-p', 'length:=40', '-p', 'rate:=50.0', '-p', 'kind:=sonar',
-                           '-p', 'seed:=7', '-p', 'start_delay:=0.5'],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        rec = subprocess.run([sys.executable, '-m', 'topomap_ros.bag', 'record', '--out',
-                              str(out), '--topics', 'place_fingerprint', '--count', '8',
-                              '--drain', '0.5', '--duration', '30'],
-                             capture_output=True, text=True, timeout=60)
-    finally:
-        tr.terminate()
-        tr.communicate(timeout=10)
+    rec, _, _ = _record_a_fingerprint_traversal(
+        40, ['--out', str(out), '--topics', 'place_fingerprint', '--count', '8',
+             '--drain', '0.5', '--duration', '30'])
     assert rec.returncode == 0, rec.stderr
     assert rec.stdout.splitlines() == ['/place_fingerprint: 8']   # more came during drain
     assert bag.bag_info(out)['topics']['/place_fingerprint']['count'] == 8
