@@ -74,6 +74,7 @@ import numpy as np
 from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
                                    non_negative_arg, one_line_parser, positive_arg, rcl_text,
                                    seed_arg, split_ros_args)
+from topomap_ros._signals import sigterm_interrupts
 from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
 
@@ -787,7 +788,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv, ros_args = argv[:k], argv[k:]
     args = _parser().parse_args(argv)
     try:
-        with _sigterm_interrupts():
+        # SIGTERM removes a staged bag as Ctrl-C does (while recording, rclpy's handlers
+        # and _quiet_signals take both over: the bag is closed and kept)
+        with sigterm_interrupts():
             return _run(args, ros_args)
     except InputError as err:
         print(f'topomap_ros.bag: error: {err}', file=sys.stderr)
@@ -795,30 +798,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:       # synth, or record before recording started: no bag
         print('topomap_ros.bag: interrupted', file=sys.stderr)
         return 130
-
-
-@contextlib.contextmanager
-def _sigterm_interrupts():
-    """SIGTERM raises KeyboardInterrupt, as SIGINT does, so a staged bag is removed.
-
-    (While recording, rclpy's handlers and :func:`_quiet_signals` take both over: the bag
-    is closed and kept.)
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _run(args: argparse.Namespace, ros_args: list[str]) -> int:

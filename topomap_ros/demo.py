@@ -50,6 +50,7 @@ import numpy as np
 from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
                                    one_line_parser, particles_arg, positive_arg, seed_arg,
                                    split_ros_args, writable_dir)
+from topomap_ros._signals import raise_interrupt
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'mapper_done',
@@ -885,10 +886,6 @@ def _client_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt  # a launch shutdown: leave through the same clean path as Ctrl-C
-
-
 def client_main(argv: list[str] | None = None) -> int:
     """Console script ``demo_client``: the demo's report from nodes already running.
 
@@ -925,8 +922,8 @@ def client_main(argv: list[str] | None = None) -> int:
           f'then {"the online map" if args.online else "~/reinduce"} ...', flush=True)
     # Also SIGINT: a shell starting us in the background leaves it ignored, and launch
     # stops its processes with SIGINT (then SIGTERM), as rclpy's nodes expect.
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, raise_interrupt)
+    signal.signal(signal.SIGTERM, raise_interrupt)
     try:
         res = run_client(timeout=args.timeout, reinduce=not args.online, length=args.length,
                          args=full)

@@ -102,3 +102,36 @@ def test_demo_client_exits_130_on_a_signal_during_its_import(monkeypatch):
     monkeypatch.setattr(entry, 'run_entry', cut_short)
     assert entry.demo_client() == 130
     assert entry.mapper() == 0
+
+
+def test_sigterm_interrupts_raises_only_inside_the_block_and_gives_the_handler_back():
+    from topomap_ros._signals import sigterm_interrupts
+    mine = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: mine.append(signum))
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with sigterm_interrupts():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(5)                    # the handler runs before this ends
+        assert not mine
+        os.kill(os.getpid(), signal.SIGTERM)     # the handler from before is back
+        time.sleep(0.1)
+        assert mine == [signal.SIGTERM]
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def test_sigterm_interrupts_off_the_main_thread_leaves_the_handlers_alone():
+    import threading
+
+    from topomap_ros._signals import sigterm_interrupts
+    before = signal.getsignal(signal.SIGTERM)
+    seen = []
+
+    def run():
+        with sigterm_interrupts():
+            seen.append(signal.getsignal(signal.SIGTERM))
+    t = threading.Thread(target=run)
+    t.start()
+    t.join(10)
+    assert seen == [before] and signal.getsignal(signal.SIGTERM) is before

@@ -13,14 +13,11 @@ This module imports nothing heavy, so that its handler is in place early.
 from __future__ import annotations
 
 import importlib
-import signal
 from typing import Any
 
+from topomap_ros._signals import sigterm_interrupts
+
 __all__ = ['mapper', 'place_detector', 'traversal', 'demo_client', 'run_entry']
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
 
 
 def run_entry(module: str, function: str = 'main', interrupted: int = 0) -> Any:
@@ -42,15 +39,13 @@ def run_entry(module: str, function: str = 'main', interrupted: int = 0) -> Any:
         What the function returns (the exit code), or ``interrupted`` after a signal
         during the import.
     """
-    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
-        main = getattr(importlib.import_module(module), function)
+        # only around the import: rclpy.init installs its own, ours must not raise
+        # inside the node later
+        with sigterm_interrupts():
+            main = getattr(importlib.import_module(module), function)
     except KeyboardInterrupt:                # SIGINT (Python's handler) or SIGTERM (ours)
         return interrupted
-    finally:
-        # rclpy.init installs its own; ours must not raise inside the node later
-        # (None: the previous handler was not set from Python; the default then)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
     return main()
 
 
