@@ -641,6 +641,15 @@ def _cumulative(w: np.ndarray) -> np.ndarray:
     return cs
 
 
+def _one_per_child(logw: Any) -> np.ndarray:
+    """``logw`` as float64 of shape (M,): a 2-D array would be resampled flattened, and
+    its flat indices would not index the particles."""
+    logw = np.asarray(logw, dtype=np.float64)
+    if logw.ndim != 1:
+        raise InputError(f'logw must have shape (M,), got {logw.shape}')
+    return logw
+
+
 def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
                         ) -> np.ndarray:
     """Systematic (low-variance) resampling: indices of ``size`` draws.
@@ -666,10 +675,7 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
         is not an integer >= 1.
     """
     size = whole('size', size)
-    logw = np.asarray(logw, dtype=np.float64)
-    if logw.ndim != 1:   # a 2-D array would be resampled flattened
-        raise InputError(f'logw must have shape (M,), got {logw.shape}')
-    return _systematic_draw(normalise_log_weights(logw), size, rng)
+    return _systematic_draw(normalise_log_weights(_one_per_child(logw)), size, rng)
 
 
 def _systematic_draw(w: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -733,9 +739,7 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
         is not an integer >= 1.
     """
     size = whole('size', size)
-    logw = np.asarray(logw, dtype=np.float64)
-    if logw.ndim != 1:   # its flat indices would not index the particles
-        raise InputError(f'logw must have shape (M,), got {logw.shape}')
+    logw = _one_per_child(logw)
     q = normalise_log_weights(logw)
     alive = np.flatnonzero(q > 0)
     qa = q[alive]
