@@ -1172,3 +1172,100 @@ def test_step_log_score_with_sigma_c_is_the_map_score_of_the_best_particle():
                         gram_weight=0.0)
         assert step.consistency == pytest.approx(ref['hausdorff'])
         assert step.log_score == pytest.approx(ref['log_score'], rel=1e-9, abs=1e-9)
+
+
+# the screens skip candidates by a vectorised bound; they must change no decision
+
+def _random_partitions(rng, n_maps=6):
+    """Partitions of Wean Hall histories (sonar, colour): coarse, random and split ones."""
+    from topomap_ros.core.particle_filter import label_features
+    G = wh.wean_graph()
+    for kind, space in (('sonar_radius', SONAR), ('rgb_hist_5x5x5', COLOUR)):
+        for _ in range(n_maps):
+            walk = random_traversal(G, 80, seed=rng)
+            X = label_features(space)(wh.sample_fingerprints(walk, kind, seed=rng))
+            a = np.array(walk)
+            a[rng.random(len(a)) < 0.5] += 11        # most places split in two
+            k = int(rng.integers(3, 14))
+            b = rng.integers(0, k, len(a))           # and a random map
+            for cand in (a, _coarse_start(walk), b):
+                cand = cand.copy()
+                for t in range(1, len(cand)):
+                    while cand[t] == cand[t - 1]:
+                        cand[t] = rng.integers(0, cand.max() + 2)
+                yield X, np.unique(cand, return_inverse=True)[1]
+
+
+@pytest.mark.parametrize('sweep', ['sweep_reassign', 'sweep_merge'])
+def test_screened_sweeps_make_the_moves_of_the_unscreened_ones(sweep):
+    from topomap_ros.core.particle_filter import _Partition
+    rng = np.random.default_rng(11)
+    changed = 0
+    for X, a in _random_partitions(rng):
+        for lw, ec in ((1.0, 0.0), (0.6, 2.0), (0.0, 0.0)):
+            out = []
+            for screen in (True, False):
+                part = _Partition(X, a, 1.0, math.log(0.05), lw, ec)
+                part.screen = screen
+                out.append((getattr(part, sweep)(part.total()), part.a.copy()))
+            assert out[0][0] == out[1][0]
+            assert np.array_equal(out[0][1], out[1][1])
+            changed += bool(out[0][0][1])
+    assert changed >= 30  # the sweeps did move (out of 108 cases)
+
+
+def test_merge_screen_closed_form_equals_the_rebuilt_score():
+    from topomap_ros.core.particle_filter import _Partition
+    rng = np.random.default_rng(12)
+    checked = 0
+    for X, a in _random_partitions(rng, n_maps=3):
+        for lw, ec in ((1.0, 0.0), (0.6, 2.0)):
+            part = _Partition(X, a, 1.0, math.log(0.05), lw, ec)
+            base = part.total()
+            alive = np.flatnonzero(part.c > 0).tolist()
+            pairs = [(u, v) for i, u in enumerate(alive) for v in alive[i + 1:]
+                     if part.N[u, v] == 0]
+            for (u, v) in pairs:
+                new_a = part.a.copy()
+                new_a[new_a == v] = u
+                merged = _Partition(X, new_a, 1.0, math.log(0.05), lw, ec).total()
+                # the screen keeps exactly the merges that score above a threshold
+                for thr in (merged - base - 1e-3, merged - base + 1e-3):
+                    keep = part._merge_screen([(u, v)], base + thr - 1e-9)[0]
+                    assert keep == (thr < merged - base)
+                checked += 1
+    assert checked > 200
+
+
+def test_reassign_screen_gains_equal_the_rebuilt_scores():
+    # the screen's best gain of every step = the best score change of moving that step
+    # to another vertex (not its neighbours') or a new one, rebuilt from scratch
+    from topomap_ros.core.particle_filter import _Partition, _log_deg
+    rng = np.random.default_rng(13)
+    checked = 0
+    for X, a in itertools.islice(_random_partitions(rng, n_maps=2), 0, None, 2):
+        for lw, ec in ((1.0, 0.0), (0.6, 2.0)):
+            part = _Partition(X, a, 1.0, math.log(0.05), lw, ec)
+            base = part.total()
+            free = part._free_vertex()
+            part._ensure(free)
+            alive = np.flatnonzero(part.c > 0)
+            cb = part.c[alive]
+            best, margin = part._reassign_screen(
+                0, free, alive, part.s1[alive] / cb[:, None], cb / (cb + 1) * part.inv_var,
+                (part.N > 0).sum(axis=1), np.inf, _log_deg(part.T + 4))
+            assert best.shape == margin.shape == (part.T,)
+            for t in range(0, part.T, 7):
+                nb = {int(part.a[s]) for s in (t - 1, t + 1) if 0 <= s < part.T}
+                targets = [int(b) for b in alive if b != part.a[t] and b not in nb]
+                if part.c[part.a[t]] > 1:
+                    targets.append(free)
+                scores = []
+                for b in targets:
+                    new_a = part.a.copy()
+                    new_a[t] = b
+                    scores.append(_Partition(X, new_a, 1.0, math.log(0.05), lw, ec).total())
+                want = max(scores, default=-np.inf) - base
+                assert best[t] == pytest.approx(want, abs=1e-6)
+                checked += 1
+    assert checked > 100

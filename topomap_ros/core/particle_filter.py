@@ -1870,6 +1870,11 @@ class _Partition:
     With ``gram`` the score also holds the unseen-gram term (:class:`_GramTerm`).
     """
 
+    #: Skip the reassignments and merges that a vectorised bound shows cannot raise the
+    #: score (:meth:`_reassign_screen`, :meth:`_merge_screen`); off, every candidate is
+    #: evaluated on its own (the reference the screens are tested against).
+    screen = True
+
     def __init__(self, xs: np.ndarray, a: np.ndarray, inv_var: float, log_psi: float,
                  walk_weight: float, edge_cost: float = 0.0,
                  gram: _GramTerm | None = None) -> None:
@@ -1966,6 +1971,10 @@ class _Partition:
         score is recomputed with :meth:`total` unless ``exact`` is False (then it is the
         start plus the sum of the closed-form gains). With the unseen-gram term the sweep is
         kept only if the full score rises (:meth:`_sweep_reassign_gram`).
+
+        Few steps move in a sweep (under 1 % on Wean Hall traversals), so the steps that
+        cannot move are found first, all at once, by :meth:`_reassign_screen` (unless
+        :attr:`screen` is off); the moves made are the same as without it.
         """
         if self.gram is not None:
             return self._sweep_reassign_gram(current, window)
@@ -1977,7 +1986,9 @@ class _Partition:
         logd = _log_deg(T + 4)
         logl = logd.tolist()
         stale = True
-        for t in range(T):
+        todo: list[int] = []
+        t = 0
+        while True:
             if stale:  # the vertex set, means and degrees change only when a step moves
                 free = self._free_vertex()
                 self._ensure(free)  # its zero row is the candidate "new vertex"
@@ -1989,6 +2000,16 @@ class _Partition:
                 deg = (N > 0).sum(axis=1)
                 degl = deg.tolist()
                 stale = False
+                if self.screen:
+                    best, margin = self._reassign_screen(t, free, alive, mu, shrink, deg,
+                                                         window, logd)
+                    todo = (t + np.flatnonzero(~(best <= 1e-9 - margin))).tolist()
+                else:
+                    todo = list(range(t, T))
+                todo.reverse()
+            if not todo:
+                break
+            t = todo.pop()
             u = int(a[t])
             x = self.xs[t]
             cu = self.c[u]
@@ -2048,9 +2069,76 @@ class _Partition:
                 current += float(gain[j])
                 improved = True
                 stale = True
+                t += 1  # the screen of the new state starts after this step
         if improved and exact:
             current = self.total()
         return current, improved
+
+    def _reassign_screen(self, t0: int, free: int, alive: np.ndarray, mu: np.ndarray,
+                         shrink: np.ndarray, deg: np.ndarray, window: float,
+                         logd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The best gain of a single-step move for every step from ``t0`` on, at once.
+
+        The closed-form gains of :meth:`sweep_reassign`, from the current state (the
+        sweep's ``free``, ``alive``, ``mu``, ``shrink`` and ``deg``), over a superset of
+        its candidates (the label window widened by 1). Returns the best gains and a
+        rounding margin per step, far above the differences between the two
+        computations: the sweep skips a step only when its best gain is below the
+        threshold by the margin, so it makes the same moves as without the screen (its
+        per-step computation still decides every move).
+        """
+        a, T, N, dep = self.a, self.T, self.N, self.dep
+        ts = np.arange(t0, T)
+        u = a[ts]
+        X = self.xs[ts]
+        cu = self.c[u]
+        many = cu > 1
+        d = X - (self.s1[u] - X) / np.maximum(cu - 1, 1)[:, None]
+        gain_u = np.where(many, (cu - 1) / cu * np.einsum('ij,ij->i', d, d), 0.0) * self.inv_var
+        xx = self._xx[ts]
+        mm = np.einsum('ij,ij->i', mu, mu)
+        d2 = np.maximum(xx[:, None] - 2.0 * X @ mu.T + mm[None, :], 0.0)
+        # rounding bound: relative to the magnitudes that enter the gains
+        size = (np.abs(gain_u) + 4.0 * self.inv_var * (xx + mm.max(initial=0.0))
+                + 4.0 * self.lw * (T + 1) * logd[T + 3] + abs(self.edge_cost) * (T + 4))
+        margin = 1e-6 + 1e-9 * size
+        p = np.where(ts > 0, a[np.maximum(ts - 1, 0)], -1)
+        q = np.where(ts < T - 1, a[np.minimum(ts + 1, T - 1)], -1)
+        lab = gain_u[:, None] - shrink[None, :] * d2
+        ok = ((alive[None, :] != u[:, None]) & (alive[None, :] != p[:, None])
+              & (alive[None, :] != q[:, None]) & ~(lab <= -window - 1.0 - margin[:, None]))
+        lab = np.where(many[:, None], lab, lab - self.log_psi)  # u disappears
+        # the new vertex (the free one, with zero statistics) when u keeps other visits
+        B = np.append(alive, free)
+        lab = np.concatenate([lab, (gain_u + self.log_psi)[:, None]], axis=1)
+        ok = np.concatenate([ok, many[:, None]], axis=1)
+        # the walk term: p and q lose the edge to u if this was its last use, and gain
+        # one to b if it is new (p == q counts twice)
+        step = (q >= 0).astype(float)
+        same = (p >= 0) & (p == q)
+        has_p, has_q = p >= 0, (q >= 0) & ~same
+        pi, qi = np.maximum(p, 0), np.maximum(q, 0)
+        lost_p = has_p & (N[u, pi] == 1 + same)
+        lost_q = has_q & (N[u, qi] == 1)
+        deg_u = deg[u]
+        deg_u2 = deg_u - lost_p - lost_q
+        dep_u = dep[u]
+        dW = ((dep_u - step) * logd[deg_u2] - dep_u * logd[deg_u])[:, None]
+        gain_b = np.zeros(lab.shape, dtype=np.int64)
+        dD = (deg_u2 - deg_u)[:, None].astype(float)
+        for w, has, lost in ((pi, has_p, lost_p), (qi, has_q, lost_q)):
+            gw = has[:, None] & (N[B[None, :], w[:, None]] == 0)
+            dw = gw.astype(np.int64) - lost[:, None]
+            dW = dW + has[:, None] * dep[w][:, None] * (logd[deg[w][:, None] + dw]
+                                                        - logd[deg[w]][:, None])
+            gain_b += gw
+            dD = dD + dw
+        dep_b, deg_b = dep[B][None, :], deg[B][None, :]
+        dW = dW + (dep_b + step[:, None]) * logd[deg_b + gain_b] - dep_b * logd[deg_b]
+        gain = lab - self.lw * dW
+        if self.edge_cost:
+            gain = gain - self.edge_cost * 0.5 * (dD + gain_b)
+        return np.where(ok, gain, -np.inf).max(axis=1), margin
 
     def _sweep_reassign_gram(self, current: float, window: float) -> tuple[float, bool]:
         """A whole sweep of closed-form single-step moves, kept if the full score rises.
@@ -2092,17 +2180,70 @@ class _Partition:
         return self._keep_if_better(old, current)
 
     def sweep_merge(self, current: float) -> tuple[float, bool]:
+        """Merge two vertices never visited consecutively, pair by pair, where it gains.
+
+        Without the unseen-gram term, the pairs whose merge cannot raise the score are
+        skipped first, all at once (:meth:`_merge_screen`); the merges made are the
+        same as without it.
+        """
         improved = False
-        alive = np.flatnonzero(self.c > 0)
-        for i, u in enumerate(alive):
-            for v in alive[i + 1:]:
-                if self.c[u] == 0 or self.c[v] == 0 or self.N[u, v] > 0:
+        alive = np.flatnonzero(self.c > 0).tolist()
+        pairs = [(u, v) for i, u in enumerate(alive) for v in alive[i + 1:]]
+        maybe: np.ndarray | None = None
+        first = 0
+        for k, (u, v) in enumerate(pairs):
+            if self.c[u] == 0 or self.c[v] == 0 or self.N[u, v] > 0:
+                continue
+            if self.screen and self.gram is None:
+                if maybe is None:  # screen the pairs left, from the current state
+                    maybe, first = self._merge_screen(pairs[k:], current), k
+                if not maybe[k - first]:
                     continue
-                new_a = self.a.copy()
-                new_a[new_a == v] = u
-                current, ok = self._try(new_a, current)
-                improved |= ok
+            new_a = self.a.copy()
+            new_a[new_a == v] = u
+            current, ok = self._try(new_a, current)
+            if ok:
+                improved = True
+                maybe = None
         return current, improved
+
+    def _merge_screen(self, pairs: Sequence[tuple[int, int]], current: float) -> np.ndarray:
+        """Which merges of ``pairs`` (u, v) might score above ``current`` (no gram term).
+
+        The score change of each merge in closed form, for all pairs at once: the label
+        term of the two vertices, one vertex less in the prior, the merged vertex's
+        degree and departures, and the common neighbours' lost edge. A pair is ruled out
+        only when it falls short of the threshold of :meth:`_keep_if_better` by a margin
+        far above rounding. Pairs of dead or adjacent vertices (skipped by the sweep) and
+        maps with self-loops are not ruled out.
+        """
+        P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        U, V = P[:, 0], P[:, 1]
+        c, N, dep = self.c, self.N, self.dep
+        if np.diagonal(N).any():
+            return np.ones(len(P), dtype=bool)
+        valid = (c[U] > 0) & (c[V] > 0) & (N[U, V] == 0)
+        cu, cv = np.maximum(c[U], 1), np.maximum(c[V], 1)
+        dmu = self.s1[U] / cu[:, None] - self.s1[V] / cv[:, None]
+        dlab = -self.inv_var * cu * cv / (cu + cv) * np.einsum('ij,ij->i', dmu, dmu)
+        A = N > 0
+        deg = A.sum(axis=1)
+        logd = _log_deg(self.T + 4)
+        common = A[U] & A[V]
+        ncommon = common.sum(axis=1)
+        deg_m = deg[U] + deg[V] - ncommon
+        lost = dep * (logd[deg] - logd[np.maximum(deg - 1, 0)])  # a neighbour's lost edge
+        dW = ((dep[U] + dep[V]) * logd[deg_m] - dep[U] * logd[deg[U]]
+              - dep[V] * logd[deg[V]] - common @ lost)
+        dD = deg_m - deg[U] - deg[V] - ncommon
+        base = self.total()
+        gain = dlab - self.log_psi - self.lw * dW - self.edge_cost * 0.5 * dD
+        alive = c > 0
+        size = (abs(base) + self.inv_var * float(np.abs(self.sq[alive]).sum())
+                + 4.0 * self.lw * (self.T + 1) * logd[self.T + 3]
+                + 4.0 * abs(self.edge_cost) * (self.T + 4))
+        margin = 1e-6 + 1e-9 * size
+        return ~valid | ~(base + gain <= current + 1e-9 - margin)
 
     def _visit_groups(self, idx: np.ndarray, skip: Sequence[int] = ()) -> np.ndarray:
         """Groups of the visits ``idx`` of a vertex, by the neighbours they connect.
