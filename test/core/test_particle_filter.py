@@ -1198,20 +1198,22 @@ def _random_partitions(rng, n_maps=6):
 
 @pytest.mark.parametrize('sweep', ['sweep_reassign', 'sweep_merge'])
 def test_screened_sweeps_make_the_moves_of_the_unscreened_ones(sweep):
-    from topomap_ros.core.particle_filter import _Partition
+    from topomap_ros.core.particle_filter import _GramTerm, _Partition
     rng = np.random.default_rng(11)
     changed = 0
     for X, a in _random_partitions(rng):
-        for lw, ec in ((1.0, 0.0), (0.6, 2.0), (0.0, 0.0)):
+        gram = _GramTerm(X, 3, 1.0, 8.0, 1.0)
+        for lw, ec, g in ((1.0, 0.0, None), (0.6, 2.0, None), (0.0, 0.0, None),
+                          (1.0, 0.0, gram)):
             out = []
             for screen in (True, False):
-                part = _Partition(X, a, 1.0, math.log(0.05), lw, ec)
+                part = _Partition(X, a, 1.0, math.log(0.05), lw, ec, g)
                 part.screen = screen
                 out.append((getattr(part, sweep)(part.total()), part.a.copy()))
             assert out[0][0] == out[1][0]
             assert np.array_equal(out[0][1], out[1][1])
             changed += bool(out[0][0][1])
-    assert changed >= 30  # the sweeps did move (out of 108 cases)
+    assert changed >= 40  # the sweeps did move (out of 144 cases)
 
 
 def test_merge_screen_closed_form_equals_the_rebuilt_score():

@@ -2182,9 +2182,8 @@ class _Partition:
     def sweep_merge(self, current: float) -> tuple[float, bool]:
         """Merge two vertices never visited consecutively, pair by pair, where it gains.
 
-        Without the unseen-gram term, the pairs whose merge cannot raise the score are
-        skipped first, all at once (:meth:`_merge_screen`); the merges made are the
-        same as without it.
+        The pairs whose merge cannot raise the score are skipped first, all at once
+        (:meth:`_merge_screen`); the merges made are the same as without it.
         """
         improved = False
         alive = np.flatnonzero(self.c > 0).tolist()
@@ -2194,7 +2193,7 @@ class _Partition:
         for k, (u, v) in enumerate(pairs):
             if self.c[u] == 0 or self.c[v] == 0 or self.N[u, v] > 0:
                 continue
-            if self.screen and self.gram is None:
+            if self.screen:
                 if maybe is None:  # screen the pairs left, from the current state
                     maybe, first = self._merge_screen(pairs[k:], current), k
                 if not maybe[k - first]:
@@ -2208,14 +2207,16 @@ class _Partition:
         return current, improved
 
     def _merge_screen(self, pairs: Sequence[tuple[int, int]], current: float) -> np.ndarray:
-        """Which merges of ``pairs`` (u, v) might score above ``current`` (no gram term).
+        """Which merges of ``pairs`` (u, v) might score above ``current``.
 
         The score change of each merge in closed form, for all pairs at once: the label
         term of the two vertices, one vertex less in the prior, the merged vertex's
-        degree and departures, and the common neighbours' lost edge. A pair is ruled out
-        only when it falls short of the threshold of :meth:`_keep_if_better` by a margin
-        far above rounding. Pairs of dead or adjacent vertices (skipped by the sweep) and
-        maps with self-loops are not ruled out.
+        degree and departures, and the common neighbours' lost edge. The unseen-gram
+        term has no closed form; it is at most 0, so the merged score without it bounds
+        the score with it. A pair is ruled out only when that falls short of the
+        threshold of :meth:`_keep_if_better` by a margin far above rounding. Pairs of
+        dead or adjacent vertices (skipped by the sweep) and maps with self-loops are
+        not ruled out.
         """
         P = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
         U, V = P[:, 0], P[:, 1]
@@ -2236,7 +2237,8 @@ class _Partition:
         dW = ((dep[U] + dep[V]) * logd[deg_m] - dep[U] * logd[deg[U]]
               - dep[V] * logd[deg[V]] - common @ lost)
         dD = deg_m - deg[U] - deg[V] - ncommon
-        base = self.total()
+        with self._without_gram():
+            base = self.total()
         gain = dlab - self.log_psi - self.lw * dW - self.edge_cost * 0.5 * dD
         alive = c > 0
         size = (abs(base) + self.inv_var * float(np.abs(self.sq[alive]).sum())
