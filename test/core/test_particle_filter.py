@@ -1254,7 +1254,7 @@ def test_reassign_screen_gains_equal_the_rebuilt_scores():
             alive = np.flatnonzero(part.c > 0)
             cb = part.c[alive]
             best, margin = part._reassign_screen(
-                0, free, alive, part.s1[alive] / cb[:, None], cb / (cb + 1) * part.inv_var,
+                0, part.T, free, alive, part.s1[alive] / cb[:, None], cb / (cb + 1) * part.inv_var,
                 (part.N > 0).sum(axis=1), np.inf, _log_deg(part.T + 4))
             assert best.shape == margin.shape == (part.T,)
             for t in range(0, part.T, 7):

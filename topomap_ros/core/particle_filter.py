@@ -796,6 +796,8 @@ def _optimal_resample_log(logw: np.ndarray, q: np.ndarray, alive: np.ndarray, si
     return _thinned(order[:kept], lqs[:kept], pick, log_c)
 
 
+
+
 #: Default rounds of the iterated local search of the refinement (perturb the best
 #: assignment, local search, keep it if it scores higher; ``search_iters`` of
 #: :func:`induce_pf`). 0 = off: on 200 colour traversals 30 rounds raised the number of
@@ -1986,8 +1988,12 @@ class _Partition:
         logd = _log_deg(T + 4)
         logl = logd.tolist()
         stale = True
-        todo: list[int] = []
-        t = 0
+        todo: list[int] = []   # steps to evaluate, last first
+        scanned = 0            # the first step not screened yet
+        chunk = T              # steps in the next run: short after a move, growing again
+        after = 2              # steps evaluated one by one after a move
+        screened = False       # whether the current run of steps is screened
+        moved = False          # a step moved: the next run is evaluated one by one
         while True:
             if stale:  # the vertex set, means and degrees change only when a step moves
                 free = self._free_vertex()
@@ -2000,15 +2006,23 @@ class _Partition:
                 deg = (N > 0).sum(axis=1)
                 degl = deg.tolist()
                 stale = False
-                if self.screen:
-                    best, margin = self._reassign_screen(t, free, alive, mu, shrink, deg,
-                                                         window, logd)
-                    todo = (t + np.flatnonzero(~(best <= 1e-9 - margin))).tolist()
-                else:
-                    todo = list(range(t, T))
-                todo.reverse()
+                todo = []
             if not todo:
-                break
+                if scanned >= T:
+                    break
+                # a run at a time: a move makes the rest of a screen stale, so the run
+                # after a move is short and evaluated step by step
+                stop = min(T, scanned + chunk) if self.screen else T
+                screened, moved = self.screen and not moved, False
+                if screened:
+                    best, margin = self._reassign_screen(scanned, stop, free, alive, mu,
+                                                         shrink, deg, window, logd)
+                    todo = (scanned + np.flatnonzero(~(best <= 1e-9 - margin))).tolist()[::-1]
+                else:
+                    todo = list(range(stop - 1, scanned - 1, -1))
+                scanned = stop
+                chunk *= 4
+                continue
             t = todo.pop()
             u = int(a[t])
             x = self.xs[t]
@@ -2069,15 +2083,17 @@ class _Partition:
                 current += float(gain[j])
                 improved = True
                 stale = True
-                t += 1  # the screen of the new state starts after this step
+                # moves that come close together are cheaper found one by one
+                after = max(2, after // 2) if screened else min(64, 2 * after)
+                scanned, chunk, moved = t + 1, after, True
         if improved and exact:
             current = self.total()
         return current, improved
 
-    def _reassign_screen(self, t0: int, free: int, alive: np.ndarray, mu: np.ndarray,
-                         shrink: np.ndarray, deg: np.ndarray, window: float,
+    def _reassign_screen(self, t0: int, t1: int, free: int, alive: np.ndarray,
+                         mu: np.ndarray, shrink: np.ndarray, deg: np.ndarray, window: float,
                          logd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The best gain of a single-step move for every step from ``t0`` on, at once.
+        """The best gain of a single-step move for every step ``t0 .. t1 - 1``, at once.
 
         The closed-form gains of :meth:`sweep_reassign`, from the current state (the
         sweep's ``free``, ``alive``, ``mu``, ``shrink`` and ``deg``), over a superset of
@@ -2088,7 +2104,7 @@ class _Partition:
         per-step computation still decides every move).
         """
         a, T, N, dep = self.a, self.T, self.N, self.dep
-        ts = np.arange(t0, T)
+        ts = np.arange(t0, t1)
         u = a[ts]
         X = self.xs[ts]
         cu = self.c[u]
