@@ -1271,3 +1271,44 @@ def test_reassign_screen_gains_equal_the_rebuilt_scores():
                 assert best[t] == pytest.approx(want, abs=1e-6)
                 checked += 1
     assert checked > 100
+
+
+def _reassign_by_rebuilding(part, window=np.inf):
+    """The single-step sweep done naively: each step in turn, each target rebuilt."""
+    from topomap_ros.core.particle_filter import _Partition
+    for t in range(part.T):
+        base = part.total()
+        u = int(part.a[t])
+        nb = {int(part.a[s]) for s in (t - 1, t + 1) if 0 <= s < part.T}
+        targets = [int(b) for b in np.flatnonzero(part.c > 0) if b != u and b not in nb]
+        if part.c[u] > 1:
+            targets.append(part._free_vertex())
+        best, best_b = 1e-9, None
+        for b in targets:
+            new_a = part.a.copy()
+            new_a[t] = b
+            gain = _Partition(part.xs, new_a, part.inv_var, part.log_psi, part.lw,
+                              part.edge_cost).total() - base
+            if gain > best:
+                best, best_b = gain, b
+        if best_b is not None:
+            part.a[t] = best_b
+            part.rebuild()
+
+
+def test_reassign_sweep_makes_the_moves_of_a_step_by_step_rebuilt_sweep():
+    # an independent reference for the screened runs: sparse moves (coarse or split
+    # truths) and dense ones (random maps), with and without the edge prior
+    from topomap_ros.core.particle_filter import _Partition
+    rng = np.random.default_rng(14)
+    moved = 0
+    for X, a in _random_partitions(rng, n_maps=2):
+        X, a = X[:60], np.unique(a[:60], return_inverse=True)[1]
+        for ec in (0.0, 2.0):
+            part = _Partition(X, a, 1.0, math.log(0.05), 1.0, ec)
+            part.sweep_reassign(part.total(), window=np.inf)
+            ref = _Partition(X, a, 1.0, math.log(0.05), 1.0, ec)
+            _reassign_by_rebuilding(ref)
+            assert np.array_equal(part.a, ref.a)
+            moved += int((part.a != a).sum())
+    assert moved > 100
