@@ -1975,8 +1975,10 @@ class _Partition:
         kept only if the full score rises (:meth:`_sweep_reassign_gram`).
 
         Few steps move in a sweep (under 1 % on Wean Hall traversals), so the steps that
-        cannot move are found first, all at once, by :meth:`_reassign_screen` (unless
-        :attr:`screen` is off); the moves made are the same as without it.
+        cannot move are found first, a run of steps at a time, by
+        :meth:`_reassign_screen` (unless :attr:`screen` is off). Moves come in clusters,
+        so after one the next few steps (2 to 64) are evaluated one by one before the
+        screened runs grow again. The moves made are the same as without the screen.
         """
         if self.gram is not None:
             return self._sweep_reassign_gram(current, window)
@@ -1989,7 +1991,7 @@ class _Partition:
         logl = logd.tolist()
         stale = True
         todo: list[int] = []   # steps to evaluate, last first
-        scanned = 0            # the first step not screened yet
+        scanned = 0            # the first step not yet in a run
         chunk = T              # steps in the next run: short after a move, growing again
         after = 2              # steps evaluated one by one after a move
         screened = False       # whether the current run of steps is screened
