@@ -1845,7 +1845,7 @@ def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
     skip = set(skip)
 
     def find(z: int) -> int:
-        while parent.setdefault(z, z) != z:
+        while parent[z] != z:
             parent[z] = parent[parent[z]]
             z = parent[z]
         return z
@@ -1854,14 +1854,14 @@ def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
         nb = [z for z in e if z not in skip]
         sides.append(nb)
         for z in nb:
-            find(z)
+            parent.setdefault(z, z)
         for z in nb[1:]:
             parent[find(nb[0])] = find(z)
-    roots = sorted({find(z) for z in parent})
-    group = np.array([roots.index(find(nb[0])) if nb else -1 for nb in sides])
+    rank = {r: i for i, r in enumerate(sorted({find(z) for z in parent}))}
+    group = np.array([rank[find(nb[0])] if nb else -1 for nb in sides])
     free = np.flatnonzero(group < 0)
-    if len(roots) > 1 and len(free):
-        means = np.stack([feats[group == r].mean(axis=0) for r in range(len(roots))])
+    if len(rank) > 1 and len(free):
+        means = np.stack([feats[group == r].mean(axis=0) for r in range(len(rank))])
         group[free] = ((feats[free][:, None, :] - means[None]) ** 2).sum(axis=2).argmin(axis=1)
     return group
 
