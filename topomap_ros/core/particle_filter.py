@@ -796,8 +796,6 @@ def _optimal_resample_log(logw: np.ndarray, q: np.ndarray, alive: np.ndarray, si
     return _thinned(order[:kept], lqs[:kept], pick, log_c)
 
 
-
-
 #: Default rounds of the iterated local search of the refinement (perturb the best
 #: assignment, local search, keep it if it scores higher; ``search_iters`` of
 #: :func:`induce_pf`). 0 = off: on 200 colour traversals 30 rounds raised the number of
@@ -2121,10 +2119,8 @@ class _Partition:
         xx = self._xx[ts]
         mm = np.einsum('ij,ij->i', mu, mu)
         d2 = np.maximum(xx[:, None] - 2.0 * X @ mu.T + mm[None, :], 0.0)
-        # rounding bound: relative to the magnitudes that enter the gains
-        size = (np.abs(gain_u) + 4.0 * self.inv_var * (xx + mm.max(initial=0.0))
-                + 4.0 * self.lw * (T + 1) * logd[T + 3] + abs(self.edge_cost) * (T + 4))
-        margin = 1e-6 + 1e-9 * size
+        margin = self._screen_margin(np.abs(gain_u)
+                                     + 4.0 * self.inv_var * (xx + mm.max(initial=0.0)))
         p = np.where(ts > 0, a[np.maximum(ts - 1, 0)], -1)
         q = np.where(ts < T - 1, a[np.minimum(ts + 1, T - 1)], -1)
         lab = gain_u[:, None] - shrink[None, :] * d2
@@ -2263,12 +2259,21 @@ class _Partition:
         with self._without_gram():
             base = self.total()
         gain = dlab - self.log_psi - self.lw * dW - self.edge_cost * 0.5 * dD
-        alive = c > 0
-        size = (abs(base) + self.inv_var * float(np.abs(self.sq[alive]).sum())
-                + 4.0 * self.lw * (self.T + 1) * logd[self.T + 3]
-                + 4.0 * abs(self.edge_cost) * (self.T + 4))
-        margin = 1e-6 + 1e-9 * size
+        margin = self._screen_margin(abs(base)
+                                     + self.inv_var * float(np.abs(self.sq[c > 0]).sum()))
         return ~valid | ~(base + gain <= current + 1e-9 - margin)
+
+    def _screen_margin(self, labels: np.ndarray | float) -> np.ndarray | float:
+        """How far below the threshold a screened gain must be to rule its move out.
+
+        Far above the rounding differences between a screen and the per-candidate
+        computation: relative to ``labels`` (the magnitudes of the label terms
+        involved) and to the largest walk and edge terms of this history.
+        """
+        T = self.T
+        size = (labels + 4.0 * self.lw * (T + 1) * math.log(T + 3)
+                + 4.0 * abs(self.edge_cost) * (T + 4))
+        return 1e-6 + 1e-9 * size
 
     def _visit_groups(self, idx: np.ndarray, skip: Sequence[int] = ()) -> np.ndarray:
         """Groups of the visits ``idx`` of a vertex, by the neighbours they connect.
