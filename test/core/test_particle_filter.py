@@ -387,6 +387,51 @@ def test_hausdorff_rows_in_blocks_equals_all_at_once(monkeypatch):
     assert (hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)) == whole
 
 
+def _random_map_case(rng):
+    """A random small map (self-loops, isolated vertices) with gram distances and a
+    visited set; a third of the cases with few distinct distances, so ties abound."""
+    k, n, g = int(rng.integers(1, 8)), int(rng.integers(1, 6)), int(rng.integers(0, 60))
+    upper = np.triu(rng.random((k, k)) < rng.random(), 0 if rng.random() < 0.3 else 1)
+    adj = upper | upper.T
+    if rng.random() < 0.3:
+        dg = rng.integers(0, 4, (k, g, n)).astype(float)
+    else:
+        dg = rng.random((k, g, n)) * rng.choice([0.1, 1.0, 10.0])
+    visited = rng.random(k) < 0.7 if rng.random() < 0.5 else None
+    return dg, adj, n, visited
+
+
+def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypatch):
+    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)   # never the direct way
+    rng = np.random.default_rng(11)
+    seen = {'inf': 0, 'masked': 0, 'map_side': 0}
+    for _ in range(1500):
+        dg, adj, n, visited = _random_map_case(rng)
+        W = walks_of_adjacency(adj, n)
+        mask = None if visited is None else visited[W].all(axis=1)
+        want = hausdorff_rows(dg, W, mask)
+        assert pf_mod.hausdorff_of_adjacency(dg, adj, n, visited) == want
+        seen['inf'] += math.isinf(want)
+        seen['masked'] += mask is not None and 0 < mask.sum() < len(W)
+        if len(W) and dg.shape[1]:   # the map -> grams side decides the result
+            g = pf_mod._walk_gram_distances(dg, W)
+            seen['map_side'] += g.min(axis=0).max() < want
+    assert min(seen.values()) >= 20, seen       # the cases exercised every branch
+
+
+def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
+    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)
+    rng = np.random.default_rng(5)
+    cases = [_random_map_case(rng) for _ in range(200)]
+    whole = [pf_mod.hausdorff_of_adjacency(*c) for c in cases]
+    monkeypatch.setattr(pf_mod, '_DISTANCE_BLOCK', 7)
+    monkeypatch.setattr(pf_mod, '_COVER_BLOCK', 8)            # one walk per block
+    assert [pf_mod.hausdorff_of_adjacency(*c) for c in cases] == whole
+    adj = np.ones((30, 30), dtype=bool)                       # 30^5 walks: too many
+    with pytest.raises(TooManyWalks):
+        pf_mod.hausdorff_of_adjacency(np.zeros((30, 4, 5)), adj, 5)
+
+
 def test_an_n_too_large_for_the_map_is_a_clear_error_not_an_exhausted_memory():
     walk = random_traversal(wh.wean_graph(), 100, seed=1)
     X = wh.sample_fingerprints(walk, 'sonar_radius', seed=1)
@@ -676,7 +721,7 @@ def test_untracked_consistency_matches_tracked_online():
         tracked.update(x)
         a, b = untracked.best(), tracked.best()
         assert a.assignment == b.assignment
-        assert a.consistency == pytest.approx(b.consistency, abs=1e-9)
+        assert a.consistency == b.consistency     # the same distances, to the bit
 
 
 # ------------------------------------------------------------------ unseen-gram term

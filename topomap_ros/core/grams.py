@@ -44,6 +44,7 @@ __all__ = [
     'gram_array',
     'walk_array',
     'walks_of_adjacency',
+    'check_walk_count',
     'count_grams',
     'history_windows',
     'label_index',
@@ -365,6 +366,26 @@ def _square(adj: Any, n: Any, dtype: type) -> np.ndarray:
     return a
 
 
+def check_walk_count(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS) -> None:
+    """Raise :class:`TooManyWalks` if ``adj`` has more than ``limit`` walks of ``n``
+    vertices (None: no limit), as :func:`walks_of_adjacency` would.
+
+    Raises
+    ------
+    InputError
+        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
+    TooManyWalks
+        If there are more than ``limit`` walks.
+    """
+    adj = _square(adj, n, bool)
+    # cheap bound first: the count costs more than listing the few walks of small maps
+    if limit is not None and adj.shape[0] ** n > limit:
+        count = count_walks(adj, n)
+        if count > limit:
+            raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
+                               f'{limit:.3g} the consistency check can list; use a smaller n')
+
+
 def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
                        ) -> np.ndarray:
     """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
@@ -394,12 +415,7 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
     """
     adj = _square(adj, n, bool)
     k = adj.shape[0]
-    # cheap bound first: the count costs more than listing the few walks of small maps
-    if limit is not None and k ** n > limit:
-        count = count_walks(adj, n)
-        if count > limit:
-            raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
-                               f'{limit:.3g} the consistency check can list; use a smaller n')
+    check_walk_count(adj, n, limit)
     deg = adj.sum(axis=1)
     rows, cols = np.nonzero(adj)               # row-major: each row's neighbours sorted
     nbr = np.full((k, int(deg.max()) if k else 0), -1, dtype=np.int64)

@@ -170,13 +170,15 @@ import numpy as np
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core._args import make_rng, no_nan_labels, positive_real, real, whole
 from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.grams import check_n, check_undirected, count_walks, walks_of_adjacency
+from topomap_ros.core.grams import (
+    check_n, check_undirected, check_walk_count, count_walks, walks_of_adjacency)
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
-    'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows', 'refine_assignment',
+    'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows',
+    'hausdorff_of_adjacency', 'refine_assignment',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
     'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT', 'MAX_MAGNITUDE',
 ]
@@ -860,6 +862,132 @@ def _walk_gram_distances(dg: np.ndarray, walks: np.ndarray) -> np.ndarray:
     for k in range(1, walks.shape[1]):
         g = np.maximum(g, dg[walks[:, k], :, k])
     return g
+
+
+#: Bytes of packed coverage bits held at once by :func:`hausdorff_of_adjacency`.
+_COVER_BLOCK = 32_000_000
+
+#: Walks times grams up to which :func:`hausdorff_of_adjacency` compares them all: below
+#: it the bookkeeping costs more than it saves (Wean Hall map, n = 3 and 5).
+_DIRECT_SIZE = 65_536
+
+
+def hausdorff_of_adjacency(dg: np.ndarray, adj: np.ndarray, n: int,
+                           visited: np.ndarray | None = None) -> float:
+    """:func:`hausdorff_rows` of all walks of a map, without comparing every walk with
+    every gram.
+
+    Equal, to the last bit, to ``hausdorff_rows(dg, W, mask)`` with
+    ``W = walks_of_adjacency(adj, n)`` and ``mask = visited[W].all(axis=1)``: both
+    take maxima and minima of the same entries of ``dg``, with no arithmetic.
+
+    * Grams -> map: the nearest walk of every gram is a bottleneck path through
+      ``n`` layers of the map, found by dynamic programming over the edges
+      (O(n E G) instead of O(n W G) for E edges, W walks and G grams).
+    * Map -> grams: only a walk farther than ``tau`` from every gram can raise the
+      result above ``tau`` (first the other direction's value, then the largest
+      exact distance found). Whether a walk has a gram within ``tau`` is a bitwise
+      AND of packed per-position bit rows; only the walks that have none are
+      compared with every gram, those most likely farthest first, and ``tau``
+      rises as they are.
+
+    Parameters
+    ----------
+    dg : ndarray (K, G, n)
+        ``dg[v, j, k]`` = distance of vertex v's label to position k of gram j
+        (finite).
+    adj : ndarray of bool (K, K)
+        The map's adjacency; a walk may go from ``v`` to ``u`` where ``adj[v, u]``.
+    n : int
+        Vertices per walk (``dg.shape[2]``).
+    visited : ndarray of bool (K,), optional
+        Vertices whose walks take part in the map -> grams direction (default all).
+
+    Returns
+    -------
+    float
+        As :func:`hausdorff_rows`: 0 when there are no grams; inf when there are grams
+        but no walks.
+
+    Raises
+    ------
+    TooManyWalks
+        If the map has more than :data:`~topomap_ros.core.grams.MAX_WALKS` walks of
+        ``n`` vertices, as :func:`walks_of_adjacency`.
+    """
+    gcount = dg.shape[1]
+    if gcount == 0:
+        return 0.0
+    walks = walks_of_adjacency(adj, n)
+    mask = None if visited is None else visited[walks].all(axis=1)
+    if len(walks) * gcount <= _DIRECT_SIZE:       # small: fewer steps the direct way
+        return hausdorff_rows(dg, walks, mask)
+    tau = _nearest_walk_bound(dg, adj, n)
+    if mask is not None:
+        walks = walks[mask]
+    if len(walks) == 0:
+        return tau
+    # farthest-looking walks first: no gram is nearer than the nearest per position
+    low = dg.min(axis=1)                                          # (K, n)
+    bound = low[walks, np.arange(n)].max(axis=1)
+    walks = walks[np.argsort(-bound, kind='stable')]
+    chunk, tested = 16, None
+    while len(walks):
+        if tau != tested:                        # a higher tau may cover more walks
+            walks, tested = walks[~_covered(dg, walks, tau)], tau
+            if not len(walks):
+                break
+        head, walks = walks[:chunk], walks[chunk:]
+        step = max(1, _DISTANCE_BLOCK // gcount)
+        for start in range(0, len(head), step):
+            g = _walk_gram_distances(dg, head[start:start + step])
+            tau = max(tau, float(g.min(axis=1).max()))
+        chunk *= 2
+    return tau
+
+
+def _nearest_walk_bound(dg: np.ndarray, adj: np.ndarray, n: int) -> float:
+    """``max_j min_w max_k dg[w_k, j, k]`` over all walks w of ``adj`` (inf if none).
+
+    ``best[u]`` is, per gram, the least over walks ending at ``u`` of their largest
+    position distance so far; one more step to ``u`` takes the least over ``u``'s
+    predecessors, then the max with ``u``'s own distance.
+    """
+    k, gcount = dg.shape[0], dg.shape[1]
+    # adj.T row u lists the predecessors of u: (target, predecessor) pairs by target
+    target, pred = np.nonzero(adj[:k, :k].T)
+    starts = np.flatnonzero(np.r_[True, target[1:] != target[:-1]]) if len(target) \
+        else target
+    targets = target[starts]
+    step = max(1, _DISTANCE_BLOCK // max(len(pred), k, 1))
+    h = -math.inf
+    for c0 in range(0, gcount, step):
+        best = dg[:, c0:c0 + step, 0]
+        for pos in range(1, n):
+            reach = np.full_like(best, np.inf)
+            if len(pred):
+                reach[targets] = np.minimum.reduceat(best[pred], starts, axis=0)
+            best = np.maximum(reach, dg[:, c0:c0 + step, pos])
+        h = max(h, float(best.min(axis=0).max()))
+    return h
+
+
+def _covered(dg: np.ndarray, walks: np.ndarray, tau: float) -> np.ndarray:
+    """Which walks have a gram within ``tau`` at every position (bool per walk)."""
+    k, gcount, n = dg.shape
+    words = -(-gcount // 64)
+    bits = np.zeros((n, k, words * 64), dtype=bool)
+    bits[:, :, :gcount] = np.moveaxis(dg <= tau, 2, 0)
+    packed = np.packbits(bits, axis=2).view(np.uint64)          # (n, K, words)
+    out = np.empty(len(walks), dtype=bool)
+    step = max(1, _COVER_BLOCK // (8 * words))
+    for start in range(0, len(walks), step):
+        rows = walks[start:start + step]
+        acc = packed[0][rows[:, 0]]
+        for pos in range(1, n):
+            acc &= packed[pos][rows[:, pos]]
+        out[start:start + step] = acc.any(axis=1)
+    return out
 
 
 _LOG_DEG = np.log(np.maximum(np.arange(64), 1))
@@ -1583,13 +1711,13 @@ class ParticleFilter:
 
         def run() -> float:
             try:
-                walks = walks_of_adjacency(adj, n)
+                check_walk_count(adj, n)
             except TooManyWalks:
                 if nan_ok:
                     return math.nan
                 raise
-            mask = visited[walks].all(axis=1) if visited is not None else None
-            return hausdorff_rows(dg if dg is not None else dg_rows(means, grams), walks, mask)
+            return hausdorff_of_adjacency(dg if dg is not None else dg_rows(means, grams),
+                                          adj, n, visited)
         return run
 
     def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray) -> list[_Particle]:
