@@ -432,6 +432,26 @@ def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
         pf_mod.hausdorff_of_adjacency(np.zeros((30, 4, 5)), adj, 5)
 
 
+@pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5'])
+def test_tracked_tables_are_the_history_windows_distances(kind, monkeypatch):
+    # The filter reads each table off per-observation distances (Gamma online is the
+    # history's windows); the values must be those of every label against every gram,
+    # and the reported distance that of every walk against every gram.
+    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)
+    walk = random_traversal(wh.wean_graph(), 80, seed=2)
+    X = wh.sample_fingerprints(walk, kind, seed=2)
+    pf = ParticleFilter(FingerprintSpace(kind), n=5, particles=10, seed=0)
+    for x in X:
+        step = pf.update(x)
+        for p in pf._particles:
+            want = pf._dg_rows(pf._means(p), pf._gamma[:pf._ngram])
+            assert np.array_equal(p.dg[:p.k, :pf._ngram], want)
+        best = pf._best_particle()
+        want = pf._dg_rows(pf._means(best), pf._gamma[:pf._ngram])
+        walks = walks_of_adjacency(best.adj[:best.k, :best.k], 5)
+        assert step.consistency == (hausdorff_rows(want, walks) if pf._ngram else 0.0)
+
+
 def test_an_n_too_large_for_the_map_is_a_clear_error_not_an_exhausted_memory():
     walk = random_traversal(wh.wean_graph(), 100, seed=1)
     X = wh.sample_fingerprints(walk, 'sonar_radius', seed=1)

@@ -1457,7 +1457,7 @@ class ParticleFilter:
         if self.uses_consistency or self.track_consistency:
             p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
             if p.k and self._ngram:
-                p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
+                p.dg[:p.k, :self._ngram] = self._gram_table()(self._means(p))
         self._particles = [p]
 
     def _load_initial(self) -> _Particle:
@@ -1509,6 +1509,27 @@ class ParticleFilter:
         """(k, G, n) distances of k labels to every position of G grams."""
         return np.asarray(self._dist(labels[:, None, None, :], grams[None, :, :, :]),
                           dtype=float)
+
+    def _gram_table(self) -> Callable[[np.ndarray], np.ndarray]:
+        """:meth:`_dg_rows` of the first ``self._ngram`` grams of Gamma, as a call on
+        arrays the filter never writes again.
+
+        Gamma grown from the history holds its windows, so each label is compared with
+        each observation once (instead of n times) and the windows are read off those
+        distances: the same values, as a (k, G, n) read-only view.
+        """
+        ngram, n = self._ngram, self.n
+        if self._gamma_input is not None:
+            grams, dg_rows = self._gamma[:ngram], self._dg_rows
+            return lambda labels: dg_rows(labels, grams)
+        steps, dist = self._hist[:ngram + n - 1] if ngram else self._hist[:0], self._dist
+
+        def table(labels: np.ndarray) -> np.ndarray:
+            d = np.ascontiguousarray(dist(labels[:, None, :], steps[None, :, :]), dtype=float)
+            s0, s1 = d.strides                      # window j, position k: d[:, j + k]
+            return np.lib.stride_tricks.as_strided(d, (len(d), ngram, n), (s0, s1, s1),
+                                                   writeable=False)
+        return table
 
     def _walk_term(self, p: _Particle) -> float:
         if self.walk_weight == 0:
@@ -1680,8 +1701,7 @@ class ParticleFilter:
         c.assign.append(v)
         c.cur = v
         if c.dg is not None and self._ngram:
-            c.dg[v, :self._ngram] = self._dg_rows(self._means(c, [v]),
-                                                  self._gamma[:self._ngram])[0]
+            c.dg[v, :self._ngram] = self._gram_table()(self._means(c, [v]))[0]
         return c
 
     def _hausdorff(self, p: _Particle) -> float:
@@ -1699,15 +1719,14 @@ class ParticleFilter:
         if not self._ngram or p.k == 0:
             return lambda: 0.0
         k, n = p.k, self.n
-        grams = self._gamma[:self._ngram]
         # untracked: distances for this call only; a cached table would not grow with
         # the history's grams (only tracked particles' tables do)
         dg = None if p.dg is None else p.dg[:k, :self._ngram].copy()
         means = self._means(p) if dg is None else None          # a new array
+        table = self._gram_table()
         adj = p.adj[:k, :k].copy()
         visited = p.visited[:k].copy() if self._has_initial else None
         nan_ok = self.too_many_walks == 'nan' and not self.uses_consistency
-        dg_rows = self._dg_rows
 
         def run() -> float:
             try:
@@ -1716,7 +1735,7 @@ class ParticleFilter:
                 if nan_ok:
                     return math.nan
                 raise
-            return hausdorff_of_adjacency(dg if dg is not None else dg_rows(means, grams),
+            return hausdorff_of_adjacency(dg if dg is not None else table(means),
                                           adj, n, visited)
         return run
 
@@ -1892,7 +1911,7 @@ class ParticleFilter:
         if p.dg is not None:
             p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
             if self._ngram:
-                p.dg[:p.k, :self._ngram] = self._dg_rows(self._means(p), self._gamma[:self._ngram])
+                p.dg[:p.k, :self._ngram] = self._gram_table()(self._means(p))
         p.dh = self._hausdorff(p) if (self.uses_consistency or self.track_consistency) else 0.0
         p.cons = -(p.dh / self.sigma_c) ** 2 if self.uses_consistency else 0.0
         return p
