@@ -1190,11 +1190,14 @@ class ParticleFilter:
     track_consistency : bool
         Compute the best particle's Hausdorff distance at every step for
         :attr:`PFStep.consistency` (costs one evaluation per step); otherwise NaN.
-        An evaluation compares every walk of the map with every gram of the history,
-        so its cost grows with the history (sonar, 10 particles: about 3 ms per update
-        at 250 steps, 30 ms at 1,000, 80 ms at 1,500, against about 1 ms without it
-        at any length). For long streams turn it off and ask for the distance when it
-        is wanted (:meth:`hausdorff_task`, as the mapper node does off its update path).
+        An evaluation compares the map with every gram of the history
+        (:func:`hausdorff_of_adjacency`), and each particle keeps a table of its
+        labels' distances to them, so the cost grows with the history (10 particles,
+        sonar / colour: about 3 ms per update at 250 steps, 5 / 12 ms at 1,000 and
+        12 / 20 ms at 2,000, against under 1 ms without it at any length;
+        ``bench/bench_long_history.py``). For long streams turn it off and ask for
+        the distance when it is wanted (:meth:`hausdorff_task`, as the mapper node
+        does off its update path).
     gram_weight : float, optional
         Weight (nats) of the unseen-gram term of the refinement (module docstring);
         0 = off. Default per kind (:data:`DEFAULTS`).
