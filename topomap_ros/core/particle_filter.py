@@ -148,10 +148,12 @@ Per particle the sufficient statistics of every vertex (sum, count, within sum o
 squares), the adjacency, degrees and departures are kept, so a child's label, prior
 and walk terms are O(D) updates, vectorised over the K + 1 children. For the
 Hausdorff distance the per-vertex distances of the labels to every gram position,
-``Dg[v, j, k] = d(l_v, Gamma_j[k])``, are kept per particle; a child changes one row;
-its distance is ``g[w, j] = max_k Dg[w_k, j, k]`` over the child's walk array with the
-min/max reductions of Eqs. 11-12. Only children that survive the pruning bound are
-scored for consistency.
+``Dg[v, j, k] = d(l_v, Gamma_j[k])``, are kept per particle; a child changes one row
+(online, Gamma holds the history's windows, so the row is read off the label's
+distances to the observations). The distance is the min/max of Eqs. 11-12 over
+``g[w, j] = max_k Dg[w_k, j, k]`` for the map's walks w, computed without forming all
+of ``g`` (:func:`hausdorff_of_adjacency`). Only children that survive the pruning
+bound are scored for consistency.
 """
 
 from __future__ import annotations
