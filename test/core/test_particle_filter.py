@@ -433,14 +433,19 @@ def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
 
 
 @pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5'])
-def test_tracked_tables_are_the_history_windows_distances(kind, monkeypatch):
-    # The filter reads each table off per-observation distances (Gamma online is the
-    # history's windows); the values must be those of every label against every gram,
-    # and the reported distance that of every walk against every gram.
+@pytest.mark.parametrize('mode', ['online', 'replay', 'replay-grams'])
+def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatch):
+    # The filter reads each table off per-observation distances when Gamma is a
+    # history's windows (online, or replay from a history); the values must be those
+    # of every label against every gram, and the reported distance that of every walk
+    # against every gram. Grams given as such are compared one by one.
     monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)
     walk = random_traversal(wh.wean_graph(), 80, seed=2)
     X = wh.sample_fingerprints(walk, kind, seed=2)
-    pf = ParticleFilter(FingerprintSpace(kind), n=5, particles=10, seed=0)
+    gamma = {'online': None, 'replay': X,
+             'replay-grams': np.ascontiguousarray(history_windows(X, 5))}[mode]
+    pf = ParticleFilter(FingerprintSpace(kind), n=5, particles=10, seed=0, gamma_env=gamma)
+    assert (pf._gamma_steps is None) == (mode != 'replay')
     for x in X:
         step = pf.update(x)
         for p in pf._particles:

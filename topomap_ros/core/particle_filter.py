@@ -1420,6 +1420,7 @@ class ParticleFilter:
         self._t = 0
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
         self._gamma = None
+        self._gamma_steps = None     # the sequence whose windows Gamma is, if known
         self._ngram = 0
         self._particles: list[_Particle] = []
         self._ids: list[int] = []
@@ -1430,6 +1431,7 @@ class ParticleFilter:
     def _init_state(self) -> None:
         d = self.dim
         self._hist = np.empty((64, d))
+        self._gamma_steps = None
         if self._gamma_input is not None:
             g = np.asarray(self._gamma_input, dtype=np.float64)
             if g.ndim == 2:
@@ -1437,6 +1439,7 @@ class ParticleFilter:
                 if len(g) < self.n:
                     raise InputError(f'gamma_env history of length {len(g)} is shorter '
                                      f'than n={self.n}')
+                self._gamma_steps = g
                 g = np.lib.stride_tricks.sliding_window_view(g, self.n, axis=0)
                 g = np.ascontiguousarray(np.swapaxes(g, 1, 2))
             elif g.ndim == 3:
@@ -1519,15 +1522,17 @@ class ParticleFilter:
         """:meth:`_dg_rows` of the first ``self._ngram`` grams of Gamma, as a call on
         arrays the filter never writes again.
 
-        Gamma grown from the history holds its windows, so each label is compared with
-        each observation once (instead of n times) and the windows are read off those
-        distances: the same values, as a (k, G, n) read-only view.
+        Gamma grown from the history (online), or given as a history (replay), holds
+        its windows, so each label is compared with each observation once (instead of
+        n times) and the windows are read off those distances: the same values, as a
+        (k, G, n) read-only view.
         """
         ngram, n = self._ngram, self.n
-        if self._gamma_input is not None:
+        seq = self._hist if self._gamma_input is None else self._gamma_steps
+        if seq is None:                             # Gamma given as grams
             grams, dg_rows = self._gamma[:ngram], self._dg_rows
             return lambda labels: dg_rows(labels, grams)
-        steps, dist = self._hist[:ngram + n - 1] if ngram else self._hist[:0], self._dist
+        steps, dist = seq[:ngram + n - 1] if ngram else seq[:0], self._dist
 
         def table(labels: np.ndarray) -> np.ndarray:
             d = np.ascontiguousarray(dist(labels[:, None, :], steps[None, :, :]), dtype=float)
