@@ -430,6 +430,9 @@ def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
     adj = np.ones((30, 30), dtype=bool)                       # 30^5 walks: too many
     with pytest.raises(TooManyWalks):
         pf_mod.hausdorff_of_adjacency(np.zeros((30, 4, 5)), adj, 5)
+    for shape in [(3, 4, 5), (4, 4, 3), (4, 4)]:              # not (K=4, G, n=5)
+        with pytest.raises(InputError, match='dg must be'):
+            pf_mod.hausdorff_of_adjacency(np.zeros(shape), np.eye(4, dtype=bool), 5)
 
 
 @pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5'])

@@ -913,14 +913,20 @@ def hausdorff_of_adjacency(dg: np.ndarray, adj: np.ndarray, n: int,
 
     Raises
     ------
+    InputError
+        If ``adj`` is not a square matrix, ``n`` not an integer >= 1, or ``dg`` not
+        of shape (K, G, n) for the K vertices of ``adj``.
     TooManyWalks
         If the map has more than :data:`~topomap_ros.core.grams.MAX_WALKS` walks of
         ``n`` vertices, as :func:`walks_of_adjacency`.
     """
+    walks = walks_of_adjacency(adj, n)
+    if dg.ndim != 3 or dg.shape[0] != len(adj) or dg.shape[2] != n:
+        raise InputError(f'dg must be (K={len(adj)}, G, n={n}) distances, got shape '
+                         f'{dg.shape}')
     gcount = dg.shape[1]
     if gcount == 0:
         return 0.0
-    walks = walks_of_adjacency(adj, n)
     mask = None if visited is None else visited[walks].all(axis=1)
     if len(walks) * gcount <= _DIRECT_SIZE:       # small: fewer steps the direct way
         return hausdorff_rows(dg, walks, mask)
@@ -1740,7 +1746,7 @@ class ParticleFilter:
 
         def run() -> float:
             try:
-                check_walk_count(adj, n)
+                check_walk_count(adj, n)             # before the table is computed
             except TooManyWalks:
                 if nan_ok:
                     return math.nan
