@@ -135,3 +135,55 @@ def test_sigterm_interrupts_off_the_main_thread_leaves_the_handlers_alone():
     t.start()
     t.join(10)
     assert seen == [before] and signal.getsignal(signal.SIGTERM) is before
+
+
+# A node whose construction a signal interrupts. SIGINT raises KeyboardInterrupt there
+# (Python's handler, which rclpy's calls too); SIGTERM only has the context shut down
+# (in rclpy's own thread, so the probe waits for it) and the next rcl call fails.
+_BUILD_INTERRUPTED = '''
+import os, signal, sys, time
+import rclpy
+from rclpy.node import Node
+from std_msgs.msg import String
+from topomap_ros.nodes._main import run_node
+
+def make():
+    node = Node('startup_probe')
+    print('building', flush=True)
+    os.kill(os.getpid(), signal.{sig})
+    deadline = time.monotonic() + 10
+    while rclpy.ok() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    print('context down' if not rclpy.ok() else 'context up', flush=True)
+    node.create_publisher(String, 'startup_probe', 10)
+    return node
+
+sys.exit(run_node('startup_probe', make, args=[]))
+'''
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_a_signal_while_the_node_is_built_exits_0_without_traceback(sig):
+    proc = subprocess.run([sys.executable, '-c', _BUILD_INTERRUPTED.format(sig=sig)],
+                          text=True, capture_output=True, timeout=30)
+    stages = {'SIGINT': 'building\n', 'SIGTERM': 'building\ncontext down\n'}[sig]
+    assert proc.stdout == stages, (proc.stdout, proc.stderr)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert 'Traceback' not in proc.stderr, proc.stderr
+
+
+def test_shutdown_rclpy_tolerates_only_a_context_already_shut_down(monkeypatch):
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+
+    from topomap_ros.nodes._main import shutdown_rclpy
+
+    def raced():
+        raise RCLError('failed to shutdown: rcl_shutdown already called on the given context')
+    monkeypatch.setattr(rclpy, 'try_shutdown', raced)
+    monkeypatch.setattr(rclpy, 'ok', lambda: False)   # the signal thread won the race
+    shutdown_rclpy()
+    monkeypatch.setattr(rclpy, 'ok', lambda: True)    # any other failure is not hidden
+    with pytest.raises(RCLError):
+        shutdown_rclpy()

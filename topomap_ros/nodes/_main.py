@@ -23,7 +23,7 @@ from rclpy.node import Node
 from topomap_ros.core.errors import InputError
 
 __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'parameter_change',
-           'startup_change', 'run_node', 'start_node']
+           'startup_change', 'run_node', 'start_node', 'shutdown_rclpy']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -92,7 +92,8 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
 
     2 (one error line, no traceback) for arguments rcl cannot parse (a missing or
     malformed ``--params-file``, ``-p name`` without ``:=``) and for a bad parameter;
-    0 when a signal shut the context down while the node was being built.
+    0 after a signal while the node was being built (SIGINT also raises
+    KeyboardInterrupt there; either shuts the context down, so the next rcl call fails).
     """
     problem = _params_file_problem(sys.argv if args is None else args)
     if problem:                   # found here, rcl would add a log line and a traceback
@@ -111,10 +112,25 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
         print(f'{name}: bad parameter: {err}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except KeyboardInterrupt:        # SIGINT during start-up
+        shutdown_rclpy()
+        return 0
     except (RCLError, InvalidHandle):
         if rclpy.ok():
             raise
         return 0                     # SIGINT / SIGTERM during start-up
+
+
+def shutdown_rclpy() -> None:
+    """``rclpy.try_shutdown()``, also while rclpy's signal thread shuts the context down.
+
+    After a signal both may try; the one that comes second gets an RCLError.
+    """
+    try:
+        rclpy.try_shutdown()
+    except RCLError:
+        if rclpy.ok():
+            raise
 
 
 def _params_file_problem(argv: Sequence[str]) -> str | None:
@@ -154,5 +170,5 @@ def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = N
             raise
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_rclpy()
     return 0

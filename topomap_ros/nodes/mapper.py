@@ -151,7 +151,7 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import BAD_PARAMETER, start_node
+from topomap_ros.nodes._main import BAD_PARAMETER, shutdown_rclpy, start_node
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -1302,7 +1302,7 @@ def main(args: list[str] | None = None) -> None:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         node.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_rclpy()
 
 
 if __name__ == '__main__':
