@@ -847,9 +847,10 @@ class Mapper(Node):
         """Worker, idle (busy held): start computing the published map's consistency.
 
         It runs in a thread of its own on copies of what it reads
-        (:meth:`ParticleFilter.hausdorff_task`), so the worker goes on mapping: on a
-        long history one computation takes seconds, and holding ``_busy`` for it
-        stalled the maps. CONSISTENCY_DUTY bounds the share of the time it takes.
+        (:meth:`ParticleFilter.hausdorff_task`), so the worker goes on mapping: one
+        computation grows with the history (about 0.2 s at 10,000 sonar steps), and
+        holding ``_busy`` for it stalled the maps. CONSISTENCY_DUTY bounds the share
+        of the time it takes.
         """
         job = self._cons_job
         if job is None:
