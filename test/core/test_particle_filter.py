@@ -453,7 +453,7 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
         step = pf.update(x)
         for p in pf._particles:
             want = pf._dg_rows(pf._means(p), pf._gamma[:pf._ngram])
-            assert np.array_equal(p.dg[:p.k, :pf._ngram], want)
+            assert np.array_equal(p.table(pf._ngram), want)
         best = pf._best_particle()
         want = pf._dg_rows(pf._means(best), pf._gamma[:pf._ngram])
         walks = walks_of_adjacency(best.adj[:best.k, :best.k], 5)

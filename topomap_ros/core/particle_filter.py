@@ -1092,6 +1092,15 @@ class _Particle:
     __slots__ = ('assign', 'k', 's1', 'raw', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
                  'nnew', 'cons', 'dh', 'logw', 'dg', 'cur', 'static', 'static_key')
 
+    def table(self, ngram: int) -> np.ndarray:
+        """The (k, ngram, n) gram-distance table of the vertices (a new array).
+
+        ``dg`` holds one (G capacity, n) row per vertex. A child shares its parent's
+        rows and replaces the one of the vertex whose label it changes, so copies cost
+        O(k), and a row shared by several particles belongs to the same label in all.
+        """
+        return np.stack([row[:ngram] for row in self.dg[:self.k]])
+
     def copy(self) -> _Particle:
         p = _Particle.__new__(_Particle)
         p.assign = list(self.assign)
@@ -1108,7 +1117,7 @@ class _Particle:
         p.cons = self.cons
         p.dh = self.dh
         p.logw = self.logw
-        p.dg = None if self.dg is None else self.dg.copy()
+        p.dg = None if self.dg is None else list(self.dg)   # rows shared until changed
         p.cur = self.cur
         p.static, p.static_key = 0.0, None  # a copy is made to be changed
         return p
@@ -1469,9 +1478,7 @@ class ParticleFilter:
         if self._initial_map is not None and self._initial_map.number_of_nodes():
             p = self._load_initial()
         if self.uses_consistency or self.track_consistency:
-            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
-            if p.k and self._ngram:
-                p.dg[:p.k, :self._ngram] = self._gram_table()(self._means(p))
+            p.dg = self._table_rows(self._means(p)) if p.k else []
         self._particles = [p]
 
     def _load_initial(self) -> _Particle:
@@ -1547,6 +1554,32 @@ class ParticleFilter:
                                                    writeable=False)
         return table
 
+    def _table_rows(self, labels: np.ndarray) -> list[np.ndarray]:
+        """One new table row (G capacity, n) per label, filled for the grams so far."""
+        rows = np.zeros((len(labels), self._gamma.shape[0], self.n))
+        if self._ngram:
+            rows[:, :self._ngram] = self._gram_table()(labels)
+        return list(rows)
+
+    def _add_gram_column(self, j: int) -> None:
+        """Every particle's table gets gram j, once per row however many share it."""
+        done: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # id -> (row, its update)
+        for p in self._particles:
+            if not p.k:
+                continue
+            rows = p.dg
+            todo = [v for v in range(p.k) if id(rows[v]) not in done]
+            if todo:
+                vals = self._dg_rows(self._means(p, todo), self._gamma[j:j + 1])[:, 0]
+                for v, val in zip(todo, vals):
+                    row = new = rows[v]
+                    if len(row) <= j:
+                        new = _grow(row, len(self._gamma), (0,))
+                    new[j] = val
+                    done[id(row)] = (row, new)      # the old row kept: its id stays unique
+            for v in range(p.k):
+                rows[v] = done[id(rows[v])][1]
+
     def _walk_term(self, p: _Particle) -> float:
         if self.walk_weight == 0:
             return 0.0
@@ -1620,11 +1653,7 @@ class ParticleFilter:
             self._gamma[j] = self._hist[self._t - self.n:self._t]
             self._ngram = j + 1
             if tracked:
-                for p in self._particles:
-                    if p.dg.shape[1] <= j:
-                        p.dg = _grow(p.dg, len(self._gamma), (1,))
-                    if p.k:
-                        p.dg[:p.k, j] = self._dg_rows(self._means(p), self._gamma[j:j + 1])[:, 0]
+                self._add_gram_column(j)
         xs = self._phi(x)
         children = self._expand(xs)
         self._particles = self._select(children, x, xs)
@@ -1698,8 +1727,6 @@ class ParticleFilter:
                 c.deg = _grow(c.deg, ncap, (0,))
                 c.dep = _grow(c.dep, ncap, (0,))
                 c.visited = _grow(c.visited, ncap, (0,))
-                if c.dg is not None:
-                    c.dg = _grow(c.dg, ncap, (0,))
             c.k += 1
             c.nnew += 1
         c.ss[v] -= lab / self._inv_var  # lab = -c/(c+1) ||x - mean||^2 / sigma^2
@@ -1716,8 +1743,12 @@ class ParticleFilter:
         c.visited[v] = True
         c.assign.append(v)
         c.cur = v
-        if c.dg is not None and self._ngram:
-            c.dg[v, :self._ngram] = self._gram_table()(self._means(c, [v]))[0]
+        if c.dg is not None:
+            row = self._table_rows(self._means(c, [v]))[0]
+            if v < len(c.dg):
+                c.dg[v] = row
+            else:
+                c.dg.append(row)
         return c
 
     def _hausdorff(self, p: _Particle) -> float:
@@ -1737,7 +1768,7 @@ class ParticleFilter:
         k, n = p.k, self.n
         # untracked: distances for this call only; a cached table would not grow with
         # the history's grams (only tracked particles' tables do)
-        dg = None if p.dg is None else p.dg[:k, :self._ngram].copy()
+        dg = None if p.dg is None else p.table(self._ngram)
         means = self._means(p) if dg is None else None          # a new array
         table = self._gram_table()
         adj = p.adj[:k, :k].copy()
@@ -1908,7 +1939,7 @@ class ParticleFilter:
         X = self._hist[:self._t]
         p = _empty_particle(16, self.dim)
         if self.uses_consistency or self.track_consistency:
-            p.dg = np.zeros((16, self._gamma.shape[0], self.n))
+            p.dg = []
         for t, v in enumerate(assignment):
             x = X[t]
             xs = self._phi(x)
@@ -1925,9 +1956,7 @@ class ParticleFilter:
             p = self._child_state(p, int(v), x, xs, lab)
             self._ngram = saved
         if p.dg is not None:
-            p.dg = np.zeros((p.s1.shape[0], self._gamma.shape[0], self.n))
-            if self._ngram:
-                p.dg[:p.k, :self._ngram] = self._gram_table()(self._means(p))
+            p.dg = self._table_rows(self._means(p)) if p.k else []
         p.dh = self._hausdorff(p) if (self.uses_consistency or self.track_consistency) else 0.0
         p.cons = -(p.dh / self.sigma_c) ** 2 if self.uses_consistency else 0.0
         return p
