@@ -1210,8 +1210,8 @@ class ParticleFilter:
         An evaluation compares the map with every gram of the history
         (:func:`hausdorff_of_adjacency`), and each particle keeps a table of its
         labels' distances to them, so the cost grows with the history (10 particles,
-        sonar / colour: about 3 ms per update at 250 steps, 5 / 12 ms at 1,000 and
-        12 / 20 ms at 2,000, against under 1 ms without it at any length;
+        sonar / colour: about 3 ms per update at 250 steps, 4 / 9 ms at 1,000 and
+        9 / 12 ms at 2,000, against under 1 ms without it at any length;
         ``bench/bench_long_history.py``). For long streams turn it off and ask for
         the distance when it is wanted (:meth:`hausdorff_task`, as the mapper node
         does off its update path).
