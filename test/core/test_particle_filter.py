@@ -433,6 +433,15 @@ def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
     for shape in [(3, 4, 5), (4, 4, 3), (4, 4)]:              # not (K=4, G, n=5)
         with pytest.raises(InputError, match='dg must be'):
             pf_mod.hausdorff_of_adjacency(np.zeros(shape), np.eye(4, dtype=bool), 5)
+    for visited in ([True] * 3, np.ones((4, 1), bool)):
+        with pytest.raises(InputError, match='visited must be'):
+            pf_mod.hausdorff_of_adjacency(np.zeros((4, 4, 5)), np.eye(4, dtype=bool), 5,
+                                          visited)
+    # nested lists work as arrays do
+    dg, adj, n, visited = cases[0]
+    assert pf_mod.hausdorff_of_adjacency(dg.tolist(), adj.tolist(), n,
+                                         None if visited is None else visited.tolist()) \
+        == whole[0]
 
 
 @pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5'])

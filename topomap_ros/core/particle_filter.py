@@ -921,9 +921,14 @@ def hausdorff_of_adjacency(dg: np.ndarray, adj: np.ndarray, n: int,
         ``n`` vertices, as :func:`walks_of_adjacency`.
     """
     walks = walks_of_adjacency(adj, n)
-    if dg.ndim != 3 or dg.shape[0] != len(adj) or dg.shape[2] != n:
-        raise InputError(f'dg must be (K={len(adj)}, G, n={n}) distances, got shape '
-                         f'{dg.shape}')
+    adj, dg = np.asarray(adj, dtype=bool), np.asarray(dg, dtype=float)
+    k = len(adj)
+    if dg.ndim != 3 or dg.shape[0] != k or dg.shape[2] != n:
+        raise InputError(f'dg must be (K={k}, G, n={n}) distances, got shape {dg.shape}')
+    if visited is not None:
+        visited = np.asarray(visited, dtype=bool)
+        if visited.shape != (k,):
+            raise InputError(f'visited must be {k} booleans, got shape {visited.shape}')
     gcount = dg.shape[1]
     if gcount == 0:
         return 0.0
@@ -940,13 +945,13 @@ def hausdorff_of_adjacency(dg: np.ndarray, adj: np.ndarray, n: int,
     bound = low[walks, np.arange(n)].max(axis=1)
     walks = walks[np.argsort(-bound, kind='stable')]
     chunk, tested = 16, None
+    step = max(1, _DISTANCE_BLOCK // gcount)
     while len(walks):
         if tau != tested:                        # a higher tau may cover more walks
             walks, tested = walks[~_covered(dg, walks, tau)], tau
             if not len(walks):
                 break
         head, walks = walks[:chunk], walks[chunk:]
-        step = max(1, _DISTANCE_BLOCK // gcount)
         for start in range(0, len(head), step):
             g = _walk_gram_distances(dg, head[start:start + step])
             tau = max(tau, float(g.min(axis=1).max()))
@@ -963,7 +968,7 @@ def _nearest_walk_bound(dg: np.ndarray, adj: np.ndarray, n: int) -> float:
     """
     k, gcount = dg.shape[0], dg.shape[1]
     # adj.T row u lists the predecessors of u: (target, predecessor) pairs by target
-    target, pred = np.nonzero(adj[:k, :k].T)
+    target, pred = np.nonzero(adj.T)
     starts = np.flatnonzero(np.r_[True, target[1:] != target[:-1]]) if len(target) \
         else target
     targets = target[starts]
