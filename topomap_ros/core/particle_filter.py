@@ -1003,6 +1003,20 @@ def _covered(dg: np.ndarray, walks: np.ndarray, tau: float) -> np.ndarray:
     return out
 
 
+def _windows(d: np.ndarray, n: int, count: int) -> np.ndarray:
+    """``out[v, j, k] = d[v, j + k]`` for the first ``count`` windows of n columns.
+
+    Distances of labels to a sequence's observations (k, L) read as distances to
+    the positions of its grams (its windows), without a copy (a read-only view).
+    """
+    d = np.ascontiguousarray(d)
+    if count > max(0, d.shape[1] - n + 1):       # as_strided does not check its bounds
+        raise ValueError(f'{count} windows of {n} do not fit in {d.shape[1]} columns')
+    s0, s1 = d.strides
+    return np.lib.stride_tricks.as_strided(d, (len(d), count, n), (s0, s1, s1),
+                                           writeable=False)
+
+
 _LOG_DEG = np.log(np.maximum(np.arange(64), 1))
 
 
@@ -1553,10 +1567,8 @@ class ParticleFilter:
         steps, dist = seq[:ngram + n - 1] if ngram else seq[:0], self._dist
 
         def table(labels: np.ndarray) -> np.ndarray:
-            d = np.ascontiguousarray(dist(labels[:, None, :], steps[None, :, :]), dtype=float)
-            s0, s1 = d.strides                      # window j, position k: d[:, j + k]
-            return np.lib.stride_tricks.as_strided(d, (len(d), ngram, n), (s0, s1, s1),
-                                                   writeable=False)
+            return _windows(np.asarray(dist(labels[:, None, :], steps[None, :, :]),
+                                       dtype=float), n, ngram)
         return table
 
     def _table_rows(self, labels: np.ndarray) -> list[np.ndarray]:
@@ -2020,8 +2032,7 @@ class _GramTerm:
         if not len(walks):
             return 0.0
         d2 = self._xx[None, :] - 2.0 * mu @ self.xs.T + np.einsum('ij,ij->i', mu, mu)[:, None]
-        # dg[v, j, k] = d2[v, j + k]: the history's grams as windows, without a copy
-        dg = np.lib.stride_tricks.sliding_window_view(d2, self.n, axis=1)
+        dg = _windows(d2, self.n, self.G)
         g = _walk_gram_distances(dg, walks)
         unseen = np.minimum(1.0, np.maximum(g.min(axis=1), 0.0) / self.limit)
         return -self.weight * float(unseen.sum())
