@@ -110,7 +110,7 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
     except BAD_PARAMETER as err:
         # one error line, no traceback (floats need a '.': rate:=200.0)
         print(f'{name}: bad parameter: {err}', file=sys.stderr)
-        rclpy.try_shutdown()
+        shutdown_rclpy()
         return 2
     except KeyboardInterrupt:        # SIGINT during start-up
         shutdown_rclpy()
