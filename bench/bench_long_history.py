@@ -58,6 +58,8 @@ def main() -> None:
     ap.add_argument('--lengths', type=int, nargs='+', default=[250, 1000, 2000])
     ap.add_argument('--seed', type=int, default=0)
     args = ap.parse_args()
+    if min(args.lengths) < 1:
+        ap.error('--lengths must be positive')
     lengths = sorted(set(args.lengths))
     print('online filter, 10 particles, n = 5: median update over the 50 updates before L')
     print(f"{'kind':16s} {'L':>6s} {'update, report ms':>18s} {'update, none ms':>16s} "
