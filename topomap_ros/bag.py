@@ -620,6 +620,8 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
     from rclpy.signals import SignalHandlerOptions
     from rosbags.rosbag2 import Writer
 
+    from topomap_ros.nodes._main import shutdown_rclpy
+
     ts = _typestore()
     context = Context()
     signalled = [False]
@@ -637,7 +639,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
             rclpy.init(args=list(args) if args else None, context=context,
                        signal_handler_options=SignalHandlerOptions.ALL)
         except (RCLError, UnknownROSArgsError) as err:
-            rclpy.try_shutdown(context=context)
+            shutdown_rclpy(context)
             raise InputError(f'bad ROS arguments: {rcl_text(err)}') from None
         node = executor = writer = None
         counts: dict[str, int] = {}
@@ -715,7 +717,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
                     executor.shutdown()
                 if node is not None:
                     node.destroy_node()
-                rclpy.try_shutdown(context=context)
+                shutdown_rclpy(context)
     if writer is None:
         raise KeyboardInterrupt       # interrupted before recording started: no bag
     return counts

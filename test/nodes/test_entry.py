@@ -179,11 +179,18 @@ def test_shutdown_rclpy_tolerates_only_a_context_already_shut_down(monkeypatch):
 
     from topomap_ros.nodes._main import shutdown_rclpy
 
-    def raced():
+    asked = []
+
+    def raced(context=None):
+        asked.append(('try_shutdown', context))
         raise RCLError('failed to shutdown: rcl_shutdown already called on the given context')
     monkeypatch.setattr(rclpy, 'try_shutdown', raced)
-    monkeypatch.setattr(rclpy, 'ok', lambda: False)   # the signal thread won the race
+    # the signal thread won the race
+    monkeypatch.setattr(rclpy, 'ok', lambda context=None: asked.append(('ok', context)))
     shutdown_rclpy()
-    monkeypatch.setattr(rclpy, 'ok', lambda: True)    # any other failure is not hidden
+    ctx = object()                                    # the recorder's own context
+    shutdown_rclpy(ctx)
+    assert asked == [('try_shutdown', None), ('ok', None), ('try_shutdown', ctx), ('ok', ctx)]
+    monkeypatch.setattr(rclpy, 'ok', lambda context=None: True)  # other failures not hidden
     with pytest.raises(RCLError):
         shutdown_rclpy()

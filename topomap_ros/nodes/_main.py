@@ -16,6 +16,7 @@ import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
+from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -121,15 +122,16 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
         return 0                     # SIGINT / SIGTERM during start-up
 
 
-def shutdown_rclpy() -> None:
-    """``rclpy.try_shutdown()``, also while rclpy's signal thread shuts the context down.
+def shutdown_rclpy(context: Context | None = None) -> None:
+    """``rclpy.try_shutdown(context=context)``, also while rclpy's signal thread does it.
 
-    After a signal both may try; the one that comes second gets an RCLError.
+    After a signal both may try; the one that comes second gets an RCLError. ``None``
+    is the default context.
     """
     try:
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=context)
     except RCLError:
-        if rclpy.ok():
+        if rclpy.ok(context=context):
             raise
 
 
