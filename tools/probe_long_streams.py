@@ -12,8 +12,8 @@ the kind's other defaults) over one random Wean Hall stream and prints the map's
 vertex count at checkpoints, the partition accuracy, the filter's and the truth's log
 target (:func:`map_score` with the same sigma_l: truth higher means the search failed,
 lower that the objective prefers the wrong map), and the refined map
-(``best(refine=True)``, what the mapper's re-induction adds): vertices, isomorphic to
-the visited part of the graph, accuracy.
+(``best(refine=True)``: the final particles improved by the local search): vertices,
+isomorphic to the visited part of the graph, accuracy.
 
 Usage: ``.venv/bin/python tools/probe_long_streams.py --length 3000 --seeds 0 1 2
 --sigmas 1 1.2 1.414 1.7``
