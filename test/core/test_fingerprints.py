@@ -35,6 +35,15 @@ def test_distance_broadcasts():
     assert m.shape == (3, 3) and np.allclose(m, [[0, 1, 3], [1, 0, 2], [3, 2, 0]])
 
 
+@pytest.mark.parametrize('kind', ['sonar_radius', 'rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5'])
+def test_distance_of_unbroadcastable_or_non_numeric_input_is_an_input_error(kind):
+    s = FingerprintSpace(kind)
+    with pytest.raises(InputError, match='broadcast'):
+        s.distance(np.zeros((3, s.dim)), np.zeros((4, s.dim)))
+    with pytest.raises(InputError, match='numeric'):
+        s.distance([['a'] * s.dim], np.zeros(s.dim))
+
+
 def test_histogram_distance_is_total_variation():
     s = FingerprintSpace('rgb_hist_5x5x5')
     assert s.dim == 125

@@ -107,6 +107,22 @@ def test_nan_and_inf_beams():
     assert gvg.detect_meet_point(r, scan.angle_min, scan.angle_increment) == pytest.approx(1.5)
 
 
+def test_a_too_close_beam_is_no_meet_point():
+    # REP-117 -inf: an obstacle inside range_min, so the free disc is smaller than 1.5
+    scan = gvg.meet_point_scan(1.5, n_directions=3, noise=0.0, seed=4)
+    r = scan.ranges.copy()
+    assert gvg.detect_meet_point(r, scan.angle_min, scan.angle_increment) == pytest.approx(1.5)
+    r[10:14] = -np.inf
+    assert gvg.detect_meet_point(r, scan.angle_min, scan.angle_increment) is None
+
+
+def test_an_increment_beyond_a_full_turn_is_refused():
+    for inc in (2 * math.pi + 1e-3, -7.0, 1e308):
+        with pytest.raises(InputError, match='2 pi'):
+            gvg.detect_meet_point([1.0] * 36, -math.pi, inc)
+    assert gvg.detect_meet_point([1.0] * 3, 0.0, 2 * math.pi / 3) is None   # allowed
+
+
 def test_bad_scans():
     with pytest.raises(InputError, match='empty'):
         gvg.detect_meet_point([], 0.0, 0.1)
@@ -164,6 +180,18 @@ def test_visit_detector_first_scan_at_a_place_counts():
     d = gvg.PlaceVisitDetector()
     assert d.update(1.0) == 1.0
     assert d.update(1.0) is None
+
+
+def test_visit_detector_keeps_the_stamp_of_the_first_meet_scan():
+    d = gvg.PlaceVisitDetector(enter_after=2)
+    assert d.entered_at is None
+    out = [d.update(x, t) for t, x in enumerate([None, 1.2, None, 1.3, 1.31, 1.32, None, 2.0, 2.1])]
+    assert out == [None, None, None, None, 1.3, None, None, None, 2.0]
+    assert d.entered_at == 7                     # not 8, the scan that completed the visit
+    d.update(None, 9)
+    assert d.entered_at == 7
+    d.reset()
+    assert d.entered_at is None
 
 
 def test_visit_detector_hysteresis():

@@ -104,6 +104,15 @@ def test_image_from_msg_with_row_padding():
     assert np.array_equal(conv.image_from_msg(msg), img)
 
 
+@pytest.mark.parametrize('encoding', ['rgb8', 'bgr8'])
+def test_image_from_msg_returns_a_copy(encoding):
+    msg = conv.image_to_msg(np.full((2, 3, 3), 7, np.uint8), encoding=encoding)
+    out = conv.image_from_msg(msg)
+    out[0, 0] = 200                               # before: rgb8 wrote through to msg.data
+    assert bytes(msg.data) == bytes([7] * 18)
+    assert out.flags.writeable and out.flags.c_contiguous
+
+
 def test_image_from_msg_errors():
     img = np.zeros((4, 5, 3), np.uint8)
     msg = conv.image_to_msg(img)
@@ -172,6 +181,23 @@ def test_scan_from_msg_errors():
     msg = conv.scan_to_msg([1.0], float('nan'), 0.1)
     with pytest.raises(InputError, match='angle'):
         conv.scan_from_msg(msg)
+
+
+def test_scan_angles_must_agree():
+    msg = conv.scan_to_msg([1.0] * 72, -math.pi, math.radians(5))
+    conv.scan_from_msg(msg)
+    msg.angle_max = msg.angle_min + 72 * msg.angle_increment    # a driver's off-by-one
+    conv.scan_from_msg(msg)
+    msg.angle_max = math.pi
+    msg.angle_increment = math.radians(1)         # downsampled, increment not updated
+    with pytest.raises(InputError, match='angles disagree'):
+        conv.scan_from_msg(msg)
+    msg.angle_increment = math.radians(5)
+    msg.angle_max = float('inf')
+    with pytest.raises(InputError, match='not finite'):
+        conv.scan_from_msg(msg)
+    msg = conv.scan_to_msg([1.0] * 72, math.pi, -math.radians(5))   # clockwise ring
+    assert conv.scan_from_msg(msg)[1][-1] == pytest.approx(math.pi - 71 * math.radians(5))
 
 
 def test_stamp_conversion():

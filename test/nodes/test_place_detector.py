@@ -227,6 +227,27 @@ def test_colour_fingerprint_from_the_panorama(harness, encoding):
     assert np.allclose(hist, wean_hall.colour_fingerprints()[4][1], atol=1e-6)
 
 
+def test_the_panorama_is_paired_with_the_first_meet_scan_when_enter_after_is_2(harness):
+    # the visit's radius is the first meet scan's, so is the stamp the image must match;
+    # before, the second scan's stamp (0.4 s later) missed the panorama: dropped
+    det = _detector(harness, kind='colour', enter_after=2, image_timeout=0.5)
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[7][0]
+    t0 = harness.node.get_clock().now().nanoseconds * 1e-9
+    first = conv.seconds_to_stamp(t0)
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=first))
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        harness.scan(gvg.corridor_scan(1.0, seed=rng))
+    harness.scan(gvg.meet_point_scan(1.5, seed=rng), first)
+    harness.scan(gvg.meet_point_scan(1.5, seed=rng), conv.seconds_to_stamp(t0 + 0.4))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1, 5)
+    harness.spin_for(0.7)                              # past the visit's image_timeout
+    assert det.diag.problems('missing_image') == 0
+    assert len(harness.fingerprints) == 1
+    assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
+
+
 def test_image_arriving_after_the_scan_is_waited_for(harness):
     det = _detector(harness, kind='both', image_timeout=2.0)
     harness.wait_matched(det)

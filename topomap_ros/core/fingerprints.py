@@ -527,13 +527,22 @@ class FingerprintSpace:
         Raises
         ------
         InputError
-            If the last axis of ``a`` or ``b`` is not D.
+            If ``a`` or ``b`` is not numeric, its last axis is not D, or the leading
+            axes do not broadcast.
         """
-        a = np.asarray(a, dtype=np.float64)
-        b = np.asarray(b, dtype=np.float64)
+        try:
+            a = np.asarray(a, dtype=np.float64)
+            b = np.asarray(b, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InputError(f'distance needs numeric arrays: {err}') from None
         if a.ndim == 0 or b.ndim == 0 or a.shape[-1] != self.dim or b.shape[-1] != self.dim:
             raise InputError(f'distance needs (..., {self.dim}) arrays for kind '
                              f'{self.kind!r}, got {a.shape} and {b.shape}')
+        try:
+            np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+        except ValueError:
+            raise InputError(f'distance: leading axes of {a.shape} and {b.shape} do not '
+                             f'broadcast') from None
         if self._single:
             return self._part_distance(self._parts[0], a, b)
         total = None

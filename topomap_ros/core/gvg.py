@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -85,8 +85,10 @@ def _check_scan(ranges, angle_increment: float) -> np.ndarray:
     r = float_array('ranges', ranges, finite=False).reshape(-1)   # NaN and inf are readings
     if r.size == 0:
         raise InputError('empty scan: no ranges')
-    if real('angle_increment', angle_increment, finite=True) == 0.0:
-        raise InputError(f'angle_increment must be finite and non-zero, got {angle_increment}')
+    inc = real('angle_increment', angle_increment, finite=True)
+    if inc == 0.0 or abs(inc) > 2 * math.pi:
+        raise InputError(f'angle_increment must be non-zero and at most 2 pi in magnitude, '
+                         f'got {angle_increment}')
     if np.all(np.isnan(r)):
         raise InputError(f'scan has no valid reading: all {r.size} ranges are NaN')
     return r
@@ -120,9 +122,11 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
     Parameters
     ----------
     ranges : array_like, shape (B,)
-        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return.
+        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return; ``-inf``
+        (too close to measure) is ignored here too (:func:`detect_meet_point` refuses
+        such scans).
     angle_min, angle_increment : float
-        Angle of beam 0 and between beams (rad).
+        Angle of beam 0 and between beams (rad); ``|angle_increment| <= 2 pi``.
     tolerance : float
         Beams with ``range <= min_range + tolerance`` belong to a nearest obstacle.
     min_separation : float
@@ -141,7 +145,8 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
     ------
     InputError
         If the scan is empty, not numeric or has only NaN readings, ``angle_min`` is
-        not a finite number, ``angle_increment`` is 0 or not a finite number, or
+        not a finite number, ``angle_increment`` is 0, above 2 pi in magnitude or not a
+        finite number, or
         ``tolerance`` / ``min_separation`` is not a number >= 0.
     """
     tolerance = nonnegative_real('tolerance', tolerance, finite=False)
@@ -194,7 +199,8 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     Parameters
     ----------
     ranges : array_like, shape (B,)
-        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return.
+        Ranges (m); NaN beams are ignored, ``+inf`` is a beam without return, ``-inf``
+        an obstacle too close to measure.
     angle_min, angle_increment : float
         Angle of beam 0 and between beams (rad).
     tolerance : float
@@ -208,7 +214,8 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     -------
     float or None
         The minimum range at a meet point, ``None`` otherwise (a corridor, open space,
-        no return at all).
+        no return at all, or a ``-inf`` beam: REP-117's "closer than ``range_min``",
+        so the free disc is smaller than the sensor can measure).
 
     Raises
     ------
@@ -229,6 +236,8 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     r_min, dirs = nearest_obstacle_directions(ranges, angle_min, angle_increment,
                                               tolerance=tolerance,
                                               min_separation=min_separation)
+    if np.isneginf(np.asarray(ranges, dtype=np.float64)).any():
+        return None          # something inside range_min: the free disc is smaller still
     if dirs.size >= min_directions:
         return r_min
     return None
@@ -255,6 +264,9 @@ class PlaceVisitDetector:
         Whether the detector is inside a place visit.
     visits : int
         Visits reported since the last :meth:`reset`.
+    entered_at : object
+        The ``stamp`` given with the first meet scan of the last reported visit (the
+        scan whose radius it reports); ``None`` before the first visit.
 
     Raises
     ------
@@ -281,15 +293,20 @@ class PlaceVisitDetector:
         self.visits = 0
         self._meet_run = 0
         self._first_radius: float | None = None
+        self._first_stamp: Any = None
+        self.entered_at: Any = None
         self._corridor_run = 0
 
-    def update(self, radius: float | None) -> float | None:
+    def update(self, radius: float | None, stamp: Any = None) -> float | None:
         """Feed one scan's decision (a radius at a meet point, ``None`` elsewhere).
 
         Parameters
         ----------
         radius : float or None
             E.g. the result of :func:`detect_meet_point` for the scan.
+        stamp : object, optional
+            The scan's time (any value); a reported visit keeps that of its first meet
+            scan as :attr:`entered_at`.
 
         Returns
         -------
@@ -302,11 +319,13 @@ class PlaceVisitDetector:
                 return None
             if self._meet_run == 0:
                 self._first_radius = float(radius)
+                self._first_stamp = stamp
             self._meet_run += 1
             if self._meet_run >= self.enter_after:
                 self.at_place = True
                 self._meet_run = 0
                 self.visits += 1
+                self.entered_at = self._first_stamp
                 return self._first_radius
             return None
         self._meet_run = 0

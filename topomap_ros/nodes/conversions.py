@@ -247,7 +247,7 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     img = raw.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
     if enc == 'bgr8':
         img = img[:, :, ::-1]
-    return np.ascontiguousarray(img)
+    return np.array(img, order='C')       # a copy: never a view of msg.data
 
 
 # --------------------------------------------------------------------------- scans
@@ -310,7 +310,10 @@ def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
     Raises
     ------
     InputError
-        If the scan has no ranges or a non-finite angle.
+        If the scan has no ranges, a non-finite angle, or an ``angle_max`` that
+        disagrees with ``angle_min + (B - 1) * angle_increment`` by more than one
+        increment (so a scan whose increment was not updated after downsampling is
+        refused instead of read with the wrong geometry).
     """
     if isinstance(msg.ranges, array.array):
         r = np.frombuffer(memoryview(msg.ranges).cast('B'), dtype=np.float32).astype(np.float64)
@@ -318,8 +321,14 @@ def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
         r = np.asarray(msg.ranges, dtype=np.float64)
     if r.size == 0:
         raise InputError('empty scan (no ranges)')
-    if not (math.isfinite(msg.angle_min) and math.isfinite(msg.angle_increment)):
-        raise InputError('scan angle_min or angle_increment is not finite')
+    if not all(math.isfinite(a) for a in (msg.angle_min, msg.angle_max, msg.angle_increment)):
+        raise InputError('scan angle_min, angle_max or angle_increment is not finite')
+    end = msg.angle_min + (r.size - 1) * msg.angle_increment
+    # one increment of slack: some drivers give angle_min + B * angle_increment
+    if not abs(end - msg.angle_max) <= abs(msg.angle_increment) * (1 + 1e-4) + 1e-6:
+        raise InputError(f'scan angles disagree: angle_min {msg.angle_min:g} + '
+                         f'{r.size - 1} * angle_increment {msg.angle_increment:g} = {end:g}, '
+                         f'but angle_max is {msg.angle_max:g}')
     if mask_out_of_range and msg.range_max > 0:
         with np.errstate(invalid='ignore'):
             bad = np.isfinite(r) & ((r < msg.range_min) | (r > msg.range_max))

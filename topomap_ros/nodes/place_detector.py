@@ -263,7 +263,7 @@ class PlaceDetector(Node):
         except InputError as err:
             self.diag.problem('bad_scan', f'dropped a sonar scan: {err}')
             return
-        event = self.detector.update(radius)
+        event = self.detector.update(radius, self._stamp(msg.header))
         if event is None:
             return
         self.diag.count('visits_detected')
@@ -271,7 +271,7 @@ class PlaceDetector(Node):
             self._publish(np.array([event]))
             return
         now = self.get_clock().now().nanoseconds * 1e-9
-        stamp = self._stamp(msg.header)
+        stamp = self.detector.entered_at      # the first meet scan's, as its radius
         self._pending.append(_Visit(stamp, event, now + float(prm['image_timeout']),
                                     self._last_visit_stamp))
         self._last_visit_stamp = stamp
