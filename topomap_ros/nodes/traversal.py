@@ -5,7 +5,8 @@ Modes (parameter ``mode``)
 ``sensors`` (default)
     A random walk of ``length`` place visits on the Wean Hall ground-truth graph. Between
     two places the robot drives along a corridor and publishes ``scans_between_places``
-    corridor scans (two equidistant walls, no meet point) on ``sonar/scan``. At a place it
+    corridor scans (two equidistant walls, no meet point) on ``sonar/scan``; fewer than
+    the place detector's ``exit_after`` and it reads two visits as one. At a place it
     publishes ``scans_at_place`` scans of a Voronoi meet point — three or more equidistant
     nearest walls at a free-disc radius drawn from the place's sonar recordings (dead ends
     and corners such as the spur places 8 and 10 read like the end of a corridor: left,
@@ -129,7 +130,9 @@ class Traversal(Node):
         p('start', -1, _desc('start place (0..10), -1 = random', lo=-1, hi=10, integer=True))
         p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
                               '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
-        p('scans_between_places', 3, _desc('corridor scans before each visit',
+        # below the detector's exit_after (2 by default) two visits read as one
+        p('scans_between_places', 3, _desc('corridor scans before each visit (at least '
+                                           "the place detector's exit_after)",
                                            lo=0, hi=1000, integer=True))
         p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
         p('kind', 'sonar_radius', _desc('fingerprint kind (fingerprints mode): sonar_radius, '
