@@ -1,6 +1,8 @@
 """Tests of the ``topomap`` command: exit codes, one-line errors, real inductions."""
 
 import json
+import os
+import stat
 import subprocess
 import sys
 import types
@@ -109,6 +111,43 @@ def test_history_shorter_than_n(files, capsys):
     code, _, err = run(['induce', '--history', files.history, '--n', 5,
                         '--out', files.dir / 'm.json'], capsys)
     assert_one_line_error(code, err, 'h.txt', 'history has 3 labels', 'n = 5')
+
+
+def test_out_that_is_a_fifo_is_refused_before_induction(files, capsys, monkeypatch):
+    # was: the FIFO was replaced by a regular file after the induction
+    calls = []
+    fake = types.SimpleNamespace(induce_sls=lambda *a, **k: calls.append(a))
+    monkeypatch.setitem(sys.modules, 'topomap_ros.core.sls', fake)
+    fifo = files.dir / 'fifo'
+    os.mkfifo(fifo)
+    link = files.dir / 'm.json'
+    link.symlink_to('fifo')
+    for out in (fifo, link):
+        code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--out', out],
+                           capsys)
+        assert_one_line_error(code, err, f'--out {out}: is a FIFO')
+        assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+    assert calls == [] and link.is_symlink()
+
+
+def test_out_that_is_a_symbolic_link_writes_its_target(files, capsys):
+    # was: the link became a regular file and its target kept the old map
+    (files.dir / 'maps').mkdir()
+    target = files.dir / 'maps' / 'latest.json'
+    target.write_text('old')
+    link = files.dir / 'latest.json'
+    link.symlink_to('maps/latest.json')
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--seed', 0, '--out', link],
+                       capsys)
+    assert code == 0, err
+    assert link.is_symlink()
+    G, meta = mapio.read_map_json(target)
+    assert meta['n'] == 3
+    assert sorted(lab for _, lab in G.nodes(data='label')) == ['A', 'B']
+    dangling = files.dir / 'none.json'       # a link to a missing folder: said before work
+    dangling.symlink_to('nowhere/m.json')
+    code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--out', dangling], capsys)
+    assert_one_line_error(code, err, f'--out {dangling}: folder', 'nowhere does not exist')
 
 
 def test_out_in_missing_folder_is_checked_before_induction(files, capsys, monkeypatch):

@@ -113,9 +113,15 @@ def _check_n(n: int) -> int:
 def _check_out(path: str) -> Path:
     """Fail before any work if ``path`` cannot be written."""
     p = Path(path)
-    if p.is_dir():
-        raise InputError(f'--out {path}: is a directory, expected a file name')
-    parent = p.parent if str(p.parent) else Path('.')
+    try:
+        # refuses a FIFO, a device, a directory; a link is written through
+        target = mapio.replace_target(p, name=f'--out {path}')
+    except OSError as exc:
+        raise InputError(f'--out {path}: cannot write ({exc.strerror or exc})') from None
+    if target == Path(os.path.abspath(p)):
+        parent = p.parent if str(p.parent) else Path('.')
+    else:                         # a link: its target's folder is written
+        parent = target.parent
     if not parent.is_dir():
         raise InputError(f'--out {path}: folder {parent} does not exist')
     try:                          # before any work

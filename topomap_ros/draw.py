@@ -98,6 +98,12 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     -------
     pathlib.Path
         ``path``.
+
+    Raises
+    ------
+    InputError
+        If ``path`` (or a link's target) is not a regular file, e.g. a FIFO or a device
+        (see :func:`~topomap_ros.core.mapio.replacing`).
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,10 @@
 """Tests of topomap_ros.core.mapio: map JSON / GraphML round trips and input readers."""
 
 import json
+import os
 import re
+import socket
+import stat
 from pathlib import Path
 
 import networkx as nx
@@ -507,6 +510,89 @@ def test_a_map_write_that_fails_midway_leaves_the_earlier_map(tmp_path, monkeypa
         mapio.write_map_json(path, _fingerprint_map(), n=5)
     assert path.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ['m.json']
+
+
+def _temp_files(*folders):
+    return [q.name for f in folders for q in f.iterdir() if q.name.endswith('.tmp')]
+
+
+@pytest.mark.parametrize('write', [
+    lambda path: mapio.write_map_json(path, _discrete_map(), n=3),
+    lambda path: mapio.write_graphml(path, _discrete_map()),
+])
+def test_a_write_through_a_symbolic_link_replaces_its_target(tmp_path, write):
+    # was: the link was replaced by a regular file and its target kept the old map
+    real = tmp_path / 'real'
+    real.mkdir()
+    (real / 'm.out').write_text('old')
+    link = tmp_path / 'link.out'
+    link.symlink_to('real/m.out')
+    again = tmp_path / 'again.out'            # a link to a link
+    again.symlink_to('link.out')
+    write(again)
+    assert link.is_symlink() and again.is_symlink()
+    assert (real / 'm.out').read_text() != 'old'
+    assert 'A' in (real / 'm.out').read_text()
+    dangling = tmp_path / 'new.out'           # as open(): a link to no file creates it
+    dangling.symlink_to('real/new.out')
+    write(dangling)
+    assert dangling.is_symlink() and (real / 'new.out').is_file()
+    assert _temp_files(tmp_path, real) == []
+
+
+def _fifo(path):
+    os.mkfifo(path)
+
+
+def _socket(path):
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(path))
+    sock.close()                  # the entry stays after close
+
+
+@pytest.mark.parametrize('make, kind, check', [
+    (_fifo, 'a FIFO', stat.S_ISFIFO),
+    (_socket, 'a socket', stat.S_ISSOCK),
+    (Path.mkdir, 'a directory', stat.S_ISDIR),
+])
+@pytest.mark.parametrize('via_link', [False, True])
+def test_a_writer_refuses_to_replace_what_is_not_a_regular_file(tmp_path, make, kind, check,
+                                                                 via_link):
+    # was: the FIFO (socket, device) was replaced by a regular file
+    entry = tmp_path / 'entry'
+    make(entry)
+    path = entry
+    if via_link:
+        path = tmp_path / 'm.json'
+        path.symlink_to(entry)
+    for write in (lambda: mapio.write_map_json(path, _discrete_map()),
+                  lambda: mapio.write_graphml(path, _discrete_map()),
+                  lambda: mapio.write_replacing(path, lambda tmp: tmp.write_text('x'),
+                                                name='--out x')):
+        with pytest.raises(InputError, match=f'is {kind}'):
+            write()
+        assert check(os.lstat(entry).st_mode)
+        assert path.is_symlink() == via_link
+    with pytest.raises(InputError, match=f'^{re.escape(str(path))}: is {kind}'):
+        with mapio.replacing(path):
+            pass
+    assert _temp_files(tmp_path) == []
+
+
+def test_rewriting_a_file_keeps_its_permission_bits(tmp_path):
+    # was: every rewrite gave the file the umask's bits (0644), e.g. made a private map
+    # readable by everyone
+    path = mapio.write_map_json(tmp_path / 'm.json', _discrete_map())
+    os.chmod(path, 0o600)
+    mapio.write_map_json(path, _discrete_map(), n=3)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600
+    os.chmod(path, 0o640)
+    link = tmp_path / 'link.graphml'
+    link.symlink_to('m.json')
+    mapio.write_graphml(link, _discrete_map())
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640
+    assert stat.S_IMODE(mapio.write_map_json(tmp_path / 'new.json', _discrete_map())
+                        .stat().st_mode) == 0o666 & ~mapio._UMASK
 
 
 @pytest.mark.parametrize('node, words', [

@@ -38,6 +38,7 @@ import copy
 import json
 import math
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -54,7 +55,7 @@ __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
     'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
-    'write_replacing',
+    'replace_target', 'write_replacing',
 ]
 
 
@@ -76,12 +77,57 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
+def replace_target(path: PathLike, *, name: str | None = None) -> Path:
+    """The file a write to ``path`` replaces: ``path`` with its symbolic links followed.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.
+    name : str, optional
+        How error messages name the file (default: ``path``).
+
+    Returns
+    -------
+    Path
+        The absolute path of the file itself (a symbolic link's final target); it may
+        not exist yet.
+
+    Raises
+    ------
+    InputError
+        If that file exists and is not a regular file (a directory, a device, a FIFO,
+        a socket): replacing it by a regular file would break whatever uses it.
+    OSError
+        If it cannot be examined (a loop of symbolic links, no permission).
+    """
+    shown = str(path) if name is None else name
+    # a link is written through: replacing the link itself would leave its target old
+    target = Path(os.path.realpath(path))
+    try:
+        mode = target.stat().st_mode
+    except (FileNotFoundError, NotADirectoryError):   # a new file (or no such folder)
+        return target
+    if not stat.S_ISREG(mode):
+        kind = _FILE_KINDS.get(stat.S_IFMT(mode), 'not a regular file')
+        via = '' if target == Path(os.path.abspath(path)) else f' (via a link to {target})'
+        raise InputError(f'{shown}: is {kind}{via}, expected a regular file to write')
+    return target
+
+
+_FILE_KINDS = {stat.S_IFDIR: 'a directory', stat.S_IFCHR: 'a character device',
+               stat.S_IFBLK: 'a block device', stat.S_IFIFO: 'a FIFO',
+               stat.S_IFSOCK: 'a socket'}
+
+
 @contextlib.contextmanager
 def replacing(path: PathLike) -> Iterator[Path]:
     """A temporary file next to ``path`` that replaces ``path`` when the block succeeds.
 
     Write the new content to the yielded path; if the block raises (a full disk, a bug),
-    the temporary file is removed and an existing ``path`` is left as it was.
+    the temporary file is removed and an existing ``path`` is left as it was. A symbolic
+    link at ``path`` is written through (its target is replaced, in the target's folder)
+    and an existing file keeps its permission bits.
 
     Parameters
     ----------
@@ -91,18 +137,26 @@ def replacing(path: PathLike) -> Iterator[Path]:
     Yields
     ------
     Path
-        The temporary file (same folder, so the final rename is atomic).
+        The temporary file (same folder as the file replaced, so the final rename is
+        atomic).
 
     Raises
     ------
+    InputError
+        If ``path`` (or a link's target) exists and is not a regular file; nothing is
+        written then.
     OSError
         If the folder does not exist or cannot be written, or from the block.
     """
-    p = Path(path)
+    p = replace_target(path)
+    try:
+        mode = p.stat().st_mode & 0o777      # kept, but no set-id bits for new content
+    except FileNotFoundError:
+        mode = 0o666 & ~_UMASK               # as an ordinary new file, not mkstemp's 0600
     fd, tmp = tempfile.mkstemp(prefix=f'.{p.name}.', suffix='.tmp', dir=p.parent)
     os.close(fd)
     try:
-        os.chmod(tmp, 0o666 & ~_UMASK)       # as an ordinary new file, not mkstemp's 0600
+        os.chmod(tmp, mode)
         yield Path(tmp)
         os.replace(tmp, p)
     except BaseException:
@@ -132,16 +186,21 @@ def write_replacing(path: PathLike, write: Callable[[Path], Any], *,
     Raises
     ------
     InputError
-        If the folder does not exist or the file cannot be written (``path`` is
-        left as it was).
+        If the folder does not exist, ``path`` is not a regular file (see
+        :func:`replace_target`) or the file cannot be written (``path`` is left as
+        it was).
     """
     p = Path(path)
     shown = str(p) if name is None else name
+    target = p
     try:
-        with replacing(p) as tmp:
+        target = replace_target(p, name=shown)
+        with replacing(target) as tmp:
             write(tmp)
     except FileNotFoundError:
-        raise InputError(f'{shown}: folder {p.parent} does not exist') from None
+        # the folder as given, unless a link points elsewhere
+        folder = p.parent if target == Path(os.path.abspath(p)) else target.parent
+        raise InputError(f'{shown}: folder {folder} does not exist') from None
     except OSError as exc:
         raise InputError(f'{shown}: cannot write ({exc.strerror or exc})') from None
     return p
