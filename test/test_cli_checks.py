@@ -253,6 +253,30 @@ def test_isomorphic_graphml_without_labels(tmp_path, capsys, path_map):
     assert_one_line_error(code, err, 'bad.graphml', 'not valid GraphML')
 
 
+@pytest.mark.parametrize('name, text, words', [
+    ('deep.graphml', None, 'JSON nested more than 100 levels deep'),
+    ('nan.json', '{"nodes": [{"id": NaN, "label": "A"}], "edges": []}',
+     'NaN is not a finite number'),
+    ('inf.json', '{"nodes": [{"id": 0, "label": "A"}, {"id": 1e400, "label": "B"}],'
+                 ' "edges": [{"source": 0, "target": 1e400}]}', '1e400 is not a finite number'),
+])
+def test_isomorphic_refuses_deep_json_and_non_finite_ids_in_one_line(tmp_path, capsys,
+                                                                     path_map, name, text,
+                                                                     words):
+    # was: a RecursionError traceback and exit 1 ("not isomorphic"); NaN ids were read
+    bad = tmp_path / name
+    if text is None:
+        H = nx.path_graph(2)
+        nx.set_node_attributes(H, {0: '[' * 100_000 + ']' * 100_000, 1: 'B'}, 'label')
+        H.graph['json_attributes'] = 'node:label'
+        nx.write_graphml(H, bad)
+    else:
+        bad.write_text(text)
+    code, out, err = run(['isomorphic', bad, path_map], capsys)
+    assert_one_line_error(code, err, name, words)
+    assert out == ''
+
+
 # ------------------------------------------------------------------ grams
 
 @pytest.fixture

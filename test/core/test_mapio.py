@@ -598,8 +598,8 @@ def test_rewriting_a_file_keeps_its_permission_bits(tmp_path):
 @pytest.mark.parametrize('node, words', [
     ('{"id": {"a": 1}, "label": "A"}', 'node id {"a": 1} is not a string, number or list'),
     ('{"id": null, "label": "A"}', 'node id null'),
-    ('{"id": 0, "label": NaN}', 'label nan is not a finite number'),
-    ('{"id": 0, "label": [1.0, NaN]}', 'holds NaN or infinity'),
+    ('{"id": 0, "label": NaN}', 'NaN is not a finite number'),
+    ('{"id": 0, "label": [1.0, NaN]}', 'NaN is not a finite number'),
     ('{"id": 0, "label": ""}', 'label is the empty string'),
     ('{"id": 0, "label": 1' + '0' * 5000 + '}', 'malformed JSON'),
     ('{"id": 0, "label": [1.0, 9' + '9' * 400 + ']}', 'integer beyond the range of a float'),
@@ -877,3 +877,128 @@ def test_json_nested_one_level_past_the_limit_is_refused(tmp_path):
                  + attr + '}}')
     with pytest.raises(InputError, match=f'nested more than {mapio.MAX_JSON_DEPTH} levels'):
         mapio.read_map_json(p)
+
+
+# ------------------------------------------------------------------ non-finite numbers
+
+@pytest.mark.parametrize('text, token', [
+    ('{"nodes": [{"id": NaN, "label": "A"}], "edges": []}', 'NaN'),
+    ('{"nodes": [{"id": 1e400, "label": "A"}], "edges": []}', '1e400'),     # parses as inf
+    ('{"nodes": [{"id": [0, -Infinity], "label": "A"}], "edges": []}', '-Infinity'),
+    ('{"nodes": [{"id": 0, "label": "A"}], "edges": [{"source": 0, "target": Infinity}]}',
+     'Infinity'),
+    ('{"nodes": [{"id": 0, "label": "A"}], "edges": [], "assignment": [0, NaN]}', 'NaN'),
+    ('{"nodes": [{"id": 0, "label": "A"}], "edges": [], "current_place": -1e999}', '-1e999'),
+])
+def test_read_map_json_refuses_non_finite_numbers(tmp_path, text, token):
+    # was: NaN and inf were node ids, assignment entries and edge ends (a NaN id names no
+    # node, not even itself), and writing the map again turned them into null
+    path = tmp_path / 'm.json'
+    path.write_text(text)
+    with pytest.raises(InputError, match=re.escape(f'{path}: {token} is not a finite number')):
+        mapio.read_map_json(path)
+
+
+@pytest.mark.parametrize('node, edge, words', [
+    (float('nan'), None, 'node id nan is not a finite number'),
+    ([0, float('inf')], None, 'node id inf is not a finite number'),
+    (0, float('-inf'), 'node id -inf is not a finite number'),
+])
+def test_map_from_json_refuses_non_finite_node_ids(node, edge, words):
+    # map_from_json gets data parsed elsewhere too (a topic's JSON, json.loads allows NaN)
+    data = {'nodes': [{'id': node, 'label': 'A'}],
+            'edges': [] if edge is None else [{'source': node, 'target': edge}]}
+    with pytest.raises(InputError, match=re.escape(words)):
+        mapio.map_from_json(data)
+
+
+@pytest.mark.parametrize('node', [float('nan'), float('inf'), np.float64('-inf'),
+                                  (0, float('nan')), ((1, float('inf')), 2)])
+def test_the_writers_refuse_a_non_finite_node_id(tmp_path, node):
+    # was: map_to_json wrote it as null, write_graphml as "null" (files the readers refuse)
+    G = nx.Graph([(node, 1)])
+    nx.set_node_attributes(G, {node: 'A', 1: 'B'}, 'label')
+    with pytest.raises(InputError, match=re.escape(f'node id {node!r} is not finite')):
+        mapio.map_to_json(G)
+    for name, write in (('m.json', mapio.write_map_json), ('m.graphml', mapio.write_graphml)):
+        path = tmp_path / name
+        path.write_text('old')
+        with pytest.raises(InputError, match='is not finite'):
+            write(path, G)
+        assert path.read_text() == 'old'
+
+
+# ------------------------------------------------------------------ deep JSON in GraphML
+
+def _raw_graphml(path, ids=('0', '1'), node_ids='str', json_attributes='', **attrs):
+    """A GraphML file as another program (or a hand edit) may write it: no checks."""
+    H = nx.Graph([tuple(ids)])
+    nx.set_node_attributes(H, dict(zip(ids, 'AB')), 'label')
+    for name, value in attrs.items():
+        H.nodes[ids[0]][name] = value
+    if node_ids:
+        H.graph['node_ids'] = node_ids
+    if json_attributes:
+        H.graph['json_attributes'] = json_attributes
+    nx.write_graphml(H, path)
+    return path
+
+
+@pytest.mark.parametrize('kw, where', [
+    ({'json_attributes': 'node:label', 'label': _DEEP}, "node '0' attribute 'label'"),
+    ({'json_attributes': 'node:x', 'x': _DEEP}, "node '0' attribute 'x'"),
+    ({'json_attributes': 'node:x', 'x': _nested(500)}, "node '0' attribute 'x'"),   # was read
+    ({'ids': (_DEEP, '1'), 'node_ids': 'json'}, 'node id'),
+    ({'ids': (_DEEP, '1'), 'node_ids': None, 'json_attributes': 'node:@id'}, 'node id'),
+    ({'label_encoding': 'json-tuple', 'label': _nested(500)}, "node '0'"),
+])
+def test_read_graphml_refuses_json_nested_deeper_than_the_json_reader_does(tmp_path, kw,
+                                                                              where):
+    # was: a RecursionError traceback (and exit 1, "not isomorphic", in the CLI), or a
+    # 500-level value accepted that a map JSON file may not hold
+    path = _raw_graphml(tmp_path / 'deep.graphml', **kw)
+    with pytest.raises(InputError, match=re.escape(where) + '.*' + re.escape(
+            f'JSON nested more than {mapio.MAX_JSON_DEPTH} levels deep')) as err:
+        mapio.read_graphml(path)
+    assert len(str(err.value)) < 400 and '\n' not in str(err.value)     # one short line
+
+
+def test_read_graphml_reads_json_nested_up_to_the_limit(tmp_path):
+    path = _raw_graphml(tmp_path / 'ok.graphml', json_attributes='node:x',
+                        x=_nested(mapio.MAX_JSON_DEPTH))
+    G = mapio.read_graphml(path)
+    depth, x = 0, G.nodes['0']['x']
+    while isinstance(x, list):
+        depth, x = depth + 1, x[0] if x else None
+    assert depth == mapio.MAX_JSON_DEPTH
+
+
+def test_read_graphml_refuses_an_integer_json_cannot_read(tmp_path):
+    # was: ValueError (more than 4300 digits) as a traceback
+    path = _raw_graphml(tmp_path / 'big.graphml', json_attributes='node:x', x='1' * 5000)
+    with pytest.raises(InputError, match="node '0' attribute 'x' is not valid JSON"):
+        mapio.read_graphml(path)
+
+
+def _deep_list(depth):
+    x = []
+    for _ in range(depth - 1):
+        x = [x]
+    return x
+
+
+def test_the_writers_refuse_values_nested_deeper_than_the_readers_take(tmp_path):
+    # was: written, then refused by the reader (or, for GraphML, read only up to 1000)
+    G = _discrete_map()
+    G.nodes[0]['x'] = _deep_list(mapio.MAX_JSON_DEPTH + 1)
+    with pytest.raises(InputError, match=f"node 0 attribute 'x': nested more than "):
+        mapio.write_graphml(tmp_path / 'm.graphml', G)
+    with pytest.raises(InputError, match="map 'nodes': lists and objects nested more than"):
+        mapio.write_map_json(tmp_path / 'm.json', G)
+    assert list(tmp_path.iterdir()) == []
+    G.nodes[0]['x'] = _deep_list(mapio.MAX_JSON_DEPTH)      # as deep as GraphML reads
+    H = mapio.read_graphml(mapio.write_graphml(tmp_path / 'm.graphml', G))
+    assert H.nodes[0]['x'] == G.nodes[0]['x']
+    G.nodes[0]['x'] = _deep_list(mapio.MAX_JSON_DEPTH - 3)   # file: {"nodes": [{"x": ...
+    H, _ = mapio.read_map_json(mapio.write_map_json(tmp_path / 'm.json', G))
+    assert H.nodes[0]['x'] == G.nodes[0]['x']

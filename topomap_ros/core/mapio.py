@@ -274,14 +274,35 @@ def _jsonable(value: Any, where: str = 'value') -> Any:
 def _node_key(value: Any, where: str = 'map') -> Any:
     """Node ids read from JSON: lists (tuples written by JSON) become tuples again.
 
-    Raises InputError for an id that cannot be a node (an object, null).
+    Raises InputError for an id that cannot be a node (an object, null, NaN, an
+    infinity).
     """
     if isinstance(value, list):
         return tuple(_node_key(v, where) for v in value)
     if value is None or isinstance(value, Mapping):
         raise InputError(f'{where}: node id {json.dumps(value)} is not a string, number or '
                          f'list')
+    if isinstance(value, float) and not math.isfinite(value):
+        raise InputError(f'{where}: node id {value} is not a finite number')
     return value
+
+
+def _brief(value: Any) -> str:
+    """``repr(value)``, shortened for an error message (an id may be 100 kB of text)."""
+    text = repr(value)
+    return text if len(text) <= 80 else f'{text[:60]}...{text[-15:]} ({len(text)} chars)'
+
+
+def _check_finite_id(node: Any) -> None:
+    """InputError if node id ``node`` holds NaN or an infinity (JSON would write null)."""
+    stack = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, tuple):
+            stack.extend(x)
+        elif isinstance(x, (float, np.floating)) and not math.isfinite(x):
+            raise InputError(f'node id {node!r} is not finite (a map file holds no NaN or '
+                             f'infinity)')
 
 
 def _check_simple(G: nx.Graph) -> None:
@@ -356,8 +377,11 @@ def _tuple_text(label: tuple, where: str) -> str:
             return x
         raise InputError(f'{where}: tuple label {label!r} holds {x!r}; a tuple label may '
                          f'hold only strings, numbers and tuples')
+    out = plain(label)
+    if _nested_deeper(out, MAX_JSON_DEPTH):       # the readers would refuse it
+        raise InputError(f'{where}: tuple label nested more than {MAX_JSON_DEPTH} levels deep')
     # no spaces: a label stays one word of an n-gram file
-    return json.dumps(plain(label), separators=(',', ':'), ensure_ascii=False)
+    return json.dumps(out, separators=(',', ':'), ensure_ascii=False)
 
 
 def _tuple_from_text(text: Any, where: str) -> tuple:
@@ -369,11 +393,13 @@ def _tuple_from_text(text: Any, where: str) -> tuple:
             return x
         raise ValueError(x)
     try:
-        out = json.loads(text)
+        out = _loads(text, where) if isinstance(text, str) else None
         if not isinstance(out, list):
             raise ValueError(out)
         return back(out)
-    except (TypeError, ValueError, RecursionError):   # JSONDecodeError is a ValueError
+    except InputError:                                # nested too deep
+        raise
+    except ValueError:                                # JSONDecodeError is a ValueError
         raise InputError(f'{where}: {_LABEL_ENCODING} is {_JSON_TUPLE!r}, but the label '
                          f'{text!r} is not the JSON text of a list of strings, numbers '
                          f'and lists') from None
@@ -438,25 +464,62 @@ def _nested_deeper(value: Any, limit: int) -> bool:
     return False
 
 
-def _too_deep(path: PathLike) -> InputError:
-    return InputError(f'{path}: JSON nested more than {MAX_JSON_DEPTH} levels deep (no map, '
+def _too_deep(where: PathLike) -> InputError:
+    return InputError(f'{where}: JSON nested more than {MAX_JSON_DEPTH} levels deep (no map, '
                       f'history or fingerprint file needs that many)')
 
 
-def _parse_json(text: str, path: PathLike) -> Any:
+class _NotFinite(Exception):
+    """A number a map cannot hold (NaN, an infinity, 1e400); ``token`` is its JSON text."""
+
+    def __init__(self, token: str) -> None:
+        super().__init__(token)
+        self.token = token
+
+
+def _no_constant(token: str) -> Any:
+    raise _NotFinite(token)          # NaN, Infinity, -Infinity: not JSON, Python's extension
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):         # 1e400 parses as inf
+        raise _NotFinite(text)
+    return x
+
+
+def _loads(text: str, where: PathLike, *, finite: bool = False) -> Any:
+    """``json.loads(text)``, refused (InputError naming ``where``) if nested too deep.
+
+    With ``finite``, NaN, infinities and numbers beyond the float range are refused as
+    well (a map holds none: its writers store NaN as null). Text that is not JSON raises
+    ValueError (a JSONDecodeError, or an integer of too many digits); the caller words it.
+    """
+    hooks: dict[str, Any] = ({'parse_constant': _no_constant, 'parse_float': _finite_float}
+                             if finite else {})
+    try:
+        data = json.loads(text, **hooks)
+    except RecursionError:          # the decoder's own limit, about 1000 levels
+        raise _too_deep(where) from None
+    except _NotFinite as exc:
+        raise InputError(f'{where}: {exc.token} is not a finite number (a map holds none; '
+                         f'JSON has no NaN or infinity)') from None
+    if isinstance(data, (dict, list)) and _nested_deeper(data, MAX_JSON_DEPTH):
+        raise _too_deep(where)
+    return data
+
+
+def _parse_json(text: str, path: PathLike, *, finite: bool = False) -> Any:
     """The JSON value of ``text`` (read from ``path``); InputError naming ``path``."""
     try:
-        data = json.loads(text)
+        return _loads(text, path, finite=finite)
+    except InputError:
+        raise
     except json.JSONDecodeError as exc:
         raise InputError(f'{path}: malformed JSON at line {exc.lineno} column {exc.colno}: '
                          f'{exc.msg}') from None
     except ValueError as exc:       # e.g. an integer of more than 4300 digits
         raise InputError(f'{path}: malformed JSON ({exc})') from None
-    except RecursionError:          # the decoder's own limit, about 1000 levels
-        raise _too_deep(path) from None
-    if isinstance(data, (dict, list)) and _nested_deeper(data, MAX_JSON_DEPTH):
-        raise _too_deep(path)
-    return data
 
 
 def _read_json(path: PathLike) -> Any:
@@ -501,8 +564,9 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
     InputError
         If ``G`` is directed or a multigraph, a node has no label or one that
         :func:`read_map_json` would refuse (NaN, the empty string, a tuple holding a
-        list, ...), ``n`` is not an odd integer >= 1, an assignment entry is not a
-        node of ``G``, ``extra`` shadows a structure key, or a node id, attribute,
+        list, ...), a node id holds NaN or an infinity, ``n`` is not an odd integer
+        >= 1, an assignment entry is not a node of ``G``, ``extra`` shadows a
+        structure key, or a node id, attribute,
         assignment entry or ``extra`` value is not JSON (an object, bytes, ...; the
         message says where).
 
@@ -529,6 +593,8 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
         assignment = extra.pop('assignment')
     if n is not None:
         n = check_n(n)
+    for node in G:
+        _check_finite_id(node)
     data = nx.node_link_data(G, edges='edges')
     # tuple labels go as tagged text; what the reader would refuse is not written
     nodes = [_tagged(node['id'], node) for node in data['nodes']]
@@ -547,6 +613,12 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
         data['assignment'] = _assignment_json(G, assignment)
     for key, value in extra.items():
         data[key] = _jsonable(value, f'extra {key!r}')
+    for key, value in data.items():
+        # read_map_json refuses a file nested deeper (the file is one level more)
+        if isinstance(value, (dict, list)) and _nested_deeper(value, MAX_JSON_DEPTH - 1):
+            raise InputError(f'map {key!r}: lists and objects nested more than '
+                             f'{MAX_JSON_DEPTH} levels deep in the file (read_map_json '
+                             f'would refuse it)')
     return data
 
 
@@ -703,7 +775,7 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
         Missing file, malformed JSON, not a map, an ``"n"`` that is not an odd
         integer >= 1, an ``"assignment"`` that is not a list of node ids of the map.
     """
-    data = _read_json(path)
+    data = _parse_json(_read_text(path), path, finite=True)
     G = map_from_json(data, source=str(path))
     meta = {k: v for k, v in data.items() if k not in _STRUCTURE_KEYS}
     if 'n' in meta:
@@ -764,12 +836,15 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     Raises
     ------
     InputError
-        A directed or multi graph, a label :func:`read_graphml` would refuse, a value
-        neither GraphML nor JSON can hold (the message says where), a folder that
-        does not exist, or a file that cannot be written. Nothing is written then.
+        A directed or multi graph, a label :func:`read_graphml` would refuse, a node
+        id that holds NaN or an infinity, a value neither GraphML nor JSON can hold
+        (the message says where), a folder that does not exist, or a file that
+        cannot be written. Nothing is written then.
     """
     _check_simple(G)
     nodes = list(G.nodes)
+    for node in nodes:
+        _check_finite_id(node)
     if all(isinstance(v, int) and not isinstance(v, bool) for v in nodes):
         id_mode = 'int'
     elif all(isinstance(v, str) for v in nodes):
@@ -800,7 +875,12 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
             if v is None:
                 continue
             if k in as_json:
-                out[k] = json.dumps(_jsonable(v, f'{where} attribute {k!r}'))
+                plain = _jsonable(v, f'{where} attribute {k!r}')
+                if isinstance(plain, (dict, list)) and _nested_deeper(plain, MAX_JSON_DEPTH):
+                    raise InputError(f'{where} attribute {k!r}: nested more than '
+                                     f'{MAX_JSON_DEPTH} levels deep (read_graphml would '
+                                     f'refuse it)')
+                out[k] = json.dumps(plain)
                 continue
             v = v.item() if isinstance(v, np.generic) else v
             if not isinstance(v, (str, int, float)):   # bool is an int
@@ -823,6 +903,16 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     if encoded:
         H.graph['json_attributes'] = ','.join(sorted(encoded))
     return write_replacing(path, lambda tmp: nx.write_graphml(H, tmp))
+
+
+def _graphml_json(text: str, where: str) -> Any:
+    """A JSON piece of a GraphML file, as strict as map JSON (depth, finite numbers)."""
+    try:
+        return _loads(text, where, finite=True)
+    except InputError:
+        raise
+    except ValueError:              # JSONDecodeError, or an integer of too many digits
+        raise InputError(f'{where} is not valid JSON') from None
 
 
 def _is_structured(value: Any) -> bool:
@@ -874,10 +964,7 @@ def read_graphml(path: PathLike) -> nx.Graph:
     def decode(kind: str, key: str, value: Any, where: str) -> Any:
         if f'{kind}:{key}' not in encoded or not isinstance(value, str):
             return value
-        try:
-            out = json.loads(value)
-        except json.JSONDecodeError:
-            raise InputError(f'{p}: {where} attribute {key!r} is not valid JSON') from None
+        out = _graphml_json(value, f'{p}: {where} attribute {key!r}')
         if key == 'label' and kind == 'node':
             return _label_from_json(out, f'{p}: {where}')
         return tuple(out) if isinstance(out, list) and key == 'pos' else out
@@ -896,16 +983,15 @@ def read_graphml(path: PathLike) -> nx.Graph:
             try:
                 return int(i)
             except ValueError:
-                raise InputError(f'{p}: node id {i!r} is not an integer') from None
+                raise InputError(f'{p}: node id {_brief(i)} is not an integer') from None
         if id_mode == 'json':
-            try:
-                return _node_key(json.loads(i), str(p))
-            except json.JSONDecodeError:
-                raise InputError(f'{p}: node id {i!r} is not valid JSON') from None
+            return _node_key(_graphml_json(i, f'{p}: node id {_brief(i)}'), str(p))
         if id_mode == 'old' and 'node:@id' in encoded and i[:1] == '[':
             try:
-                return _node_key(json.loads(i))
-            except json.JSONDecodeError:
+                return _node_key(_loads(i, f'{p}: node id {_brief(i)}', finite=True), str(p))
+            except InputError:      # JSON, but too deep or no node id
+                raise
+            except ValueError:      # not JSON: an id such as '[A]'
                 return i
         return i
 
@@ -913,11 +999,12 @@ def read_graphml(path: PathLike) -> nx.Graph:
     G = nx.Graph()
     G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
     for node, attrs in H.nodes(data=True):
-        where = f'node {node!r}'
+        where = f'node {_brief(node)}'
         G.add_node(relabel[node], **_untagged({k: decode('node', k, v, where)
                                                for k, v in attrs.items()}, f'{p}: {where}'))
     for u, v, attrs in H.edges(data=True):
-        G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, f'edge {u!r}-{v!r}')
+        where = f'edge {_brief(u)}-{_brief(v)}'
+        G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, where)
                                               for k, w in attrs.items()})
     return G
 
