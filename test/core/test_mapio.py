@@ -1002,3 +1002,30 @@ def test_the_writers_refuse_values_nested_deeper_than_the_readers_take(tmp_path)
     G.nodes[0]['x'] = _deep_list(mapio.MAX_JSON_DEPTH - 3)   # file: {"nodes": [{"x": ...
     H, _ = mapio.read_map_json(mapio.write_map_json(tmp_path / 'm.json', G))
     assert H.nodes[0]['x'] == G.nodes[0]['x']
+
+
+# ------------------------------------------------------------------ GraphML of other programs
+
+@pytest.mark.parametrize('ids', [
+    ('1', '01'),            # was: both int 1, one node with a self-loop, label 'B' lost
+    ('1', '²'),             # was: '²'.isdigit(), then int('²') raised ValueError
+    ('1', '+1'), ('2', '1_0'), ('-0', '0'), ('7', '1' * 5000),
+])
+def test_graphml_of_another_program_keeps_ids_that_are_not_plain_integers(tmp_path, ids):
+    path = _raw_graphml(tmp_path / 'other.graphml', ids=ids, node_ids=None)
+    G = mapio.read_graphml(path)
+    assert sorted(G.nodes) == sorted(ids)
+    assert dict(G.nodes(data='label')) == dict(zip(ids, 'AB'))
+    assert list(G.edges) == [ids] and nx.number_of_selfloops(G) == 0
+
+
+@pytest.mark.parametrize('node_ids, ids, words', [
+    ('int', ('1', '01'), "node id '01' is not an integer as write_graphml writes them"),
+    ('json', ('1', '1.0'), "node ids '1' and '1.0' are both the node 1"),
+    ('json', ('[1]', '[1 ]'), "node ids '[1]' and '[1 ]' are both the node (1,)"),
+])
+def test_read_graphml_refuses_two_ids_that_would_be_one_node(tmp_path, node_ids, ids, words):
+    # was: the two nodes merged silently (one label lost, a self-loop made)
+    path = _raw_graphml(tmp_path / 'g.graphml', ids=ids, node_ids=node_ids)
+    with pytest.raises(InputError, match=re.escape(words)):
+        mapio.read_graphml(path)

@@ -905,6 +905,16 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     return write_replacing(path, lambda tmp: nx.write_graphml(H, tmp))
 
 
+def _canonical_int(text: Any) -> bool:
+    """Whether ``text`` is a string that ``str(int(text))`` gives back (ASCII digits)."""
+    if not isinstance(text, str) or not text.isascii():
+        return False
+    try:
+        return str(int(text)) == text
+    except ValueError:            # not an integer, or more digits than int() takes
+        return False
+
+
 def _graphml_json(text: str, where: str) -> Any:
     """A JSON piece of a GraphML file, as strict as map JSON (depth, finite numbers)."""
     try:
@@ -926,8 +936,9 @@ def read_graphml(path: PathLike) -> nx.Graph:
     Attributes named in ``json_attributes`` are decoded; list labels become
     ``float64`` arrays, tagged tuple labels tuples. Node ids get the type the graph
     attribute ``node_ids`` names (``int``, ``str``, or ``json``: tuples become tuples
-    again). In a file without it (another program's), ids that are all decimal
-    integers become ``int``.
+    again). In a file without it (another program's), ids become ``int`` when every
+    one is an integer as ``str(int)`` writes it (``'7'``, ``'-3'``; not ``'07'``,
+    ``'+7'`` or ``'²'``), and stay strings otherwise.
 
     Parameters
     ----------
@@ -942,9 +953,10 @@ def read_graphml(path: PathLike) -> nx.Graph:
     ------
     InputError
         Missing file, not GraphML, a directed or multi graph, an encoded
-        attribute or node id that is not valid JSON, a list label that is not a
-        non-empty flat list of numbers, or a tagged tuple label that is not the JSON
-        text of a list.
+        attribute or node id that is not valid JSON (or nested deeper than
+        ``MAX_JSON_DEPTH``, or holding NaN or an infinity), two ids that are one node
+        (``'1'`` and ``'1.0'`` as JSON), a list label that is not a non-empty flat
+        list of numbers, or a tagged tuple label that is not the JSON text of a list.
     """
     p = Path(path)
     if not p.is_file():
@@ -972,18 +984,17 @@ def read_graphml(path: PathLike) -> nx.Graph:
     ids = list(H.nodes)
     id_mode = H.graph.pop('node_ids', None)
     if id_mode is None:           # a file of an earlier version, or of another program
-        as_int = bool(ids) and all(isinstance(i, str) and i.lstrip('-').isdigit()
-                                   for i in ids)
-        id_mode = 'int' if as_int else 'old'
+        # only ids that str(int) gives back: '01' next to '1' would merge into one node
+        id_mode = 'int' if ids and all(map(_canonical_int, ids)) else 'old'
     elif id_mode not in ('int', 'str', 'json'):
         raise InputError(f'{p}: node_ids must be int, str or json, got {id_mode!r}')
 
     def node_id(i: str) -> Any:
         if id_mode == 'int':
-            try:
-                return int(i)
-            except ValueError:
-                raise InputError(f'{p}: node id {_brief(i)} is not an integer') from None
+            if not _canonical_int(i):
+                raise InputError(f'{p}: node id {_brief(i)} is not an integer as '
+                                 f'write_graphml writes them (node_ids is int)')
+            return int(i)
         if id_mode == 'json':
             return _node_key(_graphml_json(i, f'{p}: node id {_brief(i)}'), str(p))
         if id_mode == 'old' and 'node:@id' in encoded and i[:1] == '[':
@@ -996,6 +1007,12 @@ def read_graphml(path: PathLike) -> nx.Graph:
         return i
 
     relabel = {i: node_id(i) for i in ids}
+    first: dict[Any, str] = {}
+    for i, v in relabel.items():   # e.g. JSON ids '1' and '1.0': one networkx node
+        j = first.setdefault(v, i)
+        if j != i:
+            raise InputError(f'{p}: node ids {_brief(j)} and {_brief(i)} are both the node '
+                             f'{_brief(v)}')
     G = nx.Graph()
     G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
     for node, attrs in H.nodes(data=True):
