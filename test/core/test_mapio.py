@@ -1029,3 +1029,49 @@ def test_read_graphml_refuses_two_ids_that_would_be_one_node(tmp_path, node_ids,
     path = _raw_graphml(tmp_path / 'g.graphml', ids=ids, node_ids=node_ids)
     with pytest.raises(InputError, match=re.escape(words)):
         mapio.read_graphml(path)
+
+
+# ------------------------------------------------------------------ strings XML cannot hold
+
+_XML_HOSTILE = ['a\x01b', '\x00', '\ud800', 'x\udfffy', '\ufffe', '\uffff', 'a\rb', '\r\n',
+                '\x1b[0m']
+
+
+@pytest.mark.parametrize('text', _XML_HOSTILE)
+@pytest.mark.parametrize('where', ['label', 'node', 'edge', 'graph', 'id', 'tuple'])
+def test_graphml_strings_xml_cannot_hold_round_trip_exactly(tmp_path, text, where):
+    # was: a malformed file written "successfully" over the good one, or '\r' read as '\n'
+    G = _discrete_map()
+    if where == 'label':
+        G.nodes[1]['label'] = text
+    elif where == 'node':
+        G.nodes[1]['note'] = text
+    elif where == 'edge':
+        G.edges[0, 1]['note'] = text
+    elif where == 'graph':
+        G.graph['note'] = text
+    elif where == 'id':
+        G = nx.relabel_nodes(G, {v: f'v{v}' for v in G})
+        G = nx.relabel_nodes(G, {'v1': text})
+    else:
+        G.nodes[1]['label'] = ('door', text)
+    path = mapio.write_graphml(tmp_path / 'm.graphml', G)
+    assert nx.read_graphml(path) is not None           # well-formed XML for any reader
+    H = mapio.read_graphml(path)
+    assert nx.utils.graphs_equal(G, H)
+    assert sorted(map(repr, H.nodes)) == sorted(map(repr, G.nodes))
+
+
+def test_graphml_refuses_attribute_names_it_cannot_hold_and_keeps_the_old_file(tmp_path):
+    path = mapio.write_graphml(tmp_path / 'm.graphml', _discrete_map())
+    before = path.read_text()
+    for change, words in [
+            (lambda G: G.nodes[0].update({'a\x01': 1}), "node attribute 'a\\x01'"),
+            (lambda G: G.edges[0, 1].update({'a,b': [1]}), "edge attribute 'a,b'"),
+            (lambda G: G.graph.update({'note,x': 'a\x01'}), "graph attribute 'note,x'")]:
+        G = _discrete_map()
+        change(G)
+        with pytest.raises(InputError, match=re.escape(words)):
+            mapio.write_graphml(path, G)
+        assert path.read_text() == before
+    assert [q.name for q in tmp_path.iterdir()] == ['m.graphml']

@@ -38,6 +38,7 @@ import copy
 import json
 import math
 import os
+import re
 import stat
 import sys
 import tempfile
@@ -847,22 +848,39 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
         _check_finite_id(node)
     if all(isinstance(v, int) and not isinstance(v, bool) for v in nodes):
         id_mode = 'int'
-    elif all(isinstance(v, str) for v in nodes):
+    elif all(isinstance(v, str) and _XML_BAD.search(v) is None for v in nodes):
         id_mode = 'str'
-    else:
+    else:                         # JSON text is ASCII: it escapes what XML cannot hold
         id_mode = 'json'
 
     def gid(v: Any) -> Any:
         return json.dumps(_jsonable(v, f'node id {v!r}')) if id_mode == 'json' else v
 
-    def structured(items: Iterator[Mapping[str, Any]]) -> set[str]:
-        return {k for attrs in items for k, v in attrs.items() if _is_structured(v)}
+    def as_json(kind: str, items: Iterator[Mapping[str, Any]]) -> set[str]:
+        """Names of the attributes stored as JSON, checked: GraphML keeps the names."""
+        names: set[str] = set()
+        out: set[str] = set()
+        for attrs in items:
+            for k, v in attrs.items():
+                names.add(k)
+                if _is_structured(v) or isinstance(v, str) and _XML_TEXT_BAD.search(v):
+                    out.add(k)    # an XML text would lose the string (or be malformed)
+        for k in names:
+            if isinstance(k, str) and _XML_BAD.search(k):
+                raise InputError(f'{kind} attribute {k!r}: GraphML cannot hold this name '
+                                 f'(a character XML 1.0 does not allow)')
+        for k in out:
+            if ',' in str(k):
+                raise InputError(f'{kind} attribute {k!r}: the name of an attribute stored '
+                                 f'as JSON cannot hold a comma (json_attributes lists them)')
+        return out
 
     # tuple labels go as tagged JSON text, as in map JSON
     node_attrs = {node: _tagged(node, attrs) for node, attrs in G.nodes(data=True)}
-    node_json = structured(iter(node_attrs.values()))
-    edge_json = structured(a for _, _, a in G.edges(data=True))
-    graph_json = structured(iter([G.graph]))
+    node_json = as_json('node', iter(node_attrs.values()))
+    edge_json = as_json('edge', (a for _, _, a in G.edges(data=True)))
+    graph_json = as_json('graph', iter([{k: v for k, v in G.graph.items()
+                                         if k not in ('json_attributes', 'node_ids')}]))
     if 'label' in node_json:
         # read_graphml then decodes every label as map JSON does: refuse what it would
         for node, attrs in node_attrs.items():
@@ -923,6 +941,12 @@ def _graphml_json(text: str, where: str) -> Any:
         raise
     except ValueError:              # JSONDecodeError, or an integer of too many digits
         raise InputError(f'{where} is not valid JSON') from None
+
+
+#: A character XML 1.0 cannot hold at all (not even as a character reference), and, for
+#: element text, also '\r', which XML parsers read as '\n' (attributes escape it).
+_XML_BAD = re.compile('[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]')
+_XML_TEXT_BAD = re.compile('[^\t\n\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]')
 
 
 def _is_structured(value: Any) -> bool:
