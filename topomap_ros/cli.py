@@ -232,11 +232,7 @@ def _read_map(path: str) -> Any:
     """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes)."""
     if Path(path).suffix.lower() != '.graphml':
         return mapio.read_map_json(path)[0]
-    G = mapio.read_graphml(path)
-    for v, lab in G.nodes(data='label'):
-        if lab is None:     # as map JSON: every vertex needs one
-            raise InputError(f'{path}: node {v!r} has no "label"')
-    return G
+    return mapio.read_graphml(path)      # as strict about labels as map JSON
 
 
 def _fingerprint_space(path: str, fingerprints: np.ndarray) -> Any:

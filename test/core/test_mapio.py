@@ -1075,3 +1075,50 @@ def test_graphml_refuses_attribute_names_it_cannot_hold_and_keeps_the_old_file(t
             mapio.write_graphml(path, G)
         assert path.read_text() == before
     assert [q.name for q in tmp_path.iterdir()] == ['m.graphml']
+
+
+# ------------------------------------------------------------------ one set of label rules
+
+_BAD_LABELS = [
+    (float('nan'), 'label nan is not a finite number'),
+    (float('-inf'), 'label -inf is not a finite number'),
+    (np.float32('inf'), 'label inf is not a finite number'),
+    ('', 'label is the empty string'),
+    (True, 'label must be a string or a list of floats, got True'),
+    (np.bool_(False), 'label must be a string or a list of floats, got False'),
+    (None, 'has no "label"'),
+]
+
+
+@pytest.mark.parametrize('fmt', ['json', 'graphml'])
+@pytest.mark.parametrize('label, words', _BAD_LABELS)
+def test_both_writers_refuse_the_same_labels(tmp_path, fmt, label, words):
+    # was: write_graphml checked labels only when some label was a vector
+    G = _discrete_map()
+    if label is None:
+        del G.nodes[1]['label']
+    else:
+        G.nodes[1]['label'] = label
+    path = tmp_path / f'm.{fmt}'
+    path.write_text('old')
+    write = mapio.write_map_json if fmt == 'json' else mapio.write_graphml
+    with pytest.raises(InputError, match=re.escape(f'node 1{":" if label is not None else ""}'
+                                                   f' {words}')):
+        write(path, G)
+    assert path.read_text() == 'old'
+
+
+@pytest.mark.parametrize('label, words', [(label, words) for label, words in _BAD_LABELS
+                                          if not isinstance(label, np.generic)])
+def test_read_graphml_refuses_the_labels_map_json_refuses(tmp_path, label, words):
+    # was: NaN, inf, '' and bool labels read as they were, a missing label too
+    H = nx.Graph([('0', '1')])
+    H.nodes['0']['label'] = 'A'
+    if label is not None:
+        H.nodes['1']['label'] = label
+    H.graph['node_ids'] = 'str'
+    path = tmp_path / 'm.graphml'
+    nx.write_graphml(H, path)
+    with pytest.raises(InputError, match=re.escape(f"{path}: node '1'") + '.*'
+                       + re.escape(words)):
+        mapio.read_graphml(path)

@@ -815,12 +815,15 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     """Write a labelled map as GraphML.
 
     An attribute that holds a list, tuple, array, dict or set anywhere (fingerprint
-    labels, ``pos``) is stored as JSON for every node (edge) that has it; such names are
-    listed, comma separated, in the graph attribute ``json_attributes`` so
+    labels, ``pos``), or a string XML cannot hold as text (a control character, a lone
+    surrogate, ``'\\r'``), is stored as JSON for every node (edge) that has it; such
+    names are listed, comma separated, in the graph attribute ``json_attributes`` so
     :func:`read_graphml` restores them. Node ids keep their type: the graph attribute
     ``node_ids`` says whether they are all ``int``, all ``str``, or JSON strings (any
-    other mix, e.g. ``1`` next to ``'1'``). ``None`` attributes are dropped. Tuple
-    labels are stored as in map JSON (tagged JSON text), so they come back as tuples.
+    other mix, e.g. ``1`` next to ``'1'``, or strings XML cannot hold). ``None``
+    attributes are dropped. Labels follow the rules of map JSON (every node has one;
+    see :func:`map_to_json`); tuple labels are stored as there (tagged JSON text), so
+    they come back as tuples.
 
     Parameters
     ----------
@@ -881,11 +884,11 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     edge_json = as_json('edge', (a for _, _, a in G.edges(data=True)))
     graph_json = as_json('graph', iter([{k: v for k, v in G.graph.items()
                                          if k not in ('json_attributes', 'node_ids')}]))
-    if 'label' in node_json:
-        # read_graphml then decodes every label as map JSON does: refuse what it would
+    if not _all_finite_vectors([attrs.get('label') for attrs in node_attrs.values()]):
+        # the labels map JSON takes, as read_graphml checks them (one numpy call if all
+        # are fingerprints)
         for node, attrs in node_attrs.items():
-            if attrs.get('label') is not None:
-                _check_label(node, attrs['label'])
+            _check_label(node, attrs.get('label'))
 
     def clean(attrs: Mapping[str, Any], as_json: set[str], where: str) -> dict[str, Any]:
         out = {}
@@ -979,8 +982,10 @@ def read_graphml(path: PathLike) -> nx.Graph:
         Missing file, not GraphML, a directed or multi graph, an encoded
         attribute or node id that is not valid JSON (or nested deeper than
         ``MAX_JSON_DEPTH``, or holding NaN or an infinity), two ids that are one node
-        (``'1'`` and ``'1.0'`` as JSON), a list label that is not a non-empty flat
-        list of numbers, or a tagged tuple label that is not the JSON text of a list.
+        (``'1'`` and ``'1.0'`` as JSON), a node without a label or with one map JSON
+        refuses (NaN, an infinity, a bool, the empty string, a list label that is not
+        a non-empty flat list of numbers), or a tagged tuple label that is not the
+        JSON text of a list.
     """
     p = Path(path)
     if not p.is_file():
@@ -1001,8 +1006,6 @@ def read_graphml(path: PathLike) -> nx.Graph:
         if f'{kind}:{key}' not in encoded or not isinstance(value, str):
             return value
         out = _graphml_json(value, f'{p}: {where} attribute {key!r}')
-        if key == 'label' and kind == 'node':
-            return _label_from_json(out, f'{p}: {where}')
         return tuple(out) if isinstance(out, list) and key == 'pos' else out
 
     ids = list(H.nodes)
@@ -1041,8 +1044,12 @@ def read_graphml(path: PathLike) -> nx.Graph:
     G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
     for node, attrs in H.nodes(data=True):
         where = f'node {_brief(node)}'
-        G.add_node(relabel[node], **_untagged({k: decode('node', k, v, where)
-                                               for k, v in attrs.items()}, f'{p}: {where}'))
+        out = {k: decode('node', k, v, where) for k, v in attrs.items()}
+        if 'label' not in out:
+            raise InputError(f'{p}: {where} has no "label" (a map needs one per node)')
+        # the rules of map JSON, whether the label was stored as JSON or as GraphML text
+        out['label'] = _label_from_json(out['label'], f'{p}: {where}')
+        G.add_node(relabel[node], **_untagged(out, f'{p}: {where}'))
     for u, v, attrs in H.edges(data=True):
         where = f'edge {_brief(u)}-{_brief(v)}'
         G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, where)
