@@ -9,8 +9,11 @@ import pytest
 
 pytest.importorskip('visualization_msgs')   # label summaries come from the marker module
 
+from matplotlib.figure import Figure  # noqa: E402
+
+from topomap_ros.core import mapio  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
-from topomap_ros.draw import draw_map  # noqa: E402
+from topomap_ros.draw import _draw_graph, _label_value, draw_map  # noqa: E402
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
@@ -51,3 +54,39 @@ def test_draw_map_writes_through_a_link_and_refuses_a_fifo(tmp_path):
     with pytest.raises(InputError, match='is a FIFO'):
         draw_map(_cycle('AB'), fifo)
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+def _drawn(G, current_place):
+    """The texts and rings (centres) that _draw_graph puts on an Axes."""
+    ax = Figure().add_subplot()
+    pos = {v: (float(i), 0.0) for i, v in enumerate(G)}
+    _draw_graph(ax, G, pos, current_place=current_place, title='t', summaries=True)
+    rings = [tuple(c.get_offsets()[0]) for c in ax.collections if c.get_sizes()[0] == 900]
+    return {t.get_text() for t in ax.texts}, rings, pos
+
+
+def test_draw_map_draws_tuple_and_number_labels_as_discrete_labels(tmp_path):
+    # was: ValueError from np.asarray(('door', 'red'), float); (0, 1) and 7 were drawn as
+    # a 2-bin histogram and a 7 m sonar radius
+    G = _cycle([('door', 'red'), (0, (1, 'x')), 7, 'A'])
+    path = draw_map(G, tmp_path / 'map.png', current_place=0)
+    assert path.read_bytes()[:8] == PNG_MAGIC
+    texts, rings, pos = _drawn(G, 0)
+    assert {'["door","red"]', '[0,[1,"x"]]', '7', 'A'} <= texts
+    assert rings == [pos[0]]
+    # coloured by their text, as strings are: stable, and 7 as '7'
+    assert _label_value(('door', 'red')) == _label_value('["door","red"]')
+    assert _label_value(7) == _label_value('7')
+
+
+def test_the_current_place_of_a_map_with_tuple_ids_is_ringed_after_reading(tmp_path):
+    # was: meta['current_place'] stayed the list [0, 1], which is no node: no ring drawn
+    G = nx.grid_2d_graph(2, 2)
+    nx.set_node_attributes(G, {v: f'L{v[0]}' for v in G}, 'label')
+    path = mapio.write_map_json(tmp_path / 'm.json', G, n=1, assignment=[(0, 0), (0, 1)],
+                                extra={'current_place': (0, 1)})
+    H, meta = mapio.read_map_json(path)
+    assert meta['current_place'] == (0, 1) and meta['current_place'] in H
+    assert meta['assignment'][-1] == meta['current_place']
+    _, rings, pos = _drawn(H, meta['current_place'])
+    assert rings == [pos[(0, 1)]]

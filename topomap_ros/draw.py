@@ -34,8 +34,10 @@ __all__ = ['draw_map']
 
 
 def _label_value(label: object) -> float:
-    if isinstance(label, str):
-        return float(sum(map(ord, label)) % 97)   # stable across runs (no hash())
+    """The colour value of a label: a fingerprint's radius or peak, a discrete label's text."""
+    if not isinstance(label, (list, np.ndarray)):
+        # discrete (a string, number or tuple): by its text, stable across runs (no hash())
+        return float(sum(map(ord, label_summary(label))) % 97)
     arr = np.asarray(label, dtype=float).reshape(-1)
     if arr.size == 0:
         return 0.0
@@ -80,7 +82,8 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     Parameters
     ----------
     G : networkx.Graph
-        The map (node attribute ``label``: string or fingerprint).
+        The map (node attribute ``label``: a discrete label -- string, number or tuple --
+        or a fingerprint).
     path : str or os.PathLike
         Output PNG; missing folders are created.
     positions : mapping node -> (x, y), optional

@@ -99,3 +99,19 @@ def test_label_summary_of_each_kind():
     assert label_summary(hist) == 'hist[125] peak 7'
     # fused: the radius, then the peak of the histogram part (bin 7, not the radius)
     assert label_summary(np.r_[2.5, hist]) == '2.50 m, hist peak 7'
+
+
+def test_label_summary_of_discrete_tuple_and_number_labels():
+    # was: ValueError for ('door', 'red'); (0, 1) read as a 2-bin histogram, 3 as 3 m
+    assert label_summary(('door', 'red')) == '["door","red"]'
+    assert label_summary((0, (1, 'x'))) == '[0,[1,"x"]]'
+    assert label_summary(3) == '3' and label_summary(2.5) == '2.5'
+    assert label_summary(np.array([3.0])) == '3.00 m'     # a fingerprint stays one
+
+
+def test_markers_of_a_map_with_tuple_labels_name_them():
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: ('door', 'red'), 1: 'B'}, 'label')
+    arr = map_markers(G, {0: (0.0, 0.0), 1: (1.0, 0.0)}, current_place=0)
+    texts = {m.id: m.text for m in arr.markers if m.ns == LABEL_NS}
+    assert texts == {0: '0: ["door","red"]', 1: '1: B'}

@@ -768,7 +768,8 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
     meta : dict
         Every top-level key that is not node-link structure (``"n"``,
         ``"assignment"``, ``"schema"``, ``"current_place"``, ...). Entries of
-        ``"assignment"`` are node ids of ``G`` (lists become tuples, as in ``G``).
+        ``"assignment"`` are node ids of ``G`` (lists become tuples, as in ``G``); a
+        ``"current_place"`` list becomes a tuple too.
 
     Raises
     ------
@@ -787,6 +788,11 @@ def read_map_json(path: PathLike) -> tuple[nx.Graph, dict[str, Any]]:
             raise InputError(f'{path}: "n" must be an odd gram length >= 1, got {n}')
     if 'assignment' in meta:
         meta['assignment'] = _assignment_from_json(meta['assignment'], G, str(path))
+    if isinstance(meta.get('current_place'), list):
+        # a tuple id, written as a list: restored as assignment entries are (it may
+        # name a vertex merged away, so it need not be a node)
+        with contextlib.suppress(InputError):      # [null] can be no node id: as it is
+            meta['current_place'] = _node_key(meta['current_place'], str(path))
     return G, meta
 
 

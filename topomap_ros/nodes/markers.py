@@ -23,6 +23,7 @@ changed (cached objects are never modified, so earlier arrays stay as they were)
 
 from __future__ import annotations
 
+import json
 from collections.abc import Hashable, Mapping
 
 import networkx as nx
@@ -49,25 +50,33 @@ def label_summary(label: object) -> str:
 
     Parameters
     ----------
-    label : str or array_like
-        A discrete label, or a fingerprint (1-D floats).
+    label : str, number, tuple, or list / array of floats
+        A discrete label (a string, a number, or a tuple such as ``('door', 'red')``),
+        or a fingerprint (1-D floats).
 
     Returns
     -------
     str
-        The label itself for a string; ``'1.23 m'`` for a 1-D sonar radius; for a longer
-        fingerprint its length and the index of its largest component (a colour histogram's
-        dominant bin), prefixed by the radius when the fingerprint is the fused kind (126).
+        The label itself for a string; its text for a number; its compact JSON text for
+        a tuple (as ``topomap grams`` prints it); ``'1.23 m'`` for a 1-D sonar radius;
+        for a longer fingerprint its length and the index of its largest component (a
+        colour histogram's dominant bin), prefixed by the radius when the fingerprint is
+        the fused kind (126).
 
     Examples
     --------
-    >>> label_summary('A'), label_summary([1.234])
-    ('A', '1.23 m')
+    >>> label_summary('A'), label_summary([1.234]), label_summary(('door', 'red'))
+    ('A', '1.23 m', '["door","red"]')
     >>> label_summary(np.eye(1, 125, 7)[0])
     'hist[125] peak 7'
     """
     if isinstance(label, str):
         return label
+    if isinstance(label, tuple):
+        # a discrete label, not a vector: (0, 1) is no 2-bin histogram
+        return json.dumps(label, separators=(',', ':'), ensure_ascii=False, default=str)
+    if not isinstance(label, (list, np.ndarray)):
+        return str(label)         # a number label is discrete too (map JSON: 1, not [1.0])
     arr = np.asarray(label, dtype=float).reshape(-1)
     if arr.size == 0:
         return '?'
