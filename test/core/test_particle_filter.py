@@ -255,6 +255,137 @@ def test_initial_map_is_continued():
         ParticleFilter(SONAR, initial_map=nx.Graph([(0, 1)]))  # no labels
 
 
+# ------------------------------------------------- continuing from a map and its history
+
+def _gram_reference(graph, X, n):
+    """Hausdorff distance (Eqs. 11-12) of ``graph`` to the n-grams of the whole history X,
+    computed from scratch (every vertex counts as visited)."""
+    nodes = list(graph.nodes)
+    labels = np.array([np.asarray(graph.nodes[v]['label'], float) for v in nodes])
+    grams = np.swapaxes(np.lib.stride_tricks.sliding_window_view(X, n, axis=0), 1, 2)
+    dg = np.asarray(SONAR.distance(labels[:, None, None, :], grams[None]), dtype=float)
+    adj = nx.to_numpy_array(graph, nodelist=nodes, dtype=bool)
+    return pf_mod.hausdorff_of_adjacency(dg, adj, n)
+
+
+@pytest.mark.parametrize('params', [dict(track_consistency=True),
+                                    dict(track_consistency=False), dict(sigma_c=1.0)])
+def test_a_filter_continued_with_its_prior_history_measures_the_whole_history(params):
+    # the mapper's re-induction: a replayed map, then online from it; Gamma must be the
+    # n-grams of the whole history, not only of what came after the replay
+    _, _, X = _separated_history(8, length=60)
+    first = induce_pf(X[:40], 3, seed=0, space=SONAR)
+    pf = ParticleFilter(SONAR, n=3, particles=5, seed=0, initial_map=first.graph,
+                        prior_history=X[:40], prior_assignment=first.assignment, **params)
+    assert (pf.t, pf.gamma_size, pf.history.shape) == (0, 38, (0, 1))
+    start = pf.best()
+    assert start.consistency == pytest.approx(first.consistency, rel=1e-9, abs=1e-12)
+    steps = [pf.update(x) for x in X[40:]]
+    assert [s.t for s in steps] == list(range(20))
+    assert (pf.t, pf.gamma_size) == (20, 58)          # the windows across the seam too
+    np.testing.assert_array_equal(pf.history, X[40:])
+    res = pf.best()
+    assert len(res.assignment) == 20
+    assert res.consistency == pytest.approx(_gram_reference(res.graph, X, 3), rel=1e-9)
+    pf.reset()                                        # back to the map and its history
+    assert (pf.t, pf.gamma_size) == (0, 38)
+
+
+def test_prior_vertices_count_as_visited_only_with_the_prior_assignment():
+    # A vertex the prior history never visited (first.graph plus an isolated stranger)
+    # is left out of the map -> grams direction, like an unvisited initial-map vertex.
+    _, _, X = _separated_history(8, length=40)
+    first = induce_pf(X, 3, seed=0, space=SONAR)
+    G = first.graph.copy()
+    G.add_node(99, label=np.array([7.5]), count=1)    # far from every observation
+    G.add_edge(99, first.assignment[0])
+    kw = dict(n=3, particles=2, seed=0, initial_map=G, prior_history=X)
+    with_a = ParticleFilter(SONAR, prior_assignment=first.assignment, **kw).best()
+    assert with_a.consistency == pytest.approx(first.consistency, rel=1e-9, abs=1e-12)
+    # without it no prior vertex counts as visited: no walk is compared with the grams
+    without = ParticleFilter(SONAR, **kw).best()
+    assert without.consistency != with_a.consistency
+
+
+def test_a_prior_history_is_checked():
+    _, _, X = _separated_history(8, length=20)
+    first = induce_pf(X, 3, seed=0, space=SONAR)
+    G, a = first.graph, first.assignment
+    with pytest.raises(InputError, match='online mode'):
+        ParticleFilter(SONAR, n=3, gamma_env=X, prior_history=X)
+    with pytest.raises(InputError, match='needs prior_history and initial_map'):
+        ParticleFilter(SONAR, n=3, prior_history=X, prior_assignment=a)
+    with pytest.raises(InputError, match='19 entries, prior_history 20'):
+        ParticleFilter(SONAR, n=3, initial_map=G, prior_history=X, prior_assignment=a[1:])
+    with pytest.raises(InputError, match='vertex 1234'):
+        ParticleFilter(SONAR, n=3, initial_map=G, prior_history=X,
+                       prior_assignment=[1234] + a[1:])
+    with pytest.raises(InputError, match='prior_history must be'):
+        ParticleFilter(SONAR, n=3, initial_map=G, prior_history=np.ones((20, 2)))
+    with pytest.raises(InputError):
+        ParticleFilter(SONAR, n=3, initial_map=G, prior_history=-X)   # negative radii
+    # a space from the prior history's width, as from gamma_env's
+    assert ParticleFilter(n=3, prior_history=X).gamma_size == 18
+
+
+# ------------------------------------------------------------ an update that raises
+
+def _state(pf):
+    return (pf.t, pf.gamma_size, pf.history.tolist(), pf.final_particles,
+            pf._rng.bit_generator.state)
+
+
+def test_too_many_walks_leaves_the_filter_unchanged_and_can_be_mapped_without_the_term():
+    # n = 61 with sigma_c: once a gram exists every child map of three or more places has
+    # over MAX_WALKS walks of 61 vertices, so its consistency term cannot be computed
+    _, X = _wean_history(5, 64, kind='sonar_radius')
+    kw = dict(n=61, particles=3, seed=0, sigma_c=1.0)
+    pf, twin = ParticleFilter(SONAR, **kw), ParticleFilter(SONAR, **kw)
+    for x in X[:60]:
+        pf.update(x)
+        twin.update(x)
+    before = _state(pf)
+    with pytest.raises(TooManyWalks):
+        pf.update(X[60])
+    assert _state(pf) == before                # not half updated: t, Gamma, particles, rng
+    with pytest.raises(TooManyWalks):
+        pf.update(X[60])                       # the same step fails the same way
+    for x in X[60:]:
+        step = pf.update(x, use_consistency=False)
+        assert math.isnan(step.consistency)
+        other = twin.update(x, use_consistency=False)   # never failed
+        assert step == other
+    assert (pf.t, pf.gamma_size) == (64, 4)
+    assert pf.final_particles == twin.final_particles
+    assert math.isnan(pf.best().consistency)
+
+
+def test_an_update_that_fails_after_resampling_restores_the_generator(monkeypatch):
+    _, _, X = _separated_history(3, length=30)
+    pf = ParticleFilter(SONAR, n=3, particles=4, seed=7)
+    twin = ParticleFilter(SONAR, n=3, particles=4, seed=7)
+    for x in X[:10]:
+        pf.update(x)
+        twin.update(x)
+    real, calls = pf_mod.optimal_resample, []
+
+    def failing_once(*args, **kwargs):
+        out = real(*args, **kwargs)            # the generator has been drawn from
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError('injected bug')
+        return out
+
+    monkeypatch.setattr(pf_mod, 'optimal_resample', failing_once)
+    before = _state(pf)
+    with pytest.raises(RuntimeError, match='injected'):
+        pf.update(X[10])
+    assert _state(pf) == before
+    for x in X[10:]:
+        assert pf.update(x) == twin.update(x)
+    assert pf.best().assignment == twin.best().assignment
+
+
 def test_a_directed_initial_map_is_refused():
     # its adjacency would give successors only: the walks back would be missing
     D = nx.DiGraph([(0, 1)])

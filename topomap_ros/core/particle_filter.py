@@ -140,7 +140,10 @@ Modes
 *replay* (the paper's): ``gamma_env`` holds the n-grams of the whole history (computed
 after the exploration) and the history is then replayed step by step. *online*
 (``gamma_env=None``): the grams are those of the history so far; the ROS mapper node
-runs this, one :meth:`ParticleFilter.update` per observation.
+runs this, one :meth:`ParticleFilter.update` per observation. An online filter continued
+from a map induced earlier (``initial_map`` with ``prior_history``, as the mapper does
+after a re-induction) starts with the grams of that map's history, so Gamma is always
+the whole history's.
 
 Speed
 -----
@@ -1246,7 +1249,21 @@ class ParticleFilter:
         When a map has more than :data:`~topomap_ros.core.grams.MAX_WALKS` walks of
         ``n`` vertices its Hausdorff distance cannot be computed: raise
         :class:`~topomap_ros.core.errors.TooManyWalks` (the default), or report NaN.
-        With ``sigma_c`` set the distance is in the weights, and it always raises.
+        With ``sigma_c`` set the distance is in the weights, and it always raises
+        (:meth:`update` then leaves the filter as it was; ``use_consistency=False``
+        maps the observation without the term).
+    prior_history : ndarray (T0, D), optional
+        Online mode only: observations made before this filter started, typically the
+        history ``initial_map`` was induced from. Gamma starts with their n-grams
+        (and the windows that span both them and the first observations), so the
+        Hausdorff distance and, with ``sigma_c``, the weights compare the map with the
+        whole history. They are not observations of this filter: :attr:`t`,
+        :attr:`history` and the assignments cover only those given to :meth:`update`.
+    prior_assignment : sequence, optional
+        With ``prior_history`` and ``initial_map``: the ``initial_map`` vertex of every
+        prior observation, e.g. :attr:`PFResult.assignment` of the run that built the
+        map. Those vertices count as visited (see ``initial_map``). Without it no
+        vertex of ``initial_map`` does until this filter visits it.
 
     Attributes
     ----------
@@ -1260,7 +1277,10 @@ class ParticleFilter:
         ``temperature``, ``max_scored``, ``gram_n`` or ``gram_scale``; a ``space``
         without ``.dim``/``.distance``/``.validate``; an ``initial_map`` that is not
         a graph or has unlabelled vertices; a ``gamma_env`` of the wrong shape, with
-        NaN/inf or values beyond :data:`MAX_MAGNITUDE`, or shorter than ``n``; and,
+        NaN/inf or values beyond :data:`MAX_MAGNITUDE`, or shorter than ``n``; a
+        ``prior_history`` with ``gamma_env`` or that the space rejects; a
+        ``prior_assignment`` without ``prior_history`` and ``initial_map``, of another
+        length, or naming a vertex ``initial_map`` does not have; and,
         once the space is known (here, or at the first :meth:`update`), out-of-range
         ``psi``, ``sigma_l``, ``sigma_c``, ``walk_weight``, ``edge_cost`` or
         ``gram_weight``.
@@ -1272,6 +1292,17 @@ class ParticleFilter:
     >>> step = pf.update(np.array([1.2]))
     >>> step.n_vertices
     1
+
+    Continue online from a map induced from a history ``X``, so that Gamma is the
+    n-grams of ``X`` followed by the new observations:
+
+    >>> X = np.array([[1.0], [2.0], [1.0], [2.0]])
+    >>> res = induce_pf(X, 3, particles=2, seed=0, space=FingerprintSpace('sonar_radius'))
+    >>> pf = ParticleFilter(FingerprintSpace('sonar_radius'), n=3, seed=0,
+    ...                     initial_map=res.graph, prior_history=X,
+    ...                     prior_assignment=res.assignment)
+    >>> pf.t, pf.gamma_size
+    (0, 2)
     """
 
     def __init__(self, space: Any = None, *, n: int = 5, particles: int = 10,
@@ -1284,7 +1315,8 @@ class ParticleFilter:
                  max_scored: int | None = None, temperature: float = 1.0,
                  track_consistency: bool = True, gram_weight: float | None = None,
                  gram_n: int = GRAM_N, gram_scale: float = GRAM_SCALE,
-                 too_many_walks: str = 'raise') -> None:
+                 too_many_walks: str = 'raise', prior_history: np.ndarray | None = None,
+                 prior_assignment: Sequence[Hashable] | None = None) -> None:
         self.n = check_n(n)
         if too_many_walks not in ('raise', 'nan'):
             raise InputError(f"too_many_walks must be 'raise' or 'nan', got {too_many_walks!r}")
@@ -1321,6 +1353,22 @@ class ParticleFilter:
         if initial_map is not None:
             check_undirected(initial_map)
         self._initial_map = initial_map
+        if prior_history is not None and gamma_env is not None:
+            raise InputError('prior_history is for online mode; in replay mode gamma_env '
+                             'holds the grams')
+        if prior_assignment is not None:
+            if prior_history is None or initial_map is None:
+                raise InputError('prior_assignment needs prior_history and initial_map')
+            prior_assignment = list(prior_assignment)
+            if len(prior_assignment) != len(prior_history):
+                raise InputError(f'prior_assignment has {len(prior_assignment)} entries, '
+                                 f'prior_history {len(prior_history)} observations')
+            missing = [v for v in prior_assignment if v not in initial_map]
+            if missing:
+                raise InputError(f'prior_assignment names vertex {missing[0]!r}, which '
+                                 f'initial_map does not have')
+        self._prior_input = prior_history
+        self._prior_assignment = prior_assignment
         self.space = None
         if space is not None:
             self._set_space(space)
@@ -1329,11 +1377,13 @@ class ParticleFilter:
             if lab is None:
                 raise InputError('initial map vertices need a label')
             self._set_space(default_space(np.asarray(lab).size))
-        elif gamma_env is not None:
-            shape = np.shape(gamma_env)
-            if len(shape) not in (2, 3):
-                raise InputError(f'gamma_env must be (G, n, D) grams or a (T, D) history, '
-                                 f'got shape {shape}')
+        elif gamma_env is not None or prior_history is not None:
+            what = 'gamma_env' if gamma_env is not None else 'prior_history'
+            shape = np.shape(gamma_env if gamma_env is not None else prior_history)
+            if len(shape) not in ((2, 3) if gamma_env is not None else (2,)):
+                raise InputError(f'{what} must be (G, n, D) grams or a (T, D) history, '
+                                 f'got shape {shape}' if gamma_env is not None else
+                                 f'prior_history must be a (T, D) history, got shape {shape}')
             self._set_space(default_space(shape[-1]))
         self.reset()
 
@@ -1415,14 +1465,27 @@ class ParticleFilter:
 
     @property
     def history(self) -> np.ndarray:
-        """Observations so far, (T, D) float64 (T may be 0)."""
+        """Observations so far, (T, D) float64 (T may be 0; without ``prior_history``)."""
         dim = self.dim if self.space is not None else 0
-        return self._hist[:self._t].copy() if self._t else np.empty((0, dim))
+        return self._own().copy() if self._t else np.empty((0, dim))
 
     @property
     def t(self) -> int:
-        """Number of observations so far."""
+        """Number of observations so far (given to :meth:`update`)."""
         return self._t
+
+    @property
+    def gamma_size(self) -> int:
+        """Number of n-grams in Gamma so far (0: no distance to measure the map by).
+
+        Replay mode: those of ``gamma_env``; online: the windows of ``prior_history``
+        followed by the observations.
+        """
+        return self._ngram
+
+    def _own(self) -> np.ndarray:
+        """This filter's observations (a view; ``_hist`` starts with the prior ones)."""
+        return self._hist[self._t0:self._t0 + self._t]
 
     @property
     def uses_consistency(self) -> bool:
@@ -1437,7 +1500,8 @@ class ParticleFilter:
     # ------------------------------------------------------------------------ reset
 
     def reset(self) -> None:
-        """Forget the history and start again (from ``initial_map`` if one was given).
+        """Forget the history and start again (from ``initial_map`` and
+        ``prior_history`` if given).
 
         The generator is re-created from the seed unless the seed was a
         ``numpy.random.Generator`` (that one continues). With an integer seed a reset
@@ -1452,6 +1516,7 @@ class ParticleFilter:
         if not isinstance(self._seed, np.random.Generator):
             self._rng = make_rng(self._seed)
         self._t = 0
+        self._t0 = 0                 # prior observations at the start of _hist
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
         self._gamma = None
         self._gamma_steps = None     # the sequence whose windows Gamma is, if known
@@ -1491,14 +1556,40 @@ class ParticleFilter:
         else:
             self._gamma = np.empty((64, self.n, d))
             self._ngram = 0
+            if self._prior_input is not None:
+                self._load_prior()
         p = _empty_particle(16, d)
         self._ids = []
         self._has_initial = False
         if self._initial_map is not None and self._initial_map.number_of_nodes():
             p = self._load_initial()
+            if self._prior_assignment is not None:
+                index = {v: i for i, v in enumerate(self._initial_map.nodes)}
+                p.visited[[index[v] for v in self._prior_assignment]] = True
         if self.uses_consistency or self.track_consistency:
             p.dg = self._table_rows(self._means(p)) if p.k else []
         self._particles = [p]
+
+    def _load_prior(self) -> None:
+        """Online Gamma starts with the n-grams of ``prior_history`` (in ``_hist``)."""
+        prior = np.asarray(self._prior_input, dtype=np.float64)
+        if prior.ndim != 2 or prior.shape[1] != self.dim:
+            raise InputError(f'prior_history must be (T, D={self.dim}), got shape '
+                             f'{prior.shape}')
+        if len(prior):
+            prior = self.space.validate(prior)
+            if self._check_values:
+                _check_magnitude(prior, 'prior_history', self._phi)
+        t0, n = len(prior), self.n
+        self._hist = np.empty((max(64, 2 * t0), self.dim))
+        self._hist[:t0] = prior
+        self._t0 = t0
+        if t0 >= n:
+            g = np.lib.stride_tricks.sliding_window_view(prior, n, axis=0)
+            g = np.swapaxes(g, 1, 2)
+            self._gamma = np.empty((max(64, 2 * len(g)), n, self.dim))
+            self._gamma[:len(g)] = g
+            self._ngram = len(g)
 
     def _load_initial(self) -> _Particle:
         G = self._initial_map
@@ -1621,13 +1712,21 @@ class ParticleFilter:
 
     # ----------------------------------------------------------------------- update
 
-    def update(self, fingerprint: np.ndarray) -> PFStep:
+    def update(self, fingerprint: np.ndarray, *, use_consistency: bool = True) -> PFStep:
         """Process one observation: expand, weight, resample.
+
+        If it raises, the filter is as it was before the call (history, Gamma,
+        particles and random generator), so the same observation may be given again.
 
         Parameters
         ----------
         fingerprint : ndarray (D,)
             One observation (the first one fixes the space when none was given).
+        use_consistency : bool
+            With ``sigma_c`` set: weight this step's children with the consistency term
+            (default). False weights them without it (their term 0, their distance
+            NaN), e.g. after this call raised :class:`TooManyWalks`; Gamma still grows
+            by the observation's n-gram. Ignored without ``sigma_c``.
 
         Returns
         -------
@@ -1642,6 +1741,10 @@ class ParticleFilter:
             value beyond :data:`MAX_MAGNITUDE` (also in label space); for the first
             observation also what :class:`ParticleFilter` checks once the space is
             known.
+        TooManyWalks
+            With ``sigma_c`` set (and ``use_consistency``), if a child's map has too
+            many walks of ``n`` vertices for its distance; without ``sigma_c``, if
+            ``track_consistency`` and ``too_many_walks='raise'`` and the best map has.
         """
         if self.space is None:
             try:
@@ -1657,32 +1760,49 @@ class ParticleFilter:
             raise InputError(f'one fingerprint (D,) expected, got shape {x.shape}')
         if self._check_values:
             _check_magnitude(x, 'fingerprint', self._phi)
-        t = self._t
-        if t >= len(self._hist):
-            self._hist = _grow(self._hist, 2 * len(self._hist), (0,))
-        self._hist[t] = x
-        self._t = t + 1
+        t, ngram = self._t, self._ngram
+        rng_state = self._rng.bit_generator.state
+        try:
+            best = self._step(x, use_consistency)
+        except BaseException:
+            # Rows past _t / _ngram (history, Gamma, the tables' new column) are unread
+            # until written again; the particles are only replaced on success.
+            self._t, self._ngram = t, ngram
+            self._rng.bit_generator.state = rng_state
+            raise
         tracked = self.uses_consistency or self.track_consistency
-        if self._gamma_input is None and self._t >= self.n:
-            j = self._ngram
-            if j >= len(self._gamma):
-                self._gamma = _grow(self._gamma, 2 * len(self._gamma), (0,))
-            self._gamma[j] = self._hist[self._t - self.n:self._t]
-            self._ngram = j + 1
-            if tracked:
-                self._add_gram_column(j)
-        xs = self._phi(x)
-        children = self._expand(xs)
-        self._particles = self._select(children, x, xs)
-        best = self._best_particle()
-        if self.track_consistency and not self.uses_consistency:
-            best.dh = self._hausdorff(best)
         init_k = self._initial_map.number_of_nodes() if self._has_initial else 0
         return PFStep(t=t, current_place=self._ext_id(best.cur), n_vertices=best.k,
                       consistency=best.dh if tracked else float('nan'),
                       weight=float(math.exp(best.logw)),
                       log_score=self._log_pi_static(best) + best.cons,
                       new_vertex=bool(best.c[best.cur] == 1 and best.cur >= init_k))
+
+    def _step(self, x: np.ndarray, use_consistency: bool) -> _Particle:
+        """:meth:`update`'s work on a checked observation; returns the best particle."""
+        t0, t = self._t0, self._t
+        if t0 + t >= len(self._hist):
+            self._hist = _grow(self._hist, 2 * len(self._hist), (0,))
+        self._hist[t0 + t] = x
+        self._t = t + 1
+        end = t0 + self._t
+        tracked = self.uses_consistency or self.track_consistency
+        if self._gamma_input is None and end >= self.n:
+            j = self._ngram
+            if j >= len(self._gamma):
+                self._gamma = _grow(self._gamma, 2 * len(self._gamma), (0,))
+            self._gamma[j] = self._hist[end - self.n:end]
+            self._ngram = j + 1
+            if tracked:
+                self._add_gram_column(j)
+        xs = self._phi(x)
+        children = self._expand(xs)
+        particles = self._select(children, x, xs, use_consistency)
+        best = particles[self._best_index(particles)]
+        if self.track_consistency and not self.uses_consistency:
+            best.dh = self._hausdorff(best)
+        self._particles = particles
+        return best
 
     def _expand(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                np.ndarray, np.ndarray]:
@@ -1803,10 +1923,12 @@ class ParticleFilter:
                                           adj, n, visited)
         return run
 
-    def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray) -> list[_Particle]:
+    def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray,
+                use_consistency: bool = True) -> list[_Particle]:
         ub, parents, targets, deltas, labs = children
         states: dict[int, _Particle] = {}
-        if not self.uses_consistency:
+        unweighted = self.uses_consistency and not use_consistency
+        if not self.uses_consistency or unweighted:
             logw = ub
         else:
             order = np.argsort(-ub, kind='stable')
@@ -1836,7 +1958,9 @@ class ParticleFilter:
             if c is None or i in used:
                 parent = self._particles[parents[i]]
                 c = self._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
-                if self.uses_consistency:
+                if unweighted:
+                    c.dh, c.cons = math.nan, 0.0
+                elif self.uses_consistency:
                     c.dh = states[i].dh
                     c.cons = states[i].cons
             used.add(i)
@@ -1845,8 +1969,11 @@ class ParticleFilter:
         return out
 
     def _best_particle(self) -> _Particle:
-        scores = [self._log_pi_static(p) + p.cons for p in self._particles]
-        return self._particles[int(np.argmax(scores))]
+        return self._particles[self._best_index(self._particles)]
+
+    def _best_index(self, particles: Sequence[_Particle]) -> int:
+        scores = [self._log_pi_static(p) + p.cons for p in particles]
+        return int(np.argmax(scores))
 
     # ------------------------------------------------------------------------- best
 
@@ -1858,7 +1985,7 @@ class ParticleFilter:
         refine : bool
             Improve the final particles with :func:`refine_assignment` first (the
             assignment may then differ from every particle). Ignored with an
-            ``initial_map`` or before the second observation.
+            ``initial_map`` or ``prior_history`` or before the second observation.
 
         Returns
         -------
@@ -1872,13 +1999,15 @@ class ParticleFilter:
         if self.space is None or not self._particles or (self._t == 0 and not self._has_initial):
             raise InputError('no observation yet: nothing to return')
         p = self._best_particle()
-        if refine and not self._has_initial and self._t >= 2:
+        if refine and not self._has_initial and not self._t0 and self._t >= 2:
             return self._refined()
-        dh = p.dh if (self.uses_consistency or self.track_consistency) else self._hausdorff(p)
+        # before the first update the (initial) particle's distance was never computed
+        tracked = (self.uses_consistency or self.track_consistency) and self._t
+        dh = p.dh if tracked else self._hausdorff(p)
         return self._result(p, dh)
 
     def _refined(self, extra_starts: Sequence[Sequence[int]] = ()) -> PFResult:
-        X = self._hist[:self._t]
+        X = self._own()
         starts = []
         seen = set()
         for q in sorted(self._particles, key=lambda q: -(self._log_pi_static(q) + q.cons)):
@@ -1940,7 +2069,7 @@ class ParticleFilter:
         """The unseen-gram term over the whole history (None when its weight is 0)."""
         if self.gram_weight == 0 or self._t < self.gram_n:
             return None
-        return _GramTerm(self._phi(self._hist[:self._t]), self.gram_n, self.gram_weight,
+        return _GramTerm(self._phi(self._own()), self.gram_n, self.gram_weight,
                          self.gram_scale, self._inv_var)
 
     def _gram_of(self, p: _Particle, gram: _GramTerm | None = None) -> float:
@@ -1953,7 +2082,7 @@ class ParticleFilter:
 
     def _replay_assignment(self, assignment: Sequence[int]) -> _Particle:
         """A particle that followed ``assignment`` (indices in order of first use)."""
-        X = self._hist[:self._t]
+        X = self._own()
         p = _empty_particle(16, self.dim)
         if self.uses_consistency or self.track_consistency:
             p.dg = []
@@ -1969,7 +2098,7 @@ class ParticleFilter:
                 raise InputError('assignment must number vertices in order of first use')
             saved = self._ngram
             if self._gamma_input is None:
-                self._ngram = max(0, min(saved, t + 2 - self.n))
+                self._ngram = max(0, min(saved, self._t0 + t + 2 - self.n))
             p = self._child_state(p, int(v), x, xs, lab)
             self._ngram = saved
         if p.dg is not None:
