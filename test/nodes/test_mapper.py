@@ -31,7 +31,7 @@ from topomap_ros.core.environments import random_traversal  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: E402
 from topomap_ros.core.particle_filter import (  # noqa: E402
-    ParticleFilter, default_params, induce_pf)
+    ParticleFilter, default_params, hausdorff_of_adjacency, induce_pf)
 from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
@@ -887,3 +887,50 @@ def test_bad_messages_are_counted_by_cause_and_not_as_processed(harness):
     d = h.diag_after(lambda d: d.get('dropped') == '4')
     assert (d['problem/not_finite'], d['problem/bad_layout']) == ('3', '1')
     assert d['processed'] == '2'
+
+
+# ------------------------------------------------------------- review fixes (fix-mapper)
+
+def _distance_to_history(data: dict, X: np.ndarray, n: int) -> float:
+    """Hausdorff distance (Eqs. 11-12) of a published map to the n-grams of the whole
+    history X as the mapper received it (float32 messages), from scratch."""
+    space = FingerprintSpace('sonar_radius')
+    H = np.asarray(X, np.float32).astype(float)
+    G = nx.node_link_graph(data, edges='edges')
+    nodes = list(G.nodes)
+    labels = np.array([np.asarray(G.nodes[v]['label'], float) for v in nodes])
+    grams = np.swapaxes(np.lib.stride_tricks.sliding_window_view(H, n, axis=0), 1, 2)
+    dg = np.asarray(space.distance(labels[:, None, None, :], grams[None]), dtype=float)
+    adj = nx.to_numpy_array(G, nodelist=nodes, dtype=bool)
+    return hausdorff_of_adjacency(dg, adj, n)
+
+
+def _complete(h: Harness, length: int, timeout: float = 15.0) -> dict:
+    """The latest map once it covers ``length`` fingerprints and has its consistency."""
+    assert h.spin_until(lambda: len(h.maps[-1]['assignment']) == length
+                        and h.maps[-1]['consistency'] is not None, timeout), \
+        (len(h.maps[-1]['assignment']), h.maps[-1]['consistency'])
+    return h.maps[-1]
+
+
+@pytest.mark.parametrize('sigma_c', [0.0, 1.0])
+def test_after_a_reinduction_the_consistency_is_measured_on_the_whole_history(harness,
+                                                                              sigma_c):
+    # Before: the filter continued from the replayed map knew only the n-grams since
+    # the re-induction: null for the next n - 1 maps (forever, if no more came), then
+    # a distance to those few grams only.
+    h = harness(sigma_c=sigma_c)
+    X = _fingerprints(40, seed=5)
+    for x in X[:30]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(30)
+    assert h.call('reinduce').success
+    replayed = _complete(h, 30)
+    assert replayed['consistency'] == pytest.approx(_distance_to_history(replayed, X[:30], 3))
+    h.publish('sonar_radius', X[30])            # one: fewer than n since the re-induction
+    one = _complete(h, 31)
+    assert one['consistency'] == pytest.approx(_distance_to_history(one, X[:31], 3))
+    for x in X[31:]:
+        h.publish('sonar_radius', x)
+    last = _complete(h, 40)
+    assert last['consistency'] == pytest.approx(_distance_to_history(last, X, 3))

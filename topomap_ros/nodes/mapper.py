@@ -52,7 +52,8 @@ Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, fr
 ``~/save_map`` (JSON to ``map_path`` and GraphML next to it, same stem), ``~/reinduce``
 (the paper's replay mode over the whole history since the reset: Γ = all n-grams of the
 history, then the history is replayed; the result replaces the current map, and the online
-filter continues from it).
+filter continues from it with that history as its prior one, so its Γ stays the n-grams
+of the whole history since the reset).
 
 Re-induction when idle
 ----------------------
@@ -549,8 +550,13 @@ class Mapper(Node):
             self._initial_graph = graph
             self._kind, self._space, self._pf = kind, space, pf
 
-    def _new_filter(self, space: FingerprintSpace, initial: nx.Graph | None) -> ParticleFilter:
-        pf = ParticleFilter(space, initial_map=initial, **self._filter_kwargs())
+    def _new_filter(self, space: FingerprintSpace, initial: nx.Graph | None,
+                    prior: tuple[np.ndarray, list[int]] | None = None) -> ParticleFilter:
+        """A filter from the parameters; ``prior``: the (history, assignment) that
+        ``initial`` was induced from, whose n-grams start Gamma."""
+        hist, assignment = prior if prior is not None else (None, None)
+        pf = ParticleFilter(space, initial_map=initial, prior_history=hist,
+                            prior_assignment=assignment, **self._filter_kwargs())
         self._apply_live(pf)
         return pf
 
@@ -565,13 +571,14 @@ class Mapper(Node):
         pf = self._pf
         self._cons_job, self._published, self._result_update = None, None, None
         self._result_processed = self._processed
-        if pf.uses_consistency or pf.track_consistency or pf.t < pf.n:
+        no_gram = pf.gamma_size == 0
+        if pf.uses_consistency or pf.track_consistency or no_gram:
             # tracked (free) or no gram yet (0): best() costs no Hausdorff computation
             try:
                 self._result = pf.best()
             except InputError:            # no observation and no initial map yet
                 self._result = None
-            if self._result is not None and pf.t < pf.n:
+            if self._result is not None and no_gram:
                 # no gram to measure it by: unknown (null), not a perfect 0
                 self._result = dataclasses.replace(self._result, consistency=math.nan)
             return
@@ -1083,18 +1090,22 @@ class Mapper(Node):
             if self._stop.is_set():
                 raise InputError('the mapper is shutting down')
             self._reinduced_len = max(self._reinduced_len, len(hist))
-            # Continue online from the replayed map; fingerprints processed meanwhile
-            # are fed to the new filter.
-            pf = self._new_filter(self._space, res.graph)
+            # Continue online from the replayed map, with its history as the new filter's
+            # prior one (Gamma stays the whole history's); fingerprints processed
+            # meanwhile are fed to the new filter.
+            pf = self._new_filter(self._space, res.graph, prior=(hist, res.assignment))
             for x in self._history[len(hist):]:
                 pf.update(x)
             self._pf = pf
             self._base_assignment = list(res.assignment)
-            self._refresh_result()
             if len(self._history) == len(hist):
                 # Publish the replayed map itself (the new filter has seen nothing yet and
                 # would report an unknown current place).
+                self._cons_job, self._published, self._result_update = None, None, None
+                self._result_processed = self._processed
                 self._result = dataclasses.replace(res, assignment=[])
+            else:
+                self._refresh_result()
             self._publish()
             self._reinductions += 1
             self._reinduce_s = seconds
