@@ -934,3 +934,51 @@ def test_after_a_reinduction_the_consistency_is_measured_on_the_whole_history(ha
         h.publish('sonar_radius', x)
     last = _complete(h, 40)
     assert last['consistency'] == pytest.approx(_distance_to_history(last, X, 3))
+
+
+def test_a_consistency_weighted_filter_with_too_many_walks_loses_no_fingerprint(harness):
+    # n = 61, sigma_c > 0: from the first gram on, every child map has too many walks for
+    # its consistency term. Before, that fingerprint was dropped but the filter had
+    # half taken it, and every later one was dropped too (60 of 90 mapped).
+    h = harness(n=61, sigma_c=1.0)
+    m = h.mapper
+    X = _fingerprints(90, seed=5)
+    for x in X:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(90, timeout=60.0)
+    assert data['processed'] == 90 and data['consistency'] is None
+    d = h.diag_after(lambda d: d.get('processed') == '90')
+    assert d['dropped'] == '0' and d['history'] == '90'
+    assert int(d['problem/consistency_unavailable']) >= 30     # one per such fingerprint
+    assert m._pf.t == len(m._history) == 90
+
+
+def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, monkeypatch):
+    # a bug after the filter has started on the fingerprint (here: in the resampling)
+    import topomap_ros.core.particle_filter as pf_mod
+    h = harness()
+    X = _fingerprints(8)
+    for x in X[:3]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(3)
+    real, calls = pf_mod.optimal_resample, []
+
+    def failing_once(*args, **kwargs):
+        out = real(*args, **kwargs)
+        calls.append(1)
+        if len(calls) == 1:
+            raise RuntimeError('injected filter bug')
+        return out
+
+    monkeypatch.setattr(pf_mod, 'optimal_resample', failing_once)
+    for x in X[3:]:
+        h.publish('sonar_radius', x)
+    data = h.wait_assignment(len(X) - 1)
+    d = h.diag_after(lambda d: d.get('problem/filter_error') == '1'
+                     and d.get('processed') == str(len(X) - 1))
+    assert d['history'] == str(len(X))          # kept for the next re-induction
+    pf = h.mapper._pf
+    # the filter holds exactly the fingerprints its map was built from
+    assert pf.t == len(pf.best().assignment) == len(data['assignment']) == len(X) - 1
+    np.testing.assert_array_equal(
+        pf.history, np.asarray(np.delete(X, 3, axis=0), np.float32).astype(float))

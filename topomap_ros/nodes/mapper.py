@@ -35,7 +35,12 @@ publishes after each update:
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
     Particles, vertices, ``consistency`` (the latest computed one) with
     ``consistency_update`` (the ``"update"`` of the map it belongs to) and
-    ``consistency_ms`` (its computation time), ``reinductions`` (re-inductions
+    ``consistency_ms`` (its computation time; ``problem/consistency_unavailable``
+    counts the maps whose distance cannot be computed, too many walks of n vertices,
+    and, with ``sigma_c`` > 0, the fingerprints mapped without the consistency term for
+    that reason), ``problem/filter_error`` (a fingerprint the filter failed on, a bug:
+    logged with its traceback; the filter is left as it was, the fingerprint stays in
+    the history, so the next re-induction maps it), ``reinductions`` (re-inductions
     done, by the service or when idle) and ``reinduce_s`` (the last one's time), update
     time, latency, received /
     processed / dropped counts (``dropped``: received fingerprints that will never be
@@ -54,6 +59,13 @@ Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, fr
 history, then the history is replayed; the result replaces the current map, and the online
 filter continues from it with that history as its prior one, so its Γ stays the n-grams
 of the whole history since the reset).
+
+Consistency-weighted filter (``sigma_c`` > 0)
+---------------------------------------------
+When a child map has too many walks of n vertices for its Hausdorff distance (a large
+``n``), that fingerprint is mapped without the consistency term (counted as
+``problem/consistency_unavailable``, warned once) instead of being lost; its map is
+published with ``"consistency": null``.
 
 Re-induction when idle
 ----------------------
@@ -810,23 +822,12 @@ class Mapper(Node):
                 self._drop()                      # received before a reset
                 return False
             t0 = time.perf_counter()
-            try:
-                self._pf.update(item.x)
-            except TooManyWalks as err:    # consistency-weighted filter, n too large
-                self._consistency_unavailable(err)
+            outcome = self._update_filter(self._pf, item.x)
+            if outcome == 'rejected':
                 self._drop()
                 return False
-            except InputError as err:      # cannot happen for a checked message;
-                self.get_logger().error(   # never fatal
-                    f'filter rejected a fingerprint: {err}')
-                self._drop()
-                return False
-            except Exception:  # noqa: BLE001  a filter bug must not end the worker
-                # Logged with its traceback and counted (not hidden); the
-                # fingerprint stays in the history for ~/reinduce.
-                self._diag.problem('filter_error',
-                                   'particle filter failed on a fingerprint:\n'
-                                   + traceback.format_exc())
+            if outcome == 'failed':
+                # not mapped, but kept in the history, so the next re-induction maps it
                 self._history.append(item.x)
                 return False
             ms = (time.perf_counter() - t0) * 1e3
@@ -835,6 +836,34 @@ class Mapper(Node):
         self._last_update_ms = ms
         self._update_ms.append(ms)
         return True
+
+    def _update_filter(self, pf: ParticleFilter, x: np.ndarray) -> str:
+        """``pf.update(x)`` (lock held): ``'mapped'``, ``'rejected'`` (the filter
+        refused ``x``) or ``'failed'`` (a filter bug, logged and counted).
+
+        A failed update leaves the filter as it was (ParticleFilter.update is
+        all-or-nothing), so it can go on with the next fingerprint.
+        """
+        try:
+            try:
+                pf.update(x)
+            except TooManyWalks as err:
+                # sigma_c > 0 and a child map with too many walks of n vertices: its
+                # consistency term cannot be computed, so this step goes without it
+                self._diag.problem('consistency_unavailable',
+                                   f'fingerprint mapped without the consistency term: {err}')
+                pf.update(x, use_consistency=False)
+        except InputError as err:      # cannot happen for a checked message;
+            self.get_logger().error(   # never fatal
+                f'filter rejected a fingerprint: {err}')
+            return 'rejected'
+        except Exception:  # noqa: BLE001  a filter bug must not end the worker
+            # logged with its traceback and counted, not hidden
+            self._diag.problem('filter_error',
+                               'particle filter failed on a fingerprint:\n'
+                               + traceback.format_exc())
+            return 'failed'
+        return 'mapped'
 
     def _publish_batch(self, received_at: list[float]) -> None:
         """Publish the map of the fingerprints received at ``received_at`` (busy held)."""
@@ -1095,7 +1124,7 @@ class Mapper(Node):
             # meanwhile are fed to the new filter.
             pf = self._new_filter(self._space, res.graph, prior=(hist, res.assignment))
             for x in self._history[len(hist):]:
-                pf.update(x)
+                self._update_filter(pf, x)
             self._pf = pf
             self._base_assignment = list(res.assignment)
             if len(self._history) == len(hist):
