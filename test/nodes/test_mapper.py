@@ -546,12 +546,16 @@ def test_failed_reset_leaves_the_session_as_it_was(harness, tmp_path):
     for x in _fingerprints(5):
         h.publish('sonar_radius', x)
     h.wait_assignment(5)
-    colour = nx.Graph([(0, 1)])                   # a readable map, of another kind
-    nx.set_node_attributes(colour, {v: np.full(125, 1 / 125) for v in colour}, 'label')
-    write_map_json(tmp_path / 'colour.json', colour, extra={'kind': 'rgb_hist_5x5x5'})
+    sonar = nx.Graph([(0, 1)])
+    nx.set_node_attributes(sonar, {0: np.array([1.0]), 1: np.array([2.0])}, 'label')
+    write_map_json(tmp_path / 'start.json', sonar, extra={'kind': 'sonar_radius'})
     m = h.mapper
     assert m.set_parameters([Parameter('initial_map',
-                                       value=str(tmp_path / 'colour.json'))])[0].successful
+                                       value=str(tmp_path / 'start.json'))])[0].successful
+    # the file is replaced after it was accepted: a readable map, of another kind
+    colour = nx.Graph([(0, 1)])
+    nx.set_node_attributes(colour, {v: np.full(125, 1 / 125) for v in colour}, 'label')
+    write_map_json(tmp_path / 'start.json', colour, extra={'kind': 'rgb_hist_5x5x5'})
     resp = h.call('reset')
     assert not resp.success and 'reset failed' in resp.message
     assert m._kind == 'sonar_radius' and len(m._history) == 5
@@ -982,3 +986,53 @@ def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, m
     assert pf.t == len(pf.best().assignment) == len(data['assignment']) == len(X) - 1
     np.testing.assert_array_equal(
         pf.history, np.asarray(np.delete(X, 3, axis=0), np.float32).astype(float))
+
+
+def _map_file(path: Path, labels, *, raw: bool = False) -> str:
+    if raw:                              # what write_map_json would refuse to write
+        path.write_text(json.dumps({
+            'directed': False, 'multigraph': False, 'graph': {}, 'edges': [],
+            'nodes': [{'id': i, 'label': lab} for i, lab in enumerate(labels)]}))
+    else:
+        G = nx.path_graph(len(labels))
+        nx.set_node_attributes(G, dict(enumerate(labels)), 'label')
+        write_map_json(path, G, n=3)
+    return str(path)
+
+
+def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness,
+                                                                        tmp_path):
+    # Before, a runtime change only parsed the file; ~/reset then failed on every call.
+    bad = {
+        'discrete labels': (_map_file(tmp_path / 'disc.json', ['A', 'B']), 'not numeric'),
+        'a 200 m radius': (_map_file(tmp_path / 'big.json', [[200.0]]), '100'),
+        'ragged labels': (_map_file(tmp_path / 'ragged.json', [[1.0, 2.0], [1.0]],
+                                    raw=True), 'kind'),
+    }
+    h = harness()
+    m = h.mapper
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        for i, (what, (path, words)) in enumerate(bad.items()):
+            r = m.set_parameters([Parameter('initial_map', value=path)])[0]
+            assert not r.successful and words in r.reason, (what, r.reason)
+            assert r.reason.startswith('initial_map: ')
+            assert m.get_parameter('initial_map').value == ''        # unchanged
+            # start-up refuses the same file for the same reason
+            with pytest.raises(InputError) as info:
+                Mapper(context=ctx, node_name=f'mapper_bad{i}', parameter_overrides=[
+                    Parameter('initial_map', value=path)])
+            assert str(info.value) == f'parameter {r.reason}'
+    finally:
+        rclpy.shutdown(context=ctx)
+    # a kind that does not fit the map set is rejected as well, and the other way round
+    sonar = _map_file(tmp_path / 'sonar.json', [[1.0], [2.0]])
+    assert m.set_parameters([Parameter('initial_map', value=sonar)])[0].successful
+    r = m.set_parameters([Parameter('kind', value='colour')])[0]
+    assert not r.successful and 'does not fit initial_map' in r.reason
+    assert m.get_parameter('kind').value == ''
+    r = m.set_parameters_atomically([Parameter('kind', value='colour'),
+                                     Parameter('initial_map', value=sonar)])
+    assert not r.successful
+    assert h.call('reset').success                 # the accepted map starts a session

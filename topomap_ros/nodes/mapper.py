@@ -109,7 +109,9 @@ Parameters
 Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``) take
 effect when the filter is next built: at start-up, at ``~/reset``, or with ``~/reinduce``;
 ``kind`` and ``initial_map`` start a session, so they take effect at ``~/reset`` only (a
-re-induction replays the session's history, of the session's kind). ``psi`` and ``sigma_l`` also apply at once to the running filter.
+re-induction replays the session's history, of the session's kind); a new value gets
+the checks of start-up at once (the map is read and its labels must be fingerprints of
+the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
 ``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once.
 ``queue_depth`` and ``diagnostics_period`` are read-only.
@@ -262,8 +264,8 @@ class Mapper(Node):
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
                      'kind', 'initial_map', 'map_path', 'frame_id', 'publish_period',
                      'queue_depth'):
-            # the session below reads initial_map; checking it here would read it twice
-            reason = self._check(name, self.get_parameter(name).value, read_map=False)
+            # the session below reads initial_map
+            reason = self._check(name, self.get_parameter(name).value)
             if reason:
                 raise InputError(f'parameter {name}: {reason}')
 
@@ -419,10 +421,11 @@ class Mapper(Node):
         p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
                                           floating=(0.01, 3600.0)))
 
-    def _check(self, name: str, value: Any, *, read_map: bool = True) -> str | None:
+    def _check(self, name: str, value: Any) -> str | None:
         """Reason why ``value`` is not acceptable for parameter ``name``, or None.
 
-        ``read_map=False`` checks only that ``initial_map`` is a file.
+        For ``initial_map`` only that it is a file: what the file holds is checked with
+        the kind by :meth:`_check_session`.
         """
         if name == 'n' and (value < 1 or value % 2 == 0):
             return f'n must be odd and >= 1, got {value}'
@@ -439,14 +442,8 @@ class Mapper(Node):
                 canonical_kind(value)
             except InputError as err:
                 return str(err)
-        if name == 'initial_map' and value:
-            if not Path(value).is_file():
-                return f'initial_map {value!r} is not a file'
-            if read_map:
-                try:
-                    read_map_json(value)
-                except (InputError, OSError) as err:
-                    return f'initial_map: {err}'
+        if name == 'initial_map' and value and not Path(value).is_file():
+            return f'initial_map {value!r} is not a file'
         if name == 'map_path' and (not value.strip() or
                                    Path(value).suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
@@ -460,11 +457,36 @@ class Mapper(Node):
             return f'queue_depth must be 0 (keep all) or >= {MIN_QUEUE_DEPTH}, got {value}'
         return None
 
+    def _check_session(self, params: list[Parameter]) -> str | None:
+        """Reason why the session that ``params`` ask for would fail to start, or None.
+
+        A new ``kind`` or ``initial_map`` gets the checks of start-up (the map is read,
+        its labels must be fingerprints of the kind), so that ``~/reset`` cannot fail
+        on them later.
+        """
+        new = {prm.name: prm.value for prm in params if prm.name in _SESSION_PARAMS}
+        if not new:
+            return None
+        kind = new.get('kind', self.get_parameter('kind').value)
+        path = new.get('initial_map', self.get_parameter('initial_map').value)
+        if not path:
+            return None                 # a kind alone is checked by _check
+        try:
+            self._prepare_session(kind, path, quiet=True)
+        except (InputError, OSError) as err:
+            if 'initial_map' in new:
+                return f'initial_map: {err}'
+            return f'kind {kind!r} does not fit initial_map {path!r}: {err}'
+        return None
+
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for prm in params:
             reason = self._check(prm.name, prm.value)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+        reason = self._check_session(params)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         later = []
         for prm in params:
             if prm.name in _LIVE_PARAMS:
@@ -515,15 +537,18 @@ class Mapper(Node):
         """(Re)build the filter state from the parameters (start-up and ~/reset)."""
         self._install_session(*self._prepare_session())
 
-    def _prepare_session(self) -> tuple[str | None, nx.Graph | None, FingerprintSpace | None,
-                                         ParticleFilter | None]:
-        """The kind, initial map, space and filter the parameters ask for.
+    def _prepare_session(self, kind: str | None = None, path: str | None = None, *,
+                         quiet: bool = False
+                         ) -> tuple[str | None, nx.Graph | None, FingerprintSpace | None,
+                                    ParticleFilter | None]:
+        """The kind, initial map, space and filter the parameters ask for (``kind`` and
+        ``path``: these values instead of the parameters'; ``quiet``: no warning).
 
         Changes nothing, so a reset that fails here (a map of another kind, say) leaves
         the running session as it was.
         """
-        kind = self.get_parameter('kind').value
-        path = self.get_parameter('initial_map').value
+        kind = self.get_parameter('kind').value if kind is None else kind
+        path = self.get_parameter('initial_map').value if path is None else path
         graph = None
         if path:
             graph, meta = read_map_json(path)
@@ -536,7 +561,7 @@ class Mapper(Node):
             if not kind:
                 raise InputError(f'{path}: cannot tell the fingerprint kind of the map; '
                                  f'set the kind parameter')
-            if 'n' in meta and meta['n'] != self.get_parameter('n').value:
+            if not quiet and 'n' in meta and meta['n'] != self.get_parameter('n').value:
                 self.get_logger().warning(
                     f'{path} was induced with n={meta["n"]}, the mapper runs '
                     f'n={self.get_parameter("n").value}')
