@@ -1036,3 +1036,25 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
                                      Parameter('initial_map', value=sonar)])
     assert not r.successful
     assert h.call('reset').success                 # the accepted map starts a session
+
+
+def test_frame_id_and_publish_markers_redraw_the_latest_map_at_once(harness):
+    h = harness()
+    h.publish('sonar_radius', [1.2])
+    data = h.wait_assignment(1)
+    tag = str(data['update'])
+    assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
+    assert h.markers[-1].markers[0].header.frame_id == 'map'
+    # no new map: the markers of the same map come again, in the new frame
+    assert h.mapper.set_parameters([Parameter('frame_id', value='odom')])[0].successful
+    assert h.spin_until(lambda: h.markers[-1].markers[0].header.frame_id == 'odom', 5.0)
+    assert h.markers[-1].markers[0].text == tag
+    assert all(mk.header.frame_id == 'odom' for mk in h.markers[-1].markers)
+    # off: a new map draws nothing; on again: the latest map is drawn at once
+    assert h.mapper.set_parameters([Parameter('publish_markers', value=False)])[0].successful
+    h.publish('sonar_radius', [2.1])
+    newer = h.wait_assignment(2)
+    h.spin_until(lambda: False, 0.5)
+    assert h.markers[-1].markers[0].text == tag
+    assert h.mapper.set_parameters([Parameter('publish_markers', value=True)])[0].successful
+    assert h.spin_until(lambda: h.markers[-1].markers[0].text == str(newer['update']), 5.0)

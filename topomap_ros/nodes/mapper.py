@@ -113,7 +113,8 @@ re-induction replays the session's history, of the session's kind); a new value 
 the checks of start-up at once (the map is read and its labels must be fingerprints of
 the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
-``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once.
+``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once (a new
+``frame_id``, or ``publish_markers`` turned on, redraws the latest map's markers).
 ``queue_depth`` and ``diagnostics_period`` are read-only.
 Invalid values are rejected with a reason (e.g. an even ``n``).
 """
@@ -305,6 +306,7 @@ class Mapper(Node):
         self._layout = Layout(spacing=1.0, seed=0)
         self._marker_cache = MarkerCache()
         self._marker_pending: tuple[nx.Graph, int, int] | None = None  # (map, place, update)
+        self._marker_latest: tuple[nx.Graph, int, int] | None = None   # ... of the latest map
         self._reinduce_lock = threading.Lock()     # one re-induction at a time
         self._pool: Any = None                     # its process, started on first use
         self._pool_lock = threading.Lock()
@@ -351,6 +353,7 @@ class Mapper(Node):
         self.create_service(Trigger, '~/reinduce', self._srv_reinduce,
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
 
         with self._lock:
             if self._pf is not None and self._initial_graph is not None:
@@ -506,6 +509,14 @@ class Mapper(Node):
                                    f'~/reset')
         return SetParametersResult(successful=True)
 
+    def _after_set_parameters(self, params: list[Parameter]) -> None:
+        """Once set: a new ``frame_id`` or ``publish_markers`` redraws the latest map."""
+        if any(prm.name in ('frame_id', 'publish_markers') for prm in params) and \
+                self.get_parameter('publish_markers').value:
+            with self._lock:
+                if self._marker_latest is not None:
+                    self._marker_pending = self._marker_latest
+
     def _apply_live(self, pf: ParticleFilter) -> None:
         """Give the running filter the current psi and sigma_l (<= 0: the kind's default)."""
         for name in ('psi', 'sigma_l'):
@@ -580,7 +591,7 @@ class Mapper(Node):
             self._base_assignment = []
             self._result = None
             self._cons_job, self._published, self._result_update = None, None, None
-            self._marker_pending = None
+            self._marker_pending = self._marker_latest = None
             self._reinduced_len = self._reinduce_tried = 0
             self._layout.reset()
             self._marker_cache.clear()
@@ -974,7 +985,7 @@ class Mapper(Node):
                 self._place_pub.publish(Int32(data=int(current_place)))
             except (InvalidHandle, RCLError):
                 pass                               # the context is shutting down
-        self._marker_pending = (graph, current_place, self._updates)
+        self._marker_pending = self._marker_latest = (graph, current_place, self._updates)
 
     def _send_json(self, data: dict[str, Any]) -> bool:
         """Publish map JSON on topological_map; False if the context is shutting down."""
@@ -993,6 +1004,7 @@ class Mapper(Node):
         """
         with self._lock:
             pending, self._marker_pending = self._marker_pending, None
+        # while off, nothing is drawn; turning them on redraws the latest map
         if pending is None or not self.get_parameter('publish_markers').value:
             return
         graph, current_place, update = pending
