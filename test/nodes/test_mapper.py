@@ -988,6 +988,64 @@ def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, m
         pf.history, np.asarray(np.delete(X, 3, axis=0), np.float32).astype(float))
 
 
+def test_save_map_replaces_both_files_or_neither(harness, tmp_path, monkeypatch):
+    import topomap_ros.nodes.mapper as mapper_mod
+    target = tmp_path / 'm.json'
+    gml = tmp_path / 'm.graphml'
+    h = harness(map_path=str(target))
+    for x in _fingerprints(5):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+
+    def files():
+        return sorted(p.name for p in tmp_path.iterdir())
+
+    # the GraphML target is a folder: found before anything is written
+    target.write_text('{"old": true}\n')
+    gml.mkdir()
+    resp = h.call('save_map')
+    assert target.read_text() == '{"old": true}\n' and files() == ['m.graphml', 'm.json']
+    assert not resp.success and 'is a folder' in resp.message
+    assert 'no file replaced' in resp.message
+    gml.rmdir()
+
+    # the GraphML cannot be written: the JSON stays as it was
+    gml.write_text('old graphml\n')
+
+    def no_graphml(path, graph):
+        raise mapper_mod.InputError(f'{path}: cannot write (disk full)')
+
+    monkeypatch.setattr(mapper_mod, 'write_graphml', no_graphml)
+    resp = h.call('save_map')
+    assert not resp.success and 'disk full' in resp.message
+    assert target.read_text() == '{"old": true}\n' and gml.read_text() == 'old graphml\n'
+    assert files() == ['m.graphml', 'm.json']            # no temporary file left
+    monkeypatch.undo()
+
+    # the second replacement fails: the first file is put back
+    real_replace = os.replace
+
+    def failing_replace(src, dst):
+        if str(dst) == str(gml):
+            raise PermissionError(13, 'Permission denied')
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(mapper_mod.os, 'replace', failing_replace)
+    with pytest.raises(OSError):
+        h.mapper.save_map()
+    monkeypatch.undo()
+    assert target.read_text() == '{"old": true}\n' and gml.read_text() == 'old graphml\n'
+    assert files() == ['m.graphml', 'm.json']
+
+    # and when nothing fails both are replaced, with no file left over
+    resp = h.call('save_map')
+    assert resp.success, resp.message
+    G, meta = read_map_json(target)
+    assert len(meta['assignment']) == 5
+    assert nx.is_isomorphic(read_graphml(gml), G)
+    assert files() == ['m.graphml', 'm.json']
+
+
 def _map_file(path: Path, labels, *, raw: bool = False) -> str:
     if raw:                              # what write_map_json would refuse to write
         path.write_text(json.dumps({
@@ -1058,3 +1116,26 @@ def test_frame_id_and_publish_markers_redraw_the_latest_map_at_once(harness):
     assert h.markers[-1].markers[0].text == tag
     assert h.mapper.set_parameters([Parameter('publish_markers', value=True)])[0].successful
     assert h.spin_until(lambda: h.markers[-1].markers[0].text == str(newer['update']), 5.0)
+
+
+def test_a_save_within_a_batch_publishes_and_labels_the_newer_map(harness, tmp_path):
+    # Before, the saved map held the fingerprints mapped since the last publication
+    # but carried that publication's "update" number.
+    from topomap_ros.nodes.mapper import _Item
+    target = tmp_path / 'm.json'
+    h = harness(map_path=str(target))
+    m = h.mapper
+    X = _fingerprints(6)
+    for x in X[:5]:
+        h.publish('sonar_radius', x)
+    before = h.wait_assignment(5)
+    with m._busy:                         # as the worker within a batch: mapped, not yet
+        item = _Item(time.perf_counter(), np.asarray(X[5], float), m._generation)
+        assert m._process(item)           # published
+        m.save_map()
+    _, meta = read_map_json(target)
+    assert len(meta['assignment']) == 6 and meta['update'] > before['update']
+    # the saved map is the one published with that number
+    assert h.spin_until(lambda: any(d['update'] == meta['update'] for d in h.maps), 5.0)
+    sent = next(d for d in h.maps if d['update'] == meta['update'])
+    assert sent['assignment'] == meta['assignment'] and sent['stamp'] == meta['stamp']

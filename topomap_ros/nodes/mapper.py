@@ -54,7 +54,10 @@ publishes after each update:
 
 Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, from
 ``initial_map`` if set; fingerprints received but not processed yet are discarded),
-``~/save_map`` (JSON to ``map_path`` and GraphML next to it, same stem), ``~/reinduce``
+``~/save_map`` (the current map, as published -- a map newer than the last published one
+is published first -- as JSON to ``map_path`` and GraphML next to it, same stem; both
+are written to temporary files next to them first and replace the old files only
+when both were written, so a failed save replaces neither), ``~/reinduce``
 (the paper's replay mode over the whole history since the reset: Γ = all n-grams of the
 history, then the history is replayed; the result replaces the current map, and the online
 filter continues from it with that history as its prior one, so its Γ stays the n-grams
@@ -128,8 +131,11 @@ import functools
 import json
 import math
 import multiprocessing
+import os
+import shutil
 import signal
 import sys
+import tempfile
 import threading
 import time
 import traceback
@@ -1085,7 +1091,8 @@ class Mapper(Node):
         Raises
         ------
         InputError
-            If there is no map yet or the file cannot be written.
+            If there is no map yet or a file cannot be written; neither file is
+            replaced then (both are written next to their targets first).
         """
         raw = str(path or self.get_parameter('map_path').value)
         reason = self._check('map_path', raw)   # the parameter's rule, for any path
@@ -1098,17 +1105,23 @@ class Mapper(Node):
             if self._processed != self._result_processed:
                 self._refresh_result()             # everything processed so far
             self._compute_consistency()            # if the worker has not got to it yet
-            data = self.map_json()
-            if data is None:
+            if self._result is None:
                 raise InputError('no map yet (no fingerprint received)')
+            if self._published is None:
+                # newer than the last map published (a save within a batch): publish
+                # it, so that the file is a published map with its own "update" number
+                self._publish()
+            data = dict(self._published)
             graph = self._result.graph
         path.parent.mkdir(parents=True, exist_ok=True)
         extra = {k: v for k, v in data.items()
                  if k not in ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'n',
                               'assignment')}
-        write_map_json(path, graph, n=data['n'], assignment=data['assignment'], extra=extra)
         gml = path.with_suffix('.graphml')
-        write_graphml(gml, graph)
+        _write_together([
+            (path, lambda tmp: write_map_json(tmp, graph, n=data['n'],
+                                              assignment=data['assignment'], extra=extra)),
+            (gml, lambda tmp: write_graphml(tmp, graph))])
         return path, gml
 
     def _srv_save(self, request: Trigger.Request, response: Trigger.Response
@@ -1116,7 +1129,8 @@ class Mapper(Node):
         try:
             js, gml = self.save_map()
         except (InputError, OSError) as err:
-            response.success, response.message = False, f'not saved: {err}'
+            response.success = False
+            response.message = f'not saved (no file replaced): {err}'
             return response
         response.success, response.message = True, f'saved {js} and {gml}'
         return response
@@ -1261,7 +1275,7 @@ class Mapper(Node):
             try:
                 js, gml = self.save_map()
             except (InputError, OSError) as err:
-                log.error(f'map not saved on shutdown: {err}')
+                log.error(f'map not saved on shutdown (no file replaced): {err}')
             else:
                 log.info(f'map saved to {js} and {gml}')
 
@@ -1277,6 +1291,71 @@ class Mapper(Node):
         # under the lock: the consistency thread checks _stop and publishes under it
         with self._lock:
             super().destroy_node()
+
+
+def _write_together(files: list[tuple[Path, Callable[[Path], Any]]]) -> None:
+    """Write each ``(target, write)`` as one: all targets are replaced, or none.
+
+    ``write(tmp)`` writes the content to a temporary file next to its target; the
+    targets are replaced only when every one was written. If a replacement fails after
+    others succeeded, those are put back from hard links (or copies) of the old files.
+
+    Raises
+    ------
+    InputError
+        If a target is a folder, or a file cannot be written (``write``'s error).
+    OSError
+        If a temporary file cannot be made or a target cannot be replaced.
+    """
+    for target, _ in files:
+        if target.is_dir():
+            raise InputError(f'{target} is a folder')
+    staged: list[tuple[Path, Path]] = []
+    backups: list[tuple[Path, Path | None]] = []
+    try:
+        for target, write in files:
+            fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
+                                       dir=target.parent)
+            os.close(fd)
+            staged.append((Path(tmp), target))
+            write(Path(tmp))
+        for _, target in staged:
+            backups.append((target, _backup(target)))
+        replaced: list[tuple[Path, Path | None]] = []    # (target, its old content)
+        try:
+            for (tmp, target), saved in zip(staged, backups):
+                os.replace(tmp, target)
+                replaced.append(saved)
+        except OSError:
+            for target, old in reversed(replaced):
+                with contextlib.suppress(OSError):
+                    if old is None:
+                        target.unlink()            # it did not exist before
+                    else:
+                        os.replace(old, target)
+            raise
+    finally:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                tmp.unlink()                       # those not moved onto their target
+        for _, old in backups:
+            if old is not None:
+                with contextlib.suppress(OSError):
+                    old.unlink()
+
+
+def _backup(target: Path) -> Path | None:
+    """A second name (hard link, else a copy) for an existing ``target``, or None."""
+    if not target.exists():
+        return None
+    fd, name = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.old', dir=target.parent)
+    os.close(fd)
+    os.unlink(name)
+    try:
+        os.link(target, name)
+    except OSError:                    # no hard links here (some network file systems)
+        shutil.copy2(target, name)
+    return Path(name)
 
 
 class _ProcessDied(Exception):
