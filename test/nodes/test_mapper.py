@@ -1005,7 +1005,7 @@ def test_save_map_replaces_both_files_or_neither(harness, tmp_path, monkeypatch)
     gml.mkdir()
     resp = h.call('save_map')
     assert target.read_text() == '{"old": true}\n' and files() == ['m.graphml', 'm.json']
-    assert not resp.success and 'is a folder' in resp.message
+    assert not resp.success and 'is a directory' in resp.message
     assert 'no file replaced' in resp.message
     gml.rmdir()
 
@@ -1044,6 +1044,28 @@ def test_save_map_replaces_both_files_or_neither(harness, tmp_path, monkeypatch)
     assert len(meta['assignment']) == 5
     assert nx.is_isomorphic(read_graphml(gml), G)
     assert files() == ['m.graphml', 'm.json']
+
+
+def test_save_map_files_get_a_new_file_s_mode_and_links_are_written_through(harness, tmp_path):
+    # staged in mkstemp files (0600): the saved map must still be readable by others
+    store = tmp_path / 'store'
+    store.mkdir()
+    (store / 'real.json').write_text('{"old": true}\n')
+    os.chmod(store / 'real.json', 0o640)
+    link = tmp_path / 'm.json'
+    link.symlink_to(store / 'real.json')
+    h = harness(map_path=str(link))
+    for x in _fingerprints(4):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(4)
+    resp = h.call('save_map')
+    assert resp.success, resp.message
+    assert link.is_symlink()                       # the link's target got the map
+    assert len(read_map_json(store / 'real.json')[1]['assignment']) == 4
+    assert (store / 'real.json').stat().st_mode & 0o777 == 0o640   # kept
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / 'm.graphml').stat().st_mode & 0o777 == 0o666 & ~umask   # new
 
 
 def _map_file(path: Path, labels, *, raw: bool = False) -> str:

@@ -56,7 +56,7 @@ __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
     'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
-    'replace_target', 'write_replacing',
+    'replace_target', 'replacement_mode', 'write_replacing',
 ]
 
 
@@ -121,6 +121,26 @@ _FILE_KINDS = {stat.S_IFDIR: 'a directory', stat.S_IFCHR: 'a character device',
                stat.S_IFSOCK: 'a socket'}
 
 
+def replacement_mode(target: PathLike) -> int:
+    """Permission bits for new content of ``target``: its own, or a new file's.
+
+    Parameters
+    ----------
+    target : str or path-like
+        The file to be replaced (see :func:`replace_target`); it may not exist.
+
+    Returns
+    -------
+    int
+        The existing file's bits without set-id bits, else ``0o666`` less the umask
+        (not the 0600 of a temporary file).
+    """
+    try:
+        return os.stat(target).st_mode & 0o777
+    except FileNotFoundError:
+        return 0o666 & ~_UMASK
+
+
 @contextlib.contextmanager
 def replacing(path: PathLike) -> Iterator[Path]:
     """A temporary file next to ``path`` that replaces ``path`` when the block succeeds.
@@ -150,10 +170,7 @@ def replacing(path: PathLike) -> Iterator[Path]:
         If the folder does not exist or cannot be written, or from the block.
     """
     p = replace_target(path)
-    try:
-        mode = p.stat().st_mode & 0o777      # kept, but no set-id bits for new content
-    except FileNotFoundError:
-        mode = 0o666 & ~_UMASK               # as an ordinary new file, not mkstemp's 0600
+    mode = replacement_mode(p)
     fd, tmp = tempfile.mkstemp(prefix=f'.{p.name}.', suffix='.tmp', dir=p.parent)
     os.close(fd)
     try:

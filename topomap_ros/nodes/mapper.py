@@ -168,7 +168,8 @@ from visualization_msgs.msg import MarkerArray
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
-from topomap_ros.core.mapio import map_to_json, read_map_json, write_graphml, write_map_json
+from topomap_ros.core.mapio import (map_to_json, read_map_json, replace_target, replacement_mode,
+                                    write_graphml, write_map_json)
 from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
@@ -1303,13 +1304,13 @@ def _write_together(files: list[tuple[Path, Callable[[Path], Any]]]) -> None:
     Raises
     ------
     InputError
-        If a target is a folder, or a file cannot be written (``write``'s error).
+        If a target is not a regular file (a folder, a device; a link is followed),
+        or a file cannot be written (``write``'s error).
     OSError
         If a temporary file cannot be made or a target cannot be replaced.
     """
-    for target, _ in files:
-        if target.is_dir():
-            raise InputError(f'{target} is a folder')
+    # a link is written through; a folder, device or FIFO is refused
+    files = [(replace_target(target), write) for target, write in files]
     staged: list[tuple[Path, Path]] = []
     backups: list[tuple[Path, Path | None]] = []
     try:
@@ -1317,6 +1318,7 @@ def _write_together(files: list[tuple[Path, Callable[[Path], Any]]]) -> None:
             fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
                                        dir=target.parent)
             os.close(fd)
+            os.chmod(tmp, replacement_mode(target))   # write() keeps these bits
             staged.append((Path(tmp), target))
             write(Path(tmp))
         for _, target in staged:
