@@ -1262,16 +1262,19 @@ def test_refinement_falls_back_to_the_best_particle_without_a_finite_score(monke
 # ------------------------------------------------------------- found by mutation testing
 
 @pytest.mark.parametrize('kw', [dict(), dict(edge_cost=2.0), dict(walk_weight=0.5, psi=0.2),
-                                dict(weights='sequential')])
+                                dict(weights='sequential'), dict(sigma_c=0.3),
+                                dict(sigma_c=0.3, weights='sequential')])
 def test_children_upper_bounds_equal_a_fresh_score_of_every_child(kw):
     # the vectorised O(D) deltas of _expand (label, prior, walk and edge terms) must give
     # each child's log target exactly as scoring the child's own statistics afresh
-    # ('fresh'), or the parent's weight times pi_t(child) / pi_{t-1}(parent) ('sequential')
+    # ('fresh'), or the parent's weight times pi_t(child) / pi_{t-1}(parent) ('sequential');
+    # the child's consistency term is added later. With sigma_c, 'fresh' once subtracted
+    # the parent's term too, favouring the children of less consistent parents.
     rng = np.random.default_rng(8)
     walk = random_traversal(wh.wean_graph(), 25, seed=rng)
     X = wh.sample_fingerprints(walk, 'sonar_radius', seed=rng)
     pf = ParticleFilter(SONAR, n=3, seed=0, **kw)
-    checked = 0
+    checked, conses = 0, set()
     for x in X:
         x = np.asarray(x, float)
         xs = pf._phi(x)
@@ -1284,11 +1287,13 @@ def test_children_upper_bounds_equal_a_fresh_score_of_every_child(kw):
             child = pf._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
             want = pf._log_pi_static(child)
             if pf.weights == 'sequential':
-                want += parent.logw - pf._log_pi_static(parent)
+                want += parent.logw - (pf._log_pi_static(parent) + parent.cons)
             assert ub[i] == pytest.approx(want, rel=1e-9, abs=1e-9)
             checked += 1
+            conses.add(parent.cons)
         pf.update(x)
     assert checked > 200
+    assert len(conses) > 5 or 'sigma_c' not in kw     # the term did vary across parents
 
 
 def test_fit_emissions_variance_has_bessels_correction_and_a_floor():

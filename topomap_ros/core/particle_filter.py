@@ -1811,8 +1811,10 @@ class ParticleFilter:
         lw = self.walk_weight
         for p in self._particles:
             k, u = p.k, p.cur
-            # child logw = base + delta + child cons; 'fresh': the child's log target
-            base = (self._log_pi_static(p) if self.weights == 'fresh' else p.logw) - p.cons
+            # child logw = base + delta + child cons; 'fresh': the child's log target,
+            # 'sequential': parent weight x pi_t(child) / pi_{t-1}(parent)
+            base = (self._log_pi_static(p) if self.weights == 'fresh'
+                    else p.logw - p.cons)
             lab = np.zeros(k + 1)
             if k:
                 c = p.c[:k].astype(float)
