@@ -45,6 +45,53 @@ def test_demo_checks_out_before_starting_nodes(tmp_path, blocker, capsys, monkey
     assert out == ''             # not even the start line
 
 
+def test_demo_refuses_an_unusable_logs_folder_before_starting_nodes(blocker, capsys,
+                                                                    monkeypatch, tmp_path):
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    for logs in (blocker, blocker / 'sub'):    # before: a FileExistsError traceback
+        assert demo.main(['--logs', str(logs), '--out', str(tmp_path / 'x.png')]) == 2
+        out, err = capsys.readouterr()
+        assert err.splitlines() == [f'demo: cannot use --logs {logs}: Not a directory']
+        assert out == ''
+
+
+def test_demo_sigterm_stops_the_pipeline_like_sigint(tmp_path):
+    # before: SIGTERM killed the demo at once and its nodes lived on, orphaned
+    import subprocess
+    import sys
+    marker = tmp_path / 'stopped'
+    code = f"""if True:
+        import os, pathlib, signal, sys, time
+        from topomap_ros import demo
+        def pipeline(**kwargs):
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(10)
+            finally:
+                pathlib.Path({str(marker)!r}).write_text('children stopped')
+        demo.run_pipeline = pipeline
+        rc = demo.main(['--out', {str(tmp_path / 'x.png')!r}])
+        assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL   # given back
+        sys.exit(rc)
+    """
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == 'demo: interrupted'
+    assert 'Traceback' not in proc.stderr
+    assert marker.read_text() == 'children stopped'
+
+
+def test_a_demo_bag_never_replaces_one_already_there(tmp_path):
+    old = tmp_path / 'walk_bag'
+    old.mkdir()
+    (old / 'metadata.yaml').write_text('a bag of an earlier run\n')
+    (tmp_path / 'walk_bag-2').write_text('')
+    assert demo._fresh(old) == tmp_path / 'walk_bag-3'
+    assert demo._fresh(tmp_path / 'other') == tmp_path / 'other'
+    assert (old / 'metadata.yaml').read_text() == 'a bag of an earlier run\n'
+
+
 def test_demo_creates_the_picture_folder_up_front(tmp_path, capsys, monkeypatch):
     ran = []
 

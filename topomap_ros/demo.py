@@ -50,7 +50,7 @@ import numpy as np
 from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
                                    one_line_parser, particles_arg, positive_arg, seed_arg,
                                    split_ros_args, writable_dir)
-from topomap_ros._signals import raise_interrupt
+from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'mapper_done',
@@ -647,9 +647,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={kind_alias}']
         elif mode == 'bag':
             from topomap_ros.bag import synth_bag  # noqa: PLC0415
-            bag = logs / 'walk_bag'
-            if bag.exists():
-                shutil.rmtree(bag)
+            bag = _fresh(logs / 'walk_bag')      # a bag of an earlier run is kept
             synth_bag(bag, length=length, kind=kind_alias, seed=seed, period=1.0 / rate)
             trav += ['-p', 'mode:=bag', '-p', f'bag_path:={bag}', '-p', 'playback_rate:=1.0']
         else:
@@ -813,13 +811,17 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if not _check_out(args.out, 'demo'):
         return 2
+    if args.logs is not None and not _check_logs(args.logs):
+        return 2
     print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
           f'kind {args.kind}; mapper n={args.n}, {args.particles} particles ...', flush=True)
     try:
-        res = run_pipeline(seed=args.seed, length=args.length, kind=args.kind, mode=args.mode,
-                           rate=args.rate, n=args.n, particles=args.particles,
-                           timeout=args.timeout, log_dir=args.logs,
-                           reinduce=not args.online)
+        # SIGTERM too: dying without run_pipeline's finally would orphan the nodes
+        with sigterm_interrupts():
+            res = run_pipeline(seed=args.seed, length=args.length, kind=args.kind,
+                               mode=args.mode, rate=args.rate, n=args.n,
+                               particles=args.particles, timeout=args.timeout,
+                               log_dir=args.logs, reinduce=not args.online)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
@@ -832,6 +834,25 @@ def main(argv: list[str] | None = None) -> int:
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
+
+
+def _check_logs(logs: str) -> bool:
+    """Whether ``logs`` is (or can be made) a writable folder (else one error line)."""
+    try:
+        writable_dir(logs)
+    except OSError as err:
+        print(f'demo: cannot use --logs {logs}: {err.strerror or err}', file=sys.stderr)
+        return False
+    return True
+
+
+def _fresh(path: Path) -> Path:
+    """``path``, or ``path-2``, ``path-3``, ... : the first name not taken."""
+    out, i = path, 1
+    while out.exists() or out.is_symlink():
+        i += 1
+        out = path.with_name(f'{path.name}-{i}')
+    return out
 
 
 def _check_out(out: str, prog: str) -> bool:
