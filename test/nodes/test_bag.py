@@ -110,12 +110,19 @@ def test_topic_matches():
     assert bag.topic_matches('/r/traversal/true_place', 'traversal/true_place')
 
 
-def _replay(path, expect, **params):
+def _replay(path, expect, diagnostics=None, **params):
+    """Replay ``path``; ``diagnostics``, a list, gets the traversal's /diagnostics values."""
     ctx = Context()
     rclpy.init(context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     node = rclpy.create_node('h5_bag_test', context=ctx)
     fps, places = [], []
+    if diagnostics is not None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        node.create_subscription(
+            DiagnosticArray, '/diagnostics', lambda a: diagnostics.extend(
+                {kv.key: kv.value for kv in st.values} for st in a.status
+                if st.name.startswith('traversal')), conv.diagnostics_qos())
     node.create_subscription(Float32MultiArray, 'place_fingerprint',
                              lambda m: fps.append(conv.fingerprint_from_msg(m)),
                              conv.fingerprint_qos())
@@ -155,6 +162,18 @@ def test_replay_publishes_all_fingerprints_in_order(tmp_path, storage):
     assert places == want_places
     assert len(fps) == 300
     assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(fps, want_fps))
+
+
+@pytest.mark.ros
+def test_replay_publishes_visits_on_diagnostics(tmp_path):
+    # before: bag mode only counted visits internally; demo_client read -1
+    out = tmp_path / 'walk'
+    bag.synth_bag(out, length=7, kind='sonar', seed=3, period=0.01)
+    diags = []
+    places, _, tr, _ = _replay(out, 7, diagnostics=diags, playback_rate=0.0)
+    assert len(places) == 7
+    final = [d for d in diags if d.get('finished') == 'True']
+    assert final and final[-1]['visits'] == '7'
 
 
 @pytest.mark.ros

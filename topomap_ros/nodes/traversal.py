@@ -413,6 +413,7 @@ class Traversal(Node):
                 self.diag.count(f'replayed/{rel}')
                 if rel == 'traversal/true_place':
                     self.visits += 1
+                    self.diag.set_value('visits', self.visits)
                 i += 1
                 sent += 1
             yield
