@@ -357,6 +357,42 @@ def test_replay_refuses_a_topic_of_another_type_and_skips_undecodable_records(tm
     assert tr.diag.problems('undecodable_message') == 2
 
 
+@pytest.mark.ros
+def test_a_sensor_bag_waits_for_a_scan_reader(tmp_path):
+    # before: it waited for a reader of camera/panorama (the first topic by name)
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import LaserScan
+    scan = bytes(serialize_message(conv.scan_to_msg([1.0] * 72, 0.0, 2 * np.pi / 72)))
+    image = bytes(serialize_message(conv.image_to_msg(np.zeros((4, 8, 3), np.uint8))))
+    out = tmp_path / 'sensors'
+    _bad_bag(out, [('/sonar/scan', 'sensor_msgs/msg/LaserScan', scan),
+                   ('/camera/panorama', 'sensor_msgs/msg/Image', image),
+                   ('/sonar/scan', 'sensor_msgs/msg/LaserScan', scan)])
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h5_scan_reader', context=ctx)
+    scans = []
+    node.create_subscription(LaserScan, 'sonar/scan', scans.append,
+                             conv.sensor_qos(reliable=True))
+    tr = Traversal(context=ctx, parameter_overrides=[
+        Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
+        Parameter('start_delay', value=0.2), Parameter('playback_rate', value=0.0),
+        Parameter('sensor_qos', value='reliable')])
+    ex.add_node(node)
+    ex.add_node(tr)
+    try:
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not (tr.finished and len(scans) == 2):
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        ex.shutdown()
+        tr.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert tr.finished and len(scans) == 2
+
+
 # --------------------------------------------------------------------------- bad input
 
 def _cli(argv, capsys):

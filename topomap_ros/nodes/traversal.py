@@ -28,7 +28,9 @@ In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place o
 visit, published just before the visit's sensor data or fingerprint.
 
 With ``wait_for_subscribers`` (default) nothing is published until the main output
-(``sonar/scan`` in sensors mode, ``place_fingerprint`` otherwise) and every topic of
+(``sonar/scan`` in sensors mode, ``place_fingerprint`` in fingerprints mode; in bag mode
+``sonar/scan`` if the bag holds scans, else ``place_fingerprint``, else the first of
+``camera/panorama`` and ``traversal/true_place`` it holds) and every topic of
 ``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
 so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
 the node's own topics, one its publisher has matched: compatible QoS, discovery done), plus
@@ -106,6 +108,8 @@ _BAG_TOPICS = {
     'camera/panorama': Image,
     'traversal/true_place': Int32,
 }
+# The main output of a replay: the first of these the bag holds (README, "Sensors and bags")
+_BAG_MAIN = ('sonar/scan', 'place_fingerprint', 'camera/panorama', 'traversal/true_place')
 _BAG_TICK = 0.005  # s between replay timer ticks
 _BURST = 50  # messages per tick at playback_rate 0
 # s the start waits, once the wait topics are served, for the other readers the graph
@@ -390,8 +394,7 @@ class Traversal(Node):
                 self._bag_pubs[rel] = self._publisher(_BAG_TOPICS[rel], rel, qos)
         self._bag_messages = messages
         self._bag_count = len(messages)
-        return 'place_fingerprint' if 'place_fingerprint' in self._bag_pubs else \
-            next(iter(self._bag_pubs))
+        return next(t for t in _BAG_MAIN if t in self._bag_pubs)
 
     def _bag_plan(self) -> Iterator[None]:
         rate = float(self._params['playback_rate'])
