@@ -393,6 +393,39 @@ def test_a_sensor_bag_waits_for_a_scan_reader(tmp_path):
     assert tr.finished and len(scans) == 2
 
 
+def _traversal_refuses(path, *ros_args):
+    """The one stderr line of a bag-mode traversal that must exit 2 at start-up."""
+    # if it does start, it replays at once and exits
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.nodes.traversal', '--ros-args',
+                           '-p', 'mode:=bag', '-p', f'bag_path:={path}',
+                           '-p', 'wait_for_subscribers:=false', '-p', 'exit_when_done:=true',
+                           '-p', 'drain_time:=0.0', *ros_args],
+                          capture_output=True, text=True, timeout=60)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    return lines[0]
+
+
+def _fingerprint_record(kind, values, topic='/place_fingerprint'):
+    from rclpy.serialization import serialize_message
+    return (topic, 'std_msgs/msg/Float32MultiArray',
+            bytes(serialize_message(conv.fingerprint_to_msg(kind, values))))
+
+
+@pytest.mark.ros
+def test_replay_refuses_fingerprints_of_mixed_kinds(tmp_path):
+    # before: replayed without complaint; the mapper dropped the other kind
+    mixed = tmp_path / 'mixed'
+    _bad_bag(mixed, [_fingerprint_record('sonar_radius', [1.0 + i]) if i % 2 == 0 else
+                     _fingerprint_record('rgb_hist_5x5x5', [0.008] * 125) for i in range(6)])
+    line = _traversal_refuses(mixed)
+    assert 'mixes fingerprints sonar_radius (1 values) and rgb_hist_5x5x5 (125 values)' in line
+    lengths = tmp_path / 'lengths'    # one kind, two lengths: the mapper drops one too
+    _bad_bag(lengths, [_fingerprint_record('sonar_radius', [1.0]),
+                       _fingerprint_record('sonar_radius', [1.0, 2.0])])
+    assert 'sonar_radius (1 values) and sonar_radius (2 values)' in _traversal_refuses(lengths)
+
+
 # --------------------------------------------------------------------------- bad input
 
 def _cli(argv, capsys):

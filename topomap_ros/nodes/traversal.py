@@ -360,6 +360,7 @@ class Traversal(Node):
 
         messages = []
         undecodable = 0
+        kind = None                     # (kind, length) of the first fingerprint
         for m in read_bag(path):
             rel = next((t for t in _BAG_TOPICS if topic_matches(m.topic, t)), None)
             if rel is None:
@@ -369,10 +370,12 @@ class Traversal(Node):
                 raise InputError(f'bag {path!r}: topic {m.topic} holds {m.msgtype}, '
                                  f'expected {expected}')
             try:                        # a truncated record would fail in every reader
-                deserialize_message(m.data, _BAG_TOPICS[rel])
+                msg = deserialize_message(m.data, _BAG_TOPICS[rel])
             except Exception:  # noqa: BLE001  any decoding failure: skip, count, warn once
                 undecodable += 1
                 continue
+            if rel == 'place_fingerprint':
+                kind = _same_kind(path, m.topic, msg, kind)
             messages.append((m.timestamp, rel, m.data))
         if undecodable:                 # each counted, one warning
             self.diag.problem('undecodable_message',
@@ -472,6 +475,26 @@ class Traversal(Node):
                                        f'messages, {self.visits} visits')
             else:
                 self.get_logger().info(f'traversal finished: {self.visits} visits')
+
+
+def _same_kind(path: str, topic: str, msg: Float32MultiArray,
+               first: tuple[str, int] | None) -> tuple[str, int] | None:
+    """``first`` or, if None, the (kind, length) of ``msg``; InputError if they differ.
+
+    The mapper maps one kind and drops the others. A fingerprint it cannot read at all
+    (no label, NaN) is left to it: it counts one as it does live.
+    """
+    try:
+        kind, values = conv.fingerprint_from_msg(msg)
+    except InputError:
+        return first
+    this = (kind, int(values.size))
+    if first is None:
+        return this
+    if this != first:
+        raise InputError(f'bag {path!r}: {topic} mixes fingerprints {first[0]} ({first[1]} '
+                         f'values) and {kind} ({this[1]} values); the mapper maps one kind')
+    return first
 
 
 def _resolve_kind(kind: str) -> str:
