@@ -110,12 +110,17 @@ def test_topic_matches():
     assert bag.topic_matches('/r/traversal/true_place', 'traversal/true_place')
 
 
-def _replay(path, expect, diagnostics=None, **params):
-    """Replay ``path``; ``diagnostics``, a list, gets the traversal's /diagnostics values."""
+def _replay(path, expect, diagnostics=None, namespace=None, truth=True, **params):
+    """Replay ``path``; ``diagnostics``, a list, gets the traversal's /diagnostics values.
+
+    The traversal and the subscriber are in ``namespace``, if given. ``truth``: the bag
+    has a true place per fingerprint (waited for too).
+    """
     ctx = Context()
     rclpy.init(context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
-    node = rclpy.create_node('h5_bag_test', context=ctx)
+    ns = {} if namespace is None else {'namespace': namespace}
+    node = rclpy.create_node('h5_bag_test', context=ctx, **ns)
     fps, places = [], []
     if diagnostics is not None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -130,7 +135,8 @@ def _replay(path, expect, diagnostics=None, **params):
                              conv.event_qos())
     tr = Traversal(context=ctx, parameter_overrides=[
         Parameter('mode', value='bag'), Parameter('bag_path', value=str(path)),
-        Parameter('start_delay', value=0.3)] + [Parameter(k, value=v) for k, v in params.items()])
+        Parameter('start_delay', value=0.3)] + [Parameter(k, value=v) for k, v in params.items()],
+        **ns)
     ex.add_node(node)
     ex.add_node(tr)
     try:
@@ -139,7 +145,7 @@ def _replay(path, expect, diagnostics=None, **params):
             ex.spin_once(timeout_sec=0.01)
         t_done = time.monotonic()
         end = time.monotonic() + 10
-        while time.monotonic() < end and (len(fps) < expect or len(places) < expect):
+        while time.monotonic() < end and (len(fps) < expect or truth and len(places) < expect):
             ex.spin_once(timeout_sec=0.01)
         for _ in range(20):  # anything beyond the expected count would show up now
             ex.spin_once(timeout_sec=0.01)
@@ -424,6 +430,25 @@ def test_replay_refuses_fingerprints_of_mixed_kinds(tmp_path):
     _bad_bag(lengths, [_fingerprint_record('sonar_radius', [1.0]),
                        _fingerprint_record('sonar_radius', [1.0, 2.0])])
     assert 'sonar_radius (1 values) and sonar_radius (2 values)' in _traversal_refuses(lengths)
+
+
+@pytest.mark.ros
+def test_replay_of_two_robots_needs_a_namespace_to_choose_one(tmp_path):
+    # before: both robots' fingerprints were replayed interleaved on one topic
+    two = tmp_path / 'two'
+    _bad_bag(two, [_fingerprint_record('sonar_radius', [float(i + r)],
+                                       topic=f'/robot{r // 100 + 1}/place_fingerprint')
+                   for i in range(4) for r in (0, 100)])
+    line = _traversal_refuses(two)
+    assert '/robot1/place_fingerprint, /robot2/place_fingerprint' in line
+    assert 'merged on /place_fingerprint' in line
+    _, fps, tr, _ = _replay(two, 4, namespace='/robot2', truth=False, playback_rate=0.0)
+    assert tr.finished and [float(x[0]) for _, x in fps] == [100.0, 101.0, 102.0, 103.0]
+    one = tmp_path / 'one'            # one robot's bag replays in any namespace, as before
+    _bad_bag(one, [_fingerprint_record('sonar_radius', [float(i)],
+                                       topic='/robot1/place_fingerprint') for i in range(3)])
+    _, fps, _, _ = _replay(one, 3, truth=False, playback_rate=0.0)
+    assert [float(x[0]) for _, x in fps] == [0.0, 1.0, 2.0]
 
 
 # --------------------------------------------------------------------------- bad input

@@ -22,7 +22,11 @@ Modes (parameter ``mode``)
     ``place_fingerprint``, ``sonar/scan``, ``camera/panorama`` and ``traversal/true_place``
     messages, in recorded order and at recorded speed times ``playback_rate``
     (0 = as fast as possible). Make bags with ``python -m topomap_ros.bag synth|record``
-    (see :mod:`topomap_ros.bag`).
+    (see :mod:`topomap_ros.bag`). A recorded topic is replayed on the relative name it
+    ends in (``/robot1/place_fingerprint`` on ``place_fingerprint``); of several (two
+    robots' bags merged), the one the node's own topic resolves to (``-r __ns:=/robot1``
+    or a remapping) is replayed, and with none of them the bag is refused. So is a bag
+    whose fingerprints mix kinds or lengths (the mapper maps one kind).
 
 In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place of every
 visit, published just before the visit's sensor data or fingerprint.
@@ -356,13 +360,14 @@ class Traversal(Node):
             yield
 
     def _open_bag(self, path: str, sensor_qos) -> str:
-        from topomap_ros.bag import KNOWN_TOPIC_TYPES, read_bag, topic_matches
+        from topomap_ros.bag import KNOWN_TOPIC_TYPES, bag_info, read_bag
 
+        chosen = self._bag_topics(path, list(bag_info(path)['topics']))
         messages = []
         undecodable = 0
         kind = None                     # (kind, length) of the first fingerprint
         for m in read_bag(path):
-            rel = next((t for t in _BAG_TOPICS if topic_matches(m.topic, t)), None)
+            rel = chosen.get(m.topic)
             if rel is None:
                 continue
             expected = KNOWN_TOPIC_TYPES[rel]
@@ -398,6 +403,30 @@ class Traversal(Node):
         self._bag_messages = messages
         self._bag_count = len(messages)
         return next(t for t in _BAG_MAIN if t in self._bag_pubs)
+
+    def _bag_topics(self, path: str, recorded: list[str]) -> dict[str, str]:
+        """Recorded topic -> the relative name it is replayed on.
+
+        A recorded topic is replayed on the relative name it ends in (``/robot1/sonar/scan``
+        on ``sonar/scan``). Of several (two robots' ``place_fingerprint``), the one this
+        node's own topic resolves to (namespace, remapping) is chosen; with none of them,
+        the bag is refused rather than two streams merged into one.
+        """
+        from topomap_ros.bag import topic_matches
+
+        chosen = {}
+        for rel in _BAG_TOPICS:
+            found = sorted(t for t in recorded if topic_matches(t, rel))
+            own = self.resolve_topic_name(rel)
+            if own in found:
+                found = [own]
+            if len(found) > 1:
+                raise InputError(f'bag {path!r} holds {", ".join(found)}: they would be '
+                                 f'merged on {own}; choose one with a namespace '
+                                 f'(-r __ns:=...) or a remapping')
+            if found:
+                chosen[found[0]] = rel
+        return chosen
 
     def _bag_plan(self) -> Iterator[None]:
         rate = float(self._params['playback_rate'])
