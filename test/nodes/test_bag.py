@@ -1,5 +1,6 @@
 """rosbag2 bags: synth (no ROS), read, replay through the traversal node, live record."""
 
+import contextlib
 import re
 import sqlite3
 import subprocess
@@ -449,6 +450,79 @@ def test_replay_of_two_robots_needs_a_namespace_to_choose_one(tmp_path):
                                        topic='/robot1/place_fingerprint') for i in range(3)])
     _, fps, _, _ = _replay(one, 3, truth=False, playback_rate=0.0)
     assert [float(x[0]) for _, x in fps] == [0.0, 1.0, 2.0]
+
+
+@pytest.mark.ros
+def test_sigint_inside_the_decoder_is_an_interrupt_not_a_bad_record(tmp_path, monkeypatch):
+    # a real SIGINT while deserialize_message builds a message: pybind11 hands the
+    # KeyboardInterrupt back as a TypeError; before, it was counted as an undecodable
+    # record and the rest of the bag loaded
+    import os
+    import signal
+    from std_msgs.msg import MultiArrayLayout
+    out = tmp_path / 'walk'
+    bag.synth_bag(out, length=50, kind='both', seed=1, period=0.01)
+    built = [0]
+    init = MultiArrayLayout.__init__
+
+    def interrupted_init(self, *args, **kwargs):
+        built[0] += 1
+        if built[0] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+        init(self, *args, **kwargs)
+
+    monkeypatch.setattr(MultiArrayLayout, '__init__', interrupted_init)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value=str(out))])
+        assert built[0] == 5              # it stopped loading there
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture(scope='module')
+def long_bag(tmp_path_factory):
+    """A bag that takes the traversal seconds to load (300 000 messages)."""
+    out = tmp_path_factory.mktemp('long') / 'long'
+    bag.synth_bag(out, length=150_000, kind='sonar', seed=1, storage='mcap', period=0.001)
+    return out
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_a_signal_while_the_bag_loads_ends_it_at_once(long_bag, sig):
+    # before: SIGINT inside the decoder was counted as an undecodable record and the
+    # rest of the bag loaded; SIGTERM loaded it all before exiting
+    import os
+    import signal
+    storage = str(long_bag / 'long.mcap')
+    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.nodes.traversal', '--ros-args',
+                             '-p', 'mode:=bag', '-p', f'bag_path:={long_bag}'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        fds = Path(f'/proc/{proc.pid}/fd')
+        while time.monotonic() < deadline and proc.poll() is None:
+            with contextlib.suppress(OSError):
+                if any(os.readlink(f) == storage for f in fds.iterdir()):
+                    break
+            time.sleep(0.01)
+        time.sleep(0.3)                   # loading, seconds from its end
+        sent = time.monotonic()
+        proc.send_signal(getattr(signal, sig))
+        _, err = proc.communicate(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err and 'cannot be decoded' not in err, err
+    assert 'bag mode' not in err, err    # it did not load the rest
+    assert took < 1.5, took
 
 
 # --------------------------------------------------------------------------- bad input

@@ -82,6 +82,7 @@ from typing import Any, Iterator
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RMWError
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
@@ -367,6 +368,8 @@ class Traversal(Node):
         undecodable = 0
         kind = None                     # (kind, length) of the first fingerprint
         for m in read_bag(path):
+            if not self.context.ok():   # SIGTERM / SIGINT shut it down: stop loading
+                raise KeyboardInterrupt
             rel = chosen.get(m.topic)
             if rel is None:
                 continue
@@ -376,9 +379,14 @@ class Traversal(Node):
                                  f'expected {expected}')
             try:                        # a truncated record would fail in every reader
                 msg = deserialize_message(m.data, _BAG_TOPICS[rel])
-            except Exception:  # noqa: BLE001  any decoding failure: skip, count, warn once
+            except RMWError:            # what a bad record raises: skip, count, warn once
                 undecodable += 1
                 continue
+            except TypeError as err:
+                # pybind11 turns a KeyboardInterrupt (SIGINT) inside the call into this
+                if isinstance(err.__cause__, KeyboardInterrupt) or not self.context.ok():
+                    raise KeyboardInterrupt from None
+                raise
             if rel == 'place_fingerprint':
                 kind = _same_kind(path, m.topic, msg, kind)
             messages.append((m.timestamp, rel, m.data))
