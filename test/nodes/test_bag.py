@@ -111,11 +111,13 @@ def test_topic_matches():
     assert bag.topic_matches('/r/traversal/true_place', 'traversal/true_place')
 
 
-def _replay(path, expect, diagnostics=None, namespace=None, truth=True, **params):
+def _replay(path, expect, diagnostics=None, namespace=None, truth=True, arrivals=None,
+            **params):
     """Replay ``path``; ``diagnostics``, a list, gets the traversal's /diagnostics values.
 
     The traversal and the subscriber are in ``namespace``, if given. ``truth``: the bag
-    has a true place per fingerprint (waited for too).
+    has a true place per fingerprint (waited for too). ``arrivals``, a list, gets the
+    monotonic time each fingerprint arrived.
     """
     ctx = Context()
     rclpy.init(context=ctx)
@@ -129,8 +131,13 @@ def _replay(path, expect, diagnostics=None, namespace=None, truth=True, **params
             DiagnosticArray, '/diagnostics', lambda a: diagnostics.extend(
                 {kv.key: kv.value for kv in st.values} for st in a.status
                 if st.name.startswith('traversal')), conv.diagnostics_qos())
-    node.create_subscription(Float32MultiArray, 'place_fingerprint',
-                             lambda m: fps.append(conv.fingerprint_from_msg(m)),
+
+    def on_fingerprint(m):
+        fps.append(conv.fingerprint_from_msg(m))
+        if arrivals is not None:
+            arrivals.append(time.monotonic())
+
+    node.create_subscription(Float32MultiArray, 'place_fingerprint', on_fingerprint,
                              conv.fingerprint_qos())
     node.create_subscription(Int32, 'traversal/true_place', lambda m: places.append(m.data),
                              conv.event_qos())
@@ -184,12 +191,147 @@ def test_replay_publishes_visits_on_diagnostics(tmp_path):
 
 
 @pytest.mark.ros
-def test_replay_at_recorded_speed(tmp_path):
+@pytest.mark.parametrize('rate', [0.5, 1.0, 2.0])
+def test_replay_at_recorded_speed(tmp_path, rate):
     out = tmp_path / 'slow'
     bag.synth_bag(out, length=6, kind='sonar', seed=1, storage='mcap', period=0.2)
-    places, fps, _, elapsed = _replay(out / 'slow.mcap', 6, playback_rate=2.0)
+    arrivals = []
+    places, fps, _, elapsed = _replay(out / 'slow.mcap', 6, arrivals=arrivals,
+                                      playback_rate=rate)
     assert len(fps) == 6 and len(places) == 6
-    assert elapsed >= 0.5  # 1.0 s of bag at 2x, plus start_delay
+    assert elapsed >= 1.0 / rate  # 1.0 s of bag, plus start_delay
+    gaps = np.diff(arrivals)      # 0.2 s of bag between fingerprints
+    assert np.allclose(gaps, 0.2 / rate, atol=0.05), gaps
+
+
+class _SlowReader:
+    """A reliable keep-all place_fingerprint reader (the mapper's QoS), 0.5 ms a message."""
+
+    def __init__(self, node):
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        self.values = []
+        node.create_subscription(
+            Float32MultiArray, 'place_fingerprint', self._take,
+            QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE))
+
+    def _take(self, msg):
+        self.values.append(float(msg.data[0]))
+        time.sleep(0.0005)
+
+
+@pytest.fixture(scope='module')
+def bag_8000(tmp_path_factory):
+    """8000 sonar fingerprints 10 ms apart, no true places: value i + 1 at visit i."""
+    from rosbags.rosbag2 import Writer
+    out = tmp_path_factory.mktemp('b8000') / 'b8000'
+    ts = bag._typestore()
+    F = ts.types['std_msgs/msg/Float32MultiArray']
+    L = ts.types['std_msgs/msg/MultiArrayLayout']
+    D = ts.types['std_msgs/msg/MultiArrayDimension']
+    with Writer(out, version=9) as writer:
+        conn = writer.add_connection('/place_fingerprint', F.__msgtype__, typestore=ts)
+        for i in range(8000):
+            msg = F(layout=L(dim=[D(label='sonar_radius', size=1, stride=1)], data_offset=0),
+                    data=np.array([i + 1.0], dtype=np.float32))
+            writer.write(conn, (i + 1) * 10_000_000, bytes(ts.serialize_cdr(msg, F.__msgtype__)))
+    return out
+
+
+@pytest.mark.ros
+@pytest.mark.timeout(150)
+@pytest.mark.parametrize('rate', [0.0, 1000.0])
+def test_a_fast_replay_loses_nothing_at_a_slow_reliable_reader(bag_8000, rate):
+    # before: 50 messages a tick at rate 0, everything due at once at 1000x, and no regard
+    # for acknowledgements: once the reader's queue was full (5000 here) the writer's keep
+    # last 1000 overwrote what it had not acknowledged; about 5000 of 8000 arrived.
+    # The traversal is a process of its own, as the mapper is (in one process Fast DDS
+    # delivers without acknowledgements and does not resend what a full reader refused).
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h5_slow_reader', context=ctx)
+    ex.add_node(node)
+    reader = _SlowReader(node)
+    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.nodes.traversal', '--ros-args',
+                             '-p', 'mode:=bag', '-p', f'bag_path:={bag_8000}',
+                             '-p', f'playback_rate:={rate}', '-p', 'start_delay:=0.3',
+                             '-p', 'exit_when_done:=true', '-p', 'drain_time:=0.0'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+        quiet = time.monotonic()           # whatever is still queued here, then strays
+        while time.monotonic() - quiet < 1.0:
+            n = len(reader.values)
+            ex.spin_once(timeout_sec=0.01)
+            if len(reader.values) != n:
+                quiet = time.monotonic()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _, err = proc.communicate()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert proc.returncode == 0, err
+    assert 'replayed 8000 messages' in err and 'acknowledged nothing' not in err, err
+    assert reader.values == [i + 1.0 for i in range(8000)]
+
+
+_STOPPED_READER = """
+import rclpy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float32MultiArray
+rclpy.init()
+node = rclpy.create_node('h5_stopped_reader')
+node.create_subscription(Float32MultiArray, 'place_fingerprint', lambda m: None, QoSProfile(
+    history=HistoryPolicy.KEEP_ALL, depth=1, reliability=ReliabilityPolicy.RELIABLE))
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.ros
+def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000,
+                                                                        monkeypatch):
+    # a stopped (or dead, not yet timed out) reader: the replay must not hang on it
+    import signal
+    monkeypatch.setattr('topomap_ros.nodes.traversal.ACK_TIMEOUT', 1.0, raising=False)
+    stopped = subprocess.Popen([sys.executable, '-c', _STOPPED_READER])
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h5_live_reader', context=ctx)
+    live = []
+    node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                             lambda m: live.append(float(m.data[0])), conv.fingerprint_qos())
+    tr = Traversal(context=ctx, parameter_overrides=[
+        Parameter('mode', value='bag'), Parameter('bag_path', value=str(bag_8000)),
+        Parameter('start_delay', value=1.0), Parameter('playback_rate', value=0.0)])
+    ex.add_node(node)
+    ex.add_node(tr)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and tr._readers('place_fingerprint') < 2:
+            ex.spin_once(timeout_sec=0.01)
+        assert tr._readers('place_fingerprint') == 2   # both matched, nothing sent yet
+        assert not tr._started
+        stopped.send_signal(signal.SIGSTOP)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 30 and not (tr.finished and 8000.0 in live):
+            ex.spin_once(timeout_sec=0.01)
+        took = time.monotonic() - t0
+    finally:
+        stopped.kill()
+        stopped.wait()
+        ex.shutdown()
+        tr.destroy_node()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert tr.finished and took < 20, took
+    assert tr.diag.problems('unacknowledged') == 1
+    assert live[-1] == 8000.0             # the replay went on to the end
 
 
 def _record_a_fingerprint_traversal(length, record_args):

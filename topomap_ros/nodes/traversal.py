@@ -28,6 +28,16 @@ Modes (parameter ``mode``)
     or a remapping) is replayed, and with none of them the bag is refused. So is a bag
     whose fingerprints mix kinds or lengths (the mapper maps one kind).
 
+    A reliable topic is sent no faster than its readers acknowledge: at most its history
+    depth of messages waits for acknowledgement (a keep-last writer overwrites its
+    oldest sample, acknowledged or not), so at ``playback_rate`` 0 the replay goes as
+    fast as its slowest reader takes it, and at any rate no message is lost for a
+    reader that queues all it is sent (the mapper). A reader with a keep-last queue still
+    drops what it does not take in time, and best-effort topics are not paced. A reader
+    that acknowledges nothing for ``ACK_TIMEOUT`` (10) s, gone or stopped, is warned
+    about, counted (``problem/unacknowledged``) and not waited for until all readers
+    have caught up. The replay finishes once everything sent is acknowledged.
+
 In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place of every
 visit, published just before the visit's sensor data or fingerprint.
 
@@ -77,16 +87,19 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RMWError
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import Image, LaserScan
@@ -116,7 +129,11 @@ _BAG_TOPICS = {
 # The main output of a replay: the first of these the bag holds (README, "Sensors and bags")
 _BAG_MAIN = ('sonar/scan', 'place_fingerprint', 'camera/panorama', 'traversal/true_place')
 _BAG_TICK = 0.005  # s between replay timer ticks
-_BURST = 50  # messages per tick at playback_rate 0
+# s of publishing per tick at most, so that timers, services and signals are served
+_TICK_BUDGET = 0.02
+# s a replay waits for a reader to acknowledge before it goes on without it (gone,
+# stopped); above Fast DDS's 3 s heartbeat period, which paces a full reader's recovery
+ACK_TIMEOUT = 10.0
 # s the start waits, once the wait topics are served, for the other readers the graph
 # lists on the node's topics to be matched (a camera reader can match after the scan one)
 MATCH_WAIT = 5.0
@@ -196,6 +213,8 @@ class Traversal(Node):
         self._started = not prm['wait_for_subscribers']
         self._finish_time: float | None = None
         self._bag_pubs: dict[str, object] = {}
+        self._windows: dict[str, _AckWindow] = {}   # bag topic -> its flow control
+        self._bag_seconds = 0.0
 
         mode = prm['mode']
         if mode == 'sensors':
@@ -398,16 +417,14 @@ class Traversal(Node):
             raise InputError(f'bag {path!r} has none of the topics {", ".join(_BAG_TOPICS)}')
         messages.sort(key=lambda x: x[0])
         for rel in sorted({rel for _, rel, _ in messages}):
-            if rel in ('sonar/scan', 'camera/panorama'):
-                qos = sensor_qos
-            elif rel == 'place_fingerprint':
-                qos = conv.fingerprint_qos()
-            else:
-                qos = conv.event_qos()
-            if rel == 'traversal/true_place':
+            if rel == 'traversal/true_place':   # the node's own publisher, as in every mode
+                qos = conv.truth_qos()
                 self._bag_pubs[rel] = self._pub_true
             else:
+                qos = conv.fingerprint_qos() if rel == 'place_fingerprint' else sensor_qos
                 self._bag_pubs[rel] = self._publisher(_BAG_TOPICS[rel], rel, qos)
+            reliable = qos.reliability == ReliabilityPolicy.RELIABLE
+            self._windows[rel] = _AckWindow(self._bag_pubs[rel], qos.depth if reliable else 0)
         self._bag_messages = messages
         self._bag_count = len(messages)
         return next(t for t in _BAG_MAIN if t in self._bag_pubs)
@@ -443,23 +460,63 @@ class Traversal(Node):
         i = 0
         n = len(self._bag_messages)
         while i < n:
-            sent = 0
-            while i < n:
+            stop = time.monotonic() + _TICK_BUDGET
+            while i < n and time.monotonic() < stop:
                 stamp, rel, data = self._bag_messages[i]
-                if rate > 0:
-                    due = (stamp - t0_bag) * 1e-9 / rate
-                    if time.monotonic() - t0 < due:
-                        break
-                elif sent >= _BURST:
+                if rate > 0 and time.monotonic() - t0 < (stamp - t0_bag) * 1e-9 / rate:
+                    break
+                if not self._may_send(rel):     # the rest waits: order across topics
                     break
                 self._bag_pubs[rel].publish(data)
+                self._windows[rel].unacked += 1
                 self.diag.count(f'replayed/{rel}')
                 if rel == 'traversal/true_place':
                     self.visits += 1
                     self.diag.set_value('visits', self.visits)
                 i += 1
-                sent += 1
+            self._bag_seconds = time.monotonic() - t0
             yield
+        # done once the readers have it all: exiting now would lose what is unacknowledged
+        while not all([self._caught_up(rel) for rel in self._windows]):
+            self._bag_seconds = time.monotonic() - t0
+            yield
+
+    def _may_send(self, rel: str) -> bool:
+        """Whether the next message of ``rel`` can go out without losing an earlier one.
+
+        A keep-last writer overwrites its oldest sample, acknowledged or not: at most
+        ``depth`` messages may wait for acknowledgement.
+        """
+        w = self._windows[rel]
+        return w.depth == 0 or w.unacked < w.depth or self._caught_up(rel)
+
+    def _caught_up(self, rel: str) -> bool:
+        """Whether the readers of ``rel`` acknowledged all it sent (or are given up on).
+
+        A reader that acknowledges nothing for ACK_TIMEOUT s is warned about, counted and
+        no longer waited for, until all readers have caught up again.
+        """
+        w = self._windows[rel]
+        if w.depth == 0 or w.unacked == 0:
+            return True
+        if w.pub.wait_for_all_acked(Duration(seconds=0)):
+            if w.unpaced:
+                self.get_logger().info(f'the readers of {rel} acknowledge again')
+            w.unacked, w.since, w.unpaced = 0, None, False
+            return True
+        if w.unpaced:
+            w.unacked = 0                 # ask again a window later
+            return True
+        now = time.monotonic()
+        if w.since is None:
+            w.since = now
+        if now - w.since < ACK_TIMEOUT:
+            return False
+        self.diag.problem('unacknowledged', f'a reader of {rel} acknowledged nothing for '
+                          f'{ACK_TIMEOUT:g} s (gone or stopped?): replaying on without '
+                          f'waiting for it, so readers behind may miss messages')
+        w.unacked, w.since, w.unpaced = 0, None, True
+        return True
 
     # ------------------------------------------------------------------ publishing
     def _publish_scan(self, s: gvg.SimulatedScan, stamp, frame: str) -> None:
@@ -508,10 +565,22 @@ class Traversal(Node):
             self.diag.set_value('finished', True)
             self.diag.publish()
             if self._params['mode'] == 'bag':
-                self.get_logger().info(f'traversal finished: replayed {self._bag_count} '
-                                       f'messages, {self.visits} visits')
+                self.get_logger().info(
+                    f'traversal finished: replayed {self._bag_count} messages, {self.visits} '
+                    f'visits in {self._bag_seconds:.2f} s')
             else:
                 self.get_logger().info(f'traversal finished: {self.visits} visits')
+
+
+@dataclass
+class _AckWindow:
+    """Flow control of one replay publisher (see ``Traversal._may_send``)."""
+
+    pub: Any
+    depth: int                 # its history depth; 0: best effort, nothing to wait for
+    unacked: int = 0           # sent since all were last acknowledged
+    since: float | None = None  # when the window filled up, waiting for acknowledgements
+    unpaced: bool = False      # gave up waiting for a reader that does not acknowledge
 
 
 def _same_kind(path: str, topic: str, msg: Float32MultiArray,
