@@ -176,7 +176,8 @@ from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core._args import make_rng, no_nan_labels, positive_real, real, whole
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.grams import (
-    check_n, check_undirected, check_walk_count, count_walks, walks_of_adjacency)
+    check_n, check_undirected, check_walk_count, count_walks, history_windows,
+    walks_of_adjacency)
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
@@ -1539,8 +1540,7 @@ class ParticleFilter:
                     raise InputError(f'gamma_env history of length {len(g)} is shorter '
                                      f'than n={self.n}')
                 self._gamma_steps = g
-                g = np.lib.stride_tricks.sliding_window_view(g, self.n, axis=0)
-                g = np.ascontiguousarray(np.swapaxes(g, 1, 2))
+                g = np.ascontiguousarray(history_windows(g, self.n))
             elif g.ndim == 3:
                 if g.shape[1] != self.n or g.shape[2] != d or g.shape[0] == 0:
                     raise InputError(f'gamma_env must be (G, n={self.n}, D={d}) grams, '
@@ -1585,8 +1585,7 @@ class ParticleFilter:
         self._hist[:t0] = prior
         self._t0 = t0
         if t0 >= n:
-            g = np.lib.stride_tricks.sliding_window_view(prior, n, axis=0)
-            g = np.swapaxes(g, 1, 2)
+            g = history_windows(prior, n)
             self._gamma = np.empty((max(64, 2 * len(g)), n, self.dim))
             self._gamma[:len(g)] = g
             self._ngram = len(g)
@@ -3277,8 +3276,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     pf._hist = arr.copy()
     pf._t = len(arr)
     if mode == 'online' and len(arr) >= n:
-        g = np.lib.stride_tricks.sliding_window_view(arr, n, axis=0)
-        pf._gamma = np.ascontiguousarray(np.swapaxes(g, 1, 2))
+        pf._gamma = np.ascontiguousarray(history_windows(arr, n))
         pf._ngram = len(pf._gamma)
     p = pf._replay_assignment(seq)
     walk = pf._walk_term(p)
