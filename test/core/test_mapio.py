@@ -481,6 +481,37 @@ def test_replacing_keeps_the_old_file_when_the_write_fails(tmp_path):
     assert target.stat().st_mode & 0o777 == 0o666 & ~mapio._UMASK   # not mkstemp's 0600
 
 
+def test_replacing_all_replaces_every_file_or_none(tmp_path, monkeypatch):
+    a, b = tmp_path / 'a.json', tmp_path / 'b.graphml'
+    a.write_text('old a')
+
+    def left():
+        return sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(RuntimeError):
+        with mapio.replacing_all([a, b]) as (ta, tb):
+            ta.write_text('new a')
+            raise RuntimeError('the second write failed')
+    assert a.read_text() == 'old a' and left() == ['a.json']
+    real_replace = os.replace
+
+    def second_fails(src, dst):
+        if Path(dst) == b:
+            raise PermissionError(13, 'Permission denied')
+        return real_replace(src, dst)
+    monkeypatch.setattr(os, 'replace', second_fails)
+    with pytest.raises(PermissionError):
+        with mapio.replacing_all([a, b]) as (ta, tb):
+            ta.write_text('new a')
+            tb.write_text('new b')
+    monkeypatch.undo()
+    assert a.read_text() == 'old a' and left() == ['a.json']    # a put back
+    with mapio.replacing_all([a, b]) as (ta, tb):
+        ta.write_text('new a')
+        tb.write_text('new b')
+    assert (a.read_text(), b.read_text()) == ('new a', 'new b')
+    assert left() == ['a.json', 'b.graphml']
+
+
 def test_write_replacing_names_the_file_and_turns_os_errors_into_input_errors(tmp_path):
     target = tmp_path / 'out.txt'
     assert mapio.write_replacing(target, lambda tmp: tmp.write_text('x')) == target

@@ -1030,7 +1030,7 @@ def test_save_map_replaces_both_files_or_neither(harness, tmp_path, monkeypatch)
             raise PermissionError(13, 'Permission denied')
         return real_replace(src, dst)
 
-    monkeypatch.setattr(mapper_mod.os, 'replace', failing_replace)
+    monkeypatch.setattr(os, 'replace', failing_replace)
     with pytest.raises(OSError):
         h.mapper.save_map()
     monkeypatch.undo()

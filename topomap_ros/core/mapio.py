@@ -39,6 +39,7 @@ import json
 import math
 import os
 import re
+import shutil
 import stat
 import sys
 import tempfile
@@ -56,7 +57,7 @@ __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
     'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
-    'replace_target', 'replacement_mode', 'write_replacing',
+    'replace_target', 'replacement_mode', 'replacing_all', 'write_replacing',
 ]
 
 
@@ -169,18 +170,88 @@ def replacing(path: PathLike) -> Iterator[Path]:
     OSError
         If the folder does not exist or cannot be written, or from the block.
     """
-    p = replace_target(path)
-    mode = replacement_mode(p)
-    fd, tmp = tempfile.mkstemp(prefix=f'.{p.name}.', suffix='.tmp', dir=p.parent)
-    os.close(fd)
+    with replacing_all([path]) as (tmp,):
+        yield tmp
+
+
+@contextlib.contextmanager
+def replacing_all(paths: Sequence[PathLike]) -> Iterator[list[Path]]:
+    """:func:`replacing` for several files together: all are replaced, or none.
+
+    Parameters
+    ----------
+    paths : sequence of str or path-like
+        The files to write (links followed, as for :func:`replacing`).
+
+    Yields
+    ------
+    list of Path
+        One temporary file per path, next to the file it replaces.
+
+    Raises
+    ------
+    InputError
+        If a path (or a link's target) exists and is not a regular file; nothing is
+        written then.
+    OSError
+        If a folder does not exist or cannot be written, or from the block, or if a
+        file cannot be replaced; the files already replaced are then put back from
+        hard links (or copies) of their old content.
+    """
+    targets = [replace_target(p) for p in paths]
+    staged: list[Path] = []
     try:
-        os.chmod(tmp, mode)
-        yield Path(tmp)
-        os.replace(tmp, p)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+        for target in targets:
+            fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
+                                       dir=target.parent)
+            os.close(fd)
+            staged.append(Path(tmp))
+            os.chmod(tmp, replacement_mode(target))
+        yield list(staged)
+        _replace_all(staged, targets)
+    finally:
+        for tmp in staged:                 # those not moved onto their target
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+
+
+def _replace_all(staged: list[Path], targets: list[Path]) -> None:
+    """Move each staged file onto its target; on a failure put the earlier ones back."""
+    # the last replacement has nothing after it to fail: no second name needed
+    backups = [_second_name(t) for t in targets[:-1]]
+    try:
+        done: list[tuple[Path, Path | None]] = []
+        try:
+            for tmp, target, old in zip(staged, targets, backups + [None]):
+                os.replace(tmp, target)
+                done.append((target, old))
+        except OSError:
+            for target, old in reversed(done):
+                with contextlib.suppress(OSError):
+                    if old is None:
+                        target.unlink()            # it did not exist before
+                    else:
+                        os.replace(old, target)
+            raise
+    finally:
+        for old in backups:
+            if old is not None:
+                with contextlib.suppress(OSError):
+                    old.unlink()
+
+
+def _second_name(target: Path) -> Path | None:
+    """A second name (hard link, else a copy) for an existing ``target``, or None."""
+    if not target.exists():
+        return None
+    fd, name = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.old', dir=target.parent)
+    os.close(fd)
+    os.unlink(name)
+    try:
+        os.link(target, name)
+    except OSError:                    # no hard links here (some network file systems)
+        shutil.copy2(target, name)
+    return Path(name)
 
 
 def write_replacing(path: PathLike, write: Callable[[Path], Any], *,

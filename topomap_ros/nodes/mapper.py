@@ -131,11 +131,8 @@ import functools
 import json
 import math
 import multiprocessing
-import os
-import shutil
 import signal
 import sys
-import tempfile
 import threading
 import time
 import traceback
@@ -168,8 +165,8 @@ from visualization_msgs.msg import MarkerArray
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
-from topomap_ros.core.mapio import (map_to_json, read_map_json, replace_target, replacement_mode,
-                                    write_graphml, write_map_json)
+from topomap_ros.core.mapio import (map_to_json, read_map_json, replacing_all, write_graphml,
+                                    write_map_json)
 from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
@@ -1119,10 +1116,10 @@ class Mapper(Node):
                  if k not in ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'n',
                               'assignment')}
         gml = path.with_suffix('.graphml')
-        _write_together([
-            (path, lambda tmp: write_map_json(tmp, graph, n=data['n'],
-                                              assignment=data['assignment'], extra=extra)),
-            (gml, lambda tmp: write_graphml(tmp, graph))])
+        with replacing_all([path, gml]) as (tmp_json, tmp_gml):
+            write_map_json(tmp_json, graph, n=data['n'], assignment=data['assignment'],
+                           extra=extra)
+            write_graphml(tmp_gml, graph)
         return path, gml
 
     def _srv_save(self, request: Trigger.Request, response: Trigger.Response
@@ -1292,72 +1289,6 @@ class Mapper(Node):
         # under the lock: the consistency thread checks _stop and publishes under it
         with self._lock:
             super().destroy_node()
-
-
-def _write_together(files: list[tuple[Path, Callable[[Path], Any]]]) -> None:
-    """Write each ``(target, write)`` as one: all targets are replaced, or none.
-
-    ``write(tmp)`` writes the content to a temporary file next to its target; the
-    targets are replaced only when every one was written. If a replacement fails after
-    others succeeded, those are put back from hard links (or copies) of the old files.
-
-    Raises
-    ------
-    InputError
-        If a target is not a regular file (a folder, a device; a link is followed),
-        or a file cannot be written (``write``'s error).
-    OSError
-        If a temporary file cannot be made or a target cannot be replaced.
-    """
-    # a link is written through; a folder, device or FIFO is refused
-    files = [(replace_target(target), write) for target, write in files]
-    staged: list[tuple[Path, Path]] = []
-    backups: list[tuple[Path, Path | None]] = []
-    try:
-        for target, write in files:
-            fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
-                                       dir=target.parent)
-            os.close(fd)
-            os.chmod(tmp, replacement_mode(target))   # write() keeps these bits
-            staged.append((Path(tmp), target))
-            write(Path(tmp))
-        for _, target in staged:
-            backups.append((target, _backup(target)))
-        replaced: list[tuple[Path, Path | None]] = []    # (target, its old content)
-        try:
-            for (tmp, target), saved in zip(staged, backups):
-                os.replace(tmp, target)
-                replaced.append(saved)
-        except OSError:
-            for target, old in reversed(replaced):
-                with contextlib.suppress(OSError):
-                    if old is None:
-                        target.unlink()            # it did not exist before
-                    else:
-                        os.replace(old, target)
-            raise
-    finally:
-        for tmp, _ in staged:
-            with contextlib.suppress(OSError):
-                tmp.unlink()                       # those not moved onto their target
-        for _, old in backups:
-            if old is not None:
-                with contextlib.suppress(OSError):
-                    old.unlink()
-
-
-def _backup(target: Path) -> Path | None:
-    """A second name (hard link, else a copy) for an existing ``target``, or None."""
-    if not target.exists():
-        return None
-    fd, name = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.old', dir=target.parent)
-    os.close(fd)
-    os.unlink(name)
-    try:
-        os.link(target, name)
-    except OSError:                    # no hard links here (some network file systems)
-        shutil.copy2(target, name)
-    return Path(name)
 
 
 class _ProcessDied(Exception):
