@@ -621,8 +621,7 @@ class Mapper(Node):
         if self._pf is None:
             return
         pf = self._pf
-        self._cons_job, self._published, self._result_update = None, None, None
-        self._result_processed = self._processed
+        self._new_result()
         no_gram = pf.gamma_size == 0
         if pf.uses_consistency or pf.track_consistency or no_gram:
             # tracked (free) or no gram yet (0): best() costs no Hausdorff computation
@@ -640,6 +639,12 @@ class Mapper(Node):
             return
         self._result = pf._result(p, math.nan)
         self._cons_job = (pf, p, self._result)
+
+    def _new_result(self) -> None:
+        """A result for everything processed so far follows (lock held): nothing is
+        published or being computed for it yet."""
+        self._cons_job, self._published, self._result_update = None, None, None
+        self._result_processed = self._processed
 
     def _consistency_unavailable(self, err: TooManyWalks) -> None:
         self._diag.problem('consistency_unavailable', f'consistency not computed: {err}')
@@ -1179,8 +1184,7 @@ class Mapper(Node):
             if len(self._history) == len(hist):
                 # Publish the replayed map itself (the new filter has seen nothing yet and
                 # would report an unknown current place).
-                self._cons_job, self._published, self._result_update = None, None, None
-                self._result_processed = self._processed
+                self._new_result()
                 self._result = dataclasses.replace(res, assignment=[])
             else:
                 self._refresh_result()
