@@ -610,13 +610,30 @@ def _quiet_signals(flag: list):
             signal.signal(sig, handler)
 
 
+def _new_executor(context):
+    """A SingleThreadedExecutor on ``context`` that fails quietly if the context is down.
+
+    A signal can shut the context down while the executor is being built; its
+    ``__init__`` then raises before setting ``_sigint_gc``, and rclpy's ``__del__``
+    reported the missing attribute as an ignored exception, with a traceback, after the
+    recorder had said "interrupted". With a class default of None there is nothing to
+    destroy.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+
+    class _Executor(SingleThreadedExecutor):
+        _sigint_gc = None
+
+    return _Executor(context=context)
+
+
 def _record(path: Path, out, topics: list, duration, count, plugin, discovery_timeout,
             args, drain) -> dict:
     import rclpy
     from rclpy._rclpy_pybind11 import RCLError, UnknownROSArgsError
     from rclpy.context import Context
     from rclpy.exceptions import NotInitializedException
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
     from rosbags.rosbag2 import Writer
 
@@ -649,7 +666,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
                 node = rclpy.create_node('topomap_bag_recorder', context=context)
             except (RCLError, NotInitializedException) as err:
                 raise refused('cannot start the recorder', err) from None
-            executor = SingleThreadedExecutor(context=context)
+            executor = _new_executor(context)
             executor.add_node(node)
             resolved = []
             for t in topics:

@@ -879,6 +879,28 @@ def test_record_a_topic_given_twice_once(tmp_path):
 
 
 @pytest.mark.ros
+def test_the_recorder_executor_on_a_context_a_signal_shut_down_fails_quietly(monkeypatch):
+    # the flaky half of the test below: a signal shut the context down while the
+    # executor was built, and its __del__ printed an AttributeError traceback
+    import gc
+
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = bag._new_executor(ctx)
+    ex.shutdown()
+    ctx.shutdown()
+    ignored = []
+    monkeypatch.setattr(sys, 'unraisablehook', ignored.append)
+    with pytest.raises(RCLError):
+        bag._new_executor(ctx)
+    gc.collect()
+    assert ignored == []
+
+
+@pytest.mark.ros
 @pytest.mark.parametrize('sig', ['SIGTERM', 'SIGINT'])
 def test_record_interrupted_before_recording_writes_nothing(tmp_path, sig):
     import signal
