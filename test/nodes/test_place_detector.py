@@ -24,7 +24,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import ReliabilityPolicy  # noqa: E402
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Image, LaserScan  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
@@ -675,3 +675,72 @@ def test_a_scan_with_some_invalid_beams_is_still_used(harness):
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
     assert harness.fingerprints[0][1][0] == pytest.approx(1.6, abs=0.02)
     assert det.diag.problems() == {}
+
+
+def _walk_with_images_ahead(harness, det, n_visits, spacing=0.5):
+    """Publish every visit's panorama first, then the walk's scans (a backlogged detector).
+
+    Visit ``k`` is stamped ``t0 + k * spacing``, its panorama exactly so; neighbours are
+    further apart than ``image_max_dt``, so a visit can pair only with its own image.
+    Returns the radii and the images, in visit order.
+    """
+    deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10 * n_visits,
+                      reliability=ReliabilityPolicy.RELIABLE)
+    scan_pub = harness.node.create_publisher(LaserScan, 'sonar/scan', deep)
+    image_pub = harness.node.create_publisher(Image, 'camera/panorama', deep)
+    assert harness.spin_until(lambda: scan_pub.get_subscription_count() > 0
+                              and image_pub.get_subscription_count() > 0, 10)
+    harness.spin_for(0.2)
+    rng = np.random.default_rng(11)
+    t0 = _now_s(harness)
+    images = [rng.integers(0, 256, size=(8, 32, 3), dtype=np.uint8) for _ in range(n_visits)]
+    radii = [1.2 + 0.05 * (k % 10) for k in range(n_visits)]
+    for k, img in enumerate(images):
+        image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t0 + k * spacing)))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == n_visits, 20)
+
+    def scan(s, t):
+        scan_pub.publish(conv.scan_to_msg(s.ranges, s.angle_min, s.angle_increment,
+                                          range_min=s.range_min, range_max=s.range_max,
+                                          stamp=_stamp_at(t)))
+    for k, r in enumerate(radii):
+        t = t0 + k * spacing
+        for j in (3, 2, 1):
+            scan(gvg.corridor_scan(1.0, seed=rng), t - 0.1 * j)
+        scan(gvg.meet_point_scan(r, seed=rng), t)
+        scan(gvg.meet_point_scan(r, seed=rng), t + 0.1)
+    return radii, images
+
+
+def test_images_far_ahead_of_the_scans_are_kept_until_their_visit(harness):
+    # 130 panoramas arrive before any scan (more than the old count-bounded buffer of
+    # 100 held): each is still pairable, so each visit gets its own
+    det = _detector(harness, kind='both', image_timeout=1.0)
+    harness.wait_matched(det)
+    radii, images = _walk_with_images_ahead(harness, det, 130)
+    assert harness.spin_until(lambda: det.diag.counts('visits_detected') == len(radii)
+                              and _value(det, 'visits_pending') == '0', 30)
+    harness.spin_for(1.2)                                # past any visit's image_timeout
+    assert det.diag.problems() == {}
+    assert len(harness.fingerprints) == len(radii)
+    got = np.array([fp for _, fp in harness.fingerprints])
+    assert np.allclose(got[:, 0], radii, atol=0.02)
+    want = np.array([rgb_histogram_3d(img) for img in images])
+    assert np.allclose(got[:, 1:], want, atol=1e-6)      # each its own panorama, in order
+    # the ones no later visit can pair with have left: only the last visit's remains
+    assert _value(det, 'images_buffered') == '1'
+
+
+def test_a_full_image_buffer_drops_the_oldest_and_counts_it(harness):
+    # the memory cap: 8 panoramas ahead of the scans, room for 5; the 3 oldest go
+    # (counted), so their visits miss them; the rest are paired
+    det = _detector(harness, kind='colour', image_buffer=5, image_timeout=0.3)
+    harness.wait_matched(det)
+    _, images = _walk_with_images_ahead(harness, det, 8)
+    assert det.diag.problems('image_buffer_full') == 3
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 3
+                              and len(harness.fingerprints) == 5, 10)
+    harness.spin_for(0.5)
+    assert len(harness.fingerprints) == 5
+    want = np.array([rgb_histogram_3d(img) for img in images[3:]])
+    assert np.allclose(np.array([fp for _, fp in harness.fingerprints]), want, atol=1e-6)

@@ -22,14 +22,24 @@ start-up delay of the sensor source. A full hold drops its oldest fingerprint (c
 ``hold_overflow``); ``hold_unmatched: 0`` publishes at once, as plain ROS does. The number
 held is ``fingerprints_held`` on ``/diagnostics``.
 
-Images are kept in a small time-ordered buffer (``image_buffer``). A visit is paired with
-the image whose stamp is nearest to the first meet scan's stamp, within ``image_max_dt``
-seconds and nearer to this visit than to the previous one. An image stamped within 1 ms of
-the scan (as the traversal node stamps them) is taken at once; otherwise the nearest one is
-taken as soon as a later-stamped image exists, or when the visit's ``image_timeout`` runs
-out. A visit without any eligible image by then is dropped (counted as
-``missing_image``); fingerprints are always published in visit order. The visits still
-waiting for their image are ``visits_pending`` on ``/diagnostics``.
+Images are kept in a buffer ordered by stamp. A visit is paired with the image whose
+stamp is nearest to the first meet scan's stamp, within ``image_max_dt`` seconds and
+nearer to this visit than to the previous one. An image stamped within 1 ms of the scan
+(as the traversal node stamps them) is taken at once; otherwise the nearest one is taken
+as soon as a later-stamped image exists, or when the visit's ``image_timeout`` runs out. A
+visit without any eligible image by then is dropped (counted as ``missing_image``);
+fingerprints are always published in visit order. The visits still waiting for their
+image are ``visits_pending`` on ``/diagnostics``.
+
+An image leaves the buffer once no visit can pair with it: when it is stamped more than
+``image_max_dt`` before the oldest pending visit (with none pending, before the latest
+processed scan; scan stamps are taken to increase). Images that run ahead of a
+backlogged scan stream therefore wait for their visits however far ahead they are: a
+detector behind a fast simulated stream takes one scan and one image in turn, while the
+traversal sends five scans per panorama. ``image_buffer`` caps the images kept, to bound
+memory (500 panoramas of 512x64 rgb8 are about 49 MB): a full buffer drops its oldest
+image, which a visit could still have needed (counted as ``image_buffer_full``). The
+number kept is ``images_buffered`` on ``/diagnostics``.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
@@ -71,6 +81,7 @@ Run::
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 
@@ -104,6 +115,7 @@ _STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'enter_after', 'exit_
                              'image_buffer', 'hold_unmatched'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
+_STAMP_EPS = 1e-6  # s: bisect bounds widened past the rounding of epoch-second floats
 _HOLD_CHECK = 0.05  # s between checks for a first subscriber while fingerprints are held
 
 
@@ -138,7 +150,9 @@ class PlaceDetector(Node):
         p('image_timeout', 1.0, _desc('seconds a visit waits for its panorama', lo=0.0, hi=60.0))
         p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
                                      lo=0.0, hi=60.0))
-        p('image_buffer', 100, _desc('panoramas kept for pairing', lo=1, hi=1000, integer=True))
+        p('image_buffer', 500, _desc('most panoramas kept for pairing, a memory cap (those '
+                                     'no visit can pair with leave at once)', lo=1,
+                                     hi=10000, integer=True))
         p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
                                   'independently of image_height)', lo=0, hi=100000,
                                   integer=True))
@@ -175,13 +189,17 @@ class PlaceDetector(Node):
         self.diag.set_value('kind', self._label)
         self.detector = gvg.PlaceVisitDetector(enter_after=int(prm['enter_after']),
                                                exit_after=int(prm['exit_after']))
-        self._images: deque[tuple[float, np.ndarray]] = deque(maxlen=int(prm['image_buffer']))
+        # panoramas by stamp (two lists, for bisect); bounded by time and image_buffer
+        self._image_stamps: list[float] = []
+        self._images: list[np.ndarray] = []
+        self._scan_stamp: float | None = None     # the latest processed scan's
         self._pending: deque[_Visit] = deque()
         self._last_visit_stamp: float | None = None
         self._held: deque[np.ndarray] = deque()
         self.published = 0
         self.diag.set_value('fingerprints_held', 0)
         self.diag.set_value('visits_pending', 0)   # detected, waiting for their panorama
+        self.diag.set_value('images_buffered', 0)  # panoramas a visit can still pair with
         qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable', reader=True)
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
@@ -263,8 +281,12 @@ class PlaceDetector(Node):
         except InputError as err:
             self.diag.problem('bad_scan', f'dropped a sonar scan: {err}')
             return
-        event = self.detector.update(radius, self._stamp(msg.header))
+        stamp = self._stamp(msg.header)
+        event = self.detector.update(radius, stamp)
+        self._scan_stamp = stamp
         if event is None:
+            if self.kind != 'sonar':
+                self._evict_images()
             return
         self.diag.count('visits_detected')
         if self.kind == 'sonar':
@@ -294,8 +316,47 @@ class PlaceDetector(Node):
             self.diag.problem('bad_image', f'dropped a panorama: {err}')
             return
         self.diag.count('images_received')
-        self._images.append((self._stamp(msg.header), img))
+        self._add_image(self._stamp(msg.header), img)
         self._resolve_pending()
+
+    # ------------------------------------------------------------------ image buffer
+    def _pairable_from(self) -> float | None:
+        """The oldest image stamp a pending or future visit can still pair with.
+
+        Visits start at a processed scan, so none is older than the oldest pending visit,
+        or, with none pending, than the latest scan: an image more than ``image_max_dt``
+        before that is never eligible. ``None`` before the first scan.
+        """
+        ref = self._pending[0].stamp if self._pending else self._scan_stamp
+        if ref is None:
+            return None
+        if self._scan_stamp is not None:
+            ref = min(ref, self._scan_stamp)
+        return ref - float(self._params['image_max_dt']) - _STAMP_EPS
+
+    def _evict_images(self) -> None:
+        """Drop the images no pending or future visit can pair with."""
+        cutoff = self._pairable_from()
+        if cutoff is None:
+            return
+        n = bisect.bisect_left(self._image_stamps, cutoff)
+        if n:
+            del self._image_stamps[:n], self._images[:n]
+            self.diag.set_value('images_buffered', len(self._images))
+
+    def _add_image(self, stamp: float, img: np.ndarray) -> None:
+        """Keep an image in stamp order; a full buffer drops its oldest (memory cap)."""
+        i = bisect.bisect_right(self._image_stamps, stamp)
+        self._image_stamps.insert(i, stamp)
+        self._images.insert(i, img)
+        self._evict_images()
+        if len(self._images) > int(self._params['image_buffer']):
+            # all left can still be paired: the scans lag too far behind the camera
+            self.diag.problem('image_buffer_full',
+                              f'{len(self._images) - 1} panoramas wait for their scans '
+                              f'(image_buffer): dropped the oldest; raise image_buffer')
+            del self._image_stamps[0], self._images[0]
+        self.diag.set_value('images_buffered', len(self._images))
 
     # ------------------------------------------------------------------ pairing
     def _match(self, visit: _Visit, final: bool) -> np.ndarray | None:
@@ -306,16 +367,20 @@ class PlaceDetector(Node):
         the nearest is taken once an image stamped after the visit exists (the camera has
         moved on) or when the visit's ``image_timeout`` runs out (``final``).
         """
-        best, best_dt, later = None, float(self._params['image_max_dt']), False
-        for t, img in self._images:
-            dt = abs(t - visit.stamp)
-            later = later or t > visit.stamp
-            if visit.previous is not None and abs(t - visit.previous) <= dt:
+        max_dt = float(self._params['image_max_dt'])
+        stamps = self._image_stamps
+        lo = bisect.bisect_left(stamps, visit.stamp - max_dt - _STAMP_EPS)
+        hi = bisect.bisect_right(stamps, visit.stamp + max_dt + _STAMP_EPS)
+        best, best_dt = None, max_dt
+        for i in range(lo, hi):
+            dt = abs(stamps[i] - visit.stamp)
+            if visit.previous is not None and abs(stamps[i] - visit.previous) <= dt:
                 continue  # belongs to the previous visit
             if dt <= best_dt:
-                best, best_dt = img, dt
+                best, best_dt = self._images[i], dt
         if best is None:
             return None
+        later = bool(stamps) and stamps[-1] > visit.stamp
         if best_dt <= _EXACT_DT or later or final:
             return best
         return None
@@ -334,6 +399,7 @@ class PlaceDetector(Node):
                 self._publish(np.concatenate(([visit.radius], hist)))
             else:
                 self._publish(hist)
+        self._evict_images()
         self.diag.set_value('visits_pending', len(self._pending))
 
     def _expire_pending(self) -> None:
