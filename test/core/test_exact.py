@@ -503,3 +503,18 @@ def test_a_long_gram_length_is_solved_without_listing_every_path_walk():
     for n in (19, 21, 41):
         res = solve_exact(grams_of_graph(G, n), n, time_limit=5)
         assert (res.status, res.size) == ('optimal', 2), n
+
+
+def test_the_longest_gram_the_cli_takes_is_solved_within_its_time_limit():
+    # counting the path walks exactly took a minute at n = 9999 (n-bit integers), and
+    # the edge clauses rescanned every walk string per length: status 'unknown'
+    n = 9999
+    res = solve_exact({('A',) * n}, n, time_limit=30)
+    assert (res.status, res.size, res.unique) == ('optimal', 2, True)
+    assert res.seconds < 30
+
+
+@pytest.mark.parametrize('n', range(1, 30))
+def test_path_walk_count_stops_at_its_cap(n):
+    cap = 5000
+    assert exact_module._count_path_walks(n, cap) == min(exact_module._count_path_walks(n), cap)

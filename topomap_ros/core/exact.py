@@ -205,7 +205,8 @@ def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int,
     base = max(n_labels, 1)
     if base ** n >= 2 ** 62:
         return None  # codes would overflow int64; the SAT model catches it anyway
-    count = _count_path_walks(n)      # before listing them: about n 2^(n-1)
+    # before listing them: about n 2^(n-1); counted only up to what the limits need
+    count = _count_path_walks(n, cap=20_000_001)
     if count * n > 4_000_000 or len(gamma) * count > 20_000_000:
         return None  # large n (above 15): leave it to the SAT model
     rows = np.array(sorted(gamma), dtype=np.int64)
@@ -226,13 +227,22 @@ def _closure_violation(gamma: set[tuple[int, ...]], n: int, n_labels: int,
     return None
 
 
-def _count_path_walks(n: int) -> int:
-    """How many walks of ``n`` vertices the path ``0 .. n-1`` has (about n 2^(n-1))."""
+def _count_path_walks(n: int, cap: int | None = None) -> int:
+    """How many walks of ``n`` vertices the path ``0 .. n-1`` has (about n 2^(n-1)).
+
+    With ``cap``, ``min(count, cap)``: the count of the exact numbers has n-bit integers
+    and takes a minute at n = 9999, past any time limit.
+    """
     ends = [1] * n                     # walks of the current length ending at each vertex
     for _ in range(n - 1):
+        # every walk extends (each vertex of a path of n >= 2 has a neighbour), so the
+        # total never falls: once at the cap it stays there
+        if cap is not None and sum(ends) >= cap:
+            return cap
         ends = [(ends[j - 1] if j else 0) + (ends[j + 1] if j + 1 < n else 0)
                 for j in range(n)]
-    return sum(ends)
+    total = sum(ends)
+    return total if cap is None else min(total, cap)
 
 
 def _path_walks(n: int) -> list[tuple[int, ...]]:
@@ -451,23 +461,16 @@ class _Model:
                 for t in support:
                     cl.append([-t, x])
         # Upward closure for strings outside the prefix sets: forbid the walk.
-        r = an.r
+        # Each slot's strings, all lengths at once (one pass over P[j] per length made
+        # this O(r^2) per edge: seconds past the time limit at n = 9999).
+        strings = [[((lab[j],), None)] + list(self.P[j].items()) for j in range(len(self.P))]
         for i in range(len(self.slots)):
             self.clock.check()
             for j in self.nbrs[i]:
                 e = self.edge[(i, j)]
-                for length in range(2, r + 2):
-                    for w, p in self._strings_from(j, length - 1):
-                        if (lab[i],) + w not in an.prefixes[length]:
-                            cl.append([-e] if p is None else [-e, -p])
-
-    def _strings_from(self, j: int, length: int):
-        if length == 1:
-            yield (self.lab[j],), None
-            return
-        for w, p in self.P[j].items():
-            if len(w) == length:
-                yield w, p
+                for w, p in strings[j]:
+                    if len(w) <= an.r and (lab[i],) + w not in an.prefixes[len(w) + 1]:
+                        cl.append([-e] if p is None else [-e, -p])
 
     def _gram_clauses(self) -> None:
         an, cl = self.an, self.clauses
