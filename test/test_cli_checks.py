@@ -18,6 +18,7 @@ from _cli_run import assert_one_line_error, run
 from topomap_ros import _cli_util, cli
 from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core import mapio
+from topomap_ros.core.grams import grams_of_graph
 from topomap_ros.experiments import _runner
 
 
@@ -297,6 +298,23 @@ def test_grams_refuses_to_list_too_many_grams(capsys, cycle_map, monkeypatch):
     assert_one_line_error(code, err, f'up to {6 * 2 ** 20:.3g} distinct 21-grams',
                           f'{cli.MAX_LISTED_GRAMS:,}', '--count')
     assert out == ''
+
+
+@pytest.mark.parametrize('weight', ['abc', [1, 2], 0])
+def test_grams_ignores_an_edge_weight_attribute(capsys, tmp_path, monkeypatch, weight):
+    # the listing bound counted walks with the edges' "weight": a string or a list gave a
+    # traceback, and weight 0 a bound of 0 that let any listing through
+    G = nx.cycle_graph(6)
+    nx.set_node_attributes(G, dict(zip(G, ['A', 'B', 'C', 'A', 'B', 'D'])), 'label')
+    nx.set_edge_attributes(G, weight, 'weight')
+    p = tmp_path / 'w.json'
+    mapio.write_map_json(p, G)
+    code, out, err = run(['grams', '--graph', p, '--n', 3], capsys)
+    assert code == 0, err
+    assert out.splitlines() == sorted(' '.join(g) for g in grams_of_graph(G, 3))
+    monkeypatch.setattr('topomap_ros.core.grams.grams_of_graph', None)   # not reached
+    code, out, err = run(['grams', '--graph', p, '--n', 21], capsys)
+    assert_one_line_error(code, err, f'up to {6 * 2 ** 20:.3g} distinct 21-grams')
 
 
 def test_grams_lists_an_aliased_graph_with_many_walks_but_few_grams(capsys, tmp_path):

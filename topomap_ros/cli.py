@@ -442,7 +442,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
 
         from topomap_ros.core.grams import count_walks, grams_of_graph  # noqa: PLC0415
         # distinct grams: at most one per walk, and at most labels ** n
-        bound = count_walks(nx.to_numpy_array(G), n)
+        # weight=None: a walk counts once whatever an edge's "weight" attribute holds
+        bound = count_walks(nx.to_numpy_array(G, weight=None), n)
         try:
             bound = min(bound, float(len(seen)) ** n)
         except OverflowError:   # labels ** n beyond a float: the walks bound it
