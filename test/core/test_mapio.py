@@ -125,6 +125,19 @@ def test_map_to_json_rejects_directed_and_structure_keys():
         mapio.map_to_json(_discrete_map(), extra={'nodes': []})
 
 
+@pytest.mark.parametrize('where, key', [('node', 'id'), ('edge', 'source'),
+                                        ('edge', 'target')])
+def test_map_to_json_refuses_attributes_the_file_uses_for_its_structure(tmp_path, where, key):
+    # they were overwritten by the node id / edge ends and silently lost
+    G = _discrete_map()
+    (G.nodes[0] if where == 'node' else G.edges[next(iter(G.edges))])[key] = 'mine'
+    with pytest.raises(InputError, match=f"'?{key}'? is taken"):
+        mapio.map_to_json(G)
+    with pytest.raises(InputError, match=f"'?{key}'? is taken"):
+        mapio.write_map_json(tmp_path / 'm.json', G)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_map_from_json_does_not_share_the_callers_lists():
     data = {'graph': {'tags': ['a']}, 'nodes': [{'id': 0, 'label': 'A', 'pos': [0.0, 1.0]},
                                                  {'id': 1, 'label': 'B'}],

@@ -651,7 +651,9 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
     Raises
     ------
     InputError
-        If ``G`` is directed or a multigraph, a node has no label or one that
+        If ``G`` is directed or a multigraph, a node has an attribute ``"id"`` or an
+        edge one named ``"source"`` or ``"target"`` (the file's own keys), a node has no
+        label or one that
         :func:`read_map_json` would refuse (NaN, the empty string, a tuple holding a
         list, ...), a node id holds NaN or an infinity, ``n`` is not an odd integer
         >= 1, an assignment entry is not a node of ``G``, ``extra`` shadows a
@@ -684,6 +686,16 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
         n = check_n(n)
     for node in G:
         _check_finite_id(node)
+    # the layout below would overwrite these attributes with the ids, losing their values
+    for node, attrs in G.nodes(data=True):
+        if 'id' in attrs:
+            raise InputError(f"node {node!r}: attribute 'id' is taken; map JSON stores the "
+                             f'node id under it')
+    for u, v, attrs in G.edges(data=True):
+        taken = sorted({'source', 'target'} & set(attrs))
+        if taken:
+            raise InputError(f'edge {u!r}-{v!r}: attribute {taken[0]!r} is taken; map JSON '
+                             f'stores the edge ends under "source" and "target"')
     # networkx's node-link layout, built here: the keyword naming "edges" changed in
     # networkx 3.4 and a ROS install's networkx may be older (Ubuntu 24.04: 3.2)
     data = {'directed': False, 'multigraph': False, 'graph': dict(G.graph),
