@@ -369,6 +369,14 @@ def test_a_history_must_be_a_sequence():
         solve_exact_history(None, 3)
 
 
+def test_a_disconnected_environment_is_not_identifiable_among_connected_maps():
+    # solve_exact proves no connected map of <= |V| vertices exists: that is decided
+    # (False), not "undecided within the time limit" (None)
+    G = labelled([(0, 1), (2, 3)], dict(enumerate('ABCD')))
+    assert identifiable(G, 3, connected=True) is False
+    assert identifiable(G, 3) is True          # default: connected as G_env is
+
+
 def test_isolated_vertex_is_never_identifiable():
     G = path('AB')
     G.add_node(7, label='C')

@@ -984,6 +984,10 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
     res = solve_exact(gamma, n, time_limit=time_limit, check_unique=True,
                       max_vertices=G_env.number_of_nodes(), connected=connected,
                       minimize_edges=minimize_edges, solver=solver)
+    if res.status == 'infeasible':
+        # decided: no map of at most |V| vertices qualifies (G_env itself is no
+        # connected map when connected=True is asked of a disconnected one)
+        return False
     if res.status != 'optimal':
         return None
     if res.size < G_env.number_of_nodes():
