@@ -46,6 +46,18 @@ def test_distance_of_unbroadcastable_or_non_numeric_input_is_an_input_error(kind
         s.distance([['a'] * s.dim], np.zeros(s.dim))
 
 
+@pytest.mark.parametrize('bad', [[['1.5']], [[True]], [[1.0], [2.0, 3.0]]])
+def test_pairwise_and_distance_refuse_what_is_no_array_of_numbers(bad):
+    # text was read as numbers and bools as 0/1; pairwise raised numpy's ValueError
+    s = FingerprintSpace('sonar_radius')
+    with pytest.raises(InputError, match='numeric'):
+        s.pairwise(bad)
+    with pytest.raises(InputError, match='numeric'):
+        s.pairwise(np.zeros((1, 1)), bad)
+    with pytest.raises(InputError, match='numeric'):
+        s.distance(bad, np.zeros(1))
+
+
 def test_histogram_distance_is_total_variation():
     s = FingerprintSpace('rgb_hist_5x5x5')
     assert s.dim == 125

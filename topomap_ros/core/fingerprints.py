@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from topomap_ros.core._args import fingerprint_array, positive_real, real
+from topomap_ros.core._args import fingerprint_array, positive_real, real, refuse_non_numbers
 from topomap_ros.core.errors import InputError
 
 __all__ = [
@@ -327,6 +327,16 @@ MAX_RADIUS = 100.0
 HIST_SUM_TOLERANCE = 1e-3
 
 
+def _numeric(what: str, x: object) -> np.ndarray:
+    """``x`` as float64 for a distance; InputError where numpy would read text or bools
+    as numbers or raise its own ValueError (ragged rows)."""
+    refuse_non_numbers(f'an argument of {what}', x)
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InputError(f'{what} needs numeric arrays: {err}') from None
+
+
 @dataclass(frozen=True)
 class _Part:
     kind: str
@@ -541,14 +551,10 @@ class FingerprintSpace:
         Raises
         ------
         InputError
-            If ``a`` or ``b`` is not numeric, its last axis is not D, or the leading
-            axes do not broadcast.
+            If ``a`` or ``b`` is not numeric (ragged rows, text such as ``'1.5'``,
+            bools), its last axis is not D, or the leading axes do not broadcast.
         """
-        try:
-            a = np.asarray(a, dtype=np.float64)
-            b = np.asarray(b, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InputError(f'distance needs numeric arrays: {err}') from None
+        a, b = _numeric('distance', a), _numeric('distance', b)
         if a.ndim == 0 or b.ndim == 0 or a.shape[-1] != self.dim or b.shape[-1] != self.dim:
             raise InputError(f'distance needs (..., {self.dim}) arrays for kind '
                              f'{self.kind!r}, got {a.shape} and {b.shape}')
@@ -584,10 +590,11 @@ class FingerprintSpace:
         Raises
         ------
         InputError
-            If ``A`` or ``B`` is not 2-D or their rows are not of length D.
+            If ``A`` or ``B`` is not numeric (ragged rows, text, bools), not 2-D, or
+            their rows are not of length D.
         """
-        A = np.asarray(A, dtype=np.float64)
-        B = A if B is None else np.asarray(B, dtype=np.float64)
+        A = _numeric('pairwise', A)
+        B = A if B is None else _numeric('pairwise', B)
         if A.ndim != 2 or B.ndim != 2:
             raise InputError(f'pairwise needs 2-D arrays, got {A.shape} and {B.shape}')
         return self.distance(A[:, None, :], B[None, :, :])
