@@ -1130,6 +1130,38 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
     assert h.call('reset').success                 # the accepted map starts a session
 
 
+@pytest.mark.parametrize('kind', [['sonar_radius'], {'name': 'sonar_radius'}])
+def test_a_map_whose_kind_is_not_a_name_is_refused_and_the_node_goes_on(harness, tmp_path,
+                                                                          kind):
+    # Before, canonical_kind's cache raised TypeError (unhashable): a runtime
+    # set_parameters or ~/reset ended the node, start-up printed a traceback.
+    def with_kind(path: Path) -> str:
+        path.write_text(json.dumps({
+            'directed': False, 'multigraph': False, 'graph': {}, 'kind': kind,
+            'nodes': [{'id': 0, 'label': [1.0]}, {'id': 1, 'label': [2.0]}],
+            'edges': [{'source': 0, 'target': 1}]}))
+        return str(path)
+
+    bad = with_kind(tmp_path / 'bad.json')
+    h = harness()
+    m = h.mapper
+    r = m.set_parameters([Parameter('initial_map', value=bad)])[0]
+    assert not r.successful and '"kind" must be a fingerprint kind name' in r.reason
+    assert m.get_parameter('initial_map').value == ''
+    with pytest.raises(InputError, match='^parameter initial_map: .*"kind" must be'):
+        Mapper(context=h.ctx, node_name='mapper_bad_kind',
+               parameter_overrides=[Parameter('initial_map', value=bad)])
+    # a good file set, then replaced by the bad one before ~/reset: the reset fails
+    # with the reason and the session goes on
+    path = _map_file(tmp_path / 'later.json', [[1.0], [2.0]])
+    assert m.set_parameters([Parameter('initial_map', value=path)])[0].successful
+    with_kind(Path(path))
+    res = h.call('reset')
+    assert not res.success and '"kind" must be a fingerprint kind name' in res.message
+    h.publish('sonar_radius', [1.5])
+    assert h.spin_until(lambda: h.maps and h.maps[-1]['processed'] == 1, 10.0)
+
+
 def test_frame_id_and_publish_markers_redraw_the_latest_map_at_once(harness):
     h = harness()
     h.publish('sonar_radius', [1.2])

@@ -573,6 +573,11 @@ class Mapper(Node):
             graph, meta = read_map_json(path)
             if not kind:
                 kind = meta.get('kind') or ''
+                if not isinstance(kind, str):
+                    # a list or object would reach canonical_kind's cache as a
+                    # TypeError and end the node (set_parameters, ~/reset)
+                    raise InputError(f'{path}: "kind" must be a fingerprint kind name, '
+                                     f'got {json.dumps(kind)}')
             if not kind and graph.number_of_nodes():
                 dim = np.asarray(next(iter(graph.nodes(data='label')))[1]).size
                 kind = {1: 'sonar_radius', 125: 'rgb_hist_5x5x5',
