@@ -1,7 +1,8 @@
 # Parameters of the `mapper` node (place fingerprints -> topological map).
 # Load with:  mapper --ros-args --params-file config/mapper.yaml
 # "next reset": read when the filter is built (start-up, ~/reset, ~/reinduce);
-# "live": also applied to the running filter at once; everything else applies at once.
+# "live": also applied to the running filter at once; "start-up": a change is
+# refused (restart the node); everything else applies at once.
 /**:
   ros__parameters:
     n: 5                       # gram length, odd >= 1 (paper: 5-consistency) [next reset]
@@ -21,5 +22,5 @@
     reinduce_idle: 2.0         # s without a fingerprint, then re-induce as ~/reinduce does; 0 = never
     reinduce_max_history: 2000 # longest history re-induced when idle (longer: ~/reinduce only)
     publish_period: 0.25       # s, longest gap between map publications while catching up
-    queue_depth: 0             # place_fingerprint depth: 0 = keep all, else >= 100 [read-only]
-    diagnostics_period: 1.0    # s between /diagnostics reports              [read-only]
+    queue_depth: 0             # place_fingerprint depth: 0 = keep all, else >= 100 [start-up]
+    diagnostics_period: 1.0    # s between /diagnostics reports              [start-up]

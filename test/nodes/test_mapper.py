@@ -1162,6 +1162,21 @@ def test_a_map_whose_kind_is_not_a_name_is_refused_and_the_node_goes_on(harness,
     assert h.spin_until(lambda: h.maps and h.maps[-1]['processed'] == 1, 10.0)
 
 
+def test_start_up_parameters_accept_their_current_value(harness):
+    # Before, read_only refused even the current value, so `ros2 param load` of the
+    # file the mapper started with reported queue_depth and diagnostics_period failed.
+    h = harness(queue_depth=100)
+    m = h.mapper
+    same = m.set_parameters([Parameter('queue_depth', value=100),
+                             Parameter('diagnostics_period', value=0.1)])
+    assert [r.successful for r in same] == [True, True]
+    for name, value in (('queue_depth', 200), ('diagnostics_period', 0.5)):
+        r = m.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful and f'{name} is read at start-up' in r.reason
+    assert m.get_parameter('queue_depth').value == 100
+    assert m.get_parameter('diagnostics_period').value == 0.1
+
+
 def test_frame_id_and_publish_markers_redraw_the_latest_map_at_once(harness):
     h = harness()
     h.publish('sonar_radius', [1.2])

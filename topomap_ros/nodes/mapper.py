@@ -120,7 +120,8 @@ the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
 ``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once (a new
 ``frame_id``, or ``publish_markers`` turned on, redraws the latest map's markers).
-``queue_depth`` and ``diagnostics_period`` are read-only.
+``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
+setting the current value is accepted (``ros2 param load`` of the start-up file).
 Invalid values are rejected with a reason (e.g. an even ``n``).
 """
 
@@ -173,7 +174,7 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import BAD_PARAMETER, shutdown_rclpy, start_node
+from topomap_ros.nodes._main import BAD_PARAMETER, shutdown_rclpy, start_node, startup_change
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -212,6 +213,8 @@ _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'i
 #: ... of which these start a session: ~/reinduce keeps the session's.
 _SESSION_PARAMS = ('kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
+#: Read when the node starts only (the subscription depth, the diagnostics timer).
+_STARTUP_PARAMS = ('queue_depth', 'diagnostics_period')
 
 
 @functools.lru_cache(maxsize=64)   # every message names its kind; few are ever seen
@@ -427,9 +430,9 @@ class Mapper(Node):
                                              '(longer: ~/reinduce only)',
                                              integer=(0, 100000000)))
         p('queue_depth', 0, desc(f'place_fingerprint subscription depth, 0 = keep all, '
-                                 f'else >= {MIN_QUEUE_DEPTH}',
-                                 read_only=True, integer=(0, 1000000)))
-        p('diagnostics_period', 1.0, desc('s between /diagnostics reports', read_only=True,
+                                 f'else >= {MIN_QUEUE_DEPTH} (start-up only)',
+                                 integer=(0, 1000000)))
+        p('diagnostics_period', 1.0, desc('s between /diagnostics reports (start-up only)',
                                           floating=(0.01, 3600.0)))
 
     def _check(self, name: str, value: Any) -> str | None:
@@ -491,6 +494,13 @@ class Mapper(Node):
         return None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # not read_only: that also refuses the current value, so ``ros2 param load`` of
+        # the file the node started with failed (the other nodes accept it too)
+        reason = startup_change({name: self.get_parameter(name).value
+                                 for name in _STARTUP_PARAMS}, params,
+                                lambda name: name not in _STARTUP_PARAMS)
+        if reason:
+            return SetParametersResult(successful=False, reason=reason)
         for prm in params:
             reason = self._check(prm.name, prm.value)
             if reason:
