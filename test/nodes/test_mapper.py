@@ -582,6 +582,7 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
                                ('sigma_c', 1e-9, 'sigma_c must be >= 1e-06'),
                                ('map_path', '', 'map_path must name the JSON file'),
                                ('map_path', str(tmp_path / 'm.graphml'), 'JSON file'),
+                               ('map_path', str(tmp_path), 'is a folder'),
                                ('frame_id', '', 'frame_id must be a tf2 frame name'),
                                ('frame_id', '/map', 'no leading /')):
         r = m.set_parameters([Parameter(name, value=value)])[0]
@@ -591,6 +592,8 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
     assert not r.successful and 'label' in r.reason
     with pytest.raises(InputError, match='must name the JSON file'):
         m.save_map(tmp_path / 'm.graphml')
+    with pytest.raises(InputError, match='is a folder'):
+        m.save_map(tmp_path)
     (tmp_path / 'file').write_text('x')
     with pytest.raises(InputError, match='is not a folder'):
         m.save_map(tmp_path / 'file' / 'm.json')
