@@ -754,6 +754,11 @@ def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(ha
     graph, meta = read_map_json(target)
     assert meta['consistency'] is None
     assert graph.number_of_nodes() == len(data['nodes'])
+    # ~/reinduce too: before, it failed with "too many walks" at such an n
+    resp = h.call('reinduce')
+    assert resp.success, resp.message
+    assert h.spin_until(lambda: h.maps[-1]['update'] > data['update'], 10.0)
+    assert h.maps[-1]['consistency'] is None and len(h.maps[-1]['nodes']) >= 3
 
 
 def test_the_node_keeps_mapping_and_answering_while_reinduce_runs(harness, monkeypatch,

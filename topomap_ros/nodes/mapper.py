@@ -70,7 +70,9 @@ Consistency-weighted filter (``sigma_c`` > 0)
 When a child map has too many walks of n vertices for its Hausdorff distance (a large
 ``n``), that fingerprint is mapped without the consistency term (counted as
 ``problem/consistency_unavailable``, warned once) instead of being lost; its map is
-published with ``"consistency": null``.
+published with ``"consistency": null``. Without ``sigma_c`` only that report needs the
+walks, so the online and the re-induced (``~/reinduce``) maps of any ``n`` are published
+with ``"consistency": null`` and the same count; with ``sigma_c``, ``~/reinduce`` fails.
 
 Re-induction when idle
 ----------------------
@@ -1186,9 +1188,16 @@ class Mapper(Node):
             raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '
                              f'is shorter than n={kw["n"]}')
         t0 = time.perf_counter()
+        # too_many_walks: with a large n the replayed map comes without its consistency
+        # (only the report needs the walks), as the online map does
         res = self._induce(hist, kw.pop('n'), dict(mode='replay', space=space,
-                                                   initial_map=initial, **kw))
+                                                   initial_map=initial,
+                                                   too_many_walks='nan', **kw))
         seconds = time.perf_counter() - t0
+        if math.isnan(res.consistency):
+            self._diag.problem('consistency_unavailable',
+                               f'consistency not computed: the re-induced map has too many '
+                               f'walks of {res.n} vertices')
         with self._lock:
             if generation != self._generation:
                 raise InputError('the mapper was reset during the re-induction')
