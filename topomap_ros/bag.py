@@ -30,10 +30,12 @@ Record live topics (any nodes running, e.g. a traversal and a place detector)::
         [--storage sqlite3|mcap] [--ros-args -r __ns:=/robot1]
 
 It stops after ``--duration`` seconds, after ``--count`` messages on the first topic, or
-on Ctrl-C or SIGTERM, and always closes the bag properly (interrupted before recording
-started, it writes none and exits 130). Relative topic names are resolved in the
-recorder's namespace. Types of the topics of this package are known; other topics are
-looked up in the ROS graph.
+on Ctrl-C or SIGTERM, and always closes the bag properly. Recording starts once every
+topic is subscribed, with the log line ``recording TOPICS to OUT``; interrupted before
+(while it imports, looks up the topics' types or waits for their publishers), it writes
+no bag and exits 130. Relative topic names are resolved in the recorder's namespace.
+Types of the topics of this package are known; other topics are looked up in the ROS
+graph.
 
 Show what a bag holds::
 
@@ -553,7 +555,8 @@ def record_bag(out: str | Path, topics: Sequence[str], *, duration: float | None
         arguments, an existing ``out`` or one that cannot be written, or a topic whose
         type cannot be found (one line each).
     KeyboardInterrupt
-        If interrupted (Ctrl-C, SIGTERM) before recording started; no bag is written.
+        If interrupted (Ctrl-C, SIGTERM) before recording started, i.e. before every
+        topic was subscribed (the ``recording ...`` log line); no bag is written.
     """
     topics = [topics] if isinstance(topics, str) else list(topics)
     if not topics:
@@ -663,6 +666,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
         node = executor = writer = None
         counts: dict[str, int] = {}
         failed = True
+        started = False       # every topic subscribed: from here on the bag is kept
         try:
             try:
                 node = rclpy.create_node('topomap_bag_recorder', context=context)
@@ -714,6 +718,9 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
 
                 node.create_subscription(cls, name, callback,
                                          _subscription_qos(node, rel, name), raw=True)
+            if not running():
+                raise _Interrupted    # with some topics only: not the bag asked for
+            started = True
             node.get_logger().info(f'recording {", ".join(n for _, n, _, _ in resolved)} '
                                    f'to {out}')
             t_end = None if duration is None else time.monotonic() + duration
@@ -736,7 +743,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
         finally:
             try:
                 if writer is not None and writer.storage is not None:
-                    if failed:
+                    if failed or not started:
                         writer.abort()    # the staged bag is removed anyway
                     else:
                         writer.close()
@@ -746,7 +753,7 @@ def _record(path: Path, out, topics: list, duration, count, plugin, discovery_ti
                 if node is not None:
                     node.destroy_node()
                 shutdown_rclpy(context)
-    if writer is None:
+    if not started:
         raise KeyboardInterrupt       # interrupted before recording started: no bag
     return counts
 

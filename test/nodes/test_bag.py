@@ -947,6 +947,37 @@ def test_record_interrupted_before_recording_writes_nothing(tmp_path, sig):
     assert _left_behind(tmp_path) == []
 
 
+@pytest.mark.ros
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('at', ['first connection', 'second topic'])
+def test_record_interrupted_while_subscribing_writes_nothing(tmp_path, capsys, monkeypatch,
+                                                             sig, at):
+    # a real signal after the storage file was made, before every topic was subscribed;
+    # before: the bag was kept with the topics subscribed so far (here one of two), no
+    # "recording" line and exit 0
+    import os
+    import signal
+
+    from rosbags.rosbag2 import Writer
+    owner, name, nth = {'first connection': (Writer, 'add_connection', 1),
+                        'second topic': (bag, '_subscription_qos', 2)}[at]
+    calls = [0]
+    real = getattr(owner, name)
+
+    def signalled(*args, **kwargs):
+        calls[0] += 1
+        if calls[0] == nth:
+            os.kill(os.getpid(), getattr(signal, sig))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, signalled)
+    rc, err = _cli(['record', '--out', str(tmp_path / 'r'), '--topics', 'place_fingerprint',
+                    'traversal/true_place'], capsys)
+    assert calls[0] >= nth
+    assert rc == 130 and err == ['topomap_ros.bag: interrupted'], err
+    assert _left_behind(tmp_path) == []
+
+
 # --------------------------------------------------------------------------- staging
 
 def test_a_complete_bag_leaves_no_staging_folder(tmp_path):
