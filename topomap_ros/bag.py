@@ -45,7 +45,10 @@ Replay a bag (recorded speed; ``playback_rate`` multiplies it, 0 = as fast as po
 
     traversal --ros-args -p mode:=bag -p bag_path:=walk_bag -p playback_rate:=0.0
 
-Exit codes: 0 done, 2 bad input (one line on stderr, no traceback), 130 interrupted.
+Exit codes: 0 done (also a recording stopped by a signal), 2 bad input (one line on
+stderr, no traceback), 130 interrupted before anything was written (the line
+``topomap_ros.bag: interrupted`` on stderr, no traceback, from the first of the module's
+imports on).
 
 A bag is written in a hidden sibling folder (``.NAME.XXXXXXXX.partial``) and renamed to
 ``--out`` only once it is complete: bad input, an unwritable target, a full disk or an
@@ -57,6 +60,13 @@ Python API
 """
 
 from __future__ import annotations
+
+if __name__ == '__main__':
+    # python -m topomap_ros.bag: this copy only hands over to the module imported with
+    # the signals deferred, so that a Ctrl-C during its imports exits as one later does
+    import sys
+    from topomap_ros._signals import run_main
+    sys.exit(run_main('topomap_ros.bag', 'topomap_ros.bag'))
 
 import argparse
 import contextlib
@@ -76,7 +86,7 @@ import numpy as np
 from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
                                    non_negative_arg, one_line_parser, positive_arg, rcl_text,
                                    seed_arg, split_ros_args)
-from topomap_ros._signals import sigterm_interrupts
+from topomap_ros._signals import deferred_signals, sigterm_interrupts
 from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
 
@@ -816,18 +826,45 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+#: What each command imports on its way (the slow imports), by main() up front.
+_COMMAND_MODULES = {
+    'synth': ('rosbags.rosbag2', 'rosbags.typesys', 'topomap_ros.core.fingerprints',
+              'topomap_ros.core.wean_hall', 'topomap_ros.core.environments'),
+    'record': ('rosbags.rosbag2', 'rosbags.typesys', 'rclpy', 'rclpy.executors',
+               'rclpy.signals', 'rclpy.qos', 'topomap_ros.nodes._main',
+               'topomap_ros.nodes.conversions'),
+    'info': ('rosbags.rosbag2',),
+}
+
+
+def _import_for(command: str) -> None:
+    """Import what ``command`` needs with the signals deferred (see ``deferred_signals``).
+
+    A Ctrl-C in the middle of an import can come out as an ImportError traceback; held
+    back to the end of the imports it is a plain interruption.
+    """
+    import importlib
+
+    with deferred_signals():
+        for module in _COMMAND_MODULES[command]:
+            importlib.import_module(module)
+        if command != 'info':
+            _typestore()                  # loads the Jazzy message definitions
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line entry point; returns the exit code."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args: list[str] = []
-    if '--ros-args' in argv:
-        k = argv.index('--ros-args')
-        argv, ros_args = argv[:k], argv[k:]
-    args = _parser().parse_args(argv)
     try:
         # SIGTERM removes a staged bag as Ctrl-C does (while recording, rclpy's handlers
         # and _quiet_signals take both over: the bag is closed and kept)
         with sigterm_interrupts():
+            argv = list(sys.argv[1:] if argv is None else argv)
+            ros_args: list[str] = []
+            if '--ros-args' in argv:
+                k = argv.index('--ros-args')
+                argv, ros_args = argv[:k], argv[k:]
+            args = _parser().parse_args(argv)
+            _import_for(args.command)
             return _run(args, ros_args)
     except InputError as err:
         print(f'topomap_ros.bag: error: {err}', file=sys.stderr)
@@ -857,6 +894,3 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         print(f'{info["messages"]} messages, {info["duration"]:.3f} s')
     return 0
 
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -938,10 +938,11 @@ def test_record_interrupted_before_recording_writes_nothing(tmp_path, sig):
         if rec.poll() is None:
             rec.kill()
             rec.wait()
-    # -SIGINT: when the KeyboardInterrupt struck in code that C ran through PyRun_* (while
-    # importing), CPython ends the process by SIGINT after main() returned 130 (its
-    # "unhandled KeyboardInterrupt" flag); a shell shows both as 130
-    assert rec.returncode in (130, -signal.SIGINT), err
+    # before, also -SIGINT: a KeyboardInterrupt in code that exec() ran from a string
+    # (dataclasses, while importing) set CPython's "unhandled KeyboardInterrupt" flag, and
+    # it ended the process by SIGINT after main() returned 130; now the recorder's imports
+    # are done, with the signals deferred, before the staging folder is made
+    assert rec.returncode == 130, err
     assert err.strip().splitlines()[-1] == 'topomap_ros.bag: interrupted', err
     assert 'Traceback' not in err
     assert _left_behind(tmp_path) == []
@@ -976,6 +977,88 @@ def test_record_interrupted_while_subscribing_writes_nothing(tmp_path, capsys, m
     assert calls[0] >= nth
     assert rc == 130 and err == ['topomap_ros.bag: interrupted'], err
     assert _left_behind(tmp_path) == []
+
+
+def test_deferred_signals_hold_sigint_and_sigterm_to_the_end_of_the_block():
+    import os
+    import signal
+
+    from topomap_ros._signals import deferred_signals, sigterm_interrupts
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    got = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred_signals():
+            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGINT)
+            got.append('still inside')    # not interrupted here
+    assert got == ['still inside']
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    with pytest.raises(KeyboardInterrupt):
+        with sigterm_interrupts(), deferred_signals():
+            os.kill(os.getpid(), signal.SIGTERM)
+            got.append('still inside')
+    assert got == ['still inside'] * 2
+    with deferred_signals():              # nothing came: nothing raised
+        pass
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+_STALL = """\
+import importlib.abc, os, sys, time
+
+class Stall(importlib.abc.MetaPathFinder):
+    # holds the first import of one module until the test has sent its signal
+    def find_spec(self, name, path=None, target=None):
+        if name == os.environ['STALL_ON']:
+            sys.meta_path.remove(self)
+            open(os.environ['STALL_MARK'], 'w').close()
+            deadline = time.monotonic() + 30
+            while not os.path.exists(os.environ['STALL_GO']) and time.monotonic() < deadline:
+                time.sleep(0.01)
+        return None
+
+sys.meta_path.insert(0, Stall())
+"""
+
+
+@pytest.mark.parametrize('argv, module, sig', [
+    (['synth', '--out', 'b', '--length', '3', '--seed', '1'], 'numpy', 'SIGINT'),
+    (['synth', '--out', 'b', '--length', '3', '--seed', '1'], 'numpy', 'SIGTERM'),
+    (['record', '--out', 'b', '--topics', 'place_fingerprint'], 'rclpy', 'SIGINT'),
+])
+def test_a_signal_during_the_imports_is_an_interruption(tmp_path, argv, module, sig):
+    # python -m topomap_ros.bag signalled while it imports (numpy: the module's own
+    # imports; rclpy: the recorder's); before: a KeyboardInterrupt traceback and death
+    # by SIGINT, or death by SIGTERM
+    import os
+    import signal
+    hook = tmp_path / 'hook'
+    hook.mkdir()
+    (hook / 'sitecustomize.py').write_text(_STALL)
+    work = tmp_path / 'work'
+    work.mkdir()
+    mark, go = tmp_path / 'stalled', tmp_path / 'go'
+    env = dict(os.environ, STALL_ON=module, STALL_MARK=str(mark), STALL_GO=str(go),
+               PYTHONPATH=os.pathsep.join([str(hook), os.environ.get('PYTHONPATH', '')]))
+    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.bag', *argv], cwd=work,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not mark.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert mark.exists(), proc.communicate()
+        proc.send_signal(getattr(signal, sig))
+        time.sleep(0.1)               # delivered while the import is still held
+        go.touch()
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    assert err.splitlines() == ['topomap_ros.bag: interrupted'], err
+    assert out == '' and _left_behind(work) == []
 
 
 # --------------------------------------------------------------------------- staging
