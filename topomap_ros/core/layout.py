@@ -12,6 +12,8 @@ The first layout of a graph (no previous positions) is a seeded
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 from collections.abc import Hashable, Mapping
 from numbers import Real
@@ -27,6 +29,9 @@ __all__ = ['incremental_layout', 'Layout']
 
 Position = tuple[float, float]
 SeedLike = int | np.random.Generator | None
+
+# elements of one block of the relaxation's (rows, N) arrays
+_BLOCK_ELEMENTS = 1 << 18
 
 
 def _scale_to_spacing(G: nx.Graph, pos: dict[Hashable, np.ndarray], spacing: float
@@ -56,26 +61,44 @@ def _fresh_layout(G: nx.Graph, spacing: float, rng: np.random.Generator
     return _scale_to_spacing(G, pos, spacing)
 
 
-def _relax(P: np.ndarray, A: np.ndarray, movable: np.ndarray, spacing: float,
-           iterations: int) -> np.ndarray:
-    """Fruchterman-Reingold steps moving only the ``movable`` rows of ``P``."""
-    if not movable.any() or iterations <= 0:
+def _relax(P: np.ndarray, neighbours: list[np.ndarray], movable: np.ndarray,
+           spacing: float, iterations: int) -> np.ndarray:
+    """Fruchterman-Reingold steps moving only the rows ``movable`` (indices) of ``P``.
+
+    ``neighbours[r]`` holds the indices of the vertices adjacent to ``movable[r]``. Forces
+    are computed for the movable rows only (the fixed ones never move), in blocks of rows
+    so that memory stays O(block * N); each row's sums are those of the full N x N
+    computation, so the result does not depend on the blocks.
+    """
+    if movable.size == 0 or iterations <= 0:
         return P
     P = P.copy()
     k = spacing
     t0 = 0.5 * spacing
+    n = P.shape[0]
+    block = max(1, _BLOCK_ELEMENTS // n)
+    chunks = []
+    for lo in range(0, movable.size, block):
+        rows = movable[lo:lo + block]
+        nb = neighbours[lo:lo + block]
+        r = np.repeat(np.arange(rows.size), [len(x) for x in nb])
+        chunks.append((lo, rows, r, np.concatenate(nb).astype(np.intp, copy=False)))
+    disp = np.empty((movable.size, 2))
     for it in range(iterations):
-        delta = P[:, None, :] - P[None, :, :]                      # (N, N, 2)
-        dist = np.sqrt((delta ** 2).sum(axis=-1))
-        np.fill_diagonal(dist, k)          # delta is 0 there: no self force
-        dist = np.maximum(dist, 1e-3 * k)
-        rep = (k * k / dist ** 2)[:, :, None] * delta               # along unit * k^2/d
-        att = (A * dist / k)[:, :, None] * delta                   # along unit * d^2/k
-        disp = rep.sum(axis=1) - att.sum(axis=1)
+        for lo, rows, r, c in chunks:
+            delta = P[rows, None, :] - P[None, :, :]                # (b, N, 2)
+            dist = np.sqrt((delta ** 2).sum(axis=-1))
+            dist[np.arange(rows.size), rows] = k   # delta is 0 there: no self force
+            dist = np.maximum(dist, 1e-3 * k)
+            A = np.zeros((rows.size, n))
+            A[r, c] = 1.0
+            rep = (k * k / dist ** 2)[:, :, None] * delta           # along unit * k^2/d
+            att = (A * dist / k)[:, :, None] * delta               # along unit * d^2/k
+            disp[lo:lo + rows.size] = rep.sum(axis=1) - att.sum(axis=1)
         norm = np.sqrt((disp ** 2).sum(axis=-1))
         t = t0 * (1.0 - it / iterations)
         step = np.where(norm > 0, np.minimum(norm, t) / np.maximum(norm, 1e-12), 0.0)
-        P[movable] += disp[movable] * step[movable, None]
+        P[movable] += disp * step[:, None]
     return P
 
 
@@ -96,6 +119,66 @@ def _position(node: Hashable, xy: Any) -> np.ndarray:
     if p.shape != (2,) or not np.isfinite(p).all():    # NaN would spread to new vertices
         raise InputError(f'position of {node!r} must be two finite numbers, got {xy!r}')
     return p
+
+
+def _adjacent(G: nx.Graph, v: Hashable) -> Any:
+    """Every vertex joined to ``v`` by an edge, either way round in a directed graph."""
+    if G.is_directed():
+        return itertools.chain(G.succ[v], G.pred[v])
+    return G.adj[v]
+
+
+def _place(G: nx.Graph, nodes: list[Hashable], known: dict[Hashable, np.ndarray],
+           new: list[Hashable], spacing: float, rng: np.random.Generator
+           ) -> dict[Hashable, np.ndarray]:
+    """First positions of the ``new`` vertices, one by one, those with the most placed
+    neighbours first (ties: the earlier in ``nodes``).
+
+    A heap of (-placed neighbours, node order) with stale entries skipped, a running sum
+    for the centre of the placed vertices and a buffer of their positions keep this
+    O((N + E) log N), apart from one O(N) pass for each vertex placed without a placed
+    neighbour (a new component). The centre is the running sum over the placed vertices
+    in placing order divided by their number, which is what numpy's mean over the rows
+    computes, so positions are those of placing them by a full scan each time.
+    """
+    index = {v: i for i, v in enumerate(nodes)}
+    pos = dict(known)
+    placed = np.empty((len(nodes), 2))
+    total = np.zeros(2)
+    for i, p in enumerate(pos.values()):
+        placed[i] = p
+        total = total + p
+    count = {u: sum(1 for w in G[u] if w in pos and w != u) for u in new}
+    heap = [(-count[u], index[u], u) for u in new]
+    heapq.heapify(heap)
+    # counts rise as vertices are placed: the vertices whose G[u] holds the placed one
+    referrers = G.pred if G.is_directed() else G.adj
+    while heap:
+        negc, _, v = heapq.heappop(heap)
+        if v in pos or -negc != count[v]:
+            continue                                          # stale entry
+        placed_nb = [pos[w] for w in G[v] if w in pos and w != v]
+        n = len(pos)
+        centre = total / n
+        if placed_nb:
+            anchor = np.mean(placed_nb, axis=0)
+            away = anchor - centre
+            norm = float(np.linalg.norm(away))
+            angle = math.atan2(away[1], away[0]) if norm > 1e-9 else rng.uniform(0, 2 * math.pi)
+            angle += rng.normal(0.0, 0.6)
+            p = anchor + spacing * np.array([math.cos(angle), math.sin(angle)])
+        else:
+            radius = float(np.max(np.linalg.norm(placed[:n] - centre, axis=1))) + spacing
+            angle = rng.uniform(0, 2 * math.pi)
+            p = centre + radius * np.array([math.cos(angle), math.sin(angle)])
+        pos[v] = p
+        placed[n] = p
+        total = total + p
+        for u in referrers[v]:
+            if u != v and u not in pos:
+                count[u] += 1
+                heapq.heappush(heap, (-count[u], index[u], u))
+    return pos
 
 
 def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None = None, *,
@@ -129,6 +212,12 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
         If ``spacing`` is not a positive finite number, ``iterations`` not an integer
         >= 0, or a ``previous`` position not two finite numbers.
 
+    Notes
+    -----
+    With M new vertices among N, placing them costs O((N + E) log N) (plus O(N) for each
+    one that starts a component of its own) and each relaxation step O(M N): a map update
+    that adds a vertex or two stays cheap on large maps. ``bench/bench_layout.py`` times it.
+
     Examples
     --------
     >>> G = nx.path_graph(3)
@@ -152,37 +241,13 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
         pos = _fresh_layout(G, spacing, rng)
         return {v: (float(pos[v][0]), float(pos[v][1])) for v in nodes}
 
-    # Place the new vertices one by one, those with the most placed neighbours first.
-    pos = dict(known)
-    pending = set(new)
-    while pending:
-        v = max(sorted(pending, key=nodes.index),
-                key=lambda u: sum(1 for w in G[u] if w in pos and w != u))
-        placed_nb = [pos[w] for w in G[v] if w in pos and w != v]
-        everything = np.array(list(pos.values()))
-        centre = everything.mean(axis=0)
-        if placed_nb:
-            anchor = np.mean(placed_nb, axis=0)
-            away = anchor - centre
-            norm = float(np.linalg.norm(away))
-            angle = math.atan2(away[1], away[0]) if norm > 1e-9 else rng.uniform(0, 2 * math.pi)
-            angle += rng.normal(0.0, 0.6)
-            p = anchor + spacing * np.array([math.cos(angle), math.sin(angle)])
-        else:
-            radius = float(np.max(np.linalg.norm(everything - centre, axis=1))) + spacing
-            angle = rng.uniform(0, 2 * math.pi)
-            p = centre + radius * np.array([math.cos(angle), math.sin(angle)])
-        pos[v] = p
-        pending.remove(v)
-
+    pos = _place(G, nodes, known, new, spacing, rng)
     index = {v: i for i, v in enumerate(nodes)}
     P = np.array([pos[v] for v in nodes], dtype=float)
-    A = np.zeros((len(nodes), len(nodes)))
-    for u, w in G.edges:
-        if u != w:
-            A[index[u], index[w]] = A[index[w], index[u]] = 1.0
-    movable = np.array([v not in known for v in nodes])
-    P = _relax(P, A, movable, spacing, iterations)
+    movable = np.array([index[v] for v in new], dtype=np.intp)
+    neighbours = [np.array(sorted({index[w] for w in _adjacent(G, v) if w != v}),
+                           dtype=np.intp) for v in new]
+    P = _relax(P, neighbours, movable, spacing, iterations)
     out = {v: (float(P[i, 0]), float(P[i, 1])) for v, i in index.items()}
     for v, p in known.items():           # exactly, not merely approximately
         out[v] = (float(p[0]), float(p[1]))
