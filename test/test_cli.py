@@ -793,3 +793,23 @@ def test_a_history_exactly_n_labels_long_is_induced(tmp_path, capsys):
     assert code == 0, err
     G, meta = mapio.read_map_json(out)
     assert G.number_of_nodes() == 1 and meta['assignment'] == [0]
+
+
+def test_grams_reads_the_graphml_that_induce_writes(tmp_path, capsys):
+    # was: "malformed JSON" although induce writes and isomorphic reads GraphML
+    from topomap_ros.core.grams import count_grams
+    g = tmp_path / 'g.json'
+    mapio.write_map_json(g, CYCLE)
+    grams = tmp_path / 'g.txt'
+    assert run(['grams', '--graph', g, '--n', 3, '--out', grams], capsys)[0] == 0
+    m = tmp_path / 'm.graphml'
+    code, _, err = run(['induce', '--grams', grams, '--n', 3, '--seed', 0, '--out', m], capsys)
+    assert code == 0, err
+    code, out, err = run(['grams', '--graph', m, '--n', 3], capsys)
+    assert code == 0, err
+    assert out == grams.read_text()                 # the induced map shows the same grams
+    code, out, err = run(['grams', '--graph', m, '--n', 5, '--count'], capsys)
+    assert (code, int(out)) == (0, count_grams(mapio.read_graphml(m), 5)), err
+    m.write_text('<graphml><graph>')                # and refuses a broken file as GraphML
+    code, _, err = run(['grams', '--graph', m, '--n', 3], capsys)
+    assert_one_line_error(code, err, 'm.graphml', 'not valid GraphML')

@@ -6,7 +6,7 @@ Commands (the contract is fixed in ``DESIGN.md``)::
     topomap induce --history FILE --n N [--method sls|exact] [...] --out MAP
     topomap induce --fingerprints FILE --method pf --n N [--particles P] [...] --out MAP
     topomap isomorphic A.json B.json [--atol TOL]    (or .graphml maps)
-    topomap grams --graph G.json --n N [--count] [--out FILE]
+    topomap grams --graph G.json --n N [--count] [--out FILE]   (or a .graphml map)
     topomap experiment NAME [options] | topomap experiment --list
 
 Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
@@ -412,7 +412,7 @@ def _cmd_isomorphic(args: argparse.Namespace) -> int:
 def _cmd_grams(args: argparse.Namespace) -> int:
     n = _check_n(args.n)
     out = _check_out(args.out) if args.out else None
-    G, _ = mapio.read_map_json(args.graph)
+    G = _read_map(args.graph)
     seen: dict[str, tuple[Any, Any]] = {}         # text -> (label, node) of its first use
     for v, lab in G.nodes(data='label'):
         if isinstance(lab, np.ndarray):
@@ -566,7 +566,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    'label as its text (a tuple label: its JSON text). A map '
                                    'whose different labels have the same text (1 and "1") '
                                    'is refused.')
-    p.add_argument('--graph', required=True, metavar='G.json', help='map / graph JSON')
+    p.add_argument('--graph', required=True, metavar='G.json',
+                   help='map JSON, or GraphML for a .graphml name (as isomorphic reads)')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--count', action='store_true',
                    help='print only |Grams(G, n)| (counted without listing every walk)')
