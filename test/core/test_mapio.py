@@ -177,6 +177,33 @@ def test_map_from_json_errors(mutate, message):
         mapio.map_from_json(d, source='m.json')
 
 
+@pytest.mark.parametrize('extra, message', [
+    ({'source': 0, 'target': 1}, 'edge 0-1 is listed twice (edges #0 and #4)'),
+    ({'source': 1, 'target': 0, 'w': 2}, 'edge 1-0 is listed twice (edges #0 and #4)'),
+    ({'source': 3, 'target': 2}, 'edge 3-2 is listed twice (edges #3 and #4)'),
+])
+def test_map_from_json_refuses_an_edge_listed_twice(extra, message, tmp_path):
+    # was: merged into one edge (the later attributes winning) although multigraph false
+    d = json.loads(json.dumps(mapio.map_to_json(_discrete_map())))
+    d['edges'].append(extra)
+    with pytest.raises(InputError, match=re.escape(f'm.json: {message}')):
+        mapio.map_from_json(d, source='m.json')
+    p = tmp_path / 'm.json'
+    p.write_text(json.dumps(d))
+    with pytest.raises(InputError, match=re.escape(message)):
+        mapio.read_map_json(p)
+
+
+def test_map_from_json_refuses_a_self_loop_listed_twice():
+    G = _discrete_map()
+    G.add_edge(3, 3)
+    d = json.loads(json.dumps(mapio.map_to_json(G)))
+    assert mapio.map_from_json(d).has_edge(3, 3)              # once is a map
+    d['edges'].append({'source': 3, 'target': 3})
+    with pytest.raises(InputError, match=re.escape('edge 3-3 is listed twice')):
+        mapio.map_from_json(d)
+
+
 def test_read_map_json_file_errors(tmp_path):
     with pytest.raises(InputError, match='no such file'):
         mapio.read_map_json(tmp_path / 'missing.json')

@@ -784,8 +784,8 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     ------
     InputError
         Not node-link data, a node without ``"label"`` or with one that is not a
-        map label (see :func:`map_to_json`), an edge to an unknown node, a directed
-        or multi graph.
+        map label (see :func:`map_to_json`), an edge to an unknown node, an edge
+        listed twice (either way round), a directed or multi graph.
     """
     if not isinstance(data, Mapping):
         raise InputError(f'{source}: expected a JSON object with "nodes" and "edges", '
@@ -819,6 +819,7 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
         attrs = {k: copy.deepcopy(v) for k, v in node.items() if k not in ('id', 'label')}
         attrs['label'] = _label_from_json(node['label'], where)
         G.add_node(nid, **_untagged(attrs, where))
+    first_edge: dict[frozenset, int] = {}
     for i, edge in enumerate(edges):
         if not isinstance(edge, Mapping) or 'source' not in edge or 'target' not in edge:
             raise InputError(f'{source}: edge #{i} is not an object with "source" and "target"')
@@ -826,6 +827,12 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
         for end in (u, v):
             if end not in G:
                 raise InputError(f'{source}: edge #{i} refers to unknown node {end!r}')
+        # a second entry would silently merge into the first (its attributes overwriting)
+        j = first_edge.setdefault(frozenset((u, v)), i)
+        if j != i:
+            raise InputError(f'{source}: edge {_brief(edge["source"])}-'
+                             f'{_brief(edge["target"])} is listed twice (edges #{j} and '
+                             f'#{i}); a map is a simple graph')
         G.add_edge(u, v, **{k: copy.deepcopy(w) for k, w in edge.items()
                             if k not in ('source', 'target')})
     return G
