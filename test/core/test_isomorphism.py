@@ -125,3 +125,26 @@ def test_non_numeric_array_labels_compare_element_by_element():
     H = one_edge(np.array(['a', 'x']), np.array(['c', 'd']))
     assert is_label_isomorphic(G, G.copy())
     assert not is_label_isomorphic(G, H)
+
+
+@pytest.mark.parametrize('first, second', [(nx.DiGraph, nx.Graph), (nx.Graph, nx.DiGraph),
+                                           (nx.MultiDiGraph, nx.MultiGraph)])
+def test_a_directed_and_an_undirected_graph_are_an_input_error(first, second):
+    # was: networkx's NetworkXError ("not of the same type") when the sizes agree
+    A, B = first([(0, 1), (1, 2)]), second([(0, 1), (1, 2)])
+    for G in (A, B):
+        nx.set_node_attributes(G, 'x', 'label')
+    for compare in (is_label_isomorphic, structure_isomorphic):
+        with pytest.raises(InputError, match='directed graph with a(n)? .*directed one'):
+            compare(A, B)
+    A.add_edge(2, 3)                          # the sizes differ: still the caller's mix-up
+    A.nodes[3]['label'] = 'x'
+    with pytest.raises(InputError, match='directed'):
+        is_label_isomorphic(A, B)
+    assert is_label_isomorphic(A, A.copy()) and structure_isomorphic(B, B.copy())
+
+
+def test_a_multigraph_still_compares_with_a_graph():
+    A = nx.path_graph(3)
+    nx.set_node_attributes(A, 'x', 'label')
+    assert is_label_isomorphic(nx.MultiGraph(A), A) and structure_isomorphic(nx.MultiGraph(A), A)

@@ -36,6 +36,15 @@ def _label_match(label: str, atol: float | None):
     return match
 
 
+def _check_same_kind(G1: nx.Graph, G2: nx.Graph) -> None:
+    """InputError unless both graphs are directed or both undirected (networkx would
+    raise its own NetworkXError when they have the same sizes)."""
+    if G1.is_directed() != G2.is_directed():
+        kinds = ['directed' if G.is_directed() else 'undirected' for G in (G1, G2)]
+        raise InputError(f'cannot compare a {kinds[0]} graph with a {kinds[1]} one '
+                         f'(G1 is {type(G1).__name__}, G2 {type(G2).__name__})')
+
+
 def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
                         atol: float | None = None) -> bool:
     """Whether two maps are isomorphic with labels preserved.
@@ -58,9 +67,10 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If ``atol`` is not None or a finite number >= 0, or a node has no label
-        (checked before matching, once the two graphs have the same numbers of nodes
-        and edges; graphs that differ there are not isomorphic whatever their labels).
+        If ``atol`` is not None or a finite number >= 0, one graph is directed and the
+        other not, or a node has no label (checked before matching, once the two graphs
+        have the same numbers of nodes and edges; graphs that differ there are not
+        isomorphic whatever their labels).
 
     Examples
     --------
@@ -71,6 +81,7 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     """
     if atol is not None:   # numpy would warn at a NaN and compare exactly
         atol = nonnegative_real('atol', atol)
+    _check_same_kind(G1, G2)
     if G1.number_of_nodes() != G2.number_of_nodes() or \
             G1.number_of_edges() != G2.number_of_edges():
         return False
@@ -96,5 +107,11 @@ def structure_isomorphic(G1: nx.Graph, G2: nx.Graph) -> bool:
     -------
     bool
         ``networkx.is_isomorphic(G1, G2)``.
+
+    Raises
+    ------
+    InputError
+        If one graph is directed and the other not.
     """
+    _check_same_kind(G1, G2)
     return nx.is_isomorphic(G1, G2)
