@@ -526,3 +526,15 @@ def test_the_longest_gram_the_cli_takes_is_solved_within_its_time_limit():
 def test_path_walk_count_stops_at_its_cap(n):
     cap = 5000
     assert exact_module._count_path_walks(n, cap) == min(exact_module._count_path_walks(n), cap)
+
+
+def test_maps_are_searched_without_self_loops():
+    # as the docstrings say: one A with a loop has exactly the grams {AAA} and one
+    # vertex, but the search is over loop-free maps, whose smallest is A - A
+    loop = labelled([(0, 0)], {0: 'A'})
+    assert grams_of_graph(loop, 3) == {('A', 'A', 'A')}
+    res = solve_exact({('A', 'A', 'A')}, 3)
+    assert (res.status, res.size, res.unique) == ('optimal', 2, True)
+    assert nx.number_of_selfloops(res.graph) == 0 and res.graph.number_of_edges() == 1
+    assert grams_of_graph(res.graph, 3) == {('A', 'A', 'A')}
+    assert 'loop-free' in solve_exact.__doc__.splitlines()[0]

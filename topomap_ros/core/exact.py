@@ -1,10 +1,14 @@
 """Smallest n-consistent map of a gram set, with a certificate (SAT).
 
 Given a set ``Γ`` of n-grams of discrete, noise-free labels, :func:`solve_exact`
-finds a labelled graph ``G`` with ``Grams(G, n) == Γ`` (Definition 5; walks of
-``n`` vertices, U-turns allowed) that has the fewest vertices, proves that no
-consistent map with fewer vertices exists, and optionally decides whether
-that smallest map is unique up to label-preserving isomorphism.  This is the
+finds a labelled graph ``G`` without self-loops with ``Grams(G, n) == Γ``
+(Definition 5; walks of ``n`` vertices, U-turns allowed) that has the fewest
+vertices, proves that no such consistent map with fewer vertices exists, and
+optionally decides whether that smallest map is unique up to label-preserving
+isomorphism.  Maps are loop-free throughout, as the SLS builds them and as a
+place detector that emits one event per visit implies (consecutive
+observations are distinct places): a smaller map with a self-loop may be
+consistent too (``{AAA}``: one ``A`` with a loop; the answer has two).  This is the
 target of the Occam principle of section 4.1; :func:`identifiable` turns it
 into the ceiling no Occam method can pass: the environment graph can only be
 recovered from its n-grams if it *is* the unique smallest consistent map.
@@ -671,7 +675,11 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
                 max_vertices: int | None = None, connected: bool = True,
                 minimize_edges: bool = False, solver: str = 'cadical153',
                 max_solutions: int = 10_000) -> ExactResult:
-    """Smallest map ``G`` with ``Grams(G, n) == Γ``, with a minimality proof.
+    """Smallest loop-free map ``G`` with ``Grams(G, n) == Γ``, with a minimality proof.
+
+    The search, the minimality proof and the uniqueness check are over maps without
+    self-loops (simple undirected graphs), as the SLS builds them and as the place
+    detector's one event per visit implies.
 
     Parameters
     ----------
@@ -724,11 +732,18 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     path (every graph's gram set is); otherwise the answer is immediately
     ``'infeasible'``.  See the module docstring for the encoding.
 
+    A map with self-loops can be consistent with fewer vertices than the answer:
+    ``{('A', 'A', 'A')}`` is the gram set of one ``A`` with a loop, and the answer is
+    the loop-free ``A - A`` (second example).
+
     Examples
     --------
     >>> res = solve_exact({('A', 'B', 'A'), ('B', 'A', 'B')}, 3)
     >>> res.status, res.size, res.unique
     ('optimal', 2, True)
+    >>> res = solve_exact({('A', 'A', 'A')}, 3)
+    >>> res.size, nx.number_of_selfloops(res.graph)
+    (2, 0)
     """
     clock = _Clock(time_limit)
     solver = _check_solver(solver)
