@@ -1,6 +1,6 @@
 """Benchmark of the stable display layout (prints numbers, asserts nothing).
 
-Run: ``.venv/bin/python bench/bench_layout.py [--sizes 100 1000 5000] [--repeat 3]``
+Run: ``.venv/bin/python bench/bench_layout.py [--sizes 100 1000 2000] [--repeat 3]``
 
 Maps are 2-D grids of about the given number of vertices (an indoor map's shape), ids in
 row order. For each size it times :func:`incremental_layout`:
@@ -49,7 +49,7 @@ def timed(func, repeat):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--sizes', type=int, nargs='+', default=[100, 1000, 5000])
+    ap.add_argument('--sizes', type=int, nargs='+', default=[100, 1000, 2000])
     ap.add_argument('--repeat', type=int, default=3)
     args = ap.parse_args(argv)
     for n in args.sizes:
