@@ -160,6 +160,15 @@ def test_unwritable_out_dir_is_found_before_work(capsys, tmp_path, no_work):
     assert_one_line_error(code, err, 'cannot write there')
 
 
+@pytest.mark.parametrize('name', ['fig7', 'fig9', 'fig3'])
+def test_empty_out_dir_is_refused(capsys, tmp_path, monkeypatch, no_work, name):
+    # --out-dir "$OUT" with OUT unset: the outputs went into the current folder
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(['experiment', name, '--out-dir', ''], capsys)
+    assert_one_line_error(code, err, "argument --out-dir: expected a folder name, got ''")
+    assert out == '' and list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize('argv', [
     ['experiment', 'fig7', '--traversals', '0'],
     ['experiment', 'fig7', '--traversals', '1', '--jobs', '0'],

@@ -32,9 +32,19 @@ BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
 _EXTRAS = {'dask': ('dask.distributed', 'dask[distributed]'), 'ray': ('ray.util.joblib', 'ray')}
 
 
+def _out_dir_arg(text: str) -> str:
+    # '' is the current folder to Path(): an unset shell variable (--out-dir "$OUT")
+    # would write the outputs there
+    if not text:
+        raise argparse.ArgumentTypeError("expected a folder name, got '' (. is the "
+                                         "current folder)")
+    return text
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags every experiment takes: output folder, parallelism, seed, progress."""
-    parser.add_argument('--out-dir', default='out', help='folder for the CSV and PNG (created)')
+    parser.add_argument('--out-dir', type=_out_dir_arg, default='out',
+                        help='folder for the CSV and PNG (created)')
     # joblib: n_jobs >= 1 workers, or negative (-1 all cores, -2 all but one); 0 is an error
     parser.add_argument('--jobs', type=int_arg(lambda v: v != 0, 'an integer other than 0'),
                         default=-1, help='parallel workers (-1: all cores, -2: all but one; '
