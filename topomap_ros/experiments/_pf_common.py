@@ -292,7 +292,11 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     hd = np.array([r['hausdorff'] for r in rows], float)
     ax[1].hist(hd[np.isfinite(hd)], bins=20, color='0.4', edgecolor='k')
     ax[1].set_xlabel(f'Hausdorff distance{unit}')
-    ax[1].set_title('(b) consistency of the induced maps')
+    missing = int(np.isnan(hd).sum())
+    # as the summary line: else an empty panel (every map too many walks) looks like data
+    ax[1].set_title('(b) consistency of the induced maps'
+                    + (f'\n(not computed for {missing} of {len(hd)}: too many walks)'
+                       if missing else ''))
     fig.suptitle(f"{title}: isomorphic {s['isomorphic']}/{s['traversals']}, "
                  f"partition accuracy {s['partition_accuracy']:.3f} "
                  f"(oracle {s['oracle_accuracy']:.3f})", fontsize=10)
