@@ -169,6 +169,36 @@ def test_empty_out_dir_is_refused(capsys, tmp_path, monkeypatch, no_work, name):
     assert out == '' and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize('name, options, flags', [
+    ('fig3', ['--sizes', '25'], '--sizes'), ('fig3', ['--graphs', '1'], '--graphs'),
+    ('fig5', ['--sizes', '25', '--graphs', '1'], '--graphs and --sizes'),
+    ('fig4', ['--graphs', '1'], '--graphs')])
+def test_full_with_its_own_counts_overridden_is_refused(capsys, tmp_path, no_work, name,
+                                                        options, flags):
+    # before, --full silently ran the paper's counts (fig3: 4248 tasks for --sizes 25)
+    code, out, err = experiment(capsys, tmp_path, name, '--full', *options)
+    assert_one_line_error(code, err, f"--full runs the paper's counts; leave out {flags}")
+
+
+@pytest.mark.parametrize('name, options, sizes, per_cell', [
+    ('fig3', ['--full'], {25, 36, 49, 100}, 59), ('fig3', ['--sizes', '25', '--graphs', '2'],
+                                                   {25}, 2),
+    ('fig4', ['--full', '--sizes', '25'], {25}, 120), ('fig5', ['--full'], {25, 36, 49, 100}, 59),
+    ('fig5', [], {25, 36, 49, 100}, 5)])
+def test_the_task_list_has_the_sizes_and_graph_counts_asked_for(monkeypatch, capsys, tmp_path,
+                                                                name, options, sizes, per_cell):
+    seen = []
+
+    def tasks_only(func, tasks, **kwargs):
+        seen.extend(tasks)
+        raise KeyboardInterrupt         # no work: the task list is what is checked
+    monkeypatch.setattr(_runner, 'run_parallel', tasks_only)
+    experiment(capsys, tmp_path, name, *options)
+    assert {t[0] for t in seen} == sizes
+    # (size, density, ratio, graph index, ...): graph indices 0 .. per_cell - 1 per cell
+    assert max(t[3] for t in seen) == per_cell - 1
+
+
 @pytest.mark.parametrize('argv', [
     ['experiment', 'fig7', '--traversals', '0'],
     ['experiment', 'fig7', '--traversals', '1', '--jobs', '0'],

@@ -48,7 +48,7 @@ from topomap_ros._cli_util import Distinct, count_arg, float_arg, int_arg, posit
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
-__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run', 'graph_seed',
+__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run_counts', 'run', 'graph_seed',
            'DENSITIES', 'LABEL_RATIOS', 'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'NS_ARG',
            'check_gram_listing']
 
@@ -57,6 +57,8 @@ DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact
 DENSITIES = ('full', 'half', 'minimal')
 LABEL_RATIOS = (0.5, 0.75, 1.0)
 PAPER_SIZES = (25, 36, 49, 100)
+DEFAULT_SIZES = (25, 36)
+DEFAULT_GRAPHS = 10
 GRAPHS_PER_CHART = 700
 
 # Bar colours of the paper: white = unaliased, grey = 75 % labels, black = 50 % labels.
@@ -135,14 +137,15 @@ def _sub_seed(seed: int, *tags: int) -> int:
     return int(np.random.SeedSequence([seed, *tags]).generate_state(1)[0])
 
 
-def add_grid_arguments(parser: argparse.ArgumentParser, *, sizes: tuple[int, ...],
-                       ns: tuple[int, ...], sizes_help: str) -> None:
+def add_grid_arguments(parser: argparse.ArgumentParser, *, ns: tuple[int, ...],
+                       sizes_help: str) -> None:
     """``--sizes``, ``--densities``, ``--label-ratios``, ``--ns`` of fig3, fig4 and fig5.
 
     Each is a list whose repeats are dropped (:class:`~topomap_ros._cli_util.Distinct`).
     """
+    # default None: run_counts tells a given --sizes from the default (--full)
     parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', action=Distinct,
-                        default=list(sizes), help=sizes_help)
+                        default=None, help=sizes_help)
     parser.add_argument('--densities', nargs='+', action=Distinct, choices=DENSITIES,
                         default=list(DENSITIES))
     parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', action=Distinct,
@@ -151,12 +154,33 @@ def add_grid_arguments(parser: argparse.ArgumentParser, *, sizes: tuple[int, ...
                         help=f'gram lengths ({" ".join(map(str, ns))})')
 
 
+def run_counts(args: argparse.Namespace, *, sizes: tuple[int, ...], graphs: int,
+               full_graphs: int, full_sizes: tuple[int, ...] | None = None
+               ) -> tuple[list[int], int]:
+    """(grid sizes, graphs per cell) of a fig3 / fig4 / fig5 run.
+
+    ``--full`` is the paper's count of graphs per cell (and, with ``full_sizes``, its
+    sizes); given with ``--graphs`` (or, then, ``--sizes``) it would silently override
+    them, so the combination is refused. Otherwise ``--sizes`` and ``--graphs``, or the
+    experiment's defaults ``sizes`` and ``graphs``.
+    """
+    if args.full:
+        given = [flag for flag, value in (('--graphs', args.graphs),
+                                          ('--sizes', args.sizes if full_sizes else None))
+                 if value is not None]
+        if given:
+            raise InputError(f'--full runs the paper\'s counts; leave out {" and ".join(given)}')
+        return sorted(set(full_sizes or args.sizes or sizes)), full_graphs
+    return (sorted(set(args.sizes or sizes)),
+            graphs if args.graphs is None else args.graphs)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig3``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=10,
+    parser.add_argument('--graphs', type=count_arg, default=None,
                         help='environment graphs per (size, density, label ratio) cell (10)')
-    add_grid_arguments(parser, sizes=(25, 36), ns=(3, 5),
+    add_grid_arguments(parser, ns=(3, 5),
                        sizes_help='grid sizes (default 25 36; the paper also uses 49 100)')
     parser.add_argument('--restarts', type=count_arg, default=10,
                         help='SLS restarts per graph (10)')
@@ -169,13 +193,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'vertices (100: all paper sizes); 0 disables it')
     parser.add_argument('--full', action='store_true',
                         help=f'paper counts: sizes {" ".join(map(str, PAPER_SIZES))} and '
-                             f'ceil({GRAPHS_PER_CHART}/12) graphs per cell')
+                             f'ceil({GRAPHS_PER_CHART}/12) graphs per cell (not with --sizes, --graphs)')
 
 
-def _cell_graphs(args: argparse.Namespace) -> int:
-    if args.full:
-        return math.ceil(GRAPHS_PER_CHART / (len(PAPER_SIZES) * len(LABEL_RATIOS)))
-    return args.graphs
+def _counts(args: argparse.Namespace) -> tuple[list[int], int]:
+    return run_counts(args, sizes=DEFAULT_SIZES, graphs=DEFAULT_GRAPHS,
+                      full_graphs=math.ceil(GRAPHS_PER_CHART
+                                            / (len(PAPER_SIZES) * len(LABEL_RATIOS))),
+                      full_sizes=PAPER_SIZES)
 
 
 def _task(size: int, density: str, ratio: float, index: int, seed: int, n: int,
@@ -247,8 +272,7 @@ def _identifiable(ex: Any, G: Any, iso: Any) -> str | int:
 
 
 def _tasks(args: argparse.Namespace) -> list[tuple]:
-    sizes = sorted(set(PAPER_SIZES if args.full else args.sizes))
-    per_cell = _cell_graphs(args)
+    sizes, per_cell = _counts(args)
     tasks = []
     for size in sizes:
         for density in args.densities:
@@ -266,9 +290,10 @@ def _check_args(args: argparse.Namespace) -> None:
     from topomap_ros.core.grams import check_n  # noqa: PLC0415
     for n in args.ns:
         check_n(n)
-    if args.graphs < 1 or args.restarts < 1:
+    sizes, graphs = _counts(args)
+    if graphs < 1 or args.restarts < 1:
         raise InputError('--graphs and --restarts must be >= 1')
-    for s in args.sizes:
+    for s in sizes:
         if s < 4 or math.isqrt(s) ** 2 != s:
             raise InputError(f'--sizes: {s} is not a square number >= 4 (side x side grid)')
     for r in args.label_ratios:

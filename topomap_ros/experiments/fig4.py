@@ -25,7 +25,7 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments,
+from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments, run_counts,
                                           check_gram_listing, graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
@@ -38,16 +38,17 @@ FULL_GRAPHS_PER_CELL = 120       # 2160 / (2 sizes * 3 densities * 3 ratios)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig4``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=3,
+    parser.add_argument('--graphs', type=count_arg, default=None,
                         help='graphs per (size, density, label ratio) cell (3)')
-    add_grid_arguments(parser, sizes=(25, 100), ns=(3, 5),
+    add_grid_arguments(parser, ns=(3, 5),
                        sizes_help='grid sizes (25 100, as the paper)')
     parser.add_argument('--trials', type=count_arg, default=100,
                         help='SLS trials per graph (100)')
     parser.add_argument('--max-trials', type=count_arg, default=None,
                         help='merge trials inside one SLS trial (default: automatic)')
     parser.add_argument('--full', action='store_true',
-                        help=f'paper count: {FULL_GRAPHS_PER_CELL} graphs per cell (2160 graphs)')
+                        help=f'paper count: {FULL_GRAPHS_PER_CELL} graphs per cell (2160 graphs; '
+                             f'not with --graphs)')
 
 
 def first_isomorphic_trial(G: Any, n: int, *, trials: int = 100, max_trials: int | None = None,
@@ -162,12 +163,13 @@ def run(args: argparse.Namespace) -> int:
     from topomap_ros.core.grams import check_n  # noqa: PLC0415
     for n in args.ns:
         check_n(n)
-    if args.graphs < 1 or args.trials < 1:
+    sizes, per = run_counts(args, sizes=(25, 100), graphs=3,
+                            full_graphs=FULL_GRAPHS_PER_CELL)
+    if per < 1 or args.trials < 1:
         raise InputError('--graphs and --trials must be >= 1')
-    per = FULL_GRAPHS_PER_CELL if args.full else args.graphs
     tasks = [(size, d, ratio, i, graph_seed(args.seed, size, d, ratio, i), n, args.trials,
               args.max_trials)
-             for size in sorted(set(args.sizes)) for d in args.densities
+             for size in sizes for d in args.densities
              for ratio in args.label_ratios for i in range(per) for n in args.ns]
     check_gram_listing([(t[0], t[1], t[2], t[4]) for t in tasks], args.ns)
     out = _runner.prepare(args, ('fig4.csv', 'fig4.png'))

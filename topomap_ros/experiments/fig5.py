@@ -21,7 +21,7 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments,
+from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments, run_counts,
                                           graph_seed)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'summarise']
@@ -34,12 +34,13 @@ LINESTYLES = {1.0: '-', 0.75: '--', 0.5: ':'}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig5``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=5,
+    parser.add_argument('--graphs', type=count_arg, default=None,
                         help='graphs per (size, density, label ratio) series (5)')
-    add_grid_arguments(parser, sizes=PAPER_SIZES, ns=(3, 5, 7, 9, 11),
+    add_grid_arguments(parser, ns=(3, 5, 7, 9, 11),
                        sizes_help='grid sizes (25 36 49 100)')
     parser.add_argument('--full', action='store_true',
-                        help='the fig3 --full count: ceil(700/12) graphs per series')
+                        help='the fig3 --full count: ceil(700/12) graphs per series, sizes '
+                             '25 36 49 100 (not with --sizes, --graphs)')
 
 
 def _task(size: int, density: str, ratio: float, index: int, seed: int,
@@ -118,10 +119,10 @@ def run(args: argparse.Namespace) -> int:
     from topomap_ros.core.grams import check_n  # noqa: PLC0415
     for n in args.ns:
         check_n(n)
-    if args.graphs < 1:
+    sizes, per = run_counts(args, sizes=PAPER_SIZES, graphs=5,
+                            full_graphs=math.ceil(700 / 12), full_sizes=PAPER_SIZES)
+    if per < 1:
         raise InputError('--graphs must be >= 1')
-    per = math.ceil(700 / 12) if args.full else args.graphs
-    sizes = sorted(set(PAPER_SIZES if args.full else args.sizes))
     ns = tuple(sorted(set(args.ns)))
     tasks = [(size, d, ratio, i, graph_seed(args.seed, size, d, ratio, i), ns)
              for size in sizes for d in args.densities for ratio in args.label_ratios
