@@ -193,7 +193,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'vertices (100: all paper sizes); 0 disables it')
     parser.add_argument('--full', action='store_true',
                         help=f'paper counts: sizes {" ".join(map(str, PAPER_SIZES))} and '
-                             f'ceil({GRAPHS_PER_CHART}/12) graphs per cell (not with --sizes, --graphs)')
+                             f'ceil({GRAPHS_PER_CHART}/12) graphs per cell (not with --sizes, '
+                             f'--graphs)')
 
 
 def _counts(args: argparse.Namespace) -> tuple[list[int], int]:
