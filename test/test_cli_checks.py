@@ -546,6 +546,24 @@ def test_workers_are_capped_at_the_number_of_tasks(parallel_calls, backend, n_jo
     assert parallel_calls == [workers]
 
 
+def test_progress_into_a_log_file_is_a_few_lines_not_an_update_per_task(monkeypatch):
+    # stderr redirected to a file: before, every task redrew the bar with a carriage
+    # return (1.6 kB for 30 traversals, ten updates a second on long runs)
+    import io
+    import time
+    log = io.StringIO()
+    monkeypatch.setattr(sys, 'stderr', log)
+
+    def slow(t):
+        time.sleep(0.12)    # past the terminal refresh interval (0.1 s) at every task
+        return t
+    assert _runner.run_parallel(slow, list(range(12)), backend='sequential',
+                                desc='tasks') == list(range(12))
+    text = log.getvalue()
+    assert text.count('\r') <= 2 and text.endswith('\n'), repr(text)
+    assert '12/12' in text.splitlines()[-1]
+
+
 def test_experiment_jobs_beyond_its_tasks_start_no_more_workers(capsys, tmp_path,
                                                                 parallel_calls):
     code, _, err = experiment(capsys, tmp_path, 'fig7', '--traversals', '2', '--length', '12',

@@ -12,6 +12,7 @@ import contextlib
 import csv
 import importlib
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ __all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_
            'write_csv', 'save_png']
 
 BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
+#: Seconds between progress lines when stderr is not a terminal (a log file).
+LOG_INTERVAL = 30.0
 
 #: backend -> (module it imports, what to install for it)
 _EXTRAS = {'dask': ('dask.distributed', 'dask[distributed]'), 'ray': ('ray.util.joblib', 'ray')}
@@ -138,8 +141,18 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         wanted = joblib.effective_n_jobs(-1 if backend in ('dask', 'ray') else n_jobs)
         workers = max(1, min(wanted, len(tasks)))
         out = joblib.Parallel(return_as='generator', n_jobs=workers)(calls)
+        # a log file (stderr not a terminal) gets a line every LOG_INTERVAL seconds and
+        # the final count, not ten carriage-return updates a second
+        tty = _stderr_is_tty()
         return list(tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
-                         leave=False))
+                         leave=not tty, mininterval=0.1 if tty else LOG_INTERVAL))
+
+
+def _stderr_is_tty() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):    # replaced by an object without it, or closed
+        return False
 
 
 def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> Path:
