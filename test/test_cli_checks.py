@@ -199,6 +199,12 @@ def test_the_task_list_has_the_sizes_and_graph_counts_asked_for(monkeypatch, cap
     assert max(t[3] for t in seen) == per_cell - 1
 
 
+def test_a_negative_exact_max_size_is_refused(capsys, tmp_path, no_work):
+    # before, -5 quietly turned the exact ceiling off, as 0 does
+    code, out, err = experiment(capsys, tmp_path, 'fig3', '--exact-max-size', '-5')
+    assert_one_line_error(code, err, 'an integer >= 0')
+
+
 @pytest.mark.parametrize('argv', [
     ['experiment', 'fig7', '--traversals', '0'],
     ['experiment', 'fig7', '--traversals', '1', '--jobs', '0'],

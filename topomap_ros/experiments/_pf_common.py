@@ -278,6 +278,7 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     import matplotlib  # noqa: PLC0415
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
+    from matplotlib.ticker import MaxNLocator  # noqa: PLC0415
 
     s = summarise(rows)
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -292,6 +293,10 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     hd = np.array([r['hausdorff'] for r in rows], float)
     ax[1].hist(hd[np.isfinite(hd)], bins=20, color='0.4', edgecolor='k')
     ax[1].set_xlabel(f'Hausdorff distance{unit}')
+    ax[1].set_ylabel('maps')
+    for a in ax:       # counts of maps (and vertex numbers): whole ticks on small runs
+        a.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax[0].xaxis.set_major_locator(MaxNLocator(integer=True))
     missing = int(np.isnan(hd).sum())
     # as the summary line: else an empty panel (every map too many walks) looks like data
     ax[1].set_title('(b) consistency of the induced maps'

@@ -188,7 +188,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='SLS merge trials per restart (default: automatic)')
     parser.add_argument('--exact-time-limit', type=positive_arg, default=10.0,
                         help='seconds per exact solve (10); beyond it the ceiling is "unknown"')
-    parser.add_argument('--exact-max-size', type=int, default=100,
+    parser.add_argument('--exact-max-size', type=int_arg(lambda v: v >= 0, 'an integer >= 0'),
+                        default=100,
                         help='run the exact ceiling only for graphs of at most this many '
                              'vertices (100: all paper sizes); 0 disables it')
     parser.add_argument('--full', action='store_true',

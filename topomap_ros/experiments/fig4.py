@@ -116,6 +116,7 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
     import matplotlib  # noqa: PLC0415
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
+    from matplotlib.ticker import MaxNLocator  # noqa: PLC0415
 
     sizes = sorted({int(r['size']) for r in rows})
     ns = sorted({int(r['n']) for r in rows})
@@ -150,6 +151,7 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
             ax.set_xlabel('first isomorphic trial')
             if j == 0:
                 ax.set_ylabel('graphs')
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))   # counts of graphs
     axes[0][-1].legend(fontsize=7, frameon=False)
     fig.tight_layout()
     _runner.save_png(fig, path)
