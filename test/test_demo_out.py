@@ -471,3 +471,35 @@ def test_spin_until_gives_up_when_a_child_failed(crashed):
     assert len(spins) == 1
     # what the demo reports instead of "the traversal did not finish in time"
     assert c.crashed() == f'{crashed} exited with 1'
+
+
+def test_demo_refuses_a_fifo_or_device_out_before_starting_nodes(tmp_path, capsys,
+                                                                  monkeypatch):
+    # before: both passed the check, the whole run went by, then draw_map's InputError
+    # ended the demo with a traceback
+    import os
+    fifo = tmp_path / 'map.png'
+    os.mkfifo(fifo)
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    for out, what in ((fifo, 'is a FIFO'), ('/dev/null', 'is a character device')):
+        assert demo.main(['--out', str(out)]) == 2
+        stdout, err = capsys.readouterr()
+        assert what in _one_line(err, 'demo') and stdout == ''
+    assert demo.client_main(['--out', str(fifo)]) == 2
+    assert 'is a FIFO' in _one_line(capsys.readouterr().err, 'demo_client')
+
+
+def test_a_picture_path_refused_after_the_run_keeps_the_report(tmp_path, capsys,
+                                                               monkeypatch):
+    import os
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    res = demo.PipelineResult(ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 1]),
+                              true_places=[0, 1], fingerprints=2, seconds=1.0)
+    monkeypatch.setattr(demo, '_describe', lambda r: 'the report')
+    fifo = tmp_path / 'x.png'
+    os.mkfifo(fifo)              # made while the demo ran
+    assert demo._report(res, str(fifo), 'title', 'demo') is None
+    out, err = capsys.readouterr()
+    assert out == 'the report\n'
+    assert 'is a FIFO' in _one_line(err, 'demo')

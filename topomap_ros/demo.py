@@ -868,6 +868,8 @@ def _check_out(out: str, prog: str) -> bool:
 
     Its folder is created now, as :func:`~topomap_ros.draw.draw_map` would at the end.
     """
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+    from topomap_ros.core.mapio import replace_target  # noqa: PLC0415
     p = Path(out)
     try:
         if p.is_dir():
@@ -875,6 +877,11 @@ def _check_out(out: str, prog: str) -> bool:
         writable_dir(p.parent)
         if p.exists() and not os.access(p, os.W_OK):
             raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+        # a FIFO or a device: draw_map refuses it, and only after the whole run
+        replace_target(p, name=out)
+    except InputError as err:
+        print(f'{prog}: cannot write {err}', file=sys.stderr)
+        return False
     except OSError as err:
         print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
         return False
@@ -883,11 +890,15 @@ def _check_out(out: str, prog: str) -> bool:
 
 def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None:
     """Print the map report and write its PNG; None (after one error line) if unwritable."""
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.draw import draw_map  # noqa: PLC0415
     print(_describe(res))
     try:
         return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
                         ground_truth=res.truth, title=title)
+    except InputError as err:    # became a FIFO or a device during the run
+        print(f'{prog}: cannot write {err}', file=sys.stderr)
+        return None
     except OSError as err:
         print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
         return None
