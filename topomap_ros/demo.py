@@ -548,7 +548,9 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
                 return result
             before = maps[-1]['update']
             fut = cli.call_async(Trigger.Request())
-            if not c.spin_until(lambda: fut.done() and maps[-1]['update'] > before,
+            # a refusal (a history shorter than n) publishes no map: no wait for one
+            if not c.spin_until(lambda: fut.done() and (not fut.result().success
+                                                        or maps[-1]['update'] > before),
                                 deadline) or not fut.result().success:
                 result.problem = ('~/reinduce failed: '
                                   f'{fut.result().message if fut.done() else "no answer"}')

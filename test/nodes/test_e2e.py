@@ -97,3 +97,15 @@ def test_map_isomorphic_to_ground_truth(mode):
         f'truth {T.number_of_nodes()} / {T.number_of_edges()}, '
         f'partition accuracy {res.accuracy:.2f}')
 
+
+
+@pytest.mark.timeout(120)
+def test_a_refused_reinduce_fails_at_once_with_the_mappers_reason():
+    # before: a walk shorter than n waited for a re-induced map until the deadline (the
+    # demo's 180 s) and only then reported the refusal
+    res = run_pipeline(seed=SEED, length=2, kind=KIND, mode='fingerprints', rate=200.0,
+                       timeout=80, start_delay=1.0, reinduce=True)
+    assert not res.ok
+    assert res.problem.startswith('~/reinduce failed: ') and 'shorter than n=5' in res.problem
+    assert res.online_map_data is not None and len(res.online_map_data['assignment']) == 2
+    assert res.seconds < 40, res.seconds
