@@ -29,6 +29,13 @@ client half, :func:`run_client`, is also the console script ``demo_client``
 
 from __future__ import annotations
 
+if __name__ == '__main__':
+    # python -m topomap_ros.demo: hand over to the module imported with the signals
+    # deferred, so that a Ctrl-C during its imports exits as one later does (130)
+    import sys
+    from topomap_ros._signals import run_main
+    sys.exit(run_main('topomap_ros.demo', 'demo'))
+
 import argparse
 import errno
 import json
@@ -986,6 +993,3 @@ def client_main(argv: list[str] | None = None) -> int:
         print('demo_client: interrupted', file=sys.stderr)
         return 130
 
-
-if __name__ == '__main__':
-    sys.exit(main())
