@@ -90,3 +90,20 @@ def test_the_current_place_of_a_map_with_tuple_ids_is_ringed_after_reading(tmp_p
     assert meta['assignment'][-1] == meta['current_place']
     _, rings, pos = _drawn(H, meta['current_place'])
     assert rings == [pos[(0, 1)]]
+
+
+@pytest.mark.parametrize('G', [_cycle('A').subgraph([0]).copy(),
+                               nx.relabel_nodes(nx.empty_graph(3), {0: 'a'})])
+def test_a_lone_vertex_or_a_row_keeps_its_summary_on_the_picture(G, tmp_path, recwarn):
+    # before: no y extent, so the y limits were a hair around the row; the summaries
+    # (0.32 below) fell off the figure and tight_layout warned
+    nx.set_node_attributes(G, {v: [1.11] for v in G}, 'label')
+    ax = Figure().add_subplot()
+    pos = {v: (float(i), 0.0) for i, v in enumerate(G)}
+    _draw_graph(ax, G, pos, current_place=None, title='t', summaries=True)
+    lo, hi = ax.get_ylim()
+    summaries = [t for t in ax.texts if t.get_text() == '1.11 m']
+    assert len(summaries) == len(G)
+    assert all(lo < t.get_position()[1] < hi for t in summaries)
+    draw_map(G, tmp_path / 'map.png', ground_truth=G)
+    assert not [w for w in recwarn if 'ight layout' in str(w.message)]

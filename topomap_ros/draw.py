@@ -69,7 +69,15 @@ def _draw_graph(ax, G: nx.Graph, pos: Mapping[Hashable, tuple[float, float]], *,
                         va='top', fontsize=7, zorder=4)
     ax.set_title(title)
     ax.set_aspect('equal')
-    ax.margins(0.15)
+    if nodes:
+        # at least 0.6 around the vertices: a lone vertex or a row of them spans nothing
+        # in y, and margins alone left its summary (0.32 below) off the picture
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        pad = np.maximum(0.15 * (hi - lo), 0.6)
+        ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+        ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
+    else:
+        ax.margins(0.15)
     ax.axis('off')
 
 
