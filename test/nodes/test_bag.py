@@ -521,6 +521,19 @@ def test_replay_refuses_a_topic_of_another_type_and_skips_undecodable_records(tm
                 Parameter('mode', value='bag'), Parameter('bag_path', value=str(broken))])
     finally:
         rclpy.try_shutdown(context=ctx)
+    empty = tmp_path / 'empty'        # before: "has none of the topics" (it has one)
+    from rosbags.rosbag2 import Writer
+    with Writer(empty, version=9, storage_plugin=bag._storage_plugin('sqlite3')) as writer:
+        writer.add_connection('/place_fingerprint', 'std_msgs/msg/Float32MultiArray',
+                              typestore=bag._typestore())
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InputError, match='has no messages on /place_fingerprint'):
+            Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value=str(empty))])
+    finally:
+        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.ros

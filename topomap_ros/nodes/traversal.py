@@ -425,6 +425,8 @@ class Traversal(Node):
         if not messages and undecodable:
             raise InputError(f'bag {path!r}: none of its {undecodable} message(s) on '
                              f'{", ".join(sorted(chosen))} can be decoded')
+        if not messages and chosen:     # the connections are there, with no messages
+            raise InputError(f'bag {path!r} has no messages on {", ".join(sorted(chosen))}')
         if not messages:
             raise InputError(f'bag {path!r} has none of the topics {", ".join(_BAG_TOPICS)}')
         messages.sort(key=lambda x: x[0])
