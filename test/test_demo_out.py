@@ -55,6 +55,19 @@ def test_demo_refuses_an_unusable_logs_folder_before_starting_nodes(blocker, cap
         assert out == ''
 
 
+def test_demo_refuses_an_empty_out_or_logs(capsys, monkeypatch, tmp_path):
+    # --out "$X" / --logs "$X" with X unset: before, "cannot write : Is a directory",
+    # and the child logs went into the current folder
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    monkeypatch.chdir(tmp_path)
+    assert demo.main(['--out', '']) == 2
+    assert capsys.readouterr().err.splitlines() == ['demo: --out is empty; name the PNG file']
+    assert demo.main(['--logs', '', '--out', str(tmp_path / 'x.png')]) == 2
+    out, err = capsys.readouterr()
+    assert err.splitlines() == ['demo: --logs is empty; name a folder (. is the current one)']
+    assert out == '' and list(tmp_path.iterdir()) == []
+
+
 def test_demo_sigterm_stops_the_pipeline_like_sigint(tmp_path):
     # before: SIGTERM killed the demo at once and its nodes lived on, orphaned
     import subprocess

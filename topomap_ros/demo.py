@@ -645,6 +645,15 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         fh.close()
 
     spin_until = client.spin_until
+
+    def not_up(what: str) -> str:
+        # a crash, the demo's --timeout running out, or the nodes' own 30 s
+        if client.crashed():
+            return client.crashed()
+        if time.monotonic() >= deadline:
+            return f'{what} did not come up within the timeout ({timeout:g} s)'
+        return f'{what} did not come up in 30 s'
+
     result = PipelineResult(ok=False, map_data=None, true_places=client.true_places,
                             fingerprints=0, seconds=0.0, logs=files)
     try:
@@ -683,23 +692,22 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                                      str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
             if not spin_until(lambda: client.mapper_up() and client.mapper_diag.get(
                     'fingerprint_publishers', '0') not in ('0', ''), up):
-                result.problem = (client.crashed()
-                                  or 'the mapper and the place detector did not come up')
+                result.problem = not_up('the mapper and the place detector')
                 return result
             start('traversal', trav)
             if not spin_until(client.traversal_up, up):
-                result.problem = client.crashed() or 'the traversal did not come up'
+                result.problem = not_up('the traversal')
                 return result
         else:
             # the traversal waits for the mapper: start it first, match our ground-truth
             # reader, then start the mapper.
             start('traversal', trav)
             if not spin_until(client.traversal_up, up):
-                result.problem = client.crashed() or 'the traversal did not come up'
+                result.problem = not_up('the traversal')
                 return result
             start('mapper', mapper_cmd)
             if not spin_until(client.mapper_up, up):
-                result.problem = client.crashed() or 'the mapper did not come up'
+                result.problem = not_up('the mapper')
                 return result
 
         def traversal_exited() -> bool:
@@ -855,6 +863,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _check_logs(logs: str) -> bool:
     """Whether ``logs`` is (or can be made) a writable folder (else one error line)."""
+    if not logs.strip():    # --logs "$DIR" with DIR unset: the logs went into the cwd
+        print("demo: --logs is empty; name a folder (. is the current one)", file=sys.stderr)
+        return False
     try:
         writable_dir(logs)
     except OSError as err:
@@ -879,6 +890,9 @@ def _check_out(out: str, prog: str) -> bool:
     """
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.core.mapio import replace_target  # noqa: PLC0415
+    if not out.strip():
+        print(f'{prog}: --out is empty; name the PNG file', file=sys.stderr)
+        return False
     p = Path(out)
     try:
         if p.is_dir():

@@ -109,3 +109,12 @@ def test_a_refused_reinduce_fails_at_once_with_the_mappers_reason():
     assert res.problem.startswith('~/reinduce failed: ') and 'shorter than n=5' in res.problem
     assert res.online_map_data is not None and len(res.online_map_data['assignment']) == 2
     assert res.seconds < 40, res.seconds
+
+
+def test_a_timeout_too_short_for_the_start_up_is_named_as_such():
+    # before: "the traversal did not come up", as if a node had failed
+    res = run_pipeline(seed=SEED, length=3, kind=KIND, mode='fingerprints', timeout=0.5)
+    assert not res.ok
+    # (the first line; the child's log follows)
+    assert res.problem.splitlines()[0] == ('the traversal did not come up within the '
+                                           'timeout (0.5 s)')
