@@ -317,6 +317,43 @@ def test_walls_at_the_two_ends_of_a_partial_scan_stay_two_obstacles():
     assert sorted(np.round(np.degrees(dirs)).tolist()) == [-90.0, 90.0]
 
 
+def _off_centre_corridor(angles_deg, near=0.8, far=1.2):
+    """A corridor along +-90 deg: the far wall ahead (0 deg), the near one behind."""
+    c = np.cos(np.radians(angles_deg))
+    with np.errstate(divide='ignore'):
+        return np.where(c > 1e-9, far / c, np.where(c < -1e-9, -near / c, np.inf))
+
+
+@pytest.mark.parametrize('clockwise', [False, True])
+def test_a_270_degree_scan_of_a_corridor_is_no_meet_point(clockwise):
+    # 0.8 m from one wall, facing the other (a robot turning in place): the near wall's
+    # closest point is in the blind sector, its beams at the two scan ends read 1.13 m,
+    # within tolerance of the far wall's 1.2 m. Was a meet point of radius 1.13 m,
+    # though the free disc is 0.8 m and a full ring finds no meet point.
+    angles = np.linspace(-135.0, 135.0, 811)
+    if clockwise:
+        angles = angles[::-1]
+    inc = math.radians(float(angles[1] - angles[0]))
+    ranges = _off_centre_corridor(angles)
+    assert gvg.nearest_obstacle_directions(ranges, math.radians(angles[0]), inc)[1].size == 3
+    assert gvg.detect_meet_point(ranges, math.radians(angles[0]), inc) is None
+    ranges[:3] = ranges[-2:] = np.nan          # invalid outermost beams: the same view
+    assert gvg.detect_meet_point(ranges, math.radians(angles[0]), inc) is None
+    ring = np.arange(-180.0, 180.0, 0.5)
+    assert gvg.detect_meet_point(_off_centre_corridor(ring), -math.pi, math.radians(0.5)) is None
+
+
+def test_a_270_degree_scan_facing_a_dead_end_is_still_a_meet_point():
+    # left, front and right walls all in view, away from the scan ends
+    scan = gvg.meet_point_scan(1.0, gvg.dead_end_directions(0.0), noise=0.0)
+    keep = np.abs(scan.angles) <= math.radians(135) + 1e-9
+    ranges = scan.ranges[keep]
+    angle_min = float(scan.angles[keep][0])
+    assert gvg.detect_meet_point(ranges, angle_min, scan.angle_increment) == pytest.approx(1.0)
+    # the small blind gap of a nearly full ring is bridged as before
+    assert gvg.detect_meet_point(scan.ranges[1:], scan.angle_min + scan.angle_increment,
+                                 scan.angle_increment) == pytest.approx(1.0)
+
 def test_a_wall_across_the_wrap_point_is_one_obstacle_without_min_separation():
     # contiguous beams on both sides of angle_min = -pi join even when no gap is bridged
     scan = gvg.meet_point_scan(1.2, np.radians([180, -60, 60]), noise=0.0)

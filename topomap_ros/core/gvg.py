@@ -151,13 +151,26 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
         finite number, or
         ``tolerance`` / ``min_separation`` is not a number >= 0.
     """
+    r_min, dirs, _ = _nearest(ranges, angle_min, angle_increment, tolerance, min_separation)
+    return r_min, dirs
+
+
+def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
+             ) -> tuple[float, np.ndarray, bool]:
+    """:func:`nearest_obstacle_directions`, and whether a nearest obstacle runs out of view.
+
+    The flag is True for a scan with a blind sector of at least ``min_separation`` when
+    a cluster of near beams reaches its first or last valid (not NaN) beam: that
+    obstacle may come nearer in the unscanned sector, so neither its distance nor the
+    free disc is known.
+    """
     tolerance = nonnegative_real('tolerance', tolerance, finite=False)
     min_separation = nonnegative_real('min_separation', min_separation, finite=False)
     angle_min = real('angle_min', angle_min, finite=True)   # NaN would make every direction NaN
     r = _check_scan(ranges, angle_increment)
     finite = np.isfinite(r) & (r > 0)
     if not finite.any():
-        return math.inf, np.empty(0)
+        return math.inf, np.empty(0), False
     r_min = float(r[finite].min())
     near = finite & (r <= r_min + tolerance)
     b = r.size
@@ -197,7 +210,13 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
                for k in kept):
             kept.append(i)
     dirs = [found[i][1] for i in sorted(kept)]
-    return r_min, np.asarray(dirs, dtype=np.float64)
+    # A wide blind sector (not bridged by the seam above): a near cluster at either end
+    # of the valid beams is an obstacle that goes on out of view, maybe nearer there.
+    blind = 2 * math.pi - (b - 1) * abs(angle_increment)
+    valid = np.flatnonzero(~np.isnan(r))
+    cut = (not circular and blind >= min_separation
+           and any(start <= valid[0] or end >= valid[-1] for start, end in merged))
+    return r_min, np.asarray(dirs, dtype=np.float64), cut
 
 
 def _angle_apart(a: float, b: float) -> float:
@@ -235,7 +254,11 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     float or None
         The minimum range at a meet point, ``None`` otherwise (a corridor, open space,
         no return at all, or a ``-inf`` beam: REP-117's "closer than ``range_min``",
-        so the free disc is smaller than the sensor can measure).
+        so the free disc is smaller than the sensor can measure). A partial scan (a
+        blind sector of at least ``min_separation``, e.g. a 270-degree lidar) whose
+        nearest-obstacle beams reach its first or last valid beam is ``None`` too:
+        that obstacle goes on out of view and may be nearer there, so the free disc is
+        unknown (counting it would find meet points in plain corridors).
 
     Raises
     ------
@@ -253,11 +276,11 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     True
     """
     min_directions = whole('min_directions', min_directions)
-    r_min, dirs = nearest_obstacle_directions(ranges, angle_min, angle_increment,
-                                              tolerance=tolerance,
-                                              min_separation=min_separation)
+    r_min, dirs, cut = _nearest(ranges, angle_min, angle_increment, tolerance, min_separation)
     if np.isneginf(np.asarray(ranges, dtype=np.float64)).any():
         return None          # something inside range_min: the free disc is smaller still
+    if cut:
+        return None          # a nearest obstacle runs into the blind sector: see above
     if dirs.size >= min_directions:
         return r_min
     return None
