@@ -17,6 +17,7 @@
     image_max_dt: 0.1          # s, max. |image stamp - scan stamp| to pair them
     image_buffer: 500          # most panoramas kept (memory cap, ~49 MB of 512x64 rgb8);
                                #   ones no visit can pair any more leave at once
+    image_buffer_mb: 256       # most megabytes of panoramas kept (the other memory cap)
     hold_unmatched: 1000       # fingerprints held until place_fingerprint has a subscriber; 0 = none
     image_width: 0             # required width [px], 0 = any width (each checked on its own)
     image_height: 0            # required height [px], 0 = any height

@@ -677,7 +677,7 @@ def test_a_scan_with_some_invalid_beams_is_still_used(harness):
     assert det.diag.problems() == {}
 
 
-def _walk_with_images_ahead(harness, det, n_visits, spacing=0.5):
+def _walk_with_images_ahead(harness, det, n_visits, spacing=0.5, shape=(8, 32)):
     """Publish every visit's panorama first, then the walk's scans (a backlogged detector).
 
     Visit ``k`` is stamped ``t0 + k * spacing``, its panorama exactly so; neighbours are
@@ -693,7 +693,7 @@ def _walk_with_images_ahead(harness, det, n_visits, spacing=0.5):
     harness.spin_for(0.2)
     rng = np.random.default_rng(11)
     t0 = _now_s(harness)
-    images = [rng.integers(0, 256, size=(8, 32, 3), dtype=np.uint8) for _ in range(n_visits)]
+    images = [rng.integers(0, 256, size=(*shape, 3), dtype=np.uint8) for _ in range(n_visits)]
     radii = [1.2 + 0.05 * (k % 10) for k in range(n_visits)]
     for k, img in enumerate(images):
         image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t0 + k * spacing)))
@@ -743,4 +743,17 @@ def test_a_full_image_buffer_drops_the_oldest_and_counts_it(harness):
     harness.spin_for(0.5)
     assert len(harness.fingerprints) == 5
     want = np.array([rgb_histogram_3d(img) for img in images[3:]])
+    assert np.allclose(np.array([fp for _, fp in harness.fingerprints]), want, atol=1e-6)
+
+
+def test_the_image_buffer_is_capped_in_megabytes_too(harness):
+    # large panoramas (or a camera going on while the scans stopped): the count cap of
+    # 500 alone would keep gigabytes. 300 kB each, 1 MB: room for 3 of the 5 ahead
+    det = _detector(harness, kind='colour', image_buffer_mb=1, image_timeout=0.3)
+    harness.wait_matched(det)
+    _, images = _walk_with_images_ahead(harness, det, 5, shape=(200, 500))
+    assert det.diag.problems('image_buffer_full') == 2
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 2
+                              and len(harness.fingerprints) == 3, 10)
+    want = np.array([rgb_histogram_3d(img) for img in images[2:]])
     assert np.allclose(np.array([fp for _, fp in harness.fingerprints]), want, atol=1e-6)

@@ -36,10 +36,13 @@ An image leaves the buffer once no visit can pair with it: when it is stamped mo
 processed scan; scan stamps are taken to increase). Images that run ahead of a
 backlogged scan stream therefore wait for their visits however far ahead they are: a
 detector behind a fast simulated stream takes one scan and one image in turn, while the
-traversal sends five scans per panorama. ``image_buffer`` caps the images kept, to bound
-memory (500 panoramas of 512x64 rgb8 are about 49 MB): a full buffer drops its oldest
-image, which a visit could still have needed (counted as ``image_buffer_full``). The
-number kept is ``images_buffered`` on ``/diagnostics``.
+traversal sends five scans per panorama. Two caps bound the memory: ``image_buffer``
+panoramas (500 of 512x64 rgb8 are about 49 MB) and ``image_buffer_mb`` megabytes (256:
+eleven 1920x3840 panoramas; a camera that goes on while the scans have stopped would
+otherwise fill the count cap with gigabytes). A full buffer drops its oldest image, which
+a visit could still have needed (counted as ``image_buffer_full``; the warning says how
+far the latest scan lags behind). The number kept is ``images_buffered`` on
+``/diagnostics``.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
@@ -112,7 +115,7 @@ _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
 _STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'enter_after', 'exit_after',
-                             'image_buffer', 'hold_unmatched'})
+                             'image_buffer', 'image_buffer_mb', 'hold_unmatched'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
 _STAMP_EPS = 1e-6  # s: bisect bounds widened past the rounding of epoch-second floats
@@ -153,6 +156,9 @@ class PlaceDetector(Node):
         p('image_buffer', 500, _desc('most panoramas kept for pairing, a memory cap (those '
                                      'no visit can pair with leave at once)', lo=1,
                                      hi=10000, integer=True))
+        p('image_buffer_mb', 256, _desc('most megabytes of panoramas kept for pairing, a '
+                                        'memory cap beside image_buffer', lo=1, hi=1000000,
+                                        integer=True))
         p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
                                   'independently of image_height)', lo=0, hi=100000,
                                   integer=True))
@@ -171,7 +177,8 @@ class PlaceDetector(Node):
                                         lo=0, hi=100000, integer=True))
 
         names = ('kind', 'tolerance', 'min_directions', 'min_separation_deg', 'enter_after',
-                 'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer', 'image_width',
+                 'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer',
+                 'image_buffer_mb', 'image_width',
                  'image_height', 'bins', 'exposure_compensation', 'sensor_qos',
                  'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
@@ -192,6 +199,7 @@ class PlaceDetector(Node):
         # panoramas by stamp (two lists, for bisect); bounded by time and image_buffer
         self._image_stamps: list[float] = []
         self._images: list[np.ndarray] = []
+        self._image_bytes = 0                     # of the images kept
         self._scan_stamp: float | None = None     # the latest processed scan's
         self._pending: deque[_Visit] = deque()
         self._last_visit_stamp: float | None = None
@@ -341,6 +349,7 @@ class PlaceDetector(Node):
             return
         n = bisect.bisect_left(self._image_stamps, cutoff)
         if n:
+            self._image_bytes -= sum(img.nbytes for img in self._images[:n])
             del self._image_stamps[:n], self._images[:n]
             self.diag.set_value('images_buffered', len(self._images))
 
@@ -349,12 +358,20 @@ class PlaceDetector(Node):
         i = bisect.bisect_right(self._image_stamps, stamp)
         self._image_stamps.insert(i, stamp)
         self._images.insert(i, img)
+        self._image_bytes += img.nbytes
         self._evict_images()
-        if len(self._images) > int(self._params['image_buffer']):
-            # all left can still be paired: the scans lag too far behind the camera
+        most, most_bytes = int(self._params['image_buffer']), \
+            int(self._params['image_buffer_mb']) * 1_000_000
+        while len(self._images) > 1 and (len(self._images) > most
+                                         or self._image_bytes > most_bytes):
+            # all left can still be paired: the scans lag behind the camera, or stopped
+            lag = ('no scan yet' if self._scan_stamp is None else
+                   f'the latest scan is stamped {stamp - self._scan_stamp:.3g} s before '
+                   f'the newest panorama')
             self.diag.problem('image_buffer_full',
                               f'{len(self._images) - 1} panoramas wait for their scans '
-                              f'(image_buffer): dropped the oldest; raise image_buffer')
+                              f'({lag}; image_buffer, image_buffer_mb): dropped the oldest')
+            self._image_bytes -= self._images[0].nbytes
             del self._image_stamps[0], self._images[0]
         self.diag.set_value('images_buffered', len(self._images))
 
