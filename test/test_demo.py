@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+from _stalled_import import signalled_during_import
 
 pytest.importorskip('rclpy')
 
@@ -53,24 +54,6 @@ def test_demo_unwritable_picture_is_one_line_and_exit_2_before_the_run(tmp_path)
     assert 'Not a directory' in lines[0] and 'Traceback' not in proc.stderr
 
 
-_STALL = """\
-import importlib.abc, os, sys, time
-
-class Stall(importlib.abc.MetaPathFinder):
-    # holds the first import of one module until the test has sent its signal
-    def find_spec(self, name, path=None, target=None):
-        if name == os.environ['STALL_ON']:
-            sys.meta_path.remove(self)
-            open(os.environ['STALL_MARK'], 'w').close()
-            deadline = time.monotonic() + 30
-            while not os.path.exists(os.environ['STALL_GO']) and time.monotonic() < deadline:
-                time.sleep(0.01)
-        return None
-
-sys.meta_path.insert(0, Stall())
-"""
-
-
 @pytest.mark.parametrize('module, sig', [('numpy', 'SIGINT'), ('numpy', 'SIGTERM'),
                                          ('rclpy', 'SIGINT'), ('matplotlib', 'SIGINT'),
                                          ('matplotlib', 'SIGTERM')])
@@ -78,31 +61,10 @@ def test_a_signal_during_the_imports_is_an_interruption(tmp_path, module, sig):
     # numpy: the module's own imports; rclpy: the client's, before any node starts;
     # matplotlib: the picture's, after the run (the nodes are stopped by then).
     # before: a KeyboardInterrupt traceback and death by SIGINT, or death by SIGTERM
-    import signal
-    import time
-    hook = tmp_path / 'hook'
-    hook.mkdir()
-    (hook / 'sitecustomize.py').write_text(_STALL)
-    mark, go = tmp_path / 'stalled', tmp_path / 'go'
-    env = dict(os.environ, STALL_ON=module, STALL_MARK=str(mark), STALL_GO=str(go),
-               PYTHONPATH=os.pathsep.join([str(hook), os.environ.get('PYTHONPATH', '')]))
-    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.demo', '--length', '5',
-                             '--mode', 'fingerprints', '--online',
-                             '--out', str(tmp_path / 'x.png')], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 100
-        while not mark.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert mark.exists(), proc.communicate()
-        proc.send_signal(getattr(signal, sig))
-        time.sleep(0.1)               # delivered while the import is still held
-        go.touch()
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 130, err
+    code, out, err = signalled_during_import(
+        tmp_path, [sys.executable, '-m', 'topomap_ros.demo', '--length', '5', '--mode',
+                   'fingerprints', '--online', '--out', str(tmp_path / 'x.png')],
+        module, sig, start_wait=100)
+    assert code == 130, err
     assert err.splitlines()[-1] == 'demo: interrupted' and 'Traceback' not in err, err
     assert not (tmp_path / 'x.png').exists()

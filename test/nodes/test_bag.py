@@ -24,6 +24,7 @@ from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
+from _stalled_import import signalled_during_import  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -1016,24 +1017,6 @@ def test_deferred_signals_hold_sigint_and_sigterm_to_the_end_of_the_block():
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 
 
-_STALL = """\
-import importlib.abc, os, sys, time
-
-class Stall(importlib.abc.MetaPathFinder):
-    # holds the first import of one module until the test has sent its signal
-    def find_spec(self, name, path=None, target=None):
-        if name == os.environ['STALL_ON']:
-            sys.meta_path.remove(self)
-            open(os.environ['STALL_MARK'], 'w').close()
-            deadline = time.monotonic() + 30
-            while not os.path.exists(os.environ['STALL_GO']) and time.monotonic() < deadline:
-                time.sleep(0.01)
-        return None
-
-sys.meta_path.insert(0, Stall())
-"""
-
-
 @pytest.mark.parametrize('argv, module, sig', [
     (['synth', '--out', 'b', '--length', '3', '--seed', '1'], 'numpy', 'SIGINT'),
     (['synth', '--out', 'b', '--length', '3', '--seed', '1'], 'numpy', 'SIGTERM'),
@@ -1043,33 +1026,11 @@ def test_a_signal_during_the_imports_is_an_interruption(tmp_path, argv, module, 
     # python -m topomap_ros.bag signalled while it imports (numpy: the module's own
     # imports; rclpy: the recorder's); before: a KeyboardInterrupt traceback and death
     # by SIGINT, or death by SIGTERM
-    import os
-    import signal
-    hook = tmp_path / 'hook'
-    hook.mkdir()
-    (hook / 'sitecustomize.py').write_text(_STALL)
     work = tmp_path / 'work'
     work.mkdir()
-    mark, go = tmp_path / 'stalled', tmp_path / 'go'
-    env = dict(os.environ, STALL_ON=module, STALL_MARK=str(mark), STALL_GO=str(go),
-               PYTHONPATH=os.pathsep.join([str(hook), os.environ.get('PYTHONPATH', '')]))
-    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.bag', *argv], cwd=work,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    try:
-        deadline = time.monotonic() + 60
-        while not mark.exists() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert mark.exists(), proc.communicate()
-        proc.send_signal(getattr(signal, sig))
-        time.sleep(0.1)               # delivered while the import is still held
-        go.touch()
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-    assert proc.returncode == 130, err
+    code, out, err = signalled_during_import(
+        tmp_path, [sys.executable, '-m', 'topomap_ros.bag', *argv], module, sig, cwd=work)
+    assert code == 130, err
     assert err.splitlines() == ['topomap_ros.bag: interrupted'], err
     assert out == '' and _left_behind(work) == []
 
