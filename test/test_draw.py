@@ -107,3 +107,20 @@ def test_a_lone_vertex_or_a_row_keeps_its_summary_on_the_picture(G, tmp_path, re
     assert all(lo < t.get_position()[1] < hi for t in summaries)
     draw_map(G, tmp_path / 'map.png', ground_truth=G)
     assert not [w for w in recwarn if 'ight layout' in str(w.message)]
+
+
+def test_positions_for_some_vertices_place_the_others_around_them(tmp_path, monkeypatch):
+    # before: KeyError 1 for a mapping that left vertices out
+    import topomap_ros.draw as draw
+    seen = {}
+    real = draw._draw_graph
+
+    def spy(ax, G, pos, **kwargs):
+        seen.setdefault('pos', dict(pos))
+        return real(ax, G, pos, **kwargs)
+    monkeypatch.setattr(draw, '_draw_graph', spy)
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B', 2: 'A'}, 'label')
+    out = draw.draw_map(G, tmp_path / 'm.png', positions={0: (5.0, -2.0)})
+    assert out.read_bytes()[:8] == PNG_MAGIC
+    assert seen['pos'][0] == (5.0, -2.0) and set(seen['pos']) == {0, 1, 2}

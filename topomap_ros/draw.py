@@ -95,7 +95,8 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     path : str or os.PathLike
         Output PNG; missing folders are created.
     positions : mapping node -> (x, y), optional
-        Vertex positions (default: a seeded layout).
+        Vertex positions (default: a seeded layout); vertices it leaves out are placed
+        around the given ones (:func:`~topomap_ros.core.layout.incremental_layout`).
     current_place : node, optional
         Vertex to ring.
     title : str, optional
@@ -114,14 +115,15 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     ------
     InputError
         If ``path`` (or a link's target) is not a regular file, e.g. a FIFO or a device
-        (see :func:`~topomap_ros.core.mapio.replacing`).
+        (see :func:`~topomap_ros.core.mapio.replacing`), or a position is not two finite
+        numbers.
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     panels = 2 if ground_truth is not None else 1
     fig = Figure(figsize=(6 * panels, 5.5), dpi=100)
     FigureCanvasAgg(fig)
-    pos = dict(positions) if positions is not None else incremental_layout(G, seed=seed)
+    pos = incremental_layout(G, positions, seed=seed)    # keeps the given positions
     ax = fig.add_subplot(1, panels, 1)
     _draw_graph(ax, G, pos, current_place=current_place, summaries=True,
                 title=title or f'map: {G.number_of_nodes()} vertices, '
