@@ -1118,6 +1118,7 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
             r = m.set_parameters([Parameter('initial_map', value=path)])[0]
             assert not r.successful and words in r.reason, (what, r.reason)
             assert r.reason.startswith('initial_map: ')
+            assert path in r.reason, r.reason     # before: not for the label problems
             assert m.get_parameter('initial_map').value == ''        # unchanged
             # start-up refuses the same file for the same reason
             with pytest.raises(InputError) as info:

@@ -608,7 +608,13 @@ class Mapper(Node):
             return None, graph, None, None
         kind = canonical_kind(kind)
         space = FingerprintSpace.from_kind_label(kind)
-        return kind, graph, space, self._new_filter(space, graph)
+        try:
+            pf = self._new_filter(space, graph)
+        except InputError as err:      # the map's labels do not fit: say which file
+            if not path or str(path) in str(err):
+                raise
+            raise InputError(f'{path}: {err}') from None
+        return kind, graph, space, pf
 
     def _install_session(self, kind: str | None, graph: nx.Graph | None,
                          space: FingerprintSpace | None, pf: ParticleFilter | None) -> None:
