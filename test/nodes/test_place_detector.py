@@ -248,6 +248,25 @@ def test_the_panorama_is_paired_with_the_first_meet_scan_when_enter_after_is_2(h
     assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
 
 
+def test_the_panorama_stays_while_a_visit_is_being_entered(harness):
+    # enter_after 3, meet scans 0.2 s apart: the visit (stamped at its first meet scan)
+    # is reported 0.4 s after its panorama; the scans between must not evict it
+    det = _detector(harness, kind='colour', enter_after=3, image_timeout=0.5)
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[7][0]
+    t0 = _now_s(harness)
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t0)))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 1)
+    rng = np.random.default_rng(3)
+    for j in (3, 2, 1):
+        harness.scan(gvg.corridor_scan(1.0, seed=rng), _stamp_at(t0 - 0.2 * j))
+    for j in range(3):
+        harness.scan(gvg.meet_point_scan(1.5, seed=rng), _stamp_at(t0 + 0.2 * j))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1, 5)
+    assert det.diag.problems('missing_image') == 0
+    assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
+
+
 def test_image_arriving_after_the_scan_is_waited_for(harness):
     det = _detector(harness, kind='both', image_timeout=2.0)
     harness.wait_matched(det)

@@ -340,6 +340,15 @@ class PlaceVisitDetector:
         self.entered_at: Any = None
         self._corridor_run = 0
 
+    @property
+    def entering_at(self) -> Any:
+        """The ``stamp`` of the first meet scan of a visit not yet reported, else ``None``.
+
+        With ``enter_after > 1`` a visit is reported some scans after the scan it is
+        stamped with; this is that stamp while the detector counts meet scans.
+        """
+        return self._first_stamp if self._meet_run > 0 else None
+
     def update(self, radius: float | None, stamp: Any = None) -> float | None:
         """Feed one scan's decision (a radius at a meet point, ``None`` elsewhere).
 

@@ -32,8 +32,9 @@ fingerprints are always published in visit order. The visits still waiting for t
 image are ``visits_pending`` on ``/diagnostics``.
 
 An image leaves the buffer once no visit can pair with it: when it is stamped more than
-``image_max_dt`` before the oldest pending visit (with none pending, before the latest
-processed scan; scan stamps are taken to increase). Images that run ahead of a
+``image_max_dt`` before the oldest pending visit (with none pending, before the first meet
+scan of a visit still being entered, or the latest processed scan; scan stamps are taken
+to increase). Images that run ahead of a
 backlogged scan stream therefore wait for their visits however far ahead they are: a
 detector behind a fast simulated stream takes one scan and one image in turn, while the
 traversal sends five scans per panorama. Two caps bound the memory: ``image_buffer``
@@ -332,14 +333,16 @@ class PlaceDetector(Node):
         """The oldest image stamp a pending or future visit can still pair with.
 
         Visits start at a processed scan, so none is older than the oldest pending visit,
-        or, with none pending, than the latest scan: an image more than ``image_max_dt``
+        or, with none pending, than the first meet scan of a visit being entered
+        (``enter_after > 1``) or the latest scan: an image more than ``image_max_dt``
         before that is never eligible. ``None`` before the first scan.
         """
         ref = self._pending[0].stamp if self._pending else self._scan_stamp
         if ref is None:
             return None
-        if self._scan_stamp is not None:
-            ref = min(ref, self._scan_stamp)
+        for other in (self._scan_stamp, self.detector.entering_at):
+            if other is not None:
+                ref = min(ref, other)
         return ref - float(self._params['image_max_dt']) - _STAMP_EPS
 
     def _evict_images(self) -> None:
