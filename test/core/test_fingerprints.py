@@ -46,7 +46,9 @@ def test_distance_of_unbroadcastable_or_non_numeric_input_is_an_input_error(kind
         s.distance([['a'] * s.dim], np.zeros(s.dim))
 
 
-@pytest.mark.parametrize('bad', [[['1.5']], [[True]], [[1.0], [2.0, 3.0]]])
+@pytest.mark.parametrize('bad', [[['1.5']], [[True]], [[1.0], [2.0, 3.0]],
+                                 # an object array of text, a bool among floats
+                                 np.array([['1.5']], dtype=object), [[1.0], [True]]])
 def test_pairwise_and_distance_refuse_what_is_no_array_of_numbers(bad):
     # text was read as numbers and bools as 0/1; pairwise raised numpy's ValueError
     s = FingerprintSpace('sonar_radius')

@@ -129,6 +129,16 @@ def refuse_non_numbers(name: str, value: Any) -> None:
     if dtype.kind in 'bUSV':
         raise InputError(f'{name} is not numeric (values of type {dtype}): expected an '
                          f'array of numbers')
+    if dtype.kind == 'O' or isinstance(value, (list, tuple)):
+        # numpy reads text in an object array, and a bool among floats, as numbers
+        try:
+            kinds = set(map(type, np.asarray(value, dtype=object).ravel().tolist()))
+        except (TypeError, ValueError):
+            return
+        bad = sorted(t.__name__ for t in kinds if issubclass(t, (bool, np.bool_, str, bytes)))
+        if bad:
+            raise InputError(f'{name} is not numeric (values of type {", ".join(bad)}): '
+                             f'expected an array of numbers')
 
 
 def float_array(name: str, value: Any, *, finite: bool = True) -> np.ndarray:
