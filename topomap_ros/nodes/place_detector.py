@@ -372,7 +372,7 @@ class PlaceDetector(Node):
                    f'the latest scan is stamped {stamp - self._scan_stamp:.3g} s before '
                    f'the newest panorama')
             self.diag.problem('image_buffer_full',
-                              f'{len(self._images) - 1} panoramas wait for their scans '
+                              f'{len(self._images) - 1} panorama(s) wait for their scans '
                               f'({lag}; image_buffer, image_buffer_mb): dropped the oldest')
             self._image_bytes -= self._images[0].nbytes
             del self._image_stamps[0], self._images[0]
