@@ -414,6 +414,35 @@ def test_late_subscriber_gets_the_map(harness):
         late.destroy_node()
 
 
+def test_reinduce_every_k_fingerprints_without_an_idle_pause(harness):
+    # a robot that never stops: reinduce_idle 0 (as the harness sets), reinduce_every 20
+    h = harness(reinduce_every=20)
+    X = _fingerprints(45, seed=12)
+
+    def replayed(hist):
+        return induce_pf(np.asarray(hist, np.float32).astype(float), 3, mode='replay',
+                         particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
+    for k, x in enumerate(X[:19]):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(k + 1)
+    # 19 < 20: none yet
+    assert not h.spin_until(lambda: h.diags and h.diags[-1].get('reinductions', '0') != '0',
+                            1.0)
+    h.publish('sonar_radius', X[19])
+    h.diag_after(lambda d: d.get('reinductions') == '1', 30.0)   # its process starts first
+    want = replayed(X[:20]).assignment
+    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+    for k, x in enumerate(X[20:39]):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(21 + k)
+    d = h.diag_after(lambda d: d.get('processed') == '39')
+    assert d['reinductions'] == '1'                # 19 more: not yet
+    h.publish('sonar_radius', X[39])
+    h.diag_after(lambda d: d.get('reinductions') == '2', 30.0)
+    want = replayed(X[:40]).assignment
+    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+
+
 def test_idle_reinduction_publishes_the_replayed_map(harness):
     h = harness(reinduce_idle=0.3)
     X = _fingerprints(30, seed=11)

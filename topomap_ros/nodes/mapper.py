@@ -83,7 +83,11 @@ since the last re-induction, the mapper does what ``~/reinduce`` does on a threa
 own and publishes the result; the worker keeps mapping fingerprints meanwhile, and those
 that arrive during it are replayed onto the new map. Histories longer than
 ``reinduce_max_history`` are left to the service (the replay costs seconds per thousand
-fingerprints). ``reinduce_idle: 0`` turns it off. One re-induction runs at a time, in
+fingerprints). ``reinduce_idle: 0`` turns it off. A robot that never stops gets the same
+from ``reinduce_every``: a re-induction whenever the history has grown by that many
+fingerprints since the last one (0, the default, = only when idle; it starts when the
+worker has caught up with the queue, and the fingerprints that arrive during it are
+replayed onto its map as above). One re-induction runs at a time, in
 a process of its own (started on first use, ended with the node), so that the replay
 does not hold this interpreter while the worker maps
 (``bench/bench_reinduce_isolation.py``).
@@ -120,7 +124,8 @@ re-induction replays the session's history, of the session's kind); a new value 
 the checks of start-up at once (the map is read and its labels must be fingerprints of
 the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
-``reinduce_idle``, ``reinduce_max_history`` and ``frame_id`` apply at once (a new
+``reinduce_idle``, ``reinduce_every``, ``reinduce_max_history`` and ``frame_id`` apply at
+once (a new
 ``frame_id``, or ``publish_markers`` turned on, redraws the latest map's markers).
 ``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
 setting the current value is accepted (``ros2 param load`` of the start-up file).
@@ -428,9 +433,12 @@ class Mapper(Node):
         p('reinduce_idle', 2.0, desc('s without a fingerprint after which the history is '
                                      're-induced as by ~/reinduce, 0 = never',
                                      floating=(0.0, 86400.0)))
-        p('reinduce_max_history', 2000, desc('longest history re-induced when idle '
-                                             '(longer: ~/reinduce only)',
-                                             integer=(0, 100000000)))
+        p('reinduce_every', 0, desc('re-induce whenever the history has grown by this '
+                                    'many fingerprints, 0 = only when idle',
+                                    integer=(0, 100000000)))
+        p('reinduce_max_history', 2000, desc('longest history re-induced when idle or '
+                                             'every reinduce_every fingerprints (longer: '
+                                             '~/reinduce only)', integer=(0, 100000000)))
         p('queue_depth', 0, desc(f'place_fingerprint subscription depth, 0 = keep all, '
                                  f'else >= {MIN_QUEUE_DEPTH} (start-up only)',
                                  integer=(0, 1000000)))
@@ -834,14 +842,18 @@ class Mapper(Node):
                 self._work_batch()
 
     def _maybe_reinduce(self) -> None:
-        """Worker, idle: start a re-induction if idle long enough and the history grew."""
+        """Worker, caught up: start a re-induction if the history grew and the mapper
+        was idle ``reinduce_idle`` s or it grew by ``reinduce_every`` fingerprints."""
         idle = float(self.get_parameter('reinduce_idle').value)
-        if idle <= 0 or (self._auto is not None and self._auto.is_alive()):
+        every = int(self.get_parameter('reinduce_every').value)
+        if (idle <= 0 and every <= 0) or (self._auto is not None and self._auto.is_alive()):
             return
-        if time.perf_counter() - self._last_recv < idle:
-            return
+        idle_long = idle > 0 and time.perf_counter() - self._last_recv >= idle
         with self._lock:
             size = len(self._history)
+            grown = every > 0 and size - max(self._reinduced_len, self._reinduce_tried) >= every
+            if not (idle_long or grown):
+                return
             n = self._pf.n if self._pf is not None else 0
             if self._pf is None or size <= max(self._reinduced_len, self._reinduce_tried) \
                     or size < max(n, 2) \
@@ -861,9 +873,9 @@ class Mapper(Node):
                 self._reinduce()
         except InputError as err:                  # e.g. a reset meanwhile
             if not self._stop.is_set():
-                self.get_logger().info(f'idle re-induction skipped: {err}')
+                self.get_logger().info(f'automatic re-induction skipped: {err}')
         except Exception:  # noqa: BLE001  must not pass silently, nor end the node
-            self._diag.problem('reinduce_error', 'idle re-induction failed:\n'
+            self._diag.problem('reinduce_error', 'automatic re-induction failed:\n'
                                + traceback.format_exc())
 
     def _work_batch(self) -> None:
