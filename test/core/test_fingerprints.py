@@ -153,6 +153,34 @@ def test_exposure_compensation_lightens_shadows_darkens_highlights():
     assert dark.max() < mid.min() <= mid.max() < bright.min()
 
 
+def _compensation_unbanded(img, strength, wrap):
+    # the tone mapping over the whole image at once, as it was before the bands
+    from topomap_ros.core.fingerprints import _surround
+    h, w = img.shape[:2]
+    x = img.astype(np.float32) * np.float32(1.0 / 255.0)
+    lum = x @ np.array([0.299, 0.587, 0.114], np.float32)
+    s = _surround(lum, max(2.0, min(h, w) / 8.0), wrap)
+    k_dark = np.clip((0.4 - s) / 0.4, 0.0, 1.0)[..., None] * np.float32(strength)
+    k_bright = np.clip((s - 0.6) / 0.4, 0.0, 1.0)[..., None] * np.float32(strength)
+    a = np.float32(0.25)
+    up = x * (1 + a) / (x + a)
+    down = 1 - (1 - x) * (1 + a) / ((1 - x) + a)
+    out = x + k_dark * (up - x) + k_bright * (down - x)
+    return np.clip(np.rint(out * 255.0), 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize('shape, strength, wrap', [
+    ((64, 512), 1.0, False), ((300, 700), 0.6, True), ((1, 70000), 1.0, False),
+    ((257, 1031), 1.0, True)])
+def test_exposure_compensation_in_bands_is_the_whole_image_mapping(shape, strength, wrap):
+    # bands of rows (for speed on large panoramas) must not change a single pixel
+    rng = np.random.default_rng(3)
+    ramp = np.linspace(0, 255, shape[1])[None, :, None] * np.ones((shape[0], 1, 3))
+    img = np.clip(ramp + rng.normal(0, 30, (*shape, 3)), 0, 255).astype(np.uint8)
+    got = exposure_compensation(img, strength=strength, wrap=wrap)
+    assert np.array_equal(got, _compensation_unbanded(img, strength, wrap))
+
+
 def test_exposure_compensation_extremes_and_strength():
     img = _bands(dark=0, bright=255)
     out = exposure_compensation(img)
