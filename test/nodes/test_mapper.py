@@ -414,14 +414,17 @@ def test_late_subscriber_gets_the_map(harness):
         late.destroy_node()
 
 
+def replayed(hist):
+    """What ~/reinduce computes with the harness's parameters: the replay over the
+    history as received (float32 messages)."""
+    return induce_pf(np.asarray(hist, np.float32).astype(float), 3, mode='replay',
+                     particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
+
+
 def test_reinduce_every_k_fingerprints_without_an_idle_pause(harness):
     # a robot that never stops: reinduce_idle 0 (as the harness sets), reinduce_every 20
     h = harness(reinduce_every=20)
     X = _fingerprints(45, seed=12)
-
-    def replayed(hist):
-        return induce_pf(np.asarray(hist, np.float32).astype(float), 3, mode='replay',
-                         particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
     for k, x in enumerate(X[:19]):
         h.publish('sonar_radius', x)
         h.wait_assignment(k + 1)
@@ -446,11 +449,6 @@ def test_reinduce_every_k_fingerprints_without_an_idle_pause(harness):
 def test_idle_reinduction_publishes_the_replayed_map(harness):
     h = harness(reinduce_idle=0.3)
     X = _fingerprints(30, seed=11)
-
-    # what ~/reinduce computes: replay over the history as received (float32 messages)
-    def replayed(hist):
-        return induce_pf(np.asarray(hist, np.float32).astype(float), 3, mode='replay',
-                         particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
     for x in X:
         h.publish('sonar_radius', x)
     online = h.wait_assignment(30)
