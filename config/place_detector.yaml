@@ -1,6 +1,6 @@
 # Parameters of the `place_detector` node (meet points -> one fingerprint per place visit).
 # Load with:  place_detector --ros-args --params-file config/place_detector.yaml
-# Live (`ros2 param set` applies at once): tolerance, min_directions, min_separation_deg,
+# Live (`ros2 param set` applies at once): tolerance, min_range, min_directions, min_separation_deg,
 # image_timeout, image_max_dt, image_width/height, exposure_compensation. The others are
 # read at start-up; changing them at runtime is rejected (restart the node).
 /**:
@@ -9,6 +9,8 @@
                                #   both (sonar_radius+rgb_hist_5x5x5)
     tolerance: 0.08            # m, nearest obstacles within this of the minimum range;
                                #   >= 5x the range noise (0.08 m: noise <= 0.016 m)
+    min_range: 0.0             # m, returns nearer than this are ignored (the robot's own
+                               #   frame seen by the scanner); 0 = only the scan's range_min
     min_directions: 3          # distinct nearest obstacles of a meet point
     min_separation_deg: 20.0   # deg, closer clusters of near beams are one obstacle
     enter_after: 1             # meet-point scans that start a visit

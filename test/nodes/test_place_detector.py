@@ -481,6 +481,31 @@ def test_live_min_directions_applies_to_the_next_scan(harness):
     assert det.detector.visits == 1
 
 
+def test_min_range_ignores_the_robots_own_frame(harness):
+    # four posts of the robot at 0.15 m, seen in every scan: each scan was a meet point
+    # of radius 0.15, so the walk was one endless visit
+    import dataclasses
+    det = _detector(harness, kind='sonar', min_range=0.2)
+    harness.wait_matched(det, images=False)
+    rng = np.random.default_rng(4)
+
+    def with_posts(s):
+        r = s.ranges.copy()
+        r[np.arange(4) * (r.size // 4) + r.size // 8] = 0.15
+        return dataclasses.replace(s, ranges=r)
+    radii = [1.25, 1.6]
+    for r in radii:
+        for _ in range(3):
+            harness.scan(with_posts(gvg.corridor_scan(1.0, seed=rng)))
+        for _ in range(2):
+            harness.scan(with_posts(gvg.meet_point_scan(r, seed=rng)))
+    for _ in range(3):
+        harness.scan(with_posts(gvg.corridor_scan(1.0, seed=rng)))
+    assert harness.spin_until(lambda: len(harness.fingerprints) >= 2)
+    harness.spin_for(0.2)
+    assert np.allclose([v[0] for _, v in harness.fingerprints], radii, atol=0.02)
+
+
 def test_default_sensor_qos_is_sensor_data_and_the_config_sets_reliable(harness):
     det = harness.add(PlaceDetector(context=harness.ctx,
                                     parameter_overrides=[Parameter('kind', value='both')]))

@@ -68,7 +68,12 @@ across processes).
 
 Parameters
 ----------
-Live (a change applies from the next message on): ``tolerance``, ``min_directions``,
+``min_range`` (0 = off) drops returns nearer than it, as the scan's own ``range_min``
+does: parts of the robot that the scanner sees (posts, a mast) would otherwise make every
+scan a meet point at their range.
+
+Live (a change applies from the next message on): ``tolerance``, ``min_range``,
+``min_directions``,
 ``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
 Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
@@ -144,6 +149,9 @@ class PlaceDetector(Node):
                                  choices=tuple(KINDS)))
         p('tolerance', gvg.DEFAULT_TOLERANCE,
           _desc('equidistance tolerance of the nearest obstacles [m]', lo=0.0, hi=2.0))
+        p('min_range', 0.0, _desc('returns nearer than this are ignored, as those below '
+                                  'the scan\'s range_min are (the robot\'s own frame) [m]',
+                                  lo=0.0, hi=100.0))
         p('min_directions', 3, _desc('distinct nearest obstacles of a meet point',
                                      lo=1, hi=32, integer=True))
         p('min_separation_deg', math.degrees(gvg.DEFAULT_MIN_SEPARATION),
@@ -177,7 +185,8 @@ class PlaceDetector(Node):
                                         'subscriber, sent when one matches; 0 = none',
                                         lo=0, hi=100000, integer=True))
 
-        names = ('kind', 'tolerance', 'min_directions', 'min_separation_deg', 'enter_after',
+        names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
+                 'enter_after',
                  'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer',
                  'image_buffer_mb', 'image_width',
                  'image_height', 'bins', 'exposure_compensation', 'sensor_qos',
@@ -279,9 +288,14 @@ class PlaceDetector(Node):
             return
         try:
             ranges, _ = conv.scan_from_msg(msg)
+            floor = float(prm['min_range'])
+            if floor > 0:               # self-hits above the driver's range_min
+                with np.errstate(invalid='ignore'):
+                    ranges[np.isfinite(ranges) & (ranges < floor)] = np.nan
             if np.all(np.isnan(ranges)):
                 self.diag.problem('nan_scan', 'dropped a sonar scan without a valid reading '
-                                  '(all ranges NaN or outside [range_min, range_max])')
+                                  '(all ranges NaN, below min_range or outside '
+                                  '[range_min, range_max])')
                 return
             radius = gvg.detect_meet_point(
                 ranges, msg.angle_min, msg.angle_increment, tolerance=float(prm['tolerance']),
