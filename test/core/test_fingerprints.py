@@ -181,6 +181,19 @@ def test_exposure_compensation_in_bands_is_the_whole_image_mapping(shape, streng
     assert np.array_equal(got, _compensation_unbanded(img, strength, wrap))
 
 
+def test_exposure_compensation_of_a_view_is_a_plain_contiguous_image():
+    # a transposed or sliced view came back in the view's memory order, which OpenCV
+    # cannot draw into ("Layout of the output array img is incompatible with cv::Mat")
+    import cv2
+    img = np.random.default_rng(5).integers(0, 256, (40, 30, 3), dtype=np.uint8)
+    for view in (img.transpose(1, 0, 2), img[:, ::-1], np.asfortranarray(img)):
+        out = exposure_compensation(view)
+        assert type(out) is np.ndarray and out.dtype == np.uint8
+        assert out.flags['C_CONTIGUOUS'] and out.shape == view.shape
+        assert np.array_equal(out, exposure_compensation(np.ascontiguousarray(view)))
+        cv2.rectangle(out, (1, 1), (5, 5), (255, 0, 0), 1)
+
+
 def test_exposure_compensation_extremes_and_strength():
     img = _bands(dark=0, bright=255)
     out = exposure_compensation(img)

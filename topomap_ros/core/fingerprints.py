@@ -220,7 +220,7 @@ def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
         lum[band] = (image_rgb[band].astype(np.float32) * scale) @ weights
     surround = _surround(lum, float(sigma), wrap)
     a, k = np.float32(0.25), np.float32(strength)
-    out = np.empty_like(image_rgb)
+    out = np.empty(image_rgb.shape, np.uint8)   # C order whatever the view's: cv2 draws in it
     for band in bands:
         x = image_rgb[band].astype(np.float32) * scale
         s = surround[band]
