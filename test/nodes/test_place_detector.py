@@ -491,7 +491,9 @@ def test_min_range_ignores_the_robots_own_frame(harness):
 
     def with_posts(s):
         r = s.ranges.copy()
-        r[np.arange(4) * (r.size // 4) + r.size // 8] = 0.15
+        posts = np.arange(4) * (r.size // 4) + r.size // 8
+        r[posts] = 0.15
+        r[posts + 1] = -np.inf          # a driver's "nearer than range_min"
         return dataclasses.replace(s, ranges=r)
     radii = [1.25, 1.6]
     for r in radii:

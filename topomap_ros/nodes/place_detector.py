@@ -68,8 +68,8 @@ across processes).
 
 Parameters
 ----------
-``min_range`` (0 = off) drops returns nearer than it, as the scan's own ``range_min``
-does: parts of the robot that the scanner sees (posts, a mast) would otherwise make every
+``min_range`` (0 = off) drops returns nearer than it, ``-inf`` ones (REP 117: nearer than
+``range_min``) included, as the scan's own ``range_min`` does with finite ones: parts of the robot that the scanner sees (posts, a mast) would otherwise make every
 scan a meet point at their range.
 
 Live (a change applies from the next message on): ``tolerance``, ``min_range``,
@@ -291,7 +291,8 @@ class PlaceDetector(Node):
             floor = float(prm['min_range'])
             if floor > 0:               # self-hits above the driver's range_min
                 with np.errstate(invalid='ignore'):
-                    ranges[np.isfinite(ranges) & (ranges < floor)] = np.nan
+                    # -inf (REP 117: nearer than range_min) is nearer than the floor too
+                    ranges[ranges < floor] = np.nan
             if np.all(np.isnan(ranges)):
                 self.diag.problem('nan_scan', 'dropped a sonar scan without a valid reading '
                                   '(all ranges NaN, below min_range or outside '
