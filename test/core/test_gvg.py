@@ -240,6 +240,9 @@ def _scan_args(**kw):
     ({'tolerance': 'x'}, 'tolerance must be a number'),               # TypeError
     ({'min_separation': None}, 'min_separation must be a number'),
     ({'ranges': [[1.0, 2.0], [1.0]]}, 'ranges must be an array of numbers'),
+    # None was read as NaN (an ignored beam), text in an object array as a number
+    ({'ranges': [None] + [1.0] * 11}, 'ranges is not numeric'),
+    ({'ranges': np.array(['1.0'] * 12, dtype=object)}, 'ranges is not numeric'),
 ])
 def test_scan_arguments_must_be_numbers(kw, words):
     pos, kws = _scan_args(**kw)

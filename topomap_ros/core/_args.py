@@ -135,7 +135,8 @@ def refuse_non_numbers(name: str, value: Any) -> None:
             kinds = set(map(type, np.asarray(value, dtype=object).ravel().tolist()))
         except (TypeError, ValueError):
             return
-        bad = sorted(t.__name__ for t in kinds if issubclass(t, (bool, np.bool_, str, bytes)))
+        bad = sorted(t.__name__ for t in kinds
+                     if issubclass(t, (bool, np.bool_, str, bytes, type(None))))
         if bad:
             raise InputError(f'{name} is not numeric (values of type {", ".join(bad)}): '
                              f'expected an array of numbers')
