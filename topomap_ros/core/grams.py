@@ -370,6 +370,15 @@ def check_walk_count(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS) -
     """Raise :class:`TooManyWalks` if ``adj`` has more than ``limit`` walks of ``n``
     vertices (None: no limit), as :func:`walks_of_adjacency` would.
 
+    Parameters
+    ----------
+    adj : ndarray of bool (K, K)
+        Adjacency; a walk may go from ``v`` to ``u`` where ``adj[v, u]``.
+    n : int
+        Vertices per walk (>= 1).
+    limit : float or None
+        Most walks allowed (default :data:`MAX_WALKS`); None: no limit.
+
     Raises
     ------
     InputError
