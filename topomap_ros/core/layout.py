@@ -128,11 +128,11 @@ def _adjacent(G: nx.Graph, v: Hashable) -> Any:
     return G.adj[v]
 
 
-def _place(G: nx.Graph, nodes: list[Hashable], known: dict[Hashable, np.ndarray],
+def _place(G: nx.Graph, index: dict[Hashable, int], known: dict[Hashable, np.ndarray],
            new: list[Hashable], spacing: float, rng: np.random.Generator
            ) -> dict[Hashable, np.ndarray]:
     """First positions of the ``new`` vertices, one by one, those with the most placed
-    neighbours first (ties: the earlier in ``nodes``).
+    neighbours first (ties: the lower ``index``, the vertex's place in ``G.nodes``).
 
     A heap of (-placed neighbours, node order) with stale entries skipped, a running sum
     for the centre of the placed vertices and a buffer of their positions keep this
@@ -141,9 +141,8 @@ def _place(G: nx.Graph, nodes: list[Hashable], known: dict[Hashable, np.ndarray]
     in placing order divided by their number, which is what numpy's mean over the rows
     computes, so positions are those of placing them by a full scan each time.
     """
-    index = {v: i for i, v in enumerate(nodes)}
     pos = dict(known)
-    placed = np.empty((len(nodes), 2))
+    placed = np.empty((len(index), 2))
     total = np.zeros(2)
     for i, p in enumerate(pos.values()):
         placed[i] = p
@@ -241,8 +240,8 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
         pos = _fresh_layout(G, spacing, rng)
         return {v: (float(pos[v][0]), float(pos[v][1])) for v in nodes}
 
-    pos = _place(G, nodes, known, new, spacing, rng)
     index = {v: i for i, v in enumerate(nodes)}
+    pos = _place(G, index, known, new, spacing, rng)
     P = np.array([pos[v] for v in nodes], dtype=float)
     movable = np.array([index[v] for v in new], dtype=np.intp)
     neighbours = [np.array(sorted({index[w] for w in _adjacent(G, v) if w != v}),
