@@ -684,7 +684,7 @@ class Mapper(Node):
         self._cons_job, self._published, self._result_update = None, None, None
         self._result_processed = self._processed
 
-    def _consistency_unavailable(self, err: TooManyWalks) -> None:
+    def _consistency_unavailable(self, err: TooManyWalks | str) -> None:
         self._diag.problem('consistency_unavailable', f'consistency not computed: {err}')
 
     def _hausdorff(self, pf: ParticleFilter, p: Any) -> float:
@@ -851,12 +851,11 @@ class Mapper(Node):
         idle_long = idle > 0 and time.perf_counter() - self._last_recv >= idle
         with self._lock:
             size = len(self._history)
-            grown = every > 0 and size - max(self._reinduced_len, self._reinduce_tried) >= every
-            if not (idle_long or grown):
+            last = max(self._reinduced_len, self._reinduce_tried)   # length last tried
+            if not (idle_long or (every > 0 and size - last >= every)):
                 return
             n = self._pf.n if self._pf is not None else 0
-            if self._pf is None or size <= max(self._reinduced_len, self._reinduce_tried) \
-                    or size < max(n, 2) \
+            if self._pf is None or size <= last or size < max(n, 2) \
                     or size > int(self.get_parameter('reinduce_max_history').value):
                 return
             self._reinduce_tried = size        # once per length, even if it fails
@@ -1213,9 +1212,8 @@ class Mapper(Node):
                                                    too_many_walks='nan', **kw))
         seconds = time.perf_counter() - t0
         if math.isnan(res.consistency):
-            self._diag.problem('consistency_unavailable',
-                               f'consistency not computed: the re-induced map has too many '
-                               f'walks of {res.n} vertices')
+            self._consistency_unavailable(f'the re-induced map has too many walks of '
+                                          f'{res.n} vertices')
         with self._lock:
             if generation != self._generation:
                 raise InputError('the mapper was reset during the re-induction')
