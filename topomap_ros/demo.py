@@ -648,8 +648,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
 
     def not_up(what: str) -> str:
         # a crash, the demo's --timeout running out, or the nodes' own 30 s
-        if client.crashed():
-            return client.crashed()
+        crashed = client.crashed()
+        if crashed:
+            return crashed
         if time.monotonic() >= deadline:
             return f'{what} did not come up within the timeout ({timeout:g} s)'
         return f'{what} did not come up in 30 s'
@@ -902,13 +903,18 @@ def _check_out(out: str, prog: str) -> bool:
             raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
         # a FIFO or a device: draw_map refuses it, and only after the whole run
         replace_target(p, name=out)
-    except InputError as err:
-        print(f'{prog}: cannot write {err}', file=sys.stderr)
-        return False
-    except OSError as err:
-        print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
+    except (InputError, OSError) as err:
+        _cannot_write(prog, out, err)
         return False
     return True
+
+
+def _cannot_write(prog: str, out: str, err: Exception) -> None:
+    """The one error line for a picture that cannot be written (an InputError names
+    the path itself)."""
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+    what = err if isinstance(err, InputError) else f'{out}: {err.strerror or err}'
+    print(f'{prog}: cannot write {what}', file=sys.stderr)
 
 
 def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None:
@@ -919,11 +925,8 @@ def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None
     try:
         return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
                         ground_truth=res.truth, title=title)
-    except InputError as err:    # became a FIFO or a device during the run
-        print(f'{prog}: cannot write {err}', file=sys.stderr)
-        return None
-    except OSError as err:
-        print(f'{prog}: cannot write {out}: {err.strerror or err}', file=sys.stderr)
+    except (InputError, OSError) as err:    # InputError: a FIFO or device meanwhile
+        _cannot_write(prog, out, err)
         return None
 
 
