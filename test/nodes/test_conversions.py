@@ -175,6 +175,17 @@ def test_scan_masking_keeps_the_limits_and_needs_a_positive_range_max():
     assert ranges.tolist() == [0.5, 20.0]
 
 
+def test_scan_min_range_drops_nearer_returns_and_minus_inf():
+    # the robot's own frame above the driver's range_min; -inf is nearer still
+    msg = conv.scan_to_msg([0.15, -math.inf, 0.2, 1.0, math.inf], 0.0, 0.1,
+                           range_min=0.05, range_max=10.0)
+    ranges, _ = conv.scan_from_msg(msg, min_range=0.2)
+    assert np.isnan(ranges[:2]).all()
+    assert ranges[2:].tolist() == pytest.approx([0.2, 1.0, math.inf])   # float32 0.2 kept
+    ranges, _ = conv.scan_from_msg(msg)               # 0: only range_min and range_max
+    assert ranges[0] == pytest.approx(0.15) and ranges[1] == -math.inf
+
+
 def test_scan_from_msg_errors():
     with pytest.raises(InputError, match='empty'):
         conv.scan_from_msg(LaserScan())

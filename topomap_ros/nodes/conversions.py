@@ -290,7 +290,7 @@ def scan_to_msg(ranges: Sequence[float] | np.ndarray, angle_min: float, angle_in
     return msg
 
 
-def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
+def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True, min_range: float = 0.0
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Unpack a sensor_msgs/LaserScan into ranges and beam angles.
 
@@ -300,6 +300,9 @@ def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
     mask_out_of_range : bool
         Replace finite ranges outside ``[range_min, range_max]`` by NaN (when
         ``range_max > 0``). ``+inf`` / ``-inf`` (REP-117: no return / too close) are kept.
+    min_range : float
+        Also replace ranges below this by NaN (0: none), ``-inf`` included: returns of
+        the robot's own frame that the driver's ``range_min`` lets through.
 
     Returns
     -------
@@ -333,6 +336,9 @@ def scan_from_msg(msg: LaserScan, *, mask_out_of_range: bool = True
         with np.errstate(invalid='ignore'):
             bad = np.isfinite(r) & ((r < msg.range_min) | (r > msg.range_max))
         r[bad] = np.nan
+    if min_range > 0:
+        with np.errstate(invalid='ignore'):
+            r[r < min_range] = np.nan     # -inf (nearer than range_min) is nearer too
     angles = msg.angle_min + msg.angle_increment * np.arange(r.size, dtype=np.float64)
     return r, angles
 

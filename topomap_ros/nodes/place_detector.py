@@ -68,9 +68,10 @@ across processes).
 
 Parameters
 ----------
-``min_range`` (0 = off) drops returns nearer than it, ``-inf`` ones (REP 117: nearer than
-``range_min``) included, as the scan's own ``range_min`` does with finite ones: parts of the robot that the scanner sees (posts, a mast) would otherwise make every
-scan a meet point at their range.
+``min_range`` (0 = off) drops returns nearer than it, ``-inf`` ones (REP 117: nearer
+than ``range_min``) included, as the scan's own ``range_min`` does with finite ones:
+parts of the robot that the scanner sees (posts, a mast) would otherwise make every scan
+a meet point at their range.
 
 Live (a change applies from the next message on): ``tolerance``, ``min_range``,
 ``min_directions``,
@@ -186,11 +187,9 @@ class PlaceDetector(Node):
                                         lo=0, hi=100000, integer=True))
 
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
-                 'enter_after',
-                 'exit_after', 'image_timeout', 'image_max_dt', 'image_buffer',
-                 'image_buffer_mb', 'image_width',
-                 'image_height', 'bins', 'exposure_compensation', 'sensor_qos',
-                 'hold_unmatched')
+                 'enter_after', 'exit_after', 'image_timeout', 'image_max_dt',
+                 'image_buffer', 'image_buffer_mb', 'image_width', 'image_height', 'bins',
+                 'exposure_compensation', 'sensor_qos', 'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
         problem = self._check(self._params)
         if problem:
@@ -287,12 +286,8 @@ class PlaceDetector(Node):
             self.diag.problem('empty_scan', 'dropped a sonar scan without ranges')
             return
         try:
-            ranges, _ = conv.scan_from_msg(msg)
-            floor = float(prm['min_range'])
-            if floor > 0:               # self-hits above the driver's range_min
-                with np.errstate(invalid='ignore'):
-                    # -inf (REP 117: nearer than range_min) is nearer than the floor too
-                    ranges[ranges < floor] = np.nan
+            # min_range: self-hits above the driver's range_min
+            ranges, _ = conv.scan_from_msg(msg, min_range=float(prm['min_range']))
             if np.all(np.isnan(ranges)):
                 self.diag.problem('nan_scan', 'dropped a sonar scan without a valid reading '
                                   '(all ranges NaN, below min_range or outside '
