@@ -48,9 +48,9 @@ from topomap_ros._cli_util import Distinct, count_arg, float_arg, int_arg, posit
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
-__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run_counts', 'run', 'graph_seed',
-           'DENSITIES', 'LABEL_RATIOS', 'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG', 'NS_ARG',
-           'check_gram_listing']
+__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run_counts', 'run',
+           'graph_seed', 'DENSITIES', 'LABEL_RATIOS', 'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG',
+           'NS_ARG', 'check_gram_listing']
 
 DESCRIPTION = 'Fig. 3: % of SLS maps isomorphic to the environment vs. the exact ceiling'
 
