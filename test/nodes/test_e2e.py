@@ -11,6 +11,8 @@ database fingerprints straight from the traversal, and a replay of a bag synthes
 
 from __future__ import annotations
 
+import re
+
 import networkx as nx
 import pytest
 
@@ -115,6 +117,8 @@ def test_a_timeout_too_short_for_the_start_up_is_named_as_such():
     # before: "the traversal did not come up", as if a node had failed
     res = run_pipeline(seed=SEED, length=3, kind=KIND, mode='fingerprints', timeout=0.5)
     assert not res.ok
-    # (the first line; the child's log follows)
-    assert res.problem.splitlines()[0] == ('the traversal did not come up within the '
-                                           'timeout (0.5 s)')
+    # (the first line; the child's log follows). Which node the 0.5 s runs out on depends
+    # on the machine: a fast one has the traversal up and the mapper not.
+    first = res.problem.splitlines()[0]
+    assert re.fullmatch(r'the (traversal|mapper) did not come up within the timeout \(0\.5 s\)',
+                        first), first
