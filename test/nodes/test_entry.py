@@ -16,11 +16,12 @@ from topomap_ros.demo import console_script
 
 pytestmark = pytest.mark.timeout(60)
 
-# A node module whose import takes long; it signals its own process halfway through.
+# A node module that signals its own process halfway through its import.
 _SLOW_NODE = '''
 import os, signal, time
 os.kill(os.getpid(), signal.{sig})
-time.sleep(20)
+time.sleep(0.5)
+open(os.path.join(os.path.dirname(__file__), 'imported'), 'w').close()
 
 def main():
     return 3
@@ -50,11 +51,12 @@ def _run_entry(tmp_path: Path, module: str, interrupted: int = 0
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 def test_a_signal_during_the_import_exits_0_without_traceback(tmp_path, sig, interrupted):
     (tmp_path / 'slow_node.py').write_text(_SLOW_NODE.format(sig=sig))
-    start = time.monotonic()
     proc = _run_entry(tmp_path, 'slow_node', interrupted)
-    assert time.monotonic() - start < 15            # the import was cut short
     assert proc.returncode == interrupted, (proc.returncode, proc.stderr)
     assert 'Traceback' not in proc.stderr and proc.stdout == ''
+    # the signal waited for the import's end (before: it cut the import in half, which
+    # inside rclpy's extension comes out as an ImportError), and main did not run
+    assert (tmp_path / 'imported').exists()
 
 
 def test_without_a_signal_main_runs_with_the_default_sigterm_handler(tmp_path):

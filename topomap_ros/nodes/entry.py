@@ -15,13 +15,16 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from topomap_ros._signals import sigterm_interrupts
+from topomap_ros._signals import deferred_signals, sigterm_interrupts
 
 __all__ = ['mapper', 'place_detector', 'traversal', 'demo_client', 'run_entry']
 
 
 def run_entry(module: str, function: str = 'main', interrupted: int = 0) -> Any:
     """Import ``module`` and call its ``function``; a signal during the import exits 0.
+
+    SIGINT and SIGTERM that come during the import take effect at its end, so that an
+    import is never cut in half.
 
     Parameters
     ----------
@@ -41,8 +44,9 @@ def run_entry(module: str, function: str = 'main', interrupted: int = 0) -> Any:
     """
     try:
         # only around the import: rclpy.init installs its own, ours must not raise
-        # inside the node later
-        with sigterm_interrupts():
+        # inside the node later. The signal waits for the import's end: raised inside
+        # rclpy's extension it would come out as an ImportError traceback.
+        with sigterm_interrupts(), deferred_signals():
             main = getattr(importlib.import_module(module), function)
     except KeyboardInterrupt:                # SIGINT (Python's handler) or SIGTERM (ours)
         return interrupted
