@@ -1,6 +1,7 @@
 # Parameters of the `traversal` node (simulated Wean Hall robot, or bag replay).
 # Load with:  traversal --ros-args --params-file config/traversal.yaml
-# Live (`ros2 param set` applies at once): rate, start_delay, exit_when_done, drain_time.
+# Live (`ros2 param set` applies at once): rate, start_delay, exit_when_done, drain_time,
+# ack_timeout.
 # The others are read at start-up; changing them at runtime is rejected (restart the node).
 /**:
   ros__parameters:
@@ -15,6 +16,8 @@
                                #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both)
     bag_path: ""               # bag mode: rosbag2 directory or .db3 / .mcap file
     playback_rate: 1.0         # bag mode: speed factor, 0.0 = as fast as possible
+    ack_timeout: 10.0          # bag mode: s a reliable reader may take to acknowledge what
+                               #   waits for it before the replay goes on without it
     wait_for_subscribers: true # wait for a subscriber of sonar/scan or place_fingerprint
     # and of these topics too: in sensors mode the mapper, behind the place detector, is
     # up before the first visit (the detector holds fingerprints until it has matched too);

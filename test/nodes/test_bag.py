@@ -277,7 +277,7 @@ def test_a_fast_replay_loses_nothing_at_a_slow_reliable_reader(bag_8000, rate):
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     assert proc.returncode == 0, err
-    assert 'replayed 8000 messages' in err and 'acknowledged nothing' not in err, err
+    assert 'replayed 8000 messages' in err and 'not acknowledged' not in err, err
     assert reader.values == [i + 1.0 for i in range(8000)]
 
 
@@ -298,7 +298,6 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
                                                                         monkeypatch):
     # a stopped (or dead, not yet timed out) reader: the replay must not hang on it
     import signal
-    monkeypatch.setattr('topomap_ros.nodes.traversal.ACK_TIMEOUT', 1.0, raising=False)
     stopped = subprocess.Popen([sys.executable, '-c', _STOPPED_READER])
     ctx = Context()
     rclpy.init(context=ctx)
@@ -309,7 +308,8 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
                              lambda m: live.append(float(m.data[0])), conv.fingerprint_qos())
     tr = Traversal(context=ctx, parameter_overrides=[
         Parameter('mode', value='bag'), Parameter('bag_path', value=str(bag_8000)),
-        Parameter('start_delay', value=1.0), Parameter('playback_rate', value=0.0)])
+        Parameter('start_delay', value=1.0), Parameter('playback_rate', value=0.0),
+        Parameter('ack_timeout', value=1.0)])
     ex.add_node(node)
     ex.add_node(tr)
     try:
@@ -332,6 +332,9 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
         rclpy.try_shutdown(context=ctx)
     assert tr.finished and took < 20, took
     assert tr.diag.problems('unacknowledged') == 1
+    # ack_timeout was taken (before: a fixed 10 s, and "acknowledged nothing")
+    assert 'not acknowledged the last 1000 messages within 1 s' in tr.diag._last_message, \
+        tr.diag._last_message
     assert live[-1] == 8000.0             # the replay went on to the end
 
 

@@ -258,6 +258,10 @@ def test_parameter_checks():
         assert not tr.set_parameters([Parameter('rate', value=0.0)])[0].successful
         assert tr.set_parameters([Parameter('rate', value=5.0)])[0].successful
         assert tr._timer.timer_period_ns == 200_000_000  # the live rate reached the timer
+        # a slow reader's allowance is live; 0 would give up on every reader at once
+        assert tr.set_parameters([Parameter('ack_timeout', value=60.0)])[0].successful
+        assert tr._params['ack_timeout'] == 60.0
+        assert not tr.set_parameters([Parameter('ack_timeout', value=0.0)])[0].successful
         tr.destroy_node()
 
 

@@ -33,10 +33,13 @@ Modes (parameter ``mode``)
     oldest sample, acknowledged or not), so at ``playback_rate`` 0 the replay goes as
     fast as its slowest reader takes it, and at any rate no message is lost for a
     reader that queues all it is sent (the mapper). A reader with a keep-last queue still
-    drops what it does not take in time, and best-effort topics are not paced. A reader
-    that acknowledges nothing for ``ACK_TIMEOUT`` (10) s, gone or stopped, is warned
-    about, counted (``problem/unacknowledged``) and not waited for until all readers
-    have caught up. The replay finishes once everything sent is acknowledged.
+    drops what it does not take in time, and best-effort topics are not paced. When the
+    readers have not acknowledged what waits for them within ``ack_timeout`` (10) s, a
+    reader is taken to be gone or stopped: it is warned about, counted
+    (``problem/unacknowledged``) and not waited for until all readers have caught up. A
+    reader that is only slow (more than ``ack_timeout`` s for a QoS depth of messages, on
+    a small computer) needs a larger ``ack_timeout``. The replay finishes once everything
+    sent is acknowledged.
 
 In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place of every
 visit, published just before the visit's sensor data or fingerprint.
@@ -132,7 +135,8 @@ _BAG_TICK = 0.005  # s between replay timer ticks
 # s of publishing per tick at most, so that timers, services and signals are served
 _TICK_BUDGET = 0.02
 # s a replay waits for a reader to acknowledge before it goes on without it (gone,
-# stopped); above Fast DDS's 3 s heartbeat period, which paces a full reader's recovery
+# stopped), by default (ack_timeout); above Fast DDS's 3 s heartbeat period, which paces
+# a full reader's recovery
 ACK_TIMEOUT = 10.0
 # s the start waits, once the wait topics are served, for the other readers the graph
 # lists on the node's topics to be matched (a camera reader can match after the scan one)
@@ -140,7 +144,8 @@ MATCH_WAIT = 5.0
 
 # Read by the timer on every tick; all other parameters shape the walk, the bag replay
 # or the publishers when the node starts, so a runtime change cannot take effect.
-_LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time'})
+_LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time',
+                          'ack_timeout'})
 
 
 class Traversal(Node):
@@ -167,6 +172,10 @@ class Traversal(Node):
         p('bag_path', '', _desc('rosbag2 directory or .db3/.mcap file (bag mode)'))
         p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
                                       lo=0.0, hi=1000.0))
+        p('ack_timeout', ACK_TIMEOUT, _desc(
+            'bag mode: s a reliable reader may take to acknowledge what waits for it '
+            '(up to the QoS depth of messages) before the replay goes on without it',
+            lo=0.1, hi=3600.0))
         p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
         p('wait_for_topics', '', _desc('further topics (space-separated) that need a '
                                        'subscriber before the start, e.g. '
@@ -191,7 +200,8 @@ class Traversal(Node):
 
         self._params = {name: self.get_parameter(name).value for name in (
             'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
-            'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'wait_for_subscribers',
+            'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'ack_timeout',
+            'wait_for_subscribers',
             'wait_for_topics', 'start_delay', 'exit_when_done', 'drain_time', 'sensor_qos', 'beams',
             'range_noise', 'corridor_half_width', 'range_max', 'image_encoding', 'frame_id')}
         problem = self._check(self._params)
@@ -507,8 +517,9 @@ class Traversal(Node):
     def _caught_up(self, rel: str) -> bool:
         """Whether the readers of ``rel`` acknowledged all it sent (or are given up on).
 
-        A reader that acknowledges nothing for ACK_TIMEOUT s is warned about, counted and
-        no longer waited for, until all readers have caught up again.
+        When the readers have not acknowledged all that was sent within ``ack_timeout``
+        s, the one behind is warned about, counted and no longer waited for, until all
+        readers have caught up again.
         """
         w = self._windows[rel]
         if w.depth == 0 or w.unacked == 0:
@@ -524,11 +535,13 @@ class Traversal(Node):
         now = time.monotonic()
         if w.since is None:
             w.since = now
-        if now - w.since < ACK_TIMEOUT:
+        timeout = float(self._params['ack_timeout'])
+        if now - w.since < timeout:
             return False
-        self.diag.problem('unacknowledged', f'a reader of {rel} acknowledged nothing for '
-                          f'{ACK_TIMEOUT:g} s (gone or stopped?): replaying on without '
-                          f'waiting for it, so readers behind may miss messages')
+        self.diag.problem('unacknowledged', f'the readers of {rel} have not acknowledged '
+                          f'the last {w.unacked} messages within {timeout:g} s (one gone or '
+                          f'stopped? a slow one needs a larger ack_timeout): replaying on '
+                          f'without waiting, so readers behind may miss messages')
         w.unacked, w.since, w.unpaced = 0, None, True
         return True
 
