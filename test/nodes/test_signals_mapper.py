@@ -157,8 +157,10 @@ def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_pa
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 20)
         for x in X:
             pub.publish(conv.fingerprint_to_msg(kind, x))
-        # the idle re-induction starts its process 0.3 s after the last fingerprint
-        assert _spin_until(ex, lambda: _children(proc.pid), 60), 'no re-induction process'
+        # the idle re-induction starts its process 0.3 s after the last fingerprint; the
+        # resource tracker comes up just before it, so wait for the process itself
+        assert _spin_until(ex, lambda: _induction_children(proc.pid), 60), \
+            'no re-induction process'
         children = _children(proc.pid)
         _spin_until(ex, lambda: False, 1.0)
         os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
@@ -183,6 +185,19 @@ def _children(pid: int) -> list[int]:
             out += [int(c) for c in (task / 'children').read_text().split()]
         except OSError:
             pass
+    return out
+
+
+def _induction_children(pid: int) -> list[int]:
+    """Children of ``pid`` started by multiprocessing's spawn (the re-induction process)."""
+    out = []
+    for child in _children(pid):
+        try:
+            cmdline = Path(f'/proc/{child}/cmdline').read_bytes()
+        except OSError:
+            continue
+        if b'spawn_main' in cmdline:
+            out.append(child)
     return out
 
 
