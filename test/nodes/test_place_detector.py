@@ -175,6 +175,8 @@ def test_fingerprints_wait_for_the_first_subscriber(hold):
         assert det.diag.problems('hold_overflow') == overflow
         h.subscribe_fingerprints()
         assert h.spin_until(lambda: det._pub.get_subscription_count() > 0, 10)
+        # sent on the next hold check: wait for them, then for any beyond
+        assert h.spin_until(lambda: len(h.fingerprints) >= len(kept), 10)
         h.spin_for(0.3)
         assert len(h.fingerprints) == len(kept)    # allclose alone would broadcast
         assert np.allclose([v[0] for _, v in h.fingerprints], kept, atol=0.02)

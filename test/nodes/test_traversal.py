@@ -98,11 +98,14 @@ def test_sensor_mode_publishes_scans_images_and_true_places(col):
     length, between, at = 12, 3, 2
     tr = _traversal(col, length=length, rate=400.0, seed=2, scans_between_places=between,
                     scans_at_place=at, image_encoding='bgr8')
-    assert col.spin_until(lambda: tr.finished)
+    n_scans = length * (between + at) + between
+    # the last ones may still be queued when the walk ends: wait for them, then for strays
+    assert col.spin_until(lambda: tr.finished and len(col.places) >= length
+                          and len(col.images) >= length and len(col.scans) >= n_scans)
     col.spin_for(0.3)
     assert len(col.places) == length
     assert len(col.images) == length
-    assert len(col.scans) == length * (between + at) + between
+    assert len(col.scans) == n_scans
     G = wean_hall.wean_graph()
     assert all(G.has_edge(a, b) for a, b in zip(col.places, col.places[1:]))
     # scans: corridor scans are not meet points, meet scans are, with a recorded radius
@@ -133,7 +136,9 @@ def test_sensor_mode_is_seeded():
         c = Collector()
         try:
             tr = _traversal(c, length=8, rate=400.0, seed=seed)
-            assert c.spin_until(lambda: tr.finished)
+            # 8 visits of 3 + 2 scans, 3 corridor scans at the end
+            assert c.spin_until(lambda: tr.finished and len(c.places) >= 8
+                                and len(c.scans) >= 43)
             c.spin_for(0.2)
             r = [round(float(np.nanmin(conv.scan_from_msg(m)[0])), 5) for m in c.scans]
             return c.places, r
@@ -151,7 +156,8 @@ def test_fingerprints_mode(col, kind, label, d):
     length = 30
     tr = _traversal(col, mode='fingerprints', kind=kind, length=length, rate=500.0, seed=3,
                     start=8)
-    assert col.spin_until(lambda: tr.finished and len(col.fps) == length)
+    assert col.spin_until(lambda: tr.finished and len(col.fps) == length
+                          and len(col.places) == length)
     col.spin_for(0.2)
     assert col.scans == [] and col.images == []
     assert len(col.places) == length and col.places[0] == 8
