@@ -667,38 +667,58 @@ def long_bag(tmp_path_factory):
     return out
 
 
+# The traversal with read_bag counting what it yields: the count is written at exit and a
+# mark file once the first 1000 messages are out (the load is under way, far from its end).
+_COUNTED_TRAVERSAL = """
+import atexit, sys
+import topomap_ros.bag as bag
+count_file, mark = sys.argv[1:3]
+sys.argv = ['traversal'] + sys.argv[3:]
+real, yielded = bag.read_bag, [0]
+atexit.register(lambda: open(count_file, 'w').write(str(yielded[0])))
+
+def counted(*args, **kwargs):
+    for m in real(*args, **kwargs):
+        yielded[0] += 1
+        if yielded[0] == 1000:
+            open(mark, 'w').close()
+        yield m
+
+bag.read_bag = counted
+from topomap_ros.nodes.traversal import main
+sys.exit(main())
+"""
+
+
 @pytest.mark.ros
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
-def test_a_signal_while_the_bag_loads_ends_it_at_once(long_bag, sig):
+def test_a_signal_while_the_bag_loads_ends_it_at_once(long_bag, sig, tmp_path):
     # before: SIGINT inside the decoder was counted as an undecodable record and the
     # rest of the bag loaded; SIGTERM loaded it all before exiting
-    import os
     import signal
-    storage = str(long_bag / 'long.mcap')
-    proc = subprocess.Popen([sys.executable, '-m', 'topomap_ros.nodes.traversal', '--ros-args',
-                             '-p', 'mode:=bag', '-p', f'bag_path:={long_bag}'],
+    count, mark = tmp_path / 'count', tmp_path / 'loading'
+    proc = subprocess.Popen([sys.executable, '-c', _COUNTED_TRAVERSAL, str(count), str(mark),
+                             '--ros-args', '-p', 'mode:=bag', '-p', f'bag_path:={long_bag}'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 60
-        fds = Path(f'/proc/{proc.pid}/fd')
-        while time.monotonic() < deadline and proc.poll() is None:
-            with contextlib.suppress(OSError):
-                if any(os.readlink(f) == storage for f in fds.iterdir()):
-                    break
+        while time.monotonic() < deadline and proc.poll() is None and not mark.exists():
             time.sleep(0.01)
-        time.sleep(0.3)                   # loading, seconds from its end
-        sent = time.monotonic()
+        assert mark.exists(), proc.communicate()
         proc.send_signal(getattr(signal, sig))
         _, err = proc.communicate(timeout=30)
-        took = time.monotonic() - sent
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err
     assert 'Traceback' not in err and 'cannot be decoded' not in err, err
-    assert 'bag mode' not in err, err    # it did not load the rest
-    assert took < 1.5, took
+    assert 'bag mode' not in err, err
+    # it stopped loading at once: counted in messages, not seconds (a loaded machine
+    # is slower to exit, and to load the rest too). The signal came 1000 messages in;
+    # the rest is seconds of loading.
+    total = bag.bag_info(long_bag)['messages']
+    assert int(count.read_text()) < total // 2, (count.read_text(), total)
 
 
 # --------------------------------------------------------------------------- bad input
