@@ -1,6 +1,5 @@
 """rosbag2 bags: synth (no ROS), read, replay through the traversal node, live record."""
 
-import contextlib
 import re
 import sqlite3
 import subprocess
