@@ -16,8 +16,9 @@
                                #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both)
     bag_path: ""               # bag mode: rosbag2 directory or .db3 / .mcap file
     playback_rate: 1.0         # bag mode: speed factor, 0.0 = as fast as possible
-    ack_timeout: 10.0          # bag mode: s a reliable reader may take to acknowledge what
-                               #   waits for it before the replay goes on without it
+    ack_timeout: 10.0          # s a reliable reader may take to acknowledge what waits for
+                               #   it (a QoS depth of messages) before the walk or the
+                               #   replay goes on without it
     wait_for_subscribers: true # wait for a subscriber of sonar/scan or place_fingerprint
     # and of these topics too: in sensors mode the mapper, behind the place detector, is
     # up before the first visit (the detector holds fingerprints until it has matched too);

@@ -460,3 +460,51 @@ def test_a_reader_that_cannot_be_served_does_not_delay_the_start(monkeypatch):
         assert tr.diag.problems('incompatible_qos') >= 1
     finally:
         c.close()
+
+
+@pytest.mark.timeout(150)
+def test_a_simulated_walk_waits_for_a_reliable_reader_that_is_behind():
+    # A detector on a busy core: its keep-all scan queue fills (Fast DDS holds 5000 samples
+    # a reader), and it acknowledges no more until it takes some. Before, the walk went on
+    # and the keep-last 200 writer overwrote what was not acknowledged: 503 of the 5503
+    # scans never arrived, on a "lossless" reliable stream. The traversal is a
+    # process of its own, as the detector is (in one process Fast DDS does not resend).
+    length = 1100
+    scans = 5 * length + 3
+    with private_context() as ctx:
+        ex = SingleThreadedExecutor(context=ctx)
+        node = rclpy.create_node('h5_busy_detector', context=ctx)
+        ex.add_node(node)
+        got = []
+        node.create_subscription(LaserScan, 'sonar/scan', lambda m: got.append(m),
+                                 conv.sensor_qos(reliable=True, reader=True))
+        proc = subprocess.Popen(
+            [str(BIN / 'traversal'), '--ros-args', '-p', f'length:={length}',
+             '-p', 'rate:=2000.0', '-p', 'sensor_qos:=reliable', '-p', 'start_delay:=0.3',
+             '-p', 'exit_when_done:=true', '-p', 'drain_time:=0.0',
+             '-p', 'ack_timeout:=60.0'],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            # not spinning: the scans queue up in the reader, as behind a busy core; the
+            # walk takes at least 2.75 s
+            time.sleep(10.0)
+            deadline = time.monotonic() + 100
+            while time.monotonic() < deadline and proc.poll() is None:
+                ex.spin_once(timeout_sec=0.01)
+            quiet = time.monotonic()       # what is still queued here
+            while time.monotonic() - quiet < 1.0 and len(got) < scans:
+                n = len(got)
+                ex.spin_once(timeout_sec=0.01)
+                if len(got) != n:
+                    quiet = time.monotonic()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            _, err = proc.communicate()
+            ex.shutdown()
+            node.destroy_node()
+    assert proc.returncode == 0, err
+    assert f'traversal finished: {length} visits' in err, err
+    assert len(got) == scans, (len(got), err[-2000:])
+    stamps = [conv.stamp_to_seconds(m.header.stamp) for m in got]
+    assert stamps == sorted(stamps)

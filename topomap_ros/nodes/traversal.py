@@ -12,11 +12,14 @@ Modes (parameter ``mode``)
     and corners such as the spur places 8 and 10 read like the end of a corridor: left,
     front and right walls) — and, with the first of them and the same stamp, one of the
     place's panoramas on ``camera/panorama``. The place detector has to find the places
-    in the scans itself. One scan per tick of ``rate`` Hz.
+    in the scans itself. One scan per tick of ``rate`` Hz, at most: with ``sensor_qos``
+    reliable the robot waits while a reader is a QoS depth of scans (or panoramas) behind
+    acknowledging, as a bag replay does (below), so a detector on a busy computer gets
+    every scan late rather than some never.
 ``fingerprints``
     The paper's protocol: no sensors; one database fingerprint of kind ``kind`` per visit
     (sampled with ``wean_hall.sample_fingerprints``) directly on ``place_fingerprint``,
-    ``rate`` visits per second.
+    ``rate`` visits per second at most, paced by acknowledgements as in sensors mode.
 ``bag``
     Replays ``bag_path`` (a rosbag2 directory, or one ``.db3`` / ``.mcap`` file): its
     ``place_fingerprint``, ``sonar/scan``, ``camera/panorama`` and ``traversal/true_place``
@@ -69,10 +72,10 @@ counted on ``/diagnostics`` (``problem/incompatible_qos``).
 Parameters
 ----------
 Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start_delay``
-(while still waiting), ``exit_when_done`` and ``drain_time``. Every other parameter is
-read at start-up — the walk and its sampling (``mode``, ``seed``, ``length``, ``start``,
-``scans_between_places``, ``scans_at_place``, ``kind``, ``beams``, ``range_noise``,
-``corridor_half_width``, ``range_max``, ``image_encoding``, ``frame_id``), the bag
+(while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every other
+parameter is read at start-up — the walk and its sampling (``mode``, ``seed``, ``length``,
+``start``, ``scans_between_places``, ``scans_at_place``, ``kind``, ``beams``,
+``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``, ``frame_id``), the bag
 (``bag_path``, ``playback_rate``), the publishers (``sensor_qos``) and
 ``wait_for_subscribers``; a runtime change to another value is rejected with the reason
 ``<name> is read at start-up; restart the node to change it``. Invalid values are
@@ -173,8 +176,8 @@ class Traversal(Node):
         p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
                                       lo=0.0, hi=1000.0))
         p('ack_timeout', ACK_TIMEOUT, _desc(
-            'bag mode: s a reliable reader may take to acknowledge what waits for it '
-            '(up to the QoS depth of messages) before the replay goes on without it',
+            's a reliable reader may take to acknowledge what waits for it (up to the QoS '
+            'depth of messages) before the walk or replay goes on without it',
             lo=0.1, hi=3600.0))
         p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
         p('wait_for_topics', '', _desc('further topics (space-separated) that need a '
@@ -232,7 +235,7 @@ class Traversal(Node):
         self._started = not prm['wait_for_subscribers']
         self._finish_time: float | None = None
         self._bag_pubs: dict[str, object] = {}
-        self._windows: dict[str, _AckWindow] = {}   # bag topic -> its flow control
+        self._windows: dict[str, _AckWindow] = {}   # topic -> its flow control
         self._bag_seconds = 0.0
 
         mode = prm['mode']
@@ -240,14 +243,17 @@ class Traversal(Node):
             self._pub_scan = self._publisher(LaserScan, 'sonar/scan', sensor_qos)
             self._pub_image = self._publisher(Image, 'camera/panorama', sensor_qos)
             self._main_topic = 'sonar/scan'
-            self._plan = self._sensor_plan()
+            self._pace('sonar/scan', self._pub_scan, sensor_qos)
+            self._pace('camera/panorama', self._pub_image, sensor_qos)
+            self._plan = self._paced(self._sensor_plan())
             period = 1.0 / prm['rate']
         elif mode == 'fingerprints':
             self._kind = _resolve_kind(prm['kind'])
             self._pub_fp = self._publisher(Float32MultiArray, 'place_fingerprint',
                                            conv.fingerprint_qos())
             self._main_topic = 'place_fingerprint'
-            self._plan = self._fingerprint_plan()
+            self._pace('place_fingerprint', self._pub_fp, conv.fingerprint_qos())
+            self._plan = self._paced(self._fingerprint_plan())
             period = 1.0 / prm['rate']
         else:
             self._main_topic = self._open_bag(prm['bag_path'], sensor_qos)
@@ -379,6 +385,7 @@ class Traversal(Node):
                     self._publish_true_place(place)
                     self._pub_image.publish(conv.image_to_msg(
                         image, encoding=prm['image_encoding'], stamp=stamp, frame_id=frame))
+                    self._windows['camera/panorama'].unacked += 1
                     self.diag.count('panoramas_published')
                 self._publish_scan(s, stamp, frame)
                 yield
@@ -395,6 +402,7 @@ class Traversal(Node):
         for place, fp in zip(walk, fps):
             self._publish_true_place(place)
             self._pub_fp.publish(conv.fingerprint_to_msg(self._kind, fp))
+            self._windows['place_fingerprint'].unacked += 1
             self.diag.count('fingerprints_published')
             yield
 
@@ -505,6 +513,27 @@ class Traversal(Node):
             self._bag_seconds = time.monotonic() - t0
             yield
 
+    def _pace(self, rel: str, pub, qos) -> None:
+        """Flow control for a simulated output: reliable ones wait for their readers."""
+        reliable = qos.reliability == ReliabilityPolicy.RELIABLE
+        self._windows[rel] = _AckWindow(pub, qos.depth if reliable else 0)
+
+    def _paced(self, steps: Iterator[None]) -> Iterator[None]:
+        """The simulated walk ``steps`` (one tick each), held back by slow readers.
+
+        A reader behind a busy core acknowledges late, or not at all once its queue is
+        full (a keep-all reader's resource limit): walking on, the keep-last writer
+        would overwrite what it has not acknowledged, and the reliable stream would lose
+        scans. So the robot waits, as a replay does (:meth:`_may_send`), and is finished
+        once its readers have everything.
+        """
+        for _ in steps:
+            yield
+            while not all([self._may_send(rel) for rel in self._windows]):
+                yield
+        while not all([self._caught_up(rel) for rel in self._windows]):
+            yield
+
     def _may_send(self, rel: str) -> bool:
         """Whether the next message of ``rel`` can go out without losing an earlier one.
 
@@ -540,7 +569,7 @@ class Traversal(Node):
             return False
         self.diag.problem('unacknowledged', f'the readers of {rel} have not acknowledged '
                           f'the last {w.unacked} messages within {timeout:g} s (one gone or '
-                          f'stopped? a slow one needs a larger ack_timeout): replaying on '
+                          f'stopped? a slow one needs a larger ack_timeout): going on '
                           f'without waiting, so readers behind may miss messages')
         w.unacked, w.since, w.unpaced = 0, None, True
         return True
@@ -551,6 +580,7 @@ class Traversal(Node):
             s.ranges, s.angle_min, s.angle_increment, range_min=s.range_min,
             range_max=s.range_max, stamp=stamp, frame_id=frame,
             scan_time=1.0 / float(self._params['rate'])))
+        self._windows['sonar/scan'].unacked += 1
         self.diag.count('scans_published')
 
     def _publish_true_place(self, place: int) -> None:
