@@ -805,3 +805,20 @@ def test_the_image_buffer_is_capped_in_megabytes_too(harness):
                               and len(harness.fingerprints) == 3, 10)
     want = np.array([rgb_histogram_3d(img) for img in images[2:]])
     assert np.allclose(np.array([fp for _, fp in harness.fingerprints]), want, atol=1e-6)
+
+
+def test_lost_sensor_messages_are_counted_one_by_one():
+    # A reliable writer that overwrote what a busy detector had not acknowledged: 61 scans
+    # lost were reported in 5 events, and counted as 5 (the warning said 61).
+    from types import SimpleNamespace
+    from rclpy.event_handler import QoSSubscriptionEventType
+    lost_type = QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST
+    with node_in_private_context(PlaceDetector, kind='colour') as det:
+        handlers = {sub.topic: [h for h in sub.event_handlers if h.event_type == lost_type]
+                    for sub in det.subscriptions}
+        if not handlers['sonar/scan']:
+            pytest.skip('the middleware reports no lost messages')
+        for topic, change in (('sonar/scan', 40), ('sonar/scan', 21), ('camera/panorama', 3)):
+            handlers[topic][0].callback(SimpleNamespace(total_count=change,
+                                                        total_count_change=change))
+        assert det.diag.problems('sensor_message_lost') == 64

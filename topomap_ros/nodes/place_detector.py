@@ -263,8 +263,9 @@ class PlaceDetector(Node):
                               f'sensor_qos:={hint} (best-effort drivers need sensor_data)')
 
         def lost(status, _topic=topic):
+            # one event can report many: the count is of messages, as its warning says
             self.diag.problem('sensor_message_lost', f'{status.total_count_change} message(s) '
-                              f'lost on {_topic}')
+                              f'lost on {_topic}', increment=status.total_count_change)
 
         try:
             events = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
