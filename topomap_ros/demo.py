@@ -647,13 +647,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     spin_until = client.spin_until
 
     def not_up(what: str) -> str:
-        # a crash, the demo's --timeout running out, or the nodes' own 30 s
-        crashed = client.crashed()
-        if crashed:
-            return crashed
-        if time.monotonic() >= deadline:
-            return f'{what} did not come up within the timeout ({timeout:g} s)'
-        return f'{what} did not come up in 30 s'
+        # a crash, or the demo's --timeout running out: the nodes have all of it to come
+        # up (three processes importing numpy, SciPy, OpenCV and rclpy at once took more
+        # than a fixed 30 s on one busy core)
+        return client.crashed() or f'{what} did not come up within the timeout ({timeout:g} s)'
 
     result = PipelineResult(ok=False, map_data=None, true_places=client.true_places,
                             fingerprints=0, seconds=0.0, logs=files)
@@ -684,7 +681,6 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                       # the online map stays the online filter's (no idle re-induction):
                       # which map a client sees must not depend on how long it waited
                       '-p', 'reinduce_idle:=0.0', *(mapper_args or [])]
-        up = min(deadline, time.monotonic() + 30)
 
         if mode == 'sensors':
             # detector -> mapper first (checked from the mapper's side), then the walk.
@@ -692,22 +688,22 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             start('place_detector', ['--ros-args', '--params-file',
                                      str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
             if not spin_until(lambda: client.mapper_up() and client.mapper_diag.get(
-                    'fingerprint_publishers', '0') not in ('0', ''), up):
+                    'fingerprint_publishers', '0') not in ('0', ''), deadline):
                 result.problem = not_up('the mapper and the place detector')
                 return result
             start('traversal', trav)
-            if not spin_until(client.traversal_up, up):
+            if not spin_until(client.traversal_up, deadline):
                 result.problem = not_up('the traversal')
                 return result
         else:
             # the traversal waits for the mapper: start it first, match our ground-truth
             # reader, then start the mapper.
             start('traversal', trav)
-            if not spin_until(client.traversal_up, up):
+            if not spin_until(client.traversal_up, deadline):
                 result.problem = not_up('the traversal')
                 return result
             start('mapper', mapper_cmd)
-            if not spin_until(client.mapper_up, up):
+            if not spin_until(client.mapper_up, deadline):
                 result.problem = not_up('the mapper')
                 return result
 

@@ -122,3 +122,27 @@ def test_a_timeout_too_short_for_the_start_up_is_named_as_such():
     first = res.problem.splitlines()[0]
     assert re.fullmatch(r'the (traversal|mapper) did not come up within the timeout \(0\.5 s\)',
                         first), first
+
+
+@pytest.mark.timeout(180)
+def test_a_node_slower_to_start_than_30_s_gets_the_whole_timeout(tmp_path, monkeypatch):
+    # A slow computer: three processes importing numpy, SciPy, OpenCV and rclpy at once.
+    # Before, a fixed 30 s ended the start-up ("the traversal did not come up in 30 s")
+    # whatever --timeout said; here the traversal takes 32 s more to start.
+    import topomap_ros.demo as demo
+    real = demo.console_script
+
+    def slow(name: str) -> str:
+        if name != 'traversal':
+            return real(name)
+        script = tmp_path / 'slow_traversal'
+        script.write_text(f'#!/bin/sh\nsleep 32\nexec "{real(name)}" "$@"\n')
+        script.chmod(0o755)
+        return str(script)
+
+    monkeypatch.setattr(demo, 'console_script', slow)
+    res = run_pipeline(seed=SEED, length=5, kind='sonar', mode='fingerprints', rate=200.0,
+                       timeout=150, start_delay=0.5)
+    assert res.ok, res.problem
+    assert res.one_per_visit and len(res.map_data['assignment']) == 5
+    assert res.seconds > 32
