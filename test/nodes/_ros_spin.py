@@ -21,6 +21,21 @@ def spin_for(executor, seconds: float) -> None:
         executor.spin_once(timeout_sec=0.01)
 
 
+def spin_out(executor, proc, received, timeout: float, *, expected: int | None = None) -> None:
+    """Spin while the child ``proc`` runs (up to ``timeout`` s), then until what is still
+    queued here is in: ``received`` (a list) grew by nothing for 1 s, or holds ``expected``.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        executor.spin_once(timeout_sec=0.01)
+    quiet = time.monotonic()
+    while time.monotonic() - quiet < 1.0 and (expected is None or len(received) < expected):
+        n = len(received)
+        executor.spin_once(timeout_sec=0.01)
+        if len(received) != n:
+            quiet = time.monotonic()
+
+
 def assert_read_at_startup(node, name: str, value) -> None:
     """A runtime change of ``name`` to ``value`` is rejected with the start-up reason and
     changes nothing; setting the current value again is accepted (``ros2 param load``)."""

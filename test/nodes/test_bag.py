@@ -24,6 +24,7 @@ from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _stalled_import import signalled_during_import  # noqa: E402
+from _ros_spin import spin_out  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -259,15 +260,7 @@ def test_a_fast_replay_loses_nothing_at_a_slow_reliable_reader(bag_8000, rate):
                              '-p', 'exit_when_done:=true', '-p', 'drain_time:=0.0'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            ex.spin_once(timeout_sec=0.01)
-        quiet = time.monotonic()           # whatever is still queued here, then strays
-        while time.monotonic() - quiet < 1.0:
-            n = len(reader.values)
-            ex.spin_once(timeout_sec=0.01)
-            if len(reader.values) != n:
-                quiet = time.monotonic()
+        spin_out(ex, proc, reader.values, 120)    # and whatever is still queued, then strays
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -28,7 +28,8 @@ from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _ros_spin import (  # noqa: E402
-    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_until)
+    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_out,
+    spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -488,15 +489,7 @@ def test_a_simulated_walk_waits_for_a_reliable_reader_that_is_behind():
             # not spinning: the scans queue up in the reader, as behind a busy core; the
             # walk takes at least 2.75 s
             time.sleep(10.0)
-            deadline = time.monotonic() + 100
-            while time.monotonic() < deadline and proc.poll() is None:
-                ex.spin_once(timeout_sec=0.01)
-            quiet = time.monotonic()       # what is still queued here
-            while time.monotonic() - quiet < 1.0 and len(got) < scans:
-                n = len(got)
-                ex.spin_once(timeout_sec=0.01)
-                if len(got) != n:
-                    quiet = time.monotonic()
+            spin_out(ex, proc, got, 100, expected=scans)
         finally:
             if proc.poll() is None:
                 proc.kill()
