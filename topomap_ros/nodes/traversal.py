@@ -204,9 +204,9 @@ class Traversal(Node):
         self._params = {name: self.get_parameter(name).value for name in (
             'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
             'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'ack_timeout',
-            'wait_for_subscribers',
-            'wait_for_topics', 'start_delay', 'exit_when_done', 'drain_time', 'sensor_qos', 'beams',
-            'range_noise', 'corridor_half_width', 'range_max', 'image_encoding', 'frame_id')}
+            'wait_for_subscribers', 'wait_for_topics', 'start_delay', 'exit_when_done',
+            'drain_time', 'sensor_qos', 'beams', 'range_noise', 'corridor_half_width',
+            'range_max', 'image_encoding', 'frame_id')}
         problem = self._check(self._params)
         if problem:
             raise InputError(problem)
@@ -455,8 +455,7 @@ class Traversal(Node):
             else:
                 qos = conv.fingerprint_qos() if rel == 'place_fingerprint' else sensor_qos
                 self._bag_pubs[rel] = self._publisher(_BAG_TOPICS[rel], rel, qos)
-            reliable = qos.reliability == ReliabilityPolicy.RELIABLE
-            self._windows[rel] = _AckWindow(self._bag_pubs[rel], qos.depth if reliable else 0)
+            self._pace(rel, self._bag_pubs[rel], qos)
         self._bag_messages = messages
         self._bag_count = len(messages)
         return next(t for t in _BAG_MAIN if t in self._bag_pubs)
@@ -509,12 +508,12 @@ class Traversal(Node):
             self._bag_seconds = time.monotonic() - t0
             yield
         # done once the readers have it all: exiting now would lose what is unacknowledged
-        while not all([self._caught_up(rel) for rel in self._windows]):
+        while not self._all_caught_up():
             self._bag_seconds = time.monotonic() - t0
             yield
 
     def _pace(self, rel: str, pub, qos) -> None:
-        """Flow control for a simulated output: reliable ones wait for their readers."""
+        """Flow control for an output (walk or replay): reliable ones wait for their readers."""
         reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         self._windows[rel] = _AckWindow(pub, qos.depth if reliable else 0)
 
@@ -531,8 +530,16 @@ class Traversal(Node):
             yield
             while not all([self._may_send(rel) for rel in self._windows]):
                 yield
-        while not all([self._caught_up(rel) for rel in self._windows]):
+        while not self._all_caught_up():
             yield
+
+    def _all_caught_up(self) -> bool:
+        """Whether the readers of every output have all it sent.
+
+        Every window is asked (a list, not a generator), so that each starts or runs its
+        own acknowledgement timeout.
+        """
+        return all([self._caught_up(rel) for rel in self._windows])
 
     def _may_send(self, rel: str) -> bool:
         """Whether the next message of ``rel`` can go out without losing an earlier one.
