@@ -22,15 +22,9 @@ from std_msgs.msg import Float32MultiArray, String  # noqa: E402
 from topomap_ros.core.mapio import read_map_json  # noqa: E402
 from topomap_ros.demo import config_dir, console_script  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
+from _ros_spin import spin_until  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
-
-
-def _spin_until(ex, cond, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not cond():
-        ex.spin_once(timeout_sec=0.05)
-    return cond()
 
 
 @pytest.fixture
@@ -61,12 +55,12 @@ def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
         maps = []
         node.create_subscription(String, 'topological_map',
                                  lambda m: maps.append(json.loads(m.data)), conv.map_qos())
-        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 20), \
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 20), \
             'mapper did not subscribe'
         values = [1.17, 1.36, 2.16, 1.36, 1.17, 1.36, 2.16, 2.16]
         for v in values:
             pub.publish(conv.fingerprint_to_msg('sonar_radius', [v]))
-        assert _spin_until(ex, lambda: maps and len(maps[-1]['assignment']) == len(values), 20)
+        assert spin_until(ex, lambda: maps and len(maps[-1]['assignment']) == len(values), 20)
         proc.send_signal(sig)
         out, _ = proc.communicate(timeout=20)
     finally:
@@ -154,15 +148,15 @@ def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_pa
         pub = node.create_publisher(Float32MultiArray, 'place_fingerprint',
                                     QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                                reliability=ReliabilityPolicy.RELIABLE))
-        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 20)
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 20)
         for x in X:
             pub.publish(conv.fingerprint_to_msg(kind, x))
         # the idle re-induction starts its process 0.3 s after the last fingerprint; the
         # resource tracker comes up just before it, so wait for the process itself
-        assert _spin_until(ex, lambda: _induction_children(proc.pid), 60), \
+        assert spin_until(ex, lambda: _induction_children(proc.pid), 60), \
             'no re-induction process'
         children = _children(proc.pid)
-        _spin_until(ex, lambda: False, 1.0)
+        spin_until(ex, lambda: False, 1.0)
         os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
         out, _ = proc.communicate(timeout=30)
     finally:
