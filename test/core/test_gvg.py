@@ -357,6 +357,31 @@ def test_a_270_degree_scan_facing_a_dead_end_is_still_a_meet_point():
     assert gvg.detect_meet_point(scan.ranges[1:], scan.angle_min + scan.angle_increment,
                                  scan.angle_increment) == pytest.approx(1.0)
 
+@pytest.mark.parametrize('centre', [90.0, 180.0], ids=['inside', 'across-the-seam'])
+def test_a_wall_split_by_invalid_beams_is_no_meet_point(centre):
+    # a full ring in a plain corridor (walls ahead and behind) with 30 deg of NaN beams
+    # over the closest point of one wall: a mast masked by min_range, or no valid return.
+    # The wall's beams either side read 1.04 m, within tolerance: were two obstacles,
+    # a false meet point of radius 1.0, though the ring without the gap finds none
+    angles = np.arange(-180.0, 180.0, 0.5)
+    ranges = _corridor_ranges(angles - centre)
+    inc = math.radians(0.5)
+    assert gvg.detect_meet_point(ranges, -math.pi, inc) is None
+    ranges[np.abs((angles - centre + 180.0) % 360.0 - 180.0) < 15.0] = np.nan
+    assert gvg.nearest_obstacle_directions(ranges, -math.pi, inc)[1].size == 3
+    assert gvg.detect_meet_point(ranges, -math.pi, inc) is None
+
+
+def test_invalid_beams_away_from_the_nearest_walls_keep_a_meet_point():
+    # a dead end: NaN down the open corridor behind, and single NaN beams in the walls
+    scan = gvg.meet_point_scan(1.0, gvg.dead_end_directions(0.0), noise=0.0)
+    ranges = scan.ranges.copy()
+    ranges[np.abs(scan.angles) > math.radians(150)] = np.nan
+    ranges[5::9] = np.nan
+    assert gvg.detect_meet_point(ranges, scan.angle_min,
+                                 scan.angle_increment) == pytest.approx(1.0)
+
+
 def test_a_wall_across_the_wrap_point_is_one_obstacle_without_min_separation():
     # contiguous beams on both sides of angle_min = -pi join even when no gap is bridged
     scan = gvg.meet_point_scan(1.2, np.radians([180, -60, 60]), noise=0.0)

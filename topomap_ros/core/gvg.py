@@ -159,10 +159,10 @@ def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
              ) -> tuple[float, np.ndarray, bool]:
     """:func:`nearest_obstacle_directions`, and whether a nearest obstacle runs out of view.
 
-    The flag is True for a scan with a blind sector of at least ``min_separation`` when
-    a cluster of near beams reaches its first or last valid (not NaN) beam: that
-    obstacle may come nearer in the unscanned sector, so neither its distance nor the
-    free disc is known.
+    The flag is True when a cluster of near beams borders a blind sector of at least
+    ``min_separation``: the unscanned sector of a partial scan, or a run of NaN beams.
+    That obstacle may come nearer out of view, so neither its distance nor the free
+    disc is known, and a wall seen on both sides of the sector would count twice.
     """
     tolerance = nonnegative_real('tolerance', tolerance, finite=False)
     min_separation = nonnegative_real('min_separation', min_separation, finite=False)
@@ -210,13 +210,35 @@ def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
                for k in kept):
             kept.append(i)
     dirs = [found[i][1] for i in sorted(kept)]
-    # A wide blind sector (not bridged by the seam above): a near cluster at either end
-    # of the valid beams is an obstacle that goes on out of view, maybe nearer there.
-    blind = 2 * math.pi - (b - 1) * abs(angle_increment)
+    # A wide blind sector beside a near cluster (a partial scan's unscanned sector, not
+    # bridged by the seam above, or a run of NaN beams, such as a mast masked by
+    # min_range leaves): the obstacle goes on out of view, maybe nearer there, and a
+    # wall seen on both sides of it would count twice.
+    step = abs(angle_increment)
     valid = np.flatnonzero(~np.isnan(r))
-    cut = (not circular and blind >= min_separation
-           and any(start <= valid[0] or end >= valid[-1] for start, end in merged))
+    cut = any(gap > 2.5 * step and gap >= min_separation
+              for start, end in merged for gap in _blind_beside(valid, start % b, end % b, step))
     return r_min, np.asarray(dirs, dtype=np.float64), cut
+
+
+def _blind_beside(valid: np.ndarray, start: int, end: int, step: float
+                  ) -> tuple[float, float]:
+    """Angles (rad) from a cluster's edge beams to the next valid beam beyond each edge.
+
+    ``valid`` holds the indices of the valid (not NaN) beams in order, ``start`` and
+    ``end`` the cluster's edge beams; the search wraps round the scan's seam, whose
+    angle is that of the unscanned sector (``2 pi - (B - 1) step`` for ``B`` beams).
+    ``step`` when the neighbouring beam is valid.
+    """
+    k = int(np.searchsorted(valid, start)) - 1
+    before = int(valid[k])                         # k = -1: wraps to the last valid beam
+    k = int(np.searchsorted(valid, end, side='right'))
+    after = int(valid[k]) if k < valid.size else int(valid[0])
+    gap_before = ((start - before) * step if before < start
+                  else 2 * math.pi - (before - start) * step)
+    gap_after = ((after - end) * step if after > end
+                 else 2 * math.pi - (end - after) * step)
+    return gap_before, gap_after
 
 
 def _angle_apart(a: float, b: float) -> float:
@@ -254,11 +276,13 @@ def detect_meet_point(ranges: Sequence[float] | np.ndarray, angle_min: float,
     float or None
         The minimum range at a meet point, ``None`` otherwise (a corridor, open space,
         no return at all, or a ``-inf`` beam: REP-117's "closer than ``range_min``",
-        so the free disc is smaller than the sensor can measure). A partial scan (a
-        blind sector of at least ``min_separation``, e.g. a 270-degree lidar) whose
-        nearest-obstacle beams reach its first or last valid beam is ``None`` too:
-        that obstacle goes on out of view and may be nearer there, so the free disc is
-        unknown (counting it would find meet points in plain corridors).
+        so the free disc is smaller than the sensor can measure). A scan whose
+        nearest-obstacle beams border a blind sector of at least ``min_separation``
+        (the unscanned sector of a partial scan, e.g. a 270-degree lidar, or a run of
+        NaN beams, e.g. a mast masked by ``min_range``) is ``None`` too: that obstacle
+        goes on out of view and may be nearer there, so the free disc is unknown
+        (counting it would find meet points in plain corridors, a wall seen on both
+        sides of the sector counting twice).
 
     Raises
     ------
