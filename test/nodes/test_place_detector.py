@@ -708,6 +708,34 @@ def test_images_of_the_previous_visit_or_too_far_in_time_are_not_paired(harness)
     assert _value(det, 'visits_pending') == '0'
 
 
+def test_missing_image_says_why_no_panorama_paired(harness):
+    # a camera whose clock is 0.5 s behind the scanner's: every panorama is received and
+    # every visit dropped. The warning named image_timeout as the window ("no panorama
+    # within 0.3 s") and nothing of the offset; the window is image_max_dt
+    det = _detector(harness, kind='colour', image_timeout=0.3)
+    got = _record_problems(det)
+    harness.wait_matched(det)
+    _visit(harness, 1.4, 0)                            # no camera yet
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
+    img = wean_hall.panoramas()[5][0]
+    t = _now_s(harness)                       # the visit at t + 0.3, its panorama's
+    for k in range(5):                        # stamps 0.5 s earlier, up to t - 0.12
+        harness.image_pub.publish(conv.image_to_msg(img, stamp=_stamp_at(t - 0.2 + 0.02 * k)))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 5)
+    rng = np.random.default_rng(1)
+    for dt in (0.0, 0.1, 0.2):
+        harness.scan(gvg.corridor_scan(1.0, seed=rng), _stamp_at(t + dt))
+    for dt in (0.3, 0.35):
+        harness.scan(gvg.meet_point_scan(1.4, seed=rng), _stamp_at(t + dt))
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 2, 5)
+    first, second = [m for cause, m in got if cause == 'missing_image']
+    assert 'image_max_dt 0.1 s' in first and 'no panorama received yet' in first
+    assert 'image_max_dt 0.1 s' in second and 'image_timeout 0.3 s' in second
+    # the camera's offset, for the user to see: 0.47 s before the latest scan
+    assert 'the newest panorama is stamped 0.47 s before the latest scan' in second
+    assert harness.fingerprints == []
+
+
 def test_a_scan_with_some_invalid_beams_is_still_used(harness):
     det = _detector(harness, kind='sonar')
     harness.wait_matched(det, images=False)

@@ -209,6 +209,7 @@ class PlaceDetector(Node):
         self._image_stamps: list[float] = []
         self._images: list[np.ndarray] = []
         self._image_bytes = 0                     # of the images kept
+        self._newest_image: float | None = None   # the stamp of the newest image received
         self._scan_stamp: float | None = None     # the latest processed scan's
         self._pending: deque[_Visit] = deque()
         self._last_visit_stamp: float | None = None
@@ -336,7 +337,10 @@ class PlaceDetector(Node):
             self.diag.problem('bad_image', f'dropped a panorama: {err}')
             return
         self.diag.count('images_received')
-        self._add_image(self._stamp(msg.header), img)
+        stamp = self._stamp(msg.header)
+        if self._newest_image is None or stamp > self._newest_image:
+            self._newest_image = stamp
+        self._add_image(stamp, img)
         self._resolve_pending()
 
     # ------------------------------------------------------------------ image buffer
@@ -442,9 +446,20 @@ class PlaceDetector(Node):
                 continue
             visit = self._pending.popleft()
             self.diag.problem('missing_image',
-                              f'no panorama within {self._params["image_timeout"]} s of the '
-                              f'place visit at t={visit.stamp:.3f}; visit dropped')
+                              f'no panorama stamped within image_max_dt '
+                              f'{self._params["image_max_dt"]} s of the place visit at '
+                              f't={visit.stamp:.3f} in image_timeout '
+                              f'{self._params["image_timeout"]} s ({self._image_lag()}); '
+                              f'visit dropped')
         self._resolve_pending()
+
+    def _image_lag(self) -> str:
+        """How the newest panorama's stamp relates to the latest scan's, for a warning."""
+        if self._newest_image is None:
+            return 'no panorama received yet'
+        lag = self._scan_stamp - self._newest_image
+        return (f'the newest panorama is stamped {abs(lag):.3g} s '
+                f'{"before" if lag >= 0 else "after"} the latest scan')
 
     # ------------------------------------------------------------------ output
     def _publish(self, values: np.ndarray) -> None:
