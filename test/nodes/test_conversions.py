@@ -95,6 +95,35 @@ def test_image_roundtrip(encoding):
     assert out.dtype == np.uint8 and np.array_equal(out, img)
 
 
+def _four_channel_msg(img: np.ndarray, encoding: str, step: int) -> Image:
+    """A camera's rgba8 / bgra8 message of ``img`` (RGB), alpha 255, rows padded to step."""
+    h, w, _ = img.shape
+    colour = img[:, :, ::-1] if encoding == 'bgra8' else img
+    pixels = np.concatenate([colour, np.full((h, w, 1), 255, np.uint8)], axis=2)
+    rows = np.zeros((h, step), np.uint8)
+    rows[:, :4 * w] = pixels.reshape(h, 4 * w)
+    return Image(height=h, width=w, encoding=encoding, step=step, data=rows.tobytes())
+
+
+@pytest.mark.parametrize('encoding', ['rgba8', 'bgra8'])
+@pytest.mark.parametrize('padding', [0, 8])
+def test_image_from_msg_drops_the_alpha_of_a_four_channel_camera(encoding, padding):
+    img = np.random.default_rng(1).integers(0, 256, (5, 7, 3), dtype=np.uint8)
+    out = conv.image_from_msg(_four_channel_msg(img, encoding, 4 * 7 + padding))
+    assert out.shape == (5, 7, 3) and np.array_equal(out, img)
+    assert out.flags.c_contiguous
+    msg = _four_channel_msg(img, encoding, 4 * 7)
+    msg.step = 3 * 7
+    msg.data = bytes(3 * 7 * 5)
+    with pytest.raises(InputError, match='shorter than 4 \\* width'):
+        conv.image_from_msg(msg)
+
+
+def test_image_to_msg_writes_only_three_channel_encodings():
+    with pytest.raises(InputError, match='rgba8'):
+        conv.image_to_msg(np.zeros((4, 5, 3), np.uint8), encoding='rgba8')
+
+
 def test_image_from_msg_with_row_padding():
     img = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
     msg = Image(height=2, width=3, encoding='rgb8', step=12)

@@ -214,13 +214,25 @@ def test_bad_scans_are_counted_and_the_node_keeps_working(harness):
     assert harness.spin_until(reported, 5)
 
 
-@pytest.mark.parametrize('encoding', ['rgb8', 'bgr8'])
+def _panorama_msg(img: np.ndarray, encoding: str, stamp) -> Image:
+    """``img`` (RGB) as a camera of ``encoding`` sends it; the 4-channel ones with alpha."""
+    if encoding in ('rgb8', 'bgr8'):
+        return conv.image_to_msg(img, encoding=encoding, stamp=stamp)
+    colour = img[:, :, ::-1] if encoding == 'bgra8' else img
+    pixels = np.concatenate([colour, np.full(img.shape[:2] + (1,), 128, np.uint8)], axis=2)
+    msg = Image(height=img.shape[0], width=img.shape[1], encoding=encoding,
+                step=4 * img.shape[1], data=pixels.tobytes())
+    msg.header.stamp = stamp
+    return msg
+
+
+@pytest.mark.parametrize('encoding', ['rgb8', 'bgr8', 'rgba8', 'bgra8'])
 def test_colour_fingerprint_from_the_panorama(harness, encoding):
     det = _detector(harness, kind='colour')
     harness.wait_matched(det)
     img = wean_hall.panoramas()[4][1]
     stamp = harness.node.get_clock().now().to_msg()
-    harness.image_pub.publish(conv.image_to_msg(img, encoding=encoding, stamp=stamp))
+    harness.image_pub.publish(_panorama_msg(img, encoding, stamp))
     _visit(harness, 1.3, 1, stamp=stamp)
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
     kind, hist = harness.fingerprints[0]

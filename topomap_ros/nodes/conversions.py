@@ -13,7 +13,8 @@ Messages
     ``size = stride = D`` (the length of ``data``). See :func:`fingerprint_to_msg` and
     :func:`fingerprint_from_msg`.
 ``camera/panorama`` (sensor_msgs/Image)
-    ``rgb8`` or ``bgr8``; :func:`image_from_msg` always returns RGB ``uint8`` (H, W, 3).
+    ``rgb8`` or ``bgr8`` (also read: ``rgba8``, ``bgra8``, whose alpha is dropped);
+    :func:`image_from_msg` always returns RGB ``uint8`` (H, W, 3).
 ``sonar/scan`` (sensor_msgs/LaserScan)
     A sonar ring; :func:`scan_from_msg` returns ``(ranges, angles)`` as float64 arrays.
 
@@ -58,6 +59,7 @@ from topomap_ros.core.errors import InputError
 
 __all__ = [
     'SUPPORTED_ENCODINGS',
+    'WRITE_ENCODINGS',
     'fingerprint_to_msg',
     'fingerprint_from_msg',
     'image_to_msg',
@@ -74,8 +76,12 @@ __all__ = [
     'diagnostics_qos',
 ]
 
-#: Image encodings :func:`image_from_msg` accepts.
-SUPPORTED_ENCODINGS = ('rgb8', 'bgr8')
+#: Image encodings :func:`image_from_msg` accepts: bytes per pixel, and whether blue
+#: comes first. Many cameras publish a 4-channel image; its alpha carries no colour.
+_PIXEL_LAYOUT = {'rgb8': (3, False), 'bgr8': (3, True), 'rgba8': (4, False), 'bgra8': (4, True)}
+SUPPORTED_ENCODINGS = tuple(_PIXEL_LAYOUT)
+#: Image encodings :func:`image_to_msg` writes.
+WRITE_ENCODINGS = ('rgb8', 'bgr8')
 
 
 # --------------------------------------------------------------------------- fingerprints
@@ -193,7 +199,7 @@ def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
     if encoding == 'bgr8':
         img = img[:, :, ::-1]
     elif encoding != 'rgb8':
-        raise InputError(f'unsupported encoding {encoding!r}; use one of {SUPPORTED_ENCODINGS}')
+        raise InputError(f'unsupported encoding {encoding!r}; use one of {WRITE_ENCODINGS}')
     img = np.ascontiguousarray(img)
     msg = Image()
     if stamp is not None:
@@ -208,7 +214,7 @@ def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
 
 
 def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None) -> np.ndarray:
-    """Unpack a sensor_msgs/Image of encoding ``rgb8`` or ``bgr8`` into RGB ``uint8``.
+    """Unpack a sensor_msgs/Image (``rgb8``, ``bgr8``, ``rgba8``, ``bgra8``) into RGB ``uint8``.
 
     Parameters
     ----------
@@ -223,19 +229,21 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     Raises
     ------
     InputError
-        On another encoding (e.g. ``mono8``), an empty image, a ``step`` shorter than
-        ``3 * width``, a data length different from ``step * height``, or a size other
-        than ``expected_shape``.
+        On another encoding (e.g. ``mono8``), an empty image, a ``step`` shorter than a
+        row (``3 * width``, or ``4 * width`` with alpha), a data length different from
+        ``step * height``, or a size other than ``expected_shape``.
     """
     enc = msg.encoding
     if enc not in SUPPORTED_ENCODINGS:
         raise InputError(f'unsupported image encoding {enc!r}; expected one of '
                          f'{", ".join(SUPPORTED_ENCODINGS)}')
+    channels, blue_first = _PIXEL_LAYOUT[enc]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h == 0 or w == 0:
         raise InputError(f'empty image ({h}x{w})')
-    if step < 3 * w:
-        raise InputError(f'image step {step} is shorter than 3 * width = {3 * w}')
+    if step < channels * w:
+        raise InputError(f'image step {step} is shorter than {channels} * width = '
+                         f'{channels * w} ({enc})')
     raw = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8) \
         if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
     if raw.size != step * h:
@@ -244,8 +252,8 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     if expected_shape is not None and (h, w) != tuple(expected_shape):
         raise InputError(f'image size {h}x{w} differs from the expected '
                          f'{expected_shape[0]}x{expected_shape[1]}')
-    img = raw.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
-    if enc == 'bgr8':
+    img = raw.reshape(h, step)[:, :channels * w].reshape(h, w, channels)[:, :, :3]
+    if blue_first:
         img = img[:, :, ::-1]
     return np.array(img, order='C')       # a copy: never a view of msg.data
 

@@ -1,7 +1,8 @@
 """The ``place_detector`` node: one place fingerprint per place visit from sonar and camera.
 
 It subscribes to ``sonar/scan`` (sensor_msgs/LaserScan, a sonar ring) and, unless
-``kind`` is ``sonar``, to ``camera/panorama`` (sensor_msgs/Image, ``rgb8`` or ``bgr8``).
+``kind`` is ``sonar``, to ``camera/panorama`` (sensor_msgs/Image, ``rgb8`` or ``bgr8``;
+``rgba8`` and ``bgra8`` are read too, without their alpha).
 Each scan is tested for a Voronoi meet point (:func:`topomap_ros.core.gvg.detect_meet_point`:
 three or more distinct nearest obstacles within ``tolerance`` of the minimum range);
 :class:`topomap_ros.core.gvg.PlaceVisitDetector` turns these decisions into one event per
@@ -324,7 +325,8 @@ class PlaceDetector(Node):
         prm = self._params
         if msg.encoding not in conv.SUPPORTED_ENCODINGS:
             self.diag.problem('bad_image_encoding', f'dropped a panorama of encoding '
-                              f'{msg.encoding!r}; expected rgb8 or bgr8')
+                              f'{msg.encoding!r}; expected one of '
+                              f'{", ".join(conv.SUPPORTED_ENCODINGS)}')
             return
         width, height = prm['image_width'], prm['image_height']
         if (width and msg.width != width) or (height and msg.height != height):

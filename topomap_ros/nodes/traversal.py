@@ -123,7 +123,7 @@ from topomap_ros.nodes._main import descriptor as _desc
 __all__ = ['Traversal', 'main', 'MODES']
 
 MODES = ('sensors', 'fingerprints', 'bag')
-ENCODINGS = ('rgb8', 'bgr8')
+ENCODINGS = conv.WRITE_ENCODINGS
 
 # Replayed topics: relative name -> (message class, QoS factory key).
 _BAG_TOPICS = {
