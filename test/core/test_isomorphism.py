@@ -148,3 +148,12 @@ def test_a_multigraph_still_compares_with_a_graph():
     A = nx.path_graph(3)
     nx.set_node_attributes(A, 'x', 'label')
     assert is_label_isomorphic(nx.MultiGraph(A), A) and structure_isomorphic(nx.MultiGraph(A), A)
+
+
+def test_tuple_labels_compare_with_equality_also_with_a_tolerance():
+    # numpy reads (1, 'a') as the strings ('1', 'a'), and cannot read (1, (2, 3)) at all
+    G = one_edge((1, 'a'), (1, (2, 3)))
+    assert is_label_isomorphic(G, G.copy(), atol=0.1)
+    assert not is_label_isomorphic(G, one_edge(('1', 'a'), (1, (2, 3))), atol=0.1)
+    assert not is_label_isomorphic(G, one_edge(np.array([1.0]), np.array([2.0])))
+    assert not is_label_isomorphic(G, one_edge(np.array([1.0]), np.array([2.0])), atol=0.1)

@@ -25,13 +25,19 @@ def _label_match(label: str, atol: float | None):
         if label not in a or label not in b:
             raise InputError(f'every node needs a {label!r} attribute')
         x, y = a[label], b[label]
-        if atol is None and not isinstance(x, np.ndarray) and not isinstance(y, np.ndarray):
+        discrete = not isinstance(x, np.ndarray) and not isinstance(y, np.ndarray)
+        if atol is None and discrete:
             return bool(x == y)
-        xa, ya = np.asarray(x), np.asarray(y)
+        try:
+            xa, ya = np.asarray(x), np.asarray(y)
+        except ValueError:      # a nested tuple label, e.g. (1, (2, 3)), is no array
+            return discrete and bool(x == y)
         if xa.shape != ya.shape:
             return False
         if xa.dtype.kind in 'biuf' and ya.dtype.kind in 'biuf':
             return bool(np.allclose(xa, ya, rtol=0.0, atol=0.0 if atol is None else atol))
+        if discrete:            # as an array, (1, 'a') would be ('1', 'a')
+            return bool(x == y)
         return bool(np.array_equal(xa, ya))
     return match
 
