@@ -94,7 +94,9 @@ inputs:
                D = 125  a 3-D RGB histogram, 5 bins per channel, bins >= 0
                         summing to 1 (rgb_hist_5x5x5)
                D = 126  both fused: the radius, then the 125 bins
-               other D  plain vectors (max-abs distance, scale 1)
+               other D  plain vectors (max-abs distance, scale 1: --sigma-l is
+                        in the vectors' own units, e.g. 20 for a within-place
+                        spread of 20 mm in millimetres)
 """
 
 
