@@ -442,6 +442,18 @@ def test_an_update_that_fails_after_resampling_restores_the_generator(monkeypatc
     assert pf.best().assignment == twin.best().assignment
 
 
+@pytest.mark.parametrize('count', [1e300, 2**64, float('inf')])
+def test_an_initial_map_count_beyond_the_counters_is_refused(count):
+    # before: OverflowError (a corrupt map file ended the mapper node)
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: np.array([1.0]), 1: np.array([2.0])}, 'label')
+    G.nodes[1]['count'] = count
+    with pytest.raises(InputError, match='vertex 1: .*count'):
+        ParticleFilter(SONAR, n=1, initial_map=G)
+    G.nodes[1]['count'] = 2**53                    # the largest accepted
+    ParticleFilter(SONAR, n=1, initial_map=G)
+
+
 def test_a_directed_initial_map_is_refused():
     # its adjacency would give successors only: the walks back would be missing
     D = nx.DiGraph([(0, 1)])

@@ -237,6 +237,9 @@ HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127}
 #: with values up to 1e100 a term is at most 4e212 D per observation, far from the
 #: float64 overflow at 1.8e308, while a value of 1e155 already overflows its square.
 MAX_MAGNITUDE = 1e100
+#: Largest visit count of an initial map's vertex: the counts are int64 and weight the
+#: labels' float64 sums, which hold integers exactly up to 2**53.
+_MAX_COUNT = 2**53
 
 
 def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
@@ -1620,8 +1623,11 @@ class ParticleFilter:
             c = data.get('count', 1)
             try:
                 c = max(int(c), 1)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):    # OverflowError: inf
                 raise InputError(f'initial map vertex {v!r}: bad count {c!r}') from None
+            if c > _MAX_COUNT:        # would not fit the int64 counts (1e300 in a file)
+                raise InputError(f'initial map vertex {v!r}: count {data["count"]!r} is '
+                                 f'larger than {_MAX_COUNT}')
             i = index[v]
             p.s1[i] = self._phi(lab) * c
             p.raw[i] = lab * c
