@@ -610,6 +610,8 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
                                ('map_path', '', 'map_path must name the JSON file'),
                                ('map_path', str(tmp_path / 'm.graphml'), 'JSON file'),
                                ('map_path', str(tmp_path), 'is a folder'),
+                               # before: saved as the files 'new' and 'new.graphml'
+                               ('map_path', f'{tmp_path}/new/', 'is a folder'),
                                ('frame_id', '', 'frame_id must be a tf2 frame name'),
                                ('frame_id', '/map', 'no leading /')):
         r = m.set_parameters([Parameter(name, value=value)])[0]
@@ -621,6 +623,9 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
         m.save_map(tmp_path / 'm.graphml')
     with pytest.raises(InputError, match='is a folder'):
         m.save_map(tmp_path)
+    with pytest.raises(InputError, match='is a folder'):
+        m.save_map(f'{tmp_path}/new/')
+    assert not (tmp_path / 'new').exists()
     (tmp_path / 'file').write_text('x')
     with pytest.raises(InputError, match='is not a folder'):
         m.save_map(tmp_path / 'file' / 'm.json')

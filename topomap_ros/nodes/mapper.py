@@ -472,8 +472,9 @@ class Mapper(Node):
                                    Path(value).suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
                     f'got {value!r}')
-        if name == 'map_path' and Path(value).is_dir():
-            # refused now rather than at the first ~/save_map (or the shutdown save)
+        if name == 'map_path' and (Path(value).is_dir() or value.endswith('/')):
+            # refused now rather than at the first ~/save_map (or the shutdown save); a
+            # folder not made yet ('maps/') would be written as a file without a suffix
             return f'map_path {value!r} is a folder; name the JSON file in it'
         if name == 'frame_id' and (not value.strip() or value.startswith('/')):
             # tf2 refuses such frames, so RViz could not place the markers
