@@ -1120,11 +1120,11 @@ def test_save_map_files_get_a_new_file_s_mode_and_links_are_written_through(harn
     assert (tmp_path / 'm.graphml').stat().st_mode & 0o777 == 0o666 & ~umask   # new
 
 
-def _map_file(path: Path, labels, *, raw: bool = False, count=1) -> str:
+def _map_file(path: Path, labels, *, raw: bool = False, count=1, first_id: int = 0) -> str:
     if raw:                              # what write_map_json would refuse to write
         path.write_text(json.dumps({
             'directed': False, 'multigraph': False, 'graph': {}, 'edges': [],
-            'nodes': [{'id': i, 'label': lab, 'count': count}
+            'nodes': [{'id': first_id + i, 'label': lab, 'count': count}
                       for i, lab in enumerate(labels)]}))
     else:
         G = nx.path_graph(len(labels))
@@ -1141,6 +1141,11 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
         'a 200 m radius': (_map_file(tmp_path / 'big.json', [[200.0]]), '100'),
         'ragged labels': (_map_file(tmp_path / 'ragged.json', [[1.0, 2.0], [1.0]],
                                     raw=True), 'kind'),
+        # before: current_place published the vertex 2**31 as -2**31
+        'an id beyond Int32': (_map_file(tmp_path / 'ids.json', [[1.0]], raw=True,
+                                         first_id=2**31), 'Int32'),
+        'a negative id': (_map_file(tmp_path / 'neg.json', [[1.0]], raw=True,
+                                    first_id=-1), 'Int32'),
         # before: an OverflowError out of the parameter callback ended the node
         'a count beyond int64': (_map_file(tmp_path / 'count.json', [[1.0]], raw=True,
                                            count=1e300), 'count'),

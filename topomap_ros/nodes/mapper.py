@@ -595,6 +595,13 @@ class Mapper(Node):
         graph = None
         if path:
             graph, meta = read_map_json(path)
+            for v in graph.nodes:
+                # the filter keeps int ids; current_place (Int32, -1: not known) would
+                # publish 2**31 as -2**31
+                if isinstance(v, int) and not isinstance(v, bool) and \
+                        not 0 <= v < 2**31:
+                    raise InputError(f'{path}: node id {v} does not fit current_place '
+                                     f'(std_msgs/Int32); ids must be 0 .. 2**31 - 1')
             if not kind:
                 kind = meta.get('kind') or ''
                 if not isinstance(kind, str):
