@@ -5,7 +5,7 @@
 # refused (restart the node); everything else applies at once.
 /**:
   ros__parameters:
-    n: 5                       # gram length, odd >= 1 (paper: 5-consistency) [next reset]
+    n: 5                       # gram length, odd, 1..99 (paper: 5-consistency)  [next reset]
     particles: 10              # particles N, 1..10000 (paper: 10)           [next reset]
     psi: 0.0                   # prior of a new vertex, Eq. 9, (0, 1]; 0 = kind default [live]
     sigma_l: 0.0               # label std. dev. of Eq. 10, in typical within-place spreads; 0 = kind default [live]
