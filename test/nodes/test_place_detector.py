@@ -522,6 +522,30 @@ def test_min_range_ignores_the_robots_own_frame(harness):
     assert np.allclose([v[0] for _, v in harness.fingerprints], radii, atol=0.02)
 
 
+def test_scans_with_a_too_close_beam_are_counted_as_they_give_no_visit(harness):
+    # a driver that reports its own frame as -inf (nearer than range_min) gets no visit
+    # at all; the count on /diagnostics says why, and min_range is the cure
+    import dataclasses
+    det = _detector(harness, kind='sonar')
+    harness.wait_matched(det, images=False)
+    rng = np.random.default_rng(5)
+
+    def too_close(s):
+        r = s.ranges.copy()
+        r[r.size // 8] = -np.inf
+        return dataclasses.replace(s, ranges=r)
+    scans = [gvg.corridor_scan(1.0, seed=rng)] * 3 + [gvg.meet_point_scan(1.3, seed=rng)] * 2
+    for s in scans + [gvg.corridor_scan(1.0, seed=rng)] * 3:
+        harness.scan(too_close(s))
+    assert harness.spin_until(lambda: det.diag.counts('scans_received') == 8)
+    assert _value(det, 'scans_too_close') == '8' and det.detector.visits == 0
+    det.set_parameters([Parameter('min_range', value=0.05)])
+    for s in scans + [gvg.corridor_scan(1.0, seed=rng)] * 3:
+        harness.scan(too_close(s))
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert _value(det, 'scans_too_close') == '8'
+
+
 def test_default_sensor_qos_is_sensor_data_and_the_config_sets_reliable(harness):
     det = harness.add(PlaceDetector(context=harness.ctx,
                                     parameter_overrides=[Parameter('kind', value='both')]))

@@ -296,6 +296,10 @@ class PlaceDetector(Node):
                                   '(all ranges NaN, below min_range or outside '
                                   '[range_min, range_max])')
                 return
+            if np.isneginf(ranges).any():
+                # REP-117 "nearer than range_min" (often the robot's own frame): never a
+                # meet point, so shown, as a robot that sees itself gets no visits at all
+                self.diag.count('scans_too_close')
             radius = gvg.detect_meet_point(
                 ranges, msg.angle_min, msg.angle_increment, tolerance=float(prm['tolerance']),
                 min_directions=int(prm['min_directions']),
