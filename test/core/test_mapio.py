@@ -553,6 +553,23 @@ def test_replacing_all_replaces_every_file_or_none(tmp_path, monkeypatch):
     assert left() == ['a.json', 'b.graphml']
 
 
+def test_replacing_all_names_the_folder_it_cannot_write_in(tmp_path, monkeypatch):
+    # mkstemp's PermissionError names no file: a ~/save_map reply said only
+    # "Permission denied"
+    def refused(*args, **kwargs):
+        raise PermissionError(13, 'Permission denied')
+    monkeypatch.setattr(mapio.tempfile, 'mkstemp', refused)
+    with pytest.raises(PermissionError) as info:
+        with mapio.replacing_all([tmp_path / 'm.json', tmp_path / 'm.graphml']):
+            pass
+    assert info.value.filename == str(tmp_path) and str(tmp_path) in str(info.value)
+    monkeypatch.undo()
+    with pytest.raises(FileNotFoundError) as info:   # still a missing folder's error
+        with mapio.replacing_all([tmp_path / 'no' / 'm.json']):
+            pass
+    assert info.value.filename == str(tmp_path / 'no')
+
+
 def test_write_replacing_names_the_file_and_turns_os_errors_into_input_errors(tmp_path):
     target = tmp_path / 'out.txt'
     assert mapio.write_replacing(target, lambda tmp: tmp.write_text('x')) == target

@@ -202,8 +202,12 @@ def replacing_all(paths: Sequence[PathLike]) -> Iterator[list[Path]]:
     staged: list[Path] = []
     try:
         for target in targets:
-            fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
-                                       dir=target.parent)
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
+                                           dir=target.parent)
+            except OSError as err:
+                # its error names no file (or a random temporary one): name the folder
+                raise type(err)(err.errno, err.strerror, str(target.parent)) from None
             os.close(fd)
             staged.append(Path(tmp))
             os.chmod(tmp, replacement_mode(target))
