@@ -615,6 +615,7 @@ def test_induce_help_documents_the_fingerprint_kinds_and_the_history_rule(capsys
     for words in (f'D = 1 a sonar free-disc radius in metres, in (0, {MAX_RADIUS:g}]',
                   'D = 125 a 3-D RGB histogram', 'D = 126 both fused', 'other D plain vectors',
                   "--sigma-l is in the vectors' own units",
+                  'in the units of the gram distance',
                   'a file named *.json is a JSON list of labels',
                   'else one label per line'):
         assert words in flat

@@ -537,8 +537,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='pf: label sigma, in typical within-place spreads (per kind)')
     p.add_argument('--sigma-c', type=sigma_arg,
                    help="pf: consistency sigma: the paper's Hausdorff term (Eq. 10) in the "
-                        'weights, without the refinement (default: off, see '
-                        'results/README.md)')
+                        'weights, without the refinement; in the units of the gram '
+                        'distance (metres, histogram distance, vector units), not '
+                        'spreads (default: off, see results/README.md)')
     p.add_argument('--gram-weight', type=weight_arg,
                    help='pf: weight of the unseen-gram term of the refinement, nats '
                         '(per kind; 0 = off)')

@@ -73,7 +73,8 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
     parser.add_argument('--sigma-l', type=sigma_arg, default=None,
                         help='label sigma, relative to the typical within-place spread')
     parser.add_argument('--sigma-c', type=sigma_arg, default=None,
-                        help='consistency sigma (default: Hausdorff term off, see docs)')
+                        help='consistency sigma, in the units of the gram distance '
+                             '(default: Hausdorff term off, see docs)')
     parser.add_argument('--walk-weight', type=weight_arg, default=None,
                         help='weight of the random-walk term (0 = paper Eq. 9)')
     parser.add_argument('--edge-cost', type=weight_arg, default=None,
