@@ -2,11 +2,13 @@
 
 A bad start-up parameter is one error line and exit code 2; SIGINT / SIGTERM (rclpy's
 own handlers shut the context down) end the spin with exit code 0 and no traceback, also
-when the signal lands while a callback is publishing.
+when the signal lands while a callback is publishing. A parameter override the node does
+not declare (a typo in a params file or a ``-p``) is one warning at start-up.
 """
 
 from __future__ import annotations
 
+import difflib
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -15,6 +17,7 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rcl_interfaces.srv import ListParameters
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
 from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -24,7 +27,8 @@ from rclpy.node import Node
 from topomap_ros.core.errors import InputError
 
 __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'parameter_change',
-           'startup_change', 'run_node', 'start_node', 'shutdown_rclpy']
+           'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
+           'run_node', 'start_node', 'shutdown_rclpy']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -85,6 +89,40 @@ def startup_change(current: dict, params: Sequence, live: Callable[[str], bool],
 
 def _as_is(value: Any) -> Any:
     return value
+
+
+def undeclared_overrides(node: Node) -> str | None:
+    """The warning naming the parameter overrides ``node`` has not declared, or None.
+
+    rclpy keeps every override that reaches the node (``-p``, the ``/**`` and node-name
+    sections of a ``--params-file``, the ``parameter_overrides`` argument; rcl has
+    already left out the sections and ``-p node:name`` of other nodes) and uses only
+    those the node declares: any other is a typo that would go unnoticed. rclpy's own
+    parameters (``use_sim_time``) are declared by then. Each name comes with the closest
+    declared name, if one is close.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})   # rclpy's own, no public API
+    unknown = sorted(name for name in overrides if not node.has_parameter(name))
+    if not unknown:
+        return None
+    declared = sorted(node.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names)
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(name, declared, n=1)
+        hints.append(f" (did you mean '{close[0]}'?)" if close else '')
+    what = node.get_name()
+    if len(unknown) == 1:
+        return f"parameter '{unknown[0]}' is not a {what} parameter{hints[0]}; ignored"
+    names = [f"'{name}'{hint}" for name, hint in zip(unknown, hints)]
+    listed = ', '.join(names[:-1]) + ' and ' + names[-1]
+    return f'parameters {listed} are not {what} parameters; ignored'
+
+
+def warn_undeclared_overrides(node: Node) -> None:
+    """Log :func:`undeclared_overrides` at WARN, once; call it when all are declared."""
+    text = undeclared_overrides(node)
+    if text:
+        node.get_logger().warning(text)
 
 
 def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None

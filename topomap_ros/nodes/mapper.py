@@ -181,7 +181,8 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import BAD_PARAMETER, shutdown_rclpy, start_node, startup_change
+from topomap_ros.nodes._main import (BAD_PARAMETER, shutdown_rclpy, start_node, startup_change,
+                                     warn_undeclared_overrides)
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -278,6 +279,7 @@ class Mapper(Node):
 
     def _setup(self) -> None:
         self._declare_parameters()
+        warn_undeclared_overrides(self)      # a typo also when a value is bad
         for name in ('n', 'particles', 'psi', 'sigma_l', 'sigma_c', 'gram_weight', 'seed',
                      'kind', 'initial_map', 'map_path', 'frame_id', 'publish_period',
                      'queue_depth'):

@@ -111,7 +111,7 @@ from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, r
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
-                                     startup_change)
+                                     startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS']
@@ -186,6 +186,7 @@ class PlaceDetector(Node):
         p('hold_unmatched', 1000, _desc('fingerprints held while place_fingerprint has no '
                                         'subscriber, sent when one matches; 0 = none',
                                         lo=0, hi=100000, integer=True))
+        warn_undeclared_overrides(self)      # a typo also when a value is bad
 
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
                  'enter_after', 'exit_after', 'image_timeout', 'image_max_dt',

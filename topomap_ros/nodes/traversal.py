@@ -117,7 +117,7 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
-                                     startup_change)
+                                     startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES']
@@ -200,6 +200,7 @@ class Traversal(Node):
         p('range_max', 10.0, _desc('sonar range_max [m]', lo=3.0, hi=100.0))
         p('image_encoding', 'rgb8', _desc('encoding of camera/panorama', choices=ENCODINGS))
         p('frame_id', 'base_link', _desc('frame of the sonar ring and the camera'))
+        warn_undeclared_overrides(self)      # a typo also when a value is bad
 
         self._params = {name: self.get_parameter(name).value for name in (
             'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
