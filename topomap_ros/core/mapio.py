@@ -56,7 +56,7 @@ from topomap_ros.core.grams import check_n
 __all__ = [
     'map_to_json', 'map_from_json', 'write_map_json', 'read_map_json',
     'write_graphml', 'read_graphml',
-    'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'replacing',
+    'read_grams_file', 'read_history_file', 'read_fingerprints_file', 'rows_array', 'replacing',
     'replace_target', 'replacement_mode', 'replacing_all', 'write_replacing',
 ]
 
@@ -1298,6 +1298,57 @@ def _fits_float(x: int | float) -> bool:
     return True
 
 
+def rows_array(rows: list[Any], where: str, item: str = 'fingerprint') -> np.ndarray:
+    """Rows of numbers parsed from JSON as a float64 array (T, D), checked row by row.
+
+    The JSON reading of :func:`read_fingerprints_file`, shared with the recordings of an
+    environment file (:func:`topomap_ros.core.recorded.read_environment`). Finiteness
+    and the shape are left to the caller.
+
+    Parameters
+    ----------
+    rows : list
+        Parsed JSON: a list of lists of numbers.
+    where : str
+        Prefix of error messages (the file name, possibly with a place).
+    item : str
+        What one row is called in error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 array (len(rows), D).
+
+    Raises
+    ------
+    InputError
+        A row that is not a list, rows of different lengths, a non-number (booleans
+        included), an integer beyond the float range.
+    """
+    width = None
+    for t, row in enumerate(rows):
+        if not isinstance(row, list):
+            raise InputError(f'{where}: {item} {t} is not a list of numbers')
+        if width is None:
+            width = len(row)
+        elif len(row) != width:
+            raise InputError(f'{where}: {item} {t} has {len(row)} values, {item} 0 '
+                             f'has {width}; all rows must have the same length')
+        for x in row:
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise InputError(f'{where}: {item} {t} contains a non-number {x!r}')
+    try:
+        arr = np.asarray(rows, dtype=np.float64)
+    except OverflowError:       # an integer beyond the float range, e.g. 400 digits
+        t, d = next((t, d) for t, row in enumerate(rows) for d, x in enumerate(row)
+                    if not _fits_float(x))
+        raise InputError(f'{where}: {item} {t} has an integer at position {d} beyond '
+                         f'the range of a float (about {sys.float_info.max:.3g})') from None
+    if arr.size == 0 and width is not None:
+        arr = arr.reshape(len(rows), width)
+    return arr
+
+
 def read_fingerprints_file(path: PathLike) -> np.ndarray:
     """Read a fingerprint history: JSON ``{"fingerprints": [[...], ...]}`` or ``.npy`` (T, D).
 
@@ -1342,27 +1393,7 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
             raise InputError(f'{p}: "fingerprints" must be a list of rows')
         if not rows:
             raise InputError(f'{p}: the fingerprint history is empty')
-        width = None
-        for t, row in enumerate(rows):
-            if not isinstance(row, list):
-                raise InputError(f'{p}: fingerprint {t} is not a list of numbers')
-            if width is None:
-                width = len(row)
-            elif len(row) != width:
-                raise InputError(f'{p}: fingerprint {t} has {len(row)} values, fingerprint 0 '
-                                 f'has {width}; all rows must have the same length')
-            for x in row:
-                if isinstance(x, bool) or not isinstance(x, (int, float)):
-                    raise InputError(f'{p}: fingerprint {t} contains a non-number {x!r}')
-        try:
-            arr = np.asarray(rows, dtype=np.float64)
-        except OverflowError:       # an integer beyond the float range, e.g. 400 digits
-            t, d = next((t, d) for t, row in enumerate(rows) for d, x in enumerate(row)
-                        if not _fits_float(x))
-            raise InputError(f'{p}: fingerprint {t} has an integer at position {d} beyond '
-                             f'the range of a float (about {sys.float_info.max:.3g})') from None
-        if arr.size == 0 and width is not None:
-            arr = arr.reshape(len(rows), width)
+        arr = rows_array(rows, str(p))
     if arr.ndim != 2:
         raise InputError(f'{p}: expected shape (T, D), got an array of shape {arr.shape}')
     if arr.shape[0] == 0:

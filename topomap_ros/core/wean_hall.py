@@ -50,16 +50,17 @@ import cv2
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import make_rng, whole
+from topomap_ros.core._args import whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import (
     FingerprintSpace, channel_histogram, rgb_histogram_3d,
 )
+from topomap_ros.core.recorded import RecordedEnvironment
 
 __all__ = [
     'PLACES', 'TABLE2', 'EDGES', 'POSITIONS', 'LOOKALIKE_GROUPS', 'wean_graph',
     'sonar_recordings', 'panoramas', 'colour_fingerprints', 'channel_fingerprints',
-    'database', 'sample_fingerprints',
+    'database', 'sample_fingerprints', 'LOOKALIKE_LABELS', 'NAME', 'environment',
 ]
 
 PLACES = range(11)
@@ -96,6 +97,15 @@ POSITIONS: dict[int, tuple[float, float]] = {
 
 #: Groups of places whose panoramas share a palette (colour look-alikes).
 LOOKALIKE_GROUPS: tuple[tuple[int, ...], ...] = ((0, 8), (5, 7), (3, 9), (1, 4), (2, 6))
+
+#: Discrete labels of the label-noise-free sanity run: the colour look-alike groups
+#: 0/8, 5/7, 3/9, 1/4 share a label, the others are unique (2 and 6 differ in 3-D
+#: histograms).
+LOOKALIKE_LABELS: dict[int, str] = {0: 'a', 8: 'a', 5: 'b', 7: 'b', 3: 'c', 9: 'c',
+                                    1: 'd', 4: 'd', 2: 'e', 6: 'f', 10: 'g'}
+
+#: The name experiment outputs give the embedded environment.
+NAME = 'Wean Hall'
 
 _SONAR_FILE = 'sonar.json'
 _PANORAMA_DIR = 'panoramas'
@@ -280,17 +290,36 @@ def database(kind: str) -> dict[int, np.ndarray]:
     InputError
         For an unknown kind.
     """
+    return environment(kind).database()
+
+
+def environment(kind: str) -> RecordedEnvironment:
+    """The embedded database as a recorded environment of one fingerprint kind.
+
+    The experiments read every environment, this one or an environment file
+    (:func:`topomap_ros.core.recorded.read_environment`), through this type. A fused
+    kind has one part per sensor: a visit draws a sonar reading and a panorama
+    independently, as :func:`sample_fingerprints`.
+
+    Parameters
+    ----------
+    kind : str
+        Fingerprint kind, as for :func:`database`.
+
+    Returns
+    -------
+    RecordedEnvironment
+        Named :data:`NAME`, graph :func:`wean_graph`, discrete labels
+        :data:`LOOKALIKE_LABELS`.
+
+    Raises
+    ------
+    InputError
+        For an unknown kind.
+    """
     space = FingerprintSpace(kind)
-    parts = [_part_database(k) for k in space.parts]
-    out = {}
-    for p in PLACES:
-        rows = parts[0][p]
-        for other in parts[1:]:
-            o = other[p]
-            rows = np.concatenate([np.repeat(rows, len(o), axis=0),
-                                   np.tile(o, (len(rows), 1))], axis=1)
-        out[p] = rows
-    return out
+    parts = tuple(_part_database(k) for k in space.parts)
+    return RecordedEnvironment(NAME, wean_graph(), space, parts, dict(LOOKALIKE_LABELS))
 
 
 def sample_fingerprints(walk: Sequence[int], kind: str, *,
@@ -343,13 +372,4 @@ def sample_fingerprints(walk: Sequence[int], kind: str, *,
     if bad.size:
         raise InputError(f'walk visits unknown places {sorted(set(bad.tolist()))}; '
                          f'Wean Hall places are 0..{len(PLACES) - 1}')
-    rng = make_rng(seed)
-    out = np.empty((len(places), space.dim), dtype=np.float64)
-    for kind_part, sl in space.slices().items():
-        db = _part_database(kind_part)
-        counts = np.array([len(db[p]) for p in PLACES])
-        picks = np.floor(rng.random(len(places)) * counts[places]).astype(np.int64)
-        for p in np.unique(places):
-            mask = places == p
-            out[mask, sl] = db[p][picks[mask]]
-    return out
+    return environment(space.kind).sample(places.tolist(), seed=seed)

@@ -1,0 +1,271 @@
+"""Recorded environments: a ground-truth graph and fingerprint recordings per place.
+
+The particle-filter experiments simulate traversals the way the paper does (section
+5.2.2): a random walk on the ground-truth graph, and at every visit a random recording
+of the place the robot is at. :class:`RecordedEnvironment` is what they need for that;
+:func:`topomap_ros.core.wean_hall.environment` is the embedded Wean Hall database as one,
+:func:`read_environment` reads a building of one's own from an *environment file*: a map
+JSON file (node-link data with ``"edges"``, as :func:`~topomap_ros.core.mapio.read_map_json`
+reads) with two more top-level keys::
+
+    {"nodes": [{"id": 0, "label": "A"}, {"id": 1, "label": "B"}, ...],
+     "edges": [{"source": 0, "target": 1}, ...],
+     "kind": "sonar_radius",
+     "recordings": {"0": [[1.21], [1.18], ...], "1": [[2.03], ...], ...}}
+
+``"kind"``
+    What a recording is: a fingerprint kind (``'sonar_radius'``, ``'rgb_hist_NxNxN'``,
+    ``'rgb_channels_3xN'``, parts joined by ``'+'``) or ``'vector'`` (plain vectors of
+    any length D, max-abs distance, typical within-place spread 1). Every row is checked
+    as that kind, with the checks ``topomap induce --fingerprints`` applies
+    (:meth:`~topomap_ros.core.fingerprints.FingerprintSpace.validate`).
+``"recordings"``
+    Place id (the node id as text: ``"3"`` for node 3) -> list of at least one row of
+    D numbers. A fused kind's rows hold every part, recorded together.
+
+The file is a map: ``topomap grams --graph`` and ``topomap isomorphic`` read it. Node
+ids are integers or strings; the graph must be connected, with at least one edge and
+no self-loop (a traversal moves to a neighbour at every step), and every place needs
+recordings. The node labels are the discrete labels of the label-noise-free sanity run
+(``pf-ablations --variants discrete``) when they are all strings or integers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from topomap_ros.core._args import make_rng
+from topomap_ros.core.errors import InputError
+
+__all__ = ['RecordedEnvironment', 'read_environment', 'VECTOR_KIND']
+
+#: The ``"kind"`` of plain vectors (a :class:`~topomap_ros.core.particle_filter.VectorSpace`).
+VECTOR_KIND = 'vector'
+
+
+def _space(kind: str, dim: int) -> Any:
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    from topomap_ros.core.particle_filter import VectorSpace  # noqa: PLC0415
+    return VectorSpace(dim) if kind == VECTOR_KIND else FingerprintSpace(kind)
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedEnvironment:
+    """A ground-truth graph with fingerprint recordings per place.
+
+    Parameters
+    ----------
+    name : str
+        Shown in experiment outputs (``'Wean Hall'``, or the file name).
+    graph : networkx.Graph
+        The ground truth; its nodes are the places.
+    space : FingerprintSpace or VectorSpace
+        The kind of the recordings (``space.kind``, ``space.dim``).
+    parts : tuple of dict
+        Recordings drawn independently at a visit, in the order of their columns: each
+        maps every place to a float64 array (k >= 1, D_i), the D_i summing to D. One
+        part when the recordings hold whole fingerprints (an environment file); the
+        Wean Hall database records sonar and panoramas apart, so a fused kind there
+        has two.
+    labels : dict or None
+        Discrete label of every place (the sanity run with discrete labels), or None.
+
+    Raises
+    ------
+    InputError
+        A part that does not cover every place of the graph with at least one row, or
+        parts whose widths do not add up to ``space.dim``.
+    """
+
+    name: str
+    graph: nx.Graph
+    space: Any
+    parts: tuple[Mapping[Hashable, np.ndarray], ...]
+    labels: Mapping[Hashable, Hashable] | None = None
+    _index: dict[Hashable, int] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        places = list(self.graph.nodes)
+        width = 0
+        for part in self.parts:
+            if set(part) != set(places) or any(len(part[p]) == 0 for p in places):
+                raise InputError(f'{self.name}: the recordings must cover every place')
+            width += int(np.shape(part[places[0]])[1])
+        if width != self.space.dim:
+            raise InputError(f'{self.name}: recordings of {width} values, {self.space.kind} '
+                             f'has {self.space.dim}')
+        object.__setattr__(self, '_index', {p: i for i, p in enumerate(places)})
+
+    @property
+    def kind(self) -> str:
+        """The fingerprint kind of the recordings (``space.kind``)."""
+        return str(self.space.kind)
+
+    def database(self) -> dict[Hashable, np.ndarray]:
+        """Every fingerprint a visit can give: ``{place: array (k, D)}``, in graph order.
+
+        With several parts, every combination of one recording of each part (parts in
+        column order), as :func:`topomap_ros.core.wean_hall.database`.
+
+        Returns
+        -------
+        dict
+            Place -> fresh float64 array (k, D).
+        """
+        out = {}
+        for p in self.graph.nodes:
+            rows = np.asarray(self.parts[0][p], dtype=np.float64)
+            for other in self.parts[1:]:
+                o = other[p]
+                rows = np.concatenate([np.repeat(rows, len(o), axis=0),
+                                       np.tile(o, (len(rows), 1))], axis=1)
+            out[p] = rows.copy()
+        return out
+
+    def sample(self, walk: Sequence[Hashable], *,
+               seed: int | np.random.Generator | None = None) -> np.ndarray:
+        """Fingerprint history of a walk: a random recording of each part per visit.
+
+        The paper's simulation of traversals (section 5.2.2).
+
+        Parameters
+        ----------
+        walk : sequence of place ids
+            Places in visiting order, e.g. from
+            :func:`~topomap_ros.core.environments.random_traversal` on :attr:`graph`.
+        seed : int, numpy.random.Generator or None
+            Randomness: one uniform draw per visit and part.
+
+        Returns
+        -------
+        numpy.ndarray
+            float64 array (T, D).
+
+        Raises
+        ------
+        InputError
+            An empty walk or a place that is not a node of the graph.
+        """
+        walk = list(walk)
+        if not walk:
+            raise InputError('walk is empty')
+        try:
+            idx = np.array([self._index[p] for p in walk], dtype=np.int64)
+        except (KeyError, TypeError):
+            bad = [p for p in walk if not isinstance(p, Hashable) or p not in self._index]
+            raise InputError(f'walk visits places not in {self.name}: {bad[:5]!r}') from None
+        rng = make_rng(seed)
+        places = list(self.graph.nodes)
+        out = np.empty((len(walk), self.space.dim), dtype=np.float64)
+        col = 0
+        for part in self.parts:
+            width = int(np.shape(part[places[0]])[1])
+            counts = np.array([len(part[p]) for p in places])
+            picks = np.floor(rng.random(len(idx)) * counts[idx]).astype(np.int64)
+            for i in np.unique(idx):
+                mask = idx == i
+                out[mask, col:col + width] = np.asarray(part[places[i]])[picks[mask]]
+            col += width
+        return out
+
+
+def _id_text(node: Any) -> str:
+    return node if isinstance(node, str) else str(node)
+
+
+def read_environment(path: str | Path) -> RecordedEnvironment:
+    """Read an environment file (module docstring): ground-truth map and recordings.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (map JSON with ``"kind"`` and ``"recordings"``).
+
+    Returns
+    -------
+    RecordedEnvironment
+        Named by the file name, one part (whole fingerprints), the node labels as
+        discrete labels if they are all strings or integers (else None).
+
+    Raises
+    ------
+    InputError
+        With a one-line message naming the file: anything
+        :func:`~topomap_ros.core.mapio.read_map_json` refuses; a node id that is not an
+        integer or string, or two with the same text; a graph with fewer than two
+        places, a self-loop or more than one component; a missing or unknown
+        ``"kind"``; ``"recordings"`` not an object; recordings of places not in the
+        graph, places without recordings; rows that are not lists of numbers, of the
+        wrong length, of different lengths, or values the kind cannot have.
+    """
+    from topomap_ros.core import mapio  # noqa: PLC0415
+    src = str(path)
+    G, meta = mapio.read_map_json(path)
+    for v in G:
+        if isinstance(v, bool) or not isinstance(v, (int, str)):
+            raise InputError(f'{src}: node id {v!r} is not an integer or a string (the '
+                             f'recordings name places by id)')
+    texts: dict[str, Any] = {}
+    for v in G:
+        if _id_text(v) in texts:
+            raise InputError(f'{src}: node ids {texts[_id_text(v)]!r} and {v!r} have the '
+                             f'same text; the recordings could not tell them apart')
+        texts[_id_text(v)] = v
+    if G.number_of_nodes() < 2:
+        raise InputError(f'{src}: the graph has {G.number_of_nodes()} place(s); a traversal '
+                         f'needs at least two connected by an edge')
+    loops = list(nx.nodes_with_selfloops(G))
+    if loops:
+        raise InputError(f'{src}: place {loops[0]!r} has an edge to itself; a traversal '
+                         f'moves to another place at every step')
+    if not nx.is_connected(G):
+        k = nx.number_connected_components(G)
+        raise InputError(f'{src}: the graph has {k} components; a traversal could not '
+                         f'reach every place (it must be connected)')
+    kind = meta.get('kind')
+    if not isinstance(kind, str):
+        raise InputError(f'{src}: expected "kind" (a fingerprint kind such as '
+                         f'"sonar_radius", or "{VECTOR_KIND}"), got {kind!r}')
+    recs = meta.get('recordings')
+    if not isinstance(recs, dict):
+        raise InputError(f'{src}: expected "recordings", an object of place id -> list of '
+                         f'rows')
+    unknown = [key for key in recs if key not in texts]
+    if unknown:
+        raise InputError(f'{src}: recordings of places not in the graph: '
+                         f'{", ".join(map(repr, unknown[:5]))}'
+                         + (f' and {len(unknown) - 5} more' if len(unknown) > 5 else ''))
+    missing = [v for v in G if _id_text(v) not in recs or recs[_id_text(v)] == []]
+    if missing:
+        raise InputError(f'{src}: places without recordings: '
+                         f'{", ".join(map(repr, missing[:5]))}'
+                         + (f' and {len(missing) - 5} more' if len(missing) > 5 else ''))
+    rows = {}
+    for v in G:
+        where = f'{src}: place {_id_text(v)!r}'
+        r = recs[_id_text(v)]
+        if not isinstance(r, list):
+            raise InputError(f'{where}: recordings must be a list of rows')
+        rows[v] = mapio.rows_array(r, where, 'recording')
+    dim = rows[next(iter(G))].shape[1]
+    try:
+        space = _space(kind, max(dim, 1))
+    except InputError as exc:
+        raise InputError(f'{src}: "kind": {exc}') from None
+    for v, arr in rows.items():
+        try:
+            rows[v] = space.validate(arr)
+        except InputError as exc:
+            raise InputError(f'{src}: place {_id_text(v)!r}: recordings are read as '
+                             f'{space.kind}: {exc}') from None
+        rows[v].setflags(write=False)
+    labels = {v: G.nodes[v]['label'] for v in G}
+    if not all(isinstance(x, (str, int)) and not isinstance(x, bool) for x in labels.values()):
+        labels = None
+    return RecordedEnvironment(Path(path).name, G, space, (rows,), labels)
