@@ -11,7 +11,7 @@ def _row(n_vertices, hausdorff):
     return dict(n_vertices=n_vertices, hausdorff=hausdorff, isomorphic=False,
                 visited_all=True, partition_accuracy=0.5, oracle_accuracy=0.9,
                 oracle_isomorphic=True, oracle_perfect=False, found_ge_true=True,
-                seconds=0.1)
+                seconds=0.1, places=11)
 
 
 @pytest.fixture

@@ -133,7 +133,7 @@ def _row(iso, visited_all, n_vertices, accuracy, oracle_accuracy, oracle_iso, or
     return dict(isomorphic=iso, visited_all=visited_all, n_vertices=n_vertices,
                 partition_accuracy=accuracy, oracle_accuracy=oracle_accuracy,
                 oracle_isomorphic=oracle_iso, oracle_perfect=oracle_perfect,
-                hausdorff=hausdorff, found_ge_true=found, seconds=1.0)
+                hausdorff=hausdorff, found_ge_true=found, seconds=1.0, places=11)
 
 
 def test_summary_counts_and_means_of_hand_made_rows():
@@ -145,7 +145,7 @@ def test_summary_counts_and_means_of_hand_made_rows():
     assert s['iso_rate'] == pytest.approx(2 / 3)
     assert s['visited_all'] == 2
     assert s['iso_among_visited_all'] == 1          # only the first is both
-    assert s['eleven_vertices'] == 1                # exactly 11, not 12
+    assert s['as_many_vertices_as_places'] == 1     # exactly 11, not 12
     assert s['mean_vertices'] == pytest.approx(32 / 3)
     assert s['partition_accuracy'] == pytest.approx(0.7)   # the mean, not the median 0.9
     assert s['oracle_accuracy'] == pytest.approx(0.7)

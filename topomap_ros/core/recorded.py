@@ -16,7 +16,8 @@ reads) with two more top-level keys::
 ``"kind"``
     What a recording is: a fingerprint kind (``'sonar_radius'``, ``'rgb_hist_NxNxN'``,
     ``'rgb_channels_3xN'``, parts joined by ``'+'``) or ``'vector'`` (plain vectors of
-    any length D, max-abs distance, typical within-place spread 1). Every row is checked
+    any length D, max-abs distance, typical within-place spread 1; ``'vector_D'``, as
+    the experiments report it, also checks D). Every row is checked
     as that kind, with the checks ``topomap induce --fingerprints`` applies
     (:meth:`~topomap_ros.core.fingerprints.FingerprintSpace.validate`).
 ``"recordings"``
@@ -32,6 +33,7 @@ recordings. The node labels are the discrete labels of the label-noise-free sani
 
 from __future__ import annotations
 
+import re
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +54,12 @@ VECTOR_KIND = 'vector'
 def _space(kind: str, dim: int) -> Any:
     from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
     from topomap_ros.core.particle_filter import VectorSpace  # noqa: PLC0415
-    return VectorSpace(dim) if kind == VECTOR_KIND else FingerprintSpace(kind)
+    if kind == VECTOR_KIND:
+        return VectorSpace(dim)
+    m = re.fullmatch(r'vector_([1-9][0-9]{0,8})', kind)
+    if m:               # the kind experiments report for plain vectors, rows checked by D
+        return VectorSpace(int(m.group(1)))
+    return FingerprintSpace(kind)
 
 
 @dataclass(frozen=True, eq=False)

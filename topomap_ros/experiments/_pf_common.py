@@ -1,9 +1,14 @@
 """Shared code of the particle-filter experiments (fig7, fig10, pf-ablations, pf-tradeoff).
 
-One *traversal task* is a random walk of ``--length`` places on the (reconstructed) Wean
-Hall graph from a random start, a fingerprint history sampled from the embedded database
-(one random recording per visit, section 5.2.2), the particle filter on it, and the
-oracle (:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
+One *traversal task* is a random walk of ``--length`` places on the ground-truth graph of
+an environment (:class:`~topomap_ros.core.recorded.RecordedEnvironment`: the embedded
+Wean Hall database, or an environment file given with ``--environment``) from a random
+start, a fingerprint history sampled from its recordings (one random recording per
+visit, section 5.2.2), the particle filter on it, and the oracle
+(:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
+
+``environment``, ``places``
+    the environment's name (``Wean Hall`` or the file name) and number of places;
 
 ``n_vertices``, ``hausdorff``
     size and Hausdorff consistency (Eqs. 11-12) of the induced map (Figs. 7 and 10);
@@ -17,7 +22,8 @@ oracle (:mod:`topomap_ros.core.pf_oracle`) on the same history. A row reports:
     share of steps assigned to the right place under the best vertex-place matching
     (Hungarian algorithm on the contingency table);
 ``oracle_accuracy``, ``oracle_perfect``, ``oracle_isomorphic``
-    the same for the oracle's Viterbi decoding with the true graph and noise model
+    the same for the oracle's Viterbi decoding with the true graph and a noise model
+    fitted to the environment's recordings
     (``oracle_perfect``: every step decoded right). The oracle's decoded map is
     isomorphic far more often than its decoding is perfect, because Viterbi only moves
     along true edges: a wrongly decoded step lands on a true neighbour;
@@ -32,7 +38,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,14 +49,25 @@ from topomap_ros._cli_util import (float_arg, length_arg, odd_arg,
                                    particles_arg, positive_arg, sigma_arg, weight_arg)
 from topomap_ros.core.errors import InputError
 
-__all__ = ['add_pf_arguments', 'check_gram_length', 'pf_params', 'traversal', 'run_traversal',
-           'summarise', 'plot_histograms', 'visited_subgraph', 'map_of_assignment', 'seeds',
+__all__ = ['add_pf_arguments', 'add_environment_argument', 'read_source', 'environments',
+           'available_kinds', 'check_gram_length',
+           'pf_params', 'traversal', 'run_traversal', 'summarise', 'plot_histograms',
+           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space',
            'LOOKALIKES_DISCRETE', 'PSI_ARG']
 
-#: Discrete labels of the sanity run: the colour look-alike groups of the Wean Hall
-#: database share a label (0/8, 5/7, 3/9, 1/4), the others are unique.
-LOOKALIKES_DISCRETE = {0: 'a', 8: 'a', 5: 'b', 7: 'b', 3: 'c', 9: 'c', 1: 'd', 4: 'd',
-                       2: 'e', 6: 'f', 10: 'g'}
+#: The kind of the label-noise-free sanity run: the environment's discrete labels
+#: (Wean Hall: its colour look-alike groups) as one-hot fingerprints.
+DISCRETE = 'discrete'
+
+
+def __getattr__(name: str) -> Any:
+    # LOOKALIKES_DISCRETE: the Wean Hall labels of the sanity run (the colour look-alike
+    # groups 0/8, 5/7, 3/9, 1/4 share a label), now wean_hall.LOOKALIKE_LABELS; read
+    # on first use so that importing this module does not load the database's modules
+    if name == 'LOOKALIKES_DISCRETE':
+        from topomap_ros.core.wean_hall import LOOKALIKE_LABELS  # noqa: PLC0415
+        return LOOKALIKE_LABELS
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 #: The filter's new-vertex prior is a probability.
 PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
@@ -100,24 +117,98 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
                         help='pruning bound in nats for the consistency evaluation')
 
 
-def check_gram_length(length: int, n: int, headroom: float = 1.0) -> None:
+def add_environment_argument(parser: argparse.ArgumentParser) -> None:
+    """``--environment FILE``: an environment file instead of the embedded Wean Hall."""
+    parser.add_argument('--environment', metavar='FILE', default=None,
+                        help='environment file: a ground-truth map JSON with "kind" and '
+                             '"recordings" per place (README, "File formats"); default '
+                             'the embedded Wean Hall database')
+
+
+def read_source(path: str | None) -> Any:
+    """``--environment``: the environment file read and checked, or None (Wean Hall).
+
+    Raises
+    ------
+    InputError
+        A bad file (:func:`~topomap_ros.core.recorded.read_environment`).
+    """
+    from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
+    return None if path is None else read_environment(path)
+
+
+def environments(source: Any, kinds: Iterable[str], what: str = '') -> dict[str, Any]:
+    """The environment of every kind an experiment runs, checked before any work.
+
+    Parameters
+    ----------
+    source : RecordedEnvironment or None
+        An environment file's (:func:`read_source`), or None for the embedded Wean
+        Hall database (:func:`~topomap_ros.core.wean_hall.environment`).
+    kinds : iterable of str
+        Fingerprint kinds, or :data:`DISCRETE` (the environment's discrete labels).
+    what : str
+        Who asks for a kind (``'variant fused'``), for the error message.
+
+    Returns
+    -------
+    dict
+        Kind -> :class:`~topomap_ros.core.recorded.RecordedEnvironment`.
+
+    Raises
+    ------
+    InputError
+        A kind other than the file's, or :data:`DISCRETE` on a file whose node labels
+        are not all strings or integers.
+    """
+    from topomap_ros.core import wean_hall  # noqa: PLC0415
+    kinds = list(kinds)
+    if source is None:
+        return {k: wean_hall.environment('sonar_radius' if k == DISCRETE else k)
+                for k in kinds}
+    who = f'{what} needs' if what else 'needs'
+    for k in kinds:
+        if k == DISCRETE and source.labels is None:
+            raise InputError(f'--environment {source.name}: {who} discrete labels, and its '
+                             f'node labels are not all strings or integers')
+        if k != DISCRETE and k != source.kind:
+            raise InputError(f'--environment {source.name} has {source.kind} recordings; '
+                             f'{who} {k}')
+    return {k: source for k in kinds}
+
+
+def available_kinds(env: Any) -> list[str]:
+    """The kinds an environment can run: its recordings', and discrete if it has labels."""
+    return [env.kind] + ([DISCRETE] if env.labels is not None else [])
+
+
+def discrete_space(env: Any) -> Any:
+    """The one-hot space of an environment's discrete labels (in a fixed order)."""
+    from topomap_ros.core.particle_filter import DiscreteSpace  # noqa: PLC0415
+    return DiscreteSpace(sorted(set(env.labels.values()),
+                                key=lambda x: (isinstance(x, str), x)))
+
+
+def check_gram_length(length: int, n: int, headroom: float = 1.0,
+                      environment: Any = None) -> None:
     """Before any work: n must fit the traversals and the consistency check.
 
     A traversal shorter than n has no n-gram to fit; past
-    :data:`~topomap_ros.core.grams.MAX_WALKS` walks of n vertices of the Wean Hall graph
-    the true map's Hausdorff distance cannot be computed, and every traversal would fail
-    after the progress bar started. ``headroom`` > 1 asks for that many times the true
-    map's walks (for maps that must be scored, such as splits of the truth); an induced
-    map past the limit only loses its Hausdorff distance (NaN, ``too_many_walks``).
+    :data:`~topomap_ros.core.grams.MAX_WALKS` walks of n vertices of the environment's
+    graph (default Wean Hall) the true map's Hausdorff distance cannot be computed, and
+    every traversal would fail after the progress bar started. ``headroom`` > 1 asks for
+    that many times the true map's walks (for maps that must be scored, such as splits
+    of the truth); an induced map past the limit only loses its Hausdorff distance (NaN,
+    ``too_many_walks``).
     """
-    from topomap_ros.core import wean_hall  # noqa: PLC0415
     from topomap_ros.core.grams import MAX_WALKS, count_walks  # noqa: PLC0415
     if length < n:
         raise InputError(f'--length {length} is shorter than the gram length n = {n}')
-    walks = count_walks(nx.to_numpy_array(wean_hall.wean_graph(), dtype=bool), n)
+    env = _environment(environment, 'sonar_radius')
+    walks = count_walks(nx.to_numpy_array(env.graph, dtype=bool), n)
     if walks * headroom > MAX_WALKS:
         room = f' (times {headroom:g} for its split maps)' if headroom != 1 else ''
-        raise InputError(f'n = {n}: the Wean Hall graph has {walks:.3g} walks of {n} '
+        raise InputError(f'n = {n}: the {env.name} graph has {walks:.3g} walks of {n} '
                          f'vertices{room}, more than the {MAX_WALKS:.3g} the consistency '
                          f'check can list; use a smaller n')
 
@@ -149,15 +240,25 @@ def seeds(master: int, k: int) -> list[int]:
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(master).spawn(k)]
 
 
-def traversal(kind: str, length: int, seed: int) -> tuple[list[int], np.ndarray]:
-    """A random Wean Hall traversal and its sampled fingerprints (or one-hot labels)."""
-    from topomap_ros.core import wean_hall  # noqa: PLC0415
+def _environment(environment: Any, kind: str) -> Any:
+    """``environment``, or the Wean Hall one of ``kind`` for None."""
+    return environment if environment is not None else environments(None, [kind])[kind]
+
+
+def traversal(kind: str, length: int, seed: int, environment: Any = None
+              ) -> tuple[list, np.ndarray | None]:
+    """A random traversal and its sampled fingerprints (None for the discrete kind).
+
+    ``environment`` is a :class:`~topomap_ros.core.recorded.RecordedEnvironment` of
+    ``kind`` (default: Wean Hall's).
+    """
     from topomap_ros.core.environments import random_traversal  # noqa: PLC0415
+    env = _environment(environment, kind)
     rng = np.random.default_rng(seed)
-    walk = random_traversal(wean_hall.wean_graph(), length, seed=rng)
-    if kind == 'discrete':
+    walk = random_traversal(env.graph, length, seed=rng)
+    if kind == DISCRETE:
         return walk, None
-    return walk, wean_hall.sample_fingerprints(walk, kind, seed=rng)
+    return walk, env.sample(walk, seed=rng)
 
 
 def visited_subgraph(G: nx.Graph, walk: Sequence[int]) -> nx.Graph:
@@ -177,24 +278,26 @@ def map_of_assignment(assignment: Sequence[Hashable]) -> nx.Graph:
 
 
 def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, Any],
-                  variant: str = '') -> dict[str, Any]:
-    """One traversal through the particle filter and the oracle; one CSV row."""
-    from topomap_ros.core import wean_hall  # noqa: PLC0415
-    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+                  variant: str = '', environment: Any = None) -> dict[str, Any]:
+    """One traversal through the particle filter and the oracle; one CSV row.
+
+    ``environment`` as for :func:`traversal` (default: Wean Hall's of ``kind``).
+    """
     from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
     from topomap_ros.core.particle_filter import (  # noqa: PLC0415
-        DiscreteSpace, induce_pf, label_scales, map_score)
+        induce_pf, label_scales, map_score)
     from topomap_ros.core.pf_oracle import (  # noqa: PLC0415
         fit_emissions, partition_accuracy, viterbi)
 
-    G = wean_hall.wean_graph()
-    walk, X = traversal(kind, length, seed)
-    if kind == 'discrete':
-        labels = [LOOKALIKES_DISCRETE[p] for p in walk]
-        space = DiscreteSpace(sorted(set(LOOKALIKES_DISCRETE.values())))
+    env = _environment(environment, kind)
+    G = env.graph
+    walk, X = traversal(kind, length, seed, env)
+    if kind == DISCRETE:
+        labels = [env.labels[p] for p in walk]
+        space = discrete_space(env)
         X = space.encode(labels)
     else:
-        space = FingerprintSpace(kind)
+        space = env.space
     p = dict(params)
     mode = p.pop('mode', 'replay')
     particles = p.pop('particles', 10)
@@ -208,16 +311,17 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
     if p.get('refine') is False or p.get('sigma_c') is not None:
         score_kw['gram_weight'] = 0.0  # only the refinement uses the unseen-gram term
     true_score = map_score(walk, X, n, space=space, mode=mode, **score_kw)['log_score']
-    # oracle: true graph, noise model fitted to the database
-    if kind == 'discrete':
-        E = np.where(np.array([[LOOKALIKES_DISCRETE[q] == lab for q in G.nodes]
+    # oracle: true graph, noise model fitted to the recordings
+    if kind == DISCRETE:
+        E = np.where(np.array([[env.labels[q] == lab for q in G.nodes]
                                for lab in labels]), 0.0, -np.inf)
         path = viterbi(G, E, list(G.nodes))
     else:
-        em = fit_emissions(wean_hall.database(kind), scales=label_scales(space))
+        em = fit_emissions(env.database(), scales=label_scales(space))
         path = viterbi(G, em.log_density(X), em.places)
     return dict(
         variant=variant or kind, kind=kind, seed=seed, length=length, n=n,
+        environment=env.name, places=G.number_of_nodes(),
         start=walk[0], visited_places=truth.number_of_nodes(),
         visited_edges=truth.number_of_edges(),
         visited_all=bool(truth.number_of_nodes() == G.number_of_nodes()
@@ -246,7 +350,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return dict(traversals=k, isomorphic=iso, iso_rate=iso / k,
                 visited_all=sum(r['visited_all'] for r in rows),
                 iso_among_visited_all=sum(r['isomorphic'] for r in rows if r['visited_all']),
-                eleven_vertices=sum(r['n_vertices'] == 11 for r in rows),
+                places=rows[0]['places'],
+                as_many_vertices_as_places=sum(r['n_vertices'] == r['places'] for r in rows),
                 mean_vertices=mean('n_vertices'),
                 mean_hausdorff=float(np.nanmean(hd)) if np.isfinite(hd).any() else math.nan,
                 hausdorff_unavailable=int(np.isnan(hd).sum()),
@@ -263,7 +368,7 @@ def format_summary(name: str, s: dict[str, Any]) -> str:
     return (f"{name}: isomorphic {s['isomorphic']}/{s['traversals']} "
             f"(oracle: every step right {s['oracle_perfect']}, map isomorphic "
             f"{s['oracle_isomorphic']}), "
-            f"11 vertices {s['eleven_vertices']}, visited all {s['visited_all']} "
+            f"{s['places']} vertices {s['as_many_vertices_as_places']}, visited all {s['visited_all']} "
             f"(of those isomorphic {s['iso_among_visited_all']}), "
             f"partition accuracy {s['partition_accuracy']:.3f} "
             f"(oracle {s['oracle_accuracy']:.3f}), map score >= truth's "
@@ -286,7 +391,7 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     nv = np.array([r['n_vertices'] for r in rows])
     bins = np.arange(nv.min() - 0.5, nv.max() + 1.5)
     ax[0].hist(nv, bins=bins, color='0.4', edgecolor='k')
-    ax[0].axvline(11, color='tab:red', ls='--', lw=1, label='places (11)')
+    ax[0].axvline(s['places'], color='tab:red', ls='--', lw=1, label=f"places ({s['places']})")
     ax[0].set_xlabel('number of vertices')
     ax[0].set_ylabel('maps')
     ax[0].set_title('(a) number of vertices of the induced maps')
@@ -314,20 +419,30 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
 
 def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
                unit: str = '') -> int:
-    """fig7 / fig10: ``--traversals`` traversals of one kind; CSV, PNG, summary line."""
+    """fig7 / fig10: ``--traversals`` traversals of one kind; CSV, PNG, summary line.
+
+    On Wean Hall the figure's ``kind``; with ``--environment`` the file's kind (its
+    recordings are of one kind), named in the title and the summary line.
+    """
     import logging  # noqa: PLC0415
 
     from topomap_ros.experiments import _runner  # noqa: PLC0415
-    check_gram_length(args.length, args.n)
+    env = read_source(args.environment)
+    if env is None:
+        env = environments(None, [kind])[kind]
+    else:
+        kind, title, unit = env.kind, f'{name} protocol, {env.kind}', ''
+    check_gram_length(args.length, args.n, environment=env)
     out = _runner.prepare(args, (f'{name}.csv', f'{name}.png'))
     params = pf_params(args)
-    tasks = [(kind, s, args.length, args.n, params, kind)
+    tasks = [(kind, s, args.length, args.n, params, kind, env)
              for s in seeds(args.seed, args.traversals)]
     rows = _runner.run_parallel(run_traversal, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc=name, progress=not args.no_progress)
     _runner.write_csv(out / f'{name}.csv', rows)
-    plot_histograms(rows, out / f'{name}.png', title, unit)
-    line = format_summary(name, summarise(rows))
+    plot_histograms(rows, out / f'{name}.png', f'{title} ({env.name})', unit)
+    line = format_summary(f'{name} ({env.name}, {kind})' if args.environment else name,
+                          summarise(rows))
     logging.getLogger(__name__).info(line)
     print(line)  # noqa: T201 (experiment runner output, not core)
     return 0

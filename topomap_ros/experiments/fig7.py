@@ -27,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig7``."""
     _runner.add_common_arguments(parser)
     _pf_common.add_pf_arguments(parser)
+    _pf_common.add_environment_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -25,6 +25,10 @@ started *at the truth* leaves it for a non-isomorphic map (the truth is then not
 local optimum of the objective: a model limit no search can overcome), and the share of
 the graph's distinct n-grams (discrete look-alike labels) a traversal shows.
 
+With ``--environment FILE`` the traversals are of that environment, by default of its
+kind of recordings and ``discrete`` (its node labels, if they are strings or integers);
+the gram share is then of its node labels (not reported without them).
+
 Outputs: ``pf-tradeoff.csv`` (one row per traversal and candidate), ``pf-tradeoff.png``
 (share of wrong maps that beat the truth, per kind, candidate type and criterion; the
 Hausdorff distance of the truth vs the candidates), a summary on stdout and
@@ -64,26 +68,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='places per traversal (100; at least n)')
     parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
     parser.add_argument('--kinds', nargs='+', action=Distinct, choices=KINDS,
-                        default=list(KINDS))
+                        default=None, help='kinds to run (default all; with --environment '
+                                           'its own and discrete)')
     parser.add_argument('--psi', type=_pf_common.PSI_ARG, default=None,
                         help='new-vertex prior in (0, 1] (per kind)')
     parser.add_argument('--sigma-l', type=sigma_arg, default=None,
                         help='relative label sigma')
     parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
+    _pf_common.add_environment_argument(parser)
+
+
+def _order(v: Any) -> tuple[bool, Any]:
+    """Sort key of place ids (integers, then strings, as an environment file may mix)."""
+    return isinstance(v, str), v
 
 
 def candidates(walk: list[int], G: nx.Graph) -> list[tuple[str, str, list[int]]]:
     """Wrong assignments built from the truth: (type, description, assignment)."""
     out = []
-    places = sorted(set(walk))
+    places = sorted(set(walk), key=_order)
     consecutive = {frozenset(e) for e in zip(walk[:-1], walk[1:])}
     for i, a in enumerate(places):
         for b in places[i + 1:]:
             if frozenset((a, b)) in consecutive:
                 continue
             out.append(('merge', f'{a}+{b}', [a if p == b else p for p in walk]))
-    new = max(places) + 1
+    new = 1 + max((p for p in places if isinstance(p, int)), default=-1)   # a fresh id
     for a in places:
         idx = [t for t, p in enumerate(walk) if p == a]
         if len(idx) >= 2:
@@ -91,7 +102,7 @@ def candidates(walk: list[int], G: nx.Graph) -> list[tuple[str, str, list[int]]]
             for t in idx[len(idx) // 2:]:
                 w[t] = new
             out.append(('split-time', f'{a}', w))
-        nb = min(G.adj[a]) if G.degree(a) else None
+        nb = min(G.adj[a], key=_order) if G.degree(a) else None
         moved = [t for t in idx if t > 0 and walk[t - 1] == nb]
         if moved and len(moved) < len(idx):
             w = list(walk)
@@ -101,26 +112,30 @@ def candidates(walk: list[int], G: nx.Graph) -> list[tuple[str, str, list[int]]]
     return out
 
 
-def _history(kind: str, walk: list[int], X: np.ndarray | None) -> tuple[np.ndarray, Any]:
-    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
-    from topomap_ros.core.particle_filter import DiscreteSpace  # noqa: PLC0415
-    if kind == 'discrete':
-        space = DiscreteSpace(sorted(set(_pf_common.LOOKALIKES_DISCRETE.values())))
-        return space.encode([_pf_common.LOOKALIKES_DISCRETE[p] for p in walk]), space
-    return X, FingerprintSpace(kind)
+def _history(kind: str, walk: list, X: np.ndarray | None, env: Any
+             ) -> tuple[np.ndarray, Any]:
+    if kind == _pf_common.DISCRETE:
+        space = _pf_common.discrete_space(env)
+        return space.encode([env.labels[p] for p in walk]), space
+    return X, env.space
 
 
 def score_traversal(kind: str, seed: int, length: int, n: int, psi: float | None,
-                    sigma_l: float | None, sigma_c: float) -> dict[str, Any]:
-    """Rows of one traversal (truth and candidates) plus its local-search check."""
-    from topomap_ros.core import wean_hall  # noqa: PLC0415
+                    sigma_l: float | None, sigma_c: float, environment: Any = None
+                    ) -> dict[str, Any]:
+    """Rows of one traversal (truth and candidates) plus its local-search check.
+
+    ``environment``: a :class:`~topomap_ros.core.recorded.RecordedEnvironment` of
+    ``kind`` (default Wean Hall's).
+    """
     from topomap_ros.core.grams import grams_of_graph, grams_of_history  # noqa: PLC0415
     from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
     from topomap_ros.core.particle_filter import map_score, refine_assignment  # noqa: PLC0415
 
-    G = wean_hall.wean_graph()
-    walk, X = _pf_common.traversal(kind, length, seed)
-    X, space = _history(kind, walk, X)
+    env = _pf_common._environment(environment, kind)
+    G = env.graph
+    walk, X = _pf_common.traversal(kind, length, seed, env)
+    X, space = _history(kind, walk, X, env)
     common = {} if psi is None else {'psi': psi}
     if sigma_l is not None:
         common['sigma_l'] = sigma_l
@@ -135,11 +150,12 @@ def score_traversal(kind: str, seed: int, length: int, n: int, psi: float | None
                     score_default=d['log_score'],
                     score_paper=p['log_score'])
     truth = score(walk)
-    rows = [dict(kind=kind, seed=seed, candidate='truth', what='', **truth,
+    rows = [dict(kind=kind, seed=seed, environment=env.name, candidate='truth', what='', **truth,
                  beats_hausdorff=False, beats_default=False, beats_paper=False)]
     for typ, what, a in candidates(walk, G):
         s = score(a)
-        rows.append(dict(kind=kind, seed=seed, candidate=typ, what=what, **s,
+        rows.append(dict(kind=kind, seed=seed, environment=env.name, candidate=typ, what=what,
+                         **s,
                          beats_hausdorff=bool(s['hausdorff'] <= truth['hausdorff'] + 1e-12),
                          beats_default=bool(s['score_default'] >= truth['score_default'] - 1e-9),
                          beats_paper=bool(s['score_paper'] >= truth['score_paper'] - 1e-9)))
@@ -147,12 +163,14 @@ def score_traversal(kind: str, seed: int, length: int, n: int, psi: float | None
     M = nx.Graph()
     M.add_edges_from(zip(a[:-1], a[1:]))
     visited = _pf_common.visited_subgraph(G, walk)
-    lab = nx.Graph()
-    for v in G:
-        lab.add_node(v, label=_pf_common.LOOKALIKES_DISCRETE[v])
-    lab.add_edges_from(G.edges)
-    hist = [_pf_common.LOOKALIKES_DISCRETE[p] for p in walk]
-    share = len(grams_of_history(hist, n)) / len(grams_of_graph(lab, n))
+    share = float('nan')            # of the discrete labels, if the environment has them
+    if env.labels is not None:
+        lab = nx.Graph()
+        for v in G:
+            lab.add_node(v, label=env.labels[v])
+        lab.add_edges_from(G.edges)
+        hist = [env.labels[p] for p in walk]
+        share = len(grams_of_history(hist, n)) / len(grams_of_graph(lab, n))
     return dict(rows=rows, truth_local_optimum_iso=bool(structure_isomorphic(M, visited)),
                 gram_share=share)
 
@@ -193,24 +211,31 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
 
 def run(args: argparse.Namespace) -> int:
     """Run the trade-off study; returns the exit code."""
+    source = _pf_common.read_source(args.environment)
+    kinds = (args.kinds if args.kinds is not None else list(KINDS) if source is None
+             else _pf_common.available_kinds(source))
+    envs = _pf_common.environments(source, kinds, '--kinds')
+    env = envs[kinds[0]]
     # the split candidates have more walks than the truth, and the paper's objective
     # needs every candidate's Hausdorff distance
-    _pf_common.check_gram_length(args.length, args.n, headroom=SPLIT_HEADROOM)
+    _pf_common.check_gram_length(args.length, args.n, headroom=SPLIT_HEADROOM,
+                                 environment=env)
     out = _runner.prepare(args, ('pf-tradeoff.csv', 'pf-tradeoff_summary.csv',
                                         'pf-tradeoff.png'))
-    tasks = [(kind, s, args.length, args.n, args.psi, args.sigma_l, args.paper_sigma_c)
-             for kind in args.kinds for s in _pf_common.seeds(args.seed, args.traversals)]
+    tasks = [(kind, s, args.length, args.n, args.psi, args.sigma_l, args.paper_sigma_c,
+              envs[kind])
+             for kind in kinds for s in _pf_common.seeds(args.seed, args.traversals)]
     res = _runner.run_parallel(score_traversal, tasks, n_jobs=args.jobs, backend=args.backend,
                                desc='pf-tradeoff', progress=not args.no_progress)
     rows = [r for x in res for r in x['rows']]
     _runner.write_csv(out / 'pf-tradeoff.csv', rows)
     summary = []
-    for kind in args.kinds:
+    for kind in kinds:
         for cand in ('merge', 'split-time', 'split-context'):
             sel = [r for r in rows if r['kind'] == kind and r['candidate'] == cand]
             if not sel:
                 continue
-            summary.append(dict(kind=kind, candidate=cand, maps=len(sel),
+            summary.append(dict(kind=kind, environment=env.name, candidate=cand, maps=len(sel),
                                 beats_hausdorff=float(np.mean([r['beats_hausdorff'] for r in sel])),
                                 beats_paper=float(np.mean([r['beats_paper'] for r in sel])),
                                 beats_default=float(np.mean([r['beats_default'] for r in sel])),
@@ -218,20 +243,23 @@ def run(args: argparse.Namespace) -> int:
                                                                  if r['beats_default']})))
     _runner.write_csv(out / 'pf-tradeoff_summary.csv', summary)
     plot(summary, rows, out / 'pf-tradeoff.png')
+    where = f' ({env.name})' if source is not None else ''
     for s in summary:
-        line = (f"{s['kind']} {s['candidate']}: {s['maps']} maps; scoring >= truth: "
+        line = (f"{s['kind']}{where} {s['candidate']}: {s['maps']} maps; scoring >= truth: "
                 f"Hausdorff {s['beats_hausdorff']:.2f}, paper objective {s['beats_paper']:.2f}, "
                 f"default objective {s['beats_default']:.2f} (in "
                 f"{s['traversals_any_beats_default']} of {args.traversals} traversals)")
         print(line)  # noqa: T201 (experiment output)
-    for kind in args.kinds:
+    for kind in kinds:
         sel = [x for x, t in zip(res, tasks) if t[0] == kind]
         truths = [r for r in rows if r['kind'] == kind and r['candidate'] == 'truth']
-        line = (f'{kind}: local search from the truth stays isomorphic in '
+        share = np.mean([x['gram_share'] for x in sel])
+        line = (f'{kind}{where}: local search from the truth stays isomorphic in '
                 f"{sum(x['truth_local_optimum_iso'] for x in sel)}/{len(sel)} traversals; "
                 f"true map's Hausdorff {np.mean([r['hausdorff'] for r in truths]):.3f} "
-                f"(mean); a traversal shows {np.mean([x['gram_share'] for x in sel]):.0%} "
-                f'of the distinct look-alike-label {args.n}-grams')
+                f'(mean)' + (f'; a traversal shows {share:.0%} of the distinct '
+                             f'{"look-alike-" if source is None else "node-"}label '
+                             f'{args.n}-grams' if np.isfinite(share) else ''))
         _log.info(line)
         print(line)  # noqa: T201
     return 0
