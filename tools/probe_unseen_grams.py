@@ -70,8 +70,8 @@ def summary(assignment, labels, n: int) -> tuple[int, float, set[tuple]]:
 def one(seed: int, length: int, n: int):
     G = wean_hall.wean_graph()
     walk, _ = C.traversal('discrete', length, seed)
-    labels = [C.LOOKALIKES_DISCRETE[p] for p in walk]
-    space = DiscreteSpace(sorted(set(C.LOOKALIKES_DISCRETE.values())))
+    labels = [wean_hall.LOOKALIKE_LABELS[p] for p in walk]
+    space = DiscreteSpace(sorted(set(wean_hall.LOOKALIKE_LABELS.values())))
     history = {tuple(labels[i:i + n]) for i in range(len(labels) - n + 1)}
     truth = C.visited_subgraph(G, walk)
     wrong = []

@@ -980,7 +980,7 @@ def _label_walk_grams(adj, labels, n):
 @pytest.mark.parametrize('merge', [None, (0, 8), (1, 4)])
 def test_gram_term_counts_the_map_walks_the_history_never_showed(merge):
     from topomap_ros.core.particle_filter import _GramTerm, label_features
-    from topomap_ros.experiments._pf_common import LOOKALIKES_DISCRETE
+    from topomap_ros.core.wean_hall import LOOKALIKE_LABELS as LOOKALIKES_DISCRETE
     walk = random_traversal(wh.wean_graph(), 120, seed=8)
     labels = [LOOKALIKES_DISCRETE[p] for p in walk]
     space = DiscreteSpace(sorted(set(LOOKALIKES_DISCRETE.values())))

@@ -52,22 +52,11 @@ from topomap_ros.core.errors import InputError
 __all__ = ['add_pf_arguments', 'add_environment_argument', 'read_source', 'environments',
            'available_kinds', 'check_gram_length',
            'pf_params', 'traversal', 'run_traversal', 'summarise', 'plot_histograms',
-           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space',
-           'LOOKALIKES_DISCRETE', 'PSI_ARG']
+           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space', 'PSI_ARG']
 
 #: The kind of the label-noise-free sanity run: the environment's discrete labels
 #: (Wean Hall: its colour look-alike groups) as one-hot fingerprints.
 DISCRETE = 'discrete'
-
-
-def __getattr__(name: str) -> Any:
-    # LOOKALIKES_DISCRETE: the Wean Hall labels of the sanity run (the colour look-alike
-    # groups 0/8, 5/7, 3/9, 1/4 share a label), now wean_hall.LOOKALIKE_LABELS; read
-    # on first use so that importing this module does not load the database's modules
-    if name == 'LOOKALIKES_DISCRETE':
-        from topomap_ros.core.wean_hall import LOOKALIKE_LABELS  # noqa: PLC0415
-        return LOOKALIKE_LABELS
-    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 #: The filter's new-vertex prior is a probability.
 PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
