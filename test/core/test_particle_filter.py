@@ -21,7 +21,7 @@ from topomap_ros.core.particle_filter import (
     count_walks, map_score, normalise_log_weights, optimal_resample, refine_assignment,
     systematic_resample, walks_of_adjacency)
 from topomap_ros.core.pf_oracle import (fit_emissions, forward_log_likelihood,
-                                        partition_accuracy, viterbi)
+                                        partition_accuracy, vertex_matching, viterbi)
 
 SONAR = FingerprintSpace('sonar_radius')
 COLOUR = FingerprintSpace('rgb_hist_5x5x5')
@@ -802,6 +802,58 @@ def test_partition_accuracy_uses_best_matching():
     assert partition_accuracy([0, 1, 0, 1], ['a', 'a', 'a', 'a']) == 0.5
     with pytest.raises(InputError):
         partition_accuracy([0], [])
+
+
+def test_vertex_matching_of_a_split_a_merge_and_the_best_pairing():
+    # place 0 split into a and c (2 steps each): a agreed first, c is left over
+    assert vertex_matching([0, 0, 1, 1, 0, 0], ['a', 'a', 'b', 'b', 'c', 'c']) \
+        == {'a': 0, 'b': 1}
+    # places 0 and 1 merged into m (2 steps each): m goes with 0, where it agreed first
+    assert vertex_matching([0, 1, 0, 1, 2], ['m', 'm', 'm', 'm', 'n']) == {'m': 0, 'n': 2}
+    assert vertex_matching([1, 0, 1, 0, 2], ['m', 'm', 'm', 'm', 'n']) == {'m': 1, 'n': 2}
+    # the maximum, not a greedy pick: 2 -> 0 and 1 -> 1 agree on 3 of 5 steps
+    assert vertex_matching([0, 0, 0, 1, 1], [2, 2, 1, 1, 2]) == {2: 0, 1: 1}
+    # a vertex that shares no step with any place left is not paired with one
+    assert vertex_matching([0, 0, 1], ['a', 'a', 'a']) == {'a': 0}
+    with pytest.raises(InputError):
+        vertex_matching([0, 1], [0])
+
+
+def test_vertex_matching_breaks_ties_by_first_agreement_not_by_the_ids():
+    # one vertex for two equally visited places: the first one, whatever the ids sort to
+    assert vertex_matching([5, 5, 3, 3], ['x'] * 4) == {'x': 5}
+    assert vertex_matching([3, 3, 5, 5], ['x'] * 4) == {'x': 3}
+    # relabelling the vertices (other values and types) relabels the matching
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        truth = rng.integers(0, 3, 8).tolist()
+        assignment = rng.integers(0, 3, 8).tolist()
+        names = {0: 'c', 1: (0, 1), 2: -7}
+        m = vertex_matching(truth, assignment)
+        assert vertex_matching(truth, [names[a] for a in assignment]) \
+            == {names[v]: p for v, p in m.items()}
+
+
+def test_vertex_matching_is_the_best_and_first_agreeing_of_all_pairings():
+    # brute force over every one-to-one pairing of small random cases
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        truth = rng.integers(0, 3, 7).tolist()
+        assignment = rng.integers(0, 4, 7).tolist()
+        places, verts = list(dict.fromkeys(truth)), list(dict.fromkeys(assignment))
+        steps = list(zip(truth, assignment))
+        first = list(dict.fromkeys(steps))        # pairs in order of first agreement
+
+        def score(m):
+            return (sum(m.get(a) == t for t, a in steps),
+                    -sum(first.index((p, v)) for v, p in m.items()))
+        best = max(score({v: p for v, p in zip(vs, ps) if (p, v) in first})
+                   for vs in itertools.permutations(verts, min(len(verts), len(places)))
+                   for ps in itertools.permutations(places, len(vs)))
+        m = vertex_matching(truth, assignment)
+        assert score(m) == best
+        assert all((p, v) in first for v, p in m.items())
+        assert partition_accuracy(truth, assignment) == best[0] / len(truth)
 
 
 def test_psi_and_sigma_l_can_be_changed_between_updates():

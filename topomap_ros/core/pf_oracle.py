@@ -36,7 +36,7 @@ from topomap_ros.core._args import float_array
 from topomap_ros.core.errors import InputError
 
 __all__ = ['Emissions', 'fit_emissions', 'viterbi', 'forward_log_likelihood',
-           'partition_accuracy']
+           'vertex_matching', 'partition_accuracy']
 
 
 class Emissions:
@@ -269,12 +269,82 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     return [order[i] for i in reversed(path)]
 
 
+def vertex_matching(truth: Sequence[Hashable], assignment: Sequence[Hashable]
+                    ) -> dict[Hashable, Hashable]:
+    """The one-to-one map vertex -> true place pairing with the most agreeing steps.
+
+    A step agrees with a pair when the walk was at the pair's place and the map put it
+    at the pair's vertex. The matching maximises the agreeing steps (Hungarian algorithm,
+    ``scipy.optimize.linear_sum_assignment``, on the place x vertex contingency table).
+    A vertex that shares no step with the place it would get is left unmatched, so when
+    places and vertices differ in number (a place split into two vertices, two places
+    merged into one) the surplus ones are missing from the result.
+
+    Of equally good matchings the one whose pairs agree first wins: the smallest sum,
+    over its pairs, of the rank of the step on which each first agrees. The result thus
+    depends on the two sequences only, not on the ids' values or types: relabelling the
+    vertices relabels the matching.
+
+    Parameters
+    ----------
+    truth : sequence
+        True place of every step (any hashable ids).
+    assignment : sequence
+        Map vertex of every step (any hashable ids).
+
+    Returns
+    -------
+    dict
+        Map vertex -> its true place, for the matched vertices (in order of first visit).
+
+    Raises
+    ------
+    InputError
+        If the sequences are empty or of different lengths.
+
+    See Also
+    --------
+    partition_accuracy : the share of steps this matching gets right.
+
+    Examples
+    --------
+    >>> vertex_matching([0, 0, 1, 1], ['b', 'b', 'a', 'a'])
+    {'b': 0, 'a': 1}
+    >>> vertex_matching([0, 0, 0, 0], ['x', 'x', 'y', 'y'])    # a split: a tie, x came first
+    {'x': 0}
+    >>> vertex_matching([0, 0, 1, 1], ['m', 'm', 'm', 'm'])    # a merge
+    {'m': 0}
+    """
+    truth, assignment = list(truth), list(assignment)
+    if len(truth) != len(assignment) or not truth:
+        raise InputError('truth and assignment must be non-empty and of equal length')
+    places = list(dict.fromkeys(truth))
+    verts = list(dict.fromkeys(assignment))
+    ti = {v: i for i, v in enumerate(places)}
+    ai = {v: i for i, v in enumerate(verts)}
+    rows = np.fromiter((ti[t] for t in truth), np.intp, len(truth))
+    cols = np.fromiter((ai[a] for a in assignment), np.intp, len(assignment))
+    C = np.zeros((len(places), len(verts)))
+    np.add.at(C, (rows, cols), 1)
+    # the rank of each pair's first agreeing step breaks ties; it is scaled below the
+    # unit of agreement (W > any sum of k ranks), exact while L * W fits a float's mantissa
+    cell = rows * len(verts) + cols
+    _, first = np.unique(cell, return_index=True)
+    rank = np.zeros(C.size)
+    rank[cell[np.sort(first)]] = np.arange(first.size)
+    k = min(C.shape)
+    W = float(k * first.size + 1)
+    cost = -C * W + rank.reshape(C.shape) if len(truth) * W < 2.0 ** 52 else -C
+    r, c = linear_sum_assignment(cost)
+    pairs = sorted((j, i) for i, j in zip(r, c) if C[i, j] > 0)
+    return {verts[j]: places[i] for j, i in pairs}
+
+
 def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]) -> float:
     """Share of steps assigned to the right place under the best vertex-place matching.
 
-    The matching maximises the matched counts of the contingency table (Hungarian
-    algorithm, ``scipy.optimize.linear_sum_assignment``); unmatched vertices count as
-    wrong.
+    The matching is :func:`vertex_matching`'s (it maximises the matched counts of the
+    contingency table); steps at unmatched vertices count as wrong.
 
     Parameters
     ----------
@@ -294,12 +364,6 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
         If the sequences are empty or of different lengths.
     """
     truth, assignment = list(truth), list(assignment)
-    if len(truth) != len(assignment) or not truth:
-        raise InputError('truth and assignment must be non-empty and of equal length')
-    ti = {v: i for i, v in enumerate(dict.fromkeys(truth))}
-    ai = {v: i for i, v in enumerate(dict.fromkeys(assignment))}
-    C = np.zeros((len(ti), len(ai)))
-    for t, a in zip(truth, assignment):
-        C[ti[t], ai[a]] += 1
-    r, c = linear_sum_assignment(-C)
-    return float(C[r, c].sum() / len(truth))
+    match = vertex_matching(truth, assignment)
+    right = sum(1 for t, a in zip(truth, assignment) if a in match and match[a] == t)
+    return right / len(truth)
