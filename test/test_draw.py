@@ -124,3 +124,118 @@ def test_positions_for_some_vertices_place_the_others_around_them(tmp_path, monk
     out = draw.draw_map(G, tmp_path / 'm.png', positions={0: (5.0, -2.0)})
     assert out.read_bytes()[:8] == PNG_MAGIC
     assert seen['pos'][0] == (5.0, -2.0) and set(seen['pos']) == {0, 1, 2}
+
+
+def _split_and_merge():
+    """A truth path 0-1-2-3 and a map where place 0 is split (vertices 'a', 'x'), places
+    2 and 3 merged (vertex 'c'), and a corridor 'a'-'c' the truth lacks."""
+    T = nx.path_graph(4)
+    G = nx.Graph([('a', 'b'), ('b', 'c'), ('x', 'b'), ('a', 'c')])
+    nx.set_node_attributes(G, {v: [1.0 + i] for i, v in enumerate(G)}, 'label')
+    return G, T, {'a': 0, 'b': 1, 'c': 2}
+
+
+def _spy(monkeypatch):
+    import topomap_ros.draw as draw
+    calls = []
+    real = draw._draw_graph
+
+    def spy(ax, G, pos, **kwargs):
+        calls.append((dict(pos), kwargs))
+        return real(ax, G, pos, **kwargs)
+    monkeypatch.setattr(draw, '_draw_graph', spy)
+    return calls
+
+
+def test_a_matching_colours_vertices_by_their_place_and_finds_the_differing_corridors():
+    from topomap_ros.draw import _NO_PLACE, _NO_VERTEX, _compare
+    G, T, match = _split_and_merge()
+    c = _compare(G, T, match)
+    assert all(c.vertex_colour[v] == c.place_colour[p] for v, p in match.items())
+    assert len({c.place_colour[p] for p in (0, 1, 2)}) == 3
+    assert c.vertex_colour['x'] == _NO_PLACE and c.place_colour[3] == _NO_VERTEX
+    assert _NO_PLACE not in (c.place_colour[p] for p in (0, 1, 2))
+    assert c.map_only == {frozenset('ac')}            # places 0 and 2 are not adjacent
+    assert c.truth_only == set()                      # 2-3: place 3 has no vertex
+    c = _compare(G, T, {'a': 0, 'b': 1, 'x': 2})      # x-b is 2-1; c is unmatched
+    assert c.map_only == set() and c.truth_only == set()
+    c = _compare(nx.Graph([('a', 'b')]), T, {'a': 0, 'b': 2})
+    assert c.map_only == {frozenset('ab')} and c.truth_only == set()
+    c = _compare(nx.Graph([('a', 'b'), ('b', 'c')]), T, {'a': 0, 'c': 1, 'b': 2})
+    assert c.truth_only == {frozenset((0, 1))}       # vertices a and c are not adjacent
+
+
+@pytest.mark.parametrize('matching, message', [
+    ({'q': 0}, "'q' is no vertex of the map"), ({'a': 9}, '9 is no node of the ground truth'),
+    ({'a': 0, 'b': 0}, 'two vertices are matched to the same place')])
+def test_a_bad_matching_is_an_input_error(matching, message, tmp_path):
+    G, T, _ = _split_and_merge()
+    with pytest.raises(InputError, match=message):
+        draw_map(G, tmp_path / 'm.png', ground_truth=T, matching=matching)
+    with pytest.raises(InputError, match='needs the ground_truth'):
+        draw_map(G, tmp_path / 'm.png', matching={'a': 0})
+    assert not (tmp_path / 'm.png').exists()
+
+
+def test_draw_map_puts_matched_vertices_where_their_places_are(tmp_path, monkeypatch):
+    # before: the two panels were laid out apart, in unrelated colours
+    G, T, match = _split_and_merge()
+    calls = _spy(monkeypatch)
+    draw_map(G, tmp_path / 'm.png', ground_truth=T, matching=match, current_place='x')
+    (pos, kw), (tpos, tkw) = calls
+    assert all(pos[v] == tpos[p] for v, p in match.items())
+    assert all(np.isfinite(pos['x'])) and pos['x'] not in tpos.values()
+    assert all(kw['colours'][v] == tkw['colours'][p] for v, p in match.items())
+    assert kw['dashed'] == {frozenset('ac')} and tkw['dashed'] == set()
+    # given positions still win over the matched ones
+    calls.clear()
+    draw_map(G, tmp_path / 'm.png', ground_truth=T, matching=match, positions={'a': (9, 9)})
+    assert calls[0][0]['a'] == (9, 9) and calls[0][0]['b'] == calls[1][0][1]
+
+
+def test_without_a_matching_the_panels_are_drawn_as_before(tmp_path, monkeypatch):
+    from topomap_ros.core.layout import incremental_layout
+    G, T, _ = _split_and_merge()
+    calls = _spy(monkeypatch)
+    draw_map(G, tmp_path / 'm.png', ground_truth=T, seed=3)
+    (pos, kw), (tpos, tkw) = calls
+    assert pos == incremental_layout(G, seed=3) and tpos == incremental_layout(T, seed=3)
+    assert kw['colours'] is None and tkw['colours'] is None      # coloured by label
+    assert not kw['dashed'] and not tkw['dashed']
+
+
+def test_picture_summaries_show_two_histogram_peaks_and_a_fused_label_on_two_lines():
+    from topomap_ros.draw import _summary
+    hist = np.zeros(125)
+    hist[[31, 62, 7]] = [0.5, 0.3, 0.2]
+    assert _summary(hist) == 'peaks 31 62'
+    assert _summary(np.concatenate([[1.234], hist])) == '1.23 m\npeaks 31 62'
+    assert _summary([1.5]) == '1.50 m' and _summary(('door', 'red')) == '["door","red"]'
+
+
+def test_summaries_of_crowded_vertices_do_not_overlap():
+    # before: each summary sat 0.32 below its vertex and ran into its neighbours'
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from topomap_ros.draw import _place_summaries
+    hist = np.eye(1, 126, 32)[0] + 2.0 * np.eye(1, 126, 1)[0]
+    G = nx.cycle_graph(7)
+    nx.set_node_attributes(G, {v: hist for v in G}, 'label')
+    # the demo's scale (about 5 units across the panel), vertices half a unit apart
+    pos = {0: (0.0, 0.0), 1: (0.5, 0.0), 2: (1.0, 0.1), 3: (0.0, 0.6), 4: (0.5, 0.7),
+           5: (1.0, 0.6), 6: (4.0, 4.0)}
+    fig = Figure(figsize=(6, 5.5), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    placed = _draw_graph(ax, G, pos, current_place=None, title='t', summaries=True)
+    fig.tight_layout()
+    _place_summaries(fig, ax, placed, list(pos.values()))
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for _, t in placed]
+    assert len(boxes) == 7
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    r = np.sqrt(420) / 2 * fig.dpi / 72                  # a vertex's radius in pixels
+    for x, y in ax.transData.transform(list(pos.values())):
+        # the box's point nearest to the vertex is off its disc
+        assert all(np.hypot(np.clip(x, b.x0, b.x1) - x, np.clip(y, b.y0, b.y1) - y) > r
+                   for b in boxes)
