@@ -261,6 +261,22 @@ def test_partition_accuracy_is_the_best_one_to_one_matching():
         assert np.isnan(demo.partition_accuracy(truth, assignment))
 
 
+def test_the_picture_matches_the_map_to_the_truth_as_the_accuracy_does(tmp_path, monkeypatch):
+    # before: the picture's two panels were laid out and coloured apart
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    seen = []
+    monkeypatch.setattr('topomap_ros.draw.draw_map', lambda G, out, **kw: seen.append(kw))
+    monkeypatch.setattr(demo, '_describe', lambda r: 'the report')
+    for truth, matching in [([3, 3, 5], {0: 3, 1: 5}), ([3, 5], None)]:   # short: NaN
+        res = demo.PipelineResult(
+            ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 0, 1]),
+            true_places=truth, fingerprints=3, seconds=1.0)
+        demo._report(res, str(tmp_path / 'x.png'), 'title', 'demo')
+        assert seen.pop()['matching'] == matching == res.matching
+        assert np.isnan(res.accuracy) == (matching is None)
+
+
 def test_mapper_without_a_report_is_not_done():
     assert not demo.mapper_done({}, {}, idle=True)
     assert not demo.mapper_done({}, {'fingerprints_published': '0'}, idle=False)

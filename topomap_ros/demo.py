@@ -111,22 +111,16 @@ def visited_graph(true_places: list[int]) -> nx.Graph:
 
 
 def partition_accuracy(true_places: list[int], assignment: list[int]) -> float:
-    """Share of steps whose map vertex is matched to their true place.
+    """Share of steps whose map vertex is matched to their true place; NaN if there are
+    no steps or the two differ in length (a ground truth short of visits).
 
-    The matching is the one-to-one map vertex <-> place pairing with the most agreeing
-    steps (:func:`scipy.optimize.linear_sum_assignment` on the contingency table).
+    The matching is :func:`~topomap_ros.core.pf_oracle.vertex_matching`'s: the one-to-one
+    map vertex <-> place pairing with the most agreeing steps.
     """
-    from scipy.optimize import linear_sum_assignment  # noqa: PLC0415
+    from topomap_ros.core import pf_oracle  # noqa: PLC0415
     if len(true_places) != len(assignment) or not true_places:
         return float('nan')
-    places = sorted(set(true_places))
-    verts = sorted(set(assignment))
-    pi = {p: i for i, p in enumerate(places)}
-    vi = {v: i for i, v in enumerate(verts)}
-    C = np.zeros((len(places), len(verts)), dtype=np.int64)
-    np.add.at(C, ([pi[p] for p in true_places], [vi[v] for v in assignment]), 1)
-    rows, cols = linear_sum_assignment(-C)
-    return float(C[rows, cols].sum()) / len(true_places)
+    return pf_oracle.partition_accuracy(true_places, assignment)
 
 
 @dataclass
@@ -200,6 +194,18 @@ class PipelineResult:
         if self.map_data is None:
             return float('nan')
         return partition_accuracy(self.true_places, list(self.map_data['assignment']))
+
+    @property
+    def matching(self) -> dict[Any, int] | None:
+        """Map vertex -> its true place, the pairing :attr:`accuracy` scores
+        (:func:`~topomap_ros.core.pf_oracle.vertex_matching`); None where that is NaN."""
+        if self.map_data is None:
+            return None
+        assignment = list(self.map_data['assignment'])
+        if len(assignment) != len(self.true_places) or not assignment:
+            return None
+        from topomap_ros.core.pf_oracle import vertex_matching  # noqa: PLC0415
+        return vertex_matching(self.true_places, assignment)
 
 
 # What the traversal's /diagnostics call what it sent, per mode (simulated or a bag).
@@ -920,7 +926,7 @@ def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None
     print(_describe(res))
     try:
         return draw_map(res.graph, out, current_place=res.map_data.get('current_place'),
-                        ground_truth=res.truth, title=title)
+                        ground_truth=res.truth, matching=res.matching, title=title)
     except (InputError, OSError) as err:    # InputError: a FIFO or device meanwhile
         _cannot_write(prog, out, err)
         return None
