@@ -122,10 +122,10 @@ def _compare(G: nx.Graph, truth: nx.Graph, matching: Mapping) -> _Comparison:
 
     Each place gets a colour of a qualitative colormap (tab10's and then tab20's light
     colours, without grey; they repeat beyond 18), in the truth's node order, or white
-    when no vertex is matched to it; a matched vertex gets its
-    place's colour, an unmatched vertex grey. An edge between two matched vertices whose places are not adjacent is in ``map_only``;
-    an edge between two places whose vertices are not adjacent in ``truth_only`` (edges
-    as frozensets of their two ends).
+    when no vertex is matched to it; a matched vertex gets its place's colour, an
+    unmatched vertex grey. An edge between two matched vertices whose places are not
+    adjacent is in ``map_only``; an edge between two places whose vertices are not
+    adjacent in ``truth_only`` (edges as frozensets of their two ends).
     """
     match = _check_matching(G, truth, matching)
     matched_places = set(match.values())
