@@ -815,3 +815,64 @@ def test_grams_reads_the_graphml_that_induce_writes(tmp_path, capsys):
     m.write_text('<graphml><graph>')                # and refuses a broken file as GraphML
     code, _, err = run(['grams', '--graph', m, '--n', 3], capsys)
     assert_one_line_error(code, err, 'm.graphml', 'not valid GraphML')
+
+
+def _drawn_map(tmp_path):
+    """A map of a 4-cycle walk with one place split (vertex 9), its truth and true places."""
+    truth = nx.cycle_graph(4)
+    nx.set_node_attributes(truth, {v: 'ABCD'[v] for v in truth}, 'label')
+    G = nx.Graph([(0, 1), (1, 2), (2, 9), (9, 0), (2, 3), (3, 0)])
+    nx.set_node_attributes(G, {0: 'A', 1: 'B', 2: 'C', 3: 'D', 9: 'D'}, 'label')
+    places = [0, 1, 2, 3, 0, 1, 2, 3, 0]
+    assignment = [0, 1, 2, 9, 0, 1, 2, 3, 0]
+    m, t, p = tmp_path / 'm.json', tmp_path / 't.json', tmp_path / 'places.txt'
+    mapio.write_map_json(m, G, n=3, assignment=assignment, extra={'current_place': 0})
+    mapio.write_map_json(t, truth)
+    p.write_text(''.join(f'{x}\n' for x in places))
+    return m, t, p
+
+
+def test_draw_writes_the_picture_matched_to_the_true_places(tmp_path, capsys, monkeypatch):
+    import topomap_ros.draw as draw
+    m, t, p = _drawn_map(tmp_path)
+    seen = []
+    real = draw.draw_map
+    monkeypatch.setattr(draw, 'draw_map', lambda *a, **kw: seen.append(kw) or real(*a, **kw))
+    code, out, err = run(['draw', m, '--truth', t, '--true-places', p,
+                          '--out', tmp_path / 'm.png'], capsys)
+    assert code == 0, err
+    assert out == f'{tmp_path / "m.png"}: 5 vertices, 6 edges, 4 of its vertices matched ' \
+                  f'to places\n'
+    assert (tmp_path / 'm.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # vertices 9 and 3 each have one of place 3's two visits: a tie, the earlier wins
+    assert seen[0]['matching'] == {0: 0, 1: 1, 2: 2, 9: 3}
+    assert seen[0]['current_place'] == 0
+    assert set(seen[0]['ground_truth'].edges) == {(0, 1), (1, 2), (2, 3), (0, 3)}
+    code, out, err = run(['draw', m, '--out', tmp_path / 'alone.png'], capsys)
+    assert code == 0 and seen[1]['matching'] is None and seen[1]['ground_truth'] is None
+
+
+@pytest.mark.parametrize('case, words', [
+    ('no truth', '--true-places needs --truth'),
+    ('fewer places', 'places.txt: 8 true places, but'),
+    ('unknown place', "step 2 is at 'Z', which is not a node of the ground truth"),
+    ('no assignment', 'no "assignment"'),
+    ('out is a folder', 'names a folder'),
+])
+def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, words):
+    m, t, p = _drawn_map(tmp_path)
+    argv = ['draw', m, '--truth', t, '--true-places', p, '--out', tmp_path / 'm.png']
+    if case == 'no truth':
+        argv = ['draw', m, '--true-places', p, '--out', tmp_path / 'm.png']
+    elif case == 'fewer places':
+        p.write_text('0\n1\n2\n3\n0\n1\n2\n3\n')
+    elif case == 'unknown place':
+        p.write_text('0\n1\nZ\n3\n0\n1\n2\n3\n0\n')
+    elif case == 'no assignment':
+        G, _ = mapio.read_map_json(m)
+        mapio.write_map_json(m, G)
+    else:
+        argv[-1] = f'{tmp_path}/'
+    code, _, err = run(argv, capsys)
+    assert_one_line_error(code, err, words)
+    assert not (tmp_path / 'm.png').exists()

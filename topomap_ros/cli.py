@@ -7,6 +7,7 @@ Commands (the contract is fixed in ``DESIGN.md``)::
     topomap induce --fingerprints FILE --method pf --n N [--particles P] [...] --out MAP
     topomap isomorphic A.json B.json [--atol TOL]    (or .graphml maps)
     topomap grams --graph G.json --n N [--count] [--out FILE]   (or a .graphml map)
+    topomap draw MAP --out PNG [--truth G.json [--true-places FILE]]
     topomap experiment NAME [options] | topomap experiment --list
 
 Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
@@ -464,6 +465,55 @@ def _cmd_grams(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _read_map_meta(path: str) -> tuple[Any, dict[str, Any]]:
+    """:func:`_read_map` with the map JSON's top-level keys (GraphML: its graph keys)."""
+    if Path(path).suffix.lower() != '.graphml':
+        return mapio.read_map_json(path)
+    G = mapio.read_graphml(path)
+    return G, dict(G.graph)
+
+
+def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
+                   ) -> dict[Hashable, Hashable]:
+    """The map vertex -> true place matching of a true-place history and the map's steps."""
+    from topomap_ros.core.pf_oracle import vertex_matching  # noqa: PLC0415
+    assignment = meta.get('assignment')
+    if not isinstance(assignment, list) or not assignment:
+        raise InputError(f'{map_path}: no "assignment" (the map vertex of every step), '
+                         f'which --true-places is matched with')
+    places = mapio.read_history_file(path)
+    if len(places) != len(assignment):
+        raise InputError(f'{path}: {len(places)} true places, but {map_path} assigns '
+                         f'{len(assignment)} steps; they must be the same steps')
+    by_text = {_label_text(v): v for v in truth}
+    unknown = next((t for t, p in enumerate(places) if p not in by_text), None)
+    if unknown is not None:
+        raise InputError(f'{path}: step {unknown} is at {places[unknown]!r}, which is not '
+                         f'a node of the ground truth')
+    missing = next((a for a in assignment if a not in G), None)
+    if missing is not None:
+        raise InputError(f'{map_path}: "assignment" names {missing!r}, not a vertex of '
+                         f'the map')
+    return vertex_matching([by_text[p] for p in places], assignment)
+
+
+def _cmd_draw(args: argparse.Namespace) -> int:
+    from topomap_ros.draw import draw_map  # noqa: PLC0415
+    if args.true_places and not args.truth:
+        raise InputError('--true-places needs --truth, the graph the places are nodes of')
+    out = _check_out(args.out)
+    G, meta = _read_map_meta(args.map)
+    truth = _read_map(args.truth) if args.truth else None
+    matching = (_true_matching(args.true_places, G, meta, truth, args.map)
+                if args.true_places else None)
+    current = meta.get('current_place')
+    draw_map(G, out, current_place=current if current in G else None,
+             ground_truth=truth, matching=matching, title=args.title, seed=args.seed)
+    matched = f', {len(matching)} of its vertices matched to places' if matching else ''
+    print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges{matched}')
+    return EXIT_OK
+
+
 def _experiment_names() -> dict[str, str]:
     from topomap_ros.experiments import EXPERIMENTS  # noqa: PLC0415
     return EXPERIMENTS
@@ -576,6 +626,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help='print only |Grams(G, n)| (counted without listing every walk)')
     p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout')
     p.set_defaults(func=_cmd_grams)
+
+    p = sub.add_parser('draw', help='write a PNG picture of a map',
+                       description='Draw a map (map JSON, or GraphML for a .graphml name, '
+                                   'e.g. what the mapper saves) as a PNG, its current place '
+                                   'ringed. With --truth the ground-truth graph is drawn '
+                                   'next to it; with --true-places as well (the true place '
+                                   'of every step the map assigns, a label history file of '
+                                   'node ids) each map vertex is drawn at the place it is '
+                                   'matched to, in that place\'s colour, and the corridors '
+                                   'only one of the two graphs has are dashed.')
+    p.add_argument('map', metavar='MAP')
+    p.add_argument('--out', required=True, metavar='PNG', help='output picture')
+    p.add_argument('--truth', metavar='G.json',
+                   help='ground-truth graph (map JSON or GraphML) drawn next to the map')
+    p.add_argument('--true-places', metavar='FILE',
+                   help="true place of each of the map's assigned steps (one node id per "
+                        'line, or a JSON list)')
+    p.add_argument('--title', help='title of the map panel')
+    p.add_argument('--seed', type=seed_arg, default=0, help='layout seed (0)')
+    p.set_defaults(func=_cmd_draw)
 
     p = sub.add_parser('experiment', help='run a paper experiment (CSV + PNG)',
                        description='Run one experiment: topomap experiment NAME [options]; '
