@@ -13,7 +13,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from topomap_ros.core import mapio  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
-from topomap_ros.draw import _draw_graph, _label_value, draw_map  # noqa: E402
+from topomap_ros.draw import _draw_graph, _label_value, draw_map, stored_layout  # noqa: E402
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
@@ -239,3 +239,34 @@ def test_summaries_of_crowded_vertices_do_not_overlap():
         # the box's point nearest to the vertex is off its disc
         assert all(np.hypot(np.clip(x, b.x0, b.x1) - x, np.clip(y, b.y0, b.y1) - y) > r
                    for b in boxes)
+
+
+def test_a_ground_truth_with_positions_is_drawn_at_them_scaled(tmp_path, monkeypatch):
+    # the Wean Hall graph knows its floor plan; a seeded layout ran the 1-2 corridor
+    # behind place 5
+    from topomap_ros.core import wean_hall
+    T = wean_hall.wean_graph()
+    layout = stored_layout(T)
+    plan = wean_hall.POSITIONS
+    unit = np.mean([np.hypot(*np.subtract(plan[u], plan[v])) for u, v in T.edges])
+    assert set(layout) == set(T)
+    assert all(np.allclose(layout[v], np.divide(plan[v], unit)) for v in T)
+    calls = _spy(monkeypatch)
+    draw_map(_cycle('ABCD'), tmp_path / 'm.png', ground_truth=T)
+    assert calls[1][0] == layout
+
+
+@pytest.mark.parametrize('change', ['one without', 'not a pair', 'nan', 'all at one spot'])
+def test_positions_that_cannot_lay_out_a_ground_truth_are_not_used(change):
+    T = nx.path_graph(3)
+    nx.set_node_attributes(T, {0: (0.0, 0.0), 1: (2.0, 0.0), 2: (2.0, 2.0)}, 'pos')
+    assert stored_layout(T) == {0: (0.0, 0.0), 1: (1.0, 0.0), 2: (1.0, 1.0)}
+    if change == 'one without':
+        del T.nodes[2]['pos']
+    elif change == 'not a pair':
+        T.nodes[2]['pos'] = (1.0,)
+    elif change == 'nan':
+        T.nodes[2]['pos'] = (1.0, float('nan'))
+    else:
+        nx.set_node_attributes(T, (1.0, 1.0), 'pos')
+    assert stored_layout(T) is None

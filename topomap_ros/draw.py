@@ -47,7 +47,7 @@ from topomap_ros.core.layout import incremental_layout
 from topomap_ros.core.mapio import replacing
 from topomap_ros.nodes.markers import label_summary
 
-__all__ = ['draw_map']
+__all__ = ['draw_map', 'stored_layout']
 
 
 
@@ -278,6 +278,31 @@ def _legend(ax, line: str, marker: str, face) -> None:
               fontsize=7.5, frameon=False, handlelength=2.5)
 
 
+def stored_layout(G: nx.Graph) -> dict[Hashable, tuple[float, float]] | None:
+    """The nodes' own ``pos`` attributes, scaled to a mean edge length of 1, or None.
+
+    A ground truth often knows where its places are (the Wean Hall graph's ``pos`` is
+    the floor plan): drawn there, it reads like the building, where a seeded layout may
+    run a corridor behind a place. None unless every node has a ``pos`` of two finite
+    numbers and the graph has an edge of non-zero length.
+    """
+    pos = {}
+    for v, p in G.nodes(data='pos'):
+        try:
+            x, y = (float(c) for c in p)
+        except (TypeError, ValueError):
+            return None
+        if not (np.isfinite(x) and np.isfinite(y)):
+            return None
+        pos[v] = (x, y)
+    lengths = [float(np.hypot(pos[u][0] - pos[v][0], pos[u][1] - pos[v][1]))
+               for u, v in G.edges if u != v]
+    unit = float(np.mean(lengths)) if lengths else 0.0
+    if not pos or unit <= 0:
+        return None
+    return {v: (x / unit, y / unit) for v, (x, y) in pos.items()}
+
+
 def draw_map(G: nx.Graph, path: str | os.PathLike, *,
              positions: Mapping[Hashable, tuple[float, float]] | None = None,
              current_place: Hashable | None = None, title: str | None = None,
@@ -301,7 +326,9 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     title : str, optional
         Title of the map panel.
     ground_truth : networkx.Graph, optional
-        Drawn in a second panel for comparison.
+        Drawn in a second panel for comparison, at its nodes' ``pos`` when every node
+        has one (:func:`stored_layout`; the Wean Hall graph's floor plan), else at a
+        seeded layout.
     matching : mapping map vertex -> ground-truth node, optional
         Which place each map vertex stands for, one-to-one (e.g.
         :func:`~topomap_ros.core.pf_oracle.vertex_matching`); needs ``ground_truth``.
@@ -335,7 +362,7 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     fig = Figure(figsize=(6 * panels, 5.5), dpi=100)
     FigureCanvasAgg(fig)
     if ground_truth is not None:
-        gpos = incremental_layout(ground_truth, seed=seed)
+        gpos = incremental_layout(ground_truth, stored_layout(ground_truth), seed=seed)
     if matching is not None:
         positions = _matched_positions(G, matching, gpos, positions)
     pos = incremental_layout(G, positions, seed=seed)    # keeps the given positions
