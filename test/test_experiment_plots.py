@@ -38,3 +38,24 @@ def test_histograms_without_missing_distances_have_the_plain_title(saved, tmp_pa
     (fig,) = saved
     assert fig.axes[1].get_title() == '(b) consistency of the induced maps'
     assert 'isomorphic 0/2' in fig.texts[0].get_text()      # the suptitle's counts
+
+
+def test_histograms_of_distances_equal_but_for_round_off(saved, tmp_path):
+    # one recording per place: every map's distance is 1, computed as 1 - 1e-16 or so
+    rows = [_row(6, 0.9999999999999999), _row(6, 0.9999999999999998), _row(6, 1.0)]
+    _pf_common.plot_histograms(rows, tmp_path / 'fig.png', 'fig7 protocol', '')
+    (fig,) = saved
+    counts = [p.get_height() for p in fig.axes[1].patches]
+    assert sum(counts) == 3
+
+
+def test_tradeoff_histogram_of_merges_equal_but_for_round_off(saved, tmp_path):
+    from topomap_ros.experiments import pf_tradeoff
+    # every merge 0.5 worse than the truth, but for round-off
+    truth = dict(kind='discrete', seed=1, candidate='truth', hausdorff=0.5)
+    merges = [dict(truth, candidate='merge', hausdorff=h)
+              for h in (1.0, 0.9999999999999999, 1.0000000000000002)]
+    summary = [dict(kind='discrete', candidate='merge', maps=3, beats_hausdorff=1.0,
+                    beats_paper=0.0, beats_default=0.0)]
+    pf_tradeoff.plot(summary, [truth, *merges], tmp_path / 'fig.png')
+    assert len(saved) == 1

@@ -52,7 +52,8 @@ from topomap_ros.core.errors import InputError
 __all__ = ['add_pf_arguments', 'add_environment_argument', 'read_source', 'environments',
            'available_kinds', 'check_gram_length',
            'pf_params', 'traversal', 'run_traversal', 'summarise', 'plot_histograms',
-           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space', 'PSI_ARG']
+           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space', 'hist_bins',
+           'PSI_ARG']
 
 #: The kind of the label-noise-free sanity run: the environment's discrete labels
 #: (Wean Hall: its colour look-alike groups) as one-hot fingerprints.
@@ -352,6 +353,20 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 mean_seconds=mean('seconds'))
 
 
+def hist_bins(values: Any, bins: int) -> Any:
+    """``bins`` equal bins over ``values``, as a histogram takes them; values that differ only
+    in round-off (the same Hausdorff distance computed along other walks, 1 - 1e-16 and 1)
+    get the bins of equal values (width 1 around them), where numpy refuses the range."""
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        return bins
+    lo, hi = float(x.min()), float(x.max())
+    if (hi - lo) / bins <= 4 * np.spacing(max(abs(lo), abs(hi))):
+        mid = lo + (hi - lo) / 2
+        return np.linspace(mid - 0.5, mid + 0.5, bins + 1)
+    return bins
+
+
 def format_summary(name: str, s: dict[str, Any]) -> str:
     """One human-readable line."""
     return (f"{name}: isomorphic {s['isomorphic']}/{s['traversals']} "
@@ -387,7 +402,8 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     ax[0].set_title('(a) number of vertices of the induced maps')
     ax[0].legend()
     hd = np.array([r['hausdorff'] for r in rows], float)
-    ax[1].hist(hd[np.isfinite(hd)], bins=20, color='0.4', edgecolor='k')
+    ax[1].hist(hd[np.isfinite(hd)], bins=hist_bins(hd[np.isfinite(hd)], 20), color='0.4',
+               edgecolor='k')
     ax[1].set_xlabel(f'Hausdorff distance{unit}')
     ax[1].set_ylabel('maps')
     for a in ax:       # counts of maps (and vertex numbers): whole ticks on small runs

@@ -199,7 +199,7 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
         t = {r['seed']: r['hausdorff'] for r in rows if r['kind'] == k and r['candidate'] == 'truth'}
         d = [r['hausdorff'] - t[r['seed']] for r in rows
              if r['kind'] == k and r['candidate'] == 'merge' and np.isfinite(r['hausdorff'])]
-        ax[1].hist(d, bins=30, histtype='step', label=k)
+        ax[1].hist(d, bins=_pf_common.hist_bins(d, 30), histtype='step', label=k)
     ax[1].axvline(0, color='k', lw=0.8)
     ax[1].set_xlabel('Hausdorff(merged map) - Hausdorff(true map)')
     ax[1].set_ylabel('merged maps')
