@@ -207,3 +207,22 @@ def test_read_environment_returns_the_file_as_given(tmp_path):
     assert X.shape == (4, 1) and X[1, 0] in db[1][:, 0] and X[3, 0] in db[1][:, 0]
     with pytest.raises(InputError, match='walk visits places not in ring.json'):
         env.sample([0, 7])
+
+
+def test_tradeoff_kinds_can_name_the_file_kind(capsys, tmp_path):
+    """--kinds accepts the file's own kind, also one Wean Hall has not (rgb_hist_2x2x2)."""
+    hist = [[0.5, 0.5, 0, 0, 0, 0, 0, 0], [0, 0, 0.5, 0.5, 0, 0, 0, 0],
+            [0, 0, 0, 0, 1.0, 0, 0, 0], [0, 0, 0, 0, 0, 0, 0.25, 0.75]]
+    doc = _ring(nodes=[{'id': i, 'label': 'AB'[i % 2]} for i in range(4)],
+                edges=[{'source': i, 'target': (i + 1) % 4} for i in range(4)],
+                kind='rgb_hist_2x2x2', recordings={str(i): [h] for i, h in enumerate(hist)})
+    code, _, err = _cli(capsys, tmp_path, 'pf-tradeoff', _write(tmp_path, doc),
+                        '--kinds', 'rgb_hist_2x2x2', '--traversals', '1', '--length', '12')
+    assert code == 0, err
+    assert {r['kind'] for r in _rows(tmp_path / 'out' / 'pf-tradeoff.csv')} == {'rgb_hist_2x2x2'}
+
+
+def test_tradeoff_kinds_on_wean_hall_are_its_kinds(capsys, tmp_path, no_work):
+    code, _, err = run(['experiment', 'pf-tradeoff', '--kinds', 'vector_2', '--out-dir',
+                        tmp_path / 'out', '--no-progress'], capsys)
+    assert_one_line_error(code, err, "unknown kind 'vector_2'", 'sonar_radius')

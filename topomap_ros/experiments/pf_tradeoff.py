@@ -45,6 +45,7 @@ import networkx as nx
 import numpy as np
 
 from topomap_ros._cli_util import Distinct, length_arg, odd_arg, sigma_arg
+from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'candidates', 'score_traversal']
@@ -67,9 +68,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--length', type=length_arg, default=100,
                         help='places per traversal (100; at least n)')
     parser.add_argument('--n', type=odd_arg, default=5, help='gram length n (odd; 5)')
-    parser.add_argument('--kinds', nargs='+', action=Distinct, choices=KINDS,
-                        default=None, help='kinds to run (default all; with --environment '
-                                           'its own and discrete)')
+    # no choices: with --environment the file's own kind (any, e.g. vector_2) is one
+    parser.add_argument('--kinds', nargs='+', action=Distinct, metavar='KIND',
+                        default=None, help=f'kinds to run: of {", ".join(KINDS)} (default '
+                                           f'all); with --environment its kind and '
+                                           f'discrete (default both)')
     parser.add_argument('--psi', type=_pf_common.PSI_ARG, default=None,
                         help='new-vertex prior in (0, 1] (per kind)')
     parser.add_argument('--sigma-l', type=sigma_arg, default=None,
@@ -214,6 +217,9 @@ def run(args: argparse.Namespace) -> int:
     source = _pf_common.read_source(args.environment)
     kinds = (args.kinds if args.kinds is not None else list(KINDS) if source is None
              else _pf_common.available_kinds(source))
+    if source is None and (bad := [k for k in kinds if k not in KINDS]):
+        raise InputError(f'--kinds: unknown kind {bad[0]!r} (choose from '
+                         f'{", ".join(KINDS)}, or give an --environment file of it)')
     envs = _pf_common.environments(source, kinds, '--kinds')
     env = envs[kinds[0]]
     # the split candidates have more walks than the truth, and the paper's objective
