@@ -59,3 +59,14 @@ def test_tradeoff_histogram_of_merges_equal_but_for_round_off(saved, tmp_path):
                     beats_paper=0.0, beats_default=0.0)]
     pf_tradeoff.plot(summary, [truth, *merges], tmp_path / 'fig.png')
     assert len(saved) == 1
+
+
+def test_tradeoff_png_names_its_environment(saved, tmp_path):
+    from topomap_ros.experiments import pf_tradeoff
+    rows = [dict(kind='discrete', seed=1, candidate='truth', hausdorff=0.5),
+            dict(kind='discrete', seed=1, candidate='merge', hausdorff=0.7)]
+    summary = [dict(kind='discrete', candidate='merge', maps=1, beats_hausdorff=0.0,
+                    beats_paper=0.0, beats_default=0.0)]
+    pf_tradeoff.plot(summary, rows, tmp_path / 'fig.png', 'my_floor.json')
+    (fig,) = saved
+    assert 'my_floor.json' in fig._suptitle.get_text()

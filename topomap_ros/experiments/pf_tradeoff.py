@@ -178,8 +178,12 @@ def score_traversal(kind: str, seed: int, length: int, n: int, psi: float | None
                 gram_share=share)
 
 
-def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> None:
-    """Bars of beat rates per kind x candidate x criterion; truth's Hausdorff vs others."""
+def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path,
+         environment: str = 'Wean Hall') -> None:
+    """Bars of beat rates per kind x candidate x criterion; truth's Hausdorff vs others.
+
+    ``environment``: its name, in the title (as the other experiments' PNGs).
+    """
     import matplotlib  # noqa: PLC0415
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
@@ -207,6 +211,7 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path) -> Non
     ax[1].set_xlabel('Hausdorff(merged map) - Hausdorff(true map)')
     ax[1].set_ylabel('merged maps')
     ax[1].legend(fontsize=7)
+    fig.suptitle(f'wrong maps against the truth ({environment})', fontsize=10)
     fig.tight_layout()
     _runner.save_png(fig, path)
     plt.close(fig)
@@ -248,7 +253,7 @@ def run(args: argparse.Namespace) -> int:
                                 traversals_any_beats_default=len({r['seed'] for r in sel
                                                                  if r['beats_default']})))
     _runner.write_csv(out / 'pf-tradeoff_summary.csv', summary)
-    plot(summary, rows, out / 'pf-tradeoff.png')
+    plot(summary, rows, out / 'pf-tradeoff.png', env.name)
     where = f' ({env.name})' if source is not None else ''
     for s in summary:
         line = (f"{s['kind']}{where} {s['candidate']}: {s['maps']} maps; scoring >= truth: "
