@@ -7,6 +7,7 @@ import errno
 import math
 import os
 import re
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -17,10 +18,15 @@ from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SI
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'split_ros_args', 'rcl_text', 'MAX_PARTICLES', 'MAX_LENGTH',
+           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'MAX_PARTICLES', 'MAX_LENGTH',
            'MIN_RATE', 'MAX_RATE']
 
 EXIT_INPUT = 2
+
+
+def warn(message: str, tool: str = 'topomap') -> None:
+    """One warning line on stderr, ``<tool>: warning: <message>``; the run goes on."""
+    print(f'{tool}: warning: {message}', file=sys.stderr)
 
 
 def one_line_parser(tool: str) -> type[argparse.ArgumentParser]:

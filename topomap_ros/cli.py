@@ -36,7 +36,8 @@ import numpy as np
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, non_negative_arg,
                                    one_line_parser, particles_arg, positive_arg,
-                                   probe_writable, seed_arg, sigma_arg, weight_arg)
+                                   probe_writable, seed_arg, sigma_arg, warn,
+                                   weight_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.errors import InputError
 
@@ -137,8 +138,7 @@ def _check_out(path: str) -> Path:
     return p
 
 
-def _warn(message: str) -> None:
-    print(f'topomap: warning: {message}', file=sys.stderr)
+_warn = warn
 
 
 def _node_order(G: Any) -> dict[Hashable, int]:

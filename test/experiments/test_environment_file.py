@@ -73,6 +73,28 @@ def test_fig7_runs_on_an_environment_file(capsys, tmp_path):
     assert f'{RING} vertices' in out and '11 vertices' not in out
 
 
+def test_the_fig7_histogram_of_a_sonar_file_is_in_metres(capsys, tmp_path, monkeypatch):
+    from topomap_ros.experiments import _pf_common
+    units = []
+    monkeypatch.setattr(_pf_common, 'plot_histograms',
+                        lambda rows, path, title, unit='': units.append((title, unit)))
+    code, _, err = _cli(capsys, tmp_path, 'fig7', _write(tmp_path, _ring()),
+                        '--traversals', '1', '--length', '20')
+    assert code == 0, err
+    assert units == [('fig7 protocol, sonar_radius (env.json)', ' [m]')]
+
+
+def test_ablations_on_a_kind_no_variant_has_say_only_discrete_runs(capsys, tmp_path):
+    doc = _ring(kind='vector', recordings={str(i): [[float(i), 0.0]] for i in range(RING)})
+    code, out, err = _cli(capsys, tmp_path, 'pf-ablations', _write(tmp_path, doc),
+                          '--traversals', '1', '--length', '20')
+    assert code == 0, err
+    assert {r['variant'] for r in _rows(tmp_path / 'out' / 'pf-ablations.csv')} == \
+        {'discrete'}
+    assert 'no variant is of vector_2, the kind of env.json; only the discrete labels run' \
+        in err
+
+
 def test_ablations_and_tradeoff_run_what_the_environment_has(capsys, tmp_path):
     env = _write(tmp_path, _ring())
     code, out, err = _cli(capsys, tmp_path, 'pf-ablations', env, '--traversals', '1',

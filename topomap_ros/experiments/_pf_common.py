@@ -437,7 +437,8 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
     if env is None:
         env = environments(None, [kind])[kind]
     else:
-        kind, title, unit = env.kind, f'{name} protocol, {env.kind}', ''
+        kind, title = env.kind, f'{name} protocol, {env.kind}'
+        unit = ' [m]' if kind == 'sonar_radius' else ''     # radii; others have no unit
     check_gram_length(args.length, args.n, environment=env)
     out = _runner.prepare(args, (f'{name}.csv', f'{name}.png'))
     params = pf_params(args)

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros._cli_util import Distinct, sigma_arg
+from topomap_ros._cli_util import Distinct, sigma_arg, warn
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _pf_common, _runner
 
@@ -128,6 +128,10 @@ def _variants(args: argparse.Namespace, source: Any) -> list[str]:
         raise InputError(f'--environment {source.name} has {source.kind} recordings and '
                          f'no discrete labels: no variant runs on it (their kinds: '
                          f'{", ".join(sorted({k for k, _, _ in VARIANTS.values()}))})')
+    if all(VARIANTS[name][0] == _pf_common.DISCRETE for name in out):
+        # the recordings themselves take no part: say so rather than let it pass unseen
+        warn(f'pf-ablations: no variant is of {source.kind}, the kind of {source.name}; '
+             f'only the discrete labels run')
     return out
 
 
