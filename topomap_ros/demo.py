@@ -52,7 +52,6 @@ from pathlib import Path
 from typing import Any
 
 import networkx as nx
-import numpy as np
 
 from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
                                    one_line_parser, particles_arg, positive_arg, seed_arg,

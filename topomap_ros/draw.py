@@ -49,8 +49,6 @@ from topomap_ros.nodes.markers import label_summary
 
 __all__ = ['draw_map', 'stored_layout']
 
-
-
 # marker area (points^2) of a vertex, and its radius in points
 _VERTEX_SIZE = 420
 _VERTEX_RADIUS = float(np.sqrt(_VERTEX_SIZE)) / 2

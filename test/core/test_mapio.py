@@ -1080,7 +1080,7 @@ def test_the_writers_refuse_values_nested_deeper_than_the_readers_take(tmp_path)
     # was: written, then refused by the reader (or, for GraphML, read only up to 1000)
     G = _discrete_map()
     G.nodes[0]['x'] = _deep_list(mapio.MAX_JSON_DEPTH + 1)
-    with pytest.raises(InputError, match=f"node 0 attribute 'x': nested more than "):
+    with pytest.raises(InputError, match="node 0 attribute 'x': nested more than "):
         mapio.write_graphml(tmp_path / 'm.graphml', G)
     with pytest.raises(InputError, match="map 'nodes': lists and objects nested more than"):
         mapio.write_map_json(tmp_path / 'm.json', G)

@@ -779,8 +779,8 @@ def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(ha
     for x in X:
         h.publish('sonar_radius', x)
     data = h.wait_assignment(len(X))
-    d = h.diag_after(lambda d: int(d.get('problem/consistency_unavailable', '0')) >= 1
-                     and d.get('processed') == str(len(X)))
+    h.diag_after(lambda d: int(d.get('problem/consistency_unavailable', '0')) >= 1
+                 and d.get('processed') == str(len(X)))
     assert data['consistency'] is None and len(data['nodes']) >= 3
     assert h.call('save_map').success
     graph, meta = read_map_json(target)

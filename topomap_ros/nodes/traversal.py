@@ -97,7 +97,6 @@ from dataclasses import dataclass
 from typing import Any, Iterator
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RMWError
 from rclpy.duration import Duration
