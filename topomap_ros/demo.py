@@ -196,7 +196,7 @@ class PipelineResult:
 
     @property
     def matching(self) -> dict[Any, int] | None:
-        """Map vertex -> its true place, the pairing :attr:`accuracy` scores
+        """Map vertex -> its true place, the pairing ``accuracy`` scores
         (:func:`~topomap_ros.core.pf_oracle.vertex_matching`); None where that is NaN."""
         if self.map_data is None:
             return None
@@ -461,7 +461,7 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
         Seconds for this part.
     reinduce : bool
         Call ``~/reinduce`` (the paper's protocol) and make its map the result; the online
-        map stays in :attr:`PipelineResult.online_map_data`.
+        map stays in ``PipelineResult.online_map_data``.
     length : int, optional
         Place visits expected in the ground truth (default: the traversal's own count).
     mode : {'sensors', 'fingerprints', 'bag'}, optional
@@ -618,7 +618,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     reinduce : bool
         After the online map, call the mapper's ``~/reinduce`` (replay mode over the whole
         history, the paper's protocol) and make its map the result; the online map stays
-        in :attr:`PipelineResult.online_map_data`. The mapper's idle re-induction is off
+        in ``PipelineResult.online_map_data``. The mapper's idle re-induction is off
         here (``reinduce_idle`` 0, unless ``mapper_args`` set it), so the online map is
         the filter's whatever the timing.
 

@@ -57,6 +57,7 @@ __all__ = [
     'history_of',
 ]
 
+#: The edge densities of :func:`grid_environment`.
 DENSITIES = ('full', 'half', 'minimal')
 
 SeedLike = int | np.random.Generator | None

@@ -9,7 +9,7 @@ isomorphism.  Maps are loop-free throughout, as the SLS builds them and as a
 place detector that emits one event per visit implies (consecutive
 observations are distinct places): a smaller map with a self-loop may be
 consistent too (``{AAA}``: one ``A`` with a loop; the answer has two).  This is the
-target of the Occam principle of section 4.1; :func:`identifiable` turns it
+target of the Occam principle of section 4.1 [1]_; :func:`identifiable` turns it
 into the ceiling no Occam method can pass: the environment graph can only be
 recovered from its n-grams if it *is* the unique smallest consistent map.
 

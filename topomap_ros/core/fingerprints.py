@@ -54,9 +54,13 @@ __all__ = [
     'HIST_SUM_TOLERANCE',
 ]
 
+#: The sonar free-disc radius (D = 1).
 SONAR_KIND = 'sonar_radius'
+#: The paper's 3-D RGB histogram, 5 bins per channel (D = 125).
 COLOUR_KIND = 'rgb_hist_5x5x5'
+#: The paper's comparison: three per-channel histograms of 256 bins (D = 768).
 CHANNELS_KIND = 'rgb_channels_3x256'
+#: Sonar radius, then colour histogram (D = 126).
 FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
 
 # Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
@@ -139,7 +143,7 @@ def exposure_compensation(image_rgb: np.ndarray, *, sigma: float | None = None,
                           wrap: bool = False) -> np.ndarray:
     """Lighten under-exposed and darken over-exposed regions of an RGB image.
 
-    A spatially modulated tone mapping in the spirit of Vonikakis & Andreadis (2007):
+    A spatially modulated tone mapping in the spirit of Vonikakis & Andreadis (2007) [1]_ [2]_:
     every pixel gets its own transfer curve, chosen by the brightness of its
     *surround* (a Gaussian blur of the luminance), as the centre-surround
     adaptation of the human visual system does. With the surround luminance

@@ -367,7 +367,7 @@ def _square(adj: Any, n: Any, dtype: type) -> np.ndarray:
 
 
 def check_walk_count(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS) -> None:
-    """Raise :class:`TooManyWalks` if ``adj`` has more than ``limit`` walks of ``n``
+    """Raise :class:`.TooManyWalks` if ``adj`` has more than ``limit`` walks of ``n``
     vertices (None: no limit), as :func:`walks_of_adjacency` would.
 
     Parameters
@@ -399,7 +399,7 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
                        ) -> np.ndarray:
     """All walks of ``n`` vertices (U-turns allowed) of a boolean adjacency matrix.
 
-    :func:`walk_array` for a matrix instead of a graph (the particle filter's maps).
+    :func:`.walk_array` for a matrix instead of a graph (the particle filter's maps).
 
     Parameters
     ----------
@@ -408,7 +408,7 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
     n : int
         Vertices per walk (``>= 1``; even n allowed).
     limit : float or None
-        Most walks to list (default :data:`MAX_WALKS`); None lists any number.
+        Most walks to list (default :data:`.MAX_WALKS`); None lists any number.
 
     Returns
     -------

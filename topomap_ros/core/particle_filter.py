@@ -50,7 +50,7 @@ ground truth), so search failures (the truth scores higher than the filter's map
 be told from model failures (the filter's wrong map scores higher than the truth).
 
 Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measures them)
----------------------------------------------------------------------------------------
+-----------------------------------------------------------------------------------------
 * **Random-walk term** (``walk_weight``, default 1; 0 gives the paper's Eq. 9): a move
   along the map's edges has the probability of a uniform random walk, 1 / deg (the
   traversal model of the paper's own simulation: "selects an arbitrary adjacent
@@ -208,9 +208,9 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
                                         walk_weight=1.0, gram_weight=1.0),
     'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0, gram_weight=0.0),
 }
-#: Walk length and saturation (squared label distance in units of sigma_l^2) of the
-#: unseen-gram term of the refinement (:class:`_GramTerm`).
+#: Walk length of the unseen-gram term of the refinement (:class:`_GramTerm`).
 GRAM_N = 3
+#: Saturation (squared label distance in units of sigma_l^2) of the unseen-gram term.
 GRAM_SCALE = 8.0
 #: Pair splits (two adjacent vertices split together) the look-ahead search tries per
 #: round, the best by the score without the gram term (:meth:`_Partition.deep_search`).
@@ -228,12 +228,13 @@ PAIR_SPLITS = 10
 #: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072
 #: (raw) and 0.127 (in the Hellinger embedding sqrt(h) that the label term uses).
 LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072}
+#: The colour histograms' spread in the Hellinger embedding (see :data:`LABEL_SCALES`).
 HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127}
 
 #: Largest magnitude of a fingerprint value, and of its label-space value (in units of
 #: the kind's spread, :func:`label_features`), that the filter accepts. The label term
 #: sums squared distances over the history and divides them by ``sigma_l^2`` (down to
-#: :data:`MIN_SIGMA`), the consistency term squares distances divided by ``sigma_c``:
+#: :data:`.MIN_SIGMA`), the consistency term squares distances divided by ``sigma_c``:
 #: with values up to 1e100 a term is at most 4e212 D per observation, far from the
 #: float64 overflow at 1.8e308, while a value of 1e155 already overflows its square.
 MAX_MAGNITUDE = 1e100
@@ -1264,11 +1265,6 @@ class ParticleFilter:
         observation moves on from it). Without it no vertex of ``initial_map`` counts
         as visited until this filter visits it.
 
-    Attributes
-    ----------
-    history : ndarray (T, D)
-        Observations so far.
-
     Raises
     ------
     InputError
@@ -1415,7 +1411,7 @@ class ParticleFilter:
     def psi(self) -> float:
         """Prior of a new vertex (Eq. 9); may be changed between updates.
 
-        Setting a value outside ``(0, 1]`` raises :class:`InputError`.
+        Setting a value outside ``(0, 1]`` raises :class:`.InputError`.
         """
         return self._psi
 
@@ -1431,8 +1427,8 @@ class ParticleFilter:
     def sigma_l(self) -> float:
         """Relative label sigma (Eq. 10); may be changed between updates.
 
-        Setting a value outside [:data:`MIN_SIGMA`, :data:`MAX_SIGMA`] raises
-        :class:`InputError`.
+        Setting a value outside [:data:`.MIN_SIGMA`, :data:`.MAX_SIGMA`] raises
+        :class:`.InputError`.
         """
         return self._sigma_l
 
@@ -1745,7 +1741,7 @@ class ParticleFilter:
         use_consistency : bool
             With ``sigma_c`` set: weight this step's children with the consistency term
             (default). False weights them without it (their term 0, their distance
-            NaN), e.g. after this call raised :class:`TooManyWalks`; Gamma still grows
+            NaN), e.g. after this call raised :class:`.TooManyWalks`; Gamma still grows
             by the observation's n-gram. Ignored without ``sigma_c``.
 
         Returns
@@ -1919,7 +1915,7 @@ class ParticleFilter:
 
         The call works on copies of ``p``'s labels and adjacency and on the history's
         grams so far (rows the filter never writes again), so the filter may go on
-        updating, in another thread, while it runs. It raises :class:`TooManyWalks` as
+        updating, in another thread, while it runs. It raises :class:`.TooManyWalks` as
         the distance would (or returns NaN, per ``too_many_walks``).
         """
         if not self._ngram or p.k == 0:

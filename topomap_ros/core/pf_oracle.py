@@ -15,8 +15,8 @@ Emission models (:func:`fit_emissions`):
 
 * ``'gaussian'`` (default): per place a Gaussian with the place's mean and an isotropic
   variance (the mean squared distance of its recordings to their mean, per component,
-  floored), on the fingerprint scaled by :func:`~topomap_ros.core.particle_filter.
-  label_scales`; for sonar this is Table 2's mean and variance.
+  floored), on the fingerprint scaled by :func:`~topomap_ros.core.particle_filter.label_scales`;
+  for sonar this is Table 2's mean and variance.
 * ``'kde'``: a Gaussian kernel density over the place's recordings with bandwidth
   ``bandwidth`` (in scaled units); with a small bandwidth it degenerates to looking the
   recording up, which is why it is not the default.

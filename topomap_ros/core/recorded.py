@@ -145,7 +145,7 @@ class RecordedEnvironment:
         ----------
         walk : sequence of place ids
             Places in visiting order, e.g. from
-            :func:`~topomap_ros.core.environments.random_traversal` on :attr:`graph`.
+            :func:`~topomap_ros.core.environments.random_traversal` on ``graph``.
         seed : int, numpy.random.Generator or None
             Randomness: one uniform draw per visit and part.
 

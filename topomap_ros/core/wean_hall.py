@@ -63,6 +63,7 @@ __all__ = [
     'database', 'sample_fingerprints', 'LOOKALIKE_LABELS', 'NAME', 'environment',
 ]
 
+#: The place ids, 0 to 10.
 PLACES = range(11)
 
 #: Table 2 of the paper: place id -> (number of recordings, mean [m], variance [m^2]).

@@ -10,10 +10,12 @@ place visit (enter after ``enter_after`` meet scans, leave after ``exit_after`` 
 scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
 (std_msgs/Float32MultiArray, reliable, keep last 1000), the kind in ``layout.dim[0].label``:
 
-``kind: sonar``  -> ``sonar_radius``  (D = 1): the free-disc radius, the minimum range.
-``kind: colour`` -> ``rgb_hist_5x5x5`` (D = 125): 3-D RGB histogram of the panorama
-                    nearest in time, after exposure compensation.
-``kind: both``   -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126): radius, then histogram.
+``kind: sonar`` -> ``sonar_radius`` (D = 1)
+    The free-disc radius, the minimum range.
+``kind: colour`` -> ``rgb_hist_5x5x5`` (D = 125)
+    3-D RGB histogram of the panorama nearest in time, after exposure compensation.
+``kind: both`` -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126)
+    Radius, then histogram.
 
 While no subscriber has matched ``place_fingerprint`` (the mapper is still starting, or
 has gone away), fingerprints are held, up to ``hold_unmatched`` of them, and sent in
