@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-system bench venv clean
+.PHONY: demo test test-system bench docs venv clean
 
 venv: $(STAMP)
 
@@ -29,8 +29,23 @@ test-system: requirements-system.txt setup.py
 	$(SYSVENV)/bin/pip install --quiet --disable-pip-version-check --no-deps -e .
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(SYSVENV)/bin/python -m pytest -q test $(ARGS)
 
+# The API reference (doc/, Sphinx; rosdoc2 builds the same project) in a venv of its own,
+# so the test venv has no Sphinx: doc/_build/html/index.html. Warnings are errors, and
+# -n checks every cross-reference; -E rereads every page, the docstrings included.
+DOCVENV := .venv-docs
+DOCSTAMP := $(DOCVENV)/.installed
+
+$(DOCSTAMP): requirements.txt requirements-docs.txt
+	$(PYTHON) -m venv $(DOCVENV)
+	$(DOCVENV)/bin/pip install --quiet --disable-pip-version-check -r requirements-docs.txt
+	touch $@
+
+docs: $(DOCSTAMP)
+	$(DOCVENV)/bin/python -m sphinx -b html -E -W -n --keep-going -q doc doc/_build/html
+	@echo "API reference: doc/_build/html/index.html"
+
 bench: $(STAMP)
 	for f in bench/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:
-	rm -rf $(VENV) $(SYSVENV) build install log *.egg-info
+	rm -rf $(VENV) $(SYSVENV) $(DOCVENV) doc/_build build install log *.egg-info
