@@ -1,6 +1,6 @@
-"""The ``topomap`` command: induce maps, compare them, list n-grams, run experiments.
+"""The ``topomap`` command: induce maps, compare them, list n-grams, draw maps, run experiments.
 
-Commands (the contract is fixed in ``DESIGN.md``)::
+Commands (a fixed contract: scripts rely on them; README.md, section "The topomap command")::
 
     topomap induce --grams FILE --n N [--method sls|exact] [...] --out MAP
     topomap induce --history FILE --n N [--method sls|exact] [...] --out MAP

@@ -1,6 +1,6 @@
 """Reading and writing maps, n-gram files, label and fingerprint histories.
 
-The file formats are fixed (see ``DESIGN.md``):
+The file formats are fixed (scripts rely on them; README.md, "File formats"):
 
 * **Map JSON** -- networkx node-link data with ``"edges"`` as the edge key
   (``networkx.node_link_data(G, edges="edges")``), undirected; every node has a
