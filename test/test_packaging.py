@@ -154,3 +154,17 @@ def test_colcon_build_installs_what_ros2_run_and_ros2_launch_look_for(tmp_path):
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 0, proc.stderr
     assert int(proc.stdout) == 6    # aba abc bab bcb cba cbc
+
+
+def test_every_public_core_module_has_a_page_in_the_api_reference():
+    # `make docs` builds doc/ with Sphinx, which the test venv does not have; a module
+    # added without a page would be missing from the reference without any warning
+    core = ROOT / 'topomap_ros' / 'core'
+    modules = sorted(p.stem for p in core.glob('*.py') if not p.stem.startswith('_'))
+    index = (ROOT / 'doc' / 'api' / 'index.rst').read_text()
+    listed = {line.strip() for line in index.splitlines()}
+    for name in modules:
+        page = ROOT / 'doc' / 'api' / f'{name}.rst'
+        assert page.is_file(), f'doc/api/{name}.rst is missing'
+        assert f'.. automodule:: topomap_ros.core.{name}' in page.read_text()
+        assert name in listed, f'doc/api/index.rst does not list {name}'
