@@ -372,6 +372,35 @@ def test_a_wall_split_by_invalid_beams_is_no_meet_point(centre):
     assert gvg.detect_meet_point(ranges, -math.pi, inc) is None
 
 
+@pytest.mark.parametrize('beams', [16, 18, 36])
+@pytest.mark.parametrize('where', ['inside', 'at-the-seam', 'clockwise'])
+def test_a_wall_split_by_one_invalid_beam_of_a_sparse_ring_is_one_wall(beams, where):
+    # a sparse ring in a plain corridor, the beam on the closest point of one wall
+    # invalid (a mast masked by min_range, fixed on the robot: every scan down such a
+    # corridor). Its neighbours, 2 beams = min_separation or more apart, read within
+    # tolerance: were two obstacles, every corridor scan a false meet point
+    step = 360.0 / beams
+    angles = -180.0 + step * np.arange(beams)
+    centre = 0.0 if where == 'inside' else 180.0
+    ranges = _corridor_ranges(angles - centre, half_width=0.8)
+    ranges[int(np.argmin(np.abs((angles - centre + 180.0) % 360.0 - 180.0)))] = np.nan
+    angle_min, inc = -math.pi, math.radians(step)
+    if where == 'clockwise':
+        ranges, angle_min, inc = ranges[::-1], math.pi - inc, -inc
+    assert gvg.nearest_obstacle_directions(ranges, angle_min, inc)[1].size == 2
+    assert gvg.detect_meet_point(ranges, angle_min, inc) is None
+
+
+def test_one_invalid_beam_down_an_opening_of_a_sparse_ring_keeps_the_junction():
+    # an 8-sonar ring at a crossing, one diagonal (down an opening) invalid: the walls
+    # either side would meet nearer than they read, so they stay two walls
+    angles = np.arange(-180.0, 180.0, 45.0)
+    for k in range(8):
+        ranges = np.where(np.isclose(angles % 90.0, 0.0), 1.0, 5.0)
+        ranges[k] = np.nan
+        assert gvg.detect_meet_point(ranges, -math.pi, math.radians(45.0)) == 1.0
+
+
 def test_invalid_beams_away_from_the_nearest_walls_keep_a_meet_point():
     # a dead end: NaN down the open corridor behind, and single NaN beams in the walls
     scan = gvg.meet_point_scan(1.0, gvg.dead_end_directions(0.0), noise=0.0)

@@ -133,7 +133,10 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
         Two clusters of such beams whose facing edge beams are less than this angle (rad)
         apart are one obstacle (noise can split a wall's cluster). This holds across
         the scan's seam whatever the scan covers: a wall behind a small blind gap is one
-        obstacle, and a scan of more than a full turn sees each obstacle once.
+        obstacle, and a scan of more than a full turn sees each obstacle once. So are
+        two clusters either side of one invalid beam (or one missing at the seam) when
+        a straight wall through both would come no nearer than ``min_range -
+        tolerance``: a sparse ring's wall split by a NaN beam is one wall.
 
     Returns
     -------
@@ -177,10 +180,16 @@ def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
     circular = b * abs(angle_increment) >= 2 * math.pi - 1.5 * abs(angle_increment)
     runs = _runs(near, circular)
     # Merge runs separated by gaps narrower than min_separation (noise splitting a wall).
-    min_gap_beams = min_separation / abs(angle_increment)
+    # A single invalid beam splitting a wall's cluster is bridged too: in a sparse ring
+    # (10 deg or more a beam) its gap reaches min_separation, and the two halves would
+    # count as two obstacles, a corridor as a meet point.
+    step = abs(angle_increment)
+    floor = r_min - tolerance
+    min_gap_beams = min_separation / step
     merged: list[list[int]] = []
     for start, end in runs:
-        if merged and (start - merged[-1][1]) < min_gap_beams:
+        if merged and ((start - merged[-1][1]) < min_gap_beams or _bridged(
+                r, merged[-1][1], start, (start - merged[-1][1]) * step, step, floor)):
             merged[-1][1] = end
         else:
             merged.append([start, end])
@@ -188,8 +197,9 @@ def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
         # The angle from the last cluster's end round to the first one's start, whatever
         # the coverage: a small blind gap behind a wall must not split it into two
         # obstacles, and a scan of more than a full turn overlaps itself (gap < 0).
-        seam = 2 * math.pi - (merged[-1][1] - merged[0][0]) * abs(angle_increment)
-        if seam < min_separation:
+        seam = 2 * math.pi - (merged[-1][1] - merged[0][0]) * step
+        if seam < min_separation or _bridged(r, merged[-1][1], merged[0][0] + b, seam,
+                                             step, floor):
             first = merged.pop(0)
             merged[-1][1] = first[1] + b
     if circular and len(merged) == 1 and merged[0][1] - merged[0][0] + 1 >= b:
@@ -214,11 +224,36 @@ def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
     # bridged by the seam above, or a run of NaN beams, such as a mast masked by
     # min_range leaves): the obstacle goes on out of view, maybe nearer there, and a
     # wall seen on both sides of it would count twice.
-    step = abs(angle_increment)
     valid = np.flatnonzero(~np.isnan(r))
     cut = any(gap > 2.5 * step and gap >= min_separation
               for start, end in merged for gap in _blind_beside(valid, start % b, end % b, step))
     return r_min, np.asarray(dirs, dtype=np.float64), cut
+
+
+def _bridged(r: np.ndarray, i: int, j: int, gap: float, step: float, floor: float) -> bool:
+    """Whether near beams ``i`` < ``j`` (mod B) either side of one invalid beam see one wall.
+
+    True when the gap between them (``gap`` rad) is at most that of one missing beam,
+    holds no valid beam (NaN beams, or the unscanned sector at the seam), and the
+    straight wall through both returns comes no nearer than ``floor`` (the minimum
+    range less the tolerance): the missing beam would read as its neighbours, within
+    tolerance. Two walls meeting at an opening the missing beam looks down (a sparse
+    ring at a junction) make a nearer wall than that, so they stay two.
+    """
+    if not 1.5 * step < gap <= 2.5 * step or gap >= math.pi:
+        return False
+    b = r.size
+    if not np.isnan(r[np.arange(i + 1, j) % b]).all():
+        return False
+    r1, r2 = float(r[i % b]), float(r[j % b])
+    chord = math.sqrt(max(r1 * r1 + r2 * r2 - 2 * r1 * r2 * math.cos(gap), 0.0))
+    if chord == 0.0:
+        return True
+    if abs(r1 * r1 - r2 * r2) >= chord * chord:
+        nearest = min(r1, r2)        # the wall's foot lies beyond one of the returns
+    else:
+        nearest = r1 * r2 * math.sin(gap) / chord
+    return nearest >= floor
 
 
 def _blind_beside(valid: np.ndarray, start: int, end: int, step: float
