@@ -858,6 +858,8 @@ def test_draw_writes_the_picture_matched_to_the_true_places(tmp_path, capsys, mo
     ('unknown place', "step 2 is at 'Z', which is not a node of the ground truth"),
     ('no assignment', 'no "assignment"'),
     ('out is a folder', 'names a folder'),
+    ('out is a jpg', 'a picture is written as .png, .svg, .pdf'),
+    ('graphml without assignment', 'not in the GraphML one'),
 ])
 def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, words):
     m, t, p = _drawn_map(tmp_path)
@@ -871,8 +873,14 @@ def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, word
     elif case == 'no assignment':
         G, _ = mapio.read_map_json(m)
         mapio.write_map_json(m, G)
+    elif case == 'out is a jpg':
+        argv[-1] = tmp_path / 'm.jpg'
+    elif case == 'graphml without assignment':
+        G, _ = mapio.read_map_json(m)
+        argv[1] = tmp_path / 'm.graphml'
+        mapio.write_graphml(argv[1], G)
     else:
         argv[-1] = f'{tmp_path}/'
     code, _, err = run(argv, capsys)
     assert_one_line_error(code, err, words)
-    assert not (tmp_path / 'm.png').exists()
+    assert not (tmp_path / 'm.png').exists() and not (tmp_path / 'm.jpg').exists()

@@ -45,6 +45,16 @@ def test_demo_checks_out_before_starting_nodes(tmp_path, blocker, capsys, monkey
     assert out == ''             # not even the start line
 
 
+def test_demo_refuses_a_picture_suffix_it_cannot_write_before_starting_nodes(
+        tmp_path, capsys, monkeypatch):
+    # before: the run went ahead and out.jpg got a PNG inside
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    assert demo.main(['--out', str(tmp_path / 'map.jpg')]) == 2
+    out, err = capsys.readouterr()
+    assert 'a picture is written as .png, .svg, .pdf' in _one_line(err, 'demo')
+    assert out == ''
+
+
 def test_demo_refuses_an_unusable_logs_folder_before_starting_nodes(blocker, capsys,
                                                                     monkeypatch, tmp_path):
     monkeypatch.setattr(demo, 'run_pipeline', _boom)

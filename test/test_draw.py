@@ -13,7 +13,8 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from topomap_ros.core import mapio  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
-from topomap_ros.draw import _draw_graph, _label_value, draw_map, stored_layout  # noqa: E402
+from topomap_ros.draw import (  # noqa: E402
+    _draw_graph, _label_value, draw_map, picture_format, stored_layout)
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
@@ -270,3 +271,18 @@ def test_positions_that_cannot_lay_out_a_ground_truth_are_not_used(change):
     else:
         nx.set_node_attributes(T, (1.0, 1.0), 'pos')
     assert stored_layout(T) is None
+
+
+@pytest.mark.parametrize('name, magic', [('m.svg', b'<?xml'), ('m.PDF', b'%PDF'),
+                                         ('m.png', PNG_MAGIC), ('m', PNG_MAGIC)])
+def test_the_picture_format_is_the_names_suffix(tmp_path, name, magic):
+    # before: always PNG, whatever the name said
+    draw_map(_cycle('ABCA'), tmp_path / name)
+    assert (tmp_path / name).read_bytes().startswith(magic)
+
+
+def test_a_suffix_of_no_picture_format_is_refused_before_drawing(tmp_path):
+    assert picture_format('a/b.svg') == 'svg' and picture_format('map') == 'png'
+    with pytest.raises(InputError, match=r'm\.jpg: a picture is written as .png, .svg, .pdf'):
+        draw_map(_cycle('ABCA'), tmp_path / 'new' / 'm.jpg')
+    assert not (tmp_path / 'new').exists()

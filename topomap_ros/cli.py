@@ -479,8 +479,10 @@ def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path
     from topomap_ros.core.pf_oracle import vertex_matching  # noqa: PLC0415
     assignment = meta.get('assignment')
     if not isinstance(assignment, list) or not assignment:
+        hint = (' (the mapper saves it in the JSON file, not in the GraphML one)'
+                if Path(map_path).suffix.lower() == '.graphml' else '')
         raise InputError(f'{map_path}: no "assignment" (the map vertex of every step), '
-                         f'which --true-places is matched with')
+                         f'which --true-places is matched with{hint}')
     places = mapio.read_history_file(path)
     if len(places) != len(assignment):
         raise InputError(f'{path}: {len(places)} true places, but {map_path} assigns '
@@ -498,10 +500,11 @@ def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path
 
 
 def _cmd_draw(args: argparse.Namespace) -> int:
-    from topomap_ros.draw import draw_map  # noqa: PLC0415
+    from topomap_ros.draw import draw_map, picture_format  # noqa: PLC0415
     if args.true_places and not args.truth:
         raise InputError('--true-places needs --truth, the graph the places are nodes of')
     out = _check_out(args.out)
+    picture_format(out)
     G, meta = _read_map_meta(args.map)
     truth = _read_map(args.truth) if args.truth else None
     matching = (_true_matching(args.true_places, G, meta, truth, args.map)
@@ -637,7 +640,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    'matched to, in that place\'s colour, and the corridors '
                                    'only one of the two graphs has are dashed.')
     p.add_argument('map', metavar='MAP')
-    p.add_argument('--out', required=True, metavar='PNG', help='output picture')
+    p.add_argument('--out', required=True, metavar='PNG',
+                   help='output picture: .png, .svg or .pdf (by its suffix)')
     p.add_argument('--truth', metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML) drawn next to the map')
     p.add_argument('--true-places', metavar='FILE',

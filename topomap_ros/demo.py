@@ -828,7 +828,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--online', action='store_true',
                     help='show the online map as is (default: after the traversal, '
                          'call ~/reinduce, the paper\'s replay over the whole history)')
-    ap.add_argument('--out', default='out/demo_map.png', help='PNG of the map')
+    ap.add_argument('--out', default='out/demo_map.png',
+                    help='picture of the map (.png, .svg or .pdf)')
     ap.add_argument('--logs', default=None, help='folder for the child processes\' logs')
     return ap
 
@@ -892,6 +893,7 @@ def _check_out(out: str, prog: str) -> bool:
     """
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.core.mapio import replace_target  # noqa: PLC0415
+    from topomap_ros.draw import picture_format  # noqa: PLC0415
     if not out.strip():
         print(f'{prog}: --out is empty; name the PNG file', file=sys.stderr)
         return False
@@ -904,6 +906,7 @@ def _check_out(out: str, prog: str) -> bool:
             raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
         # a FIFO or a device: draw_map refuses it, and only after the whole run
         replace_target(p, name=out)
+        picture_format(p)                   # likewise a .jpg
     except (InputError, OSError) as err:
         _cannot_write(prog, out, err)
         return False
@@ -949,7 +952,8 @@ def _client_parser() -> argparse.ArgumentParser:
                          '(default 180)')
     ap.add_argument('--online', action='store_true',
                     help='show the online map as is (default: call ~/reinduce)')
-    ap.add_argument('--out', default='out/demo_map.png', help='PNG of the map')
+    ap.add_argument('--out', default='out/demo_map.png',
+                    help='picture of the map (.png, .svg or .pdf)')
     return ap
 
 

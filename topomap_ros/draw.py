@@ -47,7 +47,10 @@ from topomap_ros.core.layout import incremental_layout
 from topomap_ros.core.mapio import replacing
 from topomap_ros.nodes.markers import label_summary
 
-__all__ = ['draw_map', 'stored_layout']
+__all__ = ['draw_map', 'stored_layout', 'picture_format', 'PICTURE_FORMATS']
+
+#: What a picture can be written as, by the name's suffix (none: PNG).
+PICTURE_FORMATS = ('png', 'svg', 'pdf')
 
 # marker area (points^2) of a vertex, and its radius in points
 _VERTEX_SIZE = 420
@@ -301,6 +304,25 @@ def stored_layout(G: nx.Graph) -> dict[Hashable, tuple[float, float]] | None:
     return {v: (x / unit, y / unit) for v, (x, y) in pos.items()}
 
 
+def picture_format(path: str | os.PathLike) -> str:
+    """The format a picture named ``path`` is written in: its suffix, PNG if it has none.
+
+    Raises
+    ------
+    InputError
+        For a suffix other than those of :data:`PICTURE_FORMATS` (a ``.jpg`` would
+        otherwise hold a PNG).
+    """
+    suffix = Path(path).suffix.lower().lstrip('.')
+    if not suffix:
+        return 'png'
+    if suffix not in PICTURE_FORMATS:
+        raise InputError(f'{path}: a picture is written as '
+                         f'{", ".join("." + f for f in PICTURE_FORMATS)} (or without a suffix, '
+                         f'as PNG), not .{suffix}')
+    return suffix
+
+
 def draw_map(G: nx.Graph, path: str | os.PathLike, *,
              positions: Mapping[Hashable, tuple[float, float]] | None = None,
              current_place: Hashable | None = None, title: str | None = None,
@@ -314,7 +336,8 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
         The map (node attribute ``label``: a discrete label -- string, number or tuple --
         or a fingerprint).
     path : str or os.PathLike
-        Output PNG; missing folders are created.
+        Output picture, in the format of its suffix (:func:`picture_format`: PNG, SVG or
+        PDF); missing folders are created.
     positions : mapping node -> (x, y), optional
         Vertex positions (default: a seeded layout, or with a ``matching`` the positions
         of the matched places); vertices it leaves out are placed around the given ones
@@ -346,10 +369,12 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     ------
     InputError
         If ``path`` (or a link's target) is not a regular file, e.g. a FIFO or a device
-        (see :func:`~topomap_ros.core.mapio.replacing`), a position is not two finite
+        (see :func:`~topomap_ros.core.mapio.replacing`), has a suffix of no picture
+        format (:func:`picture_format`), a position is not two finite
         numbers, or ``matching`` names a vertex not in ``G``, a node not in
         ``ground_truth``, one node twice, or comes without ``ground_truth``.
     """
+    fmt = picture_format(path)
     if matching is not None:
         if ground_truth is None:
             raise InputError('a matching needs the ground_truth it matches to')
@@ -395,5 +420,5 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
     for i, (a, graph, p, placed) in enumerate(drawn):
         _place_summaries(fig, a, placed, [p[v] for v in graph], ring if i == 0 else None)
     with replacing(out) as tmp:          # an earlier picture stays if this fails
-        fig.savefig(tmp, format='png')
+        fig.savefig(tmp, format=fmt)
     return out
