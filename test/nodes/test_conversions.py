@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import Image, LaserScan  # noqa: E402
+from sensor_msgs.msg import CompressedImage, Image, LaserScan  # noqa: E402
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension  # noqa: E402
 
 from topomap_ros.core.errors import InputError  # noqa: E402
@@ -146,7 +146,7 @@ def test_image_from_msg_errors():
     img = np.zeros((4, 5, 3), np.uint8)
     msg = conv.image_to_msg(img)
     msg.encoding = 'mono8'
-    with pytest.raises(InputError, match='mono8'):
+    with pytest.raises(conv.ImageEncodingError, match='mono8'):
         conv.image_from_msg(msg)
     msg = conv.image_to_msg(img)
     with pytest.raises(InputError, match='expected'):
@@ -178,6 +178,113 @@ def test_image_to_msg_errors():
         conv.image_to_msg(np.zeros((4, 5, 3), np.float32))
     with pytest.raises(InputError, match='encoding'):
         conv.image_to_msg(np.zeros((4, 5, 3), np.uint8), encoding='mono8')
+
+
+# ----------------------------------------------------------------- compressed images
+
+def _cv2_msg(pixels: np.ndarray, ext: str, fmt: str) -> CompressedImage:
+    """A CompressedImage of ``pixels`` as OpenCV stores them (BGR order), format ``fmt``."""
+    import cv2
+    ok, buf = cv2.imencode(ext, pixels)
+    assert ok
+    return CompressedImage(format=fmt, data=buf.tobytes())
+
+
+@pytest.mark.parametrize('codec', ['png', 'jpeg'])
+def test_compressed_image_to_msg_writes_the_image_transport_format(codec):
+    img = np.zeros((6, 9, 3), np.uint8)
+    img[..., 0] = 250                                   # pure red: the order shows
+    msg = conv.compressed_image_to_msg(img, codec=codec, frame_id='cam')
+    assert isinstance(msg, CompressedImage) and isinstance(msg.data, array.array)
+    assert msg.format == f'rgb8; {codec} compressed bgr8' and msg.header.frame_id == 'cam'
+    import cv2
+    raw = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_UNCHANGED)
+    assert raw.shape == (6, 9, 3) and raw[..., 2].min() > 240 and raw[..., :2].max() < 10
+
+
+def test_compressed_png_roundtrip_is_exact():
+    img = np.random.default_rng(5).integers(0, 256, (7, 11, 3), dtype=np.uint8)
+    out = conv.compressed_image_from_msg(conv.compressed_image_to_msg(img, codec='png'))
+    assert out.dtype == np.uint8 and out.flags.c_contiguous and np.array_equal(out, img)
+
+
+def test_compressed_jpeg_histograms_stay_near_the_raw_ones():
+    # every Wean Hall panorama through JPEG at image_transport's default quality 95:
+    # measured L1 distance of the histograms at most 0.193 (mean 0.076), below the
+    # variation between the raw panoramas of one place (mean 0.27); 0.25 leaves room
+    # for another libjpeg
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.fingerprints import rgb_histogram_3d
+
+    worst = 0.0
+    for imgs in wean_hall.panoramas().values():
+        for img in imgs:
+            out = conv.compressed_image_from_msg(conv.compressed_image_to_msg(img))
+            assert out.shape == img.shape and out.dtype == np.uint8
+            assert np.abs(out.astype(int) - img).mean() < 3       # RGB order kept
+            worst = max(worst, np.abs(rgb_histogram_3d(out) - rgb_histogram_3d(img)).sum())
+    assert 0 < worst <= 0.25
+
+
+@pytest.mark.parametrize('fmt,swap', [
+    ('rgb8; png compressed bgr8', True),      # image_transport, an rgb8 camera
+    ('bgr8; png compressed bgr8', True),
+    ('rgba8; png compressed bgr8', True),
+    ('bgr8; png compressed rgb8', False),     # the encoder was given RGB
+    ('png', True), ('jpeg', True), ('', True),  # no pattern: OpenCV's BGR, as image_transport
+])
+def test_compressed_image_from_msg_reads_the_channel_order_of_the_format(fmt, swap):
+    img = np.random.default_rng(2).integers(0, 256, (5, 8, 3), dtype=np.uint8)
+    stored = img[:, :, ::-1] if swap else img
+    out = conv.compressed_image_from_msg(_cv2_msg(np.ascontiguousarray(stored), '.png', fmt))
+    assert np.array_equal(out, img)
+
+
+def test_compressed_image_from_msg_drops_the_alpha_of_a_four_channel_png():
+    img = np.random.default_rng(3).integers(0, 256, (5, 8, 3), dtype=np.uint8)
+    bgra = np.concatenate([img[:, :, ::-1], np.full((5, 8, 1), 9, np.uint8)], axis=2)
+    out = conv.compressed_image_from_msg(_cv2_msg(bgra, '.png', 'png'))
+    assert out.shape == (5, 8, 3) and out.flags.c_contiguous and np.array_equal(out, img)
+
+
+def test_compressed_image_from_msg_errors():
+    img = np.zeros((4, 5, 3), np.uint8)
+    good = conv.compressed_image_to_msg(img, codec='png')
+    with pytest.raises(InputError, match='empty') as err:
+        conv.compressed_image_from_msg(CompressedImage(format='jpeg'))
+    assert not isinstance(err.value, conv.ImageEncodingError)
+    for data in (b'not an image', bytes(good.data)[:20]):   # garbage, truncated
+        with pytest.raises(InputError, match='cannot be decoded') as err:
+            conv.compressed_image_from_msg(CompressedImage(format='png', data=data))
+        assert not isinstance(err.value, conv.ImageEncodingError)
+    # intact images the pipeline does not read: bad_image_encoding in the node
+    bad = [_cv2_msg(np.zeros((4, 5, 3), np.uint16), '.png', 'rgb16; png compressed bgr16'),
+           _cv2_msg(np.zeros((4, 5), np.uint8), '.png', 'mono8; png compressed '),
+           _cv2_msg(np.zeros((4, 5), np.uint8), '.jpg', 'jpeg'),
+           CompressedImage(format='rgb8; tiff compressed bgr8', data=bytes(good.data)),
+           CompressedImage(format='16UC1; compressedDepth png', data=bytes(good.data)),
+           CompressedImage(format='h264', data=b'\x00\x00\x00\x01')]
+    for msg, what in zip(bad, ['uint16', 'channel', 'channel', 'tiff', 'compressedDepth',
+                               'h264']):
+        with pytest.raises(conv.ImageEncodingError, match=what):
+            conv.compressed_image_from_msg(msg)
+    # a format outside the pattern whose data decodes is read (image_transport's fallback)
+    assert conv.compressed_image_from_msg(
+        CompressedImage(format='image/png', data=bytes(good.data))).shape == (4, 5, 3)
+
+
+def test_compressed_image_to_msg_errors():
+    with pytest.raises(InputError, match='shape'):
+        conv.compressed_image_to_msg(np.zeros((4, 5), np.uint8))
+    with pytest.raises(InputError, match='uint8'):
+        conv.compressed_image_to_msg(np.zeros((4, 5, 3), np.float32))
+    with pytest.raises(InputError, match='codec'):
+        conv.compressed_image_to_msg(np.zeros((4, 5, 3), np.uint8), codec='tiff')
+    with pytest.raises(InputError, match='jpeg_quality'):
+        conv.compressed_image_to_msg(np.zeros((4, 5, 3), np.uint8), jpeg_quality=0)
+    with pytest.raises(InputError, match='png_level'):
+        conv.compressed_image_to_msg(np.zeros((4, 5, 3), np.uint8), codec='png',
+                                     png_level=10)
 
 
 def test_scan_roundtrip_and_masking():

@@ -15,6 +15,11 @@ Messages
 ``camera/panorama`` (sensor_msgs/Image)
     ``rgb8`` or ``bgr8`` (also read: ``rgba8``, ``bgra8``, whose alpha is dropped);
     :func:`image_from_msg` always returns RGB ``uint8`` (H, W, 3).
+``camera/panorama/compressed`` (sensor_msgs/CompressedImage)
+    The same panorama through image_transport's ``compressed`` transport: 8-bit colour
+    JPEG or PNG, ``format`` as its publisher writes it (``rgb8; jpeg compressed bgr8``) or
+    just ``jpeg`` / ``png``; :func:`compressed_image_from_msg` returns the same RGB
+    ``uint8`` array, :func:`compressed_image_to_msg` writes one.
 ``sonar/scan`` (sensor_msgs/LaserScan)
     A sonar ring; :func:`scan_from_msg` returns ``(ranges, angles)`` as float64 arrays.
 
@@ -52,7 +57,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from sensor_msgs.msg import Image, LaserScan
+from sensor_msgs.msg import CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension
 
 from topomap_ros.core.errors import InputError
@@ -60,10 +65,14 @@ from topomap_ros.core.errors import InputError
 __all__ = [
     'SUPPORTED_ENCODINGS',
     'WRITE_ENCODINGS',
+    'COMPRESSED_CODECS',
+    'ImageEncodingError',
     'fingerprint_to_msg',
     'fingerprint_from_msg',
     'image_to_msg',
     'image_from_msg',
+    'compressed_image_to_msg',
+    'compressed_image_from_msg',
     'scan_to_msg',
     'scan_from_msg',
     'stamp_to_seconds',
@@ -82,6 +91,19 @@ _PIXEL_LAYOUT = {'rgb8': (3, False), 'bgr8': (3, True), 'rgba8': (4, False), 'bg
 SUPPORTED_ENCODINGS = tuple(_PIXEL_LAYOUT)
 #: Image encodings :func:`image_to_msg` writes.
 WRITE_ENCODINGS = ('rgb8', 'bgr8')
+#: Codecs of a sensor_msgs/CompressedImage :func:`compressed_image_from_msg` decodes and
+#: :func:`compressed_image_to_msg` writes (image_transport's ``compressed`` transport).
+COMPRESSED_CODECS = ('jpeg', 'png')
+_CODEC_NAMES = COMPRESSED_CODECS + ('jpg',)
+
+
+class ImageEncodingError(InputError):
+    """An image in an encoding or a compressed format the conversions do not read.
+
+    Raised instead of a plain :class:`InputError` when the image may well be intact, only
+    not 8-bit colour (``mono8``, a 16-bit PNG) or of another codec: a node tells the
+    two apart (``bad_image_encoding`` vs. ``bad_image``).
+    """
 
 
 # --------------------------------------------------------------------------- fingerprints
@@ -229,13 +251,14 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     Raises
     ------
     InputError
-        On another encoding (e.g. ``mono8``), an empty image, a ``step`` shorter than a
+        On another encoding (e.g. ``mono8``; an :class:`ImageEncodingError`), an empty
+        image, a ``step`` shorter than a
         row (``3 * width``, or ``4 * width`` with alpha), a data length different from
         ``step * height``, or a size other than ``expected_shape``.
     """
     enc = msg.encoding
     if enc not in SUPPORTED_ENCODINGS:
-        raise InputError(f'unsupported image encoding {enc!r}; expected one of '
+        raise ImageEncodingError(f'unsupported image encoding {enc!r}; expected one of '
                          f'{", ".join(SUPPORTED_ENCODINGS)}')
     channels, blue_first = _PIXEL_LAYOUT[enc]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
@@ -256,6 +279,155 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     if blue_first:
         img = img[:, :, ::-1]
     return np.array(img, order='C')       # a copy: never a view of msg.data
+
+
+def compressed_image_to_msg(image_rgb: np.ndarray, *, codec: str = 'jpeg',
+                            jpeg_quality: int = 95, png_level: int = 3, stamp=None,
+                            frame_id: str = '') -> CompressedImage:
+    """Compress an RGB ``uint8`` image into a sensor_msgs/CompressedImage.
+
+    As image_transport's ``compressed`` publisher does with an ``rgb8`` image: the
+    channels are compressed in OpenCV's order, and ``format`` says so
+    (``'rgb8; jpeg compressed bgr8'``, ``'rgb8; png compressed bgr8'``).
+
+    Parameters
+    ----------
+    image_rgb : numpy.ndarray, shape (H, W, 3), uint8
+        Channels in RGB order.
+    codec : {'jpeg', 'png'}
+        PNG is lossless; JPEG changes the pixels (and so a histogram) a little.
+    jpeg_quality : int
+        1..100, image_transport's ``jpeg_quality`` (default 95).
+    png_level : int
+        0..9, image_transport's ``png_level`` (default 3).
+    stamp : builtin_interfaces.msg.Time, optional
+    frame_id : str
+
+    Returns
+    -------
+    sensor_msgs.msg.CompressedImage
+
+    Raises
+    ------
+    InputError
+        On a wrong shape/dtype, an unsupported codec or a level out of range.
+
+    Examples
+    --------
+    >>> msg = compressed_image_to_msg(np.zeros((4, 8, 3), np.uint8), codec='png')
+    >>> msg.format
+    'rgb8; png compressed bgr8'
+    >>> compressed_image_from_msg(msg).shape
+    (4, 8, 3)
+    """
+    import cv2
+
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
+        raise InputError(f'image must have shape (H, W, 3), got {img.shape}')
+    if img.dtype != np.uint8:
+        raise InputError(f'image must be uint8, got {img.dtype}')
+    if codec == 'jpeg':
+        if not 1 <= jpeg_quality <= 100:
+            raise InputError(f'jpeg_quality must be 1..100, got {jpeg_quality}')
+        ext, params = '.jpg', [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]
+    elif codec == 'png':
+        if not 0 <= png_level <= 9:
+            raise InputError(f'png_level must be 0..9, got {png_level}')
+        ext, params = '.png', [cv2.IMWRITE_PNG_COMPRESSION, int(png_level)]
+    else:
+        raise InputError(f'unsupported codec {codec!r}; use one of {COMPRESSED_CODECS}')
+    ok, buf = cv2.imencode(ext, np.ascontiguousarray(img[:, :, ::-1]), params)
+    if not ok:                      # not seen with an (H, W, 3) uint8 image
+        raise InputError(f'OpenCV could not encode a {img.shape[1]}x{img.shape[0]} {codec}')
+    msg = CompressedImage()
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.format = f'rgb8; {codec} compressed bgr8'
+    msg.data = array.array('B', buf.tobytes())
+    return msg
+
+
+def _compressed_layout(fmt: str) -> tuple[bool, bool]:
+    """How to read a compressed image of ``format``: (blue first, codec known).
+
+    image_transport's format is ``ORIG_PIXFMT; CODEC compressed [COMPRESSED_PIXFMT]``. The
+    codec must be one read here (jpeg, png), and the decoded channels are in RGB order
+    only if COMPRESSED_PIXFMT says so (``rgb8``: the encoder was given RGB, and OpenCV
+    hands it back as it was). A format without the pattern (empty, ``jpeg``, ``png``) is
+    read as image_transport reads it: OpenCV's BGR order, the codec taken from the data;
+    it is "known" if it is empty or names jpeg or png.
+
+    Raises
+    ------
+    ImageEncodingError
+        On another codec in the pattern (``tiff``), or the ``compressedDepth`` transport.
+    """
+    _, sep, rest = fmt.partition(';')
+    words = rest.split()
+    if sep and len(words) >= 2 and words[1] == 'compressed':
+        if words[0].lower() not in _CODEC_NAMES:
+            raise ImageEncodingError(f'compressed image format {fmt!r}: codec {words[0]!r} '
+                                     f'is not read (jpeg or png are)')
+        packed = words[2] if len(words) >= 3 else ''
+        return not packed.lower().startswith('rgb'), True
+    if sep and words and words[0] == 'compressedDepth':
+        raise ImageEncodingError(f'compressed image format {fmt!r}: a depth image '
+                                 f'(compressedDepth transport), not a colour one')
+    return True, fmt.strip().lower() in _CODEC_NAMES + ('',)
+
+
+def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
+    """Decode a sensor_msgs/CompressedImage (8-bit colour JPEG or PNG) into RGB ``uint8``.
+
+    The channel order follows the ``format`` convention of image_transport's
+    ``compressed`` transport (``rgb8; jpeg compressed bgr8``; without the pattern, e.g.
+    ``jpeg``, OpenCV's BGR); an alpha channel (a 4-channel PNG) is dropped.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.CompressedImage
+
+    Returns
+    -------
+    numpy.ndarray, shape (H, W, 3), uint8, RGB order.
+
+    Raises
+    ------
+    ImageEncodingError
+        If ``format`` names another codec (``tiff``, ``compressedDepth``; one outside the
+        pattern, e.g. ``h264``, only if the data does not decode either), or the image is
+        not 8-bit colour (grey, a 16-bit PNG).
+    InputError
+        If the data is empty or OpenCV cannot decode it (corrupt, truncated).
+    """
+    import cv2
+
+    blue_first, known = _compressed_layout(msg.format)
+    raw = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8) \
+        if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
+    if raw.size == 0:
+        raise InputError(f'empty compressed image (format {msg.format!r}, no data)')
+    img = cv2.imdecode(raw, cv2.IMREAD_UNCHANGED)
+    if (img is None or img.size == 0) and not known:
+        raise ImageEncodingError(f'compressed image format {msg.format!r} is not read '
+                                 f'(and its {raw.size} bytes are no image OpenCV decodes): '
+                                 f'expected jpeg or png')
+    if img is None or img.size == 0:
+        raise InputError(f'compressed image of {raw.size} bytes (format {msg.format!r}) '
+                         f'cannot be decoded: corrupt, truncated or no image')
+    if img.dtype != np.uint8:
+        raise ImageEncodingError(f'compressed image (format {msg.format!r}) decodes to '
+                                 f'{img.dtype} samples; only 8-bit images are read')
+    if img.ndim != 3 or img.shape[2] not in (3, 4):
+        channels = 1 if img.ndim == 2 else img.shape[2]
+        raise ImageEncodingError(f'compressed image (format {msg.format!r}) has '
+                                 f'{channels} channel(s); only colour images are read')
+    img = img[:, :, :3]
+    if blue_first:
+        img = img[:, :, ::-1]
+    return np.ascontiguousarray(img)
 
 
 # --------------------------------------------------------------------------- scans
