@@ -27,3 +27,5 @@
     exposure_compensation: true
     # reliable: the simulated traversal is lossless; real best-effort drivers: sensor_data
     sensor_qos: reliable       # reliable | sensor_data (the node's default)
+    image_transport: raw       # raw (camera/panorama, sensor_msgs/Image) | compressed
+                               #   (camera/panorama/compressed, JPEG/PNG CompressedImage)

@@ -25,7 +25,7 @@ from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import Image, LaserScan  # noqa: E402
+from sensor_msgs.msg import CompressedImage, Image, LaserScan  # noqa: E402
 from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
 from topomap_ros.core import gvg, wean_hall  # noqa: E402
@@ -241,6 +241,95 @@ def test_colour_fingerprint_from_the_panorama(harness, encoding):
     assert np.allclose(hist, wean_hall.colour_fingerprints()[4][1], atol=1e-6)
 
 
+def _compressed_publisher(h, det):
+    """A reliable camera/panorama/compressed publisher the detector has matched."""
+    pub = h.node.create_publisher(CompressedImage, 'camera/panorama/compressed',
+                                  conv.sensor_qos(reliable=True))
+    assert h.spin_until(lambda: pub.get_subscription_count() > 0, 10)
+    return pub
+
+
+@pytest.mark.parametrize('codec', ['png', 'jpeg'])
+def test_colour_fingerprint_from_a_compressed_panorama(harness, codec):
+    det = _detector(harness, kind='colour', image_transport='compressed')
+    harness.wait_matched(det, images=False)
+    pub = _compressed_publisher(harness, det)
+    assert harness.image_pub.get_subscription_count() == 0   # raw: not subscribed
+    img = wean_hall.panoramas()[4][1]
+    stamp = harness.node.get_clock().now().to_msg()
+    msg = conv.compressed_image_to_msg(img, codec=codec, stamp=stamp)
+    assert msg.format == f'rgb8; {codec} compressed bgr8'
+    pub.publish(msg)
+    _visit(harness, 1.3, 1, stamp=stamp)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    kind, hist = harness.fingerprints[0]
+    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
+    decoded = conv.compressed_image_from_msg(msg)
+    assert np.allclose(hist, rgb_histogram_3d(decoded), atol=1e-6)
+    if codec == 'png':                                     # lossless: the raw histogram
+        assert np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
+    else:   # JPEG at quality 95: measured L1 0.053 from the raw histogram for this one
+        assert 0 < np.abs(hist - rgb_histogram_3d(img)).sum() <= 0.08
+    assert det.diag.counts('images_received') == 1 and det.diag.problems() == {}
+
+
+def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness):
+    import cv2
+    det = _detector(harness, kind='colour', image_transport='compressed', image_timeout=0.3,
+                    image_width=512)
+    harness.wait_matched(det, images=False)
+    pub = _compressed_publisher(harness, det)
+    img = wean_hall.panoramas()[0][0]
+    now = harness.node.get_clock().now().to_msg()
+    png = conv.compressed_image_to_msg(img, codec='png', stamp=now)
+
+    def encoded(pixels, ext, fmt):
+        ok, buf = cv2.imencode(ext, pixels)
+        return CompressedImage(header=png.header, format=fmt, data=buf.tobytes())
+    bad_image = [CompressedImage(header=png.header, format='jpeg'),        # empty
+                 CompressedImage(header=png.header, format='png', data=b'no image'),
+                 CompressedImage(header=png.header, format=png.format,     # truncated
+                                 data=bytes(png.data)[:64])]
+    bad_encoding = [
+        encoded(np.zeros((64, 512, 3), np.uint16), '.png', 'rgb16; png compressed bgr16'),
+        encoded(np.zeros((64, 512), np.uint8), '.jpg', 'mono8; jpeg compressed mono8'),
+        CompressedImage(header=png.header, format='rgb8; tiff compressed bgr8',
+                        data=bytes(png.data))]
+    for msg in bad_image + bad_encoding + [conv.compressed_image_to_msg(img[:, :256],
+                                                                        stamp=now)]:
+        pub.publish(msg)
+    assert harness.spin_until(lambda: det.diag.problems('bad_image') == 3
+                              and det.diag.problems('bad_image_encoding') == 3
+                              and det.diag.problems('bad_image_size') == 1)
+    # this visit had only bad images: dropped after image_timeout
+    _visit(harness, 1.2, 2, stamp=now)
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
+    assert harness.fingerprints == [] and det.diag.counts('images_received') == 0
+    # the node keeps working: the next good one is paired
+    stamp = harness.node.get_clock().now().to_msg()
+    pub.publish(conv.compressed_image_to_msg(img, codec='png', stamp=stamp))
+    _visit(harness, 1.2, 3, stamp=stamp)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
+    assert det.diag.problems('bad_image') == 3 and det.diag.problems('bad_image_encoding') == 3
+
+
+def test_the_compressed_topic_follows_the_remapped_base_topic():
+    # as image_transport: remapping camera/panorama moves camera/panorama/compressed too
+    with private_context() as ctx:
+        det = PlaceDetector(context=ctx, cli_args=['--ros-args', '-r', '__ns:=/robot1', '-r',
+                                                   'camera/panorama:=cam/pano'],
+                            parameter_overrides=[Parameter('kind', value='colour'),
+                                                 Parameter('image_transport',
+                                                           value='compressed')])
+        try:
+            topics = {s.topic_name: s.msg_type for s in det.subscriptions}
+            assert topics.get('/robot1/cam/pano/compressed') is CompressedImage
+            assert not any(t.endswith('pano') for t in topics)
+        finally:
+            det.destroy_node()
+
+
 def test_the_panorama_is_paired_with_the_first_meet_scan_when_enter_after_is_2(harness):
     # the visit's radius is the first meet scan's, so is the stamp the image must match;
     # before, the second scan's stamp (0.4 s later) missed the panorama: dropped
@@ -331,6 +420,9 @@ def test_invalid_parameters_are_rejected():
         with pytest.raises(InvalidParameterValueException, match='image_width'):
             PlaceDetector(context=ctx,
                           parameter_overrides=[Parameter('image_width', value=-1)])
+        with pytest.raises(InputError, match='image_transport must be raw or compressed'):
+            PlaceDetector(context=ctx, parameter_overrides=[Parameter('image_transport',
+                                                                      value='theora')])
         det = PlaceDetector(context=ctx)
         res = det.set_parameters([Parameter('sensor_qos', value='fast')])
         assert not res[0].successful and 'sensor_qos' in res[0].reason
@@ -431,7 +523,8 @@ def test_negative_image_size_is_rejected_with_a_reason(name):
 
 
 @pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
-                                        ('sensor_qos', 'reliable'), ('enter_after', 2),
+                                        ('sensor_qos', 'reliable'),
+                                        ('image_transport', 'compressed'), ('enter_after', 2),
                                         ('exit_after', 3), ('image_buffer', 10),
                                         ('hold_unmatched', 5)])
 def test_startup_parameters_are_rejected_at_runtime(name, value):

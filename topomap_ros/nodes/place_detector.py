@@ -2,7 +2,16 @@
 
 It subscribes to ``sonar/scan`` (sensor_msgs/LaserScan, a sonar ring) and, unless
 ``kind`` is ``sonar``, to ``camera/panorama`` (sensor_msgs/Image, ``rgb8`` or ``bgr8``;
-``rgba8`` and ``bgra8`` are read too, without their alpha).
+``rgba8`` and ``bgra8`` are read too, without their alpha). With ``image_transport:
+compressed`` (image_transport's parameter and transport name) it subscribes to
+``camera/panorama/compressed`` instead (sensor_msgs/CompressedImage, 8-bit colour JPEG or
+PNG as image_transport's ``compressed`` publisher writes them, ``format`` e.g.
+``rgb8; jpeg compressed bgr8``, or just ``jpeg`` / ``png``), decoded with OpenCV into the
+same RGB image, so a robot or a bag that carries only the compressed stream needs no
+republisher. The topic is the resolved base topic plus ``/compressed``, so remapping
+``camera/panorama`` moves it too. JPEG changes the pixels a little: a Wean Hall
+panorama's histogram moves by up to 0.19 (L1, of 1) at quality 95, below the spread of
+one place's panoramas; PNG is lossless.
 Each scan is tested for a Voronoi meet point (:func:`topomap_ros.core.gvg.detect_meet_point`:
 three or more distinct nearest obstacles within ``tolerance`` of the minimum range);
 :class:`topomap_ros.core.gvg.PlaceVisitDetector` turns these decisions into one event per
@@ -51,7 +60,10 @@ far the latest scan lags behind). The number kept is ``images_buffered`` on
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
 each cause is warned once through the logger and counted on ``/diagnostics``
-(diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``).
+(diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``). A compressed panorama that is
+empty or does not decode (corrupt, truncated) is a ``bad_image``; one that is intact
+but not read (grey, a 16-bit PNG, a ``format`` naming another codec such as ``tiff`` or
+the ``compressedDepth`` transport) a ``bad_image_encoding``.
 
 ``image_width`` and ``image_height`` constrain the panorama size, each dimension on its
 own: a positive value is the required width (height) in pixels, 0 accepts any width
@@ -81,7 +93,8 @@ Live (a change applies from the next message on): ``tolerance``, ``min_range``,
 ``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
 Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
-``sensor_qos`` (shapes the subscriptions), ``enter_after`` / ``exit_after``,
+``sensor_qos`` and ``image_transport`` (shape the subscriptions), ``enter_after`` /
+``exit_after``,
 ``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime change to
 another value is rejected with the reason ``<name> is read at start-up; restart the node
 to change it``. Invalid values are rejected with a reason too.
@@ -89,6 +102,7 @@ to change it``. Invalid values are rejected with a reason too.
 Run::
 
     place_detector --ros-args -p kind:=both
+    place_detector --ros-args -p kind:=colour -p image_transport:=compressed
     place_detector --ros-args --params-file config/place_detector.yaml
 """
 
@@ -103,7 +117,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import Image, LaserScan
+from sensor_msgs.msg import CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray
 
 from topomap_ros.core import gvg
@@ -115,16 +129,19 @@ from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_n
                                      startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['PlaceDetector', 'main', 'KINDS']
+__all__ = ['PlaceDetector', 'main', 'KINDS', 'IMAGE_TRANSPORTS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
+#: Values of ``image_transport``: the panorama's transport, as image_transport names them.
+IMAGE_TRANSPORTS = ('raw', 'compressed')
 _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
-_STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'enter_after', 'exit_after',
-                             'image_buffer', 'image_buffer_mb', 'hold_unmatched'})
+_STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'image_transport', 'enter_after',
+                             'exit_after', 'image_buffer', 'image_buffer_mb',
+                             'hold_unmatched'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
 _STAMP_EPS = 1e-6  # s: bisect bounds widened past the rounding of epoch-second floats
@@ -184,6 +201,10 @@ class PlaceDetector(Node):
                                              '(best effort, as real drivers publish) or '
                                              'reliable (needs a reliable publisher)',
                                              choices=SENSOR_QOS_CHOICES))
+        p('image_transport', 'raw', _desc('transport of the panorama: raw (camera/panorama, '
+                                          'sensor_msgs/Image) or compressed '
+                                          '(camera/panorama/compressed, JPEG or PNG)',
+                                          choices=IMAGE_TRANSPORTS))
         p('hold_unmatched', 1000, _desc('fingerprints held while place_fingerprint has no '
                                         'subscriber, sent when one matches; 0 = none',
                                         lo=0, hi=100000, integer=True))
@@ -192,7 +213,7 @@ class PlaceDetector(Node):
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
                  'enter_after', 'exit_after', 'image_timeout', 'image_max_dt',
                  'image_buffer', 'image_buffer_mb', 'image_width', 'image_height', 'bins',
-                 'exposure_compensation', 'sensor_qos', 'hold_unmatched')
+                 'exposure_compensation', 'sensor_qos', 'image_transport', 'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
         problem = self._check(self._params)
         if problem:
@@ -225,12 +246,22 @@ class PlaceDetector(Node):
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
         self._subscribe(LaserScan, 'sonar/scan', self._on_scan, qos)
+        # as image_transport names a transport's topic: after the resolved (namespaced,
+        # remapped) base topic
+        self._image_topic = self.resolve_topic_name('camera/panorama') + (
+            '/compressed' if prm['image_transport'] == 'compressed' else '')
         if self.kind != 'sonar':
-            self._subscribe(Image, 'camera/panorama', self._on_image, qos)
+            if prm['image_transport'] == 'compressed':
+                self._subscribe(CompressedImage, self._image_topic,
+                                self._on_compressed_image, qos)
+            else:
+                self._subscribe(Image, 'camera/panorama', self._on_image, qos)
             self.create_timer(0.05, self._expire_pending)
         if prm['hold_unmatched'] > 0:
             self.create_timer(_HOLD_CHECK, self._send_held)
-        self.get_logger().info(f'place detector publishing {self._label} fingerprints')
+        self.get_logger().info(f'place detector publishing {self._label} fingerprints'
+                               + ('' if self.kind == 'sonar' else
+                                  f' (panoramas from {self._image_topic})'))
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -241,6 +272,9 @@ class PlaceDetector(Node):
             return str(err)
         if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
             return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
+        if prm['image_transport'] not in IMAGE_TRANSPORTS:
+            return (f'image_transport must be raw or compressed, got '
+                    f'{prm["image_transport"]!r}')
         # each dimension on its own (0 = any), so one-at-a-time changes are all valid
         for name, dim in (('image_width', 'width'), ('image_height', 'height')):
             if prm[name] < 0:
@@ -328,24 +362,45 @@ class PlaceDetector(Node):
         self._resolve_pending()
 
     def _on_image(self, msg: Image) -> None:
-        prm = self._params
         if msg.encoding not in conv.SUPPORTED_ENCODINGS:
             self.diag.problem('bad_image_encoding', f'dropped a panorama of encoding '
                               f'{msg.encoding!r}; expected one of '
                               f'{", ".join(conv.SUPPORTED_ENCODINGS)}')
             return
-        width, height = prm['image_width'], prm['image_height']
-        if (width and msg.width != width) or (height and msg.height != height):
-            self.diag.problem('bad_image_size', f'dropped a {msg.width}x{msg.height} '
-                              f'panorama; expected {_size_text(width, height)}')
+        if not self._size_ok(msg.width, msg.height):
             return
         try:
             img = conv.image_from_msg(msg)
         except InputError as err:
             self.diag.problem('bad_image', f'dropped a panorama: {err}')
             return
+        self._take_image(msg.header, img)
+
+    def _on_compressed_image(self, msg: CompressedImage) -> None:
+        try:
+            img = conv.compressed_image_from_msg(msg)
+        except conv.ImageEncodingError as err:     # intact, but not 8-bit colour JPEG/PNG
+            self.diag.problem('bad_image_encoding', f'dropped a compressed panorama: {err}')
+            return
+        except InputError as err:                  # empty, corrupt, truncated
+            self.diag.problem('bad_image', f'dropped a compressed panorama: {err}')
+            return
+        if self._size_ok(img.shape[1], img.shape[0]):
+            self._take_image(msg.header, img)
+
+    def _size_ok(self, w: int, h: int) -> bool:
+        """Whether a panorama of ``w`` x ``h`` meets image_width / image_height (else counted)."""
+        width, height = self._params['image_width'], self._params['image_height']
+        if (width and w != width) or (height and h != height):
+            self.diag.problem('bad_image_size', f'dropped a {w}x{h} panorama; expected '
+                              f'{_size_text(width, height)}')
+            return False
+        return True
+
+    def _take_image(self, header, img: np.ndarray) -> None:
+        """Buffer a decoded RGB panorama and pair the visits waiting for it."""
         self.diag.count('images_received')
-        stamp = self._stamp(msg.header)
+        stamp = self._stamp(header)
         if self._newest_image is None or stamp > self._newest_image:
             self._newest_image = stamp
         self._add_image(stamp, img)
@@ -464,7 +519,7 @@ class PlaceDetector(Node):
     def _image_lag(self) -> str:
         """How the newest panorama's stamp relates to the latest scan's, for a warning."""
         if self._newest_image is None:
-            return 'no panorama received yet'
+            return f'no panorama received yet on {self._image_topic}'
         lag = self._scan_stamp - self._newest_image
         return (f'the newest panorama is stamped {abs(lag):.3g} s '
                 f'{"before" if lag >= 0 else "after"} the latest scan')
