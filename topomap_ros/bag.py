@@ -116,6 +116,7 @@ KNOWN_TOPIC_TYPES = {
     'traversal/true_place': 'std_msgs/msg/Int32',
     'sonar/scan': 'sensor_msgs/msg/LaserScan',
     'camera/panorama': 'sensor_msgs/msg/Image',
+    'camera/panorama/compressed': 'sensor_msgs/msg/CompressedImage',
     'current_place': 'std_msgs/msg/Int32',
     'topological_map': 'std_msgs/msg/String',
     'topological_map/markers': 'visualization_msgs/msg/MarkerArray',

@@ -1144,3 +1144,95 @@ def test_record_count_writes_exactly_count_of_the_first_topic(tmp_path):
     assert rec.returncode == 0, rec.stderr
     assert rec.stdout.splitlines() == ['/place_fingerprint: 8']   # more came during drain
     assert bag.bag_info(out)['topics']['/place_fingerprint']['count'] == 8
+
+
+def test_record_knows_the_compressed_panorama_type():
+    # before: looked up in the ROS graph (and refused when no publisher was up yet)
+    for name in ('/camera/panorama/compressed', '/robot1/camera/panorama/compressed'):
+        assert bag._lookup_type(None, None, name.lstrip('/'), name, 0.0) == \
+            'sensor_msgs/msg/CompressedImage'
+
+
+@pytest.mark.ros
+def test_a_bag_of_compressed_panoramas_replays_into_a_compressed_detector(tmp_path):
+    # a robot's bag with image_transport's compressed stream only: before, the replay
+    # skipped camera/panorama/compressed (a bag of nothing else: "has none of the topics")
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import CompressedImage
+    from topomap_ros.core import gvg
+    from topomap_ros.core.fingerprints import rgb_histogram_3d
+    from topomap_ros.nodes.place_detector import PlaceDetector
+
+    rng = np.random.default_rng(4)
+    img = wean_hall.panoramas()[3][0]
+    records = []
+
+    def scan(s, t):
+        msg = conv.scan_to_msg(s.ranges, s.angle_min, s.angle_increment,
+                               range_min=s.range_min, range_max=s.range_max,
+                               stamp=conv.seconds_to_stamp(t))
+        records.append(('/sonar/scan', 'sensor_msgs/msg/LaserScan',
+                        bytes(serialize_message(msg))))
+    for k in range(3):
+        scan(gvg.corridor_scan(1.0, seed=rng), 100.0 + 0.1 * k)
+    pano = conv.compressed_image_to_msg(img, codec='png', stamp=conv.seconds_to_stamp(100.3))
+    records.append(('/camera/panorama/compressed', 'sensor_msgs/msg/CompressedImage',
+                    bytes(serialize_message(pano))))
+    for k in range(3, 5):
+        scan(gvg.meet_point_scan(1.4, seed=rng), 100.0 + 0.1 * k)
+    for k in range(5, 8):
+        scan(gvg.corridor_scan(1.0, seed=rng), 100.0 + 0.1 * k)
+    out = tmp_path / 'robot'
+    _bad_bag(out, records)
+    only = tmp_path / 'images'
+    _bad_bag(only, [records[3]] * 2)
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    node = rclpy.create_node('h12_reader', context=ctx)
+    fingerprints, images = [], []
+    node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                             lambda m: fingerprints.append(conv.fingerprint_from_msg(m)),
+                             conv.fingerprint_qos())
+    reliable = Parameter('sensor_qos', value='reliable')
+    det = PlaceDetector(context=ctx, parameter_overrides=[
+        Parameter('kind', value='colour'), Parameter('image_transport', value='compressed'),
+        reliable])
+    nodes = [node, det]
+    try:
+        for n in nodes:
+            ex.add_node(n)
+        tr = Traversal(context=ctx, parameter_overrides=[
+            Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
+            Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
+            Parameter('wait_for_topics', value='camera/panorama/compressed'), reliable])
+        nodes.append(tr)
+        ex.add_node(tr)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and not (tr.finished and fingerprints):
+            ex.spin_once(timeout_sec=0.01)
+        assert tr.finished and tr.diag.counts('replayed/camera/panorama/compressed') == 1
+        assert len(fingerprints) == 1 and det.diag.problems() == {}
+        kind, hist = fingerprints[0]
+        assert kind == 'rgb_hist_5x5x5' and np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
+
+        # a bag of compressed panoramas alone: they are its main output
+        node.create_subscription(CompressedImage, 'camera/panorama/compressed',
+                                 images.append, conv.sensor_qos(reliable=True))
+        tr2 = Traversal(context=ctx, parameter_overrides=[
+            Parameter('mode', value='bag'), Parameter('bag_path', value=str(only)),
+            Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
+            reliable])
+        nodes.append(tr2)
+        ex.add_node(tr2)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and not (tr2.finished and len(images) == 2):
+            ex.spin_once(timeout_sec=0.01)
+        assert tr2.finished and len(images) == 2
+        assert images[0].format == pano.format and bytes(images[0].data) == bytes(pano.data)
+    finally:
+        ex.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)

@@ -22,8 +22,9 @@ Modes (parameter ``mode``)
     ``rate`` visits per second at most, paced by acknowledgements as in sensors mode.
 ``bag``
     Replays ``bag_path`` (a rosbag2 directory, or one ``.db3`` / ``.mcap`` file): its
-    ``place_fingerprint``, ``sonar/scan``, ``camera/panorama`` and ``traversal/true_place``
-    messages, in recorded order and at recorded speed times ``playback_rate``
+    ``place_fingerprint``, ``sonar/scan``, ``camera/panorama``,
+    ``camera/panorama/compressed`` (a robot's image_transport stream, for a place detector
+    with ``image_transport: compressed``) and ``traversal/true_place`` messages, in recorded order and at recorded speed times ``playback_rate``
     (0 = as fast as possible). Make bags with ``python -m topomap_ros.bag synth|record``
     (see :mod:`topomap_ros.bag`). A recorded topic is replayed on the relative name it
     ends in (``/robot1/place_fingerprint`` on ``place_fingerprint``); of several (two
@@ -50,7 +51,7 @@ visit, published just before the visit's sensor data or fingerprint.
 With ``wait_for_subscribers`` (default) nothing is published until the main output
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` in fingerprints mode; in bag mode
 ``sonar/scan`` if the bag holds scans, else ``place_fingerprint``, else the first of
-``camera/panorama`` and ``traversal/true_place`` it holds) and every topic of
+``camera/panorama``, ``camera/panorama/compressed`` and ``traversal/true_place`` it holds) and every topic of
 ``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
 so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
 the node's own topics, one its publisher has matched: compatible QoS, discovery done), plus
@@ -60,7 +61,8 @@ graph lists on the node's topics (a detector's ``camera/panorama`` reader, a cli
 logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
 with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
 
-``sensor_qos`` is the QoS of ``sonar/scan`` and ``camera/panorama`` (also when replayed):
+``sensor_qos`` is the QoS of ``sonar/scan`` and ``camera/panorama`` (also when replayed,
+with ``camera/panorama/compressed``):
 ``sensor_data`` (the default, best effort, as DESIGN specifies for the sensor topics) or
 ``reliable``. A best-effort publisher does not serve a reliable subscription, so the place
 detector must use ``sensor_data`` too, or both ``reliable``. config/traversal.yaml sets
@@ -107,7 +109,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.validate_topic_name import validate_topic_name
-from sensor_msgs.msg import Image, LaserScan
+from sensor_msgs.msg import CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
 from topomap_ros._cli_util import MAX_LENGTH, MAX_RATE, MIN_RATE, rcl_text
@@ -129,10 +131,12 @@ _BAG_TOPICS = {
     'place_fingerprint': Float32MultiArray,
     'sonar/scan': LaserScan,
     'camera/panorama': Image,
+    'camera/panorama/compressed': CompressedImage,
     'traversal/true_place': Int32,
 }
 # The main output of a replay: the first of these the bag holds (README, "Sensors and bags")
-_BAG_MAIN = ('sonar/scan', 'place_fingerprint', 'camera/panorama', 'traversal/true_place')
+_BAG_MAIN = ('sonar/scan', 'place_fingerprint', 'camera/panorama', 'camera/panorama/compressed',
+             'traversal/true_place')
 _BAG_TICK = 0.005  # s between replay timer ticks
 # s of publishing per tick at most, so that timers, services and signals are served
 _TICK_BUDGET = 0.02
