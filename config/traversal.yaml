@@ -35,4 +35,6 @@
     corridor_half_width: 1.0   # m, mean distance to the corridor walls
     range_max: 10.0            # m, sonar range_max
     image_encoding: rgb8       # rgb8 | bgr8
+    image_transport: raw       # raw (camera/panorama) | compressed (PNG on
+                               #   camera/panorama/compressed; the detector's must match)
     frame_id: base_link

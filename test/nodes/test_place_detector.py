@@ -654,15 +654,18 @@ def test_default_sensor_qos_is_sensor_data_and_the_config_sets_reliable(harness)
     assert cfg['/**']['ros__parameters']['sensor_qos'] == 'reliable'
 
 
-@pytest.mark.parametrize('kind', ['sonar', 'both'])
-def test_traversal_in_sensor_mode_gives_one_fingerprint_per_visit(harness, kind):
-    """The detector finds every place (spurs 0, 8, 10 included) in the traversal's scans."""
+@pytest.mark.parametrize('kind,transport', [('sonar', 'raw'), ('both', 'raw'),
+                                            ('both', 'compressed')])
+def test_traversal_in_sensor_mode_gives_one_fingerprint_per_visit(harness, kind, transport):
+    """The detector finds every place (spurs 0, 8, 10 included) in the traversal's scans;
+    the compressed panoramas (PNG) give the same histograms as the raw ones."""
     length = 60
     tr = harness.add(Traversal(context=harness.ctx, parameter_overrides=[
         Parameter('length', value=length), Parameter('rate', value=300.0),
         Parameter('seed', value=5), Parameter('start_delay', value=0.3),
+        Parameter('image_transport', value=transport),
         Parameter('sensor_qos', value='reliable')]))  # exact counts: lossless, as the config
-    _detector(harness, kind=kind)
+    det = _detector(harness, kind=kind, image_transport=transport)
     assert harness.spin_until(lambda: tr.finished and len(harness.fingerprints) >= length
                               and len(harness.true_places) >= length, 30)
     harness.spin_for(0.3)
@@ -676,6 +679,9 @@ def test_traversal_in_sensor_mode_gives_one_fingerprint_per_visit(harness, kind)
         if kind == 'both':
             assert label == 'sonar_radius+rgb_hist_5x5x5'
             assert np.min(np.abs(colour[place] - fp[1:]).max(axis=1)) < 1e-6
+    if kind == 'both':
+        assert det.diag.counts('images_received') == length and det.diag.problems() == {}
+        assert tr.diag.counts('panoramas_published') == length
 
 
 class StderrWatcher:

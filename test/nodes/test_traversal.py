@@ -279,7 +279,7 @@ def test_parameter_checks():
     ('wait_for_topics', 'place_fingerprint'),
     ('sensor_qos', 'reliable'), ('beams', 36), ('range_noise', 0.01),
     ('corridor_half_width', 1.5), ('range_max', 20.0), ('image_encoding', 'bgr8'),
-    ('frame_id', 'sonar')])
+    ('image_transport', 'compressed'), ('frame_id', 'sonar')])
 def test_startup_parameters_are_rejected_at_runtime(name, value):
     with node_in_private_context(Traversal) as tr:
         assert_read_at_startup(tr, name, value)

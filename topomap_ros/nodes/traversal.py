@@ -11,11 +11,13 @@ Modes (parameter ``mode``)
     nearest walls at a free-disc radius drawn from the place's sonar recordings (dead ends
     and corners such as the spur places 8 and 10 read like the end of a corridor: left,
     front and right walls) — and, with the first of them and the same stamp, one of the
-    place's panoramas on ``camera/panorama``. The place detector has to find the places
-    in the scans itself. One scan per tick of ``rate`` Hz, at most: with ``sensor_qos``
-    reliable the robot waits while a reader is a QoS depth of scans (or panoramas) behind
-    acknowledging, as a bag replay does (below), so a detector on a busy computer gets
-    every scan late rather than some never.
+    place's panoramas on ``camera/panorama`` (with ``image_transport: compressed``, as a
+    PNG on ``camera/panorama/compressed``, for a detector that reads the compressed
+    transport; lossless, so the histograms are the same). The place detector has to find
+    the places in the scans itself. One scan per tick of ``rate`` Hz, at most: with
+    ``sensor_qos`` reliable the robot waits while a reader is a QoS depth of scans (or
+    panoramas) behind acknowledging, as a bag replay does (below), so a detector on a
+    busy computer gets every scan late rather than some never.
 ``fingerprints``
     The paper's protocol: no sensors; one database fingerprint of kind ``kind`` per visit
     (sampled with ``wean_hall.sample_fingerprints``) directly on ``place_fingerprint``,
@@ -77,7 +79,8 @@ Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start
 (while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every other
 parameter is read at start-up — the walk and its sampling (``mode``, ``seed``, ``length``,
 ``start``, ``scans_between_places``, ``scans_at_place``, ``kind``, ``beams``,
-``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``, ``frame_id``), the bag
+``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``,
+``image_transport``, ``frame_id``), the bag
 (``bag_path``, ``playback_rate``), the publishers (``sensor_qos``) and
 ``wait_for_subscribers``; a runtime change to another value is rejected with the reason
 ``<name> is read at start-up; restart the node to change it``. Invalid values are
@@ -125,6 +128,8 @@ __all__ = ['Traversal', 'main', 'MODES']
 
 MODES = ('sensors', 'fingerprints', 'bag')
 ENCODINGS = conv.WRITE_ENCODINGS
+#: Values of ``image_transport`` (sensors mode), as image_transport names them.
+IMAGE_TRANSPORTS = ('raw', 'compressed')
 
 # Replayed topics: relative name -> (message class, QoS factory key).
 _BAG_TOPICS = {
@@ -202,6 +207,9 @@ class Traversal(Node):
                                             lo=0.3, hi=5.0))
         p('range_max', 10.0, _desc('sonar range_max [m]', lo=3.0, hi=100.0))
         p('image_encoding', 'rgb8', _desc('encoding of camera/panorama', choices=ENCODINGS))
+        p('image_transport', 'raw', _desc('panoramas (sensors mode) on camera/panorama (raw) '
+                                          'or as PNG on camera/panorama/compressed '
+                                          '(compressed)', choices=IMAGE_TRANSPORTS))
         p('frame_id', 'base_link', _desc('frame of the sonar ring and the camera'))
         warn_undeclared_overrides(self)      # a typo also when a value is bad
 
@@ -210,7 +218,7 @@ class Traversal(Node):
             'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'ack_timeout',
             'wait_for_subscribers', 'wait_for_topics', 'start_delay', 'exit_when_done',
             'drain_time', 'sensor_qos', 'beams', 'range_noise', 'corridor_half_width',
-            'range_max', 'image_encoding', 'frame_id')}
+            'range_max', 'image_encoding', 'image_transport', 'frame_id')}
         problem = self._check(self._params)
         if problem:
             raise InputError(problem)
@@ -245,10 +253,14 @@ class Traversal(Node):
         mode = prm['mode']
         if mode == 'sensors':
             self._pub_scan = self._publisher(LaserScan, 'sonar/scan', sensor_qos)
-            self._pub_image = self._publisher(Image, 'camera/panorama', sensor_qos)
+            self._image_topic = ('camera/panorama/compressed'
+                                 if prm['image_transport'] == 'compressed'
+                                 else 'camera/panorama')
+            self._pub_image = self._publisher(_BAG_TOPICS[self._image_topic],
+                                              self._image_topic, sensor_qos)
             self._main_topic = 'sonar/scan'
             self._pace('sonar/scan', self._pub_scan, sensor_qos)
-            self._pace('camera/panorama', self._pub_image, sensor_qos)
+            self._pace(self._image_topic, self._pub_image, sensor_qos)
             self._plan = self._paced(self._sensor_plan())
             period = 1.0 / prm['rate']
         elif mode == 'fingerprints':
@@ -281,6 +293,9 @@ class Traversal(Node):
             return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
         if prm['image_encoding'] not in ENCODINGS:
             return f'image_encoding must be rgb8 or bgr8, got {prm["image_encoding"]!r}'
+        if prm['image_transport'] not in IMAGE_TRANSPORTS:
+            return (f'image_transport must be raw or compressed, got '
+                    f'{prm["image_transport"]!r}')
         if prm['mode'] == 'bag' and not prm['bag_path']:
             return 'mode bag needs bag_path'
         if prm['mode'] == 'fingerprints':
@@ -387,9 +402,14 @@ class Traversal(Node):
                 s = gvg.meet_point_scan(radius, dirs, seed=rng, **common)
                 if k == 0:
                     self._publish_true_place(place)
-                    self._pub_image.publish(conv.image_to_msg(
-                        image, encoding=prm['image_encoding'], stamp=stamp, frame_id=frame))
-                    self._windows['camera/panorama'].unacked += 1
+                    if prm['image_transport'] == 'compressed':   # PNG: the same histogram
+                        msg = conv.compressed_image_to_msg(image, codec='png', stamp=stamp,
+                                                           frame_id=frame)
+                    else:
+                        msg = conv.image_to_msg(image, encoding=prm['image_encoding'],
+                                                stamp=stamp, frame_id=frame)
+                    self._pub_image.publish(msg)
+                    self._windows[self._image_topic].unacked += 1
                     self.diag.count('panoramas_published')
                 self._publish_scan(s, stamp, frame)
                 yield
