@@ -100,9 +100,10 @@ _CODEC_NAMES = COMPRESSED_CODECS + ('jpg',)
 class ImageEncodingError(InputError):
     """An image in an encoding or a compressed format the conversions do not read.
 
-    Raised instead of a plain :class:`InputError` when the image may well be intact, only
-    not 8-bit colour (``mono8``, a 16-bit PNG) or of another codec: a node tells the
-    two apart (``bad_image_encoding`` vs. ``bad_image``).
+    Raised instead of a plain :class:`~topomap_ros.core.errors.InputError` when the
+    image may well be intact, only not 8-bit colour (``mono8``, a 16-bit PNG) or of
+    another codec: a node tells the two apart (``bad_image_encoding`` vs.
+    ``bad_image``).
     """
 
 
