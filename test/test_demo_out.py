@@ -287,6 +287,19 @@ def test_the_picture_matches_the_map_to_the_truth_as_the_accuracy_does(tmp_path,
         assert np.isnan(res.accuracy) == (matching is None)
 
 
+def test_the_report_names_the_place_each_vertex_is_matched_to():
+    # before: vertex numbers only, unrelated to the places' of the truth
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B', 2: 'B'}, 'label')
+    res = demo.PipelineResult(
+        ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 1, 2, 1, 0]),
+        true_places=[7, 4, 4, 4, 7], fingerprints=5, seconds=1.0)
+    lines = [line for line in demo._describe(res).splitlines() if 'vertex' in line]
+    assert [line.split('place')[1].split()[0] for line in lines] == ['7', '4', '-']
+    res.true_places = [7, 4]                         # a truth short of visits: no matching
+    assert 'place' not in demo._describe(res).split('edges:')[0]
+
+
 def test_mapper_without_a_report_is_not_done():
     assert not demo.mapper_done({}, {}, idle=True)
     assert not demo.mapper_done({}, {'fingerprints_published': '0'}, idle=False)

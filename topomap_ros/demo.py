@@ -763,9 +763,13 @@ def _describe(res: PipelineResult) -> str:
              f'{len(data["assignment"])} fingerprints, weight {_num(data.get("weight"))}, '
              f'consistency {_num(data.get("consistency"))})']
     from topomap_ros.nodes.markers import label_summary  # noqa: PLC0415
+    # the place each vertex is matched to, as the accuracy and the picture have it
+    # ("-": none, e.g. the second half of a split place)
+    matching = res.matching
     for v in sorted(G.nodes):
+        place = '' if matching is None else f'place {matching.get(v, "-"):>2}   '
         lines.append(f'  vertex {v:>3}: {label_summary(G.nodes[v]["label"]):>22}   '
-                     f'visits {data["assignment"].count(v):>3}   '
+                     f'visits {data["assignment"].count(v):>3}   {place}'
                      f'neighbours {sorted(G[v])}')
     lines.append('  edges: ' + ' '.join(f'{u}-{v}' for u, v in sorted(
         tuple(sorted(e)) for e in G.edges)))
