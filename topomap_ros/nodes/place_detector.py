@@ -94,10 +94,9 @@ Live (a change applies from the next message on): ``tolerance``, ``min_range``,
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
 Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
 ``sensor_qos`` and ``image_transport`` (shape the subscriptions), ``enter_after`` /
-``exit_after``,
-``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime change to
-another value is rejected with the reason ``<name> is read at start-up; restart the node
-to change it``. Invalid values are rejected with a reason too.
+``exit_after``, ``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime
+change to another value is rejected with the reason ``<name> is read at start-up;
+restart the node to change it``. Invalid values are rejected with a reason too.
 
 Run::
 
