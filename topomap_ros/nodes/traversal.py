@@ -25,8 +25,9 @@ Modes (parameter ``mode``)
 ``bag``
     Replays ``bag_path`` (a rosbag2 directory, or one ``.db3`` / ``.mcap`` file): its
     ``place_fingerprint``, ``sonar/scan``, ``camera/panorama``,
-    ``camera/panorama/compressed`` (a robot's image_transport stream, for a place detector
-    with ``image_transport: compressed``) and ``traversal/true_place`` messages, in recorded order and at recorded speed times ``playback_rate``
+    ``camera/panorama/compressed`` (a robot's image_transport stream, for a place
+    detector with ``image_transport: compressed``) and ``traversal/true_place``
+    messages, in recorded order and at recorded speed times ``playback_rate``
     (0 = as fast as possible). Make bags with ``python -m topomap_ros.bag synth|record``
     (see :mod:`topomap_ros.bag`). A recorded topic is replayed on the relative name it
     ends in (``/robot1/place_fingerprint`` on ``place_fingerprint``); of several (two
@@ -53,15 +54,16 @@ visit, published just before the visit's sensor data or fingerprint.
 With ``wait_for_subscribers`` (default) nothing is published until the main output
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` in fingerprints mode; in bag mode
 ``sonar/scan`` if the bag holds scans, else ``place_fingerprint``, else the first of
-``camera/panorama``, ``camera/panorama/compressed`` and ``traversal/true_place`` it holds) and every topic of
-``wait_for_topics`` (space-separated; config/traversal.yaml names ``place_fingerprint``,
-so that in sensors mode the mapper behind the detector is up too) have a subscriber (on
-the node's own topics, one its publisher has matched: compatible QoS, discovery done), plus
-``start_delay`` seconds for the other endpoints to match, and until every other reader the
-graph lists on the node's topics (a detector's ``camera/panorama`` reader, a client's
-``traversal/true_place`` one) is matched too, for at most 5 s. After the last visit the node
-logs ``traversal finished`` and stays alive (late subscribers still see it in the graph);
-with ``exit_when_done`` it exits 0 after ``drain_time`` seconds.
+``camera/panorama``, ``camera/panorama/compressed`` and ``traversal/true_place`` it
+holds) and every topic of ``wait_for_topics`` (space-separated; config/traversal.yaml
+names ``place_fingerprint``, so that in sensors mode the mapper behind the detector is
+up too) have a subscriber (on the node's own topics, one its publisher has matched:
+compatible QoS, discovery done), plus ``start_delay`` seconds for the other endpoints to
+match, and until every other reader the graph lists on the node's topics (a detector's
+``camera/panorama`` reader, a client's ``traversal/true_place`` one) is matched too, for
+at most 5 s. After the last visit the node logs ``traversal finished`` and stays alive
+(late subscribers still see it in the graph); with ``exit_when_done`` it exits 0 after
+``drain_time`` seconds.
 
 ``sensor_qos`` is the QoS of ``sonar/scan`` and ``camera/panorama`` (also when replayed,
 with ``camera/panorama/compressed``):
@@ -76,15 +78,14 @@ counted on ``/diagnostics`` (``problem/incompatible_qos``).
 Parameters
 ----------
 Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start_delay``
-(while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every other
-parameter is read at start-up — the walk and its sampling (``mode``, ``seed``, ``length``,
-``start``, ``scans_between_places``, ``scans_at_place``, ``kind``, ``beams``,
-``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``,
-``image_transport``, ``frame_id``), the bag
-(``bag_path``, ``playback_rate``), the publishers (``sensor_qos``) and
-``wait_for_subscribers``; a runtime change to another value is rejected with the reason
-``<name> is read at start-up; restart the node to change it``. Invalid values are
-rejected with a reason too.
+(while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every
+other parameter is read at start-up — the walk and its sampling (``mode``, ``seed``,
+``length``, ``start``, ``scans_between_places``, ``scans_at_place``, ``kind``,
+``beams``, ``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``,
+``image_transport``, ``frame_id``), the bag (``bag_path``, ``playback_rate``), the
+publishers (``sensor_qos``) and ``wait_for_subscribers``; a runtime change to another
+value is rejected with the reason ``<name> is read at start-up; restart the node to
+change it``. Invalid values are rejected with a reason too.
 
 Run::
 
