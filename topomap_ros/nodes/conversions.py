@@ -192,6 +192,16 @@ def fingerprint_from_msg(msg: Float32MultiArray) -> tuple[str, np.ndarray]:
 
 # --------------------------------------------------------------------------- images
 
+def _rgb_image(image_rgb: np.ndarray) -> np.ndarray:
+    """``image_rgb`` as an array, checked to be a non-empty (H, W, 3) uint8 image."""
+    img = np.asarray(image_rgb)
+    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
+        raise InputError(f'image must have shape (H, W, 3), got {img.shape}')
+    if img.dtype != np.uint8:
+        raise InputError(f'image must be uint8, got {img.dtype}')
+    return img
+
+
 def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
                  frame_id: str = '') -> Image:
     """Pack an RGB ``uint8`` image into a sensor_msgs/Image.
@@ -214,11 +224,7 @@ def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
     InputError
         On a wrong shape/dtype or an unsupported encoding.
     """
-    img = np.asarray(image_rgb)
-    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
-        raise InputError(f'image must have shape (H, W, 3), got {img.shape}')
-    if img.dtype != np.uint8:
-        raise InputError(f'image must be uint8, got {img.dtype}')
+    img = _rgb_image(image_rgb)
     if encoding == 'bgr8':
         img = img[:, :, ::-1]
     elif encoding != 'rgb8':
@@ -323,11 +329,7 @@ def compressed_image_to_msg(image_rgb: np.ndarray, *, codec: str = 'jpeg',
     """
     import cv2
 
-    img = np.asarray(image_rgb)
-    if img.ndim != 3 or img.shape[2] != 3 or img.shape[0] == 0 or img.shape[1] == 0:
-        raise InputError(f'image must have shape (H, W, 3), got {img.shape}')
-    if img.dtype != np.uint8:
-        raise InputError(f'image must be uint8, got {img.dtype}')
+    img = _rgb_image(image_rgb)
     if codec == 'jpeg':
         if not 1 <= jpeg_quality <= 100:
             raise InputError(f'jpeg_quality must be 1..100, got {jpeg_quality}')
