@@ -273,6 +273,27 @@ def test_compressed_image_from_msg_errors():
         CompressedImage(format='image/png', data=bytes(good.data))).shape == (4, 5, 3)
 
 
+def _png_claiming(width: int, height: int) -> bytes:
+    """An 8x8 PNG whose header (CRC fixed) claims ``width`` x ``height`` pixels."""
+    import struct
+    import zlib
+
+    import cv2
+    png = bytearray(cv2.imencode('.png', np.zeros((8, 8, 3), np.uint8))[1].tobytes())
+    png[16:24] = struct.pack('>II', width, height)
+    png[29:33] = struct.pack('>I', zlib.crc32(bytes(png[12:29])))
+    return bytes(png)
+
+
+def test_compressed_image_from_msg_turns_opencvs_refusal_into_an_input_error():
+    # a header claiming more than OpenCV's pixel limit (2**30): cv2.imdecode raises
+    # cv2.error, which escaped and stopped the node; now a bad_image like any undecodable
+    with pytest.raises(InputError, match='cannot be decoded') as err:
+        conv.compressed_image_from_msg(CompressedImage(format='png',
+                                                       data=_png_claiming(40000, 30000)))
+    assert not isinstance(err.value, conv.ImageEncodingError)
+
+
 def test_compressed_image_to_msg_errors():
     with pytest.raises(InputError, match='shape'):
         conv.compressed_image_to_msg(np.zeros((4, 5), np.uint8))

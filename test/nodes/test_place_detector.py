@@ -273,6 +273,18 @@ def test_colour_fingerprint_from_a_compressed_panorama(harness, codec):
     assert det.diag.counts('images_received') == 1 and det.diag.problems() == {}
 
 
+def _png_claiming(width: int, height: int) -> bytes:
+    """An 8x8 PNG whose header (CRC fixed) claims ``width`` x ``height`` pixels."""
+    import struct
+    import zlib
+
+    import cv2
+    png = bytearray(cv2.imencode('.png', np.zeros((8, 8, 3), np.uint8))[1].tobytes())
+    png[16:24] = struct.pack('>II', width, height)
+    png[29:33] = struct.pack('>I', zlib.crc32(bytes(png[12:29])))
+    return bytes(png)
+
+
 def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness):
     import cv2
     det = _detector(harness, kind='colour', image_transport='compressed', image_timeout=0.3,
@@ -289,7 +301,9 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     bad_image = [CompressedImage(header=png.header, format='jpeg'),        # empty
                  CompressedImage(header=png.header, format='png', data=b'no image'),
                  CompressedImage(header=png.header, format=png.format,     # truncated
-                                 data=bytes(png.data)[:64])]
+                                 data=bytes(png.data)[:64]),
+                 CompressedImage(header=png.header, format='png',          # cv2.error
+                                 data=_png_claiming(40000, 30000))]
     bad_encoding = [
         encoded(np.zeros((64, 512, 3), np.uint16), '.png', 'rgb16; png compressed bgr16'),
         encoded(np.zeros((64, 512), np.uint8), '.jpg', 'mono8; jpeg compressed mono8'),
@@ -298,7 +312,7 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     for msg in bad_image + bad_encoding + [conv.compressed_image_to_msg(img[:, :256],
                                                                         stamp=now)]:
         pub.publish(msg)
-    assert harness.spin_until(lambda: det.diag.problems('bad_image') == 3
+    assert harness.spin_until(lambda: det.diag.problems('bad_image') == 4
                               and det.diag.problems('bad_image_encoding') == 3
                               and det.diag.problems('bad_image_size') == 1)
     # this visit had only bad images: dropped after image_timeout
@@ -311,7 +325,7 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     _visit(harness, 1.2, 3, stamp=stamp)
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
     assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
-    assert det.diag.problems('bad_image') == 3 and det.diag.problems('bad_image_encoding') == 3
+    assert det.diag.problems('bad_image') == 4 and det.diag.problems('bad_image_encoding') == 3
 
 
 def test_the_compressed_topic_follows_the_remapped_base_topic():

@@ -403,7 +403,8 @@ def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
         pattern, e.g. ``h264``, only if the data does not decode either), or the image is
         not 8-bit colour (grey, a 16-bit PNG).
     InputError
-        If the data is empty or OpenCV cannot decode it (corrupt, truncated).
+        If the data is empty or OpenCV cannot decode it (corrupt, truncated, or a header
+        claiming more pixels than OpenCV decodes: its ``cv2.error`` does not escape).
     """
     import cv2
 
@@ -412,7 +413,12 @@ def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
         if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
     if raw.size == 0:
         raise InputError(f'empty compressed image (format {msg.format!r}, no data)')
-    img = cv2.imdecode(raw, cv2.IMREAD_UNCHANGED)
+    try:
+        img = cv2.imdecode(raw, cv2.IMREAD_UNCHANGED)
+    except cv2.error as err:    # e.g. a header claiming more than CV_IO_MAX_IMAGE_PIXELS
+        reason = getattr(err, 'err', '') or str(err).strip() or 'cv2.error'
+        raise InputError(f'compressed image of {raw.size} bytes (format {msg.format!r}) '
+                         f'cannot be decoded: OpenCV refused it ({reason})') from None
     if (img is None or img.size == 0) and not known:
         raise ImageEncodingError(f'compressed image format {msg.format!r} is not read '
                                  f'(and its {raw.size} bytes are no image OpenCV decodes): '
