@@ -123,6 +123,9 @@ KNOWN_TOPIC_TYPES = {
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
+#: The sensor topics: best effort (sensor data QoS) unless every publisher is reliable.
+SENSOR_TOPICS = ('sonar/scan', 'camera/panorama', 'camera/panorama/compressed')
+
 _KIND_ALIASES = {
     'sonar': 'sonar_radius',
     'colour': 'rgb_hist_5x5x5',
@@ -498,7 +501,9 @@ def _subscription_qos(node, relative: str, name: str):
     from topomap_ros.nodes import conversions as conv
 
     rel = relative.strip('/')
-    if rel in ('sonar/scan', 'camera/panorama'):
+    # the package's name for it, also namespaced (as record types it: /robot1/sonar/scan)
+    rel = next((key for key in KNOWN_TOPIC_TYPES if topic_matches(rel, key)), rel)
+    if rel in SENSOR_TOPICS:
         qos = conv.sensor_qos(reliable=False)
     elif rel in ('topological_map', 'topological_map/markers'):
         qos = conv.map_qos()

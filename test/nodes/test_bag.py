@@ -1236,3 +1236,27 @@ def test_a_bag_of_compressed_panoramas_replays_into_a_compressed_detector(tmp_pa
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('typed', ['camera/panorama/compressed', '/robot1/sonar/scan',
+                                   'robot1/camera/panorama'])
+def test_record_subscribes_a_sensor_topic_best_effort_before_its_publisher_is_up(typed):
+    # a recorder started before the camera: it knew the compressed panorama's type but
+    # subscribed reliably, so a best-effort (sensor data) camera was never matched and the
+    # bag held no panorama; a namespaced sensor topic fared the same
+    from rclpy.qos import ReliabilityPolicy
+
+    from _ros_spin import private_context
+    with private_context() as ctx:
+        node = rclpy.create_node('h13_recorder', context=ctx)
+        try:
+            name = '/' + typed.strip('/')
+            qos = bag._subscription_qos(node, typed, name)
+            assert qos.reliability == ReliabilityPolicy.BEST_EFFORT
+            # the other topics keep theirs
+            assert bag._subscription_qos(node, '/robot1/place_fingerprint',
+                                         '/robot1/place_fingerprint').reliability == \
+                ReliabilityPolicy.RELIABLE
+        finally:
+            node.destroy_node()
