@@ -344,6 +344,23 @@ def test_the_compressed_topic_follows_the_remapped_base_topic():
             det.destroy_node()
 
 
+def test_the_panorama_topic_named_in_warnings_is_the_one_subscribed():
+    # a remapping of the compressed topic itself applies to the subscription; the start-up
+    # log and the missing_image warnings named the unremapped /camera/panorama/compressed
+    with private_context() as ctx:
+        det = PlaceDetector(context=ctx, cli_args=['--ros-args', '-r',
+                                                   'camera/panorama/compressed:=/cam/compressed'],
+                            parameter_overrides=[Parameter('kind', value='colour'),
+                                                 Parameter('image_transport',
+                                                           value='compressed')])
+        try:
+            topics = {s.topic_name: s.msg_type for s in det.subscriptions}
+            assert topics.get('/cam/compressed') is CompressedImage
+            assert det._image_lag() == 'no panorama received yet on /cam/compressed'
+        finally:
+            det.destroy_node()
+
+
 def test_the_panorama_is_paired_with_the_first_meet_scan_when_enter_after_is_2(harness):
     # the visit's radius is the first meet scan's, so is the stamp the image must match;
     # before, the second scan's stamp (0.4 s later) missed the panorama: dropped

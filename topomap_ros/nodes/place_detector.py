@@ -251,10 +251,13 @@ class PlaceDetector(Node):
             '/compressed' if prm['image_transport'] == 'compressed' else '')
         if self.kind != 'sonar':
             if prm['image_transport'] == 'compressed':
-                self._subscribe(CompressedImage, self._image_topic,
-                                self._on_compressed_image, qos)
+                sub = self._subscribe(CompressedImage, self._image_topic,
+                                      self._on_compressed_image, qos)
             else:
-                self._subscribe(Image, 'camera/panorama', self._on_image, qos)
+                sub = self._subscribe(Image, 'camera/panorama', self._on_image, qos)
+            # the name subscribed: a remapping of the transport's topic itself
+            # (camera/panorama/compressed:=...) applies to it too
+            self._image_topic = sub.topic_name
             self.create_timer(0.05, self._expire_pending)
         if prm['hold_unmatched'] > 0:
             self.create_timer(_HOLD_CHECK, self._send_held)
@@ -290,7 +293,7 @@ class PlaceDetector(Node):
         result, self._params = parameter_change(self._params, params, self._check)
         return result
 
-    def _subscribe(self, msg_type, topic: str, callback, qos) -> None:
+    def _subscribe(self, msg_type, topic: str, callback, qos):
         """Subscribe; incompatible publishers and lost samples are counted as problems."""
         hint = ('sensor_data' if self._params['sensor_qos'] == 'reliable' else 'reliable')
 
@@ -306,10 +309,12 @@ class PlaceDetector(Node):
 
         try:
             events = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
-            self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
+            return self.create_subscription(msg_type, topic, callback, qos,
+                                            event_callbacks=events)
         except UnsupportedEventTypeError:  # the RMW cannot report lost messages
             events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
-            self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
+            return self.create_subscription(msg_type, topic, callback, qos,
+                                            event_callbacks=events)
 
     # ------------------------------------------------------------------ callbacks
     def _stamp(self, header) -> float:
