@@ -37,6 +37,7 @@ def generate_launch_description() -> LaunchDescription:
     length = LaunchConfiguration('length')
     kind = LaunchConfiguration('kind')
     out = LaunchConfiguration('out')
+    image_transport = LaunchConfiguration('image_transport')
     client = Node(
         package='topomap_ros',
         executable='demo_client',
@@ -56,6 +57,10 @@ def generate_launch_description() -> LaunchDescription:
                                           'colour histogram or both'),
         DeclareLaunchArgument('out', default_value='out/demo_map.png',
                               description='PNG picture of the map next to the ground truth'),
+        DeclareLaunchArgument('image_transport', default_value='raw',
+                              choices=['raw', 'compressed'],
+                              description='panoramas on camera/panorama (raw) or as PNG on '
+                                          'camera/panorama/compressed (compressed)'),
         Node(
             package='topomap_ros',
             executable='mapper',
@@ -72,7 +77,8 @@ def generate_launch_description() -> LaunchDescription:
             name='place_detector',
             output='screen',
             parameters=[os.path.join(config, 'place_detector.yaml'),
-                        {'kind': ParameterValue(kind, value_type=str)}],
+                        {'kind': ParameterValue(kind, value_type=str),
+                         'image_transport': ParameterValue(image_transport, value_type=str)}],
         ),
         Node(
             package='topomap_ros',
@@ -83,6 +89,7 @@ def generate_launch_description() -> LaunchDescription:
                         {'mode': 'sensors',
                          'seed': ParameterValue(seed, value_type=int),
                          'length': ParameterValue(length, value_type=int),
+                         'image_transport': ParameterValue(image_transport, value_type=str),
                          # the demo's speed: 200 scans/s, 40 visits/s
                          'rate': 200.0,
                          # all nodes start at once: the config's wait_for_topics holds

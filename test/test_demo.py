@@ -33,11 +33,32 @@ def test_demo_runs_and_writes_picture(tmp_path):
     assert png.is_file() and png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+def test_demo_with_compressed_panoramas(tmp_path):
+    # the traversal publishes PNGs on camera/panorama/compressed, the detector decodes
+    # them: lossless, so one colour fingerprint per visit as from raw panoramas
+    proc = subprocess.run(
+        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '3', '--length', '20',
+         '--kind', 'colour', '--image-transport', 'compressed', '--logs', str(tmp_path),
+         '--out', str(tmp_path / 'm.svg')],
+        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'fingerprints: 20 for 20 visits (one per visit)' in proc.stdout
+    assert 'kind rgb_hist_5x5x5' in proc.stdout
+    assert (tmp_path / 'm.svg').read_bytes().startswith(b'<?xml')
+    log = (tmp_path / 'place_detector.log').read_text()
+    assert 'panoramas from /camera/panorama/compressed' in log
+
+
 def test_demo_bad_arguments_exit_2():
     proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--n', '4'],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert 'odd' in proc.stderr and 'Traceback' not in proc.stderr
+    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--mode', 'fingerprints',
+                           '--image-transport', 'compressed'],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and 'Traceback' not in proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and 'needs --mode sensors' in proc.stderr
 
 
 def test_demo_unwritable_picture_is_one_line_and_exit_2_before_the_run(tmp_path):

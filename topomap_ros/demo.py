@@ -584,7 +584,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
                  log_dir: str | os.PathLike | None = None,
                  mapper_args: list[str] | None = None,
-                 start_delay: float = 1.5, reinduce: bool = False) -> PipelineResult:
+                 start_delay: float = 1.5, reinduce: bool = False,
+                 image_transport: str = 'raw') -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     The client part (after the traversal has exited) is :func:`run_client`.
@@ -621,6 +622,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         in ``PipelineResult.online_map_data``. The mapper's idle re-induction is off
         here (``reinduce_idle`` 0, unless ``mapper_args`` set it), so the online map is
         the filter's whatever the timing.
+    image_transport : {'raw', 'compressed'}
+        Sensors mode: the panoramas on ``camera/panorama``, or as PNG on
+        ``camera/panorama/compressed`` (traversal and place detector alike).
 
     Returns
     -------
@@ -636,6 +640,12 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     kind_alias = _KIND_ALIAS.get(kind, kind)
     if rate is None:
         rate = 200.0 if mode == 'sensors' else 50.0
+    if image_transport not in ('raw', 'compressed'):
+        raise ValueError(f'image_transport must be raw or compressed, got {image_transport!r}')
+    if image_transport != 'raw' and mode != 'sensors':
+        raise ValueError('image_transport compressed needs sensors mode (the only one with '
+                         'panoramas)')
+    transport = ['-p', f'image_transport:={image_transport}']
 
     procs: dict[str, subprocess.Popen] = {}
     files = {}
@@ -670,7 +680,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                 '-p', 'wait_for_subscribers:=true',
                 '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
         if mode == 'sensors':
-            trav += ['-p', 'mode:=sensors']
+            trav += ['-p', 'mode:=sensors', *transport]
         elif mode == 'fingerprints':
             trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={kind_alias}']
         elif mode == 'bag':
@@ -691,7 +701,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             # detector -> mapper first (checked from the mapper's side), then the walk.
             start('mapper', mapper_cmd)
             start('place_detector', ['--ros-args', '--params-file',
-                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}'])
+                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}',
+                                     *transport])
             if not spin_until(lambda: client.mapper_up() and client.mapper_diag.get(
                     'fingerprint_publishers', '0') not in ('0', ''), deadline):
                 result.problem = not_up('the mapper and the place detector')
@@ -821,6 +832,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
                     help='fingerprint kind (default both: sonar radius + colour histogram)')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
+    ap.add_argument('--image-transport', choices=('raw', 'compressed'), default='raw',
+                    help='sensors mode: panoramas raw (default) or as PNG on '
+                         'camera/panorama/compressed, which the detector decodes')
     # the traversal node's range: past it the node would refuse the rate after start-up
     ap.add_argument('--rate', type=float_arg(lambda r: MIN_RATE <= r <= MAX_RATE,
                                              f'a rate in [{MIN_RATE:g}, {MAX_RATE:g}]'),
@@ -840,7 +854,11 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; exit code 0 when a map was received."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.image_transport != 'raw' and args.mode != 'sensors':
+        parser.error(f'--image-transport {args.image_transport} needs --mode sensors (the '
+                     f'only one with panoramas)')
     if not _check_out(args.out, 'demo'):
         return 2
     if args.logs is not None and not _check_logs(args.logs):
@@ -853,7 +871,8 @@ def main(argv: list[str] | None = None) -> int:
             res = run_pipeline(seed=args.seed, length=args.length, kind=args.kind,
                                mode=args.mode, rate=args.rate, n=args.n,
                                particles=args.particles, timeout=args.timeout,
-                               log_dir=args.logs, reinduce=not args.online)
+                               log_dir=args.logs, reinduce=not args.online,
+                               image_transport=args.image_transport)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
