@@ -328,37 +328,33 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     assert det.diag.problems('bad_image') == 4 and det.diag.problems('bad_image_encoding') == 3
 
 
-def test_the_compressed_topic_follows_the_remapped_base_topic():
-    # as image_transport: remapping camera/panorama moves camera/panorama/compressed too
+def _compressed_subscriptions(*remaps: str) -> tuple[dict, str]:
+    """The topics a compressed colour detector subscribes with ``remaps``, and its lag text."""
+    args = ['--ros-args'] + [a for r in remaps for a in ('-r', r)]
     with private_context() as ctx:
-        det = PlaceDetector(context=ctx, cli_args=['--ros-args', '-r', '__ns:=/robot1', '-r',
-                                                   'camera/panorama:=cam/pano'],
+        det = PlaceDetector(context=ctx, cli_args=args,
                             parameter_overrides=[Parameter('kind', value='colour'),
                                                  Parameter('image_transport',
                                                            value='compressed')])
         try:
-            topics = {s.topic_name: s.msg_type for s in det.subscriptions}
-            assert topics.get('/robot1/cam/pano/compressed') is CompressedImage
-            assert not any(t.endswith('pano') for t in topics)
+            return {s.topic_name: s.msg_type for s in det.subscriptions}, det._image_lag()
         finally:
             det.destroy_node()
+
+
+def test_the_compressed_topic_follows_the_remapped_base_topic():
+    # as image_transport: remapping camera/panorama moves camera/panorama/compressed too
+    topics, _ = _compressed_subscriptions('__ns:=/robot1', 'camera/panorama:=cam/pano')
+    assert topics.get('/robot1/cam/pano/compressed') is CompressedImage
+    assert not any(t.endswith('pano') for t in topics)
 
 
 def test_the_panorama_topic_named_in_warnings_is_the_one_subscribed():
     # a remapping of the compressed topic itself applies to the subscription; the start-up
     # log and the missing_image warnings named the unremapped /camera/panorama/compressed
-    with private_context() as ctx:
-        det = PlaceDetector(context=ctx, cli_args=['--ros-args', '-r',
-                                                   'camera/panorama/compressed:=/cam/compressed'],
-                            parameter_overrides=[Parameter('kind', value='colour'),
-                                                 Parameter('image_transport',
-                                                           value='compressed')])
-        try:
-            topics = {s.topic_name: s.msg_type for s in det.subscriptions}
-            assert topics.get('/cam/compressed') is CompressedImage
-            assert det._image_lag() == 'no panorama received yet on /cam/compressed'
-        finally:
-            det.destroy_node()
+    topics, lag = _compressed_subscriptions('camera/panorama/compressed:=/cam/compressed')
+    assert topics.get('/cam/compressed') is CompressedImage
+    assert lag == 'no panorama received yet on /cam/compressed'
 
 
 def test_the_panorama_is_paired_with_the_first_meet_scan_when_enter_after_is_2(harness):
