@@ -26,12 +26,16 @@ from rclpy.node import Node
 
 from topomap_ros.core.errors import InputError
 
-__all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'descriptor', 'parameter_change',
+__all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descriptor',
+           'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
            'run_node', 'start_node', 'shutdown_rclpy']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
+#: Values of ``image_transport`` (the detector's and the traversal's), as image_transport
+#: names its transports: ``camera/panorama`` or ``camera/panorama/compressed``.
+IMAGE_TRANSPORTS = ('raw', 'compressed')
 
 
 def descriptor(text: str, *, lo=None, hi=None, integer: bool = False,

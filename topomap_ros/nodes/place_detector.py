@@ -124,16 +124,14 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
-                                     startup_change, warn_undeclared_overrides)
+from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
+                                     run_node, startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['PlaceDetector', 'main', 'KINDS', 'IMAGE_TRANSPORTS']
+__all__ = ['PlaceDetector', 'main', 'KINDS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
-#: Values of ``image_transport``: the panorama's transport, as image_transport names them.
-IMAGE_TRANSPORTS = ('raw', 'compressed')
 _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
@@ -245,13 +243,13 @@ class PlaceDetector(Node):
         self._pub = self.create_publisher(Float32MultiArray, 'place_fingerprint',
                                           conv.fingerprint_qos())
         self._subscribe(LaserScan, 'sonar/scan', self._on_scan, qos)
-        # as image_transport names a transport's topic: after the resolved (namespaced,
-        # remapped) base topic
-        self._image_topic = self.resolve_topic_name('camera/panorama') + (
-            '/compressed' if prm['image_transport'] == 'compressed' else '')
+        self._image_topic = ''                    # the panoramas' topic, as subscribed
         if self.kind != 'sonar':
             if prm['image_transport'] == 'compressed':
-                sub = self._subscribe(CompressedImage, self._image_topic,
+                # as image_transport names a transport's topic: after the resolved
+                # (namespaced, remapped) base topic
+                sub = self._subscribe(CompressedImage,
+                                      self.resolve_topic_name('camera/panorama') + '/compressed',
                                       self._on_compressed_image, qos)
             else:
                 sub = self._subscribe(Image, 'camera/panorama', self._on_image, qos)

@@ -121,16 +121,14 @@ from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import (SENSOR_QOS_CHOICES, parameter_change, run_node,
-                                     startup_change, warn_undeclared_overrides)
+from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
+                                     run_node, startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES']
 
 MODES = ('sensors', 'fingerprints', 'bag')
 ENCODINGS = conv.WRITE_ENCODINGS
-#: Values of ``image_transport`` (sensors mode), as image_transport names them.
-IMAGE_TRANSPORTS = ('raw', 'compressed')
 
 # Replayed topics: relative name -> (message class, QoS factory key).
 _BAG_TOPICS = {
