@@ -202,6 +202,13 @@ def _rgb_image(image_rgb: np.ndarray) -> np.ndarray:
     return img
 
 
+def _bytes(data: object) -> np.ndarray:
+    """An image message's ``data`` as uint8 (no copy of an ``array.array``)."""
+    if isinstance(data, array.array):
+        return np.frombuffer(memoryview(data).cast('B'), dtype=np.uint8)
+    return np.frombuffer(bytes(data), np.uint8)
+
+
 def image_to_msg(image_rgb: np.ndarray, *, encoding: str = 'rgb8', stamp=None,
                  frame_id: str = '') -> Image:
     """Pack an RGB ``uint8`` image into a sensor_msgs/Image.
@@ -274,8 +281,7 @@ def image_from_msg(msg: Image, *, expected_shape: tuple[int, int] | None = None)
     if step < channels * w:
         raise InputError(f'image step {step} is shorter than {channels} * width = '
                          f'{channels * w} ({enc})')
-    raw = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8) \
-        if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
+    raw = _bytes(msg.data)
     if raw.size != step * h:
         raise InputError(f'image data has {raw.size} bytes, expected step * height = '
                          f'{step} * {h} = {step * h}')
@@ -409,8 +415,7 @@ def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
     import cv2
 
     blue_first, known = _compressed_layout(msg.format)
-    raw = np.frombuffer(memoryview(msg.data).cast('B'), dtype=np.uint8) \
-        if isinstance(msg.data, array.array) else np.frombuffer(bytes(msg.data), np.uint8)
+    raw = _bytes(msg.data)
     if raw.size == 0:
         raise InputError(f'empty compressed image (format {msg.format!r}, no data)')
     try:
