@@ -233,11 +233,18 @@ def _with_text_labels(G: Any) -> Any:
     return H
 
 
-def _read_map(path: str) -> Any:
-    """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes)."""
+def _read_map_meta(path: str) -> tuple[Any, dict[str, Any]]:
+    """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes), with
+    the map JSON's top-level keys (GraphML: its graph keys)."""
     if Path(path).suffix.lower() != '.graphml':
-        return mapio.read_map_json(path)[0]
-    return mapio.read_graphml(path)      # as strict about labels as map JSON
+        return mapio.read_map_json(path)
+    G = mapio.read_graphml(path)         # as strict about labels as map JSON
+    return G, dict(G.graph)
+
+
+def _read_map(path: str) -> Any:
+    """:func:`_read_map_meta`'s map alone."""
+    return _read_map_meta(path)[0]
 
 
 def _fingerprint_space(path: str, fingerprints: np.ndarray) -> Any:
@@ -463,14 +470,6 @@ def _cmd_grams(args: argparse.Namespace) -> int:
         mapio.write_replacing(out, lambda tmp: tmp.write_text(text, encoding='utf-8'),
                               name=f'--out {out}')
     return EXIT_OK
-
-
-def _read_map_meta(path: str) -> tuple[Any, dict[str, Any]]:
-    """:func:`_read_map` with the map JSON's top-level keys (GraphML: its graph keys)."""
-    if Path(path).suffix.lower() != '.graphml':
-        return mapio.read_map_json(path)
-    G = mapio.read_graphml(path)
-    return G, dict(G.graph)
 
 
 def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
