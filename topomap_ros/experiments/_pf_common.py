@@ -309,6 +309,7 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
     else:
         em = fit_emissions(env.database(), scales=label_scales(space))
         path = viterbi(G, em.log_density(X), em.places)
+    oracle_accuracy = partition_accuracy(walk, path)
     return dict(
         variant=variant or kind, kind=kind, seed=seed, length=length, n=n,
         environment=env.name, places=G.number_of_nodes(),
@@ -320,8 +321,8 @@ def run_traversal(kind: str, seed: int, length: int, n: int, params: dict[str, A
         isomorphic=bool(structure_isomorphic(res.graph, truth)),
         hausdorff=res.consistency,
         partition_accuracy=partition_accuracy(walk, res.assignment),
-        oracle_accuracy=partition_accuracy(walk, path),
-        oracle_perfect=bool(partition_accuracy(walk, path) == 1.0),
+        oracle_accuracy=oracle_accuracy,
+        oracle_perfect=bool(oracle_accuracy == 1.0),
         oracle_isomorphic=bool(structure_isomorphic(map_of_assignment(path), truth)),
         log_score=res.log_score, true_log_score=true_score,
         found_ge_true=bool(res.log_score >= true_score - 1e-6),
