@@ -36,6 +36,14 @@ def spin_out(executor, proc, received, timeout: float, *, expected: int | None =
             quiet = time.monotonic()
 
 
+def reap(proc) -> str:
+    """Kill the child ``proc`` if it still runs, then collect it (its one ``communicate``);
+    what it left on stderr."""
+    if proc.poll() is None:
+        proc.kill()
+    return proc.communicate()[1]
+
+
 def assert_read_at_startup(node, name: str, value) -> None:
     """A runtime change of ``name`` to ``value`` is rejected with the start-up reason and
     changes nothing; setting the current value again is accepted (``ros2 param load``)."""

@@ -24,7 +24,7 @@ from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _stalled_import import signalled_during_import  # noqa: E402
-from _ros_spin import spin_out  # noqa: E402
+from _ros_spin import private_context, reap, spin_out, spin_until  # noqa: E402
 
 BIN = Path(sys.executable).parent
 
@@ -262,9 +262,7 @@ def test_a_fast_replay_loses_nothing_at_a_slow_reliable_reader(bag_8000, rate):
     try:
         spin_out(ex, proc, reader.values, 120)    # and whatever is still queued, then strays
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        _, err = proc.communicate()
+        err = reap(proc)
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
@@ -1187,55 +1185,49 @@ def test_a_bag_of_compressed_panoramas_replays_into_a_compressed_detector(tmp_pa
     only = tmp_path / 'images'
     _bad_bag(only, [records[3]] * 2)
 
-    ctx = Context()
-    rclpy.init(context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    node = rclpy.create_node('h12_reader', context=ctx)
-    fingerprints, images = [], []
-    node.create_subscription(Float32MultiArray, 'place_fingerprint',
-                             lambda m: fingerprints.append(conv.fingerprint_from_msg(m)),
-                             conv.fingerprint_qos())
-    reliable = Parameter('sensor_qos', value='reliable')
-    det = PlaceDetector(context=ctx, parameter_overrides=[
-        Parameter('kind', value='colour'), Parameter('image_transport', value='compressed'),
-        reliable])
-    nodes = [node, det]
-    try:
-        for n in nodes:
-            ex.add_node(n)
-        tr = Traversal(context=ctx, parameter_overrides=[
-            Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
-            Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
-            Parameter('wait_for_topics', value='camera/panorama/compressed'), reliable])
-        nodes.append(tr)
-        ex.add_node(tr)
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and not (tr.finished and fingerprints):
-            ex.spin_once(timeout_sec=0.01)
-        assert tr.finished and tr.diag.counts('replayed/camera/panorama/compressed') == 1
-        assert len(fingerprints) == 1 and det.diag.problems() == {}
-        kind, hist = fingerprints[0]
-        assert kind == 'rgb_hist_5x5x5' and np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
-
-        # a bag of compressed panoramas alone: they are its main output
-        node.create_subscription(CompressedImage, 'camera/panorama/compressed',
-                                 images.append, conv.sensor_qos(reliable=True))
-        tr2 = Traversal(context=ctx, parameter_overrides=[
-            Parameter('mode', value='bag'), Parameter('bag_path', value=str(only)),
-            Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
+    with private_context() as ctx:
+        ex = SingleThreadedExecutor(context=ctx)
+        node = rclpy.create_node('h12_reader', context=ctx)
+        fingerprints, images = [], []
+        node.create_subscription(Float32MultiArray, 'place_fingerprint',
+                                 lambda m: fingerprints.append(conv.fingerprint_from_msg(m)),
+                                 conv.fingerprint_qos())
+        reliable = Parameter('sensor_qos', value='reliable')
+        det = PlaceDetector(context=ctx, parameter_overrides=[
+            Parameter('kind', value='colour'), Parameter('image_transport', value='compressed'),
             reliable])
-        nodes.append(tr2)
-        ex.add_node(tr2)
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and not (tr2.finished and len(images) == 2):
-            ex.spin_once(timeout_sec=0.01)
-        assert tr2.finished and len(images) == 2
-        assert images[0].format == pano.format and bytes(images[0].data) == bytes(pano.data)
-    finally:
-        ex.shutdown()
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        nodes = [node, det]
+        try:
+            for n in nodes:
+                ex.add_node(n)
+            tr = Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value=str(out)),
+                Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
+                Parameter('wait_for_topics', value='camera/panorama/compressed'), reliable])
+            nodes.append(tr)
+            ex.add_node(tr)
+            spin_until(ex, lambda: tr.finished and fingerprints, 15)
+            assert tr.finished and tr.diag.counts('replayed/camera/panorama/compressed') == 1
+            assert len(fingerprints) == 1 and det.diag.problems() == {}
+            kind, hist = fingerprints[0]
+            assert kind == 'rgb_hist_5x5x5' and np.allclose(hist, rgb_histogram_3d(img), atol=1e-6)
+
+            # a bag of compressed panoramas alone: they are its main output
+            node.create_subscription(CompressedImage, 'camera/panorama/compressed',
+                                     images.append, conv.sensor_qos(reliable=True))
+            tr2 = Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='bag'), Parameter('bag_path', value=str(only)),
+                Parameter('playback_rate', value=0.0), Parameter('start_delay', value=0.2),
+                reliable])
+            nodes.append(tr2)
+            ex.add_node(tr2)
+            spin_until(ex, lambda: tr2.finished and len(images) == 2, 15)
+            assert tr2.finished and len(images) == 2
+            assert images[0].format == pano.format and bytes(images[0].data) == bytes(pano.data)
+        finally:
+            ex.shutdown()
+            for n in nodes:
+                n.destroy_node()
 
 
 @pytest.mark.ros
@@ -1247,7 +1239,6 @@ def test_record_subscribes_a_sensor_topic_best_effort_before_its_publisher_is_up
     # bag held no panorama; a namespaced sensor topic fared the same
     from rclpy.qos import ReliabilityPolicy
 
-    from _ros_spin import private_context
     with private_context() as ctx:
         node = rclpy.create_node('h13_recorder', context=ctx)
         try:

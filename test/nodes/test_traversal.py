@@ -28,8 +28,8 @@ from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _ros_spin import (  # noqa: E402
-    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_out,
-    spin_until)
+    assert_read_at_startup, node_in_private_context, private_context, reap, spin_for,
+    spin_out, spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -491,9 +491,7 @@ def test_a_simulated_walk_waits_for_a_reliable_reader_that_is_behind():
             time.sleep(10.0)
             spin_out(ex, proc, got, 100, expected=scans)
         finally:
-            if proc.poll() is None:
-                proc.kill()
-            _, err = proc.communicate()
+            err = reap(proc)
             ex.shutdown()
             node.destroy_node()
     assert proc.returncode == 0, err
