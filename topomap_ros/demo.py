@@ -100,13 +100,9 @@ def console_script(name: str) -> str:
 
 def visited_graph(true_places: list[int]) -> nx.Graph:
     """The part of the Wean Hall graph a walk used: its places and traversed corridors."""
+    from topomap_ros.core.pf_oracle import visited_subgraph  # noqa: PLC0415
     from topomap_ros.core.wean_hall import wean_graph  # noqa: PLC0415
-    full = wean_graph()
-    G = nx.Graph()
-    for p in true_places:
-        G.add_node(p, **full.nodes[p])
-    G.add_edges_from((a, b) for a, b in zip(true_places, true_places[1:]) if a != b)
-    return G
+    return visited_subgraph(wean_graph(), true_places)
 
 
 def partition_accuracy(true_places: list[int], assignment: list[int]) -> float:

@@ -36,7 +36,7 @@ from topomap_ros.core._args import float_array
 from topomap_ros.core.errors import InputError
 
 __all__ = ['Emissions', 'fit_emissions', 'viterbi', 'forward_log_likelihood',
-           'vertex_matching', 'partition_accuracy']
+           'vertex_matching', 'partition_accuracy', 'visited_subgraph']
 
 
 class Emissions:
@@ -367,3 +367,44 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     match = vertex_matching(truth, assignment)
     right = sum(1 for t, a in zip(truth, assignment) if a in match and match[a] == t)
     return right / len(truth)
+
+
+def visited_subgraph(G: nx.Graph, walk: Sequence[Hashable]) -> nx.Graph:
+    """The part of ``G`` a walk used: its places and the corridors it traversed.
+
+    This is what a map of the walk's observations can be compared with: places never
+    visited and corridors never walked leave no trace in the observations.
+
+    Parameters
+    ----------
+    G : networkx.Graph
+        The true environment graph.
+    walk : sequence
+        Place of every step; a step that stays at its place adds no edge (no self-loop).
+        Consecutive places are not checked for adjacency in ``G``.
+
+    Returns
+    -------
+    networkx.Graph
+        The visited places with their attributes in ``G`` (in order of first visit) and
+        an edge for every move between two different places.
+
+    Raises
+    ------
+    InputError
+        If a place of the walk is not a node of ``G``.
+
+    Examples
+    --------
+    >>> H = visited_subgraph(nx.cycle_graph(4), [0, 1, 1, 2, 1])
+    >>> sorted(H.nodes), sorted(H.edges)
+    ([0, 1, 2], [(0, 1), (1, 2)])
+    """
+    walk = list(walk)
+    missing = next((p for p in walk if p not in G), None)
+    if missing is not None:
+        raise InputError(f'place {missing!r} of the walk is not a node of the graph')
+    H = nx.Graph()
+    H.add_nodes_from((p, G.nodes[p]) for p in dict.fromkeys(walk))
+    H.add_edges_from((a, b) for a, b in zip(walk, walk[1:]) if a != b)
+    return H
