@@ -1,4 +1,4 @@
-"""The ``topomap`` command: induce maps, compare them, list n-grams, draw maps, run experiments.
+"""The ``topomap`` command: induce, compare, draw and evaluate maps, list n-grams, run experiments.
 
 Commands (a fixed contract: scripts rely on them; README.md, section "The topomap command")::
 
@@ -8,6 +8,7 @@ Commands (a fixed contract: scripts rely on them; README.md, section "The topoma
     topomap isomorphic A.json B.json [--atol TOL]    (or .graphml maps)
     topomap grams --graph G.json --n N [--count] [--out FILE]   (or a .graphml map)
     topomap draw MAP --out PNG [--truth G.json [--true-places FILE]]
+    topomap evaluate MAP --truth G.json [--true-places FILE] [--json]
     topomap experiment NAME [options] | topomap experiment --list
 
 Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
@@ -23,6 +24,7 @@ import argparse
 import contextlib
 import errno
 import importlib
+import json
 import logging
 import math
 import os
@@ -472,10 +474,10 @@ def _cmd_grams(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
-                   ) -> dict[Hashable, Hashable]:
-    """The map vertex -> true place matching of a true-place history and the map's steps."""
-    from topomap_ros.core.pf_oracle import vertex_matching  # noqa: PLC0415
+def _true_steps(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
+                ) -> tuple[list[Hashable], list[Hashable]]:
+    """The true place (a node of ``truth``) and the map vertex of every assigned step, read
+    from the true-places file ``path`` and the map's ``assignment``, checked."""
     assignment = meta.get('assignment')
     if not isinstance(assignment, list) or not assignment:
         hint = (' (the mapper saves it in the JSON file, not in the GraphML one)'
@@ -495,7 +497,14 @@ def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path
     if missing is not None:
         raise InputError(f'{map_path}: "assignment" names {missing!r}, not a vertex of '
                          f'the map')
-    return vertex_matching([by_text[p] for p in places], assignment)
+    return [by_text[p] for p in places], assignment
+
+
+def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
+                   ) -> dict[Hashable, Hashable]:
+    """The map vertex -> true place matching of a true-place history and the map's steps."""
+    from topomap_ros.core.pf_oracle import vertex_matching  # noqa: PLC0415
+    return vertex_matching(*_true_steps(path, G, meta, truth, map_path))
 
 
 def _cmd_draw(args: argparse.Namespace) -> int:
@@ -513,6 +522,85 @@ def _cmd_draw(args: argparse.Namespace) -> int:
              ground_truth=truth, matching=matching, title=args.title, seed=args.seed)
     matched = f', {len(matching)} of its vertices matched to places' if matching else ''
     print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges{matched}')
+    return EXIT_OK
+
+
+def _walk_break(places: Sequence[Hashable], truth: Any) -> int | None:
+    """The first step that moves to a place not adjacent to the previous one, or None."""
+    return next((t for t in range(1, len(places)) if places[t] != places[t - 1]
+                 and not truth.has_edge(places[t - 1], places[t])), None)
+
+
+def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
+    """What ``evaluate`` reports, as its ``--json`` object (ids as the files have them)."""
+    from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
+    from topomap_ros.core.pf_oracle import (partition_accuracy,  # noqa: PLC0415
+                                            vertex_matching, visited_subgraph)
+    G, meta = _read_map_meta(args.map)
+    truth = _read_map(args.truth)
+    report: dict[str, Any] = {
+        'map': {'file': args.map, 'vertices': G.number_of_nodes(),
+                'edges': G.number_of_edges()},
+        'truth': {'file': args.truth, 'places': truth.number_of_nodes(),
+                  'corridors': truth.number_of_edges()},
+        'compared_with': 'whole', 'visited': None, 'isomorphic': None, 'steps': None,
+        'partition_accuracy': None, 'vertices': None}
+    compared = truth
+    if args.true_places:
+        places, assignment = _true_steps(args.true_places, G, meta, truth, args.map)
+        t = _walk_break(places, truth)
+        if t is not None:       # no walk: its "visited part" would have corridors G lacks
+            raise InputError(f'{args.true_places}: steps {t - 1} and {t} are at '
+                             f'{_label_text(places[t - 1])!r} and {_label_text(places[t])!r}, '
+                             f'which are not adjacent in the ground truth')
+        compared = visited_subgraph(truth, places)
+        matching = vertex_matching(places, assignment)
+        visits = {v: 0 for v in G}
+        for v in assignment:
+            visits[v] += 1
+        order = _node_order(G)
+        report.update(
+            compared_with='visited',
+            visited={'places': compared.number_of_nodes(),
+                     'corridors': compared.number_of_edges()},
+            steps=len(places), partition_accuracy=partition_accuracy(places, assignment),
+            vertices=[{'vertex': v, 'place': matching.get(v), 'visits': visits[v]}
+                      for v in sorted(G, key=order.__getitem__)])
+    report['isomorphic'] = structure_isomorphic(G, compared)
+    return report
+
+
+def _evaluation_text(r: dict[str, Any]) -> str:
+    m, t = r['map'], r['truth']
+    lines = [f'map {m["file"]}: {m["vertices"]} vertices, {m["edges"]} edges',
+             f'ground truth {t["file"]}: {t["places"]} places, {t["corridors"]} corridors']
+    if r['visited'] is None:
+        lines.append('no --true-places: the map is compared with the whole ground truth, '
+                     'and there is no partition accuracy')
+        lines.append(f'isomorphic to the whole ground truth: '
+                     f'{"yes" if r["isomorphic"] else "no"}')
+        return '\n'.join(lines)
+    v = r['visited']
+    lines.append(f'visited part of the ground truth (the places and corridors of the true '
+                 f'walk): {v["places"]} places, {v["corridors"]} corridors')
+    lines.append(f'isomorphic to the visited part of the ground truth: '
+                 f'{"yes" if r["isomorphic"] else "no"}')
+    right = round(r['partition_accuracy'] * r['steps'])
+    lines.append(f'partition accuracy: {r["partition_accuracy"]:.3f} '
+                 f'({right} of {r["steps"]} steps)')
+    for row in r['vertices']:       # the place each vertex is matched to, '-' for none
+        place = '-' if row['place'] is None else _label_text(row['place'])
+        lines.append(f'  vertex {_label_text(row["vertex"]):>3}: place {place:>3}   '
+                     f'visits {row["visits"]:>3}')
+    return '\n'.join(lines)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    report = _evaluation(args)
+    if args.json:
+        print(json.dumps(mapio._jsonable(report, 'the evaluation')))
+    else:
+        print(_evaluation_text(report))
     return EXIT_OK
 
 
@@ -549,7 +637,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- parser
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, experiment)."""
+    """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, draw, evaluate,
+    experiment)."""
     parser = _Parser(prog='topomap', description='Topological map induction from n-grams '
                      'of place labels (neighbourhood information of places).')
     parser.add_argument('--version', action='version', version=f'topomap {__version__}')
@@ -649,6 +738,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--title', help='title of the map panel')
     p.add_argument('--seed', type=seed_arg, default=0, help='layout seed (0)')
     p.set_defaults(func=_cmd_draw)
+
+    p = sub.add_parser('evaluate', help='compare a map with the ground truth: structure, '
+                                        'partition accuracy',
+                       description='Evaluate a map (map JSON, or GraphML for a .graphml '
+                                   'name) against the ground-truth graph, as the demo '
+                                   'reports: with --true-places (the true place of every '
+                                   "step of the map's assignment, a label history file of "
+                                   'node ids; consecutive places must be adjacent in the '
+                                   'truth) whether its structure is isomorphic to the '
+                                   'visited part of the truth (the places and corridors the '
+                                   'true walk used), the partition accuracy and the place '
+                                   'each map vertex is matched to; without, whether it is '
+                                   'isomorphic to the whole truth. Exit 0 whatever the '
+                                   'verdict (topomap isomorphic is the exit-status test).')
+    p.add_argument('map', metavar='MAP')
+    p.add_argument('--truth', required=True, metavar='G.json',
+                   help='ground-truth graph (map JSON or GraphML)')
+    p.add_argument('--true-places', metavar='FILE',
+                   help="true place of each of the map's assigned steps (one node id per "
+                        'line, or a JSON list)')
+    p.add_argument('--json', action='store_true',
+                   help='print the result as one JSON object')
+    p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser('experiment', help='run a paper experiment (CSV + PNG)',
                        description='Run one experiment: topomap experiment NAME [options]; '
