@@ -84,15 +84,91 @@ def test_the_fig7_histogram_of_a_sonar_file_is_in_metres(capsys, tmp_path, monke
     assert units == [('fig7 protocol, sonar_radius (env.json)', ' [m]')]
 
 
-def test_ablations_on_a_kind_no_variant_has_say_only_discrete_runs(capsys, tmp_path):
-    doc = _ring(kind='vector', recordings={str(i): [[float(i), 0.0]] for i in range(RING)})
-    code, out, err = _cli(capsys, tmp_path, 'pf-ablations', _write(tmp_path, doc),
-                          '--traversals', '1', '--length', '20')
+def _vectors(**change):
+    """The ring with plain 2-D vectors, far apart per place."""
+    return _ring(kind='vector', recordings={str(i): [[float(i), 0.0], [i + 0.01, 0.0]]
+                                            for i in range(RING)}, **change)
+
+
+def test_ablations_run_the_n_variants_on_the_kind_of_the_file(capsys, tmp_path, monkeypatch):
+    # before: a kind no variant had ran only discrete (with a warning)
+    from topomap_ros.experiments import pf_ablations
+    bars = []
+    monkeypatch.setattr(pf_ablations, 'plot', lambda summaries, path, name: bars.append(
+        (list(summaries), name)))
+    code, out, err = _cli(capsys, tmp_path, 'pf-ablations', _write(tmp_path, _vectors()),
+                          '--traversals', '2', '--length', '20')
     assert code == 0, err
-    assert {r['variant'] for r in _rows(tmp_path / 'out' / 'pf-ablations.csv')} == \
-        {'discrete'}
-    assert 'no variant is of vector_2, the kind of env.json; only the discrete labels run' \
-        in err
+    assert 'warning' not in err
+    rows = _rows(tmp_path / 'out' / 'pf-ablations.csv')
+    ran = {(r['variant'], r['kind'], r['n'], r['objective']) for r in rows}
+    assert ran == {('n1', 'vector_2', '1', 'paper'), ('n3', 'vector_2', '3', 'paper'),
+                   ('paper-n5', 'vector_2', '5', 'paper'),
+                   ('discrete', 'discrete', '5', 'default')}
+    assert len(rows) == 8 and len({r['seed'] for r in rows}) == 2
+    # the plot and the summary lines say the kind the neutral names ran
+    assert bars == [(['discrete', 'n1 (vector_2)', 'n3 (vector_2)', 'paper-n5 (vector_2)'],
+                     'env.json')]
+    for name in ('n1', 'n3', 'paper-n5'):
+        assert f'{name} (env.json, vector_2): isomorphic' in out
+    assert 'discrete (env.json): isomorphic' in out
+
+
+def test_the_n_variants_on_a_file_are_the_wean_hall_named_ones_of_its_kind(capsys, tmp_path):
+    env = _write(tmp_path, _ring())          # sonar: sonar-n1 is n1 there
+    runs = {}
+    for names in (['n1', 'n3'], ['sonar-n1', 'sonar-n3']):
+        code, _, err = _cli(capsys, tmp_path, 'pf-ablations', env, '--variants', *names,
+                            '--traversals', '2', '--length', '20')
+        assert code == 0, err
+        rows = _rows(tmp_path / 'out' / 'pf-ablations.csv')
+        assert [r['variant'] for r in rows] == [names[0]] * 2 + [names[1]] * 2
+        runs[names[0]] = [{k: v for k, v in r.items() if k not in ('variant', 'seconds')}
+                          for r in rows]
+    assert runs['n1'] == runs['sonar-n1']
+    assert {r['kind'] for r in runs['n1']} == {'sonar_radius'}
+
+
+@pytest.mark.parametrize('doc, options, needles', [
+    # a Wean Hall name of another kind: the neutral name that runs it on the file
+    (_vectors(), ['--variants', 'sonar-n1'],
+     ['has vector_2 recordings; variant sonar-n1 needs sonar_radius (n1 runs it on '
+      'vector_2)']),
+    (_vectors(), ['--variants', 'paper-colour-n5'],
+     ['variant paper-colour-n5 needs rgb_hist_5x5x5 (paper-n5 runs it on vector_2)']),
+    # two names of one run would run (and count) it twice
+    (_ring(), ['--variants', 'sonar-n3', 'discrete', 'n3'],
+     ['variants sonar-n3 and n3 are the same run on env.json (sonar_radius); name one']),
+    (_vectors(nodes=[{'id': i, 'label': [0.0]} for i in range(RING)]),
+     ['--variants', 'n1', 'discrete'], ['variant discrete needs discrete labels']),
+])
+def test_a_variant_the_file_cannot_run_is_refused(capsys, tmp_path, no_work, doc, options,
+                                                   needles):
+    code, _, err = _cli(capsys, tmp_path, 'pf-ablations', _write(tmp_path, doc), *options)
+    assert_one_line_error(code, err, *needles)
+    assert not (tmp_path / 'out').exists()
+
+
+@pytest.mark.parametrize('variant, instead', [('n1', 'sonar-n1 or colour-n1'),
+                                              ('n3', 'sonar-n3 or colour-n3'),
+                                              ('paper-n5', 'paper-colour-n5')])
+def test_the_n_variants_on_wean_hall_name_its_kinds(capsys, tmp_path, no_work, variant,
+                                                    instead):
+    code, _, err = run(['experiment', 'pf-ablations', '--variants', 'fused', variant,
+                        '--out-dir', tmp_path / 'out', '--no-progress'], capsys)
+    assert_one_line_error(code, err, f'variant {variant} runs the kind of an --environment '
+                                     f'file; Wean Hall has several: use {instead}')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_ablations_help_names_every_variant(capsys, tmp_path):
+    code, out, _ = run(['experiment', 'pf-ablations', '--help'], capsys)
+    text = ' '.join(out.split())          # argparse wraps the help
+    assert code == 0
+    assert ('sonar-n1, sonar-n3, colour-n1, colour-n3, paper-colour-n5, fused, discrete, '
+            'n1, n3, paper-n5') in text
+    assert "n1, n3, paper-n5: the paper's objective at n = 1, 3, 5 on the --environment " \
+        "file's own kind" in text
 
 
 def test_ablations_and_tradeoff_run_what_the_environment_has(capsys, tmp_path):
@@ -101,8 +177,10 @@ def test_ablations_and_tradeoff_run_what_the_environment_has(capsys, tmp_path):
                           '--length', '20')
     assert code == 0, err
     rows = _rows(tmp_path / 'out' / 'pf-ablations.csv')
-    # its kind (sonar) and its node labels as the discrete labels; no colour variant
-    assert sorted({r['variant'] for r in rows}) == ['discrete', 'sonar-n1', 'sonar-n3']
+    # its kind (sonar) at n = 1, 3, 5 and its node labels as the discrete labels
+    assert sorted({(r['variant'], r['kind']) for r in rows}) == [
+        ('discrete', 'discrete'), ('n1', 'sonar_radius'), ('n3', 'sonar_radius'),
+        ('paper-n5', 'sonar_radius')]
     assert {r['environment'] for r in rows} == {'env.json'}
     assert 'discrete (env.json): isomorphic' in out
     code, out, err = _cli(capsys, tmp_path, 'pf-tradeoff', env, '--traversals', '1',

@@ -271,3 +271,52 @@ def test_an_output_that_cannot_be_replaced_fails_before_any_work(module, blocked
     with pytest.raises(InputError, match=f'{blocked}: is a directory'):
         module.run(_args(module, tmp_path, '--traversals', '1', '--length', '12'))
     assert not ran and sorted(p.name for p in tmp_path.iterdir()) == [blocked]
+
+
+#: What each Wean Hall variant ran before the kind-neutral ones came: kind, n, and the
+#: paper's objective (walk weight 0, the Hausdorff term in the weights) or the default.
+WEAN_VARIANTS = {'sonar-n1': ('sonar_radius', 1, True), 'sonar-n3': ('sonar_radius', 3, True),
+                 'colour-n1': ('rgb_hist_5x5x5', 1, True),
+                 'colour-n3': ('rgb_hist_5x5x5', 3, True),
+                 'paper-colour-n5': ('rgb_hist_5x5x5', 5, True),
+                 'fused': ('sonar_radius+rgb_hist_5x5x5', 5, False),
+                 'discrete': ('discrete', 5, False)}
+
+
+def test_a_wean_hall_variant_runs_what_it_always_ran(tmp_path):
+    args = _args(pf_ablations, tmp_path, '--traversals', '2', '--length', '20', '--seed', '3')
+    assert pf_ablations.run(args) == 0                   # the default: every Wean Hall one
+    rows = _rows(tmp_path / 'pf-ablations.csv')
+    assert [r['variant'] for r in rows[::2]] == list(WEAN_VARIANTS)
+    for r in rows:
+        kind, n, paper = WEAN_VARIANTS[r['variant']]
+        params = _pf_common.pf_params(args)
+        if paper:
+            params.update(walk_weight=0.0, sigma_c=0.2)
+        want = _pf_common.run_traversal(kind, int(r['seed']), 20, n, params, r['variant'])
+        want['objective'] = 'paper' if paper else 'default'
+        assert {k: v for k, v in r.items() if k != 'seconds'} == \
+            {k: str(v) for k, v in want.items() if k != 'seconds'}
+
+
+@pytest.mark.parametrize('record', ['pf-ablations.csv', 'n-ablations/pf-ablations.csv'])
+def test_the_committed_ablation_records_name_variants_that_still_mean_them(record):
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / 'results' / record
+    rows = _rows(path)
+    assert rows
+    for r in rows:
+        assert pf_ablations.VARIANTS[r['variant']] == (r['kind'], int(r['n']), r['objective'])
+
+
+@pytest.mark.parametrize('kind, labels, want', [
+    # a fused file runs fused too; the colour names are n1, n3, paper-n5 there, once each
+    ('sonar_radius+rgb_hist_5x5x5', None, ['fused', 'n1', 'n3', 'paper-n5']),
+    ('rgb_hist_5x5x5', {0: 'A'}, ['discrete', 'n1', 'n3', 'paper-n5']),
+])
+def test_the_default_variants_of_a_file_are_its_kinds_ablations(kind, labels, want):
+    from types import SimpleNamespace
+    source = SimpleNamespace(name='f.json', kind=kind, labels=labels)
+    got = pf_ablations._variants(argparse.Namespace(variants=None), source)
+    assert list(got) == want
+    assert got == {v: 'discrete' if v == 'discrete' else kind for v in want}

@@ -1,8 +1,8 @@
 """Ablations of the particle filter: n = 1 and 3, fused sonar + colour, discrete labels.
 
-Variants (``--variants``, default all), each run on ``--traversals`` random Wean Hall
-traversals (the same traversals for every variant of a kind) with its own gram length n
-(there is no ``--n``):
+Variants (``--variants``), each run on ``--traversals`` random traversals (the same seeds
+for every variant) with its own gram length n (there is no ``--n``). Those of
+the embedded Wean Hall database are named after its kinds:
 
 ``sonar-n1``, ``sonar-n3``, ``colour-n1``, ``colour-n3``, ``paper-colour-n5``
     Shorter grams, with the paper's objective: the Eq. 9 prior without the random-walk
@@ -17,9 +17,17 @@ traversals (the same traversals for every variant of a kind) with its own gram l
     Label-noise-free sanity run: the colour look-alike groups as discrete labels
     (0/8, 5/7, 3/9, 1/4 share a label), one-hot fingerprints, the same filter.
 
-With ``--environment FILE`` the variants run on that environment: those of its kind of
-recordings and ``discrete`` (its node labels) if they are strings or integers; by
-default all of those, a variant of another kind is refused.
+``n1``, ``n3``, ``paper-n5``
+    The same three objectives (n = 1, 3, 5, the paper's objective) on the recordings of
+    an ``--environment`` file, whatever their kind; the ``kind`` column says which. Wean
+    Hall has several kinds, so there they are refused with the names to use instead.
+
+Without ``--environment`` the default is every Wean Hall variant. With it, the variants
+run on that environment: a Wean Hall variant only if the file has its kind, ``discrete``
+(its node labels) only if they are strings or integers; by default ``n1``, ``n3``,
+``paper-n5``, ``fused`` on a fused sonar + colour file and ``discrete`` if it has the
+labels. A variant the file cannot run, or two names for the same run (``sonar-n1`` and
+``n1`` on a sonar file), is refused before any work.
 
 Outputs: ``pf-ablations.csv`` (one row per variant and traversal, columns as in
 :mod:`topomap_ros.experiments._pf_common`), ``pf-ablations.png`` (isomorphic rate,
@@ -35,18 +43,22 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros._cli_util import Distinct, sigma_arg, warn
+from topomap_ros._cli_util import Distinct, sigma_arg
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _pf_common, _runner
 
-__all__ = ['DESCRIPTION', 'VARIANTS', 'add_arguments', 'run']
+__all__ = ['DESCRIPTION', 'OWN_KIND', 'VARIANTS', 'add_arguments', 'run']
 
 DESCRIPTION = 'Particle-filter ablations: n = 1, 3, paper objective, fused kind, discrete labels'
 
 _log = logging.getLogger(__name__)
 
-#: variant -> (kind, n, objective) with objective 'default' or 'paper'
-VARIANTS: dict[str, tuple[str, int, str]] = {
+#: The kind of the variants that run an environment file's own recordings.
+OWN_KIND = None
+
+#: variant -> (kind, n, objective) with objective 'default' or 'paper'; kind
+#: :data:`OWN_KIND`: the kind of the ``--environment`` file's recordings
+VARIANTS: dict[str, tuple[str | None, int, str]] = {
     'sonar-n1': ('sonar_radius', 1, 'paper'),
     'sonar-n3': ('sonar_radius', 3, 'paper'),
     'colour-n1': ('rgb_hist_5x5x5', 1, 'paper'),
@@ -54,6 +66,9 @@ VARIANTS: dict[str, tuple[str, int, str]] = {
     'paper-colour-n5': ('rgb_hist_5x5x5', 5, 'paper'),
     'fused': ('sonar_radius+rgb_hist_5x5x5', 5, 'default'),
     'discrete': ('discrete', 5, 'default'),
+    'n1': (OWN_KIND, 1, 'paper'),
+    'n3': (OWN_KIND, 3, 'paper'),
+    'paper-n5': (OWN_KIND, 5, 'paper'),
 }
 
 
@@ -65,8 +80,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # of --no-refine, --no-progress, ...
     parser.add_argument('--n', type=_no_gram_length, help=argparse.SUPPRESS)
     parser.add_argument('--variants', nargs='+', action=Distinct, choices=sorted(VARIANTS),
-                        default=None, help='variants to run (default all; with '
-                                           '--environment all of its kind)')
+                        default=None, metavar='VARIANT',
+                        help=f'variants to run: {", ".join(VARIANTS)}. n1, n3, paper-n5: '
+                             "the paper's objective at n = 1, 3, 5 on the --environment "
+                             "file's own kind (on Wean Hall name its kind: sonar-n1, "
+                             'colour-n1, ...). Default: every Wean Hall variant; with '
+                             '--environment n1, n3, paper-n5, and fused and discrete if '
+                             'the file can run them')
     parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
     _pf_common.add_environment_argument(parser)
@@ -116,32 +136,74 @@ def plot(summaries: dict[str, dict], path, name: str = 'Wean Hall') -> None:
     plt.close(fig)
 
 
-def _variants(args: argparse.Namespace, source: Any) -> list[str]:
-    """``--variants``, or all those the environment can run (Wean Hall: all)."""
-    if args.variants is not None:
-        return list(args.variants)
+def _same_runs(name: str) -> list[str]:
+    """The Wean Hall variants a kind-neutral one is on their kinds (n1: sonar-n1 and
+    colour-n1), or the kind-neutral one a Wean Hall variant is on its kind."""
+    kind, n, objective = VARIANTS[name]
+    if kind == _pf_common.DISCRETE:
+        return []
+    return [other for other, (k, m, o) in VARIANTS.items()
+            if (k is OWN_KIND) != (kind is OWN_KIND) and k != _pf_common.DISCRETE
+            and (m, o) == (n, objective)]
+
+
+def _variants(args: argparse.Namespace, source: Any) -> dict[str, str]:
+    """Variant -> the kind it runs: ``--variants``, or the default; checked before any work.
+
+    Raises
+    ------
+    InputError
+        A kind-neutral variant on Wean Hall, a Wean Hall kind the file has not, or two
+        names for one run on the file.
+    """
     if source is None:
-        return list(VARIANTS)
-    kinds = _pf_common.available_kinds(source)
-    out = [name for name, (kind, _, _) in VARIANTS.items() if kind in kinds]
-    if not out:
-        raise InputError(f'--environment {source.name} has {source.kind} recordings and '
-                         f'no discrete labels: no variant runs on it (their kinds: '
-                         f'{", ".join(sorted({k for k, _, _ in VARIANTS.values()}))})')
-    if all(VARIANTS[name][0] == _pf_common.DISCRETE for name in out):
-        # the recordings themselves take no part: say so rather than let it pass unseen
-        warn(f'pf-ablations: no variant is of {source.kind}, the kind of {source.name}; '
-             f'only the discrete labels run')
+        names = list(args.variants or [v for v, (k, _, _) in VARIANTS.items()
+                                       if k is not OWN_KIND])
+        for name in names:
+            if VARIANTS[name][0] is OWN_KIND:
+                raise InputError(f'variant {name} runs the kind of an --environment file; '
+                                 f'Wean Hall has several: use {" or ".join(_same_runs(name))}')
+        return {name: VARIANTS[name][0] for name in names}
+    if args.variants is None:
+        # its own kind's ablations; fused too on a fused file (another objective)
+        names = [v for v, (k, _, _) in VARIANTS.items()
+                 if k is OWN_KIND or (k == source.kind and not _same_runs(v))
+                 or (k == _pf_common.DISCRETE and source.labels is not None)]
+    else:
+        names = list(args.variants)
+    out = {}
+    for name in names:
+        kind = VARIANTS[name][0]
+        if kind is OWN_KIND:
+            kind = source.kind
+        elif kind not in (source.kind, _pf_common.DISCRETE):
+            alias = ''.join(f' ({v} runs it on {source.kind})' for v in _same_runs(name))
+            raise InputError(f'--environment {source.name} has {source.kind} recordings; '
+                             f'variant {name} needs {kind}{alias}')
+        twin = next((v for v in out if (out[v], *VARIANTS[v][1:]) ==
+                     (kind, *VARIANTS[name][1:])), None)
+        if twin is not None:
+            raise InputError(f'variants {twin} and {name} are the same run on '
+                             f'{source.name} ({kind}); name one')
+        out[name] = kind
     return out
+
+
+def _label(name: str, kind: str, where: str = '') -> str:
+    """A variant in the plot and the summary lines: with its kind where its name does not
+    say it (``n1 (vector_2)``), and ``where`` (an environment file's name)."""
+    said = [where] if where else []
+    if VARIANTS[name][0] is OWN_KIND:
+        said.append(kind)
+    return f'{name} ({", ".join(said)})' if said else name
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ablations; returns the exit code."""
     source = _pf_common.read_source(args.environment)
     variants = _variants(args, source)
-    envs = {name: _pf_common.environments(source, [VARIANTS[name][0]],
-                                          f'variant {name}')[VARIANTS[name][0]]
-            for name in variants}
+    envs = {name: _pf_common.environments(source, [kind], f'variant {name}')[kind]
+            for name, kind in variants.items()}
     env = next(iter(envs.values()))
     # each variant has its own n (there is no --n)
     _pf_common.check_gram_length(args.length, max(VARIANTS[name][1] for name in variants),
@@ -149,8 +211,8 @@ def run(args: argparse.Namespace) -> int:
     out = _runner.prepare(args, ('pf-ablations.csv', 'pf-ablations.png'))
     traversal_seeds = _pf_common.seeds(args.seed, args.traversals)
     tasks = []
-    for name in variants:
-        kind, n, objective = VARIANTS[name]
+    for name, kind in variants.items():
+        _, n, objective = VARIANTS[name]
         params = _params(args, objective)
         tasks.extend((kind, s, args.length, n, params, name, envs[name])
                      for s in traversal_seeds)
@@ -162,10 +224,12 @@ def run(args: argparse.Namespace) -> int:
     _runner.write_csv(out / 'pf-ablations.csv', rows)
     summaries = {name: _pf_common.summarise([r for r in rows if r['variant'] == name])
                  for name in variants}
-    plot(summaries, out / 'pf-ablations.png', env.name)
+    # the bars without the file's name: it is in the title
+    plot({_label(name, variants[name]): s for name, s in summaries.items()},
+         out / 'pf-ablations.png', env.name)
     for name, s in summaries.items():
         line = _pf_common.format_summary(
-            f'{name} ({env.name})' if args.environment else name, s)
+            _label(name, variants[name], source.name if source else ''), s)
         _log.info(line)
         print(line)  # noqa: T201 (experiment output)
     return 0
