@@ -1089,7 +1089,8 @@ def test_gram_parameters_are_checked(bad):
 @pytest.mark.parametrize('seed', [1397135628, 401703394])
 def test_gram_term_recovers_colour_traversals_the_plain_refinement_misses(seed):
     # two of the fig10 traversals (seed 0) that the refinement without the term gets wrong
-    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    from topomap_ros.core.pf_oracle import visited_subgraph
+    from topomap_ros.experiments._pf_common import traversal
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
     plain = induce_pf(X, 5, seed=seed, space=COLOUR, gram_weight=0.0)
@@ -1171,7 +1172,8 @@ def test_deep_search_undoes_a_coupled_look_alike_merge():
 @pytest.mark.parametrize('seed', [2471122328, 3864314740])
 def test_deep_search_recovers_fused_traversals_the_greedy_refinement_misses(seed):
     # two of the pf-ablations fused traversals (seed 0)
-    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    from topomap_ros.core.pf_oracle import visited_subgraph
+    from topomap_ros.experiments._pf_common import traversal
     kind = 'sonar_radius+rgb_hist_5x5x5'
     walk, X = traversal(kind, 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
@@ -1223,7 +1225,8 @@ def test_pair_split_candidates_include_the_unmerged_coupled_pair():
 def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monkeypatch):
     # two of the fig10 traversals (seed 0): chains of merged look-alike pairs
     from topomap_ros.core import particle_filter as pf_mod
-    from topomap_ros.experiments._pf_common import traversal, visited_subgraph
+    from topomap_ros.core.pf_oracle import visited_subgraph
+    from topomap_ros.experiments._pf_common import traversal
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
     full = induce_pf(X, 5, seed=seed, space=COLOUR)

@@ -8,6 +8,7 @@ import pytest
 
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.pf_oracle import visited_subgraph
 from topomap_ros.experiments import (EXPERIMENTS, _pf_common, _runner, fig7, fig10, pf_ablations,
                                      pf_tradeoff)
 
@@ -115,7 +116,7 @@ def test_candidates_are_valid_assignments():
 
 def test_visited_subgraph():
     G = wh.wean_graph()
-    H = _pf_common.visited_subgraph(G, [0, 1, 2, 1, 0])
+    H = visited_subgraph(G, [0, 1, 2, 1, 0])
     assert set(H.nodes) == {0, 1, 2} and H.number_of_edges() == 2
     assert nx.is_isomorphic(H, nx.path_graph(3))
 
@@ -179,7 +180,7 @@ def test_traversal_row_of_a_perfect_filter_is_judged_against_the_visited_part(mo
     seen = _fake_filter(monkeypatch, length, lambda p: 100 + (p * 7) % 11)  # renamed places
     cases = {}
     for s in range(100):
-        H = _pf_common.visited_subgraph(G, _pf_common.traversal('discrete', length, s)[0])
+        H = visited_subgraph(G, _pf_common.traversal('discrete', length, s)[0])
         cases.setdefault((H.number_of_nodes() == 11, H.number_of_edges() == 13), (s, H))
         if len(cases) == 3:
             break

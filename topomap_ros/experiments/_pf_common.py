@@ -48,11 +48,12 @@ import numpy as np
 from topomap_ros._cli_util import (float_arg, length_arg, odd_arg,
                                    particles_arg, positive_arg, sigma_arg, weight_arg)
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.pf_oracle import visited_subgraph
 
 __all__ = ['add_pf_arguments', 'add_environment_argument', 'read_source', 'environments',
            'available_kinds', 'check_gram_length',
            'pf_params', 'traversal', 'run_traversal', 'summarise', 'plot_histograms',
-           'visited_subgraph', 'map_of_assignment', 'seeds', 'discrete_space', 'hist_bins',
+           'map_of_assignment', 'seeds', 'discrete_space', 'hist_bins',
            'PSI_ARG']
 
 #: The kind of the label-noise-free sanity run: the environment's discrete labels
@@ -249,14 +250,6 @@ def traversal(kind: str, length: int, seed: int, environment: Any = None
     if kind == DISCRETE:
         return walk, None
     return walk, env.sample(walk, seed=rng)
-
-
-def visited_subgraph(G: nx.Graph, walk: Sequence[int]) -> nx.Graph:
-    """The places and corridors a traversal visited."""
-    H = nx.Graph()
-    H.add_nodes_from(walk)
-    H.add_edges_from((a, b) for a, b in zip(walk[:-1], walk[1:]) if a != b)
-    return H
 
 
 def map_of_assignment(assignment: Sequence[Hashable]) -> nx.Graph:

@@ -46,6 +46,7 @@ import numpy as np
 
 from topomap_ros._cli_util import Distinct, length_arg, odd_arg, sigma_arg
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.pf_oracle import visited_subgraph
 from topomap_ros.experiments import _pf_common, _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'candidates', 'score_traversal']
@@ -165,7 +166,7 @@ def score_traversal(kind: str, seed: int, length: int, n: int, psi: float | None
     a, _ = refine_assignment(walk, X, space=space, **common)
     M = nx.Graph()
     M.add_edges_from(zip(a[:-1], a[1:]))
-    visited = _pf_common.visited_subgraph(G, walk)
+    visited = visited_subgraph(G, walk)
     share = float('nan')            # of the discrete labels, if the environment has them
     if env.labels is not None:
         lab = nx.Graph()
