@@ -294,6 +294,121 @@ def test_compressed_image_from_msg_turns_opencvs_refusal_into_an_input_error():
     assert not isinstance(err.value, conv.ImageEncodingError)
 
 
+def _segment(code: int, payload: bytes) -> bytes:
+    """A JPEG marker segment: 0xFF, ``code``, the length (counting itself), ``payload``."""
+    return bytes([0xFF, code]) + (len(payload) + 2).to_bytes(2, 'big') + payload
+
+
+def _with_app_segments(jpeg: bytes) -> bytes:
+    """``jpeg`` with EXIF, ICC and comment segments, fill bytes and a TEM before its frame.
+
+    The payloads hold the bytes of SOI, SOF0 and EOI markers: a reader that scans for
+    them instead of skipping segments by their length finds a wrong or no size.
+    """
+    exif = b'Exif\0\0MM\0*' + b'\xff\xc0\x00\x11\x08\x00\x02\x00\x03\x03' + b'\xff\xd9' * 8
+    icc = b'ICC_PROFILE\0\x01\x01' + b'\xff\xd8\xff' + bytes(300)
+    extra = (_segment(0xE1, exif) + b'\xff\xff\xff' + _segment(0xE2, icc)   # fill bytes
+             + b'\xff\x01' + _segment(0xFE, b'made \xff\xc2 here'))          # TEM, COM
+    return jpeg[:2] + extra + jpeg[2:]
+
+
+@pytest.mark.parametrize('shape', [(1, 1, 3), (64, 512, 3), (37, 91, 3), (480, 640, 3),
+                                   (1920, 3840, 3), (5, 7, 4), (9, 4, 1)])
+def test_compressed_image_size_reads_a_png_header(shape):
+    import cv2
+    ok, buf = cv2.imencode('.png', np.zeros(shape, np.uint8))
+    msg = CompressedImage(format='png', data=buf.tobytes())
+    assert conv.compressed_image_size(msg) == (shape[1], shape[0], shape[2])
+    decoded = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)         # the channels OpenCV gives
+    assert decoded.shape[:2] == shape[:2] and (decoded.shape + (1,))[2] == shape[2]
+
+
+@pytest.mark.parametrize('progressive', [False, True])
+@pytest.mark.parametrize('app', [False, True])
+@pytest.mark.parametrize('shape', [(1, 1, 3), (64, 512, 3), (37, 91, 3), (1920, 3840, 3),
+                                   (9, 4, 1)])
+def test_compressed_image_size_reads_a_jpeg_frame_header(shape, app, progressive):
+    import cv2
+    ok, buf = cv2.imencode('.jpg', np.zeros(shape, np.uint8),
+                           [cv2.IMWRITE_JPEG_PROGRESSIVE, int(progressive)])
+    data = buf.tobytes()
+    sof = b'\xff\xc2' if progressive else b'\xff\xc0'      # SOF2 or SOF0 (baseline)
+    assert sof in data
+    if app:
+        data = _with_app_segments(data)
+        # still a JPEG OpenCV reads, of the same size
+        assert cv2.imdecode(np.frombuffer(data, np.uint8),
+                            cv2.IMREAD_UNCHANGED).shape[:2] == shape[:2]
+    msg = CompressedImage(format='jpeg', data=data)
+    assert conv.compressed_image_size(msg) == (shape[1], shape[0], shape[2])
+
+
+def _claiming(codec: str, width: int, height: int) -> bytes:
+    """A tiny PNG or JPEG whose header declares ``width`` x ``height`` (PNG: CRC fixed)."""
+    if codec == 'png':
+        return _png_claiming(width, height)
+    import cv2
+    data = bytearray(cv2.imencode('.jpg', np.zeros((8, 8, 3), np.uint8))[1].tobytes())
+    i = data.index(b'\xff\xc0') + 5                          # SOF0: length, P, then Y, X
+    data[i:i + 4] = height.to_bytes(2, 'big') + width.to_bytes(2, 'big')
+    return bytes(data)
+
+
+@pytest.mark.parametrize('codec', ['png', 'jpeg'])
+def test_compressed_image_size_reads_a_huge_declared_size(codec):
+    msg = CompressedImage(format=codec, data=_claiming(codec, 60000, 60000))
+    assert len(msg.data) < 1000
+    assert conv.compressed_image_size(msg) == (60000, 60000, 3)
+
+
+@pytest.mark.parametrize('codec', ['png', 'jpeg'])
+def test_compressed_image_size_of_a_truncated_header_is_none(codec):
+    data = _claiming(codec, 60000, 60000)
+    end = 33 if codec == 'png' else data.index(b'\xff\xc0') + 10   # the header's last byte
+    for n in range(end):
+        assert conv.compressed_image_size(CompressedImage(format=codec, data=data[:n])) \
+            is None, n
+    assert conv.compressed_image_size(CompressedImage(data=data[:end])) == (60000, 60000, 3)
+
+
+def _crc_fixed(png: bytes) -> bytes:
+    """``png`` with the CRC of its IHDR chunk recomputed."""
+    import zlib
+    return png[:29] + zlib.crc32(png[12:29]).to_bytes(4, 'big') + png[33:]
+
+
+def test_compressed_image_size_of_other_data_is_none():
+    import cv2
+    png = _png_claiming(60000, 60000)
+    jpeg = _claiming('jpeg', 60000, 60000)
+    sof = jpeg.index(b'\xff\xc0')
+    bmp = cv2.imencode('.bmp', np.zeros((4, 5, 3), np.uint8))[1].tobytes()
+    for data in (b'', b'no image', bmp,
+                 png[:29] + bytes(4) + png[33:],                 # IHDR's CRC broken
+                 _png_claiming(0, 8),                            # width 0: invalid
+                 _crc_fixed(png[:25] + b'\x05' + png[26:]),     # no such colour type
+                 jpeg[:sof + 5] + b'\0\0' + jpeg[sof + 7:],      # height 0: defined by DNL
+                 jpeg[:2] + b'\xff\xda' + jpeg[2:],              # a scan before any frame
+                 jpeg[:2] + b'\xff\xd9' + jpeg[2:],              # EOI before any frame
+                 jpeg[:2] + b'junk' + jpeg[2:],                  # no marker after SOI
+                 jpeg[:2] + b'\xff\xe0\x00\x01' + jpeg[2:]):     # a length below 2
+        assert conv.compressed_image_size(CompressedImage(data=data)) is None, data[:40]
+
+
+def test_a_truncated_header_is_still_decoded(monkeypatch):
+    # no size from the header: OpenCV decides, and a truncated image stays a bad_image
+    import cv2
+    calls = []
+    real = cv2.imdecode
+    monkeypatch.setattr(cv2, 'imdecode', lambda *a: calls.append(1) or real(*a))
+    for codec in ('png', 'jpeg'):
+        msg = CompressedImage(format=codec, data=_claiming(codec, 640, 480)[:20])
+        assert conv.compressed_image_size(msg) is None
+        with pytest.raises(InputError, match='cannot be decoded'):
+            conv.compressed_image_from_msg(msg)
+    assert len(calls) == 2
+
+
 def test_compressed_image_to_msg_errors():
     with pytest.raises(InputError, match='shape'):
         conv.compressed_image_to_msg(np.zeros((4, 5), np.uint8))

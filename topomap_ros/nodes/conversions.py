@@ -19,7 +19,9 @@ Messages
     The same panorama through image_transport's ``compressed`` transport: 8-bit colour
     JPEG or PNG, ``format`` as its publisher writes it (``rgb8; jpeg compressed bgr8``) or
     just ``jpeg`` / ``png``; :func:`compressed_image_from_msg` returns the same RGB
-    ``uint8`` array, :func:`compressed_image_to_msg` writes one.
+    ``uint8`` array, :func:`compressed_image_to_msg` writes one, and
+    :func:`compressed_image_size` reads the size a PNG or JPEG header declares (to refuse
+    one before decoding it).
 ``sonar/scan`` (sensor_msgs/LaserScan)
     A sonar ring; :func:`scan_from_msg` returns ``(ranges, angles)`` as float64 arrays.
 
@@ -47,6 +49,7 @@ from __future__ import annotations
 
 import array
 import math
+import zlib
 from typing import Sequence
 
 import numpy as np
@@ -73,6 +76,7 @@ __all__ = [
     'image_from_msg',
     'compressed_image_to_msg',
     'compressed_image_from_msg',
+    'compressed_image_size',
     'scan_to_msg',
     'scan_from_msg',
     'stamp_to_seconds',
@@ -385,6 +389,101 @@ def _compressed_layout(fmt: str) -> tuple[bool, bool]:
         raise ImageEncodingError(f'compressed image format {fmt!r}: a depth image '
                                  f'(compressedDepth transport), not a colour one')
     return True, fmt.strip().lower() in _CODEC_NAMES + ('',)
+
+
+#: PNG colour type -> channels OpenCV decodes it into (IMREAD_UNCHANGED): grey+alpha
+#: becomes BGRA, a palette BGR (BGRA if a later tRNS chunk adds alpha, not read here).
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 3, 4: 4, 6: 4}
+_PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+#: JPEG markers without a length (ITU-T T.81 B.1.1.3, Table B.1): TEM, RST0-7, SOI, EOI.
+_JPEG_STANDALONE = {0x01, *range(0xD0, 0xDA)}
+#: SOFn, the frame headers (T.81 B.2.2): C0-CF but DHT (C4), JPG (C8) and DAC (CC).
+_JPEG_SOF = set(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+
+
+def _png_size(data: memoryview) -> tuple[int, int, int] | None:
+    """(width, height, channels) of a PNG's IHDR chunk, which must come first.
+
+    PNG specification (W3C, ISO/IEC 15948), 5.2 signature, 5.3 chunk layout, 11.2.1 IHDR:
+    length 13, ``IHDR``, width, height (4 bytes each, big-endian, > 0), bit depth,
+    colour type, compression, filter, interlace, then the CRC of type and data.
+    """
+    if len(data) < 33 or data[:8] != _PNG_SIGNATURE or data[8:16] != b'\0\0\0\rIHDR':
+        return None
+    if zlib.crc32(data[12:29]) != int.from_bytes(data[29:33], 'big'):
+        return None                            # corrupt: OpenCV's to refuse
+    width, height = int.from_bytes(data[16:20], 'big'), int.from_bytes(data[20:24], 'big')
+    channels = _PNG_CHANNELS.get(data[25])
+    if not width or not height or channels is None:
+        return None
+    return width, height, channels
+
+
+def _jpeg_size(data: memoryview) -> tuple[int, int, int] | None:
+    """(width, height, channels) of a JPEG's first SOFn marker segment.
+
+    ITU-T T.81 (ISO/IEC 10918-1) Annex B: after SOI, each marker is 0xFF and a code,
+    which any number of 0xFF fill bytes may precede (B.1.1.2); the standalone markers
+    have no length (B.1.1.3), every other segment a 2-byte length counting itself.
+    SOFn (B.2.2): length, precision P, lines Y, samples per line X, components Nf (Y = 0:
+    the height comes later, in a DNL segment). A scan (SOS) before any SOFn: no frame.
+    """
+    if data[:2] != b'\xff\xd8':
+        return None
+    i, n = 2, len(data)
+    while i < n:
+        if data[i] != 0xFF:
+            return None                        # no marker where one must be
+        while i < n and data[i] == 0xFF:       # the marker's 0xFF and fill bytes
+            i += 1
+        if i >= n:
+            return None
+        code = data[i]
+        i += 1
+        if code in _JPEG_STANDALONE - {0xD8}:
+            if code == 0xD9:                   # EOI before any frame
+                return None
+            continue
+        if code in (0x00, 0xD8, 0xDA) or i + 2 > n:
+            return None                        # stuffed byte, second SOI, SOS, truncated
+        length = int.from_bytes(data[i:i + 2], 'big')
+        if length < 2:
+            return None
+        if code in _JPEG_SOF:
+            if length < 8 or i + 8 > n:
+                return None
+            height, width = (int.from_bytes(data[i + k:i + k + 2], 'big') for k in (3, 5))
+            channels = data[i + 7]
+            if not width or not height or not channels:
+                return None
+            return width, height, min(channels, 3)   # CMYK / YCCK decode to BGR
+        i += length
+    return None
+
+
+def compressed_image_size(msg: CompressedImage) -> tuple[int, int, int] | None:
+    """The size a compressed panorama's header declares, read without decoding it.
+
+    PNG: its IHDR chunk; JPEG: its first SOFn marker segment. So a node can refuse an
+    image of the wrong size, or too large to hold, before OpenCV allocates it: a few
+    bytes can declare 60000 x 60000 pixels, and OpenCV only refuses more than about a
+    gigapixel. The header may lie or the data be corrupt past it: the decoded image is
+    to be checked as well.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.CompressedImage
+
+    Returns
+    -------
+    (int, int, int) or None
+        ``(width, height, channels)``, channels as OpenCV decodes them (1 grey, 3 colour,
+        4 with alpha; a PNG palette counts 3, 16-bit samples take twice the bytes), or
+        ``None`` if the data is not a PNG or JPEG header this reads (truncated, corrupt,
+        another codec): decode it to find out.
+    """
+    data = memoryview(_bytes(msg.data))
+    return _png_size(data) or _jpeg_size(data)
 
 
 def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
