@@ -295,6 +295,8 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     now = harness.node.get_clock().now().to_msg()
     png = conv.compressed_image_to_msg(img, codec='png', stamp=now)
 
+    claim = _png_claiming(40000, 30000)
+
     def encoded(pixels, ext, fmt):
         ok, buf = cv2.imencode(ext, pixels)
         return CompressedImage(header=png.header, format=fmt, data=buf.tobytes())
@@ -302,19 +304,21 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
                  CompressedImage(header=png.header, format='png', data=b'no image'),
                  CompressedImage(header=png.header, format=png.format,     # truncated
                                  data=bytes(png.data)[:64]),
-                 CompressedImage(header=png.header, format='png',          # cv2.error
-                                 data=_png_claiming(40000, 30000))]
+                 CompressedImage(header=png.header, format='png',          # IHDR's CRC
+                                 data=claim[:29] + bytes(4) + claim[33:])]
     bad_encoding = [
         encoded(np.zeros((64, 512, 3), np.uint16), '.png', 'rgb16; png compressed bgr16'),
         encoded(np.zeros((64, 512), np.uint8), '.jpg', 'mono8; jpeg compressed mono8'),
         CompressedImage(header=png.header, format='rgb8; tiff compressed bgr8',
                         data=bytes(png.data))]
-    for msg in bad_image + bad_encoding + [conv.compressed_image_to_msg(img[:, :256],
-                                                                        stamp=now)]:
+    # the second refused by its header's size, before decoding
+    bad_size = [conv.compressed_image_to_msg(img[:, :256], stamp=now),
+                CompressedImage(header=png.header, format='png', data=claim)]
+    for msg in bad_image + bad_encoding + bad_size:
         pub.publish(msg)
     assert harness.spin_until(lambda: det.diag.problems('bad_image') == 4
                               and det.diag.problems('bad_image_encoding') == 3
-                              and det.diag.problems('bad_image_size') == 1)
+                              and det.diag.problems('bad_image_size') == 2)
     # this visit had only bad images: dropped after image_timeout
     _visit(harness, 1.2, 2, stamp=now)
     assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
@@ -326,6 +330,55 @@ def test_bad_compressed_panoramas_are_counted_and_the_node_keeps_working(harness
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
     assert np.allclose(harness.fingerprints[0][1], rgb_histogram_3d(img), atol=1e-6)
     assert det.diag.problems('bad_image') == 4 and det.diag.problems('bad_image_encoding') == 3
+
+
+def _jpeg_claiming(width: int, height: int) -> bytes:
+    """An 8x8 baseline JPEG whose frame header (SOF0) claims ``width`` x ``height``."""
+    import cv2
+    data = bytearray(cv2.imencode('.jpg', np.zeros((8, 8, 3), np.uint8))[1].tobytes())
+    i = data.index(b'\xff\xc0') + 5                          # SOF0: length, P, then Y, X
+    data[i:i + 4] = height.to_bytes(2, 'big') + width.to_bytes(2, 'big')
+    return bytes(data)
+
+
+def test_a_compressed_panorama_declared_too_large_is_refused_before_decoding(
+        harness, monkeypatch):
+    # a few hundred bytes declaring 60000 x 60000 (10.8 GB decoded): OpenCV allocated the
+    # image (up to its gigapixel limit) before the size checks or the memory cap saw it
+    import cv2
+    img = wean_hall.panoramas()[0][0]           # loaded (decoded) before the count starts
+    decoded = []
+    real = cv2.imdecode
+    monkeypatch.setattr(cv2, 'imdecode', lambda buf, flags: decoded.append(len(buf))
+                        or real(buf, flags))
+    det = _detector(harness, kind='colour', image_transport='compressed', image_buffer_mb=1)
+    harness.wait_matched(det, images=False)
+    pub = _compressed_publisher(harness, det)
+    now = harness.node.get_clock().now().to_msg()
+    huge = [CompressedImage(format='png', data=_png_claiming(60000, 60000)),
+            CompressedImage(format='rgb8; jpeg compressed bgr8',
+                            data=_jpeg_claiming(60000, 60000)),
+            CompressedImage(format='png', data=_png_claiming(1000, 400))]  # 1.2 MB > 1 MB
+    for msg in huge:
+        msg.header.stamp = now
+        pub.publish(msg)
+    assert harness.spin_until(lambda: det.diag.problems('image_too_large') == 3)
+    assert decoded == []                                    # none reached OpenCV
+    # image_width / image_height come first, still before decoding
+    assert det.set_parameters([Parameter('image_width', value=512)])[0].successful
+    pub.publish(CompressedImage(header=huge[0].header, format='jpeg',
+                                data=_jpeg_claiming(60000, 64)))
+    assert harness.spin_until(lambda: det.diag.problems('bad_image_size') == 1)
+    assert decoded == [] and det.diag.problems('image_too_large') == 3
+    # no PNG or JPEG header (a BMP): decoded, then checked as well
+    bmp = cv2.imencode('.bmp', np.zeros((700, 512, 3), np.uint8))[1]   # 1.08 MB decoded
+    pub.publish(CompressedImage(header=huge[0].header, format='', data=bmp.tobytes()))
+    assert harness.spin_until(lambda: det.diag.problems('image_too_large') == 4)
+    assert len(decoded) == 1
+    # a panorama that fits is taken
+    pub.publish(conv.compressed_image_to_msg(img, codec='png', stamp=now))
+    assert harness.spin_until(lambda: det.diag.counts('images_received') == 1)
+    assert len(decoded) == 2 and det.diag.problems('bad_image') == 0
 
 
 def _compressed_subscriptions(*remaps: str) -> tuple[dict, str]:

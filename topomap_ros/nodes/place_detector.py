@@ -55,7 +55,8 @@ eleven 1920x3840 panoramas; a camera that goes on while the scans have stopped w
 otherwise fill the count cap with gigabytes). A full buffer drops its oldest image, which
 a visit could still have needed (counted as ``image_buffer_full``; the warning says how
 far the latest scan lags behind). The number kept is ``images_buffered`` on
-``/diagnostics``.
+``/diagnostics``. A compressed panorama that decodes to more than ``image_buffer_mb`` by
+itself is dropped as ``image_too_large``.
 
 Bad input never stops the node: empty scans, all-NaN scans, images of another encoding
 (e.g. ``mono8``), of the wrong size (see below) or with inconsistent data are dropped;
@@ -63,7 +64,11 @@ each cause is warned once through the logger and counted on ``/diagnostics``
 (diagnostic_msgs/DiagnosticArray, key ``problem/<cause>``). A compressed panorama that is
 empty or does not decode (corrupt, truncated) is a ``bad_image``; one that is intact
 but not read (grey, a 16-bit PNG, a ``format`` naming another codec such as ``tiff`` or
-the ``compressedDepth`` transport) a ``bad_image_encoding``.
+the ``compressedDepth`` transport) a ``bad_image_encoding``. The size a PNG or JPEG header
+declares (:func:`~topomap_ros.nodes.conversions.compressed_image_size`) is checked
+against ``image_width`` / ``image_height`` and ``image_buffer_mb`` before OpenCV decodes
+it, so a few bytes declaring 60000 x 60000 pixels allocate nothing; the decoded image is
+checked again (other data OpenCV decodes, e.g. a BMP, has no header read here).
 
 ``image_width`` and ``image_height`` constrain the panorama size, each dimension on its
 own: a positive value is the required width (height) in pixels, 0 accepts any width
@@ -183,8 +188,9 @@ class PlaceDetector(Node):
                                      'no visit can pair with leave at once)', lo=1,
                                      hi=10000, integer=True))
         p('image_buffer_mb', 256, _desc('most megabytes of panoramas kept for pairing, a '
-                                        'memory cap beside image_buffer', lo=1, hi=1000000,
-                                        integer=True))
+                                        'memory cap beside image_buffer (a compressed '
+                                        'panorama larger by itself is not decoded)',
+                                        lo=1, hi=1000000, integer=True))
         p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
                                   'independently of image_height)', lo=0, hi=100000,
                                   integer=True))
@@ -379,6 +385,11 @@ class PlaceDetector(Node):
         self._take_image(msg.header, img)
 
     def _on_compressed_image(self, msg: CompressedImage) -> None:
+        # refused before OpenCV allocates it: a few bytes can declare a gigapixel
+        declared = conv.compressed_image_size(msg)
+        if declared is not None and not (self._size_ok(*declared[:2])
+                                         and self._memory_ok(*declared)):
+            return
         try:
             img = conv.compressed_image_from_msg(msg)
         except conv.ImageEncodingError as err:     # intact, but not 8-bit colour JPEG/PNG
@@ -387,8 +398,20 @@ class PlaceDetector(Node):
         except InputError as err:                  # empty, corrupt, truncated
             self.diag.problem('bad_image', f'dropped a compressed panorama: {err}')
             return
-        if self._size_ok(img.shape[1], img.shape[0]):
+        # again: the header may not be PNG or JPEG, or lie
+        if self._size_ok(img.shape[1], img.shape[0]) and self._memory_ok(img.shape[1],
+                                                                          img.shape[0], 3):
             self._take_image(msg.header, img)
+
+    def _memory_ok(self, w: int, h: int, channels: int) -> bool:
+        """Whether a decoded panorama fits in image_buffer_mb by itself (else counted)."""
+        mb = int(self._params['image_buffer_mb'])
+        if w * h * channels > mb * 1_000_000:
+            self.diag.problem('image_too_large', f'dropped a {w}x{h} compressed panorama: '
+                              f'{w * h * channels / 1e6:.0f} MB decoded ({channels} '
+                              f'channel(s)), more than image_buffer_mb = {mb}')
+            return False
+        return True
 
     def _size_ok(self, w: int, h: int) -> bool:
         """Whether a panorama of ``w`` x ``h`` meets image_width / image_height (else counted)."""
