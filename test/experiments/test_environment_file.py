@@ -309,6 +309,30 @@ def test_read_environment_returns_the_file_as_given(tmp_path):
         env.sample([0, 7])
 
 
+def test_part_recordings_are_a_parts_columns(tmp_path):
+    """The sonar radii of a fused file's rows, of Wean Hall's sonar part; None without."""
+    hist = [0.0] * 125
+    hist[7] = 1.0
+    fused = _ring(kind='sonar_radius+rgb_hist_5x5x5',
+                  recordings={str(i): [[1.0 + i] + hist, [1.5 + i] + hist]
+                              for i in range(RING)})
+    env = read_environment(_write(tmp_path, fused, 'fused.json'))
+    sonar = env.part_recordings('sonar_radius')
+    assert list(sonar) == list(range(RING))
+    np.testing.assert_array_equal(sonar[2], [[3.0], [3.5]])
+    colour = env.part_recordings('rgb_hist_5x5x5')
+    assert colour[0].shape == (2, 125) and colour[0][0, 7] == 1.0
+    assert read_environment(_write(tmp_path, _ring())).part_recordings('rgb_hist_5x5x5') \
+        is None
+    wean = wean_hall.environment('sonar_radius+rgb_hist_5x5x5').part_recordings(
+        'sonar_radius')
+    sonar = wean_hall.sonar_recordings()
+    assert all(np.array_equal(wean[p][:, 0], sonar[p]) for p in wean_hall.PLACES)
+    vectors = _ring(kind='vector', recordings={str(i): [[i, 0.0]] for i in range(RING)})
+    assert read_environment(_write(tmp_path, vectors, 'v.json')).part_recordings(
+        'sonar_radius') is None
+
+
 def test_tradeoff_kinds_can_name_the_file_kind(capsys, tmp_path):
     """--kinds accepts the file's own kind, also one Wean Hall has not (rgb_hist_2x2x2)."""
     hist = [[0.5, 0.5, 0, 0, 0, 0, 0, 0], [0, 0, 0.5, 0.5, 0, 0, 0, 0],

@@ -135,6 +135,38 @@ class RecordedEnvironment:
             out[p] = rows.copy()
         return out
 
+    def part_recordings(self, part: str) -> dict[Hashable, np.ndarray] | None:
+        """The recordings of one part of a fused kind (its columns), or None.
+
+        A simulated sensor needs its own reading of every recording: the sonar radius
+        of ``sonar_radius+rgb_hist_5x5x5`` rows, say.
+
+        Parameters
+        ----------
+        part : str
+            A part kind, e.g. ``'sonar_radius'``.
+
+        Returns
+        -------
+        dict or None
+            Place -> fresh float64 array (k, D_part), in graph order: every recorded row's
+            columns of ``part`` (of every combination when two recorded parts share
+            them); None when the kind has no such part (plain vectors have none).
+        """
+        slices = self.space.slices() if hasattr(self.space, 'slices') else {}
+        sl = slices.get(part)
+        if sl is None:
+            return None
+        places = list(self.graph.nodes)
+        col = 0
+        for rec in self.parts:
+            width = int(np.shape(rec[places[0]])[1])
+            if col <= sl.start and sl.stop <= col + width:
+                return {p: np.array(np.asarray(rec[p])[:, sl.start - col:sl.stop - col],
+                                    dtype=np.float64) for p in places}
+            col += width
+        return {p: rows[:, sl].copy() for p, rows in self.database().items()}
+
     def sample(self, walk: Sequence[Hashable], *,
                seed: int | np.random.Generator | None = None) -> np.ndarray:
         """Fingerprint history of a walk: a random recording of each part per visit.
