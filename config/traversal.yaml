@@ -1,4 +1,5 @@
-# Parameters of the `traversal` node (simulated Wean Hall robot, or bag replay).
+# Parameters of the `traversal` node (simulated robot in Wean Hall or an environment
+# file, or bag replay).
 # Load with:  traversal --ros-args --params-file config/traversal.yaml
 # Live (`ros2 param set` applies at once): rate, start_delay, exit_when_done, drain_time,
 # ack_timeout.
@@ -8,12 +9,19 @@
     mode: sensors              # sensors | fingerprints | bag
     seed: 1                    # random seed of walk and sampling; -1 = fresh entropy
     length: 100                # number of place visits
-    start: -1                  # start place 0..10, -1 = random
+    start: -1                  # start place 0..10 (an environment file: 0..N-1, the
+                               #   place's index in its node order), -1 = random
     rate: 20.0                 # Hz: scans (sensors) or fingerprints (fingerprints mode)
     scans_between_places: 3    # corridor scans (two equidistant walls) before each visit
     scans_at_place: 2          # meet-point scans per visit (the panorama comes with the first)
-    kind: sonar_radius         # fingerprints mode: sonar_radius | rgb_hist_5x5x5 |
+    kind: ""                   # fingerprints mode: "" = the environment's (sonar_radius
+                               #   in Wean Hall, an environment file's own kind) |
+                               #   sonar_radius | rgb_hist_5x5x5 |
                                #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both)
+    environment: ""            # sensors / fingerprints mode: an environment file (README,
+                               #   "File formats") to walk; "" = the embedded Wean Hall.
+                               #   sensors mode: its sonar radii only, no panoramas (the
+                               #   place detector must use kind sonar)
     bag_path: ""               # bag mode: rosbag2 directory or .db3 / .mcap file
     playback_rate: 1.0         # bag mode: speed factor, 0.0 = as fast as possible
     ack_timeout: 10.0          # s a reliable reader may take to acknowledge what waits for

@@ -1,4 +1,5 @@
-"""The ``traversal`` node: a simulated robot walking the Wean Hall graph (or a bag replay).
+"""The ``traversal`` node: a simulated robot walking the Wean Hall graph, or a building of
+one's own (an environment file), or a bag replay.
 
 Modes (parameter ``mode``)
 --------------------------
@@ -20,8 +21,9 @@ Modes (parameter ``mode``)
     busy computer gets every scan late rather than some never.
 ``fingerprints``
     The paper's protocol: no sensors; one database fingerprint of kind ``kind`` per visit
-    (sampled with ``wean_hall.sample_fingerprints``) directly on ``place_fingerprint``,
-    ``rate`` visits per second at most, paced by acknowledgements as in sensors mode.
+    (sampled with ``RecordedEnvironment.sample``, as ``wean_hall.sample_fingerprints``)
+    directly on ``place_fingerprint``, ``rate`` visits per second at most, paced by
+    acknowledgements as in sensors mode.
 ``bag``
     Replays ``bag_path`` (a rosbag2 directory, or one ``.db3`` / ``.mcap`` file): its
     ``place_fingerprint``, ``sonar/scan``, ``camera/panorama``,
@@ -50,6 +52,28 @@ Modes (parameter ``mode``)
 
 In every mode ``traversal/true_place`` (std_msgs/Int32) carries the true place of every
 visit, published just before the visit's sensor data or fingerprint.
+
+Environment file (``environment``, sensors and fingerprints modes)
+------------------------------------------------------------------
+``environment`` names an environment file (:func:`topomap_ros.core.recorded.read_environment`,
+README "File formats"); '' is the embedded Wean Hall database. The walk is the same random
+walk on the file's graph. Places are numbered by their index in the file's node order
+(0..N-1; a file's ids may be text): ``start`` is one of them (checked at start-up, -1 =
+random) and ``traversal/true_place`` carries them (so Wean Hall's ids, 0..10, stay as they
+were). A file whose ids are not 0..N-1 in order logs the numbering at start-up.
+
+In fingerprints mode the fingerprints are the file's recordings, of the file's kind: ``kind``
+'' (the default) is the file's kind, another spelling of it is accepted, any other kind is
+refused; a file of plain vectors (``"kind": "vector"``) is refused, ``place_fingerprint``
+carries fingerprint kinds only. In sensors mode the scans show the file's sonar radii
+(kind ``sonar_radius``, or the sonar column of a fused kind) as meet points, with corridor
+scans between places as for Wean Hall; no panoramas are published (histograms cannot be
+made into images), so the place detector must run with ``kind: sonar``: a start-up line
+says so, a warning for a fused kind, whose colour part is not simulated. A file without
+sonar radii is refused in sensors mode, and so is a radius the ring cannot show (at or
+below 0.05 m, or at 0.9 x ``range_max`` or beyond). A file the node cannot read, or one
+that does not suit the mode, is one error line at start-up (exit 2). Bag mode does not
+read it.
 
 With ``wait_for_subscribers`` (default) nothing is published until the main output
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` in fingerprints mode; in bag mode
@@ -81,6 +105,7 @@ Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start
 (while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every
 other parameter is read at start-up — the walk and its sampling (``mode``, ``seed``,
 ``length``, ``start``, ``scans_between_places``, ``scans_at_place``, ``kind``,
+``environment``,
 ``beams``, ``range_noise``, ``corridor_half_width``, ``range_max``, ``image_encoding``,
 ``image_transport``, ``frame_id``), the bag (``bag_path``, ``playback_rate``), the
 publishers (``sensor_qos``) and ``wait_for_subscribers``; a runtime change to another
@@ -92,6 +117,7 @@ Run::
     traversal --ros-args -p seed:=3 -p length:=100 -p rate:=50.0
     traversal --ros-args --params-file config/traversal.yaml
     traversal --ros-args -p mode:=fingerprints -p kind:=rgb_hist_5x5x5
+    traversal --ros-args -p mode:=fingerprints -p environment:=my_floor.json
     traversal --ros-args -p mode:=bag -p bag_path:=walk_bag -p playback_rate:=0.0
 """
 
@@ -100,6 +126,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from collections.abc import Hashable
 from typing import Any, Iterator
 
 import numpy as np
@@ -119,6 +146,8 @@ from std_msgs.msg import Float32MultiArray, Int32
 from topomap_ros._cli_util import MAX_LENGTH, MAX_RATE, MIN_RATE, rcl_text
 from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
+from topomap_ros.core.fingerprints import FingerprintSpace
+from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
@@ -129,6 +158,12 @@ __all__ = ['Traversal', 'main', 'MODES']
 
 MODES = ('sensors', 'fingerprints', 'bag')
 ENCODINGS = conv.WRITE_ENCODINGS
+#: The fingerprint kind of ``kind: ''`` on the embedded Wean Hall database.
+DEFAULT_KIND = 'sonar_radius'
+# A simulated meet point needs its walls inside the ring's range and openings beyond
+# them (gvg.meet_point_scan): radii in (_MIN_RADIUS, _RADIUS_OF_RANGE * range_max)
+_MIN_RADIUS = 0.05
+_RADIUS_OF_RANGE = 0.9
 
 # Replayed topics: relative name -> (message class, QoS factory key).
 _BAG_TOPICS = {
@@ -159,7 +194,8 @@ _LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time',
 
 
 class Traversal(Node):
-    """Simulated Wean Hall traversal publishing sensor data, fingerprints or a bag."""
+    """Simulated traversal (Wean Hall or an environment file) publishing sensor data or
+    fingerprints, or a bag replay."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__('traversal', **kwargs)
@@ -168,7 +204,10 @@ class Traversal(Node):
         p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
                            lo=-1, hi=2**31 - 1, integer=True))
         p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
-        p('start', -1, _desc('start place (0..10), -1 = random', lo=-1, hi=10, integer=True))
+        # the range depends on the environment: checked against it at start-up
+        p('start', -1, _desc('start place (0..10 in Wean Hall; 0..N-1, the place index, '
+                             'in an environment file), -1 = random',
+                             lo=-1, hi=2**31 - 1, integer=True))
         p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
                               '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
         # below the detector's exit_after (2 by default) two visits read as one
@@ -176,9 +215,12 @@ class Traversal(Node):
                                            "the place detector's exit_after)",
                                            lo=0, hi=1000, integer=True))
         p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
-        p('kind', 'sonar_radius', _desc('fingerprint kind (fingerprints mode): sonar_radius, '
-                                        'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 or '
-                                        'sonar | colour | both'))
+        p('kind', '', _desc("fingerprint kind (fingerprints mode): '' = the environment's "
+                            '(sonar_radius in Wean Hall, the file\'s own), sonar_radius, '
+                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 or '
+                            'sonar | colour | both'))
+        p('environment', '', _desc("environment file to walk (sensors and fingerprints "
+                                   "modes): '' = the embedded Wean Hall database"))
         p('bag_path', '', _desc('rosbag2 directory or .db3/.mcap file (bag mode)'))
         p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
                                       lo=0.0, hi=1000.0))
@@ -214,13 +256,15 @@ class Traversal(Node):
 
         self._params = {name: self.get_parameter(name).value for name in (
             'mode', 'seed', 'length', 'start', 'rate', 'scans_between_places',
-            'scans_at_place', 'kind', 'bag_path', 'playback_rate', 'ack_timeout',
+            'scans_at_place', 'kind', 'environment', 'bag_path', 'playback_rate', 'ack_timeout',
             'wait_for_subscribers', 'wait_for_topics', 'start_delay', 'exit_when_done',
             'drain_time', 'sensor_qos', 'beams', 'range_noise', 'corridor_half_width',
             'range_max', 'image_encoding', 'image_transport', 'frame_id')}
         problem = self._check(self._params)
         if problem:
             raise InputError(problem)
+        self._default_kind = DEFAULT_KIND    # what kind '' means (the file's, with one)
+        self._env = None if self._params['mode'] == 'bag' else self._environment(self._params)
         for topic in self._params['wait_for_topics'].split():
             # the full expansion (repeated '/', substitutions) needs the node: checked
             # here rather than when the walk waits for the topic
@@ -252,18 +296,19 @@ class Traversal(Node):
         mode = prm['mode']
         if mode == 'sensors':
             self._pub_scan = self._publisher(LaserScan, 'sonar/scan', sensor_qos)
-            self._image_topic = ('camera/panorama/compressed'
-                                 if prm['image_transport'] == 'compressed'
-                                 else 'camera/panorama')
-            self._pub_image = self._publisher(_BAG_TOPICS[self._image_topic],
-                                              self._image_topic, sensor_qos)
             self._main_topic = 'sonar/scan'
             self._pace('sonar/scan', self._pub_scan, sensor_qos)
-            self._pace(self._image_topic, self._pub_image, sensor_qos)
+            if self._images is not None:     # an environment file has no panoramas
+                self._image_topic = ('camera/panorama/compressed'
+                                     if prm['image_transport'] == 'compressed'
+                                     else 'camera/panorama')
+                self._pub_image = self._publisher(_BAG_TOPICS[self._image_topic],
+                                                  self._image_topic, sensor_qos)
+                self._pace(self._image_topic, self._pub_image, sensor_qos)
             self._plan = self._paced(self._sensor_plan())
             period = 1.0 / prm['rate']
         elif mode == 'fingerprints':
-            self._kind = _resolve_kind(prm['kind'])
+            self._kind = self._env.kind
             self._pub_fp = self._publisher(Float32MultiArray, 'place_fingerprint',
                                            conv.fingerprint_qos())
             self._main_topic = 'place_fingerprint'
@@ -280,7 +325,81 @@ class Traversal(Node):
         self.get_logger().info(
             f'traversal in {mode} mode'
             + (f': {prm["length"]} visits, seed {prm["seed"]}' if mode != 'bag'
-               else f': {self._bag_count} messages from {prm["bag_path"]}'))
+               else f': {self._bag_count} messages from {prm["bag_path"]}')
+            + (f', environment {prm["environment"]}' if mode != 'bag' and prm['environment']
+               else ''))
+
+    # ------------------------------------------------------------------ environment
+    def _environment(self, prm: dict) -> RecordedEnvironment:
+        """The environment to walk, checked against the parameters (InputError if not).
+
+        Sets the place numbering (``_places``: index -> place, ``_index``) and, in sensors
+        mode, the sonar radii (``_sonar``) and panoramas (``_images``, None for a file).
+        """
+        path, mode = prm['environment'], prm['mode']
+        self._sonar: dict[Hashable, np.ndarray] = {}
+        self._images = None
+        if not path:
+            kind = _resolve_kind(prm['kind']) if mode == 'fingerprints' and prm['kind'] \
+                else DEFAULT_KIND
+            env = wean_hall.environment(kind)
+            if mode == 'sensors':
+                self._sonar = wean_hall.sonar_recordings()
+                self._images = wean_hall.panoramas()
+        else:
+            try:
+                env = read_environment(path)
+            except InputError as err:
+                raise InputError(f'environment {err}') from None
+            if mode == 'fingerprints':
+                self._check_file_kind(path, env, prm['kind'])
+            else:
+                self._sonar = _file_radii(path, env, float(prm['range_max']))
+                if env.kind != DEFAULT_KIND:
+                    self.get_logger().warning(
+                        f'environment {path} records {env.kind}: sensors mode simulates its '
+                        f'sonar radii only, no panoramas (histograms cannot be made into '
+                        f'images); run the place detector with kind sonar, or use mode '
+                        f'fingerprints for {env.kind} fingerprints')
+                else:
+                    self.get_logger().info(f'environment {path}: sonar scans only, no '
+                                           f'panoramas; run the place detector with kind '
+                                           f'sonar')
+        self._places = list(env.graph.nodes)
+        self._index = {v: i for i, v in enumerate(self._places)}
+        self._default_kind = env.kind if path else DEFAULT_KIND
+        n = len(self._places)
+        start = int(prm['start'])
+        if start >= n:
+            numbered = '' if not path else ", its index in the file's node order"
+            raise InputError(f'start {start} is not a place of {env.name}: 0..{n - 1}'
+                             f'{numbered}, or -1 = random')
+        if path and self._places != list(range(n)):
+            shown = ', '.join(f'{i} = {v!r}' for i, v in enumerate(self._places[:3]))
+            self.get_logger().info(
+                f'environment {path}: start and traversal/true_place number the places '
+                f"0..{n - 1} in the file's node order ({shown}{', ...' if n > 3 else ''})")
+        return env
+
+    @staticmethod
+    def _check_file_kind(path: str, env: RecordedEnvironment, kind: str) -> None:
+        """InputError if fingerprints mode cannot publish the file's kind as ``kind``."""
+        try:
+            FingerprintSpace.from_kind_label(env.kind)
+        except InputError:
+            raise InputError(f'environment {path} records plain vectors ({env.kind}); '
+                             f'place_fingerprint carries fingerprint kinds only '
+                             f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, joined by '
+                             f'+)') from None
+        if kind and FingerprintSpace(_resolve_kind(kind)).kind != env.kind:
+            raise InputError(f'kind {kind} contradicts environment {path}, which records '
+                             f"{env.kind}: set kind to {env.kind} or '' (the file's kind)")
+
+    def _canonical_kind(self, kind: Any) -> str:
+        """The kind ``kind`` means at a start ('' = the environment's own)."""
+        if kind == '':
+            return self._default_kind
+        return FingerprintSpace(_resolve_kind(kind)).kind
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -297,7 +416,7 @@ class Traversal(Node):
                     f'{prm["image_transport"]!r}')
         if prm['mode'] == 'bag' and not prm['bag_path']:
             return 'mode bag needs bag_path'
-        if prm['mode'] == 'fingerprints':
+        if prm['mode'] == 'fingerprints' and prm['kind']:
             try:
                 _resolve_kind(prm['kind'])
             except InputError as err:
@@ -347,7 +466,7 @@ class Traversal(Node):
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         # another spelling of the kind (sonar_radius for sonar) is no change
         reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__,
-                                canonical={'kind': _resolve_kind})
+                                canonical={'kind': self._canonical_kind})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         old_rate = self._params['rate']
@@ -360,13 +479,12 @@ class Traversal(Node):
         return result
 
     # ------------------------------------------------------------------ plans
-    def _walk(self, rng) -> list[int]:
+    def _walk(self, rng) -> list:
         from topomap_ros.bag import _random_walk
 
         prm = self._params
-        start = None if prm['start'] < 0 else int(prm['start'])
-        return [int(v) for v in _random_walk(wean_hall.wean_graph(), int(prm['length']),
-                                             start, rng)]
+        start = None if prm['start'] < 0 else self._places[int(prm['start'])]
+        return _random_walk(self._env.graph, int(prm['length']), start, rng)
 
     def _rng(self):
         seed = self._params['seed']
@@ -376,9 +494,8 @@ class Traversal(Node):
         prm = self._params
         rng = self._rng()
         walk = self._walk(rng)
-        graph = wean_hall.wean_graph()
-        sonar = wean_hall.sonar_recordings()
-        images = wean_hall.panoramas()
+        graph = self._env.graph
+        sonar, images = self._sonar, self._images
         frame = prm['frame_id']
         common = dict(beams=int(prm['beams']), range_max=float(prm['range_max']),
                       noise=float(prm['range_noise']))
@@ -394,13 +511,15 @@ class Traversal(Node):
                 dirs = gvg.junction_directions(degree, seed=rng)
             else:  # dead end or corner: the corridor ends in a wall ahead
                 dirs = gvg.dead_end_directions(rng.uniform(0, 2 * math.pi))
-            imgs = images[place]
-            image = imgs[int(rng.integers(len(imgs)))]
+            if images is not None:
+                imgs = images[place]
+                image = imgs[int(rng.integers(len(imgs)))]
             for k in range(int(prm['scans_at_place'])):
                 stamp = self.get_clock().now().to_msg()
                 s = gvg.meet_point_scan(radius, dirs, seed=rng, **common)
                 if k == 0:
                     self._publish_true_place(place)
+                if k == 0 and images is not None:
                     if prm['image_transport'] == 'compressed':   # PNG: the same histogram
                         msg = conv.compressed_image_to_msg(image, codec='png', stamp=stamp,
                                                            frame_id=frame)
@@ -421,7 +540,7 @@ class Traversal(Node):
     def _fingerprint_plan(self) -> Iterator[None]:
         rng = self._rng()
         walk = self._walk(rng)
-        fps = wean_hall.sample_fingerprints(walk, self._kind, seed=rng)
+        fps = self._env.sample(walk, seed=rng)
         for place, fp in zip(walk, fps):
             self._publish_true_place(place)
             self._pub_fp.publish(conv.fingerprint_to_msg(self._kind, fp))
@@ -613,8 +732,9 @@ class Traversal(Node):
         self._windows['sonar/scan'].unacked += 1
         self.diag.count('scans_published')
 
-    def _publish_true_place(self, place: int) -> None:
-        self._pub_true.publish(Int32(data=int(place)))
+    def _publish_true_place(self, place: Hashable) -> None:
+        # the place's index (its id in Wean Hall): a file's ids may be text (README)
+        self._pub_true.publish(Int32(data=self._index[place]))
         self.visits += 1
         self.diag.set_value('visits', self.visits)
 
@@ -688,6 +808,30 @@ def _same_kind(path: str, topic: str, msg: Float32MultiArray,
         raise InputError(f'bag {path!r}: {topic} mixes fingerprints {first[0]} ({first[1]} '
                          f'values) and {kind} ({this[1]} values); the mapper maps one kind')
     return first
+
+
+def _file_radii(path: str, env: RecordedEnvironment, range_max: float
+                ) -> dict[Hashable, np.ndarray]:
+    """Place -> the sonar radii (1-D) of an environment file, for sensors mode.
+
+    InputError when the file records no sonar radius, or one the simulated ring cannot
+    show as a meet point.
+    """
+    parts = env.part_recordings(DEFAULT_KIND)
+    if parts is None:
+        raise InputError(f'environment {path} records {env.kind}, no sonar radii: sensors '
+                         f'mode simulates the sonar ring from recorded radii (panoramas '
+                         f'cannot be made from histograms); use mode fingerprints')
+    radii = {p: rows[:, 0] for p, rows in parts.items()}
+    top = _RADIUS_OF_RANGE * range_max
+    for p, r in radii.items():
+        bad = r[(r <= _MIN_RADIUS) | (r >= top)]
+        if bad.size:
+            raise InputError(f'environment {path}: place {p!r} has a sonar radius of '
+                             f'{float(bad[0]):g} m; the simulated ring shows radii in '
+                             f'({_MIN_RADIUS:g}, {top:g}) m ({_RADIUS_OF_RANGE:g} x '
+                             f'range_max){"; raise range_max" if bad[0] >= top else ""}')
+    return radii
 
 
 def _resolve_kind(kind: str) -> str:
