@@ -9,8 +9,9 @@
     mode: sensors              # sensors | fingerprints | bag
     seed: 1                    # random seed of walk and sampling; -1 = fresh entropy
     length: 100                # number of place visits
-    start: -1                  # start place 0..10 (an environment file: 0..N-1, the
-                               #   place's index in its node order), -1 = random
+    start: -1                  # start place: its id, 0..10 (an environment file with ids
+                               #   not all integers: its index in the node order),
+                               #   -1 = random
     rate: 20.0                 # Hz: scans (sensors) or fingerprints (fingerprints mode)
     scans_between_places: 3    # corridor scans (two equidistant walls) before each visit
     scans_at_place: 2          # meet-point scans per visit (the panorama comes with the first)

@@ -63,9 +63,11 @@ def _graph(ids=IDS):
 
 
 def _assert_walk(places, ids=IDS):
+    """The walk true_place gave: ids when all are integers, else indices into ``ids``."""
     G = _graph(ids)
-    assert places and all(0 <= p < len(ids) for p in places)
-    walked = [ids[p] for p in places]
+    by_id = all(isinstance(v, int) for v in ids)
+    assert places and all((p in ids) if by_id else (0 <= p < len(ids)) for p in places)
+    walked = list(places) if by_id else [ids[p] for p in places]
     assert all(G.has_edge(a, b) for a, b in zip(walked, walked[1:])), walked
     return walked
 
@@ -103,11 +105,12 @@ def test_fingerprints_mode_publishes_the_files_kind(col, tmp_path):
 
 @pytest.mark.parametrize('kind', ['sonar_radius', 'sonar_radius+rgb_hist_5x5x5'])
 def test_sensors_mode_shows_the_files_radii_as_meet_points(col, tmp_path, kind):
-    # integer ids that are not 0..3: true_place is the index in the file's node order
+    # integer ids that are not 0..3: true_place and start are the ids
     ids = [10, 20, 30, 40]
     length, between, at = 12, 3, 2
     tr = _traversal(col, environment=_env_file(tmp_path, ids=ids, kind=kind), length=length,
-                    rate=400.0, seed=2, scans_between_places=between, scans_at_place=at)
+                    rate=400.0, seed=2, scans_between_places=between, scans_at_place=at,
+                    start=30)
     n_scans = length * (between + at) + between
     assert col.spin_until(lambda: tr.finished and len(col.places) >= length
                           and len(col.scans) >= n_scans)
@@ -115,6 +118,7 @@ def test_sensors_mode_shows_the_files_radii_as_meet_points(col, tmp_path, kind):
     assert len(col.places) == length and len(col.scans) == n_scans
     assert col.images == [] and tr.diag.counts('panoramas_published') == 0
     walked = _assert_walk(col.places, ids)
+    assert walked[0] == 30
     radii = [gvg.detect_meet_point(*conv.scan_from_msg(m)[:1], m.angle_min,
                                    m.angle_increment) for m in col.scans]
     per_visit = between + at
@@ -162,7 +166,9 @@ def test_bad_environments_are_refused_at_start_up(tmp_path):
          r'contradicts .*records rgb_hist_5x5x5'),
         ({'environment': sonar, 'start': 4},
          r"^start 4 is not a place of env\.json: 0\.\.3, its index in the file's node "
-         r'order, or -1 = random$'),
+         r'order \(its ids are not all integers\), or -1 = random$'),
+        ({'environment': _env_file(tmp_path, ids=[10, 20, 30, 40], name='ids.json'),
+          'start': 2}, r'^start 2 is not a place of ids\.json: 10, 20, 30, 40, or -1 = random$'),
         ({'start': 11}, r'^start 11 is not a place of Wean Hall: 0\.\.10, or -1 = random$'),
     ]
     with private_context() as ctx:

@@ -57,10 +57,11 @@ Environment file (``environment``, sensors and fingerprints modes)
 ------------------------------------------------------------------
 ``environment`` names an environment file (:func:`topomap_ros.core.recorded.read_environment`,
 README "File formats"); '' is the embedded Wean Hall database. The walk is the same random
-walk on the file's graph. Places are numbered by their index in the file's node order
-(0..N-1; a file's ids may be text): ``start`` is one of them (checked at start-up, -1 =
-random) and ``traversal/true_place`` carries them (so Wean Hall's ids, 0..10, stay as they
-were). A file whose ids are not 0..N-1 in order logs the numbering at start-up.
+walk on the file's graph. ``start`` (checked at start-up, -1 = random) and
+``traversal/true_place`` (Int32) name a place by its id when every id of the file is an
+integer in 0..2**31-1, as Wean Hall's 0..10 are, so a recorded true-place history reads
+against the file (``topomap evaluate``); otherwise (text ids) by its index in the file's
+node order, 0..N-1, which the node logs at start-up.
 
 In fingerprints mode the fingerprints are the file's recordings, of the file's kind: ``kind``
 '' (the default) is the file's kind, another spelling of it is accepted, any other kind is
@@ -205,8 +206,9 @@ class Traversal(Node):
                            lo=-1, hi=2**31 - 1, integer=True))
         p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
         # the range depends on the environment: checked against it at start-up
-        p('start', -1, _desc('start place (0..10 in Wean Hall; 0..N-1, the place index, '
-                             'in an environment file), -1 = random',
+        p('start', -1, _desc('start place: its id (0..10 in Wean Hall; an environment file '
+                             'with ids not all integers: 0..N-1, its index in the node '
+                             'order), -1 = random',
                              lo=-1, hi=2**31 - 1, integer=True))
         p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
                               '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
@@ -333,7 +335,7 @@ class Traversal(Node):
     def _environment(self, prm: dict) -> RecordedEnvironment:
         """The environment to walk, checked against the parameters (InputError if not).
 
-        Sets the place numbering (``_places``: index -> place, ``_index``) and, in sensors
+        Sets the place numbering (``_number``: place -> its Int32, ``_by_number``) and, in sensors
         mode, the sonar radii (``_sonar``) and panoramas (``_images``, None for a file).
         """
         path, mode = prm['environment'], prm['mode']
@@ -365,20 +367,29 @@ class Traversal(Node):
                     self.get_logger().info(f'environment {path}: sonar scans only, no '
                                            f'panoramas; run the place detector with kind '
                                            f'sonar')
-        self._places = list(env.graph.nodes)
-        self._index = {v: i for i, v in enumerate(self._places)}
+        places = list(env.graph.nodes)
         self._default_kind = env.kind if path else DEFAULT_KIND
-        n = len(self._places)
+        # a place's number on true_place and in start: its id when every id is one Int32
+        # (and start's -1) can carry, else its index in the file's node order
+        by_id = all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
+                    for v in places)
+        self._number = {v: (v if by_id else i) for i, v in enumerate(places)}
+        self._by_number = {k: v for v, k in self._number.items()}
         start = int(prm['start'])
-        if start >= n:
-            numbered = '' if not path else ", its index in the file's node order"
-            raise InputError(f'start {start} is not a place of {env.name}: 0..{n - 1}'
-                             f'{numbered}, or -1 = random')
-        if path and self._places != list(range(n)):
-            shown = ', '.join(f'{i} = {v!r}' for i, v in enumerate(self._places[:3]))
+        if start >= 0 and start not in self._by_number:
+            if by_id:
+                shown = _numbers_text(sorted(self._by_number))
+                raise InputError(f'start {start} is not a place of {env.name}: {shown}, '
+                                 f'or -1 = random')
+            raise InputError(f'start {start} is not a place of {env.name}: '
+                             f"0..{len(places) - 1}, its index in the file's node order "
+                             f'(its ids are not all integers), or -1 = random')
+        if not by_id:
+            shown = ', '.join(f'{i} = {v!r}' for i, v in enumerate(places[:3]))
             self.get_logger().info(
-                f'environment {path}: start and traversal/true_place number the places '
-                f"0..{n - 1} in the file's node order ({shown}{', ...' if n > 3 else ''})")
+                f'environment {path}: its place ids are not all integers, so start and '
+                f'traversal/true_place number the places 0..{len(places) - 1} in the '
+                f"file's node order ({shown}{', ...' if len(places) > 3 else ''})")
         return env
 
     @staticmethod
@@ -483,7 +494,7 @@ class Traversal(Node):
         from topomap_ros.bag import _random_walk
 
         prm = self._params
-        start = None if prm['start'] < 0 else self._places[int(prm['start'])]
+        start = None if prm['start'] < 0 else self._by_number[int(prm['start'])]
         return _random_walk(self._env.graph, int(prm['length']), start, rng)
 
     def _rng(self):
@@ -733,8 +744,8 @@ class Traversal(Node):
         self.diag.count('scans_published')
 
     def _publish_true_place(self, place: Hashable) -> None:
-        # the place's index (its id in Wean Hall): a file's ids may be text (README)
-        self._pub_true.publish(Int32(data=self._index[place]))
+        # its id, or its index where the ids are not all integers (README)
+        self._pub_true.publish(Int32(data=self._number[place]))
         self.visits += 1
         self.diag.set_value('visits', self.visits)
 
@@ -832,6 +843,13 @@ def _file_radii(path: str, env: RecordedEnvironment, range_max: float
                              f'({_MIN_RADIUS:g}, {top:g}) m ({_RADIUS_OF_RANGE:g} x '
                              f'range_max){"; raise range_max" if bad[0] >= top else ""}')
     return radii
+
+
+def _numbers_text(numbers: list[int]) -> str:
+    """``0..10`` for a run of integers, else the first few of them."""
+    if numbers == list(range(numbers[0], numbers[-1] + 1)):
+        return f'{numbers[0]}..{numbers[-1]}'
+    return ', '.join(map(str, numbers[:5])) + (', ...' if len(numbers) > 5 else '')
 
 
 def _resolve_kind(kind: str) -> str:
