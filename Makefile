@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-system bench docs venv clean
+.PHONY: demo test test-system bench docs results venv clean
 
 venv: $(STAMP)
 
@@ -46,6 +46,11 @@ docs: $(DOCSTAMP)
 
 bench: $(STAMP)
 	for f in bench/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+# Every record of results/ re-run into out/results and compared with the committed CSVs
+# (about 25 min on 2 cores; ARGS="--only fig9 fig5" for a subset, see --list).
+results: $(STAMP)
+	$(BIN)/python tools/reproduce_results.py --out-dir out/results --check $(ARGS)
 
 clean:
 	rm -rf $(VENV) $(SYSVENV) $(DOCVENV) doc/_build build install log *.egg-info
