@@ -636,6 +636,10 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+_TRUE_PLACES_HELP = ("true place of each of the map's assigned steps (one node id per line, "
+                     'or a JSON list)')
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, draw, evaluate,
     experiment)."""
@@ -732,9 +736,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='output picture: .png, .svg or .pdf (by its suffix)')
     p.add_argument('--truth', metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML) drawn next to the map')
-    p.add_argument('--true-places', metavar='FILE',
-                   help="true place of each of the map's assigned steps (one node id per "
-                        'line, or a JSON list)')
+    p.add_argument('--true-places', metavar='FILE', help=_TRUE_PLACES_HELP)
     p.add_argument('--title', help='title of the map panel')
     p.add_argument('--seed', type=seed_arg, default=0, help='layout seed (0)')
     p.set_defaults(func=_cmd_draw)
@@ -755,9 +757,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('map', metavar='MAP')
     p.add_argument('--truth', required=True, metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML)')
-    p.add_argument('--true-places', metavar='FILE',
-                   help="true place of each of the map's assigned steps (one node id per "
-                        'line, or a JSON list)')
+    p.add_argument('--true-places', metavar='FILE', help=_TRUE_PLACES_HELP)
     p.add_argument('--json', action='store_true',
                    help='print the result as one JSON object')
     p.set_defaults(func=_cmd_evaluate)
