@@ -19,7 +19,8 @@ Variants (standard methods; ``comp`` is the package's exposure compensation):
 * ``grey``: grey world, every channel scaled so its mean is mid-grey (128);
 * ``intensity``: all channels scaled so the mean luminance is 128;
 * ``equalise``: the luminance (Y of YCrCb) histogram-equalised;
-* ``chroma``: the histogram of the chromaticities r, g, b divided by r + g + b;
+* ``chroma``: the histogram of the chromaticities r, g, b divided by r + g + b
+  (``rgb_histogram_3d(..., normalisation='chromaticity')``, black counts as grey);
 * ``comp>X``: X after the compensation; ``X>comp``: X before it.
 
 The decision rule: a variant qualifies when one stop moves a histogram (mean over the
@@ -44,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.fingerprints import (  # noqa: E402
-    FingerprintSpace, exposure_compensation,
+    FingerprintSpace, exposure_compensation, rgb_histogram_3d,
 )
 from topomap_ros.experiments.fig9 import separation  # noqa: E402
 
@@ -96,13 +97,8 @@ def histogram(img: np.ndarray) -> np.ndarray:
 
 
 def chroma_histogram(img: np.ndarray) -> np.ndarray:
-    """5x5x5 histogram of (r, g, b) / (r + g + b); black pixels count as grey."""
-    x = img.reshape(-1, 3).astype(np.int32)
-    s = x.sum(axis=1, keepdims=True)
-    # exact integer bins, floor(BINS * c / s); c == s (a pure primary) is the last bin
-    idx = np.where(s > 0, np.minimum(BINS * x // np.maximum(s, 1), BINS - 1), BINS // 3)
-    h = np.bincount((idx[:, 0] * BINS + idx[:, 1]) * BINS + idx[:, 2], minlength=BINS ** 3)
-    return h / h.sum()
+    """The package's chromaticity histogram (``normalisation='chromaticity'``)."""
+    return rgb_histogram_3d(img, BINS, normalisation='chromaticity')
 
 
 def _then(*steps: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:

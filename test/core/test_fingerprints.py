@@ -273,6 +273,64 @@ def test_rgb_histogram_3d():
                        rgb_histogram_3d(np.roll(pano, 17, axis=1), compensate=False))
 
 
+def _gamma_exposure(img, stops):
+    """``img`` as a camera ``stops`` brighter records it: gamma 2.2, clipped, uint8."""
+    lin = (img.astype(np.float64) / 255.0) ** 2.2 * 2.0 ** stops
+    return np.rint(np.clip(lin, 0, 1) ** (1 / 2.2) * 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize('stops', [-1.0, -1 / 3, 1 / 3, 1.0])
+def test_chromaticity_histogram_sees_past_an_exposure_change(stops):
+    # a shipped panorama a third of a stop to a stop darker or brighter: the RGB
+    # histogram moves (by more than two recordings of a place differ), the
+    # chromaticity one by far less than that
+    img = wh.panoramas()[3][0]
+    moved = _gamma_exposure(img, stops)
+    rgb = 0.5 * np.abs(rgb_histogram_3d(img) - rgb_histogram_3d(moved)).sum()
+    a = rgb_histogram_3d(img, normalisation='chromaticity')
+    b = rgb_histogram_3d(moved, normalisation='chromaticity')
+    chroma = 0.5 * np.abs(a - b).sum()
+    assert rgb > 0.04 and chroma < 0.02 and chroma < rgb / 10
+
+
+def test_chromaticity_histogram_bins_r_g_b_over_their_sum():
+    img = np.zeros((2, 4, 3), np.uint8)
+    img[0] = [(255, 0, 0), (10, 0, 0), (40, 40, 20), (0, 0, 0)]   # red, red, (.4,.4,.2), black
+    img[1] = [(1, 2, 2), (100, 100, 100), (0, 51, 204), (200, 100, 100)]
+    h = rgb_histogram_3d(img, bins=5, normalisation='chromaticity')
+    assert h.shape == (125,) and h.sum() == pytest.approx(1.0)
+
+    def at(r, g, b):
+        return h[(r * 5 + g) * 5 + b]
+    assert at(4, 0, 0) == pytest.approx(2 / 8)                  # a pure primary: last bin
+    assert at(2, 2, 1) == pytest.approx(1 / 8)                  # 0.4 exactly: bin 2
+    assert at(1, 1, 1) == pytest.approx(2 / 8)                  # black counts as grey
+    assert at(1, 2, 2) == pytest.approx(1 / 8)                  # (.2, .4, .4)
+    assert at(0, 1, 4) == pytest.approx(1 / 8)                  # (0, .2, .8)
+    assert at(2, 1, 1) == pytest.approx(1 / 8)                  # (.5, .25, .25)
+    # brightness is gone: an image and the same at twice its values bin alike
+    half = img // 2
+    assert np.array_equal(rgb_histogram_3d(half, normalisation='chromaticity'),
+                          rgb_histogram_3d(half * 2, normalisation='chromaticity'))
+    # the compensation is not used; a view bins as its contiguous copy does
+    assert np.array_equal(h, rgb_histogram_3d(img, 5, False, normalisation='chromaticity'))
+    big = np.tile(img, (300, 200, 1))                            # several bands of rows
+    view = big[:, ::3]
+    assert np.array_equal(rgb_histogram_3d(view, normalisation='chromaticity'),
+                          rgb_histogram_3d(np.ascontiguousarray(view),
+                                           normalisation='chromaticity'))
+
+
+def test_normalisation_default_is_the_rgb_histogram():
+    img = wh.panoramas()[0][0]
+    assert np.array_equal(rgb_histogram_3d(img), rgb_histogram_3d(img, normalisation='none'))
+    assert not np.allclose(rgb_histogram_3d(img),
+                           rgb_histogram_3d(img, normalisation='chromaticity'))
+    for bad in ('grey', 'Chromaticity', None, 1):
+        with pytest.raises(InputError, match='normalisation must be one of none, chromaticity'):
+            rgb_histogram_3d(img, normalisation=bad)
+
+
 def test_channel_histogram():
     img = np.zeros((10, 20, 3), np.uint8)
     img[..., 0] = 200

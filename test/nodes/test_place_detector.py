@@ -500,6 +500,9 @@ def test_invalid_parameters_are_rejected():
         with pytest.raises(InvalidParameterValueException, match='image_width'):
             PlaceDetector(context=ctx,
                           parameter_overrides=[Parameter('image_width', value=-1)])
+        with pytest.raises(InputError, match='normalisation must be one of none, chromaticity'):
+            PlaceDetector(context=ctx, parameter_overrides=[Parameter('normalisation',
+                                                                      value='grey')])
         with pytest.raises(InputError, match='image_transport must be raw or compressed'):
             PlaceDetector(context=ctx, parameter_overrides=[Parameter('image_transport',
                                                                       value='theora')])
@@ -603,6 +606,7 @@ def test_negative_image_size_is_rejected_with_a_reason(name):
 
 
 @pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
+                                        ('normalisation', 'chromaticity'),
                                         ('sensor_qos', 'reliable'),
                                         ('image_transport', 'compressed'), ('enter_after', 2),
                                         ('exit_after', 3), ('image_buffer', 10),
@@ -653,6 +657,22 @@ def test_bins_stay_fixed_while_live_parameters_apply(harness):
     kind, hist = harness.fingerprints[1]
     assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
     assert np.allclose(hist, rgb_histogram_3d(img, compensate=False), atol=1e-6)
+
+
+def test_chromaticity_normalisation_is_published(harness):
+    """``normalisation: chromaticity`` publishes the chromaticity histogram (under the
+    same label) whatever ``exposure_compensation`` says."""
+    det = _detector(harness, kind='colour', normalisation='chromaticity')
+    harness.wait_matched(det)
+    img = wean_hall.panoramas()[3][0]
+    stamp = harness.node.get_clock().now().to_msg()
+    harness.image_pub.publish(conv.image_to_msg(img, stamp=stamp))
+    _visit(harness, 1.4, 0, stamp=stamp)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
+    kind, hist = harness.fingerprints[0]
+    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
+    assert np.allclose(hist, rgb_histogram_3d(img, normalisation='chromaticity'), atol=1e-6)
+    assert not np.allclose(hist, rgb_histogram_3d(img), atol=1e-2)
 
 
 def test_live_min_directions_applies_to_the_next_scan(harness):

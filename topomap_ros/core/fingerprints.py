@@ -51,7 +51,7 @@ __all__ = [
     'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND',
     'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
     'histogram_kind', 'channels_kind', 'FingerprintSpace', 'MAX_RADIUS',
-    'HIST_SUM_TOLERANCE',
+    'HIST_SUM_TOLERANCE', 'NORMALISATIONS',
 ]
 
 #: The sonar free-disc radius (D = 1).
@@ -271,8 +271,40 @@ def _surround(lum: np.ndarray, sigma: float, wrap: bool) -> np.ndarray:
     return cv2.resize(blurred, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
-def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = True
-                     ) -> np.ndarray:
+#: Values of the ``normalisation`` argument of :func:`rgb_histogram_3d`.
+NORMALISATIONS = ('none', 'chromaticity')
+
+
+def _check_normalisation(normalisation: str) -> str:
+    if not isinstance(normalisation, str) or normalisation not in NORMALISATIONS:
+        raise InputError(f'normalisation must be one of {", ".join(NORMALISATIONS)}, '
+                         f'got {normalisation!r}')
+    return normalisation
+
+
+def _chromaticity_histogram(image_rgb: np.ndarray, bins: int) -> np.ndarray:
+    """Counts of ``(r, g, b) / (r + g + b)`` in ``bins**3`` equal bins of [0, 1]^3."""
+    h, w = image_rgb.shape[:2]
+    rows = max(1, _BAND_PIXELS // w)           # bands of rows: the temporaries stay cached
+    hist = np.zeros(bins ** 3, np.float64)
+    for r in range(0, h, rows):
+        x = image_rgb[r:r + rows].reshape(-1, 3).astype(np.float32)
+        total = cv2.transform(x[:, None, :], np.ones((1, 3), np.float32)).reshape(-1, 1)
+        black = total[:, 0] == 0
+        x[black] = 1.0              # no chromaticity: counts as grey, bin bins // 3
+        total[black] = 3.0
+        # bins * c is exact in float32 and the quotient of two exact integers rounds to
+        # the right side of every bin edge (it is >= 1 / 765 from one): floor-exact
+        q = x * np.float32(bins)
+        q /= total
+        np.minimum(q, np.float32(bins - 0.5), out=q)    # a pure primary: the last bin
+        hist += cv2.calcHist([q[:, None, :]], [0, 1, 2], None, [bins] * 3,
+                             [0, bins, 0, bins, 0, bins]).astype(np.float64).ravel()
+    return hist
+
+
+def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = True, *,
+                     normalisation: str = 'none') -> np.ndarray:
     """3-D RGB colour histogram with ``bins**3`` equal bins, normalised to sum 1.
 
     Parameters
@@ -283,6 +315,17 @@ def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = Tr
         Bins per channel (the paper's N; 5 gives 125 bins).
     compensate : bool
         Apply :func:`exposure_compensation` (with horizontal wrap, for panoramas) first.
+        Not used with ``normalisation='chromaticity'``.
+    normalisation : {'none', 'chromaticity'}
+        ``'none'`` (the default, the paper's histogram): the histogram of the R, G, B
+        values. ``'chromaticity'``: the histogram of the chromaticities
+        ``(R, G, B) / (R + G + B)`` in ``bins`` equal bins of [0, 1] each, of the image
+        as it is (black pixels count as grey). A camera's exposure scales all three
+        channels alike, so it leaves them unchanged but for clipping and rounding: on
+        the Wean Hall panoramas one stop moves this histogram by 0.007 on average
+        (total variation; 0.22-0.24 for the compensated RGB histogram) while recordings
+        of one place are 0.022 apart and places 0.240 (tools/probe_exposure.py). It
+        discards brightness, so places that differ only in it look alike.
 
     Returns
     -------
@@ -292,10 +335,21 @@ def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = Tr
     Raises
     ------
     InputError
-        On a bad image or bad ``bins``.
+        On a bad image, bad ``bins`` or an unknown ``normalisation``.
+
+    Examples
+    --------
+    >>> img = np.full((4, 4, 3), (200, 100, 100), np.uint8)
+    >>> darker = (img // 2).astype(np.uint8)
+    >>> bool(np.array_equal(rgb_histogram_3d(img, normalisation='chromaticity'),
+    ...                     rgb_histogram_3d(darker, normalisation='chromaticity')))
+    True
     """
     _check_image(image_rgb)
     bins = _check_bins(bins, 64)
+    if _check_normalisation(normalisation) == 'chromaticity':
+        hist = _chromaticity_histogram(image_rgb, bins)
+        return hist / hist.sum()
     img = exposure_compensation(image_rgb, wrap=True) if compensate else image_rgb
     hist = cv2.calcHist([np.ascontiguousarray(img)], [0, 1, 2], None, [bins] * 3,
                         [0, 256, 0, 256, 0, 256])

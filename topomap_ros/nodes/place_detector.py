@@ -98,6 +98,8 @@ Live (a change applies from the next message on): ``tolerance``, ``min_range``,
 ``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
 Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
+``normalisation`` (``none`` or ``chromaticity``, see ``rgb_histogram_3d``: one stream
+must not mix the two, their distances differ),
 ``sensor_qos`` and ``image_transport`` (shape the subscriptions), ``enter_after`` /
 ``exit_after``, ``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime
 change to another value is rejected with the reason ``<name> is read at start-up;
@@ -126,7 +128,8 @@ from std_msgs.msg import Float32MultiArray
 
 from topomap_ros.core import gvg
 from topomap_ros.core.errors import InputError
-from topomap_ros.core.fingerprints import COLOUR_KIND, FUSED_KIND, SONAR_KIND, rgb_histogram_3d
+from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, NORMALISATIONS, SONAR_KIND,
+                                           rgb_histogram_3d)
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
@@ -141,8 +144,8 @@ _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
 
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
-_STARTUP_PARAMS = frozenset({'kind', 'bins', 'sensor_qos', 'image_transport', 'enter_after',
-                             'exit_after', 'image_buffer', 'image_buffer_mb',
+_STARTUP_PARAMS = frozenset({'kind', 'bins', 'normalisation', 'sensor_qos', 'image_transport',
+                             'enter_after', 'exit_after', 'image_buffer', 'image_buffer_mb',
                              'hold_unmatched'})
 
 _EXACT_DT = 1e-3  # s: an image stamped this close to a visit is its panorama
@@ -200,6 +203,10 @@ class PlaceDetector(Node):
         p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
                            integer=True))
         p('exposure_compensation', True, _desc('enhance images before the histogram'))
+        p('normalisation', 'none', _desc('histogram of: none (the R, G, B values) | '
+                                         'chromaticity (R, G, B / their sum: exposure-'
+                                         'invariant; exposure_compensation is not used)',
+                                         choices=NORMALISATIONS))
         p('sensor_qos', 'sensor_data', _desc('QoS of the sensor subscriptions: sensor_data '
                                              '(best effort, as real drivers publish) or '
                                              'reliable (needs a reliable publisher)',
@@ -216,7 +223,8 @@ class PlaceDetector(Node):
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
                  'enter_after', 'exit_after', 'image_timeout', 'image_max_dt',
                  'image_buffer', 'image_buffer_mb', 'image_width', 'image_height', 'bins',
-                 'exposure_compensation', 'sensor_qos', 'image_transport', 'hold_unmatched')
+                 'exposure_compensation', 'normalisation', 'sensor_qos', 'image_transport',
+                 'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
         problem = self._check(self._params)
         if problem:
@@ -276,6 +284,9 @@ class PlaceDetector(Node):
             _kind_param(prm['kind'])
         except InputError as err:
             return str(err)
+        if prm['normalisation'] not in NORMALISATIONS:
+            return (f'normalisation must be one of {", ".join(NORMALISATIONS)}, got '
+                    f'{prm["normalisation"]!r}')
         if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
             return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
         if prm['image_transport'] not in IMAGE_TRANSPORTS:
@@ -517,7 +528,8 @@ class PlaceDetector(Node):
             self._pending.popleft()
             final = False
             hist = rgb_histogram_3d(img, bins=int(self._params['bins']),
-                                    compensate=bool(self._params['exposure_compensation']))
+                                    compensate=bool(self._params['exposure_compensation']),
+                                    normalisation=self._params['normalisation'])
             if self.kind == 'both':
                 self._publish(np.concatenate(([visit.radius], hist)))
             else:
