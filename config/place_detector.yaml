@@ -25,8 +25,8 @@
     image_height: 0            # required height [px], 0 = any height
     bins: 5                    # histogram bins per channel
     exposure_compensation: true
-    normalisation: none        # none (R, G, B) | chromaticity (R, G, B / their sum: not
-                               #   moved by exposure; replaces the compensation)
+    colour_histogram: rgb      # rgb (rgb_hist_5x5x5) | chromaticity (rgb_chroma_5x5x5:
+                               #   R, G, B / their sum, not moved by exposure; no compensation)
     # reliable: the simulated traversal is lossless; real best-effort drivers: sensor_data
     sensor_qos: reliable       # reliable | sensor_data (the node's default)
     image_transport: raw       # raw (camera/panorama, sensor_msgs/Image) | compressed

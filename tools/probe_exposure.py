@@ -20,7 +20,7 @@ Variants (standard methods; ``comp`` is the package's exposure compensation):
 * ``intensity``: all channels scaled so the mean luminance is 128;
 * ``equalise``: the luminance (Y of YCrCb) histogram-equalised;
 * ``chroma``: the histogram of the chromaticities r, g, b divided by r + g + b
-  (``rgb_histogram_3d(..., normalisation='chromaticity')``, black counts as grey);
+  (``chromaticity_histogram``, kind ``rgb_chroma_5x5x5``, black counts as grey);
 * ``comp>X``: X after the compensation; ``X>comp``: X before it.
 
 The decision rule: a variant qualifies when one stop moves a histogram (mean over the
@@ -45,7 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.fingerprints import (  # noqa: E402
-    FingerprintSpace, exposure_compensation, rgb_histogram_3d,
+    FingerprintSpace, chromaticity_histogram, exposure_compensation,
 )
 from topomap_ros.experiments.fig9 import separation  # noqa: E402
 
@@ -97,8 +97,8 @@ def histogram(img: np.ndarray) -> np.ndarray:
 
 
 def chroma_histogram(img: np.ndarray) -> np.ndarray:
-    """The package's chromaticity histogram (``normalisation='chromaticity'``)."""
-    return rgb_histogram_3d(img, BINS, normalisation='chromaticity')
+    """The package's chromaticity histogram (kind ``rgb_chroma_5x5x5``)."""
+    return chromaticity_histogram(img, BINS)
 
 
 def _then(*steps: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:

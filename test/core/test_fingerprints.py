@@ -10,8 +10,8 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core import fingerprints
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.fingerprints import (
-    HIST_SUM_TOLERANCE, FingerprintSpace, channel_histogram, exposure_compensation,
-    rgb_histogram_3d,
+    HIST_SUM_TOLERANCE, FingerprintSpace, channel_histogram, chroma_kind,
+    chromaticity_histogram, exposure_compensation, histogram_kind, rgb_histogram_3d,
 )
 
 
@@ -287,8 +287,8 @@ def test_chromaticity_histogram_sees_past_an_exposure_change(stops):
     img = wh.panoramas()[3][0]
     moved = _gamma_exposure(img, stops)
     rgb = 0.5 * np.abs(rgb_histogram_3d(img) - rgb_histogram_3d(moved)).sum()
-    a = rgb_histogram_3d(img, normalisation='chromaticity')
-    b = rgb_histogram_3d(moved, normalisation='chromaticity')
+    a = chromaticity_histogram(img)
+    b = chromaticity_histogram(moved)
     chroma = 0.5 * np.abs(a - b).sum()
     assert rgb > 0.04 and chroma < 0.02 and chroma < rgb / 10
 
@@ -297,7 +297,7 @@ def test_chromaticity_histogram_bins_r_g_b_over_their_sum():
     img = np.zeros((2, 4, 3), np.uint8)
     img[0] = [(255, 0, 0), (10, 0, 0), (40, 40, 20), (0, 0, 0)]   # red, red, (.4,.4,.2), black
     img[1] = [(1, 2, 2), (100, 100, 100), (0, 51, 204), (200, 100, 100)]
-    h = rgb_histogram_3d(img, bins=5, normalisation='chromaticity')
+    h = chromaticity_histogram(img, bins=5)
     assert h.shape == (125,) and h.sum() == pytest.approx(1.0)
 
     def at(r, g, b):
@@ -310,25 +310,80 @@ def test_chromaticity_histogram_bins_r_g_b_over_their_sum():
     assert at(2, 1, 1) == pytest.approx(1 / 8)                  # (.5, .25, .25)
     # brightness is gone: an image and the same at twice its values bin alike
     half = img // 2
-    assert np.array_equal(rgb_histogram_3d(half, normalisation='chromaticity'),
-                          rgb_histogram_3d(half * 2, normalisation='chromaticity'))
-    # the compensation is not used; a view bins as its contiguous copy does
-    assert np.array_equal(h, rgb_histogram_3d(img, 5, False, normalisation='chromaticity'))
+    assert np.array_equal(chromaticity_histogram(half),
+                          chromaticity_histogram(half * 2))
+    # a view bins as its contiguous copy does
     big = np.tile(img, (300, 200, 1))                            # several bands of rows
     view = big[:, ::3]
-    assert np.array_equal(rgb_histogram_3d(view, normalisation='chromaticity'),
-                          rgb_histogram_3d(np.ascontiguousarray(view),
-                                           normalisation='chromaticity'))
+    assert np.array_equal(chromaticity_histogram(view),
+                          chromaticity_histogram(np.ascontiguousarray(view)))
 
 
-def test_normalisation_default_is_the_rgb_histogram():
+def test_chromaticity_histogram_is_not_the_rgb_histogram_and_checks_its_input():
     img = wh.panoramas()[0][0]
-    assert np.array_equal(rgb_histogram_3d(img), rgb_histogram_3d(img, normalisation='none'))
-    assert not np.allclose(rgb_histogram_3d(img),
-                           rgb_histogram_3d(img, normalisation='chromaticity'))
-    for bad in ('grey', 'Chromaticity', None, 1):
-        with pytest.raises(InputError, match='normalisation must be one of none, chromaticity'):
-            rgb_histogram_3d(img, normalisation=bad)
+    assert not np.allclose(rgb_histogram_3d(img), chromaticity_histogram(img))
+    assert chromaticity_histogram(img, 3).shape == (27,)
+    for bins in (0, 65, 2.0, True):
+        with pytest.raises(InputError, match='bins must be'):
+            chromaticity_histogram(img, bins)
+    with pytest.raises(InputError, match='dtype uint8'):
+        chromaticity_histogram(img.astype(np.float32))
+
+
+def test_chroma_kind_is_its_own_kind():
+    s = FingerprintSpace('rgb_chroma_5x5x5')
+    assert chroma_kind(5) == s.kind == 'rgb_chroma_5x5x5' and chroma_kind(3) == 'rgb_chroma_3x3x3'
+    assert s.dim == 125 and s.parts == ('rgb_chroma_5x5x5',)
+    assert FingerprintSpace('rgb_chroma_05x05x05').kind == 'rgb_chroma_5x5x5'
+    assert FingerprintSpace('rgb_chroma_3x3x3').dim == 27
+    # same length as the RGB histogram, another kind and another scale
+    c = FingerprintSpace(histogram_kind(5))
+    assert s != c and s.scale == pytest.approx(0.022) and s.scale < c.scale / 5
+    for bad in ('rgb_chroma_5x4x5', 'rgb_chroma_0x0x0', 'rgb_chroma_65x65x65',
+                'rgb_chroma_5', 'rgb_chroma_5x5x5+rgb_chroma_05x5x5'):
+        with pytest.raises(InputError):
+            FingerprintSpace(bad)
+    with pytest.raises(InputError, match='need rgb_chroma_NxNxN'):
+        FingerprintSpace('rgb_chroma_5x5x4')
+    with pytest.raises(InputError, match="'rgb_chroma_NxNxN'"):
+        FingerprintSpace('laser')
+
+
+def test_chroma_distance_is_total_variation_and_validates_as_a_histogram():
+    s = FingerprintSpace('rgb_chroma_5x5x5')
+    h1, h2 = np.zeros(125), np.zeros(125)
+    h1[0] = 1
+    h2[[0, 7]] = 0.5
+    assert s.distance(h1, h2) == pytest.approx(0.5)
+    assert s.distance(h1, h1) == 0.0
+    with pytest.raises(InputError, match='the bins sum to 2'):
+        s.validate(2 * h1)
+
+
+def test_fused_chroma_kind():
+    f = FingerprintSpace.from_kind_label('sonar_radius+rgb_chroma_5x5x5')
+    assert f.dim == 126 and f.parts == ('sonar_radius', 'rgb_chroma_5x5x5')
+    assert f.slices() == {'sonar_radius': slice(0, 1), 'rgb_chroma_5x5x5': slice(1, 126)}
+    assert f.kind == fingerprints.FUSED_CHROMA_KIND and f.scale == 1.0
+    assert f != FingerprintSpace('sonar_radius+rgb_hist_5x5x5')
+    h1, h2 = np.zeros(125), np.zeros(125)
+    h1[0] = 1
+    h2[[0, 1]] = 0.5
+    a, e = np.concatenate([[1.0], h1]), np.concatenate([[1.0], h2])
+    # the colour part in units of the chromaticity histogram's own spread
+    assert f.distance(a, e) == pytest.approx(0.5 * 0.5 / 0.022)
+
+
+@pytest.mark.parametrize('kind', ['rgb_hist_5x5x5', 'rgb_chroma_5x5x5'])
+def test_histogram_scale_is_the_mean_within_place_distance_of_the_database(kind):
+    # the module's comment: the mean distance of two recordings of one place (the mean
+    # over the places of their pairs' mean), rounded
+    space = FingerprintSpace(kind)
+    means = []
+    for rows in wh.database(kind).values():
+        d = space.pairwise(rows)
+        means.append(d[np.triu_indices(len(rows), 1)].mean())
+    assert np.mean(means) == pytest.approx(space.scale, abs=0.0015)
 
 
 def test_channel_histogram():

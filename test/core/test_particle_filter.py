@@ -1692,3 +1692,24 @@ def test_new_vertex_is_reported_for_new_vertices_only_with_an_initial_map():
     assert not pf.update(np.array([1.0])).new_vertex      # vertex 0 of the map
     step = pf.update(np.array([5.0]))                     # nothing like it in the map
     assert step.new_vertex and step.n_vertices == 3
+
+
+def test_chroma_kinds_have_the_colour_defaults_and_their_own_measured_spreads():
+    from topomap_ros.core.particle_filter import (DEFAULTS, HELLINGER_SCALES, LABEL_SCALES,
+                                                  default_params, label_features)
+    chroma = FingerprintSpace('rgb_chroma_5x5x5')
+    fused = FingerprintSpace('sonar_radius+rgb_chroma_5x5x5')
+    assert default_params(chroma) == DEFAULTS['rgb_hist_5x5x5']
+    assert default_params(fused) == DEFAULTS['sonar_radius+rgb_hist_5x5x5']
+    # the spreads, recomputed as LABEL_SCALES says: pooled RMS distance to the place mean
+    db = wh.database('rgb_chroma_5x5x5')
+    for f, table in ((lambda h: h, LABEL_SCALES), (np.sqrt, HELLINGER_SCALES)):
+        sq = np.concatenate([((f(r) - f(r).mean(0)) ** 2).sum(1) for r in db.values()])
+        assert math.sqrt(sq.mean()) == pytest.approx(table['rgb_chroma_5x5x5'], abs=1e-3)
+    # a histogram: the label term takes it in the Hellinger embedding
+    h = db[0][0]
+    assert np.allclose(label_features(chroma)(h), np.sqrt(h) / 0.039)
+    x = np.concatenate([[1.5], h])
+    phi = label_features(fused)(x)
+    assert np.allclose(phi[1:], np.sqrt(h) / (0.039 * math.sqrt(2)))
+    assert phi[0] == pytest.approx(1.5 / (0.095 * math.sqrt(2)))

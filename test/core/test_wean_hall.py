@@ -231,3 +231,27 @@ def test_histogram_fingerprints_are_fresh_copies():
         keep = first[0].copy()
         first[0][:] = -1.0
         assert np.array_equal(get()[0], keep)
+
+
+def test_chroma_kinds_are_the_chromaticity_histograms_of_the_panoramas():
+    from topomap_ros.core.fingerprints import chromaticity_histogram
+    pans = wh.panoramas()
+    ref = wh.chroma_fingerprints(5)
+    for p in wh.PLACES:
+        assert np.array_equal(ref[p], np.stack([chromaticity_histogram(i) for i in pans[p]]))
+    env = wh.environment('rgb_chroma_5x5x5')
+    assert env.kind == 'rgb_chroma_5x5x5'
+    db = env.database()
+    assert all(np.array_equal(db[p], ref[p]) for p in wh.PLACES)
+    assert not np.allclose(db[0], wh.colour_fingerprints()[0])
+    assert wh.chroma_fingerprints(3)[0].shape == (4, 27)
+    walk = [0, 1, 2, 3, 6, 9, 10, 9, 7, 4, 2, 8] * 3
+    f = wh.sample_fingerprints(walk, 'sonar_radius+rgb_chroma_5x5x5', seed=0)
+    assert f.shape == (len(walk), 126)
+    FingerprintSpace('sonar_radius+rgb_chroma_5x5x5').validate(f)
+    sonar = wh.sonar_recordings()
+    for p, row in zip(walk, f):
+        assert row[0] in sonar[p] and np.any(np.all(ref[p] == row[1:], axis=1))
+    keep = ref[0].copy()
+    ref[0][:] = -1.0
+    assert np.array_equal(wh.chroma_fingerprints(5)[0], keep)

@@ -35,7 +35,7 @@ from topomap_ros.core.particle_filter import (  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from _nx_compat import node_link_graph  # noqa: E402
-from topomap_ros.nodes.mapper import SCHEMA, Mapper  # noqa: E402
+from topomap_ros.nodes.mapper import SCHEMA, Mapper, canonical_kind  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
@@ -1270,3 +1270,36 @@ def test_a_save_within_a_batch_publishes_and_labels_the_newer_map(harness, tmp_p
     assert h.spin_until(lambda: any(d['update'] == meta['update'] for d in h.maps), 5.0)
     sent = next(d for d in h.maps if d['update'] == meta['update'])
     assert sent['assignment'] == meta['assignment'] and sent['stamp'] == meta['stamp']
+
+
+@pytest.mark.parametrize('kind', ['rgb_chroma_5x5x5', 'sonar_radius+rgb_chroma_5x5x5'])
+def test_chromaticity_kinds_are_mapped_in_their_own_units(harness, tmp_path, kind):
+    # before: 'unknown fingerprint kind'; the chromaticity histograms came labelled
+    # rgb_hist_5x5x5 and were weighed with that kind's six times wider spread
+    target = tmp_path / 'chroma.json'
+    h = harness(kind=kind, map_path=str(target))
+    X = _fingerprints(6, kind=kind)
+    h.publish('rgb_hist_5x5x5' if '+' not in kind else 'sonar_radius+rgb_hist_5x5x5', X[0])
+    for x in X:
+        h.publish(kind, x)
+    data = h.wait_assignment(len(X))
+    assert data['kind'] == kind and h.mapper._pf.space == FingerprintSpace(kind)
+    assert h.diag_after(lambda d: d.get('problem/wrong_kind') == '1')['kind'] == kind
+    assert h.call('save_map').success
+    # the saved map names its kind: a mapper started from it (kind '') takes it
+    m = Mapper(context=h.ctx, parameter_overrides=[Parameter('initial_map',
+                                                             value=str(target))])
+    try:
+        assert m._kind == kind and m._pf.space == FingerprintSpace(kind)
+    finally:
+        m.destroy_node()
+
+
+def test_a_chromaticity_kind_is_taken_from_the_first_message(harness):
+    h = harness()
+    X = _fingerprints(4, kind='rgb_chroma_5x5x5')
+    for x in X:
+        h.publish('rgb_chroma_05x05x05', x)       # another spelling: the same kind
+    data = h.wait_assignment(4)
+    assert data['kind'] == 'rgb_chroma_5x5x5'
+    assert canonical_kind('rgb_chroma_5x5x5') == 'rgb_chroma_5x5x5'

@@ -30,7 +30,9 @@ from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
 from topomap_ros.core import gvg, wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
-from topomap_ros.core.fingerprints import rgb_histogram_3d  # noqa: E402
+from topomap_ros.core.fingerprints import (  # noqa: E402
+    FingerprintSpace, chromaticity_histogram, rgb_histogram_3d,
+)
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
@@ -500,8 +502,8 @@ def test_invalid_parameters_are_rejected():
         with pytest.raises(InvalidParameterValueException, match='image_width'):
             PlaceDetector(context=ctx,
                           parameter_overrides=[Parameter('image_width', value=-1)])
-        with pytest.raises(InputError, match='normalisation must be one of none, chromaticity'):
-            PlaceDetector(context=ctx, parameter_overrides=[Parameter('normalisation',
+        with pytest.raises(InputError, match='colour_histogram must be rgb or chromaticity'):
+            PlaceDetector(context=ctx, parameter_overrides=[Parameter('colour_histogram',
                                                                       value='grey')])
         with pytest.raises(InputError, match='image_transport must be raw or compressed'):
             PlaceDetector(context=ctx, parameter_overrides=[Parameter('image_transport',
@@ -606,7 +608,7 @@ def test_negative_image_size_is_rejected_with_a_reason(name):
 
 
 @pytest.mark.parametrize('name,value', [('kind', 'both'), ('bins', 4),
-                                        ('normalisation', 'chromaticity'),
+                                        ('colour_histogram', 'chromaticity'),
                                         ('sensor_qos', 'reliable'),
                                         ('image_transport', 'compressed'), ('enter_after', 2),
                                         ('exit_after', 3), ('image_buffer', 10),
@@ -659,20 +661,32 @@ def test_bins_stay_fixed_while_live_parameters_apply(harness):
     assert np.allclose(hist, rgb_histogram_3d(img, compensate=False), atol=1e-6)
 
 
-def test_chromaticity_normalisation_is_published(harness):
-    """``normalisation: chromaticity`` publishes the chromaticity histogram (under the
-    same label) whatever ``exposure_compensation`` says."""
-    det = _detector(harness, kind='colour', normalisation='chromaticity')
+@pytest.mark.parametrize('kind, label', [('colour', 'rgb_chroma_5x5x5'),
+                                         ('both', 'sonar_radius+rgb_chroma_5x5x5')])
+def test_chromaticity_histograms_are_published_as_their_own_kind(harness, kind, label):
+    """``colour_histogram: chromaticity`` publishes the chromaticity histogram under its
+    own label, whatever ``exposure_compensation`` says."""
+    det = _detector(harness, kind=kind, colour_histogram='chromaticity',
+                    exposure_compensation=True)
+    assert det.label == label
     harness.wait_matched(det)
     img = wean_hall.panoramas()[3][0]
     stamp = harness.node.get_clock().now().to_msg()
     harness.image_pub.publish(conv.image_to_msg(img, stamp=stamp))
     _visit(harness, 1.4, 0, stamp=stamp)
     assert harness.spin_until(lambda: len(harness.fingerprints) == 1)
-    kind, hist = harness.fingerprints[0]
-    assert kind == 'rgb_hist_5x5x5' and hist.shape == (125,)
-    assert np.allclose(hist, rgb_histogram_3d(img, normalisation='chromaticity'), atol=1e-6)
+    got, x = harness.fingerprints[0]
+    assert got == label and x.shape == (FingerprintSpace(label).dim,)
+    hist = x[-125:]
+    assert np.allclose(hist, chromaticity_histogram(img), atol=1e-6)
     assert not np.allclose(hist, rgb_histogram_3d(img), atol=1e-2)
+
+
+def test_chromaticity_label_follows_the_bins(harness):
+    det = _detector(harness, kind='colour', colour_histogram='chromaticity', bins=4)
+    assert det.label == 'rgb_chroma_4x4x4'
+    det = _detector(harness, kind='both', bins=3)
+    assert det.label == 'sonar_radius+rgb_hist_3x3x3'
 
 
 def test_live_min_directions_applies_to_the_next_scan(harness):

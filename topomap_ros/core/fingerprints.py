@@ -17,7 +17,13 @@ fingerprint is named by a short string (the names are fixed; the ROS nodes put t
     The usual concatenation of three per-channel histograms; each channel is
     normalised to sum 1/3, so the whole vector sums to 1 and the total variation
     distance (the mean of the per-channel total variations) again lies in [0, 1].
-Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126)
+``'rgb_chroma_{N}x{N}x{N}'`` (D = N**3; our addition, ``'rgb_chroma_5x5x5'``)
+    3-D histogram of the chromaticities ``(R, G, B) / (R + G + B)`` of a panorama
+    (:func:`chromaticity_histogram`), N equal bins of [0, 1] each, normalised to sum 1.
+    Not moved by the camera's exposure, blind to brightness. Distance: total
+    variation, as for ``rgb_hist``; its own, six times smaller, scale.
+Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126;
+``'sonar_radius+rgb_chroma_5x5x5'`` likewise)
     The concatenation of the parts, in the order named. The paper uses sonar and
     colour separately; fusing them is our addition. The fused distance is a weighted
     sum of the part distances, each divided by the part's :attr:`~FingerprintSpace.scale`
@@ -28,9 +34,10 @@ Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126)
     so both parts matter equally by default and a fused distance of about 1 is a
     typical difference between two recordings of the same place.
 
-Before a histogram is taken the image is enhanced by :func:`exposure_compensation`,
+Before an RGB histogram is taken the image is enhanced by :func:`exposure_compensation`,
 a spatially modulated tone mapping after Vonikakis & Andreadis (2007) that lightens
-under-exposed regions and darkens over-exposed ones.
+under-exposed regions and darkens over-exposed ones (chromaticity histograms take the
+image as it is).
 
 This module imports numpy and OpenCV only (no ROS).
 """
@@ -48,10 +55,10 @@ from topomap_ros.core._args import fingerprint_array, positive_real, real, refus
 from topomap_ros.core.errors import InputError
 
 __all__ = [
-    'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND',
-    'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
-    'histogram_kind', 'channels_kind', 'FingerprintSpace', 'MAX_RADIUS',
-    'HIST_SUM_TOLERANCE', 'NORMALISATIONS',
+    'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND', 'CHROMA_KIND',
+    'FUSED_CHROMA_KIND', 'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
+    'chromaticity_histogram', 'histogram_kind', 'channels_kind', 'chroma_kind',
+    'FingerprintSpace', 'MAX_RADIUS', 'HIST_SUM_TOLERANCE',
 ]
 
 #: The sonar free-disc radius (D = 1).
@@ -62,21 +69,28 @@ COLOUR_KIND = 'rgb_hist_5x5x5'
 CHANNELS_KIND = 'rgb_channels_3x256'
 #: Sonar radius, then colour histogram (D = 126).
 FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
+#: The 3-D chromaticity histogram, 5 bins per channel (D = 125).
+CHROMA_KIND = 'rgb_chroma_5x5x5'
+#: Sonar radius, then chromaticity histogram (D = 126).
+FUSED_CHROMA_KIND = SONAR_KIND + '+' + CHROMA_KIND
 
 # Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
 # Wean Hall database (topomap_ros.core.wean_hall): for sonar the pooled within-place
 # standard deviation of Table 2 (sqrt of the recording-weighted mean variance, 0.100 m);
 # for the
 # histograms the mean within-place distance of the compensated panoramas (5 and 256
-# bins per channel; used for every N). They set
+# bins per channel; used for every N), for the chromaticity histograms the same mean
+# of the uncompensated panoramas' chromaticities (5 bins: 0.022). They set
 # the units of fused distances and are sensible defaults for sigma_l.
 _SONAR_SCALE = 0.10
 _HIST_SCALE = 0.13
 _CHANNELS_SCALE = 0.20
+_CHROMA_SCALE = 0.022
 
 # at most 4 digits each: a label of thousands of digits is no kind (and int() refuses it)
 _HIST_RE = re.compile(r'^rgb_hist_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
 _CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d{1,4})$')
+_CHROMA_RE = re.compile(r'^rgb_chroma_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
 
 
 def _shown(kind: str) -> str:
@@ -114,6 +128,23 @@ def channels_kind(bins: int = 256) -> str:
     str
     """
     return f'rgb_channels_3x{bins}'
+
+
+def chroma_kind(bins: int = 5) -> str:
+    """Kind name of the 3-D chromaticity histogram with ``bins`` bins per channel.
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel; like :func:`histogram_kind` it does not check them
+        (:class:`FingerprintSpace` accepts 1..64).
+
+    Returns
+    -------
+    str
+        ``'rgb_chroma_{bins}x{bins}x{bins}'``.
+    """
+    return f'rgb_chroma_{bins}x{bins}x{bins}'
 
 
 # --------------------------------------------------------------------------- images
@@ -271,18 +302,7 @@ def _surround(lum: np.ndarray, sigma: float, wrap: bool) -> np.ndarray:
     return cv2.resize(blurred, (w, h), interpolation=cv2.INTER_LINEAR)
 
 
-#: Values of the ``normalisation`` argument of :func:`rgb_histogram_3d`.
-NORMALISATIONS = ('none', 'chromaticity')
-
-
-def _check_normalisation(normalisation: str) -> str:
-    if not isinstance(normalisation, str) or normalisation not in NORMALISATIONS:
-        raise InputError(f'normalisation must be one of {", ".join(NORMALISATIONS)}, '
-                         f'got {normalisation!r}')
-    return normalisation
-
-
-def _chromaticity_histogram(image_rgb: np.ndarray, bins: int) -> np.ndarray:
+def _chromaticity_counts(image_rgb: np.ndarray, bins: int) -> np.ndarray:
     """Counts of ``(r, g, b) / (r + g + b)`` in ``bins**3`` equal bins of [0, 1]^3."""
     h, w = image_rgb.shape[:2]
     rows = max(1, _BAND_PIXELS // w)           # bands of rows: the temporaries stay cached
@@ -303,8 +323,8 @@ def _chromaticity_histogram(image_rgb: np.ndarray, bins: int) -> np.ndarray:
     return hist
 
 
-def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = True, *,
-                     normalisation: str = 'none') -> np.ndarray:
+def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = True
+                     ) -> np.ndarray:
     """3-D RGB colour histogram with ``bins**3`` equal bins, normalised to sum 1.
 
     Parameters
@@ -315,17 +335,6 @@ def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = Tr
         Bins per channel (the paper's N; 5 gives 125 bins).
     compensate : bool
         Apply :func:`exposure_compensation` (with horizontal wrap, for panoramas) first.
-        Not used with ``normalisation='chromaticity'``.
-    normalisation : {'none', 'chromaticity'}
-        ``'none'`` (the default, the paper's histogram): the histogram of the R, G, B
-        values. ``'chromaticity'``: the histogram of the chromaticities
-        ``(R, G, B) / (R + G + B)`` in ``bins`` equal bins of [0, 1] each, of the image
-        as it is (black pixels count as grey). A camera's exposure scales all three
-        channels alike, so it leaves them unchanged but for clipping and rounding: on
-        the Wean Hall panoramas one stop moves this histogram by 0.007 on average
-        (total variation; 0.22-0.24 for the compensated RGB histogram) while recordings
-        of one place are 0.022 apart and places 0.240 (tools/probe_exposure.py). It
-        discards brightness, so places that differ only in it look alike.
 
     Returns
     -------
@@ -335,25 +344,58 @@ def rgb_histogram_3d(image_rgb: np.ndarray, bins: int = 5, compensate: bool = Tr
     Raises
     ------
     InputError
-        On a bad image, bad ``bins`` or an unknown ``normalisation``.
+        On a bad image or bad ``bins``.
+    """
+    _check_image(image_rgb)
+    bins = _check_bins(bins, 64)
+    img = exposure_compensation(image_rgb, wrap=True) if compensate else image_rgb
+    hist = cv2.calcHist([np.ascontiguousarray(img)], [0, 1, 2], None, [bins] * 3,
+                        [0, 256, 0, 256, 0, 256])
+    hist = hist.astype(np.float64).ravel()
+    return hist / hist.sum()
+
+
+def chromaticity_histogram(image_rgb: np.ndarray, bins: int = 5) -> np.ndarray:
+    """3-D histogram of the chromaticities ``(R, G, B) / (R + G + B)``, normalised to sum 1.
+
+    The fingerprint of kind ``'rgb_chroma_{bins}x{bins}x{bins}'`` (:func:`chroma_kind`):
+    ``bins`` equal bins of [0, 1] per channel, of the image as it is (no exposure
+    compensation; black pixels count as grey, a pure primary falls in the last bin).
+    A camera's exposure scales all three channels alike, so it leaves the histogram
+    unchanged but for clipping and rounding: on the Wean Hall panoramas one stop moves
+    it by 0.007 on average (total variation; 0.22-0.24 for the compensated RGB
+    histogram) while recordings of one place are 0.022 apart and places 0.240
+    (tools/probe_exposure.py). It discards brightness, so places that differ only in
+    it look alike, and a change of white balance moves it as any colour change does.
+
+    Parameters
+    ----------
+    image_rgb : np.ndarray
+        uint8 image (H, W, 3), channels in R, G, B order.
+    bins : int
+        Bins per channel (5 gives 125 bins, of which the chromaticities, summing to 1,
+        reach only a part).
+
+    Returns
+    -------
+    np.ndarray
+        float64 vector of length ``bins**3``, index ``(r * bins + g) * bins + b``.
+
+    Raises
+    ------
+    InputError
+        On a bad image or bad ``bins``.
 
     Examples
     --------
     >>> img = np.full((4, 4, 3), (200, 100, 100), np.uint8)
     >>> darker = (img // 2).astype(np.uint8)
-    >>> bool(np.array_equal(rgb_histogram_3d(img, normalisation='chromaticity'),
-    ...                     rgb_histogram_3d(darker, normalisation='chromaticity')))
+    >>> bool(np.array_equal(chromaticity_histogram(img), chromaticity_histogram(darker)))
     True
     """
     _check_image(image_rgb)
     bins = _check_bins(bins, 64)
-    if _check_normalisation(normalisation) == 'chromaticity':
-        hist = _chromaticity_histogram(image_rgb, bins)
-        return hist / hist.sum()
-    img = exposure_compensation(image_rgb, wrap=True) if compensate else image_rgb
-    hist = cv2.calcHist([np.ascontiguousarray(img)], [0, 1, 2], None, [bins] * 3,
-                        [0, 256, 0, 256, 0, 256])
-    hist = hist.astype(np.float64).ravel()
+    hist = _chromaticity_counts(image_rgb, bins)
     return hist / hist.sum()
 
 
@@ -434,8 +476,16 @@ def _parse_part(kind: str, start: int) -> _Part:
         if not 1 <= n <= 256:
             raise InputError(f'bad channel-histogram kind {_shown(kind)}: need 1 <= N <= 256')
         return _Part(f'rgb_channels_3x{n}', 3 * n, 'tv', _CHANNELS_SCALE, start)
+    m = _CHROMA_RE.match(kind)
+    if m:
+        n1, n2, n3 = (int(g) for g in m.groups())
+        if not (n1 == n2 == n3) or not 1 <= n1 <= 64:
+            raise InputError(f'bad chromaticity-histogram kind {_shown(kind)}: need '
+                             f'rgb_chroma_NxNxN, 1 <= N <= 64')
+        return _Part(f'rgb_chroma_{n1}x{n1}x{n1}', n1 ** 3, 'tv', _CHROMA_SCALE, start)
     raise InputError(f'unknown fingerprint kind {_shown(kind)}; known: {SONAR_KIND!r}, '
-                     f"'rgb_hist_NxNxN', 'rgb_channels_3xN', or parts joined by '+'")
+                     f"'rgb_hist_NxNxN', 'rgb_channels_3xN', 'rgb_chroma_NxNxN', or parts "
+                     f"joined by '+'")
 
 
 class FingerprintSpace:
@@ -444,8 +494,9 @@ class FingerprintSpace:
     Parameters
     ----------
     kind : str
-        ``'sonar_radius'``, ``'rgb_hist_NxNxN'``, ``'rgb_channels_3xN'`` or several of
-        them joined by ``'+'`` (a fused fingerprint, the concatenation of the parts).
+        ``'sonar_radius'``, ``'rgb_hist_NxNxN'``, ``'rgb_channels_3xN'``,
+        ``'rgb_chroma_NxNxN'`` or several of them joined by ``'+'`` (a fused
+        fingerprint, the concatenation of the parts).
     weights : dict, optional
         Fused kinds only matter: weight per part name (non-negative, not all zero);
         missing parts get weight 0 when a dict is given. Default ``1 / K`` each.

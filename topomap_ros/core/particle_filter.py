@@ -206,6 +206,11 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
                            gram_weight=1.0),
     'sonar_radius+rgb_hist_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None,
                                         walk_weight=1.0, gram_weight=1.0),
+    # copies of the two rows above, not tuned for chromaticity histograms
+    'rgb_chroma_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None, walk_weight=1.0,
+                             gram_weight=1.0),
+    'sonar_radius+rgb_chroma_5x5x5': dict(psi=0.01, sigma_l=1.0, sigma_c=None,
+                                          walk_weight=1.0, gram_weight=1.0),
     'discrete': dict(psi=0.2, sigma_l=0.5, sigma_c=None, walk_weight=1.0, gram_weight=0.0),
 }
 #: Walk length of the unseen-gram term of the refinement (:class:`_GramTerm`).
@@ -226,10 +231,12 @@ PAIR_SPLITS = 10
 #: Typical within-place spread (RMS Euclidean distance of a recording to its place's
 #: mean) per single kind, measured on the embedded Wean Hall database
 #: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072
-#: (raw) and 0.127 (in the Hellinger embedding sqrt(h) that the label term uses).
-LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072}
+#: (raw) and 0.127 (in the Hellinger embedding sqrt(h) that the label term uses),
+#: chromaticity histograms (5 bins) 0.019 and 0.039.
+LABEL_SCALES: dict[str, float] = {'sonar_radius': 0.095, 'rgb_hist_5x5x5': 0.072,
+                                  'rgb_chroma_5x5x5': 0.019}
 #: The colour histograms' spread in the Hellinger embedding (see :data:`LABEL_SCALES`).
-HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127}
+HELLINGER_SCALES: dict[str, float] = {'rgb_hist_5x5x5': 0.127, 'rgb_chroma_5x5x5': 0.039}
 
 #: Largest magnitude of a fingerprint value, and of its label-space value (in units of
 #: the kind's spread, :func:`label_features`), that the filter accepts. The label term
@@ -247,8 +254,9 @@ def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
     """The map x -> label-space vector of the label term (Eq. 10), rows (..., D).
 
     Scaled by :func:`label_scales`, except that histogram parts
-    (``rgb_hist_*``, ``rgb_channels_*``) enter as ``sqrt(h)`` (the Hellinger embedding,
-    the variance-stabilising transform of counts: it makes the look-alike places of
+    (``rgb_hist_*``, ``rgb_channels_*``, ``rgb_chroma_*``) enter as ``sqrt(h)`` (the
+    Hellinger embedding, the variance-stabilising transform of counts: it makes the
+    look-alike places of
     the Wean Hall database about twice as separable relative to the within-place
     spread, 0.98 instead of 0.53 typical spreads for the closest pair of place means),
     divided by their spread in that embedding. A deviation from the raw norm of Eq. 10.
@@ -268,7 +276,7 @@ def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
     sqrt_parts = []
     if slices:
         for part, sl in slices.items():
-            if part.startswith(('rgb_hist_', 'rgb_channels_')):
+            if part.startswith(('rgb_hist_', 'rgb_channels_', 'rgb_chroma_')):
                 sc = HELLINGER_SCALES.get(part)
                 if sc is None:
                     sc = 1.77 * float(scales[sl][0]) / math.sqrt(len(slices))

@@ -53,13 +53,14 @@ import numpy as np
 from topomap_ros.core._args import whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import (
-    FingerprintSpace, channel_histogram, rgb_histogram_3d,
+    FingerprintSpace, channel_histogram, chromaticity_histogram, rgb_histogram_3d,
 )
 from topomap_ros.core.recorded import RecordedEnvironment
 
 __all__ = [
     'PLACES', 'TABLE2', 'EDGES', 'POSITIONS', 'LOOKALIKE_GROUPS', 'wean_graph',
     'sonar_recordings', 'panoramas', 'colour_fingerprints', 'channel_fingerprints',
+    'chroma_fingerprints',
     'database', 'sample_fingerprints', 'LOOKALIKE_LABELS', 'NAME', 'environment',
 ]
 
@@ -208,6 +209,12 @@ def _channels(bins: int, compensate: bool) -> dict[int, np.ndarray]:
             for p, imgs in _panoramas().items()}
 
 
+@functools.lru_cache(maxsize=16)
+def _chroma(bins: int) -> dict[int, np.ndarray]:
+    return {p: np.stack([chromaticity_histogram(img, bins) for img in imgs])
+            for p, imgs in _panoramas().items()}
+
+
 def colour_fingerprints(bins: int = 5, compensate: bool = True) -> dict[int, np.ndarray]:
     """3-D RGB histograms of the panoramas: ``{place: array (k, bins**3)}``.
 
@@ -254,6 +261,30 @@ def channel_fingerprints(bins: int = 256, compensate: bool = True) -> dict[int, 
     return {p: h.copy() for p, h in _channels(whole('bins', bins, lo=None), bool(compensate)).items()}
 
 
+def chroma_fingerprints(bins: int = 5) -> dict[int, np.ndarray]:
+    """Chromaticity histograms of the panoramas: ``{place: array (k, bins**3)}``.
+
+    Kind ``'rgb_chroma_{bins}x{bins}x{bins}'``, of the panoramas as they are (see
+    :func:`~topomap_ros.core.fingerprints.chromaticity_histogram`).
+
+    Parameters
+    ----------
+    bins : int
+        Bins per channel.
+
+    Returns
+    -------
+    dict
+        Place id -> float64 array (k, bins**3), one row per panorama; fresh copies.
+
+    Raises
+    ------
+    InputError
+        If ``bins`` is not in 1..64.
+    """
+    return {p: h.copy() for p, h in _chroma(whole('bins', bins, lo=None)).items()}
+
+
 # -------------------------------------------------------------------------- sampling
 
 def _part_database(kind: str) -> dict[int, np.ndarray]:
@@ -266,13 +297,16 @@ def _part_database(kind: str) -> dict[int, np.ndarray]:
         return colour_fingerprints(round(space.dim ** (1 / 3)), True)
     if name.startswith('rgb_channels_3x'):
         return channel_fingerprints(space.dim // 3, True)
+    if name.startswith('rgb_chroma_'):
+        return chroma_fingerprints(round(space.dim ** (1 / 3)))
     raise InputError(f'no Wean Hall recordings for kind {kind!r}')  # pragma: no cover
 
 
 def database(kind: str) -> dict[int, np.ndarray]:
     """All database fingerprints of a kind: ``{place: array (k, D)}``.
 
-    Colour kinds use the exposure-compensated panoramas. For a fused kind the rows are
+    RGB colour kinds use the exposure-compensated panoramas, chromaticity kinds
+    (``rgb_chroma_NxNxN``) the panoramas as they are. For a fused kind the rows are
     every combination of one recording of each part at that place (e.g. 13 sonar x 4
     panoramas = 52 rows for place 0), parts in the order of the kind name.
 

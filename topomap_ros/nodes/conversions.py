@@ -9,7 +9,8 @@ Messages
 --------
 ``place_fingerprint`` (std_msgs/Float32MultiArray)
     One fingerprint of one place visit. ``layout.dim[0]`` names the kind in ``label``
-    (``'sonar_radius'``, ``'rgb_hist_5x5x5'`` or ``'sonar_radius+rgb_hist_5x5x5'``), with
+    (``'sonar_radius'``, ``'rgb_hist_5x5x5'``, ``'sonar_radius+rgb_hist_5x5x5'``,
+    ``'rgb_chroma_5x5x5'`` or ``'sonar_radius+rgb_chroma_5x5x5'``), with
     ``size = stride = D`` (the length of ``data``). See :func:`fingerprint_to_msg` and
     :func:`fingerprint_from_msg`.
 ``camera/panorama`` (sensor_msgs/Image)

@@ -420,9 +420,13 @@ class Mapper(Node):
                           integer=(-1, 2**31 - 1)))
         kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
                          'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, colour, '
-                         'both) (next reset)')
+                         'both), rgb_chroma_5x5x5, sonar_radius+rgb_chroma_5x5x5 (next '
+                         'reset)')
         kind_desc.additional_constraints = ("one of: '', sonar_radius, rgb_hist_5x5x5, "
-                                            'sonar_radius+rgb_hist_5x5x5, sonar, colour, both')
+                                            'sonar_radius+rgb_hist_5x5x5, sonar, colour, '
+                                            'both, rgb_chroma_5x5x5, '
+                                            'sonar_radius+rgb_chroma_5x5x5 (any bins N: '
+                                            'rgb_hist_NxNxN, rgb_chroma_NxNxN)')
         p('kind', '', kind_desc)
         p('map_path', 'topological_map.json',
           desc('~/save_map target (JSON; GraphML with the same stem)'))

@@ -26,6 +26,14 @@ scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
 ``kind: both`` -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126)
     Radius, then histogram.
 
+``bins`` other than 5 name the histogram ``rgb_hist_{bins}x{bins}x{bins}``. With
+``colour_histogram: chromaticity`` the histogram is that of the chromaticities
+``(R, G, B) / (R + G + B)`` of the panorama as it is
+(:func:`topomap_ros.core.fingerprints.chromaticity_histogram`, not moved by the camera's
+exposure; ``exposure_compensation`` is not used), kind ``rgb_chroma_5x5x5`` or
+``sonar_radius+rgb_chroma_5x5x5``: its own kind, because its distances are six times
+smaller than those of the RGB histogram.
+
 While no subscriber has matched ``place_fingerprint`` (the mapper is still starting, or
 has gone away), fingerprints are held, up to ``hold_unmatched`` of them, and sent in
 order as soon as one matches: a volatile topic would drop them, and a map needs every
@@ -97,9 +105,8 @@ Live (a change applies from the next message on): ``tolerance``, ``min_range``,
 ``min_directions``,
 ``min_separation_deg``, ``image_timeout`` (for visits detected after the change),
 ``image_max_dt``, ``image_width`` / ``image_height`` and ``exposure_compensation``.
-Read at start-up: ``kind``, ``bins`` (both fix the fingerprint label and length),
-``normalisation`` (``none`` or ``chromaticity``, see ``rgb_histogram_3d``: one stream
-must not mix the two, their distances differ),
+Read at start-up: ``kind``, ``bins``,
+``colour_histogram`` (the three fix the fingerprint label and length),
 ``sensor_qos`` and ``image_transport`` (shape the subscriptions), ``enter_after`` /
 ``exit_after``, ``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime
 change to another value is rejected with the reason ``<name> is read at start-up;
@@ -128,7 +135,8 @@ from std_msgs.msg import Float32MultiArray
 
 from topomap_ros.core import gvg
 from topomap_ros.core.errors import InputError
-from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, NORMALISATIONS, SONAR_KIND,
+from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND, chroma_kind,
+                                           chromaticity_histogram, histogram_kind,
                                            rgb_histogram_3d)
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
@@ -136,15 +144,17 @@ from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, param
                                      run_node, startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['PlaceDetector', 'main', 'KINDS']
+__all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
 _LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
+#: Values of ``colour_histogram``: the RGB histogram or the chromaticity histogram.
+COLOUR_HISTOGRAMS = ('rgb', 'chromaticity')
 
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
-_STARTUP_PARAMS = frozenset({'kind', 'bins', 'normalisation', 'sensor_qos', 'image_transport',
+_STARTUP_PARAMS = frozenset({'kind', 'bins', 'colour_histogram', 'sensor_qos', 'image_transport',
                              'enter_after', 'exit_after', 'image_buffer', 'image_buffer_mb',
                              'hold_unmatched'})
 
@@ -203,10 +213,11 @@ class PlaceDetector(Node):
         p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
                            integer=True))
         p('exposure_compensation', True, _desc('enhance images before the histogram'))
-        p('normalisation', 'none', _desc('histogram of: none (the R, G, B values) | '
-                                         'chromaticity (R, G, B / their sum: exposure-'
-                                         'invariant; exposure_compensation is not used)',
-                                         choices=NORMALISATIONS))
+        p('colour_histogram', 'rgb', _desc('histogram of: rgb (the R, G, B values, '
+                                           'rgb_hist_NxNxN) | chromaticity (R, G, B / '
+                                           'their sum, rgb_chroma_NxNxN: not moved by '
+                                           'exposure; exposure_compensation is not used)',
+                                           choices=COLOUR_HISTOGRAMS))
         p('sensor_qos', 'sensor_data', _desc('QoS of the sensor subscriptions: sensor_data '
                                              '(best effort, as real drivers publish) or '
                                              'reliable (needs a reliable publisher)',
@@ -223,7 +234,7 @@ class PlaceDetector(Node):
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
                  'enter_after', 'exit_after', 'image_timeout', 'image_max_dt',
                  'image_buffer', 'image_buffer_mb', 'image_width', 'image_height', 'bins',
-                 'exposure_compensation', 'normalisation', 'sensor_qos', 'image_transport',
+                 'exposure_compensation', 'colour_histogram', 'sensor_qos', 'image_transport',
                  'hold_unmatched')
         self._params = {n: self.get_parameter(n).value for n in names}
         problem = self._check(self._params)
@@ -233,9 +244,10 @@ class PlaceDetector(Node):
 
         prm = self._params
         self.kind = _kind_param(prm['kind'])
-        self._label = KINDS[self.kind]
-        if self.kind != 'sonar' and int(prm['bins']) != 5:
-            self._label = self._label.replace('5x5x5', '{0}x{0}x{0}'.format(int(prm['bins'])))
+        self._chroma = prm['colour_histogram'] == 'chromaticity'
+        hist_kind = (chroma_kind if self._chroma else histogram_kind)(int(prm['bins']))
+        self._label = {'sonar': SONAR_KIND, 'colour': hist_kind,
+                       'both': SONAR_KIND + '+' + hist_kind}[self.kind]
         self.diag = DiagnosticsReporter(self, task='place detection')
         self.diag.set_value('kind', self._label)
         self.detector = gvg.PlaceVisitDetector(enter_after=int(prm['enter_after']),
@@ -277,6 +289,11 @@ class PlaceDetector(Node):
                                + ('' if self.kind == 'sonar' else
                                   f' (panoramas from {self._image_topic})'))
 
+    @property
+    def label(self) -> str:
+        """The kind label of the fingerprints published (fixed at start-up)."""
+        return self._label
+
     # ------------------------------------------------------------------ parameters
     @staticmethod
     def _check(prm: dict) -> str | None:
@@ -284,9 +301,9 @@ class PlaceDetector(Node):
             _kind_param(prm['kind'])
         except InputError as err:
             return str(err)
-        if prm['normalisation'] not in NORMALISATIONS:
-            return (f'normalisation must be one of {", ".join(NORMALISATIONS)}, got '
-                    f'{prm["normalisation"]!r}')
+        if prm['colour_histogram'] not in COLOUR_HISTOGRAMS:
+            return (f'colour_histogram must be rgb or chromaticity, got '
+                    f'{prm["colour_histogram"]!r}')
         if prm['sensor_qos'] not in SENSOR_QOS_CHOICES:
             return f'sensor_qos must be sensor_data or reliable, got {prm["sensor_qos"]!r}'
         if prm['image_transport'] not in IMAGE_TRANSPORTS:
@@ -527,9 +544,10 @@ class PlaceDetector(Node):
                 break  # wait for the image (or the deadline), in visit order
             self._pending.popleft()
             final = False
-            hist = rgb_histogram_3d(img, bins=int(self._params['bins']),
-                                    compensate=bool(self._params['exposure_compensation']),
-                                    normalisation=self._params['normalisation'])
+            bins = int(self._params['bins'])
+            hist = (chromaticity_histogram(img, bins) if self._chroma else
+                    rgb_histogram_3d(img, bins,
+                                     compensate=bool(self._params['exposure_compensation'])))
             if self.kind == 'both':
                 self._publish(np.concatenate(([visit.radius], hist)))
             else:

@@ -219,7 +219,8 @@ class Traversal(Node):
         p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
         p('kind', '', _desc("fingerprint kind (fingerprints mode): '' = the environment's "
                             '(sonar_radius in Wean Hall, the file\'s own), sonar_radius, '
-                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 or '
+                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5, '
+                            'rgb_chroma_5x5x5, sonar_radius+rgb_chroma_5x5x5 or '
                             'sonar | colour | both'))
         p('environment', '', _desc("environment file to walk (sensors and fingerprints "
                                    "modes): '' = the embedded Wean Hall database"))
@@ -400,8 +401,8 @@ class Traversal(Node):
         except InputError:
             raise InputError(f'environment {path} records plain vectors ({env.kind}); '
                              f'place_fingerprint carries fingerprint kinds only '
-                             f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, joined by '
-                             f'+)') from None
+                             f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
+                             f'rgb_chroma_NxNxN, joined by +)') from None
         if kind and FingerprintSpace(_resolve_kind(kind)).kind != env.kind:
             raise InputError(f'kind {kind} contradicts environment {path}, which records '
                              f"{env.kind}: set kind to {env.kind} or '' (the file's kind)")
