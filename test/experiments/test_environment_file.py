@@ -163,10 +163,12 @@ def test_the_n_variants_on_wean_hall_name_its_kinds(capsys, tmp_path, no_work, v
 
 def test_ablations_help_names_every_variant(capsys, tmp_path):
     code, out, _ = run(['experiment', 'pf-ablations', '--help'], capsys)
-    text = ' '.join(out.split())          # argparse wraps the help
+    text = ' '.join(out.split())          # argparse wraps the help (also at hyphens)
+    text = text.replace('fused- chroma', 'fused-chroma')
     assert code == 0
-    assert ('sonar-n1, sonar-n3, colour-n1, colour-n3, paper-colour-n5, fused, discrete, '
-            'n1, n3, paper-n5') in text
+    assert ('sonar-n1, sonar-n3, colour-n1, colour-n3, paper-colour-n5, fused, chroma, '
+            'fused-chroma, discrete, n1, n3, paper-n5') in text
+    assert 'Default: every Wean Hall variant but chroma and fused-chroma' in text
     assert "n1, n3, paper-n5: the paper's objective at n = 1, 3, 5 on the --environment " \
         "file's own kind" in text
 

@@ -300,7 +300,8 @@ def test_a_wean_hall_variant_runs_what_it_always_ran(tmp_path):
             {k: str(v) for k, v in want.items() if k != 'seconds'}
 
 
-@pytest.mark.parametrize('record', ['pf-ablations.csv', 'n-ablations/pf-ablations.csv'])
+@pytest.mark.parametrize('record', ['pf-ablations.csv', 'n-ablations/pf-ablations.csv',
+                                    'chroma/pf-ablations.csv'])
 def test_the_committed_ablation_records_name_variants_that_still_mean_them(record):
     from pathlib import Path
     path = Path(__file__).resolve().parents[2] / 'results' / record
@@ -310,7 +311,25 @@ def test_the_committed_ablation_records_name_variants_that_still_mean_them(recor
         assert pf_ablations.VARIANTS[r['variant']] == (r['kind'], int(r['n']), r['objective'])
 
 
+def test_the_chroma_variants_run_the_chromaticity_kinds_with_the_default_objective(tmp_path):
+    args = _args(pf_ablations, tmp_path, '--traversals', '2', '--length', '20', '--seed', '3',
+                 '--variants', 'chroma', 'fused-chroma')
+    assert pf_ablations.run(args) == 0
+    rows = _rows(tmp_path / 'pf-ablations.csv')
+    kinds = {'chroma': 'rgb_chroma_5x5x5', 'fused-chroma': 'sonar_radius+rgb_chroma_5x5x5'}
+    assert [r['variant'] for r in rows] == ['chroma'] * 2 + ['fused-chroma'] * 2
+    for r in rows:
+        assert (r['kind'], r['n'], r['objective']) == (kinds[r['variant']], '5', 'default')
+        want = _pf_common.run_traversal(r['kind'], int(r['seed']), 20, 5,
+                                        _pf_common.pf_params(args), r['variant'])
+        assert r['log_score'] == str(want['log_score'])
+    # opt-in on Wean Hall; on a file of their kind they are its default
+    assert not set(pf_ablations.OPT_IN) & set(
+        pf_ablations._variants(argparse.Namespace(variants=None), None))
+
+
 @pytest.mark.parametrize('kind, labels, want', [
+    ('rgb_chroma_5x5x5', None, ['chroma', 'n1', 'n3', 'paper-n5']),
     # a fused file runs fused too; the colour names are n1, n3, paper-n5 there, once each
     ('sonar_radius+rgb_hist_5x5x5', None, ['fused', 'n1', 'n3', 'paper-n5']),
     ('rgb_hist_5x5x5', {0: 'A'}, ['discrete', 'n1', 'n3', 'paper-n5']),

@@ -1,4 +1,5 @@
-"""Ablations of the particle filter: n = 1 and 3, fused sonar + colour, discrete labels.
+"""Ablations of the particle filter: n = 1 and 3, fused sonar + colour, chromaticity, discrete
+labels.
 
 Variants (``--variants``), each run on ``--traversals`` random traversals (the same seeds
 for every variant) with its own gram length n (there is no ``--n``). Those of
@@ -13,6 +14,11 @@ the embedded Wean Hall database are named after its kinds:
     ``paper-colour-n5`` is the n = 5 reference of that objective.
 ``fused``
     Sonar radius and 3-D colour histogram fused (kind ``sonar_radius+rgb_hist_5x5x5``).
+``chroma``, ``fused-chroma``
+    The chromaticity histogram (kind ``rgb_chroma_5x5x5``, not moved by the camera's
+    exposure), alone and fused with the sonar radius, with the default objective; their
+    particle-filter defaults are the colour and fused ones, not tuned. Run only when
+    named (or on an ``--environment`` file of that kind).
 ``discrete``
     Label-noise-free sanity run: the colour look-alike groups as discrete labels
     (0/8, 5/7, 3/9, 1/4 share a label), one-hot fingerprints, the same filter.
@@ -22,7 +28,8 @@ the embedded Wean Hall database are named after its kinds:
     an ``--environment`` file, whatever their kind; the ``kind`` column says which. Wean
     Hall has several kinds, so there they are refused with the names to use instead.
 
-Without ``--environment`` the default is every Wean Hall variant. With it, the variants
+Without ``--environment`` the default is every Wean Hall variant but ``chroma`` and
+``fused-chroma``. With it, the variants
 run on that environment: a Wean Hall variant only if the file has its kind, ``discrete``
 (its node labels) only if they are strings or integers; by default ``n1``, ``n3``,
 ``paper-n5``, ``fused`` on a fused sonar + colour file and ``discrete`` if it has the
@@ -47,9 +54,10 @@ from topomap_ros._cli_util import Distinct, sigma_arg
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _pf_common, _runner
 
-__all__ = ['DESCRIPTION', 'OWN_KIND', 'VARIANTS', 'add_arguments', 'run']
+__all__ = ['DESCRIPTION', 'OWN_KIND', 'OPT_IN', 'VARIANTS', 'add_arguments', 'run']
 
-DESCRIPTION = 'Particle-filter ablations: n = 1, 3, paper objective, fused kind, discrete labels'
+DESCRIPTION = ('Particle-filter ablations: n = 1, 3, paper objective, fused kind, '
+               'chromaticity histograms, discrete labels')
 
 _log = logging.getLogger(__name__)
 
@@ -65,11 +73,15 @@ VARIANTS: dict[str, tuple[str | None, int, str]] = {
     'colour-n3': ('rgb_hist_5x5x5', 3, 'paper'),
     'paper-colour-n5': ('rgb_hist_5x5x5', 5, 'paper'),
     'fused': ('sonar_radius+rgb_hist_5x5x5', 5, 'default'),
+    'chroma': ('rgb_chroma_5x5x5', 5, 'default'),
+    'fused-chroma': ('sonar_radius+rgb_chroma_5x5x5', 5, 'default'),
     'discrete': ('discrete', 5, 'default'),
     'n1': (OWN_KIND, 1, 'paper'),
     'n3': (OWN_KIND, 3, 'paper'),
     'paper-n5': (OWN_KIND, 5, 'paper'),
 }
+#: Wean Hall variants run only when named (a kind the paper has not).
+OPT_IN = ('chroma', 'fused-chroma')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -84,7 +96,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'variants to run: {", ".join(VARIANTS)}. n1, n3, paper-n5: '
                              "the paper's objective at n = 1, 3, 5 on the --environment "
                              "file's own kind (on Wean Hall name its kind: sonar-n1, "
-                             'colour-n1, ...). Default: every Wean Hall variant; with '
+                             'colour-n1, ...). Default: every Wean Hall variant but '
+                             'chroma and fused-chroma; with '
                              '--environment n1, n3, paper-n5, and fused and discrete if '
                              'the file can run them')
     parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
@@ -158,7 +171,7 @@ def _variants(args: argparse.Namespace, source: Any) -> dict[str, str]:
     """
     if source is None:
         names = list(args.variants or [v for v, (k, _, _) in VARIANTS.items()
-                                       if k is not OWN_KIND])
+                                       if k is not OWN_KIND and v not in OPT_IN])
         for name in names:
             if VARIANTS[name][0] is OWN_KIND:
                 raise InputError(f'variant {name} runs the kind of an --environment file; '
