@@ -425,9 +425,12 @@ def _detector(published, scans, pending=0):
                                  'visits_pending': pending, 'fingerprints_held': 0})
 
 
-def _publish(assignment, update=1):
+def _publish(assignment, update=1, processed=None):
+    """A map; ``processed``: the mapper's count since it started (default: the assignment's
+    length, a mapper never reset)."""
     def step(c):
-        c.latched = {'assignment': list(assignment), 'update': update}
+        c.latched = {'assignment': list(assignment), 'update': update,
+                     'processed': len(assignment) if processed is None else processed}
         if c.map_cb is not None:
             c.map_cb(SimpleNamespace(data=json.dumps(c.latched)))
     return step
@@ -481,6 +484,18 @@ def test_the_client_counts_the_fingerprints_the_mapper_kept():
     assert res.ok, res.problem
     assert res.fingerprints == 6 and len(res.map_data['assignment']) == 6
     assert res.visits == 7 and not res.one_per_visit
+
+
+def test_the_client_takes_the_map_of_a_mapper_reset_before_the_walk():
+    # 100 mapped, then ~/reset, then a walk of 10: "processed" counts since the mapper
+    # started, the assignment since the reset. Before: no map had len(assignment) == 110
+    res = _run([_diag(traversal={'fingerprints_published': 10, 'finished': 'True',
+                                 'visits': 10}),
+                _mapper(110, 110), _publish(range(9), processed=109),
+                _publish(range(10), update=2, processed=110)], 'fingerprints', 10)
+    assert res.ok, res.problem
+    assert res.map_data['update'] == 2 and len(res.map_data['assignment']) == 10
+    assert res.fingerprints == 10 and res.one_per_visit
 
 
 def test_the_client_waits_for_the_map_of_reinduce_after_its_answer():

@@ -179,8 +179,9 @@ class PipelineResult:
     def one_per_visit(self) -> bool:
         """The mapper received exactly one fingerprint per place visit.
 
-        ``fingerprints`` is the mapper's count of valid fingerprints received; the visits
-        are the traversal's own count (``/diagnostics``), else the ground truth's length.
+        ``fingerprints`` is the mapper's count of valid fingerprints received since its
+        last ``~/reset`` (the online map's assignment); the visits are the traversal's own
+        count (``/diagnostics``), else the ground truth's length.
         """
         return self.fingerprints == (self.visits if self.visits >= 0 else len(self.true_places))
 
@@ -539,13 +540,17 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
         maps: list[dict] = []
         c.node.create_subscription(String, 'topological_map',
                                    lambda m: maps.append(json.loads(m.data)), conv.map_qos())
+        # A map of every fingerprint processed: both "processed" count since the mapper
+        # started (the assignment only those since its last ~/reset).
         want = int(diag['processed'])
-        if not c.spin_until(lambda: maps and len(maps[-1].get('assignment', [])) == want,
+        if not c.spin_until(lambda: maps and _int(maps[-1].get('processed')) >= want,
                             min(deadline + 5, time.monotonic() + 10)):
             result.problem = 'no map with every fingerprint arrived on topological_map'
             result.map_data = maps[-1] if maps else None
             return result
         result.map_data = result.online_map_data = maps[-1]
+        # the fingerprints of this traversal: those received before a reset are not mapped
+        fingerprints[0] = len(maps[-1].get('assignment', []))
         if reinduce:
             # The paper's protocol: Gamma from the whole history, then the history replayed.
             from std_srvs.srv import Trigger  # noqa: PLC0415
