@@ -262,12 +262,22 @@ def test_missing_environment_file(capsys, tmp_path, no_work):
     ('pf-ablations', ['--variants', 'fused'],
      'has sonar_radius recordings; variant fused needs sonar_radius+rgb_hist_5x5x5'),
     ('pf-tradeoff', ['--kinds', 'rgb_hist_5x5x5'],
-     'has sonar_radius recordings; --kinds needs rgb_hist_5x5x5'),
+     'has sonar_radius recordings, not rgb_hist_5x5x5: use --kinds sonar_radius'),
 ])
 def test_a_kind_the_file_does_not_record_is_refused(capsys, tmp_path, no_work, name, options,
                                                     needle):
     code, _, err = _cli(capsys, tmp_path, name, _write(tmp_path, _ring()), *options)
     assert_one_line_error(code, err, needle)
+
+
+def test_a_wrong_kinds_says_what_to_pass(capsys, tmp_path, no_work):
+    # before: "has vector_2 recordings; --kinds needs vector", as if --kinds needed the
+    # value just given
+    code, _, err = _cli(capsys, tmp_path, 'pf-tradeoff', _write(tmp_path, _vectors()),
+                        '--kinds', 'vector')
+    assert code == 2
+    assert err == ('topomap: error: --environment env.json has vector_2 recordings, not '
+                   'vector: use --kinds vector_2\n')
 
 
 def test_gram_length_is_checked_against_the_file_graph(capsys, tmp_path, no_work):

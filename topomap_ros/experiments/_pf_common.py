@@ -128,7 +128,8 @@ def read_source(path: str | None) -> Any:
     return None if path is None else read_environment(path)
 
 
-def environments(source: Any, kinds: Iterable[str], what: str = '') -> dict[str, Any]:
+def environments(source: Any, kinds: Iterable[str], what: str = '', *,
+                 option: str = '') -> dict[str, Any]:
     """The environment of every kind an experiment runs, checked before any work.
 
     Parameters
@@ -140,6 +141,9 @@ def environments(source: Any, kinds: Iterable[str], what: str = '') -> dict[str,
         Fingerprint kinds, or :data:`DISCRETE` (the environment's discrete labels).
     what : str
         Who asks for a kind (``'variant fused'``), for the error message.
+    option : str
+        The option the kinds came from (``'--kinds'``): a kind the file does not record
+        is then refused with what to pass to it instead.
 
     Returns
     -------
@@ -162,6 +166,9 @@ def environments(source: Any, kinds: Iterable[str], what: str = '') -> dict[str,
         if k == DISCRETE and source.labels is None:
             raise InputError(f'--environment {source.name}: {who} discrete labels, and its '
                              f'node labels are not all strings or integers')
+        if k != DISCRETE and k != source.kind and option:
+            raise InputError(f'--environment {source.name} has {source.kind} recordings, '
+                             f'not {k}: use {option} {source.kind}')
         if k != DISCRETE and k != source.kind:
             raise InputError(f'--environment {source.name} has {source.kind} recordings; '
                              f'{who} {k}')

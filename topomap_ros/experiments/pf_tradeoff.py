@@ -226,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
     if source is None and (bad := [k for k in kinds if k not in KINDS]):
         raise InputError(f'--kinds: unknown kind {bad[0]!r} (choose from '
                          f'{", ".join(KINDS)}, or give an --environment file of it)')
-    envs = _pf_common.environments(source, kinds, '--kinds')
+    envs = _pf_common.environments(source, kinds, '--kinds', option='--kinds')
     env = envs[kinds[0]]
     # the split candidates have more walks than the truth, and the paper's objective
     # needs every candidate's Hausdorff distance
