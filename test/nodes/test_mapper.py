@@ -580,6 +580,25 @@ def test_parameters_validated_and_applied(harness):
     assert m._pf.psi == pytest.approx(default_params(m._pf.space)['psi'])
 
 
+def test_save_map_without_a_map_says_why(harness, tmp_path):
+    # before: "no fingerprint received" also after a bad one, and after a reset that
+    # followed 10 mapped ones
+    h = harness(map_path=str(tmp_path / 'map.json'))
+    assert h.call('save_map').message == ('not saved (no file replaced): no map yet (no '
+                                          'fingerprint received)')
+    h.publish_raw('sonar_radius', [])                       # empty: dropped
+    h.diag_after(lambda d: d['dropped'] == '1')
+    assert h.call('save_map').message.endswith('no map yet (no fingerprint mapped)')
+    for x in _fingerprints(10):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(10)
+    assert h.call('reset').success
+    resp = h.call('save_map')
+    assert not resp.success
+    assert resp.message.endswith('no map yet (no fingerprint mapped since the reset)')
+    assert not (tmp_path / 'map.json').exists()
+
+
 def test_failed_reset_leaves_the_session_as_it_was(harness, tmp_path):
     h = harness(kind='sonar_radius')
     for x in _fingerprints(5):

@@ -1164,7 +1164,10 @@ class Mapper(Node):
                 self._refresh_result()             # everything processed so far
             self._compute_consistency()            # if the worker has not got to it yet
             if self._result is None:
-                raise InputError('no map yet (no fingerprint received)')
+                # _generation counts the sessions: past 1, a ~/reset started this one
+                raise InputError('no map yet (no fingerprint '
+                                 + ('mapped since the reset' if self._generation > 1
+                                    else 'mapped' if self._received else 'received') + ')')
             if self._published is None:
                 # newer than the last map published (a save within a batch): publish
                 # it, so that the file is a published map with its own "update" number
