@@ -599,6 +599,39 @@ def test_save_map_without_a_map_says_why(harness, tmp_path):
     assert not (tmp_path / 'map.json').exists()
 
 
+def _shutdown_log(capfd, h) -> list[str]:
+    capfd.readouterr()
+    h.mapper.shutdown()
+    return [ln for ln in capfd.readouterr().err.splitlines() if 'shutdown' in ln]
+
+
+def test_save_on_shutdown_with_nothing_to_save_is_info(harness, tmp_path, capfd):
+    # before: "[ERROR] map not saved on shutdown" for a mapper stopped before any
+    # fingerprint, which is normal
+    h = harness(map_path=str(tmp_path / 'map.json'), save_on_shutdown=True)
+    lines = _shutdown_log(capfd, h)
+    assert len(lines) == 1 and '[INFO]' in lines[0], lines
+    assert lines[0].endswith('nothing to save on shutdown: no map yet (no fingerprint '
+                             'received)')
+    # with an initial map there is a map to save: that one
+    start = tmp_path / 'start.json'
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {v: np.array([1.0 + v]) for v in G}, 'label')
+    write_map_json(start, G, n=3, assignment=[], extra={'kind': 'sonar_radius'})
+    h2 = harness(map_path=str(tmp_path / 'map.json'), save_on_shutdown=True,
+                 initial_map=str(start))
+    capfd.readouterr()
+    h2.mapper.shutdown()
+    assert 'map saved to' in capfd.readouterr().err
+    # a save that fails stays an error
+    (tmp_path / 'file').write_text('')
+    h3 = harness(map_path=str(tmp_path / 'file' / 'map.json'), save_on_shutdown=True,
+                 initial_map=str(start))
+    lines = _shutdown_log(capfd, h3)
+    assert len(lines) == 1 and '[ERROR]' in lines[0], lines
+    assert 'map not saved on shutdown (no file replaced)' in lines[0]
+
+
 def test_failed_reset_leaves_the_session_as_it_was(harness, tmp_path):
     h = harness(kind='sonar_radius')
     for x in _fingerprints(5):

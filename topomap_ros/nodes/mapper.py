@@ -242,6 +242,10 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
 
+class _NoMap(InputError):
+    """Nothing to save: no map yet (no fingerprint, no initial map)."""
+
+
 class _Item:
     __slots__ = ('t_recv', 'x', 'generation')
 
@@ -1165,7 +1169,7 @@ class Mapper(Node):
             self._compute_consistency()            # if the worker has not got to it yet
             if self._result is None:
                 # _generation counts the sessions: past 1, a ~/reset started this one
-                raise InputError('no map yet (no fingerprint '
+                raise _NoMap('no map yet (no fingerprint '
                                  + ('mapped since the reset' if self._generation > 1
                                     else 'mapped' if self._received else 'received') + ')')
             if self._published is None:
@@ -1340,6 +1344,8 @@ class Mapper(Node):
         if self.get_parameter('save_on_shutdown').value:
             try:
                 js, gml = self.save_map()
+            except _NoMap as err:          # normal: stopped before the first fingerprint
+                log.info(f'nothing to save on shutdown: {err}')
             except (InputError, OSError) as err:
                 log.error(f'map not saved on shutdown (no file replaced): {err}')
             else:
