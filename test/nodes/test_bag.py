@@ -192,6 +192,27 @@ def test_replay_publishes_visits_on_diagnostics(tmp_path):
 
 
 @pytest.mark.ros
+@pytest.mark.parametrize('truth', [True, False])
+def test_the_finished_replay_says_what_it_sent(tmp_path, capfd, truth):
+    # before: "replayed 10 messages, 0 visits" for a bag without true places, whose
+    # visits are counted from them
+    out = tmp_path / 'walk'
+    bag.synth_bag(out, length=5, kind='sonar', seed=3, period=0.01, true_place=truth)
+    capfd.readouterr()
+    _, fps, tr, _ = _replay(out, 5, truth=truth, playback_rate=0.0)
+    assert tr.finished and len(fps) == 5
+    line = next(ln for ln in capfd.readouterr().err.splitlines()
+                if 'traversal finished' in ln)
+    head = ('traversal finished: replayed 10 messages (5 place_fingerprint, 5 '
+            'traversal/true_place) in ' if truth else
+            'traversal finished: replayed 5 messages (5 place_fingerprint) in ')
+    tail = (' s, 5 visits' if truth else
+            ' s, no visits counted (no traversal/true_place in the bag)')
+    rest = line.split('[traversal]: ', 1)[1]
+    assert rest.startswith(head) and rest.endswith(tail), line
+
+
+@pytest.mark.ros
 @pytest.mark.parametrize('rate', [0.5, 1.0, 2.0])
 def test_replay_at_recorded_speed(tmp_path, rate):
     out = tmp_path / 'slow'

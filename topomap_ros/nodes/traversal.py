@@ -127,6 +127,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from collections import Counter
 from collections.abc import Hashable
 from typing import Any, Iterator
 
@@ -638,6 +639,16 @@ class Traversal(Node):
                 chosen[found[0]] = rel
         return chosen
 
+    def _replay_summary(self) -> str:
+        """What a finished replay sent: messages per topic, and visits if the bag has
+        true places (visits are counted from them)."""
+        topics = Counter(rel for _, rel, _ in self._bag_messages)
+        visits = (f'{self.visits} visits' if 'traversal/true_place' in topics
+                  else 'no visits counted (no traversal/true_place in the bag)')
+        return (f'replayed {self._bag_count} messages ('
+                + ', '.join(f'{n} {rel}' for rel, n in sorted(topics.items()))
+                + f') in {self._bag_seconds:.2f} s, {visits}')
+
     def _bag_plan(self) -> Iterator[None]:
         rate = float(self._params['playback_rate'])
         t0_bag = self._bag_messages[0][0]
@@ -784,9 +795,7 @@ class Traversal(Node):
             self.diag.set_value('finished', True)
             self.diag.publish()
             if self._params['mode'] == 'bag':
-                self.get_logger().info(
-                    f'traversal finished: replayed {self._bag_count} messages, {self.visits} '
-                    f'visits in {self._bag_seconds:.2f} s')
+                self.get_logger().info(f'traversal finished: {self._replay_summary()}')
             else:
                 self.get_logger().info(f'traversal finished: {self.visits} visits')
 
