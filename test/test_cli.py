@@ -884,3 +884,15 @@ def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, word
     code, _, err = run(argv, capsys)
     assert_one_line_error(code, err, words)
     assert not (tmp_path / 'm.png').exists() and not (tmp_path / 'm.jpg').exists()
+
+
+def test_draw_help_names_every_picture_format(capsys):
+    # before: "draw  write a PNG picture of a map", though it writes SVG and PDF too
+    code, out, _ = run(['--help'], capsys)
+    assert code == 0
+    line = next(ln for ln in out.splitlines() if ln.split()[:1] == ['draw'])
+    assert 'PNG, SVG or PDF' in line, line
+    code, out, _ = run(['draw', '--help'], capsys)
+    assert code == 0
+    flat = ' '.join(out.split())
+    assert '--out PICTURE' in flat and 'as a PNG, SVG or PDF picture' in flat

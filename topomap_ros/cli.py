@@ -7,7 +7,7 @@ Commands (a fixed contract: scripts rely on them; README.md, section "The topoma
     topomap induce --fingerprints FILE --method pf --n N [--particles P] [...] --out MAP
     topomap isomorphic A.json B.json [--atol TOL]    (or .graphml maps)
     topomap grams --graph G.json --n N [--count] [--out FILE]   (or a .graphml map)
-    topomap draw MAP --out PNG [--truth G.json [--true-places FILE]]
+    topomap draw MAP --out PICTURE [--truth G.json [--true-places FILE]]
     topomap evaluate MAP --truth G.json [--true-places FILE] [--json]
     topomap experiment NAME [options] | topomap experiment --list
 
@@ -722,17 +722,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout')
     p.set_defaults(func=_cmd_grams)
 
-    p = sub.add_parser('draw', help='write a PNG picture of a map',
+    p = sub.add_parser('draw', help='write a picture of a map (PNG, SVG or PDF)',
                        description='Draw a map (map JSON, or GraphML for a .graphml name, '
-                                   'e.g. what the mapper saves) as a PNG, its current place '
-                                   'ringed. With --truth the ground-truth graph is drawn '
+                                   'e.g. what the mapper saves) as a PNG, SVG or PDF picture '
+                                   '(by the suffix of --out), its current place ringed. '
+                                   'With --truth the ground-truth graph is drawn '
                                    'next to it; with --true-places as well (the true place '
                                    'of every step the map assigns, a label history file of '
                                    'node ids) each map vertex is drawn at the place it is '
                                    'matched to, in that place\'s colour, and the corridors '
                                    'only one of the two graphs has are dashed.')
     p.add_argument('map', metavar='MAP')
-    p.add_argument('--out', required=True, metavar='PNG',
+    p.add_argument('--out', required=True, metavar='PICTURE',
                    help='output picture: .png, .svg or .pdf (by its suffix)')
     p.add_argument('--truth', metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML) drawn next to the map')
