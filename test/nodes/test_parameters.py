@@ -38,7 +38,9 @@ def _warnings(capfd, node: str, ros_args=(), **kwargs) -> list[str]:
 
 @pytest.mark.parametrize('node, typo, meant', [('mapper', 'particle', 'particles'),
                                                ('place_detector', 'tolerence', 'tolerance'),
-                                               ('traversal', 'lenght', 'length')])
+                                               ('traversal', 'lenght', 'length'),
+                                               ('mapper', 'kidn', 'kind'),
+                                               ('mapper', 'psii', 'psi')])
 def test_an_undeclared_override_is_one_warning_with_the_closest_name(capfd, node, typo,
                                                                      meant):
     warnings = _warnings(capfd, node, parameter_overrides=[
@@ -46,6 +48,18 @@ def test_an_undeclared_override_is_one_warning_with_the_closest_name(capfd, node
     assert len(warnings) == 1, warnings
     assert warnings[0].endswith(f"[{node}]: parameter '{typo}' is not a {node} parameter "
                                 f"(did you mean '{meant}'?); ignored")
+
+
+@pytest.mark.parametrize('node, other', [('place_detector', 'gram_weight'),
+                                         ('mapper', 'bag_path'),
+                                         ('traversal', 'image_timeout')])
+def test_another_nodes_parameter_gets_no_suggestion(capfd, node, other):
+    # a /** section gives every node the others' parameters; before, difflib's default
+    # cutoff suggested 'image_height' for the mapper's 'gram_weight'
+    warnings = _warnings(capfd, node, parameter_overrides=[Parameter(other, value=1)])
+    assert len(warnings) == 1, warnings
+    assert warnings[0].endswith(f"[{node}]: parameter '{other}' is not a {node} parameter; "
+                                f"ignored")
 
 
 def test_a_params_file_warns_for_its_own_sections_only(capfd, tmp_path):

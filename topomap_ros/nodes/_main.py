@@ -112,14 +112,30 @@ def undeclared_overrides(node: Node) -> str | None:
     declared = sorted(node.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names)
     hints = []
     for name in unknown:
-        close = difflib.get_close_matches(name, declared, n=1)
-        hints.append(f" (did you mean '{close[0]}'?)" if close else '')
+        close = _near_typo(name, declared)
+        hints.append(f" (did you mean '{close}'?)" if close else '')
     what = node.get_name()
     if len(unknown) == 1:
         return f"parameter '{unknown[0]}' is not a {what} parameter{hints[0]}; ignored"
     names = [f"'{name}'{hint}" for name, hint in zip(unknown, hints)]
     listed = ', '.join(names[:-1]) + ' and ' + names[-1]
     return f'parameters {listed} are not {what} parameters; ignored'
+
+
+def _near_typo(name: str, declared: Sequence[str]) -> str | None:
+    """The declared name ``name`` is a near typo of (the closest), or None.
+
+    One edit in a name of L letters leaves a difflib ratio of about (L - 1) / L, so a
+    short name gets that cutoff (``kidn`` -> ``kind``) and a longer one 0.8: difflib's
+    default 0.6 took other nodes' names for typos (``gram_weight`` -> ``image_height``,
+    ``bag_path`` -> ``map_path``).
+    """
+    best, ratio = None, 0.0
+    for d in declared:
+        r = difflib.SequenceMatcher(None, name, d).ratio()
+        if r >= max(min(0.8, 1 - 1 / len(d)), 2 / 3) and r > ratio:
+            best, ratio = d, r
+    return best
 
 
 def warn_undeclared_overrides(node: Node) -> None:
