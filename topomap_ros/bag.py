@@ -18,7 +18,8 @@ It writes ``/place_fingerprint`` (std_msgs/Float32MultiArray, kind in
 ``layout.dim[0].label``) and ``/traversal/true_place`` (std_msgs/Int32, the ground truth,
 1 µs before its fingerprint) for every visit, ``--period`` seconds apart. ``--kind`` is
 ``sonar_radius``, ``rgb_hist_5x5x5`` or ``sonar_radius+rgb_hist_5x5x5`` (or the aliases
-``sonar``, ``colour``, ``both``). ``--length`` is 1..1000000 (as the traversal node's);
+``sonar``, ``colour``, ``both``), or a chromaticity kind (``rgb_chroma_5x5x5``, fused
+``sonar_radius+rgb_chroma_5x5x5``). ``--length`` is 1..1000000 (as the traversal node's);
 ``--seed`` an integer >= 0 (omitted: fresh entropy, as the other tools); ``--period``
 more than 1 µs (at least 1 ns with ``--no-true-place``: the bag's timestamps are
 nanoseconds) and short enough for the last visit to fit in them (year 2262).
@@ -810,7 +811,8 @@ def _parser() -> argparse.ArgumentParser:
                    help='random seed, >= 0 (default: fresh entropy)')
     s.add_argument('--kind', default='sonar_radius',
                    help='sonar_radius | rgb_hist_5x5x5 | sonar_radius+rgb_hist_5x5x5 '
-                        '(aliases sonar, colour, both)')
+                        '(aliases sonar, colour, both), or a chromaticity kind: '
+                        'rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5')
     s.add_argument('--start', type=int_arg(lambda v: v >= -1, 'an integer >= -1'),
                    default=-1, help='start place (-1 random)')
     s.add_argument('--storage', choices=STORAGES, default='sqlite3')

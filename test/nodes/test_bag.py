@@ -41,7 +41,7 @@ def _contents(path):
 
 
 @pytest.mark.parametrize('storage', bag.STORAGES)
-@pytest.mark.parametrize('kind', ['sonar', 'sonar_radius+rgb_hist_5x5x5'])
+@pytest.mark.parametrize('kind', ['sonar', 'sonar_radius+rgb_hist_5x5x5', 'rgb_chroma_5x5x5'])
 def test_synth_writes_a_readable_bag(tmp_path, storage, kind):
     out = tmp_path / 'walk'
     walk = bag.synth_bag(out, length=25, kind=kind, seed=4, storage=storage, period=0.1)
