@@ -424,6 +424,44 @@ def test_induce_pf_from_fingerprints(tmp_path, capsys):
     assert all(isinstance(M.nodes[v]['label'], np.ndarray) for v in M)
 
 
+def test_induce_pf_kind_reads_rows_their_length_does_not_name(tmp_path, capsys):
+    # chromaticity histograms have rgb_hist_5x5x5's 125 values but a spread six times
+    # smaller: read by length they get the wrong scale, with --kind their own
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.fingerprints import FingerprintSpace
+    from topomap_ros.core.particle_filter import induce_pf
+    walk = [0, 1, 2, 4, 7, 9, 6, 3, 5, 1, 2, 8, 2, 4, 6, 9, 10, 9, 7, 4, 2, 1, 0]
+    X = wean_hall.sample_fingerprints(walk, 'rgb_chroma_5x5x5', seed=1)
+    path = tmp_path / 'chroma.json'
+    path.write_text(json.dumps({'fingerprints': X.tolist()}))
+    maps = {}
+    for kind in (None, 'rgb_chroma_5x5x5'):
+        out = tmp_path / f'{kind}.json'
+        code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--seed', 0,
+                            *(['--kind', kind] if kind else []), '--out', out], capsys)
+        assert code == 0, err
+        maps[kind] = mapio.read_map_json(out)
+        want = induce_pf(X, 3, seed=0, space=FingerprintSpace(kind or 'rgb_hist_5x5x5'))
+        assert maps[kind][1]['assignment'] == [int(a) for a in want.assignment]
+    assert maps[None][1]['kind'] == 'rgb_hist_5x5x5'
+    assert maps['rgb_chroma_5x5x5'][1]['kind'] == 'rgb_chroma_5x5x5'
+    assert maps[None][1]['assignment'] != maps['rgb_chroma_5x5x5'][1]['assignment']
+    out = tmp_path / 'bad.json'
+    for extra, needle in ((['--kind', 'sonar_radius'], 'rows of length D = 125, but --kind '
+                           'sonar_radius rows have length 1'),
+                          (['--kind', 'sift'], "argument --kind: unknown fingerprint kind"),
+                          (['--kind', 'rgb_hist_4x4x4'], 'rgb_hist_4x4x4 rows have length 64')):
+        code, _, err = run(['induce', '--fingerprints', path, '--n', 3, *extra,
+                            '--out', out], capsys)
+        assert_one_line_error(code, err, needle)
+        assert not out.exists()
+    hist = tmp_path / 'h.txt'
+    hist.write_text('a\nb\na\nb\n')
+    code, _, err = run(['induce', '--history', hist, '--n', 3, '--kind', 'sonar_radius',
+                        '--out', out], capsys)
+    assert_one_line_error(code, err, '--kind names the kind of --fingerprints rows')
+
+
 def test_induce_pf_parameters_are_used_and_stored(tmp_path, capsys):
     rng = np.random.default_rng(1)
     walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]

@@ -98,6 +98,9 @@ inputs:
                D = 125  a 3-D RGB histogram, 5 bins per channel, bins >= 0
                         summing to 1 (rgb_hist_5x5x5)
                D = 126  both fused: the radius, then the 125 bins
+                        (chromaticity histograms, rgb_chroma_5x5x5, have the same
+                        lengths: say --kind rgb_chroma_5x5x5 or
+                        sonar_radius+rgb_chroma_5x5x5)
                other D  plain vectors (max-abs distance, scale 1: --sigma-l is
                         in the vectors' own units, e.g. 20 for a within-place
                         spread of 20 mm in millimetres)
@@ -249,16 +252,24 @@ def _read_map(path: str) -> Any:
     return _read_map_meta(path)[0]
 
 
-def _fingerprint_space(path: str, fingerprints: np.ndarray) -> Any:
-    """The space the filter reads ``fingerprints`` in (by D), checked; errors name ``path``."""
+def _fingerprint_space(path: str, fingerprints: np.ndarray, kind: str | None = None) -> Any:
+    """The space the filter reads ``fingerprints`` in (``kind``, else by D), checked; errors
+    name ``path``."""
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
     from topomap_ros.core.particle_filter import default_space  # noqa: PLC0415
     dim = fingerprints.shape[1]
-    space = default_space(dim)
+    if kind is None:
+        space, how = default_space(dim), f'rows of length D = {dim} are read as'
+    else:
+        space, how = FingerprintSpace.from_kind_label(kind), 'rows read as --kind'
+        if space.dim != dim:
+            raise InputError(f'{path}: rows of length D = {dim}, but --kind {space.kind} '
+                             f'rows have length {space.dim}')
     try:
         space.validate(fingerprints)
     except InputError as exc:
-        raise InputError(f'{path}: rows of length D = {dim} are read as {space.kind} '
-                         f'(see topomap induce --help): {exc}') from None
+        raise InputError(f'{path}: {how} {space.kind} (see topomap induce --help): '
+                         f'{exc}') from None
     return space
 
 
@@ -285,6 +296,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     if method == 'pf' and source == 'grams':
         raise InputError('--method pf needs a history (--fingerprints, or --history for '
                          'discrete labels), not --grams')
+    if args.kind is not None and source != 'fingerprints':
+        raise InputError('--kind names the kind of --fingerprints rows; a --grams or '
+                         '--history has discrete labels')
     if method != 'pf' and source == 'fingerprints':
         raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
                          f'use --method pf with --fingerprints')
@@ -316,7 +330,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         if len(fingerprints) < n:
             raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
                              f'fingerprints, shorter than n = {n}')
-        space = _fingerprint_space(args.fingerprints, fingerprints)
+        space = _fingerprint_space(args.fingerprints, fingerprints, args.kind)
 
     # warned once the inputs are read: a failing command prints its error line alone
     for name in ignored_given:
@@ -399,6 +413,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                      consistency=None if math.isnan(res.consistency) else
                      float(res.consistency),
                      **{k: res.params[k] for k in recorded if res.params.get(k) is not None})
+        if source == 'fingerprints':        # as the mapper's maps name theirs
+            extra['kind'] = space.kind
 
     if history is not None:
         assignment, unique = track_history(G, history)
@@ -636,6 +652,15 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+def _kind_arg(text: str) -> str:
+    """A fingerprint kind name (argparse type): its one spelling, or a one-line error."""
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    try:
+        return FingerprintSpace.from_kind_label(text).kind
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 _TRUE_PLACES_HELP = ("true place of each of the map's assigned steps (one node id per line, "
                      'or a JSON list)')
 
@@ -660,7 +685,11 @@ def build_parser() -> argparse.ArgumentParser:
                           '.json name); see "inputs" below')
     src.add_argument('--fingerprints', metavar='FILE',
                      help='fingerprint history (JSON {"fingerprints": [...]} or .npy (T, D)); '
-                          'the length D says the kind, see "inputs" below')
+                          'the length D says the kind unless --kind, see "inputs" below')
+    p.add_argument('--kind', type=_kind_arg, metavar='KIND',
+                   help='kind of the --fingerprints rows, when their length does not say it '
+                        '(rgb_chroma_5x5x5: 125 values, as rgb_hist_5x5x5); any fingerprint '
+                        'kind, e.g. sonar_radius+rgb_chroma_5x5x5')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
                    help='sls (default for --grams/--history), exact, or pf (default and '
