@@ -1233,3 +1233,20 @@ def test_map_json_needs_no_particular_networkx_node_link_signature(monkeypatch):
     assert {k: data[k] for k in want} == want
     back = mapio.map_from_json(data)
     assert sorted(back.edges) == sorted(G.edges) and back.nodes[1]['label'] == 'B'
+
+
+def test_a_map_file_keeps_every_nodes_neighbour_order(tmp_path):
+    """Read back, every node lists its neighbours as in the graph written (a random walk
+    draws from that list): the edges are written in an order that gives it."""
+    G = nx.Graph()
+    G.add_nodes_from((v, {'label': str(v)}) for v in range(6))
+    G.add_edges_from([(0, 1), (4, 2), (2, 3), (1, 2), (5, 4), (3, 0), (1, 5)])
+    G.remove_edge(2, 3)
+    G.add_edge(3, 2)                # re-added: last in both neighbour lists
+    want = {v: list(G.adj[v]) for v in G}
+    assert want != {v: list(nx.Graph(list(G.edges)).adj[v]) for v in G}   # G.edges order
+    back = mapio.read_map_json(mapio.write_map_json(tmp_path / 'm.json', G))[0]
+    assert list(back) == list(G) and {v: list(back.adj[v]) for v in back} == want
+    again = tmp_path / 'again.json'
+    mapio.write_map_json(again, back)
+    assert again.read_text() == (tmp_path / 'm.json').read_text()

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import heapq
 import json
 import math
 import os
@@ -705,7 +706,7 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
     data = {'directed': False, 'multigraph': False, 'graph': dict(G.graph),
             'nodes': [{**attrs, 'id': node} for node, attrs in G.nodes(data=True)],
             'edges': [{**attrs, 'source': u, 'target': v}
-                      for u, v, attrs in G.edges(data=True)]}
+                      for u, v, attrs in _adjacency_ordered_edges(G)]}
     # tuple labels go as tagged text; what the reader would refuse is not written
     nodes = [_tagged(node['id'], node) for node in data['nodes']]
     if not _all_finite_vectors([node.get('label') for node in nodes]):
@@ -730,6 +731,42 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
                              f'{MAX_JSON_DEPTH} levels deep in the file (read_map_json '
                              f'would refuse it)')
     return data
+
+
+def _adjacency_ordered_edges(G: nx.Graph) -> list[tuple[Any, Any, dict[str, Any]]]:
+    """The edges of ``G`` in an order that adding them gives every node's neighbours in
+    ``G``'s order.
+
+    A reader adds edges in file order, and a node's neighbours are in the order its edges
+    were added; ``G.edges()`` lists them node by node, which can differ (Wean Hall: the
+    neighbours of place 3 are 5, 6, 2, but the edge 2-3 comes first). A random walk draws
+    from the neighbour list, so the order is part of the map. Every graph built by adding
+    and removing edges has such an order (that of the last additions); for one that has
+    none (its adjacency changed by hand) the rest goes in ``G.edges()`` order.
+    """
+    edges = list(G.edges(data=True))
+    index = {frozenset((u, v)): i for i, (u, v, _) in enumerate(edges)}
+    after: list[list[int]] = [[] for _ in edges]     # edge -> edges that must follow it
+    waits = [0] * len(edges)                         # edges that must come before it
+    for u, nbrs in G.adj.items():
+        chain = [index[frozenset((u, v))] for v in nbrs]
+        for a, b in zip(chain, chain[1:]):
+            after[a].append(b)
+            waits[b] += 1
+    ready = [i for i, w in enumerate(waits) if w == 0]
+    heapq.heapify(ready)                             # the smallest first: deterministic
+    order: list[int] = []
+    while ready:
+        i = heapq.heappop(ready)
+        order.append(i)
+        for j in after[i]:
+            waits[j] -= 1
+            if waits[j] == 0:
+                heapq.heappush(ready, j)
+    if len(order) < len(edges):                      # a cycle of constraints (see above)
+        placed = set(order)
+        order += [i for i in range(len(edges)) if i not in placed]
+    return [edges[i] for i in order]
 
 
 def _attrs_json(attrs: Mapping[Any, Any], where: str, skip: str = '') -> dict[str, Any]:

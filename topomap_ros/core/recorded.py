@@ -45,7 +45,7 @@ import numpy as np
 from topomap_ros.core._args import make_rng
 from topomap_ros.core.errors import InputError
 
-__all__ = ['RecordedEnvironment', 'read_environment', 'VECTOR_KIND']
+__all__ = ['RecordedEnvironment', 'read_environment', 'write_environment', 'VECTOR_KIND']
 
 #: The ``"kind"`` of plain vectors (a :class:`~topomap_ros.core.particle_filter.VectorSpace`).
 VECTOR_KIND = 'vector'
@@ -218,6 +218,50 @@ def _id_text(node: Any) -> str:
     return node if isinstance(node, str) else str(node)
 
 
+def _part_kinds(kind: str) -> tuple[str, ...]:
+    """The kinds of the parts of ``kind`` (plain vectors: one)."""
+    if kind == VECTOR_KIND or re.fullmatch(r'vector_[0-9]+', kind):
+        return (kind,)
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    return tuple(FingerprintSpace(kind).parts)
+
+
+def _read_part(src: str, part: str, G: nx.Graph, texts: Mapping[str, Any], kind: str,
+               recs: Mapping[str, Any]) -> dict[Hashable, np.ndarray]:
+    """The recordings of one part (``part``: how messages name it, '' for the only one)."""
+    from topomap_ros.core import mapio  # noqa: PLC0415
+    unknown = [key for key in recs if key not in texts]
+    if unknown:
+        raise InputError(f'{src}:{part} recordings of places not in the graph: '
+                         f'{", ".join(map(repr, unknown[:5]))}'
+                         + (f' and {len(unknown) - 5} more' if len(unknown) > 5 else ''))
+    missing = [v for v in G if _id_text(v) not in recs or recs[_id_text(v)] == []]
+    if missing:
+        raise InputError(f'{src}:{part} places without recordings: '
+                         f'{", ".join(map(repr, missing[:5]))}'
+                         + (f' and {len(missing) - 5} more' if len(missing) > 5 else ''))
+    rows = {}
+    for v in G:
+        where = f'{src}:{part} place {_id_text(v)!r}'
+        r = recs[_id_text(v)]
+        if not isinstance(r, list):
+            raise InputError(f'{where}: recordings must be a list of rows')
+        rows[v] = mapio.rows_array(r, where, 'recording')
+    dim = rows[next(iter(G))].shape[1]
+    try:
+        space = _space(kind, max(dim, 1))
+    except InputError as exc:
+        raise InputError(f'{src}: "kind": {exc}') from None
+    for v, arr in rows.items():
+        try:
+            rows[v] = space.validate(arr)
+        except InputError as exc:
+            raise InputError(f'{src}:{part} place {_id_text(v)!r}: recordings are read as '
+                             f'{space.kind}: {exc}') from None
+        rows[v].setflags(write=False)
+    return rows
+
+
 def read_environment(path: str | Path) -> RecordedEnvironment:
     """Read an environment file (module docstring): ground-truth map and recordings.
 
@@ -229,8 +273,10 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
     Returns
     -------
     RecordedEnvironment
-        Named by the file name, one part (whole fingerprints), the node labels as
-        discrete labels if they are all strings or integers (else None).
+        Named by the file name; one part (whole fingerprints), or one per part of the
+        kind when ``"recordings"`` is a list; the node labels as discrete labels if
+        they are all strings or integers (else None). Nodes and every node's
+        neighbours are in file order (a traversal draws from them in that order).
 
     Raises
     ------
@@ -239,7 +285,8 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
         :func:`~topomap_ros.core.mapio.read_map_json` refuses; a node id that is not an
         integer or string, or two with the same text; a graph with fewer than two
         places, a self-loop or more than one component; a missing or unknown
-        ``"kind"``; ``"recordings"`` not an object; recordings of places not in the
+        ``"kind"``; ``"recordings"`` not an object, nor a list of one object per part
+        of the kind; recordings of places not in the
         graph, places without recordings; rows that are not lists of numbers, of the
         wrong length, of different lengths, or values the kind cannot have.
     """
@@ -272,39 +319,105 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
         raise InputError(f'{src}: expected "kind" (a fingerprint kind such as '
                          f'"sonar_radius", or "{VECTOR_KIND}"), got {kind!r}')
     recs = meta.get('recordings')
-    if not isinstance(recs, dict):
+    if isinstance(recs, list):                 # one object per part of a fused kind
+        try:
+            part_kinds = _part_kinds(kind)
+        except InputError as exc:
+            raise InputError(f'{src}: "kind": {exc}') from None
+        if len(recs) != len(part_kinds) or not all(isinstance(r, dict) for r in recs):
+            raise InputError(f'{src}: "recordings" is a list, so it must hold one object '
+                             f'of place id -> list of rows per part of {kind} '
+                             f'({len(part_kinds)}: {", ".join(part_kinds)}), in that order')
+        parts = tuple(_read_part(src, f' part {i} ({k})', G, texts, k, r)
+                      for i, (k, r) in enumerate(zip(part_kinds, recs)))
+        dim = sum(next(iter(part.values())).shape[1] for part in parts)
+    elif isinstance(recs, dict):
+        parts = (_read_part(src, '', G, texts, kind, recs),)
+        dim = next(iter(parts[0].values())).shape[1]
+    else:
         raise InputError(f'{src}: expected "recordings", an object of place id -> list of '
                          f'rows')
-    unknown = [key for key in recs if key not in texts]
-    if unknown:
-        raise InputError(f'{src}: recordings of places not in the graph: '
-                         f'{", ".join(map(repr, unknown[:5]))}'
-                         + (f' and {len(unknown) - 5} more' if len(unknown) > 5 else ''))
-    missing = [v for v in G if _id_text(v) not in recs or recs[_id_text(v)] == []]
-    if missing:
-        raise InputError(f'{src}: places without recordings: '
-                         f'{", ".join(map(repr, missing[:5]))}'
-                         + (f' and {len(missing) - 5} more' if len(missing) > 5 else ''))
-    rows = {}
-    for v in G:
-        where = f'{src}: place {_id_text(v)!r}'
-        r = recs[_id_text(v)]
-        if not isinstance(r, list):
-            raise InputError(f'{where}: recordings must be a list of rows')
-        rows[v] = mapio.rows_array(r, where, 'recording')
-    dim = rows[next(iter(G))].shape[1]
     try:
         space = _space(kind, max(dim, 1))
     except InputError as exc:
         raise InputError(f'{src}: "kind": {exc}') from None
-    for v, arr in rows.items():
-        try:
-            rows[v] = space.validate(arr)
-        except InputError as exc:
-            raise InputError(f'{src}: place {_id_text(v)!r}: recordings are read as '
-                             f'{space.kind}: {exc}') from None
-        rows[v].setflags(write=False)
     labels = {v: G.nodes[v]['label'] for v in G}
     if not all(isinstance(x, (str, int)) and not isinstance(x, bool) for x in labels.values()):
         labels = None
-    return RecordedEnvironment(Path(path).name, G, space, (rows,), labels)
+    return RecordedEnvironment(Path(path).name, G, space, parts, labels)
+
+
+def write_environment(env: RecordedEnvironment, path: str | Path) -> Path:
+    """Write an environment file that :func:`read_environment` reads back as ``env``.
+
+    The graph's nodes go in graph order and its edges in an order that gives every
+    place its neighbours in graph order again, so a traversal with a given seed visits
+    the same places on the file as on ``env``. The recordings go in order, one object
+    per part when ``env`` has several (the embedded Wean Hall database records sonar and
+    panoramas apart), so a visit draws the same recordings too. Node labels are the
+    discrete labels ``env.labels``; without them the graph's labels if they are not
+    strings or integers (which would read back as discrete labels), else the mean
+    recording of each place.
+
+    Parameters
+    ----------
+    env : RecordedEnvironment
+        The environment; node ids integers or strings of distinct text.
+    path : str or os.PathLike
+        The file to write (map JSON); its folder must exist. An existing file is
+        replaced, only once the new content is complete.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        A node id :func:`read_environment` would refuse, a graph attribute map JSON
+        cannot hold, a missing folder or a file that cannot be written (nothing is
+        written then).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from topomap_ros.core import wean_hall
+    >>> env = wean_hall.environment('sonar_radius')
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / 'wean_sonar.json'
+    >>> back = read_environment(write_environment(env, path))
+    >>> back.kind, list(back.graph.adj[3]) == list(env.graph.adj[3])
+    ('sonar_radius', True)
+    """
+    from topomap_ros.core import mapio  # noqa: PLC0415
+    G = env.graph
+    texts: dict[str, Any] = {}
+    for v in G:
+        if isinstance(v, bool) or not isinstance(v, (int, str)):
+            raise InputError(f'{env.name}: node id {v!r} is not an integer or a string (an '
+                             f'environment file names places by id)')
+        if _id_text(v) in texts:
+            raise InputError(f'{env.name}: node ids {texts[_id_text(v)]!r} and {v!r} have '
+                             f'the same text; the recordings could not tell them apart')
+        texts[_id_text(v)] = v
+    H = nx.Graph()
+    H.graph.update(G.graph)
+    for v, attrs in G.nodes(data=True):
+        H.add_node(v, **{**attrs, 'label': _file_label(env, v, attrs.get('label'))})
+    # G.copy() or add_edges_from(G.edges) would give the neighbours in another order
+    H.add_edges_from(mapio._adjacency_ordered_edges(G))
+    parts = [{_id_text(v): np.asarray(part[v], dtype=np.float64) for v in G}
+             for part in env.parts]
+    recordings = parts[0] if len(parts) == 1 else parts
+    return mapio.write_map_json(path, H, extra={'kind': env.kind, 'recordings': recordings})
+
+
+def _file_label(env: RecordedEnvironment, v: Hashable, label: Any) -> Any:
+    """The node label an environment file holds for place ``v`` (see write_environment)."""
+    if env.labels is not None:
+        return env.labels[v]
+    if label is not None and not isinstance(label, (str, int, np.integer)):
+        return label
+    # the mean of each part: the mean of every combination of them
+    return np.concatenate([np.asarray(part[v], dtype=np.float64).mean(axis=0)
+                           for part in env.parts])
