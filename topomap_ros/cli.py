@@ -9,6 +9,7 @@ Commands (a fixed contract: scripts rely on them; README.md, section "The topoma
     topomap grams --graph G.json --n N [--count] [--out FILE]   (or a .graphml map)
     topomap draw MAP --out PICTURE [--truth G.json [--true-places FILE]]
     topomap evaluate MAP --truth G.json [--true-places FILE] [--json]
+    topomap environment --kind KIND --out FILE      (the Wean Hall database as a file)
     topomap experiment NAME [options] | topomap experiment --list
 
 Exit codes: 0 done; 1 no consistent map found (SLS: none within the restarts;
@@ -620,6 +621,25 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_environment(args: argparse.Namespace) -> int:
+    from topomap_ros.core import wean_hall  # noqa: PLC0415
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    from topomap_ros.core.recorded import write_environment  # noqa: PLC0415
+    try:
+        kind = FingerprintSpace(args.kind).kind
+    except InputError as exc:
+        raise InputError(f'--kind: {exc}') from None
+    out = _check_out(args.out)          # before the histograms of 45 panoramas
+    env = wean_hall.environment(kind)
+    write_environment(env, out)
+    G = env.graph
+    recordings = ' and '.join(f'{sum(len(rows) for rows in part.values())} {name}'
+                              for name, part in zip(env.space.parts, env.parts))
+    print(f'{out}: {env.name}, {G.number_of_nodes()} places, {G.number_of_edges()} '
+          f'corridors, {recordings} recordings')
+    return EXIT_OK
+
+
 def _experiment_names() -> dict[str, str]:
     from topomap_ros.experiments import EXPERIMENTS  # noqa: PLC0415
     return EXPERIMENTS
@@ -667,7 +687,7 @@ _TRUE_PLACES_HELP = ("true place of each of the map's assigned steps (one node i
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``topomap`` argument parser (subcommands induce, isomorphic, grams, draw, evaluate,
-    experiment)."""
+    environment, experiment)."""
     parser = _Parser(prog='topomap', description='Topological map induction from n-grams '
                      'of place labels (neighbourhood information of places).')
     parser.add_argument('--version', action='version', version=f'topomap {__version__}')
@@ -791,6 +811,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true',
                    help='print the result as one JSON object')
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser('environment', help='write the embedded Wean Hall database as an '
+                                           'environment file',
+                       description='Write the embedded Wean Hall database (ground-truth '
+                                   'graph, discrete labels, recordings) of one fingerprint '
+                                   'kind as an environment file (README, "File formats"), '
+                                   'the file an experiment reads with --environment: it '
+                                   'runs there as on the embedded database, row for row. '
+                                   'An example to start a building of one\'s own from.')
+    p.add_argument('--kind', required=True,
+                   help="fingerprint kind: sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, "
+                        "rgb_chroma_NxNxN, or parts joined by '+' (e.g. "
+                        'sonar_radius+rgb_hist_5x5x5)')
+    p.add_argument('--out', required=True, metavar='FILE',
+                   help='output environment file (map JSON; replaced if it exists)')
+    p.set_defaults(func=_cmd_environment)
 
     p = sub.add_parser('experiment', help='run a paper experiment (CSV + PNG)',
                        description='Run one experiment: topomap experiment NAME [options]; '

@@ -362,3 +362,61 @@ def test_tradeoff_kinds_on_wean_hall_are_its_kinds(capsys, tmp_path, no_work):
     code, _, err = run(['experiment', 'pf-tradeoff', '--kinds', 'vector_2', '--out-dir',
                         tmp_path / 'out', '--no-progress'], capsys)
     assert_one_line_error(code, err, "unknown kind 'vector_2'", 'sonar_radius')
+
+
+# ------------------------------------------------------------------ topomap environment
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k not in ('environment', 'seconds')} for r in rows]
+
+
+@pytest.mark.parametrize('kind, name, options', [
+    ('sonar_radius', 'fig7', ()),
+    ('rgb_hist_5x5x5', 'fig10', ()),
+    ('sonar_radius+rgb_hist_5x5x5', 'pf-ablations', ('--variants', 'fused', 'discrete')),
+])
+def test_an_exported_wean_hall_runs_as_the_embedded_one(capsys, tmp_path, kind, name,
+                                                        options):
+    """The same rows, traversal for traversal: same walks (neighbour order), same draws."""
+    path = tmp_path / 'wean.json'
+    code, out, err = run(['environment', '--kind', kind, '--out', path], capsys)
+    assert code == 0, err
+    assert out.startswith(f'{path}: Wean Hall, 11 places, 13 corridors, ')
+    common = ['experiment', name, '--traversals', '3', '--length', '30', '--seed', '0',
+              '--jobs', '1', '--backend', 'sequential', '--no-progress', *options]
+    code, _, err = run([*common, '--out-dir', tmp_path / 'wean'], capsys)
+    assert code == 0, err
+    code, _, err = run([*common, '--out-dir', tmp_path / 'file', '--environment', path],
+                       capsys)
+    assert code == 0, err
+    embedded = _rows(tmp_path / 'wean' / f'{name}.csv')
+    from_file = _rows(tmp_path / 'file' / f'{name}.csv')
+    assert len(embedded) == 3 * max(1, len(options) - 1)
+    assert {r['environment'] for r in from_file} == {'wean.json'}
+    assert _strip(from_file) == _strip(embedded)
+
+
+def test_environment_replaces_an_existing_file(capsys, tmp_path):
+    path = tmp_path / 'wean.json'
+    path.write_text('old')
+    code, out, err = run(['environment', '--kind', 'rgb_hist_2x2x2', '--out', path], capsys)
+    assert code == 0, err
+    assert out == f'{path}: Wean Hall, 11 places, 13 corridors, 45 rgb_hist_2x2x2 recordings\n'
+    env = read_environment(path)
+    assert env.kind == 'rgb_hist_2x2x2' and env.labels == wean_hall.LOOKALIKE_LABELS
+
+
+@pytest.mark.parametrize('argv, needles', [
+    (['--kind', 'sonar'], ["--kind: unknown fingerprint kind 'sonar'"]),
+    (['--kind', 'vector'], ["--kind: unknown fingerprint kind 'vector'"]),
+    (['--kind', 'sonar_radius', '--out', '{tmp}/no/wean.json'], ['folder', 'does not exist']),
+    (['--kind', 'sonar_radius', '--out', '{tmp}/'], ['names a folder']),
+    (['--out', '{tmp}/wean.json'], ['--kind']),
+])
+def test_environment_errors_are_one_line(capsys, tmp_path, argv, needles):
+    argv = [a.replace('{tmp}', str(tmp_path)) for a in argv]
+    if '--out' not in argv:
+        argv += ['--out', str(tmp_path / 'wean.json')]
+    code, out, err = run(['environment', *argv], capsys)
+    assert_one_line_error(code, err, *needles)
+    assert out == '' and not (tmp_path / 'wean.json').exists()

@@ -8,11 +8,12 @@ The file formats are fixed (scripts rely on them; README.md, "File formats"):
   A map written by an induction also carries ``"n"`` and, when it came from a
   history, ``"assignment"`` (the map vertex id of every history step, in
   order), plus any extra top-level keys (the mapper adds ``"schema"``,
-  ``"current_place"``, ``"weight"``, ``"consistency"``). A tuple label (a discrete
-  label such as ``('door', 'red')``) is stored as its compact JSON text, a string
-  (``'["door","red"]'``), with the node key ``"label_encoding": "json-tuple"``
-  so it is read back as the tuple; a reader that does not know the key still sees a
-  discrete label, and lists of floats stay fingerprints.
+  ``"current_place"``, ``"weight"``, ``"consistency"``). Edges are written in an order
+  that gives every node its neighbours in the graph's order when read back. A tuple
+  label (a discrete label such as ``('door', 'red')``) is stored as its compact JSON
+  text, a string (``'["door","red"]'``), with the node key ``"label_encoding":
+  "json-tuple"`` so it is read back as the tuple; a reader that does not know the key
+  still sees a discrete label, and lists of floats stay fingerprints.
 * **GraphML** -- the same graph for other tools; attributes that GraphML cannot
   hold (lists, arrays, tuples) are stored as JSON strings and their names are
   recorded in the graph attribute ``"json_attributes"`` so they are decoded on

@@ -22,9 +22,14 @@ reads) with two more top-level keys::
     (:meth:`~topomap_ros.core.fingerprints.FingerprintSpace.validate`).
 ``"recordings"``
     Place id (the node id as text: ``"3"`` for node 3) -> list of at least one row of
-    D numbers. A fused kind's rows hold every part, recorded together.
+    D numbers. A fused kind's rows hold every part, recorded together. A fused kind
+    recorded apart (Wean Hall: sonar radii and panoramas) has a list of such objects,
+    one per part in the order of the kind name; a visit draws one row of each.
 
-The file is a map: ``topomap grams --graph`` and ``topomap isomorphic`` read it. Node
+:func:`write_environment` writes one (``topomap environment`` the Wean Hall database),
+with the edges in an order that gives every place its neighbours in graph order: a
+traversal draws from them in that order. The file is a map: ``topomap grams --graph``
+and ``topomap isomorphic`` read it. Node
 ids are integers or strings; the graph must be connected, with at least one edge and
 no self-loop (a traversal moves to a neighbour at every step), and every place needs
 recordings. The node labels are the discrete labels of the label-noise-free sanity run
