@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import heapq
 import json
 import math
 import os
@@ -743,30 +742,19 @@ def _adjacency_ordered_edges(G: nx.Graph) -> list[tuple[Any, Any, dict[str, Any]
     neighbours of place 3 are 5, 6, 2, but the edge 2-3 comes first). A random walk draws
     from the neighbour list, so the order is part of the map. Every graph built by adding
     and removing edges has such an order (that of the last additions); for one that has
-    none (its adjacency changed by hand) the rest goes in ``G.edges()`` order.
+    none (its adjacency changed by hand) all go in ``G.edges()`` order.
     """
     edges = list(G.edges(data=True))
     index = {frozenset((u, v)): i for i, (u, v, _) in enumerate(edges)}
-    after: list[list[int]] = [[] for _ in edges]     # edge -> edges that must follow it
-    waits = [0] * len(edges)                         # edges that must come before it
+    before = nx.DiGraph()                            # edge -> the edges that must follow it
+    before.add_nodes_from(range(len(edges)))
     for u, nbrs in G.adj.items():
         chain = [index[frozenset((u, v))] for v in nbrs]
-        for a, b in zip(chain, chain[1:]):
-            after[a].append(b)
-            waits[b] += 1
-    ready = [i for i, w in enumerate(waits) if w == 0]
-    heapq.heapify(ready)                             # the smallest first: deterministic
-    order: list[int] = []
-    while ready:
-        i = heapq.heappop(ready)
-        order.append(i)
-        for j in after[i]:
-            waits[j] -= 1
-            if waits[j] == 0:
-                heapq.heappush(ready, j)
-    if len(order) < len(edges):                      # a cycle of constraints (see above)
-        placed = set(order)
-        order += [i for i in range(len(edges)) if i not in placed]
+        before.add_edges_from(zip(chain, chain[1:]))
+    try:                                             # the smallest first: deterministic
+        order = list(nx.lexicographical_topological_sort(before))
+    except nx.NetworkXUnfeasible:                    # a cycle of constraints (see above)
+        order = list(range(len(edges)))
     return [edges[i] for i in order]
 
 
