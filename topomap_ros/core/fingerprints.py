@@ -22,9 +22,9 @@ fingerprint is named by a short string (the names are fixed; the ROS nodes put t
     (:func:`chromaticity_histogram`), N equal bins of [0, 1] each, normalised to sum 1.
     Not moved by the camera's exposure, blind to brightness. Distance: total
     variation, as for ``rgb_hist``; its own, six times smaller, scale.
-Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126;
-``'sonar_radius+rgb_chroma_5x5x5'`` likewise)
-    The concatenation of the parts, in the order named. The paper uses sonar and
+Fused kinds ``'a+b'`` (e.g. ``'sonar_radius+rgb_hist_5x5x5'``, D = 126)
+    The concatenation of the parts, in the order named (``'sonar_radius+rgb_chroma_5x5x5'``
+    likewise). The paper uses sonar and
     colour separately; fusing them is our addition. The fused distance is a weighted
     sum of the part distances, each divided by the part's :attr:`~FingerprintSpace.scale`
     (a typical within-place spread)::
