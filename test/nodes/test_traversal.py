@@ -499,3 +499,54 @@ def test_a_simulated_walk_waits_for_a_reliable_reader_that_is_behind():
     assert len(got) == scans, (len(got), err[-2000:])
     stamps = [conv.stamp_to_seconds(m.header.stamp) for m in got]
     assert stamps == sorted(stamps)
+
+
+def test_the_traversal_sets_a_short_fast_dds_heartbeat_unless_the_user_has_a_profile(
+        tmp_path):
+    # A walk whose acknowledgement window filled after a heartbeat had acknowledged part
+    # of it waited for Fast DDS's next periodic heartbeat (3 s): fingerprint gaps of
+    # 1.5-2.7 s in a 5 s walk (bench/bench_walk_gaps.py). The shipped profile shortens it.
+    import xml.etree.ElementTree as ET
+
+    from topomap_ros.nodes.traversal import HEARTBEAT_PROFILE, heartbeat_profile
+
+    cfg = REPO / 'config'
+    ns = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(cfg / HEARTBEAT_PROFILE).getroot()
+    writer = root.find('p:data_writer', ns)
+    assert writer.get('is_default_profile') == 'true'
+    period = writer.find('p:times/p:heartbeatPeriod', ns)
+    seconds = int(period.find('p:sec', ns).text) + int(period.find('p:nanosec', ns).text) * 1e-9
+    assert 0 < seconds < 3.0
+    here = str(tmp_path)
+    want = str(cfg / HEARTBEAT_PROFILE)
+    assert heartbeat_profile({}, here, str(cfg)) == want
+    assert heartbeat_profile({'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp'}, here, str(cfg)) == want
+    # another middleware, a profile of the user's, no config folder: left alone
+    assert heartbeat_profile({'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}, here, str(cfg)) is None
+    assert heartbeat_profile({'FASTRTPS_DEFAULT_PROFILES_FILE': '/x.xml'}, here, str(cfg)) is None
+    assert heartbeat_profile({}, here, None) is None
+    assert heartbeat_profile({}, here, here) is None
+    (tmp_path / 'DEFAULT_FASTRTPS_PROFILES.xml').write_text('<profiles/>')
+    assert heartbeat_profile({}, here, str(cfg)) is None
+
+
+def test_the_traversal_console_script_exports_the_profile_before_rclpy_starts(monkeypatch):
+    from topomap_ros.nodes import traversal
+
+    seen = {}
+
+    def fake_run_node(name, make, args, done=None):
+        import os
+        seen['profile'] = os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')
+        return 0
+
+    monkeypatch.delenv('FASTRTPS_DEFAULT_PROFILES_FILE', raising=False)
+    monkeypatch.delenv('RMW_IMPLEMENTATION', raising=False)
+    monkeypatch.chdir(REPO / 'test')
+    monkeypatch.setattr(traversal, 'run_node', fake_run_node)
+    assert traversal.main([]) == 0
+    assert seen['profile'] == str(REPO / 'config' / 'fastdds_heartbeat.xml')
+    monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', '/mine.xml')
+    assert traversal.main([]) == 0
+    assert seen['profile'] == '/mine.xml'

@@ -125,6 +125,7 @@ Run::
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass
 from collections import Counter
@@ -868,8 +869,47 @@ def _resolve_kind(kind: str) -> str:
     return resolve_kind(kind)
 
 
+#: Fast DDS reads the writer profile of this file when its variable is set at start-up.
+PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+HEARTBEAT_PROFILE = 'fastdds_heartbeat.xml'
+_FASTDDS_RMWS = ('', 'rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
+
+
+def heartbeat_profile(environ: dict[str, str], cwd: str, config: str | None) -> str | None:
+    """The profile file the traversal sets for Fast DDS in ``environ``, or None.
+
+    The window of a reliable output (see :meth:`Traversal._may_send`) waits until its
+    readers acknowledge, and a Fast DDS reader acknowledges only what a heartbeat asks
+    about: when the writer's last samples carried none, that is the periodic one, 3 s
+    by default, and the walk stops that long. ``config/fastdds_heartbeat.xml`` sets the
+    period to 0.1 s. Not set under another middleware, nor over a profile of the user's
+    (the variable set, or ``DEFAULT_FASTRTPS_PROFILES.xml`` in ``cwd``, which Fast DDS
+    also loads), nor when ``config`` (the config folder) has no such file.
+    """
+    if environ.get('RMW_IMPLEMENTATION', '') not in _FASTDDS_RMWS:
+        return None
+    if environ.get(PROFILES_VARIABLE) or os.path.isfile(
+            os.path.join(cwd, 'DEFAULT_FASTRTPS_PROFILES.xml')):
+        return None
+    if config is None or not os.path.isfile(os.path.join(config, HEARTBEAT_PROFILE)):
+        return None
+    return os.path.join(config, HEARTBEAT_PROFILE)
+
+
+def _config_dir() -> str | None:
+    try:
+        from topomap_ros.demo import config_dir  # noqa: PLC0415
+        return str(config_dir())
+    except Exception:       # noqa: BLE001  (no config folder: Fast DDS's defaults)
+        return None
+
+
 def main(args=None) -> int:
     """Console script ``traversal``."""
+    # before rclpy.init, which creates the participant (see heartbeat_profile)
+    profile = heartbeat_profile(dict(os.environ), os.getcwd(), _config_dir())
+    if profile is not None:
+        os.environ[PROFILES_VARIABLE] = profile
     return run_node('traversal', Traversal, args, done=lambda node: node.should_exit)
 
 
