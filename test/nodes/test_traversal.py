@@ -525,6 +525,7 @@ def test_the_traversal_sets_a_short_fast_dds_heartbeat_unless_the_user_has_a_pro
     # another middleware, a profile of the user's, no config folder: left alone
     assert heartbeat_profile({'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}, here, str(cfg)) is None
     assert heartbeat_profile({'FASTRTPS_DEFAULT_PROFILES_FILE': '/x.xml'}, here, str(cfg)) is None
+    assert heartbeat_profile({'FASTDDS_DEFAULT_PROFILES_FILE': '/x.xml'}, here, str(cfg)) is None
     assert heartbeat_profile({}, here, None) is None
     assert heartbeat_profile({}, here, here) is None
     (tmp_path / 'DEFAULT_FASTRTPS_PROFILES.xml').write_text('<profiles/>')

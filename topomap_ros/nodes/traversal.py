@@ -871,6 +871,8 @@ def _resolve_kind(kind: str) -> str:
 
 #: Fast DDS reads the writer profile of this file when its variable is set at start-up.
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+# the name later Fast DDS releases read: a user's profile under it is left alone too
+_NEW_PROFILES_VARIABLE = 'FASTDDS_DEFAULT_PROFILES_FILE'
 HEARTBEAT_PROFILE = 'fastdds_heartbeat.xml'
 _FASTDDS_RMWS = ('', 'rmw_fastrtps_cpp', 'rmw_fastrtps_dynamic_cpp')
 
@@ -883,13 +885,14 @@ def heartbeat_profile(environ: dict[str, str], cwd: str, config: str | None) -> 
     about: when the writer's last samples carried none, that is the periodic one, 3 s
     by default, and the walk stops that long. ``config/fastdds_heartbeat.xml`` sets the
     period to 0.1 s. Not set under another middleware, nor over a profile of the user's
-    (the variable set, or ``DEFAULT_FASTRTPS_PROFILES.xml`` in ``cwd``, which Fast DDS
-    also loads), nor when ``config`` (the config folder) has no such file.
+    (the variable set, or ``FASTDDS_DEFAULT_PROFILES_FILE``, or
+    ``DEFAULT_FASTRTPS_PROFILES.xml`` in ``cwd``, which Fast DDS also loads), nor when
+    ``config`` (the config folder) has no such file.
     """
     if environ.get('RMW_IMPLEMENTATION', '') not in _FASTDDS_RMWS:
         return None
-    if environ.get(PROFILES_VARIABLE) or os.path.isfile(
-            os.path.join(cwd, 'DEFAULT_FASTRTPS_PROFILES.xml')):
+    if (environ.get(PROFILES_VARIABLE) or environ.get(_NEW_PROFILES_VARIABLE)
+            or os.path.isfile(os.path.join(cwd, 'DEFAULT_FASTRTPS_PROFILES.xml'))):
         return None
     if config is None or not os.path.isfile(os.path.join(config, HEARTBEAT_PROFILE)):
         return None
