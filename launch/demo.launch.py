@@ -1,14 +1,16 @@
 """The README demo on a real ROS 2 install: traversal -> place_detector -> mapper -> client.
 
     ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=100] [kind:=both]
-                                           [out:=out/demo_map.png]
+                                           [colour_histogram:=rgb] [out:=out/demo_map.png]
 
 What ``python -m topomap_ros.demo`` does without ``launch`` in the pip route: the three
 nodes, each with its ``config/*.yaml`` from the package share directory plus the launch
 arguments, walk ``length`` visits through the embedded Wean Hall database (``traversal``
 in ``sensors`` mode: sonar scans and panoramas; the place detector makes fingerprints of
-kind ``kind``), and ``demo_client`` waits for the end of the walk, subscribes to
-``/topological_map`` as any client would (reliable + transient local), calls the
+kind ``kind``, their colour part the RGB histogram or, with
+``colour_histogram:=chromaticity``, the chromaticity histogram: kind ``rgb_chroma_5x5x5``
+or ``sonar_radius+rgb_chroma_5x5x5``), and ``demo_client`` waits for the end of the walk,
+subscribes to ``/topological_map`` as any client would (reliable + transient local), calls the
 mapper's ``~/reinduce`` and prints the final map, whether it is isomorphic to the visited
 part of the ground truth and the partition accuracy, and writes a PNG picture to ``out``
 (relative to the directory ``ros2 launch`` runs in). When the client exits, the launch
@@ -36,6 +38,7 @@ def generate_launch_description() -> LaunchDescription:
     seed = LaunchConfiguration('seed')
     length = LaunchConfiguration('length')
     kind = LaunchConfiguration('kind')
+    colour_histogram = LaunchConfiguration('colour_histogram')
     out = LaunchConfiguration('out')
     image_transport = LaunchConfiguration('image_transport')
     client = Node(
@@ -43,8 +46,10 @@ def generate_launch_description() -> LaunchDescription:
         executable='demo_client',
         name='demo_client',
         output='screen',
-        # its own options: launch puts them before the --ros-args it appends
-        arguments=['--seed', seed, '--length', length, '--kind', kind, '--out', out],
+        # its own options: launch puts them before the --ros-args it appends; no
+        # --kind: the title names the map's kind (a chromaticity kind is none of
+        # sonar, colour, both)
+        arguments=['--seed', seed, '--length', length, '--out', out],
     )
     return LaunchDescription([
         DeclareLaunchArgument('seed', default_value='1',
@@ -55,6 +60,12 @@ def generate_launch_description() -> LaunchDescription:
                               choices=['sonar', 'colour', 'both'],
                               description='fingerprint of the place detector: sonar radius, '
                                           'colour histogram or both'),
+        DeclareLaunchArgument('colour_histogram', default_value='rgb',
+                              choices=['rgb', 'chromaticity'],
+                              description='colour histogram of the place detector: rgb '
+                                          '(rgb_hist_5x5x5) or chromaticity '
+                                          '(rgb_chroma_5x5x5, not moved by the exposure); '
+                                          'no effect with kind sonar'),
         DeclareLaunchArgument('out', default_value='out/demo_map.png',
                               description='PNG picture of the map next to the ground truth'),
         DeclareLaunchArgument('image_transport', default_value='raw',
@@ -78,6 +89,8 @@ def generate_launch_description() -> LaunchDescription:
             output='screen',
             parameters=[os.path.join(config, 'place_detector.yaml'),
                         {'kind': ParameterValue(kind, value_type=str),
+                         'colour_histogram': ParameterValue(colour_histogram,
+                                                            value_type=str),
                          'image_transport': ParameterValue(image_transport, value_type=str)}],
         ),
         Node(
