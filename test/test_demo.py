@@ -49,6 +49,23 @@ def test_demo_with_compressed_panoramas(tmp_path):
     assert 'panoramas from /camera/panorama/compressed' in log
 
 
+@pytest.mark.parametrize('mode, kind', [('sensors', 'both'), ('fingerprints', 'colour'),
+                                        ('bag', 'both')])
+def test_demo_with_chromaticity_histograms(tmp_path, mode, kind):
+    # sensors: the detector's colour_histogram; fingerprints, bag: database fingerprints
+    # of the chromaticity kind. Before: no --colour-histogram (exit 2).
+    label = {'both': 'sonar_radius+rgb_chroma_5x5x5', 'colour': 'rgb_chroma_5x5x5'}[kind]
+    proc = subprocess.run(
+        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '4', '--length', '20',
+         '--kind', kind, '--colour-histogram', 'chromaticity', '--mode', mode, '--online',
+         '--logs', str(tmp_path), '--out', str(tmp_path / 'm.svg')],
+        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert f'kind {label}; ' in proc.stdout                  # the start line
+    assert f'(n = 5, kind {label}, 20 fingerprints' in proc.stdout
+    assert 'fingerprints: 20 for 20 visits (one per visit)' in proc.stdout
+
+
 def test_demo_bad_arguments_exit_2():
     proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--n', '4'],
                           capture_output=True, text=True, timeout=60)

@@ -570,3 +570,44 @@ def test_a_picture_path_refused_after_the_run_keeps_the_report(tmp_path, capsys,
     out, err = capsys.readouterr()
     assert out == 'the report\n'
     assert 'is a FIFO' in _one_line(err, 'demo')
+
+
+def test_demo_refuses_a_chromaticity_histogram_for_sonar_fingerprints(capsys, monkeypatch):
+    # sonar_radius has no colour part: before, --colour-histogram did not exist at all
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    with pytest.raises(SystemExit) as exc:
+        demo.main(['--kind', 'sonar', '--colour-histogram', 'chromaticity'])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and len(err.splitlines()) == 1, err
+    assert 'demo: error: --colour-histogram chromaticity needs --kind colour or both' in err
+
+
+@pytest.mark.parametrize('argv, kind', [
+    ([], 'sonar_radius+rgb_hist_5x5x5'),
+    (['--colour-histogram', 'chromaticity'], 'sonar_radius+rgb_chroma_5x5x5'),
+    (['--kind', 'colour', '--colour-histogram', 'chromaticity', '--mode', 'fingerprints'],
+     'rgb_chroma_5x5x5'),
+    (['--kind', 'sonar', '--colour-histogram', 'rgb'], 'sonar_radius'),
+])
+def test_demo_passes_the_colour_histogram_and_names_the_kind(capsys, monkeypatch, tmp_path,
+                                                             argv, kind):
+    seen = {}
+
+    def pipeline(**kwargs):
+        seen.update(kwargs)
+        return demo.PipelineResult(ok=False, map_data=None, true_places=[], fingerprints=0,
+                                   seconds=0.0, problem='stub')
+    monkeypatch.setattr(demo, 'run_pipeline', pipeline)
+    assert demo.main([*argv, '--out', str(tmp_path / 'x.png')]) == 1
+    assert seen['colour_histogram'] == (argv[argv.index('--colour-histogram') + 1]
+                                        if '--colour-histogram' in argv else 'rgb')
+    assert demo.fingerprint_kind(seen['kind'], seen['colour_histogram']) == kind
+    assert f', kind {kind}; ' in capsys.readouterr().out
+
+
+def test_fingerprint_kind_refuses_what_has_no_such_kind():
+    assert demo.fingerprint_kind('sonar_radius+rgb_hist_5x5x5', 'chromaticity') == \
+        'sonar_radius+rgb_chroma_5x5x5'
+    for kind, hist in [('sonar', 'chromaticity'), ('colour', 'hsv'), ('rgb_chroma_5x5x5', 'rgb')]:
+        with pytest.raises(ValueError):
+            demo.fingerprint_kind(kind, hist)

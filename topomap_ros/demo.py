@@ -14,8 +14,11 @@ true places, :func:`scipy.optimize.linear_sum_assignment`). A PNG picture of the
 to the ground truth is written to ``--out`` (default ``out/demo_map.png``).
 
 Options: ``--seed``, ``--length``, ``--kind sonar|colour|both`` (the place detector's
-fingerprint), ``--mode sensors|fingerprints|bag`` (``fingerprints``: the traversal samples
-database fingerprints itself, no detector; ``bag``: a synthesised rosbag2 is replayed),
+fingerprint), ``--colour-histogram rgb|chromaticity`` (the colour part: the RGB histogram
+``rgb_hist_5x5x5`` or the chromaticity histogram ``rgb_chroma_5x5x5``; not with ``--kind
+sonar``), ``--mode sensors|fingerprints|bag`` (``fingerprints``: the traversal samples
+database fingerprints of that kind itself, no detector; ``bag``: a bag of them is
+synthesised and replayed),
 ``--rate``, ``--n``, ``--particles``, ``--timeout``, ``--logs DIR`` (child process logs).
 
 All traffic stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set) in
@@ -59,8 +62,9 @@ from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, od
 from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
-           'console_script', 'detector_counts', 'detector_done', 'mapper_done',
-           'partition_accuracy', 'traversal_sent', 'visited_graph', 'main', 'client_main']
+           'console_script', 'detector_counts', 'detector_done', 'fingerprint_kind',
+           'mapper_done', 'partition_accuracy', 'traversal_sent', 'visited_graph', 'main',
+           'client_main']
 
 
 def config_dir() -> Path:
@@ -308,6 +312,33 @@ def _stop(procs: dict[str, subprocess.Popen], grace: float = 5.0) -> None:
 
 _KIND_ALIAS = {'sonar_radius': 'sonar', 'rgb_hist_5x5x5': 'colour',
                'sonar_radius+rgb_hist_5x5x5': 'both'}
+
+#: The fingerprint kind of each (``--kind``, ``--colour-histogram``) pair.
+_KIND_LABELS = {('sonar', 'rgb'): 'sonar_radius', ('colour', 'rgb'): 'rgb_hist_5x5x5',
+                ('both', 'rgb'): 'sonar_radius+rgb_hist_5x5x5',
+                ('colour', 'chromaticity'): 'rgb_chroma_5x5x5',
+                ('both', 'chromaticity'): 'sonar_radius+rgb_chroma_5x5x5'}
+
+
+def fingerprint_kind(kind: str, colour_histogram: str = 'rgb') -> str:
+    """The fingerprint kind the demo runs: ``kind`` (an alias or a kind) with its colour
+    part the RGB or the chromaticity histogram.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind or histogram, or ``chromaticity`` for a kind without colour.
+    """
+    if colour_histogram not in ('rgb', 'chromaticity'):
+        raise ValueError(f'colour_histogram must be rgb or chromaticity, got '
+                         f'{colour_histogram!r}')
+    alias = _KIND_ALIAS.get(kind, kind)
+    if alias not in ('sonar', 'colour', 'both'):
+        raise ValueError(f'kind must be sonar, colour or both, got {kind!r}')
+    if (alias, colour_histogram) not in _KIND_LABELS:
+        raise ValueError(f'colour_histogram {colour_histogram} needs a kind with colour '
+                         f'(colour or both), got {kind!r}')
+    return _KIND_LABELS[alias, colour_histogram]
 
 
 class DemoClient:
@@ -586,7 +617,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                  log_dir: str | os.PathLike | None = None,
                  mapper_args: list[str] | None = None,
                  start_delay: float = 1.5, reinduce: bool = False,
-                 image_transport: str = 'raw') -> PipelineResult:
+                 image_transport: str = 'raw',
+                 colour_histogram: str = 'rgb') -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     The client part (after the traversal has exited) is :func:`run_client`.
@@ -598,7 +630,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     length : int
         Place visits.
     kind : {'sonar', 'colour', 'both'}
-        Fingerprint kind (place detector in sensors mode; traversal/bag otherwise).
+        Fingerprint kind (place detector in sensors mode; traversal/bag otherwise), or
+        its RGB kind (``sonar_radius``, ``rgb_hist_5x5x5``, ...).
     mode : {'sensors', 'fingerprints', 'bag'}
         ``sensors``: traversal publishes scans and panoramas, the place detector makes
         fingerprints. ``fingerprints``: the traversal publishes database fingerprints.
@@ -626,10 +659,19 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     image_transport : {'raw', 'compressed'}
         Sensors mode: the panoramas on ``camera/panorama``, or as PNG on
         ``camera/panorama/compressed`` (traversal and place detector alike).
+    colour_histogram : {'rgb', 'chromaticity'}
+        The colour part of ``kind`` (:func:`fingerprint_kind`): the place detector's
+        ``colour_histogram`` in sensors mode; the database fingerprints of the traversal
+        or the synthesised bag are of the kind it names (``rgb_chroma_5x5x5``, ...).
 
     Returns
     -------
     PipelineResult
+
+    Raises
+    ------
+    ValueError
+        A bad ``image_transport``, ``mode``, or ``kind`` with ``colour_histogram``.
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t_start = time.monotonic()
@@ -638,6 +680,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     logs = Path(tempfile.mkdtemp(prefix='topomap_demo_')) if own_logs else Path(log_dir)
     logs.mkdir(parents=True, exist_ok=True)
     cfg = config_dir()
+    label = fingerprint_kind(kind, colour_histogram)        # checks both
     kind_alias = _KIND_ALIAS.get(kind, kind)
     if rate is None:
         rate = 200.0 if mode == 'sensors' else 50.0
@@ -683,11 +726,11 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         if mode == 'sensors':
             trav += ['-p', 'mode:=sensors', *transport]
         elif mode == 'fingerprints':
-            trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={kind_alias}']
+            trav += ['-p', 'mode:=fingerprints', '-p', f'kind:={label}']
         elif mode == 'bag':
             from topomap_ros.bag import synth_bag  # noqa: PLC0415
             bag = _fresh(logs / 'walk_bag')      # a bag of an earlier run is kept
-            synth_bag(bag, length=length, kind=kind_alias, seed=seed, period=1.0 / rate)
+            synth_bag(bag, length=length, kind=label, seed=seed, period=1.0 / rate)
             trav += ['-p', 'mode:=bag', '-p', f'bag_path:={bag}', '-p', 'playback_rate:=1.0']
         else:
             raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
@@ -702,7 +745,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
             # detector -> mapper first (checked from the mapper's side), then the walk.
             start('mapper', mapper_cmd)
             start('place_detector', ['--ros-args', '--params-file',
-                                     str(cfg / 'place_detector.yaml'), '-p', f'kind:={kind_alias}',
+                                     str(cfg / 'place_detector.yaml'),
+                                     '-p', f'kind:={kind_alias}',
+                                     '-p', f'colour_histogram:={colour_histogram}',
                                      *transport])
             if not spin_until(lambda: client.mapper_up() and client.mapper_diag.get(
                     'fingerprint_publishers', '0') not in ('0', ''), deadline):
@@ -832,6 +877,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--length', type=length_arg, default=100, help='place visits (default 100)')
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
                     help='fingerprint kind (default both: sonar radius + colour histogram)')
+    ap.add_argument('--colour-histogram', choices=('rgb', 'chromaticity'), default='rgb',
+                    help='colour part of the kind: rgb (default, rgb_hist_5x5x5) or '
+                         'chromaticity (rgb_chroma_5x5x5, R, G, B / their sum: not moved '
+                         'by the exposure); the detector\'s histogram in sensors mode, the '
+                         'database kind in fingerprints and bag modes')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
     ap.add_argument('--image-transport', choices=('raw', 'compressed'), default='raw',
                     help='sensors mode: panoramas raw (default) or as PNG on '
@@ -860,12 +910,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.image_transport != 'raw' and args.mode != 'sensors':
         parser.error(f'--image-transport {args.image_transport} needs --mode sensors (the '
                      f'only one with panoramas)')
+    if args.colour_histogram != 'rgb' and args.kind == 'sonar':
+        parser.error(f'--colour-histogram {args.colour_histogram} needs --kind colour or '
+                     f'both (sonar fingerprints have no colour)')
+    label = fingerprint_kind(args.kind, args.colour_histogram)
     if not _check_out(args.out, 'demo'):
         return 2
     if args.logs is not None and not _check_logs(args.logs):
         return 2
     print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
-          f'kind {args.kind}; mapper n={args.n}, {args.particles} particles ...', flush=True)
+          f'kind {label}; mapper n={args.n}, {args.particles} particles ...', flush=True)
     try:
         # SIGTERM too: dying without run_pipeline's finally would orphan the nodes
         with sigterm_interrupts():
@@ -873,14 +927,16 @@ def main(argv: list[str] | None = None) -> int:
                                mode=args.mode, rate=args.rate, n=args.n,
                                particles=args.particles, timeout=args.timeout,
                                log_dir=args.logs, reinduce=not args.online,
-                               image_transport=args.image_transport)
+                               image_transport=args.image_transport,
+                               colour_histogram=args.colour_histogram)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
     if not res.ok:
         print(f'demo: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
         return 1
-    png = _report(res, args.out, f'induced map (seed {args.seed}, {args.kind})', 'demo')
+    png = _report(res, args.out, f'induced map (seed {args.seed}, '
+                                 f'{_KIND_ALIAS.get(label, label)})', 'demo')
     if png is None:
         return 2
     print(f'picture: {png}')
