@@ -7,7 +7,9 @@ visited part of Wean Hall (target >= 19/20), and whether the detector emitted ex
 fingerprint per visit in every run (fingerprints seen == ``traversal/true_place`` count).
 
 Usage: ``.venv/bin/python bench/e2e_seeds.py [--seeds 20] [--first 1] [--kind sonar]
-[--mode sensors]``  (about 10-15 s per seed).
+[--colour-histogram rgb|chromaticity] [--mode sensors]``  (about 10-15 s per seed).
+``--colour-histogram chromaticity`` runs the chromaticity kinds (``rgb_chroma_5x5x5``,
+``sonar_radius+rgb_chroma_5x5x5``), as the demo's option does.
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ def main() -> int:
     ap.add_argument('--seeds', type=int, default=20)
     ap.add_argument('--first', type=int, default=1)
     ap.add_argument('--kind', default='sonar', choices=('sonar', 'colour', 'both'))
+    ap.add_argument('--colour-histogram', default='rgb', choices=('rgb', 'chromaticity'),
+                    help='colour part of the kind (chromaticity: rgb_chroma_5x5x5; not '
+                         'with --kind sonar)')
     ap.add_argument('--mode', default='sensors', choices=('sensors', 'fingerprints', 'bag'))
     ap.add_argument('--length', type=int, default=100)
     ap.add_argument('--n', type=int, default=5)
@@ -34,12 +39,16 @@ def main() -> int:
                     help='skip ~/reinduce (default: count both the online map and the '
                          'replayed one, like the demo)')
     args = ap.parse_args()
+    from topomap_ros.demo import detector_counts, fingerprint_kind, run_pipeline
+    try:
+        label = fingerprint_kind(args.kind, args.colour_histogram)
+    except ValueError as err:
+        ap.error(str(err))
     isolate_domain()
-    from topomap_ros.demo import detector_counts, run_pipeline
 
     iso = one = ok = iso_online = retried = 0
     acc, secs, sizes = [], [], []
-    print(f'{args.seeds} seeds from {args.first}, {args.mode} mode, kind {args.kind}, '
+    print(f'{args.seeds} seeds from {args.first}, {args.mode} mode, kind {label}, '
           f'{args.length} visits, n={args.n}, {args.particles} particles', flush=True)
     print(f'{"seed":>4} {"ok":>3} {"visits":>6} {"fps":>4} {"1/visit":>7} {"V":>3} {"E":>3} '
           f'{"truth V/E":>9} {"iso":>4} {"acc":>5} {"online iso/acc":>14} {"s":>5}')
@@ -47,6 +56,7 @@ def main() -> int:
         for attempt in range(3):
             r = run_pipeline(seed=seed, length=args.length, kind=args.kind, mode=args.mode,
                              n=args.n, particles=args.particles,
+                             colour_histogram=args.colour_histogram,
                              start_delay=args.start_delay * (1 + attempt),
                              reinduce=not args.online)
             if not r.ok or r.truth_complete:
