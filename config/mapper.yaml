@@ -13,7 +13,8 @@
     gram_weight: -1.0          # unseen-gram term of ~/reinduce's refinement, nats; -1 = kind default [next reset]
     seed: 0                    # filter seed, -1 = fresh entropy             [next reset]
     kind: ""                   # "" = from the first fingerprint; sonar_radius | rgb_hist_5x5x5 |
-                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both) [next reset]
+                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both),
+                               #   rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5 [next reset]
     initial_map: ""            # map JSON to start from, "" = empty          [next reset]
     map_path: topological_map.json   # ~/save_map target (+ .graphml with the same stem)
     save_on_shutdown: false    # save to map_path on SIGINT / SIGTERM
