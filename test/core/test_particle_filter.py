@@ -489,8 +489,7 @@ def test_incremental_hausdorff_equals_reference(seed):
         pf._hist = X.copy()
         pf._t = len(X)
         if mode == 'online':
-            pf._gamma = np.ascontiguousarray(history_windows(X, n))
-            pf._ngram = len(pf._gamma)
+            pf._ngram = pf._gram_cap = len(X) - n + 1    # grams: the windows of _hist
         p = pf._replay_assignment([seq[v] for v in walk])
         M = nx.Graph()
         order = list(seq)
@@ -659,11 +658,14 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
     assert (pf._gamma_steps is None) == (mode != 'replay')
     for x in X:
         step = pf.update(x)
+        # Gamma: the grams given, else (online) the windows of the history so far
+        grams = pf._gamma[:pf._ngram] if gamma is not None else \
+            np.array([X[j:j + 5] for j in range(pf._ngram)]).reshape(pf._ngram, 5, X.shape[1])
         for p in pf._particles:
-            want = pf._dg_rows(pf._means(p), pf._gamma[:pf._ngram])
+            want = pf._dg_rows(pf._means(p), grams)
             assert np.array_equal(p.table(pf._ngram), want)
         best = pf._best_particle()
-        want = pf._dg_rows(pf._means(best), pf._gamma[:pf._ngram])
+        want = pf._dg_rows(pf._means(best), grams)
         walks = walks_of_adjacency(best.adj[:best.k, :best.k], 5)
         assert step.consistency == (hausdorff_rows(want, walks) if pf._ngram else 0.0)
 

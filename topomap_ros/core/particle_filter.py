@@ -1521,9 +1521,10 @@ class ParticleFilter:
         self._t = 0
         self._t0 = 0                 # prior observations at the start of _hist
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
-        self._gamma = None
+        self._gamma = None           # Gamma's grams, when given as such or as gamma_env
         self._gamma_steps = None     # the sequence whose windows Gamma is, if known
         self._ngram = 0
+        self._gram_cap = 0           # columns of the gram tables' rows
         self._particles: list[_Particle] = []
         self._ids: list[int] = []
         self._has_initial = False
@@ -1554,10 +1555,12 @@ class ParticleFilter:
                 raise InputError(f'gamma_env must be (G, n, D) grams or a (T, D) history, '
                                  f'got shape {g.shape}')
             self._gamma = g
-            self._ngram = len(g)
+            self._ngram = self._gram_cap = len(g)
         else:
-            self._gamma = np.empty((64, self.n, d))
-            self._ngram = 0
+            # online: gram j is _hist[j:j + n], read there (a copy of the windows would
+            # hold n times the history)
+            self._gamma = None
+            self._ngram, self._gram_cap = 0, 64
             if self._prior_input is not None:
                 self._load_prior()
         p = _empty_particle(16, d)
@@ -1607,10 +1610,8 @@ class ParticleFilter:
         self._hist[:t0] = prior
         self._t0 = t0
         if t0 >= n:
-            g = history_windows(prior, n)
-            self._gamma = np.empty((max(64, 2 * len(g)), n, self.dim))
-            self._gamma[:len(g)] = g
-            self._ngram = len(g)
+            self._ngram = t0 - n + 1
+            self._gram_cap = max(64, 2 * self._ngram)
 
     def _load_initial(self) -> _Particle:
         G = self._initial_map
@@ -1688,7 +1689,7 @@ class ParticleFilter:
 
     def _table_rows(self, labels: np.ndarray) -> list[np.ndarray]:
         """One new table row (G capacity, n) per label, filled for the grams so far."""
-        rows = np.zeros((len(labels), self._gamma.shape[0], self.n))
+        rows = np.zeros((len(labels), self._gram_cap, self.n))
         if self._ngram:
             rows[:, :self._ngram] = self._gram_table()(labels)
         return list(rows)
@@ -1702,11 +1703,12 @@ class ParticleFilter:
             rows = p.dg
             todo = [v for v in range(p.k) if id(rows[v]) not in done]
             if todo:
-                vals = self._dg_rows(self._means(p, todo), self._gamma[j:j + 1])[:, 0]
+                vals = self._dg_rows(self._means(p, todo),
+                                     self._hist[None, j:j + self.n])[:, 0]
                 for v, val in zip(todo, vals):
                     row = new = rows[v]
                     if len(row) <= j:
-                        new = _grow(row, len(self._gamma), (0,))
+                        new = _grow(row, self._gram_cap, (0,))
                     new[j] = val
                     done[id(row)] = (row, new)      # the old row kept: its id stays unique
             for v in range(p.k):
@@ -1812,10 +1814,9 @@ class ParticleFilter:
         end = t0 + self._t
         tracked = self.uses_consistency or self.track_consistency
         if self._gamma_input is None and end >= self.n:
-            j = self._ngram
-            if j >= len(self._gamma):
-                self._gamma = _grow(self._gamma, 2 * len(self._gamma), (0,))
-            self._gamma[j] = self._hist[end - self.n:end]
+            j = self._ngram                        # the window _hist[end - n:end]
+            if j >= self._gram_cap:
+                self._gram_cap *= 2
             self._ngram = j + 1
             if tracked:
                 self._add_gram_column(j)
@@ -2157,7 +2158,8 @@ class ParticleFilter:
         G.add_edges_from((self._ext_id(int(a)), self._ext_id(int(b)))
                          for a, b in zip(rows, cols))
         cons = -(dh / self.sigma_c) ** 2 if self.uses_consistency and math.isfinite(dh) else p.cons
-        return PFResult(graph=G, assignment=[self._ext_id(v) for v in p.assign],
+        # every id is made above (p.assign < p.k): a lookup, not a call, per step
+        return PFResult(graph=G, assignment=list(map(self._ids.__getitem__, p.assign)),
                         consistency=float(dh),
                         weight=float(math.exp(p.logw)) if weight is None else weight,
                         current_place=self._ext_id(p.cur) if p.cur >= 0 else -1,
@@ -3309,8 +3311,7 @@ def map_score(assignment: Sequence[Hashable], fingerprints: np.ndarray, n: int, 
     pf._hist = arr.copy()
     pf._t = len(arr)
     if mode == 'online' and len(arr) >= n:
-        pf._gamma = np.ascontiguousarray(history_windows(arr, n))
-        pf._ngram = len(pf._gamma)
+        pf._ngram = pf._gram_cap = len(arr) - n + 1     # the windows of _hist
     p = pf._replay_assignment(seq)
     walk = pf._walk_term(p)
     prior = p.nnew * pf._log_psi
