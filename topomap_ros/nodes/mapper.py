@@ -741,9 +741,9 @@ class Mapper(Node):
 
     def _assignment(self) -> list[int]:
         res = self._result
-        # plain ints, so map_to_json need not convert them one by one (O(history))
-        return list(map(int, self._base_assignment)) + (
-            list(map(int, res.assignment)) if res is not None else [])
+        # plain ints already (the filter's ids; _base_assignment is made so): a pass
+        # over the history converting them cost as much as the filter update at 10,000
+        return self._base_assignment + (res.assignment if res is not None else [])
 
     def map_json(self) -> dict[str, Any] | None:
         """The current map as the JSON dict published on ``topological_map`` (or None)."""
@@ -1248,7 +1248,7 @@ class Mapper(Node):
             for x in self._history[len(hist):]:
                 self._update_filter(pf, x)
             self._pf = pf
-            self._base_assignment = list(res.assignment)
+            self._base_assignment = list(map(int, res.assignment))
             if len(self._history) == len(hist):
                 # Publish the replayed map itself (the new filter has seen nothing yet:
                 # its best map is that map, without the assignment of its history).
