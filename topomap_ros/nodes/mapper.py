@@ -988,7 +988,8 @@ class Mapper(Node):
 
         It runs in a thread of its own on copies of what it reads
         (:meth:`ParticleFilter.hausdorff_task`), so the worker goes on mapping: one
-        computation grows with the history (about 0.2 s at 10,000 sonar steps), and
+        computation grows with the history (at 10,000 steps about 0.15 s for sonar and
+        2 s for fused fingerprints, bench/bench_long_run.py), and
         holding ``_busy`` for it stalled the maps. CONSISTENCY_DUTY bounds the share
         of the time it takes.
         """
