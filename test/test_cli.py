@@ -898,6 +898,9 @@ def test_draw_writes_the_picture_matched_to_the_true_places(tmp_path, capsys, mo
     ('out is a folder', 'names a folder'),
     ('out is a jpg', 'a picture is written as .png, .svg, .pdf'),
     ('graphml without assignment', 'not in the GraphML one'),
+    # before: drawn, as evaluate refused it ("steps 1 and 2 ... not adjacent")
+    ('not adjacent', "places.txt: steps 1 and 2 are at '1' and '3', which are not adjacent "
+                     'in the ground truth'),
 ])
 def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, words):
     m, t, p = _drawn_map(tmp_path)
@@ -917,6 +920,8 @@ def test_draw_refuses_what_it_cannot_match_or_write(tmp_path, capsys, case, word
         G, _ = mapio.read_map_json(m)
         argv[1] = tmp_path / 'm.graphml'
         mapio.write_graphml(argv[1], G)
+    elif case == 'not adjacent':
+        p.write_text('0\n1\n3\n3\n0\n1\n2\n3\n0\n')
     else:
         argv[-1] = f'{tmp_path}/'
     code, _, err = run(argv, capsys)

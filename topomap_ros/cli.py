@@ -494,7 +494,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
 def _true_steps(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
                 ) -> tuple[list[Hashable], list[Hashable]]:
     """The true place (a node of ``truth``) and the map vertex of every assigned step, read
-    from the true-places file ``path`` and the map's ``assignment``, checked."""
+    from the true-places file ``path`` and the map's ``assignment``, checked (the places
+    must be a walk of ``truth``)."""
     assignment = meta.get('assignment')
     if not isinstance(assignment, list) or not assignment:
         hint = (' (the mapper saves it in the JSON file, not in the GraphML one)'
@@ -514,7 +515,13 @@ def _true_steps(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: s
     if missing is not None:
         raise InputError(f'{map_path}: "assignment" names {missing!r}, not a vertex of '
                          f'the map')
-    return [by_text[p] for p in places], assignment
+    steps = [by_text[p] for p in places]
+    t = _walk_break(steps, truth)
+    if t is not None:       # no walk: its "visited part" would have corridors G lacks
+        raise InputError(f'{path}: steps {t - 1} and {t} are at '
+                         f'{_label_text(steps[t - 1])!r} and {_label_text(steps[t])!r}, '
+                         f'which are not adjacent in the ground truth')
+    return steps, assignment
 
 
 def _true_matching(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: str
@@ -565,11 +572,6 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
     compared = truth
     if args.true_places:
         places, assignment = _true_steps(args.true_places, G, meta, truth, args.map)
-        t = _walk_break(places, truth)
-        if t is not None:       # no walk: its "visited part" would have corridors G lacks
-            raise InputError(f'{args.true_places}: steps {t - 1} and {t} are at '
-                             f'{_label_text(places[t - 1])!r} and {_label_text(places[t])!r}, '
-                             f'which are not adjacent in the ground truth')
         compared = visited_subgraph(truth, places)
         matching = vertex_matching(places, assignment)
         visits = {v: 0 for v in G}
@@ -682,7 +684,7 @@ def _kind_arg(text: str) -> str:
 
 
 _TRUE_PLACES_HELP = ("true place of each of the map's assigned steps (one node id per line, "
-                     'or a JSON list)')
+                     'or a JSON list; consecutive places adjacent in --truth)')
 
 
 def build_parser() -> argparse.ArgumentParser:
