@@ -11,7 +11,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from topomap_ros.core import mapio
+from topomap_ros.core import mapio, wean_hall
 from topomap_ros.core.errors import InputError
 from _nx_compat import node_link_graph
 
@@ -1235,18 +1235,43 @@ def test_map_json_needs_no_particular_networkx_node_link_signature(monkeypatch):
     assert sorted(back.edges) == sorted(G.edges) and back.nodes[1]['label'] == 'B'
 
 
-def test_a_map_file_keeps_every_nodes_neighbour_order(tmp_path):
-    """Read back, every node lists its neighbours as in the graph written (a random walk
-    draws from that list): the edges are written in an order that gives it."""
+def _reordered_neighbours() -> nx.Graph:
+    """A graph whose neighbour lists are not those of adding ``G.edges`` in order."""
     G = nx.Graph()
     G.add_nodes_from((v, {'label': str(v)}) for v in range(6))
     G.add_edges_from([(0, 1), (4, 2), (2, 3), (1, 2), (5, 4), (3, 0), (1, 5)])
     G.remove_edge(2, 3)
     G.add_edge(3, 2)                # re-added: last in both neighbour lists
+    assert ({v: list(G.adj[v]) for v in G}
+            != {v: list(nx.Graph(list(G.edges)).adj[v]) for v in G})   # G.edges order
+    return G
+
+
+def test_a_map_file_keeps_every_nodes_neighbour_order(tmp_path):
+    """Read back, every node lists its neighbours as in the graph written (a random walk
+    draws from that list): the edges are written in an order that gives it."""
+    G = _reordered_neighbours()
     want = {v: list(G.adj[v]) for v in G}
-    assert want != {v: list(nx.Graph(list(G.edges)).adj[v]) for v in G}   # G.edges order
     back = mapio.read_map_json(mapio.write_map_json(tmp_path / 'm.json', G))[0]
     assert list(back) == list(G) and {v: list(back.adj[v]) for v in back} == want
     again = tmp_path / 'again.json'
     mapio.write_map_json(again, back)
     assert again.read_text() == (tmp_path / 'm.json').read_text()
+
+
+def test_a_graphml_file_keeps_every_nodes_neighbour_order(tmp_path):
+    """As map JSON (before: edges went node by node, so place 3 of Wean Hall, whose
+    neighbours are 5, 6, 2, came back as 2, 5, 6 and a seeded walk took other steps)."""
+    G = _reordered_neighbours()
+    G.edges[0, 1]['weight'] = 2.5
+    G.edges[1, 5]['via'] = [1.0, 2.0]          # stored as JSON
+    back = mapio.read_graphml(mapio.write_graphml(tmp_path / 'm.graphml', G))
+    assert list(back) == list(G)
+    assert {v: list(back.adj[v]) for v in back} == {v: list(G.adj[v]) for v in G}
+    assert back.edges[0, 1] == {'weight': 2.5} and back.edges[1, 5] == {'via': [1.0, 2.0]}
+    truth = wean_hall.wean_graph()
+    back = mapio.read_graphml(mapio.write_graphml(tmp_path / 'w.graphml', truth))
+    assert list(back.adj[3]) == list(truth.adj[3]) == [5, 6, 2]
+    again = tmp_path / 'again.graphml'
+    mapio.write_graphml(again, back)
+    assert again.read_text() == (tmp_path / 'w.graphml').read_text()

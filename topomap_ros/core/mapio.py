@@ -17,7 +17,8 @@ The file formats are fixed (scripts rely on them; README.md, "File formats"):
 * **GraphML** -- the same graph for other tools; attributes that GraphML cannot
   hold (lists, arrays, tuples) are stored as JSON strings and their names are
   recorded in the graph attribute ``"json_attributes"`` so they are decoded on
-  reading. Tuple labels are tagged as in map JSON.
+  reading. Tuple labels are tagged as in map JSON. Edges are in an order that keeps
+  the neighbour order, as in map JSON.
 * **n-gram file** -- one n-gram per line, labels separated by white space;
   blank lines are ignored.
 * **Label history** -- one label per line (text; surrounding white space is
@@ -47,6 +48,7 @@ import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import networkx as nx
 import numpy as np
@@ -1065,13 +1067,42 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     H.graph['node_ids'] = id_mode
     for node, attrs in node_attrs.items():
         H.add_node(gid(node), **clean(attrs, node_json, f'node {node!r}'))
-    for u, v, attrs in G.edges(data=True):
-        H.add_edge(gid(u), gid(v), **clean(attrs, edge_json, f'edge {u!r}-{v!r}'))
+    edges = [(gid(u), gid(v), clean(attrs, edge_json, f'edge {u!r}-{v!r}'))
+             for u, v, attrs in _adjacency_ordered_edges(G)]
+    H.add_edges_from(edges)
     encoded = ({f'graph:{k}' for k in graph_json} | {f'node:{k}' for k in node_json}
                | {f'edge:{k}' for k in edge_json})
     if encoded:
         H.graph['json_attributes'] = ','.join(sorted(encoded))
-    return write_replacing(path, lambda tmp: nx.write_graphml(H, tmp))
+
+    def write(tmp: Path) -> None:
+        writer = _EdgeOrderWriter(edges, encoding='utf-8', prettyprint=True)
+        writer.add_graph_element(H)
+        with open(tmp, 'wb') as f:
+            writer.dump(f)
+
+    return write_replacing(path, write)
+
+
+class _EdgeOrderWriter(nx.readwrite.graphml.GraphMLWriter):
+    """networkx's GraphML writer, with the edges in a given order.
+
+    Its own writes ``G.edges()``, node by node; a reader adds edges in file order, so
+    that would change the neighbour order (see :func:`_adjacency_ordered_edges`). The
+    plain writer, not the lxml one ``nx.write_graphml`` picks when lxml is installed:
+    the same file wherever it is written.
+    """
+
+    def __init__(self, edges: list[tuple[Any, Any, dict[str, Any]]], **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._ordered = edges
+
+    def add_edges(self, G: nx.Graph, graph_element: Any) -> None:
+        default = G.graph.get('edge_default', {})
+        for u, v, data in self._ordered:
+            element = self.myElement('edge', source=str(u), target=str(v))
+            self.add_attributes('edge', element, data, default)
+            graph_element.append(element)
 
 
 def _canonical_int(text: Any) -> bool:
@@ -1103,6 +1134,16 @@ _XML_TEXT_BAD = re.compile('[^\t\n\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]
 def _is_structured(value: Any) -> bool:
     """Whether GraphML cannot hold ``value`` as it is (it is stored as JSON)."""
     return isinstance(value, (np.ndarray, list, tuple, dict, set, frozenset))
+
+
+def _graphml_edge_positions(path: Path) -> dict[frozenset[str], int]:
+    """Where each edge (its two ends, as text) first comes in a GraphML file."""
+    position: dict[frozenset[str], int] = {}
+    for _, element in ElementTree.iterparse(path):
+        if element.tag.rsplit('}', 1)[-1] == 'edge':    # with the namespace or without
+            position.setdefault(frozenset((element.get('source'), element.get('target'))),
+                                len(position))
+    return position
 
 
 def read_graphml(path: PathLike) -> nx.Graph:
@@ -1198,7 +1239,12 @@ def read_graphml(path: PathLike) -> nx.Graph:
         # the rules of map JSON, whether the label was stored as JSON or as GraphML text
         out['label'] = _label_from_json(out['label'], f'{p}: {where}')
         G.add_node(relabel[node], **_untagged(out, f'{p}: {where}'))
-    for u, v, attrs in H.edges(data=True):
+    # networkx's reader lists each node's neighbours node by node; the file's order is
+    # the writer's (write_graphml), which gives the neighbour order of the map written
+    position = _graphml_edge_positions(p)
+    edges = sorted(H.edges(data=True),
+                   key=lambda e: position.get(frozenset(e[:2]), len(position)))
+    for u, v, attrs in edges:
         where = f'edge {_brief(u)}-{_brief(v)}'
         G.add_edge(relabel[u], relabel[v], **{k: decode('edge', k, w, where)
                                               for k, w in attrs.items()})
