@@ -129,7 +129,7 @@ import os
 import time
 from dataclasses import dataclass
 from collections import Counter
-from collections.abc import Hashable
+from collections.abc import Hashable, Sequence
 from typing import Any, Iterator
 
 import numpy as np
@@ -157,7 +157,7 @@ from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, param
                                      run_node, startup_change, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['Traversal', 'main', 'MODES']
+__all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers']
 
 MODES = ('sensors', 'fingerprints', 'bag')
 ENCODINGS = conv.WRITE_ENCODINGS
@@ -356,10 +356,9 @@ class Traversal(Node):
                 env = read_environment(path)
             except InputError as err:
                 raise InputError(f'environment {err}') from None
-            if mode == 'fingerprints':
-                self._check_file_kind(path, env, prm['kind'])
-            else:
-                self._sonar = _file_radii(path, env, float(prm['range_max']))
+            self._sonar = check_environment(path, env, mode, prm['kind'],
+                                            float(prm['range_max']))
+            if mode == 'sensors':
                 if env.kind != DEFAULT_KIND:
                     self.get_logger().warning(
                         f'environment {path} records {env.kind}: sensors mode simulates its '
@@ -372,11 +371,8 @@ class Traversal(Node):
                                            f'sonar')
         places = list(env.graph.nodes)
         self._default_kind = env.kind if path else DEFAULT_KIND
-        # a place's number on true_place and in start: its id when every id is one Int32
-        # (and start's -1) can carry, else its index in the file's node order
-        by_id = all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
-                    for v in places)
-        self._number = {v: (v if by_id else i) for i, v in enumerate(places)}
+        self._number = place_numbers(places)
+        by_id = all(self._number[v] == v for v in places)
         self._by_number = {k: v for v, k in self._number.items()}
         start = int(prm['start'])
         if start >= 0 and start not in self._by_number:
@@ -394,20 +390,6 @@ class Traversal(Node):
                 f'traversal/true_place number the places 0..{len(places) - 1} in the '
                 f"file's node order ({shown}{', ...' if len(places) > 3 else ''})")
         return env
-
-    @staticmethod
-    def _check_file_kind(path: str, env: RecordedEnvironment, kind: str) -> None:
-        """InputError if fingerprints mode cannot publish the file's kind as ``kind``."""
-        try:
-            FingerprintSpace.from_kind_label(env.kind)
-        except InputError:
-            raise InputError(f'environment {path} records plain vectors ({env.kind}); '
-                             f'place_fingerprint carries fingerprint kinds only '
-                             f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
-                             f'rgb_chroma_NxNxN, joined by +)') from None
-        if kind and FingerprintSpace(_resolve_kind(kind)).kind != env.kind:
-            raise InputError(f'kind {kind} contradicts environment {path}, which records '
-                             f"{env.kind}: set kind to {env.kind} or '' (the file's kind)")
 
     def _canonical_kind(self, kind: Any) -> str:
         """The kind ``kind`` means at a start ('' = the environment's own)."""
@@ -830,6 +812,61 @@ def _same_kind(path: str, topic: str, msg: Float32MultiArray,
         raise InputError(f'bag {path!r}: {topic} mixes fingerprints {first[0]} ({first[1]} '
                          f'values) and {kind} ({this[1]} values); the mapper maps one kind')
     return first
+
+
+def place_numbers(places: Sequence[Hashable]) -> dict[Hashable, int]:
+    """Place -> its number on ``traversal/true_place`` and in ``start``.
+
+    Its id when every id is an integer one Int32 (and start's -1) can carry, as Wean
+    Hall's 0..10 are; else its index in ``places`` (the file's node order).
+    """
+    places = list(places)
+    by_id = all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
+                for v in places)
+    return {v: (v if by_id else i) for i, v in enumerate(places)}
+
+
+def check_environment(path: str, env: RecordedEnvironment, mode: str, kind: str = '',
+                      range_max: float = 10.0) -> dict[Hashable, np.ndarray]:
+    """Check that an environment file suits ``mode``; its sonar radii in sensors mode.
+
+    Parameters
+    ----------
+    path : str
+        The file, as messages name it.
+    env : RecordedEnvironment
+        Its content (:func:`~topomap_ros.core.recorded.read_environment`).
+    mode : {'sensors', 'fingerprints'}
+    kind : str
+        Fingerprints mode: the kind to publish, '' = the file's.
+    range_max : float
+        Sensors mode: the sonar's range_max, m.
+
+    Returns
+    -------
+    dict
+        Sensors mode: place -> its sonar radii (1-D); fingerprints mode: empty.
+
+    Raises
+    ------
+    InputError
+        One line: fingerprints mode with a file of plain vectors or a ``kind`` other
+        than the file's; sensors mode with a file without sonar radii, or a radius the
+        simulated ring cannot show.
+    """
+    if mode == 'sensors':
+        return _file_radii(path, env, range_max)
+    try:
+        FingerprintSpace.from_kind_label(env.kind)
+    except InputError:
+        raise InputError(f'environment {path} records plain vectors ({env.kind}); '
+                         f'place_fingerprint carries fingerprint kinds only '
+                         f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
+                         f'rgb_chroma_NxNxN, joined by +)') from None
+    if kind and FingerprintSpace(_resolve_kind(kind)).kind != env.kind:
+        raise InputError(f'kind {kind} contradicts environment {path}, which records '
+                         f"{env.kind}: set kind to {env.kind} or '' (the file's kind)")
+    return {}
 
 
 def _file_radii(path: str, env: RecordedEnvironment, range_max: float
