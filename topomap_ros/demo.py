@@ -62,9 +62,12 @@ from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, od
 from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
-           'console_script', 'detector_counts', 'detector_done', 'fingerprint_kind',
-           'mapper_done', 'partition_accuracy', 'traversal_sent', 'visited_graph', 'main',
-           'client_main']
+           'console_script', 'detector_counts', 'detector_done', 'environment_kind',
+           'fingerprint_kind', 'ground_truth', 'mapper_done', 'partition_accuracy',
+           'traversal_sent', 'visited_graph', 'main', 'client_main']
+
+#: What the report and the picture call the embedded database.
+WEAN_HALL = 'Wean Hall'
 
 
 def config_dir() -> Path:
@@ -102,11 +105,46 @@ def console_script(name: str) -> str:
                             f'on PATH nor in an ament prefix (pip install -e . ?)')
 
 
-def visited_graph(true_places: list[int]) -> nx.Graph:
-    """The part of the Wean Hall graph a walk used: its places and traversed corridors."""
+def ground_truth(environment: str | os.PathLike | Any | None = None) -> tuple[str, nx.Graph]:
+    """The demo's ground truth: the embedded Wean Hall graph or an environment file's.
+
+    Parameters
+    ----------
+    environment : path, RecordedEnvironment or None
+        An environment file (:func:`~topomap_ros.core.recorded.read_environment`), one
+        already read, or None for Wean Hall.
+
+    Returns
+    -------
+    name : str
+        ``'Wean Hall'`` or the file name.
+    graph : networkx.Graph
+        Its places numbered as ``traversal/true_place`` numbers them
+        (:func:`~topomap_ros.nodes.traversal.place_numbers`: the ids when they are all
+        integers, else their indices in the file's node order), with their attributes.
+
+    Raises
+    ------
+    InputError
+        A file :func:`~topomap_ros.core.recorded.read_environment` refuses (one line).
+    """
+    if environment is None:
+        from topomap_ros.core.wean_hall import wean_graph  # noqa: PLC0415
+        return WEAN_HALL, wean_graph()
+    from topomap_ros.core.recorded import RecordedEnvironment, read_environment  # noqa: PLC0415
+    from topomap_ros.nodes.traversal import place_numbers  # noqa: PLC0415
+    env = (environment if isinstance(environment, RecordedEnvironment)
+           else read_environment(environment))
+    return env.name, nx.relabel_nodes(env.graph, place_numbers(env.graph.nodes), copy=True)
+
+
+def visited_graph(true_places: list[int], truth: nx.Graph | None = None) -> nx.Graph:
+    """The part of the ground truth a walk used: its places and traversed corridors.
+
+    ``truth`` is the whole ground truth (:func:`ground_truth`), default Wean Hall's.
+    """
     from topomap_ros.core.pf_oracle import visited_subgraph  # noqa: PLC0415
-    from topomap_ros.core.wean_hall import wean_graph  # noqa: PLC0415
-    return visited_subgraph(wean_graph(), true_places)
+    return visited_subgraph(ground_truth()[1] if truth is None else truth, true_places)
 
 
 def partition_accuracy(true_places: list[int], assignment: list[int]) -> float:
@@ -138,6 +176,9 @@ class PipelineResult:
     # the last /diagnostics values of the traversal and the place detector (sensors mode)
     traversal_diag: dict[str, str] = field(default_factory=dict)
     detector_diag: dict[str, str] = field(default_factory=dict)
+    # the whole ground truth (ground_truth()); None: Wean Hall's
+    truth_graph: nx.Graph | None = None
+    truth_name: str = WEAN_HALL
 
     def _iso(self, data: dict[str, Any] | None) -> bool:
         from topomap_ros.core.isomorphism import structure_isomorphic  # noqa: PLC0415
@@ -165,7 +206,8 @@ class PipelineResult:
 
     @property
     def truth(self) -> nx.Graph:
-        return visited_graph(self.true_places)
+        """The visited part of the ground truth (:func:`visited_graph`)."""
+        return visited_graph(self.true_places, self.truth_graph)
 
     @property
     def isomorphic(self) -> bool:
@@ -339,6 +381,99 @@ def fingerprint_kind(kind: str, colour_histogram: str = 'rgb') -> str:
         raise ValueError(f'colour_histogram {colour_histogram} needs a kind with colour '
                          f'(colour or both), got {kind!r}')
     return _KIND_LABELS[alias, colour_histogram]
+
+
+def _kind_alias(kind: str) -> str:
+    """``sonar``, ``colour`` or ``both``: which parts a fingerprint kind has."""
+    from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    parts = FingerprintSpace(kind).parts
+    sonar = 'sonar_radius' in parts
+    return 'both' if sonar and len(parts) > 1 else 'sonar' if sonar else 'colour'
+
+
+def environment_kind(env: Any, mode: str, kind: str | None = None,
+                     colour_histogram: str | None = None, *, path: str | None = None,
+                     range_max: float = 10.0) -> str:
+    """The fingerprint kind of a demo on an environment file, checked against the file.
+
+    The traversal's own checks (:func:`~topomap_ros.nodes.traversal.check_environment`)
+    and the demo's: in sensors mode the traversal simulates the file's sonar radii and no
+    panoramas, so the place detector makes ``sonar_radius`` fingerprints; in fingerprints
+    mode the traversal publishes the file's recordings, of the file's kind.
+
+    Parameters
+    ----------
+    env : RecordedEnvironment
+        The file's content (:func:`~topomap_ros.core.recorded.read_environment`).
+    mode : {'sensors', 'fingerprints', 'bag'}
+    kind : {'sonar', 'colour', 'both'} or a fingerprint kind, optional
+        What the user asked for; None: sonar in sensors mode, the file's kind in
+        fingerprints mode.
+    colour_histogram : {'rgb', 'chromaticity'}, optional
+        The colour part of ``kind`` (:func:`fingerprint_kind`); None: as ``kind`` has it.
+    path : str, optional
+        The file as messages name it (default ``env.name``).
+    range_max : float
+        The traversal's sonar range, m (sensors mode: the radii the ring can show).
+
+    Returns
+    -------
+    str
+        The fingerprint kind, e.g. ``'sonar_radius'``.
+
+    Raises
+    ------
+    InputError
+        One line: bag mode (its bag is synthesised from Wean Hall); sensors mode with a
+        file without sonar radii (or radii the ring cannot show) or a kind with colour;
+        fingerprints mode with a file of plain vectors or a kind other than the file's.
+    """
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+    from topomap_ros.nodes.traversal import check_environment  # noqa: PLC0415
+    path = env.name if path is None else str(path)
+    if mode == 'bag':
+        raise InputError(f'mode bag replays a bag synthesised from the Wean Hall database, '
+                         f'not from environment {path}: use mode sensors or fingerprints')
+    if mode == 'sensors':
+        check_environment(path, env, 'sensors', range_max=range_max)    # the sonar radii
+        if kind not in (None, 'sonar', 'sonar_radius') or colour_histogram not in (None, 'rgb'):
+            asked = kind if kind is not None else f'with colour histogram {colour_histogram}'
+            other = (', or mode fingerprints for its own kind'
+                     if _kind_alias(env.kind) != 'sonar' else '')
+            raise InputError(f'kind {asked} needs panoramas, and sensors mode on environment '
+                             f'{path} simulates the sonar only (the file records {env.kind}):'
+                             f' use kind sonar{other}')
+        return 'sonar_radius'
+    if mode != 'fingerprints':
+        raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
+    check_environment(path, env, 'fingerprints')          # plain vectors are refused
+    if kind is None and colour_histogram is None:
+        return env.kind
+    asked = kind if kind is not None else f'with colour histogram {colour_histogram}'
+    try:
+        label = fingerprint_kind(kind or _kind_alias(env.kind), colour_histogram or 'rgb')
+    except ValueError as err:
+        raise InputError(f'{err} (environment {path} records {env.kind})') from None
+    if label != env.kind:
+        raise InputError(f'kind {asked} ({label}) needs recordings of that kind; environment '
+                         f'{path} records {env.kind} (leave kind out for the file\'s own)')
+    return label
+
+
+def _range_max(cfg: Path) -> float:
+    """The traversal's ``range_max`` in ``config/traversal.yaml`` (the node's default 10)."""
+    import yaml  # noqa: PLC0415
+    try:
+        prm = yaml.safe_load((cfg / 'traversal.yaml').read_text())['/**']['ros__parameters']
+        return float(prm.get('range_max', 10.0))
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return 10.0
+
+
+def _yaml_text(value: str) -> str:
+    """``value`` as a ``-p name:=value`` override reads it: a string whatever it looks like
+    (a file named ``1`` or ``true`` would be an integer or a boolean)."""
+    return json.dumps(value)
 
 
 class DemoClient:
@@ -611,14 +746,15 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
             c.close()
 
 
-def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
+def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
                  mode: str = 'sensors', rate: float | None = None, n: int = 5,
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
                  log_dir: str | os.PathLike | None = None,
                  mapper_args: list[str] | None = None,
                  start_delay: float = 1.5, reinduce: bool = False,
                  image_transport: str = 'raw',
-                 colour_histogram: str = 'rgb') -> PipelineResult:
+                 colour_histogram: str | None = None,
+                 environment: str | os.PathLike | None = None) -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     The client part (after the traversal has exited) is :func:`run_client`.
@@ -629,9 +765,10 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         Seed of the traversal (walk and database sampling).
     length : int
         Place visits.
-    kind : {'sonar', 'colour', 'both'}
+    kind : {'sonar', 'colour', 'both'}, optional
         Fingerprint kind (place detector in sensors mode; traversal/bag otherwise), or
-        its RGB kind (``sonar_radius``, ``rgb_hist_5x5x5``, ...).
+        its RGB kind (``sonar_radius``, ``rgb_hist_5x5x5``, ...). Default ``sonar``; with
+        an ``environment``, the kind :func:`environment_kind` gives.
     mode : {'sensors', 'fingerprints', 'bag'}
         ``sensors``: traversal publishes scans and panoramas, the place detector makes
         fingerprints. ``fingerprints``: the traversal publishes database fingerprints.
@@ -659,10 +796,14 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     image_transport : {'raw', 'compressed'}
         Sensors mode: the panoramas on ``camera/panorama``, or as PNG on
         ``camera/panorama/compressed`` (traversal and place detector alike).
-    colour_histogram : {'rgb', 'chromaticity'}
-        The colour part of ``kind`` (:func:`fingerprint_kind`): the place detector's
-        ``colour_histogram`` in sensors mode; the database fingerprints of the traversal
-        or the synthesised bag are of the kind it names (``rgb_chroma_5x5x5``, ...).
+    colour_histogram : {'rgb', 'chromaticity'}, optional
+        The colour part of ``kind`` (:func:`fingerprint_kind`, default rgb): the place
+        detector's ``colour_histogram`` in sensors mode; the database fingerprints of the
+        traversal or the synthesised bag are of the kind it names (``rgb_chroma_5x5x5``).
+    environment : path, optional
+        An environment file to walk instead of Wean Hall (the traversal's
+        ``environment``, sensors and fingerprints modes): also the ground truth of the
+        result (:func:`ground_truth`).
 
     Returns
     -------
@@ -672,6 +813,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     ------
     ValueError
         A bad ``image_transport``, ``mode``, or ``kind`` with ``colour_histogram``.
+    InputError
+        An ``environment`` that cannot be read or does not suit ``mode`` and ``kind``
+        (:func:`environment_kind`).
     """
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     t_start = time.monotonic()
@@ -680,8 +824,19 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
     logs = Path(tempfile.mkdtemp(prefix='topomap_demo_')) if own_logs else Path(log_dir)
     logs.mkdir(parents=True, exist_ok=True)
     cfg = config_dir()
-    label = fingerprint_kind(kind, colour_histogram)        # checks both
-    kind_alias = _KIND_ALIAS.get(kind, kind)
+    if environment is None:
+        kind, colour_histogram = kind or 'sonar', colour_histogram or 'rgb'
+        label = fingerprint_kind(kind, colour_histogram)        # checks both
+        kind_alias = _KIND_ALIAS.get(kind, kind)
+        truth = ground_truth()
+    else:
+        from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
+        env = read_environment(environment)
+        label = environment_kind(env, mode, kind, colour_histogram, path=str(environment),
+                                 range_max=_range_max(cfg))
+        # sensors mode: sonar only (no panoramas); the detector's histogram is unused
+        kind_alias, colour_histogram = 'sonar', 'rgb'
+        truth = ground_truth(env)
     if rate is None:
         rate = 200.0 if mode == 'sensors' else 50.0
     if image_transport not in ('raw', 'compressed'):
@@ -723,6 +878,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
                 '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
                 '-p', 'wait_for_subscribers:=true',
                 '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
+        if environment is not None:
+            trav += ['-p', f'environment:={_yaml_text(str(environment))}']
         if mode == 'sensors':
             trav += ['-p', 'mode:=sensors', *transport]
         elif mode == 'fingerprints':
@@ -790,6 +947,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str = 'sonar',
         return result
     finally:
         _stop(procs)
+        result.truth_name, result.truth_graph = truth
         result.returncodes = {k: p.returncode for k, p in procs.items()}
         result.seconds = time.monotonic() - t_start
         client.close()
@@ -831,8 +989,8 @@ def _describe(res: PipelineResult) -> str:
     lines.append('  edges: ' + ' '.join(f'{u}-{v}' for u, v in sorted(
         tuple(sorted(e)) for e in G.edges)))
     T = res.truth
-    lines.append(f'ground truth (visited part of Wean Hall): {T.number_of_nodes()} places, '
-                 f'{T.number_of_edges()} corridors')
+    lines.append(f'ground truth (visited part of {res.truth_name}): {T.number_of_nodes()} '
+                 f'places, {T.number_of_edges()} corridors')
     lines.append(f'isomorphic to the ground truth: {"yes" if res.isomorphic else "no"}')
     lines.append(f'partition accuracy: {res.accuracy:.3f}')
     if res.online_map_data is not None and res.online_map_data is not res.map_data:
@@ -875,14 +1033,21 @@ def _parser() -> argparse.ArgumentParser:
     # checked here, before any node starts (a NaN rate failed after 7 s of start-up)
     ap.add_argument('--seed', type=seed_arg, default=1, help='traversal seed (default 1)')
     ap.add_argument('--length', type=length_arg, default=100, help='place visits (default 100)')
-    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default='both',
-                    help='fingerprint kind (default both: sonar radius + colour histogram)')
-    ap.add_argument('--colour-histogram', choices=('rgb', 'chromaticity'), default='rgb',
+    ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
+                    help='fingerprint kind (default both: sonar radius + colour histogram; '
+                         'with --environment sonar in sensors mode, the file\'s kind in '
+                         'fingerprints mode)')
+    ap.add_argument('--colour-histogram', choices=('rgb', 'chromaticity'), default=None,
                     help='colour part of the kind: rgb (default, rgb_hist_5x5x5) or '
                          'chromaticity (rgb_chroma_5x5x5, R, G, B / their sum: not moved '
                          'by the exposure); the detector\'s histogram in sensors mode, the '
                          'database kind in fingerprints and bag modes')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
+    ap.add_argument('--environment', default=None, metavar='FILE',
+                    help='an environment file (topomap environment; README "Environment '
+                         'files") to walk instead of the embedded Wean Hall database, and '
+                         'the ground truth of the report; sensors mode: sonar only; '
+                         'fingerprints mode: the file\'s kind; not with --mode bag')
     ap.add_argument('--image-transport', choices=('raw', 'compressed'), default='raw',
                     help='sensors mode: panoramas raw (default) or as PNG on '
                          'camera/panorama/compressed, which the detector decodes')
@@ -910,16 +1075,24 @@ def main(argv: list[str] | None = None) -> int:
     if args.image_transport != 'raw' and args.mode != 'sensors':
         parser.error(f'--image-transport {args.image_transport} needs --mode sensors (the '
                      f'only one with panoramas)')
-    if args.colour_histogram != 'rgb' and args.kind == 'sonar':
+    if args.colour_histogram not in (None, 'rgb') and args.kind == 'sonar':
         parser.error(f'--colour-histogram {args.colour_histogram} needs --kind colour or '
                      f'both (sonar fingerprints have no colour)')
-    label = fingerprint_kind(args.kind, args.colour_histogram)
+    if args.environment is None:
+        args.kind, args.colour_histogram = args.kind or 'both', args.colour_histogram or 'rgb'
+        label = fingerprint_kind(args.kind, args.colour_histogram)
+    else:
+        label = _check_environment(args)
+        if label is None:
+            return 2
     if not _check_out(args.out, 'demo'):
         return 2
     if args.logs is not None and not _check_logs(args.logs):
         return 2
-    print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}, '
-          f'kind {label}; mapper n={args.n}, {args.particles} particles ...', flush=True)
+    where = '' if args.environment is None else f', environment {args.environment}'
+    print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}'
+          f'{where}, kind {label}; mapper n={args.n}, {args.particles} particles ...',
+          flush=True)
     try:
         # SIGTERM too: dying without run_pipeline's finally would orphan the nodes
         with sigterm_interrupts():
@@ -928,7 +1101,8 @@ def main(argv: list[str] | None = None) -> int:
                                particles=args.particles, timeout=args.timeout,
                                log_dir=args.logs, reinduce=not args.online,
                                image_transport=args.image_transport,
-                               colour_histogram=args.colour_histogram)
+                               colour_histogram=args.colour_histogram,
+                               environment=args.environment)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
@@ -942,6 +1116,33 @@ def main(argv: list[str] | None = None) -> int:
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
+
+
+def _check_environment(args: argparse.Namespace) -> str | None:
+    """The fingerprint kind of the demo on ``args.environment``, or None after one error
+    line: a file that cannot be read (the reader's own message) or that does not suit
+    ``--mode`` and ``--kind`` (:func:`environment_kind`)."""
+    from topomap_ros.core.errors import InputError  # noqa: PLC0415
+    from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
+    path = args.environment
+    if not path.strip():        # --environment "$F" with F unset: not Wean Hall silently
+        print('demo: --environment is empty; name the environment file', file=sys.stderr)
+        return None
+    if args.image_transport != 'raw':
+        print(f'demo: --image-transport {args.image_transport} needs panoramas; sensors mode '
+              f'on an environment file publishes none', file=sys.stderr)
+        return None
+    try:
+        env = read_environment(path)
+    except InputError as err:               # the message names the file
+        print(f'demo: --environment {err}', file=sys.stderr)
+        return None
+    try:
+        return environment_kind(env, args.mode, args.kind, args.colour_histogram, path=path,
+                                range_max=_range_max(config_dir()))
+    except InputError as err:
+        print(f'demo: {err}', file=sys.stderr)
+        return None
 
 
 def _check_logs(logs: str) -> bool:
