@@ -2,6 +2,7 @@
 
     ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=100] [kind:=both]
                                            [colour_histogram:=rgb] [out:=out/demo_map.png]
+                                           [environment:=my_floor.json kind:=sonar]
 
 What ``python -m topomap_ros.demo`` does without ``launch`` in the pip route: the three
 nodes, each with its ``config/*.yaml`` from the package share directory plus the launch
@@ -18,6 +19,13 @@ shuts the nodes down (the client's exit code, shown in the launch log, is 0 with
 without one in time, 2 for bad arguments, 130 when the launch was stopped before it had
 one). The map can also be watched in RViz
 (MarkerArray ``/topological_map/markers``, frame ``map``).
+
+``environment:=FILE`` walks an environment file (README "Environment files") instead of
+Wean Hall: the traversal's ``environment`` parameter and the client's ground truth. The
+traversal then simulates the file's sonar radii and no panoramas, so give ``kind:=sonar``
+too (a detector with colour waits for panoramas that never come, and the client times
+out); a file the traversal cannot use ends it at start-up (exit 2 in the launch log), and
+one the client cannot read ends the launch.
 """
 
 import os
@@ -41,6 +49,7 @@ def generate_launch_description() -> LaunchDescription:
     colour_histogram = LaunchConfiguration('colour_histogram')
     out = LaunchConfiguration('out')
     image_transport = LaunchConfiguration('image_transport')
+    environment = LaunchConfiguration('environment')
     client = Node(
         package='topomap_ros',
         executable='demo_client',
@@ -49,7 +58,10 @@ def generate_launch_description() -> LaunchDescription:
         # its own options: launch puts them before the --ros-args it appends; no
         # --kind: the title names the map's kind (a chromaticity kind is none of
         # sonar, colour, both)
-        arguments=['--seed', seed, '--length', length, '--out', out],
+        # one word, never an empty one ('' is Wean Hall): a list of substitutions is
+        # joined into one argument
+        arguments=['--seed', seed, '--length', length, '--out', out,
+                   ['--environment=', environment]],
     )
     return LaunchDescription([
         DeclareLaunchArgument('seed', default_value='1',
@@ -72,6 +84,9 @@ def generate_launch_description() -> LaunchDescription:
                               choices=['raw', 'compressed'],
                               description='panoramas on camera/panorama (raw) or as PNG on '
                                           'camera/panorama/compressed (compressed)'),
+        DeclareLaunchArgument('environment', default_value='',
+                              description='environment file to walk instead of the embedded '
+                                          'Wean Hall database (sonar only: with kind:=sonar)'),
         Node(
             package='topomap_ros',
             executable='mapper',
@@ -100,6 +115,7 @@ def generate_launch_description() -> LaunchDescription:
             output='screen',
             parameters=[os.path.join(config, 'traversal.yaml'),
                         {'mode': 'sensors',
+                         'environment': ParameterValue(environment, value_type=str),
                          'seed': ParameterValue(seed, value_type=int),
                          'length': ParameterValue(length, value_type=int),
                          'image_transport': ParameterValue(image_transport, value_type=str),

@@ -100,11 +100,24 @@ def test_every_launch_configuration_is_declared(description):
             if isinstance(params, dict):
                 used |= {_config(v) for v in params.values()
                          if type(v).__name__ in ('ParameterValue', 'LaunchConfiguration')}
-        used |= {_config(v) for v in node.kwargs.get('arguments', [])
-                 if type(v).__name__ == 'LaunchConfiguration'}
+        words = [w for v in node.kwargs.get('arguments', [])
+                 for w in (v if isinstance(v, list) else [v])]   # a list is one argument
+        used |= {_config(v) for v in words if type(v).__name__ == 'LaunchConfiguration'}
     assert used and used <= declared, used - declared
 
 
 def test_the_client_title_names_the_maps_kind(description):
     # no --kind for the client: it would call a chromaticity map "both"
     assert '--kind' not in _node(description, 'demo_client').kwargs['arguments']
+
+
+def test_the_environment_reaches_the_traversal_and_the_clients_ground_truth(description):
+    # before: the launch walked Wean Hall only, and the client reported against it
+    arg = _arguments(description)['environment']
+    assert arg['default_value'] == ''                     # the traversal's own default
+    params = _node(description, 'traversal').kwargs['parameters'][1]
+    assert _config(params['environment']) == 'environment' and params['mode'] == 'sensors'
+    words = _node(description, 'demo_client').kwargs['arguments']
+    # one argument '--environment=<file>', never a bare '' a launch might drop
+    (joined,) = [w for w in words if isinstance(w, list)]
+    assert joined[0] == '--environment=' and _config(joined[1]) == 'environment'

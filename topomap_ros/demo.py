@@ -20,6 +20,10 @@ sonar``), ``--mode sensors|fingerprints|bag`` (``fingerprints``: the traversal s
 database fingerprints of that kind itself, no detector; ``bag``: a bag of them is
 synthesised and replayed),
 ``--rate``, ``--n``, ``--particles``, ``--timeout``, ``--logs DIR`` (child process logs).
+``--environment FILE`` walks an environment file of one's own instead of Wean Hall (the
+traversal's ``environment``) and takes the ground truth from it (:func:`ground_truth`);
+the kind follows the file (:func:`environment_kind`), and a file or kind that does not
+suit the mode is one error line, exit 2, before any node starts.
 
 All traffic stays on this host (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set) in
 the current ``ROS_DOMAIN_ID``. Exit code 0 when a map was received, 1 otherwise.
@@ -1228,6 +1232,10 @@ def _client_parser() -> argparse.ArgumentParser:
                     help="place visits to expect (default: the traversal's own count)")
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
                     help="fingerprint kind shown in the picture title (default: the map's)")
+    ap.add_argument('--environment', default='', metavar='FILE',
+                    help="the traversal's environment file, the report's ground truth "
+                         "(default '': the embedded Wean Hall database, as the traversal's "
+                         "parameter)")
     ap.add_argument('--timeout', type=positive_arg, default=180.0,
                     help='seconds to wait for the nodes, the traversal and the map '
                          '(default 180)')
@@ -1266,6 +1274,12 @@ def client_main(argv: list[str] | None = None) -> int:
     args = _client_parser().parse_args(own)
     if not _check_out(args.out, 'demo_client'):
         return 2
+    try:
+        # '' as the traversal's parameter has it (the launch file passes it through)
+        truth = ground_truth(args.environment or None)
+    except InputError as err:
+        print(f'demo_client: --environment {err}', file=sys.stderr)
+        return 2
     shown = ', '.join(x for x in (
         f'seed {args.seed}' if args.seed is not None else '',
         f'{args.length} visits' if args.length is not None else '',
@@ -1279,6 +1293,7 @@ def client_main(argv: list[str] | None = None) -> int:
     try:
         res = run_client(timeout=args.timeout, reinduce=not args.online, length=args.length,
                          args=full)
+        res.truth_name, res.truth_graph = truth
         if not res.ok:
             print(f'demo_client: FAILED after {res.seconds:.1f} s: {res.problem}',
                   file=sys.stderr)
