@@ -131,7 +131,7 @@ def test_colcon_build_installs_what_ros2_run_and_ros2_launch_look_for(tmp_path):
            'PATH': '/usr/bin:/bin'}
     probe = ("import sys; sys.executable = '/nonexistent/python'\n"
              "import topomap_ros, topomap_ros.demo as d\n"
-             "from topomap_ros.core import wean_hall\n"
+             "from topomap_ros.core import particle_filter, wean_hall\n"
              "print(topomap_ros.__file__); print(d.config_dir()); print(d.console_script('mapper'))\n"
              "print(sum(len(v) for v in wean_hall.sonar_recordings().values()),"
              " sum(len(v) for v in wean_hall.panoramas().values()))\n")
@@ -160,7 +160,10 @@ def test_every_public_core_module_has_a_page_in_the_api_reference():
     # `make docs` builds doc/ with Sphinx, which the test venv does not have; a module
     # added without a page would be missing from the reference without any warning
     core = ROOT / 'topomap_ros' / 'core'
-    modules = sorted(p.stem for p in core.glob('*.py') if not p.stem.startswith('_'))
+    # subpackages (particle_filter/) have one page, as a module does
+    names = ([p.stem for p in core.glob('*.py')]
+             + [p.parent.name for p in core.glob('*/__init__.py')])
+    modules = sorted(name for name in names if not name.startswith('_'))
     index = (ROOT / 'doc' / 'api' / 'index.rst').read_text()
     listed = {line.strip() for line in index.splitlines()}
     for name in modules:

@@ -11,13 +11,15 @@ import pytest
 
 import topomap_ros.core
 
-MODULES = sorted(m.name for m in pkgutil.iter_modules(topomap_ros.core.__path__,
-                                                      'topomap_ros.core.'))
+# walk_packages: the modules of subpackages (particle_filter) hold examples too
+MODULES = sorted(m.name for m in pkgutil.walk_packages(topomap_ros.core.__path__,
+                                                       'topomap_ros.core.'))
 NODE_MODULES = ['topomap_ros.nodes.conversions', 'topomap_ros.nodes.markers']
 
 
 def test_the_core_modules_are_found():
-    assert {'topomap_ros.core.grams', 'topomap_ros.core.particle_filter'} <= set(MODULES)
+    assert {'topomap_ros.core.grams', 'topomap_ros.core.particle_filter',
+            'topomap_ros.core.particle_filter.filter'} <= set(MODULES)
 
 
 @pytest.mark.parametrize('name', MODULES + NODE_MODULES)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from topomap_ros.core import particle_filter as pf_mod
+from topomap_ros.core.particle_filter import filter as pf_filter
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.consistency import hausdorff_distance
 from topomap_ros.core.environments import random_traversal
@@ -423,7 +424,7 @@ def test_an_update_that_fails_after_resampling_restores_the_generator(monkeypatc
     for x in X[:10]:
         pf.update(x)
         twin.update(x)
-    real, calls = pf_mod.optimal_resample, []
+    real, calls = pf_filter.optimal_resample, []
 
     def failing_once(*args, **kwargs):
         out = real(*args, **kwargs)            # the generator has been drawn from
@@ -432,7 +433,7 @@ def test_an_update_that_fails_after_resampling_restores_the_generator(monkeypatc
             raise RuntimeError('injected bug')
         return out
 
-    monkeypatch.setattr(pf_mod, 'optimal_resample', failing_once)
+    monkeypatch.setattr(pf_filter, 'optimal_resample', failing_once)
     before = _state(pf)
     with pytest.raises(RuntimeError, match='injected'):
         pf.update(X[10])
@@ -581,7 +582,7 @@ def test_hausdorff_rows_in_blocks_equals_all_at_once(monkeypatch):
     dg = rng.random((6, 9, 4))
     mask = rng.random(len(W)) < 0.3
     whole = hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)
-    monkeypatch.setattr(pf_mod, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
+    monkeypatch.setattr(pf_filter, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
     assert (hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)) == whole
 
 
@@ -600,7 +601,7 @@ def _random_map_case(rng):
 
 
 def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypatch):
-    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)   # never the direct way
+    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)   # never the direct way
     rng = np.random.default_rng(11)
     seen = {'inf': 0, 'masked': 0, 'map_side': 0}
     for _ in range(1500):
@@ -618,12 +619,12 @@ def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypa
 
 
 def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
-    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)
+    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)
     rng = np.random.default_rng(5)
     cases = [_random_map_case(rng) for _ in range(200)]
     whole = [pf_mod.hausdorff_of_adjacency(*c) for c in cases]
-    monkeypatch.setattr(pf_mod, '_DISTANCE_BLOCK', 7)
-    monkeypatch.setattr(pf_mod, '_COVER_BLOCK', 8)            # one walk per block
+    monkeypatch.setattr(pf_filter, '_DISTANCE_BLOCK', 7)
+    monkeypatch.setattr(pf_filter, '_COVER_BLOCK', 8)            # one walk per block
     assert [pf_mod.hausdorff_of_adjacency(*c) for c in cases] == whole
     adj = np.ones((30, 30), dtype=bool)                       # 30^5 walks: too many
     with pytest.raises(TooManyWalks):
@@ -649,7 +650,7 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
     # history's windows (online, or replay from a history); the values must be those
     # of every label against every gram, and the reported distance that of every walk
     # against every gram. Grams given as such are compared one by one.
-    monkeypatch.setattr(pf_mod, '_DIRECT_SIZE', 0)
+    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)
     walk = random_traversal(wh.wean_graph(), 80, seed=2)
     X = wh.sample_fingerprints(walk, kind, seed=2)
     gamma = {'online': None, 'replay': X,
@@ -1226,13 +1227,12 @@ def test_pair_split_candidates_include_the_unmerged_coupled_pair():
 @pytest.mark.parametrize('seed', [2078861726, 31145354])
 def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monkeypatch):
     # two of the fig10 traversals (seed 0): chains of merged look-alike pairs
-    from topomap_ros.core import particle_filter as pf_mod
     from topomap_ros.core.pf_oracle import visited_subgraph
     from topomap_ros.experiments._pf_common import traversal
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
     full = induce_pf(X, 5, seed=seed, space=COLOUR)
-    monkeypatch.setattr(pf_mod, 'PAIR_SPLITS', 0)
+    monkeypatch.setattr(pf_filter, 'PAIR_SPLITS', 0)
     single = induce_pf(X, 5, seed=seed, space=COLOUR)
     assert not structure_isomorphic(single.graph, truth)
     assert structure_isomorphic(full.graph, truth)
@@ -1471,12 +1471,12 @@ def test_temperature_divides_the_log_weights_before_resampling(monkeypatch, resa
     # "Tempering: resampling uses weights ** (1 / T)"
     seen = []
     for name in ('optimal_resample', 'systematic_resample'):
-        real_fn = getattr(pf_mod, name)
+        real_fn = getattr(pf_filter, name)
 
         def spy(logw, size, rng, _real=real_fn):
             seen.append(np.array(logw, copy=True))
             return _real(logw, size, rng)
-        monkeypatch.setattr(pf_mod, name, spy)
+        monkeypatch.setattr(pf_filter, name, spy)
     _, _, X = _separated_history(2, length=12)
     pf = ParticleFilter(SONAR, n=3, seed=0, temperature=4.0, resampling=resampling)
     for x in X:

@@ -1063,13 +1063,13 @@ def test_a_consistency_weighted_filter_with_too_many_walks_loses_no_fingerprint(
 
 def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, monkeypatch):
     # a bug after the filter has started on the fingerprint (here: in the resampling)
-    import topomap_ros.core.particle_filter as pf_mod
+    import topomap_ros.core.particle_filter.filter as pf_filter
     h = harness()
     X = _fingerprints(8)
     for x in X[:3]:
         h.publish('sonar_radius', x)
     h.wait_assignment(3)
-    real, calls = pf_mod.optimal_resample, []
+    real, calls = pf_filter.optimal_resample, []
 
     def failing_once(*args, **kwargs):
         out = real(*args, **kwargs)
@@ -1078,7 +1078,7 @@ def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, m
             raise RuntimeError('injected filter bug')
         return out
 
-    monkeypatch.setattr(pf_mod, 'optimal_resample', failing_once)
+    monkeypatch.setattr(pf_filter, 'optimal_resample', failing_once)
     for x in X[3:]:
         h.publish('sonar_radius', x)
     data = h.wait_assignment(len(X) - 1)

@@ -191,7 +191,7 @@ __all__ = [
     'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT', 'MAX_MAGNITUDE',
 ]
 
-_log = logging.getLogger(__name__)
+_log = logging.getLogger(__package__)     # the package's name, as before the split
 
 SeedLike = int | np.random.Generator | None
 
