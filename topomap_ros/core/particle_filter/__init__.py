@@ -165,11 +165,12 @@ from topomap_ros.core.grams import count_walks, walks_of_adjacency
 from topomap_ros.core.particle_filter.spaces import (
     DEFAULTS, DiscreteSpace, HELLINGER_SCALES, LABEL_SCALES, MAX_MAGNITUDE, VectorSpace,
     default_params, default_space, label_features, label_scales)
+from topomap_ros.core.particle_filter.resampling import (
+    _cumulative, normalise_log_weights, optimal_resample, systematic_resample)
 from topomap_ros.core.particle_filter.filter import (
     GRAM_N, GRAM_SCALE, PFResult, PFStep, ParticleFilter, REFINE_ITERS, _GramTerm, _Partition,
-    _cumulative, _link_groups, _log_deg, _walk_gram_distances, hausdorff_of_adjacency,
-    hausdorff_rows, induce_pf, induce_pf_labels, map_score, normalise_log_weights,
-    optimal_resample, refine_assignment, systematic_resample)
+    _link_groups, _log_deg, _walk_gram_distances, hausdorff_of_adjacency, hausdorff_rows,
+    induce_pf, induce_pf_labels, map_score, refine_assignment)
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
