@@ -10,6 +10,7 @@ import pytest
 
 from topomap_ros.core import particle_filter as pf_mod
 from topomap_ros.core.particle_filter import filter as pf_filter
+from topomap_ros.core.particle_filter import hausdorff as pf_hausdorff
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.consistency import hausdorff_distance
 from topomap_ros.core.environments import random_traversal
@@ -582,7 +583,7 @@ def test_hausdorff_rows_in_blocks_equals_all_at_once(monkeypatch):
     dg = rng.random((6, 9, 4))
     mask = rng.random(len(W)) < 0.3
     whole = hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)
-    monkeypatch.setattr(pf_filter, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
+    monkeypatch.setattr(pf_hausdorff, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
     assert (hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)) == whole
 
 
@@ -601,7 +602,7 @@ def _random_map_case(rng):
 
 
 def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypatch):
-    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)   # never the direct way
+    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)   # never the direct way
     rng = np.random.default_rng(11)
     seen = {'inf': 0, 'masked': 0, 'map_side': 0}
     for _ in range(1500):
@@ -619,12 +620,12 @@ def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypa
 
 
 def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
-    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)
+    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)
     rng = np.random.default_rng(5)
     cases = [_random_map_case(rng) for _ in range(200)]
     whole = [pf_mod.hausdorff_of_adjacency(*c) for c in cases]
-    monkeypatch.setattr(pf_filter, '_DISTANCE_BLOCK', 7)
-    monkeypatch.setattr(pf_filter, '_COVER_BLOCK', 8)            # one walk per block
+    monkeypatch.setattr(pf_hausdorff, '_DISTANCE_BLOCK', 7)
+    monkeypatch.setattr(pf_hausdorff, '_COVER_BLOCK', 8)            # one walk per block
     assert [pf_mod.hausdorff_of_adjacency(*c) for c in cases] == whole
     adj = np.ones((30, 30), dtype=bool)                       # 30^5 walks: too many
     with pytest.raises(TooManyWalks):
@@ -650,7 +651,7 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
     # history's windows (online, or replay from a history); the values must be those
     # of every label against every gram, and the reported distance that of every walk
     # against every gram. Grams given as such are compared one by one.
-    monkeypatch.setattr(pf_filter, '_DIRECT_SIZE', 0)
+    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)
     walk = random_traversal(wh.wean_graph(), 80, seed=2)
     X = wh.sample_fingerprints(walk, kind, seed=2)
     gamma = {'online': None, 'replay': X,

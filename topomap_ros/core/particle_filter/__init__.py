@@ -167,10 +167,11 @@ from topomap_ros.core.particle_filter.spaces import (
     default_params, default_space, label_features, label_scales)
 from topomap_ros.core.particle_filter.resampling import (
     _cumulative, normalise_log_weights, optimal_resample, systematic_resample)
+from topomap_ros.core.particle_filter.hausdorff import (
+    _walk_gram_distances, hausdorff_of_adjacency, hausdorff_rows)
 from topomap_ros.core.particle_filter.filter import (
     GRAM_N, GRAM_SCALE, PFResult, PFStep, ParticleFilter, REFINE_ITERS, _GramTerm, _Partition,
-    _link_groups, _log_deg, _walk_gram_distances, hausdorff_of_adjacency, hausdorff_rows,
-    induce_pf, induce_pf_labels, map_score, refine_assignment)
+    _link_groups, _log_deg, induce_pf, induce_pf_labels, map_score, refine_assignment)
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
