@@ -11,6 +11,7 @@ import pytest
 from topomap_ros.core import particle_filter as pf_mod
 from topomap_ros.core.particle_filter import filter as pf_filter
 from topomap_ros.core.particle_filter import hausdorff as pf_hausdorff
+from topomap_ros.core.particle_filter import refine as pf_refine
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.consistency import hausdorff_distance
 from topomap_ros.core.environments import random_traversal
@@ -1233,7 +1234,7 @@ def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monk
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
     full = induce_pf(X, 5, seed=seed, space=COLOUR)
-    monkeypatch.setattr(pf_filter, 'PAIR_SPLITS', 0)
+    monkeypatch.setattr(pf_refine, 'PAIR_SPLITS', 0)
     single = induce_pf(X, 5, seed=seed, space=COLOUR)
     assert not structure_isomorphic(single.graph, truth)
     assert structure_isomorphic(full.graph, truth)

@@ -169,9 +169,11 @@ from topomap_ros.core.particle_filter.resampling import (
     _cumulative, normalise_log_weights, optimal_resample, systematic_resample)
 from topomap_ros.core.particle_filter.hausdorff import (
     _walk_gram_distances, hausdorff_of_adjacency, hausdorff_rows)
+from topomap_ros.core.particle_filter.common import _log_deg
+from topomap_ros.core.particle_filter.refine import (
+    GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition, _link_groups, refine_assignment)
 from topomap_ros.core.particle_filter.filter import (
-    GRAM_N, GRAM_SCALE, PFResult, PFStep, ParticleFilter, REFINE_ITERS, _GramTerm, _Partition,
-    _link_groups, _log_deg, induce_pf, induce_pf_labels, map_score, refine_assignment)
+    PFResult, PFStep, ParticleFilter, induce_pf, induce_pf_labels, map_score)
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
