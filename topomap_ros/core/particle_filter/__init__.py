@@ -172,8 +172,8 @@ from topomap_ros.core.particle_filter.hausdorff import (
 from topomap_ros.core.particle_filter.common import _log_deg
 from topomap_ros.core.particle_filter.refine import (
     GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition, _link_groups, refine_assignment)
-from topomap_ros.core.particle_filter.filter import (
-    PFResult, PFStep, ParticleFilter, induce_pf, induce_pf_labels, map_score)
+from topomap_ros.core.particle_filter.filter import PFResult, PFStep, ParticleFilter
+from topomap_ros.core.particle_filter.induce import induce_pf, induce_pf_labels, map_score
 
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
