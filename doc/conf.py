@@ -78,7 +78,39 @@ def _untyped_inline_attribute(self):
     return '', self.__class__(lines, self._config).lines()
 
 
+def _subpackage_data_docs():
+    """Let autodoc find the ``#:`` comments of the constants a core subpackage re-exports.
+
+    autodoc reads a constant's comment with the source analyser of the module it
+    documents, for a subpackage (``particle_filter/``) its ``__init__``, while the
+    comments are in the submodules that define the constants: without this it would
+    leave them out as undocumented. The analyser of a module is made once and cached,
+    so the comments (and the constants' annotated types) are added to the package's.
+    """
+    import importlib
+    import pkgutil
+
+    import topomap_ros.core
+    from sphinx.pycode import ModuleAnalyzer
+
+    for pkg in pkgutil.iter_modules(topomap_ros.core.__path__, 'topomap_ros.core.'):
+        if not pkg.ispkg:
+            continue
+        module = importlib.import_module(pkg.name)
+        package = ModuleAnalyzer.for_module(pkg.name)
+        package.analyze()
+        for sub in pkgutil.iter_modules(module.__path__, pkg.name + '.'):
+            analyzer = ModuleAnalyzer.for_module(sub.name)
+            for key, comment in analyzer.find_attr_docs().items():
+                scope, name = key
+                if not scope and name in getattr(module, '__all__', ()):
+                    package.attr_docs.setdefault(key, comment)
+                    if key in analyzer.annotations:         # shown as a module's would be
+                        package.annotations.setdefault(key, analyzer.annotations[key])
+
+
 def setup(app):
     from sphinx.ext.napoleon.docstring import GoogleDocstring
     if hasattr(GoogleDocstring, '_consume_inline_attribute'):
         GoogleDocstring._consume_inline_attribute = _untyped_inline_attribute
+    _subpackage_data_docs()
