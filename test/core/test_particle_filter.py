@@ -584,8 +584,35 @@ def test_hausdorff_rows_in_blocks_equals_all_at_once(monkeypatch):
     dg = rng.random((6, 9, 4))
     mask = rng.random(len(W)) < 0.3
     whole = hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)
+    blocks = _block_sizes(monkeypatch)
     monkeypatch.setattr(pf_hausdorff, '_DISTANCE_BLOCK', 20)        # blocks of 2 walks
     assert (hausdorff_rows(dg, W), hausdorff_rows(dg, W, mask)) == whole
+    assert max(blocks) == 2 and sum(blocks) == 2 * len(W)
+
+
+def _block_sizes(monkeypatch):
+    """The walks per call of the walk-to-gram distances, as the list they are added to."""
+    sizes, real = [], pf_hausdorff._walk_gram_distances
+
+    def spy(dg, walks):
+        sizes.append(len(walks))
+        return real(dg, walks)
+    monkeypatch.setattr(pf_hausdorff, '_walk_gram_distances', spy)
+    return sizes
+
+
+def _no_direct_way(monkeypatch):
+    """hausdorff_of_adjacency never compares every walk with every gram (unless there
+    are no walks); the calls that did, as the list they are added to."""
+    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)
+    direct, real = [], pf_hausdorff.hausdorff_rows
+
+    def spy(dg, walks, mask=None):
+        if len(walks):
+            direct.append(len(walks))
+        return real(dg, walks, mask)
+    monkeypatch.setattr(pf_hausdorff, 'hausdorff_rows', spy)
+    return direct
 
 
 def _random_map_case(rng):
@@ -603,7 +630,7 @@ def _random_map_case(rng):
 
 
 def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypatch):
-    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)   # never the direct way
+    direct = _no_direct_way(monkeypatch)
     rng = np.random.default_rng(11)
     seen = {'inf': 0, 'masked': 0, 'map_side': 0}
     for _ in range(1500):
@@ -618,16 +645,19 @@ def test_hausdorff_of_adjacency_equals_the_all_walks_comparison_exactly(monkeypa
             g = pf_mod._walk_gram_distances(dg, W)
             seen['map_side'] += g.min(axis=0).max() < want
     assert min(seen.values()) >= 20, seen       # the cases exercised every branch
+    assert direct == []
 
 
 def test_hausdorff_of_adjacency_in_blocks_and_on_a_large_map(monkeypatch):
-    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)
+    direct = _no_direct_way(monkeypatch)
     rng = np.random.default_rng(5)
     cases = [_random_map_case(rng) for _ in range(200)]
     whole = [pf_mod.hausdorff_of_adjacency(*c) for c in cases]
+    blocks = _block_sizes(monkeypatch)
     monkeypatch.setattr(pf_hausdorff, '_DISTANCE_BLOCK', 7)
     monkeypatch.setattr(pf_hausdorff, '_COVER_BLOCK', 8)            # one walk per block
     assert [pf_mod.hausdorff_of_adjacency(*c) for c in cases] == whole
+    assert direct == [] and max(blocks) <= 7
     adj = np.ones((30, 30), dtype=bool)                       # 30^5 walks: too many
     with pytest.raises(TooManyWalks):
         pf_mod.hausdorff_of_adjacency(np.zeros((30, 4, 5)), adj, 5)
@@ -652,7 +682,7 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
     # history's windows (online, or replay from a history); the values must be those
     # of every label against every gram, and the reported distance that of every walk
     # against every gram. Grams given as such are compared one by one.
-    monkeypatch.setattr(pf_hausdorff, '_DIRECT_SIZE', 0)
+    direct = _no_direct_way(monkeypatch)
     walk = random_traversal(wh.wean_graph(), 80, seed=2)
     X = wh.sample_fingerprints(walk, kind, seed=2)
     gamma = {'online': None, 'replay': X,
@@ -671,6 +701,7 @@ def test_tracked_tables_are_the_history_windows_distances(kind, mode, monkeypatc
         want = pf._dg_rows(pf._means(best), grams)
         walks = walks_of_adjacency(best.adj[:best.k, :best.k], 5)
         assert step.consistency == (hausdorff_rows(want, walks) if pf._ngram else 0.0)
+    assert direct == []
 
 
 def test_an_n_too_large_for_the_map_is_a_clear_error_not_an_exhausted_memory():
