@@ -31,6 +31,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-joblib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <!-- python-sat and rosbags have no rosdep keys: pip install -r requirements-ros.txt -->
 
   <test_depend>python3-pytest</test_depend>
