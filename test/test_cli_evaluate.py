@@ -247,6 +247,21 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys, case, words):
         assert out == ''
 
 
+@pytest.mark.parametrize('command', ['evaluate', 'draw'])
+def test_a_true_place_naming_two_truth_nodes_is_refused(tmp_path, capsys, command):
+    # truth nodes 1 and '1': the file's "1" could be either (both fit the walk here), so
+    # neither is taken silently
+    truth = labelled([(0, 1), (1, 2), (2, '1'), ('1', 0)], {0: 'A', 1: 'B', 2: 'C', '1': 'D'})
+    G = labelled([(0, 1), (1, 2), (2, 3), (3, 0)], dict(enumerate('ABCD')))
+    m, t, p = _files(tmp_path, G, [0, 3, 2, 3, 0], truth, [0, 1, 2, 1, 0])
+    picture = tmp_path / 'm.png'
+    argv = [command, m, '--truth', t, '--true-places', p]
+    code, out, err = run(argv + (['--out', picture] if command == 'draw' else []), capsys)
+    assert_one_line_error(code, err, "places.txt: step 1 is at '1'", "two nodes of that text",
+                          "1 and '1'")
+    assert out == '' and not picture.exists()
+
+
 def test_help_lists_evaluate(capsys):
     code, out, _ = run(['--help'], capsys)
     assert code == 0 and 'evaluate' in out

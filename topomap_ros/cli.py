@@ -506,11 +506,25 @@ def _true_steps(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: s
     if len(places) != len(assignment):
         raise InputError(f'{path}: {len(places)} true places, but {map_path} assigns '
                          f'{len(assignment)} steps; they must be the same steps')
-    by_text = {_label_text(v): v for v in truth}
+    by_text: dict[str, Hashable] = {}
+    same_text: dict[str, Hashable] = {}     # text -> a second node of that text (1 and '1')
+    for v in truth:
+        text = _label_text(v)
+        if text in by_text:
+            same_text[text] = v
+        else:
+            by_text[text] = v
     unknown = next((t for t, p in enumerate(places) if p not in by_text), None)
     if unknown is not None:
         raise InputError(f'{path}: step {unknown} is at {places[unknown]!r}, which is not '
                          f'a node of the ground truth')
+    # a true-places file has text: which of the two nodes a step is at cannot be told
+    twice = next((t for t, p in enumerate(places) if p in same_text), None)
+    if twice is not None:
+        p = places[twice]
+        raise InputError(f'{path}: step {twice} is at {p!r}, but the ground truth has two '
+                         f'nodes of that text, {by_text[p]!r} and {same_text[p]!r}; '
+                         f'rename one')
     missing = next((a for a in assignment if a not in G), None)
     if missing is not None:
         raise InputError(f'{map_path}: "assignment" names {missing!r}, not a vertex of '
