@@ -492,6 +492,16 @@ def test_read_fingerprints_npy_missing_and_corrupt(tmp_path):
         mapio.read_fingerprints_file(tmp_path / 'x.npy')
     p = tmp_path / 'c.npy'
     p.write_bytes(b'not an npy file at all')
+    with pytest.raises(InputError, match='not a .npy file .no NumPy header') as exc:
+        mapio.read_fingerprints_file(p)
+    assert 'pickle' not in str(exc.value)      # what np.load says of a file with no header
+    p.write_text('{"fingerprints": [[1.0]]}')  # JSON under a .npy name
+    with pytest.raises(InputError, match='a JSON history needs a name not ending in .npy'):
+        mapio.read_fingerprints_file(p)
+    p.write_bytes(b'')
+    with pytest.raises(InputError, match='not a .npy file .no NumPy header'):
+        mapio.read_fingerprints_file(p)
+    p.write_bytes(b'\x93NUMPY\x01\x00')           # the header cut short
     with pytest.raises(InputError, match='not a readable .npy'):
         mapio.read_fingerprints_file(p)
     o = tmp_path / 'o.npy'

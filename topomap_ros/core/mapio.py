@@ -1450,9 +1450,14 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
         if not p.is_file():
             raise InputError(f'{p}: no such file')
         try:
-            raw = np.load(p, allow_pickle=False)
+            with p.open('rb') as f:
+                magic = f.read(6)
+            raw = np.load(p, allow_pickle=False) if magic == b'\x93NUMPY' else None
         except (ValueError, OSError, EOFError) as exc:
             raise InputError(f'{p}: not a readable .npy array ({exc})') from None
+        if raw is None:     # without the header np.load reads a pickle, and says so
+            raise InputError(f'{p}: not a .npy file (no NumPy header, as numpy.save writes; '
+                             f'a JSON history needs a name not ending in .npy)')
         if not isinstance(raw, np.ndarray) or raw.dtype.kind not in 'iuf':
             raise InputError(f'{p}: expected a numeric array, got dtype {getattr(raw, "dtype", "?")}')
         arr = raw.astype(np.float64)
