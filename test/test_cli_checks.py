@@ -5,6 +5,8 @@ folder exists; ``isomorphic`` reads the GraphML maps ``induce`` writes; ``grams`
 to list more n-grams than fit in memory.
 """
 
+import argparse
+import importlib
 import math
 import subprocess
 import sys
@@ -592,3 +594,23 @@ def test_the_ends_of_a_documented_range_are_accepted(parse, text, value):
 def test_write_csv_header_is_the_union_of_the_row_keys_in_first_seen_order(tmp_path):
     path = _runner.write_csv(tmp_path / 'r.csv', [{'b': 1, 'a': 2}, {'a': 3, 'c': 4}])
     assert path.read_text().splitlines() == ['b,a,c', '1,2,', ',3,4']
+
+
+def test_every_option_of_every_command_and_experiment_has_a_help_text():
+    # an option without help shows in --help as its name alone: --label-ratios LABEL_RATIOS
+    parsers = {}
+    for action in cli.build_parser()._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            parsers.update(action.choices)
+    for name, module in cli._experiment_names().items():
+        parsers[f'experiment {name}'] = parser = argparse.ArgumentParser()
+        importlib.import_module(module).add_arguments(parser)
+    bare = [f'{name} {action.option_strings[0]}' for name, parser in parsers.items()
+            for action in parser._actions if action.option_strings and action.help is None]
+    assert bare == []
+
+
+def test_induce_help_says_up_front_that_a_graphml_out_is_written_as_graphml(capsys):
+    code, out, _ = run(['induce', '--help'], capsys)
+    assert code == 0
+    assert 'GraphML for an --out ending in .graphml' in ' '.join(out.split('options:')[0].split())

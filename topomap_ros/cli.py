@@ -712,7 +712,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
 
     p = sub.add_parser('induce', help='induce a map from n-grams, labels or fingerprints',
-                       description='Induce a topological map and write it as map JSON.',
+                       description='Induce a topological map and write it as map JSON '
+                                   '(GraphML for an --out ending in .graphml).',
                        epilog=_INDUCE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument('--grams', metavar='FILE', help='n-gram file (one n-gram per line)')

@@ -92,7 +92,9 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
                              '(per kind; 0 = off)')
     parser.add_argument('--temperature', type=positive_arg, default=None,
                         help='resampling temperature (weights ** (1 / T)); 1 = none')
-    parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal')
+    parser.add_argument('--resampling', choices=('optimal', 'systematic'), default='optimal',
+                        help="optimal (Fearnhead & Clifford's, the default) or textbook "
+                             'systematic resampling')
     parser.add_argument('--no-refine', action='store_true',
                         help='return the best particle without the final local search '
                              '(always off when --sigma-c is given)')

@@ -147,9 +147,14 @@ def add_grid_arguments(parser: argparse.ArgumentParser, *, ns: tuple[int, ...],
     parser.add_argument('--sizes', type=SIZE_ARG, nargs='+', action=Distinct,
                         default=None, help=sizes_help)
     parser.add_argument('--densities', nargs='+', action=Distinct, choices=DENSITIES,
-                        default=list(DENSITIES))
+                        default=list(DENSITIES),
+                        help='edge densities: full (every grid edge), half (half of them, '
+                             'at least a spanning tree), minimal (a Hamiltonian path); all '
+                             'three by default')
     parser.add_argument('--label-ratios', type=RATIO_ARG, nargs='+', action=Distinct,
-                        default=list(LABEL_RATIOS))
+                        default=list(LABEL_RATIOS), metavar='RATIO',
+                        help='distinct labels per vertex, in (0, 1]; 1: no aliasing '
+                             f'({" ".join(map(str, LABEL_RATIOS))})')
     parser.add_argument('--ns', type=NS_ARG, nargs='+', action=Distinct, default=list(ns),
                         help=f'gram lengths ({" ".join(map(str, ns))})')
 
