@@ -63,7 +63,7 @@ def _refused(capsys, argv) -> str:
     ('not JSON', 'not json {', 'malformed JSON'),
     ('no kind', json.dumps({'nodes': [{'id': 0, 'label': 'A'}, {'id': 1, 'label': 'B'}],
                             'edges': [{'source': 0, 'target': 1}],
-                            'recordings': {'0': [[1.0]], '1': [[2.0]]}}), 'expected "kind"'),
+                            'recordings': {'0': [[1.0]], '1': [[2.0]]}}), 'no "kind"'),
 ])
 def test_a_bad_environment_file_is_one_line_and_starts_nothing(tmp_path, capsys, monkeypatch,
                                                               what, content, needle):

@@ -319,6 +319,11 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
         k = nx.number_connected_components(G)
         raise InputError(f'{src}: the graph has {k} components; a traversal could not '
                          f'reach every place (it must be connected)')
+    if 'kind' not in meta or 'recordings' not in meta:     # a map, e.g. a ground truth
+        lacks = ' and '.join(f'"{k}"' for k in ('kind', 'recordings') if k not in meta)
+        raise InputError(f'{src}: no {lacks}: an environment file is a map JSON with a '
+                         f'"kind" and the "recordings" of every place (README, "File '
+                         f'formats"; topomap environment writes one)')
     kind = meta.get('kind')
     if not isinstance(kind, str):
         raise InputError(f'{src}: expected "kind" (a fingerprint kind such as '
