@@ -890,6 +890,20 @@ def test_draw_writes_the_picture_matched_to_the_true_places(tmp_path, capsys, mo
     assert code == 0 and seen[1]['matching'] is None and seen[1]['ground_truth'] is None
 
 
+def test_draw_warns_once_in_one_line_of_characters_the_font_cannot_draw(tmp_path, capsys):
+    # U+E000 (private use) is in no font: matplotlib warned per glyph and drawing pass,
+    # each a warning and its source line
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: '\ue000', 1: 'B'}, 'label')
+    m = tmp_path / 'm.json'
+    mapio.write_map_json(m, G)
+    code, out, err = run(['draw', m, '--out', tmp_path / 'm.png', '--title', '\ue000'], capsys)
+    assert code == 0
+    assert out == f'{tmp_path / "m.png"}: 2 vertices, 1 edges\n'
+    assert err == ('topomap: warning: the font has no glyph for 1 character(s) of the labels '
+                   'or title, drawn as boxes: \ue000 (U+E000)\n')
+
+
 @pytest.mark.parametrize('case, words', [
     ('no truth', '--true-places needs --truth'),
     ('fewer places', 'places.txt: 8 true places, but'),

@@ -29,7 +29,9 @@ import json
 import logging
 import math
 import os
+import re
 import sys
+import warnings
 from collections.abc import Hashable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -556,11 +558,29 @@ def _cmd_draw(args: argparse.Namespace) -> int:
     matching = (_true_matching(args.true_places, G, meta, truth, args.map)
                 if args.true_places else None)
     current = meta.get('current_place')
-    draw_map(G, out, current_place=current if current in G else None,
-             ground_truth=truth, matching=matching, title=args.title, seed=args.seed)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        draw_map(G, out, current_place=current if current in G else None,
+                 ground_truth=truth, matching=matching, title=args.title, seed=args.seed)
+    # matplotlib warns once per missing glyph and drawing pass, two lines each
+    missing = set()
+    for w in caught:
+        glyph = _MISSING_GLYPH.match(str(w.message))
+        if glyph:
+            missing.add(chr(int(glyph.group(1))))
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if missing:
+        chars = ', '.join(f'{c} (U+{ord(c):04X})' for c in sorted(missing))
+        _warn(f'the font has no glyph for {len(missing)} character(s) of the labels or '
+              f'title, drawn as boxes: {chars}')
     matched = f', {len(matching)} of its vertices matched to places' if matching else ''
     print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges{matched}')
     return EXIT_OK
+
+
+#: matplotlib's warning for a character its font cannot draw
+_MISSING_GLYPH = re.compile(r'Glyph (\d+) .*missing from font')
 
 
 def _walk_break(places: Sequence[Hashable], truth: Any) -> int | None:
