@@ -462,6 +462,34 @@ def test_induce_pf_kind_reads_rows_their_length_does_not_name(tmp_path, capsys):
     assert_one_line_error(code, err, '--kind names the kind of --fingerprints rows')
 
 
+def test_induce_pf_kind_vector_reads_rows_of_a_known_length_as_plain_vectors(tmp_path, capsys):
+    # 1-D readings in millimetres: by their length sonar radii, refused beyond 100 m, and
+    # --kind had no name for plain vectors
+    from topomap_ros.core.particle_filter import VectorSpace, induce_pf
+    X = np.array([[1500.0], [3200.0], [1510.0], [3190.0], [1490.0], [3210.0], [1500.0]])
+    path = tmp_path / 'mm.json'
+    path.write_text(json.dumps({'fingerprints': X.tolist()}))
+    out = tmp_path / 'm.json'
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 1, '--sigma-l', 20,
+                        '--out', out], capsys)
+    assert_one_line_error(code, err, 'read as sonar_radius', '--kind vector reads them as '
+                          'plain vectors')
+    want = induce_pf(X, 1, seed=0, space=VectorSpace(1), sigma_l=20.0)
+    for kind in ('vector', 'vector_1'):     # vector_1: what the map's "kind" says
+        code, _, err = run(['induce', '--fingerprints', path, '--n', 1, '--sigma-l', 20,
+                            '--seed', 0, '--kind', kind, '--out', out], capsys)
+        assert code == 0, err
+        M, meta = mapio.read_map_json(out)
+        assert meta['kind'] == 'vector_1' and M.number_of_nodes() == 2
+        assert meta['assignment'] == [int(a) for a in want.assignment] == [0, 1, 0, 1, 0, 1, 0]
+    for kind, needle in (('vector_2', 'rows of length D = 1, but --kind vector_2 rows have '
+                                      'length 2'),
+                         ('vectors', "or 'vector' (plain vectors)")):
+        code, _, err = run(['induce', '--fingerprints', path, '--n', 1, '--kind', kind,
+                            '--out', tmp_path / 'bad.json'], capsys)
+        assert_one_line_error(code, err, needle)
+
+
 def test_induce_pf_parameters_are_used_and_stored(tmp_path, capsys):
     rng = np.random.default_rng(1)
     walk = [0, 1, 2, 1, 0, 1, 2, 1, 0, 1, 2, 1, 0]

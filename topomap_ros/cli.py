@@ -106,7 +106,8 @@ inputs:
                         sonar_radius+rgb_chroma_5x5x5)
                other D  plain vectors (max-abs distance, scale 1: --sigma-l is
                         in the vectors' own units, e.g. 20 for a within-place
-                        spread of 20 mm in millimetres)
+                        spread of 20 mm in millimetres); --kind vector reads rows
+                        of any D so (vector_D, as a map's "kind" names them)
 """
 
 
@@ -259,19 +260,23 @@ def _fingerprint_space(path: str, fingerprints: np.ndarray, kind: str | None = N
     """The space the filter reads ``fingerprints`` in (``kind``, else by D), checked; errors
     name ``path``."""
     from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
-    from topomap_ros.core.particle_filter import default_space  # noqa: PLC0415
+    from topomap_ros.core.particle_filter import VectorSpace, default_space  # noqa: PLC0415
     dim = fingerprints.shape[1]
+    vector = _VECTOR_KIND.fullmatch(kind or '')
     if kind is None:
         space, how = default_space(dim), f'rows of length D = {dim} are read as'
     else:
-        space, how = FingerprintSpace.from_kind_label(kind), 'rows read as --kind'
+        space, how = (VectorSpace(int(vector.group(1) or dim)) if vector else
+                      FingerprintSpace.from_kind_label(kind)), 'rows read as --kind'
         if space.dim != dim:
             raise InputError(f'{path}: rows of length D = {dim}, but --kind {space.kind} '
                              f'rows have length {space.dim}')
     try:
         space.validate(fingerprints)
     except InputError as exc:
-        raise InputError(f'{path}: {how} {space.kind} (see topomap induce --help): '
+        hint = ('; --kind vector reads them as plain vectors'
+                if kind is None and not isinstance(space, VectorSpace) else '')
+        raise InputError(f'{path}: {how} {space.kind} (see topomap induce --help{hint}): '
                          f'{exc}') from None
     return space
 
@@ -708,13 +713,22 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- parser
 
+#: --kind of plain vectors: of any length D, or of the D a map's "kind" names (vector_D)
+_VECTOR_KIND = re.compile(r'vector(?:_([1-9][0-9]{0,8}))?')
+
+
 def _kind_arg(text: str) -> str:
     """A fingerprint kind name (argparse type): its one spelling, or a one-line error."""
     from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
+    if _VECTOR_KIND.fullmatch(text):
+        return text
     try:
         return FingerprintSpace.from_kind_label(text).kind
     except InputError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+        text = str(exc)
+        if text.startswith('unknown fingerprint kind'):
+            text += ", or 'vector' (plain vectors)"
+        raise argparse.ArgumentTypeError(text) from None
 
 
 _TRUE_PLACES_HELP = ("true place of each of the map's assigned steps (one node id per line, "
@@ -746,7 +760,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--kind', type=_kind_arg, metavar='KIND',
                    help='kind of the --fingerprints rows, when their length does not say it '
                         '(rgb_chroma_5x5x5: 125 values, as rgb_hist_5x5x5); any fingerprint '
-                        'kind, e.g. sonar_radius+rgb_chroma_5x5x5')
+                        'kind, e.g. sonar_radius+rgb_chroma_5x5x5, or vector: plain vectors')
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
                    help='sls (default for --grams/--history), exact, or pf (default and '
