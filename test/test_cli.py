@@ -744,6 +744,19 @@ def test_isomorphic_compares_discrete_labels_by_text_and_fingerprints_by_value(t
     assert run(['isomorphic', a, b, '--atol', 0.1], capsys)[0] == 0
 
 
+def test_isomorphic_warns_that_fingerprint_and_discrete_labels_never_match(tmp_path, capsys):
+    # a filter's map against the ground truth: "not isomorphic" whatever the structure
+    a, b = tmp_path / 'pf.json', tmp_path / 'truth.json'
+    mapio.write_map_json(a, labelled([(0, 1)], {0: np.array([1.0]), 1: np.array([2.0])}))
+    mapio.write_map_json(b, labelled([(0, 1)], {0: 'A', 1: 'B'}))
+    warning = (f'topomap: warning: {a} has fingerprint labels and {b} discrete ones, which '
+               f'are never equal (topomap evaluate compares the structure alone)\n')
+    assert run(['isomorphic', a, b], capsys) == (1, 'not isomorphic\n', warning)
+    assert run(['isomorphic', b, a], capsys) == (1, 'not isomorphic\n', warning)
+    assert run(['isomorphic', a, a], capsys) == (0, 'isomorphic\n', '')
+    assert run(['isomorphic', b, b], capsys) == (0, 'isomorphic\n', '')
+
+
 def test_grams_count_leaves_the_int_digit_limit_as_it_was(tmp_path, capsys):
     # was: set to unlimited for the rest of the process (later JSON readers took
     # 5000-digit integers)

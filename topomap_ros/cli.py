@@ -437,10 +437,21 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _label_sort(G: Any) -> str | None:
+    """'fingerprint' or 'discrete' if every label of ``G`` is one, else None (none, mixed)."""
+    sorts = {isinstance(lab, np.ndarray) for _, lab in G.nodes(data='label')}
+    return None if len(sorts) != 1 else 'fingerprint' if sorts == {True} else 'discrete'
+
+
 def _cmd_isomorphic(args: argparse.Namespace) -> int:
     from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
     G1, G2 = (_with_text_labels(_read_map(path)) for path in (args.a, args.b))
     same = is_label_isomorphic(G1, G2, atol=args.atol)
+    sorts = [_label_sort(G1), _label_sort(G2)]
+    if set(sorts) == {'fingerprint', 'discrete'}:    # e.g. a filter's map and the truth
+        pf, discrete = (args.a, args.b) if sorts[0] == 'fingerprint' else (args.b, args.a)
+        _warn(f'{pf} has fingerprint labels and {discrete} discrete ones, which are never '
+              f'equal (topomap evaluate compares the structure alone)')
     print('isomorphic' if same else 'not isomorphic')
     return EXIT_OK if same else EXIT_FAILURE
 
