@@ -614,3 +614,20 @@ def test_induce_help_says_up_front_that_a_graphml_out_is_written_as_graphml(caps
     code, out, _ = run(['induce', '--help'], capsys)
     assert code == 0
     assert 'GraphML for an --out ending in .graphml' in ' '.join(out.split('options:')[0].split())
+
+
+@pytest.mark.parametrize('content, words', [
+    # a map (pretty-printed map JSON): its lines were read as n-grams of 1 and 5 labels
+    ('{\n "nodes": [{"id": 0, "label": "A"}],\n "edges": []\n}\n',
+     ['line 2 has 5 labels', 'it looks like a JSON map: topomap grams --graph']),
+    # a JSON history: one "n-gram" of all its labels, commas and quotes included
+    ('["A", "B", "A"]', ['the n-grams have length 3, but --n is 1',
+                         'it looks like a JSON list: a label history is --history']),
+])
+def test_induce_grams_given_a_json_file_says_which_option_reads_it(tmp_path, capsys, content,
+                                                                     words):
+    path = tmp_path / 'g.json'
+    path.write_text(content)
+    code, _, err = run(['induce', '--grams', path, '--n', 1, '--out', tmp_path / 'm.json'],
+                       capsys)
+    assert_one_line_error(code, err, *words)

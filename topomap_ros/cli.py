@@ -294,6 +294,22 @@ def _write_map(path: Path, G: Any, n: int, assignment: Sequence[Any] | None,
         mapio.write_map_json(path, G, n=n, assignment=assignment, extra=extra)
 
 
+def _json_grams_hint(path: str) -> str:
+    """Why a --grams file that starts as JSON does not read as n-grams, or ''."""
+    try:
+        with open(path, 'rb') as f:
+            head = f.read(4096).lstrip(b'\xef\xbb\xbf \t\r\n')[:1]
+    except OSError:
+        return ''
+    if head == b'{':
+        return (' (it looks like a JSON map: topomap grams --graph lists its n-grams; '
+                '--grams takes a text file of one n-gram per line)')
+    if head == b'[':
+        return (' (it looks like a JSON list: a label history is --history; --grams takes '
+                'a text file of one n-gram per line)')
+    return ''
+
+
 # --------------------------------------------------------------------------- commands
 
 def _cmd_induce(args: argparse.Namespace) -> int:
@@ -323,9 +339,13 @@ def _cmd_induce(args: argparse.Namespace) -> int:
 
     history: list[str] | None = None
     if source == 'grams':
-        gamma, n_file = mapio.read_grams_file(args.grams)
-        if n_file != n:
-            raise InputError(f'{args.grams}: the n-grams have length {n_file}, but --n is {n}')
+        try:
+            gamma, n_file = mapio.read_grams_file(args.grams)
+            if n_file != n:
+                raise InputError(f'{args.grams}: the n-grams have length {n_file}, but --n '
+                                 f'is {n}')
+        except InputError as exc:
+            raise InputError(f'{exc}{_json_grams_hint(args.grams)}') from None
     elif source == 'history':
         history = mapio.read_history_file(args.history)
         if len(history) < n:
