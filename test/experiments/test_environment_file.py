@@ -259,6 +259,16 @@ def test_a_bad_environment_file_is_one_line_and_exit_2(capsys, tmp_path, no_work
     assert not (tmp_path / 'out').exists()
 
 
+def test_a_graphml_environment_file_is_refused_by_its_name(capsys, tmp_path, no_work):
+    # was: "malformed JSON at line 1 column 1", though every map reader takes GraphML
+    from topomap_ros.core import mapio
+    env = tmp_path / 'env.graphml'
+    mapio.write_graphml(env, mapio.read_map_json(_write(tmp_path, _ring()))[0])
+    code, _, err = _cli(capsys, tmp_path, 'fig7', env)
+    assert_one_line_error(code, err, 'env.graphml: an environment file is map JSON with '
+                          '"kind" and "recordings", which GraphML does not hold')
+
+
 def test_missing_environment_file(capsys, tmp_path, no_work):
     code, _, err = _cli(capsys, tmp_path, 'fig10', tmp_path / 'none.json')
     assert_one_line_error(code, err, 'none.json')

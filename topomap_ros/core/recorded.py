@@ -286,7 +286,7 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
     Raises
     ------
     InputError
-        With a one-line message naming the file: anything
+        With a one-line message naming the file: a ``.graphml`` name; anything
         :func:`~topomap_ros.core.mapio.read_map_json` refuses; a node id that is not an
         integer or string, or two with the same text; a graph with fewer than two
         places, a self-loop or more than one component; a missing or unknown
@@ -297,6 +297,9 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
     """
     from topomap_ros.core import mapio  # noqa: PLC0415
     src = str(path)
+    if src.lower().endswith('.graphml'):      # which every map reader but this one takes
+        raise InputError(f'{src}: an environment file is map JSON with "kind" and '
+                         f'"recordings", which GraphML does not hold')
     G, meta = mapio.read_map_json(path)
     for v in G:
         if isinstance(v, bool) or not isinstance(v, (int, str)):
