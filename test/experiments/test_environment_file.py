@@ -206,7 +206,8 @@ def test_string_place_ids_and_plain_vectors(capsys, tmp_path):
                           '--length', '15')
     assert code == 0, err
     assert {r['kind'] for r in _rows(tmp_path / 'out' / 'pf-tradeoff.csv')} == {'vector_2'}
-    assert 'grams' not in out.splitlines()[-1]       # no labels: no gram share
+    assert 'local search' in out.splitlines()[-2]
+    assert 'grams' not in out.splitlines()[-2]       # no labels: no gram share
     code, _, err = _cli(capsys, tmp_path, 'pf-tradeoff', env, '--kinds', 'discrete')
     assert_one_line_error(code, err, 'env.json', 'discrete labels')
 

@@ -46,6 +46,8 @@ def test_figure_experiments_write_rows_and_plot(module, name, tmp_path, capsys):
     assert len({r['seed'] for r in rows}) == 3
     out = capsys.readouterr().out
     assert f'{name}: isomorphic' in out and 'oracle' in out
+    # before: only fig3, fig4, fig5 and fig9 said where they wrote
+    assert out.splitlines()[-1] == f'wrote {tmp_path / f"{name}.csv"}, {tmp_path / f"{name}.png"}'
 
 
 def test_a_map_with_too_many_walks_loses_its_hausdorff_distance_not_the_run(tmp_path, capsys):
@@ -81,7 +83,10 @@ def test_ablations_one_row_per_variant_and_traversal(tmp_path, capsys):
     assert (tmp_path / 'pf-ablations.png').stat().st_size > 0
     # the same traversals for every variant
     assert len({r['seed'] for r in rows}) == 2
-    assert 'discrete: isomorphic' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'discrete: isomorphic' in out
+    assert out.splitlines()[-1] == (f'wrote {tmp_path / "pf-ablations.csv"}, '
+                                    f'{tmp_path / "pf-ablations.png"}')
 
 
 def test_tradeoff_scores_truth_and_candidates(tmp_path, capsys):
@@ -99,7 +104,11 @@ def test_tradeoff_scores_truth_and_candidates(tmp_path, capsys):
         assert int(r['n_vertices']) == int(truth[r['kind']]['n_vertices']) - 1
     assert (tmp_path / 'pf-tradeoff_summary.csv').stat().st_size > 0
     assert (tmp_path / 'pf-tradeoff.png').stat().st_size > 0
-    assert 'local search from the truth' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'local search from the truth' in out
+    assert out.splitlines()[-1] == 'wrote ' + ', '.join(
+        str(tmp_path / f) for f in ('pf-tradeoff.csv', 'pf-tradeoff_summary.csv',
+                                    'pf-tradeoff.png'))
 
 
 def test_candidates_are_valid_assignments():

@@ -443,7 +443,8 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
         kind, title = env.kind, f'{name} protocol, {env.kind}'
         unit = ' [m]' if kind == 'sonar_radius' else ''     # radii; others have no unit
     check_gram_length(args.length, args.n, environment=env)
-    out = _runner.prepare(args, (f'{name}.csv', f'{name}.png'))
+    outputs = (f'{name}.csv', f'{name}.png')
+    out = _runner.prepare(args, outputs)
     params = pf_params(args)
     tasks = [(kind, s, args.length, args.n, params, kind, env)
              for s in seeds(args.seed, args.traversals)]
@@ -455,4 +456,5 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
                           summarise(rows))
     logging.getLogger(__name__).info(line)
     print(line)  # noqa: T201 (experiment runner output, not core)
+    _runner.print_written(out, outputs)
     return 0

@@ -98,6 +98,11 @@ def prepare(args: argparse.Namespace, outputs: Sequence[str] = ()) -> Path:
     return out
 
 
+def print_written(out: Path, outputs: Sequence[str]) -> None:
+    """Say where the experiment wrote its files (the ``outputs`` of :func:`prepare`)."""
+    print('wrote ' + ', '.join(str(out / name) for name in outputs))  # noqa: T201
+
+
 @contextlib.contextmanager
 def _backend(name: str, n_jobs: int) -> Iterator[None]:
     if name == 'dask':

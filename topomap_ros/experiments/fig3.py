@@ -441,7 +441,8 @@ def run(args: argparse.Namespace) -> int:
     _check_args(args)
     tasks = _tasks(args)
     check_gram_listing([(t[0], t[1], t[2], t[4]) for t in tasks], args.ns)
-    out = _runner.prepare(args, ('fig3.csv', 'fig3_summary.csv', 'fig3.png'))
+    outputs = ('fig3.csv', 'fig3_summary.csv', 'fig3.png')
+    out = _runner.prepare(args, outputs)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig3', progress=not args.no_progress)
     _runner.write_csv(out / 'fig3.csv', rows)
@@ -449,5 +450,5 @@ def run(args: argparse.Namespace) -> int:
     _runner.write_csv(out / 'fig3_summary.csv', summary)
     plot(summary, out / 'fig3.png')
     print(_format_summary(summary))
-    print(f'wrote {out / "fig3.csv"}, {out / "fig3_summary.csv"}, {out / "fig3.png"}')
+    _runner.print_written(out, outputs)
     return 0

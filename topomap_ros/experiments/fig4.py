@@ -174,7 +174,8 @@ def run(args: argparse.Namespace) -> int:
              for size in sizes for d in args.densities
              for ratio in args.label_ratios for i in range(per) for n in args.ns]
     check_gram_listing([(t[0], t[1], t[2], t[4]) for t in tasks], args.ns)
-    out = _runner.prepare(args, ('fig4.csv', 'fig4.png'))
+    outputs = ('fig4.csv', 'fig4.png')
+    out = _runner.prepare(args, outputs)
     rows = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                 desc='fig4', progress=not args.no_progress)
     _runner.write_csv(out / 'fig4.csv', rows)
@@ -190,5 +191,5 @@ def run(args: argparse.Namespace) -> int:
               f'{(np.mean(found) if found else float("nan")):10.2f} '
               f'{100 * (len(rs) - len(found)) / len(rs):6.1f} '
               f'{np.mean([r["seconds"] for r in rs]):7.2f}')
-    print(f'wrote {out / "fig4.csv"}, {out / "fig4.png"}')
+    _runner.print_written(out, outputs)
     return 0

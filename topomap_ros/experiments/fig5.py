@@ -127,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
     tasks = [(size, d, ratio, i, graph_seed(args.seed, size, d, ratio, i), ns)
              for size in sizes for d in args.densities for ratio in args.label_ratios
              for i in range(per)]
-    out = _runner.prepare(args, ('fig5.csv', 'fig5_summary.csv', 'fig5.png'))
+    outputs = ('fig5.csv', 'fig5_summary.csv', 'fig5.png')
+    out = _runner.prepare(args, outputs)
     chunks = _runner.run_parallel(_task, tasks, n_jobs=args.jobs, backend=args.backend,
                                   desc='fig5', progress=not args.no_progress)
     rows = [r for chunk in chunks for r in chunk]
@@ -143,5 +144,5 @@ def run(args: argparse.Namespace) -> int:
     for (d, size, ratio), vals in table.items():
         print(f'{d:8} {size:>4} {ratio:>5.2f} ' + ' '.join(f'{vals.get(n, float("nan")):10.4g}'
                                                          for n in ns))
-    print(f'wrote {out / "fig5.csv"}, {out / "fig5_summary.csv"}, {out / "fig5.png"}')
+    _runner.print_written(out, outputs)
     return 0

@@ -160,7 +160,8 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib  # noqa: PLC0415
     if args.cmap not in matplotlib.colormaps:   # else plot() fails after the work
         raise InputError(f'--cmap {args.cmap!r} is not a matplotlib colour map')
-    out = _runner.prepare(args, ('fig9.csv', 'fig9_summary.csv', 'fig9.png'))
+    outputs = ('fig9.csv', 'fig9_summary.csv', 'fig9.png')
+    out = _runner.prepare(args, outputs)
     kinds = [channels_kind(args.channel_bins), histogram_kind(args.bins)]
     compensate = not args.no_compensation
     tasks = [(k, c) for c in (True, False) for k in kinds]
@@ -205,5 +206,5 @@ def run(args: argparse.Namespace) -> int:
             b = others[np.argmin(M[a, others])]
             pairs.append(f'{p}->{ids[b]} ({M[a, b] / M[a, a]:.1f}x)')
         print(f'nearest other place, {k} (mean distance / within-place): ' + ', '.join(pairs))
-    print(f'wrote {out / "fig9.csv"}, {out / "fig9_summary.csv"}, {out / "fig9.png"}')
+    _runner.print_written(out, outputs)
     return 0

@@ -221,7 +221,8 @@ def run(args: argparse.Namespace) -> int:
     # each variant has its own n (there is no --n)
     _pf_common.check_gram_length(args.length, max(VARIANTS[name][1] for name in variants),
                                  environment=env)
-    out = _runner.prepare(args, ('pf-ablations.csv', 'pf-ablations.png'))
+    outputs = ('pf-ablations.csv', 'pf-ablations.png')
+    out = _runner.prepare(args, outputs)
     traversal_seeds = _pf_common.seeds(args.seed, args.traversals)
     tasks = []
     for name, kind in variants.items():
@@ -245,4 +246,5 @@ def run(args: argparse.Namespace) -> int:
             _label(name, variants[name], source.name if source else ''), s)
         _log.info(line)
         print(line)  # noqa: T201 (experiment output)
+    _runner.print_written(out, outputs)
     return 0

@@ -232,8 +232,8 @@ def run(args: argparse.Namespace) -> int:
     # needs every candidate's Hausdorff distance
     _pf_common.check_gram_length(args.length, args.n, headroom=SPLIT_HEADROOM,
                                  environment=env)
-    out = _runner.prepare(args, ('pf-tradeoff.csv', 'pf-tradeoff_summary.csv',
-                                        'pf-tradeoff.png'))
+    outputs = ('pf-tradeoff.csv', 'pf-tradeoff_summary.csv', 'pf-tradeoff.png')
+    out = _runner.prepare(args, outputs)
     tasks = [(kind, s, args.length, args.n, args.psi, args.sigma_l, args.paper_sigma_c,
               envs[kind])
              for kind in kinds for s in _pf_common.seeds(args.seed, args.traversals)]
@@ -274,4 +274,5 @@ def run(args: argparse.Namespace) -> int:
                              f'{args.n}-grams' if np.isfinite(share) else ''))
         _log.info(line)
         print(line)  # noqa: T201
+    _runner.print_written(out, outputs)
     return 0
