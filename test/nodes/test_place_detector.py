@@ -5,6 +5,7 @@ own rclpy Context with the nodes on one executor.
 """
 
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -630,6 +631,31 @@ def test_another_spelling_of_the_running_kind_is_no_change():
         assert det.kind == 'sonar'
         res = det.set_parameters([Parameter('kind', value='rgb_hist_5x5x5')])[0]
         assert not res.successful and 'read at start-up' in res.reason
+
+
+def test_a_kind_label_is_the_label_published_or_refused():
+    """A ``kind`` given as a label is the label the node publishes: one that ``bins`` or
+    ``colour_histogram`` contradict is refused with the reason (it published another
+    label, which a mapper of that kind drops), the chromaticity labels are accepted."""
+    with private_context() as ctx:
+        for kind, extra in (('rgb_hist_5x5x5', {'bins': 6}),
+                            ('rgb_hist_5x5x5', {'colour_histogram': 'chromaticity'}),
+                            ('sonar_radius+rgb_chroma_5x5x5', {})):
+            params = [Parameter(k, value=v) for k, v in {'kind': kind, **extra}.items()]
+            with pytest.raises(InputError, match=re.escape(f"kind {kind!r} is not the label")):
+                PlaceDetector(context=ctx, parameter_overrides=params)
+        for kind, extra, label in (
+                ('rgb_chroma_5x5x5', {'colour_histogram': 'chromaticity'}, 'rgb_chroma_5x5x5'),
+                ('sonar_radius+rgb_hist_6x6x6', {'bins': 6}, 'sonar_radius+rgb_hist_6x6x6')):
+            params = [Parameter(k, value=v) for k, v in {'kind': kind, **extra}.items()]
+            det = PlaceDetector(context=ctx, parameter_overrides=params)
+            assert det.label == label
+            det.destroy_node()
+    with node_in_private_context(PlaceDetector, kind='colour', bins=6) as det:
+        res = det.set_parameters([Parameter('kind', value='rgb_hist_5x5x5')])[0]
+        assert not res.successful and 'is not the label' in res.reason
+        assert det.set_parameters([Parameter('kind', value='rgb_hist_6x6x6')])[0].successful
+        assert det.label == 'rgb_hist_6x6x6'
 
 
 def test_bins_stay_fixed_while_live_parameters_apply(harness):

@@ -26,7 +26,9 @@ scans). For every visit it publishes ONE fingerprint on ``place_fingerprint``
 ``kind: both`` -> ``sonar_radius+rgb_hist_5x5x5`` (D = 126)
     Radius, then histogram.
 
-``bins`` other than 5 name the histogram ``rgb_hist_{bins}x{bins}x{bins}``. With
+``bins`` other than 5 name the histogram ``rgb_hist_{bins}x{bins}x{bins}``. ``kind`` may
+also be the label published (``rgb_hist_6x6x6`` with ``bins: 6``); a label that ``bins``
+or ``colour_histogram`` contradict is refused. With
 ``colour_histogram: chromaticity`` the histogram is that of the chromaticities
 ``(R, G, B) / (R + G + B)`` of the panorama as it is
 (:func:`topomap_ros.core.fingerprints.chromaticity_histogram`, not moved by the camera's
@@ -123,6 +125,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import re
 from collections import deque
 
 import numpy as np
@@ -148,7 +151,10 @@ __all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
-_LABEL_TO_KIND = {v: k for k, v in KINDS.items()}
+#: A ``kind`` given as a label: sonar_radius, rgb_hist_NxNxN, rgb_chroma_NxNxN, fused.
+_KIND_LABEL = re.compile(r'(?P<sonar>sonar_radius)(?:\+(?P<hist>rgb_(?:hist|chroma)_'
+                         r'(?P<n>[0-9]+)x(?P=n)x(?P=n)))?|(?:rgb_(?:hist|chroma)_'
+                         r'(?P<m>[0-9]+)x(?P=m)x(?P=m))')
 #: Values of ``colour_histogram``: the RGB histogram or the chromaticity histogram.
 COLOUR_HISTOGRAMS = ('rgb', 'chromaticity')
 
@@ -245,9 +251,7 @@ class PlaceDetector(Node):
         prm = self._params
         self.kind = _kind_param(prm['kind'])
         self._chroma = prm['colour_histogram'] == 'chromaticity'
-        hist_kind = (chroma_kind if self._chroma else histogram_kind)(int(prm['bins']))
-        self._label = {'sonar': SONAR_KIND, 'colour': hist_kind,
-                       'both': SONAR_KIND + '+' + hist_kind}[self.kind]
+        self._label = _label(prm)
         self.diag = DiagnosticsReporter(self, task='place detection')
         self.diag.set_value('kind', self._label)
         self.detector = gvg.PlaceVisitDetector(enter_after=int(prm['enter_after']),
@@ -301,6 +305,12 @@ class PlaceDetector(Node):
             _kind_param(prm['kind'])
         except InputError as err:
             return str(err)
+        if prm['kind'] not in KINDS and prm['kind'] != 'color' and \
+                prm['colour_histogram'] in COLOUR_HISTOGRAMS and _label(prm) != prm['kind']:
+            # else it would publish another label, which a mapper of that kind drops
+            return (f'kind {prm["kind"]!r} is not the label of bins {prm["bins"]} and '
+                    f'colour_histogram {prm["colour_histogram"]} ({_label(prm)}); set '
+                    f'those to fit, or kind to sonar, colour or both')
         if prm['colour_histogram'] not in COLOUR_HISTOGRAMS:
             return (f'colour_histogram must be rgb or chromaticity, got '
                     f'{prm["colour_histogram"]!r}')
@@ -616,14 +626,28 @@ def _size_text(width: int, height: int) -> str:
 
 
 def _kind_param(value: str) -> str:
+    """``sonar``, ``colour`` or ``both`` for a ``kind`` value: one of these (``color``
+    too) or a label, of any bins and histogram (whether it fits them: :func:`_label`)."""
     if value in KINDS:
         return value
-    if value in _LABEL_TO_KIND:
-        return _LABEL_TO_KIND[value]
     if value == 'color':
         return 'colour'
-    raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())}), '
-                     f'got {value!r}')
+    match = _KIND_LABEL.fullmatch(value) if isinstance(value, str) else None
+    if match is None:
+        raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())},'
+                         f' other bins or rgb_chroma_NxNxN), got {value!r}')
+    if match['sonar']:
+        return 'both' if match['hist'] else 'sonar'
+    return 'colour'
+
+
+def _label(prm: dict) -> str:
+    """The label the detector publishes with ``prm`` (``kind``, ``bins``,
+    ``colour_histogram``; ``kind`` valid)."""
+    hist = (chroma_kind if prm['colour_histogram'] == 'chromaticity' else
+            histogram_kind)(int(prm['bins']))
+    return {'sonar': SONAR_KIND, 'colour': hist,
+            'both': SONAR_KIND + '+' + hist}[_kind_param(prm['kind'])]
 
 
 def main(args=None) -> int:
