@@ -35,6 +35,7 @@ from topomap_ros.core.particle_filter import (  # noqa: E402
 from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from _nx_compat import node_link_graph  # noqa: E402
+from _ros_spin import node_in_private_context  # noqa: E402
 from topomap_ros.nodes.mapper import SCHEMA, Mapper, canonical_kind  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
@@ -1355,3 +1356,17 @@ def test_a_chromaticity_kind_is_taken_from_the_first_message(harness):
     data = h.wait_assignment(4)
     assert data['kind'] == 'rgb_chroma_5x5x5'
     assert canonical_kind('rgb_chroma_5x5x5') == 'rgb_chroma_5x5x5'
+
+
+def test_an_initial_map_with_text_ids_says_how_its_vertices_are_numbered(tmp_path, capfd):
+    """The filter numbers the vertices of a map whose ids are not integers 0..k-1 in the
+    file's node order; the node says so at start-up, naming each id, as the names do not
+    come back in the published or the saved map."""
+    path = tmp_path / 'named.json'
+    path.write_text(json.dumps({
+        'nodes': [{'id': 'kitchen', 'label': [1.0]}, {'id': 'hall', 'label': [2.0]}],
+        'edges': [{'source': 'kitchen', 'target': 'hall'}], 'kind': 'sonar_radius'}))
+    with node_in_private_context(Mapper, initial_map=str(path), n=1) as m:
+        assert sorted(m.map_json()['nodes'][i]['id'] for i in range(2)) == [0, 1]
+    err = capfd.readouterr().err
+    assert "node ids are not integers: vertex 0 is 'kitchen', 1 'hall'" in err

@@ -54,6 +54,9 @@ publishes after each update:
     histogram with a negative bin or not summing to 1); each cause is logged once as a
     warning.
 
+An ``initial_map`` whose node ids are not all integers has its vertices numbered 0..k-1
+in the file's node order; the node logs which id each is when the session starts.
+
 Services (std_srvs/Trigger): ``~/reset`` (forget the history and start again, from
 ``initial_map`` if set; fingerprints received but not processed yet are discarded),
 ``~/save_map`` (the current map, as published -- a map newer than the last published one
@@ -612,6 +615,8 @@ class Mapper(Node):
                         not 0 <= v < 2**31:
                     raise InputError(f'{path}: node id {v} does not fit current_place '
                                      f'(std_msgs/Int32); ids must be 0 .. 2**31 - 1')
+            if not quiet:
+                self._log_numbering(path, list(graph.nodes))
             if not kind:
                 kind = meta.get('kind') or ''
                 if not isinstance(kind, str):
@@ -641,6 +646,19 @@ class Mapper(Node):
                 raise
             raise InputError(f'{path}: {err}') from None
         return kind, graph, space, pf
+
+    def _log_numbering(self, path: str, ids: list[Any]) -> None:
+        """Say how the filter numbers an initial map whose ids are not distinct ints: in
+        the file's node order (the names are in no published or saved map)."""
+        ints = {v for v in ids if isinstance(v, int) and not isinstance(v, bool)}
+        if len(ints) == len(ids):
+            return
+        shown = ', '.join(f'{i} {"is " if i == 0 else ""}{v!r}'
+                          for i, v in enumerate(ids[:20]))
+        more = f', ... ({len(ids)} in all)' if len(ids) > 20 else ''
+        self.get_logger().info(
+            f'{path}: node ids are not integers: vertex {shown}{more} (the file\'s node '
+            f'order; current_place and the maps published and saved use these numbers)')
 
     def _install_session(self, kind: str | None, graph: nx.Graph | None,
                          space: FingerprintSpace | None, pf: ParticleFilter | None) -> None:
