@@ -1370,3 +1370,16 @@ def test_an_initial_map_with_text_ids_says_how_its_vertices_are_numbered(tmp_pat
         assert sorted(m.map_json()['nodes'][i]['id'] for i in range(2)) == [0, 1]
     err = capfd.readouterr().err
     assert "node ids are not integers: vertex 0 is 'kitchen', 1 'hall'" in err
+
+
+def test_save_map_names_the_files_it_wrote_in_full(harness, tmp_path, monkeypatch):
+    """A relative map_path (the default) is the node's working directory's: the answer
+    names the files as absolute paths, so the user can find them."""
+    monkeypatch.chdir(tmp_path)
+    h = harness(map_path='maps/m.json')
+    for x in _fingerprints(5, seed=3):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+    resp = h.call('save_map')
+    assert resp.success
+    assert resp.message == f'saved {tmp_path}/maps/m.json and {tmp_path}/maps/m.graphml'

@@ -1169,6 +1169,11 @@ class Mapper(Node):
     def save_map(self, path: str | Path | None = None) -> tuple[Path, Path]:
         """Write the current map as JSON and GraphML (same stem, ``.graphml``).
 
+        Returns
+        -------
+        tuple of Path
+            The JSON and the GraphML file written, as absolute paths.
+
         Raises
         ------
         InputError
@@ -1206,7 +1211,9 @@ class Mapper(Node):
             write_map_json(tmp_json, graph, n=data['n'], assignment=data['assignment'],
                            extra=extra)
             write_graphml(tmp_gml, graph)
-        return path, gml
+        # absolute: a relative map_path is the node's working directory's, which the
+        # caller of ~/save_map may not know
+        return path.absolute(), gml.absolute()
 
     def _srv_save(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
