@@ -117,3 +117,38 @@ def test_published_level_is_warn_for_new_problems_then_ok(ctx):
         ex.shutdown()
         node.destroy_node()
         listener.destroy_node()
+
+
+def test_the_nodes_report_their_counters_from_the_first_report():
+    """Before the first message a counter reads 0 rather than being missing, so a
+    monitor sees at once that, say, no scan has come."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from topomap_ros.nodes.mapper import Mapper  # noqa: PLC0415
+    from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: PLC0415
+    from topomap_ros.nodes.traversal import Traversal  # noqa: PLC0415
+    from _ros_spin import private_context  # noqa: PLC0415
+
+    def values(diag):
+        return {v.key: v.value for v in diag.status().values}
+
+    with private_context() as ctx:
+        cases = [
+            (Mapper, {}, '_diag', ('received', 'processed', 'dropped')),
+            (PlaceDetector, {'kind': 'both'}, 'diag',
+             ('scans_received', 'images_received', 'visits_detected',
+              'fingerprints_published')),
+            (Traversal, {}, 'diag', ('visits', 'scans_published', 'panoramas_published')),
+            (Traversal, {'mode': 'fingerprints'}, 'diag',
+             ('visits', 'fingerprints_published'))]
+        for cls, params, attr, keys in cases:
+            node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v)
+                                                         for k, v in params.items()])
+            try:
+                if cls is Mapper:
+                    node._publish_diagnostics()       # its values are set per report
+                got = values(getattr(node, attr))
+                assert all(got.get(k) == '0' for k in keys), (cls.__name__, got)
+            finally:
+                if cls is Mapper:
+                    node.shutdown()
+                node.destroy_node()

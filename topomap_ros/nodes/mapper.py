@@ -361,6 +361,7 @@ class Mapper(Node):
                                                  conv.map_qos())
         self._place_pub = self.create_publisher(Int32, 'current_place', conv.event_qos())
         self._diag = DiagnosticsReporter(self, task='topological mapping', period=0)
+        self._diag.count('received', 0)    # 0, not missing, before the first fingerprint
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(MARKER_PERIOD, self._publish_markers)

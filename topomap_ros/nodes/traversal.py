@@ -282,6 +282,7 @@ class Traversal(Node):
         prm = self._params
         self.diag = DiagnosticsReporter(self, task='traversal')
         self.diag.set_value('mode', prm['mode'])
+        self.diag.set_value('visits', 0)    # 0, not missing, before the first visit
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._own_pubs: dict[str, Any] = {}      # topic -> publisher (see _readers)
         self._incompatible: dict[str, int] = {}  # topic -> readers it cannot serve
@@ -303,7 +304,9 @@ class Traversal(Node):
             self._pub_scan = self._publisher(LaserScan, 'sonar/scan', sensor_qos)
             self._main_topic = 'sonar/scan'
             self._pace('sonar/scan', self._pub_scan, sensor_qos)
+            self.diag.count('scans_published', 0)
             if self._images is not None:     # an environment file has no panoramas
+                self.diag.count('panoramas_published', 0)
                 self._image_topic = ('camera/panorama/compressed'
                                      if prm['image_transport'] == 'compressed'
                                      else 'camera/panorama')
@@ -318,6 +321,7 @@ class Traversal(Node):
                                            conv.fingerprint_qos())
             self._main_topic = 'place_fingerprint'
             self._pace('place_fingerprint', self._pub_fp, conv.fingerprint_qos())
+            self.diag.count('fingerprints_published', 0)
             self._plan = self._paced(self._fingerprint_plan())
             period = 1.0 / prm['rate']
         else:
