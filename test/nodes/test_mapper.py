@@ -1383,3 +1383,18 @@ def test_save_map_names_the_files_it_wrote_in_full(harness, tmp_path, monkeypatc
     resp = h.call('save_map')
     assert resp.success
     assert resp.message == f'saved {tmp_path}/maps/m.json and {tmp_path}/maps/m.graphml'
+
+
+def test_after_a_reset_the_diagnostics_consistency_is_not_the_old_sessions(harness):
+    """The empty map a ~/reset latches has no consistency: /diagnostics says nan for
+    it, as after a reset to an initial map, not the last map's of the session gone."""
+    h = harness()
+    for x in _fingerprints(8, seed=5):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(8)
+    h.diag_after(lambda d: d.get('consistency') not in (None, 'nan'))
+    assert h.call('reset').success
+    assert h.spin_until(lambda: h.maps[-1]['nodes'] == [], 5.0)
+    empty = h.maps[-1]['update']
+    d = h.diag_after(lambda d: d.get('vertices') == '0')
+    assert d['consistency'] == 'nan' and d['consistency_update'] == str(empty)

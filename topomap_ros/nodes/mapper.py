@@ -35,7 +35,8 @@ publishes after each update:
 ``current_place`` (std_msgs/Int32)
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
-    Particles, vertices, ``consistency`` (the latest computed one) with
+    Particles, vertices, ``consistency`` (the latest computed one; nan once a reset
+    latched an empty map) with
     ``consistency_update`` (the ``"update"`` of the map it belongs to) and
     ``consistency_ms`` (its computation time; ``problem/consistency_unavailable``
     counts the maps whose distance cannot be computed, too many walks of n vertices,
@@ -1061,6 +1062,8 @@ class Mapper(Node):
         data = map_to_json(nx.Graph(), n=int(self.get_parameter('n').value), assignment=[],
                            extra=self._map_extra(-1, None, None, self._processed))
         self._send_map(data, nx.Graph(), -1)
+        # the latest map has none; the last one computed was of a session gone
+        self._cons_last = (self._updates, math.nan)
 
     def _send_map(self, data: dict[str, Any], graph: nx.Graph, current_place: int) -> None:
         """Publish ``data`` as the next update (and the current place, if any); the
