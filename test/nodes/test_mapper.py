@@ -1398,3 +1398,22 @@ def test_after_a_reset_the_diagnostics_consistency_is_not_the_old_sessions(harne
     empty = h.maps[-1]['update']
     d = h.diag_after(lambda d: d.get('vertices') == '0')
     assert d['consistency'] == 'nan' and d['consistency_update'] == str(empty)
+
+
+def test_a_leading_tilde_in_map_path_and_initial_map_is_the_home_folder(
+        harness, tmp_path, monkeypatch):
+    """``~/maps/m.json`` in a params file (no shell expands it) is the home folder's,
+    not a folder named ``~`` in the node's working directory."""
+    home, cwd = tmp_path / 'home', tmp_path / 'cwd'
+    cwd.mkdir()
+    monkeypatch.setenv('HOME', str(home))
+    monkeypatch.chdir(cwd)
+    h = harness(map_path='~/maps/m.json')
+    for x in _fingerprints(5, seed=3):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+    assert h.call('save_map').success
+    assert (home / 'maps' / 'm.json').is_file() and not (cwd / '~').exists()
+    h.close()
+    h2 = harness(initial_map='~/maps/m.json')
+    assert h2.spin_until(lambda: h2.maps and h2.maps[-1]['nodes'], 5.0)

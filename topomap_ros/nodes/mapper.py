@@ -242,6 +242,12 @@ def canonical_kind(kind: str) -> str:
     return FingerprintSpace.from_kind_label(KIND_ALIASES.get(kind, kind)).kind
 
 
+def _user_path(value: str) -> Path:
+    """A path parameter's file: a leading ``~`` is the home folder, as in a shell (no
+    shell expands it in a params file, and a folder named ``~`` would be made)."""
+    return Path(value).expanduser()
+
+
 def _finite_or_none(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
@@ -481,13 +487,13 @@ class Mapper(Node):
                 canonical_kind(value)
             except InputError as err:
                 return str(err)
-        if name == 'initial_map' and value and not Path(value).is_file():
+        if name == 'initial_map' and value and not _user_path(value).is_file():
             return f'initial_map {value!r} is not a file'
         if name == 'map_path' and (not value.strip() or
-                                   Path(value).suffix.lower() == '.graphml'):
+                                   _user_path(value).suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
                     f'got {value!r}')
-        if name == 'map_path' and (Path(value).is_dir() or value.endswith('/')):
+        if name == 'map_path' and (_user_path(value).is_dir() or value.endswith('/')):
             # refused now rather than at the first ~/save_map (or the shutdown save); a
             # folder not made yet ('maps/') would be written as a file without a suffix
             return f'map_path {value!r} is a folder; name the JSON file in it'
@@ -609,7 +615,7 @@ class Mapper(Node):
         path = self.get_parameter('initial_map').value if path is None else path
         graph = None
         if path:
-            graph, meta = read_map_json(path)
+            graph, meta = read_map_json(_user_path(path))
             for v in graph.nodes:
                 # the filter keeps int ids; current_place (Int32, -1: not known) would
                 # publish 2**31 as -2**31
@@ -1188,7 +1194,7 @@ class Mapper(Node):
         reason = self._check('map_path', raw)   # the parameter's rule, for any path
         if reason:
             raise InputError(reason)
-        path = Path(raw)
+        path = _user_path(raw)
         if path.parent.exists() and not path.parent.is_dir():
             raise InputError(f'map_path {raw!r}: {path.parent} is not a folder')
         with self._lock:
