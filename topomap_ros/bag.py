@@ -12,7 +12,8 @@ Synthesise a bag of a random Wean Hall traversal, without any ROS node running (
 paper's protocol: one database fingerprint per visited place)::
 
     python -m topomap_ros.bag synth --out walk_bag --length 100 --seed 1 \\
-        --kind sonar_radius [--storage sqlite3|mcap] [--period 0.25] [--start -1]
+        --kind sonar_radius [--storage sqlite3|mcap] [--period 0.25] [--start -1] \\
+        [--environment FILE]
 
 It writes ``/place_fingerprint`` (std_msgs/Float32MultiArray, kind in
 ``layout.dim[0].label``) and ``/traversal/true_place`` (std_msgs/Int32, the ground truth,
@@ -23,6 +24,15 @@ It writes ``/place_fingerprint`` (std_msgs/Float32MultiArray, kind in
 ``--seed`` an integer >= 0 (omitted: fresh entropy, as the other tools); ``--period``
 more than 1 µs (at least 1 ns with ``--no-true-place``: the bag's timestamps are
 nanoseconds) and short enough for the last visit to fit in them (year 2262).
+
+With ``--environment FILE`` the walk is on an environment file
+(:func:`topomap_ros.core.recorded.read_environment`) and the fingerprints are its
+recordings, of its kind: ``--kind`` may name that kind (any spelling), or be left out;
+another kind, a file of plain vectors and a file the reader refuses are one error line.
+``--start`` and ``/traversal/true_place`` number the places as the traversal node does
+(:func:`place_numbers`: the ids when they are all integers, else the index in the file's
+node order). The walk and the sampling are the traversal's fingerprints mode
+(:func:`fingerprint_walk`): a seed gives the same visits in the bag as live.
 
 Record live topics (any nodes running, e.g. a traversal and a place detector)::
 
@@ -57,7 +67,9 @@ interruption never leave a half-written bag at ``--out`` (nor the sibling).
 
 Python API
 ----------
-:func:`synth_bag`, :func:`read_bag`, :func:`bag_info`, :func:`record_bag`.
+:func:`synth_bag`, :func:`read_bag`, :func:`bag_info`, :func:`record_bag`; shared with the
+traversal node: :func:`place_numbers`, :func:`start_place`, :func:`check_file_kind`,
+:func:`fingerprint_walk`.
 """
 
 from __future__ import annotations
@@ -80,6 +92,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from collections.abc import Hashable
 from typing import Any, Iterator, Sequence
 
 import numpy as np
@@ -99,6 +112,10 @@ __all__ = [
     'TRUE_PLACE_TOPIC',
     'resolve_kind',
     'synth_bag',
+    'place_numbers',
+    'start_place',
+    'check_file_kind',
+    'fingerprint_walk',
     'read_bag',
     'bag_info',
     'record_bag',
@@ -280,10 +297,16 @@ def _period_ns(period: Any, length: int) -> int:
     return round(ns)
 
 
-def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
+def synth_bag(out: str | Path, *, length: int = 100, kind: str | None = None,
               seed=None, start: int | None = None, storage: str = 'sqlite3',
-              period: float = 0.25, true_place: bool = True) -> np.ndarray:
-    """Write a bag of a random Wean Hall traversal with database fingerprints.
+              period: float = 0.25, true_place: bool = True,
+              environment: str | Path | Any | None = None) -> np.ndarray:
+    """Write a bag of a random traversal (Wean Hall or an environment file) with recorded
+    fingerprints.
+
+    The walk and the fingerprints are the traversal node's in fingerprints mode
+    (:func:`fingerprint_walk`): a seed gives the same visits in the bag as on the live
+    topics.
 
     Parameters
     ----------
@@ -291,12 +314,14 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
         Bag directory to create (must not exist).
     length : int
         Number of place visits (>= 1).
-    kind : str
-        Fingerprint kind or alias (see :func:`resolve_kind`).
+    kind : str, optional
+        Fingerprint kind or alias (see :func:`resolve_kind`). None: ``sonar_radius`` in
+        Wean Hall, the file's kind with an ``environment`` (another kind is refused).
     seed : int >= 0, numpy.random.Generator or None
-        Seeds the walk and the database sampling; None draws fresh entropy.
+        Seeds the walk and the sampling; None draws fresh entropy.
     start : int, optional
-        Start place; random when ``None``.
+        Start place, numbered as ``/traversal/true_place`` numbers it
+        (:func:`place_numbers`); random when ``None``.
     storage : {'sqlite3', 'mcap'}
     period : float
         Seconds between visits: more than 1 µs (at least 1 ns without ``true_place``),
@@ -304,21 +329,24 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
         what lets the last visit fit in the bag's 64-bit nanosecond timestamps.
     true_place : bool
         Also write ``/traversal/true_place`` (1 µs before each fingerprint).
+    environment : path or RecordedEnvironment, optional
+        An environment file (:func:`~topomap_ros.core.recorded.read_environment`), or
+        one already read, to walk instead of the embedded Wean Hall database.
 
     Returns
     -------
     numpy.ndarray, shape (length, 2)
-        Rows ``(true place, index)``; the fingerprints are in the bag.
+        Rows ``(true place, index)``, the place numbered as in the bag; the fingerprints
+        are in the bag.
 
     Raises
     ------
     InputError
-        On a bad length, seed, period, kind, start place, storage, an existing ``out``
-        or one that cannot be written (one line; nothing is left at ``out``).
+        On a bad length, seed, period, kind, start place, storage, environment file (the
+        reader's message), an existing ``out`` or one that cannot be written (one line;
+        nothing is left at ``out``).
     """
     from rosbags.rosbag2 import Writer
-
-    from topomap_ros.core import wean_hall
 
     length = whole('length', length)
     if length > MAX_LENGTH:
@@ -330,23 +358,127 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str = 'sonar_radius',
     if period_ns < 1:
         raise InputError(f'period must be at least 1e-09 s: the bag\'s timestamps are '
                          f'nanoseconds, got {period!r}')
-    label = resolve_kind(kind)
+    env = _synth_environment(environment, kind)
+    label = env.kind
     plugin = _storage_plugin(storage)
     rng = make_rng(seed)
-    G = wean_hall.wean_graph()
+    numbers = place_numbers(env.graph.nodes)
     if start is not None:
-        start = whole('start', start, lo=0)
-        if start not in G:
-            raise InputError(f'start place {start} is not a Wean Hall place '
-                             f'(0..{len(G) - 1})')
+        start = start_place(env, whole('start', start, lo=0))
     ts = _typestore()
     with _staged_bag(out) as path:            # an unwritable out fails before the work
-        walk = _random_walk(G, length, start, rng)
-        fps = wean_hall.sample_fingerprints(walk, label, seed=rng)
+        walk, fps = fingerprint_walk(env, length, start, rng)
+        walk = [numbers[p] for p in walk]
         d = int(fps.shape[1])
         _write_synth(Writer(path, version=9, storage_plugin=plugin), ts, walk, fps, label, d,
                      period_ns, true_place)
     return np.column_stack([np.asarray(walk, dtype=np.int64), np.arange(len(walk))])
+
+
+def _synth_environment(environment, kind: str | None):
+    """The environment a bag is synthesised from, of the kind it is written in."""
+    from topomap_ros.core import wean_hall
+    from topomap_ros.core.recorded import RecordedEnvironment, read_environment
+
+    if environment is None:
+        return wean_hall.environment(resolve_kind('sonar_radius' if kind is None else kind))
+    if isinstance(environment, RecordedEnvironment):
+        env, path = environment, environment.name
+    else:
+        path = str(environment)
+        try:
+            env = read_environment(environment)
+        except InputError as err:             # it names the file
+            raise InputError(f'environment {err}') from None
+    check_file_kind(path, env, '' if kind is None else kind, unset='leave it out')
+    return env
+
+
+# ------------------------------------------------------- the traversal's walk, shared
+
+def place_numbers(places: Sequence[Hashable]) -> dict[Hashable, int]:
+    """Place -> its number on ``traversal/true_place`` and in ``start``.
+
+    Its id when every id is an integer one Int32 (and start's -1) can carry, as Wean
+    Hall's 0..10 are; else its index in ``places`` (the file's node order). The
+    traversal node and :func:`synth_bag` number places so.
+    """
+    places = list(places)
+    by_id = all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
+                for v in places)
+    return {v: (v if by_id else i) for i, v in enumerate(places)}
+
+
+def start_place(env: Any, start: int) -> Hashable:
+    """The place of ``env`` numbered ``start`` (:func:`place_numbers`).
+
+    Raises
+    ------
+    InputError
+        When no place has that number; the message lists the numbers.
+    """
+    numbers = place_numbers(env.graph.nodes)
+    by_number = {k: v for v, k in numbers.items()}
+    if start in by_number:
+        return by_number[start]
+    if all(k == v for v, k in numbers.items()):
+        shown = _numbers_text(sorted(by_number))
+        raise InputError(f'start {start} is not a place of {env.name}: {shown}, '
+                         f'or -1 = random')
+    raise InputError(f'start {start} is not a place of {env.name}: '
+                     f"0..{len(numbers) - 1}, its index in the file's node order "
+                     f'(its ids are not all integers), or -1 = random')
+
+
+def _numbers_text(numbers: list[int]) -> str:
+    """``0..10`` for a run of integers, else the first few of them."""
+    if numbers == list(range(numbers[0], numbers[-1] + 1)):
+        return f'{numbers[0]}..{numbers[-1]}'
+    return ', '.join(map(str, numbers[:5])) + (', ...' if len(numbers) > 5 else '')
+
+
+def check_file_kind(path: str, env: Any, kind: str = '', *, unset: str = "''") -> str:
+    """The fingerprint kind of ``place_fingerprint`` on an environment file: the file's.
+
+    ``kind`` '' is the file's; another spelling of it is accepted. ``unset`` says how
+    to leave the kind out, in the message.
+
+    Raises
+    ------
+    InputError
+        One line: a file of plain vectors, or a ``kind`` other than the file's.
+    """
+    from topomap_ros.core.fingerprints import FingerprintSpace
+
+    try:
+        FingerprintSpace.from_kind_label(env.kind)
+    except InputError:
+        raise InputError(f'environment {path} records plain vectors ({env.kind}); '
+                         f'place_fingerprint carries fingerprint kinds only '
+                         f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
+                         f'rgb_chroma_NxNxN, joined by +)') from None
+    if kind and FingerprintSpace(resolve_kind(kind)).kind != env.kind:
+        raise InputError(f'kind {kind} contradicts environment {path}, which records '
+                         f"{env.kind}: set kind to {env.kind} or {unset} (the file's kind)")
+    return env.kind
+
+
+def fingerprint_walk(env: Any, length: int, start: Hashable | None,
+                     rng: np.random.Generator) -> tuple[list, np.ndarray]:
+    """The visits of a fingerprints-mode traversal: a random walk on ``env.graph`` and a
+    random recording per visit (``RecordedEnvironment.sample``), both drawn from ``rng``.
+
+    The traversal node and :func:`synth_bag` walk with it: one seed, one walk.
+
+    Returns
+    -------
+    walk : list
+        Place ids in visiting order.
+    fingerprints : numpy.ndarray
+        float64 array (length, D).
+    """
+    walk = _random_walk(env.graph, length, start, rng)
+    return walk, env.sample(walk, seed=rng)
 
 
 def _write_synth(writer, ts, walk, fps, label: str, d: int, period_ns: int,
@@ -803,18 +935,25 @@ def _parser() -> argparse.ArgumentParser:
         prog='python -m topomap_ros.bag',
         description='Synthesise, record and inspect rosbag2 bags of place fingerprints.')
     sub = p.add_subparsers(dest='command', required=True)
-    s = sub.add_parser('synth', help='write a bag of a random Wean Hall traversal (no ROS)')
+    s = sub.add_parser('synth', help='write a bag of a random Wean Hall traversal, or one of '
+                                     'an environment file (no ROS)')
     s.add_argument('--out', required=True, help='bag directory to create')
+    s.add_argument('--environment', default=None, metavar='FILE',
+                   help='an environment file (topomap environment; README "File formats") '
+                        'to walk instead of the embedded Wean Hall database')
     s.add_argument('--length', type=length_arg, default=100,
                    help=f'place visits, 1..{MAX_LENGTH} (default 100)')
     s.add_argument('--seed', type=seed_arg, default=None,
                    help='random seed, >= 0 (default: fresh entropy)')
-    s.add_argument('--kind', default='sonar_radius',
-                   help='sonar_radius | rgb_hist_5x5x5 | sonar_radius+rgb_hist_5x5x5 '
+    s.add_argument('--kind', default=None,
+                   help='sonar_radius (default) | rgb_hist_5x5x5 | sonar_radius+rgb_hist_5x5x5 '
                         '(aliases sonar, colour, both), or a chromaticity kind: '
-                        'rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5')
+                        'rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5; with '
+                        '--environment the file\'s kind (the default)')
     s.add_argument('--start', type=int_arg(lambda v: v >= -1, 'an integer >= -1'),
-                   default=-1, help='start place (-1 random)')
+                   default=-1, help='start place (-1 random); of an environment file its id, '
+                                    'or its index in the node order if the ids are not all '
+                                    'integers')
     s.add_argument('--storage', choices=STORAGES, default='sqlite3')
     s.add_argument('--period', type=positive_arg, default=0.25,
                    help='seconds between visits, > 1e-6 (default 0.25)')
@@ -837,7 +976,8 @@ def _parser() -> argparse.ArgumentParser:
 #: What each command imports on its way (the slow imports), by main() up front.
 _COMMAND_MODULES = {
     'synth': ('rosbags.rosbag2', 'rosbags.typesys', 'topomap_ros.core.fingerprints',
-              'topomap_ros.core.wean_hall', 'topomap_ros.core.environments'),
+              'topomap_ros.core.wean_hall', 'topomap_ros.core.environments',
+              'topomap_ros.core.recorded', 'topomap_ros.core.mapio'),
     'record': ('rosbags.rosbag2', 'rosbags.typesys', 'rclpy', 'rclpy.executors',
                'rclpy.signals', 'rclpy.qos', 'topomap_ros.nodes._main',
                'topomap_ros.nodes.conversions'),
@@ -885,10 +1025,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     if args.command == 'synth':
         start = None if args.start < 0 else args.start
+        env = _synth_environment(args.environment, args.kind)   # read once, checked
         walk = synth_bag(args.out, length=args.length, kind=args.kind, seed=args.seed,
                          start=start, storage=args.storage, period=args.period,
-                         true_place=not args.no_true_place)
-        print(f'wrote {len(walk)} fingerprints ({resolve_kind(args.kind)}) to {args.out}')
+                         true_place=not args.no_true_place, environment=env)
+        print(f'wrote {len(walk)} fingerprints ({env.kind}) to {args.out}')
     elif args.command == 'record':
         counts = record_bag(args.out, args.topics, duration=args.duration,
                             count=args.count, storage=args.storage, drain=args.drain,

@@ -781,7 +781,7 @@ def test_synth_api_refuses_bad_numbers_before_writing(tmp_path):
                          ({'period': 'x'}, 'period'), ({'period': 1e-6}, 'period'),
                          ({'length': 2.7}, 'length'), ({'length': True}, 'length'),
                          ({'length': 10**7}, 'length'), ({'start': 3.0}, 'start'),
-                         ({'start': -1}, 'start'), ({'kind': None}, 'kind')]:
+                         ({'start': -1}, 'start'), ({'kind': 3}, 'kind')]:
         with pytest.raises(InputError, match=word):
             bag.synth_bag(out, length=kwargs.pop('length', 3), **kwargs)
     assert _left_behind(tmp_path) == []

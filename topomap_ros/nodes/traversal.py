@@ -74,7 +74,8 @@ says so, a warning for a fused kind, whose colour part is not simulated. A file 
 sonar radii is refused in sensors mode, and so is a radius the ring cannot show (at or
 below 0.05 m, or at 0.9 x ``range_max`` or beyond). A file the node cannot read, or one
 that does not suit the mode, is one error line at start-up (exit 2). Bag mode does not
-read it.
+read it; ``python -m topomap_ros.bag synth --environment FILE`` writes a bag of the walk
+fingerprints mode would publish with the same seed.
 
 With ``wait_for_subscribers`` (default) nothing is published until the main output
 (``sonar/scan`` in sensors mode, ``place_fingerprint`` in fingerprints mode; in bag mode
@@ -129,7 +130,7 @@ import os
 import time
 from dataclasses import dataclass
 from collections import Counter
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable
 from typing import Any, Iterator
 
 import numpy as np
@@ -147,6 +148,8 @@ from sensor_msgs.msg import CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray, Int32
 
 from topomap_ros._cli_util import MAX_LENGTH, MAX_RATE, MIN_RATE, rcl_text
+from topomap_ros.bag import (check_file_kind, fingerprint_walk, place_numbers,
+                              start_place)
 from topomap_ros.core import gvg, wean_hall
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import FingerprintSpace
@@ -342,8 +345,9 @@ class Traversal(Node):
     def _environment(self, prm: dict) -> RecordedEnvironment:
         """The environment to walk, checked against the parameters (InputError if not).
 
-        Sets the place numbering (``_number``: place -> its Int32, ``_by_number``) and, in sensors
-        mode, the sonar radii (``_sonar``) and panoramas (``_images``, None for a file).
+        Sets the place numbering (``_number``: place -> its Int32), the start place
+        (``_start``, None = random) and, in sensors mode, the sonar radii (``_sonar``) and
+        panoramas (``_images``, None for a file).
         """
         path, mode = prm['environment'], prm['mode']
         self._sonar: dict[Hashable, np.ndarray] = {}
@@ -377,16 +381,8 @@ class Traversal(Node):
         self._default_kind = env.kind if path else DEFAULT_KIND
         self._number = place_numbers(places)
         by_id = all(self._number[v] == v for v in places)
-        self._by_number = {k: v for v, k in self._number.items()}
         start = int(prm['start'])
-        if start >= 0 and start not in self._by_number:
-            if by_id:
-                shown = _numbers_text(sorted(self._by_number))
-                raise InputError(f'start {start} is not a place of {env.name}: {shown}, '
-                                 f'or -1 = random')
-            raise InputError(f'start {start} is not a place of {env.name}: '
-                             f"0..{len(places) - 1}, its index in the file's node order "
-                             f'(its ids are not all integers), or -1 = random')
+        self._start = None if start < 0 else start_place(env, start)
         if not by_id:
             shown = ', '.join(f'{i} = {v!r}' for i, v in enumerate(places[:3]))
             self.get_logger().info(
@@ -482,9 +478,7 @@ class Traversal(Node):
     def _walk(self, rng) -> list:
         from topomap_ros.bag import _random_walk
 
-        prm = self._params
-        start = None if prm['start'] < 0 else self._by_number[int(prm['start'])]
-        return _random_walk(self._env.graph, int(prm['length']), start, rng)
+        return _random_walk(self._env.graph, int(self._params['length']), self._start, rng)
 
     def _rng(self):
         seed = self._params['seed']
@@ -538,9 +532,9 @@ class Traversal(Node):
             yield
 
     def _fingerprint_plan(self) -> Iterator[None]:
-        rng = self._rng()
-        walk = self._walk(rng)
-        fps = self._env.sample(walk, seed=rng)
+        # the walk and sampling of bag synth: one seed, one walk (live or in a bag)
+        walk, fps = fingerprint_walk(self._env, int(self._params['length']), self._start,
+                                     self._rng())
         for place, fp in zip(walk, fps):
             self._publish_true_place(place)
             self._pub_fp.publish(conv.fingerprint_to_msg(self._kind, fp))
@@ -818,18 +812,6 @@ def _same_kind(path: str, topic: str, msg: Float32MultiArray,
     return first
 
 
-def place_numbers(places: Sequence[Hashable]) -> dict[Hashable, int]:
-    """Place -> its number on ``traversal/true_place`` and in ``start``.
-
-    Its id when every id is an integer one Int32 (and start's -1) can carry, as Wean
-    Hall's 0..10 are; else its index in ``places`` (the file's node order).
-    """
-    places = list(places)
-    by_id = all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**31
-                for v in places)
-    return {v: (v if by_id else i) for i, v in enumerate(places)}
-
-
 def check_environment(path: str, env: RecordedEnvironment, mode: str, kind: str = '',
                       range_max: float = 10.0) -> dict[Hashable, np.ndarray]:
     """Check that an environment file suits ``mode``; its sonar radii in sensors mode.
@@ -860,16 +842,7 @@ def check_environment(path: str, env: RecordedEnvironment, mode: str, kind: str 
     """
     if mode == 'sensors':
         return _file_radii(path, env, range_max)
-    try:
-        FingerprintSpace.from_kind_label(env.kind)
-    except InputError:
-        raise InputError(f'environment {path} records plain vectors ({env.kind}); '
-                         f'place_fingerprint carries fingerprint kinds only '
-                         f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
-                         f'rgb_chroma_NxNxN, joined by +)') from None
-    if kind and FingerprintSpace(_resolve_kind(kind)).kind != env.kind:
-        raise InputError(f'kind {kind} contradicts environment {path}, which records '
-                         f"{env.kind}: set kind to {env.kind} or '' (the file's kind)")
+    check_file_kind(path, env, kind)       # as bag synth --environment checks it
     return {}
 
 
@@ -895,13 +868,6 @@ def _file_radii(path: str, env: RecordedEnvironment, range_max: float
                              f'({_MIN_RADIUS:g}, {top:g}) m ({_RADIUS_OF_RANGE:g} x '
                              f'range_max){"; raise range_max" if bad[0] >= top else ""}')
     return radii
-
-
-def _numbers_text(numbers: list[int]) -> str:
-    """``0..10`` for a run of integers, else the first few of them."""
-    if numbers == list(range(numbers[0], numbers[-1] + 1)):
-        return f'{numbers[0]}..{numbers[-1]}'
-    return ', '.join(map(str, numbers[:5])) + (', ...' if len(numbers) > 5 else '')
 
 
 def _resolve_kind(kind: str) -> str:
