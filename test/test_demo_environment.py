@@ -86,15 +86,16 @@ def test_a_bad_environment_file_is_one_line_and_starts_nothing(tmp_path, capsys,
      'kind both (sonar_radius+rgb_hist_5x5x5) needs recordings of that kind; environment'),
     (['--colour-histogram', 'chromaticity', '--mode', 'fingerprints'],
      'colour_histogram chromaticity needs a kind with colour'),
-    # the bag is synthesised from Wean Hall
-    (['--mode', 'bag'], 'mode bag replays a bag synthesised from the Wean Hall database'),
+    # bag mode synthesises the bag from the file's recordings: of its kind too
+    (['--kind', 'colour', '--mode', 'bag'],
+     'kind colour (rgb_hist_5x5x5) needs recordings of that kind; environment'),
 ])
 def test_a_kind_or_mode_the_file_cannot_give_is_one_line_and_starts_nothing(
         floor, tmp_path, capsys, monkeypatch, argv, needle):
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     line = _refused(capsys, ['--environment', floor, *argv, '--out', str(tmp_path / 'x.png')])
     assert line.startswith('demo: ') and needle in line, line
-    assert 'records sonar_radius' in line or 'bag' in line or 'image-transport' in line
+    assert 'records sonar_radius' in line or 'image-transport' in line
 
 
 def test_an_empty_environment_is_refused_not_wean_hall(tmp_path, capsys, monkeypatch):
@@ -107,6 +108,9 @@ def test_an_empty_environment_is_refused_not_wean_hall(tmp_path, capsys, monkeyp
     ([], 'sonar_radius'),                                   # sensors: sonar
     (['--mode', 'fingerprints'], 'sonar_radius+rgb_hist_5x5x5'),     # the file's own kind
     (['--mode', 'fingerprints', '--kind', 'both'], 'sonar_radius+rgb_hist_5x5x5'),
+    # before: bag mode was refused on a file (its bag came from Wean Hall)
+    (['--mode', 'bag'], 'sonar_radius+rgb_hist_5x5x5'),
+    (['--mode', 'bag', '--kind', 'both'], 'sonar_radius+rgb_hist_5x5x5'),
 ])
 def test_the_demo_passes_the_file_and_the_kind_it_gives(tmp_path, capsys, monkeypatch, argv,
                                                         kind):
@@ -134,6 +138,8 @@ def test_sonar_fingerprints_of_a_fused_file_are_refused_in_fingerprints_mode(tmp
     env = _env('sonar_radius+rgb_hist_5x5x5')
     with pytest.raises(InputError, match=r'kind sonar \(sonar_radius\) needs recordings'):
         demo.environment_kind(env, 'fingerprints', 'sonar')
+    with pytest.raises(InputError, match=r'kind sonar \(sonar_radius\) needs recordings'):
+        demo.environment_kind(env, 'bag', 'sonar')          # the bag holds them whole too
     assert demo.environment_kind(env, 'sensors') == 'sonar_radius'
 
 
@@ -200,7 +206,7 @@ def test_demo_client_reports_against_the_file(floor, tmp_path, capsys, monkeypat
 @pytest.mark.ros
 @pytest.mark.slow
 @pytest.mark.timeout(150)
-@pytest.mark.parametrize('mode, length', [('sensors', 30), ('fingerprints', 20)])
+@pytest.mark.parametrize('mode, length', [('sensors', 30), ('fingerprints', 20), ('bag', 20)])
 def test_demo_runs_on_an_environment_file(floor, tmp_path, mode, length):
     png = tmp_path / 'm.png'
     proc = subprocess.run(
@@ -219,5 +225,10 @@ def test_demo_runs_on_an_environment_file(floor, tmp_path, mode, length):
               if line.startswith('  vertex ') and ' place ' in line
               and line.split(' place ')[1].split()[0] != '-'}
     assert places and places <= set(IDS), out
-    assert 'environment' in (tmp_path / 'logs' / 'traversal.log').read_text()
+    log = (tmp_path / 'logs' / 'traversal.log').read_text()
+    if mode == 'bag':       # the bag was synthesised from the file: its places, replayed
+        assert f'{2 * length} messages from ' in log
+        assert 'environment' not in log                     # the traversal walks no file
+    else:
+        assert 'environment' in log
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -21,7 +21,8 @@ database fingerprints of that kind itself, no detector; ``bag``: a bag of them i
 synthesised and replayed),
 ``--rate``, ``--n``, ``--particles``, ``--timeout``, ``--logs DIR`` (child process logs).
 ``--environment FILE`` walks an environment file of one's own instead of Wean Hall (the
-traversal's ``environment``) and takes the ground truth from it (:func:`ground_truth`);
+traversal's ``environment``; in bag mode the bag is synthesised from it) and takes the
+ground truth from it (:func:`ground_truth`);
 the kind follows the file (:func:`environment_kind`), and a file or kind that does not
 suit the mode is one error line, exit 2, before any node starts.
 
@@ -403,7 +404,8 @@ def environment_kind(env: Any, mode: str, kind: str | None = None,
     The traversal's own checks (:func:`~topomap_ros.nodes.traversal.check_environment`)
     and the demo's: in sensors mode the traversal simulates the file's sonar radii and no
     panoramas, so the place detector makes ``sonar_radius`` fingerprints; in fingerprints
-    mode the traversal publishes the file's recordings, of the file's kind.
+    mode the traversal publishes the file's recordings, of the file's kind, and in bag
+    mode the bag holds them (``topomap_ros.bag.synth_bag`` on the file).
 
     Parameters
     ----------
@@ -412,7 +414,7 @@ def environment_kind(env: Any, mode: str, kind: str | None = None,
     mode : {'sensors', 'fingerprints', 'bag'}
     kind : {'sonar', 'colour', 'both'} or a fingerprint kind, optional
         What the user asked for; None: sonar in sensors mode, the file's kind in
-        fingerprints mode.
+        fingerprints and bag modes.
     colour_histogram : {'rgb', 'chromaticity'}, optional
         The colour part of ``kind`` (:func:`fingerprint_kind`); None: as ``kind`` has it.
     path : str, optional
@@ -428,16 +430,13 @@ def environment_kind(env: Any, mode: str, kind: str | None = None,
     Raises
     ------
     InputError
-        One line: bag mode (its bag is synthesised from Wean Hall); sensors mode with a
-        file without sonar radii (or radii the ring cannot show) or a kind with colour;
-        fingerprints mode with a file of plain vectors or a kind other than the file's.
+        One line: sensors mode with a file without sonar radii (or radii the ring cannot
+        show) or a kind with colour; fingerprints and bag modes with a file of plain
+        vectors or a kind other than the file's.
     """
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.nodes.traversal import check_environment  # noqa: PLC0415
     path = env.name if path is None else str(path)
-    if mode == 'bag':
-        raise InputError(f'mode bag replays a bag synthesised from the Wean Hall database, '
-                         f'not from environment {path}: use mode sensors or fingerprints')
     if mode == 'sensors':
         check_environment(path, env, 'sensors', range_max=range_max)    # the sonar radii
         if kind not in (None, 'sonar', 'sonar_radius') or colour_histogram not in (None, 'rgb'):
@@ -448,8 +447,9 @@ def environment_kind(env: Any, mode: str, kind: str | None = None,
                              f'{path} simulates the sonar only (the file records {env.kind}):'
                              f' use kind sonar{other}')
         return 'sonar_radius'
-    if mode != 'fingerprints':
+    if mode not in ('fingerprints', 'bag'):
         raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
+    # bag mode: the bag holds the recordings the traversal would publish (bag synth)
     check_environment(path, env, 'fingerprints')          # plain vectors are refused
     if kind is None and colour_histogram is None:
         return env.kind
@@ -806,8 +806,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
         traversal or the synthesised bag are of the kind it names (``rgb_chroma_5x5x5``).
     environment : path, optional
         An environment file to walk instead of Wean Hall (the traversal's
-        ``environment``, sensors and fingerprints modes): also the ground truth of the
-        result (:func:`ground_truth`).
+        ``environment`` in sensors and fingerprints modes; in bag mode the bag is
+        synthesised from it): also the ground truth of the result (:func:`ground_truth`).
 
     Returns
     -------
@@ -882,7 +882,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
                 '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
                 '-p', 'wait_for_subscribers:=true',
                 '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
-        if environment is not None:
+        if environment is not None and mode != 'bag':     # bag mode: the bag is the walk
             trav += ['-p', f'environment:={_yaml_text(str(environment))}']
         if mode == 'sensors':
             trav += ['-p', 'mode:=sensors', *transport]
@@ -891,7 +891,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
         elif mode == 'bag':
             from topomap_ros.bag import synth_bag  # noqa: PLC0415
             bag = _fresh(logs / 'walk_bag')      # a bag of an earlier run is kept
-            synth_bag(bag, length=length, kind=label, seed=seed, period=1.0 / rate)
+            synth_bag(bag, length=length, kind=label, seed=seed, period=1.0 / rate,
+                      environment=None if environment is None else env)
             trav += ['-p', 'mode:=bag', '-p', f'bag_path:={bag}', '-p', 'playback_rate:=1.0']
         else:
             raise ValueError(f'mode must be sensors, fingerprints or bag, got {mode!r}')
@@ -1040,7 +1041,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
                     help='fingerprint kind (default both: sonar radius + colour histogram; '
                          'with --environment sonar in sensors mode, the file\'s kind in '
-                         'fingerprints mode)')
+                         'fingerprints and bag modes)')
     ap.add_argument('--colour-histogram', choices=('rgb', 'chromaticity'), default=None,
                     help='colour part of the kind: rgb (default, rgb_hist_5x5x5) or '
                          'chromaticity (rgb_chroma_5x5x5, R, G, B / their sum: not moved '
@@ -1051,7 +1052,7 @@ def _parser() -> argparse.ArgumentParser:
                     help='an environment file (topomap environment; README "Environment '
                          'files") to walk instead of the embedded Wean Hall database, and '
                          'the ground truth of the report; sensors mode: sonar only; '
-                         'fingerprints mode: the file\'s kind; not with --mode bag')
+                         'fingerprints and bag modes: the file\'s kind')
     ap.add_argument('--image-transport', choices=('raw', 'compressed'), default='raw',
                     help='sensors mode: panoramas raw (default) or as PNG on '
                          'camera/panorama/compressed, which the detector decodes')
