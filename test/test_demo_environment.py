@@ -19,6 +19,7 @@ from topomap_ros import demo
 from topomap_ros.core import mapio
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.recorded import RecordedEnvironment, write_environment
+from test_demo_out import signal_handlers  # noqa: F401  (the fixture)
 
 pytest.importorskip('rclpy')        # the kind checks are the traversal node's own
 
@@ -170,16 +171,6 @@ def test_the_report_checks_the_map_against_the_files_graph():
     assert 'ground truth (visited part of floor.json): 2 places, 1 corridors' in text
     assert 'isomorphic to the ground truth: yes' in text
     assert 'partition accuracy: 1.000' in text
-
-
-@pytest.fixture
-def signal_handlers():
-    """client_main installs SIGINT / SIGTERM handlers: give pytest's back."""
-    import signal
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    yield
-    for s, handler in saved.items():
-        signal.signal(s, handler)
 
 
 def test_demo_client_reports_against_the_file(floor, tmp_path, capsys, monkeypatch,

@@ -8,14 +8,13 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from rclpy.serialization import deserialize_message  # noqa: E402
-from std_msgs.msg import Float32MultiArray, Int32  # noqa: E402
 
 from topomap_ros import bag  # noqa: E402
 from topomap_ros.core import wean_hall  # noqa: E402
 from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.core.recorded import read_environment  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
+from test_bag import _contents  # noqa: E402
 from test_traversal import col  # noqa: E402,F401  (the fixture)
 
 # five places: a ring with a chord; radii far apart between places, so a radius tells
@@ -43,17 +42,6 @@ def _file(tmp_path, ids=TEXT_IDS, kind='sonar_radius', name='floor.json'):
     path = tmp_path / name
     path.write_text(json.dumps(doc))
     return path
-
-
-def _contents(path):
-    """(true places, [(kind, fingerprint)]) of a bag, in order."""
-    places, fps = [], []
-    for m in bag.read_bag(path):
-        if bag.topic_matches(m.topic, 'traversal/true_place'):
-            places.append(deserialize_message(m.data, Int32).data)
-        elif bag.topic_matches(m.topic, 'place_fingerprint'):
-            fps.append(conv.fingerprint_from_msg(deserialize_message(m.data, Float32MultiArray)))
-    return places, fps
 
 
 @pytest.mark.parametrize('ids', [TEXT_IDS, [20, 21, 22, 23, 24]])
