@@ -19,7 +19,7 @@ from topomap_ros import demo
 from topomap_ros.core import mapio
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.recorded import RecordedEnvironment, write_environment
-from test_demo_out import signal_handlers  # noqa: F401  (the fixture)
+from test_demo_out import signal_handlers, stub_pipeline  # noqa: F401  (a fixture)
 
 pytest.importorskip('rclpy')        # the kind checks are the traversal node's own
 
@@ -116,13 +116,7 @@ def test_an_empty_environment_is_refused_not_wean_hall(tmp_path, capsys, monkeyp
 def test_the_demo_passes_the_file_and_the_kind_it_gives(tmp_path, capsys, monkeypatch, argv,
                                                         kind):
     path = str(write_environment(_env('sonar_radius+rgb_hist_5x5x5'), tmp_path / 'f.json'))
-    seen = {}
-
-    def pipeline(**kwargs):
-        seen.update(kwargs)
-        return demo.PipelineResult(ok=False, map_data=None, true_places=[], fingerprints=0,
-                                   seconds=0.0, problem='stub')
-    monkeypatch.setattr(demo, 'run_pipeline', pipeline)
+    seen = stub_pipeline(monkeypatch)
     assert demo.main(['--environment', path, *argv, '--out', str(tmp_path / 'x.png')]) == 1
     assert seen['environment'] == path
     out = capsys.readouterr().out

@@ -582,6 +582,18 @@ def test_demo_refuses_a_chromaticity_histogram_for_sonar_fingerprints(capsys, mo
     assert 'demo: error: --colour-histogram chromaticity needs --kind colour or both' in err
 
 
+def stub_pipeline(monkeypatch) -> dict:
+    """Replace run_pipeline by a stub that fails at once; returns the arguments it got."""
+    seen: dict = {}
+
+    def pipeline(**kwargs):
+        seen.update(kwargs)
+        return demo.PipelineResult(ok=False, map_data=None, true_places=[], fingerprints=0,
+                                   seconds=0.0, problem='stub')
+    monkeypatch.setattr(demo, 'run_pipeline', pipeline)
+    return seen
+
+
 @pytest.mark.parametrize('argv, kind', [
     ([], 'sonar_radius+rgb_hist_5x5x5'),
     (['--colour-histogram', 'chromaticity'], 'sonar_radius+rgb_chroma_5x5x5'),
@@ -591,13 +603,7 @@ def test_demo_refuses_a_chromaticity_histogram_for_sonar_fingerprints(capsys, mo
 ])
 def test_demo_passes_the_colour_histogram_and_names_the_kind(capsys, monkeypatch, tmp_path,
                                                              argv, kind):
-    seen = {}
-
-    def pipeline(**kwargs):
-        seen.update(kwargs)
-        return demo.PipelineResult(ok=False, map_data=None, true_places=[], fingerprints=0,
-                                   seconds=0.0, problem='stub')
-    monkeypatch.setattr(demo, 'run_pipeline', pipeline)
+    seen = stub_pipeline(monkeypatch)
     assert demo.main([*argv, '--out', str(tmp_path / 'x.png')]) == 1
     assert seen['colour_histogram'] == (argv[argv.index('--colour-histogram') + 1]
                                         if '--colour-histogram' in argv else 'rgb')
