@@ -961,6 +961,17 @@ def test_markers_follow_frame_id_and_publish_markers(harness):
     assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
     assert all(m.header.frame_id == 'odom' for m in h.markers[-1].markers)
     assert h.mapper.set_parameters([Parameter('publish_markers', value=False)])[0].successful
+    # off: the markers are cleared once (before, a late RViz got the stale map latched) ...
+    assert h.spin_until(lambda: len(h.markers[-1].markers) == 1, 5.0)
+    clear = h.markers[-1].markers[0]
+    assert clear.action == Marker.DELETEALL and clear.text == ''
+    assert clear.header.frame_id == 'odom'
+    late: list[MarkerArray] = []
+    h.client.create_subscription(MarkerArray, 'topological_map/markers', late.append,
+                                 conv.map_qos())
+    assert h.spin_until(lambda: late, 5.0)
+    assert [(mk.action, mk.text) for mk in late[-1].markers] == [(Marker.DELETEALL, '')]
+    # ... and nothing is drawn after that
     count = len(h.markers)
     h.publish('sonar_radius', [2.1])
     h.wait_assignment(2)
@@ -1292,12 +1303,12 @@ def test_frame_id_and_publish_markers_redraw_the_latest_map_at_once(harness):
     assert h.spin_until(lambda: h.markers[-1].markers[0].header.frame_id == 'odom', 5.0)
     assert h.markers[-1].markers[0].text == tag
     assert all(mk.header.frame_id == 'odom' for mk in h.markers[-1].markers)
-    # off: a new map draws nothing; on again: the latest map is drawn at once
+    # off: cleared, and a new map draws nothing; on again: the latest map is drawn at once
     assert h.mapper.set_parameters([Parameter('publish_markers', value=False)])[0].successful
     h.publish('sonar_radius', [2.1])
     newer = h.wait_assignment(2)
     h.spin_until(lambda: False, 0.5)
-    assert h.markers[-1].markers[0].text == tag
+    assert [mk.text for mk in h.markers[-1].markers] == ['']
     assert h.mapper.set_parameters([Parameter('publish_markers', value=True)])[0].successful
     assert h.spin_until(lambda: h.markers[-1].markers[0].text == str(newer['update']), 5.0)
 

@@ -30,8 +30,10 @@ publishes after each update:
 ``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
     Spheres, edge lines and text labels on a stable layout (see
     :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s (building
-    them is kept off the filter's path), unless ``publish_markers`` is false. The leading
-    DELETEALL marker's ``text`` is the ``"update"`` number of the map drawn.
+    them is kept off the filter's path), unless ``publish_markers`` is false (turning it
+    off publishes the DELETEALL alone, with an empty ``text``, so that no stale map stays
+    latched). The leading DELETEALL marker's ``text`` is the ``"update"`` number of the
+    map drawn.
 ``current_place`` (std_msgs/Int32)
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
@@ -339,6 +341,7 @@ class Mapper(Node):
         self._marker_cache = MarkerCache()
         self._marker_pending: tuple[nx.Graph, int, int] | None = None  # (map, place, update)
         self._marker_latest: tuple[nx.Graph, int, int] | None = None   # ... of the latest map
+        self._marker_clear = False     # publish_markers turned off: clear what is latched
         self._reinduce_lock = threading.Lock()     # one re-induction at a time
         self._pool: Any = None                     # its process, started on first use
         self._pool_lock = threading.Lock()
@@ -563,12 +566,16 @@ class Mapper(Node):
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params: list[Parameter]) -> None:
-        """Once set: a new ``frame_id`` or ``publish_markers`` redraws the latest map."""
-        if any(prm.name in ('frame_id', 'publish_markers') for prm in params) and \
-                self.get_parameter('publish_markers').value:
-            with self._lock:
-                if self._marker_latest is not None:
-                    self._marker_pending = self._marker_latest
+        """Once set: a new ``frame_id`` or ``publish_markers`` redraws the latest map;
+        ``publish_markers`` off clears the markers (a late RViz would get a stale map)."""
+        names = {prm.name for prm in params}
+        if not names & {'frame_id', 'publish_markers'}:
+            return
+        on = self.get_parameter('publish_markers').value
+        with self._lock:
+            if on and self._marker_latest is not None:
+                self._marker_pending = self._marker_latest
+            self._marker_clear = not on and 'publish_markers' in names
 
     def _apply_live(self, pf: ParticleFilter) -> None:
         """Give the running filter the current psi and sigma_l (<= 0: the kind's default)."""
@@ -1101,8 +1108,12 @@ class Mapper(Node):
         """
         with self._lock:
             pending, self._marker_pending = self._marker_pending, None
-        # while off, nothing is drawn; turning them on redraws the latest map
-        if pending is None or not self.get_parameter('publish_markers').value:
+            clear, self._marker_clear = self._marker_clear, False
+        # while off, nothing is drawn (once, the empty map's DELETEALL, tag ''); turning
+        # them on redraws the latest map
+        if not self.get_parameter('publish_markers').value:
+            pending = (nx.Graph(), None, '') if clear else None
+        if pending is None:
             return
         graph, current_place, update = pending
         pos = self._layout.update(graph)
