@@ -125,7 +125,7 @@ def ground_truth(environment: str | os.PathLike | Any | None = None) -> tuple[st
         ``'Wean Hall'`` or the file name.
     graph : networkx.Graph
         Its places numbered as ``traversal/true_place`` numbers them
-        (:func:`~topomap_ros.nodes.traversal.place_numbers`: the ids when they are all
+        (:func:`~topomap_ros.bag.place_numbers`: the ids when they are all
         integers, else their indices in the file's node order), with their attributes.
 
     Raises
@@ -401,7 +401,7 @@ def environment_kind(env: Any, mode: str, kind: str | None = None,
                      range_max: float = 10.0) -> str:
     """The fingerprint kind of a demo on an environment file, checked against the file.
 
-    The traversal's own checks (:func:`~topomap_ros.nodes.traversal.check_environment`)
+    The traversal's own checks (``topomap_ros.nodes.traversal.check_environment``)
     and the demo's: in sensors mode the traversal simulates the file's sonar radii and no
     panoramas, so the place detector makes ``sonar_radius`` fingerprints; in fingerprints
     mode the traversal publishes the file's recordings, of the file's kind, and in bag
