@@ -88,9 +88,9 @@ _CHANNELS_SCALE = 0.20
 _CHROMA_SCALE = 0.022
 
 # at most 4 digits each: a label of thousands of digits is no kind (and int() refuses it)
-_HIST_RE = re.compile(r'^rgb_hist_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
+#: rgb_hist_NxNxN (RGB) and rgb_chroma_NxNxN (chromaticity): the 3-D histogram kinds
+_CUBE_RE = re.compile(r'^rgb_(hist|chroma)_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
 _CHANNELS_RE = re.compile(r'^rgb_channels_3x(\d{1,4})$')
-_CHROMA_RE = re.compile(r'^rgb_chroma_(\d{1,4})x(\d{1,4})x(\d{1,4})$')
 
 
 def _shown(kind: str) -> str:
@@ -462,27 +462,23 @@ class _Part:
 def _parse_part(kind: str, start: int) -> _Part:
     if kind == SONAR_KIND:
         return _Part(kind, 1, 'abs', _SONAR_SCALE, start)
-    m = _HIST_RE.match(kind)
+    m = _CUBE_RE.match(kind)
     if m:
-        n1, n2, n3 = (int(g) for g in m.groups())
+        cube = m.group(1)
+        n1, n2, n3 = (int(g) for g in m.groups()[1:])
         if not (n1 == n2 == n3) or not 1 <= n1 <= 64:
-            raise InputError(f'bad histogram kind {_shown(kind)}: need rgb_hist_NxNxN, '
+            what = 'histogram' if cube == 'hist' else 'chromaticity-histogram'
+            raise InputError(f'bad {what} kind {_shown(kind)}: need rgb_{cube}_NxNxN, '
                              f'1 <= N <= 64')
         # one spelling per kind (rgb_hist_05x05x05 is rgb_hist_5x5x5), so kinds compare
-        return _Part(f'rgb_hist_{n1}x{n1}x{n1}', n1 ** 3, 'tv', _HIST_SCALE, start)
+        return _Part(f'rgb_{cube}_{n1}x{n1}x{n1}', n1 ** 3, 'tv',
+                     _HIST_SCALE if cube == 'hist' else _CHROMA_SCALE, start)
     m = _CHANNELS_RE.match(kind)
     if m:
         n = int(m.group(1))
         if not 1 <= n <= 256:
             raise InputError(f'bad channel-histogram kind {_shown(kind)}: need 1 <= N <= 256')
         return _Part(f'rgb_channels_3x{n}', 3 * n, 'tv', _CHANNELS_SCALE, start)
-    m = _CHROMA_RE.match(kind)
-    if m:
-        n1, n2, n3 = (int(g) for g in m.groups())
-        if not (n1 == n2 == n3) or not 1 <= n1 <= 64:
-            raise InputError(f'bad chromaticity-histogram kind {_shown(kind)}: need '
-                             f'rgb_chroma_NxNxN, 1 <= N <= 64')
-        return _Part(f'rgb_chroma_{n1}x{n1}x{n1}', n1 ** 3, 'tv', _CHROMA_SCALE, start)
     raise InputError(f'unknown fingerprint kind {_shown(kind)}; known: {SONAR_KIND!r}, '
                      f"'rgb_hist_NxNxN', 'rgb_channels_3xN', 'rgb_chroma_NxNxN', or parts "
                      f"joined by '+'")
