@@ -137,7 +137,7 @@ def ground_truth(environment: str | os.PathLike | Any | None = None) -> tuple[st
         from topomap_ros.core.wean_hall import wean_graph  # noqa: PLC0415
         return WEAN_HALL, wean_graph()
     from topomap_ros.core.recorded import RecordedEnvironment, read_environment  # noqa: PLC0415
-    from topomap_ros.nodes.traversal import place_numbers  # noqa: PLC0415
+    from topomap_ros.bag import place_numbers  # noqa: PLC0415
     env = (environment if isinstance(environment, RecordedEnvironment)
            else read_environment(environment))
     return env.name, nx.relabel_nodes(env.graph, place_numbers(env.graph.nodes), copy=True)
