@@ -150,6 +150,34 @@ def test_out_that_is_a_symbolic_link_writes_its_target(files, capsys):
     assert_one_line_error(code, err, f'--out {dangling}: folder', 'nowhere does not exist')
 
 
+def test_an_out_that_is_an_input_file_is_refused_and_the_input_kept(files, capsys):
+    # was: the input was overwritten by the output (grams --graph G --out G lost G)
+    mapio.write_map_json(files.dir / 'c.json', CYCLE)
+    truth = files.dir / 'truth.svg'              # map JSON under a picture's name
+    truth.write_text((files.dir / 'c.json').read_text())
+    link = files.dir / 'link.txt'
+    link.symlink_to('g.txt')
+    cases = [
+        (['induce', '--grams', files.grams, '--n', 3, '--out', files.grams], files.grams,
+         '--grams'),
+        (['induce', '--history', files.history, '--n', 1, '--out', link], files.history,
+         None),
+        (['induce', '--grams', link, '--n', 3, '--out', files.grams], files.grams, '--grams'),
+        (['grams', '--graph', files.dir / 'c.json', '--n', 3, '--out',
+          files.dir / '.' / 'c.json'], files.dir / 'c.json', '--graph'),
+        (['draw', files.dir / 'c.json', '--truth', truth, '--out', truth], truth, '--truth'),
+    ]
+    for argv, kept, option in cases:
+        before = Path(kept).read_bytes()
+        code, _, err = run(argv, capsys)
+        if option is None:                       # a link to another file: written through
+            assert code == 0, err
+            continue
+        assert_one_line_error(code, err, f'--out {argv[-1]}: is the {option} file it reads')
+        assert Path(kept).read_bytes() == before
+    assert mapio.read_map_json(files.grams)[1]['n'] == 1     # the link's target: written
+
+
 def test_out_in_missing_folder_is_checked_before_induction(files, capsys, monkeypatch):
     calls = []
     fake = types.SimpleNamespace(induce_sls=lambda *a, **k: calls.append(a))

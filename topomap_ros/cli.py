@@ -123,11 +123,18 @@ def _check_n(n: int) -> int:
     return n
 
 
-def _check_out(path: str) -> Path:
-    """Fail before any work if ``path`` cannot be written."""
+def _check_out(path: str, inputs: dict[str, str | None] | None = None) -> Path:
+    """Fail before any work if ``path`` cannot be written or is one of the ``inputs``.
+
+    ``inputs`` maps an option name to the file it names (None: not given).
+    """
     if path.endswith(('/', os.sep)):      # Path() would drop the slash and write a file
         raise InputError(f'--out {path}: names a folder, expected a file name')
     p = Path(path)
+    for option, name in (inputs or {}).items():
+        if name is not None and _same_file(p, Path(name)):
+            raise InputError(f'--out {path}: is the {option} file it reads; '
+                             f'name another output')
     try:
         # refuses a FIFO, a device, a directory; a link is written through
         target = mapio.replace_target(p, name=f'--out {path}')
@@ -145,6 +152,13 @@ def _check_out(path: str) -> Path:
         raise InputError(f'--out {path}: cannot write in {parent} '
                          f'({exc.strerror or exc})') from None
     return p
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:               # either is missing: the out file is not the input
+        return False
 
 
 _warn = warn
@@ -314,7 +328,8 @@ def _json_grams_hint(path: str) -> str:
 
 def _cmd_induce(args: argparse.Namespace) -> int:
     n = _check_n(args.n)
-    out = _check_out(args.out)
+    out = _check_out(args.out, {'--grams': args.grams, '--history': args.history,
+                                '--fingerprints': args.fingerprints})
     source = 'grams' if args.grams else 'history' if args.history else 'fingerprints'
     method = args.method or ('pf' if source == 'fingerprints' else 'sls')
     if method == 'pf' and source == 'grams':
@@ -478,7 +493,7 @@ def _cmd_isomorphic(args: argparse.Namespace) -> int:
 
 def _cmd_grams(args: argparse.Namespace) -> int:
     n = _check_n(args.n)
-    out = _check_out(args.out) if args.out else None
+    out = _check_out(args.out, {'--graph': args.graph}) if args.out else None
     G = _read_map(args.graph)
     seen: dict[str, tuple[Any, Any]] = {}         # text -> (label, node) of its first use
     for v, lab in G.nodes(data='label'):
@@ -587,7 +602,8 @@ def _cmd_draw(args: argparse.Namespace) -> int:
     from topomap_ros.draw import draw_map, picture_format  # noqa: PLC0415
     if args.true_places and not args.truth:
         raise InputError('--true-places needs --truth, the graph the places are nodes of')
-    out = _check_out(args.out)
+    out = _check_out(args.out, {'map': args.map, '--truth': args.truth,
+                                '--true-places': args.true_places})
     picture_format(out)
     G, meta = _read_map_meta(args.map)
     truth = _read_map(args.truth) if args.truth else None
