@@ -252,6 +252,16 @@ def test_experiment_errors(capsys):
     assert_one_line_error(code, err, '--list')
 
 
+def test_options_before_an_experiments_name_get_the_command_as_it_should_be(capsys):
+    # was: "unrecognized arguments: --traversals", as if fig7 had no such option
+    code, _, err = run(['-v', 'experiment', '--traversals', 5, '--jobs', 1, 'fig7',
+                        '--seed', 3], capsys)
+    assert_one_line_error(code, err, "an experiment's options go after its name: "
+                          'topomap experiment fig7 --traversals 5 --jobs 1 --seed 3')
+    code, out, _ = run(['experiment', '--list', 'fig7'], capsys)   # --list still lists
+    assert code == 0 and out.startswith('fig3 ')
+
+
 def test_subprocess_has_no_traceback(tmp_path):
     """The real entry point: exit code 2 and a single stderr line."""
     proc = subprocess.run([sys.executable, '-m', 'topomap_ros.cli', 'induce', '--grams',
@@ -783,6 +793,17 @@ def test_isomorphic_warns_that_fingerprint_and_discrete_labels_never_match(tmp_p
     assert run(['isomorphic', b, a], capsys) == (1, 'not isomorphic\n', warning)
     assert run(['isomorphic', a, a], capsys) == (0, 'isomorphic\n', '')
     assert run(['isomorphic', b, b], capsys) == (0, 'isomorphic\n', '')
+
+
+def test_isomorphic_says_atol_is_not_used_on_discrete_labels(tmp_path, capsys):
+    # was: ignored without a word, as if the maps had been compared within it
+    a, b = tmp_path / 'a.json', tmp_path / 'b.json'
+    mapio.write_map_json(a, labelled([(0, 1)], {0: 1, 1: 'x'}))
+    mapio.write_map_json(b, labelled([(0, 1)], {0: 2, 1: 'x'}))
+    assert run(['isomorphic', a, b, '--atol', 1.5], capsys) == (
+        1, 'not isomorphic\n', 'topomap: warning: --atol 1.5 is not used: both maps have '
+        'discrete labels, compared by their text\n')
+    assert run(['isomorphic', a, b], capsys)[2] == ''
 
 
 def test_grams_count_leaves_the_int_digit_limit_as_it_was(tmp_path, capsys):

@@ -487,6 +487,9 @@ def _cmd_isomorphic(args: argparse.Namespace) -> int:
         pf, discrete = (args.a, args.b) if sorts[0] == 'fingerprint' else (args.b, args.a)
         _warn(f'{pf} has fingerprint labels and {discrete} discrete ones, which are never '
               f'equal (topomap evaluate compares the structure alone)')
+    elif args.atol is not None and set(sorts) == {'discrete'}:
+        _warn(f'--atol {args.atol:g} is not used: both maps have discrete labels, compared '
+              f'by their text')
     print('isomorphic' if same else 'not isomorphic')
     return EXIT_OK if same else EXIT_FAILURE
 
@@ -991,8 +994,31 @@ def _discard_stdout(stream: Any) -> None:
         os.close(devnull)
 
 
+def _options_before_experiment_name(argv: Sequence[str]) -> str | None:
+    """The command as it should be when options come before an experiment's name, else None.
+
+    ``topomap experiment --traversals 5 fig7`` would otherwise be told only that
+    --traversals is unrecognized, as the name is what brings in the experiment's options.
+    """
+    command = next((i for i, tok in enumerate(argv) if not tok.startswith('-')), None)
+    if command is None or argv[command] != 'experiment':
+        return None
+    rest = list(argv[command + 1:])
+    names = _experiment_names()
+    at = next((i for i, tok in enumerate(rest) if tok in names), None)
+    if at is None or not [tok for tok in rest[:at] if tok not in ('-h', '--help', '--list')]:
+        return None
+    return ' '.join(['topomap experiment', rest[at], *rest[:at], *rest[at + 1:]])
+
+
 def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    fixed = _options_before_experiment_name(argv)
+    if fixed is not None:
+        print(f"topomap: error: an experiment's options go after its name: {fixed}",
+              file=sys.stderr)
+        return EXIT_INPUT
     args = parser.parse_args(argv)
     logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
                         format='%(levelname)s %(name)s: %(message)s', stream=sys.stderr)
