@@ -634,8 +634,9 @@ def _cmd_draw(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: matplotlib's warning for a character its font cannot draw
-_MISSING_GLYPH = re.compile(r'Glyph (\d+) .*missing from font')
+#: matplotlib's warning for a character its font cannot draw ("... from font(s) DejaVu Sans.";
+#: matplotlib 3.6, the Ubuntu 24.04 one: "... from current font.")
+_MISSING_GLYPH = re.compile(r'Glyph (\d+) .*missing from (?:current )?font')
 
 
 def _walk_break(places: Sequence[Hashable], truth: Any) -> int | None:
