@@ -119,9 +119,10 @@ def test_published_level_is_warn_for_new_problems_then_ok(ctx):
         listener.destroy_node()
 
 
-def test_the_nodes_report_their_counters_from_the_first_report():
+def test_the_nodes_report_their_counters_from_the_first_report(tmp_path):
     """Before the first message a counter reads 0 rather than being missing, so a
-    monitor sees at once that, say, no scan has come."""
+    monitor sees at once that, say, no scan has come; a replay's too."""
+    from topomap_ros.bag import synth_bag  # noqa: PLC0415
     from rclpy.parameter import Parameter  # noqa: PLC0415
     from topomap_ros.nodes.mapper import Mapper  # noqa: PLC0415
     from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: PLC0415
@@ -139,7 +140,10 @@ def test_the_nodes_report_their_counters_from_the_first_report():
               'fingerprints_published')),
             (Traversal, {}, 'diag', ('visits', 'scans_published', 'panoramas_published')),
             (Traversal, {'mode': 'fingerprints'}, 'diag',
-             ('visits', 'fingerprints_published'))]
+             ('visits', 'fingerprints_published')),
+            (Traversal, {'mode': 'bag', 'bag_path': str(tmp_path / 'walk')}, 'diag',
+             ('visits', 'replayed/place_fingerprint', 'replayed/traversal/true_place'))]
+        synth_bag(tmp_path / 'walk', length=3, seed=0)
         for cls, params, attr, keys in cases:
             node = cls(context=ctx, parameter_overrides=[Parameter(k, value=v)
                                                          for k, v in params.items()])

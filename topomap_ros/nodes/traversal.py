@@ -592,6 +592,7 @@ class Traversal(Node):
                 qos = conv.fingerprint_qos() if rel == 'place_fingerprint' else sensor_qos
                 self._bag_pubs[rel] = self._publisher(_BAG_TOPICS[rel], rel, qos)
             self._pace(rel, self._bag_pubs[rel], qos)
+            self.diag.count(f'replayed/{rel}', 0)   # 0, not missing, before the first
         self._bag_messages = messages
         self._bag_count = len(messages)
         return next(t for t in _BAG_MAIN if t in self._bag_pubs)
