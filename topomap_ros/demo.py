@@ -1049,8 +1049,8 @@ def _parser() -> argparse.ArgumentParser:
                          'database kind in fingerprints and bag modes')
     ap.add_argument('--mode', choices=('sensors', 'fingerprints', 'bag'), default='sensors')
     ap.add_argument('--environment', default=None, metavar='FILE',
-                    help='an environment file (topomap environment; README "Environment '
-                         'files") to walk instead of the embedded Wean Hall database, and '
+                    help='an environment file (topomap environment; README "File '
+                         'formats") to walk instead of the embedded Wean Hall database, and '
                          'the ground truth of the report; sensors mode: sonar only; '
                          'fingerprints and bag modes: the file\'s kind')
     ap.add_argument('--image-transport', choices=('raw', 'compressed'), default='raw',
