@@ -18,7 +18,8 @@
     kind: ""                   # fingerprints mode: "" = the environment's (sonar_radius
                                #   in Wean Hall, an environment file's own kind) |
                                #   sonar_radius | rgb_hist_5x5x5 |
-                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both)
+                               #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both),
+                               #   rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5
     environment: ""            # sensors / fingerprints mode: an environment file (README,
                                #   "File formats") to walk; "" = the embedded Wean Hall.
                                #   sensors mode: its sonar radii only, no panoramas (the
