@@ -317,6 +317,14 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
     live = []
     node.create_subscription(Float32MultiArray, 'place_fingerprint',
                              lambda m: live.append(float(m.data[0])), conv.fingerprint_qos())
+    # the stopped reader's process is up before the replay's start_delay begins to run: on
+    # a loaded machine it took longer than the delay, and the replay started without it
+    probe = node.create_publisher(Float32MultiArray, 'place_fingerprint', conv.fingerprint_qos())
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and probe.get_subscription_count() < 2:
+        time.sleep(0.05)                  # discovery runs on the middleware's threads
+    assert probe.get_subscription_count() == 2
+    node.destroy_publisher(probe)
     tr = Traversal(context=ctx, parameter_overrides=[
         Parameter('mode', value='bag'), Parameter('bag_path', value=str(bag_8000)),
         Parameter('start_delay', value=1.0), Parameter('playback_rate', value=0.0),
@@ -331,7 +339,7 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
         assert not tr._started
         stopped.send_signal(signal.SIGSTOP)
         t0 = time.monotonic()
-        while time.monotonic() - t0 < 30 and not (tr.finished and 8000.0 in live):
+        while time.monotonic() - t0 < 90 and not (tr.finished and 8000.0 in live):
             ex.spin_once(timeout_sec=0.01)
         took = time.monotonic() - t0
     finally:
@@ -341,7 +349,9 @@ def test_a_reader_that_never_acknowledges_is_counted_and_not_waited_for(bag_8000
         tr.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    assert tr.finished and took < 20, took
+    # 3-6 s here; 21 s on a machine loaded with four busy processes; a wait for the stopped
+    # reader never ends
+    assert tr.finished and took < 60, took
     assert tr.diag.problems('unacknowledged') == 1
     # ack_timeout was taken (before: a fixed 10 s, and "acknowledged nothing")
     assert 'not acknowledged the last 1000 messages within 1 s' in tr.diag._last_message, \
