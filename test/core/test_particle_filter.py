@@ -1229,6 +1229,53 @@ def test_deep_search_flag_is_checked():
         induce_pf(X, 1, space=SONAR, deep_search='yes')
 
 
+@pytest.mark.parametrize('seed', [1582765735, 47291947])
+def test_whitened_label_metric_recovers_colour_traversals_the_default_misses(seed):
+    # two of the fig10 tuning traversals (seed 1) whose default map is wrong
+    from topomap_ros.core.pf_oracle import visited_subgraph
+    from topomap_ros.experiments._pf_common import traversal
+    kind = 'rgb_hist_5x5x5'
+    walk, X = traversal(kind, 100, seed)
+    truth = visited_subgraph(wh.wean_graph(), walk)
+    space = FingerprintSpace(kind)
+    plain = induce_pf(X, 5, seed=seed, space=space)
+    em = induce_pf(X, 5, seed=seed, space=space, whiten_labels=1)
+    assert not structure_isomorphic(plain.graph, truth)
+    assert structure_isomorphic(em.graph, truth)
+    # the result is scored with the usual isotropic label term
+    assert map_score(em.assignment, X, 5, space=space)['log_score'] == \
+        pytest.approx(em.log_score)
+
+
+def test_whitened_labels_keep_the_unit_and_weigh_down_the_within_vertex_directions():
+    from topomap_ros.core.particle_filter import whitened_labels
+    rng = np.random.default_rng(0)
+    a = np.repeat(np.arange(6), 20)
+    means = np.zeros((6, 5))
+    means[:, 0] = np.arange(6) * 2.0            # the vertices differ along axis 0 ...
+    xs = means[a] + rng.normal(size=(len(a), 5)) * [0.2, 3.0, 1.0, 1.0, 1.0]
+    z = whitened_labels(xs, a)                  # ... their observations along axis 1
+
+    def within(f):
+        m = np.stack([f[a == v].mean(axis=0) for v in range(6)])
+        return float(((f - m[a]) ** 2).sum()), m
+    ss_x, mx = within(xs)
+    ss_z, mz = within(z)
+    assert ss_z == pytest.approx(ss_x)
+    gap = lambda m, ss: float(((m[1] - m[0]) ** 2).sum()) / (ss / len(a))  # noqa: E731
+    assert gap(mz, ss_z) > 5 * gap(mx, ss_x)
+    # 1-D features and assignments without a repeated vertex are left alone
+    np.testing.assert_allclose(whitened_labels(xs[:, :1], a), xs[:, :1])
+    np.testing.assert_allclose(whitened_labels(xs[:3], [0, 1, 2]), xs[:3])
+
+
+@pytest.mark.parametrize('bad', [-1, 11, 1.5, True, 'one'])
+def test_whiten_labels_rounds_are_checked(bad):
+    X = np.array([[1.2], [2.1], [1.2], [2.1], [1.2]])
+    with pytest.raises(InputError, match='whiten_labels'):
+        induce_pf(X, 1, space=SONAR, whiten_labels=bad)
+
+
 def test_link_groups_join_items_through_shared_ends_except_skipped():
     from topomap_ros.core.particle_filter import _link_groups
     ends = [[0, 3], [3], [6, 9], [2, 6], [2]]

@@ -349,3 +349,23 @@ def test_the_default_variants_of_a_file_are_its_kinds_ablations(kind, labels, wa
     got = pf_ablations._variants(argparse.Namespace(variants=None), source)
     assert list(got) == want
     assert got == {v: 'discrete' if v == 'discrete' else kind for v in want}
+
+
+def test_whiten_labels_flag_reaches_the_filter(tmp_path, monkeypatch):
+    # --whiten-labels R is passed on as whiten_labels=R; without it the key is absent
+    assert 'whiten_labels' not in _pf_common.pf_params(_args(fig10, tmp_path))
+    args = _args(fig10, tmp_path, '--whiten-labels', '2')
+    assert _pf_common.pf_params(args)['whiten_labels'] == 2
+    seen = []
+    import topomap_ros.core.particle_filter as pf_pkg
+    real = pf_pkg.induce_pf
+
+    def spy(*a, **kw):
+        seen.append(kw.get('whiten_labels'))
+        return real(*a, **kw)
+    monkeypatch.setattr(pf_pkg, 'induce_pf', spy)
+    _pf_common.run_traversal('rgb_hist_5x5x5', 3, 20, 5, _pf_common.pf_params(args))
+    assert seen == [2]
+    for bad in ('-1', '11', 'x'):
+        with pytest.raises(SystemExit):
+            _args(fig10, tmp_path, '--whiten-labels', bad)

@@ -120,6 +120,19 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   (fused) and 52 (colour) at 1.6 times the cost again. Without the gram term (sonar,
   discrete labels) the look-ahead changed nothing on 200 tuning traversals (0 -> 0,
   7 -> 6) at 12 times the cost, so it runs only with the term.
+* **Hard-EM label metric** (``whiten_labels`` of :func:`induce_pf`, default 0 = off;
+  :func:`whitened_labels`): after the refinement, the label features are whitened by
+  the pooled within-vertex covariance of the refined assignment (shrunk towards a
+  scaled identity by OAS, rescaled to keep that assignment's label term) and the
+  refinement runs again on them from that assignment, as many rounds as asked. No
+  ground truth is used: directions in which the recordings of a vertex vary count less,
+  directions in which none vary count more. The metric is fixed within a search, so
+  maps are compared without its log-determinant; the returned map is scored with the
+  usual isotropic term. On 100 tuning traversals (seed 1) one round raised the
+  isomorphic count from 28 to 41 (colour) and from 55 to 59 (fused), at 1.4 and 1.9
+  times the cost (one run each); a second round gave 40 and 59. Off by default: a 100-step traversal
+  replays 4-5 recordings per place, so the within-vertex deviations span only about 25
+  of the 125 dimensions, which flatters an in-sample metric (results/README.md).
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -171,7 +184,8 @@ from topomap_ros.core.particle_filter.hausdorff import (
     _walk_gram_distances, hausdorff_of_adjacency, hausdorff_rows)
 from topomap_ros.core.particle_filter.common import _log_deg
 from topomap_ros.core.particle_filter.refine import (
-    GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition, _link_groups, refine_assignment)
+    GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition, _link_groups, refine_assignment,
+    whitened_labels)
 from topomap_ros.core.particle_filter.filter import PFResult, PFStep, ParticleFilter
 from topomap_ros.core.particle_filter.induce import induce_pf, induce_pf_labels, map_score
 
@@ -180,7 +194,7 @@ __all__ = [
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows',
-    'hausdorff_of_adjacency', 'refine_assignment',
+    'hausdorff_of_adjacency', 'refine_assignment', 'whitened_labels',
     'label_scales', 'label_features', 'LABEL_SCALES', 'HELLINGER_SCALES', 'REFINE_ITERS',
     'GRAM_N', 'GRAM_SCALE', 'MIN_SIGMA', 'MAX_SIGMA', 'MAX_WEIGHT', 'MAX_MAGNITUDE',
 ]

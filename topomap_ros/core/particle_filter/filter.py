@@ -29,7 +29,7 @@ from topomap_ros.core.particle_filter.hausdorff import _windows, hausdorff_of_ad
 from topomap_ros.core.particle_filter.common import (
     SeedLike, _check_gram, _check_sigma_c, _check_target, _grow, _log_deg)
 from topomap_ros.core.particle_filter.refine import (
-    GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition)
+    GRAM_N, GRAM_SCALE, REFINE_ITERS, _GramTerm, _Partition, whitened_labels)
 
 
 _log = logging.getLogger(__package__)     # the package's name, as before the split
@@ -1039,7 +1039,8 @@ class ParticleFilter:
         dh = p.dh if tracked else self._hausdorff(p)
         return self._result(p, dh)
 
-    def _refined(self, extra_starts: Sequence[Sequence[int]] = ()) -> PFResult:
+    def _refined(self, extra_starts: Sequence[Sequence[int]] = (),
+                 whiten_rounds: int = 0) -> PFResult:
         X = self._own()
         starts = []
         seen = set()
@@ -1049,14 +1050,8 @@ class ParticleFilter:
                 seen.add(key)
                 starts.append(q.assign)
         starts = starts[:self.refine_starts] + [list(a) for a in extra_starts]
-        best_a, best_s = None, -np.inf
-        for a in starts:
-            part = _Partition(self._phi(X), np.asarray(a), self._inv_var, self._log_psi,
-                              self.walk_weight, self.edge_cost)
-            part.local_search()
-            sc = part.total()
-            if sc > best_s + 1e-9:
-                best_s, best_a = sc, part.compact_assignment()
+        xs = self._phi(X)
+        best_a = self._search(xs, starts)
         if best_a is None:
             # no start scores finitely (cannot happen for inputs within MAX_MAGNITUDE):
             # the filter's best particle, unrefined
@@ -1065,44 +1060,70 @@ class ParticleFilter:
             p = self._best_particle()
             return self._result(p, p.dh if (self.uses_consistency or self.track_consistency)
                                 else self._hausdorff(p))
-        if self.refine_iters > 0:
-            rng = (self._seed if isinstance(self._seed, np.random.Generator)
-                   else make_rng(self._seed))
-            part = _Partition(self._phi(X), np.asarray(best_a), self._inv_var,
-                              self._log_psi, self.walk_weight, self.edge_cost)
-            sc = part.iterated_search(rng, self.refine_iters)
-            if sc > best_s + 1e-9:
-                best_s, best_a = sc, part.compact_assignment()
+        for _ in range(whiten_rounds):
+            # hard EM on the label metric: whitened by the within-vertex covariance of
+            # the current assignment, fixed during the search (so no log-determinant)
+            best_a = self._search(whitened_labels(xs, best_a), [best_a]) or best_a
         gram = self._gram_term()
-        if gram is not None:
-            # the same local search with the unseen-gram term, from every start and from
-            # the best map without it; the best of these under the full score wins
-            best_s, best_gram_a = -np.inf, best_a   # kept if none scores finitely
-            for a in starts + [best_a]:
-                _, inv = np.unique(np.asarray(a), return_inverse=True)
-                part = _Partition(gram.xs, inv, self._inv_var, self._log_psi,
-                                  self.walk_weight, self.edge_cost, gram)
-                sc = part.local_search()
-                if sc > best_s + 1e-9:
-                    best_s, best_gram_a = sc, part.compact_assignment()
-            best_a = best_gram_a
-            if self.deep_search:
-                part = _Partition(gram.xs, np.unique(best_a, return_inverse=True)[1],
-                                  self._inv_var, self._log_psi, self.walk_weight,
-                                  self.edge_cost, gram)
-                part.deep_search(part.local_search())
-                best_a = part.compact_assignment()
         q = self._replay_assignment(best_a)
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
         return self._result(q, self._hausdorff(q), weight=best_w,
                             gram=self._gram_of(q, gram) if gram is not None else 0.0)
 
-    def _gram_term(self) -> _GramTerm | None:
-        """The unseen-gram term over the whole history (None when its weight is 0)."""
+    def _search(self, xs: np.ndarray, starts: Sequence[Sequence[int]]) -> list[int] | None:
+        """The refinement's best assignment on label features xs (None: no finite score).
+
+        Local search from every start, the iterated local search, then the local search
+        with the unseen-gram term from every start and from the best so far, and the
+        look-ahead search.
+        """
+        best_a, best_s = None, -np.inf
+        for a in starts:
+            part = _Partition(xs, np.asarray(a), self._inv_var, self._log_psi,
+                              self.walk_weight, self.edge_cost)
+            part.local_search()
+            sc = part.total()
+            if sc > best_s + 1e-9:
+                best_s, best_a = sc, part.compact_assignment()
+        if best_a is None:
+            return None
+        if self.refine_iters > 0:
+            rng = (self._seed if isinstance(self._seed, np.random.Generator)
+                   else make_rng(self._seed))
+            part = _Partition(xs, np.asarray(best_a), self._inv_var,
+                              self._log_psi, self.walk_weight, self.edge_cost)
+            sc = part.iterated_search(rng, self.refine_iters)
+            if sc > best_s + 1e-9:
+                best_s, best_a = sc, part.compact_assignment()
+        gram = self._gram_term(xs)
+        if gram is not None:
+            # the same local search with the unseen-gram term, from every start and from
+            # the best map without it; the best of these under the full score wins
+            best_s, best_gram_a = -np.inf, best_a   # kept if none scores finitely
+            for a in list(starts) + [best_a]:
+                _, inv = np.unique(np.asarray(a), return_inverse=True)
+                part = _Partition(xs, inv, self._inv_var, self._log_psi,
+                                  self.walk_weight, self.edge_cost, gram)
+                sc = part.local_search()
+                if sc > best_s + 1e-9:
+                    best_s, best_gram_a = sc, part.compact_assignment()
+            best_a = best_gram_a
+            if self.deep_search:
+                part = _Partition(xs, np.unique(best_a, return_inverse=True)[1],
+                                  self._inv_var, self._log_psi, self.walk_weight,
+                                  self.edge_cost, gram)
+                part.deep_search(part.local_search())
+                best_a = part.compact_assignment()
+        return best_a
+
+    def _gram_term(self, xs: np.ndarray | None = None) -> _GramTerm | None:
+        """The unseen-gram term over the whole history (None when its weight is 0), on
+        label features ``xs`` (default: the history's)."""
         if self.gram_weight == 0 or self._t < self.gram_n:
             return None
-        return _GramTerm(self._phi(self._own()), self.gram_n, self.gram_weight,
+        return _GramTerm(self._phi(self._own()) if xs is None else xs, self.gram_n,
+                         self.gram_weight,
                          self.gram_scale, self._inv_var)
 
     def _gram_of(self, p: _Particle, gram: _GramTerm | None = None) -> float:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
 from topomap_ros.core.particle_filter.spaces import DiscreteSpace
@@ -59,9 +60,15 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         iterated local search after the refinement (:func:`refine_assignment`),
         seeded from ``seed``; ``passes`` (1 or 2, module docstring); ``deep_search``
         (bool, default True: the look-ahead search with the unseen-gram term, module
-        docstring). The rest are
-        passed to :class:`ParticleFilter` (psi, sigma_l, sigma_c, walk_weight,
-        gram_weight, gram_n, gram_scale, distance, resampling, prune, initial_map).
+        docstring); ``whiten_labels`` (int, default 0 = off, at most
+        :data:`~topomap_ros.core.bounds.MAX_WHITEN_ROUNDS` = 10): rounds of a hard-EM
+        label metric after the refinement: the label features are whitened by the
+        within-vertex covariance of the refined assignment (:func:`whitened_labels`)
+        and the refinement runs again on them from that assignment (module
+        docstring). The returned ``log_score`` is that map's score under the usual,
+        isotropic label term. The rest are passed to :class:`ParticleFilter` (psi,
+        sigma_l, sigma_c, walk_weight, gram_weight, gram_n, gram_scale, distance,
+        resampling, prune, initial_map).
 
     Returns
     -------
@@ -94,6 +101,11 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     if not isinstance(deep_search, (bool, np.bool_)):
         raise InputError(f'deep_search must be True or False, got {deep_search!r}')
     search_iters = _check_iters(params.pop('search_iters', REFINE_ITERS))
+    whiten = params.pop('whiten_labels', 0)
+    if isinstance(whiten, (bool, np.bool_)) or not isinstance(whiten, (int, np.integer)) \
+            or not 0 <= whiten <= MAX_WHITEN_ROUNDS:
+        raise InputError(f'whiten_labels must be an integer in 0..{MAX_WHITEN_ROUNDS}, '
+                         f'got {whiten!r}')
     if passes not in (1, 2):
         raise InputError(f'passes must be 1 or 2, got {passes!r}')
     pf = ParticleFilter(space, n=n, particles=particles, seed=seed,
@@ -118,7 +130,7 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
             rev = a[::-1]
             relabel: dict[int, int] = {}
             extra.append([relabel.setdefault(v, len(relabel)) for v in rev])
-    return pf._refined(extra)
+    return pf._refined(extra, whiten_rounds=int(whiten))
 
 
 def _cluster_starts(pf: ParticleFilter, arr: np.ndarray) -> list[list[int]]:

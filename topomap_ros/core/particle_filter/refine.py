@@ -46,6 +46,55 @@ PAIR_SPLITS = 10
 REFINE_ITERS = 0
 
 
+def whitened_labels(xs: np.ndarray, assignment: Sequence[int]) -> np.ndarray:
+    """Label features whitened by their within-vertex covariance under an assignment.
+
+    The hard-EM label metric of :func:`induce_pf` (``whiten_labels``): the pooled
+    covariance of the observations' deviations from their vertex means, shrunk towards
+    a scaled identity by the oracle approximating shrinkage (OAS; Chen, Wiesel, Eldar &
+    Hero 2010), since about 100 observations in 125 dimensions make it singular. The
+    whitened features are rescaled so that the assignment's within-vertex sum of
+    squares is what it was, i.e. the label term keeps its unit. A 1-D history is
+    returned unchanged.
+
+    Parameters
+    ----------
+    xs : ndarray (T, D)
+        Label features (:func:`label_features` of the history).
+    assignment : sequence of int
+        The vertex of every step.
+
+    Returns
+    -------
+    ndarray (T, D)
+        ``xs`` times a fixed (D, D) matrix; ``xs`` itself if no vertex has two
+        observations or D is 1.
+    """
+    xs = np.asarray(xs, float)
+    _, a = np.unique(np.asarray(assignment), return_inverse=True)
+    k = int(a.max()) + 1
+    dof = len(a) - k
+    if xs.shape[1] == 1 or dof < 1:
+        return xs
+    cnt = np.bincount(a, minlength=k).astype(float)
+    means = np.zeros((k, xs.shape[1]))
+    np.add.at(means, a, xs)
+    R = xs - (means / cnt[:, None])[a]
+    ss = float((R ** 2).sum())
+    if not ss > 0:
+        return xs
+    S = R.T @ R / dof
+    p = S.shape[0]
+    mu = float(np.trace(S)) / p
+    alpha = float((S ** 2).mean())
+    den = (dof + 1.0) * (alpha - mu ** 2 / p)
+    rho = 1.0 if den <= 0 else min((alpha + mu ** 2) / den, 1.0)
+    ev, U = np.linalg.eigh((1 - rho) * S + rho * mu * np.eye(p))
+    W = U / np.sqrt(np.maximum(ev, ev.max() * 1e-12))
+    W *= math.sqrt(ss / float(((R @ W) ** 2).sum()))
+    return xs @ W
+
+
 class _GramTerm:
     """Soft count of the map walks whose label sequence the history never showed.
 
