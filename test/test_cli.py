@@ -580,6 +580,32 @@ def test_induce_pf_sigma_c_reaches_the_filter_and_online_mode_without_it_is_warn
     assert code == 0 and 'warning: --sigma-c is ignored by --method sls' in err
 
 
+def test_induce_pf_whiten_labels_reaches_the_filter_and_is_recorded(tmp_path, capsys):
+    # a colour tuning traversal whose map the hard-EM label metric changes (and mends)
+    from topomap_ros.core.fingerprints import FingerprintSpace
+    from topomap_ros.core.particle_filter import induce_pf
+    from topomap_ros.experiments._pf_common import traversal
+    seed = 1582765735
+    _, X = traversal('rgb_hist_5x5x5', 100, seed)
+    path = tmp_path / 'f.npy'
+    np.save(path, X)
+    metas = []
+    for extra in ([], ['--whiten-labels', 1]):
+        out = tmp_path / f'm{len(metas)}.json'
+        code, _, err = run(['induce', '--fingerprints', path, '--n', 5, '--seed', seed,
+                            *extra, '--out', out], capsys)
+        assert code == 0 and err == '', err
+        metas.append(mapio.read_map_json(out)[1])
+    want = induce_pf(X, 5, seed=seed, space=FingerprintSpace('rgb_hist_5x5x5'),
+                     whiten_labels=1)
+    assert metas[1]['assignment'] == [int(v) for v in want.assignment] != \
+        metas[0]['assignment']
+    assert metas[1]['whiten_labels'] == 1 and 'whiten_labels' not in metas[0]
+    code, _, err = run(['induce', '--fingerprints', path, '--n', 5, '--whiten-labels', 11,
+                        '--out', tmp_path / 'bad.json'], capsys)
+    assert code == 2 and 'whiten-labels' in err and not (tmp_path / 'bad.json').exists()
+
+
 def test_induce_pf_sigma_c_warns_of_the_refinement_options_it_ignores(tmp_path, capsys):
     from topomap_ros.core import wean_hall
     from topomap_ros.core.environments import random_traversal
@@ -587,7 +613,7 @@ def test_induce_pf_sigma_c_warns_of_the_refinement_options_it_ignores(tmp_path, 
     path = tmp_path / 'f.npy'
     np.save(path, wean_hall.sample_fingerprints(walk, 'rgb_hist_5x5x5', seed=2))
     maps = []
-    for extra in ([], ['--gram-weight', 0, '--no-deep-search']):
+    for extra in ([], ['--gram-weight', 0, '--no-deep-search', '--whiten-labels', 1]):
         out = tmp_path / f'm{len(maps)}.json'
         code, _, err = run(['induce', '--fingerprints', path, '--n', 3, '--seed', 0,
                             '--sigma-c', 0.3, *extra, '--out', out], capsys)
@@ -595,6 +621,7 @@ def test_induce_pf_sigma_c_warns_of_the_refinement_options_it_ignores(tmp_path, 
         maps.append(mapio.read_map_json(out)[1])
     assert 'warning: --gram-weight is ignored with --sigma-c' in err
     assert 'warning: --no-deep-search is ignored with --sigma-c' in err
+    assert 'warning: --whiten-labels is ignored with --sigma-c' in err
     # the same map either way, and no gram weight recorded as if it had been used
     assert maps[0]['assignment'] == maps[1]['assignment']
     assert 'gram_weight' not in maps[0] and 'gram_weight' not in maps[1]

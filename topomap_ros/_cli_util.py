@@ -13,10 +13,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
-from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_WHITEN_ROUNDS,
+                                     MIN_SIGMA)
 
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
-           'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'seed_arg',
+           'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
            'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'MAX_PARTICLES', 'MAX_LENGTH',
            'MIN_RATE', 'MAX_RATE']
@@ -78,6 +79,9 @@ non_negative_arg = float_arg(lambda v: v >= 0, 'a number >= 0')
 sigma_arg = float_arg(lambda v: MIN_SIGMA <= v <= MAX_SIGMA,
                       f'a number in [{MIN_SIGMA:g}, {MAX_SIGMA:g}]')
 weight_arg = float_arg(lambda v: 0 <= v <= MAX_WEIGHT, f'a number in [0, {MAX_WEIGHT:g}]')
+#: Rounds of the filter's hard-EM label metric (``whiten_labels``).
+whiten_arg = int_arg(lambda v: 0 <= v <= MAX_WHITEN_ROUNDS,
+                     f'an integer in [0, {MAX_WHITEN_ROUNDS}]')
 #: numpy's SeedSequence takes non-negative integers only
 seed_arg = int_arg(lambda v: v >= 0, 'an integer >= 0')
 

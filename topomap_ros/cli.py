@@ -42,8 +42,9 @@ from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, non_negative_arg,
                                    one_line_parser, particles_arg, positive_arg,
                                    probe_writable, seed_arg, sigma_arg, warn,
-                                   weight_arg)
+                                   weight_arg, whiten_arg)
 from topomap_ros.core import mapio
+from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 
 __all__ = ['main', 'build_parser', 'track_history']
@@ -342,7 +343,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         raise InputError(f'--method {method} needs discrete labels (--grams or --history); '
                          f'use --method pf with --fingerprints')
     pf_only = ('particles', 'mode', 'psi', 'sigma_l', 'sigma_c', 'gram_weight',
-               'no_deep_search')
+               'no_deep_search', 'whiten_labels')
     ignored = {'sls': ('time_limit', 'no_unique_check') + pf_only,
                'exact': ('restarts', 'max_trials', 'seed') + pf_only,   # deterministic
                'pf': ('restarts', 'max_trials', 'time_limit', 'no_unique_check')}[method]
@@ -386,7 +387,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     if method == 'pf' and args.sigma_c is not None:
         # the paper's objective runs without the refinement, which alone uses these
         for name, given in (('gram-weight', args.gram_weight is not None),
-                            ('no-deep-search', args.no_deep_search)):
+                            ('no-deep-search', args.no_deep_search),
+                            ('whiten-labels', bool(args.whiten_labels))):
             if given:
                 _warn(f'--{name} is ignored with --sigma-c (no refinement)')
     extra: dict[str, Any] = {'method': method, 'seed': seed}
@@ -432,6 +434,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                   if getattr(args, k) is not None}
         if args.no_deep_search:
             params['deep_search'] = False
+        if args.whiten_labels:
+            params['whiten_labels'] = args.whiten_labels
         # a map with too many walks of n vertices is still a map: it is written with
         # "consistency": null (with sigma_c the weights need the distance: an error)
         params['too_many_walks'] = 'nan'
@@ -456,6 +460,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                      consistency=None if math.isnan(res.consistency) else
                      float(res.consistency),
                      **{k: res.params[k] for k in recorded if res.params.get(k) is not None})
+        if args.whiten_labels and args.sigma_c is None:
+            extra['whiten_labels'] = args.whiten_labels
         if source == 'fingerprints':        # as the mapper's maps name theirs
             extra['kind'] = space.kind
 
@@ -841,6 +847,10 @@ def build_parser() -> argparse.ArgumentParser:
                         '(per kind; 0 = off)')
     p.add_argument('--no-deep-search', action='store_true',
                    help='pf: refine without the look-ahead splits and merges')
+    p.add_argument('--whiten-labels', type=whiten_arg, metavar='ROUNDS',
+                   help="pf: rounds of the hard-EM label metric after the refinement (the "
+                        "labels whitened by the map's within-vertex covariance; "
+                        f'0-{MAX_WHITEN_ROUNDS}, default 0 = off; see results/README.md)')
     p.add_argument('--seed', type=seed_arg,
                    help='random seed, >= 0 (default: fresh, stored in the map)')
     p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')

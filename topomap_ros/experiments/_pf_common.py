@@ -45,8 +45,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import (float_arg, int_arg, length_arg, odd_arg,
-                                   particles_arg, positive_arg, sigma_arg, weight_arg)
+from topomap_ros._cli_util import (float_arg, length_arg, odd_arg, particles_arg,
+                                   positive_arg, sigma_arg, weight_arg, whiten_arg)
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.pf_oracle import visited_subgraph
@@ -60,10 +60,6 @@ __all__ = ['add_pf_arguments', 'add_environment_argument', 'read_source', 'envir
 #: The kind of the label-noise-free sanity run: the environment's discrete labels
 #: (Wean Hall: its colour look-alike groups) as one-hot fingerprints.
 DISCRETE = 'discrete'
-
-#: Rounds of the hard-EM label metric.
-WHITEN_ARG = int_arg(lambda v: 0 <= v <= MAX_WHITEN_ROUNDS,
-                     f'an integer in [0, {MAX_WHITEN_ROUNDS}]')
 
 #: The filter's new-vertex prior is a probability.
 PSI_ARG = float_arg(lambda v: 0 < v <= 1, 'a number in (0, 1]')
@@ -109,7 +105,7 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
     parser.add_argument('--no-deep-search', action='store_true',
                         help='refine without the look-ahead splits and merges (they run '
                              'only with the unseen-gram term)')
-    parser.add_argument('--whiten-labels', type=WHITEN_ARG, default=0, metavar='ROUNDS',
+    parser.add_argument('--whiten-labels', type=whiten_arg, default=0, metavar='ROUNDS',
                         help='rounds of the hard-EM label metric after the refinement '
                              '(the labels whitened by the map\'s within-vertex covariance; '
                              f'0-{MAX_WHITEN_ROUNDS}, default 0 = off)')
