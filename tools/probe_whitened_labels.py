@@ -35,9 +35,20 @@ the isotropic metric: the gain is the metric's, not the second search's), 15 wit
 ``--unit one``; ``--mode filter`` 44/100 colour; ``--oracle`` 27/40 colour and 29/40
 fused (22 with the map's own metric), no merges left. results/README.md discusses it.
 
+``--pool`` (see :func:`vertex_weights`) changes which vertices' scatter is pooled, to
+keep merged look-alike places out of the metric without labels. On 40 tuning
+traversals (colour / fused; ``all`` 17 / 22): dropping the high-scatter vertices
+(``mad:2`` 2 / 5, ``top:0.15`` 0, ``loo:2`` 2, ``eig:0.8`` 11; ``--unit kept`` keeps the
+kept vertices' unit instead: ``mad:2`` 2, ``mad:3`` 3, ``loo:3`` 1) breaks the maps:
+their within-place directions then get only the shrinkage's variance; soft weights
+(``huber:1`` 15, ``huber:2`` 16 / 22, ``equal`` 18 / 22, ``cap:2`` 18 / 22, ``cap:3`` 17)
+change nothing. Two bounds: ``truth`` (the vertices that merge places left out) 18 /
+21, ``truth-splits`` (the vertices of one true place pooled as one) 20 / 26; the
+oracle's gain is as much the split places' pooled spread as the merges' absence.
+
 Usage: ``.venv/bin/python tools/probe_whitened_labels.py [--kind rgb_hist_5x5x5]
 [--traversals 100] [--seed 1] [--mode refine|filter] [--shrink oas|lw|RHO] [--unit
-match|one] [--iters 3] [--oracle]``
+match|one|kept] [--iters 3] [--oracle] [--pool all]``
 """
 
 from __future__ import annotations
@@ -86,9 +97,71 @@ def shrunk_covariance(R: np.ndarray, dof: int, how: str | float) -> np.ndarray:
     return (1 - rho) * S + rho * mu * np.eye(p)
 
 
-def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str) -> tuple[np.ndarray, float]:
+def vertex_weights(R: np.ndarray, a: np.ndarray, cnt: np.ndarray, pool: str) -> np.ndarray:
+    """Weight of every vertex's scatter in the pooled covariance (``--pool``).
+
+    ``all``: one each. ``mad:K``: 0 for the vertices whose mean squared deviation per
+    degree of freedom is above the median + K MAD over the vertices with two or more
+    observations. ``top:Q``: 0 for the top fraction Q of them by that scatter.
+    ``huber:C``: min(1, C * median / scatter), a soft version. ``eig:S``: 0 for the
+    vertices of three or more observations whose largest eigenvalue carries more than
+    the share S of their scatter (a merged pair spreads along one direction).
+    ``equal``: each vertex's own covariance counts once (a merge has many visits).
+    ``loo:K``: 0 for the vertices whose scatter under the covariance of the others is
+    above K times the median. ``cap:N``: in every eigendirection of the pooled scatter
+    each vertex's part is capped at the N-th largest vertex's (in :func:`whiten`).
+    """
+    K = len(cnt)
+    w = np.ones(K)
+    if pool == 'all':
+        return w
+    how, _, val = pool.partition(':')
+    val = float(val or 0)
+    ss = np.bincount(a, weights=(R ** 2).sum(axis=1), minlength=K)
+    multi = cnt >= 2
+    per = np.where(multi, ss / np.maximum(cnt - 1, 1), 0.0)
+    med = float(np.median(per[multi]))
+    if how == 'cap':
+        pass   # whiten() caps per direction
+    elif how == 'mad':
+        mad = float(np.median(np.abs(per[multi] - med)))
+        w[multi & (per > med + val * 1.4826 * mad)] = 0.0
+    elif how == 'top':
+        n_drop = int(math.floor(val * multi.sum()))
+        if n_drop:
+            idx = np.flatnonzero(multi)
+            w[idx[np.argsort(-per[idx])[:n_drop]]] = 0.0
+    elif how == 'huber':
+        w[multi] = np.minimum(1.0, val * med / np.maximum(per[multi], 1e-300))
+    elif how == 'eig':
+        for v in np.flatnonzero(cnt >= 3):
+            sv = np.linalg.svd(R[a == v], compute_uv=False) ** 2
+            if sv[0] > val * sv.sum():
+                w[v] = 0.0
+    elif how == 'equal':   # every vertex's covariance counts once, whatever its size
+        w[multi] = (cnt[multi] - 1).mean() / (cnt[multi] - 1)
+    elif how == 'loo':
+        # trimmed by the Mahalanobis scatter under the covariance of the other vertices
+        score = np.zeros(K)
+        for v in np.flatnonzero(multi):
+            m = a == v
+            S = shrunk_covariance(R[~m], int(len(a) - cnt[v] - (K - 1)), 'oas')
+            score[v] = float(np.einsum('ij,ij->', R[m], np.linalg.solve(S, R[m].T).T))
+            score[v] /= cnt[v] - 1
+        w[multi & (score > val * float(np.median(score[multi])))] = 0.0
+    else:
+        raise ValueError(pool)
+    return w
+
+
+def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str, pool: str = 'all',
+           walk: list[int] | None = None) -> tuple[np.ndarray, float]:
     """Features whitened by the shrunk within-vertex covariance of assignment a."""
     _, a = np.unique(a, return_inverse=True)
+    if pool == 'truth-splits':   # a bound: the vertices of one true place pooled as one
+        wk = np.asarray(walk)
+        major = [np.bincount(wk[a == v]).argmax() for v in range(int(a.max()) + 1)]
+        a = np.unique(np.asarray(major)[a], return_inverse=True)[1]
     K = int(a.max()) + 1
     cnt = np.bincount(a, minlength=K).astype(float)
     means = np.zeros((K, xs.shape[1]))
@@ -96,12 +169,40 @@ def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str) -> tuple[np.ndarr
     means /= cnt[:, None]
     R = xs - means[a]
     dof = len(a) - K
-    Sig = shrunk_covariance(R, dof, how)
+    if pool == 'truth':   # a bound: leave out the vertices that merge places
+        w = np.ones(K)
+        for v in range(K):
+            _u, c = np.unique(np.asarray(walk)[a == v], return_counts=True)
+            if (c >= max(2, 0.25 * cnt[v])).sum() > 1:
+                w[v] = 0.0
+    else:
+        w = vertex_weights(R, a, cnt, 'all' if pool == 'truth-splits' else pool)
+    # the pooled scatter of the kept (weighted) vertices; the rescaling below uses all
+    Rw = R * np.sqrt(w[a])[:, None]
+    dof_w = float((w * np.maximum(cnt - 1, 0)).sum())
+    if pool.startswith('cap:'):
+        # in every eigendirection of the pooled scatter, no vertex's share above the
+        # N-th largest vertex's: a direction only one vertex spreads in counts less
+        nth = int(pool.partition(':')[2])
+        lam, U = np.linalg.eigh(R.T @ R)
+        c = np.zeros((K, R.shape[1]))
+        np.add.at(c, a, (R @ U) ** 2)
+        cap = -np.sort(-c, axis=0)[min(nth, K) - 1]
+        lam_c = np.minimum(c, cap).sum(axis=0)
+        f = np.sqrt(np.where(lam > 1e-12 * lam.max(), lam_c / np.maximum(lam, 1e-300), 0.0))
+        Rw = R @ (U * f) @ U.T
+    if not float((Rw ** 2).sum()) > 0:
+        Rw, dof_w = R, dof
+    Sig = shrunk_covariance(Rw, dof_w, how) if dof_w >= 1 else shrunk_covariance(R, dof, how)
     ev, U = np.linalg.eigh(Sig)
     W = U / np.sqrt(np.maximum(ev, ev.max() * 1e-12))
     Z, Rz = xs @ W, R @ W
-    target = float((R ** 2).sum()) if unit == 'match' else float(dof)
-    c = math.sqrt(target / float((Rz ** 2).sum()))
+    if unit == 'kept':   # the kept vertices' label term stays what it was
+        target, got = float((Rw ** 2).sum()), float(((Rw @ W) ** 2).sum())
+    else:
+        target = float((R ** 2).sum()) if unit == 'match' else float(dof)
+        got = float((Rz ** 2).sum())
+    c = math.sqrt(target / got)
     return Z * c, c
 
 
@@ -120,6 +221,8 @@ def refine_from(Z: np.ndarray, a: list[int], p: dict[str, Any]) -> list[int]:
         sc = part.local_search()
         if sc > best_s + 1e-9:
             best_s, best = sc, part.compact_assignment()
+    if best is None:   # no finite score (a degenerate metric): keep the start
+        return list(start)
     part = _Partition(Z, np.asarray(best), inv_var, log_psi, ww, 0.0, gram)
     part.deep_search(part.local_search())
     return part.compact_assignment()
@@ -157,7 +260,8 @@ def one(kind: str, seed: int, length: int, args: argparse.Namespace) -> list[tup
 
     record(a, xs)
     for _ in range(args.iters):
-        Z, _c = whiten(xs, np.asarray(walk if args.oracle else a), args.shrink, args.unit)
+        Z, _c = whiten(xs, np.asarray(walk if args.oracle else a), args.shrink, args.unit,
+                       args.pool, walk)
         a = refine_from(Z, a, p) if args.mode == 'refine' else filter_from(Z, a, p, seed)
         record(a, Z)
         if args.oracle:
@@ -173,9 +277,12 @@ def main() -> int:
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--mode', choices=('refine', 'filter'), default='refine')
     ap.add_argument('--shrink', default='oas', help="'oas', 'lw' or a fixed intensity")
-    ap.add_argument('--unit', choices=('match', 'one'), default='match')
+    ap.add_argument('--unit', choices=('match', 'one', 'kept'), default='match')
     ap.add_argument('--iters', type=int, default=3)
     ap.add_argument('--oracle', action='store_true')
+    ap.add_argument('--pool', default='all',
+                    help="vertices pooled: 'all', 'mad:K', 'top:Q', 'huber:C', 'eig:S', "
+                    "'equal', 'loo:K', 'cap:N'; 'truth', 'truth-splits' (bounds)")
     args = ap.parse_args()
     if args.shrink not in ('oas', 'lw'):
         args.shrink = float(args.shrink)
