@@ -45,6 +45,8 @@ their within-place directions then get only the shrinkage's variance; soft weigh
 change nothing. Two bounds: ``truth`` (the vertices that merge places left out) 18 /
 21, ``truth-splits`` (the vertices of one true place pooled as one) 20 / 26; the
 oracle's gain is as much the split places' pooled spread as the merges' absence.
+``mnn`` (mutual nearest vertices by label mean pooled as one, without labels) 14 / 22:
+it pools the look-alike pairs too (merges 10 -> 17).
 
 Usage: ``.venv/bin/python tools/probe_whitened_labels.py [--kind rgb_hist_5x5x5]
 [--traversals 100] [--seed 1] [--mode refine|filter] [--shrink oas|lw|RHO] [--unit
@@ -162,6 +164,17 @@ def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str, pool: str = 'all'
         wk = np.asarray(walk)
         major = [np.bincount(wk[a == v]).argmax() for v in range(int(a.max()) + 1)]
         a = np.unique(np.asarray(major)[a], return_inverse=True)[1]
+    if pool == 'mnn':   # mutual nearest vertices (by label mean) pooled as one
+        k0 = int(a.max()) + 1
+        mu = np.array([xs[a == v].mean(axis=0) for v in range(k0)])
+        d = ((mu[:, None] - mu[None]) ** 2).sum(axis=2)
+        np.fill_diagonal(d, np.inf)
+        nn = d.argmin(axis=1)
+        lab = np.arange(k0)
+        for v in range(k0):
+            if nn[nn[v]] == v:
+                lab[v] = min(v, nn[v])
+        a = np.unique(lab[a], return_inverse=True)[1]
     K = int(a.max()) + 1
     cnt = np.bincount(a, minlength=K).astype(float)
     means = np.zeros((K, xs.shape[1]))
@@ -176,7 +189,7 @@ def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str, pool: str = 'all'
             if (c >= max(2, 0.25 * cnt[v])).sum() > 1:
                 w[v] = 0.0
     else:
-        w = vertex_weights(R, a, cnt, 'all' if pool == 'truth-splits' else pool)
+        w = vertex_weights(R, a, cnt, 'all' if pool in ('truth-splits', 'mnn') else pool)
     # the pooled scatter of the kept (weighted) vertices; the rescaling below uses all
     Rw = R * np.sqrt(w[a])[:, None]
     dof_w = float((w * np.maximum(cnt - 1, 0)).sum())
@@ -282,7 +295,7 @@ def main() -> int:
     ap.add_argument('--oracle', action='store_true')
     ap.add_argument('--pool', default='all',
                     help="vertices pooled: 'all', 'mad:K', 'top:Q', 'huber:C', 'eig:S', "
-                    "'equal', 'loo:K', 'cap:N'; 'truth', 'truth-splits' (bounds)")
+                    "'equal', 'loo:K', 'cap:N', 'mnn'; 'truth', 'truth-splits' (bounds)")
     args = ap.parse_args()
     if args.shrink not in ('oas', 'lw'):
         args.shrink = float(args.shrink)
