@@ -46,7 +46,14 @@ change nothing. Two bounds: ``truth`` (the vertices that merge places left out) 
 21, ``truth-splits`` (the vertices of one true place pooled as one) 20 / 26; the
 oracle's gain is as much the split places' pooled spread as the merges' absence.
 ``mnn`` (mutual nearest vertices by label mean pooled as one, without labels) 14 / 22:
-it pools the look-alike pairs too (merges 10 -> 17).
+it pools the look-alike pairs too (merges 10 -> 17). Of those only the pairs whose
+neighbour sets in the map overlap (``nbr:J``, Jaccard, each other left out; ``nbrw:C``,
+cosine of the step counts): ``nbr:0.25`` 17, ``nbr:0.3`` 17, ``nbr:0.4`` 17,
+``nbr:0.5`` 18 / 24, ``nbr:0.6`` 18 / 23, ``nbrw:0.7`` 18 / 23, ``nbrw:0.8`` 17: the
+overlap tells split halves from look-alikes (``nbr:0.6`` pools 5 of 26 split pairs and
+none of 136 look-alike pairs) but pools few halves, and the gain stays within one or
+two.
+With ``mnn`` and ``nbr``/``nbrw`` the probe counts the mutual nearest pairs by the truth.
 
 Usage: ``.venv/bin/python tools/probe_whitened_labels.py [--kind rgb_hist_5x5x5]
 [--traversals 100] [--seed 1] [--mode refine|filter] [--shrink oas|lw|RHO] [--unit
@@ -157,23 +164,58 @@ def vertex_weights(R: np.ndarray, a: np.ndarray, cnt: np.ndarray, pool: str) -> 
 
 
 def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str, pool: str = 'all',
-           walk: list[int] | None = None) -> tuple[np.ndarray, float]:
-    """Features whitened by the shrunk within-vertex covariance of assignment a."""
+           walk: list[int] | None = None,
+           pairs_out: list | None = None) -> tuple[np.ndarray, float]:
+    """Features whitened by the shrunk within-vertex covariance of assignment a.
+
+    With ``mnn`` or ``nbr:J`` and ``walk``, every mutual nearest pair is appended to
+    ``pairs_out`` as (``split`` if both halves are mostly one true place, ``alike`` if
+    they are a look-alike group's, else ``other``; pooled; Jaccard of the neighbour
+    sets)."""
     _, a = np.unique(a, return_inverse=True)
     if pool == 'truth-splits':   # a bound: the vertices of one true place pooled as one
         wk = np.asarray(walk)
         major = [np.bincount(wk[a == v]).argmax() for v in range(int(a.max()) + 1)]
         a = np.unique(np.asarray(major)[a], return_inverse=True)[1]
-    if pool == 'mnn':   # mutual nearest vertices (by label mean) pooled as one
+    if pool == 'mnn' or pool.startswith(('nbr:', 'nbrw:')):
+        # mutual nearest vertices (by label mean) pooled as one; ``nbr:J`` only those
+        # whose neighbour sets in the map (each other left out) have Jaccard >= J,
+        # ``nbrw:C`` whose step counts to the other vertices have cosine >= C: the
+        # halves of a split place border the same places, look-alikes do not
         k0 = int(a.max()) + 1
         mu = np.array([xs[a == v].mean(axis=0) for v in range(k0)])
         d = ((mu[:, None] - mu[None]) ** 2).sum(axis=2)
         np.fill_diagonal(d, np.inf)
         nn = d.argmin(axis=1)
+        T = np.zeros((k0, k0))   # steps between vertices, both ways
+        for s, t in zip(a[:-1], a[1:]):
+            if s != t:
+                T[s, t] += 1
+                T[t, s] += 1
+        how, _, val = pool.partition(':')
+        jmin = float(val) if how in ('nbr', 'nbrw') else -1.0
         lab = np.arange(k0)
         for v in range(k0):
-            if nn[nn[v]] == v:
-                lab[v] = min(v, nn[v])
+            u = int(nn[v])
+            if nn[u] != v or u < v:
+                continue
+            tu, tv = T[u].copy(), T[v].copy()
+            tu[[u, v]] = tv[[u, v]] = 0
+            if how == 'nbrw':   # cosine of the step counts to the other vertices
+                jac = float(tu @ tv) / max(float(np.linalg.norm(tu) * np.linalg.norm(tv)),
+                                           1e-300)
+            else:
+                jac = float(np.sum((tu > 0) & (tv > 0))) / max(
+                    float(np.sum((tu > 0) | (tv > 0))), 1.0)
+            if jac >= jmin:
+                lab[u] = v
+            if pairs_out is not None and walk is not None:
+                wk = np.asarray(walk)
+                mv, mu_ = (int(np.bincount(wk[a == x]).argmax()) for x in (v, u))
+                cls = ('split' if mv == mu_ else 'alike'
+                       if (min(mv, mu_), max(mv, mu_)) in wean_hall.LOOKALIKE_GROUPS
+                       else 'other')
+                pairs_out.append((cls, jac >= jmin, jac))
         a = np.unique(lab[a], return_inverse=True)[1]
     K = int(a.max()) + 1
     cnt = np.bincount(a, minlength=K).astype(float)
@@ -189,7 +231,8 @@ def whiten(xs: np.ndarray, a: np.ndarray, how: str, unit: str, pool: str = 'all'
             if (c >= max(2, 0.25 * cnt[v])).sum() > 1:
                 w[v] = 0.0
     else:
-        w = vertex_weights(R, a, cnt, 'all' if pool in ('truth-splits', 'mnn') else pool)
+        plain = pool in ('truth-splits', 'mnn') or pool.startswith(('nbr:', 'nbrw:'))
+        w = vertex_weights(R, a, cnt, 'all' if plain else pool)
     # the pooled scatter of the kept (weighted) vertices; the rescaling below uses all
     Rw = R * np.sqrt(w[a])[:, None]
     dof_w = float((w * np.maximum(cnt - 1, 0)).sum())
@@ -263,20 +306,21 @@ def one(kind: str, seed: int, length: int, args: argparse.Namespace) -> list[tup
     a = list(induce_pf(X, 5, particles=10, seed=seed, space=space).assignment)
     out = []
 
-    def record(a: list[int], Z: np.ndarray) -> None:
+    def record(a: list[int], Z: np.ndarray, pairs: list) -> None:
         iso = structure_isomorphic(C.map_of_assignment(a), truth)
         kindname = 'ok' if iso else classify(walk, a)[0]
         vs = VectorSpace(Z.shape[1])
         t_s = map_score(walk, Z, 5, space=vs, **p)['log_score']
         f_s = map_score(a, Z, 5, space=vs, **p)['log_score']
-        out.append((iso, kindname, t_s >= f_s - 1e-6, len(set(a))))
+        out.append((iso, kindname, t_s >= f_s - 1e-6, len(set(a)), pairs))
 
-    record(a, xs)
+    record(a, xs, [])
     for _ in range(args.iters):
+        pairs: list = []
         Z, _c = whiten(xs, np.asarray(walk if args.oracle else a), args.shrink, args.unit,
-                       args.pool, walk)
+                       args.pool, walk, pairs)
         a = refine_from(Z, a, p) if args.mode == 'refine' else filter_from(Z, a, p, seed)
-        record(a, Z)
+        record(a, Z, pairs)
         if args.oracle:
             break
     return out
@@ -295,7 +339,8 @@ def main() -> int:
     ap.add_argument('--oracle', action='store_true')
     ap.add_argument('--pool', default='all',
                     help="vertices pooled: 'all', 'mad:K', 'top:Q', 'huber:C', 'eig:S', "
-                    "'equal', 'loo:K', 'cap:N', 'mnn'; 'truth', 'truth-splits' (bounds)")
+                    "'equal', 'loo:K', 'cap:N', 'mnn', 'nbr:J', 'nbrw:C'; 'truth', "
+                    "'truth-splits' (bounds)")
     args = ap.parse_args()
     if args.shrink not in ('oas', 'lw'):
         args.shrink = float(args.shrink)
@@ -303,13 +348,21 @@ def main() -> int:
                               for s in C.seeds(args.seed, args.traversals))
     for it in range(max(len(r) for r in runs)):
         rows = [r[min(it, len(r) - 1)] for r in runs]
-        kinds = collections.Counter(k for _, k, _, _ in rows)
+        kinds = collections.Counter(r[1] for r in rows)
         fails = [r for r in rows if not r[0]]
-        ge = sum(t for _, _, t, _ in fails)
+        ge = sum(r[2] for r in fails)
         print(f'iteration {it}: isomorphic {sum(r[0] for r in rows)}/{len(rows)}; '
               + ', '.join(f'{k} {kinds[k]}' for k in ('merge', 'split', 'few-steps', 'other'))
               + f'; truth scores >= found map in {ge}/{len(fails)} failures; '
               f'mean vertices {np.mean([r[3] for r in rows]):.2f}')
+        pairs = [q for r in rows for q in r[4]]
+        if pairs:   # the mutual nearest pairs of the map this round's metric came from
+            n = collections.Counter((cls, pooled) for cls, pooled, _ in pairs)
+            print('  mutual nearest pairs (pooled / not; Jaccard quartiles): ' + ', '.join(
+                f'{c} {n[c, True]} / {n[c, False]} ('
+                + ' '.join(f'{q:.2f}' for q in np.quantile(
+                    [j for k, _, j in pairs if k == c] or [np.nan], [0.25, 0.5, 0.75]))
+                + ')' for c in ('split', 'alike', 'other')))
     return 0
 
 
