@@ -897,6 +897,28 @@ def test_reinduce_runs_in_a_process_of_its_own_with_the_filter_parameters(harnes
     assert h.mapper._pool is None             # the process ended with the node
 
 
+def test_reinduce_takes_whiten_labels_and_the_online_filter_does_not(harness):
+    # a colour traversal whose replayed map the hard-EM label metric changes
+    from topomap_ros.experiments._pf_common import traversal
+    h = harness(seed=1582765735, n=5)
+    _, X = traversal('rgb_hist_5x5x5', 100, 1582765735)
+    for x in X:
+        h.publish('rgb_hist_5x5x5', x)
+    h.wait_assignment(100, timeout=30.0)
+    m = h.mapper
+    plain = m.reinduce()
+    r = m.set_parameters([Parameter('whiten_labels', value=1)])[0]
+    assert r.successful
+    assert 'whiten_labels' not in m._filter_kwargs()     # the online filter has no such
+    whitened = m.reinduce()
+    kw = m._filter_kwargs()
+    want = induce_pf(X.astype(np.float32).astype(float), kw.pop('n'), mode='replay',
+                     space=FingerprintSpace('rgb_hist_5x5x5'), whiten_labels=1, **kw)
+    assert list(whitened.assignment) == list(want.assignment) != list(plain.assignment)
+    r = m.set_parameters([Parameter('whiten_labels', value=11)])[0]
+    assert not r.successful and m.get_parameter('whiten_labels').value == 1
+
+
 def test_reinduce_reports_a_killed_process_and_starts_a_new_one(harness):
     # the out-of-memory killer, say: before, ~/reinduce then never answered
     h = harness(seed=3)

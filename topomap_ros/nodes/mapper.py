@@ -133,6 +133,8 @@ the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``
 ``reinduce_idle``, ``reinduce_every``, ``reinduce_max_history`` and ``frame_id`` apply at
 once (a new
 ``frame_id``, or ``publish_markers`` turned on, redraws the latest map's markers).
+``whiten_labels`` (the filter's hard-EM label metric, off by default) applies at the next
+``~/reinduce``, whose refinement alone uses it.
 ``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
 setting the current value is accepted (``ros2 param load`` of the start-up file).
 Invalid values are rejected with a reason (e.g. an even ``n``).
@@ -183,7 +185,8 @@ from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
 from topomap_ros.core.mapio import (map_to_json, read_map_json, replacing_all, write_graphml,
                                     write_map_json)
-from topomap_ros.core.bounds import MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
+from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_WHITEN_ROUNDS,
+                                     MIN_SIGMA)
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
@@ -227,6 +230,8 @@ _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'i
 #: ... of which these start a session: ~/reinduce keeps the session's.
 _SESSION_PARAMS = ('kind', 'initial_map')
 _LIVE_PARAMS = ('psi', 'sigma_l')
+#: Read by ~/reinduce alone (the online filter has no refinement).
+_REINDUCE_PARAMS = ('whiten_labels',)
 #: Read when the node starts only (the subscription depth, the diagnostics timer).
 _STARTUP_PARAMS = ('queue_depth', 'diagnostics_period')
 
@@ -434,6 +439,9 @@ class Mapper(Node):
                                     'refinement in nats, >= 0; -1 = the kind\'s default '
                                     '(next reset/reinduce)',
                                     floating=(-1.0, MAX_WEIGHT)))
+        p('whiten_labels', 0, desc('rounds of the hard-EM label metric after ~/reinduce\'s '
+                                   'refinement (off by default, results/README.md); 0 = off '
+                                   '(next reinduce)', integer=(0, MAX_WHITEN_ROUNDS)))
         p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
                           integer=(-1, 2**31 - 1)))
         kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
@@ -555,6 +563,8 @@ class Mapper(Node):
                         self._apply_live(self._pf)
             if prm.name in _FILTER_PARAMS:
                 later.append(prm.name)
+            if prm.name in _REINDUCE_PARAMS:
+                self.get_logger().info(f'{prm.name} takes effect at the next ~/reinduce')
         session = [name for name in later if name in _SESSION_PARAMS]
         rebuilt = [name for name in later if name not in _SESSION_PARAMS]
         if rebuilt:
@@ -1269,6 +1279,9 @@ class Mapper(Node):
             generation = self._generation
             space, initial = self._space, self._initial_graph
             kw = self._filter_kwargs()
+            whiten = int(self.get_parameter('whiten_labels').value)
+        if whiten:
+            kw['whiten_labels'] = whiten
         if hist is None or len(hist) < kw['n']:
             raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '
                              f'is shorter than n={kw["n"]}')
