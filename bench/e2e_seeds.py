@@ -7,7 +7,8 @@ visited part of Wean Hall (target >= 19/20), and whether the detector emitted ex
 fingerprint per visit in every run (fingerprints seen == ``traversal/true_place`` count).
 
 Usage: ``.venv/bin/python bench/e2e_seeds.py [--seeds 20] [--first 1] [--kind sonar]
-[--colour-histogram rgb|chromaticity] [--mode sensors]``  (about 10-15 s per seed).
+[--colour-histogram rgb|chromaticity] [--mode sensors] [-p NAME:=VALUE ...]``  (about
+10-15 s per seed). ``-p`` sets a mapper parameter, e.g. ``-p whiten_labels:=1``.
 ``--colour-histogram chromaticity`` runs the chromaticity kinds (``rgb_chroma_5x5x5``,
 ``sonar_radius+rgb_chroma_5x5x5``), as the demo's option does.
 """
@@ -38,6 +39,8 @@ def main() -> int:
     ap.add_argument('--online', action='store_true',
                     help='skip ~/reinduce (default: count both the online map and the '
                          'replayed one, like the demo)')
+    ap.add_argument('-p', dest='mapper_params', action='append', default=[],
+                    metavar='NAME:=VALUE', help='a mapper parameter (repeatable)')
     args = ap.parse_args()
     from topomap_ros.demo import detector_counts, fingerprint_kind, run_pipeline
     try:
@@ -49,7 +52,8 @@ def main() -> int:
     iso = one = ok = iso_online = retried = 0
     acc, secs, sizes = [], [], []
     print(f'{args.seeds} seeds from {args.first}, {args.mode} mode, kind {label}, '
-          f'{args.length} visits, n={args.n}, {args.particles} particles', flush=True)
+          f'{args.length} visits, n={args.n}, {args.particles} particles'
+          f'{"".join(", " + p for p in args.mapper_params)}', flush=True)
     print(f'{"seed":>4} {"ok":>3} {"visits":>6} {"fps":>4} {"1/visit":>7} {"V":>3} {"E":>3} '
           f'{"truth V/E":>9} {"iso":>4} {"acc":>5} {"online iso/acc":>14} {"s":>5}')
     for seed in range(args.first, args.first + args.seeds):
@@ -58,7 +62,8 @@ def main() -> int:
                              n=args.n, particles=args.particles,
                              colour_histogram=args.colour_histogram,
                              start_delay=args.start_delay * (1 + attempt),
-                             reinduce=not args.online)
+                             reinduce=not args.online,
+                             mapper_args=[a for p in args.mapper_params for a in ('-p', p)])
             if not r.ok or r.truth_complete:
                 break
             retried += 1
