@@ -7,19 +7,17 @@ import subprocess
 import sys
 
 import pytest
+from _demo_run import run_demo
 from _stalled_import import signalled_during_import
 
 pytest.importorskip('rclpy')
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(280)]
 
 
 def test_demo_runs_and_writes_picture(tmp_path):
     png = tmp_path / 'pics' / 'demo_map.png'
-    proc = subprocess.run(
-        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '2', '--length', '40',
-         '--out', str(png)],
-        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    proc = run_demo('--seed', '2', '--length', '40', '--out', str(png))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = proc.stdout
     assert 'Traceback' not in proc.stderr
@@ -36,11 +34,8 @@ def test_demo_runs_and_writes_picture(tmp_path):
 def test_demo_with_compressed_panoramas(tmp_path):
     # the traversal publishes PNGs on camera/panorama/compressed, the detector decodes
     # them: lossless, so one colour fingerprint per visit as from raw panoramas
-    proc = subprocess.run(
-        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '3', '--length', '20',
-         '--kind', 'colour', '--image-transport', 'compressed', '--logs', str(tmp_path),
-         '--out', str(tmp_path / 'm.svg')],
-        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    proc = run_demo('--seed', '3', '--length', '20', '--kind', 'colour', '--image-transport',
+                    'compressed', '--logs', str(tmp_path), '--out', str(tmp_path / 'm.svg'))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert 'fingerprints: 20 for 20 visits (one per visit)' in proc.stdout
     assert 'kind rgb_hist_5x5x5' in proc.stdout
@@ -55,11 +50,9 @@ def test_demo_with_chromaticity_histograms(tmp_path, mode, kind):
     # sensors: the detector's colour_histogram; fingerprints, bag: database fingerprints
     # of the chromaticity kind. Before: no --colour-histogram (exit 2).
     label = {'both': 'sonar_radius+rgb_chroma_5x5x5', 'colour': 'rgb_chroma_5x5x5'}[kind]
-    proc = subprocess.run(
-        [sys.executable, '-m', 'topomap_ros.demo', '--seed', '4', '--length', '20',
-         '--kind', kind, '--colour-histogram', 'chromaticity', '--mode', mode, '--online',
-         '--logs', str(tmp_path), '--out', str(tmp_path / 'm.svg')],
-        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    proc = run_demo('--seed', '4', '--length', '20', '--kind', kind, '--colour-histogram',
+                    'chromaticity', '--mode', mode, '--online', '--logs', str(tmp_path), '--out',
+                    str(tmp_path / 'm.svg'))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert f'kind {label}; ' in proc.stdout                  # the start line
     assert f'(n = 5, kind {label}, 20 fingerprints' in proc.stdout

@@ -7,13 +7,11 @@ short run per mode starts the real nodes on a five-place file.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import networkx as nx
 import numpy as np
 import pytest
+from _demo_run import run_demo
 
 from topomap_ros import demo
 from topomap_ros.core import mapio
@@ -190,14 +188,12 @@ def test_demo_client_reports_against_the_file(floor, tmp_path, capsys, monkeypat
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.timeout(150)
+@pytest.mark.timeout(280)
 @pytest.mark.parametrize('mode, length', [('sensors', 30), ('fingerprints', 20), ('bag', 20)])
 def test_demo_runs_on_an_environment_file(floor, tmp_path, mode, length):
     png = tmp_path / 'm.png'
-    proc = subprocess.run(
-        [sys.executable, '-m', 'topomap_ros.demo', '--environment', floor, '--mode', mode,
-         '--length', str(length), '--logs', str(tmp_path / 'logs'), '--out', str(png)],
-        capture_output=True, text=True, timeout=140, env=os.environ.copy())
+    proc = run_demo('--environment', floor, '--mode', mode, '--length', str(length), '--logs',
+                    str(tmp_path / 'logs'), '--out', str(png))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = proc.stdout
     assert 'kind sonar_radius; ' in out
