@@ -156,7 +156,11 @@ def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_pa
         assert spin_until(ex, lambda: _induction_children(proc.pid), 60), \
             'no re-induction process'
         children = _children(proc.pid)
-        spin_until(ex, lambda: False, 1.0)
+        # once it ignores SIGINT, i.e. is running: a Ctrl-C while it still imports ends it
+        # with a traceback (README, known limitations); under load that took over 1 s
+        assert spin_until(ex, lambda: all(_ignores_sigint(c) for c in
+                                          _induction_children(proc.pid)), 60)
+        spin_until(ex, lambda: False, 0.5)
         os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
         out, _ = proc.communicate(timeout=30)
     finally:
@@ -180,6 +184,17 @@ def _children(pid: int) -> list[int]:
         except OSError:
             pass
     return out
+
+
+def _ignores_sigint(pid: int) -> bool:
+    """Whether process ``pid`` ignores SIGINT (its SigIgn mask in /proc)."""
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+    ignored = int(next(ln for ln in status.splitlines() if ln.startswith('SigIgn:')).split()[1],
+                  16)
+    return bool(ignored >> (signal.SIGINT - 1) & 1)
 
 
 def _induction_children(pid: int) -> list[int]:
