@@ -1064,7 +1064,7 @@ class ParticleFilter:
             # hard EM on the label metric: whitened by the within-vertex covariance of
             # the current assignment, fixed during the search (so no log-determinant)
             best_a = self._search(whitened_labels(xs, best_a), [best_a]) or best_a
-        gram = self._gram_term()
+        gram = self._gram_term(xs)          # the result is scored on the usual features
         q = self._replay_assignment(best_a)
         self._refined_particle = q
         best_w = float(math.exp(self._best_particle().logw))
@@ -1123,8 +1123,7 @@ class ParticleFilter:
         if self.gram_weight == 0 or self._t < self.gram_n:
             return None
         return _GramTerm(self._phi(self._own()) if xs is None else xs, self.gram_n,
-                         self.gram_weight,
-                         self.gram_scale, self._inv_var)
+                         self.gram_weight, self.gram_scale, self._inv_var)
 
     def _gram_of(self, p: _Particle, gram: _GramTerm | None = None) -> float:
         """The unseen-gram term of particle p's map (``gram``: one already built)."""
