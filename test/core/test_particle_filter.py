@@ -1205,22 +1205,30 @@ def test_deep_search_undoes_a_coupled_look_alike_merge():
     assert partition_accuracy(walk, part.compact_assignment()) > greedy_acc + 0.05
 
 
-@pytest.mark.parametrize('seed', [2471122328, 3864314740])
-def test_deep_search_recovers_fused_traversals_the_greedy_refinement_misses(seed):
-    # two of the pf-ablations fused traversals (seed 0)
+def _missed_then_recovered(kind: str, seed: int, missing: dict, recovering: dict):
+    """induce_pf on a 100-step Wean Hall traversal with two sets of options: the first
+    map is not isomorphic to the visited truth, the second is, and the second's log_score
+    is its map_score (the usual label term)."""
     from topomap_ros.core.pf_oracle import visited_subgraph
     from topomap_ros.experiments._pf_common import traversal
-    kind = 'sonar_radius+rgb_hist_5x5x5'
     walk, X = traversal(kind, 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
     space = FingerprintSpace(kind)
-    greedy = induce_pf(X, 5, seed=seed, space=space, deep_search=False)
-    deep = induce_pf(X, 5, seed=seed, space=space)
-    assert not structure_isomorphic(greedy.graph, truth)
-    assert structure_isomorphic(deep.graph, truth)
+    missed = induce_pf(X, 5, seed=seed, space=space, **missing)
+    recovered = induce_pf(X, 5, seed=seed, space=space, **recovering)
+    assert not structure_isomorphic(missed.graph, truth)
+    assert structure_isomorphic(recovered.graph, truth)
+    assert map_score(recovered.assignment, X, 5, space=space)['log_score'] == \
+        pytest.approx(recovered.log_score)
+    return missed, recovered
+
+
+@pytest.mark.parametrize('seed', [2471122328, 3864314740])
+def test_deep_search_recovers_fused_traversals_the_greedy_refinement_misses(seed):
+    # two of the pf-ablations fused traversals (seed 0)
+    greedy, deep = _missed_then_recovered('sonar_radius+rgb_hist_5x5x5', seed,
+                                          {'deep_search': False}, {})
     assert deep.log_score > greedy.log_score
-    assert map_score(deep.assignment, X, 5, space=space)['log_score'] == \
-        pytest.approx(deep.log_score)
 
 
 def test_deep_search_flag_is_checked():
@@ -1231,20 +1239,9 @@ def test_deep_search_flag_is_checked():
 
 @pytest.mark.parametrize('seed', [1582765735, 47291947])
 def test_whitened_label_metric_recovers_colour_traversals_the_default_misses(seed):
-    # two of the fig10 tuning traversals (seed 1) whose default map is wrong
-    from topomap_ros.core.pf_oracle import visited_subgraph
-    from topomap_ros.experiments._pf_common import traversal
-    kind = 'rgb_hist_5x5x5'
-    walk, X = traversal(kind, 100, seed)
-    truth = visited_subgraph(wh.wean_graph(), walk)
-    space = FingerprintSpace(kind)
-    plain = induce_pf(X, 5, seed=seed, space=space)
-    em = induce_pf(X, 5, seed=seed, space=space, whiten_labels=1)
-    assert not structure_isomorphic(plain.graph, truth)
-    assert structure_isomorphic(em.graph, truth)
-    # the result is scored with the usual isotropic label term
-    assert map_score(em.assignment, X, 5, space=space)['log_score'] == \
-        pytest.approx(em.log_score)
+    # two of the fig10 tuning traversals (seed 1) whose default map is wrong; the result
+    # is scored with the usual isotropic label term
+    _missed_then_recovered('rgb_hist_5x5x5', seed, {}, {'whiten_labels': 1})
 
 
 def test_whitened_labels_keep_the_unit_and_weigh_down_the_within_vertex_directions():
