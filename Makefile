@@ -23,7 +23,8 @@ demo: $(STAMP)
 TEST_WORKERS ?= 2
 
 test: $(STAMP)
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python -m pytest -q -n $(TEST_WORKERS) test $(ARGS)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+	    $(BIN)/python -m pytest -q -n $(TEST_WORKERS) test $(ARGS)
 
 # The suite against Ubuntu 24.04's library versions (a ROS install's), in a venv of its own.
 SYSVENV := .venv-system
@@ -31,7 +32,8 @@ test-system: requirements-system.txt setup.py
 	$(PYTHON) -m venv $(SYSVENV)
 	$(SYSVENV)/bin/pip install --quiet --disable-pip-version-check -r requirements-system.txt
 	$(SYSVENV)/bin/pip install --quiet --disable-pip-version-check --no-deps -e .
-	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(SYSVENV)/bin/python -m pytest -q -n $(TEST_WORKERS) test $(ARGS)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+	    $(SYSVENV)/bin/python -m pytest -q -n $(TEST_WORKERS) test $(ARGS)
 
 # The API reference (doc/, Sphinx; rosdoc2 builds the same project) in a venv of its own,
 # so the test venv has no Sphinx: doc/_build/html/index.html. Warnings are errors, and

@@ -1014,10 +1014,10 @@ def _options_before_experiment_name(argv: Sequence[str]) -> str | None:
     command = next((i for i, tok in enumerate(argv) if not tok.startswith('-')), None)
     if command is None or argv[command] != 'experiment':
         return None
-    rest = list(argv[command + 1:])
+    rest = argv[command + 1:]
     names = _experiment_names()
     at = next((i for i, tok in enumerate(rest) if tok in names), None)
-    if at is None or not [tok for tok in rest[:at] if tok not in ('-h', '--help', '--list')]:
+    if at is None or all(tok in ('-h', '--help', '--list') for tok in rest[:at]):
         return None
     return ' '.join(['topomap experiment', rest[at], *rest[:at], *rest[at + 1:]])
 
