@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
 import sys
 
 import pytest
@@ -60,13 +58,10 @@ def test_demo_with_chromaticity_histograms(tmp_path, mode, kind):
 
 
 def test_demo_bad_arguments_exit_2():
-    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--n', '4'],
-                          capture_output=True, text=True, timeout=60)
+    proc = run_demo('--n', '4', timeout=60)
     assert proc.returncode == 2
     assert 'odd' in proc.stderr and 'Traceback' not in proc.stderr
-    proc = subprocess.run([sys.executable, '-m', 'topomap_ros.demo', '--mode', 'fingerprints',
-                           '--image-transport', 'compressed'],
-                          capture_output=True, text=True, timeout=60)
+    proc = run_demo('--mode', 'fingerprints', '--image-transport', 'compressed', timeout=60)
     assert proc.returncode == 2 and 'Traceback' not in proc.stderr
     assert len(proc.stderr.splitlines()) == 1 and 'needs --mode sensors' in proc.stderr
 
@@ -74,10 +69,8 @@ def test_demo_bad_arguments_exit_2():
 def test_demo_unwritable_picture_is_one_line_and_exit_2_before_the_run(tmp_path):
     blocker = tmp_path / 'file'
     blocker.write_text('')       # a file where the picture's folder should be
-    proc = subprocess.run(
-        [sys.executable, '-m', 'topomap_ros.demo', '--length', '10', '--mode', 'fingerprints',
-         '--out', str(blocker / 'map.png')],
-        capture_output=True, text=True, timeout=60, env=os.environ.copy())
+    proc = run_demo('--length', '10', '--mode', 'fingerprints', '--out', str(blocker / 'map.png'),
+                    timeout=60)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert proc.stdout == ''                               # no node was started
     lines = proc.stderr.strip().splitlines()
