@@ -129,15 +129,14 @@ def test_a_folder_as_params_file_is_one_line_before_rcl(tmp_path):
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert lines == [f'mapper: cannot start: --params-file {tmp_path}: no such file'], lines
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
-def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_path, sig):
-    # Ctrl-C in a terminal signals the whole process group, the re-induction's process too
-    node, ex = client
+def _mapper_reinducing(node, ex, steps: int) -> subprocess.Popen:
+    """A mapper (own session) given ``steps`` fused fingerprints; its idle re-induction's
+    process has been started when this returns."""
     from topomap_ros.core import wean_hall
     from topomap_ros.core.environments import random_traversal
 
     kind = 'sonar_radius+rgb_hist_5x5x5'          # its replay of 1000 takes ~10 s
-    walk = random_traversal(wean_hall.wean_graph(), 1000, seed=2)
+    walk = random_traversal(wean_hall.wean_graph(), steps, seed=2)
     X = wean_hall.sample_fingerprints(walk, kind, seed=2)
     proc = subprocess.Popen(
         [console_script('mapper'), '--ros-args', '--params-file',
@@ -153,26 +152,71 @@ def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_pa
             pub.publish(conv.fingerprint_to_msg(kind, x))
         # the idle re-induction starts its process 0.3 s after the last fingerprint; the
         # resource tracker comes up just before it, so wait for the process itself
-        assert spin_until(ex, lambda: _induction_children(proc.pid), 60), \
-            'no re-induction process'
-        children = _children(proc.pid)
-        # once it ignores SIGINT, i.e. is running: a Ctrl-C while it still imports ends it
-        # with a traceback (README, known limitations); under load that took over 1 s
-        assert spin_until(ex, lambda: all(_ignores_sigint(c) for c in
-                                          _induction_children(proc.pid)), 60)
-        spin_until(ex, lambda: False, 0.5)
-        os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
+        deadline = time.monotonic() + 60.0
+        while not _induction_children(proc.pid):
+            assert time.monotonic() < deadline and proc.poll() is None, \
+                'no re-induction process'
+            time.sleep(0.002)
+    except BaseException:
+        _end(proc)
+        raise
+    return proc
+
+
+def _end(proc: subprocess.Popen) -> str:
+    """The mapper's output once it ended (killed with its session after 30 s)."""
+    try:
         out, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-            proc.communicate()
+            out, _ = proc.communicate()
+    return out
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_signal_during_a_reinduction_exits_0_and_ends_its_process(client, tmp_path, sig):
+    # Ctrl-C in a terminal signals the whole process group, the re-induction's process too
+    node, ex = client
+    proc = _mapper_reinducing(node, ex, 1000)
+    try:
+        children = _children(proc.pid)
+        # once it ignores SIGINT, i.e. is running the re-induction
+        assert spin_until(ex, lambda: all(_sigint_in(c, 'SigIgn') for c in
+                                          _induction_children(proc.pid)), 60)
+        spin_until(ex, lambda: False, 0.5)
+        os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
+    finally:
+        out = _end(proc)
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
     deadline = time.monotonic() + 10.0          # reaped by now on a loaded machine too
     while [c for c in children if _alive(c)] and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not [c for c in children if _alive(c)], 'the re-induction process outlived the node'
+
+
+def test_ctrl_c_while_the_reinduction_process_starts_prints_no_traceback(client):
+    # Between Python's start (its SIGINT handler installed) and the loop that ignores
+    # SIGINT, the process imports for about a second; a Ctrl-C then used to end it with
+    # a KeyboardInterrupt traceback on the mapper's terminal.
+    node, ex = client
+    proc = _mapper_reinducing(node, ex, 60)
+    try:
+        deadline = time.monotonic() + 30.0
+        while not (starting := [c for c in _induction_children(proc.pid)
+                                if _sigint_in(c, 'SigCgt')]):
+            if time.monotonic() > deadline or not _induction_children(proc.pid):
+                break
+            time.sleep(0.002)
+        if starting:
+            os.killpg(proc.pid, signal.SIGINT)
+    finally:
+        out = _end(proc)
+    if not starting:
+        pytest.skip('the re-induction process ignored SIGINT before it could be signalled')
+    assert proc.returncode == 0, out
+    assert 'Traceback' not in out and 'KeyboardInterrupt' not in out, out
 
 
 def _children(pid: int) -> list[int]:
@@ -186,15 +230,16 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def _ignores_sigint(pid: int) -> bool:
-    """Whether process ``pid`` ignores SIGINT (its SigIgn mask in /proc)."""
+def _sigint_in(pid: int, mask: str) -> bool:
+    """Whether SIGINT is in a signal mask of process ``pid`` (``SigIgn``, ``SigCgt``: its
+    status in /proc)."""
     try:
         status = Path(f'/proc/{pid}/status').read_text()
     except OSError:
         return False
-    ignored = int(next(ln for ln in status.splitlines() if ln.startswith('SigIgn:')).split()[1],
-                  16)
-    return bool(ignored >> (signal.SIGINT - 1) & 1)
+    bits = int(next(ln for ln in status.splitlines() if ln.startswith(f'{mask}:')).split()[1],
+               16)
+    return bool(bits >> (signal.SIGINT - 1) & 1)
 
 
 def _induction_children(pid: int) -> list[int]:

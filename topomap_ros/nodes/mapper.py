@@ -155,6 +155,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any
 
@@ -1442,7 +1443,16 @@ class _InductionProcess:
         self._conn, child = ctx.Pipe()
         self._proc = ctx.Process(target=_induction_loop, args=(child,), daemon=True,
                                  name='mapper-reinduce')
-        self._proc.start()
+        # Ctrl-C reaches the whole process group, this process too while it still starts
+        # (imports, before it can ignore SIGINT): it is born with SIGINT blocked, which
+        # spawn passes on from this thread. The resource tracker's own start unblocks
+        # SIGINT in the starting thread, so it is started first.
+        resource_tracker.ensure_running()
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self._proc.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         child.close()
         self._close_lock = threading.Lock()
         self._closed = False
@@ -1490,8 +1500,10 @@ class _InductionProcess:
 
 def _induction_loop(conn: Any) -> None:
     """The re-induction process: run each job received, send back (ok, result)."""
-    # Ctrl-C reaches the whole process group; the mapper ends this process itself
+    # Ctrl-C reaches the whole process group; the mapper ends this process itself.
+    # Ignoring SIGINT drops one that came while it was blocked (the start-up).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     while True:
         try:
             func, args, kwargs = conn.recv()
