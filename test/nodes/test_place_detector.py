@@ -658,6 +658,22 @@ def test_a_kind_label_is_the_label_published_or_refused():
         assert det.label == 'rgb_hist_6x6x6'
 
 
+def test_a_label_no_bins_fit_is_no_kind():
+    """A label the fingerprint core does not know (0 or more than 64 bins) or spells
+    otherwise (zero-padded bins) is refused as no kind at all, not as a label that other
+    ``bins`` would fit: no ``bins`` makes the detector publish it."""
+    with private_context() as ctx:
+        for kind, extra in (('rgb_hist_0x0x0', {}), ('rgb_hist_05x05x05', {}),
+                            ('sonar_radius+rgb_chroma_65x65x65',
+                             {'colour_histogram': 'chromaticity'})):
+            params = [Parameter(k, value=v) for k, v in {'kind': kind, **extra}.items()]
+            with pytest.raises(InputError, match=re.escape(
+                    f'kind must be sonar, colour or both (or sonar_radius, rgb_hist_5x5x5, '
+                    f'sonar_radius+rgb_hist_5x5x5, other bins or rgb_chroma_NxNxN), '
+                    f'got {kind!r}')):
+                PlaceDetector(context=ctx, parameter_overrides=params)
+
+
 def test_bins_stay_fixed_while_live_parameters_apply(harness):
     """A runtime ``bins`` change is refused (the label would lie about the length); the
     live ``exposure_compensation`` applies to the next visit."""

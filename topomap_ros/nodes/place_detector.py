@@ -125,7 +125,6 @@ from __future__ import annotations
 
 import bisect
 import math
-import re
 from collections import deque
 
 import numpy as np
@@ -138,7 +137,8 @@ from std_msgs.msg import Float32MultiArray
 
 from topomap_ros.core import gvg
 from topomap_ros.core.errors import InputError
-from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND, chroma_kind,
+from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND,
+                                           FingerprintSpace, chroma_kind,
                                            chromaticity_histogram, histogram_kind,
                                            rgb_histogram_3d)
 from topomap_ros.nodes import conversions as conv
@@ -151,10 +151,8 @@ __all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
-#: A ``kind`` given as a label: sonar_radius, rgb_hist_NxNxN, rgb_chroma_NxNxN, fused.
-_KIND_LABEL = re.compile(r'(?P<sonar>sonar_radius)(?:\+(?P<hist>rgb_(?:hist|chroma)_'
-                         r'(?P<n>[0-9]+)x(?P=n)x(?P=n)))?|(?:rgb_(?:hist|chroma)_'
-                         r'(?P<m>[0-9]+)x(?P=m)x(?P=m))')
+# what the 3-D histogram parts of a label (checked by the core) start with
+_CUBES = ('rgb_hist_', 'rgb_chroma_')
 #: Values of ``colour_histogram``: the RGB histogram or the chromaticity histogram.
 COLOUR_HISTOGRAMS = ('rgb', 'chromaticity')
 
@@ -631,18 +629,27 @@ def _size_text(width: int, height: int) -> str:
 
 def _kind_param(value: str) -> str:
     """``sonar``, ``colour`` or ``both`` for a ``kind`` value: one of these (``color``
-    too) or a label, of any bins and histogram (whether it fits them: :func:`_label`)."""
+    too) or a label the fingerprint core knows, spelt as it spells it, of any bins and
+    histogram (whether it fits them: :func:`_label`)."""
     if value in KINDS:
         return value
     if value == 'color':
         return 'colour'
-    match = _KIND_LABEL.fullmatch(value) if isinstance(value, str) else None
-    if match is None:
-        raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())},'
-                         f' other bins or rgb_chroma_NxNxN), got {value!r}')
-    if match['sonar']:
-        return 'both' if match['hist'] else 'sonar'
-    return 'colour'
+    try:
+        space = FingerprintSpace.from_kind_label(value)
+    except InputError:
+        space = None
+    # a label in the one spelling the core gives it (the spelling the detector publishes)
+    parts = space.parts if space is not None and space.kind == value else ()
+    cubes = [p.startswith(_CUBES) for p in parts]
+    if parts == (SONAR_KIND,):
+        return 'sonar'
+    if cubes == [True]:
+        return 'colour'
+    if cubes == [False, True] and parts[0] == SONAR_KIND:
+        return 'both'
+    raise InputError(f'kind must be sonar, colour or both (or {", ".join(KINDS.values())},'
+                     f' other bins or rgb_chroma_NxNxN), got {value!r}')
 
 
 def _label(prm: dict) -> str:
