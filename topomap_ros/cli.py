@@ -678,7 +678,8 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
             compared_with='visited',
             visited={'places': compared.number_of_nodes(),
                      'corridors': compared.number_of_edges()},
-            steps=len(places), partition_accuracy=partition_accuracy(places, assignment),
+            steps=len(places),
+            partition_accuracy=partition_accuracy(places, assignment, matching=matching),
             vertices=[{'vertex': v, 'place': matching.get(v), 'visits': visits[v]}
                       for v in sorted(G, key=order.__getitem__)])
     report['isomorphic'] = structure_isomorphic(G, compared)

@@ -840,6 +840,17 @@ def test_partition_accuracy_uses_best_matching():
         partition_accuracy([0], [])
 
 
+def test_partition_accuracy_of_a_matching_given_is_that_of_its_own():
+    walk, path = [0, 1, 0, 1, 2, 2], ['m', 'm', 'm', 'n', 'n', 'k']
+    matching = vertex_matching(walk, path)
+    assert partition_accuracy(walk, path, matching=matching) \
+        == partition_accuracy(walk, path) == 4 / 6
+    # the matching given is the one counted (not computed again)
+    assert partition_accuracy(walk, path, matching={'m': 1}) == 1 / 6
+    with pytest.raises(InputError, match='equal length'):
+        partition_accuracy(walk, path[:-1], matching=matching)
+
+
 def test_vertex_matching_of_a_split_a_merge_and_the_best_pairing():
     # place 0 split into a and c (2 steps each): a agreed first, c is left over
     assert vertex_matching([0, 0, 1, 1, 0, 0], ['a', 'a', 'b', 'b', 'c', 'c']) \

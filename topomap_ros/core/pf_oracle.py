@@ -269,6 +269,15 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     return [order[i] for i in reversed(path)]
 
 
+def _steps(truth: Sequence[Hashable], assignment: Sequence[Hashable]
+           ) -> tuple[list[Hashable], list[Hashable]]:
+    """The two sequences as lists; InputError unless non-empty and of equal length."""
+    truth, assignment = list(truth), list(assignment)
+    if len(truth) != len(assignment) or not truth:
+        raise InputError('truth and assignment must be non-empty and of equal length')
+    return truth, assignment
+
+
 def vertex_matching(truth: Sequence[Hashable], assignment: Sequence[Hashable]
                     ) -> dict[Hashable, Hashable]:
     """The one-to-one map vertex -> true place pairing with the most agreeing steps.
@@ -315,9 +324,7 @@ def vertex_matching(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     >>> vertex_matching([0, 0, 1, 1], ['m', 'm', 'm', 'm'])    # a merge
     {'m': 0}
     """
-    truth, assignment = list(truth), list(assignment)
-    if len(truth) != len(assignment) or not truth:
-        raise InputError('truth and assignment must be non-empty and of equal length')
+    truth, assignment = _steps(truth, assignment)
     places = list(dict.fromkeys(truth))
     verts = list(dict.fromkeys(assignment))
     ti = {v: i for i, v in enumerate(places)}
@@ -340,7 +347,8 @@ def vertex_matching(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     return {verts[j]: places[i] for j, i in pairs}
 
 
-def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]) -> float:
+def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable], *,
+                       matching: Mapping[Hashable, Hashable] | None = None) -> float:
     """Share of steps assigned to the right place under the best vertex-place matching.
 
     The matching is :func:`vertex_matching`'s (it maximises the matched counts of the
@@ -352,6 +360,9 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
         True place of every step.
     assignment : sequence
         Map vertex of every step (any hashable ids).
+    matching : mapping, optional
+        ``vertex_matching(truth, assignment)`` when the caller has it already (it is not
+        computed again, nor checked); by default it is computed.
 
     Returns
     -------
@@ -363,9 +374,10 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     InputError
         If the sequences are empty or of different lengths.
     """
-    truth, assignment = list(truth), list(assignment)
-    match = vertex_matching(truth, assignment)
-    right = sum(1 for t, a in zip(truth, assignment) if a in match and match[a] == t)
+    truth, assignment = _steps(truth, assignment)
+    if matching is None:
+        matching = vertex_matching(truth, assignment)
+    right = sum(1 for t, a in zip(truth, assignment) if a in matching and matching[a] == t)
     return right / len(truth)
 
 
