@@ -119,10 +119,21 @@ def test_the_demo_passes_the_file_and_the_kind_it_gives(tmp_path, capsys, monkey
     assert seen['environment'] == path
     out = capsys.readouterr().out
     assert f', environment {path}, kind {kind}; ' in out
-    # what run_pipeline makes of the same arguments
-    from topomap_ros.core.recorded import read_environment
-    assert demo.environment_kind(read_environment(path), seen['mode'], seen['kind'],
+    # the file as main read it (before: run_pipeline read it again), and what run_pipeline
+    # makes of it with the same arguments
+    env = seen['recorded']
+    assert isinstance(env, RecordedEnvironment) and sorted(env.graph) == IDS
+    assert demo.environment_kind(env, seen['mode'], seen['kind'],
                                  seen['colour_histogram']) == kind
+
+
+def test_a_run_given_the_file_read_does_not_read_it_again(tmp_path, monkeypatch):
+    # the file is gone: only the content given is there to check (then image_transport
+    # is refused, before any process starts)
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)   # run_pipeline sets it
+    with pytest.raises(ValueError, match='image_transport'):
+        demo.run_pipeline(environment=str(tmp_path / 'gone.json'), recorded=_env(),
+                          image_transport='bad', log_dir=tmp_path / 'logs')
 
 
 def test_sonar_fingerprints_of_a_fused_file_are_refused_in_fingerprints_mode(tmp_path):

@@ -758,7 +758,8 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
                  start_delay: float = 1.5, reinduce: bool = False,
                  image_transport: str = 'raw',
                  colour_histogram: str | None = None,
-                 environment: str | os.PathLike | None = None) -> PipelineResult:
+                 environment: str | os.PathLike | None = None,
+                 recorded: Any | None = None) -> PipelineResult:
     """Run traversal (+ place_detector) + mapper as processes and fetch the final map.
 
     The client part (after the traversal has exited) is :func:`run_client`.
@@ -808,6 +809,9 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
         An environment file to walk instead of Wean Hall (the traversal's
         ``environment`` in sensors and fingerprints modes; in bag mode the bag is
         synthesised from it): also the ground truth of the result (:func:`ground_truth`).
+    recorded : RecordedEnvironment, optional
+        The content of ``environment`` when the caller has read it already
+        (:func:`~topomap_ros.core.recorded.read_environment`): the file is not read again.
 
     Returns
     -------
@@ -835,7 +839,7 @@ def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
         truth = ground_truth()
     else:
         from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
-        env = read_environment(environment)
+        env = read_environment(environment) if recorded is None else recorded
         label = environment_kind(env, mode, kind, colour_histogram, path=str(environment),
                                  range_max=_range_max(cfg))
         # sensors mode: sonar only (no panoramas); the detector's histogram is unused
@@ -1083,13 +1087,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.colour_histogram not in (None, 'rgb') and args.kind == 'sonar':
         parser.error(f'--colour-histogram {args.colour_histogram} needs --kind colour or '
                      f'both (sonar fingerprints have no colour)')
+    recorded = None
     if args.environment is None:
         args.kind, args.colour_histogram = args.kind or 'both', args.colour_histogram or 'rgb'
         label = fingerprint_kind(args.kind, args.colour_histogram)
     else:
-        label = _check_environment(args)
-        if label is None:
+        checked = _check_environment(args)
+        if checked is None:
             return 2
+        label, recorded = checked
     if not _check_out(args.out, 'demo'):
         return 2
     if args.logs is not None and not _check_logs(args.logs):
@@ -1107,7 +1113,7 @@ def main(argv: list[str] | None = None) -> int:
                                log_dir=args.logs, reinduce=not args.online,
                                image_transport=args.image_transport,
                                colour_histogram=args.colour_histogram,
-                               environment=args.environment)
+                               environment=args.environment, recorded=recorded)
     except KeyboardInterrupt:
         print('demo: interrupted', file=sys.stderr)
         return 130
@@ -1123,10 +1129,11 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _check_environment(args: argparse.Namespace) -> str | None:
-    """The fingerprint kind of the demo on ``args.environment``, or None after one error
-    line: a file that cannot be read (the reader's own message) or that does not suit
-    ``--mode`` and ``--kind`` (:func:`environment_kind`)."""
+def _check_environment(args: argparse.Namespace) -> tuple[str, Any] | None:
+    """The fingerprint kind of the demo on ``args.environment`` and the file's content (read
+    once: the run is given it), or None after one error line: a file that cannot be read
+    (the reader's own message) or that does not suit ``--mode`` and ``--kind``
+    (:func:`environment_kind`)."""
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
     path = args.environment
@@ -1144,7 +1151,7 @@ def _check_environment(args: argparse.Namespace) -> str | None:
         return None
     try:
         return environment_kind(env, args.mode, args.kind, args.colour_histogram, path=path,
-                                range_max=_range_max(config_dir()))
+                                range_max=_range_max(config_dir())), env
     except InputError as err:
         print(f'demo: {err}', file=sys.stderr)
         return None
