@@ -42,7 +42,7 @@ def make_rng(seed: Any) -> np.random.Generator:
                                          np.random.SeedSequence)):
         return np.random.default_rng(seed)
     ints = list(seed) if isinstance(seed, Sequence) and not isinstance(seed, str) else [seed]
-    if ints and all(isinstance(x, Integral) and not isinstance(x, bool) and x >= 0
+    if ints and all(isinstance(x, Integral) and not isinstance(x, bool) and int(x) >= 0
                     for x in ints):
         return np.random.default_rng(seed)
     raise InputError(f'seed must be None, an integer >= 0 or a numpy Generator, '

@@ -11,8 +11,9 @@ noisy fingerprints.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Iterable
+from collections.abc import Callable, Hashable, Iterable, Iterator
 from itertools import chain
+from typing import Any, cast
 
 import networkx as nx
 import numpy as np
@@ -32,7 +33,7 @@ __all__ = [
 
 
 def _gamma_codes(G: nx.Graph, gamma: Iterable[tuple], n: int, label: str
-                 ) -> tuple[np.ndarray, set[tuple], set]:
+                 ) -> tuple[np.ndarray, set[tuple], list]:
     """Check gamma, return (graph gram rows, gamma as set, graph labels)."""
     n = check_n(n)
     try:
@@ -232,7 +233,7 @@ def new_walk_grams(G: nx.Graph, edge_or_vertex: Hashable | tuple[Hashable, Hasha
             out.update(a + b for a in left for b in right)
         return out
     try:
-        u, v = edge_or_vertex
+        u, v = cast(Any, edge_or_vertex)     # not a pair: caught below
     except (TypeError, ValueError):
         raise InputError(f'{edge_or_vertex!r} is neither a node nor an edge') from None
     if not G.has_edge(u, v):
@@ -242,8 +243,8 @@ def new_walk_grams(G: nx.Graph, edge_or_vertex: Hashable | tuple[Hashable, Hasha
         fb = [walk_label_sequences(G, b, k, label) for k in range(1, n)]
         for i in range(n - 1):
             left = [s[::-1] for s in fa[i]]
-            right = fb[n - 2 - i]
-            out.update(x + y for x in left for y in right)
+            ends = fb[n - 2 - i]
+            out.update(x + y for x in left for y in ends)
     return out
 
 
@@ -262,7 +263,7 @@ def _as_gram_array(X: np.ndarray, name: str) -> np.ndarray:
 
 def _blocks(A: np.ndarray, B: np.ndarray,
             distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None,
-            chunk: int):
+            chunk: int) -> Iterator[tuple[int, np.ndarray]]:
     """Yield ``(start, block)`` with ``block[i, j] = d(A[start + i], B[j])``."""
     chunk = whole('chunk', chunk)
     A = _as_gram_array(A, 'A')
@@ -374,4 +375,5 @@ def hausdorff_distance(A: np.ndarray, B: np.ndarray,
         row_best = max(row_best, float(blk.min(axis=1).max()))
         m = blk.min(axis=0)
         col_min = m if col_min is None else np.minimum(col_min, m)
+    assert col_min is not None          # _blocks rejects an empty set
     return float(max(row_best, col_min.max()))

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Hashable, Sequence
 from numbers import Integral, Real
-from typing import Literal
+from typing import Any, Literal
 
 import networkx as nx
 import numpy as np
@@ -185,7 +185,7 @@ def random_hamiltonian_path(side: int, *, moves: int | None = None,
         moves = whole('moves', moves, lo=0)
     rng = make_rng(seed)
     nv = side * side
-    path = []
+    path: list[int] = []
     for r in range(side):
         cols = range(side) if r % 2 == 0 else range(side - 1, -1, -1)
         path.extend(r * side + c for c in cols)
@@ -318,14 +318,14 @@ def grid_environment(n_vertices: int,
         grid = nx.Graph(full)
         tree = {tuple(sorted(e)) for e in random_spanning_tree(grid, seed=rng)}
         rest = [e for e in full if e not in tree]
-        extra = rng.choice(len(rest), size=target - len(tree), replace=False) \
+        extra: Any = rng.choice(len(rest), size=target - len(tree), replace=False) \
             if target > len(tree) else []
         edges = sorted(tree | {rest[int(i)] for i in extra})
     else:
         path = random_hamiltonian_path(side, seed=rng)
         edges = list(zip(path[:-1], path[1:]))
     labels = assign_labels(n_vertices, label_ratio, seed=rng)
-    G = nx.Graph()
+    G: nx.Graph = nx.Graph()
     for v in range(n_vertices):
         G.add_node(v, label=labels[v], pos=divmod(v, side))
     G.add_edges_from(edges)

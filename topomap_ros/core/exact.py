@@ -286,7 +286,7 @@ def _analyse(gamma: set[tuple[int, ...]], n: int, n_labels: int,
     compat: dict[int, set] = {}
     independent: dict[int, list] = {}
     for c, hs in halves.items():
-        pairs = set()
+        pairs: set[tuple[tuple[int, ...], tuple[int, ...]]] = set()
         for k, a in enumerate(hs):
             if clock is not None and k % 64 == 0:
                 clock.check()
@@ -303,7 +303,7 @@ def _max_incompatible_set(strings: list, compatible_pairs: set) -> list:
     """Largest set of pairwise incompatible strings (exact when small, else greedy)."""
     if not strings:
         return []
-    g = nx.Graph()
+    g: nx.Graph = nx.Graph()
     g.add_nodes_from(strings)
     g.add_edges_from((a, b) for a, b in compatible_pairs if a != b)
     if len(strings) <= _EXACT_MIS_LIMIT:
@@ -361,6 +361,9 @@ def gram_lower_bound(gamma: Iterable[Sequence[Hashable]], n: int) -> dict[Hashab
 
 class _Model:
     """CNF for "n-consistent map within the slot pools", plus a totalizer."""
+
+    #: The slot graph of the last optimal model found (set by the search).
+    best: nx.Graph
 
     def __init__(self, an: _Analysis, caps: dict[int, int], solver_name: str,
                  connected: bool, max_extra: int, clock: _Clock) -> None:
@@ -438,6 +441,12 @@ class _Model:
             return self.used[i] if w[0] == self.lab[i] else None
         return self.P[i].get(w)
 
+    def _half(self, i: int, w: tuple) -> int:
+        """``_P`` of a half string of slot i's label: every slot has a literal for it."""
+        x = self._P(i, w)
+        assert x is not None, (i, w)
+        return x
+
     def _walk_clauses(self) -> None:
         an, lab, cl = self.an, self.lab, self.clauses
         for i, Pi in enumerate(self.P):
@@ -490,20 +499,20 @@ class _Model:
                 if (a, b) in ok:
                     continue
                 for i in by_label.get(c, []):
-                    pa, pb = self._P(i, a), self._P(i, b)
+                    pa, pb = self._half(i, a), self._half(i, b)
                     cl.append([-pa] if a == b else [-pa, -pb])
         # Completeness: every gram is centred at some slot.
         for g in an.orbits:
             a, b = g[:r + 1][::-1], g[r:]
             slots = by_label.get(g[r], [])
             if a == b:
-                cl.append([self._P(i, a) for i in slots])
+                cl.append([self._half(i, a) for i in slots])
                 continue
             lits = []
             for i in slots:
                 t = self._new()
-                cl.append([-t, self._P(i, a)])
-                cl.append([-t, self._P(i, b)])
+                cl.append([-t, self._half(i, a)])
+                cl.append([-t, self._half(i, b)])
                 lits.append(t)
             cl.append(lits)
 
@@ -512,14 +521,14 @@ class _Model:
         for i, (c, k) in enumerate(self.slots):
             ind = an.independent[c]
             if k < len(ind):
-                cl.append([self._P(i, ind[k])])
+                cl.append([self._half(i, ind[k])])
         # Lex order (descending) of Out vectors among the non-pinned slots of a label.
         for i in range(len(self.slots) - 1):
             (c, k), (c2, _) = self.slots[i], self.slots[i + 1]
             if c2 != c or k < len(an.independent[c]):
                 continue
-            xs = [self._P(i, a) for a in an.halves[c]]
-            ys = [self._P(i + 1, a) for a in an.halves[c]]
+            xs = [self._half(i, a) for a in an.halves[c]]
+            ys = [self._half(i + 1, a) for a in an.halves[c]]
             eq = self.used[i + 1]
             for m, (x, y) in enumerate(zip(xs, ys)):
                 cl.append([-eq, x, -y])
@@ -543,7 +552,7 @@ class _Model:
     def decode(self, model: list[int]) -> tuple[nx.Graph, list[int]]:
         val = set(x for x in model if x > 0)
         used = [i for i in range(len(self.slots)) if self.used[i] in val]
-        G = nx.Graph()
+        G: nx.Graph = nx.Graph()
         for i in used:
             G.add_node(i, label=self.lab[i])
         for (i, j), x in self.edge.items():
@@ -597,7 +606,7 @@ class _Clock:
         if self.deadline is not None and time.perf_counter() >= self.deadline:
             raise _Timeout
 
-    def solve(self, solver, assumptions: list[int]) -> bool:
+    def solve(self, solver: Any, assumptions: list[int]) -> bool:
         """One SAT call, in conflict-budget chunks so the deadline is honoured."""
         self.calls += 1
         if self.deadline is None:
@@ -624,7 +633,7 @@ def _relabel(G: nx.Graph, labels: list[Hashable]) -> nx.Graph:
     """Nodes 0..k-1 in slot order, original labels."""
     order = sorted(G.nodes)
     index = {v: k for k, v in enumerate(order)}
-    H = nx.Graph()
+    H: nx.Graph = nx.Graph()
     for v in order:
         H.add_node(index[v], label=labels[G.nodes[v]['label']])
     H.add_edges_from((index[u], index[v]) for u, v in G.edges)
@@ -651,7 +660,7 @@ def _check_solver(name: Any) -> str:
 def _solve_n1(labels: list, connected: bool, minimize_edges: bool, t0: float) -> ExactResult:
     """n = 1: one vertex per label; 1-grams do not constrain the edges at all."""
     k = len(labels)
-    G = nx.Graph()
+    G: nx.Graph = nx.Graph()
     G.add_nodes_from((i, {'label': x}) for i, x in enumerate(labels))
     if connected:  # a path (a tree: fewest edges)
         G.add_edges_from((i, i + 1) for i in range(k - 1))
@@ -754,7 +763,7 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
         max_vertices = whole('max_vertices', max_vertices)
     if n == 1:
         res = _solve_n1(labels, connected, minimize_edges, clock.t0)
-        if max_vertices is not None and res.size > max_vertices:
+        if max_vertices is not None and res.size is not None and res.size > max_vertices:
             return ExactResult('infeasible', None, None, res.size, None, clock.elapsed(),
                                label_lower_bounds=res.label_lower_bounds,
                                reason=f'needs {res.size} > max_vertices vertices')
@@ -871,6 +880,7 @@ def _fewest_edges(model: _Model, clock: _Clock, assumptions: list[int],
     """
     from pysat.card import ITotalizer
 
+    assert result.graph is not None         # the search found it
     m = result.graph.number_of_edges()
     tot = ITotalizer(lits=model.edge_vars, ubound=m, top_id=model.nvars)
     model.solver.append_formula(tot.cnf.clauses)
@@ -900,6 +910,7 @@ def _uniqueness(model: _Model, assumptions: list[int], clock: _Clock,
             return
         checked += 1
         other = model.graph(G, labels)
+        assert result.graph is not None     # the search found it
         if not _label_iso(other, result.graph):
             result.unique = False
             result.alternative = other
@@ -1005,6 +1016,7 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
         return False
     if res.status != 'optimal':
         return None
+    assert res.size is not None and res.graph is not None   # optimal: a map was found
     if res.size < G_env.number_of_nodes():
         return False
     if minimize_edges and res.graph.number_of_edges() < G_env.number_of_edges():
@@ -1015,7 +1027,7 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
 
 
 def _plain(G: nx.Graph) -> nx.Graph:
-    H = nx.Graph()
+    H: nx.Graph = nx.Graph()
     H.add_nodes_from((v, {'label': d['label']}) for v, d in G.nodes(data=True))
     H.add_edges_from(G.edges)
     return H

@@ -689,6 +689,7 @@ class FingerprintSpace:
                 continue
             d = c * self._part_distance(part, a, b)
             total = d if total is None else total + d
+        assert total is not None        # the weights are not all 0 (__init__)
         return total
 
     def pairwise(self, A: np.ndarray, B: np.ndarray | None = None) -> np.ndarray:

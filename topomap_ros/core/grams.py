@@ -77,7 +77,7 @@ def _walk_rows(nbr: np.ndarray, deg: np.ndarray, n: int, checked: bool = True) -
     With ``checked`` each level's size is compared with :data:`MAX_WALKS` first.
     """
     verts = [np.arange(len(deg), dtype=np.int64)]
-    parents = [None]
+    parents: list[np.ndarray | None] = [None]
     for k in range(2, n + 1):
         ends = verts[-1]
         reps = deg[ends]
@@ -153,11 +153,11 @@ def gram_length(grams: Iterable[Sequence[Hashable]]) -> int:
         if len(lengths) > 1:
             a, b = sorted(lengths)[:2]
             raise InputError(f'grams of mixed lengths: {a} and {b}')
-        length = lengths.pop()
-        if length == 0:
+        only = lengths.pop()
+        if only == 0:
             raise InputError('grams must not be empty tuples')
-        return length
-    length = None
+        return only
+    length: int | None = None
     for g in grams:
         if isinstance(g, (str, bytes)) or not isinstance(g, Sequence):
             raise InputError(f'a gram must be a tuple of labels, got {g!r}')
@@ -358,7 +358,7 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
 
 def _square(adj: Any, n: Any, dtype: type) -> np.ndarray:
     """``adj`` as a square ``dtype`` matrix; InputError for it or for an n below 1."""
-    a = np.asarray(adj, dtype=dtype)
+    a: np.ndarray = np.asarray(adj, dtype=dtype)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise InputError(f'adjacency must be a square matrix, got shape {a.shape}')
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:

@@ -81,7 +81,7 @@ class SimulatedScan:
 
 # --------------------------------------------------------------------------- detection
 
-def _check_scan(ranges, angle_increment: float) -> np.ndarray:
+def _check_scan(ranges: Any, angle_increment: float) -> np.ndarray:
     r = float_array('ranges', ranges, finite=False).reshape(-1)   # NaN and inf are readings
     if r.size == 0:
         raise InputError('empty scan: no ranges')
@@ -158,8 +158,8 @@ def nearest_obstacle_directions(ranges: Sequence[float] | np.ndarray, angle_min:
     return r_min, dirs
 
 
-def _nearest(ranges, angle_min, angle_increment, tolerance, min_separation
-             ) -> tuple[float, np.ndarray, bool]:
+def _nearest(ranges: Any, angle_min: Any, angle_increment: float, tolerance: Any,
+             min_separation: Any) -> tuple[float, np.ndarray, bool]:
     """:func:`nearest_obstacle_directions`, and whether a nearest obstacle runs out of view.
 
     The flag is True when a cluster of near beams borders a blind sector of at least
@@ -508,12 +508,12 @@ def _beam_grid(beams: int) -> tuple[float, float, np.ndarray]:
     return angle_min, inc, angle_min + inc * np.arange(beams)
 
 
-def _wrap(a):
+def _wrap(a: Any) -> np.ndarray:
     return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
 
 
-def _finish(ranges: np.ndarray, noise: float, rng, range_min: float, range_max: float,
-            angle_min: float, inc: float) -> SimulatedScan:
+def _finish(ranges: np.ndarray, noise: float, rng: np.random.Generator, range_min: float,
+            range_max: float, angle_min: float, inc: float) -> SimulatedScan:
     if noise > 0:
         ranges = ranges + rng.normal(0.0, noise, ranges.size)
     ranges = np.clip(ranges, range_min, range_max)

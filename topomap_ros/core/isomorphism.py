@@ -9,6 +9,7 @@ compared with ``numpy.allclose`` within ``atol``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import networkx as nx
@@ -20,7 +21,8 @@ from topomap_ros.core.errors import InputError
 __all__ = ['is_label_isomorphic', 'structure_isomorphic']
 
 
-def _label_match(label: str, atol: float | None):
+def _label_match(label: str, atol: float | None
+                 ) -> Callable[[dict[str, Any], dict[str, Any]], bool]:
     def match(a: dict[str, Any], b: dict[str, Any]) -> bool:
         if label not in a or label not in b:
             raise InputError(f'every node needs a {label!r} attribute')

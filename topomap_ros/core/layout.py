@@ -17,7 +17,7 @@ import itertools
 import math
 from collections.abc import Hashable, Mapping
 from numbers import Real
-from typing import Any
+from typing import Any, cast
 
 import networkx as nx
 import numpy as np
@@ -105,7 +105,7 @@ def _relax(P: np.ndarray, neighbours: list[np.ndarray], movable: np.ndarray,
 def _check_layout(spacing: Any, iterations: Any) -> tuple[float, int]:
     """(spacing, iterations) checked: a positive finite number, an integer >= 0."""
     if isinstance(spacing, bool) or not isinstance(spacing, Real) \
-            or not (spacing > 0 and math.isfinite(spacing)):
+            or not (float(spacing) > 0 and math.isfinite(spacing)):
         raise InputError(f'spacing must be positive and finite, got {spacing!r}')
     return float(spacing), whole('iterations', iterations, lo=0)
 
@@ -124,7 +124,8 @@ def _position(node: Hashable, xy: Any) -> np.ndarray:
 def _adjacent(G: nx.Graph, v: Hashable) -> Any:
     """Every vertex joined to ``v`` by an edge, either way round in a directed graph."""
     if G.is_directed():
-        return itertools.chain(G.succ[v], G.pred[v])
+        D = cast(nx.DiGraph, G)
+        return itertools.chain(D.succ[v], D.pred[v])
     return G.adj[v]
 
 
@@ -151,7 +152,7 @@ def _place(G: nx.Graph, index: dict[Hashable, int], known: dict[Hashable, np.nda
     heap = [(-count[u], index[u], u) for u in new]
     heapq.heapify(heap)
     # counts rise as vertices are placed: the vertices whose G[u] holds the placed one
-    referrers = G.pred if G.is_directed() else G.adj
+    referrers = cast(nx.DiGraph, G).pred if G.is_directed() else G.adj
     while heap:
         negc, _, v = heapq.heappop(heap)
         if v in pos or -negc != count[v]:

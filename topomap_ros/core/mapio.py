@@ -217,9 +217,9 @@ def replacing_all(paths: Sequence[PathLike]) -> Iterator[list[Path]]:
         yield list(staged)
         _replace_all(staged, targets)
     finally:
-        for tmp in staged:                 # those not moved onto their target
+        for path in staged:                # those not moved onto their target
             with contextlib.suppress(OSError):
-                tmp.unlink()
+                path.unlink()
 
 
 def _replace_all(staged: list[Path], targets: list[Path]) -> None:
@@ -705,10 +705,11 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
                              f'stores the edge ends under "source" and "target"')
     # networkx's node-link layout, built here: the keyword naming "edges" changed in
     # networkx 3.4 and a ROS install's networkx may be older (Ubuntu 24.04: 3.2)
-    data = {'directed': False, 'multigraph': False, 'graph': dict(G.graph),
-            'nodes': [{**attrs, 'id': node} for node, attrs in G.nodes(data=True)],
-            'edges': [{**attrs, 'source': u, 'target': v}
-                      for u, v, attrs in _adjacency_ordered_edges(G)]}
+    data: dict[str, Any] = {
+        'directed': False, 'multigraph': False, 'graph': dict(G.graph),
+        'nodes': [{**attrs, 'id': node} for node, attrs in G.nodes(data=True)],
+        'edges': [{**attrs, 'source': u, 'target': v}
+                  for u, v, attrs in _adjacency_ordered_edges(G)]}
     # tuple labels go as tagged text; what the reader would refuse is not written
     nodes = [_tagged(node['id'], node) for node in data['nodes']]
     if not _all_finite_vectors([node.get('label') for node in nodes]):
@@ -748,7 +749,7 @@ def _adjacency_ordered_edges(G: nx.Graph) -> list[tuple[Any, Any, dict[str, Any]
     """
     edges = list(G.edges(data=True))
     index = {frozenset((u, v)): i for i, (u, v, _) in enumerate(edges)}
-    before = nx.DiGraph()                            # edge -> the edges that must follow it
+    before: nx.DiGraph = nx.DiGraph()    # edge -> the edges that must follow it
     before.add_nodes_from(range(len(edges)))
     for u, nbrs in G.adj.items():
         chain = [index[frozenset((u, v))] for v in nbrs]
@@ -833,7 +834,7 @@ def map_from_json(data: Mapping[str, Any], *, source: str = 'map') -> nx.Graph:
     nodes, edges = data['nodes'], data[edges_key]
     if not isinstance(nodes, list) or not isinstance(edges, list):
         raise InputError(f'{source}: "nodes" and "{edges_key}" must be lists')
-    G = nx.Graph()
+    G: nx.Graph = nx.Graph()
     graph_attrs = data.get('graph') or {}
     if not isinstance(graph_attrs, Mapping):
         raise InputError(f'{source}: "graph" must be an object')
@@ -1041,7 +1042,7 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
             _check_label(node, attrs.get('label'))
 
     def clean(attrs: Mapping[str, Any], as_json: set[str], where: str) -> dict[str, Any]:
-        out = {}
+        out: dict[str, Any] = {}
         for k, v in attrs.items():
             if v is None:
                 continue
@@ -1061,7 +1062,7 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
             out[k] = v
         return out
 
-    H = nx.Graph()
+    H: nx.Graph = nx.Graph()
     H.graph.update(clean({k: v for k, v in G.graph.items()
                           if k not in ('json_attributes', 'node_ids')}, graph_json, 'graph'))
     H.graph['node_ids'] = id_mode
@@ -1136,9 +1137,9 @@ def _is_structured(value: Any) -> bool:
     return isinstance(value, (np.ndarray, list, tuple, dict, set, frozenset))
 
 
-def _graphml_edge_positions(path: Path) -> dict[frozenset[str], int]:
+def _graphml_edge_positions(path: Path) -> dict[frozenset[str | None], int]:
     """Where each edge (its two ends, as text) first comes in a GraphML file."""
-    position: dict[frozenset[str], int] = {}
+    position: dict[frozenset[str | None], int] = {}
     for _, element in ElementTree.iterparse(path):
         if element.tag.rsplit('}', 1)[-1] == 'edge':    # with the namespace or without
             position.setdefault(frozenset((element.get('source'), element.get('target'))),
@@ -1229,7 +1230,7 @@ def read_graphml(path: PathLike) -> nx.Graph:
         if j != i:
             raise InputError(f'{p}: node ids {_brief(j)} and {_brief(i)} are both the node '
                              f'{_brief(v)}')
-    G = nx.Graph()
+    G: nx.Graph = nx.Graph()
     G.graph.update({k: decode('graph', k, v, 'graph') for k, v in H.graph.items()})
     for node, attrs in H.nodes(data=True):
         where = f'node {_brief(node)}'

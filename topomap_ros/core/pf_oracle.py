@@ -416,7 +416,7 @@ def visited_subgraph(G: nx.Graph, walk: Sequence[Hashable]) -> nx.Graph:
     missing = next((p for p in walk if p not in G), None)
     if missing is not None:
         raise InputError(f'place {missing!r} of the walk is not a node of the graph')
-    H = nx.Graph()
+    H: nx.Graph = nx.Graph()
     H.add_nodes_from((p, G.nodes[p]) for p in dict.fromkeys(walk))
     H.add_edges_from((a, b) for a, b in zip(walk, walk[1:]) if a != b)
     return H

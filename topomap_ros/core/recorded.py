@@ -98,8 +98,9 @@ class RecordedEnvironment:
     name: str
     graph: nx.Graph
     space: Any
-    parts: tuple[Mapping[Hashable, np.ndarray], ...]
-    labels: Mapping[Hashable, Hashable] | None = None
+    # Any keys: Mapping is invariant in them, and a graph's nodes may be of any one type
+    parts: tuple[Mapping[Any, np.ndarray], ...]
+    labels: Mapping[Any, Hashable] | None = None
     _index: dict[Hashable, int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -355,9 +356,9 @@ def read_environment(path: str | Path) -> RecordedEnvironment:
     except InputError as exc:
         raise InputError(f'{src}: "kind": {exc}') from None
     labels = {v: G.nodes[v]['label'] for v in G}
-    if not all(isinstance(x, (str, int)) and not isinstance(x, bool) for x in labels.values()):
-        labels = None
-    return RecordedEnvironment(Path(path).name, G, space, parts, labels)
+    discrete = all(isinstance(x, (str, int)) and not isinstance(x, bool)
+                   for x in labels.values())
+    return RecordedEnvironment(Path(path).name, G, space, parts, labels if discrete else None)
 
 
 def write_environment(env: RecordedEnvironment, path: str | Path) -> Path:
@@ -413,7 +414,7 @@ def write_environment(env: RecordedEnvironment, path: str | Path) -> Path:
             raise InputError(f'{env.name}: node ids {texts[_id_text(v)]!r} and {v!r} have '
                              f'the same text; the recordings could not tell them apart')
         texts[_id_text(v)] = v
-    H = nx.Graph()
+    H: nx.Graph = nx.Graph()
     H.graph.update(G.graph)
     for v, attrs in G.nodes(data=True):
         H.add_node(v, **{**attrs, 'label': _file_label(env, v, attrs.get('label'))})

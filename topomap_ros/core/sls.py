@@ -58,9 +58,10 @@ import logging
 import time
 from collections import deque
 from itertools import chain
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -93,7 +94,7 @@ def _sorted_labels(labels: set) -> list:
 
 
 @contextmanager
-def _gc_paused():
+def _gc_paused() -> Iterator[None]:
     """Pause the cyclic garbage collector.
 
     A trial allocates many short-lived small sets; with large gram sets alive the
@@ -197,7 +198,7 @@ class GramIndex:
             self.prefix = [set()] + [
                 set(np.unique(rows[:, :k] @ w[n - k:]).tolist()) for k in range(1, n)]
         else:  # Python integers (arbitrary precision)
-            def code(seq) -> int:
+            def code(seq: Iterable[int]) -> int:
                 c = 0
                 for x in seq:
                     c = c * base + int(x)
@@ -290,7 +291,8 @@ class _Search:
         self.checked = _check_levels(index.n)
 
     # -- incremental check of one new edge -------------------------------------------
-    def check_edge(self, x: int, y: int):
+    def check_edge(self, x: int, y: int
+                   ) -> list[tuple[set[int], set[int], int]] | None:
         """Check the walks that cross the (already added) edge x -> y.
 
         Returns the per-split (left codes, right codes, multiplier) triples of the
@@ -307,11 +309,12 @@ class _Search:
         ix = self.ix
         n, pw, B = ix.n, ix.pow, ix.base
         lab, adj = self.lab, self.adj
-        left = [None, {lab[x]}]
-        right = [None, {lab[y]}]
+        # level 0 is never read: left[i] holds the codes of i-vertex prefixes
+        left: list[set[int]] = [set(), {lab[x]}]
+        right: list[set[int]] = [set(), {lab[y]}]
         # frontiers: (code, end vertex) of the walk prefixes, deduplicated
-        lfront = [(lab[x], x)]
-        rfront = [(lab[y], y)]
+        lfront = {(lab[x], x)}
+        rfront = {(lab[y], y)}
         checked = self.checked
         for k in range(2, n + 1):
             t = k - 1  # levels 1 .. k-1 are needed
@@ -383,7 +386,7 @@ class _Search:
         return added
 
     # -- merge search ------------------------------------------------------------------
-    def merge_options(self, g: tuple[int, ...]):
+    def merge_options(self, g: tuple[int, ...]) -> tuple[int, list]:
         """All embeddings of gram g with the fewest new vertices (then edges).
 
         A depth-first search over the positions of g with an explicit stack (one
@@ -497,7 +500,7 @@ class _Search:
             f_prev[i], f_nv[i], f_ne[i], f_next[i] = child, cnv, cne, 0
         return v0, options
 
-    def apply(self, g: tuple[int, ...], v0: int, option) -> list:
+    def apply(self, g: tuple[int, ...], v0: int, option: tuple) -> list:
         """Add the chosen embedding to the map; return its n-walk records."""
         nv, path, edges = option
         for f in range(v0, v0 + nv):
@@ -513,7 +516,7 @@ class _Search:
         return records
 
     def graph(self) -> nx.Graph:
-        G = nx.Graph()
+        G: nx.Graph = nx.Graph()
         labels = self.ix.labels
         G.add_nodes_from((v, {'label': labels[a]}) for v, a in enumerate(self.lab))
         G.add_edges_from((v, w) for v, nb in enumerate(self.adj) for w in nb if v < w)
@@ -597,7 +600,7 @@ def _trial(index: GramIndex, rng: np.random.Generator, max_trials: int | None,
     return search.graph()
 
 
-def _check_max_trials(max_trials) -> int | None:
+def _check_max_trials(max_trials: Any) -> int | None:
     return None if max_trials is None else whole('max_trials', max_trials, lo=0)
 
 
@@ -735,6 +738,7 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     max_trials = _check_max_trials(max_trials)
     rngs = make_rng(seed).spawn(restarts)
     best: nx.Graph | None = None
+    best_key: tuple[int, bool] | None = None
     sizes: list[int | None] = []
     graphs: list = []
     first = None
@@ -749,7 +753,7 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
                 first = i
             # smallest first; among equally small maps a connected one
             key = (G.number_of_nodes(), not nx.is_connected(G))
-            if best is None or key < best_key:
+            if best_key is None or key < best_key:
                 best, best_key = G, key
         if not index.closed:  # every further trial fails the same way
             sizes.extend([None] * (len(rngs) - i - 1))

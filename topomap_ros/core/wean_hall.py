@@ -45,6 +45,7 @@ import functools
 import json
 from collections.abc import Sequence
 from importlib import resources
+from typing import TYPE_CHECKING, cast
 
 import cv2
 import networkx as nx
@@ -56,6 +57,9 @@ from topomap_ros.core.fingerprints import (
     FingerprintSpace, channel_histogram, chromaticity_histogram, rgb_histogram_3d,
 )
 from topomap_ros.core.recorded import RecordedEnvironment
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
 
 __all__ = [
     'PLACES', 'TABLE2', 'EDGES', 'POSITIONS', 'LOOKALIKE_GROUPS', 'wean_graph',
@@ -113,7 +117,7 @@ _SONAR_FILE = 'sonar.json'
 _PANORAMA_DIR = 'panoramas'
 
 
-def _data_dir():  # noqa: ANN202  (an importlib.resources Traversable)
+def _data_dir() -> Traversable:
     # data/ is package data of topomap_ros.core (not a package of its own)
     return resources.files('topomap_ros.core').joinpath('data')
 
@@ -127,7 +131,7 @@ def wean_graph() -> nx.Graph:
         Nodes 0..10 with attributes ``label`` (``str(place)``, for discrete runs) and
         ``pos`` (x, y) [m] (a plausible layout, for drawing).
     """
-    G = nx.Graph(name='Wean Hall floor 6 (reconstruction)')
+    G: nx.Graph = nx.Graph(name='Wean Hall floor 6 (reconstruction)')
     for p in PLACES:
         G.add_node(p, label=str(p), pos=POSITIONS[p])
     G.add_edges_from(EDGES)
@@ -325,7 +329,7 @@ def database(kind: str) -> dict[int, np.ndarray]:
     InputError
         For an unknown kind.
     """
-    return environment(kind).database()
+    return cast(dict[int, np.ndarray], environment(kind).database())   # its places are ints
 
 
 def environment(kind: str) -> RecordedEnvironment:

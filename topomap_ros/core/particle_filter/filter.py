@@ -116,6 +116,25 @@ class PFResult:
 class _Particle:
     __slots__ = ('assign', 'k', 's1', 'raw', 'c', 'ss', 'adj', 'deg', 'dep', 'visited',
                  'nnew', 'cons', 'dh', 'logw', 'dg', 'cur', 'static', 'static_key')
+    # the slots' types (annotations only: a slot cannot have a class-level default)
+    assign: list[int]
+    k: int
+    s1: np.ndarray
+    raw: np.ndarray
+    c: np.ndarray
+    ss: np.ndarray
+    adj: np.ndarray
+    deg: np.ndarray
+    dep: np.ndarray
+    visited: np.ndarray
+    nnew: int
+    cons: float
+    dh: float
+    logw: float
+    dg: list[np.ndarray] | None     # None: the filter tracks no gram tables
+    cur: int
+    static: float
+    static_key: tuple[float, float, float, float] | None
 
     def table(self, ngram: int) -> np.ndarray:
         """The (k, ngram, n) gram-distance table of the vertices (a new array).
@@ -124,6 +143,7 @@ class _Particle:
         rows and replaces the one of the vertex whose label it changes, so copies cost
         O(k), and a row shared by several particles belongs to the same label in all.
         """
+        assert self.dg is not None          # the filter tracks the tables
         return np.stack([row[:ngram] for row in self.dg[:self.k]])
 
     def copy(self) -> _Particle:
@@ -366,7 +386,7 @@ class ParticleFilter:
                                  f'initial_map does not have')
         self._prior_input = prior_history
         self._prior_assignment = prior_assignment
-        self.space = None
+        self.space: Any = None          # any object with the space's methods, once known
         if space is not None:
             self._set_space(space)
         elif initial_map is not None and initial_map.number_of_nodes():
@@ -376,7 +396,9 @@ class ParticleFilter:
             self._set_space(default_space(np.asarray(lab).size))
         elif gamma_env is not None or prior_history is not None:
             what = 'gamma_env' if gamma_env is not None else 'prior_history'
-            shape = np.shape(gamma_env if gamma_env is not None else prior_history)
+            given = gamma_env if gamma_env is not None else prior_history
+            assert given is not None            # one of them (the elif)
+            shape = np.shape(given)
             if len(shape) not in ((2, 3) if gamma_env is not None else (2,)):
                 raise InputError(f'{what} must be (G, n, D) grams or a (T, D) history, '
                                  f'got shape {shape}' if gamma_env is not None else
@@ -515,8 +537,10 @@ class ParticleFilter:
         self._t = 0
         self._t0 = 0                 # prior observations at the start of _hist
         self._hist = np.empty((0, self.dim if self.space is not None else 0))
-        self._gamma = None           # Gamma's grams, when given as such or as gamma_env
-        self._gamma_steps = None     # the sequence whose windows Gamma is, if known
+        # Gamma's grams, when given as such or as gamma_env
+        self._gamma: np.ndarray | None = None
+        # the sequence whose windows Gamma is, if known
+        self._gamma_steps: np.ndarray | None = None
         self._ngram = 0
         self._gram_cap = 0           # columns of the gram tables' rows
         self._particles: list[_Particle] = []
@@ -576,6 +600,7 @@ class ParticleFilter:
         the prior walk, and the walk goes on from its last vertex, so the continued
         filter scores the whole history as one run would.
         """
+        assert self._initial_map is not None and self._prior_assignment is not None
         index = {v: i for i, v in enumerate(self._initial_map.nodes)}
         idx = np.array([index[v] for v in self._prior_assignment], dtype=np.intp)
         if not len(idx):
@@ -609,6 +634,7 @@ class ParticleFilter:
 
     def _load_initial(self) -> _Particle:
         G = self._initial_map
+        assert G is not None
         nodes = list(G.nodes)
         k = len(nodes)
         p = _empty_particle(max(16, 2 * k), self.dim)
@@ -672,6 +698,7 @@ class ParticleFilter:
         ngram, n = self._ngram, self.n
         seq = self._hist if self._gamma_input is None else self._gamma_steps
         if seq is None:                             # Gamma given as grams
+            assert self._gamma is not None
             grams, dg_rows = self._gamma[:ngram], self._dg_rows
             return lambda labels: dg_rows(labels, grams)
         steps, dist = seq[:ngram + n - 1] if ngram else seq[:0], self._dist
@@ -695,6 +722,7 @@ class ParticleFilter:
             if not p.k:
                 continue
             rows = p.dg
+            assert rows is not None             # called when the tables are tracked
             todo = [v for v in range(p.k) if id(rows[v]) not in done]
             if todo:
                 vals = self._dg_rows(self._means(p, todo),
@@ -791,7 +819,8 @@ class ParticleFilter:
             self._rng.bit_generator.state = rng_state
             raise
         tracked = self.uses_consistency or self.track_consistency
-        init_k = self._initial_map.number_of_nodes() if self._has_initial else 0
+        init_k = self._initial_map.number_of_nodes() \
+            if self._has_initial and self._initial_map is not None else 0
         return PFStep(t=t, current_place=self._ext_id(best.cur), n_vertices=best.k,
                       consistency=best.dh if tracked else float('nan'),
                       weight=float(math.exp(best.logw)),
@@ -940,8 +969,10 @@ class ParticleFilter:
                 if nan_ok:
                     return math.nan
                 raise
-            return hausdorff_of_adjacency(dg if dg is not None else table(means),
-                                          adj, n, visited)
+            if dg is None:
+                assert means is not None            # made above when there is no table
+                return hausdorff_of_adjacency(table(means), adj, n, visited)
+            return hausdorff_of_adjacency(dg, adj, n, visited)
         return run
 
     def _select(self, children: tuple, x: np.ndarray, xs: np.ndarray,
@@ -952,6 +983,7 @@ class ParticleFilter:
         if not self.uses_consistency or unweighted:
             logw = ub
         else:
+            assert self.sigma_c is not None     # uses_consistency
             order = np.argsort(-ub, kind='stable')
             logw = np.full(len(ub), -np.inf)
             best = -np.inf
@@ -987,8 +1019,10 @@ class ParticleFilter:
         out = []
         used: set[int] = set()
         for i, lw in zip(idx.tolist(), new_lw.tolist()):
-            c = states.get(i)
-            if c is None or i in used:
+            scored_c = states.get(i)
+            if scored_c is not None and i not in used:
+                c = scored_c
+            else:
                 parent = self._particles[parents[i]]
                 c = self._child_state(parent, int(targets[i]), x, xs, float(labs[i]))
                 if unweighted:
@@ -1153,12 +1187,12 @@ class ParticleFilter:
             p.dh = self._hausdorff(p)
         else:
             p.dh = 0.0
-        p.cons = -(p.dh / self.sigma_c) ** 2 if self.uses_consistency else 0.0
+        p.cons = -(p.dh / self.sigma_c) ** 2 if self.sigma_c is not None else 0.0
         return p
 
     def _result(self, p: _Particle, dh: float, weight: float | None = None,
                 gram: float = 0.0) -> PFResult:
-        G = nx.Graph()
+        G: nx.Graph = nx.Graph()
         discrete = isinstance(self.space, DiscreteSpace)
         means = self._means(p)
         for i in range(p.k):
@@ -1171,7 +1205,8 @@ class ParticleFilter:
         rows, cols = np.nonzero(np.triu(p.adj[:p.k, :p.k]))
         G.add_edges_from((self._ext_id(int(a)), self._ext_id(int(b)))
                          for a, b in zip(rows, cols))
-        cons = -(dh / self.sigma_c) ** 2 if self.uses_consistency and math.isfinite(dh) else p.cons
+        cons = -(dh / self.sigma_c) ** 2 if self.sigma_c is not None and math.isfinite(dh) \
+            else p.cons
         # every id is made above (p.assign < p.k): a lookup, not a call, per step
         return PFResult(graph=G, assignment=list(map(self._ids.__getitem__, p.assign)),
                         consistency=float(dh),

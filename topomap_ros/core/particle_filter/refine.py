@@ -13,7 +13,7 @@ import contextlib
 import itertools
 import math
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from topomap_ros.core.particle_filter.hausdorff import _walk_gram_distances, _wi
 from topomap_ros.core.particle_filter.common import (
     SeedLike, _check_gram, _check_history, _check_iters, _check_target, _grow, _log_deg,
     _walk_of_assignment)
+
+#: Label-term magnitudes: one per candidate, or a single one.
+_Magnitude = TypeVar('_Magnitude', np.ndarray, float)
 
 
 #: Walk length of the unseen-gram term of the refinement (:class:`_GramTerm`).
@@ -144,7 +147,7 @@ def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
     row per item) is nearest. Returns one group index per item (-1: no group at all).
     """
     parent: dict[int, int] = {}
-    skip = set(skip)
+    skipped = set(skip)
 
     def find(z: int) -> int:
         while parent[z] != z:
@@ -153,7 +156,7 @@ def _link_groups(ends: Sequence[Sequence[int]], feats: np.ndarray,
         return z
     sides = []
     for e in ends:
-        nb = [z for z in e if z not in skip]
+        nb = [z for z in e if z not in skipped]
         sides.append(nb)
         for z in nb:
             parent.setdefault(z, z)
@@ -562,7 +565,7 @@ class _Partition:
                                      + self.inv_var * float(np.abs(self.sq[c > 0]).sum()))
         return ~valid | ~(base + gain <= current + 1e-9 - margin)
 
-    def _screen_margin(self, labels: np.ndarray | float) -> np.ndarray | float:
+    def _screen_margin(self, labels: _Magnitude) -> _Magnitude:
         """How far below the threshold a screened gain must be to rule its move out.
 
         Far above the rounding differences between a screen and the per-candidate
@@ -912,7 +915,7 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
         inv = [rank[v] for v in ids]
     except TypeError:           # else in order of first use
         pass
-    inv = np.asarray(inv, dtype=np.int64)
+    walk = np.asarray(inv, dtype=np.int64)
     d = default_params(space)
     psi, sigma_l, walk_weight, edge_cost = _check_target(
         d['psi'] if psi is None else psi, d['sigma_l'] if sigma_l is None else sigma_l,
@@ -924,7 +927,7 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     xs = phi(arr)
     gram = _GramTerm(xs, gram_n, gram_weight, gram_scale,
                      1.0 / sigma_l ** 2) if gram_weight else None
-    part = _Partition(xs, inv, 1.0 / sigma_l ** 2, math.log(psi),
+    part = _Partition(xs, walk, 1.0 / sigma_l ** 2, math.log(psi),
                       walk_weight, edge_cost, gram)
     iters = _check_iters(iters)
     if iters:
