@@ -9,7 +9,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*', 'bench']),
-    package_data={'topomap_ros.core': ['data/*', 'data/*/*']},
+    # py.typed: the package ships its type hints (PEP 561)
+    package_data={'topomap_ros': ['py.typed'], 'topomap_ros.core': ['data/*', 'data/*/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml', 'LICENSE']),

@@ -100,6 +100,16 @@ def test_the_license_file_names_the_license_package_xml_declares():
     assert "'LICENSE'" in (ROOT / 'setup.py').read_text()       # installed with the package
 
 
+def test_the_package_ships_its_py_typed_marker(tmp_path):
+    # PEP 561: a type checker reads an installed package's hints only with the marker
+    assert (ROOT / 'topomap_ros' / 'py.typed').read_bytes() == b''
+    proc = subprocess.run([sys.executable, 'setup.py', '-q', 'build_py', '-d', str(tmp_path)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / 'topomap_ros' / 'py.typed').is_file()
+    assert (tmp_path / 'topomap_ros' / 'core' / 'data' / 'sonar.json').is_file()
+
+
 def _colcon_install(tmp: Path) -> Path:
     """``colcon build`` of this source tree into ``tmp``; the package's install prefix."""
     colcon = Path(sys.executable).parent / 'colcon'
@@ -127,6 +137,7 @@ def test_colcon_build_installs_what_ros2_run_and_ros2_launch_look_for(tmp_path):
     # The installed copy, not this source tree, answers, and finds its data and scripts
     # the way it would after `source install/setup.bash` (no scripts on PATH).
     site = next((prefix / 'lib').glob('python3*/site-packages'))
+    assert (site / 'topomap_ros' / 'py.typed').is_file()
     env = {**os.environ, 'PYTHONPATH': str(site), 'AMENT_PREFIX_PATH': str(prefix),
            'PATH': '/usr/bin:/bin'}
     probe = ("import sys; sys.executable = '/nonexistent/python'\n"
