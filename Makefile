@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-system bench docs results venv clean
+.PHONY: demo test test-system typecheck bench docs results venv clean
 
 venv: $(STAMP)
 
@@ -25,6 +25,10 @@ TEST_WORKERS ?= 2
 test: $(STAMP)
 	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 	    $(BIN)/python -m pytest -q -n $(TEST_WORKERS) test $(ARGS)
+
+# The core's static type check (setup.cfg [mypy]; test_typing.py runs it too).
+typecheck: $(STAMP)
+	$(BIN)/python -m mypy $(ARGS)
 
 # The suite against Ubuntu 24.04's library versions (a ROS install's), in a venv of its own.
 SYSVENV := .venv-system
@@ -59,4 +63,4 @@ results: $(STAMP)
 	$(BIN)/python tools/reproduce_results.py --out-dir out/results --check $(ARGS)
 
 clean:
-	rm -rf $(VENV) $(SYSVENV) $(DOCVENV) doc/_build build install log *.egg-info
+	rm -rf $(VENV) $(SYSVENV) $(DOCVENV) doc/_build build install log *.egg-info .mypy_cache
