@@ -37,9 +37,13 @@ class Failure(NamedTuple):
     truth: nx.Graph
 
 
-def arguments(doc: str) -> argparse.Namespace:
-    """The probes' flags: --kind, --traversals, --length, --seed."""
+def arguments(doc: str, more: Callable[[argparse.ArgumentParser], Any] | None = None
+              ) -> argparse.Namespace:
+    """The probes' flags: --kind, --traversals, --length, --seed (and those ``more``
+    adds to the parser)."""
     ap = argparse.ArgumentParser(description=doc.split('\n\n')[0])
+    if more is not None:
+        more(ap)
     ap.add_argument('--kind', default='sonar_radius+rgb_hist_5x5x5')
     ap.add_argument('--traversals', type=int, default=100)
     ap.add_argument('--length', type=int, default=100)
