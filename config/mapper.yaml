@@ -12,7 +12,7 @@
     sigma_l: 0.0               # label std. dev. of Eq. 10, in typical within-place spreads; 0 = kind default [live]
     sigma_c: 0.0               # consistency std. dev. of Eq. 10; 0 = not weighted [next reset]
     gram_weight: -1.0          # unseen-gram term of ~/reinduce's refinement, nats; -1 = kind default [next reset]
-    whiten_labels: 0           # rounds of ~/reinduce's hard-EM label metric, 0..10; 0 = off [next reinduce]
+    whiten_labels: -1          # rounds of ~/reinduce's hard-EM label metric, 0..10; 0 = off, -1 = kind default (1 colour/fused) [next reinduce]
     seed: 0                    # filter seed, -1 = fresh entropy             [next reset]
     kind: ""                   # "" = from the first fingerprint; sonar_radius | rgb_hist_5x5x5 |
                                #   sonar_radius+rgb_hist_5x5x5 (or sonar | colour | both),

@@ -590,7 +590,7 @@ def test_induce_pf_whiten_labels_reaches_the_filter_and_is_recorded(tmp_path, ca
     path = tmp_path / 'f.npy'
     np.save(path, X)
     metas = []
-    for extra in ([], ['--whiten-labels', 1]):
+    for extra in (['--whiten-labels', 0], ['--whiten-labels', 1], []):
         out = tmp_path / f'm{len(metas)}.json'
         code, _, err = run(['induce', '--fingerprints', path, '--n', 5, '--seed', seed,
                             *extra, '--out', out], capsys)
@@ -601,6 +601,9 @@ def test_induce_pf_whiten_labels_reaches_the_filter_and_is_recorded(tmp_path, ca
     assert metas[1]['assignment'] == [int(v) for v in want.assignment] != \
         metas[0]['assignment']
     assert metas[1]['whiten_labels'] == 1 and 'whiten_labels' not in metas[0]
+    # unset: the colour kind's default, one round, recorded as such
+    assert metas[2]['assignment'] == metas[1]['assignment']
+    assert metas[2]['whiten_labels'] == 1
     code, _, err = run(['induce', '--fingerprints', path, '--n', 5, '--whiten-labels', 11,
                         '--out', tmp_path / 'bad.json'], capsys)
     assert code == 2 and 'whiten-labels' in err and not (tmp_path / 'bad.json').exists()

@@ -434,7 +434,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                   if getattr(args, k) is not None}
         if args.no_deep_search:
             params['deep_search'] = False
-        if args.whiten_labels:
+        if args.whiten_labels is not None:      # unset: the kind's default
             params['whiten_labels'] = args.whiten_labels
         # a map with too many walks of n vertices is still a map: it is written with
         # "consistency": null (with sigma_c the weights need the distance: an error)
@@ -460,8 +460,11 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                      consistency=None if math.isnan(res.consistency) else
                      float(res.consistency),
                      **{k: res.params[k] for k in recorded if res.params.get(k) is not None})
-        if args.whiten_labels and args.sigma_c is None:
-            extra['whiten_labels'] = args.whiten_labels
+        whiten = (args.whiten_labels if args.whiten_labels is not None else
+                  particle_filter.default_whiten_labels(space) if source == 'fingerprints'
+                  else 0)
+        if whiten and args.sigma_c is None:
+            extra['whiten_labels'] = whiten
         if source == 'fingerprints':        # as the mapper's maps name theirs
             extra['kind'] = space.kind
 
@@ -851,7 +854,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--whiten-labels', type=whiten_arg, metavar='ROUNDS',
                    help="pf: rounds of the hard-EM label metric after the refinement (the "
                         "labels whitened by the map's within-vertex covariance; "
-                        f'0-{MAX_WHITEN_ROUNDS}, default 0 = off; see results/README.md)')
+                        f'0-{MAX_WHITEN_ROUNDS}, 0 = off; default per kind: 1 for the '
+                        'colour and fused kinds, else 0; see results/README.md)')
     p.add_argument('--seed', type=seed_arg,
                    help='random seed, >= 0 (default: fresh, stored in the map)')
     p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')

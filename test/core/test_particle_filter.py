@@ -1135,13 +1135,14 @@ def test_gram_parameters_are_checked(bad):
 
 @pytest.mark.parametrize('seed', [1397135628, 401703394])
 def test_gram_term_recovers_colour_traversals_the_plain_refinement_misses(seed):
-    # two of the fig10 traversals (seed 0) that the refinement without the term gets wrong
+    # two of the fig10 traversals (seed 0) that the refinement without the term gets
+    # wrong (the refinement alone: no second round on a whitened metric)
     from topomap_ros.core.pf_oracle import visited_subgraph
     from topomap_ros.experiments._pf_common import traversal
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
-    plain = induce_pf(X, 5, seed=seed, space=COLOUR, gram_weight=0.0)
-    full = induce_pf(X, 5, seed=seed, space=COLOUR)
+    plain = induce_pf(X, 5, seed=seed, space=COLOUR, gram_weight=0.0, whiten_labels=0)
+    full = induce_pf(X, 5, seed=seed, space=COLOUR, whiten_labels=0)
     assert not structure_isomorphic(plain.graph, truth)
     assert structure_isomorphic(full.graph, truth)
     assert partition_accuracy(walk, full.assignment) > partition_accuracy(walk, plain.assignment)
@@ -1236,9 +1237,10 @@ def _missed_then_recovered(kind: str, seed: int, missing: dict, recovering: dict
 
 @pytest.mark.parametrize('seed', [2471122328, 3864314740])
 def test_deep_search_recovers_fused_traversals_the_greedy_refinement_misses(seed):
-    # two of the pf-ablations fused traversals (seed 0)
+    # two of the pf-ablations fused traversals (seed 0); the refinement alone
     greedy, deep = _missed_then_recovered('sonar_radius+rgb_hist_5x5x5', seed,
-                                          {'deep_search': False}, {})
+                                          {'deep_search': False, 'whiten_labels': 0},
+                                          {'whiten_labels': 0})
     assert deep.log_score > greedy.log_score
 
 
@@ -1249,10 +1251,25 @@ def test_deep_search_flag_is_checked():
 
 
 @pytest.mark.parametrize('seed', [1582765735, 47291947])
-def test_whitened_label_metric_recovers_colour_traversals_the_default_misses(seed):
-    # two of the fig10 tuning traversals (seed 1) whose default map is wrong; the result
-    # is scored with the usual isotropic label term
-    _missed_then_recovered('rgb_hist_5x5x5', seed, {}, {'whiten_labels': 1})
+def test_whitened_label_metric_recovers_colour_traversals_missed_without_it(seed):
+    # two of the fig10 tuning traversals (seed 1) whose map without it is wrong; the
+    # result is scored with the usual isotropic label term
+    _missed_then_recovered('rgb_hist_5x5x5', seed, {'whiten_labels': 0}, {'whiten_labels': 1})
+
+
+@pytest.mark.parametrize('kind, rounds', [('rgb_hist_5x5x5', 1),
+                                          ('sonar_radius+rgb_hist_5x5x5', 1),
+                                          ('rgb_chroma_5x5x5', 1), ('sonar_radius', 0)])
+def test_whiten_labels_defaults_to_the_kinds_rounds(kind, rounds):
+    from topomap_ros.core.particle_filter import default_whiten_labels
+    from topomap_ros.experiments._pf_common import traversal
+    space = FingerprintSpace(kind)
+    assert default_whiten_labels(space) == rounds
+    _, X = traversal(kind, 60, 1582765735)
+    got = induce_pf(X, 5, seed=3, space=space)
+    assert list(got.assignment) == list(induce_pf(X, 5, seed=3, space=space,
+                                                  whiten_labels=rounds).assignment)
+    assert default_whiten_labels(VectorSpace(3)) == 0    # no kind: off
 
 
 def test_whitened_labels_keep_the_unit_and_weigh_down_the_within_vertex_directions():
@@ -1314,14 +1331,15 @@ def test_pair_split_candidates_include_the_unmerged_coupled_pair():
 
 @pytest.mark.parametrize('seed', [2078861726, 31145354])
 def test_pair_splits_recover_colour_traversals_the_single_splits_miss(seed, monkeypatch):
-    # two of the fig10 traversals (seed 0): chains of merged look-alike pairs
+    # two of the fig10 traversals (seed 0): chains of merged look-alike pairs (the
+    # refinement alone)
     from topomap_ros.core.pf_oracle import visited_subgraph
     from topomap_ros.experiments._pf_common import traversal
     walk, X = traversal('rgb_hist_5x5x5', 100, seed)
     truth = visited_subgraph(wh.wean_graph(), walk)
-    full = induce_pf(X, 5, seed=seed, space=COLOUR)
+    full = induce_pf(X, 5, seed=seed, space=COLOUR, whiten_labels=0)
     monkeypatch.setattr(pf_refine, 'PAIR_SPLITS', 0)
-    single = induce_pf(X, 5, seed=seed, space=COLOUR)
+    single = induce_pf(X, 5, seed=seed, space=COLOUR, whiten_labels=0)
     assert not structure_isomorphic(single.graph, truth)
     assert structure_isomorphic(full.graph, truth)
     assert full.log_score > single.log_score

@@ -353,7 +353,10 @@ def test_the_default_variants_of_a_file_are_its_kinds_ablations(kind, labels, wa
 
 def test_whiten_labels_flag_reaches_the_filter(tmp_path, monkeypatch):
     # --whiten-labels R is passed on as whiten_labels=R; without it the key is absent
+    # (the kind's default), and 0 is passed on as off
     assert 'whiten_labels' not in _pf_common.pf_params(_args(fig10, tmp_path))
+    assert _pf_common.pf_params(_args(fig10, tmp_path, '--whiten-labels', '0')) \
+        ['whiten_labels'] == 0
     args = _args(fig10, tmp_path, '--whiten-labels', '2')
     assert _pf_common.pf_params(args)['whiten_labels'] == 2
     seen = []

@@ -906,17 +906,21 @@ def test_reinduce_takes_whiten_labels_and_the_online_filter_does_not(harness):
         h.publish('rgb_hist_5x5x5', x)
     h.wait_assignment(100, timeout=30.0)
     m = h.mapper
-    plain = m.reinduce()
-    r = m.set_parameters([Parameter('whiten_labels', value=1)])[0]
+    assert m.get_parameter('whiten_labels').value == -1   # the kind's default: 1 for colour
+    by_default = m.reinduce()
+    r = m.set_parameters([Parameter('whiten_labels', value=0)])[0]
     assert r.successful
     assert 'whiten_labels' not in m._filter_kwargs()     # the online filter has no such
-    whitened = m.reinduce()
+    plain = m.reinduce()
     kw = m._filter_kwargs()
     want = induce_pf(X.astype(np.float32).astype(float), kw.pop('n'), mode='replay',
                      space=FingerprintSpace('rgb_hist_5x5x5'), whiten_labels=1, **kw)
-    assert list(whitened.assignment) == list(want.assignment) != list(plain.assignment)
-    r = m.set_parameters([Parameter('whiten_labels', value=11)])[0]
-    assert not r.successful and m.get_parameter('whiten_labels').value == 1
+    assert list(by_default.assignment) == list(want.assignment) != list(plain.assignment)
+    assert m.set_parameters([Parameter('whiten_labels', value=1)])[0].successful
+    assert list(m.reinduce().assignment) == list(want.assignment)
+    for bad in (11, -2):
+        r = m.set_parameters([Parameter('whiten_labels', value=bad)])[0]
+        assert not r.successful and m.get_parameter('whiten_labels').value == 1
 
 
 def test_reinduce_reports_a_killed_process_and_starts_a_new_one(harness):

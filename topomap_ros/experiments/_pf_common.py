@@ -105,10 +105,11 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
     parser.add_argument('--no-deep-search', action='store_true',
                         help='refine without the look-ahead splits and merges (they run '
                              'only with the unseen-gram term)')
-    parser.add_argument('--whiten-labels', type=whiten_arg, default=0, metavar='ROUNDS',
+    parser.add_argument('--whiten-labels', type=whiten_arg, default=None, metavar='ROUNDS',
                         help='rounds of the hard-EM label metric after the refinement '
                              '(the labels whitened by the map\'s within-vertex covariance; '
-                             f'0-{MAX_WHITEN_ROUNDS}, default 0 = off)')
+                             f'0-{MAX_WHITEN_ROUNDS}, 0 = off; default per kind: 1 for '
+                             'the colour and fused kinds, else 0)')
     parser.add_argument('--cluster-starts', action='store_true',
                         help='also refine from Ward clusterings of the labels')
     parser.add_argument('--prune', type=positive_arg, default=None,
@@ -230,7 +231,7 @@ def pf_params(args: argparse.Namespace) -> dict[str, Any]:
         out['passes'] = args.passes
     if getattr(args, 'no_deep_search', False):
         out['deep_search'] = False
-    if getattr(args, 'whiten_labels', 0):
+    if getattr(args, 'whiten_labels', None) is not None:   # unset: the kind's default
         out['whiten_labels'] = args.whiten_labels
     if getattr(args, 'cluster_starts', False):
         out['cluster_starts'] = True

@@ -133,7 +133,7 @@ the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``
 ``reinduce_idle``, ``reinduce_every``, ``reinduce_max_history`` and ``frame_id`` apply at
 once (a new
 ``frame_id``, or ``publish_markers`` turned on, redraws the latest map's markers).
-``whiten_labels`` (the filter's hard-EM label metric, off by default) applies at the next
+``whiten_labels`` (the filter's hard-EM label metric, by default the kind's) applies at the next
 ``~/reinduce``, whose refinement alone uses it.
 ``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
 setting the current value is accepted (``ros2 param load`` of the start-up file).
@@ -440,9 +440,10 @@ class Mapper(Node):
                                     'refinement in nats, >= 0; -1 = the kind\'s default '
                                     '(next reset/reinduce)',
                                     floating=(-1.0, MAX_WEIGHT)))
-        p('whiten_labels', 0, desc('rounds of the hard-EM label metric after ~/reinduce\'s '
-                                   'refinement (off by default, results/README.md); 0 = off '
-                                   '(next reinduce)', integer=(0, MAX_WHITEN_ROUNDS)))
+        p('whiten_labels', -1, desc('rounds of the hard-EM label metric after ~/reinduce\'s '
+                                    'refinement (results/README.md); 0 = off, -1 = the '
+                                    'kind\'s default: 1 for colour and fused kinds, else 0 '
+                                    '(next reinduce)', integer=(-1, MAX_WHITEN_ROUNDS)))
         p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
                           integer=(-1, 2**31 - 1)))
         kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
@@ -1281,7 +1282,7 @@ class Mapper(Node):
             space, initial = self._space, self._initial_graph
             kw = self._filter_kwargs()
             whiten = int(self.get_parameter('whiten_labels').value)
-        if whiten:
+        if whiten >= 0:               # -1: induce_pf's default for the kind
             kw['whiten_labels'] = whiten
         if hist is None or len(hist) < kw['n']:
             raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '

@@ -120,7 +120,8 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   (fused) and 52 (colour) at 1.6 times the cost again. Without the gram term (sonar,
   discrete labels) the look-ahead changed nothing on 200 tuning traversals (0 -> 0,
   7 -> 6) at 12 times the cost, so it runs only with the term.
-* **Hard-EM label metric** (``whiten_labels`` of :func:`induce_pf`, default 0 = off;
+* **Hard-EM label metric** (``whiten_labels`` of :func:`induce_pf`, default one round
+  for the colour and fused kinds, off for the others, :data:`WHITEN_LABELS`;
   :func:`whitened_labels`): after the refinement, the label features are whitened by
   the pooled within-vertex covariance of the refined assignment (shrunk towards a
   scaled identity by OAS, rescaled to keep that assignment's label term) and the
@@ -130,9 +131,11 @@ Deviations from the paper (each switchable; ``experiments/pf_tradeoff.py`` measu
   maps are compared without its log-determinant; the returned map is scored with the
   usual isotropic term. On 100 tuning traversals (seed 1) one round raised the
   isomorphic count from 28 to 41 (colour) and from 55 to 59 (fused), at 1.4 and 1.9
-  times the cost (one run each); a second round gave 40 and 59. Off by default: a 100-step traversal
-  replays 4-5 recordings per place, so the within-vertex deviations span only about 25
-  of the 125 dimensions, which flatters an in-sample metric (results/README.md).
+  times the cost (one run each); a second round gave 40 and 59. A 100-step traversal
+  of the database replays 4-5 recordings per place (the within-vertex deviations span
+  about 25 of the 125 dimensions), which could flatter an in-sample metric; with a new
+  recording every visit (``tools/probe_fresh_recordings.py``: deviations of full rank)
+  it helps more, fused 30 -> 46 of 100 tuning traversals (results/README.md).
 * **Edge prior** (``edge_cost``, default 0 = off): ``- edge_cost * |E|`` in the log
   target. With 3 nats (and psi 0.05) a local search started at the true colour map
   stays isomorphic in 32/40 traversals instead of 28/40 (pf-tradeoff), but end-to-end
@@ -176,8 +179,9 @@ bound are scored for consistency.
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core.grams import count_walks, walks_of_adjacency
 from topomap_ros.core.particle_filter.spaces import (
-    DEFAULTS, DiscreteSpace, HELLINGER_SCALES, LABEL_SCALES, MAX_MAGNITUDE, VectorSpace,
-    default_params, default_space, label_features, label_scales)
+    DEFAULTS, DiscreteSpace, HELLINGER_SCALES, LABEL_SCALES, MAX_MAGNITUDE, WHITEN_LABELS,
+    VectorSpace, default_params, default_space, default_whiten_labels, label_features,
+    label_scales)
 from topomap_ros.core.particle_filter.resampling import (
     _cumulative, normalise_log_weights, optimal_resample, systematic_resample)
 from topomap_ros.core.particle_filter.hausdorff import (
@@ -192,6 +196,7 @@ from topomap_ros.core.particle_filter.induce import induce_pf, induce_pf_labels,
 __all__ = [
     'PFStep', 'PFResult', 'ParticleFilter', 'induce_pf', 'induce_pf_labels',
     'DiscreteSpace', 'VectorSpace', 'default_space', 'DEFAULTS', 'default_params',
+    'WHITEN_LABELS', 'default_whiten_labels',
     'systematic_resample', 'optimal_resample', 'normalise_log_weights',
     'map_score', 'walks_of_adjacency', 'count_walks', 'hausdorff_rows',
     'hausdorff_of_adjacency', 'refine_assignment', 'whitened_labels',

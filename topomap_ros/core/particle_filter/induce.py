@@ -16,7 +16,7 @@ import numpy as np
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
-from topomap_ros.core.particle_filter.spaces import DiscreteSpace
+from topomap_ros.core.particle_filter.spaces import DiscreteSpace, default_whiten_labels
 from topomap_ros.core.particle_filter.common import (
     SeedLike, _check_history, _check_iters, _walk_of_assignment)
 from topomap_ros.core.particle_filter.refine import REFINE_ITERS
@@ -60,7 +60,8 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         iterated local search after the refinement (:func:`refine_assignment`),
         seeded from ``seed``; ``passes`` (1 or 2, module docstring); ``deep_search``
         (bool, default True: the look-ahead search with the unseen-gram term, module
-        docstring); ``whiten_labels`` (int, default 0 = off, at most
+        docstring); ``whiten_labels`` (int, default per kind: 1 for the colour and
+        fused kinds, else 0 = off (:data:`WHITEN_LABELS`); at most
         :data:`~topomap_ros.core.bounds.MAX_WHITEN_ROUNDS` = 10): rounds of a hard-EM
         label metric after the refinement: the label features are whitened by the
         within-vertex covariance of the refined assignment (:func:`whitened_labels`)
@@ -101,7 +102,9 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     if not isinstance(deep_search, (bool, np.bool_)):
         raise InputError(f'deep_search must be True or False, got {deep_search!r}')
     search_iters = _check_iters(params.pop('search_iters', REFINE_ITERS))
-    whiten = params.pop('whiten_labels', 0)
+    whiten = params.pop('whiten_labels', None)
+    if whiten is None:
+        whiten = default_whiten_labels(space)
     if isinstance(whiten, (bool, np.bool_)) or not isinstance(whiten, (int, np.integer)) \
             or not 0 <= whiten <= MAX_WHITEN_ROUNDS:
         raise InputError(f'whiten_labels must be an integer in 0..{MAX_WHITEN_ROUNDS}, '

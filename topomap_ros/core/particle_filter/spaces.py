@@ -45,6 +45,16 @@ DEFAULTS: dict[str, dict[str, float | None]] = {
 # most often stays at an isomorphic map (pf-tradeoff, 40 traversals each; colour
 # 0.01: 28/40, 0.05: 19/40; discrete 0.2: 28/40, 0.05: 24/40; sonar: 0/40 for every psi).
 
+#: Default rounds of the hard-EM label metric (``whiten_labels`` of :func:`induce_pf`)
+#: per kind; kinds not listed get 0 (off). On for the colour and fused kinds: on the
+#: seed-0 Wean Hall traversals colour 47 -> 64/200 and fused 100 -> 109/200 maps right
+#: at 100 steps, fused 32 -> 36/40 at 1000; with a new recording every visit, as a
+#: camera gives (``tools/probe_fresh_recordings.py``, 100 tuning traversals), fused
+#: 30 -> 46/100 at 100 steps and 30 -> 37/40 at 300. A one-dimensional label (sonar) has
+#: no metric to estimate.
+WHITEN_LABELS: dict[str, int] = {'rgb_hist_5x5x5': 1, 'sonar_radius+rgb_hist_5x5x5': 1,
+                                 'rgb_chroma_5x5x5': 1, 'sonar_radius+rgb_chroma_5x5x5': 1}
+
 #: Typical within-place spread (RMS Euclidean distance of a recording to its place's
 #: mean) per single kind, measured on the embedded Wean Hall database
 #: (topomap_ros.core.wean_hall): sonar 0.095 m, 3-D RGB histograms (5 bins) 0.072
@@ -158,6 +168,31 @@ def default_params(space: Any) -> dict[str, float | None]:
         A copy of that row.
     """
     return dict(DEFAULTS.get(getattr(space, 'kind', '*'), DEFAULTS['*']))
+
+
+def default_whiten_labels(space: Any) -> int:
+    """Default rounds of the hard-EM label metric of a space (:data:`WHITEN_LABELS`).
+
+    Parameters
+    ----------
+    space : object
+        A fingerprint space; its ``.kind`` selects the entry (kinds not listed, or no
+        ``.kind``: 0).
+
+    Returns
+    -------
+    int
+        Rounds, 0 = off.
+
+    Examples
+    --------
+    >>> from topomap_ros.core.fingerprints import FingerprintSpace
+    >>> default_whiten_labels(FingerprintSpace('sonar_radius+rgb_hist_5x5x5'))
+    1
+    >>> default_whiten_labels(FingerprintSpace('sonar_radius'))
+    0
+    """
+    return WHITEN_LABELS.get(getattr(space, 'kind', '*'), 0)
 
 
 class VectorSpace:
