@@ -1,6 +1,6 @@
 """The README demo on a real ROS 2 install: traversal -> place_detector -> mapper -> client.
 
-    ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=100] [kind:=both]
+    ros2 launch topomap_ros demo.launch.py [seed:=1] [length:=300] [kind:=both]
                                            [colour_histogram:=rgb] [out:=out/demo_map.png]
                                            [environment:=my_floor.json kind:=sonar]
 
@@ -66,7 +66,7 @@ def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument('seed', default_value='1',
                               description='seed of the random walk and the sampling'),
-        DeclareLaunchArgument('length', default_value='100',
+        DeclareLaunchArgument('length', default_value='300',
                               description='number of place visits'),
         DeclareLaunchArgument('kind', default_value='both',
                               choices=['sonar', 'colour', 'both'],

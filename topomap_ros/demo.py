@@ -2,7 +2,7 @@
 
 ``python -m topomap_ros.demo`` (or ``make demo``) starts the console scripts ``mapper``,
 ``place_detector`` and ``traversal`` of this environment as separate processes, runs one
-random walk of length 100 through the embedded Wean Hall database (sonar scans and
+random walk of :data:`DEMO_LENGTH` (300) visits through the embedded Wean Hall database (sonar scans and
 panoramas, ``traversal`` in ``sensors`` mode), then subscribes to ``topological_map`` the
 way any client would (reliable + transient local, *after* the map was published), calls
 the mapper's ``~/reinduce`` (the paper's protocol: the n-grams of the whole history, then
@@ -69,7 +69,12 @@ from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
            'console_script', 'detector_counts', 'detector_done', 'environment_kind',
            'fingerprint_kind', 'ground_truth', 'mapper_done', 'partition_accuracy',
-           'traversal_sent', 'visited_graph', 'main', 'client_main']
+           'traversal_sent', 'visited_graph', 'main', 'client_main', 'DEMO_LENGTH']
+
+#: Place visits of the demo's walk. Three times the paper's 100-step traversals: on
+#: seeds 1-20 (sensors mode, fused fingerprints) 19 re-induced maps were isomorphic to
+#: the visited truth at 300 visits and 10 at 100 (README, "The demo").
+DEMO_LENGTH = 300
 
 #: What the report and the picture call the embedded database.
 WEAN_HALL = 'Wean Hall'
@@ -750,7 +755,7 @@ def run_client(client: DemoClient | None = None, *, timeout: float = 120.0,
             c.close()
 
 
-def run_pipeline(*, seed: int = 1, length: int = 100, kind: str | None = None,
+def run_pipeline(*, seed: int = 1, length: int = DEMO_LENGTH, kind: str | None = None,
                  mode: str = 'sensors', rate: float | None = None, n: int = 5,
                  particles: int = 10, mapper_seed: int = 0, timeout: float = 120.0,
                  log_dir: str | os.PathLike | None = None,
@@ -1041,7 +1046,8 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     # checked here, before any node starts (a NaN rate failed after 7 s of start-up)
     ap.add_argument('--seed', type=seed_arg, default=1, help='traversal seed (default 1)')
-    ap.add_argument('--length', type=length_arg, default=100, help='place visits (default 100)')
+    ap.add_argument('--length', type=length_arg, default=DEMO_LENGTH,
+                    help=f'place visits (default {DEMO_LENGTH}; the paper\'s experiments: 100)')
     ap.add_argument('--kind', choices=('sonar', 'colour', 'both'), default=None,
                     help='fingerprint kind (default both: sonar radius + colour histogram; '
                          'with --environment sonar in sensors mode, the file\'s kind in '

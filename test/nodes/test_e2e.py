@@ -24,7 +24,7 @@ from topomap_ros.demo import run_pipeline  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
 
 SEED = 1
-LENGTH = 100
+LENGTH = 300       # the demo's (DEMO_LENGTH)
 # Fused sonar + colour: the kind the particle filter maps best. Sonar alone cannot be
 # identified at n = 5 even without noise (Table 2's look-alike places).
 KIND = 'both'
@@ -39,7 +39,7 @@ def _run(mode: str):
         # 400 scans/s (80 visits/s) or 200 fingerprints/s.
         _runs[mode] = run_pipeline(seed=SEED, length=LENGTH, kind=KIND, mode=mode,
                                    rate=400.0 if mode == 'sensors' else 200.0,
-                                   timeout=90, start_delay=2.5)
+                                   timeout=90, start_delay=2.5, reinduce=True)
     res = _runs[mode]
     if not res.ok:
         pytest.fail(f'pipeline: {res.problem}')   # not an AssertionError: no xfail hides it
@@ -80,12 +80,13 @@ def test_pipeline_maps_every_visit(mode):
 # raises=AssertionError: only the isomorphism check may fail; a crash or a timeout of
 # the pipeline is a failure (its checks run before, in _check_pipeline)
 _MINORITY = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the particle filter recovers the Wean Hall graph in a minority of fused traversals '
-    '(pf-ablations: 100/200; bench/e2e_seeds.py: 8/20 after ~/reinduce, 3/20 online); '
-    'strict, so an improvement that makes this pass must drop it'))
+    'the replayed database fingerprints of seed 1 give a wrong map (pf-ablations fused: '
+    '109/200 right at 100 steps; bench/e2e_seeds.py --length 300, sensors mode: 39/40 '
+    'after ~/reinduce); strict, so an improvement that makes this pass must drop it'))
 
 
-# Seed 1 (fixed before any of these results) maps right from the detector's stream; the
+# Seed 1 (fixed before any of these results): 300 visits, the demo's walk, and the map
+# after ~/reinduce, as the demo shows it. It maps right from the detector's stream; the
 # fingerprints and bag inputs of seed 1 are database fingerprints, not the detector's,
 # and give a wrong map.
 @pytest.mark.parametrize('mode', ['sensors', pytest.param('fingerprints', marks=_MINORITY),
