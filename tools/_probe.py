@@ -55,7 +55,8 @@ def failure(kind: str, seed: int, length: int) -> Failure | None:
     """The filter's run on traversal ``seed``, None if its map is right."""
     walk, X = C.traversal(kind, length, seed)
     space = FingerprintSpace(kind)
-    res = induce_pf(X, 5, particles=10, seed=seed, space=space)
+    # without the label metric: the failures results/README.md describes were measured so
+    res = induce_pf(X, 5, particles=10, seed=seed, space=space, whiten_labels=0)
     truth = C.visited_subgraph(wean_hall.wean_graph(), walk)
     if structure_isomorphic(res.graph, truth):
         return None

@@ -52,7 +52,7 @@ def isomorphic_per_k(kind: str, seed: int, length: int, ks: list[int]) -> dict[i
     out = {}
     for k in ks:
         if k == 0:
-            res = induce_pf(X, 5, seed=seed, space=space)
+            res = induce_pf(X, 5, seed=seed, space=space, whiten_labels=0)  # as measured
         else:
             V = Vt[:k].T
             spread = np.sqrt(np.concatenate(

@@ -303,7 +303,9 @@ def one(kind: str, seed: int, length: int, args: argparse.Namespace) -> list[tup
              gram_weight=p['gram_weight'])
     truth = C.visited_subgraph(wean_hall.wean_graph(), walk)
     xs = label_features(space)(X)
-    a = list(induce_pf(X, 5, particles=10, seed=seed, space=space).assignment)
+    # round 0: the refinement alone (the metric's own first round is this probe's work)
+    a = list(induce_pf(X, 5, particles=10, seed=seed, space=space,
+                       whiten_labels=0).assignment)
     out = []
 
     def record(a: list[int], Z: np.ndarray, pairs: list) -> None:
