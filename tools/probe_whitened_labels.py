@@ -328,12 +328,8 @@ def one(kind: str, seed: int, length: int, args: argparse.Namespace) -> list[tup
     return out
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--kind', default='sonar_radius+rgb_hist_5x5x5')
-    ap.add_argument('--traversals', type=int, default=100)
-    ap.add_argument('--length', type=int, default=100)
-    ap.add_argument('--seed', type=int, default=1)
+def _flags(ap: argparse.ArgumentParser) -> None:
+    """This probe's flags, beside the probes' shared ones (:func:`_probe.arguments`)."""
     ap.add_argument('--mode', choices=('refine', 'filter'), default='refine')
     ap.add_argument('--shrink', default='oas', help="'oas', 'lw' or a fixed intensity")
     ap.add_argument('--unit', choices=('match', 'one', 'kept'), default='match')
@@ -343,7 +339,10 @@ def main() -> int:
                     help="vertices pooled: 'all', 'mad:K', 'top:Q', 'huber:C', 'eig:S', "
                     "'equal', 'loo:K', 'cap:N', 'mnn', 'nbr:J', 'nbrw:C'; 'truth', "
                     "'truth-splits' (bounds)")
-    args = ap.parse_args()
+
+
+def main() -> int:
+    args = _probe.arguments(__doc__, _flags)
     if args.shrink not in ('oas', 'lw'):
         args.shrink = float(args.shrink)
     runs = Parallel(n_jobs=2)(delayed(one)(args.kind, s, args.length, args)
