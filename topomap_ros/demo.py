@@ -2,9 +2,10 @@
 
 ``python -m topomap_ros.demo`` (or ``make demo``) starts the console scripts ``mapper``,
 ``place_detector`` and ``traversal`` of this environment as separate processes, runs one
-random walk of :data:`DEMO_LENGTH` (300) visits through the embedded Wean Hall database (sonar scans and
-panoramas, ``traversal`` in ``sensors`` mode), then subscribes to ``topological_map`` the
-way any client would (reliable + transient local, *after* the map was published), calls
+random walk of :data:`DEMO_LENGTH` (300) visits through the embedded Wean Hall database
+(sonar scans and panoramas, ``traversal`` in ``sensors`` mode), then subscribes to
+``topological_map`` the way any client would (reliable + transient local, *after* the map
+was published), calls
 the mapper's ``~/reinduce`` (the paper's protocol: the n-grams of the whole history, then
 the history replayed; ``--online`` skips it and keeps the online filter's map) and
 prints the final map: vertices with labels, edges, whether its structure is isomorphic to
