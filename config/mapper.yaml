@@ -24,7 +24,7 @@
     publish_markers: true      # topological_map/markers (MarkerArray)
     frame_id: map              # frame of the markers
     reinduce_idle: 2.0         # s without a fingerprint, then re-induce as ~/reinduce does; 0 = never
-    reinduce_every: 0          # also re-induce whenever the history grew by this many; 0 = only when idle
+    reinduce_every: 50         # also re-induce whenever the history grew by this many; 0 = only when idle
     reinduce_max_history: 2000 # longest history re-induced automatically (longer: ~/reinduce only)
     publish_period: 0.25       # s, longest gap between map publications while catching up
     queue_depth: 0             # place_fingerprint depth: 0 = keep all, else >= 100 [start-up]

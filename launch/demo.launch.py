@@ -93,9 +93,10 @@ def generate_launch_description() -> LaunchDescription:
             name='mapper',
             output='screen',
             parameters=[os.path.join(config, 'mapper.yaml'),
-                        # as the demo: no idle re-induction, the client's ~/reinduce makes
-                        # the final map; frequent reports let the client see the end soon
-                        {'reinduce_idle': 0.0, 'diagnostics_period': 0.2}],
+                        # as the demo: no automatic re-induction, the client's ~/reinduce
+                        # makes the final map; frequent reports let the client see the end
+                        {'reinduce_idle': 0.0, 'reinduce_every': 0,
+                         'diagnostics_period': 0.2}],
         ),
         Node(
             package='topomap_ros',

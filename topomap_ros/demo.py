@@ -909,9 +909,11 @@ def run_pipeline(*, seed: int = 1, length: int = DEMO_LENGTH, kind: str | None =
         mapper_cmd = ['--ros-args', '--params-file', str(cfg / 'mapper.yaml'),
                       '-p', f'n:={n}', '-p', f'particles:={particles}',
                       '-p', f'seed:={mapper_seed}', '-p', 'diagnostics_period:=0.2',
-                      # the online map stays the online filter's (no idle re-induction):
-                      # which map a client sees must not depend on how long it waited
-                      '-p', 'reinduce_idle:=0.0', *(mapper_args or [])]
+                      # the online map stays the online filter's (no idle or periodic
+                      # re-induction): which map a client sees must not depend on how
+                      # long it waited
+                      '-p', 'reinduce_idle:=0.0', '-p', 'reinduce_every:=0',
+                      *(mapper_args or [])]
 
         if mode == 'sensors':
             # detector -> mapper first (checked from the mapper's side), then the walk.

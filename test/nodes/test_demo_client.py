@@ -46,8 +46,9 @@ def nodes(tmp_path_factory):
     """mapper, place_detector, traversal started in the launch file's order, not awaited."""
     logs = tmp_path_factory.mktemp('node_logs')
     cmds = {
-        # as in the launch file: no idle re-induction, so the client's ~/reinduce decides
-        'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'diagnostics_period:=0.2'],
+        # as in the launch file: no automatic re-induction, so the client's ~/reinduce decides
+        'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'reinduce_every:=0',
+                   '-p', 'diagnostics_period:=0.2'],
         'place_detector': ['-p', 'kind:=both'],
         # the config's wait_for_topics holds the walk until the mapper subscribes
         'traversal': ['-p', 'mode:=sensors', '-p', 'seed:=1', '-p', f'length:={LENGTH}',

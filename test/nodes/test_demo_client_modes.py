@@ -32,7 +32,7 @@ def test_client_against_a_traversal_in_fingerprints_mode(tmp_path):
     # No place detector; the mapper's reports come at the config's period (1 s), so the
     # last one before the walk ended misses the last fingerprints: the client must wait
     # for a later one that counts every fingerprint the traversal published.
-    cmds = {'mapper': ['-p', 'reinduce_idle:=0.0'],
+    cmds = {'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'reinduce_every:=0'],
             'traversal': ['-p', 'mode:=fingerprints', '-p', 'kind:=both', '-p', 'seed:=2',
                           '-p', f'length:={LENGTH}', '-p', 'rate:=40.0']}
     procs: dict[str, subprocess.Popen] = {}
@@ -70,7 +70,8 @@ def test_client_against_a_mapper_reset_before_the_walk(tmp_path):
         return cond()
 
     try:
-        _start({'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'diagnostics_period:=0.2']},
+        _start({'mapper': ['-p', 'reinduce_idle:=0.0', '-p', 'reinduce_every:=0',
+                           '-p', 'diagnostics_period:=0.2']},
                tmp_path, procs)
         assert spin_until(lambda: pub.get_subscription_count() > 0 and reset.service_is_ready())
         walk = [0, 1, 2, 8, 2, 1] * 2

@@ -13,6 +13,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
+import yaml
 
 rclpy = pytest.importorskip('rclpy')
 
@@ -36,7 +37,9 @@ from topomap_ros.core.mapio import read_graphml, read_map_json, write_map_json  
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from _nx_compat import node_link_graph  # noqa: E402
 from _ros_spin import node_in_private_context  # noqa: E402
-from topomap_ros.nodes.mapper import SCHEMA, Mapper, canonical_kind  # noqa: E402
+from topomap_ros.demo import config_dir  # noqa: E402
+from topomap_ros.nodes.mapper import (  # noqa: E402
+    REINDUCE_EVERY, SCHEMA, Mapper, canonical_kind)
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 
@@ -53,11 +56,13 @@ class Harness:
         self.closed = False
         self.ctx = Context()
         rclpy.init(context=self.ctx)
-        # no idle re-induction unless a test asks: it would replace the online map
+        # no idle or periodic re-induction unless a test asks: it would replace the online map
         overrides = [Parameter('diagnostics_period', value=0.1), Parameter('n', value=3),
-                     Parameter('particles', value=5), Parameter('reinduce_idle', value=0.0)]
+                     Parameter('particles', value=5), Parameter('reinduce_idle', value=0.0),
+                     Parameter('reinduce_every', value=0)]
         overrides = [p for p in overrides if p.name not in params]
-        overrides += [Parameter(k, value=v) for k, v in params.items()]
+        # a None value keeps the node's declared default
+        overrides += [Parameter(k, value=v) for k, v in params.items() if v is not None]
         self.mapper = Mapper(context=self.ctx, parameter_overrides=overrides)
         self.client = Node('test_client', context=self.ctx)
         self.maps: list[dict] = []
@@ -444,6 +449,24 @@ def test_reinduce_every_k_fingerprints_without_an_idle_pause(harness):
     h.publish('sonar_radius', X[39])
     h.diag_after(lambda d: d.get('reinductions') == '2', 30.0)
     want = replayed(X[:40]).assignment
+    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+
+
+def test_by_default_a_mapper_never_idle_reinduces_every_50_fingerprints(harness):
+    # the declared default and the shipped config agree
+    cfg = yaml.safe_load((config_dir() / 'mapper.yaml').read_text())
+    assert cfg['/**']['ros__parameters']['reinduce_every'] == REINDUCE_EVERY == 50
+    h = harness(reinduce_every=None)
+    assert h.mapper.get_parameter('reinduce_every').value == 50
+    X = _fingerprints(50, seed=13)
+    for k, x in enumerate(X[:49]):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(k + 1)
+    assert not h.spin_until(lambda: h.diags and h.diags[-1].get('reinductions', '0') != '0',
+                            1.0)
+    h.publish('sonar_radius', X[49])
+    h.diag_after(lambda d: d.get('reinductions') == '1', 30.0)
+    want = replayed(X).assignment
     assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
 
 

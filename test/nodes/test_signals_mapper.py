@@ -140,7 +140,8 @@ def _mapper_reinducing(node, ex, steps: int) -> subprocess.Popen:
     X = wean_hall.sample_fingerprints(walk, kind, seed=2)
     proc = subprocess.Popen(
         [console_script('mapper'), '--ros-args', '--params-file',
-         str(config_dir() / 'mapper.yaml'), '-p', 'reinduce_idle:=0.3'],
+         str(config_dir() / 'mapper.yaml'), '-p', 'reinduce_idle:=0.3',
+         '-p', 'reinduce_every:=0'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy(),
         start_new_session=True)
     try:

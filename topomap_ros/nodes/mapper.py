@@ -91,9 +91,12 @@ that arrive during it are replayed onto the new map. Histories longer than
 ``reinduce_max_history`` are left to the service (the replay costs seconds per thousand
 fingerprints). ``reinduce_idle: 0`` turns it off. A robot that never stops gets the same
 from ``reinduce_every``: a re-induction whenever the history has grown by that many
-fingerprints since the last one (0, the default, = only when idle; it starts when the
+fingerprints since the last one (default 50; 0 = only when idle; it starts when the
 worker has caught up with the queue, and the fingerprints that arrive during it are
-replayed onto its map as above). One re-induction runs at a time, in
+replayed onto its map as above). Without it the published map of such a robot would be
+the online filter's, which is seldom right (``bench/bench_reinduce_every.py``: fused Wean
+Hall walks, 23 % of the checkpoints in the second half of 300 steps against 91 % with
+50). One re-induction runs at a time, in
 a process of its own (started on first use, ended with the node), so that the replay
 does not hold this interpreter while the worker maps
 (``bench/bench_reinduce_isolation.py``).
@@ -224,6 +227,10 @@ MARKER_PERIOD = 0.1
 #: computation of d seconds the next starts d * (1 / CONSISTENCY_DUTY - 1) s later at the
 #: earliest, so at most about this share of fingerprints wait for one (by <= d).
 CONSISTENCY_DUTY = 0.2
+#: Default ``reinduce_every``: a robot that never stops gets the replayed map every 50
+#: fingerprints. On fused Wean Hall walks of 300 steps the published map is right at 91 %
+#: of the checkpoints of the second half instead of 23 % (bench/bench_reinduce_every.py).
+REINDUCE_EVERY = 50
 
 #: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
 MIN_QUEUE_DEPTH = 100
@@ -467,9 +474,9 @@ class Mapper(Node):
         p('reinduce_idle', 2.0, desc('s without a fingerprint after which the history is '
                                      're-induced as by ~/reinduce, 0 = never',
                                      floating=(0.0, 86400.0)))
-        p('reinduce_every', 0, desc('re-induce whenever the history has grown by this '
-                                    'many fingerprints, 0 = only when idle',
-                                    integer=(0, 100000000)))
+        p('reinduce_every', REINDUCE_EVERY,
+          desc('re-induce whenever the history has grown by this many fingerprints, '
+               '0 = only when idle', integer=(0, 100000000)))
         p('reinduce_max_history', 2000, desc('longest history re-induced when idle or '
                                              'every reinduce_every fingerprints (longer: '
                                              '~/reinduce only)', integer=(0, 100000000)))
