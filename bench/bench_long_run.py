@@ -3,9 +3,9 @@
 Run: ``.venv/bin/python bench/bench_long_run.py [--lengths 1000 2000 5000 10000]
 [--kinds sonar_radius ...] [--seed 0] [--profile]``
 
-One Mapper node (n = 5, 10 particles, ``reinduce_idle`` 0) in a private rclpy context
-of its own gets one Wean Hall random walk's fingerprints (``sample_fingerprints``)
-through its subscription callback, each a lone one (the previous arrived
+One Mapper node (n = 5, 10 particles, ``reinduce_idle`` and ``reinduce_every`` 0) in a
+private rclpy context of its own gets one Wean Hall random walk's fingerprints
+(``sample_fingerprints``) through its subscription callback, each a lone one (the previous arrived
 ``INTAKE_WINDOW`` s before or more), as a robot at one place visit every 1-5 s sends
 them: the callback maps it and publishes the map. The idle consistency thread is left
 out of the stream (at 1 visit per second it runs between fingerprints; here it would
@@ -70,7 +70,8 @@ def _run(kind: str, lengths: list[int], seed: int, profile: bool) -> None:
     try:
         node = _StreamMapper(context=ctx, parameter_overrides=[
             Parameter('kind', value=kind), Parameter('seed', value=seed),
-            Parameter('reinduce_idle', value=0.0)])
+            # the online filter's costs: no automatic re-induction replaces its map
+            Parameter('reinduce_idle', value=0.0), Parameter('reinduce_every', value=0)])
         try:
             _stream(node, kind, msgs, lengths, profile)
         finally:

@@ -16,8 +16,12 @@ calls ``~/reinduce`` and measures the next ``--count`` fingerprints while the
 re-induction runs (in the mapper's re-induction process, on the same 2 cores): only the
 external latency of those sent before the service answered is reported.
 
+The mapper runs with the shipped defaults, so its re-induction every ``reinduce_every``
+(50) fingerprints runs in its process on the same cores meanwhile; ``-p
+reinduce_every:=0`` measures without it.
+
 Usage: ``.venv/bin/python bench/bench_mapper_latency.py [--count 200] [--kind sonar]
-[--during-reinduce 1500]``
+[--during-reinduce 1500] [-p NAME:=VALUE ...]``
 Target: internal median <= 5 ms.
 """
 
@@ -44,6 +48,8 @@ def main() -> int:
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--during-reinduce', type=int, default=0, metavar='K',
                     help='measure during a ~/reinduce of K fingerprints sent first')
+    ap.add_argument('-p', dest='mapper_params', action='append', default=[],
+                    metavar='NAME:=VALUE', help='a mapper parameter (repeatable)')
     args = ap.parse_args()
     isolate_domain()
 
@@ -63,8 +69,10 @@ def main() -> int:
     proc = subprocess.Popen([console_script('mapper'), '--ros-args', '--params-file',
                              str(config_dir() / 'mapper.yaml'), '-p',
                              'diagnostics_period:=0.2', '-p',
-                             # only the re-induction asked for (no idle one)
-                             f'reinduce_idle:={0.0 if pre else 2.0}'],
+                             # only the re-induction asked for (no automatic one)
+                             f'reinduce_idle:={0.0 if pre else 2.0}',
+                             *(['-p', 'reinduce_every:=0'] if pre else []),
+                             *[a for q in args.mapper_params for a in ('-p', q)]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node, ex = client_node('latency_bench')
     arrivals: dict[int, float] = {}
@@ -137,7 +145,8 @@ def main() -> int:
             return 0
         ext = np.array([(arrivals[i] - sent[i]) * 1e3 for i in sent if i in arrivals])
         print(f'mapper latency over {args.count} {args.kind} fingerprints '
-              f'(n=5, 10 particles, {args.gap * 1e3:.0f} ms apart)')
+              f'(n=5, 10 particles, {args.gap * 1e3:.0f} ms apart'
+              f'{"".join(", " + q for q in args.mapper_params)})')
         print(f'  internal (callback entry -> map published, last 1000): median '
               f'{diag.get("latency_ms_median")} ms, p95 {diag.get("latency_ms_p95")} ms')
         print(f'  filter update alone: median {diag.get("update_ms_median")} ms')
