@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 
 import pytest
+
+from _session import end_session
 
 #: Seconds a demo run may take (13 s alone; a loaded machine running two tests side by
 #: side can take several times that), inside the tests' own pytest-timeout of 300 s.
@@ -25,9 +26,8 @@ def run_demo(*args: object, timeout: float = DEMO_TIMEOUT) -> subprocess.Complet
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=os.environ.copy(), start_new_session=True)
     try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        out, err = proc.communicate()
-        pytest.fail(f'the demo took more than {timeout} s: {" ".join(argv[1:])}\n{out}{err}')
+        out, err = end_session(proc, timeout)
+    except subprocess.TimeoutExpired as late:
+        pytest.fail(f'the demo took more than {timeout} s: {" ".join(argv[1:])}\n'
+                    f'{late.output}{late.stderr}')
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)

@@ -23,6 +23,7 @@ from topomap_ros.core.mapio import read_map_json  # noqa: E402
 from topomap_ros.demo import config_dir, console_script  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from _ros_spin import spin_until  # noqa: E402
+from _session import end_session  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(90)]
 
@@ -166,13 +167,7 @@ def _mapper_reinducing(node, ex, steps: int) -> subprocess.Popen:
 
 def _end(proc: subprocess.Popen) -> str:
     """The mapper's output once it ended (killed with its session after 30 s)."""
-    try:
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            out, _ = proc.communicate()
-    return out
+    return end_session(proc, 30)[0]
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
