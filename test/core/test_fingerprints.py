@@ -11,7 +11,8 @@ from topomap_ros.core import fingerprints
 from topomap_ros.core import wean_hall as wh
 from topomap_ros.core.fingerprints import (
     HIST_SUM_TOLERANCE, FingerprintSpace, channel_histogram, chroma_kind,
-    chromaticity_histogram, exposure_compensation, histogram_kind, rgb_histogram_3d,
+    chromaticity_histogram, exposure_compensation, histogram_kind, is_3d_histogram_kind,
+    rgb_histogram_3d,
 )
 
 
@@ -531,6 +532,16 @@ def test_a_histogram_kind_needs_three_equal_bin_counts():
     for bad in ('rgb_hist_5x5x4', 'rgb_hist_4x5x5', 'rgb_hist_5x4x5'):
         with pytest.raises(InputError, match='need rgb_hist_NxNxN'):
             FingerprintSpace(bad)
+
+
+def test_the_3d_histogram_kinds_are_the_rgb_and_chromaticity_cubes():
+    assert [is_3d_histogram_kind(p) for p in FingerprintSpace(
+        'sonar_radius+rgb_chroma_4x4x4').parts] == [False, True]
+    for kind in (histogram_kind(1), histogram_kind(64), chroma_kind(5), 'rgb_hist_05x05x05'):
+        assert is_3d_histogram_kind(kind), kind
+    for kind in ('sonar_radius', 'rgb_channels_3x256', 'rgb_hist_5x5', 'rgb_hist_',
+                 'rgb_chroma_5x5x5+', 'x_rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5'):
+        assert not is_3d_histogram_kind(kind), kind
 
 
 def test_exposure_compensation_takes_dark_equal_to_bright():

@@ -58,7 +58,7 @@ __all__ = [
     'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND', 'CHROMA_KIND',
     'FUSED_CHROMA_KIND', 'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
     'chromaticity_histogram', 'histogram_kind', 'channels_kind', 'chroma_kind',
-    'FingerprintSpace', 'MAX_RADIUS', 'HIST_SUM_TOLERANCE',
+    'is_3d_histogram_kind', 'FingerprintSpace', 'MAX_RADIUS', 'HIST_SUM_TOLERANCE',
 ]
 
 #: The sonar free-disc radius (D = 1).
@@ -145,6 +145,23 @@ def chroma_kind(bins: int = 5) -> str:
         ``'rgb_chroma_{bins}x{bins}x{bins}'``.
     """
     return f'rgb_chroma_{bins}x{bins}x{bins}'
+
+
+def is_3d_histogram_kind(kind: str) -> bool:
+    """Whether ``kind`` names a 3-D histogram: ``'rgb_hist_NxNxN'`` or ``'rgb_chroma_NxNxN'``.
+
+    Parameters
+    ----------
+    kind : str
+        One kind, not a fused one (a part of :attr:`FingerprintSpace.parts`).
+
+    Returns
+    -------
+    bool
+        Whether the name has that form; its bins are not checked here
+        (:class:`FingerprintSpace` accepts N equal on all three axes, 1..64).
+    """
+    return _CUBE_RE.match(kind) is not None
 
 
 # --------------------------------------------------------------------------- images

@@ -140,7 +140,7 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND,
                                            FingerprintSpace, chroma_kind,
                                            chromaticity_histogram, histogram_kind,
-                                           rgb_histogram_3d)
+                                           is_3d_histogram_kind, rgb_histogram_3d)
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
@@ -151,8 +151,6 @@ __all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
-# what the 3-D histogram parts of a label (checked by the core) start with
-_CUBES = ('rgb_hist_', 'rgb_chroma_')
 #: Values of ``colour_histogram``: the RGB histogram or the chromaticity histogram.
 COLOUR_HISTOGRAMS = ('rgb', 'chromaticity')
 
@@ -641,7 +639,7 @@ def _kind_param(value: str) -> str:
         space = None
     # a label in the one spelling the core gives it (the spelling the detector publishes)
     parts = space.parts if space is not None and space.kind == value else ()
-    cubes = [p.startswith(_CUBES) for p in parts]
+    cubes = [is_3d_histogram_kind(p) for p in parts]
     if parts == (SONAR_KIND,):
         return 'sonar'
     if cubes == [True]:
