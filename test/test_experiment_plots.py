@@ -17,9 +17,20 @@ def _row(n_vertices, hausdorff):
 @pytest.fixture
 def saved(monkeypatch):
     """The figures the plot functions save, instead of PNG files."""
+    import matplotlib.pyplot as plt
     figs = []
     monkeypatch.setattr(_runner, 'save_png', lambda fig, path, dpi=120: figs.append(fig))
-    return figs
+    yield figs
+    for fig in figs:                  # as the real save_png does
+        plt.close(fig)
+
+
+def test_a_saved_figure_is_written_and_closed(tmp_path):
+    import matplotlib.pyplot as plt
+    fig, _ = plt.subplots()
+    path = _runner.save_png(fig, tmp_path / 'fig.png')
+    assert path.read_bytes().startswith(b'\x89PNG')
+    assert fig.number not in plt.get_fignums()    # pyplot no longer holds it
 
 
 def test_histograms_say_how_many_hausdorff_distances_are_missing(saved, tmp_path):

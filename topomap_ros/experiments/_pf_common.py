@@ -431,7 +431,6 @@ def plot_histograms(rows: Sequence[dict[str, Any]], path: Path, title: str,
     fig.tight_layout()
     from topomap_ros.experiments import _runner  # noqa: PLC0415
     _runner.save_png(fig, path)
-    plt.close(fig)
 
 
 def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,

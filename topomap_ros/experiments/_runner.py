@@ -179,5 +179,9 @@ def write_csv(path: str | os.PathLike[str], rows: Sequence[dict[str, Any]]) -> P
 
 
 def save_png(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
-    """``fig.savefig`` as PNG, replacing ``path`` only when complete (as :func:`write_csv`)."""
-    return write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format='png'))
+    """``fig.savefig`` as PNG, replacing ``path`` only when complete (as :func:`write_csv`),
+    then close ``fig`` (pyplot holds every figure it made until it is closed)."""
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+    saved = write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format='png'))
+    plt.close(fig)
+    return saved

@@ -432,7 +432,6 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
                frameon=False)
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     _runner.save_png(fig, path)
-    plt.close(fig)
     return path
 
 

@@ -155,7 +155,6 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
     axes[0][-1].legend(fontsize=7, frameon=False)
     fig.tight_layout()
     _runner.save_png(fig, path)
-    plt.close(fig)
     return path
 
 

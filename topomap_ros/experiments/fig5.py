@@ -109,7 +109,6 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
     axes[0][0].legend(handles=handles, fontsize=7, frameon=False, loc='upper left')
     fig.tight_layout()
     _runner.save_png(fig, path)
-    plt.close(fig)
     return path
 
 

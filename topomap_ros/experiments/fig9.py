@@ -143,7 +143,6 @@ def plot(mats: list[tuple[str, np.ndarray]], places: np.ndarray, path: Path,
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     _runner.save_png(fig, path)
-    plt.close(fig)
     return path
 
 

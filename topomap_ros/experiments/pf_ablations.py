@@ -146,7 +146,6 @@ def plot(summaries: dict[str, dict], path, name: str = 'Wean Hall') -> None:
     fig.suptitle(f'particle-filter ablations ({name})', fontsize=10)
     fig.tight_layout()
     _runner.save_png(fig, path)
-    plt.close(fig)
 
 
 def _same_runs(name: str) -> list[str]:

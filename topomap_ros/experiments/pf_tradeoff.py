@@ -215,7 +215,6 @@ def plot(summary: list[dict[str, Any]], rows: list[dict[str, Any]], path,
     fig.suptitle(f'wrong maps against the truth ({environment})', fontsize=10)
     fig.tight_layout()
     _runner.save_png(fig, path)
-    plt.close(fig)
 
 
 def run(args: argparse.Namespace) -> int:
