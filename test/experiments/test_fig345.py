@@ -151,6 +151,22 @@ def test_fig5_content(tmp_path, capsys):
     assert_png(tmp_path / 'fig5.png')
 
 
+@pytest.mark.parametrize('module', [fig3, fig4, fig5], ids=['fig3', 'fig4', 'fig5'])
+def test_a_gram_length_given_in_python_is_checked_before_the_run(module, tmp_path):
+    # the parser's --ns check is skipped by arguments made in Python; checked first, before
+    # the other arguments (here --full with --graphs) and any graph is made
+    import argparse
+    from topomap_ros.core.errors import InputError
+    parser = argparse.ArgumentParser()
+    module.add_arguments(parser)
+    args = parser.parse_args(['--out-dir', str(tmp_path), '--no-progress', '--full',
+                              '--graphs', '1'])
+    args.ns = [3, 4]
+    with pytest.raises(InputError, match='n must be odd, got 4'):
+        module.run(args)
+    assert not list(tmp_path.iterdir())
+
+
 def test_experiment_bad_arguments(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         cli.main(['experiment', 'fig3', '--out-dir', str(tmp_path), '--ns', '4'])

@@ -48,7 +48,7 @@ from topomap_ros._cli_util import Distinct, count_arg, float_arg, int_arg, posit
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
-__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'run_counts', 'run',
+__all__ = ['DESCRIPTION', 'add_arguments', 'add_grid_arguments', 'check_ns', 'run_counts', 'run',
            'graph_seed', 'DENSITIES', 'LABEL_RATIOS', 'PAPER_SIZES', 'SIZE_ARG', 'RATIO_ARG',
            'NS_ARG', 'check_gram_listing']
 
@@ -157,6 +157,14 @@ def add_grid_arguments(parser: argparse.ArgumentParser, *, ns: tuple[int, ...],
                              f'({" ".join(map(str, LABEL_RATIOS))})')
     parser.add_argument('--ns', type=NS_ARG, nargs='+', action=Distinct, default=list(ns),
                         help=f'gram lengths ({" ".join(map(str, ns))})')
+
+
+def check_ns(ns: Iterable[Any]) -> None:
+    """Refuse a gram length of ``--ns`` that is no odd integer >= 1 (InputError), as
+    :func:`~topomap_ros.core.grams.check_n`: ``args`` made in Python skip the parser."""
+    from topomap_ros.core.grams import check_n  # noqa: PLC0415
+    for n in ns:
+        check_n(n)
 
 
 def run_counts(args: argparse.Namespace, *, sizes: tuple[int, ...], graphs: int,
@@ -294,9 +302,7 @@ def _tasks(args: argparse.Namespace) -> list[tuple]:
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    from topomap_ros.core.grams import check_n  # noqa: PLC0415
-    for n in args.ns:
-        check_n(n)
+    check_ns(args.ns)
     sizes, graphs = _counts(args)
     if graphs < 1 or args.restarts < 1:
         raise InputError('--graphs and --restarts must be >= 1')

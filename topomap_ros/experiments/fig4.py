@@ -25,8 +25,8 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments, run_counts,
-                                          check_gram_listing, graph_seed)
+from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments, check_ns,
+                                          check_gram_listing, graph_seed, run_counts)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'first_isomorphic_trial']
 
@@ -161,9 +161,7 @@ def plot(rows: list[dict[str, Any]], path: Path, trials: int) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; write ``fig4.csv``, ``fig4.png`` and print a summary."""
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
-    from topomap_ros.core.grams import check_n  # noqa: PLC0415
-    for n in args.ns:
-        check_n(n)
+    check_ns(args.ns)
     sizes, per = run_counts(args, sizes=(25, 100), graphs=3,
                             full_graphs=FULL_GRAPHS_PER_CELL)
     if per < 1 or args.trials < 1:

@@ -21,8 +21,8 @@ import numpy as np
 
 from topomap_ros._cli_util import count_arg
 from topomap_ros.experiments import _runner
-from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments, run_counts,
-                                          graph_seed)
+from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments, check_ns,
+                                          graph_seed, run_counts)
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'summarise']
 
@@ -115,9 +115,7 @@ def plot(summary: list[dict[str, Any]], path: Path) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Run the experiment; write ``fig5.csv``, ``fig5_summary.csv``, ``fig5.png``."""
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
-    from topomap_ros.core.grams import check_n  # noqa: PLC0415
-    for n in args.ns:
-        check_n(n)
+    check_ns(args.ns)
     sizes, per = run_counts(args, sizes=PAPER_SIZES, graphs=5,
                             full_graphs=math.ceil(700 / 12), full_sizes=PAPER_SIZES)
     if per < 1:
