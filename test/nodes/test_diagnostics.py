@@ -136,7 +136,7 @@ def test_the_nodes_report_their_counters_from_the_first_report(tmp_path):
         cases = [
             (Mapper, {}, '_diag', ('received', 'processed', 'dropped')),
             (PlaceDetector, {'kind': 'both'}, 'diag',
-             ('scans_received', 'images_received', 'visits_detected',
+             ('scans_received', 'images_received', 'scans_too_close', 'visits_detected',
               'fingerprints_published')),
             (Traversal, {}, 'diag', ('visits', 'scans_published', 'panoramas_published')),
             (Traversal, {'mode': 'fingerprints'}, 'diag',

@@ -251,7 +251,8 @@ class PlaceDetector(Node):
         self.diag = DiagnosticsReporter(self, task='place detection')
         self.diag.set_value('kind', self._label)
         # 0, not missing, before the first message: a monitor sees that no scan came
-        for key in ('scans_received', 'visits_detected', 'fingerprints_published') + \
+        for key in ('scans_received', 'scans_too_close', 'visits_detected',
+                    'fingerprints_published') + \
                 (('images_received',) if self.kind != 'sonar' else ()):
             self.diag.count(key, 0)
         self.detector = gvg.PlaceVisitDetector(enter_after=int(prm['enter_after']),
