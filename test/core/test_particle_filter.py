@@ -457,6 +457,17 @@ def test_an_initial_map_count_beyond_the_counters_is_refused(count):
     ParticleFilter(SONAR, n=1, initial_map=G)
 
 
+@pytest.mark.parametrize('label', ['a', ('door', 'red')])
+def test_an_initial_map_of_discrete_labels_is_refused_as_such(label):
+    # before: "fingerprint is not numeric (values of type <U1)" (an environment file
+    # given to the mapper as initial_map)
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: label, 1: label}, 'label')
+    with pytest.raises(InputError, match=r'^initial map vertex 0 has the discrete label '
+                                         r'.*not a fingerprint'):
+        ParticleFilter(SONAR, n=1, initial_map=G)
+
+
 def test_a_directed_initial_map_is_refused():
     # its adjacency would give successors only: the walks back would be missing
     D = nx.DiGraph([(0, 1)])

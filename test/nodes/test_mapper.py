@@ -1250,7 +1250,7 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
                                                                         tmp_path):
     # Before, a runtime change only parsed the file; ~/reset then failed on every call.
     bad = {
-        'discrete labels': (_map_file(tmp_path / 'disc.json', ['A', 'B']), 'not numeric'),
+        'discrete labels': (_map_file(tmp_path / 'disc.json', ['A', 'B']), 'discrete label'),
         'a 200 m radius': (_map_file(tmp_path / 'big.json', [[200.0]]), '100'),
         'ragged labels': (_map_file(tmp_path / 'ragged.json', [[1.0, 2.0], [1.0]],
                                     raw=True), 'kind'),

@@ -642,7 +642,14 @@ class ParticleFilter:
         for v, data in G.nodes(data=True):
             if 'label' not in data:
                 raise InputError(f'initial map vertex {v!r} has no label')
-            lab = self.space.validate(data['label'])
+            raw = data['label']
+            if isinstance(raw, (str, bytes)) or (isinstance(raw, (list, tuple)) and any(
+                    isinstance(x, (str, bytes)) for x in raw)):
+                # a ground truth or an induce --grams map: say so, not numpy's dtype
+                raise InputError(f'initial map vertex {v!r} has the discrete label {raw!r}, '
+                                 f'not a fingerprint: start from a map of fingerprints (one '
+                                 f'the mapper saved, or topomap induce --method pf)')
+            lab = self.space.validate(raw)
             if lab.ndim != 1:
                 raise InputError(f'initial map vertex {v!r}: label must be one fingerprint')
             c = data.get('count', 1)
