@@ -153,9 +153,14 @@ def test_bad_environments_are_refused_at_start_up(tmp_path):
          r'^environment .*missing\.json: no such file$'),
         ({'environment': str(bad_json)}, r'^environment .*bad\.json: malformed JSON'),
         ({'environment': colour},
-         r'colour\.json records rgb_hist_5x5x5, no sonar radii: sensors mode'),
+         r'colour\.json records rgb_hist_5x5x5, no sonar radii: sensors mode.*'
+         r'; use mode fingerprints$'),
         ({'environment': vectors, 'mode': 'fingerprints'},
          r'vec\.json records plain vectors \(vector_3\)'),
+        # before: "use mode fingerprints", which refuses such a file (above)
+        ({'environment': vectors},
+         r'vec\.json records vector_3, no sonar radii: .*histograms\) \(plain vectors, '
+         r'which no mode of the traversal publishes\)$'),
         ({'environment': far},
          r"far\.json: place 'lab' has a sonar radius of 9\.5 m; .* \(0\.05, 9\) m "
          r'.*raise range_max'),

@@ -856,9 +856,14 @@ def _file_radii(path: str, env: RecordedEnvironment, range_max: float
     """
     parts = env.part_recordings(DEFAULT_KIND)
     if parts is None:
+        try:                   # fingerprints mode refuses plain vectors: no hint there
+            FingerprintSpace.from_kind_label(env.kind)
+            hint = '; use mode fingerprints'
+        except InputError:
+            hint = ' (plain vectors, which no mode of the traversal publishes)'
         raise InputError(f'environment {path} records {env.kind}, no sonar radii: sensors '
                          f'mode simulates the sonar ring from recorded radii (panoramas '
-                         f'cannot be made from histograms); use mode fingerprints')
+                         f'cannot be made from histograms){hint}')
     radii = {p: rows[:, 0] for p, rows in parts.items()}
     top = _RADIUS_OF_RANGE * range_max
     for p, r in radii.items():
