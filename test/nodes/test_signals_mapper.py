@@ -121,6 +121,17 @@ def test_arguments_rcl_cannot_parse_exit_2_with_one_line(node, ros_args):
 
 
 
+def test_a_parameter_without_a_value_is_one_line_before_rcl():
+    # before: rcl's line, then "Couldn't parse parameter override rule: '-p kind:='.
+    # Error: error not set" (a shell's kind:='' for the documented empty string)
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '-p', 'kind:='],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert lines == ['mapper: cannot start: -p kind:= has no value; an empty string is '
+                     '-p "kind:=\'\'"'], lines
+
+
 def test_a_folder_as_params_file_is_one_line_before_rcl(tmp_path):
     # a folder is no parameters file: refused by our check, before rcl logs its own line
     proc = subprocess.run([console_script('mapper'), '--ros-args', '--params-file',

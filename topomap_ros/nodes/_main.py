@@ -194,7 +194,8 @@ def shutdown_rclpy(context: Context | None = None) -> None:
 
 
 def _params_file_problem(argv: Sequence[str]) -> str | None:
-    """Why a ``--params-file`` of the ROS arguments cannot be read, or None."""
+    """Why a ``--params-file`` of the ROS arguments cannot be read, or a ``-p name:=``
+    has no value, or None."""
     argv = list(argv)
     for i, arg in enumerate(argv[:-1]):
         if arg == '--params-file':
@@ -203,6 +204,11 @@ def _params_file_problem(argv: Sequence[str]) -> str | None:
                 return f'--params-file {path}: no such file'
             if not os.access(path, os.R_OK):
                 return f'--params-file {path}: not readable'
+        if arg in ('-p', '--param') and argv[i + 1].endswith(':='):
+            # a shell's '' leaves nothing: rcl says only "error not set"
+            name = argv[i + 1][:-2]
+            return (f'{arg} {argv[i + 1]} has no value; an empty string is '
+                    f'{arg} "{name}:=\'\'"')
     return None
 
 
