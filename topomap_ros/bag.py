@@ -954,20 +954,25 @@ def _parser() -> argparse.ArgumentParser:
                    default=-1, help='start place (-1 random); of an environment file its id, '
                                     'or its index in the node order if the ids are not all '
                                     'integers')
-    s.add_argument('--storage', choices=STORAGES, default='sqlite3')
+    s.add_argument('--storage', choices=STORAGES, default='sqlite3',
+                   help='rosbag2 storage (default sqlite3)')
     s.add_argument('--period', type=positive_arg, default=0.25,
                    help='seconds between visits, > 1e-6 (default 0.25)')
     s.add_argument('--no-true-place', action='store_true',
                    help='do not write traversal/true_place')
     r = sub.add_parser('record', help='record live topics into a bag')
     r.add_argument('--out', required=True, help='bag directory to create')
-    r.add_argument('--topics', nargs='+', default=[FINGERPRINT_TOPIC, TRUE_PLACE_TOPIC])
+    r.add_argument('--topics', nargs='+', default=[FINGERPRINT_TOPIC, TRUE_PLACE_TOPIC],
+                   help=f'topics to record (default {FINGERPRINT_TOPIC} {TRUE_PLACE_TOPIC}; '
+                        f'relative ones in the namespace of a trailing --ros-args -r '
+                        f'__ns:=...)')
     r.add_argument('--duration', type=positive_arg, default=None, help='seconds to record')
     r.add_argument('--count', type=count_arg, default=None,
                    help='stop after this many messages on the first topic (>= 1)')
     r.add_argument('--drain', type=non_negative_arg, default=0.5,
                    help='seconds to keep the other topics after --count (0.5)')
-    r.add_argument('--storage', choices=STORAGES, default='sqlite3')
+    r.add_argument('--storage', choices=STORAGES, default='sqlite3',
+                   help='rosbag2 storage (default sqlite3)')
     i = sub.add_parser('info', help='topics and message counts of a bag')
     i.add_argument('bag')
     return p

@@ -1282,3 +1282,18 @@ def test_record_subscribes_a_sensor_topic_best_effort_before_its_publisher_is_up
                 ReliabilityPolicy.RELIABLE
         finally:
             node.destroy_node()
+
+
+def test_every_option_of_the_bag_commands_has_a_help_text():
+    # as for topomap: before, --topics (and its default) and --storage showed as names alone
+    import argparse  # noqa: PLC0415
+
+    parsers = {}
+    for action in bag._parser()._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            parsers.update(action.choices)
+    bare = [f'{name} {action.option_strings[0]}' for name, parser in parsers.items()
+            for action in parser._actions if action.option_strings and action.help is None]
+    assert bare == []
+    assert 'default place_fingerprint traversal/true_place' in \
+        ' '.join(parsers['record'].format_help().split())
