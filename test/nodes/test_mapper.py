@@ -427,29 +427,26 @@ def replayed(hist):
                      particles=5, seed=0, space=FingerprintSpace('sonar_radius'))
 
 
+def _reinduces_at(h, X, start: int, k: int, done: int) -> None:
+    """Publish ``X[start:k]`` one at a time: no re-induction after the ``done`` ones
+    before the k-th fingerprint, then one whose map is the replay of ``X[:k]``."""
+    for t in range(start, k - 1):
+        h.publish('sonar_radius', X[t])
+        h.wait_assignment(t + 1)
+    assert not h.spin_until(
+        lambda: h.diags and h.diags[-1].get('reinductions', '0') != str(done), 1.0)
+    h.publish('sonar_radius', X[k - 1])
+    h.diag_after(lambda d: d.get('reinductions') == str(done + 1), 30.0)  # process first
+    want = replayed(X[:k]).assignment
+    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+
+
 def test_reinduce_every_k_fingerprints_without_an_idle_pause(harness):
     # a robot that never stops: reinduce_idle 0 (as the harness sets), reinduce_every 20
     h = harness(reinduce_every=20)
     X = _fingerprints(45, seed=12)
-    for k, x in enumerate(X[:19]):
-        h.publish('sonar_radius', x)
-        h.wait_assignment(k + 1)
-    # 19 < 20: none yet
-    assert not h.spin_until(lambda: h.diags and h.diags[-1].get('reinductions', '0') != '0',
-                            1.0)
-    h.publish('sonar_radius', X[19])
-    h.diag_after(lambda d: d.get('reinductions') == '1', 30.0)   # its process starts first
-    want = replayed(X[:20]).assignment
-    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
-    for k, x in enumerate(X[20:39]):
-        h.publish('sonar_radius', x)
-        h.wait_assignment(21 + k)
-    d = h.diag_after(lambda d: d.get('processed') == '39')
-    assert d['reinductions'] == '1'                # 19 more: not yet
-    h.publish('sonar_radius', X[39])
-    h.diag_after(lambda d: d.get('reinductions') == '2', 30.0)
-    want = replayed(X[:40]).assignment
-    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+    _reinduces_at(h, X, 0, 20, 0)
+    _reinduces_at(h, X, 20, 40, 1)
 
 
 def test_by_default_a_mapper_never_idle_reinduces_every_50_fingerprints(harness):
@@ -458,16 +455,7 @@ def test_by_default_a_mapper_never_idle_reinduces_every_50_fingerprints(harness)
     assert cfg['/**']['ros__parameters']['reinduce_every'] == REINDUCE_EVERY == 50
     h = harness(reinduce_every=None)
     assert h.mapper.get_parameter('reinduce_every').value == 50
-    X = _fingerprints(50, seed=13)
-    for k, x in enumerate(X[:49]):
-        h.publish('sonar_radius', x)
-        h.wait_assignment(k + 1)
-    assert not h.spin_until(lambda: h.diags and h.diags[-1].get('reinductions', '0') != '0',
-                            1.0)
-    h.publish('sonar_radius', X[49])
-    h.diag_after(lambda d: d.get('reinductions') == '1', 30.0)
-    want = replayed(X).assignment
-    assert h.spin_until(lambda: h.maps[-1]['assignment'] == want, 5.0)
+    _reinduces_at(h, _fingerprints(50, seed=13), 0, 50, 0)
 
 
 def test_idle_reinduction_publishes_the_replayed_map(harness):
