@@ -1,9 +1,13 @@
 """A parameter override a node does not declare (a typo in a params file or a ``-p``) is
 one warning at start-up, with the closest declared name; rclpy's own parameters, the
-shipped config files and the sections of other nodes give none."""
+shipped config files and the sections of other nodes give none. ``--help`` lists the
+parameters the node declares."""
 
 from __future__ import annotations
 
+import os
+import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -13,6 +17,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from topomap_ros.demo import console_script  # noqa: E402
 from topomap_ros.nodes.mapper import Mapper  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
@@ -90,3 +95,72 @@ def test_a_params_file_warns_for_its_own_sections_only(capfd, tmp_path):
 def test_the_shipped_config_files_give_no_warning(capfd, node):
     assert _warnings(capfd, node, ['--params-file', str(CONFIG / f'{node}.yaml'),
                                    '-p', 'use_sim_time:=false']) == []
+
+
+# --------------------------------------------------------------------------- --help
+
+def _help(node: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([console_script(node), *args], capture_output=True, text=True,
+                          timeout=30, env=os.environ.copy())
+
+
+@pytest.mark.parametrize('flag', ['--help', '-h'])
+@pytest.mark.parametrize('node', sorted(NODES))
+def test_help_prints_the_usage_with_every_parameter_and_exits_0(node, flag):
+    # before: the node started (and spun until killed)
+    proc = _help(node, flag, '--ros-args', '-p', 'n:=4')   # the ROS arguments not read
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ''
+    out = proc.stdout
+    assert out.startswith(f'usage: {node} [-h] [--ros-args ')
+    assert '-p name:=value' in out and '--params-file FILE' in out
+    ctx = Context()
+    rclpy.init(context=ctx, args=['node'])
+    try:
+        bare = rclpy.node.Node('bare', context=ctx)      # rclpy's own parameters
+        built = NODES[node](context=ctx)
+        declared = {name: built.get_parameter(name).value
+                    for name in built._parameters if not bare.has_parameter(name)}
+        built.destroy_node()
+        bare.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    listed = dict(re.findall(r'^  (\w+) \(\w+, default ([^,)]+)', out, re.M))
+    # every parameter the node declares, with its default, in the node's order
+    assert list(listed) == list(declared)
+    for name, value in declared.items():
+        spelled = {True: 'true', False: 'false'}.get(value, None) if isinstance(
+            value, bool) else (f"'{value}'" if isinstance(value, str) else repr(value))
+        assert listed[name] == spelled, name
+
+
+def test_the_help_gives_type_range_and_description():
+    out = _help('mapper', '--help').stdout
+    assert ('  reinduce_idle (double, default 2.0, 0.0..86400.0)\n'
+            '      s without a fingerprint after which the history is re-induced as by '
+            '~/reinduce, 0\n      = never\n') in out
+
+
+def test_help_creates_no_participant(monkeypatch, capsys):
+    from topomap_ros.nodes import mapper, place_detector
+
+    def refused(*args, **kwargs):
+        raise AssertionError('rclpy.init called')
+    monkeypatch.setattr(rclpy, 'init', refused)
+    with pytest.raises(SystemExit) as ended:
+        mapper.main(['mapper', '--help'])
+    assert ended.value.code == 0
+    assert place_detector.main(['place_detector', 'x', '-h']) == 0
+    assert capsys.readouterr().out.count('usage: ') == 2
+
+
+@pytest.mark.parametrize('argv, asked', [
+    (['mapper', '--help'], True),
+    (['mapper', '-h', '--ros-args', '-p', 'n:=3'], True),
+    (['mapper', '--ros-args', '-p', 'n:=3'], False),
+    (['mapper', '--ros-args', '-h'], False),      # rcl's argument, as before
+    (['-h'], False),                              # the program's name
+])
+def test_help_is_asked_for_before_the_ros_arguments_only(argv, asked):
+    from topomap_ros.nodes._main import help_requested
+    assert help_requested(argv) is asked

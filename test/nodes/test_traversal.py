@@ -537,7 +537,7 @@ def test_the_traversal_console_script_exports_the_profile_before_rclpy_starts(mo
 
     seen = {}
 
-    def fake_run_node(name, make, args, done=None):
+    def fake_run_node(name, make, args, done=None, usage=None):
         import os
         seen['profile'] = os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE')
         return 0

@@ -3,7 +3,9 @@
 A bad start-up parameter is one error line and exit code 2; SIGINT / SIGTERM (rclpy's
 own handlers shut the context down) end the spin with exit code 0 and no traceback, also
 when the signal lands while a callback is publishing. A parameter override the node does
-not declare (a typo in a params file or a ``-p``) is one warning at start-up.
+not declare (a typo in a params file or a ``-p``) is one warning at start-up. ``-h`` or
+``--help`` before ``--ros-args`` prints the node's usage and parameters and exits 0, before
+``rclpy.init`` (no DDS participant).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import difflib
 import os
 import sys
+import textwrap
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -29,7 +32,8 @@ from topomap_ros.core.errors import InputError
 __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descriptor',
            'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
-           'run_node', 'start_node', 'shutdown_rclpy']
+           'run_node', 'start_node', 'shutdown_rclpy', 'declared_parameters', 'usage_text',
+           'help_requested']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -145,16 +149,96 @@ def warn_undeclared_overrides(node: Node) -> None:
         node.get_logger().warning(text)
 
 
-def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None
-               ) -> Node | int:
+class _Declarations:
+    """Stands in for a node in its declaring code: records each declaration."""
+
+    def __init__(self) -> None:
+        self.parameters: list[tuple[str, Any, ParameterDescriptor]] = []
+
+    def declare_parameter(self, name: str, value: Any = None,
+                          descriptor: ParameterDescriptor | None = None,
+                          ignore_override: bool = False) -> None:
+        self.parameters.append((name, value, descriptor or ParameterDescriptor()))
+
+
+def declared_parameters(declare: Callable[[Any], None]
+                        ) -> list[tuple[str, Any, ParameterDescriptor]]:
+    """(name, default, descriptor) of what ``declare(node)`` declares, without a node.
+
+    ``declare`` is the node's own declaring code (it may call only
+    ``node.declare_parameter``), so the usage text cannot drift from the node.
+    """
+    recorder = _Declarations()
+    declare(recorder)
+    return recorder.parameters
+
+
+_TYPE_NAMES = ((bool, 'bool'), (int, 'integer'), (float, 'double'), (str, 'string'))
+
+
+def _type_name(value: Any) -> str:
+    return next((text for kind, text in _TYPE_NAMES if isinstance(value, kind)), 'value')
+
+
+def _spelling(value: Any) -> str:
+    """``value`` as a ``-p`` or a params file spells it."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return f"'{value}'"
+    return repr(value)
+
+
+def usage_text(name: str, summary: str, declare: Callable[[Any], None]) -> str:
+    """The ``--help`` text of node ``name``: ``summary``, how to set parameters, and each
+    parameter that ``declare`` declares with its type, default, range and description."""
+    wrap = textwrap.TextWrapper(width=88, initial_indent='      ',
+                                subsequent_indent='      ')
+    lines = [f'usage: {name} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE] '
+             f'[-r __ns:=/NS]]', '']
+    lines += textwrap.wrap(summary, 88)
+    lines += ['', *textwrap.wrap(
+        f'Set parameters with --ros-args -p name:=value (one -p each; a double needs a '
+        f"'.', 2.0; an empty string is \"name:=''\") or --ros-args --params-file FILE "
+        f"(YAML: a '{name}:' or '/**:' section with 'ros__parameters:').", 88),
+        '', 'parameters:']
+    for pname, default, desc in declared_parameters(declare):
+        facts = [_type_name(default), f'default {_spelling(default)}']
+        for rng in list(desc.integer_range) + list(desc.floating_point_range):
+            facts.append(f'{rng.from_value!r}..{rng.to_value!r}')
+        lines.append(f'  {pname} ({", ".join(facts)})')
+        text = desc.description
+        if desc.additional_constraints:
+            text += f'; {desc.additional_constraints}'
+        lines += wrap.wrap(text)
+    return '\n'.join(lines)
+
+
+def help_requested(argv: Sequence[str]) -> bool:
+    """Whether ``-h`` or ``--help`` comes before the ROS arguments (``argv[0]`` is the
+    program)."""
+    user = list(argv[1:])
+    if '--ros-args' in user:
+        user = user[:user.index('--ros-args')]
+    return '-h' in user or '--help' in user
+
+
+def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,
+               usage: Callable[[], str] | None = None) -> Node | int:
     """Initialise rclpy and build the node with ``make``: the node, or an exit code.
+
+    0 after printing ``usage()`` when :func:`help_requested`, before ``rclpy.init``.
 
     2 (one error line, no traceback) for arguments rcl cannot parse (a missing or
     malformed ``--params-file``, ``-p name`` without ``:=``) and for a bad parameter;
     0 after a signal while the node was being built (SIGINT also raises
     KeyboardInterrupt there; either shuts the context down, so the next rcl call fails).
     """
-    problem = _params_file_problem(sys.argv if args is None else args)
+    argv = sys.argv if args is None else args
+    if usage is not None and help_requested(argv):
+        print(usage())
+        return 0
+    problem = _params_file_problem(argv)
     if problem:                   # found here, rcl would add a log line and a traceback
         print(f'{name}: cannot start: {problem}', file=sys.stderr)
         return 2
@@ -213,13 +297,15 @@ def _params_file_problem(argv: Sequence[str]) -> str | None:
 
 
 def run_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,
-             done: Callable[[Node], bool] | None = None) -> int:
+             done: Callable[[Node], bool] | None = None,
+             usage: Callable[[], str] | None = None) -> int:
     """Initialise rclpy, build the node with ``make`` and spin it until shutdown.
 
     ``done``, if given, is polled between spins and ends the node when it returns True
-    (the traversal's ``exit_when_done``). Returns the process exit code.
+    (the traversal's ``exit_when_done``); ``usage`` is :func:`start_node`'s. Returns the
+    process exit code.
     """
-    node = start_node(name, make, args)
+    node = start_node(name, make, args, usage=usage)
     if isinstance(node, int):
         return node
     try:

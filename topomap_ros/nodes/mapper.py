@@ -195,7 +195,7 @@ from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_p
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (BAD_PARAMETER, shutdown_rclpy, start_node, startup_change,
-                                     warn_undeclared_overrides)
+                                     usage_text, warn_undeclared_overrides)
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -1529,7 +1529,11 @@ def _induction_loop(conn: Any) -> None:
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``mapper``: spin the node; SIGINT/SIGTERM exit 0 (map saved if asked)."""
-    node = start_node('mapper', Mapper, args)
+    node = start_node('mapper', Mapper, args, usage=lambda: usage_text(
+        'mapper', 'Online topological mapping: maps each place_fingerprint onto a '
+        'topological map (the particle filter of the paper) and publishes it on '
+        'topological_map; services ~/reset, ~/save_map, ~/reinduce.',
+        Mapper._declare_parameters))
     if isinstance(node, int):
         sys.exit(node)
     try:

@@ -144,7 +144,8 @@ from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND,
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
-                                     run_node, startup_change, warn_undeclared_overrides)
+                                     run_node, startup_change, usage_text,
+                                     warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
@@ -181,56 +182,7 @@ class PlaceDetector(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('place_detector', **kwargs)
-        p = self.declare_parameter
-        p('kind', 'sonar', _desc('fingerprint: sonar | colour | both (or a kind label)',
-                                 choices=tuple(KINDS)))
-        p('tolerance', gvg.DEFAULT_TOLERANCE,
-          _desc('equidistance tolerance of the nearest obstacles [m]', lo=0.0, hi=2.0))
-        p('min_range', 0.0, _desc('returns nearer than this are ignored, as those below '
-                                  'the scan\'s range_min are (the robot\'s own frame) [m]',
-                                  lo=0.0, hi=100.0))
-        p('min_directions', 3, _desc('distinct nearest obstacles of a meet point',
-                                     lo=1, hi=32, integer=True))
-        p('min_separation_deg', math.degrees(gvg.DEFAULT_MIN_SEPARATION),
-          _desc('min. angle between distinct obstacle directions [deg]', lo=0.0, hi=180.0))
-        p('enter_after', 1, _desc('meet-point scans that start a visit', lo=1, hi=100,
-                                  integer=True))
-        p('exit_after', 2, _desc('non-meet scans that end a visit', lo=1, hi=100, integer=True))
-        p('image_timeout', 1.0, _desc('seconds a visit waits for its panorama', lo=0.0, hi=60.0))
-        p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
-                                     lo=0.0, hi=60.0))
-        p('image_buffer', 500, _desc('most panoramas kept for pairing, a memory cap (those '
-                                     'no visit can pair with leave at once)', lo=1,
-                                     hi=10000, integer=True))
-        p('image_buffer_mb', 256, _desc('most megabytes of panoramas kept for pairing, a '
-                                        'memory cap beside image_buffer (a compressed '
-                                        'panorama larger by itself is not decoded)',
-                                        lo=1, hi=1000000, integer=True))
-        p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
-                                  'independently of image_height)', lo=0, hi=100000,
-                                  integer=True))
-        p('image_height', 0, _desc('required image height [px], 0 = any height (checked '
-                                   'independently of image_width)', lo=0, hi=100000,
-                                   integer=True))
-        p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
-                           integer=True))
-        p('exposure_compensation', True, _desc('enhance images before the histogram'))
-        p('colour_histogram', 'rgb', _desc('histogram of: rgb (the R, G, B values, '
-                                           'rgb_hist_NxNxN) | chromaticity (R, G, B / '
-                                           'their sum, rgb_chroma_NxNxN: not moved by '
-                                           'exposure; exposure_compensation is not used)',
-                                           choices=COLOUR_HISTOGRAMS))
-        p('sensor_qos', 'sensor_data', _desc('QoS of the sensor subscriptions: sensor_data '
-                                             '(best effort, as real drivers publish) or '
-                                             'reliable (needs a reliable publisher)',
-                                             choices=SENSOR_QOS_CHOICES))
-        p('image_transport', 'raw', _desc('transport of the panorama: raw (camera/panorama, '
-                                          'sensor_msgs/Image) or compressed '
-                                          '(camera/panorama/compressed, JPEG or PNG)',
-                                          choices=IMAGE_TRANSPORTS))
-        p('hold_unmatched', 1000, _desc('fingerprints held while place_fingerprint has no '
-                                        'subscriber, sent when one matches; 0 = none',
-                                        lo=0, hi=100000, integer=True))
+        self._declare_parameters()
         warn_undeclared_overrides(self)      # a typo also when a value is bad
 
         names = ('kind', 'tolerance', 'min_range', 'min_directions', 'min_separation_deg',
@@ -293,6 +245,59 @@ class PlaceDetector(Node):
         self.get_logger().info(f'place detector publishing {self._label} fingerprints'
                                + ('' if self.kind == 'sonar' else
                                   f' (panoramas from {self._image_topic})'))
+
+    def _declare_parameters(self) -> None:
+        """Declare the parameters (also read by --help, on a stand-in for the node)."""
+        p = self.declare_parameter
+        p('kind', 'sonar', _desc('fingerprint: sonar | colour | both (or a kind label)',
+                                 choices=tuple(KINDS)))
+        p('tolerance', gvg.DEFAULT_TOLERANCE,
+          _desc('equidistance tolerance of the nearest obstacles [m]', lo=0.0, hi=2.0))
+        p('min_range', 0.0, _desc('returns nearer than this are ignored, as those below '
+                                  'the scan\'s range_min are (the robot\'s own frame) [m]',
+                                  lo=0.0, hi=100.0))
+        p('min_directions', 3, _desc('distinct nearest obstacles of a meet point',
+                                     lo=1, hi=32, integer=True))
+        p('min_separation_deg', math.degrees(gvg.DEFAULT_MIN_SEPARATION),
+          _desc('min. angle between distinct obstacle directions [deg]', lo=0.0, hi=180.0))
+        p('enter_after', 1, _desc('meet-point scans that start a visit', lo=1, hi=100,
+                                  integer=True))
+        p('exit_after', 2, _desc('non-meet scans that end a visit', lo=1, hi=100, integer=True))
+        p('image_timeout', 1.0, _desc('seconds a visit waits for its panorama', lo=0.0, hi=60.0))
+        p('image_max_dt', 0.1, _desc('max. |image stamp - scan stamp| to pair them [s]',
+                                     lo=0.0, hi=60.0))
+        p('image_buffer', 500, _desc('most panoramas kept for pairing, a memory cap (those '
+                                     'no visit can pair with leave at once)', lo=1,
+                                     hi=10000, integer=True))
+        p('image_buffer_mb', 256, _desc('most megabytes of panoramas kept for pairing, a '
+                                        'memory cap beside image_buffer (a compressed '
+                                        'panorama larger by itself is not decoded)',
+                                        lo=1, hi=1000000, integer=True))
+        p('image_width', 0, _desc('required image width [px], 0 = any width (checked '
+                                  'independently of image_height)', lo=0, hi=100000,
+                                  integer=True))
+        p('image_height', 0, _desc('required image height [px], 0 = any height (checked '
+                                   'independently of image_width)', lo=0, hi=100000,
+                                   integer=True))
+        p('bins', 5, _desc('histogram bins per channel (5 -> rgb_hist_5x5x5)', lo=2, hi=16,
+                           integer=True))
+        p('exposure_compensation', True, _desc('enhance images before the histogram'))
+        p('colour_histogram', 'rgb', _desc('histogram of: rgb (the R, G, B values, '
+                                           'rgb_hist_NxNxN) | chromaticity (R, G, B / '
+                                           'their sum, rgb_chroma_NxNxN: not moved by '
+                                           'exposure; exposure_compensation is not used)',
+                                           choices=COLOUR_HISTOGRAMS))
+        p('sensor_qos', 'sensor_data', _desc('QoS of the sensor subscriptions: sensor_data '
+                                             '(best effort, as real drivers publish) or '
+                                             'reliable (needs a reliable publisher)',
+                                             choices=SENSOR_QOS_CHOICES))
+        p('image_transport', 'raw', _desc('transport of the panorama: raw (camera/panorama, '
+                                          'sensor_msgs/Image) or compressed '
+                                          '(camera/panorama/compressed, JPEG or PNG)',
+                                          choices=IMAGE_TRANSPORTS))
+        p('hold_unmatched', 1000, _desc('fingerprints held while place_fingerprint has no '
+                                        'subscriber, sent when one matches; 0 = none',
+                                        lo=0, hi=100000, integer=True))
 
     @property
     def label(self) -> str:
@@ -662,7 +667,11 @@ def _label(prm: dict) -> str:
 
 def main(args=None) -> int:
     """Console script ``place_detector``."""
-    return run_node('place_detector', PlaceDetector, args)
+    return run_node('place_detector', PlaceDetector, args, usage=lambda: usage_text(
+        'place_detector', 'Place detection: finds place visits (Voronoi meet points) in '
+        'sonar/scan and publishes one place_fingerprint per visit (the free-disc radius, '
+        'the colour histogram of camera/panorama, or both).',
+        PlaceDetector._declare_parameters))
 
 
 if __name__ == '__main__':

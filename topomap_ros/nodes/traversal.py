@@ -157,7 +157,8 @@ from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
-                                     run_node, startup_change, warn_undeclared_overrides)
+                                     run_node, startup_change, usage_text,
+                                     warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers']
@@ -205,61 +206,7 @@ class Traversal(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('traversal', **kwargs)
-        p = self.declare_parameter
-        p('mode', 'sensors', _desc('sensors | fingerprints | bag', choices=MODES))
-        p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
-                           lo=-1, hi=2**31 - 1, integer=True))
-        p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
-        # the range depends on the environment: checked against it at start-up
-        p('start', -1, _desc('start place: its id (0..10 in Wean Hall; an environment file '
-                             'with ids not all integers: 0..N-1, its index in the node '
-                             'order), -1 = random',
-                             lo=-1, hi=2**31 - 1, integer=True))
-        p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
-                              '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
-        # below the detector's exit_after (2 by default) two visits read as one
-        p('scans_between_places', 3, _desc('corridor scans before each visit (at least '
-                                           "the place detector's exit_after)",
-                                           lo=0, hi=1000, integer=True))
-        p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
-        p('kind', '', _desc("fingerprint kind (fingerprints mode): '' = the environment's "
-                            '(sonar_radius in Wean Hall, the file\'s own), sonar_radius, '
-                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5, '
-                            'rgb_chroma_5x5x5, sonar_radius+rgb_chroma_5x5x5 or '
-                            'sonar | colour | both'))
-        p('environment', '', _desc("environment file to walk (sensors and fingerprints "
-                                   "modes): '' = the embedded Wean Hall database"))
-        p('bag_path', '', _desc('rosbag2 directory or .db3/.mcap file (bag mode)'))
-        p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
-                                      lo=0.0, hi=1000.0))
-        p('ack_timeout', ACK_TIMEOUT, _desc(
-            's a reliable reader may take to acknowledge what waits for it (up to the QoS '
-            'depth of messages) before the walk or replay goes on without it',
-            lo=0.1, hi=3600.0))
-        p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
-        p('wait_for_topics', '', _desc('further topics (space-separated) that need a '
-                                       'subscriber before the start, e.g. '
-                                       'place_fingerprint: the mapper behind the detector'))
-        p('start_delay', 0.5, _desc('extra seconds after the first subscriber appears',
-                                    lo=0.0, hi=60.0))
-        p('exit_when_done', False, _desc('exit 0 after the last visit (and drain_time)'))
-        p('drain_time', 1.0, _desc('seconds to wait before exiting when done', lo=0.0, hi=60.0))
-        p('sensor_qos', 'sensor_data', _desc('QoS of sonar/scan and camera/panorama: '
-                                             'sensor_data (best effort) or reliable (also '
-                                             'serves best-effort subscribers)',
-                                             choices=SENSOR_QOS_CHOICES))
-        p('beams', 72, _desc('sonar ring beams over 360 deg', lo=12, hi=3600, integer=True))
-        p('range_noise', 0.003, _desc('std. dev. of simulated range noise [m]; the place '
-                                      "detector's tolerance must be >= 5x this (its 0.08 m "
-                                      'default holds up to 0.016 m)', lo=0.0, hi=0.04))
-        p('corridor_half_width', 1.0, _desc('mean distance to the corridor walls [m]',
-                                            lo=0.3, hi=5.0))
-        p('range_max', 10.0, _desc('sonar range_max [m]', lo=3.0, hi=100.0))
-        p('image_encoding', 'rgb8', _desc('encoding of camera/panorama', choices=ENCODINGS))
-        p('image_transport', 'raw', _desc('panoramas (sensors mode) on camera/panorama (raw) '
-                                          'or as PNG on camera/panorama/compressed '
-                                          '(compressed)', choices=IMAGE_TRANSPORTS))
-        p('frame_id', 'base_link', _desc('frame of the sonar ring and the camera'))
+        self._declare_parameters()
         warn_undeclared_overrides(self)      # a typo also when a value is bad
 
         self._params = {name: self.get_parameter(name).value for name in (
@@ -341,7 +288,66 @@ class Traversal(Node):
             + (f', environment {prm["environment"]}' if mode != 'bag' and prm['environment']
                else ''))
 
+    def _declare_parameters(self) -> None:
+        """Declare the parameters (also read by --help, on a stand-in for the node)."""
+        p = self.declare_parameter
+        p('mode', 'sensors', _desc('sensors | fingerprints | bag', choices=MODES))
+        p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
+                           lo=-1, hi=2**31 - 1, integer=True))
+        p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
+        # the range depends on the environment: checked against it at start-up
+        p('start', -1, _desc('start place: its id (0..10 in Wean Hall; an environment file '
+                             'with ids not all integers: 0..N-1, its index in the node '
+                             'order), -1 = random',
+                             lo=-1, hi=2**31 - 1, integer=True))
+        p('rate', 20.0, _desc('scans per second (sensors) or visits per second '
+                              '(fingerprints)', lo=MIN_RATE, hi=MAX_RATE))
+        # below the detector's exit_after (2 by default) two visits read as one
+        p('scans_between_places', 3, _desc('corridor scans before each visit (at least '
+                                           "the place detector's exit_after)",
+                                           lo=0, hi=1000, integer=True))
+        p('scans_at_place', 2, _desc('meet-point scans per visit', lo=1, hi=1000, integer=True))
+        p('kind', '', _desc("fingerprint kind (fingerprints mode): '' = the environment's "
+                            '(sonar_radius in Wean Hall, the file\'s own), sonar_radius, '
+                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5, '
+                            'rgb_chroma_5x5x5, sonar_radius+rgb_chroma_5x5x5 or '
+                            'sonar | colour | both'))
+        p('environment', '', _desc("environment file to walk (sensors and fingerprints "
+                                   "modes): '' = the embedded Wean Hall database"))
+        p('bag_path', '', _desc('rosbag2 directory or .db3/.mcap file (bag mode)'))
+        p('playback_rate', 1.0, _desc('bag speed factor, 0 = as fast as possible',
+                                      lo=0.0, hi=1000.0))
+        p('ack_timeout', ACK_TIMEOUT, _desc(
+            's a reliable reader may take to acknowledge what waits for it (up to the QoS '
+            'depth of messages) before the walk or replay goes on without it',
+            lo=0.1, hi=3600.0))
+        p('wait_for_subscribers', True, _desc('wait for a subscriber of the main output'))
+        p('wait_for_topics', '', _desc('further topics (space-separated) that need a '
+                                       'subscriber before the start, e.g. '
+                                       'place_fingerprint: the mapper behind the detector'))
+        p('start_delay', 0.5, _desc('extra seconds after the first subscriber appears',
+                                    lo=0.0, hi=60.0))
+        p('exit_when_done', False, _desc('exit 0 after the last visit (and drain_time)'))
+        p('drain_time', 1.0, _desc('seconds to wait before exiting when done', lo=0.0, hi=60.0))
+        p('sensor_qos', 'sensor_data', _desc('QoS of sonar/scan and camera/panorama: '
+                                             'sensor_data (best effort) or reliable (also '
+                                             'serves best-effort subscribers)',
+                                             choices=SENSOR_QOS_CHOICES))
+        p('beams', 72, _desc('sonar ring beams over 360 deg', lo=12, hi=3600, integer=True))
+        p('range_noise', 0.003, _desc('std. dev. of simulated range noise [m]; the place '
+                                      "detector's tolerance must be >= 5x this (its 0.08 m "
+                                      'default holds up to 0.016 m)', lo=0.0, hi=0.04))
+        p('corridor_half_width', 1.0, _desc('mean distance to the corridor walls [m]',
+                                            lo=0.3, hi=5.0))
+        p('range_max', 10.0, _desc('sonar range_max [m]', lo=3.0, hi=100.0))
+        p('image_encoding', 'rgb8', _desc('encoding of camera/panorama', choices=ENCODINGS))
+        p('image_transport', 'raw', _desc('panoramas (sensors mode) on camera/panorama (raw) '
+                                          'or as PNG on camera/panorama/compressed '
+                                          '(compressed)', choices=IMAGE_TRANSPORTS))
+        p('frame_id', 'base_link', _desc('frame of the sonar ring and the camera'))
+
     # ------------------------------------------------------------------ environment
+
     def _environment(self, prm: dict) -> RecordedEnvironment:
         """The environment to walk, checked against the parameters (InputError if not).
 
@@ -926,7 +932,12 @@ def main(args=None) -> int:
     profile = heartbeat_profile(dict(os.environ), os.getcwd(), _config_dir())
     if profile is not None:
         os.environ[PROFILES_VARIABLE] = profile
-    return run_node('traversal', Traversal, args, done=lambda node: node.should_exit)
+    return run_node('traversal', Traversal, args, done=lambda node: node.should_exit,
+                    usage=lambda: usage_text(
+                        'traversal', 'A simulated robot: walks the Wean Hall graph (or an '
+                        'environment file) publishing sonar/scan and camera/panorama, or '
+                        'place_fingerprint directly; or replays a bag.',
+                        Traversal._declare_parameters))
 
 
 if __name__ == '__main__':
