@@ -101,6 +101,31 @@ def test_out_of_range_or_mistyped_parameter_exits_2_with_one_line(arg, words):
     assert len(lines) == 1 and lines[0].startswith('mapper: ') and words in lines[0], lines
 
 
+@pytest.mark.parametrize('node, arg, line', [
+    ('mapper', 'reinduce_idle:=2',
+     'reinduce_idle must be a double, got an integer: 2 (write 2.0)'),
+    ('mapper', 'n:=101', 'n must be in 1..99, got 101'),
+    ('mapper', 'psi:=1.5', 'psi must be in 0.0..1.0, got 1.5'),
+    ('mapper', 'n:=5.0', 'n must be an integer, got a double: 5.0'),
+    ('mapper', 'publish_markers:=1', 'publish_markers must be true or false, got an '
+                                     'integer: 1'),
+    ('mapper', 'frame_id:=12', "frame_id must be a string, got an integer: 12 (quote it: "
+                               "'12')"),
+    ('traversal', 'length:=0', 'length must be in 1..1000000, got 0'),
+    ('place_detector', 'tolerance:=1', 'tolerance must be a double, got an integer: 1 '
+                                       '(write 1.0)'),
+])
+def test_a_mistyped_or_out_of_range_parameter_is_one_line_naming_what_is_wanted(node, arg,
+                                                                                 line):
+    # before: rclpy's "Trying to set parameter 'reinduce_idle' to '2' of type 'INTEGER',
+    # expecting type 'DOUBLE': reinduce_idle" and "Invalid parameter value (101) for
+    # parameter. Reason: Parameter n out of range. Min: 1, Max: 99, value: 101: n"
+    proc = subprocess.run([console_script(node), '--ros-args', '-p', arg],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == [f'{node}: bad parameter: {line}']
+
+
 @pytest.mark.parametrize('node', ['mapper', 'place_detector', 'traversal'])
 @pytest.mark.parametrize('ros_args', [['--params-file', '/no/such/params.yaml'],
                                       ['-p', 'n']], ids=['missing-params-file', 'no-value'])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 import textwrap
 from collections.abc import Callable, Mapping, Sequence
@@ -33,7 +34,7 @@ __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descripto
            'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
            'run_node', 'start_node', 'shutdown_rclpy', 'declared_parameters', 'usage_text',
-           'help_requested']
+           'help_requested', 'bad_parameter_text']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -223,6 +224,48 @@ def help_requested(argv: Sequence[str]) -> bool:
     return '-h' in user or '--help' in user
 
 
+_WRONG_TYPE = re.compile(r"Trying to set parameter '(?P<name>.*)' to '(?P<value>.*)' of type "
+                         r"'(?P<given>\w+)', expecting type '(?:\w+\.)?(?P<expected>\w+)'",
+                         re.S)
+_OUT_OF_RANGE = re.compile(r'Invalid parameter value \((?P<value>.*)\) for parameter\. Reason: '
+                           r'Parameter (?P<name>\S+) out of range\.? Min: (?P<lo>\S+), '
+                           r'Max: (?P<hi>\S+), value: ', re.S)
+
+
+def _a(type_name: str) -> str:
+    """rclpy's ``INTEGER_ARRAY`` as ``an integer array``."""
+    words = type_name.lower().replace('_', ' ')
+    return ('an ' if words[0] in 'aeiou' else 'a ') + words
+
+
+def bad_parameter_text(err: Exception) -> str:
+    """The reason of a bad start-up parameter, in one line that names the parameter.
+
+    rclpy's own texts for a value of the wrong type and one outside the declared range
+    (``Trying to set parameter 'x' to '2' of type 'INTEGER', expecting type 'DOUBLE': x``)
+    say which type or range is wanted and, for an integer given to a double, the
+    spelling that works (``2.0``: rcl reads ``2`` as an integer); others as they are.
+    """
+    text = str(err)                 # rclpy's text, then ': name'
+    wrong = _WRONG_TYPE.match(text)
+    if wrong:
+        name, value = wrong['name'], wrong['value']
+        given, expected = wrong['given'], wrong['expected']
+        if given == 'BOOL':
+            value = value.lower()           # rclpy prints Python's True
+        hint = ''
+        if (given, expected) == ('INTEGER', 'DOUBLE'):
+            hint = f' (write {value}.0)'
+        elif expected == 'STRING':
+            hint = f" (quote it: '{value}')"
+        wanted = 'true or false' if expected == 'BOOL' else _a(expected)
+        return f'{name} must be {wanted}, got {_a(given)}: {value}{hint}'
+    out = _OUT_OF_RANGE.match(text)
+    if out:
+        return f"{out['name']} must be in {out['lo']}..{out['hi']}, got {out['value']}"
+    return ' '.join(text.split())
+
+
 def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None = None, *,
                usage: Callable[[], str] | None = None) -> Node | int:
     """Initialise rclpy and build the node with ``make``: the node, or an exit code.
@@ -251,8 +294,8 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
     try:
         return make()
     except BAD_PARAMETER as err:
-        # one error line, no traceback (floats need a '.': rate:=200.0)
-        print(f'{name}: bad parameter: {err}', file=sys.stderr)
+        # one error line, no traceback
+        print(f'{name}: bad parameter: {bad_parameter_text(err)}', file=sys.stderr)
         shutdown_rclpy()
         return 2
     except KeyboardInterrupt:        # SIGINT during start-up
