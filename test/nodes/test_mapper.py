@@ -733,7 +733,7 @@ def test_startup_reads_the_initial_map_once_and_names_the_parameter(tmp_path, mo
             assert len(reads) == 1 and m._initial_graph.number_of_nodes() == 3
         finally:
             m.destroy_node()
-        with pytest.raises(InputError, match='^parameter initial_map: .*label'):
+        with pytest.raises(InputError, match='^initial_map: .*label'):
             Mapper(context=ctx, node_name='mapper2', parameter_overrides=[
                 Parameter('initial_map', value=str(tmp_path / 'bad.json'))])
     finally:
@@ -1266,7 +1266,7 @@ def test_an_initial_map_the_mapper_cannot_start_from_is_rejected_at_once(harness
             with pytest.raises(InputError) as info:
                 Mapper(context=ctx, node_name=f'mapper_bad{i}', parameter_overrides=[
                     Parameter('initial_map', value=path)])
-            assert str(info.value) == f'parameter {r.reason}'
+            assert str(info.value) == r.reason
     finally:
         rclpy.shutdown(context=ctx)
     # a kind that does not fit the map set is rejected as well, and the other way round
@@ -1299,7 +1299,7 @@ def test_a_map_whose_kind_is_not_a_name_is_refused_and_the_node_goes_on(harness,
     r = m.set_parameters([Parameter('initial_map', value=bad)])[0]
     assert not r.successful and '"kind" must be a fingerprint kind name' in r.reason
     assert m.get_parameter('initial_map').value == ''
-    with pytest.raises(InputError, match='^parameter initial_map: .*"kind" must be'):
+    with pytest.raises(InputError, match='^initial_map: .*"kind" must be'):
         Mapper(context=h.ctx, node_name='mapper_bad_kind',
                parameter_overrides=[Parameter('initial_map', value=bad)])
     # a good file set, then replaced by the bad one before ~/reset: the reset fails

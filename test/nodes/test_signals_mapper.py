@@ -86,6 +86,21 @@ def test_bad_parameter_exits_2_with_one_line(tmp_path):
     assert 'odd' in proc.stderr
 
 
+@pytest.mark.parametrize('arg, line', [
+    # before: 'parameter n: n must be odd ...', the name twice
+    ('n:=4', 'n must be odd and >= 1, got 4'),
+    ('queue_depth:=5', 'queue_depth must be 0 (keep all) or >= 100, got 5'),
+    ('kind:=bogus', "kind: unknown fingerprint kind 'bogus'; known: "),
+    ('initial_map:=/no/such.json', "initial_map '/no/such.json' is not a file"),
+])
+def test_a_refused_parameter_is_named_once(arg, line):
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '-p', arg],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'mapper: bad parameter: {line}'), lines
+
+
 @pytest.mark.parametrize('arg, words', [
     ('n:=0', 'n'),                        # outside the declared range (rclpy's check)
     ('psi:=1.5', 'psi'),

@@ -314,8 +314,8 @@ class Mapper(Node):
                      'queue_depth'):
             # the session below reads initial_map
             reason = self._check(name, self.get_parameter(name).value)
-            if reason:
-                raise InputError(f'parameter {name}: {reason}')
+            if reason:                       # it names the parameter
+                raise InputError(reason)
 
         # State shared with the worker thread; guarded by self._lock.
         self._lock = threading.RLock()
@@ -368,7 +368,7 @@ class Mapper(Node):
         try:
             self._start_session()
         except InputError as err:
-            raise InputError(f'parameter initial_map: {err}') from None
+            raise InputError(f'initial_map: {err}') from None   # as ~/reset says it
 
         depth = int(self.get_parameter('queue_depth').value)
         if depth > 0:
@@ -506,7 +506,7 @@ class Mapper(Node):
             try:
                 canonical_kind(value)
             except InputError as err:
-                return str(err)
+                return f'kind: {err}'
         if name == 'initial_map' and value and not _user_path(value).is_file():
             return f'initial_map {value!r} is not a file'
         if name == 'map_path' and (not value.strip() or
