@@ -611,6 +611,34 @@ def test_save_map_without_a_map_says_why(harness, tmp_path):
     assert not (tmp_path / 'map.json').exists()
 
 
+@pytest.mark.skipif(not Path('/proc/self').is_dir(), reason='needs /proc')
+def test_save_map_into_a_folder_it_cannot_make_or_write_names_the_folder(harness, tmp_path,
+                                                                         monkeypatch):
+    import topomap_ros.core.mapio as mapio
+    h = harness(map_path='/proc/nope/map.json')      # no folder can be made in /proc
+    for x in _fingerprints(5):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+    # before: "[Errno 2] No such file or directory: '/proc/nope'"
+    assert h.call('save_map').message == (
+        "not saved (no file replaced): map_path's folder /proc/nope does not exist and "
+        'cannot be made')
+    # a folder that exists but takes no file (root writes anywhere: a refusing mkstemp)
+    folder = tmp_path / 'maps'
+    folder.mkdir()
+    assert h.mapper.set_parameters([Parameter('map_path', value=str(folder / 'm.json'))]
+                                   )[0].successful
+
+    def refused(*args, **kwargs):
+        raise PermissionError(13, 'Permission denied')
+    monkeypatch.setattr(mapio.tempfile, 'mkstemp', refused)
+    assert h.call('save_map').message == (
+        f"not saved (no file replaced): map_path's folder {folder} is not writable "
+        f'(permission denied)')
+    monkeypatch.undo()
+    assert h.call('save_map').success and list(folder.iterdir())
+
+
 def _shutdown_log(capfd, h) -> list[str]:
     capfd.readouterr()
     h.mapper.shutdown()

@@ -148,6 +148,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
+import errno
 import functools
 import json
 import math
@@ -187,8 +188,8 @@ from visualization_msgs.msg import MarkerArray
 from topomap_ros.core.errors import InputError, TooManyWalks
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.layout import Layout
-from topomap_ros.core.mapio import (map_to_json, read_map_json, replacing_all, write_graphml,
-                                    write_map_json)
+from topomap_ros.core.mapio import (map_to_json, read_map_json, replace_target, replacing_all,
+                                    write_graphml, write_map_json)
 from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_WHITEN_ROUNDS,
                                      MIN_SIGMA)
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
@@ -261,6 +262,14 @@ def _user_path(value: str) -> Path:
     """A path parameter's file: a leading ``~`` is the home folder, as in a shell (no
     shell expands it in a params file, and a folder named ``~`` would be made)."""
     return Path(value).expanduser()
+
+
+def _why(err: OSError) -> str:
+    """`` (permission denied)``: an OSError's reason, as a short parenthesis; none for a
+    missing file, which the text around it says."""
+    if err.errno == errno.ENOENT or not err.strerror:
+        return ''
+    return f' ({err.strerror[0].lower()}{err.strerror[1:]})'
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -1217,8 +1226,11 @@ class Mapper(Node):
         Raises
         ------
         InputError
-            If there is no map yet or a file cannot be written; neither file is
+            If there is no map yet, or ``map_path``'s folder does not exist and cannot be
+            made or is not writable, or a file cannot be written; neither file is
             replaced then (both are written next to their targets first).
+        OSError
+            If a file cannot be replaced (the files already replaced are put back).
         """
         raw = str(path or self.get_parameter('map_path').value)
         reason = self._check('map_path', raw)   # the parameter's rule, for any path
@@ -1242,15 +1254,33 @@ class Mapper(Node):
                 self._publish()
             data = dict(self._published)
             graph = self._result.graph
-        path.parent.mkdir(parents=True, exist_ok=True)
+        folder = path.parent.absolute()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as err:       # before: "[Errno 2] No such file or directory: ..."
+            raise InputError(f"map_path's folder {folder} does not exist and cannot be "
+                             f'made{_why(err)}') from None
         extra = {k: v for k, v in data.items()
                  if k not in ('directed', 'multigraph', 'graph', 'nodes', 'edges', 'n',
                               'assignment')}
         gml = path.with_suffix('.graphml')
-        with replacing_all([path, gml]) as (tmp_json, tmp_gml):
-            write_map_json(tmp_json, graph, n=data['n'], assignment=data['assignment'],
-                           extra=extra)
-            write_graphml(tmp_gml, graph)
+        try:
+            with replacing_all([path, gml]) as (tmp_json, tmp_gml):
+                write_map_json(tmp_json, graph, n=data['n'], assignment=data['assignment'],
+                               extra=extra)
+                write_graphml(tmp_gml, graph)
+        except OSError as err:
+            # replacing_all names the folder when no file can be made in it (a link's
+            # target's folder, for a map_path that is a link)
+            into = {str(replace_target(p).parent) for p in (path, gml)}
+            if err.filename is None or str(err.filename) not in into:
+                raise
+            where = Path(err.filename).absolute()
+            if err.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+                raise InputError(f"map_path's folder {where} is not writable"
+                                 f'{_why(err)}') from None
+            raise InputError(f"cannot write in map_path's folder {where}{_why(err)}"
+                             ) from None
         # absolute: a relative map_path is the node's working directory's, which the
         # caller of ~/save_map may not know
         return path.absolute(), gml.absolute()
