@@ -78,6 +78,27 @@ def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
     assert target.with_suffix('.graphml').is_file()
 
 
+def test_the_shutdown_log_in_a_namespace_comes_from_the_node_s_logger(tmp_path):
+    # before: '[mapper.shutdown]', whatever the namespace
+    proc = subprocess.Popen(
+        [console_script('mapper'), '--ros-args', '-r', '__ns:=/robot1', '-p',
+         'save_on_shutdown:=true', '-p', f'map_path:={tmp_path / "map.json"}'],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    try:
+        ready = proc.stdout.readline()           # built: rclpy's signal handlers are in
+        assert '[robot1.mapper]: mapper ready' in ready, ready
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert ('[robot1.mapper.shutdown]: nothing to save on shutdown: no map yet (no '
+            'fingerprint received)') in out, out
+    assert 'Failed to publish log message' not in out, out
+
+
 def test_bad_parameter_exits_2_with_one_line(tmp_path):
     proc = subprocess.run([console_script('mapper'), '--ros-args', '-p', 'n:=4'],
                           capture_output=True, text=True, timeout=30, env=os.environ.copy())

@@ -1434,9 +1434,10 @@ class Mapper(Node):
         if self._worker is not None and self._worker.is_alive():
             self._worker.join(timeout=10.0)
         # after a signal the context is gone and the node's logger would also try
-        # /rosout, printing 'Failed to publish log message to rosout' after each line
+        # /rosout, printing 'Failed to publish log message to rosout' after each line;
+        # a child of it (robot1.mapper.shutdown in a namespace) does not
         log = self.get_logger() if self.context.ok() else \
-            rclpy.logging.get_logger(f'{self.get_name()}.shutdown')
+            rclpy.logging.get_logger(f'{self.get_logger().name}.shutdown')
         if self._queue:
             log.warning(f'{len(self._queue)} received fingerprint(s) were not processed '
                         f'before shutdown')
