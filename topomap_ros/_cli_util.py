@@ -20,7 +20,7 @@ __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
            'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'MAX_PARTICLES', 'MAX_LENGTH',
-           'MIN_RATE', 'MAX_RATE']
+           'MIN_RATE', 'MAX_RATE', 'discard_stdout']
 
 EXIT_INPUT = 2
 
@@ -176,3 +176,17 @@ def split_ros_args(argv: list[str]) -> list[str]:
 def rcl_text(err: BaseException) -> str:
     """An rcl error message on one line, without the C source location."""
     return re.sub(r',? at \S+\.c:\d+', '', ' '.join(str(err).split()))
+
+
+def discard_stdout(stream: Any) -> None:
+    """Point a failed stdout (a closed pipe) at /dev/null: the interpreter flushes what is
+    left at exit, which would fail again and print a traceback ("Exception ignored ...")."""
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):     # not a file (a test's capture)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+    finally:
+        os.close(devnull)

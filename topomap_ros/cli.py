@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 
 from topomap_ros import __version__
-from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, non_negative_arg,
-                                   one_line_parser, particles_arg, positive_arg,
-                                   probe_writable, seed_arg, sigma_arg, warn,
+from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
+                                   non_negative_arg, one_line_parser, particles_arg,
+                                   positive_arg, probe_writable, seed_arg, sigma_arg, warn,
                                    weight_arg, whiten_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
@@ -996,20 +996,6 @@ class _GuardedStdout:
         return getattr(self._stream, name)
 
 
-def _discard_stdout(stream: Any) -> None:
-    """Point the failed stdout at /dev/null: the interpreter flushes what is left at exit,
-    which would fail again and print a traceback ("Exception ignored ...")."""
-    try:
-        fd = stream.fileno()
-    except (AttributeError, OSError, ValueError):     # not a file (a test's capture)
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, fd)
-    finally:
-        os.close(devnull)
-
-
 def _options_before_experiment_name(argv: Sequence[str]) -> str | None:
     """The command as it should be when options come before an experiment's name, else None.
 
@@ -1079,7 +1065,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.flush()      # a full disk shows now, not at exit after the exit code
         return code
     except _StdoutFailed as exc:
-        _discard_stdout(stdout)
+        discard_stdout(stdout)
         if isinstance(exc.error, BrokenPipeError):
             # the reader (`| head -1`) has all it wanted: quiet, and exit 0 as when Python
             # does not notice (a large write into a closed pipe can end without an error)

@@ -141,6 +141,21 @@ def test_the_help_gives_type_range_and_description():
             '~/reinduce, 0\n      = never\n') in out
 
 
+@pytest.mark.parametrize('node', sorted(NODES))
+def test_help_into_a_closed_pipe_is_quiet_and_exits_0(node):
+    # `mapper --help | head -1`: the reader may be gone before the text is written
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        proc = subprocess.run([console_script(node), '--help'], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=30,
+                              env=os.environ.copy())
+    finally:
+        os.close(write)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ''
+
+
 def test_help_creates_no_participant(monkeypatch, capsys):
     from topomap_ros.nodes import mapper, place_detector
 

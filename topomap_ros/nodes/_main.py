@@ -28,6 +28,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from topomap_ros._cli_util import discard_stdout
 from topomap_ros.core.errors import InputError
 
 __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descriptor',
@@ -279,7 +280,10 @@ def start_node(name: str, make: Callable[[], Node], args: Sequence[str] | None =
     """
     argv = sys.argv if args is None else args
     if usage is not None and help_requested(argv):
-        print(usage())
+        try:
+            print(usage(), flush=True)
+        except BrokenPipeError:     # `mapper --help | head`: the reader has what it wanted
+            discard_stdout(sys.stdout)
         return 0
     problem = _params_file_problem(argv)
     if problem:                   # found here, rcl would add a log line and a traceback
