@@ -148,9 +148,24 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         out = joblib.Parallel(return_as='generator', n_jobs=workers)(calls)
         # a log file (stderr not a terminal) gets a line every LOG_INTERVAL seconds and
         # the final count, not ten carriage-return updates a second
-        tty = _stderr_is_tty()
-        return list(tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
-                         leave=not tty, mininterval=0.1 if tty else LOG_INTERVAL))
+        if _stderr_is_tty():
+            bar = tqdm(out, total=total or len(tasks), desc=desc, disable=not progress)
+        else:
+            bar = _LogLines(out, total=total or len(tasks), desc=desc, disable=not progress,
+                            leave=False, mininterval=LOG_INTERVAL)
+        return list(bar)
+
+
+class _LogLines(tqdm):
+    """A tqdm bar for a log file: every update is a line of its own, the last one the final
+    count, each ended by a newline (tqdm redraws one line with carriage returns; its docs
+    suggest overloading ``display`` for another front end)."""
+
+    def display(self, msg: str | None = None, pos: int | None = None) -> bool:
+        # msg '' is close() clearing the bar (leave=False): a log shows the final count
+        self.fp.write(f'{self}\n' if not msg else f'{msg}\n')
+        self.fp.flush()
+        return False            # nothing to clear: close() writes no carriage return
 
 
 def _stderr_is_tty() -> bool:
