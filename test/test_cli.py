@@ -1073,3 +1073,34 @@ def test_draw_help_names_every_picture_format(capsys):
     assert code == 0
     flat = ' '.join(out.split())
     assert '--out PICTURE' in flat and 'as a PNG, SVG or PDF picture' in flat
+
+
+# ------------------------------------------------------------------ -v
+
+def _topomap(*argv, cwd=None):
+    return subprocess.run([sys.executable, '-m', 'topomap_ros.cli', *map(str, argv)],
+                          capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_verbose_induce_logs_its_inputs_and_method(files):
+    # was: -v logged nothing for induce
+    out = files.dir / 'm.json'
+    proc = _topomap('-v', 'induce', '--history', files.history, '--n', 1, '--seed', 4,
+                    '--out', out)
+    assert proc.returncode == 0, proc.stderr
+    info = [line for line in proc.stderr.splitlines() if line.startswith('INFO topomap: ')]
+    assert any('3 labels, 2 distinct 1-grams' in line for line in info), proc.stderr
+    assert any('--method sls (seed 4)' in line for line in info), proc.stderr
+    quiet = _topomap('induce', '--history', files.history, '--n', 1, '--seed', 4, '--out', out)
+    assert quiet.returncode == 0 and quiet.stderr == '' and quiet.stdout == proc.stdout
+
+
+def test_verbose_experiment_prints_its_summary_once(tmp_path):
+    # was: the summary line twice, as an INFO log line on stderr and on stdout
+    proc = _topomap('-v', 'experiment', 'fig7', '--traversals', 1, '--length', 12, '--jobs',
+                    1, '--no-progress', '--out-dir', tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = proc.stdout.splitlines()[0]
+    assert summary.startswith('fig7: isomorphic '), proc.stdout
+    assert summary.split(':', 1)[1] not in proc.stderr, proc.stderr
+    assert 'fig7: 1 tasks on 1 loky worker(s)' in proc.stderr, proc.stderr

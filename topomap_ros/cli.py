@@ -31,6 +31,7 @@ import math
 import os
 import re
 import sys
+import time
 import warnings
 from collections.abc import Hashable, Iterator, Sequence
 from pathlib import Path
@@ -375,6 +376,12 @@ def _cmd_induce(args: argparse.Namespace) -> int:
             raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
                              f'fingerprints, shorter than n = {n}')
         space = _fingerprint_space(args.fingerprints, fingerprints, args.kind)
+    if source == 'fingerprints':
+        _log.info('%s: %d fingerprints of kind %s', args.fingerprints, len(fingerprints),
+                  space.kind)
+    else:
+        _log.info('%s: %s%d distinct %d-grams', args.grams or args.history,
+                  '' if history is None else f'{len(history)} labels, ', len(gamma), n)
 
     # warned once the inputs are read: a failing command prints its error line alone
     for name in ignored_given:
@@ -393,6 +400,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                 _warn(f'--{name} is ignored with --sigma-c (no refinement)')
     extra: dict[str, Any] = {'method': method, 'seed': seed}
     assignment = None
+    _log.info('inducing with --method %s%s', method,
+              '' if method == 'exact' else f' (seed {seed})')
+    start = time.monotonic()
     if method == 'sls':
         from topomap_ros.core.sls import induce_sls  # noqa: PLC0415
         res = induce_sls(gamma, n, restarts=args.restarts or 10, max_trials=args.max_trials,
@@ -404,6 +414,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         G = res.graph
         extra.update(restarts=args.restarts or 10, trials=res.trials,
                      first_success=res.first_success)
+        _log.info('sls: %d of %d restarts gave a consistent map (the first: restart %d); '
+                  '%d merge attempts', sum(s is not None for s in res.sizes), res.trials,
+                  res.first_success, res.picks)
     elif method == 'exact':
         from topomap_ros.core.exact import solve_exact  # noqa: PLC0415
         res = solve_exact(gamma, n, time_limit=args.time_limit,
@@ -475,6 +488,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         else:
             extra['assignment_unique'] = unique
             extra['current_place'] = assignment[-1]
+    _log.info('%s: %d vertices in %.2f s', method, G.number_of_nodes(),
+              time.monotonic() - start)
     _write_map(out, G, n, assignment, extra)
     print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
           f'({method}, n={n})')

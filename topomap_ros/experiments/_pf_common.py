@@ -440,8 +440,6 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
     On Wean Hall the figure's ``kind``; with ``--environment`` the file's kind (its
     recordings are of one kind), named in the title and the summary line.
     """
-    import logging  # noqa: PLC0415
-
     from topomap_ros.experiments import _runner  # noqa: PLC0415
     env = read_source(args.environment)
     if env is None:
@@ -461,7 +459,6 @@ def run_figure(args: argparse.Namespace, *, name: str, kind: str, title: str,
     plot_histograms(rows, out / f'{name}.png', f'{title} ({env.name})', unit)
     line = format_summary(f'{name} ({env.name}, {kind})' if args.environment else name,
                           summarise(rows))
-    logging.getLogger(__name__).info(line)
     print(line)  # noqa: T201 (experiment runner output, not core)
     _runner.print_written(out, outputs)
     return 0

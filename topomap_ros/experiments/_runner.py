@@ -11,8 +11,10 @@ import argparse
 import contextlib
 import csv
 import importlib
+import logging
 import os
 import sys
+import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,8 @@ from topomap_ros.core.mapio import replace_target, write_replacing
 
 __all__ = ['BACKENDS', 'add_common_arguments', 'prepare', 'check_backend', 'run_parallel',
            'write_csv', 'save_png']
+
+_log = logging.getLogger(__name__)
 
 BACKENDS = ('loky', 'threading', 'sequential', 'dask', 'ray')
 #: Seconds between progress lines when stderr is not a terminal (a log file).
@@ -146,6 +150,9 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         wanted = joblib.effective_n_jobs(-1 if backend in ('dask', 'ray') else n_jobs)
         workers = max(1, min(wanted, len(tasks)))
         out = joblib.Parallel(return_as='generator', n_jobs=workers)(calls)
+        _log.info('%s: %d tasks on %d %s worker(s)', desc or func.__name__, len(tasks),
+                  workers, backend)
+        start = time.monotonic()
         # a log file (stderr not a terminal) gets a line every LOG_INTERVAL seconds and
         # the final count, not ten carriage-return updates a second
         if _stderr_is_tty():
@@ -153,7 +160,10 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         else:
             bar = _LogLines(out, total=total or len(tasks), desc=desc, disable=not progress,
                             leave=False, mininterval=LOG_INTERVAL)
-        return list(bar)
+        results = list(bar)
+        _log.info('%s: %d tasks done in %.1f s', desc or func.__name__, len(tasks),
+                  time.monotonic() - start)
+        return results
 
 
 class _LogLines(tqdm):

@@ -45,7 +45,6 @@ per variant on stdout.
 from __future__ import annotations
 
 import argparse
-import logging
 from typing import Any
 
 import numpy as np
@@ -59,7 +58,6 @@ __all__ = ['DESCRIPTION', 'OWN_KIND', 'OPT_IN', 'VARIANTS', 'add_arguments', 'ru
 DESCRIPTION = ('Particle-filter ablations: n = 1, 3, paper objective, fused kind, '
                'chromaticity histograms, discrete labels')
 
-_log = logging.getLogger(__name__)
 
 #: The kind of the variants that run an environment file's own recordings.
 OWN_KIND = None
@@ -243,7 +241,6 @@ def run(args: argparse.Namespace) -> int:
     for name, s in summaries.items():
         line = _pf_common.format_summary(
             _label(name, variants[name], source.name if source else ''), s)
-        _log.info(line)
         print(line)  # noqa: T201 (experiment output)
     _runner.print_written(out, outputs)
     return 0

@@ -38,7 +38,6 @@ Hausdorff distance of the truth vs the candidates), a summary on stdout and
 from __future__ import annotations
 
 import argparse
-import logging
 from typing import Any
 
 import networkx as nx
@@ -53,7 +52,6 @@ __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'candidates', 'score_traversal
 
 DESCRIPTION = 'PF objective trade-off: true map vs merged/split maps (Hausdorff, psi, walk)'
 
-_log = logging.getLogger(__name__)
 
 #: How many times the true map's walks the candidates may have (a split of the hub adds
 #: about a third at n = 11); n = 13 is refused up front rather than failing mid-run.
@@ -271,7 +269,6 @@ def run(args: argparse.Namespace) -> int:
                 f'(mean)' + (f'; a traversal shows {share:.0%} of the distinct '
                              f'{"look-alike-" if source is None else "node-"}label '
                              f'{args.n}-grams' if np.isfinite(share) else ''))
-        _log.info(line)
         print(line)  # noqa: T201
     _runner.print_written(out, outputs)
     return 0
