@@ -739,13 +739,16 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_environment(args: argparse.Namespace) -> int:
+    from topomap_ros.bag import resolve_kind  # noqa: PLC0415
     from topomap_ros.core import wean_hall  # noqa: PLC0415
     from topomap_ros.core.fingerprints import FingerprintSpace  # noqa: PLC0415
     from topomap_ros.core.recorded import write_environment  # noqa: PLC0415
-    try:
-        kind = FingerprintSpace(args.kind).kind
+    try:        # the aliases as bag synth, the traversal and the demo take them
+        kind = FingerprintSpace(resolve_kind(args.kind)).kind
     except InputError as exc:
-        raise InputError(f'--kind: {exc}') from None
+        aliases = ('; or an alias: sonar, colour, both'
+                   if str(exc).startswith('unknown fingerprint kind') else '')
+        raise InputError(f'--kind: {exc}{aliases}') from None
     out = _check_out(args.out)          # before the histograms of 45 panoramas
     env = wean_hall.environment(kind)
     write_environment(env, out)
@@ -955,7 +958,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--kind', required=True,
                    help="fingerprint kind: sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, "
                         "rgb_chroma_NxNxN, or parts joined by '+' (e.g. "
-                        'sonar_radius+rgb_hist_5x5x5)')
+                        'sonar_radius+rgb_hist_5x5x5); or sonar, colour, both for '
+                        'sonar_radius, rgb_hist_5x5x5 and the two fused')
     p.add_argument('--out', required=True, metavar='FILE',
                    help='output environment file (map JSON; replaced if it exists)')
     p.set_defaults(func=_cmd_environment)

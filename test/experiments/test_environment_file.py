@@ -423,8 +423,21 @@ def test_environment_replaces_an_existing_file(capsys, tmp_path):
     assert env.kind == 'rgb_hist_2x2x2' and env.labels == wean_hall.LOOKALIKE_LABELS
 
 
+@pytest.mark.parametrize('alias, kind', [
+    ('sonar', 'sonar_radius'), ('colour', 'rgb_hist_5x5x5'), ('color', 'rgb_hist_5x5x5'),
+    ('both', 'sonar_radius+rgb_hist_5x5x5')])
+def test_environment_takes_the_kind_aliases_of_bag_synth_and_the_demo(capsys, tmp_path, alias,
+                                                                      kind):
+    # was: --kind sonar refused, while bag synth, the traversal and the demo take it
+    path = tmp_path / 'wean.json'
+    code, out, err = run(['environment', '--kind', alias, '--out', path], capsys)
+    assert code == 0, err
+    assert out.startswith(f'{path}: Wean Hall, 11 places, 13 corridors, ')
+    assert read_environment(path).kind == kind
+
+
 @pytest.mark.parametrize('argv, needles', [
-    (['--kind', 'sonar'], ["--kind: unknown fingerprint kind 'sonar'"]),
+    (['--kind', 'sonr'], ["--kind: unknown fingerprint kind 'sonr'", 'sonar, colour, both']),
     (['--kind', 'vector'], ["--kind: unknown fingerprint kind 'vector'"]),
     (['--kind', 'sonar_radius', '--out', '{tmp}/no/wean.json'], ['folder', 'does not exist']),
     (['--kind', 'sonar_radius', '--out', '{tmp}/'], ['names a folder']),
