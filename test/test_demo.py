@@ -74,7 +74,7 @@ def test_demo_unwritable_picture_is_one_line_and_exit_2_before_the_run(tmp_path)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert proc.stdout == ''                               # no node was started
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('demo: cannot write '), lines
+    assert len(lines) == 1 and lines[0].startswith('topomap_ros.demo: error: cannot write '), lines
     assert 'Not a directory' in lines[0] and 'Traceback' not in proc.stderr
 
 
@@ -90,5 +90,5 @@ def test_a_signal_during_the_imports_is_an_interruption(tmp_path, module, sig):
                    'fingerprints', '--online', '--out', str(tmp_path / 'x.png')],
         module, sig, start_wait=100)
     assert code == 130, err
-    assert err.splitlines()[-1] == 'demo: interrupted' and 'Traceback' not in err, err
+    assert err.splitlines()[-1] == 'topomap_ros.demo: interrupted' and 'Traceback' not in err, err
     assert not (tmp_path / 'x.png').exists()

@@ -72,7 +72,7 @@ def test_a_bad_environment_file_is_one_line_and_starts_nothing(tmp_path, capsys,
     if content is not None:
         path.write_text(content)
     line = _refused(capsys, ['--environment', str(path), '--out', str(tmp_path / 'x.png')])
-    assert line.startswith(f'demo: --environment {path}: ') and needle in line, line
+    assert line.startswith(f'{demo.PROG}: error: --environment {path}: ') and needle in line, line
 
 
 @pytest.mark.parametrize('argv, needle', [
@@ -93,14 +93,14 @@ def test_a_kind_or_mode_the_file_cannot_give_is_one_line_and_starts_nothing(
         floor, tmp_path, capsys, monkeypatch, argv, needle):
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     line = _refused(capsys, ['--environment', floor, *argv, '--out', str(tmp_path / 'x.png')])
-    assert line.startswith('demo: ') and needle in line, line
+    assert line.startswith('topomap_ros.demo: error: ') and needle in line, line
     assert 'records sonar_radius' in line or 'image-transport' in line
 
 
 def test_an_empty_environment_is_refused_not_wean_hall(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     line = _refused(capsys, ['--environment', '', '--out', str(tmp_path / 'x.png')])
-    assert line == 'demo: --environment is empty; name the environment file'
+    assert line == f'{demo.PROG}: error: --environment is empty; name the environment file'
 
 
 @pytest.mark.parametrize('argv, kind', [
@@ -193,8 +193,8 @@ def test_demo_client_reports_against_the_file(floor, tmp_path, capsys, monkeypat
     assert demo.client_main(['--environment', str(tmp_path / 'no.json'),
                              '--out', str(tmp_path / 'x.png')]) == 2
     out, err = capsys.readouterr()
-    assert err.splitlines()[-1] == f'demo_client: --environment {tmp_path / "no.json"}: no ' \
-                                   f'such file'
+    assert err.splitlines()[-1] == (f'demo_client: error: --environment '
+                                    f'{tmp_path / "no.json"}: no such file')
 
 
 @pytest.mark.ros

@@ -30,7 +30,7 @@ def blocker(tmp_path):
 def _one_line(err, prog):
     lines = err.splitlines()
     assert len(lines) == 1, err
-    assert lines[0].startswith(f'{prog}: cannot write ') and 'Traceback' not in err
+    assert lines[0].startswith(f'{prog}: error: cannot write ') and 'Traceback' not in err
     return lines[0]
 
 
@@ -40,7 +40,7 @@ def test_demo_checks_out_before_starting_nodes(tmp_path, blocker, capsys, monkey
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     assert demo.main(['--out', str(tmp_path / where)]) == 2
     out, err = capsys.readouterr()
-    line = _one_line(err, 'demo')
+    line = _one_line(err, demo.PROG)
     assert ('Is a directory' if where == 'folder' else 'Not a directory') in line
     assert out == ''             # not even the start line
 
@@ -51,7 +51,7 @@ def test_demo_refuses_a_picture_suffix_it_cannot_write_before_starting_nodes(
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     assert demo.main(['--out', str(tmp_path / 'map.jpg')]) == 2
     out, err = capsys.readouterr()
-    assert 'a picture is written as .png, .svg, .pdf' in _one_line(err, 'demo')
+    assert 'a picture is written as .png, .svg, .pdf' in _one_line(err, demo.PROG)
     assert out == ''
 
 
@@ -61,7 +61,8 @@ def test_demo_refuses_an_unusable_logs_folder_before_starting_nodes(blocker, cap
     for logs in (blocker, blocker / 'sub'):    # before: a FileExistsError traceback
         assert demo.main(['--logs', str(logs), '--out', str(tmp_path / 'x.png')]) == 2
         out, err = capsys.readouterr()
-        assert err.splitlines() == [f'demo: cannot use --logs {logs}: Not a directory']
+        assert err.splitlines() == [f'{demo.PROG}: error: cannot use --logs {logs}: '
+                                    f'Not a directory']
         assert out == ''
 
 
@@ -71,10 +72,12 @@ def test_demo_refuses_an_empty_out_or_logs(capsys, monkeypatch, tmp_path):
     monkeypatch.setattr(demo, 'run_pipeline', _boom)
     monkeypatch.chdir(tmp_path)
     assert demo.main(['--out', '']) == 2
-    assert capsys.readouterr().err.splitlines() == ['demo: --out is empty; name the PNG file']
+    assert capsys.readouterr().err.splitlines() == [
+        f'{demo.PROG}: error: --out is empty; name the PNG file']
     assert demo.main(['--logs', '', '--out', str(tmp_path / 'x.png')]) == 2
     out, err = capsys.readouterr()
-    assert err.splitlines() == ['demo: --logs is empty; name a folder (. is the current one)']
+    assert err.splitlines() == [
+        f'{demo.PROG}: error: --logs is empty; name a folder (. is the current one)']
     assert out == '' and list(tmp_path.iterdir()) == []
 
 
@@ -100,7 +103,7 @@ def test_demo_sigterm_stops_the_pipeline_like_sigint(tmp_path):
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 130, proc.stderr
-    assert proc.stderr.strip().splitlines()[-1] == 'demo: interrupted'
+    assert proc.stderr.strip().splitlines()[-1] == 'topomap_ros.demo: interrupted'
     assert 'Traceback' not in proc.stderr
     assert marker.read_text() == 'children stopped'
 
@@ -147,10 +150,10 @@ def test_picture_failing_after_the_run_keeps_the_report(tmp_path, capsys, monkey
         raise OSError(28, 'No space left on device')
     monkeypatch.setattr('topomap_ros.draw.draw_map', full_disk)
     monkeypatch.setattr(demo, '_describe', lambda r: 'the report')
-    assert demo._report(res, str(tmp_path / 'x.png'), 'title', 'demo') is None
+    assert demo._report(res, str(tmp_path / 'x.png'), 'title', demo.PROG) is None
     out, err = capsys.readouterr()
     assert out == 'the report\n'
-    assert 'No space left on device' in _one_line(err, 'demo')
+    assert 'No space left on device' in _one_line(err, demo.PROG)
 
 
 @pytest.mark.parametrize('entry, argv, needle', [
@@ -282,7 +285,7 @@ def test_the_picture_matches_the_map_to_the_truth_as_the_accuracy_does(tmp_path,
         res = demo.PipelineResult(
             ok=True, map_data=mapio.map_to_json(G, n=1, assignment=[0, 0, 1]),
             true_places=truth, fingerprints=3, seconds=1.0)
-        demo._report(res, str(tmp_path / 'x.png'), 'title', 'demo')
+        demo._report(res, str(tmp_path / 'x.png'), 'title', demo.PROG)
         assert seen.pop()['matching'] == matching == res.matching
         assert np.isnan(res.accuracy) == (matching is None)
 
@@ -328,7 +331,7 @@ def test_demo_without_a_map_exits_1(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(demo, 'run_pipeline', lambda **kw: _result(False, problem='no map'))
     assert demo.main(['--out', str(tmp_path / 'x.png')]) == 1
     err = capsys.readouterr().err
-    assert err.startswith('demo: FAILED after 1.0 s: no map')
+    assert err.startswith('topomap_ros.demo: FAILED after 1.0 s: no map')
     assert not (tmp_path / 'x.png').exists()
 
 
@@ -551,7 +554,7 @@ def test_demo_refuses_a_fifo_or_device_out_before_starting_nodes(tmp_path, capsy
     for out, what in ((fifo, 'is a FIFO'), ('/dev/null', 'is a character device')):
         assert demo.main(['--out', str(out)]) == 2
         stdout, err = capsys.readouterr()
-        assert what in _one_line(err, 'demo') and stdout == ''
+        assert what in _one_line(err, demo.PROG) and stdout == ''
     assert demo.client_main(['--out', str(fifo)]) == 2
     assert 'is a FIFO' in _one_line(capsys.readouterr().err, 'demo_client')
 
@@ -566,10 +569,10 @@ def test_a_picture_path_refused_after_the_run_keeps_the_report(tmp_path, capsys,
     monkeypatch.setattr(demo, '_describe', lambda r: 'the report')
     fifo = tmp_path / 'x.png'
     os.mkfifo(fifo)              # made while the demo ran
-    assert demo._report(res, str(fifo), 'title', 'demo') is None
+    assert demo._report(res, str(fifo), 'title', demo.PROG) is None
     out, err = capsys.readouterr()
     assert out == 'the report\n'
-    assert 'is a FIFO' in _one_line(err, 'demo')
+    assert 'is a FIFO' in _one_line(err, demo.PROG)
 
 
 def test_demo_refuses_a_chromaticity_histogram_for_sonar_fingerprints(capsys, monkeypatch):
@@ -579,7 +582,27 @@ def test_demo_refuses_a_chromaticity_histogram_for_sonar_fingerprints(capsys, mo
         demo.main(['--kind', 'sonar', '--colour-histogram', 'chromaticity'])
     err = capsys.readouterr().err
     assert exc.value.code == 2 and len(err.splitlines()) == 1, err
-    assert 'demo: error: --colour-histogram chromaticity needs --kind colour or both' in err
+    assert err.startswith(f'{demo.PROG}: error: --colour-histogram chromaticity needs '
+                          '--kind colour or both'), err
+
+
+def test_the_demos_error_lines_all_have_the_usage_errors_prefix(capsys, monkeypatch,
+                                                               tmp_path):
+    # were 'topomap_ros.demo: error: ...' (argparse) and 'demo: ...' (the demo's checks)
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    lines = []
+    for argv in (['--length', '0'],                       # argparse
+                 ['--mode', 'bag', '--image-transport', 'compressed'],    # parser.error
+                 ['--out', ''], ['--logs', ''], ['--environment', '']):  # the demo's own
+        try:
+            code = demo.main([*argv, '--out', str(tmp_path / 'x.png')] if '--out' not in argv
+                             else argv)
+        except SystemExit as exc:
+            code = exc.code
+        err = capsys.readouterr().err
+        assert code == 2 and len(err.splitlines()) == 1, (argv, err)
+        lines.append(err)
+    assert all(line.startswith('topomap_ros.demo: error: ') for line in lines), lines
 
 
 def stub_pipeline(monkeypatch) -> dict:

@@ -43,7 +43,7 @@ if __name__ == '__main__':
     # deferred, so that a Ctrl-C during its imports exits as one later does (130)
     import sys
     from topomap_ros._signals import run_main
-    sys.exit(run_main('topomap_ros.demo', 'demo'))
+    sys.exit(run_main('topomap_ros.demo', 'topomap_ros.demo'))
 
 import argparse
 import errno
@@ -76,6 +76,10 @@ __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config
 #: seeds 1-20 (sensors mode, fused fingerprints) 19 re-induced maps were isomorphic to
 #: the visited truth at 300 visits and 10 at 100 (README, "The demo").
 DEMO_LENGTH = 300
+
+#: The demo's name in its lines (it runs as ``python -m topomap_ros.demo``), as in its
+#: usage errors.
+PROG = 'topomap_ros.demo'
 
 #: What the report and the picture call the embedded database.
 WEAN_HALL = 'Wean Hall'
@@ -1044,7 +1048,7 @@ def detector_counts(res: PipelineResult) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = one_line_parser('topomap_ros.demo')(
+    ap = one_line_parser(PROG)(
         prog='python -m topomap_ros.demo', description=__doc__.split('\n\n')[0],
         formatter_class=argparse.RawDescriptionHelpFormatter)
     # checked here, before any node starts (a NaN rate failed after 7 s of start-up)
@@ -1105,12 +1109,12 @@ def main(argv: list[str] | None = None) -> int:
         if checked is None:
             return 2
         label, recorded = checked
-    if not _check_out(args.out, 'demo'):
+    if not _check_out(args.out, PROG):
         return 2
     if args.logs is not None and not _check_logs(args.logs):
         return 2
     where = '' if args.environment is None else f', environment {args.environment}'
-    print(f'demo: traversal seed {args.seed}, {args.length} visits, mode {args.mode}'
+    print(f'{PROG}: traversal seed {args.seed}, {args.length} visits, mode {args.mode}'
           f'{where}, kind {label}; mapper n={args.n}, {args.particles} particles ...',
           flush=True)
     try:
@@ -1124,18 +1128,23 @@ def main(argv: list[str] | None = None) -> int:
                                colour_histogram=args.colour_histogram,
                                environment=args.environment, recorded=recorded)
     except KeyboardInterrupt:
-        print('demo: interrupted', file=sys.stderr)
+        print(f'{PROG}: interrupted', file=sys.stderr)
         return 130
     if not res.ok:
-        print(f'demo: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
+        print(f'{PROG}: FAILED after {res.seconds:.1f} s: {res.problem}', file=sys.stderr)
         return 1
     png = _report(res, args.out, f'induced map (seed {args.seed}, '
-                                 f'{_KIND_ALIAS.get(label, label)})', 'demo')
+                                 f'{_KIND_ALIAS.get(label, label)})', PROG)
     if png is None:
         return 2
     print(f'picture: {png}')
     print(f'done in {res.seconds:.1f} s')
     return 0
+
+
+def _error(prog: str, message: str) -> None:
+    """One error line on stderr, ``<prog>: error: <message>``, as the usage errors are."""
+    print(f'{prog}: error: {message}', file=sys.stderr)
 
 
 def _check_environment(args: argparse.Namespace) -> tuple[str, Any] | None:
@@ -1147,34 +1156,34 @@ def _check_environment(args: argparse.Namespace) -> tuple[str, Any] | None:
     from topomap_ros.core.recorded import read_environment  # noqa: PLC0415
     path = args.environment
     if not path.strip():        # --environment "$F" with F unset: not Wean Hall silently
-        print('demo: --environment is empty; name the environment file', file=sys.stderr)
+        _error(PROG, '--environment is empty; name the environment file')
         return None
     if args.image_transport != 'raw':
-        print(f'demo: --image-transport {args.image_transport} needs panoramas; sensors mode '
-              f'on an environment file publishes none', file=sys.stderr)
+        _error(PROG, f'--image-transport {args.image_transport} needs panoramas; sensors '
+                     f'mode on an environment file publishes none')
         return None
     try:
         env = read_environment(path)
     except InputError as err:               # the message names the file
-        print(f'demo: --environment {err}', file=sys.stderr)
+        _error(PROG, f'--environment {err}')
         return None
     try:
         return environment_kind(env, args.mode, args.kind, args.colour_histogram, path=path,
                                 range_max=_range_max(config_dir())), env
     except InputError as err:
-        print(f'demo: {err}', file=sys.stderr)
+        _error(PROG, str(err))
         return None
 
 
 def _check_logs(logs: str) -> bool:
     """Whether ``logs`` is (or can be made) a writable folder (else one error line)."""
     if not logs.strip():    # --logs "$DIR" with DIR unset: the logs went into the cwd
-        print("demo: --logs is empty; name a folder (. is the current one)", file=sys.stderr)
+        _error(PROG, '--logs is empty; name a folder (. is the current one)')
         return False
     try:
         writable_dir(logs)
     except OSError as err:
-        print(f'demo: cannot use --logs {logs}: {err.strerror or err}', file=sys.stderr)
+        _error(PROG, f'cannot use --logs {logs}: {err.strerror or err}')
         return False
     return True
 
@@ -1197,7 +1206,7 @@ def _check_out(out: str, prog: str) -> bool:
     from topomap_ros.core.mapio import replace_target  # noqa: PLC0415
     from topomap_ros.draw import picture_format  # noqa: PLC0415
     if not out.strip():
-        print(f'{prog}: --out is empty; name the PNG file', file=sys.stderr)
+        _error(prog, '--out is empty; name the PNG file')
         return False
     p = Path(out)
     try:
@@ -1220,7 +1229,7 @@ def _cannot_write(prog: str, out: str, err: Exception) -> None:
     the path itself)."""
     from topomap_ros.core.errors import InputError  # noqa: PLC0415
     what = err if isinstance(err, InputError) else f'{out}: {err.strerror or err}'
-    print(f'{prog}: cannot write {what}', file=sys.stderr)
+    _error(prog, f'cannot write {what}')
 
 
 def _report(res: PipelineResult, out: str, title: str, prog: str) -> Path | None:
@@ -1286,7 +1295,7 @@ def client_main(argv: list[str] | None = None) -> int:
     except InputError as err:
         hint = (' (own options go before --ros-args, or after a closing --)'
                 if str(err).startswith('unknown') else '')
-        print(f'demo_client: {err}{hint}', file=sys.stderr)
+        _error('demo_client', f'{err}{hint}')
         return 2
     args = _client_parser().parse_args(own)
     if not _check_out(args.out, 'demo_client'):
@@ -1295,7 +1304,7 @@ def client_main(argv: list[str] | None = None) -> int:
         # '' as the traversal's parameter has it (the launch file passes it through)
         truth = ground_truth(args.environment or None)
     except InputError as err:
-        print(f'demo_client: --environment {err}', file=sys.stderr)
+        _error('demo_client', f'--environment {err}')
         return 2
     shown = ', '.join(x for x in (
         f'seed {args.seed}' if args.seed is not None else '',
