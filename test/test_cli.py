@@ -302,7 +302,7 @@ def test_sls_failure_exits_1_and_writes_nothing(files, capsys, monkeypatch):
     code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--restarts', 4,
                         '--out', out], capsys)
     assert code == 1
-    assert 'no 3-consistent map found in 4 restart(s)' in err and 'try more' in err
+    assert 'no 3-consistent map found in 4 restarts' in err and 'try more' in err
     assert not out.exists()
     files.grams.write_text('A B C\n')          # its reverse C B A is missing
     code, _, err = run(['induce', '--grams', files.grams, '--n', 3, '--out', out], capsys)
@@ -1019,9 +1019,9 @@ def test_draw_warns_once_in_one_line_of_characters_the_font_cannot_draw(tmp_path
     mapio.write_map_json(m, G)
     code, out, err = run(['draw', m, '--out', tmp_path / 'm.png', '--title', '\ue000'], capsys)
     assert code == 0
-    assert out == f'{tmp_path / "m.png"}: 2 vertices, 1 edges\n'
-    assert err == ('topomap: warning: the font has no glyph for 1 character(s) of the labels '
-                   'or title, drawn as boxes: \ue000 (U+E000)\n')
+    assert out == f'{tmp_path / "m.png"}: 2 vertices, 1 edge\n'
+    assert err == ('topomap: warning: the font has no glyph for 1 character of the labels or '
+                   'title, drawn as boxes: \ue000 (U+E000)\n')
 
 
 @pytest.mark.parametrize('case, words', [
@@ -1103,4 +1103,22 @@ def test_verbose_experiment_prints_its_summary_once(tmp_path):
     summary = proc.stdout.splitlines()[0]
     assert summary.startswith('fig7: isomorphic '), proc.stdout
     assert summary.split(':', 1)[1] not in proc.stderr, proc.stderr
-    assert 'fig7: 1 tasks on 1 loky worker(s)' in proc.stderr, proc.stderr
+    assert 'fig7: 1 task on 1 loky worker' in proc.stderr, proc.stderr
+
+
+def test_induce_summary_says_1_edge(tmp_path, capsys):
+    # was: 'm.json: 2 vertices, 1 edges'
+    hist = tmp_path / 'h.txt'
+    hist.write_text('A\nB\nA\nB\n')
+    code, out, err = run(['induce', '--history', hist, '--n', 1, '--seed', 0, '--out',
+                          tmp_path / 'm.json'], capsys)
+    assert code == 0, err
+    assert out == f'{tmp_path / "m.json"}: 2 vertices, 1 edge (sls, n=1)\n'
+
+
+@pytest.mark.parametrize('count, text', [(0, '0 vertices'), (1, '1 vertex'), ('1', '1 vertex'),
+                                         (2, '2 vertices'), ('?', '? vertices')])
+def test_plural(count, text):
+    from topomap_ros._cli_util import plural
+    assert plural(count, 'vertex', 'vertices') == text
+    assert plural(count, 'edge') == text.replace('vertices', 'edges').replace('vertex', 'edge')

@@ -272,3 +272,21 @@ def test_help_lists_evaluate(capsys):
 def test_visited_subgraph_refuses_a_place_the_graph_lacks():
     with pytest.raises(InputError, match="place 'x' of the walk is not a node"):
         visited_subgraph(nx.path_graph(3), [0, 1, 'x'])
+
+
+def test_the_text_report_says_1_edge_and_1_step(tmp_path, capsys):
+    # was: '1 edges', '1 corridors', '(1 of 1 steps)'
+    G = nx.Graph([(0, 1)])
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    m, t, p = tmp_path / 'm.json', tmp_path / 't.json', tmp_path / 'p.txt'
+    mapio.write_map_json(m, G, n=1, assignment=[0])
+    mapio.write_map_json(t, G)
+    p.write_text('0\n')
+    code, out, err = run(['evaluate', m, '--truth', t, '--true-places', p], capsys)
+    assert (code, err) == (0, '')
+    lines = out.splitlines()
+    assert lines[:3] == [f'map {m}: 2 vertices, 1 edge',
+                         f'ground truth {t}: 2 places, 1 corridor',
+                         'visited part of the ground truth (the places and corridors of the true '
+                         'walk): 1 place, 0 corridors'], out
+    assert lines[4] == 'partition accuracy: 1.000 (1 of 1 step)', out

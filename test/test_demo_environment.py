@@ -171,7 +171,7 @@ def test_the_report_checks_the_map_against_the_files_graph():
     # before: the truth was always Wean Hall's (whose places 20, 21 do not exist)
     _, G = demo.ground_truth(_env())
     text = demo._describe(_result(G, 'floor.json'))
-    assert 'ground truth (visited part of floor.json): 2 places, 1 corridors' in text
+    assert 'ground truth (visited part of floor.json): 2 places, 1 corridor\n' in text
     assert 'isomorphic to the ground truth: yes' in text
     assert 'partition accuracy: 1.000' in text
 

@@ -19,8 +19,8 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'MAX_PARTICLES', 'MAX_LENGTH',
-           'MIN_RATE', 'MAX_RATE', 'discard_stdout']
+           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'MAX_PARTICLES',
+           'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
 
 EXIT_INPUT = 2
 
@@ -28,6 +28,13 @@ EXIT_INPUT = 2
 def warn(message: str, tool: str = 'topomap') -> None:
     """One warning line on stderr, ``<tool>: warning: <message>``; the run goes on."""
     print(f'{tool}: warning: {message}', file=sys.stderr)
+
+
+def plural(count: Any, noun: str, many: str | None = None) -> str:
+    """``count`` and ``noun``, in the plural (``many``, else ``noun + 's'``) unless ``count``
+    is 1 (or its text ``'1'``, as diagnostics carry values): ``1 edge``, ``2 edges``,
+    ``1 vertex``, ``0 vertices``; a count that is no number (``'?'``) takes the plural."""
+    return f'{count} {noun if str(count) == "1" else many or noun + "s"}'
 
 
 def one_line_parser(tool: str) -> type[argparse.ArgumentParser]:

@@ -41,7 +41,7 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
-                                   non_negative_arg, one_line_parser, particles_arg,
+                                   non_negative_arg, one_line_parser, particles_arg, plural,
                                    positive_arg, probe_writable, seed_arg, sigma_arg, warn,
                                    weight_arg, whiten_arg)
 from topomap_ros.core import mapio
@@ -408,8 +408,9 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         res = induce_sls(gamma, n, restarts=args.restarts or 10, max_trials=args.max_trials,
                          seed=seed)
         if not res.success or res.graph is None:
-            print(f'topomap: no {n}-consistent map found in {args.restarts or 10} restart(s) '
-                  f'({_failure_hint(gamma, source)})', file=sys.stderr)
+            print(f'topomap: no {n}-consistent map found in '
+                  f'{plural(args.restarts or 10, "restart")} ({_failure_hint(gamma, source)})',
+                  file=sys.stderr)
             return EXIT_FAILURE
         G = res.graph
         extra.update(restarts=args.restarts or 10, trials=res.trials,
@@ -491,9 +492,14 @@ def _cmd_induce(args: argparse.Namespace) -> int:
     _log.info('%s: %d vertices in %.2f s', method, G.number_of_nodes(),
               time.monotonic() - start)
     _write_map(out, G, n, assignment, extra)
-    print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
-          f'({method}, n={n})')
+    print(f'{out}: {_size(G)} ({method}, n={n})')
     return EXIT_OK
+
+
+def _size(G: Any) -> str:
+    """``3 vertices, 1 edge``: the size of map ``G`` as the summaries say it."""
+    return (f'{plural(G.number_of_nodes(), "vertex", "vertices")}, '
+            f'{plural(G.number_of_edges(), "edge")}')
 
 
 def _label_sort(G: Any) -> str | None:
@@ -651,10 +657,10 @@ def _cmd_draw(args: argparse.Namespace) -> int:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     if missing:
         chars = ', '.join(f'{c} (U+{ord(c):04X})' for c in sorted(missing))
-        _warn(f'the font has no glyph for {len(missing)} character(s) of the labels or '
-              f'title, drawn as boxes: {chars}')
+        _warn(f'the font has no glyph for {plural(len(missing), "character")} of the labels '
+              f'or title, drawn as boxes: {chars}')
     matched = f', {len(matching)} of its vertices matched to places' if matching else ''
-    print(f'{out}: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges{matched}')
+    print(f'{out}: {_size(G)}{matched}')
     return EXIT_OK
 
 
@@ -706,8 +712,9 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
 
 def _evaluation_text(r: dict[str, Any]) -> str:
     m, t = r['map'], r['truth']
-    lines = [f'map {m["file"]}: {m["vertices"]} vertices, {m["edges"]} edges',
-             f'ground truth {t["file"]}: {t["places"]} places, {t["corridors"]} corridors']
+    lines = [f'map {m["file"]}: {plural(m["vertices"], "vertex", "vertices")}, '
+             f'{plural(m["edges"], "edge")}',
+             f'ground truth {t["file"]}: {_places(t)}']
     if r['visited'] is None:
         lines.append('no --true-places: the map is compared with the whole ground truth, '
                      'and there is no partition accuracy')
@@ -716,17 +723,22 @@ def _evaluation_text(r: dict[str, Any]) -> str:
         return '\n'.join(lines)
     v = r['visited']
     lines.append(f'visited part of the ground truth (the places and corridors of the true '
-                 f'walk): {v["places"]} places, {v["corridors"]} corridors')
+                 f'walk): {_places(v)}')
     lines.append(f'isomorphic to the visited part of the ground truth: '
                  f'{"yes" if r["isomorphic"] else "no"}')
     right = round(r['partition_accuracy'] * r['steps'])
     lines.append(f'partition accuracy: {r["partition_accuracy"]:.3f} '
-                 f'({right} of {r["steps"]} steps)')
+                 f'({right} of {plural(r["steps"], "step")})')
     for row in r['vertices']:       # the place each vertex is matched to, '-' for none
         place = '-' if row['place'] is None else _label_text(row['place'])
         lines.append(f'  vertex {_label_text(row["vertex"]):>3}: place {place:>3}   '
                      f'visits {row["visits"]:>3}')
     return '\n'.join(lines)
+
+
+def _places(r: dict[str, Any]) -> str:
+    """``11 places, 1 corridor``: a graph's ``places`` and ``corridors`` counts."""
+    return f'{plural(r["places"], "place")}, {plural(r["corridors"], "corridor")}'
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -753,10 +765,11 @@ def _cmd_environment(args: argparse.Namespace) -> int:
     env = wean_hall.environment(kind)
     write_environment(env, out)
     G = env.graph
-    recordings = ' and '.join(f'{sum(len(rows) for rows in part.values())} {name}'
-                              for name, part in zip(env.space.parts, env.parts))
-    print(f'{out}: {env.name}, {G.number_of_nodes()} places, {G.number_of_edges()} '
-          f'corridors, {recordings} recordings')
+    counts = [sum(len(rows) for rows in part.values()) for part in env.parts]
+    recordings = ' and '.join(f'{count} {name}' for count, name in zip(counts, env.space.parts))
+    print(f'{out}: {env.name}, {plural(G.number_of_nodes(), "place")}, '
+          f'{plural(G.number_of_edges(), "corridor")}, {recordings} '
+          f'{"recording" if counts == [1] else "recordings"}')
     return EXIT_OK
 
 

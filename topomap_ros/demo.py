@@ -63,8 +63,8 @@ from typing import Any
 import networkx as nx
 
 from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
-                                   one_line_parser, particles_arg, positive_arg, seed_arg,
-                                   split_ros_args, writable_dir)
+                                   one_line_parser, particles_arg, plural, positive_arg,
+                                   seed_arg, split_ros_args, writable_dir)
 from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
@@ -990,13 +990,18 @@ def _num(x) -> str:
     return 'n/a' if x is None else f'{x:.3f}'
 
 
+def _size(vertices: int, edges: int) -> str:
+    return f'{plural(vertices, "vertex", "vertices")}, {plural(edges, "edge")}'
+
+
 def _describe(res: PipelineResult) -> str:
     G = res.graph
     data = res.map_data
     how = 're-induced' if res.online_map_data is not res.map_data else 'online'
-    lines = [f'{how} map: {G.number_of_nodes()} vertices, {G.number_of_edges()} edges '
+    lines = [f'{how} map: {_size(G.number_of_nodes(), G.number_of_edges())} '
              f'(n = {data.get("n")}, kind {data.get("kind")}, '
-             f'{len(data["assignment"])} fingerprints, weight {_num(data.get("weight"))}, '
+             f'{plural(len(data["assignment"]), "fingerprint")}, '
+             f'weight {_num(data.get("weight"))}, '
              f'consistency {_num(data.get("consistency"))})']
     from topomap_ros.nodes.markers import label_summary  # noqa: PLC0415
     # the place each vertex is matched to, as the accuracy and the picture have it
@@ -1010,22 +1015,23 @@ def _describe(res: PipelineResult) -> str:
     lines.append('  edges: ' + ' '.join(f'{u}-{v}' for u, v in sorted(
         tuple(sorted(e)) for e in G.edges)))
     T = res.truth
-    lines.append(f'ground truth (visited part of {res.truth_name}): {T.number_of_nodes()} '
-                 f'places, {T.number_of_edges()} corridors')
+    lines.append(f'ground truth (visited part of {res.truth_name}): '
+                 f'{plural(T.number_of_nodes(), "place")}, '
+                 f'{plural(T.number_of_edges(), "corridor")}')
     lines.append(f'isomorphic to the ground truth: {"yes" if res.isomorphic else "no"}')
     lines.append(f'partition accuracy: {res.accuracy:.3f}')
     if res.online_map_data is not None and res.online_map_data is not res.map_data:
         on = res.online_map_data
-        lines.append(f'(online map before ~/reinduce: {len(on["nodes"])} vertices, '
-                     f'{len(on["edges"])} edges, isomorphic '
+        lines.append(f'(online map before ~/reinduce: '
+                     f'{_size(len(on["nodes"]), len(on["edges"]))}, isomorphic '
                      f'{"yes" if res.online_isomorphic else "no"}, partition accuracy '
                      f'{res.online_accuracy:.3f})')
     if not res.truth_complete:
-        lines.append(f'WARNING: ground truth of only {len(res.true_places)} of {res.visits} '
-                     f'visits arrived (raise the traversal start delay); isomorphism and '
-                     f'accuracy above are not meaningful')
+        lines.append(f'WARNING: ground truth of only {len(res.true_places)} of '
+                     f'{plural(res.visits, "visit")} arrived (raise the traversal start '
+                     f'delay); isomorphism and accuracy above are not meaningful')
     lines.append(f'fingerprints: {res.fingerprints} for '
-                 f'{res.visits if res.visits >= 0 else len(res.true_places)} visits '
+                 f'{plural(res.visits if res.visits >= 0 else len(res.true_places), "visit")} '
                  f'({"one per visit" if res.one_per_visit else "NOT one per visit"})')
     if not res.one_per_visit and res.detector_diag:
         lines.append('  ' + detector_counts(res))
@@ -1037,11 +1043,11 @@ def detector_counts(res: PipelineResult) -> str:
     t, d = res.traversal_diag, res.detector_diag
     scans = (traversal_sent(t, 'scans') if any(k in t for k in _SENT_KEYS['scans'])
              else '?')                                  # simulated or replayed
-    parts = [f'traversal published {scans} scans',
-             f'detector received {d.get("scans_received", "?")} scans and '
-             f'{d.get("images_received", "?")} images',
-             f'detected {d.get("visits_detected", "?")} visits',
-             f'published {d.get("fingerprints_published", "?")} fingerprints']
+    parts = [f'traversal published {plural(scans, "scan")}',
+             f'detector received {plural(d.get("scans_received", "?"), "scan")} and '
+             f'{plural(d.get("images_received", "?"), "image")}',
+             f'detected {plural(d.get("visits_detected", "?"), "visit")}',
+             f'published {plural(d.get("fingerprints_published", "?"), "fingerprint")}']
     problems = [f'{k.removeprefix("problem/")} {v}' for k, v in sorted(d.items())
                 if k.startswith('problem/')]
     return '; '.join(parts) + f'; problems: {", ".join(problems) if problems else "none"}'
@@ -1114,8 +1120,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.logs is not None and not _check_logs(args.logs):
         return 2
     where = '' if args.environment is None else f', environment {args.environment}'
-    print(f'{PROG}: traversal seed {args.seed}, {args.length} visits, mode {args.mode}'
-          f'{where}, kind {label}; mapper n={args.n}, {args.particles} particles ...',
+    print(f'{PROG}: traversal seed {args.seed}, {plural(args.length, "visit")}, mode '
+          f'{args.mode}{where}, kind {label}; mapper n={args.n}, '
+          f'{plural(args.particles, "particle")} ...',
           flush=True)
     try:
         # SIGTERM too: dying without run_pipeline's finally would orphan the nodes
@@ -1308,7 +1315,7 @@ def client_main(argv: list[str] | None = None) -> int:
         return 2
     shown = ', '.join(x for x in (
         f'seed {args.seed}' if args.seed is not None else '',
-        f'{args.length} visits' if args.length is not None else '',
+        plural(args.length, 'visit') if args.length is not None else '',
         f'kind {args.kind}' if args.kind else '') if x)
     print(f'demo_client: waiting for traversal and mapper{f" ({shown})" if shown else ""}, '
           f'then {"the online map" if args.online else "~/reinduce"} ...', flush=True)

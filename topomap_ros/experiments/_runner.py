@@ -22,7 +22,7 @@ from typing import Any
 import joblib
 from tqdm import tqdm
 
-from topomap_ros._cli_util import int_arg, seed_arg, writable_dir
+from topomap_ros._cli_util import int_arg, plural, seed_arg, writable_dir
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.mapio import replace_target, write_replacing
 
@@ -150,8 +150,8 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         wanted = joblib.effective_n_jobs(-1 if backend in ('dask', 'ray') else n_jobs)
         workers = max(1, min(wanted, len(tasks)))
         out = joblib.Parallel(return_as='generator', n_jobs=workers)(calls)
-        _log.info('%s: %d tasks on %d %s worker(s)', desc or func.__name__, len(tasks),
-                  workers, backend)
+        _log.info('%s: %s on %s', desc or func.__name__, plural(len(tasks), 'task'),
+                  plural(workers, f'{backend} worker'))
         start = time.monotonic()
         # a log file (stderr not a terminal) gets a line every LOG_INTERVAL seconds and
         # the final count, not ten carriage-return updates a second
@@ -161,7 +161,7 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
             bar = _LogLines(out, total=total or len(tasks), desc=desc, disable=not progress,
                             leave=False, mininterval=LOG_INTERVAL)
         results = list(bar)
-        _log.info('%s: %d tasks done in %.1f s', desc or func.__name__, len(tasks),
+        _log.info('%s: %s done in %.1f s', desc or func.__name__, plural(len(tasks), 'task'),
                   time.monotonic() - start)
         return results
 

@@ -43,7 +43,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import Distinct, length_arg, odd_arg, sigma_arg
+from topomap_ros._cli_util import Distinct, length_arg, odd_arg, plural, sigma_arg
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.pf_oracle import visited_subgraph
 from topomap_ros.experiments import _pf_common, _runner
@@ -254,17 +254,20 @@ def run(args: argparse.Namespace) -> int:
     plot(summary, rows, out / 'pf-tradeoff.png', env.name)
     where = f' ({env.name})' if source is not None else ''
     for s in summary:
-        line = (f"{s['kind']}{where} {s['candidate']}: {s['maps']} maps; scoring >= truth: "
+        line = (f"{s['kind']}{where} {s['candidate']}: {plural(s['maps'], 'map')}; "
+                f"scoring >= truth: "
                 f"Hausdorff {s['beats_hausdorff']:.2f}, paper objective {s['beats_paper']:.2f}, "
                 f"default objective {s['beats_default']:.2f} (in "
-                f"{s['traversals_any_beats_default']} of {args.traversals} traversals)")
+                f"{s['traversals_any_beats_default']} of "
+                f"{plural(args.traversals, 'traversal')})")
         print(line)  # noqa: T201 (experiment output)
     for kind in kinds:
         sel = [x for x, t in zip(res, tasks) if t[0] == kind]
         truths = [r for r in rows if r['kind'] == kind and r['candidate'] == 'truth']
         share = np.mean([x['gram_share'] for x in sel])
         line = (f'{kind}{where}: local search from the truth stays isomorphic in '
-                f"{sum(x['truth_local_optimum_iso'] for x in sel)}/{len(sel)} traversals; "
+                f"{sum(x['truth_local_optimum_iso'] for x in sel)}/"
+                f"{plural(len(sel), 'traversal')}; "
                 f"true map's Hausdorff {np.mean([r['hausdorff'] for r in truths]):.3f} "
                 f'(mean)' + (f'; a traversal shows {share:.0%} of the distinct '
                              f'{"look-alike-" if source is None else "node-"}label '
