@@ -1122,3 +1122,51 @@ def test_plural(count, text):
     from topomap_ros._cli_util import plural
     assert plural(count, 'vertex', 'vertices') == text
     assert plural(count, 'edge') == text.replace('vertices', 'edges').replace('vertex', 'edge')
+
+
+# ------------------------------------------------------------------ --out -
+
+def test_induce_out_dash_writes_the_map_to_stdout_and_the_summary_to_stderr(
+        files, capsys, monkeypatch):
+    # was: a file named '-' in the current folder
+    monkeypatch.chdir(files.dir)
+    argv = ['induce', '--history', files.history, '--n', 1, '--seed', 3]
+    code, out, err = run([*argv, '--out', '-'], capsys)
+    assert code == 0, err
+    assert not (files.dir / '-').exists()
+    assert err == 'standard output: 2 vertices, 1 edge (sls, n=1)\n'
+    code, summary, _ = run([*argv, '--out', files.dir / 'm.json'], capsys)
+    assert code == 0 and summary == f'{files.dir / "m.json"}: 2 vertices, 1 edge (sls, n=1)\n'
+    assert out == (files.dir / 'm.json').read_text(encoding='utf-8')    # the same file
+    assert json.loads(out)['schema'] == 'topomap_ros/map/1'
+
+
+def test_grams_and_environment_out_dash_write_to_stdout(files, capsys, monkeypatch):
+    monkeypatch.chdir(files.dir)
+    mapio.write_map_json(files.dir / 'c.json', CYCLE)
+    code, out, err = run(['grams', '--graph', files.dir / 'c.json', '--n', 1, '--out', '-'],
+                         capsys)
+    assert (code, out, err) == (0, 'A\nB\nC\nD\n', '')
+    code, out, err = run(['environment', '--kind', 'sonar_radius', '--out', '-'], capsys)
+    assert code == 0, err
+    assert err == ('standard output: Wean Hall, 11 places, 13 corridors, '
+                   '105 sonar_radius recordings\n')
+    (files.dir / 'env.json').write_text(out, encoding='utf-8')
+    from topomap_ros.core.recorded import read_environment
+    assert read_environment(files.dir / 'env.json').kind == 'sonar_radius'
+    assert not (files.dir / '-').exists()
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['draw', '{map}', '--out', '-'], 'argument --out: '),
+    (['experiment', 'fig7', '--out-dir', '-'], 'argument --out-dir: '),
+])
+def test_out_dash_where_stdout_cannot_take_the_output_is_one_line(files, capsys, monkeypatch,
+                                                                 argv, needle):
+    # was: a picture file or a folder named '-'
+    monkeypatch.chdir(files.dir)
+    mapio.write_map_json(files.dir / 'c.json', CYCLE)
+    argv = [str(files.dir / 'c.json') if a == '{map}' else a for a in argv]
+    code, out, err = run(argv, capsys)
+    assert_one_line_error(code, err, needle, "'-' would be standard output")
+    assert out == '' and not (files.dir / '-').exists()

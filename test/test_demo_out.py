@@ -640,3 +640,17 @@ def test_fingerprint_kind_refuses_what_has_no_such_kind():
     for kind, hist in [('sonar', 'chromaticity'), ('colour', 'hsv'), ('rgb_chroma_5x5x5', 'rgb')]:
         with pytest.raises(ValueError):
             demo.fingerprint_kind(kind, hist)
+
+
+@pytest.mark.parametrize('main', [demo.main, demo.client_main])
+def test_out_dash_is_refused_not_a_picture_named_dash(capsys, monkeypatch, tmp_path, main):
+    # was: a picture written to a file named '-'
+    monkeypatch.setattr(demo, 'run_pipeline', _boom)
+    monkeypatch.setattr(demo, 'run_client', _boom)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(['--out', '-'])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and len(err.splitlines()) == 1, err
+    assert "error: argument --out: '-' would be standard output" in err
+    assert list(tmp_path.iterdir()) == []

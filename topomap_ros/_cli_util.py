@@ -19,8 +19,8 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'MAX_PARTICLES',
-           'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
+           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'not_stdout',
+           'MAX_PARTICLES', 'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
 
 EXIT_INPUT = 2
 
@@ -91,6 +91,19 @@ whiten_arg = int_arg(lambda v: 0 <= v <= MAX_WHITEN_ROUNDS,
                      f'an integer in [0, {MAX_WHITEN_ROUNDS}]')
 #: numpy's SeedSequence takes non-negative integers only
 seed_arg = int_arg(lambda v: v >= 0, 'an integer >= 0')
+
+
+def not_stdout(what: str, instead: str) -> Callable[[str], str]:
+    """An argparse type for an ``--out`` that standard output cannot take (a folder, a bag,
+    a picture): ``-``, which means standard output to command-line tools, is refused
+    rather than made a file or folder named ``-``; ``what`` is the output, ``instead``
+    what to name (``./-`` still names a file ``-``)."""
+    def parse(text: str) -> str:
+        if text == '-':
+            raise argparse.ArgumentTypeError(f"'-' would be standard output, which cannot "
+                                             f"take {what}; name {instead}")
+        return text
+    return parse
 
 
 def count_upto(limit: int) -> Callable[[str], int]:

@@ -98,8 +98,8 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
-                                   non_negative_arg, one_line_parser, positive_arg, rcl_text,
-                                   seed_arg, split_ros_args)
+                                   non_negative_arg, not_stdout, one_line_parser, positive_arg,
+                                   rcl_text, seed_arg, split_ros_args)
 from topomap_ros._signals import deferred_signals, sigterm_interrupts
 from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
@@ -930,6 +930,9 @@ def _lookup_type(node, executor, relative: str, name: str, timeout: float,
 
 # --------------------------------------------------------------------------- CLI
 
+_bag_dir_arg = not_stdout('a bag', "a bag directory (./- for one named '-')")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = one_line_parser('topomap_ros.bag')(
         prog='python -m topomap_ros.bag',
@@ -937,7 +940,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='command', required=True)
     s = sub.add_parser('synth', help='write a bag of a random Wean Hall traversal, or one of '
                                      'an environment file (no ROS)')
-    s.add_argument('--out', required=True, help='bag directory to create')
+    s.add_argument('--out', required=True, type=_bag_dir_arg,
+                   help='bag directory to create')
     s.add_argument('--environment', default=None, metavar='FILE',
                    help='an environment file (topomap environment; README "File formats") '
                         'to walk instead of the embedded Wean Hall database')
@@ -961,7 +965,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument('--no-true-place', action='store_true',
                    help='do not write traversal/true_place')
     r = sub.add_parser('record', help='record live topics into a bag')
-    r.add_argument('--out', required=True, help='bag directory to create')
+    r.add_argument('--out', required=True, type=_bag_dir_arg,
+                   help='bag directory to create')
     r.add_argument('--topics', nargs='+', default=[FINGERPRINT_TOPIC, TRUE_PLACE_TOPIC],
                    help=f'topics to record (default {FINGERPRINT_TOPIC} {TRUE_PLACE_TOPIC}; '
                         f'relative ones in the namespace of a trailing --ros-args -r '

@@ -17,6 +17,10 @@ exact: proven that none exists, or the time limit hit before any was found;
 ``isomorphic``: the maps differ); 2 bad input, reported as one line
 ``topomap: error: ...`` on stderr without a traceback, or a standard output that
 cannot be written (a full disk). A closed pipe (``| head -1``) ends quietly with 0.
+
+``--out -`` is standard output for the commands that write one file (induce, grams,
+environment; their summary line then goes to stderr); ``draw`` and the experiments'
+``--out-dir`` refuse it (exit 2).
 """
 
 from __future__ import annotations
@@ -31,9 +35,10 @@ import math
 import os
 import re
 import sys
+import tempfile
 import time
 import warnings
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +46,9 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
-                                   non_negative_arg, one_line_parser, particles_arg, plural,
-                                   positive_arg, probe_writable, seed_arg, sigma_arg, warn,
+                                   non_negative_arg, not_stdout, one_line_parser,
+                                   particles_arg, plural, positive_arg, probe_writable,
+                                   seed_arg, sigma_arg, warn,
                                    weight_arg, whiten_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
@@ -125,11 +131,18 @@ def _check_n(n: int) -> int:
     return n
 
 
-def _check_out(path: str, inputs: dict[str, str | None] | None = None) -> Path:
+#: ``--out -``: standard output, as command-line tools take it.
+STDOUT = '-'
+
+
+def _check_out(path: str, inputs: dict[str, str | None] | None = None) -> Path | None:
     """Fail before any work if ``path`` cannot be written or is one of the ``inputs``.
 
-    ``inputs`` maps an option name to the file it names (None: not given).
+    ``inputs`` maps an option name to the file it names (None: not given). ``-`` is
+    standard output: None.
     """
+    if path == STDOUT:
+        return None
     if path.endswith(('/', os.sep)):      # Path() would drop the slash and write a file
         raise InputError(f'--out {path}: names a folder, expected a file name')
     p = Path(path)
@@ -154,6 +167,24 @@ def _check_out(path: str, inputs: dict[str, str | None] | None = None) -> Path:
         raise InputError(f'--out {path}: cannot write in {parent} '
                          f'({exc.strerror or exc})') from None
     return p
+
+
+def _write_stdout(write: Callable[[Path], Any]) -> None:
+    """What ``write(path)`` writes to a file, on standard output: the file writers' checks
+    hold, and a failed write prints nothing."""
+    with tempfile.TemporaryDirectory(prefix='topomap_') as tmp:
+        path = Path(tmp) / 'out.json'
+        write(path)
+        text = path.read_text(encoding='utf-8')
+    sys.stdout.write(text)
+
+
+def _summary(out: Path | None, text: str) -> None:
+    """``OUT: text`` on stdout; on stderr when the output itself went to stdout."""
+    if out is None:
+        print(f'standard output: {text}', file=sys.stderr)
+    else:
+        print(f'{out}: {text}')
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -491,8 +522,11 @@ def _cmd_induce(args: argparse.Namespace) -> int:
             extra['current_place'] = assignment[-1]
     _log.info('%s: %d vertices in %.2f s', method, G.number_of_nodes(),
               time.monotonic() - start)
-    _write_map(out, G, n, assignment, extra)
-    print(f'{out}: {_size(G)} ({method}, n={n})')
+    if out is None:
+        _write_stdout(lambda path: _write_map(path, G, n, assignment, extra))
+    else:
+        _write_map(out, G, n, assignment, extra)
+    _summary(out, f'{_size(G)} ({method}, n={n})')
     return EXIT_OK
 
 
@@ -763,13 +797,16 @@ def _cmd_environment(args: argparse.Namespace) -> int:
         raise InputError(f'--kind: {exc}{aliases}') from None
     out = _check_out(args.out)          # before the histograms of 45 panoramas
     env = wean_hall.environment(kind)
-    write_environment(env, out)
+    if out is None:
+        _write_stdout(lambda path: write_environment(env, path))
+    else:
+        write_environment(env, out)
     G = env.graph
     counts = [sum(len(rows) for rows in part.values()) for part in env.parts]
     recordings = ' and '.join(f'{count} {name}' for count, name in zip(counts, env.space.parts))
-    print(f'{out}: {env.name}, {plural(G.number_of_nodes(), "place")}, '
-          f'{plural(G.number_of_edges(), "corridor")}, {recordings} '
-          f'{"recording" if counts == [1] else "recordings"}')
+    _summary(out, f'{env.name}, {plural(G.number_of_nodes(), "place")}, '
+                  f'{plural(G.number_of_edges(), "corridor")}, {recordings} '
+                  f'{"recording" if counts == [1] else "recordings"}')
     return EXIT_OK
 
 
@@ -889,7 +926,8 @@ def build_parser() -> argparse.ArgumentParser:
                         'colour and fused kinds, else 0; see results/README.md)')
     p.add_argument('--seed', type=seed_arg,
                    help='random seed, >= 0 (default: fresh, stored in the map)')
-    p.add_argument('--out', required=True, metavar='MAP', help='output map (.json or .graphml)')
+    p.add_argument('--out', required=True, metavar='MAP',
+                   help='output map (.json or .graphml; - : map JSON on standard output)')
     p.set_defaults(func=_cmd_induce)
 
     p = sub.add_parser('isomorphic', help='exit 0 if two maps are label-isomorphic, else 1',
@@ -916,7 +954,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--count', action='store_true',
                    help='print only |Grams(G, n)| (counted without listing every walk)')
-    p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout')
+    p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout (- : stdout)')
     p.set_defaults(func=_cmd_grams)
 
     p = sub.add_parser('draw', help='write a picture of a map (PNG, SVG or PDF)',
@@ -931,6 +969,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    'only one of the two graphs has are dashed.')
     p.add_argument('map', metavar='MAP')
     p.add_argument('--out', required=True, metavar='PICTURE',
+                   type=not_stdout('a picture', 'a .png, .svg or .pdf file'),
                    help='output picture: .png, .svg or .pdf (by its suffix)')
     p.add_argument('--truth', metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML) drawn next to the map')
@@ -974,7 +1013,8 @@ def build_parser() -> argparse.ArgumentParser:
                         'sonar_radius+rgb_hist_5x5x5); or sonar, colour, both for '
                         'sonar_radius, rgb_hist_5x5x5 and the two fused')
     p.add_argument('--out', required=True, metavar='FILE',
-                   help='output environment file (map JSON; replaced if it exists)')
+                   help='output environment file (map JSON; replaced if it exists; - : '
+                        'standard output)')
     p.set_defaults(func=_cmd_environment)
 
     p = sub.add_parser('experiment', help='run a paper experiment (CSV + PNG)',

@@ -783,6 +783,17 @@ def test_cli_bad_numbers_are_one_line_exit_2_and_leave_nothing(tmp_path, capsys,
     assert _left_behind(tmp_path) == []
 
 
+@pytest.mark.parametrize('command', [['synth'], ['record', '--duration', '0.2']])
+def test_cli_out_dash_is_refused_not_a_bag_named_dash(tmp_path, capsys, monkeypatch, command):
+    # was: a bag directory named '-' (standard output cannot hold a bag)
+    monkeypatch.chdir(tmp_path)
+    rc, err = _cli([command[0], '--out', '-', *command[1:]], capsys)
+    assert rc == 2 and len(err) == 1, err
+    assert err[0].startswith("topomap_ros.bag: error: argument --out: '-' would be standard "
+                             "output"), err
+    assert _left_behind(tmp_path) == []
+
+
 def test_synth_api_refuses_bad_numbers_before_writing(tmp_path):
     out = tmp_path / 'b'
     for kwargs, word in [({'seed': -1}, 'seed'), ({'seed': 1.5}, 'seed'),

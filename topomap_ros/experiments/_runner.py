@@ -22,7 +22,7 @@ from typing import Any
 import joblib
 from tqdm import tqdm
 
-from topomap_ros._cli_util import int_arg, plural, seed_arg, writable_dir
+from topomap_ros._cli_util import int_arg, not_stdout, plural, seed_arg, writable_dir
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.mapio import replace_target, write_replacing
 
@@ -45,7 +45,10 @@ def _out_dir_arg(text: str) -> str:
     if not text:
         raise argparse.ArgumentTypeError("expected a folder name, got '' (. is the "
                                          "current folder)")
-    return text
+    return _not_stdout(text)
+
+
+_not_stdout = not_stdout('a folder', "a folder (./- for one named '-')")
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
