@@ -41,6 +41,19 @@ def client():
     rclpy.shutdown(context=ctx)
 
 
+def _signalled(proc: subprocess.Popen, sig: int) -> str:
+    """Send ``sig`` to a running ``proc`` and return its output; killed if it has not
+    ended 20 s later."""
+    try:
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        return proc.communicate(timeout=20)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
     node, ex = client
@@ -62,12 +75,8 @@ def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
         for v in values:
             pub.publish(conv.fingerprint_to_msg('sonar_radius', [v]))
         assert spin_until(ex, lambda: maps and len(maps[-1]['assignment']) == len(values), 20)
-        proc.send_signal(sig)
-        out, _ = proc.communicate(timeout=20)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+        out = _signalled(proc, sig)
     assert proc.returncode == 0, out
     assert 'Traceback' not in out, out
     assert 'map saved to' in out, out
@@ -87,12 +96,8 @@ def test_the_shutdown_log_in_a_namespace_comes_from_the_node_s_logger(tmp_path):
     try:
         ready = proc.stdout.readline()           # built: rclpy's signal handlers are in
         assert '[robot1.mapper]: mapper ready' in ready, ready
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+        out = _signalled(proc, signal.SIGINT)
     assert proc.returncode == 0, out
     assert ('[robot1.mapper.shutdown]: nothing to save on shutdown: no map yet (no '
             'fingerprint received)') in out, out
