@@ -144,13 +144,6 @@ KNOWN_TOPIC_TYPES = {
 #: The sensor topics: best effort (sensor data QoS) unless every publisher is reliable.
 SENSOR_TOPICS = ('sonar/scan', 'camera/panorama', 'camera/panorama/compressed')
 
-_KIND_ALIASES = {
-    'sonar': 'sonar_radius',
-    'colour': 'rgb_hist_5x5x5',
-    'color': 'rgb_hist_5x5x5',
-    'both': 'sonar_radius+rgb_hist_5x5x5',
-}
-
 _EPOCH_NS = 1_700_000_000 * 1_000_000_000  # fixed start time of synthesised bags
 #: true_place is written this many ns before its fingerprint
 _TRUE_PLACE_LEAD_NS = 1000
@@ -176,11 +169,11 @@ def resolve_kind(kind: str) -> str:
     InputError
         If the kind is not a valid fingerprint kind.
     """
-    from topomap_ros.core.fingerprints import FingerprintSpace
+    from topomap_ros.core.fingerprints import KIND_ALIASES, FingerprintSpace
 
     if not isinstance(kind, str):
         raise InputError(f'kind must be a string, got {kind!r}')
-    label = _KIND_ALIASES.get(kind, kind)
+    label = KIND_ALIASES.get(kind, kind)
     FingerprintSpace(label)  # raises InputError on unknown kinds
     return label
 

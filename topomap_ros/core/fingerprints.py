@@ -58,7 +58,8 @@ __all__ = [
     'SONAR_KIND', 'COLOUR_KIND', 'CHANNELS_KIND', 'FUSED_KIND', 'CHROMA_KIND',
     'FUSED_CHROMA_KIND', 'exposure_compensation', 'rgb_histogram_3d', 'channel_histogram',
     'chromaticity_histogram', 'histogram_kind', 'channels_kind', 'chroma_kind',
-    'is_3d_histogram_kind', 'FingerprintSpace', 'MAX_RADIUS', 'HIST_SUM_TOLERANCE',
+    'is_3d_histogram_kind', 'KIND_ALIASES', 'FingerprintSpace', 'MAX_RADIUS',
+    'HIST_SUM_TOLERANCE',
 ]
 
 #: The sonar free-disc radius (D = 1).
@@ -73,6 +74,9 @@ FUSED_KIND = SONAR_KIND + '+' + COLOUR_KIND
 CHROMA_KIND = 'rgb_chroma_5x5x5'
 #: Sonar radius, then chromaticity histogram (D = 126).
 FUSED_CHROMA_KIND = SONAR_KIND + '+' + CHROMA_KIND
+#: Short names the nodes and the command line accept for a kind.
+KIND_ALIASES = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'color': COLOUR_KIND,
+                'both': FUSED_KIND}
 
 # Typical within-place spreads (the ``scale`` of each kind), measured on the embedded
 # Wean Hall database (topomap_ros.core.wean_hall): for sonar the pooled within-place

@@ -186,7 +186,8 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from topomap_ros.core.errors import InputError, TooManyWalks
-from topomap_ros.core.fingerprints import FingerprintSpace
+# KIND_ALIASES: the short names accepted for the ``kind`` parameter (re-exported)
+from topomap_ros.core.fingerprints import KIND_ALIASES, FingerprintSpace
 from topomap_ros.core.layout import Layout
 from topomap_ros.core.mapio import (map_to_json, read_map_json, replace_target, replacing_all,
                                     write_graphml, write_map_json)
@@ -203,14 +204,6 @@ __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
 
 #: Value of the ``"schema"`` key of every published map.
 SCHEMA = 'topomap_ros/map/1'
-
-#: Short names accepted for the ``kind`` parameter.
-KIND_ALIASES = {
-    'sonar': 'sonar_radius',
-    'colour': 'rgb_hist_5x5x5',
-    'color': 'rgb_hist_5x5x5',
-    'both': 'sonar_radius+rgb_hist_5x5x5',
-}
 
 #: A fingerprint that arrives INTAKE_WINDOW s or more after the previous one, with none
 #: queued, is a lone one, mapped in the callback at once.
