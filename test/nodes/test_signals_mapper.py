@@ -18,6 +18,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float32MultiArray, String  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
 
 from topomap_ros.core.mapio import read_map_json  # noqa: E402
 from topomap_ros.demo import config_dir, console_script  # noqa: E402
@@ -87,15 +88,22 @@ def test_signal_exits_0_without_traceback_and_saves(client, tmp_path, sig):
     assert target.with_suffix('.graphml').is_file()
 
 
-def test_the_shutdown_log_in_a_namespace_comes_from_the_node_s_logger(tmp_path):
+def test_the_shutdown_log_in_a_namespace_comes_from_the_node_s_logger(client, tmp_path):
     # before: '[mapper.shutdown]', whatever the namespace
+    node, ex = client
     proc = subprocess.Popen(
         [console_script('mapper'), '--ros-args', '-r', '__ns:=/robot1', '-p',
          'save_on_shutdown:=true', '-p', f'map_path:={tmp_path / "map.json"}'],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
     try:
-        ready = proc.stdout.readline()           # built: rclpy's signal handlers are in
+        ready = proc.stdout.readline()           # built, not yet spinning
         assert '[robot1.mapper]: mapper ready' in ready, ready
+        # a signal before the spin ends start-up without the shutdown path: wait until
+        # the mapper answers a service, i.e. spins
+        cli = node.create_client(Trigger, '/robot1/mapper/save_map')
+        assert spin_until(ex, cli.service_is_ready, 20)
+        answer = cli.call_async(Trigger.Request())
+        assert spin_until(ex, answer.done, 20)
     finally:
         out = _signalled(proc, signal.SIGINT)
     assert proc.returncode == 0, out
