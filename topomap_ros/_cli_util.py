@@ -19,7 +19,8 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
 __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
-           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'not_stdout',
+           'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'map_size',
+           'floor_size', 'not_stdout',
            'MAX_PARTICLES', 'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
 
 EXIT_INPUT = 2
@@ -35,6 +36,16 @@ def plural(count: Any, noun: str, many: str | None = None) -> str:
     is 1 (or its text ``'1'``, as diagnostics carry values): ``1 edge``, ``2 edges``,
     ``1 vertex``, ``0 vertices``; a count that is no number (``'?'``) takes the plural."""
     return f'{count} {noun if str(count) == "1" else many or noun + "s"}'
+
+
+def map_size(vertices: Any, edges: Any) -> str:
+    """``3 vertices, 1 edge``: a map's size as the summaries say it."""
+    return f'{plural(vertices, "vertex", "vertices")}, {plural(edges, "edge")}'
+
+
+def floor_size(places: Any, corridors: Any) -> str:
+    """``11 places, 1 corridor``: a ground truth's size as the summaries say it."""
+    return f'{plural(places, "place")}, {plural(corridors, "corridor")}'
 
 
 def one_line_parser(tool: str) -> type[argparse.ArgumentParser]:

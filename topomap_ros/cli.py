@@ -46,10 +46,10 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
-                                   non_negative_arg, not_stdout, one_line_parser,
-                                   particles_arg, plural, positive_arg, probe_writable,
-                                   seed_arg, sigma_arg, warn,
-                                   weight_arg, whiten_arg)
+                                   floor_size, map_size, non_negative_arg, not_stdout,
+                                   one_line_parser, particles_arg, plural, positive_arg,
+                                   probe_writable, seed_arg, sigma_arg, warn, weight_arg,
+                                   whiten_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
@@ -531,9 +531,8 @@ def _cmd_induce(args: argparse.Namespace) -> int:
 
 
 def _size(G: Any) -> str:
-    """``3 vertices, 1 edge``: the size of map ``G`` as the summaries say it."""
-    return (f'{plural(G.number_of_nodes(), "vertex", "vertices")}, '
-            f'{plural(G.number_of_edges(), "edge")}')
+    """``3 vertices, 1 edge``: the size of map ``G``."""
+    return map_size(G.number_of_nodes(), G.number_of_edges())
 
 
 def _label_sort(G: Any) -> str | None:
@@ -746,9 +745,8 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
 
 def _evaluation_text(r: dict[str, Any]) -> str:
     m, t = r['map'], r['truth']
-    lines = [f'map {m["file"]}: {plural(m["vertices"], "vertex", "vertices")}, '
-             f'{plural(m["edges"], "edge")}',
-             f'ground truth {t["file"]}: {_places(t)}']
+    lines = [f'map {m["file"]}: {map_size(m["vertices"], m["edges"])}',
+             f'ground truth {t["file"]}: {floor_size(t["places"], t["corridors"])}']
     if r['visited'] is None:
         lines.append('no --true-places: the map is compared with the whole ground truth, '
                      'and there is no partition accuracy')
@@ -757,7 +755,7 @@ def _evaluation_text(r: dict[str, Any]) -> str:
         return '\n'.join(lines)
     v = r['visited']
     lines.append(f'visited part of the ground truth (the places and corridors of the true '
-                 f'walk): {_places(v)}')
+                 f'walk): {floor_size(v["places"], v["corridors"])}')
     lines.append(f'isomorphic to the visited part of the ground truth: '
                  f'{"yes" if r["isomorphic"] else "no"}')
     right = round(r['partition_accuracy'] * r['steps'])
@@ -768,11 +766,6 @@ def _evaluation_text(r: dict[str, Any]) -> str:
         lines.append(f'  vertex {_label_text(row["vertex"]):>3}: place {place:>3}   '
                      f'visits {row["visits"]:>3}')
     return '\n'.join(lines)
-
-
-def _places(r: dict[str, Any]) -> str:
-    """``11 places, 1 corridor``: a graph's ``places`` and ``corridors`` counts."""
-    return f'{plural(r["places"], "place")}, {plural(r["corridors"], "corridor")}'
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -804,8 +797,8 @@ def _cmd_environment(args: argparse.Namespace) -> int:
     G = env.graph
     counts = [sum(len(rows) for rows in part.values()) for part in env.parts]
     recordings = ' and '.join(f'{count} {name}' for count, name in zip(counts, env.space.parts))
-    _summary(out, f'{env.name}, {plural(G.number_of_nodes(), "place")}, '
-                  f'{plural(G.number_of_edges(), "corridor")}, {recordings} '
+    _summary(out, f'{env.name}, {floor_size(G.number_of_nodes(), G.number_of_edges())}, '
+                  f'{recordings} '
                   f'{"recording" if counts == [1] else "recordings"}')
     return EXIT_OK
 

@@ -62,9 +62,10 @@ from typing import Any
 
 import networkx as nx
 
-from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, length_arg, odd_arg,
-                                   not_stdout, one_line_parser, particles_arg, plural,
-                                   positive_arg, seed_arg, split_ros_args, writable_dir)
+from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, floor_size, length_arg,
+                                   map_size, odd_arg, not_stdout, one_line_parser,
+                                   particles_arg, plural, positive_arg, seed_arg,
+                                   split_ros_args, writable_dir)
 from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
 __all__ = ['PipelineResult', 'DemoClient', 'run_client', 'run_pipeline', 'config_dir',
@@ -990,15 +991,11 @@ def _num(x) -> str:
     return 'n/a' if x is None else f'{x:.3f}'
 
 
-def _size(vertices: int, edges: int) -> str:
-    return f'{plural(vertices, "vertex", "vertices")}, {plural(edges, "edge")}'
-
-
 def _describe(res: PipelineResult) -> str:
     G = res.graph
     data = res.map_data
     how = 're-induced' if res.online_map_data is not res.map_data else 'online'
-    lines = [f'{how} map: {_size(G.number_of_nodes(), G.number_of_edges())} '
+    lines = [f'{how} map: {map_size(G.number_of_nodes(), G.number_of_edges())} '
              f'(n = {data.get("n")}, kind {data.get("kind")}, '
              f'{plural(len(data["assignment"]), "fingerprint")}, '
              f'weight {_num(data.get("weight"))}, '
@@ -1016,14 +1013,13 @@ def _describe(res: PipelineResult) -> str:
         tuple(sorted(e)) for e in G.edges)))
     T = res.truth
     lines.append(f'ground truth (visited part of {res.truth_name}): '
-                 f'{plural(T.number_of_nodes(), "place")}, '
-                 f'{plural(T.number_of_edges(), "corridor")}')
+                 f'{floor_size(T.number_of_nodes(), T.number_of_edges())}')
     lines.append(f'isomorphic to the ground truth: {"yes" if res.isomorphic else "no"}')
     lines.append(f'partition accuracy: {res.accuracy:.3f}')
     if res.online_map_data is not None and res.online_map_data is not res.map_data:
         on = res.online_map_data
         lines.append(f'(online map before ~/reinduce: '
-                     f'{_size(len(on["nodes"]), len(on["edges"]))}, isomorphic '
+                     f'{map_size(len(on["nodes"]), len(on["edges"]))}, isomorphic '
                      f'{"yes" if res.online_isomorphic else "no"}, partition accuracy '
                      f'{res.online_accuracy:.3f})')
     if not res.truth_complete:
