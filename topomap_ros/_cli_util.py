@@ -20,7 +20,7 @@ __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
            'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'map_size',
-           'floor_size', 'not_stdout',
+           'floor_size', 'not_stdout', 'picture_arg',
            'MAX_PARTICLES', 'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
 
 EXIT_INPUT = 2
@@ -115,6 +115,10 @@ def not_stdout(what: str, instead: str) -> Callable[[str], str]:
                                              f"take {what}; name {instead}")
         return text
     return parse
+
+
+#: ``--out`` of a picture of a map (draw_map: PNG, SVG or PDF by the suffix).
+picture_arg = not_stdout('a picture', 'a .png, .svg or .pdf file')
 
 
 def count_upto(limit: int) -> Callable[[str], int]:

@@ -46,10 +46,10 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
-                                   floor_size, map_size, non_negative_arg, not_stdout,
-                                   one_line_parser, particles_arg, plural, positive_arg,
-                                   probe_writable, seed_arg, sigma_arg, warn, weight_arg,
-                                   whiten_arg)
+                                   floor_size, map_size, non_negative_arg,
+                                   one_line_parser, particles_arg, picture_arg, plural,
+                                   positive_arg, probe_writable, seed_arg, sigma_arg, warn,
+                                   weight_arg, whiten_arg)
 from topomap_ros.core import mapio
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
@@ -962,7 +962,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    'only one of the two graphs has are dashed.')
     p.add_argument('map', metavar='MAP')
     p.add_argument('--out', required=True, metavar='PICTURE',
-                   type=not_stdout('a picture', 'a .png, .svg or .pdf file'),
+                   type=picture_arg,
                    help='output picture: .png, .svg or .pdf (by its suffix)')
     p.add_argument('--truth', metavar='G.json',
                    help='ground-truth graph (map JSON or GraphML) drawn next to the map')

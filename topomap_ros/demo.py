@@ -63,8 +63,8 @@ from typing import Any
 import networkx as nx
 
 from topomap_ros._cli_util import (MAX_RATE, MIN_RATE, float_arg, floor_size, length_arg,
-                                   map_size, odd_arg, not_stdout, one_line_parser,
-                                   particles_arg, plural, positive_arg, seed_arg,
+                                   map_size, odd_arg, one_line_parser, particles_arg,
+                                   picture_arg, plural, positive_arg, seed_arg,
                                    split_ros_args, writable_dir)
 from topomap_ros._signals import raise_interrupt, sigterm_interrupts
 
@@ -1049,9 +1049,6 @@ def detector_counts(res: PipelineResult) -> str:
     return '; '.join(parts) + f'; problems: {", ".join(problems) if problems else "none"}'
 
 
-_picture_arg = not_stdout('a picture', 'a .png, .svg or .pdf file')
-
-
 def _parser() -> argparse.ArgumentParser:
     ap = one_line_parser(PROG)(
         prog='python -m topomap_ros.demo', description=__doc__.split('\n\n')[0],
@@ -1089,7 +1086,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--online', action='store_true',
                     help='show the online map as is (default: after the traversal, '
                          'call ~/reinduce, the paper\'s replay over the whole history)')
-    ap.add_argument('--out', default='out/demo_map.png', type=_picture_arg,
+    ap.add_argument('--out', default='out/demo_map.png', type=picture_arg,
                     help='picture of the map (.png, .svg or .pdf)')
     ap.add_argument('--logs', default=None, help='folder for the child processes\' logs')
     return ap
@@ -1273,7 +1270,7 @@ def _client_parser() -> argparse.ArgumentParser:
                          '(default 180)')
     ap.add_argument('--online', action='store_true',
                     help='show the online map as is (default: call ~/reinduce)')
-    ap.add_argument('--out', default='out/demo_map.png', type=_picture_arg,
+    ap.add_argument('--out', default='out/demo_map.png', type=picture_arg,
                     help='picture of the map (.png, .svg or .pdf)')
     return ap
 
