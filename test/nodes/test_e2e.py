@@ -24,23 +24,26 @@ from topomap_ros.demo import run_pipeline  # noqa: E402
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(150)]
 
 SEED = 1
+# The next seed, for the database inputs: seed 1 is the one of seeds 1-20 whose database
+# fingerprints map wrong (README, "The demo"), and its test below stays a strict xfail.
+NEXT_SEED = 2
 LENGTH = 300       # the demo's (DEMO_LENGTH)
 # Fused sonar + colour: the kind the particle filter maps best. Sonar alone cannot be
 # identified at n = 5 even without noise (Table 2's look-alike places).
 KIND = 'both'
 
-_runs: dict[str, object] = {}
+_runs: dict[tuple[str, int], object] = {}
 
 
-def _run(mode: str):
-    if mode not in _runs:
+def _run(mode: str, seed: int = SEED):
+    if (mode, seed) not in _runs:
         # start_delay 2.5 s: every reader is matched before the first visit even on a
         # loaded machine (ground truth arrives live, volatile). Fast rates for speed:
         # 400 scans/s (80 visits/s) or 200 fingerprints/s.
-        _runs[mode] = run_pipeline(seed=SEED, length=LENGTH, kind=KIND, mode=mode,
+        _runs[mode, seed] = run_pipeline(seed=seed, length=LENGTH, kind=KIND, mode=mode,
                                    rate=400.0 if mode == 'sensors' else 200.0,
                                    timeout=90, start_delay=2.5, reinduce=True)
-    res = _runs[mode]
+    res = _runs[mode, seed]
     if not res.ok:
         pytest.fail(f'pipeline: {res.problem}')   # not an AssertionError: no xfail hides it
     return res
@@ -81,8 +84,8 @@ def test_pipeline_maps_every_visit(mode):
 # the pipeline is a failure (its checks run before, in _check_pipeline)
 _MINORITY = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     'the replayed database fingerprints of seed 1 give a wrong map (pf-ablations fused: '
-    '109/200 right at 100 steps; bench/e2e_seeds.py --length 300, sensors mode: 39/40 '
-    'after ~/reinduce); strict, so an improvement that makes this pass must drop it'))
+    '109/200 right at 100 steps; bench/e2e_seeds.py --length 300 after ~/reinduce: '
+    'sensors mode 39/40, fingerprints mode 19/20 with seed 1 the miss); strict, so an improvement that makes this pass must drop it'))
 
 
 # Seed 1 (fixed before any of these results): 300 visits, the demo's walk, and the map
@@ -92,14 +95,24 @@ _MINORITY = pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
 @pytest.mark.parametrize('mode', ['sensors', pytest.param('fingerprints', marks=_MINORITY),
                                   pytest.param('bag', marks=_MINORITY)])
 def test_map_isomorphic_to_ground_truth(mode):
-    res = _run(mode)
+    _assert_isomorphic(mode, _run(mode))
+
+
+# The database inputs end to end on the next seed: the traversal's published database
+# fingerprints, and a bag of them replayed, give the true map (19 of seeds 1-20 do in
+# fingerprints mode, bench/e2e_seeds.py --mode fingerprints; seed 1 is the miss).
+@pytest.mark.parametrize('mode', ['fingerprints', 'bag'])
+def test_database_inputs_of_the_next_seed_map_isomorphic_to_ground_truth(mode):
+    _assert_isomorphic(mode, _run(mode, NEXT_SEED))
+
+
+def _assert_isomorphic(mode: str, res) -> None:
     G = _check_pipeline(res)
     T = res.truth
     assert structure_isomorphic(G, T), (
         f'{mode}: map {G.number_of_nodes()} vertices / {G.number_of_edges()} edges, '
         f'truth {T.number_of_nodes()} / {T.number_of_edges()}, '
         f'partition accuracy {res.accuracy:.2f}')
-
 
 
 @pytest.mark.timeout(120)
