@@ -272,6 +272,27 @@ def test_parameter_checks():
         tr.destroy_node()
 
 
+@pytest.mark.parametrize('frame', ['/base_link', '', ' '])
+def test_a_frame_id_tf2_refuses_is_refused_at_start_and_at_runtime(frame):
+    # tf2 refuses a leading '/' and an empty frame: nothing could place the scans
+    why = f"frame_id must be a tf2 frame name (not empty, no leading /), got {frame!r}"
+    with private_context() as ctx:
+        with pytest.raises(InputError) as err:
+            Traversal(context=ctx, parameter_overrides=[Parameter('frame_id', value=frame)])
+        assert str(err.value) == why
+    with node_in_private_context(Traversal) as tr:
+        res = tr.set_parameters([Parameter('frame_id', value=frame)])[0]
+        assert not res.successful and res.reason == why    # not 'restart the node'
+        assert tr.get_parameter('frame_id').value == 'base_link'
+
+
+def test_a_frame_id_with_a_leading_slash_exits_2_with_one_line():
+    proc = _run(['-p', 'frame_id:=/base_link'], timeout=30)   # else: it waits, walks
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == ("traversal: bad parameter: frame_id must be a tf2 frame name (not "
+                           "empty, no leading /), got '/base_link'\n")
+
+
 @pytest.mark.parametrize('name,value', [
     ('mode', 'fingerprints'), ('seed', 7), ('length', 50), ('start', 3),
     ('scans_between_places', 1), ('scans_at_place', 4), ('kind', 'both'),

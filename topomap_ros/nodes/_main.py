@@ -35,7 +35,7 @@ __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descripto
            'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
            'run_node', 'start_node', 'shutdown_rclpy', 'declared_parameters', 'usage_text',
-           'help_requested', 'bad_parameter_text']
+           'help_requested', 'bad_parameter_text', 'frame_id_problem']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -57,6 +57,17 @@ def descriptor(text: str, *, lo=None, hi=None, integer: bool = False,
             d.floating_point_range = [FloatingPointRange(from_value=float(lo),
                                                          to_value=float(hi), step=0.0)]
     return d
+
+
+def frame_id_problem(name: str, value: str) -> str | None:
+    """Why ``value`` cannot be the tf2 frame of parameter ``name``, or None.
+
+    tf2 refuses an empty frame id and one with a leading ``/`` (ROS 2 frame ids are
+    relative), so a robot's tools could not look up the frame of the messages.
+    """
+    if not value.strip() or value.startswith('/'):
+        return f'{name} must be a tf2 frame name (not empty, no leading /), got {value!r}'
+    return None
 
 
 def parameter_change(current: dict, params: Sequence, check: Callable[[dict], str | None]

@@ -112,7 +112,9 @@ other parameter is read at start-up — the walk and its sampling (``mode``, ``s
 ``image_transport``, ``frame_id``), the bag (``bag_path``, ``playback_rate``), the
 publishers (``sensor_qos``) and ``wait_for_subscribers``; a runtime change to another
 value is rejected with the reason ``<name> is read at start-up; restart the node to
-change it``. Invalid values are rejected with a reason too.
+change it``. Invalid values are rejected with a reason too, before that one (it would
+refuse them again after a restart): ``frame_id`` must be a tf2 frame name, not empty and
+without a leading ``/``, at start-up as at run time.
 
 Run::
 
@@ -156,8 +158,8 @@ from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
-                                     run_node, startup_change, usage_text,
+from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, frame_id_problem,
+                                     parameter_change, run_node, startup_change, usage_text,
                                      warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
@@ -416,6 +418,9 @@ class Traversal(Node):
         if prm['image_transport'] not in IMAGE_TRANSPORTS:
             return (f'image_transport must be raw or compressed, got '
                     f'{prm["image_transport"]!r}')
+        frame = frame_id_problem('frame_id', prm['frame_id'])
+        if frame:
+            return frame
         if prm['mode'] == 'bag' and not prm['bag_path']:
             return 'mode bag needs bag_path'
         if prm['mode'] == 'fingerprints' and prm['kind']:
@@ -466,15 +471,19 @@ class Traversal(Node):
                 + self._incompatible.get(topic, 0)]
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # an invalid value first: its reason says what to fix ('frame_id /x' would be
+        # refused again after a restart)
+        result, new = parameter_change(self._params, params, self._check)
+        if not result.successful:
+            return result
         # another spelling of the kind (sonar_radius for sonar) is no change
         reason = startup_change(self._params, params, _LIVE_PARAMS.__contains__,
                                 canonical={'kind': self._canonical_kind})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         old_rate = self._params['rate']
-        result, self._params = parameter_change(self._params, params, self._check)
-        if result.successful and self._params['rate'] != old_rate \
-                and self._params['mode'] != 'bag':
+        self._params = new
+        if self._params['rate'] != old_rate and self._params['mode'] != 'bag':
             # reset: the next tick is one new period away, not one old (maybe long) period
             self._timer.timer_period_ns = int(round(1e9 / float(self._params['rate'])))
             self._timer.reset()
