@@ -97,6 +97,35 @@ def test_the_shipped_config_files_give_no_warning(capfd, node):
                                    '-p', 'use_sim_time:=false']) == []
 
 
+@pytest.mark.parametrize('ros_args, warning', [
+    # a bag_path without mode:=bag walked Wean Hall without a hint
+    (['-p', 'bag_path:=walk_bag'],
+     "parameter 'bag_path' (bag mode) is not read in sensors mode; ignored"),
+    (['-p', 'mode:=fingerprints', '-p', 'beams:=90', '-p', 'frame_id:=sonar',
+      '-p', 'playback_rate:=2.0'],
+     "parameters 'playback_rate' (bag mode), 'beams' (sensors mode) and 'frame_id' "
+     "(sensors mode) are not read in fingerprints mode; ignored"),
+    # the shipped file lists every parameter: only its non-default ones count
+    (['--params-file', str(CONFIG / 'traversal.yaml'), '-p', 'mode:=fingerprints'],
+     "parameter 'sensor_qos' (sensors and bag modes) is not read in fingerprints mode; "
+     "ignored"),
+])
+def test_a_parameter_the_traversal_mode_does_not_read_is_one_warning(capfd, ros_args,
+                                                                     warning):
+    warnings = _warnings(capfd, 'traversal', ros_args)
+    assert len(warnings) == 1, warnings
+    assert warnings[0].endswith(f'[traversal]: {warning}')
+
+
+def test_parameters_the_mode_reads_or_left_at_their_defaults_give_no_warning(capfd):
+    # the defaults of other modes' parameters, given explicitly, change nothing
+    assert _warnings(capfd, 'traversal', [
+        '-p', 'mode:=fingerprints', '-p', 'kind:=sonar', '-p', 'seed:=4',
+        '-p', 'beams:=72', '-p', "bag_path:=''", '-p', 'wait_for_topics:=x']) == []
+    assert _warnings(capfd, 'traversal', ['-p', "kind:=''", '-p', 'beams:=90',
+                                          '-p', 'sensor_qos:=reliable']) == []
+
+
 # --------------------------------------------------------------------------- --help
 
 def _help(node: str, *args: str) -> subprocess.CompletedProcess:

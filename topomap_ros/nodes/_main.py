@@ -35,7 +35,7 @@ __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descripto
            'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
            'run_node', 'start_node', 'shutdown_rclpy', 'declared_parameters', 'usage_text',
-           'help_requested', 'bad_parameter_text', 'frame_id_problem']
+           'help_requested', 'bad_parameter_text', 'frame_id_problem', 'user_set_parameters']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -160,6 +160,20 @@ def warn_undeclared_overrides(node: Node) -> None:
     text = undeclared_overrides(node)
     if text:
         node.get_logger().warning(text)
+
+
+def user_set_parameters(node: Node, declare: Callable[[Any], None]) -> list[str]:
+    """The parameters the user has set to other values than their defaults, in order.
+
+    Set means given as an override (``-p``, a ``--params-file``, a launch file's
+    ``parameters``, the ``parameter_overrides`` argument: :func:`undeclared_overrides`);
+    one set to its default changes nothing, as a params file that lists every parameter
+    (config/traversal.yaml) does. ``declare`` is the node's declaring code
+    (:func:`declared_parameters`), which gives the defaults.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})   # rclpy's own, no public API
+    return [name for name, default, _ in declared_parameters(declare)
+            if name in overrides and node.get_parameter(name).value != default]
 
 
 class _Declarations:

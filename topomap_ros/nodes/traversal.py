@@ -116,6 +116,11 @@ change it``. Invalid values are rejected with a reason too, before that one (it 
 refuse them again after a restart): ``frame_id`` must be a tf2 frame name, not empty and
 without a leading ``/``, at start-up as at run time.
 
+A parameter the mode does not read (``bag_path`` or ``kind`` in sensors mode, the sonar's
+and the camera's in fingerprints or bag mode), set to another value than its default, is
+one warning at start-up naming it and the modes that read it: a ``bag_path`` without
+``mode:=bag`` would otherwise walk Wean Hall without a hint.
+
 Run::
 
     traversal --ros-args -p seed:=3 -p length:=100 -p rate:=50.0
@@ -159,8 +164,8 @@ from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, frame_id_problem,
-                                     parameter_change, run_node, startup_change, usage_text,
-                                     warn_undeclared_overrides)
+                                     parameter_change, run_node, user_set_parameters,
+                                     startup_change, usage_text, warn_undeclared_overrides)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers']
@@ -201,6 +206,34 @@ MATCH_WAIT = 5.0
 _LIVE_PARAMS = frozenset({'rate', 'start_delay', 'exit_when_done', 'drain_time',
                           'ack_timeout'})
 
+# The modes that read a parameter; every mode reads the others (waiting, exiting, pacing).
+_MODES_OF = {
+    **dict.fromkeys(('seed', 'length', 'start', 'rate', 'environment'),
+                    ('sensors', 'fingerprints')),
+    **dict.fromkeys(('scans_between_places', 'scans_at_place', 'beams', 'range_noise',
+                     'corridor_half_width', 'range_max', 'image_encoding',
+                     'image_transport', 'frame_id'), ('sensors',)),
+    'kind': ('fingerprints',),
+    **dict.fromkeys(('bag_path', 'playback_rate'), ('bag',)),
+    'sensor_qos': ('sensors', 'bag'),      # fingerprints mode publishes no sensor topic
+}
+
+
+def ignored_parameters(mode: str, names: list[str]) -> str | None:
+    """The warning naming the parameters of ``names`` that ``mode`` does not read, or None.
+
+    A ``bag_path`` without ``mode:=bag`` would otherwise walk Wean Hall without a hint.
+    """
+    ignored = [n for n in names if mode not in _MODES_OF.get(n, MODES)]
+    if not ignored:
+        return None
+    named = [f"'{n}' ({' and '.join(_MODES_OF[n])} mode{'s' * (len(_MODES_OF[n]) > 1)})"
+             for n in ignored]
+    if len(named) == 1:
+        return f'parameter {named[0]} is not read in {mode} mode; ignored'
+    listed = ', '.join(named[:-1]) + ' and ' + named[-1]
+    return f'parameters {listed} are not read in {mode} mode; ignored'
+
 
 class Traversal(Node):
     """Simulated traversal (Wean Hall or an environment file) publishing sensor data or
@@ -220,6 +253,10 @@ class Traversal(Node):
         problem = self._check(self._params)
         if problem:
             raise InputError(problem)
+        ignored = ignored_parameters(self._params['mode'], user_set_parameters(
+            self, Traversal._declare_parameters))
+        if ignored:
+            self.get_logger().warning(ignored)
         self._default_kind = DEFAULT_KIND    # what kind '' means (the file's, with one)
         self._env = None if self._params['mode'] == 'bag' else self._environment(self._params)
         for topic in self._params['wait_for_topics'].split():
