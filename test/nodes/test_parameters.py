@@ -18,6 +18,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from topomap_ros.demo import console_script  # noqa: E402
+from topomap_ros.nodes._main import declared_parameters  # noqa: E402
 from topomap_ros.nodes.mapper import Mapper  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
@@ -168,6 +169,25 @@ def test_the_help_gives_type_range_and_description():
     assert ('  reinduce_idle (double, default 2.0, 0.0..86400.0)\n'
             '      s without a fingerprint after which the history is re-induced as by '
             '~/reinduce, 0\n      = never\n') in out
+
+
+@pytest.mark.parametrize('node, named, listed', [
+    ('traversal', ['mode', 'sensor_qos', 'image_transport'], ['image_encoding']),
+    ('place_detector', ['kind', 'colour_histogram', 'sensor_qos', 'image_transport'], [])])
+def test_the_help_lists_the_choices_of_a_parameter_once(node, named, listed):
+    # before: the description's own list, then '; one of: ...' with the same names
+    out = _help(node, '--help').stdout
+    blocks = dict(re.findall(r'^  (\w+) \(.*\n((?:      .*\n?)+)', out, re.M))
+    choices = {name: desc.additional_constraints[len('one of: '):].split(', ')
+               for name, _, desc in declared_parameters(NODES[node]._declare_parameters)
+               if desc.additional_constraints}
+    assert sorted(choices) == sorted(named + listed)
+    for name in named + listed:
+        text = ' '.join(blocks[name].split())
+        for choice in choices[name]:
+            assert re.search(rf'(?<![\w+]){re.escape(choice)}(?![\w+])', text), (name, choice)
+        # a description that names every choice gets no list; one that does not, the list
+        assert ('one of:' in text) == (name in listed), text
 
 
 @pytest.mark.parametrize('node', sorted(NODES))

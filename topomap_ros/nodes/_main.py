@@ -235,10 +235,20 @@ def usage_text(name: str, summary: str, declare: Callable[[Any], None]) -> str:
             facts.append(f'{rng.from_value!r}..{rng.to_value!r}')
         lines.append(f'  {pname} ({", ".join(facts)})')
         text = desc.description
-        if desc.additional_constraints:
+        if desc.additional_constraints and not _names_choices(text,
+                                                              desc.additional_constraints):
             text += f'; {desc.additional_constraints}'
         lines += wrap.wrap(text)
     return '\n'.join(lines)
+
+
+def _names_choices(text: str, constraints: str) -> bool:
+    """Whether ``text`` names every choice of ``constraints`` (``one of: a, b``, as
+    :func:`descriptor` writes them) as a word of its own: then the help lists them once."""
+    if not constraints.startswith('one of: '):
+        return False
+    return all(re.search(rf'(?<![\w+]){re.escape(c)}(?![\w+])', text)
+               for c in constraints[len('one of: '):].split(', '))
 
 
 def help_requested(argv: Sequence[str]) -> bool:

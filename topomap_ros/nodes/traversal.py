@@ -330,7 +330,9 @@ class Traversal(Node):
     def _declare_parameters(self) -> None:
         """Declare the parameters (also read by --help, on a stand-in for the node)."""
         p = self.declare_parameter
-        p('mode', 'sensors', _desc('sensors | fingerprints | bag', choices=MODES))
+        p('mode', 'sensors', _desc('sensors (a walk: sonar/scan, camera/panorama) | '
+                                   'fingerprints (a walk: place_fingerprint) | bag (a '
+                                   'replay of bag_path)', choices=MODES))
         p('seed', 1, _desc('random seed of walk and sampling; -1 = fresh entropy',
                            lo=-1, hi=2**31 - 1, integer=True))
         p('length', 100, _desc('number of place visits', lo=1, hi=MAX_LENGTH, integer=True))
