@@ -2,6 +2,7 @@
 
 import array
 import math
+import os
 
 import numpy as np
 import pytest
@@ -310,6 +311,22 @@ def _with_app_segments(jpeg: bytes) -> bytes:
     extra = (_segment(0xE1, exif) + b'\xff\xff\xff' + _segment(0xE2, icc)   # fill bytes
              + b'\xff\x01' + _segment(0xFE, b'made \xff\xc2 here'))          # TEM, COM
     return jpeg[:2] + extra + jpeg[2:]
+
+
+def test_decoding_a_corrupt_compressed_image_writes_nothing_to_stderr(capfd):
+    # before: a line from libpng / libjpeg per image, a flaky camera's console full
+    img = np.random.default_rng(4).integers(0, 256, (16, 32, 3), dtype=np.uint8)
+    png = bytes(conv.compressed_image_to_msg(img, codec='png').data)
+    bad_png = png[:60] + bytes(20) + png[80:]              # IDAT CRC error: not decoded
+    jpeg = conv.compressed_image_to_msg(img, codec='jpeg')
+    extra = bytes(jpeg.data[:-2]) + b'\x00' * 50 + b'\xff\xd9'  # decoded, with a warning
+    capfd.readouterr()
+    with pytest.raises(InputError, match='cannot be decoded'):
+        conv.compressed_image_from_msg(CompressedImage(format='png', data=bad_png))
+    out = conv.compressed_image_from_msg(CompressedImage(format=jpeg.format, data=extra))
+    assert out.shape == img.shape
+    os.write(2, b'stderr is back\n')
+    assert capfd.readouterr().err == 'stderr is back\n'
 
 
 @pytest.mark.parametrize('shape', [(1, 1, 3), (64, 512, 3), (37, 91, 3), (480, 640, 3),

@@ -49,7 +49,9 @@ compatible settings (a reliable subscriber never matches a best-effort publisher
 from __future__ import annotations
 
 import array
+import contextlib
 import math
+import os
 import zlib
 from typing import Sequence
 
@@ -487,6 +489,38 @@ def compressed_image_size(msg: CompressedImage) -> tuple[int, int, int] | None:
     return _png_size(data) or _jpeg_size(data)
 
 
+@contextlib.contextmanager
+def _stderr_silenced():
+    """File descriptor 2 on /dev/null for the block (as it is, if it cannot be moved).
+
+    libpng, libjpeg and OpenCV's own logger write a line to stderr for every corrupt
+    image they are given (``libpng error: IDAT: CRC error``; ``Corrupt JPEG data: ...``
+    also for a frame that still decodes): a flaky camera's stream would fill the console,
+    where the detector warns once per cause. Python's own writes are buffered apart; a
+    line another thread writes meanwhile is lost, the detector's executor has one.
+    """
+    try:
+        saved = os.dup(2)
+    except OSError:                 # no stderr to silence
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+        finally:
+            os.close(null)
+    except OSError:                 # no /dev/null: decoded as it is
+        os.close(saved)
+        yield
+        return
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
     """Decode a sensor_msgs/CompressedImage (8-bit colour JPEG or PNG) into RGB ``uint8``.
 
@@ -519,7 +553,8 @@ def compressed_image_from_msg(msg: CompressedImage) -> np.ndarray:
     if raw.size == 0:
         raise InputError(f'empty compressed image (format {msg.format!r}, no data)')
     try:
-        img = cv2.imdecode(raw, cv2.IMREAD_UNCHANGED)
+        with _stderr_silenced():
+            img = cv2.imdecode(raw, cv2.IMREAD_UNCHANGED)
     except cv2.error as err:    # e.g. a header claiming more than CV_IO_MAX_IMAGE_PIXELS
         reason = getattr(err, 'err', '') or str(err).strip() or 'cv2.error'
         raise InputError(f'compressed image of {raw.size} bytes (format {msg.format!r}) '
