@@ -633,6 +633,17 @@ def test_another_spelling_of_the_running_kind_is_no_change():
         assert not res.successful and 'read at start-up' in res.reason
 
 
+def test_an_invalid_startup_value_at_runtime_is_rejected_with_what_is_wrong():
+    # before: 'restart the node to change it', and the restart refused the value
+    with node_in_private_context(PlaceDetector) as det:
+        for name, value, why in (('kind', 'colr', 'kind must be sonar, colour or both'),
+                                 ('colour_histogram', 'hsv', 'colour_histogram must be rgb'),
+                                 ('sensor_qos', 'fast', 'sensor_qos must be sensor_data')):
+            res = det.set_parameters([Parameter(name, value=value)])[0]
+            assert not res.successful and res.reason.startswith(why), res.reason
+            assert det.get_parameter(name).value == det._params[name] != value
+
+
 def test_a_kind_label_is_the_label_published_or_refused():
     """A ``kind`` given as a label is the label the node publishes: one that ``bins`` or
     ``colour_histogram`` contradict is refused with the reason (it published another

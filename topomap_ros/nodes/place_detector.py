@@ -112,7 +112,8 @@ Read at start-up: ``kind``, ``bins``,
 ``sensor_qos`` and ``image_transport`` (shape the subscriptions), ``enter_after`` /
 ``exit_after``, ``image_buffer``, ``image_buffer_mb`` and ``hold_unmatched``; a runtime
 change to another value is rejected with the reason ``<name> is read at start-up;
-restart the node to change it``. Invalid values are rejected with a reason too.
+restart the node to change it``. Invalid values are rejected with what is wrong with them
+instead (a restart would refuse them too).
 
 Run::
 
@@ -332,13 +333,17 @@ class PlaceDetector(Node):
         return None
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        # an invalid value first: its reason says what to fix (a restart would refuse it)
+        result, new = parameter_change(self._params, params, self._check)
+        if not result.successful:
+            return result
         # another spelling of the running kind (sonar_radius for sonar) is no change
         reason = startup_change(self._params, params, lambda name: name not in _STARTUP_PARAMS,
                                 canonical={'kind': _kind_param})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         # the callbacks read self._params on every message: accepted values are live
-        result, self._params = parameter_change(self._params, params, self._check)
+        self._params = new
         return result
 
     def _subscribe(self, msg_type, topic: str, callback, qos):
