@@ -2,6 +2,7 @@
 params files, exit_when_done and signals (real DDS, localhost, per-run domain)."""
 
 import contextlib
+import re
 import signal
 import subprocess
 import sys
@@ -270,6 +271,24 @@ def test_parameter_checks():
         assert tr._params['ack_timeout'] == 60.0
         assert not tr.set_parameters([Parameter('ack_timeout', value=0.0)])[0].successful
         tr.destroy_node()
+
+
+def test_a_corridor_too_wide_for_the_ring_is_refused_with_the_limit_in_sensors_mode_only():
+    with private_context() as ctx:
+        wide = [Parameter('corridor_half_width', value=2.5), Parameter('range_max', value=3.0)]
+        with pytest.raises(InputError, match=re.escape(
+                'corridor_half_width must be below 0.72 x range_max = 2.16 m (the walls of '
+                'a corridor scan are up to 1.25 x it away, the ring shows 0.9 x range_max), '
+                'got 2.5; lower it or raise range_max')):
+            Traversal(context=ctx, parameter_overrides=wide)
+        # before: refused in every mode, though only sensors mode simulates a corridor
+        Traversal(context=ctx, parameter_overrides=[
+            Parameter('mode', value='fingerprints'), *wide]).destroy_node()
+        # the kind's error names the parameter, and the aliases it also takes
+        with pytest.raises(InputError, match=r"^kind: unknown fingerprint kind 'sift'.*"
+                                             r"\(or sonar, colour, both\)$"):
+            Traversal(context=ctx, parameter_overrides=[
+                Parameter('mode', value='fingerprints'), Parameter('kind', value='sift')])
 
 
 @pytest.mark.parametrize('frame', ['/base_link', '', ' '])

@@ -178,6 +178,9 @@ DEFAULT_KIND = 'sonar_radius'
 # them (gvg.meet_point_scan): radii in (_MIN_RADIUS, _RADIUS_OF_RANGE * range_max)
 _MIN_RADIUS = 0.05
 _RADIUS_OF_RANGE = 0.9
+# A corridor scan's half width is corridor_half_width times up to this (_sensor_plan)
+_WIDEST = 1.25
+_CORRIDOR_OF_RANGE = _RADIUS_OF_RANGE / _WIDEST
 
 # Replayed topics: relative name -> (message class, QoS factory key).
 _BAG_TOPICS = {
@@ -466,9 +469,14 @@ class Traversal(Node):
             try:
                 _resolve_kind(prm['kind'])
             except InputError as err:
-                return str(err)
-        if prm['corridor_half_width'] * 1.25 >= prm['range_max'] * 0.9:
-            return 'corridor_half_width must be well below range_max'
+                return f'kind: {err} (or sonar, colour, both)'
+        top = _CORRIDOR_OF_RANGE * prm['range_max']
+        if prm['mode'] == 'sensors' and prm['corridor_half_width'] >= top:
+            # the widest corridor scan's walls must be inside the ring's range
+            return (f'corridor_half_width must be below {_CORRIDOR_OF_RANGE:g} x range_max '
+                    f'= {top:g} m (the walls of a corridor scan are up to {_WIDEST:g} x it '
+                    f'away, the ring shows {_RADIUS_OF_RANGE:g} x range_max), got '
+                    f'{prm["corridor_half_width"]:g}; lower it or raise range_max')
         for topic in prm['wait_for_topics'].split():
             try:
                 validate_topic_name(topic)
@@ -550,7 +558,7 @@ class Traversal(Node):
         hw = float(prm['corridor_half_width'])
         for place in walk:
             for _ in range(int(prm['scans_between_places'])):
-                s = gvg.corridor_scan(hw * rng.uniform(0.8, 1.25), seed=rng, **common)
+                s = gvg.corridor_scan(hw * rng.uniform(0.8, _WIDEST), seed=rng, **common)
                 self._publish_scan(s, self.get_clock().now().to_msg(), frame)
                 yield
             radius = float(rng.choice(sonar[place]))
