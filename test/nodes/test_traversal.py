@@ -273,6 +273,20 @@ def test_parameter_checks():
         tr.destroy_node()
 
 
+def test_a_rate_change_in_bag_mode_is_rejected_with_the_reason(tmp_path):
+    from topomap_ros.bag import synth_bag
+    synth_bag(tmp_path / 'walk', length=2)
+    with node_in_private_context(Traversal, mode='bag', bag_path=str(tmp_path / 'walk')) as tr:
+        # before: accepted, and the replay went on at its playback_rate
+        res = tr.set_parameters([Parameter('rate', value=5.0)])[0]
+        assert not res.successful and res.reason == (
+            'rate is not read in bag mode; playback_rate (read at start-up) paces a replay')
+        assert tr.get_parameter('rate').value == 20.0
+        # its current value (ros2 param load of the start-up file) and live ones are fine
+        assert tr.set_parameters([Parameter('rate', value=20.0)])[0].successful
+        assert tr.set_parameters([Parameter('start_delay', value=1.0)])[0].successful
+
+
 def test_a_corridor_too_wide_for_the_ring_is_refused_with_the_limit_in_sensors_mode_only():
     with private_context() as ctx:
         wide = [Parameter('corridor_half_width', value=2.5), Parameter('range_max', value=3.0)]

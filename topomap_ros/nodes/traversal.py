@@ -103,7 +103,8 @@ counted on ``/diagnostics`` (``problem/incompatible_qos``).
 
 Parameters
 ----------
-Live: ``rate`` (the timer period changes at once; not used in bag mode), ``start_delay``
+Live: ``rate`` (the timer period changes at once; in bag mode, which does not read it, a
+change is rejected with that reason), ``start_delay``
 (while still waiting), ``exit_when_done``, ``drain_time`` and ``ack_timeout``. Every
 other parameter is read at start-up — the walk and its sampling (``mode``, ``seed``,
 ``length``, ``start``, ``scans_between_places``, ``scans_at_place``, ``kind``,
@@ -528,9 +529,14 @@ class Traversal(Node):
                                 canonical={'kind': self._canonical_kind})
         if reason:
             return SetParametersResult(successful=False, reason=reason)
+        if self._params['mode'] == 'bag' and new['rate'] != self._params['rate']:
+            # accepted, it would change nothing: the silent no-op of a start-up bag_path
+            return SetParametersResult(successful=False, reason=(
+                'rate is not read in bag mode; playback_rate (read at start-up) paces a '
+                'replay'))
         old_rate = self._params['rate']
         self._params = new
-        if self._params['rate'] != old_rate and self._params['mode'] != 'bag':
+        if self._params['rate'] != old_rate:
             # reset: the next tick is one new period away, not one old (maybe long) period
             self._timer.timer_period_ns = int(round(1e9 / float(self._params['rate'])))
             self._timer.reset()
