@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import re
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -125,6 +126,44 @@ def test_parameters_the_mode_reads_or_left_at_their_defaults_give_no_warning(cap
         '-p', 'beams:=72', '-p', "bag_path:=''", '-p', 'wait_for_topics:=x']) == []
     assert _warnings(capfd, 'traversal', ['-p', "kind:=''", '-p', 'beams:=90',
                                           '-p', 'sensor_qos:=reliable']) == []
+
+
+@pytest.mark.parametrize('node, waits', [
+    ('traversal', 'the walk (or replay) and /diagnostics wait'),
+    ('place_detector', '/diagnostics, image_timeout and the sending of held fingerprints '
+                       'wait')])
+def test_use_sim_time_without_a_clock_is_one_warning(capfd, monkeypatch, node, waits):
+    # before: the traversal sat silent (its timer runs on ROS time, 0 without /clock)
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from topomap_ros.nodes import _main  # noqa: PLC0415
+    monkeypatch.setattr(_main, 'SIM_TIME_WAIT', 0.2, raising=False)
+    for sim_time in (True, False):
+        ctx = Context()
+        rclpy.init(context=ctx)
+        try:
+            built = NODES[node](context=ctx, parameter_overrides=[
+                Parameter('use_sim_time', value=sim_time),
+                Parameter('wait_for_subscribers', value=False)] if node == 'traversal'
+                else [Parameter('use_sim_time', value=sim_time)])
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(built)
+            capfd.readouterr()
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+            ex.shutdown()
+            built.destroy_node()
+        finally:
+            rclpy.shutdown(context=ctx)
+        warnings = [line for line in capfd.readouterr().err.splitlines() if '[WARN]' in line]
+        if sim_time:
+            assert len(warnings) == 1, warnings       # once, though 5 periods went by
+            assert warnings[0].endswith(
+                f'[{node}]: use_sim_time is true and no /clock message has come in 0.2 s: '
+                f'{waits} until one does (a simulator\'s, or ros2 bag play --clock); set '
+                f'use_sim_time false to run on the computer\'s clock')
+        else:
+            assert warnings == []
 
 
 # --------------------------------------------------------------------------- --help

@@ -23,6 +23,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rcl_interfaces.srv import ListParameters
 from rclpy._rclpy_pybind11 import InvalidHandle, RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -35,7 +36,8 @@ __all__ = ['BAD_PARAMETER', 'SENSOR_QOS_CHOICES', 'IMAGE_TRANSPORTS', 'descripto
            'parameter_change',
            'startup_change', 'undeclared_overrides', 'warn_undeclared_overrides',
            'run_node', 'start_node', 'shutdown_rclpy', 'declared_parameters', 'usage_text',
-           'help_requested', 'bad_parameter_text', 'frame_id_problem', 'user_set_parameters']
+           'help_requested', 'bad_parameter_text', 'frame_id_problem', 'user_set_parameters',
+           'SIM_TIME_WAIT', 'warn_without_sim_time']
 
 BAD_PARAMETER = (InputError, InvalidParameterTypeException, InvalidParameterValueException)
 SENSOR_QOS_CHOICES = ('sensor_data', 'reliable')
@@ -174,6 +176,33 @@ def user_set_parameters(node: Node, declare: Callable[[Any], None]) -> list[str]
     overrides = getattr(node, '_parameter_overrides', {})   # rclpy's own, no public API
     return [name for name, default, _ in declared_parameters(declare)
             if name in overrides and node.get_parameter(name).value != default]
+
+
+#: s without a /clock message after which a node with ``use_sim_time`` warns
+SIM_TIME_WAIT = 5.0
+
+
+def warn_without_sim_time(node: Node, what: str) -> None:
+    """Warn once if ``use_sim_time`` is set and no /clock message has come within
+    :data:`SIM_TIME_WAIT` s (on the computer's clock).
+
+    The node's timers run on ROS time, which stands at 0 until a /clock message comes:
+    with no simulator or ``ros2 bag play --clock`` they never fire, and the node would sit
+    silent. ``what`` says what waits (``the walk waits``).
+    """
+    if not node.get_parameter('use_sim_time').value:
+        return
+
+    def check() -> None:
+        timer.cancel()
+        if node.get_clock().now().nanoseconds == 0:
+            node.get_logger().warning(
+                f'use_sim_time is true and no /clock message has come in {SIM_TIME_WAIT:g} '
+                f's: {what} until one does (a simulator\'s, or ros2 bag play --clock); set '
+                f'use_sim_time false to run on the computer\'s clock')
+
+    timer = node.create_timer(SIM_TIME_WAIT, check,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 class _Declarations:

@@ -146,7 +146,7 @@ from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
                                      run_node, startup_change, usage_text,
-                                     warn_undeclared_overrides)
+                                     warn_undeclared_overrides, warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
@@ -243,6 +243,9 @@ class PlaceDetector(Node):
             self.create_timer(0.05, self._expire_pending)
         if prm['hold_unmatched'] > 0:
             self.create_timer(_HOLD_CHECK, self._send_held)
+        # scans still come in and visits are found; what waits is timed
+        warn_without_sim_time(self, '/diagnostics, image_timeout and the sending of held '
+                                    'fingerprints wait')
         self.get_logger().info(f'place detector publishing {self._label} fingerprints'
                                + ('' if self.kind == 'sonar' else
                                   f' (panoramas from {self._image_topic})'))

@@ -166,7 +166,8 @@ from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, frame_id_problem,
                                      parameter_change, run_node, user_set_parameters,
-                                     startup_change, usage_text, warn_undeclared_overrides)
+                                     startup_change, usage_text, warn_undeclared_overrides,
+                                     warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 
 __all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers']
@@ -324,6 +325,7 @@ class Traversal(Node):
         self._wait_topics = [self._main_topic] + [
             t for t in prm['wait_for_topics'].split() if t != self._main_topic]
         self._timer = self.create_timer(period, self._tick)
+        warn_without_sim_time(self, 'the walk (or replay) and /diagnostics wait')
         self.get_logger().info(
             f'traversal in {mode} mode'
             + (f': {prm["length"]} visits, seed {prm["seed"]}' if mode != 'bag'
