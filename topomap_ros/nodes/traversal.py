@@ -165,8 +165,8 @@ from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, frame_id_problem,
-                                     parameter_change, run_node, user_set_parameters,
-                                     startup_change, usage_text, warn_undeclared_overrides,
+                                     parameter_change, run_node, startup_change, usage_text,
+                                     user_set_parameters, warn_undeclared_overrides,
                                      warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 
@@ -224,7 +224,7 @@ _MODES_OF = {
 }
 
 
-def ignored_parameters(mode: str, names: list[str]) -> str | None:
+def _ignored_parameters(mode: str, names: list[str]) -> str | None:
     """The warning naming the parameters of ``names`` that ``mode`` does not read, or None.
 
     A ``bag_path`` without ``mode:=bag`` would otherwise walk Wean Hall without a hint.
@@ -258,7 +258,7 @@ class Traversal(Node):
         problem = self._check(self._params)
         if problem:
             raise InputError(problem)
-        ignored = ignored_parameters(self._params['mode'], user_set_parameters(
+        ignored = _ignored_parameters(self._params['mode'], user_set_parameters(
             self, Traversal._declare_parameters))
         if ignored:
             self.get_logger().warning(ignored)
