@@ -114,6 +114,8 @@ Read at start-up: ``kind``, ``bins``,
 change to another value is rejected with the reason ``<name> is read at start-up;
 restart the node to change it``. Invalid values are rejected with what is wrong with them
 instead (a restart would refuse them too).
+With ``use_sim_time`` and no ``/clock`` message 5 s after the start, one warning says
+that ``image_timeout``, the sending of held fingerprints and ``/diagnostics`` wait for one.
 
 Run::
 

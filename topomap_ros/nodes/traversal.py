@@ -122,6 +122,9 @@ and the camera's in fingerprints or bag mode), set to another value than its def
 one warning at start-up naming it and the modes that read it: a ``bag_path`` without
 ``mode:=bag`` would otherwise walk Wean Hall without a hint.
 
+With ``use_sim_time`` the walk's timer runs on ``/clock``, which this node does not
+publish: when none has come 5 s after the start, one warning says so.
+
 Run::
 
     traversal --ros-args -p seed:=3 -p length:=100 -p rate:=50.0
