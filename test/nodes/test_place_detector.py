@@ -1038,6 +1038,26 @@ def test_missing_image_says_why_no_panorama_paired(harness):
     assert harness.fingerprints == []
 
 
+@pytest.mark.parametrize('transport, other, hint', [
+    ('raw', '/camera/panorama/compressed', 'compressed'),
+    ('compressed', '/camera/panorama', 'raw')])
+def test_missing_image_names_a_camera_on_the_other_transport(harness, transport, other, hint):
+    # a camera on the other transport's topic: before, only 'no panorama received yet'
+    harness.node.destroy_publisher(harness.image_pub)
+    harness.node.create_publisher(Image if hint == 'raw' else CompressedImage, other,
+                                  conv.sensor_qos(reliable=True))
+    det = _detector(harness, kind='colour', image_timeout=0.2, image_transport=transport)
+    got = _record_problems(det)
+    assert harness.spin_until(lambda: det.count_publishers(other) == 1
+                              and det.count_publishers(det._image_topic) == 0)
+    harness.wait_matched(det, images=False)
+    _visit(harness, 1.4, 0)
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 1, 5)
+    [message] = [m for cause, m in got if cause == 'missing_image']
+    assert (f'(no panorama received yet on {det._image_topic}, which has no publisher; '
+            f'{other} has one: set image_transport:={hint} to read it)') in message
+
+
 def test_a_scan_with_some_invalid_beams_is_still_used(harness):
     det = _detector(harness, kind='sonar')
     harness.wait_matched(det, images=False)

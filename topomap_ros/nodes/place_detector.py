@@ -50,7 +50,9 @@ nearer to this visit than to the previous one. An image stamped within 1 ms of t
 (as the traversal node stamps them) is taken at once; otherwise the nearest one is taken
 as soon as a later-stamped image exists, or when the visit's ``image_timeout`` runs out. A
 visit without any eligible image by then is dropped (counted as ``missing_image``);
-fingerprints are always published in visit order. The visits still waiting for their
+fingerprints are always published in visit order. While no panorama has come, and the
+camera publishes only on the other transport's topic, the warning says which
+``image_transport`` reads it. The visits still waiting for their
 image are ``visits_pending`` on ``/diagnostics``.
 
 An image leaves the buffer once no visit can pair with it: when it is stamped more than
@@ -600,10 +602,20 @@ class PlaceDetector(Node):
     def _image_lag(self) -> str:
         """How the newest panorama's stamp relates to the latest scan's, for a warning."""
         if self._newest_image is None:
-            return f'no panorama received yet on {self._image_topic}'
+            return f'no panorama received yet on {self._image_topic}{self._transport_hint()}'
         lag = self._scan_stamp - self._newest_image
         return (f'the newest panorama is stamped {abs(lag):.3g} s '
                 f'{"before" if lag >= 0 else "after"} the latest scan')
+
+    def _transport_hint(self) -> str:
+        """What to set when the camera publishes on the other transport's topic only."""
+        compressed = self._params['image_transport'] == 'compressed'
+        other = (self.resolve_topic_name('camera/panorama') if compressed
+                 else self._image_topic + '/compressed')
+        if self.count_publishers(self._image_topic) or not self.count_publishers(other):
+            return ''
+        return (f', which has no publisher; {other} has one: set image_transport:='
+                f'{"raw" if compressed else "compressed"} to read it')
 
     # ------------------------------------------------------------------ output
     def _publish(self, values: np.ndarray) -> None:
