@@ -893,12 +893,13 @@ def run_pipeline(*, seed: int = 1, length: int = DEMO_LENGTH, kind: str | None =
         # subscriber of its main output (sonar/scan: the detector; place_fingerprint: the
         # mapper) and then ``start_delay`` seconds.
         trav = ['--ros-args', '--params-file', str(cfg / 'traversal.yaml'),
-                '-p', f'seed:={seed}', '-p', f'length:={length}',
-                '-p', 'exit_when_done:=true', '-p', f'rate:={float(rate)}',
-                '-p', 'wait_for_subscribers:=true',
+                '-p', 'exit_when_done:=true', '-p', 'wait_for_subscribers:=true',
                 '-p', f'start_delay:={float(start_delay)}', '-p', 'drain_time:=0.5']
-        if environment is not None and mode != 'bag':     # bag mode: the bag is the walk
-            trav += ['-p', f'environment:={_yaml_text(str(environment))}']
+        if mode != 'bag':     # bag mode: the bag is the walk (the node warns of the rest)
+            trav += ['-p', f'seed:={seed}', '-p', f'length:={length}',
+                     '-p', f'rate:={float(rate)}']
+            if environment is not None:
+                trav += ['-p', f'environment:={_yaml_text(str(environment))}']
         if mode == 'sensors':
             trav += ['-p', 'mode:=sensors', *transport]
         elif mode == 'fingerprints':

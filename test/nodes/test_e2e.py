@@ -160,3 +160,14 @@ def test_a_node_slower_to_start_than_30_s_gets_the_whole_timeout(tmp_path, monke
     assert res.ok, res.problem
     assert res.one_per_visit and len(res.map_data['assignment']) == 5
     assert res.seconds > 32
+
+
+def test_the_demos_bag_replay_gives_the_traversal_only_what_bag_mode_reads(tmp_path):
+    # before: seed, length and rate went to the traversal in bag mode too, and its log
+    # warned that bag mode does not read them
+    res = run_pipeline(seed=SEED, length=8, kind=KIND, mode='bag', rate=200.0, timeout=80,
+                       start_delay=1.0, log_dir=tmp_path)
+    assert res.ok, res.problem
+    log = (tmp_path / 'traversal.log').read_text()
+    assert 'replay' in log.lower(), log      # the traversal's log, not an empty file
+    assert 'not read in bag mode' not in log, log
