@@ -98,8 +98,8 @@ from typing import Any, Iterator, Sequence
 import numpy as np
 
 from topomap_ros._cli_util import (MAX_LENGTH, EXIT_INPUT, count_arg, int_arg, length_arg,
-                                   non_negative_arg, not_stdout, one_line_parser, positive_arg,
-                                   rcl_text, seed_arg, split_ros_args)
+                                   non_negative_arg, not_stdout, one_line_parser, plural,
+                                   positive_arg, rcl_text, seed_arg, split_ros_args)
 from topomap_ros._signals import deferred_signals, sigterm_interrupts
 from topomap_ros.core._args import make_rng, nonnegative_real, positive_real, whole
 from topomap_ros.core.errors import InputError
@@ -1032,7 +1032,7 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         walk = synth_bag(args.out, length=args.length, kind=args.kind, seed=args.seed,
                          start=start, storage=args.storage, period=args.period,
                          true_place=not args.no_true_place, environment=env)
-        print(f'wrote {len(walk)} fingerprints ({env.kind}) to {args.out}')
+        print(f'wrote {plural(len(walk), "fingerprint")} ({env.kind}) to {args.out}')
     elif args.command == 'record':
         counts = record_bag(args.out, args.topics, duration=args.duration,
                             count=args.count, storage=args.storage, drain=args.drain,
@@ -1043,6 +1043,6 @@ def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
         info = bag_info(args.bag)
         for topic, entry in sorted(info['topics'].items()):
             print(f'{topic}  {entry["type"]}  {entry["count"]}')
-        print(f'{info["messages"]} messages, {info["duration"]:.3f} s')
+        print(f'{plural(info["messages"], "message")}, {info["duration"]:.3f} s')
     return 0
 

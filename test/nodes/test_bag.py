@@ -105,6 +105,17 @@ def test_cli_synth_and_info(tmp_path, capsys):
     assert bag.main(['info', str(tmp_path / 'nope')]) == 2
 
 
+
+def test_cli_synth_and_info_say_one_fingerprint_and_message(tmp_path, capsys):
+    # before: "wrote 1 fingerprints" and "1 messages"
+    out = tmp_path / 'one'
+    assert bag.main(['synth', '--out', str(out), '--length', '1', '--seed', '1',
+                     '--no-true-place']) == 0
+    assert capsys.readouterr().out == f'wrote 1 fingerprint (sonar_radius) to {out}\n'
+    assert bag.main(['info', str(out)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == '1 message, 0.000 s'
+
+
 def test_topic_matches():
     assert bag.topic_matches('/place_fingerprint', 'place_fingerprint')
     assert bag.topic_matches('/robot1/place_fingerprint', 'place_fingerprint')
