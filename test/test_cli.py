@@ -1106,6 +1106,57 @@ def test_verbose_experiment_prints_its_summary_once(tmp_path):
     assert 'fig7: 1 task on 1 loky worker' in proc.stderr, proc.stderr
 
 
+
+def _info(stderr):
+    return [line.removeprefix('INFO topomap: ') for line in stderr.splitlines()
+            if line.startswith('INFO topomap: ')]
+
+
+def test_verbose_grams_isomorphic_draw_evaluate_log_what_they_do(tmp_path):
+    # was: -v logged nothing for these four
+    truth, m, places = tmp_path / 't.json', tmp_path / 'm.json', tmp_path / 'p.txt'
+    G = nx.cycle_graph(4)
+    nx.set_node_attributes(G, dict(enumerate('ABAC')), 'label')
+    mapio.write_map_json(truth, G)
+    mapio.write_map_json(m, G, n=3, assignment=[0, 1, 2, 3, 0], extra={'current_place': 0})
+    places.write_text('0\n1\n2\n3\n0\n')
+    runs = {
+        'grams': ['grams', '--graph', truth, '--n', 3],
+        'count': ['grams', '--graph', truth, '--n', 3, '--count'],
+        'isomorphic': ['isomorphic', m, truth],
+        'draw': ['draw', m, '--truth', truth, '--true-places', places,
+                 '--out', tmp_path / 'm.png'],
+        'evaluate': ['evaluate', m, '--truth', truth, '--true-places', places],
+    }
+    expected = {
+        'grams': [f'{truth}: 4 vertices, 4 edges, 3 distinct labels',
+                  'listed 6 distinct 3-grams (at most 16 by the walks and labels)'],
+        'count': [f'{truth}: 4 vertices, 4 edges, 3 distinct labels',
+                  'counted the 3-grams without listing them'],
+        'isomorphic': [f'{m}: 4 vertices, 4 edges, discrete labels',
+                       f'{truth}: 4 vertices, 4 edges, discrete labels', 'compared in '],
+        'draw': [f'{m}: 4 vertices, 4 edges, discrete labels, an assignment of 5 steps',
+                 f'{truth}: 4 places, 4 corridors (ground truth)',
+                 f"{places}: 4 of the map's vertices matched to their true places",
+                 'current place: 0', 'drew the PNG (layout seed 0)'],
+        'evaluate': [f'{m}: 4 vertices, 4 edges, discrete labels, an assignment of 5 steps',
+                     f'{truth}: 4 vertices, 4 edges, discrete labels',
+                     f'compared with the visited ground truth ({places}: 5 true places)'],
+    }
+    for name, argv in runs.items():
+        proc = _topomap('-v', *argv)
+        assert proc.returncode == 0, proc.stderr
+        info = _info(proc.stderr)
+        assert len(info) == len(expected[name]), (name, proc.stderr)
+        for line, start in zip(info, expected[name]):
+            assert line.startswith(start), (name, line)
+        # what the command prints is not logged again
+        assert not any(line.endswith(out) for line in info
+                       for out in proc.stdout.splitlines()), name
+        quiet = _topomap(*argv)
+        assert quiet.stderr == '' and quiet.stdout == proc.stdout, name
+
+
 def test_induce_summary_says_1_edge(tmp_path, capsys):
     # was: 'm.json: 2 vertices, 1 edges'
     hist = tmp_path / 'h.txt'

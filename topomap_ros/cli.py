@@ -535,6 +535,20 @@ def _size(G: Any) -> str:
     return map_size(G.number_of_nodes(), G.number_of_edges())
 
 
+def _log_read(path: str, G: Any, meta: dict[str, Any] | None = None,
+              labels: str | None = None) -> None:
+    """``-v``: the map read from ``path``, its size and sort of labels (``labels`` says it
+    instead), and with ``meta`` the steps of its assignment."""
+    if not _log.isEnabledFor(logging.INFO):
+        return
+    sort = _label_sort(G)
+    labels = labels or (f'{sort} labels' if sort else 'no labels or mixed ones')
+    assignment = (meta or {}).get('assignment')
+    steps = (f', an assignment of {plural(len(assignment), "step")}'
+             if isinstance(assignment, list) else '')
+    _log.info('%s: %s, %s%s', path, _size(G), labels, steps)
+
+
 def _label_sort(G: Any) -> str | None:
     """'fingerprint' or 'discrete' if every label of ``G`` is one, else None (none, mixed)."""
     sorts = {isinstance(lab, np.ndarray) for _, lab in G.nodes(data='label')}
@@ -544,7 +558,14 @@ def _label_sort(G: Any) -> str | None:
 def _cmd_isomorphic(args: argparse.Namespace) -> int:
     from topomap_ros.core.isomorphism import is_label_isomorphic  # noqa: PLC0415
     G1, G2 = (_with_text_labels(_read_map(path)) for path in (args.a, args.b))
+    _log_read(args.a, G1)
+    _log_read(args.b, G2)
+    start = time.monotonic()
     same = is_label_isomorphic(G1, G2, atol=args.atol)
+    fingerprints = 'fingerprint' in (_label_sort(G1), _label_sort(G2))
+    _log.info('compared in %.2f s%s', time.monotonic() - start,
+              '' if not fingerprints else ', fingerprint labels exactly' if args.atol is None
+              else f', fingerprint labels within --atol {args.atol:g}')
     sorts = [_label_sort(G1), _label_sort(G2)]
     if set(sorts) == {'fingerprint', 'discrete'}:    # e.g. a filter's map and the truth
         pf, discrete = (args.a, args.b) if sorts[0] == 'fingerprint' else (args.b, args.a)
@@ -576,6 +597,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
                              f'(node {v!r}) differ but both are {text!r} in an n-gram file; '
                              f'rename one')
     G = _with_text_labels(G)
+    _log_read(args.graph, G, labels=plural(len(seen), 'distinct label'))
+    start = time.monotonic()
     if args.count:
         from topomap_ros.core.grams import count_grams  # noqa: PLC0415
         count = count_grams(G, n)
@@ -585,6 +608,8 @@ def _cmd_grams(args: argparse.Namespace) -> int:
             lines = [str(count)]
         finally:                          # process-wide: other readers keep the limit
             sys.set_int_max_str_digits(limit)
+        _log.info('counted the %d-grams without listing them in %.2f s', n,
+                  time.monotonic() - start)
     else:
         import networkx as nx  # noqa: PLC0415
 
@@ -601,12 +626,15 @@ def _cmd_grams(args: argparse.Namespace) -> int:
                              f'the {MAX_LISTED_GRAMS:,} that can be listed; --count prints '
                              f'their number without listing them')
         lines = sorted(' '.join(g) for g in grams_of_graph(G, n))
+        _log.info('listed %s (at most %.3g by the walks and labels) in %.2f s',
+                  plural(len(lines), f'distinct {n}-gram'), bound, time.monotonic() - start)
     text = '\n'.join(lines) + ('\n' if lines else '')
     if out is None:
         sys.stdout.write(text)
     else:
         mapio.write_replacing(out, lambda tmp: tmp.write_text(text, encoding='utf-8'),
                               name=f'--out {out}')
+        _log.info('wrote %s', out)
     return EXIT_OK
 
 
@@ -670,16 +698,27 @@ def _cmd_draw(args: argparse.Namespace) -> int:
         raise InputError('--true-places needs --truth, the graph the places are nodes of')
     out = _check_out(args.out, {'map': args.map, '--truth': args.truth,
                                 '--true-places': args.true_places})
-    picture_format(out)
+    kind = picture_format(out)
     G, meta = _read_map_meta(args.map)
+    _log_read(args.map, G, meta)
     truth = _read_map(args.truth) if args.truth else None
+    if truth is not None:
+        _log.info('%s: %s (ground truth)', args.truth,
+                  floor_size(truth.number_of_nodes(), truth.number_of_edges()))
     matching = (_true_matching(args.true_places, G, meta, truth, args.map)
                 if args.true_places else None)
+    if matching is not None:
+        _log.info('%s: %d of the map\'s vertices matched to their true places',
+                  args.true_places, len(matching))
     current = meta.get('current_place')
+    _log.info('current place: %s', _label_text(current) if current in G else 'none')
+    start = time.monotonic()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter('always')
         draw_map(G, out, current_place=current if current in G else None,
                  ground_truth=truth, matching=matching, title=args.title, seed=args.seed)
+    _log.info('drew the %s (layout seed %d) in %.2f s', kind.upper(), args.seed,
+              time.monotonic() - start)
     # matplotlib warns once per missing glyph and drawing pass, two lines each
     missing = set()
     for w in caught:
@@ -714,7 +753,10 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
     from topomap_ros.core.pf_oracle import (partition_accuracy,  # noqa: PLC0415
                                             vertex_matching, visited_subgraph)
     G, meta = _read_map_meta(args.map)
+    _log_read(args.map, G, meta)
     truth = _read_map(args.truth)
+    _log_read(args.truth, truth)
+    start = time.monotonic()
     report: dict[str, Any] = {
         'map': {'file': args.map, 'vertices': G.number_of_nodes(),
                 'edges': G.number_of_edges()},
@@ -740,6 +782,9 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
             vertices=[{'vertex': v, 'place': matching.get(v), 'visits': visits[v]}
                       for v in sorted(G, key=order.__getitem__)])
     report['isomorphic'] = structure_isomorphic(G, compared)
+    _log.info('compared with the %s ground truth%s in %.2f s', report['compared_with'],
+              f' ({args.true_places}: {plural(len(places), "true place")})'
+              if args.true_places else '', time.monotonic() - start)
     return report
 
 
