@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import time
 
 import pytest
 
@@ -27,6 +28,43 @@ def test_progress_in_a_log_file_is_lines(monkeypatch: pytest.MonkeyPatch) -> Non
     # within LOG_INTERVAL seconds
     assert len(lines) == 2 and '0/5' in lines[0] and '5/5' in lines[-1], lines
     assert all(line.startswith('squares: ') for line in lines), lines
+
+
+def _counts(text: str) -> list[int]:
+    return [int(line.split('|')[2].split('/')[0]) for line in text.splitlines()]
+
+
+def _slow(x: int) -> int:
+    time.sleep(0.15)
+    return x
+
+
+def test_progress_in_a_log_file_has_no_stale_lines(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each line a count of its own: before, tqdm's monitor thread redrew the count of the
+    last line between two (a log of 140 tasks had '60/140 [00:30' and '60/140 [00:50',
+    when 100 were done), and the final count came twice when the last task wrote it."""
+    log = io.StringIO()
+    monkeypatch.setattr('sys.stderr', log)
+    monkeypatch.setattr(_runner, 'LOG_INTERVAL', 0.4)
+    # the monitor's 10 s scaled down as LOG_INTERVAL is
+    monkeypatch.setattr(_runner._LogLines, 'monitor_interval', 0.05)
+    monkeypatch.setattr(_runner._LogLines, 'monitor', None)     # not one of another bar
+    init = _runner._LogLines.__init__
+    monkeypatch.setattr(_runner._LogLines, '__init__',
+                        lambda self, *a, **k: init(self, *a, **{**k, 'maxinterval': 0.1}))
+    _runner.run_parallel(_slow, range(12), n_jobs=1, backend='sequential', desc='slow')
+    counts = _counts(log.getvalue())
+    assert counts[0] == 0 and counts[-1] == 12 and len(counts) >= 3, log.getvalue()
+    assert counts == sorted(set(counts)), log.getvalue()
+
+
+def test_progress_in_a_log_file_writes_the_final_count_once(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    log = io.StringIO()
+    monkeypatch.setattr('sys.stderr', log)
+    monkeypatch.setattr(_runner, 'LOG_INTERVAL', 0.0)     # a line for every task
+    _runner.run_parallel(_square, range(4), n_jobs=1, backend='sequential', desc='sq')
+    assert _counts(log.getvalue()) == [0, 1, 2, 3, 4], log.getvalue()
 
 
 def test_no_progress_writes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:

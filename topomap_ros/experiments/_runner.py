@@ -156,13 +156,16 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         _log.info('%s: %s on %s', desc or func.__name__, plural(len(tasks), 'task'),
                   plural(workers, f'{backend} worker'))
         start = time.monotonic()
-        # a log file (stderr not a terminal) gets a line every LOG_INTERVAL seconds and
-        # the final count, not ten carriage-return updates a second
+        # a log file (stderr not a terminal) gets a line at the start, then one as a task
+        # finishes LOG_INTERVAL seconds or more after the last, and the final count, not
+        # ten carriage-return updates a second
         if _stderr_is_tty():
             bar = tqdm(out, total=total or len(tasks), desc=desc, disable=not progress)
         else:
+            # miniters=1: tqdm's dynamic miniters let its monitor thread redraw a stale
+            # count between the lines ("60/140 [00:50" when 100 were done)
             bar = _LogLines(out, total=total or len(tasks), desc=desc, disable=not progress,
-                            leave=False, mininterval=LOG_INTERVAL)
+                            leave=False, mininterval=LOG_INTERVAL, miniters=1)
         results = list(bar)
         _log.info('%s: %s done in %.1f s', desc or func.__name__, plural(len(tasks), 'task'),
                   time.monotonic() - start)
@@ -174,10 +177,18 @@ class _LogLines(tqdm):
     count, each ended by a newline (tqdm redraws one line with carriage returns; its docs
     suggest overloading ``display`` for another front end)."""
 
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self._logged: int | None = None     # the count of the last line written
+        super().__init__(*args, **kwargs)
+
     def display(self, msg: str | None = None, pos: int | None = None) -> bool:
-        # msg '' is close() clearing the bar (leave=False): a log shows the final count
+        # msg '' is close() clearing the bar (leave=False): a log shows the final count,
+        # unless the last task's update wrote that line already
+        if not msg and self._logged == self.n:
+            return False
         self.fp.write(f'{self}\n' if not msg else f'{msg}\n')
         self.fp.flush()
+        self._logged = self.n
         return False            # nothing to clear: close() writes no carriage return
 
 
