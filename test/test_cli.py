@@ -1157,6 +1157,33 @@ def test_verbose_grams_isomorphic_draw_evaluate_log_what_they_do(tmp_path):
         assert quiet.stderr == '' and quiet.stdout == proc.stdout, name
 
 
+
+def test_very_verbose_is_the_packages_debug_detail_not_the_libraries(tmp_path, files):
+    # was: -vv draw wrote about 300 lines of matplotlib's font matching
+    m = tmp_path / 'm.json'
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, dict(enumerate('ABA')), 'label')
+    mapio.write_map_json(m, G)
+    proc = _topomap('-vv', 'draw', m, '--out', tmp_path / 'm.png')
+    assert proc.returncode == 0, proc.stderr
+    assert 'matplotlib' not in proc.stderr, proc.stderr[:2000]
+    assert len(_info(proc.stderr)) == 3, proc.stderr
+    # the package's own debug lines still come
+    proc = _topomap('-vv', 'induce', '--grams', files.grams, '--n', 3, '--seed', 0,
+                    '--out', tmp_path / 'i.json')
+    assert proc.returncode == 0, proc.stderr
+    assert 'DEBUG topomap_ros.core.sls: ' in proc.stderr, proc.stderr
+
+
+def test_verbose_levels_are_restored_after_an_in_process_run(files, capsys):
+    import logging
+    before = [logging.getLogger(name).level for name in ('topomap', 'topomap_ros')]
+    code, _, err = run(['-vv', 'induce', '--grams', files.grams, '--n', 3, '--seed', 0,
+                        '--out', files.dir / 'm.json'], capsys)
+    assert code == 0, err
+    assert [logging.getLogger(name).level for name in ('topomap', 'topomap_ros')] == before
+
+
 def test_induce_summary_says_1_edge(tmp_path, capsys):
     # was: 'm.json: 2 vertices, 1 edges'
     hist = tmp_path / 'h.txt'

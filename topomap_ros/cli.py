@@ -1132,16 +1132,34 @@ def _run(argv: Sequence[str] | None) -> int:
               file=sys.stderr)
         return EXIT_INPUT
     args = parser.parse_args(argv)
-    logging.basicConfig(level=(logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)],
-                        format='%(levelname)s %(name)s: %(message)s', stream=sys.stderr)
+    logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(name)s: %(message)s',
+                        stream=sys.stderr)
+    with _verbosity(args.verbose):
+        try:
+            return args.func(args)
+        except InputError as exc:
+            print(f'topomap: error: {exc}', file=sys.stderr)
+            return EXIT_INPUT
+        except KeyboardInterrupt:
+            print('topomap: interrupted', file=sys.stderr)
+            return 130
+
+
+@contextlib.contextmanager
+def _verbosity(verbose: int) -> Iterator[None]:
+    """``-v`` (info) and ``-vv`` (debug) for this package's loggers alone: the libraries'
+    stay at warnings (matplotlib logs hundreds of font-matching lines at debug); the
+    levels are restored after, for a caller of :func:`main` in the same process."""
+    loggers = [logging.getLogger(name) for name in ('topomap', 'topomap_ros')]
+    before = [logger.level for logger in loggers]
+    if verbose:
+        for logger in loggers:
+            logger.setLevel(logging.INFO if verbose == 1 else logging.DEBUG)
     try:
-        return args.func(args)
-    except InputError as exc:
-        print(f'topomap: error: {exc}', file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print('topomap: interrupted', file=sys.stderr)
-        return 130
+        yield
+    finally:
+        for logger, level in zip(loggers, before):
+            logger.setLevel(level)
 
 
 def _null_stderr() -> Any:
