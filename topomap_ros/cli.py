@@ -562,11 +562,10 @@ def _cmd_isomorphic(args: argparse.Namespace) -> int:
     _log_read(args.b, G2)
     start = time.monotonic()
     same = is_label_isomorphic(G1, G2, atol=args.atol)
-    fingerprints = 'fingerprint' in (_label_sort(G1), _label_sort(G2))
-    _log.info('compared in %.2f s%s', time.monotonic() - start,
-              '' if not fingerprints else ', fingerprint labels exactly' if args.atol is None
-              else f', fingerprint labels within --atol {args.atol:g}')
     sorts = [_label_sort(G1), _label_sort(G2)]
+    _log.info('compared in %.2f s%s', time.monotonic() - start,
+              '' if 'fingerprint' not in sorts else ', fingerprint labels exactly'
+              if args.atol is None else f', fingerprint labels within --atol {args.atol:g}')
     if set(sorts) == {'fingerprint', 'discrete'}:    # e.g. a filter's map and the truth
         pf, discrete = (args.a, args.b) if sorts[0] == 'fingerprint' else (args.b, args.a)
         _warn(f'{pf} has fingerprint labels and {discrete} discrete ones, which are never '

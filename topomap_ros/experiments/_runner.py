@@ -182,8 +182,8 @@ class _LogLines(tqdm):
         super().__init__(*args, **kwargs)
 
     def display(self, msg: str | None = None, pos: int | None = None) -> bool:
-        # msg '' is close() clearing the bar (leave=False): a log shows the final count,
-        # unless the last task's update wrote that line already
+        # msg '' is close() clearing the bar (leave=False): a log shows the final count;
+        # a count written already (by the last task's update) is not written again
         if not msg and self._logged == self.n:
             return False
         self.fp.write(f'{self}\n' if not msg else f'{msg}\n')
