@@ -1493,3 +1493,98 @@ def test_a_leading_tilde_in_map_path_and_initial_map_is_the_home_folder(
     h.close()
     h2 = harness(initial_map='~/maps/m.json')
     assert h2.spin_until(lambda: h2.maps and h2.maps[-1]['nodes'], 5.0)
+
+
+def _spy(obj, name: str) -> list:
+    """Record the calls of ``obj.name`` (its first argument's length, if any)."""
+    calls: list = []
+    real = getattr(obj, name)
+
+    def spy(*args):
+        calls.append(len(args[0]) if args else None)
+        return real(*args)
+    setattr(obj, name, spy)
+    return calls
+
+
+def test_an_automatic_reinduction_that_must_fail_warns_once_and_waits_for_new_parameters(
+        harness, capfd):
+    # sigma_c > 0 and n = 21: the replay weights each child map by its consistency,
+    # and a child of this n has too many walks for it, at any history length. Before,
+    # the mapper tried again every reinduce_every fingerprints, an info line each time.
+    h = harness(n=21, sigma_c=1.0, reinduce_every=10)
+    m = h.mapper
+    induced = _spy(m, '_induce')
+    X = _fingerprints(70, seed=5)
+    for x in X[:60]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(60, timeout=60.0)
+    d = h.diag_after(lambda d: d.get('problem/reinduce_too_many_walks') == '1', 30.0)
+    assert d['reinductions'] == '0'
+    assert not h.spin_until(lambda: len(induced) > 1, 2.0), induced   # one try only
+    err = capfd.readouterr().err
+    assert err.count('automatic re-induction') == 1 and '[WARN]' in err, err
+    assert 'walks of 21 vertices' in err
+    # the service still tries, and says why it failed
+    resp = h.call('reinduce')
+    assert not resp.success and resp.message.startswith('not re-induced: the map has')
+    assert 'walks of 21 vertices' in resp.message
+    # a new n may succeed: tried again when due, and it does
+    assert m.set_parameters([Parameter('n', value=3)])[0].successful
+    for x in X[60:]:
+        h.publish('sonar_radius', x)
+    h.diag_after(lambda d: d.get('reinductions') == '1', 30.0)
+    assert h.spin_until(lambda: h.maps[-1]['n'] == 3, 5.0)
+    d = h.diag_after(lambda d: d.get('processed') == '70')
+    assert d['problem/reinduce_too_many_walks'] == '1'
+
+
+def test_an_automatic_reinduction_waits_until_the_history_is_as_long_as_a_new_n(harness,
+                                                                               capfd):
+    # n raised at run time applies to the re-induction at once; before, the idle one was
+    # tried on every shorter history ("history of 5 fingerprint(s) is shorter than n=9")
+    h = harness(reinduce_idle=0.3)
+    m = h.mapper
+    tried = _spy(m, '_reinduce')
+    X = _fingerprints(9, seed=2)
+    for x in X[:4]:
+        h.publish('sonar_radius', x)
+    h.wait_assignment(4)
+    h.diag_after(lambda d: d.get('reinductions') == '1', 15.0)
+    assert m.set_parameters([Parameter('n', value=9)])[0].successful
+    capfd.readouterr()
+    for t in range(4, 8):
+        h.publish('sonar_radius', X[t])
+        h.wait_assignment(t + 1)
+        assert not h.spin_until(lambda: len(tried) > 1, 0.8), 'tried on a short history'
+    assert 'shorter than n' not in capfd.readouterr().err
+    h.publish('sonar_radius', X[8])
+    h.diag_after(lambda d: d.get('reinductions') == '2', 30.0)
+    assert h.maps[-1]['n'] == 9 and len(tried) == 2
+
+
+def test_a_reinduction_process_that_dies_is_warned_once_counted_and_tried_again(
+        harness, capfd, monkeypatch):
+    # the out-of-memory killer at every try: before, an info line each time, no count
+    import topomap_ros.nodes.mapper as mapper_mod
+
+    class Dying:
+        pid = None
+
+        def run(self, *args):
+            raise mapper_mod._ProcessDied('the re-induction process ended (exit code -9) '
+                                          'before it had finished')
+
+        def close(self) -> None:
+            pass
+    monkeypatch.setattr(mapper_mod, '_InductionProcess', Dying)
+    h = harness(reinduce_every=5)
+    for t, x in enumerate(_fingerprints(15, seed=6)):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(t + 1)
+        if (t + 1) % 5 == 0:         # each try done before the next is due
+            h.diag_after(lambda d: d.get('problem/reinduce_process_died') == str((t + 1) // 5),
+                         10.0)
+    err = capfd.readouterr().err
+    assert err.count('re-induction process ended') == 1 and '[WARN]' in err, err
+    assert h.diags[-1]['reinductions'] == '0'

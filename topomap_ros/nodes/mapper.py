@@ -99,7 +99,13 @@ Hall walks, 23 % of the checkpoints in the second half of 300 steps against 91 %
 50). One re-induction runs at a time, in
 a process of its own (started on first use, ended with the node), so that the replay
 does not hold this interpreter while the worker maps
-(``bench/bench_reinduce_isolation.py``).
+(``bench/bench_reinduce_isolation.py``). None starts while the history is shorter than
+the ``n`` parameter (a new ``n`` applies to the re-induction at once). A failed one is
+warned once per cause and counted on ``/diagnostics``: ``problem/reinduce_too_many_walks``
+(``sigma_c`` > 0 and an ``n`` whose maps have too many walks for the replay's consistency
+term; not tried again until a filter parameter changes or ``~/reset``),
+``problem/reinduce_process_died`` (tried again when next due), ``problem/reinduce_failed``
+and ``problem/reinduce_error`` (a bug, with its traceback); the online map goes on.
 
 Threading
 ---------
@@ -273,6 +279,14 @@ class _NoMap(InputError):
     """Nothing to save: no map yet (no fingerprint, no initial map)."""
 
 
+class _Superseded(InputError):
+    """A re-induction given up because a ``~/reset`` or the shutdown came meanwhile."""
+
+
+class _ProcessGone(InputError):
+    """The re-induction process ended before it had finished (killed, out of memory)."""
+
+
 class _Item:
     __slots__ = ('t_recv', 'x', 'generation')
 
@@ -362,6 +376,9 @@ class Mapper(Node):
         self._pool_lock = threading.Lock()
         self._reinduced_len = 0                    # history length of the last one
         self._reinduce_tried = 0                   # ... of the last idle attempt
+        # filter parameters of an automatic re-induction refused for too many walks: not
+        # tried again with them (a longer history's map has as many walks or more)
+        self._reinduce_refused: tuple | None = None
         self._reinductions, self._reinduce_s = 0, math.nan
         self._auto: threading.Thread | None = None
         self._live = {'psi': self.get_parameter('psi').value,
@@ -707,6 +724,7 @@ class Mapper(Node):
             self._cons_job, self._published, self._result_update = None, None, None
             self._marker_pending = self._marker_latest = None
             self._reinduced_len = self._reinduce_tried = 0
+            self._reinduce_refused = None
             self._layout.reset()
             self._marker_cache.clear()
             self._initial_graph = graph
@@ -926,14 +944,22 @@ class Mapper(Node):
             last = max(self._reinduced_len, self._reinduce_tried)   # length last tried
             if not (idle_long or (every > 0 and size - last >= every)):
                 return
-            n = self._pf.n if self._pf is not None else 0
+            # the n the re-induction will use: a new n applies to it at once
+            n = int(self.get_parameter('n').value)
             if self._pf is None or size <= last or size < max(n, 2) \
-                    or size > int(self.get_parameter('reinduce_max_history').value):
+                    or size > int(self.get_parameter('reinduce_max_history').value) \
+                    or self._reinduce_refused == self._reinduce_key():
                 return
             self._reinduce_tried = size        # once per length, even if it fails
         self._auto = threading.Thread(target=self._auto_reinduce, name='mapper-reinduce',
                                       daemon=True)
         self._auto.start()
+
+    def _reinduce_key(self) -> tuple:
+        """The parameters a re-induction's outcome depends on, besides the history."""
+        kw = self._filter_kwargs()
+        kw['whiten_labels'] = int(self.get_parameter('whiten_labels').value)
+        return tuple(sorted(kw.items()))
 
     def _auto_reinduce(self) -> None:
         try:
@@ -942,9 +968,18 @@ class Mapper(Node):
                     if len(self._history) <= self._reinduced_len:
                         return
                 self._reinduce()
-        except InputError as err:                  # e.g. a reset meanwhile
+        except _Superseded as err:                 # a reset meanwhile: nothing failed
             if not self._stop.is_set():
                 self.get_logger().info(f'automatic re-induction skipped: {err}')
+        except TooManyWalks as err:             # _reinduce noted it: not tried again
+            self._diag.problem('reinduce_too_many_walks', f'automatic re-induction failed: '
+                               f'{err}; not tried again until a filter parameter (n, '
+                               f'sigma_c, ...) changes or ~/reset (the online map goes on)')
+        except _ProcessGone as err:                # tried again when next due
+            self._diag.problem('reinduce_process_died', f'automatic re-induction failed: '
+                               f'{err}')
+        except InputError as err:
+            self._diag.problem('reinduce_failed', f'automatic re-induction failed: {err}')
         except Exception:  # noqa: BLE001  must not pass silently, nor end the node
             self._diag.problem('reinduce_error', 'automatic re-induction failed:\n'
                                + traceback.format_exc())
@@ -1312,6 +1347,7 @@ class Mapper(Node):
             space, initial = self._space, self._initial_graph
             kw = self._filter_kwargs()
             whiten = int(self.get_parameter('whiten_labels').value)
+            key = self._reinduce_key()
         if whiten >= 0:               # -1: induce_pf's default for the kind
             kw['whiten_labels'] = whiten
         if hist is None or len(hist) < kw['n']:
@@ -1320,18 +1356,29 @@ class Mapper(Node):
         t0 = time.perf_counter()
         # too_many_walks: with a large n the replayed map comes without its consistency
         # (only the report needs the walks), as the online map does
-        res = self._induce(hist, kw.pop('n'), dict(mode='replay', space=space,
-                                                   initial_map=initial,
-                                                   too_many_walks='nan', **kw))
+        try:
+            res = self._induce(hist, kw.pop('n'), dict(mode='replay', space=space,
+                                                       initial_map=initial,
+                                                       too_many_walks='nan', **kw))
+        except TooManyWalks:
+            # sigma_c > 0 weights every replayed child by its consistency, which a map
+            # with too many walks of n vertices does not have; a longer history's map
+            # has as many walks or more as a rule, so the automatic ones wait for new
+            # parameters
+            with self._lock:
+                if generation == self._generation:
+                    self._reinduce_refused = key
+            raise
         seconds = time.perf_counter() - t0
         if math.isnan(res.consistency):
             self._consistency_unavailable(f'the re-induced map has too many walks of '
                                           f'{res.n} vertices')
         with self._lock:
             if generation != self._generation:
-                raise InputError('the mapper was reset during the re-induction')
+                raise _Superseded('the mapper was reset during the re-induction')
             if self._stop.is_set():
-                raise InputError('the mapper is shutting down')
+                raise _Superseded('the mapper is shutting down')
+            self._reinduce_refused = None
             self._reinduced_len = max(self._reinduced_len, len(hist))
             # Continue online from the replayed map, with its history as the new filter's
             # prior one (Gamma stays the whole history's); fingerprints processed
@@ -1365,7 +1412,7 @@ class Mapper(Node):
         """
         with self._pool_lock:
             if self._stop.is_set():
-                raise InputError('the mapper is shutting down')
+                raise _Superseded('the mapper is shutting down')
             if self._pool is None:
                 self._pool = _InductionProcess()
             pool = self._pool
@@ -1373,12 +1420,12 @@ class Mapper(Node):
             return pool.run(induce_pf, (hist, n), kwargs, self._stop)
         except _ProcessDied as err:
             if self._stop.is_set():   # ended by the shutdown (which closes it)
-                raise InputError('the mapper is shutting down') from None
+                raise _Superseded('the mapper is shutting down') from None
             with self._pool_lock:     # the next re-induction starts a new process
                 if self._pool is pool:
                     self._pool = None
             pool.close()
-            raise InputError(str(err)) from None
+            raise _ProcessGone(str(err)) from None
 
     def _stop_pool(self) -> None:
         with self._pool_lock:
@@ -1501,7 +1548,7 @@ class _InductionProcess:
             self._conn.send((func, args, kwargs))
             while not self._conn.poll(0.2):
                 if stop.is_set():
-                    raise InputError('the mapper is shutting down')
+                    raise _Superseded('the mapper is shutting down')
                 if not self._proc.is_alive():
                     break
             else:
