@@ -318,6 +318,43 @@ def test_a_filter_continued_with_its_prior_history_measures_the_whole_history(pa
     assert (pf.t, pf.gamma_size) == (0, 38)
 
 
+def test_observations_are_the_prior_and_own_history_as_a_read_only_view():
+    # the mapper keeps no copy of its history: it reads this one
+    _, _, X = _separated_history(8, length=200)
+    first = induce_pf(X[:40], 3, seed=0, space=SONAR)
+    pf = ParticleFilter(SONAR, n=3, particles=5, seed=0, initial_map=first.graph,
+                        prior_history=X[:40], prior_assignment=first.assignment)
+    np.testing.assert_array_equal(pf.observations, X[:40])
+    for x in X[40:60]:
+        pf.update(x)
+    early = pf.observations
+    assert np.shares_memory(early, pf._hist) and not early.flags.writeable
+    with pytest.raises(ValueError):
+        early[0, 0] = 1.0
+    for x in X[60:]:                   # the array grows (a new one): the view stays
+        pf.update(x)
+    np.testing.assert_array_equal(early, X[:60])
+    np.testing.assert_array_equal(pf.observations, X)
+    with pytest.raises(RuntimeError):
+        _failing_update(pf, X[0])
+    np.testing.assert_array_equal(pf.observations, X)     # a failed update adds none
+    pf.reset()
+    np.testing.assert_array_equal(pf.observations, X[:40])
+    np.testing.assert_array_equal(early, X[:60])
+
+
+def _failing_update(pf: ParticleFilter, x: np.ndarray) -> None:
+    real = pf._select
+
+    def select(*args, **kwargs):
+        raise RuntimeError('injected')
+    pf._select = select
+    try:
+        pf.update(x)
+    finally:
+        pf._select = real
+
+
 def test_a_filter_continued_from_its_prior_walk_scores_the_whole_history_as_one_run():
     # departures, label spread and new vertices of the prior walk are the continued
     # particle's own: its score is the one-run score of the joined assignment

@@ -689,7 +689,7 @@ def test_failed_reset_leaves_the_session_as_it_was(harness, tmp_path):
     write_map_json(tmp_path / 'start.json', colour, extra={'kind': 'rgb_hist_5x5x5'})
     resp = h.call('reset')
     assert not resp.success and 'reset failed' in resp.message
-    assert m._kind == 'sonar_radius' and len(m._history) == 5
+    assert m._kind == 'sonar_radius' and m._history_len() == 5
     h.publish('sonar_radius', _fingerprints(6)[5])  # still mapped, into the same session
     assert len(h.wait_assignment(6)['assignment']) == 6
 
@@ -859,6 +859,14 @@ def test_a_filter_failure_is_counted_and_the_worker_keeps_mapping(harness):
                      and d.get('processed') == str(len(X) - 1))
     assert d['history'] == str(len(X))      # the failed one stays for ~/reinduce
     assert len(data['assignment']) == len(X) - 1
+    with h.mapper._lock:                    # at its place in the history
+        np.testing.assert_array_equal(h.mapper._history_rows(),
+                                      np.asarray(X, np.float32).astype(float))
+    resp = h.call('reinduce')
+    assert resp.success and resp.message.startswith(f'replayed {len(X)} fingerprints')
+    assert h.mapper._unmapped == [] and h.mapper._pf.t == 0    # all in its prior now
+    d = h.diag_after(lambda d: d.get('reinductions') == '1')
+    assert d['history'] == str(len(X))
 
 
 def test_a_map_with_too_many_walks_is_published_and_saved_without_consistency(harness,
@@ -1135,7 +1143,7 @@ def test_a_consistency_weighted_filter_with_too_many_walks_loses_no_fingerprint(
     d = h.diag_after(lambda d: d.get('processed') == '90')
     assert d['dropped'] == '0' and d['history'] == '90'
     assert int(d['problem/consistency_unavailable']) >= 30     # one per such fingerprint
-    assert m._pf.t == len(m._history) == 90
+    assert m._pf.t == m._history_len() == 90
 
 
 def test_a_filter_failure_inside_the_update_leaves_the_filter_in_step(harness, monkeypatch):
@@ -1588,3 +1596,43 @@ def test_a_reinduction_process_that_dies_is_warned_once_counted_and_tried_again(
     err = capfd.readouterr().err
     assert err.count('re-induction process ended') == 1 and '[WARN]' in err, err
     assert h.diags[-1]['reinductions'] == '0'
+
+
+def _rows_held_outside_the_filter(m: Mapper, dim: int) -> int:
+    """Fingerprint arrays the node holds in its own attributes (lists of them too)."""
+    count = 0
+    for name, value in vars(m).items():
+        if name == '_pf':
+            continue
+        items = value if isinstance(value, (list, tuple)) else [value]
+        count += sum(isinstance(v, np.ndarray) and v.shape == (dim,) for v in items)
+    return count
+
+
+def test_the_history_is_kept_once_in_the_filters_own_array(harness):
+    # before, the node kept every fingerprint in a list next to the filter's array of
+    # them: the history twice (fused, 1 kB a fingerprint; a week-long run, gigabytes)
+    h = harness(kind='both')
+    m = h.mapper
+    X = _fingerprints(40, kind='sonar_radius+rgb_hist_5x5x5', seed=7)
+    want = np.asarray(X, np.float32).astype(float)
+    for x in X[:30]:
+        h.publish('sonar_radius+rgb_hist_5x5x5', x)
+    h.wait_assignment(30)
+    assert _rows_held_outside_the_filter(m, 126) == 0
+    with m._lock:
+        rows = m._history_rows()
+        assert np.shares_memory(rows, m._pf._hist) and not rows.flags.writeable
+    np.testing.assert_array_equal(rows, want[:30])
+    # after a re-induction the new filter holds it (as its prior history), once
+    old = m._pf
+    assert h.call('reinduce').success
+    for x in X[30:]:
+        h.publish('sonar_radius+rgb_hist_5x5x5', x)
+    h.wait_assignment(40)
+    with m._lock:
+        rows = m._history_rows()
+        assert m._pf is not old and np.shares_memory(rows, m._pf._hist)
+    np.testing.assert_array_equal(rows, want)
+    assert _rows_held_outside_the_filter(m, 126) == 0
+    assert h.diag_after(lambda d: d.get('processed') == '40')['history'] == '40'

@@ -345,7 +345,10 @@ class Mapper(Node):
         self._space: FingerprintSpace | None = None
         self._pf: ParticleFilter | None = None
         self._initial_graph: nx.Graph | None = None
-        self._history: list[np.ndarray] = []
+        # The history since the reset is the filter's own array (ParticleFilter.
+        # observations: its prior history and what it mapped), not a copy of it, plus
+        # the fingerprints the filter failed on (a bug), with their places in it.
+        self._unmapped: list[tuple[int, np.ndarray]] = []
         self._base_assignment: list[int] = []
         self._result: PFResult | None = None
         self._result_processed = 0
@@ -718,7 +721,7 @@ class Mapper(Node):
         """Make a prepared session the current one (the old history is dropped)."""
         with self._lock:
             self._generation += 1
-            self._history = []
+            self._unmapped = []
             self._base_assignment = []
             self._result = None
             self._cons_job, self._published, self._result_update = None, None, None
@@ -940,7 +943,7 @@ class Mapper(Node):
             return
         idle_long = idle > 0 and time.perf_counter() - self._last_recv >= idle
         with self._lock:
-            size = len(self._history)
+            size = self._history_len()
             last = max(self._reinduced_len, self._reinduce_tried)   # length last tried
             if not (idle_long or (every > 0 and size - last >= every)):
                 return
@@ -965,7 +968,7 @@ class Mapper(Node):
         try:
             with self._reinduce_lock:
                 with self._lock:   # a ~/reinduce that ran meanwhile may have done it
-                    if len(self._history) <= self._reinduced_len:
+                    if self._history_len() <= self._reinduced_len:
                         return
                 self._reinduce()
         except _Superseded as err:                 # a reset meanwhile: nothing failed
@@ -1021,14 +1024,31 @@ class Mapper(Node):
                 return False
             if outcome == 'failed':
                 # not mapped, but kept in the history, so the next re-induction maps it
-                self._history.append(item.x)
+                self._unmapped.append((self._history_len(), item.x))
                 return False
             ms = (time.perf_counter() - t0) * 1e3
-            self._history.append(item.x)
             self._processed += 1
         self._last_update_ms = ms
         self._update_ms.append(ms)
         return True
+
+    def _history_len(self) -> int:
+        """Fingerprints in the history since the reset (lock held)."""
+        mapped = len(self._pf.observations) if self._pf is not None else 0
+        return mapped + len(self._unmapped)
+
+    def _history_rows(self) -> np.ndarray:
+        """The history since the reset, (T, D) (lock held): a read-only view of the
+        filter's array, or a new array when the filter failed on some fingerprints."""
+        if self._pf is None:
+            return np.empty((0, 0))
+        rows = self._pf.observations
+        if not self._unmapped:
+            return rows
+        merged = list(rows)
+        for at, x in self._unmapped:          # in the order of their places
+            merged.insert(at, x)
+        return np.array(merged)
 
     def _update_filter(self, pf: ParticleFilter, x: np.ndarray) -> str:
         """``pf.update(x)`` (lock held): ``'mapped'``, ``'rejected'`` (the filter
@@ -1196,7 +1216,7 @@ class Mapper(Node):
             cons_update, cons = self._cons_last
             d.set_value('consistency', f'{cons:.4f}')
             d.set_value('consistency_update', cons_update)
-            d.set_value('history', len(self._history))
+            d.set_value('history', self._history_len())
             d.set_value('reinductions', self._reinductions)
             d.set_value('reinduce_s', f'{self._reinduce_s:.3f}')
         d.set_value('processed', self._processed)
@@ -1342,7 +1362,7 @@ class Mapper(Node):
 
     def _reinduce(self) -> PFResult:
         with self._lock:
-            hist = np.array(self._history) if self._history else None
+            hist = self._history_rows()     # a view: the process gets its own copy
             generation = self._generation
             space, initial = self._space, self._initial_graph
             kw = self._filter_kwargs()
@@ -1350,8 +1370,8 @@ class Mapper(Node):
             key = self._reinduce_key()
         if whiten >= 0:               # -1: induce_pf's default for the kind
             kw['whiten_labels'] = whiten
-        if hist is None or len(hist) < kw['n']:
-            raise InputError(f'history of {0 if hist is None else len(hist)} fingerprint(s) '
+        if len(hist) == 0 or len(hist) < kw['n']:
+            raise InputError(f'history of {len(hist)} fingerprint(s) '
                              f'is shorter than n={kw["n"]}')
         t0 = time.perf_counter()
         # too_many_walks: with a large n the replayed map comes without its consistency
@@ -1384,11 +1404,15 @@ class Mapper(Node):
             # prior one (Gamma stays the whole history's); fingerprints processed
             # meanwhile are fed to the new filter.
             pf = self._new_filter(self._space, res.graph, prior=(hist, res.assignment))
-            for x in self._history[len(hist):]:
-                self._update_filter(pf, x)
+            later = self._history_rows()[len(hist):]
+            # hist is in the new filter's prior: what it failed on is mapped now
+            self._unmapped = []
+            for i, x in enumerate(later):
+                if self._update_filter(pf, x) != 'mapped':
+                    self._unmapped.append((len(hist) + i, x))
             self._pf = pf
             self._base_assignment = list(map(int, res.assignment))
-            if len(self._history) == len(hist):
+            if len(later) == 0:
                 # Publish the replayed map itself (the new filter has seen nothing yet:
                 # its best map is that map, without the assignment of its history).
                 self._new_result()

@@ -489,6 +489,18 @@ class ParticleFilter:
         return self._own().copy() if self._t else np.empty((0, dim))
 
     @property
+    def observations(self) -> np.ndarray:
+        """``prior_history`` followed by the observations so far, (T0 + T, D) float64.
+
+        A read-only view of the filter's own array, not a copy: a caller that keeps the
+        whole history (as the mapper node does) need not hold a second one. Its rows
+        never change (an update writes past them, a reset starts a new array).
+        """
+        view = self._hist[:self._t0 + self._t]
+        view.flags.writeable = False
+        return view
+
+    @property
     def t(self) -> int:
         """Number of observations so far (given to :meth:`update`)."""
         return self._t
