@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import threading
 import time
@@ -1636,3 +1637,29 @@ def test_the_history_is_kept_once_in_the_filters_own_array(harness):
     np.testing.assert_array_equal(rows, want)
     assert _rows_held_outside_the_filter(m, 126) == 0
     assert h.diag_after(lambda d: d.get('processed') == '40')['history'] == '40'
+
+
+@pytest.mark.parametrize('name', ['map_path', 'initial_map'])
+def test_a_path_the_file_system_cannot_take_is_refused_and_the_node_goes_on(harness,
+                                                                          tmp_path, name):
+    # before, the check's OSError (a name too long) or RuntimeError (~user of no user)
+    # ended the node at a set-parameters request, and was a traceback at start-up
+    h = harness()
+    m = h.mapper
+    long = str(tmp_path / ('a' * 300 + '.json'))
+    for value, why in [(long, '(file name too long)'),
+                       ('~no_such_user_anywhere/m.json', 'no home folder for '
+                        '~no_such_user_anywhere (no such user)')]:
+        res = m.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful and res.reason.startswith(name) and why in res.reason, \
+            res.reason
+        with pytest.raises(InputError, match=name):
+            Mapper(context=h.ctx, node_name='mapper_at_start_up',
+                   parameter_overrides=[Parameter(name, value=value)])
+        if name == 'map_path':
+            with pytest.raises(InputError, match=re.escape(why)):
+                m.save_map(value)
+    assert m.get_parameter(name).value == ('topological_map.json' if name == 'map_path'
+                                           else '')
+    h.publish('sonar_radius', _fingerprints(1)[0])    # still mapping
+    h.wait_assignment(1)

@@ -259,8 +259,18 @@ def canonical_kind(kind: str) -> str:
 
 def _user_path(value: str) -> Path:
     """A path parameter's file: a leading ``~`` is the home folder, as in a shell (no
-    shell expands it in a params file, and a folder named ``~`` would be made)."""
-    return Path(value).expanduser()
+    shell expands it in a params file, and a folder named ``~`` would be made).
+
+    Raises
+    ------
+    InputError
+        For ``~name/...`` when there is no user ``name``.
+    """
+    try:
+        return Path(value).expanduser()
+    except RuntimeError:            # pathlib: "Could not determine home directory."
+        user = value.split('/', 1)[0]
+        raise InputError(f'{value!r}: no home folder for {user} (no such user)') from None
 
 
 def _why(err: OSError) -> str:
@@ -529,13 +539,23 @@ class Mapper(Node):
                 canonical_kind(value)
             except InputError as err:
                 return f'kind: {err}'
-        if name == 'initial_map' and value and not _user_path(value).is_file():
+        path, is_file, is_dir = Path(), False, False
+        if name in ('initial_map', 'map_path') and value:
+            # a reason, not an exception: one raised here would end the node (a set
+            # parameter request) or print a traceback (start-up)
+            try:
+                path = _user_path(value)
+                is_file, is_dir = path.is_file(), path.is_dir()
+            except InputError as err:
+                return f'{name}: {err}'
+            except OSError as err:            # e.g. a name too long for the file system
+                return f'{name} {value!r} cannot be a file{_why(err)}'
+        if name == 'initial_map' and value and not is_file:
             return f'initial_map {value!r} is not a file'
-        if name == 'map_path' and (not value.strip() or
-                                   _user_path(value).suffix.lower() == '.graphml'):
+        if name == 'map_path' and (not value.strip() or path.suffix.lower() == '.graphml'):
             return (f'map_path must name the JSON file (GraphML goes next to it), '
                     f'got {value!r}')
-        if name == 'map_path' and (_user_path(value).is_dir() or value.endswith('/')):
+        if name == 'map_path' and (is_dir or value.endswith('/')):
             # refused now rather than at the first ~/save_map (or the shutdown save); a
             # folder not made yet ('maps/') would be written as a file without a suffix
             return f'map_path {value!r} is a folder; name the JSON file in it'
