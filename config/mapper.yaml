@@ -1,7 +1,7 @@
 # Parameters of the `mapper` node (place fingerprints -> topological map).
 # Load with:  mapper --ros-args --params-file config/mapper.yaml
-# "next reset": read when the filter is built (start-up, ~/reset, ~/reinduce);
-# "next reinduce": read by ~/reinduce (and the idle re-induction) alone;
+# "next reset": read when the filter is built (start-up, ~/reset, a re-induction);
+# "next reinduce": read by a re-induction (~/reinduce or an automatic one) alone;
 # "live": also applied to the running filter at once; "start-up": a change is
 # refused (restart the node); everything else applies at once.
 /**:

@@ -52,10 +52,10 @@ publishes after each update:
     mapped -- bad messages, and those a ``~/reset`` discarded), queue length,
     ``place_fingerprint`` publishers (all of them; one whose QoS cannot match, e.g. best
     effort, is also counted as ``problem/incompatible_qos``), and one ``problem/<cause>``
-    counter per kind of bad message (``wrong_kind``, ``wrong_length``, ``not_finite``, ``empty``, ``no_kind``,
-    ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius outside (0, 100] m, a
-    histogram with a negative bin or not summing to 1); each cause is logged once as a
-    warning.
+    counter per kind of bad message (``wrong_kind``, ``wrong_length``, ``not_finite``,
+    ``empty``, ``no_kind``, ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius
+    outside (0, 100] m, a histogram with a negative bin or not summing to 1); each cause
+    is logged once as a warning.
 
 An ``initial_map`` whose node ids are not all integers has its vertices numbered 0..k-1
 in the file's node order; the node logs which id each is when the session starts.
@@ -133,11 +133,13 @@ makes DDS apply flow control to the publisher instead of dropping.
 Parameters
 ----------
 Filter parameters (``n``, ``particles``, ``sigma_c``, ``gram_weight``, ``seed``) take
-effect when the filter is next built: at start-up, at ``~/reset``, or with ``~/reinduce``;
+effect when the filter is next built: at start-up, at ``~/reset``, or with a re-induction
+(``~/reinduce`` or an automatic one);
 ``kind`` and ``initial_map`` start a session, so they take effect at ``~/reset`` only (a
 re-induction replays the session's history, of the session's kind); a new value gets
 the checks of start-up at once (the map is read and its labels must be fingerprints of
-the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and ``sigma_l`` also apply at once to the running filter.
+the kind), so a value that ``~/reset`` could not use is rejected. ``psi`` and
+``sigma_l`` also apply at once to the running filter.
 ``map_path``, ``save_on_shutdown``, ``publish_markers``, ``publish_period``,
 ``reinduce_idle``, ``reinduce_every``, ``reinduce_max_history`` and ``frame_id`` apply at
 once (a new
@@ -615,12 +617,12 @@ class Mapper(Node):
             if prm.name in _FILTER_PARAMS:
                 later.append(prm.name)
             if prm.name in _REINDUCE_PARAMS:
-                self.get_logger().info(f'{prm.name} takes effect at the next ~/reinduce')
+                self.get_logger().info(f'{prm.name} takes effect at the next re-induction')
         session = [name for name in later if name in _SESSION_PARAMS]
         rebuilt = [name for name in later if name not in _SESSION_PARAMS]
         if rebuilt:
             self.get_logger().info(f'{", ".join(rebuilt)} take(s) effect at the next '
-                                   f'~/reset or ~/reinduce')
+                                   f'~/reset or re-induction')
         if session:
             self.get_logger().info(f'{", ".join(session)} take(s) effect at the next '
                                    f'~/reset')
@@ -1277,9 +1279,11 @@ class Mapper(Node):
                 self._publish_empty()
             else:
                 self._publish()
+        start = self.get_parameter('initial_map').value \
+            if self._initial_graph is not None else ''
         response.success = True
         response.message = (f'reset: kind {self._kind or "(next fingerprint)"}'
-                            f'{", from " + self.get_parameter("initial_map").value if self._initial_graph is not None else ""}'
+                            f'{", from " + start if start else ""}'
                             f'; {pending} queued fingerprint(s) discarded')
         return response
 
