@@ -1394,9 +1394,9 @@ class Mapper(Node):
             key = self._reinduce_key()
         if whiten >= 0:               # -1: induce_pf's default for the kind
             kw['whiten_labels'] = whiten
-        if len(hist) == 0 or len(hist) < kw['n']:
-            raise InputError(f'history of {len(hist)} fingerprint(s) '
-                             f'is shorter than n={kw["n"]}')
+        if len(hist) < kw['n']:
+            raise InputError(f'history of {len(hist)} fingerprint(s) is shorter than '
+                             f'n={kw["n"]}')
         t0 = time.perf_counter()
         # too_many_walks: with a large n the replayed map comes without its consistency
         # (only the report needs the walks), as the online map does
