@@ -325,3 +325,18 @@ def test_count_walks_of_a_huge_n_is_infinite_not_nan():
     K3 = ~np.eye(3, dtype=bool)
     assert count_walks(K3, 5) == 3 * 2 ** 4
     assert count_walks(K3, 2000) == float('inf')
+
+
+@pytest.mark.timeout(30)
+def test_a_huge_n_is_answered_at_once_not_after_a_huge_power():
+    # K ** n of a huge n is an integer of a billion digits (the bound of check_walk_count
+    # took minutes), and a map whose walks do not grow (single edges, or a directed chain
+    # with a loop: n walks) would take n steps one by one
+    n = 10 ** 9 + 1
+    path = nx.to_numpy_array(nx.path_graph(5), dtype=bool)
+    with pytest.raises(TooManyWalks, match='inf walks'):
+        walks_of_adjacency(path, n)
+    assert count_walks(np.array([[0, 1], [1, 0]], dtype=bool), n) == 2
+    assert count_walks(np.array([[1, 1], [0, 1]], dtype=bool), n) == n + 1
+    assert count_walks(np.array([[1, 1], [0, 1]], dtype=bool), 5000) == 5001
+    assert count_walks(np.array([[0, 1], [0, 0]], dtype=bool), n) == 0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import gc
 import logging
+import math
 from collections.abc import Hashable, Iterable, Sequence
 from numbers import Integral
 from typing import Any
@@ -387,8 +388,10 @@ def check_walk_count(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS) -
         If there are more than ``limit`` walks.
     """
     adj = _square(adj, n, bool)
-    # cheap bound first: the count costs more than listing the few walks of small maps
-    if limit is not None and adj.shape[0] ** n > limit:
+    # cheap bound first: the count costs more than listing the few walks of small maps (in
+    # logarithms: K ** n is a huge integer to compute for a huge n)
+    k = adj.shape[0]
+    if limit is not None and k > 1 and n * math.log(k) > math.log(max(limit, 1)):
         count = count_walks(adj, n)
         if count > limit:
             raise TooManyWalks(f'the map has {count:.3g} walks of {n} vertices, more than the '
@@ -733,7 +736,8 @@ def count_walks(adj: np.ndarray, n: int) -> float:
     Returns
     -------
     float
-        The count (a float, so that huge counts compare instead of overflowing).
+        The count (a float, so that huge counts compare instead of overflowing): inf past
+        the largest float.
 
     Raises
     ------
@@ -742,9 +746,37 @@ def count_walks(adj: np.ndarray, n: int) -> float:
     """
     a = _square(adj, n, float)
     ends = np.ones(a.shape[0])
-    for _ in range(n - 1):
+    for step in range(n - 1):
+        if step == _STEPPED_WALKS:      # still finite: few walks (a directed matrix's) but a
+            return _total(_power_times(a, n - 1 - step, ends))    # huge n: by squaring
         with np.errstate(over='ignore'):                 # inf is the answer then
-            ends = a @ ends
-        if not ends.any() or np.isinf(ends).any():     # stays 0, or stays infinite
-            break
-    return float(ends.sum())
+            nxt = a @ ends
+        if not nxt.any() or np.isinf(nxt).any() or np.array_equal(nxt, ends):
+            return _total(nxt)          # stays 0, infinite or the same (a map of single edges)
+        ends = nxt
+    return _total(ends)
+
+
+#: Steps :func:`count_walks` takes one by one before it squares the matrix; an undirected
+#: map with more walks than single edges have grows by sqrt(2) a step: inf after about 2050.
+_STEPPED_WALKS = 4096
+#: Counts from here on are taken as infinite when squaring (their products would overflow).
+_HUGE = 1e300
+
+
+def _total(ends: np.ndarray) -> float:
+    with np.errstate(over='ignore'):                     # a sum past the largest float: inf
+        return float(ends.sum())
+
+
+def _power_times(a: np.ndarray, e: int, v: np.ndarray) -> np.ndarray:
+    """``a ** e @ v`` of non-negative ``a`` and ``v`` by squaring, entries past _HUGE inf."""
+    p = a
+    with np.errstate(over='ignore'):
+        while e:
+            if e & 1:
+                v = np.minimum(p @ v, _HUGE)             # clipped: inf * 0 would be NaN
+            e >>= 1
+            if e:
+                p = np.minimum(p @ p, _HUGE)
+    return np.where(v >= _HUGE, np.inf, v)
