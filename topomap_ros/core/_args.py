@@ -12,12 +12,13 @@ from collections.abc import Iterable, Sequence
 from numbers import Integral, Real
 from typing import Any
 
+import networkx as nx
 import numpy as np
 
 from topomap_ros.core.errors import InputError
 
 __all__ = ['make_rng', 'whole', 'real', 'positive_real', 'nonnegative_real', 'float_array',
-           'refuse_non_numbers', 'fingerprint_array', 'no_nan_labels']
+           'refuse_non_numbers', 'fingerprint_array', 'no_nan_labels', 'graph']
 
 
 def make_rng(seed: Any) -> np.random.Generator:
@@ -227,3 +228,19 @@ def no_nan_labels(what: str, labels: Iterable[Any]) -> None:
         if x != x:
             raise InputError(f'{what} holds a NaN label ({x!r}); NaN equals no label, '
                              f'not even itself')
+
+
+def graph(name: str, value: Any) -> nx.Graph:
+    """``value`` if it is a networkx graph; InputError for anything else.
+
+    Without it a list or None fails deep inside (``'list' object has no attribute
+    'is_directed'``).
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not a ``networkx.Graph`` (or a subclass).
+    """
+    if not isinstance(value, nx.Graph):
+        raise InputError(f'{name} must be a networkx graph, got {type(value).__name__}')
+    return value

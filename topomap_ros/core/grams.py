@@ -32,7 +32,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import float_array, no_nan_labels
+from topomap_ros.core._args import float_array, graph, no_nan_labels
 from topomap_ros.core.errors import InputError, TooManyWalks
 
 __all__ = [
@@ -269,9 +269,9 @@ def check_undirected(G: nx.Graph) -> None:
     Raises
     ------
     InputError
-        If ``G`` is directed.
+        If ``G`` is not a networkx graph or is directed.
     """
-    if G.is_directed():
+    if graph('the map', G).is_directed():
         raise InputError('a map must be an undirected graph (its walks go both ways)')
 
 

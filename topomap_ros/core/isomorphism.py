@@ -15,7 +15,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import nonnegative_real
+from topomap_ros.core._args import graph, nonnegative_real
 from topomap_ros.core.errors import InputError
 
 __all__ = ['is_label_isomorphic', 'structure_isomorphic']
@@ -47,6 +47,8 @@ def _label_match(label: str, atol: float | None
 def _check_same_kind(G1: nx.Graph, G2: nx.Graph) -> None:
     """InputError unless both graphs are directed or both undirected (networkx would
     raise its own NetworkXError when they have the same sizes)."""
+    graph('G1', G1)
+    graph('G2', G2)
     if G1.is_directed() != G2.is_directed():
         kinds = ['directed' if G.is_directed() else 'undirected' for G in (G1, G2)]
         raise InputError(f'cannot compare a {kinds[0]} graph with a {kinds[1]} one '
@@ -75,10 +77,10 @@ def is_label_isomorphic(G1: nx.Graph, G2: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If ``atol`` is not None or a finite number >= 0, one graph is directed and the
-        other not, or a node has no label (checked before matching, once the two graphs
-        have the same numbers of nodes and edges; graphs that differ there are not
-        isomorphic whatever their labels).
+        If a graph is not a networkx graph, ``atol`` is not None or a finite number >= 0,
+        one graph is directed and the other not, or a node has no label (checked before
+        matching, once the two graphs have the same numbers of nodes and edges; graphs
+        that differ there are not isomorphic whatever their labels).
 
     Examples
     --------
@@ -119,7 +121,7 @@ def structure_isomorphic(G1: nx.Graph, G2: nx.Graph) -> bool:
     Raises
     ------
     InputError
-        If one graph is directed and the other not.
+        If a graph is not a networkx graph, or one is directed and the other not.
     """
     _check_same_kind(G1, G2)
     return nx.is_isomorphic(G1, G2)

@@ -53,6 +53,7 @@ from xml.etree import ElementTree
 import networkx as nx
 import numpy as np
 
+from topomap_ros.core._args import graph
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
 
@@ -403,7 +404,7 @@ def _check_finite_id(node: Any) -> None:
 
 def _check_simple(G: nx.Graph) -> None:
     """InputError unless ``G`` can be written as a map (undirected, no parallel edges)."""
-    if G.is_directed() or G.is_multigraph():
+    if graph('the map', G).is_directed() or G.is_multigraph():
         raise InputError('a map must be a simple undirected graph')
 
 
@@ -658,7 +659,8 @@ def map_to_json(G: nx.Graph, *, n: int | None = None, assignment: Sequence[Any] 
     Raises
     ------
     InputError
-        If ``G`` is directed or a multigraph, a node has an attribute ``"id"`` or an
+        If ``G`` is not a networkx graph, is directed or a multigraph, a node has an
+        attribute ``"id"`` or an
         edge one named ``"source"`` or ``"target"`` (the file's own keys), a node has no
         label or one that
         :func:`read_map_json` would refuse (NaN, the empty string, a tuple holding a
@@ -991,7 +993,8 @@ def write_graphml(path: PathLike, G: nx.Graph) -> Path:
     Raises
     ------
     InputError
-        A directed or multi graph, a label :func:`read_graphml` would refuse, a node
+        Not a networkx graph, a directed or multi graph, a label :func:`read_graphml`
+        would refuse, a node
         id that holds NaN or an infinity, a value neither GraphML nor JSON can hold
         (the message says where), a folder that does not exist, or a file that
         cannot be written. Nothing is written then.
