@@ -5,7 +5,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from topomap_ros.core import consistency, grams, isomorphism, mapio
+from topomap_ros.core import consistency, exact, grams, isomorphism, mapio
 from topomap_ros.core.errors import InputError
 
 MAP = nx.path_graph(3)
@@ -46,3 +46,53 @@ def test_writing_a_map_that_is_not_a_graph_writes_nothing(tmp_path):
         with pytest.raises(InputError, match='networkx graph, got list'):
             write(tmp_path / 'map', [0, 1])
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize('history, what', [
+    ({'A', 'B', 'C'}, 'got a set, which has no order'),
+    (frozenset('AB'), 'got a frozenset, which has no order'),
+    ({'A': 0, 'B': 1, 'C': 2}, 'got a dict, which has no order'),
+    (None, 'got NoneType'),
+    (7, 'got int'),
+])
+@pytest.mark.parametrize('call', [
+    lambda h: grams.grams_of_history(h, 1),
+    lambda h: exact.solve_exact_history(h, 1),
+], ids=['grams_of_history', 'solve_exact_history'])
+def test_a_history_must_be_an_ordered_sequence(call, history, what):
+    with pytest.raises(InputError) as exc:
+        call(history)
+    assert 'a history must be a sequence of labels' in one_line(exc)
+    assert what in str(exc.value)
+
+
+@pytest.mark.parametrize('gamma', [None, 3])
+def test_a_gram_set_that_is_no_collection_is_refused(gamma):
+    with pytest.raises(InputError) as exc:
+        grams.gram_length(gamma)
+    assert 'a gram set must be a collection of tuples' in one_line(exc)
+
+
+@pytest.mark.parametrize('adj, match', [
+    ('x', 'matrix of booleans or numbers'),
+    ([['a', 'b'], ['c', 'd']], 'matrix of booleans or numbers'),
+    ([[0, 1], [1]], 'matrix of booleans or numbers'),
+    ([[0.0, np.nan], [np.nan, 0.0]], 'adjacency holds NaN'),
+])
+@pytest.mark.parametrize('call', [grams.count_walks, grams.walks_of_adjacency,
+                                  grams.check_walk_count])
+def test_an_adjacency_of_text_or_nan_is_refused(call, adj, match):
+    # bool('x') and bool(nan) are True: a matrix of text or NaN read as all edges
+    with pytest.raises(InputError, match=match) as exc:
+        call(adj, 3)
+    one_line(exc)
+
+
+def test_a_walk_limit_that_is_no_number_is_refused():
+    adj = nx.to_numpy_array(MAP, dtype=bool)
+    for call in (grams.walks_of_adjacency, grams.check_walk_count):
+        with pytest.raises(InputError, match="limit must be a number, got 'many'"):
+            call(adj, 3, limit='many')
+        with pytest.raises(InputError, match='limit must be >= 0'):
+            call(adj, 3, limit=-1)
+    assert len(grams.walks_of_adjacency(adj, 3, limit=float('inf'))) == 6   # 010 012 101 ...

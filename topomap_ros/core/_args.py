@@ -8,7 +8,7 @@ raise their own TypeError or ValueError, or silently truncate (``int(2.7)``).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence, Set as AbstractSet
 from numbers import Integral, Real
 from typing import Any
 
@@ -18,7 +18,8 @@ import numpy as np
 from topomap_ros.core.errors import InputError
 
 __all__ = ['make_rng', 'whole', 'real', 'positive_real', 'nonnegative_real', 'float_array',
-           'refuse_non_numbers', 'fingerprint_array', 'no_nan_labels', 'graph']
+           'refuse_non_numbers', 'fingerprint_array', 'no_nan_labels', 'graph',
+           'history_list']
 
 
 def make_rng(seed: Any) -> np.random.Generator:
@@ -244,3 +245,31 @@ def graph(name: str, value: Any) -> nx.Graph:
     if not isinstance(value, nx.Graph):
         raise InputError(f'{name} must be a networkx graph, got {type(value).__name__}')
     return value
+
+
+def history_list(history: Any) -> list:
+    """The labels of a history, in order, as a list.
+
+    Parameters
+    ----------
+    history : sequence of hashable
+        A list, tuple, string, 1-D array or iterator of labels.
+
+    Returns
+    -------
+    list
+
+    Raises
+    ------
+    InputError
+        If ``history`` is not iterable (None, a number) or has no order (a set, a
+        dict: its grams would depend on the order Python happens to keep).
+    """
+    if isinstance(history, (AbstractSet, Mapping)):
+        raise InputError(f'a history must be a sequence of labels in the order observed, '
+                         f'got a {type(history).__name__}, which has no order')
+    try:
+        return list(history)
+    except TypeError:
+        raise InputError(f'a history must be a sequence of labels, '
+                         f'got {type(history).__name__}') from None

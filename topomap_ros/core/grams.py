@@ -32,7 +32,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import float_array, graph, no_nan_labels
+from topomap_ros.core._args import (
+    float_array, graph, history_list, no_nan_labels, nonnegative_real)
 from topomap_ros.core.errors import InputError, TooManyWalks
 
 __all__ = [
@@ -140,8 +141,8 @@ def gram_length(grams: Iterable[Sequence[Hashable]]) -> int:
     Raises
     ------
     InputError
-        If the set is empty, an element is not a sequence, or the grams do
-        not all have the same length.
+        If ``grams`` is not a collection (None, a string) or is empty, an element
+        is not a sequence, or the grams do not all have the same length.
 
     Examples
     --------
@@ -158,6 +159,9 @@ def gram_length(grams: Iterable[Sequence[Hashable]]) -> int:
         if only == 0:
             raise InputError('grams must not be empty tuples')
         return only
+    if isinstance(grams, (str, bytes)) or not isinstance(grams, Iterable):
+        raise InputError(f'a gram set must be a collection of tuples of labels, '
+                         f'got {type(grams).__name__}')
     length: int | None = None
     for g in grams:
         if isinstance(g, (str, bytes)) or not isinstance(g, Sequence):
@@ -192,9 +196,9 @@ def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
     Raises
     ------
     InputError
-        If ``n`` is invalid, the history is not a sequence (None), is shorter
-        than ``n``, is a numpy array that is not 1-D, or holds unhashable or NaN
-        labels.
+        If ``n`` is invalid, the history is not a sequence (None; or a set or dict,
+        which have no order), is shorter than ``n``, is a numpy array that is not 1-D,
+        or holds unhashable or NaN labels.
 
     Examples
     --------
@@ -205,11 +209,7 @@ def grams_of_history(history: Sequence[Hashable], n: int) -> set[tuple]:
     if isinstance(history, np.ndarray) and history.ndim != 1:
         raise InputError('grams_of_history takes a 1-D sequence of discrete labels; '
                          'use history_windows() for fingerprint histories')
-    try:
-        h = list(history)
-    except TypeError:
-        raise InputError(f'a history must be a sequence of labels, '
-                         f'got {type(history).__name__}') from None
+    h = history_list(history)
     if len(h) < n:
         raise InputError(f'history of length {len(h)} is shorter than n={n}')
     try:
@@ -359,7 +359,16 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
 
 def _square(adj: Any, n: Any, dtype: type) -> np.ndarray:
     """``adj`` as a square ``dtype`` matrix; InputError for it or for an n below 1."""
-    a: np.ndarray = np.asarray(adj, dtype=dtype)
+    try:
+        raw = np.asarray(adj)
+    except (TypeError, ValueError):    # ragged rows
+        raw = np.asarray(adj, dtype=object)
+    if raw.dtype.kind not in 'biuf':   # text or objects: bool('x') is True, float('x') fails
+        raise InputError(f'adjacency must be a matrix of booleans or numbers, got values of '
+                         f'type {raw.dtype}')
+    if raw.dtype.kind == 'f' and np.isnan(raw).any():
+        raise InputError('adjacency holds NaN (an edge or not?)')
+    a: np.ndarray = raw.astype(dtype, copy=False)
     if a.ndim != 2 or a.shape[0] != a.shape[1]:
         raise InputError(f'adjacency must be a square matrix, got shape {a.shape}')
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
@@ -383,11 +392,14 @@ def check_walk_count(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS) -
     Raises
     ------
     InputError
-        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
+        If ``adj`` is not a square matrix of booleans or numbers (text, NaN), ``n`` is not
+        an integer >= 1 or ``limit`` is not None or a number >= 0.
     TooManyWalks
         If there are more than ``limit`` walks.
     """
     adj = _square(adj, n, bool)
+    if limit is not None:
+        limit = nonnegative_real('limit', limit, finite=False)
     # cheap bound first: the count costs more than listing the few walks of small maps (in
     # logarithms: K ** n is a huge integer to compute for a huge n)
     k = adj.shape[0]
@@ -421,7 +433,8 @@ def walks_of_adjacency(adj: np.ndarray, n: int, limit: float | None = MAX_WALKS
     Raises
     ------
     InputError
-        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
+        If ``adj`` is not a square matrix of booleans or numbers (text, NaN), ``n`` is not
+        an integer >= 1 or ``limit`` is not None or a number >= 0.
     TooManyWalks
         If the graph has more than ``limit`` walks of ``n`` vertices (an ``InputError``).
     """
@@ -742,7 +755,8 @@ def count_walks(adj: np.ndarray, n: int) -> float:
     Raises
     ------
     InputError
-        If ``adj`` is not a square matrix or ``n`` is not an integer >= 1.
+        If ``adj`` is not a square matrix of booleans or numbers (text, NaN) or ``n`` is
+        not an integer >= 1.
     """
     a = _square(adj, n, float)
     ends = np.ones(a.shape[0])
