@@ -96,3 +96,20 @@ def test_a_walk_limit_that_is_no_number_is_refused():
         with pytest.raises(InputError, match='limit must be >= 0'):
             call(adj, 3, limit=-1)
     assert len(grams.walks_of_adjacency(adj, 3, limit=float('inf'))) == 6   # 010 012 101 ...
+
+
+@pytest.mark.parametrize('bad, match', [([1], 'is unhashable'), (float('nan'), 'NaN label')])
+@pytest.mark.parametrize('call', [
+    lambda G: consistency.walk_label_sequences(G, 0, 3),
+    lambda G: consistency.new_walk_grams(G, 0, 3),
+], ids=['walk_label_sequences', 'new_walk_grams'])
+def test_walks_refuse_an_unhashable_or_nan_label(call, bad, match):
+    # as grams_of_graph does: a list label failed in set(), a NaN one became a label of its
+    # own
+    G = MAP.copy()
+    G.nodes[1]['label'] = bad
+    with pytest.raises(InputError, match=match) as exc:
+        call(G)
+    one_line(exc)
+    with pytest.raises(InputError, match=match):
+        grams.grams_of_graph(G, 3)

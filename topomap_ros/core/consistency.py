@@ -149,8 +149,8 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
     Raises
     ------
     InputError
-        If ``k`` is not an integer >= 1, ``start`` is not a node, ``G`` is directed,
-        or a node reached has no label.
+        If ``k`` is not an integer >= 1, ``start`` is not a node, ``G`` is not a graph
+        or is directed, or a node reached has no label or an unhashable or NaN one.
     """
     whole('k', k)
     check_undirected(G)
@@ -160,9 +160,14 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
 
     def label_of(v: Hashable) -> Hashable:
         try:
-            return lab[v][label]
+            x = lab[v][label]
+            hash(x)
         except KeyError:
             raise InputError(f'node {v!r} has no {label!r} attribute') from None
+        except TypeError:
+            raise InputError(f'label of node {v!r} is unhashable ({type(x).__name__})') from None
+        no_nan_labels(f'node {v!r}', (x,))      # a NaN would be a label of its own
+        return x
     frontier: dict = {start: {(label_of(start),)}}
     for _ in range(k - 1):
         nxt: dict = {}
@@ -209,8 +214,8 @@ def new_walk_grams(G: nx.Graph, edge_or_vertex: Hashable | tuple[Hashable, Hasha
     Raises
     ------
     InputError
-        If ``n`` is invalid or ``edge_or_vertex`` is neither a node nor an edge
-        of ``G``.
+        If ``n`` is invalid, ``edge_or_vertex`` is neither a node nor an edge of ``G``, or
+        as :func:`walk_label_sequences` (not a graph, a node without a label, ...).
 
     Examples
     --------
