@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from topomap_ros.core import consistency, exact, grams, isomorphism, mapio
+from topomap_ros.core import particle_filter as pf
 from topomap_ros.core.errors import InputError
 
 MAP = nx.path_graph(3)
@@ -58,7 +59,8 @@ def test_writing_a_map_that_is_not_a_graph_writes_nothing(tmp_path):
 @pytest.mark.parametrize('call', [
     lambda h: grams.grams_of_history(h, 1),
     lambda h: exact.solve_exact_history(h, 1),
-], ids=['grams_of_history', 'solve_exact_history'])
+    lambda h: pf.induce_pf_labels(h, 1, seed=0),
+], ids=['grams_of_history', 'solve_exact_history', 'induce_pf_labels'])
 def test_a_history_must_be_an_ordered_sequence(call, history, what):
     with pytest.raises(InputError) as exc:
         call(history)
@@ -113,3 +115,42 @@ def test_walks_refuse_an_unhashable_or_nan_label(call, bad, match):
     one_line(exc)
     with pytest.raises(InputError, match=match):
         grams.grams_of_graph(G, 3)
+
+
+def test_solve_exact_history_names_an_unknown_keyword():
+    with pytest.raises(InputError) as exc:
+        exact.solve_exact_history(list('ABA'), 1, time_limt=5)
+    message = one_line(exc)
+    assert 'solve_exact_history got unknown keyword(s) time_limt' in message
+    assert 'time_limit' in message
+
+
+X = np.eye(2)[[0, 1, 0, 1, 0]]
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    (dict(sigma=0.5), r'unknown parameter\(s\) sigma; known: .*sigma_l'),
+    (dict(space='sonar'), 'space must be a fingerprint space .* got str'),
+    (dict(refine='no'), "refine must be True, False or None, got 'no'"),
+    (dict(cluster_starts=1), 'cluster_starts must be True or False, got 1'),
+])
+def test_induce_pf_refuses_unknown_or_mistyped_arguments(kwargs, match):
+    # 'no' is truthy: refine='no' refined; an unknown keyword was a TypeError of
+    # ParticleFilter.__init__, a str space an AttributeError
+    with pytest.raises(InputError, match=match) as exc:
+        pf.induce_pf(X, 1, seed=0, **kwargs)
+    one_line(exc)
+
+
+def test_induce_pf_labels_refuses_a_space_and_unknown_parameters():
+    with pytest.raises(InputError, match='space is not a parameter'):
+        pf.induce_pf_labels(list('ABABA'), 1, seed=0, space=pf.VectorSpace(2))
+    with pytest.raises(InputError, match=r'unknown parameter\(s\) bogus'):
+        pf.induce_pf_labels(list('ABABA'), 1, seed=0, bogus=1)
+    r = pf.induce_pf_labels(list('ABABA'), 1, seed=0, passes=2, track_consistency=True)
+    assert r.graph.number_of_nodes() == 2
+
+
+def test_a_discrete_space_of_no_labels_is_refused():
+    with pytest.raises(InputError, match='must be a sequence of labels, got NoneType'):
+        pf.DiscreteSpace(None)

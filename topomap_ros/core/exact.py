@@ -81,6 +81,7 @@ References
 from __future__ import annotations
 
 import itertools
+import inspect
 import logging
 import time
 from collections.abc import Hashable, Iterable, Sequence
@@ -941,9 +942,14 @@ def solve_exact_history(history: Sequence[Hashable], n: int, **kwargs: Any) -> E
     Raises
     ------
     InputError
-        On a bad ``n``, a history shorter than ``n``, or anything
-        :func:`solve_exact` rejects.
+        On a bad ``n``, a history that is not a sequence or is shorter than ``n``, a
+        keyword :func:`solve_exact` does not take, or anything it rejects.
     """
+    known = [p for p in inspect.signature(solve_exact).parameters if p not in ('gamma', 'n')]
+    unknown = sorted(set(kwargs) - set(known))
+    if unknown:
+        raise InputError(f'solve_exact_history got unknown keyword(s) {", ".join(unknown)}; '
+                         f'known: {", ".join(known)}')
     return solve_exact(grams_of_history(history, n), n, **kwargs)
 
 

@@ -8,11 +8,13 @@ failures).
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Hashable, Sequence
 from typing import Any
 
 import numpy as np
 
+from topomap_ros.core._args import history_list
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
@@ -81,7 +83,8 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     ------
     InputError
         Bad history (empty, NaN, wrong length, values beyond :data:`MAX_MAGNITUDE`),
-        bad n, T < n, bad mode or parameters.
+        bad n, T < n, bad mode, a ``space`` that is no fingerprint space, ``refine`` or
+        ``cluster_starts`` not a bool, or a bad or unknown parameter.
 
     Examples
     --------
@@ -93,6 +96,14 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     n = check_n(n)
     if mode not in ('replay', 'online'):
         raise InputError(f"mode must be 'replay' or 'online', got {mode!r}")
+    if space is not None and not (hasattr(space, 'validate') and hasattr(space, 'dim')):
+        raise InputError(f'space must be a fingerprint space (DiscreteSpace, VectorSpace, '
+                         f'FingerprintSpace, ...), got {type(space).__name__}')
+    if refine is not None and not isinstance(refine, (bool, np.bool_)):
+        raise InputError(f'refine must be True, False or None, got {refine!r}')
+    if not isinstance(cluster_starts, (bool, np.bool_)):
+        raise InputError(f'cluster_starts must be True or False, got {cluster_starts!r}')
+    _check_params(params)
     arr, space = _check_history(fingerprints, space)
     if len(arr) < n:
         raise InputError(f'history of length {len(arr)} is shorter than n={n}')
@@ -161,6 +172,21 @@ def _cluster_starts(pf: ParticleFilter, arr: np.ndarray) -> list[list[int]]:
     return out
 
 
+#: The keywords of induce_pf's ``**params`` that it reads itself, not ParticleFilter.
+_OWN_PARAMS = ('passes', 'deep_search', 'search_iters', 'whiten_labels')
+
+
+def _check_params(params: dict[str, Any]) -> None:
+    """InputError for a keyword neither induce_pf nor :class:`ParticleFilter` takes
+    (Python's TypeError would name ``ParticleFilter.__init__``, not what was called)."""
+    taken = [p for p in inspect.signature(ParticleFilter).parameters
+             if p not in ('space', 'n', 'particles', 'seed', 'gamma_env')]
+    unknown = sorted(set(params) - set(taken) - set(_OWN_PARAMS))
+    if unknown:
+        raise InputError(f'unknown parameter(s) {", ".join(unknown)}; known: '
+                         f'{", ".join(sorted(taken + list(_OWN_PARAMS)))}')
+
+
 def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay',
                      particles: int = 10, seed: SeedLike = None, **params: Any) -> PFResult:
     """The particle filter on a discrete, noise-free label history (sanity run).
@@ -186,15 +212,19 @@ def induce_pf_labels(history: Sequence[Hashable], n: int, *, mode: str = 'replay
     Raises
     ------
     InputError
-        On an empty history, and as :func:`induce_pf`.
+        On a history that is not a sequence (None, a number, a set), an empty one, a
+        ``space`` among ``params``, and as :func:`induce_pf`.
     """
-    hist = list(history)
+    hist = history_list(history)
     if not hist:
         raise InputError('label history is empty')
     try:
         labels = set(hist)
     except TypeError as err:
         raise InputError(f'labels must be hashable: {err}') from None
+    if 'space' in params:
+        raise InputError('induce_pf_labels makes the DiscreteSpace of the history\'s labels '
+                         'itself: space is not a parameter of it')
     space = DiscreteSpace(sorted(labels, key=str))
     return induce_pf(space.encode(hist), n, mode=mode, particles=particles, seed=seed,
                      space=space, **params)

@@ -11,7 +11,7 @@ parameters per kind. The rest of the package builds on this module.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -291,7 +291,7 @@ class DiscreteSpace:
     Raises
     ------
     InputError
-        If ``labels`` is empty or holds an unhashable label.
+        If ``labels`` is not iterable (None), is empty or holds an unhashable label.
 
     Examples
     --------
@@ -306,6 +306,9 @@ class DiscreteSpace:
 
     def __init__(self, labels: Sequence[Hashable]) -> None:
         seen: dict[Hashable, int] = {}
+        if not isinstance(labels, Iterable):
+            raise InputError(f'discrete labels must be a sequence of labels, '
+                             f'got {type(labels).__name__}')
         for lab in labels:
             try:
                 seen.setdefault(lab, len(seen))
