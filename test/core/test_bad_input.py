@@ -5,7 +5,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from topomap_ros.core import consistency, exact, grams, isomorphism, mapio
+from topomap_ros.core import consistency, exact, fingerprints, grams, isomorphism, mapio
 from topomap_ros.core import particle_filter as pf
 from topomap_ros.core.errors import InputError
 
@@ -154,3 +154,23 @@ def test_induce_pf_labels_refuses_a_space_and_unknown_parameters():
 def test_a_discrete_space_of_no_labels_is_refused():
     with pytest.raises(InputError, match='must be a sequence of labels, got NoneType'):
         pf.DiscreteSpace(None)
+
+
+@pytest.mark.parametrize('kind', [None, 5])
+def test_is_3d_histogram_kind_refuses_a_kind_that_is_no_string(kind):
+    with pytest.raises(InputError, match='a fingerprint kind is a string'):
+        fingerprints.is_3d_histogram_kind(kind)
+
+
+@pytest.mark.parametrize('call', [
+    mapio.read_map_json, mapio.read_graphml, mapio.read_grams_file,
+    mapio.read_history_file, mapio.read_fingerprints_file,
+    lambda p: mapio.write_map_json(p, MAP), lambda p: mapio.write_graphml(p, MAP),
+    mapio.replace_target,
+], ids=['read_map_json', 'read_graphml', 'read_grams_file', 'read_history_file',
+        'read_fingerprints_file', 'write_map_json', 'write_graphml', 'replace_target'])
+@pytest.mark.parametrize('path', [None, 3])
+def test_a_path_that_is_no_path_is_refused(call, path):
+    with pytest.raises(InputError) as exc:
+        call(path)
+    assert 'a file path must be a string or os.PathLike, got ' in one_line(exc)

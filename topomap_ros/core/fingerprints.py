@@ -164,7 +164,14 @@ def is_3d_histogram_kind(kind: str) -> bool:
     bool
         Whether the name has that form; its bins are not checked here
         (:class:`FingerprintSpace` accepts N equal on all three axes, 1..64).
+
+    Raises
+    ------
+    InputError
+        If ``kind`` is not a string.
     """
+    if not isinstance(kind, str):
+        raise InputError(f'a fingerprint kind is a string, got {type(kind).__name__}')
     return _CUBE_RE.match(kind) is not None
 
 

@@ -83,6 +83,14 @@ _UMASK = os.umask(0o022)
 os.umask(_UMASK)
 
 
+def _path(path: Any) -> Path:
+    """``path`` as a Path; InputError for what is no path (None, a number), which
+    ``pathlib`` would refuse with its own TypeError."""
+    if isinstance(path, (str, os.PathLike)):
+        return Path(path)
+    raise InputError(f'a file path must be a string or os.PathLike, got {type(path).__name__}')
+
+
 def replace_target(path: PathLike, *, name: str | None = None) -> Path:
     """The file a write to ``path`` replaces: ``path`` with its symbolic links followed.
 
@@ -107,6 +115,7 @@ def replace_target(path: PathLike, *, name: str | None = None) -> Path:
     OSError
         If it cannot be examined (a loop of symbolic links, no permission).
     """
+    path = _path(path)
     shown = str(path) if name is None else name
     # a link is written through: replacing the link itself would leave its target old
     target = Path(os.path.realpath(path))
@@ -287,7 +296,7 @@ def write_replacing(path: PathLike, write: Callable[[Path], Any], *,
         :func:`replace_target`) or the file cannot be written (``path`` is left as
         it was).
     """
-    p = Path(path)
+    p = _path(path)
     shown = str(p) if name is None else name
     target = p
     try:
@@ -530,7 +539,7 @@ def _untagged(attrs: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def _read_text(path: PathLike) -> str:
-    p = Path(path)
+    p = _path(path)
     try:
         return p.read_text(encoding='utf-8-sig')   # a byte-order mark is not content
     except FileNotFoundError:
@@ -1180,7 +1189,7 @@ def read_graphml(path: PathLike) -> nx.Graph:
         a non-empty flat list of numbers), or a tagged tuple label that is not the
         JSON text of a list.
     """
-    p = Path(path)
+    p = _path(path)
     if not p.is_file():
         raise InputError(f'{p}: no such file')
     try:
@@ -1444,7 +1453,7 @@ def read_fingerprints_file(path: PathLike) -> np.ndarray:
         Missing file, malformed JSON or ``.npy``, missing ``"fingerprints"``,
         ragged rows, non-numbers, NaN or infinity, an empty history, wrong shape.
     """
-    p = Path(path)
+    p = _path(path)
     if p.suffix.lower() == '.npz':
         raise InputError(f'{p}: an .npz archive; save the (T, D) array alone as .npy '
                          f'(numpy.save) or as JSON')
