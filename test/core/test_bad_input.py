@@ -5,7 +5,7 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from topomap_ros.core import consistency, exact, fingerprints, grams, isomorphism, mapio
+from topomap_ros.core import consistency, exact, fingerprints, grams, isomorphism, mapio, sls
 from topomap_ros.core import particle_filter as pf
 from topomap_ros.core.errors import InputError
 
@@ -174,3 +174,28 @@ def test_a_path_that_is_no_path_is_refused(call, path):
     with pytest.raises(InputError) as exc:
         call(path)
     assert 'a file path must be a string or os.PathLike, got ' in one_line(exc)
+
+
+@pytest.mark.parametrize('call, name', [
+    (exact.solve_exact, 'check_unique'), (exact.solve_exact, 'connected'),
+    (exact.solve_exact, 'minimize_edges'), (sls.induce_sls, 'prefer_fewer_edges'),
+    (sls.induce_sls, 'require_connected'), (sls.induce_sls, 'keep_graphs'),
+], ids=lambda x: getattr(x, '__name__', x))
+def test_a_flag_that_is_no_bool_is_refused(call, name):
+    # a string is truthy whatever it says: connected='no' asked for a connected map
+    with pytest.raises(InputError, match=f"{name} must be True or False, got 'no'") as exc:
+        call(GAMMA, 3, **{name: 'no'})
+    one_line(exc)
+    assert call(GAMMA, 3, **{name: np.bool_(True)}).graph.number_of_nodes() == 2
+
+
+def test_sls_trial_and_identifiable_refuse_a_flag_that_is_no_bool():
+    with pytest.raises(InputError, match="prefer_fewer_edges must be True or False, got 1"):
+        sls.sls_trial(GAMMA, 3, seed=0, prefer_fewer_edges=1)
+    with pytest.raises(InputError, match="require_connected must be True or False"):
+        sls.sls_trial(GAMMA, 3, seed=0, require_connected='yes')
+    with pytest.raises(InputError, match="connected must be True, False or None, got 'no'"):
+        exact.identifiable(MAP, 3, connected='no')
+    with pytest.raises(InputError, match='minimize_edges must be True or False'):
+        exact.identifiable(MAP, 3, minimize_edges='no')
+    assert exact.identifiable(MAP, 3, connected=np.bool_(True)) is exact.identifiable(MAP, 3)

@@ -19,7 +19,7 @@ from topomap_ros.core.errors import InputError
 
 __all__ = ['make_rng', 'whole', 'real', 'positive_real', 'nonnegative_real', 'float_array',
            'refuse_non_numbers', 'fingerprint_array', 'no_nan_labels', 'graph',
-           'history_list']
+           'history_list', 'flag']
 
 
 def make_rng(seed: Any) -> np.random.Generator:
@@ -273,3 +273,34 @@ def history_list(history: Any) -> list:
     except TypeError:
         raise InputError(f'a history must be a sequence of labels, '
                          f'got {type(history).__name__}') from None
+
+
+def flag(name: str, value: Any, *, none: bool = False) -> bool | None:
+    """``value`` as a bool (numpy's count); InputError for anything else.
+
+    A string would be truthy whatever it says (``'no'``, ``'false'``), a number a guess.
+
+    Parameters
+    ----------
+    name : str
+        How the message names the argument.
+    value : object
+        The argument.
+    none : bool
+        Also allow None (returned as None).
+
+    Returns
+    -------
+    bool or None
+
+    Raises
+    ------
+    InputError
+        If ``value`` is not True or False (or None, with ``none``).
+    """
+    if none and value is None:
+        return None
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f'{name} must be True{", False or None" if none else " or False"}, '
+                         f'got {value!r}')
+    return bool(value)

@@ -91,7 +91,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import no_nan_labels, nonnegative_real, whole
+from topomap_ros.core._args import flag, no_nan_labels, nonnegative_real, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length, grams_of_graph, grams_of_history
 
@@ -734,7 +734,8 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
         Empty ``Γ``, mixed gram lengths, lengths different from ``n``, even or
         non-positive ``n``, unhashable or NaN labels, an unknown ``solver``, or bad
         ``time_limit`` (not a number >= 0), ``max_vertices`` or ``max_solutions`` (not
-        integers >= 1; numpy numbers count).
+        integers >= 1; numpy numbers count), or ``check_unique``, ``connected`` or
+        ``minimize_edges`` not a bool.
 
     Notes
     -----
@@ -758,6 +759,9 @@ def solve_exact(gamma: Iterable[Sequence[Hashable]], n: int, *,
     clock = _Clock(time_limit)
     solver = _check_solver(solver)
     max_solutions = whole('max_solutions', max_solutions)
+    check_unique = bool(flag('check_unique', check_unique))
+    connected = bool(flag('connected', connected))
+    minimize_edges = bool(flag('minimize_edges', minimize_edges))
     codes, labels = _normalise(gamma, n)
     n = check_n(n)
     if max_vertices is not None:
@@ -991,8 +995,8 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
     ------
     InputError
         If ``G_env`` is empty, directed, a multigraph, has self-loops or
-        unlabelled nodes, ``n`` is invalid, or :func:`solve_exact` rejects
-        ``time_limit`` or ``solver``.
+        unlabelled nodes, ``n`` is invalid, ``connected`` is not a bool or None, or
+        :func:`solve_exact` rejects ``time_limit``, ``minimize_edges`` or ``solver``.
 
     Examples
     --------
@@ -1008,6 +1012,7 @@ def identifiable(G_env: nx.Graph, n: int, *, time_limit: float | None = None,  #
     n = check_n(n)
     if any(u == v for u, v in G_env.edges):
         raise InputError('G_env must not have self-loops')
+    connected = flag('connected', connected, none=True)
     if connected is None:
         connected = nx.is_connected(G_env)
     gamma = grams_of_graph(G_env, n)

@@ -66,7 +66,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import make_rng, no_nan_labels, whole
+from topomap_ros.core._args import flag, make_rng, no_nan_labels, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n, gram_length
 
@@ -604,6 +604,11 @@ def _check_max_trials(max_trials: Any) -> int | None:
     return None if max_trials is None else whole('max_trials', max_trials, lo=0)
 
 
+def _check_flags(**flags: Any) -> list[bool]:
+    """The flags as bools; InputError for one that is not (``'no'`` would be truthy)."""
+    return [bool(flag(name, value)) for name, value in flags.items()]
+
+
 def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = None,
               max_trials: int | None = None, prefer_fewer_edges: bool = True,
               require_connected: bool = False) -> nx.Graph | None:
@@ -640,7 +645,8 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
     Raises
     ------
     InputError
-        On a bad gram set, ``n`` or ``max_trials``.
+        On a bad gram set, ``n`` or ``max_trials``, or ``prefer_fewer_edges`` or
+        ``require_connected`` not a bool.
 
     Examples
     --------
@@ -651,6 +657,8 @@ def sls_trial(gamma: Iterable[tuple] | GramIndex, n: int, *, seed: SeedLike = No
     """
     index = prepare_grams(gamma, n)
     rng = make_rng(seed)
+    prefer_fewer_edges, require_connected = _check_flags(
+        prefer_fewer_edges=prefer_fewer_edges, require_connected=require_connected)
     return _run_trial(index, rng, _check_max_trials(max_trials), prefer_fewer_edges,
                       _TrialStats(), require_connected)
 
@@ -730,12 +738,16 @@ def induce_sls(gamma: Iterable[tuple] | GramIndex, n: int, *, restarts: int = 10
     Raises
     ------
     InputError
-        On a bad gram set, ``n``, ``restarts`` or ``max_trials``.
+        On a bad gram set, ``n``, ``restarts`` or ``max_trials``, or a flag
+        (``prefer_fewer_edges``, ...) that is not a bool.
     """
     t0 = time.perf_counter()
     index = prepare_grams(gamma, n)
     restarts = whole('restarts', restarts)
     max_trials = _check_max_trials(max_trials)
+    prefer_fewer_edges, require_connected, keep_graphs = _check_flags(
+        prefer_fewer_edges=prefer_fewer_edges, require_connected=require_connected,
+        keep_graphs=keep_graphs)
     rngs = make_rng(seed).spawn(restarts)
     best: nx.Graph | None = None
     best_key: tuple[int, bool] | None = None

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros.core._args import history_list
+from topomap_ros.core._args import flag, history_list
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
@@ -99,10 +99,8 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
     if space is not None and not (hasattr(space, 'validate') and hasattr(space, 'dim')):
         raise InputError(f'space must be a fingerprint space (DiscreteSpace, VectorSpace, '
                          f'FingerprintSpace, ...), got {type(space).__name__}')
-    if refine is not None and not isinstance(refine, (bool, np.bool_)):
-        raise InputError(f'refine must be True, False or None, got {refine!r}')
-    if not isinstance(cluster_starts, (bool, np.bool_)):
-        raise InputError(f'cluster_starts must be True or False, got {cluster_starts!r}')
+    flag('refine', refine, none=True)
+    flag('cluster_starts', cluster_starts)
     _check_params(params)
     arr, space = _check_history(fingerprints, space)
     if len(arr) < n:
