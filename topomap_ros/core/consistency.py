@@ -77,8 +77,8 @@ def is_consistent(G: nx.Graph, gamma: Iterable[tuple], n: int,
     Raises
     ------
     InputError
-        On invalid ``n``, an empty or mixed-length gram set, grams of another
-        length than ``n``, or unlabelled nodes.
+        On invalid ``n``, a ``G`` that is not an undirected networkx graph, an empty or
+        mixed-length gram set, grams of another length than ``n``, or unlabelled nodes.
 
     Examples
     --------

@@ -307,7 +307,8 @@ def neighbour_array(G: nx.Graph, nodes: Sequence[Hashable] | None = None
     Raises
     ------
     InputError
-        If ``G`` is directed or ``nodes`` is not an ordering of ``G.nodes``.
+        If ``G`` is not a networkx graph or is directed, or ``nodes`` is not an ordering
+        of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     index = {v: i for i, v in enumerate(order)}
@@ -343,7 +344,8 @@ def walk_array(G: nx.Graph, n: int, nodes: Sequence[Hashable] | None = None
     Raises
     ------
     InputError
-        If ``n`` is invalid or ``nodes`` is not an ordering of ``G.nodes``.
+        If ``G`` is not an undirected networkx graph, ``n`` is invalid or ``nodes`` is
+        not an ordering of ``G.nodes``.
     TooManyWalks
         If there are more than :data:`MAX_WALKS` walks (an ``InputError``).
 
@@ -490,8 +492,8 @@ def label_index(G: nx.Graph, label: str = 'label',
     Raises
     ------
     InputError
-        If ``G`` is directed, a node has no label, a label is unhashable or NaN, or
-        ``nodes`` is not an ordering of ``G.nodes``.
+        If ``G`` is not a networkx graph or is directed, a node has no label, a label is
+        unhashable or NaN, or ``nodes`` is not an ordering of ``G.nodes``.
     """
     order = _node_order(G, nodes)
     lookup: dict = {}
@@ -538,7 +540,8 @@ def gram_array(G: nx.Graph, n: int, label: str = 'label') -> tuple[np.ndarray, l
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing, unhashable or NaN.
+        If ``G`` is not an undirected networkx graph, ``n`` is invalid or labels are
+        missing, unhashable or NaN.
     TooManyWalks
         If more than :data:`MAX_WALKS` distinct (label prefix, end vertex) pairs of
         some length arise (an ``InputError``; at most the number of walks).
@@ -605,7 +608,8 @@ def grams_of_graph(G: nx.Graph, n: int, label: str = 'label') -> set[tuple]:
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing, unhashable or NaN.
+        If ``G`` is not an undirected networkx graph, ``n`` is invalid or labels are
+        missing, unhashable or NaN.
 
     Examples
     --------
@@ -648,7 +652,8 @@ def Grams(x: nx.Graph | Sequence[Hashable], n: int) -> set[tuple]:  # noqa: N802
     Raises
     ------
     InputError
-        On invalid ``n``, a history shorter than ``n`` or unlabelled nodes.
+        On invalid ``n``, a history that is not a sequence (a set) or is shorter than
+        ``n``, or unlabelled nodes.
     """
     if isinstance(x, nx.Graph):
         return grams_of_graph(x, n)
@@ -686,7 +691,8 @@ def count_grams(G: nx.Graph, n: int, label: str = 'label') -> int:
     Raises
     ------
     InputError
-        If ``n`` is invalid or labels are missing, unhashable or NaN.
+        If ``G`` is not an undirected networkx graph, ``n`` is invalid or labels are
+        missing, unhashable or NaN.
 
     Examples
     --------
