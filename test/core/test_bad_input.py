@@ -5,7 +5,9 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from topomap_ros.core import consistency, exact, fingerprints, grams, isomorphism, mapio, sls
+from topomap_ros.core import (
+    consistency, environments, exact, fingerprints, grams, isomorphism, layout, mapio, pf_oracle,
+    recorded, sls)
 from topomap_ros.core import particle_filter as pf
 from topomap_ros.core.errors import InputError
 
@@ -199,3 +201,42 @@ def test_sls_trial_and_identifiable_refuse_a_flag_that_is_no_bool():
     with pytest.raises(InputError, match='minimize_edges must be True or False'):
         exact.identifiable(MAP, 3, minimize_edges='no')
     assert exact.identifiable(MAP, 3, connected=np.bool_(True)) is exact.identifiable(MAP, 3)
+
+
+GRID = environments.grid_environment(9, 'full', 0.5, seed=0)
+
+
+@pytest.mark.parametrize('call', [
+    lambda G: environments.random_traversal(G, 5, seed=0),
+    lambda G: environments.history_of(G, [0]),
+    lambda G: layout.incremental_layout(G),
+    lambda G: pf_oracle.viterbi(G, np.zeros((3, 9))),
+    lambda G: pf_oracle.forward_log_likelihood(G, np.zeros((3, 9))),
+    lambda G: pf_oracle.visited_subgraph(G, [0]),
+], ids=['random_traversal', 'history_of', 'incremental_layout', 'viterbi',
+        'forward_log_likelihood', 'visited_subgraph'])
+def test_the_experiment_helpers_refuse_a_graph_that_is_none(call):
+    with pytest.raises(InputError) as exc:
+        call(None)
+    assert 'G must be a networkx graph, got NoneType' in one_line(exc)
+
+
+@pytest.mark.parametrize('call, match', [
+    (lambda: environments.history_of(GRID, None), 'a history must be a sequence'),
+    (lambda: pf_oracle.visited_subgraph(GRID, None), 'a history must be a sequence'),
+    (lambda: pf_oracle.vertex_matching(None, None), 'a history must be a sequence'),
+    (lambda: pf_oracle.partition_accuracy({0, 1}, [0, 1]), 'has no order'),
+    (lambda: pf_oracle.vertex_matching([[0]], [[0]]), 'truth holds an unhashable entry'),
+    (lambda: pf_oracle.fit_emissions(None), 'database must be a mapping'),
+    (lambda: pf_oracle.fit_emissions([np.zeros((3, 2))]), 'database must be a mapping'),
+    (lambda: recorded.write_environment(None, 'env.json'), 'must be a RecordedEnvironment'),
+], ids=['history_of', 'visited_subgraph', 'vertex_matching', 'partition_accuracy',
+        'vertex_matching unhashable', 'fit_emissions None', 'fit_emissions list',
+        'write_environment'])
+def test_the_experiment_helpers_refuse_bad_sequences_and_containers(call, match, tmp_path,
+                                                                     monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InputError, match=match) as exc:
+        call()
+    one_line(exc)
+    assert not list(tmp_path.iterdir())

@@ -42,7 +42,7 @@ from typing import Any, Literal
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import make_rng, whole
+from topomap_ros.core._args import graph, history_list, make_rng, whole
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_undirected
 
@@ -357,11 +357,12 @@ def random_traversal(G: nx.Graph, length: int, *, start: Hashable | None = None,
     Raises
     ------
     InputError
-        If ``G`` is empty, ``length < 1``, ``start`` is not a node, or the walk
+        If ``G`` is not a networkx graph or is empty, ``length < 1``, ``start`` is not a
+        node, or the walk
         reaches a vertex without neighbours before it is long enough.
     """
     length = whole('length', length)
-    if G.number_of_nodes() == 0:
+    if graph('G', G).number_of_nodes() == 0:
         raise InputError('cannot traverse an empty graph')
     rng = make_rng(seed)
     nodes = list(G.nodes)
@@ -403,10 +404,12 @@ def history_of(G: nx.Graph, walk: Sequence[Hashable], label: str = 'label') -> l
     Raises
     ------
     InputError
-        If a vertex is not in ``G`` or has no label.
+        If ``G`` is not a networkx graph, ``walk`` is not a sequence, or a vertex is not
+        in ``G`` or has no label.
     """
+    graph('G', G)
     out = []
-    for v in walk:
+    for v in history_list(walk):
         if v not in G:
             raise InputError(f'{v!r} is not a node of the graph')
         try:

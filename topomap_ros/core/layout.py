@@ -22,7 +22,7 @@ from typing import Any, cast
 import networkx as nx
 import numpy as np
 
-from topomap_ros.core._args import make_rng, whole
+from topomap_ros.core._args import graph, make_rng, whole
 from topomap_ros.core.errors import InputError
 
 __all__ = ['incremental_layout', 'Layout']
@@ -209,8 +209,9 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     Raises
     ------
     InputError
-        If ``spacing`` is not a positive finite number, ``iterations`` not an integer
-        >= 0, or a ``previous`` position not two finite numbers.
+        If ``G`` is not a networkx graph, ``spacing`` is not a positive finite number,
+        ``iterations`` not an integer >= 0, or a ``previous`` position not two finite
+        numbers.
 
     Notes
     -----
@@ -230,7 +231,7 @@ def incremental_layout(G: nx.Graph, previous: Mapping[Hashable, Position] | None
     spacing, iterations = _check_layout(spacing, iterations)
     rng = make_rng(seed)
     previous = previous or {}
-    nodes = list(G.nodes)
+    nodes = list(graph('G', G).nodes)
     if not nodes:
         return {}
     known = {v: _position(v, previous[v]) for v in nodes if v in previous}

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.special import logsumexp
 
-from topomap_ros.core._args import float_array
+from topomap_ros.core._args import float_array, graph, history_list
 from topomap_ros.core.errors import InputError
 
 __all__ = ['Emissions', 'fit_emissions', 'viterbi', 'forward_log_likelihood',
@@ -136,11 +136,15 @@ def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray
     Raises
     ------
     InputError
-        On an empty database, a place without recordings, places of different D,
+        On a database that is no mapping or is empty, a place without recordings,
+        places of different D,
         non-finite recordings, ``min_variance`` <= 0, scales that are not D positive
         numbers, an unknown ``model`` or (for ``'kde'``) a bandwidth that is not
         positive.
     """
+    if not isinstance(database, Mapping):
+        raise InputError(f'database must be a mapping of place to recordings, '
+                         f'got {type(database).__name__}')
     places = list(database)
     if not places:
         raise InputError('empty database')
@@ -173,7 +177,7 @@ def fit_emissions(database: Mapping[Hashable, np.ndarray], *, scales: np.ndarray
 def _hmm(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | None
          ) -> tuple[list, np.ndarray, np.ndarray]:
     """(place order, checked emissions (T, P), log transitions (P, P)) of the random walk."""
-    order = list(G.nodes) if places is None else list(places)
+    order = list(graph('G', G).nodes) if places is None else list(places)
     missing = [v for v in order if v not in G]
     if missing:
         raise InputError(f'places {missing!r} are not vertices of the graph')
@@ -218,8 +222,8 @@ def forward_log_likelihood(G: nx.Graph, log_emission: np.ndarray,
     Raises
     ------
     InputError
-        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)`` or holds
-        NaN, or a place is not a vertex of ``G``.
+        If ``G`` is not a networkx graph, ``log_emission`` is not (T, P) with T >= 1 and
+        P = ``len(places)`` or holds NaN, or a place is not a vertex of ``G``.
     """
     order, E, logA = _hmm(G, log_emission, places)
     alpha = E[0] - math.log(len(order))
@@ -249,9 +253,9 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
     Raises
     ------
     InputError
-        If ``log_emission`` is not (T, P) with T >= 1 and P = ``len(places)`` or holds
-        NaN, a place is not a vertex of ``G``, or no walk on ``G`` explains the observations
-        (every path has probability 0).
+        If ``G`` is not a networkx graph, ``log_emission`` is not (T, P) with T >= 1 and
+        P = ``len(places)`` or holds NaN, a place is not a vertex of ``G``, or no walk on
+        ``G`` explains the observations (every path has probability 0).
     """
     order, E, logA = _hmm(G, log_emission, places)
     P = len(order)
@@ -272,9 +276,14 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
 def _steps(truth: Sequence[Hashable], assignment: Sequence[Hashable]
            ) -> tuple[list[Hashable], list[Hashable]]:
     """The two sequences as lists; InputError unless non-empty and of equal length."""
-    truth, assignment = list(truth), list(assignment)
+    truth, assignment = history_list(truth), history_list(assignment)
     if len(truth) != len(assignment) or not truth:
         raise InputError('truth and assignment must be non-empty and of equal length')
+    for name, steps in (('truth', truth), ('assignment', assignment)):
+        try:
+            set(steps)
+        except TypeError as exc:
+            raise InputError(f'{name} holds an unhashable entry: {exc}') from None
     return truth, assignment
 
 
@@ -309,7 +318,8 @@ def vertex_matching(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     Raises
     ------
     InputError
-        If the sequences are empty or of different lengths.
+        If the sequences are not sequences (None, a set), are empty or of different
+        lengths, or hold an unhashable entry.
 
     See Also
     --------
@@ -372,7 +382,8 @@ def partition_accuracy(truth: Sequence[Hashable], assignment: Sequence[Hashable]
     Raises
     ------
     InputError
-        If the sequences are empty or of different lengths.
+        If the sequences are not sequences (None, a set), are empty or of different
+        lengths, or hold an unhashable entry.
     """
     truth, assignment = _steps(truth, assignment)
     if matching is None:
@@ -404,7 +415,8 @@ def visited_subgraph(G: nx.Graph, walk: Sequence[Hashable]) -> nx.Graph:
     Raises
     ------
     InputError
-        If a place of the walk is not a node of ``G``.
+        If ``G`` is not a networkx graph, ``walk`` is not a sequence, or a place of the
+        walk is not a node of ``G``.
 
     Examples
     --------
@@ -412,7 +424,8 @@ def visited_subgraph(G: nx.Graph, walk: Sequence[Hashable]) -> nx.Graph:
     >>> sorted(H.nodes), sorted(H.edges)
     ([0, 1, 2], [(0, 1), (1, 2)])
     """
-    walk = list(walk)
+    graph('G', G)
+    walk = history_list(walk)
     missing = next((p for p in walk if p not in G), None)
     if missing is not None:
         raise InputError(f'place {missing!r} of the walk is not a node of the graph')

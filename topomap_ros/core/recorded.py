@@ -389,7 +389,8 @@ def write_environment(env: RecordedEnvironment, path: str | Path) -> Path:
     Raises
     ------
     InputError
-        A node id :func:`read_environment` would refuse, a graph attribute map JSON
+        An ``env`` that is no RecordedEnvironment, a node id :func:`read_environment`
+        would refuse, a graph attribute map JSON
         cannot hold, a missing folder or a file that cannot be written (nothing is
         written then).
 
@@ -404,6 +405,8 @@ def write_environment(env: RecordedEnvironment, path: str | Path) -> Path:
     ('sonar_radius', True)
     """
     from topomap_ros.core import mapio  # noqa: PLC0415
+    if not isinstance(env, RecordedEnvironment):
+        raise InputError(f'env must be a RecordedEnvironment, got {type(env).__name__}')
     G = env.graph
     texts: dict[str, Any] = {}
     for v in G:
