@@ -222,9 +222,9 @@ def test_the_experiment_helpers_refuse_a_graph_that_is_none(call):
 
 
 @pytest.mark.parametrize('call, match', [
-    (lambda: environments.history_of(GRID, None), 'a history must be a sequence'),
-    (lambda: pf_oracle.visited_subgraph(GRID, None), 'a history must be a sequence'),
-    (lambda: pf_oracle.vertex_matching(None, None), 'a history must be a sequence'),
+    (lambda: environments.history_of(GRID, None), 'the walk must be a sequence of vertices'),
+    (lambda: pf_oracle.visited_subgraph(GRID, None), 'the walk must be a sequence of places'),
+    (lambda: pf_oracle.vertex_matching(None, None), 'truth must be a sequence of places'),
     (lambda: pf_oracle.partition_accuracy({0, 1}, [0, 1]), 'has no order'),
     (lambda: pf_oracle.vertex_matching([[0]], [[0]]), 'truth holds an unhashable entry'),
     (lambda: pf_oracle.fit_emissions(None), 'database must be a mapping'),
@@ -240,3 +240,41 @@ def test_the_experiment_helpers_refuse_bad_sequences_and_containers(call, match,
         call()
     one_line(exc)
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize('call', [
+    pf.normalise_log_weights,
+    lambda w: pf.systematic_resample(w, 3, np.random.default_rng(0)),
+    lambda w: pf.optimal_resample(w, 3, np.random.default_rng(0)),
+], ids=['normalise_log_weights', 'systematic_resample', 'optimal_resample'])
+def test_log_weights_of_text_or_bools_are_refused(call):
+    for logw in (['a', 'b'], np.array([True, False])):
+        with pytest.raises(InputError, match='logw is not numeric') as exc:
+            call(logw)
+        one_line(exc)
+
+
+@pytest.mark.parametrize('resample', [pf.systematic_resample, pf.optimal_resample])
+def test_resampling_refuses_an_rng_that_is_no_generator(resample):
+    # a seed is no generator: 0 failed with "'int' object has no attribute 'random'"
+    for rng in (None, 0):
+        with pytest.raises(InputError, match='rng must be a numpy.random.Generator'):
+            resample(np.log([0.2, 0.3, 0.5]), 3, rng)
+
+
+@pytest.mark.parametrize('call', [pf.label_scales, pf.label_features])
+def test_label_scales_refuse_a_space_that_is_none(call):
+    with pytest.raises(InputError, match='space must be a fingerprint space .* NoneType'):
+        call(None)
+
+
+@pytest.mark.parametrize('call', [
+    lambda a: pf.map_score(a, X, 1),
+    lambda a: pf.refine_assignment(a, X),
+], ids=['map_score', 'refine_assignment'])
+def test_an_assignment_that_is_no_sequence_is_refused(call):
+    for assignment in (None, {0, 1}):
+        with pytest.raises(InputError, match='assignment must be a sequence of vertices') as exc:
+            call(assignment)
+        one_line(exc)
+    assert call([0, 1, 0, 1, 0]) is not None

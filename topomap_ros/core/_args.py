@@ -247,13 +247,15 @@ def graph(name: str, value: Any) -> nx.Graph:
     return value
 
 
-def history_list(history: Any) -> list:
-    """The labels of a history, in order, as a list.
+def history_list(history: Any, what: str = 'a history', of: str = 'labels') -> list:
+    """The steps of a history (labels, or vertices of a walk), in order, as a list.
 
     Parameters
     ----------
     history : sequence of hashable
-        A list, tuple, string, 1-D array or iterator of labels.
+        A list, tuple, string, 1-D array or iterator.
+    what, of : str
+        How the message names it and its steps (``'the walk'``, ``'vertices'``).
 
     Returns
     -------
@@ -266,12 +268,12 @@ def history_list(history: Any) -> list:
         dict: its grams would depend on the order Python happens to keep).
     """
     if isinstance(history, (AbstractSet, Mapping)):
-        raise InputError(f'a history must be a sequence of labels in the order observed, '
+        raise InputError(f'{what} must be a sequence of {of} in the order observed, '
                          f'got a {type(history).__name__}, which has no order')
     try:
         return list(history)
     except TypeError:
-        raise InputError(f'a history must be a sequence of labels, '
+        raise InputError(f'{what} must be a sequence of {of}, '
                          f'got {type(history).__name__}') from None
 
 

@@ -409,7 +409,7 @@ def history_of(G: nx.Graph, walk: Sequence[Hashable], label: str = 'label') -> l
     """
     graph('G', G)
     out = []
-    for v in history_list(walk):
+    for v in history_list(walk, 'the walk', 'vertices'):
         if v not in G:
             raise InputError(f'{v!r} is not a node of the graph')
         try:

@@ -276,7 +276,8 @@ def viterbi(G: nx.Graph, log_emission: np.ndarray, places: Sequence[Hashable] | 
 def _steps(truth: Sequence[Hashable], assignment: Sequence[Hashable]
            ) -> tuple[list[Hashable], list[Hashable]]:
     """The two sequences as lists; InputError unless non-empty and of equal length."""
-    truth, assignment = history_list(truth), history_list(assignment)
+    truth = history_list(truth, 'truth', 'places')
+    assignment = history_list(assignment, 'the assignment', 'vertices')
     if len(truth) != len(assignment) or not truth:
         raise InputError('truth and assignment must be non-empty and of equal length')
     for name, steps in (('truth', truth), ('assignment', assignment)):
@@ -425,7 +426,7 @@ def visited_subgraph(G: nx.Graph, walk: Sequence[Hashable]) -> nx.Graph:
     ([0, 1, 2], [(0, 1), (1, 2)])
     """
     graph('G', G)
-    walk = history_list(walk)
+    walk = history_list(walk, 'the walk', 'places')
     missing = next((p for p in walk if p not in G), None)
     if missing is not None:
         raise InputError(f'place {missing!r} of the walk is not a node of the graph')

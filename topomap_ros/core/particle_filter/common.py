@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros.core._args import positive_real, real
+from topomap_ros.core._args import history_list, positive_real, real
 from topomap_ros.core.bounds import MAX_SIGMA, MAX_WEIGHT, MIN_SIGMA
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.grams import check_n
@@ -49,7 +49,7 @@ def _grow(arr: np.ndarray, cap: int, axes: tuple[int, ...]) -> np.ndarray:
 
 def _walk_of_assignment(assignment: Sequence[Hashable], steps: int) -> list[int]:
     """Vertex ids (any hashables) renumbered in order of first use, checked as a walk."""
-    a = list(assignment)
+    a = history_list(assignment, 'the assignment', 'vertices')
     if len(a) != steps:
         raise InputError(f'assignment has {len(a)} steps, history {steps}')
     relabel: dict[Hashable, int] = {}

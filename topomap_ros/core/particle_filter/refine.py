@@ -17,7 +17,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from topomap_ros.core._args import make_rng
+from topomap_ros.core._args import history_list, make_rng
 from topomap_ros.core.grams import walks_of_adjacency
 from topomap_ros.core.particle_filter.spaces import default_params, label_features
 from topomap_ros.core.particle_filter.hausdorff import _walk_gram_distances, _windows
@@ -904,11 +904,12 @@ def refine_assignment(assignment: Sequence[int], fingerprints: np.ndarray, *,
     Raises
     ------
     InputError
-        On a bad history, an assignment of another length or one that stays at a
-        vertex, bad ``gram_weight``, ``gram_n``, ``gram_scale`` or ``iters``.
+        On a bad history, an assignment that is no sequence (None, a set), of another
+        length or one that stays at a vertex, bad ``gram_weight``, ``gram_n``,
+        ``gram_scale`` or ``iters``.
     """
     arr, space = _check_history(fingerprints, space)
-    ids = list(assignment)
+    ids = history_list(assignment, 'the assignment', 'vertices')
     inv = _walk_of_assignment(ids, len(arr))
     try:                        # sortable ids are numbered in sorted order, as always
         rank = {v: i for i, v in enumerate(sorted(set(ids)))}

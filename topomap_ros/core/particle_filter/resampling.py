@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros.core._args import whole
+from topomap_ros.core._args import float_array, whole
 from topomap_ros.core.errors import InputError
 
 
@@ -34,9 +34,9 @@ def normalise_log_weights(logw: np.ndarray) -> np.ndarray:
     Raises
     ------
     InputError
-        If ``logw`` is empty or holds NaN.
+        If ``logw`` is not numeric (text, bools), is empty or holds NaN.
     """
-    logw = np.asarray(logw, dtype=np.float64)
+    logw = float_array('logw', logw, finite=False)
     if logw.size == 0:
         raise InputError('no weights to normalise')
     if np.any(np.isnan(logw)):
@@ -61,10 +61,15 @@ def _cumulative(w: np.ndarray) -> np.ndarray:
 def _one_per_child(logw: Any) -> np.ndarray:
     """``logw`` as float64 of shape (M,): a 2-D array would be resampled flattened, and
     its flat indices would not index the particles."""
-    logw = np.asarray(logw, dtype=np.float64)
+    logw = float_array('logw', logw, finite=False)
     if logw.ndim != 1:
         raise InputError(f'logw must have shape (M,), got {logw.shape}')
     return logw
+
+
+def _check_rng(rng: Any) -> None:
+    if not callable(getattr(rng, 'random', None)):   # its .random() is what is used
+        raise InputError(f'rng must be a numpy.random.Generator, got {type(rng).__name__}')
 
 
 def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
@@ -88,10 +93,11 @@ def systematic_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, or a ``size`` that
-        is not an integer >= 1.
+        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, a ``size`` that
+        is not an integer >= 1, or an ``rng`` that is no numpy Generator.
     """
     size = whole('size', size)
+    _check_rng(rng)
     return _systematic_draw(normalise_log_weights(_one_per_child(logw)), size, rng)
 
 
@@ -152,10 +158,11 @@ def optimal_resample(logw: np.ndarray, size: int, rng: np.random.Generator
     Raises
     ------
     InputError
-        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, or a ``size`` that
-        is not an integer >= 1.
+        As :func:`normalise_log_weights`, a ``logw`` that is not 1-D, a ``size`` that
+        is not an integer >= 1, or an ``rng`` that is no numpy Generator.
     """
     size = whole('size', size)
+    _check_rng(rng)
     logw = _one_per_child(logw)
     q = normalise_log_weights(logw)
     alive = np.flatnonzero(q > 0)

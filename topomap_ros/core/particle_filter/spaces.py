@@ -94,6 +94,11 @@ def label_features(space: Any) -> Callable[[np.ndarray], np.ndarray]:
     -------
     callable
         ``phi(x)`` mapping fingerprints (..., D) to label-space vectors (..., D).
+
+    Raises
+    ------
+    InputError
+        As :func:`label_scales`.
     """
     scales = label_scales(space)
     slices = space.slices() if hasattr(space, 'slices') else None
@@ -136,7 +141,15 @@ def label_scales(space: Any) -> np.ndarray:
     -------
     ndarray (D,)
         A fresh array; the caller may modify it.
+
+    Raises
+    ------
+    InputError
+        If ``space`` is no fingerprint space (has no ``dim``).
     """
+    if not hasattr(space, 'dim'):
+        raise InputError(f'space must be a fingerprint space (DiscreteSpace, VectorSpace, '
+                         f'FingerprintSpace, ...), got {type(space).__name__}')
     dim = int(space.dim)
     out = np.full(dim, float(getattr(space, 'scale', 1.0) or 1.0))
     slices = space.slices() if hasattr(space, 'slices') else None
