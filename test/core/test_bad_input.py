@@ -278,3 +278,13 @@ def test_an_assignment_that_is_no_sequence_is_refused(call):
             call(assignment)
         one_line(exc)
     assert call([0, 1, 0, 1, 0]) is not None
+
+
+@pytest.mark.parametrize('call', [consistency.hausdorff_distance,
+                                  consistency.gram_distance_matrix])
+def test_a_distance_that_returns_no_numbers_is_refused(call):
+    A = np.zeros((2, 3))
+    for bad in (lambda a, b: 'far', lambda a, b: [[None]]):
+        with pytest.raises(InputError, match='the values distance returned') as exc:
+            call(A, A, distance=bad)
+        one_line(exc)

@@ -286,7 +286,8 @@ def _blocks(A: np.ndarray, B: np.ndarray,
         return
     for s in range(0, a, step):
         rows = min(step, a - s)
-        d = np.asarray(distance(A[s:s + step, None], B[None]), dtype=float)
+        d = float_array('the values distance returned',
+                        distance(A[s:s + step, None], B[None]), finite=False)
         if d.shape != (rows, b, n):
             raise InputError(f'distance returned shape {d.shape}, expected '
                              f'{(rows, b, n)} (one value per fingerprint pair)')
