@@ -288,3 +288,20 @@ def test_a_distance_that_returns_no_numbers_is_refused(call):
         with pytest.raises(InputError, match='the values distance returned') as exc:
             call(A, A, distance=bad)
         one_line(exc)
+
+
+@pytest.mark.parametrize('fingerprints', [[[1.0, 2.0], [1.0]], {'a': 1}, [['a', 'b']]],
+                         ids=['ragged', 'dict', 'text'])
+def test_fingerprints_that_are_no_array_get_a_short_message(fingerprints):
+    # numpy's own message on ragged rows is three sentences long
+    with pytest.raises(InputError) as exc:
+        pf.induce_pf(fingerprints, 1, seed=0)
+    assert one_line(exc).startswith('fingerprints must be an array of numbers with rows of '
+                                    'equal length, got ')
+
+
+def test_the_message_on_mixed_graph_kinds_reads_right():
+    with pytest.raises(InputError, match='cannot compare a directed graph with an undirected'):
+        isomorphism.structure_isomorphic(nx.DiGraph(MAP), MAP)
+    with pytest.raises(InputError, match='cannot compare an undirected graph with a directed'):
+        isomorphism.is_label_isomorphic(MAP, nx.DiGraph(MAP))

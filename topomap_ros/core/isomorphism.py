@@ -50,8 +50,8 @@ def _check_same_kind(G1: nx.Graph, G2: nx.Graph) -> None:
     graph('G1', G1)
     graph('G2', G2)
     if G1.is_directed() != G2.is_directed():
-        kinds = ['directed' if G.is_directed() else 'undirected' for G in (G1, G2)]
-        raise InputError(f'cannot compare a {kinds[0]} graph with a {kinds[1]} one '
+        kinds = ['a directed' if G.is_directed() else 'an undirected' for G in (G1, G2)]
+        raise InputError(f'cannot compare {kinds[0]} graph with {kinds[1]} one '
                          f'(G1 is {type(G1).__name__}, G2 {type(G2).__name__})')
 
 

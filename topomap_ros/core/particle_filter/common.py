@@ -114,8 +114,9 @@ def _check_iters(iters: Any) -> int:
 def _check_history(fingerprints: Any, space: Any) -> tuple[np.ndarray, Any]:
     try:
         arr = np.asarray(fingerprints, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f'fingerprints are not numeric: {exc}') from None
+    except (TypeError, ValueError):     # numpy's message is three sentences on ragged rows
+        raise InputError(f'fingerprints must be an array of numbers with rows of equal '
+                         f'length, got {type(fingerprints).__name__}') from None
     if arr.ndim == 1 and arr.size and space is not None and space.dim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
