@@ -305,3 +305,11 @@ def test_the_message_on_mixed_graph_kinds_reads_right():
         isomorphism.structure_isomorphic(nx.DiGraph(MAP), MAP)
     with pytest.raises(InputError, match='cannot compare an undirected graph with a directed'):
         isomorphism.is_label_isomorphic(MAP, nx.DiGraph(MAP))
+
+
+@pytest.mark.parametrize('call', [consistency.is_consistent, consistency.grams_within])
+def test_a_gram_set_given_as_a_string_is_refused(call):
+    # 'ABA' was read as three grams of length 1: "the grams have length 1, expected n=3"
+    with pytest.raises(InputError, match='gamma must be a set of grams .* not a string'):
+        call(MAP, 'ABA', 3)
+    assert call(MAP, ['ABA', 'BAB'], 3) is True       # a gram may be a string of labels

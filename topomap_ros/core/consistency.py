@@ -36,6 +36,8 @@ def _gamma_codes(G: nx.Graph, gamma: Iterable[tuple], n: int, label: str
                  ) -> tuple[np.ndarray, set[tuple], list]:
     """Check gamma, return (graph gram rows, gamma as set, graph labels)."""
     n = check_n(n)
+    if isinstance(gamma, (str, bytes)):        # its characters would be grams of length 1
+        raise InputError('gamma must be a set of grams (tuples of labels), not a string')
     try:
         gamma = {tuple(g) for g in gamma}      # lists of labels too, as GramIndex takes
     except TypeError:
@@ -77,8 +79,9 @@ def is_consistent(G: nx.Graph, gamma: Iterable[tuple], n: int,
     Raises
     ------
     InputError
-        On invalid ``n``, a ``G`` that is not an undirected networkx graph, an empty or
-        mixed-length gram set, grams of another length than ``n``, or unlabelled nodes.
+        On invalid ``n``, a ``G`` that is not an undirected networkx graph, a gram set
+        that is a string, empty or of mixed lengths, grams of another length than ``n``,
+        or unlabelled nodes.
 
     Examples
     --------
