@@ -966,8 +966,27 @@ class ParticleFilter:
 
         The call works on copies of ``p``'s labels and adjacency and on the history's
         grams so far (rows the filter never writes again), so the filter may go on
-        updating, in another thread, while it runs. It raises :class:`.TooManyWalks` as
-        the distance would (or returns NaN, per ``too_many_walks``).
+        updating, in another thread, while it runs.
+
+        Parameters
+        ----------
+        p : particle
+            One of the filter's own particles (the mapper node passes the best one).
+
+        Returns
+        -------
+        callable
+            A call without arguments that returns the Hausdorff distance (Eqs. 11-12)
+            of ``p``'s map to the history's grams so far (0 before any gram), or NaN
+            when the map has too many walks and ``too_many_walks`` is ``'nan'``
+            (without ``sigma_c``).
+
+        Raises
+        ------
+        TooManyWalks
+            From the call, when the map has more than
+            :data:`~topomap_ros.core.grams.MAX_WALKS` walks of ``n`` vertices and NaN
+            is not asked for.
         """
         if not self._ngram or p.k == 0:
             return lambda: 0.0
