@@ -212,7 +212,8 @@ def test_the_help_gives_type_range_and_description():
 
 @pytest.mark.parametrize('node, named, listed', [
     ('traversal', ['mode', 'sensor_qos', 'image_transport'], ['image_encoding']),
-    ('place_detector', ['kind', 'colour_histogram', 'sensor_qos', 'image_transport'], [])])
+    ('place_detector', ['kind', 'colour_histogram', 'sensor_qos', 'image_transport'], []),
+    ('mapper', ['kind'], [])])
 def test_the_help_lists_the_choices_of_a_parameter_once(node, named, listed):
     # before: the description's own list, then '; one of: ...' with the same names
     out = _help(node, '--help').stdout

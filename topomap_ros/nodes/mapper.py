@@ -174,12 +174,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -206,6 +201,7 @@ from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
 from topomap_ros.nodes._main import (BAD_PARAMETER, shutdown_rclpy, start_node, startup_change,
                                      usage_text, warn_undeclared_overrides)
+from topomap_ros.nodes._main import descriptor as _desc
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
 __all__ = ['Mapper', 'main', 'SCHEMA', 'KIND_ALIASES', 'canonical_kind']
@@ -239,6 +235,10 @@ MIN_QUEUE_DEPTH = 100
 _FILTER_PARAMS = ('n', 'particles', 'sigma_c', 'gram_weight', 'seed', 'kind', 'initial_map')
 #: ... of which these start a session: ~/reinduce keeps the session's.
 _SESSION_PARAMS = ('kind', 'initial_map')
+#: What ``kind`` takes, as ``--help`` and ``ros2 param describe`` list it (N: any bins).
+KIND_CHOICES = ("''", 'sonar_radius', 'rgb_hist_5x5x5', 'sonar_radius+rgb_hist_5x5x5',
+                'sonar', 'colour', 'both', 'rgb_chroma_5x5x5',
+                'sonar_radius+rgb_chroma_5x5x5', 'rgb_hist_NxNxN', 'rgb_chroma_NxNxN')
 _LIVE_PARAMS = ('psi', 'sigma_l')
 #: Read by ~/reinduce alone (the online filter has no refinement).
 _REINDUCE_PARAMS = ('whiten_labels',)
@@ -454,71 +454,58 @@ class Mapper(Node):
     # ------------------------------------------------------------------ parameters
 
     def _declare_parameters(self) -> None:
-        def desc(text: str, *, read_only: bool = False, integer=None, floating=None
-                 ) -> ParameterDescriptor:
-            d = ParameterDescriptor(description=text, read_only=read_only)
-            if integer is not None:
-                d.integer_range = [IntegerRange(from_value=integer[0], to_value=integer[1],
-                                                step=1)]
-            if floating is not None:
-                d.floating_point_range = [FloatingPointRange(
-                    from_value=floating[0], to_value=floating[1], step=0.0)]
-            return d
-
+        """Declare the parameters (also read by --help, on a stand-in for the node)."""
         p = self.declare_parameter
-        p('n', 5, desc('gram length, odd >= 1 (next reset/reinduce)', integer=(1, 99)))
-        p('particles', 10, desc('particles N (next reset/reinduce)',
-                                integer=(1, MAX_PARTICLES)))
-        p('psi', 0.0, desc('prior of a new vertex, Eq. 9, in (0, 1]; 0 = the kind\'s '
-                           'default (live)', floating=(0.0, 1.0)))
-        p('sigma_l', 0.0, desc('label std. dev. of Eq. 10 in units of the kind\'s typical '
-                               'within-place spread, > 0; 0 = the kind\'s default (live)',
-                               floating=(0.0, MAX_SIGMA)))
-        p('sigma_c', 0.0, desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
-                               'weighted (the filter\'s default; next reset/reinduce)',
-                               floating=(0.0, MAX_SIGMA)))
-        p('gram_weight', -1.0, desc('weight of the unseen-gram term of ~/reinduce\'s '
-                                    'refinement in nats, >= 0; -1 = the kind\'s default '
-                                    '(next reset/reinduce)',
-                                    floating=(-1.0, MAX_WEIGHT)))
-        p('whiten_labels', -1, desc('rounds of the hard-EM label metric after ~/reinduce\'s '
-                                    'refinement (results/README.md); 0 = off, -1 = the '
-                                    'kind\'s default: 1 for colour and fused kinds, else 0 '
-                                    '(next reinduce)', integer=(-1, MAX_WHITEN_ROUNDS)))
-        p('seed', 0, desc('random seed of the filter, -1 = fresh entropy (next reset)',
-                          integer=(-1, 2**31 - 1)))
-        kind_desc = desc("fingerprint kind: '' = from the first message, sonar_radius, "
-                         'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, colour, '
-                         'both), rgb_chroma_5x5x5, sonar_radius+rgb_chroma_5x5x5 (next '
-                         'reset)')
-        kind_desc.additional_constraints = ("one of: '', sonar_radius, rgb_hist_5x5x5, "
-                                            'sonar_radius+rgb_hist_5x5x5, sonar, colour, '
-                                            'both, rgb_chroma_5x5x5, '
-                                            'sonar_radius+rgb_chroma_5x5x5 (any bins N: '
-                                            'rgb_hist_NxNxN, rgb_chroma_NxNxN)')
-        p('kind', '', kind_desc)
+        p('n', 5, _desc('gram length, odd >= 1 (next reset/reinduce)',
+                        lo=1, hi=99, integer=True))
+        p('particles', 10, _desc('particles N (next reset/reinduce)',
+                                 lo=1, hi=MAX_PARTICLES, integer=True))
+        p('psi', 0.0, _desc('prior of a new vertex, Eq. 9, in (0, 1]; 0 = the kind\'s '
+                            'default (live)', lo=0.0, hi=1.0))
+        p('sigma_l', 0.0, _desc('label std. dev. of Eq. 10 in units of the kind\'s typical '
+                                'within-place spread, > 0; 0 = the kind\'s default (live)',
+                                lo=0.0, hi=MAX_SIGMA))
+        p('sigma_c', 0.0, _desc('consistency std. dev. of Eq. 10, > 0; 0 = consistency not '
+                                'weighted (the filter\'s default; next reset/reinduce)',
+                                lo=0.0, hi=MAX_SIGMA))
+        p('gram_weight', -1.0, _desc('weight of the unseen-gram term of ~/reinduce\'s '
+                                     'refinement in nats, >= 0; -1 = the kind\'s default '
+                                     '(next reset/reinduce)', lo=-1.0, hi=MAX_WEIGHT))
+        p('whiten_labels', -1, _desc('rounds of the hard-EM label metric after '
+                                     '~/reinduce\'s refinement (results/README.md); 0 = '
+                                     'off, -1 = the kind\'s default: 1 for colour and '
+                                     'fused kinds, else 0 (next reinduce)',
+                                     lo=-1, hi=MAX_WHITEN_ROUNDS, integer=True))
+        p('seed', 0, _desc('random seed of the filter, -1 = fresh entropy (next reset)',
+                           lo=-1, hi=2**31 - 1, integer=True))
+        p('kind', '', _desc("fingerprint kind: '' = from the first message, sonar_radius, "
+                            'rgb_hist_5x5x5, sonar_radius+rgb_hist_5x5x5 (or sonar, '
+                            'colour, both), rgb_chroma_5x5x5, '
+                            'sonar_radius+rgb_chroma_5x5x5; any bins N: rgb_hist_NxNxN, '
+                            'rgb_chroma_NxNxN (next reset)', choices=KIND_CHOICES))
         p('map_path', 'topological_map.json',
-          desc('~/save_map target (JSON; GraphML with the same stem)'))
-        p('initial_map', '', desc('map JSON to start from, \'\' = empty map (next reset)'))
-        p('save_on_shutdown', False, desc('save the map to map_path on SIGINT/SIGTERM'))
-        p('publish_markers', True, desc('publish topological_map/markers'))
-        p('frame_id', 'map', desc('frame of the markers'))
-        p('publish_period', 0.25, desc('s, longest time between map publications while '
-                                       'catching up with a backlog', floating=(0.0, 60.0)))
-        p('reinduce_idle', 2.0, desc('s without a fingerprint after which the history is '
-                                     're-induced as by ~/reinduce, 0 = never',
-                                     floating=(0.0, 86400.0)))
+          _desc('~/save_map target (JSON; GraphML with the same stem)'))
+        p('initial_map', '', _desc('map JSON to start from, \'\' = empty map (next reset)'))
+        p('save_on_shutdown', False, _desc('save the map to map_path on SIGINT/SIGTERM'))
+        p('publish_markers', True, _desc('publish topological_map/markers'))
+        p('frame_id', 'map', _desc('frame of the markers'))
+        p('publish_period', 0.25, _desc('s, longest time between map publications while '
+                                        'catching up with a backlog', lo=0.0, hi=60.0))
+        p('reinduce_idle', 2.0, _desc('s without a fingerprint after which the history is '
+                                      're-induced as by ~/reinduce, 0 = never',
+                                      lo=0.0, hi=86400.0))
         p('reinduce_every', REINDUCE_EVERY,
-          desc('re-induce whenever the history has grown by this many fingerprints, '
-               '0 = only when idle', integer=(0, 100000000)))
-        p('reinduce_max_history', 2000, desc('longest history re-induced when idle or '
-                                             'every reinduce_every fingerprints (longer: '
-                                             '~/reinduce only)', integer=(0, 100000000)))
-        p('queue_depth', 0, desc(f'place_fingerprint subscription depth, 0 = keep all, '
-                                 f'else >= {MIN_QUEUE_DEPTH} (start-up only)',
-                                 integer=(0, 1000000)))
-        p('diagnostics_period', 1.0, desc('s between /diagnostics reports (start-up only)',
-                                          floating=(0.01, 3600.0)))
+          _desc('re-induce whenever the history has grown by this many fingerprints, '
+                '0 = only when idle', lo=0, hi=100000000, integer=True))
+        p('reinduce_max_history', 2000, _desc('longest history re-induced when idle or '
+                                              'every reinduce_every fingerprints (longer: '
+                                              '~/reinduce only)',
+                                              lo=0, hi=100000000, integer=True))
+        p('queue_depth', 0, _desc(f'place_fingerprint subscription depth, 0 = keep all, '
+                                  f'else >= {MIN_QUEUE_DEPTH} (start-up only)',
+                                  lo=0, hi=1000000, integer=True))
+        p('diagnostics_period', 1.0, _desc('s between /diagnostics reports (start-up only)',
+                                           lo=0.01, hi=3600.0))
 
     def _check(self, name: str, value: Any) -> str | None:
         """Reason why ``value`` is not acceptable for parameter ``name``, or None.
