@@ -193,6 +193,18 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
     assert texts[data['current_place']].text.endswith(' m')
 
 
+def test_markers_follow_the_maps_with_use_sim_time_and_no_clock(harness):
+    # before: the marker timer ran on ROS time, which stands at 0 without /clock, so
+    # the maps were published and their markers never
+    h = harness(use_sim_time=True)
+    for x in _fingerprints(6):
+        h.publish('sonar_radius', x)
+    tag = str(h.wait_assignment(6)['update'])
+    assert h.mapper.get_clock().now().nanoseconds == 0
+    assert h.spin_until(lambda: h.markers and h.markers[-1].markers[0].text == tag, 5.0)
+    assert h.diags == []                       # /diagnostics waits for /clock (warned)
+
+
 def test_marker_positions_stay_put_across_updates(harness):
     h = harness()
     X = _fingerprints(25, seed=5)

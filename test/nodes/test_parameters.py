@@ -130,6 +130,7 @@ def test_parameters_the_mode_reads_or_left_at_their_defaults_give_no_warning(cap
 
 @pytest.mark.parametrize('node, waits', [
     ('traversal', 'the walk (or replay) and /diagnostics wait'),
+    ('mapper', '/diagnostics waits'),
     ('place_detector', '/diagnostics, image_timeout and the sending of held fingerprints '
                        'wait')])
 def test_use_sim_time_without_a_clock_is_one_warning(capfd, monkeypatch, node, waits):

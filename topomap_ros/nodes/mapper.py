@@ -29,8 +29,8 @@ publishes after each update:
     publish theirs complete.
 ``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
     Spheres, edge lines and text labels on a stable layout (see
-    :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s (building
-    them is kept off the filter's path), unless ``publish_markers`` is false (turning it
+    :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s on the
+    computer's clock (building them is kept off the filter's path), unless ``publish_markers`` is false (turning it
     off publishes the DELETEALL alone, with an empty ``text``, so that no stale map stays
     latched). The leading DELETEALL marker's ``text`` is the ``"update"`` number of the
     map drawn.
@@ -148,7 +148,9 @@ once (a new
 ``~/reinduce``, whose refinement alone uses it.
 ``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
 setting the current value is accepted (``ros2 param load`` of the start-up file).
-Invalid values are rejected with a reason (e.g. an even ``n``).
+Invalid values are rejected with a reason (e.g. an even ``n``). With ``use_sim_time``
+and no /clock message in the first 5 s the node warns once: its ``/diagnostics`` timer
+runs on ROS time and waits for one (maps, markers and the automatic re-inductions do not).
 """
 
 from __future__ import annotations
@@ -177,6 +179,7 @@ import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException
@@ -199,8 +202,9 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
 from topomap_ros.nodes._diagnostics import DiagnosticsReporter
-from topomap_ros.nodes._main import (BAD_PARAMETER, shutdown_rclpy, start_node, startup_change,
-                                     usage_text, warn_undeclared_overrides)
+from topomap_ros.nodes._main import (BAD_PARAMETER, frame_id_problem, shutdown_rclpy,
+                                     start_node, startup_change, usage_text,
+                                     warn_undeclared_overrides, warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 from topomap_ros.nodes.markers import MarkerCache, map_markers
 
@@ -421,7 +425,10 @@ class Mapper(Node):
         self._diag.count('received', 0)    # 0, not missing, before the first fingerprint
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
-        self.create_timer(MARKER_PERIOD, self._publish_markers)
+        # markers follow the maps, which follow the fingerprints, not ROS time: on the
+        # computer's clock they come also with use_sim_time and no /clock yet
+        self.create_timer(MARKER_PERIOD, self._publish_markers,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         def incompatible(_status: Any) -> None:
             # e.g. a best-effort publisher: its fingerprints never arrive here
             self._diag.problem('incompatible_qos', 'a place_fingerprint publisher offers a '
@@ -437,6 +444,7 @@ class Mapper(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
+        warn_without_sim_time(self, '/diagnostics waits')
 
         with self._lock:
             if self._pf is not None and self._initial_graph is not None:
@@ -548,9 +556,9 @@ class Mapper(Node):
             # refused now rather than at the first ~/save_map (or the shutdown save); a
             # folder not made yet ('maps/') would be written as a file without a suffix
             return f'map_path {value!r} is a folder; name the JSON file in it'
-        if name == 'frame_id' and (not value.strip() or value.startswith('/')):
+        if name == 'frame_id':
             # tf2 refuses such frames, so RViz could not place the markers
-            return f'frame_id must be a tf2 frame name (not empty, no leading /), got {value!r}'
+            return frame_id_problem(name, value)
         if name == 'publish_period' and value < 0:
             return f'publish_period must be >= 0, got {value}'
         if name == 'queue_depth' and 0 < value < MIN_QUEUE_DEPTH:
