@@ -19,7 +19,8 @@
                                #   rgb_chroma_5x5x5 | sonar_radius+rgb_chroma_5x5x5 [next reset]
     initial_map: ""            # map JSON to start from, "" = empty          [next reset]
     map_path: topological_map.json   # ~/save_map target (+ .graphml with the same stem);
-                               #   relative: the node's working directory; ~ = home
+                               #   relative: the node's working directory; ~ = home;
+                               #   missing folders are made (a file in their place: refused)
     save_on_shutdown: false    # save to map_path on SIGINT / SIGTERM
     publish_markers: true      # topological_map/markers (MarkerArray)
     frame_id: map              # frame of the markers

@@ -676,10 +676,11 @@ def test_save_on_shutdown_with_nothing_to_save_is_info(harness, tmp_path, capfd)
     capfd.readouterr()
     h2.mapper.shutdown()
     assert 'map saved to' in capfd.readouterr().err
-    # a save that fails stays an error
-    (tmp_path / 'file').write_text('')
+    # a save that fails stays an error (a file in the folder's place, made after the
+    # path was accepted)
     h3 = harness(map_path=str(tmp_path / 'file' / 'map.json'), save_on_shutdown=True,
                  initial_map=str(start))
+    (tmp_path / 'file').write_text('')
     lines = _shutdown_log(capfd, h3)
     assert len(lines) == 1 and '[ERROR]' in lines[0], lines
     assert 'map not saved on shutdown (no file replaced)' in lines[0]
@@ -734,6 +735,40 @@ def test_parameters_the_filter_or_the_saving_cannot_use_are_rejected(harness, tm
     (tmp_path / 'file').write_text('x')
     with pytest.raises(InputError, match='is not a folder'):
         m.save_map(tmp_path / 'file' / 'm.json')
+
+
+def test_a_map_path_whose_folder_cannot_be_made_is_refused_when_set(harness, tmp_path):
+    # before: accepted, and each save (the shutdown's too) failed with "is not a folder"
+    h = harness()
+    m = h.mapper
+    (tmp_path / 'notes').write_text('')
+    (tmp_path / 'gone').symlink_to(tmp_path / 'nowhere')
+    for value, blocked in ((tmp_path / 'notes' / 'm.json', tmp_path / 'notes'),
+                           (tmp_path / 'notes' / 'a' / 'b' / 'm.json', tmp_path / 'notes'),
+                           (tmp_path / 'gone' / 'm.json', tmp_path / 'gone')):
+        r = m.set_parameters([Parameter('map_path', value=str(value))])[0]
+        assert not r.successful
+        assert r.reason == f"map_path '{value}': {blocked} is not a folder"
+    assert m.get_parameter('map_path').value == 'topological_map.json'
+    # a folder not made yet is made by the save: accepted, as a link to a folder is
+    (tmp_path / 'to_dir').symlink_to(tmp_path)
+    for value in (tmp_path / 'new' / 'deeper' / 'm.json', tmp_path / 'to_dir' / 'm.json'):
+        assert m.set_parameters([Parameter('map_path', value=str(value))])[0].successful
+    for x in _fingerprints(5):
+        h.publish('sonar_radius', x)
+    h.wait_assignment(5)
+    assert h.call('save_map').success and (tmp_path / 'm.json').is_file()
+    assert m.set_parameters([Parameter('map_path', value=str(
+        tmp_path / 'new' / 'deeper' / 'm.json'))])[0].successful
+    assert h.call('save_map').success and (tmp_path / 'new' / 'deeper' / 'm.json').is_file()
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InputError, match=r"^map_path '.*': .*notes is not a folder$"):
+            Mapper(context=ctx, node_name='mapper_s', parameter_overrides=[
+                Parameter('map_path', value=str(tmp_path / 'notes' / 'm.json'))])
+    finally:
+        rclpy.shutdown(context=ctx)
 
 
 def test_bad_startup_parameters_raise():

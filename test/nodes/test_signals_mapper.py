@@ -135,6 +135,18 @@ def test_a_refused_parameter_is_named_once(arg, line):
     assert len(lines) == 1 and lines[0].startswith(f'mapper: bad parameter: {line}'), lines
 
 
+def test_a_map_path_under_a_file_is_refused_at_start_up(tmp_path):
+    # before: accepted, and with save_on_shutdown the map was lost at the shutdown
+    (tmp_path / 'notes').write_text('')
+    target = tmp_path / 'notes' / 'maps' / 'm.json'
+    proc = subprocess.run([console_script('mapper'), '--ros-args', '-p',
+                           f'map_path:={target}', '-p', 'save_on_shutdown:=true'],
+                          capture_output=True, text=True, timeout=30, env=os.environ.copy())
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == [
+        f"mapper: bad parameter: map_path '{target}': {tmp_path / 'notes'} is not a folder"]
+
+
 @pytest.mark.parametrize('arg, words', [
     ('n:=0', 'n'),                        # outside the declared range (rclpy's check)
     ('psi:=1.5', 'psi'),

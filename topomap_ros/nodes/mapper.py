@@ -148,7 +148,8 @@ once (a new
 ``~/reinduce``, whose refinement alone uses it.
 ``queue_depth`` and ``diagnostics_period`` are read at start-up: a change is rejected,
 setting the current value is accepted (``ros2 param load`` of the start-up file).
-Invalid values are rejected with a reason (e.g. an even ``n``). With ``use_sim_time``
+Invalid values are rejected with a reason (e.g. an even ``n``; a ``map_path`` with a file
+where one of its folders would be, which no save could make). With ``use_sim_time``
 and no /clock message in the first 5 s the node warns once: its ``/diagnostics`` timer
 runs on ROS time and waits for one (maps, markers and the automatic re-inductions do not).
 """
@@ -163,6 +164,7 @@ import functools
 import json
 import math
 import multiprocessing
+import os
 import signal
 import sys
 import threading
@@ -277,6 +279,21 @@ def _user_path(value: str) -> Path:
     except RuntimeError:            # pathlib: "Could not determine home directory."
         user = value.split('/', 1)[0]
         raise InputError(f'{value!r}: no home folder for {user} (no such user)') from None
+
+
+def _not_a_folder(folder: Path) -> Path | None:
+    """The first of ``folder`` and its parents that exists and is not a folder (a file, a
+    link to nothing), or None: the folder is there, or ``mkdir(parents=True)`` can try
+    to make it (it may still fail: no permission)."""
+    for at in (folder, *folder.parents):
+        try:
+            if at.is_dir():
+                return None
+            if os.path.lexists(at):
+                return at
+        except OSError:               # unreadable: the save says why
+            return None
+    return None
 
 
 def _why(err: OSError) -> str:
@@ -556,6 +573,11 @@ class Mapper(Node):
             # refused now rather than at the first ~/save_map (or the shutdown save); a
             # folder not made yet ('maps/') would be written as a file without a suffix
             return f'map_path {value!r} is a folder; name the JSON file in it'
+        if name == 'map_path':
+            # a file in the way of its folder: the save (shutdown's too) could never make it
+            blocked = _not_a_folder(path.parent)
+            if blocked is not None:
+                return f'map_path {value!r}: {blocked} is not a folder'
         if name == 'frame_id':
             # tf2 refuses such frames, so RViz could not place the markers
             return frame_id_problem(name, value)
@@ -1294,8 +1316,8 @@ class Mapper(Node):
         ------
         InputError
             If there is no map yet, or ``map_path``'s folder does not exist and cannot be
-            made or is not writable, or a file cannot be written; neither file is
-            replaced then (both are written next to their targets first).
+            made (a file in its place) or is not writable, or a file cannot be written;
+            neither file is replaced then (both are written next to their targets first).
         OSError
             If a file cannot be replaced (the files already replaced are put back).
         """
@@ -1304,8 +1326,6 @@ class Mapper(Node):
         if reason:
             raise InputError(reason)
         path = _user_path(raw)
-        if path.parent.exists() and not path.parent.is_dir():
-            raise InputError(f'map_path {raw!r}: {path.parent} is not a folder')
         with self._lock:
             if self._processed != self._result_processed:
                 self._refresh_result()             # everything processed so far
