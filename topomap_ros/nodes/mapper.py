@@ -30,10 +30,10 @@ publishes after each update:
 ``topological_map/markers`` (visualization_msgs/MarkerArray, reliable + transient local)
     Spheres, edge lines and text labels on a stable layout (see
     :mod:`topomap_ros.nodes.markers`) of the latest map, at most every 0.1 s on the
-    computer's clock (building them is kept off the filter's path), unless ``publish_markers`` is false (turning it
-    off publishes the DELETEALL alone, with an empty ``text``, so that no stale map stays
-    latched). The leading DELETEALL marker's ``text`` is the ``"update"`` number of the
-    map drawn.
+    computer's clock (building them is kept off the filter's path), unless
+    ``publish_markers`` is false (turning it off publishes the DELETEALL alone, with an
+    empty ``text``, so that no stale map stays latched). The leading DELETEALL marker's
+    ``text`` is the ``"update"`` number of the map drawn.
 ``current_place`` (std_msgs/Int32)
     The map vertex the robot is at.
 ``/diagnostics`` (diagnostic_msgs/DiagnosticArray)
