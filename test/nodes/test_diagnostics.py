@@ -156,3 +156,33 @@ def test_the_nodes_report_their_counters_from_the_first_report(tmp_path):
                 if cls is Mapper:
                     node.shutdown()
                 node.destroy_node()
+
+
+def test_the_message_counts_the_problems_by_kind(ctx):
+    # before: every problem was a "bad input", a failed re-induction and a bug too
+    node = rclpy.create_node('diag_kinds', context=ctx)
+    try:
+        d = DiagnosticsReporter(node, 'kinds', period=0.0, kinds={
+            'reinduce_failed': 'failed re-induction(s)', 'filter_error': 'internal error(s)'})
+        d.problem('reinduce_failed', 'process died', increment=2)
+        st = d.status()
+        assert st.level == DiagnosticStatus.WARN
+        assert st.message == ('2 failed re-induction(s) since the last report; last '
+                              'reinduce_failed: process died')
+        d.publish()
+        d.problem('filter_error', 'a bug')
+        d.problem('empty_scan', 'empty')
+        # what is new since the last report, bad inputs first
+        assert d.status().message == ('1 bad input(s), 1 internal error(s) since the last '
+                                      'report; last empty_scan: empty')
+        d.publish()
+        st = d.status()
+        assert st.level == DiagnosticStatus.OK
+        assert st.message == ('OK (1 bad input(s), 2 failed re-induction(s), 1 internal '
+                              'error(s) in total)')
+        # the keys are the causes', as before
+        kv = {v.key: v.value for v in st.values}
+        assert (kv['problem/reinduce_failed'], kv['problem/filter_error'],
+                kv['problem/empty_scan'], kv['problems_total']) == ('2', '1', '1', '4')
+    finally:
+        node.destroy_node()

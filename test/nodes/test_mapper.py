@@ -70,6 +70,7 @@ class Harness:
         self.markers: list[MarkerArray] = []
         self.places: list[int] = []
         self.diags: list[dict[str, str]] = []
+        self.messages: list[str] = []           # the statuses' messages, in order
         c = self.client
         c.create_subscription(String, 'topological_map',
                               lambda m: self.maps.append(json.loads(m.data)), conv.map_qos())
@@ -90,6 +91,7 @@ class Harness:
         for st in arr.status:
             if st.name.startswith('mapper'):
                 self.diags.append({kv.key: kv.value for kv in st.values})
+                self.messages.append(st.message)
 
     def spin_until(self, cond, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -907,6 +909,10 @@ def test_a_filter_failure_is_counted_and_the_worker_keeps_mapping(harness):
                      and d.get('processed') == str(len(X) - 1))
     assert d['history'] == str(len(X))      # the failed one stays for ~/reinduce
     assert len(data['assignment']) == len(X) - 1
+    # before: "1 bad input(s) since the last report", for a bug of the filter's
+    assert any(m.startswith('1 internal error(s) since the last report; last '
+                            'filter_error: particle filter failed') for m in h.messages)
+    assert h.spin_until(lambda: h.messages[-1] == 'OK (1 internal error(s) in total)', 5.0)
     with h.mapper._lock:                    # at its place in the history
         np.testing.assert_array_equal(h.mapper._history_rows(),
                                       np.asarray(X, np.float32).astype(float))

@@ -9,6 +9,9 @@ and the counts are published periodically (and on demand with
 absolute topic ``/diagnostics`` — one ``DiagnosticStatus`` named ``'<node name>: <task>'``,
 ``hardware_id`` = the node's fully qualified name, and one ``KeyValue`` per counter.
 The level is WARN while new problems arrived since the previous publication, else OK.
+The status message counts the problems by what they are: a bad input unless the node
+names the cause's kind of problem (``kinds``: a failed re-induction, an internal error),
+e.g. ``2 bad input(s), 1 internal error(s) since the last report; last ...``.
 
 Other numbers (messages published, places detected) can be shown next to the problem
 counters with :meth:`DiagnosticsReporter.count` (not a problem) and
@@ -28,6 +31,8 @@ Example
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidHandle
@@ -35,10 +40,14 @@ from rclpy.node import Node
 
 from topomap_ros.nodes.conversions import diagnostics_qos
 
-__all__ = ['DiagnosticsReporter', 'DIAGNOSTICS_TOPIC']
+__all__ = ['DiagnosticsReporter', 'DIAGNOSTICS_TOPIC', 'BAD_INPUT', 'INTERNAL_ERROR']
 
 #: The absolute topic every node reports on.
 DIAGNOSTICS_TOPIC = '/diagnostics'
+#: What a problem is, in the status message, unless ``kinds`` says otherwise.
+BAD_INPUT = 'bad input(s)'
+#: ... for a bug caught and counted (logged with its traceback), not the input's fault.
+INTERNAL_ERROR = 'internal error(s)'
 
 
 class DiagnosticsReporter:
@@ -52,16 +61,24 @@ class DiagnosticsReporter:
         What the node does, used in the status name ``'<node name>: <task>'``.
     period : float
         Seconds between periodic publications; ``0`` disables the timer (publish by hand).
+    kinds : mapping, optional
+        Cause -> what such a problem is in the status message (``'internal error(s)'``),
+        for the causes that are not bad inputs (:data:`BAD_INPUT`). The ``problem/<cause>``
+        keys do not change.
     """
 
-    def __init__(self, node: Node, task: str = 'status', *, period: float = 1.0) -> None:
+    def __init__(self, node: Node, task: str = 'status', *, period: float = 1.0,
+                 kinds: Mapping[str, str] | None = None) -> None:
         self._node = node
         self._task = task
+        self._kinds = dict(kinds or {})
+        # the order the message names them in: bad inputs first
+        self._kind_order = list(dict.fromkeys([BAD_INPUT, *self._kinds.values()]))
         self._problems: dict[str, int] = {}
         self._counts: dict[str, int] = {}
         self._values: dict[str, str] = {}
         self._last_message: str = ''
-        self._problems_at_last_publish = 0
+        self._problems_at_last_publish: dict[str, int] = {}
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, diagnostics_qos())
         self._timer = node.create_timer(period, self.publish) if period > 0 else None
 
@@ -122,21 +139,34 @@ class DiagnosticsReporter:
         """Sum of all problem counters."""
         return sum(self._problems.values())
 
+    def _by_kind(self, problems: Mapping[str, int]) -> str:
+        """``2 bad input(s), 1 internal error(s)``: the counts of ``problems`` by kind."""
+        sums = dict.fromkeys(self._kind_order, 0)
+        for cause, n in problems.items():
+            sums[self._kinds.get(cause, BAD_INPUT)] += n
+        return ', '.join(f'{n} {what}' for what, n in sums.items() if n > 0)
+
     # ------------------------------------------------------------------ publishing
     def status(self) -> DiagnosticStatus:
         """The current ``DiagnosticStatus`` (does not publish)."""
-        total = self.total_problems
-        new = total - self._problems_at_last_publish
+        return self._status(dict(self._problems))   # a copy: other threads may count
+
+    def _status(self, problems: dict[str, int]) -> DiagnosticStatus:
+        total = sum(problems.values())
+        new = {cause: n - self._problems_at_last_publish.get(cause, 0)
+               for cause, n in problems.items()}
         st = DiagnosticStatus()
         st.name = f'{self._node.get_name()}: {self._task}'
         st.hardware_id = self._node.get_fully_qualified_name()
-        if new > 0:
+        if any(n > 0 for n in new.values()):
             st.level = DiagnosticStatus.WARN
-            st.message = f'{new} bad input(s) since the last report; last {self._last_message}'
+            st.message = (f'{self._by_kind(new)} since the last report; last '
+                          f'{self._last_message}')
         else:
             st.level = DiagnosticStatus.OK
-            st.message = 'OK' if total == 0 else f'OK ({total} bad input(s) in total)'
-        values = [KeyValue(key=f'problem/{k}', value=str(v)) for k, v in sorted(self._problems.items())]
+            st.message = 'OK' if total == 0 else f'OK ({self._by_kind(problems)} in total)'
+        values = [KeyValue(key=f'problem/{k}', value=str(v))
+                  for k, v in sorted(problems.items())]
         values += [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
         values += [KeyValue(key=k, value=v) for k, v in sorted(self._values.items())]
         values.append(KeyValue(key='problems_total', value=str(total)))
@@ -147,8 +177,10 @@ class DiagnosticsReporter:
         """Publish the status now as a one-element ``DiagnosticArray``."""
         arr = DiagnosticArray()
         arr.header.stamp = self._node.get_clock().now().to_msg()
-        arr.status = [self.status()]
-        self._problems_at_last_publish = self.total_problems
+        problems = dict(self._problems)
+        arr.status = [self._status(problems)]
+        # what is counted from now on is new in the next report
+        self._problems_at_last_publish = problems
         try:
             self._pub.publish(arr)
         except (RCLError, InvalidHandle):

@@ -55,7 +55,9 @@ publishes after each update:
     counter per kind of bad message (``wrong_kind``, ``wrong_length``, ``not_finite``,
     ``empty``, ``no_kind``, ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius
     outside (0, 100] m, a histogram with a negative bin or not summing to 1); each cause
-    is logged once as a warning.
+    is logged once as a warning. The status message counts the problems by what they are
+    (``PROBLEM_KINDS``): bad inputs (the bad messages, ``incompatible_qos``), failed
+    re-inductions, internal errors (the bugs) and consistency values not computed.
 
 An ``initial_map`` whose node ids are not all integers has its vertices numbered 0..k-1
 in the file's node order; the node logs which id each is when the session starts.
@@ -203,7 +205,7 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
                                      MIN_SIGMA)
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
-from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._diagnostics import INTERNAL_ERROR, DiagnosticsReporter
 from topomap_ros.nodes._main import (BAD_PARAMETER, frame_id_problem, shutdown_rclpy,
                                      start_node, startup_change, usage_text,
                                      warn_undeclared_overrides, warn_without_sim_time)
@@ -235,6 +237,15 @@ CONSISTENCY_DUTY = 0.2
 #: fingerprints. On fused Wean Hall walks of 300 steps the published map is right at 91 %
 #: of the checkpoints of the second half instead of 23 % (bench/bench_reinduce_every.py).
 REINDUCE_EVERY = 50
+
+#: What the /diagnostics status message calls the problems that are not bad inputs
+#: (messages dropped; a publisher whose QoS cannot match): the key stays problem/<cause>.
+PROBLEM_KINDS = {
+    **dict.fromkeys(('reinduce_too_many_walks', 'reinduce_process_died', 'reinduce_failed'),
+                    'failed re-induction(s)'),
+    **dict.fromkeys(('filter_error', 'consistency_error', 'reinduce_error'), INTERNAL_ERROR),
+    'consistency_unavailable': 'consistency value(s) not computed',
+}
 
 #: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
 MIN_QUEUE_DEPTH = 100
@@ -438,7 +449,8 @@ class Mapper(Node):
         self._marker_pub = self.create_publisher(MarkerArray, 'topological_map/markers',
                                                  conv.map_qos())
         self._place_pub = self.create_publisher(Int32, 'current_place', conv.event_qos())
-        self._diag = DiagnosticsReporter(self, task='topological mapping', period=0)
+        self._diag = DiagnosticsReporter(self, task='topological mapping', period=0,
+                                         kinds=PROBLEM_KINDS)
         self._diag.count('received', 0)    # 0, not missing, before the first fingerprint
         period = float(self.get_parameter('diagnostics_period').value)
         self.create_timer(period, self._publish_diagnostics)
