@@ -1644,12 +1644,56 @@ def test_a_reinduction_process_that_dies_is_warned_once_counted_and_tried_again(
     for t, x in enumerate(_fingerprints(15, seed=6)):
         h.publish('sonar_radius', x)
         h.wait_assignment(t + 1)
-        if (t + 1) % 5 == 0:         # each try done before the next is due
-            h.diag_after(lambda d: d.get('problem/reinduce_process_died') == str((t + 1) // 5),
-                         10.0)
+        if t + 1 in (5, 15):         # each try done before the next is due (backing off)
+            h.diag_after(lambda d: d.get('problem/reinduce_process_died') ==
+                         str((t + 6) // 10), 10.0)
     err = capfd.readouterr().err
     assert err.count('re-induction process ended') == 1 and '[WARN]' in err, err
+    assert ('the next one waits until the history has grown by 10 fingerprint(s) (twice '
+            'as many after each such failure in a row)') in err, err
     assert h.diags[-1]['reinductions'] == '0'
+    assert any(m.startswith('1 failed re-induction(s) since the last report; last '
+                            'reinduce_process_died: ') for m in h.messages), h.messages
+
+
+@pytest.mark.parametrize('every, due', [(5, [5, 15, 35, 40, 45]), (0, [3, 5, 9, 10, 11])])
+def test_a_reinduction_process_that_keeps_dying_is_tried_less_often(harness, monkeypatch,
+                                                                    every, due):
+    # before: retried every reinduce_every fingerprints (5, 10, 15, ...), each one a
+    # doomed process start and replay on a robot short of memory; now the wait doubles
+    # after each death in a row (5, then 10, then 20) and a success resets it
+    import topomap_ros.nodes.mapper as mapper_mod
+    tried: list[int] = []
+
+    class DyingTwice:
+        """The re-induction process, in this one; killed at its first two jobs."""
+        pid = None
+
+        def run(self, func, args, kwargs, stop):
+            tried.append(len(args[0]))
+            if len(tried) <= 2:
+                raise mapper_mod._ProcessDied('the re-induction process ended (exit code '
+                                              '-9) before it had finished')
+            return func(*args, **kwargs)
+
+        def close(self) -> None:
+            pass
+    monkeypatch.setattr(mapper_mod, '_InductionProcess', DyingTwice)
+    # with reinduce_idle alone: every growth when idle, then 2, 4 fingerprints
+    h = harness(reinduce_every=every, reinduce_idle=0.0 if every else 0.2)
+    X = _fingerprints(due[-1], seed=6)
+    for t, x in enumerate(X):
+        h.publish('sonar_radius', x)
+        h.wait_assignment(t + 1)
+        want = sum(d <= t + 1 for d in due)
+        if t + 1 in due:                   # each due try done before the next fingerprint
+            assert h.spin_until(lambda: len(tried) == want and not (
+                h.mapper._auto and h.mapper._auto.is_alive()), 10.0), (t + 1, tried)
+        elif every == 0:                   # idle long enough for a try that is not due
+            h.spin_until(lambda: len(tried) > want, 0.6)
+    assert tried == due
+    d = h.diag_after(lambda d: d.get('reinductions') == '3', 10.0)
+    assert d['problem/reinduce_process_died'] == '2'
 
 
 def _rows_held_outside_the_filter(m: Mapper, dim: int) -> int:

@@ -106,8 +106,11 @@ the ``n`` parameter (a new ``n`` applies to the re-induction at once). A failed 
 warned once per cause and counted on ``/diagnostics``: ``problem/reinduce_too_many_walks``
 (``sigma_c`` > 0 and an ``n`` whose maps have too many walks for the replay's consistency
 term; not tried again until a filter parameter changes or ``~/reset``),
-``problem/reinduce_process_died`` (tried again when next due), ``problem/reinduce_failed``
-and ``problem/reinduce_error`` (a bug, with its traceback); the online map goes on.
+``problem/reinduce_process_died`` (killed, out of memory: tried again once the history has
+grown by twice ``reinduce_every``, or by 2 with ``reinduce_idle`` alone; the wait doubles
+after each such death in a row, until one succeeds or ``~/reset``),
+``problem/reinduce_failed`` and ``problem/reinduce_error`` (a bug, with its traceback); the
+online map goes on.
 
 Threading
 ---------
@@ -423,6 +426,9 @@ class Mapper(Node):
         self._pool_lock = threading.Lock()
         self._reinduced_len = 0                    # history length of the last one
         self._reinduce_tried = 0                   # ... of the last idle attempt
+        # automatic ones whose process died in a row (out of memory, say): each doubles
+        # the growth of the history the next one waits for
+        self._reinduce_deaths = 0
         # filter parameters of an automatic re-induction refused for too many walks: not
         # tried again with them (a longer history's map has as many walks or more)
         self._reinduce_refused: tuple | None = None
@@ -777,7 +783,7 @@ class Mapper(Node):
             self._result = None
             self._cons_job, self._published, self._result_update = None, None, None
             self._marker_pending = self._marker_latest = None
-            self._reinduced_len = self._reinduce_tried = 0
+            self._reinduced_len = self._reinduce_tried = self._reinduce_deaths = 0
             self._reinduce_refused = None
             self._layout.reset()
             self._marker_cache.clear()
@@ -998,6 +1004,8 @@ class Mapper(Node):
             last = max(self._reinduced_len, self._reinduce_tried)   # length last tried
             if not (idle_long or (every > 0 and size - last >= every)):
                 return
+            if size - last < self._reinduce_wait(every):    # backing off after deaths
+                return
             # the n the re-induction will use: a new n applies to it at once
             n = int(self.get_parameter('n').value)
             if self._pf is None or size <= last or size < max(n, 2) \
@@ -1008,6 +1016,14 @@ class Mapper(Node):
         self._auto = threading.Thread(target=self._auto_reinduce, name='mapper-reinduce',
                                       daemon=True)
         self._auto.start()
+
+    def _reinduce_wait(self, every: int) -> int:
+        """Fingerprints the history must grow by before the next automatic re-induction
+        after the last one's process died (lock held): ``reinduce_every`` (1 when idle
+        alone) doubled for each death in a row; 0 after none."""
+        if not self._reinduce_deaths:
+            return 0
+        return max(every, 1) * 2 ** min(self._reinduce_deaths, 40)
 
     def _reinduce_key(self) -> tuple:
         """The parameters a re-induction's outcome depends on, besides the history."""
@@ -1029,9 +1045,14 @@ class Mapper(Node):
             self._diag.problem('reinduce_too_many_walks', f'automatic re-induction failed: '
                                f'{err}; not tried again until a filter parameter (n, '
                                f'sigma_c, ...) changes or ~/reset (the online map goes on)')
-        except _ProcessGone as err:                # tried again when next due
+        except _ProcessGone as err:       # tried again after a growth twice as long
+            with self._lock:
+                self._reinduce_deaths += 1
+                wait = self._reinduce_wait(int(self.get_parameter('reinduce_every').value))
             self._diag.problem('reinduce_process_died', f'automatic re-induction failed: '
-                               f'{err}')
+                               f'{err}; the next one waits until the history has grown by '
+                               f'{wait} fingerprint(s) (twice as many after each such '
+                               f'failure in a row)')
         except InputError as err:
             self._diag.problem('reinduce_failed', f'automatic re-induction failed: {err}')
         except Exception:  # noqa: BLE001  must not pass silently, nor end the node
@@ -1450,6 +1471,7 @@ class Mapper(Node):
             if self._stop.is_set():
                 raise _Superseded('the mapper is shutting down')
             self._reinduce_refused = None
+            self._reinduce_deaths = 0
             self._reinduced_len = max(self._reinduced_len, len(hist))
             # Continue online from the replayed map, with its history as the new filter's
             # prior one (Gamma stays the whole history's); fingerprints processed
