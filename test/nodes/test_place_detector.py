@@ -1172,3 +1172,66 @@ def test_lost_sensor_messages_are_counted_one_by_one():
             handlers[topic][0].callback(SimpleNamespace(total_count=change,
                                                         total_count_change=change))
         assert det.diag.problems('sensor_message_lost') == 64
+
+
+def _problem_causes(module) -> set[str]:
+    """The causes ``module``'s source counts (``diag.problem('<cause>', ...)``)."""
+    return set(re.findall(r"diag\.problem\(\s*'(\w+)'", Path(module.__file__).read_text()))
+
+
+def test_every_cause_the_detector_counts_is_named_by_its_kind():
+    # a cause left out would be called a bad input on /diagnostics, whatever it is
+    from topomap_ros.nodes import place_detector
+    from topomap_ros.nodes._diagnostics import BAD_INPUT
+    causes = _problem_causes(place_detector)
+    assert len(causes) == 12 and causes == set(place_detector.PROBLEM_KINDS)
+    assert {c for c, k in place_detector.PROBLEM_KINDS.items() if k != BAD_INPUT} == {
+        'incompatible_qos', 'sensor_message_lost', 'image_buffer_full', 'missing_image',
+        'hold_overflow'}
+
+
+def test_the_status_message_says_what_each_problem_is():
+    # before: "bad input(s)" for a full hold, a QoS mismatch and lost messages alike
+    from types import SimpleNamespace
+    from rclpy.event_handler import QoSSubscriptionEventType
+    h = Harness(fingerprints=False)                   # no mapper: the hold fills
+    try:
+        det = _detector(h, kind='sonar', hold_unmatched=1)
+        assert h.spin_until(lambda: h.scan_pub.get_subscription_count() > 0, 10)
+        best_effort = h.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+        assert h.spin_until(lambda: det.diag.problems('incompatible_qos') >= 1)
+        h.node.destroy_publisher(best_effort)
+        h.scan_pub.publish(LaserScan())               # empty
+        for i, r in enumerate([1.17, 2.16, 1.68]):
+            _visit(h, r, i)
+        assert h.spin_until(lambda: det.diag.problems('hold_overflow') == 2)
+        assert det.diag.problems('empty_scan') == 1
+        mismatches = det.diag.problems('incompatible_qos')
+        det.diag.publish()
+        st = det.diag.status()
+        assert st.message == (f'OK (1 bad input(s), {mismatches} QoS mismatch(es), 2 '
+                              f'fingerprint(s) dropped (hold full) in total)'), st.message
+        lost = [ev for sub in det.subscriptions for ev in sub.event_handlers
+                if ev.event_type == QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST]
+        if lost:                                      # the middleware reports lost ones
+            lost[0].callback(SimpleNamespace(total_count=7, total_count_change=7))
+            assert det.diag.status().message == (
+                '7 sensor message(s) lost since the last report; last sensor_message_lost: '
+                '7 message(s) lost on sonar/scan')
+        # the keys are the causes', as before
+        kv = {v.key: v.value for v in det.diag.status().values}
+        assert (kv['problem/empty_scan'], kv['problem/hold_overflow']) == ('1', '2')
+    finally:
+        h.close()
+
+
+def test_panoramas_dropped_and_visits_without_one_are_not_called_bad_inputs(harness):
+    # a full image buffer drops good panoramas, and their visits go: nothing was bad
+    det = _detector(harness, kind='colour', image_buffer=5, image_timeout=0.3)
+    harness.wait_matched(det)
+    _walk_with_images_ahead(harness, det, 8)
+    assert harness.spin_until(lambda: det.diag.problems('missing_image') == 3
+                              and len(harness.fingerprints) == 5, 10)
+    det.diag.publish()
+    assert det.diag.status().message == ('OK (3 panorama(s) dropped (buffer full), 3 '
+                                         'visit(s) dropped (no panorama) in total)')

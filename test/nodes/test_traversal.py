@@ -605,3 +605,46 @@ def test_the_traversal_console_script_exports_the_profile_before_rclpy_starts(mo
     monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', '/mine.xml')
     assert traversal.main([]) == 0
     assert seen['profile'] == '/mine.xml'
+
+
+def test_every_cause_the_traversal_counts_is_named_by_its_kind():
+    # a cause left out would be called a bad input on /diagnostics, whatever it is
+    from topomap_ros.nodes import traversal
+    from topomap_ros.nodes._diagnostics import BAD_INPUT
+    causes = set(re.findall(r"diag\.problem\(\s*'(\w+)'", Path(traversal.__file__).read_text()))
+    assert causes == set(traversal.PROBLEM_KINDS) == {
+        'incompatible_qos', 'unacknowledged', 'undecodable_message'}
+    assert traversal.PROBLEM_KINDS['undecodable_message'] == BAD_INPUT
+
+
+def test_the_status_message_says_what_each_problem_is():
+    # before: "bad input(s)" for a reader of another QoS and one that stopped acknowledging
+    from types import SimpleNamespace
+    from topomap_ros.nodes.traversal import _AckWindow
+    c = Collector(subscribe=False)
+    try:
+        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
+                                   conv.sensor_qos(reliable=True))
+        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+            Parameter('length', value=2), Parameter('ack_timeout', value=0.1)]))
+        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+        mismatches = tr.diag.problems('incompatible_qos')
+        tr.diag.publish()
+        assert tr.diag.status().message == f'OK ({mismatches} QoS mismatch(es) in total)'
+        # a reader that has not acknowledged 3 scans for longer than ack_timeout
+        stopped = SimpleNamespace(wait_for_all_acked=lambda timeout: False)
+        tr._windows['sonar/scan'] = _AckWindow(stopped, 200, unacked=3,
+                                               since=time.monotonic() - 1.0)
+        assert tr._caught_up('sonar/scan')            # not waited for any more
+        st = tr.diag.status()
+        assert st.message == ('1 acknowledgement timeout(s) since the last report; last '
+                              'unacknowledged: the readers of sonar/scan have not '
+                              'acknowledged the last 3 messages within 0.1 s (one gone or '
+                              'stopped? a slow one needs a larger ack_timeout): going on '
+                              'without waiting, so readers behind may miss messages')
+        # the keys are the causes', as before
+        kv = {v.key: v.value for v in st.values}
+        assert (kv['problem/unacknowledged'], kv['problem/incompatible_qos']) == (
+            '1', str(mismatches))
+    finally:
+        c.close()

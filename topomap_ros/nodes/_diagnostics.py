@@ -40,7 +40,8 @@ from rclpy.node import Node
 
 from topomap_ros.nodes.conversions import diagnostics_qos
 
-__all__ = ['DiagnosticsReporter', 'DIAGNOSTICS_TOPIC', 'BAD_INPUT', 'INTERNAL_ERROR']
+__all__ = ['DiagnosticsReporter', 'DIAGNOSTICS_TOPIC', 'BAD_INPUT', 'INTERNAL_ERROR',
+           'QOS_MISMATCH']
 
 #: The absolute topic every node reports on.
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -48,6 +49,8 @@ DIAGNOSTICS_TOPIC = '/diagnostics'
 BAD_INPUT = 'bad input(s)'
 #: ... for a bug caught and counted (logged with its traceback), not the input's fault.
 INTERNAL_ERROR = 'internal error(s)'
+#: ... for a publisher or subscriber whose QoS cannot match this node's (no message passes).
+QOS_MISMATCH = 'QoS mismatch(es)'
 
 
 class DiagnosticsReporter:

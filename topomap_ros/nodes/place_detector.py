@@ -81,6 +81,9 @@ declares (:func:`~topomap_ros.nodes.conversions.compressed_image_size`) is check
 against ``image_width`` / ``image_height`` and ``image_buffer_mb`` before OpenCV decodes
 it, so a few bytes declaring 60000 x 60000 pixels allocate nothing; the decoded image is
 checked again (other data OpenCV decodes, e.g. a BMP, has no header read here).
+The status message counts the problems by what they are (``PROBLEM_KINDS``): bad inputs
+(the messages above), QoS mismatches, sensor messages lost, panoramas dropped from a full
+buffer, visits dropped without a panorama and fingerprints dropped from a full hold.
 
 ``image_width`` and ``image_height`` constrain the panorama size, each dimension on its
 own: a positive value is the required width (height) in pixels, 0 accepts any width
@@ -147,18 +150,29 @@ from topomap_ros.core.fingerprints import (COLOUR_KIND, FUSED_KIND, SONAR_KIND,
                                            chromaticity_histogram, histogram_kind,
                                            is_3d_histogram_kind, rgb_histogram_3d)
 from topomap_ros.nodes import conversions as conv
-from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._diagnostics import BAD_INPUT, QOS_MISMATCH, DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, parameter_change,
                                      run_node, startup_change, usage_text,
                                      warn_undeclared_overrides, warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS']
+__all__ = ['PlaceDetector', 'main', 'KINDS', 'COLOUR_HISTOGRAMS', 'PROBLEM_KINDS']
 
 #: Parameter value -> fingerprint kind label.
 KINDS = {'sonar': SONAR_KIND, 'colour': COLOUR_KIND, 'both': FUSED_KIND}
 #: Values of ``colour_histogram``: the RGB histogram or the chromaticity histogram.
 COLOUR_HISTOGRAMS = ('rgb', 'chromaticity')
+#: What the /diagnostics status message calls each cause's problems (the key stays
+#: problem/<cause>): only the messages dropped for what they hold are bad inputs.
+PROBLEM_KINDS = {
+    **dict.fromkeys(('empty_scan', 'nan_scan', 'bad_scan', 'bad_image', 'bad_image_encoding',
+                     'bad_image_size', 'image_too_large'), BAD_INPUT),
+    'incompatible_qos': QOS_MISMATCH,                        # a publisher, not a message
+    'sensor_message_lost': 'sensor message(s) lost',         # by the middleware
+    'image_buffer_full': 'panorama(s) dropped (buffer full)',   # good ones, for memory
+    'missing_image': 'visit(s) dropped (no panorama)',
+    'hold_overflow': 'fingerprint(s) dropped (hold full)',   # no subscriber yet
+}
 
 # Parameters that shape the subscriptions, the visit detector, the image buffer or the
 # fingerprint label and length: a runtime change cannot be applied consistently.
@@ -205,7 +219,7 @@ class PlaceDetector(Node):
         self.kind = _kind_param(prm['kind'])
         self._chroma = prm['colour_histogram'] == 'chromaticity'
         self._label = _label(prm)
-        self.diag = DiagnosticsReporter(self, task='place detection')
+        self.diag = DiagnosticsReporter(self, task='place detection', kinds=PROBLEM_KINDS)
         self.diag.set_value('kind', self._label)
         # 0, not missing, before the first message: a monitor sees that no scan came
         for key in ('scans_received', 'scans_too_close', 'visits_detected',

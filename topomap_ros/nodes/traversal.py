@@ -99,7 +99,9 @@ detector must use ``sensor_data`` too, or both ``reliable``. config/traversal.ya
 ``reliable``: the simulated stream must stay lossless (best effort dropped a few percent
 of the scans at several hundred Hz across processes), and a reliable publisher also serves
 best-effort subscribers. A subscriber this node's QoS cannot serve is warned about and
-counted on ``/diagnostics`` (``problem/incompatible_qos``).
+counted on ``/diagnostics`` (``problem/incompatible_qos``). The status message there
+counts the problems by what they are (``PROBLEM_KINDS``): QoS mismatches, acknowledgement
+timeouts (``unacknowledged``) and bad inputs (a bag's ``undecodable_message`` records).
 
 Parameters
 ----------
@@ -166,16 +168,24 @@ from topomap_ros.core.errors import InputError
 from topomap_ros.core.fingerprints import FingerprintSpace
 from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 from topomap_ros.nodes import conversions as conv
-from topomap_ros.nodes._diagnostics import DiagnosticsReporter
+from topomap_ros.nodes._diagnostics import BAD_INPUT, QOS_MISMATCH, DiagnosticsReporter
 from topomap_ros.nodes._main import (IMAGE_TRANSPORTS, SENSOR_QOS_CHOICES, frame_id_problem,
                                      parameter_change, run_node, startup_change, usage_text,
                                      user_set_parameters, warn_undeclared_overrides,
                                      warn_without_sim_time)
 from topomap_ros.nodes._main import descriptor as _desc
 
-__all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers']
+__all__ = ['Traversal', 'main', 'MODES', 'check_environment', 'place_numbers',
+           'PROBLEM_KINDS']
 
 MODES = ('sensors', 'fingerprints', 'bag')
+#: What the /diagnostics status message calls each cause's problems (the key stays
+#: problem/<cause>): a bag's broken records are bad inputs; the others are not.
+PROBLEM_KINDS = {
+    'undecodable_message': BAD_INPUT,
+    'incompatible_qos': QOS_MISMATCH,                    # a subscriber it cannot serve
+    'unacknowledged': 'acknowledgement timeout(s)',      # a reader not waited for any more
+}
 ENCODINGS = conv.WRITE_ENCODINGS
 #: The fingerprint kind of ``kind: ''`` on the embedded Wean Hall database.
 DEFAULT_KIND = 'sonar_radius'
@@ -277,7 +287,7 @@ class Traversal(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         prm = self._params
-        self.diag = DiagnosticsReporter(self, task='traversal')
+        self.diag = DiagnosticsReporter(self, task='traversal', kinds=PROBLEM_KINDS)
         self.diag.set_value('mode', prm['mode'])
         self.diag.set_value('visits', 0)    # 0, not missing, before the first visit
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
