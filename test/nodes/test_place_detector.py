@@ -1163,7 +1163,8 @@ def test_lost_sensor_messages_are_counted_one_by_one():
     from types import SimpleNamespace
     from rclpy.event_handler import QoSSubscriptionEventType
     lost_type = QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST
-    with node_in_private_context(PlaceDetector, kind='colour') as det:
+    # (reliable: a best-effort subscription counts the gaps in the sequence numbers)
+    with node_in_private_context(PlaceDetector, kind='colour', sensor_qos='reliable') as det:
         handlers = {sub.topic: [h for h in sub.event_handlers if h.event_type == lost_type]
                     for sub in det.subscriptions}
         if not handlers['sonar/scan']:
@@ -1235,3 +1236,58 @@ def test_panoramas_dropped_and_visits_without_one_are_not_called_bad_inputs(harn
     det.diag.publish()
     assert det.diag.status().message == ('OK (3 panorama(s) dropped (buffer full), 3 '
                                          'visit(s) dropped (no panorama) in total)')
+
+
+def _best_effort_scans(harness, pub, n, seed=0):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        s = gvg.corridor_scan(1.0, seed=rng)
+        pub.publish(conv.scan_to_msg(s.ranges, s.angle_min, s.angle_increment,
+                                     range_min=s.range_min, range_max=s.range_max))
+
+
+def test_scans_a_best_effort_queue_overwrote_are_counted_as_lost(harness):
+    # A best-effort stream faster than the detector: its keep-last 5 queue overwrites what
+    # the node has not taken, and the middleware reports nothing. Before, 1007 of 3003
+    # scans of a traversal at 2000 scans/s went so, and /diagnostics showed no loss
+    # (only visits dropped without a panorama, 279 of 600).
+    harness.node.destroy_publisher(harness.scan_pub)     # the one publisher: pub
+    det = _detector(harness, kind='sonar', sensor_qos='sensor_data')
+    pub = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+    assert harness.spin_until(lambda: pub.get_subscription_count() > 0
+                              and det.count_publishers('sonar/scan') == 1, 10)
+    harness.spin_for(0.2)
+    _best_effort_scans(harness, pub, 1)
+    assert harness.spin_until(lambda: det.diag.counts('scans_received') == 1, 5)
+    _best_effort_scans(harness, pub, 20, seed=1)   # not taken while they come
+    time.sleep(0.3)
+    harness.spin_for(0.5)
+    got = det.diag.counts('scans_received')
+    assert got <= 6                                # the queue's 5: the others were lost
+    assert det.diag.problems('sensor_message_lost') == 21 - got
+    det.diag.publish()
+    assert det.diag.status().message == f'OK ({21 - got} sensor message(s) lost in total)'
+    # and the node goes on
+    s = gvg.meet_point_scan(1.5, seed=2)
+    for msg in (s, s, gvg.corridor_scan(1.0, seed=3), gvg.corridor_scan(1.0, seed=4)):
+        pub.publish(conv.scan_to_msg(msg.ranges, msg.angle_min, msg.angle_increment))
+        harness.spin_for(0.05)
+    assert harness.spin_until(lambda: len(harness.fingerprints) == 1, 5)
+    assert det.diag.problems('sensor_message_lost') == 21 - got
+
+
+def test_two_best_effort_publishers_numbers_are_no_gaps(harness):
+    # each publisher numbers its own messages: interleaved, they are not losses
+    harness.node.destroy_publisher(harness.scan_pub)
+    det = _detector(harness, kind='sonar', sensor_qos='sensor_data')
+    first = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+    second = harness.node.create_publisher(LaserScan, 'sonar/scan', conv.sensor_qos())
+    assert harness.spin_until(lambda: first.get_subscription_count() > 0
+                              and second.get_subscription_count() > 0, 10)
+    harness.spin_for(0.2)
+    for pub, n in ((first, 10), (second, 1), (first, 1), (second, 1)):
+        for _ in range(n):
+            _best_effort_scans(harness, pub, 1)
+            harness.spin_for(0.05)
+    assert harness.spin_until(lambda: det.diag.counts('scans_received') == 13, 5)
+    assert det.diag.problems('sensor_message_lost') == 0

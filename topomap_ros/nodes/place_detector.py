@@ -97,6 +97,10 @@ default, the ROS best-effort sensor profile real drivers publish with) or ``reli
 reliable subscription does not match a best-effort publisher, while a reliable publisher
 also serves a best-effort subscription; a mismatch is warned about and counted as
 ``incompatible_qos``, and samples the middleware reports lost as ``sensor_message_lost``.
+A best-effort subscription's losses (what its keep-last queue overwrote before the node
+took it: a stream faster than the detector) the middleware does not report; they are
+counted from the gaps in the publisher's sequence numbers, while the topic has a single
+publisher, as ``sensor_message_lost`` too.
 config/place_detector.yaml sets ``reliable`` for the simulated traversal, whose stream
 must stay lossless (best effort dropped a few percent of its scans at several hundred Hz
 across processes).
@@ -140,6 +144,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import ReliabilityPolicy
 from sensor_msgs.msg import CompressedImage, Image, LaserScan
 from std_msgs.msg import Float32MultiArray
 
@@ -368,7 +373,14 @@ class PlaceDetector(Node):
         return result
 
     def _subscribe(self, msg_type, topic: str, callback, qos):
-        """Subscribe; incompatible publishers and lost samples are counted as problems."""
+        """Subscribe; incompatible publishers and lost samples are counted as problems.
+
+        A reliable subscription's losses are the middleware's to report (a writer that
+        overwrote what was not acknowledged). A best-effort one loses silently what its
+        keep-last queue overwrites before the node takes it (a stream faster than the
+        detector), so its losses are counted from the gaps in the publisher's sequence
+        numbers, while the topic has a single publisher (the numbers are per publisher).
+        """
         hint = ('sensor_data' if self._params['sensor_qos'] == 'reliable' else 'reliable')
 
         def incompatible(_status, _topic=topic):
@@ -381,6 +393,13 @@ class PlaceDetector(Node):
             self.diag.problem('sensor_message_lost', f'{status.total_count_change} message(s) '
                               f'lost on {_topic}', increment=status.total_count_change)
 
+        if qos.reliability != ReliabilityPolicy.RELIABLE:
+            events = SubscriptionEventCallbacks(incompatible_qos=incompatible)
+            gaps = _SequenceGaps(self, topic, callback)
+            sub = self.create_subscription(msg_type, topic, gaps.take, qos,
+                                           event_callbacks=events)
+            gaps.topic_name = sub.topic_name
+            return sub
         try:
             events = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
             return self.create_subscription(msg_type, topic, callback, qos,
@@ -656,6 +675,40 @@ class PlaceDetector(Node):
         self._pub.publish(conv.fingerprint_to_msg(self._label, values))
         self.published += 1
         self.diag.count('fingerprints_published')
+
+
+class _SequenceGaps:
+    """A best-effort subscription's callback that counts the messages it never got.
+
+    Each publisher numbers its messages 1, 2, ...; a jump from k to k + 1 + m is m
+    messages lost (dropped by the network, or overwritten in the subscription's queue
+    before the node took them). Only while the graph lists one publisher on the topic:
+    two publishers' numbers interleave. A number that goes back (a restarted publisher)
+    starts again; so does the first message, as those before it were sent before the
+    subscription matched.
+    """
+
+    def __init__(self, node: PlaceDetector, topic: str, callback) -> None:
+        self._node = node
+        self._callback = callback
+        self.topic_name = topic         # the resolved name, once subscribed
+        self._last: int | None = None   # the previous message's sequence number
+
+    def take(self, msg, info) -> None:
+        seq = info.get('publication_sequence_number')
+        if not isinstance(seq, int) or seq <= 0 or seq >= 2**63:   # not supported
+            self._last = None
+        else:
+            last, self._last = self._last, seq
+            missed = seq - last - 1 if last is not None else 0
+            if missed > 0 and self._node.count_publishers(self.topic_name) == 1:
+                self._node.diag.problem(
+                    'sensor_message_lost',
+                    f'{missed} message(s) lost on {self.topic_name} (best effort: the '
+                    f'detector took them too late, or the network dropped them; a '
+                    f'reliable publisher and sensor_qos:=reliable lose none)',
+                    increment=missed)
+        self._callback(msg)
 
 
 def _size_text(width: int, height: int) -> str:
