@@ -648,3 +648,32 @@ def test_the_status_message_says_what_each_problem_is():
             '1', str(mismatches))
     finally:
         c.close()
+
+
+@pytest.mark.parametrize('mode', ['fingerprints', 'bag'])
+def test_the_time_the_walk_waits_for_its_readers_is_shown(col, tmp_path, mode):
+    # a reader slower than rate holds a reliable walk (or replay) back: before,
+    # /diagnostics showed an OK walk going slower than asked, and nothing said why
+    from types import SimpleNamespace
+    from topomap_ros.bag import synth_bag
+    from topomap_ros.nodes.traversal import _AckWindow
+    if mode == 'bag':
+        synth_bag(tmp_path / 'walk', length=3)
+        tr = _traversal(col, mode='bag', bag_path=str(tmp_path / 'walk'), playback_rate=0.0)
+    else:
+        tr = _traversal(col, mode='fingerprints', length=3, rate=200.0)
+    assert _values(tr)['waited_for_readers_s'] == '0.00'
+    first_asked = []
+
+    def wait_for_all_acked(timeout):        # acknowledged 0.4 s after it was first asked
+        first_asked.append(time.monotonic())
+        return time.monotonic() - first_asked[0] >= 0.4
+    slow = SimpleNamespace(wait_for_all_acked=wait_for_all_acked)
+    tr._windows['place_fingerprint'] = _AckWindow(slow, 1)
+    assert col.spin_until(lambda: tr.finished and len(col.fps) == 3)
+    assert 0.4 <= float(_values(tr)['waited_for_readers_s']) < 2.0
+    assert tr.diag.problems() == {}
+
+
+def _values(tr):
+    return {v.key: v.value for v in tr.diag.status().values}

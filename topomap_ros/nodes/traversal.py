@@ -18,7 +18,8 @@ Modes (parameter ``mode``)
     the places in the scans itself. One scan per tick of ``rate`` Hz, at most: with
     ``sensor_qos`` reliable the robot waits while a reader is a QoS depth of scans (or
     panoramas) behind acknowledging, as a bag replay does (below), so a detector on a
-    busy computer gets every scan late rather than some never.
+    busy computer gets every scan late rather than some never. The seconds it stood still
+    so are ``waited_for_readers_s`` on ``/diagnostics`` (a replay's too).
 ``fingerprints``
     The paper's protocol: no sensors; one database fingerprint of kind ``kind`` per visit
     (sampled with ``RecordedEnvironment.sample``, as ``wean_hall.sample_fingerprints``)
@@ -290,6 +291,10 @@ class Traversal(Node):
         self.diag = DiagnosticsReporter(self, task='traversal', kinds=PROBLEM_KINDS)
         self.diag.set_value('mode', prm['mode'])
         self.diag.set_value('visits', 0)    # 0, not missing, before the first visit
+        # s the walk or replay stood still for its readers (a detector slower than rate)
+        self._waited = 0.0
+        self._blocked_since: float | None = None
+        self.diag.set_value('waited_for_readers_s', '0.00')
         sensor_qos = conv.sensor_qos(reliable=prm['sensor_qos'] == 'reliable')
         self._own_pubs: dict[str, Any] = {}      # topic -> publisher (see _readers)
         self._incompatible: dict[str, int] = {}  # topic -> readers it cannot serve
@@ -727,7 +732,9 @@ class Traversal(Node):
                 if rate > 0 and time.monotonic() - t0 < (stamp - t0_bag) * 1e-9 / rate:
                     break
                 if not self._may_send(rel):     # the rest waits: order across topics
+                    self._blocked()
                     break
+                self._unblocked()
                 self._bag_pubs[rel].publish(data)
                 self._windows[rel].unacked += 1
                 self.diag.count(f'replayed/{rel}')
@@ -759,9 +766,23 @@ class Traversal(Node):
         for _ in steps:
             yield
             while not all([self._may_send(rel) for rel in self._windows]):
+                self._blocked()
                 yield
+            self._unblocked()
         while not self._all_caught_up():
             yield
+
+    def _blocked(self) -> None:
+        """The next message waits for its readers' acknowledgements (timed from now)."""
+        if self._blocked_since is None:
+            self._blocked_since = time.monotonic()
+
+    def _unblocked(self) -> None:
+        """The next message can go: the wait since :meth:`_blocked` is shown."""
+        if self._blocked_since is not None:
+            self._waited += time.monotonic() - self._blocked_since
+            self._blocked_since = None
+            self.diag.set_value('waited_for_readers_s', f'{self._waited:.2f}')
 
     def _all_caught_up(self) -> bool:
         """Whether the readers of every output have all it sent.
