@@ -1291,3 +1291,17 @@ def test_two_best_effort_publishers_numbers_are_no_gaps(harness):
             harness.spin_for(0.05)
     assert harness.spin_until(lambda: det.diag.counts('scans_received') == 13, 5)
     assert det.diag.problems('sensor_message_lost') == 0
+    # the first one's next, once it is alone, comes after the second's number 2
+    harness.node.destroy_publisher(second)
+    assert harness.spin_until(lambda: det.count_publishers('sonar/scan') == 1, 5)
+    _best_effort_scans(harness, first, 1)
+    assert harness.spin_until(lambda: det.diag.counts('scans_received') == 14, 5)
+    assert det.diag.problems('sensor_message_lost') == 0
+    # from then on its gaps are losses again
+    _best_effort_scans(harness, first, 1)
+    assert harness.spin_until(lambda: det.diag.counts('scans_received') == 15, 5)
+    _best_effort_scans(harness, first, 20)          # not taken while they come: 15 lost
+    time.sleep(0.3)
+    harness.spin_for(0.5)
+    got = det.diag.counts('scans_received') - 15
+    assert got <= 6 and det.diag.problems('sensor_message_lost') == 20 - got

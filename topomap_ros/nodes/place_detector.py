@@ -173,7 +173,7 @@ PROBLEM_KINDS = {
     **dict.fromkeys(('empty_scan', 'nan_scan', 'bad_scan', 'bad_image', 'bad_image_encoding',
                      'bad_image_size', 'image_too_large'), BAD_INPUT),
     'incompatible_qos': QOS_MISMATCH,                        # a publisher, not a message
-    'sensor_message_lost': 'sensor message(s) lost',         # by the middleware
+    'sensor_message_lost': 'sensor message(s) lost',         # sent, never taken
     'image_buffer_full': 'panorama(s) dropped (buffer full)',   # good ones, for memory
     'missing_image': 'visit(s) dropped (no panorama)',
     'hold_overflow': 'fingerprint(s) dropped (hold full)',   # no subscriber yet
@@ -683,7 +683,8 @@ class _SequenceGaps:
     Each publisher numbers its messages 1, 2, ...; a jump from k to k + 1 + m is m
     messages lost (dropped by the network, or overwritten in the subscription's queue
     before the node took them). Only while the graph lists one publisher on the topic:
-    two publishers' numbers interleave. A number that goes back (a restarted publisher)
+    two publishers' numbers interleave, and the first jump after the others have gone
+    may be from another's number. A number that goes back (a restarted publisher)
     starts again; so does the first message, as those before it were sent before the
     subscription matched.
     """
@@ -693,6 +694,7 @@ class _SequenceGaps:
         self._callback = callback
         self.topic_name = topic         # the resolved name, once subscribed
         self._last: int | None = None   # the previous message's sequence number
+        self._shared = False            # seen with other publishers since the last gap
 
     def take(self, msg, info) -> None:
         seq = info.get('publication_sequence_number')
@@ -701,7 +703,12 @@ class _SequenceGaps:
         else:
             last, self._last = self._last, seq
             missed = seq - last - 1 if last is not None else 0
-            if missed > 0 and self._node.count_publishers(self.topic_name) == 1:
+            if (last is not None and (missed > 0 or seq <= last)
+                    and self._node.count_publishers(self.topic_name) != 1):
+                self._shared = True
+            elif missed > 0 and self._shared:      # maybe from another's number
+                self._shared = False
+            elif missed > 0:
                 self._node.diag.problem(
                     'sensor_message_lost',
                     f'{missed} message(s) lost on {self.topic_name} (best effort: the '
