@@ -1175,6 +1175,27 @@ def test_very_verbose_is_the_packages_debug_detail_not_the_libraries(tmp_path, f
     assert 'DEBUG topomap_ros.core.sls: ' in proc.stderr, proc.stderr
 
 
+def test_verbose_help_says_what_v_and_vv_log(capsys):
+    # was: 'log progress to stderr (-vv: debug)', as if -vv were every library's debug
+    code, out, _ = run(['--help'], capsys)
+    assert code == 0
+    text = ' '.join(out.split())
+    assert ('log to stderr what the command does: the files read and their sizes, what it '
+            "computed, the time it took; -vv also this package's debug lines (its "
+            'libraries log warnings alone)') in text, out
+
+
+def test_verbose_environment_logs_what_it_made(tmp_path):
+    # was: -v logged nothing for environment
+    proc = _topomap('-v', 'environment', '--kind', 'sonar', '--out', tmp_path / 'e.json')
+    assert proc.returncode == 0, proc.stderr
+    info = _info(proc.stderr)
+    assert len(info) == 1 and info[0].startswith(
+        'made the sonar_radius recordings of Wean Hall in '), proc.stderr
+    quiet = _topomap('environment', '--kind', 'sonar', '--out', tmp_path / 'e.json')
+    assert quiet.stderr == '' and quiet.stdout == proc.stdout
+
+
 def test_verbose_levels_are_restored_after_an_in_process_run(files, capsys):
     import logging
     before = [logging.getLogger(name).level for name in ('topomap', 'topomap_ros')]

@@ -833,7 +833,10 @@ def _cmd_environment(args: argparse.Namespace) -> int:
                    if str(exc).startswith('unknown fingerprint kind') else '')
         raise InputError(f'--kind: {exc}{aliases}') from None
     out = _check_out(args.out)          # before the histograms of 45 panoramas
+    start = time.monotonic()
     env = wean_hall.environment(kind)
+    _log.info('made the %s recordings of %s in %.2f s', kind, env.name,
+              time.monotonic() - start)
     if out is None:
         _write_stdout(lambda path: write_environment(env, path))
     else:
@@ -908,7 +911,10 @@ def build_parser() -> argparse.ArgumentParser:
                      'of place labels (neighbourhood information of places).')
     parser.add_argument('--version', action='version', version=f'topomap {__version__}')
     parser.add_argument('-v', '--verbose', action='count', default=0,
-                        help='log progress to stderr (-vv: debug)')
+                        help='log to stderr what the command does: the files read and '
+                             'their sizes, what it computed, the time it took; -vv also '
+                             "this package's debug lines (its libraries log warnings "
+                             'alone)')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
 
     p = sub.add_parser('induce', help='induce a map from n-grams, labels or fingerprints',
