@@ -368,8 +368,9 @@ def synth_bag(out: str | Path, *, length: int = 100, kind: str | None = None,
     return np.column_stack([np.asarray(walk, dtype=np.int64), np.arange(len(walk))])
 
 
-def _synth_environment(environment, kind: str | None):
-    """The environment a bag is synthesised from, of the kind it is written in."""
+def _synth_environment(environment, kind: str | None, option: str = 'kind'):
+    """The environment a bag is synthesised from, of the kind it is written in; ``option``
+    names the kind in the messages (the command line's ``--kind``)."""
     from topomap_ros.core import wean_hall
     from topomap_ros.core.recorded import RecordedEnvironment, read_environment
 
@@ -383,7 +384,8 @@ def _synth_environment(environment, kind: str | None):
             env = read_environment(environment)
         except InputError as err:             # it names the file
             raise InputError(f'environment {err}') from None
-    check_file_kind(path, env, '' if kind is None else kind, unset='leave it out')
+    check_file_kind(path, env, '' if kind is None else kind, unset='leave it out',
+                    option=option)
     return env
 
 
@@ -430,11 +432,13 @@ def _numbers_text(numbers: list[int]) -> str:
     return ', '.join(map(str, numbers[:5])) + (', ...' if len(numbers) > 5 else '')
 
 
-def check_file_kind(path: str, env: Any, kind: str = '', *, unset: str = "''") -> str:
+def check_file_kind(path: str, env: Any, kind: str = '', *, unset: str = "''",
+                    option: str = 'kind') -> str:
     """The fingerprint kind of ``place_fingerprint`` on an environment file: the file's.
 
     ``kind`` '' is the file's; another spelling of it is accepted. ``unset`` says how
-    to leave the kind out, in the message.
+    to leave the kind out, and ``option`` what the kind is called (the node's parameter
+    ``kind``, the command line's ``--kind``), in the message.
 
     Raises
     ------
@@ -451,8 +455,9 @@ def check_file_kind(path: str, env: Any, kind: str = '', *, unset: str = "''") -
                          f'(sonar_radius, rgb_hist_NxNxN, rgb_channels_3xN, '
                          f'rgb_chroma_NxNxN, joined by +)') from None
     if kind and FingerprintSpace(resolve_kind(kind)).kind != env.kind:
-        raise InputError(f'kind {kind} contradicts environment {path}, which records '
-                         f"{env.kind}: set kind to {env.kind} or {unset} (the file's kind)")
+        raise InputError(f'{option} {kind} contradicts environment {path}, which records '
+                         f"{env.kind}: set {option} to {env.kind} or {unset} "
+                         f"(the file's kind)")
     return env.kind
 
 
@@ -1028,7 +1033,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace, ros_args: list[str]) -> int:
     if args.command == 'synth':
         start = None if args.start < 0 else args.start
-        env = _synth_environment(args.environment, args.kind)   # read once, checked
+        # read once, checked
+        env = _synth_environment(args.environment, args.kind, option='--kind')
         walk = synth_bag(args.out, length=args.length, kind=args.kind, seed=args.seed,
                          start=start, storage=args.storage, period=args.period,
                          true_place=not args.no_true_place, environment=env)

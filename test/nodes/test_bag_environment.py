@@ -135,8 +135,10 @@ def test_cli_synth_refuses_what_the_file_cannot_give(tmp_path, capsys):
         'recordings': {'0': [[1.0, 2.0]], '1': [[3.0, 4.0]]}}))
     cases = [
         (['--environment', str(path), '--kind', 'colour'],
-         f'topomap_ros.bag: error: kind colour contradicts environment {path}, which records '
-         f"sonar_radius: set kind to sonar_radius or leave it out (the file's kind)"),
+         # was 'set kind to': the command line's option is --kind
+         f'topomap_ros.bag: error: --kind colour contradicts environment {path}, which '
+         f"records sonar_radius: set --kind to sonar_radius or leave it out "
+         f"(the file's kind)"),
         (['--environment', str(tmp_path / 'missing.json')],
          f'topomap_ros.bag: error: environment {tmp_path / "missing.json"}: no such file'),
         (['--environment', str(bad_json)],
