@@ -169,6 +169,9 @@ def test_ablations_help_names_every_variant(capsys, tmp_path):
     assert ('sonar-n1, sonar-n3, colour-n1, colour-n3, paper-colour-n5, fused, chroma, '
             'fused-chroma, discrete, n1, n3, paper-n5') in text
     assert 'Default: every Wean Hall variant but chroma and fused-chroma' in text
+    # was: 'and fused and discrete if the file can run them', without the chroma ones
+    assert ('with --environment n1, n3, paper-n5, fused, chroma or fused-chroma on a file '
+            'of their kind, and discrete if its node labels are strings or integers') in text
     assert "n1, n3, paper-n5: the paper's objective at n = 1, 3, 5 on the --environment " \
         "file's own kind" in text
 

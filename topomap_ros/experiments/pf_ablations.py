@@ -29,12 +29,14 @@ the embedded Wean Hall database are named after its kinds:
     Hall has several kinds, so there they are refused with the names to use instead.
 
 Without ``--environment`` the default is every Wean Hall variant but ``chroma`` and
-``fused-chroma``. With it, the variants
-run on that environment: a Wean Hall variant only if the file has its kind, ``discrete``
-(its node labels) only if they are strings or integers; by default ``n1``, ``n3``,
-``paper-n5``, ``fused`` on a fused sonar + colour file and ``discrete`` if it has the
-labels. A variant the file cannot run, or two names for the same run (``sonar-n1`` and
-``n1`` on a sonar file), is refused before any work.
+``fused-chroma``. With it, the variants run on that environment: a Wean Hall variant only
+if the file has its kind, ``discrete`` (its node labels) only if they are strings or
+integers; by default ``n1``, ``n3``, ``paper-n5``, then ``fused``, ``chroma`` or
+``fused-chroma`` on a file of their kind (``sonar_radius+rgb_hist_5x5x5``,
+``rgb_chroma_5x5x5``, ``sonar_radius+rgb_chroma_5x5x5``: the default objective, which
+no n variant runs), and ``discrete`` if it has the labels. A variant the file cannot
+run, or two names for the same run (``sonar-n1`` and ``n1`` on a sonar file), is refused
+before any work.
 
 Outputs: ``pf-ablations.csv`` (one row per variant and traversal, columns as in
 :mod:`topomap_ros.experiments._pf_common`), ``pf-ablations.png`` (isomorphic rate,
@@ -95,9 +97,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the paper's objective at n = 1, 3, 5 on the --environment "
                              "file's own kind (on Wean Hall name its kind: sonar-n1, "
                              'colour-n1, ...). Default: every Wean Hall variant but '
-                             'chroma and fused-chroma; with '
-                             '--environment n1, n3, paper-n5, and fused and discrete if '
-                             'the file can run them')
+                             'chroma and fused-chroma; with --environment n1, n3, '
+                             'paper-n5, fused, chroma or fused-chroma on a file of their '
+                             'kind, and discrete if its node labels are strings or '
+                             'integers')
     parser.add_argument('--paper-sigma-c', type=sigma_arg, default=0.2,
                         help="sigma_c of the paper's objective (0.2)")
     _pf_common.add_environment_argument(parser)
