@@ -286,3 +286,17 @@ def test_a_suffix_of_no_picture_format_is_refused_before_drawing(tmp_path):
     with pytest.raises(InputError, match=r'm\.jpg: a picture is written as .png, .svg, .pdf'):
         draw_map(_cycle('ABCA'), tmp_path / 'new' / 'm.jpg')
     assert not (tmp_path / 'new').exists()
+
+
+def test_the_panel_titles_say_corridors_for_the_truth_and_1_edge(tmp_path):
+    # was 'ground truth: 4 places, 4 edges' while the text output says corridors, and
+    # 'map: 2 vertices, 1 edges'
+    import re
+    G = nx.path_graph(2)
+    nx.set_node_attributes(G, {0: 'A', 1: 'B'}, 'label')
+    path = tmp_path / 'm.svg'
+    draw_map(G, path, ground_truth=_cycle('ABCD'))
+    # matplotlib's SVG draws text as paths, each after a comment with the text
+    texts = re.findall(r'<!-- (.*?) -->', path.read_text())
+    assert 'map: 2 vertices, 1 edge' in texts, texts
+    assert 'ground truth: 4 places, 4 corridors' in texts, texts

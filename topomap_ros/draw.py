@@ -42,6 +42,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from topomap_ros._cli_util import floor_size, map_size
 from topomap_ros.core.errors import InputError
 from topomap_ros.core.layout import incremental_layout
 from topomap_ros.core.mapio import replacing
@@ -394,16 +395,16 @@ def draw_map(G: nx.Graph, path: str | os.PathLike, *,
         ax, G, pos, current_place=current_place, summaries=True,
         colours=comparison.vertex_colour if matching is not None else None,
         dashed=comparison.map_only if matching is not None else frozenset(),
-        title=title or f'map: {G.number_of_nodes()} vertices, '
-                       f'{G.number_of_edges()} edges'))]
+        title=title or f'map: {map_size(G.number_of_nodes(), G.number_of_edges())}'))]
     if ground_truth is not None:
         ax2 = fig.add_subplot(1, panels, 2)
         drawn.append((ax2, ground_truth, gpos, _draw_graph(
             ax2, ground_truth, gpos, current_place=None, summaries=False,
             colours=comparison.place_colour if matching is not None else None,
             dashed=comparison.truth_only if matching is not None else frozenset(),
-            title=f'ground truth: {ground_truth.number_of_nodes()} places, '
-                  f'{ground_truth.number_of_edges()} edges')))
+            # as the text output says it (topomap evaluate, the demo's report)
+            title='ground truth: ' + floor_size(ground_truth.number_of_nodes(),
+                                                ground_truth.number_of_edges()))))
     if matching is not None:
         _legend(ax, 'corridor the truth lacks', 'no place matched', _NO_PLACE)
         _legend(ax2, 'corridor the map lacks', 'no vertex matched', _NO_VERTEX)
