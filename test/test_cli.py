@@ -1140,7 +1140,8 @@ def test_verbose_grams_isomorphic_draw_evaluate_log_what_they_do(tmp_path):
                  f"{places}: 4 of the map's vertices matched to their true places",
                  'current place: 0', 'drew the PNG (layout seed 0)'],
         'evaluate': [f'{m}: 4 vertices, 4 edges, discrete labels, an assignment of 5 steps',
-                     f'{truth}: 4 vertices, 4 edges, discrete labels',
+                     # was '4 vertices, 4 edges, discrete labels', unlike draw's line
+                     f'{truth}: 4 places, 4 corridors (ground truth)',
                      f'compared with the visited ground truth ({places}: 5 true places)'],
     }
     for name, argv in runs.items():

@@ -549,6 +549,12 @@ def _log_read(path: str, G: Any, meta: dict[str, Any] | None = None,
     _log.info('%s: %s, %s%s', path, _size(G), labels, steps)
 
 
+def _log_truth(path: str, truth: Any) -> None:
+    """``-v``: the ground truth read from ``path``, in places and corridors."""
+    _log.info('%s: %s (ground truth)', path,
+              floor_size(truth.number_of_nodes(), truth.number_of_edges()))
+
+
 def _label_sort(G: Any) -> str | None:
     """'fingerprint' or 'discrete' if every label of ``G`` is one, else None (none, mixed)."""
     sorts = {isinstance(lab, np.ndarray) for _, lab in G.nodes(data='label')}
@@ -702,8 +708,7 @@ def _cmd_draw(args: argparse.Namespace) -> int:
     _log_read(args.map, G, meta)
     truth = _read_map(args.truth) if args.truth else None
     if truth is not None:
-        _log.info('%s: %s (ground truth)', args.truth,
-                  floor_size(truth.number_of_nodes(), truth.number_of_edges()))
+        _log_truth(args.truth, truth)
     matching = (_true_matching(args.true_places, G, meta, truth, args.map)
                 if args.true_places else None)
     if matching is not None:
@@ -754,7 +759,7 @@ def _evaluation(args: argparse.Namespace) -> dict[str, Any]:
     G, meta = _read_map_meta(args.map)
     _log_read(args.map, G, meta)
     truth = _read_map(args.truth)
-    _log_read(args.truth, truth)
+    _log_truth(args.truth, truth)
     start = time.monotonic()
     report: dict[str, Any] = {
         'map': {'file': args.map, 'vertices': G.number_of_nodes(),
