@@ -7,6 +7,7 @@ to list more n-grams than fit in memory.
 
 import argparse
 import importlib
+import json
 import math
 import subprocess
 import sys
@@ -631,3 +632,59 @@ def test_induce_grams_given_a_json_file_says_which_option_reads_it(tmp_path, cap
     code, _, err = run(['induce', '--grams', path, '--n', 1, '--out', tmp_path / 'm.json'],
                        capsys)
     assert_one_line_error(code, err, *words)
+
+
+# ------------------------------------------------------------------ files of another sort
+
+def _ring_map(path, **extra):
+    G = nx.cycle_graph(4)
+    nx.set_node_attributes(G, dict(enumerate('ABAC')), 'label')
+    if path.suffix == '.graphml':
+        G.graph.update(extra)
+        return mapio.write_graphml(path, G)
+    return mapio.write_map_json(path, G, extra=extra)
+
+
+@pytest.mark.parametrize('suffix', ['.json', '.graphml'])
+@pytest.mark.parametrize('command', ['isomorphic', 'grams', 'draw', 'evaluate', 'truth'])
+def test_a_map_of_another_schema_is_refused(tmp_path, capsys, command, suffix):
+    # was: read as a map, whatever its "schema" said
+    other = _ring_map(tmp_path / f'other{suffix}', schema='someone/else/2')
+    good = _ring_map(tmp_path / 'good.json', schema=cli.SCHEMA)
+    truth = _ring_map(tmp_path / 'truth.json')          # no schema: a ground truth
+    argv = {'isomorphic': ['isomorphic', other, good],
+            'grams': ['grams', '--graph', other, '--n', 3, '--out', tmp_path / 'g.txt'],
+            'draw': ['draw', other, '--out', tmp_path / 'p.png'],
+            'evaluate': ['evaluate', other, '--truth', truth],
+            'truth': ['evaluate', good, '--truth', other]}[command]
+    code, out, err = run(argv, capsys)
+    assert_one_line_error(code, err, f'{other}: "schema" is "someone/else/2", not '
+                                     f'"topomap_ros/map/1": a file of another format or '
+                                     f'version')
+    assert out == '' and not (tmp_path / 'g.txt').exists() \
+        and not (tmp_path / 'p.png').exists()
+    # this version's schema, or none, is read
+    assert run(['isomorphic', good, truth], capsys)[0] == 0
+
+
+@pytest.mark.parametrize('option', ['--history', '--true-places'])
+def test_a_map_json_in_a_text_history_is_refused(tmp_path, capsys, option):
+    # was: --history read a map JSON of another name line by line, as 23 labels, and
+    # wrote a map of them
+    G = nx.cycle_graph(4)
+    nx.set_node_attributes(G, dict(enumerate('ABAC')), 'label')
+    shown = tmp_path / 'walk.txt'
+    shown.write_text(json.dumps(mapio.map_to_json(G), indent=1))
+    m = mapio.write_map_json(tmp_path / 'm.json', G, n=3, assignment=[0, 1, 2, 3, 0])
+    argv = {'--history': ['induce', '--history', shown, '--n', 1, '--out', tmp_path / 'o.json'],
+            '--true-places': ['evaluate', m, '--truth', m, '--true-places', shown]}[option]
+    code, out, err = run(argv, capsys)
+    assert_one_line_error(code, err, f'{shown}: a JSON object (it looks like a map JSON), '
+                                     f'not a label history: {option} takes one label per '
+                                     f'line or a JSON list of labels')
+    assert out == '' and not (tmp_path / 'o.json').exists()
+    # labels that look like JSON objects but are text stay a history
+    shown.write_text('{A}\n{B}\n{A}\n')
+    code, _, err = run(['induce', '--history', shown, '--n', 1, '--seed', 0,
+                        '--out', tmp_path / 'o.json'], capsys)
+    assert code == 0, err

@@ -291,11 +291,36 @@ def _with_text_labels(G: Any) -> Any:
 
 def _read_map_meta(path: str) -> tuple[Any, dict[str, Any]]:
     """A map from map JSON or, for a ``.graphml`` name, GraphML (as ``induce`` writes), with
-    the map JSON's top-level keys (GraphML: its graph keys)."""
+    the map JSON's top-level keys (GraphML: its graph keys); one of another ``schema`` is
+    refused (maps without one, e.g. a ground truth or an environment file, are read)."""
     if Path(path).suffix.lower() != '.graphml':
-        return mapio.read_map_json(path)
-    G = mapio.read_graphml(path)         # as strict about labels as map JSON
-    return G, dict(G.graph)
+        G, meta = mapio.read_map_json(path)
+    else:
+        G = mapio.read_graphml(path)         # as strict about labels as map JSON
+        meta = dict(G.graph)
+    schema = meta.get('schema', SCHEMA)
+    if schema != SCHEMA:        # its keys may mean other things: read as ours, it would lie
+        raise InputError(f'{path}: "schema" is {json.dumps(schema)}, not "{SCHEMA}": a '
+                         f'file of another format or version, which this topomap '
+                         f'({__version__}) does not read')
+    return G, meta
+
+
+def _read_history(path: str, option: str) -> list[str]:
+    """A label history (:func:`mapio.read_history_file`); a file that is one JSON object is
+    refused: read as text, a map JSON would be a history of its lines."""
+    history = mapio.read_history_file(path)
+    if Path(path).suffix.lower() == '.json' or not history[0].startswith('{'):
+        return history          # a .json one the reader refuses unless it is a list
+    try:
+        data = json.loads(Path(path).read_text(encoding='utf-8-sig'))
+    except (ValueError, RecursionError):      # text, as labels like {A} are
+        return history
+    if not isinstance(data, dict):
+        return history
+    what = ' (it looks like a map JSON)' if 'nodes' in data else ''
+    raise InputError(f'{path}: a JSON object{what}, not a label history: {option} takes '
+                     f'one label per line or a JSON list of labels')
 
 
 def _read_map(path: str) -> Any:
@@ -395,7 +420,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
         except InputError as exc:
             raise InputError(f'{exc}{_json_grams_hint(args.grams)}') from None
     elif source == 'history':
-        history = mapio.read_history_file(args.history)
+        history = _read_history(args.history, '--history')
         if len(history) < n:
             raise InputError(f'{args.history}: history has {len(history)} labels, '
                              f'shorter than n = {n}')
@@ -654,7 +679,7 @@ def _true_steps(path: str, G: Any, meta: dict[str, Any], truth: Any, map_path: s
                 if Path(map_path).suffix.lower() == '.graphml' else '')
         raise InputError(f'{map_path}: no "assignment" (the map vertex of every step), '
                          f'which --true-places is matched with{hint}')
-    places = mapio.read_history_file(path)
+    places = _read_history(path, '--true-places')
     if len(places) != len(assignment):
         raise InputError(f'{path}: {len(places)} true places, but {map_path} assigns '
                          f'{len(assignment)} steps; they must be the same steps')
