@@ -688,3 +688,27 @@ def test_a_map_json_in_a_text_history_is_refused(tmp_path, capsys, option):
     code, _, err = run(['induce', '--history', shown, '--n', 1, '--seed', 0,
                         '--out', tmp_path / 'o.json'], capsys)
     assert code == 0, err
+
+
+@pytest.mark.parametrize('name, option, limit', [      # _cli_util MAX_GRAPHS, MAX_RESTARTS
+    ('fig3', '--graphs', 10_000), ('fig4', '--graphs', 10_000), ('fig5', '--graphs', 10_000),
+    ('fig3', '--restarts', 100_000), ('fig4', '--trials', 100_000)])
+@pytest.mark.parametrize('much', ['+1', 10 ** 20])
+def test_huge_counts_of_the_grid_experiments_are_refused(capsys, tmp_path, no_work, name,
+                                                         option, limit, much):
+    # was: --graphs 1e11 built tasks for hours, --restarts 1e11 a traceback (numpy cannot
+    # spawn that many seeds), exit 1
+    value = limit + 1 if much == '+1' else much
+    code, _, err = experiment(capsys, tmp_path, name, option, value, '--no-progress')
+    assert_one_line_error(code, err, f'argument {option}: expected an integer in '
+                                     f'1..{limit}, got {str(value)!r}')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_a_gram_length_of_uncountable_walks_says_so(capsys, tmp_path, no_work):
+    # was: 'the Wean Hall graph has inf walks of 9999 vertices'
+    code, _, err = experiment(capsys, tmp_path, 'fig7', '--n', 9999, '--length', 10000,
+                              '--no-progress')
+    assert_one_line_error(code, err, 'n = 9999: the Wean Hall graph has over 1e308 walks '
+                                     'of 9999 vertices, more than the 2e+06')
+    assert not (tmp_path / 'out').exists()

@@ -21,7 +21,8 @@ __all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
            'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'map_size',
            'floor_size', 'not_stdout', 'picture_arg',
-           'MAX_PARTICLES', 'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout']
+           'MAX_PARTICLES', 'MAX_LENGTH', 'MIN_RATE', 'MAX_RATE', 'discard_stdout',
+           'MAX_RESTARTS', 'MAX_GRAPHS']
 
 EXIT_INPUT = 2
 
@@ -131,6 +132,13 @@ def count_upto(limit: int) -> Callable[[str], int]:
 MAX_LENGTH = 1_000_000
 particles_arg = count_upto(MAX_PARTICLES)
 length_arg = count_upto(MAX_LENGTH)
+#: Most SLS restarts or trials of one induction (induce --restarts, fig3 --restarts, fig4
+#: --trials): each costs up to seconds, so more is a typo (past 2**63 numpy cannot even
+#: seed them).
+MAX_RESTARTS = 100_000
+#: Most graphs per cell of the grid experiments (fig3, fig4, fig5; the paper's --full runs
+#: 59 or 120): each is minutes of SLS, and more would only build the task list for hours.
+MAX_GRAPHS = 10_000
 #: The traversal node's rate range (scans or visits per second), which the demo checks
 #: before it starts the node.
 MIN_RATE, MAX_RATE = 0.1, 2000.0

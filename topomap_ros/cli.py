@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 
 from topomap_ros import __version__
-from topomap_ros._cli_util import (EXIT_INPUT, count_arg, count_upto, discard_stdout,
-                                   floor_size, map_size, non_negative_arg,
+from topomap_ros._cli_util import (EXIT_INPUT, MAX_RESTARTS, count_arg, count_upto,
+                                   discard_stdout, floor_size, map_size, non_negative_arg,
                                    one_line_parser, particles_arg, picture_arg, plural,
                                    positive_arg, probe_writable, seed_arg, sigma_arg, warn,
                                    weight_arg, whiten_arg)
@@ -59,8 +59,6 @@ __all__ = ['main', 'build_parser', 'track_history']
 #: Longest grams: ``grams --count`` takes seconds per 100000 of n and prints a number of
 #: as many digits; no induction needs grams of thousands of places.
 MAX_N = 9999
-#: Most SLS restarts ``induce`` takes: each costs up to seconds, so more is a typo.
-MAX_RESTARTS = 100_000
 
 _log = logging.getLogger('topomap')
 

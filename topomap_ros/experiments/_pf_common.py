@@ -214,7 +214,8 @@ def check_gram_length(length: int, n: int, headroom: float = 1.0,
     walks = count_walks(nx.to_numpy_array(env.graph, dtype=bool), n)
     if walks * headroom > MAX_WALKS:
         room = f' (times {headroom:g} for its split maps)' if headroom != 1 else ''
-        raise InputError(f'n = {n}: the {env.name} graph has {walks:.3g} walks of {n} '
+        count = f'{walks:.3g}' if math.isfinite(walks) else 'over 1e308'
+        raise InputError(f'n = {n}: the {env.name} graph has {count} walks of {n} '
                          f'vertices{room}, more than the {MAX_WALKS:.3g} the consistency '
                          f'check can list; use a smaller n')
 

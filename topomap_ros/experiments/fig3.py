@@ -44,7 +44,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import Distinct, count_arg, float_arg, int_arg, positive_arg
+from topomap_ros._cli_util import (MAX_GRAPHS, MAX_RESTARTS, Distinct, count_arg,
+                                   count_upto, float_arg, int_arg, positive_arg)
 from topomap_ros.core.errors import InputError
 from topomap_ros.experiments import _runner
 
@@ -191,12 +192,13 @@ def run_counts(args: argparse.Namespace, *, sizes: tuple[int, ...], graphs: int,
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig3``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=None,
-                        help='environment graphs per (size, density, label ratio) cell (10)')
+    parser.add_argument('--graphs', type=count_upto(MAX_GRAPHS), default=None,
+                        help='environment graphs per (size, density, label ratio) cell '
+                             f'(10, at most {MAX_GRAPHS})')
     add_grid_arguments(parser, ns=(3, 5),
                        sizes_help='grid sizes (default 25 36; the paper also uses 49 100)')
-    parser.add_argument('--restarts', type=count_arg, default=10,
-                        help='SLS restarts per graph (10)')
+    parser.add_argument('--restarts', type=count_upto(MAX_RESTARTS), default=10,
+                        help=f'SLS restarts per graph (10, at most {MAX_RESTARTS})')
     parser.add_argument('--max-trials', type=count_arg, default=None,
                         help='SLS merge trials per restart (default: automatic)')
     parser.add_argument('--exact-time-limit', type=positive_arg, default=10.0,

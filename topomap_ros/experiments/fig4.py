@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros._cli_util import count_arg
+from topomap_ros._cli_util import MAX_GRAPHS, MAX_RESTARTS, count_arg, count_upto
 from topomap_ros.experiments import _runner
 from topomap_ros.experiments.fig3 import (RATIO_COLOURS, add_grid_arguments, check_ns,
                                           check_gram_listing, graph_seed, run_counts)
@@ -38,12 +38,13 @@ FULL_GRAPHS_PER_CELL = 120       # 2160 / (2 sizes * 3 densities * 3 ratios)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig4``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=None,
-                        help='graphs per (size, density, label ratio) cell (3)')
+    parser.add_argument('--graphs', type=count_upto(MAX_GRAPHS), default=None,
+                        help=f'graphs per (size, density, label ratio) cell (3, at most '
+                             f'{MAX_GRAPHS})')
     add_grid_arguments(parser, ns=(3, 5),
                        sizes_help='grid sizes (25 100, as the paper)')
-    parser.add_argument('--trials', type=count_arg, default=100,
-                        help='SLS trials per graph (100)')
+    parser.add_argument('--trials', type=count_upto(MAX_RESTARTS), default=100,
+                        help=f'SLS trials per graph (100, at most {MAX_RESTARTS})')
     parser.add_argument('--max-trials', type=count_arg, default=None,
                         help='merge trials inside one SLS trial (default: automatic)')
     parser.add_argument('--full', action='store_true',

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from topomap_ros._cli_util import count_arg
+from topomap_ros._cli_util import MAX_GRAPHS, count_upto
 from topomap_ros.experiments import _runner
 from topomap_ros.experiments.fig3 import (DENSITIES, PAPER_SIZES, add_grid_arguments, check_ns,
                                           graph_seed, run_counts)
@@ -34,8 +34,9 @@ LINESTYLES = {1.0: '-', 0.75: '--', 0.5: ':'}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig5``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--graphs', type=count_arg, default=None,
-                        help='graphs per (size, density, label ratio) series (5)')
+    parser.add_argument('--graphs', type=count_upto(MAX_GRAPHS), default=None,
+                        help=f'graphs per (size, density, label ratio) series (5, at most '
+                             f'{MAX_GRAPHS})')
     add_grid_arguments(parser, ns=(3, 5, 7, 9, 11),
                        sizes_help='grid sizes (25 36 49 100)')
     parser.add_argument('--full', action='store_true',
