@@ -712,3 +712,14 @@ def test_a_gram_length_of_uncountable_walks_says_so(capsys, tmp_path, no_work):
     assert_one_line_error(code, err, 'n = 9999: the Wean Hall graph has over 1e308 walks '
                                      'of 9999 vertices, more than the 2e+06')
     assert not (tmp_path / 'out').exists()
+
+
+def test_a_fingerprint_file_as_grams_is_not_called_a_map(tmp_path, capsys):
+    # was: '(it looks like a JSON map: topomap grams --graph lists its n-grams; ...)'
+    fp = tmp_path / 'fp.json'
+    fp.write_text(json.dumps({'fingerprints': [[1.0], [2.0], [1.0]]}))
+    code, _, err = run(['induce', '--grams', fp, '--n', 1, '--out', tmp_path / 'm.json'],
+                       capsys)
+    assert_one_line_error(code, err, '(it looks like a fingerprint history: that is '
+                                     '--fingerprints; --grams takes a text file')
+    assert 'JSON map' not in err and not (tmp_path / 'm.json').exists()

@@ -368,9 +368,13 @@ def _json_grams_hint(path: str) -> str:
     """Why a --grams file that starts as JSON does not read as n-grams, or ''."""
     try:
         with open(path, 'rb') as f:
-            head = f.read(4096).lstrip(b'\xef\xbb\xbf \t\r\n')[:1]
+            start = f.read(4096).lstrip(b'\xef\xbb\xbf \t\r\n')
     except OSError:
         return ''
+    head = start[:1]
+    if head == b'{' and b'"fingerprints"' in start:
+        return (' (it looks like a fingerprint history: that is --fingerprints; --grams '
+                'takes a text file of one n-gram per line)')
     if head == b'{':
         return (' (it looks like a JSON map: topomap grams --graph lists its n-grams; '
                 '--grams takes a text file of one n-gram per line)')
