@@ -152,6 +152,11 @@ def test_1grams(labels, connected, minimize_edges, unique, edges):
     if not unique:
         assert grams_of_graph(res.alternative, 1) == gamma
         assert not is_label_isomorphic(res.graph, res.alternative)
+        # the alternative is a second answer to the same question, not any other map
+        assert res.alternative.number_of_nodes() == len(labels)
+        assert nx.is_connected(res.alternative) or not connected
+        if minimize_edges:
+            assert res.alternative.number_of_edges() == edges
 
 
 def test_1grams_without_the_unique_check_say_unchecked():
