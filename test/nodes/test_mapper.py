@@ -171,8 +171,12 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
     assert data['current_place'] == data['assignment'][-1]
     for u, v in zip(data['assignment'], data['assignment'][1:]):
         assert G.has_edge(u, v)                       # consecutive visits are adjacent
-    for _, lab in G.nodes(data='label'):
-        assert isinstance(lab, list) and len(lab) == 1
+    # a vertex's label is the mean of the fingerprints (as sent: float32) mapped to it
+    sent = X.astype(np.float32).astype(float)
+    where = np.array(data['assignment'])
+    for v, lab in G.nodes(data='label'):
+        assert isinstance(lab, list)
+        assert lab == pytest.approx(sent[where == v].mean(axis=0).tolist(), abs=1e-9)
     assert 0.0 <= data['weight'] <= 1.0
     assert data['consistency'] is None or data['consistency'] >= 0
     assert h.spin_until(lambda: h.places and h.places[-1] == data['current_place'], 5.0)
