@@ -123,3 +123,22 @@ def test_a_list_of_recordings_needs_one_object_per_part(tmp_path):
     doc['kind'] = 'sonar_radius'
     path.write_text(json.dumps(doc))
     assert read_environment(path).kind == 'sonar_radius'     # one part, as a list of one
+
+
+def test_sample_draws_each_visit_from_its_places_recordings_part_by_part():
+    env = wean_hall.environment('sonar_radius+rgb_hist_5x5x5')
+    sonar, hist = env.parts
+    walk = [0, 5] * 200
+    X = env.sample(walk, seed=1)
+    assert X.shape == (400, 126) and X.dtype == np.float64
+    for t, p in enumerate(walk):
+        assert any(np.array_equal(X[t, :1], r) for r in sonar[p]), t
+        assert any(np.array_equal(X[t, 1:], r) for r in hist[p]), t
+    at0 = X[::2]
+    # uniform draws: every recording of place 0 turns up in 200 visits, each part drawn
+    # on its own (more radius-panorama pairs than either part has recordings)
+    assert len(np.unique(at0[:, 0])) == len(np.unique(sonar[0][:, 0]))
+    assert len(np.unique(at0[:, 1:], axis=0)) == len(np.unique(hist[0], axis=0))
+    assert len(np.unique(at0, axis=0)) > max(len(sonar[0]), len(hist[0]))
+    np.testing.assert_array_equal(env.sample(walk, seed=1), X)
+    assert not np.array_equal(env.sample(walk, seed=2), X)
