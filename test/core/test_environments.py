@@ -96,6 +96,9 @@ def test_assign_labels():
     labs = assign_labels(25, 0.5, seed=0)  # 12.5 rounds up to 13 labels
     assert set(labs) == {f'L{i}' for i in range(13)}
     assert sorted(assign_labels(9, 1.0, seed=0)) == sorted(f'L{i}' for i in range(9))
+    # random: which vertex gets which label changes with the seed (not L0, L1, ... first)
+    firsts = {assign_labels(9, 1.0, seed=s)[0] for s in range(20)}
+    assert len(firsts) >= 5
 
 
 def test_random_traversal():
