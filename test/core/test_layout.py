@@ -48,6 +48,14 @@ def test_fresh_layout_is_seeded_and_scaled():
     assert a == b
     lengths = [np.linalg.norm(np.subtract(a[u], a[v])) for u, v in G.edges]
     assert np.median(lengths) == pytest.approx(2.0)
+    # centred on the origin (the map frame's), not wherever the spring layout put it
+    assert np.mean(list(a.values()), axis=0) == pytest.approx([0.0, 0.0], abs=1e-9)
+
+
+def test_a_fresh_layout_without_edges_is_a_row_one_spacing_apart():
+    G = nx.empty_graph('abc')
+    assert incremental_layout(G, spacing=2.5, seed=0) == \
+        {'a': (0.0, 0.0), 'b': (2.5, 0.0), 'c': (5.0, 0.0)}
 
 
 def test_edge_cases():
