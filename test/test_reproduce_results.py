@@ -111,6 +111,26 @@ def test_a_missing_or_extra_column_differs(tmp_path):
     assert not res.ok and 'extra' in res.report()
 
 
+def test_a_row_with_a_wrong_number_of_cells_differs_and_the_others_are_compared(tmp_path):
+    rows = [ROWS[0][:-1], ROWS[1]]       # only the (ignored) seconds cell is missing
+    res = _compare(tmp_path, rows=rows)
+    assert not res.ok and res.differing == 0 and res.cells == 6
+    assert 'fig10.csv: row 1 has a wrong number of cells' in res.report()
+
+
+@pytest.mark.parametrize('committed, new, ok', [
+    ('nan', 'NaN', True),                 # the same value written another way
+    ('nan', '0.0', False),
+    ('inf', 'Infinity', True),
+    ('inf', '1e308', False),              # no tolerance makes a number infinite
+    ('-inf', 'inf', False),
+])
+def test_nan_and_infinity_match_only_themselves(tmp_path, committed, new, ok):
+    res = _compare(tmp_path, rows=_changed(0, 'hausdorff', new),
+                   old_rows=_changed(0, 'hausdorff', committed))
+    assert res.ok is ok, res.report()
+
+
 def test_columns_may_move(tmp_path):
     order = list(reversed(range(len(HEAD))))
     res = _compare(tmp_path, head=[HEAD[i] for i in order],
