@@ -151,21 +151,23 @@ def test_simulation_is_seeded():
     assert gvg.corridor_scan(1.0, seed=rng).ranges.size == 72
 
 
-def test_simulation_rejects_bad_arguments():
-    with pytest.raises(InputError):
-        gvg.meet_point_scan(float('nan'))
-    with pytest.raises(InputError):
-        gvg.meet_point_scan(20.0)
-    with pytest.raises(InputError):
-        gvg.meet_point_scan(1.0, [0.0, 1.0])
-    with pytest.raises(InputError):
-        gvg.meet_point_scan(1.0, [0.0, 0.1, 3.0])
-    with pytest.raises(InputError):
-        gvg.meet_point_scan(1.0, beams=8)
-    with pytest.raises(InputError):
-        gvg.junction_directions(2)
-    with pytest.raises(InputError):
-        gvg.corridor_scan(0.0)
+@pytest.mark.parametrize('call, words', [
+    (lambda: gvg.meet_point_scan(float('nan')), r'radius must be finite and > range_min'),
+    (lambda: gvg.meet_point_scan(0.04), r'radius must be finite and > range_min=0\.05, got 0\.04'),
+    (lambda: gvg.meet_point_scan(0.05), r'radius must be finite and > range_min'),
+    (lambda: gvg.meet_point_scan(20.0), r'radius 20\.0 is beyond range_max=10\.0'),
+    (lambda: gvg.meet_point_scan(10.0), r'radius 10\.0 is beyond range_max'),
+    (lambda: gvg.meet_point_scan(1.0, [0.0, 1.0]), r'needs >= 3 nearest-wall directions, got 2'),
+    (lambda: gvg.meet_point_scan(1.0, [0.0, 0.1, 3.0]), r'at least 45 deg apart'),
+    (lambda: gvg.meet_point_scan(1.0, beams=8), r'at least 12 beams over 2\*pi, got 8'),
+    (lambda: gvg.junction_directions(2), r'n_directions >= 3, got 2'),
+    (lambda: gvg.corridor_scan(0.0), r'half_width must be in \(0\.05, 10\.0\), got 0\.0'),
+    (lambda: gvg.corridor_scan(10.0), r'half_width must be in \(0\.05, 10\.0\), got 10\.0'),
+])
+def test_simulation_rejects_bad_arguments(call, words):
+    # each for its own reason: a bare InputError passed whichever check refused it
+    with pytest.raises(InputError, match=words):
+        call()
 
 
 def test_visit_detector_rising_edge():
