@@ -165,7 +165,8 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
     assert data['schema'] == SCHEMA
     assert data['n'] == 3 and data['kind'] == 'sonar_radius'
     assert data['processed'] == 30 and data['received'] == 30
-    assert data['update'] >= 1 and data['stamp'] > 0
+    assert data['update'] >= 1
+    assert abs(data['stamp'] - time.time()) < 60          # seconds of ROS time: no sim time
     G = node_link_graph(data)
     assert set(data['assignment']) == set(G.nodes)
     assert data['current_place'] == data['assignment'][-1]
@@ -177,7 +178,9 @@ def test_maps_every_fingerprint_and_publishes_map_markers_place(harness):
     for v, lab in G.nodes(data='label'):
         assert isinstance(lab, list)
         assert lab == pytest.approx(sent[where == v].mean(axis=0).tolist(), abs=1e-9)
-    assert 0.0 <= data['weight'] <= 1.0
+    # the best particle's (all 30 are mapped, so the filter is the one published)
+    assert data['weight'] == pytest.approx(h.mapper._pf.best().weight, abs=1e-12)
+    assert 0.0 < data['weight'] <= 1.0
     assert data['consistency'] is None or data['consistency'] >= 0
     assert h.spin_until(lambda: h.places and h.places[-1] == data['current_place'], 5.0)
 
