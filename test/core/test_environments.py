@@ -43,9 +43,11 @@ def test_grid_environment_shape(nv, density, ratio):
 def test_half_n_edges_override():
     G = grid_environment(25, 'half', 1.0, seed=3, n_edges=32)
     assert G.number_of_edges() == 32 and nx.is_connected(G)
-    with pytest.raises(InputError):
+    T = grid_environment(25, 'half', 1.0, seed=3, n_edges=24)    # the fewest: a tree
+    assert T.number_of_edges() == 24 and nx.is_tree(T)
+    with pytest.raises(InputError, match=r'n_edges must be an integer in \[24, 40\], got 23'):
         grid_environment(25, 'half', 1.0, seed=3, n_edges=23)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="n_edges applies only to density 'half'"):
         grid_environment(25, 'full', 1.0, seed=3, n_edges=30)
 
 
