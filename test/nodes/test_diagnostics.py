@@ -51,11 +51,27 @@ def test_counters_levels_and_warn_once(ctx):
         st = d.status()  # nothing new since the last publication
         assert st.level == DiagnosticStatus.OK and '3 bad input(s) in total' in st.message
         assert d.problems() == {'empty_scan': 2, 'missing_image': 1}
+        # copies: what a caller does to them is not counted
+        d.problems()['empty_scan'] = 99
+        d.counts()['fingerprints_published'] = 99
+        assert d.problems('empty_scan') == 2 and d.counts('fingerprints_published') == 3
         assert d.total_problems == 3
         # several found at once: each counted, one warning
         assert d.problem('undecodable_message', '4 records', increment=4) == 4
         assert d.problem('undecodable_message', '1 record') == 5 and len(warnings) == 3
         assert d.total_problems == 8
+        # problems, counters, values, total: each group sorted by key, whatever the order
+        # they were first counted in
+        d2 = DiagnosticsReporter(node, 'order', period=0.0)
+        d2.problem('zz_cause', 'z')
+        d2.problem('aa_cause', 'a')
+        d2.count('yy_count')
+        d2.count('bb_count')
+        d2.set_value('xx', 1)
+        d2.set_value('cc', 2)
+        assert [v.key for v in d2.status().values] == [
+            'problem/aa_cause', 'problem/zz_cause', 'bb_count', 'yy_count', 'cc', 'xx',
+            'problems_total']
     finally:
         node.destroy_node()
 
@@ -76,9 +92,13 @@ def test_published_periodically_on_absolute_topic(ctx):
             s.name == 'diag_pub: periodic' for a in got for s in a.status):
         ex.spin_once(timeout_sec=0.02)
     ex.shutdown()
-    statuses = [s for a in got for s in a.status if s.name == 'diag_pub: periodic']
-    assert statuses
-    assert {v.key: v.value for v in statuses[0].values}['problem/bad_scan'] == '1'
+    arrays = [a for a in got if any(s.name == 'diag_pub: periodic' for s in a.status)]
+    assert arrays
+    (status,) = arrays[0].status
+    assert status.hardware_id == '/robot1/diag_pub'
+    assert {v.key: v.value for v in status.values}['problem/bad_scan'] == '1'
+    stamp = arrays[0].header.stamp.sec + arrays[0].header.stamp.nanosec * 1e-9
+    assert abs(stamp - time.time()) < 60             # stamped now, not left at 0
     node.destroy_node()
     listener.destroy_node()
 
@@ -186,3 +206,13 @@ def test_the_message_counts_the_problems_by_kind(ctx):
                 kv['problem/empty_scan'], kv['problems_total']) == ('2', '1', '1', '4')
     finally:
         node.destroy_node()
+
+
+def test_publishing_after_the_context_shut_down_is_silent(ctx):
+    # a timer may fire during shutdown: diagnostics must never take a node down
+    node = rclpy.create_node('diag_late', context=ctx)
+    d = DiagnosticsReporter(node, 'late', period=0.0)
+    d.problem('bad_scan', 'x')
+    rclpy.shutdown(context=ctx)
+    d.publish()
+    assert d.problems() == {'bad_scan': 1}
