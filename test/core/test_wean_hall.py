@@ -84,14 +84,21 @@ def test_sample_fingerprints_uses_all_recordings():
     assert len(np.unique(f)) == 7
 
 
-@pytest.mark.parametrize('walk', [[], [0, 11], [-1], ['a'], [[0, 1]], [0.5]])
-def test_sample_fingerprints_bad_walk(walk):
-    with pytest.raises(InputError):
+@pytest.mark.parametrize('walk, words', [
+    ([], 'walk is empty'),
+    ([0, 11], r'walk visits unknown places \[11\]; Wean Hall places are 0\.\.10'),
+    ([-1], r'walk visits unknown places \[-1\]'),
+    (['a'], 'walk must be a 1-D sequence of integer place ids'),
+    ([[0, 1]], 'walk must be a 1-D sequence of integer place ids'),
+    ([0.5], 'walk must be a 1-D sequence of integer place ids'),
+])
+def test_sample_fingerprints_bad_walk(walk, words):
+    with pytest.raises(InputError, match=words):
         wh.sample_fingerprints(walk, 'sonar_radius', seed=0)
 
 
 def test_sample_fingerprints_bad_kind():
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="unknown fingerprint kind 'laser'"):
         wh.sample_fingerprints([0, 1], 'laser', seed=0)
 
 
