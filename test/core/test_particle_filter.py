@@ -1869,3 +1869,15 @@ def test_chroma_kinds_have_the_colour_defaults_and_their_own_measured_spreads():
     phi = label_features(fused)(x)
     assert np.allclose(phi[1:], np.sqrt(h) / (0.039 * math.sqrt(2)))
     assert phi[0] == pytest.approx(1.5 / (0.095 * math.sqrt(2)))
+
+
+def test_a_step_reports_a_consistency_when_the_filter_computes_one_and_nan_otherwise():
+    # sigma_c weights the particles by it: computed at every step whatever
+    # track_consistency says, and reported; neither: NaN
+    _, _, X = _separated_history(6, length=20)
+    weighted = ParticleFilter(SONAR, n=3, seed=0, sigma_c=1.0, track_consistency=False)
+    steps = [weighted.update(x) for x in X]
+    assert all(np.isfinite(s.consistency) and s.consistency >= 0 for s in steps)
+    assert steps[-1].consistency == pytest.approx(weighted.best().consistency, abs=1e-12)
+    untracked = ParticleFilter(SONAR, n=3, seed=0, track_consistency=False)
+    assert all(np.isnan(untracked.update(x).consistency) for x in X)
