@@ -1881,3 +1881,23 @@ def test_a_step_reports_a_consistency_when_the_filter_computes_one_and_nan_other
     assert steps[-1].consistency == pytest.approx(weighted.best().consistency, abs=1e-12)
     untracked = ParticleFilter(SONAR, n=3, seed=0, track_consistency=False)
     assert all(np.isnan(untracked.update(x).consistency) for x in X)
+
+
+@pytest.mark.parametrize('first, kind', [([1.2], 'sonar_radius'), ([0.5, 2.0], 'vector_2')])
+def test_a_filter_without_a_space_takes_it_from_the_first_fingerprint(first, kind):
+    pf = ParticleFilter(n=3, seed=0)
+    step = pf.update(first)
+    assert pf.space.kind == kind and step.t == 0 and step.n_vertices == 1
+    np.testing.assert_array_equal(pf.history, [first])
+
+
+@pytest.mark.parametrize('first, words', [
+    ([], r'one fingerprint \(D,\) expected, got shape \(0,\)'),
+    ([[1.0]], r'got shape \(1, 1\)'),
+    (['x'], 'fingerprint is not numeric'),
+])
+def test_a_filter_without_a_space_refuses_a_first_fingerprint_of_no_length(first, words):
+    pf = ParticleFilter(n=3, seed=0)
+    with pytest.raises(InputError, match=words):
+        pf.update(first)
+    assert pf.space is None and pf.t == 0
