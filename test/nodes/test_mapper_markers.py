@@ -115,3 +115,37 @@ def test_markers_of_a_map_with_tuple_labels_name_them():
     arr = map_markers(G, {0: (0.0, 0.0), 1: (1.0, 0.0)}, current_place=0)
     texts = {m.id: m.text for m in arr.markers if m.ns == LABEL_NS}
     assert texts == {0: '0: ["door","red"]', 1: '1: B'}
+
+
+def test_stamp_and_scale_reach_every_marker_and_a_cache_follows_them():
+    from builtin_interfaces.msg import Time
+    G = nx.path_graph(3)
+    nx.set_node_attributes(G, {v: np.array([1.0 + v]) for v in G}, 'label')
+    pos = {v: (float(v), 0.0) for v in G}
+    cache = MarkerCache()
+    for stamp, scale in ((Time(sec=5, nanosec=7), 0.3), (Time(sec=6, nanosec=0), 0.3),
+                         (Time(sec=6, nanosec=0), 0.5)):
+        arr = map_markers(G, pos, current_place=1, stamp=stamp, scale=scale, cache=cache)
+        assert arr == map_markers(G, pos, current_place=1, stamp=stamp, scale=scale)
+        assert all(m.header.stamp == stamp for m in arr.markers)
+        spheres = {m.id: m for m in arr.markers if m.ns == PLACE_NS}
+        texts = [m for m in arr.markers if m.ns == LABEL_NS]
+        assert spheres[0].scale.x == pytest.approx(scale)
+        assert spheres[1].scale.x == pytest.approx(1.6 * scale)      # the current place
+        assert all(t.scale.z == pytest.approx(0.7 * scale) for t in texts)
+        assert all(t.pose.position.z == pytest.approx(1.5 * scale) for t in texts)  # above
+    # without a stamp: zero time, RViz's "latest"
+    assert all(m.header.stamp == Time() for m in map_markers(G, pos).markers)
+
+
+def test_ids_a_marker_cannot_hold_are_renumbered():
+    # Marker.id is an int32: a negative or a larger id is numbered by position instead
+    G = nx.Graph([(-1, 2**31)])
+    nx.set_node_attributes(G, {v: 'A' for v in G}, 'label')
+    arr = map_markers(G, {-1: (0.0, 0.0), 2**31: (1.0, 0.0)})
+    texts = {m.id: m.text for m in arr.markers if m.ns == LABEL_NS}
+    assert texts == {0: '-1: A', 1: f'{2**31}: A'}
+
+
+def test_an_empty_fingerprint_label_is_a_question_mark():
+    assert label_summary([]) == '?' and label_summary(np.zeros(0)) == '?'
