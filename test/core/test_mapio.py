@@ -978,6 +978,27 @@ def test_json_nested_one_level_past_the_limit_is_refused(tmp_path):
         mapio.read_map_json(p)
 
 
+def test_a_map_nested_deeper_than_read_map_json_reads_is_not_written(tmp_path):
+    # the writer's limit is the reader's: what it writes, read_map_json reads back
+    def nested(depth):
+        x: list = []
+        for _ in range(depth - 1):
+            x = [x]
+        return x
+    G = _discrete_map()
+    G.graph['x'] = nested(mapio.MAX_JSON_DEPTH - 2)    # the file's deepest level: MAX
+    H, _ = mapio.read_map_json(mapio.write_map_json(tmp_path / 'ok.json', G))
+    assert H.graph['x'] == G.graph['x']
+    G.graph['x'] = nested(mapio.MAX_JSON_DEPTH - 1)
+    with pytest.raises(InputError, match=re.escape(
+            f"map 'graph': lists and objects nested more than {mapio.MAX_JSON_DEPTH} "
+            'levels deep in the file')):
+        mapio.map_to_json(G)
+    with pytest.raises(InputError, match='nested more than'):
+        mapio.write_map_json(tmp_path / 'deep.json', G)
+    assert not (tmp_path / 'deep.json').exists()
+
+
 # ------------------------------------------------------------------ non-finite numbers
 
 @pytest.mark.parametrize('text, token', [
