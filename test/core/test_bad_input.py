@@ -277,7 +277,9 @@ def test_an_assignment_that_is_no_sequence_is_refused(call):
         with pytest.raises(InputError, match='assignment must be a sequence of vertices') as exc:
             call(assignment)
         one_line(exc)
-    assert call([0, 1, 0, 1, 0]) is not None
+    # any sequence is one: a list, a tuple and an array give the same answer
+    walk = [0, 1, 0, 1, 0]
+    assert call(walk) == call(tuple(walk)) == call(np.array(walk))
 
 
 @pytest.mark.parametrize('call', [consistency.hausdorff_distance,
