@@ -614,6 +614,15 @@ def test_vector_space_length_must_be_a_whole_number():
             VectorSpace(dim)
 
 
+def test_vector_space_distance_is_the_largest_component_difference():
+    space = VectorSpace(3)
+    assert space.kind == 'vector_3' and pf_mod.default_space(3).kind == 'vector_3'
+    assert space.distance(np.array([0.0, 0.0, 0.0]), np.array([1.0, -2.0, 0.5])) == 2.0
+    A = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    B = np.array([[0.5, -0.25, 3.0]])
+    np.testing.assert_array_equal(space.distance(A[:, None], B[None]), [[3.0], [2.0]])
+
+
 def test_walks_beyond_the_limit_are_refused_not_listed():
     adj = nx.to_numpy_array(wh.wean_graph()).astype(bool)
     ones = np.ones(len(adj))                     # walks of 13 places: 1 A^12 1
