@@ -303,6 +303,29 @@ def test_the_report_names_the_place_each_vertex_is_matched_to():
     assert 'place' not in demo._describe(res).split('edges:')[0]
 
 
+def test_the_report_lists_each_vertex_its_visits_and_neighbours_and_the_edges():
+    # a path 0-1-2 visited 0 1 2 1 0; the truth (7 4 4 4 7) has vertex 2 unmatched.
+    # Stored out of order: the report sorts the vertices, the edges and their ends
+    G = nx.Graph()
+    G.add_nodes_from([(2, {'label': 'B'}), (1, {'label': 'B'}), (0, {'label': 'A'})])
+    G.add_edges_from([(2, 1), (1, 0)])
+    data = mapio.map_to_json(G, n=1, assignment=[0, 1, 2, 1, 0])
+    data.update(weight=0.25, consistency=0.125)
+    res = demo.PipelineResult(ok=True, map_data=data, true_places=[7, 4, 4, 4, 7],
+                              fingerprints=5, seconds=1.0)
+    assert demo._describe(res).splitlines() == [
+        're-induced map: 3 vertices, 2 edges (n = 1, kind None, 5 fingerprints, '
+        'weight 0.250, consistency 0.125)',
+        '  vertex   0:                      A   visits   2   place  7   neighbours [1]',
+        '  vertex   1:                      B   visits   2   place  4   neighbours [0, 2]',
+        '  vertex   2:                      B   visits   1   place  -   neighbours [1]',
+        '  edges: 0-1 1-2',
+        'ground truth (visited part of Wean Hall): 2 places, 1 corridor',
+        'isomorphic to the ground truth: no',
+        'partition accuracy: 0.800',                       # 4 of 5 visits: 2 + 2
+        'fingerprints: 5 for 5 visits (one per visit)']
+
+
 def test_mapper_without_a_report_is_not_done():
     assert not demo.mapper_done({}, {}, idle=True)
     assert not demo.mapper_done({}, {'fingerprints_published': '0'}, idle=False)
