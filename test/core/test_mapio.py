@@ -318,13 +318,15 @@ def test_read_grams_file(tmp_path):
     grams, n = mapio.read_grams_file(p)
     assert n == 3
     assert grams == {('A', 'B', 'A'), ('B', 'A', 'B')}
+    p.write_text('A\nB\n')                      # 1-grams: the shortest odd length
+    assert mapio.read_grams_file(p) == ({('A',), ('B',)}, 1)
 
 
 @pytest.mark.parametrize('content, message', [
     ('A B A\nB A B\nA B\n', r'line 3 has 2 labels, but line 1 has 3'),
     ('', 'no n-grams'),
     ('\n  \n', 'no n-grams'),
-    ('A B\nB A\n', 'odd length'),
+    ('A B\nB A\n', r'n-grams must have odd length n >= 1, got length 2'),
 ])
 def test_read_grams_file_errors(tmp_path, content, message):
     p = tmp_path / 'g.txt'
