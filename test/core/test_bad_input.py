@@ -70,7 +70,7 @@ def test_a_history_must_be_an_ordered_sequence(call, history, what):
     assert what in str(exc.value)
 
 
-@pytest.mark.parametrize('gamma', [None, 3])
+@pytest.mark.parametrize('gamma', [None, 3, 'ABA', b'AB'])   # text: no set of tuples
 def test_a_gram_set_that_is_no_collection_is_refused(gamma):
     with pytest.raises(InputError) as exc:
         grams.gram_length(gamma)

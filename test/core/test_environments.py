@@ -40,6 +40,15 @@ def test_grid_environment_shape(nv, density, ratio):
     assert set(labels) == {f'L{i}' for i in range(k)}
 
 
+def test_the_smallest_grid_is_2_by_2_and_a_grid_needs_a_square_number():
+    G = grid_environment(4, 'full', 1.0, seed=0)
+    assert sorted(G.edges) == [(0, 1), (0, 2), (1, 3), (2, 3)]         # a 4-cycle
+    for bad in (1, 5, 8):
+        with pytest.raises(InputError, match=f'n_vertices must be a square number >= 4 '
+                                             fr'\(side x side grid\), got {bad}'):
+            grid_environment(bad, 'full', 1.0, seed=0)
+
+
 def test_half_n_edges_override():
     G = grid_environment(25, 'half', 1.0, seed=3, n_edges=32)
     assert G.number_of_edges() == 32 and nx.is_connected(G)
