@@ -121,3 +121,26 @@ def test_the_environment_reaches_the_traversal_and_the_clients_ground_truth(desc
     # one argument '--environment=<file>', never a bare '' a launch might drop
     (joined,) = [w for w in words if isinstance(w, list)]
     assert joined[0] == '--environment=' and _config(joined[1]) == 'environment'
+
+
+def test_each_node_reads_its_own_config_and_the_clients_exit_ends_the_launch(description,
+                                                                             tmp_path):
+    for name in ('mapper', 'place_detector', 'traversal'):
+        config = _node(description, name).kwargs['parameters'][0]
+        assert config == str(tmp_path / 'config' / f'{name}.yaml'), name
+    client = _node(description, 'demo_client')
+    (handler,) = [a for a in description.args[0] if type(a).__name__ == 'RegisterEventHandler']
+    (on_exit,) = handler.args
+    assert on_exit.kwargs['target_action'] is client
+    (emit,) = on_exit.kwargs['on_exit']
+    assert type(emit.kwargs['event']).__name__ == 'Shutdown'
+
+
+def test_the_client_judges_the_walk_the_traversal_makes(description):
+    # the same seed and length: the client's report is of this walk, not of another
+    params = _node(description, 'traversal').kwargs['parameters'][1]
+    assert params['mode'] == 'sensors' and params['exit_when_done'] is False
+    words = _node(description, 'demo_client').kwargs['arguments']
+    for arg in ('seed', 'length'):
+        assert _config(params[arg]) == _config(words[words.index(f'--{arg}') + 1]) == arg
+        assert params[arg].kwargs['value_type'] is int
