@@ -888,6 +888,11 @@ def test_oracle_inputs_are_checked():
             fit_emissions(database)
     with pytest.raises(InputError, match='min_variance must be > 0'):
         fit_emissions({0: [[1.0]]}, min_variance=0)
+    for scales, shape in (([1.0, 2.0], r'\(2,\)'), ([0.0], r'\(1,\)'), ([-1.0], r'\(1,\)'),
+                          ([np.inf], r'\(1,\)')):
+        with pytest.raises(InputError, match=f'scales must be 1 positive numbers, got shape '
+                                             f'{shape}'):
+            fit_emissions({0: [[1.0]]}, scales=scales)
 
 
 def test_partition_accuracy_uses_best_matching():
