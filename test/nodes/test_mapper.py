@@ -387,6 +387,8 @@ def test_a_best_effort_fingerprint_publisher_is_counted_as_incompatible(harness)
     h.client.create_publisher(Float32MultiArray, 'place_fingerprint',
                               QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
     h.diag_after(lambda d: d.get('problem/incompatible_qos') == '1')
+    # a publisher's QoS, not a bad message (before: '1 bad input(s)', as the other nodes)
+    assert h.mapper._diag.status().message == 'OK (1 QoS mismatch(es) in total)'
     h.publish('sonar_radius', [1.2])              # the reliable publisher still maps
     h.wait_assignment(1)
 

@@ -56,8 +56,9 @@ publishes after each update:
     ``empty``, ``no_kind``, ``bad_layout``, ``unknown_kind``, ``bad_value``: a radius
     outside (0, 100] m, a histogram with a negative bin or not summing to 1); each cause
     is logged once as a warning. The status message counts the problems by what they are
-    (``PROBLEM_KINDS``): bad inputs (the bad messages, ``incompatible_qos``), failed
-    re-inductions, internal errors (the bugs) and consistency values not computed.
+    (``PROBLEM_KINDS``): bad inputs (the bad messages), QoS mismatches
+    (``incompatible_qos``), failed re-inductions, internal errors (the bugs) and
+    consistency values not computed.
 
 An ``initial_map`` whose node ids are not all integers has its vertices numbered 0..k-1
 in the file's node order; the node logs which id each is when the session starts.
@@ -208,7 +209,7 @@ from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_W
                                      MIN_SIGMA)
 from topomap_ros.core.particle_filter import ParticleFilter, PFResult, default_params, induce_pf
 from topomap_ros.nodes import conversions as conv
-from topomap_ros.nodes._diagnostics import INTERNAL_ERROR, DiagnosticsReporter
+from topomap_ros.nodes._diagnostics import INTERNAL_ERROR, QOS_MISMATCH, DiagnosticsReporter
 from topomap_ros.nodes._main import (BAD_PARAMETER, frame_id_problem, shutdown_rclpy,
                                      start_node, startup_change, usage_text,
                                      warn_undeclared_overrides, warn_without_sim_time)
@@ -248,6 +249,7 @@ PROBLEM_KINDS = {
                     'failed re-induction(s)'),
     **dict.fromkeys(('filter_error', 'consistency_error', 'reinduce_error'), INTERNAL_ERROR),
     'consistency_unavailable': 'consistency value(s) not computed',
+    'incompatible_qos': QOS_MISMATCH,           # a publisher, not a message
 }
 
 #: ``queue_depth`` > 0 below this would break the place_fingerprint contract (depth >= 100).
