@@ -230,7 +230,12 @@ def test_bad_fingerprints_file(files, capsys):
     (['induce', '--n', '3', '--out', 'm.json'], 'one of the arguments'),
     (['induce', '--grams', 'g.txt', '--history', 'h.txt', '--n', '3', '--out', 'm.json'],
      'not allowed with'),
-    (['induce', '--grams', 'g.txt', '--n', 'three', '--out', 'm.json'], 'invalid int value'),
+    # 'expected an integer' as the checked options say it (was argparse's 'invalid int value')
+    (['induce', '--grams', 'g.txt', '--n', 'three', '--out', 'm.json'],
+     "argument --n: expected an integer, got 'three'"),
+    (['grams', '--graph', 'g.json', '--n', '3.0'], "argument --n: expected an integer, got '3.0'"),
+    (['experiment', 'fig9', '--bins', 'five'], "argument --bins: expected an integer"),
+    (['experiment', 'fig7', '--passes', 'x'], "argument --passes: expected an integer"),
     (['induce', '--grams', 'g.txt', '--n', '3', '--restarts', '0', '--out', 'm.json'],
      "argument --restarts: expected an integer in 1..100000, got '0'"),
     (['induce', '--grams', 'g.txt', '--n', '3', '--restarts', '1000000000', '--out', 'm.json'],

@@ -16,7 +16,8 @@ from typing import Any, NoReturn
 from topomap_ros.core.bounds import (MAX_PARTICLES, MAX_SIGMA, MAX_WEIGHT, MAX_WHITEN_ROUNDS,
                                      MIN_SIGMA)
 
-__all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'count_arg', 'odd_arg',
+__all__ = ['EXIT_INPUT', 'one_line_parser', 'int_arg', 'float_arg', 'integer_arg', 'count_arg',
+           'odd_arg',
            'positive_arg', 'non_negative_arg', 'sigma_arg', 'weight_arg', 'whiten_arg', 'seed_arg',
            'particles_arg', 'length_arg', 'count_upto', 'writable_dir', 'probe_writable',
            'Distinct', 'split_ros_args', 'rcl_text', 'warn', 'plural', 'map_size',
@@ -87,6 +88,9 @@ def float_arg(ok: Callable[[float], bool], what: str) -> Callable[[str], float]:
     return _checked(float, 'a number', lambda v: ok(v) and not math.isinf(v), what)
 
 
+#: Any integer, range checked later: 'expected an integer' as for the checked options,
+#: not argparse's 'invalid int value'.
+integer_arg = int_arg(lambda v: True, 'an integer')
 #: Counts (traversals, graphs, trials, ...): an integer >= 1.
 count_arg = int_arg(lambda v: v >= 1, 'an integer >= 1')
 #: Gram lengths: odd, so that every gram has a centre vertex.

@@ -46,7 +46,8 @@ import numpy as np
 
 from topomap_ros import __version__
 from topomap_ros._cli_util import (EXIT_INPUT, MAX_RESTARTS, count_arg, count_upto,
-                                   discard_stdout, floor_size, map_size, non_negative_arg,
+                                   discard_stdout, floor_size, integer_arg, map_size,
+                                   non_negative_arg,
                                    one_line_parser, particles_arg, picture_arg, plural,
                                    positive_arg, probe_writable, seed_arg, sigma_arg, warn,
                                    weight_arg, whiten_arg)
@@ -965,7 +966,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help='kind of the --fingerprints rows, when their length does not say it '
                         '(rgb_chroma_5x5x5: 125 values, as rgb_hist_5x5x5); any fingerprint '
                         'kind, e.g. sonar_radius+rgb_chroma_5x5x5, or vector: plain vectors')
-    p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
+    p.add_argument('--n', type=integer_arg, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--method', choices=('sls', 'exact', 'pf'),
                    help='sls (default for --grams/--history), exact, or pf (default and '
                         'only choice for --fingerprints; also takes --history); see below')
@@ -1026,7 +1027,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    'is refused.')
     p.add_argument('--graph', required=True, metavar='G.json',
                    help='map JSON, or GraphML for a .graphml name (as isomorphic reads)')
-    p.add_argument('--n', type=int, required=True, help='gram length (odd, >= 1)')
+    p.add_argument('--n', type=integer_arg, required=True, help='gram length (odd, >= 1)')
     p.add_argument('--count', action='store_true',
                    help='print only |Grams(G, n)| (counted without listing every walk)')
     p.add_argument('--out', metavar='FILE', help='write to FILE instead of stdout (- : stdout)')

@@ -45,7 +45,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from topomap_ros._cli_util import (float_arg, length_arg, odd_arg, particles_arg,
+from topomap_ros._cli_util import (float_arg, integer_arg, length_arg, odd_arg, particles_arg,
                                    positive_arg, sigma_arg, weight_arg, whiten_arg)
 from topomap_ros.core.bounds import MAX_WHITEN_ROUNDS
 from topomap_ros.core.errors import InputError
@@ -99,7 +99,7 @@ def add_pf_arguments(parser: argparse.ArgumentParser, *, traversals: int = 200,
     parser.add_argument('--no-refine', action='store_true',
                         help='return the best particle without the final local search '
                              '(always off when --sigma-c is given)')
-    parser.add_argument('--passes', type=int, choices=(1, 2), default=1,
+    parser.add_argument('--passes', type=integer_arg, choices=(1, 2), default=1,
                         help='2: also run the filter on the reversed history and refine '
                              'from both')
     parser.add_argument('--no-deep-search', action='store_true',

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from topomap_ros._cli_util import integer_arg
 from topomap_ros.experiments import _runner
 
 __all__ = ['DESCRIPTION', 'add_arguments', 'run', 'distance_matrix', 'separation']
@@ -38,9 +39,9 @@ DESCRIPTION = 'Fig. 9: colour-histogram distance matrices, 3x256 vs 5^3 bins'
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``topomap experiment fig9``."""
     _runner.add_common_arguments(parser)
-    parser.add_argument('--bins', type=int, default=5,
+    parser.add_argument('--bins', type=integer_arg, default=5,
                         help='bins per channel of the 3-D histogram (5 -> 125 bins)')
-    parser.add_argument('--channel-bins', type=int, default=256,
+    parser.add_argument('--channel-bins', type=integer_arg, default=256,
                         help='bins per channel of the per-channel histogram (256)')
     parser.add_argument('--no-compensation', action='store_true',
                         help='histogram the raw images (no exposure compensation)')
