@@ -397,12 +397,7 @@ def test_a_reliable_reader_of_the_best_effort_default_is_counted_and_not_waited_
     try:
         # a reliable reader of the best-effort default gets nothing: counted as an
         # incompatible QoS, and the walk does not start for it
-        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
-                                   conv.sensor_qos(reliable=True))
-        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
-            Parameter('length', value=2), Parameter('start_delay', value=0.0),
-            Parameter('rate', value=200.0)]))
-        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+        tr = _with_a_reliable_scan_reader(c, length=2, start_delay=0.0, rate=200.0)
         c.spin_for(0.5)
         assert tr.visits == 0 and tr._readers('sonar/scan') == 0
         assert tr.count_subscribers('sonar/scan') == 1
@@ -411,6 +406,17 @@ def test_a_reliable_reader_of_the_best_effort_default_is_counted_and_not_waited_
         assert c.spin_until(lambda: tr.finished and got)
     finally:
         c.close()
+
+
+def _with_a_reliable_scan_reader(c, **params):
+    """A traversal with ``params`` on its best-effort default and a reliable reader of
+    sonar/scan in ``c``, which it cannot serve: returned once that is counted."""
+    c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
+                               conv.sensor_qos(reliable=True))
+    tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
+        Parameter(k, value=v) for k, v in params.items()]))
+    assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+    return tr
 
 
 def _run(args, timeout=60):
@@ -623,11 +629,7 @@ def test_the_status_message_says_what_each_problem_is():
     from topomap_ros.nodes.traversal import _AckWindow
     c = Collector(subscribe=False)
     try:
-        c.node.create_subscription(LaserScan, 'sonar/scan', lambda m: None,
-                                   conv.sensor_qos(reliable=True))
-        tr = c.add(Traversal(context=c.ctx, parameter_overrides=[
-            Parameter('length', value=2), Parameter('ack_timeout', value=0.1)]))
-        assert c.spin_until(lambda: tr.diag.problems('incompatible_qos') >= 1, 5)
+        tr = _with_a_reliable_scan_reader(c, length=2, ack_timeout=0.1)
         mismatches = tr.diag.problems('incompatible_qos')
         tr.diag.publish()
         assert tr.diag.status().message == f'OK ({mismatches} QoS mismatch(es) in total)'
