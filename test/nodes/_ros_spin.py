@@ -1,7 +1,9 @@
 """Executor spinning and private-context helpers shared by the in-process node tests."""
 
 import contextlib
+import re
 import time
+from pathlib import Path
 
 
 def spin_until(executor, cond, timeout: float) -> bool:
@@ -80,3 +82,8 @@ def node_in_private_context(node_class, **params):
             yield node
         finally:
             node.destroy_node()
+
+
+def problem_causes(module) -> set[str]:
+    """The causes ``module``'s source counts (``diag.problem('<cause>', ...)``)."""
+    return set(re.findall(r"diag\.problem\(\s*'(\w+)'", Path(module.__file__).read_text()))

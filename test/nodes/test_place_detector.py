@@ -38,7 +38,8 @@ from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.place_detector import PlaceDetector  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _ros_spin import (  # noqa: E402
-    assert_read_at_startup, node_in_private_context, private_context, spin_for, spin_until)
+    assert_read_at_startup, node_in_private_context, private_context, problem_causes,
+    spin_for, spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -1175,16 +1176,11 @@ def test_lost_sensor_messages_are_counted_one_by_one():
         assert det.diag.problems('sensor_message_lost') == 64
 
 
-def _problem_causes(module) -> set[str]:
-    """The causes ``module``'s source counts (``diag.problem('<cause>', ...)``)."""
-    return set(re.findall(r"diag\.problem\(\s*'(\w+)'", Path(module.__file__).read_text()))
-
-
 def test_every_cause_the_detector_counts_is_named_by_its_kind():
     # a cause left out would be called a bad input on /diagnostics, whatever it is
     from topomap_ros.nodes import place_detector
     from topomap_ros.nodes._diagnostics import BAD_INPUT
-    causes = _problem_causes(place_detector)
+    causes = problem_causes(place_detector)
     assert len(causes) == 12 and causes == set(place_detector.PROBLEM_KINDS)
     assert {c for c, k in place_detector.PROBLEM_KINDS.items() if k != BAD_INPUT} == {
         'incompatible_qos', 'sensor_message_lost', 'image_buffer_full', 'missing_image',

@@ -29,8 +29,8 @@ from topomap_ros.core.errors import InputError  # noqa: E402
 from topomap_ros.nodes import conversions as conv  # noqa: E402
 from topomap_ros.nodes.traversal import Traversal  # noqa: E402
 from _ros_spin import (  # noqa: E402
-    assert_read_at_startup, node_in_private_context, private_context, reap, spin_for,
-    spin_out, spin_until)
+    assert_read_at_startup, node_in_private_context, private_context, problem_causes, reap,
+    spin_for, spin_out, spin_until)
 
 pytestmark = pytest.mark.ros
 
@@ -617,7 +617,7 @@ def test_every_cause_the_traversal_counts_is_named_by_its_kind():
     # a cause left out would be called a bad input on /diagnostics, whatever it is
     from topomap_ros.nodes import traversal
     from topomap_ros.nodes._diagnostics import BAD_INPUT
-    causes = set(re.findall(r"diag\.problem\(\s*'(\w+)'", Path(traversal.__file__).read_text()))
+    causes = problem_causes(traversal)
     assert causes == set(traversal.PROBLEM_KINDS) == {
         'incompatible_qos', 'unacknowledged', 'undecodable_message'}
     assert traversal.PROBLEM_KINDS['undecodable_message'] == BAD_INPUT
