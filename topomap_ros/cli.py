@@ -422,6 +422,7 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                                  f'is {n}')
         except InputError as exc:
             raise InputError(f'{exc}{_json_grams_hint(args.grams)}') from None
+        _log.info('%s: %d distinct %d-grams', args.grams, len(gamma), n)
     elif source == 'history':
         history = _read_history(args.history, '--history')
         if len(history) < n:
@@ -429,18 +430,16 @@ def _cmd_induce(args: argparse.Namespace) -> int:
                              f'shorter than n = {n}')
         from topomap_ros.core.grams import grams_of_history  # noqa: PLC0415
         gamma = grams_of_history(history, n)
+        _log.info('%s: %d labels, %d distinct %d-grams', args.history, len(history),
+                  len(gamma), n)
     else:
         fingerprints = mapio.read_fingerprints_file(args.fingerprints)
         if len(fingerprints) < n:
             raise InputError(f'{args.fingerprints}: history has {len(fingerprints)} '
                              f'fingerprints, shorter than n = {n}')
         space = _fingerprint_space(args.fingerprints, fingerprints, args.kind)
-    if source == 'fingerprints':
         _log.info('%s: %d fingerprints of kind %s', args.fingerprints, len(fingerprints),
                   space.kind)
-    else:
-        _log.info('%s: %s%d distinct %d-grams', args.grams or args.history,
-                  '' if history is None else f'{len(history)} labels, ', len(gamma), n)
 
     # warned once the inputs are read: a failing command prints its error line alone
     for name in ignored_given:
