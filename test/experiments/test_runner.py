@@ -67,6 +67,21 @@ def test_progress_in_a_log_file_writes_the_final_count_once(
     assert _counts(log.getvalue()) == [0, 1, 2, 3, 4], log.getvalue()
 
 
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_on_a_terminal_is_cleared_when_done(monkeypatch: pytest.MonkeyPatch) -> None:
+    # as before the log-file lines: the finished bar leaves no line on a terminal
+    term = _Terminal()
+    monkeypatch.setattr('sys.stderr', term)
+    assert _runner.run_parallel(_square, range(3), n_jobs=1, backend='sequential',
+                                desc='sq') == [0, 1, 4]
+    text = term.getvalue()
+    assert 'sq:' in text and '\n' not in text and text.endswith('\r'), repr(text)
+
+
 def test_no_progress_writes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
     log = io.StringIO()
     monkeypatch.setattr('sys.stderr', log)

@@ -160,7 +160,9 @@ def run_parallel(func: Callable[..., Any], tasks: Sequence[Any] | Iterable[Any],
         # finishes LOG_INTERVAL seconds or more after the last, and the final count, not
         # ten carriage-return updates a second
         if _stderr_is_tty():
-            bar = tqdm(out, total=total or len(tasks), desc=desc, disable=not progress)
+            # cleared when done: the summary line that follows says what it counted
+            bar = tqdm(out, total=total or len(tasks), desc=desc, disable=not progress,
+                       leave=False)
         else:
             # miniters=1: tqdm's dynamic miniters let its monitor thread redraw a stale
             # count between the lines ("60/140 [00:50" when 100 were done)
