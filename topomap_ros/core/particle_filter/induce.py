@@ -107,9 +107,7 @@ def induce_pf(fingerprints: np.ndarray, n: int, *, mode: str = 'replay',
         raise InputError(f'history of length {len(arr)} is shorter than n={n}')
     params.setdefault('track_consistency', False)
     passes = params.pop('passes', 1)
-    deep_search = params.pop('deep_search', True)
-    if not isinstance(deep_search, (bool, np.bool_)):
-        raise InputError(f'deep_search must be True or False, got {deep_search!r}')
+    deep_search = flag('deep_search', params.pop('deep_search', True))
     search_iters = _check_iters(params.pop('search_iters', REFINE_ITERS))
     whiten = params.pop('whiten_labels', None)
     if whiten is None:
