@@ -160,8 +160,11 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
     if start not in G:
         raise InputError(f'start {start!r} is not a node of the graph')
     lab = G.nodes
+    checked: dict = {}         # a node's label, once checked (a walk reaches it many times)
 
     def label_of(v: Hashable) -> Hashable:
+        if v in checked:
+            return checked[v]
         try:
             x = lab[v][label]
             hash(x)
@@ -170,6 +173,7 @@ def walk_label_sequences(G: nx.Graph, start: Hashable, k: int,
         except TypeError:
             raise InputError(f'label of node {v!r} is unhashable ({type(x).__name__})') from None
         no_nan_labels(f'node {v!r}', (x,))      # a NaN would be a label of its own
+        checked[v] = x
         return x
     frontier: dict = {start: {(label_of(start),)}}
     for _ in range(k - 1):
